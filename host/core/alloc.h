@@ -1,0 +1,13 @@
+/* Internal: host allocation that sets the last error (with what was being allocated). */
+#ifndef COH_CORE_ALLOC_H
+#define COH_CORE_ALLOC_H
+
+#include <stddef.h>
+
+void *coh_malloc(size_t bytes, const char *what);
+void *coh_calloc(size_t count, size_t size, const char *what);
+/* count*size with overflow detection; returns 0 (and sets the error) on overflow. */
+int coh_mul_size(size_t a, size_t b, size_t *out);
+char *coh_strdup(const char *s);
+
+#endif

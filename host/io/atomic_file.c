@@ -1,0 +1,89 @@
+#include "atomic_file.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "../core/alloc.h"
+#include "../core/error.h"
+
+static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_open) {
+  memset(f, 0, sizeof *f);
+  const char *slash = strrchr(path, '/');
+  const char *base = slash ? slash + 1 : path;
+  const char *dot = strrchr(base, '.');
+  size_t dir_len = (size_t)(base - path);
+  size_t ext_len = dot ? strlen(dot) : 0;
+  if (*base == '\0') return coh_fail(COH_ERROR_INVALID_ARGUMENT, "output path '%s' names a folder", path);
+  size_t n = strlen(path) + 16;
+  char *tmp = coh_malloc(n, "a temporary file name");
+  if (!tmp) return COH_ERROR_OUT_OF_MEMORY;
+  /* dir/.base.XXXXXX.ext */
+  snprintf(tmp, n, "%.*s.%.*s.XXXXXX%s", (int)dir_len, path, (int)(strlen(base) - ext_len), base,
+           dot ? dot : "");
+  int fd = mkstemps(tmp, (int)ext_len);
+  if (fd < 0) {
+    coh_status st = coh_fail(COH_ERROR_IO, "cannot create a temporary file for '%s': %s", path,
+                             strerror(errno));
+    free(tmp);
+    return st;
+  }
+  f->tmp_path = tmp;
+  f->target_path = coh_strdup(path);
+  if (!f->target_path) {
+    close(fd);
+    coh_atomic_abort(f);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  if (keep_open) {
+    f->fp = fdopen(fd, "wb");
+    if (!f->fp) {
+      close(fd);
+      coh_atomic_abort(f);
+      return coh_fail(COH_ERROR_IO, "cannot open '%s' for writing: %s", path, strerror(errno));
+    }
+  } else {
+    close(fd);
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_atomic_open(coh_atomic_file *f, const char *path) { return make_temporary(f, path, 1); }
+
+coh_status coh_atomic_open_path(coh_atomic_file *f, const char *path) {
+  return make_temporary(f, path, 0);
+}
+
+coh_status coh_atomic_commit(coh_atomic_file *f) {
+  if (f->fp) {
+    int bad = ferror(f->fp) || fflush(f->fp) != 0 || fsync(fileno(f->fp)) != 0;
+    int err = errno;
+    bad |= fclose(f->fp) != 0;
+    f->fp = NULL;
+    if (bad) {
+      coh_status st = coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, strerror(err));
+      coh_atomic_abort(f);
+      return st;
+    }
+  }
+  if (rename(f->tmp_path, f->target_path) != 0) {
+    coh_status st = coh_fail(COH_ERROR_IO, "cannot move the finished output into place at '%s': %s",
+                             f->target_path, strerror(errno));
+    coh_atomic_abort(f);
+    return st;
+  }
+  free(f->tmp_path);
+  free(f->target_path);
+  memset(f, 0, sizeof *f);
+  return COH_SUCCESS;
+}
+
+void coh_atomic_abort(coh_atomic_file *f) {
+  if (!f) return;
+  if (f->fp) fclose(f->fp);
+  if (f->tmp_path) unlink(f->tmp_path);
+  free(f->tmp_path);
+  free(f->target_path);
+  memset(f, 0, sizeof *f);
+}

@@ -1,0 +1,11 @@
+# Each kernels/*.cl becomes a C string in embedded_kernels.c; #include "x.cl" lines are inlined,
+# and the depfile makes an edit to an included file rebuild the embedding.
+kernel_sources = files(
+  'diffusion_operator.cl',
+)
+embedded_kernels_c = custom_target('embedded_kernels',
+  input: kernel_sources,
+  output: 'embedded_kernels.c',
+  depfile: 'embedded_kernels.c.d',
+  command: [python, files('../tools/embed_kernels.py')[0], '--output', '@OUTPUT@',
+            '--depfile', '@DEPFILE@', '@INPUT@'])

@@ -1,0 +1,1 @@
+# tests for image (see tests/meson.build for the variables available)

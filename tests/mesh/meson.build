@@ -1,0 +1,1 @@
+# tests for mesh (see tests/meson.build for the variables available)

@@ -1,0 +1,1 @@
+# tests for npy (see tests/meson.build for the variables available)
