@@ -31,7 +31,8 @@ pkg.generate(libcoh, name: 'coh', description: 'Coherence: OpenCL engine for tra
              subdirs: [], requires: ['OpenCL'])
 
 coh_exe = executable('coh',
-  files('cli/main.c', 'cli/cli_util.c', 'cli/cmd_info.c', 'cli/cmd_convert.c', 'cli/cmd_selftest.c'),
+  files('cli/main.c', 'cli/cli_util.c', 'cli/cmd_info.c', 'cli/cmd_convert.c', 'cli/cmd_selftest.c',
+        'cli/cmd_demo.c'),
   include_directories: inc,
   dependencies: [libcoh_dep],
   install: true)

@@ -4,6 +4,7 @@
 #ifndef COH_TESTS_CHECK_H
 #define COH_TESTS_CHECK_H
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -11,13 +12,21 @@
 
 static int check_count, check_failed;
 
+/* No format attribute on purpose: CHECK(cond) with no message passes an empty format. */
+static inline void check_note(const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vfprintf(stderr, fmt, ap);
+  va_end(ap);
+}
+
 #define CHECK(cond, ...)                                                                           \
   do {                                                                                             \
     check_count++;                                                                                 \
     if (!(cond)) {                                                                                 \
       check_failed++;                                                                              \
       fprintf(stderr, "%s:%d: check failed: %s: ", __FILE__, __LINE__, #cond);                     \
-      fprintf(stderr, "" __VA_ARGS__);                                                             \
+      check_note("" __VA_ARGS__);                                                                  \
       fprintf(stderr, "\n");                                                                       \
     }                                                                                              \
   } while (0)

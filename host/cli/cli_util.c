@@ -1,1 +1,91 @@
-/* placeholder: being written */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli/cli.h"
+
+void cli_print_help(const cli_command *cmd, FILE *out) {
+  fprintf(out, "usage: coh %s %s\n\n%s\n", cmd->name, cmd->usage, cmd->summary);
+  if (cmd->options && cmd->options[0].name) {
+    fprintf(out, "\noptions:\n");
+    for (const cli_option *o = cmd->options; o->name; o++) {
+      char left[64];
+      snprintf(left, sizeof left, "--%s%s%s", o->name, o->metavar ? " " : "", o->metavar ? o->metavar : "");
+      fprintf(out, "  %-24s %s\n", left, o->help);
+    }
+  }
+  fprintf(out, "  %-24s %s\n", "--help", "show this help and exit");
+  if (cmd->details) fprintf(out, "\n%s\n", cmd->details);
+}
+
+static int usage_error(const cli_command *cmd, const char *what, const char *arg) {
+  fprintf(stderr, "coh %s: %s%s%s\nusage: coh %s %s (coh %s --help for more)\n", cmd->name, what,
+          arg ? " " : "", arg ? arg : "", cmd->name, cmd->usage, cmd->name);
+  return 2;
+}
+
+int cli_parse(const cli_command *cmd, int argc, char **argv, const char **positional, int *count) {
+  *count = 0;
+  int options_done = 0;
+  for (int i = 0; i < argc; i++) {
+    const char *a = argv[i];
+    if (options_done || a[0] != '-' || a[1] == '\0') {
+      if (*count >= cmd->max_positional) return usage_error(cmd, "unexpected argument", a);
+      positional[(*count)++] = a;
+      continue;
+    }
+    if (strcmp(a, "--") == 0) {
+      options_done = 1;
+      continue;
+    }
+    if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+      cli_print_help(cmd, stdout);
+      return 0;
+    }
+    if (strncmp(a, "--", 2) != 0) return usage_error(cmd, "unknown option", a);
+    const char *name = a + 2;
+    const char *eq = strchr(name, '=');
+    size_t len = eq ? (size_t)(eq - name) : strlen(name);
+    const cli_option *o = cmd->options;
+    for (; o && o->name; o++)
+      if (strlen(o->name) == len && strncmp(o->name, name, len) == 0) break;
+    if (!o || !o->name) return usage_error(cmd, "unknown option", a);
+    if (o->flag) {
+      if (eq) return usage_error(cmd, "this option takes no value:", a);
+      *o->flag = 1;
+    } else if (eq) {
+      *o->value = eq + 1;
+    } else {
+      if (i + 1 >= argc) return usage_error(cmd, "missing value for", a);
+      *o->value = argv[++i];
+    }
+  }
+  if (*count < cmd->min_positional) return usage_error(cmd, "missing arguments", NULL);
+  return -1;
+}
+
+int cli_report(const char *command, int status) {
+  const char *text = coh_last_error();
+  fprintf(stderr, "coh %s: %s: %s\n", command, coh_status_name(status), text[0] ? text : "(no details)");
+  return coh_status_exit_code(status);
+}
+
+void cli_json_string(FILE *out, const char *s) {
+  fputc('"', out);
+  for (; *s; s++) {
+    unsigned char c = (unsigned char)*s;
+    if (c == '"' || c == '\\')
+      fprintf(out, "\\%c", c);
+    else if (c < 0x20)
+      fprintf(out, "\\u%04x", c);
+    else
+      fputc(c, out);
+  }
+  fputc('"', out);
+}
+
+int cli_open_context(const char *command, const char *device, int profile, coh_ctx **ctx) {
+  int st = coh_ctx_create(ctx, device);
+  if (st != COH_SUCCESS) return cli_report(command, st);
+  if (profile) coh_ctx_set_profiling(*ctx, 1);
+  return 0;
+}

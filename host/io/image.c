@@ -1,1 +1,294 @@
-/* placeholder: being written */
+/* Images: the policy on top of the OpenImageIO shim (image_oiio.cpp) and the EXR module.
+ *
+ * Reading: OpenEXR files (by their magic number, or a .exr name) go to coh_exr_read, so that EXR
+ * channel mapping and errors are the same whichever entry point is used; everything else goes
+ * through OpenImageIO. Integer files of up to 16 bits are taken to be sRGB-encoded and decoded
+ * to linear (alpha excepted) unless COH_IMAGE_KEEP_ENCODING is given or OpenImageIO reports a
+ * linear colour space; a "GammaX" colour space is decoded with that power instead. Channels are
+ * positional, as in exr.h: 1 = Y, 2 = Y,A, 3 = R,G,B, 4 = R,G,B,A.
+ *
+ * Writing, by extension (case-insensitive): png/jpg/jpeg 8-bit and tif/tiff 16-bit, sRGB-encoded
+ * (unless KEEP_ENCODING) and clamped to [0,1], alpha stored straight; exr half. JPEG drops alpha.
+ * Every write goes to a temporary beside the target, renamed into place on success. */
+#include "coh/image.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+
+#include "../core/alloc.h"
+#include "../core/error.h"
+#include "atomic_file.h"
+#include "coh/exr.h"
+
+/* ---- the shim's interface (defined in image_oiio.cpp; keep the two in sync) ------------------ */
+
+enum {
+  COH_OIIO_OK = 0,
+  COH_OIIO_OPEN_FAILED = 1,
+  COH_OIIO_READ_FAILED = 2,
+  COH_OIIO_NO_WRITER = 3,
+  COH_OIIO_WRITE_FAILED = 4,
+  COH_OIIO_NO_MEMORY = 5,
+  COH_OIIO_INTERNAL = 6,
+};
+
+enum { COH_OIIO_UINT8 = 0, COH_OIIO_UINT16 = 1, COH_OIIO_HALF = 2, COH_OIIO_FLOAT = 3 };
+
+typedef struct coh_oiio_info {
+  int width, height, depth, channels;
+  int alpha_channel;
+  int bits;
+  int is_float;
+  char color_space[64];
+  char format_name[32];
+} coh_oiio_info;
+
+typedef struct coh_oiio_input coh_oiio_input;
+
+int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
+                  size_t err_size);
+int coh_oiio_read(coh_oiio_input *handle, float *pixels, char *err, size_t err_size);
+void coh_oiio_close(coh_oiio_input *handle);
+int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
+                   int sample_type, const char *color_space, const float *pixels, char *err,
+                   size_t err_size);
+
+/* ---- transfer functions -------------------------------------------------------------------- */
+
+/* IEC 61966-2-1. Computed in double so that 8- and 16-bit codes survive decode + encode. */
+float coh_srgb_to_linear(float v) {
+  double x = v;
+  return (float)(x <= 0.04045 ? x / 12.92 : pow((x + 0.055) / 1.055, 2.4));
+}
+
+float coh_linear_to_srgb(float v) {
+  double x = v;
+  return (float)(x <= 0.0031308 ? x * 12.92 : 1.055 * pow(x, 1.0 / 2.4) - 0.055);
+}
+
+/* ---- helpers ------------------------------------------------------------------------------- */
+
+#define KNOWN_FLAGS (COH_IMAGE_KEEP_ENCODING | COH_IMAGE_AS_GREY | COH_IMAGE_AS_RGB)
+
+static const char *extension(const char *path) {
+  const char *slash = strrchr(path, '/');
+  const char *base = slash ? slash + 1 : path;
+  const char *dot = strrchr(base, '.');
+  return dot && dot != base ? dot + 1 : "";
+}
+
+static int is_alpha(int channels, int c) { return (channels == 2 || channels == 4) && c == channels - 1; }
+
+static int has_valid_shape(const coh_image *img) {
+  return img && img->pixels && img->width > 0 && img->height > 0 && img->channels >= 1 &&
+         img->channels <= 4;
+}
+
+/* Opens the file once to give missing or unreadable files a clear COH_ERROR_IO, and looks at the
+ * magic number so that an EXR is recognised whatever it is called. */
+static coh_status sniff(const char *path, int *is_exr) {
+  struct stat sb;
+  if (stat(path, &sb) != 0)
+    return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
+  if (S_ISDIR(sb.st_mode)) return coh_fail(COH_ERROR_IO, "reading image '%s': is a folder", path);
+  FILE *fp = fopen(path, "rb");
+  if (!fp) return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
+  unsigned char magic[4] = {0};
+  size_t got = fread(magic, 1, sizeof magic, fp);
+  int err = ferror(fp) ? errno : 0;
+  fclose(fp);
+  if (err) return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(err));
+  static const unsigned char exr_magic[4] = {0x76, 0x2f, 0x31, 0x01};
+  *is_exr = (got == 4 && memcmp(magic, exr_magic, 4) == 0) || !strcasecmp(extension(path), "exr");
+  return COH_SUCCESS;
+}
+
+/* Does OpenImageIO's colour-space name say the samples are already linear? */
+static int says_linear(const char *cs) {
+  if (!strncasecmp(cs, "lin_", 4) || !strcasecmp(cs, "ACEScg") || !strcasecmp(cs, "ACES2065-1"))
+    return 1;
+  for (const char *p = cs; *p; p++)
+    if (!strncasecmp(p, "linear", 6)) return 1;
+  return 0;
+}
+
+/* Decodes the colour channels (not alpha) of an integer image to linear. */
+static void decode_to_linear(coh_image *img, const char *color_space) {
+  double gamma = 0; /* 0: sRGB */
+  if (!strncasecmp(color_space, "Gamma", 5)) {
+    char *end = NULL;
+    double g = strtod(color_space + 5, &end);
+    if (end != color_space + 5 && g > 0) gamma = g;
+  }
+  if (gamma > 0 && fabs(gamma - 1.0) < 1e-6) return;
+  int nc = img->channels;
+  size_t n = (size_t)img->width * (size_t)img->height;
+  for (size_t i = 0; i < n; i++) {
+    float *p = img->pixels + i * (size_t)nc;
+    for (int c = 0; c < nc; c++) {
+      if (is_alpha(nc, c)) continue;
+      p[c] = gamma > 0 ? (float)pow(p[c] > 0 ? p[c] : 0.0, gamma) : coh_srgb_to_linear(p[c]);
+    }
+  }
+}
+
+/* AS_GREY (Rec.709 luminance, alpha dropped) and AS_RGB (grey replicated, alpha dropped). */
+static coh_status convert_channels(coh_image *img, unsigned flags) {
+  int nc = img->channels;
+  int target = (flags & COH_IMAGE_AS_GREY) ? 1 : (flags & COH_IMAGE_AS_RGB) ? 3 : nc;
+  if (target == nc) return COH_SUCCESS;
+  coh_image dst;
+  coh_status st = (coh_status)coh_image_alloc(&dst, img->width, img->height, target);
+  if (st != COH_SUCCESS) return st;
+  size_t n = (size_t)img->width * (size_t)img->height;
+  for (size_t i = 0; i < n; i++) {
+    const float *s = img->pixels + i * (size_t)nc;
+    float *d = dst.pixels + i * (size_t)target;
+    if (target == 1) {
+      d[0] = nc >= 3 ? 0.2126f * s[0] + 0.7152f * s[1] + 0.0722f * s[2] : s[0];
+    } else {
+      d[0] = s[0];
+      d[1] = nc >= 3 ? s[1] : s[0];
+      d[2] = nc >= 3 ? s[2] : s[0];
+    }
+  }
+  coh_image_free(img);
+  *img = dst;
+  return COH_SUCCESS;
+}
+
+/* ---- reading ------------------------------------------------------------------------------- */
+
+static coh_status read_with_oiio(const char *path, coh_image *img, unsigned flags) {
+  coh_status st = COH_SUCCESS;
+  coh_oiio_input *in = NULL;
+  coh_oiio_info info;
+  char err[1024] = "";
+  int rc = coh_oiio_open(path, &in, &info, err, sizeof err);
+  if (rc != COH_OIIO_OK) {
+    /* The file exists and is readable (sniff checked), so a refusal means the content. */
+    st = coh_fail(rc == COH_OIIO_NO_MEMORY ? COH_ERROR_OUT_OF_MEMORY : COH_ERROR_BAD_INPUT,
+                  "reading image '%s': not a readable image: %s", path, err);
+    goto cleanup;
+  }
+  if (info.depth > 1) {
+    st = coh_fail(COH_ERROR_UNSUPPORTED, "reading image '%s': volume images (depth %d) are not "
+                  "supported", path, info.depth);
+    goto cleanup;
+  }
+  if (info.channels < 1 || info.channels > 4) {
+    st = coh_fail(COH_ERROR_UNSUPPORTED, "reading image '%s': %d channels; 1-4 are supported", path,
+                  info.channels);
+    goto cleanup;
+  }
+  if (info.width <= 0 || info.height <= 0) {
+    st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': empty image (%dx%d)", path, info.width,
+                  info.height);
+    goto cleanup;
+  }
+  COH_TRY(st, coh_image_alloc(img, info.width, info.height, info.channels));
+  rc = coh_oiio_read(in, img->pixels, err, sizeof err);
+  if (rc != COH_OIIO_OK) {
+    st = coh_fail(rc == COH_OIIO_NO_MEMORY ? COH_ERROR_OUT_OF_MEMORY : COH_ERROR_BAD_INPUT,
+                  "reading image '%s': decoding %s pixels failed: %s", path, info.format_name, err);
+    goto cleanup;
+  }
+  if (!(flags & COH_IMAGE_KEEP_ENCODING) && !info.is_float && info.bits <= 16 &&
+      !says_linear(info.color_space))
+    decode_to_linear(img, info.color_space);
+
+cleanup:
+  coh_oiio_close(in);
+  if (st != COH_SUCCESS) coh_image_free(img);
+  return st;
+}
+
+coh_status coh_image_read(const char *path, coh_image *out, unsigned flags) {
+  if (!out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_image_read: no output image");
+  memset(out, 0, sizeof *out);
+  if (!path) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_image_read: no path");
+  if ((flags & ~(unsigned)KNOWN_FLAGS) ||
+      ((flags & COH_IMAGE_AS_GREY) && (flags & COH_IMAGE_AS_RGB)))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "reading image '%s': bad flags 0x%x", path, flags);
+
+  coh_status st = COH_SUCCESS;
+  coh_image img = {0};
+  int is_exr = 0;
+  COH_TRY(st, sniff(path, &is_exr));
+  /* EXR holds linear values already: no transfer function applies. */
+  COH_TRY(st, is_exr ? coh_exr_read(path, &img) : read_with_oiio(path, &img, flags));
+  COH_TRY(st, convert_channels(&img, flags));
+  *out = img;
+  img.pixels = NULL;
+
+cleanup:
+  coh_image_free(&img);
+  return st;
+}
+
+/* ---- writing ------------------------------------------------------------------------------- */
+
+static float clamp01(float v) { return v > 0.f ? (v < 1.f ? v : 1.f) : 0.f; /* NaN -> 0 */ }
+
+coh_status coh_image_write(const char *path, const coh_image *img, unsigned flags) {
+  if (!path) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_image_write: no path");
+  if (!has_valid_shape(img))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "writing image '%s': the image must be non-empty with 1-4 channels", path);
+  if (flags & ~(unsigned)KNOWN_FLAGS)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "writing image '%s': bad flags 0x%x", path, flags);
+  /* AS_GREY / AS_RGB are reading flags and are ignored here. */
+
+  const char *ext = extension(path);
+  if (!strcasecmp(ext, "exr")) return coh_exr_write(path, img, COH_EXR_HALF);
+  int jpeg = !strcasecmp(ext, "jpg") || !strcasecmp(ext, "jpeg");
+  int sample_type;
+  if (jpeg || !strcasecmp(ext, "png")) sample_type = COH_OIIO_UINT8;
+  else if (!strcasecmp(ext, "tif") || !strcasecmp(ext, "tiff")) sample_type = COH_OIIO_UINT16;
+  else
+    return coh_fail(COH_ERROR_UNSUPPORTED, "writing image '%s': unknown extension '%s' (use png, "
+                    "jpg, jpeg, tif, tiff or exr)", path, ext);
+
+  coh_status st = COH_SUCCESS;
+  coh_atomic_file f;
+  int have_file = 0;
+  char err[1024] = "";
+  int nc = img->channels;
+  int out_nc = jpeg && (nc == 2 || nc == 4) ? nc - 1 : nc;
+  int encode = !(flags & COH_IMAGE_KEEP_ENCODING);
+  size_t n = (size_t)img->width * (size_t)img->height;
+  float *buf = coh_calloc(n, (size_t)out_nc * sizeof(float), "an encoded image");
+  if (!buf) return COH_ERROR_OUT_OF_MEMORY;
+  /* Integer formats: encode colour (never alpha), then clamp to what the codes can hold. */
+  for (size_t i = 0; i < n; i++) {
+    const float *s = img->pixels + i * (size_t)nc;
+    float *d = buf + i * (size_t)out_nc;
+    for (int c = 0; c < out_nc; c++)
+      d[c] = clamp01(encode && !is_alpha(out_nc, c) ? coh_linear_to_srgb(s[c]) : s[c]);
+  }
+  COH_TRY(st, coh_atomic_open_path(&f, path));
+  have_file = 1;
+  int alpha = out_nc == 2 || out_nc == 4 ? out_nc - 1 : -1;
+  int rc = coh_oiio_write(f.tmp_path, img->width, img->height, out_nc, alpha, sample_type,
+                          encode ? "sRGB" : NULL, buf, err, sizeof err);
+  if (rc != COH_OIIO_OK) {
+    st = coh_fail(rc == COH_OIIO_NO_MEMORY   ? COH_ERROR_OUT_OF_MEMORY
+                  : rc == COH_OIIO_NO_WRITER ? COH_ERROR_UNSUPPORTED
+                                             : COH_ERROR_IO,
+                  "writing image '%s': %s", path, err);
+    goto cleanup;
+  }
+  st = coh_atomic_commit(&f);
+  have_file = 0;
+
+cleanup:
+  if (have_file) coh_atomic_abort(&f);
+  free(buf);
+  return st;
+}

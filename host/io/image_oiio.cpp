@@ -1,1 +1,179 @@
-/* placeholder: being written */
+// The project's only C++: a thin extern "C" shim over OpenImageIO. It reads raw pixels to float
+// with a little metadata and writes raw pixels from float in a chosen sample type. Every policy
+// (sRGB transfer, channel conversion, format choice, status codes) lives in image.c. No exception
+// escapes, nothing is printed: failures come back as a code plus OpenImageIO's error text.
+//
+// These declarations are repeated in image.c (there is no shared header); keep them in sync.
+#include <OpenImageIO/imageio.h>
+
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <new>
+#include <string>
+
+extern "C" {
+
+enum {
+  COH_OIIO_OK = 0,
+  COH_OIIO_OPEN_FAILED = 1,  // no reader accepts the file, or its header is unreadable
+  COH_OIIO_READ_FAILED = 2,  // the header was fine but the pixels could not be decoded
+  COH_OIIO_NO_WRITER = 3,    // no writer for the file name's extension
+  COH_OIIO_WRITE_FAILED = 4, // the writer refused the spec or failed writing
+  COH_OIIO_NO_MEMORY = 5,
+  COH_OIIO_INTERNAL = 6, // an unexpected exception
+};
+
+enum { COH_OIIO_UINT8 = 0, COH_OIIO_UINT16 = 1, COH_OIIO_HALF = 2, COH_OIIO_FLOAT = 3 };
+
+typedef struct coh_oiio_info {
+  int width, height, depth, channels;
+  int alpha_channel;    // -1 when none
+  int bits;             // bits per stored sample (8, 16, 32, ...)
+  int is_float;         // samples are floating point (half, float, double)
+  char color_space[64]; // the "oiio:ColorSpace" attribute, "" when absent
+  char format_name[32]; // OpenImageIO's name for the format ("png", "tiff", ...)
+} coh_oiio_info;
+
+typedef struct coh_oiio_input coh_oiio_input;
+
+int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
+                  size_t err_size);
+int coh_oiio_read(coh_oiio_input *handle, float *pixels, char *err, size_t err_size);
+void coh_oiio_close(coh_oiio_input *handle);
+int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
+                   int sample_type, const char *color_space, const float *pixels, char *err,
+                   size_t err_size);
+
+} // extern "C"
+
+struct coh_oiio_input {
+  std::unique_ptr<OIIO::ImageInput> in;
+};
+
+namespace {
+
+void set_error(char *err, size_t err_size, const std::string &text, const char *fallback) {
+  if (!err || err_size == 0) return;
+  std::snprintf(err, err_size, "%s", text.empty() ? fallback : text.c_str());
+}
+
+// The object's own error first, then the global one; both are always drained so that
+// OpenImageIO never reports "pending error" messages to stderr when the object is destroyed.
+template <class T> std::string take_error(const T *obj) {
+  std::string text = obj ? obj->geterror() : std::string();
+  std::string global = OIIO::geterror();
+  return text.empty() ? global : text;
+}
+
+int exception_code(char *err, size_t err_size) {
+  try {
+    throw;
+  } catch (const std::bad_alloc &) {
+    set_error(err, err_size, "", "out of memory in OpenImageIO");
+    return COH_OIIO_NO_MEMORY;
+  } catch (const std::exception &e) {
+    set_error(err, err_size, std::string("OpenImageIO threw: ") + e.what(), "OpenImageIO threw");
+    return COH_OIIO_INTERNAL;
+  } catch (...) {
+    set_error(err, err_size, "", "OpenImageIO threw an unknown exception");
+    return COH_OIIO_INTERNAL;
+  }
+}
+
+} // namespace
+
+int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
+                  size_t err_size) {
+  *handle = nullptr;
+  try {
+    // Raw samples: without this OpenImageIO premultiplies PNG/TIFF unassociated alpha on read.
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(path, &config);
+    if (!in) {
+      set_error(err, err_size, take_error<OIIO::ImageInput>(nullptr), "no reader accepts the file");
+      return COH_OIIO_OPEN_FAILED;
+    }
+    const OIIO::ImageSpec &spec = in->spec();
+    std::memset(info, 0, sizeof *info);
+    info->width = spec.width;
+    info->height = spec.height;
+    info->depth = spec.depth;
+    info->channels = spec.nchannels;
+    info->alpha_channel = spec.alpha_channel;
+    info->bits = (int)spec.format.size() * 8;
+    info->is_float = spec.format.is_floating_point() ? 1 : 0;
+    std::snprintf(info->color_space, sizeof info->color_space, "%s",
+                  spec.get_string_attribute("oiio:ColorSpace").c_str());
+    std::snprintf(info->format_name, sizeof info->format_name, "%s", in->format_name());
+    *handle = new coh_oiio_input{std::move(in)};
+    return COH_OIIO_OK;
+  } catch (...) {
+    return exception_code(err, err_size);
+  }
+}
+
+int coh_oiio_read(coh_oiio_input *handle, float *pixels, char *err, size_t err_size) {
+  try {
+    OIIO::ImageInput *in = handle->in.get();
+    if (!in->read_image(0, 0, 0, in->spec().nchannels, OIIO::TypeDesc::FLOAT, pixels)) {
+      set_error(err, err_size, take_error(in), "the pixels could not be decoded");
+      return COH_OIIO_READ_FAILED;
+    }
+    return COH_OIIO_OK;
+  } catch (...) {
+    return exception_code(err, err_size);
+  }
+}
+
+void coh_oiio_close(coh_oiio_input *handle) {
+  if (!handle) return;
+  try {
+    if (handle->in) {
+      handle->in->close();
+      (void)take_error(handle->in.get());
+    }
+    delete handle;
+  } catch (...) {
+    // Closing a reader has nothing useful to report; the handle is gone either way.
+  }
+}
+
+int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
+                   int sample_type, const char *color_space, const float *pixels, char *err,
+                   size_t err_size) {
+  try {
+    OIIO::TypeDesc type = sample_type == COH_OIIO_UINT8    ? OIIO::TypeDesc::UINT8
+                          : sample_type == COH_OIIO_UINT16 ? OIIO::TypeDesc::UINT16
+                          : sample_type == COH_OIIO_HALF   ? OIIO::TypeDesc::HALF
+                                                           : OIIO::TypeDesc::FLOAT;
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out) {
+      set_error(err, err_size, take_error<OIIO::ImageOutput>(nullptr),
+                "no writer for this file name");
+      return COH_OIIO_NO_WRITER;
+    }
+    OIIO::ImageSpec spec(width, height, channels, type);
+    static const char *const names[4][4] = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+    if (channels >= 1 && channels <= 4) {
+      spec.channelnames.clear();
+      for (int c = 0; c < channels; c++) spec.channelnames.emplace_back(names[channels - 1][c]);
+    }
+    spec.alpha_channel = alpha_channel;
+    // The data are straight (not premultiplied): keep the writer from dividing by alpha.
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    if (color_space && *color_space) spec.attribute("oiio:ColorSpace", color_space);
+    bool ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, pixels);
+    ok = out->close() && ok;
+    std::string text = take_error(out.get()); // drained on success too (see take_error)
+    if (!ok) {
+      set_error(err, err_size, text, "the writer failed");
+      return COH_OIIO_WRITE_FAILED;
+    }
+    return COH_OIIO_OK;
+  } catch (...) {
+    return exception_code(err, err_size);
+  }
+}

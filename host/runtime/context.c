@@ -1,1 +1,181 @@
-/* placeholder: being written */
+/* Contexts: the engine's own (device chosen by name) or over a caller's cl_context and queue. */
+#include <errno.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "coh/coh.h"
+#include "core/alloc.h"
+#include "core/error.h"
+#include "runtime/context_internal.h"
+
+const char *coh_version(void) { return COH_VERSION_STRING; }
+
+static int make_writable_dir(const char *path) {
+  char buf[4096];
+  snprintf(buf, sizeof buf, "%s", path);
+  for (char *p = buf + 1; *p; p++) {
+    if (*p != '/') continue;
+    *p = '\0';
+    if (mkdir(buf, 0700) != 0 && errno != EEXIST) return 0;
+    *p = '/';
+  }
+  if (mkdir(buf, 0700) != 0 && errno != EEXIST) return 0;
+  return access(buf, W_OK) == 0;
+}
+
+/* PoCL caches compiled kernels under $POCL_CACHE_DIR (default ~/.cache/pocl): when the caller has
+ * not set it and that default is not writable (no HOME, read-only home), point it at a private
+ * temporary folder, or PoCL fails every build. Must run before the first OpenCL call. */
+static void prepare_pocl_cache(void) {
+  if (getenv("POCL_CACHE_DIR")) return;
+  const char *xdg = getenv("XDG_CACHE_HOME");
+  const char *home = getenv("HOME");
+  char path[4096];
+  if (xdg && *xdg)
+    snprintf(path, sizeof path, "%s/pocl", xdg);
+  else if (home && *home)
+    snprintf(path, sizeof path, "%s/.cache/pocl", home);
+  else
+    path[0] = '\0';
+  if (path[0] && make_writable_dir(path)) return;
+  const char *tmp = getenv("TMPDIR");
+  snprintf(path, sizeof path, "%s/coh-pocl-cache-%ld", tmp && *tmp ? tmp : "/tmp", (long)getuid());
+  if (make_writable_dir(path)) setenv("POCL_CACHE_DIR", path, 0);
+}
+
+static pthread_once_t environment_once = PTHREAD_ONCE_INIT;
+void coh_runtime_prepare_environment(void) { pthread_once(&environment_once, prepare_pocl_cache); }
+
+static int env_flag(const char *name) {
+  const char *v = getenv(name);
+  return v && *v && strcmp(v, "0") != 0;
+}
+
+static coh_ctx *ctx_alloc(void) {
+  coh_ctx *ctx = coh_calloc(1, sizeof *ctx, "a context");
+  if (ctx) ctx->profiling = env_flag("COH_PROFILE");
+  return ctx;
+}
+
+static coh_status read_queue_properties(coh_ctx *ctx) {
+  cl_command_queue_properties props = 0;
+  cl_int err = clGetCommandQueueInfo(ctx->queue, CL_QUEUE_PROPERTIES, sizeof props, &props, NULL);
+  if (err != CL_SUCCESS) return coh_fail_cl(err, "clGetCommandQueueInfo(CL_QUEUE_PROPERTIES)");
+  ctx->out_of_order = (props & CL_QUEUE_OUT_OF_ORDER_EXEC_MODE_ENABLE) != 0;
+  ctx->queue_profiling = (props & CL_QUEUE_PROFILING_ENABLE) != 0;
+  return COH_SUCCESS;
+}
+
+coh_status coh_ctx_create(coh_ctx **out, const char *device) {
+  if (!out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_ctx_create: ctx is NULL");
+  *out = NULL;
+  coh_runtime_prepare_environment();
+  coh_ctx *ctx = ctx_alloc();
+  if (!ctx) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = COH_SUCCESS;
+  cl_platform_id platform = NULL;
+  COH_TRY(st, coh_device_choose(device, &ctx->info, &platform, &ctx->device));
+  if (!ctx->device) {
+    ctx->backend = COH_BACKEND_CPU_REF;
+    *out = ctx;
+    return COH_SUCCESS;
+  }
+  ctx->backend = COH_BACKEND_OPENCL;
+  cl_int err = CL_SUCCESS;
+  cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)platform, 0};
+  ctx->context = clCreateContext(props, 1, &ctx->device, NULL, NULL, &err);
+  if (err != CL_SUCCESS) {
+    st = coh_fail_cl(err, "clCreateContext");
+    goto cleanup;
+  }
+  /* Profiling costs next to nothing and lets COH_PROFILE be switched on later. */
+  ctx->queue = clCreateCommandQueue(ctx->context, ctx->device, CL_QUEUE_PROFILING_ENABLE, &err);
+  if (err != CL_SUCCESS) {
+    st = coh_fail_cl(err, "clCreateCommandQueue");
+    goto cleanup;
+  }
+  COH_TRY(st, read_queue_properties(ctx));
+  *out = ctx;
+  return COH_SUCCESS;
+cleanup:
+  coh_fail_context(st, "creating a context on %s", device && *device ? device : "the default device");
+  coh_ctx_destroy(&ctx);
+  return st;
+}
+
+coh_status coh_ctx_create_from_cl(coh_ctx **out, cl_context context, cl_command_queue queue) {
+  if (!out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_ctx_create_from_cl: ctx is NULL");
+  *out = NULL;
+  if (!context || !queue)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "coh_ctx_create_from_cl: context and queue must both be given");
+  coh_runtime_prepare_environment();
+  cl_context queue_context = NULL;
+  cl_device_id device = NULL;
+  cl_int err = clGetCommandQueueInfo(queue, CL_QUEUE_CONTEXT, sizeof queue_context, &queue_context, NULL);
+  if (err != CL_SUCCESS) return coh_fail_cl(err, "clGetCommandQueueInfo(CL_QUEUE_CONTEXT) on the caller's queue");
+  if (queue_context != context)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "coh_ctx_create_from_cl: the queue belongs to another cl_context");
+  err = clGetCommandQueueInfo(queue, CL_QUEUE_DEVICE, sizeof device, &device, NULL);
+  if (err != CL_SUCCESS) return coh_fail_cl(err, "clGetCommandQueueInfo(CL_QUEUE_DEVICE)");
+  coh_ctx *ctx = ctx_alloc();
+  if (!ctx) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = COH_SUCCESS;
+  ctx->backend = COH_BACKEND_OPENCL;
+  ctx->device = device;
+  clRetainContext(context);
+  ctx->context = context;
+  clRetainCommandQueue(queue);
+  ctx->queue = queue;
+  COH_TRY(st, coh_device_describe(NULL, device, &ctx->info));
+  snprintf(ctx->info.id, sizeof ctx->info.id, "cl:caller");
+  COH_TRY(st, read_queue_properties(ctx));
+  *out = ctx;
+  return COH_SUCCESS;
+cleanup:
+  coh_ctx_destroy(&ctx);
+  return st;
+}
+
+void coh_ctx_set_last_event(coh_ctx *ctx, cl_event event) {
+  if (ctx->last_event) clReleaseEvent(ctx->last_event);
+  ctx->last_event = event;
+}
+
+coh_status coh_ctx_finish(coh_ctx *ctx) {
+  if (!ctx) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_ctx_finish: ctx is NULL");
+  if (ctx->backend != COH_BACKEND_OPENCL) return COH_SUCCESS;
+  cl_int err = clFlush(ctx->queue);
+  if (err == CL_SUCCESS && ctx->last_event) err = clWaitForEvents(1, &ctx->last_event);
+  if (err != CL_SUCCESS) return coh_fail_cl(err, "waiting for the context's commands");
+  coh_profile_resolve(ctx);
+  return COH_SUCCESS;
+}
+
+void coh_ctx_destroy(coh_ctx **pctx) {
+  if (!pctx || !*pctx) return;
+  coh_ctx *ctx = *pctx;
+  if (ctx->backend == COH_BACKEND_OPENCL && ctx->queue) {
+    /* Errors here cannot be returned; the last-error text keeps them. */
+    coh_ctx_finish(ctx);
+  }
+  if (ctx->profiling) coh_ctx_print_profile(ctx, stderr);
+  coh_profile_release(ctx);
+  coh_program_release_all(ctx);
+  coh_ctx_set_last_event(ctx, NULL);
+  if (ctx->queue) clReleaseCommandQueue(ctx->queue);
+  if (ctx->context) clReleaseContext(ctx->context);
+  free(ctx);
+  *pctx = NULL;
+}
+
+coh_backend coh_ctx_backend(const coh_ctx *ctx) { return ctx->backend; }
+const coh_device_info *coh_ctx_device(const coh_ctx *ctx) { return &ctx->info; }
+cl_context coh_ctx_cl_context(const coh_ctx *ctx) { return ctx->context; }
+cl_command_queue coh_ctx_cl_queue(const coh_ctx *ctx) { return ctx->queue; }
+void coh_ctx_set_profiling(coh_ctx *ctx, int enabled) { ctx->profiling = enabled != 0; }

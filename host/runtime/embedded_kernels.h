@@ -1,4 +1,4 @@
-/* Internal: the kernels/*.cl sources embedded at build time by tools/embed_kernels.py. */
+/* Internal: the OpenCL sources of kernels/ embedded at build time by tools/embed_kernels.py. */
 #ifndef COH_RUNTIME_EMBEDDED_KERNELS_H
 #define COH_RUNTIME_EMBEDDED_KERNELS_H
 

@@ -1,1 +1,173 @@
-/* placeholder: being written */
+/* The program registry: each kernel file (kernels/NAME.cl) is built at most once per context, on first use,
+ * from the embedded copy, or from $COH_KERNEL_DIR when set (for kernel development without
+ * rebuilding the library). Kernels are cached per op. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "runtime/context_internal.h"
+#include "runtime/embedded_kernels.h"
+
+#define COH_BUILD_OPTIONS "-cl-std=CL1.2"
+/* Prepended to every program: contraction off, so that results do not depend on whether a
+ * compiler fuses a*b+c (OpenCL C's default is on), and line numbers in logs stay the file's. */
+static const char source_prefix[] = "#pragma OPENCL FP_CONTRACT OFF\n#line 1\n";
+
+static const char *embedded_source(const char *file_name) {
+  for (unsigned i = 0; i < coh_embedded_kernel_count; i++)
+    if (strcmp(coh_embedded_kernels[i].file_name, file_name) == 0)
+      return coh_embedded_kernels[i].source;
+  return NULL;
+}
+
+static coh_status read_text_file(const char *path, char **out) {
+  *out = NULL;
+  FILE *f = fopen(path, "rb");
+  if (!f) return coh_fail(COH_ERROR_IO, "cannot open kernel source '%s'", path);
+  coh_status st = COH_SUCCESS;
+  char *text = NULL;
+  long size = -1;
+  if (fseek(f, 0, SEEK_END) == 0) size = ftell(f);
+  if (size < 0 || fseek(f, 0, SEEK_SET) != 0) {
+    st = coh_fail(COH_ERROR_IO, "cannot read kernel source '%s'", path);
+    goto cleanup;
+  }
+  text = coh_malloc((size_t)size + 1, "a kernel source");
+  if (!text) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  if (fread(text, 1, (size_t)size, f) != (size_t)size) {
+    st = coh_fail(COH_ERROR_IO, "cannot read kernel source '%s'", path);
+    goto cleanup;
+  }
+  text[size] = '\0';
+  *out = text;
+  text = NULL;
+cleanup:
+  free(text);
+  fclose(f);
+  return st;
+}
+
+static coh_status build_failure(cl_program program, cl_device_id device, cl_int err,
+                                const char *file_name) {
+  size_t log_size = 0;
+  clGetProgramBuildInfo(program, device, CL_PROGRAM_BUILD_LOG, 0, NULL, &log_size);
+  char *log = log_size ? malloc(log_size + 1) : NULL;
+  if (log) {
+    if (clGetProgramBuildInfo(program, device, CL_PROGRAM_BUILD_LOG, log_size, log, NULL) !=
+        CL_SUCCESS)
+      log[0] = '\0';
+    log[log_size] = '\0';
+  }
+  coh_status st = coh_fail(COH_ERROR_KERNEL_BUILD, "building kernels '%s' failed (%s); build log:\n%s",
+                           file_name, coh_status_name(err), log && log[0] ? log : "(empty)");
+  free(log);
+  return st;
+}
+
+static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program *out) {
+  *out = NULL;
+  const char *dir = getenv("COH_KERNEL_DIR");
+  char *loaded = NULL;
+  char options[4096 + 64];
+  const char *source;
+  coh_status st = COH_SUCCESS;
+  snprintf(options, sizeof options, "%s", COH_BUILD_OPTIONS);
+  if (dir && *dir) {
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, file_name);
+    COH_TRY(st, read_text_file(path, &loaded));
+    source = loaded;
+    /* Unembedded sources still #include their neighbours. */
+    snprintf(options, sizeof options, "%s -I \"%s\"", COH_BUILD_OPTIONS, dir);
+  } else {
+    source = embedded_source(file_name);
+    if (!source) {
+      st = coh_fail(COH_ERROR_NOT_FOUND, "no embedded kernel file '%s' (is it in kernels/meson.build?)",
+                    file_name);
+      goto cleanup;
+    }
+  }
+  const char *sources[2] = {source_prefix, source};
+  cl_int err = CL_SUCCESS;
+  cl_program program = clCreateProgramWithSource(ctx->context, 2, sources, NULL, &err);
+  if (err != CL_SUCCESS) {
+    st = coh_fail_cl(err, "clCreateProgramWithSource");
+    goto cleanup;
+  }
+  err = clBuildProgram(program, 1, &ctx->device, options, NULL, NULL);
+  if (err != CL_SUCCESS) {
+    st = build_failure(program, ctx->device, err, file_name);
+    clReleaseProgram(program);
+    goto cleanup;
+  }
+  *out = program;
+cleanup:
+  free(loaded);
+  return st;
+}
+
+static coh_status find_program(coh_ctx *ctx, const char *file_name, cl_program *out) {
+  for (unsigned i = 0; i < ctx->program_count; i++)
+    if (strcmp(ctx->programs[i].file_name, file_name) == 0) {
+      *out = ctx->programs[i].program;
+      return COH_SUCCESS;
+    }
+  coh_program_entry *grown =
+      realloc(ctx->programs, (ctx->program_count + 1) * sizeof *ctx->programs);
+  if (!grown) return coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory caching a program");
+  ctx->programs = grown;
+  cl_program program = NULL;
+  coh_status st = build_program(ctx, file_name, &program);
+  if (st != COH_SUCCESS) return st;
+  ctx->programs[ctx->program_count].file_name = file_name;
+  ctx->programs[ctx->program_count].program = program;
+  ctx->program_count++;
+  *out = program;
+  return COH_SUCCESS;
+}
+
+coh_status coh_program_kernel(coh_ctx *ctx, const coh_op *op, cl_kernel *out) {
+  for (unsigned i = 0; i < ctx->kernel_count; i++)
+    if (ctx->kernels[i].op == op) {
+      *out = ctx->kernels[i].kernel;
+      return COH_SUCCESS;
+    }
+  cl_program program = NULL;
+  coh_status st = find_program(ctx, op->program, &program);
+  if (st != COH_SUCCESS) return st;
+  coh_kernel_entry *grown = realloc(ctx->kernels, (ctx->kernel_count + 1) * sizeof *ctx->kernels);
+  if (!grown) return coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory caching a kernel");
+  ctx->kernels = grown;
+  cl_int err = CL_SUCCESS;
+  cl_kernel kernel = clCreateKernel(program, op->kernel, &err);
+  if (err != CL_SUCCESS)
+    return coh_fail(err == CL_INVALID_KERNEL_NAME ? COH_ERROR_NOT_FOUND : (coh_status)err,
+                    "op %s: no kernel '%s' in %s (%s)", op->name, op->kernel, op->program,
+                    coh_status_name(err));
+  if (!ctx->info.preferred_work_group_multiple) {
+    size_t multiple = 0;
+    if (clGetKernelWorkGroupInfo(kernel, ctx->device, CL_KERNEL_PREFERRED_WORK_GROUP_SIZE_MULTIPLE,
+                                 sizeof multiple, &multiple, NULL) == CL_SUCCESS)
+      ctx->info.preferred_work_group_multiple = multiple;
+  }
+  ctx->kernels[ctx->kernel_count].op = op;
+  ctx->kernels[ctx->kernel_count].kernel = kernel;
+  ctx->kernel_count++;
+  *out = kernel;
+  return COH_SUCCESS;
+}
+
+void coh_program_release_all(coh_ctx *ctx) {
+  for (unsigned i = 0; i < ctx->kernel_count; i++) clReleaseKernel(ctx->kernels[i].kernel);
+  for (unsigned i = 0; i < ctx->program_count; i++) clReleaseProgram(ctx->programs[i].program);
+  free(ctx->kernels);
+  free(ctx->programs);
+  ctx->kernels = NULL;
+  ctx->programs = NULL;
+  ctx->kernel_count = ctx->program_count = 0;
+}

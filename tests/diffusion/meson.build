@@ -1,1 +1,6 @@
 # tests for diffusion
+exe = executable('test_operator', 'test_operator.c', dependencies: test_dep)
+foreach backend : test_backends
+  test('diffusion_operator@' + backend, exe, suite: 'diffusion', timeout: 120,
+       env: ['COH_DEVICE=' + backend, 'POCL_CACHE_DIR=' + pocl_cache_root / 'diffusion_operator-' + backend.replace(':', '')])
+endforeach

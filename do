@@ -1,0 +1,153 @@
+#!/usr/bin/env bash
+# Coherence set-up and tasks. On a fresh Debian 12 machine:
+#   ./do demo    install what is missing, build, run the engine's jobs on embedded defaults
+#   ./do test    install what is missing, build, run every test on every back end
+# Also:
+#   ./do build                 only build (into build/)
+#   ./do coh ARGS...           build quietly if needed, then run the coh program with ARGS
+#   ./do test --sanitize       the tests under ASan+UBSan (build-sanitize/)
+#   ./do test --valgrind       the tests under valgrind memcheck (slow; cpu-ref and I/O tests)
+#   ./do test -- ARGS...       extra arguments for `meson test` (e.g. --suite io)
+#   ./do bench                 the benchmark programs in bench/
+set -euo pipefail
+cd "$(dirname "$(readlink -f "$0")")"
+
+PACKAGES=(
+  gcc g++ python3 meson ninja-build pkg-config
+  pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
+  libopenexr-dev libopenimageio-dev libflann-dev liblapacke-dev libopenblas-dev libclblast-dev
+  libassimp-dev valgrind
+)
+
+say() { printf '%s\n' "$*" >&2; }
+
+ensure_packages() {
+  if ! command -v dpkg-query >/dev/null 2>&1; then
+    say "do: no dpkg here; make sure these are installed: ${PACKAGES[*]}"
+    return 0
+  fi
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  local sudo=()
+  if [ "$(id -u)" -ne 0 ]; then
+    if command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
+      sudo=(sudo -n)
+    else
+      say "do: these packages are missing: ${missing[*]}"
+      say "do: installing needs root; run as root or give sudo without a password, or install them:"
+      say "    sudo apt-get install ${missing[*]}"
+      exit 1
+    fi
+  fi
+  say "do: installing ${missing[*]}"
+  local log
+  log=$(mktemp)
+  if ! { "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -q &&
+         "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"; } >"$log" 2>&1; then
+    tail -n 30 "$log" >&2
+    rm -f "$log"
+    say "do: apt-get could not install: ${missing[*]}"
+    exit 1
+  fi
+  rm -f "$log"
+}
+
+# configure DIR [meson options...]: sets up DIR once; later calls only rebuild.
+configure() {
+  local dir=$1; shift
+  if [ ! -f "$dir/build.ninja" ]; then
+    meson setup "$dir" -Dwerror=true "$@" >"$dir.setup.log" 2>&1 || {
+      cat "$dir.setup.log" >&2; say "do: meson setup failed (log above)"; exit 1; }
+    rm -f "$dir.setup.log"
+  fi
+}
+
+build() { # build DIR [quiet]
+  local dir=$1 quiet=${2:-}
+  if [ -n "$quiet" ]; then
+    local log; log=$(mktemp)
+    ninja -C "$dir" >"$log" 2>&1 || { cat "$log" >&2; rm -f "$log"; say "do: build failed"; exit 1; }
+    rm -f "$log"
+  else
+    ninja -C "$dir"
+  fi
+}
+
+# One ICD in tests: with several installed, PoCL alone keeps runs comparable (COH_TEST_ALL_ICDS=1
+# tests every installed one).
+pin_pocl() {
+  if [ -z "${COH_TEST_ALL_ICDS:-}" ] && [ -f /etc/OpenCL/vendors/pocl.icd ]; then
+    export OCL_ICD_VENDORS=/etc/OpenCL/vendors/pocl.icd
+  fi
+}
+
+summarise() { # summarise DIR: the closing line from meson's test log
+  python3 - "$1/meson-logs/testlog.json" <<'PY'
+import json, sys
+passed = failed = skipped = 0
+for line in open(sys.argv[1]):
+    r = json.loads(line).get("result")
+    if r in ("OK", "EXPECTEDFAIL"): passed += 1
+    elif r == "SKIP": skipped += 1
+    else: failed += 1
+print(f"{passed} passed, {failed} failed, {skipped} skipped")
+sys.exit(1 if failed else 0)
+PY
+}
+
+run_tests() {
+  local dir=build wrap=() extra=()
+  while [ $# -gt 0 ]; do
+    case $1 in
+      --sanitize) dir=build-sanitize; shift ;;
+      --valgrind) wrap=(--wrap "valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tests/valgrind.supp"); extra+=(--timeout-multiplier 10); shift ;;
+      --) shift; extra+=("$@"); break ;;
+      *) extra+=("$1"); shift ;;
+    esac
+  done
+  ensure_packages
+  if [ "$dir" = build-sanitize ]; then
+    configure "$dir" -Db_sanitize=address,undefined -Db_lundef=false -Dbuildtype=debug
+    export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
+    export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
+    export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+  else
+    configure "$dir"
+  fi
+  build "$dir" quiet
+  pin_pocl
+  rm -f "$dir/meson-logs/testlog.json"
+  local rc=0
+  meson test -C "$dir" --print-errorlogs --num-processes "$(nproc)" "${wrap[@]}" "${extra[@]}" || rc=$?
+  if [ -f "$dir/meson-logs/testlog.json" ]; then
+    summarise "$dir" || rc=1
+  else
+    echo "0 passed, 1 failed, 0 skipped"; rc=1
+  fi
+  return $rc
+}
+
+cmd=${1:-help}
+[ $# -gt 0 ] && shift
+case $cmd in
+  demo)
+    ensure_packages; configure build; build build quiet
+    exec build/host/coh demo --out results "$@" ;;
+  test)
+    run_tests "$@" ;;
+  build)
+    ensure_packages; configure build; build build ;;
+  coh)
+    configure build; build build quiet
+    exec build/host/coh "$@" ;;
+  bench)
+    ensure_packages; configure build; build build quiet
+    for b in build/bench/bench_*; do [ -x "$b" ] && "$b" "$@"; done ;;
+  help|-h|--help)
+    sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' ;;
+  *)
+    say "do: unknown task '$cmd'"; sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2 ;;
+esac

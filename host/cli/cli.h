@@ -1,0 +1,42 @@
+/* The coh program: shared pieces of the subcommands. */
+#ifndef COH_CLI_H
+#define COH_CLI_H
+
+#include <stdio.h>
+
+#include "coh/coh.h"
+
+/* One option: "--name VALUE" / "--name=VALUE" (value != NULL) or a flag "--name" (flag != NULL). */
+typedef struct cli_option {
+  const char *name; /* without the dashes */
+  const char *metavar;
+  const char **value;
+  int *flag;
+  const char *help;
+} cli_option;
+
+typedef struct cli_command {
+  const char *name;
+  const char *usage;   /* "IN OUT [options]" */
+  const char *summary; /* one line */
+  const char *details; /* paragraphs after the options, or NULL */
+  const cli_option *options;
+  int min_positional, max_positional;
+} cli_command;
+
+/* Parses argv (after the subcommand name). Returns -1 to go on, or an exit code: 0 after
+ * printing --help, 2 after printing a usage error. */
+int cli_parse(const cli_command *cmd, int argc, char **argv, const char **positional, int *count);
+void cli_print_help(const cli_command *cmd, FILE *out);
+/* Prints "coh CMD: STATUS_NAME: last error" on stderr and returns the exit code for status. */
+int cli_report(const char *command, int status);
+void cli_json_string(FILE *out, const char *s);
+/* Applies --profile to ctx (COH_PROFILE works through the library itself). */
+int cli_open_context(const char *command, const char *device, int profile, coh_ctx **ctx);
+
+int cmd_info(int argc, char **argv);
+int cmd_convert(int argc, char **argv);
+int cmd_selftest(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
+
+#endif

@@ -1,0 +1,7 @@
+version_conf = configuration_data()
+version_conf.set('VERSION', meson.project_version())
+version_conf.set('MAJOR', version_parts[0])
+version_conf.set('MINOR', version_parts[1])
+version_conf.set('PATCH', version_parts[2])
+version_h = configure_file(input: 'version.h.in', output: 'version.h', configuration: version_conf)
+install_headers(version_h, subdir: 'coh')

@@ -1,0 +1,575 @@
+/* Images and EXR: round trips through every writer, EXR layouts written directly with the
+ * OpenEXR Core API (tiled, offset data window, uint and arbitrary channels), the sRGB functions,
+ * and malformed input. Everything happens in a fresh mkdtemp folder, removed at the end. */
+#include <dirent.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <openexr.h>
+
+#include "check.h"
+#include "coh/exr.h"
+#include "coh/image.h"
+
+static char tmpdir[256];
+
+static const char *tmp_path(const char *name) {
+  static char buf[4][512];
+  static int next;
+  char *p = buf[next++ % 4];
+  snprintf(p, sizeof buf[0], "%s/%s", tmpdir, name);
+  return p;
+}
+
+static void write_bytes(const char *path, const void *data, size_t n) {
+  FILE *fp = fopen(path, "wb");
+  if (!fp) return;
+  if (n) fwrite(data, 1, n, fp);
+  fclose(fp);
+}
+
+static long file_size(const char *path) {
+  struct stat sb;
+  return stat(path, &sb) == 0 ? (long)sb.st_size : -1;
+}
+
+/* Names in tmpdir that look like leftover temporaries (".name.XXXXXX.ext"). */
+static int count_temporaries(void) {
+  int n = 0;
+  DIR *d = opendir(tmpdir);
+  if (!d) return -1;
+  for (struct dirent *e; (e = readdir(d));)
+    if (e->d_name[0] == '.' && strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) n++;
+  closedir(d);
+  return n;
+}
+
+static void remove_tmpdir(void) {
+  DIR *d = opendir(tmpdir);
+  if (!d) return;
+  for (struct dirent *e; (e = readdir(d));) {
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+    const char *p = tmp_path(e->d_name);
+    if (unlink(p) != 0) rmdir(p);
+  }
+  closedir(d);
+  rmdir(tmpdir);
+}
+
+/* Deterministic values over [-2, 50): negative, fractional and > 1, all half-normal or zero. */
+static float test_value(int x, int y, int c) {
+  unsigned h = (unsigned)(x * 73856093) ^ (unsigned)(y * 19349663) ^ (unsigned)(c * 83492791);
+  h = h * 2654435761u;
+  float v = (float)(h >> 8) / (float)(1u << 24) * 52.f - 2.f;
+  return (x + y + c) % 11 == 0 ? 0.f : v;
+}
+
+static int make_image(coh_image *img, int w, int h, int nc) {
+  if (coh_image_alloc(img, w, h, nc) != COH_SUCCESS) return 0;
+  for (int y = 0; y < h; y++)
+    for (int x = 0; x < w; x++)
+      for (int c = 0; c < nc; c++)
+        img->pixels[((size_t)y * w + x) * nc + c] = test_value(x, y, c);
+  return 1;
+}
+
+static int same_shape(const coh_image *a, const coh_image *b) {
+  return a->width == b->width && a->height == b->height && a->channels == b->channels &&
+         a->pixels && b->pixels;
+}
+
+static double max_rel_error(const coh_image *a, const coh_image *b) {
+  double worst = 0;
+  size_t n = (size_t)a->width * a->height * a->channels;
+  for (size_t i = 0; i < n; i++) {
+    double ref = fabs(a->pixels[i]);
+    double err = fabs((double)a->pixels[i] - b->pixels[i]) / (ref > 1e-3 ? ref : 1e-3);
+    if (err > worst) worst = err;
+  }
+  return worst;
+}
+
+/* ---- EXR round trips ----------------------------------------------------------------------- */
+
+static void test_exr_round_trips(void) {
+  const int sizes[][2] = {{37, 23}, {1, 1}, {5, 40}, {64, 17}};
+  for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
+    for (int nc = 1; nc <= 4; nc++) {
+      coh_image img = {0}, half = {0}, full = {0};
+      CHECK(make_image(&img, sizes[s][0], sizes[s][1], nc), "unexpected");
+      const char *ph = tmp_path("rt_half.exr"), *pf = tmp_path("rt_float.exr");
+      CHECK_OK(coh_exr_write(ph, &img, COH_EXR_HALF));
+      CHECK_OK(coh_exr_write(pf, &img, COH_EXR_FLOAT));
+      CHECK_OK(coh_exr_read(ph, &half));
+      CHECK_OK(coh_exr_read(pf, &full));
+      CHECK(same_shape(&img, &half), "half %dx%d c%d", sizes[s][0], sizes[s][1], nc);
+      CHECK(same_shape(&img, &full), "float %dx%d c%d", sizes[s][0], sizes[s][1], nc);
+      if (same_shape(&img, &half)) {
+        double e = max_rel_error(&img, &half);
+        CHECK(e <= 1e-3, "half %dx%d c%d: relative error %g", sizes[s][0], sizes[s][1], nc, e);
+      }
+      if (same_shape(&img, &full))
+        CHECK(!memcmp(img.pixels, full.pixels,
+                      (size_t)img.width * img.height * nc * sizeof(float)),
+              "float %dx%d c%d not exact", sizes[s][0], sizes[s][1], nc);
+      /* The generic reader routes EXR to the same code and applies no transfer function. */
+      coh_image via = {0};
+      CHECK_OK(coh_image_read(pf, &via, 0));
+      CHECK(same_shape(&img, &via) &&
+                !memcmp(img.pixels, via.pixels, (size_t)img.width * img.height * nc * 4),
+            "coh_image_read of EXR differs");
+      coh_image_free(&via);
+      coh_image_free(&img);
+      coh_image_free(&half);
+      coh_image_free(&full);
+    }
+  }
+  /* coh_image_write picks EXR (half) by extension, and the magic number wins over the name. */
+  coh_image img = {0}, back = {0};
+  CHECK(make_image(&img, 9, 7, 3), "unexpected");
+  CHECK_OK(coh_image_write(tmp_path("by_ext.EXR"), &img, 0));
+  CHECK(rename(tmp_path("by_ext.EXR"), tmp_path("by_ext.bin")) == 0, "unexpected");
+  CHECK_OK(coh_image_read(tmp_path("by_ext.bin"), &back, 0));
+  CHECK(same_shape(&img, &back) && max_rel_error(&img, &back) <= 1e-3, "unexpected");
+  coh_image_free(&back);
+  CHECK_OK(coh_image_read(tmp_path("by_ext.bin"), &back, COH_IMAGE_AS_GREY));
+  CHECK(back.channels == 1 && back.width == 9, "unexpected");
+  if (back.pixels) {
+    float want = 0.2126f * img.pixels[3 * 10] + 0.7152f * img.pixels[3 * 10 + 1] +
+                 0.0722f * img.pixels[3 * 10 + 2];
+    CHECK(fabsf(back.pixels[10] - want) <= 2e-3f * (fabsf(want) + 1e-3f), "%g vs %g",
+          back.pixels[10], want);
+  }
+  coh_image_free(&back);
+  coh_image_free(&img);
+}
+
+/* ---- EXR layouts written directly with the Core API ------------------------------------------ */
+
+typedef struct custom_exr {
+  int tiled;
+  int min_x, min_y, width, height;
+  int nc;
+  const char *names[5];
+  exr_pixel_type_t types[5];
+} custom_exr;
+
+static void quiet(exr_const_context_t c, exr_result_t code, const char *msg) {
+  (void)c, (void)code, (void)msg;
+}
+
+/* Value of channel c at data-window pixel (x, y): small integers, exact in every type. */
+static float custom_value(int x, int y, int c) { return (float)((x * 7 + y * 13 + c * 29) % 1000); }
+
+/* Writes the layout with planar buffers; returns 1 on success. */
+static int write_custom(const char *path, const custom_exr *d) {
+  exr_context_initializer_t init;
+  memset(&init, 0, sizeof init);
+  init.size = sizeof init;
+  init.error_handler_fn = quiet;
+  init.zip_level = -2;
+  init.dwa_quality = -1.f;
+  exr_context_t ctx = NULL;
+  int part = 0, ok = 0;
+  size_t n = (size_t)d->width * d->height;
+  void *planes[5] = {0};
+  exr_encode_pipeline_t enc;
+  memset(&enc, 0, sizeof enc);
+  int enc_ready = 0;
+  for (int c = 0; c < d->nc; c++) {
+    planes[c] = malloc(n * 4);
+    if (!planes[c]) goto done;
+    for (int y = 0; y < d->height; y++)
+      for (int x = 0; x < d->width; x++) {
+        float v = custom_value(x, y, c);
+        if (d->types[c] == EXR_PIXEL_UINT) ((uint32_t *)planes[c])[(size_t)y * d->width + x] = (uint32_t)v;
+        else ((float *)planes[c])[(size_t)y * d->width + x] = v;
+      }
+  }
+  if (exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init)) goto done;
+  if (exr_add_part(ctx, NULL, d->tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE, &part)) goto done;
+  exr_attr_box2i_t dw;
+  dw.min.x = d->min_x, dw.min.y = d->min_y;
+  dw.max.x = d->min_x + d->width - 1, dw.max.y = d->min_y + d->height - 1;
+  exr_attr_v2f_t center;
+  center.x = 0.f, center.y = 0.f;
+  if (exr_initialize_required_attr(ctx, part, &dw, &dw, 1.f, &center, 1.f,
+                                   EXR_LINEORDER_INCREASING_Y, EXR_COMPRESSION_ZIP))
+    goto done;
+  if (d->tiled &&
+      exr_set_tile_descriptor(ctx, part, 16, 8, EXR_TILE_ONE_LEVEL, EXR_TILE_ROUND_DOWN))
+    goto done;
+  for (int c = 0; c < d->nc; c++)
+    if (exr_add_channel(ctx, part, d->names[c], d->types[c], EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1))
+      goto done;
+  if (exr_write_header(ctx)) goto done;
+  int32_t lines = 0;
+  int nx = 1, ny = 1, tw = d->width, th = d->height;
+  if (d->tiled) {
+    tw = 16, th = 8;
+    nx = (d->width + tw - 1) / tw, ny = (d->height + th - 1) / th;
+  } else {
+    if (exr_get_scanlines_per_chunk(ctx, part, &lines)) goto done;
+    ny = (d->height + lines - 1) / lines;
+  }
+  for (int ty = 0; ty < ny; ty++) {
+    for (int tx = 0; tx < nx; tx++) {
+      exr_chunk_info_t cinfo;
+      int x0 = d->tiled ? tx * tw : 0, y0 = d->tiled ? ty * th : ty * lines;
+      exr_result_t rv = d->tiled ? exr_write_tile_chunk_info(ctx, part, tx, ty, 0, 0, &cinfo)
+                                 : exr_write_scanline_chunk_info(ctx, part, d->min_y + y0, &cinfo);
+      if (rv) goto done;
+      rv = enc_ready ? exr_encoding_update(ctx, part, &cinfo, &enc)
+                     : exr_encoding_initialize(ctx, part, &cinfo, &enc);
+      if (rv) goto done;
+      enc_ready = 1;
+      for (int i = 0; i < enc.channel_count; i++) {
+        int c = 0;
+        while (c < d->nc && strcmp(enc.channels[i].channel_name, d->names[c])) c++;
+        if (c == d->nc) goto done;
+        enc.channels[i].encode_from_ptr =
+            (const uint8_t *)planes[c] + ((size_t)y0 * d->width + x0) * 4;
+        enc.channels[i].user_pixel_stride = 4;
+        enc.channels[i].user_line_stride = d->width * 4;
+        enc.channels[i].user_data_type = d->types[c] == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
+        enc.channels[i].user_bytes_per_element = 4;
+      }
+      if (exr_encoding_choose_default_routines(ctx, part, &enc)) goto done;
+      if (exr_encoding_run(ctx, part, &enc)) goto done;
+    }
+  }
+  ok = 1;
+done:
+  if (enc_ready) exr_encoding_destroy(ctx, &enc);
+  if (ctx && exr_finish(&ctx)) ok = 0;
+  for (int c = 0; c < 5; c++) free(planes[c]);
+  return ok;
+}
+
+/* Reads back and checks image channel c against file channel order[c]. */
+static void check_custom(const char *label, const custom_exr *d, int want_nc, const int *order) {
+  const char *path = tmp_path("custom.exr");
+  CHECK(write_custom(path, d), "%s: writing with the Core API failed", label);
+  coh_image img = {0};
+  CHECK_OK(coh_exr_read(path, &img));
+  CHECK(img.width == d->width && img.height == d->height && img.channels == want_nc,
+        "%s: got %dx%d c%d", label, img.width, img.height, img.channels);
+  if (img.pixels && img.width == d->width && img.height == d->height && img.channels == want_nc) {
+    int bad = 0;
+    for (int y = 0; y < d->height; y++)
+      for (int x = 0; x < d->width; x++)
+        for (int c = 0; c < want_nc; c++)
+          bad += img.pixels[((size_t)y * d->width + x) * want_nc + c] != custom_value(x, y, order[c]);
+    CHECK(bad == 0, "%s: %d samples differ", label, bad);
+  }
+  coh_image_free(&img);
+}
+
+static void test_exr_layouts(void) {
+  /* Tiled, odd size (partial edge tiles), offset data window, RGBA given out of order. */
+  custom_exr tiled = {1, -5, 12, 37, 23, 4, {"A", "B", "G", "R"},
+                      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT, EXR_PIXEL_HALF}};
+  check_custom("tiled RGBA", &tiled, 4, (const int[]){3, 2, 1, 0});
+  custom_exr tiled_y = {1, 0, 0, 40, 9, 1, {"Y"}, {EXR_PIXEL_FLOAT}};
+  check_custom("tiled Y", &tiled_y, 1, (const int[]){0});
+  /* Scanline with a data window away from the origin, uint channels, Y + A. */
+  custom_exr ya = {0, 100, -30, 19, 41, 2, {"Y", "A"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF}};
+  check_custom("offset Y,A uint", &ya, 2, (const int[]){0, 1});
+  /* A single channel of any name. */
+  custom_exr depth = {0, 0, 0, 13, 5, 1, {"Z"}, {EXR_PIXEL_FLOAT}};
+  check_custom("single Z", &depth, 1, (const int[]){0});
+  custom_exr rgb = {0, 3, 3, 8, 33, 3, {"R", "G", "B"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
+  check_custom("mixed RGB", &rgb, 3, (const int[]){0, 1, 2});
+
+  /* Channel sets with no mapping are refused, naming what was found. */
+  custom_exr rg = {0, 0, 0, 4, 4, 2, {"R", "G"}, {EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  CHECK(write_custom(tmp_path("rg.exr"), &rg), "unexpected");
+  coh_image img = {0};
+  CHECK_FAILS_WITH(coh_exr_read(tmp_path("rg.exr"), &img), COH_ERROR_UNSUPPORTED);
+  CHECK(strstr(coh_last_error(), "R,G") != NULL, "%s", coh_last_error());
+  CHECK(img.pixels == NULL, "unexpected");
+  custom_exr five = {0, 0, 0, 4, 4, 5, {"R", "G", "B", "A", "Z"},
+                     {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
+  CHECK(write_custom(tmp_path("five.exr"), &five), "unexpected");
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("five.exr"), &img, 0), COH_ERROR_UNSUPPORTED);
+}
+
+/* ---- 8/16-bit formats ---------------------------------------------------------------------- */
+
+/* An image whose encoded codes are known exactly: code(x, y, c) over 0..maxcode. */
+static unsigned code_at(int i, int c, unsigned maxcode) {
+  unsigned k = (unsigned)i * 2654435761u >> 7;
+  return c == 0 ? (unsigned)i % (maxcode + 1) : (k + (unsigned)c * 977u) % (maxcode + 1);
+}
+
+static int make_coded(coh_image *img, int w, int h, int nc, unsigned maxcode) {
+  if (coh_image_alloc(img, w, h, nc) != COH_SUCCESS) return 0;
+  for (int i = 0; i < w * h; i++)
+    for (int c = 0; c < nc; c++) {
+      float e = (float)code_at(i, c, maxcode) / (float)maxcode;
+      int alpha = (nc == 2 || nc == 4) && c == nc - 1;
+      img->pixels[(size_t)i * nc + c] = alpha ? e : coh_srgb_to_linear(e);
+    }
+  return 1;
+}
+
+/* Checks that the file holds exactly the codes of make_coded. */
+static int codes_match(const coh_image *kept, int nc, unsigned maxcode) {
+  int bad = 0;
+  for (int i = 0; i < kept->width * kept->height; i++)
+    for (int c = 0; c < nc; c++) {
+      double v = kept->pixels[(size_t)i * nc + c] * (double)maxcode;
+      if (fabs(v - code_at(i, c, maxcode)) > 1e-2) bad++;
+    }
+  return bad;
+}
+
+static void test_integer_round_trip(const char *name, int w, int h, int nc, unsigned maxcode) {
+  coh_image img = {0}, kept = {0}, lin = {0}, kept2 = {0};
+  CHECK(make_coded(&img, w, h, nc, maxcode), "unexpected");
+  const char *path = tmp_path(name);
+  CHECK_OK(coh_image_write(path, &img, 0));
+  CHECK_OK(coh_image_read(path, &kept, COH_IMAGE_KEEP_ENCODING));
+  CHECK(same_shape(&img, &kept), "%s: shape %dx%d c%d", name, kept.width, kept.height, kept.channels);
+  if (same_shape(&img, &kept)) CHECK(codes_match(&kept, nc, maxcode) == 0, "%s: codes differ", name);
+  /* Decoding returns the linear values written, and writing them again gives the same codes. */
+  CHECK_OK(coh_image_read(path, &lin, 0));
+  if (same_shape(&img, &lin)) {
+    double worst = 0;
+    for (size_t i = 0; i < (size_t)w * h * nc; i++) {
+      double e = fabs((double)lin.pixels[i] - img.pixels[i]);
+      if (e > worst) worst = e;
+    }
+    CHECK(worst < 1e-6, "%s: decoded values differ by %g", name, worst);
+    CHECK_OK(coh_image_write(path, &lin, 0));
+    CHECK_OK(coh_image_read(path, &kept2, COH_IMAGE_KEEP_ENCODING));
+    if (same_shape(&img, &kept2))
+      CHECK(codes_match(&kept2, nc, maxcode) == 0, "%s: codes differ after a second trip", name);
+  }
+  coh_image_free(&img);
+  coh_image_free(&kept);
+  coh_image_free(&lin);
+  coh_image_free(&kept2);
+}
+
+static void test_integer_formats(void) {
+  test_integer_round_trip("grey.png", 16, 16, 1, 255); /* all 256 codes */
+  test_integer_round_trip("rgb.png", 37, 23, 3, 255);
+  test_integer_round_trip("ya.png", 17, 15, 2, 255);
+  test_integer_round_trip("rgba.png", 16, 16, 4, 255); /* alpha 0 keeps its colour: straight */
+  test_integer_round_trip("grey.tif", 37, 23, 1, 65535);
+  test_integer_round_trip("rgb.tiff", 41, 29, 3, 65535);
+  test_integer_round_trip("rgba.TIF", 13, 11, 4, 65535);
+
+  /* KEEP_ENCODING on writing stores the values as they are. */
+  coh_image img = {0}, back = {0};
+  CHECK(coh_image_alloc(&img, 3, 2, 1) == COH_SUCCESS, "unexpected");
+  for (int i = 0; i < 6; i++) img.pixels[i] = (float)(i * 51) / 255.f;
+  CHECK_OK(coh_image_write(tmp_path("keep.png"), &img, COH_IMAGE_KEEP_ENCODING));
+  CHECK_OK(coh_image_read(tmp_path("keep.png"), &back, COH_IMAGE_KEEP_ENCODING));
+  CHECK(same_shape(&img, &back) && fabsf(back.pixels[5] - 1.f) < 1e-6f &&
+        fabsf(back.pixels[1] - 51.f / 255.f) < 1e-6f, "unexpected");
+  coh_image_free(&back);
+  /* Out-of-range and NaN values clamp. */
+  img.pixels[0] = -3.f, img.pixels[1] = 7.f, img.pixels[2] = NAN;
+  CHECK_OK(coh_image_write(tmp_path("clamp.png"), &img, 0));
+  CHECK_OK(coh_image_read(tmp_path("clamp.png"), &back, COH_IMAGE_KEEP_ENCODING));
+  CHECK(back.pixels && back.pixels[0] == 0.f && back.pixels[1] == 1.f && back.pixels[2] == 0.f, "unexpected");
+  coh_image_free(&back);
+  coh_image_free(&img);
+
+  /* Channel conversion on reading. */
+  CHECK(make_coded(&img, 8, 4, 4, 255), "unexpected");
+  CHECK_OK(coh_image_write(tmp_path("conv.png"), &img, 0));
+  CHECK_OK(coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_GREY));
+  CHECK(back.channels == 1 && back.width == 8 && back.height == 4, "unexpected");
+  if (back.pixels) {
+    const float *p = img.pixels + 4 * 5;
+    float want = 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2];
+    CHECK(fabsf(back.pixels[5] - want) < 1e-5f, "%g vs %g", back.pixels[5], want);
+  }
+  coh_image_free(&back);
+  CHECK_OK(coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_RGB));
+  CHECK(back.channels == 3 && back.pixels && fabsf(back.pixels[3 * 6 + 1] - img.pixels[4 * 6 + 1]) < 1e-6f, "unexpected");
+  coh_image_free(&back);
+  CHECK_OK(coh_image_read(tmp_path("grey.png"), &back, COH_IMAGE_AS_RGB));
+  CHECK(back.channels == 3 && back.pixels && back.pixels[3 * 7] == back.pixels[3 * 7 + 2], "unexpected");
+  coh_image_free(&back);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_GREY | COH_IMAGE_AS_RGB),
+                   COH_ERROR_INVALID_ARGUMENT);
+  coh_image_free(&img);
+}
+
+static void test_jpeg(void) {
+  for (int nc = 1; nc <= 4; nc++) {
+    coh_image img = {0}, back = {0};
+    CHECK(coh_image_alloc(&img, 37, 23, nc) == COH_SUCCESS, "unexpected");
+    for (int y = 0; y < 23; y++)
+      for (int x = 0; x < 37; x++)
+        for (int c = 0; c < nc; c++)
+          img.pixels[((size_t)y * 37 + x) * nc + c] =
+              coh_srgb_to_linear((float)(x * 5 + y * 3 + c * 40) / 300.f);
+    const char *path = tmp_path(nc % 2 ? "smooth.jpg" : "smooth.jpeg");
+    CHECK_OK(coh_image_write(path, &img, 0));
+    CHECK_OK(coh_image_read(path, &back, 0));
+    int want_nc = nc == 2 || nc == 4 ? nc - 1 : nc; /* alpha dropped */
+    CHECK(back.width == 37 && back.height == 23 && back.channels == want_nc, "c%d -> %d", nc,
+          back.channels);
+    if (back.pixels && back.channels == want_nc) {
+      double sum = 0;
+      for (int i = 0; i < 37 * 23; i++)
+        for (int c = 0; c < want_nc; c++)
+          sum += fabs(coh_linear_to_srgb(back.pixels[(size_t)i * want_nc + c]) -
+                      coh_linear_to_srgb(img.pixels[(size_t)i * nc + c]));
+      double mean = sum / (37.0 * 23 * want_nc);
+      CHECK(mean < 0.02, "JPEG c%d mean error %g (encoded)", nc, mean);
+    }
+    coh_image_free(&img);
+    coh_image_free(&back);
+  }
+}
+
+/* ---- sRGB ---------------------------------------------------------------------------------- */
+
+static void test_srgb(void) {
+  CHECK(coh_srgb_to_linear(0.f) == 0.f, "unexpected");
+  CHECK(fabsf(coh_srgb_to_linear(1.f) - 1.f) < 1e-6f, "unexpected");
+  CHECK(fabsf(coh_linear_to_srgb(1.f) - 1.f) < 1e-6f, "unexpected");
+  CHECK(fabsf(coh_srgb_to_linear(0.04045f) - 0.04045f / 12.92f) < 1e-7f, "unexpected");
+  CHECK(fabsf(coh_srgb_to_linear(0.02f) - 0.02f / 12.92f) < 1e-8f, "unexpected");
+  CHECK(fabsf(coh_srgb_to_linear(0.5f) - 0.2140411f) < 1e-6f, "%.7f", coh_srgb_to_linear(0.5f));
+  CHECK(fabsf(coh_linear_to_srgb(0.18f) - 0.4613561f) < 1e-6f, "%.7f", coh_linear_to_srgb(0.18f));
+  CHECK(fabsf(coh_linear_to_srgb(0.0031308f) - 0.04045f) < 1e-6f, "unexpected");
+  CHECK(fabsf(coh_linear_to_srgb(0.001f) - 0.01292f) < 1e-7f, "unexpected");
+  /* Continuous at the breakpoints and inverse of each other. */
+  CHECK(fabsf(coh_linear_to_srgb(0.0031308f) - coh_linear_to_srgb(0.00313081f)) < 1e-6f, "unexpected");
+  double worst = 0;
+  for (int i = 0; i <= 1000; i++) {
+    float v = (float)i / 1000.f;
+    double e1 = fabs(coh_linear_to_srgb(coh_srgb_to_linear(v)) - v);
+    double e2 = fabs(coh_srgb_to_linear(coh_linear_to_srgb(v)) - v);
+    if (e1 > worst) worst = e1;
+    if (e2 > worst) worst = e2;
+  }
+  CHECK(worst < 1e-6, "worst inverse error %g", worst);
+  for (int k = 0; k < 256; k++) {
+    float e = coh_linear_to_srgb(coh_srgb_to_linear((float)k / 255.f)) * 255.f;
+    CHECK(fabsf(e - (float)k) < 1e-3f, "code %d -> %g", k, e);
+  }
+}
+
+/* ---- malformed input and failed writes ----------------------------------------------------- */
+
+static void test_bad_input(void) {
+  coh_image img = {0}, out = {0};
+  /* A valid EXR, then truncated copies of it. */
+  CHECK(make_image(&img, 37, 23, 3), "unexpected");
+  const char *good = tmp_path("good.exr");
+  CHECK_OK(coh_exr_write(good, &img, COH_EXR_FLOAT));
+  long size = file_size(good);
+  CHECK(size > 100, "unexpected");
+  unsigned char *bytes = malloc((size_t)(size > 0 ? size : 1));
+  FILE *fp = fopen(good, "rb");
+  CHECK(fp && bytes && fread(bytes, 1, (size_t)size, fp) == (size_t)size, "unexpected");
+  if (fp) fclose(fp);
+  const long cuts[] = {2, 20, size / 2, size - 7};
+  for (size_t i = 0; i < sizeof cuts / sizeof cuts[0] && bytes; i++) {
+    write_bytes(tmp_path("cut.exr"), bytes, (size_t)cuts[i]);
+    CHECK_FAILS_WITH(coh_exr_read(tmp_path("cut.exr"), &out), COH_ERROR_BAD_INPUT);
+    CHECK(out.pixels == NULL, "unexpected");
+    CHECK_FAILS_WITH(coh_image_read(tmp_path("cut.exr"), &out, 0), COH_ERROR_BAD_INPUT);
+    CHECK(strstr(coh_last_error(), "cut.exr") != NULL, "%s", coh_last_error());
+  }
+  /* Garbage after the magic number; corrupt pixel data. */
+  if (bytes) {
+    unsigned char junk[300];
+    memcpy(junk, bytes, 8);
+    for (size_t i = 8; i < sizeof junk; i++) junk[i] = (unsigned char)(i * 37 + 11);
+    write_bytes(tmp_path("junk.exr"), junk, sizeof junk);
+    CHECK_FAILS_WITH(coh_exr_read(tmp_path("junk.exr"), &out), COH_ERROR_BAD_INPUT);
+    for (long i = size - 200; i < size - 8; i++) bytes[i] ^= 0x5a;
+    write_bytes(tmp_path("flipped.exr"), bytes, (size_t)size);
+    coh_status st = coh_exr_read(tmp_path("flipped.exr"), &out);
+    CHECK(st == COH_SUCCESS || st == COH_ERROR_BAD_INPUT, "%s", coh_status_name(st));
+    coh_image_free(&out);
+  }
+  free(bytes);
+
+  write_bytes(tmp_path("text.png"), "this is not a picture\n", 22);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("text.png"), &out, 0), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "text.png") != NULL, "%s", coh_last_error());
+  write_bytes(tmp_path("text.jpg"), "this is not a picture either\n", 29);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("text.jpg"), &out, 0), COH_ERROR_BAD_INPUT);
+  write_bytes(tmp_path("empty.png"), "", 0);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("empty.png"), &out, 0), COH_ERROR_BAD_INPUT);
+  write_bytes(tmp_path("empty.exr"), "", 0);
+  CHECK_FAILS_WITH(coh_exr_read(tmp_path("empty.exr"), &out), COH_ERROR_BAD_INPUT);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("empty.exr"), &out, 0), COH_ERROR_BAD_INPUT);
+  /* A PNG cut short: header fine, pixels missing. */
+  coh_image small = {0};
+  CHECK(make_coded(&small, 40, 40, 3, 255), "unexpected");
+  CHECK_OK(coh_image_write(tmp_path("whole.png"), &small, 0));
+  long psize = file_size(tmp_path("whole.png"));
+  unsigned char *png = malloc((size_t)(psize > 0 ? psize : 1));
+  fp = fopen(tmp_path("whole.png"), "rb");
+  if (fp && png && fread(png, 1, (size_t)psize, fp) == (size_t)psize) {
+    write_bytes(tmp_path("cut.png"), png, (size_t)psize / 2);
+    CHECK_FAILS_WITH(coh_image_read(tmp_path("cut.png"), &out, 0), COH_ERROR_BAD_INPUT);
+  }
+  if (fp) fclose(fp);
+  free(png);
+  coh_image_free(&small);
+
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("missing.png"), &out, 0), COH_ERROR_IO);
+  CHECK(strstr(coh_last_error(), "missing.png") != NULL, "%s", coh_last_error());
+  CHECK_FAILS_WITH(coh_exr_read(tmp_path("missing.exr"), &out), COH_ERROR_IO);
+  CHECK_FAILS_WITH(coh_image_read(tmpdir, &out, 0), COH_ERROR_IO);
+  CHECK(out.pixels == NULL && out.width == 0, "unexpected");
+
+  /* Bad arguments. */
+  CHECK_FAILS_WITH(coh_image_write(tmp_path("x.bmpx"), &img, 0), COH_ERROR_UNSUPPORTED);
+  CHECK_FAILS_WITH(coh_image_write(tmp_path("noext"), &img, 0), COH_ERROR_UNSUPPORTED);
+  coh_image bad = img;
+  bad.channels = 5;
+  CHECK_FAILS_WITH(coh_image_write(tmp_path("x.png"), &bad, 0), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &bad, COH_EXR_HALF), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &img, (coh_exr_pixel)7), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_image_read(NULL, &out, 0), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_image_read(good, &out, 1u << 9), COH_ERROR_INVALID_ARGUMENT);
+
+  /* Failed writes: into a missing folder, and onto a folder (fails at the final rename). Neither
+   * may leave a temporary or a partial file behind. */
+  const char *names[] = {"a.png", "a.jpg", "a.tif", "a.exr"};
+  CHECK(mkdir(tmp_path("folder.png"), 0700) == 0, "unexpected");
+  CHECK(mkdir(tmp_path("folder.exr"), 0700) == 0, "unexpected");
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+    char p[600];
+    snprintf(p, sizeof p, "%s/no/such/dir/%s", tmpdir, names[i]);
+    CHECK_FAILS_WITH(coh_image_write(p, &img, 0), COH_ERROR_IO);
+  }
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("no-dir/x.exr"), &img, COH_EXR_FLOAT), COH_ERROR_IO);
+  CHECK_FAILS_WITH(coh_image_write(tmp_path("folder.png"), &img, 0), COH_ERROR_IO);
+  CHECK_FAILS_WITH(coh_image_write(tmp_path("folder.exr"), &img, 0), COH_ERROR_IO);
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("folder.exr"), &img, COH_EXR_HALF), COH_ERROR_IO);
+  CHECK(count_temporaries() == 0, "%d temporaries left in %s", count_temporaries(), tmpdir);
+  coh_image_free(&img);
+}
+
+int main(void) {
+  snprintf(tmpdir, sizeof tmpdir, "%s/coh-image-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+  if (!mkdtemp(tmpdir)) return check_skip("image", "cannot create a temporary folder");
+  test_srgb();
+  test_exr_round_trips();
+  test_exr_layouts();
+  test_integer_formats();
+  test_jpeg();
+  test_bad_input();
+  CHECK(count_temporaries() == 0, "temporaries left behind");
+  remove_tmpdir();
+  return check_finish("image");
+}
