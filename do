@@ -84,8 +84,8 @@ pin_pocl() {
   fi
 }
 
-summarise() { # summarise DIR: the closing line from meson's test log
-  python3 - "$1/meson-logs/testlog.json" <<'PY'
+summarise() { # summarise LOG: the closing line from meson's JSON test log
+  python3 - "$1" <<'PY'
 import json, sys
 passed = failed = skipped = 0
 for line in open(sys.argv[1]):
@@ -119,11 +119,13 @@ run_tests() {
   fi
   build "$dir" quiet
   pin_pocl
-  rm -f "$dir/meson-logs/testlog.json"
+  rm -f "$dir"/meson-logs/testlog*.json
   local rc=0
   meson test -C "$dir" --print-errorlogs --num-processes "$(nproc)" "${wrap[@]}" "${extra[@]}" || rc=$?
-  if [ -f "$dir/meson-logs/testlog.json" ]; then
-    summarise "$dir" || rc=1
+  local log  # testlog.json, or testlog-valgrind.json under --wrap
+  log=$(ls -t "$dir"/meson-logs/testlog*.json 2>/dev/null | head -n 1)
+  if [ -n "$log" ]; then
+    summarise "$log" || rc=1
   else
     echo "0 passed, 1 failed, 0 skipped"; rc=1
   fi

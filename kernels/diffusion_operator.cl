@@ -20,8 +20,7 @@ __kernel void coh_diffusion_apply(__global const float *kappa, __global const fl
   const int i = (int)get_global_id(0);
   const int j = (int)get_global_id(1);
   const int k = (int)get_global_id(2);
-  if (i >= nx || j >= ny || k >= nz)
-    return;
+  if (i >= nx || j >= ny || k >= nz) return;
 
   const size_t sx = 1, sy = (size_t)nx, sz = (size_t)nx * (size_t)ny;
   const size_t p = (size_t)i + sy * (size_t)j + sz * (size_t)k;

@@ -357,11 +357,33 @@ cleanup:
 static const char *const channel_names[4][4] = {
     {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
 
+/* OpenEXRCore 3.1 keeps a compressed chunk that is exactly as large as the raw one, but readers
+ * (this library's and the C++ one) take a chunk whose size equals the raw size to be stored raw,
+ * and would read the compressed bytes as pixels. The EXR convention is to store raw whenever
+ * compression does not make the chunk smaller, so we wrap the library's compressor to do that. */
+typedef struct compress_hook {
+  exr_result_t (*inner)(exr_encode_pipeline_t *);
+} compress_hook;
+
+static exr_result_t compress_or_store(exr_encode_pipeline_t *enc) {
+  const compress_hook *hook = enc->encoding_user_data;
+  exr_result_t rv = hook->inner(enc);
+  if (rv != EXR_ERR_SUCCESS || enc->compressed_buffer == enc->packed_buffer ||
+      enc->compressed_bytes < enc->packed_bytes)
+    return rv;
+  if (!enc->compressed_buffer || enc->compressed_alloc_size < enc->packed_bytes)
+    return EXR_ERR_OUT_OF_MEMORY;
+  memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+  enc->compressed_bytes = enc->packed_bytes;
+  return rv;
+}
+
 static coh_status write_pixels(exr_context_t ctx, const coh_image *img, const char *path) {
   coh_status st = COH_SUCCESS;
   exr_encode_pipeline_t enc;
   memset(&enc, 0, sizeof enc);
   int enc_ready = 0;
+  compress_hook hook = {NULL};
   int nc = img->channels;
   int32_t lines = 0;
   exr_result_t rv = exr_get_scanlines_per_chunk(ctx, 0, &lines);
@@ -401,6 +423,11 @@ static coh_status write_pixels(exr_context_t ctx, const coh_image *img, const ch
       ch->user_bytes_per_element = (int16_t)sizeof(float);
     }
     rv = exr_encoding_choose_default_routines(ctx, 0, &enc);
+    if (rv == EXR_ERR_SUCCESS && enc.compress_fn) {
+      hook.inner = enc.compress_fn;
+      enc.encoding_user_data = &hook;
+      enc.compress_fn = compress_or_store;
+    }
     if (rv == EXR_ERR_SUCCESS) rv = exr_encoding_run(ctx, 0, &enc);
     if (rv != EXR_ERR_SUCCESS) {
       st = exr_failure(rv, 1, path, "encoding pixels");

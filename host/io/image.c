@@ -90,9 +90,11 @@ static int has_valid_shape(const coh_image *img) {
          img->channels <= 4;
 }
 
+typedef enum file_kind { KIND_OTHER, KIND_EXR, KIND_PNG } file_kind;
+
 /* Opens the file once to give missing or unreadable files a clear COH_ERROR_IO, and looks at the
  * magic number so that an EXR is recognised whatever it is called. */
-static coh_status sniff(const char *path, int *is_exr) {
+static coh_status sniff(const char *path, file_kind *kind) {
   struct stat sb;
   if (stat(path, &sb) != 0)
     return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
@@ -104,9 +106,84 @@ static coh_status sniff(const char *path, int *is_exr) {
   int err = ferror(fp) ? errno : 0;
   fclose(fp);
   if (err) return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(err));
+  /* Also spares OpenImageIO's format probes, which read uninitialised bytes on empty files. */
+  if (got == 0) return coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': the file is empty", path);
   static const unsigned char exr_magic[4] = {0x76, 0x2f, 0x31, 0x01};
-  *is_exr = (got == 4 && memcmp(magic, exr_magic, 4) == 0) || !strcasecmp(extension(path), "exr");
+  static const unsigned char png_magic[4] = {0x89, 'P', 'N', 'G'};
+  *kind = KIND_OTHER;
+  if ((got == 4 && !memcmp(magic, exr_magic, 4)) || !strcasecmp(extension(path), "exr"))
+    *kind = KIND_EXR;
+  else if (got == 4 && !memcmp(magic, png_magic, 4))
+    *kind = KIND_PNG;
   return COH_SUCCESS;
+}
+
+/* OpenImageIO 2.4's PNG reader leaves libpng's default error handler in place, which prints
+ * ("libpng error: ...") on truncated or damaged files. Checking the chunk structure and every
+ * CRC first turns those files into a clean COH_ERROR_BAD_INPUT; only a CRC-consistent file with
+ * a broken zlib stream still reaches libpng's printing path. */
+static coh_status check_png(const char *path) {
+  static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  uint32_t table[256];
+  for (uint32_t n = 0; n < 256; n++) {
+    uint32_t c = n;
+    for (int k = 0; k < 8; k++) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+    table[n] = c;
+  }
+  coh_status st = COH_SUCCESS;
+  FILE *fp = fopen(path, "rb");
+  if (!fp) return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
+  unsigned char head[8], buf[65536];
+  const char *problem = NULL;
+  long chunks = 0;
+  if (fread(head, 1, 8, fp) != 8 || memcmp(head, signature, 8) != 0) {
+    problem = "bad PNG signature";
+    goto cleanup;
+  }
+  for (;;) {
+    if (fread(head, 1, 8, fp) != 8) {
+      problem = "truncated PNG (no IEND chunk)";
+      goto cleanup;
+    }
+    uint32_t len = (uint32_t)head[0] << 24 | (uint32_t)head[1] << 16 | (uint32_t)head[2] << 8 | head[3];
+    if (len > 0x7fffffffu) {
+      problem = "corrupt PNG chunk length";
+      goto cleanup;
+    }
+    if (chunks++ == 0 && (memcmp(head + 4, "IHDR", 4) != 0 || len != 13)) {
+      problem = "PNG does not start with an IHDR chunk";
+      goto cleanup;
+    }
+    uint32_t crc = 0xffffffffu;
+    for (int i = 4; i < 8; i++) crc = table[(crc ^ head[i]) & 0xff] ^ (crc >> 8);
+    for (uint32_t left = len; left > 0;) {
+      size_t want = left < sizeof buf ? left : sizeof buf;
+      if (fread(buf, 1, want, fp) != want) {
+        problem = "truncated PNG";
+        goto cleanup;
+      }
+      for (size_t i = 0; i < want; i++) crc = table[(crc ^ buf[i]) & 0xff] ^ (crc >> 8);
+      left -= (uint32_t)want;
+    }
+    unsigned char tail[4];
+    if (fread(tail, 1, 4, fp) != 4) {
+      problem = "truncated PNG";
+      goto cleanup;
+    }
+    crc ^= 0xffffffffu;
+    uint32_t stored = (uint32_t)tail[0] << 24 | (uint32_t)tail[1] << 16 | (uint32_t)tail[2] << 8 | tail[3];
+    if (crc != stored) {
+      problem = "damaged PNG (chunk CRC mismatch)";
+      goto cleanup;
+    }
+    if (!memcmp(head + 4, "IEND", 4)) break;
+  }
+
+cleanup:
+  if (ferror(fp)) st = coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
+  else if (problem) st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': %s", path, problem);
+  fclose(fp);
+  return st;
 }
 
 /* Does OpenImageIO's colour-space name say the samples are already linear? */
@@ -219,10 +296,11 @@ coh_status coh_image_read(const char *path, coh_image *out, unsigned flags) {
 
   coh_status st = COH_SUCCESS;
   coh_image img = {0};
-  int is_exr = 0;
-  COH_TRY(st, sniff(path, &is_exr));
+  file_kind kind = KIND_OTHER;
+  COH_TRY(st, sniff(path, &kind));
+  if (kind == KIND_PNG) COH_TRY(st, check_png(path));
   /* EXR holds linear values already: no transfer function applies. */
-  COH_TRY(st, is_exr ? coh_exr_read(path, &img) : read_with_oiio(path, &img, flags));
+  COH_TRY(st, kind == KIND_EXR ? coh_exr_read(path, &img) : read_with_oiio(path, &img, flags));
   COH_TRY(st, convert_channels(&img, flags));
   *out = img;
   img.pixels = NULL;

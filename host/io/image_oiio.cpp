@@ -54,9 +54,14 @@ struct coh_oiio_input {
 
 namespace {
 
+// One line: OpenImageIO joins several messages with newlines.
 void set_error(char *err, size_t err_size, const std::string &text, const char *fallback) {
   if (!err || err_size == 0) return;
-  std::snprintf(err, err_size, "%s", text.empty() ? fallback : text.c_str());
+  std::string line = text;
+  while (!line.empty() && (line.back() == '\n' || line.back() == ' ')) line.pop_back();
+  for (size_t at = line.find('\n'); at != std::string::npos; at = line.find('\n', at))
+    line.replace(at, 1, "; ");
+  std::snprintf(err, err_size, "%s", line.empty() ? fallback : line.c_str());
 }
 
 // The object's own error first, then the global one; both are always drained so that

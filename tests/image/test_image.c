@@ -63,7 +63,7 @@ static void remove_tmpdir(void) {
 
 /* Deterministic values over [-2, 50): negative, fractional and > 1, all half-normal or zero. */
 static float test_value(int x, int y, int c) {
-  unsigned h = (unsigned)(x * 73856093) ^ (unsigned)(y * 19349663) ^ (unsigned)(c * 83492791);
+  unsigned h = (unsigned)x * 73856093u ^ (unsigned)y * 19349663u ^ (unsigned)c * 83492791u;
   h = h * 2654435761u;
   float v = (float)(h >> 8) / (float)(1u << 24) * 52.f - 2.f;
   return (x + y + c) % 11 == 0 ? 0.f : v;
@@ -149,6 +149,36 @@ static void test_exr_round_trips(void) {
   coh_image_free(&img);
 }
 
+/* Many tiny images whose chunks compress to about their raw size: OpenEXRCore 3.1 mis-stores a
+ * chunk that compresses to exactly its raw size (see compress_or_store in exr.c). */
+static void test_exr_small_chunks(void) {
+  uint32_t state = 12345;
+  int bad = 0, runs = 0;
+  for (int w = 1; w <= 12; w++) {
+    for (int nc = 1; nc <= 4; nc++) {
+      for (int rep = 0; rep < 6; rep++) {
+        coh_image img = {0}, back = {0};
+        if (coh_image_alloc(&img, w, 1 + rep % 3, nc) != COH_SUCCESS) continue;
+        size_t n = (size_t)img.width * img.height * nc;
+        for (size_t i = 0; i < n; i++) {
+          state ^= state << 13, state ^= state >> 17, state ^= state << 5;
+          /* A few distinct values per image: somewhat, but not very, compressible. */
+          img.pixels[i] = (float)(state % (unsigned)(2 + rep * 5)) * 0.25f + (float)(i % 3);
+        }
+        const char *path = tmp_path("small.exr");
+        runs++;
+        if (coh_exr_write(path, &img, rep % 2 ? COH_EXR_HALF : COH_EXR_FLOAT) != COH_SUCCESS ||
+            coh_exr_read(path, &back) != COH_SUCCESS || !same_shape(&img, &back) ||
+            memcmp(img.pixels, back.pixels, n * sizeof(float)) != 0)
+          bad++;
+        coh_image_free(&img);
+        coh_image_free(&back);
+      }
+    }
+  }
+  CHECK(bad == 0, "%d of %d tiny EXR round trips differ", bad, runs);
+}
+
 /* ---- EXR layouts written directly with the Core API ------------------------------------------ */
 
 typedef struct custom_exr {
@@ -166,6 +196,22 @@ static void quiet(exr_const_context_t c, exr_result_t code, const char *msg) {
 /* Value of channel c at data-window pixel (x, y): small integers, exact in every type. */
 static float custom_value(int x, int y, int c) { return (float)((x * 7 + y * 13 + c * 29) % 1000); }
 
+/* Stores a chunk raw when compression does not shrink it (see compress_or_store in exr.c:
+ * OpenEXRCore 3.1 keeps equal-sized compressed chunks, which readers take for raw ones). */
+typedef struct hook {
+  exr_result_t (*inner)(exr_encode_pipeline_t *);
+} hook;
+
+static exr_result_t store_if_not_smaller(exr_encode_pipeline_t *enc) {
+  exr_result_t rv = ((const hook *)enc->encoding_user_data)->inner(enc);
+  if (rv == EXR_ERR_SUCCESS && enc->compressed_buffer != enc->packed_buffer &&
+      enc->compressed_bytes >= enc->packed_bytes) {
+    memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+    enc->compressed_bytes = enc->packed_bytes;
+  }
+  return rv;
+}
+
 /* Writes the layout with planar buffers; returns 1 on success. */
 static int write_custom(const char *path, const custom_exr *d) {
   exr_context_initializer_t init;
@@ -181,6 +227,7 @@ static int write_custom(const char *path, const custom_exr *d) {
   exr_encode_pipeline_t enc;
   memset(&enc, 0, sizeof enc);
   int enc_ready = 0;
+  hook zip = {NULL};
   for (int c = 0; c < d->nc; c++) {
     planes[c] = malloc(n * 4);
     if (!planes[c]) goto done;
@@ -240,6 +287,11 @@ static int write_custom(const char *path, const custom_exr *d) {
         enc.channels[i].user_bytes_per_element = 4;
       }
       if (exr_encoding_choose_default_routines(ctx, part, &enc)) goto done;
+      if (enc.compress_fn) {
+        zip.inner = enc.compress_fn;
+        enc.encoding_user_data = &zip;
+        enc.compress_fn = store_if_not_smaller;
+      }
       if (exr_encoding_run(ctx, part, &enc)) goto done;
     }
   }
@@ -285,13 +337,22 @@ static void test_exr_layouts(void) {
   check_custom("single Z", &depth, 1, (const int[]){0});
   custom_exr rgb = {0, 3, 3, 8, 33, 3, {"R", "G", "B"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
   check_custom("mixed RGB", &rgb, 3, (const int[]){0, 1, 2});
+  /* All-half RGBA and RGB scanlines: the library's own fast unpackers for these swap channels. */
+  custom_exr rgba_half = {0, 0, 0, 21, 19, 4, {"R", "G", "B", "A"},
+                          {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  check_custom("half RGBA", &rgba_half, 4, (const int[]){0, 1, 2, 3});
+  custom_exr rgb_half = {0, 0, 0, 21, 19, 3, {"R", "G", "B"},
+                         {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  check_custom("half RGB", &rgb_half, 3, (const int[]){0, 1, 2});
+  custom_exr ya_float = {1, 0, 0, 33, 17, 2, {"A", "Y"}, {EXR_PIXEL_FLOAT, EXR_PIXEL_FLOAT}};
+  check_custom("tiled float Y,A", &ya_float, 2, (const int[]){1, 0});
 
   /* Channel sets with no mapping are refused, naming what was found. */
   custom_exr rg = {0, 0, 0, 4, 4, 2, {"R", "G"}, {EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
   CHECK(write_custom(tmp_path("rg.exr"), &rg), "unexpected");
   coh_image img = {0};
   CHECK_FAILS_WITH(coh_exr_read(tmp_path("rg.exr"), &img), COH_ERROR_UNSUPPORTED);
-  CHECK(strstr(coh_last_error(), "R,G") != NULL, "%s", coh_last_error());
+  CHECK(strstr(coh_last_error(), "G,R") != NULL, "%s", coh_last_error());
   CHECK(img.pixels == NULL, "unexpected");
   custom_exr five = {0, 0, 0, 4, 4, 5, {"R", "G", "B", "A", "Z"},
                      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
@@ -505,6 +566,8 @@ static void test_bad_input(void) {
   CHECK(strstr(coh_last_error(), "text.png") != NULL, "%s", coh_last_error());
   write_bytes(tmp_path("text.jpg"), "this is not a picture either\n", 29);
   CHECK_FAILS_WITH(coh_image_read(tmp_path("text.jpg"), &out, 0), COH_ERROR_BAD_INPUT);
+  write_bytes(tmp_path("tiny.tif"), "II*", 3);
+  CHECK_FAILS_WITH(coh_image_read(tmp_path("tiny.tif"), &out, 0), COH_ERROR_BAD_INPUT);
   write_bytes(tmp_path("empty.png"), "", 0);
   CHECK_FAILS_WITH(coh_image_read(tmp_path("empty.png"), &out, 0), COH_ERROR_BAD_INPUT);
   write_bytes(tmp_path("empty.exr"), "", 0);
@@ -520,6 +583,9 @@ static void test_bad_input(void) {
   if (fp && png && fread(png, 1, (size_t)psize, fp) == (size_t)psize) {
     write_bytes(tmp_path("cut.png"), png, (size_t)psize / 2);
     CHECK_FAILS_WITH(coh_image_read(tmp_path("cut.png"), &out, 0), COH_ERROR_BAD_INPUT);
+    png[psize / 2] ^= 0x10; /* one flipped bit inside the pixel data */
+    write_bytes(tmp_path("flipped.png"), png, (size_t)psize);
+    CHECK_FAILS_WITH(coh_image_read(tmp_path("flipped.png"), &out, 0), COH_ERROR_BAD_INPUT);
   }
   if (fp) fclose(fp);
   free(png);
@@ -565,6 +631,7 @@ int main(void) {
   if (!mkdtemp(tmpdir)) return check_skip("image", "cannot create a temporary folder");
   test_srgb();
   test_exr_round_trips();
+  test_exr_small_chunks();
   test_exr_layouts();
   test_integer_formats();
   test_jpeg();
