@@ -92,7 +92,8 @@ int main(void) {
   if (!(worst <= 1e-4 * scale)) FAIL("the caller-context result differs from cpu-ref");
 
 cleanup:
-  for (int i = 0; i < 4; i++) coh_buffer_destroy(&buf[i]);
+  for (int i = 0; i < 4; i++)
+    coh_buffer_destroy(&buf[i]);
   coh_ctx_destroy(&engine);
   coh_ctx_destroy(&reference);
   for (int i = 0; i < 3; i++)

@@ -8,16 +8,22 @@ lib_sources = files(
   'selftest/selftest.c',
 )
 
-libcoh = shared_library('coh', lib_sources, embedded_kernels_c,
+# Both kinds: the shared library is what is installed and what users link; the static one lets
+# tests reach internal functions, which the shared library hides.
+libcoh_both = both_libraries('coh', lib_sources, embedded_kernels_c,
   include_directories: inc,
   dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep],
   version: meson.project_version(),
   soversion: version_parts[0],
-  gnu_symbol_visibility: 'default',
+  gnu_symbol_visibility: 'hidden',
   install: true)
 
+libcoh = libcoh_both.get_shared_lib()
 libcoh_dep = declare_dependency(link_with: libcoh, include_directories: inc,
                                 dependencies: [opencl_dep, m_dep])
+libcoh_internal_dep = declare_dependency(link_with: libcoh_both.get_static_lib(),
+  include_directories: inc,
+  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep])
 
 install_headers(files(
   '../include/coh/coh.h', '../include/coh/status.h', '../include/coh/array.h',

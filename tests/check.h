@@ -35,7 +35,7 @@ static inline void check_note(const char *fmt, ...) {
 #define CHECK_OK(expr)                                                                             \
   do {                                                                                             \
     int check_st_ = (int)(expr);                                                                   \
-    CHECK(check_st_ == COH_SUCCESS, "%s -> %s: %s", #expr, coh_status_name(check_st_),              \
+    CHECK(check_st_ == COH_SUCCESS, "%s -> %s: %s", #expr, coh_status_name(check_st_),             \
           coh_last_error());                                                                       \
   } while (0)
 

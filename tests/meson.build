@@ -3,6 +3,9 @@
 # parallel processes share one (pocl issues 430, 586, 1480).
 test_inc = include_directories('.')
 test_dep = declare_dependency(include_directories: test_inc, dependencies: [libcoh_dep])
+# For tests that reach internal functions (host/...): the static library, where they are visible.
+test_internal_dep = declare_dependency(include_directories: test_inc,
+                                       dependencies: [libcoh_internal_dep])
 test_backends = ['cpu-ref', 'cl:0']
 pocl_cache_root = meson.current_build_dir() / 'pocl-cache'
 test_data_dir = meson.current_source_dir() / 'data'

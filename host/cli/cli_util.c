@@ -9,7 +9,8 @@ void cli_print_help(const cli_command *cmd, FILE *out) {
     fprintf(out, "\noptions:\n");
     for (const cli_option *o = cmd->options; o->name; o++) {
       char left[64];
-      snprintf(left, sizeof left, "--%s%s%s", o->name, o->metavar ? " " : "", o->metavar ? o->metavar : "");
+      snprintf(left, sizeof left, "--%s%s%s", o->name, o->metavar ? " " : "",
+               o->metavar ? o->metavar : "");
       fprintf(out, "  %-24s %s\n", left, o->help);
     }
   }
@@ -65,7 +66,8 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, const char **positi
 
 int cli_report(const char *command, int status) {
   const char *text = coh_last_error();
-  fprintf(stderr, "coh %s: %s: %s\n", command, coh_status_name(status), text[0] ? text : "(no details)");
+  fprintf(stderr, "coh %s: %s: %s\n", command, coh_status_name(status),
+          text[0] ? text : "(no details)");
   return coh_status_exit_code(status);
 }
 

@@ -12,8 +12,10 @@ typedef enum file_kind { KIND_NPY, KIND_EXR, KIND_LDR } file_kind;
 static int kind_of(const char *path, file_kind *kind) {
   const char *dot = strrchr(path, '.');
   if (!dot) return 0;
-  if (!strcasecmp(dot, ".npy")) *kind = KIND_NPY;
-  else if (!strcasecmp(dot, ".exr")) *kind = KIND_EXR;
+  if (!strcasecmp(dot, ".npy"))
+    *kind = KIND_NPY;
+  else if (!strcasecmp(dot, ".exr"))
+    *kind = KIND_EXR;
   else if (!strcasecmp(dot, ".png") || !strcasecmp(dot, ".jpg") || !strcasecmp(dot, ".jpeg") ||
            !strcasecmp(dot, ".tif") || !strcasecmp(dot, ".tiff"))
     *kind = KIND_LDR;
@@ -40,11 +42,15 @@ static coh_status slice_volume(const coh_array *v, const char *spec, coh_array *
   if ((axis != 'x' && axis != 'y' && axis != 'z') || !end || *end || end == spec + 2)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice '%s': expected z=K, y=K or x=K", spec);
   if (v->ndim != 3 && v->ndim != 4)
-    return coh_fail(COH_ERROR_BAD_INPUT, "--slice needs a volume of shape (nz, ny, nx) or (nz, ny, nx, C); this array has rank %d", v->ndim);
+    return coh_fail(
+        COH_ERROR_BAD_INPUT,
+        "--slice needs a volume of shape (nz, ny, nx) or (nz, ny, nx, C); this array has rank %d",
+        v->ndim);
   size_t nz = v->shape[0], ny = v->shape[1], nx = v->shape[2], nc = v->ndim == 4 ? v->shape[3] : 1;
   size_t extent = axis == 'z' ? nz : axis == 'y' ? ny : nx;
   if (k < 0 || (size_t)k >= extent)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice %c=%ld is outside 0..%zu", axis, k, extent - 1);
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice %c=%ld is outside 0..%zu", axis, k,
+                    extent - 1);
   size_t rows = axis == 'z' ? ny : nz, cols = axis == 'x' ? ny : nx;
   size_t shape[3] = {rows, cols, nc};
   coh_status st = coh_array_alloc(out, COH_DTYPE_F32, nc > 1 ? 3 : 2, shape);
@@ -68,11 +74,13 @@ static coh_status array_to_image(const coh_array *a, coh_image *img) {
                     "an image needs an array of shape (H, W) or (H, W, C) with C <= 4; for a "
                     "volume give --slice z=K");
   if (a->shape[0] > 1 << 20 || a->shape[1] > 1 << 20)
-    return coh_fail(COH_ERROR_BAD_INPUT, "array of %zu x %zu is too large for an image", a->shape[0], a->shape[1]);
+    return coh_fail(COH_ERROR_BAD_INPUT, "array of %zu x %zu is too large for an image",
+                    a->shape[0], a->shape[1]);
   coh_status st = coh_image_alloc(img, (int)a->shape[1], (int)a->shape[0], (int)channels);
   if (st != COH_SUCCESS) return st;
   size_t n = coh_array_count(a);
-  for (size_t i = 0; i < n; i++) img->pixels[i] = (float)element(a, i);
+  for (size_t i = 0; i < n; i++)
+    img->pixels[i] = (float)element(a, i);
   return COH_SUCCESS;
 }
 
@@ -88,7 +96,8 @@ static void apply_exposure(coh_image *img, double stops) {
   int colour = img->channels == 2 || img->channels == 4 ? img->channels - 1 : img->channels;
   size_t n = (size_t)img->width * (size_t)img->height;
   for (size_t p = 0; p < n; p++)
-    for (int c = 0; c < colour; c++) img->pixels[p * (size_t)img->channels + (size_t)c] *= scale;
+    for (int c = 0; c < colour; c++)
+      img->pixels[p * (size_t)img->channels + (size_t)c] *= scale;
 }
 
 typedef struct convert_args {
@@ -99,18 +108,22 @@ typedef struct convert_args {
 static coh_status convert(const convert_args *args) {
   file_kind in_kind, out_kind;
   if (!kind_of(args->in, &in_kind))
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "'%s': unknown file type (use .npy, .exr, .png, .jpg, .tif)", args->in);
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "'%s': unknown file type (use .npy, .exr, .png, .jpg, .tif)", args->in);
   if (!kind_of(args->out, &out_kind))
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "'%s': unknown file type (use .npy, .exr, .png, .jpg, .tif)", args->out);
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "'%s': unknown file type (use .npy, .exr, .png, .jpg, .tif)", args->out);
   double stops = 0;
   if (args->exposure) {
     char *end;
     stops = strtod(args->exposure, &end);
     if (*end || end == args->exposure || !isfinite(stops))
-      return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--exposure '%s' is not a number of stops", args->exposure);
+      return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--exposure '%s' is not a number of stops",
+                      args->exposure);
   }
   if (args->slice && in_kind != KIND_NPY)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice applies to .npy volumes, not to '%s'", args->in);
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice applies to .npy volumes, not to '%s'",
+                    args->in);
   unsigned flags = args->no_srgb ? COH_IMAGE_KEEP_ENCODING : 0;
   coh_array array = {0}, sliced = {0};
   coh_image img = {0};
@@ -154,20 +167,25 @@ cleanup:
 int cmd_convert(int argc, char **argv) {
   convert_args args = {0};
   const cli_option options[] = {
-      {"slice", "AXIS=K", &args.slice, NULL, "a slice of a .npy volume (nz, ny, nx[, C]): z=K, y=K or x=K"},
+      {"slice", "AXIS=K", &args.slice, NULL,
+       "a slice of a .npy volume (nz, ny, nx[, C]): z=K, y=K or x=K"},
       {"exposure", "E", &args.exposure, NULL, "scale colour by 2^E before writing (HDR to 8-bit)"},
-      {"no-srgb", NULL, NULL, &args.no_srgb, "no sRGB decode on reading 8-bit files or encode on writing them"},
+      {"no-srgb", NULL, NULL, &args.no_srgb,
+       "no sRGB decode on reading 8-bit files or encode on writing them"},
       {"float", NULL, NULL, &args.exr_float, "write EXR as 32-bit float (default: half)"},
       {0}};
   const cli_command cmd = {
-      "convert", "IN OUT [--slice z=K] [--exposure E] [--no-srgb] [--float]",
+      "convert",
+      "IN OUT [--slice z=K] [--exposure E] [--no-srgb] [--float]",
       "Convert between .npy arrays, EXR and PNG/JPEG/TIFF images; the type follows the extension.",
       "Arrays: an image is (H, W) or (H, W, C) with C = 1..4, rows top to bottom; a volume is\n"
       "(nz, ny, nx) or (nz, ny, nx, C), x fastest, and needs --slice to become an image.\n"
       "Images are read to linear float (8-bit sRGB decoded); PNG/JPEG are written 8-bit sRGB,\n"
       "TIFF 16-bit, EXR half. uint8 arrays are taken as 8-bit codes (value/255).\n"
       "Outputs appear only when complete (written to a temporary file, then renamed).",
-      options, 2, 2};
+      options,
+      2,
+      2};
   const char *pos[2];
   int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
   if (rc >= 0) return rc;

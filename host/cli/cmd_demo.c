@@ -73,8 +73,10 @@ static int time_operator(coh_ctx *ctx, const coh_grid *g, const float *kappa, co
   coh_buffer *b[4] = {NULL, NULL, NULL, NULL};
   int st = COH_SUCCESS;
   const float *src[3] = {kappa, mu, x};
-  for (int i = 0; i < 4 && st == COH_SUCCESS; i++) st = coh_buffer_create(ctx, bytes, &b[i]);
-  for (int i = 0; i < 3 && st == COH_SUCCESS; i++) st = coh_buffer_write(ctx, b[i], 0, bytes, src[i]);
+  for (int i = 0; i < 4 && st == COH_SUCCESS; i++)
+    st = coh_buffer_create(ctx, bytes, &b[i]);
+  for (int i = 0; i < 3 && st == COH_SUCCESS; i++)
+    st = coh_buffer_write(ctx, b[i], 0, bytes, src[i]);
   for (int r = -1; r < repeats && st == COH_SUCCESS; r++) {
     if (r == 0) {
       st = coh_ctx_finish(ctx);
@@ -86,7 +88,8 @@ static int time_operator(coh_ctx *ctx, const coh_grid *g, const float *kappa, co
   if (st == COH_SUCCESS) st = coh_ctx_finish(ctx);
   if (st == COH_SUCCESS) *seconds = (now_seconds() - *seconds) / repeats;
   if (st == COH_SUCCESS) st = coh_buffer_read(ctx, b[3], 0, bytes, y);
-  for (int i = 0; i < 4; i++) coh_buffer_destroy(&b[i]);
+  for (int i = 0; i < 4; i++)
+    coh_buffer_destroy(&b[i]);
   return st;
 }
 
@@ -100,14 +103,19 @@ int cmd_demo(int argc, char **argv) {
   const char *device = NULL, *out = "results";
   int profile = 0;
   const cli_option options[] = {
-      {"device", "D", &device, NULL, "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE, else the default)"},
+      {"device", "D", &device, NULL,
+       "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE, else the default)"},
       {"out", "DIR", &out, NULL, "folder for the outputs (default: results)"},
       {"profile", NULL, NULL, &profile, "print a per-op timing table at the end"},
       {0}};
-  const cli_command cmd = {"demo", "[--device D] [--out DIR]",
+  const cli_command cmd = {"demo",
+                           "[--device D] [--out DIR]",
                            "Run the engine's jobs on embedded defaults: device listing, self-check "
                            "against cpu-ref, operator timings, and a picture.",
-                           NULL, options, 0, 0};
+                           NULL,
+                           options,
+                           0,
+                           0};
   const char *pos[1];
   int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
   if (rc >= 0) return rc;
@@ -160,7 +168,9 @@ int cmd_demo(int argc, char **argv) {
   const float *fields[3] = {kappa, x, y};
   st = write_panels(path, &g, fields);
   if (st != COH_SUCCESS) goto done;
-  printf("\n== outputs\n  %s: middle y-slice of kappa | x | A x (z down; each panel scaled to its range)\n", path);
+  printf("\n== outputs\n  %s: middle y-slice of kappa | x | A x (z down; each panel scaled to its "
+         "range)\n",
+         path);
   snprintf(path, sizeof path, "%s/demo.json", out);
   FILE *f = fopen(path, "w");
   if (f) {

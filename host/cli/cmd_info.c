@@ -38,9 +38,11 @@ static void print_text(const coh_device_info *devs, size_t n) {
   for (size_t i = 0; i < n; i++) {
     const coh_device_info *d = &devs[i];
     char mem[32] = "-";
-    if (d->global_mem_bytes) snprintf(mem, sizeof mem, "%.1f GiB", (double)d->global_mem_bytes / (1 << 30));
+    if (d->global_mem_bytes)
+      snprintf(mem, sizeof mem, "%.1f GiB", (double)d->global_mem_bytes / (1 << 30));
     printf("%-9s %-4s %-11s %-40.40s %5u %10s %5s  %s / %s\n", d->id, d->is_default ? "*" : "",
-           d->type, d->name, d->compute_units, mem, d->fp64 ? "yes" : "no", d->platform, d->version);
+           d->type, d->name, d->compute_units, mem, d->fp64 ? "yes" : "no", d->platform,
+           d->version);
   }
   printf("\n* default (COH_DEVICE or --device overrides it)\n");
 }
@@ -48,12 +50,15 @@ static void print_text(const coh_device_info *devs, size_t n) {
 int cmd_info(int argc, char **argv) {
   int json = 0;
   const cli_option options[] = {{"json", NULL, NULL, &json, "print JSON instead of a table"}, {0}};
-  const cli_command cmd = {"info", "[--json]",
+  const cli_command cmd = {"info",
+                           "[--json]",
                            "List every OpenCL platform and device, and the cpu-ref back end; mark "
                            "the default.",
                            "The order of cl:N ids is stable on a given machine (platforms sorted "
                            "by name and version).",
-                           options, 0, 0};
+                           options,
+                           0,
+                           0};
   const char *pos[1];
   int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
   if (rc >= 0) return rc;

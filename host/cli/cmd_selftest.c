@@ -31,8 +31,8 @@ static void print_result(const coh_check_result *r, void *user) {
             1e3 * r->reference_seconds);
   } else {
     if (!out->count)
-      printf("%-18s %-30s %11s %11s %-5s %11s %11s  %s\n", "op", "case", "error", "tolerance",
-             "", "device ms", "ref ms", "metric");
+      printf("%-18s %-30s %11s %11s %-5s %11s %11s  %s\n", "op", "case", "error", "tolerance", "",
+             "device ms", "ref ms", "metric");
     printf("%-18s %-30s %11.3g %11.3g %-5s %11.3f %11.3f  %s\n", r->op, r->case_name, r->error,
            r->tolerance, r->passed ? "ok" : "FAIL", 1e3 * r->device_seconds,
            1e3 * r->reference_seconds, r->metric);
@@ -44,16 +44,21 @@ int cmd_selftest(int argc, char **argv) {
   const char *device = NULL;
   int json = 0, profile = 0;
   const cli_option options[] = {
-      {"device", "D", &device, NULL, "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE, else the default)"},
+      {"device", "D", &device, NULL,
+       "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE, else the default)"},
       {"json", NULL, NULL, &json, "print the results as JSON"},
       {"profile", NULL, NULL, &profile, "print a per-op timing table at the end"},
       {0}};
   const cli_command cmd = {
-      "selftest", "[--device D] [--json]",
+      "selftest",
+      "[--device D] [--json]",
       "Run every registered op on the device against its cpu-ref twin on awkward sizes, and "
       "check properties that need no reference. Exits 3 when a result is outside its op's "
       "stated tolerance.",
-      NULL, options, 0, 0};
+      NULL,
+      options,
+      0,
+      0};
   const char *pos[1];
   int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
   if (rc >= 0) return rc;

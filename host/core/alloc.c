@@ -8,7 +8,9 @@
 
 void *coh_malloc(size_t bytes, const char *what) {
   void *p = malloc(bytes ? bytes : 1);
-  if (!p) coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes, what);
+  if (!p)
+    coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes,
+             what);
   return p;
 }
 
@@ -16,7 +18,9 @@ void *coh_calloc(size_t count, size_t size, const char *what) {
   size_t bytes;
   if (!coh_mul_size(count, size, &bytes)) return NULL;
   void *p = calloc(bytes ? bytes : 1, 1);
-  if (!p) coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes, what);
+  if (!p)
+    coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes,
+             what);
   return p;
 }
 

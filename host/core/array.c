@@ -28,7 +28,8 @@ const char *coh_dtype_name(coh_dtype dtype) {
 
 size_t coh_array_count(const coh_array *a) {
   size_t n = 1;
-  for (int i = 0; i < a->ndim; i++) n *= a->shape[i];
+  for (int i = 0; i < a->ndim; i++)
+    n *= a->shape[i];
   return n;
 }
 
@@ -43,7 +44,8 @@ int coh_array_alloc(coh_array *a, coh_dtype dtype, int ndim, const size_t *shape
   if (!data) return COH_ERROR_OUT_OF_MEMORY;
   a->dtype = dtype;
   a->ndim = ndim;
-  for (int i = 0; i < ndim; i++) a->shape[i] = shape[i];
+  for (int i = 0; i < ndim; i++)
+    a->shape[i] = shape[i];
   a->data = data;
   return COH_SUCCESS;
 }
@@ -57,9 +59,10 @@ void coh_array_free(coh_array *a) {
 int coh_image_alloc(coh_image *img, int width, int height, int channels) {
   memset(img, 0, sizeof *img);
   if (width <= 0 || height <= 0 || channels < 1 || channels > 4)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "image %dx%d with %d channels is not allowed", width,
-                    height, channels);
-  float *p = coh_calloc((size_t)width * (size_t)height, (size_t)channels * sizeof(float), "an image");
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "image %dx%d with %d channels is not allowed",
+                    width, height, channels);
+  float *p =
+      coh_calloc((size_t)width * (size_t)height, (size_t)channels * sizeof(float), "an image");
   if (!p) return COH_ERROR_OUT_OF_MEMORY;
   img->width = width;
   img->height = height;

@@ -17,8 +17,8 @@
 #define COH_PRINTF(a, b)
 #endif
 
-/* Sets the last-error text and returns status, so `return coh_fail(...)` reads well. */
-coh_status coh_fail(coh_status status, const char *fmt, ...) COH_PRINTF(2, 3);
+/* coh_fail (public, in coh/status.h) sets the last-error text and returns status, so that
+ * `return coh_fail(...)` reads well. */
 /* Prefixes the current last-error text with more context ("reading x.npy: " + old text). */
 coh_status coh_fail_context(coh_status status, const char *fmt, ...) COH_PRINTF(2, 3);
 /* For OpenCL calls: "clCreateBuffer(1024 bytes): CL_MEM_OBJECT_ALLOCATION_FAILURE". */

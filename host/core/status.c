@@ -5,7 +5,8 @@ typedef struct {
   const char *name;
 } status_name;
 
-#define NAME(c) {c, #c}
+#define NAME(c)                                                                                    \
+  { c, #c }
 /* OpenCL codes by value, so this file needs no CL header. */
 static const status_name names[] = {
     {0, "COH_SUCCESS"},

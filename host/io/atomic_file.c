@@ -15,7 +15,8 @@ static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_
   const char *dot = strrchr(base, '.');
   size_t dir_len = (size_t)(base - path);
   size_t ext_len = dot ? strlen(dot) : 0;
-  if (*base == '\0') return coh_fail(COH_ERROR_INVALID_ARGUMENT, "output path '%s' names a folder", path);
+  if (*base == '\0')
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "output path '%s' names a folder", path);
   size_t n = strlen(path) + 16;
   char *tmp = coh_malloc(n, "a temporary file name");
   if (!tmp) return COH_ERROR_OUT_OF_MEMORY;
@@ -49,7 +50,9 @@ static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_
   return COH_SUCCESS;
 }
 
-coh_status coh_atomic_open(coh_atomic_file *f, const char *path) { return make_temporary(f, path, 1); }
+coh_status coh_atomic_open(coh_atomic_file *f, const char *path) {
+  return make_temporary(f, path, 1);
+}
 
 coh_status coh_atomic_open_path(coh_atomic_file *f, const char *path) {
   return make_temporary(f, path, 0);
@@ -62,7 +65,8 @@ coh_status coh_atomic_commit(coh_atomic_file *f) {
     bad |= fclose(f->fp) != 0;
     f->fp = NULL;
     if (bad) {
-      coh_status st = coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, strerror(err));
+      coh_status st =
+          coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, strerror(err));
       coh_atomic_abort(f);
       return st;
     }

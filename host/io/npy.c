@@ -99,7 +99,8 @@ static coh_status syntax_error(const npy_cursor *c, const char *expected) {
 }
 
 static void skip_space(npy_cursor *c) {
-  while (c->p < c->end && (*c->p == ' ' || *c->p == '\t' || *c->p == '\n' || *c->p == '\r')) c->p++;
+  while (c->p < c->end && (*c->p == ' ' || *c->p == '\t' || *c->p == '\n' || *c->p == '\r'))
+    c->p++;
 }
 
 /* Consumes ch (after whitespace) if it is next; returns whether it was. */
@@ -145,7 +146,8 @@ static coh_status parse_string(npy_cursor *c, char *out, size_t *full_len) {
 static size_t scan_name(npy_cursor *c, const char **start) {
   skip_space(c);
   *start = c->p;
-  while (c->p < c->end && is_name_char(*c->p)) c->p++;
+  while (c->p < c->end && is_name_char(*c->p))
+    c->p++;
   return (size_t)(c->p - *start);
 }
 
@@ -236,7 +238,8 @@ static coh_status parse_dim(npy_cursor *c, size_t *out) {
   while (c->p < c->end && *c->p >= '0' && *c->p <= '9') {
     unsigned d = (unsigned)(*c->p++ - '0');
     if (v > (SIZE_MAX - d) / 10) {
-      while (c->p < c->end && *c->p >= '0' && *c->p <= '9') c->p++;
+      while (c->p < c->end && *c->p >= '0' && *c->p <= '9')
+        c->p++;
       return coh_fail(COH_ERROR_BAD_INPUT, "header shape dimension %.*s is too large",
                       (int)(c->p - start < 40 ? c->p - start : 40), start);
     }
@@ -365,7 +368,8 @@ static coh_status read_exact(FILE *fp, void *buf, size_t n, const char *what) {
 
 static uint32_t read_le(const unsigned char *b, int bytes) {
   uint32_t v = 0;
-  for (int i = bytes - 1; i >= 0; i--) v = (v << 8) | b[i];
+  for (int i = bytes - 1; i >= 0; i--)
+    v = (v << 8) | b[i];
   return v;
 }
 
@@ -414,7 +418,8 @@ static coh_status read_preamble(FILE *fp, uint64_t file_size, size_t *header_len
 static coh_status check_payload(const npy_header *h, coh_dtype dtype, uint64_t available,
                                 size_t *bytes_out) {
   size_t count = 1;
-  for (int i = 0; i < h->ndim; i++) count = h->shape[i] ? count : 0; /* (0, 2**63) is valid */
+  for (int i = 0; i < h->ndim; i++)
+    count = h->shape[i] ? count : 0; /* (0, 2**63) is valid */
   for (int i = 0; i < h->ndim && count; i++) {
     if (count > SIZE_MAX / h->shape[i])
       return coh_fail(COH_ERROR_BAD_INPUT,
@@ -528,7 +533,8 @@ static size_t build_header(const coh_array *a, char *buf, size_t cap) {
   if (a->ndim > 0) {
     char first[32];
     int digits = snprintf(first, sizeof first, "%zu", a->shape[0]);
-    for (int i = digits; i < NPY_GROWTH_DIGITS; i++) dict[n++] = ' ';
+    for (int i = digits; i < NPY_GROWTH_DIGITS; i++)
+      dict[n++] = ' ';
   }
   size_t hlen = n + 1; /* + the final '\n' */
   int version = 1;
@@ -545,7 +551,8 @@ static size_t build_header(const coh_array *a, char *buf, size_t cap) {
   memcpy(buf, NPY_MAGIC, NPY_MAGIC_LEN);
   buf[6] = (char)version;
   buf[7] = 0;
-  for (size_t i = 0; i < prefix - 8; i++) buf[8 + i] = (char)((stored >> (8 * i)) & 0xff);
+  for (size_t i = 0; i < prefix - 8; i++)
+    buf[8 + i] = (char)((stored >> (8 * i)) & 0xff);
   memcpy(buf + prefix, dict, n);
   memset(buf + prefix + n, ' ', pad);
   buf[total - 1] = '\n';

@@ -43,17 +43,20 @@ coh_status coh_buffer_create(coh_ctx *ctx, size_t bytes, coh_buffer **out) {
 }
 
 coh_status coh_buffer_wrap(coh_ctx *ctx, cl_mem mem, coh_buffer **out) {
-  if (!ctx || !mem || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_wrap: NULL argument");
+  if (!ctx || !mem || !out)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_wrap: NULL argument");
   *out = NULL;
   if (ctx->backend != COH_BACKEND_OPENCL)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_wrap: the context is cpu-ref, not OpenCL");
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "coh_buffer_wrap: the context is cpu-ref, not OpenCL");
   cl_context mem_context = NULL;
   size_t bytes = 0;
   cl_int err = clGetMemObjectInfo(mem, CL_MEM_CONTEXT, sizeof mem_context, &mem_context, NULL);
   if (err == CL_SUCCESS) err = clGetMemObjectInfo(mem, CL_MEM_SIZE, sizeof bytes, &bytes, NULL);
   if (err != CL_SUCCESS) return coh_fail_cl(err, "coh_buffer_wrap: clGetMemObjectInfo");
   if (mem_context != ctx->context)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_wrap: the cl_mem belongs to another cl_context");
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "coh_buffer_wrap: the cl_mem belongs to another cl_context");
   coh_buffer *buf = coh_calloc(1, sizeof *buf, "a buffer descriptor");
   if (!buf) return COH_ERROR_OUT_OF_MEMORY;
   clRetainMemObject(mem);
@@ -77,7 +80,8 @@ size_t coh_buffer_size(const coh_buffer *buf) { return buf ? buf->bytes : 0; }
 cl_mem coh_buffer_cl(const coh_buffer *buf) { return buf ? buf->mem : NULL; }
 void *coh_buffer_host(const coh_buffer *buf) { return buf ? buf->host : NULL; }
 
-static coh_status check_range(const coh_buffer *buf, size_t offset, size_t bytes, const char *what) {
+static coh_status check_range(const coh_buffer *buf, size_t offset, size_t bytes,
+                              const char *what) {
   if (!buf) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: buffer is NULL", what);
   if (offset > buf->bytes || bytes > buf->bytes - offset)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: bytes %zu..%zu outside a buffer of %zu bytes",
@@ -95,8 +99,8 @@ coh_status coh_buffer_write(coh_ctx *ctx, coh_buffer *buf, size_t offset, size_t
   }
   /* Waits for the engine's previous command, which may still read this buffer. */
   cl_int err = clEnqueueWriteBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, src,
-                                    ctx->last_event ? 1 : 0, ctx->last_event ? &ctx->last_event : NULL,
-                                    NULL);
+                                    ctx->last_event ? 1 : 0,
+                                    ctx->last_event ? &ctx->last_event : NULL, NULL);
   return err == CL_SUCCESS ? COH_SUCCESS : coh_fail_cl(err, "clEnqueueWriteBuffer");
 }
 
@@ -108,8 +112,8 @@ coh_status coh_buffer_read(coh_ctx *ctx, const coh_buffer *buf, size_t offset, s
     memcpy(dst, (const char *)buf->host + offset, bytes);
     return COH_SUCCESS;
   }
-  cl_int err = clEnqueueReadBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, dst,
-                                   ctx->last_event ? 1 : 0, ctx->last_event ? &ctx->last_event : NULL,
-                                   NULL);
+  cl_int err =
+      clEnqueueReadBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, dst,
+                          ctx->last_event ? 1 : 0, ctx->last_event ? &ctx->last_event : NULL, NULL);
   return err == CL_SUCCESS ? COH_SUCCESS : coh_fail_cl(err, "clEnqueueReadBuffer");
 }

@@ -102,7 +102,8 @@ coh_status coh_ctx_create(coh_ctx **out, const char *device) {
   *out = ctx;
   return COH_SUCCESS;
 cleanup:
-  coh_fail_context(st, "creating a context on %s", device && *device ? device : "the default device");
+  coh_fail_context(st, "creating a context on %s",
+                   device && *device ? device : "the default device");
   coh_ctx_destroy(&ctx);
   return st;
 }
@@ -116,8 +117,10 @@ coh_status coh_ctx_create_from_cl(coh_ctx **out, cl_context context, cl_command_
   coh_runtime_prepare_environment();
   cl_context queue_context = NULL;
   cl_device_id device = NULL;
-  cl_int err = clGetCommandQueueInfo(queue, CL_QUEUE_CONTEXT, sizeof queue_context, &queue_context, NULL);
-  if (err != CL_SUCCESS) return coh_fail_cl(err, "clGetCommandQueueInfo(CL_QUEUE_CONTEXT) on the caller's queue");
+  cl_int err =
+      clGetCommandQueueInfo(queue, CL_QUEUE_CONTEXT, sizeof queue_context, &queue_context, NULL);
+  if (err != CL_SUCCESS)
+    return coh_fail_cl(err, "clGetCommandQueueInfo(CL_QUEUE_CONTEXT) on the caller's queue");
   if (queue_context != context)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "coh_ctx_create_from_cl: the queue belongs to another cl_context");

@@ -18,7 +18,7 @@ typedef struct coh_kernel_entry {
 typedef struct coh_profile_row {
   const char *op_name; /* from the op descriptor (static storage) */
   unsigned long calls;
-  double seconds;     /* device time from profiling events, or wall clock on cpu-ref */
+  double seconds;      /* device time from profiling events, or wall clock on cpu-ref */
   unsigned long timed; /* calls whose time is known */
   double bytes;
 } coh_profile_row;
@@ -32,7 +32,7 @@ struct coh_ctx {
   coh_backend backend;
   coh_device_info info;
   cl_device_id device;
-  cl_context context;   /* retained (own or caller's) */
+  cl_context context; /* retained (own or caller's) */
   cl_command_queue queue;
   int out_of_order;
   int queue_profiling;
@@ -69,8 +69,8 @@ coh_status coh_program_kernel(coh_ctx *ctx, const coh_op *op, cl_kernel *kernel)
 void coh_program_release_all(coh_ctx *ctx);
 
 /* profile.c */
-coh_status coh_profile_record(coh_ctx *ctx, const coh_op *op, double wall_seconds,
-                              size_t bytes, cl_event event);
+coh_status coh_profile_record(coh_ctx *ctx, const coh_op *op, double wall_seconds, size_t bytes,
+                              cl_event event);
 void coh_profile_resolve(coh_ctx *ctx);
 void coh_profile_release(coh_ctx *ctx);
 

@@ -67,8 +67,8 @@ static coh_status enumerate_cl(cl_entry **out, size_t *count) {
         e->platform = plats[p];
         e->device = devs[d];
         e->index_in_platform = d;
-        clGetPlatformInfo(plats[p], CL_PLATFORM_NAME, sizeof e->platform_name - 1,
-                          e->platform_name, NULL);
+        clGetPlatformInfo(plats[p], CL_PLATFORM_NAME, sizeof e->platform_name - 1, e->platform_name,
+                          NULL);
         clGetPlatformInfo(plats[p], CL_PLATFORM_VERSION, sizeof e->platform_version - 1,
                           e->platform_version, NULL);
       }
@@ -93,7 +93,8 @@ static void info_string(cl_device_id dev, cl_device_info what, char *dst, size_t
   dst[size - 1] = '\0';
 }
 
-coh_status coh_device_describe(cl_platform_id platform, cl_device_id device, coh_device_info *info) {
+coh_status coh_device_describe(cl_platform_id platform, cl_device_id device,
+                               coh_device_info *info) {
   memset(info, 0, sizeof *info);
   if (!platform && clGetDeviceInfo(device, CL_DEVICE_PLATFORM, sizeof platform, &platform, NULL))
     platform = NULL;

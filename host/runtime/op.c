@@ -10,10 +10,12 @@
 static coh_status check_args(const coh_ctx *ctx, const coh_op *op, const coh_arg *args,
                              const coh_range *range) {
   if (!range || range->dims < 1 || range->dims > 3)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: range must have 1 to 3 dimensions", op->name);
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: range must have 1 to 3 dimensions",
+                    op->name);
   for (unsigned d = 0; d < range->dims; d++)
     if (range->global[d] == 0)
-      return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: empty range in dimension %u", op->name, d);
+      return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: empty range in dimension %u", op->name,
+                      d);
   for (unsigned i = 0; i < op->arg_count; i++) {
     if (args[i].kind != op->signature[i])
       return coh_fail(COH_ERROR_INTERNAL, "op %s: argument %u has kind %d, the signature says %d",
@@ -37,7 +39,9 @@ static coh_status set_kernel_args(cl_kernel kernel, const coh_op *op, const coh_
   for (unsigned i = 0; i < op->arg_count; i++) {
     cl_int err;
     switch (args[i].kind) {
-    case COH_ARG_BUFFER: err = clSetKernelArg(kernel, i, sizeof(cl_mem), &args[i].v.buffer->mem); break;
+    case COH_ARG_BUFFER:
+      err = clSetKernelArg(kernel, i, sizeof(cl_mem), &args[i].v.buffer->mem);
+      break;
     case COH_ARG_I32: err = clSetKernelArg(kernel, i, sizeof(cl_int), &args[i].v.i32); break;
     case COH_ARG_U32: err = clSetKernelArg(kernel, i, sizeof(cl_uint), &args[i].v.u32); break;
     case COH_ARG_F32: err = clSetKernelArg(kernel, i, sizeof(cl_float), &args[i].v.f32); break;
@@ -67,13 +71,14 @@ static coh_status enqueue_cl(coh_ctx *ctx, const coh_op *op, const coh_arg *args
     waits = coh_calloc(wait_count + 1, sizeof *waits, "an event wait list");
     if (!waits) return COH_ERROR_OUT_OF_MEMORY;
   }
-  for (cl_uint i = 0; i < wait_count; i++) waits[n++] = wait_list[i];
+  for (cl_uint i = 0; i < wait_count; i++)
+    waits[n++] = wait_list[i];
   if (ctx->last_event) waits[n++] = ctx->last_event;
   cl_event done = NULL;
   double t0 = coh_now_seconds();
-  cl_int err = clEnqueueNDRangeKernel(ctx->queue, kernel, range->dims, NULL, range->global,
-                                      range->local[0] ? range->local : NULL, n,
-                                      n ? waits : NULL, &done);
+  cl_int err =
+      clEnqueueNDRangeKernel(ctx->queue, kernel, range->dims, NULL, range->global,
+                             range->local[0] ? range->local : NULL, n, n ? waits : NULL, &done);
   double t1 = coh_now_seconds();
   if (waits != stack_waits) free(waits);
   if (err != CL_SUCCESS)
@@ -93,7 +98,8 @@ coh_status coh_op_enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
                           const coh_range *range, size_t bytes_moved, cl_uint wait_count,
                           const cl_event *wait_list, cl_event *event) {
   if (event) *event = NULL;
-  if (!ctx || !op) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_op_enqueue: NULL context or op");
+  if (!ctx || !op)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_op_enqueue: NULL context or op");
   coh_status st = check_args(ctx, op, args, range);
   if (st != COH_SUCCESS) return st;
   if (ctx->backend == COH_BACKEND_OPENCL)

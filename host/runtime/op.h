@@ -51,13 +51,13 @@ typedef struct coh_range {
 typedef coh_status (*coh_reference_fn)(const coh_arg *args, const coh_range *range);
 
 typedef struct coh_op {
-  const char *name;        /* "diffusion.apply": the name in profiles and self-checks */
-  const char *program;     /* "diffusion_operator.cl" */
-  const char *kernel;      /* the __kernel function's name */
+  const char *name;    /* "diffusion.apply": the name in profiles and self-checks */
+  const char *program; /* "diffusion_operator.cl" */
+  const char *kernel;  /* the __kernel function's name */
   unsigned arg_count;
   const coh_arg_kind *signature; /* arg_count kinds, checked on every enqueue */
   coh_reference_fn reference;
-  int needs_fp64;          /* refuse (COH_ERROR_UNSUPPORTED) on devices without fp64 */
+  int needs_fp64; /* refuse (COH_ERROR_UNSUPPORTED) on devices without fp64 */
 } coh_op;
 
 /* Enqueues (OpenCL) or runs (cpu-ref) one op. bytes_moved feeds the profile (0 if unknown).

@@ -57,7 +57,8 @@ void coh_profile_resolve(coh_ctx *ctx) {
     if (clWaitForEvents(1, &e) == CL_SUCCESS &&
         clGetEventProfilingInfo(e, CL_PROFILING_COMMAND_START, sizeof start, &start, NULL) ==
             CL_SUCCESS &&
-        clGetEventProfilingInfo(e, CL_PROFILING_COMMAND_END, sizeof end, &end, NULL) == CL_SUCCESS &&
+        clGetEventProfilingInfo(e, CL_PROFILING_COMMAND_END, sizeof end, &end, NULL) ==
+            CL_SUCCESS &&
         end >= start) {
       coh_profile_row *r = &ctx->rows[ctx->pending[i].row];
       r->seconds += 1e-9 * (double)(end - start);
@@ -69,7 +70,8 @@ void coh_profile_resolve(coh_ctx *ctx) {
 }
 
 void coh_profile_release(coh_ctx *ctx) {
-  for (unsigned i = 0; i < ctx->pending_count; i++) clReleaseEvent(ctx->pending[i].event);
+  for (unsigned i = 0; i < ctx->pending_count; i++)
+    clReleaseEvent(ctx->pending[i].event);
   free(ctx->pending);
   free(ctx->rows);
   ctx->pending = NULL;
@@ -82,10 +84,10 @@ void coh_ctx_print_profile(coh_ctx *ctx, void *stream) {
   if (ctx->backend == COH_BACKEND_OPENCL) coh_profile_resolve(ctx);
   fprintf(out, "coh profile on %s (%s): %s\n", ctx->info.id, ctx->info.name,
           ctx->backend == COH_BACKEND_CPU_REF ? "wall-clock times"
-          : ctx->queue_profiling             ? "device times from OpenCL profiling events"
-                                             : "no device times: the queue lacks profiling");
-  fprintf(out, "  %-28s %8s %12s %12s %12s %10s\n", "op", "calls", "total ms", "mean us", "MB moved",
-          "GB/s");
+          : ctx->queue_profiling              ? "device times from OpenCL profiling events"
+                                              : "no device times: the queue lacks profiling");
+  fprintf(out, "  %-28s %8s %12s %12s %12s %10s\n", "op", "calls", "total ms", "mean us",
+          "MB moved", "GB/s");
   for (unsigned i = 0; i < ctx->row_count; i++) {
     const coh_profile_row *r = &ctx->rows[i];
     if (!r->timed) {

@@ -1,6 +1,6 @@
-/* The program registry: each kernel file (kernels/NAME.cl) is built at most once per context, on first use,
- * from the embedded copy, or from $COH_KERNEL_DIR when set (for kernel development without
- * rebuilding the library). Kernels are cached per op. */
+/* The program registry: each kernel file (kernels/NAME.cl) is built at most once per context, on
+ * first use, from the embedded copy, or from $COH_KERNEL_DIR when set (for kernel development
+ * without rebuilding the library). Kernels are cached per op. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -63,8 +63,9 @@ static coh_status build_failure(cl_program program, cl_device_id device, cl_int 
       log[0] = '\0';
     log[log_size] = '\0';
   }
-  coh_status st = coh_fail(COH_ERROR_KERNEL_BUILD, "building kernels '%s' failed (%s); build log:\n%s",
-                           file_name, coh_status_name(err), log && log[0] ? log : "(empty)");
+  coh_status st =
+      coh_fail(COH_ERROR_KERNEL_BUILD, "building kernels '%s' failed (%s); build log:\n%s",
+               file_name, coh_status_name(err), log && log[0] ? log : "(empty)");
   free(log);
   return st;
 }
@@ -87,8 +88,8 @@ static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program 
   } else {
     source = embedded_source(file_name);
     if (!source) {
-      st = coh_fail(COH_ERROR_NOT_FOUND, "no embedded kernel file '%s' (is it in kernels/meson.build?)",
-                    file_name);
+      st = coh_fail(COH_ERROR_NOT_FOUND,
+                    "no embedded kernel file '%s' (is it in kernels/meson.build?)", file_name);
       goto cleanup;
     }
   }
@@ -163,8 +164,10 @@ coh_status coh_program_kernel(coh_ctx *ctx, const coh_op *op, cl_kernel *out) {
 }
 
 void coh_program_release_all(coh_ctx *ctx) {
-  for (unsigned i = 0; i < ctx->kernel_count; i++) clReleaseKernel(ctx->kernels[i].kernel);
-  for (unsigned i = 0; i < ctx->program_count; i++) clReleaseProgram(ctx->programs[i].program);
+  for (unsigned i = 0; i < ctx->kernel_count; i++)
+    clReleaseKernel(ctx->kernels[i].kernel);
+  for (unsigned i = 0; i < ctx->program_count; i++)
+    clReleaseProgram(ctx->programs[i].program);
   free(ctx->kernels);
   free(ctx->programs);
   ctx->kernels = NULL;

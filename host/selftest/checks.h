@@ -5,8 +5,8 @@
 
 #include "coh/selftest.h"
 
-typedef coh_status (*coh_module_check_fn)(coh_ctx *device, coh_ctx *reference,
-                                          coh_check_sink sink, void *user, int *failures);
+typedef coh_status (*coh_module_check_fn)(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                          void *user, int *failures);
 
 coh_status coh_diffusion_operator_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
                                         void *user, int *failures);

@@ -4,6 +4,8 @@
 
 #include <stddef.h>
 
+#include "coh/status.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -20,12 +22,12 @@ typedef struct coh_array {
   void *data; /* owned; free with coh_array_free() */
 } coh_array;
 
-size_t coh_dtype_size(coh_dtype dtype);
-const char *coh_dtype_name(coh_dtype dtype); /* "float32", "float64", "uint8", "int32" */
-size_t coh_array_count(const coh_array *a);  /* product of shape; 1 for ndim 0 */
+COH_API size_t coh_dtype_size(coh_dtype dtype);
+COH_API const char *coh_dtype_name(coh_dtype dtype); /* "float32", "float64", "uint8", "int32" */
+COH_API size_t coh_array_count(const coh_array *a);  /* product of shape; 1 for ndim 0 */
 /* Allocates zeroed data for the given shape; sets the last error on failure. */
-int coh_array_alloc(coh_array *a, coh_dtype dtype, int ndim, const size_t *shape);
-void coh_array_free(coh_array *a); /* frees data and zeroes *a; accepts a zeroed array */
+COH_API int coh_array_alloc(coh_array *a, coh_dtype dtype, int ndim, const size_t *shape);
+COH_API void coh_array_free(coh_array *a); /* frees data and zeroes *a; accepts a zeroed array */
 
 /* An image: rows top to bottom, pixels interleaved, linear float values. */
 typedef struct coh_image {
@@ -33,8 +35,8 @@ typedef struct coh_image {
   float *pixels;               /* width*height*channels floats; owned */
 } coh_image;
 
-int coh_image_alloc(coh_image *img, int width, int height, int channels);
-void coh_image_free(coh_image *img);
+COH_API int coh_image_alloc(coh_image *img, int width, int height, int channels);
+COH_API void coh_image_free(coh_image *img);
 
 #ifdef __cplusplus
 }

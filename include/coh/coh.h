@@ -18,7 +18,7 @@
 extern "C" {
 #endif
 
-const char *coh_version(void); /* COH_VERSION_STRING of the library actually loaded */
+COH_API const char *coh_version(void); /* COH_VERSION_STRING of the library actually loaded */
 
 #ifdef __cplusplus
 }

@@ -35,30 +35,31 @@ typedef struct coh_grid {
   double hx, hy, hz; /* node spacing in mm, > 0 */
 } coh_grid;
 
-size_t coh_grid_nodes(const coh_grid *grid);
+COH_API size_t coh_grid_nodes(const coh_grid *grid);
 /* COH_ERROR_INVALID_ARGUMENT naming the offending field. */
-coh_status coh_grid_validate(const coh_grid *grid);
+COH_API coh_status coh_grid_validate(const coh_grid *grid);
 
 /* Fresnel diffuse reflectance F_dr and the boundary constant C = (1 + F_dr) / (1 - F_dr). */
 typedef enum coh_fdr_formula {
   COH_FDR_GROENHUIS, /* Groenhuis et al. 1983 / Egan polynomial: -1.440/eta^2 + 0.710/eta + 0.668
                         + 0.0636 eta; C(1.3) = 2.60 */
 } coh_fdr_formula;
-double coh_fresnel_diffuse_reflectance(double eta, coh_fdr_formula formula);
-double coh_boundary_constant(double eta, coh_fdr_formula formula);
+COH_API double coh_fresnel_diffuse_reflectance(double eta, coh_fdr_formula formula);
+COH_API double coh_boundary_constant(double eta, coh_fdr_formula formula);
 
 /* y = A x (float32 on the device; the cpu-ref twin computes in double). Host convenience form:
  * arrays of coh_grid_nodes(grid) floats; kappa >= 0, mu >= 0, C > 0 (NaN or negative coefficients
  * are refused with COH_ERROR_BAD_INPUT naming the first bad node). */
-coh_status coh_diffusion_apply(coh_ctx *ctx, const coh_grid *grid, double C, const float *kappa,
-                               const float *mu, const float *x, float *y);
+COH_API coh_status coh_diffusion_apply(coh_ctx *ctx, const coh_grid *grid, double C,
+                                       const float *kappa, const float *mu, const float *x,
+                                       float *y);
 
 /* Enqueue form over buffers (coh_buffer_wrap() makes a caller's cl_mem one): no validation of the
  * coefficient values (they are on the device), no blocking. */
-coh_status coh_diffusion_apply_enqueue(coh_ctx *ctx, const coh_grid *grid, double C,
-                                       coh_buffer *kappa, coh_buffer *mu, coh_buffer *x,
-                                       coh_buffer *y, cl_uint wait_count,
-                                       const cl_event *wait_list, cl_event *event);
+COH_API coh_status coh_diffusion_apply_enqueue(coh_ctx *ctx, const coh_grid *grid, double C,
+                                               coh_buffer *kappa, coh_buffer *mu, coh_buffer *x,
+                                               coh_buffer *y, cl_uint wait_count,
+                                               const cl_event *wait_list, cl_event *event);
 
 #ifdef __cplusplus
 }

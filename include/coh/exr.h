@@ -13,8 +13,8 @@ extern "C" {
 
 typedef enum coh_exr_pixel { COH_EXR_HALF, COH_EXR_FLOAT } coh_exr_pixel;
 
-coh_status coh_exr_read(const char *path, coh_image *out);
-coh_status coh_exr_write(const char *path, const coh_image *img, coh_exr_pixel pixel_type);
+COH_API coh_status coh_exr_read(const char *path, coh_image *out);
+COH_API coh_status coh_exr_write(const char *path, const coh_image *img, coh_exr_pixel pixel_type);
 
 #ifdef __cplusplus
 }

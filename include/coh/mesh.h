@@ -15,31 +15,31 @@ extern "C" {
 typedef struct coh_mesh {
   size_t vertex_count;
   size_t triangle_count;
-  float *positions;        /* 3 per vertex */
-  float *colors;           /* 3 per vertex in [0,1], or NULL */
-  unsigned *triangles;     /* 3 vertex indices per triangle, counter-clockwise seen from outside */
+  float *positions;    /* 3 per vertex */
+  float *colors;       /* 3 per vertex in [0,1], or NULL */
+  unsigned *triangles; /* 3 vertex indices per triangle, counter-clockwise seen from outside */
 } coh_mesh;
 
 typedef struct coh_mesh_topology {
-  size_t edge_count;             /* undirected edges */
-  size_t boundary_edges;         /* edges used by exactly one triangle */
-  size_t non_manifold_edges;     /* edges used by three or more triangles */
-  size_t inconsistent_edges;     /* edges whose two triangles traverse it in the same direction */
-  size_t degenerate_triangles;   /* triangles with a repeated vertex index */
-  size_t components;             /* connected components (by shared edges) */
-  long euler_characteristic;     /* V - E + F */
-  int closed;                    /* no boundary, no non-manifold, no inconsistent edges */
+  size_t edge_count;           /* undirected edges */
+  size_t boundary_edges;       /* edges used by exactly one triangle */
+  size_t non_manifold_edges;   /* edges used by three or more triangles */
+  size_t inconsistent_edges;   /* edges whose two triangles traverse it in the same direction */
+  size_t degenerate_triangles; /* triangles with a repeated vertex index */
+  size_t components;           /* connected components (by shared edges) */
+  long euler_characteristic;   /* V - E + F */
+  int closed;                  /* no boundary, no non-manifold, no inconsistent edges */
 } coh_mesh_topology;
 
 /* Scales positions by unit_mm (mesh units to millimetres; 1 keeps them). Empty meshes, files
  * Assimp cannot parse and meshes without triangles are COH_ERROR_BAD_INPUT naming the file. */
-coh_status coh_mesh_read(const char *path, double unit_mm, coh_mesh *out);
-coh_status coh_mesh_topology_check(const coh_mesh *mesh, coh_mesh_topology *out);
+COH_API coh_status coh_mesh_read(const char *path, double unit_mm, coh_mesh *out);
+COH_API coh_status coh_mesh_topology_check(const coh_mesh *mesh, coh_mesh_topology *out);
 /* COH_ERROR_BAD_INPUT with the counts in the message when the mesh is not closed and manifold. */
-coh_status coh_mesh_require_closed(const coh_mesh *mesh, const char *what);
-coh_status coh_mesh_write_ply(const char *path, const coh_mesh *mesh);
-coh_status coh_mesh_write_stl(const char *path, const coh_mesh *mesh);
-void coh_mesh_free(coh_mesh *mesh);
+COH_API coh_status coh_mesh_require_closed(const coh_mesh *mesh, const char *what);
+COH_API coh_status coh_mesh_write_ply(const char *path, const coh_mesh *mesh);
+COH_API coh_status coh_mesh_write_stl(const char *path, const coh_mesh *mesh);
+COH_API void coh_mesh_free(coh_mesh *mesh);
 
 #ifdef __cplusplus
 }

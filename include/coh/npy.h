@@ -15,8 +15,8 @@ extern "C" {
  * unsupported version, malformed header dictionary, unsupported dtype (COH_ERROR_UNSUPPORTED),
  * Fortran order (COH_ERROR_UNSUPPORTED), a header claiming sizes that overflow or exceed the
  * file, a truncated payload; COH_ERROR_IO when the file cannot be opened or read. */
-coh_status coh_npy_read(const char *path, coh_array *out);
-coh_status coh_npy_write(const char *path, const coh_array *array);
+COH_API coh_status coh_npy_read(const char *path, coh_array *out);
+COH_API coh_status coh_npy_write(const char *path, const coh_array *array);
 
 #ifdef __cplusplus
 }

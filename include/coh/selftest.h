@@ -25,7 +25,7 @@ typedef void (*coh_check_sink)(const coh_check_result *result, void *user);
 /* Runs every check on ctx (against a cpu-ref context the call creates). Calls sink for each
  * result. Returns COH_ERROR_MISMATCH when a check failed, another status when a check could not
  * run (device failure), COH_SUCCESS otherwise. */
-coh_status coh_selftest_run(coh_ctx *ctx, coh_check_sink sink, void *user);
+COH_API coh_status coh_selftest_run(coh_ctx *ctx, coh_check_sink sink, void *user);
 
 #ifdef __cplusplus
 }

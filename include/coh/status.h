@@ -6,6 +6,13 @@
 #ifndef COH_STATUS_H
 #define COH_STATUS_H
 
+/* Marks the library's public functions; everything else in libcoh is hidden. */
+#if defined(__GNUC__)
+#define COH_API __attribute__((visibility("default")))
+#else
+#define COH_API
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -26,15 +33,22 @@ typedef enum coh_status {
 } coh_status;
 
 /* "COH_ERROR_BAD_INPUT", "CL_OUT_OF_RESOURCES", ... ; never NULL. */
-const char *coh_status_name(int status);
+COH_API const char *coh_status_name(int status);
 
 /* What failed, where and why, for the last failing call on this thread.
  * Empty string when nothing failed since coh_clear_error(). Never NULL. */
-const char *coh_last_error(void);
-void coh_clear_error(void);
+COH_API const char *coh_last_error(void);
+COH_API void coh_clear_error(void);
+/* Sets this thread's last-error text (printf format) and returns status: for callbacks that
+ * report a failure back through the engine, and for programs built on it. */
+COH_API coh_status coh_fail(coh_status status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
 
 /* CLI exit code for a status: 0 success, 2 bad usage or bad input, 3 device or runtime failure. */
-int coh_status_exit_code(int status);
+COH_API int coh_status_exit_code(int status);
 
 #ifdef __cplusplus
 }

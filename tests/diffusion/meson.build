@@ -1,5 +1,5 @@
-# tests for diffusion
-exe = executable('test_operator', 'test_operator.c', dependencies: test_dep)
+# tests for diffusion (the operator test reaches its internal reference functions)
+exe = executable('test_operator', 'test_operator.c', dependencies: test_internal_dep)
 foreach backend : test_backends
   test('diffusion_operator@' + backend, exe, suite: 'diffusion', timeout: 120,
        env: ['COH_DEVICE=' + backend, 'POCL_CACHE_DIR=' + pocl_cache_root / 'diffusion_operator-' + backend.replace(':', '')])

@@ -44,7 +44,8 @@ static void write_npy(const char *name, int major, int minor, const char *header
   memcpy(buf, "\x93NUMPY", 6);
   buf[6] = (unsigned char)major;
   buf[7] = (unsigned char)minor;
-  for (size_t i = 0; i < len_bytes; i++) buf[8 + i] = (unsigned char)(hlen >> (8 * i));
+  for (size_t i = 0; i < len_bytes; i++)
+    buf[8 + i] = (unsigned char)(hlen >> (8 * i));
   memcpy(buf + 8 + len_bytes, header, hlen);
   if (data_len) memcpy(buf + 8 + len_bytes + hlen, data, data_len);
   write_raw(name, buf, n);
@@ -118,7 +119,8 @@ static void fill(coh_array *a) {
 static void round_trip(coh_dtype dtype, int ndim, const size_t *shape) {
   char name[128];
   int o = snprintf(name, sizeof name, "rt_%s", coh_dtype_name(dtype));
-  for (int i = 0; i < ndim; i++) o += snprintf(name + o, sizeof name - (size_t)o, "_%zu", shape[i]);
+  for (int i = 0; i < ndim; i++)
+    o += snprintf(name + o, sizeof name - (size_t)o, "_%zu", shape[i]);
   snprintf(name + o, sizeof name - (size_t)o, ".npy");
 
   coh_array a, b;
@@ -128,7 +130,8 @@ static void round_trip(coh_dtype dtype, int ndim, const size_t *shape) {
   CHECK_OK(coh_npy_read(path_of(name), &b));
   CHECK(b.dtype == dtype && b.ndim == ndim, "%s: dtype %d ndim %d", name, (int)b.dtype, b.ndim);
   int same_shape = b.ndim == ndim;
-  for (int i = 0; same_shape && i < ndim; i++) same_shape = b.shape[i] == shape[i];
+  for (int i = 0; same_shape && i < ndim; i++)
+    same_shape = b.shape[i] == shape[i];
   CHECK(same_shape, "%s: shape differs", name);
   size_t bytes = coh_array_count(&a) * coh_dtype_size(dtype);
   CHECK(same_shape && memcmp(a.data, b.data, bytes) == 0, "%s: data differs", name);
@@ -384,8 +387,10 @@ static void test_malformed(void) {
     size_t depth = 10000;
     char *h = malloc(depth * 2 + 128);
     int o = sprintf(h, "{'descr': '<f4', 'fortran_order': False, 'shape': (2,), 'x': ");
-    for (size_t i = 0; i < depth; i++) h[o++] = '[';
-    for (size_t i = 0; i < depth; i++) h[o++] = ']';
+    for (size_t i = 0; i < depth; i++)
+      h[o++] = '[';
+    for (size_t i = 0; i < depth; i++)
+      h[o++] = ']';
     strcpy(h + o, "}\n");
     bad_header("deep.npy", h, BAD, "nested");
     free(h);

@@ -139,7 +139,8 @@ static void check_file(const char *name, coh_dtype dtype, int ndim, const size_t
   CHECK_OK(coh_array_alloc(&want, dtype, ndim, shape));
   fill(&want);
   int same = got.dtype == dtype && got.ndim == ndim;
-  for (int i = 0; same && i < ndim; i++) same = got.shape[i] == shape[i];
+  for (int i = 0; same && i < ndim; i++)
+    same = got.shape[i] == shape[i];
   CHECK(same, "%s: dtype %s, rank %d", name, coh_dtype_name(got.dtype), got.ndim);
   size_t bytes = coh_array_count(&want) * coh_dtype_size(dtype);
   CHECK(same && memcmp(got.data, want.data, bytes) == 0, "%s: values differ", name);
@@ -174,7 +175,8 @@ int main(int argc, char **argv) {
     CHECK_OK(coh_npy_write(path_of(name), &a));
     coh_array_free(&a);
     fprintf(list, "%s %s", k->tag, short_names[k->dtype]);
-    for (int i = 0; i < k->ndim; i++) fprintf(list, " %zu", k->shape[i]);
+    for (int i = 0; i < k->ndim; i++)
+      fprintf(list, " %zu", k->shape[i]);
     fprintf(list, "\n");
   }
   fclose(list);

@@ -18,7 +18,8 @@ static void check_device_list(void) {
       char id[32];
       snprintf(id, sizeof id, "cl:%zu", i);
       CHECK(strcmp(devs[i].id, id) == 0, "device %zu has id %s", i, devs[i].id);
-      CHECK(devs[i].max_alloc_bytes > 0 && devs[i].global_mem_bytes > 0, "%s lacks sizes", devs[i].id);
+      CHECK(devs[i].max_alloc_bytes > 0 && devs[i].global_mem_bytes > 0, "%s lacks sizes",
+            devs[i].id);
     }
   }
   CHECK(defaults == 1, "%d defaults", defaults);
@@ -48,7 +49,8 @@ static void check_names(void) {
 static void check_buffers(coh_ctx *ctx) {
   enum { N = 1001 };
   float src[N], dst[N];
-  for (int i = 0; i < N; i++) src[i] = (float)i * 0.5f - 7.0f;
+  for (int i = 0; i < N; i++)
+    src[i] = (float)i * 0.5f - 7.0f;
   coh_buffer *buf = NULL;
   CHECK_OK(coh_buffer_create(ctx, sizeof src, &buf));
   CHECK_OK(coh_buffer_write(ctx, buf, 0, sizeof src, src));
@@ -88,9 +90,11 @@ static void check_build_failure(coh_ctx *unused) {
   if (ctx && coh_ctx_backend(ctx) == COH_BACKEND_OPENCL) {
     coh_grid g = {3, 3, 3, 1, 1, 1};
     float k[27], m[27], x[27], y[27];
-    for (int i = 0; i < 27; i++) k[i] = m[i] = x[i] = 1;
+    for (int i = 0; i < 27; i++)
+      k[i] = m[i] = x[i] = 1;
     CHECK_FAILS_WITH(coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y), COH_ERROR_KERNEL_BUILD);
-    CHECK(strstr(coh_last_error(), "undeclared_thing") != NULL, "no build log in: %s", coh_last_error());
+    CHECK(strstr(coh_last_error(), "undeclared_thing") != NULL, "no build log in: %s",
+          coh_last_error());
   }
   coh_ctx_destroy(&ctx);
   unsetenv("COH_KERNEL_DIR");
