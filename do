@@ -147,7 +147,7 @@ case $cmd in
     exec build/host/coh "$@" ;;
   bench)
     ensure_packages; configure build; build build quiet
-    for b in build/bench/bench_*; do [ -x "$b" ] && "$b" "$@"; done ;;
+    for b in build/bench/bench_*; do if [ -f "$b" ] && [ -x "$b" ]; then "$b" "$@"; fi; done ;;
   help|-h|--help)
     sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' ;;
   *)

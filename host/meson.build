@@ -1,10 +1,30 @@
+# One module a block; add a module's files in its own block.
 lib_sources = files(
-  'core/status.c', 'core/error.c', 'core/alloc.c', 'core/timer.c', 'core/array.c',
-  'runtime/device.c', 'runtime/context.c', 'runtime/program.c', 'runtime/buffer.c',
-  'runtime/op.c', 'runtime/profile.c',
-  'io/atomic_file.c', 'io/npy.c', 'io/exr.c', 'io/image.c', 'io/image_oiio.cpp',
-  'io/mesh.c', 'io/mesh_write.c',
-  'diffusion/operator.c', 'diffusion/operator_ref.c', 'diffusion/operator_check.c',
+  'core/status.c',
+  'core/error.c',
+  'core/alloc.c',
+  'core/timer.c',
+  'core/array.c',
+
+  'runtime/device.c',
+  'runtime/context.c',
+  'runtime/program.c',
+  'runtime/buffer.c',
+  'runtime/op.c',
+  'runtime/profile.c',
+
+  'io/atomic_file.c',
+  'io/npy.c',
+  'io/exr.c',
+  'io/image.c',
+  'io/image_oiio.cpp',
+  'io/mesh.c',
+  'io/mesh_write.c',
+
+  'diffusion/operator.c',
+  'diffusion/operator_ref.c',
+  'diffusion/operator_check.c',
+
   'selftest/selftest.c',
 )
 
@@ -26,10 +46,17 @@ libcoh_internal_dep = declare_dependency(link_with: libcoh_both.get_static_lib()
   dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep])
 
 install_headers(files(
-  '../include/coh/coh.h', '../include/coh/status.h', '../include/coh/array.h',
-  '../include/coh/context.h', '../include/coh/npy.h', '../include/coh/exr.h',
-  '../include/coh/image.h', '../include/coh/mesh.h', '../include/coh/diffusion.h',
-  '../include/coh/selftest.h'),
+  '../include/coh/coh.h',
+  '../include/coh/status.h',
+  '../include/coh/array.h',
+  '../include/coh/context.h',
+  '../include/coh/npy.h',
+  '../include/coh/exr.h',
+  '../include/coh/image.h',
+  '../include/coh/mesh.h',
+  '../include/coh/diffusion.h',
+  '../include/coh/selftest.h',
+  ),
   subdir: 'coh')
 
 pkg = import('pkgconfig')
@@ -37,8 +64,14 @@ pkg.generate(libcoh, name: 'coh', description: 'Coherence: OpenCL engine for tra
              subdirs: [], requires: ['OpenCL'])
 
 coh_exe = executable('coh',
-  files('cli/main.c', 'cli/cli_util.c', 'cli/cmd_info.c', 'cli/cmd_convert.c', 'cli/cmd_selftest.c',
-        'cli/cmd_demo.c'),
+  files(
+    'cli/main.c',
+    'cli/cli_util.c',
+    'cli/cmd_info.c',
+    'cli/cmd_convert.c',
+    'cli/cmd_selftest.c',
+    'cli/cmd_demo.c',
+  ),
   include_directories: inc,
-  dependencies: [libcoh_dep],
+  dependencies: [libcoh_dep, m_dep],
   install: true)

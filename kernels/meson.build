@@ -1,5 +1,6 @@
 # Each kernels/*.cl becomes a C string in embedded_kernels.c; #include "x.cl" lines are inlined,
 # and the depfile makes an edit to an included file rebuild the embedding.
+# One line a file; names start with their module (diffusion_, nystrom_, solid_, ...).
 kernel_sources = files(
   'diffusion_operator.cl',
 )
