@@ -3,10 +3,27 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "../core/alloc.h"
 #include "../core/error.h"
+
+/* The process umask without changing it (umask() would race with other threads): Linux reports
+ * it in /proc/self/status; 022 where that is unavailable. */
+static mode_t current_umask(void) {
+  mode_t mask = 022;
+  FILE *f = fopen("/proc/self/status", "r");
+  if (!f) return mask;
+  char line[256];
+  while (fgets(line, sizeof line, f))
+    if (strncmp(line, "Umask:", 6) == 0) {
+      mask = (mode_t)strtoul(line + 6, NULL, 8);
+      break;
+    }
+  fclose(f);
+  return mask;
+}
 
 static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_open) {
   memset(f, 0, sizeof *f);
@@ -30,6 +47,9 @@ static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_
     free(tmp);
     return st;
   }
+  /* mkstemps creates 0600; outputs get the usual 0666 & ~umask, as fopen would give. A failure
+   * only leaves the permissions narrower, so it is not an error. */
+  (void)fchmod(fd, 0666 & ~current_umask());
   f->tmp_path = tmp;
   f->target_path = coh_strdup(path);
   if (!f->target_path) {

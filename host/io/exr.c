@@ -97,11 +97,16 @@ static coh_status choose_channels(const exr_attr_chlist_t *list, const char *pat
   int r = -1, g = -1, b = -1, a = -1, y = -1;
   for (int i = 0; i < list->num_channels; i++) {
     const char *name = list->entries[i].name.str;
-    if (!strcmp(name, "R")) r = i;
-    else if (!strcmp(name, "G")) g = i;
-    else if (!strcmp(name, "B")) b = i;
-    else if (!strcmp(name, "A")) a = i;
-    else if (!strcmp(name, "Y")) y = i;
+    if (!strcmp(name, "R"))
+      r = i;
+    else if (!strcmp(name, "G"))
+      g = i;
+    else if (!strcmp(name, "B"))
+      b = i;
+    else if (!strcmp(name, "A"))
+      a = i;
+    else if (!strcmp(name, "Y"))
+      y = i;
   }
   int n = list->num_channels;
   if (r >= 0 && g >= 0 && b >= 0 && n == 3 + (a >= 0)) {
@@ -120,15 +125,15 @@ static coh_status choose_channels(const exr_attr_chlist_t *list, const char *pat
       used += (size_t)snprintf(names + used, sizeof names - used, "%s%s", i ? "," : "",
                                list->entries[i].name.str);
     return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "reading EXR '%s': channels {%s} are not Y, Y+A, R+G+B, R+G+B+A or a single "
-                    "channel",
+                    "reading EXR '%s': channels {%s}: want Y, Y+A, R+G+B, R+G+B+A or one channel",
                     path, names[0] ? names : "none");
   }
   for (int c = 0; c < *channels; c++) {
     const exr_attr_chlist_entry_t *e = &list->entries[map[c]];
     if (e->x_sampling != 1 || e->y_sampling != 1)
-      return coh_fail(COH_ERROR_UNSUPPORTED, "reading EXR '%s': channel '%s' is subsampled (%d x %d)",
-                      path, e->name.str, e->x_sampling, e->y_sampling);
+      return coh_fail(COH_ERROR_UNSUPPORTED,
+                      "reading EXR '%s': channel '%s' is subsampled (%d x %d)", path, e->name.str,
+                      e->x_sampling, e->y_sampling);
   }
   return COH_SUCCESS;
 }
@@ -154,7 +159,8 @@ static float half_to_float(uint16_t h) {
     bits = sign;
   } else { /* subnormal: normalise */
     exp = 113;
-    while (!(man & 0x400u)) man <<= 1, exp--;
+    while (!(man & 0x400u))
+      man <<= 1, exp--;
     bits = sign | (exp << 23) | ((man & 0x3ffu) << 13);
   }
   float f;
@@ -185,10 +191,12 @@ static exr_result_t unpack_to_float(exr_decode_pipeline_t *dec) {
           if (ch->data_type == EXR_PIXEL_HALF) {
             v = half_to_float((uint16_t)(b[0] | b[1] << 8));
           } else {
-            uint32_t u = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 |
-                         (uint32_t)b[3] << 24;
-            if (ch->data_type == EXR_PIXEL_FLOAT) memcpy(&v, &u, sizeof v);
-            else v = (float)u;
+            uint32_t u =
+                (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+            if (ch->data_type == EXR_PIXEL_FLOAT)
+              memcpy(&v, &u, sizeof v);
+            else
+              v = (float)u;
           }
           memcpy(dst + (size_t)x * (size_t)ch->user_pixel_stride, &v, sizeof v);
         }
@@ -221,7 +229,8 @@ static coh_status decode_chunk(read_job *job, const exr_chunk_info_t *cinfo, int
   if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "listing channels");
   /* Interleave straight into the image: one pointer per wanted channel, the rest skipped. */
   int nc = img->channels;
-  for (int i = 0; i < job->dec.channel_count; i++) job->dec.channels[i].decode_to_ptr = NULL;
+  for (int i = 0; i < job->dec.channel_count; i++)
+    job->dec.channels[i].decode_to_ptr = NULL;
   for (int c = 0; c < nc; c++) {
     const char *want = list->entries[job->map[c]].name.str;
     for (int i = 0; i < job->dec.channel_count; i++) {
@@ -260,7 +269,8 @@ static coh_status read_scanlines(read_job *job) {
     exr_chunk_info_t cinfo;
     rv = exr_read_scanline_chunk_info(job->ctx, 0, (int)y, &cinfo);
     if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "locating scanlines");
-    coh_status st = decode_chunk(job, &cinfo, cinfo.start_x - job->min_x, cinfo.start_y - job->min_y);
+    coh_status st =
+        decode_chunk(job, &cinfo, cinfo.start_x - job->min_x, cinfo.start_y - job->min_y);
     if (st != COH_SUCCESS) return st;
   }
   return COH_SUCCESS;
@@ -272,9 +282,9 @@ static coh_status read_tiles(read_job *job) {
   if (rv == EXR_ERR_SUCCESS) rv = exr_get_level_sizes(job->ctx, 0, 0, 0, &lw, &lh);
   if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "querying tile sizes");
   if (tw <= 0 || th <= 0 || lw != job->img->width || lh != job->img->height)
-    return coh_fail(COH_ERROR_BAD_INPUT, "reading EXR '%s': tiles %dx%d over level %dx%d do not fit "
-                    "the data window %dx%d", job->path, tw, th, lw, lh, job->img->width,
-                    job->img->height);
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "reading EXR '%s': tiles %dx%d over %dx%d do not fit the data window %dx%d",
+                    job->path, tw, th, lw, lh, job->img->width, job->img->height);
   int nx = (int)(((int64_t)lw + tw - 1) / tw), ny = (int)(((int64_t)lh + th - 1) / th);
   for (int ty = 0; ty < ny; ty++) {
     for (int tx = 0; tx < nx; tx++) {
@@ -332,12 +342,19 @@ coh_status coh_exr_read(const char *path, coh_image *out) {
   }
   int64_t w = (int64_t)dw.max.x - dw.min.x + 1, h = (int64_t)dw.max.y - dw.min.y + 1;
   if (w <= 0 || h <= 0 || w > INT_MAX || h > INT_MAX) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "reading EXR '%s': data window (%d,%d)-(%d,%d) is empty or "
-                  "too large", path, dw.min.x, dw.min.y, dw.max.x, dw.max.y);
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "reading EXR '%s': data window (%d,%d)-(%d,%d) is empty or too large", path,
+                  dw.min.x, dw.min.y, dw.max.x, dw.max.y);
     goto cleanup;
   }
   int channels = 0;
   COH_TRY(st, choose_channels(list, path, &channels, map));
+  /* The library takes the output line stride as an int32. */
+  if ((uint64_t)w * (uint64_t)channels * sizeof(float) > INT32_MAX) {
+    st = coh_fail(COH_ERROR_UNSUPPORTED, "reading EXR '%s': %lld pixels per row is too wide", path,
+                  (long long)w);
+    goto cleanup;
+  }
   COH_TRY(st, coh_image_alloc(&img, (int)w, (int)h, channels));
   job.min_x = dw.min.x;
   job.min_y = dw.min.y;
@@ -409,7 +426,8 @@ static coh_status write_pixels(exr_context_t ctx, const coh_image *img, const ch
     for (int i = 0; i < enc.channel_count; i++) {
       exr_coding_channel_info_t *ch = &enc.channels[i];
       int c = 0;
-      while (c < nc && strcmp(ch->channel_name, channel_names[nc - 1][c]) != 0) c++;
+      while (c < nc && strcmp(ch->channel_name, channel_names[nc - 1][c]) != 0)
+        c++;
       if (c == nc) {
         st = coh_fail(COH_ERROR_INTERNAL, "writing EXR '%s': unexpected channel '%s'", path,
                       ch->channel_name);

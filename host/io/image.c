@@ -83,7 +83,9 @@ static const char *extension(const char *path) {
   return dot && dot != base ? dot + 1 : "";
 }
 
-static int is_alpha(int channels, int c) { return (channels == 2 || channels == 4) && c == channels - 1; }
+static int is_alpha(int channels, int c) {
+  return (channels == 2 || channels == 4) && c == channels - 1;
+}
 
 static int has_valid_shape(const coh_image *img) {
   return img && img->pixels && img->width > 0 && img->height > 0 && img->channels >= 1 &&
@@ -127,7 +129,8 @@ static coh_status check_png(const char *path) {
   uint32_t table[256];
   for (uint32_t n = 0; n < 256; n++) {
     uint32_t c = n;
-    for (int k = 0; k < 8; k++) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+    for (int k = 0; k < 8; k++)
+      c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
     table[n] = c;
   }
   coh_status st = COH_SUCCESS;
@@ -145,7 +148,8 @@ static coh_status check_png(const char *path) {
       problem = "truncated PNG (no IEND chunk)";
       goto cleanup;
     }
-    uint32_t len = (uint32_t)head[0] << 24 | (uint32_t)head[1] << 16 | (uint32_t)head[2] << 8 | head[3];
+    uint32_t len =
+        (uint32_t)head[0] << 24 | (uint32_t)head[1] << 16 | (uint32_t)head[2] << 8 | head[3];
     if (len > 0x7fffffffu) {
       problem = "corrupt PNG chunk length";
       goto cleanup;
@@ -155,14 +159,16 @@ static coh_status check_png(const char *path) {
       goto cleanup;
     }
     uint32_t crc = 0xffffffffu;
-    for (int i = 4; i < 8; i++) crc = table[(crc ^ head[i]) & 0xff] ^ (crc >> 8);
+    for (int i = 4; i < 8; i++)
+      crc = table[(crc ^ head[i]) & 0xff] ^ (crc >> 8);
     for (uint32_t left = len; left > 0;) {
       size_t want = left < sizeof buf ? left : sizeof buf;
       if (fread(buf, 1, want, fp) != want) {
         problem = "truncated PNG";
         goto cleanup;
       }
-      for (size_t i = 0; i < want; i++) crc = table[(crc ^ buf[i]) & 0xff] ^ (crc >> 8);
+      for (size_t i = 0; i < want; i++)
+        crc = table[(crc ^ buf[i]) & 0xff] ^ (crc >> 8);
       left -= (uint32_t)want;
     }
     unsigned char tail[4];
@@ -171,7 +177,8 @@ static coh_status check_png(const char *path) {
       goto cleanup;
     }
     crc ^= 0xffffffffu;
-    uint32_t stored = (uint32_t)tail[0] << 24 | (uint32_t)tail[1] << 16 | (uint32_t)tail[2] << 8 | tail[3];
+    uint32_t stored =
+        (uint32_t)tail[0] << 24 | (uint32_t)tail[1] << 16 | (uint32_t)tail[2] << 8 | tail[3];
     if (crc != stored) {
       problem = "damaged PNG (chunk CRC mismatch)";
       goto cleanup;
@@ -180,8 +187,10 @@ static coh_status check_png(const char *path) {
   }
 
 cleanup:
-  if (ferror(fp)) st = coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
-  else if (problem) st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': %s", path, problem);
+  if (ferror(fp))
+    st = coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
+  else if (problem)
+    st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': %s", path, problem);
   fclose(fp);
   return st;
 }
@@ -255,8 +264,8 @@ static coh_status read_with_oiio(const char *path, coh_image *img, unsigned flag
     goto cleanup;
   }
   if (info.depth > 1) {
-    st = coh_fail(COH_ERROR_UNSUPPORTED, "reading image '%s': volume images (depth %d) are not "
-                  "supported", path, info.depth);
+    st = coh_fail(COH_ERROR_UNSUPPORTED, "reading image '%s': volume images are not supported",
+                  path);
     goto cleanup;
   }
   if (info.channels < 1 || info.channels > 4) {
@@ -327,11 +336,15 @@ coh_status coh_image_write(const char *path, const coh_image *img, unsigned flag
   if (!strcasecmp(ext, "exr")) return coh_exr_write(path, img, COH_EXR_HALF);
   int jpeg = !strcasecmp(ext, "jpg") || !strcasecmp(ext, "jpeg");
   int sample_type;
-  if (jpeg || !strcasecmp(ext, "png")) sample_type = COH_OIIO_UINT8;
-  else if (!strcasecmp(ext, "tif") || !strcasecmp(ext, "tiff")) sample_type = COH_OIIO_UINT16;
+  if (jpeg || !strcasecmp(ext, "png"))
+    sample_type = COH_OIIO_UINT8;
+  else if (!strcasecmp(ext, "tif") || !strcasecmp(ext, "tiff"))
+    sample_type = COH_OIIO_UINT16;
   else
-    return coh_fail(COH_ERROR_UNSUPPORTED, "writing image '%s': unknown extension '%s' (use png, "
-                    "jpg, jpeg, tif, tiff or exr)", path, ext);
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "writing image '%s': unknown extension '%s' (use png, "
+                    "jpg, jpeg, tif, tiff or exr)",
+                    path, ext);
 
   coh_status st = COH_SUCCESS;
   coh_atomic_file f;

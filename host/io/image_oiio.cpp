@@ -58,7 +58,8 @@ namespace {
 void set_error(char *err, size_t err_size, const std::string &text, const char *fallback) {
   if (!err || err_size == 0) return;
   std::string line = text;
-  while (!line.empty() && (line.back() == '\n' || line.back() == ' ')) line.pop_back();
+  while (!line.empty() && (line.back() == '\n' || line.back() == ' '))
+    line.pop_back();
   for (size_t at = line.find('\n'); at != std::string::npos; at = line.find('\n', at))
     line.replace(at, 1, "; ");
   std::snprintf(err, err_size, "%s", line.empty() ? fallback : line.c_str());
@@ -161,10 +162,12 @@ int coh_oiio_write(const char *path, int width, int height, int channels, int al
       return COH_OIIO_NO_WRITER;
     }
     OIIO::ImageSpec spec(width, height, channels, type);
-    static const char *const names[4][4] = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+    static const char *const names[4][4] = {
+        {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
     if (channels >= 1 && channels <= 4) {
       spec.channelnames.clear();
-      for (int c = 0; c < channels; c++) spec.channelnames.emplace_back(names[channels - 1][c]);
+      for (int c = 0; c < channels; c++)
+        spec.channelnames.emplace_back(names[channels - 1][c]);
     }
     spec.alpha_channel = alpha_channel;
     // The data are straight (not premultiplied): keep the writer from dividing by alpha.

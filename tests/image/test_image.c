@@ -114,8 +114,7 @@ static void test_exr_round_trips(void) {
         CHECK(e <= 1e-3, "half %dx%d c%d: relative error %g", sizes[s][0], sizes[s][1], nc, e);
       }
       if (same_shape(&img, &full))
-        CHECK(!memcmp(img.pixels, full.pixels,
-                      (size_t)img.width * img.height * nc * sizeof(float)),
+        CHECK(!memcmp(img.pixels, full.pixels, (size_t)img.width * img.height * nc * sizeof(float)),
               "float %dx%d c%d not exact", sizes[s][0], sizes[s][1], nc);
       /* The generic reader routes EXR to the same code and applies no transfer function. */
       coh_image via = {0};
@@ -187,6 +186,7 @@ typedef struct custom_exr {
   int nc;
   const char *names[5];
   exr_pixel_type_t types[5];
+  exr_compression_t compression; /* EXR_COMPRESSION_NONE (0) unless set */
 } custom_exr;
 
 static void quiet(exr_const_context_t c, exr_result_t code, const char *msg) {
@@ -234,19 +234,22 @@ static int write_custom(const char *path, const custom_exr *d) {
     for (int y = 0; y < d->height; y++)
       for (int x = 0; x < d->width; x++) {
         float v = custom_value(x, y, c);
-        if (d->types[c] == EXR_PIXEL_UINT) ((uint32_t *)planes[c])[(size_t)y * d->width + x] = (uint32_t)v;
-        else ((float *)planes[c])[(size_t)y * d->width + x] = v;
+        if (d->types[c] == EXR_PIXEL_UINT)
+          ((uint32_t *)planes[c])[(size_t)y * d->width + x] = (uint32_t)v;
+        else
+          ((float *)planes[c])[(size_t)y * d->width + x] = v;
       }
   }
   if (exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init)) goto done;
-  if (exr_add_part(ctx, NULL, d->tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE, &part)) goto done;
+  if (exr_add_part(ctx, NULL, d->tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE, &part))
+    goto done;
   exr_attr_box2i_t dw;
   dw.min.x = d->min_x, dw.min.y = d->min_y;
   dw.max.x = d->min_x + d->width - 1, dw.max.y = d->min_y + d->height - 1;
   exr_attr_v2f_t center;
   center.x = 0.f, center.y = 0.f;
   if (exr_initialize_required_attr(ctx, part, &dw, &dw, 1.f, &center, 1.f,
-                                   EXR_LINEORDER_INCREASING_Y, EXR_COMPRESSION_ZIP))
+                                   EXR_LINEORDER_INCREASING_Y, d->compression))
     goto done;
   if (d->tiled &&
       exr_set_tile_descriptor(ctx, part, 16, 8, EXR_TILE_ONE_LEVEL, EXR_TILE_ROUND_DOWN))
@@ -277,13 +280,15 @@ static int write_custom(const char *path, const custom_exr *d) {
       enc_ready = 1;
       for (int i = 0; i < enc.channel_count; i++) {
         int c = 0;
-        while (c < d->nc && strcmp(enc.channels[i].channel_name, d->names[c])) c++;
+        while (c < d->nc && strcmp(enc.channels[i].channel_name, d->names[c]))
+          c++;
         if (c == d->nc) goto done;
         enc.channels[i].encode_from_ptr =
             (const uint8_t *)planes[c] + ((size_t)y0 * d->width + x0) * 4;
         enc.channels[i].user_pixel_stride = 4;
         enc.channels[i].user_line_stride = d->width * 4;
-        enc.channels[i].user_data_type = d->types[c] == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
+        enc.channels[i].user_data_type =
+            d->types[c] == EXR_PIXEL_UINT ? EXR_PIXEL_UINT : EXR_PIXEL_FLOAT;
         enc.channels[i].user_bytes_per_element = 4;
       }
       if (exr_encoding_choose_default_routines(ctx, part, &enc)) goto done;
@@ -299,7 +304,8 @@ static int write_custom(const char *path, const custom_exr *d) {
 done:
   if (enc_ready) exr_encoding_destroy(ctx, &enc);
   if (ctx && exr_finish(&ctx)) ok = 0;
-  for (int c = 0; c < 5; c++) free(planes[c]);
+  for (int c = 0; c < 5; c++)
+    free(planes[c]);
   return ok;
 }
 
@@ -316,7 +322,8 @@ static void check_custom(const char *label, const custom_exr *d, int want_nc, co
     for (int y = 0; y < d->height; y++)
       for (int x = 0; x < d->width; x++)
         for (int c = 0; c < want_nc; c++)
-          bad += img.pixels[((size_t)y * d->width + x) * want_nc + c] != custom_value(x, y, order[c]);
+          bad +=
+              img.pixels[((size_t)y * d->width + x) * want_nc + c] != custom_value(x, y, order[c]);
     CHECK(bad == 0, "%s: %d samples differ", label, bad);
   }
   coh_image_free(&img);
@@ -324,38 +331,96 @@ static void check_custom(const char *label, const custom_exr *d, int want_nc, co
 
 static void test_exr_layouts(void) {
   /* Tiled, odd size (partial edge tiles), offset data window, RGBA given out of order. */
-  custom_exr tiled = {1, -5, 12, 37, 23, 4, {"A", "B", "G", "R"},
-                      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT, EXR_PIXEL_HALF}};
+  custom_exr tiled = {1,
+                      -5,
+                      12,
+                      37,
+                      23,
+                      4,
+                      {"A", "B", "G", "R"},
+                      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT, EXR_PIXEL_HALF},
+                      EXR_COMPRESSION_ZIP};
   check_custom("tiled RGBA", &tiled, 4, (const int[]){3, 2, 1, 0});
-  custom_exr tiled_y = {1, 0, 0, 40, 9, 1, {"Y"}, {EXR_PIXEL_FLOAT}};
+  custom_exr tiled_y = {1, 0, 0, 40, 9, 1, {"Y"}, {EXR_PIXEL_FLOAT}, EXR_COMPRESSION_ZIP};
   check_custom("tiled Y", &tiled_y, 1, (const int[]){0});
   /* Scanline with a data window away from the origin, uint channels, Y + A. */
-  custom_exr ya = {0, 100, -30, 19, 41, 2, {"Y", "A"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF}};
+  custom_exr ya = {
+      0, 100, -30, 19, 41, 2, {"Y", "A"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF}, EXR_COMPRESSION_ZIP};
   check_custom("offset Y,A uint", &ya, 2, (const int[]){0, 1});
   /* A single channel of any name. */
-  custom_exr depth = {0, 0, 0, 13, 5, 1, {"Z"}, {EXR_PIXEL_FLOAT}};
+  custom_exr depth = {0, 0, 0, 13, 5, 1, {"Z"}, {EXR_PIXEL_FLOAT}, EXR_COMPRESSION_ZIP};
   check_custom("single Z", &depth, 1, (const int[]){0});
-  custom_exr rgb = {0, 3, 3, 8, 33, 3, {"R", "G", "B"}, {EXR_PIXEL_UINT, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
+  custom_exr rgb = {0,
+                    3,
+                    3,
+                    8,
+                    33,
+                    3,
+                    {"R", "G", "B"},
+                    {EXR_PIXEL_UINT, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT},
+                    EXR_COMPRESSION_ZIP};
   check_custom("mixed RGB", &rgb, 3, (const int[]){0, 1, 2});
   /* All-half RGBA and RGB scanlines: the library's own fast unpackers for these swap channels. */
-  custom_exr rgba_half = {0, 0, 0, 21, 19, 4, {"R", "G", "B", "A"},
-                          {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  custom_exr rgba_half = {0,
+                          0,
+                          0,
+                          21,
+                          19,
+                          4,
+                          {"R", "G", "B", "A"},
+                          {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF},
+                          EXR_COMPRESSION_ZIP};
   check_custom("half RGBA", &rgba_half, 4, (const int[]){0, 1, 2, 3});
-  custom_exr rgb_half = {0, 0, 0, 21, 19, 3, {"R", "G", "B"},
-                         {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  custom_exr rgb_half = {0,
+                         0,
+                         0,
+                         21,
+                         19,
+                         3,
+                         {"R", "G", "B"},
+                         {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF},
+                         EXR_COMPRESSION_ZIP};
   check_custom("half RGB", &rgb_half, 3, (const int[]){0, 1, 2});
-  custom_exr ya_float = {1, 0, 0, 33, 17, 2, {"A", "Y"}, {EXR_PIXEL_FLOAT, EXR_PIXEL_FLOAT}};
+  custom_exr ya_float = {
+      1, 0, 0, 33, 17, 2, {"A", "Y"}, {EXR_PIXEL_FLOAT, EXR_PIXEL_FLOAT}, EXR_COMPRESSION_ZIP};
   check_custom("tiled float Y,A", &ya_float, 2, (const int[]){1, 0});
+  /* Other compressions, including none: a lone float channel is then read straight into place. */
+  const exr_compression_t comps[] = {EXR_COMPRESSION_NONE, EXR_COMPRESSION_RLE,
+                                     EXR_COMPRESSION_ZIPS, EXR_COMPRESSION_PIZ,
+                                     EXR_COMPRESSION_PXR24};
+  for (size_t i = 0; i < sizeof comps / sizeof comps[0]; i++) {
+    custom_exr lone = {0, 2, 3, 23, 35, 1, {"Y"}, {EXR_PIXEL_FLOAT}, comps[i]};
+    check_custom("compressed Y", &lone, 1, (const int[]){0});
+    custom_exr four = {i % 2,
+                       0,
+                       0,
+                       23,
+                       35,
+                       4,
+                       {"R", "G", "B", "A"},
+                       {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF},
+                       comps[i]};
+    check_custom("compressed RGBA", &four, 4, (const int[]){0, 1, 2, 3});
+  }
 
   /* Channel sets with no mapping are refused, naming what was found. */
-  custom_exr rg = {0, 0, 0, 4, 4, 2, {"R", "G"}, {EXR_PIXEL_HALF, EXR_PIXEL_HALF}};
+  custom_exr rg = {
+      0, 0, 0, 4, 4, 2, {"R", "G"}, {EXR_PIXEL_HALF, EXR_PIXEL_HALF}, EXR_COMPRESSION_ZIP};
   CHECK(write_custom(tmp_path("rg.exr"), &rg), "unexpected");
   coh_image img = {0};
   CHECK_FAILS_WITH(coh_exr_read(tmp_path("rg.exr"), &img), COH_ERROR_UNSUPPORTED);
   CHECK(strstr(coh_last_error(), "G,R") != NULL, "%s", coh_last_error());
   CHECK(img.pixels == NULL, "unexpected");
-  custom_exr five = {0, 0, 0, 4, 4, 5, {"R", "G", "B", "A", "Z"},
-                     {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT}};
+  custom_exr five = {
+      0,
+      0,
+      0,
+      4,
+      4,
+      5,
+      {"R", "G", "B", "A", "Z"},
+      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_FLOAT},
+      EXR_COMPRESSION_ZIP};
   CHECK(write_custom(tmp_path("five.exr"), &five), "unexpected");
   CHECK_FAILS_WITH(coh_image_read(tmp_path("five.exr"), &img, 0), COH_ERROR_UNSUPPORTED);
 }
@@ -396,8 +461,10 @@ static void test_integer_round_trip(const char *name, int w, int h, int nc, unsi
   const char *path = tmp_path(name);
   CHECK_OK(coh_image_write(path, &img, 0));
   CHECK_OK(coh_image_read(path, &kept, COH_IMAGE_KEEP_ENCODING));
-  CHECK(same_shape(&img, &kept), "%s: shape %dx%d c%d", name, kept.width, kept.height, kept.channels);
-  if (same_shape(&img, &kept)) CHECK(codes_match(&kept, nc, maxcode) == 0, "%s: codes differ", name);
+  CHECK(same_shape(&img, &kept), "%s: shape %dx%d c%d", name, kept.width, kept.height,
+        kept.channels);
+  if (same_shape(&img, &kept))
+    CHECK(codes_match(&kept, nc, maxcode) == 0, "%s: codes differ", name);
   /* Decoding returns the linear values written, and writing them again gives the same codes. */
   CHECK_OK(coh_image_read(path, &lin, 0));
   if (same_shape(&img, &lin)) {
@@ -430,17 +497,20 @@ static void test_integer_formats(void) {
   /* KEEP_ENCODING on writing stores the values as they are. */
   coh_image img = {0}, back = {0};
   CHECK(coh_image_alloc(&img, 3, 2, 1) == COH_SUCCESS, "unexpected");
-  for (int i = 0; i < 6; i++) img.pixels[i] = (float)(i * 51) / 255.f;
+  for (int i = 0; i < 6; i++)
+    img.pixels[i] = (float)(i * 51) / 255.f;
   CHECK_OK(coh_image_write(tmp_path("keep.png"), &img, COH_IMAGE_KEEP_ENCODING));
   CHECK_OK(coh_image_read(tmp_path("keep.png"), &back, COH_IMAGE_KEEP_ENCODING));
   CHECK(same_shape(&img, &back) && fabsf(back.pixels[5] - 1.f) < 1e-6f &&
-        fabsf(back.pixels[1] - 51.f / 255.f) < 1e-6f, "unexpected");
+            fabsf(back.pixels[1] - 51.f / 255.f) < 1e-6f,
+        "unexpected");
   coh_image_free(&back);
   /* Out-of-range and NaN values clamp. */
   img.pixels[0] = -3.f, img.pixels[1] = 7.f, img.pixels[2] = NAN;
   CHECK_OK(coh_image_write(tmp_path("clamp.png"), &img, 0));
   CHECK_OK(coh_image_read(tmp_path("clamp.png"), &back, COH_IMAGE_KEEP_ENCODING));
-  CHECK(back.pixels && back.pixels[0] == 0.f && back.pixels[1] == 1.f && back.pixels[2] == 0.f, "unexpected");
+  CHECK(back.pixels && back.pixels[0] == 0.f && back.pixels[1] == 1.f && back.pixels[2] == 0.f,
+        "unexpected");
   coh_image_free(&back);
   coh_image_free(&img);
 
@@ -456,13 +526,17 @@ static void test_integer_formats(void) {
   }
   coh_image_free(&back);
   CHECK_OK(coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_RGB));
-  CHECK(back.channels == 3 && back.pixels && fabsf(back.pixels[3 * 6 + 1] - img.pixels[4 * 6 + 1]) < 1e-6f, "unexpected");
+  CHECK(back.channels == 3 && back.pixels &&
+            fabsf(back.pixels[3 * 6 + 1] - img.pixels[4 * 6 + 1]) < 1e-6f,
+        "unexpected");
   coh_image_free(&back);
   CHECK_OK(coh_image_read(tmp_path("grey.png"), &back, COH_IMAGE_AS_RGB));
-  CHECK(back.channels == 3 && back.pixels && back.pixels[3 * 7] == back.pixels[3 * 7 + 2], "unexpected");
+  CHECK(back.channels == 3 && back.pixels && back.pixels[3 * 7] == back.pixels[3 * 7 + 2],
+        "unexpected");
   coh_image_free(&back);
-  CHECK_FAILS_WITH(coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_GREY | COH_IMAGE_AS_RGB),
-                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(
+      coh_image_read(tmp_path("conv.png"), &back, COH_IMAGE_AS_GREY | COH_IMAGE_AS_RGB),
+      COH_ERROR_INVALID_ARGUMENT);
   coh_image_free(&img);
 }
 
@@ -508,7 +582,8 @@ static void test_srgb(void) {
   CHECK(fabsf(coh_linear_to_srgb(0.0031308f) - 0.04045f) < 1e-6f, "unexpected");
   CHECK(fabsf(coh_linear_to_srgb(0.001f) - 0.01292f) < 1e-7f, "unexpected");
   /* Continuous at the breakpoints and inverse of each other. */
-  CHECK(fabsf(coh_linear_to_srgb(0.0031308f) - coh_linear_to_srgb(0.00313081f)) < 1e-6f, "unexpected");
+  CHECK(fabsf(coh_linear_to_srgb(0.0031308f) - coh_linear_to_srgb(0.00313081f)) < 1e-6f,
+        "unexpected");
   double worst = 0;
   for (int i = 0; i <= 1000; i++) {
     float v = (float)i / 1000.f;
@@ -550,10 +625,12 @@ static void test_bad_input(void) {
   if (bytes) {
     unsigned char junk[300];
     memcpy(junk, bytes, 8);
-    for (size_t i = 8; i < sizeof junk; i++) junk[i] = (unsigned char)(i * 37 + 11);
+    for (size_t i = 8; i < sizeof junk; i++)
+      junk[i] = (unsigned char)(i * 37 + 11);
     write_bytes(tmp_path("junk.exr"), junk, sizeof junk);
     CHECK_FAILS_WITH(coh_exr_read(tmp_path("junk.exr"), &out), COH_ERROR_BAD_INPUT);
-    for (long i = size - 200; i < size - 8; i++) bytes[i] ^= 0x5a;
+    for (long i = size - 200; i < size - 8; i++)
+      bytes[i] ^= 0x5a;
     write_bytes(tmp_path("flipped.exr"), bytes, (size_t)size);
     coh_status st = coh_exr_read(tmp_path("flipped.exr"), &out);
     CHECK(st == COH_SUCCESS || st == COH_ERROR_BAD_INPUT, "%s", coh_status_name(st));
@@ -603,8 +680,10 @@ static void test_bad_input(void) {
   coh_image bad = img;
   bad.channels = 5;
   CHECK_FAILS_WITH(coh_image_write(tmp_path("x.png"), &bad, 0), COH_ERROR_INVALID_ARGUMENT);
-  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &bad, COH_EXR_HALF), COH_ERROR_INVALID_ARGUMENT);
-  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &img, (coh_exr_pixel)7), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &bad, COH_EXR_HALF),
+                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("x.exr"), &img, (coh_exr_pixel)7),
+                   COH_ERROR_INVALID_ARGUMENT);
   CHECK_FAILS_WITH(coh_image_read(NULL, &out, 0), COH_ERROR_INVALID_ARGUMENT);
   CHECK_FAILS_WITH(coh_image_read(good, &out, 1u << 9), COH_ERROR_INVALID_ARGUMENT);
 
@@ -627,7 +706,8 @@ static void test_bad_input(void) {
 }
 
 int main(void) {
-  snprintf(tmpdir, sizeof tmpdir, "%s/coh-image-XXXXXX", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
+  snprintf(tmpdir, sizeof tmpdir, "%s/coh-image-XXXXXX",
+           getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp");
   if (!mkdtemp(tmpdir)) return check_skip("image", "cannot create a temporary folder");
   test_srgb();
   test_exr_round_trips();
