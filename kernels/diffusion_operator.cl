@@ -16,14 +16,18 @@ static float coh_harmonic(float a, float b) {
 
 __kernel void coh_diffusion_apply(__global const float *kappa, __global const float *mu,
                                   __global const float *x, __global float *y, int nx, int ny,
-                                  int nz, float hx, float hy, float hz, float inv_2c) {
+                                  int nz, int k_base, int k_begin, int k_end, float hx, float hy,
+                                  float hz, float inv_2c) {
   const int i = (int)get_global_id(0);
   const int j = (int)get_global_id(1);
-  const int k = (int)get_global_id(2);
-  if (i >= nx || j >= ny || k >= nz) return;
+  /* Slabs: the buffers hold layers k_base.. of the grid (with one halo layer on each side that
+   * has a neighbour slab); this launch computes layers k_begin..k_end-1. k is global: the
+   * boundary and the dual-cell weights are those of the whole grid. */
+  const int k = k_begin + (int)get_global_id(2);
+  if (i >= nx || j >= ny || k >= k_end) return;
 
   const size_t sx = 1, sy = (size_t)nx, sz = (size_t)nx * (size_t)ny;
-  const size_t p = (size_t)i + sy * (size_t)j + sz * (size_t)k;
+  const size_t p = (size_t)i + sy * (size_t)j + sz * (size_t)(k - k_base);
 
   /* Dual-cell extents: half a spacing on the first and last node of an axis. */
   const float wx = (i == 0 || i == nx - 1) ? 0.5f : 1.0f;

@@ -14,6 +14,7 @@
 static const coh_arg_kind apply_signature[] = {
     COH_ARG_BUFFER, COH_ARG_BUFFER, COH_ARG_BUFFER, COH_ARG_BUFFER, /* kappa, mu, x, y */
     COH_ARG_I32,    COH_ARG_I32,    COH_ARG_I32,                    /* nx, ny, nz */
+    COH_ARG_I32,    COH_ARG_I32,    COH_ARG_I32,                    /* k_base, k_begin, k_end */
     COH_ARG_F32,    COH_ARG_F32,    COH_ARG_F32,    COH_ARG_F32,    /* hx, hy, hz, inv_2c */
 };
 
@@ -95,6 +96,9 @@ coh_status coh_diffusion_params_make(const coh_grid *grid, double C, coh_diffusi
   params->nx = grid->nx;
   params->ny = grid->ny;
   params->nz = grid->nz;
+  params->k_base = 0;
+  params->k_begin = 0;
+  params->k_end = grid->nz;
   params->hx = (float)grid->hx;
   params->hy = (float)grid->hy;
   params->hz = (float)grid->hz;
@@ -106,13 +110,16 @@ static coh_status enqueue_params(coh_ctx *ctx, const coh_diffusion_params *d, co
                                  coh_buffer *mu, coh_buffer *x, coh_buffer *y, cl_uint wait_count,
                                  const cl_event *wait_list, cl_event *event) {
   const coh_arg args[] = {
-      COH_ARG_BUF(kappa),   COH_ARG_BUF(mu),      COH_ARG_BUF(x),           COH_ARG_BUF(y),
-      COH_ARG_INT(d->nx),   COH_ARG_INT(d->ny),   COH_ARG_INT(d->nz),       COH_ARG_FLOAT(d->hx),
-      COH_ARG_FLOAT(d->hy), COH_ARG_FLOAT(d->hz), COH_ARG_FLOAT(d->inv_2c),
+      COH_ARG_BUF(kappa),    COH_ARG_BUF(mu),          COH_ARG_BUF(x),
+      COH_ARG_BUF(y),        COH_ARG_INT(d->nx),       COH_ARG_INT(d->ny),
+      COH_ARG_INT(d->nz),    COH_ARG_INT(d->k_base),   COH_ARG_INT(d->k_begin),
+      COH_ARG_INT(d->k_end), COH_ARG_FLOAT(d->hx),     COH_ARG_FLOAT(d->hy),
+      COH_ARG_FLOAT(d->hz),  COH_ARG_FLOAT(d->inv_2c),
   };
+  const size_t layers = (size_t)(d->k_end - d->k_begin);
   const coh_range range = {
-      .dims = 3, .global = {(size_t)d->nx, (size_t)d->ny, (size_t)d->nz}, .local = {0, 0, 0}};
-  const size_t nodes = (size_t)d->nx * (size_t)d->ny * (size_t)d->nz;
+      .dims = 3, .global = {(size_t)d->nx, (size_t)d->ny, layers}, .local = {0, 0, 0}};
+  const size_t nodes = (size_t)d->nx * (size_t)d->ny * layers;
   /* kappa, mu, x read once and y written once per node when neighbours hit the cache. */
   return coh_op_enqueue(ctx, &apply_op, args, &range, nodes * 5 * sizeof(float), wait_count,
                         wait_list, event);
@@ -160,6 +167,26 @@ static coh_status check_coefficient(const char *name, const float *v, const coh_
   return COH_SUCCESS;
 }
 
+/* Slabs of z-layers whose buffers (owned layers plus a halo layer on each side that has a
+ * neighbour) fit under the device's largest allocation; one slab when the grid fits. */
+static coh_status plan_slabs(const coh_ctx *ctx, const coh_diffusion_params *d, int *owned) {
+  const size_t layer_bytes = (size_t)d->nx * (size_t)d->ny * sizeof(float);
+  const uint64_t limit = coh_ctx_device(ctx)->max_alloc_bytes;
+  const uint64_t fit = limit / layer_bytes;
+  if ((uint64_t)d->nz <= fit) {
+    *owned = d->nz;
+    return COH_SUCCESS;
+  }
+  if (fit < 3)
+    return coh_fail(COH_ERROR_OUT_OF_MEMORY,
+                    "diffusion.apply: a slab of 3 layers of %dx%d floats (%zu bytes) exceeds the "
+                    "device's largest allocation (%llu bytes on %s)",
+                    d->nx, d->ny, 3 * layer_bytes, (unsigned long long)limit,
+                    coh_ctx_device(ctx)->name);
+  *owned = (int)(fit - 2);
+  return COH_SUCCESS;
+}
+
 coh_status coh_diffusion_apply(coh_ctx *ctx, const coh_grid *grid, double C, const float *kappa,
                                const float *mu, const float *x, float *y) {
   coh_status st = COH_SUCCESS;
@@ -178,16 +205,32 @@ coh_status coh_diffusion_apply(coh_ctx *ctx, const coh_grid *grid, double C, con
   COH_TRY(st, check_coefficient("kappa", kappa, grid));
   COH_TRY(st, check_coefficient("mu", mu, grid));
 
-  const size_t bytes = coh_grid_nodes(grid) * sizeof(float);
+  int owned = 0;
+  COH_TRY(st, plan_slabs(ctx, &d, &owned));
+  const int halo = owned < d.nz ? 2 : 0;
+  const size_t layer = (size_t)d.nx * (size_t)d.ny, layer_bytes = layer * sizeof(float);
+  const size_t bytes = (size_t)(owned + halo) * layer_bytes;
   COH_TRY(st, coh_buffer_create(ctx, bytes, &bk));
   COH_TRY(st, coh_buffer_create(ctx, bytes, &bm));
   COH_TRY(st, coh_buffer_create(ctx, bytes, &bx));
   COH_TRY(st, coh_buffer_create(ctx, bytes, &by));
-  COH_TRY(st, coh_buffer_write(ctx, bk, 0, bytes, kappa));
-  COH_TRY(st, coh_buffer_write(ctx, bm, 0, bytes, mu));
-  COH_TRY(st, coh_buffer_write(ctx, bx, 0, bytes, x));
-  COH_TRY(st, enqueue_params(ctx, &d, bk, bm, bx, by, 0, NULL, NULL));
-  COH_TRY(st, coh_buffer_read(ctx, by, 0, bytes, y)); /* blocking, ordered after the kernel */
+  for (int k0 = 0; k0 < d.nz; k0 += owned) {
+    coh_diffusion_params slab = d;
+    slab.k_begin = k0;
+    slab.k_end = k0 + owned < d.nz ? k0 + owned : d.nz;
+    slab.k_base = k0 > 0 ? k0 - 1 : 0;
+    const int top = slab.k_end < d.nz ? slab.k_end + 1 : d.nz; /* one past the halo */
+    const size_t in_offset = (size_t)slab.k_base * layer,
+                 in_bytes = (size_t)(top - slab.k_base) * layer_bytes;
+    COH_TRY(st, coh_buffer_write(ctx, bk, 0, in_bytes, kappa + in_offset));
+    COH_TRY(st, coh_buffer_write(ctx, bm, 0, in_bytes, mu + in_offset));
+    COH_TRY(st, coh_buffer_write(ctx, bx, 0, in_bytes, x + in_offset));
+    COH_TRY(st, enqueue_params(ctx, &slab, bk, bm, bx, by, 0, NULL, NULL));
+    /* Blocking, ordered after the kernel. */
+    COH_TRY(st, coh_buffer_read(ctx, by, (size_t)(slab.k_begin - slab.k_base) * layer_bytes,
+                                (size_t)(slab.k_end - slab.k_begin) * layer_bytes,
+                                y + (size_t)slab.k_begin * layer));
+  }
 cleanup:
   coh_buffer_destroy(&by);
   coh_buffer_destroy(&bx);

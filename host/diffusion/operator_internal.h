@@ -11,7 +11,10 @@
  * twin and the |A||x| reference start from exactly these values, so device and reference differ
  * only by the device's float arithmetic. */
 typedef struct coh_diffusion_params {
-  int nx, ny, nz;
+  int nx, ny, nz; /* the whole grid */
+  /* The slab computed: buffers hold grid layers from k_base on; layers k_begin..k_end-1 are
+   * computed (the whole grid: 0, 0, nz). */
+  int k_base, k_begin, k_end;
   float hx, hy, hz;
   float inv_2c;
 } coh_diffusion_params;
@@ -31,7 +34,8 @@ coh_status coh_diffusion_params_make(const coh_grid *grid, double C, coh_diffusi
 #define COH_DIFFUSION_APPLY_TOL 16.0
 
 /* The op twin (signature of the coh_op in operator.c): args are kappa, mu, x, y (buffers), nx,
- * ny, nz (int), hx, hy, hz, inv_2c (float). Computes in double, writes float. */
+ * ny, nz, k_base, k_begin, k_end (int), hx, hy, hz, inv_2c (float). Computes in double, writes
+ * float. */
 coh_status coh_diffusion_apply_ref(const coh_arg *args, const coh_range *range);
 
 /* Matrix-free rows in double on host arrays: out = A x, or with absolute != 0, out = |A||x| (the

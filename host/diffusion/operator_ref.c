@@ -16,7 +16,7 @@ static double harmonic(double a, double b) {
 static double row(const coh_diffusion_params *d, const float *kappa, const float *mu,
                   const float *x, int i, int j, int k, int absolute) {
   const size_t sy = (size_t)d->nx, sz = (size_t)d->nx * (size_t)d->ny;
-  const size_t p = (size_t)i + sy * (size_t)j + sz * (size_t)k;
+  const size_t p = (size_t)i + sy * (size_t)j + sz * (size_t)(k - d->k_base);
   const double hx = d->hx, hy = d->hy, hz = d->hz;
   const double ex = hx * ((i == 0 || i == d->nx - 1) ? 0.5 : 1.0);
   const double ey = hy * ((j == 0 || j == d->ny - 1) ? 0.5 : 1.0);
@@ -47,8 +47,8 @@ static double row(const coh_diffusion_params *d, const float *kappa, const float
 
 void coh_diffusion_rows_ref(const coh_diffusion_params *params, const float *kappa, const float *mu,
                             const float *x, int absolute, double *out) {
-  size_t p = 0;
-  for (int k = 0; k < params->nz; k++)
+  size_t p = (size_t)(params->k_begin - params->k_base) * (size_t)params->nx * (size_t)params->ny;
+  for (int k = params->k_begin; k < params->k_end; k++)
     for (int j = 0; j < params->ny; j++)
       for (int i = 0; i < params->nx; i++)
         out[p++] = row(params, kappa, mu, x, i, j, k, absolute);
@@ -60,15 +60,16 @@ coh_status coh_diffusion_apply_ref(const coh_arg *args, const coh_range *range) 
   const float *mu = coh_ref_ptr(args[1]);
   const float *x = coh_ref_ptr(args[2]);
   float *y = coh_ref_ptr(args[3]);
-  const coh_diffusion_params d = {args[4].v.i32, args[5].v.i32, args[6].v.i32, args[7].v.f32,
-                                  args[8].v.f32, args[9].v.f32, args[10].v.f32};
+  const coh_diffusion_params d = {args[4].v.i32,  args[5].v.i32, args[6].v.i32,  args[7].v.i32,
+                                  args[8].v.i32,  args[9].v.i32, args[10].v.f32, args[11].v.f32,
+                                  args[12].v.f32, args[13].v.f32};
   if (!kappa || !mu || !x || !y)
     return coh_fail(COH_ERROR_INTERNAL, "diffusion.apply reference: a buffer has no host memory");
-  if (d.nx < 1 || d.ny < 1 || d.nz < 1)
-    return coh_fail(COH_ERROR_INTERNAL, "diffusion.apply reference: grid %dx%dx%d", d.nx, d.ny,
-                    d.nz);
-  size_t p = 0;
-  for (int k = 0; k < d.nz; k++)
+  if (d.nx < 1 || d.ny < 1 || d.nz < 1 || d.k_begin < d.k_base || d.k_end > d.nz)
+    return coh_fail(COH_ERROR_INTERNAL, "diffusion.apply reference: grid %dx%dx%d, slab %d..%d",
+                    d.nx, d.ny, d.nz, d.k_begin, d.k_end);
+  size_t p = (size_t)(d.k_begin - d.k_base) * (size_t)d.nx * (size_t)d.ny;
+  for (int k = d.k_begin; k < d.k_end; k++)
     for (int j = 0; j < d.ny; j++)
       for (int i = 0; i < d.nx; i++)
         y[p++] = (float)row(&d, kappa, mu, x, i, j, k, 0);

@@ -10,10 +10,10 @@ coh_status coh_buffer_create(coh_ctx *ctx, size_t bytes, coh_buffer **out) {
   if (!ctx || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_create: NULL argument");
   *out = NULL;
   if (bytes == 0) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_create: zero bytes");
-  if (ctx->backend == COH_BACKEND_OPENCL && bytes > ctx->info.max_alloc_bytes)
+  if (bytes > ctx->info.max_alloc_bytes)
     return coh_fail(COH_ERROR_OUT_OF_MEMORY,
                     "a buffer of %zu bytes exceeds the device's largest allocation "
-                    "(CL_DEVICE_MAX_MEM_ALLOC_SIZE = %llu bytes on %s)",
+                    "(CL_DEVICE_MAX_MEM_ALLOC_SIZE or COH_MAX_ALLOC_BYTES = %llu bytes on %s)",
                     bytes, (unsigned long long)ctx->info.max_alloc_bytes, ctx->info.name);
   coh_buffer *buf = coh_calloc(1, sizeof *buf, "a buffer descriptor");
   if (!buf) return COH_ERROR_OUT_OF_MEMORY;

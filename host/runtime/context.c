@@ -55,6 +55,16 @@ static int env_flag(const char *name) {
   return v && *v && strcmp(v, "0") != 0;
 }
 
+/* COH_MAX_ALLOC_BYTES lowers the largest single allocation below the device's own limit: to
+ * exercise chunked paths in tests, or to leave room on a shared device. */
+static void apply_allocation_cap(coh_device_info *info) {
+  const char *v = getenv("COH_MAX_ALLOC_BYTES");
+  if (!v || !*v) return;
+  char *end;
+  unsigned long long cap = strtoull(v, &end, 10);
+  if (*end == '\0' && cap > 0 && cap < info->max_alloc_bytes) info->max_alloc_bytes = cap;
+}
+
 static coh_ctx *ctx_alloc(void) {
   coh_ctx *ctx = coh_calloc(1, sizeof *ctx, "a context");
   if (ctx) ctx->profiling = env_flag("COH_PROFILE");
@@ -79,6 +89,7 @@ coh_status coh_ctx_create(coh_ctx **out, const char *device) {
   coh_status st = COH_SUCCESS;
   cl_platform_id platform = NULL;
   COH_TRY(st, coh_device_choose(device, &ctx->info, &platform, &ctx->device));
+  apply_allocation_cap(&ctx->info);
   if (!ctx->device) {
     ctx->backend = COH_BACKEND_CPU_REF;
     *out = ctx;
@@ -137,6 +148,7 @@ coh_status coh_ctx_create_from_cl(coh_ctx **out, cl_context context, cl_command_
   ctx->queue = queue;
   COH_TRY(st, coh_device_describe(NULL, device, &ctx->info));
   snprintf(ctx->info.id, sizeof ctx->info.id, "cl:caller");
+  apply_allocation_cap(&ctx->info);
   COH_TRY(st, read_queue_properties(ctx));
   *out = ctx;
   return COH_SUCCESS;
