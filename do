@@ -143,7 +143,7 @@ case $cmd in
   build)
     ensure_packages; configure build; build build ;;
   coh)
-    configure build; build build quiet
+    ensure_packages; configure build; build build quiet
     exec build/host/coh "$@" ;;
   bench)
     ensure_packages; configure build; build build quiet

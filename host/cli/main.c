@@ -26,15 +26,18 @@ static void print_help(FILE *out) {
           coh_version());
   for (unsigned i = 0; i < SUBCOMMAND_COUNT; i++)
     fprintf(out, "  %-10s %s\n", subcommands[i].name, subcommands[i].summary);
-  fprintf(out, "\n'coh COMMAND --help' describes a command's options.\n\n"
-               "environment:\n"
-               "  COH_DEVICE       default device: cl:N, cl:TEXT (name contains TEXT) or cpu-ref\n"
-               "  COH_PROFILE=1    print a per-op timing table when a context is destroyed\n"
-               "  COH_KERNEL_DIR   load the kernel .cl files from this folder instead of the "
-               "embedded copies\n"
-               "  POCL_CACHE_DIR   PoCL's kernel cache (set to a private folder if unset and the\n"
-               "                   default is not writable)\n\n"
-               "exit codes: 0 success, 2 bad usage or bad input, 3 device or runtime failure\n");
+  fprintf(out,
+          "\n'coh COMMAND --help' describes a command's options.\n\n"
+          "environment:\n"
+          "  COH_DEVICE       default device: cl:N, cl:TEXT (name contains TEXT) or cpu-ref\n"
+          "  COH_PROFILE=1    print a per-op timing table when a context is destroyed\n"
+          "  COH_KERNEL_DIR   load the kernel .cl files from this folder instead of the "
+          "embedded copies\n"
+          "  COH_MAX_ALLOC_BYTES  cap one buffer below the device's CL_DEVICE_MAX_MEM_ALLOC_SIZE\n"
+          "                   (work is split into chunks under it)\n"
+          "  POCL_CACHE_DIR   PoCL's kernel cache (set to a private folder if unset and the\n"
+          "                   default is not writable)\n\n"
+          "exit codes: 0 success, 2 bad usage or bad input, 3 device or runtime failure\n");
 }
 
 int main(int argc, char **argv) {

@@ -7,4 +7,4 @@ endforeach
 # The embedding example, built in examples/, run as a test: caller-owned context, an out-of-order
 # queue without profiling, caller-owned buffers and events.
 test('example_embed', example_embed, suite: 'runtime', timeout: 120,
-     env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'example_embed'])
+     env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'example_embed', 'COH_PROFILE=1'])
