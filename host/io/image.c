@@ -24,40 +24,8 @@
 #include "../core/alloc.h"
 #include "../core/error.h"
 #include "atomic_file.h"
+#include "image_oiio.h"
 #include "coh/exr.h"
-
-/* ---- the shim's interface (defined in image_oiio.cpp; keep the two in sync) ------------------ */
-
-enum {
-  COH_OIIO_OK = 0,
-  COH_OIIO_OPEN_FAILED = 1,
-  COH_OIIO_READ_FAILED = 2,
-  COH_OIIO_NO_WRITER = 3,
-  COH_OIIO_WRITE_FAILED = 4,
-  COH_OIIO_NO_MEMORY = 5,
-  COH_OIIO_INTERNAL = 6,
-};
-
-enum { COH_OIIO_UINT8 = 0, COH_OIIO_UINT16 = 1, COH_OIIO_HALF = 2, COH_OIIO_FLOAT = 3 };
-
-typedef struct coh_oiio_info {
-  int width, height, depth, channels;
-  int alpha_channel;
-  int bits;
-  int is_float;
-  char color_space[64];
-  char format_name[32];
-} coh_oiio_info;
-
-typedef struct coh_oiio_input coh_oiio_input;
-
-int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
-                  size_t err_size);
-int coh_oiio_read(coh_oiio_input *handle, float *pixels, char *err, size_t err_size);
-void coh_oiio_close(coh_oiio_input *handle);
-int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
-                   int sample_type, const char *color_space, const float *pixels, char *err,
-                   size_t err_size);
 
 /* ---- transfer functions -------------------------------------------------------------------- */
 

@@ -2,8 +2,6 @@
 // with a little metadata and writes raw pixels from float in a chosen sample type. Every policy
 // (sRGB transfer, channel conversion, format choice, status codes) lives in image.c. No exception
 // escapes, nothing is printed: failures come back as a code plus OpenImageIO's error text.
-//
-// These declarations are repeated in image.c (there is no shared header); keep them in sync.
 #include <OpenImageIO/imageio.h>
 
 #include <cstdio>
@@ -13,40 +11,9 @@
 #include <new>
 #include <string>
 
-extern "C" {
+#include "image_oiio.h" /* declares the functions below extern "C" */
 
-enum {
-  COH_OIIO_OK = 0,
-  COH_OIIO_OPEN_FAILED = 1,  // no reader accepts the file, or its header is unreadable
-  COH_OIIO_READ_FAILED = 2,  // the header was fine but the pixels could not be decoded
-  COH_OIIO_NO_WRITER = 3,    // no writer for the file name's extension
-  COH_OIIO_WRITE_FAILED = 4, // the writer refused the spec or failed writing
-  COH_OIIO_NO_MEMORY = 5,
-  COH_OIIO_INTERNAL = 6, // an unexpected exception
-};
-
-enum { COH_OIIO_UINT8 = 0, COH_OIIO_UINT16 = 1, COH_OIIO_HALF = 2, COH_OIIO_FLOAT = 3 };
-
-typedef struct coh_oiio_info {
-  int width, height, depth, channels;
-  int alpha_channel;    // -1 when none
-  int bits;             // bits per stored sample (8, 16, 32, ...)
-  int is_float;         // samples are floating point (half, float, double)
-  char color_space[64]; // the "oiio:ColorSpace" attribute, "" when absent
-  char format_name[32]; // OpenImageIO's name for the format ("png", "tiff", ...)
-} coh_oiio_info;
-
-typedef struct coh_oiio_input coh_oiio_input;
-
-int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
-                  size_t err_size);
-int coh_oiio_read(coh_oiio_input *handle, float *pixels, char *err, size_t err_size);
-void coh_oiio_close(coh_oiio_input *handle);
-int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
-                   int sample_type, const char *color_space, const float *pixels, char *err,
-                   size_t err_size);
-
-} // extern "C"
+extern "C" {} // extern "C"
 
 struct coh_oiio_input {
   std::unique_ptr<OIIO::ImageInput> in;

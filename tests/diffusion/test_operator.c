@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "test_random.h"
 #include "coh/context.h"
 #include "coh/diffusion.h"
 #include "coh/selftest.h"
@@ -15,25 +16,6 @@
 
 #define TOL COH_DIFFUSION_APPLY_TOL
 #define EPS ((double)FLT_EPSILON)
-
-/* Counter-based test data (lowbias32), independent of call order. */
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
-static double rnd(uint32_t stream, size_t i) {
-  return (double)(hash32((uint32_t)i * 0x9e3779b9U ^ hash32(stream)) >> 8) / 16777216.0;
-}
-
-static void fill(float *a, size_t n, uint32_t stream, double lo, double hi) {
-  for (size_t i = 0; i < n; i++)
-    a[i] = (float)(lo + (hi - lo) * rnd(stream, i));
-}
 
 static float *alloc_f(size_t n) { return calloc(n, sizeof(float)); }
 
@@ -133,7 +115,7 @@ static void test_row_sum(coh_ctx *ctx) {
     const size_t n = coh_grid_nodes(g);
     const double mu = 0.37, C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS);
     float *kappa = alloc_f(n), *muv = alloc_f(n), *one = alloc_f(n), *y = alloc_f(n);
-    fill(kappa, n, 7, 0.01, 3.0);
+    test_fill(kappa, n, 7, 0.01, 3.0);
     for (size_t p = 0; p < n; p++) {
       muv[p] = (float)mu;
       one[p] = 1.0f;
@@ -166,10 +148,10 @@ static void test_properties(coh_ctx *ctx) {
         *w = alloc_f(n), *au = alloc_f(n), *av = alloc_f(n), *aw = alloc_f(n);
   double *abs_u = calloc(n, sizeof(double)), *abs_v = calloc(n, sizeof(double)),
          *abs_w = calloc(n, sizeof(double));
-  fill(kappa, n, 21, 0.02, 2.0);
-  fill(mu, n, 22, 0.0, 1.5);
-  fill(u, n, 23, -1.0, 1.0);
-  fill(v, n, 24, -1.0, 1.0);
+  test_fill(kappa, n, 21, 0.02, 2.0);
+  test_fill(mu, n, 22, 0.0, 1.5);
+  test_fill(u, n, 23, -1.0, 1.0);
+  test_fill(v, n, 24, -1.0, 1.0);
   const float a = 0.75f, b = -1.25f;
   for (size_t p = 0; p < n; p++)
     w[p] = a * u[p] + b * v[p];
@@ -224,9 +206,9 @@ static void test_bad_input(coh_ctx *ctx) {
   const coh_grid g = {5, 4, 6, 0.5, 0.5, 0.5};
   const size_t n = coh_grid_nodes(&g);
   float *kappa = alloc_f(n), *mu = alloc_f(n), *x = alloc_f(n), *y = alloc_f(n);
-  fill(kappa, n, 31, 0.1, 1.0);
-  fill(mu, n, 32, 0.1, 1.0);
-  fill(x, n, 33, -1.0, 1.0);
+  test_fill(kappa, n, 31, 0.1, 1.0);
+  test_fill(mu, n, 32, 0.1, 1.0);
+  test_fill(x, n, 33, -1.0, 1.0);
   CHECK_OK(coh_diffusion_apply(ctx, &g, 2.6, kappa, mu, x, y));
 
   const size_t bad = 2 + 5 * (1 + 4 * 3); /* node (2,1,3) */

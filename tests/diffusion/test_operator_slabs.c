@@ -6,16 +6,8 @@
 #include <string.h>
 
 #include "check.h"
+#include "test_random.h"
 #include "coh/coh.h"
-
-static float hash01(unsigned i) {
-  i ^= i >> 16;
-  i *= 0x7feb352dU;
-  i ^= i >> 15;
-  i *= 0x846ca68bU;
-  i ^= i >> 16;
-  return (float)(i >> 8) / 16777216.0f;
-}
 
 /* y under an allocation cap of `layers` z-layers (0: no cap). */
 static int apply_capped(const coh_grid *g, int layers, const float *k, const float *m,
@@ -45,9 +37,9 @@ int main(void) {
   float *k = malloc(n * 4), *m = malloc(n * 4), *x = malloc(n * 4);
   float *whole = malloc(n * 4), *sliced = malloc(n * 4);
   for (size_t i = 0; i < n; i++) {
-    k[i] = 0.01f + (hash01((unsigned)i) < 0.5f ? 1.0f : 0.001f); /* 1:1000 jumps */
-    m[i] = 0.05f * hash01((unsigned)(i + n));
-    x[i] = 2.0f * hash01((unsigned)(i + 2 * n)) - 1.0f;
+    k[i] = 0.01f + (test_uniform(1, i) < 0.5 ? 1.0f : 0.001f); /* 1:1000 jumps */
+    m[i] = 0.05f * (float)test_uniform(2, i);
+    x[i] = (float)(2.0 * test_uniform(3, i) - 1.0);
   }
   CHECK_OK(apply_capped(&g, 0, k, m, x, whole));
   /* 3 layers: one owned layer per slab (the smallest split); 7 and 28: uneven last slabs. */
