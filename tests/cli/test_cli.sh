@@ -54,6 +54,13 @@ expect 3 "a device that does not exist" -- "$COH" selftest --device cl:99
 expect 2 "a malformed device name" -- "$COH" selftest --device gpu0
 COH_DEVICE=cl:99 "$COH" selftest >/dev/null 2>"$T/err"; [ $? -eq 3 ] && grep -q "COH_DEVICE" "$T/err" && ok || bad "COH_DEVICE=cl:99 is not reported as such"
 
+# No OpenCL runtime at all (an ICD list that names nothing): cpu-ref alone, as the default, with
+# a one-line notice when a device had to be chosen.
+OCL_ICD_VENDORS=/nonexistent "$COH" info --json >"$T/out" 2>"$T/err"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['default']=='cpu-ref' and [x['id'] for x in d['devices']]==['cpu-ref']" "$T/out" && ok || bad "without OpenCL, coh info --json is not cpu-ref alone: $(cat "$T/out")"
+OCL_ICD_VENDORS=/nonexistent COH_DEVICE= "$COH" selftest >/dev/null 2>"$T/err"
+[ $? -eq 0 ] && grep -q "cpu-ref" "$T/err" && ok || bad "without OpenCL, selftest did not fall back to cpu-ref with a notice: $(cat "$T/err")"
+
 # Malformed .npy files: each is exit 2, a message naming the file, and no output written.
 npy_header() { # DICT -> a v1.0 header padded to 64 bytes
   local dict=$1 len=$(( ${#1} + 1 ))
