@@ -9,6 +9,7 @@ lib_sources = files(
   'runtime/device.c',
   'runtime/context.c',
   'runtime/program.c',
+  'runtime/kernel_source.c',
   'runtime/buffer.c',
   'runtime/op.c',
   'runtime/profile.c',

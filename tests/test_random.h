@@ -23,7 +23,8 @@ static inline double test_uniform(uint32_t stream, size_t i) {
 
 /* a[i] uniform in [lo, hi). */
 static inline void test_fill(float *a, size_t n, uint32_t stream, double lo, double hi) {
-  for (size_t i = 0; i < n; i++) a[i] = (float)(lo + (hi - lo) * test_uniform(stream, i));
+  for (size_t i = 0; i < n; i++)
+    a[i] = (float)(lo + (hi - lo) * test_uniform(stream, i));
 }
 
 #endif

@@ -12,14 +12,15 @@ INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
 
 def inline(path, seen, deps):
     deps.add(os.path.abspath(path))
-    out = []
+    out = ['#line 1 "%s"\n' % os.path.basename(path)]
     with open(path, encoding="utf-8") as f:
         for number, line in enumerate(f, 1):
             m = INCLUDE.match(line)
             if m:
                 inc = os.path.join(os.path.dirname(path), m.group(1))
                 if os.path.abspath(inc) in seen:
-                    continue  # include once, like #pragma once
+                    out.append("\n")  # include once, like #pragma once; keeps line numbers
+                    continue
                 seen.add(os.path.abspath(inc))
                 out.append(inline(inc, seen, deps))
                 out.append('#line %d "%s"\n' % (number + 1, os.path.basename(path)))
@@ -31,7 +32,9 @@ def inline(path, seen, deps):
 def c_string(text):
     lines = []
     for line in text.splitlines(True):
-        esc = line.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+        # ? is escaped so that no ??x trigraph survives into the C string.
+        esc = (line.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")
+               .replace("\r", "\\r").replace("\n", "\\n"))
         lines.append('    "%s"' % esc)
     return "\n".join(lines) if lines else '    ""'
 

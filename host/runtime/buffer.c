@@ -80,40 +80,55 @@ size_t coh_buffer_size(const coh_buffer *buf) { return buf ? buf->bytes : 0; }
 cl_mem coh_buffer_cl(const coh_buffer *buf) { return buf ? buf->mem : NULL; }
 void *coh_buffer_host(const coh_buffer *buf) { return buf ? buf->host : NULL; }
 
-static coh_status check_range(const coh_buffer *buf, size_t offset, size_t bytes,
-                              const char *what) {
-  if (!buf) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: buffer is NULL", what);
+static coh_status check_range(const coh_ctx *ctx, const coh_buffer *buf, size_t offset,
+                              size_t bytes, const void *host, const char *what) {
+  if (!ctx || !buf || (bytes && !host))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: %s is NULL", what,
+                    !ctx   ? "ctx"
+                    : !buf ? "buffer"
+                           : "the host pointer");
+  if (ctx->backend != buf->ctx->backend || (buf->mem && buf->ctx->context != ctx->context))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: the buffer belongs to another context", what);
   if (offset > buf->bytes || bytes > buf->bytes - offset)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: bytes %zu..%zu outside a buffer of %zu bytes",
                     what, offset, offset + bytes, buf->bytes);
   return COH_SUCCESS;
 }
 
-coh_status coh_buffer_write(coh_ctx *ctx, coh_buffer *buf, size_t offset, size_t bytes,
-                            const void *src) {
-  coh_status st = check_range(buf, offset, bytes, "coh_buffer_write");
-  if (st != COH_SUCCESS || bytes == 0) return st;
+/* A blocking copy between host memory and a buffer, after the engine's previous command (which
+ * may still use the buffer). A failed copy drops that command so that nothing waits on it. */
+static coh_status transfer(coh_ctx *ctx, const coh_buffer *buf, int to_device, size_t offset,
+                           size_t bytes, void *host) {
   if (!buf->mem) {
-    memcpy((char *)buf->host + offset, src, bytes);
+    if (to_device)
+      memcpy((char *)buf->host + offset, host, bytes);
+    else
+      memcpy(host, (const char *)buf->host + offset, bytes);
     return COH_SUCCESS;
   }
-  /* Waits for the engine's previous command, which may still read this buffer. */
-  cl_int err = clEnqueueWriteBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, src,
-                                    ctx->last_event ? 1 : 0,
-                                    ctx->last_event ? &ctx->last_event : NULL, NULL);
-  return err == CL_SUCCESS ? COH_SUCCESS : coh_fail_cl(err, "clEnqueueWriteBuffer");
+  coh_status st = coh_ctx_check_previous(ctx);
+  if (st != COH_SUCCESS) return st;
+  const cl_uint waits = ctx->last_event ? 1 : 0;
+  const cl_event *wait_list = waits ? &ctx->last_event : NULL;
+  cl_int err = to_device ? clEnqueueWriteBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, host,
+                                                waits, wait_list, NULL)
+                         : clEnqueueReadBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, host,
+                                               waits, wait_list, NULL);
+  if (err == CL_SUCCESS) return COH_SUCCESS;
+  coh_ctx_set_last_event(ctx, NULL);
+  return coh_fail_cl(err, to_device ? "clEnqueueWriteBuffer" : "clEnqueueReadBuffer");
+}
+
+coh_status coh_buffer_write(coh_ctx *ctx, coh_buffer *buf, size_t offset, size_t bytes,
+                            const void *src) {
+  coh_status st = check_range(ctx, buf, offset, bytes, src, "coh_buffer_write");
+  if (st != COH_SUCCESS || bytes == 0) return st;
+  return transfer(ctx, buf, 1, offset, bytes, (void *)src);
 }
 
 coh_status coh_buffer_read(coh_ctx *ctx, const coh_buffer *buf, size_t offset, size_t bytes,
                            void *dst) {
-  coh_status st = check_range(buf, offset, bytes, "coh_buffer_read");
+  coh_status st = check_range(ctx, buf, offset, bytes, dst, "coh_buffer_read");
   if (st != COH_SUCCESS || bytes == 0) return st;
-  if (!buf->mem) {
-    memcpy(dst, (const char *)buf->host + offset, bytes);
-    return COH_SUCCESS;
-  }
-  cl_int err =
-      clEnqueueReadBuffer(ctx->queue, buf->mem, CL_TRUE, offset, bytes, dst,
-                          ctx->last_event ? 1 : 0, ctx->last_event ? &ctx->last_event : NULL, NULL);
-  return err == CL_SUCCESS ? COH_SUCCESS : coh_fail_cl(err, "clEnqueueReadBuffer");
+  return transfer(ctx, buf, 0, offset, bytes, dst);
 }

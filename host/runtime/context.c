@@ -162,12 +162,31 @@ void coh_ctx_set_last_event(coh_ctx *ctx, cl_event event) {
   ctx->last_event = event;
 }
 
+/* A failed command (or one whose wait list failed) never completes normally: the engine must not
+ * chain further commands on it, or they would wait forever. */
+coh_status coh_ctx_check_previous(coh_ctx *ctx) {
+  if (!ctx->last_event) return COH_SUCCESS;
+  cl_int status = CL_COMPLETE;
+  cl_int err = clGetEventInfo(ctx->last_event, CL_EVENT_COMMAND_EXECUTION_STATUS, sizeof status,
+                              &status, NULL);
+  if (err == CL_SUCCESS && status >= 0) return COH_SUCCESS;
+  coh_ctx_set_last_event(ctx, NULL);
+  if (err != CL_SUCCESS) return coh_fail_cl(err, "clGetEventInfo on the context's last command");
+  return coh_fail((coh_status)status,
+                  "an earlier command on this context failed (%s); its results are lost",
+                  coh_status_name(status));
+}
+
 coh_status coh_ctx_finish(coh_ctx *ctx) {
   if (!ctx) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_ctx_finish: ctx is NULL");
   if (ctx->backend != COH_BACKEND_OPENCL) return COH_SUCCESS;
   cl_int err = clFlush(ctx->queue);
   if (err == CL_SUCCESS && ctx->last_event) err = clWaitForEvents(1, &ctx->last_event);
-  if (err != CL_SUCCESS) return coh_fail_cl(err, "waiting for the context's commands");
+  if (err != CL_SUCCESS) {
+    coh_ctx_set_last_event(ctx, NULL); /* later commands must not wait on a failed one */
+    coh_profile_resolve(ctx);
+    return coh_fail_cl(err, "waiting for the context's commands");
+  }
   coh_profile_resolve(ctx);
   return COH_SUCCESS;
 }

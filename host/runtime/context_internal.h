@@ -76,6 +76,9 @@ void coh_profile_release(coh_ctx *ctx);
 
 /* context.c */
 void coh_runtime_prepare_environment(void); /* once, before the first OpenCL call */
+/* context.c: a failing status (and the last command dropped) when the engine's previous command
+ * failed; call before chaining a new command on it. */
+coh_status coh_ctx_check_previous(coh_ctx *ctx);
 /* context.c: appends the engine's new last command, releasing the previous one. */
 void coh_ctx_set_last_event(coh_ctx *ctx, cl_event event);
 

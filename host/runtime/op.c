@@ -23,6 +23,9 @@ static coh_status check_args(const coh_ctx *ctx, const coh_op *op, const coh_arg
     if (args[i].kind != COH_ARG_BUFFER) continue;
     const coh_buffer *b = args[i].v.buffer;
     int usable = b && (ctx->backend == COH_BACKEND_OPENCL ? b->mem != NULL : b->host != NULL);
+    if (usable && b->mem && b->ctx->context != ctx->context)
+      return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                      "op %s: buffer argument %u belongs to another cl_context", op->name, i);
     if (!usable)
       return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                       "op %s: buffer argument %u is %s for this %s context", op->name, i,
@@ -58,8 +61,16 @@ static coh_status set_kernel_args(cl_kernel kernel, const coh_op *op, const coh_
 static coh_status enqueue_cl(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
                              const coh_range *range, size_t bytes, cl_uint wait_count,
                              const cl_event *wait_list, cl_event *event) {
+  if (wait_count > 0 && !wait_list)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: wait_count %u with no wait_list", op->name,
+                    (unsigned)wait_count);
+  if (wait_count > 65536)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "op %s: a wait list of %u events", op->name,
+                    (unsigned)wait_count);
   cl_kernel kernel;
-  coh_status st = coh_program_kernel(ctx, op, &kernel);
+  coh_status st = coh_ctx_check_previous(ctx);
+  if (st != COH_SUCCESS) return st;
+  st = coh_program_kernel(ctx, op, &kernel);
   if (st != COH_SUCCESS) return st;
   st = set_kernel_args(kernel, op, args);
   if (st != COH_SUCCESS) return st;
@@ -85,13 +96,14 @@ static coh_status enqueue_cl(coh_ctx *ctx, const coh_op *op, const coh_arg *args
     return coh_fail((coh_status)err, "op %s: clEnqueueNDRangeKernel(%zu x %zu x %zu) failed: %s",
                     op->name, range->global[0], range->dims > 1 ? range->global[1] : 1,
                     range->dims > 2 ? range->global[2] : 1, coh_status_name(err));
-  st = coh_profile_record(ctx, op, t1 - t0, bytes, done);
+  coh_ctx_set_last_event(ctx, done);
+  /* The command is enqueued either way; a profile that cannot grow loses only its timing. */
+  (void)coh_profile_record(ctx, op, t1 - t0, bytes, done);
   if (event) {
     clRetainEvent(done);
     *event = done;
   }
-  coh_ctx_set_last_event(ctx, done);
-  return st;
+  return COH_SUCCESS;
 }
 
 coh_status coh_op_enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,

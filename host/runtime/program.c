@@ -9,47 +9,19 @@
 #include "core/error.h"
 #include "runtime/context_internal.h"
 #include "runtime/embedded_kernels.h"
+#include "runtime/kernel_source.h"
 
 #define COH_BUILD_OPTIONS "-cl-std=CL1.2"
 /* Prepended to every program: contraction off, so that results do not depend on whether a
- * compiler fuses a*b+c (OpenCL C's default is on), and line numbers in logs stay the file's. */
-static const char source_prefix[] = "#pragma OPENCL FP_CONTRACT OFF\n#line 1\n";
+ * compiler fuses a*b+c (OpenCL C's default is on). Sources start with their own #line 1 "file"
+ * (embedded or loaded), so build logs name the right file and line. */
+static const char source_prefix[] = "#pragma OPENCL FP_CONTRACT OFF\n";
 
 static const char *embedded_source(const char *file_name) {
   for (unsigned i = 0; i < coh_embedded_kernel_count; i++)
     if (strcmp(coh_embedded_kernels[i].file_name, file_name) == 0)
       return coh_embedded_kernels[i].source;
   return NULL;
-}
-
-static coh_status read_text_file(const char *path, char **out) {
-  *out = NULL;
-  FILE *f = fopen(path, "rb");
-  if (!f) return coh_fail(COH_ERROR_IO, "cannot open kernel source '%s'", path);
-  coh_status st = COH_SUCCESS;
-  char *text = NULL;
-  long size = -1;
-  if (fseek(f, 0, SEEK_END) == 0) size = ftell(f);
-  if (size < 0 || fseek(f, 0, SEEK_SET) != 0) {
-    st = coh_fail(COH_ERROR_IO, "cannot read kernel source '%s'", path);
-    goto cleanup;
-  }
-  text = coh_malloc((size_t)size + 1, "a kernel source");
-  if (!text) {
-    st = COH_ERROR_OUT_OF_MEMORY;
-    goto cleanup;
-  }
-  if (fread(text, 1, (size_t)size, f) != (size_t)size) {
-    st = coh_fail(COH_ERROR_IO, "cannot read kernel source '%s'", path);
-    goto cleanup;
-  }
-  text[size] = '\0';
-  *out = text;
-  text = NULL;
-cleanup:
-  free(text);
-  fclose(f);
-  return st;
 }
 
 static coh_status build_failure(cl_program program, cl_device_id device, cl_int err,
@@ -74,17 +46,11 @@ static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program 
   *out = NULL;
   const char *dir = getenv("COH_KERNEL_DIR");
   char *loaded = NULL;
-  char options[4096 + 64];
   const char *source;
   coh_status st = COH_SUCCESS;
-  snprintf(options, sizeof options, "%s", COH_BUILD_OPTIONS);
   if (dir && *dir) {
-    char path[4096];
-    snprintf(path, sizeof path, "%s/%s", dir, file_name);
-    COH_TRY(st, read_text_file(path, &loaded));
+    COH_TRY(st, coh_kernel_source_load(dir, file_name, &loaded));
     source = loaded;
-    /* Unembedded sources still #include their neighbours. */
-    snprintf(options, sizeof options, "%s -I \"%s\"", COH_BUILD_OPTIONS, dir);
   } else {
     source = embedded_source(file_name);
     if (!source) {
@@ -100,7 +66,7 @@ static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program 
     st = coh_fail_cl(err, "clCreateProgramWithSource");
     goto cleanup;
   }
-  err = clBuildProgram(program, 1, &ctx->device, options, NULL, NULL);
+  err = clBuildProgram(program, 1, &ctx->device, COH_BUILD_OPTIONS, NULL, NULL);
   if (err != CL_SUCCESS) {
     st = build_failure(program, ctx->device, err, file_name);
     clReleaseProgram(program);

@@ -1,6 +1,7 @@
 test_context = executable('test_context', 'test_context.c', dependencies: test_dep)
 foreach backend : test_backends
   test('context@' + backend, test_context, suite: 'runtime', timeout: 120,
+       args: [meson.project_source_root() / 'kernels'],
        env: ['COH_DEVICE=' + backend,
              'POCL_CACHE_DIR=' + pocl_cache_root / 'context-' + backend.replace(':', '')])
 endforeach

@@ -102,7 +102,130 @@ static void check_build_failure(coh_ctx *unused) {
   rmdir(dir);
 }
 
-int main(void) {
+/* A command whose wait list fails never completes: the context must report it and go on, not
+ * hang on it in later commands (the suite's timeout catches a hang). */
+static void check_failed_wait_list(coh_ctx *ctx) {
+  if (coh_ctx_backend(ctx) != COH_BACKEND_OPENCL) return;
+  const coh_grid g = {5, 4, 3, 1, 1, 1};
+  const size_t bytes = coh_grid_nodes(&g) * sizeof(float);
+  float host[60];
+  for (int i = 0; i < 60; i++)
+    host[i] = 1.0f;
+  coh_buffer *b[4] = {NULL, NULL, NULL, NULL};
+  for (int i = 0; i < 4; i++) {
+    CHECK_OK(coh_buffer_create(ctx, bytes, &b[i]));
+    CHECK_OK(coh_buffer_write(ctx, b[i], 0, bytes, host));
+  }
+  cl_int err;
+  cl_event gate = clCreateUserEvent(coh_ctx_cl_context(ctx), &err);
+  CHECK(err == CL_SUCCESS, "clCreateUserEvent: %d", err);
+  cl_event done = NULL;
+  CHECK_OK(coh_diffusion_apply_enqueue(ctx, &g, 2.6, b[0], b[1], b[2], b[3], 1, &gate, &done));
+  clSetUserEventStatus(gate, -1);
+  CHECK(coh_ctx_finish(ctx) != COH_SUCCESS, "finish after a failed wait list succeeded");
+  /* Both must return; a read may succeed (the buffer still exists) but must not wait forever. */
+  coh_clear_error();
+  (void)coh_buffer_read(ctx, b[3], 0, bytes, host);
+  CHECK_OK(coh_diffusion_apply_enqueue(ctx, &g, 2.6, b[0], b[1], b[2], b[3], 0, NULL, NULL));
+  CHECK_OK(coh_buffer_read(ctx, b[3], 0, bytes, host));
+  CHECK_OK(coh_ctx_finish(ctx));
+  if (done) clReleaseEvent(done);
+  clReleaseEvent(gate);
+  for (int i = 0; i < 4; i++)
+    coh_buffer_destroy(&b[i]);
+}
+
+/* Buffers of one context are refused by another with a message (not a CL error deep inside). */
+static void check_foreign_buffer(coh_ctx *ctx) {
+  coh_ctx *other = NULL;
+  CHECK_OK(coh_ctx_create(&other, coh_ctx_backend(ctx) == COH_BACKEND_OPENCL ? "cpu-ref" : "cl:0"));
+  if (!other) return;
+  coh_buffer *b = NULL;
+  float v[4] = {0};
+  CHECK_OK(coh_buffer_create(other, sizeof v, &b));
+  CHECK_FAILS_WITH(coh_buffer_write(ctx, b, 0, sizeof v, v), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_buffer_read(NULL, b, 0, sizeof v, v), COH_ERROR_INVALID_ARGUMENT);
+  coh_buffer_destroy(&b);
+  coh_ctx_destroy(&other);
+}
+
+static void write_file(const char *dir, const char *name, const char *text) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", dir, name);
+  FILE *f = fopen(path, "w");
+  if (f) {
+    fputs(text, f);
+    fclose(f);
+  }
+}
+
+static void remove_file(const char *dir, const char *name) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", dir, name);
+  unlink(path);
+}
+
+/* Kernels from COH_KERNEL_DIR: the project's own sources give the embedded result bit for bit,
+ * and a file that #includes a neighbour builds, with errors in the included file reported at
+ * its own name and line. */
+static void check_kernel_dir(const char *source_kernels) {
+  const coh_grid g = {6, 5, 4, 0.5, 1, 2};
+  enum { N = 120 };
+  float k[N], m[N], x[N], y_embedded[N], y_dir[N];
+  for (int i = 0; i < N; i++) {
+    k[i] = 0.1f + 0.01f * (float)(i % 7);
+    m[i] = 0.02f * (float)(i % 3);
+    x[i] = (float)(i % 11) - 5.0f;
+  }
+  coh_ctx *ctx = NULL;
+  CHECK_OK(coh_ctx_create(&ctx, NULL));
+  if (!ctx || coh_ctx_backend(ctx) != COH_BACKEND_OPENCL) {
+    coh_ctx_destroy(&ctx);
+    return;
+  }
+  CHECK_OK(coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y_embedded));
+  coh_ctx_destroy(&ctx);
+
+  setenv("COH_KERNEL_DIR", source_kernels, 1);
+  CHECK_OK(coh_ctx_create(&ctx, NULL));
+  CHECK_OK(coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y_dir));
+  CHECK(memcmp(y_embedded, y_dir, sizeof y_dir) == 0, "kernels from %s differ from the embedded",
+        source_kernels);
+  coh_ctx_destroy(&ctx);
+
+  char dir[] = "/tmp/coh-kernels-XXXXXX";
+  if (!mkdtemp(dir)) return;
+  write_file(dir, "helper.cl", "/* a helper */\nfloat helper(int i) { return 2.0f * (float)i; }\n");
+  write_file(
+      dir, "diffusion_operator.cl",
+      "#include \"helper.cl\"\n#include \"helper.cl\"\n"
+      "__kernel void coh_diffusion_apply(__global const float *a, __global const float *b,\n"
+      "  __global const float *c, __global float *y, int nx, int ny, int nz, int k0, int k1,\n"
+      "  int k2, float hx, float hy, float hz, float s) {\n"
+      "  size_t i = get_global_id(0) + nx * (get_global_id(1) + ny * get_global_id(2));\n"
+      "  y[i] = helper((int)i);\n}\n");
+  setenv("COH_KERNEL_DIR", dir, 1);
+  CHECK_OK(coh_ctx_create(&ctx, NULL));
+  CHECK_OK(coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y_dir));
+  int right = 1;
+  for (int i = 0; i < N; i++)
+    right &= y_dir[i] == 2.0f * (float)i;
+  CHECK(right, "a kernel with an #include built from COH_KERNEL_DIR computed the wrong values");
+  coh_ctx_destroy(&ctx);
+
+  write_file(dir, "helper.cl", "/* a helper */\n\nfloat helper(int i) { return oops; }\n");
+  CHECK_OK(coh_ctx_create(&ctx, NULL));
+  CHECK_FAILS_WITH(coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y_dir), COH_ERROR_KERNEL_BUILD);
+  CHECK(strstr(coh_last_error(), "helper.cl:3") != NULL,
+        "the log does not point at helper.cl:3: %s", coh_last_error());
+  coh_ctx_destroy(&ctx);
+  unsetenv("COH_KERNEL_DIR");
+  remove_file(dir, "helper.cl");
+  remove_file(dir, "diffusion_operator.cl");
+  rmdir(dir);
+}
+
+int main(int argc, char **argv) {
   check_device_list();
   check_names();
   coh_ctx *ctx = NULL;
@@ -112,7 +235,10 @@ int main(void) {
   if (!ctx) return check_finish("context");
   printf("back end: %s (%s)\n", coh_ctx_device(ctx)->id, coh_ctx_device(ctx)->name);
   check_buffers(ctx);
+  check_failed_wait_list(ctx);
+  if (coh_ctx_backend(ctx) == COH_BACKEND_OPENCL) check_foreign_buffer(ctx);
   coh_ctx_destroy(&ctx);
   check_build_failure(NULL);
+  if (argc > 1) check_kernel_dir(argv[1]);
   return check_finish("context");
 }
