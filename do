@@ -16,7 +16,7 @@ PACKAGES=(
   gcc g++ python3 meson ninja-build pkg-config
   pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
   libopenexr-dev libopenimageio-dev libflann-dev liblapacke-dev libopenblas-dev libclblast-dev
-  libassimp-dev valgrind
+  libassimp-dev valgrind clang-format
 )
 
 say() { printf '%s\n' "$*" >&2; }
@@ -55,9 +55,14 @@ ensure_packages() {
   rm -f "$log"
 }
 
-# configure DIR [meson options...]: sets up DIR once; later calls only rebuild.
+# configure DIR [meson options...]: sets up DIR once; later calls only rebuild. Warnings are
+# errors in every folder this script builds, also one first set up by hand.
 configure() {
   local dir=$1; shift
+  if [ -f "$dir/build.ninja" ] && ! grep -q '"name": "werror", "value": true' \
+       "$dir/meson-info/intro-buildoptions.json" 2>/dev/null; then
+    meson configure "$dir" -Dwerror=true >/dev/null
+  fi
   if [ ! -f "$dir/build.ninja" ]; then
     meson setup "$dir" -Dwerror=true "$@" >"$dir.setup.log" 2>&1 || {
       cat "$dir.setup.log" >&2; say "do: meson setup failed (log above)"; exit 1; }

@@ -19,6 +19,19 @@
     goto cleanup;                                                                                  \
   } while (0)
 
+/* Context, queue and the four buffers' reference counts (OpenCL warns they may be stale while
+ * other threads work; here nothing else runs). */
+static cl_int reference_counts(cl_context context, cl_command_queue queue, const cl_mem *mem,
+                               cl_uint counts[6]) {
+  cl_int err =
+      clGetContextInfo(context, CL_CONTEXT_REFERENCE_COUNT, sizeof(cl_uint), &counts[0], NULL);
+  if (err == CL_SUCCESS)
+    err = clGetCommandQueueInfo(queue, CL_QUEUE_REFERENCE_COUNT, sizeof(cl_uint), &counts[1], NULL);
+  for (int i = 0; i < 4 && err == CL_SUCCESS; i++)
+    err = clGetMemObjectInfo(mem[i], CL_MEM_REFERENCE_COUNT, sizeof(cl_uint), &counts[2 + i], NULL);
+  return err;
+}
+
 int main(void) {
   int rc = 0;
   const coh_grid grid = {19, 13, 7, 1.0, 1.0, 0.5};
@@ -65,6 +78,10 @@ int main(void) {
                              &uploaded[i]) != CL_SUCCESS)
       FAIL("clEnqueueWriteBuffer failed");
 
+  /* Reference counts before the engine touches anything: it must give back all it takes. */
+  cl_uint refs_before[6], refs_after[6];
+  if (reference_counts(context, queue, mem, refs_before) != CL_SUCCESS) FAIL("reference counts");
+
   /* The engine over the caller's context and queue, on the caller's buffers. */
   if (coh_ctx_create_from_cl(&engine, context, queue) != COH_SUCCESS)
     FAIL("coh_ctx_create_from_cl: %s", coh_last_error());
@@ -90,6 +107,20 @@ int main(void) {
   printf("embedded on %s: max |y - y_ref| = %.3g (max |y_ref| = %.3g)\n",
          coh_ctx_device(engine)->name, worst, scale);
   if (!(worst <= 1e-4 * scale)) FAIL("the caller-context result differs from cpu-ref");
+
+  for (int i = 0; i < 4; i++)
+    coh_buffer_destroy(&buf[i]);
+  coh_ctx_destroy(&engine);
+  if (reference_counts(context, queue, mem, refs_after) != CL_SUCCESS) FAIL("reference counts");
+  /* The caller holds one reference to each buffer. The queue is left out, and the buffers are not
+   * compared with their counts before: commands in flight (the caller's uploads) hold references
+   * that the runtime drops when it retires them. */
+  if (refs_after[0] != refs_before[0])
+    FAIL("context: reference count %u after the engine, %u before", refs_after[0], refs_before[0]);
+  for (int i = 2; i < 6; i++)
+    if (refs_after[i] != 1)
+      FAIL("buffer %d: reference count %u after the engine", i - 2, refs_after[i]);
+  printf("reference counts of the caller's context and buffers are as before\n");
 
 cleanup:
   for (int i = 0; i < 4; i++)

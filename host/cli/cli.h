@@ -34,9 +34,21 @@ void cli_json_string(FILE *out, const char *s);
 /* Applies --profile to ctx (COH_PROFILE works through the library itself). */
 int cli_open_context(const char *command, const char *device, int profile, coh_ctx **ctx);
 
+/* Text built in memory (fprintf to .stream) and saved atomically: a temporary file in the
+ * target's folder, renamed into place, so that a failed run leaves no half-written output. */
+typedef struct cli_text {
+  FILE *stream;
+  char *data;
+  size_t size;
+} cli_text;
+void cli_text_open(cli_text *text);
+/* Saves and frees the text; a coh_status, with the last-error text set on failure. */
+int cli_text_save(cli_text *text, const char *path);
+
 int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);
 int cmd_selftest(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
+int cmd_nystrom(int argc, char **argv);
 
 #endif

@@ -1,5 +1,9 @@
+#include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli/cli.h"
 
@@ -90,4 +94,39 @@ int cli_open_context(const char *command, const char *device, int profile, coh_c
   if (st != COH_SUCCESS) return cli_report(command, st);
   if (profile) coh_ctx_set_profiling(*ctx, 1);
   return 0;
+}
+
+void cli_text_open(cli_text *t) {
+  t->data = NULL;
+  t->size = 0;
+  t->stream = open_memstream(&t->data, &t->size); /* keeps &t->data: t must stay put */
+}
+
+int cli_text_save(cli_text *t, const char *path) {
+  int ok = t->stream && fflush(t->stream) == 0;
+  if (t->stream) fclose(t->stream);
+  t->stream = NULL;
+  char tmp[4096];
+  int n = snprintf(tmp, sizeof tmp, "%s.XXXXXX", path);
+  int fd = ok && n > 0 && (size_t)n < sizeof tmp ? mkstemp(tmp) : -1;
+  int st = COH_SUCCESS;
+  if (!ok) {
+    st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of memory building '%s'", path);
+  } else if (fd < 0) {
+    st = coh_fail(COH_ERROR_IO, "cannot create a temporary file for '%s': %s", path,
+                  strerror(errno));
+  } else {
+    mode_t mask = umask(022); /* the program's own umask, read without keeping a change */
+    umask(mask);
+    int bad = fchmod(fd, 0666 & ~mask) != 0 || write(fd, t->data, t->size) != (ssize_t)t->size ||
+              fsync(fd) != 0;
+    bad |= close(fd) != 0;
+    if (bad || rename(tmp, path) != 0) {
+      st = coh_fail(COH_ERROR_IO, "cannot write '%s': %s", path, strerror(errno));
+      unlink(tmp);
+    }
+  }
+  free(t->data);
+  t->data = NULL;
+  return st;
 }

@@ -181,7 +181,8 @@ int cmd_convert(int argc, char **argv) {
       "Arrays: an image is (H, W) or (H, W, C) with C = 1..4, rows top to bottom; a volume is\n"
       "(nz, ny, nx) or (nz, ny, nx, C), x fastest, and needs --slice to become an image.\n"
       "Images are read to linear float (8-bit sRGB decoded); PNG/JPEG are written 8-bit sRGB,\n"
-      "TIFF 16-bit, EXR half. uint8 arrays are taken as 8-bit codes (value/255).\n"
+      "TIFF 16-bit, EXR half. uint8 arrays are taken as 8-bit codes (value/255): written back as\n"
+      "the same codes to PNG/JPEG/TIFF, and as float32 value/255 to .npy and EXR.\n"
       "Outputs appear only when complete (written to a temporary file, then renamed).",
       options,
       2,

@@ -44,7 +44,8 @@ static void make_medium(const coh_grid *g, float *kappa, float *mu, float *x) {
 static int write_panels(const char *path, const coh_grid *g, const float *const fields[3]) {
   coh_image img;
   int w = g->nx, h = g->nz, gap = 4;
-  if (coh_image_alloc(&img, 3 * w + 2 * gap, h, 1) != COH_SUCCESS) return -1;
+  int st = coh_image_alloc(&img, 3 * w + 2 * gap, h, 1);
+  if (st != COH_SUCCESS) return st;
   for (int f = 0; f < 3; f++) {
     float lo = INFINITY, hi = -INFINITY;
     int j = g->ny / 2;
@@ -61,7 +62,7 @@ static int write_panels(const char *path, const coh_grid *g, const float *const 
             hi > lo ? (v - lo) / (hi - lo) : 0.0f;
       }
   }
-  int st = coh_image_write(path, &img, COH_IMAGE_KEEP_ENCODING);
+  st = coh_image_write(path, &img, COH_IMAGE_KEEP_ENCODING);
   coh_image_free(&img);
   return st;
 }
@@ -172,17 +173,17 @@ int cmd_demo(int argc, char **argv) {
          "range)\n",
          path);
   snprintf(path, sizeof path, "%s/demo.json", out);
-  FILE *f = fopen(path, "w");
-  if (f) {
-    fprintf(f, "{\"device\": ");
-    cli_json_string(f, coh_ctx_device(ctx)->id);
-    fprintf(f,
-            ", \"selftest\": {\"checks\": %d, \"failed\": %d}, \"operator_128\": {\"device_ms\": "
-            "%.4f, \"cpu_ref_ms\": %.4f, \"relative_difference\": %.3g}}\n",
-            counts[0], counts[1], 1e3 * t_dev, 1e3 * t_ref, worst / scale);
-    fclose(f);
-    printf("  %s: the numbers above\n", path);
-  }
+  cli_text json;
+  cli_text_open(&json);
+  fprintf(json.stream, "{\"device\": ");
+  cli_json_string(json.stream, coh_ctx_device(ctx)->id);
+  fprintf(json.stream,
+          ", \"selftest\": {\"checks\": %d, \"failed\": %d}, \"operator_128\": {\"device_ms\": "
+          "%.4f, \"cpu_ref_ms\": %.4f, \"relative_difference\": %.3g}}\n",
+          counts[0], counts[1], 1e3 * t_dev, 1e3 * t_ref, worst / scale);
+  st = cli_text_save(&json, path);
+  if (st != COH_SUCCESS) goto done;
+  printf("  %s: the numbers above\n", path);
 done:
   if (st != COH_SUCCESS) rc = cli_report("demo", st);
   free(kappa);

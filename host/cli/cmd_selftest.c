@@ -51,7 +51,7 @@ int cmd_selftest(int argc, char **argv) {
       {0}};
   const cli_command cmd = {
       "selftest",
-      "[--device D] [--json]",
+      "[--device D] [--json] [--profile]",
       "Run every registered op on the device against its cpu-ref twin on awkward sizes, and "
       "check properties that need no reference. Exits 3 when a result is outside its op's "
       "stated tolerance.",

@@ -27,9 +27,20 @@ static int make_writable_dir(const char *path) {
   return access(buf, W_OK) == 0;
 }
 
+/* A shared temporary folder is only safe as a kernel cache when it is a real directory that we
+ * own and nobody else can write: PoCL loads compiled kernels from it. */
+static int private_dir(const char *path) {
+  if (mkdir(path, 0700) != 0 && errno != EEXIST) return 0;
+  struct stat st;
+  return lstat(path, &st) == 0 && S_ISDIR(st.st_mode) && st.st_uid == getuid() &&
+         (st.st_mode & 077) == 0;
+}
+
 /* PoCL caches compiled kernels under $POCL_CACHE_DIR (default ~/.cache/pocl): when the caller has
  * not set it and that default is not writable (no HOME, read-only home), point it at a private
- * temporary folder, or PoCL fails every build. Must run before the first OpenCL call. */
+ * temporary folder, or PoCL fails every build. Runs once, before the engine's first OpenCL call
+ * (setenv is not thread-safe: a program that reads its environment from other threads while it
+ * creates its first context should set POCL_CACHE_DIR itself). */
 static void prepare_pocl_cache(void) {
   if (getenv("POCL_CACHE_DIR")) return;
   const char *xdg = getenv("XDG_CACHE_HOME");
@@ -44,7 +55,11 @@ static void prepare_pocl_cache(void) {
   if (path[0] && make_writable_dir(path)) return;
   const char *tmp = getenv("TMPDIR");
   snprintf(path, sizeof path, "%s/coh-pocl-cache-%ld", tmp && *tmp ? tmp : "/tmp", (long)getuid());
-  if (make_writable_dir(path)) setenv("POCL_CACHE_DIR", path, 0);
+  if (!private_dir(path)) { /* taken by someone else, or unsafe: a fresh one of our own */
+    snprintf(path, sizeof path, "%s/coh-pocl-cache-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    if (!mkdtemp(path)) return;
+  }
+  setenv("POCL_CACHE_DIR", path, 0);
 }
 
 static pthread_once_t environment_once = PTHREAD_ONCE_INIT;
@@ -57,12 +72,17 @@ static int env_flag(const char *name) {
 
 /* COH_MAX_ALLOC_BYTES lowers the largest single allocation below the device's own limit: to
  * exercise chunked paths in tests, or to leave room on a shared device. */
-static void apply_allocation_cap(coh_device_info *info) {
+static coh_status apply_allocation_cap(coh_device_info *info) {
   const char *v = getenv("COH_MAX_ALLOC_BYTES");
-  if (!v || !*v) return;
+  if (!v || !*v) return COH_SUCCESS;
   char *end;
+  errno = 0;
   unsigned long long cap = strtoull(v, &end, 10);
-  if (*end == '\0' && cap > 0 && cap < info->max_alloc_bytes) info->max_alloc_bytes = cap;
+  if (*end != '\0' || cap == 0 || errno || v[0] == '-')
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "COH_MAX_ALLOC_BYTES='%s' is not a positive number of bytes", v);
+  if (cap < info->max_alloc_bytes) info->max_alloc_bytes = cap;
+  return COH_SUCCESS;
 }
 
 static coh_ctx *ctx_alloc(void) {
@@ -89,7 +109,7 @@ coh_status coh_ctx_create(coh_ctx **out, const char *device) {
   coh_status st = COH_SUCCESS;
   cl_platform_id platform = NULL;
   COH_TRY(st, coh_device_choose(device, &ctx->info, &platform, &ctx->device));
-  apply_allocation_cap(&ctx->info);
+  COH_TRY(st, apply_allocation_cap(&ctx->info));
   if (!ctx->device) {
     ctx->backend = COH_BACKEND_CPU_REF;
     *out = ctx;
@@ -113,6 +133,7 @@ coh_status coh_ctx_create(coh_ctx **out, const char *device) {
   *out = ctx;
   return COH_SUCCESS;
 cleanup:
+  ctx->profiling = 0; /* nothing ran: no table for a context that never existed */
   coh_fail_context(st, "creating a context on %s",
                    device && *device ? device : "the default device");
   coh_ctx_destroy(&ctx);
@@ -148,11 +169,12 @@ coh_status coh_ctx_create_from_cl(coh_ctx **out, cl_context context, cl_command_
   ctx->queue = queue;
   COH_TRY(st, coh_device_describe(NULL, device, &ctx->info));
   snprintf(ctx->info.id, sizeof ctx->info.id, "cl:caller");
-  apply_allocation_cap(&ctx->info);
+  COH_TRY(st, apply_allocation_cap(&ctx->info));
   COH_TRY(st, read_queue_properties(ctx));
   *out = ctx;
   return COH_SUCCESS;
 cleanup:
+  ctx->profiling = 0;
   coh_ctx_destroy(&ctx);
   return st;
 }

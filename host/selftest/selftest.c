@@ -13,6 +13,7 @@ coh_status coh_selftest_run(coh_ctx *ctx, coh_check_sink sink, void *user) {
   coh_ctx *reference = NULL;
   coh_status st = coh_ctx_create(&reference, "cpu-ref");
   if (st != COH_SUCCESS) return st;
+  coh_ctx_set_profiling(reference, 0); /* the results carry its times; one table is enough */
   int failures = 0;
   for (unsigned i = 0; i < sizeof module_checks / sizeof module_checks[0] && st == COH_SUCCESS; i++)
     st = module_checks[i](ctx, reference, sink, user, &failures);

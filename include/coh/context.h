@@ -42,7 +42,8 @@ typedef struct coh_device_info {
   uint64_t max_alloc_bytes; /* CL_DEVICE_MAX_MEM_ALLOC_SIZE: no single buffer may exceed it */
   uint64_t local_mem_bytes;
   size_t max_work_group_size;
-  size_t preferred_work_group_multiple; /* measured on a trivial kernel; 1 on cpu-ref */
+  size_t preferred_work_group_multiple; /* from the first kernel a context builds: 0 before;
+                                         1 on cpu-ref */
   int fp64;                             /* cl_khr_fp64 (or OpenCL >= 1.2 double support) */
   int is_default;                       /* the device an unspecified choice picks */
 } coh_device_info;
@@ -78,9 +79,10 @@ COH_API const coh_device_info *coh_ctx_device(const coh_ctx *ctx);
 COH_API cl_context coh_ctx_cl_context(const coh_ctx *ctx);
 COH_API cl_command_queue coh_ctx_cl_queue(const coh_ctx *ctx);
 
-/* Per-op profile table on destroy (to stderr, or to the stream set here). */
+/* Per-op profile table printed to stderr by coh_ctx_destroy when enabled (also by COH_PROFILE). */
 COH_API void coh_ctx_set_profiling(coh_ctx *ctx, int enabled);
-/* Writes the profile table now (calls, total and mean time, bytes moved per op). */
+/* Writes the profile table now (calls, total and mean time, bytes moved per op) to file_stream
+ * (a FILE *; NULL for stderr). */
 COH_API void coh_ctx_print_profile(coh_ctx *ctx, void *file_stream);
 
 /* Buffers: device memory on OpenCL, host memory on cpu-ref. Requests above the device's

@@ -123,7 +123,19 @@ expect 2 "a volume to an image without --slice" -- "$COH" convert "$T/vol.npy" "
 expect 2 "a bad exposure" -- "$COH" convert "$T/vol.npy" "$T/v.png" --slice z=0 --exposure abc
 expect 0 "exposure to 8-bit" -- "$COH" convert "$T/vol.npy" "$T/v.png" --slice z=0 --exposure -8
 expect 2 "writing into a missing folder" -- "$COH" convert "$T/vol.npy" "$T/no/such/dir/v.npy"
-ls -a "$T" | grep -q '^\..*XXXXXX\|^\.s\.\|^\.v\.' && bad "temporary files were left behind: $(ls -a "$T")"
+# A failure after the temporary exists: the target is a non-empty folder, so the final rename
+# fails. Neither a temporary nor anything else may be left behind.
+mkdir -p "$T/taken.npy/inside" "$T/taken.png/inside"
+expect 2 "an output path that is a folder (npy)" -- "$COH" convert "$T/vol.npy" "$T/taken.npy" --slice z=0
+expect 2 "an output path that is a folder (png)" -- "$COH" convert "$T/vol.npy" "$T/taken.png" --slice z=0
+leftover=$(ls -A "$T" | grep '^\.' || true)
+[ -z "$leftover" ] && ok || bad "temporary files were left behind: $leftover"
+
+# The self-check on PoCL (every registered op against cpu-ref), when this machine has a device.
+if "$COH" info --json | python3 -c "import json,sys; sys.exit(0 if any(d['id']=='cl:0' for d in json.load(sys.stdin)['devices']) else 1)"; then
+  expect 0 "selftest --json on cl:0" -- "$COH" selftest --device cl:0 --json
+  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['failed']==0 and d['passed']>0" "$T/out" && ok || bad "selftest on cl:0: $(head -c 600 "$T/out")"
+fi
 
 # The self-check on the reference back end always runs.
 expect 0 "selftest on cpu-ref" -- "$COH" selftest --device cpu-ref
