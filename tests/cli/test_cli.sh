@@ -58,8 +58,12 @@ COH_DEVICE=cl:99 "$COH" selftest >/dev/null 2>"$T/err"; [ $? -eq 3 ] && grep -q 
 # a one-line notice when a device had to be chosen.
 OCL_ICD_VENDORS=/nonexistent "$COH" info --json >"$T/out" 2>"$T/err"
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['default']=='cpu-ref' and [x['id'] for x in d['devices']]==['cpu-ref']" "$T/out" && ok || bad "without OpenCL, coh info --json is not cpu-ref alone: $(cat "$T/out")"
-OCL_ICD_VENDORS=/nonexistent COH_DEVICE= "$COH" selftest >/dev/null 2>"$T/err"
-[ $? -eq 0 ] && grep -q "cpu-ref" "$T/err" && ok || bad "without OpenCL, selftest did not fall back to cpu-ref with a notice: $(cat "$T/err")"
+# The same run checks the self-check's table on cpu-ref and the profile table (each run costs
+# seconds).
+OCL_ICD_VENDORS=/nonexistent COH_DEVICE= COH_PROFILE=1 "$COH" selftest >"$T/out" 2>"$T/err"
+[ $? -eq 0 ] && grep -q "no OpenCL device found; using the cpu-ref" "$T/err" && ok || bad "without OpenCL, selftest did not fall back to cpu-ref with a notice: $(cat "$T/err")"
+grep -q "passed, 0 failed" "$T/out" && ok || bad "selftest on cpu-ref: $(tail -n 5 "$T/out")"
+grep -q "diffusion.apply" "$T/err" && ok || bad "COH_PROFILE=1 printed no per-op table: $(cat "$T/err")"
 
 # Malformed .npy files: each is exit 2, a message naming the file, and no output written.
 npy_header() { # DICT -> a v1.0 header padded to 64 bytes
@@ -131,18 +135,14 @@ expect 2 "an output path that is a folder (png)" -- "$COH" convert "$T/vol.npy" 
 leftover=$(ls -A "$T" | grep '^\.' || true)
 [ -z "$leftover" ] && ok || bad "temporary files were left behind: $leftover"
 
-# The self-check on PoCL (every registered op against cpu-ref), when this machine has a device.
+# The self-check: every registered op against cpu-ref, as JSON, on PoCL when this machine has a
+# device (else on cpu-ref).
+json_device=cpu-ref
 if "$COH" info --json | python3 -c "import json,sys; sys.exit(0 if any(d['id']=='cl:0' for d in json.load(sys.stdin)['devices']) else 1)"; then
-  expect 0 "selftest --json on cl:0" -- "$COH" selftest --device cl:0 --json
-  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['failed']==0 and d['passed']>0" "$T/out" && ok || bad "selftest on cl:0: $(head -c 600 "$T/out")"
+  json_device=cl:0
 fi
-
-# The self-check on the reference back end always runs.
-expect 0 "selftest on cpu-ref" -- "$COH" selftest --device cpu-ref
-expect 0 "selftest --json on cpu-ref" -- "$COH" selftest --device cpu-ref --json
-python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['failed']==0 and d['passed']>0" "$T/out" && ok || bad "selftest --json is not valid JSON with results"
-COH_PROFILE=1 "$COH" selftest --device cpu-ref >/dev/null 2>"$T/err"
-grep -q "diffusion.apply" "$T/err" && ok || bad "COH_PROFILE=1 printed no per-op table: $(cat "$T/err")"
+expect 0 "selftest --json on $json_device" -- "$COH" selftest --device "$json_device" --json
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['failed']==0 and d['passed']>0" "$T/out" && ok || bad "selftest --json on $json_device: $(head -c 600 "$T/out")"
 
 echo "cli: $pass checks passed, $fail failed"
 [ "$fail" -eq 0 ]
