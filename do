@@ -16,7 +16,7 @@ PACKAGES=(
   gcc g++ python3 meson ninja-build pkg-config
   pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
   libopenexr-dev libopenimageio-dev libflann-dev liblapacke-dev libopenblas-dev libclblast-dev
-  libassimp-dev valgrind clang-format
+  libassimp-dev zlib1g-dev valgrind clang-format
 )
 
 say() { printf '%s\n' "$*" >&2; }

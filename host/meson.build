@@ -25,15 +25,61 @@ lib_sources = files(
   'diffusion/operator.c',
   'diffusion/operator_ref.c',
   'diffusion/operator_check.c',
+  'diffusion/multigrid_ops.c',
+  'diffusion/multigrid_ref.c',
+  'diffusion/multigrid_rap_ref.c',
+  'diffusion/plan.c',
+  'diffusion/plan_coarsest.c',
+  'diffusion/solve.c',
+  'diffusion/light.c',
+  'diffusion/light_ref.c',
+  'diffusion/multigrid_check.c',
+
+  'nystrom/kernel_estimate.c',
+  'nystrom/plan.c',
+  'nystrom/truncation.c',
+  'nystrom/map_ops.c',
+  'nystrom/map_check.c',
+  'nystrom/gemm.c',
+  'nystrom/execute.c',
+  'nystrom/stream_npy.c',
+  'nystrom/synthetic.c',
+  'nystrom/errors.c',
+  'nystrom/adaptive.c',
+  'nystrom/folder.c',
+
+  'solid/exemplar.c',
+  'solid/pca.c',
+  'solid/knn.c',
+  'solid/cands3d.c',
+  'solid/cands2d.c',
+  'solid/precompute.c',
+  'solid/cands_file.c',
+  'solid/mask.c',
+  'solid/jitter.c',
+  'solid/synth_ref.c',
+  'solid/synth_ops.c',
+  'solid/synth.c',
+  'solid/requests.c',
+  'solid/surface.c',
+  'solid/quality.c',
+  'solid/synthetic.c',
+  'solid/solid_check.c',
 
   'selftest/selftest.c',
 )
+
+# nystrom: LAPACKE (SVD of f(A)), OpenBLAS (cblas_sgemm), CLBlast (CLBlastSgemm).
+nystrom_deps = [dependency('lapacke'), dependency('openblas'), dependency('clblast')]
+# solid: FLANN (C API) for the candidate pre-computation's nearest neighbours.
+solid_deps = [dependency('flann')]
 
 # Both kinds: the shared library is what is installed and what users link; the static one lets
 # tests reach internal functions, which the shared library hides.
 libcoh_both = both_libraries('coh', lib_sources, embedded_kernels_c,
   include_directories: inc,
-  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep],
+  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep, nystrom_deps,
+                 solid_deps, dependency('zlib')], # zlib: io/image.c checks PNG image data
   version: meson.project_version(),
   soversion: version_parts[0],
   gnu_symbol_visibility: 'hidden',
@@ -44,7 +90,8 @@ libcoh_dep = declare_dependency(link_with: libcoh, include_directories: inc,
                                 dependencies: [opencl_dep, m_dep])
 libcoh_internal_dep = declare_dependency(link_with: libcoh_both.get_static_lib(),
   include_directories: inc,
-  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep])
+  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep,
+                  nystrom_deps, solid_deps])
 
 install_headers(files(
   '../include/coh/coh.h',
@@ -56,6 +103,8 @@ install_headers(files(
   '../include/coh/image.h',
   '../include/coh/mesh.h',
   '../include/coh/diffusion.h',
+  '../include/coh/nystrom.h',
+  '../include/coh/solid.h',
   '../include/coh/selftest.h',
   ),
   subdir: 'coh')
@@ -72,6 +121,14 @@ coh_exe = executable('coh',
     'cli/cmd_convert.c',
     'cli/cmd_selftest.c',
     'cli/cmd_demo.c',
+    'cli/cmd_diffuse.c',
+    'cli/cmd_diffuse_load.c',
+    'cli/cmd_diffuse_run.c',
+    'cli/cmd_nystrom.c',
+    'cli/cmd_nystrom_common.c',
+    'cli/cmd_nystrom_reconstruct.c',
+    'cli/cmd_nystrom_experiment.c',
+    'cli/cmd_solid.c',
   ),
   include_directories: inc,
   dependencies: [libcoh_dep, m_dep],

@@ -1,6 +1,7 @@
 #include "atomic_file.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -78,18 +79,67 @@ coh_status coh_atomic_open_path(coh_atomic_file *f, const char *path) {
   return make_temporary(f, path, 0);
 }
 
+/* Flushes and closes our own stream. ferror() may have been set by a write long before, when errno
+ * has since been overwritten, so the reason comes from a call made here or says that it is not
+ * known; never from a stale errno. Returns 0 or sets *why. */
+static int finish_stream(FILE *fp, char *why, size_t why_size) {
+  int err = 0;
+  int earlier = ferror(fp);
+  errno = 0;
+  if (fflush(fp) != 0)
+    err = errno ? errno : EIO;
+  else if (fsync(fileno(fp)) != 0)
+    err = errno;
+  if (fclose(fp) != 0 && !err) err = errno ? errno : EIO;
+  if (err)
+    snprintf(why, why_size, "%s", strerror(err));
+  else if (earlier)
+    snprintf(why, why_size, "an earlier write to it failed");
+  return err || earlier;
+}
+
+/* Libraries write by name and close the file themselves (OpenEXRCore, OpenImageIO), so their data
+ * may still sit in the page cache: reopen it and sync before the rename makes it the output. */
+static int sync_by_name(const char *tmp_path, char *why, size_t why_size) {
+  int fd = open(tmp_path, O_RDONLY | O_CLOEXEC);
+  int err = fd < 0 || fsync(fd) != 0 ? errno : 0;
+  if (fd >= 0 && close(fd) != 0 && !err) err = errno;
+  if (err) snprintf(why, why_size, "cannot sync it to disk: %s", strerror(err));
+  return err != 0;
+}
+
+/* After the rename: sync the folder so that the new name survives a crash too. Best effort; the
+ * output is complete and in place whatever this returns, and some file systems refuse it. */
+static void sync_folder(const char *target_path) {
+  const char *slash = strrchr(target_path, '/');
+  char dir[4096];
+  if (!slash)
+    snprintf(dir, sizeof dir, ".");
+  else if (slash == target_path)
+    snprintf(dir, sizeof dir, "/");
+  else if ((size_t)(slash - target_path) < sizeof dir)
+    snprintf(dir, sizeof dir, "%.*s", (int)(slash - target_path), target_path);
+  else
+    return;
+  int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  (void)fsync(fd);
+  close(fd);
+}
+
 coh_status coh_atomic_commit(coh_atomic_file *f) {
+  char why[256] = "";
+  int bad;
   if (f->fp) {
-    int bad = ferror(f->fp) || fflush(f->fp) != 0 || fsync(fileno(f->fp)) != 0;
-    int err = errno;
-    bad |= fclose(f->fp) != 0;
+    bad = finish_stream(f->fp, why, sizeof why);
     f->fp = NULL;
-    if (bad) {
-      coh_status st =
-          coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, strerror(err));
-      coh_atomic_abort(f);
-      return st;
-    }
+  } else {
+    bad = sync_by_name(f->tmp_path, why, sizeof why);
+  }
+  if (bad) {
+    coh_status st = coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, why);
+    coh_atomic_abort(f);
+    return st;
   }
   if (rename(f->tmp_path, f->target_path) != 0) {
     coh_status st = coh_fail(COH_ERROR_IO, "cannot move the finished output into place at '%s': %s",
@@ -97,6 +147,7 @@ coh_status coh_atomic_commit(coh_atomic_file *f) {
     coh_atomic_abort(f);
     return st;
   }
+  sync_folder(f->target_path);
   free(f->tmp_path);
   free(f->target_path);
   memset(f, 0, sizeof *f);

@@ -4,8 +4,12 @@
  *   coh_atomic_file f;
  *   COH_TRY(st, coh_atomic_open(&f, path));      // f.fp is open for writing at f.tmp_path
  *   ... fwrite(..., f.fp) ...                     // or hand f.tmp_path to a library writer
- *   st = coh_atomic_commit(&f);                   // flush, close, rename; aborts on failure
+ *   st = coh_atomic_commit(&f);                   // flush, fsync, close, rename; aborts on failure
  *   on any earlier failure: coh_atomic_abort(&f); // close and unlink the temporary
+ *
+ * Commit syncs the data before the rename, also for a temporary that a library wrote and closed by
+ * name (f.fp NULL: it is reopened to fsync it), then syncs the folder (best effort) so that the
+ * rename itself lasts. Any write error on f.fp is sticky and reported by commit.
  *
  * The temporary keeps the target's extension (".name.XXXXXX.exr") so that libraries which pick a
  * format from the file name write the right one. */

@@ -8,6 +8,13 @@
  * Any other set (e.g. extra layers, R,G only, subsampled chroma) is COH_ERROR_UNSUPPORTED, naming
  * the channels found, rather than silently dropping data.
  *
+ * Before the image is allocated, the header's claims are checked against the file (check_chunks):
+ * the chunk count against the bytes its offset table and chunk headers need, every chunk of level
+ * 0 against the file's end, their compressed sizes against the file size (so that no byte is
+ * counted twice), and the pixel bytes against the most the compressed bytes can decode to with the
+ * file's compression (max_expansion). A header that claims more than its file can hold is
+ * COH_ERROR_BAD_INPUT, naming the claimed and available sizes, before anything large is allocated.
+ *
  * Writing: one scanline part, ZIP compression, channels named as above, half or float.
  *
  * The library reports through a per-context error callback; ours collects the text into a
@@ -79,8 +86,9 @@ static coh_status exr_failure(exr_result_t rv, int writing, const char *path, co
 
 /* ---- reading ------------------------------------------------------------------------------- */
 
-/* The library's own open error for a missing file is terse; check first for a clear message. */
-static coh_status check_readable(const char *path) {
+/* The library's own open error for a missing file is terse; check first for a clear message. The
+ * size is what the header's claims are checked against. */
+static coh_status check_readable(const char *path, uint64_t *size) {
   struct stat st;
   if (stat(path, &st) != 0)
     return coh_fail(COH_ERROR_IO, "reading EXR '%s': %s", path, strerror(errno));
@@ -88,6 +96,7 @@ static coh_status check_readable(const char *path) {
   FILE *fp = fopen(path, "rb");
   if (!fp) return coh_fail(COH_ERROR_IO, "reading EXR '%s': %s", path, strerror(errno));
   fclose(fp);
+  *size = st.st_size > 0 ? (uint64_t)st.st_size : 0;
   return COH_SUCCESS;
 }
 
@@ -143,10 +152,18 @@ typedef struct read_job {
   exr_decode_pipeline_t dec;
   int dec_ready;
   const char *path;
-  coh_image *img;
+  coh_image *img; /* allocated only once check_chunks has passed */
   const int *map;
-  int min_x, min_y; /* data window origin */
+  int min_x, min_y;      /* data window origin */
+  int width, height;     /* data window size */
+  uint64_t pixel_bytes;  /* bytes of one pixel as stored, all channels (2 per half, 4 otherwise) */
+  uint64_t file_size;    /* what every claim is checked against */
+  uint64_t packed_total; /* check_chunks' sums over level 0 */
+  uint64_t decoded_total;
 } read_job;
+
+/* Called once per chunk of level 0 with the chunk's top-left pixel relative to the data window. */
+typedef coh_status (*chunk_visitor)(read_job *job, const exr_chunk_info_t *cinfo, int x0, int y0);
 
 /* IEEE 754 binary16 -> binary32, including subnormals, infinities and NaN. */
 static float half_to_float(uint16_t h) {
@@ -207,14 +224,37 @@ static exr_result_t unpack_to_float(exr_decode_pipeline_t *dec) {
   return EXR_ERR_SUCCESS;
 }
 
-/* Decodes one chunk whose top-left pixel, relative to the data window, is (x0, y0). */
-static coh_status decode_chunk(read_job *job, const exr_chunk_info_t *cinfo, int x0, int y0) {
-  coh_image *img = job->img;
+static coh_status check_placement(const read_job *job, const exr_chunk_info_t *cinfo, int x0,
+                                  int y0) {
   if (x0 < 0 || y0 < 0 || cinfo->width <= 0 || cinfo->height <= 0 ||
-      cinfo->width > img->width - x0 || cinfo->height > img->height - y0)
+      cinfo->width > job->width - x0 || cinfo->height > job->height - y0)
     return coh_fail(COH_ERROR_BAD_INPUT,
                     "reading EXR '%s': chunk %d (%dx%d at %d,%d) lies outside the data window",
                     job->path, cinfo->idx, cinfo->width, cinfo->height, x0, y0);
+  return COH_SUCCESS;
+}
+
+/* check_chunks' visitor: the chunk's data must lie inside the file; adds up what it claims. */
+static coh_status tally_chunk(read_job *job, const exr_chunk_info_t *cinfo, int x0, int y0) {
+  coh_status st = check_placement(job, cinfo, x0, y0);
+  if (st != COH_SUCCESS) return st;
+  if (cinfo->packed_size > job->file_size ||
+      cinfo->data_offset > job->file_size - cinfo->packed_size)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "reading EXR '%s': chunk %d claims %llu bytes at offset %llu, past the end of "
+                    "the %llu-byte file",
+                    job->path, cinfo->idx, (unsigned long long)cinfo->packed_size,
+                    (unsigned long long)cinfo->data_offset, (unsigned long long)job->file_size);
+  job->packed_total += cinfo->packed_size;
+  job->decoded_total += (uint64_t)cinfo->width * (uint64_t)cinfo->height * job->pixel_bytes;
+  return COH_SUCCESS;
+}
+
+/* Decodes one chunk whose top-left pixel, relative to the data window, is (x0, y0). */
+static coh_status decode_chunk(read_job *job, const exr_chunk_info_t *cinfo, int x0, int y0) {
+  coh_image *img = job->img;
+  coh_status placed = check_placement(job, cinfo, x0, y0);
+  if (placed != COH_SUCCESS) return placed;
   exr_result_t rv;
   if (!job->dec_ready) {
     rv = exr_decoding_initialize(job->ctx, 0, cinfo, &job->dec);
@@ -258,33 +298,32 @@ static coh_status decode_chunk(read_job *job, const exr_chunk_info_t *cinfo, int
   return COH_SUCCESS;
 }
 
-static coh_status read_scanlines(read_job *job) {
+static coh_status walk_scanlines(read_job *job, chunk_visitor visit) {
   int32_t lines = 0;
   exr_result_t rv = exr_get_scanlines_per_chunk(job->ctx, 0, &lines);
   if (rv != EXR_ERR_SUCCESS || lines <= 0)
     return exr_failure(rv != EXR_ERR_SUCCESS ? rv : EXR_ERR_INVALID_ATTR, 0, job->path,
                        "querying scanlines per chunk");
   /* int64 so that a data window near INT_MAX cannot overflow the loop counter. */
-  for (int64_t y = job->min_y; y < (int64_t)job->min_y + job->img->height; y += lines) {
+  for (int64_t y = job->min_y; y < (int64_t)job->min_y + job->height; y += lines) {
     exr_chunk_info_t cinfo;
     rv = exr_read_scanline_chunk_info(job->ctx, 0, (int)y, &cinfo);
     if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "locating scanlines");
-    coh_status st =
-        decode_chunk(job, &cinfo, cinfo.start_x - job->min_x, cinfo.start_y - job->min_y);
+    coh_status st = visit(job, &cinfo, cinfo.start_x - job->min_x, cinfo.start_y - job->min_y);
     if (st != COH_SUCCESS) return st;
   }
   return COH_SUCCESS;
 }
 
-static coh_status read_tiles(read_job *job) {
+static coh_status walk_tiles(read_job *job, chunk_visitor visit) {
   int32_t tw = 0, th = 0, lw = 0, lh = 0;
   exr_result_t rv = exr_get_tile_sizes(job->ctx, 0, 0, 0, &tw, &th);
   if (rv == EXR_ERR_SUCCESS) rv = exr_get_level_sizes(job->ctx, 0, 0, 0, &lw, &lh);
   if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "querying tile sizes");
-  if (tw <= 0 || th <= 0 || lw != job->img->width || lh != job->img->height)
+  if (tw <= 0 || th <= 0 || lw != job->width || lh != job->height)
     return coh_fail(COH_ERROR_BAD_INPUT,
                     "reading EXR '%s': tiles %dx%d over %dx%d do not fit the data window %dx%d",
-                    job->path, tw, th, lw, lh, job->img->width, job->img->height);
+                    job->path, tw, th, lw, lh, job->width, job->height);
   int nx = (int)(((int64_t)lw + tw - 1) / tw), ny = (int)(((int64_t)lh + th - 1) / th);
   for (int ty = 0; ty < ny; ty++) {
     for (int tx = 0; tx < nx; tx++) {
@@ -292,10 +331,92 @@ static coh_status read_tiles(read_job *job) {
       rv = exr_read_tile_chunk_info(job->ctx, 0, tx, ty, 0, 0, &cinfo);
       if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "locating a tile");
       /* Tile positions are computed here from the tile grid, not taken from the chunk. */
-      coh_status st = decode_chunk(job, &cinfo, tx * tw, ty * th);
+      coh_status st = visit(job, &cinfo, tx * tw, ty * th);
       if (st != COH_SUCCESS) return st;
     }
   }
+  return COH_SUCCESS;
+}
+
+/* The most bytes that one byte of a chunk's compressed data can decode to with compression c, or 0
+ * where no bound has been derived. Each bound follows from the smallest code of the format:
+ *   RLE:   a 2-byte run record expands to at most 128 bytes.
+ *   ZIP/ZIPS: deflate's smallest match (a 1-bit length code for 258 bytes plus a 1-bit distance
+ *          code) gives 258 bytes per 2 bits: 1032 per byte. EXR's predictor keeps the size.
+ *   PXR24: deflate, and the inflated data stores a float in 3 bytes: 1032 * 4 / 3.
+ *   PIZ:   Huffman codes are >= 1 bit; the run code plus its 8-bit count repeats a 16-bit value at
+ *          most 255 times: 510 bytes per 9 bits, under 454 per byte. The wavelet keeps the size.
+ *   B44/B44A: a 4x4 block of halves (32 bytes) takes at least 3 bytes; other types are raw.
+ * A chunk whose packed size equals its unpacked size is stored raw (ratio 1) with any of them.
+ * DWAA/DWAB chain DCT, run-length and deflate stages; no bound is claimed for them, and only the
+ * chunk-table and file-size checks apply (OpenEXRCore 3.1 cannot decode them at all: see
+ * check_chunks). */
+static uint64_t max_expansion(exr_compression_t c) {
+  switch (c) {
+  case EXR_COMPRESSION_NONE: return 1;
+  case EXR_COMPRESSION_RLE: return 64;
+  case EXR_COMPRESSION_ZIPS:
+  case EXR_COMPRESSION_ZIP: return 1032;
+  case EXR_COMPRESSION_PXR24: return 1376;
+  case EXR_COMPRESSION_PIZ: return 454;
+  case EXR_COMPRESSION_B44:
+  case EXR_COMPRESSION_B44A: return 11;
+  default: return 0;
+  }
+}
+
+static const char *compression_name(exr_compression_t c) {
+  static const char *const names[] = {"uncompressed", "RLE", "ZIPS", "ZIP",  "PIZ",
+                                      "PXR24",        "B44", "B44A", "DWAA", "DWAB"};
+  return (unsigned)c < sizeof names / sizeof names[0] ? names[c] : "unknown";
+}
+
+/* Checks what the header claims against the file before the image is allocated (see the top of
+ * this file). The chunk count comes first: the library allocates the offset table from it when the
+ * first chunk is located. */
+static coh_status check_chunks(read_job *job, exr_storage_t storage) {
+  int32_t count = 0;
+  exr_compression_t comp = EXR_COMPRESSION_NONE;
+  exr_result_t rv = exr_get_chunk_count(job->ctx, 0, &count);
+  if (rv == EXR_ERR_SUCCESS) rv = exr_get_compression(job->ctx, 0, &comp);
+  if (rv != EXR_ERR_SUCCESS) return exr_failure(rv, 0, job->path, "reading the chunk count");
+  /* OpenEXRCore 3.1 has no DWA decoder ("not yet implemented in C"): say so before allocating,
+   * since no expansion bound guards these. */
+  int major = 0, minor = 0, patch = 0;
+  exr_get_library_version(&major, &minor, &patch, NULL);
+  if ((comp == EXR_COMPRESSION_DWAA || comp == EXR_COMPRESSION_DWAB) && major * 100 + minor < 302)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "reading EXR '%s': %s compression cannot be decoded by OpenEXRCore %d.%d.%d",
+                    job->path, compression_name(comp), major, minor, patch);
+  /* Every chunk has an 8-byte offset-table entry and a header: y and size (8 bytes) for
+   * scanlines, tile coordinates, levels and size (20 bytes) for tiles. */
+  uint64_t least = storage == EXR_STORAGE_TILED ? 28 : 16;
+  if (count <= 0 || (uint64_t)count * least > job->file_size)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "reading EXR '%s': the %dx%d data window needs %d chunks (at least %llu "
+                    "bytes of chunk table and headers), but the file has %llu bytes",
+                    job->path, job->width, job->height, (int)count,
+                    (unsigned long long)((uint64_t)(count > 0 ? count : 0) * least),
+                    (unsigned long long)job->file_size);
+  job->packed_total = job->decoded_total = 0;
+  coh_status st = storage == EXR_STORAGE_TILED ? walk_tiles(job, tally_chunk)
+                                               : walk_scanlines(job, tally_chunk);
+  if (st != COH_SUCCESS) return st;
+  /* Chunks pointing at shared bytes would let a small file decode many times over. */
+  if (job->packed_total > job->file_size)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "reading EXR '%s': the chunks claim %llu bytes of data in all, more than the "
+                    "%llu-byte file holds",
+                    job->path, (unsigned long long)job->packed_total,
+                    (unsigned long long)job->file_size);
+  uint64_t ratio = max_expansion(comp);
+  if (ratio > 0 && job->decoded_total / ratio > job->packed_total)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "reading EXR '%s': the %dx%d data window claims %llu bytes of pixels, but the "
+                    "file's %llu bytes of %s data decode to at most %llu",
+                    job->path, job->width, job->height, (unsigned long long)job->decoded_total,
+                    (unsigned long long)job->packed_total, compression_name(comp),
+                    (unsigned long long)(job->packed_total * ratio));
   return COH_SUCCESS;
 }
 
@@ -315,7 +436,7 @@ coh_status coh_exr_read(const char *path, coh_image *out) {
   int map[4] = {-1, -1, -1, -1};
   job.map = map;
 
-  COH_TRY(st, check_readable(path));
+  COH_TRY(st, check_readable(path, &job.file_size));
   reset_messages();
   rv = exr_start_read(&job.ctx, path, &init);
   if (rv != EXR_ERR_SUCCESS) {
@@ -355,10 +476,17 @@ coh_status coh_exr_read(const char *path, coh_image *out) {
                   (long long)w);
     goto cleanup;
   }
-  COH_TRY(st, coh_image_alloc(&img, (int)w, (int)h, channels));
   job.min_x = dw.min.x;
   job.min_y = dw.min.y;
-  COH_TRY(st, storage == EXR_STORAGE_TILED ? read_tiles(&job) : read_scanlines(&job));
+  job.width = (int)w;
+  job.height = (int)h;
+  /* choose_channels took every channel, each at full resolution. */
+  for (int i = 0; i < list->num_channels; i++)
+    job.pixel_bytes += list->entries[i].pixel_type == EXR_PIXEL_HALF ? 2 : 4;
+  COH_TRY(st, check_chunks(&job, storage));
+  COH_TRY(st, coh_image_alloc(&img, (int)w, (int)h, channels));
+  COH_TRY(st, storage == EXR_STORAGE_TILED ? walk_tiles(&job, decode_chunk)
+                                           : walk_scanlines(&job, decode_chunk));
   *out = img;
   img.pixels = NULL;
 

@@ -7,19 +7,26 @@
  * linear colour space; a "GammaX" colour space is decoded with that power instead. Channels are
  * positional, as in exr.h: 1 = Y, 2 = Y,A, 3 = R,G,B, 4 = R,G,B,A.
  *
+ * A header's size is checked against its file before the image is allocated: a PNG's whole data
+ * (check_png), a JPEG's or TIFF's pixel count against what its size can hold (max_pixels), an
+ * EXR's chunks in exr.c. Claims beyond that are COH_ERROR_BAD_INPUT naming both sizes.
+ *
  * Writing, by extension (case-insensitive): png/jpg/jpeg 8-bit and tif/tiff 16-bit, sRGB-encoded
  * (unless KEEP_ENCODING) and clamped to [0,1], alpha stored straight; exr half. JPEG drops alpha.
  * Every write goes to a temporary beside the target, renamed into place on success. */
 #include "coh/image.h"
 
 #include <errno.h>
+#include <inttypes.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
+#include <zlib.h>
 
 #include "../core/alloc.h"
 #include "../core/error.h"
@@ -60,11 +67,11 @@ static int has_valid_shape(const coh_image *img) {
          img->channels <= 4;
 }
 
-typedef enum file_kind { KIND_OTHER, KIND_EXR, KIND_PNG } file_kind;
+typedef enum file_kind { KIND_OTHER, KIND_EXR, KIND_PNG, KIND_JPEG } file_kind;
 
 /* Opens the file once to give missing or unreadable files a clear COH_ERROR_IO, and looks at the
  * magic number so that an EXR is recognised whatever it is called. */
-static coh_status sniff(const char *path, file_kind *kind) {
+static coh_status sniff(const char *path, file_kind *kind, uint64_t *size) {
   struct stat sb;
   if (stat(path, &sb) != 0)
     return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
@@ -81,17 +88,148 @@ static coh_status sniff(const char *path, file_kind *kind) {
   static const unsigned char exr_magic[4] = {0x76, 0x2f, 0x31, 0x01};
   static const unsigned char png_magic[4] = {0x89, 'P', 'N', 'G'};
   *kind = KIND_OTHER;
+  *size = (uint64_t)sb.st_size;
   if ((got == 4 && !memcmp(magic, exr_magic, 4)) || !strcasecmp(extension(path), "exr"))
     *kind = KIND_EXR;
   else if (got == 4 && !memcmp(magic, png_magic, 4))
     *kind = KIND_PNG;
+  else if (got >= 3 && magic[0] == 0xff && magic[1] == 0xd8 && magic[2] == 0xff)
+    *kind = KIND_JPEG;
   return COH_SUCCESS;
 }
 
+/* ---- PNG pre-check -------------------------------------------------------------------------- */
+
 /* OpenImageIO 2.4's PNG reader leaves libpng's default error handler in place, which prints
- * ("libpng error: ...") on truncated or damaged files. Checking the chunk structure and every
- * CRC first turns those files into a clean COH_ERROR_BAD_INPUT; only a CRC-consistent file with
- * a broken zlib stream still reaches libpng's printing path. */
+ * ("libpng error: ...") on truncated or damaged files, and the image is allocated from the IHDR
+ * before any pixel data is read. So the whole file is checked first: the chunk structure, every
+ * CRC, the IHDR fields, and the IDAT data, inflated here (counting the bytes, keeping none) to
+ * exactly the size the IHDR implies. A file that fails any of these is COH_ERROR_BAD_INPUT (a size
+ * over libpng's limits COH_ERROR_UNSUPPORTED) and never reaches libpng, so a header claiming more
+ * pixels than its data holds allocates nothing. A good file is inflated twice: the check took 13%
+ * of coh_image_read's time on a 2048x2048 RGB PNG (inflation only; no unfiltering or conversion).
+ */
+
+typedef struct png_scan {
+  uint32_t width, height;
+  int color_type;
+  uint64_t expected; /* bytes the IDAT data must inflate to */
+  uint64_t inflated; /* bytes it has inflated to so far */
+  z_stream zs;
+  int zs_ready, stream_end, seen_plte, seen_idat, after_idat;
+  int unsupported; /* the problem is a limit of libpng's, not damage */
+  char problem[256];
+} png_scan;
+
+/* PNG_USER_WIDTH_MAX and PNG_USER_HEIGHT_MAX in libpng 1.6's default build. */
+#define PNG_SIZE_LIMIT 1000000
+
+/* Filtered bytes of a (sub)image: one filter byte and the packed samples per row. Sizes are at most
+ * PNG_SIZE_LIMIT and pixels 64 bits here, so this stays below 2^43. */
+static uint64_t png_image_bytes(uint64_t w, uint64_t h, int bits_per_pixel) {
+  if (w == 0 || h == 0) return 0;
+  return h * (1 + (w * (uint64_t)bits_per_pixel + 7) / 8);
+}
+
+static int set_problem(png_scan *scan, const char *fmt, ...) COH_PRINTF(2, 3);
+static int set_problem(png_scan *scan, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(scan->problem, sizeof scan->problem, fmt, ap);
+  va_end(ap);
+  return 0;
+}
+
+/* Returns 0 (with scan->problem set) for an IHDR that libpng would refuse. */
+static int parse_ihdr(png_scan *scan, const unsigned char d[13]) {
+  scan->width = (uint32_t)d[0] << 24 | (uint32_t)d[1] << 16 | (uint32_t)d[2] << 8 | d[3];
+  scan->height = (uint32_t)d[4] << 24 | (uint32_t)d[5] << 16 | (uint32_t)d[6] << 8 | d[7];
+  int depth = d[8], type = d[9], interlace = d[12];
+  scan->color_type = type;
+  if (scan->width == 0 || scan->height == 0 || scan->width > 0x7fffffffu ||
+      scan->height > 0x7fffffffu)
+    return set_problem(scan, "PNG size %" PRIu32 "x%" PRIu32 " is invalid", scan->width,
+                       scan->height);
+  /* Samples per pixel by colour type, and the bit depths each allows (PNG spec, table 11.1). */
+  int samples = type == 0 ? 1 : type == 2 ? 3 : type == 3 ? 1 : type == 4 ? 2 : type == 6 ? 4 : 0;
+  int depth_ok = type == 0   ? (depth == 1 || depth == 2 || depth == 4 || depth == 8 || depth == 16)
+                 : type == 3 ? (depth == 1 || depth == 2 || depth == 4 || depth == 8)
+                             : (depth == 8 || depth == 16);
+  if (samples == 0 || !depth_ok)
+    return set_problem(scan, "PNG colour type %d with bit depth %d is invalid", type, depth);
+  if (d[10] != 0 || d[11] != 0 || interlace > 1)
+    return set_problem(scan, "PNG compression, filter or interlace method is invalid");
+  /* libpng refuses (and prints) sizes over its default user limits, which OpenImageIO 2.4 keeps. */
+  if (scan->width > PNG_SIZE_LIMIT || scan->height > PNG_SIZE_LIMIT) {
+    scan->unsupported = 1;
+    return set_problem(scan, "PNG size %" PRIu32 "x%" PRIu32 " exceeds libpng's limit of %d",
+                       scan->width, scan->height, PNG_SIZE_LIMIT);
+  }
+  int bpp = samples * depth;
+  if (!interlace) {
+    scan->expected = png_image_bytes(scan->width, scan->height, bpp);
+  } else {
+    /* Adam7: seven sub-images; an empty one has no rows and no filter bytes. */
+    static const int x0[7] = {0, 4, 0, 2, 0, 1, 0}, y0[7] = {0, 0, 4, 0, 2, 0, 1};
+    static const int dx[7] = {8, 8, 4, 4, 2, 2, 1}, dy[7] = {8, 8, 8, 4, 4, 2, 2};
+    scan->expected = 0;
+    for (int p = 0; p < 7; p++) {
+      uint64_t pw = scan->width > (uint32_t)x0[p] ? (scan->width - x0[p] + dx[p] - 1) / dx[p] : 0;
+      uint64_t ph = scan->height > (uint32_t)y0[p] ? (scan->height - y0[p] + dy[p] - 1) / dy[p] : 0;
+      scan->expected += png_image_bytes(pw, ph, bpp);
+    }
+  }
+  return 1;
+}
+
+/* Inflates a piece of IDAT data, counting the output. Returns 0 (with scan->problem) on damage. */
+static int inflate_idat(png_scan *scan, const unsigned char *data, size_t n) {
+  unsigned char sink[16384];
+  if (!scan->zs_ready) {
+    memset(&scan->zs, 0, sizeof scan->zs);
+    if (inflateInit(&scan->zs) != Z_OK)
+      return set_problem(scan, "cannot start zlib to check the PNG image data");
+    scan->zs_ready = 1;
+  }
+  if (scan->stream_end) return 1; /* libpng ignores what follows the stream; so do we */
+  scan->zs.next_in = (unsigned char *)data;
+  scan->zs.avail_in = (uInt)n;
+  while (scan->zs.avail_in > 0 && !scan->stream_end) {
+    scan->zs.next_out = sink;
+    scan->zs.avail_out = sizeof sink;
+    int rc = inflate(&scan->zs, Z_NO_FLUSH);
+    scan->inflated += sizeof sink - scan->zs.avail_out;
+    if (rc == Z_STREAM_END)
+      scan->stream_end = 1;
+    else if (rc != Z_OK)
+      return set_problem(scan, "damaged PNG image data (zlib: %s)",
+                         scan->zs.msg ? scan->zs.msg : "invalid stream");
+    if (scan->inflated > scan->expected)
+      return set_problem(scan,
+                         "the %" PRIu32 "x%" PRIu32 " PNG header implies %" PRIu64
+                         " bytes of image data, but the IDAT data inflates to more",
+                         scan->width, scan->height, scan->expected);
+  }
+  return 1;
+}
+
+/* Chunk rules libpng enforces by printing an error. Returns 0 (with scan->problem) to refuse. */
+static int check_chunk_order(png_scan *scan, const unsigned char type[4], uint32_t len) {
+  int idat = !memcmp(type, "IDAT", 4);
+  if (idat && scan->after_idat)
+    return set_problem(scan, "damaged PNG (IDAT chunks are not consecutive)");
+  if (!idat && scan->seen_idat) scan->after_idat = 1;
+  if (idat && scan->color_type == 3 && !scan->seen_plte)
+    return set_problem(scan, "damaged PNG (palette image without a PLTE chunk before IDAT)");
+  if (!memcmp(type, "PLTE", 4)) {
+    if (scan->color_type == 3 && (len == 0 || len % 3 != 0 || len > 3 * 256))
+      return set_problem(scan, "damaged PNG (PLTE chunk of %" PRIu32 " bytes)", len);
+    scan->seen_plte = 1;
+  }
+  if (idat) scan->seen_idat = 1;
+  return 1;
+}
+
 static coh_status check_png(const char *path) {
   static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   uint32_t table[256];
@@ -106,6 +244,8 @@ static coh_status check_png(const char *path) {
   if (!fp) return coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
   unsigned char head[8], buf[65536];
   const char *problem = NULL;
+  png_scan scan;
+  memset(&scan, 0, sizeof scan);
   long chunks = 0;
   if (fread(head, 1, 8, fp) != 8 || memcmp(head, signature, 8) != 0) {
     problem = "bad PNG signature";
@@ -122,10 +262,16 @@ static coh_status check_png(const char *path) {
       problem = "corrupt PNG chunk length";
       goto cleanup;
     }
-    if (chunks++ == 0 && (memcmp(head + 4, "IHDR", 4) != 0 || len != 13)) {
+    int ihdr = chunks++ == 0;
+    if (ihdr && (memcmp(head + 4, "IHDR", 4) != 0 || len != 13)) {
       problem = "PNG does not start with an IHDR chunk";
       goto cleanup;
     }
+    if (!ihdr && !check_chunk_order(&scan, head + 4, len)) {
+      problem = scan.problem;
+      goto cleanup;
+    }
+    int idat = !memcmp(head + 4, "IDAT", 4);
     uint32_t crc = 0xffffffffu;
     for (int i = 4; i < 8; i++)
       crc = table[(crc ^ head[i]) & 0xff] ^ (crc >> 8);
@@ -137,6 +283,12 @@ static coh_status check_png(const char *path) {
       }
       for (size_t i = 0; i < want; i++)
         crc = table[(crc ^ buf[i]) & 0xff] ^ (crc >> 8);
+      /* IHDR is 13 bytes, so it arrives in one piece. The data is inflated before its CRC is
+       * known; a damaged chunk is refused either way. */
+      if ((ihdr && !parse_ihdr(&scan, buf)) || (idat && !inflate_idat(&scan, buf, want))) {
+        problem = scan.problem;
+        goto cleanup;
+      }
       left -= (uint32_t)want;
     }
     unsigned char tail[4];
@@ -153,12 +305,24 @@ static coh_status check_png(const char *path) {
     }
     if (!memcmp(head + 4, "IEND", 4)) break;
   }
+  if (!scan.seen_idat) {
+    problem = "PNG has no image data (no IDAT chunk)";
+  } else if (!scan.stream_end || scan.inflated != scan.expected) {
+    set_problem(&scan,
+                "the %" PRIu32 "x%" PRIu32 " PNG header implies %" PRIu64
+                " bytes of image data, but the IDAT data inflates to %s%" PRIu64,
+                scan.width, scan.height, scan.expected, scan.stream_end ? "" : "a truncated ",
+                scan.inflated);
+    problem = scan.problem;
+  }
 
 cleanup:
   if (ferror(fp))
     st = coh_fail(COH_ERROR_IO, "reading image '%s': %s", path, strerror(errno));
   else if (problem)
-    st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': %s", path, problem);
+    st = coh_fail(scan.unsupported ? COH_ERROR_UNSUPPORTED : COH_ERROR_BAD_INPUT,
+                  "reading image '%s': %s", path, problem);
+  if (scan.zs_ready) inflateEnd(&scan.zs);
   fclose(fp);
   return st;
 }
@@ -219,7 +383,66 @@ static coh_status convert_channels(coh_image *img, unsigned flags) {
 
 /* ---- reading ------------------------------------------------------------------------------- */
 
-static coh_status read_with_oiio(const char *path, coh_image *img, unsigned flags) {
+/* ---- sizes a file cannot hold (JPEG, TIFF) ------------------------------------------------- */
+
+/* The frame (SOFn) marker of a JPEG, or 0 when none comes before the first scan. */
+static int jpeg_frame_marker(const char *path) {
+  FILE *fp = fopen(path, "rb");
+  if (!fp) return 0;
+  int marker = 0;
+  if (fgetc(fp) != 0xff || fgetc(fp) != 0xd8) goto done;
+  for (;;) {
+    int c = fgetc(fp);
+    if (c != 0xff) goto done;
+    while (c == 0xff) /* fill bytes */
+      c = fgetc(fp);
+    if (c == EOF || c == 0xda || c == 0xd9) goto done;   /* scan or end: no frame header */
+    if (c == 0x01 || (c >= 0xd0 && c <= 0xd7)) continue; /* markers without a length */
+    int hi = fgetc(fp), lo = fgetc(fp);
+    if (hi == EOF || lo == EOF || (hi << 8 | lo) < 2) goto done;
+    if (c >= 0xc0 && c <= 0xcf && c != 0xc4 && c != 0xc8 && c != 0xcc) {
+      marker = c;
+      goto done;
+    }
+    if (fseek(fp, (hi << 8 | lo) - 2, SEEK_CUR) != 0) goto done;
+  }
+done:
+  fclose(fp);
+  return marker;
+}
+
+/* The most pixels a valid file of this size can hold, from the fewest bits it spends per pixel; 0
+ * where no bound is claimed. *codec names what the bound rests on.
+ *   JPEG, Huffman-coded (SOF0-SOF3): every 8x8 block of the most finely sampled component costs at
+ *     least one bit (a >= 1-bit DC code in a progressive first scan, two codes in a sequential
+ *     one): 512 pixels per byte. Arithmetic-coded frames can go below a bit a block: no bound.
+ *   TIFF: at least one bit per pixel once decoded, times the codec's expansion limit: none 1,
+ *     PackBits 64 (a 2-byte run record gives at most 128 bytes), Deflate 1032 (258 bytes per 2-bit
+ *     match), LZW 4551 (a code of >= 9 bits yields at most one string of libtiff's 5119-entry
+ *     table). JPEG-in-TIFF, CCITT, LZMA, ZSTD and the rest: no bound.
+ * Other formats: no bound. */
+static uint64_t max_pixels(const char *path, file_kind kind, const coh_oiio_info *info,
+                           uint64_t file_size, const char **codec) {
+  if (kind == KIND_JPEG) {
+    int sof = jpeg_frame_marker(path);
+    *codec = "Huffman-coded JPEG";
+    return sof >= 0xc0 && sof <= 0xc3 ? 512 * file_size : 0;
+  }
+  if (strcmp(info->format_name, "tiff") != 0) return 0;
+  uint64_t ratio = 0;
+  switch (info->tiff_compression) {
+  case 1: ratio = 1, *codec = "uncompressed TIFF"; break;
+  case 32773: ratio = 64, *codec = "PackBits TIFF"; break;
+  case 8:
+  case 32946: ratio = 1032, *codec = "Deflate TIFF"; break;
+  case 5: ratio = 4551, *codec = "LZW TIFF"; break;
+  default: return 0;
+  }
+  return 8 * ratio * file_size;
+}
+
+static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file_size,
+                                 coh_image *img, unsigned flags) {
   coh_status st = COH_SUCCESS;
   coh_oiio_input *in = NULL;
   coh_oiio_info info;
@@ -244,6 +467,16 @@ static coh_status read_with_oiio(const char *path, coh_image *img, unsigned flag
   if (info.width <= 0 || info.height <= 0) {
     st = coh_fail(COH_ERROR_BAD_INPUT, "reading image '%s': empty image (%dx%d)", path, info.width,
                   info.height);
+    goto cleanup;
+  }
+  const char *codec = "";
+  uint64_t most = max_pixels(path, kind, &info, file_size, &codec);
+  uint64_t pixels = (uint64_t)info.width * (uint64_t)info.height;
+  if (most > 0 && pixels > most) {
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "reading image '%s': the header claims %dx%d pixels, but a %" PRIu64
+                  "-byte %s holds at most %" PRIu64,
+                  path, info.width, info.height, file_size, codec, most);
     goto cleanup;
   }
   COH_TRY(st, coh_image_alloc(img, info.width, info.height, info.channels));
@@ -274,10 +507,12 @@ coh_status coh_image_read(const char *path, coh_image *out, unsigned flags) {
   coh_status st = COH_SUCCESS;
   coh_image img = {0};
   file_kind kind = KIND_OTHER;
-  COH_TRY(st, sniff(path, &kind));
+  uint64_t size = 0;
+  COH_TRY(st, sniff(path, &kind, &size));
   if (kind == KIND_PNG) COH_TRY(st, check_png(path));
   /* EXR holds linear values already: no transfer function applies. */
-  COH_TRY(st, kind == KIND_EXR ? coh_exr_read(path, &img) : read_with_oiio(path, &img, flags));
+  COH_TRY(st, kind == KIND_EXR ? coh_exr_read(path, &img)
+                               : read_with_oiio(path, kind, size, &img, flags));
   COH_TRY(st, convert_channels(&img, flags));
   *out = img;
   img.pixels = NULL;

@@ -81,6 +81,7 @@ int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info
     std::snprintf(info->color_space, sizeof info->color_space, "%s",
                   spec.get_string_attribute("oiio:ColorSpace").c_str());
     std::snprintf(info->format_name, sizeof info->format_name, "%s", in->format_name());
+    info->tiff_compression = spec.get_int_attribute("tiff:Compression", 0);
     *handle = new coh_oiio_input{std::move(in)};
     return COH_OIIO_OK;
   } catch (...) {

@@ -29,6 +29,7 @@ typedef struct coh_oiio_info {
   int is_float;         /* samples are floating point (half, float, double) */
   char color_space[64]; /* the "oiio:ColorSpace" attribute, "" when absent */
   char format_name[32]; /* OpenImageIO's name for the format ("png", "tiff", ...) */
+  int tiff_compression; /* a TIFF's Compression tag (1 none, 5 LZW, ...); 0 for other formats */
 } coh_oiio_info;
 
 typedef struct coh_oiio_input coh_oiio_input;

@@ -13,6 +13,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -303,6 +304,24 @@ static coh_status check_file(const char *path) {
   return COH_SUCCESS;
 }
 
+/* Assimp keeps the last import error in one process-wide string (aiGetErrorString), so two threads
+ * importing at once could read each other's message, or a string being replaced. The import and
+ * the copy of its error text are serialised by this lock; the scene itself belongs to the caller
+ * and is processed outside it. Mesh imports therefore run one at a time. */
+static pthread_mutex_t assimp_lock = PTHREAD_MUTEX_INITIALIZER;
+
+/* Imports under assimp_lock; on failure copies Assimp's error text into why. */
+static const struct aiScene *import_scene(const char *path, char *why, size_t why_size) {
+  pthread_mutex_lock(&assimp_lock);
+  const struct aiScene *scene = aiImportFile(path, MESH_IMPORT_FLAGS);
+  if (!scene) {
+    const char *text = aiGetErrorString();
+    snprintf(why, why_size, "%s", text && *text ? text : "unknown error");
+  }
+  pthread_mutex_unlock(&assimp_lock);
+  return scene;
+}
+
 coh_status coh_mesh_read(const char *path, double unit_mm, coh_mesh *out) {
   if (out) memset(out, 0, sizeof *out);
   if (!path || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_mesh_read: NULL argument");
@@ -314,11 +333,10 @@ coh_status coh_mesh_read(const char *path, double unit_mm, coh_mesh *out) {
   raw_mesh raw = {0};
   const struct aiScene *scene = NULL;
   COH_TRY(st, check_file(path));
-  scene = aiImportFile(path, MESH_IMPORT_FLAGS);
+  char why[1024];
+  scene = import_scene(path, why, sizeof why);
   if (!scene) {
-    const char *why = aiGetErrorString();
-    st = coh_fail(COH_ERROR_BAD_INPUT, "Assimp cannot read mesh '%s': %s", path,
-                  why && *why ? why : "unknown error");
+    st = coh_fail(COH_ERROR_BAD_INPUT, "Assimp cannot read mesh '%s': %s", path, why);
     goto cleanup;
   }
   COH_TRY(st, flatten_scene(scene, unit_mm, path, &raw));

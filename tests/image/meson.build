@@ -1,4 +1,6 @@
 # tests for image (see tests/meson.build for the variables available)
-# openexr_dep: the test writes tiled / offset / uint EXR layouts itself through the Core API.
-test('image', executable('test_image', 'test_image.c', dependencies: [test_dep, openexr_dep]),
+# openexr_dep: the test writes tiled / offset / uint EXR layouts itself through the Core API;
+# zlib: it builds PNG files itself.
+test('image', executable('test_image', 'test_image.c',
+                         dependencies: [test_dep, openexr_dep, dependency('zlib')]),
      suite: 'io')

@@ -1,16 +1,22 @@
 /* Images and EXR: round trips through every writer, EXR layouts written directly with the
- * OpenEXR Core API (tiled, offset data window, uint and arbitrary channels), the sRGB functions,
- * and malformed input. Everything happens in a fresh mkdtemp folder, removed at the end. */
+ * OpenEXR Core API (tiled, offset data window, uint and arbitrary channels), PNG layouts built here
+ * with zlib (every colour type, bit depth and interlacing), the sRGB functions, malformed input and
+ * headers claiming more than their files hold, and syncing of outputs. Everything happens in a
+ * fresh mkdtemp folder, removed at the end. */
 #include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <openexr.h>
+#include <zlib.h>
 
 #include "check.h"
 #include "coh/exr.h"
@@ -189,6 +195,9 @@ typedef struct custom_exr {
   exr_compression_t compression; /* EXR_COMPRESSION_NONE (0) unless set */
 } custom_exr;
 
+/* When non-zero, write_custom gives every sample this value instead of custom_value's. */
+static float custom_flat;
+
 static void quiet(exr_const_context_t c, exr_result_t code, const char *msg) {
   (void)c, (void)code, (void)msg;
 }
@@ -233,7 +242,7 @@ static int write_custom(const char *path, const custom_exr *d) {
     if (!planes[c]) goto done;
     for (int y = 0; y < d->height; y++)
       for (int x = 0; x < d->width; x++) {
-        float v = custom_value(x, y, c);
+        float v = custom_flat != 0.f ? custom_flat : custom_value(x, y, c);
         if (d->types[c] == EXR_PIXEL_UINT)
           ((uint32_t *)planes[c])[(size_t)y * d->width + x] = (uint32_t)v;
         else
@@ -599,6 +608,541 @@ static void test_srgb(void) {
   }
 }
 
+/* ---- headers that claim more than their files hold ------------------------------------------ */
+
+static unsigned char *read_all(const char *path, size_t *n) {
+  long size = file_size(path);
+  *n = 0;
+  unsigned char *b = size > 0 ? malloc((size_t)size) : NULL;
+  FILE *fp = b ? fopen(path, "rb") : NULL;
+  if (fp && fread(b, 1, (size_t)size, fp) == (size_t)size) *n = (size_t)size;
+  if (fp) fclose(fp);
+  if (*n == 0) {
+    free(b);
+    return NULL;
+  }
+  return b;
+}
+
+/* A read with stderr sent to a file, so that a test can see whether anything was printed. */
+typedef struct quiet_read {
+  coh_status st;
+  char error[1024];
+  long printed; /* bytes written to stderr; -1 when the capture could not be set up */
+  int left_empty;
+} quiet_read;
+
+static quiet_read read_quietly(const char *path, int exr_api) {
+  quiet_read r;
+  memset(&r, 0, sizeof r);
+  char capture[600];
+  snprintf(capture, sizeof capture, "%s", tmp_path("stderr.txt"));
+  fflush(stderr);
+  int saved = dup(2);
+  int fd = open(capture, O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  if (saved < 0 || fd < 0 || dup2(fd, 2) < 0) {
+    r.printed = -1;
+    if (fd >= 0) close(fd);
+    if (saved >= 0) close(saved);
+    return r;
+  }
+  close(fd);
+  coh_image img;
+  img.pixels = (float *)&img; /* must be reset even on failure */
+  coh_clear_error();
+  r.st = exr_api ? coh_exr_read(path, &img) : coh_image_read(path, &img, 0);
+  snprintf(r.error, sizeof r.error, "%s", coh_last_error());
+  r.left_empty = img.pixels == NULL && img.width == 0 && img.height == 0;
+  if (r.st == COH_SUCCESS) coh_image_free(&img);
+  fflush(stderr);
+  dup2(saved, 2);
+  close(saved);
+  r.printed = file_size(capture);
+  unlink(capture);
+  return r;
+}
+
+/* The read must fail with `want`, name the file (and `fragment`, when given), print nothing and
+ * leave the output empty. */
+static void check_refused(const char *path, int exr_api, coh_status want, const char *fragment) {
+  quiet_read r = read_quietly(path, exr_api);
+  const char *name = strrchr(path, '/') ? strrchr(path, '/') + 1 : path;
+  CHECK(r.st == want, "%s: %s (wanted %s): %s", name, coh_status_name(r.st), coh_status_name(want),
+        r.error);
+  CHECK(strstr(r.error, name) != NULL, "%s: the message does not name the file: %s", name, r.error);
+  CHECK(!fragment || strstr(r.error, fragment) != NULL, "%s: the message lacks '%s': %s", name,
+        fragment, r.error);
+  CHECK(r.printed == 0, "%s: %ld bytes printed to stderr", name, r.printed);
+  CHECK(r.left_empty, "%s: a refused read leaves an empty image", name);
+}
+
+static uint32_t get_le32(const unsigned char *b) {
+  return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static void put_le32(unsigned char *b, uint32_t v) {
+  for (int i = 0; i < 4; i++)
+    b[i] = (unsigned char)(v >> 8 * i);
+}
+
+/* Walks a single-part EXR header: returns the offset of attribute `name`'s value (0 if absent),
+ * and sets *end to the offset just past the header, where the chunk offset table starts. */
+static size_t exr_attribute(const unsigned char *b, size_t n, const char *name, size_t *end) {
+  size_t i = 8, found = 0;
+  *end = 0;
+  while (i < n && b[i] != 0) {
+    size_t name_at = i;
+    while (i < n && b[i])
+      i++;
+    i++;
+    while (i < n && b[i])
+      i++;
+    i++;
+    if (i + 4 > n) return 0;
+    if (!strcmp((const char *)b + name_at, name)) found = i + 4;
+    i += 4 + get_le32(b + i);
+  }
+  if (i < n) *end = i + 1;
+  return found;
+}
+
+/* Copies `src` to `dst` with the data window set to width x height at the origin. */
+static int patch_data_window(const char *src, const char *dst, int width, int height) {
+  size_t n = 0, end = 0;
+  unsigned char *b = read_all(src, &n);
+  size_t at = b ? exr_attribute(b, n, "dataWindow", &end) : 0;
+  if (at == 0 || at + 16 > n) {
+    free(b);
+    return 0;
+  }
+  put_le32(b + at, 0);
+  put_le32(b + at + 4, 0);
+  put_le32(b + at + 8, (uint32_t)(width - 1));
+  put_le32(b + at + 12, (uint32_t)(height - 1));
+  write_bytes(dst, b, n);
+  free(b);
+  return 1;
+}
+
+static void test_exr_claims(void) {
+  coh_image img = {0};
+  CHECK(make_image(&img, 8, 8, 3), "unexpected");
+  /* Copies: tmp_path's buffers are reused. */
+  char small[600], huge[600], wide[600], tiles[600], src[600];
+  snprintf(small, sizeof small, "%s", tmp_path("small8.exr"));
+  snprintf(huge, sizeof huge, "%s", tmp_path("claims_huge.exr"));
+  snprintf(wide, sizeof wide, "%s", tmp_path("claims_wide.exr"));
+  snprintf(tiles, sizeof tiles, "%s", tmp_path("claims_tiled.exr"));
+  snprintf(src, sizeof src, "%s", tmp_path("claims_tiled_src.exr"));
+  CHECK_OK(coh_exr_write(small, &img, COH_EXR_HALF));
+  coh_image_free(&img);
+  /* 10^12 pixels from a few hundred bytes: 62500 ZIP chunks need 1 MB of table and headers. */
+  CHECK(patch_data_window(small, huge, 1000000, 1000000), "unexpected");
+  check_refused(huge, 1, COH_ERROR_BAD_INPUT, "62500 chunks");
+  check_refused(huge, 0, COH_ERROR_BAD_INPUT, "1000000x1000000");
+  /* One chunk, but a million pixels wide: 48 MB cannot come from its few dozen ZIP bytes. */
+  CHECK(patch_data_window(small, wide, 1000000, 8), "unexpected");
+  check_refused(wide, 1, COH_ERROR_BAD_INPUT, "decode to at most");
+  /* Compression patched to DWAA: OpenEXRCore 3.1 cannot decode it, and no expansion bound
+   * guards it, so it is refused before allocating; later versions find the data damaged. */
+  size_t n = 0, end = 0;
+  unsigned char *b = read_all(small, &n);
+  size_t at = b ? exr_attribute(b, n, "compression", &end) : 0;
+  CHECK(at > 0 && b[at] == EXR_COMPRESSION_ZIP, "unexpected");
+  if (at > 0) {
+    b[at] = EXR_COMPRESSION_DWAA;
+    write_bytes(tmp_path("claims_dwaa.exr"), b, n);
+    int major = 0, minor = 0, patch = 0;
+    exr_get_library_version(&major, &minor, &patch, NULL);
+    if (major * 100 + minor < 302)
+      check_refused(tmp_path("claims_dwaa.exr"), 1, COH_ERROR_UNSUPPORTED, "DWAA");
+    else
+      check_refused(tmp_path("claims_dwaa.exr"), 1, COH_ERROR_BAD_INPUT, NULL);
+  }
+  free(b);
+  /* Tiled: 16x8 tiles over 4000x4000 are 125000 chunks. */
+  custom_exr tiled = {1, 0, 0, 37, 23, 1, {"Y"}, {EXR_PIXEL_HALF}, EXR_COMPRESSION_ZIP};
+  CHECK(write_custom(src, &tiled), "unexpected");
+  CHECK(patch_data_window(src, tiles, 4000, 4000), "unexpected");
+  check_refused(tiles, 1, COH_ERROR_BAD_INPUT, "125000 chunks");
+  /* Uncompressed and cut short (OpenEXRCore 3.1 notices too; exr.c checks it either way). */
+  custom_exr raw = {0, 0, 0, 23, 35, 1, {"Y"}, {EXR_PIXEL_FLOAT}, EXR_COMPRESSION_NONE};
+  const char *whole = tmp_path("claims_raw_whole.exr");
+  CHECK(write_custom(whole, &raw), "unexpected");
+  b = read_all(whole, &n);
+  if (b) {
+    write_bytes(tmp_path("claims_raw_cut.exr"), b, n - 10);
+    check_refused(tmp_path("claims_raw_cut.exr"), 1, COH_ERROR_BAD_INPUT, NULL);
+  }
+  free(b);
+  /* Two ZIP chunks where the first claims the bytes of both: every chunk lies inside the file,
+   * but together they claim more than it holds. */
+  coh_image two = {0};
+  CHECK(coh_image_alloc(&two, 64, 32, 3) == COH_SUCCESS, "unexpected");
+  uint32_t state = 99;
+  for (size_t i = 0; two.pixels && i < (size_t)64 * 32 * 3; i++) {
+    state ^= state << 13, state ^= state >> 17, state ^= state << 5;
+    two.pixels[i] = (float)(state % 16u); /* 4 bits in 16: ZIP shrinks it a few times */
+  }
+  const char *pair = tmp_path("claims_pair.exr");
+  CHECK_OK(coh_exr_write(pair, &two, COH_EXR_HALF));
+  coh_image_free(&two);
+  b = read_all(pair, &n);
+  if (b && exr_attribute(b, n, "dataWindow", &end) && end + 16 <= n) {
+    uint32_t off0 = get_le32(b + end), off1 = get_le32(b + end + 8); /* low halves of u64 */
+    uint32_t size1 = off1 + 8 <= n ? get_le32(b + off1 + 4) : 0;
+    uint32_t merged = off1 + 8 + size1 - (off0 + 8);
+    CHECK(off0 + 8 <= n && off1 > off0 && merged <= 16 * 64 * 6 && size1 > n / 3,
+          "unexpected layout: chunks at %u and %u, %zu bytes", off0, off1, n);
+    if (off0 + 8 <= n) put_le32(b + off0 + 4, merged);
+    write_bytes(tmp_path("claims_overlap.exr"), b, n);
+    check_refused(tmp_path("claims_overlap.exr"), 1, COH_ERROR_BAD_INPUT, "more than the");
+  } else {
+    CHECK(0, "cannot parse %s", pair);
+  }
+  free(b);
+}
+
+/* The most compressible images, in every compression OpenEXRCore 3.1 writes (not DWAA/DWAB): the
+ * expansion bounds in exr.c must let them by. */
+static void test_exr_flat_compressions(void) {
+  for (int comp = EXR_COMPRESSION_NONE; comp <= EXR_COMPRESSION_B44A; comp++) {
+    for (int tiled = 0; tiled <= 1; tiled++) {
+      custom_exr d = {tiled,
+                      0,
+                      0,
+                      256,
+                      70, /* partial last chunk for every lines-per-chunk */
+                      3,
+                      {"B", "G", "R"},
+                      {EXR_PIXEL_HALF, EXR_PIXEL_HALF, EXR_PIXEL_HALF},
+                      (exr_compression_t)comp};
+      const char *path = tmp_path("flat.exr");
+      custom_flat = 3.f;
+      CHECK(write_custom(path, &d), "compression %d tiled %d: writing failed", comp, tiled);
+      custom_flat = 0.f;
+      coh_image img = {0};
+      coh_status st = coh_exr_read(path, &img);
+      CHECK(st == COH_SUCCESS, "compression %d tiled %d (%ld bytes): %s", comp, tiled,
+            file_size(path), coh_last_error());
+      int bad = 0;
+      for (size_t i = 0; img.pixels && i < (size_t)256 * 70 * 3; i++)
+        bad += fabsf(img.pixels[i] - 3.f) > 1e-3f;
+      CHECK(img.pixels == NULL || bad == 0, "compression %d: %d samples differ", comp, bad);
+      coh_image_free(&img);
+    }
+  }
+}
+
+/* ---- PNG layouts and claims ---------------------------------------------------------------- */
+
+typedef struct png_spec {
+  int width, height, depth, type, interlace;
+} png_spec;
+
+static int png_samples(int type) {
+  return type == 0 ? 1 : type == 2 ? 3 : type == 3 ? 1 : type == 4 ? 2 : 4;
+}
+
+/* Sample c of pixel (x, y), in 0 .. 2^depth - 1; a palette index for type 3. */
+static unsigned png_sample(const png_spec *p, int x, int y, int c) {
+  return (unsigned)(x * 5 + y * 11 + c * 3 + 1) * 997u % (1u << p->depth);
+}
+
+static unsigned char palette_entry(unsigned index, int c) {
+  return (unsigned char)(c == 0 ? index : c == 1 ? 255 - index : (index * 7) & 255);
+}
+
+/* Appends filter-0 rows of the sub-image whose pixel (i, j) is image pixel (x0 + i dx, y0 + j dy).
+ */
+static size_t pack_rows(const png_spec *p, int x0, int y0, int dx, int dy, unsigned char *out) {
+  int pw = p->width > x0 ? (p->width - x0 + dx - 1) / dx : 0;
+  int ph = p->height > y0 ? (p->height - y0 + dy - 1) / dy : 0;
+  if (pw == 0 || ph == 0) return 0;
+  int ns = png_samples(p->type);
+  size_t row = ((size_t)pw * ns * p->depth + 7) / 8, n = 0;
+  for (int j = 0; j < ph; j++) {
+    out[n++] = 0;
+    memset(out + n, 0, row);
+    size_t bit = 0;
+    for (int i = 0; i < pw; i++) {
+      for (int c = 0; c < ns; c++, bit += p->depth) {
+        unsigned v = png_sample(p, x0 + i * dx, y0 + j * dy, c);
+        unsigned char *o = out + n + bit / 8;
+        if (p->depth == 16)
+          o[0] = (unsigned char)(v >> 8), o[1] = (unsigned char)v;
+        else
+          o[0] |= (unsigned char)(v << (8 - p->depth - bit % 8));
+      }
+    }
+    n += row;
+  }
+  return n;
+}
+
+static size_t put_chunk(unsigned char *out, const char *type, const unsigned char *data,
+                        uint32_t len) {
+  for (int i = 0; i < 4; i++)
+    out[i] = (unsigned char)(len >> (24 - 8 * i));
+  memcpy(out + 4, type, 4);
+  if (len) memcpy(out + 8, data, len);
+  uLong crc = crc32(0L, (const Bytef *)type, 4);
+  if (len) crc = crc32(crc, data, len); /* crc32() with no data restarts at 0 */
+  for (int i = 0; i < 4; i++)
+    out[8 + len + i] = (unsigned char)(crc >> (24 - 8 * i));
+  return 12 + len;
+}
+
+/* Writes the PNG of spec p with its filtered image data changed by `delta` bytes (dropped from the
+ * end, or zeros added) and, when `flip` >= 0, that byte of the compressed data inverted; the CRCs
+ * are always right. Returns 1 on success. */
+static int write_png(const char *path, const png_spec *p, long delta, long flip) {
+  size_t cap = (size_t)p->height * (1 + ((size_t)p->width * 64 + 7) / 8) * 2 + 64;
+  unsigned char *raw = calloc(cap, 1);
+  uLongf zcap = compressBound((uLong)cap);
+  unsigned char *z = malloc(zcap), *file = malloc(zcap + 1024);
+  int ok = 0;
+  if (!raw || !z || !file) goto done;
+  size_t n = 0;
+  if (!p->interlace) {
+    n = pack_rows(p, 0, 0, 1, 1, raw);
+  } else {
+    static const int x0[7] = {0, 4, 0, 2, 0, 1, 0}, y0[7] = {0, 0, 4, 0, 2, 0, 1};
+    static const int dx[7] = {8, 8, 4, 4, 2, 2, 1}, dy[7] = {8, 8, 8, 4, 4, 2, 2};
+    for (int k = 0; k < 7; k++)
+      n += pack_rows(p, x0[k], y0[k], dx[k], dy[k], raw + n);
+  }
+  if (delta < 0 && (size_t)-delta > n) goto done;
+  n = delta < 0 ? n - (size_t)-delta : n + (size_t)delta; /* added bytes are calloc's zeros */
+  uLongf zn = zcap;
+  if (compress2(z, &zn, raw, (uLong)n, 9) != Z_OK) goto done;
+  if (flip >= 0 && (uLongf)flip < zn) z[flip] ^= 0xff;
+  static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  unsigned char ihdr[13] = {0};
+  for (int i = 0; i < 4; i++) {
+    ihdr[i] = (unsigned char)((uint32_t)p->width >> (24 - 8 * i));
+    ihdr[4 + i] = (unsigned char)((uint32_t)p->height >> (24 - 8 * i));
+  }
+  ihdr[8] = (unsigned char)p->depth, ihdr[9] = (unsigned char)p->type;
+  ihdr[12] = (unsigned char)p->interlace;
+  size_t at = 8;
+  memcpy(file, signature, 8);
+  at += put_chunk(file + at, "IHDR", ihdr, 13);
+  if (p->type == 3) {
+    unsigned char plte[768];
+    for (unsigned i = 0; i < 256; i++)
+      for (int c = 0; c < 3; c++)
+        plte[3 * i + c] = palette_entry(i, c);
+    at += put_chunk(file + at, "PLTE", plte, 768);
+  }
+  at += put_chunk(file + at, "IDAT", z, (uint32_t)zn);
+  at += put_chunk(file + at, "IEND", NULL, 0);
+  write_bytes(path, file, at);
+  ok = 1;
+done:
+  free(raw);
+  free(z);
+  free(file);
+  return ok;
+}
+
+/* Every valid layout reads (libpng is the judge) to the samples it was built from, and its data
+ * one byte short or long is refused before libpng sees it. */
+static void test_png_layouts(void) {
+  static const int depths[5][6] = {
+      {0, 1, 2, 4, 8, 16}, {2, 8, 16}, {3, 1, 2, 4, 8}, {4, 8, 16}, {6, 8, 16}};
+  static const int depth_count[5] = {5, 2, 4, 2, 2};
+  static const int sizes[][2] = {{1, 1}, {3, 5}, {9, 2}, {37, 23}};
+  int layouts = 0;
+  for (int t = 0; t < 5; t++) {
+    for (int k = 0; k < depth_count[t]; k++) {
+      for (int il = 0; il <= 1; il++) {
+        for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
+          png_spec p = {sizes[s][0], sizes[s][1], depths[t][1 + k], depths[t][0], il};
+          char label[96];
+          snprintf(label, sizeof label, "type %d depth %d interlace %d %dx%d", p.type, p.depth, il,
+                   p.width, p.height);
+          const char *path = tmp_path("layout.png");
+          CHECK(write_png(path, &p, 0, -1), "%s: building the file failed", label);
+          coh_image img = {0};
+          CHECK_OK(coh_image_read(path, &img, COH_IMAGE_KEEP_ENCODING));
+          int nc = p.type == 3 ? 3 : png_samples(p.type);
+          CHECK(img.width == p.width && img.height == p.height && img.channels == nc,
+                "%s: got %dx%d c%d", label, img.width, img.height, img.channels);
+          if (img.pixels && img.width == p.width && img.height == p.height && img.channels == nc) {
+            int bad = 0;
+            double max = (double)((1u << p.depth) - 1);
+            for (int y = 0; y < p.height; y++)
+              for (int x = 0; x < p.width; x++)
+                for (int c = 0; c < nc; c++) {
+                  double want = p.type == 3 ? palette_entry(png_sample(&p, x, y, 0), c) / 255.0
+                                            : png_sample(&p, x, y, c) / max;
+                  bad += fabs(img.pixels[((size_t)y * p.width + x) * nc + c] - want) > 1e-6;
+                }
+            CHECK(bad == 0, "%s: %d samples differ", label, bad);
+          }
+          coh_image_free(&img);
+          CHECK(write_png(tmp_path("layout_short.png"), &p, -1, -1), "unexpected");
+          check_refused(tmp_path("layout_short.png"), 0, COH_ERROR_BAD_INPUT, "inflates to");
+          CHECK(write_png(tmp_path("layout_long.png"), &p, 1, -1), "unexpected");
+          check_refused(tmp_path("layout_long.png"), 0, COH_ERROR_BAD_INPUT, "inflates to more");
+          layouts++;
+        }
+      }
+    }
+  }
+  CHECK(layouts == 120, "%d layouts", layouts);
+}
+
+static void test_png_claims(void) {
+  /* Valid CRCs everywhere; the header claims far more than the data holds. */
+  png_spec huge = {1000000, 1000000, 8, 2, 0};
+  png_spec small = {40, 40, 8, 2, 0};
+  CHECK(write_png(tmp_path("claims_small.png"), &small, 0, -1), "unexpected");
+  size_t n = 0;
+  unsigned char *b = read_all(tmp_path("claims_small.png"), &n);
+  /* The same 40x40 data under a 10^6 x 10^6 header (IHDR patched, CRC redone). */
+  if (b && n > 33) {
+    unsigned char ihdr[13];
+    memcpy(ihdr, b + 16, 13);
+    for (int i = 0; i < 4; i++)
+      ihdr[i] = ihdr[4 + i] = (unsigned char)((uint32_t)huge.width >> (24 - 8 * i));
+    put_chunk(b + 8, "IHDR", ihdr, 13);
+    write_bytes(tmp_path("claims_huge.png"), b, n);
+    check_refused(tmp_path("claims_huge.png"), 0, COH_ERROR_BAD_INPUT, "1000000x1000000");
+    /* Twice the rows: libpng would allocate, then print "Not enough image data". */
+    for (int i = 0; i < 4; i++)
+      ihdr[i] = (unsigned char)(40u >> (24 - 8 * i)),
+      ihdr[4 + i] = (unsigned char)(80u >> (24 - 8 * i));
+    put_chunk(b + 8, "IHDR", ihdr, 13);
+    write_bytes(tmp_path("claims_rows.png"), b, n);
+    check_refused(tmp_path("claims_rows.png"), 0, COH_ERROR_BAD_INPUT, "implies 9680 bytes");
+  } else {
+    CHECK(0, "unexpected");
+  }
+  free(b);
+  /* A damaged zlib stream inside a CRC-consistent IDAT: libpng would print its error. */
+  CHECK(write_png(tmp_path("claims_zlib.png"), &small, 0, 40), "unexpected");
+  check_refused(tmp_path("claims_zlib.png"), 0, COH_ERROR_BAD_INPUT, "zlib");
+  /* Sizes over libpng's limits are refused as unsupported rather than printed about. */
+  png_spec wide = {1000001, 1, 1, 0, 0};
+  CHECK(write_png(tmp_path("claims_limit.png"), &wide, 0, -1), "unexpected");
+  check_refused(tmp_path("claims_limit.png"), 0, COH_ERROR_UNSUPPORTED, "limit");
+}
+
+/* ---- JPEG and TIFF claims ------------------------------------------------------------------ */
+
+static void test_jpeg_tiff_claims(void) {
+  coh_image img = {0};
+  CHECK(make_coded(&img, 5, 3, 1, 255), "unexpected");
+  CHECK_OK(coh_image_write(tmp_path("claims_src.jpg"), &img, 0));
+  CHECK_OK(coh_image_write(tmp_path("claims_src.tif"), &img, 0));
+  coh_image_free(&img);
+  size_t n = 0;
+  /* JPEG: the frame header's size becomes 65000 x 65000 (libjpeg pads a short scan with grey). */
+  unsigned char *b = read_all(tmp_path("claims_src.jpg"), &n);
+  int patched = 0;
+  for (size_t i = 2; b && i + 9 < n && b[i] == 0xff;) {
+    int m = b[i + 1];
+    if (m == 0xc0 || m == 0xc1 || m == 0xc2) {
+      b[i + 5] = b[i + 7] = 65000 >> 8;
+      b[i + 6] = b[i + 8] = 65000 & 255;
+      patched = 1;
+      break;
+    }
+    i += 2 + ((size_t)b[i + 2] << 8 | b[i + 3]);
+  }
+  CHECK(patched, "no frame header found");
+  if (patched) {
+    write_bytes(tmp_path("claims_huge.jpg"), b, n);
+    check_refused(tmp_path("claims_huge.jpg"), 0, COH_ERROR_BAD_INPUT, "65000x65000");
+  }
+  free(b);
+  /* TIFF: ImageWidth and ImageLength become 60000 (strips and their sizes unchanged). */
+  b = read_all(tmp_path("claims_src.tif"), &n);
+  patched = 0;
+  if (b && n > 8 && b[0] == 'I' && b[1] == 'I') {
+    uint32_t ifd = get_le32(b + 4);
+    unsigned entries = ifd + 2 <= n ? (unsigned)(b[ifd] | b[ifd + 1] << 8) : 0;
+    for (unsigned e = 0; e < entries && ifd + 2 + 12 * (e + 1) <= n; e++) {
+      unsigned char *t = b + ifd + 2 + 12 * e;
+      int tag = t[0] | t[1] << 8, type = t[2] | t[3] << 8;
+      if (tag != 256 && tag != 257) continue;
+      if (type == 3)
+        t[8] = 60000 & 255, t[9] = 60000 >> 8;
+      else
+        put_le32(t + 8, 60000);
+      patched++;
+    }
+  }
+  CHECK(patched == 2, "ImageWidth/ImageLength not found");
+  if (patched == 2) {
+    write_bytes(tmp_path("claims_huge.tif"), b, n);
+    check_refused(tmp_path("claims_huge.tif"), 0, COH_ERROR_BAD_INPUT, "60000x60000");
+  }
+  free(b);
+  /* Flat images, as compressible as these writers make them, are not refused. */
+  CHECK(coh_image_alloc(&img, 1024, 1024, 3) == COH_SUCCESS, "unexpected");
+  for (size_t i = 0; img.pixels && i < (size_t)1024 * 1024 * 3; i++)
+    img.pixels[i] = 0.25f;
+  const char *flat[] = {"flat.jpg", "flat.tif", "flat.png"};
+  for (int i = 0; i < 3; i++) {
+    coh_image back = {0};
+    CHECK_OK(coh_image_write(tmp_path(flat[i]), &img, 0));
+    CHECK_OK(coh_image_read(tmp_path(flat[i]), &back, 0));
+    CHECK(back.width == 1024 && back.height == 1024, "%s", flat[i]);
+    coh_image_free(&back);
+  }
+  coh_image_free(&img);
+}
+
+/* ---- outputs are synced before they are renamed into place --------------------------------- */
+
+/* The library's fsync calls resolve to this definition (the executable's symbol comes first), so
+ * the test can count them (those of regular files: folders are synced too) and make them fail. */
+static int fsync_calls, fsync_errno;
+
+int fsync(int fd) {
+  struct stat sb;
+  if (fstat(fd, &sb) == 0 && S_ISREG(sb.st_mode)) fsync_calls++;
+  if (fsync_errno) {
+    errno = fsync_errno;
+    return -1;
+  }
+  return (int)syscall(SYS_fsync, fd);
+}
+
+static void test_outputs_synced(void) {
+  coh_image img = {0}, back = {0};
+  CHECK(make_coded(&img, 9, 7, 3, 255), "unexpected");
+  /* Written by OpenEXRCore and OpenImageIO by name, then synced by coh_atomic_commit. */
+  const char *names[] = {"sync.exr", "sync.png", "sync.tif", "sync.jpg"};
+  for (int i = 0; i < 4; i++) {
+    fsync_calls = 0;
+    CHECK_OK(coh_image_write(tmp_path(names[i]), &img, 0));
+    CHECK(fsync_calls >= 1, "%s: written without syncing the file", names[i]);
+  }
+  /* A failing sync fails the write and leaves the previous output as it was. */
+  long before = file_size(tmp_path("sync.png"));
+  coh_image other = {0};
+  CHECK(make_coded(&other, 31, 17, 3, 255), "unexpected");
+  fsync_errno = EIO;
+  for (int i = 0; i < 4; i++) {
+    CHECK_FAILS_WITH(coh_image_write(tmp_path(names[i]), &other, 0), COH_ERROR_IO);
+    CHECK(strstr(coh_last_error(), strerror(EIO)) != NULL, "%s", coh_last_error());
+  }
+  CHECK_FAILS_WITH(coh_exr_write(tmp_path("sync.exr"), &other, COH_EXR_FLOAT), COH_ERROR_IO);
+  fsync_errno = 0;
+  CHECK(file_size(tmp_path("sync.png")) == before, "the old output changed");
+  CHECK_OK(coh_image_read(tmp_path("sync.png"), &back, 0));
+  CHECK(back.width == 9 && back.height == 7, "the old output was replaced: %dx%d", back.width,
+        back.height);
+  CHECK(count_temporaries() == 0, "%d temporaries left", count_temporaries());
+  coh_image_free(&back);
+  coh_image_free(&other);
+  coh_image_free(&img);
+}
+
 /* ---- malformed input and failed writes ----------------------------------------------------- */
 
 static void test_bad_input(void) {
@@ -716,6 +1260,12 @@ int main(void) {
   test_integer_formats();
   test_jpeg();
   test_bad_input();
+  test_exr_claims();
+  test_exr_flat_compressions();
+  test_png_layouts();
+  test_png_claims();
+  test_jpeg_tiff_claims();
+  test_outputs_synced();
   CHECK(count_temporaries() == 0, "temporaries left behind");
   remove_tmpdir();
   return check_finish("image");

@@ -3,11 +3,16 @@
  * Usage: test_mesh [committed-meshes-dir [shared-meshes-dir]]
  * Test meshes are written as text into a temporary folder; the committed ones in
  * tests/data/meshes and the shared eight.off (genus 2) are checked when their folders are given. */
+#include <dirent.h>
+#include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -490,6 +495,105 @@ static void test_write_errors(void) {
   coh_mesh_free(&m);
 }
 
+/* ---- concurrent reads ---------------------------------------------------------------------- */
+
+/* Assimp's error text is process-wide; coh_mesh_read serialises the import and its copy. Threads
+ * reading different bad files many times must each get their own file's message. */
+typedef struct reader_job {
+  char path[512];
+  const char *expect; /* part of Assimp's message for this file */
+  int rounds, wrong;
+  char last[1024];
+} reader_job;
+
+static void *read_bad_repeatedly(void *arg) {
+  reader_job *job = arg;
+  for (int i = 0; i < job->rounds; i++) {
+    coh_mesh m;
+    coh_status st = coh_mesh_read(job->path, 1.0, &m);
+    const char *err = coh_last_error(); /* thread-local */
+    if (st != COH_ERROR_BAD_INPUT || !strstr(err, job->path) || !strstr(err, job->expect)) {
+      job->wrong++;
+      snprintf(job->last, sizeof job->last, "%s", err);
+    }
+    coh_mesh_free(&m);
+  }
+  return NULL;
+}
+
+static void test_concurrent_reads(void) {
+  reader_job jobs[3] = {{"", "No suitable reader", 150, 0, ""},
+                        {"", "Invalid .ply file", 150, 0, ""},
+                        {"", "Validation failed", 150, 0, ""}};
+  snprintf(jobs[0].path, sizeof jobs[0].path, "%s", write_text("nothing.qqq", "no mesh here\n"));
+  snprintf(jobs[1].path, sizeof jobs[1].path, "%s",
+           write_text("bad_header.ply", "ply\nformat nonsense\nend_header\n\x7f\x7f"));
+  snprintf(jobs[2].path, sizeof jobs[2].path, "%s",
+           write_text("no_faces.off", "OFF\n3 1 0\n0 0 0\n"));
+  pthread_t threads[3];
+  int started = 0;
+  for (int i = 0; i < 3; i++)
+    started += pthread_create(&threads[i], NULL, read_bad_repeatedly, &jobs[i]) == 0;
+  CHECK(started == 3, "%d threads started", started);
+  for (int i = 0; i < started; i++)
+    pthread_join(threads[i], NULL);
+  for (int i = 0; i < 3; i++)
+    CHECK(jobs[i].wrong == 0, "%s: %d of %d messages wrong, e.g. '%s'", jobs[i].path, jobs[i].wrong,
+          jobs[i].rounds, jobs[i].last);
+}
+
+/* ---- a write that fails midway --------------------------------------------------------------- */
+
+/* With the file size limit lowered, fwrite fails with EFBIG part way through the PLY; the error is
+ * sticky in the FILE and reported at commit with a real reason, and nothing is left behind. */
+static void test_write_fails_midway(void) {
+  struct rlimit old;
+  if (getrlimit(RLIMIT_FSIZE, &old) != 0 ||
+      (old.rlim_cur != RLIM_INFINITY && old.rlim_cur < 65536)) {
+    printf("test_mesh: file size limit unavailable, midway write failure skipped\n");
+    return;
+  }
+  enum { N = 3000 };
+  float *pos = calloc(3 * N, sizeof(float));
+  unsigned *tri = calloc(3 * N, sizeof(unsigned));
+  if (!pos || !tri) {
+    free(pos);
+    free(tri);
+    CHECK(0, "out of memory");
+    return;
+  }
+  for (unsigned i = 0; i < N; i++) {
+    pos[3 * i] = (float)i, pos[3 * i + 1] = (float)(i % 7), pos[3 * i + 2] = (float)(i % 13);
+    tri[3 * i] = i, tri[3 * i + 1] = (i + 1) % N, tri[3 * i + 2] = (i + 2) % N;
+  }
+  coh_mesh m = {N, N, pos, NULL, tri}; /* about 75 kB as PLY */
+  char target[512];
+  snprintf(target, sizeof target, "%s", tmp_path("too_big.ply"));
+  struct rlimit low = old;
+  low.rlim_cur = 16384;
+  void (*was)(int) = signal(SIGXFSZ, SIG_IGN);
+  coh_status st = COH_SUCCESS;
+  if (setrlimit(RLIMIT_FSIZE, &low) == 0) {
+    st = coh_mesh_write_ply(target, &m);
+    setrlimit(RLIMIT_FSIZE, &old);
+  }
+  signal(SIGXFSZ, was);
+  CHECK(st == COH_ERROR_IO, "%s: %s", coh_status_name(st), coh_last_error());
+  CHECK(strstr(coh_last_error(), target) != NULL &&
+            (strstr(coh_last_error(), strerror(EFBIG)) != NULL ||
+             strstr(coh_last_error(), "an earlier write") != NULL),
+        "no sensible reason: %s", coh_last_error());
+  CHECK(!file_exists(target), "a failed write left %s", target);
+  int leftovers = 0;
+  DIR *d = opendir(tmp_dir);
+  for (struct dirent *e; d && (e = readdir(d));)
+    leftovers += strstr(e->d_name, ".too_big.") == e->d_name;
+  if (d) closedir(d);
+  CHECK(leftovers == 0, "%d temporaries left", leftovers);
+  free(pos);
+  free(tri);
+}
+
 static void test_committed(const char *dir) {
   char path[1024];
   snprintf(path, sizeof path, "%s/cube.obj", dir);
@@ -532,6 +636,8 @@ int main(int argc, char **argv) {
   test_node_transforms();
   test_malformed();
   test_write_errors();
+  test_concurrent_reads();
+  test_write_fails_midway();
   if (argc > 1) test_committed(argv[1]);
   if (argc > 2) test_shared(argv[2]);
 
