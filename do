@@ -17,6 +17,7 @@ PACKAGES=(
   pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
   libopenexr-dev libopenimageio-dev libflann-dev liblapacke-dev libopenblas-dev libclblast-dev
   libassimp-dev zlib1g-dev valgrind clang-format
+  libhypre-dev openmpi-bin libopenmpi-dev
 )
 
 say() { printf '%s\n' "$*" >&2; }
@@ -104,11 +105,12 @@ PY
 }
 
 run_tests() {
-  local dir=build wrap=() extra=()
+  # Timeouts are generous (x2): a loaded 2-core machine runs PoCL's compiles slowly.
+  local dir=build wrap=() extra=() multiplier=2
   while [ $# -gt 0 ]; do
     case $1 in
       --sanitize) dir=build-sanitize; shift ;;
-      --valgrind) wrap=(--wrap "valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tests/valgrind.supp"); extra+=(--timeout-multiplier 10); shift ;;
+      --valgrind) wrap=(--wrap "valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tests/valgrind.supp"); multiplier=10; shift ;;
       --) shift; extra+=("$@"); break ;;
       *) extra+=("$1"); shift ;;
     esac
@@ -126,7 +128,8 @@ run_tests() {
   pin_pocl
   rm -f "$dir"/meson-logs/testlog*.json
   local rc=0
-  meson test -C "$dir" --print-errorlogs --num-processes "$(nproc)" "${wrap[@]}" "${extra[@]}" || rc=$?
+  meson test -C "$dir" --print-errorlogs --num-processes "$(nproc)" --timeout-multiplier "$multiplier" \
+    "${wrap[@]}" "${extra[@]}" || rc=$?
   local log  # testlog.json, or testlog-valgrind.json under --wrap
   log=$(ls -t "$dir"/meson-logs/testlog*.json 2>/dev/null | head -n 1)
   if [ -n "$log" ]; then

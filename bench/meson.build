@@ -1,2 +1,14 @@
 # Benchmark programs: engine vs cpu-ref (and peers, as modules bring them); `./do bench` runs all.
 executable('bench_operator', 'bench_operator.c', dependencies: [libcoh_dep, m_dep])
+executable('bench_nystrom', 'bench_nystrom.c', dependencies: [libcoh_dep, m_dep, nystrom_deps])
+executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep])
+# The diffusion solver against hypre: the peer program is built only where hypre and MPI are found
+# (libhypre-dev, libopenmpi-dev); without it bench_diffusion says so and leaves out the column.
+executable('bench_diffusion', 'bench_diffusion.c', dependencies: [libcoh_dep, m_dep])
+mpi_dep = dependency('mpi', language: 'c', required: false)
+hypre_lib = cc.find_library('HYPRE', required: false)
+if mpi_dep.found() and hypre_lib.found() and cc.has_header('hypre/HYPRE_struct_ls.h')
+  executable('diffusion_hypre_peer', 'diffusion_hypre_peer.c',
+             dependencies: [mpi_dep, hypre_lib, m_dep],
+             include_directories: include_directories('/usr/include/hypre'))
+endif

@@ -3,6 +3,12 @@
 # One line a file; names start with their module (diffusion_, nystrom_, solid_, ...).
 kernel_sources = files(
   'diffusion_operator.cl',
+  'diffusion_mg.cl',
+  'diffusion_mg_fine.cl',
+  'diffusion_mg_rap.cl',
+  'diffusion_light.cl',
+  'nystrom_map.cl',
+  'solid_synth.cl',
 )
 embedded_kernels_c = custom_target('embedded_kernels',
   input: kernel_sources,

@@ -49,6 +49,13 @@ int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);
 int cmd_selftest(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
+int cmd_diffuse(int argc, char **argv);
+int cmd_bench(int argc, char **argv);
+/* coh demo's diffusion part (cmd_demo_diffusion.c): returns a coh_status. */
+int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir);
 int cmd_nystrom(int argc, char **argv);
+int cmd_solid(int argc, char **argv);
+/* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */
+int cli_solid_demo(coh_ctx *ctx, const char *out_dir);
 
 #endif

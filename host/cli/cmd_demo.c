@@ -172,6 +172,8 @@ int cmd_demo(int argc, char **argv) {
   printf("\n== outputs\n  %s: middle y-slice of kappa | x | A x (z down; each panel scaled to its "
          "range)\n",
          path);
+  if ((st = cli_solid_demo(ctx, out)) != COH_SUCCESS) goto done;
+  if ((st = cli_diffusion_demo(ctx, out)) != COH_SUCCESS) goto done;
   snprintf(path, sizeof path, "%s/demo.json", out);
   cli_text json;
   cli_text_open(&json);

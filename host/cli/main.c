@@ -15,6 +15,10 @@ static const subcommand subcommands[] = {
     {"convert", cmd_convert, "convert between .npy, EXR and PNG/JPEG/TIFF (volume slices too)"},
     {"selftest", cmd_selftest, "run every op on a device against its cpu-ref twin"},
     {"demo", cmd_demo, "the engine's jobs on embedded defaults, outputs under results/"},
+    {"diffuse", cmd_diffuse, "solve the diffusion equation on a grid: fluence, radiance, R_d"},
+    {"bench", cmd_bench, "run a benchmark of this build (bench/bench_NAME), e.g. diffusion"},
+    {"nystrom", cmd_nystrom, "kernel Nystrom light transport: estimate, reconstruct, relight"},
+    {"solid", cmd_solid, "lazy solid texture synthesis: candidates, volumes, cuts, surfaces"},
 };
 #define SUBCOMMAND_COUNT (sizeof subcommands / sizeof subcommands[0])
 

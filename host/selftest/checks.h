@@ -10,5 +10,11 @@ typedef coh_status (*coh_module_check_fn)(coh_ctx *device, coh_ctx *reference, c
 
 coh_status coh_diffusion_operator_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
                                         void *user, int *failures);
+coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                         void *user, int *failures);
+coh_status coh_nystrom_map_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                 void *user, int *failures);
+coh_status coh_solid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink, void *user,
+                           int *failures);
 
 #endif

@@ -12,6 +12,8 @@
 #include "coh/image.h"
 #include "coh/mesh.h"
 #include "coh/diffusion.h"
+#include "coh/nystrom.h"
+#include "coh/solid.h"
 #include "coh/selftest.h"
 
 #ifdef __cplusplus

@@ -61,6 +61,138 @@ COH_API coh_status coh_diffusion_apply_enqueue(coh_ctx *ctx, const coh_grid *gri
                                                coh_buffer *y, cl_uint wait_count,
                                                const cl_event *wait_list, cl_event *event);
 
+/* ==== Solving A phi = b: the multigrid plan (docs/diffusion-solver.md) ====
+ *
+ * A plan is set up once for a grid, C and the material (one channel, or three for RGB), and then
+ * solves any number of right-hand sides. Geometric multigrid: red-black Gauss-Seidel on the
+ * finest level, Galerkin (P^T A P) 27-point coarse operators with trilinear interpolation and
+ * 8-colour Gauss-Seidel, semi-coarsening where an axis runs out of nodes or is much finer than
+ * the others, a dense inverse on the coarsest level. Mixed precision: the correction cycles run
+ * in float32; the finest level's phi and every residual are double, and the residual reported is
+ * the true ||b - A phi||_2 / ||b||_2 of the returned phi, rows scaled by cell volume as above.
+ * The device needs fp64 (cl_khr_fp64); without it plan creation fails with
+ * COH_ERROR_UNSUPPORTED naming the device (there is no float-float path yet). */
+
+#define COH_DIFFUSION_MAX_LEVELS 24
+#define COH_DIFFUSION_MAX_HISTORY 256
+
+typedef enum coh_diffusion_face {
+  COH_DIFFUSION_FRONT = 0, /* z = 0, layer k = 0 (the camera side) */
+  COH_DIFFUSION_BACK = 1,  /* z = (nz-1) hz, layer k = nz-1 (back-lighting, thesis §6.3.1) */
+} coh_diffusion_face;
+
+typedef enum coh_diffusion_solver {
+  COH_DIFFUSION_VCYCLE = 0, /* V-cycles (iterative refinement in double) */
+  COH_DIFFUSION_FMG = 1,    /* a full-multigrid start, then V-cycles */
+  COH_DIFFUSION_PCG = 2,    /* conjugate gradients preconditioned by a symmetric V-cycle */
+} coh_diffusion_solver;
+
+typedef struct coh_diffusion_plan coh_diffusion_plan;
+
+/* kappa and mu hold `channels` (1 or 3) volumes of coh_grid_nodes(grid) floats one after another
+ * (planar: channel c at offset c * nodes). kappa > 0 and mu >= 0, finite (COH_ERROR_BAD_INPUT
+ * naming the channel and node); C as for coh_diffusion_apply. Builds the kernels, uploads the
+ * material and builds the hierarchy. *plan is NULL on failure. */
+COH_API coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double C,
+                                             int channels, const float *kappa, const float *mu,
+                                             coh_diffusion_plan **plan);
+/* Releases the plan's buffers (not the context); sets *plan to NULL; accepts NULL. */
+COH_API void coh_diffusion_plan_destroy(coh_diffusion_plan **plan);
+
+typedef struct coh_diffusion_plan_info {
+  int levels;                                 /* level 0 is the finest */
+  int dims[COH_DIFFUSION_MAX_LEVELS][3];      /* nodes per axis */
+  int coarsened[COH_DIFFUSION_MAX_LEVELS][3]; /* axes halved to make level l from level l-1 */
+  double setup_seconds;     /* upload and hierarchy (Galerkin products, coarsest inverse) */
+  double build_seconds;     /* kernel compilation (0 when the context had built them already) */
+  size_t device_bytes;      /* every buffer the plan holds now, all channels */
+  double bytes_per_unknown; /* device_bytes / (nodes * channels) */
+} coh_diffusion_plan_info;
+COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
+                                               coh_diffusion_plan_info *info);
+
+/* The finest level's matrix as the plan holds it, for a peer solver (bench/, tests): four volumes
+ * of coh_grid_nodes floats one after another, the link weights g_pq to the +x, +y and +z
+ * neighbour (0 on the last node of the axis) and the diagonal excess e_p (boundary area / (2C)
+ * + mu V), each the formula above computed in double and rounded once to float. The matrix is
+ *   (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p;
+ * every residual the plan reports is of this matrix, evaluated in double. */
+COH_API coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int channel,
+                                                  float *out);
+
+typedef struct coh_diffusion_solve_options {
+  coh_diffusion_solver solver;
+  double tol;      /* stop when ||b - A phi||_2 / ||b||_2 <= tol; default 1e-6 */
+  int max_cycles;  /* V-cycles or PCG iterations, 1..COH_DIFFUSION_MAX_HISTORY; default 100 */
+  int pre_smooth;  /* sweeps on each level before the coarse correction; < 0: solver default */
+  int post_smooth; /* and after it; < 0: solver default (PCG needs pre == post > 0) */
+  int warm_start;  /* phi holds the initial guess (else phi = 0) */
+} coh_diffusion_solve_options;
+/* The defaults: PCG (the fastest and most robust, docs/diffusion-solver.md), tol 1e-6, 100
+ * cycles, solver-default smoothing (PCG: V(2,2); V-cycles and FMG: V(1,2)), cold start. */
+COH_API coh_diffusion_solve_options coh_diffusion_solve_defaults(void);
+
+typedef struct coh_diffusion_report {
+  int cycles;      /* V-cycles (after the full-multigrid start for FMG) or PCG iterations */
+  int converged;   /* residual <= tol */
+  double residual; /* ||b - A phi||_2 / ||b||_2 of the returned phi, in double */
+  /* residuals[0]: of the initial guess (FMG: after the full-multigrid start); residuals[c]:
+   * after cycle c; history = cycles + 1 entries. */
+  double residuals[COH_DIFFUSION_MAX_HISTORY + 1];
+  int history;
+  double convergence_factor;   /* (residual / residuals[0])^(1 / cycles); 0 when cycles is 0 */
+  double seconds;              /* this solve: upload, cycles, download */
+  double cycle_seconds;        /* the cycles alone (wall clock, all of them) */
+  double bytes_per_cycle;      /* device bytes one cycle moves by the byte model of
+                                  docs/diffusion-solver.md (each array once per kernel) */
+  int pre_smooth, post_smooth; /* the sweeps used on every level */
+} coh_diffusion_report;
+
+/* Solves `count` right-hand sides for every channel, one after another on the plan's hierarchy.
+ * b and phi hold count * channels volumes: right-hand side r of channel c at offset
+ * (r * channels + c) * nodes. phi is the output (and the initial guess with warm_start).
+ * reports (count * channels entries, same order) may be NULL. Not reaching tol within
+ * max_cycles is not an error: the report says converged = 0. */
+COH_API coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const float *b,
+                                            float *phi, const coh_diffusion_solve_options *options,
+                                            coh_diffusion_report *reports);
+
+/* ---- Right-hand sides (host arrays of coh_grid_nodes floats, accumulated into b) ---- */
+
+/* Incident light on a face: light is an (ny, nx) map of L_i, the irradiance transmitted into the
+ * medium; the Robin condition's q = 4 L_i / (1 - F_dr) with F_dr = (C-1)/(C+1) gives
+ * b_p += a_f q / (2C) on the face layer (a_f: the dual cell's face area). Runs the op
+ * diffusion.rhs_light on ctx. */
+COH_API coh_status coh_diffusion_rhs_light(coh_ctx *ctx, const coh_grid *grid, double C,
+                                           coh_diffusion_face face, const float *light, float *b);
+/* A volume source density s (per mm^3 per node): b_p += s_p V_p. */
+COH_API coh_status coh_diffusion_rhs_source(const coh_grid *grid, const float *density, float *b);
+/* An isotropic point source of power P at (x, y, z) mm, spread over the 8 surrounding nodes with
+ * trilinear weights (b sums to P). COH_ERROR_INVALID_ARGUMENT outside the domain. */
+COH_API coh_status coh_diffusion_rhs_point(const coh_grid *grid, double x, double y, double z,
+                                           double power, float *b);
+
+/* Light maps ((ny, nx) floats, overwritten): a spot (L_i = 1 inside the disc of radius r mm at
+ * (x, y) mm, nodes by their position) and a point light (unit flux into the node nearest (x, y):
+ * L_i = 1 / a_f there, 0 elsewhere; *node_i, *node_j receive it when not NULL). Both fail with
+ * COH_ERROR_INVALID_ARGUMENT when the centre lies outside the face. */
+COH_API coh_status coh_diffusion_light_spot(const coh_grid *grid, double x, double y, double r,
+                                            float *light);
+COH_API coh_status coh_diffusion_light_point(const coh_grid *grid, double x, double y, float *light,
+                                             int *node_i, int *node_j);
+
+/* ---- Outputs on a face ((ny, nx) maps) ----
+ * From phi (a volume) and the face's light map (NULL: unlit):
+ *   radiance L_d = (F_t / 4 pi) [(1 + 1/C) phi - 4 L_i / (1 + F_dr)]   (eq. 8.9; F_t = ft)
+ *   exitance J   = (1 - F_dr) J+ = phi / (2C) - L_i / C             (the flux leaving the face;
+ *                  phi / (2C) at unlit points, what the dipole of Jensen et al. predicts)
+ * With ft = 1 (angular Fresnel terms ignored, as §6.3.1) and unit incident flux at x_i (a point
+ * light map), radiance at x_o is R_d(x_i, x_o) of eq. 8.10. Either output may be NULL. Runs the
+ * op diffusion.face_outputs on ctx. */
+COH_API coh_status coh_diffusion_face_outputs(coh_ctx *ctx, const coh_grid *grid, double C,
+                                              double ft, coh_diffusion_face face, const float *phi,
+                                              const float *light, float *radiance, float *exitance);
+
 #ifdef __cplusplus
 }
 #endif

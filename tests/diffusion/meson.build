@@ -11,3 +11,22 @@ foreach backend : test_backends
        env: ['COH_DEVICE=' + backend,
              'POCL_CACHE_DIR=' + pocl_cache_root / 'diffusion_operator_slabs-' + backend.replace(':', '')])
 endforeach
+
+# The multigrid solver (docs/diffusion-solver.md): its ops against their twins, then the solver.
+foreach t : ['multigrid_ops', 'solver']
+  exe = executable('test_' + t, 'test_' + t + '.c', dependencies: t == 'solver' ? test_dep : test_internal_dep)
+  foreach backend : test_backends
+    test('diffusion_' + t + '@' + backend, exe, suite: 'diffusion', timeout: 300,
+         env: ['COH_DEVICE=' + backend,
+               'POCL_CACHE_DIR=' + pocl_cache_root / 'diffusion_' + t + '-' + backend.replace(':', '')])
+  endforeach
+endforeach
+
+diffuse_cli = find_program('test_diffuse_cli.sh')
+foreach backend : test_backends
+  test('diffusion_cli@' + backend, diffuse_cli, args: [coh_exe, backend], suite: 'diffusion',
+       timeout: 300,
+       env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'diffusion_cli-' + backend.replace(':', '')])
+endforeach
+test('diffusion_rap_generated', find_program('test_rap_generated.sh'),
+     args: [meson.project_source_root()], suite: 'diffusion')

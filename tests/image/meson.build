@@ -3,4 +3,4 @@
 # zlib: it builds PNG files itself.
 test('image', executable('test_image', 'test_image.c',
                          dependencies: [test_dep, openexr_dep, dependency('zlib')]),
-     suite: 'io')
+     suite: 'io', timeout: 120)

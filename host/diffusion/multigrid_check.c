@@ -1,0 +1,670 @@
+/* Self-check of the multigrid, light and output ops (docs/diffusion-solver.md, "Verification"):
+ * each op on the device against its cpu-ref twin with identical inputs, on a small anisotropic,
+ * heterogeneous grid with odd and even sizes, norm-wise (ARCHITECTURE.md conventions 6-7):
+ *   error = ||y_dev - y_ref||_inf / (eps S),   eps = FLT_EPSILON,
+ * S the op's natural scale (|A||x| for stencils, the sum of |terms| for sums); and a whole RGB
+ * solve on the device against the same solve on cpu-ref. */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "core/timer.h"
+#include "diffusion/light_internal.h"
+#include "diffusion/multigrid_internal.h"
+#include "selftest/checks.h"
+
+/* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
+ * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per
+ * entry) 256; transfers (27 weighted terms) 32; ops computed in double and rounded once 2. The
+ * end-to-end solve: both back ends converge to the same double solution, so they agree within
+ * the solver tolerance times the conditioning; 1e-4 relative (the issue's bound). */
+#define TOL_STENCIL 64.0
+#define TOL_RAP 256.0
+#define TOL_TRANSFER 32.0
+#define TOL_DOUBLE 2.0
+#define TOL_SOLVE 1e-4
+
+static uint32_t hash32(uint32_t v) {
+  v ^= v >> 16;
+  v *= 0x7feb352dU;
+  v ^= v >> 15;
+  v *= 0x846ca68bU;
+  v ^= v >> 16;
+  return v;
+}
+
+static double rnd(uint32_t stream, size_t i) {
+  return (double)(hash32((uint32_t)i * 0x9e3779b9U ^ hash32(stream)) >> 8) / 16777216.0;
+}
+
+typedef struct check_env {
+  coh_ctx *dev, *ref;
+  coh_diffusion_plan *plan; /* on ref: the source of every level's layout and input stencils */
+  coh_check_sink sink;
+  void *user;
+  int *failures;
+} check_env;
+
+static void report(const check_env *env, const char *op, const char *case_name, const char *metric,
+                   double error, double tolerance, double dev_s, double ref_s) {
+  coh_check_result r;
+  memset(&r, 0, sizeof r);
+  snprintf(r.op, sizeof r.op, "%s", op);
+  snprintf(r.case_name, sizeof r.case_name, "%s", case_name);
+  snprintf(r.metric, sizeof r.metric, "%s", metric);
+  r.error = error;
+  r.tolerance = tolerance;
+  r.passed = error <= tolerance; /* false for NaN */
+  r.device_seconds = dev_s;
+  r.reference_seconds = ref_s;
+  if (!r.passed) (*env->failures)++;
+  if (env->sink) env->sink(&r, env->user);
+}
+
+/* A buffer on each back end holding the same data. */
+typedef struct twin {
+  coh_buffer *d, *r;
+  size_t bytes;
+} twin;
+
+static coh_status twin_make(const check_env *env, size_t bytes, const void *init, twin *t) {
+  coh_status st = COH_SUCCESS;
+  void *zero = NULL;
+  t->d = t->r = NULL;
+  t->bytes = bytes;
+  if (!init) {
+    zero = coh_calloc(1, bytes, "zeros");
+    if (!zero) return COH_ERROR_OUT_OF_MEMORY;
+    init = zero;
+  }
+  COH_TRY(st, coh_buffer_create(env->dev, bytes, &t->d));
+  COH_TRY(st, coh_buffer_create(env->ref, bytes, &t->r));
+  COH_TRY(st, coh_buffer_write(env->dev, t->d, 0, bytes, init));
+  COH_TRY(st, coh_buffer_write(env->ref, t->r, 0, bytes, init));
+cleanup:
+  free(zero);
+  return st;
+}
+
+static void twin_free(twin *t) {
+  coh_buffer_destroy(&t->d);
+  coh_buffer_destroy(&t->r);
+}
+
+/* Reads both copies of a float twin: dev and ref arrays of bytes/4 floats (caller frees). */
+static coh_status twin_read(const check_env *env, const twin *t, float **dev, float **ref) {
+  *dev = coh_malloc(t->bytes, "a check result");
+  *ref = coh_malloc(t->bytes, "a check result");
+  if (!*dev || !*ref) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_buffer_read(env->dev, t->d, 0, t->bytes, *dev);
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, t->r, 0, t->bytes, *ref);
+  return st;
+}
+
+/* max |dev - ref| / (eps max scale) over n floats; NaN anywhere gives NaN. */
+static double normwise(const float *dev, const float *ref, const double *scale, size_t n) {
+  double diff = 0.0, s = 0.0;
+  for (size_t i = 0; i < n; i++) {
+    double e = fabs((double)dev[i] - (double)ref[i]);
+    if (isnan(e)) return NAN;
+    if (e > diff) diff = e;
+    if (scale[i] > s) s = scale[i];
+  }
+  return diff == 0.0 ? 0.0 : diff / (FLT_EPSILON * (s > 0.0 ? s : 1.0));
+}
+
+static float *random_floats(size_t n, uint32_t stream, double lo, double hi) {
+  float *a = coh_malloc(n * sizeof *a, "check data");
+  if (a)
+    for (size_t i = 0; i < n; i++)
+      a[i] = (float)(lo + (hi - lo) * rnd(stream, i));
+  return a;
+}
+
+/* A padded volume of level l with random data inside and zero pads. */
+static float *random_level(const coh_mg_dims *l, uint32_t stream, double lo, double hi) {
+  const size_t pad = (size_t)coh_mg_pad(l), n = coh_mg_nodes(l);
+  float *a = coh_calloc(coh_mg_padded(l), sizeof *a, "check data");
+  if (a)
+    for (size_t i = 0; i < n; i++)
+      a[pad + i] = (float)(lo + (hi - lo) * rnd(stream, i));
+  return a;
+}
+
+static coh_status read_stencil(const check_env *env, int l, float **out) {
+  const coh_mg_dims *lv = &env->plan->level[l];
+  const size_t count = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
+  *out = coh_malloc(count * sizeof **out, "a stencil copy");
+  if (!*out) return COH_ERROR_OUT_OF_MEMORY;
+  return coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, count * sizeof **out, *out);
+}
+
+/* Row scale |A||x| (+ |b|) of the finest level at every padded index (0 in the pads). */
+static void scale7(const coh_mg_dims *l, const float *L, const float *x, const float *b,
+                   double *scale) {
+  const size_t pad = coh_mg_pad(l), plane = coh_mg_padded(l), n = coh_mg_nodes(l);
+  const size_t sy = (size_t)l->n[0], sz = sy * l->n[1];
+  memset(scale, 0, plane * sizeof *scale);
+  for (size_t p = pad; p < pad + n; p++) {
+    const double g[6] = {
+        L[p - 1], L[p], L[plane + p - sy], L[plane + p], L[2 * plane + p - sz], L[2 * plane + p]};
+    const size_t q[6] = {p - 1, p + 1, p - sy, p + sy, p - sz, p + sz};
+    double s = L[3 * plane + p] * fabs(x[p]);
+    for (int m = 0; m < 6; m++)
+      s += g[m] * (fabs(x[p]) + fabs(x[q[m]]));
+    scale[p] = s + (b ? fabs(b[p]) : 0.0);
+  }
+}
+
+/* Row scale of a 27-point level: |diag||x_p| + sum |a_pq| |x_q| (+ |r|). */
+static void scale27(const coh_mg_dims *l, const float *A, const float *x, const float *r,
+                    double *scale) {
+  const size_t pad = coh_mg_pad(l), plane = coh_mg_padded(l), n = coh_mg_nodes(l);
+  const ptrdiff_t sy = l->n[0], sz = sy * l->n[1];
+  memset(scale, 0, plane * sizeof *scale);
+  for (size_t p = pad; p < pad + n; p++) {
+    double s = 0.0, asum = 0.0;
+    for (int t = 0; t < 27; t++) {
+      if (t == 13) continue;
+      const ptrdiff_t off = (t % 3 - 1) + sy * ((t / 3) % 3 - 1) + sz * (t / 9 - 1);
+      const size_t q = (size_t)((ptrdiff_t)p + off);
+      const double a = t > 13 ? A[(size_t)(t - 14) * plane + p] : A[(size_t)(12 - t) * plane + q];
+      asum += a;
+      s += fabs(a) * fabs(x[q]);
+    }
+    scale[p] = s + fabs(A[13 * plane + p] - asum) * fabs(x[p]) + (r ? fabs(r[p]) : 0.0);
+  }
+}
+
+/* Compares twin `out` norm-wise with scale and reports it. */
+static coh_status compare(const check_env *env, const twin *out, const double *scale,
+                          const char *op, const char *case_name, const char *metric, double tol,
+                          double dev_s, double ref_s) {
+  float *d = NULL, *r = NULL;
+  coh_status st = twin_read(env, out, &d, &r);
+  if (st == COH_SUCCESS)
+    report(env, op, case_name, metric, normwise(d, r, scale, out->bytes / sizeof(float)), tol,
+           dev_s, ref_s);
+  free(d);
+  free(r);
+  return st;
+}
+
+/* Times fn on each back end (after a finish, so device time is the op's). */
+#define RUN_BOTH(dev_s, ref_s, call_dev, call_ref)                                                 \
+  do {                                                                                             \
+    double t0_ = coh_now_seconds();                                                                \
+    COH_TRY(st, call_dev);                                                                         \
+    COH_TRY(st, coh_ctx_finish(env->dev));                                                         \
+    double t1_ = coh_now_seconds();                                                                \
+    COH_TRY(st, call_ref);                                                                         \
+    (dev_s) = t1_ - t0_;                                                                           \
+    (ref_s) = coh_now_seconds() - t1_;                                                             \
+  } while (0)
+
+static coh_status check_finest(const check_env *env, const float *kappa, const float *mu) {
+  coh_status st = COH_SUCCESS;
+  const coh_diffusion_plan *pl = env->plan;
+  const coh_mg_dims *l0 = &pl->level[0];
+  const size_t n = coh_mg_nodes(l0), len = coh_mg_padded(l0), pad = coh_mg_pad(l0);
+  twin tk = {0}, tm = {0}, tL = {0}, tb = {0}, tx = {0}, tout = {0}, txd = {0};
+  float *L = NULL, *b = random_level(l0, 11, -1.0, 1.0), *x = random_level(l0, 12, -1.0, 1.0);
+  double *scale = coh_calloc(4 * len, sizeof *scale, "check scales"), *xd = NULL;
+  double dev_s = 0.0, ref_s = 0.0;
+  char name[64];
+  snprintf(name, sizeof name, "%dx%dx%d", l0->n[0], l0->n[1], l0->n[2]);
+  if (!b || !x || !scale) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  /* links: double arithmetic rounded once, so the two agree to a rounding of each value. */
+  COH_TRY(st, twin_make(env, n * sizeof(float), kappa, &tk));
+  COH_TRY(st, twin_make(env, n * sizeof(float), mu, &tm));
+  COH_TRY(st, twin_make(env, 4 * len * sizeof(float), NULL, &tL));
+  RUN_BOTH(dev_s, ref_s, coh_mg_links(env->dev, &pl->params, tk.d, tm.d, tL.d),
+           coh_mg_links(env->ref, &pl->params, tk.r, tm.r, tL.r));
+  COH_TRY(st, read_stencil(env, 0, &L));
+  for (size_t i = 0; i < 4 * len; i++)
+    scale[i] = fabs(L[i]);
+  COH_TRY(st, compare(env, &tL, scale, "diffusion.mg_links", name, "|L-L_ref|_inf / (eps |L|_inf)",
+                      TOL_DOUBLE, dev_s, ref_s));
+
+  /* Stencil ops on identical link planes (the reference's). */
+  twin_free(&tL);
+  COH_TRY(st, twin_make(env, 4 * len * sizeof(float), L, &tL));
+  COH_TRY(st, twin_make(env, len * sizeof(float), b, &tb));
+  for (int colour = 0; colour < 2; colour++) {
+    twin_free(&tx);
+    COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
+    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, l0, tL.d, tb.d, tx.d, colour),
+             coh_mg_smooth7(env->ref, l0, tL.r, tb.r, tx.r, colour));
+    /* x_p = (b_p + sum g x_q) / diag: scale |A||x| + |b| over the diagonal bounds it. */
+    scale7(l0, L, x, b, scale);
+    for (size_t p = pad; p < pad + n; p++) {
+      const size_t sy = (size_t)l0->n[0], sz = sy * l0->n[1];
+      double diag = L[p - 1] + L[p] + L[len + p - sy] + L[len + p] + L[2 * len + p - sz] +
+                    L[2 * len + p] + L[3 * len + p];
+      scale[p] /= diag;
+    }
+    char c[80];
+    snprintf(c, sizeof c, "%s colour %d", name, colour);
+    COH_TRY(st,
+            compare(env, &tx, scale, "diffusion.mg_smooth7", c,
+                    "|x-x_ref|_inf / (eps |(|b|+|A||x|)/diag|_inf)", TOL_STENCIL, dev_s, ref_s));
+  }
+  twin_free(&tx);
+  COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
+  COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tout));
+  for (int apply = 0; apply < 2; apply++) {
+    RUN_BOTH(dev_s, ref_s, coh_mg_residual7f(env->dev, l0, tL.d, tb.d, tx.d, tout.d, apply),
+             coh_mg_residual7f(env->ref, l0, tL.r, tb.r, tx.r, tout.r, apply));
+    scale7(l0, L, x, apply ? NULL : b, scale);
+    COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7f", apply ? "A x" : "b - A x",
+                        "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
+  }
+  /* The double residual: x in double. */
+  xd = coh_calloc(len, sizeof *xd, "check data");
+  if (!xd) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  for (size_t i = pad; i < pad + n; i++)
+    xd[i] = (double)x[i] * (1.0 + 1e-9 * rnd(13, i));
+  COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, l0, tL.d, tb.d, txd.d, tout.d),
+           coh_mg_residual7d(env->ref, l0, tL.r, tb.r, txd.r, tout.r));
+  scale7(l0, L, x, b, scale);
+  COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7d", name,
+                      "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
+cleanup:
+  twin_free(&tk);
+  twin_free(&tm);
+  twin_free(&tL);
+  twin_free(&tb);
+  twin_free(&tx);
+  twin_free(&tout);
+  twin_free(&txd);
+  free(L);
+  free(b);
+  free(x);
+  free(xd);
+  free(scale);
+  return st;
+}
+
+/* Transfers between levels l and l+1, and the coarse level l+1's smoother, residual and
+ * Galerkin product. */
+static coh_status check_levels(const check_env *env, int l) {
+  coh_status st = COH_SUCCESS;
+  const coh_diffusion_plan *pl = env->plan;
+  const coh_mg_dims *f = &pl->level[l], *c = &pl->level[l + 1];
+  const size_t lf = coh_mg_padded(f), lc = coh_mg_padded(c);
+  const size_t planes_f = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * lf,
+               planes_c = COH_MG_STENCIL_PLANES * lc;
+  twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0};
+  float *xf = random_level(f, 21 + l, -1.0, 1.0), *xc = random_level(c, 31 + l, -1.0, 1.0);
+  float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL;
+  double *scale = coh_calloc(planes_c > lf ? planes_c : lf, sizeof *scale, "check scales");
+  double dev_s = 0.0, ref_s = 0.0;
+  char name[80];
+  snprintf(name, sizeof name, "%dx%dx%d -> %dx%dx%d", f->n[0], f->n[1], f->n[2], c->n[0], c->n[1],
+           c->n[2]);
+  if (!xf || !xc || !rc || !scale) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  /* restrict: scale P^T |x| (so 27/8 as much as |x|_inf at most: bounded by 8 |x|_inf). */
+  COH_TRY(st, twin_make(env, lf * sizeof(float), xf, &tf));
+  COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &tc));
+  RUN_BOTH(dev_s, ref_s, coh_mg_restrict(env->dev, f, c, tf.d, tc.d),
+           coh_mg_restrict(env->ref, f, c, tf.r, tc.r));
+  for (size_t i = 0; i < lc; i++)
+    scale[i] = 8.0;
+  COH_TRY(st, compare(env, &tc, scale, "diffusion.mg_restrict", name,
+                      "|y-y_ref|_inf / (eps 8 |x|_inf)", TOL_TRANSFER, dev_s, ref_s));
+  twin_free(&tc);
+  COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tc));
+  RUN_BOTH(dev_s, ref_s, coh_mg_prolong(env->dev, f, c, tc.d, tf.d, 1),
+           coh_mg_prolong(env->ref, f, c, tc.r, tf.r, 1));
+  for (size_t i = 0; i < lf; i++)
+    scale[i] = 2.0;
+  COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
+                      "|y-y_ref|_inf / (eps (|y|+|Px|)_inf bound 2)", TOL_TRANSFER, dev_s, ref_s));
+
+  /* Galerkin product from the reference's fine stencil. */
+  COH_TRY(st, read_stencil(env, l, &Af));
+  COH_TRY(st, read_stencil(env, l + 1, &Ac));
+  COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
+  COH_TRY(st, twin_make(env, planes_c * sizeof(float), NULL, &tAc));
+  RUN_BOTH(dev_s, ref_s,
+           l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tAc.d)
+                  : coh_mg_rap27(env->dev, f, c, tA.d, tAc.d),
+           l == 0 ? coh_mg_rap7(env->ref, f, c, tA.r, tAc.r)
+                  : coh_mg_rap27(env->ref, f, c, tA.r, tAc.r));
+  {
+    /* Scale: the coarse diagonal (the largest entry of an SPD row), per plane position. */
+    double dmax = 0.0;
+    const size_t n = coh_mg_nodes(c), pad = coh_mg_pad(c);
+    for (size_t p = pad; p < pad + n; p++) {
+      double off = 0.0;
+      for (int m = 0; m < 13; m++)
+        off += 2.0 * fabs(Ac[m * lc + p]);
+      double d = fabs(Ac[13 * lc + p]) + off;
+      if (d > dmax) dmax = d;
+    }
+    for (size_t i = 0; i < planes_c; i++)
+      scale[i] = dmax;
+  }
+  COH_TRY(st, compare(env, &tAc, scale, l == 0 ? "diffusion.mg_rap7" : "diffusion.mg_rap27", name,
+                      "|Ac-Ac_ref|_inf / (eps max row |Ac|)", TOL_RAP, dev_s, ref_s));
+
+  /* Coarse smoother and residual on the reference's coarse stencil. */
+  twin_free(&tAc);
+  COH_TRY(st, twin_make(env, planes_c * sizeof(float), Ac, &tAc));
+  COH_TRY(st, twin_make(env, lc * sizeof(float), rc, &tr));
+  COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tx));
+  COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &ty));
+  RUN_BOTH(dev_s, ref_s, coh_mg_smooth27rb(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 1),
+           coh_mg_smooth27rb(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 1));
+  scale27(c, Ac, xc, rc, scale);
+  {
+    const size_t n = coh_mg_nodes(c), pad = coh_mg_pad(c);
+    for (size_t p = pad; p < pad + n; p++) {
+      double asum = 0.0;
+      const ptrdiff_t sy = c->n[0], sz = sy * c->n[1];
+      for (int t = 0; t < 27; t++) {
+        if (t == 13) continue;
+        const ptrdiff_t off = (t % 3 - 1) + sy * ((t / 3) % 3 - 1) + sz * (t / 9 - 1);
+        asum += t > 13 ? Ac[(size_t)(t - 14) * lc + p]
+                       : Ac[(size_t)(12 - t) * lc + (size_t)((ptrdiff_t)p + off)];
+      }
+      scale[p] /= fabs(Ac[13 * lc + p] - asum);
+    }
+  }
+  COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_smooth27rb", name,
+                      "|x-x_ref|_inf / (eps |(|r|+|A||x|)/diag|_inf)", TOL_STENCIL, dev_s, ref_s));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual27(env->dev, c, tAc.d, tr.d, tx.d, ty.d),
+           coh_mg_residual27(env->ref, c, tAc.r, tr.r, tx.r, ty.r));
+  scale27(c, Ac, xc, rc, scale);
+  COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_residual27", name,
+                      "|r-r_ref|_inf / (eps |(|r|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
+cleanup:
+  twin_free(&tf);
+  twin_free(&tc);
+  twin_free(&tA);
+  twin_free(&tAc);
+  twin_free(&tr);
+  twin_free(&tx);
+  twin_free(&ty);
+  free(xf);
+  free(xc);
+  free(rc);
+  free(Af);
+  free(Ac);
+  free(scale);
+  return st;
+}
+
+/* Vector ops, the coarsest solve, the light and output ops. */
+static coh_status check_vectors(const check_env *env) {
+  coh_status st = COH_SUCCESS;
+  const coh_diffusion_plan *pl = env->plan;
+  const coh_mg_dims *lc = &pl->level[pl->levels - 1];
+  const size_t n = 1003, m = coh_mg_nodes(lc), len = coh_mg_padded(lc);
+  twin ta = {0}, tb = {0}, tpart = {0}, td = {0}, tinv = {0}, tr = {0}, tx = {0};
+  float *a = random_floats(n, 51, -1.0, 1.0), *b = random_floats(n, 52, -1.0, 1.0);
+  float *r = random_level(lc, 53, -1.0, 1.0);
+  double *scale = coh_calloc(len > n ? len : n, sizeof *scale, "check scales"),
+         *inv = coh_malloc(m * m * sizeof *inv, "check inverse"),
+         *xd = coh_calloc(n, sizeof *xd, "check data");
+  double dev_s = 0.0, ref_s = 0.0, dot_d = 0.0, dot_r = 0.0;
+  if (!a || !b || !r || !scale || !inv || !xd) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  COH_TRY(st, twin_make(env, n * sizeof(float), a, &ta));
+  COH_TRY(st, twin_make(env, n * sizeof(float), b, &tb));
+  COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
+  RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, n, ta.d, tb.d, tpart.d, &dot_d),
+           coh_mg_dot(env->ref, n, ta.r, tb.r, tpart.r, &dot_r));
+  {
+    double abs_sum = 0.0;
+    for (size_t i = 0; i < n; i++)
+      abs_sum += fabs((double)a[i] * b[i]);
+    report(env, "diffusion.mg_dot", "1003 values", "|d-d_ref| / (eps sum |x y|)",
+           fabs(dot_d - dot_r) / (FLT_EPSILON * abs_sum), TOL_DOUBLE, dev_s, ref_s);
+  }
+  RUN_BOTH(dev_s, ref_s, coh_mg_xpby(env->dev, n, ta.d, -0.75, tb.d),
+           coh_mg_xpby(env->ref, n, ta.r, -0.75, tb.r));
+  for (size_t i = 0; i < n; i++)
+    scale[i] = fabs(a[i]) + 0.75 * fabs(b[i]);
+  COH_TRY(st, compare(env, &tb, scale, "diffusion.mg_xpby", "1003 values",
+                      "|p-p_ref|_inf / (eps |(|z|+|b p|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
+  for (size_t i = 0; i < n; i++)
+    xd[i] = rnd(54, i);
+  COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
+  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_d(env->dev, n, 0.3, ta.d, td.d),
+           coh_mg_axpy_d(env->ref, n, 0.3, ta.r, td.r));
+  {
+    double *x1 = coh_malloc(n * sizeof *x1, "check"), *x2 = coh_malloc(n * sizeof *x2, "check");
+    double worst = 0.0;
+    if (!x1 || !x2) st = COH_ERROR_OUT_OF_MEMORY;
+    if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, td.d, 0, n * sizeof *x1, x1);
+    if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, td.r, 0, n * sizeof *x2, x2);
+    for (size_t i = 0; st == COH_SUCCESS && i < n; i++) {
+      double e = fabs(x1[i] - x2[i]) / (DBL_EPSILON * (fabs(xd[i]) + 0.3 * fabs(a[i])));
+      if (!(e <= worst)) worst = e;
+    }
+    free(x1);
+    free(x2);
+    if (st != COH_SUCCESS) goto cleanup;
+    report(env, "diffusion.mg_axpy_d", "1003 values", "|x-x_ref|_inf / (eps_double (|x|+|a p|))",
+           worst, TOL_DOUBLE, dev_s, ref_s);
+  }
+  RUN_BOTH(dev_s, ref_s, coh_mg_fill(env->dev, n, ta.d), coh_mg_fill(env->ref, n, ta.r));
+  for (size_t i = 0; i < n; i++)
+    scale[i] = 1.0;
+  COH_TRY(st, compare(env, &ta, scale, "diffusion.mg_fill", "1003 values", "|x-0|_inf / eps", 0.0,
+                      dev_s, ref_s));
+
+  /* The coarsest solve with the reference plan's inverse. */
+  COH_TRY(st, coh_buffer_read(env->ref, pl->channel[0].inverse, 0, m * m * sizeof *inv, inv));
+  COH_TRY(st, twin_make(env, m * m * sizeof *inv, inv, &tinv));
+  COH_TRY(st, twin_make(env, len * sizeof(float), r, &tr));
+  COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tx));
+  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, lc, tinv.d, tr.d, tx.d),
+           coh_mg_coarsest(env->ref, lc, tinv.r, tr.r, tx.r));
+  {
+    const size_t pad = coh_mg_pad(lc);
+    for (size_t i = 0; i < len; i++)
+      scale[i] = 0.0;
+    for (size_t i = 0; i < m; i++) {
+      double s = 0.0;
+      for (size_t q = 0; q < m; q++)
+        s += fabs(inv[i * m + q]) * fabs(r[pad + q]);
+      scale[pad + i] = s;
+    }
+  }
+  COH_TRY(st, compare(env, &tx, scale, "diffusion.mg_coarsest", "dense inverse",
+                      "|x-x_ref|_inf / (eps |(|A^-1||r|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
+cleanup:
+  twin_free(&ta);
+  twin_free(&tb);
+  twin_free(&tpart);
+  twin_free(&td);
+  twin_free(&tinv);
+  twin_free(&tr);
+  twin_free(&tx);
+  free(a);
+  free(b);
+  free(r);
+  free(scale);
+  free(inv);
+  free(xd);
+  return st;
+}
+
+static coh_status check_light(const check_env *env) {
+  coh_status st = COH_SUCCESS;
+  const coh_grid *g = &env->plan->grid;
+  const size_t nf = (size_t)g->nx * g->ny, n = coh_grid_nodes(g);
+  twin tl = {0}, tb = {0}, tphi = {0}, trad = {0}, texit = {0};
+  float *light = random_floats(nf, 61, 0.0, 2.0), *b = random_floats(n, 62, 0.0, 1.0),
+        *phi = random_floats(nf, 63, 0.0, 3.0);
+  double *scale = coh_calloc(n, sizeof *scale, "check scales");
+  double dev_s = 0.0, ref_s = 0.0;
+  if (!light || !b || !phi || !scale) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  COH_TRY(st, twin_make(env, nf * sizeof(float), light, &tl));
+  COH_TRY(st, twin_make(env, n * sizeof(float), b, &tb));
+  RUN_BOTH(
+      dev_s, ref_s,
+      coh_diffusion_rhs_light_enqueue(env->dev, g, env->plan->C, COH_DIFFUSION_BACK, tl.d, tb.d),
+      coh_diffusion_rhs_light_enqueue(env->ref, g, env->plan->C, COH_DIFFUSION_BACK, tl.r, tb.r));
+  {
+    coh_diffusion_light_coefficients k;
+    COH_TRY(st, coh_diffusion_light_scales(env->plan->C, &k));
+    for (size_t i = 0; i < n; i++)
+      scale[i] =
+          fabs(b[i]) + (i >= n - nf ? g->hx * g->hy * fabs(light[i - (n - nf)]) * k.rhs : 0.0);
+  }
+  COH_TRY(st, compare(env, &tb, scale, "diffusion.rhs_light", "back face",
+                      "|b-b_ref|_inf / (eps (|b| + |a_f q/(2C)|))", 8.0, dev_s, ref_s));
+  COH_TRY(st, twin_make(env, nf * sizeof(float), phi, &tphi));
+  COH_TRY(st, twin_make(env, nf * sizeof(float), NULL, &trad));
+  COH_TRY(st, twin_make(env, nf * sizeof(float), NULL, &texit));
+  RUN_BOTH(dev_s, ref_s,
+           coh_diffusion_face_outputs_enqueue(env->dev, nf, env->plan->C, 0.9, tphi.d, tl.d, trad.d,
+                                              texit.d),
+           coh_diffusion_face_outputs_enqueue(env->ref, nf, env->plan->C, 0.9, tphi.r, tl.r, trad.r,
+                                              texit.r));
+  for (size_t i = 0; i < nf; i++)
+    scale[i] = fabs(phi[i]) + fabs(light[i]);
+  COH_TRY(st, compare(env, &trad, scale, "diffusion.face_outputs", "radiance",
+                      "|L-L_ref|_inf / (eps (|phi|+|L_i|))", 8.0, dev_s, ref_s));
+  COH_TRY(st, compare(env, &texit, scale, "diffusion.face_outputs", "exitance",
+                      "|J-J_ref|_inf / (eps (|phi|+|L_i|))", 8.0, dev_s, ref_s));
+cleanup:
+  twin_free(&tl);
+  twin_free(&tb);
+  twin_free(&tphi);
+  twin_free(&trad);
+  twin_free(&texit);
+  free(light);
+  free(b);
+  free(phi);
+  free(scale);
+  return st;
+}
+
+/* The whole solver on both back ends: 3 channels, front light plus a volume source, PCG and
+ * V-cycles; ||phi_dev - phi_ref||_2 / ||phi_ref||_2. */
+static coh_status check_solve(const check_env *env, const coh_grid *g, const float *kappa,
+                              const float *mu) {
+  coh_status st = COH_SUCCESS;
+  coh_diffusion_plan *dplan = NULL;
+  const size_t n = coh_grid_nodes(g), nf = (size_t)g->nx * g->ny;
+  float *b = coh_calloc(3 * n, sizeof *b, "check rhs"), *pd = coh_calloc(3 * n, sizeof *pd, "phi"),
+        *pr = coh_calloc(3 * n, sizeof *pr, "phi"), *light = random_floats(nf, 71, 0.0, 1.0);
+  coh_diffusion_report rd[3], rr[3];
+  if (!b || !pd || !pr || !light) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  for (int c = 0; c < 3; c++)
+    COH_TRY(st, coh_diffusion_rhs_light(env->ref, g, env->plan->C, COH_DIFFUSION_FRONT, light,
+                                        b + c * n));
+  COH_TRY(st, coh_diffusion_rhs_point(g, 0.5 * (g->nx - 1) * g->hx, 0.3 * (g->ny - 1) * g->hy,
+                                      0.6 * (g->nz - 1) * g->hz, 0.2, b + n));
+  COH_TRY(st, coh_diffusion_plan_create(env->dev, g, env->plan->C, 3, kappa, mu, &dplan));
+  const coh_diffusion_solver solvers[2] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE};
+  for (int s = 0; s < 2; s++) {
+    coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+    o.solver = solvers[s];
+    o.tol = 1e-7;
+    double t0 = coh_now_seconds();
+    COH_TRY(st, coh_diffusion_plan_solve(dplan, 1, b, pd, &o, rd));
+    double t1 = coh_now_seconds();
+    COH_TRY(st, coh_diffusion_plan_solve(env->plan, 1, b, pr, &o, rr));
+    double t2 = coh_now_seconds();
+    double diff = 0.0, norm = 0.0;
+    int converged = 1;
+    for (size_t i = 0; i < 3 * n; i++) {
+      diff += ((double)pd[i] - pr[i]) * ((double)pd[i] - pr[i]);
+      norm += (double)pr[i] * pr[i];
+    }
+    for (int c = 0; c < 3; c++)
+      converged &= rd[c].converged && rr[c].converged;
+    char name[96];
+    snprintf(name, sizeof name, "%dx%dx%d RGB %s", g->nx, g->ny, g->nz, s ? "vcycle" : "pcg");
+    report(env, "diffusion.solve", name, "|phi-phi_ref|_2/|phi_ref|_2 (NaN unless both converged)",
+           converged ? sqrt(diff / norm) : NAN, TOL_SOLVE, t1 - t0, t2 - t1);
+  }
+cleanup:
+  coh_diffusion_plan_destroy(&dplan);
+  free(b);
+  free(pd);
+  free(pr);
+  free(light);
+  return st;
+}
+
+coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                         void *user, int *failures) {
+  if (!device || !reference || !failures)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "diffusion multigrid check: device, reference and failures must not be NULL");
+  if (!coh_ctx_device(device)->fp64) {
+    coh_check_result r;
+    memset(&r, 0, sizeof r);
+    snprintf(r.op, sizeof r.op, "diffusion.plan");
+    snprintf(r.case_name, sizeof r.case_name, "skipped: no fp64 on %s", coh_ctx_device(device)->id);
+    snprintf(r.metric, sizeof r.metric, "the solver needs cl_khr_fp64");
+    r.passed = 1;
+    if (sink) sink(&r, user);
+    return COH_SUCCESS;
+  }
+  coh_status st = COH_SUCCESS;
+  /* 21 x 14 x 9: odd and even sizes, anisotropic spacing (semi-coarsening in z first), a 1:100
+   * kappa jump, 4 levels. */
+  const coh_grid g = {21, 14, 9, 0.3, 0.25, 0.08};
+  const size_t n = coh_grid_nodes(&g);
+  float *kappa = coh_malloc(3 * n * sizeof *kappa, "check kappa"),
+        *mu = coh_malloc(3 * n * sizeof *mu, "check mu");
+  check_env env = {device, reference, NULL, sink, user, failures};
+  if (!kappa || !mu) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  for (int c = 0; c < 3; c++) {
+    size_t p = 0;
+    for (int k = 0; k < g.nz; k++)
+      for (int j = 0; j < g.ny; j++)
+        for (int i = 0; i < g.nx; i++, p++) {
+          const double sa = 0.01 + 0.3 * rnd(81 + c, p), ss = 0.5 + 4.0 * rnd(91 + c, p);
+          const double jump = (i > 10 && j < 7) ? 100.0 : 1.0;
+          kappa[c * n + p] = (float)(1.0 / (3.0 * (sa + ss * jump)));
+          mu[c * n + p] = (float)sa;
+        }
+  }
+  COH_TRY(st, coh_diffusion_plan_create(reference, &g, 2.6, 3, kappa, mu, &env.plan));
+  COH_TRY(st, check_finest(&env, kappa, mu));
+  for (int l = 0; l + 1 < env.plan->levels; l++)
+    COH_TRY(st, check_levels(&env, l));
+  COH_TRY(st, check_vectors(&env));
+  COH_TRY(st, check_light(&env));
+  COH_TRY(st, check_solve(&env, &g, kappa, mu));
+cleanup:
+  if (st != COH_SUCCESS) coh_fail_context(st, "diffusion multigrid check");
+  coh_diffusion_plan_destroy(&env.plan);
+  free(kappa);
+  free(mu);
+  return st;
+}

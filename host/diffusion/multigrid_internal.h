@@ -1,0 +1,147 @@
+/* Internal: the multigrid ops (one coh_op each, kernels/diffusion_mg*.cl, twins in
+ * multigrid_ref.c and multigrid_rap_ref.c) and the plan's layout, shared by plan.c, solve.c and
+ * multigrid_check.c. Design: docs/diffusion-solver.md. */
+#ifndef COH_DIFFUSION_MULTIGRID_INTERNAL_H
+#define COH_DIFFUSION_MULTIGRID_INTERNAL_H
+
+#include <stddef.h>
+
+#include "coh/diffusion.h"
+#include "diffusion/operator_internal.h"
+#include "runtime/op.h"
+
+#define COH_MG_MAX_LEVELS 24
+/* Coarsening stops once a level has at most this many nodes; it is solved with a dense inverse
+ * (n^2 doubles; the setup's Cholesky costs n^3/3). */
+#define COH_MG_COARSEST_NODES 256
+#define COH_MG_DOT_LOCAL 64  /* work-group size of the dot product */
+#define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
+#define COH_MG_STENCIL_PLANES 14
+
+typedef struct coh_mg_dims {
+  int n[3];       /* node counts */
+  int coarsen[3]; /* the axes halved to make this level from the next finer one */
+} coh_mg_dims;
+
+/* The padded layout (kernels/diffusion_mg_common.cl): a level's volume starts at offset
+ * coh_mg_pad() of a buffer of coh_mg_padded() values whose pads are zero. */
+static inline int coh_mg_pad(const coh_mg_dims *l) { return 2 * (l->n[0] * l->n[1] + l->n[0] + 1); }
+static inline size_t coh_mg_nodes(const coh_mg_dims *l) {
+  return (size_t)l->n[0] * (size_t)l->n[1] * (size_t)l->n[2];
+}
+static inline size_t coh_mg_padded(const coh_mg_dims *l) {
+  return coh_mg_nodes(l) + 2 * (size_t)coh_mg_pad(l);
+}
+
+/* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ---- */
+
+/* The finest level's 4 link planes from kappa and mu (unpadded); d gives the float spacing and
+ * 1/(2C). */
+coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *kappa,
+                        coh_buffer *mu, coh_buffer *L);
+/* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float). */
+coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+                          coh_buffer *x, int colour);
+/* Finest level, float: out = r - A x (apply = 0; out may be r) or out = A x (apply = 1). */
+coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *out, int apply);
+/* Finest level, x double: r = b - A x computed in double, stored as float. */
+coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+                             coh_buffer *x, coh_buffer *r);
+/* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen. */
+coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                           coh_buffer *fine_v, coh_buffer *coarse_v);
+/* fine = P coarse (add = 0) or fine += P coarse. */
+coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                          coh_buffer *coarse_v, coh_buffer *fine_v, int add);
+/* One colour (0 or 1) of red-black hybrid Gauss-Seidel on a 27-point level: y = x with the
+ * colour's nodes updated from x. */
+coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *y, int colour);
+/* out = r - A x on a 27-point level. */
+coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *out);
+/* Galerkin coarse operator of the level after the finest (from its link planes) ... */
+coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                       coh_buffer *L, coh_buffer *Ac);
+/* ... and of a level after a 27-point one. */
+coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                        coh_buffer *Af, coh_buffer *Ac);
+/* x = inverse r on the coarsest level l (inverse: n*n doubles, n its node count). */
+coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
+                           coh_buffer *x);
+/* Whole-buffer vector ops over `count` values (padded lengths: the pads stay zero). */
+coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x);
+/* p = z + beta p (p = z when beta is 0). */
+coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, coh_buffer *p);
+/* x (double) += alpha p (float). */
+coh_status coh_mg_axpy_d(coh_ctx *ctx, size_t count, double alpha, coh_buffer *p, coh_buffer *x);
+/* x . y in double (blocking: reads the partial sums back); partials holds COH_MG_DOT_ITEMS
+ * doubles. */
+coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
+                      coh_buffer *partials, double *result);
+
+/* The byte meter: while started, every op above adds the bytes of its byte model (each array
+ * read or written once, neighbours from cache; docs/diffusion-solver.md) to *bytes. */
+void coh_mg_meter_start(size_t *bytes);
+void coh_mg_meter_stop(void);
+
+/* Coarse node count along an axis of n fine nodes (the even nodes and the last). */
+int coh_mg_coarse_count(int n);
+
+/* ---- cpu-ref twins (same arguments as the ops' kernels) ---- */
+coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_fill_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_xpby_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_axpy_d_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_rap7_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range);
+
+/* 1D interpolation weight (kernels/diffusion_mg_common.cl), for the twins. */
+double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen);
+
+/* ---- the plan ---- */
+
+typedef struct coh_mg_channel {
+  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: 4 link planes; levels 1..L: 14 planes */
+  coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
+} coh_mg_channel;
+
+struct coh_diffusion_plan {
+  coh_ctx *ctx;
+  coh_grid grid;
+  double C;
+  coh_diffusion_params params; /* finest level */
+  int channels;
+  int levels; /* level 0 is the finest; levels - 1 the coarsest */
+  coh_mg_dims level[COH_MG_MAX_LEVELS];
+  double spacing[COH_MG_MAX_LEVELS][3]; /* mean spacing, for the coarsening decision */
+  coh_mg_channel channel[3];
+  /* Work buffers, shared by the channels (solved one after another). */
+  coh_buffer *phi;   /* finest, double */
+  coh_buffer *b, *r; /* finest, float */
+  coh_buffer *e;     /* finest: the float correction (V-cycles) or PCG's z */
+  coh_buffer *p, *q; /* PCG, created on first use */
+  coh_buffer *x[COH_MG_MAX_LEVELS], *rhs[COH_MG_MAX_LEVELS]; /* levels >= 1, float */
+  coh_buffer *partials;                                      /* dot products */
+  double setup_seconds, build_seconds;
+  size_t device_bytes;
+};
+
+/* plan_coarsest.c: the dense inverse of the coarsest level of channel c, from its stencil on the
+ * device (the link planes when the finest level is the coarsest), uploaded as channel->inverse. */
+coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c);
+
+/* Adds a buffer's size to the plan's device bytes (after a successful create). */
+coh_status coh_mg_plan_buffer(coh_diffusion_plan *plan, size_t bytes, coh_buffer **out);
+
+#endif

@@ -1,0 +1,256 @@
+/* The multigrid ops: one static coh_op per kernel of kernels/diffusion_mg*.cl (twins in
+ * multigrid_ref.c, multigrid_rap_ref.c), and their enqueue wrappers. The wrappers trust their
+ * callers (plan.c, solve.c, the self-check) for buffer sizes; the op table checks the argument
+ * kinds. Bytes moved are what the byte model of docs/diffusion-solver.md counts: each array read
+ * or written once per kernel, neighbours from cache. */
+#include <stdint.h>
+
+#include "core/error.h"
+#include "diffusion/multigrid_internal.h"
+
+/* Work-group shapes. Scalar 3D kernels: 64 consecutive x nodes, one row; vector kernels (8 or 16
+ * x nodes per work item): 16 x 4 work items. PoCL's cost per work group is high, so groups stay
+ * large. Global sizes are rounded up; work items past the grid return. */
+#define LOCAL_X 64
+#define LOCAL_VX 16
+#define LOCAL_VY 4
+#define LOCAL_1D 256
+
+#define B COH_ARG_BUFFER
+#define I COH_ARG_I32
+#define F COH_ARG_F32
+#define D COH_ARG_F64
+
+#define OP(var, opname, file, fn, twin, fp64, ...)                                                 \
+  static const coh_arg_kind var##_sig[] = {__VA_ARGS__};                                           \
+  static const coh_op var = {.name = opname,                                                       \
+                             .program = file,                                                      \
+                             .kernel = fn,                                                         \
+                             .arg_count = sizeof var##_sig / sizeof var##_sig[0],                  \
+                             .signature = var##_sig,                                               \
+                             .reference = twin,                                                    \
+                             .needs_fp64 = fp64}
+
+#define MG "diffusion_mg.cl"
+#define FINE "diffusion_mg_fine.cl"
+#define RAP "diffusion_mg_rap.cl"
+OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, B, I, I, I, F,
+   F, F, F);
+OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
+   I, I);
+OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_residual7f_ref, 0, B,
+   B, B, B, I, I, I, I);
+OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
+   B, B, B, I, I, I);
+OP(restrict_x2_op, "diffusion.mg_restrict_x2", MG, "coh_mg_restrict_x2", coh_mg_restrict_ref, 0, B,
+   B, I, I, I, I, I, I, I, I, I);
+OP(prolong_x2_op, "diffusion.mg_prolong_x2", MG, "coh_mg_prolong_x2", coh_mg_prolong_ref, 0, B, B,
+   I, I, I, I, I, I, I, I, I, I);
+OP(restrict_op, "diffusion.mg_restrict", MG, "coh_mg_restrict", coh_mg_restrict_ref, 0, B, B, I, I,
+   I, I, I, I, I, I, I);
+OP(prolong_op, "diffusion.mg_prolong", MG, "coh_mg_prolong", coh_mg_prolong_ref, 0, B, B, I, I, I,
+   I, I, I, I, I, I, I);
+OP(smooth27rb_op, "diffusion.mg_smooth27rb", MG, "coh_mg_smooth27rb", coh_mg_smooth27rb_ref, 0, B,
+   B, B, B, I, I, I, I);
+OP(residual27_op, "diffusion.mg_residual27", MG, "coh_mg_residual27", coh_mg_residual27_ref, 0, B,
+   B, B, B, I, I, I);
+OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, I, I, I, I, I, I, I,
+   I, I);
+OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, I, I, I, I, I, I,
+   I, I, I);
+OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
+   I, I);
+OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
+OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, F, I);
+OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, D, I);
+OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
+
+#undef B
+#undef I
+#undef F
+#undef D
+#undef OP
+#undef MG
+#undef FINE
+#undef RAP
+
+/* The byte meter (coh_mg_meter_start): per thread, since a context is used by one at a time. */
+static _Thread_local size_t *meter;
+
+void coh_mg_meter_start(size_t *bytes) { meter = bytes; }
+void coh_mg_meter_stop(void) { meter = NULL; }
+
+/* Enqueues the op and adds its bytes to the meter. */
+static coh_status enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
+                          const coh_range *range, size_t bytes) {
+  coh_status st = coh_op_enqueue(ctx, op, args, range, bytes, 0, NULL, NULL);
+  if (st == COH_SUCCESS && meter) *meter += bytes;
+  return st;
+}
+
+static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
+
+static coh_range range3(int nx, int ny, int nz) {
+  coh_range r = {.dims = 3,
+                 .global = {round_up((size_t)nx, LOCAL_X), (size_t)ny, (size_t)nz},
+                 .local = {LOCAL_X, 1, 1}};
+  return r;
+}
+
+/* Vector kernels: `per` consecutive x nodes per work item. */
+static coh_range rangev(int nx, int ny, int nz, int per) {
+  coh_range r = {.dims = 3,
+                 .global = {round_up(((size_t)nx + per - 1) / per, LOCAL_VX),
+                            round_up((size_t)ny, LOCAL_VY), (size_t)nz},
+                 .local = {LOCAL_VX, LOCAL_VY, 1}};
+  return r;
+}
+
+static coh_range range1(size_t n) {
+  coh_range r = {.dims = 1, .global = {round_up(n, LOCAL_1D), 1, 1}, .local = {LOCAL_1D, 1, 1}};
+  return r;
+}
+
+int coh_mg_coarse_count(int n) { return n % 2 ? (n + 1) / 2 : n / 2 + 1; }
+
+#define DIMS(l) COH_ARG_INT((l)->n[0]), COH_ARG_INT((l)->n[1]), COH_ARG_INT((l)->n[2])
+#define TRANSFER(f, c)                                                                             \
+  DIMS(f), DIMS(c), COH_ARG_INT((c)->coarsen[0]), COH_ARG_INT((c)->coarsen[1]),                    \
+      COH_ARG_INT((c)->coarsen[2])
+
+coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *kappa,
+                        coh_buffer *mu, coh_buffer *L) {
+  const coh_arg args[] = {COH_ARG_BUF(kappa),      COH_ARG_BUF(mu),      COH_ARG_BUF(L),
+                          COH_ARG_INT(d->nx),      COH_ARG_INT(d->ny),   COH_ARG_INT(d->nz),
+                          COH_ARG_FLOAT(d->hx),    COH_ARG_FLOAT(d->hy), COH_ARG_FLOAT(d->hz),
+                          COH_ARG_FLOAT(d->inv_2c)};
+  const coh_range range = range3(d->nx, d->ny, d->nz);
+  const size_t n = (size_t)d->nx * d->ny * d->nz;
+  return enqueue(ctx, &links_op, args, &range, n * 24);
+}
+
+coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+                          coh_buffer *x, int colour) {
+  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(b), COH_ARG_BUF(x), DIMS(l),
+                          COH_ARG_INT(colour)};
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  /* links, b and x read, half of x written */
+  return enqueue(ctx, &smooth7_op, args, &range, coh_mg_nodes(l) * 26);
+}
+
+coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *out, int apply) {
+  const coh_arg args[] = {COH_ARG_BUF(L),   COH_ARG_BUF(r), COH_ARG_BUF(x),
+                          COH_ARG_BUF(out), DIMS(l),        COH_ARG_INT(apply)};
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  return enqueue(ctx, &residual7f_op, args, &range, coh_mg_nodes(l) * (apply ? 24 : 28));
+}
+
+coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+                             coh_buffer *x, coh_buffer *r) {
+  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r), DIMS(l)};
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  return enqueue(ctx, &residual7d_op, args, &range, coh_mg_nodes(l) * 32);
+}
+
+coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                           coh_buffer *fine_v, coh_buffer *coarse_v) {
+  const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(coarse_v), TRANSFER(fine, coarse)};
+  const int x2 = coarse->coarsen[0];
+  const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2], 8)
+                             : range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, x2 ? &restrict_x2_op : &restrict_op, args, &range,
+                 4 * (coh_mg_nodes(fine) + coh_mg_nodes(coarse)));
+}
+
+coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                          coh_buffer *coarse_v, coh_buffer *fine_v, int add) {
+  const coh_arg args[] = {COH_ARG_BUF(coarse_v), COH_ARG_BUF(fine_v), TRANSFER(fine, coarse),
+                          COH_ARG_INT(add)};
+  const int x2 = coarse->coarsen[0];
+  const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2], 16)
+                             : range3(fine->n[0], fine->n[1], fine->n[2]);
+  return enqueue(ctx, x2 ? &prolong_x2_op : &prolong_op, args, &range,
+                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) + 4 * coh_mg_nodes(coarse));
+}
+
+coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *y, int colour) {
+  const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(r), COH_ARG_BUF(x),
+                          COH_ARG_BUF(y), DIMS(l),        COH_ARG_INT(colour)};
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  return enqueue(ctx, &smooth27rb_op, args, &range,
+                 coh_mg_nodes(l) * 4 * (COH_MG_STENCIL_PLANES + 3));
+}
+
+coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
+                             coh_buffer *x, coh_buffer *out) {
+  const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(r), COH_ARG_BUF(x), COH_ARG_BUF(out),
+                          DIMS(l)};
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  return enqueue(ctx, &residual27_op, args, &range,
+                 coh_mg_nodes(l) * 4 * (COH_MG_STENCIL_PLANES + 3));
+}
+
+coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                       coh_buffer *L, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, &rap7_op, args, &range,
+                 coh_mg_nodes(fine) * 16 + coh_mg_nodes(coarse) * 4 * COH_MG_STENCIL_PLANES);
+}
+
+coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                        coh_buffer *Af, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, &rap27_op, args, &range,
+                 (coh_mg_nodes(fine) + coh_mg_nodes(coarse)) * 4 * COH_MG_STENCIL_PLANES);
+}
+
+coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
+                           coh_buffer *x) {
+  const int n = (int)coh_mg_nodes(l);
+  const coh_arg args[] = {COH_ARG_BUF(inverse), COH_ARG_BUF(r), COH_ARG_BUF(x), COH_ARG_INT(n),
+                          COH_ARG_INT(coh_mg_pad(l))};
+  const coh_range range = range1((size_t)n);
+  return enqueue(ctx, &coarsest_op, args, &range, (size_t)n * (size_t)n * 8 + (size_t)n * 8);
+}
+
+coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x) {
+  const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_INT((int)count)};
+  const coh_range range = range1(count);
+  return enqueue(ctx, &fill_op, args, &range, count * 4);
+}
+
+coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, coh_buffer *p) {
+  const coh_arg args[] = {COH_ARG_BUF(z), COH_ARG_BUF(p), COH_ARG_FLOAT(beta),
+                          COH_ARG_INT((int)count)};
+  const coh_range range = range1(count);
+  return enqueue(ctx, &xpby_op, args, &range, count * 12);
+}
+
+coh_status coh_mg_axpy_d(coh_ctx *ctx, size_t count, double alpha, coh_buffer *p, coh_buffer *x) {
+  const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_DOUBLE(alpha),
+                          COH_ARG_INT((int)count)};
+  const coh_range range = range1(count);
+  return enqueue(ctx, &axpy_d_op, args, &range, count * 20);
+}
+
+coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
+                      coh_buffer *partials, double *result) {
+  const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_BUF(y), COH_ARG_BUF(partials),
+                          COH_ARG_INT((int)count)};
+  const coh_range range = {
+      .dims = 1, .global = {COH_MG_DOT_ITEMS, 1, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
+  coh_status st = enqueue(ctx, &dot_op, args, &range, count * (x == y ? 4 : 8));
+  if (st != COH_SUCCESS) return st;
+  double part[COH_MG_DOT_ITEMS];
+  st = coh_buffer_read(ctx, partials, 0, sizeof part, part);
+  if (st != COH_SUCCESS) return st;
+  double s = 0.0;
+  for (int g = 0; g < COH_MG_DOT_ITEMS; g++)
+    s += part[g];
+  *result = s;
+  return COH_SUCCESS;
+}

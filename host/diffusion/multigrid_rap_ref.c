@@ -1,0 +1,156 @@
+/* cpu-ref twins of kernels/diffusion_mg_rap.cl (Galerkin coarse operators), in double, with the
+ * same (offset, step) pair enumeration as the kernels. */
+#include <stddef.h>
+
+#include "core/error.h"
+#include "diffusion/multigrid_internal.h"
+
+static const int pairs0[7][2] = {{-1, 0}, {-1, 1}, {0, -1}, {0, 0}, {0, 1}, {1, -1}, {1, 0}};
+static const int pairs_up[3][2] = {{0, 1}, {1, 0}, {1, 1}};
+static const int pairs_down[3][2] = {{0, -1}, {-1, 0}, {-1, -1}};
+
+static int pair_count(int D) { return D == 0 ? 7 : 3; }
+static const int *pair(int D, int m) {
+  return D == 0 ? pairs0[m] : D > 0 ? pairs_up[m] : pairs_down[m];
+}
+
+typedef struct axis {
+  int n, nc, c, I, f;
+} axis;
+
+static axis axis_make(int n, int nc, int c, int I) {
+  axis a = {n, nc, c, I, c ? (2 * I < n - 1 ? 2 * I : n - 1) : I};
+  return a;
+}
+
+static double weight(axis ax, int D, int a, int s) {
+  return coh_mg_w1_ref(ax.f + a, ax.I, ax.n, ax.nc, ax.c) *
+         coh_mg_w1_ref(ax.f + a + s, ax.I + D, ax.n, ax.nc, ax.c);
+}
+
+static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
+
+static int inside(int i, int j, int k, int nx, int ny, int nz) {
+  return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz;
+}
+
+/* A fine level: the finest one's 4 link planes (seven_point) or a 27-point level's 14 planes,
+ * padded. */
+typedef struct fine_level {
+  const float *A;
+  int nx, ny, nz, seven_point;
+  size_t pad, plane;
+} fine_level;
+
+static size_t at(const fine_level *g, int i, int j, int k) {
+  return g->pad + (size_t)i + (size_t)g->nx * ((size_t)j + (size_t)g->ny * (size_t)k);
+}
+
+/* The +axis link of node (i,j,k) (0 outside the grid, as the pads and boundary links are). */
+static double link7(const fine_level *g, int a, int i, int j, int k) {
+  if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
+  return g->A[(size_t)a * g->plane + at(g, i, j, k)];
+}
+
+static double entry7(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
+  if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
+  if (sx > 0) return -link7(g, 0, i, j, k);
+  if (sx < 0) return -link7(g, 0, i - 1, j, k);
+  if (sy > 0) return -link7(g, 1, i, j, k);
+  if (sy < 0) return -link7(g, 1, i, j - 1, k);
+  if (sz > 0) return -link7(g, 2, i, j, k);
+  if (sz < 0) return -link7(g, 2, i, j, k - 1);
+  return link7(g, 0, i - 1, j, k) + link7(g, 0, i, j, k) + link7(g, 1, i, j - 1, k) +
+         link7(g, 1, i, j, k) + link7(g, 2, i, j, k - 1) + link7(g, 2, i, j, k) +
+         g->A[3 * g->plane + at(g, i, j, k)];
+}
+
+static double off27(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
+  if (!inside(i, j, k, g->nx, g->ny, g->nz) || !inside(i + sx, j + sy, k + sz, g->nx, g->ny, g->nz))
+    return 0.0;
+  const int t = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
+  return t > 13 ? g->A[(size_t)(t - 14) * g->plane + at(g, i, j, k)]
+                : g->A[(size_t)(12 - t) * g->plane + at(g, i + sx, j + sy, k + sz)];
+}
+
+static double entry27(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
+  if (sx || sy || sz) return off27(g, i, j, k, sx, sy, sz);
+  if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
+  double off = 0.0;
+  for (int dz = -1; dz <= 1; dz++)
+    for (int dy = -1; dy <= 1; dy++)
+      for (int dx = -1; dx <= 1; dx++)
+        if (dx || dy || dz) off += off27(g, i, j, k, dx, dy, dz);
+  return g->A[13 * g->plane + at(g, i, j, k)] - off;
+}
+
+static double entry(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
+  return g->seven_point ? entry7(g, i, j, k, sx, sy, sz) : entry27(g, i, j, k, sx, sy, sz);
+}
+
+static double rowsum(const fine_level *g, int i, int j, int k) {
+  if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
+  return g->A[(g->seven_point ? 3 : 13) * g->plane + at(g, i, j, k)];
+}
+
+/* A_c(I, I+D) = sum over the pairs; a 7-point fine level steps along one axis at a time. */
+static double rap_sum(const fine_level *g, axis X, axis Y, axis Z, int Dx, int Dy, int Dz) {
+  double acc = 0.0;
+  for (int mz = 0; mz < pair_count(Dz); mz++) {
+    const int az = pair(Dz, mz)[0], sz = pair(Dz, mz)[1];
+    const double wz = weight(Z, Dz, az, sz);
+    for (int my = 0; my < pair_count(Dy); my++) {
+      const int ay = pair(Dy, my)[0], sy = pair(Dy, my)[1];
+      if (g->seven_point && sy && sz) continue;
+      const double wyz = wz * weight(Y, Dy, ay, sy);
+      for (int mx = 0; mx < pair_count(Dx); mx++) {
+        const int ax = pair(Dx, mx)[0], sx = pair(Dx, mx)[1];
+        if (g->seven_point && sx && (sy || sz)) continue;
+        const double w = wyz * weight(X, Dx, ax, sx);
+        if (w != 0.0) acc += w * entry(g, X.f + ax, Y.f + ay, Z.f + az, sx, sy, sz);
+      }
+    }
+  }
+  return acc;
+}
+
+static coh_status rap(const coh_arg *args, int seven_point) {
+  const int n[3] = {args[2].v.i32, args[3].v.i32, args[4].v.i32};
+  const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
+  const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
+  fine_level g = {coh_ref_ptr(args[0]), n[0], n[1], n[2], seven_point, pad_of(n[0], n[1]), 0};
+  g.plane = (size_t)n[0] * n[1] * n[2] + 2 * g.pad;
+  float *Ac = coh_ref_ptr(args[1]);
+  const size_t padc = pad_of(m[0], m[1]), planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
+  size_t q = padc;
+  for (int K = 0; K < m[2]; K++)
+    for (int J = 0; J < m[1]; J++)
+      for (int I = 0; I < m[0]; I++, q++) {
+        const axis X = axis_make(n[0], m[0], c[0], I), Y = axis_make(n[1], m[1], c[1], J),
+                   Z = axis_make(n[2], m[2], c[2], K);
+        for (int t = 14; t < 27; t++)
+          Ac[(size_t)(t - 14) * planec + q] =
+              (float)rap_sum(&g, X, Y, Z, t % 3 - 1, (t / 3) % 3 - 1, t / 9 - 1);
+        double sum = 0.0;
+        for (int cz = -1; cz <= 1; cz++)
+          for (int cy = -1; cy <= 1; cy++)
+            for (int cx = -1; cx <= 1; cx++) {
+              const double w = coh_mg_w1_ref(X.f + cx, I, n[0], m[0], c[0]) *
+                               coh_mg_w1_ref(Y.f + cy, J, n[1], m[1], c[1]) *
+                               coh_mg_w1_ref(Z.f + cz, K, n[2], m[2], c[2]);
+              if (w != 0.0) sum += w * rowsum(&g, X.f + cx, Y.f + cy, Z.f + cz);
+            }
+        Ac[13 * planec + q] = (float)sum;
+      }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_rap7_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return rap(args, 1);
+}
+
+coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return rap(args, 0);
+}

@@ -1,0 +1,329 @@
+/* cpu-ref twins of kernels/diffusion_mg.cl and diffusion_mg_fine.cl: the same arguments and
+ * padded layouts, the same arithmetic in double (float results rounded once at the end), with
+ * plain bounds checks where the kernels rely on pads. */
+#include <math.h>
+#include <stddef.h>
+
+#include "core/error.h"
+#include "diffusion/multigrid_internal.h"
+
+static double harmonic(double a, double b) {
+  double s = a + b;
+  return s > 0.0 ? 2.0 * a * b / s : 0.0;
+}
+
+static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
+
+static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
+
+double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen) {
+  if (I < 0 || I >= nc || i < 0 || i >= n) return 0.0;
+  if (!coarsen) return i == I ? 1.0 : 0.0;
+  const int f = 2 * I < n - 1 ? 2 * I : n - 1;
+  if (i == f) return 1.0;
+  if ((i == f - 1 || i == f + 1) && (i & 1) && i < n - 1) return 0.5;
+  return 0.0;
+}
+
+static void parents(int i, int n, int coarsen, int *lo, int *hi, double *w_lo, double *w_hi) {
+  if (!coarsen) {
+    *lo = *hi = i;
+    *w_lo = 1.0;
+    *w_hi = 0.0;
+  } else if ((i & 1) == 0 || i == n - 1) {
+    *lo = *hi = (i + 1) / 2;
+    *w_lo = 1.0;
+    *w_hi = 0.0;
+  } else {
+    *lo = i / 2;
+    *hi = *lo + 1;
+    *w_lo = *w_hi = 0.5;
+  }
+}
+
+coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *kappa = coh_ref_ptr(args[0]), *mu = coh_ref_ptr(args[1]);
+  float *L = coh_ref_ptr(args[2]);
+  const int nx = args[3].v.i32, ny = args[4].v.i32, nz = args[5].v.i32;
+  const double hx = args[6].v.f32, hy = args[7].v.f32, hz = args[8].v.f32, inv_2c = args[9].v.f32;
+  const size_t sy = (size_t)nx, sz = (size_t)nx * ny, n = sz * nz, pad = pad_of(nx, ny),
+               plane = n + 2 * pad;
+  size_t p = 0;
+  for (int k = 0; k < nz; k++)
+    for (int j = 0; j < ny; j++)
+      for (int i = 0; i < nx; i++, p++) {
+        const double ex = hx * half(i, nx), ey = hy * half(j, ny), ez = hz * half(k, nz);
+        const double kp = kappa[p];
+        const double gx = i < nx - 1 ? ey * ez / hx * harmonic(kp, kappa[p + 1]) : 0.0;
+        const double gy = j < ny - 1 ? ex * ez / hy * harmonic(kp, kappa[p + sy]) : 0.0;
+        const double gz = k < nz - 1 ? ex * ey / hz * harmonic(kp, kappa[p + sz]) : 0.0;
+        double face = 0.0;
+        face += (i == 0 ? ey * ez : 0.0) + (i == nx - 1 ? ey * ez : 0.0);
+        face += (j == 0 ? ex * ez : 0.0) + (j == ny - 1 ? ex * ez : 0.0);
+        face += (k == 0 ? ex * ey : 0.0) + (k == nz - 1 ? ex * ey : 0.0);
+        L[pad + p] = (float)gx;
+        L[plane + pad + p] = (float)gy;
+        L[2 * plane + pad + p] = (float)gz;
+        L[3 * plane + pad + p] = (float)(face * inv_2c + (double)mu[p] * (ex * ey * ez));
+      }
+  return COH_SUCCESS;
+}
+
+/* The finest row at padded index p: link sum, sum g x_q and the flux sum g (x_p - x_q), x as
+ * float or double. Reads stay inside the padded buffers, like the kernels'. */
+typedef struct row7 {
+  double gsum, off, flux, excess;
+} row7;
+
+static row7 row7_at(const float *L, const float *xf, const double *xd, int nx, int ny, int nz,
+                    size_t p) {
+  const size_t sy = (size_t)nx, sz = (size_t)nx * ny, n = sz * nz, plane = n + 2 * pad_of(nx, ny);
+  const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
+  const double g[6] = {lx[p - 1], lx[p], ly[p - sy], ly[p], lz[p - sz], lz[p]};
+  const size_t q[6] = {p - 1, p + 1, p - sy, p + sy, p - sz, p + sz};
+  const double xp = xf ? (double)xf[p] : xd[p];
+  row7 r = {0.0, 0.0, 0.0, ex[p]};
+  for (int m = 0; m < 6; m++) {
+    const double xq = xf ? (double)xf[q[m]] : xd[q[m]];
+    r.gsum += g[m];
+    r.off += g[m] * xq;
+    r.flux += g[m] * (xp - xq);
+  }
+  return r;
+}
+
+coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *L = coh_ref_ptr(args[0]), *b = coh_ref_ptr(args[1]);
+  float *x = coh_ref_ptr(args[2]);
+  const int nx = args[3].v.i32, ny = args[4].v.i32, nz = args[5].v.i32, colour = args[6].v.i32;
+  const size_t pad = pad_of(nx, ny);
+  for (int k = 0; k < nz; k++)
+    for (int j = 0; j < ny; j++)
+      for (int i = (j + k + colour) & 1; i < nx; i += 2) {
+        const size_t p = pad + (size_t)i + (size_t)nx * ((size_t)j + (size_t)ny * (size_t)k);
+        const row7 r = row7_at(L, x, NULL, nx, ny, nz, p);
+        x[p] = (float)(((double)b[p] + r.off) / (r.gsum + r.excess));
+      }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *L = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  float *out = coh_ref_ptr(args[3]);
+  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
+  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz;
+  for (size_t p = pad; p < pad + n; p++) {
+    const row7 w = row7_at(L, x, NULL, nx, ny, nz, p);
+    const double ax = w.flux + w.excess * x[p];
+    out[p] = (float)(apply ? ax : (double)r[p] - ax);
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *L = coh_ref_ptr(args[0]), *b = coh_ref_ptr(args[1]);
+  const double *x = coh_ref_ptr(args[2]);
+  float *r = coh_ref_ptr(args[3]);
+  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32;
+  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz;
+  for (size_t p = pad; p < pad + n; p++) {
+    const row7 w = row7_at(L, NULL, x, nx, ny, nz, p);
+    r[p] = (float)((double)b[p] - (w.flux + w.excess * x[p]));
+  }
+  return COH_SUCCESS;
+}
+
+typedef struct transfer {
+  int n[3], m[3], c[3];
+} transfer;
+
+static transfer transfer_of(const coh_arg *args, int first) {
+  transfer t;
+  for (int a = 0; a < 3; a++) {
+    t.n[a] = args[first + a].v.i32;
+    t.m[a] = args[first + 3 + a].v.i32;
+    t.c[a] = args[first + 6 + a].v.i32;
+  }
+  return t;
+}
+
+static int fine_of(int I, int n, int c) { return c ? (2 * I < n - 1 ? 2 * I : n - 1) : I; }
+
+coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *fine = coh_ref_ptr(args[0]);
+  float *coarse = coh_ref_ptr(args[1]);
+  const transfer t = transfer_of(args, 2);
+  const size_t padf = pad_of(t.n[0], t.n[1]), padc = pad_of(t.m[0], t.m[1]);
+  size_t q = padc;
+  for (int K = 0; K < t.m[2]; K++)
+    for (int J = 0; J < t.m[1]; J++)
+      for (int I = 0; I < t.m[0]; I++, q++) {
+        const int f[3] = {fine_of(I, t.n[0], t.c[0]), fine_of(J, t.n[1], t.c[1]),
+                          fine_of(K, t.n[2], t.c[2])};
+        double sum = 0.0;
+        for (int c = -1; c <= 1; c++)
+          for (int b = -1; b <= 1; b++)
+            for (int a = -1; a <= 1; a++) {
+              double w = coh_mg_w1_ref(f[0] + a, I, t.n[0], t.m[0], t.c[0]) *
+                         coh_mg_w1_ref(f[1] + b, J, t.n[1], t.m[1], t.c[1]) *
+                         coh_mg_w1_ref(f[2] + c, K, t.n[2], t.m[2], t.c[2]);
+              if (w == 0.0) continue;
+              sum += w * fine[padf + (size_t)(f[0] + a) +
+                              (size_t)t.n[0] * ((size_t)(f[1] + b) + (size_t)t.n[1] * (f[2] + c))];
+            }
+        coarse[q] = (float)sum;
+      }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *coarse = coh_ref_ptr(args[0]);
+  float *fine = coh_ref_ptr(args[1]);
+  const transfer t = transfer_of(args, 2);
+  const int add = args[11].v.i32;
+  const size_t padc = pad_of(t.m[0], t.m[1]);
+  size_t p = pad_of(t.n[0], t.n[1]);
+  for (int k = 0; k < t.n[2]; k++)
+    for (int j = 0; j < t.n[1]; j++)
+      for (int i = 0; i < t.n[0]; i++, p++) {
+        int lo[3], hi[3];
+        double wl[3], wh[3];
+        parents(i, t.n[0], t.c[0], &lo[0], &hi[0], &wl[0], &wh[0]);
+        parents(j, t.n[1], t.c[1], &lo[1], &hi[1], &wl[1], &wh[1]);
+        parents(k, t.n[2], t.c[2], &lo[2], &hi[2], &wl[2], &wh[2]);
+        double v = 0.0;
+        for (int c = 0; c < 2; c++)
+          for (int b = 0; b < 2; b++)
+            for (int a = 0; a < 2; a++) {
+              const double w = (a ? wh[0] : wl[0]) * (b ? wh[1] : wl[1]) * (c ? wh[2] : wl[2]);
+              if (w == 0.0) continue;
+              v += w * coarse[padc + (size_t)(a ? hi[0] : lo[0]) +
+                              (size_t)t.m[0] * ((size_t)(b ? hi[1] : lo[1]) +
+                                                (size_t)t.m[1] * (size_t)(c ? hi[2] : lo[2]))];
+            }
+        fine[p] = (float)(add ? (double)fine[p] + v : v);
+      }
+  return COH_SUCCESS;
+}
+
+/* Off-diagonal sums of a 27-point row at padded index p (the kernels' COH_MG_ROW27). */
+static void row27(const float *A, const float *x, int nx, int ny, int nz, size_t p, double *asum,
+                  double *ax) {
+  const ptrdiff_t sy = nx, sz = (ptrdiff_t)nx * ny;
+  const size_t plane = (size_t)sz * nz + 2 * pad_of(nx, ny);
+  double s = 0.0, v = 0.0;
+  for (int t = 0; t < 27; t++) {
+    if (t == 13) continue;
+    const ptrdiff_t off = (t % 3 - 1) + sy * ((t / 3) % 3 - 1) + sz * (t / 9 - 1);
+    const double a = t > 13 ? A[(size_t)(t - 14) * plane + p]
+                            : A[(size_t)(12 - t) * plane + (size_t)((ptrdiff_t)p + off)];
+    s += a;
+    v += a * x[(size_t)((ptrdiff_t)p + off)];
+  }
+  *asum = s;
+  *ax = v;
+}
+
+coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *A = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  float *y = coh_ref_ptr(args[3]);
+  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, colour = args[7].v.i32;
+  const size_t pad = pad_of(nx, ny), plane = (size_t)nx * ny * nz + 2 * pad;
+  size_t p = pad;
+  for (int k = 0; k < nz; k++)
+    for (int j = 0; j < ny; j++)
+      for (int i = 0; i < nx; i++, p++) {
+        if (((i + j + k) & 1) != colour) {
+          y[p] = x[p];
+          continue;
+        }
+        double asum, ax;
+        row27(A, x, nx, ny, nz, p, &asum, &ax);
+        y[p] = (float)(((double)r[p] - ax) / ((double)A[13 * plane + p] - asum));
+      }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *A = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  float *out = coh_ref_ptr(args[3]);
+  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32;
+  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
+  for (size_t p = pad; p < pad + n; p++) {
+    double asum, ax;
+    row27(A, x, nx, ny, nz, p, &asum, &ax);
+    out[p] = (float)((double)r[p] - ((double)A[13 * plane + p] * x[p] + (ax - asum * x[p])));
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_fill_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  float *x = coh_ref_ptr(args[0]);
+  for (int q = 0; q < args[1].v.i32; q++)
+    x[q] = 0.0f;
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_xpby_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *z = coh_ref_ptr(args[0]);
+  float *p = coh_ref_ptr(args[1]);
+  const double beta = args[2].v.f32;
+  for (int q = 0; q < args[3].v.i32; q++)
+    p[q] = beta == 0.0 ? z[q] : (float)((double)z[q] + beta * (double)p[q]);
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_axpy_d_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *p = coh_ref_ptr(args[0]);
+  double *x = coh_ref_ptr(args[1]);
+  const double alpha = args[2].v.f64;
+  for (int q = 0; q < args[3].v.i32; q++)
+    x[q] += alpha * (double)p[q];
+  return COH_SUCCESS;
+}
+
+/* The kernel's partition: work item g sums a chunk of whole 8-vectors, the first also the tail. */
+coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range) {
+  const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
+  double *partial = coh_ref_ptr(args[2]);
+  const int n = args[3].v.i32, G = (int)range->global[0];
+  const int nv = n / 8, chunk = (nv + G - 1) / G;
+  for (int g = 0; g < G; g++) {
+    const int begin = g * chunk < nv ? g * chunk : nv,
+              end = begin + chunk < nv ? begin + chunk : nv;
+    double s = 0.0;
+    for (int q = 8 * begin; q < 8 * end; q++)
+      s += (double)x[q] * (double)y[q];
+    if (g == 0)
+      for (int q = 8 * nv; q < n; q++)
+        s += (double)x[q] * (double)y[q];
+    partial[g] = s;
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const double *inv = coh_ref_ptr(args[0]);
+  const float *r = coh_ref_ptr(args[1]);
+  float *x = coh_ref_ptr(args[2]);
+  const int n = args[3].v.i32, pad = args[4].v.i32;
+  for (int row = 0; row < n; row++) {
+    double s = 0.0;
+    for (int q = 0; q < n; q++)
+      s += inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
+    x[pad + row] = (float)s;
+  }
+  return COH_SUCCESS;
+}

@@ -1,0 +1,299 @@
+/* The multigrid plan: validation, kernel build, the level hierarchy (which axes to coarsen), the
+ * Galerkin coarse operators and the coarsest level's dense inverse. Solving is in solve.c. */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "core/timer.h"
+#include "diffusion/multigrid_internal.h"
+
+coh_status coh_mg_plan_buffer(coh_diffusion_plan *plan, size_t bytes, coh_buffer **out) {
+  coh_status st = coh_buffer_create(plan->ctx, bytes, out);
+  if (st == COH_SUCCESS) plan->device_bytes += bytes;
+  return st;
+}
+
+static size_t level_nodes(const coh_mg_dims *l) {
+  return (size_t)l->n[0] * (size_t)l->n[1] * (size_t)l->n[2];
+}
+
+/* Halve every axis that still has 3 or more nodes and whose mean spacing is within 1.5x of the
+ * finest such axis: isotropic grids coarsen fully, a thin or finely spaced axis (hz = 0.1 hx)
+ * is coarsened alone until it catches up (semi-coarsening), and an axis down to 2 nodes stays. */
+static void build_levels(coh_diffusion_plan *plan) {
+  coh_mg_dims *lv = plan->level;
+  lv[0].n[0] = plan->grid.nx;
+  lv[0].n[1] = plan->grid.ny;
+  lv[0].n[2] = plan->grid.nz;
+  lv[0].coarsen[0] = lv[0].coarsen[1] = lv[0].coarsen[2] = 0;
+  plan->spacing[0][0] = plan->grid.hx;
+  plan->spacing[0][1] = plan->grid.hy;
+  plan->spacing[0][2] = plan->grid.hz;
+  plan->levels = 1;
+  while (plan->levels < COH_MG_MAX_LEVELS &&
+         level_nodes(&lv[plan->levels - 1]) > COH_MG_COARSEST_NODES) {
+    const int l = plan->levels;
+    const coh_mg_dims *prev = &lv[l - 1];
+    double hmin = INFINITY;
+    for (int a = 0; a < 3; a++)
+      if (prev->n[a] >= 3 && plan->spacing[l - 1][a] < hmin) hmin = plan->spacing[l - 1][a];
+    if (!isfinite(hmin)) break; /* every axis is down to 2 nodes */
+    for (int a = 0; a < 3; a++) {
+      const double h = plan->spacing[l - 1][a];
+      const int c = prev->n[a] >= 3 && h <= 1.5 * hmin * (1.0 + 1e-9);
+      lv[l].coarsen[a] = c;
+      lv[l].n[a] = c ? coh_mg_coarse_count(prev->n[a]) : prev->n[a];
+      plan->spacing[l][a] = c ? h * (prev->n[a] - 1) / (lv[l].n[a] - 1) : h;
+    }
+    plan->levels++;
+  }
+}
+
+/* Compiles every kernel the plan uses by running each op once on a 3x3x3 grid (work-group
+ * shapes are fixed, so these are the binaries the solves reuse). */
+static coh_status build_kernels(coh_diffusion_plan *plan) {
+  coh_status st = COH_SUCCESS;
+  coh_ctx *ctx = plan->ctx;
+  const coh_mg_dims three = {{3, 3, 3}, {0, 0, 0}}, two = {{2, 2, 2}, {1, 1, 1}},
+                    flat = {{3, 3, 2}, {0, 0, 1}};
+  const size_t len = coh_mg_padded(&three), planes = len * COH_MG_STENCIL_PLANES;
+  coh_buffer *f[4] = {NULL, NULL, NULL, NULL}, *d = NULL, *s[2] = {NULL, NULL}, *part = NULL;
+  float *zero = coh_calloc(planes, sizeof *zero, "zeros");
+  double dot = 0.0;
+  if (!zero) return COH_ERROR_OUT_OF_MEMORY;
+  for (int i = 0; i < 4; i++) {
+    COH_TRY(st, coh_buffer_create(ctx, len * sizeof(float), &f[i]));
+    COH_TRY(st, coh_buffer_write(ctx, f[i], 0, len * sizeof(float), zero));
+  }
+  for (int i = 0; i < 2; i++) {
+    COH_TRY(st, coh_buffer_create(ctx, planes * sizeof(float), &s[i]));
+    COH_TRY(st, coh_buffer_write(ctx, s[i], 0, planes * sizeof(float), zero));
+  }
+  COH_TRY(st, coh_buffer_create(ctx, len * sizeof(double), &d));
+  COH_TRY(st, coh_buffer_write(ctx, d, 0, len * sizeof(float), zero));
+  COH_TRY(st, coh_buffer_write(ctx, d, len * sizeof(float), len * sizeof(float), zero));
+  COH_TRY(st, coh_buffer_create(ctx, COH_MG_DOT_ITEMS * sizeof(double), &part));
+  const coh_diffusion_params p = {
+      .nx = 3, .ny = 3, .nz = 3, .hx = 1, .hy = 1, .hz = 1, .inv_2c = 1};
+  COH_TRY(st, coh_mg_links(ctx, &p, f[0], f[1], s[0]));
+  COH_TRY(st, coh_mg_smooth7(ctx, &three, s[0], f[0], f[1], 0));
+  COH_TRY(st, coh_mg_residual7f(ctx, &three, s[0], f[0], f[1], f[2], 0));
+  COH_TRY(st, coh_mg_residual7d(ctx, &three, s[0], f[0], d, f[2]));
+  COH_TRY(st, coh_mg_restrict(ctx, &three, &two, f[0], f[1]));
+  COH_TRY(st, coh_mg_prolong(ctx, &three, &two, f[1], f[0], 0));
+  COH_TRY(st, coh_mg_restrict(ctx, &three, &flat, f[0], f[1]));
+  COH_TRY(st, coh_mg_prolong(ctx, &three, &flat, f[1], f[0], 0));
+  COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0));
+  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2]));
+  COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], s[1]));
+  COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], s[1]));
+  COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
+  COH_TRY(st, coh_mg_xpby(ctx, len, f[0], 0.0, f[1]));
+  COH_TRY(st, coh_mg_axpy_d(ctx, len, 0.0, f[0], d));
+  COH_TRY(st, coh_mg_coarsest(ctx, &two, d, f[0], f[1]));
+  COH_TRY(st, coh_mg_dot(ctx, len, f[0], f[1], part, &dot));
+  COH_TRY(st, coh_ctx_finish(ctx));
+cleanup:
+  for (int i = 0; i < 4; i++)
+    coh_buffer_destroy(&f[i]);
+  coh_buffer_destroy(&s[0]);
+  coh_buffer_destroy(&s[1]);
+  coh_buffer_destroy(&d);
+  coh_buffer_destroy(&part);
+  free(zero);
+  return st;
+}
+
+static coh_status check_material(const coh_grid *grid, int channels, const float *kappa,
+                                 const float *mu) {
+  const size_t n = coh_grid_nodes(grid);
+  for (int c = 0; c < channels; c++)
+    for (size_t p = 0; p < n; p++) {
+      const float k = kappa[c * n + p], m = mu[c * n + p];
+      const int ok_k = isfinite(k) && k > 0.0f, ok_m = isfinite(m) && m >= 0.0f;
+      if (ok_k && ok_m) continue;
+      const int i = (int)(p % (size_t)grid->nx), j = (int)(p / (size_t)grid->nx % (size_t)grid->ny),
+                kk = (int)(p / ((size_t)grid->nx * (size_t)grid->ny));
+      return coh_fail(COH_ERROR_BAD_INPUT,
+                      "diffusion plan: %s of channel %d at node (%d,%d,%d) is %g: must be finite "
+                      "and %s",
+                      ok_k ? "mu" : "kappa", c, i, j, kk, (double)(ok_k ? m : k),
+                      ok_k ? ">= 0" : "> 0");
+    }
+  return COH_SUCCESS;
+}
+
+/* A zeroed float buffer of `count` values (pads must be zero). */
+static coh_status zeroed(coh_diffusion_plan *plan, size_t count, coh_buffer **out) {
+  coh_status st = coh_mg_plan_buffer(plan, count * sizeof(float), out);
+  if (st == COH_SUCCESS) st = coh_mg_fill(plan->ctx, count, *out);
+  return st;
+}
+
+/* Channel c's hierarchy: the finest link planes from kappa and mu (uploaded to temporary
+ * buffers), the Galerkin products, the coarsest inverse. */
+static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *kappa,
+                                const float *mu) {
+  coh_status st = COH_SUCCESS;
+  coh_mg_channel *ch = &plan->channel[c];
+  coh_buffer *bk = NULL, *bm = NULL;
+  const size_t n = coh_grid_nodes(&plan->grid);
+  COH_TRY(st, coh_buffer_create(plan->ctx, n * sizeof(float), &bk));
+  COH_TRY(st, coh_buffer_create(plan->ctx, n * sizeof(float), &bm));
+  COH_TRY(st, coh_buffer_write(plan->ctx, bk, 0, n * sizeof(float), kappa));
+  COH_TRY(st, coh_buffer_write(plan->ctx, bm, 0, n * sizeof(float), mu));
+  COH_TRY(st, zeroed(plan, 4 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
+  COH_TRY(st, coh_mg_links(plan->ctx, &plan->params, bk, bm, ch->stencil[0]));
+  for (int l = 1; l < plan->levels; l++) {
+    COH_TRY(st,
+            zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
+    if (l == 1)
+      COH_TRY(st, coh_mg_rap7(plan->ctx, &plan->level[0], &plan->level[1], ch->stencil[0],
+                              ch->stencil[1]));
+    else
+      COH_TRY(st, coh_mg_rap27(plan->ctx, &plan->level[l - 1], &plan->level[l], ch->stencil[l - 1],
+                               ch->stencil[l]));
+  }
+  COH_TRY(st, coh_mg_coarsest_inverse(plan, c));
+cleanup:
+  coh_buffer_destroy(&bk);
+  coh_buffer_destroy(&bm);
+  return st;
+}
+
+static coh_status allocate_work(coh_diffusion_plan *plan) {
+  coh_status st = COH_SUCCESS;
+  const size_t n0 = coh_mg_padded(&plan->level[0]);
+  COH_TRY(st, coh_mg_plan_buffer(plan, n0 * sizeof(double), &plan->phi));
+  /* phi (pads included) is written whole by every solve. */
+  COH_TRY(st, zeroed(plan, n0, &plan->b));
+  COH_TRY(st, zeroed(plan, n0, &plan->r));
+  COH_TRY(st, zeroed(plan, n0, &plan->e));
+  for (int l = 1; l < plan->levels; l++) {
+    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]), &plan->x[l]));
+    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]), &plan->rhs[l]));
+  }
+  COH_TRY(st, coh_mg_plan_buffer(plan, COH_MG_DOT_ITEMS * sizeof(double), &plan->partials));
+cleanup:
+  return st;
+}
+
+coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double C, int channels,
+                                     const float *kappa, const float *mu,
+                                     coh_diffusion_plan **out) {
+  coh_status st = COH_SUCCESS;
+  coh_diffusion_plan *plan = NULL;
+  if (out) *out = NULL;
+  if (!ctx || !out || !kappa || !mu)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan: %s is NULL",
+                    !ctx     ? "ctx"
+                    : !out   ? "plan"
+                    : !kappa ? "kappa"
+                             : "mu");
+  if (channels != 1 && channels != 3)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "diffusion plan: channels = %d: must be 1 or 3 (RGB)", channels);
+  coh_diffusion_params params;
+  memset(&params, 0, sizeof params);
+  COH_TRY(st, coh_diffusion_params_make(grid, C, &params));
+  if (coh_grid_nodes(grid) > (size_t)INT32_MAX / 2)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion plan: grid %dx%dx%d has more than 2^30 nodes (the kernels index "
+                    "with 32-bit ints)",
+                    grid->nx, grid->ny, grid->nz);
+  if (!coh_ctx_device(ctx)->fp64)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion plan: device %s (%s) has no double precision (cl_khr_fp64); the "
+                    "solver keeps the finest level and its residual in double and has no "
+                    "float-float fallback yet: use another device or cpu-ref",
+                    coh_ctx_device(ctx)->id, coh_ctx_device(ctx)->name);
+  COH_TRY(st, check_material(grid, channels, kappa, mu));
+
+  plan = coh_calloc(1, sizeof *plan, "a diffusion plan");
+  if (!plan) return COH_ERROR_OUT_OF_MEMORY;
+  plan->ctx = ctx;
+  plan->grid = *grid;
+  plan->C = C;
+  plan->params = params;
+  plan->channels = channels;
+  build_levels(plan);
+
+  double t0 = coh_now_seconds();
+  COH_TRY(st, build_kernels(plan));
+  double t1 = coh_now_seconds();
+  plan->build_seconds = t1 - t0;
+  COH_TRY(st, allocate_work(plan));
+  const size_t n = coh_grid_nodes(grid);
+  for (int c = 0; c < channels; c++)
+    COH_TRY(st, setup_channel(plan, c, kappa + c * n, mu + c * n));
+  COH_TRY(st, coh_ctx_finish(ctx));
+  plan->setup_seconds = coh_now_seconds() - t1;
+  *out = plan;
+  plan = NULL;
+cleanup:
+  if (st != COH_SUCCESS)
+    coh_fail_context(st, "diffusion plan %dx%dx%d", grid->nx, grid->ny, grid->nz);
+  coh_diffusion_plan_destroy(&plan);
+  return st;
+}
+
+void coh_diffusion_plan_destroy(coh_diffusion_plan **pplan) {
+  if (!pplan || !*pplan) return;
+  coh_diffusion_plan *plan = *pplan;
+  for (int c = 0; c < 3; c++) {
+    coh_mg_channel *ch = &plan->channel[c];
+    coh_buffer_destroy(&ch->inverse);
+    for (int l = 0; l < COH_MG_MAX_LEVELS; l++)
+      coh_buffer_destroy(&ch->stencil[l]);
+  }
+  coh_buffer *const work[] = {plan->phi, plan->b, plan->r,       plan->e,
+                              plan->p,   plan->q, plan->partials};
+  for (size_t i = 0; i < sizeof work / sizeof work[0]; i++) {
+    coh_buffer *b = work[i];
+    coh_buffer_destroy(&b);
+  }
+  for (int l = 0; l < COH_MG_MAX_LEVELS; l++) {
+    coh_buffer_destroy(&plan->x[l]);
+    coh_buffer_destroy(&plan->rhs[l]);
+  }
+  free(plan);
+  *pplan = NULL;
+}
+
+coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
+                                       coh_diffusion_plan_info *info) {
+  if (!plan || !info)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan info: NULL argument");
+  memset(info, 0, sizeof *info);
+  info->levels = plan->levels;
+  for (int l = 0; l < plan->levels; l++)
+    for (int a = 0; a < 3; a++) {
+      info->dims[l][a] = plan->level[l].n[a];
+      info->coarsened[l][a] = plan->level[l].coarsen[a];
+    }
+  info->setup_seconds = plan->setup_seconds;
+  info->build_seconds = plan->build_seconds;
+  info->device_bytes = plan->device_bytes;
+  info->bytes_per_unknown =
+      (double)plan->device_bytes / ((double)coh_grid_nodes(&plan->grid) * plan->channels);
+  return COH_SUCCESS;
+}
+
+coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int channel, float *out) {
+  if (!plan || !out)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan stencil: NULL argument");
+  if (channel < 0 || channel >= plan->channels)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan stencil: channel %d of %d", channel,
+                    plan->channels);
+  const coh_mg_dims *l0 = &plan->level[0];
+  const size_t n = coh_mg_nodes(l0), pad = (size_t)coh_mg_pad(l0), len = coh_mg_padded(l0);
+  coh_status st = COH_SUCCESS;
+  for (int m = 0; m < 4 && st == COH_SUCCESS; m++)
+    st = coh_buffer_read(plan->ctx, plan->channel[channel].stencil[0],
+                         ((size_t)m * len + pad) * sizeof(float), n * sizeof(float), out + m * n);
+  return st;
+}

@@ -1,0 +1,163 @@
+/* Synthesis of one tile (§7.4.1 with the masks of §7.4.2): ComputeMask, then from the start
+ * level: tiling + jitter, the correction stages, and per finer level coordinate inheritance and
+ * its stages; finally the colours of the requested box. Each stage reads one state buffer and
+ * writes the other (a voxel a stage does not compute is copied), so a stage's reads never see
+ * its own writes and the result is the same in any execution order. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "core/timer.h"
+#include "solid/synth.h"
+
+typedef struct accounting {
+  size_t live, peak;
+} accounting;
+
+static void take(accounting *a, size_t bytes) {
+  a->live += bytes;
+  if (a->live > a->peak) a->peak = a->live;
+}
+
+static size_t count_of(const solid_box *b) {
+  return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
+}
+
+/* Waits for the device when timings are wanted, and returns the seconds since *t. */
+static coh_status lap(coh_solid_plan *plan, coh_solid_stats *stats, double *t, double *into) {
+  if (!stats) return COH_SUCCESS;
+  coh_status st = coh_ctx_finish(plan->ctx);
+  double now = coh_now_seconds();
+  *into += now - *t;
+  *t = now;
+  return st;
+}
+
+coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
+                                 uint32_t *triples, uint16_t *sums, coh_solid_stats *stats) {
+  coh_status st = COH_SUCCESS;
+  solid_schedule sch;
+  memset(&sch, 0, sizeof sch);
+  coh_buffer *prev = NULL, *prev_need = NULL, *a = NULL, *b = NULL, *need = NULL, *out = NULL;
+  coh_buffer *col = NULL;
+  uint32_t *host_state = NULL;
+  accounting acc = {0, 0};
+  solid_box prev_box = {{0, 0, 0}, {0, 0, 0}};
+  const double t_start = coh_now_seconds();
+  double t = t_start, dummy = 0.0;
+  const int L = plan->levels;
+  const coh_solid_params *p = &plan->params;
+
+  COH_TRY(st, solid_schedule_build(want, mask, L, p->passes, p->rule, &sch));
+  for (int d = 0; d < L; d++)
+    take(&acc, count_of(&sch.level[d].box));
+  if (stats) {
+    double now = coh_now_seconds();
+    stats->seconds_mask += now - t;
+    t = now;
+  }
+  const int Q = sch.stages;
+  for (int d = L - 1; d >= 0; d--) {
+    const solid_box *lb = &sch.level[d].box;
+    const size_t n = count_of(lb);
+    COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
+    COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch.level[d].need));
+    COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &a));
+    COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &b));
+    const size_t ncol = n * (size_t)plan->cands->channels * sizeof(uint16_t);
+    if (Q > 0) COH_TRY(st, coh_buffer_create(plan->ctx, ncol, &col));
+    take(&acc, n * 25 + (Q > 0 ? ncol : 0));
+    if (d == L - 1) {
+      COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
+      COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_init : &dummy));
+    } else {
+      COH_TRY(st, solid_enqueue_upsample(plan, prev, prev_need, &prev_box, a, need, lb, d));
+      COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_upsample : &dummy));
+      const size_t pn = count_of(&prev_box);
+      coh_buffer_destroy(&prev);
+      coh_buffer_destroy(&prev_need);
+      acc.live -= pn * 13;
+    }
+    double tl = t;
+    for (int q = 1; q <= Q; q++) {
+      COH_TRY(st, solid_enqueue_color(plan, a, lb, col, lb, d, plan->cands->channels));
+      COH_TRY(st, solid_enqueue_correct(plan, a, b, need, col, lb, d, q,
+                                        solid_stage_class(q, p->rule)));
+      coh_buffer *tmp = a;
+      a = b;
+      b = tmp;
+    }
+    COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_correct : &dummy));
+    if (stats) {
+      const int slot = L - 1 - d; /* coarsest first */
+      stats->seconds_level[slot] += t - tl;
+      stats->level_voxels[slot] += sch.voxels[d];
+      stats->level_updates[slot] += sch.updates[d];
+    }
+    coh_buffer_destroy(&b);
+    coh_buffer_destroy(&col);
+    acc.live -= n * 12 + (Q > 0 ? ncol : 0);
+    prev = a;
+    a = NULL;
+    prev_need = need;
+    need = NULL;
+    prev_box = *lb;
+  }
+
+  const solid_box *fb = &sch.level[0].box;
+  const int CC = plan->cands->color_channels;
+  if (sums) {
+    const size_t nc = count_of(want) * (size_t)CC * sizeof(uint16_t);
+    COH_TRY(st, coh_buffer_create(plan->ctx, nc, &out));
+    take(&acc, nc);
+    COH_TRY(st, solid_enqueue_color(plan, prev, fb, out, want, 0, CC));
+    COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_color : &dummy));
+    COH_TRY(st, coh_buffer_read(plan->ctx, out, 0, nc, sums));
+  }
+  if (triples) {
+    const size_t n = count_of(fb);
+    host_state = coh_malloc(n * 12, "solid state");
+    if (!host_state) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    take(&acc, n * 12);
+    COH_TRY(st, coh_buffer_read(plan->ctx, prev, 0, n * 12, host_state));
+    size_t i = 0;
+    for (int z = 0; z < want->n[2]; z++)
+      for (int y = 0; y < want->n[1]; y++)
+        for (int x = 0; x < want->n[0]; x++, i++) {
+          const int r[3] = {want->o[0] + x - fb->o[0], want->o[1] + y - fb->o[1],
+                            want->o[2] + z - fb->o[2]};
+          if (r[0] < 0 || r[0] >= fb->n[0] || r[1] < 0 || r[1] >= fb->n[1] || r[2] < 0 ||
+              r[2] >= fb->n[2]) {
+            memset(triples + 3 * i, 0, 12); /* outside the mask's box: not requested */
+            continue;
+          }
+          size_t j =
+              (size_t)r[0] + (size_t)fb->n[0] * ((size_t)r[1] + (size_t)fb->n[1] * (size_t)r[2]);
+          memcpy(triples + 3 * i, host_state + 3 * j, 12);
+        }
+  }
+  if (stats) {
+    double now = coh_now_seconds();
+    stats->seconds_transfer += now - t;
+    stats->seconds_total += now - t_start;
+    stats->chain += sch.chain;
+    stats->tiles++;
+    stats->levels = L;
+    if (acc.peak > stats->peak_bytes) stats->peak_bytes = acc.peak;
+  }
+cleanup:
+  free(host_state);
+  coh_buffer_destroy(&out);
+  coh_buffer_destroy(&col);
+  coh_buffer_destroy(&prev);
+  coh_buffer_destroy(&prev_need);
+  coh_buffer_destroy(&a);
+  coh_buffer_destroy(&b);
+  coh_buffer_destroy(&need);
+  solid_schedule_free(&sch);
+  return st;
+}

@@ -1,0 +1,116 @@
+/* Internal: synthesis of the infinite volume — schedules (dependency masks), the device copy of
+ * a candidate set (the plan), the four ops and their cpu-ref twins.
+ *
+ * State: every voxel of a level box holds a triple of exemplar pixel indices (E_x, E_y, E_z),
+ * 3 uint32 per voxel, x-fastest over the box. Boxes are in absolute level coordinates. */
+#ifndef COH_SOLID_SYNTH_H
+#define COH_SOLID_SYNTH_H
+
+#include "coh/solid.h"
+#include "runtime/op.h"
+#include "solid/solid_internal.h"
+
+typedef struct solid_box {
+  int32_t o[3]; /* absolute origin at its level */
+  int32_t n[3]; /* size */
+} solid_box;
+
+typedef struct solid_mask_level {
+  solid_box box; /* bounding box of need > 0 */
+  uint8_t *need; /* 1 + the last stage after which the voxel is read (0: not needed) */
+} solid_mask_level;
+
+typedef struct solid_schedule {
+  int levels, passes, stages;
+  coh_solid_read_rule rule;
+  solid_mask_level level[COH_SOLID_MAX_LEVELS]; /* d = 0 finest */
+  size_t voxels[COH_SOLID_MAX_LEVELS];          /* |need >= 1| */
+  size_t updates[COH_SOLID_MAX_LEVELS];         /* corrections computed over all stages */
+  size_t chain;                                 /* sum over passes of |pass input mask| */
+} solid_schedule;
+
+/* want: the requested box at the finest level; desired: its mask (NULL: the whole box). */
+coh_status solid_schedule_build(const solid_box *want, const uint8_t *desired, int levels,
+                                int passes, coh_solid_read_rule rule, solid_schedule *out);
+void solid_schedule_free(solid_schedule *s);
+int solid_stage_count(int passes, coh_solid_read_rule rule);
+int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
+
+/* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
+#define SOLID_TBL_HEAD 16 /* channels, color_channels, d2, k2max, k3max, levels */
+#define SOLID_TBL_ENTRY 24
+enum {
+  SOLID_T_W,
+  SOLID_T_H,
+  SOLID_T_STEP,
+  SOLID_T_MULT,
+  SOLID_T_PIX, /* offsets in elements of their buffers */
+  SOLID_T_BASIS,
+  SOLID_T_CODES,
+  SOLID_T_CAND2,
+  SOLID_T_CAND3,
+  SOLID_T_QSTEP,
+  SOLID_T_QLO /* 8 entries */
+};
+static inline int solid_tbl_entry(int d, int e) {
+  return SOLID_TBL_HEAD + (d * 3 + e) * SOLID_TBL_ENTRY;
+}
+
+/* ---- jitter (integer, on a hashed lattice of 8^3 start-level voxels) ---------------------- */
+#define SOLID_JIT_CELL 8
+#define SOLID_JIT_REACH 8 /* voxels: 3 sigma of the widest Gaussian, rounded up */
+#define SOLID_JIT_CLASSES 8
+#define SOLID_JIT_DIRS 64
+#define SOLID_JIT_EXP 160
+enum {
+  SOLID_J_M = 0,                         /* index multiplier per class */
+  SOLID_J_RC2 = 8,                       /* cutoff radius^2 (1/256 voxel^2) */
+  SOLID_J_AQ = 16,                       /* amplitude (1/256 voxel) */
+  SOLID_J_DIR = 24,                      /* 64 unit directions, 3 ints each (1/4096) */
+  SOLID_J_EXP = 24 + 3 * SOLID_JIT_DIRS, /* exp(-i/32) in 1/32768 */
+  SOLID_J_SIZE = SOLID_J_EXP + SOLID_JIT_EXP
+};
+void solid_jitter_table(float amplitude, int32_t *table);
+/* The integer displacement (start-level voxels) of voxel v; what the init kernel computes.
+ * per_cell: Gaussians per lattice cell (the plan passes (G + 4) / 8 for G per 16^3). */
+void solid_jitter_at(const int32_t *table, uint32_t seed, int per_cell, const int32_t v[3],
+                     int32_t out[3]);
+
+/* ---- the plan ----------------------------------------------------------------------------- */
+struct coh_solid_plan {
+  coh_ctx *ctx;
+  const coh_solid_cands *cands;
+  coh_solid_params params;
+  int levels; /* corrected levels */
+  coh_buffer *tbl, *pix, *basis, *codes, *cand2, *cand3, *jit;
+  size_t bytes; /* device bytes of the buffers above */
+};
+
+/* Checks params against a file of file_levels levels; *levels = the corrected levels. */
+coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels);
+
+/* The synthesis of one tile: triples (box voxels x 3) and/or colour sums (box voxels x colour
+ * channels, 0..765) of the finest-level box `want`, where `mask` (or everything) is valid. */
+coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
+                                 uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
+
+/* ---- ops (synth_ops.c) and their twins (synth_ref.c) -------------------------------------- */
+coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
+                              const solid_box *box, int d);
+coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
+                                  const solid_box *pbox, coh_buffer *child, coh_buffer *need,
+                                  const solid_box *box, int d);
+/* One correction stage: `col` holds the colour sums of `in` (solid_enqueue_color, all channels). */
+coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
+                                 coh_buffer *need, coh_buffer *col, const solid_box *box, int d,
+                                 int q, int cls);
+/* Colour sums of the sub-box cbox of a state over box, at level d, first nch channels. */
+coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *box,
+                               coh_buffer *out, const solid_box *cbox, int d, int nch);
+
+coh_status solid_init_ref(const coh_arg *args, const coh_range *range);
+coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range);
+coh_status solid_correct_ref(const coh_arg *args, const coh_range *range);
+coh_status solid_color_ref(const coh_arg *args, const coh_range *range);
+
+#endif

@@ -1,0 +1,62 @@
+/* Shared by the multigrid kernels (included, not a program of its own): the padded layout, the
+ * stencil layouts and the 1D interpolation weights of the coarsening.
+ *
+ * The finest level's stencil is 4 planes: the link weight g_pq to the +x, +y and +z neighbour
+ * (0 where there is none) and the diagonal excess e_p = (boundary area)/(2C) + mu_p V_p, so that
+ * (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p (include/coh/diffusion.h).
+ *
+ * Coarse stencils (27-point, symmetric) are 14 planes of n floats: planes 0..12 hold the entries
+ * a(p, p+D) for the 13 "upper" offsets D, plane 13 the row sum s_p = sum_q a(p, q). With
+ * t = (dx+1) + 3 (dy+1) + 9 (dz+1), upper offsets are t > 13 (plane t - 14); a lower offset
+ * (t < 13) is read at the neighbour p+D from plane 12 - t, since a(p, p+D) = a(p+D, p). The
+ * diagonal is a(p, p) = s_p - sum_{q != p} a(p, q): storing the row sum keeps the small
+ * absorption and boundary terms exact where the diagonal nearly cancels the off-diagonals.
+ *
+ * Every level's arrays are padded: a volume of n = nx*ny*nz values is stored at offset
+ * COH_MG_PAD(nx, ny) of a buffer of n + 2 COH_MG_PAD values, the pads zero. Stencil reads at
+ * offsets up to 2 nodes in each axis then stay in bounds, and a neighbour outside the grid is
+ * either a pad or a wrapped node whose coefficient toward this node is stored as 0, so the
+ * kernels need no boundary branches (which keeps them vectorizable on CPU devices). Stencils
+ * store one padded plane after another.
+ *
+ * Coarsening along an axis of n fine nodes keeps the even nodes and the last one: coarse node I
+ * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is interpolated
+ * from its two neighbours with weights 1/2. An axis that is not coarsened keeps every node. */
+#ifndef COH_DIFFUSION_MG_COMMON_CL
+#define COH_DIFFUSION_MG_COMMON_CL
+
+#define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1))
+
+/* Weight of fine index i in the interpolation of coarse index I (0 outside either grid). */
+static float coh_mg_w1(int i, int I, int n, int nc, int coarsen) {
+  if (I < 0 || I >= nc || i < 0 || i >= n) return 0.0f;
+  if (!coarsen) return i == I ? 1.0f : 0.0f;
+  const int f = min(2 * I, n - 1);
+  if (i == f) return 1.0f;
+  if ((i == f - 1 || i == f + 1) && (i & 1) && i < n - 1) return 0.5f;
+  return 0.0f;
+}
+
+/* The fine node a coarse index sits on. */
+static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }
+
+/* The one or two coarse parents of fine index i and their weights (hi == lo, w_hi == 0 when
+ * the fine node is a coarse node or the axis is not coarsened). */
+static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, float *w_lo, float *w_hi) {
+  if (!coarsen) {
+    *lo = *hi = i;
+    *w_lo = 1.0f;
+    *w_hi = 0.0f;
+  } else if ((i & 1) == 0 || i == n - 1) {
+    *lo = *hi = (i + 1) / 2;
+    *w_lo = 1.0f;
+    *w_hi = 0.0f;
+  } else {
+    *lo = i / 2;
+    *hi = *lo + 1;
+    *w_lo = 0.5f;
+    *w_hi = 0.5f;
+  }
+}
+
+#endif

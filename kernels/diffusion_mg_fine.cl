@@ -1,0 +1,110 @@
+/* Multigrid kernels that need double precision: the finest level's stencil (computed once, in
+ * double, then rounded: the matrix every residual is measured against), the true residual of
+ * the double iterate phi (mixed-precision iterative refinement, docs/diffusion-solver.md),
+ * double-accumulated dot products and the coarsest level's dense solve. A program of its own so
+ * that the float kernels still build on a device without fp64 (where the plan refuses to run).
+ * Twins in host/diffusion/multigrid_ref.c. */
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#include "diffusion_mg_common.cl"
+
+static double coh_mg_harmonic(double a, double b) {
+  double s = a + b;
+  return s > 0.0 ? 2.0 * a * b / s : 0.0;
+}
+
+static double coh_mg_half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
+
+/* The finest level's link planes from kappa and mu (unpadded volumes) and the float spacing and
+ * 1/(2C) the operator uses (include/coh/diffusion.h): g to +x = (a_x / h_x) harmonic(kappa_p,
+ * kappa_q) and likewise for y, z (0 on the last node of the axis), and the excess
+ * e_p = (boundary face area) / (2C) + mu_p V_p. Computed in double and rounded once. */
+__kernel void coh_mg_links(__global const float *kappa, __global const float *mu, __global float *L,
+                           int nx, int ny, int nz, float hx, float hy, float hz, float inv_2c) {
+  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  if (i >= nx) return;
+  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  const int p = i + sy * j + sz * k;
+  const double ex = (double)hx * coh_mg_half(i, nx), ey = (double)hy * coh_mg_half(j, ny),
+               ez = (double)hz * coh_mg_half(k, nz);
+  const double kp = kappa[p];
+  const double gx = i < nx - 1 ? ey * ez / hx * coh_mg_harmonic(kp, kappa[p + 1]) : 0.0;
+  const double gy = j < ny - 1 ? ex * ez / hy * coh_mg_harmonic(kp, kappa[p + sy]) : 0.0;
+  const double gz = k < nz - 1 ? ex * ey / hz * coh_mg_harmonic(kp, kappa[p + sz]) : 0.0;
+  double face = 0.0;
+  face += (i == 0 ? ey * ez : 0.0) + (i == nx - 1 ? ey * ez : 0.0);
+  face += (j == 0 ? ex * ez : 0.0) + (j == ny - 1 ? ex * ez : 0.0);
+  face += (k == 0 ? ex * ey : 0.0) + (k == nz - 1 ? ex * ey : 0.0);
+  const double excess = face * (double)inv_2c + (double)mu[p] * (ex * ey * ez);
+  L[pad + p] = (float)gx;
+  L[plane + pad + p] = (float)gy;
+  L[2 * plane + pad + p] = (float)gz;
+  L[3 * plane + pad + p] = (float)excess;
+}
+
+/* r = b - A x in double, in the flux form sum_q g_pq (x_p - x_q) + e_p x_p (no cancellation
+ * between a large diagonal and the links), rounded to float for the correction cycles; 8
+ * consecutive x nodes per work item as in diffusion_mg.cl. Range: (ceil(nx / 8), ny, nz),
+ * rounded up. */
+__kernel void coh_mg_residual7d(__global const float *L, __global const float *b,
+                                __global const double *x, __global float *r, int nx, int ny,
+                                int nz) {
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  if (i0 >= nx || j >= ny) return;
+  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  const int p = pad + i0 + sy * j + sz * k;
+  __global const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
+  const double8 xp = vload8(0, x + p);
+  const double8 flux = ((convert_double8(vload8(0, lx + p - 1)) * (xp - vload8(0, x + p - 1)) +
+                         convert_double8(vload8(0, lx + p)) * (xp - vload8(0, x + p + 1))) +
+                        (convert_double8(vload8(0, ly + p - sy)) * (xp - vload8(0, x + p - sy)) +
+                         convert_double8(vload8(0, ly + p)) * (xp - vload8(0, x + p + sy)))) +
+                       (convert_double8(vload8(0, lz + p - sz)) * (xp - vload8(0, x + p - sz)) +
+                        convert_double8(vload8(0, lz + p)) * (xp - vload8(0, x + p + sz)));
+  const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
+                                  (flux + convert_double8(vload8(0, ex + p)) * xp));
+  if (i0 + 8 <= nx) {
+    vstore8(v, 0, r + p);
+  } else {
+    float t[8];
+    vstore8(v, 0, t);
+    for (int l = 0; l < nx - i0; l++)
+      r[p + l] = t[l];
+  }
+}
+
+/* x += alpha p (x double, p float) over n values (a whole padded buffer). */
+__kernel void coh_mg_axpy_d(__global const float *p, __global double *x, double alpha, int n) {
+  const int q = (int)get_global_id(0);
+  if (q < n) x[q] += alpha * (double)p[q];
+}
+
+/* Partial sums of x . y in double: work item g of G sums a contiguous chunk of float8 vectors
+ * (explicit vectors: CPU compilers then need not vectorize a reduction across work items), the
+ * first one also the tail past the last whole vector; partial[g] receives it. */
+__kernel void coh_mg_dot(__global const float *x, __global const float *y, __global double *partial,
+                         int n) {
+  const int g = (int)get_global_id(0), G = (int)get_global_size(0);
+  const int nv = n / 8, chunk = (nv + G - 1) / G, begin = min(nv, g * chunk),
+            end = min(nv, begin + chunk);
+  double8 acc = (double8)(0.0);
+  for (int v = begin; v < end; v++)
+    acc += convert_double8(vload8(v, x)) * convert_double8(vload8(v, y));
+  double s = ((acc.s0 + acc.s1) + (acc.s2 + acc.s3)) + ((acc.s4 + acc.s5) + (acc.s6 + acc.s7));
+  if (g == 0)
+    for (int q = 8 * nv; q < n; q++)
+      s += (double)x[q] * (double)y[q];
+  partial[g] = s;
+}
+
+/* The coarsest level: x = A^-1 r with the inverse (double, n x n, row-major) from the plan's
+ * setup; r and x are padded volumes (offset pad). Range: n. */
+__kernel void coh_mg_coarsest(__global const double *inverse, __global const float *r,
+                              __global float *x, int n, int pad) {
+  const int row = (int)get_global_id(0);
+  if (row >= n) return;
+  __global const double *a = inverse + (size_t)row * (size_t)n;
+  double s = 0.0;
+  for (int q = 0; q < n; q++)
+    s += a[q] * (double)r[pad + q];
+  x[pad + row] = (float)s;
+}

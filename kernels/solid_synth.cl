@@ -1,0 +1,307 @@
+/* Lazy solid synthesis (thesis ch.7): start-level tiling + jitter, coordinate inheritance, the
+ * correction pass with the two-step candidate search, and voxel colours. Twins of
+ * host/solid/synth_ref.c. Integer arithmetic only (distances are SSD of 8-bit PCA codes, ties go
+ * to the first candidate in a fixed order), so every device gives the same bits.
+ *
+ * One work item per voxel of a level box (x-fastest). The state holds 3 exemplar pixel indices
+ * per voxel. The table `tbl` describes every (level, exemplar): see host/solid/synth.h. */
+
+#define HEAD 16
+#define ENTRY 24
+#define T_W 0
+#define T_H 1
+#define T_STEP 2
+#define T_MULT 3
+#define T_PIX 4
+#define T_BASIS 5
+#define T_CODES 6
+#define T_CAND2 7
+#define T_CAND3 8
+#define T_QSTEP 9
+#define T_QLO 10
+#define MAX_D2 8
+#define MAX_CH 4
+
+#define J_M 0
+#define J_RC2 8
+#define J_AQ 16
+#define J_DIR 24
+#define J_EXP (24 + 3 * 64)
+#define JIT_CELL 8
+#define JIT_REACH 8
+#define JIT_EXP 160
+
+inline int tbl_at(int d, int e) { return HEAD + (d * 3 + e) * ENTRY; }
+
+inline int pmod(int a, int m) {
+  int r = a % m;
+  return r < 0 ? r + m : r;
+}
+
+inline int fdiv(int a, int b) {
+  int q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+inline uint hash32(uint v) {
+  v ^= v >> 16;
+  v *= 0x7feb352dU;
+  v ^= v >> 15;
+  v *= 0x846ca68bU;
+  v ^= v >> 16;
+  return v;
+}
+
+inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
+  int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
+  int u = (int)(idx % (uint)w), v = (int)(idx / (uint)w);
+  u = pmod(u + du * step, w);
+  v = pmod(v + dv * step, h);
+  return (uint)u + (uint)w * (uint)v;
+}
+
+/* Volume offset of the in-plane offset (du, dv) of exemplar e: E_x (y, z), E_y (z, x), E_z (x, y).
+ */
+inline int3 plane_offset(int e, int du, int dv) {
+  return (int3)(e == 0   ? 0
+                : e == 1 ? dv
+                         : du,
+                e == 0   ? du
+                : e == 1 ? 0
+                         : dv,
+                e == 0   ? dv
+                : e == 1 ? du
+                         : 0);
+}
+
+inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, int *out) {
+  int sum[3] = {0, 0, 0};
+  const int px = v.x * 16, py = v.y * 16, pz = v.z * 16;
+  const int R = JIT_REACH, Rq = JIT_REACH * 16;
+  const uint hs = hash32(seed ^ 0x6a09e667u);
+  for (int cz = fdiv(v.z - R, JIT_CELL); cz <= fdiv(v.z + R, JIT_CELL); cz++)
+    for (int cy = fdiv(v.y - R, JIT_CELL); cy <= fdiv(v.y + R, JIT_CELL); cy++)
+      for (int cx = fdiv(v.x - R, JIT_CELL); cx <= fdiv(v.x + R, JIT_CELL); cx++) {
+        const uint hc = hash32(hash32(hash32(hs ^ (uint)cx) ^ (uint)cy) ^ (uint)cz);
+        for (int i = 0; i < gaussians; i++) {
+          const uint hg = hash32(hc ^ ((uint)i * 0x9e3779b9u));
+          const int dx = px - (cx * 128 + (int)(hg & 127u));
+          const int dy = py - (cy * 128 + (int)((hg >> 7) & 127u));
+          const int dz = pz - (cz * 128 + (int)((hg >> 14) & 127u));
+          if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
+          const int cls = (int)((hg >> 21) & 7u);
+          const int r2 = dx * dx + dy * dy + dz * dz;
+          if (r2 >= t[J_RC2 + cls]) continue;
+          int idx = (r2 * t[J_M + cls]) / 65536;
+          if (idx > JIT_EXP - 1) idx = JIT_EXP - 1;
+          const int w = (t[J_EXP + idx] * t[J_AQ + cls]) / 32768;
+          const int dir = (int)(hash32(hg ^ 0x5bd1e995u) & 63u);
+          for (int a = 0; a < 3; a++)
+            sum[a] += (w * t[J_DIR + 3 * dir + a]) / 4096;
+        }
+      }
+  for (int a = 0; a < 3; a++)
+    out[a] = fdiv(sum[a] + 128, 256);
+}
+
+__kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
+                             int oz, int nx, int ny, int nz, int d, uint seed, int gaussians,
+                             __global const int *jit, __global const int *tbl,
+                             __global const uint *cand3) {
+  const size_t i = get_global_id(0);
+  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
+  __global uint *s = state + 3 * i;
+  if (!need[i]) {
+    s[0] = s[1] = s[2] = 0;
+    return;
+  }
+  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
+            z = (int)(i / ((size_t)nx * (size_t)ny));
+  const int3 v = (int3)(ox + x, oy + y, oz + z);
+  int j[3];
+  jitter_at(jit, seed, gaussians, v, j);
+  const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
+  const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
+  const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];
+  const uint p = (uint)pmod(ux * sz_, wz_) + (uint)wz_ * (uint)pmod(uy * sz_, hz_);
+  const int wz = pmod(uz, 5) - 2;
+  __global const uint *c = cand3 + tbl[tz + T_CAND3] + (size_t)p * (size_t)tbl[4] * 2;
+  s[0] = move_px(tbl, tx, c[0], 0, wz);
+  s[1] = move_px(tbl, ty, c[1], wz, 0);
+  s[2] = p;
+}
+
+__kernel void coh_solid_upsample(__global const uint *parent, __global const uchar *pneed, int pox,
+                                 int poy, int poz, int pnx, int pny, int pnz, __global uint *child,
+                                 __global const uchar *need, int ox, int oy, int oz, int nx, int ny,
+                                 int nz, int d, __global const int *tbl) {
+  const size_t i = get_global_id(0);
+  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
+  __global uint *s = child + 3 * i;
+  if (!need[i]) {
+    s[0] = s[1] = s[2] = 0;
+    return;
+  }
+  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
+            z = (int)(i / ((size_t)nx * (size_t)ny));
+  const int v[3] = {ox + x, oy + y, oz + z};
+  const int po[3] = {pox, poy, poz}, pn[3] = {pnx, pny, pnz};
+  int pr[3], off[3];
+  for (int a = 0; a < 3; a++) {
+    pr[a] = clamp(fdiv(v[a], 2) - po[a], 0, pn[a] - 1); /* in the box by construction */
+    off[a] = v[a] - 2 * fdiv(v[a], 2);
+  }
+  const size_t pi = (size_t)pr[0] + (size_t)pnx * ((size_t)pr[1] + (size_t)pny * (size_t)pr[2]);
+  const int ou[3] = {off[1], off[2], off[0]}, ov[3] = {off[2], off[0], off[1]};
+  for (int e = 0; e < 3; e++) {
+    const int t = tbl_at(d, e);
+    const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP], mult = tbl[t + T_MULT];
+    const int pw = mult == 2 ? w / 2 : w;
+    const uint c = parent[3 * pi + (size_t)e];
+    int u = (int)(c % (uint)pw), vv = (int)(c / (uint)pw);
+    u = pmod(u * mult + ou[e] * step, w);
+    vv = pmod(vv * mult + ov[e] * step, h);
+    s[e] = (uint)u + (uint)w * (uint)vv;
+  }
+}
+
+inline int code_distance(__global const uchar *a, const int *b, int d2) {
+  int s = 0;
+  for (int k = 0; k < d2; k++) {
+    int e = (int)a[k] - b[k];
+    s += e * e;
+  }
+  return s;
+}
+
+__kernel void coh_solid_correct(__global const uint *in, __global uint *out,
+                                __global const uchar *need, __global const ushort *col, int ox,
+                                int oy, int oz, int nx, int ny, int nz, int d, int q, int cls,
+                                int use3d, int K2, int K3, __global const int *tbl,
+                                __global const short *basis, __global const uchar *codes,
+                                __global const uint *cand2, __global const uint *cand3) {
+  const size_t i = get_global_id(0);
+  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
+  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
+            z = (int)(i / ((size_t)nx * (size_t)ny));
+  const int vx = ox + x, vy = oy + y, vz = oz + z;
+  const int klass = (vx & 1) | (vy & 1) << 1 | (vz & 1) << 2;
+  if (need[i] < q + 1 || (cls >= 0 && klass != cls)) {
+    out[3 * i] = in[3 * i];
+    out[3 * i + 1] = in[3 * i + 1];
+    out[3 * i + 2] = in[3 * i + 2];
+    return;
+  }
+  const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
+  const int slots = 25 * C;
+  const int t0 = tbl_at(d, 0), t1 = tbl_at(d, 1), t2 = tbl_at(d, 2);
+
+  /* The current 3-neighbourhood (colour sums of the previous stage), plane by plane, projected
+   * on each exemplar's basis and quantised like the exemplar codes. */
+  int vcode[3][MAX_D2];
+  for (int e = 0; e < 3; e++) {
+    const int te = tbl_at(d, e);
+    int proj[MAX_D2];
+    for (int k = 0; k < D2; k++)
+      proj[k] = 0;
+    int slot = 0;
+    for (int dv = -2; dv <= 2; dv++)
+      for (int du = -2; du <= 2; du++, slot++) {
+        const int3 off = plane_offset(e, du, dv);
+        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
+                  rz = clamp(z + off.z, 0, nz - 1);
+        __global const ushort *cv =
+            col + ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz)) * (size_t)C;
+        for (int c = 0; c < C; c++) {
+          const int val = (int)cv[c];
+          __global const short *b = basis + tbl[te + T_BASIS] + slot * C + c;
+          for (int k = 0; k < D2; k++)
+            proj[k] += (int)b[k * slots] * val;
+        }
+      }
+    const int qstep = tbl[te + T_QSTEP];
+    for (int k = 0; k < D2; k++) {
+      int c = (proj[k] - tbl[te + T_QLO + k]) / qstep;
+      vcode[e][k] = c < 0 ? 0 : c > 255 ? 255 : c;
+    }
+  }
+
+  uint best2[3];
+  for (int e = 0; e < 3; e++) {
+    const int te = tbl_at(d, e);
+    const int coff = tbl[te + T_CODES], c2off = tbl[te + T_CAND2];
+    int best = INT_MAX;
+    best2[e] = 0;
+    for (int dv = -1; dv <= 1; dv++)
+      for (int du = -1; du <= 1; du++) {
+        const int3 off = plane_offset(e, du, dv);
+        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
+                  rz = clamp(z + off.z, 0, nz - 1);
+        const size_t j = (size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz);
+        const uint p = move_px(tbl, te, in[3 * j + (size_t)e], -du, -dv);
+        for (int k = 0; k < K2; k++) {
+          const uint c = cand2[c2off + (size_t)p * (size_t)k2max + (size_t)k];
+          const int dist = code_distance(codes + coff + (size_t)c * (size_t)D2, vcode[e], D2);
+          if (dist < best) {
+            best = dist;
+            best2[e] = c;
+          }
+        }
+      }
+  }
+  if (!use3d) {
+    out[3 * i] = best2[0];
+    out[3 * i + 1] = best2[1];
+    out[3 * i + 2] = best2[2];
+    return;
+  }
+  const int cofs[3] = {tbl[t0 + T_CODES], tbl[t1 + T_CODES], tbl[t2 + T_CODES]};
+  int best = INT_MAX;
+  uint r0 = 0, r1 = 0, r2 = 0;
+  for (int e = 0; e < 3; e++) {
+    const int te = tbl_at(d, e);
+    __global const uint *base = cand3 + tbl[te + T_CAND3] + (size_t)best2[e] * (size_t)k3max * 2;
+    for (int k = 0; k < K3; k++) {
+      uint t[3];
+      t[e] = best2[e];
+      t[(e + 1) % 3] = base[2 * k];
+      t[(e + 2) % 3] = base[2 * k + 1];
+      int dist = 0;
+      for (int f = 0; f < 3; f++)
+        dist += code_distance(codes + cofs[f] + (size_t)t[f] * (size_t)D2, vcode[f], D2);
+      if (dist < best) {
+        best = dist;
+        r0 = t[0];
+        r1 = t[1];
+        r2 = t[2];
+      }
+    }
+  }
+  out[3 * i] = r0;
+  out[3 * i + 1] = r1;
+  out[3 * i + 2] = r2;
+}
+
+/* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
+ * the three exemplar values at each voxel's triple. Used for the outputs (level 0, colour
+ * channels) and before every correction stage (all channels, the whole box). */
+__kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz, int nx, int ny,
+                              int nz, __global ushort *out, int cox, int coy, int coz, int cnx,
+                              int cny, int cnz, int d, int nch, __global const int *tbl,
+                              __global const uchar *pix) {
+  const size_t i = get_global_id(0);
+  if (i >= (size_t)cnx * (size_t)cny * (size_t)cnz) return;
+  const int x = (int)(i % (size_t)cnx), y = (int)((i / (size_t)cnx) % (size_t)cny),
+            z = (int)(i / ((size_t)cnx * (size_t)cny));
+  const int rx = clamp(cox + x - ox, 0, nx - 1), ry = clamp(coy + y - oy, 0, ny - 1),
+            rz = clamp(coz + z - oz, 0, nz - 1);
+  __global const uint *t =
+      state + 3 * ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz));
+  const int C = tbl[0];
+  const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
+            p2 = tbl[tbl_at(d, 2) + T_PIX];
+  for (int c = 0; c < nch; c++)
+    out[i * (size_t)nch + (size_t)c] = (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
+                                                pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
+                                                pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
+}

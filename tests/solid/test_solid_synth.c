@@ -1,0 +1,328 @@
+/* Synthesis on the back end named by $COH_DEVICE: bit-identical to cpu-ref (on OpenCL), spatial
+ * determinism (a voxel alone, in a full volume, in another subset, in any order or tiling, in a
+ * cut or on a mesh, is the same), quality against a random-coordinate baseline, the jitter's
+ * properties, and bad arguments. Every cpu-ref run also checks the dependency masks (a stage
+ * that reads outside its input mask fails). usage: test_solid_synth DATA_DIR */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "coh/image.h"
+#include "coh/mesh.h"
+#include "coh/solid.h"
+#include "solid/synth.h"
+
+static coh_solid_plan *make_plan(coh_ctx *ctx, const coh_solid_cands *c, uint32_t seed,
+                                 coh_solid_read_rule rule, int use_3d, int tile) {
+  coh_solid_params p;
+  coh_solid_params_defaults(&p);
+  p.seed = seed;
+  p.rule = rule;
+  p.use_3d = use_3d;
+  p.tile = tile;
+  coh_solid_plan *plan = NULL;
+  CHECK_OK(coh_solid_plan_create(ctx, c, &p, &plan));
+  return plan;
+}
+
+static size_t count3(const int32_t n[3]) { return (size_t)n[0] * (size_t)n[1] * (size_t)n[2]; }
+
+static void test_device_vs_ref(coh_ctx *ctx, coh_ctx *ref, const coh_solid_cands *c,
+                               const char *what) {
+  const solid_box box = {{-9, 4, 30}, {20, 17, 13}};
+  const size_t n = count3(box.n);
+  for (int mode = 0; mode < 3; mode++) {
+    coh_solid_read_rule rule = mode == 1 ? COH_SOLID_SUBPASSES : COH_SOLID_JACOBI;
+    int use3d = mode != 2;
+    coh_solid_plan *pd = make_plan(ctx, c, 77, rule, use3d, 64);
+    coh_solid_plan *pr = make_plan(ref, c, 77, rule, use3d, 64);
+    uint32_t *td = calloc(n * 3, 4), *tr = calloc(n * 3, 4);
+    uint16_t *sd = calloc(n * 3, 2), *sr = calloc(n * 3, 2);
+    if (pd && pr) {
+      CHECK_OK(solid_synthesize_tile(pd, &box, NULL, td, sd, NULL));
+      CHECK_OK(solid_synthesize_tile(pr, &box, NULL, tr, sr, NULL));
+      size_t diff = 0;
+      for (size_t i = 0; i < 3 * n; i++)
+        diff += td[i] != tr[i];
+      CHECK(diff == 0, "%s mode %d: %zu triple entries differ between %s and cpu-ref", what, mode,
+            diff, coh_ctx_device(ctx)->id);
+      CHECK(memcmp(sd, sr, n * (size_t)c->color_channels * 2) == 0,
+            "%s mode %d: colour sums differ", what, mode);
+    }
+    free(td);
+    free(tr);
+    free(sd);
+    free(sr);
+    coh_solid_plan_destroy(&pd);
+    coh_solid_plan_destroy(&pr);
+  }
+}
+
+static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
+  const int cc = c->color_channels;
+  coh_solid_plan *plan = make_plan(ctx, c, 5, COH_SOLID_JACOBI, 1, 64);
+  coh_solid_plan *tiny = make_plan(ctx, c, 5, COH_SOLID_JACOBI, 1, 8);
+  coh_solid_plan *other = make_plan(ctx, c, 6, COH_SOLID_JACOBI, 1, 64);
+  if (!plan || !tiny || !other) goto done;
+  const int32_t o[3] = {-11, -3, 2}, n[3] = {22, 19, 17};
+  const size_t nv = count3(n);
+  uint8_t *full = malloc(nv * (size_t)cc), *tiled = malloc(nv * (size_t)cc),
+          *seed2 = malloc(nv * (size_t)cc);
+  float *fullf = malloc(nv * (size_t)cc * sizeof(float));
+  coh_solid_stats st;
+  memset(&st, 0, sizeof st);
+  CHECK_OK(coh_solid_synthesize_box(plan, o, n, full, fullf, &st));
+  CHECK(st.tiles == 1 && st.requested == nv && st.chain > nv, "stats: %zu tiles, chain %zu",
+        st.tiles, st.chain);
+  memset(&st, 0, sizeof st);
+  CHECK_OK(coh_solid_synthesize_box(tiny, o, n, tiled, NULL, &st));
+  CHECK(st.tiles == 27, "tile 8 cuts 22x19x17 into %zu tiles (27 expected)", st.tiles);
+  CHECK(memcmp(full, tiled, nv * (size_t)cc) == 0, "a volume does not depend on its tiling");
+  size_t bad8 = 0;
+  for (size_t i = 0; i < nv * (size_t)cc; i++)
+    bad8 += full[i] != (uint8_t)lrintf(fullf[i] * 255.0f);
+  CHECK(bad8 == 0, "rgb8 is the rounded rgbf (%zu differ)", bad8);
+  CHECK_OK(coh_solid_synthesize_box(other, o, n, seed2, NULL, NULL));
+  size_t same = 0;
+  for (size_t i = 0; i < nv * (size_t)cc; i++)
+    same += full[i] == seed2[i];
+  CHECK(same < nv * (size_t)cc * 9 / 10, "seeds 5 and 6 give different volumes (%zu of %zu equal)",
+        same, nv * (size_t)cc);
+
+  /* Single voxels alone, a scattered subset, the same subset reversed: all crops of `full`. */
+  enum { M = 40 };
+  int32_t xyz[3 * M], rev[3 * M];
+  for (int i = 0; i < M; i++)
+    for (int a = 0; a < 3; a++)
+      xyz[3 * i + a] =
+          o[a] + (int32_t)(solid_hash32((uint32_t)(3 * i + a) * 2654435761u) % (uint32_t)n[a]);
+  for (int i = 0; i < M; i++)
+    memcpy(rev + 3 * i, xyz + 3 * (M - 1 - i), 3 * sizeof(int32_t));
+  uint8_t sub[M * 3], subr[M * 3], one[3];
+  CHECK_OK(coh_solid_synthesize_voxels(plan, xyz, M, sub, NULL, NULL));
+  CHECK_OK(coh_solid_synthesize_voxels(tiny, rev, M, subr, NULL, NULL));
+  size_t bad = 0, bad_one = 0;
+  for (int i = 0; i < M; i++) {
+    size_t j = (size_t)(xyz[3 * i] - o[0]) +
+               (size_t)n[0] * ((size_t)(xyz[3 * i + 1] - o[1]) +
+                               (size_t)n[1] * (size_t)(xyz[3 * i + 2] - o[2]));
+    for (int k = 0; k < cc; k++) {
+      bad += sub[i * cc + k] != full[j * (size_t)cc + (size_t)k];
+      bad += subr[(M - 1 - i) * cc + k] != full[j * (size_t)cc + (size_t)k];
+    }
+    if (i < 4) {
+      CHECK_OK(coh_solid_synthesize_voxels(plan, xyz + 3 * i, 1, one, NULL, NULL));
+      for (int k = 0; k < cc; k++)
+        bad_one += one[k] != full[j * (size_t)cc + (size_t)k];
+    }
+  }
+  CHECK(bad == 0, "%zu subset values differ from the full volume", bad);
+  CHECK(bad_one == 0, "%zu single-voxel values differ from the full volume", bad_one);
+
+  /* Axis-aligned cuts equal slices: z through z = k + 0.5 (columns x, rows y), x (columns y,
+   * rows z), y (columns z, rows x). */
+  const int k = 7, R = 16;
+  for (int axis = 0; axis < 3; axis++) {
+    double pt[3], nm[3] = {0, 0, 0};
+    const int cu = (axis + 1) % 3, cv = (axis + 2) % 3;
+    nm[axis] = 1.0;
+    pt[axis] = o[axis] + k + 0.5;
+    pt[cu] = o[cu] + 0.5 * R;
+    pt[cv] = o[cv] + 0.5 * R;
+    coh_image cut = {0};
+    CHECK_OK(coh_solid_cut(plan, pt, nm, R, &cut, NULL));
+    size_t diff = 0;
+    for (int r = 0; r < R && cut.pixels; r++)
+      for (int col = 0; col < R; col++) {
+        int p[3];
+        p[axis] = k;
+        p[cu] = col;
+        p[cv] = r;
+        size_t j = (size_t)p[0] + (size_t)n[0] * ((size_t)p[1] + (size_t)n[1] * (size_t)p[2]);
+        for (int q = 0; q < cc; q++)
+          diff += cut.pixels[((size_t)r * R + (size_t)col) * (size_t)cc + (size_t)q] !=
+                  fullf[j * (size_t)cc + (size_t)q];
+      }
+    CHECK(diff == 0, "cut normal to axis %d differs from the slice in %zu values", axis, diff);
+    coh_image_free(&cut);
+  }
+  free(full);
+  free(tiled);
+  free(seed2);
+  free(fullf);
+done:
+  coh_solid_plan_destroy(&plan);
+  coh_solid_plan_destroy(&tiny);
+  coh_solid_plan_destroy(&other);
+}
+
+static void test_mesh(coh_ctx *ctx, const coh_solid_cands *c, const char *data) {
+  char path[1024];
+  snprintf(path, sizeof path, "%s/meshes/cube.obj", data);
+  coh_mesh m = {0}, out = {0};
+  if (coh_mesh_read(path, 1.0, &m) != COH_SUCCESS) {
+    CHECK(0, "reading %s: %s", path, coh_last_error());
+    return;
+  }
+  coh_solid_plan *plan = make_plan(ctx, c, 9, COH_SOLID_JACOBI, 1, 64);
+  coh_solid_stats st;
+  memset(&st, 0, sizeof st);
+  const double scale = 10.3;
+  CHECK_OK(coh_solid_color_mesh(plan, &m, scale, 2.0, &out, &st));
+  CHECK(out.colors && out.vertex_count > m.vertex_count &&
+            out.triangle_count >= 4 * m.triangle_count,
+        "subdivided to %zu vertices", out.vertex_count);
+  /* The surface voxels of a 10.3 cube: about 6 faces x 10.3^2, well below the 10.3^3 volume. */
+  CHECK(st.requested > 500 && st.requested < 1400, "%zu surface voxels", st.requested);
+  size_t bad = 0;
+  for (size_t v = 0; v < out.vertex_count && out.colors; v += 7) {
+    int32_t x[3];
+    for (int a = 0; a < 3; a++)
+      x[a] = (int32_t)floor((double)out.positions[3 * v + (size_t)a] * scale);
+    float rgb[3];
+    CHECK_OK(coh_solid_synthesize_voxels(plan, x, 1, NULL, rgb, NULL));
+    for (int a = 0; a < 3; a++)
+      bad += fabsf(out.colors[3 * v + (size_t)a] - rgb[c->color_channels == 3 ? a : 0]) > 0.0f;
+  }
+  CHECK(bad == 0, "%zu vertex colours differ from their voxel synthesised alone", bad);
+  coh_mesh_free(&out);
+  CHECK_FAILS_WITH(coh_solid_color_mesh(plan, &m, -1.0, 1.0, &out, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  coh_mesh empty = {0};
+  CHECK_FAILS_WITH(coh_solid_color_mesh(plan, &empty, 1.0, 1.0, &out, NULL), COH_ERROR_BAD_INPUT);
+  coh_mesh_free(&m);
+  coh_mesh_free(&out);
+  coh_solid_plan_destroy(&plan);
+}
+
+/* Slice error of a synthesised volume against a volume of random coordinates (each voxel the
+ * mean of three random exemplar pixels). */
+static void test_quality(coh_ctx *ctx, const coh_solid_cands *c) {
+  const int32_t o[3] = {0, 0, 0}, n[3] = {24, 24, 24};
+  const size_t nv = count3(n);
+  const int cc = c->color_channels, ch = c->channels;
+  float *v = malloc(nv * (size_t)cc * sizeof(float)), *r = malloc(nv * (size_t)cc * sizeof(float));
+  coh_solid_plan *plan = make_plan(ctx, c, 3, COH_SOLID_JACOBI, 1, 64);
+  if (plan) CHECK_OK(coh_solid_synthesize_box(plan, o, n, NULL, v, NULL));
+  const solid_level *lv = solid_lv(c, 0, 0);
+  const uint32_t np = (uint32_t)(lv->w * lv->h);
+  for (size_t i = 0; i < nv; i++)
+    for (int k = 0; k < cc; k++) {
+      int s = 0;
+      for (int e = 0; e < 3; e++)
+        s += lv->pix[(size_t)(solid_hash32((uint32_t)(3 * i) + (uint32_t)e) % np) * (size_t)ch +
+                     (size_t)k];
+      r[i * (size_t)cc + (size_t)k] = (float)s / 765.0f;
+    }
+  double es = 0, er = 0;
+  CHECK_OK(coh_solid_slice_error(c, v, n, 60, 17, &es));
+  CHECK_OK(coh_solid_slice_error(c, r, n, 60, 17, &er));
+  printf("slice neighbourhood error (8-bit RMS): synthesised %.2f, random coordinates %.2f\n", es,
+         er);
+  CHECK(es < 0.8 * er, "synthesis (%.2f) is not clearly better than random coordinates (%.2f)", es,
+        er);
+  free(v);
+  free(r);
+  coh_solid_plan_destroy(&plan);
+}
+
+static void test_jitter(void) {
+  int32_t t0[SOLID_J_SIZE], t1[SOLID_J_SIZE];
+  solid_jitter_table(0.0f, t0);
+  solid_jitter_table(1.0f, t1);
+  double mag = 0, step = 0;
+  int zero = 1;
+  const int K = 400;
+  for (int i = 0; i < K; i++) {
+    int32_t v[3] = {(int32_t)(solid_hash32((uint32_t)i) % 200) - 100, i % 37 - 18, i / 3 - 60};
+    int32_t a[3], b[3], z[3], w[3] = {v[0] + 1, v[1], v[2]};
+    solid_jitter_at(t0, 3, 25, v, z);
+    solid_jitter_at(t1, 3, 25, v, a);
+    solid_jitter_at(t1, 3, 25, w, b);
+    zero &= z[0] == 0 && z[1] == 0 && z[2] == 0;
+    mag += sqrt((double)(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]));
+    step += sqrt((double)((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                          (a[2] - b[2]) * (a[2] - b[2])));
+  }
+  mag /= K;
+  step /= K;
+  printf("jitter: mean displacement %.2f voxels, mean change to the next voxel %.2f\n", mag, step);
+  CHECK(zero, "amplitude 0 gives no displacement");
+  CHECK(mag > 0.3 && mag < 6.0, "mean displacement %.2f voxels", mag);
+  CHECK(step < mag, "the displacement field is smooth (%.2f vs %.2f)", step, mag);
+}
+
+static void test_bad_args(coh_ctx *ctx, const coh_solid_cands *c) {
+  coh_solid_params p;
+  coh_solid_params_defaults(&p);
+  coh_solid_plan *plan = NULL;
+  p.passes = 5;
+  CHECK_FAILS_WITH(coh_solid_plan_create(ctx, c, &p, &plan), COH_ERROR_INVALID_ARGUMENT);
+  p.passes = 2;
+  p.jitter = -1;
+  CHECK_FAILS_WITH(coh_solid_plan_create(ctx, c, &p, &plan), COH_ERROR_INVALID_ARGUMENT);
+  p.jitter = 1;
+  p.levels = 9;
+  CHECK_FAILS_WITH(coh_solid_plan_create(ctx, c, &p, &plan), COH_ERROR_INVALID_ARGUMENT);
+  CHECK(plan == NULL);
+  plan = make_plan(ctx, c, 1, COH_SOLID_JACOBI, 1, 64);
+  const int32_t o[3] = {0, 0, 0}, zero[3] = {4, 0, 4}, far[3] = {1 << 26, 0, 0}, n[3] = {2, 2, 2};
+  uint8_t buf[64];
+  CHECK_FAILS_WITH(coh_solid_synthesize_box(plan, o, zero, buf, NULL, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_solid_synthesize_box(plan, far, n, buf, NULL, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_solid_synthesize_voxels(plan, far, 1, buf, NULL, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_solid_synthesize_box(NULL, o, n, buf, NULL, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  coh_image img;
+  const double pt[3] = {0, 0, 0}, nz[3] = {0, 0, 0}, nn[3] = {NAN, 0, 1};
+  CHECK_FAILS_WITH(coh_solid_cut(plan, pt, nz, 8, &img, NULL), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_solid_cut(plan, pt, nn, 8, &img, NULL), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(coh_solid_cut(plan, pt, pt, 0, &img, NULL), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_OK(coh_solid_synthesize_voxels(plan, o, 0, buf, NULL, NULL));
+  coh_solid_plan_destroy(&plan);
+  coh_solid_plan_destroy(&plan); /* NULL is fine */
+}
+
+int main(int argc, char **argv) {
+  if (argc < 2) return check_skip("solid synth", "usage: test_solid_synth DATA_DIR");
+  coh_ctx *ctx = NULL, *ref = NULL;
+  if (coh_ctx_create(&ctx, NULL) != COH_SUCCESS) return check_skip("solid synth", coh_last_error());
+  CHECK_OK(coh_ctx_create(&ref, "cpu-ref"));
+  const int on_device = coh_ctx_backend(ctx) == COH_BACKEND_OPENCL;
+  printf("device %s\n", coh_ctx_device(ctx)->id);
+
+  coh_image rgb, img[3];
+  coh_solid_exemplars ex;
+  coh_solid_cands *c_rgb = NULL, *c_grav = NULL;
+  CHECK_OK(coh_solid_example_exemplar(32, 32, 3, 21, &rgb));
+  coh_solid_exemplars exr = {{&rgb, NULL, NULL}, 0};
+  CHECK_OK(coh_solid_precompute(&exr, NULL, &c_rgb));
+  char path[1024];
+  snprintf(path, sizeof path, "%s/exemplars/gravel_64.png", argv[1]);
+  CHECK_OK(coh_solid_exemplars_read(path, NULL, NULL, 0, img, &ex));
+  CHECK_OK(coh_solid_precompute(&ex, NULL, &c_grav));
+  if (c_rgb && c_grav) {
+    if (on_device) {
+      test_device_vs_ref(ctx, ref, c_rgb, "rgb 32");
+      test_device_vs_ref(ctx, ref, c_grav, "gravel 64");
+    }
+    test_determinism(ctx, c_rgb);
+    test_mesh(ctx, c_rgb, argv[1]);
+    test_quality(ctx, c_grav);
+    test_bad_args(ctx, c_rgb);
+  }
+  test_jitter();
+  coh_solid_cands_destroy(&c_rgb);
+  coh_solid_cands_destroy(&c_grav);
+  for (int e = 0; e < 3; e++)
+    coh_image_free(&img[e]);
+  coh_image_free(&rgb);
+  coh_ctx_destroy(&ctx);
+  coh_ctx_destroy(&ref);
+  return check_finish("solid synth");
+}
