@@ -7,8 +7,9 @@
  * bandwidth is measured here with a triad kernel), and bytes per unknown (device buffers, and
  * process RSS growth). Timings on a shared machine are noisy: each engine solve runs --repeats
  * times and the fastest is reported; hypre runs once per --repeats too.
- * usage: bench_diffusion [--size N] [--device D] [--ranks R] [--repeats K] [--no-hypre]
- *                        [--no-cpu-ref] [--json] */
+ * usage: bench_diffusion [--size N] [--device D] [--ranks R] [--repeats K] [--smooth S]
+ *                        [--no-hypre] [--no-cpu-ref] [--json]   (--smooth: PCG-V(S,S), default 2)
+ */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -107,7 +108,7 @@ typedef struct engine_run {
 /* Plan and solve `repeats` times; keeps the fastest setup + solve (PCG) and the fastest V-cycle
  * solve. b is the engine's right-hand side. */
 static int run_engine(const char *device, int n, const float *kappa, const float *mu,
-                      const float *b, int repeats, engine_run *out, float *stencil) {
+                      const float *b, int repeats, int smooth, engine_run *out, float *stencil) {
   memset(out, 0, sizeof *out);
   const coh_grid g = {n, n, n, 1.0 / n, 1.0 / n, 1.0 / n};
   const size_t nodes = coh_grid_nodes(&g);
@@ -119,7 +120,7 @@ static int run_engine(const char *device, int n, const float *kappa, const float
   snprintf(out->id, sizeof out->id, "%s", coh_ctx_device(ctx)->id);
   snprintf(out->name, sizeof out->name, "%s", coh_ctx_device(ctx)->name);
   out->bandwidth_gbs = bandwidth(ctx);
-  double best = INFINITY;
+  double best = INFINITY, first_build = 0.0;
   for (int r = 0; r < repeats && !st; r++) {
     coh_diffusion_plan *plan = NULL;
     const double rss0 = rss_bytes(), t0 = now();
@@ -127,9 +128,11 @@ static int run_engine(const char *device, int n, const float *kappa, const float
     const double t1 = now();
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
     o.solver = COH_DIFFUSION_PCG;
+    o.pre_smooth = o.post_smooth = smooth;
     coh_diffusion_report pcg, vc;
     if (!st) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, &pcg);
     o.solver = COH_DIFFUSION_VCYCLE;
+    o.pre_smooth = o.post_smooth = -1;
     if (!st) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, &vc);
     coh_diffusion_plan_info info;
     if (!st) st = coh_diffusion_plan_get_info(plan, &info);
@@ -145,8 +148,9 @@ static int run_engine(const char *device, int n, const float *kappa, const float
       out->rss_per_unknown = (rss1 - rss0) / (double)nodes;
     }
     if (r == 0 || vc.seconds < out->vcycle.seconds) out->vcycle = vc;
-    if (r == 0) out->info.build_seconds = info.build_seconds; /* the first build is the cold one */
+    if (r == 0) first_build = info.build_seconds; /* later plans find the kernels built */
   }
+  out->info.build_seconds = first_build;
   out->ok = !st;
 done:
   if (st)
@@ -272,7 +276,7 @@ static void print_engine_row(const engine_run *e) {
 
 int main(int argc, char **argv) {
   const char *device = NULL;
-  int n = 128, json = 0, hypre = 1, cpu_ref = 1, repeats = 2, ranks = 0;
+  int n = 128, json = 0, hypre = 1, cpu_ref = 1, repeats = 2, ranks = 0, smooth = 2;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--size") && i + 1 < argc)
       n = atoi(argv[++i]);
@@ -282,6 +286,8 @@ int main(int argc, char **argv) {
       ranks = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--repeats") && i + 1 < argc)
       repeats = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--smooth") && i + 1 < argc)
+      smooth = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--no-hypre"))
       hypre = 0;
     else if (!strcmp(argv[i], "--no-cpu-ref"))
@@ -290,12 +296,12 @@ int main(int argc, char **argv) {
       json = 1;
     else {
       fprintf(stderr, "usage: bench_diffusion [--size N] [--device D] [--ranks R] [--repeats K] "
-                      "[--no-hypre] [--no-cpu-ref] [--json]\n");
+                      "[--smooth S] [--no-hypre] [--no-cpu-ref] [--json]\n");
       return 2;
     }
   }
-  if (n < 8 || repeats < 1) {
-    fprintf(stderr, "bench_diffusion: --size must be >= 8 and --repeats >= 1\n");
+  if (n < 8 || repeats < 1 || smooth < 1 || smooth > 8) {
+    fprintf(stderr, "bench_diffusion: --size must be >= 8, --repeats >= 1, --smooth 1..8\n");
     return 2;
   }
   const size_t nodes = (size_t)n * n * n;
@@ -316,8 +322,8 @@ int main(int argc, char **argv) {
   }
   engine_run dev, cpu;
   memset(&cpu, 0, sizeof cpu);
-  if (run_engine(device, n, kappa, mu, b, repeats, &dev, stencil)) return 3;
-  if (cpu_ref) run_engine("cpu-ref", n, kappa, mu, b, 1, &cpu, NULL);
+  if (run_engine(device, n, kappa, mu, b, repeats, smooth, &dev, stencil)) return 3;
+  if (cpu_ref) run_engine("cpu-ref", n, kappa, mu, b, 1, smooth, &cpu, NULL);
   if (!ranks) {
     coh_ctx *c = NULL;
     ranks = coh_ctx_create(&c, device) ? 2 : (int)coh_ctx_device(c)->compute_units;

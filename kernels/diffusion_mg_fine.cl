@@ -108,3 +108,22 @@ __kernel void coh_mg_coarsest(__global const double *inverse, __global const flo
     s += a[q] * (double)r[pad + q];
   x[pad + row] = (float)s;
 }
+
+/* The finest level's layout from a caller's unpadded float volume and back (the buffer form of
+ * the solve): b into the padded float b, phi into the padded double phi (zero when `zero`), and
+ * the double phi out to an unpadded float volume. Range: n. */
+__kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad) {
+  const int q = (int)get_global_id(0);
+  if (q < n) out[pad + q] = in[q];
+}
+
+__kernel void coh_mg_pack_d(__global const float *in, __global double *out, int n, int pad,
+                            int zero) {
+  const int q = (int)get_global_id(0);
+  if (q < n) out[pad + q] = zero ? 0.0 : (double)in[q];
+}
+
+__kernel void coh_mg_unpack_d(__global const double *in, __global float *out, int n, int pad) {
+  const int q = (int)get_global_id(0);
+  if (q < n) out[q] = (float)in[pad + q];
+}

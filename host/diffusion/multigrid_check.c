@@ -472,6 +472,60 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, compare(env, &ta, scale, "diffusion.mg_fill", "1003 values", "|x-0|_inf / eps", 0.0,
                       dev_s, ref_s));
 
+  /* Layout conversions of the buffer form: exact copies and conversions. */
+  {
+    const coh_mg_dims *l0 = &pl->level[0];
+    const size_t n0 = coh_mg_nodes(l0), len0 = coh_mg_padded(l0);
+    twin tin = {0}, tpf = {0}, tpd = {0}, tout = {0};
+    float *in = random_floats(n0, 55, -1.0, 1.0);
+    double *sc = coh_calloc(len0, sizeof *sc, "check scales");
+    if (!in || !sc) st = COH_ERROR_OUT_OF_MEMORY;
+    if (st == COH_SUCCESS) st = twin_make(env, n0 * sizeof(float), in, &tin);
+    if (st == COH_SUCCESS) st = twin_make(env, len0 * sizeof(float), NULL, &tpf);
+    if (st == COH_SUCCESS) st = twin_make(env, len0 * sizeof(double), NULL, &tpd);
+    if (st == COH_SUCCESS) st = twin_make(env, n0 * sizeof(float), NULL, &tout);
+    if (st == COH_SUCCESS) {
+      double t0 = coh_now_seconds();
+      st = coh_mg_pack(env->dev, l0, tin.d, tpf.d, 0, 0);
+      if (st == COH_SUCCESS) st = coh_mg_pack(env->dev, l0, tin.d, tpd.d, 1, 0);
+      if (st == COH_SUCCESS) st = coh_mg_unpack(env->dev, l0, tpd.d, tout.d);
+      if (st == COH_SUCCESS) st = coh_ctx_finish(env->dev);
+      dev_s = coh_now_seconds() - t0;
+      t0 = coh_now_seconds();
+      if (st == COH_SUCCESS) st = coh_mg_pack(env->ref, l0, tin.r, tpf.r, 0, 0);
+      if (st == COH_SUCCESS) st = coh_mg_pack(env->ref, l0, tin.r, tpd.r, 1, 0);
+      if (st == COH_SUCCESS) st = coh_mg_unpack(env->ref, l0, tpd.r, tout.r);
+      ref_s = coh_now_seconds() - t0;
+    }
+    for (size_t i = 0; i < len0 && sc; i++)
+      sc[i] = 1.0;
+    if (st == COH_SUCCESS)
+      st = compare(env, &tpf, sc, "diffusion.mg_pack_f", "finest layout", "|y-y_ref|_inf / eps",
+                   0.0, dev_s, ref_s);
+    if (st == COH_SUCCESS)
+      st = compare(env, &tout, sc, "diffusion.mg_unpack_d", "after mg_pack_d",
+                   "|y-y_ref|_inf / eps", 0.0, dev_s, ref_s);
+    if (st == COH_SUCCESS) {
+      /* and the round trip returns the input exactly */
+      float *back = coh_malloc(n0 * sizeof *back, "check");
+      if (back && coh_buffer_read(env->dev, tout.d, 0, n0 * sizeof *back, back) == COH_SUCCESS) {
+        double worst = 0.0;
+        for (size_t i = 0; i < n0; i++)
+          worst = fmax(worst, fabs((double)back[i] - in[i]));
+        report(env, "diffusion.mg_unpack_d", "round trip equals the input", "|y-x|_inf / eps",
+               worst / FLT_EPSILON, 0.0, dev_s, ref_s);
+      }
+      free(back);
+    }
+    twin_free(&tin);
+    twin_free(&tpf);
+    twin_free(&tpd);
+    twin_free(&tout);
+    free(in);
+    free(sc);
+    if (st != COH_SUCCESS) goto cleanup;
+  }
+
   /* The coarsest solve with the reference plan's inverse. */
   COH_TRY(st, coh_buffer_read(env->ref, pl->channel[0].inverse, 0, m * m * sizeof *inv, inv));
   COH_TRY(st, twin_make(env, m * m * sizeof *inv, inv, &tinv));

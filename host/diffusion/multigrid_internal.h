@@ -81,6 +81,12 @@ coh_status coh_mg_axpy_d(coh_ctx *ctx, size_t count, double alpha, coh_buffer *p
 coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
                       coh_buffer *partials, double *result);
 
+/* A caller's unpadded float volume into level l's padded layout (float, or double with
+ * to_double; zero writes zeros instead of the input), and a padded double volume back out. */
+coh_status coh_mg_pack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out,
+                       int to_double, int zero);
+coh_status coh_mg_unpack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out);
+
 /* The byte meter: while started, every op above adds the bytes of its byte model (each array
  * read or written once, neighbours from cache; docs/diffusion-solver.md) to *bytes. */
 void coh_mg_meter_start(size_t *bytes);
@@ -105,6 +111,9 @@ coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_rap7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
 
 /* 1D interpolation weight (kernels/diffusion_mg_common.cl), for the twins. */
 double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen);

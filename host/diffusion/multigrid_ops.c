@@ -64,6 +64,10 @@ OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
 OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, F, I);
 OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, D, I);
 OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
+OP(pack_f_op, "diffusion.mg_pack_f", FINE, "coh_mg_pack_f", coh_mg_pack_f_ref, 1, B, B, I, I);
+OP(pack_d_op, "diffusion.mg_pack_d", FINE, "coh_mg_pack_d", coh_mg_pack_d_ref, 1, B, B, I, I, I);
+OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_d_ref, 1, B, B, I,
+   I);
 
 #undef B
 #undef I
@@ -253,4 +257,26 @@ coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
     s += part[g];
   *result = s;
   return COH_SUCCESS;
+}
+
+coh_status coh_mg_pack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out,
+                       int to_double, int zero) {
+  const int n = (int)coh_mg_nodes(l);
+  const coh_range range = range1((size_t)n);
+  if (!to_double) {
+    const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
+                            COH_ARG_INT(coh_mg_pad(l))};
+    return enqueue(ctx, &pack_f_op, args, &range, (size_t)n * 8);
+  }
+  const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
+                          COH_ARG_INT(coh_mg_pad(l)), COH_ARG_INT(zero)};
+  return enqueue(ctx, &pack_d_op, args, &range, (size_t)n * (zero ? 8 : 12));
+}
+
+coh_status coh_mg_unpack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out) {
+  const int n = (int)coh_mg_nodes(l);
+  const coh_range range = range1((size_t)n);
+  const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
+                          COH_ARG_INT(coh_mg_pad(l))};
+  return enqueue(ctx, &unpack_d_op, args, &range, (size_t)n * 12);
 }

@@ -327,3 +327,33 @@ coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
   }
   return COH_SUCCESS;
 }
+
+coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *in = coh_ref_ptr(args[0]);
+  float *out = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, pad = args[3].v.i32;
+  for (int q = 0; q < n; q++)
+    out[pad + q] = in[q];
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *in = coh_ref_ptr(args[0]);
+  double *out = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, pad = args[3].v.i32, zero = args[4].v.i32;
+  for (int q = 0; q < n; q++)
+    out[pad + q] = zero ? 0.0 : (double)in[q];
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const double *in = coh_ref_ptr(args[0]);
+  float *out = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, pad = args[3].v.i32;
+  for (int q = 0; q < n; q++)
+    out[q] = (float)in[pad + q];
+  return COH_SUCCESS;
+}

@@ -96,6 +96,9 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_axpy_d(ctx, len, 0.0, f[0], d));
   COH_TRY(st, coh_mg_coarsest(ctx, &two, d, f[0], f[1]));
   COH_TRY(st, coh_mg_dot(ctx, len, f[0], f[1], part, &dot));
+  COH_TRY(st, coh_mg_pack(ctx, &two, f[2], f[3], 0, 0));
+  COH_TRY(st, coh_mg_pack(ctx, &two, f[2], d, 1, 0));
+  COH_TRY(st, coh_mg_unpack(ctx, &two, d, f[2]));
   COH_TRY(st, coh_ctx_finish(ctx));
 cleanup:
   for (int i = 0; i < 4; i++)

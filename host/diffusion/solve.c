@@ -327,3 +327,62 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   free(host);
   return st;
 }
+
+coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channel, coh_buffer *b,
+                                            coh_buffer *phi,
+                                            const coh_diffusion_solve_options *options,
+                                            coh_diffusion_report *report) {
+  if (!plan || !b || !phi)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: %s is NULL",
+                    !plan ? "plan"
+                    : !b  ? "b"
+                          : "phi");
+  if (channel < 0 || channel >= plan->channels)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: channel %d of %d",
+                    channel, plan->channels);
+  const size_t bytes = coh_grid_nodes(&plan->grid) * sizeof(float);
+  if (coh_buffer_size(b) < bytes || coh_buffer_size(phi) < bytes)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "diffusion solve_buffers: b holds %zu bytes and phi %zu, the grid needs %zu",
+                    coh_buffer_size(b), coh_buffer_size(phi), bytes);
+  if (b == phi)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "diffusion solve_buffers: b and phi must be different buffers");
+  const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
+  int pre = 0, post = 0;
+  coh_status st = check_options(&o, &pre, &post);
+  if (st != COH_SUCCESS) return st;
+  if (o.solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
+  coh_diffusion_report rep;
+  memset(&rep, 0, sizeof rep);
+  rep.pre_smooth = pre;
+  rep.post_smooth = post;
+  const double t0 = coh_now_seconds();
+  const coh_mg_dims *l0 = &plan->level[0];
+  double bb = 0.0;
+  COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->b, 0, 0));
+  COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, !o.warm_start));
+  COH_TRY(st, coh_mg_dot(plan->ctx, coh_mg_padded(l0), plan->b, plan->b, plan->partials, &bb));
+  if (!isfinite(bb)) {
+    st = coh_fail(COH_ERROR_BAD_INPUT, "diffusion solve_buffers: b is not finite");
+    goto cleanup;
+  }
+  if (bb > 0.0) {
+    const int pcg = o.solver == COH_DIFFUSION_PCG;
+    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, pcg ? plan->q : plan->e};
+    COH_TRY(st, iterate(&cc, &o, sqrt(bb), &rep));
+    rep.converged = rep.residual <= o.tol;
+    if (rep.cycles > 0 && rep.residuals[0] > 0.0)
+      rep.convergence_factor = pow(rep.residual / rep.residuals[0], 1.0 / rep.cycles);
+  } else { /* phi = 0 exactly */
+    COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, 1));
+    rep.converged = 1;
+    rep.history = 1;
+  }
+  COH_TRY(st, coh_mg_unpack(plan->ctx, l0, plan->phi, phi));
+  COH_TRY(st, coh_ctx_finish(plan->ctx));
+  rep.seconds = coh_now_seconds() - t0;
+  if (report) *report = rep;
+cleanup:
+  return st;
+}

@@ -157,6 +157,16 @@ COH_API coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count,
                                             float *phi, const coh_diffusion_solve_options *options,
                                             coh_diffusion_report *reports);
 
+/* The enqueue-shaped form over buffers of the plan's context (coh_buffer_wrap() makes a caller's
+ * cl_mem one): b and phi are volumes of coh_grid_nodes floats of channel `channel`, and stay on
+ * the device; phi is the output (and the initial guess with warm_start). It blocks: every cycle
+ * reads a residual norm back. The values of b are not checked on the host (a non-finite b shows
+ * up as a diverged residual, COH_ERROR_INTERNAL). */
+COH_API coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channel,
+                                                    coh_buffer *b, coh_buffer *phi,
+                                                    const coh_diffusion_solve_options *options,
+                                                    coh_diffusion_report *report);
+
 /* ---- Right-hand sides (host arrays of coh_grid_nodes floats, accumulated into b) ---- */
 
 /* Incident light on a face: light is an (ny, nx) map of L_i, the irradiance transmitted into the

@@ -17,6 +17,9 @@ soname=$(objdump -p "$lib" | awk '/SONAME/ {print $2}')
 [ -f "$(find "$stage" -path '*include/coh/coh.h' | head -n 1)" ] || { echo "headers missing"; exit 1; }
 # pkg-config with the staging folder as sysroot resolves -I and -L into it.
 flags=$(PKG_CONFIG_PATH="$pcdir" PKG_CONFIG_SYSROOT_DIR="$stage" pkg-config --cflags --libs coh)
-cc -std=c11 -Wall -Wextra -Werror "$src/examples/embed_caller_context.c" $flags -lm -o "$stage/example"
+# A sanitizer build's library needs the sanitizer runtimes in the program too.
+san=""
+if ldd "$lib" | grep -q libasan; then san="-fsanitize=address,undefined"; fi
+cc -std=c11 -Wall -Wextra -Werror $san "$src/examples/embed_caller_context.c" $flags -lm -o "$stage/example"
 libdir=$(dirname "$lib")
 LD_LIBRARY_PATH="$libdir" "$stage/example"

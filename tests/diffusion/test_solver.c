@@ -520,6 +520,57 @@ static void test_backends_agree(coh_ctx *ctx) {
   free(light);
 }
 
+/* The buffer form: the same solution as the host form, warm start, refusals. */
+static void test_buffers(coh_ctx *ctx) {
+  const coh_grid g = {27, 21, 11, 0.2, 0.2, 0.2};
+  const size_t n = coh_grid_nodes(&g), nf = (size_t)g.nx * g.ny;
+  float *kappa = falloc(n), *mu = falloc(n), *b = falloc(n), *phi = falloc(n), *pb = falloc(n),
+        *light = falloc(nf);
+  random_material(&g, 77, kappa, mu);
+  CHECK_OK(coh_diffusion_light_spot(&g, 2.6, 2.0, 1.2, light));
+  CHECK_OK(coh_diffusion_rhs_light(ctx, &g, C_GROENHUIS, COH_DIFFUSION_FRONT, light, b));
+  coh_diffusion_plan *plan = NULL;
+  coh_buffer *bb = NULL, *bphi = NULL, *small = NULL;
+  CHECK_OK(coh_diffusion_plan_create(ctx, &g, C_GROENHUIS, 1, kappa, mu, &plan));
+  CHECK_OK(coh_buffer_create(ctx, n * sizeof(float), &bb));
+  CHECK_OK(coh_buffer_create(ctx, n * sizeof(float), &bphi));
+  CHECK_OK(coh_buffer_create(ctx, (n - 1) * sizeof(float), &small));
+  if (plan && bb && bphi && small) {
+    coh_diffusion_report host_rep = solve(plan, b, phi, COH_DIFFUSION_PCG, 1e-8), rep;
+    CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), b));
+    coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+    o.tol = 1e-8;
+    CHECK_OK(coh_diffusion_plan_solve_buffers(plan, 0, bb, bphi, &o, &rep));
+    CHECK_OK(coh_buffer_read(ctx, bphi, 0, n * sizeof(float), pb));
+    double worst = 0.0;
+    for (size_t p = 0; p < n; p++)
+      worst = fmax(worst, fabs((double)pb[p] - phi[p]) / fabs(phi[p]));
+    printf("  buffer form: %d iterations (host form %d), |phi - phi_host| / phi <= %.3g\n",
+           rep.cycles, host_rep.cycles, worst);
+    CHECK(rep.converged && rep.cycles == host_rep.cycles && worst <= 1e-6, "buffer form: %g",
+          worst);
+    o.warm_start = 1;
+    CHECK_OK(coh_diffusion_plan_solve_buffers(plan, 0, bb, bphi, &o, &rep));
+    CHECK(rep.cycles <= 1 && rep.converged, "buffer warm start took %d cycles", rep.cycles);
+    CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(plan, 0, bb, small, &o, &rep),
+                     COH_ERROR_INVALID_ARGUMENT);
+    CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(plan, 1, bb, bphi, &o, &rep),
+                     COH_ERROR_INVALID_ARGUMENT);
+    CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(plan, 0, bb, bb, &o, &rep),
+                     COH_ERROR_INVALID_ARGUMENT);
+  }
+  coh_buffer_destroy(&bb);
+  coh_buffer_destroy(&bphi);
+  coh_buffer_destroy(&small);
+  coh_diffusion_plan_destroy(&plan);
+  free(kappa);
+  free(mu);
+  free(b);
+  free(phi);
+  free(pb);
+  free(light);
+}
+
 static void test_bad_input(coh_ctx *ctx) {
   const coh_grid g = {6, 5, 4, 0.5, 0.5, 0.5};
   const size_t n = coh_grid_nodes(&g);
@@ -609,6 +660,7 @@ int main(void) {
   test_warm_start(ctx);
   test_grids(ctx);
   test_backends_agree(ctx);
+  test_buffers(ctx);
   test_bad_input(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_solver");
