@@ -6,25 +6,7 @@
 set -u
 COH=$1
 DEV=$2
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-
-# expect CODE DESCRIPTION -- command...
-expect() {
-  local want=$1 what=$2; shift 3
-  "$@" >"$T/out" 2>"$T/err"
-  local got=$?
-  if [ "$got" -ne "$want" ]; then
-    bad "$what: exit $got, wanted $want; stderr: $(head -c 400 "$T/err")"
-  elif [ "$want" -ne 0 ] && [ ! -s "$T/err" ]; then
-    bad "$what: exit $got without a message"
-  else
-    ok
-  fi
-}
+. "$(dirname "$0")/../cli_checks.sh"  # $T, ok, bad, expect
 # expect_msg TEXT: the last failure's message contains TEXT
 expect_msg() { grep -q -- "$1" "$T/err" && ok || bad "message lacks '$1': $(head -c 300 "$T/err")"; }
 

@@ -6,25 +6,7 @@
 set -u
 COH=$1
 DEV=$2
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
-
-# expect CODE DESCRIPTION -- command...
-expect() {
-  local want=$1 what=$2; shift 3
-  "$@" >"$T/out" 2>"$T/err"
-  local got=$?
-  if [ "$got" -ne "$want" ]; then
-    bad "$what: exit $got, wanted $want; stderr: $(head -c 600 "$T/err")"
-  elif [ "$want" -ne 0 ] && [ ! -s "$T/err" ]; then
-    bad "$what: exit $got without a message on stderr"
-  else
-    ok
-  fi
-}
+. "$(dirname "$0")/../cli_checks.sh"  # $T, ok, bad, expect
 # json_check FILE PYTHON-EXPRESSION-ON-d: the JSON holds what is promised
 json_check() {
   python3 - "$1" "$2" <<'PY' && ok || bad "json check failed: $2 on $(head -c 400 "$1")"
