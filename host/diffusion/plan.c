@@ -137,6 +137,18 @@ static coh_status zeroed(coh_diffusion_plan *plan, size_t count, coh_buffer **ou
   return st;
 }
 
+/* Channel c's stencil buffers, zeroed (their pads stay zero for every material). */
+static coh_status allocate_channel(coh_diffusion_plan *plan, int c) {
+  coh_status st = COH_SUCCESS;
+  coh_mg_channel *ch = &plan->channel[c];
+  COH_TRY(st, zeroed(plan, 4 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
+  for (int l = 1; l < plan->levels; l++)
+    COH_TRY(st,
+            zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
+cleanup:
+  return st;
+}
+
 /* Channel c's hierarchy: the finest link planes from kappa and mu (uploaded to temporary
  * buffers), the Galerkin products, the coarsest inverse. */
 static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *kappa,
@@ -149,11 +161,8 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
   COH_TRY(st, coh_buffer_create(plan->ctx, n * sizeof(float), &bm));
   COH_TRY(st, coh_buffer_write(plan->ctx, bk, 0, n * sizeof(float), kappa));
   COH_TRY(st, coh_buffer_write(plan->ctx, bm, 0, n * sizeof(float), mu));
-  COH_TRY(st, zeroed(plan, 4 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
   COH_TRY(st, coh_mg_links(plan->ctx, &plan->params, bk, bm, ch->stencil[0]));
   for (int l = 1; l < plan->levels; l++) {
-    COH_TRY(st,
-            zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
     if (l == 1)
       COH_TRY(st, coh_mg_rap7(plan->ctx, &plan->level[0], &plan->level[1], ch->stencil[0],
                               ch->stencil[1]));
@@ -231,8 +240,10 @@ coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double 
   plan->build_seconds = t1 - t0;
   COH_TRY(st, allocate_work(plan));
   const size_t n = coh_grid_nodes(grid);
-  for (int c = 0; c < channels; c++)
+  for (int c = 0; c < channels; c++) {
+    COH_TRY(st, allocate_channel(plan, c));
     COH_TRY(st, setup_channel(plan, c, kappa + c * n, mu + c * n));
+  }
   COH_TRY(st, coh_ctx_finish(ctx));
   plan->setup_seconds = coh_now_seconds() - t1;
   *out = plan;
@@ -241,6 +252,20 @@ cleanup:
   if (st != COH_SUCCESS)
     coh_fail_context(st, "diffusion plan %dx%dx%d", grid->nx, grid->ny, grid->nz);
   coh_diffusion_plan_destroy(&plan);
+  return st;
+}
+
+coh_status coh_diffusion_plan_set_material(coh_diffusion_plan *plan, const float *kappa,
+                                           const float *mu) {
+  if (!plan || !kappa || !mu)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan material: NULL argument");
+  coh_status st = check_material(&plan->grid, plan->channels, kappa, mu);
+  const double t0 = coh_now_seconds();
+  const size_t n = coh_grid_nodes(&plan->grid);
+  for (int c = 0; c < plan->channels && st == COH_SUCCESS; c++)
+    st = setup_channel(plan, c, kappa + c * n, mu + c * n);
+  if (st == COH_SUCCESS) st = coh_ctx_finish(plan->ctx);
+  if (st == COH_SUCCESS) plan->setup_seconds = coh_now_seconds() - t0;
   return st;
 }
 

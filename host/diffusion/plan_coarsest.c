@@ -131,7 +131,8 @@ coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c) {
                   lv->n[0], lv->n[1], lv->n[2], c);
     goto cleanup;
   }
-  COH_TRY(st, coh_mg_plan_buffer(plan, n * n * sizeof *M, &plan->channel[c].inverse));
+  if (!plan->channel[c].inverse) /* kept across coh_diffusion_plan_set_material */
+    COH_TRY(st, coh_mg_plan_buffer(plan, n * n * sizeof *M, &plan->channel[c].inverse));
   COH_TRY(st, coh_buffer_write(plan->ctx, plan->channel[c].inverse, 0, n * n * sizeof *M, M));
 cleanup:
   free(M);

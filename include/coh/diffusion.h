@@ -96,6 +96,13 @@ typedef struct coh_diffusion_plan coh_diffusion_plan;
 COH_API coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double C,
                                              int channels, const float *kappa, const float *mu,
                                              coh_diffusion_plan **plan);
+/* Replaces the material of every channel (same layout and checks as for create), keeping the
+ * grid, C, hierarchy, buffers and kernels: the inverse problem changes the material on every
+ * objective evaluation. Recomputes the link planes, the Galerkin products and the coarsest
+ * inverse; setup_seconds then reports this update. On failure the plan must not be solved with
+ * until a later call succeeds. */
+COH_API coh_status coh_diffusion_plan_set_material(coh_diffusion_plan *plan, const float *kappa,
+                                                   const float *mu);
 /* Releases the plan's buffers (not the context); sets *plan to NULL; accepts NULL. */
 COH_API void coh_diffusion_plan_destroy(coh_diffusion_plan **plan);
 

@@ -391,6 +391,26 @@ static void test_warm_start(coh_ctx *ctx) {
            fmg.cycles, fmg.residual);
     CHECK(fmg.converged && fmg.residuals[0] < 1.0 && fmg.cycles < cold.cycles,
           "FMG: start residual %g, %d cycles (cold %d)", fmg.residuals[0], fmg.cycles, cold.cycles);
+    /* A material update in place solves exactly as a plan created with that material, and bad
+     * material is refused by the update as by create. */
+    float *kappa2 = falloc(n), *mu2 = falloc(n), *phi2 = falloc(n);
+    random_material(&g, 10, kappa2, mu2);
+    coh_diffusion_plan *fresh = NULL;
+    CHECK_OK(coh_diffusion_plan_set_material(plan, kappa2, mu2));
+    CHECK_OK(coh_diffusion_plan_create(ctx, &g, C_GROENHUIS, 1, kappa2, mu2, &fresh));
+    if (fresh) {
+      coh_diffusion_report ru = solve(plan, b, phi, COH_DIFFUSION_PCG, 1e-6);
+      coh_diffusion_report rf = solve(fresh, b, phi2, COH_DIFFUSION_PCG, 1e-6);
+      CHECK(ru.converged && ru.cycles == rf.cycles && !memcmp(phi, phi2, n * sizeof *phi),
+            "updated plan: %d cycles, fresh plan: %d cycles, phi %s", ru.cycles, rf.cycles,
+            memcmp(phi, phi2, n * sizeof *phi) ? "differs" : "equal");
+    }
+    mu2[7] = -1.0f;
+    CHECK_FAILS_WITH(coh_diffusion_plan_set_material(plan, kappa2, mu2), COH_ERROR_BAD_INPUT);
+    coh_diffusion_plan_destroy(&fresh);
+    free(kappa2);
+    free(mu2);
+    free(phi2);
   }
   coh_diffusion_plan_destroy(&plan);
   free(kappa);
