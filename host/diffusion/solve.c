@@ -272,6 +272,10 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
                     : !phi ? "phi is NULL"
                            : "count < 0");
   const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
+  if (o.phi_double)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "diffusion solve: phi_double is for coh_diffusion_plan_solve_buffers; the "
+                    "host form's phi is float");
   int pre = 0, post = 0;
   coh_status st = check_options(&o, &pre, &post);
   if (st != COH_SUCCESS) return st;
@@ -340,15 +344,17 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   if (channel < 0 || channel >= plan->channels)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: channel %d of %d",
                     channel, plan->channels);
-  const size_t bytes = coh_grid_nodes(&plan->grid) * sizeof(float);
-  if (coh_buffer_size(b) < bytes || coh_buffer_size(phi) < bytes)
+  const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
+  const size_t n = coh_grid_nodes(&plan->grid), bytes = n * sizeof(float);
+  const size_t phi_bytes = n * (o.phi_double ? sizeof(double) : sizeof(float));
+  if (coh_buffer_size(b) < bytes || coh_buffer_size(phi) < phi_bytes)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
-                    "diffusion solve_buffers: b holds %zu bytes and phi %zu, the grid needs %zu",
-                    coh_buffer_size(b), coh_buffer_size(phi), bytes);
+                    "diffusion solve_buffers: b holds %zu bytes and phi %zu, the grid needs %zu "
+                    "and %zu",
+                    coh_buffer_size(b), coh_buffer_size(phi), bytes, phi_bytes);
   if (b == phi)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "diffusion solve_buffers: b and phi must be different buffers");
-  const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
   int pre = 0, post = 0;
   coh_status st = check_options(&o, &pre, &post);
   if (st != COH_SUCCESS) return st;
@@ -360,8 +366,14 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   const double t0 = coh_now_seconds();
   const coh_mg_dims *l0 = &plan->level[0];
   double bb = 0.0;
+  const size_t phi_at = (size_t)coh_mg_pad(l0) * sizeof(double); /* the volume in plan->phi */
   COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->b, 0, 0));
-  COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, !o.warm_start));
+  if (o.phi_double) { /* zero the pads (and all), then the iterate as it is */
+    COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->phi, 1, 1));
+    if (o.warm_start) COH_TRY(st, coh_buffer_copy(plan->ctx, phi, 0, plan->phi, phi_at, phi_bytes));
+  } else {
+    COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, !o.warm_start));
+  }
   COH_TRY(st, coh_mg_dot(plan->ctx, coh_mg_padded(l0), plan->b, plan->b, plan->partials, &bb));
   if (!isfinite(bb)) {
     st = coh_fail(COH_ERROR_BAD_INPUT, "diffusion solve_buffers: b is not finite");
@@ -375,11 +387,14 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
     if (rep.cycles > 0 && rep.residuals[0] > 0.0)
       rep.convergence_factor = pow(rep.residual / rep.residuals[0], 1.0 / rep.cycles);
   } else { /* phi = 0 exactly */
-    COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, 1));
+    COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->phi, 1, 1));
     rep.converged = 1;
     rep.history = 1;
   }
-  COH_TRY(st, coh_mg_unpack(plan->ctx, l0, plan->phi, phi));
+  if (o.phi_double)
+    COH_TRY(st, coh_buffer_copy(plan->ctx, plan->phi, phi_at, phi, 0, phi_bytes));
+  else
+    COH_TRY(st, coh_mg_unpack(plan->ctx, l0, plan->phi, phi));
   COH_TRY(st, coh_ctx_finish(plan->ctx));
   rep.seconds = coh_now_seconds() - t0;
   if (report) *report = rep;

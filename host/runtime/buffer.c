@@ -132,3 +132,29 @@ coh_status coh_buffer_read(coh_ctx *ctx, const coh_buffer *buf, size_t offset, s
   if (st != COH_SUCCESS || bytes == 0) return st;
   return transfer(ctx, buf, 0, offset, bytes, dst);
 }
+
+coh_status coh_buffer_copy(coh_ctx *ctx, const coh_buffer *src, size_t src_offset, coh_buffer *dst,
+                           size_t dst_offset, size_t bytes) {
+  static const char what[] = "coh_buffer_copy";
+  coh_status st = check_range(ctx, src, src_offset, bytes, "", what);
+  if (st == COH_SUCCESS) st = check_range(ctx, dst, dst_offset, bytes, "", what);
+  if (st != COH_SUCCESS || bytes == 0) return st;
+  if (src == dst && src_offset < dst_offset + bytes && dst_offset < src_offset + bytes)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s: the source and destination ranges overlap",
+                    what);
+  if (!src->mem) {
+    memcpy((char *)dst->host + dst_offset, (const char *)src->host + src_offset, bytes);
+    return COH_SUCCESS;
+  }
+  if ((st = coh_ctx_check_previous(ctx)) != COH_SUCCESS) return st;
+  const cl_uint waits = ctx->last_event ? 1 : 0;
+  cl_event done = NULL;
+  const cl_int err = clEnqueueCopyBuffer(ctx->queue, src->mem, dst->mem, src_offset, dst_offset,
+                                         bytes, waits, waits ? &ctx->last_event : NULL, &done);
+  if (err != CL_SUCCESS) {
+    coh_ctx_set_last_event(ctx, NULL);
+    return coh_fail_cl(err, "clEnqueueCopyBuffer");
+  }
+  coh_ctx_set_last_event(ctx, done);
+  return COH_SUCCESS;
+}

@@ -100,6 +100,10 @@ COH_API coh_status coh_buffer_write(coh_ctx *ctx, coh_buffer *buffer, size_t off
                                     const void *src);
 COH_API coh_status coh_buffer_read(coh_ctx *ctx, const coh_buffer *buffer, size_t offset,
                                    size_t bytes, void *dst);
+/* A device-side copy between (or within, without overlap) buffers of the context, enqueued after
+ * the engine's previous command; not blocking on OpenCL. */
+COH_API coh_status coh_buffer_copy(coh_ctx *ctx, const coh_buffer *src, size_t src_offset,
+                                   coh_buffer *dst, size_t dst_offset, size_t bytes);
 
 #ifdef __cplusplus
 }

@@ -134,6 +134,9 @@ typedef struct coh_diffusion_solve_options {
   int pre_smooth;  /* sweeps on each level before the coarse correction; < 0: solver default */
   int post_smooth; /* and after it; < 0: solver default (PCG needs pre == post > 0) */
   int warm_start;  /* phi holds the initial guess (else phi = 0) */
+  int phi_double;  /* coh_diffusion_plan_solve_buffers only: phi holds doubles, the finest level's
+                      iterate itself (no rounding to float; the inverse problem's gradient test
+                      needs it) */
 } coh_diffusion_solve_options;
 /* The defaults: PCG (the fastest and most robust, docs/diffusion-solver.md), tol 1e-6, 100
  * cycles, solver-default smoothing (PCG: V(2,2); V-cycles and FMG: V(1,2)), cold start. */
@@ -165,7 +168,8 @@ COH_API coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count,
                                             coh_diffusion_report *reports);
 
 /* The enqueue-shaped form over buffers of the plan's context (coh_buffer_wrap() makes a caller's
- * cl_mem one): b and phi are volumes of coh_grid_nodes floats of channel `channel`, and stay on
+ * cl_mem one): b and phi are volumes of coh_grid_nodes floats (phi: doubles with phi_double) of
+ * channel `channel`, and stay on
  * the device; phi is the output (and the initial guess with warm_start). It blocks: every cycle
  * reads a residual norm back. The values of b are not checked on the host (a non-finite b shows
  * up as a diverged residual, COH_ERROR_INTERNAL). */

@@ -578,6 +578,32 @@ static void test_buffers(coh_ctx *ctx) {
                      COH_ERROR_INVALID_ARGUMENT);
     CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(plan, 0, bb, bb, &o, &rep),
                      COH_ERROR_INVALID_ARGUMENT);
+    /* A double phi is the unrounded iterate: to 1e-12, and a float phi needs only its rounding;
+     * warm starts from it resume exactly where it stopped. */
+    coh_buffer *dphi = NULL;
+    double *pd = calloc(n, sizeof *pd);
+    CHECK_OK(coh_buffer_create(ctx, n * sizeof(double), &dphi));
+    o.warm_start = 0;
+    o.phi_double = 1;
+    o.tol = 1e-12;
+    CHECK_OK(coh_diffusion_plan_solve_buffers(plan, 0, bb, dphi, &o, &rep));
+    CHECK(rep.converged, "double phi: residual %g after %d iterations", rep.residual, rep.cycles);
+    CHECK_OK(coh_buffer_read(ctx, dphi, 0, n * sizeof(double), pd));
+    worst = 0.0;
+    for (size_t p = 0; p < n; p++)
+      worst = fmax(worst, fabs(pd[p] - phi[p]) / fabs(phi[p]));
+    CHECK(worst <= 1e-6, "double phi vs float phi: %g", worst);
+    o.warm_start = 1;
+    CHECK_OK(coh_diffusion_plan_solve_buffers(plan, 0, bb, dphi, &o, &rep));
+    CHECK(rep.cycles == 0 && rep.residual <= 1e-12, "double warm start: %d cycles, residual %g",
+          rep.cycles, rep.residual);
+    printf("  double phi: to %.2g, warm restart %d cycles\n", rep.residual, rep.cycles);
+    CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(plan, 0, bb, bphi, &o, &rep),
+                     COH_ERROR_INVALID_ARGUMENT); /* a float-sized buffer */
+    CHECK_FAILS_WITH(coh_diffusion_plan_solve(plan, 1, b, phi, &o, NULL),
+                     COH_ERROR_INVALID_ARGUMENT);
+    coh_buffer_destroy(&dphi);
+    free(pd);
   }
   coh_buffer_destroy(&bb);
   coh_buffer_destroy(&bphi);
