@@ -66,6 +66,13 @@ lib_sources = files(
   'solid/synthetic.c',
   'solid/solid_check.c',
 
+  'optimize/ncg.c',
+
+  'inverse/gradient.c',
+  'inverse/gradient_ref.c',
+  'inverse/problem.c',
+  'inverse/synthetic.c',
+
   'selftest/selftest.c',
 )
 
@@ -105,6 +112,8 @@ install_headers(files(
   '../include/coh/diffusion.h',
   '../include/coh/nystrom.h',
   '../include/coh/solid.h',
+  '../include/coh/optimize.h',
+  '../include/coh/inverse.h',
   '../include/coh/selftest.h',
   ),
   subdir: 'coh')

@@ -9,6 +9,7 @@ kernel_sources = files(
   'diffusion_light.cl',
   'nystrom_map.cl',
   'solid_synth.cl',
+  'inverse_gradient.cl',
 )
 embedded_kernels_c = custom_target('embedded_kernels',
   input: kernel_sources,

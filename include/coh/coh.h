@@ -14,6 +14,8 @@
 #include "coh/diffusion.h"
 #include "coh/nystrom.h"
 #include "coh/solid.h"
+#include "coh/optimize.h"
+#include "coh/inverse.h"
 #include "coh/selftest.h"
 
 #ifdef __cplusplus

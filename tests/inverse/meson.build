@@ -1,0 +1,8 @@
+# tests for inverse diffusion (docs/inverse.md): the adjoint gradient against finite differences on
+# every back end; the optimiser needs no device.
+exe = executable('test_inverse_gradient', 'test_gradient.c', dependencies: test_dep)
+foreach backend : test_backends
+  test('inverse_gradient@' + backend, exe, suite: 'inverse', timeout: 180,
+       env: ['COH_DEVICE=' + backend,
+             'POCL_CACHE_DIR=' + pocl_cache_root / 'inverse_gradient-' + backend.replace(':', '')])
+endforeach
