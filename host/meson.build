@@ -21,6 +21,7 @@ lib_sources = files(
   'io/image_oiio.cpp',
   'io/mesh.c',
   'io/mesh_write.c',
+  'io/json_reader.c',
 
   'diffusion/operator.c',
   'diffusion/operator_ref.c',
@@ -72,6 +73,8 @@ lib_sources = files(
   'inverse/gradient_ref.c',
   'inverse/problem.c',
   'inverse/synthetic.c',
+  'inverse/checkpoint.c',
+  'inverse/acquire.c',
 
   'selftest/selftest.c',
 )

@@ -15,29 +15,6 @@
 #include "core/timer.h"
 #include "inverse/inverse_internal.h"
 
-struct coh_inverse_problem {
-  coh_ctx *ctx;
-  coh_grid grid;
-  size_t n, nf;
-  double C;
-  coh_diffusion_face lit;
-  int M;
-  coh_inverse_options opt;
-  float *measured, *weight; /* M * nf */
-  float *front_light;       /* M * nf: L_i on the front face (zero when back-lit) */
-  float *lit_rhs;           /* M * nf: the right-hand side's lit layer */
-  double S;                 /* sum w L^2 */
-  double rad_phi, rad_light;
-  coh_diffusion_plan *plan;
-  coh_buffer *rhs, *adj_rhs;         /* float volumes, zero off their layer */
-  coh_buffer **best, **trial, **adj; /* double volumes: M each (store) or 1 (recompute) */
-  coh_buffer *kappa_buf, *gk, *gm;
-  float *kappa, *mu, *adj_face;
-  double *face, *grad_k, *grad_m, *x_best;
-  int have_best;
-  double f_best, last_misfit;
-  coh_inverse_stats stats;
-};
 
 coh_inverse_options coh_inverse_defaults(void) {
   coh_inverse_options o;

@@ -19,6 +19,7 @@
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
+#include "io/json_reader.h"
 
 typedef struct entry {
   int index;
@@ -32,116 +33,24 @@ struct coh_nystrom_folder {
   unsigned flags; /* image read flags for the channel count */
 };
 
-/* ---- a small JSON reader: just what the manifest needs ----------------------------------------
- */
-
-typedef struct cursor {
-  const char *begin, *p, *end, *file;
-} cursor;
-
-static void skip_ws(cursor *c) {
-  while (c->p < c->end && isspace((unsigned char)*c->p))
-    c->p++;
-}
-
-static coh_status syntax(cursor *c, const char *what) {
-  return coh_fail(COH_ERROR_BAD_INPUT, "%s: JSON error at byte %ld: %s", c->file,
-                  (long)(c->p - c->begin), what);
-}
-
-static int eat(cursor *c, char ch) {
-  skip_ws(c);
-  if (c->p < c->end && *c->p == ch) {
-    c->p++;
-    return 1;
-  }
-  return 0;
-}
-
-/* A string without escapes other than \" \\ \/ (file names), copied. */
-static coh_status read_string(cursor *c, char **out) {
-  skip_ws(c);
-  if (c->p >= c->end || *c->p != '"') return syntax(c, "expected a string");
-  const char *s = ++c->p;
-  size_t n = 0;
-  char *buf = coh_malloc((size_t)(c->end - s) + 1, "a JSON string");
-  if (!buf) return COH_ERROR_OUT_OF_MEMORY;
-  while (c->p < c->end && *c->p != '"') {
-    if (*c->p == '\\' && c->p + 1 < c->end && strchr("\"\\/", c->p[1])) c->p++;
-    buf[n++] = *c->p++;
-  }
-  if (c->p >= c->end) {
-    free(buf);
-    return syntax(c, "unterminated string");
-  }
-  c->p++;
-  buf[n] = '\0';
-  *out = buf;
-  return COH_SUCCESS;
-}
-
-static coh_status read_int(cursor *c, int *out) {
-  skip_ws(c);
-  char *end;
-  errno = 0;
-  long v = strtol(c->p, &end, 10);
-  if (end == c->p || errno || v < -2147483647L || v > 2147483647L || *end == '.' || *end == 'e')
-    return syntax(c, "expected an integer");
-  c->p = end;
-  *out = (int)v;
-  return COH_SUCCESS;
-}
-
-/* Skips any JSON value (for keys the manifest does not use). */
-static coh_status skip_value(cursor *c, int depth) {
-  skip_ws(c);
-  if (depth > 32) return syntax(c, "nesting too deep");
-  if (c->p >= c->end) return syntax(c, "unexpected end");
-  char *s = NULL;
-  coh_status st = COH_SUCCESS;
-  if (*c->p == '"') {
-    st = read_string(c, &s);
-    free(s);
-    return st;
-  }
-  if (*c->p == '{' || *c->p == '[') {
-    const char close = *c->p == '{' ? '}' : ']';
-    const int object = *c->p == '{';
-    c->p++;
-    if (eat(c, close)) return COH_SUCCESS;
-    do {
-      if (object) {
-        if ((st = read_string(c, &s)) != COH_SUCCESS) return st;
-        free(s);
-        if (!eat(c, ':')) return syntax(c, "expected ':'");
-      }
-      if ((st = skip_value(c, depth + 1)) != COH_SUCCESS) return st;
-    } while (eat(c, ','));
-    return eat(c, close) ? COH_SUCCESS : syntax(c, "expected ',' or a closing bracket");
-  }
-  while (c->p < c->end && (isalnum((unsigned char)*c->p) || strchr("+-.", *c->p)))
-    c->p++; /* number, true, false, null */
-  return COH_SUCCESS;
-}
-
-static coh_status read_pair(cursor *c, int v[2]) {
-  if (!eat(c, '[')) return syntax(c, "expected [W, H]");
-  coh_status st = read_int(c, &v[0]);
-  if (st == COH_SUCCESS && !eat(c, ',')) st = syntax(c, "expected [W, H]");
-  if (st == COH_SUCCESS) st = read_int(c, &v[1]);
-  if (st == COH_SUCCESS && !eat(c, ']')) st = syntax(c, "expected [W, H]");
+static coh_status read_pair(coh_json_cursor *c, int v[2]) {
+  if (!coh_json_eat(c, '[')) return coh_json_syntax(c, "expected [W, H]");
+  coh_status st = coh_json_int(c, &v[0]);
+  if (st == COH_SUCCESS && !coh_json_eat(c, ',')) st = coh_json_syntax(c, "expected [W, H]");
+  if (st == COH_SUCCESS) st = coh_json_int(c, &v[1]);
+  if (st == COH_SUCCESS && !coh_json_eat(c, ']')) st = coh_json_syntax(c, "expected [W, H]");
   return st;
 }
 
 /* [{"index": I, "image": "name"}, ...] with paths made relative to dir. */
-static coh_status read_entries(cursor *c, const char *dir, entry **out, int *count) {
-  if (!eat(c, '[')) return syntax(c, "expected a list of {\"index\", \"image\"}");
+static coh_status read_entries(coh_json_cursor *c, const char *dir, entry **out, int *count) {
+  if (!coh_json_eat(c, '[')) return coh_json_syntax(c, "expected a list of {\"index\", \"image\"}");
   int cap = 0, n = 0;
   entry *list = NULL;
   coh_status st = COH_SUCCESS;
-  if (!eat(c, ']')) do {
-      if (!eat(c, '{')) {
-        st = syntax(c, "expected {\"index\": I, \"image\": \"file\"}");
+  if (!coh_json_eat(c, ']')) do {
+      if (!coh_json_eat(c, '{')) {
+        st = coh_json_syntax(c, "expected {\"index\": I, \"image\": \"file\"}");
         break;
       }
       if (n == cap) {
@@ -158,13 +67,13 @@ static coh_status read_entries(cursor *c, const char *dir, entry **out, int *cou
       e->path = NULL;
       do {
         char *key = NULL;
-        if ((st = read_string(c, &key)) != COH_SUCCESS) break;
-        if (!eat(c, ':')) st = syntax(c, "expected ':'");
+        if ((st = coh_json_string(c, &key)) != COH_SUCCESS) break;
+        if (!coh_json_eat(c, ':')) st = coh_json_syntax(c, "expected ':'");
         if (st == COH_SUCCESS && !strcmp(key, "index")) {
-          st = read_int(c, &e->index);
+          st = coh_json_int(c, &e->index);
         } else if (st == COH_SUCCESS && !strcmp(key, "image")) {
           char *name = NULL;
-          st = read_string(c, &name);
+          st = coh_json_string(c, &name);
           if (st == COH_SUCCESS) {
             size_t len = strlen(dir) + strlen(name) + 2;
             free(e->path);
@@ -174,16 +83,16 @@ static coh_status read_entries(cursor *c, const char *dir, entry **out, int *cou
           }
           free(name);
         } else if (st == COH_SUCCESS) {
-          st = skip_value(c, 1);
+          st = coh_json_skip(c, 1);
         }
         free(key);
-      } while (st == COH_SUCCESS && eat(c, ','));
-      if (st == COH_SUCCESS && !eat(c, '}')) st = syntax(c, "expected '}'");
+      } while (st == COH_SUCCESS && coh_json_eat(c, ','));
+      if (st == COH_SUCCESS && !coh_json_eat(c, '}')) st = coh_json_syntax(c, "expected '}'");
       if (st == COH_SUCCESS && (e->index < 0 || !e->path))
         st = coh_fail(COH_ERROR_BAD_INPUT, "%s: entry %d needs an \"index\" >= 0 and an \"image\"",
                       c->file, n - 1);
-    } while (st == COH_SUCCESS && eat(c, ','));
-  if (st == COH_SUCCESS && !eat(c, ']')) st = syntax(c, "expected ',' or ']'");
+    } while (st == COH_SUCCESS && coh_json_eat(c, ','));
+  if (st == COH_SUCCESS && !coh_json_eat(c, ']')) st = coh_json_syntax(c, "expected ',' or ']'");
   if (st != COH_SUCCESS) {
     for (int i = 0; i < n; i++)
       free(list[i].path);
@@ -195,14 +104,14 @@ static coh_status read_entries(cursor *c, const char *dir, entry **out, int *cou
   return COH_SUCCESS;
 }
 
-static coh_status parse(cursor *c, const char *dir, coh_nystrom_folder *f, int *have_rows) {
+static coh_status parse(coh_json_cursor *c, const char *dir, coh_nystrom_folder *f, int *have_rows) {
   int pixels[2] = {0, 0}, lights[2] = {0, 0};
   coh_status st = COH_SUCCESS;
-  if (!eat(c, '{')) return syntax(c, "the manifest must be a JSON object");
-  if (!eat(c, '}')) do {
+  if (!coh_json_eat(c, '{')) return coh_json_syntax(c, "the manifest must be a JSON object");
+  if (!coh_json_eat(c, '}')) do {
       char *key = NULL;
-      if ((st = read_string(c, &key)) != COH_SUCCESS) return st;
-      if (!eat(c, ':')) st = syntax(c, "expected ':'");
+      if ((st = coh_json_string(c, &key)) != COH_SUCCESS) return st;
+      if (!coh_json_eat(c, ':')) st = coh_json_syntax(c, "expected ':'");
       if (st == COH_SUCCESS) {
         if (!strcmp(key, "pixels"))
           st = read_pair(c, pixels);
@@ -214,11 +123,11 @@ static coh_status parse(cursor *c, const char *dir, coh_nystrom_folder *f, int *
           st = read_entries(c, dir, &f->rows, &f->info.r);
           *have_rows = 1;
         } else
-          st = skip_value(c, 1);
+          st = coh_json_skip(c, 1);
       }
       free(key);
-    } while (st == COH_SUCCESS && eat(c, ','));
-  if (st == COH_SUCCESS && !eat(c, '}')) st = syntax(c, "expected ',' or '}'");
+    } while (st == COH_SUCCESS && coh_json_eat(c, ','));
+  if (st == COH_SUCCESS && !coh_json_eat(c, '}')) st = coh_json_syntax(c, "expected ',' or '}'");
   if (st != COH_SUCCESS) return st;
   if (pixels[0] < 1 || pixels[1] < 1 || lights[0] < 1 || lights[1] < 1)
     return coh_fail(COH_ERROR_BAD_INPUT,
@@ -275,28 +184,16 @@ coh_status coh_nystrom_folder_open(const char *dir, coh_nystrom_folder **out) {
   *out = NULL;
   char path[4096];
   snprintf(path, sizeof path, "%s/manifest.json", dir);
-  FILE *fp = fopen(path, "rb");
-  if (!fp) return coh_fail(COH_ERROR_IO, "%s: cannot open: %s", path, strerror(errno));
   char *text = NULL;
-  long size = fseek(fp, 0, SEEK_END) == 0 ? ftell(fp) : -1;
-  coh_status st = COH_SUCCESS;
-  coh_nystrom_folder *f = NULL;
-  if (size < 0 || size > (64L << 20) || fseek(fp, 0, SEEK_SET) != 0) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: unreadable or larger than 64 MB", path);
-    goto cleanup;
-  }
-  text = coh_malloc((size_t)size + 1, "the manifest");
-  f = coh_calloc(1, sizeof *f, "a sample folder");
-  if (!text || !f) {
+  long size = 0;
+  coh_status st = coh_json_read_file(path, 64L << 20, &text, &size);
+  if (st != COH_SUCCESS) return st;
+  coh_nystrom_folder *f = coh_calloc(1, sizeof *f, "a sample folder");
+  if (!f) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  if (fread(text, 1, (size_t)size, fp) != (size_t)size) {
-    st = coh_fail(COH_ERROR_IO, "%s: read failed", path);
-    goto cleanup;
-  }
-  text[size] = '\0';
-  cursor c = {text, text, text + size, path};
+  coh_json_cursor c = {text, text, text + size, path};
   int have_rows = 0;
   COH_TRY(st, parse(&c, dir, f, &have_rows));
   f->col_index = coh_malloc((size_t)f->info.c * sizeof(int), "column indices");
@@ -330,7 +227,6 @@ coh_status coh_nystrom_folder_open(const char *dir, coh_nystrom_folder **out) {
   f->flags = f->info.channels == 3 ? COH_IMAGE_AS_RGB : COH_IMAGE_AS_GREY;
   coh_image_free(&first);
 cleanup:
-  fclose(fp);
   free(text);
   if (st != COH_SUCCESS) {
     coh_nystrom_folder_close(&f);

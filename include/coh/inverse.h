@@ -76,8 +76,7 @@ COH_API coh_status coh_inverse_objective(void *problem, const double *x, double 
 /* The same objective for a homogeneous material, x = (log sigma_a, log sigma_s'): the first fit. */
 COH_API coh_status coh_inverse_objective_homogeneous(void *problem, const double *x, double *f,
                                                      double *grad);
-/* The data term (without lambda R) of the last evaluation, and its radiance maps (M * ny * nx
- * floats; the model's L^R at the last evaluated point) — for reports and pictures. */
+/* The data term (without lambda R) of the last evaluation. */
 COH_API double coh_inverse_last_misfit(const coh_inverse_problem *problem);
 
 typedef struct coh_inverse_stats {
@@ -96,6 +95,54 @@ COH_API void coh_inverse_get_stats(const coh_inverse_problem *problem, coh_inver
 COH_API void coh_inverse_parameters(size_t n, const float *sigma_a, const float *sigma_s,
                                     double *x);
 COH_API void coh_inverse_material(size_t n, const double *x, float *kappa, float *mu);
+
+/* ---- Acquisition: the homogeneous fit, then the heterogeneous NLCG, with checkpoints ---- */
+
+typedef struct coh_inverse_progress {
+  int stage;        /* 0: homogeneous fit, 1: heterogeneous */
+  int iteration;    /* iterations done in this stage */
+  double f;         /* objective */
+  double misfit;    /* its data term */
+  double seconds;   /* since the run began (a resumed run counts its earlier time) */
+  const double *x;  /* the current parameters (2 * nodes; valid during the call) */
+} coh_inverse_progress;
+typedef void (*coh_inverse_progress_fn)(void *user, const coh_inverse_progress *progress);
+
+typedef struct coh_inverse_acquire_options {
+  double sigma_a0, sigma_s0; /* the homogeneous fit's start, per mm; default 0.05 and 1 */
+  int homogeneous_iterations; /* default 30 */
+  int max_iterations;         /* heterogeneous NLCG iterations; default 200 */
+  double epsilon;             /* stop when f < epsilon (normalised: the thesis' 1e-4 sum L^2);
+                                 default 1e-4 */
+  double sigma_a_range[2], sigma_s_range[2]; /* bounds, per mm; default [1e-5, 10], [1e-3, 1e3] */
+  const char *checkpoint;     /* a file to write the whole state to, or NULL */
+  int checkpoint_every;       /* iterations between checkpoints (default 5; also after the
+                                 homogeneous fit and at the end) */
+  int resume;                 /* continue from `checkpoint` (it must exist and match the data) */
+  coh_inverse_progress_fn progress;
+  void *user;
+} coh_inverse_acquire_options;
+COH_API coh_inverse_acquire_options coh_inverse_acquire_defaults(void);
+
+typedef struct coh_inverse_report {
+  int homogeneous_iterations, iterations;
+  double objective_initial;     /* f at the homogeneous start */
+  double objective_homogeneous; /* after the homogeneous fit */
+  double objective_final;
+  double misfit_final;
+  double sigma_a_homogeneous, sigma_s_homogeneous;
+  int stop; /* coh_ncg_stop of the heterogeneous stage */
+  int resumed;
+  double seconds; /* the whole run (a resumed run counts its earlier time) */
+  coh_inverse_stats stats;
+} coh_inverse_report;
+
+/* Runs the acquisition; x (2 * nodes) receives the result. With a checkpoint file the whole state
+ * is written atomically every checkpoint_every iterations, and a resumed run ends bit-identical
+ * to an uninterrupted one. */
+COH_API coh_status coh_inverse_acquire(coh_inverse_problem *problem,
+                                       const coh_inverse_acquire_options *options, double *x,
+                                       coh_inverse_report *report);
 
 /* ---- Forward rendering and synthetic experiments (§6.3.5) ---- */
 
