@@ -45,6 +45,24 @@ void cli_text_open(cli_text *text);
 /* Saves and frees the text; a coh_status, with the last-error text set on failure. */
 int cli_text_save(cli_text *text, const char *path);
 
+/* "A,B,C" (sep ','; or 'x' for "72x72x10"): count finite numbers, or one repeated when
+ * `repeat`; 1 when well formed. */
+int cli_numbers(const char *s, char sep, double *out, int count, int repeat);
+/* A whole-string integer in [lo, hi]; 1 when well formed. */
+int cli_integer(const char *s, long lo, long hi, long *out);
+
+/* A volume file: float32/64 npy of shape (nz, ny, nx) or (nz, ny, nx, 3), as planar channels
+ * (data: malloc'd). Errors name the option and file. */
+typedef struct cli_volume {
+  int nx, ny, nz, channels;
+  float *data;
+} cli_volume;
+coh_status cli_read_volume(const char *path, const char *option, cli_volume *v);
+/* Case-insensitive: "x.NPY" has the suffix ".npy". */
+int cli_has_suffix(const char *path, const char *suffix);
+/* Prefixes the last error text with "what: " (the library's coh_fail_context is internal). */
+coh_status cli_with_context(coh_status st, const char *what);
+
 int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);
 int cmd_selftest(int argc, char **argv);
@@ -55,6 +73,9 @@ int cmd_bench(int argc, char **argv);
 int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir);
 int cmd_nystrom(int argc, char **argv);
 int cmd_solid(int argc, char **argv);
+int cmd_inverse(int argc, char **argv);
+/* The demo's acquisition part (cmd_inverse.c): returns a coh_status. */
+int cli_inverse_demo(coh_ctx *ctx, const char *out_dir);
 /* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */
 int cli_solid_demo(coh_ctx *ctx, const char *out_dir);
 

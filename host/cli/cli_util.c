@@ -1,5 +1,6 @@
 #include <errno.h>
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -129,4 +130,40 @@ int cli_text_save(cli_text *t, const char *path) {
   free(t->data);
   t->data = NULL;
   return st;
+}
+
+int cli_numbers(const char *s, char sep, double *out, int count, int repeat) {
+  const char *p = s;
+  int n = 0;
+  if (!s || !*s) return 0;
+  while (*p && n < count) {
+    char *end = NULL;
+    errno = 0;
+    const double v = strtod(p, &end);
+    if (end == p || errno || !isfinite(v)) return 0;
+    out[n++] = v;
+    p = end;
+    if (*p == sep) {
+      p++;
+      if (!*p) return 0;
+    } else if (*p) {
+      return 0;
+    }
+  }
+  if (*p) return 0;
+  if (n == 1 && repeat)
+    for (int i = 1; i < count; i++)
+      out[i] = out[0];
+  else if (n != count)
+    return 0;
+  return 1;
+}
+
+int cli_integer(const char *s, long lo, long hi, long *out) {
+  char *end = NULL;
+  errno = 0;
+  const long v = s ? strtol(s, &end, 10) : 0;
+  if (!s || end == s || *end || errno || v < lo || v > hi) return 0;
+  *out = v;
+  return 1;
 }

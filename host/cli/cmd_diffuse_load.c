@@ -6,15 +6,9 @@
 #include <string.h>
 #include <strings.h>
 
+#include "cli/cli.h"
 #include "cli/cmd_diffuse.h"
 #include "core/error.h" /* COH_TRY only: the CLI links the public library */
-
-/* Prefixes the last error text with context (the library's coh_fail_context is internal). */
-static coh_status with_context(coh_status st, const char *what) {
-  char text[1024];
-  snprintf(text, sizeof text, "%s", coh_last_error());
-  return coh_fail(st, "%s: %s", what, text);
-}
 
 /* Comma-separated finite numbers: exactly `want` of them (or 1..want when flexible). */
 static int parse_numbers(const char *s, double *v, int want, int flexible, int *count) {
@@ -40,62 +34,9 @@ static int parse_numbers(const char *s, double *v, int want, int flexible, int *
   return flexible ? n >= 1 : n == want;
 }
 
-static int has_suffix(const char *path, const char *suffix) {
-  size_t n = strlen(path), m = strlen(suffix);
-  return n > m && strcasecmp(path + n - m, suffix) == 0;
-}
-
 static int is_number(const char *s) {
   double v;
   return parse_numbers(s, &v, 1, 0, NULL);
-}
-
-/* A volume file: float32/64 npy of shape (nz, ny, nx) or (nz, ny, nx, 3), as planar channels. */
-typedef struct volume {
-  int nx, ny, nz, channels;
-  float *data;
-} volume;
-
-static coh_status read_volume(const char *path, const char *option, volume *v) {
-  coh_array arr;
-  memset(&arr, 0, sizeof arr);
-  memset(v, 0, sizeof *v);
-  if (!has_suffix(path, ".npy"))
-    return coh_fail(COH_ERROR_BAD_INPUT, "%s '%s': expected a finite number or a volume .npy file",
-                    option, path);
-  coh_status st = coh_npy_read(path, &arr);
-  if (st != COH_SUCCESS) return with_context(st, option);
-  if (!(arr.ndim == 3 || (arr.ndim == 4 && arr.shape[3] == 3)) ||
-      (arr.dtype != COH_DTYPE_F32 && arr.dtype != COH_DTYPE_F64)) {
-    st = coh_fail(COH_ERROR_BAD_INPUT,
-                  "%s '%s': expected a float32 volume of shape (NZ,NY,NX) or (NZ,NY,NX,3), got %s "
-                  "of rank %d",
-                  option, path, coh_dtype_name(arr.dtype), arr.ndim);
-    goto cleanup;
-  }
-  if (arr.shape[0] > (1u << 20) || arr.shape[1] > (1u << 20) || arr.shape[2] > (1u << 20)) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s '%s': too large", option, path);
-    goto cleanup;
-  }
-  v->nz = (int)arr.shape[0];
-  v->ny = (int)arr.shape[1];
-  v->nx = (int)arr.shape[2];
-  v->channels = arr.ndim == 4 ? 3 : 1;
-  const size_t n = (size_t)v->nx * v->ny * v->nz;
-  v->data = malloc(n * v->channels * sizeof *v->data);
-  if (!v->data) {
-    st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "%s '%s': out of memory", option, path);
-    goto cleanup;
-  }
-  for (size_t p = 0; p < n; p++)
-    for (int c = 0; c < v->channels; c++) {
-      const size_t q = p * v->channels + c;
-      v->data[c * n + p] = arr.dtype == COH_DTYPE_F32 ? ((const float *)arr.data)[q]
-                                                      : (float)((const double *)arr.data)[q];
-    }
-cleanup:
-  coh_array_free(&arr);
-  return st;
 }
 
 /* A material input: VALUE (every node, every channel) or FILE; checked against the grid. */
@@ -103,7 +44,7 @@ typedef struct field {
   const char *spec, *option;
   double value; /* when is_value */
   int is_value;
-  volume vol;
+  cli_volume vol;
 } field;
 
 static coh_status field_load(field *f, coh_grid *g, int *grid_known) {
@@ -113,7 +54,7 @@ static coh_status field_load(field *f, coh_grid *g, int *grid_known) {
     f->value = strtod(f->spec, NULL);
     return COH_SUCCESS;
   }
-  coh_status st = read_volume(f->spec, f->option, &f->vol);
+  coh_status st = cli_read_volume(f->spec, f->option, &f->vol);
   if (st != COH_SUCCESS) return st;
   if (!*grid_known) {
     g->nx = f->vol.nx;
@@ -181,11 +122,11 @@ static coh_status load_light(const diffuse_args *a, diffuse_problem *pb) {
     /* A map: npy (NY, NX) or an image NX wide and NY high. */
     coh_image img;
     memset(&img, 0, sizeof img);
-    if (has_suffix(spec, ".npy")) {
+    if (cli_has_suffix(spec, ".npy")) {
       coh_array arr;
       memset(&arr, 0, sizeof arr);
       st = coh_npy_read(spec, &arr);
-      if (st != COH_SUCCESS) return with_context(st, "--light");
+      if (st != COH_SUCCESS) return cli_with_context(st, "--light");
       if (arr.ndim != 2 || arr.shape[0] != (size_t)g->ny || arr.shape[1] != (size_t)g->nx ||
           (arr.dtype != COH_DTYPE_F32 && arr.dtype != COH_DTYPE_F64)) {
         st = coh_fail(COH_ERROR_BAD_INPUT,
@@ -198,10 +139,10 @@ static coh_status load_light(const diffuse_args *a, diffuse_problem *pb) {
       }
       coh_array_free(&arr);
     } else {
-      st = has_suffix(spec, ".exr") ? coh_exr_read(spec, &img)
-                                    : coh_image_read(spec, &img, COH_IMAGE_AS_GREY);
+      st = cli_has_suffix(spec, ".exr") ? coh_exr_read(spec, &img)
+                                        : coh_image_read(spec, &img, COH_IMAGE_AS_GREY);
       if (st != COH_SUCCESS)
-        return with_context(st, "--light (not uniform, spot:, point:, none or a readable map)");
+        return cli_with_context(st, "--light (not uniform, spot:, point:, none or a readable map)");
       if (img.width != g->nx || img.height != g->ny)
         st = coh_fail(COH_ERROR_BAD_INPUT,
                       "--light '%s': the image is %dx%d, the face is %dx%d (NX x NY)", spec,
@@ -217,7 +158,7 @@ static coh_status load_light(const diffuse_args *a, diffuse_problem *pb) {
                       "finite and >= 0",
                       spec, q % (size_t)g->nx, q / (size_t)g->nx, (double)pb->light[q]);
   }
-  if (st != COH_SUCCESS) return with_context(st, "--light");
+  if (st != COH_SUCCESS) return cli_with_context(st, "--light");
   return COH_SUCCESS;
 }
 
@@ -241,10 +182,10 @@ static coh_status load_source(const diffuse_args *a, diffuse_problem *pb, int gr
     if (!scratch) return coh_fail(COH_ERROR_OUT_OF_MEMORY, "--source: out of memory");
     coh_status st = coh_diffusion_rhs_point(&pb->grid, v[0], v[1], v[2], 1.0, scratch);
     free(scratch);
-    return st == COH_SUCCESS ? st : with_context(st, "--source");
+    return st == COH_SUCCESS ? st : cli_with_context(st, "--source");
   }
-  volume vol;
-  coh_status st = read_volume(a->source, "--source", &vol);
+  cli_volume vol;
+  coh_status st = cli_read_volume(a->source, "--source", &vol);
   if (st != COH_SUCCESS) return st;
   (void)grid_known;
   if (vol.nx != pb->grid.nx || vol.ny != pb->grid.ny || vol.nz != pb->grid.nz ||
@@ -282,9 +223,9 @@ static coh_status load_source(const diffuse_args *a, diffuse_problem *pb, int gr
 
 static coh_status check_output(const char *path, const char *option, int image_ok) {
   if (!path) return COH_SUCCESS;
-  if (has_suffix(path, ".npy")) return COH_SUCCESS;
-  if (image_ok && (has_suffix(path, ".exr") || has_suffix(path, ".png") ||
-                   has_suffix(path, ".tif") || has_suffix(path, ".tiff")))
+  if (cli_has_suffix(path, ".npy")) return COH_SUCCESS;
+  if (image_ok && (cli_has_suffix(path, ".exr") || cli_has_suffix(path, ".png") ||
+                   cli_has_suffix(path, ".tif") || cli_has_suffix(path, ".tiff")))
     return COH_SUCCESS;
   return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s '%s': the file name must end in %s", option, path,
                   image_ok ? ".npy, .exr, .png or .tif" : ".npy");
@@ -459,8 +400,8 @@ int diffuse_load(const diffuse_args *a, diffuse_problem *pb) {
     goto cleanup;
   }
   if (a->warm) {
-    volume w;
-    COH_TRY(st, read_volume(a->warm, "--warm", &w));
+    cli_volume w;
+    COH_TRY(st, cli_read_volume(a->warm, "--warm", &w));
     if (w.nx != pb->grid.nx || w.ny != pb->grid.ny || w.nz != pb->grid.nz ||
         w.channels != pb->channels) {
       st = coh_fail(COH_ERROR_BAD_INPUT,

@@ -29,7 +29,7 @@ struct coh_inverse_problem {
   float *kappa, *mu, *adj_face;
   double *face, *grad_k, *grad_m, *x_best;
   int have_best;
-  double f_best, last_misfit;
+  double f_best, misfit_best, last_misfit;
   coh_inverse_stats stats;
 };
 

@@ -15,7 +15,6 @@
 #include "core/timer.h"
 #include "inverse/inverse_internal.h"
 
-
 coh_inverse_options coh_inverse_defaults(void) {
   coh_inverse_options o;
   memset(&o, 0, sizeof o);
@@ -327,6 +326,7 @@ static coh_status forward_all(coh_inverse_problem *p, const double *x, double re
     p->trial = t;
     memcpy(p->x_best, x, 2 * p->n * sizeof *x);
     p->f_best = *f;
+    p->misfit_best = p->last_misfit;
     p->have_best = 1;
     *in_best = 1;
   }
@@ -390,6 +390,7 @@ coh_status coh_inverse_objective(void *user, const double *x, double *f, double 
   int in_best = cached;
   if (cached) {
     *f = p->f_best;
+    p->last_misfit = p->misfit_best;
     p->stats.reused_fields++;
   }
   if (!cached || grad) {

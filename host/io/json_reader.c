@@ -35,7 +35,6 @@ coh_status coh_json_read_file(const char *path, long max_bytes, char **text, lon
   return COH_SUCCESS;
 }
 
-
 void coh_json_skip_ws(coh_json_cursor *c) {
   while (c->p < c->end && isspace((unsigned char)*c->p))
     c->p++;
@@ -114,7 +113,8 @@ coh_status coh_json_skip(coh_json_cursor *c, int depth) {
       }
       if ((st = coh_json_skip(c, depth + 1)) != COH_SUCCESS) return st;
     } while (coh_json_eat(c, ','));
-    return coh_json_eat(c, close) ? COH_SUCCESS : coh_json_syntax(c, "expected ',' or a closing bracket");
+    return coh_json_eat(c, close) ? COH_SUCCESS
+                                  : coh_json_syntax(c, "expected ',' or a closing bracket");
   }
   while (c->p < c->end && (isalnum((unsigned char)*c->p) || strchr("+-.", *c->p)))
     c->p++; /* number, true, false, null */

@@ -104,7 +104,8 @@ static coh_status read_entries(coh_json_cursor *c, const char *dir, entry **out,
   return COH_SUCCESS;
 }
 
-static coh_status parse(coh_json_cursor *c, const char *dir, coh_nystrom_folder *f, int *have_rows) {
+static coh_status parse(coh_json_cursor *c, const char *dir, coh_nystrom_folder *f,
+                        int *have_rows) {
   int pixels[2] = {0, 0}, lights[2] = {0, 0};
   coh_status st = COH_SUCCESS;
   if (!coh_json_eat(c, '{')) return coh_json_syntax(c, "the manifest must be a JSON object");

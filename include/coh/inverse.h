@@ -99,26 +99,27 @@ COH_API void coh_inverse_material(size_t n, const double *x, float *kappa, float
 /* ---- Acquisition: the homogeneous fit, then the heterogeneous NLCG, with checkpoints ---- */
 
 typedef struct coh_inverse_progress {
-  int stage;        /* 0: homogeneous fit, 1: heterogeneous */
-  int iteration;    /* iterations done in this stage */
-  double f;         /* objective */
-  double misfit;    /* its data term */
-  double seconds;   /* since the run began (a resumed run counts its earlier time) */
-  const double *x;  /* the current parameters (2 * nodes; valid during the call) */
+  int stage;       /* 0: homogeneous fit, 1: heterogeneous */
+  int iteration;   /* iterations done in this stage */
+  double f;        /* objective */
+  double misfit;   /* its data term */
+  double seconds;  /* since the run began (a resumed run counts its earlier time) */
+  const double *x; /* the current parameters (2 * nodes; valid during the call) */
 } coh_inverse_progress;
 typedef void (*coh_inverse_progress_fn)(void *user, const coh_inverse_progress *progress);
 
 typedef struct coh_inverse_acquire_options {
-  double sigma_a0, sigma_s0; /* the homogeneous fit's start, per mm; default 0.05 and 1 */
+  double sigma_a0, sigma_s0;  /* the homogeneous fit's start, per mm; default 0.05 and 1 */
   int homogeneous_iterations; /* default 30 */
   int max_iterations;         /* heterogeneous NLCG iterations; default 200 */
-  double epsilon;             /* stop when f < epsilon (normalised: the thesis' 1e-4 sum L^2);
-                                 default 1e-4 */
+  double epsilon;             /* stop when the data term (normalised by sum L^2) falls below
+                                 epsilon: the thesis' 1e-4 sum L^2, default 1e-4 (the
+                                 regulariser is not in units of L^2, so it is left out) */
   double sigma_a_range[2], sigma_s_range[2]; /* bounds, per mm; default [1e-5, 10], [1e-3, 1e3] */
-  const char *checkpoint;     /* a file to write the whole state to, or NULL */
-  int checkpoint_every;       /* iterations between checkpoints (default 5; also after the
-                                 homogeneous fit and at the end) */
-  int resume;                 /* continue from `checkpoint` (it must exist and match the data) */
+  const char *checkpoint;                    /* a file to write the whole state to, or NULL */
+  int checkpoint_every; /* iterations between checkpoints (default 5; also after the
+                           homogeneous fit and at the end) */
+  int resume;           /* continue from `checkpoint` (it must exist and match the data) */
   coh_inverse_progress_fn progress;
   void *user;
 } coh_inverse_acquire_options;
@@ -143,6 +144,26 @@ typedef struct coh_inverse_report {
 COH_API coh_status coh_inverse_acquire(coh_inverse_problem *problem,
                                        const coh_inverse_acquire_options *options, double *x,
                                        coh_inverse_report *report);
+
+/* ---- Measurement manifests (docs/inverse.md) ---- */
+
+typedef struct coh_inverse_measurements {
+  int count, channels, nx, ny;
+  coh_diffusion_face lit_face;
+  float *light;    /* channels x count maps (ny, nx), planar by channel */
+  float *radiance; /* likewise */
+  float *mask;     /* count maps (front setup: directly lit pixels already 0) */
+} coh_inverse_measurements;
+
+/* Reads a manifest and every map it names; the maps must be nx x ny (the grid's front face).
+ * Missing files, other sizes, NaN pixels, negative light, masks outside [0, 1] and channel
+ * counts that disagree are COH_ERROR_BAD_INPUT / IO naming the file. */
+COH_API coh_status coh_inverse_manifest_read(const char *path, int nx, int ny,
+                                             coh_inverse_measurements *out);
+/* Writes channel `channel` of ms as npy maps and DIR/manifest.json (the folder must exist). */
+COH_API coh_status coh_inverse_manifest_write(const char *dir, const coh_inverse_measurements *ms,
+                                              int channel);
+COH_API void coh_inverse_measurements_free(coh_inverse_measurements *ms);
 
 /* ---- Forward rendering and synthetic experiments (§6.3.5) ---- */
 

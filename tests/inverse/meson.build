@@ -6,3 +6,10 @@ foreach backend : test_backends
        env: ['COH_DEVICE=' + backend,
              'POCL_CACHE_DIR=' + pocl_cache_root / 'inverse_gradient-' + backend.replace(':', '')])
 endforeach
+
+inverse_cli = find_program('test_inverse_cli.sh')
+foreach backend : test_backends
+  test('inverse_cli@' + backend, inverse_cli, args: [coh_exe, backend], suite: 'inverse',
+       timeout: 300,
+       env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'inverse_cli-' + backend.replace(':', '')])
+endforeach
