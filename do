@@ -155,7 +155,13 @@ case $cmd in
     exec build/host/coh "$@" ;;
   bench)
     ensure_packages; configure build; build build quiet
-    for b in build/bench/bench_*; do if [ -f "$b" ] && [ -x "$b" ]; then "$b" "$@"; fi; done ;;
+    # bench_inverse's full table takes hours: `./do bench` runs its --quick mode
+    # (`./do coh bench inverse` runs the full, resumable table).
+    for b in build/bench/bench_*; do
+      if [ -f "$b" ] && [ -x "$b" ]; then
+        case "$b" in */bench_inverse) "$b" --quick "$@" ;; *) "$b" "$@" ;; esac
+      fi
+    done ;;
   help|-h|--help)
     sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' ;;
   *)

@@ -12,3 +12,6 @@ if mpi_dep.found() and hypre_lib.found() and cc.has_header('hypre/HYPRE_struct_l
              dependencies: [mpi_dep, hypre_lib, m_dep],
              include_directories: include_directories('/usr/include/hypre'))
 endif
+# Inverse diffusion: gradient cost and the E-vs-n table of thesis Fig. 6.3 (runs `coh inverse`).
+executable('bench_inverse', 'bench_inverse.c', '../host/cli/cli_plot.c',
+           include_directories: inc, dependencies: [libcoh_dep, m_dep])

@@ -76,6 +76,7 @@ lib_sources = files(
   'inverse/checkpoint.c',
   'inverse/acquire.c',
   'inverse/manifest.c',
+  'inverse/gradient_check.c',
 
   'selftest/selftest.c',
 )
@@ -131,6 +132,7 @@ coh_exe = executable('coh',
     'cli/main.c',
     'cli/cli_util.c',
     'cli/cli_volume.c',
+    'cli/cli_plot.c',
     'cli/cmd_info.c',
     'cli/cmd_convert.c',
     'cli/cmd_selftest.c',

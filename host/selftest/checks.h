@@ -17,4 +17,7 @@ coh_status coh_nystrom_map_check(coh_ctx *device, coh_ctx *reference, coh_check_
 coh_status coh_solid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink, void *user,
                            int *failures);
 
+coh_status coh_inverse_gradient_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                      void *user, int *failures);
+
 #endif
