@@ -89,3 +89,36 @@ int cmd_inverse(int argc, char **argv) {
   coh_ctx_destroy(&ctx);
   return rc;
 }
+
+int cli_inverse_demo(coh_ctx *ctx, const char *out_dir) {
+  char picture[4096], kappa[4096], mu[4096];
+  snprintf(picture, sizeof picture, "%s/inverse_material.png", out_dir);
+  snprintf(kappa, sizeof kappa, "%s/inverse_kappa.npy", out_dir);
+  snprintf(mu, sizeof mu, "%s/inverse_mu.npy", out_dir);
+  inverse_args a;
+  memset(&a, 0, sizeof a);
+  a.synthetic = "40x40x8";
+  a.spacing = "0.45";
+  a.lights = "3";
+  a.setup = "back";
+  a.max_iter = "30";
+  a.epsilon = "1e-5";
+  a.track_e = "5";
+  a.out_picture = picture;
+  a.out_kappa = kappa;
+  a.out_mu = mu;
+  a.log = stdout;
+  printf("\n== inverse diffusion: a 40x40x8 volume (18 x 18 x 3.2 mm) recovered from 9 back-lit "
+         "images\n   (homogeneous fit, then adjoint-gradient NLCG; E: the BSSRDF error)\n");
+  fflush(stdout);
+  inverse_experiment e;
+  coh_status st = inverse_load(&a, &e);
+  if (st == COH_SUCCESS) st = inverse_prepare(ctx, &a, &e);
+  if (st == COH_SUCCESS) st = inverse_run(ctx, &a, &e);
+  inverse_free(&e);
+  if (st == COH_SUCCESS)
+    printf("  %s: front-layer sigma_s' (top) and sigma_a (bottom): truth | homogeneous fit | "
+           "recovered\n  %s, %s: the recovered volumes\n",
+           picture, kappa, mu);
+  return st;
+}

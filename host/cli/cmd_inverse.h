@@ -12,6 +12,7 @@ typedef struct inverse_args {
       *tol, *checkpoint, *checkpoint_every, *e_sources, *track_e, *out_kappa, *out_mu,
       *out_measurements, *out_picture, *device;
   int recompute, resume, json, quiet;
+  void *log; /* FILE * for the progress lines; NULL: stderr */
 } inverse_args;
 
 typedef struct inverse_experiment {

@@ -52,11 +52,13 @@ static void on_progress(void *user, const coh_inverse_progress *p) {
     else
       fprintf(t->history.stream, "null]");
   }
+  FILE *log = t->a->log ? t->a->log : stderr;
   if (!t->a->quiet) {
-    fprintf(stderr, "  %s %3d: f %.4e (misfit %.4e)  %.1f s", p->stage ? "iteration" : "homog.   ",
+    fprintf(log, "  %s %3d: f %.4e (misfit %.4e)  %.1f s", p->stage ? "iteration" : "homog.   ",
             p->iteration, p->f, p->misfit, seconds);
-    if (isfinite(E)) fprintf(stderr, "  E %.4e", E);
-    fputc('\n', stderr);
+    if (isfinite(E)) fprintf(log, "  E %.4e", E);
+    fputc('\n', log);
+    fflush(log);
   }
 }
 
@@ -64,7 +66,9 @@ static void on_progress(void *user, const coh_inverse_progress *p) {
  * homogeneous fit and recovery (synthetic), each row scaled to the truth's range. */
 static coh_status picture(const char *path, const coh_grid *g, const float *const *kappa,
                           const float *const *mu, int columns) {
-  const int gap = 2, w = columns * (g->nx + gap) - gap, h = 2 * (g->ny + gap) - gap;
+  const int s = g->ny < 120 ? 120 / g->ny + 1 : 1; /* nearest-neighbour magnification */
+  const int gap = 4, cw = s * g->nx, chh = s * g->ny;
+  const int w = columns * (cw + gap) - gap, h = 2 * (chh + gap) - gap;
   coh_image img;
   coh_status st = coh_image_alloc(&img, w, h, 3);
   if (st != COH_SUCCESS) return st;
@@ -80,13 +84,13 @@ static coh_status picture(const char *path, const coh_grid *g, const float *cons
     }
     if (!(hi > lo)) hi = lo + 1.0;
     for (int c = 0; c < columns; c++)
-      for (int j = 0; j < g->ny; j++)
-        for (int i = 0; i < g->nx; i++) {
-          const size_t q = (size_t)i + (size_t)g->nx * j;
+      for (int y = 0; y < chh; y++)
+        for (int x = 0; x < cw; x++) {
+          const size_t q = (size_t)(x / s) + (size_t)g->nx * (size_t)(y / s);
           const double sa = mu[c][q], ss = 1.0 / (3.0 * kappa[c][q]) - sa;
           const double v = fmin(fmax(((row ? sa : ss) - lo) / (hi - lo), 0.0), 1.0);
-          float *px = img.pixels +
-                      3 * ((size_t)(row * (g->ny + gap) + j) * w + (size_t)(c * (g->nx + gap) + i));
+          float *px =
+              img.pixels + 3 * ((size_t)(row * (chh + gap) + y) * w + (size_t)(c * (cw + gap) + x));
           px[0] = (float)v; /* a warm ramp: black, red, yellow, white */
           px[1] = (float)fmin(fmax(2.0 * v - 0.5, 0.0), 1.0);
           px[2] = (float)fmin(fmax(3.0 * v - 2.0, 0.0), 1.0);
@@ -173,8 +177,9 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
     st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "coh inverse: out of memory");
     goto cleanup;
   }
+  FILE *log = a->log ? a->log : stderr;
   if (!a->quiet)
-    fprintf(stderr, "coh inverse: %dx%dx%d grid, %d measurement%s (%s-lit), %d channel%s on %s\n",
+    fprintf(log, "coh inverse: %dx%dx%d grid, %d measurement%s (%s-lit), %d channel%s on %s\n",
             g->nx, g->ny, g->nz, e->ms.count, e->ms.count == 1 ? "" : "s",
             e->ms.lit_face == COH_DIFFUSION_BACK ? "back" : "front", channels,
             channels == 1 ? "" : "s", coh_ctx_device(ctx)->id);
@@ -224,7 +229,7 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
                                            e->e_sources, &e_final));
     }
     if (!a->quiet)
-      fprintf(stderr,
+      fprintf(log,
               "channel %d: %s after %d iterations (homogeneous fit: sigma_a %.4g, sigma_s' %.4g "
               "/mm in %d): f %.4e -> %.4e -> %.4e, %.1f s%s",
               c, coh_ncg_stop_name((coh_ncg_stop)rep.stop), rep.iterations, rep.sigma_a_homogeneous,
@@ -232,7 +237,7 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
               rep.objective_homogeneous, rep.objective_final, rep.seconds - t.track_seconds,
               e->synthetic ? "" : "\n");
     if (!a->quiet && e->synthetic)
-      fprintf(stderr, ", E %.4e -> %.4e (%.3f of the homogeneous fit's)\n", t.e_initial, e_final,
+      fprintf(log, ", E %.4e -> %.4e (%.3f of the homogeneous fit's)\n", t.e_initial, e_final,
               t.e_initial > 0 ? e_final / t.e_initial : 0.0);
     fflush(t.history.stream);
     fprintf(out.stream, "%s", c ? ", " : "");
