@@ -8,6 +8,7 @@
 #include "cli/cli.h"
 #include "cli/cmd_inverse.h"
 #include "core/error.h" /* COH_TRY only: the CLI links the public library */
+#include "core/hash.h"
 
 static coh_status bad(const char *option, const char *value, const char *want) {
   return coh_fail(COH_ERROR_INVALID_ARGUMENT, "%s '%s': %s", option, value ? value : "", want);
@@ -181,17 +182,9 @@ cleanup:
 }
 
 /* Counter-based standard normal noise (Box-Muller on two hashed uniforms). */
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
 static double gaussian(unsigned seed, size_t i) {
-  const double u1 = ((hash32((uint32_t)(2 * i) ^ hash32(seed)) >> 8) + 0.5) / 16777216.0;
-  const double u2 = ((hash32((uint32_t)(2 * i + 1) ^ hash32(seed)) >> 8) + 0.5) / 16777216.0;
+  const double u1 = coh_hash_uniform(seed, 2 * (uint64_t)i) + 0.5 / 16777216.0;
+  const double u2 = coh_hash_uniform(seed, 2 * (uint64_t)i + 1);
   return sqrt(-2.0 * log(u1)) * cos(2.0 * M_PI * u2);
 }
 

@@ -134,6 +134,34 @@ static void expand(size_t n, const double *x2, double *x) {
   }
 }
 
+/* The optimiser's bounds and iteration limit of the current stage. */
+static void set_stage(run *r) {
+  r->ncg.lower = r->stage ? r->lower : r->lo2;
+  r->ncg.upper = r->stage ? r->upper : r->hi2;
+  r->ncg.max_iterations = r->stage ? r->o->max_iterations : r->o->homogeneous_iterations;
+}
+
+/* Iterates the current stage until it stops: the data-term stopping rule, progress, and a
+ * checkpoint every checkpoint_every iterations (and when the stage ends, with save_at_end). x
+ * receives the homogeneous stage's parameters expanded to every node. */
+static coh_status iterate_stage(run *r, coh_objective_fn fn, double *x, int save_at_end) {
+  const size_t nodes = coh_inverse_parameter_count(r->p) / 2;
+  coh_status st = COH_SUCCESS;
+  while (r->s.stop == COH_NCG_RUNNING && st == COH_SUCCESS) {
+    const int before = r->s.iteration;
+    if ((st = coh_ncg_iterate(&r->s, &r->ncg, fn, r->p)) != COH_SUCCESS) break;
+    const int advanced = r->s.iteration > before;
+    if (advanced && coh_inverse_last_misfit(r->p) < r->o->epsilon)
+      r->s.stop = COH_NCG_TARGET_REACHED;
+    if (r->stage == 0) expand(nodes, r->s.x, x);
+    if (advanced) progress(r, r->stage == 0 ? x : r->s.x);
+    const int ended = r->s.stop != COH_NCG_RUNNING;
+    if (r->o->checkpoint && (ended ? save_at_end : r->s.iteration % r->o->checkpoint_every == 0))
+      st = save(r);
+  }
+  return st;
+}
+
 static coh_status check_options(const coh_inverse_acquire_options *o) {
   const double *a = o->sigma_a_range, *s = o->sigma_s_range;
   if (!(o->sigma_a0 > 0.0 && o->sigma_s0 > 0.0 && isfinite(o->sigma_a0) && isfinite(o->sigma_s0)))
@@ -181,26 +209,13 @@ coh_status coh_inverse_acquire(coh_inverse_problem *p, const coh_inverse_acquire
     COH_TRY(st, load(&r));
   } else {
     const double x2[2] = {log(o.sigma_a0), log(o.sigma_s0)};
-    r.ncg.lower = r.lo2;
-    r.ncg.upper = r.hi2;
-    r.ncg.max_iterations = o.homogeneous_iterations;
+    set_stage(&r);
     COH_TRY(st, coh_ncg_start(&r.s, 2, x2, &r.ncg, coh_inverse_objective_homogeneous, p));
     r.rep.objective_initial = r.s.f;
   }
   if (r.stage == 0) {
-    r.ncg.lower = r.lo2;
-    r.ncg.upper = r.hi2;
-    r.ncg.max_iterations = o.homogeneous_iterations;
-    while (r.s.stop == COH_NCG_RUNNING) {
-      const int before = r.s.iteration;
-      COH_TRY(st, coh_ncg_iterate(&r.s, &r.ncg, coh_inverse_objective_homogeneous, p));
-      if (r.s.iteration > before && coh_inverse_last_misfit(p) < o.epsilon)
-        r.s.stop = COH_NCG_TARGET_REACHED;
-      expand(nodes, r.s.x, x);
-      if (r.s.iteration > before) progress(&r, x);
-      if (o.checkpoint && r.s.stop == COH_NCG_RUNNING && r.s.iteration % o.checkpoint_every == 0)
-        COH_TRY(st, save(&r));
-    }
+    set_stage(&r);
+    COH_TRY(st, iterate_stage(&r, coh_inverse_objective_homogeneous, x, 0));
     r.rep.homogeneous_iterations = r.s.iteration;
     r.rep.objective_homogeneous = r.s.f;
     r.rep.sigma_a_homogeneous = exp(r.s.x[0]);
@@ -208,24 +223,12 @@ coh_status coh_inverse_acquire(coh_inverse_problem *p, const coh_inverse_acquire
     expand(nodes, r.s.x, x);
     coh_ncg_free(&r.s);
     r.stage = 1;
-    r.ncg.lower = r.lower;
-    r.ncg.upper = r.upper;
-    r.ncg.max_iterations = o.max_iterations;
+    set_stage(&r);
     COH_TRY(st, coh_ncg_start(&r.s, n, x, &r.ncg, coh_inverse_objective, p));
     if (o.checkpoint) COH_TRY(st, save(&r));
   }
-  r.ncg.lower = r.lower;
-  r.ncg.upper = r.upper;
-  r.ncg.max_iterations = o.max_iterations;
-  while (r.s.stop == COH_NCG_RUNNING) {
-    const int before = r.s.iteration;
-    COH_TRY(st, coh_ncg_iterate(&r.s, &r.ncg, coh_inverse_objective, p));
-    if (r.s.iteration > before && coh_inverse_last_misfit(p) < o.epsilon)
-      r.s.stop = COH_NCG_TARGET_REACHED;
-    if (r.s.iteration > before) progress(&r, r.s.x);
-    if (o.checkpoint && (r.s.stop != COH_NCG_RUNNING || r.s.iteration % o.checkpoint_every == 0))
-      COH_TRY(st, save(&r));
-  }
+  set_stage(&r);
+  COH_TRY(st, iterate_stage(&r, coh_inverse_objective, x, 1));
   memcpy(x, r.s.x, n * sizeof *x);
   r.rep.iterations = r.s.iteration;
   r.rep.objective_final = r.s.f;

@@ -10,6 +10,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/timer.h"
 #include "inverse/inverse_internal.h"
 #include "selftest/checks.h"
@@ -24,16 +25,6 @@ static const grad_case cases[] = {
     {"7x5x3 aniso", {7, 5, 3, 0.3, 0.2, 0.05}},
     {"33x17x9 jump1000", {33, 17, 9, 0.1, 0.1, 0.1}},
 };
-
-static double uniform(uint32_t stream, size_t i) {
-  uint32_t v = (uint32_t)i * 0x9e3779b9U ^ (stream * 0x85ebca6bU + 0x165667b1U);
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return (double)(v >> 8) / 16777216.0;
-}
 
 /* Runs the op on ctx; out holds gk then gm (2n doubles), in: the accumulators' start. */
 static coh_status run_on(coh_ctx *ctx, const coh_grid *g, const float *kappa, const double *phi,
@@ -74,11 +65,11 @@ static coh_status run_case(const grad_case *c, coh_ctx *device, coh_ctx *referen
   }
   for (size_t p = 0; p < n; p++) {
     const int block = (int)(p / 7 % 2); /* alternating runs: jumps of 1:1000 */
-    kappa[p] = (float)((block ? 1.0 : 1e-3) * (0.5 + uniform(1, p)));
-    phi[p] = 1.0 + uniform(2, p);
-    psi[p] = uniform(3, p) - 0.5;
-    dev[p] = ref[p] = uniform(4, p);
-    dev[n + p] = ref[n + p] = -uniform(5, p);
+    kappa[p] = (float)((block ? 1.0 : 1e-3) * (0.5 + coh_hash_uniform(1, p)));
+    phi[p] = 1.0 + coh_hash_uniform(2, p);
+    psi[p] = coh_hash_uniform(3, p) - 0.5;
+    dev[p] = ref[p] = coh_hash_uniform(4, p);
+    dev[n + p] = ref[n + p] = -coh_hash_uniform(5, p);
   }
   double t_dev = 0.0, t_ref = 0.0;
   COH_TRY(st, run_on(device, &c->g, kappa, phi, psi, dev, &t_dev));
