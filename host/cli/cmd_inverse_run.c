@@ -34,6 +34,16 @@ static void on_progress(void *user, const coh_inverse_progress *p) {
   double E = NAN;
   if (t->e->synthetic && t->e->track_e && p->stage == 1 && p->iteration % t->e->track_e == 0) {
     const double t0 = now();
+    if (t->e_initial <= 0.0) { /* the homogeneous fit's E, once */
+      const size_t n = coh_grid_nodes(&t->e->grid);
+      for (size_t q = 0; q < n; q++) {
+        t->mu[q] = (float)p->sigma_a_homogeneous;
+        t->kappa[q] = (float)(1.0 / (3.0 * (p->sigma_a_homogeneous + p->sigma_s_homogeneous)));
+      }
+      if (coh_inverse_bssrdf_error(t->ctx, &t->e->grid, t->e->C, t->e->truth_kappa, t->e->truth_mu,
+                                   t->kappa, t->mu, t->e->e_sources, &t->e_initial) != COH_SUCCESS)
+        t->e_initial = 0.0;
+    }
     coh_inverse_material(coh_grid_nodes(&t->e->grid), p->x, t->kappa, t->mu);
     if (coh_inverse_bssrdf_error(t->ctx, &t->e->grid, t->e->C, t->e->truth_kappa, t->e->truth_mu,
                                  t->kappa, t->mu, t->e->e_sources, &E) != COH_SUCCESS)
@@ -204,6 +214,7 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
     ao.user = &t;
     t.track_seconds = 0.0;
     t.e_half_seconds = -1.0;
+    t.e_initial = 0.0;
     t.rows = 0;
     cli_text_open(&t.history);
     coh_inverse_report rep;

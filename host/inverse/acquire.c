@@ -123,7 +123,9 @@ static void progress(run *r, const double *x) {
                                    r->s.f,
                                    coh_inverse_last_misfit(r->p),
                                    r->seconds_before + coh_now_seconds() - r->t0,
-                                   x};
+                                   x,
+                                   r->rep.sigma_a_homogeneous,
+                                   r->rep.sigma_s_homogeneous};
   r->o->progress(r->o->user, &pr);
 }
 

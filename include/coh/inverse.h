@@ -105,6 +105,7 @@ typedef struct coh_inverse_progress {
   double misfit;   /* its data term */
   double seconds;  /* since the run began (a resumed run counts its earlier time) */
   const double *x; /* the current parameters (2 * nodes; valid during the call) */
+  double sigma_a_homogeneous, sigma_s_homogeneous; /* the homogeneous fit (in stage 1) */
 } coh_inverse_progress;
 typedef void (*coh_inverse_progress_fn)(void *user, const coh_inverse_progress *progress);
 
