@@ -47,6 +47,7 @@ lib_sources = files(
   'nystrom/errors.c',
   'nystrom/adaptive.c',
   'nystrom/folder.c',
+  'nystrom/sampling.c',
 
   'solid/exemplar.c',
   'solid/pca.c',

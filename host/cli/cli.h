@@ -57,5 +57,7 @@ int cmd_nystrom(int argc, char **argv);
 int cmd_solid(int argc, char **argv);
 /* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */
 int cli_solid_demo(coh_ctx *ctx, const char *out_dir);
+/* The demo's kernel Nystrom part (cmd_nystrom_experiment.c): out_dir/nystrom; a coh_status. */
+int cli_nystrom_demo(coh_ctx *ctx, const char *out_dir);
 
 #endif

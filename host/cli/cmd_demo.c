@@ -174,6 +174,7 @@ int cmd_demo(int argc, char **argv) {
          path);
   if ((st = cli_solid_demo(ctx, out)) != COH_SUCCESS) goto done;
   if ((st = cli_diffusion_demo(ctx, out)) != COH_SUCCESS) goto done;
+  if ((st = cli_nystrom_demo(ctx, out)) != COH_SUCCESS) goto done;
   snprintf(path, sizeof path, "%s/demo.json", out);
   cli_text json;
   cli_text_open(&json);

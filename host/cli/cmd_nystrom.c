@@ -170,7 +170,8 @@ static coh_status write_folder(const char *dir, const coh_nystrom_synthetic_info
 }
 
 static int verb_sample(int argc, char **argv) {
-  const char *spec = NULL, *ncols = NULL, *nrows = NULL, *seed = NULL, *dir = NULL, *format = NULL;
+  const char *spec = NULL, *ncols = NULL, *nrows = NULL, *seed = NULL, *dir = NULL, *format = NULL,
+             *pattern_s = NULL;
   int reciprocal = 0, truth = 0, force = 0;
   const cli_option o[] = {
       {"synthetic", "SPEC", &spec, NULL, "generator, e.g. dipole:pixels=64x64,lights=32x32"},
@@ -178,6 +179,9 @@ static int verb_sample(int argc, char **argv) {
       {"rows", "N", &nrows, NULL, "sampled rows (default: as many as columns)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices (no rows written)"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
+      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+       "random (default): independent random rows and columns; colocated: rows at the pixels "
+       "nearest the sampled lights; spread: columns spread over the light grid, rows colocated"},
       {"truth", NULL, NULL, &truth, "also write the full matrix truth.npy"},
       {"force", NULL, NULL, &force, "write a truth larger than 4 GiB"},
       {"out-dir", "DIR", &dir, NULL, "folder for the .npy files (created)"},
@@ -226,7 +230,9 @@ static int verb_sample(int argc, char **argv) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--format '%s': npy or exr", format);
     goto cleanup;
   }
-  COH_TRY(st, nys_cli_sample(gen, c, r, reciprocal, (unsigned)sd, &smp));
+  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_RANDOM;
+  COH_TRY(st, nys_cli_pattern_parse(pattern_s, &pattern));
+  COH_TRY(st, nys_cli_sample_pattern(gen, c, r, reciprocal, pattern, (unsigned)sd, &smp));
   COH_TRY(st, nys_cli_make_dir(dir));
   if (exr) {
     COH_TRY(st, write_folder(dir, gi, &smp, reciprocal));

@@ -13,9 +13,6 @@ coh_status nys_cli_int(const char *option, const char *text, int lo, int hi, int
 coh_status nys_cli_double(const char *option, const char *text, double lo, double hi, double *out);
 coh_status nys_cli_grid(const char *option, const char *text, int *w, int *h);
 
-/* k distinct indices of [0, n) in a seeded random order. */
-void nys_cli_pick(int n, int k, unsigned seed, int *out);
-
 /* Writes a float32 array of shape (d0, d1[, d2]) (d2 <= 1 drops the axis) or int32 (d0). */
 coh_status nys_cli_write_f32(const char *path, const float *data, size_t d0, size_t d1, size_t d2);
 coh_status nys_cli_write_i32(const char *path, const int *data, size_t count);
@@ -31,6 +28,11 @@ typedef struct nys_cli_sampled {
 } nys_cli_sampled;
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                           unsigned seed, nys_cli_sampled *out);
+/* --pattern random|colocated|spread (NULL: random), and the samples of a generator so placed
+ * (coh_nystrom_pick_samples). */
+coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out);
+coh_status nys_cli_sample_pattern(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
+                                  coh_nystrom_pattern pattern, unsigned seed, nys_cli_sampled *out);
 void nys_cli_sampled_free(nys_cli_sampled *s);
 coh_nystrom_samples nys_cli_samples_of(const nys_cli_sampled *s, int reciprocal);
 

@@ -75,30 +75,6 @@ coh_status nys_cli_span(const char *option, const char *text, int limit, int *st
   return COH_SUCCESS;
 }
 
-static uint32_t mix(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
-void nys_cli_pick(int n, int k, unsigned seed, int *out) {
-  int *p = malloc(sizeof(int) * (size_t)n);
-  if (!p) return;
-  for (int i = 0; i < n; i++)
-    p[i] = i;
-  for (int i = n - 1; i > 0; i--) {
-    int j = (int)(mix(seed * 0x9e3779b9U ^ mix((uint32_t)i)) % (uint32_t)(i + 1));
-    int t = p[i];
-    p[i] = p[j];
-    p[j] = t;
-  }
-  memcpy(out, p, sizeof(int) * (size_t)k);
-  free(p);
-}
-
 /* ---- files ---------------------------------------------------------------------------------- */
 
 coh_status nys_cli_write_f32(const char *path, const float *data, size_t d0, size_t d1, size_t d2) {
@@ -220,8 +196,27 @@ void nys_cli_sampled_free(nys_cli_sampled *s) {
   memset(s, 0, sizeof *s);
 }
 
+coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out) {
+  if (!text || !strcmp(text, "random"))
+    *out = COH_NYSTROM_PATTERN_RANDOM;
+  else if (!strcmp(text, "colocated"))
+    *out = COH_NYSTROM_PATTERN_COLOCATED;
+  else if (!strcmp(text, "spread"))
+    *out = COH_NYSTROM_PATTERN_SPREAD;
+  else
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--pattern '%s': random, colocated or spread",
+                    text);
+  return COH_SUCCESS;
+}
+
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                           unsigned seed, nys_cli_sampled *out) {
+  return nys_cli_sample_pattern(gen, c, r, reciprocal, COH_NYSTROM_PATTERN_RANDOM, seed, out);
+}
+
+coh_status nys_cli_sample_pattern(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
+                                  coh_nystrom_pattern pattern, unsigned seed,
+                                  nys_cli_sampled *out) {
   memset(out, 0, sizeof *out);
   const coh_nystrom_synthetic_info *in = coh_nystrom_synthetic_get_info(gen);
   if (reciprocal && !in->symmetric)
@@ -247,12 +242,11 @@ coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int re
   if (!out->ci || !out->cols || (!reciprocal && (!out->ri || !out->rows))) {
     st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of memory for %d samples", c);
   } else {
-    nys_cli_pick(in->n, c, seed, out->ci);
-    st = coh_nystrom_synthetic_columns(gen, out->ci, c, out->cols);
-    if (st == COH_SUCCESS && !reciprocal) {
-      nys_cli_pick(in->m, r, seed + 7919u, out->ri);
+    st = coh_nystrom_pick_samples(in->pixel_w, in->pixel_h, in->light_w, in->light_h, pattern, seed,
+                                  c, out->ci, out->r, out->ri);
+    if (st == COH_SUCCESS) st = coh_nystrom_synthetic_columns(gen, out->ci, c, out->cols);
+    if (st == COH_SUCCESS && !reciprocal)
       st = coh_nystrom_synthetic_rows(gen, out->ri, r, out->rows);
-    }
   }
   if (st != COH_SUCCESS) nys_cli_sampled_free(out);
   return st;

@@ -147,11 +147,14 @@ cleanup:
 }
 
 /* Reconstructs the whole T with the given kernel and returns the eq. 5.10 error. */
+static double trial_rcond = 0.0; /* --rcond: 0 chooses by held-out rows */
+
 static coh_status trial(coh_ctx *ctx, const nys_cli_sampled *smp, coh_nystrom_kernel kernel,
                         double gamma, const float *truth, float *work, double *err,
                         coh_nystrom_plan_info *info) {
   coh_nystrom_options o;
   coh_nystrom_options_default(&o);
+  o.rcond = trial_rcond;
   o.kernel = kernel;
   o.gamma[0] = o.gamma[1] = o.gamma[2] = gamma;
   coh_nystrom_samples s = nys_cli_samples_of(smp, 0);
@@ -209,7 +212,8 @@ static coh_status parse_counts(const char *text, int limit, int *counts, int *n)
 
 int nys_cmd_experiment(int argc, char **argv) {
   const char *spec = NULL, *samples = NULL, *repeats = NULL, *sweep_at = NULL, *sweep_n = NULL,
-             *json_path = NULL, *dir = NULL, *device = NULL, *seed = NULL, *gamma_s = NULL;
+             *json_path = NULL, *dir = NULL, *device = NULL, *seed = NULL, *gamma_s = NULL,
+             *pattern_s = NULL, *rcond_s = NULL;
   int no_tsvd = 0;
   const cli_option o[] = {
       {"synthetic", "SPEC", &spec, NULL, "the generator (see coh nystrom sample --help)"},
@@ -218,7 +222,10 @@ int nys_cmd_experiment(int argc, char **argv) {
       {"sweep-samples", "S", &sweep_at, NULL, "sample count of the gamma sweep (default: largest)"},
       {"sweep", "N", &sweep_n, NULL, "gammas in the sweep, log-spaced over [0.01, 1] (default 25)"},
       {"seed", "S", &seed, NULL, "first random seed (default 1)"},
+      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+       "where rows and columns are sampled (default random; see docs/nystrom.md)"},
       {"gamma", "G", &gamma_s, NULL, "kernel Nystrom with this fixed gamma instead of eq. 5.9's"},
+      {"rcond", "V", &rcond_s, NULL, "fixed truncation for both methods (default: held-out rows)"},
       {"no-tsvd", NULL, NULL, &no_tsvd, "skip the SVD of T (large matrices)"},
       {"json", "FILE", &json_path, NULL, "write the results as JSON"},
       {"out-dir", "DIR", &dir, NULL, "write errors_vs_samples.png and gamma_sweep.png there"},
@@ -271,6 +278,10 @@ int nys_cmd_experiment(int argc, char **argv) {
   if (repeats) COH_TRY(st, nys_cli_int("repeats", repeats, 1, 1000, &reps));
   if (sweep_n) COH_TRY(st, nys_cli_int("sweep", sweep_n, 2, 1000, &nsweep));
   if (seed) COH_TRY(st, nys_cli_int("seed", seed, 0, 1 << 30, &sd));
+  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_RANDOM;
+  COH_TRY(st, nys_cli_pattern_parse(pattern_s, &pattern));
+  trial_rcond = 0.0;
+  if (rcond_s) COH_TRY(st, nys_cli_double("rcond", rcond_s, 1e-15, 0.99, &trial_rcond));
   double fixed_gamma = 0.0;
   if (gamma_s) COH_TRY(st, nys_cli_double("gamma", gamma_s, 1e-4, 1e4, &fixed_gamma));
   at = counts[ncounts - 1];
@@ -294,14 +305,16 @@ int nys_cmd_experiment(int argc, char **argv) {
   if (!no_tsvd) COH_TRY(st, tsvd_errors(truth, m, n, nch, tail, lim));
   if ((rc = cli_open_context("nystrom experiment", device, 0, &ctx))) goto done;
 
-  printf("%s: T %d x %d x %d, %d repeats, device %s, kernel gamma %s\n", spec, m, n, nch, reps,
-         coh_ctx_device(ctx)->id, gamma_s ? gamma_s : "estimated (eq. 5.9)");
+  printf("%s: T %d x %d x %d, %d repeats, %s samples, device %s, kernel gamma %s\n", spec, m, n,
+         nch, reps, coh_nystrom_pattern_name(pattern), coh_ctx_device(ctx)->id,
+         gamma_s ? gamma_s : "estimated (eq. 5.9)");
   printf("%8s %22s %22s %12s %10s %12s\n", "samples", "plain (mean +- sd)", "kernel (mean +- sd)",
          "TSVD@rank", "gamma", "rank95 f(A)");
   for (int i = 0; i < ncounts; i++) {
     for (int rep = 0; rep < reps; rep++) {
       const size_t x = (size_t)i * (size_t)reps + (size_t)rep;
-      COH_TRY(st, nys_cli_sample(gen, counts[i], counts[i], 0, (unsigned)(sd + 1000 * rep), &smp));
+      COH_TRY(st, nys_cli_sample_pattern(gen, counts[i], counts[i], 0, pattern,
+                                         (unsigned)(sd + 1000 * rep), &smp));
       coh_nystrom_plan_info info;
       COH_TRY(st, trial(ctx, &smp, COH_NYSTROM_KERNEL_IDENTITY, 0, truth, work, &ep[x], NULL));
       COH_TRY(st,
@@ -334,7 +347,7 @@ int nys_cmd_experiment(int argc, char **argv) {
   printf("\n");
 
   /* g(gamma) and the error against gamma at one sample count (the first sample set). */
-  COH_TRY(st, nys_cli_sample(gen, at, at, 0, (unsigned)sd, &smp));
+  COH_TRY(st, nys_cli_sample_pattern(gen, at, at, 0, pattern, (unsigned)sd, &smp));
   coh_nystrom_plan_info est;
   double est_err;
   COH_TRY(st, trial(ctx, &smp, COH_NYSTROM_KERNEL_POWER, 0, truth, work, &est_err, &est));
@@ -492,41 +505,15 @@ done:
 
 /* ---- demo ----------------------------------------------------------------------------------- */
 
-int nys_cmd_demo(int argc, char **argv) {
-  const char *dir = "results/nystrom", *device = NULL, *frames_s = NULL, *samples_s = NULL,
-             *size_s = NULL;
-  const cli_option o[] = {{"out", "DIR", &dir, NULL, "output folder (default results/nystrom)"},
-                          {"frames", "N", &frames_s, NULL, "spot positions (default 8)"},
-                          {"samples", "N", &samples_s, NULL, "reciprocal samples (default 40)"},
-                          {"size", "N", &size_s, NULL, "N x N surface points (default 64)"},
-                          {"device", "D", &device, NULL, "cl:N, cl:TEXT or cpu-ref"},
-                          {0}};
-  const cli_command cmd = {
-      "nystrom demo",
-      "[--out DIR] [--frames N] [--samples N] [--size N]",
-      "A textured, heterogeneous synthetic slab (dipole transport between NxN surface points) "
-      "reconstructed from a few dozen reciprocal samples and relit by a spot moving over the "
-      "surface; each frame is written as reconstruction | truth | 10x difference.",
-      NULL,
-      o,
-      0,
-      0};
-  const char *pos[1];
-  int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
-  if (rc >= 0) return rc;
-  rc = 0;
+/* The demo's work on an open context: outputs under dir, a report on stdout. */
+static coh_status nystrom_demo(coh_ctx *ctx, const char *dir, int frames, int ns, int size) {
   coh_status st = COH_SUCCESS;
   char spec[256];
   coh_nystrom_synthetic *gen = NULL;
-  coh_ctx *ctx = NULL;
   coh_nystrom_plan *plan = NULL;
   nys_cli_sampled smp;
   memset(&smp, 0, sizeof smp);
   float *lights = NULL, *relit = NULL, *truth = NULL, *row = NULL, *panel = NULL;
-  int frames = 8, ns = 40, size = 64;
-  if (frames_s) COH_TRY(st, nys_cli_int("frames", frames_s, 1, 1000, &frames));
-  if (size_s) COH_TRY(st, nys_cli_int("size", size_s, 8, 256, &size));
-  if (samples_s) COH_TRY(st, nys_cli_int("samples", samples_s, 2, size * size, &ns));
   /* 1/40 of the diffusion length 1/sigma_tr = 1.74 mm between points, whatever the size. */
   snprintf(spec, sizeof spec,
            "dipole:pixels=%dx%d,lights=%dx%d,sigma_a=0.1,sigma_s=1.0,spacing=%.6g,texture=0.4,"
@@ -535,8 +522,8 @@ int nys_cmd_demo(int argc, char **argv) {
   COH_TRY(st, coh_nystrom_synthetic_create(spec, &gen));
   const coh_nystrom_synthetic_info *gi = coh_nystrom_synthetic_get_info(gen);
   const int m = gi->m, n = gi->n, w = gi->pixel_w, h = gi->pixel_h;
-  if ((rc = cli_open_context("nystrom demo", device, 0, &ctx))) goto done;
-  COH_TRY(st, nys_cli_sample(gen, ns, 0, 1, 3u, &smp));
+  /* Reciprocal samples spread over the surface (farthest-point lights). */
+  COH_TRY(st, nys_cli_sample_pattern(gen, ns, 0, 1, COH_NYSTROM_PATTERN_SPREAD, 3u, &smp));
   coh_nystrom_samples s = nys_cli_samples_of(&smp, 1);
   COH_TRY(st, coh_nystrom_plan_create(ctx, &s, NULL, &plan));
   const coh_nystrom_plan_info *info = coh_nystrom_plan_get_info(plan);
@@ -575,8 +562,8 @@ int nys_cmd_demo(int argc, char **argv) {
   for (size_t e = 0; e < (size_t)m * frames; e++)
     top = fmax(top, truth[e]);
   const double exposure = log2(0.9 / top);
-  printf("nystrom demo: %s\n  %d reciprocal samples of %d, gamma %.4f, rank kept %d, relit %d "
-         "frames in %.3f s on %s\n",
+  printf("nystrom demo: %s\n  %d reciprocal samples (spread) of %d, gamma %.4f, rank kept %d, "
+         "relit %d frames in %.3f s on %s\n",
          spec, ns, n, info->gamma[0], info->rank_kept[0], frames, stats.seconds,
          coh_ctx_device(ctx)->id);
   double num = 0, den = 0;
@@ -613,8 +600,6 @@ int nys_cmd_demo(int argc, char **argv) {
   printf("  all frames: relative error %.3f%% (reconstruction | truth | 10x difference)\n",
          100 * sqrt(num / den));
 cleanup:
-  if (st != COH_SUCCESS) rc = cli_report("nystrom demo", st);
-done:
   free(lights);
   free(relit);
   free(truth);
@@ -622,7 +607,48 @@ done:
   free(panel);
   nys_cli_sampled_free(&smp);
   coh_nystrom_plan_destroy(&plan);
-  coh_ctx_destroy(&ctx);
   coh_nystrom_synthetic_destroy(&gen);
-  return rc;
+  return st;
+}
+
+int cli_nystrom_demo(coh_ctx *ctx, const char *out_dir) {
+  char dir[4096];
+  snprintf(dir, sizeof dir, "%s/nystrom", out_dir);
+  printf("\n== kernel Nystrom: a translucent slab's transport from 40 samples, relit\n");
+  return nystrom_demo(ctx, dir, 8, 40, 64);
+}
+
+int nys_cmd_demo(int argc, char **argv) {
+  const char *dir = "results/nystrom", *device = NULL, *frames_s = NULL, *samples_s = NULL,
+             *size_s = NULL;
+  const cli_option o[] = {{"out", "DIR", &dir, NULL, "output folder (default results/nystrom)"},
+                          {"frames", "N", &frames_s, NULL, "spot positions (default 8)"},
+                          {"samples", "N", &samples_s, NULL, "reciprocal samples (default 40)"},
+                          {"size", "N", &size_s, NULL, "N x N surface points (default 64)"},
+                          {"device", "D", &device, NULL, "cl:N, cl:TEXT or cpu-ref"},
+                          {0}};
+  const cli_command cmd = {
+      "nystrom demo",
+      "[--out DIR] [--frames N] [--samples N] [--size N]",
+      "A textured, heterogeneous synthetic slab (dipole transport between NxN surface points) "
+      "reconstructed from a few dozen reciprocal samples spread over the surface and relit by a "
+      "spot moving over it; each frame is written as reconstruction | truth | 10x difference.",
+      NULL,
+      o,
+      0,
+      0};
+  const char *pos[1];
+  int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
+  if (rc >= 0) return rc;
+  coh_status st = COH_SUCCESS;
+  coh_ctx *ctx = NULL;
+  int frames = 8, ns = 40, size = 64;
+  if (frames_s) COH_TRY(st, nys_cli_int("frames", frames_s, 1, 1000, &frames));
+  if (size_s) COH_TRY(st, nys_cli_int("size", size_s, 8, 256, &size));
+  if (samples_s) COH_TRY(st, nys_cli_int("samples", samples_s, 2, size * size, &ns));
+  if ((rc = cli_open_context("nystrom demo", device, 0, &ctx))) return rc;
+  st = nystrom_demo(ctx, dir, frames, ns, size);
+cleanup:
+  coh_ctx_destroy(&ctx);
+  return st == COH_SUCCESS ? 0 : cli_report("nystrom demo", st);
 }

@@ -252,6 +252,28 @@ coh_nystrom_folder_get_info(const coh_nystrom_folder *folder);
 COH_API coh_status coh_nystrom_folder_fetch(void *folder, const int *cols, int nc, float *col_data,
                                             const int *rows, int nr, float *row_data);
 
+/* ---- sampling patterns --------------------------------------------------------------------------
+ */
+
+/* Where c columns (lights on a light_w x light_h grid) and r rows (pixels on a pixel_w x pixel_h
+ * grid) are sampled; both grids span the same rectangle, as in the synthetic generator:
+ *   RANDOM     distinct lights and, independently, distinct pixels in seeded random orders (the
+ *              thesis' validation, 5.4.1);
+ *   COLOCATED  random lights; row s is the free pixel nearest light s (s < c; further rows random),
+ *              so A = T[I, J] holds the transport's peaks on its diagonal, as reciprocal sampling;
+ *   SPREAD     lights by farthest-point sampling from a seeded random start (every prefix is spread
+ *              over the grid), rows colocated.
+ * r = 0 (row_index NULL): columns only (reciprocal sampling). */
+typedef enum coh_nystrom_pattern {
+  COH_NYSTROM_PATTERN_RANDOM,
+  COH_NYSTROM_PATTERN_COLOCATED,
+  COH_NYSTROM_PATTERN_SPREAD
+} coh_nystrom_pattern;
+COH_API coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int light_h,
+                                            coh_nystrom_pattern pattern, uint32_t seed, int c,
+                                            int *col_index, int r, int *row_index);
+COH_API const char *coh_nystrom_pattern_name(coh_nystrom_pattern pattern);
+
 /* ---- synthetic transport ------------------------------------------------------------------------
  */
 
