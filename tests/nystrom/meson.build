@@ -3,6 +3,10 @@
 exe = executable('test_nystrom_estimate', 'test_estimate.c', dependencies: test_dep)
 test('nystrom_estimate', exe, suite: 'nystrom', timeout: 60)
 
+# sampling patterns: definitions by brute force, and their effect on cpu-ref (no device)
+exe = executable('test_nystrom_sampling', 'test_sampling.c', dependencies: test_dep)
+test('nystrom_sampling', exe, suite: 'nystrom', timeout: 60)
+
 exe = executable('test_nystrom_reconstruct', 'test_reconstruct.c', dependencies: test_internal_dep)
 foreach backend : test_backends
   test('nystrom_reconstruct@' + backend, exe, suite: 'nystrom', timeout: 120,

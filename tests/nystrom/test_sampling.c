@@ -1,0 +1,214 @@
+/* Sampling patterns (coh_nystrom_pick_samples): each pattern's definition checked by brute force
+ * (distinct indices in range, rows at the nearest free pixel, every spread light the farthest grid
+ * point from those before it), the seed's role, bad arguments, and the reason the patterns exist:
+ * on local transport at 1/20 of the diffusion length, spread samples reconstruct with a fraction
+ * of random samples' error (cpu-ref; no device needed). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "coh/context.h"
+#include "coh/nystrom.h"
+
+static int distinct_in_range(const int *v, int k, int limit) {
+  for (int a = 0; a < k; a++) {
+    if (v[a] < 0 || v[a] >= limit) return 0;
+    for (int b = 0; b < a; b++)
+      if (v[a] == v[b]) return 0;
+  }
+  return 1;
+}
+
+/* Position of grid point q in units of the grid's extent. */
+static void pos(int q, int w, int h, double *x, double *y) {
+  *x = w > 1 ? (double)(q % w) / (w - 1) : 0.5;
+  *y = h > 1 ? (double)(q / w) / (h - 1) : 0.5;
+}
+
+static double dist2(int a, int aw, int ah, int b, int bw, int bh) {
+  double ax, ay, bx, by;
+  pos(a, aw, ah, &ax, &ay);
+  pos(b, bw, bh, &bx, &by);
+  return (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
+}
+
+static double min_pair_distance(const int *v, int k, int w, int h) {
+  double best = INFINITY;
+  for (int a = 0; a < k; a++)
+    for (int b = 0; b < a; b++)
+      best = fmin(best, dist2(v[a], w, h, v[b], w, h));
+  return sqrt(best);
+}
+
+static void test_definitions(void) {
+  enum { PW = 40, PH = 30, LW = 17, LH = 13, C = 45, R = 60 };
+  int ci[C], ri[R], ci2[C], ri2[R];
+  /* random: distinct, in range, fixed by the seed, different for another seed */
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 5, C, ci, R, ri));
+  CHECK(distinct_in_range(ci, C, LW * LH) && distinct_in_range(ri, R, PW * PH),
+        "random: indices distinct and in range");
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 5, C, ci2, R, ri2));
+  CHECK(!memcmp(ci, ci2, sizeof ci) && !memcmp(ri, ri2, sizeof ri), "random: the seed fixes it");
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 6, C, ci2, R, ri2));
+  CHECK(memcmp(ci, ci2, sizeof ci) != 0, "random: another seed, other columns");
+
+  /* colocated: the first C rows are, in order, the free pixel nearest each light (brute force);
+   * the rest distinct and random */
+  CHECK_OK(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 5, C, ci2, 0, NULL));
+  CHECK_OK(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_COLOCATED, 5, C, ci, R, ri));
+  CHECK(!memcmp(ci, ci2, sizeof ci), "colocated: the columns of the random pattern, same seed");
+  CHECK(distinct_in_range(ri, R, PW * PH), "colocated: rows distinct and in range");
+  int nearest_ok = 1;
+  for (int s = 0; s < C; s++) {
+    double best = INFINITY;
+    for (int q = 0; q < PW * PH; q++) {
+      int taken = 0;
+      for (int t = 0; t < s; t++)
+        taken |= ri[t] == q;
+      if (!taken) best = fmin(best, dist2(q, PW, PH, ci[s], LW, LH));
+    }
+    if (dist2(ri[s], PW, PH, ci[s], LW, LH) > best * (1 + 1e-12) + 1e-15) nearest_ok = 0;
+  }
+  CHECK(nearest_ok, "colocated: row s is the free pixel nearest light s");
+  /* equal grids: the rows are the columns (reciprocal sampling's indices) */
+  int ce[C], re[C];
+  CHECK_OK(
+      coh_nystrom_pick_samples(LW, LH, LW, LH, COH_NYSTROM_PATTERN_COLOCATED, 9, C, ce, C, re));
+  CHECK(!memcmp(ce, re, sizeof ce), "colocated on equal grids: I = J");
+
+  /* spread: every light is a farthest grid point from the lights before it */
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_SPREAD, 5, C, ci, R, ri));
+  CHECK(distinct_in_range(ci, C, LW * LH) && distinct_in_range(ri, R, PW * PH),
+        "spread: indices distinct and in range");
+  int farthest_ok = 1;
+  for (int s = 1; s < C; s++) {
+    double got = INFINITY, best = 0.0;
+    for (int t = 0; t < s; t++)
+      got = fmin(got, dist2(ci[s], LW, LH, ci[t], LW, LH));
+    for (int q = 0; q < LW * LH; q++) {
+      double d = INFINITY;
+      for (int t = 0; t < s; t++)
+        d = fmin(d, dist2(q, LW, LH, ci[t], LW, LH));
+      best = fmax(best, d);
+    }
+    if (got < best * (1 - 1e-12)) farthest_ok = 0;
+  }
+  CHECK(farthest_ok, "spread: each light is a farthest point from the earlier ones");
+  CHECK_OK(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 5, C, ci2, 0, NULL));
+  const double gap_spread = min_pair_distance(ci, C, LW, LH);
+  const double gap_random = min_pair_distance(ci2, C, LW, LH);
+  CHECK(gap_spread > 1.5 * gap_random, "spread: nearest pair %.3f vs random %.3f", gap_spread,
+        gap_random);
+  /* a 1 x 1 light grid and every light of a grid */
+  int one = -1, all[LW * LH];
+  CHECK_OK(coh_nystrom_pick_samples(3, 3, 1, 1, COH_NYSTROM_PATTERN_SPREAD, 1, 1, &one, 1, ri));
+  CHECK(one == 0 && ri[0] == 4, "1x1 light grid: light 0, row the centre pixel (got %d, %d)", one,
+        ri[0]);
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_SPREAD, 2, LW * LH, all, 0,
+                                    NULL));
+  CHECK(distinct_in_range(all, LW * LH, LW * LH), "spread over every light: a permutation");
+
+  /* bad arguments */
+  CHECK_FAILS_WITH(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_SPREAD, 1,
+                                            LW * LH + 1, all, 0, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(
+      coh_nystrom_pick_samples(2, 2, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 1, 3, ci, 5, ri),
+      COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_RANDOM, 1, 3, ci, 3, NULL),
+      COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(
+      coh_nystrom_pick_samples(PW, PH, 0, LH, COH_NYSTROM_PATTERN_RANDOM, 1, 3, ci, 0, NULL),
+      COH_ERROR_INVALID_ARGUMENT);
+  CHECK_FAILS_WITH(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, (coh_nystrom_pattern)7, 1, 3, ci, 0, NULL),
+      COH_ERROR_INVALID_ARGUMENT);
+}
+
+/* The eq. 5.10 error of a reconstruction from c columns and rows placed by the pattern. */
+static double pattern_error(coh_ctx *ctx, const coh_nystrom_synthetic *gen, const float *truth,
+                            coh_nystrom_pattern pattern, coh_nystrom_kernel kernel, uint32_t seed,
+                            int c) {
+  const coh_nystrom_synthetic_info *gi = coh_nystrom_synthetic_get_info(gen);
+  int *ci = malloc(sizeof(int) * (size_t)c), *ri = malloc(sizeof(int) * (size_t)c);
+  float *cols = malloc(sizeof(float) * (size_t)gi->m * (size_t)c);
+  float *rows = malloc(sizeof(float) * (size_t)c * (size_t)gi->n);
+  float *out = malloc(sizeof(float) * (size_t)gi->m * (size_t)gi->n);
+  double err = INFINITY;
+  coh_nystrom_plan *plan = NULL;
+  if (ci && ri && cols && rows && out &&
+      coh_nystrom_pick_samples(gi->pixel_w, gi->pixel_h, gi->light_w, gi->light_h, pattern, seed, c,
+                               ci, c, ri) == COH_SUCCESS &&
+      coh_nystrom_synthetic_columns(gen, ci, c, cols) == COH_SUCCESS &&
+      coh_nystrom_synthetic_rows(gen, ri, c, rows) == COH_SUCCESS) {
+    coh_nystrom_samples s = {gi->m, gi->n, 1, c, ci, cols, NULL, NULL, c, ri, rows};
+    coh_nystrom_options o;
+    coh_nystrom_options_default(&o);
+    o.kernel = kernel;
+    if (coh_nystrom_plan_create(ctx, &s, &o, &plan) == COH_SUCCESS &&
+        coh_nystrom_reconstruct_block(plan, 0, gi->m, 0, gi->n, out, NULL) == COH_SUCCESS)
+      err = coh_nystrom_unsampled_error(truth, out, gi->m, gi->n, 1, ri, c, ci, c);
+  }
+  coh_nystrom_plan_destroy(&plan);
+  free(ci);
+  free(ri);
+  free(cols);
+  free(rows);
+  free(out);
+  return err;
+}
+
+static void test_reconstruction_gain(void) {
+  coh_ctx *ctx = NULL;
+  coh_nystrom_synthetic *gen = NULL;
+  CHECK_OK(coh_ctx_create(&ctx, "cpu-ref"));
+  /* Pixel spacing 1/20 of the diffusion length (1/sigma_tr = 1.74 mm): the patch spans 1.6 of
+   * them, the transport is local. */
+  CHECK_OK(coh_nystrom_synthetic_create(
+      "dipole:pixels=32x32,lights=16x16,sigma_a=0.1,sigma_s=1,spacing=0.087", &gen));
+  if (!ctx || !gen) goto cleanup;
+  const coh_nystrom_synthetic_info *gi = coh_nystrom_synthetic_get_info(gen);
+  float *truth = malloc(sizeof(float) * (size_t)gi->m * (size_t)gi->n);
+  if (!truth || coh_nystrom_synthetic_block(gen, 0, gi->m, 0, gi->n, truth) != COH_SUCCESS) {
+    CHECK(0, "the truth");
+    free(truth);
+    goto cleanup;
+  }
+  double rnd = 0, spr = 0, spr_plain = 0, worst_spr = 0;
+  const int sets = 4;
+  for (uint32_t seed = 1; seed <= (uint32_t)sets; seed++) {
+    const double er = pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_RANDOM,
+                                    COH_NYSTROM_KERNEL_POWER, seed, 30);
+    const double es = pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD,
+                                    COH_NYSTROM_KERNEL_POWER, seed, 30);
+    const double ep = pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD,
+                                    COH_NYSTROM_KERNEL_IDENTITY, seed, 30);
+    rnd += er / sets;
+    spr += es / sets;
+    spr_plain += ep / sets;
+    worst_spr = fmax(worst_spr, es);
+  }
+  check_note("30 samples, 1/20 diffusion length: kernel error random %.3f%%, spread %.3f%% "
+             "(worst %.3f%%), plain spread %.3f%%",
+             100 * rnd, 100 * spr, 100 * worst_spr, 100 * spr_plain);
+  /* Measured: random 8.6%, spread 2.1% (kernel), plain spread 4.4%. */
+  CHECK(isfinite(rnd) && spr < 0.5 * rnd, "spread samples halve the error of random ones");
+  CHECK(worst_spr < 0.5 * rnd, "every spread sample set beats half the random mean");
+  CHECK(spr < 0.75 * spr_plain, "the kernel stays below plain Nystrom on spread samples");
+  free(truth);
+cleanup:
+  coh_nystrom_synthetic_destroy(&gen);
+  coh_ctx_destroy(&ctx);
+}
+
+int main(void) {
+  test_definitions();
+  test_reconstruction_gain();
+  return check_finish("nystrom_sampling");
+}
