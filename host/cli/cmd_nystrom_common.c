@@ -389,8 +389,10 @@ void nys_cli_input_options(cli_option *o, int *k, nys_cli_inputs *in) {
 void nys_cli_plan_option_list(cli_option *o, int *k, nys_cli_plan_args *a) {
   o[(*k)++] = (cli_option){"kernel", "power|identity", &a->kernel, NULL,
                            "f(x) = x^gamma (kernel Nystrom, default) or x (plain Nystrom)"};
-  o[(*k)++] = (cli_option){"gamma", "auto|G[,G,G]", &a->gamma, NULL,
-                           "fixed gamma (one, or one per RGB channel); default auto (eq. 5.9)"};
+  o[(*k)++] = (cli_option){"gamma", "auto|heldout|G[,G,G]", &a->gamma, NULL,
+                           "auto (default): eq. 5.9; heldout: eq. 5.9's or a grid gamma, whichever "
+                           "predicts held-out sampled rows best; or fixed (one, or one per RGB "
+                           "channel)"};
   o[(*k)++] = (cli_option){"rcond", "auto|V", &a->rcond, NULL,
                            "pseudo-inverse truncation; auto: by held-out sampled rows"};
   o[(*k)++] = (cli_option){"gemm", "auto|host|clblast", &a->gemm, NULL,
@@ -415,7 +417,9 @@ coh_status nys_cli_plan_options(const nys_cli_plan_args *a, coh_nystrom_options 
     else
       return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--kernel '%s': power or identity", a->kernel);
   }
-  if (a->gamma && strcmp(a->gamma, "auto") != 0) {
+  if (a->gamma && !strcmp(a->gamma, "heldout")) {
+    o->gamma_rule = COH_NYSTROM_GAMMA_HELDOUT;
+  } else if (a->gamma && strcmp(a->gamma, "auto") != 0) {
     char buf[128];
     snprintf(buf, sizeof buf, "%s", a->gamma);
     int n = 0;
@@ -479,6 +483,7 @@ void nys_cli_json_plan(FILE *f, const coh_nystrom_plan_info *in) {
           in->m, in->n, in->r, in->c, in->channels, in->reciprocal ? "true" : "false",
           in->kernel == COH_NYSTROM_KERNEL_POWER ? "power" : "identity");
   nys_cli_json_doubles(f, "gamma", in->gamma, in->channels);
+  nys_cli_json_doubles(f, "objective_gamma", in->objective_gamma, in->channels);
   nys_cli_json_doubles(f, "rank_factor", in->rank_factor, in->channels);
   nys_cli_json_doubles(f, "slope_factor", in->slope_factor, in->channels);
   nys_cli_json_doubles(f, "objective", in->objective, in->channels);

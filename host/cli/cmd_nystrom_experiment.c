@@ -148,6 +148,7 @@ cleanup:
 
 /* Reconstructs the whole T with the given kernel and returns the eq. 5.10 error. */
 static double trial_rcond = 0.0; /* --rcond: 0 chooses by held-out rows */
+static coh_nystrom_gamma_rule trial_rule = COH_NYSTROM_GAMMA_OBJECTIVE; /* --gamma heldout */
 
 static coh_status trial(coh_ctx *ctx, const nys_cli_sampled *smp, coh_nystrom_kernel kernel,
                         double gamma, const float *truth, float *work, double *err,
@@ -155,6 +156,7 @@ static coh_status trial(coh_ctx *ctx, const nys_cli_sampled *smp, coh_nystrom_ke
   coh_nystrom_options o;
   coh_nystrom_options_default(&o);
   o.rcond = trial_rcond;
+  o.gamma_rule = trial_rule;
   o.kernel = kernel;
   o.gamma[0] = o.gamma[1] = o.gamma[2] = gamma;
   coh_nystrom_samples s = nys_cli_samples_of(smp, 0);
@@ -224,7 +226,8 @@ int nys_cmd_experiment(int argc, char **argv) {
       {"seed", "S", &seed, NULL, "first random seed (default 1)"},
       {"pattern", "random|colocated|spread", &pattern_s, NULL,
        "where rows and columns are sampled (default random; see docs/nystrom.md)"},
-      {"gamma", "G", &gamma_s, NULL, "kernel Nystrom with this fixed gamma instead of eq. 5.9's"},
+      {"gamma", "G|heldout", &gamma_s, NULL,
+       "kernel Nystrom with this fixed gamma, or the held-out rule, instead of eq. 5.9's"},
       {"rcond", "V", &rcond_s, NULL, "fixed truncation for both methods (default: held-out rows)"},
       {"no-tsvd", NULL, NULL, &no_tsvd, "skip the SVD of T (large matrices)"},
       {"json", "FILE", &json_path, NULL, "write the results as JSON"},
@@ -283,7 +286,11 @@ int nys_cmd_experiment(int argc, char **argv) {
   trial_rcond = 0.0;
   if (rcond_s) COH_TRY(st, nys_cli_double("rcond", rcond_s, 1e-15, 0.99, &trial_rcond));
   double fixed_gamma = 0.0;
-  if (gamma_s) COH_TRY(st, nys_cli_double("gamma", gamma_s, 1e-4, 1e4, &fixed_gamma));
+  trial_rule = COH_NYSTROM_GAMMA_OBJECTIVE;
+  if (gamma_s && !strcmp(gamma_s, "heldout"))
+    trial_rule = COH_NYSTROM_GAMMA_HELDOUT;
+  else if (gamma_s)
+    COH_TRY(st, nys_cli_double("gamma", gamma_s, 1e-4, 1e4, &fixed_gamma));
   at = counts[ncounts - 1];
   if (sweep_at) COH_TRY(st, nys_cli_int("sweep-samples", sweep_at, 1, lim, &at));
   const size_t count = (size_t)m * (size_t)n * (size_t)nch;
@@ -369,8 +376,10 @@ int nys_cmd_experiment(int argc, char **argv) {
     free(sv);
     if (st != COH_SUCCESS) goto cleanup;
   }
-  printf("gamma sweep at %d samples (estimated gamma %.4f: error %.4f%%, rank95 of f(T) %d):\n", at,
-         est.gamma[0], 100 * est_err, rank_ft);
+  printf("gamma sweep at %d samples (estimated gamma %.4f%s: error %.4f%%, eq. 5.9's gamma %.4f, "
+         "rank95 of f(T) %d):\n",
+         at, est.gamma[0], trial_rule == COH_NYSTROM_GAMMA_HELDOUT ? " by held-out rows" : "",
+         100 * est_err, est.objective_gamma[0], rank_ft);
   for (int j = 0; j < nsweep; j++) {
     sw[j] = 0.01 * pow(100.0, (double)j / (nsweep - 1));
     coh_nystrom_plan_info info;

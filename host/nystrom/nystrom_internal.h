@@ -18,11 +18,12 @@
 #define NYS_MAP_TOL_ULP(exponent) (24.0 + 2.0 * (exponent))
 
 typedef struct nys_channel {
-  double gamma; /* the kernel's gamma (1 for identity) */
-  double scale; /* largest sampled entry: data are divided by it before f */
-  int k;        /* kept rank */
-  float *m;     /* c x k: V_k Sigma_k^-1/2 */
-  float *rf;    /* k x n: Sigma_k^-1/2 U_k^T f(R) */
+  double gamma;           /* the kernel's gamma (1 for identity) */
+  double gamma_objective; /* eq. 5.9's minimiser (0 when gamma was fixed) */
+  double scale;           /* largest sampled entry: data are divided by it before f */
+  int k;                  /* kept rank */
+  float *m;               /* c x k: V_k Sigma_k^-1/2 */
+  float *rf;              /* k x n: Sigma_k^-1/2 U_k^T f(R) */
   double e_r, e_s, g;
   int rank95;
   double rcond, cv_error;

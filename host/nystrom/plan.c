@@ -49,6 +49,10 @@ static coh_status resolve_options(const coh_nystrom_options *in, coh_nystrom_opt
   if (out->negatives != COH_NYSTROM_NEGATIVE_CLAMP && out->negatives != COH_NYSTROM_NEGATIVE_REFUSE)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "nystrom: unknown negatives policy %d",
                     (int)out->negatives);
+  if (out->gamma_rule != COH_NYSTROM_GAMMA_OBJECTIVE &&
+      out->gamma_rule != COH_NYSTROM_GAMMA_HELDOUT)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "nystrom: unknown gamma rule %d",
+                    (int)out->gamma_rule);
   if (out->block_rows < 0)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "nystrom: block_rows = %d, must be >= 0",
                     out->block_rows);
@@ -311,14 +315,11 @@ cleanup:
   return st;
 }
 
-/* SVD of f(A), truncation, M and W, then Rf. */
-/* The held-out truncation choice on f(A) (before the SVD overwrites it). */
-static coh_status choose_truncation(coh_nystrom_plan *p, const double *fa, const validation *v,
-                                    int ch) {
-  nys_channel *c = &p->ch[ch];
-  c->rcond = p->opt.rcond > 0.0 ? p->opt.rcond : NYS_RCOND_FALLBACK;
-  c->cv_error = NAN;
-  if (p->opt.rcond > 0.0 || v->nv < 1) return COH_SUCCESS;
+/* The held-out error of f(A) at gamma (fa: r x c, f(A) at that gamma) and the truncation that
+ * attains it (truncation.c). */
+static coh_status heldout(const coh_nystrom_plan *p, const double *fa, const validation *v, int ch,
+                          double gamma, double *rcond, double *cv_error) {
+  const nys_channel *c = &p->ch[ch];
   const size_t count = (size_t)p->r * (size_t)v->nv, nch = (size_t)p->channels;
   const int power = p->opt.kernel == COH_NYSTROM_KERNEL_POWER;
   double *frv = coh_malloc(count * sizeof(double), "f(R) on validation columns");
@@ -329,13 +330,38 @@ static coh_status choose_truncation(coh_nystrom_plan *p, const double *fa, const
   } else {
     for (size_t e = 0; e < count; e++) {
       tv[e] = v->tv[e * nch + (size_t)ch];
-      frv[e] = kernel_of(tv[e], 1.0 / c->scale, c->gamma, power);
+      frv[e] = kernel_of(tv[e], 1.0 / c->scale, gamma, power);
     }
-    const nys_cv_input in = {p->r, p->c, v->nv, fa, frv, tv, c->gamma, c->scale, power};
-    st = nys_choose_rcond(&in, &c->rcond, &c->cv_error);
+    const nys_cv_input in = {p->r, p->c, v->nv, fa, frv, tv, gamma, c->scale, power};
+    st = nys_choose_rcond(&in, rcond, cv_error);
   }
   free(frv);
   free(tv);
+  return st;
+}
+
+/* The held-out truncation choice on f(A) (before the SVD overwrites it). */
+static coh_status choose_truncation(coh_nystrom_plan *p, const double *fa, const validation *v,
+                                    int ch) {
+  nys_channel *c = &p->ch[ch];
+  c->rcond = p->opt.rcond > 0.0 ? p->opt.rcond : NYS_RCOND_FALLBACK;
+  c->cv_error = NAN;
+  if (p->opt.rcond > 0.0 || v->nv < 1) return COH_SUCCESS;
+  return heldout(p, fa, v, ch, c->gamma, &c->rcond, &c->cv_error);
+}
+
+/* The held-out error at gamma (f(A) built here). */
+static coh_status heldout_at(const coh_nystrom_plan *p, const float *a, const validation *v, int ch,
+                             double gamma, double *cv_error) {
+  const int power = p->opt.kernel == COH_NYSTROM_KERNEL_POWER;
+  const size_t count = (size_t)p->r * (size_t)p->c;
+  double *fa = coh_malloc(count * sizeof(double), "f(A)"), rcond;
+  if (!fa) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t e = 0; e < count; e++)
+    fa[e] = kernel_of(a[e * (size_t)p->channels + (size_t)ch], 1.0 / p->ch[ch].scale, gamma, power);
+  coh_status st = heldout(p, fa, v, ch, gamma, &rcond, cv_error);
+  free(fa);
+  if (st == COH_SUCCESS && !isfinite(*cv_error)) *cv_error = INFINITY;
   return st;
 }
 
@@ -403,9 +429,14 @@ cleanup:
   return st;
 }
 
-static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, int ch) {
+/* gamma per channel: fixed, eq. 5.9's minimiser, or (COH_NYSTROM_GAMMA_HELDOUT) whichever of that
+ * minimiser and the grid 10^-2 .. 1 (quarter decades) predicts held-out sampled rows best. The grid
+ * stops at 0.01: the float pipeline amplifies its rounding by 1/gamma. */
+#define HELDOUT_GAMMAS 9
+static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const validation *v, int ch) {
   nys_channel *c = &p->ch[ch];
   coh_status st;
+  c->gamma_objective = 0.0;
   if (p->opt.kernel == COH_NYSTROM_KERNEL_IDENTITY || p->opt.gamma[ch] > 0.0) {
     c->gamma = p->opt.kernel == COH_NYSTROM_KERNEL_IDENTITY ? 1.0 : p->opt.gamma[ch];
     st = coh_nystrom_objective(a, p->r, p->c, p->channels, ch, c->gamma, &p->opt.estimate, &c->e_r,
@@ -416,11 +447,30 @@ static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, int ch) {
   coh_nystrom_kernel_fit fit;
   st = coh_nystrom_estimate_kernel(a, p->r, p->c, p->channels, ch, &p->opt.estimate, &fit);
   if (st != COH_SUCCESS) return st;
-  c->gamma = fit.gamma;
+  c->gamma = c->gamma_objective = fit.gamma;
   c->e_r = fit.rank_factor;
   c->e_s = fit.slope_factor;
   c->g = fit.objective;
-  return COH_SUCCESS;
+  if (p->opt.gamma_rule != COH_NYSTROM_GAMMA_HELDOUT || v->nv < 1 || p->r < 2) return COH_SUCCESS;
+  double best = fit.gamma, best_err;
+  COH_TRY(st, heldout_at(p, a, v, ch, fit.gamma, &best_err));
+  for (int q = 0; q < HELDOUT_GAMMAS; q++) {
+    const double gamma = pow(10.0, -2.0 + 0.25 * q);
+    double err;
+    COH_TRY(st, heldout_at(p, a, v, ch, gamma, &err));
+    if (err < best_err) {
+      best_err = err;
+      best = gamma;
+    }
+  }
+  if (best != fit.gamma) {
+    c->gamma = best;
+    COH_TRY(st, coh_nystrom_objective(a, p->r, p->c, p->channels, ch, best, &p->opt.estimate,
+                                      &c->e_r, &c->e_s));
+    c->g = c->e_r * c->e_s;
+  }
+cleanup:
+  return st;
 }
 
 static void fill_info(coh_nystrom_plan *p, const scan_state *s, double a_mismatch, double t0) {
@@ -437,6 +487,7 @@ static void fill_info(coh_nystrom_plan *p, const scan_state *s, double a_mismatc
   for (int ch = 0; ch < p->channels; ch++) {
     const nys_channel *c = &p->ch[ch];
     in->gamma[ch] = c->gamma;
+    in->objective_gamma[ch] = c->gamma_objective;
     in->rank_factor[ch] = c->e_r;
     in->slope_factor[ch] = c->e_s;
     in->objective[ch] = c->g;
@@ -525,7 +576,7 @@ coh_status coh_nystrom_plan_create(coh_ctx *ctx, const coh_nystrom_samples *s,
   }
   COH_TRY(st, gather_validation(p, s->rows, &valid));
   for (int ch = 0; ch < p->channels; ch++) {
-    COH_TRY(st, choose_kernel(p, a, ch));
+    COH_TRY(st, choose_kernel(p, a, &valid, ch));
     COH_TRY(st, build_channel(p, a, s->rows, &valid, ch));
   }
   fill_info(p, &scan, mismatch, t0);

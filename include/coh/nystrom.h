@@ -113,6 +113,15 @@ typedef enum coh_nystrom_negatives {
   COH_NYSTROM_NEGATIVE_REFUSE = 1, /* COH_ERROR_BAD_INPUT naming the first one */
 } coh_nystrom_negatives;
 
+/* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). */
+typedef enum coh_nystrom_gamma_rule {
+  COH_NYSTROM_GAMMA_OBJECTIVE = 0, /* eq. 5.9: golden-section minimum of g = e_r e_s (default) */
+  /* eq. 5.9's minimiser or a gamma of the grid 10^-2 .. 1 (quarter decades), whichever predicts
+   * held-out sampled rows best (the held-out folds of the truncation choice); needs r >= 2 and
+   * unsampled columns, else falls back to eq. 5.9 */
+  COH_NYSTROM_GAMMA_HELDOUT = 1,
+} coh_nystrom_gamma_rule;
+
 typedef struct coh_nystrom_options {
   coh_nystrom_kernel kernel;
   double gamma[COH_NYSTROM_MAX_CHANNELS]; /* > 0: fixed gamma; 0: estimated per channel */
@@ -124,6 +133,7 @@ typedef struct coh_nystrom_options {
   coh_nystrom_negatives negatives;
   int block_rows;     /* rows per block; 0: block_bytes / (4 * output width), at least 1 */
   size_t block_bytes; /* output bytes per channel per block when block_rows is 0; default 2 MiB */
+  coh_nystrom_gamma_rule gamma_rule;
 } coh_nystrom_options;
 
 COH_API void coh_nystrom_options_default(coh_nystrom_options *options);
@@ -134,8 +144,9 @@ typedef struct coh_nystrom_plan_info {
   int m, n, r, c, channels, reciprocal;
   coh_nystrom_kernel kernel;
   double gamma[COH_NYSTROM_MAX_CHANNELS];
-  double rank_factor[COH_NYSTROM_MAX_CHANNELS];  /* e_r of f(A) at gamma */
-  double slope_factor[COH_NYSTROM_MAX_CHANNELS]; /* e_s at gamma */
+  double objective_gamma[COH_NYSTROM_MAX_CHANNELS]; /* eq. 5.9's minimiser; 0 if gamma was fixed */
+  double rank_factor[COH_NYSTROM_MAX_CHANNELS];     /* e_r of f(A) at gamma */
+  double slope_factor[COH_NYSTROM_MAX_CHANNELS];    /* e_s at gamma */
   double objective[COH_NYSTROM_MAX_CHANNELS];
   int rank_kept[COH_NYSTROM_MAX_CHANNELS]; /* singular values of f(A) kept by rcond */
   int rank95[COH_NYSTROM_MAX_CHANNELS];

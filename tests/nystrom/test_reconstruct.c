@@ -296,10 +296,10 @@ static void test_gamma_recovery(void) {
     char spec[128];
     snprintf(spec, sizeof spec, "lowrank:m=600,n=500,k=%d,p=%g,mnoise=%g,seed=3", cases[t].k,
              cases[t].p, cases[t].noise);
-    double ratio[3], gain[3];
+    double ratio[3], gain[3], held_ratio[3];
     for (int rep = 0; rep < 3; rep++) {
       problem p;
-      ratio[rep] = gain[rep] = NAN;
+      ratio[rep] = gain[rep] = held_ratio[rep] = NAN;
       if (!problem_make(&p, spec, cases[t].s, cases[t].s, 2 + (uint32_t)rep)) continue;
       const coh_nystrom_samples s = samples_of(&p);
       coh_nystrom_options o = options(COH_NYSTROM_KERNEL_POWER, 0.0, 0.0);
@@ -323,8 +323,18 @@ static void test_gamma_recovery(void) {
       float *r = reconstruct(ctx, &s, &op, NULL);
       double plain = r ? unsampled_error(&p, r) : NAN;
       free(r);
+      coh_nystrom_options oh = options(COH_NYSTROM_KERNEL_POWER, 0.0, 0.0);
+      oh.gamma_rule = COH_NYSTROM_GAMMA_HELDOUT;
+      coh_nystrom_plan_info hinfo;
+      r = reconstruct(ctx, &s, &oh, &hinfo);
+      double held = r ? unsampled_error(&p, r) : NAN;
+      free(r);
       ratio[rep] = est / best;
       gain[rep] = plain / est;
+      held_ratio[rep] = held / best;
+      printf("  held-out rule: gamma %.3f error %.2e (ratio %.2f)\n", hinfo.gamma[0], held,
+             held_ratio[rep]);
+      CHECK(hinfo.objective_gamma[0] == info.gamma[0], "held-out rule reports eq. 5.9's gamma");
       printf("  (UV^T)^%g, k %d, %d samples, set %d: gamma %.3f error %.2e; sweep best %.3f "
              "%.2e (ratio %.2f); plain %.2e (%.1fx)\n",
              cases[t].p, cases[t].k, cases[t].s, rep, info.gamma[0], est, best_gamma, best,
@@ -335,6 +345,8 @@ static void test_gamma_recovery(void) {
     CHECK(median3(ratio) <= 1.2, "p = %g: median error ratio to the sweep's best %g > 1.2",
           cases[t].p, median3(ratio));
     CHECK(median3(gain) >= 2.0, "p = %g: median plain / kernel %g < 2", cases[t].p, median3(gain));
+    CHECK(median3(held_ratio) <= 1.2, "p = %g: held-out rule, median ratio to the best %g > 1.2",
+          cases[t].p, median3(held_ratio));
   }
 }
 

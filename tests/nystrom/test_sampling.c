@@ -132,9 +132,9 @@ static void test_definitions(void) {
 }
 
 /* The eq. 5.10 error of a reconstruction from c columns and rows placed by the pattern. */
-static double pattern_error(coh_ctx *ctx, const coh_nystrom_synthetic *gen, const float *truth,
-                            coh_nystrom_pattern pattern, coh_nystrom_kernel kernel, uint32_t seed,
-                            int c) {
+static double pattern_error_with(coh_ctx *ctx, const coh_nystrom_synthetic *gen, const float *truth,
+                                 coh_nystrom_pattern pattern, coh_nystrom_kernel kernel,
+                                 double gamma, coh_nystrom_gamma_rule rule, uint32_t seed, int c) {
   const coh_nystrom_synthetic_info *gi = coh_nystrom_synthetic_get_info(gen);
   int *ci = malloc(sizeof(int) * (size_t)c), *ri = malloc(sizeof(int) * (size_t)c);
   float *cols = malloc(sizeof(float) * (size_t)gi->m * (size_t)c);
@@ -151,6 +151,8 @@ static double pattern_error(coh_ctx *ctx, const coh_nystrom_synthetic *gen, cons
     coh_nystrom_options o;
     coh_nystrom_options_default(&o);
     o.kernel = kernel;
+    o.gamma[0] = gamma;
+    o.gamma_rule = rule;
     if (coh_nystrom_plan_create(ctx, &s, &o, &plan) == COH_SUCCESS &&
         coh_nystrom_reconstruct_block(plan, 0, gi->m, 0, gi->n, out, NULL) == COH_SUCCESS)
       err = coh_nystrom_unsampled_error(truth, out, gi->m, gi->n, 1, ri, c, ci, c);
@@ -162,6 +164,13 @@ static double pattern_error(coh_ctx *ctx, const coh_nystrom_synthetic *gen, cons
   free(rows);
   free(out);
   return err;
+}
+
+static double pattern_error(coh_ctx *ctx, const coh_nystrom_synthetic *gen, const float *truth,
+                            coh_nystrom_pattern pattern, coh_nystrom_kernel kernel, uint32_t seed,
+                            int c) {
+  return pattern_error_with(ctx, gen, truth, pattern, kernel, 0.0, COH_NYSTROM_GAMMA_OBJECTIVE,
+                            seed, c);
 }
 
 static void test_reconstruction_gain(void) {
@@ -201,6 +210,30 @@ static void test_reconstruction_gain(void) {
   CHECK(isfinite(rnd) && spr < 0.5 * rnd, "spread samples halve the error of random ones");
   CHECK(worst_spr < 0.5 * rnd, "every spread sample set beats half the random mean");
   CHECK(spr < 0.75 * spr_plain, "the kernel stays below plain Nystrom on spread samples");
+
+  /* The held-out gamma rule against a sweep of fixed gammas on one spread set: eq. 5.9's gamma
+   * (0.27 here) sits well above the error's minimum on dipole transport; the held-out rule should
+   * land within 10% of the sweep's best error (it picks from a grid, so it can be a little off). */
+  double best = INFINITY, best_gamma = 0;
+  for (int q = 0; q <= 12; q++) {
+    const double gamma = pow(10.0, -2.0 + q / 6.0);
+    const double e =
+        pattern_error_with(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD, COH_NYSTROM_KERNEL_POWER,
+                           gamma, COH_NYSTROM_GAMMA_OBJECTIVE, 1, 30);
+    if (e < best) {
+      best = e;
+      best_gamma = gamma;
+    }
+  }
+  const double objective =
+      pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD, COH_NYSTROM_KERNEL_POWER, 1, 30);
+  const double held =
+      pattern_error_with(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD, COH_NYSTROM_KERNEL_POWER, 0.0,
+                         COH_NYSTROM_GAMMA_HELDOUT, 1, 30);
+  check_note("gamma on spread samples: sweep best %.3f%% at %.3f, eq. 5.9 %.3f%%, held-out %.3f%%",
+             100 * best, best_gamma, 100 * objective, 100 * held);
+  CHECK(held <= 1.1 * best, "held-out rule within 1.1x of the sweep's best");
+  CHECK(held < objective, "held-out rule below eq. 5.9's error here");
   free(truth);
 cleanup:
   coh_nystrom_synthetic_destroy(&gen);
