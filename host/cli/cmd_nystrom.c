@@ -292,7 +292,7 @@ typedef struct sampler_shape {
 
 static int verb_adaptive(int argc, char **argv) {
   const char *spec = NULL, *batch = NULL, *eps = NULL, *maxs = NULL, *seed = NULL, *dir = NULL,
-             *folder = NULL;
+             *folder = NULL, *pattern_s = NULL;
   int reciprocal = 0, json = 0;
   const cli_option o[] = {
       {"synthetic", "SPEC", &spec, NULL, "the sampler: a synthetic generator (see sample)"},
@@ -302,6 +302,8 @@ static int verb_adaptive(int argc, char **argv) {
       {"max-samples", "N", &maxs, NULL, "give up at N columns (default 300)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
+      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+       "draw order with --synthetic (as sample --pattern; default random)"},
       {"out-dir", "DIR", &dir, NULL, "write the gathered samples there (as sample does)"},
       {"json", NULL, NULL, &json, "print JSON"},
       {0}};
@@ -342,6 +344,10 @@ static int verb_adaptive(int argc, char **argv) {
     shape.symmetric = gi->symmetric;
     fetch = coh_nystrom_synthetic_fetch;
     user = gen;
+    ao.pixel_w = gi->pixel_w;
+    ao.pixel_h = gi->pixel_h;
+    ao.light_w = gi->light_w;
+    ao.light_h = gi->light_h;
   } else {
     COH_TRY(st, coh_nystrom_folder_open(folder, &fold));
     const coh_nystrom_folder_info *fi = coh_nystrom_folder_get_info(fold);
@@ -363,6 +369,7 @@ static int verb_adaptive(int argc, char **argv) {
   if (seed) COH_TRY(st, nys_cli_int("seed", seed, 0, 2147483647, &sd));
   ao.seed = (uint32_t)sd;
   ao.reciprocal = reciprocal;
+  COH_TRY(st, nys_cli_pattern_parse(pattern_s, &ao.pattern));
   if (reciprocal && !shape.symmetric) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--reciprocal needs pixels == lights");
     goto cleanup;

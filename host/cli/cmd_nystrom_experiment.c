@@ -393,12 +393,20 @@ int nys_cmd_experiment(int argc, char **argv) {
   coh_nystrom_adaptive_options ao;
   coh_nystrom_adaptive_defaults(&ao);
   ao.seed = (uint32_t)sd;
+  ao.pattern = pattern;
+  ao.pixel_w = gi->pixel_w;
+  ao.pixel_h = gi->pixel_h;
+  ao.light_w = gi->light_w;
+  ao.light_h = gi->light_h;
   COH_TRY(st, coh_nystrom_adaptive_run(m, n, nch, coh_nystrom_synthetic_fetch, gen, &ao, &ad));
   double ad_err = NAN;
   {
     coh_nystrom_samples s = coh_nystrom_adaptive_samples(&ad);
     coh_nystrom_plan *plan = NULL;
-    st = coh_nystrom_plan_create(ctx, &s, NULL, &plan);
+    coh_nystrom_options po;
+    coh_nystrom_options_default(&po);
+    po.gamma_rule = trial_rule;
+    st = coh_nystrom_plan_create(ctx, &s, &po, &plan);
     if (st == COH_SUCCESS) st = coh_nystrom_reconstruct_block(plan, 0, m, 0, n, work, NULL);
     if (st == COH_SUCCESS)
       ad_err =

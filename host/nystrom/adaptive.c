@@ -1,7 +1,7 @@
 /* The adaptive sampling scheme of thesis Fig. 5.2: take a batch of columns and rows, estimate f
  * from A, and stop once the rank factor is small against the sample count,
  * e_r / min(r, c) < epsilon (for RGB, the largest ratio of the three channels). Indices are drawn
- * from the candidates in a random order fixed by the seed. */
+ * from the candidates in a random order fixed by the seed, or in a sampling pattern's order. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -65,6 +65,53 @@ cleanup:
   *pool = p;
   *size = n;
   return COH_SUCCESS;
+}
+
+/* Puts front[0..k) first in pool (a permutation of the same indices), the rest after in their
+ * present order. */
+static coh_status pool_front(int *pool, int size, const int *front, int k, int limit) {
+  unsigned char *in_front = coh_calloc((size_t)limit, 1, "a pool reorder");
+  int *rest = coh_malloc((size_t)size * sizeof(int), "a pool reorder");
+  if (!in_front || !rest) {
+    free(in_front);
+    free(rest);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  for (int i = 0; i < k; i++)
+    in_front[front[i]] = 1;
+  int nr = 0;
+  for (int i = 0; i < size; i++)
+    if (!in_front[pool[i]]) rest[nr++] = pool[i];
+  memcpy(pool, front, (size_t)k * sizeof(int));
+  memcpy(pool + k, rest, (size_t)nr * sizeof(int));
+  free(in_front);
+  free(rest);
+  return COH_SUCCESS;
+}
+
+/* The pools in the pattern's order (first max_samples of each). */
+static coh_status pattern_pools(const coh_nystrom_adaptive_options *o, int m, int n, int *cpool,
+                                int csize, int *rpool, int rsize) {
+  if (o->col_candidates || o->row_candidates || o->pixel_w * o->pixel_h != m ||
+      o->light_w * o->light_h != n || o->pixel_w < 1 || o->light_w < 1)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "adaptive sampling: pattern %s needs the grids (pixels %dx%d for m = %d, "
+                    "lights %dx%d for n = %d) and no candidate lists",
+                    coh_nystrom_pattern_name(o->pattern), o->pixel_w, o->pixel_h, m, o->light_w,
+                    o->light_h, n);
+  int k = o->max_samples < n ? o->max_samples : n;
+  const int kr = rpool ? (k < m ? k : m) : 0;
+  int *fc = coh_malloc((size_t)k * sizeof(int), "pattern columns");
+  int *fr = coh_malloc((size_t)(kr > 0 ? kr : 1) * sizeof(int), "pattern rows");
+  coh_status st = fc && fr ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  if (st == COH_SUCCESS)
+    st = coh_nystrom_pick_samples(o->pixel_w, o->pixel_h, o->light_w, o->light_h, o->pattern,
+                                  o->seed, k, fc, kr, kr > 0 ? fr : NULL);
+  if (st == COH_SUCCESS) st = pool_front(cpool, csize, fc, k, n);
+  if (st == COH_SUCCESS && rpool) st = pool_front(rpool, rsize, fr, kr, m);
+  free(fc);
+  free(fr);
+  return st;
 }
 
 /* Appends nc new columns (m x nc x ch) to C (m x c x ch). */
@@ -152,6 +199,8 @@ coh_status coh_nystrom_adaptive_run(int m, int n, int channels, coh_nystrom_fetc
   if (!o.reciprocal)
     COH_TRY(st, make_pool(o.row_candidates, o.row_candidate_count, m, o.seed ^ 0xabcdefU, "row",
                           &rpool, &rsize));
+  if (o.pattern != COH_NYSTROM_PATTERN_RANDOM)
+    COH_TRY(st, pattern_pools(&o, m, n, cpool, csize, o.reciprocal ? NULL : rpool, rsize));
   const int cap = o.max_samples < csize ? o.max_samples : csize;
   res->col_index = coh_malloc((size_t)cap * sizeof(int), "column indices");
   if (!o.reciprocal) res->row_index = coh_malloc((size_t)cap * sizeof(int), "row indices");

@@ -342,6 +342,11 @@ typedef struct coh_nystrom_adaptive_options {
   const int *row_candidates; /* NULL: all m */
   int row_candidate_count;
   coh_nystrom_estimate_options estimate;
+  /* Order of the draws: RANDOM (default) or a pattern of coh_nystrom_pick_samples on the grids
+   * below (pixel_w pixel_h == m, light_w light_h == n; no candidate lists): SPREAD draws lights
+   * by farthest-point order, so every batch fills the largest gaps; rows colocated. */
+  coh_nystrom_pattern pattern;
+  int pixel_w, pixel_h, light_w, light_h;
 } coh_nystrom_adaptive_options;
 
 typedef struct coh_nystrom_adaptive_step {

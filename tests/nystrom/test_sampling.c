@@ -203,9 +203,9 @@ static void test_reconstruction_gain(void) {
     spr_plain += ep / sets;
     worst_spr = fmax(worst_spr, es);
   }
-  check_note("30 samples, 1/20 diffusion length: kernel error random %.3f%%, spread %.3f%% "
-             "(worst %.3f%%), plain spread %.3f%%",
-             100 * rnd, 100 * spr, 100 * worst_spr, 100 * spr_plain);
+  printf("30 samples, 1/20 diffusion length: kernel error random %.3f%%, spread %.3f%% "
+         "(worst %.3f%%), plain spread %.3f%%\n",
+         100 * rnd, 100 * spr, 100 * worst_spr, 100 * spr_plain);
   /* Measured: random 8.6%, spread 2.1% (kernel), plain spread 4.4%. */
   CHECK(isfinite(rnd) && spr < 0.5 * rnd, "spread samples halve the error of random ones");
   CHECK(worst_spr < 0.5 * rnd, "every spread sample set beats half the random mean");
@@ -230,8 +230,8 @@ static void test_reconstruction_gain(void) {
   const double held =
       pattern_error_with(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD, COH_NYSTROM_KERNEL_POWER, 0.0,
                          COH_NYSTROM_GAMMA_HELDOUT, 1, 30);
-  check_note("gamma on spread samples: sweep best %.3f%% at %.3f, eq. 5.9 %.3f%%, held-out %.3f%%",
-             100 * best, best_gamma, 100 * objective, 100 * held);
+  printf("gamma on spread samples: sweep best %.3f%% at %.3f, eq. 5.9 %.3f%%, held-out %.3f%%\n",
+         100 * best, best_gamma, 100 * objective, 100 * held);
   CHECK(held <= 1.1 * best, "held-out rule within 1.1x of the sweep's best");
   CHECK(held < objective, "held-out rule below eq. 5.9's error here");
   free(truth);
@@ -240,8 +240,50 @@ cleanup:
   coh_ctx_destroy(&ctx);
 }
 
+/* The adaptive driver drawing in a pattern's order: its samples are the pattern's prefix. */
+static void test_adaptive_order(void) {
+  coh_nystrom_synthetic *gen = NULL;
+  CHECK_OK(coh_nystrom_synthetic_create(
+      "dipole:pixels=24x20,lights=12x10,sigma_a=0.1,sigma_s=1,spacing=0.1", &gen));
+  if (!gen) return;
+  const coh_nystrom_synthetic_info *gi = coh_nystrom_synthetic_get_info(gen);
+  coh_nystrom_adaptive_options o;
+  coh_nystrom_adaptive_defaults(&o);
+  o.pattern = COH_NYSTROM_PATTERN_SPREAD;
+  o.seed = 4;
+  o.batch = 7;
+  o.max_samples = 35;
+  o.pixel_w = gi->pixel_w;
+  o.pixel_h = gi->pixel_h;
+  o.light_w = gi->light_w;
+  o.light_h = gi->light_h;
+  coh_nystrom_adaptive_result res;
+  CHECK_OK(coh_nystrom_adaptive_run(gi->m, gi->n, 1, coh_nystrom_synthetic_fetch, gen, &o, &res));
+  int ci[35], ri[35];
+  CHECK_OK(coh_nystrom_pick_samples(gi->pixel_w, gi->pixel_h, gi->light_w, gi->light_h,
+                                    COH_NYSTROM_PATTERN_SPREAD, 4, 35, ci, 35, ri));
+  CHECK(res.c >= 7 && res.c == res.r && res.c <= 35 &&
+            !memcmp(res.col_index, ci, sizeof(int) * (size_t)res.c) &&
+            !memcmp(res.row_index, ri, sizeof(int) * (size_t)res.r),
+        "adaptive in spread order: the samples are the pattern's first %d", res.c);
+  coh_nystrom_adaptive_free(&res);
+  o.pixel_w = gi->pixel_w + 1; /* grids that do not match m */
+  CHECK_FAILS_WITH(
+      coh_nystrom_adaptive_run(gi->m, gi->n, 1, coh_nystrom_synthetic_fetch, gen, &o, &res),
+      COH_ERROR_INVALID_ARGUMENT);
+  o.pixel_w = gi->pixel_w;
+  const int cand[3] = {0, 5, 9};
+  o.col_candidates = cand; /* a pattern orders the whole grid, not a candidate list */
+  o.col_candidate_count = 3;
+  CHECK_FAILS_WITH(
+      coh_nystrom_adaptive_run(gi->m, gi->n, 1, coh_nystrom_synthetic_fetch, gen, &o, &res),
+      COH_ERROR_INVALID_ARGUMENT);
+  coh_nystrom_synthetic_destroy(&gen);
+}
+
 int main(void) {
   test_definitions();
+  test_adaptive_order();
   test_reconstruction_gain();
   return check_finish("nystrom_sampling");
 }
