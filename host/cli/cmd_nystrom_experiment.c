@@ -226,8 +226,8 @@ int nys_cmd_experiment(int argc, char **argv) {
       {"seed", "S", &seed, NULL, "first random seed (default 1)"},
       {"pattern", "random|colocated|spread", &pattern_s, NULL,
        "where rows and columns are sampled (default random; see docs/nystrom.md)"},
-      {"gamma", "G|heldout", &gamma_s, NULL,
-       "kernel Nystrom with this fixed gamma, or the held-out rule, instead of eq. 5.9's"},
+      {"gamma", "auto|heldout|G", &gamma_s, NULL,
+       "the kernel's gamma: eq. 5.9 (auto, default), the held-out rule, or fixed"},
       {"rcond", "V", &rcond_s, NULL, "fixed truncation for both methods (default: held-out rows)"},
       {"no-tsvd", NULL, NULL, &no_tsvd, "skip the SVD of T (large matrices)"},
       {"json", "FILE", &json_path, NULL, "write the results as JSON"},
@@ -289,7 +289,7 @@ int nys_cmd_experiment(int argc, char **argv) {
   trial_rule = COH_NYSTROM_GAMMA_OBJECTIVE;
   if (gamma_s && !strcmp(gamma_s, "heldout"))
     trial_rule = COH_NYSTROM_GAMMA_HELDOUT;
-  else if (gamma_s)
+  else if (gamma_s && strcmp(gamma_s, "auto") != 0)
     COH_TRY(st, nys_cli_double("gamma", gamma_s, 1e-4, 1e4, &fixed_gamma));
   at = counts[ncounts - 1];
   if (sweep_at) COH_TRY(st, nys_cli_int("sweep-samples", sweep_at, 1, lim, &at));
