@@ -76,6 +76,29 @@ PY
 expect 0 "fixed gamma and rcond" -- "$COH" nystrom reconstruct "${IN[@]}" --gamma 0.1 --rcond 1e-5 \
   --out "$T/G.npy" --json --device "$DEV"
 json_check "$T/out" "abs(d['gamma'][0] - 0.1) < 1e-12 and d['rcond'][0] == 1e-5"
+expect 0 "held-out gamma" -- "$COH" nystrom reconstruct "${IN[@]}" --gamma heldout --truth "$S/truth.npy" \
+  --out "$T/H.npy" --json --device "$DEV"
+json_check "$T/out" "abs(d['objective_gamma'][0] - $(python3 -c "import json; print(json.load(open('$T/rec.json'))['gamma'][0])")) < 1e-9 and 0.01 <= d['gamma'][0] <= 1 and d['unsampled_error'] <= json.load(open('$T/rec.json'))['unsampled_error'] * 1.05"
+
+# Sampling patterns: spread lights with colocated rows (each row the pixel under its light: the
+# pixel grid is twice as fine and spans the same square, so light (x, y) sits on pixel (2x, 2y)
+# rounded as 47/23 scales it), then a reconstruction far better than from random samples.
+expect 0 "sample --pattern spread" -- "$COH" nystrom sample --synthetic "$SPEC" --columns 40 --pattern spread --out-dir "$T/sp"
+python3 - "$T/sp" <<'PY' && ok || bad "spread samples: rows not under their lights"
+import struct, sys
+def ints(path):
+    b = open(path, 'rb').read(); n = struct.unpack('<H', b[8:10])[0]
+    d = b[10 + n:]; return list(struct.unpack('<%di' % (len(d) // 4), d))
+ci, ri = ints(sys.argv[1] + '/col_index.npy'), ints(sys.argv[1] + '/row_index.npy')
+assert len(set(ci)) == 40 and len(set(ri)) == 40
+for j, i in zip(ci, ri):
+    tx, ty = (j % 24) * 47 / 23, (j // 24) * 47 / 23
+    assert (i % 48 - tx) ** 2 + (i // 48 - ty) ** 2 <= 0.5, (j, i)
+PY
+SP=(--columns "$T/sp/columns.npy" --col-index "$T/sp/col_index.npy" --rows "$T/sp/rows.npy" --row-index "$T/sp/row_index.npy")
+expect 0 "reconstruct from spread samples" -- "$COH" nystrom reconstruct "${SP[@]}" --truth "$S/truth.npy" --out "$T/SP.npy" --json --device "$DEV"
+json_check "$T/out" "d['unsampled_error'] < 0.5 * json.load(open('$T/rec.json'))['unsampled_error']"
+expect 2 "unknown pattern" -- "$COH" nystrom sample --synthetic "$SPEC" --pattern grid --out-dir "$T/q"
 
 # Out of core: the same block rows give the same bytes; a block request is a slice of them.
 expect 0 "in core, 100-row blocks" -- "$COH" nystrom reconstruct "${IN[@]}" --block-rows 100 --out "$T/A.npy" --device "$DEV"
@@ -150,6 +173,7 @@ assert abs(a['unsampled_error'] - b['unsampled_error']) < 1e-6 and a['gamma'] ==
 PY
 expect 0 "adaptive --folder" -- "$COH" nystrom adaptive --folder "$T/f" --batch 8 --json
 json_check "$T/out" "d['samples'] <= 40 and len(d['steps']) >= 1"
+expect 2 "adaptive --folder with a pattern" -- "$COH" nystrom adaptive --folder "$T/f" --pattern spread
 echo '{"pixels": [48, 48], "lights": [24 24], "columns": []}' >"$T/f/manifest.json"
 expect 2 "malformed manifest" -- "$COH" nystrom reconstruct --folder "$T/f" --out "$T/x.npy"
 grep -q "manifest.json" "$T/err" && ok || bad "manifest error does not name the file: $(cat "$T/err")"
@@ -162,6 +186,8 @@ expect 0 "experiment" -- "$COH" nystrom experiment --synthetic "dipole:pixels=24
   --samples 10:30:10 --repeats 2 --sweep 4 --json "$T/exp.json" --out-dir "$T/exp" --device "$DEV"
 json_check "$T/exp.json" "len(d['samples']) == 3 and all(s['tsvd'] <= s['plain_mean'] for s in d['samples']) and len(d['sweep']['points']) == 4"
 [ -s "$T/exp/errors_vs_samples.png" ] && [ -s "$T/exp/gamma_sweep.png" ] && ok || bad "experiment wrote no plots"
+expect 0 "adaptive --pattern spread" -- "$COH" nystrom adaptive --synthetic "$SPEC" --pattern spread --json
+json_check "$T/out" "d['converged']"
 expect 0 "demo" -- "$COH" nystrom demo --out "$T/demo" --frames 2 --samples 20 --size 24 --device "$DEV"
 [ -s "$T/demo/relit_01.png" ] && ok || bad "demo wrote no frames"
 
