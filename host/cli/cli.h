@@ -78,5 +78,7 @@ int cmd_inverse(int argc, char **argv);
 int cli_inverse_demo(coh_ctx *ctx, const char *out_dir);
 /* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */
 int cli_solid_demo(coh_ctx *ctx, const char *out_dir);
+/* The demo's kernel Nystrom part (cmd_nystrom_experiment.c): out_dir/nystrom; a coh_status. */
+int cli_nystrom_demo(coh_ctx *ctx, const char *out_dir);
 
 #endif

@@ -113,6 +113,15 @@ typedef enum coh_nystrom_negatives {
   COH_NYSTROM_NEGATIVE_REFUSE = 1, /* COH_ERROR_BAD_INPUT naming the first one */
 } coh_nystrom_negatives;
 
+/* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). */
+typedef enum coh_nystrom_gamma_rule {
+  COH_NYSTROM_GAMMA_OBJECTIVE = 0, /* eq. 5.9: golden-section minimum of g = e_r e_s (default) */
+  /* eq. 5.9's minimiser or a gamma of the grid 10^-2 .. 1 (quarter decades), whichever predicts
+   * held-out sampled rows best (the held-out folds of the truncation choice); needs r >= 2 and
+   * unsampled columns, else falls back to eq. 5.9 */
+  COH_NYSTROM_GAMMA_HELDOUT = 1,
+} coh_nystrom_gamma_rule;
+
 typedef struct coh_nystrom_options {
   coh_nystrom_kernel kernel;
   double gamma[COH_NYSTROM_MAX_CHANNELS]; /* > 0: fixed gamma; 0: estimated per channel */
@@ -124,6 +133,7 @@ typedef struct coh_nystrom_options {
   coh_nystrom_negatives negatives;
   int block_rows;     /* rows per block; 0: block_bytes / (4 * output width), at least 1 */
   size_t block_bytes; /* output bytes per channel per block when block_rows is 0; default 2 MiB */
+  coh_nystrom_gamma_rule gamma_rule;
 } coh_nystrom_options;
 
 COH_API void coh_nystrom_options_default(coh_nystrom_options *options);
@@ -134,8 +144,9 @@ typedef struct coh_nystrom_plan_info {
   int m, n, r, c, channels, reciprocal;
   coh_nystrom_kernel kernel;
   double gamma[COH_NYSTROM_MAX_CHANNELS];
-  double rank_factor[COH_NYSTROM_MAX_CHANNELS];  /* e_r of f(A) at gamma */
-  double slope_factor[COH_NYSTROM_MAX_CHANNELS]; /* e_s at gamma */
+  double objective_gamma[COH_NYSTROM_MAX_CHANNELS]; /* eq. 5.9's minimiser; 0 if gamma was fixed */
+  double rank_factor[COH_NYSTROM_MAX_CHANNELS];     /* e_r of f(A) at gamma */
+  double slope_factor[COH_NYSTROM_MAX_CHANNELS];    /* e_s at gamma */
   double objective[COH_NYSTROM_MAX_CHANNELS];
   int rank_kept[COH_NYSTROM_MAX_CHANNELS]; /* singular values of f(A) kept by rcond */
   int rank95[COH_NYSTROM_MAX_CHANNELS];
@@ -252,6 +263,28 @@ coh_nystrom_folder_get_info(const coh_nystrom_folder *folder);
 COH_API coh_status coh_nystrom_folder_fetch(void *folder, const int *cols, int nc, float *col_data,
                                             const int *rows, int nr, float *row_data);
 
+/* ---- sampling patterns --------------------------------------------------------------------------
+ */
+
+/* Where c columns (lights on a light_w x light_h grid) and r rows (pixels on a pixel_w x pixel_h
+ * grid) are sampled; both grids span the same rectangle, as in the synthetic generator:
+ *   RANDOM     distinct lights and, independently, distinct pixels in seeded random orders (the
+ *              thesis' validation, 5.4.1);
+ *   COLOCATED  random lights; row s is the free pixel nearest light s (s < c; further rows random),
+ *              so A = T[I, J] holds the transport's peaks on its diagonal, as reciprocal sampling;
+ *   SPREAD     lights by farthest-point sampling from a seeded random start (every prefix is spread
+ *              over the grid), rows colocated.
+ * r = 0 (row_index NULL): columns only (reciprocal sampling). */
+typedef enum coh_nystrom_pattern {
+  COH_NYSTROM_PATTERN_RANDOM,
+  COH_NYSTROM_PATTERN_COLOCATED,
+  COH_NYSTROM_PATTERN_SPREAD
+} coh_nystrom_pattern;
+COH_API coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int light_h,
+                                            coh_nystrom_pattern pattern, uint32_t seed, int c,
+                                            int *col_index, int r, int *row_index);
+COH_API const char *coh_nystrom_pattern_name(coh_nystrom_pattern pattern);
+
 /* ---- synthetic transport ------------------------------------------------------------------------
  */
 
@@ -309,6 +342,11 @@ typedef struct coh_nystrom_adaptive_options {
   const int *row_candidates; /* NULL: all m */
   int row_candidate_count;
   coh_nystrom_estimate_options estimate;
+  /* Order of the draws: RANDOM (default) or a pattern of coh_nystrom_pick_samples on the grids
+   * below (pixel_w pixel_h == m, light_w light_h == n; no candidate lists): SPREAD draws lights
+   * by farthest-point order, so every batch fills the largest gaps; rows colocated. */
+  coh_nystrom_pattern pattern;
+  int pixel_w, pixel_h, light_w, light_h;
 } coh_nystrom_adaptive_options;
 
 typedef struct coh_nystrom_adaptive_step {
