@@ -11,92 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli/cli_plot.h"
 #include "cli/cmd_nystrom.h"
-
-/* ---- plots: lines on a white canvas, log y; no text (the JSON and docs name the colours) ---- */
-
-#define PW 720
-#define PH 420
-#define PM 40 /* margin */
-
-typedef struct plot {
-  coh_image img;
-  double x0, x1, y0, y1; /* data range; y in log10 */
-  int xlog;
-} plot;
-
-static void plot_pixel(plot *p, int x, int y, const float rgb[3]) {
-  if (x < 0 || y < 0 || x >= PW || y >= PH) return;
-  for (int c = 0; c < 3; c++)
-    p->img.pixels[((size_t)y * PW + (size_t)x) * 3 + (size_t)c] = rgb[c];
-}
-
-static void plot_map(const plot *p, double x, double y, double *px, double *py) {
-  double xv = p->xlog ? log10(x) : x, yv = log10(y);
-  *px = PM + (xv - p->x0) / (p->x1 - p->x0) * (PW - 2 * PM);
-  *py = PH - PM - (yv - p->y0) / (p->y1 - p->y0) * (PH - 2 * PM);
-}
-
-static void plot_line(plot *p, double ax, double ay, double bx, double by, const float rgb[3]) {
-  int steps = (int)(fabs(bx - ax) + fabs(by - ay)) + 1;
-  for (int s = 0; s <= steps; s++) {
-    double t = (double)s / steps;
-    int x = (int)lround(ax + t * (bx - ax)), y = (int)lround(ay + t * (by - ay));
-    for (int d = -1; d <= 1; d++) {
-      plot_pixel(p, x + d, y, rgb);
-      plot_pixel(p, x, y + d, rgb);
-    }
-  }
-}
-
-static coh_status plot_open(plot *p, double x0, double x1, int xlog, double ymin, double ymax) {
-  coh_status st = coh_image_alloc(&p->img, PW, PH, 3);
-  if (st != COH_SUCCESS) return st;
-  for (size_t e = 0; e < (size_t)PW * PH * 3; e++)
-    p->img.pixels[e] = 1.0f;
-  p->xlog = xlog;
-  p->x0 = xlog ? log10(x0) : x0;
-  p->x1 = xlog ? log10(x1) : x1;
-  if (!(p->x1 > p->x0)) p->x1 = p->x0 + 1;
-  p->y0 = floor(log10(ymin));
-  p->y1 = ceil(log10(ymax));
-  if (!(p->y1 > p->y0)) p->y1 = p->y0 + 1;
-  const float grey[3] = {0.8f, 0.8f, 0.8f}, black[3] = {0, 0, 0};
-  for (double d = p->y0; d <= p->y1; d += 1.0) { /* a grid line per decade */
-    double y = PH - PM - (d - p->y0) / (p->y1 - p->y0) * (PH - 2 * PM);
-    for (int x = PM; x < PW - PM; x++)
-      plot_pixel(p, x, (int)lround(y), grey);
-  }
-  for (int x = PM; x < PW - PM; x++) {
-    plot_pixel(p, x, PH - PM, black);
-    plot_pixel(p, x, PM, black);
-  }
-  for (int y = PM; y <= PH - PM; y++) {
-    plot_pixel(p, PM, y, black);
-    plot_pixel(p, PW - PM, y, black);
-  }
-  return COH_SUCCESS;
-}
-
-static void plot_series(plot *p, const double *x, const double *y, int n, const float rgb[3]) {
-  for (int i = 0; i + 1 < n; i++) {
-    if (!(y[i] > 0) || !(y[i + 1] > 0)) continue;
-    double ax, ay, bx, by;
-    plot_map(p, x[i], y[i], &ax, &ay);
-    plot_map(p, x[i + 1], y[i + 1], &bx, &by);
-    plot_line(p, ax, ay, bx, by, rgb);
-  }
-}
-
-static void plot_vertical(plot *p, double x, const float rgb[3]) {
-  double px, py;
-  plot_map(p, x, pow(10.0, p->y0), &px, &py);
-  plot_line(p, px, PM, px, PH - PM, rgb);
-}
-
-static const float RED[3] = {0.85f, 0.1f, 0.1f}, BLUE[3] = {0.1f, 0.3f, 0.9f},
-                   GREEN[3] = {0.1f, 0.6f, 0.2f}, ORANGE[3] = {1.0f, 0.55f, 0.0f},
-                   BLACK[3] = {0.0f, 0.0f, 0.0f};
 
 /* ---- experiment ----------------------------------------------------------------------------- */
 
@@ -261,7 +177,7 @@ int nys_cmd_experiment(int argc, char **argv) {
   coh_nystrom_adaptive_result ad;
   memset(&ad, 0, sizeof ad);
   cli_text text = {0};
-  plot pl;
+  cli_plot pl;
   memset(&pl, 0, sizeof pl);
   int counts[64], ncounts = 0, reps = 16, nsweep = 25, sd = 1, at = 0;
   if (!spec) {
@@ -467,11 +383,11 @@ int nys_cmd_experiment(int argc, char **argv) {
         }
     }
     if (!(hi > 0)) lo = hi = 1;
-    COH_TRY(st, plot_open(&pl, counts[0], fmax(counts[ncounts - 1], ad.c), 0, lo, hi));
-    plot_series(&pl, xs, pmean, ncounts, RED);
-    plot_series(&pl, xs, kmean, ncounts, BLUE);
-    if (!no_tsvd) plot_series(&pl, xs, ts, ncounts, GREEN);
-    plot_vertical(&pl, ad.c, ORANGE);
+    COH_TRY(st, cli_plot_open(&pl, counts[0], fmax(counts[ncounts - 1], ad.c), 0, lo, hi));
+    cli_plot_series(&pl, xs, pmean, ncounts, CLI_RED);
+    cli_plot_series(&pl, xs, kmean, ncounts, CLI_BLUE);
+    if (!no_tsvd) cli_plot_series(&pl, xs, ts, ncounts, CLI_GREEN);
+    cli_plot_vertical(&pl, ad.c, CLI_ORANGE);
     snprintf(path, sizeof path, "%s/errors_vs_samples.png", dir);
     st = coh_image_write(path, &pl.img, 0);
     coh_image_free(&pl.img);
@@ -486,11 +402,11 @@ int nys_cmd_experiment(int argc, char **argv) {
           hi = fmax(hi, v);
         }
       }
-    COH_TRY(st, plot_open(&pl, sw[0], sw[nsweep - 1], 1, lo, hi));
-    plot_series(&pl, sw, sg, nsweep, BLACK);
-    plot_series(&pl, sw, se, nsweep, BLUE);
+    COH_TRY(st, cli_plot_open(&pl, sw[0], sw[nsweep - 1], 1, lo, hi));
+    cli_plot_series(&pl, sw, sg, nsweep, CLI_BLACK);
+    cli_plot_series(&pl, sw, se, nsweep, CLI_BLUE);
     if (est.gamma[0] >= sw[0] && est.gamma[0] <= sw[nsweep - 1])
-      plot_vertical(&pl, est.gamma[0], ORANGE);
+      cli_plot_vertical(&pl, est.gamma[0], CLI_ORANGE);
     snprintf(path, sizeof path, "%s/gamma_sweep.png", dir);
     st = coh_image_write(path, &pl.img, 0);
     if (st != COH_SUCCESS) goto cleanup;
