@@ -61,6 +61,45 @@ expect 0 "from the manifest" -- "$COH" inverse --manifest "$T/meas/manifest.json
   --spacing 0.4 --homogeneous-iter 6 --max-iter 12 --device "$DEV" --quiet --out-kappa "$T/km.npy"
 cmp -s "$T/k.npy" "$T/km.npy" && ok || bad "the manifest run differs from the synthetic one"
 
+# RGB maps: each channel solved on its own (channel c's checkpoint FILE.cC); a (NZ,NY,NX,3) output.
+mkdir -p "$T/rgb"
+python3 - "$T/meas" "$T/rgb" <<'PY'
+import json, struct, sys
+src, dst = sys.argv[1], sys.argv[2]
+def read(p):
+    b = open(p, "rb").read(); n = struct.unpack("<H", b[8:10])[0]
+    return b[10 + n:]
+def write(p, data, shape):
+    h = "{'descr': '<f4', 'fortran_order': False, 'shape': (%s), }" % "".join("%d," % s for s in shape)
+    h += " " * (-(len(h) + 11) % 64) + "\n"
+    open(p, "wb").write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(h)) + h.encode() + data)
+m = json.load(open(src + "/manifest.json"))
+for e in m["measurements"]:
+    for k in ("light", "radiance"):  # light and radiance scaled together by powers of two
+        v = struct.unpack("<%df" % (len(read(src + "/" + e[k])) // 4), read(src + "/" + e[k]))
+        rgb = [x * s for x in v for s in (1.0, 0.5, 2.0)]
+        write(dst + "/" + e[k], struct.pack("<%df" % len(rgb), *rgb), (12, 14, 3))
+    open(dst + "/" + e["mask"], "wb").write(open(src + "/" + e["mask"], "rb").read())
+json.dump(m, open(dst + "/manifest.json", "w"))
+PY
+expect 0 "RGB manifest" -- "$COH" inverse --manifest "$T/rgb/manifest.json" --grid 14,12,5 --spacing 0.4 \
+  --homogeneous-iter 6 --max-iter 12 --device "$DEV" --quiet --out-kappa "$T/krgb.npy" --json \
+  --checkpoint "$T/rgb.ck"
+[ "$(json "len(d['channels'])")" = 3 ] && ok || bad "RGB: no three channel reports"
+[ -e "$T/rgb.ck.c0" ] && [ -e "$T/rgb.ck.c2" ] && ok || bad "RGB: per-channel checkpoints missing"
+python3 - "$T/krgb.npy" "$T/k.npy" <<'PY' && ok || bad "RGB: shape or channel values wrong"
+import struct, sys
+def read(p):
+    b = open(p, "rb").read(); n = struct.unpack("<H", b[8:10])[0]
+    return b[10:10 + n].decode(), struct.unpack("<%df" % ((len(b) - 10 - n) // 4), b[10 + n:])
+hr, rgb = read(sys.argv[1]); h1, one = read(sys.argv[2])
+assert "(5, 12, 14, 3)" in hr, hr
+# transport is linear and the objective normalised by sum L^2: light and radiance scaled by a
+# power of two (exact in floating point) recover the very same volume, bit for bit
+for c in range(3):
+    assert all(rgb[3 * i + c] == one[i] for i in range(len(one))), c
+PY
+
 # Malformed input: exit 2, a message, no output.
 M="$T/meas/manifest.json"
 bad_manifest() { # bad_manifest DESCRIPTION TEXT EXPECTED-MESSAGE
