@@ -10,6 +10,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/timer.h"
 #include "diffusion/operator_internal.h"
 
@@ -32,17 +33,8 @@ static const check_case cases[] = {
 
 /* Counter-based hash (lowbias32): values depend only on (seed, stream, index), never on call
  * order, so every run and back end sees the same data. */
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
 static double uniform01(uint32_t seed, uint32_t stream, size_t index) {
-  uint32_t h = hash32((uint32_t)index ^ hash32(seed * 0x9e3779b9U + stream * 0x85ebca6bU));
+  uint32_t h = coh_hash32((uint32_t)index ^ coh_hash32(seed * 0x9e3779b9U + stream * 0x85ebca6bU));
   return (double)(h >> 8) * (1.0 / 16777216.0);
 }
 

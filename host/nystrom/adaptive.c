@@ -8,6 +8,7 @@
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 
 void coh_nystrom_adaptive_defaults(coh_nystrom_adaptive_options *o) {
   if (!o) return;
@@ -17,15 +18,6 @@ void coh_nystrom_adaptive_defaults(coh_nystrom_adaptive_options *o) {
   o->max_samples = 300;
   o->seed = 1;
   coh_nystrom_estimate_defaults(&o->estimate);
-}
-
-static uint32_t mix(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
 }
 
 /* The candidates (or 0..limit-1) in a seeded random order (Fisher-Yates). */
@@ -51,7 +43,7 @@ static coh_status make_pool(const int *candidates, int count, int limit, uint32_
     }
   }
   for (int i = n - 1; i > 0; i--) {
-    int j = (int)(mix(seed * 0x9e3779b9U ^ mix((uint32_t)i)) % (uint32_t)(i + 1));
+    int j = (int)(coh_hash32(seed * 0x9e3779b9U ^ coh_hash32((uint32_t)i)) % (uint32_t)(i + 1));
     int t = p[i];
     p[i] = p[j];
     p[j] = t;

@@ -10,6 +10,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/timer.h"
 #include "nystrom/nystrom_internal.h"
 #include "selftest/checks.h"
@@ -31,18 +32,9 @@ static const map_case cases[] = {
     {"inverse 1000 identity", 1, 1000, 1, 0, NYS_MODE_IDENTITY, 1.0, 7.0},
 };
 
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
 /* Values in [-0.1, 1.2] with some exact zeros and tiny ones: what C blocks and K blocks hold. */
 static float sample_value(size_t i) {
-  uint32_t h = hash32((uint32_t)i * 0x9e3779b9U + 17u);
+  uint32_t h = coh_hash32((uint32_t)i * 0x9e3779b9U + 17u);
   double u = (double)(h >> 8) / 16777216.0;
   switch (h & 7u) {
   case 0: return 0.0f;

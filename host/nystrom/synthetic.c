@@ -13,6 +13,7 @@
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 
 #define MAX_POINTS (1 << 24)
 
@@ -36,17 +37,9 @@ struct coh_nystrom_synthetic {
 /* ---- hashing ------------------------------------------------------------------------------------
  */
 
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
 static double unit_hash(uint32_t seed, uint32_t stream, uint32_t a, uint32_t b) {
-  uint32_t h = hash32(a ^ hash32(b * 0x9e3779b9U ^ hash32(seed * 0x85ebca6bU + stream)));
+  uint32_t h =
+      coh_hash32(a ^ coh_hash32(b * 0x9e3779b9U ^ coh_hash32(seed * 0x85ebca6bU + stream)));
   return ((double)(h >> 8) + 0.5) / 16777216.0; /* (0, 1) */
 }
 
