@@ -79,6 +79,8 @@ lib_sources = files(
   'inverse/manifest.c',
   'inverse/gradient_check.c',
 
+  'polygrid/polycube.c',
+
   'selftest/selftest.c',
 )
 
@@ -120,6 +122,7 @@ install_headers(files(
   '../include/coh/solid.h',
   '../include/coh/optimize.h',
   '../include/coh/inverse.h',
+  '../include/coh/polygrid.h',
   '../include/coh/selftest.h',
   ),
   subdir: 'coh')
@@ -151,6 +154,7 @@ coh_exe = executable('coh',
     'cli/cmd_inverse.c',
     'cli/cmd_inverse_load.c',
     'cli/cmd_inverse_run.c',
+    'cli/cmd_polygrid.c',
   ),
   include_directories: inc,
   dependencies: [libcoh_dep, m_dep],

@@ -74,6 +74,7 @@ int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir);
 int cmd_nystrom(int argc, char **argv);
 int cmd_solid(int argc, char **argv);
 int cmd_inverse(int argc, char **argv);
+int cmd_polygrid(int argc, char **argv);
 /* The demo's acquisition part (cmd_inverse.c): returns a coh_status. */
 int cli_inverse_demo(coh_ctx *ctx, const char *out_dir);
 /* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */

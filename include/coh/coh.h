@@ -16,6 +16,7 @@
 #include "coh/solid.h"
 #include "coh/optimize.h"
 #include "coh/inverse.h"
+#include "coh/polygrid.h"
 #include "coh/selftest.h"
 
 #ifdef __cplusplus

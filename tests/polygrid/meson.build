@@ -1,0 +1,6 @@
+# tests for polygrids (docs/polygrid.md): the polycube (no device); COH_SHARED_DIR points the
+# extended check at ../shared's meshes.
+test('polygrid_polycube', executable('test_polycube', 'test_polycube.c', dependencies: test_dep),
+     suite: 'polygrid', env: ['COH_SHARED_DIR=' + shared_dir])
+test('polygrid_cli', find_program('test_polygrid_cli.sh'), args: [coh_exe, test_data_dir],
+     suite: 'polygrid')
