@@ -1,9 +1,9 @@
 /* The per-node sums of the discrete adjoint gradient (include/coh/inverse.h):
- *   gk_p -= sum_{q ~ p} (a_pq / h_pq) 2 kappa_q^2 / (kappa_p + kappa_q)^2 (phi_p - phi_q)(psi_p - psi_q)
- *   gm_p -= V_p phi_p psi_p
- * for one measurement's forward field phi and adjoint field psi (doubles: the solver's iterates),
- * accumulated over measurements in double. One work item per node; each node sums its own six
- * links, so no two work items write the same value and the result is deterministic. */
+ *   gk_p -= sum_{q ~ p} (a_pq / h_pq) 2 kappa_q^2 / (kappa_p + kappa_q)^2 (phi_p - phi_q)(psi_p -
+ * psi_q) gm_p -= V_p phi_p psi_p for one measurement's forward field phi and adjoint field psi
+ * (doubles: the solver's iterates), accumulated over measurements in double. One work item per
+ * node; each node sums its own six links, so no two work items write the same value and the result
+ * is deterministic. */
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #pragma OPENCL FP_CONTRACT OFF
 

@@ -5,10 +5,8 @@
 #include "selftest/checks.h"
 
 static const coh_module_check_fn module_checks[] = {
-    coh_diffusion_operator_check,
-    coh_diffusion_multigrid_check,
-    coh_nystrom_map_check,
-    coh_solid_check,
+    coh_diffusion_operator_check, coh_diffusion_multigrid_check,
+    coh_nystrom_map_check,        coh_solid_check,
     coh_inverse_gradient_check,
 };
 

@@ -118,8 +118,7 @@ static void test_resume(void) {
     CHECK_OK(coh_ncg_iterate(&b, &o, quadratic, t));
   CHECK(a.iteration == b.iteration && a.f == b.f && !memcmp(a.x, b.x, sizeof(double) * QN),
         "resumed run differs: f %.17g vs %.17g", a.f, b.f);
-  CHECK(a.f < 1e-2 * a.f_initial, "15 iterations only reached f = %g from %g", a.f,
-        a.f_initial);
+  CHECK(a.f < 1e-2 * a.f_initial, "15 iterations only reached f = %g from %g", a.f, a.f_initial);
   coh_ncg_free(&a);
   coh_ncg_free(&b);
 }
