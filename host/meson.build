@@ -28,6 +28,7 @@ lib_sources = files(
   'diffusion/multigrid_ops.c',
   'diffusion/multigrid_ref.c',
   'diffusion/multigrid_rap_ref.c',
+  'diffusion/multigrid_interp_ref.c',
   'diffusion/plan.c',
   'diffusion/plan_coarsest.c',
   'diffusion/solve.c',

@@ -60,134 +60,61 @@ __kernel void coh_mg_residual7f(__global const float *L, __global const float *r
   coh_mg_store_row(out, p, i0, nx, apply ? ax : COH_MG_LD(r, p) - ax);
 }
 
-/* coarse = P^T fine for an x-coarsened level, 8 coarse x nodes per work item: the fine row from
- * 2 I0 - 1 is loaded as one float16 and split into the left (2I-1), centre (2I) and right (2I+1)
- * neighbours of each coarse node (weights from coh_mg_w1, which also handles the odd last node:
- * its fine node is 2I - 1). Range: (ceil(mx / 8), my, mz), rounded up. */
-__kernel void coh_mg_restrict_x2(__global const float *fine, __global float *coarse, int nx, int ny,
-                                 int nz, int mx, int my, int mz, int cx, int cy, int cz) {
-  const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  if (I0 >= mx || J >= my) return;
-  (void)cx;
-  const int fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
-  const int sy = nx, sz = nx * ny;
-  float wl[8], wc[8], wr[8];
-  for (int l = 0; l < 8; l++) {
-    const int I = I0 + l;
-    wl[l] = coh_mg_w1(2 * I - 1, I, nx, mx, 1);
-    wc[l] = coh_mg_w1(2 * I, I, nx, mx, 1);
-    wr[l] = coh_mg_w1(2 * I + 1, I, nx, mx, 1);
-  }
-  const float8 WL = vload8(0, wl), WC = vload8(0, wc), WR = vload8(0, wr);
-  float8 sum = (float8)(0.0f);
-  for (int c = -1; c <= 1; c++) {
-    const float wz = coh_mg_w1(fz + c, K, nz, mz, cz);
-    for (int b = -1; b <= 1; b++) {
-      const float w = wz * coh_mg_w1(fy + b, J, ny, my, cy);
-      const int row = COH_MG_PAD(nx, ny) + 2 * I0 - 1 + sy * (fy + b) + sz * (fz + c);
-      const float16 v = vload16(0, fine + row);
-      const float8 right = (float8)(v.s2, v.s4, v.s6, v.s8, v.sa, v.sc, v.se, fine[row + 16]);
-      sum += w * ((WL * v.even + WC * v.odd) + WR * right);
-    }
-  }
-  coh_mg_store_row(coarse, COH_MG_PAD(mx, my) + I0 + mx * (J + my * K), I0, mx, sum);
-}
-
-/* fine = P coarse (mode 0) or fine += P coarse (mode 1) for an x-coarsened level, 16 fine x
- * nodes (from 9 coarse ones) per work item: even fine nodes are coarse nodes, odd ones average
- * their two parents (weights from coh_mg_w1). Range: (ceil(nx / 16), ny, nz), rounded up. */
-__kernel void coh_mg_prolong_x2(__global const float *coarse, __global float *fine, int nx, int ny,
-                                int nz, int mx, int my, int mz, int cx, int cy, int cz, int mode) {
-  const int g = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
-  const int I0 = 8 * g, i0 = 16 * g;
-  if (i0 >= nx || j >= ny) return;
-  (void)nz;
-  (void)mz;
-  (void)cx;
-  int yl, yh, zl, zh;
-  float wyl, wyh, wzl, wzh;
-  coh_mg_parents(j, ny, cy, &yl, &yh, &wyl, &wyh);
-  coh_mg_parents(k, nz, cz, &zl, &zh, &wzl, &wzh);
-  const int base = COH_MG_PAD(mx, my) + I0, sy = mx, sz = mx * my;
-  const int r0 = base + sy * yl + sz * zl, r1 = base + sy * yh + sz * zl;
-  const int r2 = base + sy * yl + sz * zh, r3 = base + sy * yh + sz * zh;
-  const float w0 = wyl * wzl, w1 = wyh * wzl, w2 = wyl * wzh, w3 = wyh * wzh;
-  const float8 c =
-      ((w0 * vload8(0, coarse + r0) + w1 * vload8(0, coarse + r1)) + w2 * vload8(0, coarse + r2)) +
-      w3 * vload8(0, coarse + r3);
-  const float c8 =
-      ((w0 * coarse[r0 + 8] + w1 * coarse[r1 + 8]) + w2 * coarse[r2 + 8]) + w3 * coarse[r3 + 8];
-  const float8 cn = (float8)(c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c8);
-  float we[8], wa[8], wb[8];
-  for (int l = 0; l < 8; l++) {
-    const int I = I0 + l;
-    we[l] = coh_mg_w1(2 * I, I, nx, mx, 1);
-    wa[l] = coh_mg_w1(2 * I + 1, I, nx, mx, 1);
-    wb[l] = coh_mg_w1(2 * I + 1, I + 1, nx, mx, 1);
-  }
-  const float8 even = vload8(0, we) * c, odd = vload8(0, wa) * c + vload8(0, wb) * cn;
-  float16 v = (float16)(even.s0, odd.s0, even.s1, odd.s1, even.s2, odd.s2, even.s3, odd.s3, even.s4,
-                        odd.s4, even.s5, odd.s5, even.s6, odd.s6, even.s7, odd.s7);
-  const int p = COH_MG_PAD(nx, ny) + i0 + nx * (j + ny * k);
-  if (i0 + 16 <= nx) {
-    if (mode) v += vload16(0, fine + p);
-    vstore16(v, 0, fine + p);
-  } else {
-    float t[16];
-    vstore16(v, 0, t);
-    for (int l = 0; l < nx - i0; l++)
-      fine[p + l] = mode ? fine[p + l] + t[l] : t[l];
-  }
-}
-
-/* coarse = P^T fine (full weighting, unscaled: the Galerkin restriction). Range: coarse dims. */
-__kernel void coh_mg_restrict(__global const float *fine, __global float *coarse, int nx, int ny,
-                              int nz, int mx, int my, int mz, int cx, int cy, int cz) {
+/* coarse = P^T fine with the black-box weights W of the coarse level (27 planes,
+ * diffusion_mg_common.cl): coarse_I = sum_a W_I[a] fine[v(I) + a]. Loads at v(I) + a stay within
+ * 2 nodes of the grid; the nodes outside it have zero weight. Range: coarse dims. */
+__kernel void coh_mg_restrict(__global const float *fine, __global const float *W,
+                              __global float *coarse, int nx, int ny, int nz, int mx, int my,
+                              int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx) return;
-  const int fx = coh_mg_fine_of(I, nx, cx), fy = coh_mg_fine_of(J, ny, cy),
-            fz = coh_mg_fine_of(K, nz, cz);
   const int sy = nx, sz = nx * ny;
-  const int base = COH_MG_PAD(nx, ny) + fx + sy * fy + sz * fz;
-  float wx[3], wy[3], wz[3];
-  for (int a = 0; a < 3; a++) {
-    wx[a] = coh_mg_w1(fx + a - 1, I, nx, mx, cx);
-    wy[a] = coh_mg_w1(fy + a - 1, J, ny, my, cy);
-    wz[a] = coh_mg_w1(fz + a - 1, K, nz, mz, cz);
-  }
+  const int planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
+  const int q = COH_MG_PAD(mx, my) + I + mx * (J + my * K);
+  const int base = COH_MG_PAD(nx, ny) + coh_mg_virtual(I, cx) + sy * coh_mg_virtual(J, cy) +
+                   sz * coh_mg_virtual(K, cz);
   float sum = 0.0f;
-  for (int c = 0; c < 3; c++) {
+  for (int c = -1; c <= 1; c++) {
     float plane_sum = 0.0f;
-    for (int b = 0; b < 3; b++) {
-      const int row = base + (b - 1) * sy + (c - 1) * sz;
-      plane_sum += wy[b] * (wx[0] * fine[row - 1] + wx[1] * fine[row] + wx[2] * fine[row + 1]);
+    for (int b = -1; b <= 1; b++) {
+      const int row = base + b * sy + c * sz, t = COH_MG_WT(0, b, c) * planec + q;
+      plane_sum +=
+          (W[t - planec] * fine[row - 1] + W[t] * fine[row]) + W[t + planec] * fine[row + 1];
     }
-    sum += wz[c] * plane_sum;
+    sum += plane_sum;
   }
-  coarse[COH_MG_PAD(mx, my) + I + mx * (J + my * K)] = sum;
+  coarse[q] = sum;
 }
 
-/* fine = P coarse (mode 0) or fine += P coarse (mode 1): trilinear interpolation from up to 8
- * coarse parents. Range: fine dims. */
-__kernel void coh_mg_prolong(__global const float *coarse, __global float *fine, int nx, int ny,
-                             int nz, int mx, int my, int mz, int cx, int cy, int cz, int mode) {
+/* fine = P coarse (mode 0) or fine += P coarse (mode 1): each fine node from its up to 8 coarse
+ * parents with their weights toward it. Range: fine dims. */
+__kernel void coh_mg_prolong(__global const float *coarse, __global const float *W,
+                             __global float *fine, int nx, int ny, int nz, int mx, int my, int mz,
+                             int cx, int cy, int cz, int mode) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i >= nx) return;
   (void)nz;
-  (void)mz;
-  int xl, xh, yl, yh, zl, zh;
-  float wxl, wxh, wyl, wyh, wzl, wzh;
-  coh_mg_parents(i, nx, cx, &xl, &xh, &wxl, &wxh);
-  coh_mg_parents(j, ny, cy, &yl, &yh, &wyl, &wyh);
-  coh_mg_parents(k, nz, cz, &zl, &zh, &wzl, &wzh);
+  int xl, xh, yl, yh, zl, zh, axl, axh, ayl, ayh, azl, azh;
+  coh_mg_parents(i, nx, cx, &xl, &xh, &axl, &axh);
+  coh_mg_parents(j, ny, cy, &yl, &yh, &ayl, &ayh);
+  coh_mg_parents(k, nz, cz, &zl, &zh, &azl, &azh);
   const int base = COH_MG_PAD(mx, my), sy = mx, sz = mx * my;
-  const int ll = base + sy * yl + sz * zl, hl = base + sy * yh + sz * zl;
-  const int lh = base + sy * yl + sz * zh, hh = base + sy * yh + sz * zh;
-  const float low = wyl * (wxl * coarse[ll + xl] + wxh * coarse[ll + xh]) +
-                    wyh * (wxl * coarse[hl + xl] + wxh * coarse[hl + xh]);
-  const float high = wyl * (wxl * coarse[lh + xl] + wxh * coarse[lh + xh]) +
-                     wyh * (wxl * coarse[hh + xl] + wxh * coarse[hh + xh]);
-  const float v = wzl * low + wzh * high;
+  const int planec = mx * my * mz + 2 * base;
+  /* Duplicate parents (hi == lo) are counted once: their second weight is taken as 0. */
+  const float dx = xh != xl, dy = yh != yl, dz = zh != zl;
+  float v = 0.0f;
+  for (int c = 0; c < 2; c++) {
+    const int Z = c ? zh : zl, az = c ? azh : azl;
+    const float fz = c ? dz : 1.0f;
+    for (int b = 0; b < 2; b++) {
+      const int Y = b ? yh : yl, ay = b ? ayh : ayl;
+      const float fyz = fz * (b ? dy : 1.0f);
+      const int ql = base + xl + sy * Y + sz * Z, qh = base + xh + sy * Y + sz * Z;
+      const float lo = W[COH_MG_WT(axl, ay, az) * planec + ql] * coarse[ql];
+      const float hi = W[COH_MG_WT(axh, ay, az) * planec + qh] * coarse[qh];
+      v += fyz * (lo + dx * hi);
+    }
+  }
   const int p = COH_MG_PAD(nx, ny) + i + nx * (j + ny * k);
   fine[p] = mode ? fine[p] + v : v;
 }

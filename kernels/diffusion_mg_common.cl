@@ -20,43 +20,59 @@
  * store one padded plane after another.
  *
  * Coarsening along an axis of n fine nodes keeps the even nodes and the last one: coarse node I
- * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is interpolated
- * from its two neighbours with weights 1/2. An axis that is not coarsened keeps every node. */
+ * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is
+ * interpolated. An axis that is not coarsened keeps every node.
+ *
+ * Interpolation is operator-dependent (black-box, Dendy 1982): column I of P is stored as 27
+ * padded planes of the coarse level, W_I[t] = P(v(I) + a, I) with t = (ax+1) + 3 (ay+1) +
+ * 9 (az+1) and v(I) the *virtual* position 2I per coarsened axis (I otherwise). v(I) = f(I)
+ * except for the last coarse node of an even axis (v = n, f = n-1): there W_I holds its weight 1
+ * at a = -1 and zeros at a = 0, +1, which keeps every offset between coarse neighbours 2 and so
+ * the Galerkin kernels free of data-dependent offsets. Weights of nodes outside the grid and in
+ * the pads are zero. */
 #ifndef COH_DIFFUSION_MG_COMMON_CL
 #define COH_DIFFUSION_MG_COMMON_CL
 
 #define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1))
 
-/* Weight of fine index i in the interpolation of coarse index I (0 outside either grid). */
-static float coh_mg_w1(int i, int I, int n, int nc, int coarsen) {
-  if (I < 0 || I >= nc || i < 0 || i >= n) return 0.0f;
-  if (!coarsen) return i == I ? 1.0f : 0.0f;
-  const int f = min(2 * I, n - 1);
-  if (i == f) return 1.0f;
-  if ((i == f - 1 || i == f + 1) && (i & 1) && i < n - 1) return 0.5f;
-  return 0.0f;
+/* The fine node a coarse index sits on, and its virtual position (above). */
+static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }
+static int coh_mg_virtual(int I, int coarsen) { return coarsen ? 2 * I : I; }
+
+/* What fine coordinate v(I) + a is to coarse index I along one axis: 0 another node's (or
+ * outside), 1 the coarse node's own coordinate, 2 interpolated (odd and not the last). */
+static int coh_mg_axis_state(int I, int a, int n, int coarsen) {
+  if (!coarsen) return a == 0 ? 1 : 0;
+  const int i = 2 * I + a;
+  if (i == min(2 * I, n - 1)) return 1;
+  return (i >= 0 && i < n - 1 && (i & 1)) ? 2 : 0;
 }
 
-/* The fine node a coarse index sits on. */
-static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }
-
-/* The one or two coarse parents of fine index i and their weights (hi == lo, w_hi == 0 when
- * the fine node is a coarse node or the axis is not coarsened). */
-static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, float *w_lo, float *w_hi) {
+/* The one or two coarse parents of fine index i and its offsets from their virtual positions
+ * (hi == lo when the fine node is a coarse node or the axis is not coarsened). */
+static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi) {
   if (!coarsen) {
     *lo = *hi = i;
-    *w_lo = 1.0f;
-    *w_hi = 0.0f;
+    *a_lo = *a_hi = 0;
   } else if ((i & 1) == 0 || i == n - 1) {
     *lo = *hi = (i + 1) / 2;
-    *w_lo = 1.0f;
-    *w_hi = 0.0f;
+    *a_lo = *a_hi = i - 2 * *lo;
   } else {
     *lo = i / 2;
     *hi = *lo + 1;
-    *w_lo = 0.5f;
-    *w_hi = 0.5f;
+    *a_lo = 1;
+    *a_hi = -1;
   }
+}
+
+/* Weight plane of offset (ax, ay, az) in {-1, 0, 1}^3. */
+#define COH_MG_WT(ax, ay, az) (((ax) + 1) + 3 * ((ay) + 1) + 9 * ((az) + 1))
+
+/* W_J[b] at the coarse padded index q of J, 0 when b lies outside {-1, 0, 1}^3 (the Galerkin
+ * kernels pass an out-of-range b for a J outside the coarse grid). */
+static float coh_mg_wget(__global const float *W, int planec, int q, int bx, int by, int bz) {
+  return (abs(bx) <= 1 && abs(by) <= 1 && abs(bz) <= 1) ? W[COH_MG_WT(bx, by, bz) * planec + q]
+                                                        : 0.0f;
 }
 
 #endif

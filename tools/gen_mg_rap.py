@@ -2,14 +2,17 @@
 """Generate kernels/diffusion_mg_rap.cl: the Galerkin coarse-operator kernels of the multigrid
 plan as straight-line code (docs/diffusion-solver.md).
 
-A_c(I, I+D) = sum_i sum_s w_I(i) a(i, i+s) w_{I+D}(i+s). P is a tensor product of 1D linear
-interpolations, so per axis only a few (offset a of the fine node from f(I), step s) pairs can
-contribute: for D_d = 0 the 7 pairs with a, a+s in {-1,0,1}; for D_d = +1 the 3 with a in {0,1},
-a+s in {1,2} (mirrored for -1). Boundaries, uncoarsened axes and the odd last node only zero
-some weights, so the same terms serve every coarse node and the kernel has no data-dependent
-control flow (which is what lets CPU OpenCL compilers vectorize it across work items). Arrays are
-padded (COH_MG_PAD) so that every load is in bounds; the loads a zero weight multiplies are
-finite. Usage: gen_mg_rap.py OUTPUT (then clang-format -i OUTPUT)."""
+A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D), with P the black-box interpolation
+stored per coarse node as W_I[a] = P(v(I)+a, I), a in {-1,0,1}^3 (v(I): the virtual position 2I
+per coarsened axis, I otherwise; kernels/diffusion_mg_common.cl). Per axis only a few (offset a
+of the fine node from v(I), step s) pairs can contribute: for D_d = 0 the 7 pairs with a, a+s in
+{-1,0,1}; for D_d = +1 the 3 with a in {0,1}, a+s in {1,2} (mirrored for -1). The partner weight
+is W_{I+D}[b] with b = a + s - 2 D per coarsened axis (a + s - D otherwise), looked up with a
+bounds check (coh_mg_wget); boundaries, uncoarsened axes and the last node of an even axis only
+zero some weights, so the same terms serve every coarse node. Arrays are padded (COH_MG_PAD) so
+that every load is in bounds (a step of +2 from v(I) is clamped to 2 nodes past the grid); the
+loads a zero weight multiplies are finite. Usage: gen_mg_rap.py OUTPUT (then clang-format -i
+OUTPUT)."""
 import sys
 
 PAIRS = {0: [(-1, 0), (-1, 1), (0, -1), (0, 0), (0, 1), (1, -1), (1, 0)],
@@ -29,12 +32,11 @@ def name(o):
 
 def offset_expr(o):
     parts = []
-    if o[0]:
-        parts.append("%d" % o[0])
-    if o[1]:
-        parts.append("%d * sy" % o[1])
-    if o[2]:
-        parts.append("%d * sz" % o[2])
+    for v, axis, stride in ((o[0], "x", ""), (o[1], "y", " * sy"), (o[2], "z", " * sz")):
+        if not v:
+            continue
+        amount = "o%s2" % axis if v == 2 else "%d" % v
+        parts.append(amount + stride if stride else amount)
     return " + ".join(parts) if parts else "0"
 
 
@@ -96,16 +98,16 @@ def entry27(loads, i, s, diag_cache):
     return diag_cache[i][0]
 
 
-def weight(axis, D, a, s):
-    # u_axis[a] * v_axis[D][a + s]
-    return "u%s%s * v%s%s%s" % (axis, name((a,))[0:], axis, name((D,)), name((a + s,)))
+def wname(a):
+    return "u_" + name(a)
 
 
 def kernel(kind):
     loads = Loads()
     diag_cache = {}
     sums = []
-    weights_used = set()
+    partners = {}  # (D, m) -> variable of W_{I+D}[b(D, m)]
+    per_axis_b = set()  # (axis, D_d, m_d)
     for D in UPPER:
         terms = []
         for (ax, sx) in PAIRS[D[0]]:
@@ -115,13 +117,14 @@ def kernel(kind):
                     if kind == 7 and sum(1 for v in s if v) > 1:
                         continue
                     i = (ax, ay, az)
-                    w = []
-                    for axis, Dd, a, sd in (("x", D[0], ax, sx), ("y", D[1], ay, sy),
-                                            ("z", D[2], az, sz)):
-                        w.append("w%s_%s_%s_%s" % (axis, name((Dd,)), name((a,)), name((sd,))))
-                        weights_used.add((axis, Dd, a, sd))
+                    m = add(i, s)
+                    key = (D, m)
+                    if key not in partners:
+                        partners[key] = "v_%s_%s" % (name(D), name(m))
+                        for axis, Dd, md in zip("xyz", D, m):
+                            per_axis_b.add((axis, Dd, md))
                     e = entry7(loads, i, s) if kind == 7 else entry27(loads, i, s, diag_cache)
-                    terms.append("%s * %s" % (" * ".join(w), e))
+                    terms.append("%s * %s * %s" % (wname(i), e, partners[key]))
         sums.append((tindex(D) - 14, terms))
     rowsum_terms = []
     for c in (-1, 0, 1):
@@ -129,54 +132,72 @@ def kernel(kind):
             for a in (-1, 0, 1):
                 o = (a, b, c)
                 src = loads.get("ex", o) if kind == 7 else loads.get("a13", o)
-                rowsum_terms.append("u%s * u%s * u%s * %s" % (
-                    "x_" + name((a,)), "y_" + name((b,)), "z_" + name((c,)), src))
+                rowsum_terms.append("%s * %s" % (wname(o), src))
 
     out = []
     if kind == 7:
         out.append("/* From the finest level: four padded planes (links to +x, +y, +z, and the "
                    "diagonal excess). */")
-        out.append("__kernel void coh_mg_rap7(__global const float *L, __global float *Ac, int nx, "
-                   "int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+        out.append("__kernel void coh_mg_rap7(__global const float *L, __global const float *W, "
+                   "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
+                   "int cy, int cz) {")
     else:
         out.append("/* From a 27-point level: 14 padded planes. */")
-        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global float *Ac, "
-                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const float *W, "
+                   "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
+                   "int cy, int cz) {")
     out.append("const int I = (int)get_global_id(0), J = (int)get_global_id(1), "
                "K = (int)get_global_id(2);")
     out.append("if (I >= mx || J >= my || K >= mz) return;")
     out.append("const int sy = nx, sz = nx * ny;")
     out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
     out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
-    out.append("const int fx = coh_mg_fine_of(I, nx, cx), fy = coh_mg_fine_of(J, ny, cy), "
-               "fz = coh_mg_fine_of(K, nz, cz);")
+    out.append("const int fx = coh_mg_virtual(I, cx), fy = coh_mg_virtual(J, cy), "
+               "fz = coh_mg_virtual(K, cz);")
     out.append("const int base = padf + fx + sy * fy + sz * fz;")
+    out.append("const int q = padc + I + mx * (J + my * K);")
     if kind == 7:
         out.append("__global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef, "
                    "*ex = L + 3 * planef;")
     else:
         for m in range(14):
             out.append("__global const float *a%d = Af + %d * planef;" % (m, m))
-    # per-axis weights
-    for axis, f, I, n, m, c in (("x", "fx", "I", "nx", "mx", "cx"), ("y", "fy", "J", "ny", "my", "cy"),
-                                ("z", "fz", "K", "nz", "mz", "cz")):
-        for a in (-1, 0, 1):
-            out.append("const float u%s_%s = coh_mg_w1(%s + %d, %s, %s, %s, %s);" %
-                       (axis, name((a,)), f, a, I, n, m, c))
-        needed = sorted({(Dd, a + sd) for (ax_, Dd, a, sd) in weights_used if ax_ == axis})
-        for Dd, mm in needed:
-            out.append("const float v%s_%s_%s = coh_mg_w1(%s + %d, %s + %d, %s, %s, %s);" %
-                       (axis, name((Dd,)), name((mm,)), f, mm, I, Dd, n, m, c))
-        for (ax_, Dd, a, sd) in sorted(weights_used):
+    # column I of P
+    for t in range(27):
+        a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
+        out.append("const float %s = W[%d * planec + q];" % (wname(a), t))
+    # per-axis partner offsets b; an out-of-range value (9) marks a neighbour outside the grid
+    for axis, I, m_, c in (("x", "I", "mx", "cx"), ("y", "J", "my", "cy"), ("z", "K", "mz", "cz")):
+        for (ax_, Dd, md) in sorted(per_axis_b):
             if ax_ != axis:
                 continue
-            out.append("const float w%s_%s_%s_%s = u%s_%s * v%s_%s_%s;" %
-                       (axis, name((Dd,)), name((a,)), name((sd,)), axis, name((a,)), axis,
-                        name((Dd,)), name((a + sd,))))
-    out.extend(loads.lines)
+            var = "b%s_%s_%s" % (axis, name((Dd,)), name((md,)))
+            if Dd == 0:
+                out.append("const int %s = %d;" % (var, md))
+            else:
+                inside = ("%s + 1 < %s" % (I, m_)) if Dd > 0 else ("%s > 0" % I)
+                out.append("const int %s = %s ? (%s ? %d : %d) : 9;" %
+                           (var, inside, c, md - 2 * Dd, md - Dd))
+    for (D, m), var in partners.items():
+        qoff = []
+        if D[0]:
+            qoff.append("%d" % D[0])
+        if D[1]:
+            qoff.append("%d * mx" % D[1])
+        if D[2]:
+            qoff.append("%d * mx * my" % D[2])
+        out.append("const float %s = coh_mg_wget(W, planec, q%s, %s);" % (
+            var, "".join(" + " + o for o in qoff),
+            ", ".join("b%s_%s_%s" % (axis, name((Dd,)), name((md,)))
+                      for axis, Dd, md in zip("xyz", D, m))))
+    body = list(loads.lines)
     for var, line in diag_cache.values():
-        out.append(line)
-    out.append("const int q = padc + I + mx * (J + my * K);")
+        body.append(line)
+    text = "\n".join(body)
+    for axis, f, n in (("x", "fx", "nx"), ("y", "fy", "ny"), ("z", "fz", "nz")):
+        if "o%s2" % axis in text:
+            out.append("const int o%s2 = min(%s + 2, %s + 1) - %s;" % (axis, f, n, f))
+    out.extend(body)
     for m, terms in sums:
         out.append("Ac[%d * planec + q] = %s;" % (m, " + ".join(terms)))
     out.append("Ac[13 * planec + q] = %s;" % " + ".join(rowsum_terms))
@@ -187,8 +208,8 @@ def kernel(kind):
 HEADER = '''/* Generated by tools/gen_mg_rap.py: do not edit; regenerate and clang-format instead.
  *
  * Galerkin coarse operators A_c = P^T A P of the multigrid plan, one work item per coarse node,
- * as straight-line code over the (offset, step) pairs that can contribute (see the generator's
- * docstring). The row sum of A_c is P^T (the fine row sums), summed directly so that it keeps
+ * with P the black-box interpolation of the coarse level's weights W, as straight-line code over
+ * the (offset, step) pairs that can contribute (see the generator's docstring). The row sum of A_c is P^T (the fine row sums), summed directly so that it keeps
  * the small absorption and boundary terms exactly. Twins in host/diffusion/multigrid_rap_ref.c. */
 #include "diffusion_mg_common.cl"
 

@@ -20,12 +20,15 @@
 
 /* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
  * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per
- * entry) 256; transfers (27 weighted terms) 32; ops computed in double and rounded once 2. The
- * end-to-end solve: both back ends converge to the same double solution, so they agree within
- * the solver tolerance times the conditioning; 1e-4 relative (the issue's bound). */
+ * entry) 256; transfers (27 weighted terms) 32; interpolation weights (up to three nested
+ * weighted averages of collapsed sums of up to 9 couplings, each a division) 64; ops computed in
+ * double and rounded once 2. The end-to-end solve: both back ends converge to the same double
+ * solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative (the
+ * issue's bound). */
 #define TOL_STENCIL 64.0
 #define TOL_RAP 256.0
 #define TOL_TRANSFER 32.0
+#define TOL_WEIGHTS 64.0
 #define TOL_DOUBLE 2.0
 #define TOL_SOLVE 1e-4
 
@@ -134,6 +137,14 @@ static float *random_level(const coh_mg_dims *l, uint32_t stream, double lo, dou
     for (size_t i = 0; i < n; i++)
       a[pad + i] = (float)(lo + (hi - lo) * rnd(stream, i));
   return a;
+}
+
+/* The reference plan's interpolation weights of level l (27 planes). */
+static coh_status read_weights(const check_env *env, int l, float **out) {
+  const size_t count = COH_MG_WEIGHT_PLANES * coh_mg_padded(&env->plan->level[l]);
+  *out = coh_malloc(count * sizeof **out, "a weights copy");
+  if (!*out) return COH_ERROR_OUT_OF_MEMORY;
+  return coh_buffer_read(env->ref, env->plan->channel[0].weights[l], 0, count * sizeof **out, *out);
 }
 
 static coh_status read_stencil(const check_env *env, int l, float **out) {
@@ -306,10 +317,11 @@ static coh_status check_levels(const check_env *env, int l) {
   const size_t lf = coh_mg_padded(f), lc = coh_mg_padded(c);
   const size_t planes_f = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * lf,
                planes_c = COH_MG_STENCIL_PLANES * lc;
-  twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0};
+  const size_t planes_w = COH_MG_WEIGHT_PLANES * lc;
+  twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0}, tW = {0};
   float *xf = random_level(f, 21 + l, -1.0, 1.0), *xc = random_level(c, 31 + l, -1.0, 1.0);
-  float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL;
-  double *scale = coh_calloc(planes_c > lf ? planes_c : lf, sizeof *scale, "check scales");
+  float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL, *W = NULL;
+  double *scale = coh_calloc(planes_w > lf ? planes_w : lf, sizeof *scale, "check scales");
   double dev_s = 0.0, ref_s = 0.0;
   char name[80];
   snprintf(name, sizeof name, "%dx%dx%d -> %dx%dx%d", f->n[0], f->n[1], f->n[2], c->n[0], c->n[1],
@@ -318,34 +330,54 @@ static coh_status check_levels(const check_env *env, int l) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  /* restrict: scale P^T |x| (so 27/8 as much as |x|_inf at most: bounded by 8 |x|_inf). */
+  /* Interpolation weights from the reference's fine stencil: the weights are averages, within
+   * [0, 1] where the couplings are positive, so the scale is their largest magnitude (>= 1). */
+  COH_TRY(st, read_stencil(env, l, &Af));
+  COH_TRY(st, read_weights(env, l + 1, &W));
+  COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
+  COH_TRY(st, twin_make(env, planes_w * sizeof(float), NULL, &tW));
+  RUN_BOTH(dev_s, ref_s, coh_mg_interp(env->dev, f, c, tA.d, tW.d, l == 0),
+           coh_mg_interp(env->ref, f, c, tA.r, tW.r, l == 0));
+  {
+    double wmax = 1.0;
+    for (size_t i = 0; i < planes_w; i++)
+      if (fabs(W[i]) > wmax) wmax = fabs(W[i]);
+    for (size_t i = 0; i < planes_w; i++)
+      scale[i] = wmax;
+  }
+  COH_TRY(st, compare(env, &tW, scale, l == 0 ? "diffusion.mg_interp7" : "diffusion.mg_interp27",
+                      name, "|W-W_ref|_inf / (eps max |W|)", TOL_WEIGHTS, dev_s, ref_s));
+  /* The transfers and the Galerkin product all use the reference's weights. */
+  twin_free(&tW);
+  COH_TRY(st, twin_make(env, planes_w * sizeof(float), W, &tW));
+
+  /* restrict: scale P^T |x| (at most 27 max|W| |x|_inf; the rows of P sum to 1, so about
+   * 8 |x|_inf for positive weights). */
   COH_TRY(st, twin_make(env, lf * sizeof(float), xf, &tf));
   COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &tc));
-  RUN_BOTH(dev_s, ref_s, coh_mg_restrict(env->dev, f, c, tf.d, tc.d),
-           coh_mg_restrict(env->ref, f, c, tf.r, tc.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_restrict(env->dev, f, c, tW.d, tf.d, tc.d),
+           coh_mg_restrict(env->ref, f, c, tW.r, tf.r, tc.r));
   for (size_t i = 0; i < lc; i++)
     scale[i] = 8.0;
   COH_TRY(st, compare(env, &tc, scale, "diffusion.mg_restrict", name,
                       "|y-y_ref|_inf / (eps 8 |x|_inf)", TOL_TRANSFER, dev_s, ref_s));
   twin_free(&tc);
   COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tc));
-  RUN_BOTH(dev_s, ref_s, coh_mg_prolong(env->dev, f, c, tc.d, tf.d, 1),
-           coh_mg_prolong(env->ref, f, c, tc.r, tf.r, 1));
+  RUN_BOTH(dev_s, ref_s, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 1),
+           coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 1));
   for (size_t i = 0; i < lf; i++)
     scale[i] = 2.0;
   COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
                       "|y-y_ref|_inf / (eps (|y|+|Px|)_inf bound 2)", TOL_TRANSFER, dev_s, ref_s));
 
-  /* Galerkin product from the reference's fine stencil. */
-  COH_TRY(st, read_stencil(env, l, &Af));
+  /* Galerkin product from the reference's fine stencil and weights. */
   COH_TRY(st, read_stencil(env, l + 1, &Ac));
-  COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
   COH_TRY(st, twin_make(env, planes_c * sizeof(float), NULL, &tAc));
   RUN_BOTH(dev_s, ref_s,
-           l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tAc.d)
-                  : coh_mg_rap27(env->dev, f, c, tA.d, tAc.d),
-           l == 0 ? coh_mg_rap7(env->ref, f, c, tA.r, tAc.r)
-                  : coh_mg_rap27(env->ref, f, c, tA.r, tAc.r));
+           l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tW.d, tAc.d)
+                  : coh_mg_rap27(env->dev, f, c, tA.d, tW.d, tAc.d),
+           l == 0 ? coh_mg_rap7(env->ref, f, c, tA.r, tW.r, tAc.r)
+                  : coh_mg_rap27(env->ref, f, c, tA.r, tW.r, tAc.r));
   {
     /* Scale: the coarse diagonal (the largest entry of an SPD row), per plane position. */
     double dmax = 0.0;
@@ -401,11 +433,13 @@ cleanup:
   twin_free(&tr);
   twin_free(&tx);
   twin_free(&ty);
+  twin_free(&tW);
   free(xf);
   free(xc);
   free(rc);
   free(Af);
   free(Ac);
+  free(W);
   free(scale);
   return st;
 }

@@ -17,6 +17,7 @@
 #define COH_MG_DOT_LOCAL 64  /* work-group size of the dot product */
 #define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
 #define COH_MG_STENCIL_PLANES 14
+#define COH_MG_WEIGHT_PLANES 27
 
 typedef struct coh_mg_dims {
   int n[3];       /* node counts */
@@ -48,12 +49,18 @@ coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, 
 /* Finest level, x double: r = b - A x computed in double, stored as float. */
 coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
                              coh_buffer *x, coh_buffer *r);
-/* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen. */
+/* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
+ * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
+ * planes when fine is the finest level, seven = 1). */
+coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                         coh_buffer *A, coh_buffer *W, int seven);
+/* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen and W its
+ * interpolation weights. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                           coh_buffer *fine_v, coh_buffer *coarse_v);
+                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v);
 /* fine = P coarse (add = 0) or fine += P coarse. */
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                          coh_buffer *coarse_v, coh_buffer *fine_v, int add);
+                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add);
 /* One colour (0 or 1) of red-black hybrid Gauss-Seidel on a 27-point level: y = x with the
  * colour's nodes updated from x. */
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
@@ -63,10 +70,10 @@ coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
                              coh_buffer *x, coh_buffer *out);
 /* Galerkin coarse operator of the level after the finest (from its link planes) ... */
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                       coh_buffer *L, coh_buffer *Ac);
+                       coh_buffer *L, coh_buffer *W, coh_buffer *Ac);
 /* ... and of a level after a 27-point one. */
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                        coh_buffer *Af, coh_buffer *Ac);
+                        coh_buffer *Af, coh_buffer *W, coh_buffer *Ac);
 /* x = inverse r on the coarsest level l (inverse: n*n doubles, n its node count). */
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
                            coh_buffer *x);
@@ -100,6 +107,8 @@ coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp7_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp27_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range);
@@ -115,13 +124,16 @@ coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
 
-/* 1D interpolation weight (kernels/diffusion_mg_common.cl), for the twins. */
-double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen);
+/* The kernels' axis helpers (kernels/diffusion_mg_common.cl), for the twins. */
+int coh_mg_virtual_ref(int I, int coarsen);
+int coh_mg_axis_state_ref(int I, int a, int n, int coarsen);
+void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi);
 
 /* ---- the plan ---- */
 
 typedef struct coh_mg_channel {
   coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: 4 link planes; levels 1..L: 14 planes */
+  coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
   coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
 } coh_mg_channel;
 

@@ -34,6 +34,7 @@
 #define MG "diffusion_mg.cl"
 #define FINE "diffusion_mg_fine.cl"
 #define RAP "diffusion_mg_rap.cl"
+#define INTERP "diffusion_mg_interp.cl"
 OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, B, I, I, I, F,
    F, F, F);
 OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
@@ -42,22 +43,22 @@ OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_res
    B, B, B, I, I, I, I);
 OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
    B, B, B, I, I, I);
-OP(restrict_x2_op, "diffusion.mg_restrict_x2", MG, "coh_mg_restrict_x2", coh_mg_restrict_ref, 0, B,
-   B, I, I, I, I, I, I, I, I, I);
-OP(prolong_x2_op, "diffusion.mg_prolong_x2", MG, "coh_mg_prolong_x2", coh_mg_prolong_ref, 0, B, B,
-   I, I, I, I, I, I, I, I, I, I);
-OP(restrict_op, "diffusion.mg_restrict", MG, "coh_mg_restrict", coh_mg_restrict_ref, 0, B, B, I, I,
+OP(interp7_op, "diffusion.mg_interp7", INTERP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I,
    I, I, I, I, I, I, I);
-OP(prolong_op, "diffusion.mg_prolong", MG, "coh_mg_prolong", coh_mg_prolong_ref, 0, B, B, I, I, I,
-   I, I, I, I, I, I, I);
+OP(interp27_op, "diffusion.mg_interp27", INTERP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I,
+   I, I, I, I, I, I, I, I);
+OP(restrict_op, "diffusion.mg_restrict", MG, "coh_mg_restrict", coh_mg_restrict_ref, 0, B, B, B, I,
+   I, I, I, I, I, I, I, I);
+OP(prolong_op, "diffusion.mg_prolong", MG, "coh_mg_prolong", coh_mg_prolong_ref, 0, B, B, B, I, I,
+   I, I, I, I, I, I, I, I);
 OP(smooth27rb_op, "diffusion.mg_smooth27rb", MG, "coh_mg_smooth27rb", coh_mg_smooth27rb_ref, 0, B,
    B, B, B, I, I, I, I);
 OP(residual27_op, "diffusion.mg_residual27", MG, "coh_mg_residual27", coh_mg_residual27_ref, 0, B,
    B, B, B, I, I, I);
-OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, I, I, I, I, I, I, I,
-   I, I);
-OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, I, I, I, I, I, I,
+OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, B, I, I, I, I, I, I,
    I, I, I);
+OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, B, I, I, I, I, I,
+   I, I, I, I);
 OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
    I, I);
 OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
@@ -77,6 +78,7 @@ OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_
 #undef MG
 #undef FINE
 #undef RAP
+#undef INTERP
 
 /* The byte meter (coh_mg_meter_start): per thread, since a context is used by one at a time. */
 static _Thread_local size_t *meter;
@@ -157,25 +159,33 @@ coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, 
   return enqueue(ctx, &residual7d_op, args, &range, coh_mg_nodes(l) * 32);
 }
 
+coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                         coh_buffer *A, coh_buffer *W, int seven) {
+  const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(W), TRANSFER(fine, coarse)};
+  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, seven ? &interp7_op : &interp27_op, args, &range,
+                 coh_mg_nodes(fine) * 4 * (seven ? 4 : COH_MG_STENCIL_PLANES) +
+                     coh_mg_nodes(coarse) * 4 * COH_MG_WEIGHT_PLANES);
+}
+
+/* The transfers read the coarse level's 27 weight planes. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                           coh_buffer *fine_v, coh_buffer *coarse_v) {
-  const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(coarse_v), TRANSFER(fine, coarse)};
-  const int x2 = coarse->coarsen[0];
-  const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2], 8)
-                             : range3(coarse->n[0], coarse->n[1], coarse->n[2]);
-  return enqueue(ctx, x2 ? &restrict_x2_op : &restrict_op, args, &range,
-                 4 * (coh_mg_nodes(fine) + coh_mg_nodes(coarse)));
+                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v) {
+  const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(W), COH_ARG_BUF(coarse_v),
+                          TRANSFER(fine, coarse)};
+  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, &restrict_op, args, &range,
+                 4 * coh_mg_nodes(fine) + 4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                          coh_buffer *coarse_v, coh_buffer *fine_v, int add) {
-  const coh_arg args[] = {COH_ARG_BUF(coarse_v), COH_ARG_BUF(fine_v), TRANSFER(fine, coarse),
-                          COH_ARG_INT(add)};
-  const int x2 = coarse->coarsen[0];
-  const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2], 16)
-                             : range3(fine->n[0], fine->n[1], fine->n[2]);
-  return enqueue(ctx, x2 ? &prolong_x2_op : &prolong_op, args, &range,
-                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) + 4 * coh_mg_nodes(coarse));
+                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add) {
+  const coh_arg args[] = {COH_ARG_BUF(coarse_v), COH_ARG_BUF(W), COH_ARG_BUF(fine_v),
+                          TRANSFER(fine, coarse), COH_ARG_INT(add)};
+  const coh_range range = range3(fine->n[0], fine->n[1], fine->n[2]);
+  return enqueue(ctx, &prolong_op, args, &range,
+                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) +
+                     4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
@@ -197,19 +207,21 @@ coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
 }
 
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                       coh_buffer *L, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+                       coh_buffer *L, coh_buffer *W, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(W), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap7_op, args, &range,
-                 coh_mg_nodes(fine) * 16 + coh_mg_nodes(coarse) * 4 * COH_MG_STENCIL_PLANES);
+                 coh_mg_nodes(fine) * 16 +
+                     coh_mg_nodes(coarse) * 4 * (COH_MG_STENCIL_PLANES + COH_MG_WEIGHT_PLANES));
 }
 
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                        coh_buffer *Af, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+                        coh_buffer *Af, coh_buffer *W, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(W), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap27_op, args, &range,
-                 (coh_mg_nodes(fine) + coh_mg_nodes(coarse)) * 4 * COH_MG_STENCIL_PLANES);
+                 (coh_mg_nodes(fine) + coh_mg_nodes(coarse)) * 4 * COH_MG_STENCIL_PLANES +
+                     coh_mg_nodes(coarse) * 4 * COH_MG_WEIGHT_PLANES);
 }
 
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,

@@ -1,6 +1,7 @@
-/* cpu-ref twins of kernels/diffusion_mg_rap.cl (Galerkin coarse operators), in double, with the
- * same (offset, step) pair enumeration as the kernels. */
+/* cpu-ref twins of kernels/diffusion_mg_rap.cl (Galerkin coarse operators with the black-box
+ * weights W), in double, with the same (offset, step) pair enumeration as the kernels. */
 #include <stddef.h>
+#include <stdlib.h>
 
 #include "core/error.h"
 #include "diffusion/multigrid_internal.h"
@@ -14,18 +15,27 @@ static const int *pair(int D, int m) {
   return D == 0 ? pairs0[m] : D > 0 ? pairs_up[m] : pairs_down[m];
 }
 
+/* One axis of a coarse node: fine and coarse counts, coarsened, its index, virtual position. */
 typedef struct axis {
-  int n, nc, c, I, f;
+  int n, nc, c, I, v;
 } axis;
 
 static axis axis_make(int n, int nc, int c, int I) {
-  axis a = {n, nc, c, I, c ? (2 * I < n - 1 ? 2 * I : n - 1) : I};
+  axis a = {n, nc, c, I, coh_mg_virtual_ref(I, c)};
   return a;
 }
 
-static double weight(axis ax, int D, int a, int s) {
-  return coh_mg_w1_ref(ax.f + a, ax.I, ax.n, ax.nc, ax.c) *
-         coh_mg_w1_ref(ax.f + a + s, ax.I + D, ax.n, ax.nc, ax.c);
+/* The partner offset b of W_{I+D} for the fine coordinate v(I) + m (out of range, 9, when I+D
+ * lies outside the coarse grid). */
+static int partner(axis ax, int D, int m) {
+  if (ax.I + D < 0 || ax.I + D >= ax.nc) return 9;
+  return m - (ax.c ? 2 : 1) * D;
+}
+
+/* W_J[b] (0 for b outside {-1,0,1}^3). */
+static double wget(const float *W, size_t planec, size_t q, int bx, int by, int bz) {
+  if (abs(bx) > 1 || abs(by) > 1 || abs(bz) > 1) return 0.0;
+  return W[(size_t)((bx + 1) + 3 * (by + 1) + 9 * (bz + 1)) * planec + q];
 }
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
@@ -93,21 +103,37 @@ static double rowsum(const fine_level *g, int i, int j, int k) {
   return g->A[(g->seven_point ? 3 : 13) * g->plane + at(g, i, j, k)];
 }
 
+/* The coarse weights and their layout. */
+typedef struct coarse_level {
+  const float *W;
+  int m[3];
+  size_t pad, plane;
+} coarse_level;
+
+static size_t cat(const coarse_level *c, int I, int J, int K) {
+  return c->pad + (size_t)I + (size_t)c->m[0] * ((size_t)J + (size_t)c->m[1] * (size_t)K);
+}
+
 /* A_c(I, I+D) = sum over the pairs; a 7-point fine level steps along one axis at a time. */
-static double rap_sum(const fine_level *g, axis X, axis Y, axis Z, int Dx, int Dy, int Dz) {
+static double rap_sum(const fine_level *g, const coarse_level *cl, axis X, axis Y, axis Z, int Dx,
+                      int Dy, int Dz) {
+  if (X.I + Dx < 0 || X.I + Dx >= X.nc || Y.I + Dy < 0 || Y.I + Dy >= Y.nc || Z.I + Dz < 0 ||
+      Z.I + Dz >= Z.nc)
+    return 0.0;
+  const size_t q = cat(cl, X.I, Y.I, Z.I), qJ = cat(cl, X.I + Dx, Y.I + Dy, Z.I + Dz);
   double acc = 0.0;
   for (int mz = 0; mz < pair_count(Dz); mz++) {
     const int az = pair(Dz, mz)[0], sz = pair(Dz, mz)[1];
-    const double wz = weight(Z, Dz, az, sz);
     for (int my = 0; my < pair_count(Dy); my++) {
       const int ay = pair(Dy, my)[0], sy = pair(Dy, my)[1];
       if (g->seven_point && sy && sz) continue;
-      const double wyz = wz * weight(Y, Dy, ay, sy);
       for (int mx = 0; mx < pair_count(Dx); mx++) {
         const int ax = pair(Dx, mx)[0], sx = pair(Dx, mx)[1];
         if (g->seven_point && sx && (sy || sz)) continue;
-        const double w = wyz * weight(X, Dx, ax, sx);
-        if (w != 0.0) acc += w * entry(g, X.f + ax, Y.f + ay, Z.f + az, sx, sy, sz);
+        const double w = wget(cl->W, cl->plane, q, ax, ay, az) *
+                         wget(cl->W, cl->plane, qJ, partner(X, Dx, ax + sx),
+                              partner(Y, Dy, ay + sy), partner(Z, Dz, az + sz));
+        if (w != 0.0) acc += w * entry(g, X.v + ax, Y.v + ay, Z.v + az, sx, sy, sz);
       }
     }
   }
@@ -115,32 +141,31 @@ static double rap_sum(const fine_level *g, axis X, axis Y, axis Z, int Dx, int D
 }
 
 static coh_status rap(const coh_arg *args, int seven_point) {
-  const int n[3] = {args[2].v.i32, args[3].v.i32, args[4].v.i32};
-  const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
-  const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
+  const int n[3] = {args[3].v.i32, args[4].v.i32, args[5].v.i32};
+  const int m[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
+  const int c[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
   fine_level g = {coh_ref_ptr(args[0]), n[0], n[1], n[2], seven_point, pad_of(n[0], n[1]), 0};
   g.plane = (size_t)n[0] * n[1] * n[2] + 2 * g.pad;
-  float *Ac = coh_ref_ptr(args[1]);
-  const size_t padc = pad_of(m[0], m[1]), planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
-  size_t q = padc;
+  coarse_level cl = {coh_ref_ptr(args[1]), {m[0], m[1], m[2]}, pad_of(m[0], m[1]), 0};
+  cl.plane = (size_t)m[0] * m[1] * m[2] + 2 * cl.pad;
+  float *Ac = coh_ref_ptr(args[2]);
+  size_t q = cl.pad;
   for (int K = 0; K < m[2]; K++)
     for (int J = 0; J < m[1]; J++)
       for (int I = 0; I < m[0]; I++, q++) {
         const axis X = axis_make(n[0], m[0], c[0], I), Y = axis_make(n[1], m[1], c[1], J),
                    Z = axis_make(n[2], m[2], c[2], K);
         for (int t = 14; t < 27; t++)
-          Ac[(size_t)(t - 14) * planec + q] =
-              (float)rap_sum(&g, X, Y, Z, t % 3 - 1, (t / 3) % 3 - 1, t / 9 - 1);
+          Ac[(size_t)(t - 14) * cl.plane + q] =
+              (float)rap_sum(&g, &cl, X, Y, Z, t % 3 - 1, (t / 3) % 3 - 1, t / 9 - 1);
         double sum = 0.0;
         for (int cz = -1; cz <= 1; cz++)
           for (int cy = -1; cy <= 1; cy++)
             for (int cx = -1; cx <= 1; cx++) {
-              const double w = coh_mg_w1_ref(X.f + cx, I, n[0], m[0], c[0]) *
-                               coh_mg_w1_ref(Y.f + cy, J, n[1], m[1], c[1]) *
-                               coh_mg_w1_ref(Z.f + cz, K, n[2], m[2], c[2]);
-              if (w != 0.0) sum += w * rowsum(&g, X.f + cx, Y.f + cy, Z.f + cz);
+              const double w = wget(cl.W, cl.plane, q, cx, cy, cz);
+              if (w != 0.0) sum += w * rowsum(&g, X.v + cx, Y.v + cy, Z.v + cz);
             }
-        Ac[13 * planec + q] = (float)sum;
+        Ac[13 * cl.plane + q] = (float)sum;
       }
   return COH_SUCCESS;
 }

@@ -16,28 +16,27 @@ static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
 
-double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen) {
-  if (I < 0 || I >= nc || i < 0 || i >= n) return 0.0;
-  if (!coarsen) return i == I ? 1.0 : 0.0;
-  const int f = 2 * I < n - 1 ? 2 * I : n - 1;
-  if (i == f) return 1.0;
-  if ((i == f - 1 || i == f + 1) && (i & 1) && i < n - 1) return 0.5;
-  return 0.0;
+int coh_mg_virtual_ref(int I, int coarsen) { return coarsen ? 2 * I : I; }
+
+int coh_mg_axis_state_ref(int I, int a, int n, int coarsen) {
+  if (!coarsen) return a == 0 ? 1 : 0;
+  const int i = 2 * I + a, f = 2 * I < n - 1 ? 2 * I : n - 1;
+  if (i == f) return 1;
+  return (i >= 0 && i < n - 1 && (i & 1)) ? 2 : 0;
 }
 
-static void parents(int i, int n, int coarsen, int *lo, int *hi, double *w_lo, double *w_hi) {
+void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi) {
   if (!coarsen) {
     *lo = *hi = i;
-    *w_lo = 1.0;
-    *w_hi = 0.0;
+    *a_lo = *a_hi = 0;
   } else if ((i & 1) == 0 || i == n - 1) {
     *lo = *hi = (i + 1) / 2;
-    *w_lo = 1.0;
-    *w_hi = 0.0;
+    *a_lo = *a_hi = i - 2 * *lo;
   } else {
     *lo = i / 2;
     *hi = *lo + 1;
-    *w_lo = *w_hi = 0.5;
+    *a_lo = 1;
+    *a_hi = -1;
   }
 }
 
@@ -151,30 +150,29 @@ static transfer transfer_of(const coh_arg *args, int first) {
   return t;
 }
 
-static int fine_of(int I, int n, int c) { return c ? (2 * I < n - 1 ? 2 * I : n - 1) : I; }
+static int wt(int ax, int ay, int az) { return (ax + 1) + 3 * (ay + 1) + 9 * (az + 1); }
 
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *fine = coh_ref_ptr(args[0]);
-  float *coarse = coh_ref_ptr(args[1]);
-  const transfer t = transfer_of(args, 2);
+  const float *fine = coh_ref_ptr(args[0]), *W = coh_ref_ptr(args[1]);
+  float *coarse = coh_ref_ptr(args[2]);
+  const transfer t = transfer_of(args, 3);
   const size_t padf = pad_of(t.n[0], t.n[1]), padc = pad_of(t.m[0], t.m[1]);
+  const size_t planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * padc;
   size_t q = padc;
   for (int K = 0; K < t.m[2]; K++)
     for (int J = 0; J < t.m[1]; J++)
       for (int I = 0; I < t.m[0]; I++, q++) {
-        const int f[3] = {fine_of(I, t.n[0], t.c[0]), fine_of(J, t.n[1], t.c[1]),
-                          fine_of(K, t.n[2], t.c[2])};
+        const int v[3] = {coh_mg_virtual_ref(I, t.c[0]), coh_mg_virtual_ref(J, t.c[1]),
+                          coh_mg_virtual_ref(K, t.c[2])};
         double sum = 0.0;
         for (int c = -1; c <= 1; c++)
           for (int b = -1; b <= 1; b++)
             for (int a = -1; a <= 1; a++) {
-              double w = coh_mg_w1_ref(f[0] + a, I, t.n[0], t.m[0], t.c[0]) *
-                         coh_mg_w1_ref(f[1] + b, J, t.n[1], t.m[1], t.c[1]) *
-                         coh_mg_w1_ref(f[2] + c, K, t.n[2], t.m[2], t.c[2]);
-              if (w == 0.0) continue;
-              sum += w * fine[padf + (size_t)(f[0] + a) +
-                              (size_t)t.n[0] * ((size_t)(f[1] + b) + (size_t)t.n[1] * (f[2] + c))];
+              const double w = W[(size_t)wt(a, b, c) * planec + q];
+              if (w == 0.0) continue; /* (the node may lie outside the grid) */
+              sum += w * fine[padf + (size_t)(v[0] + a) +
+                              (size_t)t.n[0] * ((size_t)(v[1] + b) + (size_t)t.n[1] * (v[2] + c))];
             }
         coarse[q] = (float)sum;
       }
@@ -183,29 +181,31 @@ coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *coarse = coh_ref_ptr(args[0]);
-  float *fine = coh_ref_ptr(args[1]);
-  const transfer t = transfer_of(args, 2);
-  const int add = args[11].v.i32;
+  const float *coarse = coh_ref_ptr(args[0]), *W = coh_ref_ptr(args[1]);
+  float *fine = coh_ref_ptr(args[2]);
+  const transfer t = transfer_of(args, 3);
+  const int add = args[12].v.i32;
   const size_t padc = pad_of(t.m[0], t.m[1]);
+  const size_t planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * padc;
   size_t p = pad_of(t.n[0], t.n[1]);
   for (int k = 0; k < t.n[2]; k++)
     for (int j = 0; j < t.n[1]; j++)
       for (int i = 0; i < t.n[0]; i++, p++) {
-        int lo[3], hi[3];
-        double wl[3], wh[3];
-        parents(i, t.n[0], t.c[0], &lo[0], &hi[0], &wl[0], &wh[0]);
-        parents(j, t.n[1], t.c[1], &lo[1], &hi[1], &wl[1], &wh[1]);
-        parents(k, t.n[2], t.c[2], &lo[2], &hi[2], &wl[2], &wh[2]);
+        int par[3][2], off[3][2];
+        const int idx[3] = {i, j, k};
+        for (int d = 0; d < 3; d++)
+          coh_mg_parents_ref(idx[d], t.n[d], t.c[d], &par[d][0], &par[d][1], &off[d][0],
+                             &off[d][1]);
         double v = 0.0;
         for (int c = 0; c < 2; c++)
           for (int b = 0; b < 2; b++)
             for (int a = 0; a < 2; a++) {
-              const double w = (a ? wh[0] : wl[0]) * (b ? wh[1] : wl[1]) * (c ? wh[2] : wl[2]);
-              if (w == 0.0) continue;
-              v += w * coarse[padc + (size_t)(a ? hi[0] : lo[0]) +
-                              (size_t)t.m[0] * ((size_t)(b ? hi[1] : lo[1]) +
-                                                (size_t)t.m[1] * (size_t)(c ? hi[2] : lo[2]))];
+              if ((a && par[0][1] == par[0][0]) || (b && par[1][1] == par[1][0]) ||
+                  (c && par[2][1] == par[2][0]))
+                continue;
+              const size_t q = padc + (size_t)par[0][a] +
+                               (size_t)t.m[0] * ((size_t)par[1][b] + (size_t)t.m[1] * par[2][c]);
+              v += (double)W[(size_t)wt(off[0][a], off[1][b], off[2][c]) * planec + q] * coarse[q];
             }
         fine[p] = (float)(add ? (double)fine[p] + v : v);
       }

@@ -1,5 +1,6 @@
 /* The multigrid plan: validation, kernel build, the level hierarchy (which axes to coarsen), the
- * Galerkin coarse operators and the coarsest level's dense inverse. Solving is in solve.c. */
+ * black-box interpolation weights, the Galerkin coarse operators and the coarsest level's dense
+ * inverse. Solving is in solve.c. */
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
@@ -61,8 +62,10 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   const coh_mg_dims three = {{3, 3, 3}, {0, 0, 0}}, two = {{2, 2, 2}, {1, 1, 1}},
                     flat = {{3, 3, 2}, {0, 0, 1}};
   const size_t len = coh_mg_padded(&three), planes = len * COH_MG_STENCIL_PLANES;
-  coh_buffer *f[4] = {NULL, NULL, NULL, NULL}, *d = NULL, *s[2] = {NULL, NULL}, *part = NULL;
-  float *zero = coh_calloc(planes, sizeof *zero, "zeros");
+  const size_t wplanes = coh_mg_padded(&three) * COH_MG_WEIGHT_PLANES;
+  coh_buffer *f[4] = {NULL, NULL, NULL, NULL}, *d = NULL, *s[2] = {NULL, NULL}, *part = NULL,
+             *w = NULL;
+  float *zero = coh_calloc(wplanes, sizeof *zero, "zeros");
   double dot = 0.0;
   if (!zero) return COH_ERROR_OUT_OF_MEMORY;
   for (int i = 0; i < 4; i++) {
@@ -73,6 +76,8 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
     COH_TRY(st, coh_buffer_create(ctx, planes * sizeof(float), &s[i]));
     COH_TRY(st, coh_buffer_write(ctx, s[i], 0, planes * sizeof(float), zero));
   }
+  COH_TRY(st, coh_buffer_create(ctx, wplanes * sizeof(float), &w));
+  COH_TRY(st, coh_buffer_write(ctx, w, 0, wplanes * sizeof(float), zero));
   COH_TRY(st, coh_buffer_create(ctx, len * sizeof(double), &d));
   COH_TRY(st, coh_buffer_write(ctx, d, 0, len * sizeof(float), zero));
   COH_TRY(st, coh_buffer_write(ctx, d, len * sizeof(float), len * sizeof(float), zero));
@@ -83,14 +88,14 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_smooth7(ctx, &three, s[0], f[0], f[1], 0));
   COH_TRY(st, coh_mg_residual7f(ctx, &three, s[0], f[0], f[1], f[2], 0));
   COH_TRY(st, coh_mg_residual7d(ctx, &three, s[0], f[0], d, f[2]));
-  COH_TRY(st, coh_mg_restrict(ctx, &three, &two, f[0], f[1]));
-  COH_TRY(st, coh_mg_prolong(ctx, &three, &two, f[1], f[0], 0));
-  COH_TRY(st, coh_mg_restrict(ctx, &three, &flat, f[0], f[1]));
-  COH_TRY(st, coh_mg_prolong(ctx, &three, &flat, f[1], f[0], 0));
+  COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[0], w, 1));
+  COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[1], w, 0));
+  COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1]));
+  COH_TRY(st, coh_mg_prolong(ctx, &three, &two, w, f[1], f[0], 0));
   COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0));
   COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2]));
-  COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], s[1]));
-  COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], s[1]));
+  COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], w, s[1]));
+  COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], w, s[1]));
   COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
   COH_TRY(st, coh_mg_xpby(ctx, len, f[0], 0.0, f[1]));
   COH_TRY(st, coh_mg_axpy_d(ctx, len, 0.0, f[0], d));
@@ -107,6 +112,7 @@ cleanup:
   coh_buffer_destroy(&s[1]);
   coh_buffer_destroy(&d);
   coh_buffer_destroy(&part);
+  coh_buffer_destroy(&w);
   free(zero);
   return st;
 }
@@ -142,15 +148,19 @@ static coh_status allocate_channel(coh_diffusion_plan *plan, int c) {
   coh_status st = COH_SUCCESS;
   coh_mg_channel *ch = &plan->channel[c];
   COH_TRY(st, zeroed(plan, 4 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
-  for (int l = 1; l < plan->levels; l++)
+  for (int l = 1; l < plan->levels; l++) {
     COH_TRY(st,
             zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
+    COH_TRY(st,
+            zeroed(plan, COH_MG_WEIGHT_PLANES * coh_mg_padded(&plan->level[l]), &ch->weights[l]));
+  }
 cleanup:
   return st;
 }
 
 /* Channel c's hierarchy: the finest link planes from kappa and mu (uploaded to temporary
- * buffers), the Galerkin products, the coarsest inverse. */
+ * buffers), then level by level the black-box interpolation weights and the Galerkin product,
+ * the coarsest inverse. Re-run on every material update. */
 static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *kappa,
                                 const float *mu) {
   coh_status st = COH_SUCCESS;
@@ -163,11 +173,13 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
   COH_TRY(st, coh_buffer_write(plan->ctx, bm, 0, n * sizeof(float), mu));
   COH_TRY(st, coh_mg_links(plan->ctx, &plan->params, bk, bm, ch->stencil[0]));
   for (int l = 1; l < plan->levels; l++) {
+    const coh_mg_dims *fine = &plan->level[l - 1], *coarse = &plan->level[l];
+    COH_TRY(st, coh_mg_interp(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l], l == 1));
     if (l == 1)
-      COH_TRY(st, coh_mg_rap7(plan->ctx, &plan->level[0], &plan->level[1], ch->stencil[0],
-                              ch->stencil[1]));
+      COH_TRY(st,
+              coh_mg_rap7(plan->ctx, fine, coarse, ch->stencil[0], ch->weights[1], ch->stencil[1]));
     else
-      COH_TRY(st, coh_mg_rap27(plan->ctx, &plan->level[l - 1], &plan->level[l], ch->stencil[l - 1],
+      COH_TRY(st, coh_mg_rap27(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l],
                                ch->stencil[l]));
   }
   COH_TRY(st, coh_mg_coarsest_inverse(plan, c));
@@ -275,8 +287,10 @@ void coh_diffusion_plan_destroy(coh_diffusion_plan **pplan) {
   for (int c = 0; c < 3; c++) {
     coh_mg_channel *ch = &plan->channel[c];
     coh_buffer_destroy(&ch->inverse);
-    for (int l = 0; l < COH_MG_MAX_LEVELS; l++)
+    for (int l = 0; l < COH_MG_MAX_LEVELS; l++) {
       coh_buffer_destroy(&ch->stencil[l]);
+      coh_buffer_destroy(&ch->weights[l]);
+    }
   }
   coh_buffer *const work[] = {plan->phi, plan->b, plan->r,       plan->e,
                               plan->p,   plan->q, plan->partials};

@@ -12,6 +12,9 @@
 #include "core/timer.h"
 #include "diffusion/multigrid_internal.h"
 
+/* The interpolation weights of level l of the cycle's channel. */
+#define W(l) (cc->ch->weights[l])
+
 typedef struct cycle_ctx {
   coh_diffusion_plan *plan;
   coh_mg_channel *ch;
@@ -47,18 +50,19 @@ static coh_status coarse_cycle(const cycle_ctx *cc, int l, int zero_guess) {
   if (l == L) return coh_mg_coarsest(ctx, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]);
   const int from_zero = zero_guess && cc->pre == 0;
   if (from_zero) {
-    COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], pl->rhs[l], pl->rhs[l + 1]));
+    COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
+                                pl->rhs[l + 1]));
   } else {
     if (zero_guess) COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[l]), pl->x[l]));
     COH_TRY(st, smooth27_sweeps(cc, l, cc->pre, 0));
     COH_TRY(st, coh_mg_residual27(ctx, &pl->level[l], cc->ch->stencil[l], pl->rhs[l], pl->x[l],
                                   cc->scratch));
-    COH_TRY(st,
-            coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], cc->scratch, pl->rhs[l + 1]));
+    COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), cc->scratch,
+                                pl->rhs[l + 1]));
   }
   COH_TRY(st, coarse_cycle(cc, l + 1, 1));
-  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], pl->x[l + 1], pl->x[l],
-                             !from_zero));
+  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->x[l + 1],
+                             pl->x[l], !from_zero));
   COH_TRY(st, smooth27_sweeps(cc, l, cc->post, cc->symmetric));
 cleanup:
   return st;
@@ -96,9 +100,9 @@ static coh_status fine_cycle(const cycle_ctx *cc) {
     COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
     COH_TRY(st, coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi));
   }
-  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], pl->r, pl->rhs[1]));
+  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
-  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], pl->x[1], pl->e, 0));
+  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 0));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
   COH_TRY(st, coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi));
 cleanup:
@@ -116,9 +120,9 @@ static coh_status precondition(const cycle_ctx *cc) {
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0), pl->e));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
   COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->q, 0));
-  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], pl->q, pl->rhs[1]));
+  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->q, pl->rhs[1]));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
-  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], pl->x[1], pl->e, 1));
+  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
 cleanup:
   return st;
@@ -133,15 +137,17 @@ static coh_status fmg_start(const cycle_ctx *cc) {
   const int L = pl->levels - 1;
   coh_status st = COH_SUCCESS;
   if (L == 0) return COH_SUCCESS; /* one level: the first cycle is the exact solve */
-  COH_TRY(st, coh_mg_restrict(ctx, &pl->level[0], &pl->level[1], pl->b, pl->rhs[1]));
+  COH_TRY(st, coh_mg_restrict(ctx, &pl->level[0], &pl->level[1], W(1), pl->b, pl->rhs[1]));
   for (int l = 1; l < L; l++)
-    COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], pl->rhs[l], pl->rhs[l + 1]));
+    COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
+                                pl->rhs[l + 1]));
   COH_TRY(st, coh_mg_coarsest(ctx, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]));
   for (int l = L - 1; l >= 1; l--) {
-    COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], pl->x[l + 1], pl->x[l], 0));
+    COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->x[l + 1],
+                               pl->x[l], 0));
     COH_TRY(st, coarse_cycle(cc, l, 0));
   }
-  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], pl->x[1], pl->e, 0));
+  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], W(1), pl->x[1], pl->e, 0));
   COH_TRY(st, coh_mg_axpy_d(ctx, coh_mg_padded(&pl->level[0]), 1.0, pl->e, pl->phi));
 cleanup:
   return st;

@@ -384,13 +384,16 @@ static void test_warm_start(coh_ctx *ctx) {
     CHECK(warm.cycles <= 1 && warm.cycles < cold.cycles, "warm %d vs cold %d cycles", warm.cycles,
           cold.cycles);
     CHECK(warm.residuals[0] < 1e-4, "warm initial residual %g", warm.residuals[0]);
-    /* The FMG start (which ends with an interpolation, before any finest-level smoothing) saves
-     * V-cycles over the cold start. */
+    /* The FMG start (which ends with an interpolation, before any finest-level smoothing) keeps
+     * the V-cycles ahead of the cold start: after every number of cycles, a lower residual. */
     coh_diffusion_report fmg = solve(plan, b, phi, COH_DIFFUSION_FMG, 1e-6);
     printf("  FMG: residual %.3g after the start, %d V-cycles to %.3g\n", fmg.residuals[0],
            fmg.cycles, fmg.residual);
-    CHECK(fmg.converged && fmg.residuals[0] < 1.0 && fmg.cycles < cold.cycles,
-          "FMG: start residual %g, %d cycles (cold %d)", fmg.residuals[0], fmg.cycles, cold.cycles);
+    int ahead = fmg.converged && fmg.cycles <= cold.cycles;
+    for (int k = 0; ahead && k <= fmg.cycles; k++)
+      ahead = fmg.residuals[k] < cold.residuals[k];
+    CHECK(ahead, "FMG: start residual %g, %d cycles to %g (cold %d cycles to %g)", fmg.residuals[0],
+          fmg.cycles, fmg.residual, cold.cycles, cold.residual);
     /* A material update in place solves exactly as a plan created with that material, and bad
      * material is refused by the update as by create. */
     float *kappa2 = falloc(n), *mu2 = falloc(n), *phi2 = falloc(n);
@@ -424,12 +427,26 @@ static void test_warm_start(coh_ctx *ctx) {
 typedef struct grid_case {
   const char *name;
   coh_grid g;
-  int material; /* 0 random blocks, 1 inclusion 1:1000, 2 layers 1:1000 */
+  int material; /* 0 random blocks, 1 inclusion 1:1000, 2 layers 1:1000, 3 checkerboard of 8^3
+                 * blocks 1:1000, 4 random 8^3 blocks 1:1000 */
   double max_factor;
 } grid_case;
 
 static void contrast_material(const coh_grid *g, int kind, float *kappa, float *mu) {
   size_t p = 0;
+  if (kind >= 3) { /* 8^3-node blocks with kappa exactly 1:1000 */
+    for (int k = 0; k < g->nz; k++)
+      for (int j = 0; j < g->ny; j++)
+        for (int i = 0; i < g->nx; i++, p++) {
+          const int bi = i / 8, bj = j / 8, bk = k / 8;
+          const int low = kind == 3 ? (bi + bj + bk) % 2 == 1
+                                    : rnd(77, (size_t)bi + 64 * ((size_t)bj + 64 * bk)) < 0.5;
+          const double sa = 0.05, k_high = 1.0 / (3.0 * (sa + 1.0));
+          kappa[p] = (float)(low ? k_high / 1000.0 : k_high);
+          mu[p] = (float)sa;
+        }
+    return;
+  }
   for (int k = 0; k < g->nz; k++)
     for (int j = 0; j < g->ny; j++)
       for (int i = 0; i < g->nx; i++, p++) {
@@ -449,6 +466,10 @@ static void test_grids(coh_ctx *ctx) {
       {"97x61x33", {97, 61, 33, 0.05, 0.05, 0.05}, 0, 0.2},
       {"49^3 inclusion 1:1000", {49, 49, 49, 0.05, 0.05, 0.05}, 1, 0.3},
       {"49^3 layers 1:1000", {49, 49, 49, 0.05, 0.05, 0.05}, 2, 0.3},
+      /* Isolated high-kappa blocks: near-null modes that only operator-dependent interpolation
+       * represents on the coarse levels (trilinear P: factors 0.66 and 0.64). */
+      {"32^3 checkerboard 1:1000", {32, 32, 32, 0.05, 0.05, 0.05}, 3, 0.3},
+      {"40^3 random blocks 1:1000", {40, 40, 40, 0.05, 0.05, 0.05}, 4, 0.3},
   };
   for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
     const coh_grid *g = &cases[c].g;

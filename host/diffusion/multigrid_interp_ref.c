@@ -1,0 +1,106 @@
+/* cpu-ref twins of kernels/diffusion_mg_interp.cl (black-box interpolation weights), in double,
+ * with the kernels' order of evaluation. */
+#include <stddef.h>
+#include <stdlib.h>
+
+#include "core/error.h"
+#include "diffusion/multigrid_internal.h"
+
+static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
+
+typedef struct fine_level {
+  const float *A;
+  int n[3], seven;
+  size_t pad, plane;
+} fine_level;
+
+static int inside(const fine_level *g, int i, int j, int k) {
+  return i >= 0 && j >= 0 && k >= 0 && i < g->n[0] && j < g->n[1] && k < g->n[2];
+}
+
+static size_t at(const fine_level *g, int i, int j, int k) {
+  return g->pad + (size_t)i + (size_t)g->n[0] * ((size_t)j + (size_t)g->n[1] * (size_t)k);
+}
+
+/* c(t) = -a(i, i + t), t != 0, at fine node (i,j,k) inside the grid (0 toward nodes outside). */
+static double coupling(const fine_level *g, int i, int j, int k, int tx, int ty, int tz) {
+  if (!inside(g, i + tx, j + ty, k + tz)) return 0.0;
+  if (g->seven) {
+    if ((tx != 0) + (ty != 0) + (tz != 0) != 1) return 0.0;
+    const int axis = tx ? 0 : ty ? 1 : 2, forward = tx + ty + tz > 0;
+    return g
+        ->A[(size_t)axis * g->plane + (forward ? at(g, i, j, k) : at(g, i + tx, j + ty, k + tz))];
+  }
+  const int t = (tx + 1) + 3 * (ty + 1) + 9 * (tz + 1);
+  return -(t > 13 ? g->A[(size_t)(t - 14) * g->plane + at(g, i, j, k)]
+                  : g->A[(size_t)(12 - t) * g->plane + at(g, i + tx, j + ty, k + tz)]);
+}
+
+static coh_status interp(const coh_arg *args, int seven) {
+  const float *A = coh_ref_ptr(args[0]);
+  float *W = coh_ref_ptr(args[1]);
+  const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
+  const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
+  fine_level g = {A, {args[2].v.i32, args[3].v.i32, args[4].v.i32}, seven, 0, 0};
+  g.pad = (size_t)pad_of(g.n[0], g.n[1]);
+  g.plane = (size_t)g.n[0] * g.n[1] * g.n[2] + 2 * g.pad;
+  const size_t padc = (size_t)pad_of(m[0], m[1]), planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
+  size_t q = padc;
+  for (int K = 0; K < m[2]; K++)
+    for (int J = 0; J < m[1]; J++)
+      for (int I = 0; I < m[0]; I++, q++) {
+        const int C[3] = {I, J, K};
+        int state[3][3], v[3];
+        for (int d = 0; d < 3; d++) {
+          v[d] = coh_mg_virtual_ref(C[d], c[d]);
+          for (int a = 0; a < 3; a++)
+            state[d][a] = coh_mg_axis_state_ref(C[d], a - 1, g.n[d], c[d]);
+        }
+        double w[27] = {0};
+        for (int odd = 0; odd <= 3; odd++)
+          for (int u = 0; u < 27; u++) {
+            const int a[3] = {u % 3 - 1, (u / 3) % 3 - 1, u / 9 - 1};
+            int zero = 0, count = 0, in[3];
+            for (int d = 0; d < 3; d++) {
+              const int s = state[d][a[d] + 1];
+              zero |= s == 0;
+              in[d] = s == 2;
+              count += in[d];
+            }
+            if (zero || count != odd) continue;
+            if (odd == 0) {
+              w[u] = 1.0;
+              continue;
+            }
+            const int i = v[0] + a[0], j = v[1] + a[1], k = v[2] + a[2];
+            double num = 0.0, den = 0.0;
+            for (int e = 0; e < 27; e++) {
+              const int s[3] = {e % 3 - 1, (e / 3) % 3 - 1, e / 9 - 1};
+              if (e == 13 || (!in[0] && s[0]) || (!in[1] && s[1]) || (!in[2] && s[2])) continue;
+              double cs = 0.0; /* the stencil collapsed over the axes that are not odd */
+              for (int tz = in[2] ? s[2] : -1; tz <= (in[2] ? s[2] : 1); tz++)
+                for (int ty = in[1] ? s[1] : -1; ty <= (in[1] ? s[1] : 1); ty++)
+                  for (int tx = in[0] ? s[0] : -1; tx <= (in[0] ? s[0] : 1); tx++)
+                    cs += coupling(&g, i, j, k, tx, ty, tz);
+              den += cs;
+              const int b[3] = {a[0] + s[0], a[1] + s[1], a[2] + s[2]};
+              if (abs(b[0]) <= 1 && abs(b[1]) <= 1 && abs(b[2]) <= 1)
+                num += cs * w[(b[0] + 1) + 3 * (b[1] + 1) + 9 * (b[2] + 1)];
+            }
+            w[u] = num / den;
+          }
+        for (int u = 0; u < 27; u++)
+          W[(size_t)u * planec + q] = (float)w[u];
+      }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_interp7_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return interp(args, 1);
+}
+
+coh_status coh_mg_interp27_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return interp(args, 0);
+}
