@@ -60,9 +60,84 @@ __kernel void coh_mg_residual7f(__global const float *L, __global const float *r
   coh_mg_store_row(out, p, i0, nx, apply ? ax : COH_MG_LD(r, p) - ax);
 }
 
+/* coarse = P^T fine for an x-coarsened level, 8 coarse x nodes per work item: the fine row from
+ * 2 I0 - 1 is loaded as one float16 and split into the left (2I-1), centre (2I) and right
+ * (2I+1) neighbours of each coarse node, weighted by W_I[-1|0|+1, b, c] (float8 loads). The
+ * last coarse node of an even axis sits on 2I - 1 (its only fine node with a weight).
+ * Range: (ceil(mx / 8), my, mz), rounded up. */
+__kernel void coh_mg_restrict_x2(__global const float *fine, __global const float *W,
+                                 __global float *coarse, int nx, int ny, int nz, int mx, int my,
+                                 int mz, int cx, int cy, int cz) {
+  const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  if (I0 >= mx || J >= my) return;
+  (void)cx;
+  const int fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
+  const int sy = nx, sz = nx * ny, planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
+  const int q = COH_MG_PAD(mx, my) + I0 + mx * (J + my * K);
+  const int8 last = (COH_MG_LANES + I0 == mx - 1) & (int8)((nx & 1) ? 0 : -1);
+  float8 sum = (float8)(0.0f);
+  for (int c = -1; c <= 1; c++)
+    for (int b = -1; b <= 1; b++) {
+      const int row = COH_MG_PAD(nx, ny) + 2 * I0 - 1 + sy * (fy + b) + sz * (fz + c);
+      const float16 v = vload16(0, fine + row);
+      const float8 right = (float8)(v.s2, v.s4, v.s6, v.s8, v.sa, v.sc, v.se, fine[row + 16]);
+      const float8 centre = select(v.odd, v.even, last);
+      __global const float *w = W + COH_MG_WT(0, b, c) * planec + q;
+      sum +=
+          (vload8(0, w - planec) * v.even + vload8(0, w) * centre) + vload8(0, w + planec) * right;
+    }
+  coh_mg_store_row(coarse, q, I0, mx, sum);
+}
+
+/* fine = P coarse (mode 0) or fine += P coarse (mode 1) for an x-coarsened level, 16 fine x
+ * nodes (from 9 coarse ones) per work item: even fine nodes are coarse nodes (W_I[0, ., .]), odd
+ * ones take W_I[+1, ., .] from the left parent and W_{I+1}[-1, ., .] from the right, and the odd
+ * last node of an even axis is the last coarse node's (W[0, ., .]). Range: (ceil(nx / 16), ny,
+ * nz), rounded up. */
+__kernel void coh_mg_prolong_x2(__global const float *coarse, __global const float *W,
+                                __global float *fine, int nx, int ny, int nz, int mx, int my,
+                                int mz, int cx, int cy, int cz, int mode) {
+  const int g = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int I0 = 8 * g, i0 = 16 * g;
+  if (i0 >= nx || j >= ny) return;
+  (void)nz;
+  (void)cx;
+  int yl, yh, zl, zh, ayl, ayh, azl, azh;
+  coh_mg_parents(j, ny, cy, &yl, &yh, &ayl, &ayh);
+  coh_mg_parents(k, nz, cz, &zl, &zh, &azl, &azh);
+  const int base = COH_MG_PAD(mx, my) + I0, sy = mx, sz = mx * my;
+  const int planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
+  const int8 last = (i0 + 2 * COH_MG_LANES + 1) == nx - 1;
+  float8 even = (float8)(0.0f), odd = (float8)(0.0f);
+  for (int c = 0; c < 2; c++)
+    for (int b = 0; b < 2; b++) {
+      if ((c && zh == zl) || (b && yh == yl)) continue;
+      const int r = base + sy * (b ? yh : yl) + sz * (c ? zh : zl);
+      const int ay = b ? ayh : ayl, az = c ? azh : azl;
+      __global const float *w = W + COH_MG_WT(0, ay, az) * planec + r;
+      const float8 cv = vload8(0, coarse + r), cn = vload8(0, coarse + r + 1);
+      const float8 w0 = vload8(0, w);
+      even += w0 * cv;
+      odd += select(vload8(0, w + planec) * cv + vload8(0, w - planec + 1) * cn,
+                    vload8(0, w + 1) * cn, last);
+    }
+  float16 v = (float16)(even.s0, odd.s0, even.s1, odd.s1, even.s2, odd.s2, even.s3, odd.s3, even.s4,
+                        odd.s4, even.s5, odd.s5, even.s6, odd.s6, even.s7, odd.s7);
+  const int p = COH_MG_PAD(nx, ny) + i0 + nx * (j + ny * k);
+  if (i0 + 16 <= nx) {
+    if (mode) v += vload16(0, fine + p);
+    vstore16(v, 0, fine + p);
+  } else {
+    float t[16];
+    vstore16(v, 0, t);
+    for (int l = 0; l < nx - i0; l++)
+      fine[p + l] = mode ? fine[p + l] + t[l] : t[l];
+  }
+}
+
 /* coarse = P^T fine with the black-box weights W of the coarse level (27 planes,
- * diffusion_mg_common.cl): coarse_I = sum_a W_I[a] fine[v(I) + a]. Loads at v(I) + a stay within
- * 2 nodes of the grid; the nodes outside it have zero weight. Range: coarse dims. */
+ * diffusion_mg_common.cl): coarse_I = sum_a W_I[a] fine[f(I) + a]; the nodes outside the grid
+ * (pads or wrapped nodes, finite) have zero weight. Range: coarse dims. */
 __kernel void coh_mg_restrict(__global const float *fine, __global const float *W,
                               __global float *coarse, int nx, int ny, int nz, int mx, int my,
                               int mz, int cx, int cy, int cz) {
@@ -71,8 +146,8 @@ __kernel void coh_mg_restrict(__global const float *fine, __global const float *
   const int sy = nx, sz = nx * ny;
   const int planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
   const int q = COH_MG_PAD(mx, my) + I + mx * (J + my * K);
-  const int base = COH_MG_PAD(nx, ny) + coh_mg_virtual(I, cx) + sy * coh_mg_virtual(J, cy) +
-                   sz * coh_mg_virtual(K, cz);
+  const int base = COH_MG_PAD(nx, ny) + coh_mg_fine_of(I, nx, cx) + sy * coh_mg_fine_of(J, ny, cy) +
+                   sz * coh_mg_fine_of(K, nz, cz);
   float sum = 0.0f;
   for (int c = -1; c <= 1; c++) {
     float plane_sum = 0.0f;

@@ -23,40 +23,26 @@
  * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is
  * interpolated. An axis that is not coarsened keeps every node.
  *
- * Interpolation is operator-dependent (black-box, Dendy 1982): column I of P is stored as 27
- * padded planes of the coarse level, W_I[t] = P(v(I) + a, I) with t = (ax+1) + 3 (ay+1) +
- * 9 (az+1) and v(I) the *virtual* position 2I per coarsened axis (I otherwise). v(I) = f(I)
- * except for the last coarse node of an even axis (v = n, f = n-1): there W_I holds its weight 1
- * at a = -1 and zeros at a = 0, +1, which keeps every offset between coarse neighbours 2 and so
- * the Galerkin kernels free of data-dependent offsets. Weights of nodes outside the grid and in
- * the pads are zero. */
+ * Interpolation is operator-dependent (black-box, Dendy 1982; tools/gen_mg_rap.py): column I
+ * of P is stored as 27 padded planes of the coarse level, W_I[t] = P(f(I) + a, I) with
+ * t = (ax+1) + 3 (ay+1) + 9 (az+1). Weights of nodes outside the grid and in the pads are zero. */
 #ifndef COH_DIFFUSION_MG_COMMON_CL
 #define COH_DIFFUSION_MG_COMMON_CL
 
 #define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1))
 
-/* The fine node a coarse index sits on, and its virtual position (above). */
+/* The fine node a coarse index sits on. */
 static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }
-static int coh_mg_virtual(int I, int coarsen) { return coarsen ? 2 * I : I; }
 
-/* What fine coordinate v(I) + a is to coarse index I along one axis: 0 another node's (or
- * outside), 1 the coarse node's own coordinate, 2 interpolated (odd and not the last). */
-static int coh_mg_axis_state(int I, int a, int n, int coarsen) {
-  if (!coarsen) return a == 0 ? 1 : 0;
-  const int i = 2 * I + a;
-  if (i == min(2 * I, n - 1)) return 1;
-  return (i >= 0 && i < n - 1 && (i & 1)) ? 2 : 0;
-}
-
-/* The one or two coarse parents of fine index i and its offsets from their virtual positions
- * (hi == lo when the fine node is a coarse node or the axis is not coarsened). */
+/* The one or two coarse parents of fine index i and its offsets from their fine nodes (hi == lo
+ * and offset 0 when the fine node is a coarse node or the axis is not coarsened). */
 static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi) {
   if (!coarsen) {
     *lo = *hi = i;
     *a_lo = *a_hi = 0;
   } else if ((i & 1) == 0 || i == n - 1) {
     *lo = *hi = (i + 1) / 2;
-    *a_lo = *a_hi = i - 2 * *lo;
+    *a_lo = *a_hi = 0;
   } else {
     *lo = i / 2;
     *hi = *lo + 1;
@@ -64,6 +50,9 @@ static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_l
     *a_hi = -1;
   }
 }
+
+/* The smallest collapsed coupling the interpolation weights use (tools/gen_mg_rap.py). */
+#define COH_MG_MIN_COUPLING 1e-30f
 
 /* Weight plane of offset (ax, ay, az) in {-1, 0, 1}^3. */
 #define COH_MG_WT(ax, ay, az) (((ax) + 1) + 3 * ((ay) + 1) + 9 * ((az) + 1))

@@ -6,7 +6,6 @@ kernel_sources = files(
   'diffusion_mg.cl',
   'diffusion_mg_fine.cl',
   'diffusion_mg_rap.cl',
-  'diffusion_mg_interp.cl',
   'diffusion_light.cl',
   'nystrom_map.cl',
   'solid_synth.cl',

@@ -1,18 +1,30 @@
 #!/usr/bin/env python3
-"""Generate kernels/diffusion_mg_rap.cl: the Galerkin coarse-operator kernels of the multigrid
-plan as straight-line code (docs/diffusion-solver.md).
+"""Generate kernels/diffusion_mg_rap.cl: the black-box interpolation weights and the Galerkin
+coarse-operator kernels of the multigrid plan, as straight-line code (docs/diffusion-solver.md).
 
-A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D), with P the black-box interpolation
-stored per coarse node as W_I[a] = P(v(I)+a, I), a in {-1,0,1}^3 (v(I): the virtual position 2I
-per coarsened axis, I otherwise; kernels/diffusion_mg_common.cl). Per axis only a few (offset a
-of the fine node from v(I), step s) pairs can contribute: for D_d = 0 the 7 pairs with a, a+s in
-{-1,0,1}; for D_d = +1 the 3 with a in {0,1}, a+s in {1,2} (mirrored for -1). The partner weight
-is W_{I+D}[b] with b = a + s - 2 D per coarsened axis (a + s - D otherwise), looked up with a
-bounds check (coh_mg_wget); boundaries, uncoarsened axes and the last node of an even axis only
-zero some weights, so the same terms serve every coarse node. Arrays are padded (COH_MG_PAD) so
-that every load is in bounds (a step of +2 from v(I) is clamped to 2 nodes past the grid); the
-loads a zero weight multiplies are finite. Usage: gen_mg_rap.py OUTPUT (then clang-format -i
-OUTPUT)."""
+Interpolation (Dendy 1982): column I of P is stored as W_I[a] = P(f(I)+a, I), a in {-1,0,1}^3,
+f(I) the fine node of coarse node I. A fine node f(I)+a with a nonzero on the axes O is
+interpolated along O (it is odd there, unless its weight is 0): its value is the average of its
+neighbours f(I)+a+s, s nonzero only on O, weighted by the stencil collapsed over the other axes,
+c(s) = -sum_{t : t_O = s_O} a(i, i+t), so
+  W_I[a] = sum_s c(s) W_I[a+s] / sum_s c(s)   (W_I[a+s] = 0 outside {-1,0,1}^3, W_I[0] = 1).
+Edge points so follow the 1D couplings summed over the cross-section, face points the 9-point
+stencil summed along the normal, cell points the whole stencil. The denominators leave out the
+diagonal excess, so every row of P sums to 1 (the coarse row sums P^T (fine row sums) are those
+of P^T A P). A collapsed coupling below COH_MG_MIN_COUPLING (a tiny positive number) is raised
+to it: Galerkin coarse stencils can have positive off-diagonal entries, and after semi-coarsening
+a collapsed sum can cancel to about zero or turn negative (weights of +-720 were seen on a
+20x14x3 level); clamped, every weight is a convex combination in [0, 1], and a node whose
+couplings all vanish is averaged uniformly. Which a are interpolated depends on the node (boundaries, the odd last node,
+uncoarsened axes): a per-axis validity flag selects 0 for the others.
+
+Galerkin: A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D). Per axis only a few
+(offset a of the fine node from f(I), step s) pairs can contribute: for D_d = 0 the 7 pairs with
+a, a+s in {-1,0,1}; for D_d = +1 the 3 with a in {0,1}, a+s in {1,2} (mirrored for -1). The
+partner weight is W_{I+D}[b], b = a + s - (f(I+D) - f(I)) per axis, looked up with a bounds check
+(coh_mg_wget; an out-of-range b marks a neighbour outside the coarse grid). Arrays are padded
+(COH_MG_PAD) so that every load is in bounds; the loads a zero weight multiplies are finite.
+Usage: gen_mg_rap.py OUTPUT (then clang-format -i OUTPUT)."""
 import sys
 
 PAIRS = {0: [(-1, 0), (-1, 1), (0, -1), (0, 0), (0, 1), (1, -1), (1, 0)],
@@ -32,11 +44,12 @@ def name(o):
 
 def offset_expr(o):
     parts = []
-    for v, axis, stride in ((o[0], "x", ""), (o[1], "y", " * sy"), (o[2], "z", " * sz")):
-        if not v:
-            continue
-        amount = "o%s2" % axis if v == 2 else "%d" % v
-        parts.append(amount + stride if stride else amount)
+    if o[0]:
+        parts.append("%d" % o[0])
+    if o[1]:
+        parts.append("%d * sy" % o[1])
+    if o[2]:
+        parts.append("%d * sz" % o[2])
     return " + ".join(parts) if parts else "0"
 
 
@@ -102,6 +115,96 @@ def wname(a):
     return "u_" + name(a)
 
 
+AXES = (("x", "fx", "I", "nx", "mx", "cx"), ("y", "fy", "J", "ny", "my", "cy"),
+        ("z", "fz", "K", "nz", "mz", "cz"))
+
+
+def prologue(out):
+    out.append("const int I = (int)get_global_id(0), J = (int)get_global_id(1), "
+               "K = (int)get_global_id(2);")
+    out.append("if (I >= mx || J >= my || K >= mz) return;")
+    out.append("const int sy = nx, sz = nx * ny;")
+    out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
+    out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
+    out.append("const int fx = coh_mg_fine_of(I, nx, cx), fy = coh_mg_fine_of(J, ny, cy), "
+               "fz = coh_mg_fine_of(K, nz, cz);")
+    out.append("const int base = padf + fx + sy * fy + sz * fz;")
+    out.append("const int q = padc + I + mx * (J + my * K);")
+
+
+def stencil_pointers(out, kind, src, excess=True):
+    if kind == 7:
+        out.append("__global const float *lx = %s, *ly = %s + planef, *lz = %s + 2 * planef%s;" %
+                   (src, src, src, (", *ex = %s + 3 * planef" % src) if excess else ""))
+    else:
+        for m in range(14):
+            out.append("__global const float *a%d = %s + %d * planef;" % (m, src, m))
+
+
+def coupling(loads, kind, i, t):
+    """c(t) = -a(i, i+t) for t != 0, or None where the stencil has no such entry."""
+    if kind == 7:
+        if sum(1 for v in t if v) != 1:
+            return None
+        return entry7(loads, i, t)[1:]  # entry7 gives "-link"
+    return "-" + off27(loads, i, t)
+
+
+def interp_kernel(kind):
+    loads = Loads()
+    body = []
+    order = sorted(ALL26, key=lambda a: sum(1 for v in a if v))
+    for a in order:
+        O = [d for d in range(3) if a[d]]
+        num, den = [], []
+        for s in ALL26:
+            if any(s[d] for d in range(3) if d not in O):
+                continue
+            ranges = [[s[d]] if d in O else [-1, 0, 1] for d in range(3)]
+            terms = []
+            for tz in ranges[2]:
+                for ty in ranges[1]:
+                    for tx in ranges[0]:
+                        c = coupling(loads, kind, a, (tx, ty, tz))
+                        if c is not None:
+                            terms.append(c)
+            if not terms:
+                continue
+            cvar = "c_%s_%s" % (name(a), name(s))
+            body.append("const float %s = fmax(%s, COH_MG_MIN_COUPLING);" % (cvar, " + ".join(terms)))
+            den.append(cvar)
+            b = add(a, s)
+            if all(abs(v) <= 1 for v in b):
+                num.append(cvar if b == (0, 0, 0) else "%s * w_%s" % (cvar, name(b)))
+        valid = " && ".join("ok%s_%s" % ("xyz"[d], name((a[d],))) for d in O)
+        body.append("const float w_%s = %s ? (%s) / (%s) : 0.0f;" % (
+            name(a), valid, " + ".join(num) if num else "0.0f", " + ".join(den)))
+    out = []
+    if kind == 7:
+        out.append("/* Interpolation weights from the finest level's link planes. */")
+        out.append("__kernel void coh_mg_interp7(__global const float *L, __global float *W, "
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+    else:
+        out.append("/* Interpolation weights from a 27-point level's 14 planes. */")
+        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global float *W, "
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+    prologue(out)
+    stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
+    out.append("/* Fine node f + a along an axis is interpolated (a = -1, +1): the axis is "
+               "coarsened and the node odd and not the last. */")
+    for axis, f, I, n, m_, c in AXES:
+        for a in (-1, 1):
+            out.append("const int ok%s_%s = %s && %s + %d >= 0 && %s + %d < %s - 1 && "
+                       "((%s + %d) & 1);" % (axis, name((a,)), c, f, a, f, a, n, f, a))
+    out.extend(loads.lines)
+    out.extend(body)
+    for t in range(27):
+        a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
+        out.append("W[%d * planec + q] = %s;" % (t, "1.0f" if t == 13 else "w_" + name(a)))
+    out.append("}")
+    return "\n".join(out)
+
+
 def kernel(kind):
     loads = Loads()
     diag_cache = {}
@@ -136,38 +239,29 @@ def kernel(kind):
 
     out = []
     if kind == 7:
-        out.append("/* From the finest level: four padded planes (links to +x, +y, +z, and the "
-                   "diagonal excess). */")
+        out.append("/* Galerkin product from the finest level: four padded planes (links to +x, "
+                   "+y, +z, and the diagonal excess). */")
         out.append("__kernel void coh_mg_rap7(__global const float *L, __global const float *W, "
                    "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
                    "int cy, int cz) {")
     else:
-        out.append("/* From a 27-point level: 14 padded planes. */")
+        out.append("/* Galerkin product from a 27-point level: 14 padded planes. */")
         out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const float *W, "
                    "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
                    "int cy, int cz) {")
-    out.append("const int I = (int)get_global_id(0), J = (int)get_global_id(1), "
-               "K = (int)get_global_id(2);")
-    out.append("if (I >= mx || J >= my || K >= mz) return;")
-    out.append("const int sy = nx, sz = nx * ny;")
-    out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
-    out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
-    out.append("const int fx = coh_mg_virtual(I, cx), fy = coh_mg_virtual(J, cy), "
-               "fz = coh_mg_virtual(K, cz);")
-    out.append("const int base = padf + fx + sy * fy + sz * fz;")
-    out.append("const int q = padc + I + mx * (J + my * K);")
-    if kind == 7:
-        out.append("__global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef, "
-                   "*ex = L + 3 * planef;")
-    else:
-        for m in range(14):
-            out.append("__global const float *a%d = Af + %d * planef;" % (m, m))
-    # column I of P
-    for t in range(27):
+    prologue(out)
+    stencil_pointers(out, kind, "L" if kind == 7 else "Af")
+    for t in range(27):  # column I of P
         a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
         out.append("const float %s = W[%d * planec + q];" % (wname(a), t))
-    # per-axis partner offsets b; an out-of-range value (9) marks a neighbour outside the grid
-    for axis, I, m_, c in (("x", "I", "mx", "cx"), ("y", "J", "my", "cy"), ("z", "K", "mz", "cz")):
+    out.append("/* f(I+D) - f(I) per axis; +-99 (an out-of-range partner offset) outside the "
+               "coarse grid. */")
+    for axis, f, I, n, m_, c in AXES:
+        out.append("const int sh%s_p1 = %s + 1 < %s ? coh_mg_fine_of(%s + 1, %s, %s) - %s : 99;" %
+                   (axis, I, m_, I, n, c, f))
+        out.append("const int sh%s_m1 = %s > 0 ? coh_mg_fine_of(%s - 1, %s, %s) - %s : -99;" %
+                   (axis, I, I, n, c, f))
+    for axis, f, I, n, m_, c in AXES:
         for (ax_, Dd, md) in sorted(per_axis_b):
             if ax_ != axis:
                 continue
@@ -175,9 +269,7 @@ def kernel(kind):
             if Dd == 0:
                 out.append("const int %s = %d;" % (var, md))
             else:
-                inside = ("%s + 1 < %s" % (I, m_)) if Dd > 0 else ("%s > 0" % I)
-                out.append("const int %s = %s ? (%s ? %d : %d) : 9;" %
-                           (var, inside, c, md - 2 * Dd, md - Dd))
+                out.append("const int %s = %d - sh%s_%s;" % (var, md, axis, name((Dd,))))
     for (D, m), var in partners.items():
         qoff = []
         if D[0]:
@@ -190,14 +282,9 @@ def kernel(kind):
             var, "".join(" + " + o for o in qoff),
             ", ".join("b%s_%s_%s" % (axis, name((Dd,)), name((md,)))
                       for axis, Dd, md in zip("xyz", D, m))))
-    body = list(loads.lines)
+    out.extend(loads.lines)
     for var, line in diag_cache.values():
-        body.append(line)
-    text = "\n".join(body)
-    for axis, f, n in (("x", "fx", "nx"), ("y", "fy", "ny"), ("z", "fz", "nz")):
-        if "o%s2" % axis in text:
-            out.append("const int o%s2 = min(%s + 2, %s + 1) - %s;" % (axis, f, n, f))
-    out.extend(body)
+        out.append(line)
     for m, terms in sums:
         out.append("Ac[%d * planec + q] = %s;" % (m, " + ".join(terms)))
     out.append("Ac[13 * planec + q] = %s;" % " + ".join(rowsum_terms))
@@ -207,14 +294,17 @@ def kernel(kind):
 
 HEADER = '''/* Generated by tools/gen_mg_rap.py: do not edit; regenerate and clang-format instead.
  *
- * Galerkin coarse operators A_c = P^T A P of the multigrid plan, one work item per coarse node,
- * with P the black-box interpolation of the coarse level's weights W, as straight-line code over
- * the (offset, step) pairs that can contribute (see the generator's docstring). The row sum of A_c is P^T (the fine row sums), summed directly so that it keeps
- * the small absorption and boundary terms exactly. Twins in host/diffusion/multigrid_rap_ref.c. */
+ * The multigrid plan's set-up kernels, one work item per coarse node, as straight-line code (see
+ * the generator's docstring): the black-box interpolation weights W of a coarse level (27 planes,
+ * kernels/diffusion_mg_common.cl) and the Galerkin coarse operators A_c = P^T A P with that P. The
+ * row sum of A_c is P^T (the fine row sums), summed directly so that it keeps the small
+ * absorption and boundary terms exactly. Twins in host/diffusion/multigrid_interp_ref.c and
+ * multigrid_rap_ref.c. */
 #include "diffusion_mg_common.cl"
 
 '''
 
 if __name__ == "__main__":
     with open(sys.argv[1], "w") as f:
-        f.write(HEADER + kernel(7) + "\n\n" + kernel(27) + "\n")
+        f.write(HEADER + interp_kernel(7) + "\n\n" + interp_kernel(27) + "\n\n" + kernel(7) +
+                "\n\n" + kernel(27) + "\n")

@@ -330,8 +330,8 @@ static coh_status check_levels(const check_env *env, int l) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  /* Interpolation weights from the reference's fine stencil: the weights are averages, within
-   * [0, 1] where the couplings are positive, so the scale is their largest magnitude (>= 1). */
+  /* Interpolation weights from the reference's fine stencil: convex combinations, so within
+   * [0, 1]; the scale is their largest magnitude (1 unless that property fails). */
   COH_TRY(st, read_stencil(env, l, &Af));
   COH_TRY(st, read_weights(env, l + 1, &W));
   COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
@@ -369,6 +369,35 @@ static coh_status check_levels(const check_env *env, int l) {
     scale[i] = 2.0;
   COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
                       "|y-y_ref|_inf / (eps (|y|+|Px|)_inf bound 2)", TOL_TRANSFER, dev_s, ref_s));
+
+  /* Property: the rows of P sum to 1 (P 1 = 1 at every fine node), on the device. */
+  {
+    float *ones = coh_malloc(lc * sizeof *ones, "check ones"), *y = NULL;
+    twin t1 = {0}, ty1 = {0};
+    if (!ones) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    for (size_t i = 0; i < lc; i++)
+      ones[i] = 1.0f;
+    st = twin_make(env, lc * sizeof(float), ones, &t1);
+    if (st == COH_SUCCESS) st = twin_make(env, lf * sizeof(float), NULL, &ty1);
+    if (st == COH_SUCCESS) st = coh_mg_prolong(env->dev, f, c, tW.d, t1.d, ty1.d, 0);
+    if (st == COH_SUCCESS) st = twin_read(env, &ty1, &y, &ones);
+    if (st == COH_SUCCESS) {
+      double worst = 0.0;
+      const size_t pad = coh_mg_pad(f), n = coh_mg_nodes(f);
+      for (size_t p = pad; p < pad + n; p++)
+        if (!(fabs(y[p] - 1.0) <= worst)) worst = fabs(y[p] - 1.0);
+      report(env, "diffusion.mg_prolong", name, "P 1 = 1: max |(P 1) - 1| / eps",
+             worst / FLT_EPSILON, TOL_TRANSFER, 0.0, 0.0);
+    }
+    free(ones);
+    free(y);
+    twin_free(&t1);
+    twin_free(&ty1);
+    if (st != COH_SUCCESS) goto cleanup;
+  }
 
   /* Galerkin product from the reference's fine stencil and weights. */
   COH_TRY(st, read_stencil(env, l + 1, &Ac));
@@ -720,9 +749,10 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
     return COH_SUCCESS;
   }
   coh_status st = COH_SUCCESS;
-  /* 21 x 14 x 9: odd and even sizes, anisotropic spacing (semi-coarsening in z first), a 1:100
+  /* 20 x 14 x 9: even sizes (the odd last node; the x-vectorized transfers) and an odd one,
+   * anisotropic spacing (semi-coarsening in z first), a 1:100
    * kappa jump, 4 levels. */
-  const coh_grid g = {21, 14, 9, 0.3, 0.25, 0.08};
+  const coh_grid g = {20, 14, 9, 0.3, 0.25, 0.08};
   const size_t n = coh_grid_nodes(&g);
   float *kappa = coh_malloc(3 * n * sizeof *kappa, "check kappa"),
         *mu = coh_malloc(3 * n * sizeof *mu, "check mu");

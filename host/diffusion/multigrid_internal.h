@@ -124,8 +124,11 @@ coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
 
-/* The kernels' axis helpers (kernels/diffusion_mg_common.cl), for the twins. */
-int coh_mg_virtual_ref(int I, int coarsen);
+/* The kernels' axis helpers (kernels/diffusion_mg_common.cl, tools/gen_mg_rap.py), for the
+ * twins. */
+/* The fine node of coarse index I; what fine node f(I) + a is to I along one axis (0 another
+ * node's or outside, 1 the coarse node itself, 2 interpolated); a fine node's parents. */
+int coh_mg_fine_of_ref(int I, int n, int coarsen);
 int coh_mg_axis_state_ref(int I, int a, int n, int coarsen);
 void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi);
 

@@ -1,10 +1,15 @@
-/* cpu-ref twins of kernels/diffusion_mg_interp.cl (black-box interpolation weights), in double,
- * with the kernels' order of evaluation. */
+/* cpu-ref twins of the interpolation kernels of kernels/diffusion_mg_rap.cl (black-box weights,
+ * tools/gen_mg_rap.py has the definition), in double, with the kernels' order of evaluation. */
+#include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
 
 #include "core/error.h"
 #include "diffusion/multigrid_internal.h"
+
+/* The kernels' COH_MG_MIN_COUPLING (kernels/diffusion_mg_common.cl): collapsed couplings are
+ * raised to it, so that every weight is a convex combination. */
+#define COH_MG_MIN_COUPLING_REF 1e-30
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
 
@@ -52,7 +57,7 @@ static coh_status interp(const coh_arg *args, int seven) {
         const int C[3] = {I, J, K};
         int state[3][3], v[3];
         for (int d = 0; d < 3; d++) {
-          v[d] = coh_mg_virtual_ref(C[d], c[d]);
+          v[d] = coh_mg_fine_of_ref(C[d], g.n[d], c[d]);
           for (int a = 0; a < 3; a++)
             state[d][a] = coh_mg_axis_state_ref(C[d], a - 1, g.n[d], c[d]);
         }
@@ -82,6 +87,7 @@ static coh_status interp(const coh_arg *args, int seven) {
                 for (int ty = in[1] ? s[1] : -1; ty <= (in[1] ? s[1] : 1); ty++)
                   for (int tx = in[0] ? s[0] : -1; tx <= (in[0] ? s[0] : 1); tx++)
                     cs += coupling(&g, i, j, k, tx, ty, tz);
+              cs = fmax(cs, COH_MG_MIN_COUPLING_REF);
               den += cs;
               const int b[3] = {a[0] + s[0], a[1] + s[1], a[2] + s[2]};
               if (abs(b[0]) <= 1 && abs(b[1]) <= 1 && abs(b[2]) <= 1)

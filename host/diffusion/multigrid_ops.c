@@ -34,7 +34,6 @@
 #define MG "diffusion_mg.cl"
 #define FINE "diffusion_mg_fine.cl"
 #define RAP "diffusion_mg_rap.cl"
-#define INTERP "diffusion_mg_interp.cl"
 OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, B, I, I, I, F,
    F, F, F);
 OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
@@ -43,10 +42,14 @@ OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_res
    B, B, B, I, I, I, I);
 OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
    B, B, B, I, I, I);
-OP(interp7_op, "diffusion.mg_interp7", INTERP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I,
+OP(interp7_op, "diffusion.mg_interp7", RAP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I, I,
+   I, I, I, I, I, I);
+OP(interp27_op, "diffusion.mg_interp27", RAP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I, I,
    I, I, I, I, I, I, I);
-OP(interp27_op, "diffusion.mg_interp27", INTERP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I,
-   I, I, I, I, I, I, I, I);
+OP(restrict_x2_op, "diffusion.mg_restrict_x2", MG, "coh_mg_restrict_x2", coh_mg_restrict_ref, 0, B,
+   B, B, I, I, I, I, I, I, I, I, I);
+OP(prolong_x2_op, "diffusion.mg_prolong_x2", MG, "coh_mg_prolong_x2", coh_mg_prolong_ref, 0, B, B,
+   B, I, I, I, I, I, I, I, I, I, I);
 OP(restrict_op, "diffusion.mg_restrict", MG, "coh_mg_restrict", coh_mg_restrict_ref, 0, B, B, B, I,
    I, I, I, I, I, I, I, I);
 OP(prolong_op, "diffusion.mg_prolong", MG, "coh_mg_prolong", coh_mg_prolong_ref, 0, B, B, B, I, I,
@@ -78,7 +81,6 @@ OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_
 #undef MG
 #undef FINE
 #undef RAP
-#undef INTERP
 
 /* The byte meter (coh_mg_meter_start): per thread, since a context is used by one at a time. */
 static _Thread_local size_t *meter;
@@ -173,8 +175,10 @@ coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_d
                            coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v) {
   const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(W), COH_ARG_BUF(coarse_v),
                           TRANSFER(fine, coarse)};
-  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
-  return enqueue(ctx, &restrict_op, args, &range,
+  const int x2 = coarse->coarsen[0];
+  const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2], 8)
+                             : range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  return enqueue(ctx, x2 ? &restrict_x2_op : &restrict_op, args, &range,
                  4 * coh_mg_nodes(fine) + 4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
 }
 
@@ -182,8 +186,10 @@ coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_di
                           coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add) {
   const coh_arg args[] = {COH_ARG_BUF(coarse_v), COH_ARG_BUF(W), COH_ARG_BUF(fine_v),
                           TRANSFER(fine, coarse), COH_ARG_INT(add)};
-  const coh_range range = range3(fine->n[0], fine->n[1], fine->n[2]);
-  return enqueue(ctx, &prolong_op, args, &range,
+  const int x2 = coarse->coarsen[0];
+  const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2], 16)
+                             : range3(fine->n[0], fine->n[1], fine->n[2]);
+  return enqueue(ctx, x2 ? &prolong_x2_op : &prolong_op, args, &range,
                  coh_mg_nodes(fine) * 4 * (add ? 2 : 1) +
                      4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
 }

@@ -15,21 +15,21 @@ static const int *pair(int D, int m) {
   return D == 0 ? pairs0[m] : D > 0 ? pairs_up[m] : pairs_down[m];
 }
 
-/* One axis of a coarse node: fine and coarse counts, coarsened, its index, virtual position. */
+/* One axis of a coarse node: fine and coarse counts, coarsened, its index, its fine node. */
 typedef struct axis {
-  int n, nc, c, I, v;
+  int n, nc, c, I, f;
 } axis;
 
 static axis axis_make(int n, int nc, int c, int I) {
-  axis a = {n, nc, c, I, coh_mg_virtual_ref(I, c)};
+  axis a = {n, nc, c, I, coh_mg_fine_of_ref(I, n, c)};
   return a;
 }
 
-/* The partner offset b of W_{I+D} for the fine coordinate v(I) + m (out of range, 9, when I+D
- * lies outside the coarse grid). */
+/* The partner offset b of W_{I+D} for the fine node f(I) + m (out of range, 99, when I+D lies
+ * outside the coarse grid). */
 static int partner(axis ax, int D, int m) {
-  if (ax.I + D < 0 || ax.I + D >= ax.nc) return 9;
-  return m - (ax.c ? 2 : 1) * D;
+  if (ax.I + D < 0 || ax.I + D >= ax.nc) return 99;
+  return m - (coh_mg_fine_of_ref(ax.I + D, ax.n, ax.c) - ax.f);
 }
 
 /* W_J[b] (0 for b outside {-1,0,1}^3). */
@@ -133,7 +133,7 @@ static double rap_sum(const fine_level *g, const coarse_level *cl, axis X, axis 
         const double w = wget(cl->W, cl->plane, q, ax, ay, az) *
                          wget(cl->W, cl->plane, qJ, partner(X, Dx, ax + sx),
                               partner(Y, Dy, ay + sy), partner(Z, Dz, az + sz));
-        if (w != 0.0) acc += w * entry(g, X.v + ax, Y.v + ay, Z.v + az, sx, sy, sz);
+        if (w != 0.0) acc += w * entry(g, X.f + ax, Y.f + ay, Z.f + az, sx, sy, sz);
       }
     }
   }
@@ -163,7 +163,7 @@ static coh_status rap(const coh_arg *args, int seven_point) {
           for (int cy = -1; cy <= 1; cy++)
             for (int cx = -1; cx <= 1; cx++) {
               const double w = wget(cl.W, cl.plane, q, cx, cy, cz);
-              if (w != 0.0) sum += w * rowsum(&g, X.v + cx, Y.v + cy, Z.v + cz);
+              if (w != 0.0) sum += w * rowsum(&g, X.f + cx, Y.f + cy, Z.f + cz);
             }
         Ac[13 * cl.plane + q] = (float)sum;
       }

@@ -16,13 +16,14 @@ static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
 
-int coh_mg_virtual_ref(int I, int coarsen) { return coarsen ? 2 * I : I; }
+int coh_mg_fine_of_ref(int I, int n, int coarsen) {
+  return coarsen ? (2 * I < n - 1 ? 2 * I : n - 1) : I;
+}
 
 int coh_mg_axis_state_ref(int I, int a, int n, int coarsen) {
-  if (!coarsen) return a == 0 ? 1 : 0;
-  const int i = 2 * I + a, f = 2 * I < n - 1 ? 2 * I : n - 1;
-  if (i == f) return 1;
-  return (i >= 0 && i < n - 1 && (i & 1)) ? 2 : 0;
+  if (a == 0) return 1;
+  const int i = coh_mg_fine_of_ref(I, n, coarsen) + a;
+  return (coarsen && i >= 0 && i < n - 1 && (i & 1)) ? 2 : 0;
 }
 
 void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi) {
@@ -31,7 +32,7 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
     *a_lo = *a_hi = 0;
   } else if ((i & 1) == 0 || i == n - 1) {
     *lo = *hi = (i + 1) / 2;
-    *a_lo = *a_hi = i - 2 * *lo;
+    *a_lo = *a_hi = 0;
   } else {
     *lo = i / 2;
     *hi = *lo + 1;
@@ -163,8 +164,9 @@ coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
   for (int K = 0; K < t.m[2]; K++)
     for (int J = 0; J < t.m[1]; J++)
       for (int I = 0; I < t.m[0]; I++, q++) {
-        const int v[3] = {coh_mg_virtual_ref(I, t.c[0]), coh_mg_virtual_ref(J, t.c[1]),
-                          coh_mg_virtual_ref(K, t.c[2])};
+        const int v[3] = {coh_mg_fine_of_ref(I, t.n[0], t.c[0]),
+                          coh_mg_fine_of_ref(J, t.n[1], t.c[1]),
+                          coh_mg_fine_of_ref(K, t.n[2], t.c[2])};
         double sum = 0.0;
         for (int c = -1; c <= 1; c++)
           for (int b = -1; b <= 1; b++)
