@@ -65,8 +65,9 @@ COH_API coh_status coh_diffusion_apply_enqueue(coh_ctx *ctx, const coh_grid *gri
  *
  * A plan is set up once for a grid, C and the material (one channel, or three for RGB), and then
  * solves any number of right-hand sides. Geometric multigrid: red-black Gauss-Seidel on the
- * finest level, Galerkin (P^T A P) 27-point coarse operators with trilinear interpolation and
- * 8-colour Gauss-Seidel, semi-coarsening where an axis runs out of nodes or is much finer than
+ * finest level, Galerkin (P^T A P) 27-point coarse operators with operator-dependent
+ * (black-box) interpolation and red-black hybrid Gauss-Seidel, semi-coarsening where an axis
+ * runs out of nodes or is much finer than
  * the others, a dense inverse on the coarsest level. Mixed precision: the correction cycles run
  * in float32; the finest level's phi and every residual are double, and the residual reported is
  * the true ||b - A phi||_2 / ||b||_2 of the returned phi, rows scaled by cell volume as above.
