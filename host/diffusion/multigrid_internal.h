@@ -154,7 +154,7 @@ struct coh_diffusion_plan {
   coh_buffer *phi;   /* finest, double */
   coh_buffer *b, *r; /* finest, float */
   coh_buffer *e;     /* finest: the float correction (V-cycles) or PCG's z */
-  coh_buffer *p, *q; /* PCG, created on first use */
+  coh_buffer *p;     /* PCG's search direction, created on first use */
   coh_buffer *x[COH_MG_MAX_LEVELS], *rhs[COH_MG_MAX_LEVELS]; /* levels >= 1, float */
   coh_buffer *partials;                                      /* dot products */
   double setup_seconds, build_seconds;

@@ -292,8 +292,7 @@ void coh_diffusion_plan_destroy(coh_diffusion_plan **pplan) {
       coh_buffer_destroy(&ch->weights[l]);
     }
   }
-  coh_buffer *const work[] = {plan->phi, plan->b, plan->r,       plan->e,
-                              plan->p,   plan->q, plan->partials};
+  coh_buffer *const work[] = {plan->phi, plan->b, plan->r, plan->e, plan->p, plan->partials};
   for (size_t i = 0; i < sizeof work / sizeof work[0]; i++) {
     coh_buffer *b = work[i];
     coh_buffer_destroy(&b);

@@ -22,7 +22,7 @@ typedef struct cycle_ctx {
   int symmetric; /* post-smoothing in reverse colour order (PCG) */
   /* Scratch for the coarse levels (a residual, the smoother's ping-pong): a finest-level float
    * buffer that is free while they run, e for the V-cycles (it is overwritten by the coarse
-   * correction afterwards), q for PCG (free once its residual is restricted). */
+   * correction afterwards), r for PCG (recomputed after the coarse correction). */
   coh_buffer *scratch;
 } cycle_ctx;
 
@@ -109,8 +109,10 @@ cleanup:
   return st;
 }
 
-/* z = M r: the symmetric V-cycle in float from z = 0 (the PCG preconditioner; z is plan->e,
- * q is scratch). */
+/* z = M r: the symmetric V-cycle in float from z = 0 (the PCG preconditioner; z is plan->e). The
+ * fine residual r - A z of the pre-smoothing overwrites r, which then serves as the coarse levels'
+ * scratch, and r = b - A phi is recomputed (bitwise, phi is unchanged) for the post-smoothing
+ * and r.z: one residual pass more, one finest vector less (docs/diffusion-solver.md, Memory). */
 static coh_status precondition(const cycle_ctx *cc) {
   coh_diffusion_plan *pl = cc->plan;
   coh_ctx *ctx = pl->ctx;
@@ -119,9 +121,13 @@ static coh_status precondition(const cycle_ctx *cc) {
   if (pl->levels == 1) return coh_mg_coarsest(ctx, l0, cc->ch->inverse, pl->r, pl->e);
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0), pl->e));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
-  COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->q, 0));
-  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->q, pl->rhs[1]));
+  COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
+  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
+  /* The coarse levels' scratch used the start of r (level 1 is the largest): zero it, so that
+   * r's pads are zero again for the dot products over whole buffers. */
+  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]), pl->r));
+  COH_TRY(st, coh_mg_residual7d(ctx, l0, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
   COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
 cleanup:
@@ -173,14 +179,12 @@ static void record(coh_diffusion_report *rep, double rel) {
   rep->residual = rel;
 }
 
+/* PCG's search direction p (A p goes into r, which is recomputed every iteration). */
 static coh_status pcg_buffers(coh_diffusion_plan *pl) {
   const size_t count = coh_mg_padded(&pl->level[0]);
   coh_status st = COH_SUCCESS;
   if (!pl->p && (st = coh_mg_plan_buffer(pl, count * sizeof(float), &pl->p)) == COH_SUCCESS)
     st = coh_mg_fill(pl->ctx, count, pl->p);
-  if (st == COH_SUCCESS && !pl->q &&
-      (st = coh_mg_plan_buffer(pl, count * sizeof(float), &pl->q)) == COH_SUCCESS)
-    st = coh_mg_fill(pl->ctx, count, pl->q);
   return st;
 }
 
@@ -206,8 +210,8 @@ static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options
       COH_TRY(st, precondition(cc));
       COH_TRY(st, coh_mg_dot(ctx, n, pl->r, pl->e, pl->partials, &rz));
       COH_TRY(st, coh_mg_xpby(ctx, n, pl->e, rep->cycles == 0 ? 0.0 : rz / rz_old, pl->p));
-      COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->p, pl->p, pl->q, 1));
-      COH_TRY(st, coh_mg_dot(ctx, n, pl->p, pl->q, pl->partials, &pq));
+      COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1));
+      COH_TRY(st, coh_mg_dot(ctx, n, pl->p, pl->r, pl->partials, &pq));
       if (!(rz > 0.0 && pq > 0.0)) {
         st = coh_fail(COH_ERROR_INTERNAL,
                       "diffusion solve: PCG breakdown at iteration %d (r.z = %g, p.Ap = %g)",
@@ -312,7 +316,7 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
         rep.history = 1;
       } else {
         const int pcg = o.solver == COH_DIFFUSION_PCG;
-        const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, pcg ? plan->q : plan->e};
+        const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, pcg ? plan->r : plan->e};
         st = coh_buffer_write(plan->ctx, plan->b, pad * sizeof(float), n * sizeof(float), b + off);
         if (st == COH_SUCCESS)
           st = coh_buffer_write(plan->ctx, plan->phi, 0, padded * sizeof *host, host);
@@ -375,7 +379,7 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   }
   if (bb > 0.0) {
     const int pcg = o.solver == COH_DIFFUSION_PCG;
-    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, pcg ? plan->q : plan->e};
+    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, pcg ? plan->r : plan->e};
     COH_TRY(st, iterate(&cc, &o, sqrt(bb), &rep));
     rep.converged = rep.residual <= o.tol;
     if (rep.cycles > 0 && rep.residuals[0] > 0.0)
