@@ -65,7 +65,7 @@ __kernel void coh_mg_residual7f(__global const float *L, __global const float *r
  * (2I+1) neighbours of each coarse node, weighted by W_I[-1|0|+1, b, c] (float8 loads). The
  * last coarse node of an even axis sits on 2I - 1 (its only fine node with a weight).
  * Range: (ceil(mx / 8), my, mz), rounded up. */
-__kernel void coh_mg_restrict_x2(__global const float *fine, __global const float *W,
+__kernel void coh_mg_restrict_x2(__global const float *fine, __global const ushort *W,
                                  __global float *coarse, int nx, int ny, int nz, int mx, int my,
                                  int mz, int cx, int cy, int cz) {
   const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
@@ -82,9 +82,9 @@ __kernel void coh_mg_restrict_x2(__global const float *fine, __global const floa
       const float16 v = vload16(0, fine + row);
       const float8 right = (float8)(v.s2, v.s4, v.s6, v.s8, v.sa, v.sc, v.se, fine[row + 16]);
       const float8 centre = select(v.odd, v.even, last);
-      __global const float *w = W + COH_MG_WT(0, b, c) * planec + q;
-      sum +=
-          (vload8(0, w - planec) * v.even + vload8(0, w) * centre) + vload8(0, w + planec) * right;
+      __global const ushort *w = W + COH_MG_WT(0, b, c) * planec + q;
+      sum += (coh_mg_wload8(w - planec) * v.even + coh_mg_wload8(w) * centre) +
+             coh_mg_wload8(w + planec) * right;
     }
   coh_mg_store_row(coarse, q, I0, mx, sum);
 }
@@ -94,7 +94,7 @@ __kernel void coh_mg_restrict_x2(__global const float *fine, __global const floa
  * ones take W_I[+1, ., .] from the left parent and W_{I+1}[-1, ., .] from the right, and the odd
  * last node of an even axis is the last coarse node's (W[0, ., .]). Range: (ceil(nx / 16), ny,
  * nz), rounded up. */
-__kernel void coh_mg_prolong_x2(__global const float *coarse, __global const float *W,
+__kernel void coh_mg_prolong_x2(__global const float *coarse, __global const ushort *W,
                                 __global float *fine, int nx, int ny, int nz, int mx, int my,
                                 int mz, int cx, int cy, int cz, int mode) {
   const int g = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -114,12 +114,11 @@ __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const flo
       if ((c && zh == zl) || (b && yh == yl)) continue;
       const int r = base + sy * (b ? yh : yl) + sz * (c ? zh : zl);
       const int ay = b ? ayh : ayl, az = c ? azh : azl;
-      __global const float *w = W + COH_MG_WT(0, ay, az) * planec + r;
+      __global const ushort *w = W + COH_MG_WT(0, ay, az) * planec + r;
       const float8 cv = vload8(0, coarse + r), cn = vload8(0, coarse + r + 1);
-      const float8 w0 = vload8(0, w);
-      even += w0 * cv;
-      odd += select(vload8(0, w + planec) * cv + vload8(0, w - planec + 1) * cn,
-                    vload8(0, w + 1) * cn, last);
+      even += coh_mg_wload8(w) * cv;
+      odd += select(coh_mg_wload8(w + planec) * cv + coh_mg_wload8(w - planec + 1) * cn,
+                    coh_mg_wload8(w + 1) * cn, last);
     }
   float16 v = (float16)(even.s0, odd.s0, even.s1, odd.s1, even.s2, odd.s2, even.s3, odd.s3, even.s4,
                         odd.s4, even.s5, odd.s5, even.s6, odd.s6, even.s7, odd.s7);
@@ -138,7 +137,7 @@ __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const flo
 /* coarse = P^T fine with the black-box weights W of the coarse level (27 planes,
  * diffusion_mg_common.cl): coarse_I = sum_a W_I[a] fine[f(I) + a]; the nodes outside the grid
  * (pads or wrapped nodes, finite) have zero weight. Range: coarse dims. */
-__kernel void coh_mg_restrict(__global const float *fine, __global const float *W,
+__kernel void coh_mg_restrict(__global const float *fine, __global const ushort *W,
                               __global float *coarse, int nx, int ny, int nz, int mx, int my,
                               int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
@@ -153,8 +152,8 @@ __kernel void coh_mg_restrict(__global const float *fine, __global const float *
     float plane_sum = 0.0f;
     for (int b = -1; b <= 1; b++) {
       const int row = base + b * sy + c * sz, t = COH_MG_WT(0, b, c) * planec + q;
-      plane_sum +=
-          (W[t - planec] * fine[row - 1] + W[t] * fine[row]) + W[t + planec] * fine[row + 1];
+      plane_sum += (coh_mg_wload(W, t - planec) * fine[row - 1] + coh_mg_wload(W, t) * fine[row]) +
+                   coh_mg_wload(W, t + planec) * fine[row + 1];
     }
     sum += plane_sum;
   }
@@ -163,7 +162,7 @@ __kernel void coh_mg_restrict(__global const float *fine, __global const float *
 
 /* fine = P coarse (mode 0) or fine += P coarse (mode 1): each fine node from its up to 8 coarse
  * parents with their weights toward it. Range: fine dims. */
-__kernel void coh_mg_prolong(__global const float *coarse, __global const float *W,
+__kernel void coh_mg_prolong(__global const float *coarse, __global const ushort *W,
                              __global float *fine, int nx, int ny, int nz, int mx, int my, int mz,
                              int cx, int cy, int cz, int mode) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -185,8 +184,8 @@ __kernel void coh_mg_prolong(__global const float *coarse, __global const float 
       const int Y = b ? yh : yl, ay = b ? ayh : ayl;
       const float fyz = fz * (b ? dy : 1.0f);
       const int ql = base + xl + sy * Y + sz * Z, qh = base + xh + sy * Y + sz * Z;
-      const float lo = W[COH_MG_WT(axl, ay, az) * planec + ql] * coarse[ql];
-      const float hi = W[COH_MG_WT(axh, ay, az) * planec + qh] * coarse[qh];
+      const float lo = coh_mg_wload(W, COH_MG_WT(axl, ay, az) * planec + ql) * coarse[ql];
+      const float hi = coh_mg_wload(W, COH_MG_WT(axh, ay, az) * planec + qh) * coarse[qh];
       v += fyz * (lo + dx * hi);
     }
   }
@@ -249,15 +248,17 @@ __kernel void coh_mg_smooth27rb(__global const float *A, __global const float *r
   coh_mg_store_row(y, p, i0, nx, select(COH_MG_LD(x, p), v, mine));
 }
 
-/* out = r - A x on a coarse level, in the row-sum form s_p x_p + sum_q a(p,q) (x_q - x_p). */
+/* out = r - A x (apply 0) or out = A x (apply 1; r not read) on a coarse level, in the row-sum
+ * form s_p x_p + sum_q a(p,q) (x_q - x_p). */
 __kernel void coh_mg_residual27(__global const float *A, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
-                                int nz) {
+                                int nz, int apply) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   COH_MG_ROW27
   const float8 xp = COH_MG_LD(x, p);
-  coh_mg_store_row(out, p, i0, nx, COH_MG_LD(r, p) - (rowsum * xp + (ax - asum * xp)));
+  const float8 axp = rowsum * xp + (ax - asum * xp);
+  coh_mg_store_row(out, p, i0, nx, apply ? axp : COH_MG_LD(r, p) - axp);
 }
 
 /* x = 0 over n floats (a whole padded buffer). Range: n. */

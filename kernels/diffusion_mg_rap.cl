@@ -3,13 +3,14 @@
  * The multigrid plan's set-up kernels, one work item per coarse node, as straight-line code (see
  * the generator's docstring): the black-box interpolation weights W of a coarse level (27 planes,
  * kernels/diffusion_mg_common.cl) and the Galerkin coarse operators A_c = P^T A P with that P. The
- * row sum of A_c is P^T (the fine row sums), summed directly so that it keeps the small
- * absorption and boundary terms exactly. Twins in host/diffusion/multigrid_interp_ref.c and
- * multigrid_rap_ref.c. */
+ * row sum of A_c is P^T U with U = A (P 1) computed beforehand in the flux form (ops mg_prolong,
+ * mg_residual7f/27), so that it keeps the small absorption and boundary terms exactly although
+ * the stored P 1 differs from 1 by the weights' rounding. Twins in
+ * host/diffusion/multigrid_interp_ref.c and multigrid_rap_ref.c. */
 #include "diffusion_mg_common.cl"
 
 /* Interpolation weights from the finest level's link planes. */
-__kernel void coh_mg_interp7(__global const float *L, __global float *W, int nx, int ny, int nz,
+__kernel void coh_mg_interp7(__global const float *L, __global ushort *W, int nx, int ny, int nz,
                              int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -347,37 +348,37 @@ __kernel void coh_mg_interp7(__global const float *L, __global float *W, int nx,
                 (c_p1p1p1_p0p0m1 + c_p1p1p1_p0m1p0 + c_p1p1p1_m1p0p0 + c_p1p1p1_p1p0p0 +
                  c_p1p1p1_p0p1p0 + c_p1p1p1_p0p0p1)
           : 0.0f;
-  W[0 * planec + q] = w_m1m1m1;
-  W[1 * planec + q] = w_p0m1m1;
-  W[2 * planec + q] = w_p1m1m1;
-  W[3 * planec + q] = w_m1p0m1;
-  W[4 * planec + q] = w_p0p0m1;
-  W[5 * planec + q] = w_p1p0m1;
-  W[6 * planec + q] = w_m1p1m1;
-  W[7 * planec + q] = w_p0p1m1;
-  W[8 * planec + q] = w_p1p1m1;
-  W[9 * planec + q] = w_m1m1p0;
-  W[10 * planec + q] = w_p0m1p0;
-  W[11 * planec + q] = w_p1m1p0;
-  W[12 * planec + q] = w_m1p0p0;
-  W[13 * planec + q] = 1.0f;
-  W[14 * planec + q] = w_p1p0p0;
-  W[15 * planec + q] = w_m1p1p0;
-  W[16 * planec + q] = w_p0p1p0;
-  W[17 * planec + q] = w_p1p1p0;
-  W[18 * planec + q] = w_m1m1p1;
-  W[19 * planec + q] = w_p0m1p1;
-  W[20 * planec + q] = w_p1m1p1;
-  W[21 * planec + q] = w_m1p0p1;
-  W[22 * planec + q] = w_p0p0p1;
-  W[23 * planec + q] = w_p1p0p1;
-  W[24 * planec + q] = w_m1p1p1;
-  W[25 * planec + q] = w_p0p1p1;
-  W[26 * planec + q] = w_p1p1p1;
+  W[0 * planec + q] = convert_ushort_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
+  W[1 * planec + q] = convert_ushort_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
+  W[2 * planec + q] = convert_ushort_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
+  W[3 * planec + q] = convert_ushort_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
+  W[4 * planec + q] = convert_ushort_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
+  W[5 * planec + q] = convert_ushort_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
+  W[6 * planec + q] = convert_ushort_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
+  W[7 * planec + q] = convert_ushort_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
+  W[8 * planec + q] = convert_ushort_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
+  W[9 * planec + q] = convert_ushort_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
+  W[10 * planec + q] = convert_ushort_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
+  W[11 * planec + q] = convert_ushort_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
+  W[12 * planec + q] = convert_ushort_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
+  W[13 * planec + q] = COH_MG_WONE;
+  W[14 * planec + q] = convert_ushort_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
+  W[15 * planec + q] = convert_ushort_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
+  W[16 * planec + q] = convert_ushort_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
+  W[17 * planec + q] = convert_ushort_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
+  W[18 * planec + q] = convert_ushort_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
+  W[19 * planec + q] = convert_ushort_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
+  W[20 * planec + q] = convert_ushort_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
+  W[21 * planec + q] = convert_ushort_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
+  W[22 * planec + q] = convert_ushort_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
+  W[23 * planec + q] = convert_ushort_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
+  W[24 * planec + q] = convert_ushort_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
+  W[25 * planec + q] = convert_ushort_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
+  W[26 * planec + q] = convert_ushort_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
 }
 
 /* Interpolation weights from a 27-point level's 14 planes. */
-__kernel void coh_mg_interp27(__global const float *Af, __global float *W, int nx, int ny, int nz,
+__kernel void coh_mg_interp27(__global const float *Af, __global ushort *W, int nx, int ny, int nz,
                               int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -1488,39 +1489,40 @@ __kernel void coh_mg_interp27(__global const float *Af, __global float *W, int n
                  c_p1p1p1_m1p0p1 + c_p1p1p1_p0p0p1 + c_p1p1p1_p1p0p1 + c_p1p1p1_m1p1p1 +
                  c_p1p1p1_p0p1p1 + c_p1p1p1_p1p1p1)
           : 0.0f;
-  W[0 * planec + q] = w_m1m1m1;
-  W[1 * planec + q] = w_p0m1m1;
-  W[2 * planec + q] = w_p1m1m1;
-  W[3 * planec + q] = w_m1p0m1;
-  W[4 * planec + q] = w_p0p0m1;
-  W[5 * planec + q] = w_p1p0m1;
-  W[6 * planec + q] = w_m1p1m1;
-  W[7 * planec + q] = w_p0p1m1;
-  W[8 * planec + q] = w_p1p1m1;
-  W[9 * planec + q] = w_m1m1p0;
-  W[10 * planec + q] = w_p0m1p0;
-  W[11 * planec + q] = w_p1m1p0;
-  W[12 * planec + q] = w_m1p0p0;
-  W[13 * planec + q] = 1.0f;
-  W[14 * planec + q] = w_p1p0p0;
-  W[15 * planec + q] = w_m1p1p0;
-  W[16 * planec + q] = w_p0p1p0;
-  W[17 * planec + q] = w_p1p1p0;
-  W[18 * planec + q] = w_m1m1p1;
-  W[19 * planec + q] = w_p0m1p1;
-  W[20 * planec + q] = w_p1m1p1;
-  W[21 * planec + q] = w_m1p0p1;
-  W[22 * planec + q] = w_p0p0p1;
-  W[23 * planec + q] = w_p1p0p1;
-  W[24 * planec + q] = w_m1p1p1;
-  W[25 * planec + q] = w_p0p1p1;
-  W[26 * planec + q] = w_p1p1p1;
+  W[0 * planec + q] = convert_ushort_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
+  W[1 * planec + q] = convert_ushort_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
+  W[2 * planec + q] = convert_ushort_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
+  W[3 * planec + q] = convert_ushort_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
+  W[4 * planec + q] = convert_ushort_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
+  W[5 * planec + q] = convert_ushort_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
+  W[6 * planec + q] = convert_ushort_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
+  W[7 * planec + q] = convert_ushort_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
+  W[8 * planec + q] = convert_ushort_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
+  W[9 * planec + q] = convert_ushort_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
+  W[10 * planec + q] = convert_ushort_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
+  W[11 * planec + q] = convert_ushort_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
+  W[12 * planec + q] = convert_ushort_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
+  W[13 * planec + q] = COH_MG_WONE;
+  W[14 * planec + q] = convert_ushort_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
+  W[15 * planec + q] = convert_ushort_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
+  W[16 * planec + q] = convert_ushort_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
+  W[17 * planec + q] = convert_ushort_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
+  W[18 * planec + q] = convert_ushort_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
+  W[19 * planec + q] = convert_ushort_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
+  W[20 * planec + q] = convert_ushort_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
+  W[21 * planec + q] = convert_ushort_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
+  W[22 * planec + q] = convert_ushort_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
+  W[23 * planec + q] = convert_ushort_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
+  W[24 * planec + q] = convert_ushort_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
+  W[25 * planec + q] = convert_ushort_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
+  W[26 * planec + q] = convert_ushort_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
 }
 
 /* Galerkin product from the finest level: four padded planes (links to +x, +y, +z, and the diagonal
- * excess). */
-__kernel void coh_mg_rap7(__global const float *L, __global const float *W, __global float *Ac,
-                          int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {
+ * excess); U = A P 1 on the fine level. */
+__kernel void coh_mg_rap7(__global const float *L, __global const ushort *W,
+                          __global const float *U, __global float *Ac, int nx, int ny, int nz,
+                          int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
@@ -1531,33 +1533,33 @@ __kernel void coh_mg_rap7(__global const float *L, __global const float *W, __gl
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I + mx * (J + my * K);
   __global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef, *ex = L + 3 * planef;
-  const float u_m1m1m1 = W[0 * planec + q];
-  const float u_p0m1m1 = W[1 * planec + q];
-  const float u_p1m1m1 = W[2 * planec + q];
-  const float u_m1p0m1 = W[3 * planec + q];
-  const float u_p0p0m1 = W[4 * planec + q];
-  const float u_p1p0m1 = W[5 * planec + q];
-  const float u_m1p1m1 = W[6 * planec + q];
-  const float u_p0p1m1 = W[7 * planec + q];
-  const float u_p1p1m1 = W[8 * planec + q];
-  const float u_m1m1p0 = W[9 * planec + q];
-  const float u_p0m1p0 = W[10 * planec + q];
-  const float u_p1m1p0 = W[11 * planec + q];
-  const float u_m1p0p0 = W[12 * planec + q];
-  const float u_p0p0p0 = W[13 * planec + q];
-  const float u_p1p0p0 = W[14 * planec + q];
-  const float u_m1p1p0 = W[15 * planec + q];
-  const float u_p0p1p0 = W[16 * planec + q];
-  const float u_p1p1p0 = W[17 * planec + q];
-  const float u_m1m1p1 = W[18 * planec + q];
-  const float u_p0m1p1 = W[19 * planec + q];
-  const float u_p1m1p1 = W[20 * planec + q];
-  const float u_m1p0p1 = W[21 * planec + q];
-  const float u_p0p0p1 = W[22 * planec + q];
-  const float u_p1p0p1 = W[23 * planec + q];
-  const float u_m1p1p1 = W[24 * planec + q];
-  const float u_p0p1p1 = W[25 * planec + q];
-  const float u_p1p1p1 = W[26 * planec + q];
+  const float u_m1m1m1 = coh_mg_wload(W, 0 * planec + q);
+  const float u_p0m1m1 = coh_mg_wload(W, 1 * planec + q);
+  const float u_p1m1m1 = coh_mg_wload(W, 2 * planec + q);
+  const float u_m1p0m1 = coh_mg_wload(W, 3 * planec + q);
+  const float u_p0p0m1 = coh_mg_wload(W, 4 * planec + q);
+  const float u_p1p0m1 = coh_mg_wload(W, 5 * planec + q);
+  const float u_m1p1m1 = coh_mg_wload(W, 6 * planec + q);
+  const float u_p0p1m1 = coh_mg_wload(W, 7 * planec + q);
+  const float u_p1p1m1 = coh_mg_wload(W, 8 * planec + q);
+  const float u_m1m1p0 = coh_mg_wload(W, 9 * planec + q);
+  const float u_p0m1p0 = coh_mg_wload(W, 10 * planec + q);
+  const float u_p1m1p0 = coh_mg_wload(W, 11 * planec + q);
+  const float u_m1p0p0 = coh_mg_wload(W, 12 * planec + q);
+  const float u_p0p0p0 = coh_mg_wload(W, 13 * planec + q);
+  const float u_p1p0p0 = coh_mg_wload(W, 14 * planec + q);
+  const float u_m1p1p0 = coh_mg_wload(W, 15 * planec + q);
+  const float u_p0p1p0 = coh_mg_wload(W, 16 * planec + q);
+  const float u_p1p1p0 = coh_mg_wload(W, 17 * planec + q);
+  const float u_m1m1p1 = coh_mg_wload(W, 18 * planec + q);
+  const float u_p0m1p1 = coh_mg_wload(W, 19 * planec + q);
+  const float u_p1m1p1 = coh_mg_wload(W, 20 * planec + q);
+  const float u_m1p0p1 = coh_mg_wload(W, 21 * planec + q);
+  const float u_p0p0p1 = coh_mg_wload(W, 22 * planec + q);
+  const float u_p1p0p1 = coh_mg_wload(W, 23 * planec + q);
+  const float u_m1p1p1 = coh_mg_wload(W, 24 * planec + q);
+  const float u_p0p1p1 = coh_mg_wload(W, 25 * planec + q);
+  const float u_p1p1p1 = coh_mg_wload(W, 26 * planec + q);
   /* f(I+D) - f(I) per axis; +-99 (an out-of-range partner offset) outside the coarse grid. */
   const int shx_p1 = I + 1 < mx ? coh_mg_fine_of(I + 1, nx, cx) - fx : 99;
   const int shx_m1 = I > 0 ? coh_mg_fine_of(I - 1, nx, cx) - fx : -99;
@@ -1899,14 +1901,33 @@ __kernel void coh_mg_rap7(__global const float *L, __global const float *W, __gl
   const float lz_p0p0p0 = lz[base + 0];
   const float lz_p0p0p1 = lz[base + 1 * sz];
   const float ex_p0p0p1 = ex[base + 1 * sz];
-  const float ex_m1m1m1 = ex[base + -1 + -1 * sy + -1 * sz];
-  const float ex_p0m1m1 = ex[base + -1 * sy + -1 * sz];
-  const float ex_m1p0m1 = ex[base + -1 + -1 * sz];
-  const float ex_p0p0m1 = ex[base + -1 * sz];
-  const float ex_m1m1p0 = ex[base + -1 + -1 * sy];
-  const float ex_p0m1p0 = ex[base + -1 * sy];
-  const float ex_m1p0p0 = ex[base + -1];
-  const float ex_p0p0p0 = ex[base + 0];
+  const float U_m1m1m1 = U[base + -1 + -1 * sy + -1 * sz];
+  const float U_p0m1m1 = U[base + -1 * sy + -1 * sz];
+  const float U_p1m1m1 = U[base + 1 + -1 * sy + -1 * sz];
+  const float U_m1p0m1 = U[base + -1 + -1 * sz];
+  const float U_p0p0m1 = U[base + -1 * sz];
+  const float U_p1p0m1 = U[base + 1 + -1 * sz];
+  const float U_m1p1m1 = U[base + -1 + 1 * sy + -1 * sz];
+  const float U_p0p1m1 = U[base + 1 * sy + -1 * sz];
+  const float U_p1p1m1 = U[base + 1 + 1 * sy + -1 * sz];
+  const float U_m1m1p0 = U[base + -1 + -1 * sy];
+  const float U_p0m1p0 = U[base + -1 * sy];
+  const float U_p1m1p0 = U[base + 1 + -1 * sy];
+  const float U_m1p0p0 = U[base + -1];
+  const float U_p0p0p0 = U[base + 0];
+  const float U_p1p0p0 = U[base + 1];
+  const float U_m1p1p0 = U[base + -1 + 1 * sy];
+  const float U_p0p1p0 = U[base + 1 * sy];
+  const float U_p1p1p0 = U[base + 1 + 1 * sy];
+  const float U_m1m1p1 = U[base + -1 + -1 * sy + 1 * sz];
+  const float U_p0m1p1 = U[base + -1 * sy + 1 * sz];
+  const float U_p1m1p1 = U[base + 1 + -1 * sy + 1 * sz];
+  const float U_m1p0p1 = U[base + -1 + 1 * sz];
+  const float U_p0p0p1 = U[base + 1 * sz];
+  const float U_p1p0p1 = U[base + 1 + 1 * sz];
+  const float U_m1p1p1 = U[base + -1 + 1 * sy + 1 * sz];
+  const float U_p0p1p1 = U[base + 1 * sy + 1 * sz];
+  const float U_p1p1p1 = U[base + 1 + 1 * sy + 1 * sz];
   Ac[0 * planec + q] =
       u_p0m1m1 * -lx_p0m1m1 * v_p1p0p0_p1m1m1 + u_p0m1p0 * -lx_p0m1p0 * v_p1p0p0_p1m1p0 +
       u_p0m1p1 * -lx_p0m1p1 * v_p1p0p0_p1m1p1 + u_p0p0m1 * -lx_p0p0m1 * v_p1p0p0_p1p0m1 +
@@ -2198,18 +2219,19 @@ __kernel void coh_mg_rap7(__global const float *L, __global const float *W, __gl
       u_p1p1p1 * -lz_p1p1p1 * v_p1p1p1_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p1p1p1_p1p2p1 +
       u_p1p1p1 * -lx_p1p1p1 * v_p1p1p1_p2p1p1;
   Ac[13 * planec + q] =
-      u_m1m1m1 * ex_m1m1m1 + u_p0m1m1 * ex_p0m1m1 + u_p1m1m1 * ex_p1m1m1 + u_m1p0m1 * ex_m1p0m1 +
-      u_p0p0m1 * ex_p0p0m1 + u_p1p0m1 * ex_p1p0m1 + u_m1p1m1 * ex_m1p1m1 + u_p0p1m1 * ex_p0p1m1 +
-      u_p1p1m1 * ex_p1p1m1 + u_m1m1p0 * ex_m1m1p0 + u_p0m1p0 * ex_p0m1p0 + u_p1m1p0 * ex_p1m1p0 +
-      u_m1p0p0 * ex_m1p0p0 + u_p0p0p0 * ex_p0p0p0 + u_p1p0p0 * ex_p1p0p0 + u_m1p1p0 * ex_m1p1p0 +
-      u_p0p1p0 * ex_p0p1p0 + u_p1p1p0 * ex_p1p1p0 + u_m1m1p1 * ex_m1m1p1 + u_p0m1p1 * ex_p0m1p1 +
-      u_p1m1p1 * ex_p1m1p1 + u_m1p0p1 * ex_m1p0p1 + u_p0p0p1 * ex_p0p0p1 + u_p1p0p1 * ex_p1p0p1 +
-      u_m1p1p1 * ex_m1p1p1 + u_p0p1p1 * ex_p0p1p1 + u_p1p1p1 * ex_p1p1p1;
+      u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
+      u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
+      u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +
+      u_m1p0p0 * U_m1p0p0 + u_p0p0p0 * U_p0p0p0 + u_p1p0p0 * U_p1p0p0 + u_m1p1p0 * U_m1p1p0 +
+      u_p0p1p0 * U_p0p1p0 + u_p1p1p0 * U_p1p1p0 + u_m1m1p1 * U_m1m1p1 + u_p0m1p1 * U_p0m1p1 +
+      u_p1m1p1 * U_p1m1p1 + u_m1p0p1 * U_m1p0p1 + u_p0p0p1 * U_p0p0p1 + u_p1p0p1 * U_p1p0p1 +
+      u_m1p1p1 * U_m1p1p1 + u_p0p1p1 * U_p0p1p1 + u_p1p1p1 * U_p1p1p1;
 }
 
-/* Galerkin product from a 27-point level: 14 padded planes. */
-__kernel void coh_mg_rap27(__global const float *Af, __global const float *W, __global float *Ac,
-                           int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {
+/* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the fine level. */
+__kernel void coh_mg_rap27(__global const float *Af, __global const ushort *W,
+                           __global const float *U, __global float *Ac, int nx, int ny, int nz,
+                           int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
@@ -2233,33 +2255,33 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const float *W, __
   __global const float *a11 = Af + 11 * planef;
   __global const float *a12 = Af + 12 * planef;
   __global const float *a13 = Af + 13 * planef;
-  const float u_m1m1m1 = W[0 * planec + q];
-  const float u_p0m1m1 = W[1 * planec + q];
-  const float u_p1m1m1 = W[2 * planec + q];
-  const float u_m1p0m1 = W[3 * planec + q];
-  const float u_p0p0m1 = W[4 * planec + q];
-  const float u_p1p0m1 = W[5 * planec + q];
-  const float u_m1p1m1 = W[6 * planec + q];
-  const float u_p0p1m1 = W[7 * planec + q];
-  const float u_p1p1m1 = W[8 * planec + q];
-  const float u_m1m1p0 = W[9 * planec + q];
-  const float u_p0m1p0 = W[10 * planec + q];
-  const float u_p1m1p0 = W[11 * planec + q];
-  const float u_m1p0p0 = W[12 * planec + q];
-  const float u_p0p0p0 = W[13 * planec + q];
-  const float u_p1p0p0 = W[14 * planec + q];
-  const float u_m1p1p0 = W[15 * planec + q];
-  const float u_p0p1p0 = W[16 * planec + q];
-  const float u_p1p1p0 = W[17 * planec + q];
-  const float u_m1m1p1 = W[18 * planec + q];
-  const float u_p0m1p1 = W[19 * planec + q];
-  const float u_p1m1p1 = W[20 * planec + q];
-  const float u_m1p0p1 = W[21 * planec + q];
-  const float u_p0p0p1 = W[22 * planec + q];
-  const float u_p1p0p1 = W[23 * planec + q];
-  const float u_m1p1p1 = W[24 * planec + q];
-  const float u_p0p1p1 = W[25 * planec + q];
-  const float u_p1p1p1 = W[26 * planec + q];
+  const float u_m1m1m1 = coh_mg_wload(W, 0 * planec + q);
+  const float u_p0m1m1 = coh_mg_wload(W, 1 * planec + q);
+  const float u_p1m1m1 = coh_mg_wload(W, 2 * planec + q);
+  const float u_m1p0m1 = coh_mg_wload(W, 3 * planec + q);
+  const float u_p0p0m1 = coh_mg_wload(W, 4 * planec + q);
+  const float u_p1p0m1 = coh_mg_wload(W, 5 * planec + q);
+  const float u_m1p1m1 = coh_mg_wload(W, 6 * planec + q);
+  const float u_p0p1m1 = coh_mg_wload(W, 7 * planec + q);
+  const float u_p1p1m1 = coh_mg_wload(W, 8 * planec + q);
+  const float u_m1m1p0 = coh_mg_wload(W, 9 * planec + q);
+  const float u_p0m1p0 = coh_mg_wload(W, 10 * planec + q);
+  const float u_p1m1p0 = coh_mg_wload(W, 11 * planec + q);
+  const float u_m1p0p0 = coh_mg_wload(W, 12 * planec + q);
+  const float u_p0p0p0 = coh_mg_wload(W, 13 * planec + q);
+  const float u_p1p0p0 = coh_mg_wload(W, 14 * planec + q);
+  const float u_m1p1p0 = coh_mg_wload(W, 15 * planec + q);
+  const float u_p0p1p0 = coh_mg_wload(W, 16 * planec + q);
+  const float u_p1p1p0 = coh_mg_wload(W, 17 * planec + q);
+  const float u_m1m1p1 = coh_mg_wload(W, 18 * planec + q);
+  const float u_p0m1p1 = coh_mg_wload(W, 19 * planec + q);
+  const float u_p1m1p1 = coh_mg_wload(W, 20 * planec + q);
+  const float u_m1p0p1 = coh_mg_wload(W, 21 * planec + q);
+  const float u_p0p0p1 = coh_mg_wload(W, 22 * planec + q);
+  const float u_p1p0p1 = coh_mg_wload(W, 23 * planec + q);
+  const float u_m1p1p1 = coh_mg_wload(W, 24 * planec + q);
+  const float u_p0p1p1 = coh_mg_wload(W, 25 * planec + q);
+  const float u_p1p1p1 = coh_mg_wload(W, 26 * planec + q);
   /* f(I+D) - f(I) per axis; +-99 (an out-of-range partner offset) outside the coarse grid. */
   const int shx_p1 = I + 1 < mx ? coh_mg_fine_of(I + 1, nx, cx) - fx : 99;
   const int shx_m1 = I > 0 ? coh_mg_fine_of(I - 1, nx, cx) - fx : -99;
@@ -3025,14 +3047,33 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const float *W, __
   const float a11_p0p0p1 = a11[base + 1 * sz];
   const float a12_p0p0p1 = a12[base + 1 * sz];
   const float a13_p0p0p1 = a13[base + 1 * sz];
-  const float a13_m1m1m1 = a13[base + -1 + -1 * sy + -1 * sz];
-  const float a13_p0m1m1 = a13[base + -1 * sy + -1 * sz];
-  const float a13_m1p0m1 = a13[base + -1 + -1 * sz];
-  const float a13_p0p0m1 = a13[base + -1 * sz];
-  const float a13_m1m1p0 = a13[base + -1 + -1 * sy];
-  const float a13_p0m1p0 = a13[base + -1 * sy];
-  const float a13_m1p0p0 = a13[base + -1];
-  const float a13_p0p0p0 = a13[base + 0];
+  const float U_m1m1m1 = U[base + -1 + -1 * sy + -1 * sz];
+  const float U_p0m1m1 = U[base + -1 * sy + -1 * sz];
+  const float U_p1m1m1 = U[base + 1 + -1 * sy + -1 * sz];
+  const float U_m1p0m1 = U[base + -1 + -1 * sz];
+  const float U_p0p0m1 = U[base + -1 * sz];
+  const float U_p1p0m1 = U[base + 1 + -1 * sz];
+  const float U_m1p1m1 = U[base + -1 + 1 * sy + -1 * sz];
+  const float U_p0p1m1 = U[base + 1 * sy + -1 * sz];
+  const float U_p1p1m1 = U[base + 1 + 1 * sy + -1 * sz];
+  const float U_m1m1p0 = U[base + -1 + -1 * sy];
+  const float U_p0m1p0 = U[base + -1 * sy];
+  const float U_p1m1p0 = U[base + 1 + -1 * sy];
+  const float U_m1p0p0 = U[base + -1];
+  const float U_p0p0p0 = U[base + 0];
+  const float U_p1p0p0 = U[base + 1];
+  const float U_m1p1p0 = U[base + -1 + 1 * sy];
+  const float U_p0p1p0 = U[base + 1 * sy];
+  const float U_p1p1p0 = U[base + 1 + 1 * sy];
+  const float U_m1m1p1 = U[base + -1 + -1 * sy + 1 * sz];
+  const float U_p0m1p1 = U[base + -1 * sy + 1 * sz];
+  const float U_p1m1p1 = U[base + 1 + -1 * sy + 1 * sz];
+  const float U_m1p0p1 = U[base + -1 + 1 * sz];
+  const float U_p0p0p1 = U[base + 1 * sz];
+  const float U_p1p0p1 = U[base + 1 + 1 * sz];
+  const float U_m1p1p1 = U[base + -1 + 1 * sy + 1 * sz];
+  const float U_p0p1p1 = U[base + 1 * sy + 1 * sz];
+  const float U_p1p1p1 = U[base + 1 + 1 * sy + 1 * sz];
   const float d_p1m1m1 =
       a13_p1m1m1 -
       (a12_p0m2m2 + a11_p1m2m2 + a10_p2m2m2 + a9_p0m1m2 + a8_p1m1m2 + a7_p2m1m2 + a6_p0p0m2 +
@@ -3630,13 +3671,12 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const float *W, __
       u_p1p1p1 * a0_p1p1p1 * v_p1p1p1_p2p1p1 + u_p1p1p1 * a9_p1p1p1 * v_p1p1p1_p2p1p2 +
       u_p1p1p0 * a12_p1p1p0 * v_p1p1p1_p2p2p1 + u_p1p1p1 * a3_p1p1p1 * v_p1p1p1_p2p2p1 +
       u_p1p1p1 * a12_p1p1p1 * v_p1p1p1_p2p2p2;
-  Ac[13 * planec + q] = u_m1m1m1 * a13_m1m1m1 + u_p0m1m1 * a13_p0m1m1 + u_p1m1m1 * a13_p1m1m1 +
-                        u_m1p0m1 * a13_m1p0m1 + u_p0p0m1 * a13_p0p0m1 + u_p1p0m1 * a13_p1p0m1 +
-                        u_m1p1m1 * a13_m1p1m1 + u_p0p1m1 * a13_p0p1m1 + u_p1p1m1 * a13_p1p1m1 +
-                        u_m1m1p0 * a13_m1m1p0 + u_p0m1p0 * a13_p0m1p0 + u_p1m1p0 * a13_p1m1p0 +
-                        u_m1p0p0 * a13_m1p0p0 + u_p0p0p0 * a13_p0p0p0 + u_p1p0p0 * a13_p1p0p0 +
-                        u_m1p1p0 * a13_m1p1p0 + u_p0p1p0 * a13_p0p1p0 + u_p1p1p0 * a13_p1p1p0 +
-                        u_m1m1p1 * a13_m1m1p1 + u_p0m1p1 * a13_p0m1p1 + u_p1m1p1 * a13_p1m1p1 +
-                        u_m1p0p1 * a13_m1p0p1 + u_p0p0p1 * a13_p0p0p1 + u_p1p0p1 * a13_p1p0p1 +
-                        u_m1p1p1 * a13_m1p1p1 + u_p0p1p1 * a13_p0p1p1 + u_p1p1p1 * a13_p1p1p1;
+  Ac[13 * planec + q] =
+      u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
+      u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
+      u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +
+      u_m1p0p0 * U_m1p0p0 + u_p0p0p0 * U_p0p0p0 + u_p1p0p0 * U_p1p0p0 + u_m1p1p0 * U_m1p1p0 +
+      u_p0p1p0 * U_p0p1p0 + u_p1p1p0 * U_p1p1p0 + u_m1m1p1 * U_m1m1p1 + u_p0m1p1 * U_p0m1p1 +
+      u_p1m1p1 * U_p1m1p1 + u_m1p0p1 * U_m1p0p1 + u_p0p0p1 * U_p0p0p1 + u_p1p0p1 * U_p1p0p1 +
+      u_m1p1p1 * U_m1p1p1 + u_p0p1p1 * U_p0p1p1 + u_p1p1p1 * U_p1p1p1;
 }

@@ -10,15 +10,17 @@ c(s) = -sum_{t : t_O = s_O} a(i, i+t), so
   W_I[a] = sum_s c(s) W_I[a+s] / sum_s c(s)   (W_I[a+s] = 0 outside {-1,0,1}^3, W_I[0] = 1).
 Edge points so follow the 1D couplings summed over the cross-section, face points the 9-point
 stencil summed along the normal, cell points the whole stencil. The denominators leave out the
-diagonal excess, so every row of P sums to 1 (the coarse row sums P^T (fine row sums) are those
-of P^T A P). A collapsed coupling below COH_MG_MIN_COUPLING (a tiny positive number) is raised
+diagonal excess, so every row of P sums to 1 up to the storage: the weights are 16-bit fixed
+point (k 2^-15), which leaves P 1 = 1 + d with |d| up to about 1e-4. A collapsed coupling below COH_MG_MIN_COUPLING (a tiny positive number) is raised
 to it: Galerkin coarse stencils can have positive off-diagonal entries, and after semi-coarsening
 a collapsed sum can cancel to about zero or turn negative (weights of +-720 were seen on a
 20x14x3 level); clamped, every weight is a convex combination in [0, 1], and a node whose
 couplings all vanish is averaged uniformly. Which a are interpolated depends on the node (boundaries, the odd last node,
 uncoarsened axes): a per-axis validity flag selects 0 for the others.
 
-Galerkin: A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D). Per axis only a few
+Galerkin: A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D); the row sum (plane 13) is
+sum_a W_I[a] U(f(I)+a) with U = A (P 1) from the caller: the exact row sum of P^T A P, kept
+apart because the diagonal nearly cancels the off-diagonal entries. Per axis only a few
 (offset a of the fine node from f(I), step s) pairs can contribute: for D_d = 0 the 7 pairs with
 a, a+s in {-1,0,1}; for D_d = +1 the 3 with a in {0,1}, a+s in {1,2} (mirrored for -1). The
 partner weight is W_{I+D}[b], b = a + s - (f(I+D) - f(I)) per axis, looked up with a bounds check
@@ -182,11 +184,11 @@ def interp_kernel(kind):
     out = []
     if kind == 7:
         out.append("/* Interpolation weights from the finest level's link planes. */")
-        out.append("__kernel void coh_mg_interp7(__global const float *L, __global float *W, "
+        out.append("__kernel void coh_mg_interp7(__global const float *L, __global ushort *W, "
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     else:
         out.append("/* Interpolation weights from a 27-point level's 14 planes. */")
-        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global float *W, "
+        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global ushort *W, "
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
@@ -200,7 +202,9 @@ def interp_kernel(kind):
     out.extend(body)
     for t in range(27):
         a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
-        out.append("W[%d * planec + q] = %s;" % (t, "1.0f" if t == 13 else "w_" + name(a)))
+        out.append("W[%d * planec + q] = %s;" % (
+            t, "COH_MG_WONE" if t == 13 else
+            "convert_ushort_sat_rte(w_%s * (float)COH_MG_WONE)" % name(a)))
     out.append("}")
     return "\n".join(out)
 
@@ -234,26 +238,26 @@ def kernel(kind):
         for b in (-1, 0, 1):
             for a in (-1, 0, 1):
                 o = (a, b, c)
-                src = loads.get("ex", o) if kind == 7 else loads.get("a13", o)
-                rowsum_terms.append("%s * %s" % (wname(o), src))
+                rowsum_terms.append("%s * %s" % (wname(o), loads.get("U", o)))
 
     out = []
     if kind == 7:
         out.append("/* Galerkin product from the finest level: four padded planes (links to +x, "
-                   "+y, +z, and the diagonal excess). */")
-        out.append("__kernel void coh_mg_rap7(__global const float *L, __global const float *W, "
-                   "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
-                   "int cy, int cz) {")
+                   "+y, +z, and the diagonal excess); U = A P 1 on the fine level. */")
+        out.append("__kernel void coh_mg_rap7(__global const float *L, __global const ushort *W, "
+                   "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
+                   "int my, int mz, int cx, int cy, int cz) {")
     else:
-        out.append("/* Galerkin product from a 27-point level: 14 padded planes. */")
-        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const float *W, "
-                   "__global float *Ac, int nx, int ny, int nz, int mx, int my, int mz, int cx, "
-                   "int cy, int cz) {")
+        out.append("/* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the "
+                   "fine level. */")
+        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const ushort *W, "
+                   "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
+                   "int my, int mz, int cx, int cy, int cz) {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af")
     for t in range(27):  # column I of P
         a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
-        out.append("const float %s = W[%d * planec + q];" % (wname(a), t))
+        out.append("const float %s = coh_mg_wload(W, %d * planec + q);" % (wname(a), t))
     out.append("/* f(I+D) - f(I) per axis; +-99 (an out-of-range partner offset) outside the "
                "coarse grid. */")
     for axis, f, I, n, m_, c in AXES:
@@ -297,8 +301,9 @@ HEADER = '''/* Generated by tools/gen_mg_rap.py: do not edit; regenerate and cla
  * The multigrid plan's set-up kernels, one work item per coarse node, as straight-line code (see
  * the generator's docstring): the black-box interpolation weights W of a coarse level (27 planes,
  * kernels/diffusion_mg_common.cl) and the Galerkin coarse operators A_c = P^T A P with that P. The
- * row sum of A_c is P^T (the fine row sums), summed directly so that it keeps the small
- * absorption and boundary terms exactly. Twins in host/diffusion/multigrid_interp_ref.c and
+ * row sum of A_c is P^T U with U = A (P 1) computed beforehand in the flux form (ops mg_prolong,
+ * mg_residual7f/27), so that it keeps the small absorption and boundary terms exactly although
+ * the stored P 1 differs from 1 by the weights' rounding. Twins in host/diffusion/multigrid_interp_ref.c and
  * multigrid_rap_ref.c. */
 #include "diffusion_mg_common.cl"
 

@@ -19,16 +19,16 @@
 #include "selftest/checks.h"
 
 /* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
- * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per
- * entry) 256; transfers (27 weighted terms) 32; interpolation weights (up to three nested
- * weighted averages of collapsed sums of up to 9 couplings, each a division) 64; ops computed in
- * double and rounded once 2. The end-to-end solve: both back ends converge to the same double
- * solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative (the
- * issue's bound). */
+ * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per *
+ * entry) 256; transfers (27 weighted terms) 32; interpolation weights, stored in 16-bit fixed
+ * point, 1 unit of the storage (the device rounds a float weight, the twin a double one); ops
+ * computed in double and rounded once 2. The end-to-end solve: both back ends converge to the same
+ * double solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative
+ * (the issue's bound). */
 #define TOL_STENCIL 64.0
 #define TOL_RAP 256.0
 #define TOL_TRANSFER 32.0
-#define TOL_WEIGHTS 64.0
+#define TOL_WEIGHTS 1.0
 #define TOL_DOUBLE 2.0
 #define TOL_SOLVE 1e-4
 
@@ -139,12 +139,33 @@ static float *random_level(const coh_mg_dims *l, uint32_t stream, double lo, dou
   return a;
 }
 
-/* The reference plan's interpolation weights of level l (27 planes). */
-static coh_status read_weights(const check_env *env, int l, float **out) {
-  const size_t count = COH_MG_WEIGHT_PLANES * coh_mg_padded(&env->plan->level[l]);
-  *out = coh_malloc(count * sizeof **out, "a weights copy");
+/* The reference plan's interpolation weights of level l (27 planes of 16-bit weights). */
+static coh_status read_weights(const check_env *env, int l, coh_mg_weight **out) {
+  const size_t bytes = coh_mg_weight_bytes(coh_mg_padded(&env->plan->level[l]));
+  *out = coh_malloc(bytes, "a weights copy");
   if (!*out) return COH_ERROR_OUT_OF_MEMORY;
-  return coh_buffer_read(env->ref, env->plan->channel[0].weights[l], 0, count * sizeof **out, *out);
+  return coh_buffer_read(env->ref, env->plan->channel[0].weights[l], 0, bytes, *out);
+}
+
+/* The weights of both back ends: the largest difference in units of the storage (2^-15; the
+ * device rounds a float weight, the twin a double one, so 1 where they straddle a rounding
+ * boundary), and whether every weight lies in [0, 1]. */
+static coh_status compare_weights(const check_env *env, const twin *t, double *units,
+                                  int *in_unit_range) {
+  coh_mg_weight *d = coh_malloc(t->bytes, "weights"), *r = coh_malloc(t->bytes, "weights");
+  coh_status st = d && r ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, t->d, 0, t->bytes, d);
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, t->r, 0, t->bytes, r);
+  *units = 0.0;
+  *in_unit_range = 1;
+  for (size_t i = 0; st == COH_SUCCESS && i < t->bytes / sizeof *d; i++) {
+    const double e = fabs((double)d[i] - (double)r[i]);
+    if (e > *units) *units = e;
+    if (d[i] > COH_MG_WEIGHT_ONE || r[i] > COH_MG_WEIGHT_ONE) *in_unit_range = 0;
+  }
+  free(d);
+  free(r);
+  return st;
 }
 
 static coh_status read_stencil(const check_env *env, int l, float **out) {
@@ -317,11 +338,13 @@ static coh_status check_levels(const check_env *env, int l) {
   const size_t lf = coh_mg_padded(f), lc = coh_mg_padded(c);
   const size_t planes_f = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * lf,
                planes_c = COH_MG_STENCIL_PLANES * lc;
-  const size_t planes_w = COH_MG_WEIGHT_PLANES * lc;
-  twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0}, tW = {0};
+  const size_t wbytes = coh_mg_weight_bytes(lc);
+  twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0}, tW = {0}, tU = {0};
   float *xf = random_level(f, 21 + l, -1.0, 1.0), *xc = random_level(c, 31 + l, -1.0, 1.0);
-  float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL, *W = NULL;
-  double *scale = coh_calloc(planes_w > lf ? planes_w : lf, sizeof *scale, "check scales");
+  float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL, *U = NULL;
+  float *ones = NULL, *p1d = NULL, *p1r = NULL;
+  coh_mg_weight *W = NULL;
+  double *scale = coh_calloc(planes_c > lf ? planes_c : lf, sizeof *scale, "check scales");
   double dev_s = 0.0, ref_s = 0.0;
   char name[80];
   snprintf(name, sizeof name, "%dx%dx%d -> %dx%dx%d", f->n[0], f->n[1], f->n[2], c->n[0], c->n[1],
@@ -330,26 +353,24 @@ static coh_status check_levels(const check_env *env, int l) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  /* Interpolation weights from the reference's fine stencil: convex combinations, so within
-   * [0, 1]; the scale is their largest magnitude (1 unless that property fails). */
+  /* Interpolation weights from the reference's fine stencil (convex combinations, so within
+   * [0, 1]), compared in storage units; the downstream ops all use the reference's weights. */
   COH_TRY(st, read_stencil(env, l, &Af));
   COH_TRY(st, read_weights(env, l + 1, &W));
   COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
-  COH_TRY(st, twin_make(env, planes_w * sizeof(float), NULL, &tW));
+  COH_TRY(st, twin_make(env, wbytes, NULL, &tW));
   RUN_BOTH(dev_s, ref_s, coh_mg_interp(env->dev, f, c, tA.d, tW.d, l == 0),
            coh_mg_interp(env->ref, f, c, tA.r, tW.r, l == 0));
   {
-    double wmax = 1.0;
-    for (size_t i = 0; i < planes_w; i++)
-      if (fabs(W[i]) > wmax) wmax = fabs(W[i]);
-    for (size_t i = 0; i < planes_w; i++)
-      scale[i] = wmax;
+    double units = 0.0;
+    int unit_range = 0;
+    COH_TRY(st, compare_weights(env, &tW, &units, &unit_range));
+    report(env, l == 0 ? "diffusion.mg_interp7" : "diffusion.mg_interp27", name,
+           "max |k-k_ref| (weights k 2^-15; NaN if one is outside [0, 1])",
+           unit_range ? units : NAN, TOL_WEIGHTS, dev_s, ref_s);
   }
-  COH_TRY(st, compare(env, &tW, scale, l == 0 ? "diffusion.mg_interp7" : "diffusion.mg_interp27",
-                      name, "|W-W_ref|_inf / (eps max |W|)", TOL_WEIGHTS, dev_s, ref_s));
-  /* The transfers and the Galerkin product all use the reference's weights. */
   twin_free(&tW);
-  COH_TRY(st, twin_make(env, planes_w * sizeof(float), W, &tW));
+  COH_TRY(st, twin_make(env, wbytes, W, &tW));
 
   /* restrict: scale P^T |x| (at most 27 max|W| |x|_inf; the rows of P sum to 1, so about
    * 8 |x|_inf for positive weights). */
@@ -370,43 +391,51 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
                       "|y-y_ref|_inf / (eps (|y|+|Px|)_inf bound 2)", TOL_TRANSFER, dev_s, ref_s));
 
-  /* Property: the rows of P sum to 1 (P 1 = 1 at every fine node), on the device. */
-  {
-    float *ones = coh_malloc(lc * sizeof *ones, "check ones"), *y = NULL;
-    twin t1 = {0}, ty1 = {0};
-    if (!ones) {
-      st = COH_ERROR_OUT_OF_MEMORY;
-      goto cleanup;
-    }
-    for (size_t i = 0; i < lc; i++)
-      ones[i] = 1.0f;
-    st = twin_make(env, lc * sizeof(float), ones, &t1);
-    if (st == COH_SUCCESS) st = twin_make(env, lf * sizeof(float), NULL, &ty1);
-    if (st == COH_SUCCESS) st = coh_mg_prolong(env->dev, f, c, tW.d, t1.d, ty1.d, 0);
-    if (st == COH_SUCCESS) st = twin_read(env, &ty1, &y, &ones);
-    if (st == COH_SUCCESS) {
-      double worst = 0.0;
-      const size_t pad = coh_mg_pad(f), n = coh_mg_nodes(f);
-      for (size_t p = pad; p < pad + n; p++)
-        if (!(fabs(y[p] - 1.0) <= worst)) worst = fabs(y[p] - 1.0);
-      report(env, "diffusion.mg_prolong", name, "P 1 = 1: max |(P 1) - 1| / eps",
-             worst / FLT_EPSILON, TOL_TRANSFER, 0.0, 0.0);
-    }
-    free(ones);
-    free(y);
-    twin_free(&t1);
-    twin_free(&ty1);
-    if (st != COH_SUCCESS) goto cleanup;
+  /* Property: the rows of P sum to 1 up to the weights' rounding (P 1 = 1 within 8 half units
+   * of 2^-15: at most 8 parents), on the device; and U = A (P 1) for the Galerkin row sums,
+   * from the reference. */
+  ones = coh_calloc(lc, sizeof *ones, "check ones");
+  if (!ones) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
   }
+  for (size_t i = coh_mg_pad(c); i < coh_mg_pad(c) + coh_mg_nodes(c); i++)
+    ones[i] = 1.0f;
+  twin_free(&tc);
+  twin_free(&tf);
+  COH_TRY(st, twin_make(env, lc * sizeof(float), ones, &tc));
+  COH_TRY(st, twin_make(env, lf * sizeof(float), NULL, &tf));
+  COH_TRY(st, twin_make(env, lf * sizeof(float), NULL, &tU));
+  COH_TRY(st, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 0));
+  COH_TRY(st, coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 0));
+  COH_TRY(st, twin_read(env, &tf, &p1d, &p1r));
+  {
+    double worst = 0.0;
+    for (size_t p = coh_mg_pad(f); p < coh_mg_pad(f) + coh_mg_nodes(f); p++)
+      if (!(fabs(p1d[p] - 1.0) <= worst)) worst = fabs(p1d[p] - 1.0);
+    report(env, "diffusion.mg_prolong", name, "P 1 = 1: max |(P 1) - 1| / (2^-16)", worst * 65536.0,
+           8.0, 0.0, 0.0);
+  }
+  if (l == 0)
+    COH_TRY(st, coh_mg_residual7f(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
+  else
+    COH_TRY(st, coh_mg_residual27(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
+  U = coh_malloc(lf * sizeof *U, "check U");
+  if (!U) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  COH_TRY(st, coh_buffer_read(env->ref, tU.r, 0, lf * sizeof *U, U));
+  COH_TRY(st, coh_buffer_write(env->dev, tU.d, 0, lf * sizeof *U, U));
 
   /* Galerkin product from the reference's fine stencil and weights. */
   COH_TRY(st, read_stencil(env, l + 1, &Ac));
   COH_TRY(st, twin_make(env, planes_c * sizeof(float), NULL, &tAc));
   RUN_BOTH(dev_s, ref_s,
-           l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tW.d, tAc.d)
-                  : coh_mg_rap27(env->dev, f, c, tA.d, tW.d, tAc.d),
-           l == 0 ? coh_mg_rap7(env->ref, f, c, tA.r, tW.r, tAc.r)
-                  : coh_mg_rap27(env->ref, f, c, tA.r, tW.r, tAc.r));
+           l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d)
+                  : coh_mg_rap27(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d),
+           l == 0 ? coh_mg_rap7(env->ref, f, c, tA.r, tW.r, tU.r, tAc.r)
+                  : coh_mg_rap27(env->ref, f, c, tA.r, tW.r, tU.r, tAc.r));
   {
     /* Scale: the coarse diagonal (the largest entry of an SPD row), per plane position. */
     double dmax = 0.0;
@@ -449,8 +478,8 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_smooth27rb", name,
                       "|x-x_ref|_inf / (eps |(|r|+|A||x|)/diag|_inf)", TOL_STENCIL, dev_s, ref_s));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual27(env->dev, c, tAc.d, tr.d, tx.d, ty.d),
-           coh_mg_residual27(env->ref, c, tAc.r, tr.r, tx.r, ty.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual27(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 0),
+           coh_mg_residual27(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 0));
   scale27(c, Ac, xc, rc, scale);
   COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_residual27", name,
                       "|r-r_ref|_inf / (eps |(|r|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
@@ -463,6 +492,11 @@ cleanup:
   twin_free(&tx);
   twin_free(&ty);
   twin_free(&tW);
+  twin_free(&tU);
+  free(ones);
+  free(p1d);
+  free(p1r);
+  free(U);
   free(xf);
   free(xc);
   free(rc);

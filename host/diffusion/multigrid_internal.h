@@ -5,6 +5,7 @@
 #define COH_DIFFUSION_MULTIGRID_INTERNAL_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "coh/diffusion.h"
 #include "diffusion/operator_internal.h"
@@ -18,6 +19,17 @@
 #define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
 #define COH_MG_STENCIL_PLANES 14
 #define COH_MG_WEIGHT_PLANES 27
+/* Interpolation weights are 16-bit fixed point, w = k / COH_MG_WEIGHT_ONE
+ * (kernels/diffusion_mg_common.cl). */
+#define COH_MG_WEIGHT_ONE 32768
+typedef uint16_t coh_mg_weight;
+/* Bytes of a level's weight planes (a multiple of 4, so that mg_fill can zero them). */
+static inline size_t coh_mg_weight_bytes(size_t padded) {
+  return (COH_MG_WEIGHT_PLANES * padded * sizeof(coh_mg_weight) + 3) / 4 * 4;
+}
+/* A weight stored from w (round half to even, clamped to [0, 65535]: the kernels'
+ * convert_ushort_sat_rte). */
+coh_mg_weight coh_mg_weight_of(double w);
 
 typedef struct coh_mg_dims {
   int n[3];       /* node counts */
@@ -65,15 +77,16 @@ coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_di
  * colour's nodes updated from x. */
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
                              coh_buffer *x, coh_buffer *y, int colour);
-/* out = r - A x on a 27-point level. */
+/* out = r - A x (apply = 0) or out = A x (apply = 1) on a 27-point level. */
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out);
-/* Galerkin coarse operator of the level after the finest (from its link planes) ... */
+                             coh_buffer *x, coh_buffer *out, int apply);
+/* Galerkin coarse operator of the level after the finest (from its link planes and the coarse
+ * level's weights W; U = A (P 1) on the fine level, for the row sums) ... */
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                       coh_buffer *L, coh_buffer *W, coh_buffer *Ac);
+                       coh_buffer *L, coh_buffer *W, coh_buffer *U, coh_buffer *Ac);
 /* ... and of a level after a 27-point one. */
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                        coh_buffer *Af, coh_buffer *W, coh_buffer *Ac);
+                        coh_buffer *Af, coh_buffer *W, coh_buffer *U, coh_buffer *Ac);
 /* x = inverse r on the coarsest level l (inverse: n*n doubles, n its node count). */
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
                            coh_buffer *x);

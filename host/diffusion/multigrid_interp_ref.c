@@ -43,7 +43,7 @@ static double coupling(const fine_level *g, int i, int j, int k, int tx, int ty,
 
 static coh_status interp(const coh_arg *args, int seven) {
   const float *A = coh_ref_ptr(args[0]);
-  float *W = coh_ref_ptr(args[1]);
+  coh_mg_weight *W = coh_ref_ptr(args[1]);
   const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
   fine_level g = {A, {args[2].v.i32, args[3].v.i32, args[4].v.i32}, seven, 0, 0};
@@ -96,7 +96,7 @@ static coh_status interp(const coh_arg *args, int seven) {
             w[u] = num / den;
           }
         for (int u = 0; u < 27; u++)
-          W[(size_t)u * planec + q] = (float)w[u];
+          W[(size_t)u * planec + q] = coh_mg_weight_of(w[u]);
       }
   return COH_SUCCESS;
 }

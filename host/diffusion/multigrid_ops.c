@@ -57,11 +57,11 @@ OP(prolong_op, "diffusion.mg_prolong", MG, "coh_mg_prolong", coh_mg_prolong_ref,
 OP(smooth27rb_op, "diffusion.mg_smooth27rb", MG, "coh_mg_smooth27rb", coh_mg_smooth27rb_ref, 0, B,
    B, B, B, I, I, I, I);
 OP(residual27_op, "diffusion.mg_residual27", MG, "coh_mg_residual27", coh_mg_residual27_ref, 0, B,
-   B, B, B, I, I, I);
-OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, B, I, I, I, I, I, I,
-   I, I, I);
-OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, B, I, I, I, I, I,
+   B, B, B, I, I, I, I);
+OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, B, B, I, I, I, I, I,
    I, I, I, I);
+OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, B, B, I, I, I, I,
+   I, I, I, I, I);
 OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
    I, I);
 OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
@@ -161,16 +161,19 @@ coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, 
   return enqueue(ctx, &residual7d_op, args, &range, coh_mg_nodes(l) * 32);
 }
 
+/* Weights are 2 bytes each (COH_MG_WEIGHT_PLANES of them per coarse node). */
+#define WBYTES (2 * COH_MG_WEIGHT_PLANES)
+
 coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                          coh_buffer *A, coh_buffer *W, int seven) {
   const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(W), TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, seven ? &interp7_op : &interp27_op, args, &range,
                  coh_mg_nodes(fine) * 4 * (seven ? 4 : COH_MG_STENCIL_PLANES) +
-                     coh_mg_nodes(coarse) * 4 * COH_MG_WEIGHT_PLANES);
+                     coh_mg_nodes(coarse) * WBYTES);
 }
 
-/* The transfers read the coarse level's 27 weight planes. */
+/* The transfers read the coarse level's weight planes. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                            coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v) {
   const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(W), COH_ARG_BUF(coarse_v),
@@ -179,7 +182,7 @@ coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_d
   const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2], 8)
                              : range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, x2 ? &restrict_x2_op : &restrict_op, args, &range,
-                 4 * coh_mg_nodes(fine) + 4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
+                 4 * coh_mg_nodes(fine) + (4 + WBYTES) * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
@@ -190,8 +193,7 @@ coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_di
   const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2], 16)
                              : range3(fine->n[0], fine->n[1], fine->n[2]);
   return enqueue(ctx, x2 ? &prolong_x2_op : &prolong_op, args, &range,
-                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) +
-                     4 * (1 + COH_MG_WEIGHT_PLANES) * coh_mg_nodes(coarse));
+                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) + (4 + WBYTES) * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
@@ -204,30 +206,32 @@ coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
 }
 
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out) {
-  const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(r), COH_ARG_BUF(x), COH_ARG_BUF(out),
-                          DIMS(l)};
+                             coh_buffer *x, coh_buffer *out, int apply) {
+  const coh_arg args[] = {COH_ARG_BUF(A),   COH_ARG_BUF(r), COH_ARG_BUF(x),
+                          COH_ARG_BUF(out), DIMS(l),        COH_ARG_INT(apply)};
   const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
   return enqueue(ctx, &residual27_op, args, &range,
                  coh_mg_nodes(l) * 4 * (COH_MG_STENCIL_PLANES + 3));
 }
 
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                       coh_buffer *L, coh_buffer *W, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(W), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+                       coh_buffer *L, coh_buffer *W, coh_buffer *U, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(W), COH_ARG_BUF(U), COH_ARG_BUF(Ac),
+                          TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap7_op, args, &range,
-                 coh_mg_nodes(fine) * 16 +
-                     coh_mg_nodes(coarse) * 4 * (COH_MG_STENCIL_PLANES + COH_MG_WEIGHT_PLANES));
+                 coh_mg_nodes(fine) * 20 +
+                     coh_mg_nodes(coarse) * (4 * COH_MG_STENCIL_PLANES + WBYTES));
 }
 
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                        coh_buffer *Af, coh_buffer *W, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(W), COH_ARG_BUF(Ac), TRANSFER(fine, coarse)};
+                        coh_buffer *Af, coh_buffer *W, coh_buffer *U, coh_buffer *Ac) {
+  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(W), COH_ARG_BUF(U), COH_ARG_BUF(Ac),
+                          TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap27_op, args, &range,
-                 (coh_mg_nodes(fine) + coh_mg_nodes(coarse)) * 4 * COH_MG_STENCIL_PLANES +
-                     coh_mg_nodes(coarse) * 4 * COH_MG_WEIGHT_PLANES);
+                 coh_mg_nodes(fine) * 4 * (COH_MG_STENCIL_PLANES + 1) +
+                     coh_mg_nodes(coarse) * (4 * COH_MG_STENCIL_PLANES + WBYTES));
 }
 
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,

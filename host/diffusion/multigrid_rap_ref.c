@@ -33,9 +33,10 @@ static int partner(axis ax, int D, int m) {
 }
 
 /* W_J[b] (0 for b outside {-1,0,1}^3). */
-static double wget(const float *W, size_t planec, size_t q, int bx, int by, int bz) {
+static double wget(const coh_mg_weight *W, size_t planec, size_t q, int bx, int by, int bz) {
   if (abs(bx) > 1 || abs(by) > 1 || abs(bz) > 1) return 0.0;
-  return W[(size_t)((bx + 1) + 3 * (by + 1) + 9 * (bz + 1)) * planec + q];
+  return (double)W[(size_t)((bx + 1) + 3 * (by + 1) + 9 * (bz + 1)) * planec + q] /
+         COH_MG_WEIGHT_ONE;
 }
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
@@ -98,14 +99,15 @@ static double entry(const fine_level *g, int i, int j, int k, int sx, int sy, in
   return g->seven_point ? entry7(g, i, j, k, sx, sy, sz) : entry27(g, i, j, k, sx, sy, sz);
 }
 
-static double rowsum(const fine_level *g, int i, int j, int k) {
+/* U = A (P 1) at a fine node (0 outside the grid). */
+static double rowsum(const fine_level *g, const float *U, int i, int j, int k) {
   if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
-  return g->A[(g->seven_point ? 3 : 13) * g->plane + at(g, i, j, k)];
+  return U[at(g, i, j, k)];
 }
 
 /* The coarse weights and their layout. */
 typedef struct coarse_level {
-  const float *W;
+  const coh_mg_weight *W;
   int m[3];
   size_t pad, plane;
 } coarse_level;
@@ -141,14 +143,15 @@ static double rap_sum(const fine_level *g, const coarse_level *cl, axis X, axis 
 }
 
 static coh_status rap(const coh_arg *args, int seven_point) {
-  const int n[3] = {args[3].v.i32, args[4].v.i32, args[5].v.i32};
-  const int m[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
-  const int c[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
+  const int n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
+  const int m[3] = {args[7].v.i32, args[8].v.i32, args[9].v.i32};
+  const int c[3] = {args[10].v.i32, args[11].v.i32, args[12].v.i32};
   fine_level g = {coh_ref_ptr(args[0]), n[0], n[1], n[2], seven_point, pad_of(n[0], n[1]), 0};
   g.plane = (size_t)n[0] * n[1] * n[2] + 2 * g.pad;
   coarse_level cl = {coh_ref_ptr(args[1]), {m[0], m[1], m[2]}, pad_of(m[0], m[1]), 0};
   cl.plane = (size_t)m[0] * m[1] * m[2] + 2 * cl.pad;
-  float *Ac = coh_ref_ptr(args[2]);
+  const float *U = coh_ref_ptr(args[2]);
+  float *Ac = coh_ref_ptr(args[3]);
   size_t q = cl.pad;
   for (int K = 0; K < m[2]; K++)
     for (int J = 0; J < m[1]; J++)
@@ -163,7 +166,7 @@ static coh_status rap(const coh_arg *args, int seven_point) {
           for (int cy = -1; cy <= 1; cy++)
             for (int cx = -1; cx <= 1; cx++) {
               const double w = wget(cl.W, cl.plane, q, cx, cy, cz);
-              if (w != 0.0) sum += w * rowsum(&g, X.f + cx, Y.f + cy, Z.f + cz);
+              if (w != 0.0) sum += w * rowsum(&g, U, X.f + cx, Y.f + cy, Z.f + cz);
             }
         Ac[13 * cl.plane + q] = (float)sum;
       }

@@ -153,9 +153,19 @@ static transfer transfer_of(const coh_arg *args, int first) {
 
 static int wt(int ax, int ay, int az) { return (ax + 1) + 3 * (ay + 1) + 9 * (az + 1); }
 
+coh_mg_weight coh_mg_weight_of(double w) {
+  const double k = nearbyint(w * COH_MG_WEIGHT_ONE); /* the default rounding: half to even */
+  return (coh_mg_weight)(k < 0.0 ? 0.0 : k > 65535.0 ? 65535.0 : k);
+}
+
+static double weight_at(const coh_mg_weight *W, size_t i) {
+  return (double)W[i] / COH_MG_WEIGHT_ONE;
+}
+
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *fine = coh_ref_ptr(args[0]), *W = coh_ref_ptr(args[1]);
+  const float *fine = coh_ref_ptr(args[0]);
+  const coh_mg_weight *W = coh_ref_ptr(args[1]);
   float *coarse = coh_ref_ptr(args[2]);
   const transfer t = transfer_of(args, 3);
   const size_t padf = pad_of(t.n[0], t.n[1]), padc = pad_of(t.m[0], t.m[1]);
@@ -171,7 +181,7 @@ coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
         for (int c = -1; c <= 1; c++)
           for (int b = -1; b <= 1; b++)
             for (int a = -1; a <= 1; a++) {
-              const double w = W[(size_t)wt(a, b, c) * planec + q];
+              const double w = weight_at(W, (size_t)wt(a, b, c) * planec + q);
               if (w == 0.0) continue; /* (the node may lie outside the grid) */
               sum += w * fine[padf + (size_t)(v[0] + a) +
                               (size_t)t.n[0] * ((size_t)(v[1] + b) + (size_t)t.n[1] * (v[2] + c))];
@@ -183,7 +193,8 @@ coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *coarse = coh_ref_ptr(args[0]), *W = coh_ref_ptr(args[1]);
+  const float *coarse = coh_ref_ptr(args[0]);
+  const coh_mg_weight *W = coh_ref_ptr(args[1]);
   float *fine = coh_ref_ptr(args[2]);
   const transfer t = transfer_of(args, 3);
   const int add = args[12].v.i32;
@@ -207,7 +218,8 @@ coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
                 continue;
               const size_t q = padc + (size_t)par[0][a] +
                                (size_t)t.m[0] * ((size_t)par[1][b] + (size_t)t.m[1] * par[2][c]);
-              v += (double)W[(size_t)wt(off[0][a], off[1][b], off[2][c]) * planec + q] * coarse[q];
+              v += weight_at(W, (size_t)wt(off[0][a], off[1][b], off[2][c]) * planec + q) *
+                   coarse[q];
             }
         fine[p] = (float)(add ? (double)fine[p] + v : v);
       }
@@ -257,12 +269,13 @@ coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
   const float *A = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
   float *out = coh_ref_ptr(args[3]);
-  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32;
+  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
   const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
   for (size_t p = pad; p < pad + n; p++) {
     double asum, ax;
     row27(A, x, nx, ny, nz, p, &asum, &ax);
-    out[p] = (float)((double)r[p] - ((double)A[13 * plane + p] * x[p] + (ax - asum * x[p])));
+    const double axp = (double)A[13 * plane + p] * x[p] + (ax - asum * x[p]);
+    out[p] = (float)(apply ? axp : (double)r[p] - axp);
   }
   return COH_SUCCESS;
 }

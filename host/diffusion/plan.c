@@ -62,10 +62,10 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   const coh_mg_dims three = {{3, 3, 3}, {0, 0, 0}}, two = {{2, 2, 2}, {1, 1, 1}},
                     flat = {{3, 3, 2}, {0, 0, 1}};
   const size_t len = coh_mg_padded(&three), planes = len * COH_MG_STENCIL_PLANES;
-  const size_t wplanes = coh_mg_padded(&three) * COH_MG_WEIGHT_PLANES;
+  const size_t wplanes = coh_mg_weight_bytes(coh_mg_padded(&three)) / sizeof(float);
   coh_buffer *f[4] = {NULL, NULL, NULL, NULL}, *d = NULL, *s[2] = {NULL, NULL}, *part = NULL,
              *w = NULL;
-  float *zero = coh_calloc(wplanes, sizeof *zero, "zeros");
+  float *zero = coh_calloc(wplanes > planes ? wplanes : planes, sizeof *zero, "zeros");
   double dot = 0.0;
   if (!zero) return COH_ERROR_OUT_OF_MEMORY;
   for (int i = 0; i < 4; i++) {
@@ -93,9 +93,10 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1]));
   COH_TRY(st, coh_mg_prolong(ctx, &three, &two, w, f[1], f[0], 0));
   COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0));
-  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2]));
-  COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], w, s[1]));
-  COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], w, s[1]));
+  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 0));
+  COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], w, f[3], s[1]));
+  COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], w, f[3], s[1]));
+  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 1));
   COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
   COH_TRY(st, coh_mg_xpby(ctx, len, f[0], 0.0, f[1]));
   COH_TRY(st, coh_mg_axpy_d(ctx, len, 0.0, f[0], d));
@@ -151,16 +152,31 @@ static coh_status allocate_channel(coh_diffusion_plan *plan, int c) {
   for (int l = 1; l < plan->levels; l++) {
     COH_TRY(st,
             zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
-    COH_TRY(st,
-            zeroed(plan, COH_MG_WEIGHT_PLANES * coh_mg_padded(&plan->level[l]), &ch->weights[l]));
+    COH_TRY(st, zeroed(plan, coh_mg_weight_bytes(coh_mg_padded(&plan->level[l])) / sizeof(float),
+                       &ch->weights[l]));
   }
 cleanup:
   return st;
 }
 
+/* Level l's padded volume of ones (zero pads), for P 1. */
+static coh_status upload_ones(coh_diffusion_plan *plan, int l, coh_buffer *out) {
+  const coh_mg_dims *lv = &plan->level[l];
+  const size_t pad = (size_t)coh_mg_pad(lv), n = coh_mg_nodes(lv), len = coh_mg_padded(lv);
+  float *ones = coh_calloc(len, sizeof *ones, "a volume of ones");
+  if (!ones) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t q = pad; q < pad + n; q++)
+    ones[q] = 1.0f;
+  coh_status st = coh_buffer_write(plan->ctx, out, 0, len * sizeof *ones, ones);
+  free(ones);
+  return st;
+}
+
 /* Channel c's hierarchy: the finest link planes from kappa and mu (uploaded to temporary
- * buffers), then level by level the black-box interpolation weights and the Galerkin product,
- * the coarsest inverse. Re-run on every material update. */
+ * buffers), then level by level the black-box interpolation weights, U = A (P 1) on the finer
+ * level (the row sums of P^T A P: the stored weights are rounded, so P 1 is not exactly 1) and
+ * the Galerkin product, the coarsest inverse. Re-run on every material update. Scratch: x_l
+ * (ones), e (P 1) and r (U), zeroed again at the end (the solves need their pads zero). */
 static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *kappa,
                                 const float *mu) {
   coh_status st = COH_SUCCESS;
@@ -175,13 +191,22 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
   for (int l = 1; l < plan->levels; l++) {
     const coh_mg_dims *fine = &plan->level[l - 1], *coarse = &plan->level[l];
     COH_TRY(st, coh_mg_interp(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l], l == 1));
-    if (l == 1)
+    COH_TRY(st, upload_ones(plan, l, plan->x[l]));
+    COH_TRY(st, coh_mg_prolong(plan->ctx, fine, coarse, ch->weights[l], plan->x[l], plan->e, 0));
+    if (l == 1) {
+      COH_TRY(st, coh_mg_residual7f(plan->ctx, fine, ch->stencil[0], plan->e, plan->e, plan->r, 1));
+      COH_TRY(st, coh_mg_rap7(plan->ctx, fine, coarse, ch->stencil[0], ch->weights[1], plan->r,
+                              ch->stencil[1]));
+    } else {
       COH_TRY(st,
-              coh_mg_rap7(plan->ctx, fine, coarse, ch->stencil[0], ch->weights[1], ch->stencil[1]));
-    else
-      COH_TRY(st, coh_mg_rap27(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l],
+              coh_mg_residual27(plan->ctx, fine, ch->stencil[l - 1], plan->e, plan->e, plan->r, 1));
+      COH_TRY(st, coh_mg_rap27(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l], plan->r,
                                ch->stencil[l]));
+    }
+    COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(coarse), plan->x[l]));
   }
+  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(&plan->level[0]), plan->e));
+  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(&plan->level[0]), plan->r));
   COH_TRY(st, coh_mg_coarsest_inverse(plan, c));
 cleanup:
   coh_buffer_destroy(&bk);

@@ -56,7 +56,7 @@ static coh_status coarse_cycle(const cycle_ctx *cc, int l, int zero_guess) {
     if (zero_guess) COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[l]), pl->x[l]));
     COH_TRY(st, smooth27_sweeps(cc, l, cc->pre, 0));
     COH_TRY(st, coh_mg_residual27(ctx, &pl->level[l], cc->ch->stencil[l], pl->rhs[l], pl->x[l],
-                                  cc->scratch));
+                                  cc->scratch, 0));
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), cc->scratch,
                                 pl->rhs[l + 1]));
   }
