@@ -65,7 +65,7 @@ __kernel void coh_mg_residual7f(__global const float *L, __global const float *r
  * (2I+1) neighbours of each coarse node, weighted by W_I[-1|0|+1, b, c] (float8 loads). The
  * last coarse node of an even axis sits on 2I - 1 (its only fine node with a weight).
  * Range: (ceil(mx / 8), my, mz), rounded up. */
-__kernel void coh_mg_restrict_x2(__global const float *fine, __global const ushort *W,
+__kernel void coh_mg_restrict_x2(__global const float *fine, __global const uchar *W,
                                  __global float *coarse, int nx, int ny, int nz, int mx, int my,
                                  int mz, int cx, int cy, int cz) {
   const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
@@ -82,7 +82,7 @@ __kernel void coh_mg_restrict_x2(__global const float *fine, __global const usho
       const float16 v = vload16(0, fine + row);
       const float8 right = (float8)(v.s2, v.s4, v.s6, v.s8, v.sa, v.sc, v.se, fine[row + 16]);
       const float8 centre = select(v.odd, v.even, last);
-      __global const ushort *w = W + COH_MG_WT(0, b, c) * planec + q;
+      __global const uchar *w = W + COH_MG_WT(0, b, c) * planec + q;
       sum += (coh_mg_wload8(w - planec) * v.even + coh_mg_wload8(w) * centre) +
              coh_mg_wload8(w + planec) * right;
     }
@@ -94,7 +94,7 @@ __kernel void coh_mg_restrict_x2(__global const float *fine, __global const usho
  * ones take W_I[+1, ., .] from the left parent and W_{I+1}[-1, ., .] from the right, and the odd
  * last node of an even axis is the last coarse node's (W[0, ., .]). Range: (ceil(nx / 16), ny,
  * nz), rounded up. */
-__kernel void coh_mg_prolong_x2(__global const float *coarse, __global const ushort *W,
+__kernel void coh_mg_prolong_x2(__global const float *coarse, __global const uchar *W,
                                 __global float *fine, int nx, int ny, int nz, int mx, int my,
                                 int mz, int cx, int cy, int cz, int mode) {
   const int g = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -114,7 +114,7 @@ __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const ush
       if ((c && zh == zl) || (b && yh == yl)) continue;
       const int r = base + sy * (b ? yh : yl) + sz * (c ? zh : zl);
       const int ay = b ? ayh : ayl, az = c ? azh : azl;
-      __global const ushort *w = W + COH_MG_WT(0, ay, az) * planec + r;
+      __global const uchar *w = W + COH_MG_WT(0, ay, az) * planec + r;
       const float8 cv = vload8(0, coarse + r), cn = vload8(0, coarse + r + 1);
       even += coh_mg_wload8(w) * cv;
       odd += select(coh_mg_wload8(w + planec) * cv + coh_mg_wload8(w - planec + 1) * cn,
@@ -137,7 +137,7 @@ __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const ush
 /* coarse = P^T fine with the black-box weights W of the coarse level (27 planes,
  * diffusion_mg_common.cl): coarse_I = sum_a W_I[a] fine[f(I) + a]; the nodes outside the grid
  * (pads or wrapped nodes, finite) have zero weight. Range: coarse dims. */
-__kernel void coh_mg_restrict(__global const float *fine, __global const ushort *W,
+__kernel void coh_mg_restrict(__global const float *fine, __global const uchar *W,
                               __global float *coarse, int nx, int ny, int nz, int mx, int my,
                               int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
@@ -162,7 +162,7 @@ __kernel void coh_mg_restrict(__global const float *fine, __global const ushort 
 
 /* fine = P coarse (mode 0) or fine += P coarse (mode 1): each fine node from its up to 8 coarse
  * parents with their weights toward it. Range: fine dims. */
-__kernel void coh_mg_prolong(__global const float *coarse, __global const ushort *W,
+__kernel void coh_mg_prolong(__global const float *coarse, __global const uchar *W,
                              __global float *fine, int nx, int ny, int nz, int mx, int my, int mz,
                              int cx, int cy, int cz, int mode) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);

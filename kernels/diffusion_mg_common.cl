@@ -25,7 +25,7 @@
  *
  * Interpolation is operator-dependent (black-box, Dendy 1982; tools/gen_mg_rap.py): column I
  * of P is stored as 27 padded planes of the coarse level, W_I[t] = P(f(I) + a, I) with * t = (ax+1)
- * + 3 (ay+1) + 9 (az+1), in 16-bit fixed point: w = k 2^-15 (k = 32768 is 1). Weights of nodes
+ * + 3 (ay+1) + 9 (az+1), in 8-bit fixed point: w = k 2^-7 (k = 128 is 1). Weights of nodes
  * outside the grid and in the pads are zero. */
 #ifndef COH_DIFFUSION_MG_COMMON_CL
 #define COH_DIFFUSION_MG_COMMON_CL
@@ -59,18 +59,18 @@ static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_l
 #define COH_MG_WT(ax, ay, az) (((ax) + 1) + 3 * ((ay) + 1) + 9 * ((az) + 1))
 
 /* The weights' fixed point: w = k COH_MG_WSCALE, stored as k = rte(w / COH_MG_WSCALE). */
-#define COH_MG_WSCALE 0x1p-15f
-#define COH_MG_WONE 32768
-static float coh_mg_wload(__global const ushort *W, int i) {
+#define COH_MG_WSCALE 0x1p-7f
+#define COH_MG_WONE 128
+static float coh_mg_wload(__global const uchar *W, int i) {
   return convert_float(W[i]) * COH_MG_WSCALE;
 }
-static float8 coh_mg_wload8(__global const ushort *W) {
+static float8 coh_mg_wload8(__global const uchar *W) {
   return convert_float8(vload8(0, W)) * COH_MG_WSCALE;
 }
 
 /* W_J[b] at the coarse padded index q of J, 0 when b lies outside {-1, 0, 1}^3 (the Galerkin
  * kernels pass an out-of-range b for a J outside the coarse grid). */
-static float coh_mg_wget(__global const ushort *W, int planec, int q, int bx, int by, int bz) {
+static float coh_mg_wget(__global const uchar *W, int planec, int q, int bx, int by, int bz) {
   return (abs(bx) <= 1 && abs(by) <= 1 && abs(bz) <= 1)
              ? coh_mg_wload(W, COH_MG_WT(bx, by, bz) * planec + q)
              : 0.0f;

@@ -10,7 +10,7 @@
 #include "diffusion_mg_common.cl"
 
 /* Interpolation weights from the finest level's link planes. */
-__kernel void coh_mg_interp7(__global const float *L, __global ushort *W, int nx, int ny, int nz,
+__kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx, int ny, int nz,
                              int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -348,37 +348,37 @@ __kernel void coh_mg_interp7(__global const float *L, __global ushort *W, int nx
                 (c_p1p1p1_p0p0m1 + c_p1p1p1_p0m1p0 + c_p1p1p1_m1p0p0 + c_p1p1p1_p1p0p0 +
                  c_p1p1p1_p0p1p0 + c_p1p1p1_p0p0p1)
           : 0.0f;
-  W[0 * planec + q] = convert_ushort_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
-  W[1 * planec + q] = convert_ushort_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
-  W[2 * planec + q] = convert_ushort_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
-  W[3 * planec + q] = convert_ushort_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
-  W[4 * planec + q] = convert_ushort_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
-  W[5 * planec + q] = convert_ushort_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
-  W[6 * planec + q] = convert_ushort_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
-  W[7 * planec + q] = convert_ushort_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
-  W[8 * planec + q] = convert_ushort_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
-  W[9 * planec + q] = convert_ushort_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
-  W[10 * planec + q] = convert_ushort_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
-  W[11 * planec + q] = convert_ushort_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
-  W[12 * planec + q] = convert_ushort_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
+  W[0 * planec + q] = convert_uchar_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
+  W[1 * planec + q] = convert_uchar_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
+  W[2 * planec + q] = convert_uchar_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
+  W[3 * planec + q] = convert_uchar_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
+  W[4 * planec + q] = convert_uchar_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
+  W[5 * planec + q] = convert_uchar_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
+  W[6 * planec + q] = convert_uchar_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
+  W[7 * planec + q] = convert_uchar_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
+  W[8 * planec + q] = convert_uchar_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
+  W[9 * planec + q] = convert_uchar_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
+  W[10 * planec + q] = convert_uchar_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
+  W[11 * planec + q] = convert_uchar_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
+  W[12 * planec + q] = convert_uchar_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
   W[13 * planec + q] = COH_MG_WONE;
-  W[14 * planec + q] = convert_ushort_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
-  W[15 * planec + q] = convert_ushort_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
-  W[16 * planec + q] = convert_ushort_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
-  W[17 * planec + q] = convert_ushort_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
-  W[18 * planec + q] = convert_ushort_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
-  W[19 * planec + q] = convert_ushort_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
-  W[20 * planec + q] = convert_ushort_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
-  W[21 * planec + q] = convert_ushort_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
-  W[22 * planec + q] = convert_ushort_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
-  W[23 * planec + q] = convert_ushort_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
-  W[24 * planec + q] = convert_ushort_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
-  W[25 * planec + q] = convert_ushort_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
-  W[26 * planec + q] = convert_ushort_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
+  W[14 * planec + q] = convert_uchar_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
+  W[15 * planec + q] = convert_uchar_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
+  W[16 * planec + q] = convert_uchar_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
+  W[17 * planec + q] = convert_uchar_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
+  W[18 * planec + q] = convert_uchar_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
+  W[19 * planec + q] = convert_uchar_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
+  W[20 * planec + q] = convert_uchar_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
+  W[21 * planec + q] = convert_uchar_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
+  W[22 * planec + q] = convert_uchar_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
+  W[23 * planec + q] = convert_uchar_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
+  W[24 * planec + q] = convert_uchar_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
+  W[25 * planec + q] = convert_uchar_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
+  W[26 * planec + q] = convert_uchar_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
 }
 
 /* Interpolation weights from a 27-point level's 14 planes. */
-__kernel void coh_mg_interp27(__global const float *Af, __global ushort *W, int nx, int ny, int nz,
+__kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, int nx, int ny, int nz,
                               int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -1489,40 +1489,40 @@ __kernel void coh_mg_interp27(__global const float *Af, __global ushort *W, int 
                  c_p1p1p1_m1p0p1 + c_p1p1p1_p0p0p1 + c_p1p1p1_p1p0p1 + c_p1p1p1_m1p1p1 +
                  c_p1p1p1_p0p1p1 + c_p1p1p1_p1p1p1)
           : 0.0f;
-  W[0 * planec + q] = convert_ushort_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
-  W[1 * planec + q] = convert_ushort_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
-  W[2 * planec + q] = convert_ushort_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
-  W[3 * planec + q] = convert_ushort_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
-  W[4 * planec + q] = convert_ushort_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
-  W[5 * planec + q] = convert_ushort_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
-  W[6 * planec + q] = convert_ushort_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
-  W[7 * planec + q] = convert_ushort_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
-  W[8 * planec + q] = convert_ushort_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
-  W[9 * planec + q] = convert_ushort_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
-  W[10 * planec + q] = convert_ushort_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
-  W[11 * planec + q] = convert_ushort_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
-  W[12 * planec + q] = convert_ushort_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
+  W[0 * planec + q] = convert_uchar_sat_rte(w_m1m1m1 * (float)COH_MG_WONE);
+  W[1 * planec + q] = convert_uchar_sat_rte(w_p0m1m1 * (float)COH_MG_WONE);
+  W[2 * planec + q] = convert_uchar_sat_rte(w_p1m1m1 * (float)COH_MG_WONE);
+  W[3 * planec + q] = convert_uchar_sat_rte(w_m1p0m1 * (float)COH_MG_WONE);
+  W[4 * planec + q] = convert_uchar_sat_rte(w_p0p0m1 * (float)COH_MG_WONE);
+  W[5 * planec + q] = convert_uchar_sat_rte(w_p1p0m1 * (float)COH_MG_WONE);
+  W[6 * planec + q] = convert_uchar_sat_rte(w_m1p1m1 * (float)COH_MG_WONE);
+  W[7 * planec + q] = convert_uchar_sat_rte(w_p0p1m1 * (float)COH_MG_WONE);
+  W[8 * planec + q] = convert_uchar_sat_rte(w_p1p1m1 * (float)COH_MG_WONE);
+  W[9 * planec + q] = convert_uchar_sat_rte(w_m1m1p0 * (float)COH_MG_WONE);
+  W[10 * planec + q] = convert_uchar_sat_rte(w_p0m1p0 * (float)COH_MG_WONE);
+  W[11 * planec + q] = convert_uchar_sat_rte(w_p1m1p0 * (float)COH_MG_WONE);
+  W[12 * planec + q] = convert_uchar_sat_rte(w_m1p0p0 * (float)COH_MG_WONE);
   W[13 * planec + q] = COH_MG_WONE;
-  W[14 * planec + q] = convert_ushort_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
-  W[15 * planec + q] = convert_ushort_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
-  W[16 * planec + q] = convert_ushort_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
-  W[17 * planec + q] = convert_ushort_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
-  W[18 * planec + q] = convert_ushort_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
-  W[19 * planec + q] = convert_ushort_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
-  W[20 * planec + q] = convert_ushort_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
-  W[21 * planec + q] = convert_ushort_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
-  W[22 * planec + q] = convert_ushort_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
-  W[23 * planec + q] = convert_ushort_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
-  W[24 * planec + q] = convert_ushort_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
-  W[25 * planec + q] = convert_ushort_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
-  W[26 * planec + q] = convert_ushort_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
+  W[14 * planec + q] = convert_uchar_sat_rte(w_p1p0p0 * (float)COH_MG_WONE);
+  W[15 * planec + q] = convert_uchar_sat_rte(w_m1p1p0 * (float)COH_MG_WONE);
+  W[16 * planec + q] = convert_uchar_sat_rte(w_p0p1p0 * (float)COH_MG_WONE);
+  W[17 * planec + q] = convert_uchar_sat_rte(w_p1p1p0 * (float)COH_MG_WONE);
+  W[18 * planec + q] = convert_uchar_sat_rte(w_m1m1p1 * (float)COH_MG_WONE);
+  W[19 * planec + q] = convert_uchar_sat_rte(w_p0m1p1 * (float)COH_MG_WONE);
+  W[20 * planec + q] = convert_uchar_sat_rte(w_p1m1p1 * (float)COH_MG_WONE);
+  W[21 * planec + q] = convert_uchar_sat_rte(w_m1p0p1 * (float)COH_MG_WONE);
+  W[22 * planec + q] = convert_uchar_sat_rte(w_p0p0p1 * (float)COH_MG_WONE);
+  W[23 * planec + q] = convert_uchar_sat_rte(w_p1p0p1 * (float)COH_MG_WONE);
+  W[24 * planec + q] = convert_uchar_sat_rte(w_m1p1p1 * (float)COH_MG_WONE);
+  W[25 * planec + q] = convert_uchar_sat_rte(w_p0p1p1 * (float)COH_MG_WONE);
+  W[26 * planec + q] = convert_uchar_sat_rte(w_p1p1p1 * (float)COH_MG_WONE);
 }
 
 /* Galerkin product from the finest level: four padded planes (links to +x, +y, +z, and the diagonal
  * excess); U = A P 1 on the fine level. */
-__kernel void coh_mg_rap7(__global const float *L, __global const ushort *W,
-                          __global const float *U, __global float *Ac, int nx, int ny, int nz,
-                          int mx, int my, int mz, int cx, int cy, int cz) {
+__kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __global const float *U,
+                          __global float *Ac, int nx, int ny, int nz, int mx, int my, int mz,
+                          int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
@@ -2229,7 +2229,7 @@ __kernel void coh_mg_rap7(__global const float *L, __global const ushort *W,
 }
 
 /* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the fine level. */
-__kernel void coh_mg_rap27(__global const float *Af, __global const ushort *W,
+__kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
                            __global const float *U, __global float *Ac, int nx, int ny, int nz,
                            int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);

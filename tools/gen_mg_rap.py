@@ -10,8 +10,9 @@ c(s) = -sum_{t : t_O = s_O} a(i, i+t), so
   W_I[a] = sum_s c(s) W_I[a+s] / sum_s c(s)   (W_I[a+s] = 0 outside {-1,0,1}^3, W_I[0] = 1).
 Edge points so follow the 1D couplings summed over the cross-section, face points the 9-point
 stencil summed along the normal, cell points the whole stencil. The denominators leave out the
-diagonal excess, so every row of P sums to 1 up to the storage: the weights are 16-bit fixed
-point (k 2^-15), which leaves P 1 = 1 + d with |d| up to about 1e-4. A collapsed coupling below COH_MG_MIN_COUPLING (a tiny positive number) is raised
+diagonal excess, so every row of P sums to 1 up to the storage: the weights are 8-bit fixed
+point (k 2^-7), which leaves P 1 = 1 + d with |d| up to 8 half units (1/32); the Galerkin row
+sums take that into account (below). A collapsed coupling below COH_MG_MIN_COUPLING (a tiny positive number) is raised
 to it: Galerkin coarse stencils can have positive off-diagonal entries, and after semi-coarsening
 a collapsed sum can cancel to about zero or turn negative (weights of +-720 were seen on a
 20x14x3 level); clamped, every weight is a convex combination in [0, 1], and a node whose
@@ -184,11 +185,11 @@ def interp_kernel(kind):
     out = []
     if kind == 7:
         out.append("/* Interpolation weights from the finest level's link planes. */")
-        out.append("__kernel void coh_mg_interp7(__global const float *L, __global ushort *W, "
+        out.append("__kernel void coh_mg_interp7(__global const float *L, __global uchar *W, "
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     else:
         out.append("/* Interpolation weights from a 27-point level's 14 planes. */")
-        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global ushort *W, "
+        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, "
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
@@ -204,7 +205,7 @@ def interp_kernel(kind):
         a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
         out.append("W[%d * planec + q] = %s;" % (
             t, "COH_MG_WONE" if t == 13 else
-            "convert_ushort_sat_rte(w_%s * (float)COH_MG_WONE)" % name(a)))
+            "convert_uchar_sat_rte(w_%s * (float)COH_MG_WONE)" % name(a)))
     out.append("}")
     return "\n".join(out)
 
@@ -244,13 +245,13 @@ def kernel(kind):
     if kind == 7:
         out.append("/* Galerkin product from the finest level: four padded planes (links to +x, "
                    "+y, +z, and the diagonal excess); U = A P 1 on the fine level. */")
-        out.append("__kernel void coh_mg_rap7(__global const float *L, __global const ushort *W, "
+        out.append("__kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, "
                    "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
                    "int my, int mz, int cx, int cy, int cz) {")
     else:
         out.append("/* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the "
                    "fine level. */")
-        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const ushort *W, "
+        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W, "
                    "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
                    "int my, int mz, int cx, int cy, int cz) {")
     prologue(out)

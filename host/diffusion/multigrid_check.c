@@ -19,12 +19,12 @@
 #include "selftest/checks.h"
 
 /* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
- * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per *
- * entry) 256; transfers (27 weighted terms) 32; interpolation weights, stored in 16-bit fixed
- * point, 1 unit of the storage (the device rounds a float weight, the twin a double one); ops
- * computed in double and rounded once 2. The end-to-end solve: both back ends converge to the same
- * double solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative
- * (the issue's bound). */
+ * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per * *
+ * entry) 256; transfers (27 weighted terms) 32; interpolation weights, stored in 8-bit fixed point,
+ * 1 unit of the storage (the device rounds a float weight, the twin a double one); ops computed in
+ * double and rounded once 2. The end-to-end solve: both back ends converge to the same double
+ * solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative (the
+ * issue's bound). */
 #define TOL_STENCIL 64.0
 #define TOL_RAP 256.0
 #define TOL_TRANSFER 32.0
@@ -147,7 +147,7 @@ static coh_status read_weights(const check_env *env, int l, coh_mg_weight **out)
   return coh_buffer_read(env->ref, env->plan->channel[0].weights[l], 0, bytes, *out);
 }
 
-/* The weights of both back ends: the largest difference in units of the storage (2^-15; the
+/* The weights of both back ends: the largest difference in units of the storage (2^-7; the
  * device rounds a float weight, the twin a double one, so 1 where they straddle a rounding
  * boundary), and whether every weight lies in [0, 1]. */
 static coh_status compare_weights(const check_env *env, const twin *t, double *units,
@@ -366,8 +366,8 @@ static coh_status check_levels(const check_env *env, int l) {
     int unit_range = 0;
     COH_TRY(st, compare_weights(env, &tW, &units, &unit_range));
     report(env, l == 0 ? "diffusion.mg_interp7" : "diffusion.mg_interp27", name,
-           "max |k-k_ref| (weights k 2^-15; NaN if one is outside [0, 1])",
-           unit_range ? units : NAN, TOL_WEIGHTS, dev_s, ref_s);
+           "max |k-k_ref| (weights k 2^-7; NaN if one is outside [0, 1])", unit_range ? units : NAN,
+           TOL_WEIGHTS, dev_s, ref_s);
   }
   twin_free(&tW);
   COH_TRY(st, twin_make(env, wbytes, W, &tW));
@@ -391,9 +391,9 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
                       "|y-y_ref|_inf / (eps (|y|+|Px|)_inf bound 2)", TOL_TRANSFER, dev_s, ref_s));
 
-  /* Property: the rows of P sum to 1 up to the weights' rounding (P 1 = 1 within 8 half units
-   * of 2^-15: at most 8 parents), on the device; and U = A (P 1) for the Galerkin row sums,
-   * from the reference. */
+  /* Property: the rows of P sum to 1 up to the weights' rounding (P 1 = 1 within 8 half
+   * units of 2^-7: at most 8 parents), on the device; and U = A (P 1) for the Galerkin row
+   * sums, from the reference. */
   ones = coh_calloc(lc, sizeof *ones, "check ones");
   if (!ones) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -413,8 +413,8 @@ static coh_status check_levels(const check_env *env, int l) {
     double worst = 0.0;
     for (size_t p = coh_mg_pad(f); p < coh_mg_pad(f) + coh_mg_nodes(f); p++)
       if (!(fabs(p1d[p] - 1.0) <= worst)) worst = fabs(p1d[p] - 1.0);
-    report(env, "diffusion.mg_prolong", name, "P 1 = 1: max |(P 1) - 1| / (2^-16)", worst * 65536.0,
-           8.0, 0.0, 0.0);
+    report(env, "diffusion.mg_prolong", name, "P 1 = 1: max |(P 1) - 1| in half weight units",
+           worst * 2.0 * COH_MG_WEIGHT_ONE, 8.0, 0.0, 0.0);
   }
   if (l == 0)
     COH_TRY(st, coh_mg_residual7f(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));

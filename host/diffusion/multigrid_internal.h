@@ -19,16 +19,16 @@
 #define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
 #define COH_MG_STENCIL_PLANES 14
 #define COH_MG_WEIGHT_PLANES 27
-/* Interpolation weights are 16-bit fixed point, w = k / COH_MG_WEIGHT_ONE
+/* Interpolation weights are 8-bit fixed point, w = k / COH_MG_WEIGHT_ONE
  * (kernels/diffusion_mg_common.cl). */
-#define COH_MG_WEIGHT_ONE 32768
-typedef uint16_t coh_mg_weight;
+#define COH_MG_WEIGHT_ONE 128
+typedef uint8_t coh_mg_weight;
 /* Bytes of a level's weight planes (a multiple of 4, so that mg_fill can zero them). */
 static inline size_t coh_mg_weight_bytes(size_t padded) {
   return (COH_MG_WEIGHT_PLANES * padded * sizeof(coh_mg_weight) + 3) / 4 * 4;
 }
-/* A weight stored from w (round half to even, clamped to [0, 65535]: the kernels'
- * convert_ushort_sat_rte). */
+/* A weight stored from w (round half to even, clamped to [0, 255]: the kernels'
+ * convert_uchar_sat_rte). */
 coh_mg_weight coh_mg_weight_of(double w);
 
 typedef struct coh_mg_dims {

@@ -155,7 +155,7 @@ static int wt(int ax, int ay, int az) { return (ax + 1) + 3 * (ay + 1) + 9 * (az
 
 coh_mg_weight coh_mg_weight_of(double w) {
   const double k = nearbyint(w * COH_MG_WEIGHT_ONE); /* the default rounding: half to even */
-  return (coh_mg_weight)(k < 0.0 ? 0.0 : k > 65535.0 ? 65535.0 : k);
+  return (coh_mg_weight)(k < 0.0 ? 0.0 : k > 255.0 ? 255.0 : k);
 }
 
 static double weight_at(const coh_mg_weight *W, size_t i) {
