@@ -1586,417 +1586,218 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
   const int bz_p0_p1 = 1;
   const int bz_p1_p1 = 1 - shz_p1;
   const int bz_p1_p2 = 2 - shz_p1;
-  const int regular = cx && cy && cz && shx_p1 == 2 && shx_m1 == -2 && shy_p1 == 2 &&
-                      shy_m1 == -2 && shz_p1 == 2 && shz_m1 == -2;
-  float v_p1p0p0_p1m1m1;
-  float v_p1p0p0_p1m1p0;
-  float v_p1p0p0_p1m1p1;
-  float v_p1p0p0_p1p0m1;
-  float v_p1p0p0_p1p0p0;
-  float v_p1p0p0_p1p0p1;
-  float v_p1p0p0_p1p1m1;
-  float v_p1p0p0_p1p1p0;
-  float v_p1p0p0_p1p1p1;
-  float v_p1p0p0_p2m1m1;
-  float v_p1p0p0_p2m1p0;
-  float v_p1p0p0_p2m1p1;
-  float v_p1p0p0_p2p0m1;
-  float v_p1p0p0_p2p0p0;
-  float v_p1p0p0_p2p0p1;
-  float v_p1p0p0_p2p1m1;
-  float v_p1p0p0_p2p1p0;
-  float v_p1p0p0_p2p1p1;
-  float v_m1p1p0_m1p1m1;
-  float v_m1p1p0_m1p1p0;
-  float v_m1p1p0_m1p1p1;
-  float v_m1p1p0_m1p2m1;
-  float v_m1p1p0_m1p2p0;
-  float v_m1p1p0_m1p2p1;
-  float v_m1p1p0_m2p1m1;
-  float v_m1p1p0_m2p1p0;
-  float v_m1p1p0_m2p1p1;
-  float v_p0p1p0_m1p1m1;
-  float v_p0p1p0_m1p1p0;
-  float v_p0p1p0_m1p1p1;
-  float v_p0p1p0_m1p2m1;
-  float v_p0p1p0_m1p2p0;
-  float v_p0p1p0_m1p2p1;
-  float v_p0p1p0_p0p1m1;
-  float v_p0p1p0_p0p1p0;
-  float v_p0p1p0_p0p1p1;
-  float v_p0p1p0_p0p2m1;
-  float v_p0p1p0_p0p2p0;
-  float v_p0p1p0_p0p2p1;
-  float v_p0p1p0_p1p1m1;
-  float v_p0p1p0_p1p1p0;
-  float v_p0p1p0_p1p1p1;
-  float v_p0p1p0_p1p2m1;
-  float v_p0p1p0_p1p2p0;
-  float v_p0p1p0_p1p2p1;
-  float v_p1p1p0_p1p1m1;
-  float v_p1p1p0_p1p1p0;
-  float v_p1p1p0_p1p1p1;
-  float v_p1p1p0_p1p2m1;
-  float v_p1p1p0_p1p2p0;
-  float v_p1p1p0_p1p2p1;
-  float v_p1p1p0_p2p1m1;
-  float v_p1p1p0_p2p1p0;
-  float v_p1p1p0_p2p1p1;
-  float v_m1m1p1_m1m1p1;
-  float v_m1m1p1_m1m1p2;
-  float v_m1m1p1_m1m2p1;
-  float v_m1m1p1_m2m1p1;
-  float v_p0m1p1_m1m1p1;
-  float v_p0m1p1_m1m1p2;
-  float v_p0m1p1_m1m2p1;
-  float v_p0m1p1_p0m1p1;
-  float v_p0m1p1_p0m1p2;
-  float v_p0m1p1_p0m2p1;
-  float v_p0m1p1_p1m1p1;
-  float v_p0m1p1_p1m1p2;
-  float v_p0m1p1_p1m2p1;
-  float v_p1m1p1_p1m1p1;
-  float v_p1m1p1_p1m1p2;
-  float v_p1m1p1_p1m2p1;
-  float v_p1m1p1_p2m1p1;
-  float v_m1p0p1_m1m1p1;
-  float v_m1p0p1_m1p0p1;
-  float v_m1p0p1_m1p1p1;
-  float v_m1p0p1_m1m1p2;
-  float v_m1p0p1_m1p0p2;
-  float v_m1p0p1_m1p1p2;
-  float v_m1p0p1_m2m1p1;
-  float v_m1p0p1_m2p0p1;
-  float v_m1p0p1_m2p1p1;
-  float v_p0p0p1_m1m1p1;
-  float v_p0p0p1_m1m1p2;
-  float v_p0p0p1_m1p0p1;
-  float v_p0p0p1_m1p0p2;
-  float v_p0p0p1_m1p1p1;
-  float v_p0p0p1_m1p1p2;
-  float v_p0p0p1_p0m1p1;
-  float v_p0p0p1_p0p0p1;
-  float v_p0p0p1_p0p1p1;
-  float v_p0p0p1_p0m1p2;
-  float v_p0p0p1_p0p0p2;
-  float v_p0p0p1_p0p1p2;
-  float v_p0p0p1_p1m1p1;
-  float v_p0p0p1_p1p0p1;
-  float v_p0p0p1_p1p1p1;
-  float v_p0p0p1_p1m1p2;
-  float v_p0p0p1_p1p0p2;
-  float v_p0p0p1_p1p1p2;
-  float v_p1p0p1_p1m1p1;
-  float v_p1p0p1_p1p0p1;
-  float v_p1p0p1_p1p1p1;
-  float v_p1p0p1_p1m1p2;
-  float v_p1p0p1_p1p0p2;
-  float v_p1p0p1_p1p1p2;
-  float v_p1p0p1_p2m1p1;
-  float v_p1p0p1_p2p0p1;
-  float v_p1p0p1_p2p1p1;
-  float v_m1p1p1_m1p1p1;
-  float v_m1p1p1_m1p1p2;
-  float v_m1p1p1_m1p2p1;
-  float v_m1p1p1_m2p1p1;
-  float v_p0p1p1_m1p1p1;
-  float v_p0p1p1_m1p1p2;
-  float v_p0p1p1_m1p2p1;
-  float v_p0p1p1_p0p1p1;
-  float v_p0p1p1_p0p1p2;
-  float v_p0p1p1_p0p2p1;
-  float v_p0p1p1_p1p1p1;
-  float v_p0p1p1_p1p1p2;
-  float v_p0p1p1_p1p2p1;
-  float v_p1p1p1_p1p1p1;
-  float v_p1p1p1_p1p1p2;
-  float v_p1p1p1_p1p2p1;
-  float v_p1p1p1_p2p1p1;
-  if (regular) {
-    v_p1p0p0_p1m1m1 = coh_mg_wload(W, 0 * planec + q + 1);
-    v_p1p0p0_p1m1p0 = coh_mg_wload(W, 9 * planec + q + 1);
-    v_p1p0p0_p1m1p1 = coh_mg_wload(W, 18 * planec + q + 1);
-    v_p1p0p0_p1p0m1 = coh_mg_wload(W, 3 * planec + q + 1);
-    v_p1p0p0_p1p0p0 = coh_mg_wload(W, 12 * planec + q + 1);
-    v_p1p0p0_p1p0p1 = coh_mg_wload(W, 21 * planec + q + 1);
-    v_p1p0p0_p1p1m1 = coh_mg_wload(W, 6 * planec + q + 1);
-    v_p1p0p0_p1p1p0 = coh_mg_wload(W, 15 * planec + q + 1);
-    v_p1p0p0_p1p1p1 = coh_mg_wload(W, 24 * planec + q + 1);
-    v_p1p0p0_p2m1m1 = coh_mg_wload(W, 1 * planec + q + 1);
-    v_p1p0p0_p2m1p0 = coh_mg_wload(W, 10 * planec + q + 1);
-    v_p1p0p0_p2m1p1 = coh_mg_wload(W, 19 * planec + q + 1);
-    v_p1p0p0_p2p0m1 = coh_mg_wload(W, 4 * planec + q + 1);
-    v_p1p0p0_p2p0p0 = coh_mg_wload(W, 13 * planec + q + 1);
-    v_p1p0p0_p2p0p1 = coh_mg_wload(W, 22 * planec + q + 1);
-    v_p1p0p0_p2p1m1 = coh_mg_wload(W, 7 * planec + q + 1);
-    v_p1p0p0_p2p1p0 = coh_mg_wload(W, 16 * planec + q + 1);
-    v_p1p0p0_p2p1p1 = coh_mg_wload(W, 25 * planec + q + 1);
-    v_m1p1p0_m1p1m1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p1p0 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p1p1 = coh_mg_wload(W, 20 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2m1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2p0 = coh_mg_wload(W, 14 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2p1 = coh_mg_wload(W, 23 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1m1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1p0 = coh_mg_wload(W, 10 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1p1 = coh_mg_wload(W, 19 * planec + q + -1 + 1 * mx);
-    v_p0p1p0_m1p1m1 = coh_mg_wload(W, 0 * planec + q + 1 * mx);
-    v_p0p1p0_m1p1p0 = coh_mg_wload(W, 9 * planec + q + 1 * mx);
-    v_p0p1p0_m1p1p1 = coh_mg_wload(W, 18 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2m1 = coh_mg_wload(W, 3 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2p0 = coh_mg_wload(W, 12 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2p1 = coh_mg_wload(W, 21 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1m1 = coh_mg_wload(W, 1 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1p0 = coh_mg_wload(W, 10 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1p1 = coh_mg_wload(W, 19 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2m1 = coh_mg_wload(W, 4 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2p0 = coh_mg_wload(W, 13 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2p1 = coh_mg_wload(W, 22 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1m1 = coh_mg_wload(W, 2 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1p0 = coh_mg_wload(W, 11 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1p1 = coh_mg_wload(W, 20 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2m1 = coh_mg_wload(W, 5 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2p0 = coh_mg_wload(W, 14 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2p1 = coh_mg_wload(W, 23 * planec + q + 1 * mx);
-    v_p1p1p0_p1p1m1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p1p0 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p1p1 = coh_mg_wload(W, 18 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2m1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2p0 = coh_mg_wload(W, 12 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2p1 = coh_mg_wload(W, 21 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1m1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1p0 = coh_mg_wload(W, 10 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1p1 = coh_mg_wload(W, 19 * planec + q + 1 + 1 * mx);
-    v_m1m1p1_m1m1p1 = coh_mg_wload(W, 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m1m1p2 = coh_mg_wload(W, 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m1m2p1 = coh_mg_wload(W, 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m2m1p1 = coh_mg_wload(W, 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m1p1 = coh_mg_wload(W, 6 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m1p2 = coh_mg_wload(W, 15 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m2p1 = coh_mg_wload(W, 3 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m1p1 = coh_mg_wload(W, 7 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m1p2 = coh_mg_wload(W, 16 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m2p1 = coh_mg_wload(W, 4 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m1p1 = coh_mg_wload(W, 8 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m1p2 = coh_mg_wload(W, 17 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m2p1 = coh_mg_wload(W, 5 * planec + q + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m1p1 = coh_mg_wload(W, 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m1p2 = coh_mg_wload(W, 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m2p1 = coh_mg_wload(W, 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p2m1p1 = coh_mg_wload(W, 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_m1p0p1_m1m1p1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p0p1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p1p1 = coh_mg_wload(W, 8 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1m1p2 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p0p2 = coh_mg_wload(W, 14 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p1p2 = coh_mg_wload(W, 17 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2m1p1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p0p1 = coh_mg_wload(W, 4 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p1p1 = coh_mg_wload(W, 7 * planec + q + -1 + 1 * mx * my);
-    v_p0p0p1_m1m1p1 = coh_mg_wload(W, 0 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1m1p2 = coh_mg_wload(W, 9 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p0p1 = coh_mg_wload(W, 3 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p0p2 = coh_mg_wload(W, 12 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p1p1 = coh_mg_wload(W, 6 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p1p2 = coh_mg_wload(W, 15 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0m1p1 = coh_mg_wload(W, 1 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p0p1 = coh_mg_wload(W, 4 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p1p1 = coh_mg_wload(W, 7 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0m1p2 = coh_mg_wload(W, 10 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p0p2 = coh_mg_wload(W, 13 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p1p2 = coh_mg_wload(W, 16 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1m1p1 = coh_mg_wload(W, 2 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p0p1 = coh_mg_wload(W, 5 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p1p1 = coh_mg_wload(W, 8 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1m1p2 = coh_mg_wload(W, 11 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p0p2 = coh_mg_wload(W, 14 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p1p2 = coh_mg_wload(W, 17 * planec + q + 1 * mx * my);
-    v_p1p0p1_p1m1p1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p0p1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p1p1 = coh_mg_wload(W, 6 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1m1p2 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p0p2 = coh_mg_wload(W, 12 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p1p2 = coh_mg_wload(W, 15 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2m1p1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p0p1 = coh_mg_wload(W, 4 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p1p1 = coh_mg_wload(W, 7 * planec + q + 1 + 1 * mx * my);
-    v_m1p1p1_m1p1p1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m1p1p2 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m1p2p1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m2p1p1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p1p1 = coh_mg_wload(W, 0 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p1p2 = coh_mg_wload(W, 9 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p2p1 = coh_mg_wload(W, 3 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p1p1 = coh_mg_wload(W, 1 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p1p2 = coh_mg_wload(W, 10 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p2p1 = coh_mg_wload(W, 4 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p1p1 = coh_mg_wload(W, 2 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p1p2 = coh_mg_wload(W, 11 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p2p1 = coh_mg_wload(W, 5 * planec + q + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p1p1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p1p2 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p2p1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p2p1p1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
-  } else {
-    v_p1p0p0_p1m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_m1);
-    v_p1p0p0_p1m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p0);
-    v_p1p0p0_p1m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p1);
-    v_p1p0p0_p1p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_m1);
-    v_p1p0p0_p1p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p0);
-    v_p1p0p0_p1p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p1);
-    v_p1p0p0_p1p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_m1);
-    v_p1p0p0_p1p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p0);
-    v_p1p0p0_p1p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p1);
-    v_p1p0p0_p2m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_m1);
-    v_p1p0p0_p2m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p0);
-    v_p1p0p0_p2m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p1);
-    v_p1p0p0_p2p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_m1);
-    v_p1p0p0_p2p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p0);
-    v_p1p0p0_p2p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p1);
-    v_p1p0p0_p2p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_m1);
-    v_p1p0p0_p2p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p0);
-    v_p1p0p0_p2p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p1);
-    v_m1p1p0_m1p1m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_m1);
-    v_m1p1p0_m1p1p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p0);
-    v_m1p1p0_m1p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p1);
-    v_m1p1p0_m1p2m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_m1);
-    v_m1p1p0_m1p2p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p0);
-    v_m1p1p0_m1p2p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p1);
-    v_m1p1p0_m2p1m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_m1);
-    v_m1p1p0_m2p1p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p0);
-    v_m1p1p0_m2p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_m1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_m1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_m1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_m1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_m1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p1);
-    v_p0p1p0_p0p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_p0p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_p0p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_p0p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_p0p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p1);
-    v_p0p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p1);
-    v_p1p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_m1);
-    v_p1p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p0);
-    v_p1p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p1);
-    v_p1p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_m1);
-    v_p1p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p0);
-    v_p1p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p1);
-    v_p1p1p0_p2p1m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_m1);
-    v_p1p1p0_p2p1p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p0);
-    v_p1p1p0_p2p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p1);
-    v_m1m1p1_m1m1p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p1);
-    v_m1m1p1_m1m1p2 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p2);
-    v_m1m1p1_m1m2p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p1);
-    v_m1m1p1_m2m1p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_m1m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_m1m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_m1m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p1);
-    v_p0m1p1_p0m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_p0m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_p0m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p1);
-    v_p0m1p1_p1m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_p1m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_p1m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p1);
-    v_p1m1p1_p1m1p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p1);
-    v_p1m1p1_p1m1p2 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p2);
-    v_p1m1p1_p1m2p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p1);
-    v_p1m1p1_p2m1p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p1);
-    v_m1p0p1_m1m1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p1);
-    v_m1p0p1_m1p0p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p1);
-    v_m1p0p1_m1p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p1);
-    v_m1p0p1_m1m1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p2);
-    v_m1p0p1_m1p0p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p2);
-    v_m1p0p1_m1p1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p2);
-    v_m1p0p1_m2m1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p1);
-    v_m1p0p1_m2p0p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p1);
-    v_m1p0p1_m2p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_m1m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_m1m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_m1p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_m1p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_m1p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p2);
-    v_p0p0p1_p0m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_p0p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_p0m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_p0p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_p0p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p2);
-    v_p0p0p1_p1m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_p1p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_p1m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_p1p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_p1p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p2);
-    v_p1p0p1_p1m1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p1);
-    v_p1p0p1_p1p0p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p1);
-    v_p1p0p1_p1p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p1);
-    v_p1p0p1_p1m1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p2);
-    v_p1p0p1_p1p0p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p2);
-    v_p1p0p1_p1p1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p2);
-    v_p1p0p1_p2m1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p1);
-    v_p1p0p1_p2p0p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p1);
-    v_p1p0p1_p2p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p1);
-    v_m1p1p1_m1p1p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p1);
-    v_m1p1p1_m1p1p2 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p2);
-    v_m1p1p1_m1p2p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p1);
-    v_m1p1p1_m2p1p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_m1p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_m1p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_m1p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p1);
-    v_p0p1p1_p0p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_p0p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_p0p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p1);
-    v_p0p1p1_p1p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_p1p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_p1p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p1);
-    v_p1p1p1_p1p1p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p1);
-    v_p1p1p1_p1p1p2 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p2);
-    v_p1p1p1_p1p2p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p1);
-    v_p1p1p1_p2p1p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p1);
-  }
+  const float v_p1p0p0_p1m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_m1);
+  const float v_p1p0p0_p1m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p0);
+  const float v_p1p0p0_p1m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p1);
+  const float v_p1p0p0_p1p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_m1);
+  const float v_p1p0p0_p1p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p0);
+  const float v_p1p0p0_p1p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p1);
+  const float v_p1p0p0_p1p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_m1);
+  const float v_p1p0p0_p1p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p0);
+  const float v_p1p0p0_p1p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p1);
+  const float v_p1p0p0_p2m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_m1);
+  const float v_p1p0p0_p2m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p0);
+  const float v_p1p0p0_p2m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p1);
+  const float v_p1p0p0_p2p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_m1);
+  const float v_p1p0p0_p2p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p0);
+  const float v_p1p0p0_p2p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p1);
+  const float v_p1p0p0_p2p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_m1);
+  const float v_p1p0p0_p2p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p0);
+  const float v_p1p0p0_p2p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p1);
+  const float v_m1p1p0_m1p1m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_m1);
+  const float v_m1p1p0_m1p1p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p0);
+  const float v_m1p1p0_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p1);
+  const float v_m1p1p0_m1p2m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_m1);
+  const float v_m1p1p0_m1p2p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p0);
+  const float v_m1p1p0_m1p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p1);
+  const float v_m1p1p0_m2p1m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_m1);
+  const float v_m1p1p0_m2p1p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p0);
+  const float v_m1p1p0_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_m1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_m1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_m1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_m1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_m1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p1);
+  const float v_p0p1p0_p0p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_p0p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_p0p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_p0p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_p0p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p1);
+  const float v_p0p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p1);
+  const float v_p1p1p0_p1p1m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_m1);
+  const float v_p1p1p0_p1p1p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p0);
+  const float v_p1p1p0_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p1);
+  const float v_p1p1p0_p1p2m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_m1);
+  const float v_p1p1p0_p1p2p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p0);
+  const float v_p1p1p0_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p1);
+  const float v_p1p1p0_p2p1m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_m1);
+  const float v_p1p1p0_p2p1p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p0);
+  const float v_p1p1p0_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p1);
+  const float v_m1m1p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p1);
+  const float v_m1m1p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p2);
+  const float v_m1m1p1_m1m2p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p1);
+  const float v_m1m1p1_m2m1p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_m1m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p1);
+  const float v_p0m1p1_p0m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_p0m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_p0m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p1);
+  const float v_p0m1p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_p1m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p1);
+  const float v_p1m1p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p1);
+  const float v_p1m1p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p2);
+  const float v_p1m1p1_p1m2p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p1);
+  const float v_p1m1p1_p2m1p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p1);
+  const float v_m1p0p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p1);
+  const float v_m1p0p1_m1p0p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p1);
+  const float v_m1p0p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p1);
+  const float v_m1p0p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p2);
+  const float v_m1p0p1_m1p0p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p2);
+  const float v_m1p0p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p2);
+  const float v_m1p0p1_m2m1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p1);
+  const float v_m1p0p1_m2p0p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p1);
+  const float v_m1p0p1_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_m1p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_m1p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p2);
+  const float v_p0p0p1_p0m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_p0p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_p0p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_p0m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_p0p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_p0p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p2);
+  const float v_p0p0p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_p1p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_p1p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p2);
+  const float v_p1p0p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p1);
+  const float v_p1p0p1_p1p0p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p1);
+  const float v_p1p0p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p1);
+  const float v_p1p0p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p2);
+  const float v_p1p0p1_p1p0p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p2);
+  const float v_p1p0p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p2);
+  const float v_p1p0p1_p2m1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p1);
+  const float v_p1p0p1_p2p0p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p1);
+  const float v_p1p0p1_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p1);
+  const float v_m1p1p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p1);
+  const float v_m1p1p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p2);
+  const float v_m1p1p1_m1p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p1);
+  const float v_m1p1p1_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_m1p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p1);
+  const float v_p0p1p1_p0p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_p0p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_p0p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p1);
+  const float v_p0p1p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p1);
+  const float v_p1p1p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p1);
+  const float v_p1p1p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p2);
+  const float v_p1p1p1_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p1);
+  const float v_p1p1p1_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p1);
   const float lx_p0m1m1 = lx[base + -1 * sy + -1 * sz];
   const float lx_p0m1p0 = lx[base + -1 * sy];
   const float lx_p0m1p1 = lx[base + -1 * sy + 1 * sz];
@@ -2507,541 +2308,286 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
   const int bz_p0_p1 = 1;
   const int bz_p1_p1 = 1 - shz_p1;
   const int bz_p1_p2 = 2 - shz_p1;
-  const int regular = cx && cy && cz && shx_p1 == 2 && shx_m1 == -2 && shy_p1 == 2 &&
-                      shy_m1 == -2 && shz_p1 == 2 && shz_m1 == -2;
-  float v_p1p0p0_p1m1m1;
-  float v_p1p0p0_p1m1p0;
-  float v_p1p0p0_p1m1p1;
-  float v_p1p0p0_p1p0m1;
-  float v_p1p0p0_p1p0p0;
-  float v_p1p0p0_p1p0p1;
-  float v_p1p0p0_p1p1m1;
-  float v_p1p0p0_p1p1p0;
-  float v_p1p0p0_p1p1p1;
-  float v_p1p0p0_p2m1m1;
-  float v_p1p0p0_p2m1p0;
-  float v_p1p0p0_p2m1p1;
-  float v_p1p0p0_p2p0m1;
-  float v_p1p0p0_p2p0p0;
-  float v_p1p0p0_p2p0p1;
-  float v_p1p0p0_p2p1m1;
-  float v_p1p0p0_p2p1p0;
-  float v_p1p0p0_p2p1p1;
-  float v_m1p1p0_m1p1m1;
-  float v_m1p1p0_m1p1p0;
-  float v_m1p1p0_m1p1p1;
-  float v_m1p1p0_m1p2m1;
-  float v_m1p1p0_m1p2p0;
-  float v_m1p1p0_m1p2p1;
-  float v_m1p1p0_m2p1m1;
-  float v_m1p1p0_m2p1p0;
-  float v_m1p1p0_m2p1p1;
-  float v_m1p1p0_m2p2m1;
-  float v_m1p1p0_m2p2p0;
-  float v_m1p1p0_m2p2p1;
-  float v_p0p1p0_m1p1m1;
-  float v_p0p1p0_m1p1p0;
-  float v_p0p1p0_m1p1p1;
-  float v_p0p1p0_m1p2m1;
-  float v_p0p1p0_m1p2p0;
-  float v_p0p1p0_m1p2p1;
-  float v_p0p1p0_p0p1m1;
-  float v_p0p1p0_p0p1p0;
-  float v_p0p1p0_p0p1p1;
-  float v_p0p1p0_p0p2m1;
-  float v_p0p1p0_p0p2p0;
-  float v_p0p1p0_p0p2p1;
-  float v_p0p1p0_p1p1m1;
-  float v_p0p1p0_p1p1p0;
-  float v_p0p1p0_p1p1p1;
-  float v_p0p1p0_p1p2m1;
-  float v_p0p1p0_p1p2p0;
-  float v_p0p1p0_p1p2p1;
-  float v_p1p1p0_p1p1m1;
-  float v_p1p1p0_p1p1p0;
-  float v_p1p1p0_p1p1p1;
-  float v_p1p1p0_p1p2m1;
-  float v_p1p1p0_p1p2p0;
-  float v_p1p1p0_p1p2p1;
-  float v_p1p1p0_p2p1m1;
-  float v_p1p1p0_p2p1p0;
-  float v_p1p1p0_p2p1p1;
-  float v_p1p1p0_p2p2m1;
-  float v_p1p1p0_p2p2p0;
-  float v_p1p1p0_p2p2p1;
-  float v_m1m1p1_m1m1p1;
-  float v_m1m1p1_m1m1p2;
-  float v_m1m1p1_m1m2p1;
-  float v_m1m1p1_m1m2p2;
-  float v_m1m1p1_m2m1p1;
-  float v_m1m1p1_m2m1p2;
-  float v_m1m1p1_m2m2p1;
-  float v_m1m1p1_m2m2p2;
-  float v_p0m1p1_m1m1p1;
-  float v_p0m1p1_m1m1p2;
-  float v_p0m1p1_m1m2p1;
-  float v_p0m1p1_m1m2p2;
-  float v_p0m1p1_p0m1p1;
-  float v_p0m1p1_p0m1p2;
-  float v_p0m1p1_p0m2p1;
-  float v_p0m1p1_p0m2p2;
-  float v_p0m1p1_p1m1p1;
-  float v_p0m1p1_p1m1p2;
-  float v_p0m1p1_p1m2p1;
-  float v_p0m1p1_p1m2p2;
-  float v_p1m1p1_p1m1p1;
-  float v_p1m1p1_p1m1p2;
-  float v_p1m1p1_p1m2p1;
-  float v_p1m1p1_p1m2p2;
-  float v_p1m1p1_p2m1p1;
-  float v_p1m1p1_p2m1p2;
-  float v_p1m1p1_p2m2p1;
-  float v_p1m1p1_p2m2p2;
-  float v_m1p0p1_m1m1p1;
-  float v_m1p0p1_m1m1p2;
-  float v_m1p0p1_m1p0p1;
-  float v_m1p0p1_m1p0p2;
-  float v_m1p0p1_m1p1p1;
-  float v_m1p0p1_m1p1p2;
-  float v_m1p0p1_m2m1p1;
-  float v_m1p0p1_m2m1p2;
-  float v_m1p0p1_m2p0p1;
-  float v_m1p0p1_m2p0p2;
-  float v_m1p0p1_m2p1p1;
-  float v_m1p0p1_m2p1p2;
-  float v_p0p0p1_m1m1p1;
-  float v_p0p0p1_m1m1p2;
-  float v_p0p0p1_m1p0p1;
-  float v_p0p0p1_m1p0p2;
-  float v_p0p0p1_m1p1p1;
-  float v_p0p0p1_m1p1p2;
-  float v_p0p0p1_p0m1p1;
-  float v_p0p0p1_p0m1p2;
-  float v_p0p0p1_p0p0p1;
-  float v_p0p0p1_p0p0p2;
-  float v_p0p0p1_p0p1p1;
-  float v_p0p0p1_p0p1p2;
-  float v_p0p0p1_p1m1p1;
-  float v_p0p0p1_p1m1p2;
-  float v_p0p0p1_p1p0p1;
-  float v_p0p0p1_p1p0p2;
-  float v_p0p0p1_p1p1p1;
-  float v_p0p0p1_p1p1p2;
-  float v_p1p0p1_p1m1p1;
-  float v_p1p0p1_p1m1p2;
-  float v_p1p0p1_p1p0p1;
-  float v_p1p0p1_p1p0p2;
-  float v_p1p0p1_p1p1p1;
-  float v_p1p0p1_p1p1p2;
-  float v_p1p0p1_p2m1p1;
-  float v_p1p0p1_p2m1p2;
-  float v_p1p0p1_p2p0p1;
-  float v_p1p0p1_p2p0p2;
-  float v_p1p0p1_p2p1p1;
-  float v_p1p0p1_p2p1p2;
-  float v_m1p1p1_m1p1p1;
-  float v_m1p1p1_m1p1p2;
-  float v_m1p1p1_m1p2p1;
-  float v_m1p1p1_m1p2p2;
-  float v_m1p1p1_m2p1p1;
-  float v_m1p1p1_m2p1p2;
-  float v_m1p1p1_m2p2p1;
-  float v_m1p1p1_m2p2p2;
-  float v_p0p1p1_m1p1p1;
-  float v_p0p1p1_m1p1p2;
-  float v_p0p1p1_m1p2p1;
-  float v_p0p1p1_m1p2p2;
-  float v_p0p1p1_p0p1p1;
-  float v_p0p1p1_p0p1p2;
-  float v_p0p1p1_p0p2p1;
-  float v_p0p1p1_p0p2p2;
-  float v_p0p1p1_p1p1p1;
-  float v_p0p1p1_p1p1p2;
-  float v_p0p1p1_p1p2p1;
-  float v_p0p1p1_p1p2p2;
-  float v_p1p1p1_p1p1p1;
-  float v_p1p1p1_p1p1p2;
-  float v_p1p1p1_p1p2p1;
-  float v_p1p1p1_p1p2p2;
-  float v_p1p1p1_p2p1p1;
-  float v_p1p1p1_p2p1p2;
-  float v_p1p1p1_p2p2p1;
-  float v_p1p1p1_p2p2p2;
-  if (regular) {
-    v_p1p0p0_p1m1m1 = coh_mg_wload(W, 0 * planec + q + 1);
-    v_p1p0p0_p1m1p0 = coh_mg_wload(W, 9 * planec + q + 1);
-    v_p1p0p0_p1m1p1 = coh_mg_wload(W, 18 * planec + q + 1);
-    v_p1p0p0_p1p0m1 = coh_mg_wload(W, 3 * planec + q + 1);
-    v_p1p0p0_p1p0p0 = coh_mg_wload(W, 12 * planec + q + 1);
-    v_p1p0p0_p1p0p1 = coh_mg_wload(W, 21 * planec + q + 1);
-    v_p1p0p0_p1p1m1 = coh_mg_wload(W, 6 * planec + q + 1);
-    v_p1p0p0_p1p1p0 = coh_mg_wload(W, 15 * planec + q + 1);
-    v_p1p0p0_p1p1p1 = coh_mg_wload(W, 24 * planec + q + 1);
-    v_p1p0p0_p2m1m1 = coh_mg_wload(W, 1 * planec + q + 1);
-    v_p1p0p0_p2m1p0 = coh_mg_wload(W, 10 * planec + q + 1);
-    v_p1p0p0_p2m1p1 = coh_mg_wload(W, 19 * planec + q + 1);
-    v_p1p0p0_p2p0m1 = coh_mg_wload(W, 4 * planec + q + 1);
-    v_p1p0p0_p2p0p0 = coh_mg_wload(W, 13 * planec + q + 1);
-    v_p1p0p0_p2p0p1 = coh_mg_wload(W, 22 * planec + q + 1);
-    v_p1p0p0_p2p1m1 = coh_mg_wload(W, 7 * planec + q + 1);
-    v_p1p0p0_p2p1p0 = coh_mg_wload(W, 16 * planec + q + 1);
-    v_p1p0p0_p2p1p1 = coh_mg_wload(W, 25 * planec + q + 1);
-    v_m1p1p0_m1p1m1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p1p0 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p1p1 = coh_mg_wload(W, 20 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2m1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2p0 = coh_mg_wload(W, 14 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m1p2p1 = coh_mg_wload(W, 23 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1m1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1p0 = coh_mg_wload(W, 10 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p1p1 = coh_mg_wload(W, 19 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p2m1 = coh_mg_wload(W, 4 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p2p0 = coh_mg_wload(W, 13 * planec + q + -1 + 1 * mx);
-    v_m1p1p0_m2p2p1 = coh_mg_wload(W, 22 * planec + q + -1 + 1 * mx);
-    v_p0p1p0_m1p1m1 = coh_mg_wload(W, 0 * planec + q + 1 * mx);
-    v_p0p1p0_m1p1p0 = coh_mg_wload(W, 9 * planec + q + 1 * mx);
-    v_p0p1p0_m1p1p1 = coh_mg_wload(W, 18 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2m1 = coh_mg_wload(W, 3 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2p0 = coh_mg_wload(W, 12 * planec + q + 1 * mx);
-    v_p0p1p0_m1p2p1 = coh_mg_wload(W, 21 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1m1 = coh_mg_wload(W, 1 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1p0 = coh_mg_wload(W, 10 * planec + q + 1 * mx);
-    v_p0p1p0_p0p1p1 = coh_mg_wload(W, 19 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2m1 = coh_mg_wload(W, 4 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2p0 = coh_mg_wload(W, 13 * planec + q + 1 * mx);
-    v_p0p1p0_p0p2p1 = coh_mg_wload(W, 22 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1m1 = coh_mg_wload(W, 2 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1p0 = coh_mg_wload(W, 11 * planec + q + 1 * mx);
-    v_p0p1p0_p1p1p1 = coh_mg_wload(W, 20 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2m1 = coh_mg_wload(W, 5 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2p0 = coh_mg_wload(W, 14 * planec + q + 1 * mx);
-    v_p0p1p0_p1p2p1 = coh_mg_wload(W, 23 * planec + q + 1 * mx);
-    v_p1p1p0_p1p1m1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p1p0 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p1p1 = coh_mg_wload(W, 18 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2m1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2p0 = coh_mg_wload(W, 12 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p1p2p1 = coh_mg_wload(W, 21 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1m1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1p0 = coh_mg_wload(W, 10 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p1p1 = coh_mg_wload(W, 19 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p2m1 = coh_mg_wload(W, 4 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p2p0 = coh_mg_wload(W, 13 * planec + q + 1 + 1 * mx);
-    v_p1p1p0_p2p2p1 = coh_mg_wload(W, 22 * planec + q + 1 + 1 * mx);
-    v_m1m1p1_m1m1p1 = coh_mg_wload(W, 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m1m1p2 = coh_mg_wload(W, 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m1m2p1 = coh_mg_wload(W, 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m1m2p2 = coh_mg_wload(W, 14 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m2m1p1 = coh_mg_wload(W, 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m2m1p2 = coh_mg_wload(W, 16 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m2m2p1 = coh_mg_wload(W, 4 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_m1m1p1_m2m2p2 = coh_mg_wload(W, 13 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m1p1 = coh_mg_wload(W, 6 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m1p2 = coh_mg_wload(W, 15 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m2p1 = coh_mg_wload(W, 3 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_m1m2p2 = coh_mg_wload(W, 12 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m1p1 = coh_mg_wload(W, 7 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m1p2 = coh_mg_wload(W, 16 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m2p1 = coh_mg_wload(W, 4 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p0m2p2 = coh_mg_wload(W, 13 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m1p1 = coh_mg_wload(W, 8 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m1p2 = coh_mg_wload(W, 17 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m2p1 = coh_mg_wload(W, 5 * planec + q + -1 * mx + 1 * mx * my);
-    v_p0m1p1_p1m2p2 = coh_mg_wload(W, 14 * planec + q + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m1p1 = coh_mg_wload(W, 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m1p2 = coh_mg_wload(W, 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m2p1 = coh_mg_wload(W, 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p1m2p2 = coh_mg_wload(W, 12 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p2m1p1 = coh_mg_wload(W, 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p2m1p2 = coh_mg_wload(W, 16 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p2m2p1 = coh_mg_wload(W, 4 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_p1m1p1_p2m2p2 = coh_mg_wload(W, 13 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    v_m1p0p1_m1m1p1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1m1p2 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p0p1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p0p2 = coh_mg_wload(W, 14 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p1p1 = coh_mg_wload(W, 8 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m1p1p2 = coh_mg_wload(W, 17 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2m1p1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2m1p2 = coh_mg_wload(W, 10 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p0p1 = coh_mg_wload(W, 4 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p0p2 = coh_mg_wload(W, 13 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p1p1 = coh_mg_wload(W, 7 * planec + q + -1 + 1 * mx * my);
-    v_m1p0p1_m2p1p2 = coh_mg_wload(W, 16 * planec + q + -1 + 1 * mx * my);
-    v_p0p0p1_m1m1p1 = coh_mg_wload(W, 0 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1m1p2 = coh_mg_wload(W, 9 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p0p1 = coh_mg_wload(W, 3 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p0p2 = coh_mg_wload(W, 12 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p1p1 = coh_mg_wload(W, 6 * planec + q + 1 * mx * my);
-    v_p0p0p1_m1p1p2 = coh_mg_wload(W, 15 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0m1p1 = coh_mg_wload(W, 1 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0m1p2 = coh_mg_wload(W, 10 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p0p1 = coh_mg_wload(W, 4 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p0p2 = coh_mg_wload(W, 13 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p1p1 = coh_mg_wload(W, 7 * planec + q + 1 * mx * my);
-    v_p0p0p1_p0p1p2 = coh_mg_wload(W, 16 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1m1p1 = coh_mg_wload(W, 2 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1m1p2 = coh_mg_wload(W, 11 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p0p1 = coh_mg_wload(W, 5 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p0p2 = coh_mg_wload(W, 14 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p1p1 = coh_mg_wload(W, 8 * planec + q + 1 * mx * my);
-    v_p0p0p1_p1p1p2 = coh_mg_wload(W, 17 * planec + q + 1 * mx * my);
-    v_p1p0p1_p1m1p1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1m1p2 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p0p1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p0p2 = coh_mg_wload(W, 12 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p1p1 = coh_mg_wload(W, 6 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p1p1p2 = coh_mg_wload(W, 15 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2m1p1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2m1p2 = coh_mg_wload(W, 10 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p0p1 = coh_mg_wload(W, 4 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p0p2 = coh_mg_wload(W, 13 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p1p1 = coh_mg_wload(W, 7 * planec + q + 1 + 1 * mx * my);
-    v_p1p0p1_p2p1p2 = coh_mg_wload(W, 16 * planec + q + 1 + 1 * mx * my);
-    v_m1p1p1_m1p1p1 = coh_mg_wload(W, 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m1p1p2 = coh_mg_wload(W, 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m1p2p1 = coh_mg_wload(W, 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m1p2p2 = coh_mg_wload(W, 14 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m2p1p1 = coh_mg_wload(W, 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m2p1p2 = coh_mg_wload(W, 10 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m2p2p1 = coh_mg_wload(W, 4 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_m1p1p1_m2p2p2 = coh_mg_wload(W, 13 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p1p1 = coh_mg_wload(W, 0 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p1p2 = coh_mg_wload(W, 9 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p2p1 = coh_mg_wload(W, 3 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_m1p2p2 = coh_mg_wload(W, 12 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p1p1 = coh_mg_wload(W, 1 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p1p2 = coh_mg_wload(W, 10 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p2p1 = coh_mg_wload(W, 4 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p0p2p2 = coh_mg_wload(W, 13 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p1p1 = coh_mg_wload(W, 2 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p1p2 = coh_mg_wload(W, 11 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p2p1 = coh_mg_wload(W, 5 * planec + q + 1 * mx + 1 * mx * my);
-    v_p0p1p1_p1p2p2 = coh_mg_wload(W, 14 * planec + q + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p1p1 = coh_mg_wload(W, 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p1p2 = coh_mg_wload(W, 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p2p1 = coh_mg_wload(W, 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p1p2p2 = coh_mg_wload(W, 12 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p2p1p1 = coh_mg_wload(W, 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p2p1p2 = coh_mg_wload(W, 10 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p2p2p1 = coh_mg_wload(W, 4 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    v_p1p1p1_p2p2p2 = coh_mg_wload(W, 13 * planec + q + 1 + 1 * mx + 1 * mx * my);
-  } else {
-    v_p1p0p0_p1m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_m1);
-    v_p1p0p0_p1m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p0);
-    v_p1p0p0_p1m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p1);
-    v_p1p0p0_p1p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_m1);
-    v_p1p0p0_p1p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p0);
-    v_p1p0p0_p1p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p1);
-    v_p1p0p0_p1p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_m1);
-    v_p1p0p0_p1p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p0);
-    v_p1p0p0_p1p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p1);
-    v_p1p0p0_p2m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_m1);
-    v_p1p0p0_p2m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p0);
-    v_p1p0p0_p2m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p1);
-    v_p1p0p0_p2p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_m1);
-    v_p1p0p0_p2p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p0);
-    v_p1p0p0_p2p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p1);
-    v_p1p0p0_p2p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_m1);
-    v_p1p0p0_p2p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p0);
-    v_p1p0p0_p2p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p1);
-    v_m1p1p0_m1p1m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_m1);
-    v_m1p1p0_m1p1p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p0);
-    v_m1p1p0_m1p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p1);
-    v_m1p1p0_m1p2m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_m1);
-    v_m1p1p0_m1p2p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p0);
-    v_m1p1p0_m1p2p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p1);
-    v_m1p1p0_m2p1m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_m1);
-    v_m1p1p0_m2p1p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p0);
-    v_m1p1p0_m2p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p1);
-    v_m1p1p0_m2p2m1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_m1);
-    v_m1p1p0_m2p2p0 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_p0);
-    v_m1p1p0_m2p2p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_p1);
-    v_p0p1p0_m1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_m1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_m1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_m1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_m1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p1);
-    v_p0p1p0_p0p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_p0p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_p0p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_p0p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_p0p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p1);
-    v_p0p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_m1);
-    v_p0p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p0);
-    v_p0p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p1);
-    v_p0p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_m1);
-    v_p0p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p0);
-    v_p0p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p1);
-    v_p1p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_m1);
-    v_p1p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p0);
-    v_p1p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p1);
-    v_p1p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_m1);
-    v_p1p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p0);
-    v_p1p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p1);
-    v_p1p1p0_p2p1m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_m1);
-    v_p1p1p0_p2p1p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p0);
-    v_p1p1p0_p2p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p1);
-    v_p1p1p0_p2p2m1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_m1);
-    v_p1p1p0_p2p2p0 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_p0);
-    v_p1p1p0_p2p2p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_p1);
-    v_m1m1p1_m1m1p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p1);
-    v_m1m1p1_m1m1p2 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p2);
-    v_m1m1p1_m1m2p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p1);
-    v_m1m1p1_m1m2p2 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p2);
-    v_m1m1p1_m2m1p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p1);
-    v_m1m1p1_m2m1p2 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p2);
-    v_m1m1p1_m2m2p1 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m2, bz_p1_p1);
-    v_m1m1p1_m2m2p2 =
-        coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m2, bz_p1_p2);
-    v_p0m1p1_m1m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_m1m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_m1m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p1);
-    v_p0m1p1_m1m2p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p2);
-    v_p0m1p1_p0m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_p0m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_p0m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p1);
-    v_p0m1p1_p0m2p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p2);
-    v_p0m1p1_p1m1p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p1);
-    v_p0m1p1_p1m1p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p2);
-    v_p0m1p1_p1m2p1 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p1);
-    v_p0m1p1_p1m2p2 =
-        coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p2);
-    v_p1m1p1_p1m1p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p1);
-    v_p1m1p1_p1m1p2 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p2);
-    v_p1m1p1_p1m2p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p1);
-    v_p1m1p1_p1m2p2 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p2);
-    v_p1m1p1_p2m1p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p1);
-    v_p1m1p1_p2m1p2 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p2);
-    v_p1m1p1_p2m2p1 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m2, bz_p1_p1);
-    v_p1m1p1_p2m2p2 =
-        coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m2, bz_p1_p2);
-    v_m1p0p1_m1m1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p1);
-    v_m1p0p1_m1m1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p2);
-    v_m1p0p1_m1p0p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p1);
-    v_m1p0p1_m1p0p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p2);
-    v_m1p0p1_m1p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p1);
-    v_m1p0p1_m1p1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p2);
-    v_m1p0p1_m2m1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p1);
-    v_m1p0p1_m2m1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p2);
-    v_m1p0p1_m2p0p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p1);
-    v_m1p0p1_m2p0p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p2);
-    v_m1p0p1_m2p1p1 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p1);
-    v_m1p0p1_m2p1p2 = coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p2);
-    v_p0p0p1_m1m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_m1m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_m1p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_m1p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_m1p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p2);
-    v_p0p0p1_p0m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_p0m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_p0p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_p0p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_p0p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p2);
-    v_p0p0p1_p1m1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p1);
-    v_p0p0p1_p1m1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p2);
-    v_p0p0p1_p1p0p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p1);
-    v_p0p0p1_p1p0p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p2);
-    v_p0p0p1_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p1);
-    v_p0p0p1_p1p1p2 = coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p2);
-    v_p1p0p1_p1m1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p1);
-    v_p1p0p1_p1m1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p2);
-    v_p1p0p1_p1p0p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p1);
-    v_p1p0p1_p1p0p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p2);
-    v_p1p0p1_p1p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p1);
-    v_p1p0p1_p1p1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p2);
-    v_p1p0p1_p2m1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p1);
-    v_p1p0p1_p2m1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p2);
-    v_p1p0p1_p2p0p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p1);
-    v_p1p0p1_p2p0p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p2);
-    v_p1p0p1_p2p1p1 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p1);
-    v_p1p0p1_p2p1p2 = coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p2);
-    v_m1p1p1_m1p1p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p1);
-    v_m1p1p1_m1p1p2 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p2);
-    v_m1p1p1_m1p2p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p1);
-    v_m1p1p1_m1p2p2 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p2);
-    v_m1p1p1_m2p1p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p1);
-    v_m1p1p1_m2p1p2 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p2);
-    v_m1p1p1_m2p2p1 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p2, bz_p1_p1);
-    v_m1p1p1_m2p2p2 =
-        coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p2, bz_p1_p2);
-    v_p0p1p1_m1p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_m1p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_m1p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p1);
-    v_p0p1p1_m1p2p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p2);
-    v_p0p1p1_p0p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_p0p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_p0p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p1);
-    v_p0p1p1_p0p2p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p2);
-    v_p0p1p1_p1p1p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p1);
-    v_p0p1p1_p1p1p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p2);
-    v_p0p1p1_p1p2p1 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p1);
-    v_p0p1p1_p1p2p2 =
-        coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p2);
-    v_p1p1p1_p1p1p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p1);
-    v_p1p1p1_p1p1p2 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p2);
-    v_p1p1p1_p1p2p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p1);
-    v_p1p1p1_p1p2p2 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p2);
-    v_p1p1p1_p2p1p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p1);
-    v_p1p1p1_p2p1p2 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p2);
-    v_p1p1p1_p2p2p1 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p1);
-    v_p1p1p1_p2p2p2 =
-        coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p2);
-  }
+  const float v_p1p0p0_p1m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_m1);
+  const float v_p1p0p0_p1m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p0);
+  const float v_p1p0p0_p1m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_m1, bz_p0_p1);
+  const float v_p1p0p0_p1p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_m1);
+  const float v_p1p0p0_p1p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p0);
+  const float v_p1p0p0_p1p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p0, bz_p0_p1);
+  const float v_p1p0p0_p1p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_m1);
+  const float v_p1p0p0_p1p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p0);
+  const float v_p1p0p0_p1p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p1, by_p0_p1, bz_p0_p1);
+  const float v_p1p0p0_p2m1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_m1);
+  const float v_p1p0p0_p2m1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p0);
+  const float v_p1p0p0_p2m1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_m1, bz_p0_p1);
+  const float v_p1p0p0_p2p0m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_m1);
+  const float v_p1p0p0_p2p0p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p0);
+  const float v_p1p0p0_p2p0p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p0, bz_p0_p1);
+  const float v_p1p0p0_p2p1m1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_m1);
+  const float v_p1p0p0_p2p1p0 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p0);
+  const float v_p1p0p0_p2p1p1 = coh_mg_wget(W, planec, q + 1, bx_p1_p2, by_p0_p1, bz_p0_p1);
+  const float v_m1p1p0_m1p1m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_m1);
+  const float v_m1p1p0_m1p1p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p0);
+  const float v_m1p1p0_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p1, bz_p0_p1);
+  const float v_m1p1p0_m1p2m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_m1);
+  const float v_m1p1p0_m1p2p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p0);
+  const float v_m1p1p0_m1p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m1, by_p1_p2, bz_p0_p1);
+  const float v_m1p1p0_m2p1m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_m1);
+  const float v_m1p1p0_m2p1p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p0);
+  const float v_m1p1p0_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p1, bz_p0_p1);
+  const float v_m1p1p0_m2p2m1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_m1);
+  const float v_m1p1p0_m2p2p0 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_p0);
+  const float v_m1p1p0_m2p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx, bx_m1_m2, by_p1_p2, bz_p0_p1);
+  const float v_p0p1p0_m1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_m1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_m1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_m1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_m1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_m1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_m1, by_p1_p2, bz_p0_p1);
+  const float v_p0p1p0_p0p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_p0p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_p0p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_p0p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_p0p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_p0p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p0, by_p1_p2, bz_p0_p1);
+  const float v_p0p1p0_p1p1m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_m1);
+  const float v_p0p1p0_p1p1p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p0);
+  const float v_p0p1p0_p1p1p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p1, bz_p0_p1);
+  const float v_p0p1p0_p1p2m1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_m1);
+  const float v_p0p1p0_p1p2p0 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p0);
+  const float v_p0p1p0_p1p2p1 = coh_mg_wget(W, planec, q + 1 * mx, bx_p0_p1, by_p1_p2, bz_p0_p1);
+  const float v_p1p1p0_p1p1m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_m1);
+  const float v_p1p1p0_p1p1p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p0);
+  const float v_p1p1p0_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p1, bz_p0_p1);
+  const float v_p1p1p0_p1p2m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_m1);
+  const float v_p1p1p0_p1p2p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p0);
+  const float v_p1p1p0_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p1, by_p1_p2, bz_p0_p1);
+  const float v_p1p1p0_p2p1m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_m1);
+  const float v_p1p1p0_p2p1p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p0);
+  const float v_p1p1p0_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p1, bz_p0_p1);
+  const float v_p1p1p0_p2p2m1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_m1);
+  const float v_p1p1p0_p2p2p0 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_p0);
+  const float v_p1p1p0_p2p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx, bx_p1_p2, by_p1_p2, bz_p0_p1);
+  const float v_m1m1p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p1);
+  const float v_m1m1p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m1, bz_p1_p2);
+  const float v_m1m1p1_m1m2p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p1);
+  const float v_m1m1p1_m1m2p2 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m1, by_m1_m2, bz_p1_p2);
+  const float v_m1m1p1_m2m1p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p1);
+  const float v_m1m1p1_m2m1p2 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m1, bz_p1_p2);
+  const float v_m1m1p1_m2m2p1 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m2, bz_p1_p1);
+  const float v_m1m1p1_m2m2p2 =
+      coh_mg_wget(W, planec, q + -1 + -1 * mx + 1 * mx * my, bx_m1_m2, by_m1_m2, bz_p1_p2);
+  const float v_p0m1p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_m1m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p1);
+  const float v_p0m1p1_m1m2p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_m1, by_m1_m2, bz_p1_p2);
+  const float v_p0m1p1_p0m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_p0m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_p0m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p1);
+  const float v_p0m1p1_p0m2p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p0, by_m1_m2, bz_p1_p2);
+  const float v_p0m1p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p1);
+  const float v_p0m1p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m1, bz_p1_p2);
+  const float v_p0m1p1_p1m2p1 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p1);
+  const float v_p0m1p1_p1m2p2 =
+      coh_mg_wget(W, planec, q + -1 * mx + 1 * mx * my, bx_p0_p1, by_m1_m2, bz_p1_p2);
+  const float v_p1m1p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p1);
+  const float v_p1m1p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m1, bz_p1_p2);
+  const float v_p1m1p1_p1m2p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p1);
+  const float v_p1m1p1_p1m2p2 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p1, by_m1_m2, bz_p1_p2);
+  const float v_p1m1p1_p2m1p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p1);
+  const float v_p1m1p1_p2m1p2 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m1, bz_p1_p2);
+  const float v_p1m1p1_p2m2p1 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m2, bz_p1_p1);
+  const float v_p1m1p1_p2m2p2 =
+      coh_mg_wget(W, planec, q + 1 + -1 * mx + 1 * mx * my, bx_p1_p2, by_m1_m2, bz_p1_p2);
+  const float v_m1p0p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p1);
+  const float v_m1p0p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_m1, bz_p1_p2);
+  const float v_m1p0p1_m1p0p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p1);
+  const float v_m1p0p1_m1p0p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p0, bz_p1_p2);
+  const float v_m1p0p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p1);
+  const float v_m1p0p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m1, by_p0_p1, bz_p1_p2);
+  const float v_m1p0p1_m2m1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p1);
+  const float v_m1p0p1_m2m1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_m1, bz_p1_p2);
+  const float v_m1p0p1_m2p0p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p1);
+  const float v_m1p0p1_m2p0p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p0, bz_p1_p2);
+  const float v_m1p0p1_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p1);
+  const float v_m1p0p1_m2p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx * my, bx_m1_m2, by_p0_p1, bz_p1_p2);
+  const float v_p0p0p1_m1m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_m1m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_m1p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_m1p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_m1, by_p0_p1, bz_p1_p2);
+  const float v_p0p0p1_p0m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_p0m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_p0p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_p0p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_p0p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_p0p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p0, by_p0_p1, bz_p1_p2);
+  const float v_p0p0p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p1);
+  const float v_p0p0p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_m1, bz_p1_p2);
+  const float v_p0p0p1_p1p0p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p1);
+  const float v_p0p0p1_p1p0p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p0, bz_p1_p2);
+  const float v_p0p0p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p1);
+  const float v_p0p0p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx * my, bx_p0_p1, by_p0_p1, bz_p1_p2);
+  const float v_p1p0p1_p1m1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p1);
+  const float v_p1p0p1_p1m1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_m1, bz_p1_p2);
+  const float v_p1p0p1_p1p0p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p1);
+  const float v_p1p0p1_p1p0p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p0, bz_p1_p2);
+  const float v_p1p0p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p1);
+  const float v_p1p0p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p1, by_p0_p1, bz_p1_p2);
+  const float v_p1p0p1_p2m1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p1);
+  const float v_p1p0p1_p2m1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_m1, bz_p1_p2);
+  const float v_p1p0p1_p2p0p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p1);
+  const float v_p1p0p1_p2p0p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p0, bz_p1_p2);
+  const float v_p1p0p1_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p1);
+  const float v_p1p0p1_p2p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx * my, bx_p1_p2, by_p0_p1, bz_p1_p2);
+  const float v_m1p1p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p1);
+  const float v_m1p1p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p1, bz_p1_p2);
+  const float v_m1p1p1_m1p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p1);
+  const float v_m1p1p1_m1p2p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m1, by_p1_p2, bz_p1_p2);
+  const float v_m1p1p1_m2p1p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p1);
+  const float v_m1p1p1_m2p1p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p1, bz_p1_p2);
+  const float v_m1p1p1_m2p2p1 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p2, bz_p1_p1);
+  const float v_m1p1p1_m2p2p2 =
+      coh_mg_wget(W, planec, q + -1 + 1 * mx + 1 * mx * my, bx_m1_m2, by_p1_p2, bz_p1_p2);
+  const float v_p0p1p1_m1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_m1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_m1p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p1);
+  const float v_p0p1p1_m1p2p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_m1, by_p1_p2, bz_p1_p2);
+  const float v_p0p1p1_p0p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_p0p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_p0p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p1);
+  const float v_p0p1p1_p0p2p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p0, by_p1_p2, bz_p1_p2);
+  const float v_p0p1p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p1);
+  const float v_p0p1p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p1, bz_p1_p2);
+  const float v_p0p1p1_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p1);
+  const float v_p0p1p1_p1p2p2 =
+      coh_mg_wget(W, planec, q + 1 * mx + 1 * mx * my, bx_p0_p1, by_p1_p2, bz_p1_p2);
+  const float v_p1p1p1_p1p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p1);
+  const float v_p1p1p1_p1p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p1, bz_p1_p2);
+  const float v_p1p1p1_p1p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p1);
+  const float v_p1p1p1_p1p2p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p1, by_p1_p2, bz_p1_p2);
+  const float v_p1p1p1_p2p1p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p1);
+  const float v_p1p1p1_p2p1p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p1, bz_p1_p2);
+  const float v_p1p1p1_p2p2p1 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p1);
+  const float v_p1p1p1_p2p2p2 =
+      coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p2);
   const float a0_p0m1m1 = a0[base + -1 * sy + -1 * sz];
   const float a9_p0m1m1 = a9[base + -1 * sy + -1 * sz];
   const float a7_p1m1m1 = a7[base + 1 + -1 * sy + -1 * sz];

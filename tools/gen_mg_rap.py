@@ -275,12 +275,6 @@ def kernel(kind):
                 out.append("const int %s = %d;" % (var, md))
             else:
                 out.append("const int %s = %d - sh%s_%s;" % (var, md, axis, name((Dd,))))
-    # Partner weights: at interior nodes of a fully coarsened level every f(I+D) - f(I) is 2 D,
-    # so b = m - 2 D is static and the loads are plain (vectorizable) ones; elsewhere (the
-    # boundary layer, the odd last node, semi-coarsened levels) bounds-checked gathers.
-    out.append("const int regular = cx && cy && cz && shx_p1 == 2 && shx_m1 == -2 && "
-               "shy_p1 == 2 && shy_m1 == -2 && shz_p1 == 2 && shz_m1 == -2;")
-    regular, general = [], []
     for (D, m), var in partners.items():
         qoff = []
         if D[0]:
@@ -289,21 +283,10 @@ def kernel(kind):
             qoff.append("%d * mx" % D[1])
         if D[2]:
             qoff.append("%d * mx * my" % D[2])
-        qexpr = "q" + "".join(" + " + o for o in qoff)
-        b = tuple(md - 2 * Dd for Dd, md in zip(D, m))
-        out.append("float %s;" % var)
-        if all(abs(v) <= 1 for v in b):
-            regular.append("%s = coh_mg_wload(W, %d * planec + %s);" % (var, tindex(b), qexpr))
-        else:
-            regular.append("%s = 0.0f;" % var)
-        general.append("%s = coh_mg_wget(W, planec, %s, %s);" % (
-            var, qexpr, ", ".join("b%s_%s_%s" % (axis, name((Dd,)), name((md,)))
-                                  for axis, Dd, md in zip("xyz", D, m))))
-    out.append("if (regular) {")
-    out.extend(regular)
-    out.append("} else {")
-    out.extend(general)
-    out.append("}")
+        out.append("const float %s = coh_mg_wget(W, planec, q%s, %s);" % (
+            var, "".join(" + " + o for o in qoff),
+            ", ".join("b%s_%s_%s" % (axis, name((Dd,)), name((md,)))
+                      for axis, Dd, md in zip("xyz", D, m))))
     out.extend(loads.lines)
     for var, line in diag_cache.values():
         out.append(line)

@@ -784,9 +784,8 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
   }
   coh_status st = COH_SUCCESS;
   /* 20 x 14 x 17: even sizes (the odd last node; the x-vectorized transfers) and an odd one,
-   * anisotropic spacing (z alone is coarsened twice, then all axes: 20x14x5 -> 11x8x3 has the
-   * interior nodes of the Galerkin kernels' regular path and the boundary ones of the general
-   * path), a 1:100 kappa jump, 5 levels. */
+   * anisotropic spacing (z alone is coarsened twice, then all axes: 20x14x5 -> 11x8x3 has
+   * interior nodes in every axis), a 1:100 kappa jump, 5 levels. */
   const coh_grid g = {20, 14, 17, 0.3, 0.25, 0.08};
   const size_t n = coh_grid_nodes(&g);
   float *kappa = coh_malloc(3 * n * sizeof *kappa, "check kappa"),
