@@ -161,8 +161,8 @@ coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, 
   return enqueue(ctx, &residual7d_op, args, &range, coh_mg_nodes(l) * 32);
 }
 
-/* Weights are 2 bytes each (COH_MG_WEIGHT_PLANES of them per coarse node). */
-#define WBYTES (2 * COH_MG_WEIGHT_PLANES)
+/* Bytes of a coarse node's weights. */
+#define WBYTES (sizeof(coh_mg_weight) * COH_MG_WEIGHT_PLANES)
 
 coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                          coh_buffer *A, coh_buffer *W, int seven) {
