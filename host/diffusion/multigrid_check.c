@@ -139,7 +139,7 @@ static float *random_level(const coh_mg_dims *l, uint32_t stream, double lo, dou
   return a;
 }
 
-/* The reference plan's interpolation weights of level l (27 planes of 16-bit weights). */
+/* The reference plan's interpolation weights of level l (27 planes of 8-bit weights). */
 static coh_status read_weights(const check_env *env, int l, coh_mg_weight **out) {
   const size_t bytes = coh_mg_weight_bytes(coh_mg_padded(&env->plan->level[l]));
   *out = coh_malloc(bytes, "a weights copy");
