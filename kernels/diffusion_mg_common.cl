@@ -20,43 +20,60 @@
  * store one padded plane after another.
  *
  * Coarsening along an axis of n fine nodes keeps the even nodes and the last one: coarse node I
- * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is interpolated
- * from its two neighbours with weights 1/2. An axis that is not coarsened keeps every node. */
+ * sits on fine node f(I) = min(2I, n-1); a fine node that is odd and not the last is
+ * interpolated. An axis that is not coarsened keeps every node.
+ *
+ * Interpolation is operator-dependent (black-box, Dendy 1982; tools/gen_mg_rap.py): column I
+ * of P is stored as 27 padded planes of the coarse level, W_I[t] = P(f(I) + a, I) with * t = (ax+1)
+ * + 3 (ay+1) + 9 (az+1), in 8-bit fixed point: w = k 2^-7 (k = 128 is 1). Weights of nodes
+ * outside the grid and in the pads are zero. */
 #ifndef COH_DIFFUSION_MG_COMMON_CL
 #define COH_DIFFUSION_MG_COMMON_CL
 
 #define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1))
 
-/* Weight of fine index i in the interpolation of coarse index I (0 outside either grid). */
-static float coh_mg_w1(int i, int I, int n, int nc, int coarsen) {
-  if (I < 0 || I >= nc || i < 0 || i >= n) return 0.0f;
-  if (!coarsen) return i == I ? 1.0f : 0.0f;
-  const int f = min(2 * I, n - 1);
-  if (i == f) return 1.0f;
-  if ((i == f - 1 || i == f + 1) && (i & 1) && i < n - 1) return 0.5f;
-  return 0.0f;
-}
-
 /* The fine node a coarse index sits on. */
 static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }
 
-/* The one or two coarse parents of fine index i and their weights (hi == lo, w_hi == 0 when
- * the fine node is a coarse node or the axis is not coarsened). */
-static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, float *w_lo, float *w_hi) {
+/* The one or two coarse parents of fine index i and its offsets from their fine nodes (hi == lo
+ * and offset 0 when the fine node is a coarse node or the axis is not coarsened). */
+static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi) {
   if (!coarsen) {
     *lo = *hi = i;
-    *w_lo = 1.0f;
-    *w_hi = 0.0f;
+    *a_lo = *a_hi = 0;
   } else if ((i & 1) == 0 || i == n - 1) {
     *lo = *hi = (i + 1) / 2;
-    *w_lo = 1.0f;
-    *w_hi = 0.0f;
+    *a_lo = *a_hi = 0;
   } else {
     *lo = i / 2;
     *hi = *lo + 1;
-    *w_lo = 0.5f;
-    *w_hi = 0.5f;
+    *a_lo = 1;
+    *a_hi = -1;
   }
+}
+
+/* The smallest collapsed coupling the interpolation weights use (tools/gen_mg_rap.py). */
+#define COH_MG_MIN_COUPLING 1e-30f
+
+/* Weight plane of offset (ax, ay, az) in {-1, 0, 1}^3. */
+#define COH_MG_WT(ax, ay, az) (((ax) + 1) + 3 * ((ay) + 1) + 9 * ((az) + 1))
+
+/* The weights' fixed point: w = k COH_MG_WSCALE, stored as k = rte(w / COH_MG_WSCALE). */
+#define COH_MG_WSCALE 0x1p-7f
+#define COH_MG_WONE 128
+static float coh_mg_wload(__global const uchar *W, int i) {
+  return convert_float(W[i]) * COH_MG_WSCALE;
+}
+static float8 coh_mg_wload8(__global const uchar *W) {
+  return convert_float8(vload8(0, W)) * COH_MG_WSCALE;
+}
+
+/* W_J[b] at the coarse padded index q of J, 0 when b lies outside {-1, 0, 1}^3 (the Galerkin
+ * kernels pass an out-of-range b for a J outside the coarse grid). */
+static float coh_mg_wget(__global const uchar *W, int planec, int q, int bx, int by, int bz) {
+  return (abs(bx) <= 1 && abs(by) <= 1 && abs(bz) <= 1)
+             ? coh_mg_wload(W, COH_MG_WT(bx, by, bz) * planec + q)
+             : 0.0f;
 }
 
 #endif

@@ -5,6 +5,7 @@
 #define COH_DIFFUSION_MULTIGRID_INTERNAL_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "coh/diffusion.h"
 #include "diffusion/operator_internal.h"
@@ -17,6 +18,18 @@
 #define COH_MG_DOT_LOCAL 64  /* work-group size of the dot product */
 #define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
 #define COH_MG_STENCIL_PLANES 14
+#define COH_MG_WEIGHT_PLANES 27
+/* Interpolation weights are 8-bit fixed point, w = k / COH_MG_WEIGHT_ONE
+ * (kernels/diffusion_mg_common.cl). */
+#define COH_MG_WEIGHT_ONE 128
+typedef uint8_t coh_mg_weight;
+/* Bytes of a level's weight planes (a multiple of 4, so that mg_fill can zero them). */
+static inline size_t coh_mg_weight_bytes(size_t padded) {
+  return (COH_MG_WEIGHT_PLANES * padded * sizeof(coh_mg_weight) + 3) / 4 * 4;
+}
+/* A weight stored from w (round half to even, clamped to [0, 255]: the kernels'
+ * convert_uchar_sat_rte). */
+coh_mg_weight coh_mg_weight_of(double w);
 
 typedef struct coh_mg_dims {
   int n[3];       /* node counts */
@@ -48,25 +61,32 @@ coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, 
 /* Finest level, x double: r = b - A x computed in double, stored as float. */
 coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
                              coh_buffer *x, coh_buffer *r);
-/* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen. */
+/* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
+ * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
+ * planes when fine is the finest level, seven = 1). */
+coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                         coh_buffer *A, coh_buffer *W, int seven);
+/* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen and W its
+ * interpolation weights. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                           coh_buffer *fine_v, coh_buffer *coarse_v);
+                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v);
 /* fine = P coarse (add = 0) or fine += P coarse. */
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                          coh_buffer *coarse_v, coh_buffer *fine_v, int add);
+                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add);
 /* One colour (0 or 1) of red-black hybrid Gauss-Seidel on a 27-point level: y = x with the
  * colour's nodes updated from x. */
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
                              coh_buffer *x, coh_buffer *y, int colour);
-/* out = r - A x on a 27-point level. */
+/* out = r - A x (apply = 0) or out = A x (apply = 1) on a 27-point level. */
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out);
-/* Galerkin coarse operator of the level after the finest (from its link planes) ... */
+                             coh_buffer *x, coh_buffer *out, int apply);
+/* Galerkin coarse operator of the level after the finest (from its link planes and the coarse
+ * level's weights W; U = A (P 1) on the fine level, for the row sums) ... */
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                       coh_buffer *L, coh_buffer *Ac);
+                       coh_buffer *L, coh_buffer *W, coh_buffer *U, coh_buffer *Ac);
 /* ... and of a level after a 27-point one. */
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                        coh_buffer *Af, coh_buffer *Ac);
+                        coh_buffer *Af, coh_buffer *W, coh_buffer *U, coh_buffer *Ac);
 /* x = inverse r on the coarsest level l (inverse: n*n doubles, n its node count). */
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
                            coh_buffer *x);
@@ -100,6 +120,8 @@ coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp7_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp27_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range);
@@ -115,13 +137,19 @@ coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
 
-/* 1D interpolation weight (kernels/diffusion_mg_common.cl), for the twins. */
-double coh_mg_w1_ref(int i, int I, int n, int nc, int coarsen);
+/* The kernels' axis helpers (kernels/diffusion_mg_common.cl, tools/gen_mg_rap.py), for the
+ * twins. */
+/* The fine node of coarse index I; what fine node f(I) + a is to I along one axis (0 another
+ * node's or outside, 1 the coarse node itself, 2 interpolated); a fine node's parents. */
+int coh_mg_fine_of_ref(int I, int n, int coarsen);
+int coh_mg_axis_state_ref(int I, int a, int n, int coarsen);
+void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi);
 
 /* ---- the plan ---- */
 
 typedef struct coh_mg_channel {
   coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: 4 link planes; levels 1..L: 14 planes */
+  coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
   coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
 } coh_mg_channel;
 
@@ -139,7 +167,7 @@ struct coh_diffusion_plan {
   coh_buffer *phi;   /* finest, double */
   coh_buffer *b, *r; /* finest, float */
   coh_buffer *e;     /* finest: the float correction (V-cycles) or PCG's z */
-  coh_buffer *p, *q; /* PCG, created on first use */
+  coh_buffer *p;     /* PCG's search direction, created on first use */
   coh_buffer *x[COH_MG_MAX_LEVELS], *rhs[COH_MG_MAX_LEVELS]; /* levels >= 1, float */
   coh_buffer *partials;                                      /* dot products */
   double setup_seconds, build_seconds;
