@@ -8,15 +8,7 @@
 #include <string.h>
 
 #include "cli/cli.h"
-
-static uint32_t demo_hash(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
+#include "core/hash.h"
 
 /* Smooth value noise on a lattice of the given cell size (trilinear between hashed corners). */
 static double value_noise(double x, double y, double z, double cell, uint32_t seed) {
@@ -26,8 +18,8 @@ static double value_noise(double x, double y, double z, double cell, uint32_t se
   double sum = 0.0;
   for (int c = 0; c < 8; c++) {
     const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-    const uint32_t h = demo_hash((uint32_t)(i + di) * 73856093u ^ (uint32_t)(j + dj) * 19349663u ^
-                                 (uint32_t)(k + dk) * 83492791u ^ seed);
+    const uint32_t h = coh_hash32((uint32_t)(i + di) * 73856093u ^ (uint32_t)(j + dj) * 19349663u ^
+                                  (uint32_t)(k + dk) * 83492791u ^ seed);
     const double val = (double)(h >> 8) / 16777216.0;
     sum += val * (di ? fu : 1 - fu) * (dj ? fv : 1 - fv) * (dk ? fw : 1 - fw);
   }

@@ -13,6 +13,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/timer.h"
 #include "diffusion/light_internal.h"
 #include "diffusion/multigrid_internal.h"
@@ -32,17 +33,8 @@
 #define TOL_DOUBLE 2.0
 #define TOL_SOLVE 1e-4
 
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
 static double rnd(uint32_t stream, size_t i) {
-  return (double)(hash32((uint32_t)i * 0x9e3779b9U ^ hash32(stream)) >> 8) / 16777216.0;
+  return (double)(coh_hash32((uint32_t)i * 0x9e3779b9U ^ coh_hash32(stream)) >> 8) / 16777216.0;
 }
 
 typedef struct check_env {
