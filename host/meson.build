@@ -81,6 +81,10 @@ lib_sources = files(
   'inverse/gradient_check.c',
 
   'polygrid/polycube.c',
+  'polygrid/polygrid.c',
+  'polygrid/relax.c',
+  'polygrid/relax_ref.c',
+  'polygrid/relax_check.c',
 
   'selftest/selftest.c',
 )

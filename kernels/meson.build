@@ -10,6 +10,7 @@ kernel_sources = files(
   'nystrom_map.cl',
   'solid_synth.cl',
   'inverse_gradient.cl',
+  'polygrid_relax.cl',
 )
 embedded_kernels_c = custom_target('embedded_kernels',
   input: kernel_sources,

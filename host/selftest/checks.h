@@ -19,5 +19,7 @@ coh_status coh_solid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink s
 
 coh_status coh_inverse_gradient_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
                                       void *user, int *failures);
+coh_status coh_polygrid_relax_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
+                                    void *user, int *failures);
 
 #endif

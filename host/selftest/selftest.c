@@ -7,7 +7,7 @@
 static const coh_module_check_fn module_checks[] = {
     coh_diffusion_operator_check, coh_diffusion_multigrid_check,
     coh_nystrom_map_check,        coh_solid_check,
-    coh_inverse_gradient_check,
+    coh_inverse_gradient_check,   coh_polygrid_relax_check,
 };
 
 coh_status coh_selftest_run(coh_ctx *ctx, coh_check_sink sink, void *user) {

@@ -8,6 +8,7 @@
 
 #include <stddef.h>
 
+#include "coh/context.h"
 #include "coh/mesh.h"
 
 #ifdef __cplusplus
@@ -54,6 +55,55 @@ COH_API coh_status coh_polycube_topology_check(const coh_polycube *polycube,
  * counter-clockwise), for PLY output and pictures. */
 COH_API coh_status coh_polycube_surface(const coh_polycube *polycube, coh_mesh *out);
 COH_API void coh_polycube_free(coh_polycube *polycube);
+
+/* ---- The polygrid of a polycube (axis-aligned: before the mapping to the object surface) ----
+ *
+ * Every cube holds R x R x R cells of edge h = cube_size / R; a node at each cell centre
+ * ("interior nodes"), and a boundary node at the centre of every cell face on the polycube's
+ * surface, linked to exactly one interior node: its cell, at d = h/2 along the inward normal.
+ * Packing (Fig. 6.7): cubes in scanline order, each an R-slice block of R x R, so node
+ * b R^3 + z R^2 + y R + x; neighbours inside a block are at offsets 1, R, R^2, across a cube face
+ * through a 6-entry table per cube (no per-node connectivity); the boundary nodes of a cube face
+ * without a neighbour are R x R consecutive entries at a per-cube-face base. */
+typedef struct coh_polygrid {
+  int res;          /* R */
+  double h;         /* cell edge */
+  double origin[3]; /* of the polycube lattice */
+  double cube_size;
+  size_t cubes;       /* blocks */
+  int *cube_ijk;      /* 3 per block */
+  int *neighbour;     /* 6 per block (-x, +x, -y, +y, -z, +z): a block, or -1 (surface) */
+  int *boundary_base; /* 6 per block: the first boundary node of that face, or -1 */
+  size_t nodes;       /* cubes * R^3 */
+  size_t boundary;    /* boundary nodes */
+} coh_polygrid;
+
+COH_API coh_status coh_polygrid_from_polycube(const coh_polycube *polycube, int res,
+                                              coh_polygrid *out);
+COH_API void coh_polygrid_free(coh_polygrid *grid);
+/* Cell centre of node n and the position of boundary node b (3 doubles each). */
+COH_API void coh_polygrid_node_position(const coh_polygrid *grid, size_t n, double *xyz);
+COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, double *xyz,
+                                            size_t *node);
+
+/* Relaxation of the conservative form div(kappa grad phi) - mu phi + s = 0 with the engine's Robin
+ * condition phi + 2 C kappa dphi/dn = q (q = 4 L_i / (1 - F_dr)) on the polygrid: link weights
+ * h kappa_pq (harmonic face kappa) between cells, 2 h kappa_p to a boundary node, whose value is
+ *   phi_b = (4 C kappa_p phi_p + h q_b) / (4 C kappa_p + h)
+ * (the thesis' boundary update with d = h/2). Jacobi sweeps with ping-pong buffers, interior
+ * nodes then boundary nodes (two ops, OpenCL and cpu-ref). kappa, mu, source: per node (source
+ * per unit volume, may be NULL); q: per boundary node. phi (nodes) and phi_b (boundary) are the
+ * initial guess and the result. Stops after max_sweeps or when the largest change of a sweep is
+ * below tol times the largest |phi|. */
+typedef struct coh_polygrid_solve_report {
+  int sweeps;
+  double last_change; /* max |change| / max |phi| of the last sweep */
+  double seconds;
+} coh_polygrid_solve_report;
+COH_API coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *grid, double C,
+                                      const float *kappa, const float *mu, const float *source,
+                                      const float *q, int max_sweeps, double tol, float *phi,
+                                      float *phi_b, coh_polygrid_solve_report *report);
 
 #ifdef __cplusplus
 }

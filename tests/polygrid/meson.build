@@ -4,3 +4,9 @@ test('polygrid_polycube', executable('test_polycube', 'test_polycube.c', depende
      suite: 'polygrid', env: ['COH_SHARED_DIR=' + shared_dir])
 test('polygrid_cli', find_program('test_polygrid_cli.sh'), args: [coh_exe, test_data_dir],
      suite: 'polygrid')
+exe = executable('test_polygrid_relax', 'test_relax.c', dependencies: test_dep)
+foreach backend : test_backends
+  test('polygrid_relax@' + backend, exe, suite: 'polygrid', timeout: 180,
+       env: ['COH_DEVICE=' + backend,
+             'POCL_CACHE_DIR=' + pocl_cache_root / 'polygrid_relax-' + backend.replace(':', '')])
+endforeach

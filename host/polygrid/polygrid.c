@@ -1,0 +1,93 @@
+/* The polygrid of a polycube (include/coh/polygrid.h): blocks, their face table, boundary nodes. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "polygrid/polygrid_internal.h"
+
+void coh_polygrid_free(coh_polygrid *g) {
+  if (!g) return;
+  free(g->cube_ijk);
+  free(g->neighbour);
+  free(g->boundary_base);
+  memset(g, 0, sizeof *g);
+}
+
+coh_status coh_polygrid_from_polycube(const coh_polycube *p, int res, coh_polygrid *out) {
+  if (!p || !out || !p->occupied)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid: NULL argument");
+  memset(out, 0, sizeof *out);
+  if (res < 2 || res > 256)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid: %d cells per cube edge (need 2..256)",
+                    res);
+  const size_t lattice = (size_t)p->nx * p->ny * p->nz;
+  int *block_of = coh_malloc(lattice * sizeof *block_of, "the block map");
+  out->cube_ijk = coh_malloc(3 * p->cubes * sizeof(int), "block coordinates");
+  out->neighbour = coh_malloc(6 * p->cubes * sizeof(int), "the block face table");
+  out->boundary_base = coh_malloc(6 * p->cubes * sizeof(int), "boundary bases");
+  if (!block_of || !out->cube_ijk || !out->neighbour || !out->boundary_base) {
+    free(block_of);
+    coh_polygrid_free(out);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  out->res = res;
+  out->cube_size = p->cube_size;
+  out->h = p->cube_size / res;
+  memcpy(out->origin, p->origin, sizeof out->origin);
+  size_t b = 0;
+  for (int k = 0; k < p->nz; k++) /* scanline order */
+    for (int j = 0; j < p->ny; j++)
+      for (int i = 0; i < p->nx; i++) {
+        const size_t c = (size_t)i + (size_t)p->nx * ((size_t)j + (size_t)p->ny * k);
+        block_of[c] = p->occupied[c] ? (int)b : -1;
+        if (!p->occupied[c]) continue;
+        out->cube_ijk[3 * b] = i;
+        out->cube_ijk[3 * b + 1] = j;
+        out->cube_ijk[3 * b + 2] = k;
+        b++;
+      }
+  out->cubes = b;
+  out->nodes = b * (size_t)res * res * res;
+  const size_t face = (size_t)res * res;
+  for (size_t q = 0; q < b; q++)
+    for (int d = 0; d < 6; d++) {
+      int c[3] = {out->cube_ijk[3 * q], out->cube_ijk[3 * q + 1], out->cube_ijk[3 * q + 2]};
+      c[d / 2] += d % 2 ? 1 : -1;
+      const int inside =
+          c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < p->nx && c[1] < p->ny && c[2] < p->nz;
+      const int nb =
+          inside ? block_of[(size_t)c[0] + (size_t)p->nx * ((size_t)c[1] + (size_t)p->ny * c[2])]
+                 : -1;
+      out->neighbour[6 * q + d] = nb;
+      out->boundary_base[6 * q + d] = nb >= 0 ? -1 : (int)out->boundary;
+      if (nb < 0) out->boundary += face;
+    }
+  free(block_of);
+  if (out->nodes + out->boundary > (size_t)INT32_MAX) {
+    coh_polygrid_free(out);
+    return coh_fail(COH_ERROR_UNSUPPORTED, "polygrid: more than 2^31 nodes");
+  }
+  return COH_SUCCESS;
+}
+
+void coh_polygrid_node_position(const coh_polygrid *g, size_t n, double *xyz) {
+  const size_t R = (size_t)g->res, b = n / (R * R * R), l = n % (R * R * R);
+  const size_t loc[3] = {l % R, l / R % R, l / (R * R)};
+  for (int a = 0; a < 3; a++)
+    xyz[a] = g->origin[a] + g->cube_size * g->cube_ijk[3 * b + a] + g->h * (loc[a] + 0.5);
+}
+
+void coh_polygrid_boundary_position(const coh_polygrid *g, size_t bi, double *xyz, size_t *node) {
+  const size_t R = (size_t)g->res, face = R * R;
+  for (size_t b = 0; b < g->cubes; b++)
+    for (int d = 0; d < 6; d++) {
+      const int base = g->boundary_base[6 * b + d];
+      if (base < 0 || bi < (size_t)base || bi >= (size_t)base + face) continue;
+      const size_t n = b * R * R * R + coh_polygrid_face_cell(g->res, d, (int)(bi - base));
+      coh_polygrid_node_position(g, n, xyz);
+      xyz[d / 2] += (d % 2 ? 0.5 : -0.5) * g->h;
+      if (node) *node = n;
+      return;
+    }
+}

@@ -1,0 +1,237 @@
+/* Polygrid relaxation on axis-aligned polycubes: against the regular-grid multigrid solver (an
+ * independent discretisation: vertex-centred, solved 4x finer and interpolated at the cell
+ * centres) — the polygrid converges to it at second order; OpenCL against cpu-ref; the layout's
+ * boundary nodes (one interior link each, on the surface). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "coh/diffusion.h"
+#include "coh/polygrid.h"
+#include "test_random.h"
+
+static const double SA = 0.1, SS = 1.0, C = 2.6;
+
+/* q on the boundary nodes facing -z at z = 0 (the lit face): 4 L_i / (1 - F_dr), L_i = 1. */
+static void front_light(const coh_polygrid *g, float *q) {
+  const double fdr = (C - 1.0) / (C + 1.0);
+  for (size_t b = 0; b < g->boundary; b++) {
+    double x[3];
+    coh_polygrid_boundary_position(g, b, x, NULL);
+    q[b] = fabs(x[2] - g->origin[2]) < 1e-9 ? (float)(4.0 / (1.0 - fdr)) : 0.0f;
+  }
+}
+
+/* The regular-grid solution of the box [0, L] (origin 0) at spacing hf, trilinear at xyz. */
+typedef struct reference {
+  coh_grid g;
+  float *phi;
+} reference;
+
+static void solve_reference(coh_ctx *ctx, const double L[3], double hf, reference *r) {
+  r->g = (coh_grid){(int)lround(L[0] / hf) + 1,
+                    (int)lround(L[1] / hf) + 1,
+                    (int)lround(L[2] / hf) + 1,
+                    hf,
+                    hf,
+                    hf};
+  const size_t n = coh_grid_nodes(&r->g), nf = (size_t)r->g.nx * r->g.ny;
+  float *kappa = malloc(n * sizeof *kappa), *mu = malloc(n * sizeof *mu);
+  float *b = calloc(n, sizeof *b), *light = malloc(nf * sizeof *light);
+  r->phi = calloc(n, sizeof *r->phi);
+  for (size_t p = 0; p < n; p++) {
+    kappa[p] = (float)(1.0 / (3.0 * (SA + SS)));
+    mu[p] = (float)SA;
+  }
+  for (size_t p = 0; p < nf; p++)
+    light[p] = 1.0f;
+  coh_diffusion_plan *plan = NULL;
+  CHECK_OK(coh_diffusion_rhs_light(ctx, &r->g, C, COH_DIFFUSION_FRONT, light, b));
+  CHECK_OK(coh_diffusion_plan_create(ctx, &r->g, C, 1, kappa, mu, &plan));
+  coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+  o.tol = 1e-9;
+  if (plan) CHECK_OK(coh_diffusion_plan_solve(plan, 1, b, r->phi, &o, NULL));
+  coh_diffusion_plan_destroy(&plan);
+  free(kappa);
+  free(mu);
+  free(b);
+  free(light);
+}
+
+static double sample(const reference *r, const double *x) {
+  double f[3], v = 0.0;
+  int i0[3];
+  const int n[3] = {r->g.nx, r->g.ny, r->g.nz};
+  for (int a = 0; a < 3; a++) {
+    const double t = x[a] / r->g.hx;
+    i0[a] = (int)floor(t);
+    if (i0[a] > n[a] - 2) i0[a] = n[a] - 2;
+    f[a] = t - i0[a];
+  }
+  for (int c = 0; c < 8; c++) {
+    const int di = c & 1, dj = c >> 1 & 1, dk = c >> 2 & 1;
+    const double w = (di ? f[0] : 1 - f[0]) * (dj ? f[1] : 1 - f[1]) * (dk ? f[2] : 1 - f[2]);
+    v += w * r->phi[(size_t)(i0[0] + di) +
+                    (size_t)n[0] * ((size_t)(i0[1] + dj) + (size_t)n[1] * (size_t)(i0[2] + dk))];
+  }
+  return v;
+}
+
+/* Relative L2 difference between the polygrid (res per cube) and the reference. */
+static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double size, int res,
+                        const reference *ref, int *sweeps) {
+  const double origin[3] = {0, 0, 0};
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_list(cubes, count, size, origin, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, res, &g));
+  float *kappa = malloc(g.nodes * sizeof *kappa), *mu = malloc(g.nodes * sizeof *mu);
+  float *phi = calloc(g.nodes, sizeof *phi), *phib = calloc(g.boundary, sizeof *phib);
+  float *q = malloc(g.boundary * sizeof *q);
+  for (size_t p = 0; p < g.nodes; p++) {
+    kappa[p] = (float)(1.0 / (3.0 * (SA + SS)));
+    mu[p] = (float)SA;
+  }
+  front_light(&g, q);
+  coh_polygrid_solve_report rep;
+  memset(&rep, 0, sizeof rep);
+  CHECK_OK(coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q, 200000, 1e-9, phi, phib, &rep));
+  double num = 0.0, den = 0.0;
+  for (size_t p = 0; p < g.nodes; p++) {
+    double x[3];
+    coh_polygrid_node_position(&g, p, x);
+    const double r = sample(ref, x);
+    num += (phi[p] - r) * (phi[p] - r);
+    den += r * r;
+  }
+  *sweeps = rep.sweeps;
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  free(kappa);
+  free(mu);
+  free(phi);
+  free(phib);
+  free(q);
+  return sqrt(num / den);
+}
+
+static void test_against_regular(coh_ctx *ctx) {
+  const int one[3] = {0, 0, 0}, two[6] = {0, 0, 0, 1, 0, 0};
+  const double size = 1.0;
+  struct {
+    const char *name;
+    const int *cubes;
+    size_t count;
+    double L[3];
+  } cases[2] = {{"one cube 1 mm", one, 1, {1, 1, 1}}, {"two cubes 2x1x1 mm", two, 2, {2, 1, 1}}};
+  for (int c = 0; c < 2; c++) {
+    reference ref;
+    solve_reference(ctx, cases[c].L, size / 32.0, &ref);
+    int s8 = 0, s16 = 0;
+    const double e8 = box_error(ctx, cases[c].cubes, cases[c].count, size, 8, &ref, &s8);
+    const double e16 = box_error(ctx, cases[c].cubes, cases[c].count, size, 16, &ref, &s16);
+    const double order = log(e8 / e16) / log(2.0);
+    printf("  %-20s vs regular grid (h/4, interpolated): R 8 %.3e (%d sweeps), R 16 %.3e (%d "
+           "sweeps), order %.2f\n",
+           cases[c].name, e8, s8, e16, s16, order);
+    CHECK(e16 < 2e-3 && order > 1.6, "%s: errors %g, %g, order %g", cases[c].name, e8, e16, order);
+    free(ref.phi);
+  }
+}
+
+static void test_backends(coh_ctx *ctx) {
+  if (coh_ctx_backend(ctx) == COH_BACKEND_CPU_REF) return;
+  coh_ctx *ref = NULL;
+  CHECK_OK(coh_ctx_create(&ref, "cpu-ref"));
+  const int L[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0}; /* an L of three cubes: cross-block links */
+  const double origin[3] = {0.5, -1, 2};
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_list(L, 3, 0.7, origin, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 6, &g));
+  float *kappa = malloc(g.nodes * 4), *mu = malloc(g.nodes * 4), *src = malloc(g.nodes * 4);
+  float *q = malloc(g.boundary * 4), *phi[2], *phib[2];
+  test_fill(kappa, g.nodes, 1, 0.01, 0.5);
+  test_fill(mu, g.nodes, 2, 0.0, 0.3);
+  test_fill(src, g.nodes, 3, 0.0, 1.0);
+  test_fill(q, g.boundary, 4, 0.0, 3.0);
+  for (int k = 0; k < 2; k++) {
+    phi[k] = calloc(g.nodes, 4);
+    phib[k] = calloc(g.boundary, 4);
+    CHECK_OK(coh_polygrid_relax(k ? ref : ctx, &g, C, kappa, mu, src, q, 50, 0.0, phi[k], phib[k],
+                                NULL));
+  }
+  double worst = 0.0, scale = 0.0;
+  for (size_t p = 0; p < g.nodes; p++) {
+    worst = fmax(worst, fabs((double)phi[0][p] - phi[1][p]));
+    scale = fmax(scale, fabs((double)phi[1][p]));
+  }
+  for (size_t b = 0; b < g.boundary; b++)
+    worst = fmax(worst, fabs((double)phib[0][b] - phib[1][b]));
+  printf("  OpenCL vs cpu-ref, 50 sweeps on a heterogeneous L of 3 cubes: %.2e of max |phi|\n",
+         worst / scale);
+  CHECK(worst <= 1e-5 * scale, "backends differ by %g", worst / scale);
+  for (int k = 0; k < 2; k++) {
+    free(phi[k]);
+    free(phib[k]);
+  }
+  free(kappa);
+  free(mu);
+  free(src);
+  free(q);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  coh_ctx_destroy(&ref);
+}
+
+/* Every boundary node sits h/2 outside its cell's centre, across a face with no cube behind. */
+static void test_layout(void) {
+  const int L[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0};
+  const double origin[3] = {0, 0, 0};
+  coh_polycube pc;
+  coh_polygrid g;
+  coh_polycube_topology t;
+  CHECK_OK(coh_polycube_from_list(L, 3, 1.0, origin, &pc));
+  CHECK_OK(coh_polycube_topology_check(&pc, &t));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+  CHECK(g.nodes == 3 * 64 && g.boundary == t.faces * 16, "%zu nodes, %zu boundary (faces %zu)",
+        g.nodes, g.boundary, t.faces);
+  int bad = 0;
+  for (size_t b = 0; b < g.boundary; b++) {
+    double xb[3], xc[3];
+    size_t cell = 0;
+    coh_polygrid_boundary_position(&g, b, xb, &cell);
+    coh_polygrid_node_position(&g, cell, xc);
+    double d = 0.0;
+    for (int a = 0; a < 3; a++)
+      d += fabs(xb[a] - xc[a]);
+    /* the point just beyond the boundary node must be outside every cube */
+    double out[3];
+    for (int a = 0; a < 3; a++)
+      out[a] = xc[a] + 2.0 * (xb[a] - xc[a]);
+    const int i = (int)floor(out[0]), j = (int)floor(out[1]), k = (int)floor(out[2]);
+    int inside = 0;
+    for (int c = 0; c < 3; c++)
+      inside |= L[3 * c] == i && L[3 * c + 1] == j && L[3 * c + 2] == k;
+    bad += fabs(d - 0.5 * g.h) > 1e-12 || inside;
+  }
+  CHECK(bad == 0, "%d boundary nodes not on the surface at h/2 from their one interior node", bad);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+}
+
+int main(void) {
+  coh_ctx *ctx = NULL;
+  coh_status st = coh_ctx_create(&ctx, getenv("COH_DEVICE"));
+  if (st == COH_ERROR_NO_DEVICE) return check_skip("test_polygrid_relax", coh_last_error());
+  CHECK_OK(st);
+  if (!ctx) return check_finish("test_polygrid_relax");
+  printf("device: %s\n", coh_ctx_device(ctx)->id);
+  test_layout();
+  test_backends(ctx);
+  if (coh_ctx_device(ctx)->fp64) test_against_regular(ctx);
+  coh_ctx_destroy(&ctx);
+  return check_finish("test_polygrid_relax");
+}
