@@ -85,6 +85,7 @@ lib_sources = files(
   'polygrid/relax.c',
   'polygrid/relax_ref.c',
   'polygrid/relax_check.c',
+  'polygrid/hierarchy.c',
 
   'selftest/selftest.c',
 )

@@ -35,10 +35,20 @@ static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
 #define CHECK_EVERY 16 /* sweeps between convergence checks (a read of phi) */
 
-coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
-                              const float *mu, const float *source, const float *q, int max_sweeps,
-                              double tol, float *phi, float *phi_b,
-                              coh_polygrid_solve_report *report) {
+static double relative_error(const float *phi, const float *reference, size_t n) {
+  double num = 0.0, den = 0.0;
+  for (size_t p = 0; p < n; p++) {
+    const double d = (double)phi[p] - reference[p];
+    num += d * d;
+    den += (double)reference[p] * reference[p];
+  }
+  return den > 0.0 ? sqrt(num / den) : sqrt(num);
+}
+
+static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
+                        const float *mu, const float *source, const float *q, int max_sweeps,
+                        double tol, const float *reference, double error_target, float *phi,
+                        float *phi_b, coh_polygrid_solve_report *report) {
   if (!ctx || !g || !kappa || !mu || !q || !phi || !phi_b || max_sweeps < 0 || !(C > 0.0))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax: bad argument");
   const size_t n = g->nodes, nb = g->boundary, R3 = (size_t)g->res * g->res * g->res;
@@ -87,7 +97,8 @@ coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, con
   const coh_range rb = {
       .dims = 1, .global = {round_up(nb ? nb : 1, 64), 1, 1}, .local = {64, 1, 1}};
   int sweeps = 0, cur = 0;
-  double change = INFINITY;
+  double change = INFINITY, error = -1.0;
+  if (reference && (error = relative_error(phi, reference, n)) <= error_target) max_sweeps = 0;
   while (sweeps < max_sweeps) {
     const coh_arg ai[] = {COH_ARG_BUF(bk),      COH_ARG_BUF(bm),    COH_ARG_BUF(bs),
                           COH_ARG_BUF(bp[cur]), COH_ARG_BUF(bb),    COH_ARG_BUF(bp[1 - cur]),
@@ -114,7 +125,12 @@ coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, con
       change = pmax > 0.0
                    ? dmax / pmax / (sweeps % CHECK_EVERY ? sweeps % CHECK_EVERY : CHECK_EVERY)
                    : 0.0;
-      if (change < tol) break;
+      if (reference) {
+        error = relative_error(phi, reference, n);
+        if (error <= error_target) break;
+      } else if (change < tol) {
+        break;
+      }
     }
   }
   COH_TRY(st, coh_buffer_read(ctx, bp[cur], 0, n * sizeof(float), phi));
@@ -122,6 +138,7 @@ coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, con
   if (report) {
     report->sweeps = sweeps;
     report->last_change = change;
+    report->error = reference ? relative_error(phi, reference, n) : -1.0;
     report->seconds = coh_now_seconds() - t0;
   }
 cleanup:
@@ -139,4 +156,21 @@ cleanup:
   free(prev);
   free(cell);
   return st;
+}
+
+coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
+                              const float *mu, const float *source, const float *q, int max_sweeps,
+                              double tol, float *phi, float *phi_b,
+                              coh_polygrid_solve_report *report) {
+  return relax(ctx, g, C, kappa, mu, source, q, max_sweeps, tol, NULL, 0.0, phi, phi_b, report);
+}
+
+coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
+                                 const float *mu, const float *source, const float *q,
+                                 int max_sweeps, const float *reference, double error_target,
+                                 float *phi, float *phi_b, coh_polygrid_solve_report *report) {
+  if (!reference)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax_to: no reference solution");
+  return relax(ctx, g, C, kappa, mu, source, q, max_sweeps, 0.0, reference, error_target, phi,
+               phi_b, report);
 }

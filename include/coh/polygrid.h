@@ -98,12 +98,41 @@ COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, 
 typedef struct coh_polygrid_solve_report {
   int sweeps;
   double last_change; /* max |change| / max |phi| of the last sweep */
+  double error;       /* with a reference: relative L2 error of phi at the end, else -1 */
   double seconds;
 } coh_polygrid_solve_report;
 COH_API coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *grid, double C,
                                       const float *kappa, const float *mu, const float *source,
                                       const float *q, int max_sweeps, double tol, float *phi,
                                       float *phi_b, coh_polygrid_solve_report *report);
+/* The same, stopping instead as soon as the relative L2 error of phi against `reference` (nodes
+ * floats) is <= error_target (checked every 16 sweeps), or after max_sweeps. */
+COH_API coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *grid, double C,
+                                         const float *kappa, const float *mu, const float *source,
+                                         const float *q, int max_sweeps, const float *reference,
+                                         double error_target, float *phi, float *phi_b,
+                                         coh_polygrid_solve_report *report);
+
+/* ---- Hierarchy (§6.4.3): the same polycube with R, R/2, R/4, ... cells per cube ----
+ * Coarser material: the mean of the 8 children (boundary q: of the 2 x 2 children); a level's
+ * solution initialises the next finer one by injection (each child takes its parent's value). */
+typedef struct coh_polygrid_hierarchy_report {
+  int levels;
+  int sweeps[8];       /* per level, coarsest first */
+  size_t nodes[8];     /* interior + boundary nodes per level, coarsest first */
+  double node_updates; /* sum over levels of sweeps x nodes */
+  double error;        /* the finest level's relative L2 error against the reference */
+  double seconds;
+} coh_polygrid_hierarchy_report;
+/* levels >= 1 (R must be divisible by 2^(levels-1)); coarse levels relax until their change per
+ * sweep is below coarse_tol (at most max_sweeps), the finest until its error against reference
+ * is <= error_target. kappa, mu, source (may be NULL) per finest node, q per finest boundary
+ * node. */
+COH_API coh_status coh_polygrid_solve_hierarchical(
+    coh_ctx *ctx, const coh_polycube *polycube, int res, int levels, double C, const float *kappa,
+    const float *mu, const float *source, const float *q, int max_sweeps, double coarse_tol,
+    const float *reference, double error_target, float *phi, float *phi_b,
+    coh_polygrid_hierarchy_report *report);
 
 #ifdef __cplusplus
 }

@@ -222,6 +222,64 @@ static void test_layout(void) {
   coh_polycube_free(&pc);
 }
 
+/* Hierarchical against flat on a genus-2 polycube: both stop at 0.5% error against the converged
+ * flat solution; the hierarchy needs fewer node updates (§6.4.3, Fig. 6.13). */
+static void test_hierarchy(coh_ctx *ctx) {
+  int ijk[3 * 15], n = 0;
+  for (int j = 0; j < 3; j++)
+    for (int i = 0; i < 5; i++)
+      if (!(j == 1 && (i == 1 || i == 3))) {
+        ijk[3 * n] = i;
+        ijk[3 * n + 1] = j;
+        ijk[3 * n + 2] = 0;
+        n++;
+      }
+  const double origin[3] = {0, 0, 0};
+  const int R = 16;
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_list(ijk, (size_t)n, 1.0, origin, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, R, &g));
+  float *kappa = malloc(g.nodes * 4), *mu = malloc(g.nodes * 4), *q = malloc(g.boundary * 4);
+  float *ref = calloc(g.nodes, 4), *refb = calloc(g.boundary, 4);
+  float *phi = calloc(g.nodes, 4), *phib = calloc(g.boundary, 4);
+  for (size_t p = 0; p < g.nodes; p++) {
+    double x[3];
+    coh_polygrid_node_position(&g, p, x);
+    kappa[p] = (float)(1.0 / (3.0 * (SA + SS * (1.0 + 0.5 * sin(2.0 * x[0])))));
+    mu[p] = (float)SA;
+  }
+  for (size_t b = 0; b < g.boundary; b++) { /* light from -x, on the faces that see it */
+    double x[3];
+    coh_polygrid_boundary_position(&g, b, x, NULL);
+    q[b] = x[0] < 0.5 ? 3.0f : 0.0f;
+  }
+  coh_polygrid_solve_report flat;
+  CHECK_OK(coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q, 400000, 1e-10, ref, refb, &flat));
+  CHECK_OK(
+      coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q, 400000, ref, 0.005, phi, phib, &flat));
+  const double flat_updates = (double)flat.sweeps * (double)(g.nodes + g.boundary);
+  coh_polygrid_hierarchy_report h;
+  memset(phi, 0, g.nodes * 4);
+  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q, 400000, 1e-6, ref,
+                                           0.005, phi, phib, &h));
+  printf("  genus-2 polycube (13 cubes, R %d): flat %d sweeps, %.3g node updates; hierarchical "
+         "(3 levels, sweeps %d/%d/%d) %.3g node updates, error %.4f: %.2fx fewer\n",
+         R, flat.sweeps, flat_updates, h.sweeps[0], h.sweeps[1], h.sweeps[2], h.node_updates,
+         h.error, flat_updates / h.node_updates);
+  CHECK(h.error <= 0.005 && flat_updates > 2.0 * h.node_updates, "hierarchy: %g vs %g updates",
+        h.node_updates, flat_updates);
+  free(kappa);
+  free(mu);
+  free(q);
+  free(ref);
+  free(refb);
+  free(phi);
+  free(phib);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+}
+
 int main(void) {
   coh_ctx *ctx = NULL;
   coh_status st = coh_ctx_create(&ctx, getenv("COH_DEVICE"));
@@ -232,6 +290,7 @@ int main(void) {
   test_layout();
   test_backends(ctx);
   if (coh_ctx_device(ctx)->fp64) test_against_regular(ctx);
+  test_hierarchy(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_polygrid_relax");
 }
