@@ -19,6 +19,7 @@
 #define T_CAND3 8
 #define T_QSTEP 9
 #define T_QLO 10
+#define T_MAGIC 18
 #define MAX_D2 8
 #define MAX_CH 4
 
@@ -52,11 +53,15 @@ inline uint hash32(uint v) {
   return v;
 }
 
+/* (u + du*step, v + dv*step) toroidally, without integer division: idx / w through the table's
+ * magic multiplier, and one wrap, since |du*step| <= 2 * 2^(levels-1) < w (the coarsest level
+ * keeps 4 pixels). Same values as the reference's % and solid_mod. */
 inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
-  int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
-  int u = (int)(idx % (uint)w), v = (int)(idx / (uint)w);
-  u = pmod(u + du * step, w);
-  v = pmod(v + dv * step, h);
+  const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
+  const uint vq = mul_hi(idx, (uint)tbl[t + T_MAGIC]);
+  int u = (int)(idx - vq * (uint)w) + du * step, v = (int)vq + dv * step;
+  u = u < 0 ? u + w : u >= w ? u - w : u;
+  v = v < 0 ? v + h : v >= h ? v - h : v;
   return (uint)u + (uint)w * (uint)v;
 }
 
@@ -174,12 +179,19 @@ inline int code_distance(__global const uchar *a, const int *b, int d2) {
   return s;
 }
 
-__kernel void coh_solid_correct(__global const uint *in, __global uint *out,
-                                __global const uchar *need, __global const ushort *col, int ox,
-                                int oy, int oz, int nx, int ny, int nz, int d, int q, int cls,
-                                int use3d, int K2, int K3, __global const int *tbl,
-                                __global const short *basis, __global const uchar *codes,
-                                __global const uint *cand2, __global const uint *cand3) {
+#define CORRECT_ARGS                                                                               \
+  __global const uint *in, __global uint *out, __global const uchar *need,                         \
+      __global const ushort *col, int ox, int oy, int oz, int nx, int ny, int nz, int d, int q,    \
+      int cls, int use3d, int K2, int K3, __global const int *tbl, __global const short *basis,    \
+      __global const uchar *codes, __global const uint *cand2, __global const uint *cand3
+#define CORRECT_PASS                                                                               \
+  in, out, need, col, ox, oy, oz, nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2,  \
+      cand3
+
+/* One voxel's correction. C (channels) and D2 (PCA dimensions) are arguments so that the
+ * kernels below can fix them at compile time (unrolled projections); the generic kernel reads
+ * them from the table. The arithmetic is the same in every variant. */
+__attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int C, const int D2) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
   const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
@@ -192,7 +204,7 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
     out[3 * i + 2] = in[3 * i + 2];
     return;
   }
-  const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
+  const int k2max = tbl[3], k3max = tbl[4];
   const int slots = 25 * C;
   const int t0 = tbl_at(d, 0), t1 = tbl_at(d, 1), t2 = tbl_at(d, 2);
 
@@ -281,6 +293,10 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
   out[3 * i + 1] = r1;
   out[3 * i + 2] = r2;
 }
+
+__kernel void coh_solid_correct(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, tbl[0], tbl[2]); }
+__kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 1, 4); }
+__kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 3, 4); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
  * the three exemplar values at each voxel's triple. Used for the outputs (level 0, colour

@@ -50,8 +50,15 @@ enum {
   SOLID_T_CAND2,
   SOLID_T_CAND3,
   SOLID_T_QSTEP,
-  SOLID_T_QLO /* 8 entries */
+  SOLID_T_QLO,                               /* 8 entries */
+  SOLID_T_MAGIC = SOLID_T_QLO + SOLID_MAX_D2 /* ceil(2^32 / w): idx / w = mul_hi(idx, magic) */
 };
+/* The multiplier that divides by w without a division in the kernels: for idx < 2^18 and
+ * 4 <= w <= 512, idx / w == (idx * magic) >> 32 (the error idx * (magic - 2^32 / w) / 2^32 is
+ * below 2^-14, less than 1 / w). Tested exhaustively. */
+static inline uint32_t solid_div_magic(int w) {
+  return (uint32_t)((((uint64_t)1 << 32) + (uint64_t)w - 1) / (uint64_t)w);
+}
 static inline int solid_tbl_entry(int d, int e) {
   return SOLID_TBL_HEAD + (d * 3 + e) * SOLID_TBL_ENTRY;
 }

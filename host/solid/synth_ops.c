@@ -28,6 +28,9 @@ static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I, I, I, 
 OP(init_op, "solid.init", "coh_solid_init", init_sig, solid_init_ref);
 OP(upsample_op, "solid.upsample", "coh_solid_upsample", upsample_sig, solid_upsample_ref);
 OP(correct_op, "solid.correct", "coh_solid_correct", correct_sig, solid_correct_ref);
+/* The same op compiled for the common channel counts with 4 PCA dimensions (unrolled loops). */
+OP(correct_c1d4_op, "solid.correct", "coh_solid_correct_c1d4", correct_sig, solid_correct_ref);
+OP(correct_c3d4_op, "solid.correct", "coh_solid_correct_c3d4", correct_sig, solid_correct_ref);
 OP(color_op, "solid.color", "coh_solid_color", color_sig, solid_color_ref);
 
 static size_t count_of(const solid_box *b) {
@@ -106,7 +109,12 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                           COH_ARG_BUF(plan->cand3)};
   const size_t n = count_of(b);
   const coh_range r = range_of(n);
-  return coh_op_enqueue(plan->ctx, &correct_op, args, &r, n * 25, 0, NULL, NULL);
+  const coh_solid_cands *c = plan->cands;
+  const coh_op *op = c->d2 != 4         ? &correct_op
+                     : c->channels == 1 ? &correct_c1d4_op
+                     : c->channels == 3 ? &correct_c3d4_op
+                                        : &correct_op;
+  return coh_op_enqueue(plan->ctx, op, args, &r, n * 25, 0, NULL, NULL);
 }
 
 coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *b,
@@ -274,6 +282,7 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
       t[SOLID_T_CAND2] = (int32_t)oc2;
       t[SOLID_T_CAND3] = (int32_t)oc3;
       t[SOLID_T_QSTEP] = lv->qstep;
+      t[SOLID_T_MAGIC] = (int32_t)solid_div_magic(lv->w);
       for (int k = 0; k < c->d2; k++)
         t[SOLID_T_QLO + k] = lv->qlo[k];
       memcpy(pix + opix, lv->pix, n * (size_t)c->channels);

@@ -228,6 +228,18 @@ static void test_quality(coh_ctx *ctx, const coh_solid_cands *c) {
   coh_solid_plan_destroy(&plan);
 }
 
+/* The kernels divide exemplar indices by the width through a multiplier (no integer division):
+ * exact for every width and index the candidate files allow. */
+static void test_div_magic(void) {
+  size_t bad = 0;
+  for (int w = 4; w <= COH_SOLID_MAX_EXEMPLAR; w++) {
+    const uint64_t m = solid_div_magic(w);
+    for (uint32_t idx = 0; idx < (uint32_t)w * COH_SOLID_MAX_EXEMPLAR; idx++)
+      bad += (uint32_t)(((uint64_t)idx * m) >> 32) != idx / (uint32_t)w;
+  }
+  CHECK(bad == 0, "%zu divisions by the width multiplier are wrong", bad);
+}
+
 static void test_jitter(void) {
   int32_t t0[SOLID_J_SIZE], t1[SOLID_J_SIZE];
   solid_jitter_table(0.0f, t0);
@@ -316,6 +328,18 @@ int main(int argc, char **argv) {
     test_quality(ctx, c_grav);
     test_bad_args(ctx, c_rgb);
   }
+  if (on_device) {
+    /* a feature channel (2 channels): the generic correction kernel, not a specialised one */
+    coh_image grey;
+    coh_solid_cands *c_feat = NULL;
+    CHECK_OK(coh_solid_example_exemplar(32, 32, 1, 4, &grey));
+    coh_solid_exemplars exf = {{&grey, NULL, NULL}, 1};
+    CHECK_OK(coh_solid_precompute(&exf, NULL, &c_feat));
+    if (c_feat) test_device_vs_ref(ctx, ref, c_feat, "grey 32 + feature");
+    coh_solid_cands_destroy(&c_feat);
+    coh_image_free(&grey);
+  }
+  test_div_magic();
   test_jitter();
   coh_solid_cands_destroy(&c_rgb);
   coh_solid_cands_destroy(&c_grav);
