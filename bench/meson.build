@@ -2,6 +2,8 @@
 executable('bench_operator', 'bench_operator.c', dependencies: [libcoh_dep, m_dep])
 executable('bench_nystrom', 'bench_nystrom.c', dependencies: [libcoh_dep, m_dep, nystrom_deps])
 executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep])
+executable('bench_solid_dynamics', 'bench_solid_dynamics.c',
+           dependencies: [libcoh_internal_dep, m_dep])
 # The diffusion solver against hypre: the peer program is built only where hypre and MPI are found
 # (libhypre-dev, libopenmpi-dev); without it bench_diffusion says so and leaves out the column.
 executable('bench_diffusion', 'bench_diffusion.c', dependencies: [libcoh_dep, m_dep])
