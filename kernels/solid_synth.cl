@@ -65,20 +65,6 @@ inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
   return (uint)u + (uint)w * (uint)v;
 }
 
-/* Volume offset of the in-plane offset (du, dv) of exemplar e: E_x (y, z), E_y (z, x), E_z (x, y).
- */
-inline int3 plane_offset(int e, int du, int dv) {
-  return (int3)(e == 0   ? 0
-                : e == 1 ? dv
-                         : du,
-                e == 0   ? du
-                : e == 1 ? 0
-                         : dv,
-                e == 0   ? dv
-                : e == 1 ? du
-                         : 0);
-}
-
 inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, int *out) {
   int sum[3] = {0, 0, 0};
   const int px = v.x * 16, py = v.y * 16, pz = v.z * 16;
@@ -207,6 +193,13 @@ __attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int
   const int k2max = tbl[3], k3max = tbl[4];
   const int slots = 25 * C;
   const int t0 = tbl_at(d, 0), t1 = tbl_at(d, 1), t2 = tbl_at(d, 2);
+  /* Box-relative neighbour indices by strides. The schedule keeps the 61-voxel shape of every
+   * voxel that gets here inside the box (cpu-ref fails otherwise); clamping the centre keeps even
+   * a broken schedule from reading outside the buffers. */
+  const long sx = 1, sy = nx, sz = (long)nx * (long)ny;
+  const long ic =
+      (long)clamp(x, 2, nx - 3) + sy * (long)clamp(y, 2, ny - 3) + sz * (long)clamp(z, 2, nz - 3);
+  const long su[3] = {sy, sz, sx}, sv[3] = {sz, sx, sy}; /* E_x (y, z), E_y (z, x), E_z (x, y) */
 
   /* The current 3-neighbourhood (colour sums of the previous stage), plane by plane, projected
    * on each exemplar's basis and quantised like the exemplar codes. */
@@ -219,11 +212,7 @@ __attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int
     int slot = 0;
     for (int dv = -2; dv <= 2; dv++)
       for (int du = -2; du <= 2; du++, slot++) {
-        const int3 off = plane_offset(e, du, dv);
-        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
-                  rz = clamp(z + off.z, 0, nz - 1);
-        __global const ushort *cv =
-            col + ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz)) * (size_t)C;
+        __global const ushort *cv = col + (ic + du * su[e] + dv * sv[e]) * C;
         for (int c = 0; c < C; c++) {
           const int val = (int)cv[c];
           __global const short *b = basis + tbl[te + T_BASIS] + slot * C + c;
@@ -246,11 +235,8 @@ __attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int
     best2[e] = 0;
     for (int dv = -1; dv <= 1; dv++)
       for (int du = -1; du <= 1; du++) {
-        const int3 off = plane_offset(e, du, dv);
-        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
-                  rz = clamp(z + off.z, 0, nz - 1);
-        const size_t j = (size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz);
-        const uint p = move_px(tbl, te, in[3 * j + (size_t)e], -du, -dv);
+        const long j = ic + du * su[e] + dv * sv[e];
+        const uint p = move_px(tbl, te, in[3 * j + e], -du, -dv);
         for (int k = 0; k < K2; k++) {
           const uint c = cand2[c2off + (size_t)p * (size_t)k2max + (size_t)k];
           const int dist = code_distance(codes + coff + (size_t)c * (size_t)D2, vcode[e], D2);
@@ -272,15 +258,18 @@ __attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int
   uint r0 = 0, r1 = 0, r2 = 0;
   for (int e = 0; e < 3; e++) {
     const int te = tbl_at(d, e);
+    const int e1 = e == 2 ? 0 : e + 1, e2 = e == 0 ? 2 : e - 1;
     __global const uint *base = cand3 + tbl[te + T_CAND3] + (size_t)best2[e] * (size_t)k3max * 2;
+    /* the term of the list's own exemplar is the same for all its candidates */
+    const int own = code_distance(codes + cofs[e] + (size_t)best2[e] * (size_t)D2, vcode[e], D2);
     for (int k = 0; k < K3; k++) {
       uint t[3];
       t[e] = best2[e];
-      t[(e + 1) % 3] = base[2 * k];
-      t[(e + 2) % 3] = base[2 * k + 1];
-      int dist = 0;
-      for (int f = 0; f < 3; f++)
-        dist += code_distance(codes + cofs[f] + (size_t)t[f] * (size_t)D2, vcode[f], D2);
+      t[e1] = base[2 * k];
+      t[e2] = base[2 * k + 1];
+      const int dist = own +
+                       code_distance(codes + cofs[e1] + (size_t)t[e1] * (size_t)D2, vcode[e1], D2) +
+                       code_distance(codes + cofs[e2] + (size_t)t[e2] * (size_t)D2, vcode[e2], D2);
       if (dist < best) {
         best = dist;
         r0 = t[0];
