@@ -7,7 +7,11 @@
  *   disparity the RMS difference between a voxel's three exemplar values and their mean;
  *   contrast  the standard deviation of the volume's colours over the exemplar's (a volume that
  *             drifts to flat exemplar regions falls well below 1; the mean of three independent
- *             lookups gives about 0.58).
+ *             lookups gives about 0.58);
+ *   coverage  the reverse of the quality figure: the mean distance (8-bit RMS) from random
+ *             exemplar neighbourhoods to their nearest slice neighbourhood (three slices per
+ *             axis), which grows when the volume lacks the exemplar's structure (a flat volume
+ *             matches the slice figure well, not this one).
  * usage: bench_solid_dynamics [--device D] [--exemplars DIR] [--size N] [--seeds K] [--quick]
  * Internal API (the finest-level triples), hence the static library. */
 #include <math.h>
@@ -20,8 +24,49 @@
 #include "solid/synth.h"
 
 typedef struct figures {
-  double error, coherent, disparity, contrast;
+  double error, coherent, disparity, contrast, coverage;
 } figures;
+
+/* Mean over 100 random pixels of each exemplar of the distance to the nearest 5x5 neighbourhood
+ * of the slices x, y or z = N/4, N/2, 3N/4 in that exemplar's orientation. */
+static double coverage(const coh_solid_cands *c, const float *vol, int N, uint32_t seed) {
+  const int cc = c->color_channels, ch = c->channels, S = 100;
+  double total = 0;
+  for (int e = 0; e < 3; e++) {
+    const solid_level *lv = solid_lv(c, 0, e);
+    for (int s = 0; s < S; s++) {
+      const uint32_t h = solid_hash32(seed * 7919u + (uint32_t)(e * S + s));
+      const int px = (int)(h % (uint32_t)lv->w), py = (int)((h >> 16) % (uint32_t)lv->h);
+      double best = 1e300;
+      for (int k = 1; k <= 3; k++)
+        for (int b = 2; b < N - 2; b++)
+          for (int a = 2; a < N - 2; a++) {
+            double dsum = 0;
+            for (int dv = -2; dv <= 2 && dsum < best; dv++)
+              for (int du = -2; du <= 2; du++) {
+                /* E_x (u, v) = (y, z), E_y = (z, x), E_z = (x, y); the slice axis is e */
+                int r[3];
+                r[e] = k * N / 4;
+                r[(e + 1) % 3] = a + du;
+                r[(e + 2) % 3] = b + dv;
+                const float *vp =
+                    vol + ((size_t)r[0] + (size_t)N * ((size_t)r[1] + (size_t)N * (size_t)r[2])) *
+                              (size_t)cc;
+                const uint8_t *ep = lv->pix + ((size_t)solid_mod(px + du, lv->w) +
+                                               (size_t)lv->w * (size_t)solid_mod(py + dv, lv->h)) *
+                                                  (size_t)ch;
+                for (int q = 0; q < cc; q++) {
+                  const double t = 255.0 * vp[q] - ep[q];
+                  dsum += t * t;
+                }
+              }
+            if (dsum < best) best = dsum;
+          }
+      total += sqrt(best / (25.0 * cc));
+    }
+  }
+  return total / (3.0 * S);
+}
 
 /* Exemplar-axis step of a move along volume axis a in the plane of exemplar e (a != e):
  * E_x (u = y, v = z), E_y (u = z, v = x), E_z (u = x, v = y). */
@@ -108,6 +153,7 @@ static int measure(coh_ctx *ctx, const coh_solid_cands *c, int use_3d, int passe
     const int32_t sz[3] = {N, N, N};
     st = coh_solid_slice_error(c, vol, sz, 150, 7 + (uint32_t)seed, &e);
     f->error += e / seeds;
+    f->coverage += coverage(c, vol, N, (uint32_t)seed) / seeds;
   }
   free(tr);
   free(sums);
@@ -150,9 +196,9 @@ int main(int argc, char **argv) {
                           "skimage_gravel_128.png", "skimage_brick_128.png", "gravel_64.png"};
   const int conf[4][2] = {{1, 2}, {1, 4}, {0, 2}, {0, 4}};
   printf("synthesis dynamics on %s, %d^3 volumes, seeds 1-%d: slice error (lower is better) / "
-         "coherent pairs / disparity / contrast\n",
+         "coherent pairs / disparity / contrast / coverage (lower is better)\n",
          coh_ctx_device(ctx)->id, N, seeds);
-  printf("  %-24s %-26s %-26s %-26s %-26s %s\n", "exemplar", "3D@2", "3D@4", "2D@2", "2D@4",
+  printf("  %-24s %-31s %-31s %-31s %-31s %s\n", "exemplar", "3D@2", "3D@4", "2D@2", "2D@4",
          "3D@2 <= 2D@4");
   int st = COH_SUCCESS;
   for (int k = 0; k < 6 && st == COH_SUCCESS; k++) {
@@ -177,11 +223,12 @@ int main(int argc, char **argv) {
       printf("  %-24s", names[k]);
       for (int m = 0; m < 4; m++) {
         char cell[64];
-        snprintf(cell, sizeof cell, "%.2f/%4.1f%%/%.1f/%.2f", f[m].error, 100 * f[m].coherent,
-                 f[m].disparity, f[m].contrast);
-        printf(" %-26s", cell);
+        snprintf(cell, sizeof cell, "%.2f/%4.1f%%/%.1f/%.2f/%.2f", f[m].error, 100 * f[m].coherent,
+                 f[m].disparity, f[m].contrast, f[m].coverage);
+        printf(" %-31s", cell);
       }
-      printf(" %s\n", f[0].error <= f[3].error ? "met" : "missed");
+      printf(" slice %s, coverage %s\n", f[0].error <= f[3].error ? "met" : "missed",
+             f[0].coverage <= f[3].coverage ? "met" : "missed");
     }
     coh_solid_cands_destroy(&c);
   }
