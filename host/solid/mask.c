@@ -26,23 +26,33 @@ void solid_schedule_free(solid_schedule *s) {
   memset(s, 0, sizeof *s);
 }
 
-/* 1D dilation by +-2 along axis a of the binary array over [lo, hi) (box-relative) of box n. */
+/* 1D dilation by +-2 along axis a of the binary array over [lo, hi) (box-relative) of box n:
+ * row by row, each output row the OR of the input rows (or shifted runs) within reach. */
 static void dilate_axis(const uint8_t *in, uint8_t *out, const int32_t n[3], const int lo[3],
                         const int hi[3], int a) {
   const size_t stride[3] = {1, (size_t)n[0], (size_t)n[0] * (size_t)n[1]};
+  const int len = hi[0] - lo[0];
   for (int z = lo[2]; z < hi[2]; z++)
-    for (int y = lo[1]; y < hi[1]; y++)
-      for (int x = lo[0]; x < hi[0]; x++) {
-        const int c[3] = {x, y, z};
-        size_t p = (size_t)x + stride[1] * (size_t)y + stride[2] * (size_t)z;
-        uint8_t v = 0;
-        for (int k = -SOLID_HALF; k <= SOLID_HALF && !v; k++) {
-          int t = c[a] + k;
+    for (int y = lo[1]; y < hi[1]; y++) {
+      const size_t row = (size_t)lo[0] + stride[1] * (size_t)y + stride[2] * (size_t)z;
+      uint8_t *o = out + row;
+      memset(o, 0, (size_t)len);
+      const int c = a == 1 ? y : z;
+      for (int k = -SOLID_HALF; k <= SOLID_HALF; k++) {
+        if (a == 0) { /* shifted runs of the same row, clipped to [lo, hi) */
+          const int from = k < 0 ? -k : 0, to = k > 0 ? len - k : len;
+          const uint8_t *r = in + row;
+          for (int x = from; x < to; x++)
+            o[x] |= r[x + k];
+        } else {
+          const int t = c + k;
           if (t < lo[a] || t >= hi[a]) continue;
-          v = in[(size_t)((ptrdiff_t)p + (ptrdiff_t)k * (ptrdiff_t)stride[a])];
+          const uint8_t *r = in + (size_t)((ptrdiff_t)row + (ptrdiff_t)k * (ptrdiff_t)stride[a]);
+          for (int x = 0; x < len; x++)
+            o[x] |= r[x];
         }
-        out[p] = v;
       }
+    }
 }
 
 /* need[v] = max(need, value) on the 61-shape dilation of {need >= thr} (class cls, or any when
@@ -133,6 +143,40 @@ static coh_status crop(uint8_t **need, solid_box *box) {
   return COH_SUCCESS;
 }
 
+void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_rule rule,
+                        size_t *voxels, size_t *updates, size_t *chain) {
+  const solid_box *lb = &lv->box;
+  const uint8_t *nd = lv->need;
+  const int Q = solid_stage_count(passes, rule);
+  size_t hist[8][256];
+  memset(hist, 0, sizeof hist);
+  size_t p = 0;
+  for (int z = 0; z < lb->n[2]; z++)
+    for (int y = 0; y < lb->n[1]; y++)
+      for (int x = 0; x < lb->n[0]; x++, p++) {
+        int k = ((lb->o[0] + x) & 1) | ((lb->o[1] + y) & 1) << 1 | ((lb->o[2] + z) & 1) << 2;
+        hist[k][nd[p]]++;
+      }
+  size_t at_least[258] = {0}; /* at_least[v] = |{need >= v}| */
+  for (int v = 255; v >= 0; v--) {
+    size_t t = 0;
+    for (int k = 0; k < 8; k++)
+      t += hist[k][v];
+    at_least[v] = at_least[v + 1] + t;
+  }
+  *voxels = at_least[1];
+  *updates = 0;
+  for (int q = 1; q <= Q; q++) {
+    int cls = solid_stage_class(q, rule);
+    for (int v = q + 1; v < 256; v++)
+      for (int k = 0; k < 8; k++)
+        if (cls < 0 || k == cls) *updates += hist[k][v];
+  }
+  *chain = 0;
+  for (int pp = 1; pp <= passes; pp++) /* input of pass pp = input of its first stage */
+    *chain += at_least[rule == COH_SOLID_SUBPASSES ? 8 * (pp - 1) + 1 : pp];
+}
+
 int solid_stage_count(int passes, coh_solid_read_rule rule) {
   return rule == COH_SOLID_SUBPASSES ? 8 * passes : passes;
 }
@@ -199,34 +243,9 @@ coh_status solid_schedule_build(const solid_box *want, const uint8_t *desired, i
     const solid_box *lb = &out->level[d].box;
     const uint8_t *nd = out->level[d].need;
 
-    /* counts: voxels initialised/upsampled, corrections, and the pass input masks (the chain) */
-    size_t hist[8][256];
-    memset(hist, 0, sizeof hist);
-    size_t p = 0;
-    for (int z = 0; z < lb->n[2]; z++)
-      for (int y = 0; y < lb->n[1]; y++)
-        for (int x = 0; x < lb->n[0]; x++, p++) {
-          int k = ((lb->o[0] + x) & 1) | ((lb->o[1] + y) & 1) << 1 | ((lb->o[2] + z) & 1) << 2;
-          hist[k][nd[p]]++;
-        }
-    size_t at_least[258] = {0}; /* at_least[v] = |{need >= v}| */
-    for (int v = 255; v >= 0; v--) {
-      size_t t = 0;
-      for (int k = 0; k < 8; k++)
-        t += hist[k][v];
-      at_least[v] = at_least[v + 1] + t;
-    }
-    out->voxels[d] = at_least[1];
-    for (int q = 1; q <= Q; q++) {
-      int cls = solid_stage_class(q, rule);
-      size_t upd = 0;
-      for (int v = q + 1; v < 256; v++)
-        for (int k = 0; k < 8; k++)
-          if (cls < 0 || k == cls) upd += hist[k][v];
-      out->updates[d] += upd;
-    }
-    for (int pp = 1; pp <= passes; pp++) /* input of pass pp = input of its first stage */
-      out->chain += at_least[rule == COH_SOLID_SUBPASSES ? 8 * (pp - 1) + 1 : pp];
+    size_t chain = 0;
+    solid_level_counts(&out->level[d], passes, rule, &out->voxels[d], &out->updates[d], &chain);
+    out->chain += chain;
 
     /* Downsample: the parent level must hold floor(v / 2) of every voxel this level reads. */
     if (d + 1 < levels) {
@@ -240,7 +259,7 @@ coh_status solid_schedule_build(const solid_box *want, const uint8_t *desired, i
         st = COH_ERROR_OUT_OF_MEMORY;
         goto cleanup;
       }
-      p = 0;
+      size_t p = 0;
       for (int z = 0; z < lb->n[2]; z++)
         for (int y = 0; y < lb->n[1]; y++)
           for (int x = 0; x < lb->n[0]; x++, p++)

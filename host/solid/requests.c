@@ -7,6 +7,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/timer.h"
 #include "solid/synth.h"
 
 static coh_status check_coord(int64_t v, const char *what) {
@@ -79,14 +80,25 @@ static int by_tile(const void *a, const void *b) {
   return x->index < y->index ? -1 : x->index > y->index;
 }
 
-typedef coh_status (*group_fn)(void *user, const solid_box *box, const uint8_t *mask,
-                               const keyed *members, size_t count);
+/* A group of voxels synthesised as one tile: members k[s..e) and their bounding box. */
+typedef struct group {
+  solid_box box;
+  size_t s, e;
+} group;
 
-static coh_status group_voxels(const int32_t *xyz, size_t count, int T, group_fn fn, void *user) {
+/* Sorts the voxels by tile (floor(v / T)) and cuts them into groups: one tile's voxels, then the
+ * following tiles' too while the bounding box stays within one tile's volume (thin sets such as
+ * axis-aligned cuts then share their coarse levels). */
+static coh_status make_groups(const int32_t *xyz, size_t count, int T, keyed **keys, group **groups,
+                              size_t *ngroups) {
   coh_status st = COH_SUCCESS;
   keyed *k = coh_malloc(count * sizeof *k, "voxel order");
-  uint8_t *mask = NULL;
-  if (!k) return COH_ERROR_OUT_OF_MEMORY;
+  group *g = coh_malloc(count * sizeof *g, "voxel groups");
+  size_t ng = 0;
+  if (!k || !g) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
   for (size_t i = 0; i < count; i++) {
     for (int a = 0; a < 3; a++) {
       COH_TRY(st, check_coord(xyz[3 * i + (size_t)a], "voxel"));
@@ -97,8 +109,6 @@ static coh_status group_voxels(const int32_t *xyz, size_t count, int T, group_fn
   qsort(k, count, sizeof *k, by_tile);
   const double budget = (double)T * T * T;
   for (size_t s = 0; s < count;) {
-    /* One tile's voxels, then the following tiles' too while the bounding box stays within one
-     * tile's volume (thin sets such as axis-aligned cuts then share their coarse levels). */
     size_t e = s;
     int32_t lo[3], hi[3];
     for (int a = 0; a < 3; a++) {
@@ -106,13 +116,13 @@ static coh_status group_voxels(const int32_t *xyz, size_t count, int T, group_fn
       hi[a] = INT32_MIN;
     }
     while (e < count) {
-      size_t g = e + 1;
-      while (g < count && !memcmp(k[g].key, k[e].key, sizeof k[e].key))
-        g++;
+      size_t f = e + 1;
+      while (f < count && !memcmp(k[f].key, k[e].key, sizeof k[e].key))
+        f++;
       int32_t nlo[3], nhi[3];
       memcpy(nlo, lo, sizeof lo);
       memcpy(nhi, hi, sizeof hi);
-      for (size_t i = e; i < g; i++)
+      for (size_t i = e; i < f; i++)
         for (int a = 0; a < 3; a++) {
           int32_t v = xyz[3 * k[i].index + (size_t)a];
           if (v < nlo[a]) nlo[a] = v;
@@ -124,60 +134,174 @@ static coh_status group_voxels(const int32_t *xyz, size_t count, int T, group_fn
       if (e > s && vol > budget) break;
       memcpy(lo, nlo, sizeof lo);
       memcpy(hi, nhi, sizeof hi);
-      e = g;
+      e = f;
     }
-    solid_box box;
     for (int a = 0; a < 3; a++) {
-      box.o[a] = lo[a];
-      box.n[a] = hi[a] - lo[a] + 1;
+      g[ng].box.o[a] = lo[a];
+      g[ng].box.n[a] = hi[a] - lo[a] + 1;
     }
-    mask = coh_calloc((size_t)box.n[0] * (size_t)box.n[1] * (size_t)box.n[2], 1, "voxel mask");
-    if (!mask) {
-      st = COH_ERROR_OUT_OF_MEMORY;
-      goto cleanup;
-    }
-    for (size_t i = s; i < e; i++) {
-      const int32_t *v = xyz + 3 * k[i].index;
-      mask[(size_t)(v[0] - box.o[0]) +
-           (size_t)box.n[0] *
-               ((size_t)(v[1] - box.o[1]) + (size_t)box.n[1] * (size_t)(v[2] - box.o[2]))] = 1;
-    }
-    COH_TRY(st, fn(user, &box, mask, k + s, e - s));
-    free(mask);
-    mask = NULL;
+    g[ng].s = s;
+    g[ng].e = e;
+    ng++;
     s = e;
   }
 cleanup:
-  free(mask);
-  free(k);
+  if (st != COH_SUCCESS) {
+    free(k);
+    free(g);
+    k = NULL;
+    g = NULL;
+    ng = 0;
+  }
+  *keys = k;
+  *groups = g;
+  *ngroups = ng;
   return st;
 }
 
-typedef struct voxels_job {
-  coh_solid_plan *plan;
-  const int32_t *xyz;
-  uint8_t *rgb8;
-  float *rgbf;
-  coh_solid_stats *stats;
-} voxels_job;
+static coh_status group_mask(const int32_t *xyz, const keyed *k, const group *g, uint8_t **out) {
+  const solid_box *box = &g->box;
+  uint8_t *mask =
+      coh_calloc((size_t)box->n[0] * (size_t)box->n[1] * (size_t)box->n[2], 1, "voxel mask");
+  *out = mask;
+  if (!mask) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t i = g->s; i < g->e; i++) {
+    const int32_t *v = xyz + 3 * k[i].index;
+    mask[(size_t)(v[0] - box->o[0]) +
+         (size_t)box->n[0] *
+             ((size_t)(v[1] - box->o[1]) + (size_t)box->n[1] * (size_t)(v[2] - box->o[2]))] = 1;
+  }
+  return COH_SUCCESS;
+}
 
-static coh_status synth_group(void *user, const solid_box *box, const uint8_t *mask,
-                              const keyed *members, size_t count) {
-  voxels_job *job = user;
-  const int cc = job->plan->cands->color_channels;
-  const size_t n = (size_t)box->n[0] * (size_t)box->n[1] * (size_t)box->n[2];
-  uint16_t *sums = coh_malloc(n * (size_t)cc * sizeof(uint16_t), "solid voxel colours");
-  if (!sums) return COH_ERROR_OUT_OF_MEMORY;
-  coh_status st = solid_synthesize_tile(job->plan, box, mask, NULL, sums, job->stats);
-  if (st == COH_SUCCESS)
-    for (size_t i = 0; i < count; i++) {
-      const int32_t *v = job->xyz + 3 * members[i].index;
-      size_t from = (size_t)(v[0] - box->o[0]) +
-                    (size_t)box->n[0] * ((size_t)(v[1] - box->o[1]) +
-                                         (size_t)box->n[1] * (size_t)(v[2] - box->o[2]));
-      store(sums, from, cc, job->rgb8, job->rgbf, members[i].index);
+static size_t box_voxels(const solid_box *b) {
+  return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
+}
+
+/* Copies a group's colour sums to the caller's arrays. */
+static void store_group(const coh_solid_plan *plan, const int32_t *xyz, const keyed *k,
+                        const group *g, const uint16_t *sums, uint8_t *rgb8, float *rgbf) {
+  const int cc = plan->cands->color_channels;
+  const solid_box *box = &g->box;
+  for (size_t i = g->s; i < g->e; i++) {
+    const int32_t *v = xyz + 3 * k[i].index;
+    size_t from = (size_t)(v[0] - box->o[0]) +
+                  (size_t)box->n[0] *
+                      ((size_t)(v[1] - box->o[1]) + (size_t)box->n[1] * (size_t)(v[2] - box->o[2]));
+    store(sums, from, cc, rgb8, rgbf, k[i].index);
+  }
+}
+
+/* Groups sharing their coarse levels (the coarse-level cache of §7.5.2 within a request, which
+ * leaves the volume's definition unchanged): every group's schedule is built, the union of their
+ * masks is taken at the levels ds.. where its bounding box stays within 2 max(tile, 64)^3, those
+ * levels are synthesised once, and each group continues from them. Returns COH_SUCCESS with
+ * *done = 0 when sharing does not apply (one group, no level to share, schedules too large). */
+static coh_status synth_shared(coh_solid_plan *plan, const int32_t *xyz, const keyed *k,
+                               const group *g, size_t ng, uint8_t *rgb8, float *rgbf,
+                               coh_solid_stats *stats, int *done) {
+  coh_status st = COH_SUCCESS;
+  const int L = plan->levels, T = plan->params.tile > 64 ? plan->params.tile : 64;
+  const double share_budget = 2.0 * T * T * T; /* voxels of a shared level's box (~16 MB) */
+  const size_t budget_bytes = (size_t)128 << 20;
+  solid_schedule *sch = NULL, uni;
+  solid_shared sh;
+  uint8_t *mask = NULL;
+  uint16_t *sums = NULL;
+  size_t built = 0, bytes = 0;
+  memset(&uni, 0, sizeof uni);
+  memset(&sh, 0, sizeof sh);
+  *done = 0;
+  if (ng < 2 || L < 2) return COH_SUCCESS;
+  sch = coh_calloc(ng, sizeof *sch, "tile schedules");
+  if (!sch) return COH_ERROR_OUT_OF_MEMORY;
+  const double t0 = coh_now_seconds();
+  int32_t lo[COH_SOLID_MAX_LEVELS][3], hi[COH_SOLID_MAX_LEVELS][3];
+  for (int d = 0; d < L; d++)
+    for (int a = 0; a < 3; a++) {
+      lo[d][a] = INT32_MAX;
+      hi[d][a] = INT32_MIN;
     }
+  for (; built < ng; built++) {
+    COH_TRY(st, group_mask(xyz, k, &g[built], &mask));
+    COH_TRY(st, solid_schedule_build(&g[built].box, mask, L, plan->params.passes, plan->params.rule,
+                                     &sch[built]));
+    free(mask);
+    mask = NULL;
+    for (int d = 0; d < L; d++) {
+      const solid_box *b = &sch[built].level[d].box;
+      bytes += box_voxels(b);
+      for (int a = 0; a < 3; a++) {
+        if (b->o[a] < lo[d][a]) lo[d][a] = b->o[a];
+        if (b->o[a] + b->n[a] > hi[d][a]) hi[d][a] = b->o[a] + b->n[a];
+      }
+    }
+    if (bytes > budget_bytes) goto cleanup; /* not done: the groups go one by one */
+  }
+  int ds = L;
+  while (ds - 1 >= 1) {
+    double vol = 1.0;
+    for (int a = 0; a < 3; a++)
+      vol *= (double)hi[ds - 1][a] - lo[ds - 1][a];
+    if (vol > share_budget) break;
+    ds--;
+  }
+  if (ds >= L) goto cleanup; /* not even the start level fits */
+  uni.levels = L;
+  uni.passes = plan->params.passes;
+  uni.rule = plan->params.rule;
+  uni.stages = sch[0].stages;
+  for (int d = ds; d < L; d++) {
+    solid_mask_level *u = &uni.level[d];
+    for (int a = 0; a < 3; a++) {
+      u->box.o[a] = lo[d][a];
+      u->box.n[a] = hi[d][a] - lo[d][a];
+    }
+    u->need = coh_calloc(box_voxels(&u->box), 1, "shared mask");
+    if (!u->need) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    for (size_t i = 0; i < ng; i++) {
+      const solid_mask_level *m = &sch[i].level[d];
+      size_t p = 0;
+      for (int z = 0; z < m->box.n[2]; z++)
+        for (int y = 0; y < m->box.n[1]; y++) {
+          uint8_t *row =
+              u->need + (size_t)(m->box.o[0] - u->box.o[0]) +
+              (size_t)u->box.n[0] * ((size_t)(m->box.o[1] + y - u->box.o[1]) +
+                                     (size_t)u->box.n[1] * (size_t)(m->box.o[2] + z - u->box.o[2]));
+          for (int x = 0; x < m->box.n[0]; x++, p++)
+            if (m->need[p] > row[x]) row[x] = m->need[p];
+        }
+    }
+    size_t chain;
+    solid_level_counts(u, uni.passes, uni.rule, &uni.voxels[d], &uni.updates[d], &chain);
+  }
+  if (stats) stats->seconds_mask += coh_now_seconds() - t0;
+  COH_TRY(st, solid_synthesize_shared(plan, &uni, ds, &sh, stats));
+  for (size_t i = 0; i < ng; i++) {
+    const int cc = plan->cands->color_channels;
+    sums = coh_malloc(box_voxels(&g[i].box) * (size_t)cc * sizeof(uint16_t), "solid colours");
+    if (!sums) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    COH_TRY(st, solid_synthesize_scheduled(plan, &sch[i], &g[i].box, &sh, NULL, sums, stats));
+    store_group(plan, xyz, k, &g[i], sums, rgb8, rgbf);
+    free(sums);
+    sums = NULL;
+  }
+  *done = 1;
+cleanup:
+  free(mask);
   free(sums);
+  solid_shared_free(&sh);
+  solid_schedule_free(&uni);
+  for (size_t i = 0; i < built && i < ng; i++)
+    solid_schedule_free(&sch[i]);
+  if (built < ng && sch) solid_schedule_free(&sch[built]);
+  free(sch);
   return st;
 }
 
@@ -186,37 +310,54 @@ coh_status coh_solid_synthesize_voxels(coh_solid_plan *plan, const int32_t *xyz,
   if (!plan || (!xyz && count))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid voxels: NULL plan or coordinates");
   if (count == 0) return COH_SUCCESS;
+  coh_status st = COH_SUCCESS;
+  keyed *k = NULL;
+  group *g = NULL;
+  size_t ng = 0;
+  uint8_t *mask = NULL;
+  uint16_t *sums = NULL;
+  int done = 0;
+  COH_TRY(st, make_groups(xyz, count, plan->params.tile, &k, &g, &ng));
   if (stats) stats->requested += count;
-  voxels_job job = {plan, xyz, rgb8, rgbf, stats};
-  return group_voxels(xyz, count, plan->params.tile, synth_group, &job);
+  if (plan->params.share_coarse)
+    COH_TRY(st, synth_shared(plan, xyz, k, g, ng, rgb8, rgbf, stats, &done));
+  const int cc = plan->cands->color_channels;
+  for (size_t i = 0; i < ng && !done; i++) {
+    COH_TRY(st, group_mask(xyz, k, &g[i], &mask));
+    sums = coh_malloc(box_voxels(&g[i].box) * (size_t)cc * sizeof(uint16_t), "solid colours");
+    if (!sums) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    COH_TRY(st, solid_synthesize_tile(plan, &g[i].box, mask, NULL, sums, stats));
+    store_group(plan, xyz, k, &g[i], sums, rgb8, rgbf);
+    free(mask);
+    free(sums);
+    mask = NULL;
+    sums = NULL;
+  }
+cleanup:
+  free(mask);
+  free(sums);
+  free(k);
+  free(g);
+  return st;
 }
 
-typedef struct chain_job {
-  const coh_solid_params *params;
-  int levels;
-  coh_solid_stats *stats;
-} chain_job;
-
-static coh_status chain_group(void *user, const solid_box *box, const uint8_t *mask,
-                              const keyed *members, size_t count) {
-  (void)members;
-  (void)count;
-  chain_job *job = user;
+static coh_status chain_group(const coh_solid_params *params, int levels, const solid_box *box,
+                              const uint8_t *mask, coh_solid_stats *s) {
   solid_schedule sch;
-  coh_status st =
-      solid_schedule_build(box, mask, job->levels, job->params->passes, job->params->rule, &sch);
+  coh_status st = solid_schedule_build(box, mask, levels, params->passes, params->rule, &sch);
   if (st != COH_SUCCESS) return st;
-  coh_solid_stats *s = job->stats;
-  s->levels = job->levels;
+  s->levels = levels;
   s->chain += sch.chain;
   s->tiles++;
   size_t bytes = 0;
-  for (int d = 0; d < job->levels; d++) {
-    const int slot = job->levels - 1 - d;
+  for (int d = 0; d < levels; d++) {
+    const int slot = levels - 1 - d;
     s->level_voxels[slot] += sch.voxels[d];
     s->level_updates[slot] += sch.updates[d];
-    const solid_box *b = &sch.level[d].box;
-    bytes += (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2] * 26; /* mask + 2 states */
+    bytes += box_voxels(&sch.level[d].box) * 26; /* mask + 2 states */
   }
   if (bytes > s->peak_bytes) s->peak_bytes = bytes;
   solid_schedule_free(&sch);
@@ -234,6 +375,20 @@ coh_status coh_solid_chain(const coh_solid_params *params, int file_levels, cons
   if (st != COH_SUCCESS) return st;
   stats->requested += count;
   if (count == 0) return COH_SUCCESS;
-  chain_job job = {params, levels, stats};
-  return group_voxels(xyz, count, params->tile, chain_group, &job);
+  keyed *k = NULL;
+  group *g = NULL;
+  uint8_t *mask = NULL;
+  size_t ng = 0;
+  COH_TRY(st, make_groups(xyz, count, params->tile, &k, &g, &ng));
+  for (size_t i = 0; i < ng; i++) {
+    COH_TRY(st, group_mask(xyz, k, &g[i], &mask));
+    COH_TRY(st, chain_group(params, levels, &g[i].box, mask, stats));
+    free(mask);
+    mask = NULL;
+  }
+cleanup:
+  free(mask);
+  free(k);
+  free(g);
+  return st;
 }

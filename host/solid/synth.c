@@ -34,52 +34,43 @@ static coh_status lap(coh_solid_plan *plan, coh_solid_stats *stats, double *t, d
   return st;
 }
 
-coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
-                                 uint32_t *triples, uint16_t *sums, coh_solid_stats *stats) {
+/* Runs levels d_hi down to d_lo of a schedule. At d_hi = L - 1 the level is initialised (tiling +
+ * jitter), else upsampled from *prev (state over *prev_box with needs *prev_need), which is
+ * destroyed after use when own_parent. On return *prev, *prev_need, *prev_box hold level d_lo. */
+static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, int d_hi, int d_lo,
+                             coh_buffer **prev, coh_buffer **prev_need, solid_box *prev_box,
+                             int own_parent, accounting *acc, coh_solid_stats *stats, double *t) {
   coh_status st = COH_SUCCESS;
-  solid_schedule sch;
-  memset(&sch, 0, sizeof sch);
-  coh_buffer *prev = NULL, *prev_need = NULL, *a = NULL, *b = NULL, *need = NULL, *out = NULL;
-  coh_buffer *col = NULL;
-  uint32_t *host_state = NULL;
-  accounting acc = {0, 0};
-  solid_box prev_box = {{0, 0, 0}, {0, 0, 0}};
-  const double t_start = coh_now_seconds();
-  double t = t_start, dummy = 0.0;
+  coh_buffer *a = NULL, *b = NULL, *need = NULL, *col = NULL;
+  double dummy = 0.0;
   const int L = plan->levels;
   const coh_solid_params *p = &plan->params;
-
-  COH_TRY(st, solid_schedule_build(want, mask, L, p->passes, p->rule, &sch));
-  for (int d = 0; d < L; d++)
-    take(&acc, count_of(&sch.level[d].box));
-  if (stats) {
-    double now = coh_now_seconds();
-    stats->seconds_mask += now - t;
-    t = now;
-  }
-  const int Q = sch.stages;
-  for (int d = L - 1; d >= 0; d--) {
-    const solid_box *lb = &sch.level[d].box;
+  const int Q = sch->stages;
+  for (int d = d_hi; d >= d_lo; d--) {
+    const solid_box *lb = &sch->level[d].box;
     const size_t n = count_of(lb);
     COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
-    COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch.level[d].need));
+    COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch->level[d].need));
     COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &a));
     COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &b));
     const size_t ncol = n * (size_t)plan->cands->channels * sizeof(uint16_t);
     if (Q > 0) COH_TRY(st, coh_buffer_create(plan->ctx, ncol, &col));
-    take(&acc, n * 25 + (Q > 0 ? ncol : 0));
+    take(acc, n * 25 + (Q > 0 ? ncol : 0));
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
-      COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_init : &dummy));
+      COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_init : &dummy));
     } else {
-      COH_TRY(st, solid_enqueue_upsample(plan, prev, prev_need, &prev_box, a, need, lb, d));
-      COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_upsample : &dummy));
-      const size_t pn = count_of(&prev_box);
-      coh_buffer_destroy(&prev);
-      coh_buffer_destroy(&prev_need);
-      acc.live -= pn * 13;
+      COH_TRY(st, solid_enqueue_upsample(plan, *prev, *prev_need, prev_box, a, need, lb, d));
+      COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_upsample : &dummy));
+      if (own_parent) {
+        coh_buffer_destroy(prev);
+        coh_buffer_destroy(prev_need);
+        acc->live -= count_of(prev_box) * 13;
+      }
+      *prev = *prev_need = NULL;
+      own_parent = 1;
     }
-    double tl = t;
+    double tl = *t;
     for (int q = 1; q <= Q; q++) {
       COH_TRY(st, solid_enqueue_color(plan, a, lb, col, lb, d, plan->cands->channels));
       COH_TRY(st, solid_enqueue_correct(plan, a, b, need, col, lb, d, q,
@@ -88,30 +79,87 @@ coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, co
       a = b;
       b = tmp;
     }
-    COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_correct : &dummy));
+    COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_correct : &dummy));
     if (stats) {
       const int slot = L - 1 - d; /* coarsest first */
-      stats->seconds_level[slot] += t - tl;
-      stats->level_voxels[slot] += sch.voxels[d];
-      stats->level_updates[slot] += sch.updates[d];
+      stats->seconds_level[slot] += *t - tl;
+      stats->level_voxels[slot] += sch->voxels[d];
+      stats->level_updates[slot] += sch->updates[d];
     }
     coh_buffer_destroy(&b);
     coh_buffer_destroy(&col);
-    acc.live -= n * 12 + (Q > 0 ? ncol : 0);
-    prev = a;
+    acc->live -= n * 12 + (Q > 0 ? ncol : 0);
+    *prev = a;
     a = NULL;
-    prev_need = need;
+    *prev_need = need;
     need = NULL;
-    prev_box = *lb;
+    *prev_box = *lb;
+  }
+cleanup:
+  coh_buffer_destroy(&col);
+  coh_buffer_destroy(&a);
+  coh_buffer_destroy(&b);
+  coh_buffer_destroy(&need);
+  return st;
+}
+
+coh_status solid_synthesize_shared(coh_solid_plan *plan, const solid_schedule *sch, int ds,
+                                   solid_shared *out, coh_solid_stats *stats) {
+  memset(out, 0, sizeof *out);
+  accounting acc = {0, 0};
+  const double t0 = coh_now_seconds();
+  double t = t0;
+  coh_status st = run_levels(plan, sch, plan->levels - 1, ds, &out->state, &out->need, &out->box, 1,
+                             &acc, stats, &t);
+  out->ds = ds;
+  out->bytes = acc.peak;
+  if (stats) stats->seconds_total += t - t0;
+  if (st != COH_SUCCESS) solid_shared_free(out);
+  return st;
+}
+
+void solid_shared_free(solid_shared *sh) {
+  if (!sh) return;
+  coh_buffer_destroy(&sh->state);
+  coh_buffer_destroy(&sh->need);
+  memset(sh, 0, sizeof *sh);
+}
+
+coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule *sch,
+                                      const solid_box *want, const solid_shared *shared,
+                                      uint32_t *triples, uint16_t *sums, coh_solid_stats *stats) {
+  coh_status st = COH_SUCCESS;
+  coh_buffer *prev = NULL, *prev_need = NULL, *out = NULL;
+  uint32_t *host_state = NULL;
+  accounting acc = {shared ? shared->bytes : 0, shared ? shared->bytes : 0};
+  solid_box prev_box = {{0, 0, 0}, {0, 0, 0}};
+  const double t_start = coh_now_seconds();
+  double t = t_start;
+  const int L = plan->levels;
+  int d_hi = L - 1;
+  for (int d = 0; d < (shared ? shared->ds : L); d++)
+    take(&acc, count_of(&sch->level[d].box));
+  if (shared) { /* continue from the shared state of level ds (not ours to destroy) */
+    d_hi = shared->ds - 1;
+    prev = shared->state;
+    prev_need = shared->need;
+    prev_box = shared->box;
+  }
+  st =
+      run_levels(plan, sch, d_hi, 0, &prev, &prev_need, &prev_box, shared == NULL, &acc, stats, &t);
+  if (st != COH_SUCCESS) {
+    if (shared && prev == shared->state) prev = prev_need = NULL;
+    goto cleanup;
   }
 
-  const solid_box *fb = &sch.level[0].box;
+  const solid_box *fb = &sch->level[0].box;
   const int CC = plan->cands->color_channels;
   if (sums) {
     const size_t nc = count_of(want) * (size_t)CC * sizeof(uint16_t);
     COH_TRY(st, coh_buffer_create(plan->ctx, nc, &out));
     take(&acc, nc);
     COH_TRY(st, solid_enqueue_color(plan, prev, fb, out, want, 0, CC));
+    double dummy = 0.0;
     COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_color : &dummy));
     COH_TRY(st, coh_buffer_read(plan->ctx, out, 0, nc, sums));
   }
@@ -144,7 +192,7 @@ coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, co
     double now = coh_now_seconds();
     stats->seconds_transfer += now - t;
     stats->seconds_total += now - t_start;
-    stats->chain += sch.chain;
+    stats->chain += sch->chain;
     stats->tiles++;
     stats->levels = L;
     if (acc.peak > stats->peak_bytes) stats->peak_bytes = acc.peak;
@@ -152,12 +200,20 @@ coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, co
 cleanup:
   free(host_state);
   coh_buffer_destroy(&out);
-  coh_buffer_destroy(&col);
   coh_buffer_destroy(&prev);
   coh_buffer_destroy(&prev_need);
-  coh_buffer_destroy(&a);
-  coh_buffer_destroy(&b);
-  coh_buffer_destroy(&need);
+  return st;
+}
+
+coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
+                                 uint32_t *triples, uint16_t *sums, coh_solid_stats *stats) {
+  solid_schedule sch;
+  const double t0 = coh_now_seconds();
+  coh_status st =
+      solid_schedule_build(want, mask, plan->levels, plan->params.passes, plan->params.rule, &sch);
+  if (st != COH_SUCCESS) return st;
+  if (stats) stats->seconds_mask += coh_now_seconds() - t0;
+  st = solid_synthesize_scheduled(plan, &sch, want, NULL, triples, sums, stats);
   solid_schedule_free(&sch);
   return st;
 }

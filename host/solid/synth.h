@@ -34,6 +34,9 @@ coh_status solid_schedule_build(const solid_box *want, const uint8_t *desired, i
                                 int passes, coh_solid_read_rule rule, solid_schedule *out);
 void solid_schedule_free(solid_schedule *s);
 int solid_stage_count(int passes, coh_solid_read_rule rule);
+/* Voxels initialised/upsampled, corrections and chain contribution of one level's mask. */
+void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_rule rule,
+                        size_t *voxels, size_t *updates, size_t *chain);
 int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
 
 /* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
@@ -100,6 +103,24 @@ coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *l
  * channels, 0..765) of the finest-level box `want`, where `mask` (or everything) is valid. */
 coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
                                  uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
+
+/* Coarse levels shared by the tiles of one request: the state after the passes of level ds, over
+ * the union of the tiles' masks. A voxel's value depends only on its own dependency chain, so a
+ * tile that continues from the shared state gets the bits it would compute alone. */
+typedef struct solid_shared {
+  int ds;                   /* tiles compute levels ds-1 .. 0 */
+  coh_buffer *state, *need; /* level ds */
+  solid_box box;
+  size_t bytes; /* peak buffers of the shared synthesis */
+} solid_shared;
+/* sch: levels ds..levels-1 filled (the union masks), stages set. */
+coh_status solid_synthesize_shared(coh_solid_plan *plan, const solid_schedule *sch, int ds,
+                                   solid_shared *out, coh_solid_stats *stats);
+void solid_shared_free(solid_shared *sh);
+/* A tile from its schedule (levels 0..ds-1 used when shared, else all). */
+coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule *sch,
+                                      const solid_box *want, const solid_shared *shared,
+                                      uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
 
 /* ---- ops (synth_ops.c) and their twins (synth_ref.c) -------------------------------------- */
 coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,

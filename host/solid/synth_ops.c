@@ -147,6 +147,7 @@ void coh_solid_params_defaults(coh_solid_params *p) {
   p->k2_fine = 2;
   p->k3_fine = 4;
   p->tile = 64;
+  p->share_coarse = 1;
 }
 
 coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels) {

@@ -128,6 +128,8 @@ typedef struct coh_solid_params {
   int k2_fine, k3_fine;     /* at the finest level (default 2, 4) */
   int tile; /* large requests go in tiles of tile^3 finest voxels (default 64); voxel sets are cut
                by floor(v / tile), neighbouring tiles merged while their box stays <= tile^3 */
+  int share_coarse; /* the tiles of one voxel-set request synthesise their common coarse levels
+                       once (default 1); the results are the same bits either way */
 } coh_solid_params;
 
 COH_API void coh_solid_params_defaults(coh_solid_params *params);

@@ -121,6 +121,33 @@ static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
   CHECK(bad == 0, "%zu subset values differ from the full volume", bad);
   CHECK(bad_one == 0, "%zu single-voxel values differ from the full volume", bad_one);
 
+  /* The tile-8 groups of the subset share their coarse levels by default; without sharing each
+   * group computes its own: the same bits, more coarse voxels. */
+  coh_solid_params up;
+  coh_solid_params_defaults(&up);
+  up.seed = 5;
+  up.tile = 8;
+  up.share_coarse = 0;
+  coh_solid_plan *alone = NULL;
+  CHECK_OK(coh_solid_plan_create(ctx, c, &up, &alone));
+  if (alone) {
+    uint8_t subu[M * 3];
+    coh_solid_stats ss, su;
+    memset(&ss, 0, sizeof ss);
+    memset(&su, 0, sizeof su);
+    CHECK_OK(coh_solid_synthesize_voxels(tiny, rev, M, subr, NULL, &ss));
+    CHECK_OK(coh_solid_synthesize_voxels(alone, rev, M, subu, NULL, &su));
+    CHECK(memcmp(subr, subu, (size_t)M * (size_t)cc) == 0,
+          "shared coarse levels change the voxel values");
+    CHECK(ss.tiles == su.tiles && ss.tiles > 1, "%zu / %zu tiles", ss.tiles, su.tiles);
+    CHECK(ss.level_voxels[0] < su.level_voxels[0],
+          "sharing computes %zu start-level voxels, the tiles alone %zu", ss.level_voxels[0],
+          su.level_voxels[0]);
+    printf("coarse levels shared by %zu tiles: %zu start-level voxels instead of %zu\n", ss.tiles,
+           ss.level_voxels[0], su.level_voxels[0]);
+  }
+  coh_solid_plan_destroy(&alone);
+
   /* Axis-aligned cuts equal slices: z through z = k + 0.5 (columns x, rows y), x (columns y,
    * rows z), y (columns z, rows x). */
   const int k = 7, R = 16;
