@@ -27,6 +27,52 @@ static void store(const uint16_t *sums, size_t from, int cc, uint8_t *rgb8, floa
   }
 }
 
+static size_t box_voxels(const solid_box *b) {
+  return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
+}
+
+/* The tiles of a request: their boxes, masks (NULL: the whole box) and where results go. */
+typedef struct tile_job {
+  size_t count;
+  const solid_box *boxes;
+  coh_status (*mask)(void *user, size_t i, uint8_t **mask);
+  void (*store)(void *user, size_t i, const uint16_t *sums);
+  void *user;
+} tile_job;
+
+typedef struct box_user {
+  const coh_solid_plan *plan;
+  const solid_box *boxes;
+  const int32_t *origin, *size;
+  uint8_t *rgb8;
+  float *rgbf;
+} box_user;
+
+static coh_status box_mask(void *user, size_t i, uint8_t **mask) {
+  (void)user;
+  (void)i;
+  *mask = NULL; /* the whole tile */
+  return COH_SUCCESS;
+}
+
+static void box_store(void *user, size_t t, const uint16_t *sums) {
+  const box_user *u = user;
+  const solid_box *tb = &u->boxes[t];
+  const int cc = u->plan->cands->color_channels;
+  size_t i = 0;
+  for (int z = 0; z < tb->n[2]; z++)
+    for (int y = 0; y < tb->n[1]; y++)
+      for (int x = 0; x < tb->n[0]; x++, i++) {
+        const int32_t r[3] = {tb->o[0] - u->origin[0] + x, tb->o[1] - u->origin[1] + y,
+                              tb->o[2] - u->origin[2] + z};
+        size_t to =
+            (size_t)r[0] + (size_t)u->size[0] * ((size_t)r[1] + (size_t)u->size[1] * (size_t)r[2]);
+        store(sums, i, cc, u->rgb8, u->rgbf, to);
+      }
+}
+
+static coh_status synth_tiles(coh_solid_plan *plan, const tile_job *job, coh_solid_stats *stats);
+
 coh_status coh_solid_synthesize_box(coh_solid_plan *plan, const int32_t origin[3],
                                     const int32_t size[3], uint8_t *rgb8, float *rgbf,
                                     coh_solid_stats *stats) {
@@ -40,29 +86,27 @@ coh_status coh_solid_synthesize_box(coh_solid_plan *plan, const int32_t origin[3
         (st = check_coord((int64_t)origin[a] + size[a], "box")) != COH_SUCCESS)
       return st;
   }
-  const int T = plan->params.tile, cc = plan->cands->color_channels;
-  uint16_t *sums = coh_malloc((size_t)T * (size_t)T * (size_t)T * (size_t)cc * sizeof(uint16_t),
-                              "solid tile colours");
-  if (!sums) return COH_ERROR_OUT_OF_MEMORY;
-  if (stats) stats->requested += (size_t)size[0] * (size_t)size[1] * (size_t)size[2];
-  for (int32_t tz = 0; tz < size[2] && st == COH_SUCCESS; tz += T)
-    for (int32_t ty = 0; ty < size[1] && st == COH_SUCCESS; ty += T)
-      for (int32_t tx = 0; tx < size[0] && st == COH_SUCCESS; tx += T) {
-        solid_box tb = {{origin[0] + tx, origin[1] + ty, origin[2] + tz},
-                        {size[0] - tx < T ? size[0] - tx : T, size[1] - ty < T ? size[1] - ty : T,
-                         size[2] - tz < T ? size[2] - tz : T}};
-        st = solid_synthesize_tile(plan, &tb, NULL, NULL, sums, stats);
-        if (st != COH_SUCCESS) break;
-        size_t i = 0;
-        for (int z = 0; z < tb.n[2]; z++)
-          for (int y = 0; y < tb.n[1]; y++)
-            for (int x = 0; x < tb.n[0]; x++, i++) {
-              size_t to = (size_t)(tx + x) +
-                          (size_t)size[0] * ((size_t)(ty + y) + (size_t)size[1] * (size_t)(tz + z));
-              store(sums, i, cc, rgb8, rgbf, to);
-            }
+  const int T = plan->params.tile;
+  size_t nt = 1;
+  for (int a = 0; a < 3; a++)
+    nt *= (size_t)((size[a] + T - 1) / T);
+  solid_box *boxes = coh_malloc(nt * sizeof *boxes, "tile boxes");
+  if (!boxes) return COH_ERROR_OUT_OF_MEMORY;
+  size_t t = 0;
+  for (int32_t tz = 0; tz < size[2]; tz += T)
+    for (int32_t ty = 0; ty < size[1]; ty += T)
+      for (int32_t tx = 0; tx < size[0]; tx += T, t++) {
+        const solid_box tb = {{origin[0] + tx, origin[1] + ty, origin[2] + tz},
+                              {size[0] - tx < T ? size[0] - tx : T,
+                               size[1] - ty < T ? size[1] - ty : T,
+                               size[2] - tz < T ? size[2] - tz : T}};
+        boxes[t] = tb;
       }
-  free(sums);
+  if (stats) stats->requested += (size_t)size[0] * (size_t)size[1] * (size_t)size[2];
+  box_user u = {plan, boxes, origin, size, rgb8, rgbf};
+  tile_job job = {nt, boxes, box_mask, box_store, &u};
+  st = synth_tiles(plan, &job, stats);
+  free(boxes);
   return st;
 }
 
@@ -174,10 +218,6 @@ static coh_status group_mask(const int32_t *xyz, const keyed *k, const group *g,
   return COH_SUCCESS;
 }
 
-static size_t box_voxels(const solid_box *b) {
-  return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
-}
-
 /* Copies a group's colour sums to the caller's arrays. */
 static void store_group(const coh_solid_plan *plan, const int32_t *xyz, const keyed *k,
                         const group *g, const uint16_t *sums, uint8_t *rgb8, float *rgbf) {
@@ -197,9 +237,9 @@ static void store_group(const coh_solid_plan *plan, const int32_t *xyz, const ke
  * masks is taken at the levels ds.. where its bounding box stays within 2 max(tile, 64)^3, those
  * levels are synthesised once, and each group continues from them. Returns COH_SUCCESS with
  * *done = 0 when sharing does not apply (one group, no level to share, schedules too large). */
-static coh_status synth_shared(coh_solid_plan *plan, const int32_t *xyz, const keyed *k,
-                               const group *g, size_t ng, uint8_t *rgb8, float *rgbf,
-                               coh_solid_stats *stats, int *done) {
+
+static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_solid_stats *stats,
+                               int *done) {
   coh_status st = COH_SUCCESS;
   const int L = plan->levels, T = plan->params.tile > 64 ? plan->params.tile : 64;
   const double share_budget = 2.0 * T * T * T; /* voxels of a shared level's box (~16 MB) */
@@ -212,6 +252,7 @@ static coh_status synth_shared(coh_solid_plan *plan, const int32_t *xyz, const k
   memset(&uni, 0, sizeof uni);
   memset(&sh, 0, sizeof sh);
   *done = 0;
+  const size_t ng = job->count;
   if (ng < 2 || L < 2) return COH_SUCCESS;
   sch = coh_calloc(ng, sizeof *sch, "tile schedules");
   if (!sch) return COH_ERROR_OUT_OF_MEMORY;
@@ -223,9 +264,9 @@ static coh_status synth_shared(coh_solid_plan *plan, const int32_t *xyz, const k
       hi[d][a] = INT32_MIN;
     }
   for (; built < ng; built++) {
-    COH_TRY(st, group_mask(xyz, k, &g[built], &mask));
-    COH_TRY(st, solid_schedule_build(&g[built].box, mask, L, plan->params.passes, plan->params.rule,
-                                     &sch[built]));
+    COH_TRY(st, job->mask(job->user, built, &mask));
+    COH_TRY(st, solid_schedule_build(&job->boxes[built], mask, L, plan->params.passes,
+                                     plan->params.rule, &sch[built]));
     free(mask);
     mask = NULL;
     for (int d = 0; d < L; d++) {
@@ -282,13 +323,13 @@ static coh_status synth_shared(coh_solid_plan *plan, const int32_t *xyz, const k
   COH_TRY(st, solid_synthesize_shared(plan, &uni, ds, &sh, stats));
   for (size_t i = 0; i < ng; i++) {
     const int cc = plan->cands->color_channels;
-    sums = coh_malloc(box_voxels(&g[i].box) * (size_t)cc * sizeof(uint16_t), "solid colours");
+    sums = coh_malloc(box_voxels(&job->boxes[i]) * (size_t)cc * sizeof(uint16_t), "solid colours");
     if (!sums) {
       st = COH_ERROR_OUT_OF_MEMORY;
       goto cleanup;
     }
-    COH_TRY(st, solid_synthesize_scheduled(plan, &sch[i], &g[i].box, &sh, NULL, sums, stats));
-    store_group(plan, xyz, k, &g[i], sums, rgb8, rgbf);
+    COH_TRY(st, solid_synthesize_scheduled(plan, &sch[i], &job->boxes[i], &sh, NULL, sums, stats));
+    job->store(job->user, i, sums);
     free(sums);
     sums = NULL;
   }
@@ -305,32 +346,40 @@ cleanup:
   return st;
 }
 
-coh_status coh_solid_synthesize_voxels(coh_solid_plan *plan, const int32_t *xyz, size_t count,
-                                       uint8_t *rgb8, float *rgbf, coh_solid_stats *stats) {
-  if (!plan || (!xyz && count))
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid voxels: NULL plan or coordinates");
-  if (count == 0) return COH_SUCCESS;
+typedef struct voxels_user {
+  const coh_solid_plan *plan;
+  const int32_t *xyz;
+  const keyed *k;
+  const group *g;
+  uint8_t *rgb8;
+  float *rgbf;
+} voxels_user;
+
+static coh_status voxels_mask(void *user, size_t i, uint8_t **mask) {
+  const voxels_user *u = user;
+  return group_mask(u->xyz, u->k, &u->g[i], mask);
+}
+
+static void voxels_store(void *user, size_t i, const uint16_t *sums) {
+  const voxels_user *u = user;
+  store_group(u->plan, u->xyz, u->k, &u->g[i], sums, u->rgb8, u->rgbf);
+}
+
+/* Each tile alone (no sharing). */
+static coh_status synth_each(coh_solid_plan *plan, const tile_job *job, coh_solid_stats *stats) {
   coh_status st = COH_SUCCESS;
-  keyed *k = NULL;
-  group *g = NULL;
-  size_t ng = 0;
   uint8_t *mask = NULL;
   uint16_t *sums = NULL;
-  int done = 0;
-  COH_TRY(st, make_groups(xyz, count, plan->params.tile, &k, &g, &ng));
-  if (stats) stats->requested += count;
-  if (plan->params.share_coarse)
-    COH_TRY(st, synth_shared(plan, xyz, k, g, ng, rgb8, rgbf, stats, &done));
   const int cc = plan->cands->color_channels;
-  for (size_t i = 0; i < ng && !done; i++) {
-    COH_TRY(st, group_mask(xyz, k, &g[i], &mask));
-    sums = coh_malloc(box_voxels(&g[i].box) * (size_t)cc * sizeof(uint16_t), "solid colours");
+  for (size_t i = 0; i < job->count; i++) {
+    COH_TRY(st, job->mask(job->user, i, &mask));
+    sums = coh_malloc(box_voxels(&job->boxes[i]) * (size_t)cc * sizeof(uint16_t), "solid colours");
     if (!sums) {
       st = COH_ERROR_OUT_OF_MEMORY;
       goto cleanup;
     }
-    COH_TRY(st, solid_synthesize_tile(plan, &g[i].box, mask, NULL, sums, stats));
-    store_group(plan, xyz, k, &g[i], sums, rgb8, rgbf);
+    COH_TRY(st, solid_synthesize_tile(plan, &job->boxes[i], mask, NULL, sums, stats));
+    job->store(job->user, i, sums);
     free(mask);
     free(sums);
     mask = NULL;
@@ -339,6 +388,41 @@ coh_status coh_solid_synthesize_voxels(coh_solid_plan *plan, const int32_t *xyz,
 cleanup:
   free(mask);
   free(sums);
+  return st;
+}
+
+static coh_status synth_tiles(coh_solid_plan *plan, const tile_job *job, coh_solid_stats *stats) {
+  int done = 0;
+  coh_status st = COH_SUCCESS;
+  if (plan->params.share_coarse) st = synth_shared(plan, job, stats, &done);
+  if (st == COH_SUCCESS && !done) st = synth_each(plan, job, stats);
+  return st;
+}
+
+coh_status coh_solid_synthesize_voxels(coh_solid_plan *plan, const int32_t *xyz, size_t count,
+                                       uint8_t *rgb8, float *rgbf, coh_solid_stats *stats) {
+  if (!plan || (!xyz && count))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid voxels: NULL plan or coordinates");
+  if (count == 0) return COH_SUCCESS;
+  coh_status st = COH_SUCCESS;
+  keyed *k = NULL;
+  group *g = NULL;
+  solid_box *boxes = NULL;
+  size_t ng = 0;
+  COH_TRY(st, make_groups(xyz, count, plan->params.tile, &k, &g, &ng));
+  if (stats) stats->requested += count;
+  boxes = coh_malloc(ng * sizeof *boxes, "tile boxes");
+  if (!boxes) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  for (size_t i = 0; i < ng; i++)
+    boxes[i] = g[i].box;
+  voxels_user u = {plan, xyz, k, g, rgb8, rgbf};
+  tile_job job = {ng, boxes, voxels_mask, voxels_store, &u};
+  st = synth_tiles(plan, &job, stats);
+cleanup:
+  free(boxes);
   free(k);
   free(g);
   return st;
