@@ -64,7 +64,7 @@ static int usage(const char *sub, const char *what, const char *value) {
 
 typedef struct synth_opts {
   const char *cands, *seed, *passes, *levels, *rule, *jitter, *tile, *device;
-  int two_d, json, profile;
+  int two_d, no_share, json, profile;
 } synth_opts;
 
 #define SYNTH_OPTIONS(o)                                                                           \
@@ -76,6 +76,8 @@ typedef struct synth_opts {
       {"jitter", "A", &(o).jitter, NULL, "jitter amplitude scale, 0-8 (default 1)"},               \
       {"2d", NULL, NULL, &(o).two_d, "2D k-coherent candidates only (no 3D triples)"},             \
       {"tile", "T", &(o).tile, NULL, "finest-level tile edge of large requests (default 64)"},     \
+      {"no-share", NULL, NULL, &(o).no_share,                                                      \
+       "tiles compute their own coarse levels (same result, slower; for comparisons)"},            \
       {"device", "D", &(o).device, NULL, "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE...)"},    \
       {"json", NULL, NULL, &(o).json, "print a JSON report (voxel counts, chain, seconds)"}, {     \
     "profile", NULL, NULL, &(o).profile, "print a per-op timing table at the end"                  \
@@ -117,6 +119,7 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
     p->tile = (int)v;
   }
   if (o->two_d) p->use_3d = 0;
+  if (o->no_share) p->share_coarse = 0;
   return 0;
 }
 

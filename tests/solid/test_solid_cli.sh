@@ -68,6 +68,13 @@ cmp -s "$T/cut.png" "$T/s/z0000.png" && ok || bad "the cut differs from the matc
 expect 0 "cut at an angle" -- "$COH" solid cut --cands "$T/g.cands" --seed 4 \
   --plane 0,0,0,1,2,3 --res 24 --out "$T/cut2.png" --json
 grep -q '"chain"' "$T/out" && ok || bad "cut --json has no chain"
+expect 0 "cut at an angle, small tiles, coarse levels not shared" -- "$COH" solid cut \
+  --cands "$T/g.cands" --seed 4 --plane 0,0,0,1,2,3 --res 24 --tile 8 --no-share \
+  --out "$T/cut3.png"
+expect 0 "cut at an angle, small tiles, shared coarse levels" -- "$COH" solid cut \
+  --cands "$T/g.cands" --seed 4 --plane 0,0,0,1,2,3 --res 24 --tile 8 --out "$T/cut4.png"
+cmp -s "$T/cut2.png" "$T/cut3.png" && cmp -s "$T/cut2.png" "$T/cut4.png" && ok ||
+  bad "a cut depends on its tiles or on sharing their coarse levels"
 
 # A mesh surface.
 expect 0 "surface" -- "$COH" solid surface --cands "$T/g.cands" --seed 4 \
