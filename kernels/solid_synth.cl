@@ -44,15 +44,6 @@ inline int fdiv(int a, int b) {
   return (a % b != 0 && a < 0) ? q - 1 : q;
 }
 
-inline uint hash32(uint v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
 /* (u + du*step, v + dv*step) toroidally, without integer division: idx / w through the table's
  * magic multiplier, and one wrap, since |du*step| <= 2 * 2^(levels-1) < w (the coarsest level
  * keeps 4 pixels). Same values as the reference's % and solid_mod. */
@@ -65,30 +56,32 @@ inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
   return (uint)u + (uint)w * (uint)v;
 }
 
-inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, int *out) {
+/* The jitter displacement of voxel v from the Gaussians of its lattice cells, hashed on the host
+ * (host/solid/jitter.c: solid_jitter_cells): 5 ints per Gaussian, centre x, y, z in 1/16 voxel,
+ * width class, direction. */
+inline void jitter_at(__global const int *t, __global const int *cells, int per_cell, int3 c0,
+                      int3 cn, int3 v, int *out) {
   int sum[3] = {0, 0, 0};
   const int px = v.x * 16, py = v.y * 16, pz = v.z * 16;
   const int R = JIT_REACH, Rq = JIT_REACH * 16;
-  const uint hs = hash32(seed ^ 0x6a09e667u);
   for (int cz = fdiv(v.z - R, JIT_CELL); cz <= fdiv(v.z + R, JIT_CELL); cz++)
     for (int cy = fdiv(v.y - R, JIT_CELL); cy <= fdiv(v.y + R, JIT_CELL); cy++)
       for (int cx = fdiv(v.x - R, JIT_CELL); cx <= fdiv(v.x + R, JIT_CELL); cx++) {
-        const uint hc = hash32(hash32(hash32(hs ^ (uint)cx) ^ (uint)cy) ^ (uint)cz);
-        for (int i = 0; i < gaussians; i++) {
-          const uint hg = hash32(hc ^ ((uint)i * 0x9e3779b9u));
-          const int dx = px - (cx * 128 + (int)(hg & 127u));
-          const int dy = py - (cy * 128 + (int)((hg >> 7) & 127u));
-          const int dz = pz - (cz * 128 + (int)((hg >> 14) & 127u));
+        const size_t cell =
+            (size_t)(cx - c0.x) +
+            (size_t)cn.x * ((size_t)(cy - c0.y) + (size_t)cn.y * (size_t)(cz - c0.z));
+        __global const int *g = cells + cell * (size_t)per_cell * 5;
+        for (int i = 0; i < per_cell; i++, g += 5) {
+          const int dx = px - g[0], dy = py - g[1], dz = pz - g[2];
           if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
-          const int cls = (int)((hg >> 21) & 7u);
+          const int cls = g[3];
           const int r2 = dx * dx + dy * dy + dz * dz;
           if (r2 >= t[J_RC2 + cls]) continue;
           int idx = (r2 * t[J_M + cls]) / 65536;
           if (idx > JIT_EXP - 1) idx = JIT_EXP - 1;
           const int w = (t[J_EXP + idx] * t[J_AQ + cls]) / 32768;
-          const int dir = (int)(hash32(hg ^ 0x5bd1e995u) & 63u);
           for (int a = 0; a < 3; a++)
-            sum[a] += (w * t[J_DIR + 3 * dir + a]) / 4096;
+            sum[a] += (w * t[J_DIR + 3 * g[4] + a]) / 4096;
         }
       }
   for (int a = 0; a < 3; a++)
@@ -98,7 +91,8 @@ inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, i
 __kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
                              int oz, int nx, int ny, int nz, int d, uint seed, int gaussians,
                              __global const int *jit, __global const int *tbl,
-                             __global const uint *cand3) {
+                             __global const uint *cand3, __global const int *cells, int c0x,
+                             int c0y, int c0z, int cnx, int cny, int cnz) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
   __global uint *s = state + 3 * i;
@@ -110,7 +104,8 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
             z = (int)(i / ((size_t)nx * (size_t)ny));
   const int3 v = (int3)(ox + x, oy + y, oz + z);
   int j[3];
-  jitter_at(jit, seed, gaussians, v, j);
+  (void)seed; /* the cells carry it */
+  jitter_at(jit, cells, gaussians, (int3)(c0x, c0y, c0z), (int3)(cnx, cny, cnz), v, j);
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
   const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];

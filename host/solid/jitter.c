@@ -66,3 +66,63 @@ void solid_jitter_at(const int32_t *t, uint32_t seed, int per_cell, const int32_
   for (int a = 0; a < 3; a++)
     out[a] = solid_floor_div(sum[a] + 128, 256);
 }
+
+void solid_jitter_cell_range(const int32_t o[3], const int32_t n[3], int32_t c0[3], int32_t cn[3]) {
+  for (int a = 0; a < 3; a++) {
+    c0[a] = solid_floor_div(o[a] - SOLID_JIT_REACH, SOLID_JIT_CELL);
+    cn[a] = solid_floor_div(o[a] + n[a] - 1 + SOLID_JIT_REACH, SOLID_JIT_CELL) - c0[a] + 1;
+  }
+}
+
+void solid_jitter_cells(uint32_t seed, int per_cell, const int32_t c0[3], const int32_t cn[3],
+                        int32_t *out) {
+  const uint32_t hs = solid_hash32(seed ^ 0x6a09e667u);
+  size_t k = 0;
+  for (int32_t cz = c0[2]; cz < c0[2] + cn[2]; cz++)
+    for (int32_t cy = c0[1]; cy < c0[1] + cn[1]; cy++)
+      for (int32_t cx = c0[0]; cx < c0[0] + cn[0]; cx++) {
+        const uint32_t hc = solid_hash32(
+            solid_hash32(solid_hash32(hs ^ (uint32_t)cx) ^ (uint32_t)cy) ^ (uint32_t)cz);
+        for (int i = 0; i < per_cell; i++, k += SOLID_JIT_ENTRY) {
+          const uint32_t hg = solid_hash32(hc ^ ((uint32_t)i * 0x9e3779b9u));
+          out[k + 0] = cx * 128 + (int32_t)(hg & 127u);
+          out[k + 1] = cy * 128 + (int32_t)((hg >> 7) & 127u);
+          out[k + 2] = cz * 128 + (int32_t)((hg >> 14) & 127u);
+          out[k + 3] = (int32_t)((hg >> 21) & 7u);
+          out[k + 4] = (int32_t)(solid_hash32(hg ^ 0x5bd1e995u) & (SOLID_JIT_DIRS - 1));
+        }
+      }
+}
+
+void solid_jitter_from_cells(const int32_t *t, const int32_t *cells, int per_cell,
+                             const int32_t c0[3], const int32_t cn[3], const int32_t v[3],
+                             int32_t out[3]) {
+  int32_t sum[3] = {0, 0, 0};
+  const int32_t pos[3] = {v[0] * 16, v[1] * 16, v[2] * 16};
+  const int32_t R = SOLID_JIT_REACH, Rq = SOLID_JIT_REACH * 16;
+  for (int32_t cz = solid_floor_div(v[2] - R, SOLID_JIT_CELL);
+       cz <= solid_floor_div(v[2] + R, SOLID_JIT_CELL); cz++)
+    for (int32_t cy = solid_floor_div(v[1] - R, SOLID_JIT_CELL);
+         cy <= solid_floor_div(v[1] + R, SOLID_JIT_CELL); cy++)
+      for (int32_t cx = solid_floor_div(v[0] - R, SOLID_JIT_CELL);
+           cx <= solid_floor_div(v[0] + R, SOLID_JIT_CELL); cx++) {
+        const size_t cell =
+            (size_t)(cx - c0[0]) +
+            (size_t)cn[0] * ((size_t)(cy - c0[1]) + (size_t)cn[1] * (size_t)(cz - c0[2]));
+        const int32_t *g = cells + cell * (size_t)per_cell * SOLID_JIT_ENTRY;
+        for (int i = 0; i < per_cell; i++, g += SOLID_JIT_ENTRY) {
+          const int32_t dx = pos[0] - g[0], dy = pos[1] - g[1], dz = pos[2] - g[2];
+          if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
+          const int cls = g[3];
+          const int32_t r2 = dx * dx + dy * dy + dz * dz;
+          if (r2 >= t[SOLID_J_RC2 + cls]) continue;
+          int32_t idx = (r2 * t[SOLID_J_M + cls]) / 65536;
+          if (idx > SOLID_JIT_EXP - 1) idx = SOLID_JIT_EXP - 1;
+          const int32_t w = (t[SOLID_J_EXP + idx] * t[SOLID_J_AQ + cls]) / 32768;
+          for (int a = 0; a < 3; a++)
+            sum[a] += (w * t[SOLID_J_DIR + 3 * g[4] + a]) / 4096;
+        }
+      }
+  for (int a = 0; a < 3; a++)
+    out[a] = solid_floor_div(sum[a] + 128, 256);
+}

@@ -85,6 +85,17 @@ void solid_jitter_table(float amplitude, int32_t *table);
  * per_cell: Gaussians per lattice cell (the plan passes (G + 4) / 8 for G per 16^3). */
 void solid_jitter_at(const int32_t *table, uint32_t seed, int per_cell, const int32_t v[3],
                      int32_t out[3]);
+/* The Gaussians of the lattice cells [c0, c0 + cn), hashed once per request instead of once per
+ * voxel: per cell and Gaussian, its centre (x, y, z in 1/16 voxel), width class and direction.
+ * solid_jitter_cell_range gives the cells the voxels of a box can reach; solid_jitter_from_cells
+ * evaluates a voxel from them with the same arithmetic, in the same order, as solid_jitter_at. */
+#define SOLID_JIT_ENTRY 5
+void solid_jitter_cell_range(const int32_t o[3], const int32_t n[3], int32_t c0[3], int32_t cn[3]);
+void solid_jitter_cells(uint32_t seed, int per_cell, const int32_t c0[3], const int32_t cn[3],
+                        int32_t *out);
+void solid_jitter_from_cells(const int32_t *table, const int32_t *cells, int per_cell,
+                             const int32_t c0[3], const int32_t cn[3], const int32_t v[3],
+                             int32_t out[3]);
 
 /* ---- the plan ----------------------------------------------------------------------------- */
 struct coh_solid_plan {

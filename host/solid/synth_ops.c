@@ -11,7 +11,8 @@
 #define I COH_ARG_I32
 #define U COH_ARG_U32
 
-static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, U, I, B, B, B};
+static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, U, I,
+                                        B, B, B, B, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I,
                                            I, I, I, I, I, B, B, B, B, B};
@@ -50,23 +51,38 @@ static coh_range range_of(size_t n) {
 
 coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
                               const solid_box *b, int d) {
-  const coh_arg args[] = {COH_ARG_BUF(state),
-                          COH_ARG_BUF(need),
-                          COH_ARG_INT(b->o[0]),
-                          COH_ARG_INT(b->o[1]),
-                          COH_ARG_INT(b->o[2]),
-                          COH_ARG_INT(b->n[0]),
-                          COH_ARG_INT(b->n[1]),
-                          COH_ARG_INT(b->n[2]),
-                          COH_ARG_INT(d),
-                          COH_ARG_UINT(plan->params.seed),
-                          COH_ARG_INT((plan->params.jitter_gaussians + 4) / 8),
-                          COH_ARG_BUF(plan->jit),
-                          COH_ARG_BUF(plan->tbl),
-                          COH_ARG_BUF(plan->cand3)};
-  const size_t n = count_of(b);
-  const coh_range r = range_of(n);
-  return coh_op_enqueue(plan->ctx, &init_op, args, &r, n * 13, 0, NULL, NULL);
+  /* The jitter's Gaussians of every lattice cell the box reaches, hashed once here. */
+  const int per_cell = (plan->params.jitter_gaussians + 4) / 8;
+  int32_t c0[3], cn[3];
+  solid_jitter_cell_range(b->o, b->n, c0, cn);
+  const size_t entries =
+      (size_t)cn[0] * (size_t)cn[1] * (size_t)cn[2] * (size_t)per_cell * SOLID_JIT_ENTRY;
+  int32_t *table = coh_malloc((entries ? entries : 1) * sizeof(int32_t), "jitter cells");
+  coh_buffer *cells = NULL;
+  if (!table) return COH_ERROR_OUT_OF_MEMORY;
+  solid_jitter_cells(plan->params.seed, per_cell, c0, cn, table);
+  coh_status st = coh_buffer_create(plan->ctx, (entries ? entries : 1) * sizeof(int32_t), &cells);
+  if (st == COH_SUCCESS)
+    st = coh_buffer_write(plan->ctx, cells, 0, entries * sizeof(int32_t), table);
+  free(table);
+  if (st == COH_SUCCESS) {
+    const coh_arg args[] = {COH_ARG_BUF(state),     COH_ARG_BUF(need),
+                            COH_ARG_INT(b->o[0]),   COH_ARG_INT(b->o[1]),
+                            COH_ARG_INT(b->o[2]),   COH_ARG_INT(b->n[0]),
+                            COH_ARG_INT(b->n[1]),   COH_ARG_INT(b->n[2]),
+                            COH_ARG_INT(d),         COH_ARG_UINT(plan->params.seed),
+                            COH_ARG_INT(per_cell),  COH_ARG_BUF(plan->jit),
+                            COH_ARG_BUF(plan->tbl), COH_ARG_BUF(plan->cand3),
+                            COH_ARG_BUF(cells),     COH_ARG_INT(c0[0]),
+                            COH_ARG_INT(c0[1]),     COH_ARG_INT(c0[2]),
+                            COH_ARG_INT(cn[0]),     COH_ARG_INT(cn[1]),
+                            COH_ARG_INT(cn[2])};
+    const size_t n = count_of(b);
+    const coh_range r = range_of(n);
+    st = coh_op_enqueue(plan->ctx, &init_op, args, &r, n * 13, 0, NULL, NULL);
+  }
+  coh_buffer_destroy(&cells); /* OpenCL keeps it until the kernel has run */
+  return st;
 }
 
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,

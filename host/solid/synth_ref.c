@@ -50,6 +50,9 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
   const int32_t *jit = coh_ref_ptr(args[11]);
   const int32_t *tbl = coh_ref_ptr(args[12]);
   const uint32_t *cand3 = coh_ref_ptr(args[13]);
+  const int32_t *cells = coh_ref_ptr(args[14]);
+  const int32_t c0[3] = {args[15].v.i32, args[16].v.i32, args[17].v.i32};
+  const int32_t cn[3] = {args[18].v.i32, args[19].v.i32, args[20].v.i32};
   const int k3max = tbl[4];
   const lvl lx = level_of(tbl, d, 0), ly = level_of(tbl, d, 1), lz = level_of(tbl, d, 2);
   size_t i = 0;
@@ -63,7 +66,8 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
         }
         const int32_t v[3] = {o[0] + x, o[1] + y, o[2] + z};
         int32_t j[3];
-        solid_jitter_at(jit, seed, gaussians, v, j);
+        (void)seed; /* the cells carry it */
+        solid_jitter_from_cells(jit, cells, gaussians, c0, cn, v, j);
         const int32_t u[3] = {v[0] + j[0], v[1] + j[1], v[2] + j[2]};
         /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled. */
         const uint32_t p = (uint32_t)solid_mod(u[0] * lz.step, lz.w) +

@@ -287,6 +287,29 @@ static void test_jitter(void) {
   }
   mag /= K;
   step /= K;
+  /* The kernels evaluate the jitter from per-request tables of the cells' Gaussians: the same
+   * displacement as the direct evaluation, for every voxel of a box. */
+  const int32_t bo[3] = {-21, 5, -40}, bn[3] = {23, 9, 17};
+  int32_t c0[3], cn[3];
+  solid_jitter_cell_range(bo, bn, c0, cn);
+  const size_t entries = (size_t)cn[0] * cn[1] * cn[2] * 25 * SOLID_JIT_ENTRY;
+  int32_t *cells = malloc(entries * sizeof *cells);
+  size_t differ = 0;
+  if (cells) {
+    solid_jitter_cells(3, 25, c0, cn, cells);
+    for (int z = 0; z < bn[2]; z++)
+      for (int y = 0; y < bn[1]; y++)
+        for (int x = 0; x < bn[0]; x++) {
+          const int32_t v[3] = {bo[0] + x, bo[1] + y, bo[2] + z};
+          int32_t a[3], b[3];
+          solid_jitter_at(t1, 3, 25, v, a);
+          solid_jitter_from_cells(t1, cells, 25, c0, cn, v, b);
+          differ += a[0] != b[0] || a[1] != b[1] || a[2] != b[2];
+        }
+  }
+  free(cells);
+  CHECK(cells != NULL && differ == 0, "%zu jitter displacements from the cell table differ",
+        differ);
   printf("jitter: mean displacement %.2f voxels, mean change to the next voxel %.2f\n", mag, step);
   CHECK(zero, "amplitude 0 gives no displacement");
   CHECK(mag > 0.3 && mag < 6.0, "mean displacement %.2f voxels", mag);
