@@ -19,6 +19,7 @@
 #define T_CAND3 8
 #define T_QSTEP 9
 #define T_QLO 10
+#define T_MAGIC 18
 #define MAX_D2 8
 #define MAX_CH 4
 
@@ -43,61 +44,44 @@ inline int fdiv(int a, int b) {
   return (a % b != 0 && a < 0) ? q - 1 : q;
 }
 
-inline uint hash32(uint v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
+/* (u + du*step, v + dv*step) toroidally, without integer division: idx / w through the table's
+ * magic multiplier, and one wrap, since |du*step| <= 2 * 2^(levels-1) < w (the coarsest level
+ * keeps 4 pixels). Same values as the reference's % and solid_mod. */
 inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
-  int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
-  int u = (int)(idx % (uint)w), v = (int)(idx / (uint)w);
-  u = pmod(u + du * step, w);
-  v = pmod(v + dv * step, h);
+  const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
+  const uint vq = mul_hi(idx, (uint)tbl[t + T_MAGIC]);
+  int u = (int)(idx - vq * (uint)w) + du * step, v = (int)vq + dv * step;
+  u = u < 0 ? u + w : u >= w ? u - w : u;
+  v = v < 0 ? v + h : v >= h ? v - h : v;
   return (uint)u + (uint)w * (uint)v;
 }
 
-/* Volume offset of the in-plane offset (du, dv) of exemplar e: E_x (y, z), E_y (z, x), E_z (x, y).
- */
-inline int3 plane_offset(int e, int du, int dv) {
-  return (int3)(e == 0   ? 0
-                : e == 1 ? dv
-                         : du,
-                e == 0   ? du
-                : e == 1 ? 0
-                         : dv,
-                e == 0   ? dv
-                : e == 1 ? du
-                         : 0);
-}
-
-inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, int *out) {
+/* The jitter displacement of voxel v from the Gaussians of its lattice cells, hashed on the host
+ * (host/solid/jitter.c: solid_jitter_cells): 5 ints per Gaussian, centre x, y, z in 1/16 voxel,
+ * width class, direction. */
+inline void jitter_at(__global const int *t, __global const int *cells, int per_cell, int3 c0,
+                      int3 cn, int3 v, int *out) {
   int sum[3] = {0, 0, 0};
   const int px = v.x * 16, py = v.y * 16, pz = v.z * 16;
   const int R = JIT_REACH, Rq = JIT_REACH * 16;
-  const uint hs = hash32(seed ^ 0x6a09e667u);
   for (int cz = fdiv(v.z - R, JIT_CELL); cz <= fdiv(v.z + R, JIT_CELL); cz++)
     for (int cy = fdiv(v.y - R, JIT_CELL); cy <= fdiv(v.y + R, JIT_CELL); cy++)
       for (int cx = fdiv(v.x - R, JIT_CELL); cx <= fdiv(v.x + R, JIT_CELL); cx++) {
-        const uint hc = hash32(hash32(hash32(hs ^ (uint)cx) ^ (uint)cy) ^ (uint)cz);
-        for (int i = 0; i < gaussians; i++) {
-          const uint hg = hash32(hc ^ ((uint)i * 0x9e3779b9u));
-          const int dx = px - (cx * 128 + (int)(hg & 127u));
-          const int dy = py - (cy * 128 + (int)((hg >> 7) & 127u));
-          const int dz = pz - (cz * 128 + (int)((hg >> 14) & 127u));
+        const size_t cell =
+            (size_t)(cx - c0.x) +
+            (size_t)cn.x * ((size_t)(cy - c0.y) + (size_t)cn.y * (size_t)(cz - c0.z));
+        __global const int *g = cells + cell * (size_t)per_cell * 5;
+        for (int i = 0; i < per_cell; i++, g += 5) {
+          const int dx = px - g[0], dy = py - g[1], dz = pz - g[2];
           if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
-          const int cls = (int)((hg >> 21) & 7u);
+          const int cls = g[3];
           const int r2 = dx * dx + dy * dy + dz * dz;
           if (r2 >= t[J_RC2 + cls]) continue;
           int idx = (r2 * t[J_M + cls]) / 65536;
           if (idx > JIT_EXP - 1) idx = JIT_EXP - 1;
           const int w = (t[J_EXP + idx] * t[J_AQ + cls]) / 32768;
-          const int dir = (int)(hash32(hg ^ 0x5bd1e995u) & 63u);
           for (int a = 0; a < 3; a++)
-            sum[a] += (w * t[J_DIR + 3 * dir + a]) / 4096;
+            sum[a] += (w * t[J_DIR + 3 * g[4] + a]) / 4096;
         }
       }
   for (int a = 0; a < 3; a++)
@@ -107,7 +91,8 @@ inline void jitter_at(__global const int *t, uint seed, int gaussians, int3 v, i
 __kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
                              int oz, int nx, int ny, int nz, int d, uint seed, int gaussians,
                              __global const int *jit, __global const int *tbl,
-                             __global const uint *cand3) {
+                             __global const uint *cand3, __global const int *cells, int c0x,
+                             int c0y, int c0z, int cnx, int cny, int cnz) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
   __global uint *s = state + 3 * i;
@@ -119,7 +104,8 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
             z = (int)(i / ((size_t)nx * (size_t)ny));
   const int3 v = (int3)(ox + x, oy + y, oz + z);
   int j[3];
-  jitter_at(jit, seed, gaussians, v, j);
+  (void)seed; /* the cells carry it */
+  jitter_at(jit, cells, gaussians, (int3)(c0x, c0y, c0z), (int3)(cnx, cny, cnz), v, j);
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
   const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];
@@ -174,12 +160,19 @@ inline int code_distance(__global const uchar *a, const int *b, int d2) {
   return s;
 }
 
-__kernel void coh_solid_correct(__global const uint *in, __global uint *out,
-                                __global const uchar *need, __global const ushort *col, int ox,
-                                int oy, int oz, int nx, int ny, int nz, int d, int q, int cls,
-                                int use3d, int K2, int K3, __global const int *tbl,
-                                __global const short *basis, __global const uchar *codes,
-                                __global const uint *cand2, __global const uint *cand3) {
+#define CORRECT_ARGS                                                                               \
+  __global const uint *in, __global uint *out, __global const uchar *need,                         \
+      __global const ushort *col, int ox, int oy, int oz, int nx, int ny, int nz, int d, int q,    \
+      int cls, int use3d, int K2, int K3, __global const int *tbl, __global const short *basis,    \
+      __global const uchar *codes, __global const uint *cand2, __global const uint *cand3
+#define CORRECT_PASS                                                                               \
+  in, out, need, col, ox, oy, oz, nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2,  \
+      cand3
+
+/* One voxel's correction. C (channels) and D2 (PCA dimensions) are arguments so that the
+ * kernels below can fix them at compile time (unrolled projections); the generic kernel reads
+ * them from the table. The arithmetic is the same in every variant. */
+__attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int C, const int D2) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
   const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
@@ -192,9 +185,16 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
     out[3 * i + 2] = in[3 * i + 2];
     return;
   }
-  const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
+  const int k2max = tbl[3], k3max = tbl[4];
   const int slots = 25 * C;
   const int t0 = tbl_at(d, 0), t1 = tbl_at(d, 1), t2 = tbl_at(d, 2);
+  /* Box-relative neighbour indices by strides. The schedule keeps the 61-voxel shape of every
+   * voxel that gets here inside the box (cpu-ref fails otherwise); clamping the centre keeps even
+   * a broken schedule from reading outside the buffers. */
+  const long sx = 1, sy = nx, sz = (long)nx * (long)ny;
+  const long ic =
+      (long)clamp(x, 2, nx - 3) + sy * (long)clamp(y, 2, ny - 3) + sz * (long)clamp(z, 2, nz - 3);
+  const long su[3] = {sy, sz, sx}, sv[3] = {sz, sx, sy}; /* E_x (y, z), E_y (z, x), E_z (x, y) */
 
   /* The current 3-neighbourhood (colour sums of the previous stage), plane by plane, projected
    * on each exemplar's basis and quantised like the exemplar codes. */
@@ -207,11 +207,7 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
     int slot = 0;
     for (int dv = -2; dv <= 2; dv++)
       for (int du = -2; du <= 2; du++, slot++) {
-        const int3 off = plane_offset(e, du, dv);
-        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
-                  rz = clamp(z + off.z, 0, nz - 1);
-        __global const ushort *cv =
-            col + ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz)) * (size_t)C;
+        __global const ushort *cv = col + (ic + du * su[e] + dv * sv[e]) * C;
         for (int c = 0; c < C; c++) {
           const int val = (int)cv[c];
           __global const short *b = basis + tbl[te + T_BASIS] + slot * C + c;
@@ -234,11 +230,8 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
     best2[e] = 0;
     for (int dv = -1; dv <= 1; dv++)
       for (int du = -1; du <= 1; du++) {
-        const int3 off = plane_offset(e, du, dv);
-        const int rx = clamp(x + off.x, 0, nx - 1), ry = clamp(y + off.y, 0, ny - 1),
-                  rz = clamp(z + off.z, 0, nz - 1);
-        const size_t j = (size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz);
-        const uint p = move_px(tbl, te, in[3 * j + (size_t)e], -du, -dv);
+        const long j = ic + du * su[e] + dv * sv[e];
+        const uint p = move_px(tbl, te, in[3 * j + e], -du, -dv);
         for (int k = 0; k < K2; k++) {
           const uint c = cand2[c2off + (size_t)p * (size_t)k2max + (size_t)k];
           const int dist = code_distance(codes + coff + (size_t)c * (size_t)D2, vcode[e], D2);
@@ -260,15 +253,18 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
   uint r0 = 0, r1 = 0, r2 = 0;
   for (int e = 0; e < 3; e++) {
     const int te = tbl_at(d, e);
+    const int e1 = e == 2 ? 0 : e + 1, e2 = e == 0 ? 2 : e - 1;
     __global const uint *base = cand3 + tbl[te + T_CAND3] + (size_t)best2[e] * (size_t)k3max * 2;
+    /* the term of the list's own exemplar is the same for all its candidates */
+    const int own = code_distance(codes + cofs[e] + (size_t)best2[e] * (size_t)D2, vcode[e], D2);
     for (int k = 0; k < K3; k++) {
       uint t[3];
       t[e] = best2[e];
-      t[(e + 1) % 3] = base[2 * k];
-      t[(e + 2) % 3] = base[2 * k + 1];
-      int dist = 0;
-      for (int f = 0; f < 3; f++)
-        dist += code_distance(codes + cofs[f] + (size_t)t[f] * (size_t)D2, vcode[f], D2);
+      t[e1] = base[2 * k];
+      t[e2] = base[2 * k + 1];
+      const int dist = own +
+                       code_distance(codes + cofs[e1] + (size_t)t[e1] * (size_t)D2, vcode[e1], D2) +
+                       code_distance(codes + cofs[e2] + (size_t)t[e2] * (size_t)D2, vcode[e2], D2);
       if (dist < best) {
         best = dist;
         r0 = t[0];
@@ -281,6 +277,10 @@ __kernel void coh_solid_correct(__global const uint *in, __global uint *out,
   out[3 * i + 1] = r1;
   out[3 * i + 2] = r2;
 }
+
+__kernel void coh_solid_correct(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, tbl[0], tbl[2]); }
+__kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 1, 4); }
+__kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 3, 4); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
  * the three exemplar values at each voxel's triple. Used for the outputs (level 0, colour

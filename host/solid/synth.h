@@ -34,6 +34,9 @@ coh_status solid_schedule_build(const solid_box *want, const uint8_t *desired, i
                                 int passes, coh_solid_read_rule rule, solid_schedule *out);
 void solid_schedule_free(solid_schedule *s);
 int solid_stage_count(int passes, coh_solid_read_rule rule);
+/* Voxels initialised/upsampled, corrections and chain contribution of one level's mask. */
+void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_rule rule,
+                        size_t *voxels, size_t *updates, size_t *chain);
 int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
 
 /* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
@@ -50,8 +53,15 @@ enum {
   SOLID_T_CAND2,
   SOLID_T_CAND3,
   SOLID_T_QSTEP,
-  SOLID_T_QLO /* 8 entries */
+  SOLID_T_QLO,                               /* 8 entries */
+  SOLID_T_MAGIC = SOLID_T_QLO + SOLID_MAX_D2 /* ceil(2^32 / w): idx / w = mul_hi(idx, magic) */
 };
+/* The multiplier that divides by w without a division in the kernels: for idx < 2^18 and
+ * 4 <= w <= 512, idx / w == (idx * magic) >> 32 (the error idx * (magic - 2^32 / w) / 2^32 is
+ * below 2^-14, less than 1 / w). Tested exhaustively. */
+static inline uint32_t solid_div_magic(int w) {
+  return (uint32_t)((((uint64_t)1 << 32) + (uint64_t)w - 1) / (uint64_t)w);
+}
 static inline int solid_tbl_entry(int d, int e) {
   return SOLID_TBL_HEAD + (d * 3 + e) * SOLID_TBL_ENTRY;
 }
@@ -75,6 +85,17 @@ void solid_jitter_table(float amplitude, int32_t *table);
  * per_cell: Gaussians per lattice cell (the plan passes (G + 4) / 8 for G per 16^3). */
 void solid_jitter_at(const int32_t *table, uint32_t seed, int per_cell, const int32_t v[3],
                      int32_t out[3]);
+/* The Gaussians of the lattice cells [c0, c0 + cn), hashed once per request instead of once per
+ * voxel: per cell and Gaussian, its centre (x, y, z in 1/16 voxel), width class and direction.
+ * solid_jitter_cell_range gives the cells the voxels of a box can reach; solid_jitter_from_cells
+ * evaluates a voxel from them with the same arithmetic, in the same order, as solid_jitter_at. */
+#define SOLID_JIT_ENTRY 5
+void solid_jitter_cell_range(const int32_t o[3], const int32_t n[3], int32_t c0[3], int32_t cn[3]);
+void solid_jitter_cells(uint32_t seed, int per_cell, const int32_t c0[3], const int32_t cn[3],
+                        int32_t *out);
+void solid_jitter_from_cells(const int32_t *table, const int32_t *cells, int per_cell,
+                             const int32_t c0[3], const int32_t cn[3], const int32_t v[3],
+                             int32_t out[3]);
 
 /* ---- the plan ----------------------------------------------------------------------------- */
 struct coh_solid_plan {
@@ -93,6 +114,24 @@ coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *l
  * channels, 0..765) of the finest-level box `want`, where `mask` (or everything) is valid. */
 coh_status solid_synthesize_tile(coh_solid_plan *plan, const solid_box *want, const uint8_t *mask,
                                  uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
+
+/* Coarse levels shared by the tiles of one request: the state after the passes of level ds, over
+ * the union of the tiles' masks. A voxel's value depends only on its own dependency chain, so a
+ * tile that continues from the shared state gets the bits it would compute alone. */
+typedef struct solid_shared {
+  int ds;                   /* tiles compute levels ds-1 .. 0 */
+  coh_buffer *state, *need; /* level ds */
+  solid_box box;
+  size_t bytes; /* peak buffers of the shared synthesis */
+} solid_shared;
+/* sch: levels ds..levels-1 filled (the union masks), stages set. */
+coh_status solid_synthesize_shared(coh_solid_plan *plan, const solid_schedule *sch, int ds,
+                                   solid_shared *out, coh_solid_stats *stats);
+void solid_shared_free(solid_shared *sh);
+/* A tile from its schedule (levels 0..ds-1 used when shared, else all). */
+coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule *sch,
+                                      const solid_box *want, const solid_shared *shared,
+                                      uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
 
 /* ---- ops (synth_ops.c) and their twins (synth_ref.c) -------------------------------------- */
 coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,

@@ -121,6 +121,33 @@ static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
   CHECK(bad == 0, "%zu subset values differ from the full volume", bad);
   CHECK(bad_one == 0, "%zu single-voxel values differ from the full volume", bad_one);
 
+  /* The tile-8 groups of the subset share their coarse levels by default; without sharing each
+   * group computes its own: the same bits, more coarse voxels. */
+  coh_solid_params up;
+  coh_solid_params_defaults(&up);
+  up.seed = 5;
+  up.tile = 8;
+  up.share_coarse = 0;
+  coh_solid_plan *alone = NULL;
+  CHECK_OK(coh_solid_plan_create(ctx, c, &up, &alone));
+  if (alone) {
+    uint8_t subu[M * 3];
+    coh_solid_stats ss, su;
+    memset(&ss, 0, sizeof ss);
+    memset(&su, 0, sizeof su);
+    CHECK_OK(coh_solid_synthesize_voxels(tiny, rev, M, subr, NULL, &ss));
+    CHECK_OK(coh_solid_synthesize_voxels(alone, rev, M, subu, NULL, &su));
+    CHECK(memcmp(subr, subu, (size_t)M * (size_t)cc) == 0,
+          "shared coarse levels change the voxel values");
+    CHECK(ss.tiles == su.tiles && ss.tiles > 1, "%zu / %zu tiles", ss.tiles, su.tiles);
+    CHECK(ss.level_voxels[0] < su.level_voxels[0],
+          "sharing computes %zu start-level voxels, the tiles alone %zu", ss.level_voxels[0],
+          su.level_voxels[0]);
+    printf("coarse levels shared by %zu tiles: %zu start-level voxels instead of %zu\n", ss.tiles,
+           ss.level_voxels[0], su.level_voxels[0]);
+  }
+  coh_solid_plan_destroy(&alone);
+
   /* Axis-aligned cuts equal slices: z through z = k + 0.5 (columns x, rows y), x (columns y,
    * rows z), y (columns z, rows x). */
   const int k = 7, R = 16;
@@ -228,6 +255,18 @@ static void test_quality(coh_ctx *ctx, const coh_solid_cands *c) {
   coh_solid_plan_destroy(&plan);
 }
 
+/* The kernels divide exemplar indices by the width through a multiplier (no integer division):
+ * exact for every width and index the candidate files allow. */
+static void test_div_magic(void) {
+  size_t bad = 0;
+  for (int w = 4; w <= COH_SOLID_MAX_EXEMPLAR; w++) {
+    const uint64_t m = solid_div_magic(w);
+    for (uint32_t idx = 0; idx < (uint32_t)w * COH_SOLID_MAX_EXEMPLAR; idx++)
+      bad += (uint32_t)(((uint64_t)idx * m) >> 32) != idx / (uint32_t)w;
+  }
+  CHECK(bad == 0, "%zu divisions by the width multiplier are wrong", bad);
+}
+
 static void test_jitter(void) {
   int32_t t0[SOLID_J_SIZE], t1[SOLID_J_SIZE];
   solid_jitter_table(0.0f, t0);
@@ -248,6 +287,29 @@ static void test_jitter(void) {
   }
   mag /= K;
   step /= K;
+  /* The kernels evaluate the jitter from per-request tables of the cells' Gaussians: the same
+   * displacement as the direct evaluation, for every voxel of a box. */
+  const int32_t bo[3] = {-21, 5, -40}, bn[3] = {23, 9, 17};
+  int32_t c0[3], cn[3];
+  solid_jitter_cell_range(bo, bn, c0, cn);
+  const size_t entries = (size_t)cn[0] * cn[1] * cn[2] * 25 * SOLID_JIT_ENTRY;
+  int32_t *cells = malloc(entries * sizeof *cells);
+  size_t differ = 0;
+  if (cells) {
+    solid_jitter_cells(3, 25, c0, cn, cells);
+    for (int z = 0; z < bn[2]; z++)
+      for (int y = 0; y < bn[1]; y++)
+        for (int x = 0; x < bn[0]; x++) {
+          const int32_t v[3] = {bo[0] + x, bo[1] + y, bo[2] + z};
+          int32_t a[3], b[3];
+          solid_jitter_at(t1, 3, 25, v, a);
+          solid_jitter_from_cells(t1, cells, 25, c0, cn, v, b);
+          differ += a[0] != b[0] || a[1] != b[1] || a[2] != b[2];
+        }
+  }
+  free(cells);
+  CHECK(cells != NULL && differ == 0, "%zu jitter displacements from the cell table differ",
+        differ);
   printf("jitter: mean displacement %.2f voxels, mean change to the next voxel %.2f\n", mag, step);
   CHECK(zero, "amplitude 0 gives no displacement");
   CHECK(mag > 0.3 && mag < 6.0, "mean displacement %.2f voxels", mag);
@@ -316,6 +378,18 @@ int main(int argc, char **argv) {
     test_quality(ctx, c_grav);
     test_bad_args(ctx, c_rgb);
   }
+  if (on_device) {
+    /* a feature channel (2 channels): the generic correction kernel, not a specialised one */
+    coh_image grey;
+    coh_solid_cands *c_feat = NULL;
+    CHECK_OK(coh_solid_example_exemplar(32, 32, 1, 4, &grey));
+    coh_solid_exemplars exf = {{&grey, NULL, NULL}, 1};
+    CHECK_OK(coh_solid_precompute(&exf, NULL, &c_feat));
+    if (c_feat) test_device_vs_ref(ctx, ref, c_feat, "grey 32 + feature");
+    coh_solid_cands_destroy(&c_feat);
+    coh_image_free(&grey);
+  }
+  test_div_magic();
   test_jitter();
   coh_solid_cands_destroy(&c_rgb);
   coh_solid_cands_destroy(&c_grav);
