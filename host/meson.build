@@ -86,6 +86,7 @@ lib_sources = files(
   'polygrid/relax_ref.c',
   'polygrid/relax_check.c',
   'polygrid/hierarchy.c',
+  'polygrid/light.c',
 
   'selftest/selftest.c',
 )

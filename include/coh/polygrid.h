@@ -113,6 +113,15 @@ COH_API coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *grid,
                                          double error_target, float *phi, float *phi_b,
                                          coh_polygrid_solve_report *report);
 
+/* Incident light of a directional light travelling along `direction` (normalised inside) with
+ * transmitted irradiance E on a face facing it: q_b = 4 E cos(theta) / (1 - F_dr) at boundary
+ * nodes whose outward normal n has cos(theta) = -n . direction > 0 and whose ray towards the
+ * light leaves the polycube's lattice without entering a cube (the shadow test, against the
+ * polycube itself); 0 elsewhere. */
+COH_API void coh_polygrid_directional_light(const coh_polygrid *grid, const coh_polycube *polycube,
+                                            double C, const double direction[3], double irradiance,
+                                            float *q);
+
 /* ---- Hierarchy (§6.4.3): the same polycube with R, R/2, R/4, ... cells per cube ----
  * Coarser material: the mean of the 8 children (boundary q: of the 2 x 2 children); a level's
  * solution initialises the next finer one by injection (each child takes its parent's value). */

@@ -280,6 +280,84 @@ static void test_hierarchy(coh_ctx *ctx) {
   coh_polycube_free(&pc);
 }
 
+/* Frame coherence: a directional light turned by 2 degrees; the previous frame's solution as the
+ * start against cold starts, each to 0.5% error against the new frame's converged solution. The
+ * light's shadow test lights the outer faces that see it, not the holes' far walls. */
+static void test_frames(coh_ctx *ctx) {
+  int ijk[3 * 15], n = 0;
+  for (int j = 0; j < 3; j++)
+    for (int i = 0; i < 5; i++)
+      if (!(j == 1 && (i == 1 || i == 3))) {
+        ijk[3 * n] = i;
+        ijk[3 * n + 1] = j;
+        ijk[3 * n + 2] = 0;
+        n++;
+      }
+  const double origin[3] = {0, 0, 0};
+  const int R = 12;
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_list(ijk, (size_t)n, 1.0, origin, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, R, &g));
+  const size_t N = g.nodes, NB = g.boundary;
+  float *kappa = malloc(N * 4), *mu = malloc(N * 4), *q[2] = {malloc(NB * 4), malloc(NB * 4)};
+  float *ref[2] = {calloc(N, 4), calloc(N, 4)}, *refb[2] = {calloc(NB, 4), calloc(NB, 4)};
+  float *phi = calloc(N, 4), *phib = calloc(NB, 4);
+  for (size_t p = 0; p < N; p++) {
+    kappa[p] = (float)(1.0 / (3.0 * (SA + SS)));
+    mu[p] = (float)SA;
+  }
+  for (int f = 0; f < 2; f++) {
+    const double a = (30.0 + 2.0 * f) * M_PI / 180.0;
+    const double dir[3] = {cos(a), 0.2, -sin(a)}; /* travelling towards +x, -z */
+    coh_polygrid_directional_light(&g, &pc, C, dir, 1.0, q[f]);
+    coh_polygrid_solve_report r;
+    CHECK_OK(
+        coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q[f], 400000, 1e-10, ref[f], refb[f], &r));
+  }
+  /* the light reaches the -x and +z faces, never the -z face, and the hole walls facing +x are in
+   * the shadow of the slab's own cubes only where a cube lies towards the light */
+  int lit_minus_z = 0, lit_plus_x = 0;
+  size_t lit = 0;
+  for (size_t b = 0; b < NB; b++) {
+    double x[3];
+    size_t cell;
+    coh_polygrid_boundary_position(&g, b, x, &cell);
+    lit += q[0][b] > 0.0f;
+    lit_minus_z += q[0][b] > 0.0f && fabs(x[2]) < 1e-9;
+    lit_plus_x += q[0][b] > 0.0f && fabs(x[0] - 5.0) < 1e-9;
+  }
+  CHECK(lit > 0 && lit_minus_z == 0 && lit_plus_x == 0, "light: %zu lit, %d on -z, %d on +x", lit,
+        lit_minus_z, lit_plus_x);
+  coh_polygrid_solve_report cold, warm;
+  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, ref[1], 0.005, phi,
+                                 phib, &cold));
+  memcpy(phi, ref[0], N * 4);
+  memcpy(phib, refb[0], NB * 4);
+  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, ref[1], 0.005, phi,
+                                 phib, &warm));
+  coh_polygrid_hierarchy_report h;
+  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q[1], 400000, 1e-6,
+                                           ref[1], 0.005, phi, phib, &h));
+  const double per = (double)(N + NB);
+  printf("  frames, light turned by 2 deg, to 0.5%%: cold flat %.3g node updates, cold "
+         "hierarchical %.3g, warm flat %.3g (%d sweeps, final error %.4f)\n",
+         cold.sweeps * per, h.node_updates, warm.sweeps * per, warm.sweeps, warm.error);
+  CHECK(warm.sweeps * per <= 0.5 * cold.sweeps * per && warm.error <= 0.005,
+        "warm start: %d sweeps, cold %d", warm.sweeps, cold.sweeps);
+  for (int f = 0; f < 2; f++) {
+    free(q[f]);
+    free(ref[f]);
+    free(refb[f]);
+  }
+  free(kappa);
+  free(mu);
+  free(phi);
+  free(phib);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+}
+
 int main(void) {
   coh_ctx *ctx = NULL;
   coh_status st = coh_ctx_create(&ctx, getenv("COH_DEVICE"));
@@ -291,6 +369,7 @@ int main(void) {
   test_backends(ctx);
   if (coh_ctx_device(ctx)->fp64) test_against_regular(ctx);
   test_hierarchy(ctx);
+  test_frames(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_polygrid_relax");
 }
