@@ -18,42 +18,6 @@ static double seconds_now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* "A,B,C" (count values, or one value repeated when `repeat`) as integers or doubles. */
-static int parse_list(const char *s, int count, int repeat, double *out) {
-  const char *p = s;
-  int n = 0;
-  while (*p && n < count) {
-    char *end = NULL;
-    errno = 0;
-    double v = strtod(p, &end);
-    if (end == p || errno || !isfinite(v)) return 0;
-    out[n++] = v;
-    p = end;
-    if (*p == ',') {
-      p++;
-      if (!*p) return 0;
-    } else if (*p) {
-      return 0;
-    }
-  }
-  if (*p) return 0;
-  if (n == 1 && repeat)
-    for (int i = 1; i < count; i++)
-      out[i] = out[0];
-  else if (n != count)
-    return 0;
-  return 1;
-}
-
-static int parse_int(const char *s, long lo, long hi, long *out) {
-  char *end = NULL;
-  errno = 0;
-  long v = strtol(s, &end, 10);
-  if (end == s || *end || errno || v < lo || v > hi) return 0;
-  *out = v;
-  return 1;
-}
-
 static int usage(const char *sub, const char *what, const char *value) {
   fprintf(stderr, "coh solid %s: %s '%s' (coh solid %s --help)\n", sub, what, value ? value : "",
           sub);
@@ -87,16 +51,16 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
   coh_solid_params_defaults(p);
   long v;
   if (o->seed) {
-    if (!parse_int(o->seed, 0, 4294967295L, &v)) return usage(sub, "bad --seed", o->seed);
+    if (!cli_integer(o->seed, 0, 4294967295L, &v)) return usage(sub, "bad --seed", o->seed);
     p->seed = (uint32_t)v;
   }
   if (o->passes) {
-    if (!parse_int(o->passes, 0, COH_SOLID_MAX_PASSES, &v))
+    if (!cli_integer(o->passes, 0, COH_SOLID_MAX_PASSES, &v))
       return usage(sub, "bad --passes (0 to 4)", o->passes);
     p->passes = (int)v;
   }
   if (o->levels) {
-    if (!parse_int(o->levels, 1, COH_SOLID_MAX_LEVELS, &v))
+    if (!cli_integer(o->levels, 1, COH_SOLID_MAX_LEVELS, &v))
       return usage(sub, "bad --levels", o->levels);
     p->levels = (int)v;
   }
@@ -110,12 +74,12 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
   }
   if (o->jitter) {
     double a;
-    if (!parse_list(o->jitter, 1, 0, &a) || a < 0 || a > 8)
+    if (!cli_numbers(o->jitter, ',', &a, 1, 0) || a < 0 || a > 8)
       return usage(sub, "bad --jitter (0 to 8)", o->jitter);
     p->jitter = (float)a;
   }
   if (o->tile) {
-    if (!parse_int(o->tile, 8, 1024, &v)) return usage(sub, "bad --tile (8 to 1024)", o->tile);
+    if (!cli_integer(o->tile, 8, 1024, &v)) return usage(sub, "bad --tile (8 to 1024)", o->tile);
     p->tile = (int)v;
   }
   if (o->two_d) p->use_3d = 0;
@@ -198,12 +162,12 @@ static int sub_precompute(int argc, char **argv) {
   coh_solid_precompute_defaults(&pp);
   long v;
   if (levels) {
-    if (!parse_int(levels, 1, COH_SOLID_MAX_LEVELS, &v))
+    if (!cli_integer(levels, 1, COH_SOLID_MAX_LEVELS, &v))
       return usage("precompute", "bad --levels", levels);
     pp.levels = (int)v;
   }
   if (dims) {
-    if (!parse_int(dims, 1, 8, &v)) return usage("precompute", "bad --pca-dims (1 to 8)", dims);
+    if (!cli_integer(dims, 1, 8, &v)) return usage("precompute", "bad --pca-dims (1 to 8)", dims);
     pp.pca_dims = (int)v;
   }
   pp.force_stack = stack;
@@ -310,8 +274,10 @@ static int sub_volume(int argc, char **argv) {
   int npos, rc = cli_parse(&cmd, argc, argv, pos, &npos);
   if (rc >= 0) return rc;
   double sz[3], org[3] = {0, 0, 0};
-  if (!size || !parse_list(size, 3, 1, sz)) return usage("volume", "bad or missing --size", size);
-  if (origin && !parse_list(origin, 3, 0, org)) return usage("volume", "bad --origin", origin);
+  if (!size || !cli_numbers(size, ',', sz, 3, 1))
+    return usage("volume", "bad or missing --size", size);
+  if (origin && !cli_numbers(origin, ',', org, 3, 0))
+    return usage("volume", "bad --origin", origin);
   if (!out) return usage("volume", "missing --out", "");
   int32_t n[3], o3[3];
   for (int a = 0; a < 3; a++) {
@@ -399,8 +365,9 @@ static int sub_cut(int argc, char **argv) {
   if (rc >= 0) return rc;
   double pl[6];
   long r = 256;
-  if (!plane || !parse_list(plane, 6, 0, pl)) return usage("cut", "bad or missing --plane", plane);
-  if (res && !parse_int(res, 1, 8192, &r)) return usage("cut", "bad --res (1 to 8192)", res);
+  if (!plane || !cli_numbers(plane, ',', pl, 6, 0))
+    return usage("cut", "bad or missing --plane", plane);
+  if (res && !cli_integer(res, 1, 8192, &r)) return usage("cut", "bad --res (1 to 8192)", res);
   if (!out) return usage("cut", "missing --out", "");
   coh_ctx *ctx = NULL;
   coh_solid_cands *c = NULL;
@@ -458,9 +425,9 @@ static int sub_surface(int argc, char **argv) {
   if (rc >= 0) return rc;
   double k = 1.0, e = 1.0;
   if (!mesh_path) return usage("surface", "missing --mesh", "");
-  if (scale && (!parse_list(scale, 1, 0, &k) || !(k > 0)))
+  if (scale && (!cli_numbers(scale, ',', &k, 1, 0) || !(k > 0)))
     return usage("surface", "bad --scale (> 0)", scale);
-  if (max_edge && (!parse_list(max_edge, 1, 0, &e) || e < 0))
+  if (max_edge && (!cli_numbers(max_edge, ',', &e, 1, 0) || e < 0))
     return usage("surface", "bad --max-edge (>= 0)", max_edge);
   if (!out) return usage("surface", "missing --out", "");
   coh_mesh mesh = {0}, colored = {0};
@@ -521,8 +488,8 @@ static int sub_chain(int argc, char **argv) {
   if (rc >= 0) return rc;
   double v[3] = {0, 0, 0};
   long fl = 4;
-  if (voxel && !parse_list(voxel, 3, 0, v)) return usage("chain", "bad --voxel", voxel);
-  if (file_levels && !parse_int(file_levels, 1, COH_SOLID_MAX_LEVELS, &fl))
+  if (voxel && !cli_numbers(voxel, ',', v, 3, 0)) return usage("chain", "bad --voxel", voxel);
+  if (file_levels && !cli_integer(file_levels, 1, COH_SOLID_MAX_LEVELS, &fl))
     return usage("chain", "bad --file-levels", file_levels);
   coh_solid_params p;
   if ((rc = synth_params("chain", &o, &p))) return rc;
