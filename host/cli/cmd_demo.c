@@ -175,6 +175,7 @@ int cmd_demo(int argc, char **argv) {
   if ((st = cli_solid_demo(ctx, out)) != COH_SUCCESS) goto done;
   if ((st = cli_diffusion_demo(ctx, out)) != COH_SUCCESS) goto done;
   if ((st = cli_inverse_demo(ctx, out)) != COH_SUCCESS) goto done;
+  if ((st = cli_polygrid_demo(ctx, out)) != COH_SUCCESS) goto done;
   if ((st = cli_nystrom_demo(ctx, out)) != COH_SUCCESS) goto done;
   snprintf(path, sizeof path, "%s/demo.json", out);
   cli_text json;

@@ -19,7 +19,7 @@ static const subcommand subcommands[] = {
     {"bench", cmd_bench, "run a benchmark of this build (bench/bench_NAME), e.g. diffusion"},
     {"nystrom", cmd_nystrom, "kernel Nystrom light transport: estimate, reconstruct, relight"},
     {"solid", cmd_solid, "lazy solid texture synthesis: candidates, volumes, cuts, surfaces"},
-    {"polygrid", cmd_polygrid, "polygrids in object volumes (so far: the polycube of a mesh)"},
+    {"polygrid", cmd_polygrid, "polygrids in object volumes (so far: polycubes and their solve)"},
     {"inverse", cmd_inverse, "acquire kappa, mu volumes from measurements (inverse diffusion)"},
 };
 #define SUBCOMMAND_COUNT (sizeof subcommands / sizeof subcommands[0])

@@ -84,7 +84,7 @@ coh_status coh_polygrid_solve_hierarchical(coh_ctx *ctx, const coh_polycube *pc,
                                            int max_sweeps, double coarse_tol,
                                            const float *reference, double error_target, float *phi,
                                            float *phi_b, coh_polygrid_hierarchy_report *report) {
-  if (!ctx || !pc || !kappa || !mu || !q || !phi || !phi_b || !reference)
+  if (!ctx || !pc || !kappa || !mu || !q || !phi || !phi_b)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid hierarchy: NULL argument");
   if (levels < 1 || levels > 8 || res % (1 << (levels - 1)) || res >> (levels - 1) < 1)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
@@ -116,7 +116,7 @@ coh_status coh_polygrid_solve_hierarchical(coh_ctx *ctx, const coh_polycube *pc,
         L->phib[b] = lv[l + 1].phib[L->up_boundary[b]];
     }
     coh_polygrid_solve_report r;
-    if (l > 0)
+    if (l > 0 || !reference)
       COH_TRY(st, coh_polygrid_relax(ctx, &L->g, C, L->kappa, L->mu, L->source, L->q, max_sweeps,
                                      coarse_tol, L->phi, L->phib, &r));
     else

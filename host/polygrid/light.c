@@ -1,5 +1,5 @@
-/* Incident light on the polygrid's boundary nodes: a directional light with a shadow test against
- * the polycube (the first pass of §6.4, before the mapping to the mesh). */
+/* Incident light on the polygrid's boundary nodes (a directional light with a shadow test against
+ * the polycube: the first pass of §6.4, before the mapping to the mesh) and the radiance out. */
 #include <math.h>
 
 #include "polygrid/polygrid_internal.h"
@@ -52,4 +52,14 @@ void coh_polygrid_directional_light(const coh_polygrid *g, const coh_polycube *p
         q[base + f] = lit ? (float)(4.0 * irradiance * cosine / (1.0 - fdr)) : 0.0f;
       }
     }
+}
+
+void coh_polygrid_radiance(const coh_polygrid *g, double C, double ft, const float *phi_b,
+                           const float *q, float *radiance) {
+  const double fdr = (C - 1.0) / (C + 1.0);
+  for (size_t b = 0; b < g->boundary; b++) {
+    const double li = q[b] * (1.0 - fdr) / 4.0;
+    radiance[b] =
+        (float)(ft * ((1.0 + 1.0 / C) * phi_b[b] - 4.0 * li / (1.0 + fdr)) / (4.0 * M_PI));
+  }
 }

@@ -122,6 +122,11 @@ COH_API void coh_polygrid_directional_light(const coh_polygrid *grid, const coh_
                                             double C, const double direction[3], double irradiance,
                                             float *q);
 
+/* Outgoing radiance at the boundary nodes, eq. 8.9 of the engine's convention with F_t = ft:
+ * L = ft [(1 + 1/C) phi_b - 4 L_i / (1 + F_dr)] / (4 pi), L_i = q (1 - F_dr) / 4. */
+COH_API void coh_polygrid_radiance(const coh_polygrid *grid, double C, double ft,
+                                   const float *phi_b, const float *q, float *radiance);
+
 /* ---- Hierarchy (§6.4.3): the same polycube with R, R/2, R/4, ... cells per cube ----
  * Coarser material: the mean of the 8 children (boundary q: of the 2 x 2 children); a level's
  * solution initialises the next finer one by injection (each child takes its parent's value). */
@@ -135,8 +140,8 @@ typedef struct coh_polygrid_hierarchy_report {
 } coh_polygrid_hierarchy_report;
 /* levels >= 1 (R must be divisible by 2^(levels-1)); coarse levels relax until their change per
  * sweep is below coarse_tol (at most max_sweeps), the finest until its error against reference
- * is <= error_target. kappa, mu, source (may be NULL) per finest node, q per finest boundary
- * node. */
+ * is <= error_target (without a reference: like the coarse levels). kappa, mu, source (may be NULL)
+ * per finest node, q per finest boundary node. */
 COH_API coh_status coh_polygrid_solve_hierarchical(
     coh_ctx *ctx, const coh_polycube *polycube, int res, int levels, double C, const float *kappa,
     const float *mu, const float *source, const float *q, int max_sweeps, double coarse_tol,

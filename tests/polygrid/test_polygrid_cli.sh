@@ -27,6 +27,22 @@ expect 2 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA
   --cube-size 50 --out-ply "$T/never.ply"
 expect_msg "smaller cube size"
 expect 2 "no cube size" -- "$COH" polygrid polycube --mesh "$DATA/meshes/cube.obj"
+# solve: the polycube's polygrid under a directional light; outputs and report
+expect 0 "solve" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" --cube-size 0.5 --res 4 \
+  --light dir:1,0.2,-0.5 --out-ply "$T/rad.ply" --out-image "$T/top.png" --json --device cpu-ref
+python3 - "$T/out" <<'PY' && ok || bad "solve report: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["levels"] == 2 and len(d["iterations"]) == 2 and d["node_updates"] > 0, d
+assert d["nodes"] == d["cubes"] * 64 and d["radiance_max"] > 0, d
+PY
+[ -s "$T/rad.ply" ] && [ -s "$T/top.png" ] && ok || bad "solve outputs missing"
+expect 2 "solve without a light" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
+  --cube-size 0.5 --out-ply "$T/never.ply"
+expect 2 "solve with a zero light" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
+  --cube-size 0.5 --light dir:0,0,0 --out-ply "$T/never.ply"
+expect 2 "solve on an open mesh" -- "$COH" polygrid solve --mesh "$DATA/meshes/open_box.obj" \
+  --cube-size 0.5 --light dir:1,0,0 --out-ply "$T/never.ply"
 [ ! -e "$T/never.ply" ] && ok || bad "a failed run left an output"
 
 echo "test_polygrid_cli: $pass passed, $fail failed"
