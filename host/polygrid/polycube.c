@@ -18,6 +18,7 @@ static int occ(const coh_polycube *p, int i, int j, int k);
 static unsigned corner_mask(const coh_polycube *p, int x, int y, int z);
 static void vertex_squares(int pa[12], int pb[12]);
 static int squares_touch(const int pa[12], const int pb[12], int s, int t);
+static int surface_groups(unsigned m, const int pa[12], const int pb[12]);
 
 static int occ(const coh_polycube *p, int i, int j, int k) {
   if (i < 0 || j < 0 || k < 0 || i >= p->nx || j >= p->ny || k >= p->nz) return 0;
@@ -220,26 +221,7 @@ static coh_status repair(coh_polycube *p) {
               fixed++;
             }
           }
-          int on[12], groups = 0, group[12];
-          for (int s = 0; s < 12; s++) {
-            on[s] = ((m >> pa[s]) & 1) != ((m >> pb[s]) & 1);
-            group[s] = -1;
-          }
-          for (int s = 0; s < 12; s++) {
-            if (!on[s] || group[s] >= 0) continue;
-            int stack[12], top = 0;
-            stack[top++] = s;
-            group[s] = groups;
-            while (top) {
-              const int u = stack[--top];
-              for (int t = 0; t < 12; t++)
-                if (on[t] && group[t] < 0 && squares_touch(pa, pb, u, t)) {
-                  group[t] = groups;
-                  stack[top++] = t;
-                }
-            }
-            groups++;
-          }
+          const int groups = surface_groups(m, pa, pb);
           if (groups > 1) {
             fill_best(p, x, y, z, -1);
             fixed++;
@@ -344,6 +326,31 @@ static int squares_touch(const int pa[12], const int pb[12], int s, int t) {
   return 0;
 }
 
+/* The connected groups of boundary squares around a vertex with cube mask m (1: a disc). */
+static int surface_groups(unsigned m, const int pa[12], const int pb[12]) {
+  int on[12], group[12], groups = 0;
+  for (int s = 0; s < 12; s++) {
+    on[s] = ((m >> pa[s]) & 1) != ((m >> pb[s]) & 1);
+    group[s] = -1;
+  }
+  for (int s = 0; s < 12; s++) { /* flood fill over touching boundary squares */
+    if (!on[s] || group[s] >= 0) continue;
+    int stack[12], top = 0;
+    stack[top++] = s;
+    group[s] = groups;
+    while (top) {
+      const int u = stack[--top];
+      for (int t = 0; t < 12; t++)
+        if (on[t] && group[t] < 0 && squares_touch(pa, pb, u, t)) {
+          group[t] = groups;
+          stack[top++] = t;
+        }
+    }
+    groups++;
+  }
+  return groups;
+}
+
 coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topology *out) {
   if (!p || !out || !p->occupied)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polycube topology: NULL argument");
@@ -388,26 +395,7 @@ coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topol
         const unsigned m = corner_mask(p, x, y, z);
         if (m == 0 || m == 0xff) continue;
         out->vertices++;
-        int on[12], group[12], groups = 0;
-        for (int s = 0; s < 12; s++) {
-          on[s] = ((m >> pa[s]) & 1) != ((m >> pb[s]) & 1);
-          group[s] = -1;
-        }
-        for (int s = 0; s < 12; s++) { /* flood fill over touching boundary squares */
-          if (!on[s] || group[s] >= 0) continue;
-          int stack[12], top = 0;
-          stack[top++] = s;
-          group[s] = groups;
-          while (top) {
-            const int u = stack[--top];
-            for (int t = 0; t < 12; t++)
-              if (on[t] && group[t] < 0 && squares_touch(pa, pb, u, t)) {
-                group[t] = groups;
-                stack[top++] = t;
-              }
-          }
-          groups++;
-        }
+        const int groups = surface_groups(m, pa, pb);
         if (groups > 1) out->non_manifold_vertices++;
       }
   out->euler_characteristic = (long)out->vertices - (long)out->edges + (long)out->faces;

@@ -222,10 +222,9 @@ static void test_layout(void) {
   coh_polycube_free(&pc);
 }
 
-/* Hierarchical against flat on a genus-2 polycube: both stop at 0.5% error against the converged
- * flat solution; the hierarchy needs fewer node updates (§6.4.3, Fig. 6.13). */
-static void test_hierarchy(coh_ctx *ctx) {
-  int ijk[3 * 15], n = 0;
+/* A slab of 5 x 3 cubes with two holes (genus 2); returns the cube count. */
+static int genus2_slab(int *ijk) {
+  int n = 0;
   for (int j = 0; j < 3; j++)
     for (int i = 0; i < 5; i++)
       if (!(j == 1 && (i == 1 || i == 3))) {
@@ -234,6 +233,14 @@ static void test_hierarchy(coh_ctx *ctx) {
         ijk[3 * n + 2] = 0;
         n++;
       }
+  return n;
+}
+
+/* Hierarchical against flat on a genus-2 polycube: both stop at 0.5% error against the converged
+ * flat solution; the hierarchy needs fewer node updates (§6.4.3, Fig. 6.13). */
+static void test_hierarchy(coh_ctx *ctx) {
+  int ijk[3 * 15];
+  const int n = genus2_slab(ijk);
   const double origin[3] = {0, 0, 0};
   const int R = 16;
   coh_polycube pc;
@@ -284,15 +291,8 @@ static void test_hierarchy(coh_ctx *ctx) {
  * start against cold starts, each to 0.5% error against the new frame's converged solution. The
  * light's shadow test lights the outer faces that see it, not the holes' far walls. */
 static void test_frames(coh_ctx *ctx) {
-  int ijk[3 * 15], n = 0;
-  for (int j = 0; j < 3; j++)
-    for (int i = 0; i < 5; i++)
-      if (!(j == 1 && (i == 1 || i == 3))) {
-        ijk[3 * n] = i;
-        ijk[3 * n + 1] = j;
-        ijk[3 * n + 2] = 0;
-        n++;
-      }
+  int ijk[3 * 15];
+  const int n = genus2_slab(ijk);
   const double origin[3] = {0, 0, 0};
   const int R = 12;
   coh_polycube pc;
