@@ -14,10 +14,14 @@ __kernel void coh_polygrid_relax_interior(__global const float *kappa, __global 
                                           __global const float *source,
                                           __global const float *phi_in, __global const float *phi_b,
                                           __global float *phi_out, __global const int *neighbour,
-                                          __global const int *boundary_base, int R, int nodes,
-                                          float h) {
+                                          __global const int *boundary_base,
+                                          __global const uchar *fixed, int R, int nodes, float h) {
   const int n = (int)get_global_id(0);
   if (n >= nodes) return;
+  if (fixed[n]) { /* the adaptive scheme: kept at its initial value */
+    phi_out[n] = phi_in[n];
+    return;
+  }
   const int R3 = R * R * R, b = n / R3, l = n % R3;
   const int loc[3] = {l % R, (l / R) % R, l / (R * R)};
   const int stride[3] = {1, R, R * R};

@@ -187,7 +187,7 @@ static coh_status solve_polycube(coh_ctx *ctx, const coh_polycube *pc, int res, 
     }
     coh_polygrid_directional_light(&g, pc, C, dir, 1.0, q);
     st = coh_polygrid_solve_hierarchical(ctx, pc, res, levels, C, kappa, mu, NULL, q, 200000, 1e-7,
-                                         NULL, 0.0, phi, phib, &rep);
+                                         NULL, NULL, 0.0, phi, phib, &rep);
   }
   double peak = 0.0;
   if (st == COH_SUCCESS) {

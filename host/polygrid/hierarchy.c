@@ -82,8 +82,9 @@ coh_status coh_polygrid_solve_hierarchical(coh_ctx *ctx, const coh_polycube *pc,
                                            int levels, double C, const float *kappa,
                                            const float *mu, const float *source, const float *q,
                                            int max_sweeps, double coarse_tol,
-                                           const float *reference, double error_target, float *phi,
-                                           float *phi_b, coh_polygrid_hierarchy_report *report) {
+                                           const double *fix_below, const float *reference,
+                                           double error_target, float *phi, float *phi_b,
+                                           coh_polygrid_hierarchy_report *report) {
   if (!ctx || !pc || !kappa || !mu || !q || !phi || !phi_b)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid hierarchy: NULL argument");
   if (levels < 1 || levels > 8 || res % (1 << (levels - 1)) || res >> (levels - 1) < 1)
@@ -116,16 +117,30 @@ coh_status coh_polygrid_solve_hierarchical(coh_ctx *ctx, const coh_polycube *pc,
         L->phib[b] = lv[l + 1].phib[L->up_boundary[b]];
     }
     coh_polygrid_solve_report r;
-    if (l > 0 || !reference)
-      COH_TRY(st, coh_polygrid_relax(ctx, &L->g, C, L->kappa, L->mu, L->source, L->q, max_sweeps,
-                                     coarse_tol, L->phi, L->phib, &r));
-    else
-      COH_TRY(st, coh_polygrid_relax_to(ctx, &L->g, C, L->kappa, L->mu, L->source, L->q, max_sweeps,
-                                        reference, error_target, L->phi, L->phib, &r));
+    unsigned char *fixed = NULL;
+    if (fix_below && l < levels - 1 && fix_below[l] > 0.0) {
+      double *depth = coh_malloc(L->g.nodes * sizeof *depth, "depths");
+      fixed = coh_calloc(L->g.nodes, 1, "the fixed nodes");
+      st = depth && fixed ? coh_polygrid_depths(&L->g, depth) : COH_ERROR_OUT_OF_MEMORY;
+      for (size_t p = 0; st == COH_SUCCESS && p < L->g.nodes; p++)
+        fixed[p] = depth[p] > fix_below[l];
+      free(depth);
+      if (st != COH_SUCCESS) {
+        free(fixed);
+        goto cleanup;
+      }
+    }
+    const int to_error = l == 0 && reference;
+    st = coh_polygrid_relax_fixed(ctx, &L->g, C, L->kappa, L->mu, L->source, fixed, L->q,
+                                  max_sweeps, to_error ? 0.0 : coarse_tol,
+                                  to_error ? reference : NULL, error_target, L->phi, L->phib, &r);
+    free(fixed);
+    if (st != COH_SUCCESS) goto cleanup;
     const int k = levels - 1 - l; /* report coarsest first */
     rep.sweeps[k] = r.sweeps;
     rep.nodes[k] = L->g.nodes + L->g.boundary;
-    rep.node_updates += (double)r.sweeps * (double)rep.nodes[k];
+    rep.active[k] = r.active_nodes + L->g.boundary;
+    rep.node_updates += (double)r.sweeps * (double)rep.active[k];
     if (l == 0) rep.error = r.error;
   }
   memcpy(phi, lv[0].phi, lv[0].g.nodes * sizeof(float));

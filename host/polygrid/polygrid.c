@@ -91,3 +91,30 @@ void coh_polygrid_boundary_position(const coh_polygrid *g, size_t bi, double *xy
       return;
     }
 }
+
+coh_status coh_polygrid_depths(const coh_polygrid *g, double *depth) {
+  size_t *queue = coh_malloc(g->nodes * sizeof *queue, "a queue");
+  if (!queue) return COH_ERROR_OUT_OF_MEMORY;
+  size_t head = 0, tail = 0;
+  for (size_t n = 0; n < g->nodes; n++) {
+    depth[n] = -1.0;
+    for (int d = 0; d < 6; d++)
+      if (coh_polygrid_neighbour(g, n, d) < 0) {
+        depth[n] = 0.5 * g->h;
+        queue[tail++] = n;
+        break;
+      }
+  }
+  while (head < tail) {
+    const size_t n = queue[head++];
+    for (int d = 0; d < 6; d++) {
+      const long m = coh_polygrid_neighbour(g, n, d);
+      if (m >= 0 && depth[m] < 0.0) {
+        depth[m] = depth[n] + g->h;
+        queue[tail++] = (size_t)m;
+      }
+    }
+  }
+  free(queue);
+  return COH_SUCCESS;
+}

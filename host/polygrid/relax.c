@@ -14,7 +14,7 @@
 #define I COH_ARG_I32
 #define F COH_ARG_F32
 
-static const coh_arg_kind interior_sig[] = {B, B, B, B, B, B, B, B, I, I, F};
+static const coh_arg_kind interior_sig[] = {B, B, B, B, B, B, B, B, B, I, I, F};
 static const coh_op interior_op = {.name = "polygrid.relax_interior",
                                    .program = "polygrid_relax.cl",
                                    .kernel = "coh_polygrid_relax_interior",
@@ -35,20 +35,25 @@ static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
 #define CHECK_EVERY 16 /* sweeps between convergence checks (a read of phi) */
 
-static double relative_error(const float *phi, const float *reference, size_t n) {
+/* The Fig. 6.13 error: relative L2 of the boundary radiance (eq. 8.9, F_t = 1) of phi_b against
+ * that of the reference boundary values (the same light q). */
+static double radiance_error(const float *phi_b, const float *reference, const float *q, size_t nb,
+                             double C) {
+  const double fdr = (C - 1.0) / (C + 1.0), a = 1.0 + 1.0 / C, c = (1.0 - fdr) / (1.0 + fdr);
   double num = 0.0, den = 0.0;
-  for (size_t p = 0; p < n; p++) {
-    const double d = (double)phi[p] - reference[p];
-    num += d * d;
-    den += (double)reference[p] * reference[p];
+  for (size_t b = 0; b < nb; b++) {
+    const double l = a * phi_b[b] - c * q[b], l0 = a * reference[b] - c * q[b];
+    num += (l - l0) * (l - l0);
+    den += l0 * l0;
   }
   return den > 0.0 ? sqrt(num / den) : sqrt(num);
 }
 
 static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
-                        const float *mu, const float *source, const float *q, int max_sweeps,
-                        double tol, const float *reference, double error_target, float *phi,
-                        float *phi_b, coh_polygrid_solve_report *report) {
+                        const float *mu, const float *source, const unsigned char *fixed,
+                        const float *q, int max_sweeps, double tol, const float *reference,
+                        double error_target, float *phi, float *phi_b,
+                        coh_polygrid_solve_report *report) {
   if (!ctx || !g || !kappa || !mu || !q || !phi || !phi_b || max_sweeps < 0 || !(C > 0.0))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax: bad argument");
   const size_t n = g->nodes, nb = g->boundary, R3 = (size_t)g->res * g->res * g->res;
@@ -58,6 +63,7 @@ static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const flo
                       "polygrid relax: node %zu has kappa %g, mu %g (need kappa > 0, mu >= 0)", p,
                       (double)kappa[p], (double)mu[p]);
   coh_status st = COH_SUCCESS;
+  coh_buffer *bfix = NULL;
   coh_buffer *bk = NULL, *bm = NULL, *bs = NULL, *bp[2] = {NULL, NULL}, *bb = NULL, *bq = NULL,
              *bn = NULL, *bbase = NULL, *bcell = NULL;
   float *zeros = coh_calloc(n, sizeof *zeros, "zeros"), *prev = coh_malloc(n * sizeof *prev, "phi");
@@ -73,6 +79,8 @@ static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const flo
           cell[g->boundary_base[6 * b + d] + f] =
               (int)(b * R3 + coh_polygrid_face_cell(g->res, d, f));
   const double t0 = coh_now_seconds();
+  COH_TRY(st, coh_buffer_create(ctx, n, &bfix));
+  COH_TRY(st, coh_buffer_write(ctx, bfix, 0, n, fixed ? (const void *)fixed : (const void *)zeros));
   COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bk));
   COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bm));
   COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bs));
@@ -98,12 +106,13 @@ static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const flo
       .dims = 1, .global = {round_up(nb ? nb : 1, 64), 1, 1}, .local = {64, 1, 1}};
   int sweeps = 0, cur = 0;
   double change = INFINITY, error = -1.0;
-  if (reference && (error = relative_error(phi, reference, n)) <= error_target) max_sweeps = 0;
+  if (reference && (error = radiance_error(phi_b, reference, q, nb, C)) <= error_target)
+    max_sweeps = 0;
   while (sweeps < max_sweeps) {
     const coh_arg ai[] = {COH_ARG_BUF(bk),      COH_ARG_BUF(bm),    COH_ARG_BUF(bs),
                           COH_ARG_BUF(bp[cur]), COH_ARG_BUF(bb),    COH_ARG_BUF(bp[1 - cur]),
-                          COH_ARG_BUF(bn),      COH_ARG_BUF(bbase), COH_ARG_INT(g->res),
-                          COH_ARG_INT(n),       COH_ARG_FLOAT(g->h)};
+                          COH_ARG_BUF(bn),      COH_ARG_BUF(bbase), COH_ARG_BUF(bfix),
+                          COH_ARG_INT(g->res),  COH_ARG_INT(n),     COH_ARG_FLOAT(g->h)};
     COH_TRY(st, coh_op_enqueue(ctx, &interior_op, ai, &ri, n * 40, 0, NULL, NULL));
     cur = 1 - cur;
     if (nb) {
@@ -126,7 +135,8 @@ static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const flo
                    ? dmax / pmax / (sweeps % CHECK_EVERY ? sweeps % CHECK_EVERY : CHECK_EVERY)
                    : 0.0;
       if (reference) {
-        error = relative_error(phi, reference, n);
+        COH_TRY(st, coh_buffer_read(ctx, bb, 0, nb * sizeof(float), phi_b));
+        error = radiance_error(phi_b, reference, q, nb, C);
         if (error <= error_target) break;
       } else if (change < tol) {
         break;
@@ -138,10 +148,14 @@ static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const flo
   if (report) {
     report->sweeps = sweeps;
     report->last_change = change;
-    report->error = reference ? relative_error(phi, reference, n) : -1.0;
+    report->error = reference ? radiance_error(phi_b, reference, q, nb, C) : -1.0;
+    report->active_nodes = n;
+    for (size_t p = 0; fixed && p < n; p++)
+      report->active_nodes -= fixed[p] != 0;
     report->seconds = coh_now_seconds() - t0;
   }
 cleanup:
+  coh_buffer_destroy(&bfix);
   coh_buffer_destroy(&bk);
   coh_buffer_destroy(&bm);
   coh_buffer_destroy(&bs);
@@ -162,7 +176,8 @@ coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, con
                               const float *mu, const float *source, const float *q, int max_sweeps,
                               double tol, float *phi, float *phi_b,
                               coh_polygrid_solve_report *report) {
-  return relax(ctx, g, C, kappa, mu, source, q, max_sweeps, tol, NULL, 0.0, phi, phi_b, report);
+  return relax(ctx, g, C, kappa, mu, source, NULL, q, max_sweeps, tol, NULL, 0.0, phi, phi_b,
+               report);
 }
 
 coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
@@ -171,6 +186,15 @@ coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *g, double C, 
                                  float *phi, float *phi_b, coh_polygrid_solve_report *report) {
   if (!reference)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax_to: no reference solution");
-  return relax(ctx, g, C, kappa, mu, source, q, max_sweeps, 0.0, reference, error_target, phi,
+  return relax(ctx, g, C, kappa, mu, source, NULL, q, max_sweeps, 0.0, reference, error_target, phi,
                phi_b, report);
+}
+
+coh_status coh_polygrid_relax_fixed(coh_ctx *ctx, const coh_polygrid *g, double C,
+                                    const float *kappa, const float *mu, const float *source,
+                                    const unsigned char *fixed, const float *q, int max_sweeps,
+                                    double tol, const float *reference, double error_target,
+                                    float *phi, float *phi_b, coh_polygrid_solve_report *report) {
+  return relax(ctx, g, C, kappa, mu, source, fixed, q, max_sweeps, tol, reference, error_target,
+               phi, phi_b, report);
 }

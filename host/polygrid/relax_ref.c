@@ -16,10 +16,15 @@ coh_status coh_polygrid_relax_interior_ref(const coh_arg *args, const coh_range 
   const float *phi_b = coh_ref_ptr(args[4]);
   float *phi_out = coh_ref_ptr(args[5]);
   const int *neighbour = coh_ref_ptr(args[6]), *base = coh_ref_ptr(args[7]);
-  const int R = args[8].v.i32, nodes = args[9].v.i32;
-  const double h = args[10].v.f32, h3 = h * h * h;
+  const unsigned char *fixed = coh_ref_ptr(args[8]);
+  const int R = args[9].v.i32, nodes = args[10].v.i32;
+  const double h = args[11].v.f32, h3 = h * h * h;
   const int R3 = R * R * R, stride[3] = {1, R, R * R};
   for (int n = 0; n < nodes; n++) {
+    if (fixed[n]) {
+      phi_out[n] = phi_in[n];
+      continue;
+    }
     const int b = n / R3, l = n % R3, loc[3] = {l % R, (l / R) % R, l / (R * R)};
     const double kp = kappa[n];
     double sum = source[n] * h3, den = mu[n] * h3;

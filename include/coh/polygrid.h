@@ -98,15 +98,18 @@ COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, 
 typedef struct coh_polygrid_solve_report {
   int sweeps;
   double last_change; /* max |change| / max |phi| of the last sweep */
-  double error;       /* with a reference: relative L2 error of phi at the end, else -1 */
+  double error; /* with a reference: the relative L2 error of the boundary radiance, else -1 */
+  size_t active_nodes; /* interior nodes updated by each sweep (the adaptive scheme fixes some) */
   double seconds;
 } coh_polygrid_solve_report;
 COH_API coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *grid, double C,
                                       const float *kappa, const float *mu, const float *source,
                                       const float *q, int max_sweeps, double tol, float *phi,
                                       float *phi_b, coh_polygrid_solve_report *report);
-/* The same, stopping instead as soon as the relative L2 error of phi against `reference` (nodes
- * floats) is <= error_target (checked every 16 sweeps), or after max_sweeps. */
+/* The same, stopping instead as soon as the error of Fig. 6.13 — the relative L2 difference of
+ * the boundary radiance (eq. 8.9, F_t = 1) from that of `reference`, a converged phi_b (boundary
+ * floats) under the same light — is <= error_target (checked every 16 sweeps), or after
+ * max_sweeps. */
 COH_API coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *grid, double C,
                                          const float *kappa, const float *mu, const float *source,
                                          const float *q, int max_sweeps, const float *reference,
@@ -134,18 +137,22 @@ typedef struct coh_polygrid_hierarchy_report {
   int levels;
   int sweeps[8];       /* per level, coarsest first */
   size_t nodes[8];     /* interior + boundary nodes per level, coarsest first */
+  size_t active[8];    /* of which updated by each sweep (active interior + boundary) */
   double node_updates; /* sum over levels of sweeps x nodes */
-  double error;        /* the finest level's relative L2 error against the reference */
+  double error;        /* the finest level's radiance error against the reference */
   double seconds;
 } coh_polygrid_hierarchy_report;
 /* levels >= 1 (R must be divisible by 2^(levels-1)); coarse levels relax until their change per
  * sweep is below coarse_tol (at most max_sweeps), the finest until its error against reference
- * is <= error_target (without a reference: like the coarse levels). kappa, mu, source (may be NULL)
- * per finest node, q per finest boundary node. */
+ * is <= error_target (without a reference: like the coarse levels). The adaptive scheme:
+ * fix_below (NULL: off) gives per level, finest first, a depth below the surface past which that
+ * level's nodes keep the value injected from the coarser level (<= 0: none fixed; the coarsest
+ * level is always relaxed whole). Depth: h/2 plus h per cell step to the nearest surface cell.
+ * kappa, mu, source (may be NULL) per finest node, q per finest boundary node. */
 COH_API coh_status coh_polygrid_solve_hierarchical(
     coh_ctx *ctx, const coh_polycube *polycube, int res, int levels, double C, const float *kappa,
     const float *mu, const float *source, const float *q, int max_sweeps, double coarse_tol,
-    const float *reference, double error_target, float *phi, float *phi_b,
+    const double *fix_below, const float *reference, double error_target, float *phi, float *phi_b,
     coh_polygrid_hierarchy_report *report);
 
 #ifdef __cplusplus

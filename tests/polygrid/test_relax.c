@@ -264,12 +264,12 @@ static void test_hierarchy(coh_ctx *ctx) {
   coh_polygrid_solve_report flat;
   CHECK_OK(coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q, 400000, 1e-10, ref, refb, &flat));
   CHECK_OK(
-      coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q, 400000, ref, 0.005, phi, phib, &flat));
+      coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q, 400000, refb, 0.005, phi, phib, &flat));
   const double flat_updates = (double)flat.sweeps * (double)(g.nodes + g.boundary);
   coh_polygrid_hierarchy_report h;
   memset(phi, 0, g.nodes * 4);
-  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q, 400000, 1e-6, ref,
-                                           0.005, phi, phib, &h));
+  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q, 400000, 1e-6,
+                                           NULL, refb, 0.005, phi, phib, &h));
   printf("  genus-2 polycube (13 cubes, R %d): flat %d sweeps, %.3g node updates; hierarchical "
          "(3 levels, sweeps %d/%d/%d) %.3g node updates, error %.4f: %.2fx fewer\n",
          R, flat.sweeps, flat_updates, h.sweeps[0], h.sweeps[1], h.sweeps[2], h.node_updates,
@@ -330,15 +330,15 @@ static void test_frames(coh_ctx *ctx) {
   CHECK(lit > 0 && lit_minus_z == 0 && lit_plus_x == 0, "light: %zu lit, %d on -z, %d on +x", lit,
         lit_minus_z, lit_plus_x);
   coh_polygrid_solve_report cold, warm;
-  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, ref[1], 0.005, phi,
+  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, refb[1], 0.005, phi,
                                  phib, &cold));
   memcpy(phi, ref[0], N * 4);
   memcpy(phib, refb[0], NB * 4);
-  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, ref[1], 0.005, phi,
+  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, refb[1], 0.005, phi,
                                  phib, &warm));
   coh_polygrid_hierarchy_report h;
   CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q[1], 400000, 1e-6,
-                                           ref[1], 0.005, phi, phib, &h));
+                                           NULL, refb[1], 0.005, phi, phib, &h));
   const double per = (double)(N + NB);
   printf("  frames, light turned by 2 deg, to 0.5%%: cold flat %.3g node updates, cold "
          "hierarchical %.3g, warm flat %.3g (%d sweeps, final error %.4f)\n",
