@@ -8,7 +8,6 @@
  *
  * usage: bench_inverse [--quick] [--device D] [--grid NXxNYxNZ] [--spacing H] [--n-max N]
  *                      [--max-iter N] [--setups back,front] [--out DIR] */
-#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -327,6 +326,5 @@ int main(int argc, char **argv) {
   printf("(plot: E_final against n, back-lit blue, front-lit red; grey: E of the homogeneous "
          "fit)\nper-run JSON and checkpoints: %s\n",
          dir);
-  (void)errno;
   return 0;
 }

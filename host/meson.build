@@ -22,6 +22,7 @@ lib_sources = files(
   'io/mesh.c',
   'io/mesh_write.c',
   'io/json_reader.c',
+  'io/read_file.c',
 
   'diffusion/operator.c',
   'diffusion/operator_ref.c',

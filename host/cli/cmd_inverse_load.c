@@ -109,7 +109,7 @@ static coh_status load_truth(const inverse_args *a, inverse_experiment *e) {
 
 static coh_status load_options(const inverse_args *a, inverse_experiment *e) {
   coh_status st = COH_SUCCESS;
-  double eta = 1.3, v;
+  double eta = 1.3;
   e->options = coh_inverse_defaults();
   e->acquire = coh_inverse_acquire_defaults();
   COH_TRY(st, number(a->eta, "--eta", 0, &eta));
@@ -139,7 +139,6 @@ static coh_status load_options(const inverse_args *a, inverse_experiment *e) {
   int seed = 1;
   COH_TRY(st, integer(a->seed, "--seed", 0, INT32_MAX, &seed));
   e->seed = (unsigned)seed;
-  (void)v;
 cleanup:
   return st;
 }

@@ -4,12 +4,14 @@
  * part: its best point, the fields kept for it and the adjoint fields (the warm starts a resumed
  * run needs to continue bit-identical). */
 #include <errno.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "core/alloc.h"
 #include "core/error.h"
 #include "inverse/checkpoint.h"
+#include "io/read_file.h"
 
 static uint64_t fnv(uint64_t h, const void *data, size_t bytes) {
   const unsigned char *b = data;
@@ -50,20 +52,17 @@ void coh_ckpt_abort(coh_ckpt_writer *w) { coh_atomic_abort(&w->file); }
 coh_status coh_ckpt_read(coh_ckpt_reader *r, const char *path) {
   memset(r, 0, sizeof *r);
   r->path = path;
-  FILE *fp = fopen(path, "rb");
-  if (!fp) return coh_fail(COH_ERROR_IO, "checkpoint %s: cannot open: %s", path, strerror(errno));
-  long size = fseek(fp, 0, SEEK_END) == 0 ? ftell(fp) : -1;
-  coh_status st = COH_SUCCESS;
-  if (size < (long)sizeof(uint64_t) || fseek(fp, 0, SEEK_SET) != 0) {
+  char *data = NULL;
+  size_t size = 0;
+  coh_status st = coh_read_file(path, LONG_MAX - 1, "checkpoint", &data, &size);
+  if (st != COH_SUCCESS) return st;
+  r->data = (unsigned char *)data;
+  if (size < sizeof(uint64_t)) {
     st = coh_fail(COH_ERROR_BAD_INPUT,
-                  "checkpoint %s: unreadable or too short (%ld bytes) to hold its checksum", path,
+                  "checkpoint %s: unreadable or too short (%zu bytes) to hold its checksum", path,
                   size);
-  } else if (!(r->data = coh_malloc((size_t)size, "the checkpoint"))) {
-    st = COH_ERROR_OUT_OF_MEMORY;
-  } else if (fread(r->data, 1, (size_t)size, fp) != (size_t)size) {
-    st = coh_fail(COH_ERROR_IO, "checkpoint %s: read failed", path);
   } else {
-    r->size = (size_t)size - sizeof(uint64_t);
+    r->size = size - sizeof(uint64_t);
     uint64_t stored;
     memcpy(&stored, r->data + r->size, sizeof stored);
     if (fnv(FNV_START, r->data, r->size) != stored)
@@ -71,7 +70,6 @@ coh_status coh_ckpt_read(coh_ckpt_reader *r, const char *path) {
                     "checkpoint %s: checksum mismatch: the file is damaged or not a checkpoint",
                     path);
   }
-  fclose(fp);
   if (st != COH_SUCCESS) coh_ckpt_close(r);
   return st;
 }

@@ -20,6 +20,7 @@
 #include "inverse/inverse_internal.h"
 #include "io/atomic_file.h"
 #include "io/json_reader.h"
+#include "io/read_file.h"
 
 typedef struct entry {
   char *light, *radiance, *mask;
@@ -197,11 +198,11 @@ coh_status coh_inverse_manifest_read(const char *path, int nx, int ny,
   if (!path || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "manifest: NULL argument");
   memset(out, 0, sizeof *out);
   char *text = NULL, *dir = NULL;
-  long size = 0;
+  size_t size = 0;
   entry *list = NULL;
   int count = 0, channels = 0;
   map *maps = NULL; /* 3 per measurement: light, radiance, mask */
-  coh_status st = coh_json_read_file(path, 16L << 20, &text, &size);
+  coh_status st = coh_read_file(path, 16L << 20, NULL, &text, &size);
   if (st != COH_SUCCESS) return st;
   dir = coh_malloc(strlen(path) + 2, "a folder name");
   if (!dir) {

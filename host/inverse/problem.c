@@ -13,6 +13,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "core/timer.h"
+#include "diffusion/light_internal.h"
 #include "inverse/inverse_internal.h"
 
 coh_inverse_options coh_inverse_defaults(void) {
@@ -161,6 +162,8 @@ coh_status coh_inverse_problem_create(coh_ctx *ctx, const coh_inverse_data *d,
                     "inverse: lambda = %g (need >= 0), tol = %g (need 0 < tol < 1), ft = %g "
                     "(need > 0)",
                     o.lambda, o.tol, o.ft);
+  coh_diffusion_light_coefficients k; /* the radiance of eq. 8.9, as the forward outputs */
+  if ((st = coh_diffusion_light_scales(d->C, &k)) != COH_SUCCESS) return st;
   coh_inverse_problem *p = coh_calloc(1, sizeof *p, "an inverse problem");
   if (!p) return COH_ERROR_OUT_OF_MEMORY;
   p->ctx = ctx;
@@ -172,9 +175,8 @@ coh_status coh_inverse_problem_create(coh_ctx *ctx, const coh_inverse_data *d,
   p->M = d->count;
   p->opt = o;
   const size_t n = p->n, nf = p->nf, mf = (size_t)p->M * nf;
-  const double fdr = (d->C - 1.0) / (d->C + 1.0);
-  p->rad_phi = o.ft * (1.0 + 1.0 / d->C) / (4.0 * M_PI);
-  p->rad_light = o.ft * 4.0 / ((1.0 + fdr) * 4.0 * M_PI);
+  p->rad_phi = o.ft * k.rad_phi;
+  p->rad_light = o.ft * k.rad_light;
   p->measured = coh_malloc(mf * sizeof(float), "the measurements");
   p->weight = coh_malloc(mf * sizeof(float), "the masks");
   p->front_light = coh_calloc(mf, sizeof(float), "the front-face light");

@@ -10,31 +10,6 @@
 #include "core/error.h"
 #include "io/json_reader.h"
 
-coh_status coh_json_read_file(const char *path, long max_bytes, char **text, long *size) {
-  *text = NULL;
-  *size = 0;
-  FILE *fp = fopen(path, "rb");
-  if (!fp) return coh_fail(COH_ERROR_IO, "%s: cannot open: %s", path, strerror(errno));
-  long n = fseek(fp, 0, SEEK_END) == 0 ? ftell(fp) : -1;
-  coh_status st = COH_SUCCESS;
-  char *buf = NULL;
-  if (n < 0 || n > max_bytes || fseek(fp, 0, SEEK_SET) != 0)
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: unreadable or larger than %ld bytes", path, max_bytes);
-  else if (!(buf = coh_malloc((size_t)n + 1, "a JSON file")))
-    st = COH_ERROR_OUT_OF_MEMORY;
-  else if (fread(buf, 1, (size_t)n, fp) != (size_t)n)
-    st = coh_fail(COH_ERROR_IO, "%s: read failed", path);
-  fclose(fp);
-  if (st != COH_SUCCESS) {
-    free(buf);
-    return st;
-  }
-  buf[n] = '\0';
-  *text = buf;
-  *size = n;
-  return COH_SUCCESS;
-}
-
 void coh_json_skip_ws(coh_json_cursor *c) {
   while (c->p < c->end && isspace((unsigned char)*c->p))
     c->p++;

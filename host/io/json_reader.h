@@ -9,8 +9,6 @@ typedef struct coh_json_cursor {
   const char *begin, *p, *end, *file;
 } coh_json_cursor;
 
-/* Reads a whole file (at most max_bytes) into a NUL-terminated buffer the caller frees. */
-coh_status coh_json_read_file(const char *path, long max_bytes, char **text, long *size);
 void coh_json_skip_ws(coh_json_cursor *c);
 /* COH_ERROR_BAD_INPUT "FILE: JSON error at byte N: what". */
 coh_status coh_json_syntax(coh_json_cursor *c, const char *what);

@@ -20,6 +20,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "io/json_reader.h"
+#include "io/read_file.h"
 
 typedef struct entry {
   int index;
@@ -186,8 +187,8 @@ coh_status coh_nystrom_folder_open(const char *dir, coh_nystrom_folder **out) {
   char path[4096];
   snprintf(path, sizeof path, "%s/manifest.json", dir);
   char *text = NULL;
-  long size = 0;
-  coh_status st = coh_json_read_file(path, 64L << 20, &text, &size);
+  size_t size = 0;
+  coh_status st = coh_read_file(path, 64L << 20, NULL, &text, &size);
   if (st != COH_SUCCESS) return st;
   coh_nystrom_folder *f = coh_calloc(1, sizeof *f, "a sample folder");
   if (!f) {

@@ -120,23 +120,20 @@ static coh_status search(line *ln, double guess) {
   const double f0 = ln->s->f;
   const int budget = ln->o->max_line_evaluations;
   coh_status st;
-  double a = 0.0, fa = f0, b = guess, fb, c, fc;
+  double a = 0.0, fa = f0, b = guess, fb, c;
   ln->best_alpha = 0.0;
   ln->best_f = f0;
   if ((st = at(ln, b, &fb)) != COH_SUCCESS) return st;
   if (fb >= fa) { /* too far: shrink towards 0 until f falls */
     c = b;
-    fc = fb;
     while (fb >= fa) {
       if (ln->evaluations >= budget) return COH_SUCCESS; /* no decrease found */
       b = GOLD * c;
       if ((st = at(ln, b, &fb)) != COH_SUCCESS) return st;
-      if (fb >= fa) {
-        c = b;
-        fc = fb;
-      }
+      if (fb >= fa) c = b;
     }
   } else { /* expand while f keeps falling */
+    double fc;
     c = b + GROW * (b - a);
     if ((st = at(ln, c, &fc)) != COH_SUCCESS) return st;
     while (fc < fb && ln->evaluations < budget) {
@@ -166,7 +163,6 @@ static coh_status search(line *ln, double guess) {
       a = x;
     }
   }
-  (void)fc;
   return COH_SUCCESS;
 }
 

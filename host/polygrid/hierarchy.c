@@ -10,23 +10,11 @@
 #include "core/timer.h"
 #include "polygrid/polygrid_internal.h"
 
-/* The parent (in the level with res / 2) of fine node n, and of fine boundary node bi. */
+/* The parent (in the level with res / 2) of fine node n. */
 static size_t parent_node(const coh_polygrid *f, size_t n) {
   const size_t R = (size_t)f->res, r = R / 2, b = n / (R * R * R), l = n % (R * R * R);
   const size_t x = l % R / 2, y = l / R % R / 2, z = l / (R * R) / 2;
   return b * r * r * r + x + r * (y + r * z);
-}
-
-static size_t parent_boundary(const coh_polygrid *f, const coh_polygrid *c, size_t bi) {
-  const size_t R = (size_t)f->res, face = R * R;
-  for (size_t b = 0; b < f->cubes; b++)
-    for (int d = 0; d < 6; d++) {
-      const int base = f->boundary_base[6 * b + d];
-      if (base < 0 || bi < (size_t)base || bi >= (size_t)base + face) continue;
-      const size_t e = bi - (size_t)base, u = e % R / 2, v = e / R / 2;
-      return (size_t)c->boundary_base[6 * b + d] + u + (R / 2) * v;
-    }
-  return 0;
 }
 
 typedef struct level {
@@ -71,10 +59,17 @@ static coh_status restrict_level(level *f, level *c) {
     c->mu[p] += f->mu[n] / 8.0f;
     c->source[p] += f->source[n] / 8.0f;
   }
-  for (size_t b = 0; b < f->g.boundary; b++) {
-    const size_t p = f->up_boundary[b] = parent_boundary(&f->g, &c->g, b);
-    c->q[p] += f->q[b] / 4.0f;
-  }
+  const size_t R = (size_t)f->g.res; /* face entry u + R v has the parent u/2 + (R/2)(v/2) */
+  for (size_t b = 0; b < f->g.cubes; b++)
+    for (int d = 0; d < 6; d++) {
+      const int fb = f->g.boundary_base[6 * b + d], cb = c->g.boundary_base[6 * b + d];
+      if (fb < 0) continue;
+      for (size_t e = 0; e < R * R; e++) {
+        const size_t child = (size_t)fb + e;
+        const size_t p = f->up_boundary[child] = (size_t)cb + e % R / 2 + R / 2 * (e / R / 2);
+        c->q[p] += f->q[child] / 4.0f;
+      }
+    }
   return COH_SUCCESS;
 }
 

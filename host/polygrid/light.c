@@ -47,7 +47,7 @@ void coh_polygrid_directional_light(const coh_polygrid *g, const coh_polycube *p
           normal[0] * to_light[0] + normal[1] * to_light[1] + normal[2] * to_light[2];
       for (int f = 0; f < (int)(R * R); f++) {
         double x[3];
-        coh_polygrid_boundary_position(g, (size_t)base + (size_t)f, x, NULL);
+        coh_polygrid_face_point(g, b, d, f, x, NULL);
         const int lit = cosine > 0.0 && !shadowed(pc, x, to_light, 0.25 * g->h);
         q[base + f] = lit ? (float)(4.0 * irradiance * cosine / (1.0 - fdr)) : 0.0f;
       }
@@ -56,10 +56,8 @@ void coh_polygrid_directional_light(const coh_polygrid *g, const coh_polycube *p
 
 void coh_polygrid_radiance(const coh_polygrid *g, double C, double ft, const float *phi_b,
                            const float *q, float *radiance) {
-  const double fdr = (C - 1.0) / (C + 1.0);
-  for (size_t b = 0; b < g->boundary; b++) {
-    const double li = q[b] * (1.0 - fdr) / 4.0;
-    radiance[b] =
-        (float)(ft * ((1.0 + 1.0 / C) * phi_b[b] - 4.0 * li / (1.0 + fdr)) / (4.0 * M_PI));
-  }
+  coh_diffusion_light_coefficients k;
+  if (coh_diffusion_light_scales(C, &k) != COH_SUCCESS) return; /* C > 0 is the caller's */
+  for (size_t b = 0; b < g->boundary; b++)
+    radiance[b] = (float)coh_polygrid_radiance_at(&k, ft, phi_b[b], q[b]);
 }

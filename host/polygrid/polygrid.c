@@ -78,16 +78,22 @@ void coh_polygrid_node_position(const coh_polygrid *g, size_t n, double *xyz) {
     xyz[a] = g->origin[a] + g->cube_size * g->cube_ijk[3 * b + a] + g->h * (loc[a] + 0.5);
 }
 
+void coh_polygrid_face_point(const coh_polygrid *g, size_t b, int d, int f, double *xyz,
+                             size_t *node) {
+  const size_t R = (size_t)g->res;
+  const size_t n = b * R * R * R + coh_polygrid_face_cell(g->res, d, f);
+  coh_polygrid_node_position(g, n, xyz);
+  xyz[d / 2] += (d % 2 ? 0.5 : -0.5) * g->h;
+  if (node) *node = n;
+}
+
 void coh_polygrid_boundary_position(const coh_polygrid *g, size_t bi, double *xyz, size_t *node) {
-  const size_t R = (size_t)g->res, face = R * R;
+  const size_t face = (size_t)g->res * (size_t)g->res;
   for (size_t b = 0; b < g->cubes; b++)
     for (int d = 0; d < 6; d++) {
       const int base = g->boundary_base[6 * b + d];
       if (base < 0 || bi < (size_t)base || bi >= (size_t)base + face) continue;
-      const size_t n = b * R * R * R + coh_polygrid_face_cell(g->res, d, (int)(bi - base));
-      coh_polygrid_node_position(g, n, xyz);
-      xyz[d / 2] += (d % 2 ? 0.5 : -0.5) * g->h;
-      if (node) *node = n;
+      coh_polygrid_face_point(g, b, d, (int)(bi - (size_t)base), xyz, node);
       return;
     }
 }

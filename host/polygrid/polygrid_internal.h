@@ -4,6 +4,7 @@
 #define COH_POLYGRID_INTERNAL_H
 
 #include "coh/polygrid.h"
+#include "diffusion/light_internal.h"
 #include "runtime/op.h"
 
 /* The local cell (within its block) of entry f = u + R v of face d (axis d/2, side d%2); u, v run
@@ -17,6 +18,13 @@ static inline size_t coh_polygrid_face_cell(int R, int d, int f) {
   return (size_t)loc[0] + (size_t)R * ((size_t)loc[1] + (size_t)R * (size_t)loc[2]);
 }
 
+/* The radiance at a boundary node from its phi_b and q (L_i = q (1 - F_dr) / 4): the engine's
+ * eq. 8.9 with the coefficients of the regular-grid outputs. */
+static inline double coh_polygrid_radiance_at(const coh_diffusion_light_coefficients *k, double ft,
+                                              double phi_b, double q) {
+  return ft * (k->rad_phi * phi_b - k->rad_light * q * (1.0 - k->fdr) / 4.0);
+}
+
 /* Relaxation with nodes held at their initial value (fixed[n] != 0; NULL: none) and, with a
  * reference, the error stop of coh_polygrid_relax_to. */
 coh_status coh_polygrid_relax_fixed(coh_ctx *ctx, const coh_polygrid *g, double C,
@@ -24,6 +32,11 @@ coh_status coh_polygrid_relax_fixed(coh_ctx *ctx, const coh_polygrid *g, double 
                                     const unsigned char *fixed, const float *q, int max_sweeps,
                                     double tol, const float *reference, double error_target,
                                     float *phi, float *phi_b, coh_polygrid_solve_report *report);
+
+/* The position of entry f of block b's surface face d, and its cell (node may be NULL): what
+ * coh_polygrid_boundary_position finds by searching, for callers that walk the faces. */
+void coh_polygrid_face_point(const coh_polygrid *g, size_t b, int d, int f, double *xyz,
+                             size_t *node);
 
 /* The node across face d of node n, or -1 where a boundary node is (same arithmetic as the
  * kernel). */

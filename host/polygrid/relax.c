@@ -39,10 +39,12 @@ static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
  * that of the reference boundary values (the same light q). */
 static double radiance_error(const float *phi_b, const float *reference, const float *q, size_t nb,
                              double C) {
-  const double fdr = (C - 1.0) / (C + 1.0), a = 1.0 + 1.0 / C, c = (1.0 - fdr) / (1.0 + fdr);
+  coh_diffusion_light_coefficients k;
+  if (coh_diffusion_light_scales(C, &k) != COH_SUCCESS) return INFINITY;
   double num = 0.0, den = 0.0;
   for (size_t b = 0; b < nb; b++) {
-    const double l = a * phi_b[b] - c * q[b], l0 = a * reference[b] - c * q[b];
+    const double l = coh_polygrid_radiance_at(&k, 1.0, phi_b[b], q[b]);
+    const double l0 = coh_polygrid_radiance_at(&k, 1.0, reference[b], q[b]);
     num += (l - l0) * (l - l0);
     den += l0 * l0;
   }
