@@ -14,8 +14,9 @@ typedef struct tracker {
   coh_ctx *ctx;
   const inverse_args *a;
   const inverse_experiment *e;
-  float *kappa, *mu;    /* scratch for E along the run */
-  double track_seconds; /* spent on E along the run (excluded from the reported times) */
+  coh_inverse_bssrdf *reference; /* synthetic: the true R_d, rendered once per channel */
+  float *kappa, *mu;             /* scratch for E along the run */
+  double track_seconds;          /* spent on E along the run (excluded from the reported times) */
   double e_initial, e_half_seconds;
   int e_half_iteration;
   cli_text history; /* JSON rows [stage, iteration, seconds, f, E or null] */
@@ -40,14 +41,11 @@ static void on_progress(void *user, const coh_inverse_progress *p) {
         t->mu[q] = (float)p->sigma_a_homogeneous;
         t->kappa[q] = (float)(1.0 / (3.0 * (p->sigma_a_homogeneous + p->sigma_s_homogeneous)));
       }
-      if (coh_inverse_bssrdf_error(t->ctx, &t->e->grid, t->e->C, t->e->truth_kappa, t->e->truth_mu,
-                                   t->kappa, t->mu, t->e->e_sources, &t->e_initial) != COH_SUCCESS)
+      if (coh_inverse_bssrdf_compare(t->reference, t->kappa, t->mu, &t->e_initial) != COH_SUCCESS)
         t->e_initial = 0.0;
     }
     coh_inverse_material(coh_grid_nodes(&t->e->grid), p->x, t->kappa, t->mu);
-    if (coh_inverse_bssrdf_error(t->ctx, &t->e->grid, t->e->C, t->e->truth_kappa, t->e->truth_mu,
-                                 t->kappa, t->mu, t->e->e_sources, &E) != COH_SUCCESS)
-      E = NAN;
+    if (coh_inverse_bssrdf_compare(t->reference, t->kappa, t->mu, &E) != COH_SUCCESS) E = NAN;
     t->track_seconds += now() - t0;
     if (t->e_half_seconds < 0.0 && t->e_initial > 0.0 && E < 0.5 * t->e_initial) {
       t->e_half_seconds = seconds;
@@ -170,17 +168,14 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
   float *mu = calloc((size_t)channels * n, sizeof *mu);
   float *hk = malloc(n * sizeof *hk), *hm = malloc(n * sizeof *hm);
   double *x = malloc(2 * n * sizeof *x);
-  tracker t = {ctx,
-               a,
-               e,
-               malloc(n * sizeof(float)),
-               malloc(n * sizeof(float)),
-               0.0,
-               0.0,
-               -1.0,
-               -1,
-               {NULL, NULL, 0},
-               0};
+  tracker t = {.ctx = ctx,
+               .a = a,
+               .e = e,
+               .reference = NULL,
+               .kappa = malloc(n * sizeof(float)),
+               .mu = malloc(n * sizeof(float)),
+               .e_half_seconds = -1.0,
+               .e_half_iteration = -1};
   cli_text out;
   cli_text_open(&out);
   if (!kappa || !mu || !hk || !hm || !x || !t.kappa || !t.mu || !out.stream) {
@@ -203,6 +198,10 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
                                 e->ms.radiance + (size_t)c * per,
                                 e->ms.mask};
     coh_inverse_problem *p = NULL;
+    coh_inverse_bssrdf_destroy(&t.reference);
+    if (e->synthetic)
+      COH_TRY(st, coh_inverse_bssrdf_create(ctx, g, e->C, e->truth_kappa, e->truth_mu, e->e_sources,
+                                            &t.reference));
     COH_TRY(st, coh_inverse_problem_create(ctx, &d, &e->options, &p));
     char ckpt[4096];
     coh_inverse_acquire_options ao = e->acquire;
@@ -234,10 +233,10 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
         hm[q] = (float)rep.sigma_a_homogeneous;
         hk[q] = (float)(1.0 / (3.0 * (rep.sigma_a_homogeneous + rep.sigma_s_homogeneous)));
       }
-      COH_TRY(st, coh_inverse_bssrdf_error(ctx, g, e->C, e->truth_kappa, e->truth_mu, hk, hm,
-                                           e->e_sources, &t.e_initial));
-      COH_TRY(st, coh_inverse_bssrdf_error(ctx, g, e->C, e->truth_kappa, e->truth_mu, kappa, mu,
-                                           e->e_sources, &e_final));
+      if (t.e_initial <= 0.0) /* not tracked along the run */
+        COH_TRY(st, coh_inverse_bssrdf_compare(t.reference, hk, hm, &t.e_initial));
+      COH_TRY(st, coh_inverse_bssrdf_compare(t.reference, kappa + (size_t)c * n, mu + (size_t)c * n,
+                                             &e_final));
     }
     if (!a->quiet)
       fprintf(log,
@@ -273,6 +272,9 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
     fputs(out.data, stdout);
   }
 cleanup:
+  coh_inverse_bssrdf_destroy(&t.reference);
+  if (t.history.stream) fclose(t.history.stream);
+  free(t.history.data);
   if (out.stream) fclose(out.stream);
   free(out.data);
   free(kappa);

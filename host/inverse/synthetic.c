@@ -78,52 +78,101 @@ coh_status coh_inverse_render(coh_ctx *ctx, const coh_grid *g, double C, double 
   return st;
 }
 
-coh_status coh_inverse_bssrdf_error(coh_ctx *ctx, const coh_grid *g, double C,
-                                    const float *kappa_true, const float *mu_true,
-                                    const float *kappa, const float *mu, int sources,
-                                    double *error) {
-  if (!ctx || !g || !kappa_true || !mu_true || !kappa || !mu || !error || sources < 1)
+struct coh_inverse_bssrdf {
+  coh_ctx *ctx;
+  coh_grid grid;
+  double C;
+  int count;    /* sources */
+  float *light; /* count point-light maps */
+  float *rd;    /* count front-face maps of the true R_d */
+  int *at;      /* each source's node */
+};
+
+void coh_inverse_bssrdf_destroy(coh_inverse_bssrdf **pr) {
+  if (!pr || !*pr) return;
+  free((*pr)->light);
+  free((*pr)->rd);
+  free((*pr)->at);
+  free(*pr);
+  *pr = NULL;
+}
+
+coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *g, double C,
+                                     const float *kappa_true, const float *mu_true, int sources,
+                                     coh_inverse_bssrdf **out) {
+  if (!ctx || !g || !kappa_true || !mu_true || !out || sources < 1)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "inverse E: NULL argument or no sources");
+  *out = NULL;
   const size_t nf = (size_t)g->nx * g->ny;
   /* A regular lattice of about `sources` nodes (step s along both axes), or every node. */
   int step = 1;
   while ((size_t)((g->nx + step - 1) / step) * (size_t)((g->ny + step - 1) / step) >
          (size_t)sources)
     step++;
-  const int ni = (g->nx + step - 1) / step, nj = (g->ny + step - 1) / step, count = ni * nj;
-  float *light = coh_calloc((size_t)count * nf, sizeof *light, "point lights");
-  float *rt = coh_malloc((size_t)count * nf * sizeof *rt, "the true R_d");
-  float *re = coh_malloc((size_t)count * nf * sizeof *re, "the estimated R_d");
-  int *at = coh_malloc((size_t)count * sizeof *at, "the source nodes");
-  coh_status st = (light && rt && re && at) ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
-  for (int s = 0; s < count && st == COH_SUCCESS; s++) {
+  const int ni = (g->nx + step - 1) / step, nj = (g->ny + step - 1) / step;
+  coh_inverse_bssrdf *r = coh_calloc(1, sizeof *r, "the BSSRDF reference");
+  if (!r) return COH_ERROR_OUT_OF_MEMORY;
+  r->ctx = ctx;
+  r->grid = *g;
+  r->C = C;
+  r->count = ni * nj;
+  r->light = coh_calloc((size_t)r->count * nf, sizeof *r->light, "point lights");
+  r->rd = coh_malloc((size_t)r->count * nf * sizeof *r->rd, "the true R_d");
+  r->at = coh_malloc((size_t)r->count * sizeof *r->at, "the source nodes");
+  coh_status st = (r->light && r->rd && r->at) ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  for (int s = 0; s < r->count && st == COH_SUCCESS; s++) {
     /* centred lattice: offsets step/2 from the first node */
     const int i = (s % ni) * step + (step - 1) / 2, j = (s / ni) * step + (step - 1) / 2;
     int li = 0, lj = 0;
     st = coh_diffusion_light_point(g, (i < g->nx ? i : g->nx - 1) * g->hx,
-                                   (j < g->ny ? j : g->ny - 1) * g->hy, light + (size_t)s * nf, &li,
-                                   &lj);
-    at[s] = li + g->nx * lj;
+                                   (j < g->ny ? j : g->ny - 1) * g->hy, r->light + (size_t)s * nf,
+                                   &li, &lj);
+    r->at[s] = li + g->nx * lj;
   }
   if (st == COH_SUCCESS)
-    st = coh_inverse_render(ctx, g, C, 1.0, COH_DIFFUSION_FRONT, kappa_true, mu_true, count, light,
-                            rt);
-  if (st == COH_SUCCESS)
-    st = coh_inverse_render(ctx, g, C, 1.0, COH_DIFFUSION_FRONT, kappa, mu, count, light, re);
+    st = coh_inverse_render(ctx, g, C, 1.0, COH_DIFFUSION_FRONT, kappa_true, mu_true, r->count,
+                            r->light, r->rd);
+  if (st != COH_SUCCESS) {
+    coh_inverse_bssrdf_destroy(&r);
+    return st;
+  }
+  *out = r;
+  return COH_SUCCESS;
+}
+
+coh_status coh_inverse_bssrdf_compare(const coh_inverse_bssrdf *r, const float *kappa,
+                                      const float *mu, double *error) {
+  if (!r || !kappa || !mu || !error)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "inverse E: NULL argument");
+  const size_t nf = (size_t)r->grid.nx * r->grid.ny;
+  float *re = coh_malloc((size_t)r->count * nf * sizeof *re, "the estimated R_d");
+  if (!re) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_inverse_render(r->ctx, &r->grid, r->C, 1.0, COH_DIFFUSION_FRONT, kappa, mu,
+                                     r->count, r->light, re);
   if (st == COH_SUCCESS) {
     double num = 0.0, den = 0.0;
-    for (int s = 0; s < count; s++)
+    for (int s = 0; s < r->count; s++)
       for (size_t q = 0; q < nf; q++) {
-        if ((int)q == at[s]) continue; /* x_i != x_j */
-        const double t = rt[(size_t)s * nf + q], e = re[(size_t)s * nf + q];
+        if ((int)q == r->at[s]) continue; /* x_i != x_j */
+        const double t = r->rd[(size_t)s * nf + q], e = re[(size_t)s * nf + q];
         num += (e - t) * (e - t);
         den += t * t;
       }
     *error = den > 0.0 ? num / den : 0.0;
   }
-  free(light);
-  free(rt);
   free(re);
-  free(at);
+  return st;
+}
+
+coh_status coh_inverse_bssrdf_error(coh_ctx *ctx, const coh_grid *g, double C,
+                                    const float *kappa_true, const float *mu_true,
+                                    const float *kappa, const float *mu, int sources,
+                                    double *error) {
+  if (!kappa || !mu || !error)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "inverse E: NULL argument");
+  coh_inverse_bssrdf *r = NULL;
+  coh_status st = coh_inverse_bssrdf_create(ctx, g, C, kappa_true, mu_true, sources, &r);
+  if (st == COH_SUCCESS) st = coh_inverse_bssrdf_compare(r, kappa, mu, error);
+  coh_inverse_bssrdf_destroy(&r);
   return st;
 }

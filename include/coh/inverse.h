@@ -187,6 +187,16 @@ COH_API coh_status coh_inverse_bssrdf_error(coh_ctx *ctx, const coh_grid *grid, 
                                             const float *kappa, const float *mu, int sources,
                                             double *error);
 
+/* The same in two steps, for E along a run: the true R_d rendered once ... */
+typedef struct coh_inverse_bssrdf coh_inverse_bssrdf;
+COH_API coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *grid, double C,
+                                             const float *kappa_true, const float *mu_true,
+                                             int sources, coh_inverse_bssrdf **reference);
+/* ... and E of any volume against it. */
+COH_API coh_status coh_inverse_bssrdf_compare(const coh_inverse_bssrdf *reference,
+                                              const float *kappa, const float *mu, double *error);
+COH_API void coh_inverse_bssrdf_destroy(coh_inverse_bssrdf **reference);
+
 #ifdef __cplusplus
 }
 #endif
