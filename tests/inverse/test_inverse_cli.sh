@@ -34,6 +34,7 @@ expect 0 "resumed" -- "$COH" inverse "${RUN[@]}" --max-iter 12 --checkpoint "$T/
 [ "$(json "d['resumed']")" = True ] && ok || bad "the resumed run did not say so"
 cmp -s "$T/k.npy" "$T/kr.npy" && cmp -s "$T/mu.npy" "$T/mur.npy" && ok ||
   bad "the resumed run differs from the uninterrupted one"
+ls -a "$T" | grep -q '^\.ck' && bad "a finished run left a checkpoint temporary" || ok
 
 # kill -9 at an arbitrary moment, then resume: still bit-identical, the checkpoint never damaged.
 rm -f "$T/ck2"
@@ -51,7 +52,8 @@ if [ -e "$T/ck2" ]; then
 else
   bad "no checkpoint was written before the kill"
 fi
-ls -a "$T" | grep -q '^\.ck' && bad "a checkpoint temporary survived" || ok
+# (A temporary the killed process was writing may remain: SIGKILL allows no clean-up; the
+# checkpoint itself is whole, as the resume above read it.)
 
 # The same experiment through a manifest folder gives the same result.
 mkdir -p "$T/meas"
