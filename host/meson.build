@@ -86,7 +86,9 @@ lib_sources = files(
   'polygrid/relax.c',
   'polygrid/relax_ref.c',
   'polygrid/relax_check.c',
-  'polygrid/hierarchy.c',
+  'polygrid/coefficients.c',
+  'polygrid/plan.c',
+  'polygrid/solve.c',
   'polygrid/light.c',
 
   'selftest/selftest.c',

@@ -176,7 +176,7 @@ static coh_status solve_polycube(coh_ctx *ctx, const coh_polycube *pc, int res, 
   float *kappa = malloc(n * sizeof(float)), *mu = malloc(n * sizeof(float));
   float *q = malloc(nb * sizeof(float)), *rad = malloc(nb * sizeof(float));
   float *phi = calloc(n, sizeof(float)), *phib = calloc(nb, sizeof(float));
-  coh_polygrid_hierarchy_report rep;
+  coh_polygrid_solve_report rep;
   memset(&rep, 0, sizeof rep);
   if (!kappa || !mu || !q || !rad || !phi || !phib) {
     st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "polygrid solve: %zu nodes", n);
@@ -186,8 +186,13 @@ static coh_status solve_polycube(coh_ctx *ctx, const coh_polycube *pc, int res, 
       mu[p] = (float)sa;
     }
     coh_polygrid_directional_light(&g, pc, C, dir, 1.0, q);
-    st = coh_polygrid_solve_hierarchical(ctx, pc, res, levels, C, kappa, mu, NULL, q, 200000, 1e-7,
-                                         NULL, NULL, 0.0, phi, phib, &rep);
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.scheme = levels > 1 ? COH_POLYGRID_HIERARCHICAL : COH_POLYGRID_FLAT;
+    st = coh_polygrid_plan_create(ctx, &g, levels, COH_POLYGRID_CONSERVATIVE, C, kappa, mu, NULL,
+                                  &plan);
+    if (st == COH_SUCCESS) st = coh_polygrid_plan_solve(plan, q, &o, phi, phib, &rep);
+    coh_polygrid_plan_destroy(&plan);
   }
   double peak = 0.0;
   if (st == COH_SUCCESS) {

@@ -1,4 +1,5 @@
 /* The polygrid of a polycube (include/coh/polygrid.h): blocks, their face table, boundary nodes. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -11,6 +12,9 @@ void coh_polygrid_free(coh_polygrid *g) {
   free(g->cube_ijk);
   free(g->neighbour);
   free(g->boundary_base);
+  free(g->position);
+  free(g->boundary_position);
+  free(g->boundary_normal);
   memset(g, 0, sizeof *g);
 }
 
@@ -72,6 +76,11 @@ coh_status coh_polygrid_from_polycube(const coh_polycube *p, int res, coh_polygr
 }
 
 void coh_polygrid_node_position(const coh_polygrid *g, size_t n, double *xyz) {
+  if (g->position) {
+    for (int a = 0; a < 3; a++)
+      xyz[a] = g->position[3 * n + (size_t)a];
+    return;
+  }
   const size_t R = (size_t)g->res, b = n / (R * R * R), l = n % (R * R * R);
   const size_t loc[3] = {l % R, l / R % R, l / (R * R)};
   for (int a = 0; a < 3; a++)
@@ -82,9 +91,93 @@ void coh_polygrid_face_point(const coh_polygrid *g, size_t b, int d, int f, doub
                              size_t *node) {
   const size_t R = (size_t)g->res;
   const size_t n = b * R * R * R + coh_polygrid_face_cell(g->res, d, f);
-  coh_polygrid_node_position(g, n, xyz);
-  xyz[d / 2] += (d % 2 ? 0.5 : -0.5) * g->h;
   if (node) *node = n;
+  if (g->boundary_position) {
+    const size_t i = (size_t)g->boundary_base[6 * b + (size_t)d] + (size_t)f;
+    for (int a = 0; a < 3; a++)
+      xyz[a] = g->boundary_position[3 * i + (size_t)a];
+    return;
+  }
+  const size_t loc = coh_polygrid_face_cell(g->res, d, f);
+  const size_t c[3] = {loc % R, loc / R % R, loc / (R * R)};
+  for (int a = 0; a < 3; a++)
+    xyz[a] = g->origin[a] + g->cube_size * g->cube_ijk[3 * b + (size_t)a] + g->h * (c[a] + 0.5);
+  xyz[d / 2] += (d % 2 ? 0.5 : -0.5) * g->h;
+}
+
+void coh_polygrid_boundary_normal(const coh_polygrid *g, size_t b, int d, int f, double *normal) {
+  if (g->boundary_normal) {
+    const size_t i = (size_t)g->boundary_base[6 * b + (size_t)d] + (size_t)f;
+    for (int a = 0; a < 3; a++)
+      normal[a] = g->boundary_normal[3 * i + (size_t)a];
+    return;
+  }
+  normal[0] = normal[1] = normal[2] = 0.0;
+  normal[d / 2] = d % 2 ? 1.0 : -1.0;
+}
+
+size_t coh_polygrid_parent_node(const coh_polygrid *f, size_t n) {
+  const size_t R = (size_t)f->res, r = R / 2, b = n / (R * R * R), l = n % (R * R * R);
+  const size_t x = l % R / 2, y = l / R % R / 2, z = l / (R * R) / 2;
+  return b * r * r * r + x + r * (y + r * z);
+}
+
+coh_status coh_polygrid_coarsen(const coh_polygrid *f, coh_polygrid *c) {
+  memset(c, 0, sizeof *c);
+  if (f->res % 2 || f->res < 4)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid: cannot coarsen R = %d", f->res);
+  const size_t cubes = f->cubes;
+  *c = *f;
+  c->res = f->res / 2;
+  c->h = 2.0 * f->h;
+  c->nodes = f->nodes / 8;
+  c->boundary = f->boundary / 4;
+  c->cube_ijk = coh_malloc(3 * cubes * sizeof(int), "block coordinates");
+  c->neighbour = coh_malloc(6 * cubes * sizeof(int), "the block face table");
+  c->boundary_base = coh_malloc(6 * cubes * sizeof(int), "boundary bases");
+  c->position = c->boundary_position = c->boundary_normal = NULL;
+  if (f->position) {
+    c->position = coh_calloc(3 * c->nodes, sizeof(float), "coarse positions");
+    c->boundary_position = coh_calloc(3 * (c->boundary + 1), sizeof(float), "coarse positions");
+    c->boundary_normal = coh_calloc(3 * (c->boundary + 1), sizeof(float), "coarse normals");
+  }
+  if (!c->cube_ijk || !c->neighbour || !c->boundary_base ||
+      (f->position && (!c->position || !c->boundary_position || !c->boundary_normal))) {
+    coh_polygrid_free(c);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  memcpy(c->cube_ijk, f->cube_ijk, 3 * cubes * sizeof(int));
+  memcpy(c->neighbour, f->neighbour, 6 * cubes * sizeof(int));
+  for (size_t k = 0; k < 6 * cubes; k++)
+    c->boundary_base[k] = f->boundary_base[k] < 0 ? -1 : f->boundary_base[k] / 4;
+  if (!f->position) return COH_SUCCESS;
+  for (size_t n = 0; n < f->nodes; n++) {
+    const size_t p = coh_polygrid_parent_node(f, n);
+    for (int a = 0; a < 3; a++)
+      c->position[3 * p + (size_t)a] += f->position[3 * n + (size_t)a] / 8.0f;
+  }
+  const size_t R = (size_t)f->res;
+  for (size_t b = 0; b < cubes; b++)
+    for (int d = 0; d < 6; d++) {
+      const int fb = f->boundary_base[6 * b + (size_t)d];
+      if (fb < 0) continue;
+      for (size_t e = 0; e < R * R; e++) {
+        const size_t i = (size_t)fb + e;
+        const size_t p =
+            (size_t)c->boundary_base[6 * b + (size_t)d] + coh_polygrid_face_parent(R, e);
+        for (int a = 0; a < 3; a++) {
+          c->boundary_position[3 * p + (size_t)a] += f->boundary_position[3 * i + (size_t)a] / 4.0f;
+          c->boundary_normal[3 * p + (size_t)a] += f->boundary_normal[3 * i + (size_t)a];
+        }
+      }
+    }
+  for (size_t i = 0; i < c->boundary; i++) {
+    float *nv = c->boundary_normal + 3 * i;
+    const double len = sqrt((double)nv[0] * nv[0] + (double)nv[1] * nv[1] + (double)nv[2] * nv[2]);
+    for (int a = 0; len > 0.0 && a < 3; a++)
+      nv[a] = (float)(nv[a] / len);
+  }
+  return COH_SUCCESS;
 }
 
 void coh_polygrid_boundary_position(const coh_polygrid *g, size_t bi, double *xyz, size_t *node) {

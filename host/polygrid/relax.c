@@ -1,6 +1,6 @@
-/* Jacobi relaxation on the polygrid (include/coh/polygrid.h): the ops polygrid.relax_interior and
- * polygrid.relax_boundary, and the driver that uploads the packed data, ping-pongs and checks the
- * change every few sweeps. */
+/* Jacobi relaxation of one polygrid level on the device (host/polygrid/plan_internal.h): the ops
+ * polygrid.relax_interior and polygrid.relax_boundary, ping-pong buffers, a check of the change
+ * (or of the radiance error against a reference) every 16 sweeps. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -8,13 +8,12 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "core/timer.h"
-#include "polygrid/polygrid_internal.h"
+#include "polygrid/plan_internal.h"
 
 #define B COH_ARG_BUFFER
 #define I COH_ARG_I32
-#define F COH_ARG_F32
 
-static const coh_arg_kind interior_sig[] = {B, B, B, B, B, B, B, B, B, I, I, F};
+static const coh_arg_kind interior_sig[] = {B, B, B, B, B, B, B, B, B, B, I, I, I};
 static const coh_op interior_op = {.name = "polygrid.relax_interior",
                                    .program = "polygrid_relax.cl",
                                    .kernel = "coh_polygrid_relax_interior",
@@ -22,7 +21,7 @@ static const coh_op interior_op = {.name = "polygrid.relax_interior",
                                    .signature = interior_sig,
                                    .reference = coh_polygrid_relax_interior_ref,
                                    .needs_fp64 = 0};
-static const coh_arg_kind boundary_sig[] = {B, B, B, B, B, I, F, F};
+static const coh_arg_kind boundary_sig[] = {B, B, B, B, B, B, I};
 static const coh_op boundary_op = {.name = "polygrid.relax_boundary",
                                    .program = "polygrid_relax.cl",
                                    .kernel = "coh_polygrid_relax_boundary",
@@ -35,168 +34,121 @@ static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
 #define CHECK_EVERY 16 /* sweeps between convergence checks (a read of phi) */
 
-/* The Fig. 6.13 error: relative L2 of the boundary radiance (eq. 8.9, F_t = 1) of phi_b against
- * that of the reference boundary values (the same light q). */
-static double radiance_error(const float *phi_b, const float *reference, const float *q, size_t nb,
-                             double C) {
+double coh_polygrid_radiance_error(const float *phi_b, const float *q, const float *reference,
+                                   size_t count, double C) {
   coh_diffusion_light_coefficients k;
   if (coh_diffusion_light_scales(C, &k) != COH_SUCCESS) return INFINITY;
   double num = 0.0, den = 0.0;
-  for (size_t b = 0; b < nb; b++) {
-    const double l = coh_polygrid_radiance_at(&k, 1.0, phi_b[b], q[b]);
-    const double l0 = coh_polygrid_radiance_at(&k, 1.0, reference[b], q[b]);
+  for (size_t b = 0; b < count; b++) {
+    const double l = coh_polygrid_radiance_at(&k, 1.0, phi_b[b], q[b]), l0 = reference[b];
     num += (l - l0) * (l - l0);
     den += l0 * l0;
   }
-  return den > 0.0 ? sqrt(num / den) : sqrt(num);
+  return den > 0.0 ? num / den : num;
 }
 
-static coh_status relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
-                        const float *mu, const float *source, const unsigned char *fixed,
-                        const float *q, int max_sweeps, double tol, const float *reference,
-                        double error_target, float *phi, float *phi_b,
-                        coh_polygrid_solve_report *report) {
-  if (!ctx || !g || !kappa || !mu || !q || !phi || !phi_b || max_sweeps < 0 || !(C > 0.0))
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax: bad argument");
-  const size_t n = g->nodes, nb = g->boundary, R3 = (size_t)g->res * g->res * g->res;
-  for (size_t p = 0; p < n; p++)
-    if (!(kappa[p] > 0.0f && isfinite(kappa[p]) && mu[p] >= 0.0f && isfinite(mu[p])))
-      return coh_fail(COH_ERROR_BAD_INPUT,
-                      "polygrid relax: node %zu has kappa %g, mu %g (need kappa > 0, mu >= 0)", p,
-                      (double)kappa[p], (double)mu[p]);
+/* phi' = kappa phi on the way to the device, phi = phi' / kappa on the way back. */
+static void scale(const coh_polygrid_level *L, float *phi, float *phi_b, int to_device) {
+  const float *s = L->coef.scale;
+  if (!s) return;
+  for (size_t p = 0; p < L->grid.nodes; p++)
+    phi[p] = to_device ? phi[p] * s[p] : phi[p] / s[p];
+  for (size_t i = 0; i < L->grid.boundary; i++) {
+    const float k = s[L->coef.cell[i]];
+    phi_b[i] = to_device ? phi_b[i] * k : phi_b[i] / k;
+  }
+}
+
+/* The loop leaves only at a check, so the host copy is then current. */
+static coh_status read_back(coh_polygrid_plan *plan, coh_polygrid_level *L, coh_buffer *phi) {
+  coh_status st = coh_buffer_read(plan->ctx, phi, 0, L->grid.nodes * sizeof(float), L->phi);
+  if (st == COH_SUCCESS && L->grid.boundary)
+    st = coh_buffer_read(plan->ctx, plan->phi_b, 0, L->grid.boundary * sizeof(float), L->phi_b);
+  if (st == COH_SUCCESS) scale(L, L->phi, L->phi_b, 0);
+  return st;
+}
+
+coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsigned char *fixed,
+                                    int max_sweeps, double tol, const float *reference,
+                                    double error_target, coh_polygrid_solve_report *report) {
+  coh_polygrid_level *L = &plan->level[l];
+  const coh_polygrid *g = &L->grid;
+  const size_t n = g->nodes, nb = g->boundary;
+  coh_ctx *ctx = plan->ctx;
   coh_status st = COH_SUCCESS;
-  coh_buffer *bfix = NULL;
-  coh_buffer *bk = NULL, *bm = NULL, *bs = NULL, *bp[2] = {NULL, NULL}, *bb = NULL, *bq = NULL,
-             *bn = NULL, *bbase = NULL, *bcell = NULL;
-  float *zeros = coh_calloc(n, sizeof *zeros, "zeros"), *prev = coh_malloc(n * sizeof *prev, "phi");
-  int *cell = coh_malloc((nb ? nb : 1) * sizeof *cell, "the boundary cells");
-  if (!zeros || !prev || !cell) {
+  float *prev = coh_malloc(n * sizeof *prev, "phi");
+  unsigned char *zeros = fixed ? NULL : coh_calloc(n, 1, "the fixed mask");
+  if (!prev || (!fixed && !zeros)) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  for (size_t b = 0; b < g->cubes; b++)
-    for (int d = 0; d < 6; d++)
-      if (g->boundary_base[6 * b + d] >= 0)
-        for (int f = 0; f < g->res * g->res; f++)
-          cell[g->boundary_base[6 * b + d] + f] =
-              (int)(b * R3 + coh_polygrid_face_cell(g->res, d, f));
   const double t0 = coh_now_seconds();
-  COH_TRY(st, coh_buffer_create(ctx, n, &bfix));
-  COH_TRY(st, coh_buffer_write(ctx, bfix, 0, n, fixed ? (const void *)fixed : (const void *)zeros));
-  COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bk));
-  COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bm));
-  COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bs));
-  COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bp[0]));
-  COH_TRY(st, coh_buffer_create(ctx, n * sizeof(float), &bp[1]));
-  COH_TRY(st, coh_buffer_create(ctx, (nb ? nb : 1) * sizeof(float), &bb));
-  COH_TRY(st, coh_buffer_create(ctx, (nb ? nb : 1) * sizeof(float), &bq));
-  COH_TRY(st, coh_buffer_create(ctx, (nb ? nb : 1) * sizeof(int), &bcell));
-  COH_TRY(st, coh_buffer_create(ctx, 6 * g->cubes * sizeof(int), &bn));
-  COH_TRY(st, coh_buffer_create(ctx, 6 * g->cubes * sizeof(int), &bbase));
-  COH_TRY(st, coh_buffer_write(ctx, bk, 0, n * sizeof(float), kappa));
-  COH_TRY(st, coh_buffer_write(ctx, bm, 0, n * sizeof(float), mu));
-  COH_TRY(st, coh_buffer_write(ctx, bs, 0, n * sizeof(float), source ? source : zeros));
-  COH_TRY(st, coh_buffer_write(ctx, bp[0], 0, n * sizeof(float), phi));
-  COH_TRY(st, coh_buffer_write(ctx, bb, 0, nb * sizeof(float), phi_b));
-  COH_TRY(st, coh_buffer_write(ctx, bq, 0, nb * sizeof(float), q));
-  COH_TRY(st, coh_buffer_write(ctx, bcell, 0, nb * sizeof(int), cell));
-  COH_TRY(st, coh_buffer_write(ctx, bn, 0, 6 * g->cubes * sizeof(int), g->neighbour));
-  COH_TRY(st, coh_buffer_write(ctx, bbase, 0, 6 * g->cubes * sizeof(int), g->boundary_base));
-  memcpy(prev, phi, n * sizeof *prev);
+  memcpy(prev, L->phi, n * sizeof *prev);
+  scale(L, L->phi, L->phi_b, 1);
+  COH_TRY(st, coh_buffer_write(ctx, L->fixed, 0, n, fixed ? fixed : zeros));
+  COH_TRY(st, coh_buffer_write(ctx, plan->phi[0], 0, n * sizeof(float), L->phi));
+  if (nb) {
+    COH_TRY(st, coh_buffer_write(ctx, plan->phi_b, 0, nb * sizeof(float), L->phi_b));
+    COH_TRY(st, coh_buffer_write(ctx, plan->q, 0, nb * sizeof(float), L->q));
+  }
+  scale(L, L->phi, L->phi_b, 0);
   const coh_range ri = {.dims = 1, .global = {round_up(n, 64), 1, 1}, .local = {64, 1, 1}};
   const coh_range rb = {
       .dims = 1, .global = {round_up(nb ? nb : 1, 64), 1, 1}, .local = {64, 1, 1}};
   int sweeps = 0, cur = 0;
   double change = INFINITY, error = -1.0;
-  if (reference && (error = radiance_error(phi_b, reference, q, nb, C)) <= error_target)
+  if (reference &&
+      (error = coh_polygrid_radiance_error(L->phi_b, L->q, reference, nb, plan->C)) <= error_target)
     max_sweeps = 0;
+  coh_buffer *source = plan->has_source ? L->source_v : L->diagonal;
   while (sweeps < max_sweeps) {
-    const coh_arg ai[] = {COH_ARG_BUF(bk),      COH_ARG_BUF(bm),    COH_ARG_BUF(bs),
-                          COH_ARG_BUF(bp[cur]), COH_ARG_BUF(bb),    COH_ARG_BUF(bp[1 - cur]),
-                          COH_ARG_BUF(bn),      COH_ARG_BUF(bbase), COH_ARG_BUF(bfix),
-                          COH_ARG_INT(g->res),  COH_ARG_INT(n),     COH_ARG_FLOAT(g->h)};
-    COH_TRY(st, coh_op_enqueue(ctx, &interior_op, ai, &ri, n * 40, 0, NULL, NULL));
+    const coh_arg ai[] = {COH_ARG_BUF(L->weight),       COH_ARG_BUF(L->diagonal),
+                          COH_ARG_BUF(source),          COH_ARG_BUF(plan->phi[cur]),
+                          COH_ARG_BUF(plan->phi_b),     COH_ARG_BUF(plan->phi[1 - cur]),
+                          COH_ARG_BUF(L->neighbour),    COH_ARG_BUF(L->boundary_base),
+                          COH_ARG_BUF(L->fixed),        COH_ARG_BUF(L->boundary_weight),
+                          COH_ARG_INT(g->res),          COH_ARG_INT(n),
+                          COH_ARG_INT(plan->has_source)};
+    COH_TRY(st, coh_op_enqueue(ctx, &interior_op, ai, &ri, n * 45, 0, NULL, NULL));
     cur = 1 - cur;
     if (nb) {
-      const coh_arg ab[] = {COH_ARG_BUF(bk),     COH_ARG_BUF(bp[cur]), COH_ARG_BUF(bq),
-                            COH_ARG_BUF(bcell),  COH_ARG_BUF(bb),      COH_ARG_INT(nb),
-                            COH_ARG_FLOAT(g->h), COH_ARG_FLOAT(C)};
+      const coh_arg ab[] = {
+          COH_ARG_BUF(L->alpha), COH_ARG_BUF(L->beta), COH_ARG_BUF(plan->phi[cur]),
+          COH_ARG_BUF(plan->q),  COH_ARG_BUF(L->cell), COH_ARG_BUF(plan->phi_b),
+          COH_ARG_INT(nb)};
       COH_TRY(st, coh_op_enqueue(ctx, &boundary_op, ab, &rb, nb * 24, 0, NULL, NULL));
     }
     sweeps++;
     if (sweeps % CHECK_EVERY == 0 || sweeps == max_sweeps) {
-      COH_TRY(st, coh_buffer_read(ctx, bp[cur], 0, n * sizeof(float), phi));
+      COH_TRY(st, read_back(plan, L, plan->phi[cur]));
       double dmax = 0.0, pmax = 0.0;
       for (size_t p = 0; p < n; p++) {
-        dmax = fmax(dmax, fabs((double)phi[p] - prev[p]));
-        pmax = fmax(pmax, fabs((double)phi[p]));
+        dmax = fmax(dmax, fabs((double)L->phi[p] - prev[p]));
+        pmax = fmax(pmax, fabs((double)L->phi[p]));
       }
-      memcpy(prev, phi, n * sizeof *prev);
-      /* the change over CHECK_EVERY sweeps, per sweep */
-      change = pmax > 0.0
-                   ? dmax / pmax / (sweeps % CHECK_EVERY ? sweeps % CHECK_EVERY : CHECK_EVERY)
-                   : 0.0;
+      memcpy(prev, L->phi, n * sizeof *prev);
+      const int since = sweeps % CHECK_EVERY ? sweeps % CHECK_EVERY : CHECK_EVERY;
+      change = pmax > 0.0 ? dmax / pmax / since : 0.0; /* per sweep */
       if (reference) {
-        COH_TRY(st, coh_buffer_read(ctx, bb, 0, nb * sizeof(float), phi_b));
-        error = radiance_error(phi_b, reference, q, nb, C);
+        error = coh_polygrid_radiance_error(L->phi_b, L->q, reference, nb, plan->C);
         if (error <= error_target) break;
       } else if (change < tol) {
         break;
       }
     }
   }
-  COH_TRY(st, coh_buffer_read(ctx, bp[cur], 0, n * sizeof(float), phi));
-  COH_TRY(st, coh_buffer_read(ctx, bb, 0, nb * sizeof(float), phi_b));
   if (report) {
-    report->sweeps = sweeps;
+    report->sweeps[0] = sweeps;
     report->last_change = change;
-    report->error = reference ? radiance_error(phi_b, reference, q, nb, C) : -1.0;
-    report->active_nodes = n;
+    report->error =
+        reference ? coh_polygrid_radiance_error(L->phi_b, L->q, reference, nb, plan->C) : -1.0;
+    report->active[0] = n + nb;
     for (size_t p = 0; fixed && p < n; p++)
-      report->active_nodes -= fixed[p] != 0;
+      report->active[0] -= fixed[p] != 0;
     report->seconds = coh_now_seconds() - t0;
   }
 cleanup:
-  coh_buffer_destroy(&bfix);
-  coh_buffer_destroy(&bk);
-  coh_buffer_destroy(&bm);
-  coh_buffer_destroy(&bs);
-  coh_buffer_destroy(&bp[0]);
-  coh_buffer_destroy(&bp[1]);
-  coh_buffer_destroy(&bb);
-  coh_buffer_destroy(&bq);
-  coh_buffer_destroy(&bcell);
-  coh_buffer_destroy(&bn);
-  coh_buffer_destroy(&bbase);
-  free(zeros);
   free(prev);
-  free(cell);
+  free(zeros);
   return st;
-}
-
-coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
-                              const float *mu, const float *source, const float *q, int max_sweeps,
-                              double tol, float *phi, float *phi_b,
-                              coh_polygrid_solve_report *report) {
-  return relax(ctx, g, C, kappa, mu, source, NULL, q, max_sweeps, tol, NULL, 0.0, phi, phi_b,
-               report);
-}
-
-coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *g, double C, const float *kappa,
-                                 const float *mu, const float *source, const float *q,
-                                 int max_sweeps, const float *reference, double error_target,
-                                 float *phi, float *phi_b, coh_polygrid_solve_report *report) {
-  if (!reference)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid relax_to: no reference solution");
-  return relax(ctx, g, C, kappa, mu, source, NULL, q, max_sweeps, 0.0, reference, error_target, phi,
-               phi_b, report);
-}
-
-coh_status coh_polygrid_relax_fixed(coh_ctx *ctx, const coh_polygrid *g, double C,
-                                    const float *kappa, const float *mu, const float *source,
-                                    const unsigned char *fixed, const float *q, int max_sweeps,
-                                    double tol, const float *reference, double error_target,
-                                    float *phi, float *phi_b, coh_polygrid_solve_report *report) {
-  return relax(ctx, g, C, kappa, mu, source, fixed, q, max_sweeps, tol, reference, error_target,
-               phi, phi_b, report);
 }

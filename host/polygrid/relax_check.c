@@ -46,8 +46,15 @@ coh_status coh_polygrid_relax_check(coh_ctx *device, coh_ctx *reference, coh_che
     q[b] = (float)(3.0 * coh_hash_uniform(4, b));
   for (int k = 0; k < 2; k++) {
     coh_polygrid_solve_report rep;
-    COH_TRY(st, coh_polygrid_relax(k ? reference : device, &g, 2.6, kappa, mu, src, q, 20, 0.0,
-                                   phi[k], phib[k], &rep));
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.max_sweeps = 20;
+    o.tol = 0.0;
+    COH_TRY(st, coh_polygrid_plan_create(k ? reference : device, &g, 1, COH_POLYGRID_CONSERVATIVE,
+                                         2.6, kappa, mu, src, &plan));
+    st = coh_polygrid_plan_solve(plan, q, &o, phi[k], phib[k], &rep);
+    coh_polygrid_plan_destroy(&plan);
+    if (st != COH_SUCCESS) goto cleanup;
     seconds[k] = rep.seconds;
   }
   double worst = 0.0, scale = 0.0;

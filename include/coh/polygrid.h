@@ -76,6 +76,10 @@ typedef struct coh_polygrid {
   int *boundary_base; /* 6 per block: the first boundary node of that face, or -1 */
   size_t nodes;       /* cubes * R^3 */
   size_t boundary;    /* boundary nodes */
+  /* Geometry once fitted to an object (coh_polygrid_fit_to_mesh), NULL while axis-aligned: */
+  float *position;          /* 3 per node */
+  float *boundary_position; /* 3 per boundary node, on the surface */
+  float *boundary_normal;   /* 3 per boundary node, outward, unit */
 } coh_polygrid;
 
 COH_API coh_status coh_polygrid_from_polycube(const coh_polycube *polycube, int res,
@@ -86,41 +90,106 @@ COH_API void coh_polygrid_node_position(const coh_polygrid *grid, size_t n, doub
 COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, double *xyz,
                                             size_t *node);
 
-/* Relaxation of the conservative form div(kappa grad phi) - mu phi + s = 0 with the engine's Robin
- * condition phi + 2 C kappa dphi/dn = q (q = 4 L_i / (1 - F_dr)) on the polygrid: link weights
- * h kappa_pq (harmonic face kappa) between cells, 2 h kappa_p to a boundary node, whose value is
- *   phi_b = (4 C kappa_p phi_p + h q_b) / (4 C kappa_p + h)
- * (the thesis' boundary update with d = h/2). Jacobi sweeps with ping-pong buffers, interior
- * nodes then boundary nodes (two ops, OpenCL and cpu-ref). kappa, mu, source: per node (source
- * per unit volume, may be NULL); q: per boundary node. phi (nodes) and phi_b (boundary) are the
- * initial guess and the result. Stops after max_sweeps or when the largest change of a sweep is
- * below tol times the largest |phi|. */
+/* ---- Diffusion on a polygrid: a plan (coefficients of every level on the device), solves ----
+ *
+ * Two forms of the equation (docs/polygrid.md):
+ *   COH_POLYGRID_CONSERVATIVE: div(kappa grad phi) - mu phi + s = 0, the regular-grid solver's
+ *     equation (eq. 6.2), with the harmonic mean of kappa on each link;
+ *   COH_POLYGRID_PHI_PRIME: the thesis' polygrid equation 6.9, laplacian(kappa phi) - mu phi + s
+ *     = 0, relaxed in phi' = kappa phi (§6.4.2). The two agree for homogeneous material.
+ * Link weights (host/polygrid/coefficients.c): node p's extent along its local axis a is
+ *   l_a = (|x_p - x_-a| + |x_p - x_+a|) / 2, a boundary neighbour's distance counted whole
+ * (it sits on the surface, half a cell out on the axis-aligned grid); area A_a = l_b l_c, volume
+ * V = l_x l_y l_z; link p-q along a: w = K (A_a(p) + A_a(q)) / (2 |x_p - x_q|), to a boundary
+ * node b: w = K A_a(p) / d with d = |x_p - x_b|, K the face kappa (conservative) or 1 (phi').
+ * On an axis-aligned grid of cell h this is h kappa_pq and 2 h kappa_p: the regular-grid
+ * operator. The engine's Robin condition phi + 2 C kappa dphi/dn = q (q = 4 L_i / (1 - F_dr))
+ * gives phi_b = (2 C kappa_p phi_p + d q) / (2 C kappa_p + d) (the thesis' boundary update with
+ * the engine's radiometric factor). Jacobi sweeps with ping-pong buffers, interior nodes then
+ * boundary nodes (ops polygrid.relax_interior and polygrid.relax_boundary, OpenCL and cpu-ref). */
+typedef enum coh_polygrid_form {
+  COH_POLYGRID_CONSERVATIVE = 0,
+  COH_POLYGRID_PHI_PRIME = 1
+} coh_polygrid_form;
+
+typedef enum coh_polygrid_scheme {
+  COH_POLYGRID_FLAT = 0,         /* the finest level alone */
+  COH_POLYGRID_HIERARCHICAL = 1, /* coarse to fine (§6.4.3), every node relaxed */
+  COH_POLYGRID_ADAPTIVE = 2      /* coarse to fine, nodes below per-level depths fixed */
+} coh_polygrid_scheme;
+
+typedef struct coh_polygrid_plan coh_polygrid_plan;
+
+/* The hierarchy (§6.4.3): the finest grid and levels - 1 coarser ones with R/2, R/4, ... cells
+ * per cube (R divisible by 2^(levels-1)); a coarse node's position, kappa, mu and source are the
+ * means of its 8 children, a coarse boundary node's position and normal of its 2 x 2. kappa, mu
+ * (kappa > 0, mu >= 0, finite) and source (per unit volume, may be NULL) per finest node.
+ * Everything the sweeps read is uploaded once; the plan keeps grid's geometry by reference (grid
+ * must outlive the plan). */
+COH_API coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int levels,
+                                            coh_polygrid_form form, double C, const float *kappa,
+                                            const float *mu, const float *source,
+                                            coh_polygrid_plan **out);
+/* New material for the same grid: the coefficients of every level recomputed and uploaded. */
+COH_API coh_status coh_polygrid_plan_set_material(coh_polygrid_plan *plan, const float *kappa,
+                                                  const float *mu, const float *source);
+COH_API void coh_polygrid_plan_destroy(coh_polygrid_plan **plan);
+
+typedef struct coh_polygrid_plan_info {
+  int levels;
+  size_t nodes[8], boundary[8]; /* interior and boundary nodes per level, finest first */
+  size_t device_bytes;          /* every buffer the plan and its solves hold on the device */
+  double bytes_per_node;        /* device_bytes / (finest interior + boundary nodes) */
+} coh_polygrid_plan_info;
+COH_API coh_status coh_polygrid_plan_get_info(const coh_polygrid_plan *plan,
+                                              coh_polygrid_plan_info *info);
+
+typedef struct coh_polygrid_solve_options {
+  coh_polygrid_scheme scheme;
+  const double *depths;   /* adaptive: per level but the coarsest, finest first, the depth below
+                             the surface past which that level's nodes keep the value prolonged
+                             from the coarser level (<= 0: none fixed) */
+  int max_sweeps;         /* per level */
+  double coarse_tol;      /* a coarse level stops when its change per sweep, relative to its
+                             largest |phi|, is below this */
+  double tol;             /* the same for the finest level when there is no reference */
+  const float *reference; /* the converged boundary radiance L0 (finest boundary nodes), or NULL */
+  double error_target;    /* with a reference: stop the finest level when error <= this */
+  int warm;               /* phi, phi_b hold a previous solution (the previous frame's): the flat
+                             scheme starts from it; the hierarchy restricts it to every level and
+                             prolongs corrections (fine = previous + P(coarse - R previous)) */
+} coh_polygrid_solve_options;
+/* flat, 200000 sweeps, coarse_tol 1e-6, tol 1e-7, no reference, error_target 0.005, cold. */
+COH_API coh_polygrid_solve_options coh_polygrid_solve_defaults(void);
+
+/* A node update is one node value computed by one sweep at any level (interior and boundary
+ * nodes; fixed nodes and prolongation are not node updates). The error is that of Fig. 6.13:
+ * sum (L - L0)^2 / sum L0^2 over the boundary nodes (L: radiance, eq. 8.9 with F_t = 1). */
 typedef struct coh_polygrid_solve_report {
-  int sweeps;
-  double last_change; /* max |change| / max |phi| of the last sweep */
-  double error; /* with a reference: the relative L2 error of the boundary radiance, else -1 */
-  size_t active_nodes; /* interior nodes updated by each sweep (the adaptive scheme fixes some) */
-  double seconds;
+  int levels;
+  int sweeps[8];       /* per level, coarsest first */
+  size_t nodes[8];     /* interior + boundary nodes per level, coarsest first */
+  size_t active[8];    /* of which updated by each sweep */
+  double node_updates; /* sum over levels of sweeps x active */
+  double prolonged;    /* node values set by prolongation (not node updates) */
+  double error;        /* with a reference, else -1 */
+  double relative_l2;  /* sqrt(error): the relative L2 difference of the radiance, else -1 */
+  double last_change;  /* the finest level's change per sweep at its last check */
+  double seconds;      /* the whole solve */
+  double prolong_seconds;
 } coh_polygrid_solve_report;
-COH_API coh_status coh_polygrid_relax(coh_ctx *ctx, const coh_polygrid *grid, double C,
-                                      const float *kappa, const float *mu, const float *source,
-                                      const float *q, int max_sweeps, double tol, float *phi,
-                                      float *phi_b, coh_polygrid_solve_report *report);
-/* The same, stopping instead as soon as the error of Fig. 6.13 — the relative L2 difference of
- * the boundary radiance (eq. 8.9, F_t = 1) from that of `reference`, a converged phi_b (boundary
- * floats) under the same light — is <= error_target (checked every 16 sweeps), or after
- * max_sweeps. */
-COH_API coh_status coh_polygrid_relax_to(coh_ctx *ctx, const coh_polygrid *grid, double C,
-                                         const float *kappa, const float *mu, const float *source,
-                                         const float *q, int max_sweeps, const float *reference,
-                                         double error_target, float *phi, float *phi_b,
-                                         coh_polygrid_solve_report *report);
+
+/* q per finest boundary node; phi (finest nodes) and phi_b (finest boundary nodes): the start
+ * when o->warm, and the result. o NULL: the defaults. */
+COH_API coh_status coh_polygrid_plan_solve(coh_polygrid_plan *plan, const float *q,
+                                           const coh_polygrid_solve_options *o, float *phi,
+                                           float *phi_b, coh_polygrid_solve_report *report);
 
 /* Incident light of a directional light travelling along `direction` (normalised inside) with
  * transmitted irradiance E on a face facing it: q_b = 4 E cos(theta) / (1 - F_dr) at boundary
  * nodes whose outward normal n has cos(theta) = -n . direction > 0 and whose ray towards the
  * light leaves the polycube's lattice without entering a cube (the shadow test, against the
- * polycube itself); 0 elsewhere. */
+ * polycube itself); 0 elsewhere. For a grid fitted to a mesh use coh_polygrid_mesh_light. */
 COH_API void coh_polygrid_directional_light(const coh_polygrid *grid, const coh_polycube *polycube,
                                             double C, const double direction[3], double irradiance,
                                             float *q);
@@ -129,31 +198,6 @@ COH_API void coh_polygrid_directional_light(const coh_polygrid *grid, const coh_
  * L = ft [(1 + 1/C) phi_b - 4 L_i / (1 + F_dr)] / (4 pi), L_i = q (1 - F_dr) / 4. */
 COH_API void coh_polygrid_radiance(const coh_polygrid *grid, double C, double ft,
                                    const float *phi_b, const float *q, float *radiance);
-
-/* ---- Hierarchy (§6.4.3): the same polycube with R, R/2, R/4, ... cells per cube ----
- * Coarser material: the mean of the 8 children (boundary q: of the 2 x 2 children); a level's
- * solution initialises the next finer one by injection (each child takes its parent's value). */
-typedef struct coh_polygrid_hierarchy_report {
-  int levels;
-  int sweeps[8];       /* per level, coarsest first */
-  size_t nodes[8];     /* interior + boundary nodes per level, coarsest first */
-  size_t active[8];    /* of which updated by each sweep (active interior + boundary) */
-  double node_updates; /* sum over levels of sweeps x nodes */
-  double error;        /* the finest level's radiance error against the reference */
-  double seconds;
-} coh_polygrid_hierarchy_report;
-/* levels >= 1 (R must be divisible by 2^(levels-1)); coarse levels relax until their change per
- * sweep is below coarse_tol (at most max_sweeps), the finest until its error against reference
- * is <= error_target (without a reference: like the coarse levels). The adaptive scheme:
- * fix_below (NULL: off) gives per level, finest first, a depth below the surface past which that
- * level's nodes keep the value injected from the coarser level (<= 0: none fixed; the coarsest
- * level is always relaxed whole). Depth: h/2 plus h per cell step to the nearest surface cell.
- * kappa, mu, source (may be NULL) per finest node, q per finest boundary node. */
-COH_API coh_status coh_polygrid_solve_hierarchical(
-    coh_ctx *ctx, const coh_polycube *polycube, int res, int levels, double C, const float *kappa,
-    const float *mu, const float *source, const float *q, int max_sweeps, double coarse_tol,
-    const double *fix_below, const float *reference, double error_target, float *phi, float *phi_b,
-    coh_polygrid_hierarchy_report *report);
 
 #ifdef __cplusplus
 }

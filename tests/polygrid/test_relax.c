@@ -14,6 +14,30 @@
 
 static const double SA = 0.1, SS = 1.0, C = 2.6;
 
+/* One solve through a plan: levels, scheme, the reference radiance (may be NULL) and target. */
+static coh_polygrid_solve_report solve(coh_ctx *ctx, const coh_polygrid *g, int levels,
+                                       coh_polygrid_scheme scheme, const double *depths,
+                                       const float *kappa, const float *mu, const float *src,
+                                       const float *q, double tol, const float *reference,
+                                       double target, int warm, float *phi, float *phib) {
+  coh_polygrid_plan *plan = NULL;
+  coh_polygrid_solve_report r;
+  memset(&r, 0, sizeof r);
+  coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+  o.scheme = scheme;
+  o.depths = depths;
+  o.max_sweeps = 400000;
+  o.tol = tol;
+  o.reference = reference;
+  o.error_target = target;
+  o.warm = warm;
+  CHECK_OK(coh_polygrid_plan_create(ctx, g, levels, COH_POLYGRID_CONSERVATIVE, C, kappa, mu, src,
+                                    &plan));
+  if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, &r));
+  coh_polygrid_plan_destroy(&plan);
+  return r;
+}
+
 /* q on the boundary nodes facing -z at z = 0 (the lit face): 4 L_i / (1 - F_dr), L_i = 1. */
 static void front_light(const coh_polygrid *g, float *q) {
   const double fdr = (C - 1.0) / (C + 1.0);
@@ -95,9 +119,8 @@ static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double siz
     mu[p] = (float)SA;
   }
   front_light(&g, q);
-  coh_polygrid_solve_report rep;
-  memset(&rep, 0, sizeof rep);
-  CHECK_OK(coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q, 200000, 1e-9, phi, phib, &rep));
+  const coh_polygrid_solve_report rep =
+      solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL, q, 1e-9, NULL, 0.0, 0, phi, phib);
   double num = 0.0, den = 0.0;
   for (size_t p = 0; p < g.nodes; p++) {
     double x[3];
@@ -106,7 +129,7 @@ static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double siz
     num += (phi[p] - r) * (phi[p] - r);
     den += r * r;
   }
-  *sweeps = rep.sweeps;
+  *sweeps = rep.sweeps[0];
   coh_polygrid_free(&g);
   coh_polycube_free(&pc);
   free(kappa);
@@ -160,8 +183,14 @@ static void test_backends(coh_ctx *ctx) {
   for (int k = 0; k < 2; k++) {
     phi[k] = calloc(g.nodes, 4);
     phib[k] = calloc(g.boundary, 4);
-    CHECK_OK(coh_polygrid_relax(k ? ref : ctx, &g, C, kappa, mu, src, q, 50, 0.0, phi[k], phib[k],
-                                NULL));
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.max_sweeps = 50;
+    o.tol = 0.0;
+    CHECK_OK(coh_polygrid_plan_create(k ? ref : ctx, &g, 1, COH_POLYGRID_CONSERVATIVE, C, kappa, mu,
+                                      src, &plan));
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi[k], phib[k], NULL));
+    coh_polygrid_plan_destroy(&plan);
   }
   double worst = 0.0, scale = 0.0;
   for (size_t p = 0; p < g.nodes; p++) {
@@ -261,19 +290,19 @@ static void test_hierarchy(coh_ctx *ctx) {
     coh_polygrid_boundary_position(&g, b, x, NULL);
     q[b] = x[0] < 0.5 ? 3.0f : 0.0f;
   }
-  coh_polygrid_solve_report flat;
-  CHECK_OK(coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q, 400000, 1e-10, ref, refb, &flat));
-  CHECK_OK(
-      coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q, 400000, refb, 0.005, phi, phib, &flat));
-  const double flat_updates = (double)flat.sweeps * (double)(g.nodes + g.boundary);
-  coh_polygrid_hierarchy_report h;
-  memset(phi, 0, g.nodes * 4);
-  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q, 400000, 1e-6,
-                                           NULL, refb, 0.005, phi, phib, &h));
-  printf("  genus-2 polycube (13 cubes, R %d): flat %d sweeps, %.3g node updates; hierarchical "
-         "(3 levels, sweeps %d/%d/%d) %.3g node updates, error %.4f: %.2fx fewer\n",
-         R, flat.sweeps, flat_updates, h.sweeps[0], h.sweeps[1], h.sweeps[2], h.node_updates,
-         h.error, flat_updates / h.node_updates);
+  float *L0 = malloc(g.boundary * 4);
+  solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL, q, 1e-10, NULL, 0.0, 0, ref, refb);
+  coh_polygrid_radiance(&g, C, 1.0, refb, q, L0);
+  const coh_polygrid_solve_report flat =
+      solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL, q, 0.0, L0, 0.005, 0, phi, phib);
+  const double flat_updates = flat.node_updates;
+  const coh_polygrid_solve_report h = solve(ctx, &g, 3, COH_POLYGRID_HIERARCHICAL, NULL, kappa, mu,
+                                            NULL, q, 0.0, L0, 0.005, 0, phi, phib);
+  printf("  genus-2 polycube (13 cubes, R %d), to error 0.005 (Fig. 6.13): flat %d sweeps, %.3g "
+         "node updates (error %.4f); hierarchical (3 levels, sweeps %d/%d/%d) %.3g node updates, "
+         "error %.4f: %.2fx fewer\n",
+         R, flat.sweeps[0], flat_updates, flat.error, h.sweeps[0], h.sweeps[1], h.sweeps[2],
+         h.node_updates, h.error, flat_updates / h.node_updates);
   CHECK(h.error <= 0.005 && flat_updates > 2.0 * h.node_updates, "hierarchy: %g vs %g updates",
         h.node_updates, flat_updates);
   free(kappa);
@@ -281,6 +310,7 @@ static void test_hierarchy(coh_ctx *ctx) {
   free(q);
   free(ref);
   free(refb);
+  free(L0);
   free(phi);
   free(phib);
   coh_polygrid_free(&g);
@@ -311,9 +341,8 @@ static void test_frames(coh_ctx *ctx) {
     const double a = (30.0 + 2.0 * f) * M_PI / 180.0;
     const double dir[3] = {cos(a), 0.2, -sin(a)}; /* travelling towards +x, -z */
     coh_polygrid_directional_light(&g, &pc, C, dir, 1.0, q[f]);
-    coh_polygrid_solve_report r;
-    CHECK_OK(
-        coh_polygrid_relax(ctx, &g, C, kappa, mu, NULL, q[f], 400000, 1e-10, ref[f], refb[f], &r));
+    solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL, q[f], 1e-10, NULL, 0.0, 0, ref[f],
+          refb[f]);
   }
   /* the light reaches the -x and +z faces, never the -z face, and the hole walls facing +x are in
    * the shadow of the slab's own cubes only where a cube lies towards the light */
@@ -329,22 +358,45 @@ static void test_frames(coh_ctx *ctx) {
   }
   CHECK(lit > 0 && lit_minus_z == 0 && lit_plus_x == 0, "light: %zu lit, %d on -z, %d on +x", lit,
         lit_minus_z, lit_plus_x);
-  coh_polygrid_solve_report cold, warm;
-  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, refb[1], 0.005, phi,
-                                 phib, &cold));
+  float *L1 = malloc(NB * 4);
+  coh_polygrid_radiance(&g, C, 1.0, refb[1], q[1], L1);
+  const double target = 1e-4; /* a tight error: the warm start's gain shows at any target */
+  const coh_polygrid_solve_report cold = solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL,
+                                               q[1], 0.0, L1, target, 0, phi, phib);
   memcpy(phi, ref[0], N * 4);
   memcpy(phib, refb[0], NB * 4);
-  CHECK_OK(coh_polygrid_relax_to(ctx, &g, C, kappa, mu, NULL, q[1], 400000, refb[1], 0.005, phi,
-                                 phib, &warm));
-  coh_polygrid_hierarchy_report h;
-  CHECK_OK(coh_polygrid_solve_hierarchical(ctx, &pc, R, 3, C, kappa, mu, NULL, q[1], 400000, 1e-6,
-                                           NULL, refb[1], 0.005, phi, phib, &h));
-  const double per = (double)(N + NB);
-  printf("  frames, light turned by 2 deg, to 0.5%%: cold flat %.3g node updates, cold "
-         "hierarchical %.3g, warm flat %.3g (%d sweeps, final error %.4f)\n",
-         cold.sweeps * per, h.node_updates, warm.sweeps * per, warm.sweeps, warm.error);
-  CHECK(warm.sweeps * per <= 0.5 * cold.sweeps * per && warm.error <= 0.005,
-        "warm start: %d sweeps, cold %d", warm.sweeps, cold.sweeps);
+  const coh_polygrid_solve_report warm = solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL,
+                                               q[1], 0.0, L1, target, 1, phi, phib);
+  /* the hierarchy on one plan: frame 0 solved, then frame 1 cold and warm */
+  coh_polygrid_plan *plan = NULL;
+  coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+  o.scheme = COH_POLYGRID_HIERARCHICAL;
+  o.reference = L1;
+  o.error_target = target;
+  coh_polygrid_solve_report h, hw;
+  memset(&h, 0, sizeof h);
+  memset(&hw, 0, sizeof hw);
+  CHECK_OK(
+      coh_polygrid_plan_create(ctx, &g, 3, COH_POLYGRID_CONSERVATIVE, C, kappa, mu, NULL, &plan));
+  if (plan) {
+    CHECK_OK(coh_polygrid_plan_solve(plan, q[1], &o, phi, phib, &h));
+    o.reference = NULL;
+    CHECK_OK(coh_polygrid_plan_solve(plan, q[0], &o, phi, phib, NULL));
+    o.reference = L1;
+    o.warm = 1;
+    CHECK_OK(coh_polygrid_plan_solve(plan, q[1], &o, phi, phib, &hw));
+  }
+  coh_polygrid_plan_destroy(&plan);
+  printf("  frames, light turned by 2 deg, to error %.0e: cold flat %.3g node updates, warm flat "
+         "%.3g (%.2fx fewer); cold hierarchical %.3g, warm hierarchical %.3g (%.2fx fewer, error "
+         "%.2e)\n",
+         target, cold.node_updates, warm.node_updates, cold.node_updates / warm.node_updates,
+         h.node_updates, hw.node_updates, h.node_updates / hw.node_updates, hw.error);
+  CHECK(warm.node_updates <= 0.5 * cold.node_updates && warm.error <= target,
+        "warm start: %g node updates, cold %g", warm.node_updates, cold.node_updates);
+  CHECK(hw.error <= target && hw.node_updates < h.node_updates,
+        "warm hierarchy: %g node updates, cold %g", hw.node_updates, h.node_updates);
+  free(L1);
   for (int f = 0; f < 2; f++) {
     free(q[f]);
     free(ref[f]);

@@ -1,0 +1,218 @@
+/* The polygrid plan (include/coh/polygrid.h): the hierarchy's grids, material and coefficients,
+ * uploaded once; the solves (host/polygrid/solve.c) only move phi and q. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/alloc.h"
+#include "core/error.h"
+#include "polygrid/plan_internal.h"
+
+static void free_level(coh_polygrid_level *L, int owned) {
+  if (owned) coh_polygrid_free(&L->grid);
+  coh_polygrid_coefficients_free(&L->coef);
+  free(L->kappa);
+  free(L->mu);
+  free(L->source);
+  free(L->phi);
+  free(L->phi_b);
+  free(L->q);
+  free(L->previous);
+  free(L->previous_b);
+  free(L->parent);
+  free(L->parent_b);
+  coh_buffer **b[] = {&L->weight, &L->diagonal, &L->source_v,  &L->boundary_weight, &L->alpha,
+                      &L->beta,   &L->cell,     &L->neighbour, &L->boundary_base,   &L->fixed};
+  for (size_t k = 0; k < sizeof b / sizeof b[0]; k++)
+    coh_buffer_destroy(b[k]);
+  memset(L, 0, sizeof *L);
+}
+
+void coh_polygrid_plan_destroy(coh_polygrid_plan **plan) {
+  if (!plan || !*plan) return;
+  coh_polygrid_plan *p = *plan;
+  for (int l = 0; l < p->levels; l++)
+    free_level(&p->level[l], l > 0);
+  coh_buffer_destroy(&p->phi[0]);
+  coh_buffer_destroy(&p->phi[1]);
+  coh_buffer_destroy(&p->phi_b);
+  coh_buffer_destroy(&p->q);
+  free(p);
+  *plan = NULL;
+}
+
+static coh_status buffer(coh_polygrid_plan *p, size_t bytes, const void *data, coh_buffer **out) {
+  bytes = bytes ? bytes : 4;
+  coh_status st = coh_buffer_create(p->ctx, bytes, out);
+  if (st == COH_SUCCESS && data) st = coh_buffer_write(p->ctx, *out, 0, bytes, data);
+  if (st == COH_SUCCESS) p->device_bytes += bytes;
+  return st;
+}
+
+/* The coarse material: means of the 8 children. */
+static void restrict_material(const coh_polygrid_level *f, coh_polygrid_level *c) {
+  memset(c->kappa, 0, c->grid.nodes * sizeof(float));
+  memset(c->mu, 0, c->grid.nodes * sizeof(float));
+  if (c->source) memset(c->source, 0, c->grid.nodes * sizeof(float));
+  for (size_t n = 0; n < f->grid.nodes; n++) {
+    const size_t p = f->parent[n];
+    c->kappa[p] += f->kappa[n] / 8.0f;
+    c->mu[p] += f->mu[n] / 8.0f;
+    if (c->source) c->source[p] += f->source[n] / 8.0f;
+  }
+}
+
+/* (Re)computes and uploads level l's coefficients from its material. */
+static coh_status upload_coefficients(coh_polygrid_plan *p, int l) {
+  coh_polygrid_level *L = &p->level[l];
+  coh_polygrid_coefficients_free(&L->coef);
+  coh_status st = coh_polygrid_coefficients_compute(&L->grid, p->form, p->C, L->kappa, L->mu,
+                                                    L->source, &L->coef);
+  if (st != COH_SUCCESS) return st;
+  if (L->coef.inverted)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "polygrid: %zu cells of level %d (R %d) are inverted (a local frame with a "
+                    "non-positive determinant): the relaxation needs positive weights; refit or "
+                    "use a smaller cube size",
+                    L->coef.inverted, l, L->grid.res);
+  const size_t n = L->grid.nodes, nb = L->grid.boundary;
+  const struct {
+    coh_buffer *buf;
+    const void *data;
+    size_t bytes;
+  } up[] = {{L->weight, L->coef.weight, 3 * n * sizeof(float)},
+            {L->diagonal, L->coef.diagonal, n * sizeof(float)},
+            {L->source_v, L->coef.source, n * sizeof(float)},
+            {L->boundary_weight, L->coef.boundary_weight, nb * sizeof(float)},
+            {L->alpha, L->coef.alpha, nb * sizeof(float)},
+            {L->beta, L->coef.beta, nb * sizeof(float)},
+            {L->cell, L->coef.cell, nb * sizeof(int)}};
+  for (size_t k = 0; k < sizeof up / sizeof up[0]; k++)
+    if (up[k].buf && up[k].data && up[k].bytes)
+      COH_TRY(st, coh_buffer_write(p->ctx, up[k].buf, 0, up[k].bytes, up[k].data));
+cleanup:
+  return st;
+}
+
+static coh_status create_level(coh_polygrid_plan *p, int l) {
+  coh_polygrid_level *L = &p->level[l];
+  const size_t n = L->grid.nodes, nb = L->grid.boundary ? L->grid.boundary : 1;
+  L->phi = coh_calloc(n, sizeof(float), "level phi");
+  L->phi_b = coh_calloc(nb, sizeof(float), "level phi_b");
+  L->q = coh_calloc(nb, sizeof(float), "level q");
+  L->previous = coh_calloc(n, sizeof(float), "level phi");
+  L->previous_b = coh_calloc(nb, sizeof(float), "level phi_b");
+  if (!L->kappa) L->kappa = coh_malloc(n * sizeof(float), "level kappa");
+  if (!L->mu) L->mu = coh_malloc(n * sizeof(float), "level mu");
+  if (p->has_source && !L->source) L->source = coh_malloc(n * sizeof(float), "level source");
+  if (!L->phi || !L->phi_b || !L->q || !L->previous || !L->previous_b || !L->kappa || !L->mu ||
+      (p->has_source && !L->source))
+    return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = COH_SUCCESS;
+  COH_TRY(st, buffer(p, 3 * n * sizeof(float), NULL, &L->weight));
+  COH_TRY(st, buffer(p, n * sizeof(float), NULL, &L->diagonal));
+  if (p->has_source) COH_TRY(st, buffer(p, n * sizeof(float), NULL, &L->source_v));
+  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->boundary_weight));
+  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->alpha));
+  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->beta));
+  COH_TRY(st, buffer(p, nb * sizeof(int), NULL, &L->cell));
+  COH_TRY(st, buffer(p, n, NULL, &L->fixed));
+  COH_TRY(st, buffer(p, 6 * L->grid.cubes * sizeof(int), L->grid.neighbour, &L->neighbour));
+  COH_TRY(st, buffer(p, 6 * L->grid.cubes * sizeof(int), L->grid.boundary_base, &L->boundary_base));
+cleanup:
+  return st;
+}
+
+static coh_status set_parents(coh_polygrid_level *f, const coh_polygrid_level *c) {
+  f->parent = coh_malloc(f->grid.nodes * sizeof(size_t), "parents");
+  f->parent_b = coh_malloc((f->grid.boundary ? f->grid.boundary : 1) * sizeof(size_t), "parents");
+  if (!f->parent || !f->parent_b) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t n = 0; n < f->grid.nodes; n++)
+    f->parent[n] = coh_polygrid_parent_node(&f->grid, n);
+  const size_t R = (size_t)f->grid.res;
+  for (size_t b = 0; b < f->grid.cubes; b++)
+    for (int d = 0; d < 6; d++) {
+      const int fb = f->grid.boundary_base[6 * b + (size_t)d];
+      if (fb < 0) continue;
+      const size_t cb = (size_t)c->grid.boundary_base[6 * b + (size_t)d];
+      for (size_t e = 0; e < R * R; e++)
+        f->parent_b[(size_t)fb + e] = cb + coh_polygrid_face_parent(R, e);
+    }
+  return COH_SUCCESS;
+}
+
+coh_status coh_polygrid_plan_set_material(coh_polygrid_plan *p, const float *kappa, const float *mu,
+                                          const float *source) {
+  if (!p || !kappa || !mu)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: NULL material");
+  if (!source != !p->has_source)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "polygrid plan: the plan was made %s a source; give %s",
+                    p->has_source ? "with" : "without", p->has_source ? "one" : "none");
+  coh_polygrid_level *L0 = &p->level[0];
+  const size_t n = L0->grid.nodes;
+  memcpy(L0->kappa, kappa, n * sizeof(float));
+  memcpy(L0->mu, mu, n * sizeof(float));
+  if (source) memcpy(L0->source, source, n * sizeof(float));
+  coh_status st = COH_SUCCESS;
+  for (int l = 0; l < p->levels; l++) {
+    if (l > 0) restrict_material(&p->level[l - 1], &p->level[l]);
+    COH_TRY(st, upload_coefficients(p, l));
+  }
+cleanup:
+  return st;
+}
+
+coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int levels,
+                                    coh_polygrid_form form, double C, const float *kappa,
+                                    const float *mu, const float *source, coh_polygrid_plan **out) {
+  if (!out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: NULL output");
+  *out = NULL;
+  if (!ctx || !grid || !kappa || !mu)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: NULL argument");
+  if (levels < 1 || levels > COH_POLYGRID_MAX_LEVELS || grid->res % (1 << (levels - 1)) ||
+      (levels > 1 && grid->res >> (levels - 1) < 2))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "polygrid plan: %d levels need R = %d divisible by 2^%d with at least 2 "
+                    "cells per cube left",
+                    levels, grid->res, levels - 1);
+  if (!(C > 0.0)) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: C = %g", C);
+  coh_polygrid_plan *p = coh_calloc(1, sizeof *p, "a polygrid plan");
+  if (!p) return COH_ERROR_OUT_OF_MEMORY;
+  p->ctx = ctx;
+  p->levels = levels;
+  p->form = form;
+  p->C = C;
+  p->has_source = source != NULL;
+  coh_status st = COH_SUCCESS;
+  p->level[0].grid = *grid;
+  for (int l = 1; l < levels; l++)
+    COH_TRY(st, coh_polygrid_coarsen(&p->level[l - 1].grid, &p->level[l].grid));
+  for (int l = 0; l < levels; l++)
+    COH_TRY(st, create_level(p, l));
+  for (int l = 0; l + 1 < levels; l++)
+    COH_TRY(st, set_parents(&p->level[l], &p->level[l + 1]));
+  const size_t n = grid->nodes, nb = grid->boundary;
+  COH_TRY(st, buffer(p, n * sizeof(float), NULL, &p->phi[0]));
+  COH_TRY(st, buffer(p, n * sizeof(float), NULL, &p->phi[1]));
+  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &p->phi_b));
+  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &p->q));
+  COH_TRY(st, coh_polygrid_plan_set_material(p, kappa, mu, source));
+  *out = p;
+  return COH_SUCCESS;
+cleanup:
+  coh_polygrid_plan_destroy(&p);
+  return st;
+}
+
+coh_status coh_polygrid_plan_get_info(const coh_polygrid_plan *p, coh_polygrid_plan_info *info) {
+  if (!p || !info) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan info: NULL");
+  memset(info, 0, sizeof *info);
+  info->levels = p->levels;
+  for (int l = 0; l < p->levels; l++) {
+    info->nodes[l] = p->level[l].grid.nodes;
+    info->boundary[l] = p->level[l].grid.boundary;
+  }
+  info->device_bytes = p->device_bytes;
+  info->bytes_per_node = (double)p->device_bytes / (double)(info->nodes[0] + info->boundary[0]);
+  return COH_SUCCESS;
+}
