@@ -27,17 +27,6 @@ static double distance(const double *a, const double *b) {
               (a[2] - b[2]) * (a[2] - b[2]));
 }
 
-/* The position of the far end of node n's link d (interior node or boundary node). */
-static void link_end(const coh_polygrid *g, size_t n, int d, long link, double *x) {
-  if (link >= 0) {
-    coh_polygrid_node_position(g, (size_t)link, x);
-    return;
-  }
-  const size_t R = (size_t)g->res, R3 = R * R * R, b = n / R3;
-  const size_t i = (size_t)(-1 - link), f = i - (size_t)g->boundary_base[6 * b + (size_t)d];
-  coh_polygrid_face_point(g, b, d, (int)f, x, NULL);
-}
-
 static double harmonic(double a, double b) { return a + b > 0.0 ? 2.0 * a * b / (a + b) : 0.0; }
 
 coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid_form form,
@@ -81,7 +70,7 @@ coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid
     coh_polygrid_node_position(g, p, x);
     for (int d = 0; d < 6; d++) {
       const long link = coh_polygrid_link(g, p, d);
-      link_end(g, p, d, link, end[d]);
+      coh_polygrid_link_end(g, p, d, link, end[d]);
       length[6 * p + (size_t)d] = distance(x, end[d]);
       if (length[6 * p + (size_t)d] < 1e-6 * g->h) c->degenerate++;
       /* a boundary neighbour sits on the surface: its whole distance is this cell's */
@@ -91,13 +80,7 @@ coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid
     for (int a = 0; a < 3; a++)
       area[3 * p + (size_t)a] = extent[(a + 1) % 3] * extent[(a + 2) % 3];
     volume[p] = extent[0] * extent[1] * extent[2];
-    double e[3][3]; /* the local frame: -a end to +a end */
-    for (int a = 0; a < 3; a++)
-      for (int k = 0; k < 3; k++)
-        e[a][k] = end[2 * a + 1][k] - end[2 * a][k];
-    const double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
-                       e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
-                       e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+    const double det = coh_polygrid_frame_determinant(g, p);
     if (!(det > 0.0)) c->inverted++;
   }
   /* pass 2: weights, diagonals, the boundary update */

@@ -1,7 +1,10 @@
-/* Incident light on the polygrid's boundary nodes (a directional light with a shadow test against
- * the polycube: the first pass of §6.4, before the mapping to the mesh) and the radiance out. */
+/* Incident light on the polygrid's boundary nodes (the first pass of §6.4): a directional light
+ * shadowed by the polycube for axis-aligned grids, directional or point lights shadowed by the
+ * mesh for fitted ones; and the radiance out. */
 #include <math.h>
 
+#include "core/error.h"
+#include "polygrid/mesh_index.h"
 #include "polygrid/polygrid_internal.h"
 
 static int inside(const coh_polycube *p, const double *x) {
@@ -60,4 +63,48 @@ void coh_polygrid_radiance(const coh_polygrid *g, double C, double ft, const flo
   if (coh_diffusion_light_scales(C, &k) != COH_SUCCESS) return; /* C > 0 is the caller's */
   for (size_t b = 0; b < g->boundary; b++)
     radiance[b] = (float)coh_polygrid_radiance_at(&k, ft, phi_b[b], q[b]);
+}
+
+coh_status coh_polygrid_mesh_light(const coh_polygrid *g, const coh_mesh *mesh, double C,
+                                   const coh_polygrid_light *light, float *q) {
+  if (!g || !mesh || !light || !q || !g->boundary_position)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "polygrid light: needs a grid fitted to the mesh (coh_polygrid_fit_to_mesh)");
+  const double *v = light->vector;
+  const double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  if (!(light->power >= 0.0) || !isfinite(light->power) || (!light->point && !(len > 0.0)))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid light: power %g, direction of length %g",
+                    light->power, len);
+  coh_mesh_index mi;
+  coh_status st = coh_mesh_index_build(mesh, &mi);
+  if (st != COH_SUCCESS) return st;
+  const double fdr = (C - 1.0) / (C + 1.0), eps = 1e-4 * g->h;
+  for (size_t i = 0; i < g->boundary; i++) {
+    const float *x = g->boundary_position + 3 * i, *n = g->boundary_normal + 3 * i;
+    double to[3], dist = INFINITY, e = light->power;
+    if (light->point) {
+      for (int a = 0; a < 3; a++)
+        to[a] = v[a] - x[a];
+      dist = sqrt(to[0] * to[0] + to[1] * to[1] + to[2] * to[2]);
+      if (!(dist > 0.0)) {
+        q[i] = 0.0f;
+        continue;
+      }
+      e /= dist * dist;
+    } else {
+      dist = INFINITY;
+    }
+    const double tl = light->point ? dist : len;
+    for (int a = 0; a < 3; a++)
+      to[a] = light->point ? to[a] / tl : -v[a] / tl;
+    const double cosine = n[0] * to[0] + n[1] * to[1] + n[2] * to[2];
+    double origin[3];
+    for (int a = 0; a < 3; a++)
+      origin[a] = x[a] + eps * n[a];
+    const double reach = light->point ? dist - 2.0 * eps : 1e300;
+    const int lit = cosine > 0.0 && coh_mesh_index_ray(&mi, origin, to, reach, NULL) < 0.0;
+    q[i] = lit ? (float)(4.0 * e * cosine / (1.0 - fdr)) : 0.0f;
+  }
+  coh_mesh_index_free(&mi);
+  return COH_SUCCESS;
 }

@@ -92,6 +92,14 @@ static inline long coh_polygrid_neighbour(const coh_polygrid *g, size_t n, int d
  * boundary node i (the fitted one once fitted, else the face's axis). */
 void coh_polygrid_boundary_normal(const coh_polygrid *g, size_t b, int d, int f, double *normal);
 
+/* The far end of node n's link d (link = coh_polygrid_link(g, n, d)): an interior node's or a
+ * boundary node's position. */
+void coh_polygrid_link_end(const coh_polygrid *g, size_t n, int d, long link, double *x);
+/* The determinant of node p's local frame (the vectors from its -a to its +a link end). */
+double coh_polygrid_frame_determinant(const coh_polygrid *g, size_t p);
+/* A mask of the nodes with a non-positive frame determinant (freed by the caller). */
+coh_status coh_polygrid_inverted_nodes(const coh_polygrid *g, unsigned char **out);
+
 /* Depth of every node below the surface: h/2 plus h per cell step to the nearest cell with a
  * boundary node (breadth-first through the grid). */
 coh_status coh_polygrid_depths(const coh_polygrid *g, double *depth);

@@ -90,6 +90,79 @@ COH_API void coh_polygrid_node_position(const coh_polygrid *grid, size_t n, doub
 COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, double *xyz,
                                             size_t *node);
 
+/* ---- Fitting the polygrid to the object (§6.4.1, Fig. 6.5 d-f; docs/polygrid.md) ----
+ * 1. every boundary node is projected onto the mesh: the nearer hit along its polycube face's
+ *    normal (either way, within one cube) where the surface faces the same way, else the
+ *    closest surface point; its normal is the interpolated vertex normal there;
+ * 2. evened out: even_iterations times (default 8 + R^2 / 2: fewer leave the projection of the
+ *    polycube's steps folded), half a step towards the mean of its surface neighbours and back
+ *    onto the surface (closest point);
+ * 3. the first interior layer (cells with a boundary node) at d = first_layer x the mean distance
+ *    between connected boundary nodes along the inward normal (a cell with several boundary
+ *    nodes: the mean of their points);
+ * 4. the other interior nodes: their displacement from the polycube smoothed (Gauss-Seidel
+ *    Laplacian, smooth_iterations), then variance_iterations gradient steps on the thesis'
+ *    sum over interior nodes of the variance of their link lengths;
+ * 5. validity: cells whose local frame (the vectors between opposite neighbours) has a
+ *    non-positive determinant are repaired by smoothing them and their neighbours (8 rounds);
+ *    what is still inverted, boundary nodes not outside their cell, or degenerate links make the
+ *    fit fail with COH_ERROR_BAD_INPUT and the counts. */
+typedef struct coh_polygrid_fit_options {
+  int even_iterations;     /* 0: 8 + R^2 / 2 */
+  double first_layer;      /* 0.1 (the thesis' one tenth) */
+  int smooth_iterations;   /* 400 */
+  int variance_iterations; /* 20 */
+} coh_polygrid_fit_options;
+COH_API coh_polygrid_fit_options coh_polygrid_fit_defaults(void);
+
+typedef struct coh_polygrid_validity {
+  size_t inverted;         /* interior nodes whose local frame is not positively oriented */
+  size_t inward_boundary;  /* boundary nodes not outside their cell along their normal */
+  size_t degenerate;       /* links shorter than 1e-6 h */
+  double min_weight_ratio; /* smallest link weight / largest (unit kappa): > 0 when valid */
+  double max_aspect;       /* largest ratio of a node's longest to shortest link */
+} coh_polygrid_validity;
+COH_API coh_status coh_polygrid_validity_check(const coh_polygrid *grid,
+                                               coh_polygrid_validity *out);
+
+typedef struct coh_polygrid_fit_report {
+  int even_iterations;
+  double boundary_spacing; /* mean distance between connected boundary nodes */
+  double first_layer;      /* d */
+  size_t first_layer_nodes;
+  double variance_before, variance_after; /* the placement objective, before and after step 4's
+                                             gradient steps */
+  size_t inverted_before_repair;
+  coh_polygrid_validity validity;
+  double seconds;
+} coh_polygrid_fit_report;
+/* Fits grid (axis-aligned, from coh_polygrid_from_polycube) to the closed mesh of its polycube;
+ * options NULL: the defaults. On failure the grid stays axis-aligned. */
+COH_API coh_status coh_polygrid_fit_to_mesh(coh_polygrid *grid, const coh_mesh *mesh,
+                                            const coh_polygrid_fit_options *options,
+                                            coh_polygrid_fit_report *report);
+
+/* A light for a grid fitted to a mesh: directional (`vector` = the direction of travel,
+ * `power` = the irradiance E on a surface facing it) or a point (`vector` = its position,
+ * `power` = its intensity I, so E = I / r^2 at normal incidence). q_b = 4 E cos(theta) /
+ * (1 - F_dr) from the boundary node's normal; 0 where the ray to the light hits the mesh (the
+ * shadow test against the mesh, the first pass of §6.4). */
+typedef struct coh_polygrid_light {
+  int point; /* 0: directional */
+  double vector[3];
+  double power;
+} coh_polygrid_light;
+COH_API coh_status coh_polygrid_mesh_light(const coh_polygrid *grid, const coh_mesh *mesh, double C,
+                                           const coh_polygrid_light *light, float *q);
+
+/* The polygrid file (docs/polygrid.md "File"): the cubes, R, and the fitted geometry, with the
+ * mesh it was fitted to; written atomically. */
+COH_API coh_status coh_polygrid_save(const char *path, const coh_polygrid *grid,
+                                     const coh_mesh *mesh);
+/* Reads a file of coh_polygrid_save: malformed, truncated or inconsistent files are
+ * COH_ERROR_BAD_INPUT naming the file and the field. mesh may be NULL. */
+COH_API coh_status coh_polygrid_load(const char *path, coh_polygrid *grid, coh_mesh *mesh);
+
 /* ---- Diffusion on a polygrid: a plan (coefficients of every level on the device), solves ----
  *
  * Two forms of the equation (docs/polygrid.md):

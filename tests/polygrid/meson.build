@@ -10,3 +10,9 @@ foreach backend : test_backends
        env: ['COH_DEVICE=' + backend,
              'POCL_CACHE_DIR=' + pocl_cache_root / 'polygrid_relax-' + backend.replace(':', '')])
 endforeach
+exe = executable('test_polygrid_fit', 'test_fit.c', dependencies: test_dep)
+foreach backend : test_backends
+  test('polygrid_fit@' + backend, exe, suite: 'polygrid', timeout: 180,
+       env: ['COH_DEVICE=' + backend,
+             'POCL_CACHE_DIR=' + pocl_cache_root / 'polygrid_fit-' + backend.replace(':', '')])
+endforeach

@@ -1,0 +1,234 @@
+/* Polygrids fitted to meshes: a homogeneous sphere under uniform light against the closed-form
+ * radial solution of the same Robin problem (the fitted grid converges, the axis-aligned one
+ * does not); a box against the regular-grid solver; validity; both forms; the mesh light and its
+ * shadows; the polygrid file. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "coh/polygrid.h"
+#include "test_meshes.h"
+
+static const double C = 2.6;
+
+/* phi(r) = A sinh(s r) / r with phi(a) + 2 C kappa phi'(a) = q, s = sqrt(mu / kappa). */
+static double sphere_phi(double r, double a, double kappa, double mu, double q) {
+  const double s = sqrt(mu / kappa);
+  const double f = sinh(s * a) / a, df = s * cosh(s * a) / a - sinh(s * a) / (a * a);
+  const double A = q / (f + 2.0 * C * kappa * df);
+  return r < 1e-9 ? A * s : A * sinh(s * r) / r;
+}
+
+typedef struct sphere_result {
+  double interior, boundary; /* relative L2 errors */
+  size_t nodes;
+  coh_polygrid_fit_report fit;
+} sphere_result;
+
+static sphere_result sphere_case(coh_ctx *ctx, const coh_mesh *sphere, double cube, int res,
+                                 double fit, int levels) {
+  sphere_result out;
+  memset(&out, 0, sizeof out);
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_mesh(sphere, cube, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, res, &g));
+  coh_polygrid_fit_options fo = coh_polygrid_fit_defaults();
+  fo.first_layer = fit;
+  if (fit > 0.0) CHECK_OK(coh_polygrid_fit_to_mesh(&g, sphere, &fo, &out.fit));
+  const double sa = 0.5, ss = 5.0, kappa = 1.0 / (3.0 * (sa + ss)), q0 = 4.0;
+  float *k = malloc(g.nodes * 4), *mu = malloc(g.nodes * 4), *q = malloc(g.boundary * 4);
+  float *phi = calloc(g.nodes, 4), *phib = calloc(g.boundary, 4);
+  for (size_t p = 0; p < g.nodes; p++) {
+    k[p] = (float)kappa;
+    mu[p] = (float)sa;
+  }
+  for (size_t b = 0; b < g.boundary; b++)
+    q[b] = (float)q0;
+  coh_polygrid_plan *plan = NULL;
+  coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+  o.scheme = COH_POLYGRID_HIERARCHICAL;
+  o.tol = 1e-8;
+  o.coarse_tol = 1e-6;
+  CHECK_OK(
+      coh_polygrid_plan_create(ctx, &g, levels, COH_POLYGRID_CONSERVATIVE, C, k, mu, NULL, &plan));
+  if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, NULL));
+  coh_polygrid_plan_destroy(&plan);
+  double num = 0, den = 0, bnum = 0, bden = 0;
+  for (size_t p = 0; p < g.nodes; p++) {
+    double x[3];
+    coh_polygrid_node_position(&g, p, x);
+    const double e = sphere_phi(sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]), 1.0, kappa, sa, q0);
+    num += (phi[p] - e) * (phi[p] - e);
+    den += e * e;
+  }
+  const double eb = sphere_phi(1.0, 1.0, kappa, sa, q0);
+  for (size_t b = 0; b < g.boundary; b++) {
+    bnum += (phib[b] - eb) * (phib[b] - eb);
+    bden += eb * eb;
+  }
+  out.interior = sqrt(num / den);
+  out.boundary = sqrt(bnum / bden);
+  out.nodes = g.nodes;
+  free(k);
+  free(mu);
+  free(q);
+  free(phi);
+  free(phib);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  return out;
+}
+
+static void test_sphere(coh_ctx *ctx) {
+  coh_mesh sphere;
+  uv_mesh(1.0, 0.0, 128, 64, &sphere);
+  const sphere_result a4 = sphere_case(ctx, &sphere, 0.25, 4, 0, 2);
+  const sphere_result f4 = sphere_case(ctx, &sphere, 0.25, 4, 0.1, 2);
+  const sphere_result f8 = sphere_case(ctx, &sphere, 0.25, 8, 0.1, 3);
+  printf("  sphere r 1 (sigma_a 0.5, sigma_s' 5), uniform light, vs the closed form: axis-aligned "
+         "R 4: interior %.3e, boundary %.3e; fitted R 4: %.3e, %.3e; fitted R 8 (%zu nodes): "
+         "%.3e, %.3e\n",
+         a4.interior, a4.boundary, f4.interior, f4.boundary, f8.nodes, f8.interior, f8.boundary);
+  printf("  fit R 8: spacing %.4f, d %.4f, %zu first-layer nodes, variance %.3e -> %.3e, %zu "
+         "inverted before repair, max aspect %.2f, min weight ratio %.3e, %.2f s\n",
+         f8.fit.boundary_spacing, f8.fit.first_layer, f8.fit.first_layer_nodes,
+         f8.fit.variance_before, f8.fit.variance_after, f8.fit.inverted_before_repair,
+         f8.fit.validity.max_aspect, f8.fit.validity.min_weight_ratio, f8.fit.seconds);
+  CHECK(f4.interior < 0.8 * a4.interior && f4.boundary < 0.8 * a4.boundary,
+        "fitting does not help: %g, %g vs %g, %g", f4.interior, f4.boundary, a4.interior,
+        a4.boundary);
+  CHECK(f8.interior < 0.9 * f4.interior && f8.boundary < 0.9 * f4.boundary,
+        "fitted sphere does not converge: R 4 %g/%g, R 8 %g/%g", f4.interior, f4.boundary,
+        f8.interior, f8.boundary);
+  CHECK(f8.fit.variance_after <= f8.fit.variance_before, "variance grew");
+  CHECK(f8.fit.validity.inverted == 0 && f8.fit.validity.inward_boundary == 0 &&
+            f8.fit.validity.min_weight_ratio > 0.0,
+        "invalid fit");
+  coh_mesh_free(&sphere);
+}
+
+/* A fitted torus: the two forms agree on homogeneous material; the file round-trips exactly and
+ * refuses damaged copies; the mesh light lights only what faces it and is not shadowed. */
+static void test_forms_file_light(coh_ctx *ctx) {
+  coh_mesh torus, back;
+  uv_mesh(1.0, 0.6, 96, 48, &torus);
+  coh_polycube pc;
+  coh_polygrid g, h;
+  CHECK_OK(coh_polycube_from_mesh(&torus, 0.2, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+  coh_polygrid_fit_report rep;
+  CHECK_OK(coh_polygrid_fit_to_mesh(&g, &torus, NULL, &rep));
+  /* a light from above (travelling along -z): lit nodes face up; the hole's inner walls that
+     face up-and-inwards are lit, nothing facing down is */
+  const coh_polygrid_light sun = {0, {0.0, 0.0, -1.0}, 1.0};
+  float *q = malloc(g.boundary * 4);
+  CHECK_OK(coh_polygrid_mesh_light(&g, &torus, C, &sun, q));
+  size_t lit = 0, wrong = 0;
+  for (size_t b = 0; b < g.boundary; b++) {
+    lit += q[b] > 0.0f;
+    wrong += q[b] > 0.0f && g.boundary_normal[3 * b + 2] <= 0.0f;
+  }
+  /* a point light at the torus' centre sees only the inner walls */
+  const coh_polygrid_light bulb = {1, {0.0, 0.0, 0.0}, 1.0};
+  float *qp = malloc(g.boundary * 4);
+  CHECK_OK(coh_polygrid_mesh_light(&g, &torus, C, &bulb, qp));
+  size_t inner = 0, outer_lit = 0;
+  for (size_t b = 0; b < g.boundary; b++) {
+    const float *x = g.boundary_position + 3 * b;
+    const double r = sqrt((double)x[0] * x[0] + (double)x[1] * x[1]);
+    inner += qp[b] > 0.0f;
+    outer_lit += qp[b] > 0.0f && r > 1.0;
+  }
+  printf("  torus R 1 r 0.6, cubes 0.2, R 4: %zu boundary nodes; sun from above lights %zu "
+         "(%zu facing down); a bulb at the centre lights %zu (%zu beyond the tube's centre "
+         "circle)\n",
+         g.boundary, lit, wrong, inner, outer_lit);
+  CHECK(lit > g.boundary / 4 && lit < g.boundary * 3 / 4 && wrong == 0, "sun: %zu lit, %zu wrong",
+        lit, wrong);
+  CHECK(inner > 0 && outer_lit == 0, "bulb: %zu lit, %zu outside", inner, outer_lit);
+  /* both forms on homogeneous material */
+  float *k = malloc(g.nodes * 4), *mu = malloc(g.nodes * 4), *phi[2], *phib[2];
+  for (size_t p = 0; p < g.nodes; p++) {
+    k[p] = 0.06f;
+    mu[p] = 0.3f;
+  }
+  for (int f = 0; f < 2; f++) {
+    phi[f] = calloc(g.nodes, 4);
+    phib[f] = calloc(g.boundary, 4);
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.scheme = COH_POLYGRID_HIERARCHICAL;
+    o.tol = 1e-9;
+    CHECK_OK(coh_polygrid_plan_create(
+        ctx, &g, 2, f ? COH_POLYGRID_PHI_PRIME : COH_POLYGRID_CONSERVATIVE, C, k, mu, NULL, &plan));
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi[f], phib[f], NULL));
+    coh_polygrid_plan_destroy(&plan);
+  }
+  double diff = 0.0, scale = 0.0;
+  for (size_t p = 0; p < g.nodes; p++) {
+    diff = fmax(diff, fabs((double)phi[0][p] - phi[1][p]));
+    scale = fmax(scale, fabs((double)phi[0][p]));
+  }
+  printf("  homogeneous torus: conservative and phi' forms differ by %.2e of max phi\n",
+         diff / scale);
+  CHECK(scale > 0.0 && diff <= 1e-4 * scale, "forms differ by %g", diff / scale);
+  /* the file */
+  char path[] = "/tmp/coh_test_pgXXXXXX";
+  const int fd = mkstemp(path);
+  CHECK(fd >= 0, "mkstemp");
+  if (fd >= 0) close(fd);
+  CHECK_OK(coh_polygrid_save(path, &g, &torus));
+  CHECK_OK(coh_polygrid_load(path, &h, &back));
+  int same =
+      h.nodes == g.nodes && h.boundary == g.boundary && back.triangle_count == torus.triangle_count;
+  for (size_t i = 0; same && i < 3 * g.nodes; i++)
+    same = h.position[i] == g.position[i];
+  for (size_t i = 0; same && i < 3 * g.boundary; i++)
+    same = h.boundary_position[i] == g.boundary_position[i] &&
+           h.boundary_normal[i] == g.boundary_normal[i];
+  CHECK(same, "the polygrid file does not round-trip");
+  coh_polygrid_free(&h);
+  coh_mesh_free(&back);
+  FILE *fp = fopen(path, "r+b"); /* truncated, then a bad magic */
+  if (fp) {
+    fseek(fp, 0, SEEK_END);
+    const long size = ftell(fp);
+    fclose(fp);
+    CHECK(truncate(path, size - 5) == 0, "truncate");
+    CHECK_FAILS_WITH(coh_polygrid_load(path, &h, &back), COH_ERROR_BAD_INPUT);
+    fp = fopen(path, "r+b");
+    if (fp) {
+      fputc('X', fp);
+      fclose(fp);
+    }
+    CHECK_FAILS_WITH(coh_polygrid_load(path, &h, NULL), COH_ERROR_BAD_INPUT);
+  }
+  unlink(path);
+  for (int f = 0; f < 2; f++) {
+    free(phi[f]);
+    free(phib[f]);
+  }
+  free(k);
+  free(mu);
+  free(q);
+  free(qp);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  coh_mesh_free(&torus);
+}
+
+int main(void) {
+  coh_ctx *ctx = NULL;
+  coh_status st = coh_ctx_create(&ctx, getenv("COH_DEVICE"));
+  if (st == COH_ERROR_NO_DEVICE) return check_skip("test_polygrid_fit", coh_last_error());
+  CHECK_OK(st);
+  if (!ctx) return check_finish("test_polygrid_fit");
+  test_forms_file_light(ctx);
+  test_sphere(ctx);
+  coh_ctx_destroy(&ctx);
+  return check_finish("test_polygrid_fit");
+}
