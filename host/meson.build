@@ -89,6 +89,10 @@ lib_sources = files(
   'polygrid/hierarchy.c',
   'polygrid/light.c',
 
+  'render/camera.c',
+  'render/raster.c',
+  'render/transfer.c',
+
   'selftest/selftest.c',
 )
 
@@ -131,6 +135,7 @@ install_headers(files(
   '../include/coh/optimize.h',
   '../include/coh/inverse.h',
   '../include/coh/polygrid.h',
+  '../include/coh/render.h',
   '../include/coh/selftest.h',
   ),
   subdir: 'coh')
@@ -163,6 +168,7 @@ coh_exe = executable('coh',
     'cli/cmd_inverse_load.c',
     'cli/cmd_inverse_run.c',
     'cli/cmd_polygrid.c',
+    'cli/cmd_render.c',
   ),
   include_directories: inc,
   dependencies: [libcoh_dep, m_dep],

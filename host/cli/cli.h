@@ -75,6 +75,7 @@ int cmd_nystrom(int argc, char **argv);
 int cmd_solid(int argc, char **argv);
 int cmd_inverse(int argc, char **argv);
 int cmd_polygrid(int argc, char **argv);
+int cmd_render(int argc, char **argv);
 /* The demo's polygrid part (cmd_polygrid.c): returns a coh_status. */
 int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir);
 /* The demo's acquisition part (cmd_inverse.c): returns a coh_status. */

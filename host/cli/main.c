@@ -20,6 +20,7 @@ static const subcommand subcommands[] = {
     {"nystrom", cmd_nystrom, "kernel Nystrom light transport: estimate, reconstruct, relight"},
     {"solid", cmd_solid, "lazy solid texture synthesis: candidates, volumes, cuts, surfaces"},
     {"polygrid", cmd_polygrid, "polygrids in object volumes (so far: polycubes and their solve)"},
+    {"render", cmd_render, "render a coloured mesh from a camera to PNG or EXR"},
     {"inverse", cmd_inverse, "acquire kappa, mu volumes from measurements (inverse diffusion)"},
 };
 #define SUBCOMMAND_COUNT (sizeof subcommands / sizeof subcommands[0])

@@ -17,6 +17,7 @@
 #include "coh/optimize.h"
 #include "coh/inverse.h"
 #include "coh/polygrid.h"
+#include "coh/render.h"
 #include "coh/selftest.h"
 
 #ifdef __cplusplus
