@@ -95,6 +95,10 @@ lib_sources = files(
   'polygrid/solve.c',
   'polygrid/light.c',
 
+  'render/camera.c',
+  'render/raster.c',
+  'render/transfer.c',
+
   'selftest/selftest.c',
 )
 
@@ -137,6 +141,7 @@ install_headers(files(
   '../include/coh/optimize.h',
   '../include/coh/inverse.h',
   '../include/coh/polygrid.h',
+  '../include/coh/render.h',
   '../include/coh/selftest.h',
   ),
   subdir: 'coh')
@@ -169,6 +174,7 @@ coh_exe = executable('coh',
     'cli/cmd_inverse_load.c',
     'cli/cmd_inverse_run.c',
     'cli/cmd_polygrid.c',
+    'cli/cmd_render.c',
   ),
   include_directories: inc,
   dependencies: [libcoh_dep, m_dep],
