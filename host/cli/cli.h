@@ -76,8 +76,10 @@ int cmd_solid(int argc, char **argv);
 int cmd_inverse(int argc, char **argv);
 int cmd_polygrid(int argc, char **argv);
 int cmd_render(int argc, char **argv);
-/* The demo's polygrid part (cmd_polygrid.c): returns a coh_status. */
+/* The demo's polygrid part (cli_polygrid_demo.c): returns a coh_status. */
 int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir);
+/* coh polygrid solve (cmd_polygrid_solve.c). */
+int cli_polygrid_solve(int argc, char **argv);
 /* The demo's acquisition part (cmd_inverse.c): returns a coh_status. */
 int cli_inverse_demo(coh_ctx *ctx, const char *out_dir);
 /* The demo's solid-texture part (cmd_solid.c): outputs under out_dir; returns a coh_status. */

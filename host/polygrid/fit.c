@@ -20,6 +20,7 @@ coh_polygrid_fit_options coh_polygrid_fit_defaults(void) {
   o.first_layer = 0.1;
   o.smooth_iterations = 400;
   o.variance_iterations = 20;
+  o.max_invalid_fraction = 0.01;
   return o;
 }
 
@@ -153,6 +154,20 @@ static coh_status smooth_interior(const coh_polygrid *g, const double *x0, const
       for (int a = 0; a < 3; a++)
         x[3 * p + (size_t)a] = x0[3 * p + (size_t)a] + mean[a];
     }
+  /* then the positions themselves: each node at the centroid of its links' ends, which puts the
+     second layer between the first and the third where the surface moved by more than a cell */
+  for (int it = 0; it < iterations; it++)
+    for (size_t p = 0; p < n; p++) {
+      if (!free_node[p]) continue;
+      double mean[3] = {0, 0, 0};
+      for (int d = 0; d < 6; d++) {
+        const long link = links[6 * p + (size_t)d];
+        const double *y = link >= 0 ? x + 3 * (size_t)link : xb + 3 * (size_t)(-1 - link);
+        for (int a = 0; a < 3; a++)
+          mean[a] += y[a] / 6.0;
+      }
+      memcpy(x + 3 * p, mean, sizeof mean);
+    }
   free(links);
   return COH_SUCCESS;
 }
@@ -225,7 +240,7 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid fit: the grid is already fitted");
   const coh_polygrid_fit_options o = opt ? *opt : coh_polygrid_fit_defaults();
   if (!(o.first_layer > 0.0 && o.first_layer < 1.0) || o.even_iterations < 0 ||
-      o.smooth_iterations < 0 || o.variance_iterations < 0)
+      !(o.max_invalid_fraction >= 0.0) || o.smooth_iterations < 0 || o.variance_iterations < 0)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "polygrid fit: first layer %g (need 0 < d < 1 of the node spacing)",
                     o.first_layer);
@@ -376,13 +391,16 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
     store(g, x, xb, nrm);
     COH_TRY(st, coh_polygrid_validity_check(g, &rep.validity));
   }
-  if (rep.validity.inverted || rep.validity.inward_boundary || rep.validity.degenerate) {
+  /* the weights stay positive in inverted cells (they come from lengths), so the relaxation
+     converges; such cells are only less accurate: a few are accepted, many refused */
+  const double bad = (double)(rep.validity.inverted + rep.validity.inward_boundary);
+  if (rep.validity.degenerate || bad > o.max_invalid_fraction * (double)(n + nb)) {
     st = coh_fail(COH_ERROR_BAD_INPUT,
-                  "polygrid fit: %zu inverted cells (of %zu before repair), %zu boundary nodes "
-                  "not outside their cell, %zu degenerate links: the polycube is too coarse for "
-                  "this mesh; use a smaller cube size",
+                  "polygrid fit: %zu inverted cells (of %zu before repair) and %zu boundary "
+                  "nodes not outside their cell (more than %g of the nodes), %zu degenerate "
+                  "links: the polycube is too coarse for this mesh; use a smaller cube size",
                   rep.validity.inverted, rep.inverted_before_repair, rep.validity.inward_boundary,
-                  rep.validity.degenerate);
+                  o.max_invalid_fraction, rep.validity.degenerate);
     goto cleanup;
   }
   rep.seconds = coh_now_seconds() - t0;

@@ -68,12 +68,11 @@ static coh_status upload_coefficients(coh_polygrid_plan *p, int l) {
   coh_status st = coh_polygrid_coefficients_compute(&L->grid, p->form, p->C, L->kappa, L->mu,
                                                     L->source, &L->coef);
   if (st != COH_SUCCESS) return st;
-  if (L->coef.inverted)
+  if (L->coef.degenerate)
     return coh_fail(COH_ERROR_BAD_INPUT,
-                    "polygrid: %zu cells of level %d (R %d) are inverted (a local frame with a "
-                    "non-positive determinant): the relaxation needs positive weights; refit or "
-                    "use a smaller cube size",
-                    L->coef.inverted, l, L->grid.res);
+                    "polygrid: %zu links of level %d (R %d) are shorter than 1e-6 h: their "
+                    "weights would not be finite; refit or use a smaller cube size",
+                    L->coef.degenerate, l, L->grid.res);
   const size_t n = L->grid.nodes, nb = L->grid.boundary;
   const struct {
     coh_buffer *buf;

@@ -116,6 +116,23 @@ void coh_polygrid_boundary_normal(const coh_polygrid *g, size_t b, int d, int f,
   normal[d / 2] = d % 2 ? 1.0 : -1.0;
 }
 
+void coh_polygrid_boundary_points(const coh_polygrid *g, float *xyz, float *normal) {
+  for (size_t b = 0; b < g->cubes; b++)
+    for (int d = 0; d < 6; d++) {
+      const int base = g->boundary_base[6 * b + (size_t)d];
+      for (int f = 0; base >= 0 && f < g->res * g->res; f++) {
+        const size_t i = (size_t)base + (size_t)f;
+        double x[3], n[3];
+        coh_polygrid_face_point(g, b, d, f, x, NULL);
+        coh_polygrid_boundary_normal(g, b, d, f, n);
+        for (int a = 0; a < 3; a++) {
+          xyz[3 * i + (size_t)a] = (float)x[a];
+          if (normal) normal[3 * i + (size_t)a] = (float)n[a];
+        }
+      }
+    }
+}
+
 size_t coh_polygrid_parent_node(const coh_polygrid *f, size_t n) {
   const size_t R = (size_t)f->res, r = R / 2, b = n / (R * R * R), l = n % (R * R * R);
   const size_t x = l % R / 2, y = l / R % R / 2, z = l / (R * R) / 2;

@@ -87,6 +87,8 @@ COH_API coh_status coh_polygrid_from_polycube(const coh_polycube *polycube, int 
 COH_API void coh_polygrid_free(coh_polygrid *grid);
 /* Cell centre of node n and the position of boundary node b (3 doubles each). */
 COH_API void coh_polygrid_node_position(const coh_polygrid *grid, size_t n, double *xyz);
+/* Every boundary node's position and outward normal (3 floats each; normal may be NULL). */
+COH_API void coh_polygrid_boundary_points(const coh_polygrid *grid, float *xyz, float *normal);
 COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, double *xyz,
                                             size_t *node);
 
@@ -104,14 +106,18 @@ COH_API void coh_polygrid_boundary_position(const coh_polygrid *grid, size_t b, 
  *    Laplacian, smooth_iterations), then variance_iterations gradient steps on the thesis'
  *    sum over interior nodes of the variance of their link lengths;
  * 5. validity: cells whose local frame (the vectors between opposite neighbours) has a
- *    non-positive determinant are repaired by smoothing them and their neighbours (8 rounds);
- *    what is still inverted, boundary nodes not outside their cell, or degenerate links make the
- *    fit fail with COH_ERROR_BAD_INPUT and the counts. */
+ *    non-positive determinant are repaired by smoothing them and their neighbours (8 rounds).
+ *    The link weights are positive whatever the shape (they come from lengths), so the system
+ *    stays an M-matrix and the relaxation converges; inverted cells are only less accurate.
+ *    Degenerate links, or more than max_invalid_fraction of the nodes still inverted or boundary
+ *    nodes not outside their cell, make the fit fail with COH_ERROR_BAD_INPUT and the counts;
+ *    fewer are reported (report.validity). */
 typedef struct coh_polygrid_fit_options {
-  int even_iterations;     /* 0: 8 + R^2 / 2 */
-  double first_layer;      /* 0.1 (the thesis' one tenth) */
-  int smooth_iterations;   /* 400 */
-  int variance_iterations; /* 20 */
+  int even_iterations;         /* 0: 8 + R^2 / 2 */
+  double first_layer;          /* 0.1 (the thesis' one tenth) */
+  int smooth_iterations;       /* 400 */
+  int variance_iterations;     /* 20 */
+  double max_invalid_fraction; /* 0.01 */
 } coh_polygrid_fit_options;
 COH_API coh_polygrid_fit_options coh_polygrid_fit_defaults(void);
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# coh polygrid polycube end to end: a closed mesh gives a report and a closed PLY surface; an open
-# mesh, a missing file and cube sizes that lose the shape are exit 2 with a message, no output.
+# coh polygrid end to end: polycube (a closed mesh gives a report and a closed PLY surface; an open
+# mesh, a missing file and cube sizes that lose the shape are exit 2 with a message, no output),
+# build, and solve with its solution files, schemes and forms.
 # usage: test_polygrid_cli.sh COH DATA_DIR
 set -u
 COH=$1
@@ -27,16 +28,58 @@ expect 2 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA
   --cube-size 50 --out-ply "$T/never.ply"
 expect_msg "smaller cube size"
 expect 2 "no cube size" -- "$COH" polygrid polycube --mesh "$DATA/meshes/cube.obj"
-# solve: the polycube's polygrid under a directional light; outputs and report
-expect 0 "solve" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" --cube-size 0.5 --res 4 \
-  --light dir:1,0.2,-0.5 --out-ply "$T/rad.ply" --out-image "$T/top.png" --json --device cpu-ref
+# build: the polygrid fitted to the mesh, saved; solve from the file, with the solution saved,
+# then against it as the reference, warm from it, adaptive, phi' form; bad input
+expect 0 "build" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" --cube-size 0.25 --res 4 \
+  --out "$T/cube.pg" --json
+python3 - "$T/out" <<'PY' && ok || bad "build report: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["nodes"] == d["cubes"] * 64 and d["boundary_nodes"] > 0, d
+assert d["inverted"] == 0 and d["degenerate_links"] == 0 and d["min_weight_ratio"] > 0, d
+PY
+expect 0 "solve" -- "$COH" polygrid solve --polygrid "$T/cube.pg" --light dir:1,0.2,-0.5 \
+  --out-ply "$T/rad.ply" --out-image "$T/view.png" --size 96x64 --save-solution "$T/sol.npy" \
+  --tol 1e-9 --json --device cpu-ref
+cp "$T/out" "$T/first.json"
 python3 - "$T/out" <<'PY' && ok || bad "solve report: $(cat "$T/out")"
 import json, sys
 d = json.load(open(sys.argv[1]))
-assert d["levels"] == 2 and len(d["iterations"]) == 2 and d["node_updates"] > 0, d
-assert d["nodes"] == d["cubes"] * 64 and d["radiance_max"] > 0, d
+assert d["fitted"] and d["levels"] == 2 and len(d["iterations"]) == 2 and d["node_updates"] > 0, d
+assert d["nodes"] == d["cubes"] * 64 and d["radiance_max"] > 0 and d["bytes_per_node"] <= 64, d
 PY
-[ -s "$T/rad.ply" ] && [ -s "$T/top.png" ] && ok || bad "solve outputs missing"
+[ -s "$T/rad.ply" ] && [ -s "$T/view.png" ] && [ -s "$T/sol.npy" ] && ok || bad "solve outputs missing"
+expect 0 "reference: the same solve has no error" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0.2,-0.5 --reference "$T/sol.npy" --tol 1e-6 --json --device cpu-ref
+cp "$T/out" "$T/ref.json"
+expect 0 "warm from the solution" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0.25,-0.5 --warm "$T/sol.npy" --scheme flat --tol 1e-6 --json --device cpu-ref
+cp "$T/out" "$T/warm.json"
+expect 0 "cold flat" -- "$COH" polygrid solve --polygrid "$T/cube.pg" --light dir:1,0.25,-0.5 \
+  --scheme flat --tol 1e-6 --json --device cpu-ref
+python3 - "$T/ref.json" "$T/warm.json" "$T/out" <<'PY' && ok || bad "reference/warm reports"
+import json, sys
+ref, warm, cold = (json.load(open(p)) for p in sys.argv[1:4])
+assert ref["error"] <= 1e-6 and ref["relative_l2"] <= 1e-3, ref
+assert warm["warm"] and warm["node_updates"] < cold["node_updates"], (warm, cold)
+PY
+expect 0 "adaptive, phi' form, point light" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light point:-1,0.5,0.5,2 --scheme adaptive --depths 0.1 --form phi-prime --json --device cpu-ref
+python3 - "$T/out" <<'PY' && ok || bad "adaptive report: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["scheme"] == "adaptive" and d["form"] == "phi-prime", d
+assert d["active_nodes"][-1] < d["nodes"] + d["boundary_nodes"] and d["radiance_max"] > 0, d
+PY
+expect 2 "adaptive without depths" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0,0 --scheme adaptive --out-ply "$T/never.ply"
+expect 2 "a warm file of another grid" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
+  --cube-size 0.5 --res 4 --light dir:1,0,0 --warm "$T/sol.npy" --out-ply "$T/never.ply"
+expect_msg "not a solution of this polygrid"
+head -c 100 "$T/cube.pg" > "$T/short.pg"
+expect 2 "a truncated polygrid file" -- "$COH" polygrid solve --polygrid "$T/short.pg" \
+  --light dir:1,0,0 --out-ply "$T/never.ply"
+expect_msg "truncated"
 expect 2 "solve without a light" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
   --cube-size 0.5 --out-ply "$T/never.ply"
 expect 2 "solve with a zero light" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \

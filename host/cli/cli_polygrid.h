@@ -1,0 +1,28 @@
+/* Internal to the CLI: one polygrid solve with its outputs, shared by `coh polygrid solve` and
+ * the demo (host/cli/cli_polygrid_run.c). */
+#ifndef COH_CLI_POLYGRID_H
+#define COH_CLI_POLYGRID_H
+
+#include <stdio.h>
+
+#include "coh/polygrid.h"
+
+typedef struct cli_polygrid_job {
+  const coh_polygrid *grid;     /* fitted or axis-aligned */
+  const coh_polycube *polycube; /* for the axis-aligned light's shadows; may be NULL if fitted */
+  const coh_mesh *mesh;    /* the object (fitted grids), NULL: the polycube's surface is shown */
+  const float *kappa, *mu; /* per finest node */
+  double C;
+  coh_polygrid_light light;
+  coh_polygrid_form form;
+  int levels;
+  coh_polygrid_solve_options solve;
+  const char *warm, *reference, *save_solution; /* solution files (npy), may be NULL */
+  const char *out_ply, *out_image, *camera;
+  int width, height;
+} cli_polygrid_job;
+
+/* Light, solve, outputs; the JSON report to json (may be NULL). */
+coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *json);
+
+#endif
