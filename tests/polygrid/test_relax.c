@@ -48,13 +48,18 @@ static void front_light(const coh_polygrid *g, float *q) {
   }
 }
 
+/* The material: homogeneous, or (hetero) sigma_s' varying smoothly along x and z. */
+static double sigma_s_at(const double *x, int hetero) {
+  return hetero ? SS * (1.0 + 0.6 * sin(2.5 * x[0]) * cos(1.5 * x[2])) : SS;
+}
+
 /* The regular-grid solution of the box [0, L] (origin 0) at spacing hf, trilinear at xyz. */
 typedef struct reference {
   coh_grid g;
   float *phi;
 } reference;
 
-static void solve_reference(coh_ctx *ctx, const double L[3], double hf, reference *r) {
+static void solve_reference(coh_ctx *ctx, const double L[3], double hf, int hetero, reference *r) {
   r->g = (coh_grid){(int)lround(L[0] / hf) + 1,
                     (int)lround(L[1] / hf) + 1,
                     (int)lround(L[2] / hf) + 1,
@@ -66,7 +71,10 @@ static void solve_reference(coh_ctx *ctx, const double L[3], double hf, referenc
   float *b = calloc(n, sizeof *b), *light = malloc(nf * sizeof *light);
   r->phi = calloc(n, sizeof *r->phi);
   for (size_t p = 0; p < n; p++) {
-    kappa[p] = (float)(1.0 / (3.0 * (SA + SS)));
+    const size_t i = p % (size_t)r->g.nx, j = p / (size_t)r->g.nx % (size_t)r->g.ny,
+                 k = p / ((size_t)r->g.nx * r->g.ny);
+    const double x[3] = {i * hf, j * hf, k * hf};
+    kappa[p] = (float)(1.0 / (3.0 * (SA + sigma_s_at(x, hetero))));
     mu[p] = (float)SA;
   }
   for (size_t p = 0; p < nf; p++)
@@ -105,7 +113,7 @@ static double sample(const reference *r, const double *x) {
 
 /* Relative L2 difference between the polygrid (res per cube) and the reference. */
 static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double size, int res,
-                        const reference *ref, int *sweeps) {
+                        int hetero, coh_polygrid_form form, const reference *ref, int *sweeps) {
   const double origin[3] = {0, 0, 0};
   coh_polycube pc;
   coh_polygrid g;
@@ -115,12 +123,22 @@ static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double siz
   float *phi = calloc(g.nodes, sizeof *phi), *phib = calloc(g.boundary, sizeof *phib);
   float *q = malloc(g.boundary * sizeof *q);
   for (size_t p = 0; p < g.nodes; p++) {
-    kappa[p] = (float)(1.0 / (3.0 * (SA + SS)));
+    double x[3];
+    coh_polygrid_node_position(&g, p, x);
+    kappa[p] = (float)(1.0 / (3.0 * (SA + sigma_s_at(x, hetero))));
     mu[p] = (float)SA;
   }
   front_light(&g, q);
-  const coh_polygrid_solve_report rep =
-      solve(ctx, &g, 1, COH_POLYGRID_FLAT, NULL, kappa, mu, NULL, q, 1e-9, NULL, 0.0, 0, phi, phib);
+  coh_polygrid_plan *plan = NULL;
+  coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+  o.scheme = COH_POLYGRID_HIERARCHICAL; /* the converged answer is the same, sooner */
+  o.tol = 1e-9;
+  o.coarse_tol = 1e-7;
+  coh_polygrid_solve_report rep;
+  memset(&rep, 0, sizeof rep);
+  CHECK_OK(coh_polygrid_plan_create(ctx, &g, 3, form, C, kappa, mu, NULL, &plan));
+  if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, &rep));
+  coh_polygrid_plan_destroy(&plan);
   double num = 0.0, den = 0.0;
   for (size_t p = 0; p < g.nodes; p++) {
     double x[3];
@@ -129,7 +147,7 @@ static double box_error(coh_ctx *ctx, const int *cubes, size_t count, double siz
     num += (phi[p] - r) * (phi[p] - r);
     den += r * r;
   }
-  *sweeps = rep.sweeps[0];
+  *sweeps = rep.sweeps[rep.levels - 1];
   coh_polygrid_free(&g);
   coh_polycube_free(&pc);
   free(kappa);
@@ -148,18 +166,25 @@ static void test_against_regular(coh_ctx *ctx) {
     const int *cubes;
     size_t count;
     double L[3];
-  } cases[2] = {{"one cube 1 mm", one, 1, {1, 1, 1}}, {"two cubes 2x1x1 mm", two, 2, {2, 1, 1}}};
-  for (int c = 0; c < 2; c++) {
+    int hetero;
+    coh_polygrid_form form;
+  } cases[4] = {{"one cube 1 mm", one, 1, {1, 1, 1}, 0, COH_POLYGRID_CONSERVATIVE},
+                {"one cube, phi' form", one, 1, {1, 1, 1}, 0, COH_POLYGRID_PHI_PRIME},
+                {"one cube, hetero", one, 1, {1, 1, 1}, 1, COH_POLYGRID_CONSERVATIVE},
+                {"two cubes 2x1x1 mm", two, 2, {2, 1, 1}, 0, COH_POLYGRID_CONSERVATIVE}};
+  for (int c = 0; c < 4; c++) {
     reference ref;
-    solve_reference(ctx, cases[c].L, size / 32.0, &ref);
+    solve_reference(ctx, cases[c].L, size / 32.0, cases[c].hetero, &ref);
     int s8 = 0, s16 = 0;
-    const double e8 = box_error(ctx, cases[c].cubes, cases[c].count, size, 8, &ref, &s8);
-    const double e16 = box_error(ctx, cases[c].cubes, cases[c].count, size, 16, &ref, &s16);
+    const double e8 = box_error(ctx, cases[c].cubes, cases[c].count, size, 8, cases[c].hetero,
+                                cases[c].form, &ref, &s8);
+    const double e16 = box_error(ctx, cases[c].cubes, cases[c].count, size, 16, cases[c].hetero,
+                                 cases[c].form, &ref, &s16);
     const double order = log(e8 / e16) / log(2.0);
-    printf("  %-20s vs regular grid (h/4, interpolated): R 8 %.3e (%d sweeps), R 16 %.3e (%d "
+    printf("  %-20s vs regular grid (h/4, interpolated): R 8 %.3e, R 16 %.3e (%d finest "
            "sweeps), order %.2f\n",
-           cases[c].name, e8, s8, e16, s16, order);
-    CHECK(e16 < 2e-3 && order > 1.6, "%s: errors %g, %g, order %g", cases[c].name, e8, e16, order);
+           cases[c].name, e8, e16, s16, order);
+    CHECK(e16 < 1e-3 && order > 1.6, "%s: errors %g, %g, order %g", cases[c].name, e8, e16, order);
     free(ref.phi);
   }
 }
@@ -305,6 +330,17 @@ static void test_hierarchy(coh_ctx *ctx) {
          h.node_updates, h.error, flat_updates / h.node_updates);
   CHECK(h.error <= 0.005 && flat_updates > 2.0 * h.node_updates, "hierarchy: %g vs %g updates",
         h.node_updates, flat_updates);
+  /* the adaptive scheme: below 0.25 mm (finest) and 0.5 mm (middle level) nodes keep the values
+     prolonged from the coarser level */
+  const double depths[2] = {0.25, 0.5};
+  const coh_polygrid_solve_report a = solve(ctx, &g, 3, COH_POLYGRID_ADAPTIVE, depths, kappa, mu,
+                                            NULL, q, 0.0, L0, 0.005, 0, phi, phib);
+  printf("  adaptive (depths 0.25, 0.5 mm; active %zu/%zu/%zu of %zu/%zu/%zu): %.3g node updates, "
+         "error %.4f: %.2fx fewer than hierarchical\n",
+         a.active[0], a.active[1], a.active[2], a.nodes[0], a.nodes[1], a.nodes[2], a.node_updates,
+         a.error, h.node_updates / a.node_updates);
+  CHECK(a.error <= 0.005 && a.node_updates < flat_updates && a.active[2] < a.nodes[2],
+        "adaptive: error %g, %g updates", a.error, a.node_updates);
   free(kappa);
   free(mu);
   free(q);
