@@ -17,3 +17,6 @@ endif
 # Inverse diffusion: gradient cost and the E-vs-n table of thesis Fig. 6.3 (runs `coh inverse`).
 executable('bench_inverse', 'bench_inverse.c', '../host/cli/cli_plot.c',
            include_directories: inc, dependencies: [libcoh_dep, m_dep])
+# Polygrid diffusion: error vs node updates of thesis Fig. 6.13, warm frames, bytes per node.
+executable('bench_polygrid', 'bench_polygrid.c', '../host/cli/cli_plot.c',
+           include_directories: inc, dependencies: [libcoh_dep, m_dep])
