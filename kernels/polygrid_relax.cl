@@ -4,18 +4,15 @@
  * block's base + u + R v. The link weights are precomputed (host/polygrid/coefficients.c): node
  * n holds those of its +x, +y, +z links (a -x link's weight is its neighbour's +x entry), a
  * boundary node that of its one link; diagonal = sum of the weights + mu V. The same kernels
- * relax both forms (conservative phi, thesis phi' = kappa phi). Twins in host/polygrid/relax_ref.c. */
+ * relax both forms (conservative phi, thesis phi' = kappa phi). Twins in host/polygrid/relax_ref.c.
+ */
 #pragma OPENCL FP_CONTRACT OFF
 
-__kernel void coh_polygrid_relax_interior(__global const float *weight,
-                                          __global const float *diagonal,
-                                          __global const float *source,
-                                          __global const float *phi_in, __global const float *phi_b,
-                                          __global float *phi_out, __global const int *neighbour,
-                                          __global const int *boundary_base,
-                                          __global const uchar *fixed,
-                                          __global const float *boundary_weight, int R, int nodes,
-                                          int has_source) {
+__kernel void coh_polygrid_relax_interior(
+    __global const float *weight, __global const float *diagonal, __global const float *source,
+    __global const float *phi_in, __global const float *phi_b, __global float *phi_out,
+    __global const int *neighbour, __global const int *boundary_base, __global const uchar *fixed,
+    __global const float *boundary_weight, int R, int nodes, int has_source) {
   const int n = (int)get_global_id(0);
   if (n >= nodes) return;
   if (fixed[n]) { /* the adaptive scheme: kept at its initial value */

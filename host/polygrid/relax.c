@@ -32,7 +32,12 @@ static const coh_op boundary_op = {.name = "polygrid.relax_boundary",
 
 static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
-#define CHECK_EVERY 16 /* sweeps between convergence checks (a read of phi) */
+/* Convergence checks (a read of phi) after 2, 4, 8 and 16 sweeps, then every 16: a warm start
+   that needs only a few sweeps is not held to 16. */
+#define CHECK_EVERY 16
+static int is_check(int sweeps) {
+  return sweeps % CHECK_EVERY == 0 || sweeps == 2 || sweeps == 4 || sweeps == 8;
+}
 
 double coh_polygrid_radiance_error(const float *phi_b, const float *q, const float *reference,
                                    size_t count, double C) {
@@ -95,7 +100,7 @@ coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsign
   const coh_range ri = {.dims = 1, .global = {round_up(n, 64), 1, 1}, .local = {64, 1, 1}};
   const coh_range rb = {
       .dims = 1, .global = {round_up(nb ? nb : 1, 64), 1, 1}, .local = {64, 1, 1}};
-  int sweeps = 0, cur = 0;
+  int sweeps = 0, cur = 0, checked = 0;
   double change = INFINITY, error = -1.0;
   if (reference &&
       (error = coh_polygrid_radiance_error(L->phi_b, L->q, reference, nb, plan->C)) <= error_target)
@@ -119,7 +124,7 @@ coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsign
       COH_TRY(st, coh_op_enqueue(ctx, &boundary_op, ab, &rb, nb * 24, 0, NULL, NULL));
     }
     sweeps++;
-    if (sweeps % CHECK_EVERY == 0 || sweeps == max_sweeps) {
+    if (is_check(sweeps) || sweeps == max_sweeps) {
       COH_TRY(st, read_back(plan, L, plan->phi[cur]));
       double dmax = 0.0, pmax = 0.0;
       for (size_t p = 0; p < n; p++) {
@@ -127,7 +132,8 @@ coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsign
         pmax = fmax(pmax, fabs((double)L->phi[p]));
       }
       memcpy(prev, L->phi, n * sizeof *prev);
-      const int since = sweeps % CHECK_EVERY ? sweeps % CHECK_EVERY : CHECK_EVERY;
+      const int since = sweeps - checked;
+      checked = sweeps;
       change = pmax > 0.0 ? dmax / pmax / since : 0.0; /* per sweep */
       if (reference) {
         error = coh_polygrid_radiance_error(L->phi_b, L->q, reference, nb, plan->C);
