@@ -17,6 +17,7 @@ typedef struct cli_polygrid_job {
   coh_polygrid_form form;
   int levels;
   coh_polygrid_solve_options solve;
+  int depth_count;                              /* of solve.depths, for the report */
   const char *warm, *reference, *save_solution; /* solution files (npy), may be NULL */
   const char *out_ply, *out_image, *camera;
   int width, height;

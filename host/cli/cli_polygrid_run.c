@@ -167,6 +167,9 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
             schemes[job->solve.scheme], o.warm ? "true" : "false", rep.levels);
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%d", l ? ", " : "", rep.sweeps[l]);
+    fprintf(json, "], \"depths\": [");
+    for (int l = 0; job->solve.scheme == COH_POLYGRID_ADAPTIVE && l < job->depth_count; l++)
+      fprintf(json, "%s%g", l ? ", " : "", job->solve.depths[l]);
     fprintf(json, "], \"active_nodes\": [");
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%zu", l ? ", " : "", rep.active[l]);

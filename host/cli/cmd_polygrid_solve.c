@@ -53,13 +53,14 @@ int cli_polygrid_solve(int argc, char **argv) {
              *sa_s = NULL, *ss_s = NULL, *kappa_s = NULL, *mu_s = NULL, *light_s = NULL,
              *scheme_s = NULL, *depths_s = NULL, *form_s = NULL, *tol_s = NULL, *warm = NULL,
              *reference = NULL, *save = NULL, *out_ply = NULL, *out_image = NULL, *camera = NULL,
-             *size_s = NULL, *device = NULL, *C_s = NULL;
+             *size_s = NULL, *device = NULL, *C_s = NULL, *unit = NULL;
   int json = 0;
   const cli_option options[] = {
       {"polygrid", "FILE.pg", &pg, NULL, "a polygrid from `coh polygrid build`"},
       {"mesh", "FILE", &mesh_path, NULL, "or: a closed mesh, fitted here (with --cube-size)"},
       {"cube-size", "S", &cube, NULL, "polycube cube edge in mesh units (with --mesh)"},
       {"res", "R", &res_s, NULL, "cells per cube edge (with --mesh; default 8)"},
+      {"unit-mm", "K", &unit, NULL, "with --mesh: a mesh unit is K mm (default 1)"},
       {"levels", "L", &levels_s, NULL, "hierarchy levels (default: as many as R allows, <= 3)"},
       {"sigma-a", "V", &sa_s, NULL, "absorption per mesh unit (default 0.1)"},
       {"sigma-s", "V", &ss_s, NULL, "reduced scattering per mesh unit (default 1)"},
@@ -98,7 +99,7 @@ int cli_polygrid_solve(int argc, char **argv) {
   int rc = cli_parse(&cmd, argc, argv, NULL, &npos);
   if (rc >= 0) return rc;
   rc = 0;
-  double size = 0.0, sa = 0.1, ss = 1.0, C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS);
+  double size = 0.0, sa = 0.1, ss = 1.0, C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS), k = 1.0;
   double lv[4] = {0, 0, 0, 1}, tol = -1.0, depths[8] = {0};
   long res = 8, levels = 0, wh[2] = {640, 480};
   int ndepths = 0;
@@ -127,6 +128,7 @@ int cli_polygrid_solve(int argc, char **argv) {
                  (!sa_s || (cli_numbers(sa_s, ',', &sa, 1, 0) && sa >= 0.0)) &&
                  (!ss_s || (cli_numbers(ss_s, ',', &ss, 1, 0) && ss >= 0.0 && sa + ss > 0.0)) &&
                  (!kappa_s == !mu_s) && (!C_s || (cli_numbers(C_s, ',', &C, 1, 0) && C > 0.0)) &&
+                 (!unit || (cli_numbers(unit, ',', &k, 1, 0) && k > 0.0)) &&
                  (!tol_s || (cli_numbers(tol_s, ',', &tol, 1, 0) && tol > 0.0)) &&
                  (!depths_s || ndepths > 0) && wh[0] >= 16 && wh[1] >= 16 && wh[0] <= 8192 &&
                  wh[1] <= 8192;
@@ -134,7 +136,8 @@ int cli_polygrid_solve(int argc, char **argv) {
     fprintf(stderr,
             "coh polygrid solve: needs --polygrid FILE.pg or --mesh FILE --cube-size S > 0, and "
             "--light dir:X,Y,Z[,E] (non-zero) or point:X,Y,Z[,I]; --res 2..256, --levels 1..8, "
-            "--sigma-a, --sigma-s >= 0, --kappa with --mu, --C > 0, --tol > 0, --depths D[,D..], "
+            "--sigma-a, --sigma-s >= 0, --kappa with --mu, --C > 0, --unit-mm > 0, --tol > 0, "
+            "--depths D[,D..], "
             "--size WxH (16..8192) (coh polygrid solve --help)\n");
     return 2;
   }
@@ -170,8 +173,8 @@ int cli_polygrid_solve(int argc, char **argv) {
     if (st == COH_SUCCESS && !g.position)
       st = coh_fail(COH_ERROR_BAD_INPUT, "%s: the polygrid is not fitted to a mesh", pg);
   } else {
-    st = coh_mesh_read(mesh_path, 1.0, &m);
-    if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size, &pc);
+    st = coh_mesh_read(mesh_path, k, &m);
+    if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size * k, &pc);
     if (st == COH_SUCCESS) st = coh_polygrid_from_polycube(&pc, (int)res, &g);
     if (st == COH_SUCCESS) st = coh_polygrid_fit_to_mesh(&g, &m, NULL, NULL);
   }
@@ -220,6 +223,7 @@ int cli_polygrid_solve(int argc, char **argv) {
       form_s && !strcmp(form_s, "phi-prime") ? COH_POLYGRID_PHI_PRIME : COH_POLYGRID_CONSERVATIVE;
   job.levels = (int)levels;
   job.solve.depths = depths;
+  job.depth_count = ndepths;
   if (tol > 0.0) {
     if (reference)
       job.solve.error_target = tol;

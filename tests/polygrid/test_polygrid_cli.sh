@@ -71,6 +71,24 @@ d = json.load(open(sys.argv[1]))
 assert d["scheme"] == "adaptive" and d["form"] == "phi-prime", d
 assert d["active_nodes"][-1] < d["nodes"] + d["boundary_nodes"] and d["radiance_max"] > 0, d
 PY
+# volumes: constant kappa, mu volumes sample to the constants' solve; a wrong shape is refused
+python3 - "$T" <<'PY'
+import numpy as np, sys
+k = np.full((3, 4, 5), 1.0 / (3.0 * (0.1 + 1.0)), np.float32)
+np.save(sys.argv[1] + "/k.npy", k)
+np.save(sys.argv[1] + "/mu.npy", np.full((3, 4, 5), 0.1, np.float32))
+np.save(sys.argv[1] + "/flat.npy", np.zeros((4, 5), np.float32))
+PY
+expect 0 "constant volumes" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0.2,-0.5 --kappa "$T/k.npy" --mu "$T/mu.npy" --tol 1e-9 --json --device cpu-ref
+python3 - "$T/first.json" "$T/out" <<'PY' && ok || bad "volumes: $(cat "$T/out")"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert abs(a["radiance_max"] - b["radiance_max"]) <= 1e-5 * a["radiance_max"], (a, b)
+PY
+expect 2 "a 2D kappa volume" -- "$COH" polygrid solve --polygrid "$T/cube.pg" --light dir:1,0,0 \
+  --kappa "$T/flat.npy" --mu "$T/mu.npy" --out-ply "$T/never.ply"
+expect_msg "shape"
 expect 2 "adaptive without depths" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
   --light dir:1,0,0 --scheme adaptive --out-ply "$T/never.ply"
 expect 2 "a warm file of another grid" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
