@@ -179,7 +179,7 @@ static int verb_sample(int argc, char **argv) {
       {"rows", "N", &nrows, NULL, "sampled rows (default: as many as columns)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices (no rows written)"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
-      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
        "random (default): independent random rows and columns; colocated: rows at the pixels "
        "nearest the sampled lights; spread: columns spread over the light grid, rows colocated"},
       {"truth", NULL, NULL, &truth, "also write the full matrix truth.npy"},
@@ -302,7 +302,7 @@ static int verb_adaptive(int argc, char **argv) {
       {"max-samples", "N", &maxs, NULL, "give up at N columns (default 300)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
-      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
        "draw order with --synthetic (as sample --pattern; default random)"},
       {"out-dir", "DIR", &dir, NULL, "write the gathered samples there (as sample does)"},
       {"json", NULL, NULL, &json, "print JSON"},

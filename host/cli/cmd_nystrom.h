@@ -28,7 +28,7 @@ typedef struct nys_cli_sampled {
 } nys_cli_sampled;
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                           unsigned seed, nys_cli_sampled *out);
-/* --pattern random|colocated|spread (NULL: random), and the samples of a generator so placed
+/* --pattern random|colocated|spread|cvt (NULL: random), and the samples of a generator so placed
  * (coh_nystrom_pick_samples). */
 coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out);
 coh_status nys_cli_sample_pattern(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,

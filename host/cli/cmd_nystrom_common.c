@@ -203,8 +203,10 @@ coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out) {
     *out = COH_NYSTROM_PATTERN_COLOCATED;
   else if (!strcmp(text, "spread"))
     *out = COH_NYSTROM_PATTERN_SPREAD;
+  else if (!strcmp(text, "cvt"))
+    *out = COH_NYSTROM_PATTERN_CVT;
   else
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--pattern '%s': random, colocated or spread",
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--pattern '%s': random, colocated, spread or cvt",
                     text);
   return COH_SUCCESS;
 }

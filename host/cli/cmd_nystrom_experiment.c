@@ -140,7 +140,7 @@ int nys_cmd_experiment(int argc, char **argv) {
       {"sweep-samples", "S", &sweep_at, NULL, "sample count of the gamma sweep (default: largest)"},
       {"sweep", "N", &sweep_n, NULL, "gammas in the sweep, log-spaced over [0.01, 1] (default 25)"},
       {"seed", "S", &seed, NULL, "first random seed (default 1)"},
-      {"pattern", "random|colocated|spread", &pattern_s, NULL,
+      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
        "where rows and columns are sampled (default random; see docs/nystrom.md)"},
       {"gamma", "auto|heldout|G", &gamma_s, NULL,
        "the kernel's gamma: eq. 5.9 (auto, default), the held-out rule, or fixed"},

@@ -5,7 +5,9 @@
  * of mostly far-apart pairs whose small singular values are noise, and random J leaves holes that
  * the reconstruction must bridge. Rows at the pixels under the sampled lights put the transport's
  * peaks on A's diagonal (as reciprocal sampling does), and farthest-point lights cover the surface
- * evenly. */
+ * evenly. Lloyd's relaxation of the farthest-point lights (a centroidal Voronoi tessellation of
+ * the light grid) covers it more evenly still: every light's nearest sample is closer on average,
+ * and the Nyström error at a light follows that distance. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -60,6 +62,84 @@ static void spread(int w, int h, int k, const int *order, double *d2, int *out) 
   }
 }
 
+/* Lloyd's relaxation of k generators on the points of a w x h grid (uniform weight, positions as in
+ * spread()): each generator moves to the centroid of the grid points nearest to it (ties to the
+ * earlier generator) until none moves by more than 1e-9 of the extent or LLOYD_ITERATIONS passes;
+ * then each, in order, takes the free grid point nearest to it, and the result is put in
+ * farthest-point order among themselves from the first, so every prefix stays spread. O(passes w h
+ * k). gx, gy, sx, sy: k doubles each; cnt: k ints; d2: k doubles; used: w h bytes, zeroed. */
+#define LLOYD_ITERATIONS 64
+static void lloyd(int w, int h, int k, int *idx, double *gx, double *gy, double *sx, double *sy,
+                  int *cnt, double *d2, unsigned char *used) {
+  const int n = w * h;
+  const double ux = w > 1 ? 1.0 / (w - 1) : 0.0, uy = h > 1 ? 1.0 / (h - 1) : 0.0;
+  for (int s = 0; s < k; s++) {
+    gx[s] = (idx[s] % w) * ux;
+    gy[s] = (idx[s] / w) * uy;
+  }
+  for (int it = 0; it < LLOYD_ITERATIONS; it++) {
+    for (int s = 0; s < k; s++) {
+      sx[s] = sy[s] = 0.0;
+      cnt[s] = 0;
+    }
+    for (int q = 0; q < n; q++) {
+      const double x = (q % w) * ux, y = (q / w) * uy;
+      int best = 0;
+      double bd = INFINITY;
+      for (int s = 0; s < k; s++) {
+        const double d = (x - gx[s]) * (x - gx[s]) + (y - gy[s]) * (y - gy[s]);
+        if (d < bd) {
+          bd = d;
+          best = s;
+        }
+      }
+      sx[best] += x;
+      sy[best] += y;
+      cnt[best]++;
+    }
+    double moved = 0.0;
+    for (int s = 0; s < k; s++) {
+      if (!cnt[s]) continue; /* no grid point of its own: it stays */
+      const double nx = sx[s] / cnt[s], ny = sy[s] / cnt[s];
+      moved = fmax(moved, fmax(fabs(nx - gx[s]), fabs(ny - gy[s])));
+      gx[s] = nx;
+      gy[s] = ny;
+    }
+    if (moved <= 1e-9) break;
+  }
+  for (int s = 0; s < k; s++) { /* snap: k <= n, so a free point always remains */
+    int best = -1;
+    double bd = INFINITY;
+    for (int q = 0; q < n; q++) {
+      const double dx = (q % w) * ux - gx[s], dy = (q / w) * uy - gy[s], d = dx * dx + dy * dy;
+      if (!used[q] && d < bd) {
+        bd = d;
+        best = q;
+      }
+    }
+    used[best] = 1;
+    idx[s] = best;
+  }
+  /* farthest-point order among the snapped points, from the first (ties to the earlier one) */
+  for (int s = 0; s < k; s++)
+    d2[s] = INFINITY;
+  for (int s = 0; s + 1 < k; s++) {
+    const double x0 = (idx[s] % w) * ux, y0 = (idx[s] / w) * uy;
+    int next = s + 1;
+    for (int t = s + 1; t < k; t++) {
+      const double dx = (idx[t] % w) * ux - x0, dy = (idx[t] / w) * uy - y0;
+      d2[t] = fmin(d2[t], dx * dx + dy * dy);
+      if (d2[t] > d2[next]) next = t;
+    }
+    const int tq = idx[s + 1];
+    const double td = d2[s + 1];
+    idx[s + 1] = idx[next];
+    d2[s + 1] = d2[next];
+    idx[next] = tq;
+    d2[next] = td;
+  }
+}
+
 /* The free pixel nearest to light j (ring search around its position on the pixel grid). */
 static int nearest_free_pixel(int pw, int ph, int lw, int lh, int j, const unsigned char *used) {
   const double tx = lw > 1 ? (double)(j % lw) / (lw - 1) * (pw - 1) : 0.5 * (pw - 1);
@@ -89,6 +169,7 @@ const char *coh_nystrom_pattern_name(coh_nystrom_pattern pattern) {
   case COH_NYSTROM_PATTERN_RANDOM: return "random";
   case COH_NYSTROM_PATTERN_COLOCATED: return "colocated";
   case COH_NYSTROM_PATTERN_SPREAD: return "spread";
+  case COH_NYSTROM_PATTERN_CVT: return "cvt";
   }
   return "unknown";
 }
@@ -99,7 +180,7 @@ coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int l
   const double m = (double)pixel_w * pixel_h, n = (double)light_w * light_h;
   if (pixel_w < 1 || pixel_h < 1 || light_w < 1 || light_h < 1 || m > 1 << 28 || n > 1 << 28 ||
       c < 1 || c > n || r < 0 || r > m || !col_index || (r > 0 && !row_index) ||
-      pattern < COH_NYSTROM_PATTERN_RANDOM || pattern > COH_NYSTROM_PATTERN_SPREAD)
+      pattern < COH_NYSTROM_PATTERN_RANDOM || pattern > COH_NYSTROM_PATTERN_CVT)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "pick samples: %d columns of a %dx%d light grid and %d rows of a %dx%d pixel "
                     "grid (pattern %d): need 1 <= columns <= lights, 0 <= rows <= pixels",
@@ -107,19 +188,25 @@ coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int l
   coh_status st = COH_SUCCESS;
   const int nl = light_w * light_h, np = pixel_w * pixel_h;
   int *order = coh_malloc((size_t)(nl > np ? nl : np) * sizeof(int), "a random order");
-  double *d2 = pattern == COH_NYSTROM_PATTERN_SPREAD
-                   ? coh_malloc((size_t)nl * sizeof(double), "farthest-point distances")
-                   : NULL;
+  const int fps = pattern == COH_NYSTROM_PATTERN_SPREAD || pattern == COH_NYSTROM_PATTERN_CVT;
+  const int cvt = pattern == COH_NYSTROM_PATTERN_CVT;
+  double *d2 = fps ? coh_malloc((size_t)nl * sizeof(double), "farthest-point distances") : NULL;
+  double *gen = cvt ? coh_malloc((size_t)c * 4 * sizeof(double), "Lloyd generators") : NULL;
+  int *cnt = cvt ? coh_malloc((size_t)c * sizeof(int), "Lloyd cell sizes") : NULL;
+  unsigned char *lused = cvt ? coh_calloc((size_t)nl, 1, "the lights taken") : NULL;
   unsigned char *used = r > 0 ? coh_calloc((size_t)np, 1, "the rows taken") : NULL;
-  if (!order || (pattern == COH_NYSTROM_PATTERN_SPREAD && !d2) || (r > 0 && !used)) {
+  if (!order || (fps && !d2) || (cvt && (!gen || !cnt || !lused)) || (r > 0 && !used)) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
   shuffled(nl, seed, order);
-  if (pattern == COH_NYSTROM_PATTERN_SPREAD)
+  if (fps)
     spread(light_w, light_h, c, order, d2, col_index);
   else
     memcpy(col_index, order, (size_t)c * sizeof(int));
+  if (cvt)
+    lloyd(light_w, light_h, c, col_index, gen, gen + c, gen + 2 * (size_t)c, gen + 3 * (size_t)c,
+          cnt, d2, lused);
   if (r == 0) goto cleanup;
   int done = 0;
   if (pattern != COH_NYSTROM_PATTERN_RANDOM)
@@ -137,6 +224,9 @@ coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int l
 cleanup:
   free(order);
   free(d2);
+  free(gen);
+  free(cnt);
+  free(lused);
   free(used);
   return st;
 }

@@ -273,12 +273,18 @@ COH_API coh_status coh_nystrom_folder_fetch(void *folder, const int *cols, int n
  *   COLOCATED  random lights; row s is the free pixel nearest light s (s < c; further rows random),
  *              so A = T[I, J] holds the transport's peaks on its diagonal, as reciprocal sampling;
  *   SPREAD     lights by farthest-point sampling from a seeded random start (every prefix is spread
- *              over the grid), rows colocated.
+ *              over the grid), rows colocated;
+ *   CVT        the spread lights relaxed by Lloyd's iteration into a centroidal Voronoi
+ *              tessellation of the light grid (each light at the centroid of the grid points
+ *              nearest to it, snapped to a free grid point), listed in farthest-point order among
+ *              themselves; rows colocated. Covers the grid more evenly than SPREAD (lower mean
+ *              distance to the nearest sample); costs O(64 n c).
  * r = 0 (row_index NULL): columns only (reciprocal sampling). */
 typedef enum coh_nystrom_pattern {
   COH_NYSTROM_PATTERN_RANDOM,
   COH_NYSTROM_PATTERN_COLOCATED,
-  COH_NYSTROM_PATTERN_SPREAD
+  COH_NYSTROM_PATTERN_SPREAD,
+  COH_NYSTROM_PATTERN_CVT
 } coh_nystrom_pattern;
 COH_API coh_status coh_nystrom_pick_samples(int pixel_w, int pixel_h, int light_w, int light_h,
                                             coh_nystrom_pattern pattern, uint32_t seed, int c,
