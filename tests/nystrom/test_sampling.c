@@ -131,6 +131,97 @@ static void test_definitions(void) {
       COH_ERROR_INVALID_ARGUMENT);
 }
 
+/* Mean squared distance from every grid point to its nearest sample (the CVT energy). */
+static double coverage_energy(const int *v, int k, int w, int h) {
+  double sum = 0.0;
+  for (int q = 0; q < w * h; q++) {
+    double d = INFINITY;
+    for (int t = 0; t < k; t++)
+      d = fmin(d, dist2(q, w, h, v[t], w, h));
+    sum += d;
+  }
+  return sum / (w * h);
+}
+
+/* cvt: distinct, fixed by the seed, colocated rows, in farthest-point order among themselves,
+ * each light near the centroid of its Voronoi cell, and a lower coverage energy than spread. */
+static void test_cvt(void) {
+  enum { PW = 40, PH = 30, LW = 17, LH = 13, C = 45, R = 50 };
+  int ci[C], ri[R], ci2[C], ri2[R];
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_CVT, 5, C, ci, R, ri));
+  CHECK(distinct_in_range(ci, C, LW * LH) && distinct_in_range(ri, R, PW * PH),
+        "cvt: indices distinct and in range");
+  CHECK_OK(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_CVT, 5, C, ci2, R, ri2));
+  CHECK(!memcmp(ci, ci2, sizeof ci) && !memcmp(ri, ri2, sizeof ri), "cvt: the seed fixes it");
+  int nearest_ok = 1;
+  for (int s = 0; s < C; s++) {
+    double best = INFINITY;
+    for (int q = 0; q < PW * PH; q++) {
+      int taken = 0;
+      for (int t = 0; t < s; t++)
+        taken |= ri[t] == q;
+      if (!taken) best = fmin(best, dist2(q, PW, PH, ci[s], LW, LH));
+    }
+    if (dist2(ri[s], PW, PH, ci[s], LW, LH) > best * (1 + 1e-12) + 1e-15) nearest_ok = 0;
+  }
+  CHECK(nearest_ok, "cvt: row s is the free pixel nearest light s");
+  int order_ok = 1;
+  for (int s = 1; s < C; s++) {
+    double got = INFINITY, best = 0.0;
+    for (int t = 0; t < s; t++)
+      got = fmin(got, dist2(ci[s], LW, LH, ci[t], LW, LH));
+    for (int u = s; u < C; u++) {
+      double d = INFINITY;
+      for (int t = 0; t < s; t++)
+        d = fmin(d, dist2(ci[u], LW, LH, ci[t], LW, LH));
+      best = fmax(best, d);
+    }
+    if (got < best * (1 - 1e-12)) order_ok = 0;
+  }
+  CHECK(order_ok, "cvt: each light is the farthest of the later ones from the earlier ones");
+  /* Lloyd's fixed point, up to the snap to the grid: the centroid of each light's cell (grid
+   * points nearest to it) lies within one grid spacing of it along each axis. */
+  double off = 0.0;
+  for (int s = 0; s < C; s++) {
+    double sx = 0, sy = 0, x0, y0;
+    int cnt = 0;
+    for (int q = 0; q < LW * LH; q++) {
+      int near = 0;
+      for (int t = 1; t < C; t++)
+        if (dist2(q, LW, LH, ci[t], LW, LH) < dist2(q, LW, LH, ci[near], LW, LH)) near = t;
+      if (near != s) continue;
+      double x, y;
+      pos(q, LW, LH, &x, &y);
+      sx += x;
+      sy += y;
+      cnt++;
+    }
+    pos(ci[s], LW, LH, &x0, &y0);
+    if (cnt) off = fmax(off, fmax(fabs(sx / cnt - x0) * (LW - 1), fabs(sy / cnt - y0) * (LH - 1)));
+  }
+  printf("cvt: largest centroid offset %.3f grid spacings\n", off);
+  CHECK(off <= 1.0, "cvt: every light within a grid spacing of its cell's centroid (%.3f)", off);
+  for (uint32_t seed = 1; seed <= 3; seed++) {
+    int sp[C];
+    CHECK_OK(
+        coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_SPREAD, seed, C, sp, 0, NULL));
+    CHECK_OK(
+        coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_CVT, seed, C, ci, 0, NULL));
+    const double es = coverage_energy(sp, C, LW, LH), ec = coverage_energy(ci, C, LW, LH);
+    CHECK(ec < es, "cvt (seed %u): coverage energy %.5f below spread's %.5f", seed, ec, es);
+  }
+  /* every light of the grid, one light, bad sizes */
+  int all[LW * LH], one = -1;
+  CHECK_OK(
+      coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_CVT, 2, LW * LH, all, 0, NULL));
+  CHECK(distinct_in_range(all, LW * LH, LW * LH), "cvt over every light: a permutation");
+  CHECK_OK(coh_nystrom_pick_samples(3, 3, 1, 1, COH_NYSTROM_PATTERN_CVT, 1, 1, &one, 1, ri));
+  CHECK(one == 0 && ri[0] == 4, "cvt, 1x1 light grid: light 0, row the centre pixel");
+  CHECK_FAILS_WITH(coh_nystrom_pick_samples(PW, PH, LW, LH, COH_NYSTROM_PATTERN_CVT, 1, LW * LH + 1,
+                                            all, 0, NULL),
+                   COH_ERROR_INVALID_ARGUMENT);
+}
+
 /* The eq. 5.10 error of a reconstruction from c columns and rows placed by the pattern. */
 static double pattern_error_with(coh_ctx *ctx, const coh_nystrom_synthetic *gen, const float *truth,
                                  coh_nystrom_pattern pattern, coh_nystrom_kernel kernel,
@@ -189,7 +280,7 @@ static void test_reconstruction_gain(void) {
     free(truth);
     goto cleanup;
   }
-  double rnd = 0, spr = 0, spr_plain = 0, worst_spr = 0;
+  double rnd = 0, spr = 0, spr_plain = 0, worst_spr = 0, cvt = 0;
   const int sets = 4;
   for (uint32_t seed = 1; seed <= (uint32_t)sets; seed++) {
     const double er = pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_RANDOM,
@@ -198,18 +289,22 @@ static void test_reconstruction_gain(void) {
                                     COH_NYSTROM_KERNEL_POWER, seed, 30);
     const double ep = pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_SPREAD,
                                     COH_NYSTROM_KERNEL_IDENTITY, seed, 30);
+    cvt += pattern_error(ctx, gen, truth, COH_NYSTROM_PATTERN_CVT, COH_NYSTROM_KERNEL_POWER, seed,
+                         30) /
+           sets;
     rnd += er / sets;
     spr += es / sets;
     spr_plain += ep / sets;
     worst_spr = fmax(worst_spr, es);
   }
   printf("30 samples, 1/20 diffusion length: kernel error random %.3f%%, spread %.3f%% "
-         "(worst %.3f%%), plain spread %.3f%%\n",
-         100 * rnd, 100 * spr, 100 * worst_spr, 100 * spr_plain);
+         "(worst %.3f%%), plain spread %.3f%%, cvt %.3f%%\n",
+         100 * rnd, 100 * spr, 100 * worst_spr, 100 * spr_plain, 100 * cvt);
   /* Measured: random 8.6%, spread 2.1% (kernel), plain spread 4.4%. */
   CHECK(isfinite(rnd) && spr < 0.5 * rnd, "spread samples halve the error of random ones");
   CHECK(worst_spr < 0.5 * rnd, "every spread sample set beats half the random mean");
   CHECK(spr < 0.75 * spr_plain, "the kernel stays below plain Nystrom on spread samples");
+  CHECK(cvt < spr, "cvt samples below spread ones");
 
   /* The held-out gamma rule against a sweep of fixed gammas on one spread set: eq. 5.9's gamma
    * (0.27 here) sits well above the error's minimum on dipole transport; the held-out rule should
@@ -283,6 +378,7 @@ static void test_adaptive_order(void) {
 
 int main(void) {
   test_definitions();
+  test_cvt();
   test_adaptive_order();
   test_reconstruction_gain();
   return check_finish("nystrom_sampling");
