@@ -430,9 +430,11 @@ cleanup:
 }
 
 /* gamma per channel: fixed, eq. 5.9's minimiser, or (COH_NYSTROM_GAMMA_HELDOUT) whichever of that
- * minimiser and the grid 10^-2 .. 1 (quarter decades) predicts held-out sampled rows best. The grid
- * stops at 0.01: the float pipeline amplifies its rounding by 1/gamma. */
-#define HELDOUT_GAMMAS 9
+ * minimiser and the grid 10^-3 .. 1 (quarter decades; 10^-3 is eq. 5.9's lower bound) predicts
+ * held-out sampled rows best. The held-out error is computed in double; the float pipeline adds
+ * rounding that grows as 1/gamma (9e-6 relative at 0.01, 9e-5 at 0.001: test_reconstruct), small
+ * against the reconstruction errors where such gammas win. */
+#define HELDOUT_GAMMAS 13
 static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const validation *v, int ch) {
   nys_channel *c = &p->ch[ch];
   coh_status st;
@@ -455,7 +457,7 @@ static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const valid
   double best = fit.gamma, best_err;
   COH_TRY(st, heldout_at(p, a, v, ch, fit.gamma, &best_err));
   for (int q = 0; q < HELDOUT_GAMMAS; q++) {
-    const double gamma = pow(10.0, -2.0 + 0.25 * q);
+    const double gamma = pow(10.0, -3.0 + 0.25 * q);
     double err;
     COH_TRY(st, heldout_at(p, a, v, ch, gamma, &err));
     if (err < best_err) {

@@ -116,7 +116,7 @@ typedef enum coh_nystrom_negatives {
 /* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). */
 typedef enum coh_nystrom_gamma_rule {
   COH_NYSTROM_GAMMA_OBJECTIVE = 0, /* eq. 5.9: golden-section minimum of g = e_r e_s (default) */
-  /* eq. 5.9's minimiser or a gamma of the grid 10^-2 .. 1 (quarter decades), whichever predicts
+  /* eq. 5.9's minimiser or a gamma of the grid 10^-3 .. 1 (quarter decades), whichever predicts
    * held-out sampled rows best (the held-out folds of the truncation choice); needs r >= 2 and
    * unsampled columns, else falls back to eq. 5.9 */
   COH_NYSTROM_GAMMA_HELDOUT = 1,

@@ -221,17 +221,16 @@ static void test_against_double(void) {
   const struct {
     coh_nystrom_kernel kernel;
     double gamma, tol;
-  } cases[] = {{COH_NYSTROM_KERNEL_IDENTITY, 1.0, 2e-5},
-               {COH_NYSTROM_KERNEL_POWER, 1.0, 2e-5},
-               {COH_NYSTROM_KERNEL_POWER, 0.2, 1e-4},
-               {COH_NYSTROM_KERNEL_POWER, 0.05, 4e-4}};
+  } cases[] = {{COH_NYSTROM_KERNEL_IDENTITY, 1.0, 2e-5}, {COH_NYSTROM_KERNEL_POWER, 1.0, 2e-5},
+               {COH_NYSTROM_KERNEL_POWER, 0.2, 1e-4},    {COH_NYSTROM_KERNEL_POWER, 0.05, 4e-4},
+               {COH_NYSTROM_KERNEL_POWER, 0.01, 1e-3},   {COH_NYSTROM_KERNEL_POWER, 0.001, 1e-2}};
   for (size_t t = 0; t < sizeof cases / sizeof cases[0]; t++) {
     coh_nystrom_options o = options(cases[t].kernel, cases[t].gamma, 1e-4);
     float *got = reconstruct(ctx, &s, &o, NULL);
     if (!got) continue;
     nystrom_double(&p, cases[t].kernel == COH_NYSTROM_KERNEL_POWER, cases[t].gamma, 1e-4, want);
     double d = rel_diff(want, got, count);
-    printf("  %s gamma %.2f: float pipeline vs double Nystrom %.2e\n",
+    printf("  %s gamma %.3f: float pipeline vs double Nystrom %.2e\n",
            cases[t].kernel == COH_NYSTROM_KERNEL_POWER ? "power   " : "identity", cases[t].gamma,
            d);
     CHECK(d < cases[t].tol, "case %zu: %g >= %g", t, d, cases[t].tol);
