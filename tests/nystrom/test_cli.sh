@@ -98,6 +98,24 @@ PY
 SP=(--columns "$T/sp/columns.npy" --col-index "$T/sp/col_index.npy" --rows "$T/sp/rows.npy" --row-index "$T/sp/row_index.npy")
 expect 0 "reconstruct from spread samples" -- "$COH" nystrom reconstruct "${SP[@]}" --truth "$S/truth.npy" --out "$T/SP.npy" --json --device "$DEV"
 json_check "$T/out" "d['unsampled_error'] < 0.5 * json.load(open('$T/rec.json'))['unsampled_error']"
+# cvt: the same colocation, other (relaxed) lights, and an error no worse than spread's.
+cp "$T/out" "$T/sp.json"
+expect 0 "sample --pattern cvt" -- "$COH" nystrom sample --synthetic "$SPEC" --columns 40 --pattern cvt --out-dir "$T/cv"
+python3 - "$T/cv" "$T/sp" <<'PY' && ok || bad "cvt samples: not distinct, not under their lights, or the spread ones"
+import struct, sys
+def ints(path):
+    b = open(path, 'rb').read(); n = struct.unpack('<H', b[8:10])[0]
+    d = b[10 + n:]; return list(struct.unpack('<%di' % (len(d) // 4), d))
+ci, ri = ints(sys.argv[1] + '/col_index.npy'), ints(sys.argv[1] + '/row_index.npy')
+assert len(set(ci)) == 40 and len(set(ri)) == 40
+assert set(ci) != set(ints(sys.argv[2] + '/col_index.npy'))
+for j, i in zip(ci, ri):
+    tx, ty = (j % 24) * 47 / 23, (j // 24) * 47 / 23
+    assert (i % 48 - tx) ** 2 + (i // 48 - ty) ** 2 <= 0.5, (j, i)
+PY
+CV=(--columns "$T/cv/columns.npy" --col-index "$T/cv/col_index.npy" --rows "$T/cv/rows.npy" --row-index "$T/cv/row_index.npy")
+expect 0 "reconstruct from cvt samples" -- "$COH" nystrom reconstruct "${CV[@]}" --truth "$S/truth.npy" --out "$T/CV.npy" --json --device "$DEV"
+json_check "$T/out" "d['unsampled_error'] <= json.load(open('$T/sp.json'))['unsampled_error']"
 expect 2 "unknown pattern" -- "$COH" nystrom sample --synthetic "$SPEC" --pattern grid --out-dir "$T/q"
 
 # Out of core: the same block rows give the same bytes; a block request is a slice of them.
