@@ -23,24 +23,42 @@ static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v)
   }
 }
 
-/* The finest 7-point rows of 8 nodes: the links g0..g5 (-x, +x, -y, +y, -z, +z), sum g x_q and
- * the diagonal sum g + e. */
+/* factor * harmonic(a, b) for 8 links: 2 (a b) / (a + b) is symmetric in a and b bit for bit, so
+ * a link computed from either end is the same float; 0 where a + b is 0 (lanes past a row). */
+static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
+  const float8 s = a + b;
+  return select((float8)(0.0f), factor * (2.0f * (a * b) / s), s > 0.0f);
+}
+
+/* The finest 7-point rows of 8 nodes from the stencil K (kappa, excess; diffusion_mg_common.cl):
+ * the links g0..g5 (-x, +x, -y, +y, -z, +z) computed in float from kappa, the spacing and the
+ * dual-cell cross-sections (half on a boundary), 0 toward a missing neighbour; sum g x_q and the
+ * diagonal sum g + e. */
 #define COH_MG_ROW7                                                                                \
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
-  __global const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;         \
-  const float8 g0 = COH_MG_LD(lx, p - 1), g1 = COH_MG_LD(lx, p), g2 = COH_MG_LD(ly, p - sy),       \
-               g3 = COH_MG_LD(ly, p), g4 = COH_MG_LD(lz, p - sz), g5 = COH_MG_LD(lz, p);           \
+  const int8 i_ = COH_MG_LANES + i0;                                                               \
+  const float8 wi = select((float8)(1.0f), (float8)(0.5f), (i_ == 0) | (i_ == nx - 1));            \
+  const float wj = (j == 0 || j == ny - 1) ? 0.5f : 1.0f,                                          \
+              wk = (k == 0 || k == nz - 1) ? 0.5f : 1.0f;                                          \
+  const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),             \
+               fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f), kp = COH_MG_LD(K, p);         \
+  const float8 g0 = select(zero, coh_mg_link8(fx, COH_MG_LD(K, p - 1), kp), i_ > 0);               \
+  const float8 g1 = select(zero, coh_mg_link8(fx, kp, COH_MG_LD(K, p + 1)), i_ < nx - 1);          \
+  const float8 g2 = j > 0 ? coh_mg_link8(fy, COH_MG_LD(K, p - sy), kp) : zero;                     \
+  const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, COH_MG_LD(K, p + sy)) : zero;                \
+  const float8 g4 = k > 0 ? coh_mg_link8(fz, COH_MG_LD(K, p - sz), kp) : zero;                     \
+  const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, COH_MG_LD(K, p + sz)) : zero;                \
   const float8 off = g0 * COH_MG_LD(x, p - 1) + g1 * COH_MG_LD(x, p + 1) +                         \
                      g2 * COH_MG_LD(x, p - sy) + g3 * COH_MG_LD(x, p + sy) +                       \
                      g4 * COH_MG_LD(x, p - sz) + g5 * COH_MG_LD(x, p + sz);                        \
-  const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(ex, p));
+  const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(K, plane + p));
 
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
  * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). The other colour's lanes are
  * written back unchanged (no work item updates them in this pass). */
-__kernel void coh_mg_smooth7(__global const float *L, __global const float *b, __global float *x,
-                             int nx, int ny, int nz, int colour) {
+__kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
+                             int nx, int ny, int nz, float hx, float hy, float hz, int colour) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   COH_MG_ROW7
@@ -50,9 +68,9 @@ __kernel void coh_mg_smooth7(__global const float *L, __global const float *b, _
 }
 
 /* apply 0: out = r - A x; apply 1: out = A x (r not read). out may be r itself. */
-__kernel void coh_mg_residual7f(__global const float *L, __global const float *r,
+__kernel void coh_mg_residual7f(__global const float *K, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
-                                int nz, int apply) {
+                                int nz, float hx, float hy, float hz, int apply) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   COH_MG_ROW7

@@ -1,9 +1,12 @@
 /* Shared by the multigrid kernels (included, not a program of its own): the padded layout, the
  * stencil layouts and the 1D interpolation weights of the coarsening.
  *
- * The finest level's stencil is 4 planes: the link weight g_pq to the +x, +y and +z neighbour
- * (0 where there is none) and the diagonal excess e_p = (boundary area)/(2C) + mu_p V_p, so that
- * (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p (include/coh/diffusion.h).
+ * The finest level's stencil K is 2 planes: kappa_p and the diagonal excess
+ * e_p = (boundary area)/(2C) + mu_p V_p, so that (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p with
+ * the link weights g_pq = (a_pq / h) harmonic(kappa_p, kappa_q) computed where they are used
+ * (include/coh/diffusion.h; 8 bytes per node instead of 16 for stored links). The setup's
+ * interpolation weights and Galerkin product read the links as 4 planes (op mg_links: g to +x,
+ * +y, +z, 0 where there is none, and e), a temporary.
  *
  * Coarse stencils (27-point, symmetric) are 14 planes of n floats: planes 0..12 hold the entries
  * a(p, p+D) for the 13 "upper" offsets D, plane 13 the row sum s_p = sum_q a(p, q). With

@@ -14,54 +14,90 @@ static double coh_mg_harmonic(double a, double b) {
 
 static double coh_mg_half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
-/* The finest level's link planes from kappa and mu (unpadded volumes) and the float spacing and
- * 1/(2C) the operator uses (include/coh/diffusion.h): g to +x = (a_x / h_x) harmonic(kappa_p,
- * kappa_q) and likewise for y, z (0 on the last node of the axis), and the excess
- * e_p = (boundary face area) / (2C) + mu_p V_p. Computed in double and rounded once. */
-__kernel void coh_mg_links(__global const float *kappa, __global const float *mu, __global float *L,
-                           int nx, int ny, int nz, float hx, float hy, float hz, float inv_2c) {
+/* The finest stencil K (diffusion_mg_common.cl) is kappa and the excess. On entry plane 1 holds
+ * mu; it becomes the excess e_p = (boundary face area) / (2C) + mu_p V_p, computed in double from
+ * the float spacing and 1/(2C) the operator uses (include/coh/diffusion.h) and rounded once.
+ * Range: (nx, ny, nz), rounded up. */
+__kernel void coh_mg_excess(__global float *K, int nx, int ny, int nz, float hx, float hy, float hz,
+                            float inv_2c) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i >= nx) return;
-  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
-  const int p = i + sy * j + sz * k;
+  const int pad = COH_MG_PAD(nx, ny), plane = nx * ny * nz + 2 * pad;
+  const int p = pad + i + nx * (j + ny * k);
   const double ex = (double)hx * coh_mg_half(i, nx), ey = (double)hy * coh_mg_half(j, ny),
                ez = (double)hz * coh_mg_half(k, nz);
-  const double kp = kappa[p];
-  const double gx = i < nx - 1 ? ey * ez / hx * coh_mg_harmonic(kp, kappa[p + 1]) : 0.0;
-  const double gy = j < ny - 1 ? ex * ez / hy * coh_mg_harmonic(kp, kappa[p + sy]) : 0.0;
-  const double gz = k < nz - 1 ? ex * ey / hz * coh_mg_harmonic(kp, kappa[p + sz]) : 0.0;
   double face = 0.0;
   face += (i == 0 ? ey * ez : 0.0) + (i == nx - 1 ? ey * ez : 0.0);
   face += (j == 0 ? ex * ez : 0.0) + (j == ny - 1 ? ex * ez : 0.0);
   face += (k == 0 ? ex * ey : 0.0) + (k == nz - 1 ? ex * ey : 0.0);
-  const double excess = face * (double)inv_2c + (double)mu[p] * (ex * ey * ez);
-  L[pad + p] = (float)gx;
-  L[plane + pad + p] = (float)gy;
-  L[2 * plane + pad + p] = (float)gz;
-  L[3 * plane + pad + p] = (float)excess;
+  K[plane + p] = (float)(face * (double)inv_2c + (double)K[plane + p] * (ex * ey * ez));
+}
+
+/* The 4 link planes of the finest level from K (the form the setup's interpolation weights,
+ * Galerkin product and dense coarsest solve read, and coh_diffusion_plan_get_stencil exports):
+ * g to +x = (a_x / h_x) harmonic(kappa_p, kappa_q) and likewise for y, z (0 on the last node of
+ * the axis), computed in double and rounded once, and the excess copied. This float stencil is
+ * the plan's matrix; the residual recomputes the same values (coh_mg_link8d). Range: (nx, ny,
+ * nz), rounded up. */
+__kernel void coh_mg_links(__global const float *K, __global float *L, int nx, int ny, int nz,
+                           float hx, float hy, float hz) {
+  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  if (i >= nx) return;
+  const int sy = nx, sz = nx * ny, pad = COH_MG_PAD(nx, ny), plane = sz * nz + 2 * pad;
+  const int p = pad + i + sy * j + sz * k;
+  const double ex = (double)hx * coh_mg_half(i, nx), ey = (double)hy * coh_mg_half(j, ny),
+               ez = (double)hz * coh_mg_half(k, nz);
+  const double kp = K[p];
+  const double gx = i < nx - 1 ? ey * ez / hx * coh_mg_harmonic(kp, K[p + 1]) : 0.0;
+  const double gy = j < ny - 1 ? ex * ez / hy * coh_mg_harmonic(kp, K[p + sy]) : 0.0;
+  const double gz = k < nz - 1 ? ex * ey / hz * coh_mg_harmonic(kp, K[p + sz]) : 0.0;
+  L[p] = (float)gx;
+  L[plane + p] = (float)gy;
+  L[2 * plane + p] = (float)gz;
+  L[3 * plane + p] = K[plane + p];
+}
+
+/* 8 links of coh_mg_links at once (factor * harmonic(a, b), rounded to float and back): the
+ * residual evaluates exactly the plan's matrix without storing it. The lanes past a row (two
+ * pads: a + b = 0) give 0. */
+static double8 coh_mg_link8d(double8 factor, double8 a, double8 b) {
+  const double8 s = a + b;
+  const double8 g = factor * (2.0 * a * b / s);
+  return select((double8)(0.0), convert_double8(convert_float8(g)), s > 0.0);
 }
 
 /* r = b - A x in double, in the flux form sum_q g_pq (x_p - x_q) + e_p x_p (no cancellation
  * between a large diagonal and the links), rounded to float for the correction cycles; 8
- * consecutive x nodes per work item as in diffusion_mg.cl. Range: (ceil(nx / 8), ny, nz),
- * rounded up. */
-__kernel void coh_mg_residual7d(__global const float *L, __global const float *b,
-                                __global const double *x, __global float *r, int nx, int ny,
-                                int nz) {
+ * consecutive x nodes per work item as in diffusion_mg.cl, the links from kappa as coh_mg_links
+ * computes them. Range: (ceil(nx / 8), ny, nz), rounded up. */
+__kernel void coh_mg_residual7d(__global const float *K, __global const float *b,
+                                __global const double *x, __global float *r, int nx, int ny, int nz,
+                                float hx, float hy, float hz) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
   const int p = pad + i0 + sy * j + sz * k;
-  __global const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
+  const long8 i = (long8)(0, 1, 2, 3, 4, 5, 6, 7) + (long8)(i0);
+  const double8 ex = (double)hx * select((double8)(1.0), (double8)(0.5), (i == 0) | (i == nx - 1));
+  const double ey = (double)hy * coh_mg_half(j, ny), ez = (double)hz * coh_mg_half(k, nz);
+  const double8 fx = (double8)(ey * ez / hx), fy = ex * ez / hy, fz = ex * ey / hz;
+  const double8 kp = convert_double8(vload8(0, K + p)), zero = (double8)(0.0);
+  const double8 g0 =
+      select(zero, coh_mg_link8d(fx, convert_double8(vload8(0, K + p - 1)), kp), i > 0);
+  const double8 g1 =
+      select(zero, coh_mg_link8d(fx, kp, convert_double8(vload8(0, K + p + 1))), i < nx - 1);
+  const double8 g2 = j > 0 ? coh_mg_link8d(fy, convert_double8(vload8(0, K + p - sy)), kp) : zero;
+  const double8 g3 =
+      j < ny - 1 ? coh_mg_link8d(fy, kp, convert_double8(vload8(0, K + p + sy))) : zero;
+  const double8 g4 = k > 0 ? coh_mg_link8d(fz, convert_double8(vload8(0, K + p - sz)), kp) : zero;
+  const double8 g5 =
+      k < nz - 1 ? coh_mg_link8d(fz, kp, convert_double8(vload8(0, K + p + sz))) : zero;
   const double8 xp = vload8(0, x + p);
-  const double8 flux = ((convert_double8(vload8(0, lx + p - 1)) * (xp - vload8(0, x + p - 1)) +
-                         convert_double8(vload8(0, lx + p)) * (xp - vload8(0, x + p + 1))) +
-                        (convert_double8(vload8(0, ly + p - sy)) * (xp - vload8(0, x + p - sy)) +
-                         convert_double8(vload8(0, ly + p)) * (xp - vload8(0, x + p + sy)))) +
-                       (convert_double8(vload8(0, lz + p - sz)) * (xp - vload8(0, x + p - sz)) +
-                        convert_double8(vload8(0, lz + p)) * (xp - vload8(0, x + p + sz)));
+  const double8 flux = ((g0 * (xp - vload8(0, x + p - 1)) + g1 * (xp - vload8(0, x + p + 1))) +
+                        (g2 * (xp - vload8(0, x + p - sy)) + g3 * (xp - vload8(0, x + p + sy)))) +
+                       (g4 * (xp - vload8(0, x + p - sz)) + g5 * (xp - vload8(0, x + p + sz)));
   const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
-                                  (flux + convert_double8(vload8(0, ex + p)) * xp));
+                                  (flux + convert_double8(vload8(0, K + plane + p)) * xp));
   if (i0 + 8 <= nx) {
     vstore8(v, 0, r + p);
   } else {

@@ -160,12 +160,30 @@ static coh_status compare_weights(const check_env *env, const twin *t, double *u
   return st;
 }
 
+/* The reference plan's stencil of level l (level 0: K, kappa and the excess). */
 static coh_status read_stencil(const check_env *env, int l, float **out) {
   const coh_mg_dims *lv = &env->plan->level[l];
-  const size_t count = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
+  const size_t count = (l == 0 ? 2 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
   *out = coh_malloc(count * sizeof **out, "a stencil copy");
   if (!*out) return COH_ERROR_OUT_OF_MEMORY;
   return coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, count * sizeof **out, *out);
+}
+
+/* The reference plan's finest link planes (mg_links of its K on cpu-ref). */
+static coh_status read_links(const check_env *env, float **out) {
+  const coh_diffusion_plan *pl = env->plan;
+  const size_t count = 4 * coh_mg_padded(&pl->level[0]);
+  coh_buffer *L = NULL;
+  coh_status st = COH_SUCCESS;
+  *out = coh_malloc(count * sizeof **out, "a links copy");
+  if (!*out) return COH_ERROR_OUT_OF_MEMORY;
+  COH_TRY(st, coh_buffer_create(env->ref, count * sizeof(float), &L));
+  COH_TRY(st, coh_mg_fill(env->ref, count, L));
+  COH_TRY(st, coh_mg_links(env->ref, &pl->params, pl->channel[0].stencil[0], L));
+  COH_TRY(st, coh_buffer_read(env->ref, L, 0, count * sizeof **out, *out));
+cleanup:
+  coh_buffer_destroy(&L);
+  return st;
 }
 
 /* Row scale |A||x| (+ |b|) of the finest level at every padded index (0 in the pads). */
@@ -236,37 +254,50 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   const coh_diffusion_plan *pl = env->plan;
   const coh_mg_dims *l0 = &pl->level[0];
   const size_t n = coh_mg_nodes(l0), len = coh_mg_padded(l0), pad = coh_mg_pad(l0);
-  twin tk = {0}, tm = {0}, tL = {0}, tb = {0}, tx = {0}, tout = {0}, txd = {0};
-  float *L = NULL, *b = random_level(l0, 11, -1.0, 1.0), *x = random_level(l0, 12, -1.0, 1.0);
+  twin tK = {0}, tL = {0}, tb = {0}, tx = {0}, tout = {0}, txd = {0};
+  float *L = NULL, *K = NULL, *b = random_level(l0, 11, -1.0, 1.0),
+        *x = random_level(l0, 12, -1.0, 1.0);
   double *scale = coh_calloc(4 * len, sizeof *scale, "check scales"), *xd = NULL;
   double dev_s = 0.0, ref_s = 0.0;
   char name[64];
   snprintf(name, sizeof name, "%dx%dx%d", l0->n[0], l0->n[1], l0->n[2]);
-  if (!b || !x || !scale) {
+  K = coh_calloc(2 * len, sizeof *K, "check stencil");
+  if (!b || !x || !scale || !K) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  /* links: double arithmetic rounded once, so the two agree to a rounding of each value. */
-  COH_TRY(st, twin_make(env, n * sizeof(float), kappa, &tk));
-  COH_TRY(st, twin_make(env, n * sizeof(float), mu, &tm));
+  /* The excess (from mu in K's second plane) and the link planes: double arithmetic rounded once,
+   * so the two agree to a rounding of each value. */
+  memcpy(K + pad, kappa, n * sizeof *K);
+  memcpy(K + len + pad, mu, n * sizeof *K);
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
+  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, &pl->params, tK.d),
+           coh_mg_excess(env->ref, &pl->params, tK.r));
+  free(K);
+  K = NULL;
+  COH_TRY(st, read_stencil(env, 0, &K));
+  for (size_t i = 0; i < 2 * len; i++)
+    scale[i] = fabs(K[i]);
+  COH_TRY(st, compare(env, &tK, scale, "diffusion.mg_excess", name, "|K-K_ref|_inf / (eps |K|_inf)",
+                      TOL_DOUBLE, dev_s, ref_s));
+  twin_free(&tK);
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
   COH_TRY(st, twin_make(env, 4 * len * sizeof(float), NULL, &tL));
-  RUN_BOTH(dev_s, ref_s, coh_mg_links(env->dev, &pl->params, tk.d, tm.d, tL.d),
-           coh_mg_links(env->ref, &pl->params, tk.r, tm.r, tL.r));
-  COH_TRY(st, read_stencil(env, 0, &L));
+  RUN_BOTH(dev_s, ref_s, coh_mg_links(env->dev, &pl->params, tK.d, tL.d),
+           coh_mg_links(env->ref, &pl->params, tK.r, tL.r));
+  COH_TRY(st, read_links(env, &L));
   for (size_t i = 0; i < 4 * len; i++)
     scale[i] = fabs(L[i]);
   COH_TRY(st, compare(env, &tL, scale, "diffusion.mg_links", name, "|L-L_ref|_inf / (eps |L|_inf)",
                       TOL_DOUBLE, dev_s, ref_s));
 
-  /* Stencil ops on identical link planes (the reference's). */
-  twin_free(&tL);
-  COH_TRY(st, twin_make(env, 4 * len * sizeof(float), L, &tL));
+  /* Stencil ops on identical K (the reference's); their scales from its links. */
   COH_TRY(st, twin_make(env, len * sizeof(float), b, &tb));
   for (int colour = 0; colour < 2; colour++) {
     twin_free(&tx);
     COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
-    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, l0, tL.d, tb.d, tx.d, colour),
-             coh_mg_smooth7(env->ref, l0, tL.r, tb.r, tx.r, colour));
+    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, &pl->params, tK.d, tb.d, tx.d, colour),
+             coh_mg_smooth7(env->ref, &pl->params, tK.r, tb.r, tx.r, colour));
     /* x_p = (b_p + sum g x_q) / diag: scale |A||x| + |b| over the diagonal bounds it. */
     scale7(l0, L, x, b, scale);
     for (size_t p = pad; p < pad + n; p++) {
@@ -285,8 +316,9 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tout));
   for (int apply = 0; apply < 2; apply++) {
-    RUN_BOTH(dev_s, ref_s, coh_mg_residual7f(env->dev, l0, tL.d, tb.d, tx.d, tout.d, apply),
-             coh_mg_residual7f(env->ref, l0, tL.r, tb.r, tx.r, tout.r, apply));
+    RUN_BOTH(dev_s, ref_s,
+             coh_mg_residual7f(env->dev, &pl->params, tK.d, tb.d, tx.d, tout.d, apply),
+             coh_mg_residual7f(env->ref, &pl->params, tK.r, tb.r, tx.r, tout.r, apply));
     scale7(l0, L, x, apply ? NULL : b, scale);
     COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7f", apply ? "A x" : "b - A x",
                         "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
@@ -300,20 +332,20 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   for (size_t i = pad; i < pad + n; i++)
     xd[i] = (double)x[i] * (1.0 + 1e-9 * rnd(13, i));
   COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, l0, tL.d, tb.d, txd.d, tout.d),
-           coh_mg_residual7d(env->ref, l0, tL.r, tb.r, txd.r, tout.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, &pl->params, tK.d, tb.d, txd.d, tout.d),
+           coh_mg_residual7d(env->ref, &pl->params, tK.r, tb.r, txd.r, tout.r));
   scale7(l0, L, x, b, scale);
   COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7d", name,
                       "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
 cleanup:
-  twin_free(&tk);
-  twin_free(&tm);
+  twin_free(&tK);
   twin_free(&tL);
   twin_free(&tb);
   twin_free(&tx);
   twin_free(&tout);
   twin_free(&txd);
   free(L);
+  free(K);
   free(b);
   free(x);
   free(xd);
@@ -347,7 +379,7 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   /* Interpolation weights from the reference's fine stencil (convex combinations, so within
    * [0, 1]), compared in storage units; the downstream ops all use the reference's weights. */
-  COH_TRY(st, read_stencil(env, l, &Af));
+  COH_TRY(st, l == 0 ? read_links(env, &Af) : read_stencil(env, l, &Af));
   COH_TRY(st, read_weights(env, l + 1, &W));
   COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
   COH_TRY(st, twin_make(env, wbytes, NULL, &tW));
@@ -409,7 +441,8 @@ static coh_status check_levels(const check_env *env, int l) {
            worst * 2.0 * COH_MG_WEIGHT_ONE, 8.0, 0.0, 0.0);
   }
   if (l == 0)
-    COH_TRY(st, coh_mg_residual7f(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
+    COH_TRY(st, coh_mg_residual7f(env->ref, &pl->params, pl->channel[0].stencil[0], tf.r, tf.r,
+                                  tU.r, 1));
   else
     COH_TRY(st, coh_mg_residual27(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
   U = coh_malloc(lf * sizeof *U, "check U");

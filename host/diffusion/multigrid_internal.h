@@ -48,19 +48,21 @@ static inline size_t coh_mg_padded(const coh_mg_dims *l) {
 
 /* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ---- */
 
-/* The finest level's 4 link planes from kappa and mu (unpadded); d gives the float spacing and
- * 1/(2C). */
-coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *kappa,
-                        coh_buffer *mu, coh_buffer *L);
-/* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float). */
-coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+/* The finest level's stencil K (2 padded planes, kernels/diffusion_mg_common.cl): plane 1 holds
+ * mu on entry and the diagonal excess on return; d gives the float spacing and 1/(2C). */
+coh_status coh_mg_excess(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K);
+/* The finest level's 4 padded link planes (+x, +y, +z links and the excess: the plan's matrix)
+ * from K, for the setup and coh_diffusion_plan_get_stencil. */
+coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L);
+/* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float; links from K). */
+coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
                           coh_buffer *x, int colour);
 /* Finest level, float: out = r - A x (apply = 0; out may be r) or out = A x (apply = 1). */
-coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out, int apply);
+coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply);
 /* Finest level, x double: r = b - A x computed in double, stored as float. */
-coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
-                             coh_buffer *x, coh_buffer *r);
+coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *b, coh_buffer *x, coh_buffer *r);
 /* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
  * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
  * planes when fine is the finest level, seven = 1). */
@@ -116,6 +118,7 @@ void coh_mg_meter_stop(void);
 int coh_mg_coarse_count(int n);
 
 /* ---- cpu-ref twins (same arguments as the ops' kernels) ---- */
+coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
@@ -148,7 +151,7 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
 /* ---- the plan ---- */
 
 typedef struct coh_mg_channel {
-  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: 4 link planes; levels 1..L: 14 planes */
+  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: K (kappa, excess); levels 1..L: 14 planes */
   coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
   coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
 } coh_mg_channel;
@@ -175,8 +178,9 @@ struct coh_diffusion_plan {
 };
 
 /* plan_coarsest.c: the dense inverse of the coarsest level of channel c, from its stencil on the
- * device (the link planes when the finest level is the coarsest), uploaded as channel->inverse. */
-coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c);
+ * device (the link planes `links` when the finest level is the coarsest), uploaded as
+ * channel->inverse. */
+coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *links);
 
 /* Adds a buffer's size to the plan's device bytes (after a successful create). */
 coh_status coh_mg_plan_buffer(coh_diffusion_plan *plan, size_t bytes, coh_buffer **out);

@@ -34,14 +34,16 @@
 #define MG "diffusion_mg.cl"
 #define FINE "diffusion_mg_fine.cl"
 #define RAP "diffusion_mg_rap.cl"
-OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, B, I, I, I, F,
-   F, F, F);
+OP(excess_op, "diffusion.mg_excess", FINE, "coh_mg_excess", coh_mg_excess_ref, 1, B, I, I, I, F, F,
+   F, F);
+OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, I, I, I, F, F,
+   F);
 OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
-   I, I);
+   I, F, F, F, I);
 OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_residual7f_ref, 0, B,
-   B, B, B, I, I, I, I);
+   B, B, B, I, I, I, F, F, F, I);
 OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
-   B, B, B, I, I, I);
+   B, B, B, I, I, I, F, F, F);
 OP(interp7_op, "diffusion.mg_interp7", RAP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I, I,
    I, I, I, I, I, I);
 OP(interp27_op, "diffusion.mg_interp27", RAP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I, I,
@@ -126,39 +128,49 @@ int coh_mg_coarse_count(int n) { return n % 2 ? (n + 1) / 2 : n / 2 + 1; }
   DIMS(f), DIMS(c), COH_ARG_INT((c)->coarsen[0]), COH_ARG_INT((c)->coarsen[1]),                    \
       COH_ARG_INT((c)->coarsen[2])
 
-coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *kappa,
-                        coh_buffer *mu, coh_buffer *L) {
-  const coh_arg args[] = {COH_ARG_BUF(kappa),      COH_ARG_BUF(mu),      COH_ARG_BUF(L),
-                          COH_ARG_INT(d->nx),      COH_ARG_INT(d->ny),   COH_ARG_INT(d->nz),
-                          COH_ARG_FLOAT(d->hx),    COH_ARG_FLOAT(d->hy), COH_ARG_FLOAT(d->hz),
-                          COH_ARG_FLOAT(d->inv_2c)};
+#define FINEST(d)                                                                                  \
+  COH_ARG_INT((d)->nx), COH_ARG_INT((d)->ny), COH_ARG_INT((d)->nz), COH_ARG_FLOAT((d)->hx),        \
+      COH_ARG_FLOAT((d)->hy), COH_ARG_FLOAT((d)->hz)
+
+static size_t finest_nodes(const coh_diffusion_params *d) {
+  return (size_t)d->nx * (size_t)d->ny * (size_t)d->nz;
+}
+
+coh_status coh_mg_excess(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K) {
+  const coh_arg args[] = {COH_ARG_BUF(K), FINEST(d), COH_ARG_FLOAT(d->inv_2c)};
   const coh_range range = range3(d->nx, d->ny, d->nz);
-  const size_t n = (size_t)d->nx * d->ny * d->nz;
-  return enqueue(ctx, &links_op, args, &range, n * 24);
+  return enqueue(ctx, &excess_op, args, &range, finest_nodes(d) * 8);
 }
 
-coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L) {
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(L), FINEST(d)};
+  const coh_range range = range3(d->nx, d->ny, d->nz);
+  return enqueue(ctx, &links_op, args, &range, finest_nodes(d) * 24);
+}
+
+coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
                           coh_buffer *x, int colour) {
-  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(b), COH_ARG_BUF(x), DIMS(l),
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), FINEST(d),
                           COH_ARG_INT(colour)};
-  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
-  /* links, b and x read, half of x written */
-  return enqueue(ctx, &smooth7_op, args, &range, coh_mg_nodes(l) * 26);
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
+  /* kappa and the excess, b and x read, half of x written */
+  return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * 18);
 }
 
-coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out, int apply) {
-  const coh_arg args[] = {COH_ARG_BUF(L),   COH_ARG_BUF(r), COH_ARG_BUF(x),
-                          COH_ARG_BUF(out), DIMS(l),        COH_ARG_INT(apply)};
-  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
-  return enqueue(ctx, &residual7f_op, args, &range, coh_mg_nodes(l) * (apply ? 24 : 28));
+coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply) {
+  const coh_arg args[] = {COH_ARG_BUF(K),   COH_ARG_BUF(r), COH_ARG_BUF(x),
+                          COH_ARG_BUF(out), FINEST(d),      COH_ARG_INT(apply)};
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
+  return enqueue(ctx, &residual7f_op, args, &range, finest_nodes(d) * (apply ? 16 : 20));
 }
 
-coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
-                             coh_buffer *x, coh_buffer *r) {
-  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r), DIMS(l)};
-  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
-  return enqueue(ctx, &residual7d_op, args, &range, coh_mg_nodes(l) * 32);
+coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *b, coh_buffer *x, coh_buffer *r) {
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r),
+                          FINEST(d)};
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
+  return enqueue(ctx, &residual7d_op, args, &range, finest_nodes(d) * 24);
 }
 
 /* Bytes of a coarse node's weights. */

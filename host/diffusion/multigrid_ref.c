@@ -3,7 +3,9 @@
  * plain bounds checks where the kernels rely on pads. */
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 
+#include "core/alloc.h"
 #include "core/error.h"
 #include "diffusion/multigrid_internal.h"
 
@@ -41,33 +43,85 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
   }
 }
 
-coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range) {
+/* The finest level's sizes, spacing and padded strides from the kernels' (nx, ny, nz, hx, hy, hz)
+ * arguments at args[first]. */
+typedef struct finest {
+  int n[3];
+  double h[3];
+  size_t stride[3], pad, plane;
+} finest;
+
+static finest finest_of(const coh_arg *args, int first) {
+  finest f;
+  for (int a = 0; a < 3; a++) {
+    f.n[a] = args[first + a].v.i32;
+    f.h[a] = args[first + 3 + a].v.f32;
+  }
+  f.stride[0] = 1;
+  f.stride[1] = (size_t)f.n[0];
+  f.stride[2] = (size_t)f.n[0] * (size_t)f.n[1];
+  f.pad = pad_of(f.n[0], f.n[1]);
+  f.plane = f.stride[2] * (size_t)f.n[2] + 2 * f.pad;
+  return f;
+}
+
+/* The link from node `at` (padded index p) to its + neighbour along axis a as coh_mg_links stores
+ * it: (a_axis / h_axis) harmonic(kappa_p, kappa_q) in double, rounded to float; 0 without one. */
+static double link_ref(const finest *f, const float *K, const int at[3], size_t p, int a) {
+  if (at[a] + 1 >= f->n[a]) return 0.0;
+  double e[3];
+  for (int b = 0; b < 3; b++)
+    e[b] = f->h[b] * half(at[b], f->n[b]);
+  const double area = a == 0 ? e[1] * e[2] : a == 1 ? e[0] * e[2] : e[0] * e[1];
+  return (float)(area / f->h[a] * harmonic(K[p], K[p + f->stride[a]]));
+}
+
+coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *kappa = coh_ref_ptr(args[0]), *mu = coh_ref_ptr(args[1]);
-  float *L = coh_ref_ptr(args[2]);
-  const int nx = args[3].v.i32, ny = args[4].v.i32, nz = args[5].v.i32;
-  const double hx = args[6].v.f32, hy = args[7].v.f32, hz = args[8].v.f32, inv_2c = args[9].v.f32;
-  const size_t sy = (size_t)nx, sz = (size_t)nx * ny, n = sz * nz, pad = pad_of(nx, ny),
-               plane = n + 2 * pad;
-  size_t p = 0;
-  for (int k = 0; k < nz; k++)
-    for (int j = 0; j < ny; j++)
-      for (int i = 0; i < nx; i++, p++) {
-        const double ex = hx * half(i, nx), ey = hy * half(j, ny), ez = hz * half(k, nz);
-        const double kp = kappa[p];
-        const double gx = i < nx - 1 ? ey * ez / hx * harmonic(kp, kappa[p + 1]) : 0.0;
-        const double gy = j < ny - 1 ? ex * ez / hy * harmonic(kp, kappa[p + sy]) : 0.0;
-        const double gz = k < nz - 1 ? ex * ey / hz * harmonic(kp, kappa[p + sz]) : 0.0;
+  float *K = coh_ref_ptr(args[0]);
+  const finest f = finest_of(args, 1);
+  const double inv_2c = args[7].v.f32;
+  size_t p = f.pad;
+  for (int k = 0; k < f.n[2]; k++)
+    for (int j = 0; j < f.n[1]; j++)
+      for (int i = 0; i < f.n[0]; i++, p++) {
+        const double ex = f.h[0] * half(i, f.n[0]), ey = f.h[1] * half(j, f.n[1]),
+                     ez = f.h[2] * half(k, f.n[2]);
         double face = 0.0;
-        face += (i == 0 ? ey * ez : 0.0) + (i == nx - 1 ? ey * ez : 0.0);
-        face += (j == 0 ? ex * ez : 0.0) + (j == ny - 1 ? ex * ez : 0.0);
-        face += (k == 0 ? ex * ey : 0.0) + (k == nz - 1 ? ex * ey : 0.0);
-        L[pad + p] = (float)gx;
-        L[plane + pad + p] = (float)gy;
-        L[2 * plane + pad + p] = (float)gz;
-        L[3 * plane + pad + p] = (float)(face * inv_2c + (double)mu[p] * (ex * ey * ez));
+        face += (i == 0 ? ey * ez : 0.0) + (i == f.n[0] - 1 ? ey * ez : 0.0);
+        face += (j == 0 ? ex * ez : 0.0) + (j == f.n[1] - 1 ? ex * ez : 0.0);
+        face += (k == 0 ? ex * ey : 0.0) + (k == f.n[2] - 1 ? ex * ey : 0.0);
+        K[f.plane + p] = (float)(face * inv_2c + (double)K[f.plane + p] * (ex * ey * ez));
       }
   return COH_SUCCESS;
+}
+
+/* The 4 padded link planes of coh_mg_links from K into L (pads untouched). */
+static void links_fill(const finest *f, const float *K, float *L) {
+  size_t p = f->pad;
+  for (int k = 0; k < f->n[2]; k++)
+    for (int j = 0; j < f->n[1]; j++)
+      for (int i = 0; i < f->n[0]; i++, p++) {
+        const int at[3] = {i, j, k};
+        for (int a = 0; a < 3; a++)
+          L[a * f->plane + p] = (float)link_ref(f, K, at, p, a);
+        L[3 * f->plane + p] = K[f->plane + p];
+      }
+}
+
+coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const finest f = finest_of(args, 2);
+  links_fill(&f, coh_ref_ptr(args[0]), coh_ref_ptr(args[1]));
+  return COH_SUCCESS;
+}
+
+/* The twins of the stencil kernels evaluate the links once per node into a temporary of this
+ * form (zero pads), the values the kernels compute where they use them. */
+static float *links_temp(const finest *f, const float *K) {
+  float *L = coh_calloc(4 * f->plane, sizeof *L, "the cpu-ref links");
+  if (L) links_fill(f, K, L);
+  return L;
 }
 
 /* The finest row at padded index p: link sum, sum g x_q and the flux sum g (x_p - x_q), x as
@@ -76,9 +130,8 @@ typedef struct row7 {
   double gsum, off, flux, excess;
 } row7;
 
-static row7 row7_at(const float *L, const float *xf, const double *xd, int nx, int ny, int nz,
-                    size_t p) {
-  const size_t sy = (size_t)nx, sz = (size_t)nx * ny, n = sz * nz, plane = n + 2 * pad_of(nx, ny);
+static row7 row7_at(const finest *f, const float *L, const float *xf, const double *xd, size_t p) {
+  const size_t sy = f->stride[1], sz = f->stride[2], plane = f->plane;
   const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
   const double g[6] = {lx[p - 1], lx[p], ly[p - sy], ly[p], lz[p - sz], lz[p]};
   const size_t q[6] = {p - 1, p + 1, p - sy, p + sy, p - sz, p + sz};
@@ -95,45 +148,53 @@ static row7 row7_at(const float *L, const float *xf, const double *xd, int nx, i
 
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *L = coh_ref_ptr(args[0]), *b = coh_ref_ptr(args[1]);
+  const float *b = coh_ref_ptr(args[1]);
   float *x = coh_ref_ptr(args[2]);
-  const int nx = args[3].v.i32, ny = args[4].v.i32, nz = args[5].v.i32, colour = args[6].v.i32;
-  const size_t pad = pad_of(nx, ny);
-  for (int k = 0; k < nz; k++)
-    for (int j = 0; j < ny; j++)
-      for (int i = (j + k + colour) & 1; i < nx; i += 2) {
-        const size_t p = pad + (size_t)i + (size_t)nx * ((size_t)j + (size_t)ny * (size_t)k);
-        const row7 r = row7_at(L, x, NULL, nx, ny, nz, p);
+  const finest f = finest_of(args, 3);
+  const int colour = args[9].v.i32;
+  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  if (!L) return COH_ERROR_OUT_OF_MEMORY;
+  for (int k = 0; k < f.n[2]; k++)
+    for (int j = 0; j < f.n[1]; j++)
+      for (int i = (j + k + colour) & 1; i < f.n[0]; i += 2) {
+        const size_t p = f.pad + (size_t)i + f.stride[1] * (size_t)j + f.stride[2] * (size_t)k;
+        const row7 r = row7_at(&f, L, x, NULL, p);
         x[p] = (float)(((double)b[p] + r.off) / (r.gsum + r.excess));
       }
+  free(L);
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *L = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
   float *out = coh_ref_ptr(args[3]);
-  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
-  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz;
-  for (size_t p = pad; p < pad + n; p++) {
-    const row7 w = row7_at(L, x, NULL, nx, ny, nz, p);
+  const finest f = finest_of(args, 4);
+  const int apply = args[10].v.i32;
+  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  if (!L) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
+    const row7 w = row7_at(&f, L, x, NULL, p);
     const double ax = w.flux + w.excess * x[p];
     out[p] = (float)(apply ? ax : (double)r[p] - ax);
   }
+  free(L);
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *L = coh_ref_ptr(args[0]), *b = coh_ref_ptr(args[1]);
+  const float *b = coh_ref_ptr(args[1]);
   const double *x = coh_ref_ptr(args[2]);
   float *r = coh_ref_ptr(args[3]);
-  const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32;
-  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz;
-  for (size_t p = pad; p < pad + n; p++) {
-    const row7 w = row7_at(L, NULL, x, nx, ny, nz, p);
+  const finest f = finest_of(args, 4);
+  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  if (!L) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
+    const row7 w = row7_at(&f, L, NULL, x, p);
     r[p] = (float)((double)b[p] - (w.flux + w.excess * x[p]));
   }
+  free(L);
   return COH_SUCCESS;
 }
 

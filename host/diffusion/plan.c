@@ -84,10 +84,11 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_buffer_create(ctx, COH_MG_DOT_ITEMS * sizeof(double), &part));
   const coh_diffusion_params p = {
       .nx = 3, .ny = 3, .nz = 3, .hx = 1, .hy = 1, .hz = 1, .inv_2c = 1};
-  COH_TRY(st, coh_mg_links(ctx, &p, f[0], f[1], s[0]));
-  COH_TRY(st, coh_mg_smooth7(ctx, &three, s[0], f[0], f[1], 0));
-  COH_TRY(st, coh_mg_residual7f(ctx, &three, s[0], f[0], f[1], f[2], 0));
-  COH_TRY(st, coh_mg_residual7d(ctx, &three, s[0], f[0], d, f[2]));
+  COH_TRY(st, coh_mg_excess(ctx, &p, s[1]));
+  COH_TRY(st, coh_mg_links(ctx, &p, s[1], s[0]));
+  COH_TRY(st, coh_mg_smooth7(ctx, &p, s[1], f[0], f[1], 0));
+  COH_TRY(st, coh_mg_residual7f(ctx, &p, s[1], f[0], f[1], f[2], 0));
+  COH_TRY(st, coh_mg_residual7d(ctx, &p, s[1], f[0], d, f[2]));
   COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[0], w, 1));
   COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[1], w, 0));
   COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1]));
@@ -148,7 +149,7 @@ static coh_status zeroed(coh_diffusion_plan *plan, size_t count, coh_buffer **ou
 static coh_status allocate_channel(coh_diffusion_plan *plan, int c) {
   coh_status st = COH_SUCCESS;
   coh_mg_channel *ch = &plan->channel[c];
-  COH_TRY(st, zeroed(plan, 4 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
+  COH_TRY(st, zeroed(plan, 2 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
   for (int l = 1; l < plan->levels; l++) {
     COH_TRY(st,
             zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
@@ -172,31 +173,48 @@ static coh_status upload_ones(coh_diffusion_plan *plan, int l, coh_buffer *out) 
   return st;
 }
 
-/* Channel c's hierarchy: the finest link planes from kappa and mu (uploaded to temporary
- * buffers), then level by level the black-box interpolation weights, U = A (P 1) on the finer
- * level (the row sums of P^T A P: the stored weights are rounded, so P 1 is not exactly 1) and
- * the Galerkin product, the coarsest inverse. Re-run on every material update. Scratch: x_l
- * (ones), e (P 1) and r (U), zeroed again at the end (the solves need their pads zero). */
+/* The finest level's 4 link planes from channel c's K (zeroed first: mg_links writes only the
+ * volume), a temporary of the caller's. */
+static coh_status make_links(const coh_diffusion_plan *plan, int c, coh_buffer **L) {
+  const size_t count = 4 * coh_mg_padded(&plan->level[0]);
+  coh_status st = coh_buffer_create(plan->ctx, count * sizeof(float), L);
+  if (st == COH_SUCCESS) st = coh_mg_fill(plan->ctx, count, *L);
+  if (st == COH_SUCCESS)
+    st = coh_mg_links(plan->ctx, &plan->params, plan->channel[c].stencil[0], *L);
+  return st;
+}
+
+/* Channel c's hierarchy: the finest stencil K (kappa and mu written into its planes, mu turned
+ * into the excess), its link planes as a temporary for the level after it, then level by level
+ * the black-box interpolation weights, U = A (P 1) on the finer level (the row sums of P^T A P:
+ * the stored weights are rounded, so P 1 is not exactly 1) and the Galerkin product, the coarsest
+ * inverse. Re-run on every material update. Scratch: x_l (ones), e (P 1) and r (U), zeroed again
+ * at the end (the solves need their pads zero). */
 static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *kappa,
                                 const float *mu) {
   coh_status st = COH_SUCCESS;
   coh_mg_channel *ch = &plan->channel[c];
-  coh_buffer *bk = NULL, *bm = NULL;
-  const size_t n = coh_grid_nodes(&plan->grid);
-  COH_TRY(st, coh_buffer_create(plan->ctx, n * sizeof(float), &bk));
-  COH_TRY(st, coh_buffer_create(plan->ctx, n * sizeof(float), &bm));
-  COH_TRY(st, coh_buffer_write(plan->ctx, bk, 0, n * sizeof(float), kappa));
-  COH_TRY(st, coh_buffer_write(plan->ctx, bm, 0, n * sizeof(float), mu));
-  COH_TRY(st, coh_mg_links(plan->ctx, &plan->params, bk, bm, ch->stencil[0]));
+  coh_buffer *links = NULL;
+  const coh_mg_dims *l0 = &plan->level[0];
+  const size_t n = coh_grid_nodes(&plan->grid), pad = (size_t)coh_mg_pad(l0),
+               plane = coh_mg_padded(l0);
+  COH_TRY(st, coh_buffer_write(plan->ctx, ch->stencil[0], pad * sizeof(float), n * sizeof(float),
+                               kappa));
+  COH_TRY(st, coh_buffer_write(plan->ctx, ch->stencil[0], (plane + pad) * sizeof(float),
+                               n * sizeof(float), mu));
+  COH_TRY(st, coh_mg_excess(plan->ctx, &plan->params, ch->stencil[0]));
+  COH_TRY(st, make_links(plan, c, &links));
   for (int l = 1; l < plan->levels; l++) {
     const coh_mg_dims *fine = &plan->level[l - 1], *coarse = &plan->level[l];
-    COH_TRY(st, coh_mg_interp(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l], l == 1));
+    COH_TRY(st, coh_mg_interp(plan->ctx, fine, coarse, l == 1 ? links : ch->stencil[l - 1],
+                              ch->weights[l], l == 1));
     COH_TRY(st, upload_ones(plan, l, plan->x[l]));
     COH_TRY(st, coh_mg_prolong(plan->ctx, fine, coarse, ch->weights[l], plan->x[l], plan->e, 0));
     if (l == 1) {
-      COH_TRY(st, coh_mg_residual7f(plan->ctx, fine, ch->stencil[0], plan->e, plan->e, plan->r, 1));
-      COH_TRY(st, coh_mg_rap7(plan->ctx, fine, coarse, ch->stencil[0], ch->weights[1], plan->r,
-                              ch->stencil[1]));
+      COH_TRY(st, coh_mg_residual7f(plan->ctx, &plan->params, ch->stencil[0], plan->e, plan->e,
+                                    plan->r, 1));
+      COH_TRY(st,
+              coh_mg_rap7(plan->ctx, fine, coarse, links, ch->weights[1], plan->r, ch->stencil[1]));
     } else {
       COH_TRY(st,
               coh_mg_residual27(plan->ctx, fine, ch->stencil[l - 1], plan->e, plan->e, plan->r, 1));
@@ -205,12 +223,11 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
     }
     COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(coarse), plan->x[l]));
   }
-  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(&plan->level[0]), plan->e));
-  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(&plan->level[0]), plan->r));
-  COH_TRY(st, coh_mg_coarsest_inverse(plan, c));
+  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(l0), plan->e));
+  COH_TRY(st, coh_mg_fill(plan->ctx, coh_mg_padded(l0), plan->r));
+  COH_TRY(st, coh_mg_coarsest_inverse(plan, c, links));
 cleanup:
-  coh_buffer_destroy(&bk);
-  coh_buffer_destroy(&bm);
+  coh_buffer_destroy(&links);
   return st;
 }
 
@@ -359,9 +376,11 @@ coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int ch
                     plan->channels);
   const coh_mg_dims *l0 = &plan->level[0];
   const size_t n = coh_mg_nodes(l0), pad = (size_t)coh_mg_pad(l0), len = coh_mg_padded(l0);
-  coh_status st = COH_SUCCESS;
+  coh_buffer *links = NULL;
+  coh_status st = make_links(plan, channel, &links);
   for (int m = 0; m < 4 && st == COH_SUCCESS; m++)
-    st = coh_buffer_read(plan->ctx, plan->channel[channel].stencil[0],
-                         ((size_t)m * len + pad) * sizeof(float), n * sizeof(float), out + m * n);
+    st = coh_buffer_read(plan->ctx, links, ((size_t)m * len + pad) * sizeof(float),
+                         n * sizeof(float), out + m * n);
+  coh_buffer_destroy(&links);
   return st;
 }

@@ -100,7 +100,7 @@ static int invert_spd(double *M, size_t n, double *work) {
   return 1;
 }
 
-coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c) {
+coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *links) {
   coh_status st = COH_SUCCESS;
   const int L = plan->levels - 1;
   const coh_mg_dims *lv = &plan->level[L];
@@ -119,7 +119,8 @@ coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  COH_TRY(st, coh_buffer_read(plan->ctx, plan->channel[c].stencil[L], 0, values * sizeof *A, A));
+  COH_TRY(st, coh_buffer_read(plan->ctx, L == 0 ? links : plan->channel[c].stencil[L], 0,
+                              values * sizeof *A, A));
   if (L == 0)
     assemble7(lv, A, M);
   else

@@ -75,7 +75,7 @@ static coh_status smooth7_sweeps(const cycle_ctx *cc, coh_buffer *b, coh_buffer 
   for (int s = 0; s < sweeps; s++)
     for (int c = 0; c < 2; c++) {
       coh_status st =
-          coh_mg_smooth7(pl->ctx, &pl->level[0], cc->ch->stencil[0], b, x, reverse ? 1 - c : c);
+          coh_mg_smooth7(pl->ctx, &pl->params, cc->ch->stencil[0], b, x, reverse ? 1 - c : c);
       if (st != COH_SUCCESS) return st;
     }
   return COH_SUCCESS;
@@ -97,7 +97,7 @@ static coh_status fine_cycle(const cycle_ctx *cc) {
   if (cc->pre > 0) {
     COH_TRY(st, coh_mg_fill(ctx, n, pl->e));
     COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
-    COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
+    COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
     COH_TRY(st, coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi));
   }
   COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
@@ -121,13 +121,13 @@ static coh_status precondition(const cycle_ctx *cc) {
   if (pl->levels == 1) return coh_mg_coarsest(ctx, l0, cc->ch->inverse, pl->r, pl->e);
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0), pl->e));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
-  COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
+  COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
   COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
   /* The coarse levels' scratch used the start of r (level 1 is the largest): zero it, so that
    * r's pads are zero again for the dot products over whole buffers. */
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]), pl->r));
-  COH_TRY(st, coh_mg_residual7d(ctx, l0, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
+  COH_TRY(st, coh_mg_residual7d(ctx, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
   COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
 cleanup:
@@ -164,7 +164,8 @@ static coh_status true_residual(const cycle_ctx *cc, double bnorm, double *rel) 
   coh_diffusion_plan *pl = cc->plan;
   const coh_mg_dims *l0 = &pl->level[0];
   double rr = 0.0;
-  coh_status st = coh_mg_residual7d(pl->ctx, l0, cc->ch->stencil[0], pl->b, pl->phi, pl->r);
+  coh_status st =
+      coh_mg_residual7d(pl->ctx, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r);
   if (st == COH_SUCCESS)
     st = coh_mg_dot(pl->ctx, coh_mg_padded(l0), pl->r, pl->r, pl->partials, &rr);
   if (st != COH_SUCCESS) return st;
@@ -210,7 +211,7 @@ static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options
       COH_TRY(st, precondition(cc));
       COH_TRY(st, coh_mg_dot(ctx, n, pl->r, pl->e, pl->partials, &rz));
       COH_TRY(st, coh_mg_xpby(ctx, n, pl->e, rep->cycles == 0 ? 0.0 : rz / rz_old, pl->p));
-      COH_TRY(st, coh_mg_residual7f(ctx, l0, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1));
+      COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1));
       COH_TRY(st, coh_mg_dot(ctx, n, pl->p, pl->r, pl->partials, &pq));
       if (!(rz > 0.0 && pq > 0.0)) {
         st = coh_fail(COH_ERROR_INTERNAL,
