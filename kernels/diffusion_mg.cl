@@ -32,8 +32,8 @@ static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
 
 /* The finest 7-point rows of 8 nodes from the stencil K (kappa, excess; diffusion_mg_common.cl):
  * the links g0..g5 (-x, +x, -y, +y, -z, +z) computed in float from kappa, the spacing and the
- * dual-cell cross-sections (half on a boundary), 0 toward a missing neighbour; sum g x_q and the
- * diagonal sum g + e. */
+ * dual-cell cross-sections (half on a boundary), 0 toward a missing neighbour (the +x links are
+ * the -x links shifted by a lane, and one more); sum g x_q and the diagonal sum g + e. */
 #define COH_MG_ROW7                                                                                \
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
@@ -43,8 +43,11 @@ static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
               wk = (k == 0 || k == nz - 1) ? 0.5f : 1.0f;                                          \
   const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),             \
                fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f), kp = COH_MG_LD(K, p);         \
-  const float8 g0 = select(zero, coh_mg_link8(fx, COH_MG_LD(K, p - 1), kp), i_ > 0);               \
-  const float8 g1 = select(zero, coh_mg_link8(fx, kp, COH_MG_LD(K, p + 1)), i_ < nx - 1);          \
+  const float8 gx = coh_mg_link8(fx, COH_MG_LD(K, p - 1), kp);                                     \
+  const float kl = K[p + 8], sl = kp.s7 + kl,                                                      \
+              gl = sl > 0.0f ? fx.s0 * (2.0f * (kp.s7 * kl) / sl) : 0.0f;                          \
+  const float8 g0 = select(zero, gx, i_ > 0);                                                      \
+  const float8 g1 = select(zero, (float8)(gx.s1234, gx.s567, gl), i_ < nx - 1);                    \
   const float8 g2 = j > 0 ? coh_mg_link8(fy, COH_MG_LD(K, p - sy), kp) : zero;                     \
   const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, COH_MG_LD(K, p + sy)) : zero;                \
   const float8 g4 = k > 0 ? coh_mg_link8(fz, COH_MG_LD(K, p - sz), kp) : zero;                     \
