@@ -10,6 +10,7 @@
  * never used) and are not stored. Range: (ceil(nx / 8), ny, nz), rounded up. */
 #define COH_MG_LANES ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
 #define COH_MG_LD(a, o) vload8(0, (a) + (o))
+#define COH_MG_BLD(a, o) coh_mg_bload8((a) + (o))
 
 /* Stores the lanes of v that lie inside the row (i0 + lane < nx). */
 static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v) {
@@ -226,39 +227,39 @@ __kernel void coh_mg_prolong(__global const float *coarse, __global const uchar 
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
   float8 asum = (float8)(0.0f), ax = (float8)(0.0f);                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 12 * plane + p + (-1 - sy - sz)), -1 - sy - sz)                       \
-  COH_MG_TERM27(COH_MG_LD(A, 11 * plane + p + (-sy - sz)), -sy - sz)                               \
-  COH_MG_TERM27(COH_MG_LD(A, 10 * plane + p + (1 - sy - sz)), 1 - sy - sz)                         \
-  COH_MG_TERM27(COH_MG_LD(A, 9 * plane + p + (-1 - sz)), -1 - sz)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 8 * plane + p + (-sz)), -sz)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 7 * plane + p + (1 - sz)), 1 - sz)                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 6 * plane + p + (-1 + sy - sz)), -1 + sy - sz)                        \
-  COH_MG_TERM27(COH_MG_LD(A, 5 * plane + p + (sy - sz)), sy - sz)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 4 * plane + p + (1 + sy - sz)), 1 + sy - sz)                          \
-  COH_MG_TERM27(COH_MG_LD(A, 3 * plane + p + (-1 - sy)), -1 - sy)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 2 * plane + p + (-sy)), -sy)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 1 * plane + p + (1 - sy)), 1 - sy)                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 0 * plane + p + (-1)), -1)                                            \
-  COH_MG_TERM27(COH_MG_LD(A, 0 * plane + p), 1)                                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 1 * plane + p), -1 + sy)                                              \
-  COH_MG_TERM27(COH_MG_LD(A, 2 * plane + p), sy)                                                   \
-  COH_MG_TERM27(COH_MG_LD(A, 3 * plane + p), 1 + sy)                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 4 * plane + p), -1 - sy + sz)                                         \
-  COH_MG_TERM27(COH_MG_LD(A, 5 * plane + p), -sy + sz)                                             \
-  COH_MG_TERM27(COH_MG_LD(A, 6 * plane + p), 1 - sy + sz)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 7 * plane + p), -1 + sz)                                              \
-  COH_MG_TERM27(COH_MG_LD(A, 8 * plane + p), sz)                                                   \
-  COH_MG_TERM27(COH_MG_LD(A, 9 * plane + p), 1 + sz)                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 10 * plane + p), -1 + sy + sz)                                        \
-  COH_MG_TERM27(COH_MG_LD(A, 11 * plane + p), sy + sz)                                             \
-  COH_MG_TERM27(COH_MG_LD(A, 12 * plane + p), 1 + sy + sz)                                         \
-  const float8 rowsum = COH_MG_LD(A, 13 * plane + p);
+  COH_MG_TERM27(COH_MG_BLD(A, 12 * plane + p + (-1 - sy - sz)), -1 - sy - sz)                      \
+  COH_MG_TERM27(COH_MG_BLD(A, 11 * plane + p + (-sy - sz)), -sy - sz)                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 10 * plane + p + (1 - sy - sz)), 1 - sy - sz)                        \
+  COH_MG_TERM27(COH_MG_BLD(A, 9 * plane + p + (-1 - sz)), -1 - sz)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 8 * plane + p + (-sz)), -sz)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 7 * plane + p + (1 - sz)), 1 - sz)                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 6 * plane + p + (-1 + sy - sz)), -1 + sy - sz)                       \
+  COH_MG_TERM27(COH_MG_BLD(A, 5 * plane + p + (sy - sz)), sy - sz)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 4 * plane + p + (1 + sy - sz)), 1 + sy - sz)                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 3 * plane + p + (-1 - sy)), -1 - sy)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 2 * plane + p + (-sy)), -sy)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 1 * plane + p + (1 - sy)), 1 - sy)                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 0 * plane + p + (-1)), -1)                                           \
+  COH_MG_TERM27(COH_MG_BLD(A, 0 * plane + p), 1)                                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 1 * plane + p), -1 + sy)                                             \
+  COH_MG_TERM27(COH_MG_BLD(A, 2 * plane + p), sy)                                                  \
+  COH_MG_TERM27(COH_MG_BLD(A, 3 * plane + p), 1 + sy)                                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 4 * plane + p), -1 - sy + sz)                                        \
+  COH_MG_TERM27(COH_MG_BLD(A, 5 * plane + p), -sy + sz)                                            \
+  COH_MG_TERM27(COH_MG_BLD(A, 6 * plane + p), 1 - sy + sz)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 7 * plane + p), -1 + sz)                                             \
+  COH_MG_TERM27(COH_MG_BLD(A, 8 * plane + p), sz)                                                  \
+  COH_MG_TERM27(COH_MG_BLD(A, 9 * plane + p), 1 + sz)                                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 10 * plane + p), -1 + sy + sz)                                       \
+  COH_MG_TERM27(COH_MG_BLD(A, 11 * plane + p), sy + sz)                                            \
+  COH_MG_TERM27(COH_MG_BLD(A, 12 * plane + p), 1 + sy + sz)                                        \
+  const float8 rowsum = COH_MG_LD((__global const float *)A + COH_MG_ROWSUM_AT(plane), p);
 
 /* One colour of red-black Gauss-Seidel on a coarse level, nodes with (i+j+k) % 2 == colour; their
  * same-colour neighbours (the 12 edge offsets of a 27-point stencil) are taken from the previous
  * iterate, so it reads x and writes all of y (y = x elsewhere): a deterministic hybrid of
  * Gauss-Seidel and Jacobi over contiguous nodes. */
-__kernel void coh_mg_smooth27rb(__global const float *A, __global const float *r,
+__kernel void coh_mg_smooth27rb(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *y, int nx, int ny, int nz,
                                 int colour) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -271,7 +272,7 @@ __kernel void coh_mg_smooth27rb(__global const float *A, __global const float *r
 
 /* out = r - A x (apply 0) or out = A x (apply 1; r not read) on a coarse level, in the row-sum
  * form s_p x_p + sum_q a(p,q) (x_q - x_p). */
-__kernel void coh_mg_residual27(__global const float *A, __global const float *r,
+__kernel void coh_mg_residual27(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
                                 int nz, int apply) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);

@@ -8,12 +8,16 @@
  * interpolation weights and Galerkin product read the links as 4 planes (op mg_links: g to +x,
  * +y, +z, 0 where there is none, and e), a temporary.
  *
- * Coarse stencils (27-point, symmetric) are 14 planes of n floats: planes 0..12 hold the entries
- * a(p, p+D) for the 13 "upper" offsets D, plane 13 the row sum s_p = sum_q a(p, q). With
+ * Coarse stencils (27-point, symmetric) are 14 planes: planes 0..12 hold the entries a(p, p+D)
+ * for the 13 "upper" offsets D as bfloat16 (ushort: the upper half of the float, rounded to
+ * nearest even; 2^-9 relative), plane 13 the row sum s_p = sum_q a(p, q) as float, at float index
+ * COH_MG_ROWSUM_AT(plane) of the same buffer (30 bytes per node instead of 56). With
  * t = (dx+1) + 3 (dy+1) + 9 (dz+1), upper offsets are t > 13 (plane t - 14); a lower offset
  * (t < 13) is read at the neighbour p+D from plane 12 - t, since a(p, p+D) = a(p+D, p). The
- * diagonal is a(p, p) = s_p - sum_{q != p} a(p, q): storing the row sum keeps the small
- * absorption and boundary terms exact where the diagonal nearly cancels the off-diagonals.
+ * diagonal is a(p, p) = s_p - sum_{q != p} a(p, q) of the stored (rounded) entries: storing the
+ * row sum keeps the small absorption and boundary terms exact where the diagonal nearly cancels
+ * the off-diagonals, and the rounding changes the operator by a symmetric zero-row-sum term of
+ * relative size 2^-9, which leaves the near-null space (constants) exact.
  *
  * Every level's arrays are padded: a volume of n = nx*ny*nz values is stored at offset
  * COH_MG_PAD(nx, ny) of a buffer of n + 2 COH_MG_PAD values, the pads zero. Stencil reads at
@@ -53,6 +57,17 @@ static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_l
     *a_lo = 1;
     *a_hi = -1;
   }
+}
+
+/* Coarse stencil entries: bfloat16 loads and the rounding store, and the row-sum plane. */
+#define COH_MG_ROWSUM_AT(plane) ((13 * (plane) + 1) / 2)
+static float coh_mg_bload(__global const ushort *A, int i) { return as_float((uint)A[i] << 16); }
+static float8 coh_mg_bload8(__global const ushort *A) {
+  return as_float8(convert_uint8(vload8(0, A)) << 16);
+}
+static ushort coh_mg_bf16_of(float v) {
+  const uint b = as_uint(v);
+  return (ushort)((b + 0x7FFFu + ((b >> 16) & 1u)) >> 16);
 }
 
 /* The smallest collapsed coupling the interpolation weights use (tools/gen_mg_rap.py). */

@@ -378,7 +378,7 @@ __kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx,
 }
 
 /* Interpolation weights from a 27-point level's 14 planes. */
-__kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, int nx, int ny, int nz,
+__kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, int nx, int ny, int nz,
                               int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -389,20 +389,20 @@ __kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, int n
             fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I + mx * (J + my * K);
-  __global const float *a0 = Af + 0 * planef;
-  __global const float *a1 = Af + 1 * planef;
-  __global const float *a2 = Af + 2 * planef;
-  __global const float *a3 = Af + 3 * planef;
-  __global const float *a4 = Af + 4 * planef;
-  __global const float *a5 = Af + 5 * planef;
-  __global const float *a6 = Af + 6 * planef;
-  __global const float *a7 = Af + 7 * planef;
-  __global const float *a8 = Af + 8 * planef;
-  __global const float *a9 = Af + 9 * planef;
-  __global const float *a10 = Af + 10 * planef;
-  __global const float *a11 = Af + 11 * planef;
-  __global const float *a12 = Af + 12 * planef;
-  __global const float *a13 = Af + 13 * planef;
+  __global const ushort *a0 = Af + 0 * planef;
+  __global const ushort *a1 = Af + 1 * planef;
+  __global const ushort *a2 = Af + 2 * planef;
+  __global const ushort *a3 = Af + 3 * planef;
+  __global const ushort *a4 = Af + 4 * planef;
+  __global const ushort *a5 = Af + 5 * planef;
+  __global const ushort *a6 = Af + 6 * planef;
+  __global const ushort *a7 = Af + 7 * planef;
+  __global const ushort *a8 = Af + 8 * planef;
+  __global const ushort *a9 = Af + 9 * planef;
+  __global const ushort *a10 = Af + 10 * planef;
+  __global const ushort *a11 = Af + 11 * planef;
+  __global const ushort *a12 = Af + 12 * planef;
+  __global const float *a13 = (__global const float *)Af + COH_MG_ROWSUM_AT(planef);
   /* Fine node f + a along an axis is interpolated (a = -1, +1): the axis is coarsened and the node
    * odd and not the last. */
   const int okx_m1 = cx && fx + -1 >= 0 && fx + -1 < nx - 1 && ((fx + -1) & 1);
@@ -411,550 +411,550 @@ __kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, int n
   const int oky_p1 = cy && fy + 1 >= 0 && fy + 1 < ny - 1 && ((fy + 1) & 1);
   const int okz_m1 = cz && fz + -1 >= 0 && fz + -1 < nz - 1 && ((fz + -1) & 1);
   const int okz_p1 = cz && fz + 1 >= 0 && fz + 1 < nz - 1 && ((fz + 1) & 1);
-  const float a12_m1m1m2 = a12[base + -1 + -1 * sy + -2 * sz];
-  const float a11_p0m1m2 = a11[base + -1 * sy + -2 * sz];
-  const float a10_p1m1m2 = a10[base + 1 + -1 * sy + -2 * sz];
-  const float a9_m1p0m2 = a9[base + -1 + -2 * sz];
-  const float a8_p0p0m2 = a8[base + -2 * sz];
-  const float a7_p1p0m2 = a7[base + 1 + -2 * sz];
-  const float a6_m1p1m2 = a6[base + -1 + 1 * sy + -2 * sz];
-  const float a5_p0p1m2 = a5[base + 1 * sy + -2 * sz];
-  const float a4_p1p1m2 = a4[base + 1 + 1 * sy + -2 * sz];
-  const float a4_p0p0m1 = a4[base + -1 * sz];
-  const float a5_p0p0m1 = a5[base + -1 * sz];
-  const float a6_p0p0m1 = a6[base + -1 * sz];
-  const float a7_p0p0m1 = a7[base + -1 * sz];
-  const float a8_p0p0m1 = a8[base + -1 * sz];
-  const float a9_p0p0m1 = a9[base + -1 * sz];
-  const float a10_p0p0m1 = a10[base + -1 * sz];
-  const float a11_p0p0m1 = a11[base + -1 * sz];
-  const float a12_p0p0m1 = a12[base + -1 * sz];
-  const float a12_m1m2m1 = a12[base + -1 + -2 * sy + -1 * sz];
-  const float a11_p0m2m1 = a11[base + -2 * sy + -1 * sz];
-  const float a10_p1m2m1 = a10[base + 1 + -2 * sy + -1 * sz];
-  const float a3_m1m2p0 = a3[base + -1 + -2 * sy];
-  const float a2_p0m2p0 = a2[base + -2 * sy];
-  const float a1_p1m2p0 = a1[base + 1 + -2 * sy];
-  const float a4_p0m1p0 = a4[base + -1 * sy];
-  const float a5_p0m1p0 = a5[base + -1 * sy];
-  const float a6_p0m1p0 = a6[base + -1 * sy];
-  const float a6_m1p0m1 = a6[base + -1 + -1 * sz];
-  const float a4_p1p0m1 = a4[base + 1 + -1 * sz];
-  const float a1_p0m1p0 = a1[base + -1 * sy];
-  const float a2_p0m1p0 = a2[base + -1 * sy];
-  const float a3_p0m1p0 = a3[base + -1 * sy];
-  const float a10_p0m1p0 = a10[base + -1 * sy];
-  const float a11_p0m1p0 = a11[base + -1 * sy];
-  const float a12_p0m1p0 = a12[base + -1 * sy];
-  const float a12_m2m1m1 = a12[base + -2 + -1 * sy + -1 * sz];
-  const float a9_m2p0m1 = a9[base + -2 + -1 * sz];
-  const float a6_m2p1m1 = a6[base + -2 + 1 * sy + -1 * sz];
-  const float a3_m2m1p0 = a3[base + -2 + -1 * sy];
-  const float a0_m2p0p0 = a0[base + -2];
-  const float a1_m1p0p0 = a1[base + -1];
-  const float a4_m1p0p0 = a4[base + -1];
-  const float a7_m1p0p0 = a7[base + -1];
-  const float a10_m1p0p0 = a10[base + -1];
-  const float a10_p0m1m1 = a10[base + -1 * sy + -1 * sz];
-  const float a4_p0p1m1 = a4[base + 1 * sy + -1 * sz];
-  const float a0_m1p0p0 = a0[base + -1];
-  const float a3_m1p0p0 = a3[base + -1];
-  const float a6_m1p0p0 = a6[base + -1];
-  const float a9_m1p0p0 = a9[base + -1];
-  const float a12_m1p0p0 = a12[base + -1];
-  const float a12_p0m1m1 = a12[base + -1 * sy + -1 * sz];
-  const float a6_p0p1m1 = a6[base + 1 * sy + -1 * sz];
-  const float a0_p0p0p0 = a0[base + 0];
-  const float a1_p1p0p0 = a1[base + 1];
-  const float a4_p1p0p0 = a4[base + 1];
-  const float a7_p1p0p0 = a7[base + 1];
-  const float a10_p1p0p0 = a10[base + 1];
-  const float a10_p2m1m1 = a10[base + 2 + -1 * sy + -1 * sz];
-  const float a7_p2p0m1 = a7[base + 2 + -1 * sz];
-  const float a4_p2p1m1 = a4[base + 2 + 1 * sy + -1 * sz];
-  const float a1_p2m1p0 = a1[base + 2 + -1 * sy];
-  const float a0_p1p0p0 = a0[base + 1];
-  const float a3_p1p0p0 = a3[base + 1];
-  const float a6_p1p0p0 = a6[base + 1];
-  const float a9_p1p0p0 = a9[base + 1];
-  const float a12_p1p0p0 = a12[base + 1];
-  const float a12_m1p0m1 = a12[base + -1 + -1 * sz];
-  const float a10_p1p0m1 = a10[base + 1 + -1 * sz];
-  const float a2_p0p0p0 = a2[base + 0];
-  const float a4_p0p1p0 = a4[base + 1 * sy];
-  const float a5_p0p1p0 = a5[base + 1 * sy];
-  const float a6_p0p1p0 = a6[base + 1 * sy];
-  const float a6_m1p2m1 = a6[base + -1 + 2 * sy + -1 * sz];
-  const float a5_p0p2m1 = a5[base + 2 * sy + -1 * sz];
-  const float a4_p1p2m1 = a4[base + 1 + 2 * sy + -1 * sz];
-  const float a1_p0p1p0 = a1[base + 1 * sy];
-  const float a2_p0p1p0 = a2[base + 1 * sy];
-  const float a3_p0p1p0 = a3[base + 1 * sy];
-  const float a10_p0p1p0 = a10[base + 1 * sy];
-  const float a11_p0p1p0 = a11[base + 1 * sy];
-  const float a12_p0p1p0 = a12[base + 1 * sy];
-  const float a12_m1m1p0 = a12[base + -1 + -1 * sy];
-  const float a10_p1m1p0 = a10[base + 1 + -1 * sy];
-  const float a8_p0p0p0 = a8[base + 0];
-  const float a6_m1p1p0 = a6[base + -1 + 1 * sy];
-  const float a4_p1p1p0 = a4[base + 1 + 1 * sy];
-  const float a4_p0p0p1 = a4[base + 1 * sz];
-  const float a5_p0p0p1 = a5[base + 1 * sz];
-  const float a6_p0p0p1 = a6[base + 1 * sz];
-  const float a7_p0p0p1 = a7[base + 1 * sz];
-  const float a8_p0p0p1 = a8[base + 1 * sz];
-  const float a9_p0p0p1 = a9[base + 1 * sz];
-  const float a10_p0p0p1 = a10[base + 1 * sz];
-  const float a11_p0p0p1 = a11[base + 1 * sz];
-  const float a12_p0p0p1 = a12[base + 1 * sz];
-  const float a12_m1m2m2 = a12[base + -1 + -2 * sy + -2 * sz];
-  const float a11_p0m2m2 = a11[base + -2 * sy + -2 * sz];
-  const float a10_p1m2m2 = a10[base + 1 + -2 * sy + -2 * sz];
-  const float a9_m1m1m2 = a9[base + -1 + -1 * sy + -2 * sz];
-  const float a8_p0m1m2 = a8[base + -1 * sy + -2 * sz];
-  const float a7_p1m1m2 = a7[base + 1 + -1 * sy + -2 * sz];
-  const float a6_m1p0m2 = a6[base + -1 + -2 * sz];
-  const float a5_p0p0m2 = a5[base + -2 * sz];
-  const float a4_p1p0m2 = a4[base + 1 + -2 * sz];
-  const float a3_m1m2m1 = a3[base + -1 + -2 * sy + -1 * sz];
-  const float a2_p0m2m1 = a2[base + -2 * sy + -1 * sz];
-  const float a1_p1m2m1 = a1[base + 1 + -2 * sy + -1 * sz];
-  const float a1_p0m1m1 = a1[base + -1 * sy + -1 * sz];
-  const float a2_p0m1m1 = a2[base + -1 * sy + -1 * sz];
-  const float a3_p0m1m1 = a3[base + -1 * sy + -1 * sz];
-  const float a4_p0m1m1 = a4[base + -1 * sy + -1 * sz];
-  const float a5_p0m1m1 = a5[base + -1 * sy + -1 * sz];
-  const float a6_p0m1m1 = a6[base + -1 * sy + -1 * sz];
-  const float a7_p0m1m1 = a7[base + -1 * sy + -1 * sz];
-  const float a8_p0m1m1 = a8[base + -1 * sy + -1 * sz];
-  const float a9_p0m1m1 = a9[base + -1 * sy + -1 * sz];
-  const float a11_p0m1m1 = a11[base + -1 * sy + -1 * sz];
-  const float a12_m2m1m2 = a12[base + -2 + -1 * sy + -2 * sz];
-  const float a9_m2p0m2 = a9[base + -2 + -2 * sz];
-  const float a6_m2p1m2 = a6[base + -2 + 1 * sy + -2 * sz];
-  const float a11_m1m1m2 = a11[base + -1 + -1 * sy + -2 * sz];
-  const float a8_m1p0m2 = a8[base + -1 + -2 * sz];
-  const float a5_m1p1m2 = a5[base + -1 + 1 * sy + -2 * sz];
-  const float a10_p0m1m2 = a10[base + -1 * sy + -2 * sz];
-  const float a7_p0p0m2 = a7[base + -2 * sz];
-  const float a4_p0p1m2 = a4[base + 1 * sy + -2 * sz];
-  const float a3_m2m1m1 = a3[base + -2 + -1 * sy + -1 * sz];
-  const float a0_m2p0m1 = a0[base + -2 + -1 * sz];
-  const float a1_m1p0m1 = a1[base + -1 + -1 * sz];
-  const float a0_m1p0m1 = a0[base + -1 + -1 * sz];
-  const float a3_m1p0m1 = a3[base + -1 + -1 * sz];
-  const float a4_m1p0m1 = a4[base + -1 + -1 * sz];
-  const float a7_m1p0m1 = a7[base + -1 + -1 * sz];
-  const float a10_m1p0m1 = a10[base + -1 + -1 * sz];
-  const float a5_m1p0m1 = a5[base + -1 + -1 * sz];
-  const float a8_m1p0m1 = a8[base + -1 + -1 * sz];
-  const float a11_m1p0m1 = a11[base + -1 + -1 * sz];
-  const float a9_m1p0m1 = a9[base + -1 + -1 * sz];
-  const float a12_p0m1m2 = a12[base + -1 * sy + -2 * sz];
-  const float a9_p0p0m2 = a9[base + -2 * sz];
-  const float a6_p0p1m2 = a6[base + 1 * sy + -2 * sz];
-  const float a11_p1m1m2 = a11[base + 1 + -1 * sy + -2 * sz];
-  const float a8_p1p0m2 = a8[base + 1 + -2 * sz];
-  const float a5_p1p1m2 = a5[base + 1 + 1 * sy + -2 * sz];
-  const float a10_p2m1m2 = a10[base + 2 + -1 * sy + -2 * sz];
-  const float a7_p2p0m2 = a7[base + 2 + -2 * sz];
-  const float a4_p2p1m2 = a4[base + 2 + 1 * sy + -2 * sz];
-  const float a0_p0p0m1 = a0[base + -1 * sz];
-  const float a1_p1p0m1 = a1[base + 1 + -1 * sz];
-  const float a1_p2m1m1 = a1[base + 2 + -1 * sy + -1 * sz];
-  const float a0_p1p0m1 = a0[base + 1 + -1 * sz];
-  const float a3_p1p0m1 = a3[base + 1 + -1 * sz];
-  const float a7_p1p0m1 = a7[base + 1 + -1 * sz];
-  const float a5_p1p0m1 = a5[base + 1 + -1 * sz];
-  const float a8_p1p0m1 = a8[base + 1 + -1 * sz];
-  const float a11_p1p0m1 = a11[base + 1 + -1 * sz];
-  const float a6_p1p0m1 = a6[base + 1 + -1 * sz];
-  const float a9_p1p0m1 = a9[base + 1 + -1 * sz];
-  const float a12_p1p0m1 = a12[base + 1 + -1 * sz];
-  const float a12_m1p0m2 = a12[base + -1 + -2 * sz];
-  const float a11_p0p0m2 = a11[base + -2 * sz];
-  const float a10_p1p0m2 = a10[base + 1 + -2 * sz];
-  const float a9_m1p1m2 = a9[base + -1 + 1 * sy + -2 * sz];
-  const float a8_p0p1m2 = a8[base + 1 * sy + -2 * sz];
-  const float a7_p1p1m2 = a7[base + 1 + 1 * sy + -2 * sz];
-  const float a6_m1p2m2 = a6[base + -1 + 2 * sy + -2 * sz];
-  const float a5_p0p2m2 = a5[base + 2 * sy + -2 * sz];
-  const float a4_p1p2m2 = a4[base + 1 + 2 * sy + -2 * sz];
-  const float a2_p0p0m1 = a2[base + -1 * sz];
-  const float a1_p0p1m1 = a1[base + 1 * sy + -1 * sz];
-  const float a2_p0p1m1 = a2[base + 1 * sy + -1 * sz];
-  const float a3_p0p1m1 = a3[base + 1 * sy + -1 * sz];
-  const float a5_p0p1m1 = a5[base + 1 * sy + -1 * sz];
-  const float a7_p0p1m1 = a7[base + 1 * sy + -1 * sz];
-  const float a8_p0p1m1 = a8[base + 1 * sy + -1 * sz];
-  const float a9_p0p1m1 = a9[base + 1 * sy + -1 * sz];
-  const float a10_p0p1m1 = a10[base + 1 * sy + -1 * sz];
-  const float a11_p0p1m1 = a11[base + 1 * sy + -1 * sz];
-  const float a12_p0p1m1 = a12[base + 1 * sy + -1 * sz];
-  const float a12_m2m2m1 = a12[base + -2 + -2 * sy + -1 * sz];
-  const float a3_m2m2p0 = a3[base + -2 + -2 * sy];
-  const float a4_m1m1p0 = a4[base + -1 + -1 * sy];
-  const float a11_m1m2m1 = a11[base + -1 + -2 * sy + -1 * sz];
-  const float a2_m1m2p0 = a2[base + -1 + -2 * sy];
-  const float a5_m1m1p0 = a5[base + -1 + -1 * sy];
-  const float a10_p0m2m1 = a10[base + -2 * sy + -1 * sz];
-  const float a1_p0m2p0 = a1[base + -2 * sy];
-  const float a6_m1m1p0 = a6[base + -1 + -1 * sy];
-  const float a9_m2m1m1 = a9[base + -2 + -1 * sy + -1 * sz];
-  const float a0_m2m1p0 = a0[base + -2 + -1 * sy];
-  const float a7_m1m1p0 = a7[base + -1 + -1 * sy];
-  const float a0_m1m1p0 = a0[base + -1 + -1 * sy];
-  const float a9_m1m1p0 = a9[base + -1 + -1 * sy];
-  const float a6_m2p0m1 = a6[base + -2 + -1 * sz];
-  const float a1_m1m1p0 = a1[base + -1 + -1 * sy];
-  const float a10_m1m1p0 = a10[base + -1 + -1 * sy];
-  const float a2_m1m1p0 = a2[base + -1 + -1 * sy];
-  const float a11_m1m1p0 = a11[base + -1 + -1 * sy];
-  const float a3_m1m1p0 = a3[base + -1 + -1 * sy];
-  const float a12_p0m2m1 = a12[base + -2 * sy + -1 * sz];
-  const float a3_p0m2p0 = a3[base + -2 * sy];
-  const float a4_p1m1p0 = a4[base + 1 + -1 * sy];
-  const float a11_p1m2m1 = a11[base + 1 + -2 * sy + -1 * sz];
-  const float a2_p1m2p0 = a2[base + 1 + -2 * sy];
-  const float a5_p1m1p0 = a5[base + 1 + -1 * sy];
-  const float a10_p2m2m1 = a10[base + 2 + -2 * sy + -1 * sz];
-  const float a1_p2m2p0 = a1[base + 2 + -2 * sy];
-  const float a6_p1m1p0 = a6[base + 1 + -1 * sy];
-  const float a0_p0m1p0 = a0[base + -1 * sy];
-  const float a7_p1m1p0 = a7[base + 1 + -1 * sy];
-  const float a7_p2m1m1 = a7[base + 2 + -1 * sy + -1 * sz];
-  const float a0_p1m1p0 = a0[base + 1 + -1 * sy];
-  const float a9_p1m1p0 = a9[base + 1 + -1 * sy];
-  const float a1_p1m1p0 = a1[base + 1 + -1 * sy];
-  const float a2_p1m1p0 = a2[base + 1 + -1 * sy];
-  const float a11_p1m1p0 = a11[base + 1 + -1 * sy];
-  const float a4_p2p0m1 = a4[base + 2 + -1 * sz];
-  const float a3_p1m1p0 = a3[base + 1 + -1 * sy];
-  const float a12_p1m1p0 = a12[base + 1 + -1 * sy];
-  const float a12_m2p0m1 = a12[base + -2 + -1 * sz];
-  const float a3_m2p0p0 = a3[base + -2];
-  const float a4_m1p1p0 = a4[base + -1 + 1 * sy];
-  const float a2_m1p0p0 = a2[base + -1];
-  const float a5_m1p1p0 = a5[base + -1 + 1 * sy];
-  const float a1_p0p0p0 = a1[base + 0];
-  const float a9_m2p1m1 = a9[base + -2 + 1 * sy + -1 * sz];
-  const float a0_m2p1p0 = a0[base + -2 + 1 * sy];
-  const float a7_m1p1p0 = a7[base + -1 + 1 * sy];
-  const float a0_m1p1p0 = a0[base + -1 + 1 * sy];
-  const float a9_m1p1p0 = a9[base + -1 + 1 * sy];
-  const float a6_m2p2m1 = a6[base + -2 + 2 * sy + -1 * sz];
-  const float a1_m1p1p0 = a1[base + -1 + 1 * sy];
-  const float a10_m1p1p0 = a10[base + -1 + 1 * sy];
-  const float a5_m1p2m1 = a5[base + -1 + 2 * sy + -1 * sz];
-  const float a2_m1p1p0 = a2[base + -1 + 1 * sy];
-  const float a11_m1p1p0 = a11[base + -1 + 1 * sy];
-  const float a4_p0p2m1 = a4[base + 2 * sy + -1 * sz];
-  const float a3_m1p1p0 = a3[base + -1 + 1 * sy];
-  const float a12_m1p1p0 = a12[base + -1 + 1 * sy];
-  const float a3_p0p0p0 = a3[base + 0];
-  const float a2_p1p0p0 = a2[base + 1];
-  const float a5_p1p1p0 = a5[base + 1 + 1 * sy];
-  const float a10_p2p0m1 = a10[base + 2 + -1 * sz];
-  const float a1_p2p0p0 = a1[base + 2];
-  const float a6_p1p1p0 = a6[base + 1 + 1 * sy];
-  const float a0_p0p1p0 = a0[base + 1 * sy];
-  const float a7_p1p1p0 = a7[base + 1 + 1 * sy];
-  const float a7_p2p1m1 = a7[base + 2 + 1 * sy + -1 * sz];
-  const float a0_p1p1p0 = a0[base + 1 + 1 * sy];
-  const float a9_p1p1p0 = a9[base + 1 + 1 * sy];
-  const float a6_p0p2m1 = a6[base + 2 * sy + -1 * sz];
-  const float a1_p1p1p0 = a1[base + 1 + 1 * sy];
-  const float a10_p1p1p0 = a10[base + 1 + 1 * sy];
-  const float a5_p1p2m1 = a5[base + 1 + 2 * sy + -1 * sz];
-  const float a2_p1p1p0 = a2[base + 1 + 1 * sy];
-  const float a11_p1p1p0 = a11[base + 1 + 1 * sy];
-  const float a4_p2p2m1 = a4[base + 2 + 2 * sy + -1 * sz];
-  const float a3_p1p1p0 = a3[base + 1 + 1 * sy];
-  const float a12_p1p1p0 = a12[base + 1 + 1 * sy];
-  const float a12_m1m2p0 = a12[base + -1 + -2 * sy];
-  const float a11_p0m2p0 = a11[base + -2 * sy];
-  const float a10_p1m2p0 = a10[base + 1 + -2 * sy];
-  const float a8_p0m1p0 = a8[base + -1 * sy];
-  const float a5_p0p0p0 = a5[base + 0];
-  const float a3_m1m2p1 = a3[base + -1 + -2 * sy + 1 * sz];
-  const float a2_p0m2p1 = a2[base + -2 * sy + 1 * sz];
-  const float a1_p1m2p1 = a1[base + 1 + -2 * sy + 1 * sz];
-  const float a1_p0m1p1 = a1[base + -1 * sy + 1 * sz];
-  const float a2_p0m1p1 = a2[base + -1 * sy + 1 * sz];
-  const float a3_p0m1p1 = a3[base + -1 * sy + 1 * sz];
-  const float a4_p0m1p1 = a4[base + -1 * sy + 1 * sz];
-  const float a5_p0m1p1 = a5[base + -1 * sy + 1 * sz];
-  const float a6_p0m1p1 = a6[base + -1 * sy + 1 * sz];
-  const float a7_p0m1p1 = a7[base + -1 * sy + 1 * sz];
-  const float a8_p0m1p1 = a8[base + -1 * sy + 1 * sz];
-  const float a9_p0m1p1 = a9[base + -1 * sy + 1 * sz];
-  const float a10_p0m1p1 = a10[base + -1 * sy + 1 * sz];
-  const float a11_p0m1p1 = a11[base + -1 * sy + 1 * sz];
-  const float a12_p0m1p1 = a12[base + -1 * sy + 1 * sz];
-  const float a12_m2m1p0 = a12[base + -2 + -1 * sy];
-  const float a9_m2p0p0 = a9[base + -2];
-  const float a6_m2p1p0 = a6[base + -2 + 1 * sy];
-  const float a8_m1p0p0 = a8[base + -1];
-  const float a7_p0p0p0 = a7[base + 0];
-  const float a3_m2m1p1 = a3[base + -2 + -1 * sy + 1 * sz];
-  const float a0_m2p0p1 = a0[base + -2 + 1 * sz];
-  const float a1_m1p0p1 = a1[base + -1 + 1 * sz];
-  const float a0_m1p0p1 = a0[base + -1 + 1 * sz];
-  const float a3_m1p0p1 = a3[base + -1 + 1 * sz];
-  const float a4_m1p0p1 = a4[base + -1 + 1 * sz];
-  const float a7_m1p0p1 = a7[base + -1 + 1 * sz];
-  const float a10_m1p0p1 = a10[base + -1 + 1 * sz];
-  const float a5_m1p0p1 = a5[base + -1 + 1 * sz];
-  const float a8_m1p0p1 = a8[base + -1 + 1 * sz];
-  const float a11_m1p0p1 = a11[base + -1 + 1 * sz];
-  const float a6_m1p0p1 = a6[base + -1 + 1 * sz];
-  const float a9_m1p0p1 = a9[base + -1 + 1 * sz];
-  const float a12_m1p0p1 = a12[base + -1 + 1 * sz];
-  const float a9_p0p0p0 = a9[base + 0];
-  const float a8_p1p0p0 = a8[base + 1];
-  const float a10_p2m1p0 = a10[base + 2 + -1 * sy];
-  const float a7_p2p0p0 = a7[base + 2];
-  const float a4_p2p1p0 = a4[base + 2 + 1 * sy];
-  const float a0_p0p0p1 = a0[base + 1 * sz];
-  const float a1_p1p0p1 = a1[base + 1 + 1 * sz];
-  const float a1_p2m1p1 = a1[base + 2 + -1 * sy + 1 * sz];
-  const float a0_p1p0p1 = a0[base + 1 + 1 * sz];
-  const float a3_p1p0p1 = a3[base + 1 + 1 * sz];
-  const float a4_p1p0p1 = a4[base + 1 + 1 * sz];
-  const float a7_p1p0p1 = a7[base + 1 + 1 * sz];
-  const float a10_p1p0p1 = a10[base + 1 + 1 * sz];
-  const float a5_p1p0p1 = a5[base + 1 + 1 * sz];
-  const float a8_p1p0p1 = a8[base + 1 + 1 * sz];
-  const float a11_p1p0p1 = a11[base + 1 + 1 * sz];
-  const float a6_p1p0p1 = a6[base + 1 + 1 * sz];
-  const float a9_p1p0p1 = a9[base + 1 + 1 * sz];
-  const float a12_p1p0p1 = a12[base + 1 + 1 * sz];
-  const float a11_p0p0p0 = a11[base + 0];
-  const float a8_p0p1p0 = a8[base + 1 * sy];
-  const float a6_m1p2p0 = a6[base + -1 + 2 * sy];
-  const float a5_p0p2p0 = a5[base + 2 * sy];
-  const float a4_p1p2p0 = a4[base + 1 + 2 * sy];
-  const float a2_p0p0p1 = a2[base + 1 * sz];
-  const float a1_p0p1p1 = a1[base + 1 * sy + 1 * sz];
-  const float a2_p0p1p1 = a2[base + 1 * sy + 1 * sz];
-  const float a3_p0p1p1 = a3[base + 1 * sy + 1 * sz];
-  const float a4_p0p1p1 = a4[base + 1 * sy + 1 * sz];
-  const float a5_p0p1p1 = a5[base + 1 * sy + 1 * sz];
-  const float a6_p0p1p1 = a6[base + 1 * sy + 1 * sz];
-  const float a7_p0p1p1 = a7[base + 1 * sy + 1 * sz];
-  const float a8_p0p1p1 = a8[base + 1 * sy + 1 * sz];
-  const float a9_p0p1p1 = a9[base + 1 * sy + 1 * sz];
-  const float a10_p0p1p1 = a10[base + 1 * sy + 1 * sz];
-  const float a11_p0p1p1 = a11[base + 1 * sy + 1 * sz];
-  const float a12_p0p1p1 = a12[base + 1 * sy + 1 * sz];
-  const float a12_m2m2m2 = a12[base + -2 + -2 * sy + -2 * sz];
-  const float a11_m1m2m2 = a11[base + -1 + -2 * sy + -2 * sz];
-  const float a10_p0m2m2 = a10[base + -2 * sy + -2 * sz];
-  const float a9_m2m1m2 = a9[base + -2 + -1 * sy + -2 * sz];
-  const float a8_m1m1m2 = a8[base + -1 + -1 * sy + -2 * sz];
-  const float a7_p0m1m2 = a7[base + -1 * sy + -2 * sz];
-  const float a6_m2p0m2 = a6[base + -2 + -2 * sz];
-  const float a5_m1p0m2 = a5[base + -1 + -2 * sz];
-  const float a4_p0p0m2 = a4[base + -2 * sz];
-  const float a3_m2m2m1 = a3[base + -2 + -2 * sy + -1 * sz];
-  const float a2_m1m2m1 = a2[base + -1 + -2 * sy + -1 * sz];
-  const float a1_p0m2m1 = a1[base + -2 * sy + -1 * sz];
-  const float a0_m2m1m1 = a0[base + -2 + -1 * sy + -1 * sz];
-  const float a0_m1m1m1 = a0[base + -1 + -1 * sy + -1 * sz];
-  const float a1_m1m1m1 = a1[base + -1 + -1 * sy + -1 * sz];
-  const float a2_m1m1m1 = a2[base + -1 + -1 * sy + -1 * sz];
-  const float a3_m1m1m1 = a3[base + -1 + -1 * sy + -1 * sz];
-  const float a4_m1m1m1 = a4[base + -1 + -1 * sy + -1 * sz];
-  const float a5_m1m1m1 = a5[base + -1 + -1 * sy + -1 * sz];
-  const float a6_m1m1m1 = a6[base + -1 + -1 * sy + -1 * sz];
-  const float a7_m1m1m1 = a7[base + -1 + -1 * sy + -1 * sz];
-  const float a8_m1m1m1 = a8[base + -1 + -1 * sy + -1 * sz];
-  const float a9_m1m1m1 = a9[base + -1 + -1 * sy + -1 * sz];
-  const float a10_m1m1m1 = a10[base + -1 + -1 * sy + -1 * sz];
-  const float a11_m1m1m1 = a11[base + -1 + -1 * sy + -1 * sz];
-  const float a12_m1m1m1 = a12[base + -1 + -1 * sy + -1 * sz];
-  const float a12_p0m2m2 = a12[base + -2 * sy + -2 * sz];
-  const float a11_p1m2m2 = a11[base + 1 + -2 * sy + -2 * sz];
-  const float a10_p2m2m2 = a10[base + 2 + -2 * sy + -2 * sz];
-  const float a9_p0m1m2 = a9[base + -1 * sy + -2 * sz];
-  const float a8_p1m1m2 = a8[base + 1 + -1 * sy + -2 * sz];
-  const float a7_p2m1m2 = a7[base + 2 + -1 * sy + -2 * sz];
-  const float a6_p0p0m2 = a6[base + -2 * sz];
-  const float a5_p1p0m2 = a5[base + 1 + -2 * sz];
-  const float a4_p2p0m2 = a4[base + 2 + -2 * sz];
-  const float a3_p0m2m1 = a3[base + -2 * sy + -1 * sz];
-  const float a2_p1m2m1 = a2[base + 1 + -2 * sy + -1 * sz];
-  const float a1_p2m2m1 = a1[base + 2 + -2 * sy + -1 * sz];
-  const float a0_p0m1m1 = a0[base + -1 * sy + -1 * sz];
-  const float a0_p1m1m1 = a0[base + 1 + -1 * sy + -1 * sz];
-  const float a1_p1m1m1 = a1[base + 1 + -1 * sy + -1 * sz];
-  const float a2_p1m1m1 = a2[base + 1 + -1 * sy + -1 * sz];
-  const float a3_p1m1m1 = a3[base + 1 + -1 * sy + -1 * sz];
-  const float a4_p1m1m1 = a4[base + 1 + -1 * sy + -1 * sz];
-  const float a5_p1m1m1 = a5[base + 1 + -1 * sy + -1 * sz];
-  const float a6_p1m1m1 = a6[base + 1 + -1 * sy + -1 * sz];
-  const float a7_p1m1m1 = a7[base + 1 + -1 * sy + -1 * sz];
-  const float a8_p1m1m1 = a8[base + 1 + -1 * sy + -1 * sz];
-  const float a9_p1m1m1 = a9[base + 1 + -1 * sy + -1 * sz];
-  const float a10_p1m1m1 = a10[base + 1 + -1 * sy + -1 * sz];
-  const float a11_p1m1m1 = a11[base + 1 + -1 * sy + -1 * sz];
-  const float a12_p1m1m1 = a12[base + 1 + -1 * sy + -1 * sz];
-  const float a12_m2p0m2 = a12[base + -2 + -2 * sz];
-  const float a11_m1p0m2 = a11[base + -1 + -2 * sz];
-  const float a10_p0p0m2 = a10[base + -2 * sz];
-  const float a9_m2p1m2 = a9[base + -2 + 1 * sy + -2 * sz];
-  const float a8_m1p1m2 = a8[base + -1 + 1 * sy + -2 * sz];
-  const float a7_p0p1m2 = a7[base + 1 * sy + -2 * sz];
-  const float a6_m2p2m2 = a6[base + -2 + 2 * sy + -2 * sz];
-  const float a5_m1p2m2 = a5[base + -1 + 2 * sy + -2 * sz];
-  const float a4_p0p2m2 = a4[base + 2 * sy + -2 * sz];
-  const float a3_m2p0m1 = a3[base + -2 + -1 * sz];
-  const float a2_m1p0m1 = a2[base + -1 + -1 * sz];
-  const float a1_p0p0m1 = a1[base + -1 * sz];
-  const float a0_m2p1m1 = a0[base + -2 + 1 * sy + -1 * sz];
-  const float a0_m1p1m1 = a0[base + -1 + 1 * sy + -1 * sz];
-  const float a1_m1p1m1 = a1[base + -1 + 1 * sy + -1 * sz];
-  const float a2_m1p1m1 = a2[base + -1 + 1 * sy + -1 * sz];
-  const float a3_m1p1m1 = a3[base + -1 + 1 * sy + -1 * sz];
-  const float a4_m1p1m1 = a4[base + -1 + 1 * sy + -1 * sz];
-  const float a5_m1p1m1 = a5[base + -1 + 1 * sy + -1 * sz];
-  const float a6_m1p1m1 = a6[base + -1 + 1 * sy + -1 * sz];
-  const float a7_m1p1m1 = a7[base + -1 + 1 * sy + -1 * sz];
-  const float a8_m1p1m1 = a8[base + -1 + 1 * sy + -1 * sz];
-  const float a9_m1p1m1 = a9[base + -1 + 1 * sy + -1 * sz];
-  const float a10_m1p1m1 = a10[base + -1 + 1 * sy + -1 * sz];
-  const float a11_m1p1m1 = a11[base + -1 + 1 * sy + -1 * sz];
-  const float a12_m1p1m1 = a12[base + -1 + 1 * sy + -1 * sz];
-  const float a12_p0p0m2 = a12[base + -2 * sz];
-  const float a11_p1p0m2 = a11[base + 1 + -2 * sz];
-  const float a10_p2p0m2 = a10[base + 2 + -2 * sz];
-  const float a9_p0p1m2 = a9[base + 1 * sy + -2 * sz];
-  const float a8_p1p1m2 = a8[base + 1 + 1 * sy + -2 * sz];
-  const float a7_p2p1m2 = a7[base + 2 + 1 * sy + -2 * sz];
-  const float a6_p0p2m2 = a6[base + 2 * sy + -2 * sz];
-  const float a5_p1p2m2 = a5[base + 1 + 2 * sy + -2 * sz];
-  const float a4_p2p2m2 = a4[base + 2 + 2 * sy + -2 * sz];
-  const float a3_p0p0m1 = a3[base + -1 * sz];
-  const float a2_p1p0m1 = a2[base + 1 + -1 * sz];
-  const float a1_p2p0m1 = a1[base + 2 + -1 * sz];
-  const float a0_p0p1m1 = a0[base + 1 * sy + -1 * sz];
-  const float a0_p1p1m1 = a0[base + 1 + 1 * sy + -1 * sz];
-  const float a1_p1p1m1 = a1[base + 1 + 1 * sy + -1 * sz];
-  const float a2_p1p1m1 = a2[base + 1 + 1 * sy + -1 * sz];
-  const float a3_p1p1m1 = a3[base + 1 + 1 * sy + -1 * sz];
-  const float a4_p1p1m1 = a4[base + 1 + 1 * sy + -1 * sz];
-  const float a5_p1p1m1 = a5[base + 1 + 1 * sy + -1 * sz];
-  const float a6_p1p1m1 = a6[base + 1 + 1 * sy + -1 * sz];
-  const float a7_p1p1m1 = a7[base + 1 + 1 * sy + -1 * sz];
-  const float a8_p1p1m1 = a8[base + 1 + 1 * sy + -1 * sz];
-  const float a9_p1p1m1 = a9[base + 1 + 1 * sy + -1 * sz];
-  const float a10_p1p1m1 = a10[base + 1 + 1 * sy + -1 * sz];
-  const float a11_p1p1m1 = a11[base + 1 + 1 * sy + -1 * sz];
-  const float a12_p1p1m1 = a12[base + 1 + 1 * sy + -1 * sz];
-  const float a12_m2m2p0 = a12[base + -2 + -2 * sy];
-  const float a11_m1m2p0 = a11[base + -1 + -2 * sy];
-  const float a10_p0m2p0 = a10[base + -2 * sy];
-  const float a9_m2m1p0 = a9[base + -2 + -1 * sy];
-  const float a8_m1m1p0 = a8[base + -1 + -1 * sy];
-  const float a7_p0m1p0 = a7[base + -1 * sy];
-  const float a6_m2p0p0 = a6[base + -2];
-  const float a5_m1p0p0 = a5[base + -1];
-  const float a4_p0p0p0 = a4[base + 0];
-  const float a3_m2m2p1 = a3[base + -2 + -2 * sy + 1 * sz];
-  const float a2_m1m2p1 = a2[base + -1 + -2 * sy + 1 * sz];
-  const float a1_p0m2p1 = a1[base + -2 * sy + 1 * sz];
-  const float a0_m2m1p1 = a0[base + -2 + -1 * sy + 1 * sz];
-  const float a0_m1m1p1 = a0[base + -1 + -1 * sy + 1 * sz];
-  const float a1_m1m1p1 = a1[base + -1 + -1 * sy + 1 * sz];
-  const float a2_m1m1p1 = a2[base + -1 + -1 * sy + 1 * sz];
-  const float a3_m1m1p1 = a3[base + -1 + -1 * sy + 1 * sz];
-  const float a4_m1m1p1 = a4[base + -1 + -1 * sy + 1 * sz];
-  const float a5_m1m1p1 = a5[base + -1 + -1 * sy + 1 * sz];
-  const float a6_m1m1p1 = a6[base + -1 + -1 * sy + 1 * sz];
-  const float a7_m1m1p1 = a7[base + -1 + -1 * sy + 1 * sz];
-  const float a8_m1m1p1 = a8[base + -1 + -1 * sy + 1 * sz];
-  const float a9_m1m1p1 = a9[base + -1 + -1 * sy + 1 * sz];
-  const float a10_m1m1p1 = a10[base + -1 + -1 * sy + 1 * sz];
-  const float a11_m1m1p1 = a11[base + -1 + -1 * sy + 1 * sz];
-  const float a12_m1m1p1 = a12[base + -1 + -1 * sy + 1 * sz];
-  const float a12_p0m2p0 = a12[base + -2 * sy];
-  const float a11_p1m2p0 = a11[base + 1 + -2 * sy];
-  const float a10_p2m2p0 = a10[base + 2 + -2 * sy];
-  const float a9_p0m1p0 = a9[base + -1 * sy];
-  const float a8_p1m1p0 = a8[base + 1 + -1 * sy];
-  const float a7_p2m1p0 = a7[base + 2 + -1 * sy];
-  const float a6_p0p0p0 = a6[base + 0];
-  const float a5_p1p0p0 = a5[base + 1];
-  const float a4_p2p0p0 = a4[base + 2];
-  const float a3_p0m2p1 = a3[base + -2 * sy + 1 * sz];
-  const float a2_p1m2p1 = a2[base + 1 + -2 * sy + 1 * sz];
-  const float a1_p2m2p1 = a1[base + 2 + -2 * sy + 1 * sz];
-  const float a0_p0m1p1 = a0[base + -1 * sy + 1 * sz];
-  const float a0_p1m1p1 = a0[base + 1 + -1 * sy + 1 * sz];
-  const float a1_p1m1p1 = a1[base + 1 + -1 * sy + 1 * sz];
-  const float a2_p1m1p1 = a2[base + 1 + -1 * sy + 1 * sz];
-  const float a3_p1m1p1 = a3[base + 1 + -1 * sy + 1 * sz];
-  const float a4_p1m1p1 = a4[base + 1 + -1 * sy + 1 * sz];
-  const float a5_p1m1p1 = a5[base + 1 + -1 * sy + 1 * sz];
-  const float a6_p1m1p1 = a6[base + 1 + -1 * sy + 1 * sz];
-  const float a7_p1m1p1 = a7[base + 1 + -1 * sy + 1 * sz];
-  const float a8_p1m1p1 = a8[base + 1 + -1 * sy + 1 * sz];
-  const float a9_p1m1p1 = a9[base + 1 + -1 * sy + 1 * sz];
-  const float a10_p1m1p1 = a10[base + 1 + -1 * sy + 1 * sz];
-  const float a11_p1m1p1 = a11[base + 1 + -1 * sy + 1 * sz];
-  const float a12_p1m1p1 = a12[base + 1 + -1 * sy + 1 * sz];
-  const float a12_m2p0p0 = a12[base + -2];
-  const float a11_m1p0p0 = a11[base + -1];
-  const float a10_p0p0p0 = a10[base + 0];
-  const float a9_m2p1p0 = a9[base + -2 + 1 * sy];
-  const float a8_m1p1p0 = a8[base + -1 + 1 * sy];
-  const float a7_p0p1p0 = a7[base + 1 * sy];
-  const float a6_m2p2p0 = a6[base + -2 + 2 * sy];
-  const float a5_m1p2p0 = a5[base + -1 + 2 * sy];
-  const float a4_p0p2p0 = a4[base + 2 * sy];
-  const float a3_m2p0p1 = a3[base + -2 + 1 * sz];
-  const float a2_m1p0p1 = a2[base + -1 + 1 * sz];
-  const float a1_p0p0p1 = a1[base + 1 * sz];
-  const float a0_m2p1p1 = a0[base + -2 + 1 * sy + 1 * sz];
-  const float a0_m1p1p1 = a0[base + -1 + 1 * sy + 1 * sz];
-  const float a1_m1p1p1 = a1[base + -1 + 1 * sy + 1 * sz];
-  const float a2_m1p1p1 = a2[base + -1 + 1 * sy + 1 * sz];
-  const float a3_m1p1p1 = a3[base + -1 + 1 * sy + 1 * sz];
-  const float a4_m1p1p1 = a4[base + -1 + 1 * sy + 1 * sz];
-  const float a5_m1p1p1 = a5[base + -1 + 1 * sy + 1 * sz];
-  const float a6_m1p1p1 = a6[base + -1 + 1 * sy + 1 * sz];
-  const float a7_m1p1p1 = a7[base + -1 + 1 * sy + 1 * sz];
-  const float a8_m1p1p1 = a8[base + -1 + 1 * sy + 1 * sz];
-  const float a9_m1p1p1 = a9[base + -1 + 1 * sy + 1 * sz];
-  const float a10_m1p1p1 = a10[base + -1 + 1 * sy + 1 * sz];
-  const float a11_m1p1p1 = a11[base + -1 + 1 * sy + 1 * sz];
-  const float a12_m1p1p1 = a12[base + -1 + 1 * sy + 1 * sz];
-  const float a12_p0p0p0 = a12[base + 0];
-  const float a11_p1p0p0 = a11[base + 1];
-  const float a10_p2p0p0 = a10[base + 2];
-  const float a9_p0p1p0 = a9[base + 1 * sy];
-  const float a8_p1p1p0 = a8[base + 1 + 1 * sy];
-  const float a7_p2p1p0 = a7[base + 2 + 1 * sy];
-  const float a6_p0p2p0 = a6[base + 2 * sy];
-  const float a5_p1p2p0 = a5[base + 1 + 2 * sy];
-  const float a4_p2p2p0 = a4[base + 2 + 2 * sy];
-  const float a3_p0p0p1 = a3[base + 1 * sz];
-  const float a2_p1p0p1 = a2[base + 1 + 1 * sz];
-  const float a1_p2p0p1 = a1[base + 2 + 1 * sz];
-  const float a0_p0p1p1 = a0[base + 1 * sy + 1 * sz];
-  const float a0_p1p1p1 = a0[base + 1 + 1 * sy + 1 * sz];
-  const float a1_p1p1p1 = a1[base + 1 + 1 * sy + 1 * sz];
-  const float a2_p1p1p1 = a2[base + 1 + 1 * sy + 1 * sz];
-  const float a3_p1p1p1 = a3[base + 1 + 1 * sy + 1 * sz];
-  const float a4_p1p1p1 = a4[base + 1 + 1 * sy + 1 * sz];
-  const float a5_p1p1p1 = a5[base + 1 + 1 * sy + 1 * sz];
-  const float a6_p1p1p1 = a6[base + 1 + 1 * sy + 1 * sz];
-  const float a7_p1p1p1 = a7[base + 1 + 1 * sy + 1 * sz];
-  const float a8_p1p1p1 = a8[base + 1 + 1 * sy + 1 * sz];
-  const float a9_p1p1p1 = a9[base + 1 + 1 * sy + 1 * sz];
-  const float a10_p1p1p1 = a10[base + 1 + 1 * sy + 1 * sz];
-  const float a11_p1p1p1 = a11[base + 1 + 1 * sy + 1 * sz];
-  const float a12_p1p1p1 = a12[base + 1 + 1 * sy + 1 * sz];
+  const float a12_m1m1m2 = coh_mg_bload(a12, base + -1 + -1 * sy + -2 * sz);
+  const float a11_p0m1m2 = coh_mg_bload(a11, base + -1 * sy + -2 * sz);
+  const float a10_p1m1m2 = coh_mg_bload(a10, base + 1 + -1 * sy + -2 * sz);
+  const float a9_m1p0m2 = coh_mg_bload(a9, base + -1 + -2 * sz);
+  const float a8_p0p0m2 = coh_mg_bload(a8, base + -2 * sz);
+  const float a7_p1p0m2 = coh_mg_bload(a7, base + 1 + -2 * sz);
+  const float a6_m1p1m2 = coh_mg_bload(a6, base + -1 + 1 * sy + -2 * sz);
+  const float a5_p0p1m2 = coh_mg_bload(a5, base + 1 * sy + -2 * sz);
+  const float a4_p1p1m2 = coh_mg_bload(a4, base + 1 + 1 * sy + -2 * sz);
+  const float a4_p0p0m1 = coh_mg_bload(a4, base + -1 * sz);
+  const float a5_p0p0m1 = coh_mg_bload(a5, base + -1 * sz);
+  const float a6_p0p0m1 = coh_mg_bload(a6, base + -1 * sz);
+  const float a7_p0p0m1 = coh_mg_bload(a7, base + -1 * sz);
+  const float a8_p0p0m1 = coh_mg_bload(a8, base + -1 * sz);
+  const float a9_p0p0m1 = coh_mg_bload(a9, base + -1 * sz);
+  const float a10_p0p0m1 = coh_mg_bload(a10, base + -1 * sz);
+  const float a11_p0p0m1 = coh_mg_bload(a11, base + -1 * sz);
+  const float a12_p0p0m1 = coh_mg_bload(a12, base + -1 * sz);
+  const float a12_m1m2m1 = coh_mg_bload(a12, base + -1 + -2 * sy + -1 * sz);
+  const float a11_p0m2m1 = coh_mg_bload(a11, base + -2 * sy + -1 * sz);
+  const float a10_p1m2m1 = coh_mg_bload(a10, base + 1 + -2 * sy + -1 * sz);
+  const float a3_m1m2p0 = coh_mg_bload(a3, base + -1 + -2 * sy);
+  const float a2_p0m2p0 = coh_mg_bload(a2, base + -2 * sy);
+  const float a1_p1m2p0 = coh_mg_bload(a1, base + 1 + -2 * sy);
+  const float a4_p0m1p0 = coh_mg_bload(a4, base + -1 * sy);
+  const float a5_p0m1p0 = coh_mg_bload(a5, base + -1 * sy);
+  const float a6_p0m1p0 = coh_mg_bload(a6, base + -1 * sy);
+  const float a6_m1p0m1 = coh_mg_bload(a6, base + -1 + -1 * sz);
+  const float a4_p1p0m1 = coh_mg_bload(a4, base + 1 + -1 * sz);
+  const float a1_p0m1p0 = coh_mg_bload(a1, base + -1 * sy);
+  const float a2_p0m1p0 = coh_mg_bload(a2, base + -1 * sy);
+  const float a3_p0m1p0 = coh_mg_bload(a3, base + -1 * sy);
+  const float a10_p0m1p0 = coh_mg_bload(a10, base + -1 * sy);
+  const float a11_p0m1p0 = coh_mg_bload(a11, base + -1 * sy);
+  const float a12_p0m1p0 = coh_mg_bload(a12, base + -1 * sy);
+  const float a12_m2m1m1 = coh_mg_bload(a12, base + -2 + -1 * sy + -1 * sz);
+  const float a9_m2p0m1 = coh_mg_bload(a9, base + -2 + -1 * sz);
+  const float a6_m2p1m1 = coh_mg_bload(a6, base + -2 + 1 * sy + -1 * sz);
+  const float a3_m2m1p0 = coh_mg_bload(a3, base + -2 + -1 * sy);
+  const float a0_m2p0p0 = coh_mg_bload(a0, base + -2);
+  const float a1_m1p0p0 = coh_mg_bload(a1, base + -1);
+  const float a4_m1p0p0 = coh_mg_bload(a4, base + -1);
+  const float a7_m1p0p0 = coh_mg_bload(a7, base + -1);
+  const float a10_m1p0p0 = coh_mg_bload(a10, base + -1);
+  const float a10_p0m1m1 = coh_mg_bload(a10, base + -1 * sy + -1 * sz);
+  const float a4_p0p1m1 = coh_mg_bload(a4, base + 1 * sy + -1 * sz);
+  const float a0_m1p0p0 = coh_mg_bload(a0, base + -1);
+  const float a3_m1p0p0 = coh_mg_bload(a3, base + -1);
+  const float a6_m1p0p0 = coh_mg_bload(a6, base + -1);
+  const float a9_m1p0p0 = coh_mg_bload(a9, base + -1);
+  const float a12_m1p0p0 = coh_mg_bload(a12, base + -1);
+  const float a12_p0m1m1 = coh_mg_bload(a12, base + -1 * sy + -1 * sz);
+  const float a6_p0p1m1 = coh_mg_bload(a6, base + 1 * sy + -1 * sz);
+  const float a0_p0p0p0 = coh_mg_bload(a0, base + 0);
+  const float a1_p1p0p0 = coh_mg_bload(a1, base + 1);
+  const float a4_p1p0p0 = coh_mg_bload(a4, base + 1);
+  const float a7_p1p0p0 = coh_mg_bload(a7, base + 1);
+  const float a10_p1p0p0 = coh_mg_bload(a10, base + 1);
+  const float a10_p2m1m1 = coh_mg_bload(a10, base + 2 + -1 * sy + -1 * sz);
+  const float a7_p2p0m1 = coh_mg_bload(a7, base + 2 + -1 * sz);
+  const float a4_p2p1m1 = coh_mg_bload(a4, base + 2 + 1 * sy + -1 * sz);
+  const float a1_p2m1p0 = coh_mg_bload(a1, base + 2 + -1 * sy);
+  const float a0_p1p0p0 = coh_mg_bload(a0, base + 1);
+  const float a3_p1p0p0 = coh_mg_bload(a3, base + 1);
+  const float a6_p1p0p0 = coh_mg_bload(a6, base + 1);
+  const float a9_p1p0p0 = coh_mg_bload(a9, base + 1);
+  const float a12_p1p0p0 = coh_mg_bload(a12, base + 1);
+  const float a12_m1p0m1 = coh_mg_bload(a12, base + -1 + -1 * sz);
+  const float a10_p1p0m1 = coh_mg_bload(a10, base + 1 + -1 * sz);
+  const float a2_p0p0p0 = coh_mg_bload(a2, base + 0);
+  const float a4_p0p1p0 = coh_mg_bload(a4, base + 1 * sy);
+  const float a5_p0p1p0 = coh_mg_bload(a5, base + 1 * sy);
+  const float a6_p0p1p0 = coh_mg_bload(a6, base + 1 * sy);
+  const float a6_m1p2m1 = coh_mg_bload(a6, base + -1 + 2 * sy + -1 * sz);
+  const float a5_p0p2m1 = coh_mg_bload(a5, base + 2 * sy + -1 * sz);
+  const float a4_p1p2m1 = coh_mg_bload(a4, base + 1 + 2 * sy + -1 * sz);
+  const float a1_p0p1p0 = coh_mg_bload(a1, base + 1 * sy);
+  const float a2_p0p1p0 = coh_mg_bload(a2, base + 1 * sy);
+  const float a3_p0p1p0 = coh_mg_bload(a3, base + 1 * sy);
+  const float a10_p0p1p0 = coh_mg_bload(a10, base + 1 * sy);
+  const float a11_p0p1p0 = coh_mg_bload(a11, base + 1 * sy);
+  const float a12_p0p1p0 = coh_mg_bload(a12, base + 1 * sy);
+  const float a12_m1m1p0 = coh_mg_bload(a12, base + -1 + -1 * sy);
+  const float a10_p1m1p0 = coh_mg_bload(a10, base + 1 + -1 * sy);
+  const float a8_p0p0p0 = coh_mg_bload(a8, base + 0);
+  const float a6_m1p1p0 = coh_mg_bload(a6, base + -1 + 1 * sy);
+  const float a4_p1p1p0 = coh_mg_bload(a4, base + 1 + 1 * sy);
+  const float a4_p0p0p1 = coh_mg_bload(a4, base + 1 * sz);
+  const float a5_p0p0p1 = coh_mg_bload(a5, base + 1 * sz);
+  const float a6_p0p0p1 = coh_mg_bload(a6, base + 1 * sz);
+  const float a7_p0p0p1 = coh_mg_bload(a7, base + 1 * sz);
+  const float a8_p0p0p1 = coh_mg_bload(a8, base + 1 * sz);
+  const float a9_p0p0p1 = coh_mg_bload(a9, base + 1 * sz);
+  const float a10_p0p0p1 = coh_mg_bload(a10, base + 1 * sz);
+  const float a11_p0p0p1 = coh_mg_bload(a11, base + 1 * sz);
+  const float a12_p0p0p1 = coh_mg_bload(a12, base + 1 * sz);
+  const float a12_m1m2m2 = coh_mg_bload(a12, base + -1 + -2 * sy + -2 * sz);
+  const float a11_p0m2m2 = coh_mg_bload(a11, base + -2 * sy + -2 * sz);
+  const float a10_p1m2m2 = coh_mg_bload(a10, base + 1 + -2 * sy + -2 * sz);
+  const float a9_m1m1m2 = coh_mg_bload(a9, base + -1 + -1 * sy + -2 * sz);
+  const float a8_p0m1m2 = coh_mg_bload(a8, base + -1 * sy + -2 * sz);
+  const float a7_p1m1m2 = coh_mg_bload(a7, base + 1 + -1 * sy + -2 * sz);
+  const float a6_m1p0m2 = coh_mg_bload(a6, base + -1 + -2 * sz);
+  const float a5_p0p0m2 = coh_mg_bload(a5, base + -2 * sz);
+  const float a4_p1p0m2 = coh_mg_bload(a4, base + 1 + -2 * sz);
+  const float a3_m1m2m1 = coh_mg_bload(a3, base + -1 + -2 * sy + -1 * sz);
+  const float a2_p0m2m1 = coh_mg_bload(a2, base + -2 * sy + -1 * sz);
+  const float a1_p1m2m1 = coh_mg_bload(a1, base + 1 + -2 * sy + -1 * sz);
+  const float a1_p0m1m1 = coh_mg_bload(a1, base + -1 * sy + -1 * sz);
+  const float a2_p0m1m1 = coh_mg_bload(a2, base + -1 * sy + -1 * sz);
+  const float a3_p0m1m1 = coh_mg_bload(a3, base + -1 * sy + -1 * sz);
+  const float a4_p0m1m1 = coh_mg_bload(a4, base + -1 * sy + -1 * sz);
+  const float a5_p0m1m1 = coh_mg_bload(a5, base + -1 * sy + -1 * sz);
+  const float a6_p0m1m1 = coh_mg_bload(a6, base + -1 * sy + -1 * sz);
+  const float a7_p0m1m1 = coh_mg_bload(a7, base + -1 * sy + -1 * sz);
+  const float a8_p0m1m1 = coh_mg_bload(a8, base + -1 * sy + -1 * sz);
+  const float a9_p0m1m1 = coh_mg_bload(a9, base + -1 * sy + -1 * sz);
+  const float a11_p0m1m1 = coh_mg_bload(a11, base + -1 * sy + -1 * sz);
+  const float a12_m2m1m2 = coh_mg_bload(a12, base + -2 + -1 * sy + -2 * sz);
+  const float a9_m2p0m2 = coh_mg_bload(a9, base + -2 + -2 * sz);
+  const float a6_m2p1m2 = coh_mg_bload(a6, base + -2 + 1 * sy + -2 * sz);
+  const float a11_m1m1m2 = coh_mg_bload(a11, base + -1 + -1 * sy + -2 * sz);
+  const float a8_m1p0m2 = coh_mg_bload(a8, base + -1 + -2 * sz);
+  const float a5_m1p1m2 = coh_mg_bload(a5, base + -1 + 1 * sy + -2 * sz);
+  const float a10_p0m1m2 = coh_mg_bload(a10, base + -1 * sy + -2 * sz);
+  const float a7_p0p0m2 = coh_mg_bload(a7, base + -2 * sz);
+  const float a4_p0p1m2 = coh_mg_bload(a4, base + 1 * sy + -2 * sz);
+  const float a3_m2m1m1 = coh_mg_bload(a3, base + -2 + -1 * sy + -1 * sz);
+  const float a0_m2p0m1 = coh_mg_bload(a0, base + -2 + -1 * sz);
+  const float a1_m1p0m1 = coh_mg_bload(a1, base + -1 + -1 * sz);
+  const float a0_m1p0m1 = coh_mg_bload(a0, base + -1 + -1 * sz);
+  const float a3_m1p0m1 = coh_mg_bload(a3, base + -1 + -1 * sz);
+  const float a4_m1p0m1 = coh_mg_bload(a4, base + -1 + -1 * sz);
+  const float a7_m1p0m1 = coh_mg_bload(a7, base + -1 + -1 * sz);
+  const float a10_m1p0m1 = coh_mg_bload(a10, base + -1 + -1 * sz);
+  const float a5_m1p0m1 = coh_mg_bload(a5, base + -1 + -1 * sz);
+  const float a8_m1p0m1 = coh_mg_bload(a8, base + -1 + -1 * sz);
+  const float a11_m1p0m1 = coh_mg_bload(a11, base + -1 + -1 * sz);
+  const float a9_m1p0m1 = coh_mg_bload(a9, base + -1 + -1 * sz);
+  const float a12_p0m1m2 = coh_mg_bload(a12, base + -1 * sy + -2 * sz);
+  const float a9_p0p0m2 = coh_mg_bload(a9, base + -2 * sz);
+  const float a6_p0p1m2 = coh_mg_bload(a6, base + 1 * sy + -2 * sz);
+  const float a11_p1m1m2 = coh_mg_bload(a11, base + 1 + -1 * sy + -2 * sz);
+  const float a8_p1p0m2 = coh_mg_bload(a8, base + 1 + -2 * sz);
+  const float a5_p1p1m2 = coh_mg_bload(a5, base + 1 + 1 * sy + -2 * sz);
+  const float a10_p2m1m2 = coh_mg_bload(a10, base + 2 + -1 * sy + -2 * sz);
+  const float a7_p2p0m2 = coh_mg_bload(a7, base + 2 + -2 * sz);
+  const float a4_p2p1m2 = coh_mg_bload(a4, base + 2 + 1 * sy + -2 * sz);
+  const float a0_p0p0m1 = coh_mg_bload(a0, base + -1 * sz);
+  const float a1_p1p0m1 = coh_mg_bload(a1, base + 1 + -1 * sz);
+  const float a1_p2m1m1 = coh_mg_bload(a1, base + 2 + -1 * sy + -1 * sz);
+  const float a0_p1p0m1 = coh_mg_bload(a0, base + 1 + -1 * sz);
+  const float a3_p1p0m1 = coh_mg_bload(a3, base + 1 + -1 * sz);
+  const float a7_p1p0m1 = coh_mg_bload(a7, base + 1 + -1 * sz);
+  const float a5_p1p0m1 = coh_mg_bload(a5, base + 1 + -1 * sz);
+  const float a8_p1p0m1 = coh_mg_bload(a8, base + 1 + -1 * sz);
+  const float a11_p1p0m1 = coh_mg_bload(a11, base + 1 + -1 * sz);
+  const float a6_p1p0m1 = coh_mg_bload(a6, base + 1 + -1 * sz);
+  const float a9_p1p0m1 = coh_mg_bload(a9, base + 1 + -1 * sz);
+  const float a12_p1p0m1 = coh_mg_bload(a12, base + 1 + -1 * sz);
+  const float a12_m1p0m2 = coh_mg_bload(a12, base + -1 + -2 * sz);
+  const float a11_p0p0m2 = coh_mg_bload(a11, base + -2 * sz);
+  const float a10_p1p0m2 = coh_mg_bload(a10, base + 1 + -2 * sz);
+  const float a9_m1p1m2 = coh_mg_bload(a9, base + -1 + 1 * sy + -2 * sz);
+  const float a8_p0p1m2 = coh_mg_bload(a8, base + 1 * sy + -2 * sz);
+  const float a7_p1p1m2 = coh_mg_bload(a7, base + 1 + 1 * sy + -2 * sz);
+  const float a6_m1p2m2 = coh_mg_bload(a6, base + -1 + 2 * sy + -2 * sz);
+  const float a5_p0p2m2 = coh_mg_bload(a5, base + 2 * sy + -2 * sz);
+  const float a4_p1p2m2 = coh_mg_bload(a4, base + 1 + 2 * sy + -2 * sz);
+  const float a2_p0p0m1 = coh_mg_bload(a2, base + -1 * sz);
+  const float a1_p0p1m1 = coh_mg_bload(a1, base + 1 * sy + -1 * sz);
+  const float a2_p0p1m1 = coh_mg_bload(a2, base + 1 * sy + -1 * sz);
+  const float a3_p0p1m1 = coh_mg_bload(a3, base + 1 * sy + -1 * sz);
+  const float a5_p0p1m1 = coh_mg_bload(a5, base + 1 * sy + -1 * sz);
+  const float a7_p0p1m1 = coh_mg_bload(a7, base + 1 * sy + -1 * sz);
+  const float a8_p0p1m1 = coh_mg_bload(a8, base + 1 * sy + -1 * sz);
+  const float a9_p0p1m1 = coh_mg_bload(a9, base + 1 * sy + -1 * sz);
+  const float a10_p0p1m1 = coh_mg_bload(a10, base + 1 * sy + -1 * sz);
+  const float a11_p0p1m1 = coh_mg_bload(a11, base + 1 * sy + -1 * sz);
+  const float a12_p0p1m1 = coh_mg_bload(a12, base + 1 * sy + -1 * sz);
+  const float a12_m2m2m1 = coh_mg_bload(a12, base + -2 + -2 * sy + -1 * sz);
+  const float a3_m2m2p0 = coh_mg_bload(a3, base + -2 + -2 * sy);
+  const float a4_m1m1p0 = coh_mg_bload(a4, base + -1 + -1 * sy);
+  const float a11_m1m2m1 = coh_mg_bload(a11, base + -1 + -2 * sy + -1 * sz);
+  const float a2_m1m2p0 = coh_mg_bload(a2, base + -1 + -2 * sy);
+  const float a5_m1m1p0 = coh_mg_bload(a5, base + -1 + -1 * sy);
+  const float a10_p0m2m1 = coh_mg_bload(a10, base + -2 * sy + -1 * sz);
+  const float a1_p0m2p0 = coh_mg_bload(a1, base + -2 * sy);
+  const float a6_m1m1p0 = coh_mg_bload(a6, base + -1 + -1 * sy);
+  const float a9_m2m1m1 = coh_mg_bload(a9, base + -2 + -1 * sy + -1 * sz);
+  const float a0_m2m1p0 = coh_mg_bload(a0, base + -2 + -1 * sy);
+  const float a7_m1m1p0 = coh_mg_bload(a7, base + -1 + -1 * sy);
+  const float a0_m1m1p0 = coh_mg_bload(a0, base + -1 + -1 * sy);
+  const float a9_m1m1p0 = coh_mg_bload(a9, base + -1 + -1 * sy);
+  const float a6_m2p0m1 = coh_mg_bload(a6, base + -2 + -1 * sz);
+  const float a1_m1m1p0 = coh_mg_bload(a1, base + -1 + -1 * sy);
+  const float a10_m1m1p0 = coh_mg_bload(a10, base + -1 + -1 * sy);
+  const float a2_m1m1p0 = coh_mg_bload(a2, base + -1 + -1 * sy);
+  const float a11_m1m1p0 = coh_mg_bload(a11, base + -1 + -1 * sy);
+  const float a3_m1m1p0 = coh_mg_bload(a3, base + -1 + -1 * sy);
+  const float a12_p0m2m1 = coh_mg_bload(a12, base + -2 * sy + -1 * sz);
+  const float a3_p0m2p0 = coh_mg_bload(a3, base + -2 * sy);
+  const float a4_p1m1p0 = coh_mg_bload(a4, base + 1 + -1 * sy);
+  const float a11_p1m2m1 = coh_mg_bload(a11, base + 1 + -2 * sy + -1 * sz);
+  const float a2_p1m2p0 = coh_mg_bload(a2, base + 1 + -2 * sy);
+  const float a5_p1m1p0 = coh_mg_bload(a5, base + 1 + -1 * sy);
+  const float a10_p2m2m1 = coh_mg_bload(a10, base + 2 + -2 * sy + -1 * sz);
+  const float a1_p2m2p0 = coh_mg_bload(a1, base + 2 + -2 * sy);
+  const float a6_p1m1p0 = coh_mg_bload(a6, base + 1 + -1 * sy);
+  const float a0_p0m1p0 = coh_mg_bload(a0, base + -1 * sy);
+  const float a7_p1m1p0 = coh_mg_bload(a7, base + 1 + -1 * sy);
+  const float a7_p2m1m1 = coh_mg_bload(a7, base + 2 + -1 * sy + -1 * sz);
+  const float a0_p1m1p0 = coh_mg_bload(a0, base + 1 + -1 * sy);
+  const float a9_p1m1p0 = coh_mg_bload(a9, base + 1 + -1 * sy);
+  const float a1_p1m1p0 = coh_mg_bload(a1, base + 1 + -1 * sy);
+  const float a2_p1m1p0 = coh_mg_bload(a2, base + 1 + -1 * sy);
+  const float a11_p1m1p0 = coh_mg_bload(a11, base + 1 + -1 * sy);
+  const float a4_p2p0m1 = coh_mg_bload(a4, base + 2 + -1 * sz);
+  const float a3_p1m1p0 = coh_mg_bload(a3, base + 1 + -1 * sy);
+  const float a12_p1m1p0 = coh_mg_bload(a12, base + 1 + -1 * sy);
+  const float a12_m2p0m1 = coh_mg_bload(a12, base + -2 + -1 * sz);
+  const float a3_m2p0p0 = coh_mg_bload(a3, base + -2);
+  const float a4_m1p1p0 = coh_mg_bload(a4, base + -1 + 1 * sy);
+  const float a2_m1p0p0 = coh_mg_bload(a2, base + -1);
+  const float a5_m1p1p0 = coh_mg_bload(a5, base + -1 + 1 * sy);
+  const float a1_p0p0p0 = coh_mg_bload(a1, base + 0);
+  const float a9_m2p1m1 = coh_mg_bload(a9, base + -2 + 1 * sy + -1 * sz);
+  const float a0_m2p1p0 = coh_mg_bload(a0, base + -2 + 1 * sy);
+  const float a7_m1p1p0 = coh_mg_bload(a7, base + -1 + 1 * sy);
+  const float a0_m1p1p0 = coh_mg_bload(a0, base + -1 + 1 * sy);
+  const float a9_m1p1p0 = coh_mg_bload(a9, base + -1 + 1 * sy);
+  const float a6_m2p2m1 = coh_mg_bload(a6, base + -2 + 2 * sy + -1 * sz);
+  const float a1_m1p1p0 = coh_mg_bload(a1, base + -1 + 1 * sy);
+  const float a10_m1p1p0 = coh_mg_bload(a10, base + -1 + 1 * sy);
+  const float a5_m1p2m1 = coh_mg_bload(a5, base + -1 + 2 * sy + -1 * sz);
+  const float a2_m1p1p0 = coh_mg_bload(a2, base + -1 + 1 * sy);
+  const float a11_m1p1p0 = coh_mg_bload(a11, base + -1 + 1 * sy);
+  const float a4_p0p2m1 = coh_mg_bload(a4, base + 2 * sy + -1 * sz);
+  const float a3_m1p1p0 = coh_mg_bload(a3, base + -1 + 1 * sy);
+  const float a12_m1p1p0 = coh_mg_bload(a12, base + -1 + 1 * sy);
+  const float a3_p0p0p0 = coh_mg_bload(a3, base + 0);
+  const float a2_p1p0p0 = coh_mg_bload(a2, base + 1);
+  const float a5_p1p1p0 = coh_mg_bload(a5, base + 1 + 1 * sy);
+  const float a10_p2p0m1 = coh_mg_bload(a10, base + 2 + -1 * sz);
+  const float a1_p2p0p0 = coh_mg_bload(a1, base + 2);
+  const float a6_p1p1p0 = coh_mg_bload(a6, base + 1 + 1 * sy);
+  const float a0_p0p1p0 = coh_mg_bload(a0, base + 1 * sy);
+  const float a7_p1p1p0 = coh_mg_bload(a7, base + 1 + 1 * sy);
+  const float a7_p2p1m1 = coh_mg_bload(a7, base + 2 + 1 * sy + -1 * sz);
+  const float a0_p1p1p0 = coh_mg_bload(a0, base + 1 + 1 * sy);
+  const float a9_p1p1p0 = coh_mg_bload(a9, base + 1 + 1 * sy);
+  const float a6_p0p2m1 = coh_mg_bload(a6, base + 2 * sy + -1 * sz);
+  const float a1_p1p1p0 = coh_mg_bload(a1, base + 1 + 1 * sy);
+  const float a10_p1p1p0 = coh_mg_bload(a10, base + 1 + 1 * sy);
+  const float a5_p1p2m1 = coh_mg_bload(a5, base + 1 + 2 * sy + -1 * sz);
+  const float a2_p1p1p0 = coh_mg_bload(a2, base + 1 + 1 * sy);
+  const float a11_p1p1p0 = coh_mg_bload(a11, base + 1 + 1 * sy);
+  const float a4_p2p2m1 = coh_mg_bload(a4, base + 2 + 2 * sy + -1 * sz);
+  const float a3_p1p1p0 = coh_mg_bload(a3, base + 1 + 1 * sy);
+  const float a12_p1p1p0 = coh_mg_bload(a12, base + 1 + 1 * sy);
+  const float a12_m1m2p0 = coh_mg_bload(a12, base + -1 + -2 * sy);
+  const float a11_p0m2p0 = coh_mg_bload(a11, base + -2 * sy);
+  const float a10_p1m2p0 = coh_mg_bload(a10, base + 1 + -2 * sy);
+  const float a8_p0m1p0 = coh_mg_bload(a8, base + -1 * sy);
+  const float a5_p0p0p0 = coh_mg_bload(a5, base + 0);
+  const float a3_m1m2p1 = coh_mg_bload(a3, base + -1 + -2 * sy + 1 * sz);
+  const float a2_p0m2p1 = coh_mg_bload(a2, base + -2 * sy + 1 * sz);
+  const float a1_p1m2p1 = coh_mg_bload(a1, base + 1 + -2 * sy + 1 * sz);
+  const float a1_p0m1p1 = coh_mg_bload(a1, base + -1 * sy + 1 * sz);
+  const float a2_p0m1p1 = coh_mg_bload(a2, base + -1 * sy + 1 * sz);
+  const float a3_p0m1p1 = coh_mg_bload(a3, base + -1 * sy + 1 * sz);
+  const float a4_p0m1p1 = coh_mg_bload(a4, base + -1 * sy + 1 * sz);
+  const float a5_p0m1p1 = coh_mg_bload(a5, base + -1 * sy + 1 * sz);
+  const float a6_p0m1p1 = coh_mg_bload(a6, base + -1 * sy + 1 * sz);
+  const float a7_p0m1p1 = coh_mg_bload(a7, base + -1 * sy + 1 * sz);
+  const float a8_p0m1p1 = coh_mg_bload(a8, base + -1 * sy + 1 * sz);
+  const float a9_p0m1p1 = coh_mg_bload(a9, base + -1 * sy + 1 * sz);
+  const float a10_p0m1p1 = coh_mg_bload(a10, base + -1 * sy + 1 * sz);
+  const float a11_p0m1p1 = coh_mg_bload(a11, base + -1 * sy + 1 * sz);
+  const float a12_p0m1p1 = coh_mg_bload(a12, base + -1 * sy + 1 * sz);
+  const float a12_m2m1p0 = coh_mg_bload(a12, base + -2 + -1 * sy);
+  const float a9_m2p0p0 = coh_mg_bload(a9, base + -2);
+  const float a6_m2p1p0 = coh_mg_bload(a6, base + -2 + 1 * sy);
+  const float a8_m1p0p0 = coh_mg_bload(a8, base + -1);
+  const float a7_p0p0p0 = coh_mg_bload(a7, base + 0);
+  const float a3_m2m1p1 = coh_mg_bload(a3, base + -2 + -1 * sy + 1 * sz);
+  const float a0_m2p0p1 = coh_mg_bload(a0, base + -2 + 1 * sz);
+  const float a1_m1p0p1 = coh_mg_bload(a1, base + -1 + 1 * sz);
+  const float a0_m1p0p1 = coh_mg_bload(a0, base + -1 + 1 * sz);
+  const float a3_m1p0p1 = coh_mg_bload(a3, base + -1 + 1 * sz);
+  const float a4_m1p0p1 = coh_mg_bload(a4, base + -1 + 1 * sz);
+  const float a7_m1p0p1 = coh_mg_bload(a7, base + -1 + 1 * sz);
+  const float a10_m1p0p1 = coh_mg_bload(a10, base + -1 + 1 * sz);
+  const float a5_m1p0p1 = coh_mg_bload(a5, base + -1 + 1 * sz);
+  const float a8_m1p0p1 = coh_mg_bload(a8, base + -1 + 1 * sz);
+  const float a11_m1p0p1 = coh_mg_bload(a11, base + -1 + 1 * sz);
+  const float a6_m1p0p1 = coh_mg_bload(a6, base + -1 + 1 * sz);
+  const float a9_m1p0p1 = coh_mg_bload(a9, base + -1 + 1 * sz);
+  const float a12_m1p0p1 = coh_mg_bload(a12, base + -1 + 1 * sz);
+  const float a9_p0p0p0 = coh_mg_bload(a9, base + 0);
+  const float a8_p1p0p0 = coh_mg_bload(a8, base + 1);
+  const float a10_p2m1p0 = coh_mg_bload(a10, base + 2 + -1 * sy);
+  const float a7_p2p0p0 = coh_mg_bload(a7, base + 2);
+  const float a4_p2p1p0 = coh_mg_bload(a4, base + 2 + 1 * sy);
+  const float a0_p0p0p1 = coh_mg_bload(a0, base + 1 * sz);
+  const float a1_p1p0p1 = coh_mg_bload(a1, base + 1 + 1 * sz);
+  const float a1_p2m1p1 = coh_mg_bload(a1, base + 2 + -1 * sy + 1 * sz);
+  const float a0_p1p0p1 = coh_mg_bload(a0, base + 1 + 1 * sz);
+  const float a3_p1p0p1 = coh_mg_bload(a3, base + 1 + 1 * sz);
+  const float a4_p1p0p1 = coh_mg_bload(a4, base + 1 + 1 * sz);
+  const float a7_p1p0p1 = coh_mg_bload(a7, base + 1 + 1 * sz);
+  const float a10_p1p0p1 = coh_mg_bload(a10, base + 1 + 1 * sz);
+  const float a5_p1p0p1 = coh_mg_bload(a5, base + 1 + 1 * sz);
+  const float a8_p1p0p1 = coh_mg_bload(a8, base + 1 + 1 * sz);
+  const float a11_p1p0p1 = coh_mg_bload(a11, base + 1 + 1 * sz);
+  const float a6_p1p0p1 = coh_mg_bload(a6, base + 1 + 1 * sz);
+  const float a9_p1p0p1 = coh_mg_bload(a9, base + 1 + 1 * sz);
+  const float a12_p1p0p1 = coh_mg_bload(a12, base + 1 + 1 * sz);
+  const float a11_p0p0p0 = coh_mg_bload(a11, base + 0);
+  const float a8_p0p1p0 = coh_mg_bload(a8, base + 1 * sy);
+  const float a6_m1p2p0 = coh_mg_bload(a6, base + -1 + 2 * sy);
+  const float a5_p0p2p0 = coh_mg_bload(a5, base + 2 * sy);
+  const float a4_p1p2p0 = coh_mg_bload(a4, base + 1 + 2 * sy);
+  const float a2_p0p0p1 = coh_mg_bload(a2, base + 1 * sz);
+  const float a1_p0p1p1 = coh_mg_bload(a1, base + 1 * sy + 1 * sz);
+  const float a2_p0p1p1 = coh_mg_bload(a2, base + 1 * sy + 1 * sz);
+  const float a3_p0p1p1 = coh_mg_bload(a3, base + 1 * sy + 1 * sz);
+  const float a4_p0p1p1 = coh_mg_bload(a4, base + 1 * sy + 1 * sz);
+  const float a5_p0p1p1 = coh_mg_bload(a5, base + 1 * sy + 1 * sz);
+  const float a6_p0p1p1 = coh_mg_bload(a6, base + 1 * sy + 1 * sz);
+  const float a7_p0p1p1 = coh_mg_bload(a7, base + 1 * sy + 1 * sz);
+  const float a8_p0p1p1 = coh_mg_bload(a8, base + 1 * sy + 1 * sz);
+  const float a9_p0p1p1 = coh_mg_bload(a9, base + 1 * sy + 1 * sz);
+  const float a10_p0p1p1 = coh_mg_bload(a10, base + 1 * sy + 1 * sz);
+  const float a11_p0p1p1 = coh_mg_bload(a11, base + 1 * sy + 1 * sz);
+  const float a12_p0p1p1 = coh_mg_bload(a12, base + 1 * sy + 1 * sz);
+  const float a12_m2m2m2 = coh_mg_bload(a12, base + -2 + -2 * sy + -2 * sz);
+  const float a11_m1m2m2 = coh_mg_bload(a11, base + -1 + -2 * sy + -2 * sz);
+  const float a10_p0m2m2 = coh_mg_bload(a10, base + -2 * sy + -2 * sz);
+  const float a9_m2m1m2 = coh_mg_bload(a9, base + -2 + -1 * sy + -2 * sz);
+  const float a8_m1m1m2 = coh_mg_bload(a8, base + -1 + -1 * sy + -2 * sz);
+  const float a7_p0m1m2 = coh_mg_bload(a7, base + -1 * sy + -2 * sz);
+  const float a6_m2p0m2 = coh_mg_bload(a6, base + -2 + -2 * sz);
+  const float a5_m1p0m2 = coh_mg_bload(a5, base + -1 + -2 * sz);
+  const float a4_p0p0m2 = coh_mg_bload(a4, base + -2 * sz);
+  const float a3_m2m2m1 = coh_mg_bload(a3, base + -2 + -2 * sy + -1 * sz);
+  const float a2_m1m2m1 = coh_mg_bload(a2, base + -1 + -2 * sy + -1 * sz);
+  const float a1_p0m2m1 = coh_mg_bload(a1, base + -2 * sy + -1 * sz);
+  const float a0_m2m1m1 = coh_mg_bload(a0, base + -2 + -1 * sy + -1 * sz);
+  const float a0_m1m1m1 = coh_mg_bload(a0, base + -1 + -1 * sy + -1 * sz);
+  const float a1_m1m1m1 = coh_mg_bload(a1, base + -1 + -1 * sy + -1 * sz);
+  const float a2_m1m1m1 = coh_mg_bload(a2, base + -1 + -1 * sy + -1 * sz);
+  const float a3_m1m1m1 = coh_mg_bload(a3, base + -1 + -1 * sy + -1 * sz);
+  const float a4_m1m1m1 = coh_mg_bload(a4, base + -1 + -1 * sy + -1 * sz);
+  const float a5_m1m1m1 = coh_mg_bload(a5, base + -1 + -1 * sy + -1 * sz);
+  const float a6_m1m1m1 = coh_mg_bload(a6, base + -1 + -1 * sy + -1 * sz);
+  const float a7_m1m1m1 = coh_mg_bload(a7, base + -1 + -1 * sy + -1 * sz);
+  const float a8_m1m1m1 = coh_mg_bload(a8, base + -1 + -1 * sy + -1 * sz);
+  const float a9_m1m1m1 = coh_mg_bload(a9, base + -1 + -1 * sy + -1 * sz);
+  const float a10_m1m1m1 = coh_mg_bload(a10, base + -1 + -1 * sy + -1 * sz);
+  const float a11_m1m1m1 = coh_mg_bload(a11, base + -1 + -1 * sy + -1 * sz);
+  const float a12_m1m1m1 = coh_mg_bload(a12, base + -1 + -1 * sy + -1 * sz);
+  const float a12_p0m2m2 = coh_mg_bload(a12, base + -2 * sy + -2 * sz);
+  const float a11_p1m2m2 = coh_mg_bload(a11, base + 1 + -2 * sy + -2 * sz);
+  const float a10_p2m2m2 = coh_mg_bload(a10, base + 2 + -2 * sy + -2 * sz);
+  const float a9_p0m1m2 = coh_mg_bload(a9, base + -1 * sy + -2 * sz);
+  const float a8_p1m1m2 = coh_mg_bload(a8, base + 1 + -1 * sy + -2 * sz);
+  const float a7_p2m1m2 = coh_mg_bload(a7, base + 2 + -1 * sy + -2 * sz);
+  const float a6_p0p0m2 = coh_mg_bload(a6, base + -2 * sz);
+  const float a5_p1p0m2 = coh_mg_bload(a5, base + 1 + -2 * sz);
+  const float a4_p2p0m2 = coh_mg_bload(a4, base + 2 + -2 * sz);
+  const float a3_p0m2m1 = coh_mg_bload(a3, base + -2 * sy + -1 * sz);
+  const float a2_p1m2m1 = coh_mg_bload(a2, base + 1 + -2 * sy + -1 * sz);
+  const float a1_p2m2m1 = coh_mg_bload(a1, base + 2 + -2 * sy + -1 * sz);
+  const float a0_p0m1m1 = coh_mg_bload(a0, base + -1 * sy + -1 * sz);
+  const float a0_p1m1m1 = coh_mg_bload(a0, base + 1 + -1 * sy + -1 * sz);
+  const float a1_p1m1m1 = coh_mg_bload(a1, base + 1 + -1 * sy + -1 * sz);
+  const float a2_p1m1m1 = coh_mg_bload(a2, base + 1 + -1 * sy + -1 * sz);
+  const float a3_p1m1m1 = coh_mg_bload(a3, base + 1 + -1 * sy + -1 * sz);
+  const float a4_p1m1m1 = coh_mg_bload(a4, base + 1 + -1 * sy + -1 * sz);
+  const float a5_p1m1m1 = coh_mg_bload(a5, base + 1 + -1 * sy + -1 * sz);
+  const float a6_p1m1m1 = coh_mg_bload(a6, base + 1 + -1 * sy + -1 * sz);
+  const float a7_p1m1m1 = coh_mg_bload(a7, base + 1 + -1 * sy + -1 * sz);
+  const float a8_p1m1m1 = coh_mg_bload(a8, base + 1 + -1 * sy + -1 * sz);
+  const float a9_p1m1m1 = coh_mg_bload(a9, base + 1 + -1 * sy + -1 * sz);
+  const float a10_p1m1m1 = coh_mg_bload(a10, base + 1 + -1 * sy + -1 * sz);
+  const float a11_p1m1m1 = coh_mg_bload(a11, base + 1 + -1 * sy + -1 * sz);
+  const float a12_p1m1m1 = coh_mg_bload(a12, base + 1 + -1 * sy + -1 * sz);
+  const float a12_m2p0m2 = coh_mg_bload(a12, base + -2 + -2 * sz);
+  const float a11_m1p0m2 = coh_mg_bload(a11, base + -1 + -2 * sz);
+  const float a10_p0p0m2 = coh_mg_bload(a10, base + -2 * sz);
+  const float a9_m2p1m2 = coh_mg_bload(a9, base + -2 + 1 * sy + -2 * sz);
+  const float a8_m1p1m2 = coh_mg_bload(a8, base + -1 + 1 * sy + -2 * sz);
+  const float a7_p0p1m2 = coh_mg_bload(a7, base + 1 * sy + -2 * sz);
+  const float a6_m2p2m2 = coh_mg_bload(a6, base + -2 + 2 * sy + -2 * sz);
+  const float a5_m1p2m2 = coh_mg_bload(a5, base + -1 + 2 * sy + -2 * sz);
+  const float a4_p0p2m2 = coh_mg_bload(a4, base + 2 * sy + -2 * sz);
+  const float a3_m2p0m1 = coh_mg_bload(a3, base + -2 + -1 * sz);
+  const float a2_m1p0m1 = coh_mg_bload(a2, base + -1 + -1 * sz);
+  const float a1_p0p0m1 = coh_mg_bload(a1, base + -1 * sz);
+  const float a0_m2p1m1 = coh_mg_bload(a0, base + -2 + 1 * sy + -1 * sz);
+  const float a0_m1p1m1 = coh_mg_bload(a0, base + -1 + 1 * sy + -1 * sz);
+  const float a1_m1p1m1 = coh_mg_bload(a1, base + -1 + 1 * sy + -1 * sz);
+  const float a2_m1p1m1 = coh_mg_bload(a2, base + -1 + 1 * sy + -1 * sz);
+  const float a3_m1p1m1 = coh_mg_bload(a3, base + -1 + 1 * sy + -1 * sz);
+  const float a4_m1p1m1 = coh_mg_bload(a4, base + -1 + 1 * sy + -1 * sz);
+  const float a5_m1p1m1 = coh_mg_bload(a5, base + -1 + 1 * sy + -1 * sz);
+  const float a6_m1p1m1 = coh_mg_bload(a6, base + -1 + 1 * sy + -1 * sz);
+  const float a7_m1p1m1 = coh_mg_bload(a7, base + -1 + 1 * sy + -1 * sz);
+  const float a8_m1p1m1 = coh_mg_bload(a8, base + -1 + 1 * sy + -1 * sz);
+  const float a9_m1p1m1 = coh_mg_bload(a9, base + -1 + 1 * sy + -1 * sz);
+  const float a10_m1p1m1 = coh_mg_bload(a10, base + -1 + 1 * sy + -1 * sz);
+  const float a11_m1p1m1 = coh_mg_bload(a11, base + -1 + 1 * sy + -1 * sz);
+  const float a12_m1p1m1 = coh_mg_bload(a12, base + -1 + 1 * sy + -1 * sz);
+  const float a12_p0p0m2 = coh_mg_bload(a12, base + -2 * sz);
+  const float a11_p1p0m2 = coh_mg_bload(a11, base + 1 + -2 * sz);
+  const float a10_p2p0m2 = coh_mg_bload(a10, base + 2 + -2 * sz);
+  const float a9_p0p1m2 = coh_mg_bload(a9, base + 1 * sy + -2 * sz);
+  const float a8_p1p1m2 = coh_mg_bload(a8, base + 1 + 1 * sy + -2 * sz);
+  const float a7_p2p1m2 = coh_mg_bload(a7, base + 2 + 1 * sy + -2 * sz);
+  const float a6_p0p2m2 = coh_mg_bload(a6, base + 2 * sy + -2 * sz);
+  const float a5_p1p2m2 = coh_mg_bload(a5, base + 1 + 2 * sy + -2 * sz);
+  const float a4_p2p2m2 = coh_mg_bload(a4, base + 2 + 2 * sy + -2 * sz);
+  const float a3_p0p0m1 = coh_mg_bload(a3, base + -1 * sz);
+  const float a2_p1p0m1 = coh_mg_bload(a2, base + 1 + -1 * sz);
+  const float a1_p2p0m1 = coh_mg_bload(a1, base + 2 + -1 * sz);
+  const float a0_p0p1m1 = coh_mg_bload(a0, base + 1 * sy + -1 * sz);
+  const float a0_p1p1m1 = coh_mg_bload(a0, base + 1 + 1 * sy + -1 * sz);
+  const float a1_p1p1m1 = coh_mg_bload(a1, base + 1 + 1 * sy + -1 * sz);
+  const float a2_p1p1m1 = coh_mg_bload(a2, base + 1 + 1 * sy + -1 * sz);
+  const float a3_p1p1m1 = coh_mg_bload(a3, base + 1 + 1 * sy + -1 * sz);
+  const float a4_p1p1m1 = coh_mg_bload(a4, base + 1 + 1 * sy + -1 * sz);
+  const float a5_p1p1m1 = coh_mg_bload(a5, base + 1 + 1 * sy + -1 * sz);
+  const float a6_p1p1m1 = coh_mg_bload(a6, base + 1 + 1 * sy + -1 * sz);
+  const float a7_p1p1m1 = coh_mg_bload(a7, base + 1 + 1 * sy + -1 * sz);
+  const float a8_p1p1m1 = coh_mg_bload(a8, base + 1 + 1 * sy + -1 * sz);
+  const float a9_p1p1m1 = coh_mg_bload(a9, base + 1 + 1 * sy + -1 * sz);
+  const float a10_p1p1m1 = coh_mg_bload(a10, base + 1 + 1 * sy + -1 * sz);
+  const float a11_p1p1m1 = coh_mg_bload(a11, base + 1 + 1 * sy + -1 * sz);
+  const float a12_p1p1m1 = coh_mg_bload(a12, base + 1 + 1 * sy + -1 * sz);
+  const float a12_m2m2p0 = coh_mg_bload(a12, base + -2 + -2 * sy);
+  const float a11_m1m2p0 = coh_mg_bload(a11, base + -1 + -2 * sy);
+  const float a10_p0m2p0 = coh_mg_bload(a10, base + -2 * sy);
+  const float a9_m2m1p0 = coh_mg_bload(a9, base + -2 + -1 * sy);
+  const float a8_m1m1p0 = coh_mg_bload(a8, base + -1 + -1 * sy);
+  const float a7_p0m1p0 = coh_mg_bload(a7, base + -1 * sy);
+  const float a6_m2p0p0 = coh_mg_bload(a6, base + -2);
+  const float a5_m1p0p0 = coh_mg_bload(a5, base + -1);
+  const float a4_p0p0p0 = coh_mg_bload(a4, base + 0);
+  const float a3_m2m2p1 = coh_mg_bload(a3, base + -2 + -2 * sy + 1 * sz);
+  const float a2_m1m2p1 = coh_mg_bload(a2, base + -1 + -2 * sy + 1 * sz);
+  const float a1_p0m2p1 = coh_mg_bload(a1, base + -2 * sy + 1 * sz);
+  const float a0_m2m1p1 = coh_mg_bload(a0, base + -2 + -1 * sy + 1 * sz);
+  const float a0_m1m1p1 = coh_mg_bload(a0, base + -1 + -1 * sy + 1 * sz);
+  const float a1_m1m1p1 = coh_mg_bload(a1, base + -1 + -1 * sy + 1 * sz);
+  const float a2_m1m1p1 = coh_mg_bload(a2, base + -1 + -1 * sy + 1 * sz);
+  const float a3_m1m1p1 = coh_mg_bload(a3, base + -1 + -1 * sy + 1 * sz);
+  const float a4_m1m1p1 = coh_mg_bload(a4, base + -1 + -1 * sy + 1 * sz);
+  const float a5_m1m1p1 = coh_mg_bload(a5, base + -1 + -1 * sy + 1 * sz);
+  const float a6_m1m1p1 = coh_mg_bload(a6, base + -1 + -1 * sy + 1 * sz);
+  const float a7_m1m1p1 = coh_mg_bload(a7, base + -1 + -1 * sy + 1 * sz);
+  const float a8_m1m1p1 = coh_mg_bload(a8, base + -1 + -1 * sy + 1 * sz);
+  const float a9_m1m1p1 = coh_mg_bload(a9, base + -1 + -1 * sy + 1 * sz);
+  const float a10_m1m1p1 = coh_mg_bload(a10, base + -1 + -1 * sy + 1 * sz);
+  const float a11_m1m1p1 = coh_mg_bload(a11, base + -1 + -1 * sy + 1 * sz);
+  const float a12_m1m1p1 = coh_mg_bload(a12, base + -1 + -1 * sy + 1 * sz);
+  const float a12_p0m2p0 = coh_mg_bload(a12, base + -2 * sy);
+  const float a11_p1m2p0 = coh_mg_bload(a11, base + 1 + -2 * sy);
+  const float a10_p2m2p0 = coh_mg_bload(a10, base + 2 + -2 * sy);
+  const float a9_p0m1p0 = coh_mg_bload(a9, base + -1 * sy);
+  const float a8_p1m1p0 = coh_mg_bload(a8, base + 1 + -1 * sy);
+  const float a7_p2m1p0 = coh_mg_bload(a7, base + 2 + -1 * sy);
+  const float a6_p0p0p0 = coh_mg_bload(a6, base + 0);
+  const float a5_p1p0p0 = coh_mg_bload(a5, base + 1);
+  const float a4_p2p0p0 = coh_mg_bload(a4, base + 2);
+  const float a3_p0m2p1 = coh_mg_bload(a3, base + -2 * sy + 1 * sz);
+  const float a2_p1m2p1 = coh_mg_bload(a2, base + 1 + -2 * sy + 1 * sz);
+  const float a1_p2m2p1 = coh_mg_bload(a1, base + 2 + -2 * sy + 1 * sz);
+  const float a0_p0m1p1 = coh_mg_bload(a0, base + -1 * sy + 1 * sz);
+  const float a0_p1m1p1 = coh_mg_bload(a0, base + 1 + -1 * sy + 1 * sz);
+  const float a1_p1m1p1 = coh_mg_bload(a1, base + 1 + -1 * sy + 1 * sz);
+  const float a2_p1m1p1 = coh_mg_bload(a2, base + 1 + -1 * sy + 1 * sz);
+  const float a3_p1m1p1 = coh_mg_bload(a3, base + 1 + -1 * sy + 1 * sz);
+  const float a4_p1m1p1 = coh_mg_bload(a4, base + 1 + -1 * sy + 1 * sz);
+  const float a5_p1m1p1 = coh_mg_bload(a5, base + 1 + -1 * sy + 1 * sz);
+  const float a6_p1m1p1 = coh_mg_bload(a6, base + 1 + -1 * sy + 1 * sz);
+  const float a7_p1m1p1 = coh_mg_bload(a7, base + 1 + -1 * sy + 1 * sz);
+  const float a8_p1m1p1 = coh_mg_bload(a8, base + 1 + -1 * sy + 1 * sz);
+  const float a9_p1m1p1 = coh_mg_bload(a9, base + 1 + -1 * sy + 1 * sz);
+  const float a10_p1m1p1 = coh_mg_bload(a10, base + 1 + -1 * sy + 1 * sz);
+  const float a11_p1m1p1 = coh_mg_bload(a11, base + 1 + -1 * sy + 1 * sz);
+  const float a12_p1m1p1 = coh_mg_bload(a12, base + 1 + -1 * sy + 1 * sz);
+  const float a12_m2p0p0 = coh_mg_bload(a12, base + -2);
+  const float a11_m1p0p0 = coh_mg_bload(a11, base + -1);
+  const float a10_p0p0p0 = coh_mg_bload(a10, base + 0);
+  const float a9_m2p1p0 = coh_mg_bload(a9, base + -2 + 1 * sy);
+  const float a8_m1p1p0 = coh_mg_bload(a8, base + -1 + 1 * sy);
+  const float a7_p0p1p0 = coh_mg_bload(a7, base + 1 * sy);
+  const float a6_m2p2p0 = coh_mg_bload(a6, base + -2 + 2 * sy);
+  const float a5_m1p2p0 = coh_mg_bload(a5, base + -1 + 2 * sy);
+  const float a4_p0p2p0 = coh_mg_bload(a4, base + 2 * sy);
+  const float a3_m2p0p1 = coh_mg_bload(a3, base + -2 + 1 * sz);
+  const float a2_m1p0p1 = coh_mg_bload(a2, base + -1 + 1 * sz);
+  const float a1_p0p0p1 = coh_mg_bload(a1, base + 1 * sz);
+  const float a0_m2p1p1 = coh_mg_bload(a0, base + -2 + 1 * sy + 1 * sz);
+  const float a0_m1p1p1 = coh_mg_bload(a0, base + -1 + 1 * sy + 1 * sz);
+  const float a1_m1p1p1 = coh_mg_bload(a1, base + -1 + 1 * sy + 1 * sz);
+  const float a2_m1p1p1 = coh_mg_bload(a2, base + -1 + 1 * sy + 1 * sz);
+  const float a3_m1p1p1 = coh_mg_bload(a3, base + -1 + 1 * sy + 1 * sz);
+  const float a4_m1p1p1 = coh_mg_bload(a4, base + -1 + 1 * sy + 1 * sz);
+  const float a5_m1p1p1 = coh_mg_bload(a5, base + -1 + 1 * sy + 1 * sz);
+  const float a6_m1p1p1 = coh_mg_bload(a6, base + -1 + 1 * sy + 1 * sz);
+  const float a7_m1p1p1 = coh_mg_bload(a7, base + -1 + 1 * sy + 1 * sz);
+  const float a8_m1p1p1 = coh_mg_bload(a8, base + -1 + 1 * sy + 1 * sz);
+  const float a9_m1p1p1 = coh_mg_bload(a9, base + -1 + 1 * sy + 1 * sz);
+  const float a10_m1p1p1 = coh_mg_bload(a10, base + -1 + 1 * sy + 1 * sz);
+  const float a11_m1p1p1 = coh_mg_bload(a11, base + -1 + 1 * sy + 1 * sz);
+  const float a12_m1p1p1 = coh_mg_bload(a12, base + -1 + 1 * sy + 1 * sz);
+  const float a12_p0p0p0 = coh_mg_bload(a12, base + 0);
+  const float a11_p1p0p0 = coh_mg_bload(a11, base + 1);
+  const float a10_p2p0p0 = coh_mg_bload(a10, base + 2);
+  const float a9_p0p1p0 = coh_mg_bload(a9, base + 1 * sy);
+  const float a8_p1p1p0 = coh_mg_bload(a8, base + 1 + 1 * sy);
+  const float a7_p2p1p0 = coh_mg_bload(a7, base + 2 + 1 * sy);
+  const float a6_p0p2p0 = coh_mg_bload(a6, base + 2 * sy);
+  const float a5_p1p2p0 = coh_mg_bload(a5, base + 1 + 2 * sy);
+  const float a4_p2p2p0 = coh_mg_bload(a4, base + 2 + 2 * sy);
+  const float a3_p0p0p1 = coh_mg_bload(a3, base + 1 * sz);
+  const float a2_p1p0p1 = coh_mg_bload(a2, base + 1 + 1 * sz);
+  const float a1_p2p0p1 = coh_mg_bload(a1, base + 2 + 1 * sz);
+  const float a0_p0p1p1 = coh_mg_bload(a0, base + 1 * sy + 1 * sz);
+  const float a0_p1p1p1 = coh_mg_bload(a0, base + 1 + 1 * sy + 1 * sz);
+  const float a1_p1p1p1 = coh_mg_bload(a1, base + 1 + 1 * sy + 1 * sz);
+  const float a2_p1p1p1 = coh_mg_bload(a2, base + 1 + 1 * sy + 1 * sz);
+  const float a3_p1p1p1 = coh_mg_bload(a3, base + 1 + 1 * sy + 1 * sz);
+  const float a4_p1p1p1 = coh_mg_bload(a4, base + 1 + 1 * sy + 1 * sz);
+  const float a5_p1p1p1 = coh_mg_bload(a5, base + 1 + 1 * sy + 1 * sz);
+  const float a6_p1p1p1 = coh_mg_bload(a6, base + 1 + 1 * sy + 1 * sz);
+  const float a7_p1p1p1 = coh_mg_bload(a7, base + 1 + 1 * sy + 1 * sz);
+  const float a8_p1p1p1 = coh_mg_bload(a8, base + 1 + 1 * sy + 1 * sz);
+  const float a9_p1p1p1 = coh_mg_bload(a9, base + 1 + 1 * sy + 1 * sz);
+  const float a10_p1p1p1 = coh_mg_bload(a10, base + 1 + 1 * sy + 1 * sz);
+  const float a11_p1p1p1 = coh_mg_bload(a11, base + 1 + 1 * sy + 1 * sz);
+  const float a12_p1p1p1 = coh_mg_bload(a12, base + 1 + 1 * sy + 1 * sz);
   const float c_p0p0m1_p0p0m1 =
       fmax(-a12_m1m1m2 + -a11_p0m1m2 + -a10_p1m1m2 + -a9_m1p0m2 + -a8_p0p0m2 + -a7_p1p0m2 +
                -a6_m1p1m2 + -a5_p0p1m2 + -a4_p1p1m2,
@@ -1521,7 +1521,7 @@ __kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, int n
 /* Galerkin product from the finest level: four padded planes (links to +x, +y, +z, and the diagonal
  * excess); U = A P 1 on the fine level. */
 __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __global const float *U,
-                          __global float *Ac, int nx, int ny, int nz, int mx, int my, int mz,
+                          __global ushort *Ac, int nx, int ny, int nz, int mx, int my, int mz,
                           int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -1928,7 +1928,7 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
   const float U_m1p1p1 = U[base + -1 + 1 * sy + 1 * sz];
   const float U_p0p1p1 = U[base + 1 * sy + 1 * sz];
   const float U_p1p1p1 = U[base + 1 + 1 * sy + 1 * sz];
-  Ac[0 * planec + q] =
+  Ac[0 * planec + q] = coh_mg_bf16_of(
       u_p0m1m1 * -lx_p0m1m1 * v_p1p0p0_p1m1m1 + u_p0m1p0 * -lx_p0m1p0 * v_p1p0p0_p1m1p0 +
       u_p0m1p1 * -lx_p0m1p1 * v_p1p0p0_p1m1p1 + u_p0p0m1 * -lx_p0p0m1 * v_p1p0p0_p1p0m1 +
       u_p0p0p0 * -lx_p0p0p0 * v_p1p0p0_p1p0p0 + u_p0p0p1 * -lx_p0p0p1 * v_p1p0p0_p1p0p1 +
@@ -1977,8 +1977,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
       u_p1m1p1 * -lx_p1m1p1 * v_p1p0p0_p2m1p1 + u_p1p0m1 * -lx_p1p0m1 * v_p1p0p0_p2p0m1 +
       u_p1p0p0 * -lx_p1p0p0 * v_p1p0p0_p2p0p0 + u_p1p0p1 * -lx_p1p0p1 * v_p1p0p0_p2p0p1 +
       u_p1p1m1 * -lx_p1p1m1 * v_p1p0p0_p2p1m1 + u_p1p1p0 * -lx_p1p1p0 * v_p1p0p0_p2p1p0 +
-      u_p1p1p1 * -lx_p1p1p1 * v_p1p0p0_p2p1p1;
-  Ac[1 * planec + q] =
+      u_p1p1p1 * -lx_p1p1p1 * v_p1p0p0_p2p1p1);
+  Ac[1 * planec + q] = coh_mg_bf16_of(
       u_p0p1m1 * -lx_m1p1m1 * v_m1p1p0_m1p1m1 + u_p0p1p0 * -lx_m1p1p0 * v_m1p1p0_m1p1p0 +
       u_p0p1p1 * -lx_m1p1p1 * v_m1p1p0_m1p1p1 + u_m1p0m1 * -ly_m1p0m1 * v_m1p1p0_m1p1m1 +
       u_m1p0p0 * -ly_m1p0p0 * v_m1p1p0_m1p1p0 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p0_m1p1p1 +
@@ -1995,8 +1995,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
           v_m1p1p0_m1p1p1 +
       u_m1p1m1 * -ly_m1p1m1 * v_m1p1p0_m1p2m1 + u_m1p1p0 * -ly_m1p1p0 * v_m1p1p0_m1p2p0 +
       u_m1p1p1 * -ly_m1p1p1 * v_m1p1p0_m1p2p1 + u_m1p1m1 * -lx_m2p1m1 * v_m1p1p0_m2p1m1 +
-      u_m1p1p0 * -lx_m2p1p0 * v_m1p1p0_m2p1p0 + u_m1p1p1 * -lx_m2p1p1 * v_m1p1p0_m2p1p1;
-  Ac[2 * planec + q] =
+      u_m1p1p0 * -lx_m2p1p0 * v_m1p1p0_m2p1p0 + u_m1p1p1 * -lx_m2p1p1 * v_m1p1p0_m2p1p1);
+  Ac[2 * planec + q] = coh_mg_bf16_of(
       u_m1p0m1 * -ly_m1p0m1 * v_p0p1p0_m1p1m1 + u_m1p0p0 * -ly_m1p0p0 * v_p0p1p0_m1p1p0 +
       u_m1p0p1 * -ly_m1p0p1 * v_p0p1p0_m1p1p1 +
       u_m1p1m1 *
@@ -2045,8 +2045,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
           (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 + ex_p1p1p1) *
           v_p0p1p0_p1p1p1 +
       u_p1p1m1 * -ly_p1p1m1 * v_p0p1p0_p1p2m1 + u_p1p1p0 * -ly_p1p1p0 * v_p0p1p0_p1p2p0 +
-      u_p1p1p1 * -ly_p1p1p1 * v_p0p1p0_p1p2p1;
-  Ac[3 * planec + q] =
+      u_p1p1p1 * -ly_p1p1p1 * v_p0p1p0_p1p2p1);
+  Ac[3 * planec + q] = coh_mg_bf16_of(
       u_p0p1m1 * -lx_p0p1m1 * v_p1p1p0_p1p1m1 + u_p0p1p0 * -lx_p0p1p0 * v_p1p1p0_p1p1p0 +
       u_p0p1p1 * -lx_p0p1p1 * v_p1p1p0_p1p1p1 + u_p1p0m1 * -ly_p1p0m1 * v_p1p1p0_p1p1m1 +
       u_p1p0p0 * -ly_p1p0p0 * v_p1p1p0_p1p1p0 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p0_p1p1p1 +
@@ -2063,16 +2063,16 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
           v_p1p1p0_p1p1p1 +
       u_p1p1m1 * -ly_p1p1m1 * v_p1p1p0_p1p2m1 + u_p1p1p0 * -ly_p1p1p0 * v_p1p1p0_p1p2p0 +
       u_p1p1p1 * -ly_p1p1p1 * v_p1p1p0_p1p2p1 + u_p1p1m1 * -lx_p1p1m1 * v_p1p1p0_p2p1m1 +
-      u_p1p1p0 * -lx_p1p1p0 * v_p1p1p0_p2p1p0 + u_p1p1p1 * -lx_p1p1p1 * v_p1p1p0_p2p1p1;
-  Ac[4 * planec + q] =
+      u_p1p1p0 * -lx_p1p1p0 * v_p1p1p0_p2p1p0 + u_p1p1p1 * -lx_p1p1p1 * v_p1p1p0_p2p1p1);
+  Ac[4 * planec + q] = coh_mg_bf16_of(
       u_p0m1p1 * -lx_m1m1p1 * v_m1m1p1_m1m1p1 + u_m1p0p1 * -ly_m1m1p1 * v_m1m1p1_m1m1p1 +
       u_m1m1p0 * -lz_m1m1p0 * v_m1m1p1_m1m1p1 +
       u_m1m1p1 *
           (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 + ex_m1m1p1) *
           v_m1m1p1_m1m1p1 +
       u_m1m1p1 * -lz_m1m1p1 * v_m1m1p1_m1m1p2 + u_m1m1p1 * -ly_m1m2p1 * v_m1m1p1_m1m2p1 +
-      u_m1m1p1 * -lx_m2m1p1 * v_m1m1p1_m2m1p1;
-  Ac[5 * planec + q] =
+      u_m1m1p1 * -lx_m2m1p1 * v_m1m1p1_m2m1p1);
+  Ac[5 * planec + q] = coh_mg_bf16_of(
       u_m1p0p1 * -ly_m1m1p1 * v_p0m1p1_m1m1p1 + u_m1m1p0 * -lz_m1m1p0 * v_p0m1p1_m1m1p1 +
       u_m1m1p1 *
           (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 + ex_m1m1p1) *
@@ -2089,16 +2089,16 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
       u_p1m1p1 *
           (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 + ex_p1m1p1) *
           v_p0m1p1_p1m1p1 +
-      u_p1m1p1 * -lz_p1m1p1 * v_p0m1p1_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p0m1p1_p1m2p1;
-  Ac[6 * planec + q] =
+      u_p1m1p1 * -lz_p1m1p1 * v_p0m1p1_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p0m1p1_p1m2p1);
+  Ac[6 * planec + q] = coh_mg_bf16_of(
       u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1_p1m1p1 + u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1_p1m1p1 +
       u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1_p1m1p1 +
       u_p1m1p1 *
           (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 + ex_p1m1p1) *
           v_p1m1p1_p1m1p1 +
       u_p1m1p1 * -lz_p1m1p1 * v_p1m1p1_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p1m1p1_p1m2p1 +
-      u_p1m1p1 * -lx_p1m1p1 * v_p1m1p1_p2m1p1;
-  Ac[7 * planec + q] =
+      u_p1m1p1 * -lx_p1m1p1 * v_p1m1p1_p2m1p1);
+  Ac[7 * planec + q] = coh_mg_bf16_of(
       u_p0m1p1 * -lx_m1m1p1 * v_m1p0p1_m1m1p1 + u_p0p0p1 * -lx_m1p0p1 * v_m1p0p1_m1p0p1 +
       u_p0p1p1 * -lx_m1p1p1 * v_m1p0p1_m1p1p1 + u_m1m1p0 * -lz_m1m1p0 * v_m1p0p1_m1m1p1 +
       u_m1m1p1 *
@@ -2115,8 +2115,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
           (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 + ex_m1p1p1) *
           v_m1p0p1_m1p1p1 +
       u_m1p1p1 * -lz_m1p1p1 * v_m1p0p1_m1p1p2 + u_m1m1p1 * -lx_m2m1p1 * v_m1p0p1_m2m1p1 +
-      u_m1p0p1 * -lx_m2p0p1 * v_m1p0p1_m2p0p1 + u_m1p1p1 * -lx_m2p1p1 * v_m1p0p1_m2p1p1;
-  Ac[8 * planec + q] =
+      u_m1p0p1 * -lx_m2p0p1 * v_m1p0p1_m2p0p1 + u_m1p1p1 * -lx_m2p1p1 * v_m1p0p1_m2p1p1);
+  Ac[8 * planec + q] = coh_mg_bf16_of(
       u_m1m1p0 * -lz_m1m1p0 * v_p0p0p1_m1m1p1 +
       u_m1m1p1 *
           (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 + ex_m1m1p1) *
@@ -2165,8 +2165,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
       u_p1p1p1 *
           (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 + ex_p1p1p1) *
           v_p0p0p1_p1p1p1 +
-      u_p1p1p1 * -lz_p1p1p1 * v_p0p0p1_p1p1p2;
-  Ac[9 * planec + q] =
+      u_p1p1p1 * -lz_p1p1p1 * v_p0p0p1_p1p1p2);
+  Ac[9 * planec + q] = coh_mg_bf16_of(
       u_p0m1p1 * -lx_p0m1p1 * v_p1p0p1_p1m1p1 + u_p0p0p1 * -lx_p0p0p1 * v_p1p0p1_p1p0p1 +
       u_p0p1p1 * -lx_p0p1p1 * v_p1p0p1_p1p1p1 + u_p1m1p0 * -lz_p1m1p0 * v_p1p0p1_p1m1p1 +
       u_p1m1p1 *
@@ -2183,16 +2183,16 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
           (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 + ex_p1p1p1) *
           v_p1p0p1_p1p1p1 +
       u_p1p1p1 * -lz_p1p1p1 * v_p1p0p1_p1p1p2 + u_p1m1p1 * -lx_p1m1p1 * v_p1p0p1_p2m1p1 +
-      u_p1p0p1 * -lx_p1p0p1 * v_p1p0p1_p2p0p1 + u_p1p1p1 * -lx_p1p1p1 * v_p1p0p1_p2p1p1;
-  Ac[10 * planec + q] =
+      u_p1p0p1 * -lx_p1p0p1 * v_p1p0p1_p2p0p1 + u_p1p1p1 * -lx_p1p1p1 * v_p1p0p1_p2p1p1);
+  Ac[10 * planec + q] = coh_mg_bf16_of(
       u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1_m1p1p1 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1_m1p1p1 +
       u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1_m1p1p1 +
       u_m1p1p1 *
           (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 + ex_m1p1p1) *
           v_m1p1p1_m1p1p1 +
       u_m1p1p1 * -lz_m1p1p1 * v_m1p1p1_m1p1p2 + u_m1p1p1 * -ly_m1p1p1 * v_m1p1p1_m1p2p1 +
-      u_m1p1p1 * -lx_m2p1p1 * v_m1p1p1_m2p1p1;
-  Ac[11 * planec + q] =
+      u_m1p1p1 * -lx_m2p1p1 * v_m1p1p1_m2p1p1);
+  Ac[11 * planec + q] = coh_mg_bf16_of(
       u_m1p0p1 * -ly_m1p0p1 * v_p0p1p1_m1p1p1 + u_m1p1p0 * -lz_m1p1p0 * v_p0p1p1_m1p1p1 +
       u_m1p1p1 *
           (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 + ex_m1p1p1) *
@@ -2209,16 +2209,16 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
       u_p1p1p1 *
           (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 + ex_p1p1p1) *
           v_p0p1p1_p1p1p1 +
-      u_p1p1p1 * -lz_p1p1p1 * v_p0p1p1_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p0p1p1_p1p2p1;
-  Ac[12 * planec + q] =
+      u_p1p1p1 * -lz_p1p1p1 * v_p0p1p1_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p0p1p1_p1p2p1);
+  Ac[12 * planec + q] = coh_mg_bf16_of(
       u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1_p1p1p1 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1_p1p1p1 +
       u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1_p1p1p1 +
       u_p1p1p1 *
           (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 + ex_p1p1p1) *
           v_p1p1p1_p1p1p1 +
       u_p1p1p1 * -lz_p1p1p1 * v_p1p1p1_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p1p1p1_p1p2p1 +
-      u_p1p1p1 * -lx_p1p1p1 * v_p1p1p1_p2p1p1;
-  Ac[13 * planec + q] =
+      u_p1p1p1 * -lx_p1p1p1 * v_p1p1p1_p2p1p1);
+  ((__global float *)Ac)[COH_MG_ROWSUM_AT(planec) + q] =
       u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
       u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
       u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +
@@ -2229,8 +2229,8 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
 }
 
 /* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the fine level. */
-__kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
-                           __global const float *U, __global float *Ac, int nx, int ny, int nz,
+__kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W,
+                           __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
                            int mx, int my, int mz, int cx, int cy, int cz) {
   const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
   if (I >= mx || J >= my || K >= mz) return;
@@ -2241,20 +2241,20 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
             fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I + mx * (J + my * K);
-  __global const float *a0 = Af + 0 * planef;
-  __global const float *a1 = Af + 1 * planef;
-  __global const float *a2 = Af + 2 * planef;
-  __global const float *a3 = Af + 3 * planef;
-  __global const float *a4 = Af + 4 * planef;
-  __global const float *a5 = Af + 5 * planef;
-  __global const float *a6 = Af + 6 * planef;
-  __global const float *a7 = Af + 7 * planef;
-  __global const float *a8 = Af + 8 * planef;
-  __global const float *a9 = Af + 9 * planef;
-  __global const float *a10 = Af + 10 * planef;
-  __global const float *a11 = Af + 11 * planef;
-  __global const float *a12 = Af + 12 * planef;
-  __global const float *a13 = Af + 13 * planef;
+  __global const ushort *a0 = Af + 0 * planef;
+  __global const ushort *a1 = Af + 1 * planef;
+  __global const ushort *a2 = Af + 2 * planef;
+  __global const ushort *a3 = Af + 3 * planef;
+  __global const ushort *a4 = Af + 4 * planef;
+  __global const ushort *a5 = Af + 5 * planef;
+  __global const ushort *a6 = Af + 6 * planef;
+  __global const ushort *a7 = Af + 7 * planef;
+  __global const ushort *a8 = Af + 8 * planef;
+  __global const ushort *a9 = Af + 9 * planef;
+  __global const ushort *a10 = Af + 10 * planef;
+  __global const ushort *a11 = Af + 11 * planef;
+  __global const ushort *a12 = Af + 12 * planef;
+  __global const float *a13 = (__global const float *)Af + COH_MG_ROWSUM_AT(planef);
   const float u_m1m1m1 = coh_mg_wload(W, 0 * planec + q);
   const float u_p0m1m1 = coh_mg_wload(W, 1 * planec + q);
   const float u_p1m1m1 = coh_mg_wload(W, 2 * planec + q);
@@ -2588,464 +2588,464 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p1);
   const float v_p1p1p1_p2p2p2 =
       coh_mg_wget(W, planec, q + 1 + 1 * mx + 1 * mx * my, bx_p1_p2, by_p1_p2, bz_p1_p2);
-  const float a0_p0m1m1 = a0[base + -1 * sy + -1 * sz];
-  const float a9_p0m1m1 = a9[base + -1 * sy + -1 * sz];
-  const float a7_p1m1m1 = a7[base + 1 + -1 * sy + -1 * sz];
-  const float a0_p0m1p0 = a0[base + -1 * sy];
-  const float a9_p0m1p0 = a9[base + -1 * sy];
-  const float a7_p1m1p0 = a7[base + 1 + -1 * sy];
-  const float a0_p0m1p1 = a0[base + -1 * sy + 1 * sz];
-  const float a3_p0m1m1 = a3[base + -1 * sy + -1 * sz];
-  const float a12_p0m1m1 = a12[base + -1 * sy + -1 * sz];
-  const float a4_p1p0m1 = a4[base + 1 + -1 * sz];
-  const float a3_p0m1p0 = a3[base + -1 * sy];
-  const float a12_p0m1p0 = a12[base + -1 * sy];
-  const float a4_p1p0p0 = a4[base + 1];
-  const float a3_p0m1p1 = a3[base + -1 * sy + 1 * sz];
-  const float a1_p1m1m1 = a1[base + 1 + -1 * sy + -1 * sz];
-  const float a6_p0p0m1 = a6[base + -1 * sz];
-  const float a10_p1m1m1 = a10[base + 1 + -1 * sy + -1 * sz];
-  const float a1_p1m1p0 = a1[base + 1 + -1 * sy];
-  const float a6_p0p0p0 = a6[base + 0];
-  const float a10_p1m1p0 = a10[base + 1 + -1 * sy];
-  const float a1_p1m1p1 = a1[base + 1 + -1 * sy + 1 * sz];
-  const float a0_p0p0m1 = a0[base + -1 * sz];
-  const float a9_p0p0m1 = a9[base + -1 * sz];
-  const float a7_p1p0m1 = a7[base + 1 + -1 * sz];
-  const float a0_p0p0p0 = a0[base + 0];
-  const float a9_p0p0p0 = a9[base + 0];
-  const float a7_p1p0p0 = a7[base + 1];
-  const float a0_p0p0p1 = a0[base + 1 * sz];
-  const float a3_p0p0m1 = a3[base + -1 * sz];
-  const float a12_p0p0m1 = a12[base + -1 * sz];
-  const float a4_p1p1m1 = a4[base + 1 + 1 * sy + -1 * sz];
-  const float a3_p0p0p0 = a3[base + 0];
-  const float a12_p0p0p0 = a12[base + 0];
-  const float a4_p1p1p0 = a4[base + 1 + 1 * sy];
-  const float a3_p0p0p1 = a3[base + 1 * sz];
-  const float a1_p1p0m1 = a1[base + 1 + -1 * sz];
-  const float a6_p0p1m1 = a6[base + 1 * sy + -1 * sz];
-  const float a10_p1p0m1 = a10[base + 1 + -1 * sz];
-  const float a1_p1p0p0 = a1[base + 1];
-  const float a6_p0p1p0 = a6[base + 1 * sy];
-  const float a10_p1p0p0 = a10[base + 1];
-  const float a1_p1p0p1 = a1[base + 1 + 1 * sz];
-  const float a0_p0p1m1 = a0[base + 1 * sy + -1 * sz];
-  const float a9_p0p1m1 = a9[base + 1 * sy + -1 * sz];
-  const float a7_p1p1m1 = a7[base + 1 + 1 * sy + -1 * sz];
-  const float a0_p0p1p0 = a0[base + 1 * sy];
-  const float a9_p0p1p0 = a9[base + 1 * sy];
-  const float a7_p1p1p0 = a7[base + 1 + 1 * sy];
-  const float a0_p0p1p1 = a0[base + 1 * sy + 1 * sz];
-  const float a12_p0m2m2 = a12[base + -2 * sy + -2 * sz];
-  const float a11_p1m2m2 = a11[base + 1 + -2 * sy + -2 * sz];
-  const float a10_p2m2m2 = a10[base + 2 + -2 * sy + -2 * sz];
-  const float a9_p0m1m2 = a9[base + -1 * sy + -2 * sz];
-  const float a8_p1m1m2 = a8[base + 1 + -1 * sy + -2 * sz];
-  const float a7_p2m1m2 = a7[base + 2 + -1 * sy + -2 * sz];
-  const float a6_p0p0m2 = a6[base + -2 * sz];
-  const float a5_p1p0m2 = a5[base + 1 + -2 * sz];
-  const float a4_p2p0m2 = a4[base + 2 + -2 * sz];
-  const float a3_p0m2m1 = a3[base + -2 * sy + -1 * sz];
-  const float a2_p1m2m1 = a2[base + 1 + -2 * sy + -1 * sz];
-  const float a1_p2m2m1 = a1[base + 2 + -2 * sy + -1 * sz];
-  const float a0_p1m1m1 = a0[base + 1 + -1 * sy + -1 * sz];
-  const float a2_p1m1m1 = a2[base + 1 + -1 * sy + -1 * sz];
-  const float a3_p1m1m1 = a3[base + 1 + -1 * sy + -1 * sz];
-  const float a4_p1m1m1 = a4[base + 1 + -1 * sy + -1 * sz];
-  const float a5_p1m1m1 = a5[base + 1 + -1 * sy + -1 * sz];
-  const float a6_p1m1m1 = a6[base + 1 + -1 * sy + -1 * sz];
-  const float a8_p1m1m1 = a8[base + 1 + -1 * sy + -1 * sz];
-  const float a9_p1m1m1 = a9[base + 1 + -1 * sy + -1 * sz];
-  const float a11_p1m1m1 = a11[base + 1 + -1 * sy + -1 * sz];
-  const float a12_p1m1m1 = a12[base + 1 + -1 * sy + -1 * sz];
+  const float a0_p0m1m1 = coh_mg_bload(a0, base + -1 * sy + -1 * sz);
+  const float a9_p0m1m1 = coh_mg_bload(a9, base + -1 * sy + -1 * sz);
+  const float a7_p1m1m1 = coh_mg_bload(a7, base + 1 + -1 * sy + -1 * sz);
+  const float a0_p0m1p0 = coh_mg_bload(a0, base + -1 * sy);
+  const float a9_p0m1p0 = coh_mg_bload(a9, base + -1 * sy);
+  const float a7_p1m1p0 = coh_mg_bload(a7, base + 1 + -1 * sy);
+  const float a0_p0m1p1 = coh_mg_bload(a0, base + -1 * sy + 1 * sz);
+  const float a3_p0m1m1 = coh_mg_bload(a3, base + -1 * sy + -1 * sz);
+  const float a12_p0m1m1 = coh_mg_bload(a12, base + -1 * sy + -1 * sz);
+  const float a4_p1p0m1 = coh_mg_bload(a4, base + 1 + -1 * sz);
+  const float a3_p0m1p0 = coh_mg_bload(a3, base + -1 * sy);
+  const float a12_p0m1p0 = coh_mg_bload(a12, base + -1 * sy);
+  const float a4_p1p0p0 = coh_mg_bload(a4, base + 1);
+  const float a3_p0m1p1 = coh_mg_bload(a3, base + -1 * sy + 1 * sz);
+  const float a1_p1m1m1 = coh_mg_bload(a1, base + 1 + -1 * sy + -1 * sz);
+  const float a6_p0p0m1 = coh_mg_bload(a6, base + -1 * sz);
+  const float a10_p1m1m1 = coh_mg_bload(a10, base + 1 + -1 * sy + -1 * sz);
+  const float a1_p1m1p0 = coh_mg_bload(a1, base + 1 + -1 * sy);
+  const float a6_p0p0p0 = coh_mg_bload(a6, base + 0);
+  const float a10_p1m1p0 = coh_mg_bload(a10, base + 1 + -1 * sy);
+  const float a1_p1m1p1 = coh_mg_bload(a1, base + 1 + -1 * sy + 1 * sz);
+  const float a0_p0p0m1 = coh_mg_bload(a0, base + -1 * sz);
+  const float a9_p0p0m1 = coh_mg_bload(a9, base + -1 * sz);
+  const float a7_p1p0m1 = coh_mg_bload(a7, base + 1 + -1 * sz);
+  const float a0_p0p0p0 = coh_mg_bload(a0, base + 0);
+  const float a9_p0p0p0 = coh_mg_bload(a9, base + 0);
+  const float a7_p1p0p0 = coh_mg_bload(a7, base + 1);
+  const float a0_p0p0p1 = coh_mg_bload(a0, base + 1 * sz);
+  const float a3_p0p0m1 = coh_mg_bload(a3, base + -1 * sz);
+  const float a12_p0p0m1 = coh_mg_bload(a12, base + -1 * sz);
+  const float a4_p1p1m1 = coh_mg_bload(a4, base + 1 + 1 * sy + -1 * sz);
+  const float a3_p0p0p0 = coh_mg_bload(a3, base + 0);
+  const float a12_p0p0p0 = coh_mg_bload(a12, base + 0);
+  const float a4_p1p1p0 = coh_mg_bload(a4, base + 1 + 1 * sy);
+  const float a3_p0p0p1 = coh_mg_bload(a3, base + 1 * sz);
+  const float a1_p1p0m1 = coh_mg_bload(a1, base + 1 + -1 * sz);
+  const float a6_p0p1m1 = coh_mg_bload(a6, base + 1 * sy + -1 * sz);
+  const float a10_p1p0m1 = coh_mg_bload(a10, base + 1 + -1 * sz);
+  const float a1_p1p0p0 = coh_mg_bload(a1, base + 1);
+  const float a6_p0p1p0 = coh_mg_bload(a6, base + 1 * sy);
+  const float a10_p1p0p0 = coh_mg_bload(a10, base + 1);
+  const float a1_p1p0p1 = coh_mg_bload(a1, base + 1 + 1 * sz);
+  const float a0_p0p1m1 = coh_mg_bload(a0, base + 1 * sy + -1 * sz);
+  const float a9_p0p1m1 = coh_mg_bload(a9, base + 1 * sy + -1 * sz);
+  const float a7_p1p1m1 = coh_mg_bload(a7, base + 1 + 1 * sy + -1 * sz);
+  const float a0_p0p1p0 = coh_mg_bload(a0, base + 1 * sy);
+  const float a9_p0p1p0 = coh_mg_bload(a9, base + 1 * sy);
+  const float a7_p1p1p0 = coh_mg_bload(a7, base + 1 + 1 * sy);
+  const float a0_p0p1p1 = coh_mg_bload(a0, base + 1 * sy + 1 * sz);
+  const float a12_p0m2m2 = coh_mg_bload(a12, base + -2 * sy + -2 * sz);
+  const float a11_p1m2m2 = coh_mg_bload(a11, base + 1 + -2 * sy + -2 * sz);
+  const float a10_p2m2m2 = coh_mg_bload(a10, base + 2 + -2 * sy + -2 * sz);
+  const float a9_p0m1m2 = coh_mg_bload(a9, base + -1 * sy + -2 * sz);
+  const float a8_p1m1m2 = coh_mg_bload(a8, base + 1 + -1 * sy + -2 * sz);
+  const float a7_p2m1m2 = coh_mg_bload(a7, base + 2 + -1 * sy + -2 * sz);
+  const float a6_p0p0m2 = coh_mg_bload(a6, base + -2 * sz);
+  const float a5_p1p0m2 = coh_mg_bload(a5, base + 1 + -2 * sz);
+  const float a4_p2p0m2 = coh_mg_bload(a4, base + 2 + -2 * sz);
+  const float a3_p0m2m1 = coh_mg_bload(a3, base + -2 * sy + -1 * sz);
+  const float a2_p1m2m1 = coh_mg_bload(a2, base + 1 + -2 * sy + -1 * sz);
+  const float a1_p2m2m1 = coh_mg_bload(a1, base + 2 + -2 * sy + -1 * sz);
+  const float a0_p1m1m1 = coh_mg_bload(a0, base + 1 + -1 * sy + -1 * sz);
+  const float a2_p1m1m1 = coh_mg_bload(a2, base + 1 + -1 * sy + -1 * sz);
+  const float a3_p1m1m1 = coh_mg_bload(a3, base + 1 + -1 * sy + -1 * sz);
+  const float a4_p1m1m1 = coh_mg_bload(a4, base + 1 + -1 * sy + -1 * sz);
+  const float a5_p1m1m1 = coh_mg_bload(a5, base + 1 + -1 * sy + -1 * sz);
+  const float a6_p1m1m1 = coh_mg_bload(a6, base + 1 + -1 * sy + -1 * sz);
+  const float a8_p1m1m1 = coh_mg_bload(a8, base + 1 + -1 * sy + -1 * sz);
+  const float a9_p1m1m1 = coh_mg_bload(a9, base + 1 + -1 * sy + -1 * sz);
+  const float a11_p1m1m1 = coh_mg_bload(a11, base + 1 + -1 * sy + -1 * sz);
+  const float a12_p1m1m1 = coh_mg_bload(a12, base + 1 + -1 * sy + -1 * sz);
   const float a13_p1m1m1 = a13[base + 1 + -1 * sy + -1 * sz];
-  const float a12_p0m2m1 = a12[base + -2 * sy + -1 * sz];
-  const float a11_p1m2m1 = a11[base + 1 + -2 * sy + -1 * sz];
-  const float a10_p2m2m1 = a10[base + 2 + -2 * sy + -1 * sz];
-  const float a7_p2m1m1 = a7[base + 2 + -1 * sy + -1 * sz];
-  const float a5_p1p0m1 = a5[base + 1 + -1 * sz];
-  const float a4_p2p0m1 = a4[base + 2 + -1 * sz];
-  const float a3_p0m2p0 = a3[base + -2 * sy];
-  const float a2_p1m2p0 = a2[base + 1 + -2 * sy];
-  const float a1_p2m2p0 = a1[base + 2 + -2 * sy];
-  const float a0_p1m1p0 = a0[base + 1 + -1 * sy];
-  const float a2_p1m1p0 = a2[base + 1 + -1 * sy];
-  const float a3_p1m1p0 = a3[base + 1 + -1 * sy];
-  const float a4_p1m1p0 = a4[base + 1 + -1 * sy];
-  const float a5_p1m1p0 = a5[base + 1 + -1 * sy];
-  const float a6_p1m1p0 = a6[base + 1 + -1 * sy];
-  const float a8_p1m1p0 = a8[base + 1 + -1 * sy];
-  const float a9_p1m1p0 = a9[base + 1 + -1 * sy];
-  const float a11_p1m1p0 = a11[base + 1 + -1 * sy];
-  const float a12_p1m1p0 = a12[base + 1 + -1 * sy];
+  const float a12_p0m2m1 = coh_mg_bload(a12, base + -2 * sy + -1 * sz);
+  const float a11_p1m2m1 = coh_mg_bload(a11, base + 1 + -2 * sy + -1 * sz);
+  const float a10_p2m2m1 = coh_mg_bload(a10, base + 2 + -2 * sy + -1 * sz);
+  const float a7_p2m1m1 = coh_mg_bload(a7, base + 2 + -1 * sy + -1 * sz);
+  const float a5_p1p0m1 = coh_mg_bload(a5, base + 1 + -1 * sz);
+  const float a4_p2p0m1 = coh_mg_bload(a4, base + 2 + -1 * sz);
+  const float a3_p0m2p0 = coh_mg_bload(a3, base + -2 * sy);
+  const float a2_p1m2p0 = coh_mg_bload(a2, base + 1 + -2 * sy);
+  const float a1_p2m2p0 = coh_mg_bload(a1, base + 2 + -2 * sy);
+  const float a0_p1m1p0 = coh_mg_bload(a0, base + 1 + -1 * sy);
+  const float a2_p1m1p0 = coh_mg_bload(a2, base + 1 + -1 * sy);
+  const float a3_p1m1p0 = coh_mg_bload(a3, base + 1 + -1 * sy);
+  const float a4_p1m1p0 = coh_mg_bload(a4, base + 1 + -1 * sy);
+  const float a5_p1m1p0 = coh_mg_bload(a5, base + 1 + -1 * sy);
+  const float a6_p1m1p0 = coh_mg_bload(a6, base + 1 + -1 * sy);
+  const float a8_p1m1p0 = coh_mg_bload(a8, base + 1 + -1 * sy);
+  const float a9_p1m1p0 = coh_mg_bload(a9, base + 1 + -1 * sy);
+  const float a11_p1m1p0 = coh_mg_bload(a11, base + 1 + -1 * sy);
+  const float a12_p1m1p0 = coh_mg_bload(a12, base + 1 + -1 * sy);
   const float a13_p1m1p0 = a13[base + 1 + -1 * sy];
-  const float a12_p0m2p0 = a12[base + -2 * sy];
-  const float a11_p1m2p0 = a11[base + 1 + -2 * sy];
-  const float a10_p2m2p0 = a10[base + 2 + -2 * sy];
-  const float a7_p2m1p0 = a7[base + 2 + -1 * sy];
-  const float a5_p1p0p0 = a5[base + 1];
-  const float a4_p2p0p0 = a4[base + 2];
-  const float a3_p0m2p1 = a3[base + -2 * sy + 1 * sz];
-  const float a2_p1m2p1 = a2[base + 1 + -2 * sy + 1 * sz];
-  const float a1_p2m2p1 = a1[base + 2 + -2 * sy + 1 * sz];
-  const float a0_p1m1p1 = a0[base + 1 + -1 * sy + 1 * sz];
-  const float a2_p1m1p1 = a2[base + 1 + -1 * sy + 1 * sz];
-  const float a3_p1m1p1 = a3[base + 1 + -1 * sy + 1 * sz];
-  const float a4_p1m1p1 = a4[base + 1 + -1 * sy + 1 * sz];
-  const float a5_p1m1p1 = a5[base + 1 + -1 * sy + 1 * sz];
-  const float a6_p1m1p1 = a6[base + 1 + -1 * sy + 1 * sz];
-  const float a7_p1m1p1 = a7[base + 1 + -1 * sy + 1 * sz];
-  const float a8_p1m1p1 = a8[base + 1 + -1 * sy + 1 * sz];
-  const float a9_p1m1p1 = a9[base + 1 + -1 * sy + 1 * sz];
-  const float a10_p1m1p1 = a10[base + 1 + -1 * sy + 1 * sz];
-  const float a11_p1m1p1 = a11[base + 1 + -1 * sy + 1 * sz];
-  const float a12_p1m1p1 = a12[base + 1 + -1 * sy + 1 * sz];
+  const float a12_p0m2p0 = coh_mg_bload(a12, base + -2 * sy);
+  const float a11_p1m2p0 = coh_mg_bload(a11, base + 1 + -2 * sy);
+  const float a10_p2m2p0 = coh_mg_bload(a10, base + 2 + -2 * sy);
+  const float a7_p2m1p0 = coh_mg_bload(a7, base + 2 + -1 * sy);
+  const float a5_p1p0p0 = coh_mg_bload(a5, base + 1);
+  const float a4_p2p0p0 = coh_mg_bload(a4, base + 2);
+  const float a3_p0m2p1 = coh_mg_bload(a3, base + -2 * sy + 1 * sz);
+  const float a2_p1m2p1 = coh_mg_bload(a2, base + 1 + -2 * sy + 1 * sz);
+  const float a1_p2m2p1 = coh_mg_bload(a1, base + 2 + -2 * sy + 1 * sz);
+  const float a0_p1m1p1 = coh_mg_bload(a0, base + 1 + -1 * sy + 1 * sz);
+  const float a2_p1m1p1 = coh_mg_bload(a2, base + 1 + -1 * sy + 1 * sz);
+  const float a3_p1m1p1 = coh_mg_bload(a3, base + 1 + -1 * sy + 1 * sz);
+  const float a4_p1m1p1 = coh_mg_bload(a4, base + 1 + -1 * sy + 1 * sz);
+  const float a5_p1m1p1 = coh_mg_bload(a5, base + 1 + -1 * sy + 1 * sz);
+  const float a6_p1m1p1 = coh_mg_bload(a6, base + 1 + -1 * sy + 1 * sz);
+  const float a7_p1m1p1 = coh_mg_bload(a7, base + 1 + -1 * sy + 1 * sz);
+  const float a8_p1m1p1 = coh_mg_bload(a8, base + 1 + -1 * sy + 1 * sz);
+  const float a9_p1m1p1 = coh_mg_bload(a9, base + 1 + -1 * sy + 1 * sz);
+  const float a10_p1m1p1 = coh_mg_bload(a10, base + 1 + -1 * sy + 1 * sz);
+  const float a11_p1m1p1 = coh_mg_bload(a11, base + 1 + -1 * sy + 1 * sz);
+  const float a12_p1m1p1 = coh_mg_bload(a12, base + 1 + -1 * sy + 1 * sz);
   const float a13_p1m1p1 = a13[base + 1 + -1 * sy + 1 * sz];
-  const float a12_p0m1m2 = a12[base + -1 * sy + -2 * sz];
-  const float a11_p1m1m2 = a11[base + 1 + -1 * sy + -2 * sz];
-  const float a10_p2m1m2 = a10[base + 2 + -1 * sy + -2 * sz];
-  const float a9_p0p0m2 = a9[base + -2 * sz];
-  const float a8_p1p0m2 = a8[base + 1 + -2 * sz];
-  const float a7_p2p0m2 = a7[base + 2 + -2 * sz];
-  const float a6_p0p1m2 = a6[base + 1 * sy + -2 * sz];
-  const float a5_p1p1m2 = a5[base + 1 + 1 * sy + -2 * sz];
-  const float a4_p2p1m2 = a4[base + 2 + 1 * sy + -2 * sz];
-  const float a1_p2m1m1 = a1[base + 2 + -1 * sy + -1 * sz];
-  const float a0_p1p0m1 = a0[base + 1 + -1 * sz];
-  const float a2_p1p0m1 = a2[base + 1 + -1 * sz];
-  const float a3_p1p0m1 = a3[base + 1 + -1 * sz];
-  const float a6_p1p0m1 = a6[base + 1 + -1 * sz];
-  const float a8_p1p0m1 = a8[base + 1 + -1 * sz];
-  const float a9_p1p0m1 = a9[base + 1 + -1 * sz];
-  const float a11_p1p0m1 = a11[base + 1 + -1 * sz];
-  const float a12_p1p0m1 = a12[base + 1 + -1 * sz];
+  const float a12_p0m1m2 = coh_mg_bload(a12, base + -1 * sy + -2 * sz);
+  const float a11_p1m1m2 = coh_mg_bload(a11, base + 1 + -1 * sy + -2 * sz);
+  const float a10_p2m1m2 = coh_mg_bload(a10, base + 2 + -1 * sy + -2 * sz);
+  const float a9_p0p0m2 = coh_mg_bload(a9, base + -2 * sz);
+  const float a8_p1p0m2 = coh_mg_bload(a8, base + 1 + -2 * sz);
+  const float a7_p2p0m2 = coh_mg_bload(a7, base + 2 + -2 * sz);
+  const float a6_p0p1m2 = coh_mg_bload(a6, base + 1 * sy + -2 * sz);
+  const float a5_p1p1m2 = coh_mg_bload(a5, base + 1 + 1 * sy + -2 * sz);
+  const float a4_p2p1m2 = coh_mg_bload(a4, base + 2 + 1 * sy + -2 * sz);
+  const float a1_p2m1m1 = coh_mg_bload(a1, base + 2 + -1 * sy + -1 * sz);
+  const float a0_p1p0m1 = coh_mg_bload(a0, base + 1 + -1 * sz);
+  const float a2_p1p0m1 = coh_mg_bload(a2, base + 1 + -1 * sz);
+  const float a3_p1p0m1 = coh_mg_bload(a3, base + 1 + -1 * sz);
+  const float a6_p1p0m1 = coh_mg_bload(a6, base + 1 + -1 * sz);
+  const float a8_p1p0m1 = coh_mg_bload(a8, base + 1 + -1 * sz);
+  const float a9_p1p0m1 = coh_mg_bload(a9, base + 1 + -1 * sz);
+  const float a11_p1p0m1 = coh_mg_bload(a11, base + 1 + -1 * sz);
+  const float a12_p1p0m1 = coh_mg_bload(a12, base + 1 + -1 * sz);
   const float a13_p1p0m1 = a13[base + 1 + -1 * sz];
-  const float a10_p2m1m1 = a10[base + 2 + -1 * sy + -1 * sz];
-  const float a7_p2p0m1 = a7[base + 2 + -1 * sz];
-  const float a5_p1p1m1 = a5[base + 1 + 1 * sy + -1 * sz];
-  const float a4_p2p1m1 = a4[base + 2 + 1 * sy + -1 * sz];
-  const float a1_p2m1p0 = a1[base + 2 + -1 * sy];
-  const float a0_p1p0p0 = a0[base + 1];
-  const float a2_p1p0p0 = a2[base + 1];
-  const float a3_p1p0p0 = a3[base + 1];
-  const float a6_p1p0p0 = a6[base + 1];
-  const float a8_p1p0p0 = a8[base + 1];
-  const float a9_p1p0p0 = a9[base + 1];
-  const float a11_p1p0p0 = a11[base + 1];
-  const float a12_p1p0p0 = a12[base + 1];
+  const float a10_p2m1m1 = coh_mg_bload(a10, base + 2 + -1 * sy + -1 * sz);
+  const float a7_p2p0m1 = coh_mg_bload(a7, base + 2 + -1 * sz);
+  const float a5_p1p1m1 = coh_mg_bload(a5, base + 1 + 1 * sy + -1 * sz);
+  const float a4_p2p1m1 = coh_mg_bload(a4, base + 2 + 1 * sy + -1 * sz);
+  const float a1_p2m1p0 = coh_mg_bload(a1, base + 2 + -1 * sy);
+  const float a0_p1p0p0 = coh_mg_bload(a0, base + 1);
+  const float a2_p1p0p0 = coh_mg_bload(a2, base + 1);
+  const float a3_p1p0p0 = coh_mg_bload(a3, base + 1);
+  const float a6_p1p0p0 = coh_mg_bload(a6, base + 1);
+  const float a8_p1p0p0 = coh_mg_bload(a8, base + 1);
+  const float a9_p1p0p0 = coh_mg_bload(a9, base + 1);
+  const float a11_p1p0p0 = coh_mg_bload(a11, base + 1);
+  const float a12_p1p0p0 = coh_mg_bload(a12, base + 1);
   const float a13_p1p0p0 = a13[base + 1];
-  const float a10_p2m1p0 = a10[base + 2 + -1 * sy];
-  const float a7_p2p0p0 = a7[base + 2];
-  const float a5_p1p1p0 = a5[base + 1 + 1 * sy];
-  const float a4_p2p1p0 = a4[base + 2 + 1 * sy];
-  const float a1_p2m1p1 = a1[base + 2 + -1 * sy + 1 * sz];
-  const float a0_p1p0p1 = a0[base + 1 + 1 * sz];
-  const float a2_p1p0p1 = a2[base + 1 + 1 * sz];
-  const float a3_p1p0p1 = a3[base + 1 + 1 * sz];
-  const float a4_p1p0p1 = a4[base + 1 + 1 * sz];
-  const float a5_p1p0p1 = a5[base + 1 + 1 * sz];
-  const float a6_p1p0p1 = a6[base + 1 + 1 * sz];
-  const float a7_p1p0p1 = a7[base + 1 + 1 * sz];
-  const float a8_p1p0p1 = a8[base + 1 + 1 * sz];
-  const float a9_p1p0p1 = a9[base + 1 + 1 * sz];
-  const float a10_p1p0p1 = a10[base + 1 + 1 * sz];
-  const float a11_p1p0p1 = a11[base + 1 + 1 * sz];
-  const float a12_p1p0p1 = a12[base + 1 + 1 * sz];
+  const float a10_p2m1p0 = coh_mg_bload(a10, base + 2 + -1 * sy);
+  const float a7_p2p0p0 = coh_mg_bload(a7, base + 2);
+  const float a5_p1p1p0 = coh_mg_bload(a5, base + 1 + 1 * sy);
+  const float a4_p2p1p0 = coh_mg_bload(a4, base + 2 + 1 * sy);
+  const float a1_p2m1p1 = coh_mg_bload(a1, base + 2 + -1 * sy + 1 * sz);
+  const float a0_p1p0p1 = coh_mg_bload(a0, base + 1 + 1 * sz);
+  const float a2_p1p0p1 = coh_mg_bload(a2, base + 1 + 1 * sz);
+  const float a3_p1p0p1 = coh_mg_bload(a3, base + 1 + 1 * sz);
+  const float a4_p1p0p1 = coh_mg_bload(a4, base + 1 + 1 * sz);
+  const float a5_p1p0p1 = coh_mg_bload(a5, base + 1 + 1 * sz);
+  const float a6_p1p0p1 = coh_mg_bload(a6, base + 1 + 1 * sz);
+  const float a7_p1p0p1 = coh_mg_bload(a7, base + 1 + 1 * sz);
+  const float a8_p1p0p1 = coh_mg_bload(a8, base + 1 + 1 * sz);
+  const float a9_p1p0p1 = coh_mg_bload(a9, base + 1 + 1 * sz);
+  const float a10_p1p0p1 = coh_mg_bload(a10, base + 1 + 1 * sz);
+  const float a11_p1p0p1 = coh_mg_bload(a11, base + 1 + 1 * sz);
+  const float a12_p1p0p1 = coh_mg_bload(a12, base + 1 + 1 * sz);
   const float a13_p1p0p1 = a13[base + 1 + 1 * sz];
-  const float a12_p0p0m2 = a12[base + -2 * sz];
-  const float a11_p1p0m2 = a11[base + 1 + -2 * sz];
-  const float a10_p2p0m2 = a10[base + 2 + -2 * sz];
-  const float a9_p0p1m2 = a9[base + 1 * sy + -2 * sz];
-  const float a8_p1p1m2 = a8[base + 1 + 1 * sy + -2 * sz];
-  const float a7_p2p1m2 = a7[base + 2 + 1 * sy + -2 * sz];
-  const float a6_p0p2m2 = a6[base + 2 * sy + -2 * sz];
-  const float a5_p1p2m2 = a5[base + 1 + 2 * sy + -2 * sz];
-  const float a4_p2p2m2 = a4[base + 2 + 2 * sy + -2 * sz];
-  const float a1_p2p0m1 = a1[base + 2 + -1 * sz];
-  const float a0_p1p1m1 = a0[base + 1 + 1 * sy + -1 * sz];
-  const float a1_p1p1m1 = a1[base + 1 + 1 * sy + -1 * sz];
-  const float a2_p1p1m1 = a2[base + 1 + 1 * sy + -1 * sz];
-  const float a3_p1p1m1 = a3[base + 1 + 1 * sy + -1 * sz];
-  const float a6_p1p1m1 = a6[base + 1 + 1 * sy + -1 * sz];
-  const float a8_p1p1m1 = a8[base + 1 + 1 * sy + -1 * sz];
-  const float a9_p1p1m1 = a9[base + 1 + 1 * sy + -1 * sz];
-  const float a10_p1p1m1 = a10[base + 1 + 1 * sy + -1 * sz];
-  const float a11_p1p1m1 = a11[base + 1 + 1 * sy + -1 * sz];
-  const float a12_p1p1m1 = a12[base + 1 + 1 * sy + -1 * sz];
+  const float a12_p0p0m2 = coh_mg_bload(a12, base + -2 * sz);
+  const float a11_p1p0m2 = coh_mg_bload(a11, base + 1 + -2 * sz);
+  const float a10_p2p0m2 = coh_mg_bload(a10, base + 2 + -2 * sz);
+  const float a9_p0p1m2 = coh_mg_bload(a9, base + 1 * sy + -2 * sz);
+  const float a8_p1p1m2 = coh_mg_bload(a8, base + 1 + 1 * sy + -2 * sz);
+  const float a7_p2p1m2 = coh_mg_bload(a7, base + 2 + 1 * sy + -2 * sz);
+  const float a6_p0p2m2 = coh_mg_bload(a6, base + 2 * sy + -2 * sz);
+  const float a5_p1p2m2 = coh_mg_bload(a5, base + 1 + 2 * sy + -2 * sz);
+  const float a4_p2p2m2 = coh_mg_bload(a4, base + 2 + 2 * sy + -2 * sz);
+  const float a1_p2p0m1 = coh_mg_bload(a1, base + 2 + -1 * sz);
+  const float a0_p1p1m1 = coh_mg_bload(a0, base + 1 + 1 * sy + -1 * sz);
+  const float a1_p1p1m1 = coh_mg_bload(a1, base + 1 + 1 * sy + -1 * sz);
+  const float a2_p1p1m1 = coh_mg_bload(a2, base + 1 + 1 * sy + -1 * sz);
+  const float a3_p1p1m1 = coh_mg_bload(a3, base + 1 + 1 * sy + -1 * sz);
+  const float a6_p1p1m1 = coh_mg_bload(a6, base + 1 + 1 * sy + -1 * sz);
+  const float a8_p1p1m1 = coh_mg_bload(a8, base + 1 + 1 * sy + -1 * sz);
+  const float a9_p1p1m1 = coh_mg_bload(a9, base + 1 + 1 * sy + -1 * sz);
+  const float a10_p1p1m1 = coh_mg_bload(a10, base + 1 + 1 * sy + -1 * sz);
+  const float a11_p1p1m1 = coh_mg_bload(a11, base + 1 + 1 * sy + -1 * sz);
+  const float a12_p1p1m1 = coh_mg_bload(a12, base + 1 + 1 * sy + -1 * sz);
   const float a13_p1p1m1 = a13[base + 1 + 1 * sy + -1 * sz];
-  const float a10_p2p0m1 = a10[base + 2 + -1 * sz];
-  const float a7_p2p1m1 = a7[base + 2 + 1 * sy + -1 * sz];
-  const float a6_p0p2m1 = a6[base + 2 * sy + -1 * sz];
-  const float a5_p1p2m1 = a5[base + 1 + 2 * sy + -1 * sz];
-  const float a4_p2p2m1 = a4[base + 2 + 2 * sy + -1 * sz];
-  const float a1_p2p0p0 = a1[base + 2];
-  const float a0_p1p1p0 = a0[base + 1 + 1 * sy];
-  const float a1_p1p1p0 = a1[base + 1 + 1 * sy];
-  const float a2_p1p1p0 = a2[base + 1 + 1 * sy];
-  const float a3_p1p1p0 = a3[base + 1 + 1 * sy];
-  const float a6_p1p1p0 = a6[base + 1 + 1 * sy];
-  const float a8_p1p1p0 = a8[base + 1 + 1 * sy];
-  const float a9_p1p1p0 = a9[base + 1 + 1 * sy];
-  const float a10_p1p1p0 = a10[base + 1 + 1 * sy];
-  const float a11_p1p1p0 = a11[base + 1 + 1 * sy];
-  const float a12_p1p1p0 = a12[base + 1 + 1 * sy];
+  const float a10_p2p0m1 = coh_mg_bload(a10, base + 2 + -1 * sz);
+  const float a7_p2p1m1 = coh_mg_bload(a7, base + 2 + 1 * sy + -1 * sz);
+  const float a6_p0p2m1 = coh_mg_bload(a6, base + 2 * sy + -1 * sz);
+  const float a5_p1p2m1 = coh_mg_bload(a5, base + 1 + 2 * sy + -1 * sz);
+  const float a4_p2p2m1 = coh_mg_bload(a4, base + 2 + 2 * sy + -1 * sz);
+  const float a1_p2p0p0 = coh_mg_bload(a1, base + 2);
+  const float a0_p1p1p0 = coh_mg_bload(a0, base + 1 + 1 * sy);
+  const float a1_p1p1p0 = coh_mg_bload(a1, base + 1 + 1 * sy);
+  const float a2_p1p1p0 = coh_mg_bload(a2, base + 1 + 1 * sy);
+  const float a3_p1p1p0 = coh_mg_bload(a3, base + 1 + 1 * sy);
+  const float a6_p1p1p0 = coh_mg_bload(a6, base + 1 + 1 * sy);
+  const float a8_p1p1p0 = coh_mg_bload(a8, base + 1 + 1 * sy);
+  const float a9_p1p1p0 = coh_mg_bload(a9, base + 1 + 1 * sy);
+  const float a10_p1p1p0 = coh_mg_bload(a10, base + 1 + 1 * sy);
+  const float a11_p1p1p0 = coh_mg_bload(a11, base + 1 + 1 * sy);
+  const float a12_p1p1p0 = coh_mg_bload(a12, base + 1 + 1 * sy);
   const float a13_p1p1p0 = a13[base + 1 + 1 * sy];
-  const float a10_p2p0p0 = a10[base + 2];
-  const float a7_p2p1p0 = a7[base + 2 + 1 * sy];
-  const float a6_p0p2p0 = a6[base + 2 * sy];
-  const float a5_p1p2p0 = a5[base + 1 + 2 * sy];
-  const float a4_p2p2p0 = a4[base + 2 + 2 * sy];
-  const float a1_p2p0p1 = a1[base + 2 + 1 * sz];
-  const float a0_p1p1p1 = a0[base + 1 + 1 * sy + 1 * sz];
-  const float a1_p1p1p1 = a1[base + 1 + 1 * sy + 1 * sz];
-  const float a2_p1p1p1 = a2[base + 1 + 1 * sy + 1 * sz];
-  const float a3_p1p1p1 = a3[base + 1 + 1 * sy + 1 * sz];
-  const float a4_p1p1p1 = a4[base + 1 + 1 * sy + 1 * sz];
-  const float a5_p1p1p1 = a5[base + 1 + 1 * sy + 1 * sz];
-  const float a6_p1p1p1 = a6[base + 1 + 1 * sy + 1 * sz];
-  const float a7_p1p1p1 = a7[base + 1 + 1 * sy + 1 * sz];
-  const float a8_p1p1p1 = a8[base + 1 + 1 * sy + 1 * sz];
-  const float a9_p1p1p1 = a9[base + 1 + 1 * sy + 1 * sz];
-  const float a10_p1p1p1 = a10[base + 1 + 1 * sy + 1 * sz];
-  const float a11_p1p1p1 = a11[base + 1 + 1 * sy + 1 * sz];
-  const float a12_p1p1p1 = a12[base + 1 + 1 * sy + 1 * sz];
+  const float a10_p2p0p0 = coh_mg_bload(a10, base + 2);
+  const float a7_p2p1p0 = coh_mg_bload(a7, base + 2 + 1 * sy);
+  const float a6_p0p2p0 = coh_mg_bload(a6, base + 2 * sy);
+  const float a5_p1p2p0 = coh_mg_bload(a5, base + 1 + 2 * sy);
+  const float a4_p2p2p0 = coh_mg_bload(a4, base + 2 + 2 * sy);
+  const float a1_p2p0p1 = coh_mg_bload(a1, base + 2 + 1 * sz);
+  const float a0_p1p1p1 = coh_mg_bload(a0, base + 1 + 1 * sy + 1 * sz);
+  const float a1_p1p1p1 = coh_mg_bload(a1, base + 1 + 1 * sy + 1 * sz);
+  const float a2_p1p1p1 = coh_mg_bload(a2, base + 1 + 1 * sy + 1 * sz);
+  const float a3_p1p1p1 = coh_mg_bload(a3, base + 1 + 1 * sy + 1 * sz);
+  const float a4_p1p1p1 = coh_mg_bload(a4, base + 1 + 1 * sy + 1 * sz);
+  const float a5_p1p1p1 = coh_mg_bload(a5, base + 1 + 1 * sy + 1 * sz);
+  const float a6_p1p1p1 = coh_mg_bload(a6, base + 1 + 1 * sy + 1 * sz);
+  const float a7_p1p1p1 = coh_mg_bload(a7, base + 1 + 1 * sy + 1 * sz);
+  const float a8_p1p1p1 = coh_mg_bload(a8, base + 1 + 1 * sy + 1 * sz);
+  const float a9_p1p1p1 = coh_mg_bload(a9, base + 1 + 1 * sy + 1 * sz);
+  const float a10_p1p1p1 = coh_mg_bload(a10, base + 1 + 1 * sy + 1 * sz);
+  const float a11_p1p1p1 = coh_mg_bload(a11, base + 1 + 1 * sy + 1 * sz);
+  const float a12_p1p1p1 = coh_mg_bload(a12, base + 1 + 1 * sy + 1 * sz);
   const float a13_p1p1p1 = a13[base + 1 + 1 * sy + 1 * sz];
-  const float a1_p0p0m1 = a1[base + -1 * sz];
-  const float a10_p0p0m1 = a10[base + -1 * sz];
-  const float a6_m1p1m1 = a6[base + -1 + 1 * sy + -1 * sz];
-  const float a1_p0p0p0 = a1[base + 0];
-  const float a10_p0p0p0 = a10[base + 0];
-  const float a6_m1p1p0 = a6[base + -1 + 1 * sy];
-  const float a1_p0p0p1 = a1[base + 1 * sz];
-  const float a0_m1p1m1 = a0[base + -1 + 1 * sy + -1 * sz];
-  const float a7_p0p1m1 = a7[base + 1 * sy + -1 * sz];
-  const float a9_m1p1m1 = a9[base + -1 + 1 * sy + -1 * sz];
-  const float a0_m1p1p0 = a0[base + -1 + 1 * sy];
-  const float a7_p0p1p0 = a7[base + 1 * sy];
-  const float a9_m1p1p0 = a9[base + -1 + 1 * sy];
-  const float a0_m1p1p1 = a0[base + -1 + 1 * sy + 1 * sz];
-  const float a1_p0p1m1 = a1[base + 1 * sy + -1 * sz];
-  const float a10_p0p1m1 = a10[base + 1 * sy + -1 * sz];
-  const float a6_m1p2m1 = a6[base + -1 + 2 * sy + -1 * sz];
-  const float a1_p0p1p0 = a1[base + 1 * sy];
-  const float a10_p0p1p0 = a10[base + 1 * sy];
-  const float a6_m1p2p0 = a6[base + -1 + 2 * sy];
-  const float a1_p0p1p1 = a1[base + 1 * sy + 1 * sz];
-  const float a2_m1p0m1 = a2[base + -1 + -1 * sz];
-  const float a11_m1p0m1 = a11[base + -1 + -1 * sz];
-  const float a5_m1p1m1 = a5[base + -1 + 1 * sy + -1 * sz];
-  const float a2_m1p0p0 = a2[base + -1];
-  const float a11_m1p0p0 = a11[base + -1];
-  const float a5_m1p1p0 = a5[base + -1 + 1 * sy];
-  const float a2_m1p0p1 = a2[base + -1 + 1 * sz];
-  const float a12_m2p0m2 = a12[base + -2 + -2 * sz];
-  const float a11_m1p0m2 = a11[base + -1 + -2 * sz];
-  const float a10_p0p0m2 = a10[base + -2 * sz];
-  const float a9_m2p1m2 = a9[base + -2 + 1 * sy + -2 * sz];
-  const float a8_m1p1m2 = a8[base + -1 + 1 * sy + -2 * sz];
-  const float a7_p0p1m2 = a7[base + 1 * sy + -2 * sz];
-  const float a6_m2p2m2 = a6[base + -2 + 2 * sy + -2 * sz];
-  const float a5_m1p2m2 = a5[base + -1 + 2 * sy + -2 * sz];
-  const float a4_p0p2m2 = a4[base + 2 * sy + -2 * sz];
-  const float a3_m2p0m1 = a3[base + -2 + -1 * sz];
-  const float a0_m2p1m1 = a0[base + -2 + 1 * sy + -1 * sz];
-  const float a1_m1p1m1 = a1[base + -1 + 1 * sy + -1 * sz];
-  const float a2_m1p1m1 = a2[base + -1 + 1 * sy + -1 * sz];
-  const float a3_m1p1m1 = a3[base + -1 + 1 * sy + -1 * sz];
-  const float a4_m1p1m1 = a4[base + -1 + 1 * sy + -1 * sz];
-  const float a7_m1p1m1 = a7[base + -1 + 1 * sy + -1 * sz];
-  const float a8_m1p1m1 = a8[base + -1 + 1 * sy + -1 * sz];
-  const float a10_m1p1m1 = a10[base + -1 + 1 * sy + -1 * sz];
-  const float a11_m1p1m1 = a11[base + -1 + 1 * sy + -1 * sz];
-  const float a12_m1p1m1 = a12[base + -1 + 1 * sy + -1 * sz];
+  const float a1_p0p0m1 = coh_mg_bload(a1, base + -1 * sz);
+  const float a10_p0p0m1 = coh_mg_bload(a10, base + -1 * sz);
+  const float a6_m1p1m1 = coh_mg_bload(a6, base + -1 + 1 * sy + -1 * sz);
+  const float a1_p0p0p0 = coh_mg_bload(a1, base + 0);
+  const float a10_p0p0p0 = coh_mg_bload(a10, base + 0);
+  const float a6_m1p1p0 = coh_mg_bload(a6, base + -1 + 1 * sy);
+  const float a1_p0p0p1 = coh_mg_bload(a1, base + 1 * sz);
+  const float a0_m1p1m1 = coh_mg_bload(a0, base + -1 + 1 * sy + -1 * sz);
+  const float a7_p0p1m1 = coh_mg_bload(a7, base + 1 * sy + -1 * sz);
+  const float a9_m1p1m1 = coh_mg_bload(a9, base + -1 + 1 * sy + -1 * sz);
+  const float a0_m1p1p0 = coh_mg_bload(a0, base + -1 + 1 * sy);
+  const float a7_p0p1p0 = coh_mg_bload(a7, base + 1 * sy);
+  const float a9_m1p1p0 = coh_mg_bload(a9, base + -1 + 1 * sy);
+  const float a0_m1p1p1 = coh_mg_bload(a0, base + -1 + 1 * sy + 1 * sz);
+  const float a1_p0p1m1 = coh_mg_bload(a1, base + 1 * sy + -1 * sz);
+  const float a10_p0p1m1 = coh_mg_bload(a10, base + 1 * sy + -1 * sz);
+  const float a6_m1p2m1 = coh_mg_bload(a6, base + -1 + 2 * sy + -1 * sz);
+  const float a1_p0p1p0 = coh_mg_bload(a1, base + 1 * sy);
+  const float a10_p0p1p0 = coh_mg_bload(a10, base + 1 * sy);
+  const float a6_m1p2p0 = coh_mg_bload(a6, base + -1 + 2 * sy);
+  const float a1_p0p1p1 = coh_mg_bload(a1, base + 1 * sy + 1 * sz);
+  const float a2_m1p0m1 = coh_mg_bload(a2, base + -1 + -1 * sz);
+  const float a11_m1p0m1 = coh_mg_bload(a11, base + -1 + -1 * sz);
+  const float a5_m1p1m1 = coh_mg_bload(a5, base + -1 + 1 * sy + -1 * sz);
+  const float a2_m1p0p0 = coh_mg_bload(a2, base + -1);
+  const float a11_m1p0p0 = coh_mg_bload(a11, base + -1);
+  const float a5_m1p1p0 = coh_mg_bload(a5, base + -1 + 1 * sy);
+  const float a2_m1p0p1 = coh_mg_bload(a2, base + -1 + 1 * sz);
+  const float a12_m2p0m2 = coh_mg_bload(a12, base + -2 + -2 * sz);
+  const float a11_m1p0m2 = coh_mg_bload(a11, base + -1 + -2 * sz);
+  const float a10_p0p0m2 = coh_mg_bload(a10, base + -2 * sz);
+  const float a9_m2p1m2 = coh_mg_bload(a9, base + -2 + 1 * sy + -2 * sz);
+  const float a8_m1p1m2 = coh_mg_bload(a8, base + -1 + 1 * sy + -2 * sz);
+  const float a7_p0p1m2 = coh_mg_bload(a7, base + 1 * sy + -2 * sz);
+  const float a6_m2p2m2 = coh_mg_bload(a6, base + -2 + 2 * sy + -2 * sz);
+  const float a5_m1p2m2 = coh_mg_bload(a5, base + -1 + 2 * sy + -2 * sz);
+  const float a4_p0p2m2 = coh_mg_bload(a4, base + 2 * sy + -2 * sz);
+  const float a3_m2p0m1 = coh_mg_bload(a3, base + -2 + -1 * sz);
+  const float a0_m2p1m1 = coh_mg_bload(a0, base + -2 + 1 * sy + -1 * sz);
+  const float a1_m1p1m1 = coh_mg_bload(a1, base + -1 + 1 * sy + -1 * sz);
+  const float a2_m1p1m1 = coh_mg_bload(a2, base + -1 + 1 * sy + -1 * sz);
+  const float a3_m1p1m1 = coh_mg_bload(a3, base + -1 + 1 * sy + -1 * sz);
+  const float a4_m1p1m1 = coh_mg_bload(a4, base + -1 + 1 * sy + -1 * sz);
+  const float a7_m1p1m1 = coh_mg_bload(a7, base + -1 + 1 * sy + -1 * sz);
+  const float a8_m1p1m1 = coh_mg_bload(a8, base + -1 + 1 * sy + -1 * sz);
+  const float a10_m1p1m1 = coh_mg_bload(a10, base + -1 + 1 * sy + -1 * sz);
+  const float a11_m1p1m1 = coh_mg_bload(a11, base + -1 + 1 * sy + -1 * sz);
+  const float a12_m1p1m1 = coh_mg_bload(a12, base + -1 + 1 * sy + -1 * sz);
   const float a13_m1p1m1 = a13[base + -1 + 1 * sy + -1 * sz];
-  const float a12_m2p0m1 = a12[base + -2 + -1 * sz];
-  const float a9_m2p1m1 = a9[base + -2 + 1 * sy + -1 * sz];
-  const float a6_m2p2m1 = a6[base + -2 + 2 * sy + -1 * sz];
-  const float a5_m1p2m1 = a5[base + -1 + 2 * sy + -1 * sz];
-  const float a4_p0p2m1 = a4[base + 2 * sy + -1 * sz];
-  const float a3_m2p0p0 = a3[base + -2];
-  const float a0_m2p1p0 = a0[base + -2 + 1 * sy];
-  const float a1_m1p1p0 = a1[base + -1 + 1 * sy];
-  const float a2_m1p1p0 = a2[base + -1 + 1 * sy];
-  const float a3_m1p1p0 = a3[base + -1 + 1 * sy];
-  const float a4_m1p1p0 = a4[base + -1 + 1 * sy];
-  const float a7_m1p1p0 = a7[base + -1 + 1 * sy];
-  const float a8_m1p1p0 = a8[base + -1 + 1 * sy];
-  const float a10_m1p1p0 = a10[base + -1 + 1 * sy];
-  const float a11_m1p1p0 = a11[base + -1 + 1 * sy];
-  const float a12_m1p1p0 = a12[base + -1 + 1 * sy];
+  const float a12_m2p0m1 = coh_mg_bload(a12, base + -2 + -1 * sz);
+  const float a9_m2p1m1 = coh_mg_bload(a9, base + -2 + 1 * sy + -1 * sz);
+  const float a6_m2p2m1 = coh_mg_bload(a6, base + -2 + 2 * sy + -1 * sz);
+  const float a5_m1p2m1 = coh_mg_bload(a5, base + -1 + 2 * sy + -1 * sz);
+  const float a4_p0p2m1 = coh_mg_bload(a4, base + 2 * sy + -1 * sz);
+  const float a3_m2p0p0 = coh_mg_bload(a3, base + -2);
+  const float a0_m2p1p0 = coh_mg_bload(a0, base + -2 + 1 * sy);
+  const float a1_m1p1p0 = coh_mg_bload(a1, base + -1 + 1 * sy);
+  const float a2_m1p1p0 = coh_mg_bload(a2, base + -1 + 1 * sy);
+  const float a3_m1p1p0 = coh_mg_bload(a3, base + -1 + 1 * sy);
+  const float a4_m1p1p0 = coh_mg_bload(a4, base + -1 + 1 * sy);
+  const float a7_m1p1p0 = coh_mg_bload(a7, base + -1 + 1 * sy);
+  const float a8_m1p1p0 = coh_mg_bload(a8, base + -1 + 1 * sy);
+  const float a10_m1p1p0 = coh_mg_bload(a10, base + -1 + 1 * sy);
+  const float a11_m1p1p0 = coh_mg_bload(a11, base + -1 + 1 * sy);
+  const float a12_m1p1p0 = coh_mg_bload(a12, base + -1 + 1 * sy);
   const float a13_m1p1p0 = a13[base + -1 + 1 * sy];
-  const float a12_m2p0p0 = a12[base + -2];
-  const float a9_m2p1p0 = a9[base + -2 + 1 * sy];
-  const float a6_m2p2p0 = a6[base + -2 + 2 * sy];
-  const float a5_m1p2p0 = a5[base + -1 + 2 * sy];
-  const float a4_p0p2p0 = a4[base + 2 * sy];
-  const float a3_m2p0p1 = a3[base + -2 + 1 * sz];
-  const float a0_m2p1p1 = a0[base + -2 + 1 * sy + 1 * sz];
-  const float a1_m1p1p1 = a1[base + -1 + 1 * sy + 1 * sz];
-  const float a2_m1p1p1 = a2[base + -1 + 1 * sy + 1 * sz];
-  const float a3_m1p1p1 = a3[base + -1 + 1 * sy + 1 * sz];
-  const float a4_m1p1p1 = a4[base + -1 + 1 * sy + 1 * sz];
-  const float a5_m1p1p1 = a5[base + -1 + 1 * sy + 1 * sz];
-  const float a6_m1p1p1 = a6[base + -1 + 1 * sy + 1 * sz];
-  const float a7_m1p1p1 = a7[base + -1 + 1 * sy + 1 * sz];
-  const float a8_m1p1p1 = a8[base + -1 + 1 * sy + 1 * sz];
-  const float a9_m1p1p1 = a9[base + -1 + 1 * sy + 1 * sz];
-  const float a10_m1p1p1 = a10[base + -1 + 1 * sy + 1 * sz];
-  const float a11_m1p1p1 = a11[base + -1 + 1 * sy + 1 * sz];
-  const float a12_m1p1p1 = a12[base + -1 + 1 * sy + 1 * sz];
+  const float a12_m2p0p0 = coh_mg_bload(a12, base + -2);
+  const float a9_m2p1p0 = coh_mg_bload(a9, base + -2 + 1 * sy);
+  const float a6_m2p2p0 = coh_mg_bload(a6, base + -2 + 2 * sy);
+  const float a5_m1p2p0 = coh_mg_bload(a5, base + -1 + 2 * sy);
+  const float a4_p0p2p0 = coh_mg_bload(a4, base + 2 * sy);
+  const float a3_m2p0p1 = coh_mg_bload(a3, base + -2 + 1 * sz);
+  const float a0_m2p1p1 = coh_mg_bload(a0, base + -2 + 1 * sy + 1 * sz);
+  const float a1_m1p1p1 = coh_mg_bload(a1, base + -1 + 1 * sy + 1 * sz);
+  const float a2_m1p1p1 = coh_mg_bload(a2, base + -1 + 1 * sy + 1 * sz);
+  const float a3_m1p1p1 = coh_mg_bload(a3, base + -1 + 1 * sy + 1 * sz);
+  const float a4_m1p1p1 = coh_mg_bload(a4, base + -1 + 1 * sy + 1 * sz);
+  const float a5_m1p1p1 = coh_mg_bload(a5, base + -1 + 1 * sy + 1 * sz);
+  const float a6_m1p1p1 = coh_mg_bload(a6, base + -1 + 1 * sy + 1 * sz);
+  const float a7_m1p1p1 = coh_mg_bload(a7, base + -1 + 1 * sy + 1 * sz);
+  const float a8_m1p1p1 = coh_mg_bload(a8, base + -1 + 1 * sy + 1 * sz);
+  const float a9_m1p1p1 = coh_mg_bload(a9, base + -1 + 1 * sy + 1 * sz);
+  const float a10_m1p1p1 = coh_mg_bload(a10, base + -1 + 1 * sy + 1 * sz);
+  const float a11_m1p1p1 = coh_mg_bload(a11, base + -1 + 1 * sy + 1 * sz);
+  const float a12_m1p1p1 = coh_mg_bload(a12, base + -1 + 1 * sy + 1 * sz);
   const float a13_m1p1p1 = a13[base + -1 + 1 * sy + 1 * sz];
-  const float a1_m1p0m1 = a1[base + -1 + -1 * sz];
-  const float a10_m1p0m1 = a10[base + -1 + -1 * sz];
-  const float a6_m2p1m1 = a6[base + -2 + 1 * sy + -1 * sz];
-  const float a1_m1p0p0 = a1[base + -1];
-  const float a10_m1p0p0 = a10[base + -1];
-  const float a6_m2p1p0 = a6[base + -2 + 1 * sy];
-  const float a1_m1p0p1 = a1[base + -1 + 1 * sz];
-  const float a3_m1p0m1 = a3[base + -1 + -1 * sz];
-  const float a12_m1p0m1 = a12[base + -1 + -1 * sz];
-  const float a4_p0p1m1 = a4[base + 1 * sy + -1 * sz];
-  const float a3_m1p0p0 = a3[base + -1];
-  const float a12_m1p0p0 = a12[base + -1];
-  const float a4_p0p1p0 = a4[base + 1 * sy];
-  const float a3_m1p0p1 = a3[base + -1 + 1 * sz];
-  const float a2_p0p0m1 = a2[base + -1 * sz];
-  const float a11_p0p0m1 = a11[base + -1 * sz];
-  const float a5_p0p1m1 = a5[base + 1 * sy + -1 * sz];
-  const float a2_p0p0p0 = a2[base + 0];
-  const float a11_p0p0p0 = a11[base + 0];
-  const float a5_p0p1p0 = a5[base + 1 * sy];
-  const float a2_p0p0p1 = a2[base + 1 * sz];
-  const float a12_m1p0m2 = a12[base + -1 + -2 * sz];
-  const float a11_p0p0m2 = a11[base + -2 * sz];
-  const float a10_p1p0m2 = a10[base + 1 + -2 * sz];
-  const float a9_m1p1m2 = a9[base + -1 + 1 * sy + -2 * sz];
-  const float a8_p0p1m2 = a8[base + 1 * sy + -2 * sz];
-  const float a7_p1p1m2 = a7[base + 1 + 1 * sy + -2 * sz];
-  const float a6_m1p2m2 = a6[base + -1 + 2 * sy + -2 * sz];
-  const float a5_p0p2m2 = a5[base + 2 * sy + -2 * sz];
-  const float a4_p1p2m2 = a4[base + 1 + 2 * sy + -2 * sz];
-  const float a2_p0p1m1 = a2[base + 1 * sy + -1 * sz];
-  const float a3_p0p1m1 = a3[base + 1 * sy + -1 * sz];
-  const float a8_p0p1m1 = a8[base + 1 * sy + -1 * sz];
-  const float a11_p0p1m1 = a11[base + 1 * sy + -1 * sz];
-  const float a12_p0p1m1 = a12[base + 1 * sy + -1 * sz];
+  const float a1_m1p0m1 = coh_mg_bload(a1, base + -1 + -1 * sz);
+  const float a10_m1p0m1 = coh_mg_bload(a10, base + -1 + -1 * sz);
+  const float a6_m2p1m1 = coh_mg_bload(a6, base + -2 + 1 * sy + -1 * sz);
+  const float a1_m1p0p0 = coh_mg_bload(a1, base + -1);
+  const float a10_m1p0p0 = coh_mg_bload(a10, base + -1);
+  const float a6_m2p1p0 = coh_mg_bload(a6, base + -2 + 1 * sy);
+  const float a1_m1p0p1 = coh_mg_bload(a1, base + -1 + 1 * sz);
+  const float a3_m1p0m1 = coh_mg_bload(a3, base + -1 + -1 * sz);
+  const float a12_m1p0m1 = coh_mg_bload(a12, base + -1 + -1 * sz);
+  const float a4_p0p1m1 = coh_mg_bload(a4, base + 1 * sy + -1 * sz);
+  const float a3_m1p0p0 = coh_mg_bload(a3, base + -1);
+  const float a12_m1p0p0 = coh_mg_bload(a12, base + -1);
+  const float a4_p0p1p0 = coh_mg_bload(a4, base + 1 * sy);
+  const float a3_m1p0p1 = coh_mg_bload(a3, base + -1 + 1 * sz);
+  const float a2_p0p0m1 = coh_mg_bload(a2, base + -1 * sz);
+  const float a11_p0p0m1 = coh_mg_bload(a11, base + -1 * sz);
+  const float a5_p0p1m1 = coh_mg_bload(a5, base + 1 * sy + -1 * sz);
+  const float a2_p0p0p0 = coh_mg_bload(a2, base + 0);
+  const float a11_p0p0p0 = coh_mg_bload(a11, base + 0);
+  const float a5_p0p1p0 = coh_mg_bload(a5, base + 1 * sy);
+  const float a2_p0p0p1 = coh_mg_bload(a2, base + 1 * sz);
+  const float a12_m1p0m2 = coh_mg_bload(a12, base + -1 + -2 * sz);
+  const float a11_p0p0m2 = coh_mg_bload(a11, base + -2 * sz);
+  const float a10_p1p0m2 = coh_mg_bload(a10, base + 1 + -2 * sz);
+  const float a9_m1p1m2 = coh_mg_bload(a9, base + -1 + 1 * sy + -2 * sz);
+  const float a8_p0p1m2 = coh_mg_bload(a8, base + 1 * sy + -2 * sz);
+  const float a7_p1p1m2 = coh_mg_bload(a7, base + 1 + 1 * sy + -2 * sz);
+  const float a6_m1p2m2 = coh_mg_bload(a6, base + -1 + 2 * sy + -2 * sz);
+  const float a5_p0p2m2 = coh_mg_bload(a5, base + 2 * sy + -2 * sz);
+  const float a4_p1p2m2 = coh_mg_bload(a4, base + 1 + 2 * sy + -2 * sz);
+  const float a2_p0p1m1 = coh_mg_bload(a2, base + 1 * sy + -1 * sz);
+  const float a3_p0p1m1 = coh_mg_bload(a3, base + 1 * sy + -1 * sz);
+  const float a8_p0p1m1 = coh_mg_bload(a8, base + 1 * sy + -1 * sz);
+  const float a11_p0p1m1 = coh_mg_bload(a11, base + 1 * sy + -1 * sz);
+  const float a12_p0p1m1 = coh_mg_bload(a12, base + 1 * sy + -1 * sz);
   const float a13_p0p1m1 = a13[base + 1 * sy + -1 * sz];
-  const float a5_p0p2m1 = a5[base + 2 * sy + -1 * sz];
-  const float a4_p1p2m1 = a4[base + 1 + 2 * sy + -1 * sz];
-  const float a2_p0p1p0 = a2[base + 1 * sy];
-  const float a3_p0p1p0 = a3[base + 1 * sy];
-  const float a8_p0p1p0 = a8[base + 1 * sy];
-  const float a11_p0p1p0 = a11[base + 1 * sy];
-  const float a12_p0p1p0 = a12[base + 1 * sy];
+  const float a5_p0p2m1 = coh_mg_bload(a5, base + 2 * sy + -1 * sz);
+  const float a4_p1p2m1 = coh_mg_bload(a4, base + 1 + 2 * sy + -1 * sz);
+  const float a2_p0p1p0 = coh_mg_bload(a2, base + 1 * sy);
+  const float a3_p0p1p0 = coh_mg_bload(a3, base + 1 * sy);
+  const float a8_p0p1p0 = coh_mg_bload(a8, base + 1 * sy);
+  const float a11_p0p1p0 = coh_mg_bload(a11, base + 1 * sy);
+  const float a12_p0p1p0 = coh_mg_bload(a12, base + 1 * sy);
   const float a13_p0p1p0 = a13[base + 1 * sy];
-  const float a5_p0p2p0 = a5[base + 2 * sy];
-  const float a4_p1p2p0 = a4[base + 1 + 2 * sy];
-  const float a2_p0p1p1 = a2[base + 1 * sy + 1 * sz];
-  const float a3_p0p1p1 = a3[base + 1 * sy + 1 * sz];
-  const float a4_p0p1p1 = a4[base + 1 * sy + 1 * sz];
-  const float a5_p0p1p1 = a5[base + 1 * sy + 1 * sz];
-  const float a6_p0p1p1 = a6[base + 1 * sy + 1 * sz];
-  const float a7_p0p1p1 = a7[base + 1 * sy + 1 * sz];
-  const float a8_p0p1p1 = a8[base + 1 * sy + 1 * sz];
-  const float a9_p0p1p1 = a9[base + 1 * sy + 1 * sz];
-  const float a10_p0p1p1 = a10[base + 1 * sy + 1 * sz];
-  const float a11_p0p1p1 = a11[base + 1 * sy + 1 * sz];
-  const float a12_p0p1p1 = a12[base + 1 * sy + 1 * sz];
+  const float a5_p0p2p0 = coh_mg_bload(a5, base + 2 * sy);
+  const float a4_p1p2p0 = coh_mg_bload(a4, base + 1 + 2 * sy);
+  const float a2_p0p1p1 = coh_mg_bload(a2, base + 1 * sy + 1 * sz);
+  const float a3_p0p1p1 = coh_mg_bload(a3, base + 1 * sy + 1 * sz);
+  const float a4_p0p1p1 = coh_mg_bload(a4, base + 1 * sy + 1 * sz);
+  const float a5_p0p1p1 = coh_mg_bload(a5, base + 1 * sy + 1 * sz);
+  const float a6_p0p1p1 = coh_mg_bload(a6, base + 1 * sy + 1 * sz);
+  const float a7_p0p1p1 = coh_mg_bload(a7, base + 1 * sy + 1 * sz);
+  const float a8_p0p1p1 = coh_mg_bload(a8, base + 1 * sy + 1 * sz);
+  const float a9_p0p1p1 = coh_mg_bload(a9, base + 1 * sy + 1 * sz);
+  const float a10_p0p1p1 = coh_mg_bload(a10, base + 1 * sy + 1 * sz);
+  const float a11_p0p1p1 = coh_mg_bload(a11, base + 1 * sy + 1 * sz);
+  const float a12_p0p1p1 = coh_mg_bload(a12, base + 1 * sy + 1 * sz);
   const float a13_p0p1p1 = a13[base + 1 * sy + 1 * sz];
-  const float a4_p0p0p0 = a4[base + 0];
-  const float a3_m1m1p1 = a3[base + -1 + -1 * sy + 1 * sz];
-  const float a4_p0p0p1 = a4[base + 1 * sz];
-  const float a7_p0m1p0 = a7[base + -1 * sy];
-  const float a0_m1m1p1 = a0[base + -1 + -1 * sy + 1 * sz];
-  const float a7_p0m1p1 = a7[base + -1 * sy + 1 * sz];
-  const float a4_p0m1p0 = a4[base + -1 * sy];
-  const float a3_m1m2p1 = a3[base + -1 + -2 * sy + 1 * sz];
-  const float a4_p0m1p1 = a4[base + -1 * sy + 1 * sz];
-  const float a5_m1p0p0 = a5[base + -1];
-  const float a2_m1m1p1 = a2[base + -1 + -1 * sy + 1 * sz];
-  const float a5_m1p0p1 = a5[base + -1 + 1 * sz];
-  const float a8_m1m1p0 = a8[base + -1 + -1 * sy];
-  const float a12_m2m2p0 = a12[base + -2 + -2 * sy];
-  const float a11_m1m2p0 = a11[base + -1 + -2 * sy];
-  const float a10_p0m2p0 = a10[base + -2 * sy];
-  const float a9_m2m1p0 = a9[base + -2 + -1 * sy];
-  const float a6_m2p0p0 = a6[base + -2];
-  const float a3_m2m2p1 = a3[base + -2 + -2 * sy + 1 * sz];
-  const float a2_m1m2p1 = a2[base + -1 + -2 * sy + 1 * sz];
-  const float a1_p0m2p1 = a1[base + -2 * sy + 1 * sz];
-  const float a0_m2m1p1 = a0[base + -2 + -1 * sy + 1 * sz];
-  const float a1_m1m1p1 = a1[base + -1 + -1 * sy + 1 * sz];
-  const float a4_m1m1p1 = a4[base + -1 + -1 * sy + 1 * sz];
-  const float a5_m1m1p1 = a5[base + -1 + -1 * sy + 1 * sz];
-  const float a6_m1m1p1 = a6[base + -1 + -1 * sy + 1 * sz];
-  const float a7_m1m1p1 = a7[base + -1 + -1 * sy + 1 * sz];
-  const float a8_m1m1p1 = a8[base + -1 + -1 * sy + 1 * sz];
-  const float a9_m1m1p1 = a9[base + -1 + -1 * sy + 1 * sz];
-  const float a10_m1m1p1 = a10[base + -1 + -1 * sy + 1 * sz];
-  const float a11_m1m1p1 = a11[base + -1 + -1 * sy + 1 * sz];
-  const float a12_m1m1p1 = a12[base + -1 + -1 * sy + 1 * sz];
+  const float a4_p0p0p0 = coh_mg_bload(a4, base + 0);
+  const float a3_m1m1p1 = coh_mg_bload(a3, base + -1 + -1 * sy + 1 * sz);
+  const float a4_p0p0p1 = coh_mg_bload(a4, base + 1 * sz);
+  const float a7_p0m1p0 = coh_mg_bload(a7, base + -1 * sy);
+  const float a0_m1m1p1 = coh_mg_bload(a0, base + -1 + -1 * sy + 1 * sz);
+  const float a7_p0m1p1 = coh_mg_bload(a7, base + -1 * sy + 1 * sz);
+  const float a4_p0m1p0 = coh_mg_bload(a4, base + -1 * sy);
+  const float a3_m1m2p1 = coh_mg_bload(a3, base + -1 + -2 * sy + 1 * sz);
+  const float a4_p0m1p1 = coh_mg_bload(a4, base + -1 * sy + 1 * sz);
+  const float a5_m1p0p0 = coh_mg_bload(a5, base + -1);
+  const float a2_m1m1p1 = coh_mg_bload(a2, base + -1 + -1 * sy + 1 * sz);
+  const float a5_m1p0p1 = coh_mg_bload(a5, base + -1 + 1 * sz);
+  const float a8_m1m1p0 = coh_mg_bload(a8, base + -1 + -1 * sy);
+  const float a12_m2m2p0 = coh_mg_bload(a12, base + -2 + -2 * sy);
+  const float a11_m1m2p0 = coh_mg_bload(a11, base + -1 + -2 * sy);
+  const float a10_p0m2p0 = coh_mg_bload(a10, base + -2 * sy);
+  const float a9_m2m1p0 = coh_mg_bload(a9, base + -2 + -1 * sy);
+  const float a6_m2p0p0 = coh_mg_bload(a6, base + -2);
+  const float a3_m2m2p1 = coh_mg_bload(a3, base + -2 + -2 * sy + 1 * sz);
+  const float a2_m1m2p1 = coh_mg_bload(a2, base + -1 + -2 * sy + 1 * sz);
+  const float a1_p0m2p1 = coh_mg_bload(a1, base + -2 * sy + 1 * sz);
+  const float a0_m2m1p1 = coh_mg_bload(a0, base + -2 + -1 * sy + 1 * sz);
+  const float a1_m1m1p1 = coh_mg_bload(a1, base + -1 + -1 * sy + 1 * sz);
+  const float a4_m1m1p1 = coh_mg_bload(a4, base + -1 + -1 * sy + 1 * sz);
+  const float a5_m1m1p1 = coh_mg_bload(a5, base + -1 + -1 * sy + 1 * sz);
+  const float a6_m1m1p1 = coh_mg_bload(a6, base + -1 + -1 * sy + 1 * sz);
+  const float a7_m1m1p1 = coh_mg_bload(a7, base + -1 + -1 * sy + 1 * sz);
+  const float a8_m1m1p1 = coh_mg_bload(a8, base + -1 + -1 * sy + 1 * sz);
+  const float a9_m1m1p1 = coh_mg_bload(a9, base + -1 + -1 * sy + 1 * sz);
+  const float a10_m1m1p1 = coh_mg_bload(a10, base + -1 + -1 * sy + 1 * sz);
+  const float a11_m1m1p1 = coh_mg_bload(a11, base + -1 + -1 * sy + 1 * sz);
+  const float a12_m1m1p1 = coh_mg_bload(a12, base + -1 + -1 * sy + 1 * sz);
   const float a13_m1m1p1 = a13[base + -1 + -1 * sy + 1 * sz];
-  const float a5_m1m1p0 = a5[base + -1 + -1 * sy];
-  const float a4_m1p0p0 = a4[base + -1];
-  const float a3_m2m1p1 = a3[base + -2 + -1 * sy + 1 * sz];
-  const float a4_m1p0p1 = a4[base + -1 + 1 * sz];
-  const float a7_m1m1p0 = a7[base + -1 + -1 * sy];
-  const float a4_m1m1p0 = a4[base + -1 + -1 * sy];
-  const float a6_m1p0p0 = a6[base + -1];
-  const float a1_p0m1p1 = a1[base + -1 * sy + 1 * sz];
-  const float a6_m1p0p1 = a6[base + -1 + 1 * sz];
-  const float a9_m1m1p0 = a9[base + -1 + -1 * sy];
-  const float a6_m1m1p0 = a6[base + -1 + -1 * sy];
-  const float a5_p0p0p0 = a5[base + 0];
-  const float a2_p0m1p1 = a2[base + -1 * sy + 1 * sz];
-  const float a5_p0p0p1 = a5[base + 1 * sz];
-  const float a8_p0m1p0 = a8[base + -1 * sy];
-  const float a12_m1m2p0 = a12[base + -1 + -2 * sy];
-  const float a11_p0m2p0 = a11[base + -2 * sy];
-  const float a10_p1m2p0 = a10[base + 1 + -2 * sy];
-  const float a2_p0m2p1 = a2[base + -2 * sy + 1 * sz];
-  const float a1_p1m2p1 = a1[base + 1 + -2 * sy + 1 * sz];
-  const float a5_p0m1p1 = a5[base + -1 * sy + 1 * sz];
-  const float a6_p0m1p1 = a6[base + -1 * sy + 1 * sz];
-  const float a8_p0m1p1 = a8[base + -1 * sy + 1 * sz];
-  const float a9_p0m1p1 = a9[base + -1 * sy + 1 * sz];
-  const float a10_p0m1p1 = a10[base + -1 * sy + 1 * sz];
-  const float a11_p0m1p1 = a11[base + -1 * sy + 1 * sz];
-  const float a12_p0m1p1 = a12[base + -1 * sy + 1 * sz];
+  const float a5_m1m1p0 = coh_mg_bload(a5, base + -1 + -1 * sy);
+  const float a4_m1p0p0 = coh_mg_bload(a4, base + -1);
+  const float a3_m2m1p1 = coh_mg_bload(a3, base + -2 + -1 * sy + 1 * sz);
+  const float a4_m1p0p1 = coh_mg_bload(a4, base + -1 + 1 * sz);
+  const float a7_m1m1p0 = coh_mg_bload(a7, base + -1 + -1 * sy);
+  const float a4_m1m1p0 = coh_mg_bload(a4, base + -1 + -1 * sy);
+  const float a6_m1p0p0 = coh_mg_bload(a6, base + -1);
+  const float a1_p0m1p1 = coh_mg_bload(a1, base + -1 * sy + 1 * sz);
+  const float a6_m1p0p1 = coh_mg_bload(a6, base + -1 + 1 * sz);
+  const float a9_m1m1p0 = coh_mg_bload(a9, base + -1 + -1 * sy);
+  const float a6_m1m1p0 = coh_mg_bload(a6, base + -1 + -1 * sy);
+  const float a5_p0p0p0 = coh_mg_bload(a5, base + 0);
+  const float a2_p0m1p1 = coh_mg_bload(a2, base + -1 * sy + 1 * sz);
+  const float a5_p0p0p1 = coh_mg_bload(a5, base + 1 * sz);
+  const float a8_p0m1p0 = coh_mg_bload(a8, base + -1 * sy);
+  const float a12_m1m2p0 = coh_mg_bload(a12, base + -1 + -2 * sy);
+  const float a11_p0m2p0 = coh_mg_bload(a11, base + -2 * sy);
+  const float a10_p1m2p0 = coh_mg_bload(a10, base + 1 + -2 * sy);
+  const float a2_p0m2p1 = coh_mg_bload(a2, base + -2 * sy + 1 * sz);
+  const float a1_p1m2p1 = coh_mg_bload(a1, base + 1 + -2 * sy + 1 * sz);
+  const float a5_p0m1p1 = coh_mg_bload(a5, base + -1 * sy + 1 * sz);
+  const float a6_p0m1p1 = coh_mg_bload(a6, base + -1 * sy + 1 * sz);
+  const float a8_p0m1p1 = coh_mg_bload(a8, base + -1 * sy + 1 * sz);
+  const float a9_p0m1p1 = coh_mg_bload(a9, base + -1 * sy + 1 * sz);
+  const float a10_p0m1p1 = coh_mg_bload(a10, base + -1 * sy + 1 * sz);
+  const float a11_p0m1p1 = coh_mg_bload(a11, base + -1 * sy + 1 * sz);
+  const float a12_p0m1p1 = coh_mg_bload(a12, base + -1 * sy + 1 * sz);
   const float a13_p0m1p1 = a13[base + -1 * sy + 1 * sz];
-  const float a5_p0m1p0 = a5[base + -1 * sy];
-  const float a6_p0p0p1 = a6[base + 1 * sz];
-  const float a6_p0m1p0 = a6[base + -1 * sy];
-  const float a10_p0m1p0 = a10[base + -1 * sy];
-  const float a7_p0p0p0 = a7[base + 0];
-  const float a0_m1p0p1 = a0[base + -1 + 1 * sz];
-  const float a7_p0p0p1 = a7[base + 1 * sz];
-  const float a10_p0p0p1 = a10[base + 1 * sz];
-  const float a11_m1m1p0 = a11[base + -1 + -1 * sy];
-  const float a8_m1p0p0 = a8[base + -1];
-  const float a12_m2m1p0 = a12[base + -2 + -1 * sy];
-  const float a9_m2p0p0 = a9[base + -2];
-  const float a0_m2p0p1 = a0[base + -2 + 1 * sz];
-  const float a7_m1p0p1 = a7[base + -1 + 1 * sz];
-  const float a8_m1p0p1 = a8[base + -1 + 1 * sz];
-  const float a9_m1p0p1 = a9[base + -1 + 1 * sz];
-  const float a10_m1p0p1 = a10[base + -1 + 1 * sz];
-  const float a11_m1p0p1 = a11[base + -1 + 1 * sz];
-  const float a12_m1p0p1 = a12[base + -1 + 1 * sz];
+  const float a5_p0m1p0 = coh_mg_bload(a5, base + -1 * sy);
+  const float a6_p0p0p1 = coh_mg_bload(a6, base + 1 * sz);
+  const float a6_p0m1p0 = coh_mg_bload(a6, base + -1 * sy);
+  const float a10_p0m1p0 = coh_mg_bload(a10, base + -1 * sy);
+  const float a7_p0p0p0 = coh_mg_bload(a7, base + 0);
+  const float a0_m1p0p1 = coh_mg_bload(a0, base + -1 + 1 * sz);
+  const float a7_p0p0p1 = coh_mg_bload(a7, base + 1 * sz);
+  const float a10_p0p0p1 = coh_mg_bload(a10, base + 1 * sz);
+  const float a11_m1m1p0 = coh_mg_bload(a11, base + -1 + -1 * sy);
+  const float a8_m1p0p0 = coh_mg_bload(a8, base + -1);
+  const float a12_m2m1p0 = coh_mg_bload(a12, base + -2 + -1 * sy);
+  const float a9_m2p0p0 = coh_mg_bload(a9, base + -2);
+  const float a0_m2p0p1 = coh_mg_bload(a0, base + -2 + 1 * sz);
+  const float a7_m1p0p1 = coh_mg_bload(a7, base + -1 + 1 * sz);
+  const float a8_m1p0p1 = coh_mg_bload(a8, base + -1 + 1 * sz);
+  const float a9_m1p0p1 = coh_mg_bload(a9, base + -1 + 1 * sz);
+  const float a10_m1p0p1 = coh_mg_bload(a10, base + -1 + 1 * sz);
+  const float a11_m1p0p1 = coh_mg_bload(a11, base + -1 + 1 * sz);
+  const float a12_m1p0p1 = coh_mg_bload(a12, base + -1 + 1 * sz);
   const float a13_m1p0p1 = a13[base + -1 + 1 * sz];
-  const float a10_m1m1p0 = a10[base + -1 + -1 * sy];
-  const float a7_m1p0p0 = a7[base + -1];
-  const float a12_m1m1p0 = a12[base + -1 + -1 * sy];
-  const float a9_m1p0p0 = a9[base + -1];
-  const float a11_p0m1p0 = a11[base + -1 * sy];
-  const float a8_p0p0p0 = a8[base + 0];
-  const float a8_p0p0p1 = a8[base + 1 * sz];
-  const float a9_p0p0p1 = a9[base + 1 * sz];
-  const float a11_p0p0p1 = a11[base + 1 * sz];
-  const float a12_p0p0p1 = a12[base + 1 * sz];
+  const float a10_m1m1p0 = coh_mg_bload(a10, base + -1 + -1 * sy);
+  const float a7_m1p0p0 = coh_mg_bload(a7, base + -1);
+  const float a12_m1m1p0 = coh_mg_bload(a12, base + -1 + -1 * sy);
+  const float a9_m1p0p0 = coh_mg_bload(a9, base + -1);
+  const float a11_p0m1p0 = coh_mg_bload(a11, base + -1 * sy);
+  const float a8_p0p0p0 = coh_mg_bload(a8, base + 0);
+  const float a8_p0p0p1 = coh_mg_bload(a8, base + 1 * sz);
+  const float a9_p0p0p1 = coh_mg_bload(a9, base + 1 * sz);
+  const float a11_p0p0p1 = coh_mg_bload(a11, base + 1 * sz);
+  const float a12_p0p0p1 = coh_mg_bload(a12, base + 1 * sz);
   const float a13_p0p0p1 = a13[base + 1 * sz];
   const float U_m1m1m1 = U[base + -1 + -1 * sy + -1 * sz];
   const float U_p0m1m1 = U[base + -1 * sy + -1 * sz];
@@ -3188,7 +3188,7 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
        a5_p0p1p0 + a4_p1p1p0 + a3_m1m1p1 + a2_p0m1p1 + a1_p1m1p1 + a0_m1p0p1 + a0_p0p0p1 +
        a1_p0p0p1 + a2_p0p0p1 + a3_p0p0p1 + a4_p0p0p1 + a5_p0p0p1 + a6_p0p0p1 + a7_p0p0p1 +
        a8_p0p0p1 + a9_p0p0p1 + a10_p0p0p1 + a11_p0p0p1 + a12_p0p0p1);
-  Ac[0 * planec + q] =
+  Ac[0 * planec + q] = coh_mg_bf16_of(
       u_p0m1m1 * a0_p0m1m1 * v_p1p0p0_p1m1m1 + u_p0m1m1 * a9_p0m1m1 * v_p1p0p0_p1m1p0 +
       u_p0m1p0 * a7_p1m1m1 * v_p1p0p0_p1m1m1 + u_p0m1p0 * a0_p0m1p0 * v_p1p0p0_p1m1p0 +
       u_p0m1p0 * a9_p0m1p0 * v_p1p0p0_p1m1p1 + u_p0m1p1 * a7_p1m1p0 * v_p1p0p0_p1m1p0 +
@@ -3262,8 +3262,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p1m1 * a0_p1p1m1 * v_p1p0p0_p2p1m1 + u_p1p1m1 * a9_p1p1m1 * v_p1p0p0_p2p1p0 +
       u_p1p1p0 * a7_p2p1m1 * v_p1p0p0_p2p1m1 + u_p1p1p0 * a0_p1p1p0 * v_p1p0p0_p2p1p0 +
       u_p1p1p0 * a9_p1p1p0 * v_p1p0p0_p2p1p1 + u_p1p1p1 * a7_p2p1p0 * v_p1p0p0_p2p1p0 +
-      u_p1p1p1 * a0_p1p1p1 * v_p1p0p0_p2p1p1;
-  Ac[1 * planec + q] =
+      u_p1p1p1 * a0_p1p1p1 * v_p1p0p0_p2p1p1);
+  Ac[1 * planec + q] = coh_mg_bf16_of(
       u_p0p0m1 * a1_p0p0m1 * v_m1p1p0_m1p1m1 + u_p0p0m1 * a10_p0p0m1 * v_m1p1p0_m1p1p0 +
       u_p0p0p0 * a6_m1p1m1 * v_m1p1p0_m1p1m1 + u_p0p0p0 * a1_p0p0p0 * v_m1p1p0_m1p1p0 +
       u_p0p0p0 * a10_p0p0p0 * v_m1p1p0_m1p1p1 + u_p0p0p1 * a6_m1p1p0 * v_m1p1p0_m1p1p0 +
@@ -3295,8 +3295,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_m1p1m1 * a1_m1p1m1 * v_m1p1p0_m2p2m1 + u_m1p1m1 * a10_m1p1m1 * v_m1p1p0_m2p2p0 +
       u_m1p1p0 * a6_m2p2m1 * v_m1p1p0_m2p2m1 + u_m1p1p0 * a1_m1p1p0 * v_m1p1p0_m2p2p0 +
       u_m1p1p0 * a10_m1p1p0 * v_m1p1p0_m2p2p1 + u_m1p1p1 * a6_m2p2p0 * v_m1p1p0_m2p2p0 +
-      u_m1p1p1 * a1_m1p1p1 * v_m1p1p0_m2p2p1;
-  Ac[2 * planec + q] =
+      u_m1p1p1 * a1_m1p1p1 * v_m1p1p0_m2p2p1);
+  Ac[2 * planec + q] = coh_mg_bf16_of(
       u_m1p0m1 * a2_m1p0m1 * v_p0p1p0_m1p1m1 + u_m1p0m1 * a11_m1p0m1 * v_p0p1p0_m1p1p0 +
       u_m1p0p0 * a5_m1p1m1 * v_p0p1p0_m1p1m1 + u_m1p0p0 * a2_m1p0p0 * v_p0p1p0_m1p1p0 +
       u_m1p0p0 * a11_m1p0p0 * v_p0p1p0_m1p1p1 + u_m1p0p1 * a5_m1p1p0 * v_p0p1p0_m1p1p0 +
@@ -3370,8 +3370,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p1m1 * a2_p1p1m1 * v_p0p1p0_p1p2m1 + u_p1p1m1 * a11_p1p1m1 * v_p0p1p0_p1p2p0 +
       u_p1p1p0 * a5_p1p2m1 * v_p0p1p0_p1p2m1 + u_p1p1p0 * a2_p1p1p0 * v_p0p1p0_p1p2p0 +
       u_p1p1p0 * a11_p1p1p0 * v_p0p1p0_p1p2p1 + u_p1p1p1 * a5_p1p2p0 * v_p0p1p0_p1p2p0 +
-      u_p1p1p1 * a2_p1p1p1 * v_p0p1p0_p1p2p1;
-  Ac[3 * planec + q] =
+      u_p1p1p1 * a2_p1p1p1 * v_p0p1p0_p1p2p1);
+  Ac[3 * planec + q] = coh_mg_bf16_of(
       u_p0p0m1 * a3_p0p0m1 * v_p1p1p0_p1p1m1 + u_p0p0m1 * a12_p0p0m1 * v_p1p1p0_p1p1p0 +
       u_p0p0p0 * a4_p1p1m1 * v_p1p1p0_p1p1m1 + u_p0p0p0 * a3_p0p0p0 * v_p1p1p0_p1p1p0 +
       u_p0p0p0 * a12_p0p0p0 * v_p1p1p0_p1p1p1 + u_p0p0p1 * a4_p1p1p0 * v_p1p1p0_p1p1p0 +
@@ -3403,8 +3403,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p1m1 * a3_p1p1m1 * v_p1p1p0_p2p2m1 + u_p1p1m1 * a12_p1p1m1 * v_p1p1p0_p2p2p0 +
       u_p1p1p0 * a4_p2p2m1 * v_p1p1p0_p2p2m1 + u_p1p1p0 * a3_p1p1p0 * v_p1p1p0_p2p2p0 +
       u_p1p1p0 * a12_p1p1p0 * v_p1p1p0_p2p2p1 + u_p1p1p1 * a4_p2p2p0 * v_p1p1p0_p2p2p0 +
-      u_p1p1p1 * a3_p1p1p1 * v_p1p1p0_p2p2p1;
-  Ac[4 * planec + q] =
+      u_p1p1p1 * a3_p1p1p1 * v_p1p1p0_p2p2p1);
+  Ac[4 * planec + q] = coh_mg_bf16_of(
       u_p0p0p0 * a4_p0p0p0 * v_m1m1p1_m1m1p1 + u_p0p0p1 * a3_m1m1p1 * v_m1m1p1_m1m1p1 +
       u_p0p0p1 * a4_p0p0p1 * v_m1m1p1_m1m1p2 + u_p0m1p0 * a7_p0m1p0 * v_m1m1p1_m1m1p1 +
       u_p0m1p1 * a0_m1m1p1 * v_m1m1p1_m1m1p1 + u_p0m1p1 * a7_p0m1p1 * v_m1m1p1_m1m1p2 +
@@ -3418,8 +3418,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_m1p0p1 * a4_m1p0p1 * v_m1m1p1_m2m1p2 + u_m1m1p0 * a7_m1m1p0 * v_m1m1p1_m2m1p1 +
       u_m1m1p1 * a0_m2m1p1 * v_m1m1p1_m2m1p1 + u_m1m1p1 * a7_m1m1p1 * v_m1m1p1_m2m1p2 +
       u_m1m1p0 * a4_m1m1p0 * v_m1m1p1_m2m2p1 + u_m1m1p1 * a3_m2m2p1 * v_m1m1p1_m2m2p1 +
-      u_m1m1p1 * a4_m1m1p1 * v_m1m1p1_m2m2p2;
-  Ac[5 * planec + q] =
+      u_m1m1p1 * a4_m1m1p1 * v_m1m1p1_m2m2p2);
+  Ac[5 * planec + q] = coh_mg_bf16_of(
       u_m1p0p0 * a5_m1p0p0 * v_p0m1p1_m1m1p1 + u_m1p0p1 * a2_m1m1p1 * v_p0m1p1_m1m1p1 +
       u_m1p0p1 * a5_m1p0p1 * v_p0m1p1_m1m1p2 + u_m1m1p0 * a8_m1m1p0 * v_p0m1p1_m1m1p1 +
       u_m1m1p1 * d_m1m1p1 * v_p0m1p1_m1m1p1 + u_m1m1p1 * a8_m1m1p1 * v_p0m1p1_m1m1p2 +
@@ -3451,8 +3451,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a5_p1p0p1 * v_p0m1p1_p1m1p2 + u_p1m1p0 * a8_p1m1p0 * v_p0m1p1_p1m1p1 +
       u_p1m1p1 * d_p1m1p1 * v_p0m1p1_p1m1p1 + u_p1m1p1 * a8_p1m1p1 * v_p0m1p1_p1m1p2 +
       u_p1m1p0 * a5_p1m1p0 * v_p0m1p1_p1m2p1 + u_p1m1p1 * a2_p1m2p1 * v_p0m1p1_p1m2p1 +
-      u_p1m1p1 * a5_p1m1p1 * v_p0m1p1_p1m2p2;
-  Ac[6 * planec + q] =
+      u_p1m1p1 * a5_p1m1p1 * v_p0m1p1_p1m2p2);
+  Ac[6 * planec + q] = coh_mg_bf16_of(
       u_p0p0p0 * a6_p0p0p0 * v_p1m1p1_p1m1p1 + u_p0p0p1 * a1_p1m1p1 * v_p1m1p1_p1m1p1 +
       u_p0p0p1 * a6_p0p0p1 * v_p1m1p1_p1m1p2 + u_p0m1p0 * a9_p0m1p0 * v_p1m1p1_p1m1p1 +
       u_p0m1p1 * a0_p0m1p1 * v_p1m1p1_p1m1p1 + u_p0m1p1 * a9_p0m1p1 * v_p1m1p1_p1m1p2 +
@@ -3466,8 +3466,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a6_p1p0p1 * v_p1m1p1_p2m1p2 + u_p1m1p0 * a9_p1m1p0 * v_p1m1p1_p2m1p1 +
       u_p1m1p1 * a0_p1m1p1 * v_p1m1p1_p2m1p1 + u_p1m1p1 * a9_p1m1p1 * v_p1m1p1_p2m1p2 +
       u_p1m1p0 * a6_p1m1p0 * v_p1m1p1_p2m2p1 + u_p1m1p1 * a1_p2m2p1 * v_p1m1p1_p2m2p1 +
-      u_p1m1p1 * a6_p1m1p1 * v_p1m1p1_p2m2p2;
-  Ac[7 * planec + q] =
+      u_p1m1p1 * a6_p1m1p1 * v_p1m1p1_p2m2p2);
+  Ac[7 * planec + q] = coh_mg_bf16_of(
       u_p0m1p0 * a7_p0m1p0 * v_m1p0p1_m1m1p1 + u_p0m1p1 * a0_m1m1p1 * v_m1p0p1_m1m1p1 +
       u_p0m1p1 * a7_p0m1p1 * v_m1p0p1_m1m1p2 + u_p0m1p0 * a10_p0m1p0 * v_m1p0p1_m1p0p1 +
       u_p0m1p1 * a1_p0m1p1 * v_m1p0p1_m1p0p1 + u_p0m1p1 * a10_p0m1p1 * v_m1p0p1_m1p0p2 +
@@ -3499,8 +3499,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_m1p0p1 * a10_m1p0p1 * v_m1p0p1_m2p1p2 + u_m1p1p0 * a4_m1p1p0 * v_m1p0p1_m2p0p1 +
       u_m1p1p1 * a3_m2p0p1 * v_m1p0p1_m2p0p1 + u_m1p1p1 * a4_m1p1p1 * v_m1p0p1_m2p0p2 +
       u_m1p1p0 * a7_m1p1p0 * v_m1p0p1_m2p1p1 + u_m1p1p1 * a0_m2p1p1 * v_m1p0p1_m2p1p1 +
-      u_m1p1p1 * a7_m1p1p1 * v_m1p0p1_m2p1p2;
-  Ac[8 * planec + q] =
+      u_m1p1p1 * a7_m1p1p1 * v_m1p0p1_m2p1p2);
+  Ac[8 * planec + q] = coh_mg_bf16_of(
       u_m1m1p0 * a8_m1m1p0 * v_p0p0p1_m1m1p1 + u_m1m1p1 * d_m1m1p1 * v_p0p0p1_m1m1p1 +
       u_m1m1p1 * a8_m1m1p1 * v_p0p0p1_m1m1p2 + u_m1m1p0 * a11_m1m1p0 * v_p0p0p1_m1p0p1 +
       u_m1m1p1 * a2_m1m1p1 * v_p0p0p1_m1p0p1 + u_m1m1p1 * a11_m1m1p1 * v_p0p0p1_m1p0p2 +
@@ -3574,8 +3574,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a11_p1p0p1 * v_p0p0p1_p1p1p2 + u_p1p1p0 * a5_p1p1p0 * v_p0p0p1_p1p0p1 +
       u_p1p1p1 * a2_p1p0p1 * v_p0p0p1_p1p0p1 + u_p1p1p1 * a5_p1p1p1 * v_p0p0p1_p1p0p2 +
       u_p1p1p0 * a8_p1p1p0 * v_p0p0p1_p1p1p1 + u_p1p1p1 * d_p1p1p1 * v_p0p0p1_p1p1p1 +
-      u_p1p1p1 * a8_p1p1p1 * v_p0p0p1_p1p1p2;
-  Ac[9 * planec + q] =
+      u_p1p1p1 * a8_p1p1p1 * v_p0p0p1_p1p1p2);
+  Ac[9 * planec + q] = coh_mg_bf16_of(
       u_p0m1p0 * a9_p0m1p0 * v_p1p0p1_p1m1p1 + u_p0m1p1 * a0_p0m1p1 * v_p1p0p1_p1m1p1 +
       u_p0m1p1 * a9_p0m1p1 * v_p1p0p1_p1m1p2 + u_p0m1p0 * a12_p0m1p0 * v_p1p0p1_p1p0p1 +
       u_p0m1p1 * a3_p0m1p1 * v_p1p0p1_p1p0p1 + u_p0m1p1 * a12_p0m1p1 * v_p1p0p1_p1p0p2 +
@@ -3607,8 +3607,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a12_p1p0p1 * v_p1p0p1_p2p1p2 + u_p1p1p0 * a6_p1p1p0 * v_p1p0p1_p2p0p1 +
       u_p1p1p1 * a1_p2p0p1 * v_p1p0p1_p2p0p1 + u_p1p1p1 * a6_p1p1p1 * v_p1p0p1_p2p0p2 +
       u_p1p1p0 * a9_p1p1p0 * v_p1p0p1_p2p1p1 + u_p1p1p1 * a0_p1p1p1 * v_p1p0p1_p2p1p1 +
-      u_p1p1p1 * a9_p1p1p1 * v_p1p0p1_p2p1p2;
-  Ac[10 * planec + q] =
+      u_p1p1p1 * a9_p1p1p1 * v_p1p0p1_p2p1p2);
+  Ac[10 * planec + q] = coh_mg_bf16_of(
       u_p0p0p0 * a10_p0p0p0 * v_m1p1p1_m1p1p1 + u_p0p0p1 * a1_p0p0p1 * v_m1p1p1_m1p1p1 +
       u_p0p0p1 * a10_p0p0p1 * v_m1p1p1_m1p1p2 + u_p0p1p0 * a7_p0p1p0 * v_m1p1p1_m1p1p1 +
       u_p0p1p1 * a0_m1p1p1 * v_m1p1p1_m1p1p1 + u_p0p1p1 * a7_p0p1p1 * v_m1p1p1_m1p1p2 +
@@ -3622,8 +3622,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_m1p0p1 * a10_m1p0p1 * v_m1p1p1_m2p1p2 + u_m1p1p0 * a7_m1p1p0 * v_m1p1p1_m2p1p1 +
       u_m1p1p1 * a0_m2p1p1 * v_m1p1p1_m2p1p1 + u_m1p1p1 * a7_m1p1p1 * v_m1p1p1_m2p1p2 +
       u_m1p1p0 * a10_m1p1p0 * v_m1p1p1_m2p2p1 + u_m1p1p1 * a1_m1p1p1 * v_m1p1p1_m2p2p1 +
-      u_m1p1p1 * a10_m1p1p1 * v_m1p1p1_m2p2p2;
-  Ac[11 * planec + q] =
+      u_m1p1p1 * a10_m1p1p1 * v_m1p1p1_m2p2p2);
+  Ac[11 * planec + q] = coh_mg_bf16_of(
       u_m1p0p0 * a11_m1p0p0 * v_p0p1p1_m1p1p1 + u_m1p0p1 * a2_m1p0p1 * v_p0p1p1_m1p1p1 +
       u_m1p0p1 * a11_m1p0p1 * v_p0p1p1_m1p1p2 + u_m1p1p0 * a8_m1p1p0 * v_p0p1p1_m1p1p1 +
       u_m1p1p1 * d_m1p1p1 * v_p0p1p1_m1p1p1 + u_m1p1p1 * a8_m1p1p1 * v_p0p1p1_m1p1p2 +
@@ -3655,8 +3655,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a11_p1p0p1 * v_p0p1p1_p1p1p2 + u_p1p1p0 * a8_p1p1p0 * v_p0p1p1_p1p1p1 +
       u_p1p1p1 * d_p1p1p1 * v_p0p1p1_p1p1p1 + u_p1p1p1 * a8_p1p1p1 * v_p0p1p1_p1p1p2 +
       u_p1p1p0 * a11_p1p1p0 * v_p0p1p1_p1p2p1 + u_p1p1p1 * a2_p1p1p1 * v_p0p1p1_p1p2p1 +
-      u_p1p1p1 * a11_p1p1p1 * v_p0p1p1_p1p2p2;
-  Ac[12 * planec + q] =
+      u_p1p1p1 * a11_p1p1p1 * v_p0p1p1_p1p2p2);
+  Ac[12 * planec + q] = coh_mg_bf16_of(
       u_p0p0p0 * a12_p0p0p0 * v_p1p1p1_p1p1p1 + u_p0p0p1 * a3_p0p0p1 * v_p1p1p1_p1p1p1 +
       u_p0p0p1 * a12_p0p0p1 * v_p1p1p1_p1p1p2 + u_p0p1p0 * a9_p0p1p0 * v_p1p1p1_p1p1p1 +
       u_p0p1p1 * a0_p0p1p1 * v_p1p1p1_p1p1p1 + u_p0p1p1 * a9_p0p1p1 * v_p1p1p1_p1p1p2 +
@@ -3670,8 +3670,8 @@ __kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W,
       u_p1p0p1 * a12_p1p0p1 * v_p1p1p1_p2p1p2 + u_p1p1p0 * a9_p1p1p0 * v_p1p1p1_p2p1p1 +
       u_p1p1p1 * a0_p1p1p1 * v_p1p1p1_p2p1p1 + u_p1p1p1 * a9_p1p1p1 * v_p1p1p1_p2p1p2 +
       u_p1p1p0 * a12_p1p1p0 * v_p1p1p1_p2p2p1 + u_p1p1p1 * a3_p1p1p1 * v_p1p1p1_p2p2p1 +
-      u_p1p1p1 * a12_p1p1p1 * v_p1p1p1_p2p2p2;
-  Ac[13 * planec + q] =
+      u_p1p1p1 * a12_p1p1p1 * v_p1p1p1_p2p2p2);
+  ((__global float *)Ac)[COH_MG_ROWSUM_AT(planec) + q] =
       u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
       u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
       u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +

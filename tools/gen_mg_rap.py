@@ -19,7 +19,8 @@ a collapsed sum can cancel to about zero or turn negative (weights of +-720 were
 couplings all vanish is averaged uniformly. Which a are interpolated depends on the node (boundaries, the odd last node,
 uncoarsened axes): a per-axis validity flag selects 0 for the others.
 
-Galerkin: A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D); the row sum (plane 13) is
+Galerkin: A_c(I, I+D) = sum_i sum_s P(i, I) a(i, i+s) P(i+s, I+D), summed in float and stored
+as bfloat16 (coh_mg_bf16_of); the row sum (plane 13, a float plane) is
 sum_a W_I[a] U(f(I)+a) with U = A (P 1) from the caller: the exact row sum of P^T A P, kept
 apart because the diagonal nearly cancels the off-diagonal entries. Per axis only a few
 (offset a of the fine node from f(I), step s) pairs can contribute: for D_d = 0 the 7 pairs with
@@ -56,6 +57,9 @@ def offset_expr(o):
     return " + ".join(parts) if parts else "0"
 
 
+BF16_PLANES = {"a%d" % m for m in range(13)}
+
+
 class Loads:
     """Deduplicated loads: each (array, node offset) becomes one private variable."""
 
@@ -68,7 +72,11 @@ class Loads:
         if key not in self.names:
             var = "%s_%s" % (array.replace("[", "").replace("]", ""), name(o))
             self.names[key] = var
-            self.lines.append("const float %s = %s[base + %s];" % (var, array, offset_expr(o)))
+            if array in BF16_PLANES:  # a coarse off-diagonal plane: bfloat16
+                self.lines.append("const float %s = coh_mg_bload(%s, base + %s);" %
+                                  (var, array, offset_expr(o)))
+            else:
+                self.lines.append("const float %s = %s[base + %s];" % (var, array, offset_expr(o)))
         return self.names[key]
 
 
@@ -140,8 +148,10 @@ def stencil_pointers(out, kind, src, excess=True):
         out.append("__global const float *lx = %s, *ly = %s + planef, *lz = %s + 2 * planef%s;" %
                    (src, src, src, (", *ex = %s + 3 * planef" % src) if excess else ""))
     else:
-        for m in range(14):
-            out.append("__global const float *a%d = %s + %d * planef;" % (m, src, m))
+        for m in range(13):
+            out.append("__global const ushort *a%d = %s + %d * planef;" % (m, src, m))
+        out.append("__global const float *a13 = (__global const float *)%s + "
+                   "COH_MG_ROWSUM_AT(planef);" % src)
 
 
 def coupling(loads, kind, i, t):
@@ -189,7 +199,7 @@ def interp_kernel(kind):
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     else:
         out.append("/* Interpolation weights from a 27-point level's 14 planes. */")
-        out.append("__kernel void coh_mg_interp27(__global const float *Af, __global uchar *W, "
+        out.append("__kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, "
                    "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
@@ -246,13 +256,13 @@ def kernel(kind):
         out.append("/* Galerkin product from the finest level: four padded planes (links to +x, "
                    "+y, +z, and the diagonal excess); U = A P 1 on the fine level. */")
         out.append("__kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, "
-                   "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
+                   "__global const float *U, __global ushort *Ac, int nx, int ny, int nz, int mx, "
                    "int my, int mz, int cx, int cy, int cz) {")
     else:
         out.append("/* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the "
                    "fine level. */")
-        out.append("__kernel void coh_mg_rap27(__global const float *Af, __global const uchar *W, "
-                   "__global const float *U, __global float *Ac, int nx, int ny, int nz, int mx, "
+        out.append("__kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W, "
+                   "__global const float *U, __global ushort *Ac, int nx, int ny, int nz, int mx, "
                    "int my, int mz, int cx, int cy, int cz) {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af")
@@ -291,8 +301,9 @@ def kernel(kind):
     for var, line in diag_cache.values():
         out.append(line)
     for m, terms in sums:
-        out.append("Ac[%d * planec + q] = %s;" % (m, " + ".join(terms)))
-    out.append("Ac[13 * planec + q] = %s;" % " + ".join(rowsum_terms))
+        out.append("Ac[%d * planec + q] = coh_mg_bf16_of(%s);" % (m, " + ".join(terms)))
+    out.append("((__global float *)Ac)[COH_MG_ROWSUM_AT(planec) + q] = %s;" %
+               " + ".join(rowsum_terms))
     out.append("}")
     return "\n".join(out)
 

@@ -20,12 +20,12 @@
 #include "selftest/checks.h"
 
 /* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
- * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per * *
- * entry) 256; transfers (27 weighted terms) 32; interpolation weights, stored in 8-bit fixed point,
- * 1 unit of the storage (the device rounds a float weight, the twin a double one); ops computed in
- * double and rounded once 2. The end-to-end solve: both back ends converge to the same double
- * solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative (the
- * issue's bound). */
+ * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per
+ * entry) 256, plus one bfloat16 unit (2^-7 of the entry) for the stored entries; transfers (27
+ * weighted terms) 32; interpolation weights, stored in 8-bit fixed point, 1 unit of the storage
+ * (the device rounds a float weight, the twin a double one); ops computed in double and rounded
+ * once 2. The end-to-end solve: both back ends converge to the same double solution, so they agree
+ * within the solver tolerance times the conditioning; 1e-4 relative (the issue's bound). */
 #define TOL_STENCIL 64.0
 #define TOL_RAP 256.0
 #define TOL_TRANSFER 32.0
@@ -160,13 +160,58 @@ static coh_status compare_weights(const check_env *env, const twin *t, double *u
   return st;
 }
 
-/* The reference plan's stencil of level l (level 0: K, kappa and the excess). */
-static coh_status read_stencil(const check_env *env, int l, float **out) {
-  const coh_mg_dims *lv = &env->plan->level[l];
-  const size_t count = (l == 0 ? 2 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
+/* The reference plan's finest stencil K (kappa and the excess). */
+static coh_status read_finest(const check_env *env, float **out) {
+  const size_t count = 2 * coh_mg_padded(&env->plan->level[0]);
   *out = coh_malloc(count * sizeof **out, "a stencil copy");
   if (!*out) return COH_ERROR_OUT_OF_MEMORY;
-  return coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, count * sizeof **out, *out);
+  return coh_buffer_read(env->ref, env->plan->channel[0].stencil[0], 0, count * sizeof **out, *out);
+}
+
+/* A coarse stencil's buffer (bfloat16 entries, float row sums) as 14 float planes: the 13 upper
+ * entries and the row sum. */
+static float *decode27(const void *raw, size_t plane) {
+  float *d = coh_malloc(COH_MG_STENCIL_PLANES * plane * sizeof *d, "a decoded stencil");
+  if (d)
+    for (int m = 0; m < COH_MG_STENCIL_PLANES; m++)
+      for (size_t p = 0; p < plane; p++)
+        d[(size_t)m * plane + p] = (float)coh_mg_a27(raw, plane, m, p);
+  return d;
+}
+
+/* The reference plan's coarse stencil of level l >= 1: the buffer's bytes and, when decoded is
+ * not NULL, its float planes. */
+static coh_status read_coarse(const check_env *env, int l, void **raw, float **decoded) {
+  const size_t plane = coh_mg_padded(&env->plan->level[l]), bytes = coh_mg_stencil27_bytes(plane);
+  *raw = coh_malloc(bytes, "a stencil copy");
+  if (!*raw) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, bytes, *raw);
+  if (st == COH_SUCCESS && decoded && !(*decoded = decode27(*raw, plane)))
+    st = COH_ERROR_OUT_OF_MEMORY;
+  return st;
+}
+
+/* A Galerkin product on both back ends: the entries are bfloat16 roundings of float sums that
+ * agree within TOL_RAP eps of the row scale dmax, so they differ by at most one bfloat16 unit
+ * (2^-7 of the entry) plus that; the float row sums by the latter. The worst ratio to this bound
+ * (1 is the tolerance). */
+static coh_status compare27(const check_env *env, const twin *t, size_t plane, double dmax,
+                            double *worst) {
+  void *d = coh_malloc(t->bytes, "a check result"), *r = coh_malloc(t->bytes, "a check result");
+  coh_status st = d && r ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, t->d, 0, t->bytes, d);
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, t->r, 0, t->bytes, r);
+  *worst = 0.0;
+  for (int m = 0; st == COH_SUCCESS && m < COH_MG_STENCIL_PLANES; m++)
+    for (size_t p = 0; p < plane; p++) {
+      const double a = coh_mg_a27(d, plane, m, p), b = coh_mg_a27(r, plane, m, p);
+      const double unit = m < 13 ? 0x1p-7 * fmax(fabs(a), fabs(b)) : 0.0;
+      const double e = fabs(a - b) / (unit + TOL_RAP * FLT_EPSILON * dmax);
+      if (!(e <= *worst)) *worst = e; /* NaN sticks */
+    }
+  free(d);
+  free(r);
+  return st;
 }
 
 /* The reference plan's finest link planes (mg_links of its K on cpu-ref). */
@@ -275,7 +320,7 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
            coh_mg_excess(env->ref, &pl->params, tK.r));
   free(K);
   K = NULL;
-  COH_TRY(st, read_stencil(env, 0, &K));
+  COH_TRY(st, read_finest(env, &K));
   for (size_t i = 0; i < 2 * len; i++)
     scale[i] = fabs(K[i]);
   COH_TRY(st, compare(env, &tK, scale, "diffusion.mg_excess", name, "|K-K_ref|_inf / (eps |K|_inf)",
@@ -360,12 +405,13 @@ static coh_status check_levels(const check_env *env, int l) {
   const coh_diffusion_plan *pl = env->plan;
   const coh_mg_dims *f = &pl->level[l], *c = &pl->level[l + 1];
   const size_t lf = coh_mg_padded(f), lc = coh_mg_padded(c);
-  const size_t planes_f = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * lf,
-               planes_c = COH_MG_STENCIL_PLANES * lc;
+  const size_t bytes_f = l == 0 ? 4 * lf * sizeof(float) : coh_mg_stencil27_bytes(lf),
+               bytes_c = coh_mg_stencil27_bytes(lc), planes_c = COH_MG_STENCIL_PLANES * lc;
   const size_t wbytes = coh_mg_weight_bytes(lc);
   twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0}, tW = {0}, tU = {0};
   float *xf = random_level(f, 21 + l, -1.0, 1.0), *xc = random_level(c, 31 + l, -1.0, 1.0);
   float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL, *U = NULL;
+  void *Afr = NULL, *Acr = NULL; /* coarse stencils as stored */
   float *ones = NULL, *p1d = NULL, *p1r = NULL;
   coh_mg_weight *W = NULL;
   double *scale = coh_calloc(planes_c > lf ? planes_c : lf, sizeof *scale, "check scales");
@@ -379,9 +425,9 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   /* Interpolation weights from the reference's fine stencil (convex combinations, so within
    * [0, 1]), compared in storage units; the downstream ops all use the reference's weights. */
-  COH_TRY(st, l == 0 ? read_links(env, &Af) : read_stencil(env, l, &Af));
+  COH_TRY(st, l == 0 ? read_links(env, &Af) : read_coarse(env, l, &Afr, NULL));
   COH_TRY(st, read_weights(env, l + 1, &W));
-  COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
+  COH_TRY(st, twin_make(env, bytes_f, l == 0 ? (void *)Af : Afr, &tA));
   COH_TRY(st, twin_make(env, wbytes, NULL, &tW));
   RUN_BOTH(dev_s, ref_s, coh_mg_interp(env->dev, f, c, tA.d, tW.d, l == 0),
            coh_mg_interp(env->ref, f, c, tA.r, tW.r, l == 0));
@@ -454,8 +500,8 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, coh_buffer_write(env->dev, tU.d, 0, lf * sizeof *U, U));
 
   /* Galerkin product from the reference's fine stencil and weights. */
-  COH_TRY(st, read_stencil(env, l + 1, &Ac));
-  COH_TRY(st, twin_make(env, planes_c * sizeof(float), NULL, &tAc));
+  COH_TRY(st, read_coarse(env, l + 1, &Acr, &Ac));
+  COH_TRY(st, twin_make(env, bytes_c, NULL, &tAc));
   RUN_BOTH(dev_s, ref_s,
            l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d)
                   : coh_mg_rap27(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d),
@@ -472,15 +518,16 @@ static coh_status check_levels(const check_env *env, int l) {
       double d = fabs(Ac[13 * lc + p]) + off;
       if (d > dmax) dmax = d;
     }
-    for (size_t i = 0; i < planes_c; i++)
-      scale[i] = dmax;
+    double worst = 0.0;
+    COH_TRY(st, compare27(env, &tAc, lc, dmax, &worst));
+    report(env, l == 0 ? "diffusion.mg_rap7" : "diffusion.mg_rap27", name,
+           "max |Ac-Ac_ref| / (2^-7 |Ac| (bfloat16 entries) + 256 eps max row |Ac|)", worst, 1.0,
+           dev_s, ref_s);
   }
-  COH_TRY(st, compare(env, &tAc, scale, l == 0 ? "diffusion.mg_rap7" : "diffusion.mg_rap27", name,
-                      "|Ac-Ac_ref|_inf / (eps max row |Ac|)", TOL_RAP, dev_s, ref_s));
 
   /* Coarse smoother and residual on the reference's coarse stencil. */
   twin_free(&tAc);
-  COH_TRY(st, twin_make(env, planes_c * sizeof(float), Ac, &tAc));
+  COH_TRY(st, twin_make(env, bytes_c, Acr, &tAc));
   COH_TRY(st, twin_make(env, lc * sizeof(float), rc, &tr));
   COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tx));
   COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &ty));
@@ -527,6 +574,8 @@ cleanup:
   free(rc);
   free(Af);
   free(Ac);
+  free(Afr);
+  free(Acr);
   free(W);
   free(scale);
   return st;

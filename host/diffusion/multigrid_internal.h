@@ -6,6 +6,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "coh/diffusion.h"
 #include "diffusion/operator_internal.h"
@@ -15,9 +16,42 @@
 /* Coarsening stops once a level has at most this many nodes; it is solved with a dense inverse
  * (n^2 doubles; the setup's Cholesky costs n^3/3). */
 #define COH_MG_COARSEST_NODES 256
-#define COH_MG_DOT_LOCAL 64  /* work-group size of the dot product */
-#define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
-#define COH_MG_STENCIL_PLANES 14
+#define COH_MG_DOT_LOCAL 64      /* work-group size of the dot product */
+#define COH_MG_DOT_ITEMS 256     /* its work items, one partial sum each */
+#define COH_MG_STENCIL_PLANES 14 /* a coarse stencil: 13 upper entries and the row sum */
+/* Coarse stencils store the 13 off-diagonal planes as bfloat16 (the upper half of a float,
+ * rounded to nearest even) and the row sum as a float plane after them, at float index
+ * coh_mg_rowsum_at(padded) (kernels/diffusion_mg_common.cl): 30 bytes per coarse node. */
+typedef uint16_t coh_mg_entry;
+#define COH_MG_STENCIL27_NODE_BYTES (13 * sizeof(coh_mg_entry) + sizeof(float))
+static inline size_t coh_mg_rowsum_at(size_t padded) { return (13 * padded + 1) / 2; }
+static inline size_t coh_mg_stencil27_bytes(size_t padded) {
+  return (coh_mg_rowsum_at(padded) + padded) * sizeof(float);
+}
+/* A float rounded to bfloat16 (to nearest even; the values are finite) and back. */
+static inline coh_mg_entry coh_mg_entry_of(float v) {
+  uint32_t b;
+  memcpy(&b, &v, sizeof b);
+  return (coh_mg_entry)((b + 0x7FFFu + ((b >> 16) & 1u)) >> 16);
+}
+static inline float coh_mg_entry_value(coh_mg_entry e) {
+  const uint32_t b = (uint32_t)e << 16;
+  float v;
+  memcpy(&v, &b, sizeof v);
+  return v;
+}
+/* Plane m (0..12: upper entries; 13: the row sum) of a coarse stencil S (a host copy of its
+ * buffer, padded planes of `padded` values) at padded index p. */
+static inline double coh_mg_a27(const void *S, size_t padded, int m, size_t p) {
+  if (m < 13) return coh_mg_entry_value(((const coh_mg_entry *)S)[(size_t)m * padded + p]);
+  return ((const float *)S)[coh_mg_rowsum_at(padded) + p];
+}
+static inline void coh_mg_a27_set(void *S, size_t padded, int m, size_t p, double v) {
+  if (m < 13)
+    ((coh_mg_entry *)S)[(size_t)m * padded + p] = coh_mg_entry_of((float)v);
+  else
+    ((float *)S)[coh_mg_rowsum_at(padded) + p] = (float)v;
+}
 #define COH_MG_WEIGHT_PLANES 27
 /* Interpolation weights are 8-bit fixed point, w = k / COH_MG_WEIGHT_ONE
  * (kernels/diffusion_mg_common.cl). */
@@ -151,7 +185,7 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
 /* ---- the plan ---- */
 
 typedef struct coh_mg_channel {
-  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: K (kappa, excess); levels 1..L: 14 planes */
+  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: K (kappa, excess); 1..L: 27-point */
   coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
   coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
 } coh_mg_channel;

@@ -14,7 +14,7 @@
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
 
 typedef struct fine_level {
-  const float *A;
+  const void *A; /* the link planes (seven) or a coarse stencil */
   int n[3], seven;
   size_t pad, plane;
 } fine_level;
@@ -33,16 +33,16 @@ static double coupling(const fine_level *g, int i, int j, int k, int tx, int ty,
   if (g->seven) {
     if ((tx != 0) + (ty != 0) + (tz != 0) != 1) return 0.0;
     const int axis = tx ? 0 : ty ? 1 : 2, forward = tx + ty + tz > 0;
-    return g
-        ->A[(size_t)axis * g->plane + (forward ? at(g, i, j, k) : at(g, i + tx, j + ty, k + tz))];
+    return ((const float *)g->A)[(size_t)axis * g->plane +
+                                 (forward ? at(g, i, j, k) : at(g, i + tx, j + ty, k + tz))];
   }
   const int t = (tx + 1) + 3 * (ty + 1) + 9 * (tz + 1);
-  return -(t > 13 ? g->A[(size_t)(t - 14) * g->plane + at(g, i, j, k)]
-                  : g->A[(size_t)(12 - t) * g->plane + at(g, i + tx, j + ty, k + tz)]);
+  return -(t > 13 ? coh_mg_a27(g->A, g->plane, t - 14, at(g, i, j, k))
+                  : coh_mg_a27(g->A, g->plane, 12 - t, at(g, i + tx, j + ty, k + tz)));
 }
 
 static coh_status interp(const coh_arg *args, int seven) {
-  const float *A = coh_ref_ptr(args[0]);
+  const void *A = coh_ref_ptr(args[0]);
   coh_mg_weight *W = coh_ref_ptr(args[1]);
   const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};

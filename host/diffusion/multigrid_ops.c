@@ -181,7 +181,7 @@ coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dim
   const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(W), TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, seven ? &interp7_op : &interp27_op, args, &range,
-                 coh_mg_nodes(fine) * 4 * (seven ? 4 : COH_MG_STENCIL_PLANES) +
+                 coh_mg_nodes(fine) * (seven ? 16 : COH_MG_STENCIL27_NODE_BYTES) +
                      coh_mg_nodes(coarse) * WBYTES);
 }
 
@@ -214,7 +214,7 @@ coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
                           COH_ARG_BUF(y), DIMS(l),        COH_ARG_INT(colour)};
   const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
   return enqueue(ctx, &smooth27rb_op, args, &range,
-                 coh_mg_nodes(l) * 4 * (COH_MG_STENCIL_PLANES + 3));
+                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12));
 }
 
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
@@ -223,7 +223,7 @@ coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
                           COH_ARG_BUF(out), DIMS(l),        COH_ARG_INT(apply)};
   const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
   return enqueue(ctx, &residual27_op, args, &range,
-                 coh_mg_nodes(l) * 4 * (COH_MG_STENCIL_PLANES + 3));
+                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12));
 }
 
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
@@ -233,7 +233,7 @@ coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims 
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap7_op, args, &range,
                  coh_mg_nodes(fine) * 20 +
-                     coh_mg_nodes(coarse) * (4 * COH_MG_STENCIL_PLANES + WBYTES));
+                     coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
 }
 
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
@@ -242,8 +242,8 @@ coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims
                           TRANSFER(fine, coarse)};
   const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
   return enqueue(ctx, &rap27_op, args, &range,
-                 coh_mg_nodes(fine) * 4 * (COH_MG_STENCIL_PLANES + 1) +
-                     coh_mg_nodes(coarse) * (4 * COH_MG_STENCIL_PLANES + WBYTES));
+                 coh_mg_nodes(fine) * (COH_MG_STENCIL27_NODE_BYTES + 4) +
+                     coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
 }
 
 coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,

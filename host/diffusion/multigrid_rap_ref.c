@@ -1,5 +1,6 @@
 /* cpu-ref twins of kernels/diffusion_mg_rap.cl (Galerkin coarse operators with the black-box
- * weights W), in double, with the same (offset, step) pair enumeration as the kernels. */
+ * weights W), in double, with the same (offset, step) pair enumeration as the kernels; an entry
+ * is rounded to float and then to bfloat16 (the kernels sum in float and round that). */
 #include <stddef.h>
 #include <stdlib.h>
 
@@ -48,7 +49,7 @@ static int inside(int i, int j, int k, int nx, int ny, int nz) {
 /* A fine level: the finest one's 4 link planes (seven_point) or a 27-point level's 14 planes,
  * padded. */
 typedef struct fine_level {
-  const float *A;
+  const void *A; /* the link planes (seven_point) or a coarse stencil */
   int nx, ny, nz, seven_point;
   size_t pad, plane;
 } fine_level;
@@ -60,7 +61,7 @@ static size_t at(const fine_level *g, int i, int j, int k) {
 /* The +axis link of node (i,j,k) (0 outside the grid, as the pads and boundary links are). */
 static double link7(const fine_level *g, int a, int i, int j, int k) {
   if (!inside(i, j, k, g->nx, g->ny, g->nz)) return 0.0;
-  return g->A[(size_t)a * g->plane + at(g, i, j, k)];
+  return ((const float *)g->A)[(size_t)a * g->plane + at(g, i, j, k)];
 }
 
 static double entry7(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
@@ -73,15 +74,15 @@ static double entry7(const fine_level *g, int i, int j, int k, int sx, int sy, i
   if (sz < 0) return -link7(g, 2, i, j, k - 1);
   return link7(g, 0, i - 1, j, k) + link7(g, 0, i, j, k) + link7(g, 1, i, j - 1, k) +
          link7(g, 1, i, j, k) + link7(g, 2, i, j, k - 1) + link7(g, 2, i, j, k) +
-         g->A[3 * g->plane + at(g, i, j, k)];
+         ((const float *)g->A)[3 * g->plane + at(g, i, j, k)];
 }
 
 static double off27(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
   if (!inside(i, j, k, g->nx, g->ny, g->nz) || !inside(i + sx, j + sy, k + sz, g->nx, g->ny, g->nz))
     return 0.0;
   const int t = (sx + 1) + 3 * (sy + 1) + 9 * (sz + 1);
-  return t > 13 ? g->A[(size_t)(t - 14) * g->plane + at(g, i, j, k)]
-                : g->A[(size_t)(12 - t) * g->plane + at(g, i + sx, j + sy, k + sz)];
+  return t > 13 ? coh_mg_a27(g->A, g->plane, t - 14, at(g, i, j, k))
+                : coh_mg_a27(g->A, g->plane, 12 - t, at(g, i + sx, j + sy, k + sz));
 }
 
 static double entry27(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
@@ -92,7 +93,7 @@ static double entry27(const fine_level *g, int i, int j, int k, int sx, int sy, 
     for (int dy = -1; dy <= 1; dy++)
       for (int dx = -1; dx <= 1; dx++)
         if (dx || dy || dz) off += off27(g, i, j, k, dx, dy, dz);
-  return g->A[13 * g->plane + at(g, i, j, k)] - off;
+  return coh_mg_a27(g->A, g->plane, 13, at(g, i, j, k)) - off;
 }
 
 static double entry(const fine_level *g, int i, int j, int k, int sx, int sy, int sz) {
@@ -151,7 +152,7 @@ static coh_status rap(const coh_arg *args, int seven_point) {
   coarse_level cl = {coh_ref_ptr(args[1]), {m[0], m[1], m[2]}, pad_of(m[0], m[1]), 0};
   cl.plane = (size_t)m[0] * m[1] * m[2] + 2 * cl.pad;
   const float *U = coh_ref_ptr(args[2]);
-  float *Ac = coh_ref_ptr(args[3]);
+  void *Ac = coh_ref_ptr(args[3]);
   size_t q = cl.pad;
   for (int K = 0; K < m[2]; K++)
     for (int J = 0; J < m[1]; J++)
@@ -159,8 +160,8 @@ static coh_status rap(const coh_arg *args, int seven_point) {
         const axis X = axis_make(n[0], m[0], c[0], I), Y = axis_make(n[1], m[1], c[1], J),
                    Z = axis_make(n[2], m[2], c[2], K);
         for (int t = 14; t < 27; t++)
-          Ac[(size_t)(t - 14) * cl.plane + q] =
-              (float)rap_sum(&g, &cl, X, Y, Z, t % 3 - 1, (t / 3) % 3 - 1, t / 9 - 1);
+          coh_mg_a27_set(Ac, cl.plane, t - 14, q,
+                         rap_sum(&g, &cl, X, Y, Z, t % 3 - 1, (t / 3) % 3 - 1, t / 9 - 1));
         double sum = 0.0;
         for (int cz = -1; cz <= 1; cz++)
           for (int cy = -1; cy <= 1; cy++)
@@ -168,7 +169,7 @@ static coh_status rap(const coh_arg *args, int seven_point) {
               const double w = wget(cl.W, cl.plane, q, cx, cy, cz);
               if (w != 0.0) sum += w * rowsum(&g, U, X.f + cx, Y.f + cy, Z.f + cz);
             }
-        Ac[13 * cl.plane + q] = (float)sum;
+        coh_mg_a27_set(Ac, cl.plane, 13, q, sum);
       }
   return COH_SUCCESS;
 }

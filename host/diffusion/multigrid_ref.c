@@ -288,7 +288,7 @@ coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
 }
 
 /* Off-diagonal sums of a 27-point row at padded index p (the kernels' COH_MG_ROW27). */
-static void row27(const float *A, const float *x, int nx, int ny, int nz, size_t p, double *asum,
+static void row27(const void *A, const float *x, int nx, int ny, int nz, size_t p, double *asum,
                   double *ax) {
   const ptrdiff_t sy = nx, sz = (ptrdiff_t)nx * ny;
   const size_t plane = (size_t)sz * nz + 2 * pad_of(nx, ny);
@@ -296,8 +296,8 @@ static void row27(const float *A, const float *x, int nx, int ny, int nz, size_t
   for (int t = 0; t < 27; t++) {
     if (t == 13) continue;
     const ptrdiff_t off = (t % 3 - 1) + sy * ((t / 3) % 3 - 1) + sz * (t / 9 - 1);
-    const double a = t > 13 ? A[(size_t)(t - 14) * plane + p]
-                            : A[(size_t)(12 - t) * plane + (size_t)((ptrdiff_t)p + off)];
+    const double a = t > 13 ? coh_mg_a27(A, plane, t - 14, p)
+                            : coh_mg_a27(A, plane, 12 - t, (size_t)((ptrdiff_t)p + off));
     s += a;
     v += a * x[(size_t)((ptrdiff_t)p + off)];
   }
@@ -307,7 +307,8 @@ static void row27(const float *A, const float *x, int nx, int ny, int nz, size_t
 
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *A = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  const void *A = coh_ref_ptr(args[0]);
+  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
   float *y = coh_ref_ptr(args[3]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, colour = args[7].v.i32;
   const size_t pad = pad_of(nx, ny), plane = (size_t)nx * ny * nz + 2 * pad;
@@ -321,21 +322,22 @@ coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
         }
         double asum, ax;
         row27(A, x, nx, ny, nz, p, &asum, &ax);
-        y[p] = (float)(((double)r[p] - ax) / ((double)A[13 * plane + p] - asum));
+        y[p] = (float)(((double)r[p] - ax) / (coh_mg_a27(A, plane, 13, p) - asum));
       }
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *A = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
+  const void *A = coh_ref_ptr(args[0]);
+  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
   float *out = coh_ref_ptr(args[3]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
   const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
   for (size_t p = pad; p < pad + n; p++) {
     double asum, ax;
     row27(A, x, nx, ny, nz, p, &asum, &ax);
-    const double axp = (double)A[13 * plane + p] * x[p] + (ax - asum * x[p]);
+    const double axp = coh_mg_a27(A, plane, 13, p) * x[p] + (ax - asum * x[p]);
     out[p] = (float)(apply ? axp : (double)r[p] - axp);
   }
   return COH_SUCCESS;

@@ -151,8 +151,8 @@ static coh_status allocate_channel(coh_diffusion_plan *plan, int c) {
   coh_mg_channel *ch = &plan->channel[c];
   COH_TRY(st, zeroed(plan, 2 * coh_mg_padded(&plan->level[0]), &ch->stencil[0]));
   for (int l = 1; l < plan->levels; l++) {
-    COH_TRY(st,
-            zeroed(plan, COH_MG_STENCIL_PLANES * coh_mg_padded(&plan->level[l]), &ch->stencil[l]));
+    COH_TRY(st, zeroed(plan, coh_mg_stencil27_bytes(coh_mg_padded(&plan->level[l])) / sizeof(float),
+                       &ch->stencil[l]));
     COH_TRY(st, zeroed(plan, coh_mg_weight_bytes(coh_mg_padded(&plan->level[l])) / sizeof(float),
                        &ch->weights[l]));
   }

@@ -32,8 +32,9 @@ static void assemble7(const coh_mg_dims *lv, const float *L, double *M) {
       }
 }
 
-/* A 27-point level (14 padded planes: upper entries and the row sum) as a dense matrix. */
-static void assemble27(const coh_mg_dims *lv, const float *A, double *M) {
+/* A 27-point level (a coarse stencil: 13 padded bfloat16 planes of upper entries and the row
+ * sum) as a dense matrix. */
+static void assemble27(const coh_mg_dims *lv, const void *A, double *M) {
   const int nx = lv->n[0], ny = lv->n[1], nz = lv->n[2];
   const size_t n = coh_mg_nodes(lv), pad = (size_t)coh_mg_pad(lv), plane = coh_mg_padded(lv);
   size_t p = 0;
@@ -45,7 +46,7 @@ static void assemble27(const coh_mg_dims *lv, const float *A, double *M) {
           if (i + dx < 0 || i + dx >= nx || j + dy < 0 || j + dy >= ny || k + dz >= nz) continue;
           const size_t q =
               (size_t)(i + dx) + (size_t)nx * ((size_t)(j + dy) + (size_t)ny * (k + dz));
-          const double a = A[(size_t)(t - 14) * plane + pad + p];
+          const double a = coh_mg_a27(A, plane, t - 14, pad + p);
           M[p * n + q] = a;
           M[q * n + p] = a;
         }
@@ -53,7 +54,7 @@ static void assemble27(const coh_mg_dims *lv, const float *A, double *M) {
     double off = 0.0;
     for (size_t q = 0; q < n; q++)
       if (q != p) off += M[p * n + q];
-    M[p * n + p] = (double)A[13 * plane + pad + p] - off;
+    M[p * n + p] = coh_mg_a27(A, plane, 13, pad + p) - off;
   }
 }
 
@@ -104,8 +105,8 @@ coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *
   coh_status st = COH_SUCCESS;
   const int L = plan->levels - 1;
   const coh_mg_dims *lv = &plan->level[L];
-  const size_t n = coh_mg_nodes(lv),
-               values = (L == 0 ? 4 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
+  const size_t n = coh_mg_nodes(lv), bytes = L == 0 ? 4 * coh_mg_padded(lv) * sizeof(float)
+                                                    : coh_mg_stencil27_bytes(coh_mg_padded(lv));
   double *M = NULL, *work = NULL;
   float *A = NULL;
   if (n > 4096)
@@ -114,13 +115,13 @@ coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *
                     lv->n[0], lv->n[1], lv->n[2]);
   M = coh_calloc(n * n, sizeof *M, "the coarsest level's matrix");
   work = coh_calloc(n * n, sizeof *work, "the coarsest level's factor");
-  A = coh_malloc(values * sizeof *A, "the coarsest level's stencil");
+  A = coh_malloc(bytes, "the coarsest level's stencil");
   if (!M || !work || !A) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  COH_TRY(st, coh_buffer_read(plan->ctx, L == 0 ? links : plan->channel[c].stencil[L], 0,
-                              values * sizeof *A, A));
+  COH_TRY(st,
+          coh_buffer_read(plan->ctx, L == 0 ? links : plan->channel[c].stencil[L], 0, bytes, A));
   if (L == 0)
     assemble7(lv, A, M);
   else
