@@ -515,6 +515,46 @@ static void test_grids(coh_ctx *ctx) {
   }
 }
 
+/* The issue's memory target on the benchmark's size: at most 48 device bytes per unknown for one
+ * channel, hierarchy and the double finest level included, for V-cycles (the plan as created) and
+ * for PCG (which adds its search direction, one float vector, on first use). */
+static void test_memory(coh_ctx *ctx) {
+  const coh_grid g = {128, 128, 128, 1.0 / 128, 1.0 / 128, 1.0 / 128};
+  const size_t n = coh_grid_nodes(&g), nf = (size_t)g.nx * g.ny;
+  float *kappa = falloc(n), *mu = falloc(n), *b = falloc(n), *phi = falloc(n), *light = falloc(nf);
+  random_material(&g, 5, kappa, mu);
+  for (size_t q = 0; q < nf; q++)
+    light[q] = 1.0f;
+  CHECK_OK(coh_diffusion_rhs_light(ctx, &g, C_GROENHUIS, COH_DIFFUSION_FRONT, light, b));
+  coh_diffusion_plan *plan = NULL;
+  CHECK_OK(coh_diffusion_plan_create(ctx, &g, C_GROENHUIS, 1, kappa, mu, &plan));
+  if (plan) {
+    coh_diffusion_plan_info v, pcg;
+    CHECK_OK(coh_diffusion_plan_get_info(plan, &v));
+    coh_diffusion_report rep;
+    coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+    o.solver = COH_DIFFUSION_PCG;
+    o.max_cycles = 1;
+    CHECK_OK(coh_diffusion_plan_solve(plan, 1, b, phi, &o, &rep));
+    CHECK_OK(coh_diffusion_plan_get_info(plan, &pcg));
+    printf("  memory 128^3: %.2f device bytes per unknown (V-cycles), %.2f (PCG)\n",
+           v.bytes_per_unknown, pcg.bytes_per_unknown);
+    CHECK(v.bytes_per_unknown <= 48.0, "V-cycle plan: %.2f bytes per unknown > 48",
+          v.bytes_per_unknown);
+    CHECK(pcg.bytes_per_unknown <= 48.0, "PCG plan: %.2f bytes per unknown > 48",
+          pcg.bytes_per_unknown);
+    /* PCG's p: one padded float vector (pads are under 5% at this size). */
+    const double p = pcg.bytes_per_unknown - v.bytes_per_unknown;
+    CHECK(p >= 4.0 && p <= 4.2, "PCG added %.3f bytes per unknown, not one float vector", p);
+  }
+  coh_diffusion_plan_destroy(&plan);
+  free(kappa);
+  free(mu);
+  free(b);
+  free(phi);
+  free(light);
+}
+
 /* OpenCL against cpu-ref on an odd-size heterogeneous RGB volume (on cpu-ref: against itself). */
 static void test_backends_agree(coh_ctx *ctx) {
   const coh_grid g = {31, 23, 17, 0.1, 0.1, 0.1};
@@ -726,6 +766,7 @@ int main(void) {
   test_reciprocity_linearity(ctx);
   test_warm_start(ctx);
   test_grids(ctx);
+  test_memory(ctx);
   test_backends_agree(ctx);
   test_buffers(ctx);
   test_bad_input(ctx);
