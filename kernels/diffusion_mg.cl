@@ -24,39 +24,33 @@ static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v)
   }
 }
 
-/* factor * harmonic(a, b) for 8 links: 2 (a b) / (a + b) is symmetric in a and b bit for bit, so
- * a link computed from either end is the same float; 0 where a + b is 0 (lanes past a row). */
-static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
-  const float8 s = a + b;
-  return select((float8)(0.0f), factor * (2.0f * (a * b) / s), s > 0.0f);
-}
-
-/* The finest 7-point rows of 8 nodes from the stencil K (kappa, excess; diffusion_mg_common.cl):
- * the links g0..g5 (-x, +x, -y, +y, -z, +z) computed in float from kappa, the spacing and the
- * dual-cell cross-sections (half on a boundary), 0 toward a missing neighbour (the +x links are
- * the -x links shifted by a lane, and one more); sum g x_q and the diagonal sum g + e. */
 #define COH_MG_ROW7                                                                                \
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
-  const int8 i_ = COH_MG_LANES + i0;                                                               \
-  const float8 wi = select((float8)(1.0f), (float8)(0.5f), (i_ == 0) | (i_ == nx - 1));            \
-  const float wj = (j == 0 || j == ny - 1) ? 0.5f : 1.0f,                                          \
-              wk = (k == 0 || k == nz - 1) ? 0.5f : 1.0f;                                          \
-  const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),             \
-               fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f), kp = COH_MG_LD(K, p);         \
-  const float8 gx = coh_mg_link8(fx, COH_MG_LD(K, p - 1), kp);                                     \
-  const float kl = K[p + 8], sl = kp.s7 + kl,                                                      \
-              gl = sl > 0.0f ? fx.s0 * (2.0f * (kp.s7 * kl) / sl) : 0.0f;                          \
-  const float8 g0 = select(zero, gx, i_ > 0);                                                      \
-  const float8 g1 = select(zero, (float8)(gx.s1234, gx.s567, gl), i_ < nx - 1);                    \
-  const float8 g2 = j > 0 ? coh_mg_link8(fy, COH_MG_LD(K, p - sy), kp) : zero;                     \
-  const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, COH_MG_LD(K, p + sy)) : zero;                \
-  const float8 g4 = k > 0 ? coh_mg_link8(fz, COH_MG_LD(K, p - sz), kp) : zero;                     \
-  const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, COH_MG_LD(K, p + sz)) : zero;                \
+  COH_MG_LINKS7                                                                                    \
   const float8 off = g0 * COH_MG_LD(x, p - 1) + g1 * COH_MG_LD(x, p + 1) +                         \
                      g2 * COH_MG_LD(x, p - sy) + g3 * COH_MG_LD(x, p + sy) +                       \
                      g4 * COH_MG_LD(x, p - sz) + g5 * COH_MG_LD(x, p + sz);                        \
   const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(K, plane + p));
+
+/* The 4 link planes of the finest level from K (the form the setup's interpolation weights,
+ * Galerkin product and dense coarsest solve read, and coh_diffusion_plan_get_stencil exports): g
+ * to +x, +y, +z (coh_mg_link1; 0 on the last node of the axis) and the excess copied. This is the
+ * plan's matrix; the stencil kernels compute the same floats where they use them. Range: (nx, ny,
+ * nz), rounded up. */
+__kernel void coh_mg_links(__global const float *K, __global float *L, int nx, int ny, int nz,
+                           float hx, float hy, float hz) {
+  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  if (i >= nx) return;
+  const int sy = nx, sz = nx * ny, pad = COH_MG_PAD(nx, ny), plane = sz * nz + 2 * pad;
+  const int p = pad + i + sy * j + sz * k;
+  const float wi = coh_mg_halfw(i, nx), wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);
+  const float kp = K[p];
+  L[p] = i < nx - 1 ? coh_mg_link1(hy * hz / hx * (wj * wk), kp, K[p + 1]) : 0.0f;
+  L[plane + p] = j < ny - 1 ? coh_mg_link1(hx * hz / hy * (wi * wk), kp, K[p + sy]) : 0.0f;
+  L[2 * plane + p] = k < nz - 1 ? coh_mg_link1(hx * hy / hz * (wi * wj), kp, K[p + sz]) : 0.0f;
+  L[3 * plane + p] = K[plane + p];
+}
 
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
  * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). The other colour's lanes are

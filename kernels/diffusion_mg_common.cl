@@ -59,6 +59,41 @@ static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_l
   }
 }
 
+/* The finest level's links from K: factor * harmonic(a, b) = factor (2 (a b)) / (a + b), in float,
+ * factor = (cross-section / spacing) of the link, 0 where a + b is 0 (lanes past a row). Every
+ * kernel that uses the links (mg_links, mg_smooth7, mg_residual7f, mg_residual7d) and their
+ * twins evaluate exactly these float operations (no sums after products: nothing to contract),
+ * so all see bit for bit the same matrix; 2 (a b) is symmetric in a and b, so a link computed
+ * from either end is the same float. */
+static float coh_mg_link1(float factor, float a, float b) {
+  const float s = a + b;
+  return s > 0.0f ? factor * (2.0f * (a * b) / s) : 0.0f;
+}
+static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
+  const float8 s = a + b;
+  return select((float8)(0.0f), factor * (2.0f * (a * b) / s), s > 0.0f);
+}
+/* The half-cell weight of index i on an axis of n nodes. */
+static float coh_mg_halfw(int i, int n) { return (i == 0 || i == n - 1) ? 0.5f : 1.0f; }
+
+/* The links g0..g5 (-x, +x, -y, +y, -z, +z) of the 8 finest nodes from i0 in row (j, k) at padded
+ * index p, 0 toward a missing neighbour; the +x links are the -x links shifted by a lane, and one
+ * more. Needs K, nx, ny, nz, hx, hy, hz, i0, j, k, p, sy, sz. */
+#define COH_MG_LINKS7                                                                              \
+  const int8 i_ = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + i0;                                             \
+  const float8 wi = select((float8)(1.0f), (float8)(0.5f), (i_ == 0) | (i_ == nx - 1));            \
+  const float wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);                                  \
+  const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),             \
+               fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f), kp = vload8(0, K + p);        \
+  const float8 gx = coh_mg_link8(fx, vload8(0, K + p - 1), kp);                                    \
+  const float gl = coh_mg_link1(fx.s0, kp.s7, K[p + 8]);                                           \
+  const float8 g0 = select(zero, gx, i_ > 0);                                                      \
+  const float8 g1 = select(zero, (float8)(gx.s1234, gx.s567, gl), i_ < nx - 1);                    \
+  const float8 g2 = j > 0 ? coh_mg_link8(fy, vload8(0, K + p - sy), kp) : zero;                    \
+  const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, vload8(0, K + p + sy)) : zero;               \
+  const float8 g4 = k > 0 ? coh_mg_link8(fz, vload8(0, K + p - sz), kp) : zero;                    \
+  const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, vload8(0, K + p + sz)) : zero;
+
 /* Coarse stencil entries: bfloat16 loads and the rounding store, and the row-sum plane. */
 #define COH_MG_ROWSUM_AT(plane) ((13 * (plane) + 1) / 2)
 static float coh_mg_bload(__global const ushort *A, int i) { return as_float((uint)A[i] << 16); }

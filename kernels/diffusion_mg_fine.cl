@@ -1,16 +1,10 @@
-/* Multigrid kernels that need double precision: the finest level's stencil (computed once, in
- * double, then rounded: the matrix every residual is measured against), the true residual of
- * the double iterate phi (mixed-precision iterative refinement, docs/diffusion-solver.md),
- * double-accumulated dot products and the coarsest level's dense solve. A program of its own so
- * that the float kernels still build on a device without fp64 (where the plan refuses to run).
- * Twins in host/diffusion/multigrid_ref.c. */
+/* Multigrid kernels that need double precision: the finest level's diagonal excess (computed
+ * once, in double, then rounded), the true residual of the double iterate phi (mixed-precision
+ * iterative refinement, docs/diffusion-solver.md), double-accumulated dot products and the coarsest
+ * level's dense solve. A program of its own so that the float kernels still build on a device
+ * without fp64 (where the plan refuses to run). Twins in host/diffusion/multigrid_ref.c. */
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #include "diffusion_mg_common.cl"
-
-static double coh_mg_harmonic(double a, double b) {
-  double s = a + b;
-  return s > 0.0 ? 2.0 * a * b / s : 0.0;
-}
 
 static double coh_mg_half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
@@ -33,43 +27,11 @@ __kernel void coh_mg_excess(__global float *K, int nx, int ny, int nz, float hx,
   K[plane + p] = (float)(face * (double)inv_2c + (double)K[plane + p] * (ex * ey * ez));
 }
 
-/* The 4 link planes of the finest level from K (the form the setup's interpolation weights,
- * Galerkin product and dense coarsest solve read, and coh_diffusion_plan_get_stencil exports):
- * g to +x = (a_x / h_x) harmonic(kappa_p, kappa_q) and likewise for y, z (0 on the last node of
- * the axis), computed in double and rounded once, and the excess copied. This float stencil is
- * the plan's matrix; the residual recomputes the same values (coh_mg_link8d). Range: (nx, ny,
- * nz), rounded up. */
-__kernel void coh_mg_links(__global const float *K, __global float *L, int nx, int ny, int nz,
-                           float hx, float hy, float hz) {
-  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
-  if (i >= nx) return;
-  const int sy = nx, sz = nx * ny, pad = COH_MG_PAD(nx, ny), plane = sz * nz + 2 * pad;
-  const int p = pad + i + sy * j + sz * k;
-  const double ex = (double)hx * coh_mg_half(i, nx), ey = (double)hy * coh_mg_half(j, ny),
-               ez = (double)hz * coh_mg_half(k, nz);
-  const double kp = K[p];
-  const double gx = i < nx - 1 ? ey * ez / hx * coh_mg_harmonic(kp, K[p + 1]) : 0.0;
-  const double gy = j < ny - 1 ? ex * ez / hy * coh_mg_harmonic(kp, K[p + sy]) : 0.0;
-  const double gz = k < nz - 1 ? ex * ey / hz * coh_mg_harmonic(kp, K[p + sz]) : 0.0;
-  L[p] = (float)gx;
-  L[plane + p] = (float)gy;
-  L[2 * plane + p] = (float)gz;
-  L[3 * plane + p] = K[plane + p];
-}
-
-/* 8 links of coh_mg_links at once (factor * harmonic(a, b), rounded to float and back): the
- * residual evaluates exactly the plan's matrix without storing it. The lanes past a row (two
- * pads: a + b = 0) give 0. */
-static double8 coh_mg_link8d(double8 factor, double8 a, double8 b) {
-  const double8 s = a + b;
-  const double8 g = factor * (2.0 * a * b / s);
-  return select((double8)(0.0), convert_double8(convert_float8(g)), s > 0.0);
-}
-
 /* r = b - A x in double, in the flux form sum_q g_pq (x_p - x_q) + e_p x_p (no cancellation
  * between a large diagonal and the links), rounded to float for the correction cycles; 8
- * consecutive x nodes per work item as in diffusion_mg.cl, the links from kappa as coh_mg_links
- * computes them. Range: (ceil(nx / 8), ny, nz), rounded up. */
+ * consecutive x nodes per work item as in diffusion_mg.cl, the float links from kappa as
+ * coh_mg_links computes them (COH_MG_LINKS7), the sums in double. Range: (ceil(nx / 8), ny, nz),
+ * rounded up. */
 __kernel void coh_mg_residual7d(__global const float *K, __global const float *b,
                                 __global const double *x, __global float *r, int nx, int ny, int nz,
                                 float hx, float hy, float hz) {
@@ -77,25 +39,13 @@ __kernel void coh_mg_residual7d(__global const float *K, __global const float *b
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
   const int p = pad + i0 + sy * j + sz * k;
-  const long8 i = (long8)(0, 1, 2, 3, 4, 5, 6, 7) + (long8)(i0);
-  const double8 ex = (double)hx * select((double8)(1.0), (double8)(0.5), (i == 0) | (i == nx - 1));
-  const double ey = (double)hy * coh_mg_half(j, ny), ez = (double)hz * coh_mg_half(k, nz);
-  const double8 fx = (double8)(ey * ez / hx), fy = ex * ez / hy, fz = ex * ey / hz;
-  const double8 kp = convert_double8(vload8(0, K + p)), zero = (double8)(0.0);
-  const double8 g0 =
-      select(zero, coh_mg_link8d(fx, convert_double8(vload8(0, K + p - 1)), kp), i > 0);
-  const double8 g1 =
-      select(zero, coh_mg_link8d(fx, kp, convert_double8(vload8(0, K + p + 1))), i < nx - 1);
-  const double8 g2 = j > 0 ? coh_mg_link8d(fy, convert_double8(vload8(0, K + p - sy)), kp) : zero;
-  const double8 g3 =
-      j < ny - 1 ? coh_mg_link8d(fy, kp, convert_double8(vload8(0, K + p + sy))) : zero;
-  const double8 g4 = k > 0 ? coh_mg_link8d(fz, convert_double8(vload8(0, K + p - sz)), kp) : zero;
-  const double8 g5 =
-      k < nz - 1 ? coh_mg_link8d(fz, kp, convert_double8(vload8(0, K + p + sz))) : zero;
+  COH_MG_LINKS7
+  const double8 d0 = convert_double8(g0), d1 = convert_double8(g1), d2 = convert_double8(g2),
+                d3 = convert_double8(g3), d4 = convert_double8(g4), d5 = convert_double8(g5);
   const double8 xp = vload8(0, x + p);
-  const double8 flux = ((g0 * (xp - vload8(0, x + p - 1)) + g1 * (xp - vload8(0, x + p + 1))) +
-                        (g2 * (xp - vload8(0, x + p - sy)) + g3 * (xp - vload8(0, x + p + sy)))) +
-                       (g4 * (xp - vload8(0, x + p - sz)) + g5 * (xp - vload8(0, x + p + sz)));
+  const double8 flux = ((d0 * (xp - vload8(0, x + p - 1)) + d1 * (xp - vload8(0, x + p + 1))) +
+                        (d2 * (xp - vload8(0, x + p - sy)) + d3 * (xp - vload8(0, x + p + sy)))) +
+                       (d4 * (xp - vload8(0, x + p - sz)) + d5 * (xp - vload8(0, x + p + sz)));
   const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
                                   (flux + convert_double8(vload8(0, K + plane + p)) * xp));
   if (i0 + 8 <= nx) {

@@ -36,8 +36,7 @@
 #define RAP "diffusion_mg_rap.cl"
 OP(excess_op, "diffusion.mg_excess", FINE, "coh_mg_excess", coh_mg_excess_ref, 1, B, I, I, I, F, F,
    F, F);
-OP(links_op, "diffusion.mg_links", FINE, "coh_mg_links", coh_mg_links_ref, 1, B, B, I, I, I, F, F,
-   F);
+OP(links_op, "diffusion.mg_links", MG, "coh_mg_links", coh_mg_links_ref, 0, B, B, I, I, I, F, F, F);
 OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
    I, F, F, F, I);
 OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_residual7f_ref, 0, B,

@@ -1,5 +1,6 @@
 /* cpu-ref twins of kernels/diffusion_mg.cl and diffusion_mg_fine.cl: the same arguments and
- * padded layouts, the same arithmetic in double (float results rounded once at the end), with
+ * padded layouts, the same arithmetic in double (float results rounded once at the end; the finest
+ * links in the kernels' float operations), with
  * plain bounds checks where the kernels rely on pads. */
 #include <math.h>
 #include <stddef.h>
@@ -8,11 +9,6 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "diffusion/multigrid_internal.h"
-
-static double harmonic(double a, double b) {
-  double s = a + b;
-  return s > 0.0 ? 2.0 * a * b / s : 0.0;
-}
 
 static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
@@ -43,11 +39,11 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
   }
 }
 
-/* The finest level's sizes, spacing and padded strides from the kernels' (nx, ny, nz, hx, hy, hz)
- * arguments at args[first]. */
+/* The finest level's sizes, float spacing and padded strides from the kernels' (nx, ny, nz, hx, hy,
+ * hz) arguments at args[first]. */
 typedef struct finest {
   int n[3];
-  double h[3];
+  float h[3];
   size_t stride[3], pad, plane;
 } finest;
 
@@ -65,15 +61,20 @@ static finest finest_of(const coh_arg *args, int first) {
   return f;
 }
 
-/* The link from node `at` (padded index p) to its + neighbour along axis a as coh_mg_links stores
- * it: (a_axis / h_axis) harmonic(kappa_p, kappa_q) in double, rounded to float; 0 without one. */
-static double link_ref(const finest *f, const float *K, const int at[3], size_t p, int a) {
-  if (at[a] + 1 >= f->n[a]) return 0.0;
-  double e[3];
+/* The link from node `at` (padded index p) to its + neighbour along axis a, 0 without one: the
+ * float operations of the kernels' coh_mg_link1 (kernels/diffusion_mg_common.cl), in the same
+ * order, so the same float. */
+static float link_ref(const finest *f, const float *K, const int at[3], size_t p, int a) {
+  if (at[a] + 1 >= f->n[a]) return 0.0f;
+  float w[3];
   for (int b = 0; b < 3; b++)
-    e[b] = f->h[b] * half(at[b], f->n[b]);
-  const double area = a == 0 ? e[1] * e[2] : a == 1 ? e[0] * e[2] : e[0] * e[1];
-  return (float)(area / f->h[a] * harmonic(K[p], K[p + f->stride[a]]));
+    w[b] = (at[b] == 0 || at[b] == f->n[b] - 1) ? 0.5f : 1.0f;
+  const float *h = f->h;
+  const float factor = a == 0   ? h[1] * h[2] / h[0] * (w[1] * w[2])
+                       : a == 1 ? h[0] * h[2] / h[1] * (w[0] * w[2])
+                                : h[0] * h[1] / h[2] * (w[0] * w[1]);
+  const float ka = K[p], kb = K[p + f->stride[a]], s = ka + kb;
+  return s > 0.0f ? factor * (2.0f * (ka * kb) / s) : 0.0f;
 }
 
 coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
@@ -85,8 +86,8 @@ coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
   for (int k = 0; k < f.n[2]; k++)
     for (int j = 0; j < f.n[1]; j++)
       for (int i = 0; i < f.n[0]; i++, p++) {
-        const double ex = f.h[0] * half(i, f.n[0]), ey = f.h[1] * half(j, f.n[1]),
-                     ez = f.h[2] * half(k, f.n[2]);
+        const double ex = (double)f.h[0] * half(i, f.n[0]), ey = (double)f.h[1] * half(j, f.n[1]),
+                     ez = (double)f.h[2] * half(k, f.n[2]);
         double face = 0.0;
         face += (i == 0 ? ey * ez : 0.0) + (i == f.n[0] - 1 ? ey * ez : 0.0);
         face += (j == 0 ? ex * ez : 0.0) + (j == f.n[1] - 1 ? ex * ez : 0.0);
@@ -104,7 +105,7 @@ static void links_fill(const finest *f, const float *K, float *L) {
       for (int i = 0; i < f->n[0]; i++, p++) {
         const int at[3] = {i, j, k};
         for (int a = 0; a < 3; a++)
-          L[a * f->plane + p] = (float)link_ref(f, K, at, p, a);
+          L[a * f->plane + p] = link_ref(f, K, at, p, a);
         L[3 * f->plane + p] = K[f->plane + p];
       }
 }
