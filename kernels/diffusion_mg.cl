@@ -52,17 +52,51 @@ __kernel void coh_mg_links(__global const float *K, __global float *L, int nx, i
   L[3 * plane + p] = K[plane + p];
 }
 
+/* The 4 lanes of v that a colour updates: the even ones (i0 + 2m) when odd is 0. */
+#define COH_MG_PICK(v) (odd ? (v).odd : (v).even)
+
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
- * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). The other colour's lanes are
- * written back unchanged (no work item updates them in this pass). */
+ * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). Only the colour's 4 lanes of the 8 are
+ * computed (i0 is even, so they are the even or the odd lanes): their 9 x links from one vector
+ * (and one more link), their -y and +y links as one vector, likewise z; the other colour's lanes
+ * are written back unchanged (no work item updates them in this pass). Each lane's arithmetic is
+ * that of COH_MG_LINKS7. */
 __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
                              int nx, int ny, int nz, float hx, float hy, float hz, int colour) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
-  COH_MG_ROW7
-  const float8 v = (COH_MG_LD(b, p) + off) / diag;
-  const int8 mine = ((COH_MG_LANES + (i0 + j + k)) & 1) == colour;
-  coh_mg_store_row(x, p, i0, nx, select(COH_MG_LD(x, p), v, mine));
+  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  const int p = pad + i0 + sy * j + sz * k, odd = (j + k + colour) & 1;
+  const int8 i8 = COH_MG_LANES + i0;
+  const int4 i4 = COH_MG_PICK(i8);
+  const float8 wi8 = select((float8)(1.0f), (float8)(0.5f), (i8 == 0) | (i8 == nx - 1));
+  const float4 wi = COH_MG_PICK(wi8);
+  const float wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);
+  const float fxs = hy * hz / hx * (wj * wk);
+  const float4 fy = hx * hz / hy * (wi * wk), fz = hx * hy / hz * (wi * wj), zero = (float4)(0.0f);
+  const float8 kp8 = COH_MG_LD(K, p);
+  const float4 kp = COH_MG_PICK(kp8);
+  /* x: gx[l] links lanes l-1 and l; the +x link of lane 7 is gl. */
+  const float8 gx = coh_mg_link8((float8)(fxs), COH_MG_LD(K, p - 1), kp8);
+  const float gl = odd ? coh_mg_link1(fxs, kp8.s7, K[p + 8]) : 0.0f;
+  const float4 g0 = select(zero, COH_MG_PICK(gx), i4 > 0);
+  const float4 g1 = select(zero, odd ? (float4)(gx.s246, gl) : gx.odd, i4 < nx - 1);
+  const float8 gy = coh_mg_link8((float8)(fy, fy), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sy)), kp),
+                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sy))));
+  const float8 gz = coh_mg_link8((float8)(fz, fz), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sz)), kp),
+                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sz))));
+  const float4 g2 = j > 0 ? gy.lo : zero, g3 = j < ny - 1 ? gy.hi : zero;
+  const float4 g4 = k > 0 ? gz.lo : zero, g5 = k < nz - 1 ? gz.hi : zero;
+  const float4 off =
+      COH_MG_PICK(COH_MG_LD(x, p - 1)) * g0 + COH_MG_PICK(COH_MG_LD(x, p + 1)) * g1 +
+      COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 + COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
+      COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 + COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
+  const float4 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(COH_MG_LD(K, plane + p)));
+  const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
+  const float8 old = COH_MG_LD(x, p);
+  const float8 out = odd ? (float8)(old.s0, v.s0, old.s2, v.s1, old.s4, v.s2, old.s6, v.s3)
+                         : (float8)(v.s0, old.s1, v.s1, old.s3, v.s2, old.s5, v.s3, old.s7);
+  coh_mg_store_row(x, p, i0, nx, out);
 }
 
 /* apply 0: out = r - A x; apply 1: out = A x (r not read). out may be r itself. */
