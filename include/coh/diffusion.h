@@ -99,7 +99,7 @@ COH_API coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid,
                                              coh_diffusion_plan **plan);
 /* Replaces the material of every channel (same layout and checks as for create), keeping the
  * grid, C, hierarchy, buffers and kernels: the inverse problem changes the material on every
- * objective evaluation. Recomputes the link planes, the Galerkin products and the coarsest
+ * objective evaluation. Recomputes the finest stencil, the Galerkin products and the coarsest
  * inverse; setup_seconds then reports this update. On failure the plan must not be solved with
  * until a later call succeeds. */
 COH_API coh_status coh_diffusion_plan_set_material(coh_diffusion_plan *plan, const float *kappa,
@@ -113,7 +113,8 @@ typedef struct coh_diffusion_plan_info {
   int coarsened[COH_DIFFUSION_MAX_LEVELS][3]; /* axes halved to make level l from level l-1 */
   double setup_seconds;     /* upload and hierarchy (Galerkin products, coarsest inverse) */
   double build_seconds;     /* kernel compilation (0 when the context had built them already) */
-  size_t device_bytes;      /* every buffer the plan holds now, all channels */
+  size_t device_bytes;      /* every buffer the plan holds now, all channels (not the setup's
+                             * temporary link planes, 16 bytes per node while it runs) */
   double bytes_per_unknown; /* device_bytes / (nodes * channels) */
 } coh_diffusion_plan_info;
 COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
@@ -121,8 +122,9 @@ COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
 
 /* The finest level's matrix as the plan holds it, for a peer solver (bench/, tests): four volumes
  * of coh_grid_nodes floats one after another, the link weights g_pq to the +x, +y and +z
- * neighbour (0 on the last node of the axis) and the diagonal excess e_p (boundary area / (2C)
- * + mu V), each the formula above computed in double and rounded once to float. The matrix is
+ * neighbour (0 on the last node of the axis), in float as (a/h) (2 (kappa_p kappa_q)) /
+ * (kappa_p + kappa_q), the operations every kernel of the plan uses, and the diagonal excess e_p
+ * (boundary area / (2C) + mu V) computed in double and rounded once to float. The matrix is
  *   (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p;
  * every residual the plan reports is of this matrix, evaluated in double. */
 COH_API coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int channel,
