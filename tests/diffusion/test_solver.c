@@ -515,6 +515,70 @@ static void test_grids(coh_ctx *ctx) {
   }
 }
 
+/* v rounded to float (through memory: the rounding must not be folded away). */
+static double to_float(double v) {
+  volatile float f = (float)v;
+  return f;
+}
+
+/* The exported matrix against the discretisation of docs/diffusion-operator.md evaluated here in
+ * double (dual-cell cross-sections, harmonic face kappa, Robin and absorption excess): the plan
+ * computes the links in float, so each is within a few float roundings of the exact one; the
+ * excess is computed in double and rounded once. On an anisotropic grid with a 1:1000 jump. */
+static void test_stencil(coh_ctx *ctx) {
+  const coh_grid g = {13, 9, 7, 0.3, 0.2, 0.1};
+  const int nx = g.nx, ny = g.ny, nz = g.nz;
+  const size_t n = coh_grid_nodes(&g);
+  float *kappa = falloc(n), *mu = falloc(n), *S = falloc(4 * n);
+  for (size_t p = 0; p < n; p++) {
+    const double ss = (p % (size_t)nx) > 6 ? 1000.0 : 1.0 + 4.0 * rnd(41, p),
+                 sa = 0.01 + 0.2 * rnd(42, p);
+    kappa[p] = (float)(1.0 / (3.0 * (sa + ss)));
+    mu[p] = (float)sa;
+  }
+  coh_diffusion_plan *plan = NULL;
+  CHECK_OK(coh_diffusion_plan_create(ctx, &g, C_GROENHUIS, 1, kappa, mu, &plan));
+  if (plan) CHECK_OK(coh_diffusion_plan_get_stencil(plan, 0, S));
+  double worst_link = 0.0, worst_excess = 0.0;
+  /* the plan's float spacing and 1/(2C) */
+  const double h[3] = {to_float(g.hx), to_float(g.hy), to_float(g.hz)},
+               inv_2c = to_float(0.5 / C_GROENHUIS);
+  size_t p = 0;
+  for (int k = 0; k < nz; k++)
+    for (int j = 0; j < ny; j++)
+      for (int i = 0; i < nx; i++, p++) {
+        const int at[3] = {i, j, k}, len[3] = {nx, ny, nz};
+        const size_t stride[3] = {1, (size_t)nx, (size_t)nx * ny};
+        const double e[3] = {h[0] * half(i, nx), h[1] * half(j, ny), h[2] * half(k, nz)};
+        const double area[3] = {e[1] * e[2], e[0] * e[2], e[0] * e[1]};
+        double face = 0.0;
+        for (int a = 0; a < 3; a++) {
+          face += area[a] * ((at[a] == 0) + (at[a] == len[a] - 1));
+          double want = 0.0;
+          if (at[a] + 1 < len[a]) {
+            const double k1 = kappa[p], k2 = kappa[p + stride[a]];
+            want = area[a] / h[a] * 2.0 * k1 * k2 / (k1 + k2);
+          }
+          const double got = S[a * n + p];
+          const double err = want == 0.0 ? fabs(got) : fabs(got - want) / want;
+          if (!(err <= worst_link)) worst_link = err;
+        }
+        const double want = face * inv_2c + mu[p] * e[0] * e[1] * e[2];
+        const double err = fabs(S[3 * n + p] - want) / want;
+        if (!(err <= worst_excess)) worst_excess = err;
+      }
+  printf("  stencil 13x9x7: links within %.2g, excess within %.2g of the double formula\n",
+         worst_link, worst_excess);
+  /* A float link takes 6 roundings of 2^-24 (the factor's two, a b, a + b, the quotient, the
+   * product): at most 3 float epsilons (2^-23); the excess one rounding of a double. */
+  CHECK(worst_link <= 4.0 * 0x1p-23, "links: %g relative from the formula", worst_link);
+  CHECK(worst_excess <= 0x1p-24 * 1.0001, "excess: %g relative from the formula", worst_excess);
+  coh_diffusion_plan_destroy(&plan);
+  free(kappa);
+  free(mu);
+  free(S);
+}
+
 /* The issue's memory target on the benchmark's size: at most 48 device bytes per unknown for one
  * channel, hierarchy and the double finest level included, for V-cycles (the plan as created) and
  * for PCG (which adds its search direction, one float vector, on first use). */
@@ -766,6 +830,7 @@ int main(void) {
   test_reciprocity_linearity(ctx);
   test_warm_start(ctx);
   test_grids(ctx);
+  test_stencil(ctx);
   test_memory(ctx);
   test_backends_agree(ctx);
   test_buffers(ctx);
