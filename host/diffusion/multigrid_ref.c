@@ -5,6 +5,7 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "core/alloc.h"
 #include "core/error.h"
@@ -98,6 +99,7 @@ coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
 }
 
 /* The 4 padded link planes of coh_mg_links from K into L (pads untouched). */
+/* The 3 padded link planes of coh_mg_links from K into L (the volume; pads untouched). */
 static void links_fill(const finest *f, const float *K, float *L) {
   size_t p = f->pad;
   for (int k = 0; k < f->n[2]; k++)
@@ -106,22 +108,32 @@ static void links_fill(const finest *f, const float *K, float *L) {
         const int at[3] = {i, j, k};
         for (int a = 0; a < 3; a++)
           L[a * f->plane + p] = link_ref(f, K, at, p, a);
-        L[3 * f->plane + p] = K[f->plane + p];
       }
 }
 
 coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
+  const float *K = coh_ref_ptr(args[0]);
+  float *L = coh_ref_ptr(args[1]);
   const finest f = finest_of(args, 2);
-  links_fill(&f, coh_ref_ptr(args[0]), coh_ref_ptr(args[1]));
+  links_fill(&f, K, L);
+  for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++)
+    L[3 * f.plane + p] = K[f.plane + p];
   return COH_SUCCESS;
 }
 
-/* The twins of the stencil kernels evaluate the links once per node into a temporary of this
- * form (zero pads), the values the kernels compute where they use them. */
+/* The twins of the stencil kernels evaluate the links once per node into a temporary of 3 such
+ * planes (zero pads), the values the kernels compute where they use them. */
 static float *links_temp(const finest *f, const float *K) {
-  float *L = coh_calloc(4 * f->plane, sizeof *L, "the cpu-ref links");
-  if (L) links_fill(f, K, L);
+  float *L = coh_malloc(3 * f->plane * sizeof *L, "the cpu-ref links");
+  if (!L) return NULL;
+  const size_t end = f->pad + f->stride[2] * (size_t)f->n[2];
+  for (int a = 0; a < 3; a++) {
+    float *plane = L + (size_t)a * f->plane;
+    memset(plane, 0, f->pad * sizeof *L);
+    memset(plane + end, 0, (f->plane - end) * sizeof *L);
+  }
+  links_fill(f, K, L);
   return L;
 }
 
@@ -131,9 +143,10 @@ typedef struct row7 {
   double gsum, off, flux, excess;
 } row7;
 
-static row7 row7_at(const finest *f, const float *L, const float *xf, const double *xd, size_t p) {
+static row7 row7_at(const finest *f, const float *L, const float *K, const float *xf,
+                    const double *xd, size_t p) {
   const size_t sy = f->stride[1], sz = f->stride[2], plane = f->plane;
-  const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
+  const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = K + plane;
   const double g[6] = {lx[p - 1], lx[p], ly[p - sy], ly[p], lz[p - sz], lz[p]};
   const size_t q[6] = {p - 1, p + 1, p - sy, p + sy, p - sz, p + sz};
   const double xp = xf ? (double)xf[p] : xd[p];
@@ -153,13 +166,14 @@ coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
   float *x = coh_ref_ptr(args[2]);
   const finest f = finest_of(args, 3);
   const int colour = args[9].v.i32;
-  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  const float *K = coh_ref_ptr(args[0]);
+  float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
   for (int k = 0; k < f.n[2]; k++)
     for (int j = 0; j < f.n[1]; j++)
       for (int i = (j + k + colour) & 1; i < f.n[0]; i += 2) {
         const size_t p = f.pad + (size_t)i + f.stride[1] * (size_t)j + f.stride[2] * (size_t)k;
-        const row7 r = row7_at(&f, L, x, NULL, p);
+        const row7 r = row7_at(&f, L, K, x, NULL, p);
         x[p] = (float)(((double)b[p] + r.off) / (r.gsum + r.excess));
       }
   free(L);
@@ -172,10 +186,11 @@ coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
   float *out = coh_ref_ptr(args[3]);
   const finest f = finest_of(args, 4);
   const int apply = args[10].v.i32;
-  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  const float *K = coh_ref_ptr(args[0]);
+  float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
   for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
-    const row7 w = row7_at(&f, L, x, NULL, p);
+    const row7 w = row7_at(&f, L, K, x, NULL, p);
     const double ax = w.flux + w.excess * x[p];
     out[p] = (float)(apply ? ax : (double)r[p] - ax);
   }
@@ -189,10 +204,11 @@ coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
   const double *x = coh_ref_ptr(args[2]);
   float *r = coh_ref_ptr(args[3]);
   const finest f = finest_of(args, 4);
-  float *L = links_temp(&f, coh_ref_ptr(args[0]));
+  const float *K = coh_ref_ptr(args[0]);
+  float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
   for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
-    const row7 w = row7_at(&f, L, NULL, x, p);
+    const row7 w = row7_at(&f, L, K, NULL, x, p);
     r[p] = (float)((double)b[p] - (w.flux + w.excess * x[p]));
   }
   free(L);
