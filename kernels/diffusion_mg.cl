@@ -10,6 +10,7 @@
  * never used) and are not stored. Range: (ceil(nx / 8), ny, nz), rounded up. */
 #define COH_MG_LANES ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
 #define COH_MG_LD(a, o) vload8(0, (a) + (o))
+#define COH_MG_BLD(a, o) coh_mg_bload8((a) + (o))
 
 /* Stores the lanes of v that lie inside the row (i0 + lane < nx). */
 static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v) {
@@ -23,36 +24,85 @@ static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v)
   }
 }
 
-/* The finest 7-point rows of 8 nodes: the links g0..g5 (-x, +x, -y, +y, -z, +z), sum g x_q and
- * the diagonal sum g + e. */
 #define COH_MG_ROW7                                                                                \
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
-  __global const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;         \
-  const float8 g0 = COH_MG_LD(lx, p - 1), g1 = COH_MG_LD(lx, p), g2 = COH_MG_LD(ly, p - sy),       \
-               g3 = COH_MG_LD(ly, p), g4 = COH_MG_LD(lz, p - sz), g5 = COH_MG_LD(lz, p);           \
+  COH_MG_LINKS7                                                                                    \
   const float8 off = g0 * COH_MG_LD(x, p - 1) + g1 * COH_MG_LD(x, p + 1) +                         \
                      g2 * COH_MG_LD(x, p - sy) + g3 * COH_MG_LD(x, p + sy) +                       \
                      g4 * COH_MG_LD(x, p - sz) + g5 * COH_MG_LD(x, p + sz);                        \
-  const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(ex, p));
+  const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(K, plane + p));
+
+/* The 4 link planes of the finest level from K (the form the setup's interpolation weights,
+ * Galerkin product and dense coarsest solve read, and coh_diffusion_plan_get_stencil exports): g
+ * to +x, +y, +z (coh_mg_link1; 0 on the last node of the axis) and the excess copied. This is the
+ * plan's matrix; the stencil kernels compute the same floats where they use them. Range: (nx, ny,
+ * nz), rounded up. */
+__kernel void coh_mg_links(__global const float *K, __global float *L, int nx, int ny, int nz,
+                           float hx, float hy, float hz) {
+  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  if (i >= nx) return;
+  const int sy = nx, sz = nx * ny, pad = COH_MG_PAD(nx, ny), plane = sz * nz + 2 * pad;
+  const int p = pad + i + sy * j + sz * k;
+  const float wi = coh_mg_halfw(i, nx), wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);
+  const float kp = K[p];
+  L[p] = i < nx - 1 ? coh_mg_link1(hy * hz / hx * (wj * wk), kp, K[p + 1]) : 0.0f;
+  L[plane + p] = j < ny - 1 ? coh_mg_link1(hx * hz / hy * (wi * wk), kp, K[p + sy]) : 0.0f;
+  L[2 * plane + p] = k < nz - 1 ? coh_mg_link1(hx * hy / hz * (wi * wj), kp, K[p + sz]) : 0.0f;
+  L[3 * plane + p] = K[plane + p];
+}
+
+/* The 4 lanes of v that a colour updates: the even ones (i0 + 2m) when odd is 0. */
+#define COH_MG_PICK(v) (odd ? (v).odd : (v).even)
 
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
- * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). The other colour's lanes are
- * written back unchanged (no work item updates them in this pass). */
-__kernel void coh_mg_smooth7(__global const float *L, __global const float *b, __global float *x,
-                             int nx, int ny, int nz, int colour) {
+ * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). Only the colour's 4 lanes of the 8 are
+ * computed (i0 is even, so they are the even or the odd lanes): their 9 x links from one vector
+ * (and one more link), their -y and +y links as one vector, likewise z; the other colour's lanes
+ * are written back unchanged (no work item updates them in this pass). Each lane's arithmetic is
+ * that of COH_MG_LINKS7. */
+__kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
+                             int nx, int ny, int nz, float hx, float hy, float hz, int colour) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
-  COH_MG_ROW7
-  const float8 v = (COH_MG_LD(b, p) + off) / diag;
-  const int8 mine = ((COH_MG_LANES + (i0 + j + k)) & 1) == colour;
-  coh_mg_store_row(x, p, i0, nx, select(COH_MG_LD(x, p), v, mine));
+  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  const int p = pad + i0 + sy * j + sz * k, odd = (j + k + colour) & 1;
+  const int8 i8 = COH_MG_LANES + i0;
+  const int4 i4 = COH_MG_PICK(i8);
+  const float8 wi8 = select((float8)(1.0f), (float8)(0.5f), (i8 == 0) | (i8 == nx - 1));
+  const float4 wi = COH_MG_PICK(wi8);
+  const float wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);
+  const float fxs = hy * hz / hx * (wj * wk);
+  const float4 fy = hx * hz / hy * (wi * wk), fz = hx * hy / hz * (wi * wj), zero = (float4)(0.0f);
+  const float8 kp8 = COH_MG_LD(K, p);
+  const float4 kp = COH_MG_PICK(kp8);
+  /* x: gx[l] links lanes l-1 and l; the +x link of lane 7 is gl. */
+  const float8 gx = coh_mg_link8((float8)(fxs), COH_MG_LD(K, p - 1), kp8);
+  const float gl = odd ? coh_mg_link1(fxs, kp8.s7, K[p + 8]) : 0.0f;
+  const float4 g0 = select(zero, COH_MG_PICK(gx), i4 > 0);
+  const float4 g1 = select(zero, odd ? (float4)(gx.s246, gl) : gx.odd, i4 < nx - 1);
+  const float8 gy = coh_mg_link8((float8)(fy, fy), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sy)), kp),
+                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sy))));
+  const float8 gz = coh_mg_link8((float8)(fz, fz), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sz)), kp),
+                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sz))));
+  const float4 g2 = j > 0 ? gy.lo : zero, g3 = j < ny - 1 ? gy.hi : zero;
+  const float4 g4 = k > 0 ? gz.lo : zero, g5 = k < nz - 1 ? gz.hi : zero;
+  const float4 off =
+      COH_MG_PICK(COH_MG_LD(x, p - 1)) * g0 + COH_MG_PICK(COH_MG_LD(x, p + 1)) * g1 +
+      COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 + COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
+      COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 + COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
+  const float4 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(COH_MG_LD(K, plane + p)));
+  const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
+  const float8 old = COH_MG_LD(x, p);
+  const float8 out = odd ? (float8)(old.s0, v.s0, old.s2, v.s1, old.s4, v.s2, old.s6, v.s3)
+                         : (float8)(v.s0, old.s1, v.s1, old.s3, v.s2, old.s5, v.s3, old.s7);
+  coh_mg_store_row(x, p, i0, nx, out);
 }
 
 /* apply 0: out = r - A x; apply 1: out = A x (r not read). out may be r itself. */
-__kernel void coh_mg_residual7f(__global const float *L, __global const float *r,
+__kernel void coh_mg_residual7f(__global const float *K, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
-                                int nz, int apply) {
+                                int nz, float hx, float hy, float hz, int apply) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   COH_MG_ROW7
@@ -205,39 +255,39 @@ __kernel void coh_mg_prolong(__global const float *coarse, __global const uchar 
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
   float8 asum = (float8)(0.0f), ax = (float8)(0.0f);                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 12 * plane + p + (-1 - sy - sz)), -1 - sy - sz)                       \
-  COH_MG_TERM27(COH_MG_LD(A, 11 * plane + p + (-sy - sz)), -sy - sz)                               \
-  COH_MG_TERM27(COH_MG_LD(A, 10 * plane + p + (1 - sy - sz)), 1 - sy - sz)                         \
-  COH_MG_TERM27(COH_MG_LD(A, 9 * plane + p + (-1 - sz)), -1 - sz)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 8 * plane + p + (-sz)), -sz)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 7 * plane + p + (1 - sz)), 1 - sz)                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 6 * plane + p + (-1 + sy - sz)), -1 + sy - sz)                        \
-  COH_MG_TERM27(COH_MG_LD(A, 5 * plane + p + (sy - sz)), sy - sz)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 4 * plane + p + (1 + sy - sz)), 1 + sy - sz)                          \
-  COH_MG_TERM27(COH_MG_LD(A, 3 * plane + p + (-1 - sy)), -1 - sy)                                  \
-  COH_MG_TERM27(COH_MG_LD(A, 2 * plane + p + (-sy)), -sy)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 1 * plane + p + (1 - sy)), 1 - sy)                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 0 * plane + p + (-1)), -1)                                            \
-  COH_MG_TERM27(COH_MG_LD(A, 0 * plane + p), 1)                                                    \
-  COH_MG_TERM27(COH_MG_LD(A, 1 * plane + p), -1 + sy)                                              \
-  COH_MG_TERM27(COH_MG_LD(A, 2 * plane + p), sy)                                                   \
-  COH_MG_TERM27(COH_MG_LD(A, 3 * plane + p), 1 + sy)                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 4 * plane + p), -1 - sy + sz)                                         \
-  COH_MG_TERM27(COH_MG_LD(A, 5 * plane + p), -sy + sz)                                             \
-  COH_MG_TERM27(COH_MG_LD(A, 6 * plane + p), 1 - sy + sz)                                          \
-  COH_MG_TERM27(COH_MG_LD(A, 7 * plane + p), -1 + sz)                                              \
-  COH_MG_TERM27(COH_MG_LD(A, 8 * plane + p), sz)                                                   \
-  COH_MG_TERM27(COH_MG_LD(A, 9 * plane + p), 1 + sz)                                               \
-  COH_MG_TERM27(COH_MG_LD(A, 10 * plane + p), -1 + sy + sz)                                        \
-  COH_MG_TERM27(COH_MG_LD(A, 11 * plane + p), sy + sz)                                             \
-  COH_MG_TERM27(COH_MG_LD(A, 12 * plane + p), 1 + sy + sz)                                         \
-  const float8 rowsum = COH_MG_LD(A, 13 * plane + p);
+  COH_MG_TERM27(COH_MG_BLD(A, 12 * plane + p + (-1 - sy - sz)), -1 - sy - sz)                      \
+  COH_MG_TERM27(COH_MG_BLD(A, 11 * plane + p + (-sy - sz)), -sy - sz)                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 10 * plane + p + (1 - sy - sz)), 1 - sy - sz)                        \
+  COH_MG_TERM27(COH_MG_BLD(A, 9 * plane + p + (-1 - sz)), -1 - sz)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 8 * plane + p + (-sz)), -sz)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 7 * plane + p + (1 - sz)), 1 - sz)                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 6 * plane + p + (-1 + sy - sz)), -1 + sy - sz)                       \
+  COH_MG_TERM27(COH_MG_BLD(A, 5 * plane + p + (sy - sz)), sy - sz)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 4 * plane + p + (1 + sy - sz)), 1 + sy - sz)                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 3 * plane + p + (-1 - sy)), -1 - sy)                                 \
+  COH_MG_TERM27(COH_MG_BLD(A, 2 * plane + p + (-sy)), -sy)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 1 * plane + p + (1 - sy)), 1 - sy)                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 0 * plane + p + (-1)), -1)                                           \
+  COH_MG_TERM27(COH_MG_BLD(A, 0 * plane + p), 1)                                                   \
+  COH_MG_TERM27(COH_MG_BLD(A, 1 * plane + p), -1 + sy)                                             \
+  COH_MG_TERM27(COH_MG_BLD(A, 2 * plane + p), sy)                                                  \
+  COH_MG_TERM27(COH_MG_BLD(A, 3 * plane + p), 1 + sy)                                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 4 * plane + p), -1 - sy + sz)                                        \
+  COH_MG_TERM27(COH_MG_BLD(A, 5 * plane + p), -sy + sz)                                            \
+  COH_MG_TERM27(COH_MG_BLD(A, 6 * plane + p), 1 - sy + sz)                                         \
+  COH_MG_TERM27(COH_MG_BLD(A, 7 * plane + p), -1 + sz)                                             \
+  COH_MG_TERM27(COH_MG_BLD(A, 8 * plane + p), sz)                                                  \
+  COH_MG_TERM27(COH_MG_BLD(A, 9 * plane + p), 1 + sz)                                              \
+  COH_MG_TERM27(COH_MG_BLD(A, 10 * plane + p), -1 + sy + sz)                                       \
+  COH_MG_TERM27(COH_MG_BLD(A, 11 * plane + p), sy + sz)                                            \
+  COH_MG_TERM27(COH_MG_BLD(A, 12 * plane + p), 1 + sy + sz)                                        \
+  const float8 rowsum = COH_MG_LD((__global const float *)A + COH_MG_ROWSUM_AT(plane), p);
 
 /* One colour of red-black Gauss-Seidel on a coarse level, nodes with (i+j+k) % 2 == colour; their
  * same-colour neighbours (the 12 edge offsets of a 27-point stencil) are taken from the previous
  * iterate, so it reads x and writes all of y (y = x elsewhere): a deterministic hybrid of
  * Gauss-Seidel and Jacobi over contiguous nodes. */
-__kernel void coh_mg_smooth27rb(__global const float *A, __global const float *r,
+__kernel void coh_mg_smooth27rb(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *y, int nx, int ny, int nz,
                                 int colour) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -250,7 +300,7 @@ __kernel void coh_mg_smooth27rb(__global const float *A, __global const float *r
 
 /* out = r - A x (apply 0) or out = A x (apply 1; r not read) on a coarse level, in the row-sum
  * form s_p x_p + sum_q a(p,q) (x_q - x_p). */
-__kernel void coh_mg_residual27(__global const float *A, __global const float *r,
+__kernel void coh_mg_residual27(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
                                 int nz, int apply) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);

@@ -1,16 +1,23 @@
 /* Shared by the multigrid kernels (included, not a program of its own): the padded layout, the
  * stencil layouts and the 1D interpolation weights of the coarsening.
  *
- * The finest level's stencil is 4 planes: the link weight g_pq to the +x, +y and +z neighbour
- * (0 where there is none) and the diagonal excess e_p = (boundary area)/(2C) + mu_p V_p, so that
- * (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p (include/coh/diffusion.h).
+ * The finest level's stencil K is 2 planes: kappa_p and the diagonal excess
+ * e_p = (boundary area)/(2C) + mu_p V_p, so that (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p with
+ * the link weights g_pq = (a_pq / h) harmonic(kappa_p, kappa_q) computed where they are used
+ * (include/coh/diffusion.h; 8 bytes per node instead of 16 for stored links). The setup's
+ * interpolation weights and Galerkin product read the links as 4 planes (op mg_links: g to +x,
+ * +y, +z, 0 where there is none, and e), a temporary.
  *
- * Coarse stencils (27-point, symmetric) are 14 planes of n floats: planes 0..12 hold the entries
- * a(p, p+D) for the 13 "upper" offsets D, plane 13 the row sum s_p = sum_q a(p, q). With
+ * Coarse stencils (27-point, symmetric) are 14 planes: planes 0..12 hold the entries a(p, p+D)
+ * for the 13 "upper" offsets D as bfloat16 (ushort: the upper half of the float, rounded to
+ * nearest even; 2^-9 relative), plane 13 the row sum s_p = sum_q a(p, q) as float, at float index
+ * COH_MG_ROWSUM_AT(plane) of the same buffer (30 bytes per node instead of 56). With
  * t = (dx+1) + 3 (dy+1) + 9 (dz+1), upper offsets are t > 13 (plane t - 14); a lower offset
  * (t < 13) is read at the neighbour p+D from plane 12 - t, since a(p, p+D) = a(p+D, p). The
- * diagonal is a(p, p) = s_p - sum_{q != p} a(p, q): storing the row sum keeps the small
- * absorption and boundary terms exact where the diagonal nearly cancels the off-diagonals.
+ * diagonal is a(p, p) = s_p - sum_{q != p} a(p, q) of the stored (rounded) entries: storing the
+ * row sum keeps the small absorption and boundary terms exact where the diagonal nearly cancels
+ * the off-diagonals, and the rounding changes the operator by a symmetric zero-row-sum term of
+ * relative size 2^-9, which leaves the near-null space (constants) exact.
  *
  * Every level's arrays are padded: a volume of n = nx*ny*nz values is stored at offset
  * COH_MG_PAD(nx, ny) of a buffer of n + 2 COH_MG_PAD values, the pads zero. Stencil reads at
@@ -50,6 +57,52 @@ static void coh_mg_parents(int i, int n, int coarsen, int *lo, int *hi, int *a_l
     *a_lo = 1;
     *a_hi = -1;
   }
+}
+
+/* The finest level's links from K: factor * harmonic(a, b) = factor (2 (a b)) / (a + b), in float,
+ * factor = (cross-section / spacing) of the link, 0 where a + b is 0 (lanes past a row). Every
+ * kernel that uses the links (mg_links, mg_smooth7, mg_residual7f, mg_residual7d) and their
+ * twins evaluate exactly these float operations (no sums after products: nothing to contract),
+ * so all see bit for bit the same matrix; 2 (a b) is symmetric in a and b, so a link computed
+ * from either end is the same float. */
+static float coh_mg_link1(float factor, float a, float b) {
+  const float s = a + b;
+  return s > 0.0f ? factor * (2.0f * (a * b) / s) : 0.0f;
+}
+static float8 coh_mg_link8(float8 factor, float8 a, float8 b) {
+  const float8 s = a + b;
+  return select((float8)(0.0f), factor * (2.0f * (a * b) / s), s > 0.0f);
+}
+/* The half-cell weight of index i on an axis of n nodes. */
+static float coh_mg_halfw(int i, int n) { return (i == 0 || i == n - 1) ? 0.5f : 1.0f; }
+
+/* The links g0..g5 (-x, +x, -y, +y, -z, +z) of the 8 finest nodes from i0 in row (j, k) at padded
+ * index p, 0 toward a missing neighbour; the +x links are the -x links shifted by a lane, and one
+ * more. Needs K, nx, ny, nz, hx, hy, hz, i0, j, k, p, sy, sz. */
+#define COH_MG_LINKS7                                                                              \
+  const int8 i_ = (int8)(0, 1, 2, 3, 4, 5, 6, 7) + i0;                                             \
+  const float8 wi = select((float8)(1.0f), (float8)(0.5f), (i_ == 0) | (i_ == nx - 1));            \
+  const float wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);                                  \
+  const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),             \
+               fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f), kp = vload8(0, K + p);        \
+  const float8 gx = coh_mg_link8(fx, vload8(0, K + p - 1), kp);                                    \
+  const float gl = coh_mg_link1(fx.s0, kp.s7, K[p + 8]);                                           \
+  const float8 g0 = select(zero, gx, i_ > 0);                                                      \
+  const float8 g1 = select(zero, (float8)(gx.s1234, gx.s567, gl), i_ < nx - 1);                    \
+  const float8 g2 = j > 0 ? coh_mg_link8(fy, vload8(0, K + p - sy), kp) : zero;                    \
+  const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, vload8(0, K + p + sy)) : zero;               \
+  const float8 g4 = k > 0 ? coh_mg_link8(fz, vload8(0, K + p - sz), kp) : zero;                    \
+  const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, vload8(0, K + p + sz)) : zero;
+
+/* Coarse stencil entries: bfloat16 loads and the rounding store, and the row-sum plane. */
+#define COH_MG_ROWSUM_AT(plane) ((13 * (plane) + 1) / 2)
+static float coh_mg_bload(__global const ushort *A, int i) { return as_float((uint)A[i] << 16); }
+static float8 coh_mg_bload8(__global const ushort *A) {
+  return as_float8(convert_uint8(vload8(0, A)) << 16);
+}
+static ushort coh_mg_bf16_of(float v) {
+  const uint b = as_uint(v);
+  return (ushort)((b + 0x7FFFu + ((b >> 16) & 1u)) >> 16);
 }
 
 /* The smallest collapsed coupling the interpolation weights use (tools/gen_mg_rap.py). */

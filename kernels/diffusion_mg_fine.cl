@@ -1,67 +1,53 @@
-/* Multigrid kernels that need double precision: the finest level's stencil (computed once, in
- * double, then rounded: the matrix every residual is measured against), the true residual of
- * the double iterate phi (mixed-precision iterative refinement, docs/diffusion-solver.md),
- * double-accumulated dot products and the coarsest level's dense solve. A program of its own so
- * that the float kernels still build on a device without fp64 (where the plan refuses to run).
- * Twins in host/diffusion/multigrid_ref.c. */
+/* Multigrid kernels that need double precision: the finest level's diagonal excess (computed
+ * once, in double, then rounded), the true residual of the double iterate phi (mixed-precision
+ * iterative refinement, docs/diffusion-solver.md), double-accumulated dot products and the coarsest
+ * level's dense solve. A program of its own so that the float kernels still build on a device
+ * without fp64 (where the plan refuses to run). Twins in host/diffusion/multigrid_ref.c. */
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #include "diffusion_mg_common.cl"
 
-static double coh_mg_harmonic(double a, double b) {
-  double s = a + b;
-  return s > 0.0 ? 2.0 * a * b / s : 0.0;
-}
-
 static double coh_mg_half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
-/* The finest level's link planes from kappa and mu (unpadded volumes) and the float spacing and
- * 1/(2C) the operator uses (include/coh/diffusion.h): g to +x = (a_x / h_x) harmonic(kappa_p,
- * kappa_q) and likewise for y, z (0 on the last node of the axis), and the excess
- * e_p = (boundary face area) / (2C) + mu_p V_p. Computed in double and rounded once. */
-__kernel void coh_mg_links(__global const float *kappa, __global const float *mu, __global float *L,
-                           int nx, int ny, int nz, float hx, float hy, float hz, float inv_2c) {
+/* The finest stencil K (diffusion_mg_common.cl) is kappa and the excess. On entry plane 1 holds
+ * mu; it becomes the excess e_p = (boundary face area) / (2C) + mu_p V_p, computed in double from
+ * the float spacing and 1/(2C) the operator uses (include/coh/diffusion.h) and rounded once.
+ * Range: (nx, ny, nz), rounded up. */
+__kernel void coh_mg_excess(__global float *K, int nx, int ny, int nz, float hx, float hy, float hz,
+                            float inv_2c) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i >= nx) return;
-  const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
-  const int p = i + sy * j + sz * k;
+  const int pad = COH_MG_PAD(nx, ny), plane = nx * ny * nz + 2 * pad;
+  const int p = pad + i + nx * (j + ny * k);
   const double ex = (double)hx * coh_mg_half(i, nx), ey = (double)hy * coh_mg_half(j, ny),
                ez = (double)hz * coh_mg_half(k, nz);
-  const double kp = kappa[p];
-  const double gx = i < nx - 1 ? ey * ez / hx * coh_mg_harmonic(kp, kappa[p + 1]) : 0.0;
-  const double gy = j < ny - 1 ? ex * ez / hy * coh_mg_harmonic(kp, kappa[p + sy]) : 0.0;
-  const double gz = k < nz - 1 ? ex * ey / hz * coh_mg_harmonic(kp, kappa[p + sz]) : 0.0;
   double face = 0.0;
   face += (i == 0 ? ey * ez : 0.0) + (i == nx - 1 ? ey * ez : 0.0);
   face += (j == 0 ? ex * ez : 0.0) + (j == ny - 1 ? ex * ez : 0.0);
   face += (k == 0 ? ex * ey : 0.0) + (k == nz - 1 ? ex * ey : 0.0);
-  const double excess = face * (double)inv_2c + (double)mu[p] * (ex * ey * ez);
-  L[pad + p] = (float)gx;
-  L[plane + pad + p] = (float)gy;
-  L[2 * plane + pad + p] = (float)gz;
-  L[3 * plane + pad + p] = (float)excess;
+  K[plane + p] = (float)(face * (double)inv_2c + (double)K[plane + p] * (ex * ey * ez));
 }
 
 /* r = b - A x in double, in the flux form sum_q g_pq (x_p - x_q) + e_p x_p (no cancellation
  * between a large diagonal and the links), rounded to float for the correction cycles; 8
- * consecutive x nodes per work item as in diffusion_mg.cl. Range: (ceil(nx / 8), ny, nz),
+ * consecutive x nodes per work item as in diffusion_mg.cl, the float links from kappa as
+ * coh_mg_links computes them (COH_MG_LINKS7), the sums in double. Range: (ceil(nx / 8), ny, nz),
  * rounded up. */
-__kernel void coh_mg_residual7d(__global const float *L, __global const float *b,
-                                __global const double *x, __global float *r, int nx, int ny,
-                                int nz) {
+__kernel void coh_mg_residual7d(__global const float *K, __global const float *b,
+                                __global const double *x, __global float *r, int nx, int ny, int nz,
+                                float hx, float hy, float hz) {
   const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
   const int p = pad + i0 + sy * j + sz * k;
-  __global const float *lx = L, *ly = L + plane, *lz = L + 2 * plane, *ex = L + 3 * plane;
+  COH_MG_LINKS7
+  const double8 d0 = convert_double8(g0), d1 = convert_double8(g1), d2 = convert_double8(g2),
+                d3 = convert_double8(g3), d4 = convert_double8(g4), d5 = convert_double8(g5);
   const double8 xp = vload8(0, x + p);
-  const double8 flux = ((convert_double8(vload8(0, lx + p - 1)) * (xp - vload8(0, x + p - 1)) +
-                         convert_double8(vload8(0, lx + p)) * (xp - vload8(0, x + p + 1))) +
-                        (convert_double8(vload8(0, ly + p - sy)) * (xp - vload8(0, x + p - sy)) +
-                         convert_double8(vload8(0, ly + p)) * (xp - vload8(0, x + p + sy)))) +
-                       (convert_double8(vload8(0, lz + p - sz)) * (xp - vload8(0, x + p - sz)) +
-                        convert_double8(vload8(0, lz + p)) * (xp - vload8(0, x + p + sz)));
+  const double8 flux = ((d0 * (xp - vload8(0, x + p - 1)) + d1 * (xp - vload8(0, x + p + 1))) +
+                        (d2 * (xp - vload8(0, x + p - sy)) + d3 * (xp - vload8(0, x + p + sy)))) +
+                       (d4 * (xp - vload8(0, x + p - sz)) + d5 * (xp - vload8(0, x + p + sz)));
   const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
-                                  (flux + convert_double8(vload8(0, ex + p)) * xp));
+                                  (flux + convert_double8(vload8(0, K + plane + p)) * xp));
   if (i0 + 8 <= nx) {
     vstore8(v, 0, r + p);
   } else {

@@ -20,12 +20,12 @@
 #include "selftest/checks.h"
 
 /* Tolerances in eps units, from counting the roundings of the longest float path: stencil rows
- * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per * *
- * entry) 256; transfers (27 weighted terms) 32; interpolation weights, stored in 8-bit fixed point,
- * 1 unit of the storage (the device rounds a float weight, the twin a double one); ops computed in
- * double and rounded once 2. The end-to-end solve: both back ends converge to the same double
- * solution, so they agree within the solver tolerance times the conditioning; 1e-4 relative (the
- * issue's bound). */
+ * (7 or 27 products and their sums, a division) 64; the Galerkin products (up to 147 terms per
+ * entry) 256, plus one bfloat16 unit (2^-7 of the entry) for the stored entries; transfers (27
+ * weighted terms) 32; interpolation weights, stored in 8-bit fixed point, 1 unit of the storage
+ * (the device rounds a float weight, the twin a double one); ops computed in double and rounded
+ * once 2. The end-to-end solve: both back ends converge to the same double solution, so they agree
+ * within the solver tolerance times the conditioning; 1e-4 relative (the issue's bound). */
 #define TOL_STENCIL 64.0
 #define TOL_RAP 256.0
 #define TOL_TRANSFER 32.0
@@ -160,12 +160,75 @@ static coh_status compare_weights(const check_env *env, const twin *t, double *u
   return st;
 }
 
-static coh_status read_stencil(const check_env *env, int l, float **out) {
-  const coh_mg_dims *lv = &env->plan->level[l];
-  const size_t count = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * coh_mg_padded(lv);
+/* The reference plan's finest stencil K (kappa and the excess). */
+static coh_status read_finest(const check_env *env, float **out) {
+  const size_t count = 2 * coh_mg_padded(&env->plan->level[0]);
   *out = coh_malloc(count * sizeof **out, "a stencil copy");
   if (!*out) return COH_ERROR_OUT_OF_MEMORY;
-  return coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, count * sizeof **out, *out);
+  return coh_buffer_read(env->ref, env->plan->channel[0].stencil[0], 0, count * sizeof **out, *out);
+}
+
+/* A coarse stencil's buffer (bfloat16 entries, float row sums) as 14 float planes: the 13 upper
+ * entries and the row sum. */
+static float *decode27(const void *raw, size_t plane) {
+  float *d = coh_malloc(COH_MG_STENCIL_PLANES * plane * sizeof *d, "a decoded stencil");
+  if (d)
+    for (int m = 0; m < COH_MG_STENCIL_PLANES; m++)
+      for (size_t p = 0; p < plane; p++)
+        d[(size_t)m * plane + p] = (float)coh_mg_a27(raw, plane, m, p);
+  return d;
+}
+
+/* The reference plan's coarse stencil of level l >= 1: the buffer's bytes and, when decoded is
+ * not NULL, its float planes. */
+static coh_status read_coarse(const check_env *env, int l, void **raw, float **decoded) {
+  const size_t plane = coh_mg_padded(&env->plan->level[l]), bytes = coh_mg_stencil27_bytes(plane);
+  *raw = coh_malloc(bytes, "a stencil copy");
+  if (!*raw) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_buffer_read(env->ref, env->plan->channel[0].stencil[l], 0, bytes, *raw);
+  if (st == COH_SUCCESS && decoded && !(*decoded = decode27(*raw, plane)))
+    st = COH_ERROR_OUT_OF_MEMORY;
+  return st;
+}
+
+/* A Galerkin product on both back ends: the entries are bfloat16 roundings of float sums that
+ * agree within TOL_RAP eps of the row scale dmax, so they differ by at most one bfloat16 unit
+ * (2^-7 of the entry) plus that; the float row sums by the latter. The worst ratio to this bound
+ * (1 is the tolerance). */
+static coh_status compare27(const check_env *env, const twin *t, size_t plane, double dmax,
+                            double *worst) {
+  void *d = coh_malloc(t->bytes, "a check result"), *r = coh_malloc(t->bytes, "a check result");
+  coh_status st = d && r ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, t->d, 0, t->bytes, d);
+  if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, t->r, 0, t->bytes, r);
+  *worst = 0.0;
+  for (int m = 0; st == COH_SUCCESS && m < COH_MG_STENCIL_PLANES; m++)
+    for (size_t p = 0; p < plane; p++) {
+      const double a = coh_mg_a27(d, plane, m, p), b = coh_mg_a27(r, plane, m, p);
+      const double unit = m < 13 ? 0x1p-7 * fmax(fabs(a), fabs(b)) : 0.0;
+      const double e = fabs(a - b) / (unit + TOL_RAP * FLT_EPSILON * dmax);
+      if (!(e <= *worst)) *worst = e; /* NaN sticks */
+    }
+  free(d);
+  free(r);
+  return st;
+}
+
+/* The reference plan's finest link planes (mg_links of its K on cpu-ref). */
+static coh_status read_links(const check_env *env, float **out) {
+  const coh_diffusion_plan *pl = env->plan;
+  const size_t count = 4 * coh_mg_padded(&pl->level[0]);
+  coh_buffer *L = NULL;
+  coh_status st = COH_SUCCESS;
+  *out = coh_malloc(count * sizeof **out, "a links copy");
+  if (!*out) return COH_ERROR_OUT_OF_MEMORY;
+  COH_TRY(st, coh_buffer_create(env->ref, count * sizeof(float), &L));
+  COH_TRY(st, coh_mg_fill(env->ref, count, L));
+  COH_TRY(st, coh_mg_links(env->ref, &pl->params, pl->channel[0].stencil[0], L));
+  COH_TRY(st, coh_buffer_read(env->ref, L, 0, count * sizeof **out, *out));
+cleanup:
+  coh_buffer_destroy(&L);
+  return st;
 }
 
 /* Row scale |A||x| (+ |b|) of the finest level at every padded index (0 in the pads). */
@@ -236,37 +299,50 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   const coh_diffusion_plan *pl = env->plan;
   const coh_mg_dims *l0 = &pl->level[0];
   const size_t n = coh_mg_nodes(l0), len = coh_mg_padded(l0), pad = coh_mg_pad(l0);
-  twin tk = {0}, tm = {0}, tL = {0}, tb = {0}, tx = {0}, tout = {0}, txd = {0};
-  float *L = NULL, *b = random_level(l0, 11, -1.0, 1.0), *x = random_level(l0, 12, -1.0, 1.0);
+  twin tK = {0}, tL = {0}, tb = {0}, tx = {0}, tout = {0}, txd = {0};
+  float *L = NULL, *K = NULL, *b = random_level(l0, 11, -1.0, 1.0),
+        *x = random_level(l0, 12, -1.0, 1.0);
   double *scale = coh_calloc(4 * len, sizeof *scale, "check scales"), *xd = NULL;
   double dev_s = 0.0, ref_s = 0.0;
   char name[64];
   snprintf(name, sizeof name, "%dx%dx%d", l0->n[0], l0->n[1], l0->n[2]);
-  if (!b || !x || !scale) {
+  K = coh_calloc(2 * len, sizeof *K, "check stencil");
+  if (!b || !x || !scale || !K) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  /* links: double arithmetic rounded once, so the two agree to a rounding of each value. */
-  COH_TRY(st, twin_make(env, n * sizeof(float), kappa, &tk));
-  COH_TRY(st, twin_make(env, n * sizeof(float), mu, &tm));
+  /* The excess (from mu in K's second plane) and the link planes: double arithmetic rounded once,
+   * so the two agree to a rounding of each value. */
+  memcpy(K + pad, kappa, n * sizeof *K);
+  memcpy(K + len + pad, mu, n * sizeof *K);
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
+  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, &pl->params, tK.d),
+           coh_mg_excess(env->ref, &pl->params, tK.r));
+  free(K);
+  K = NULL;
+  COH_TRY(st, read_finest(env, &K));
+  for (size_t i = 0; i < 2 * len; i++)
+    scale[i] = fabs(K[i]);
+  COH_TRY(st, compare(env, &tK, scale, "diffusion.mg_excess", name, "|K-K_ref|_inf / (eps |K|_inf)",
+                      TOL_DOUBLE, dev_s, ref_s));
+  twin_free(&tK);
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
   COH_TRY(st, twin_make(env, 4 * len * sizeof(float), NULL, &tL));
-  RUN_BOTH(dev_s, ref_s, coh_mg_links(env->dev, &pl->params, tk.d, tm.d, tL.d),
-           coh_mg_links(env->ref, &pl->params, tk.r, tm.r, tL.r));
-  COH_TRY(st, read_stencil(env, 0, &L));
+  RUN_BOTH(dev_s, ref_s, coh_mg_links(env->dev, &pl->params, tK.d, tL.d),
+           coh_mg_links(env->ref, &pl->params, tK.r, tL.r));
+  COH_TRY(st, read_links(env, &L));
   for (size_t i = 0; i < 4 * len; i++)
     scale[i] = fabs(L[i]);
   COH_TRY(st, compare(env, &tL, scale, "diffusion.mg_links", name, "|L-L_ref|_inf / (eps |L|_inf)",
                       TOL_DOUBLE, dev_s, ref_s));
 
-  /* Stencil ops on identical link planes (the reference's). */
-  twin_free(&tL);
-  COH_TRY(st, twin_make(env, 4 * len * sizeof(float), L, &tL));
+  /* Stencil ops on identical K (the reference's); their scales from its links. */
   COH_TRY(st, twin_make(env, len * sizeof(float), b, &tb));
   for (int colour = 0; colour < 2; colour++) {
     twin_free(&tx);
     COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
-    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, l0, tL.d, tb.d, tx.d, colour),
-             coh_mg_smooth7(env->ref, l0, tL.r, tb.r, tx.r, colour));
+    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, &pl->params, tK.d, tb.d, tx.d, colour),
+             coh_mg_smooth7(env->ref, &pl->params, tK.r, tb.r, tx.r, colour));
     /* x_p = (b_p + sum g x_q) / diag: scale |A||x| + |b| over the diagonal bounds it. */
     scale7(l0, L, x, b, scale);
     for (size_t p = pad; p < pad + n; p++) {
@@ -285,8 +361,9 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tout));
   for (int apply = 0; apply < 2; apply++) {
-    RUN_BOTH(dev_s, ref_s, coh_mg_residual7f(env->dev, l0, tL.d, tb.d, tx.d, tout.d, apply),
-             coh_mg_residual7f(env->ref, l0, tL.r, tb.r, tx.r, tout.r, apply));
+    RUN_BOTH(dev_s, ref_s,
+             coh_mg_residual7f(env->dev, &pl->params, tK.d, tb.d, tx.d, tout.d, apply),
+             coh_mg_residual7f(env->ref, &pl->params, tK.r, tb.r, tx.r, tout.r, apply));
     scale7(l0, L, x, apply ? NULL : b, scale);
     COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7f", apply ? "A x" : "b - A x",
                         "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
@@ -300,20 +377,20 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   for (size_t i = pad; i < pad + n; i++)
     xd[i] = (double)x[i] * (1.0 + 1e-9 * rnd(13, i));
   COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, l0, tL.d, tb.d, txd.d, tout.d),
-           coh_mg_residual7d(env->ref, l0, tL.r, tb.r, txd.r, tout.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, &pl->params, tK.d, tb.d, txd.d, tout.d),
+           coh_mg_residual7d(env->ref, &pl->params, tK.r, tb.r, txd.r, tout.r));
   scale7(l0, L, x, b, scale);
   COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7d", name,
                       "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
 cleanup:
-  twin_free(&tk);
-  twin_free(&tm);
+  twin_free(&tK);
   twin_free(&tL);
   twin_free(&tb);
   twin_free(&tx);
   twin_free(&tout);
   twin_free(&txd);
   free(L);
+  free(K);
   free(b);
   free(x);
   free(xd);
@@ -328,12 +405,13 @@ static coh_status check_levels(const check_env *env, int l) {
   const coh_diffusion_plan *pl = env->plan;
   const coh_mg_dims *f = &pl->level[l], *c = &pl->level[l + 1];
   const size_t lf = coh_mg_padded(f), lc = coh_mg_padded(c);
-  const size_t planes_f = (l == 0 ? 4 : COH_MG_STENCIL_PLANES) * lf,
-               planes_c = COH_MG_STENCIL_PLANES * lc;
+  const size_t bytes_f = l == 0 ? 4 * lf * sizeof(float) : coh_mg_stencil27_bytes(lf),
+               bytes_c = coh_mg_stencil27_bytes(lc), planes_c = COH_MG_STENCIL_PLANES * lc;
   const size_t wbytes = coh_mg_weight_bytes(lc);
   twin tf = {0}, tc = {0}, tA = {0}, tAc = {0}, tr = {0}, tx = {0}, ty = {0}, tW = {0}, tU = {0};
   float *xf = random_level(f, 21 + l, -1.0, 1.0), *xc = random_level(c, 31 + l, -1.0, 1.0);
   float *rc = random_level(c, 41 + l, -1.0, 1.0), *Af = NULL, *Ac = NULL, *U = NULL;
+  void *Afr = NULL, *Acr = NULL; /* coarse stencils as stored */
   float *ones = NULL, *p1d = NULL, *p1r = NULL;
   coh_mg_weight *W = NULL;
   double *scale = coh_calloc(planes_c > lf ? planes_c : lf, sizeof *scale, "check scales");
@@ -347,9 +425,9 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   /* Interpolation weights from the reference's fine stencil (convex combinations, so within
    * [0, 1]), compared in storage units; the downstream ops all use the reference's weights. */
-  COH_TRY(st, read_stencil(env, l, &Af));
+  COH_TRY(st, l == 0 ? read_links(env, &Af) : read_coarse(env, l, &Afr, NULL));
   COH_TRY(st, read_weights(env, l + 1, &W));
-  COH_TRY(st, twin_make(env, planes_f * sizeof(float), Af, &tA));
+  COH_TRY(st, twin_make(env, bytes_f, l == 0 ? (void *)Af : Afr, &tA));
   COH_TRY(st, twin_make(env, wbytes, NULL, &tW));
   RUN_BOTH(dev_s, ref_s, coh_mg_interp(env->dev, f, c, tA.d, tW.d, l == 0),
            coh_mg_interp(env->ref, f, c, tA.r, tW.r, l == 0));
@@ -409,7 +487,8 @@ static coh_status check_levels(const check_env *env, int l) {
            worst * 2.0 * COH_MG_WEIGHT_ONE, 8.0, 0.0, 0.0);
   }
   if (l == 0)
-    COH_TRY(st, coh_mg_residual7f(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
+    COH_TRY(st, coh_mg_residual7f(env->ref, &pl->params, pl->channel[0].stencil[0], tf.r, tf.r,
+                                  tU.r, 1));
   else
     COH_TRY(st, coh_mg_residual27(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
   U = coh_malloc(lf * sizeof *U, "check U");
@@ -421,8 +500,8 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, coh_buffer_write(env->dev, tU.d, 0, lf * sizeof *U, U));
 
   /* Galerkin product from the reference's fine stencil and weights. */
-  COH_TRY(st, read_stencil(env, l + 1, &Ac));
-  COH_TRY(st, twin_make(env, planes_c * sizeof(float), NULL, &tAc));
+  COH_TRY(st, read_coarse(env, l + 1, &Acr, &Ac));
+  COH_TRY(st, twin_make(env, bytes_c, NULL, &tAc));
   RUN_BOTH(dev_s, ref_s,
            l == 0 ? coh_mg_rap7(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d)
                   : coh_mg_rap27(env->dev, f, c, tA.d, tW.d, tU.d, tAc.d),
@@ -439,15 +518,16 @@ static coh_status check_levels(const check_env *env, int l) {
       double d = fabs(Ac[13 * lc + p]) + off;
       if (d > dmax) dmax = d;
     }
-    for (size_t i = 0; i < planes_c; i++)
-      scale[i] = dmax;
+    double worst = 0.0;
+    COH_TRY(st, compare27(env, &tAc, lc, dmax, &worst));
+    report(env, l == 0 ? "diffusion.mg_rap7" : "diffusion.mg_rap27", name,
+           "max |Ac-Ac_ref| / (2^-7 |Ac| (bfloat16 entries) + 256 eps max row |Ac|)", worst, 1.0,
+           dev_s, ref_s);
   }
-  COH_TRY(st, compare(env, &tAc, scale, l == 0 ? "diffusion.mg_rap7" : "diffusion.mg_rap27", name,
-                      "|Ac-Ac_ref|_inf / (eps max row |Ac|)", TOL_RAP, dev_s, ref_s));
 
   /* Coarse smoother and residual on the reference's coarse stencil. */
   twin_free(&tAc);
-  COH_TRY(st, twin_make(env, planes_c * sizeof(float), Ac, &tAc));
+  COH_TRY(st, twin_make(env, bytes_c, Acr, &tAc));
   COH_TRY(st, twin_make(env, lc * sizeof(float), rc, &tr));
   COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tx));
   COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &ty));
@@ -494,6 +574,8 @@ cleanup:
   free(rc);
   free(Af);
   free(Ac);
+  free(Afr);
+  free(Acr);
   free(W);
   free(scale);
   return st;

@@ -6,6 +6,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "coh/diffusion.h"
 #include "diffusion/operator_internal.h"
@@ -15,9 +16,42 @@
 /* Coarsening stops once a level has at most this many nodes; it is solved with a dense inverse
  * (n^2 doubles; the setup's Cholesky costs n^3/3). */
 #define COH_MG_COARSEST_NODES 256
-#define COH_MG_DOT_LOCAL 64  /* work-group size of the dot product */
-#define COH_MG_DOT_ITEMS 256 /* its work items, one partial sum each */
-#define COH_MG_STENCIL_PLANES 14
+#define COH_MG_DOT_LOCAL 64      /* work-group size of the dot product */
+#define COH_MG_DOT_ITEMS 256     /* its work items, one partial sum each */
+#define COH_MG_STENCIL_PLANES 14 /* a coarse stencil: 13 upper entries and the row sum */
+/* Coarse stencils store the 13 off-diagonal planes as bfloat16 (the upper half of a float,
+ * rounded to nearest even) and the row sum as a float plane after them, at float index
+ * coh_mg_rowsum_at(padded) (kernels/diffusion_mg_common.cl): 30 bytes per coarse node. */
+typedef uint16_t coh_mg_entry;
+#define COH_MG_STENCIL27_NODE_BYTES (13 * sizeof(coh_mg_entry) + sizeof(float))
+static inline size_t coh_mg_rowsum_at(size_t padded) { return (13 * padded + 1) / 2; }
+static inline size_t coh_mg_stencil27_bytes(size_t padded) {
+  return (coh_mg_rowsum_at(padded) + padded) * sizeof(float);
+}
+/* A float rounded to bfloat16 (to nearest even; the values are finite) and back. */
+static inline coh_mg_entry coh_mg_entry_of(float v) {
+  uint32_t b;
+  memcpy(&b, &v, sizeof b);
+  return (coh_mg_entry)((b + 0x7FFFu + ((b >> 16) & 1u)) >> 16);
+}
+static inline float coh_mg_entry_value(coh_mg_entry e) {
+  const uint32_t b = (uint32_t)e << 16;
+  float v;
+  memcpy(&v, &b, sizeof v);
+  return v;
+}
+/* Plane m (0..12: upper entries; 13: the row sum) of a coarse stencil S (a host copy of its
+ * buffer, padded planes of `padded` values) at padded index p. */
+static inline double coh_mg_a27(const void *S, size_t padded, int m, size_t p) {
+  if (m < 13) return coh_mg_entry_value(((const coh_mg_entry *)S)[(size_t)m * padded + p]);
+  return ((const float *)S)[coh_mg_rowsum_at(padded) + p];
+}
+static inline void coh_mg_a27_set(void *S, size_t padded, int m, size_t p, double v) {
+  if (m < 13)
+    ((coh_mg_entry *)S)[(size_t)m * padded + p] = coh_mg_entry_of((float)v);
+  else
+    ((float *)S)[coh_mg_rowsum_at(padded) + p] = (float)v;
+}
 #define COH_MG_WEIGHT_PLANES 27
 /* Interpolation weights are 8-bit fixed point, w = k / COH_MG_WEIGHT_ONE
  * (kernels/diffusion_mg_common.cl). */
@@ -48,19 +82,21 @@ static inline size_t coh_mg_padded(const coh_mg_dims *l) {
 
 /* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ---- */
 
-/* The finest level's 4 link planes from kappa and mu (unpadded); d gives the float spacing and
- * 1/(2C). */
-coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *kappa,
-                        coh_buffer *mu, coh_buffer *L);
-/* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float). */
-coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
+/* The finest level's stencil K (2 padded planes, kernels/diffusion_mg_common.cl): plane 1 holds
+ * mu on entry and the diagonal excess on return; d gives the float spacing and 1/(2C). */
+coh_status coh_mg_excess(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K);
+/* The finest level's 4 padded link planes (+x, +y, +z links and the excess: the plan's matrix)
+ * from K, for the setup and coh_diffusion_plan_get_stencil. */
+coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L);
+/* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float; links from K). */
+coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
                           coh_buffer *x, int colour);
 /* Finest level, float: out = r - A x (apply = 0; out may be r) or out = A x (apply = 1). */
-coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out, int apply);
+coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply);
 /* Finest level, x double: r = b - A x computed in double, stored as float. */
-coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *L, coh_buffer *b,
-                             coh_buffer *x, coh_buffer *r);
+coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
+                             coh_buffer *b, coh_buffer *x, coh_buffer *r);
 /* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
  * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
  * planes when fine is the finest level, seven = 1). */
@@ -116,6 +152,7 @@ void coh_mg_meter_stop(void);
 int coh_mg_coarse_count(int n);
 
 /* ---- cpu-ref twins (same arguments as the ops' kernels) ---- */
+coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_links_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
@@ -148,7 +185,7 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
 /* ---- the plan ---- */
 
 typedef struct coh_mg_channel {
-  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: 4 link planes; levels 1..L: 14 planes */
+  coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: K (kappa, excess); 1..L: 27-point */
   coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
   coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
 } coh_mg_channel;
@@ -175,8 +212,9 @@ struct coh_diffusion_plan {
 };
 
 /* plan_coarsest.c: the dense inverse of the coarsest level of channel c, from its stencil on the
- * device (the link planes when the finest level is the coarsest), uploaded as channel->inverse. */
-coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c);
+ * device (the link planes `links` when the finest level is the coarsest), uploaded as
+ * channel->inverse. */
+coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *links);
 
 /* Adds a buffer's size to the plan's device bytes (after a successful create). */
 coh_status coh_mg_plan_buffer(coh_diffusion_plan *plan, size_t bytes, coh_buffer **out);
