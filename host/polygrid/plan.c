@@ -212,6 +212,8 @@ coh_status coh_polygrid_plan_get_info(const coh_polygrid_plan *p, coh_polygrid_p
     info->boundary[l] = p->level[l].grid.boundary;
   }
   info->device_bytes = p->device_bytes;
+  info->volume = p->level[0].coef.volume;
+  info->surface_area = p->level[0].coef.area;
   info->bytes_per_node = (double)p->device_bytes / (double)(info->nodes[0] + info->boundary[0]);
   return COH_SUCCESS;
 }

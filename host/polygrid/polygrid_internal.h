@@ -36,6 +36,7 @@ typedef struct coh_polygrid_coefficients {
   float *scale;           /* per node: phi' = scale phi (kappa), NULL in the conservative form */
   size_t inverted;        /* nodes whose local frame has a non-positive determinant */
   size_t degenerate;      /* links shorter than 1e-6 h */
+  double volume, area;    /* sums of the cells' volumes and of the boundary nodes' areas */
 } coh_polygrid_coefficients;
 coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid_form form,
                                              double C, const float *kappa, const float *mu,

@@ -176,11 +176,13 @@ COH_API coh_status coh_polygrid_load(const char *path, coh_polygrid *grid, coh_m
  *     equation (eq. 6.2), with the harmonic mean of kappa on each link;
  *   COH_POLYGRID_PHI_PRIME: the thesis' polygrid equation 6.9, laplacian(kappa phi) - mu phi + s
  *     = 0, relaxed in phi' = kappa phi (§6.4.2). The two agree for homogeneous material.
- * Link weights (host/polygrid/coefficients.c): node p's extent along its local axis a is
- *   l_a = (|x_p - x_-a| + |x_p - x_+a|) / 2, a boundary neighbour's distance counted whole
- * (it sits on the surface, half a cell out on the axis-aligned grid); area A_a = l_b l_c, volume
- * V = l_x l_y l_z; link p-q along a: w = K (A_a(p) + A_a(q)) / (2 |x_p - x_q|), to a boundary
- * node b: w = K A_a(p) / d with d = |x_p - x_b|, K the face kappa (conservative) or 1 (phi').
+ * Link weights (host/polygrid/coefficients.c): node p's edge vector along its local axis a is
+ *   e_a = (x_+a - x_p) / 2 + (x_p - x_-a) / 2, a boundary neighbour's vector counted whole (it
+ * sits on the surface, half a cell out on the axis-aligned grid); the area across a is
+ * A_a = |e_b x e_c|, the volume V = |det(e_x, e_y, e_z)|; link p-q along a:
+ * w = K (A_a(p) + A_a(q)) / (2 |x_p - x_q|); to a boundary node b: w = K A_b / d with d =
+ * |x_p - x_b| and A_b the parallelogram of b's neighbours on its face (half the span on each of
+ * the face's lines, one-sided at the face's edge); K the face kappa (conservative) or 1 (phi').
  * On an axis-aligned grid of cell h this is h kappa_pq and 2 h kappa_p: the regular-grid
  * operator. The engine's Robin condition phi + 2 C kappa dphi/dn = q (q = 4 L_i / (1 - F_dr))
  * gives phi_b = (2 C kappa_p phi_p + d q) / (2 C kappa_p + d) (the thesis' boundary update with
@@ -219,6 +221,8 @@ typedef struct coh_polygrid_plan_info {
   size_t nodes[8], boundary[8]; /* interior and boundary nodes per level, finest first */
   size_t device_bytes;          /* every buffer the plan and its solves hold on the device */
   double bytes_per_node;        /* device_bytes / (finest interior + boundary nodes) */
+  double volume, surface_area;  /* the finest level's cell volumes and boundary areas, summed:
+                                   the discretisation's idea of the object's size */
 } coh_polygrid_plan_info;
 COH_API coh_status coh_polygrid_plan_get_info(const coh_polygrid_plan *plan,
                                               coh_polygrid_plan_info *info);

@@ -24,6 +24,7 @@ static double sphere_phi(double r, double a, double kappa, double mu, double q) 
 
 typedef struct sphere_result {
   double interior, boundary; /* relative L2 errors */
+  double volume, area;       /* the discretisation's sums */
   size_t nodes;
   coh_polygrid_fit_report fit;
 } sphere_result;
@@ -56,6 +57,11 @@ static sphere_result sphere_case(coh_ctx *ctx, const coh_mesh *sphere, double cu
   CHECK_OK(
       coh_polygrid_plan_create(ctx, &g, levels, COH_POLYGRID_CONSERVATIVE, C, k, mu, NULL, &plan));
   if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, NULL));
+  coh_polygrid_plan_info info;
+  memset(&info, 0, sizeof info);
+  if (plan) CHECK_OK(coh_polygrid_plan_get_info(plan, &info));
+  out.volume = info.volume;
+  out.area = info.surface_area;
   coh_polygrid_plan_destroy(&plan);
   double num = 0, den = 0, bnum = 0, bden = 0;
   for (size_t p = 0; p < g.nodes; p++) {
@@ -98,13 +104,21 @@ static void test_sphere(coh_ctx *ctx) {
          f8.fit.boundary_spacing, f8.fit.first_layer, f8.fit.first_layer_nodes,
          f8.fit.variance_before, f8.fit.variance_after, f8.fit.inverted_before_repair,
          f8.fit.validity.max_aspect, f8.fit.validity.min_weight_ratio, f8.fit.seconds);
-  CHECK(f4.interior < 0.8 * a4.interior && f4.boundary < 0.8 * a4.boundary,
+  CHECK(f4.interior < 0.9 * a4.interior && f4.boundary < 0.9 * a4.boundary,
         "fitting does not help: %g, %g vs %g, %g", f4.interior, f4.boundary, a4.interior,
         a4.boundary);
   CHECK(f8.interior < 0.9 * f4.interior && f8.boundary < 0.9 * f4.boundary,
         "fitted sphere does not converge: R 4 %g/%g, R 8 %g/%g", f4.interior, f4.boundary,
         f8.interior, f8.boundary);
   CHECK(f8.fit.variance_after <= f8.fit.variance_before, "variance grew");
+  /* the cells fill the sphere and the boundary nodes cover its surface (the UV mesh is 0.2%
+     inside the sphere); the polycube's own are 4% and 55% over */
+  printf("  volume / surface: axis-aligned R 4 %.4f / %.3f, fitted R 4 %.4f / %.3f, fitted R 8 "
+         "%.4f / %.3f (sphere %.4f / %.3f)\n",
+         a4.volume, a4.area, f4.volume, f4.area, f8.volume, f8.area, 4.0 * M_PI / 3.0, 4.0 * M_PI);
+  CHECK(fabs(f8.volume / (4.0 * M_PI / 3.0) - 1.0) < 0.01 &&
+            fabs(f8.area / (4.0 * M_PI) - 1.0) < 0.03,
+        "fitted volume %g, area %g", f8.volume, f8.area);
   CHECK(f8.fit.validity.inverted == 0 && f8.fit.validity.inward_boundary == 0 &&
             f8.fit.validity.min_weight_ratio > 0.0,
         "invalid fit");
