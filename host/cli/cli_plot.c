@@ -1,6 +1,8 @@
 /* Line plots as PNG (cli_plot.h). */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "cli/cli_plot.h"
 
@@ -32,6 +34,70 @@ static void line(cli_plot *p, double ax, double ay, double bx, double by, const 
   }
 }
 
+/* A 3 x 5 pixel font for the axis numbers (rows top to bottom, 3 bits each, high bit left). */
+static const char GLYPHS[] = "0123456789.-e+";
+static const unsigned char FONT[][5] = {
+    {7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7}, {7, 1, 7, 1, 7}, {5, 5, 7, 1, 1},
+    {7, 4, 7, 1, 7}, {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1}, {7, 5, 7, 5, 7}, {7, 5, 7, 1, 7},
+    {0, 0, 0, 0, 2}, {0, 0, 7, 0, 0}, {0, 7, 7, 4, 7}, {0, 2, 7, 2, 0}};
+#define SCALE 2 /* font pixels per glyph pixel */
+
+/* Text at (x, y) = its top-left corner, or right-aligned / centred on x (align 1 / 2). */
+static void text(cli_plot *p, int x, int y, const char *s, int align) {
+  int len = 0;
+  for (const char *c = s; *c; c++)
+    len++;
+  const int w = len * 4 * SCALE - SCALE;
+  x -= align == 1 ? w : align == 2 ? w / 2 : 0;
+  for (int i = 0; s[i]; i++) {
+    const char *g = strchr(GLYPHS, s[i]);
+    if (!g) continue;
+    const unsigned char *rows = FONT[g - GLYPHS];
+    for (int r = 0; r < 5; r++)
+      for (int b = 0; b < 3; b++)
+        if (rows[r] >> (2 - b) & 1)
+          for (int dy = 0; dy < SCALE; dy++)
+            for (int dx = 0; dx < SCALE; dx++)
+              pixel(p, x + (4 * i + b) * SCALE + dx, y + r * SCALE + dy, CLI_BLACK);
+  }
+}
+
+/* A decade's label: 1e-3, 1, 10, 1e5. */
+static void decade_label(int d, char *out, size_t size) {
+  if (d >= 0 && d <= 2)
+    snprintf(out, size, "%d", d == 0 ? 1 : d == 1 ? 10 : 100);
+  else
+    snprintf(out, size, "1e%d", d);
+}
+
+/* Numbers along both axes: decades on log axes, five steps on a linear x axis. */
+static void axis_labels(cli_plot *p) {
+  char label[32];
+  for (double d = p->y0; d <= p->y1; d += 1.0) {
+    const int y = (int)lround(PH - PM - (d - p->y0) / (p->y1 - p->y0) * (PH - 2 * PM));
+    decade_label((int)d, label, sizeof label);
+    text(p, PM - 4, y - 5, label, 1);
+  }
+  if (p->xlog) {
+    for (double d = ceil(p->x0); d <= p->x1 + 1e-9; d += 1.0) {
+      const int x = (int)lround(PM + (d - p->x0) / (p->x1 - p->x0) * (PW - 2 * PM));
+      decade_label((int)d, label, sizeof label);
+      text(p, x, PH - PM + 6, label, 2);
+      for (int t = 0; t < 5; t++)
+        pixel(p, x, PH - PM - t, CLI_BLACK);
+    }
+  } else {
+    for (int k = 0; k <= 4; k++) {
+      const double v = p->x0 + k * (p->x1 - p->x0) / 4.0;
+      const int x = PM + k * (PW - 2 * PM) / 4;
+      snprintf(label, sizeof label, "%.3g", v);
+      text(p, x, PH - PM + 6, label, 2);
+      for (int t = 0; t < 5; t++)
+        pixel(p, x, PH - PM - t, CLI_BLACK);
+    }
+  }
+}
+
 coh_status cli_plot_open(cli_plot *p, double x0, double x1, int xlog, double ymin, double ymax) {
   coh_status st = coh_image_alloc(&p->img, PW, PH, 3);
   if (st != COH_SUCCESS) return st;
@@ -58,6 +124,7 @@ coh_status cli_plot_open(cli_plot *p, double x0, double x1, int xlog, double ymi
     pixel(p, PM, y, CLI_BLACK);
     pixel(p, PW - PM, y, CLI_BLACK);
   }
+  axis_labels(p);
   return COH_SUCCESS;
 }
 

@@ -1,5 +1,6 @@
-/* Line plots as PNG: lines on a white canvas, a decade grid on a log y axis, no text (the JSON
- * and docs name the colours). Shared by the CLI and the benchmark programs. */
+/* Line plots as PNG: lines on a white canvas, a decade grid on a log y axis, the axes' numbers
+ * in a small pixel font (no titles: the JSON and docs name the axes and colours). Shared by the
+ * CLI and the benchmark programs. */
 #ifndef COH_CLI_PLOT_H
 #define COH_CLI_PLOT_H
 
@@ -7,7 +8,7 @@
 
 #define CLI_PLOT_W 720
 #define CLI_PLOT_H 420
-#define CLI_PLOT_MARGIN 40
+#define CLI_PLOT_MARGIN 48
 
 typedef struct cli_plot {
   coh_image img;
