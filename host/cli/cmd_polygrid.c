@@ -74,12 +74,58 @@ static int polycube(int argc, char **argv) {
   return st == COH_SUCCESS ? 0 : cli_report("polygrid polycube", st);
 }
 
+/* An explicit polycube: "i j k" per line (integers >= 0; '#' starts a comment). */
+static coh_status read_cube_list(const char *path, double size, const double origin[3],
+                                 coh_polycube *out) {
+  FILE *fp = fopen(path, "r");
+  if (!fp) return coh_fail(COH_ERROR_IO, "%s: cannot open the cube list", path);
+  size_t count = 0, cap = 0, line = 0;
+  int *ijk = NULL;
+  char buf[256];
+  coh_status st = COH_SUCCESS;
+  while (st == COH_SUCCESS && fgets(buf, sizeof buf, fp)) {
+    line++;
+    char *hash = strchr(buf, '#');
+    if (hash) *hash = '\0';
+    int c[3], used = 0;
+    char rest = 0;
+    const int got = sscanf(buf, "%d %d %d%n", &c[0], &c[1], &c[2], &used);
+    if (got <= 0 && sscanf(buf, " %c", &rest) != 1) continue; /* blank */
+    if (got != 3 || sscanf(buf + used, " %c", &rest) == 1 || c[0] < 0 || c[1] < 0 || c[2] < 0) {
+      st = coh_fail(COH_ERROR_BAD_INPUT, "%s line %zu: expected three integers i j k >= 0", path,
+                    line);
+      break;
+    }
+    if (count == cap) {
+      cap = cap ? 2 * cap : 64;
+      int *grown = realloc(ijk, 3 * cap * sizeof *ijk);
+      if (!grown) {
+        st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "%s: %zu cubes", path, count);
+        break;
+      }
+      ijk = grown;
+    }
+    memcpy(ijk + 3 * count++, c, sizeof c);
+  }
+  fclose(fp);
+  if (st == COH_SUCCESS && !count)
+    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: no cubes in the list", path);
+  if (st == COH_SUCCESS) {
+    st = coh_polycube_from_list(ijk, count, size, origin, out);
+    if (st != COH_SUCCESS) st = coh_fail(COH_ERROR_BAD_INPUT, "%s: %s", path, coh_last_error());
+  }
+  free(ijk);
+  return st;
+}
+
 static int build(int argc, char **argv) {
-  const char *mesh_path = NULL, *cube = NULL, *res_s = NULL, *unit = NULL, *out = NULL,
-             *first = NULL;
+  const char *mesh_path = NULL, *cubes = NULL, *origin_s = NULL, *cube = NULL, *res_s = NULL,
+             *unit = NULL, *out = NULL, *first = NULL;
   int json = 0;
   const cli_option options[] = {
       {"mesh", "FILE", &mesh_path, NULL, "closed triangle mesh (OBJ, OFF, PLY, STL, ...)"},
+      {"cubes", "FILE", &cubes, NULL, "an explicit polycube: 'i j k' per line (else the mesh's)"},
+      {"origin", "X,Y,Z", &origin_s, NULL, "with --cubes: the lattice origin (default 0,0,0)"},
       {"cube-size", "S", &cube, NULL, "polycube cube edge in mesh units"},
       {"res", "R", &res_s, NULL, "cells per cube edge (default 8)"},
       {"unit-mm", "K", &unit, NULL, "a mesh unit is K mm (default 1)"},
@@ -87,58 +133,75 @@ static int build(int argc, char **argv) {
       {"out", "FILE.pg", &out, NULL, "the polygrid file"},
       {"json", NULL, NULL, &json, "print the report as one JSON object"},
       {0}};
-  const cli_command cmd = {"polygrid build",
-                           "--mesh FILE --cube-size S [--res R] --out FILE.pg [options]",
-                           "Build a polygrid fitted to a closed mesh (thesis §6.4.1, Fig. 6.5)",
-                           "The mesh's polycube, R^3 cells per cube, boundary nodes projected onto "
-                           "the mesh and evened out,\nthe first interior layer at d, the rest "
-                           "smoothed and variance-minimised; inverted cells are\nrepaired or the "
-                           "build fails (exit 2) asking for a smaller cube size.",
-                           options,
-                           0,
-                           0};
+  const cli_command cmd = {
+      "polygrid build",
+      "(--mesh FILE | --cubes FILE [--mesh FILE]) --cube-size S [--res R] --out FILE.pg",
+      "Build a polygrid, fitted to a closed mesh (thesis §6.4.1, Fig. 6.5)",
+      "The mesh's polycube (or an explicit list of cubes), R^3 cells per cube; with a mesh, "
+      "boundary nodes\nprojected onto it and evened out, the first interior layer at d, the rest "
+      "smoothed and\nvariance-minimised; inverted cells are repaired, and more than 1% invalid "
+      "fails (exit 2)\nasking for a smaller cube size. Without a mesh the grid stays "
+      "axis-aligned.",
+      options,
+      0,
+      0};
   int n = 0;
   const int rc = cli_parse(&cmd, argc, argv, NULL, &n);
   if (rc >= 0) return rc;
-  double size = 0.0, k = 1.0;
+  double size = 0.0, k = 1.0, origin[3] = {0, 0, 0};
   long res = 8;
   coh_polygrid_fit_options fo = coh_polygrid_fit_defaults();
-  if (!mesh_path || !cube || !out || !cli_numbers(cube, ',', &size, 1, 0) || !(size > 0.0) ||
-      (res_s && !cli_integer(res_s, 2, 256, &res)) ||
+  if ((!mesh_path && !cubes) || !cube || !out || !cli_numbers(cube, ',', &size, 1, 0) ||
+      !(size > 0.0) || (res_s && !cli_integer(res_s, 2, 256, &res)) ||
       (unit && (!cli_numbers(unit, ',', &k, 1, 0) || !(k > 0.0))) ||
+      (origin_s && (!cubes || !cli_numbers(origin_s, ',', origin, 3, 0))) ||
       (first && (!cli_numbers(first, ',', &fo.first_layer, 1, 0) || !(fo.first_layer > 0.0) ||
                  !(fo.first_layer < 1.0)))) {
-    fprintf(stderr, "coh polygrid build: needs --mesh FILE --cube-size S > 0 --out FILE.pg; "
-                    "--res 2..256, --unit-mm > 0, 0 < --first-layer < 1\n");
+    fprintf(stderr, "coh polygrid build: needs --mesh FILE and/or --cubes FILE, --cube-size S > "
+                    "0, --out FILE.pg; --res 2..256, --unit-mm > 0, --origin X,Y,Z (with "
+                    "--cubes), 0 < --first-layer < 1\n");
     return 2;
   }
   coh_mesh m;
   coh_polycube pc;
   coh_polygrid g;
   coh_polygrid_fit_report fr;
+  memset(&m, 0, sizeof m);
   memset(&pc, 0, sizeof pc);
   memset(&g, 0, sizeof g);
-  coh_status st = coh_mesh_read(mesh_path, k, &m);
-  if (st != COH_SUCCESS) return cli_report("polygrid build", st);
-  st = coh_polycube_from_mesh(&m, size * k, &pc);
+  memset(&fr, 0, sizeof fr);
+  coh_status st = mesh_path ? coh_mesh_read(mesh_path, k, &m) : COH_SUCCESS;
+  if (st == COH_SUCCESS && mesh_path && cubes) st = coh_mesh_require_closed(&m, mesh_path);
+  if (st == COH_SUCCESS) {
+    for (int a = 0; a < 3; a++)
+      origin[a] *= k;
+    st = cubes ? read_cube_list(cubes, size * k, origin, &pc)
+               : coh_polycube_from_mesh(&m, size * k, &pc);
+  }
   if (st == COH_SUCCESS) st = coh_polygrid_from_polycube(&pc, (int)res, &g);
-  if (st == COH_SUCCESS) st = coh_polygrid_fit_to_mesh(&g, &m, &fo, &fr);
-  if (st == COH_SUCCESS) st = coh_polygrid_save(out, &g, &m);
+  if (st == COH_SUCCESS && mesh_path) st = coh_polygrid_fit_to_mesh(&g, &m, &fo, &fr);
+  if (st == COH_SUCCESS) st = coh_polygrid_save(out, &g, mesh_path ? &m : NULL);
   if (st == COH_SUCCESS && json)
-    printf("{\"cubes\": %zu, \"res\": %d, \"nodes\": %zu, \"boundary_nodes\": %zu, "
-           "\"boundary_spacing\": %.6g, \"first_layer\": %.6g, \"even_iterations\": %d, "
+    printf("{\"cubes\": %zu, \"res\": %d, \"fitted\": %s, \"nodes\": %zu, \"boundary_nodes\": "
+           "%zu, \"boundary_spacing\": %.6g, \"first_layer\": %.6g, \"even_iterations\": %d, "
            "\"variance_before\": %.6g, \"variance_after\": %.6g, \"inverted_before_repair\": "
            "%zu, \"inverted\": %zu, \"inward_boundary\": %zu, \"degenerate_links\": %zu, "
            "\"min_weight_ratio\": %.4g, \"max_aspect\": %.4g, \"seconds\": %.3f}\n",
-           g.cubes, g.res, g.nodes, g.boundary, fr.boundary_spacing, fr.first_layer,
-           fr.even_iterations, fr.variance_before, fr.variance_after, fr.inverted_before_repair,
-           fr.validity.inverted, fr.validity.inward_boundary, fr.validity.degenerate,
-           fr.validity.min_weight_ratio, fr.validity.max_aspect, fr.seconds);
-  else if (st == COH_SUCCESS)
+           g.cubes, g.res, mesh_path ? "true" : "false", g.nodes, g.boundary, fr.boundary_spacing,
+           fr.first_layer, fr.even_iterations, fr.variance_before, fr.variance_after,
+           fr.inverted_before_repair, fr.validity.inverted, fr.validity.inward_boundary,
+           fr.validity.degenerate, fr.validity.min_weight_ratio, fr.validity.max_aspect,
+           fr.seconds);
+  else if (st == COH_SUCCESS && mesh_path)
     printf("polygrid of %s: %zu cubes x %d^3 cells, %zu nodes + %zu boundary nodes; fitted in "
-           "%.2f s (%zu inverted cells repaired, none left; smallest weight ratio %.3g) -> %s\n",
+           "%.2f s (%zu inverted cells before repair, %zu left; smallest weight ratio %.3g) -> "
+           "%s\n",
            mesh_path, g.cubes, g.res, g.nodes, g.boundary, fr.seconds, fr.inverted_before_repair,
-           fr.validity.min_weight_ratio, out);
+           fr.validity.inverted, fr.validity.min_weight_ratio, out);
+  else if (st == COH_SUCCESS)
+    printf("polygrid of %s: %zu cubes x %d^3 cells, %zu nodes + %zu boundary nodes, "
+           "axis-aligned -> %s\n",
+           cubes, g.cubes, g.res, g.nodes, g.boundary, out);
   coh_polygrid_free(&g);
   coh_polycube_free(&pc);
   coh_mesh_free(&m);
@@ -151,7 +214,8 @@ int cmd_polygrid(int argc, char **argv) {
   if (argc >= 1 && !strcmp(argv[0], "build")) return build(argc - 1, argv + 1);
   FILE *out = argc >= 1 && (!strcmp(argv[0], "--help") || !strcmp(argv[0], "-h")) ? stdout : stderr;
   fprintf(out, "usage: coh polygrid polycube --mesh FILE --cube-size S [--out-ply F] [--json]\n"
-               "       coh polygrid build --mesh FILE --cube-size S [--res R] --out FILE.pg\n"
+               "       coh polygrid build --mesh FILE | --cubes FILE --cube-size S [--res R] --out "
+               "FILE.pg\n"
                "       coh polygrid solve --polygrid FILE.pg --light dir:X,Y,Z|point:X,Y,Z "
                "[options]\n\n"
                "Polygrids in object volumes (thesis §6.4; docs/polygrid.md); each has --help.\n");

@@ -168,10 +168,10 @@ int cli_polygrid_solve(int argc, char **argv) {
   coh_ctx *ctx = NULL;
   float *kappa = NULL, *mu = NULL;
   coh_status st = COH_SUCCESS;
-  if (pg) {
+  if (pg) { /* an axis-aligned grid (from a list of cubes) keeps its polycube for the light */
     st = coh_polygrid_load(pg, &g, &m);
     if (st == COH_SUCCESS && !g.position)
-      st = coh_fail(COH_ERROR_BAD_INPUT, "%s: the polygrid is not fitted to a mesh", pg);
+      st = coh_polycube_from_list(g.cube_ijk, g.cubes, g.cube_size, g.origin, &pc);
   } else {
     st = coh_mesh_read(mesh_path, k, &m);
     if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size * k, &pc);
@@ -195,6 +195,11 @@ int cli_polygrid_solve(int argc, char **argv) {
   }
   if (kappa_s) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    if (!m.vertex_count) {
+      st = coh_fail(COH_ERROR_BAD_INPUT, "--kappa: volumes span the mesh's box; %s has no mesh",
+                    pg ? pg : "the grid");
+      goto done;
+    }
     for (size_t v = 0; v < m.vertex_count; v++)
       for (int a = 0; a < 3; a++) {
         lo[a] = fmin(lo[a], m.positions[3 * v + (size_t)a]);
@@ -212,7 +217,7 @@ int cli_polygrid_solve(int argc, char **argv) {
   if ((rc = cli_open_context("polygrid solve", device, 0, &ctx)) != 0) goto done;
   job.grid = &g;
   job.polycube = pc.occupied ? &pc : NULL;
-  job.mesh = &m;
+  job.mesh = g.position ? &m : NULL;
   job.kappa = kappa;
   job.mu = mu;
   job.C = C;

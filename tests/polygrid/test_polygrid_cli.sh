@@ -89,6 +89,25 @@ PY
 expect 2 "a 2D kappa volume" -- "$COH" polygrid solve --polygrid "$T/cube.pg" --light dir:1,0,0 \
   --kappa "$T/flat.npy" --mu "$T/mu.npy" --out-ply "$T/never.ply"
 expect_msg "shape"
+# an explicit polycube (an L of three cubes): an axis-aligned grid, solved under a directional
+# light shadowed by its cubes; a malformed list is refused with its line
+printf '# an L\n0 0 0\n1 0 0\n\n1 1 0  # the corner\n' > "$T/L.txt"
+expect 0 "build from a cube list" -- "$COH" polygrid build --cubes "$T/L.txt" --cube-size 0.5 \
+  --res 4 --out "$T/L.pg" --json
+python3 - "$T/out" <<'PY' && ok || bad "cube-list build: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["cubes"] == 3 and not d["fitted"] and d["nodes"] == 3 * 64, d
+PY
+expect 0 "solve the axis-aligned grid" -- "$COH" polygrid solve --polygrid "$T/L.pg" \
+  --light dir:1,0.5,-0.3 --out-image "$T/L.png" --size 64x48 --json --device cpu-ref
+[ -s "$T/L.png" ] && grep -q '"fitted": false' "$T/out" && ok || bad "axis-aligned solve"
+printf '0 0 0\n1 x 0\n' > "$T/bad.txt"
+expect 2 "a malformed cube list" -- "$COH" polygrid build --cubes "$T/bad.txt" --cube-size 0.5 \
+  --out "$T/never.pg"
+expect_msg "line 2"
+expect 2 "a point light on an axis-aligned grid" -- "$COH" polygrid solve --polygrid "$T/L.pg" \
+  --light point:0,0,1 --out-ply "$T/never.ply"
 expect 2 "adaptive without depths" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
   --light dir:1,0,0 --scheme adaptive --out-ply "$T/never.ply"
 expect 2 "a warm file of another grid" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
@@ -104,7 +123,7 @@ expect 2 "solve with a zero light" -- "$COH" polygrid solve --mesh "$DATA/meshes
   --cube-size 0.5 --light dir:0,0,0 --out-ply "$T/never.ply"
 expect 2 "solve on an open mesh" -- "$COH" polygrid solve --mesh "$DATA/meshes/open_box.obj" \
   --cube-size 0.5 --light dir:1,0,0 --out-ply "$T/never.ply"
-[ ! -e "$T/never.ply" ] && ok || bad "a failed run left an output"
+[ ! -e "$T/never.ply" ] && [ ! -e "$T/never.pg" ] && ok || bad "a failed run left an output"
 
 echo "test_polygrid_cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
