@@ -190,6 +190,42 @@ static void test_forms_file_light(coh_ctx *ctx) {
   printf("  homogeneous torus: conservative and phi' forms differ by %.2e of max phi\n",
          diff / scale);
   CHECK(scale > 0.0 && diff <= 1e-4 * scale, "forms differ by %g", diff / scale);
+  /* on the fitted grid, under the sun: the hierarchy and the adaptive scheme reach the converged
+     flat answer's radiance within error 0.005 with fewer node updates than flat */
+  {
+    float *L0 = malloc(g.boundary * 4), *ph = calloc(g.nodes, 4), *pb = calloc(g.boundary, 4);
+    coh_polygrid_plan *plan = NULL;
+    CHECK_OK(
+        coh_polygrid_plan_create(ctx, &g, 2, COH_POLYGRID_CONSERVATIVE, C, k, mu, NULL, &plan));
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.tol = 1e-9;
+    coh_polygrid_solve_report flat, hier, adapt;
+    memset(&flat, 0, sizeof flat);
+    memset(&hier, 0, sizeof hier);
+    memset(&adapt, 0, sizeof adapt);
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, ph, pb, NULL));
+    coh_polygrid_radiance(&g, C, 1.0, pb, q, L0);
+    o.reference = L0;
+    o.error_target = 0.005;
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, ph, pb, &flat));
+    o.scheme = COH_POLYGRID_HIERARCHICAL;
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, ph, pb, &hier));
+    const double depths[1] = {0.1};
+    o.scheme = COH_POLYGRID_ADAPTIVE;
+    o.depths = depths;
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, ph, pb, &adapt));
+    coh_polygrid_plan_destroy(&plan);
+    printf("  fitted torus to error 0.005: flat %.3g node updates (error %.2e), hierarchical %.3g "
+           "(%.2e), adaptive below 0.1 %.3g (%.2e)\n",
+           flat.node_updates, flat.error, hier.node_updates, hier.error, adapt.node_updates,
+           adapt.error);
+    CHECK(flat.error <= 0.005 && hier.error <= 0.005 && adapt.error <= 0.005 &&
+              hier.node_updates < flat.node_updates && adapt.node_updates < flat.node_updates,
+          "schemes on the fitted torus");
+    free(L0);
+    free(ph);
+    free(pb);
+  }
   /* the file */
   char path[] = "/tmp/coh_test_pgXXXXXX";
   const int fd = mkstemp(path);
