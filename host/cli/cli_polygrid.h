@@ -16,6 +16,7 @@ typedef struct cli_polygrid_job {
   coh_polygrid_light light;
   coh_polygrid_form form;
   int levels;
+  int half; /* coefficients as 16-bit halves */
   coh_polygrid_solve_options solve;
   int depth_count;                              /* of solve.depths, for the report */
   const char *warm, *reference, *save_solution; /* solution files (npy), may be NULL */

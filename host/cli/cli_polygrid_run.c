@@ -131,8 +131,8 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
     L0 = (float *)ref.data + n + nb;
     o.reference = L0;
   }
-  st = coh_polygrid_plan_create(ctx, g, job->levels, job->form, job->C, job->kappa, job->mu, NULL,
-                                &plan);
+  const coh_polygrid_plan_options po = {job->levels, job->form, job->C, job->half};
+  st = coh_polygrid_plan_create_with(ctx, g, &po, job->kappa, job->mu, NULL, &plan);
   if (st == COH_SUCCESS) st = coh_polygrid_plan_solve(plan, q, &o, phi, phib, &rep);
   if (st == COH_SUCCESS) st = coh_polygrid_plan_get_info(plan, &info);
   coh_polygrid_plan_destroy(&plan);
@@ -158,13 +158,15 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
   if (job->out_ply || job->out_image) st = write_outputs(job, rad, peak);
   if (st == COH_SUCCESS && json) {
     static const char *schemes[] = {"flat", "hier", "adaptive"};
-    fprintf(json,
-            "{\"cubes\": %zu, \"res\": %d, \"fitted\": %s, \"nodes\": %zu, \"boundary_nodes\": "
-            "%zu, \"form\": \"%s\", \"scheme\": \"%s\", \"warm\": %s, \"levels\": %d, "
-            "\"iterations\": [",
-            g->cubes, g->res, g->position ? "true" : "false", n, nb,
-            job->form == COH_POLYGRID_PHI_PRIME ? "phi-prime" : "conservative",
-            schemes[job->solve.scheme], o.warm ? "true" : "false", rep.levels);
+    fprintf(
+        json,
+        "{\"cubes\": %zu, \"res\": %d, \"fitted\": %s, \"nodes\": %zu, \"boundary_nodes\": "
+        "%zu, \"form\": \"%s\", \"half\": %s, \"scheme\": \"%s\", \"warm\": %s, \"levels\": %d, "
+        "\"iterations\": [",
+        g->cubes, g->res, g->position ? "true" : "false", n, nb,
+        job->form == COH_POLYGRID_PHI_PRIME ? "phi-prime" : "conservative",
+        job->half ? "true" : "false", schemes[job->solve.scheme], o.warm ? "true" : "false",
+        rep.levels);
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%d", l ? ", " : "", rep.sweeps[l]);
     fprintf(json, "], \"depths\": [");

@@ -54,7 +54,7 @@ int cli_polygrid_solve(int argc, char **argv) {
              *scheme_s = NULL, *depths_s = NULL, *form_s = NULL, *tol_s = NULL, *warm = NULL,
              *reference = NULL, *save = NULL, *out_ply = NULL, *out_image = NULL, *camera = NULL,
              *size_s = NULL, *device = NULL, *C_s = NULL, *unit = NULL;
-  int json = 0;
+  int json = 0, half = 0;
   const cli_option options[] = {
       {"polygrid", "FILE.pg", &pg, NULL, "a polygrid from `coh polygrid build`"},
       {"mesh", "FILE", &mesh_path, NULL, "or: a closed mesh, fitted here (with --cube-size)"},
@@ -73,6 +73,8 @@ int cli_polygrid_solve(int argc, char **argv) {
       {"depths", "D1[,D2..]", &depths_s, NULL,
        "adaptive: fix nodes below D (per level, finest first)"},
       {"form", "conservative|phi-prime", &form_s, NULL, "equation form (default conservative)"},
+      {"half", NULL, NULL, &half,
+       "store the coefficients as 16-bit halves (the thesis' precision)"},
       {"tol", "E", &tol_s, NULL, "with --reference: stop at error <= E, else change per sweep"},
       {"warm", "FILE.npy", &warm, NULL, "start from a saved solution (the previous frame)"},
       {"reference", "FILE.npy", &reference, NULL, "a converged solution: report the error"},
@@ -227,6 +229,7 @@ int cli_polygrid_solve(int argc, char **argv) {
   job.form =
       form_s && !strcmp(form_s, "phi-prime") ? COH_POLYGRID_PHI_PRIME : COH_POLYGRID_CONSERVATIVE;
   job.levels = (int)levels;
+  job.half = half;
   job.solve.depths = depths;
   job.depth_count = ndepths;
   if (tol > 0.0) {

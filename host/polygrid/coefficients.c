@@ -141,7 +141,7 @@ coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid
         const double w = (phi_prime ? 1.0 : kp) * boundary_area[i] / L;
         const double alpha = 2.0 * C * kp / (2.0 * C * kp + L);
         c->boundary_weight[i] = (float)w;
-        c->alpha[i] = (float)alpha;
+        c->alpha[i] = (float)(1.0 - alpha); /* stored as 1 - alpha: alpha is near 1 */
         c->beta[i] = (float)((1.0 - alpha) * (phi_prime ? kp : 1.0));
         c->cell[i] = (int)p;
         sum += w;

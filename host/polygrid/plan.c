@@ -3,8 +3,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <math.h>
+#include <stdint.h>
+
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/half.h"
 #include "polygrid/plan_internal.h"
 
 static void free_level(coh_polygrid_level *L, int owned) {
@@ -76,19 +80,44 @@ static coh_status upload_coefficients(coh_polygrid_plan *p, int l) {
   const size_t n = L->grid.nodes, nb = L->grid.boundary;
   const struct {
     coh_buffer *buf;
-    const void *data;
-    size_t bytes;
-  } up[] = {{L->weight, L->coef.weight, 3 * n * sizeof(float)},
-            {L->diagonal, L->coef.diagonal, n * sizeof(float)},
-            {L->source_v, L->coef.source, n * sizeof(float)},
-            {L->boundary_weight, L->coef.boundary_weight, nb * sizeof(float)},
-            {L->alpha, L->coef.alpha, nb * sizeof(float)},
-            {L->beta, L->coef.beta, nb * sizeof(float)},
-            {L->cell, L->coef.cell, nb * sizeof(int)}};
-  for (size_t k = 0; k < sizeof up / sizeof up[0]; k++)
-    if (up[k].buf && up[k].data && up[k].bytes)
-      COH_TRY(st, coh_buffer_write(p->ctx, up[k].buf, 0, up[k].bytes, up[k].data));
+    const float *data;
+    size_t count;
+    int scaled; /* by 1 / the largest diagonal when stored as halves */
+  } up[] = {
+      {L->weight, L->coef.weight, 3 * n, 1}, {L->diagonal, L->coef.diagonal, n, 1},
+      {L->source_v, L->coef.source, n, 1},   {L->boundary_weight, L->coef.boundary_weight, nb, 1},
+      {L->alpha, L->coef.alpha, nb, 0},      {L->beta, L->coef.beta, nb, 0}};
+  double dmax = 0.0;
+  for (size_t k = 0; k < n; k++)
+    dmax = fmax(dmax, L->coef.diagonal[k]);
+  /* the largest diagonal to 2^14: the halves' normal range then reaches 4e-9 of it */
+  const double s = p->half && dmax > 0.0 ? 16384.0 / dmax : 1.0;
+  uint16_t *halves =
+      p->half ? coh_malloc(3 * (n > nb ? n : nb) * sizeof *halves + 2, "halves") : NULL;
+  float *scaled = p->half && L->coef.source ? coh_malloc(n * sizeof *scaled, "sources") : NULL;
+  if (p->half && (!halves || (L->coef.source && !scaled))) {
+    free(halves);
+    free(scaled);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  for (size_t k = 0; k < sizeof up / sizeof up[0]; k++) {
+    if (!up[k].buf || !up[k].data || !up[k].count) continue;
+    if (!p->half) {
+      COH_TRY(st, coh_buffer_write(p->ctx, up[k].buf, 0, up[k].count * sizeof(float), up[k].data));
+    } else if (up[k].buf == L->source_v) { /* sources stay float, scaled with the diagonals */
+      for (size_t e = 0; e < n; e++)
+        scaled[e] = (float)(up[k].data[e] * s);
+      COH_TRY(st, coh_buffer_write(p->ctx, up[k].buf, 0, n * sizeof(float), scaled));
+    } else {
+      for (size_t e = 0; e < up[k].count; e++)
+        halves[e] = coh_float_to_half((float)(up[k].data[e] * (up[k].scaled ? s : 1.0)));
+      COH_TRY(st, coh_buffer_write(p->ctx, up[k].buf, 0, up[k].count * sizeof *halves, halves));
+    }
+  }
+  if (nb) COH_TRY(st, coh_buffer_write(p->ctx, L->cell, 0, nb * sizeof(int), L->coef.cell));
 cleanup:
+  free(halves);
+  free(scaled);
   return st;
 }
 
@@ -107,12 +136,13 @@ static coh_status create_level(coh_polygrid_plan *p, int l) {
       (p->has_source && !L->source))
     return COH_ERROR_OUT_OF_MEMORY;
   coh_status st = COH_SUCCESS;
-  COH_TRY(st, buffer(p, 3 * n * sizeof(float), NULL, &L->weight));
-  COH_TRY(st, buffer(p, n * sizeof(float), NULL, &L->diagonal));
+  const size_t c = p->half ? sizeof(uint16_t) : sizeof(float); /* a coefficient's bytes */
+  COH_TRY(st, buffer(p, 3 * n * c, NULL, &L->weight));
+  COH_TRY(st, buffer(p, n * c, NULL, &L->diagonal));
   if (p->has_source) COH_TRY(st, buffer(p, n * sizeof(float), NULL, &L->source_v));
-  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->boundary_weight));
-  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->alpha));
-  COH_TRY(st, buffer(p, nb * sizeof(float), NULL, &L->beta));
+  COH_TRY(st, buffer(p, nb * c, NULL, &L->boundary_weight));
+  COH_TRY(st, buffer(p, nb * c, NULL, &L->alpha));
+  COH_TRY(st, buffer(p, nb * c, NULL, &L->beta));
   COH_TRY(st, buffer(p, nb * sizeof(int), NULL, &L->cell));
   COH_TRY(st, buffer(p, n, NULL, &L->fixed));
   COH_TRY(st, buffer(p, 6 * L->grid.cubes * sizeof(int), L->grid.neighbour, &L->neighbour));
@@ -161,9 +191,14 @@ cleanup:
   return st;
 }
 
-coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int levels,
-                                    coh_polygrid_form form, double C, const float *kappa,
-                                    const float *mu, const float *source, coh_polygrid_plan **out) {
+coh_status coh_polygrid_plan_create_with(coh_ctx *ctx, const coh_polygrid *grid,
+                                         const coh_polygrid_plan_options *o, const float *kappa,
+                                         const float *mu, const float *source,
+                                         coh_polygrid_plan **out) {
+  if (!o) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: NULL options");
+  const int levels = o->levels;
+  const coh_polygrid_form form = o->form;
+  const double C = o->C;
   if (!out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid plan: NULL output");
   *out = NULL;
   if (!ctx || !grid || !kappa || !mu)
@@ -182,6 +217,7 @@ coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int 
   p->form = form;
   p->C = C;
   p->has_source = source != NULL;
+  p->half = o->half_precision != 0;
   coh_status st = COH_SUCCESS;
   p->level[0].grid = *grid;
   for (int l = 1; l < levels; l++)
@@ -201,6 +237,13 @@ coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int 
 cleanup:
   coh_polygrid_plan_destroy(&p);
   return st;
+}
+
+coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *grid, int levels,
+                                    coh_polygrid_form form, double C, const float *kappa,
+                                    const float *mu, const float *source, coh_polygrid_plan **out) {
+  const coh_polygrid_plan_options o = {levels, form, C, 0};
+  return coh_polygrid_plan_create_with(ctx, grid, &o, kappa, mu, source, out);
 }
 
 coh_status coh_polygrid_plan_get_info(const coh_polygrid_plan *p, coh_polygrid_plan_info *info) {

@@ -25,6 +25,7 @@ struct coh_polygrid_plan {
   coh_polygrid_form form;
   double C;
   int has_source;
+  int half; /* coefficients stored as halves, scaled per level by 1 / the largest diagonal */
   coh_polygrid_level level[COH_POLYGRID_MAX_LEVELS];
   coh_buffer *phi[2], *phi_b, *q; /* sized for the finest level, reused by every level */
   size_t device_bytes;

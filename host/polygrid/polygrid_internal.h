@@ -31,7 +31,8 @@ typedef struct coh_polygrid_coefficients {
   float *diagonal;        /* per node: sum of the six link weights + mu V (phi': mu / kappa V) */
   float *source;          /* per node: s V, or NULL without a source */
   float *boundary_weight; /* per boundary node: its link's weight */
-  float *alpha, *beta;    /* per boundary node: phi_b = alpha phi_cell + beta q */
+  float *alpha, *beta;    /* per boundary node: phi_b = alpha phi_cell + beta q, alpha stored as
+                             1 - alpha (it is near 1 when d << C kappa; halves keep 1 - alpha) */
   int *cell;              /* per boundary node: its interior node */
   float *scale;           /* per node: phi' = scale phi (kappa), NULL in the conservative form */
   size_t inverted;        /* nodes whose local frame has a non-positive determinant */
@@ -107,5 +108,7 @@ coh_status coh_polygrid_depths(const coh_polygrid *g, double *depth);
 
 coh_status coh_polygrid_relax_interior_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_polygrid_relax_boundary_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_polygrid_relax_interior_half_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_polygrid_relax_boundary_half_ref(const coh_arg *args, const coh_range *range);
 
 #endif

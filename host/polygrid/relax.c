@@ -30,6 +30,22 @@ static const coh_op boundary_op = {.name = "polygrid.relax_boundary",
                                    .reference = coh_polygrid_relax_boundary_ref,
                                    .needs_fp64 = 0};
 
+/* The same with the coefficients stored as halves (the plan's half_precision). */
+static const coh_op interior_half_op = {.name = "polygrid.relax_interior_half",
+                                        .program = "polygrid_relax.cl",
+                                        .kernel = "coh_polygrid_relax_interior_half",
+                                        .arg_count = sizeof interior_sig / sizeof interior_sig[0],
+                                        .signature = interior_sig,
+                                        .reference = coh_polygrid_relax_interior_half_ref,
+                                        .needs_fp64 = 0};
+static const coh_op boundary_half_op = {.name = "polygrid.relax_boundary_half",
+                                        .program = "polygrid_relax.cl",
+                                        .kernel = "coh_polygrid_relax_boundary_half",
+                                        .arg_count = sizeof boundary_sig / sizeof boundary_sig[0],
+                                        .signature = boundary_sig,
+                                        .reference = coh_polygrid_relax_boundary_half_ref,
+                                        .needs_fp64 = 0};
+
 static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
 /* Convergence checks (a read of phi) after 2, 4, 8 and 16 sweeps, then every 16: a warm start
@@ -114,14 +130,16 @@ coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsign
                           COH_ARG_BUF(L->fixed),        COH_ARG_BUF(L->boundary_weight),
                           COH_ARG_INT(g->res),          COH_ARG_INT(n),
                           COH_ARG_INT(plan->has_source)};
-    COH_TRY(st, coh_op_enqueue(ctx, &interior_op, ai, &ri, n * 45, 0, NULL, NULL));
+    COH_TRY(st, coh_op_enqueue(ctx, plan->half ? &interior_half_op : &interior_op, ai, &ri, n * 45,
+                               0, NULL, NULL));
     cur = 1 - cur;
     if (nb) {
       const coh_arg ab[] = {
           COH_ARG_BUF(L->alpha), COH_ARG_BUF(L->beta), COH_ARG_BUF(plan->phi[cur]),
           COH_ARG_BUF(plan->q),  COH_ARG_BUF(L->cell), COH_ARG_BUF(plan->phi_b),
           COH_ARG_INT(nb)};
-      COH_TRY(st, coh_op_enqueue(ctx, &boundary_op, ab, &rb, nb * 24, 0, NULL, NULL));
+      COH_TRY(st, coh_op_enqueue(ctx, plan->half ? &boundary_half_op : &boundary_op, ab, &rb,
+                                 nb * 24, 0, NULL, NULL));
     }
     sweeps++;
     if (is_check(sweeps) || sweeps == max_sweeps) {

@@ -211,6 +211,20 @@ COH_API coh_status coh_polygrid_plan_create(coh_ctx *ctx, const coh_polygrid *gr
                                             coh_polygrid_form form, double C, const float *kappa,
                                             const float *mu, const float *source,
                                             coh_polygrid_plan **out);
+/* The same with options: half_precision stores the link weights, diagonals and boundary
+ * coefficients as IEEE halves (16 bits, read by vload_half, so any OpenCL 1.2 device; a level's
+ * weights and diagonals scaled into (0, 1] first) — the thesis' 16-bit rendering precision;
+ * phi stays float. */
+typedef struct coh_polygrid_plan_options {
+  int levels;
+  coh_polygrid_form form;
+  double C;
+  int half_precision;
+} coh_polygrid_plan_options;
+COH_API coh_status coh_polygrid_plan_create_with(coh_ctx *ctx, const coh_polygrid *grid,
+                                                 const coh_polygrid_plan_options *options,
+                                                 const float *kappa, const float *mu,
+                                                 const float *source, coh_polygrid_plan **out);
 /* New material for the same grid: the coefficients of every level recomputed and uploaded. */
 COH_API coh_status coh_polygrid_plan_set_material(coh_polygrid_plan *plan, const float *kappa,
                                                   const float *mu, const float *source);

@@ -240,6 +240,81 @@ static void test_backends(coh_ctx *ctx) {
   coh_ctx_destroy(&ref);
 }
 
+/* Coefficients stored as halves: OpenCL against cpu-ref on the same halves, and the converged
+ * answer against the float plan's (the halves perturb the operator by about 2^-11). */
+static void test_half(coh_ctx *ctx) {
+  const int L[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0};
+  const double origin[3] = {0.5, -1, 2};
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_list(L, 3, 0.7, origin, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 8, &g));
+  float *kappa = malloc(g.nodes * 4), *mu = malloc(g.nodes * 4), *q = malloc(g.boundary * 4);
+  test_fill(kappa, g.nodes, 1, 0.01, 0.5);
+  test_fill(mu, g.nodes, 2, 0.0, 0.3);
+  test_fill(q, g.boundary, 4, 0.0, 3.0);
+  coh_ctx *ref = NULL;
+  CHECK_OK(coh_ctx_create(&ref, "cpu-ref"));
+  float *phi[3], *phib[3];
+  size_t bytes[3] = {0, 0, 0};
+  for (int k = 0; k < 3; k++) { /* float on ctx, halves on ctx, halves on cpu-ref */
+    phi[k] = calloc(g.nodes, 4);
+    phib[k] = calloc(g.boundary, 4);
+    const coh_polygrid_plan_options po = {2, COH_POLYGRID_CONSERVATIVE, C, k > 0};
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.scheme = COH_POLYGRID_HIERARCHICAL;
+    o.tol = 1e-9;
+    if (k == 2) { /* a fixed number of sweeps: the device and the twin step alike */
+      o.scheme = COH_POLYGRID_FLAT;
+      o.max_sweeps = 40;
+      o.tol = 0.0;
+    }
+    CHECK_OK(coh_polygrid_plan_create_with(k == 2 ? ref : ctx, &g, &po, kappa, mu, NULL, &plan));
+    coh_polygrid_plan_info info;
+    memset(&info, 0, sizeof info);
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi[k], phib[k], NULL));
+    if (plan) CHECK_OK(coh_polygrid_plan_get_info(plan, &info));
+    bytes[k] = info.device_bytes;
+    coh_polygrid_plan_destroy(&plan);
+  }
+  /* the same 40 sweeps with halves on ctx, for the comparison with cpu-ref */
+  float *phi40 = calloc(g.nodes, 4), *phib40 = calloc(g.boundary, 4);
+  {
+    const coh_polygrid_plan_options po = {2, COH_POLYGRID_CONSERVATIVE, C, 1};
+    coh_polygrid_plan *plan = NULL;
+    coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+    o.max_sweeps = 40;
+    o.tol = 0.0;
+    CHECK_OK(coh_polygrid_plan_create_with(ctx, &g, &po, kappa, mu, NULL, &plan));
+    if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi40, phib40, NULL));
+    coh_polygrid_plan_destroy(&plan);
+  }
+  double dh = 0.0, dref = 0.0, scale = 0.0;
+  for (size_t p = 0; p < g.nodes; p++) {
+    dh = fmax(dh, fabs((double)phi[0][p] - phi[1][p]));
+    dref = fmax(dref, fabs((double)phi40[p] - phi[2][p]));
+    scale = fmax(scale, fabs((double)phi[0][p]));
+  }
+  printf("  halves: converged phi within %.2e of the float plan's (max |phi|), 40 sweeps on "
+         "%s against cpu-ref %.2e; device bytes %zu against %zu\n",
+         dh / scale, coh_ctx_device(ctx)->id, dref / scale, bytes[1], bytes[0]);
+  CHECK(dh <= 5e-3 * scale && dref <= 1e-5 * scale && bytes[1] < bytes[0],
+        "halves: %g from float, %g from cpu-ref", dh / scale, dref / scale);
+  for (int k = 0; k < 3; k++) {
+    free(phi[k]);
+    free(phib[k]);
+  }
+  free(phi40);
+  free(phib40);
+  free(kappa);
+  free(mu);
+  free(q);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  coh_ctx_destroy(&ref);
+}
+
 /* Every boundary node sits h/2 outside its cell's centre, across a face with no cube behind. */
 static void test_layout(void) {
   const int L[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0};
@@ -455,6 +530,7 @@ int main(void) {
   printf("device: %s\n", coh_ctx_device(ctx)->id);
   test_layout();
   test_backends(ctx);
+  test_half(ctx);
   if (coh_ctx_device(ctx)->fp64) test_against_regular(ctx);
   test_hierarchy(ctx);
   test_frames(ctx);
