@@ -63,12 +63,14 @@ ref, warm, cold = (json.load(open(p)) for p in sys.argv[1:4])
 assert ref["error"] <= 1e-6 and ref["relative_l2"] <= 1e-3, ref
 assert warm["warm"] and warm["node_updates"] < cold["node_updates"], (warm, cold)
 PY
-expect 0 "adaptive, phi' form, point light" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
-  --light point:-1,0.5,0.5,2 --scheme adaptive --depths 0.1 --form phi-prime --json --device cpu-ref
+expect 0 "adaptive, phi' form, point light, halves" -- "$COH" polygrid solve \
+  --polygrid "$T/cube.pg" --light point:-1,0.5,0.5,2 --scheme adaptive --depths 0.1 \
+  --form phi-prime --half --json --device cpu-ref
 python3 - "$T/out" <<'PY' && ok || bad "adaptive report: $(cat "$T/out")"
 import json, sys
 d = json.load(open(sys.argv[1]))
-assert d["scheme"] == "adaptive" and d["form"] == "phi-prime", d
+assert d["scheme"] == "adaptive" and d["form"] == "phi-prime" and d["half"], d
+assert d["depths"] == [0.1], d
 assert d["active_nodes"][-1] < d["nodes"] + d["boundary_nodes"] and d["radiance_max"] > 0, d
 PY
 # volumes: constant kappa, mu volumes sample to the constants' solve; a wrong shape is refused
