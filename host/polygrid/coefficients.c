@@ -1,6 +1,7 @@
 /* The precomputed coefficients of the polygrid relaxation (formulas in include/coh/polygrid.h):
  * link weights from the node positions (fitted or axis-aligned) and the material, the diagonal,
- * the boundary update, and the validity counts (inverted local frames, degenerate links). */
+ * the boundary update, and the count of degenerate links (coh_polygrid_validity_check counts
+ * the rest). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -67,7 +68,7 @@ coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid
     coh_polygrid_coefficients_free(c);
     return COH_ERROR_OUT_OF_MEMORY;
   }
-  /* pass 1: link lengths, the cell's edge vectors, areas, volumes and the frames' orientation.
+  /* pass 1: link lengths, the cell's edge vectors, areas and volumes.
      Edge vector a: half of each link along a (a boundary neighbour's whole, it sits on the
      surface); area of the face across a: |e_b x e_c|; volume |det(e_x, e_y, e_z)|. Vectors
      rather than lengths, so that sheared cells do not count more area and volume than they
@@ -94,8 +95,6 @@ coh_status coh_polygrid_coefficients_compute(const coh_polygrid *g, coh_polygrid
                      e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
                      e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]));
     c->volume += volume[p];
-    const double det = coh_polygrid_frame_determinant(g, p);
-    if (!(det > 0.0)) c->inverted++;
   }
   /* the boundary nodes' areas: the parallelogram of their face neighbours (half the span between
      the two on each side of the face's u and v lines, one-sided at the face's edge): h^2 on an

@@ -128,62 +128,70 @@ static void project(const coh_mesh_index *mi, const double *x, const double *axi
   coh_mesh_index_closest(mi, x, out, normal);
 }
 
-/* Gauss-Seidel Laplacian smoothing of the displacement of the free nodes (free_node[n] != 0):
- * each takes the mean displacement of its six linked nodes (links tabled once). */
-static coh_status smooth_interior(const coh_polygrid *g, const double *x0, const double *xb0,
-                                  double *x, const double *xb, const unsigned char *free_node,
-                                  int iterations) {
-  const size_t n = g->nodes;
-  long *links = coh_malloc(6 * (n ? n : 1) * sizeof *links, "the link table");
-  if (!links) return COH_ERROR_OUT_OF_MEMORY;
-  for (size_t p = 0; p < n; p++)
+/* Every node's six links (coh_polygrid_link), tabled once for the passes below. */
+static long *link_table(const coh_polygrid *g) {
+  long *links = coh_malloc(6 * (g->nodes ? g->nodes : 1) * sizeof *links, "the link table");
+  for (size_t p = 0; links && p < g->nodes; p++)
     for (int d = 0; d < 6; d++)
       links[6 * p + (size_t)d] = coh_polygrid_link(g, p, d);
+  return links;
+}
+
+/* The far end of a tabled link: an interior node's position or a boundary node's. */
+static const double *link_end(const long link, const double *x, const double *xb) {
+  return link >= 0 ? x + 3 * (size_t)link : xb + 3 * (size_t)(-1 - link);
+}
+
+/* Gauss-Seidel centroid passes: each node with move[p] != 0 goes to the mean of its six link
+ * ends. */
+static void centroid_passes(size_t n, const long *links, double *x, const double *xb,
+                            const unsigned char *move, int iterations) {
+  for (int it = 0; it < iterations; it++)
+    for (size_t p = 0; p < n; p++) {
+      if (!move[p]) continue;
+      double mean[3] = {0, 0, 0};
+      for (int d = 0; d < 6; d++) {
+        const double *y = link_end(links[6 * p + (size_t)d], x, xb);
+        for (int a = 0; a < 3; a++)
+          mean[a] += y[a] / 6.0;
+      }
+      memcpy(x + 3 * p, mean, sizeof mean);
+    }
+}
+
+/* Gauss-Seidel Laplacian smoothing of the displacement of the free nodes (free_node[n] != 0):
+ * each takes the mean displacement of its six linked nodes; then the positions themselves, each
+ * node at the centroid of its links' ends, which puts the second layer between the first and the
+ * third where the surface moved by more than a cell. */
+static void smooth_interior(size_t n, const long *links, const double *x0, const double *xb0,
+                            double *x, const double *xb, const unsigned char *free_node,
+                            int iterations) {
   for (int it = 0; it < iterations; it++)
     for (size_t p = 0; p < n; p++) {
       if (!free_node[p]) continue;
       double mean[3] = {0, 0, 0};
       for (int d = 0; d < 6; d++) {
         const long link = links[6 * p + (size_t)d];
-        const size_t q = link >= 0 ? (size_t)link : (size_t)(-1 - link);
-        const double *now = link >= 0 ? x + 3 * q : xb + 3 * q;
-        const double *was = link >= 0 ? x0 + 3 * q : xb0 + 3 * q;
+        const double *now = link_end(link, x, xb), *was = link_end(link, x0, xb0);
         for (int a = 0; a < 3; a++)
           mean[a] += (now[a] - was[a]) / 6.0;
       }
       for (int a = 0; a < 3; a++)
         x[3 * p + (size_t)a] = x0[3 * p + (size_t)a] + mean[a];
     }
-  /* then the positions themselves: each node at the centroid of its links' ends, which puts the
-     second layer between the first and the third where the surface moved by more than a cell */
-  for (int it = 0; it < iterations; it++)
-    for (size_t p = 0; p < n; p++) {
-      if (!free_node[p]) continue;
-      double mean[3] = {0, 0, 0};
-      for (int d = 0; d < 6; d++) {
-        const long link = links[6 * p + (size_t)d];
-        const double *y = link >= 0 ? x + 3 * (size_t)link : xb + 3 * (size_t)(-1 - link);
-        for (int a = 0; a < 3; a++)
-          mean[a] += y[a] / 6.0;
-      }
-      memcpy(x + 3 * p, mean, sizeof mean);
-    }
-  free(links);
-  return COH_SUCCESS;
+  centroid_passes(n, links, x, xb, free_node, iterations);
 }
 
 /* Sum over the free nodes of the variance of their six link lengths, and its gradient step:
  * each free node moves against d/dx of its own variance and its neighbours'. */
-static double variance_sum(const coh_polygrid *g, const double *x, const double *xb,
+static double variance_sum(size_t n, const long *links, const double *x, const double *xb,
                            const unsigned char *free_node) {
   double total = 0.0;
-  for (size_t p = 0; p < g->nodes; p++) {
+  for (size_t p = 0; p < n; p++) {
     if (!free_node[p]) continue;
     double len[6], mean = 0.0, var = 0.0;
     for (int d = 0; d < 6; d++) {
-      const long link = coh_polygrid_link(g, p, d);
-      const double *y = link >= 0 ? x + 3 * (size_t)link : xb + 3 * (size_t)(-1 - link);
-      len[d] = sqrt(dist2(x + 3 * p, y));
+      len[d] = sqrt(dist2(x + 3 * p, link_end(links[6 * p + (size_t)d], x, xb)));
       mean += len[d] / 6.0;
     }
     for (int d = 0; d < 6; d++)
@@ -193,16 +201,15 @@ static double variance_sum(const coh_polygrid *g, const double *x, const double 
   return total;
 }
 
-static void variance_step(const coh_polygrid *g, double *x, const double *xb,
+static void variance_step(size_t n, const long *links, double *x, const double *xb,
                           const unsigned char *free_node, double step, double *grad) {
-  memset(grad, 0, 3 * g->nodes * sizeof *grad);
-  for (size_t p = 0; p < g->nodes; p++) {
+  memset(grad, 0, 3 * n * sizeof *grad);
+  for (size_t p = 0; p < n; p++) {
     if (!free_node[p]) continue;
     double len[6], dir[6][3], mean = 0.0;
-    long link[6];
+    const long *link = links + 6 * p;
     for (int d = 0; d < 6; d++) {
-      link[d] = coh_polygrid_link(g, p, d);
-      const double *y = link[d] >= 0 ? x + 3 * (size_t)link[d] : xb + 3 * (size_t)(-1 - link[d]);
+      const double *y = link_end(link[d], x, xb);
       len[d] = sqrt(dist2(x + 3 * p, y));
       for (int a = 0; a < 3; a++)
         dir[d][a] = len[d] > 0.0 ? (x[3 * p + (size_t)a] - y[a]) / len[d] : 0.0;
@@ -217,7 +224,7 @@ static void variance_step(const coh_polygrid *g, double *x, const double *xb,
       }
     }
   }
-  for (size_t p = 0; p < g->nodes; p++)
+  for (size_t p = 0; p < n; p++)
     for (int a = 0; free_node[p] && a < 3; a++)
       x[3 * p + (size_t)a] -= step * grad[3 * p + (size_t)a];
 }
@@ -258,11 +265,14 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
   double *nrm = coh_malloc(3 * (nb + 1) * sizeof *nrm, "normals");
   double *tmp = coh_malloc(3 * (nb + 1) * sizeof *tmp, "positions");
   double *grad = coh_malloc(3 * n * sizeof *grad, "gradients");
+  double *saved = coh_malloc(3 * n * sizeof *saved, "positions");
+  long *links = link_table(g);
   unsigned char *free_node = coh_malloc(n ? n : 1, "the free nodes");
   unsigned *layer_count = coh_calloc(n ? n : 1, sizeof *layer_count, "the first layer");
   coh_status st = coh_mesh_index_build(mesh, &mi);
   if (st != COH_SUCCESS) goto cleanup;
-  if (!x0 || !x || !xb0 || !nb0 || !xb || !nrm || !tmp || !grad || !free_node || !layer_count) {
+  if (!x0 || !x || !xb0 || !nb0 || !xb || !nrm || !tmp || !grad || !saved || !links || !free_node ||
+      !layer_count) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
@@ -301,13 +311,13 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
   }
   /* the mean distance between connected boundary nodes */
   double sum = 0.0;
-  size_t links = 0;
+  size_t pairs = 0;
   for (size_t i = 0; i < nb; i++)
     for (int k = 0; k < MAX_ADJ && sg.adj[MAX_ADJ * i + (size_t)k] >= 0; k++) {
       sum += sqrt(dist2(xb + 3 * i, xb + 3 * (size_t)sg.adj[MAX_ADJ * i + (size_t)k]));
-      links++;
+      pairs++;
     }
-  rep.boundary_spacing = links ? sum / (double)links : g->h;
+  rep.boundary_spacing = pairs ? sum / (double)pairs : g->h;
   rep.first_layer = o.first_layer * rep.boundary_spacing;
   /* 3. the first interior layer: d inside along the normal, averaged over a cell's nodes */
   memcpy(x, x0, 3 * n * sizeof *x);
@@ -332,18 +342,13 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
     rep.first_layer_nodes += layer_count[p] != 0;
   }
   /* 4. the rest: smooth displacements, then less variance of the link lengths */
-  COH_TRY(st, smooth_interior(g, x0, xb0, x, xb, free_node, o.smooth_iterations));
-  rep.variance_before = variance_sum(g, x, xb, free_node);
+  smooth_interior(n, links, x0, xb0, x, xb, free_node, o.smooth_iterations);
+  rep.variance_before = variance_sum(n, links, x, xb, free_node);
   double step = 0.25, v = rep.variance_before;
   for (int it = 0; it < o.variance_iterations && v > 0.0; it++) {
-    double *saved = coh_malloc(3 * n * sizeof *saved, "positions");
-    if (!saved) {
-      st = COH_ERROR_OUT_OF_MEMORY;
-      goto cleanup;
-    }
     memcpy(saved, x, 3 * n * sizeof *x);
-    variance_step(g, x, xb, free_node, step, grad);
-    const double vn = variance_sum(g, x, xb, free_node);
+    variance_step(n, links, x, xb, free_node, step, grad);
+    const double vn = variance_sum(n, links, x, xb, free_node);
     if (vn < v) {
       v = vn;
       step *= 1.2;
@@ -351,7 +356,6 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
       memcpy(x, saved, 3 * n * sizeof *x);
       step *= 0.5;
     }
-    free(saved);
   }
   rep.variance_after = v;
   /* 5. validity: inverted local frames repaired by local smoothing, else refused */
@@ -372,21 +376,12 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
     for (size_t p = 0; p < n; p++)
       if (bad[p])
         for (int d = 0; d < 6; d++) {
-          const long l = coh_polygrid_link(g, p, d);
+          const long l = links[6 * p + (size_t)d];
           if (l >= 0 && free_node[l]) bad[l] = 2;
         }
-    for (int it = 0; it < 20; it++)
-      for (size_t p = 0; p < n; p++) {
-        if (!bad[p] || !free_node[p]) continue;
-        double mean[3] = {0, 0, 0};
-        for (int d = 0; d < 6; d++) {
-          const long l = coh_polygrid_link(g, p, d);
-          const double *y = l >= 0 ? x + 3 * (size_t)l : xb + 3 * (size_t)(-1 - l);
-          for (int a = 0; a < 3; a++)
-            mean[a] += y[a] / 6.0;
-        }
-        memcpy(x + 3 * p, mean, sizeof mean);
-      }
+    for (size_t p = 0; p < n; p++)
+      bad[p] = bad[p] && free_node[p];
+    centroid_passes(n, links, x, xb, bad, 20);
     free(bad);
     store(g, x, xb, nrm);
     COH_TRY(st, coh_polygrid_validity_check(g, &rep.validity));
@@ -422,6 +417,8 @@ cleanup:
   free(nrm);
   free(tmp);
   free(grad);
+  free(saved);
+  free(links);
   free(free_node);
   free(layer_count);
   return st;

@@ -35,7 +35,6 @@ typedef struct coh_polygrid_coefficients {
                              1 - alpha (it is near 1 when d << C kappa; halves keep 1 - alpha) */
   int *cell;              /* per boundary node: its interior node */
   float *scale;           /* per node: phi' = scale phi (kappa), NULL in the conservative form */
-  size_t inverted;        /* nodes whose local frame has a non-positive determinant */
   size_t degenerate;      /* links shorter than 1e-6 h */
   double volume, area;    /* sums of the cells' volumes and of the boundary nodes' areas */
 } coh_polygrid_coefficients;
