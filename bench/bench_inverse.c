@@ -191,7 +191,9 @@ static int experiment(const char *coh, const char *dir, const char *grid, const 
   char tmp[PATH_MAX + 80];
   snprintf(tmp, sizeof tmp, "%s.tmp", json_path);
   FILE *f = fopen(tmp, "wb");
-  if (f && fwrite(out, 1, len, f) == len && fclose(f) == 0) rename(tmp, json_path);
+  int written = f && fwrite(out, 1, len, f) == len;
+  if (f && fclose(f) != 0) written = 0;
+  if (!written || rename(tmp, json_path) != 0) remove(tmp); /* no half-written record */
   free(out);
   remove(ck); /* finished: its JSON is the record */
   return 0;

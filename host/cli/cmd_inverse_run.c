@@ -219,13 +219,7 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
     coh_inverse_report rep;
     st = coh_inverse_acquire(p, &ao, x, &rep);
     coh_inverse_problem_destroy(&p);
-    if (st != COH_SUCCESS) {
-      fclose(t.history.stream);
-      free(t.history.data);
-      t.history.stream = NULL;
-      t.history.data = NULL;
-      break;
-    }
+    if (st != COH_SUCCESS) break; /* the cleanup closes the history */
     coh_inverse_material(n, x, kappa + (size_t)c * n, mu + (size_t)c * n);
     double e_final = 0.0;
     if (e->synthetic) {

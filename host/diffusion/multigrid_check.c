@@ -33,10 +33,6 @@
 #define TOL_DOUBLE 2.0
 #define TOL_SOLVE 1e-4
 
-static double rnd(uint32_t stream, size_t i) {
-  return (double)(coh_hash32((uint32_t)i * 0x9e3779b9U ^ coh_hash32(stream)) >> 8) / 16777216.0;
-}
-
 typedef struct check_env {
   coh_ctx *dev, *ref;
   coh_diffusion_plan *plan; /* on ref: the source of every level's layout and input stencils */
@@ -117,7 +113,7 @@ static float *random_floats(size_t n, uint32_t stream, double lo, double hi) {
   float *a = coh_malloc(n * sizeof *a, "check data");
   if (a)
     for (size_t i = 0; i < n; i++)
-      a[i] = (float)(lo + (hi - lo) * rnd(stream, i));
+      a[i] = (float)(lo + (hi - lo) * coh_hash_uniform(stream, i));
   return a;
 }
 
@@ -127,7 +123,7 @@ static float *random_level(const coh_mg_dims *l, uint32_t stream, double lo, dou
   float *a = coh_calloc(coh_mg_padded(l), sizeof *a, "check data");
   if (a)
     for (size_t i = 0; i < n; i++)
-      a[pad + i] = (float)(lo + (hi - lo) * rnd(stream, i));
+      a[pad + i] = (float)(lo + (hi - lo) * coh_hash_uniform(stream, i));
   return a;
 }
 
@@ -375,7 +371,7 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
     goto cleanup;
   }
   for (size_t i = pad; i < pad + n; i++)
-    xd[i] = (double)x[i] * (1.0 + 1e-9 * rnd(13, i));
+    xd[i] = (double)x[i] * (1.0 + 1e-9 * coh_hash_uniform(13, i));
   COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
   RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, &pl->params, tK.d, tb.d, txd.d, tout.d),
            coh_mg_residual7d(env->ref, &pl->params, tK.r, tb.r, txd.r, tout.r));
@@ -617,7 +613,7 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, compare(env, &tb, scale, "diffusion.mg_xpby", "1003 values",
                       "|p-p_ref|_inf / (eps |(|z|+|b p|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
   for (size_t i = 0; i < n; i++)
-    xd[i] = rnd(54, i);
+    xd[i] = coh_hash_uniform(54, i);
   COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
   RUN_BOTH(dev_s, ref_s, coh_mg_axpy_d(env->dev, n, 0.3, ta.d, td.d),
            coh_mg_axpy_d(env->ref, n, 0.3, ta.r, td.r));
@@ -874,7 +870,8 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
     for (int k = 0; k < g.nz; k++)
       for (int j = 0; j < g.ny; j++)
         for (int i = 0; i < g.nx; i++, p++) {
-          const double sa = 0.01 + 0.3 * rnd(81 + c, p), ss = 0.5 + 4.0 * rnd(91 + c, p);
+          const double sa = 0.01 + 0.3 * coh_hash_uniform(81 + c, p),
+                       ss = 0.5 + 4.0 * coh_hash_uniform(91 + c, p);
           const double jump = (i > 10 && j < 7) ? 100.0 : 1.0;
           kappa[c * n + p] = (float)(1.0 / (3.0 * (sa + ss * jump)));
           mu[c * n + p] = (float)sa;

@@ -98,7 +98,6 @@ coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
   return COH_SUCCESS;
 }
 
-/* The 4 padded link planes of coh_mg_links from K into L (pads untouched). */
 /* The 3 padded link planes of coh_mg_links from K into L (the volume; pads untouched). */
 static void links_fill(const finest *f, const float *K, float *L) {
   size_t p = f->pad;

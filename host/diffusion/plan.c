@@ -236,8 +236,7 @@ static coh_status allocate_work(coh_diffusion_plan *plan) {
   const size_t n0 = coh_mg_padded(&plan->level[0]);
   /* phi's pads must be zero: the buffer form of the solve writes only its volume (a double is
    * two zero floats). */
-  COH_TRY(st, coh_mg_plan_buffer(plan, n0 * sizeof(double), &plan->phi));
-  COH_TRY(st, coh_mg_fill(plan->ctx, 2 * n0, plan->phi));
+  COH_TRY(st, zeroed(plan, 2 * n0, &plan->phi));
   COH_TRY(st, zeroed(plan, n0, &plan->b));
   COH_TRY(st, zeroed(plan, n0, &plan->r));
   COH_TRY(st, zeroed(plan, n0, &plan->e));

@@ -75,7 +75,7 @@ static coh_status run_case(const grad_case *c, coh_ctx *device, coh_ctx *referen
   COH_TRY(st, run_on(device, &c->g, kappa, phi, psi, dev, &t_dev));
   COH_TRY(st, run_on(reference, &c->g, kappa, phi, psi, ref, &t_ref));
   double worst = 0.0, scale = 0.0;
-  for (size_t i = 0; i < 2 * n; i++) {
+  for (size_t i = 0; i < 2 * n && !isnan(worst); i++) { /* a NaN stays: fmax would drop it */
     scale = fmax(scale, fabs(ref[i]));
     const double d = fabs(dev[i] - ref[i]);
     worst = isnan(d) ? NAN : fmax(worst, d);

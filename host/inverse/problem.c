@@ -395,11 +395,10 @@ coh_status coh_inverse_objective(void *user, const double *x, double *f, double 
     p->last_misfit = p->misfit_best;
     p->stats.reused_fields++;
   }
-  if (!cached || grad) {
-    const double ts = coh_now_seconds();
-    COH_TRY(st, coh_diffusion_plan_set_material(p->plan, p->kappa, p->mu));
-    p->stats.forward_seconds += coh_now_seconds() - ts;
-  }
+  /* cached implies grad: the plan needs this material for the adjoint solves either way */
+  const double ts = coh_now_seconds();
+  COH_TRY(st, coh_diffusion_plan_set_material(p->plan, p->kappa, p->mu));
+  p->stats.forward_seconds += coh_now_seconds() - ts;
   if (!cached) COH_TRY(st, forward_all(p, x, reg, f, &in_best));
   if (grad) {
     COH_TRY(st, gradient(p, x, in_best, grad));

@@ -95,14 +95,3 @@ coh_status coh_json_skip(coh_json_cursor *c, int depth) {
     c->p++; /* number, true, false, null */
   return COH_SUCCESS;
 }
-
-coh_status coh_json_number(coh_json_cursor *c, double *out) {
-  coh_json_skip_ws(c);
-  char *end;
-  errno = 0;
-  const double v = strtod(c->p, &end);
-  if (end == c->p || errno || !isfinite(v)) return coh_json_syntax(c, "expected a number");
-  c->p = end;
-  *out = v;
-  return COH_SUCCESS;
-}

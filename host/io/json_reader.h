@@ -16,7 +16,6 @@ coh_status coh_json_syntax(coh_json_cursor *c, const char *what);
 int coh_json_eat(coh_json_cursor *c, char ch);
 coh_status coh_json_string(coh_json_cursor *c, char **out); /* copied; free() it */
 coh_status coh_json_int(coh_json_cursor *c, int *out);
-coh_status coh_json_number(coh_json_cursor *c, double *out);
 /* Skips any value (for keys a reader does not use). */
 coh_status coh_json_skip(coh_json_cursor *c, int depth);
 

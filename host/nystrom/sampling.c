@@ -15,22 +15,14 @@
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
-
-static uint32_t mix(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
+#include "core/hash.h"
 
 /* All of [0, n) in a seeded random order (Fisher-Yates). */
 static void shuffled(int n, uint32_t seed, int *p) {
   for (int i = 0; i < n; i++)
     p[i] = i;
   for (int i = n - 1; i > 0; i--) {
-    int j = (int)(mix(seed * 0x9e3779b9U ^ mix((uint32_t)i)) % (uint32_t)(i + 1));
+    int j = (int)(coh_hash32(seed * 0x9e3779b9U ^ coh_hash32((uint32_t)i)) % (uint32_t)(i + 1));
     int t = p[i];
     p[i] = p[j];
     p[j] = t;

@@ -339,7 +339,7 @@ cleanup:
   free(sums);
   solid_shared_free(&sh);
   solid_schedule_free(&uni);
-  for (size_t i = 0; i < built && i < ng; i++)
+  for (size_t i = 0; i < built; i++)
     solid_schedule_free(&sch[i]);
   if (built < ng && sch) solid_schedule_free(&sch[built]);
   free(sch);

@@ -10,23 +10,11 @@
 #include <string.h>
 
 #include "check.h"
+#include "test_random.h"
 #include "coh/context.h"
 #include "coh/diffusion.h"
 
 static const double C_GROENHUIS = 2.6; /* close to C(1.3); any C > 0 serves the tests */
-
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
-
-static double rnd(uint32_t stream, size_t i) {
-  return (double)(hash32((uint32_t)i * 0x9e3779b9U ^ hash32(stream)) >> 8) / 16777216.0;
-}
 
 static float *falloc(size_t n) { return calloc(n, sizeof(float)); }
 
@@ -278,7 +266,8 @@ static void random_material(const coh_grid *g, uint32_t seed, float *kappa, floa
     for (int j = 0; j < g->ny; j++)
       for (int i = 0; i < g->nx; i++, p++) {
         const size_t block = (size_t)(i / 4) + 64 * ((size_t)(j / 4) + 64 * (size_t)(k / 3));
-        const double ss = 1.0 + 9.0 * rnd(seed, block), sa = 0.01 + 0.2 * rnd(seed + 1, p);
+        const double ss = 1.0 + 9.0 * test_uniform(seed, block),
+                     sa = 0.01 + 0.2 * test_uniform(seed + 1, p);
         kappa[p] = (float)(1.0 / (3.0 * (sa + ss)));
         mu[p] = (float)sa;
       }
@@ -439,8 +428,9 @@ static void contrast_material(const coh_grid *g, int kind, float *kappa, float *
       for (int j = 0; j < g->ny; j++)
         for (int i = 0; i < g->nx; i++, p++) {
           const int bi = i / 8, bj = j / 8, bk = k / 8;
-          const int low = kind == 3 ? (bi + bj + bk) % 2 == 1
-                                    : rnd(77, (size_t)bi + 64 * ((size_t)bj + 64 * bk)) < 0.5;
+          const int low = kind == 3
+                              ? (bi + bj + bk) % 2 == 1
+                              : test_uniform(77, (size_t)bi + 64 * ((size_t)bj + 64 * bk)) < 0.5;
           const double sa = 0.05, k_high = 1.0 / (3.0 * (sa + 1.0));
           kappa[p] = (float)(low ? k_high / 1000.0 : k_high);
           mu[p] = (float)sa;
@@ -531,8 +521,8 @@ static void test_stencil(coh_ctx *ctx) {
   const size_t n = coh_grid_nodes(&g);
   float *kappa = falloc(n), *mu = falloc(n), *S = falloc(4 * n);
   for (size_t p = 0; p < n; p++) {
-    const double ss = (p % (size_t)nx) > 6 ? 1000.0 : 1.0 + 4.0 * rnd(41, p),
-                 sa = 0.01 + 0.2 * rnd(42, p);
+    const double ss = (p % (size_t)nx) > 6 ? 1000.0 : 1.0 + 4.0 * test_uniform(41, p),
+                 sa = 0.01 + 0.2 * test_uniform(42, p);
     kappa[p] = (float)(1.0 / (3.0 * (sa + ss)));
     mu[p] = (float)sa;
   }

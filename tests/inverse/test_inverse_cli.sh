@@ -23,6 +23,8 @@ if [ -s "$T/out" ]; then
     bad "E did not fall: $(json "d['E_initial'], d['E_final']")"
   [ "$(json "d['gradients'] > 0 and d['reused_fields'] > 0 and d['adjoint_solves'] == d['measurements'] * d['gradients']")" = True ] &&
     ok || bad "gradients did not reuse the stored fields: $(head -c 400 "$T/out")"
+else
+  bad "the synthetic run printed no JSON report"
 fi
 [ -s "$T/k.npy" ] && [ -s "$T/mu.npy" ] && [ -s "$T/pic.png" ] && ok || bad "outputs missing"
 

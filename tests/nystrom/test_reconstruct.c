@@ -13,20 +13,12 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "test_random.h"
 #include "coh/context.h"
 #include "coh/npy.h"
 #include "coh/nystrom.h"
 
 static coh_ctx *ctx;
-
-static uint32_t hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
 
 /* k distinct indices of [0, n), a seeded shuffle. */
 static void pick(int n, int k, uint32_t seed, int *out) {
@@ -34,7 +26,7 @@ static void pick(int n, int k, uint32_t seed, int *out) {
   for (int i = 0; i < n; i++)
     p[i] = i;
   for (int i = n - 1; i > 0; i--) {
-    int j = (int)(hash32(seed * 0x9e3779b9U ^ hash32((uint32_t)i)) % (uint32_t)(i + 1));
+    int j = (int)(test_hash32(seed * 0x9e3779b9U ^ test_hash32((uint32_t)i)) % (uint32_t)(i + 1));
     int t = p[i];
     p[i] = p[j];
     p[j] = t;
@@ -577,7 +569,7 @@ static void test_requests_and_relight(void) {
   float *l = malloc(sizeof(float) * (size_t)p.n * q), *l2 = malloc(sizeof(float) * (size_t)p.n * q);
   for (int j = 0; j < p.n; j++)
     for (int k = 0; k < q; k++) {
-      l[j * q + k] = (float)((hash32((uint32_t)(j * q + k)) >> 8) / 16777216.0);
+      l[j * q + k] = (float)((test_hash32((uint32_t)(j * q + k)) >> 8) / 16777216.0);
       l2[j * q + k] = k == 1 ? (j == 17 ? 1.0f : 0.0f) : 0.5f; /* a point light, a uniform one */
     }
   float *b = malloc(sizeof(float) * (size_t)p.m * q), *bw = malloc(sizeof(float) * (size_t)p.m * q);
