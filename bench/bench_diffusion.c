@@ -107,8 +107,9 @@ typedef struct engine_run {
 
 /* Plan and solve `repeats` times; keeps the fastest setup + solve (PCG) and the fastest V-cycle
  * solve. b is the engine's right-hand side. */
-static int run_engine(const char *device, int n, const float *kappa, const float *mu,
-                      const float *b, int repeats, int smooth, engine_run *out, float *stencil) {
+static int run_engine(const char *device, coh_diffusion_precision precision, int n,
+                      const float *kappa, const float *mu, const float *b, int repeats, int smooth,
+                      engine_run *out, float *stencil) {
   memset(out, 0, sizeof *out);
   const coh_grid g = {n, n, n, 1.0 / n, 1.0 / n, 1.0 / n};
   const size_t nodes = coh_grid_nodes(&g);
@@ -124,7 +125,9 @@ static int run_engine(const char *device, int n, const float *kappa, const float
   for (int r = 0; r < repeats && !st; r++) {
     coh_diffusion_plan *plan = NULL;
     const double rss0 = rss_bytes(), t0 = now();
-    st = coh_diffusion_plan_create(ctx, &g, C, 1, kappa, mu, &plan);
+    coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+    po.precision = precision;
+    st = coh_diffusion_plan_create_with(ctx, &g, C, 1, kappa, mu, &po, &plan);
     const double t1 = now();
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
     o.solver = COH_DIFFUSION_PCG;
@@ -235,6 +238,10 @@ static void run_hypre(const char *self, int n, const float *stencil, const float
   remove(file);
 }
 
+static const char *precision_name(const engine_run *e) {
+  return e->info.precision == COH_DIFFUSION_FLOAT_FLOAT ? "float-float" : "double";
+}
+
 static void print_engine_json(const engine_run *e) {
   const coh_diffusion_report *p = &e->pcg;
   const double cycle = p->cycles ? p->cycle_seconds / p->cycles : 0.0;
@@ -246,11 +253,12 @@ static void print_engine_json(const engine_run *e) {
       "\"convergence_factor\": %.4f, \"residual\": %.3g}, \"cycle_seconds\": %.6f, "
       "\"bytes_per_cycle\": %.0f, \"bandwidth_gbs\": %.2f, \"bound_seconds\": %.6f, "
       "\"cycle_over_bound\": %.2f, \"device_bytes_per_unknown\": %.2f, "
-      "\"rss_bytes_per_unknown\": %.2f}",
+      "\"rss_bytes_per_unknown\": %.2f, \"precision\": \"%s\"}",
       e->id, e->name, e->info.build_seconds, e->info.setup_seconds, p->seconds, p->cycles,
       p->residual, p->convergence_factor, e->vcycle.seconds, e->vcycle.cycles,
       e->vcycle.convergence_factor, e->vcycle.residual, cycle, p->bytes_per_cycle, e->bandwidth_gbs,
-      bound, bound > 0 ? cycle / bound : 0.0, e->info.bytes_per_unknown, e->rss_per_unknown);
+      bound, bound > 0 ? cycle / bound : 0.0, e->info.bytes_per_unknown, e->rss_per_unknown,
+      precision_name(e));
 }
 
 static void print_engine_row(const engine_run *e) {
@@ -258,10 +266,10 @@ static void print_engine_row(const engine_run *e) {
   const double cycle = p->cycles ? p->cycle_seconds / p->cycles : 0.0;
   const double bound = e->bandwidth_gbs > 0 ? p->bytes_per_cycle / (e->bandwidth_gbs * 1e9) : 0.0;
   printf("  engine %-8s PCG-V(%d,%d) %2d it  factor %.3f  setup %7.3f s  solve %7.3f s  total "
-         "%7.3f s  (build %.2f s)\n",
+         "%7.3f s  (build %.2f s; phi in %s)\n",
          e->id, p->pre_smooth, p->post_smooth, p->cycles, p->convergence_factor,
          e->info.setup_seconds, p->seconds, e->info.setup_seconds + p->seconds,
-         e->info.build_seconds);
+         e->info.build_seconds, precision_name(e));
   printf("  engine %-8s V(%d,%d)     %2d cy  factor %.3f                  solve %7.3f s\n", e->id,
          e->vcycle.pre_smooth, e->vcycle.post_smooth, e->vcycle.cycles,
          e->vcycle.convergence_factor, e->vcycle.seconds);
@@ -276,7 +284,8 @@ static void print_engine_row(const engine_run *e) {
 
 int main(int argc, char **argv) {
   const char *device = NULL;
-  int n = 128, json = 0, hypre = 1, cpu_ref = 1, repeats = 2, ranks = 0, smooth = 2;
+  int n = 128, json = 0, hypre = 1, cpu_ref = 1, float_float = 1, repeats = 2, ranks = 0,
+      smooth = 2;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--size") && i + 1 < argc)
       n = atoi(argv[++i]);
@@ -292,11 +301,13 @@ int main(int argc, char **argv) {
       hypre = 0;
     else if (!strcmp(argv[i], "--no-cpu-ref"))
       cpu_ref = 0;
+    else if (!strcmp(argv[i], "--no-float-float"))
+      float_float = 0;
     else if (!strcmp(argv[i], "--json"))
       json = 1;
     else {
       fprintf(stderr, "usage: bench_diffusion [--size N] [--device D] [--ranks R] [--repeats K] "
-                      "[--smooth S] [--no-hypre] [--no-cpu-ref] [--json]\n");
+                      "[--smooth S] [--no-hypre] [--no-cpu-ref] [--no-float-float] [--json]\n");
       return 2;
     }
   }
@@ -320,10 +331,17 @@ int main(int argc, char **argv) {
     fprintf(stderr, "bench_diffusion: %s\n", coh_last_error());
     return 3;
   }
-  engine_run dev, cpu;
+  engine_run dev, cpu, ff;
   memset(&cpu, 0, sizeof cpu);
-  if (run_engine(device, n, kappa, mu, b, repeats, smooth, &dev, stencil)) return 3;
-  if (cpu_ref) run_engine("cpu-ref", n, kappa, mu, b, 1, smooth, &cpu, NULL);
+  memset(&ff, 0, sizeof ff);
+  if (run_engine(device, COH_DIFFUSION_PRECISION_AUTO, n, kappa, mu, b, repeats, smooth, &dev,
+                 stencil))
+    return 3;
+  /* The float-float path (devices without fp64) on the same device, when it has fp64 too. */
+  if (float_float && dev.info.precision == COH_DIFFUSION_DOUBLE)
+    run_engine(device, COH_DIFFUSION_FLOAT_FLOAT, n, kappa, mu, b, repeats, smooth, &ff, NULL);
+  if (cpu_ref)
+    run_engine("cpu-ref", COH_DIFFUSION_PRECISION_AUTO, n, kappa, mu, b, 1, smooth, &cpu, NULL);
   if (!ranks) {
     coh_ctx *c = NULL;
     ranks = coh_ctx_create(&c, device) ? 2 : (int)coh_ctx_device(c)->compute_units;
@@ -343,6 +361,12 @@ int main(int argc, char **argv) {
     if (cpu.ok) {
       printf(", \"cpu_ref\": ");
       print_engine_json(&cpu);
+    }
+    if (ff.ok) {
+      printf(", \"engine_float_float\": ");
+      print_engine_json(&ff);
+      printf(", \"float_float_over_engine\": %.3f",
+             (ff.info.setup_seconds + ff.pcg.seconds) / engine_total);
     }
     if (hy.ok) {
       printf(", \"hypre\": {\"ranks\": %d, \"assembly_seconds\": %.4f", hy.ranks, hy.assembly);
@@ -365,6 +389,7 @@ int main(int argc, char **argv) {
            "h = 1/%d mm, quarter-face light), to ||b-Ax||/||b|| <= 1e-6\n",
            n, n);
     print_engine_row(&dev);
+    if (ff.ok) print_engine_row(&ff);
     if (cpu.ok) print_engine_row(&cpu);
     if (hy.ok) {
       for (int w = 0; w < 2; w++)
@@ -382,6 +407,9 @@ int main(int argc, char **argv) {
     if (cpu.ok)
       printf("  ratio (setup + solve): cpu-ref / engine %s = %.2f\n", dev.id,
              (cpu.info.setup_seconds + cpu.pcg.seconds) / engine_total);
+    if (ff.ok)
+      printf("  ratio (setup + solve): float-float / double on %s = %.2f\n", dev.id,
+             (ff.info.setup_seconds + ff.pcg.seconds) / engine_total);
   }
   free(kappa);
   free(mu);

@@ -12,18 +12,6 @@
 #define COH_MG_LD(a, o) vload8(0, (a) + (o))
 #define COH_MG_BLD(a, o) coh_mg_bload8((a) + (o))
 
-/* Stores the lanes of v that lie inside the row (i0 + lane < nx). */
-static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v) {
-  if (i0 + 8 <= nx) {
-    vstore8(v, 0, y + p);
-  } else {
-    float t[8];
-    vstore8(v, 0, t);
-    for (int l = 0; l < nx - i0; l++)
-      y[p + l] = t[l];
-  }
-}
-
 #define COH_MG_ROW7                                                                                \
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
@@ -322,4 +310,11 @@ __kernel void coh_mg_xpby(__global const float *z, __global float *p, float beta
   const int q = (int)get_global_id(0);
   if (q >= n) return;
   p[q] = beta == 0.0f ? z[q] : z[q] + beta * p[q];
+}
+
+/* The finest level's layout from a caller's unpadded float volume (the buffer form of the
+ * solve): b into the padded float b. Range: n. */
+__kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad) {
+  const int q = (int)get_global_id(0);
+  if (q < n) out[pad + q] = in[q];
 }

@@ -94,6 +94,18 @@ static float coh_mg_halfw(int i, int n) { return (i == 0 || i == n - 1) ? 0.5f :
   const float8 g4 = k > 0 ? coh_mg_link8(fz, vload8(0, K + p - sz), kp) : zero;                    \
   const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, vload8(0, K + p + sz)) : zero;
 
+/* Stores the lanes of v that lie inside the row (i0 + lane < nx). */
+static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v) {
+  if (i0 + 8 <= nx) {
+    vstore8(v, 0, y + p);
+  } else {
+    float t[8];
+    vstore8(v, 0, t);
+    for (int l = 0; l < nx - i0; l++)
+      y[p + l] = t[l];
+  }
+}
+
 /* Coarse stencil entries: bfloat16 loads and the rounding store, and the row-sum plane. */
 #define COH_MG_ROWSUM_AT(plane) ((13 * (plane) + 1) / 2)
 static float coh_mg_bload(__global const ushort *A, int i) { return as_float((uint)A[i] << 16); }

@@ -2,7 +2,8 @@
  * once, in double, then rounded), the true residual of the double iterate phi (mixed-precision
  * iterative refinement, docs/diffusion-solver.md), double-accumulated dot products and the coarsest
  * level's dense solve. A program of its own so that the float kernels still build on a device
- * without fp64 (where the plan refuses to run). Twins in host/diffusion/multigrid_ref.c. */
+ * without fp64 (where the plan uses the float-float twins of diffusion_mg_ff.cl). Twins in
+ * host/diffusion/multigrid_ref.c. */
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 #include "diffusion_mg_common.cl"
 
@@ -48,14 +49,7 @@ __kernel void coh_mg_residual7d(__global const float *K, __global const float *b
                        (d4 * (xp - vload8(0, x + p - sz)) + d5 * (xp - vload8(0, x + p + sz)));
   const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
                                   (flux + convert_double8(vload8(0, K + plane + p)) * xp));
-  if (i0 + 8 <= nx) {
-    vstore8(v, 0, r + p);
-  } else {
-    float t[8];
-    vstore8(v, 0, t);
-    for (int l = 0; l < nx - i0; l++)
-      r[p + l] = t[l];
-  }
+  coh_mg_store_row(r, p, i0, nx, v);
 }
 
 /* x += alpha p (x double, p float) over n values (a whole padded buffer). */
@@ -95,14 +89,9 @@ __kernel void coh_mg_coarsest(__global const double *inverse, __global const flo
   x[pad + row] = (float)s;
 }
 
-/* The finest level's layout from a caller's unpadded float volume and back (the buffer form of
- * the solve): b into the padded float b, phi into the padded double phi (zero when `zero`), and
- * the double phi out to an unpadded float volume. Range: n. */
-__kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad) {
-  const int q = (int)get_global_id(0);
-  if (q < n) out[pad + q] = in[q];
-}
-
+/* The buffer form's layout (coh_mg_pack_f, the float half, is in diffusion_mg.cl): phi into the
+ * padded double phi (zero when `zero`), and the double phi out to an unpadded float volume.
+ * Range: n. */
 __kernel void coh_mg_pack_d(__global const float *in, __global double *out, int n, int pad,
                             int zero) {
   const int q = (int)get_global_id(0);

@@ -5,6 +5,7 @@ kernel_sources = files(
   'diffusion_operator.cl',
   'diffusion_mg.cl',
   'diffusion_mg_fine.cl',
+  'diffusion_mg_ff.cl',
   'diffusion_mg_rap.cl',
   'diffusion_light.cl',
   'nystrom_map.cl',

@@ -43,6 +43,9 @@ int cmd_diffuse(int argc, char **argv) {
       {"face", "front|back", &a.face, NULL, "the lit face (default front, z = 0)"},
       {"out-face", "front|back", &a.out_face, NULL, "the face of the outputs (default front)"},
       {"solver", "NAME", &a.solver, NULL, "vcycle | fmg | pcg (default pcg)"},
+      {"precision", "P", &a.precision, NULL,
+       "auto | double | float-float: of phi and its residual (default auto: double where the "
+       "device has fp64)"},
       {"tol", "T", &a.tol, NULL, "relative residual to reach (default 1e-6)"},
       {"max-cycles", "N", &a.max_cycles, NULL, "V-cycles or PCG iterations (default 100)"},
       {"warm", "FILE.npy", &a.warm, NULL, "initial phi (shape of --out-phi)"},

@@ -8,7 +8,7 @@
 typedef struct diffuse_args {
   const char *grid, *spacing, *sigma_a, *sigma_s, *kappa, *mu, *eta, *C, *light, *source, *face,
       *out_face, *solver, *tol, *max_cycles, *warm, *out_phi, *out_radiance, *out_exitance, *out_rd,
-      *device;
+      *precision, *device;
   int json, profile;
 } diffuse_args;
 
@@ -26,6 +26,7 @@ typedef struct diffuse_problem {
   float *density; /* a source density volume (channels planar), or NULL */
   float *warm;    /* channels planar, or NULL */
   coh_diffusion_solve_options options;
+  coh_diffusion_plan_options plan_options; /* the precision */
 } diffuse_problem;
 
 /* Parses and checks every input (COH_ERROR_INVALID_ARGUMENT / BAD_INPUT / IO naming the option or

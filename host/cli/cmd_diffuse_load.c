@@ -242,6 +242,15 @@ static coh_status load_options(const diffuse_args *a, diffuse_problem *pb) {
     o->solver = COH_DIFFUSION_FMG;
   else if (strcmp(s, "pcg"))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--solver '%s': expected vcycle, fmg or pcg", s);
+  pb->plan_options = coh_diffusion_plan_defaults();
+  const char *prec = a->precision ? a->precision : "auto";
+  if (!strcmp(prec, "double"))
+    pb->plan_options.precision = COH_DIFFUSION_DOUBLE;
+  else if (!strcmp(prec, "float-float"))
+    pb->plan_options.precision = COH_DIFFUSION_FLOAT_FLOAT;
+  else if (strcmp(prec, "auto"))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "--precision '%s': expected auto, double or float-float", prec);
   double v;
   if (a->tol) {
     if (!parse_numbers(a->tol, &v, 1, 0, NULL) || !(v > 0.0 && v < 1.0))

@@ -93,8 +93,11 @@ static void report_json(const diffuse_problem *pb, coh_ctx *ctx,
          pb->grid.nx, pb->grid.ny, pb->grid.nz, pb->grid.hx, pb->grid.hy, pb->grid.hz,
          coh_grid_nodes(&pb->grid), pb->channels, pb->C);
   cli_json_string(stdout, pb->C_source);
-  printf(", \"solver\": \"%s\", \"tol\": %.3g, \"converged\": %s, \"cycles\": %d, \"residuals\": ",
-         solver_name(pb->options.solver), pb->options.tol, converged ? "true" : "false", cycles);
+  printf(", \"solver\": \"%s\", \"precision\": \"%s\", \"tol\": %.3g, \"converged\": %s, "
+         "\"cycles\": %d, \"residuals\": ",
+         solver_name(pb->options.solver),
+         info->precision == COH_DIFFUSION_FLOAT_FLOAT ? "float-float" : "double", pb->options.tol,
+         converged ? "true" : "false", cycles);
   print_residuals(stdout, r);
   printf(
       ", \"residual\": %.6g, \"convergence_factor\": %.6g, \"smoothing\": {\"pre\": %d, "
@@ -126,8 +129,9 @@ static void report_text(const diffuse_problem *pb, coh_ctx *ctx,
   printf("  levels:");
   for (int l = 0; l < info->levels; l++)
     printf(" %dx%dx%d", info->dims[l][0], info->dims[l][1], info->dims[l][2]);
-  printf("\n  plan: build %.3f s, setup %.3f s, %.1f device bytes per unknown\n",
-         info->build_seconds, info->setup_seconds, info->bytes_per_unknown);
+  printf("\n  plan: build %.3f s, setup %.3f s, %.1f device bytes per unknown, phi in %s\n",
+         info->build_seconds, info->setup_seconds, info->bytes_per_unknown,
+         info->precision == COH_DIFFUSION_FLOAT_FLOAT ? "float-float" : "double");
   for (int c = 0; c < pb->channels; c++) {
     const coh_diffusion_report *r = &rep[c];
     printf("  channel %d: %s V(%d,%d), %d cycles, residual %.3g%s, factor %.3f, %.3f s\n", c,
@@ -188,7 +192,8 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
   }
   if (pb->warm) memcpy(phi, pb->warm, n * ch * sizeof *phi);
   const double t0 = now_seconds();
-  COH_TRY(st, coh_diffusion_plan_create(ctx, g, pb->C, ch, pb->kappa, pb->mu, &plan));
+  COH_TRY(st, coh_diffusion_plan_create_with(ctx, g, pb->C, ch, pb->kappa, pb->mu,
+                                             &pb->plan_options, &plan));
   const double plan_wall = now_seconds() - t0;
   COH_TRY(st, coh_diffusion_plan_solve(plan, 1, b, phi, &pb->options, rep));
   COH_TRY(st, coh_diffusion_plan_get_info(plan, &info));

@@ -32,6 +32,14 @@
 #define TOL_WEIGHTS 1.0
 #define TOL_DOUBLE 2.0
 #define TOL_SOLVE 1e-4
+/* The float-float ops against their double twins, in units of FF_EPS = FLT_EPSILON^2 (2^-46, the
+ * float-float unit): a few sloppy additions per value (axpy 8); a residual row's 14 additions and
+ * 7 products, a dot product's chunk of some 130 additions (64). The float excess: 4 roundings of
+ * float products and sums against one of the double expression (4 float units). */
+#define FF_EPS ((double)FLT_EPSILON * (double)FLT_EPSILON)
+#define TOL_FF_AXPY 8.0
+#define TOL_FF_SUM 64.0
+#define TOL_FLOAT_EXCESS 4.0
 
 typedef struct check_env {
   coh_ctx *dev, *ref;
@@ -312,8 +320,8 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   memcpy(K + pad, kappa, n * sizeof *K);
   memcpy(K + len + pad, mu, n * sizeof *K);
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
-  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, &pl->params, tK.d),
-           coh_mg_excess(env->ref, &pl->params, tK.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, COH_DIFFUSION_DOUBLE, &pl->params, tK.d),
+           coh_mg_excess(env->ref, COH_DIFFUSION_DOUBLE, &pl->params, tK.r));
   free(K);
   K = NULL;
   COH_TRY(st, read_finest(env, &K));
@@ -373,8 +381,10 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   for (size_t i = pad; i < pad + n; i++)
     xd[i] = (double)x[i] * (1.0 + 1e-9 * coh_hash_uniform(13, i));
   COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual7d(env->dev, &pl->params, tK.d, tb.d, txd.d, tout.d),
-           coh_mg_residual7d(env->ref, &pl->params, tK.r, tb.r, txd.r, tout.r));
+  RUN_BOTH(
+      dev_s, ref_s,
+      coh_mg_residual7w(env->dev, COH_DIFFUSION_DOUBLE, &pl->params, tK.d, tb.d, txd.d, tout.d),
+      coh_mg_residual7w(env->ref, COH_DIFFUSION_DOUBLE, &pl->params, tK.r, tb.r, txd.r, tout.r));
   scale7(l0, L, x, b, scale);
   COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7d", name,
                       "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
@@ -597,8 +607,8 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, twin_make(env, n * sizeof(float), a, &ta));
   COH_TRY(st, twin_make(env, n * sizeof(float), b, &tb));
   COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
-  RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, n, ta.d, tb.d, tpart.d, &dot_d),
-           coh_mg_dot(env->ref, n, ta.r, tb.r, tpart.r, &dot_r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, COH_DIFFUSION_DOUBLE, n, ta.d, tb.d, tpart.d, &dot_d),
+           coh_mg_dot(env->ref, COH_DIFFUSION_DOUBLE, n, ta.r, tb.r, tpart.r, &dot_r));
   {
     double abs_sum = 0.0;
     for (size_t i = 0; i < n; i++)
@@ -615,8 +625,8 @@ static coh_status check_vectors(const check_env *env) {
   for (size_t i = 0; i < n; i++)
     xd[i] = coh_hash_uniform(54, i);
   COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
-  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_d(env->dev, n, 0.3, ta.d, td.d),
-           coh_mg_axpy_d(env->ref, n, 0.3, ta.r, td.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, COH_DIFFUSION_DOUBLE, n, 0.3, ta.d, td.d),
+           coh_mg_axpy_w(env->ref, COH_DIFFUSION_DOUBLE, n, 0.3, ta.r, td.r));
   {
     double *x1 = coh_malloc(n * sizeof *x1, "check"), *x2 = coh_malloc(n * sizeof *x2, "check");
     double worst = 0.0;
@@ -653,15 +663,18 @@ static coh_status check_vectors(const check_env *env) {
     if (st == COH_SUCCESS) st = twin_make(env, n0 * sizeof(float), NULL, &tout);
     if (st == COH_SUCCESS) {
       double t0 = coh_now_seconds();
-      st = coh_mg_pack(env->dev, l0, tin.d, tpf.d, 0, 0);
-      if (st == COH_SUCCESS) st = coh_mg_pack(env->dev, l0, tin.d, tpd.d, 1, 0);
-      if (st == COH_SUCCESS) st = coh_mg_unpack(env->dev, l0, tpd.d, tout.d);
+      st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, tpf.d, 0, 0);
+      if (st == COH_SUCCESS)
+        st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, tpd.d, 1, 0);
+      if (st == COH_SUCCESS) st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, tout.d);
       if (st == COH_SUCCESS) st = coh_ctx_finish(env->dev);
       dev_s = coh_now_seconds() - t0;
       t0 = coh_now_seconds();
-      if (st == COH_SUCCESS) st = coh_mg_pack(env->ref, l0, tin.r, tpf.r, 0, 0);
-      if (st == COH_SUCCESS) st = coh_mg_pack(env->ref, l0, tin.r, tpd.r, 1, 0);
-      if (st == COH_SUCCESS) st = coh_mg_unpack(env->ref, l0, tpd.r, tout.r);
+      if (st == COH_SUCCESS)
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, tpf.r, 0, 0);
+      if (st == COH_SUCCESS)
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, tpd.r, 1, 0);
+      if (st == COH_SUCCESS) st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, tout.r);
       ref_s = coh_now_seconds() - t0;
     }
     for (size_t i = 0; i < len0 && sc; i++)
@@ -698,8 +711,8 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, twin_make(env, m * m * sizeof *inv, inv, &tinv));
   COH_TRY(st, twin_make(env, len * sizeof(float), r, &tr));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tx));
-  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, lc, tinv.d, tr.d, tx.d),
-           coh_mg_coarsest(env->ref, lc, tinv.r, tr.r, tx.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, COH_DIFFUSION_DOUBLE, lc, tinv.d, tr.d, tx.d),
+           coh_mg_coarsest(env->ref, COH_DIFFUSION_DOUBLE, lc, tinv.r, tr.r, tx.r));
   {
     const size_t pad = coh_mg_pad(lc);
     for (size_t i = 0; i < len; i++)
@@ -727,6 +740,221 @@ cleanup:
   free(scale);
   free(inv);
   free(xd);
+  return st;
+}
+
+/* |x - y|_inf / (FF_EPS max scale) over n doubles (NaN anywhere gives NaN). */
+static double normwise_ff(const double *x, const double *y, const double *scale, size_t n) {
+  double diff = 0.0, s = 0.0;
+  for (size_t i = 0; i < n; i++) {
+    const double e = fabs(x[i] - y[i]);
+    if (isnan(e)) return NAN;
+    diff = fmax(diff, e);
+    s = fmax(s, scale[i]);
+  }
+  return diff == 0.0 ? 0.0 : diff / (FF_EPS * (s > 0.0 ? s : 1.0));
+}
+
+/* A float-float twin's values hi + lo (planes of `len` floats) on each back end, as doubles. */
+static coh_status read_ff(const check_env *env, const twin *t, size_t len, double *dev,
+                          double *ref) {
+  float *d = NULL, *r = NULL;
+  coh_status st = twin_read(env, t, &d, &r);
+  for (size_t i = 0; st == COH_SUCCESS && i < len; i++) {
+    dev[i] = (double)d[i] + (double)d[len + i];
+    ref[i] = (double)r[i] + (double)r[len + i];
+  }
+  free(d);
+  free(r);
+  return st;
+}
+
+/* The float-float ops (devices without fp64; kernels/diffusion_mg_ff.cl) against their double
+ * twins: the float excess, the residual of a float-float iterate where b nearly equals A x (so
+ * that only the wide arithmetic resolves r), x += alpha p, the dot product, the float coarsest
+ * solve and the layout conversions. */
+static coh_status check_float_float(const check_env *env, const float *kappa, const float *mu) {
+  const coh_diffusion_precision FF = COH_DIFFUSION_FLOAT_FLOAT;
+  coh_status st = COH_SUCCESS;
+  const coh_diffusion_plan *pl = env->plan;
+  const coh_mg_dims *l0 = &pl->level[0], *lc = &pl->level[pl->levels - 1];
+  const size_t n = coh_mg_nodes(l0), len = coh_mg_padded(l0), pad = coh_mg_pad(l0);
+  const size_t m = coh_mg_nodes(lc), lenc = coh_mg_padded(lc), padc = coh_mg_pad(lc);
+  const size_t nv = 1003;
+  twin tK = {0}, tb = {0}, tx = {0}, tr = {0}, tp = {0}, tpart = {0}, tinv = {0}, trc = {0},
+       txc = {0}, tin = {0}, tout = {0};
+  float *K = coh_calloc(2 * len, sizeof *K, "check stencil"), *L = NULL,
+        *x = coh_calloc(2 * len, sizeof *x, "check iterate"), *b = NULL, *rd = NULL, *rr = NULL,
+        *a = random_floats(nv, 151, -1.0, 1.0), *c = random_floats(nv, 152, -1.0, 1.0),
+        *invf = coh_malloc(m * m * sizeof *invf, "check inverse"),
+        *rc = random_level(lc, 153, -1.0, 1.0), *in = random_floats(n, 154, -1.0, 1.0);
+  double *scale = coh_calloc(4 * len, sizeof *scale, "check scales"),
+         *inv = coh_malloc(m * m * sizeof *inv, "check inverse"),
+         *vd = coh_malloc(2 * len * sizeof *vd, "check values"), *vr = NULL;
+  double dev_s = 0.0, ref_s = 0.0;
+  char name[64];
+  snprintf(name, sizeof name, "%dx%dx%d float-float", l0->n[0], l0->n[1], l0->n[2]);
+  if (!K || !x || !a || !c || !invf || !rc || !in || !scale || !inv || !vd) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  vr = vd + len;
+  /* The float excess against the double one (the twin of both). */
+  memcpy(K + pad, kappa, n * sizeof *K);
+  memcpy(K + len + pad, mu, n * sizeof *K);
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
+  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, FF, &pl->params, tK.d),
+           coh_mg_excess(env->ref, FF, &pl->params, tK.r));
+  COH_TRY(st, twin_read(env, &tK, &rd, &rr));
+  for (size_t i = 0; i < 2 * len; i++)
+    scale[i] = fabs(rr[i]);
+  report(env, "diffusion.mg_excess_f", name, "|K-K_double|_inf / (eps |K|_inf)",
+         normwise(rd, rr, scale, 2 * len), TOL_FLOAT_EXCESS, dev_s, ref_s);
+  free(rd);
+  free(rr);
+  rd = rr = NULL;
+  twin_free(&tK);
+
+  /* The residual: x = hi + lo, b = A x rounded to float (so r is of the order of float rounding
+   * and the float-float arithmetic must resolve it). */
+  free(K);
+  K = NULL;
+  COH_TRY(st, read_finest(env, &K));
+  COH_TRY(st, read_links(env, &L));
+  for (size_t i = pad; i < pad + n; i++) {
+    x[i] = (float)(2.0 * coh_hash_uniform(155, i) - 1.0);
+    x[len + i] = (float)((double)x[i] * 4e-8 * (coh_hash_uniform(156, i) - 0.5));
+  }
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), x, &tx));
+  COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tb));
+  COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tr));
+  COH_TRY(st, coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r)); /* -A x */
+  b = coh_malloc(len * sizeof *b, "check rhs");
+  if (!b) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  COH_TRY(st, coh_buffer_read(env->ref, tr.r, 0, len * sizeof *b, b));
+  for (size_t i = 0; i < len; i++)
+    b[i] = -b[i];
+  twin_free(&tb);
+  COH_TRY(st, twin_make(env, len * sizeof(float), b, &tb));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual7w(env->dev, FF, &pl->params, tK.d, tb.d, tx.d, tr.d),
+           coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r));
+  COH_TRY(st, twin_read(env, &tr, &rd, &rr));
+  scale7(l0, L, x, b, scale);
+  {
+    double worst = 0.0, smax = 0.0, rmax = 0.0;
+    for (size_t i = 0; i < len; i++) {
+      const double e = fabs((double)rd[i] - (double)rr[i]);
+      worst = isnan(e) || isnan(worst) ? NAN : fmax(worst, e);
+      smax = fmax(smax, scale[i]);
+      rmax = fmax(rmax, fabs((double)rr[i]));
+    }
+    char c2[96];
+    snprintf(c2, sizeof c2, "%s, b ~ A x (|r|/|A||x| = %.1e)", name, rmax / smax);
+    report(env, "diffusion.mg_residual7ff", c2, "|r-r_double|_inf / (eps_ff |(|b|+|A||x|)|_inf)",
+           worst / (FF_EPS * smax), TOL_FF_SUM, dev_s, ref_s);
+  }
+
+  /* x += alpha p over the padded finest buffer (alpha not a float). */
+  COH_TRY(st, twin_make(env, len * sizeof(float), b, &tp));
+  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, FF, len, 0.3 + 1e-9, tp.d, tx.d),
+           coh_mg_axpy_w(env->ref, FF, len, 0.3 + 1e-9, tp.r, tx.r));
+  COH_TRY(st, read_ff(env, &tx, len, vd, vr));
+  for (size_t i = 0; i < len; i++)
+    scale[i] = fabs((double)x[i]) + 0.3 * fabs((double)b[i]);
+  report(env, "diffusion.mg_axpy_ff", name, "|x-x_double|_inf / (eps_ff |(|x|+|a p|)|_inf)",
+         normwise_ff(vd, vr, scale, len), TOL_FF_AXPY, dev_s, ref_s);
+
+  /* The dot product, partial sums as float pairs. */
+  twin_free(&tb);
+  twin_free(&tp);
+  COH_TRY(st, twin_make(env, nv * sizeof(float), a, &tb));
+  COH_TRY(st, twin_make(env, nv * sizeof(float), c, &tp));
+  COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
+  {
+    double dot_d = 0.0, dot_r = 0.0, abs_sum = 0.0;
+    RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, FF, nv, tb.d, tp.d, tpart.d, &dot_d),
+             coh_mg_dot(env->ref, FF, nv, tb.r, tp.r, tpart.r, &dot_r));
+    for (size_t i = 0; i < nv; i++)
+      abs_sum += fabs((double)a[i] * c[i]);
+    report(env, "diffusion.mg_dot_ff", "1003 values", "|d-d_double| / (eps_ff sum |x y|)",
+           fabs(dot_d - dot_r) / (FF_EPS * abs_sum), TOL_FF_SUM, dev_s, ref_s);
+  }
+
+  /* The coarsest solve with the reference plan's inverse rounded to float. */
+  COH_TRY(st, coh_buffer_read(env->ref, pl->channel[0].inverse, 0, m * m * sizeof *inv, inv));
+  for (size_t i = 0; i < m * m; i++)
+    invf[i] = (float)inv[i];
+  COH_TRY(st, twin_make(env, m * m * sizeof *invf, invf, &tinv));
+  COH_TRY(st, twin_make(env, lenc * sizeof(float), rc, &trc));
+  COH_TRY(st, twin_make(env, lenc * sizeof(float), NULL, &txc));
+  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, FF, lc, tinv.d, trc.d, txc.d),
+           coh_mg_coarsest(env->ref, FF, lc, tinv.r, trc.r, txc.r));
+  memset(scale, 0, lenc * sizeof *scale);
+  for (size_t i = 0; i < m; i++) {
+    double sum = 0.0;
+    for (size_t q = 0; q < m; q++)
+      sum += fabs((double)invf[i * m + q]) * fabs((double)rc[padc + q]);
+    scale[padc + i] = sum;
+  }
+  COH_TRY(st, compare(env, &txc, scale, "diffusion.mg_coarsest_f", "dense inverse in float",
+                      "|x-x_double|_inf / (eps |(|A^-1||r|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
+
+  /* Layout conversions: exact, and the round trip returns the input. */
+  twin_free(&tx);
+  COH_TRY(st, twin_make(env, n * sizeof(float), in, &tin));
+  COH_TRY(st, twin_make(env, 2 * len * sizeof(float), NULL, &tx));
+  COH_TRY(st, twin_make(env, n * sizeof(float), NULL, &tout));
+  RUN_BOTH(dev_s, ref_s, coh_mg_pack(env->dev, FF, l0, tin.d, tx.d, 1, 0),
+           coh_mg_pack(env->ref, FF, l0, tin.r, tx.r, 1, 0));
+  for (size_t i = 0; i < 2 * len; i++)
+    scale[i] = 1.0;
+  COH_TRY(st, compare(env, &tx, scale, "diffusion.mg_pack_ff", "finest layout",
+                      "|y-y_ref|_inf / eps", 0.0, dev_s, ref_s));
+  RUN_BOTH(dev_s, ref_s, coh_mg_unpack(env->dev, FF, l0, tx.d, tout.d),
+           coh_mg_unpack(env->ref, FF, l0, tx.r, tout.r));
+  free(rd);
+  free(rr);
+  rd = rr = NULL;
+  COH_TRY(st, twin_read(env, &tout, &rd, &rr));
+  {
+    double worst = 0.0;
+    for (size_t i = 0; i < n; i++) {
+      const double e = fmax(fabs((double)rd[i] - in[i]), fabs((double)rr[i] - in[i]));
+      worst = isnan(e) || isnan(rd[i]) || isnan(rr[i]) || isnan(worst) ? NAN : fmax(worst, e);
+    }
+    report(env, "diffusion.mg_unpack_ff", "round trip equals the input on both", "|y-x|_inf / eps",
+           worst / FLT_EPSILON, 0.0, dev_s, ref_s);
+  }
+cleanup:
+  twin_free(&tK);
+  twin_free(&tb);
+  twin_free(&tx);
+  twin_free(&tr);
+  twin_free(&tp);
+  twin_free(&tpart);
+  twin_free(&tinv);
+  twin_free(&trc);
+  twin_free(&txc);
+  twin_free(&tin);
+  twin_free(&tout);
+  free(K);
+  free(L);
+  free(x);
+  free(b);
+  free(rd);
+  free(rr);
+  free(a);
+  free(c);
+  free(invf);
+  free(rc);
+  free(in);
+  free(scale);
+  free(inv);
+  free(vd);
   return st;
 }
 
@@ -788,7 +1016,7 @@ cleanup:
 /* The whole solver on both back ends: 3 channels, front light plus a volume source, PCG and
  * V-cycles; ||phi_dev - phi_ref||_2 / ||phi_ref||_2. */
 static coh_status check_solve(const check_env *env, const coh_grid *g, const float *kappa,
-                              const float *mu) {
+                              const float *mu, coh_diffusion_precision precision) {
   coh_status st = COH_SUCCESS;
   coh_diffusion_plan *dplan = NULL;
   const size_t n = coh_grid_nodes(g), nf = (size_t)g->nx * g->ny;
@@ -804,7 +1032,9 @@ static coh_status check_solve(const check_env *env, const coh_grid *g, const flo
                                         b + c * n));
   COH_TRY(st, coh_diffusion_rhs_point(g, 0.5 * (g->nx - 1) * g->hx, 0.3 * (g->ny - 1) * g->hy,
                                       0.6 * (g->nz - 1) * g->hz, 0.2, b + n));
-  COH_TRY(st, coh_diffusion_plan_create(env->dev, g, env->plan->C, 3, kappa, mu, &dplan));
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  po.precision = precision;
+  COH_TRY(st, coh_diffusion_plan_create_with(env->dev, g, env->plan->C, 3, kappa, mu, &po, &dplan));
   const coh_diffusion_solver solvers[2] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE};
   for (int s = 0; s < 2; s++) {
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
@@ -824,7 +1054,8 @@ static coh_status check_solve(const check_env *env, const coh_grid *g, const flo
     for (int c = 0; c < 3; c++)
       converged &= rd[c].converged && rr[c].converged;
     char name[96];
-    snprintf(name, sizeof name, "%dx%dx%d RGB %s", g->nx, g->ny, g->nz, s ? "vcycle" : "pcg");
+    snprintf(name, sizeof name, "%dx%dx%d RGB %s%s", g->nx, g->ny, g->nz, s ? "vcycle" : "pcg",
+             precision == COH_DIFFUSION_FLOAT_FLOAT ? " float-float" : "");
     report(env, "diffusion.solve", name, "|phi-phi_ref|_2/|phi_ref|_2 (NaN unless both converged)",
            converged ? sqrt(diff / norm) : NAN, TOL_SOLVE, t1 - t0, t2 - t1);
   }
@@ -842,16 +1073,9 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
   if (!device || !reference || !failures)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "diffusion multigrid check: device, reference and failures must not be NULL");
-  if (!coh_ctx_device(device)->fp64) {
-    coh_check_result r;
-    memset(&r, 0, sizeof r);
-    snprintf(r.op, sizeof r.op, "diffusion.plan");
-    snprintf(r.case_name, sizeof r.case_name, "skipped: no fp64 on %s", coh_ctx_device(device)->id);
-    snprintf(r.metric, sizeof r.metric, "the solver needs cl_khr_fp64");
-    r.passed = 1;
-    if (sink) sink(&r, user);
-    return COH_SUCCESS;
-  }
+  /* Without fp64 on the device the double ops are skipped; the float ops, the float-float ops and
+   * a float-float solve (against the reference's double one) still run. */
+  const int fp64 = coh_ctx_device(device)->fp64;
   coh_status st = COH_SUCCESS;
   /* 20 x 14 x 17: even sizes (the odd last node; the x-vectorized transfers) and an odd one,
    * anisotropic spacing (z alone is coarsened twice, then all axes: 20x14x5 -> 11x8x3 has
@@ -878,12 +1102,14 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
         }
   }
   COH_TRY(st, coh_diffusion_plan_create(reference, &g, 2.6, 3, kappa, mu, &env.plan));
-  COH_TRY(st, check_finest(&env, kappa, mu));
+  if (fp64) COH_TRY(st, check_finest(&env, kappa, mu));
   for (int l = 0; l + 1 < env.plan->levels; l++)
     COH_TRY(st, check_levels(&env, l));
-  COH_TRY(st, check_vectors(&env));
+  if (fp64) COH_TRY(st, check_vectors(&env));
+  COH_TRY(st, check_float_float(&env, kappa, mu));
   COH_TRY(st, check_light(&env));
-  COH_TRY(st, check_solve(&env, &g, kappa, mu));
+  if (fp64) COH_TRY(st, check_solve(&env, &g, kappa, mu, COH_DIFFUSION_DOUBLE));
+  COH_TRY(st, check_solve(&env, &g, kappa, mu, COH_DIFFUSION_FLOAT_FLOAT));
 cleanup:
   if (st != COH_SUCCESS) coh_fail_context(st, "diffusion multigrid check");
   coh_diffusion_plan_destroy(&env.plan);

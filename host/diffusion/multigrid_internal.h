@@ -82,9 +82,20 @@ static inline size_t coh_mg_padded(const coh_mg_dims *l) {
 
 /* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ---- */
 
+/* The wide precision of the finest level (docs/diffusion-solver.md, "Mixed precision"): with
+ * COH_DIFFUSION_DOUBLE the iterate phi is a padded double volume, with COH_DIFFUSION_FLOAT_FLOAT
+ * two padded float planes hi, lo (phi = hi + lo; lo at float offset coh_mg_padded), the same
+ * bytes. The ops below that take `wide` run the double kernels (kernels/diffusion_mg_fine.cl) or
+ * their float-float twins (kernels/diffusion_mg_ff.cl). */
+/* Bytes of an entry of the coarsest level's dense inverse: double, or float in float-float. */
+static inline size_t coh_mg_inverse_entry_bytes(coh_diffusion_precision wide) {
+  return wide == COH_DIFFUSION_FLOAT_FLOAT ? sizeof(float) : sizeof(double);
+}
+
 /* The finest level's stencil K (2 padded planes, kernels/diffusion_mg_common.cl): plane 1 holds
  * mu on entry and the diagonal excess on return; d gives the float spacing and 1/(2C). */
-coh_status coh_mg_excess(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K);
+coh_status coh_mg_excess(coh_ctx *ctx, coh_diffusion_precision wide, const coh_diffusion_params *d,
+                         coh_buffer *K);
 /* The finest level's 4 padded link planes (+x, +y, +z links and the excess: the plan's matrix)
  * from K, for the setup and coh_diffusion_plan_get_stencil. */
 coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L);
@@ -94,9 +105,10 @@ coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffe
 /* Finest level, float: out = r - A x (apply = 0; out may be r) or out = A x (apply = 1). */
 coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
                              coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply);
-/* Finest level, x double: r = b - A x computed in double, stored as float. */
-coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
-                             coh_buffer *b, coh_buffer *x, coh_buffer *r);
+/* Finest level, x wide: r = b - A x computed in the wide precision, stored as float. */
+coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
+                             const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
+                             coh_buffer *x, coh_buffer *r);
 /* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
  * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
  * planes when fine is the finest level, seven = 1). */
@@ -123,25 +135,28 @@ coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims 
 /* ... and of a level after a 27-point one. */
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                         coh_buffer *Af, coh_buffer *W, coh_buffer *U, coh_buffer *Ac);
-/* x = inverse r on the coarsest level l (inverse: n*n doubles, n its node count). */
-coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
-                           coh_buffer *x);
+/* x = inverse r on the coarsest level l (inverse: n*n doubles, or floats in float-float; n its
+ * node count). */
+coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x);
 /* Whole-buffer vector ops over `count` values (padded lengths: the pads stay zero). */
 coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x);
 /* p = z + beta p (p = z when beta is 0). */
 coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, coh_buffer *p);
-/* x (double) += alpha p (float). */
-coh_status coh_mg_axpy_d(coh_ctx *ctx, size_t count, double alpha, coh_buffer *p, coh_buffer *x);
-/* x . y in double (blocking: reads the partial sums back); partials holds COH_MG_DOT_ITEMS
- * doubles. */
-coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
-                      coh_buffer *partials, double *result);
+/* x (wide) += alpha p (float). */
+coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, double alpha,
+                         coh_buffer *p, coh_buffer *x);
+/* x . y accumulated in the wide precision (blocking: reads the partial sums back); partials holds
+ * COH_MG_DOT_ITEMS doubles. */
+coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
+                      coh_buffer *y, coh_buffer *partials, double *result);
 
-/* A caller's unpadded float volume into level l's padded layout (float, or double with
- * to_double; zero writes zeros instead of the input), and a padded double volume back out. */
-coh_status coh_mg_pack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out,
-                       int to_double, int zero);
-coh_status coh_mg_unpack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out);
+/* A caller's unpadded float volume into level l's padded layout (float, or wide with to_wide;
+ * zero writes zeros instead of the input), and a padded wide volume back out. */
+coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                       coh_buffer *in, coh_buffer *out, int to_wide, int zero);
+coh_status coh_mg_unpack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                         coh_buffer *in, coh_buffer *out);
 
 /* The byte meter: while started, every op above adds the bytes of its byte model (each array
  * read or written once, neighbours from cache; docs/diffusion-solver.md) to *bytes. */
@@ -173,6 +188,13 @@ coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
+/* The float-float ops' twins, in double (the excess shares coh_mg_excess_ref). */
+coh_status coh_mg_residual7ff_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_pack_ff_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range);
 
 /* The kernels' axis helpers (kernels/diffusion_mg_common.cl, tools/gen_mg_rap.py), for the
  * twins. */
@@ -187,21 +209,22 @@ void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, 
 typedef struct coh_mg_channel {
   coh_buffer *stencil[COH_MG_MAX_LEVELS]; /* level 0: K (kappa, excess); 1..L: 27-point */
   coh_buffer *weights[COH_MG_MAX_LEVELS]; /* levels 1..L: P from the level above, 27 planes */
-  coh_buffer *inverse;                    /* the coarsest level's A^-1, double */
+  coh_buffer *inverse; /* the coarsest level's A^-1, double (float in float-float) */
 } coh_mg_channel;
 
 struct coh_diffusion_plan {
   coh_ctx *ctx;
   coh_grid grid;
   double C;
-  coh_diffusion_params params; /* finest level */
+  coh_diffusion_params params;  /* finest level */
+  coh_diffusion_precision wide; /* of phi and its residual: DOUBLE or FLOAT_FLOAT */
   int channels;
   int levels; /* level 0 is the finest; levels - 1 the coarsest */
   coh_mg_dims level[COH_MG_MAX_LEVELS];
   double spacing[COH_MG_MAX_LEVELS][3]; /* mean spacing, for the coarsening decision */
   coh_mg_channel channel[3];
   /* Work buffers, shared by the channels (solved one after another). */
-  coh_buffer *phi;   /* finest, double */
+  coh_buffer *phi;   /* finest, wide (double, or two float planes) */
   coh_buffer *b, *r; /* finest, float */
   coh_buffer *e;     /* finest: the float correction (V-cycles) or PCG's z */
   coh_buffer *p;     /* PCG's search direction, created on first use */

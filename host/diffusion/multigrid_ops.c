@@ -34,6 +34,7 @@
 #define MG "diffusion_mg.cl"
 #define FINE "diffusion_mg_fine.cl"
 #define RAP "diffusion_mg_rap.cl"
+#define FF "diffusion_mg_ff.cl"
 OP(excess_op, "diffusion.mg_excess", FINE, "coh_mg_excess", coh_mg_excess_ref, 1, B, I, I, I, F, F,
    F, F);
 OP(links_op, "diffusion.mg_links", MG, "coh_mg_links", coh_mg_links_ref, 0, B, B, I, I, I, F, F, F);
@@ -69,10 +70,23 @@ OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
 OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, F, I);
 OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, D, I);
 OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
-OP(pack_f_op, "diffusion.mg_pack_f", FINE, "coh_mg_pack_f", coh_mg_pack_f_ref, 1, B, B, I, I);
+OP(pack_f_op, "diffusion.mg_pack_f", MG, "coh_mg_pack_f", coh_mg_pack_f_ref, 0, B, B, I, I);
 OP(pack_d_op, "diffusion.mg_pack_d", FINE, "coh_mg_pack_d", coh_mg_pack_d_ref, 1, B, B, I, I, I);
 OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_d_ref, 1, B, B, I,
    I);
+/* Their float-float twins (devices without fp64). */
+OP(excess_f_op, "diffusion.mg_excess_f", FF, "coh_mg_excess_f", coh_mg_excess_ref, 0, B, I, I, I, F,
+   F, F, F);
+OP(residual7ff_op, "diffusion.mg_residual7ff", FF, "coh_mg_residual7ff", coh_mg_residual7ff_ref, 0,
+   B, B, B, B, I, I, I, F, F, F);
+OP(axpy_ff_op, "diffusion.mg_axpy_ff", FF, "coh_mg_axpy_ff", coh_mg_axpy_ff_ref, 0, B, B, F, F, I);
+OP(dot_ff_op, "diffusion.mg_dot_ff", FF, "coh_mg_dot_ff", coh_mg_dot_ff_ref, 0, B, B, B, I);
+OP(coarsest_f_op, "diffusion.mg_coarsest_f", FF, "coh_mg_coarsest_f", coh_mg_coarsest_f_ref, 0, B,
+   B, B, I, I);
+OP(pack_ff_op, "diffusion.mg_pack_ff", FF, "coh_mg_pack_ff", coh_mg_pack_ff_ref, 0, B, B, I, I, I,
+   I);
+OP(unpack_ff_op, "diffusion.mg_unpack_ff", FF, "coh_mg_unpack_ff", coh_mg_unpack_ff_ref, 0, B, B, I,
+   I, I);
 
 #undef B
 #undef I
@@ -82,6 +96,7 @@ OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_
 #undef MG
 #undef FINE
 #undef RAP
+#undef FF
 
 /* The byte meter (coh_mg_meter_start): per thread, since a context is used by one at a time. */
 static _Thread_local size_t *meter;
@@ -96,6 +111,9 @@ static coh_status enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
   if (st == COH_SUCCESS && meter) *meter += bytes;
   return st;
 }
+
+/* The op of a kernel's double form or its float-float twin. */
+#define FF_OR(wide, name) ((wide) == COH_DIFFUSION_FLOAT_FLOAT ? &name##_f_op : &name##_op)
 
 static size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
@@ -135,10 +153,11 @@ static size_t finest_nodes(const coh_diffusion_params *d) {
   return (size_t)d->nx * (size_t)d->ny * (size_t)d->nz;
 }
 
-coh_status coh_mg_excess(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K) {
+coh_status coh_mg_excess(coh_ctx *ctx, coh_diffusion_precision wide, const coh_diffusion_params *d,
+                         coh_buffer *K) {
   const coh_arg args[] = {COH_ARG_BUF(K), FINEST(d), COH_ARG_FLOAT(d->inv_2c)};
   const coh_range range = range3(d->nx, d->ny, d->nz);
-  return enqueue(ctx, &excess_op, args, &range, finest_nodes(d) * 8);
+  return enqueue(ctx, FF_OR(wide, excess), args, &range, finest_nodes(d) * 8);
 }
 
 coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L) {
@@ -164,12 +183,15 @@ coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_bu
   return enqueue(ctx, &residual7f_op, args, &range, finest_nodes(d) * (apply ? 16 : 20));
 }
 
-coh_status coh_mg_residual7d(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
-                             coh_buffer *b, coh_buffer *x, coh_buffer *r) {
+coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
+                             const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
+                             coh_buffer *x, coh_buffer *r) {
   const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r),
                           FINEST(d)};
   const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
-  return enqueue(ctx, &residual7d_op, args, &range, finest_nodes(d) * 24);
+  /* K, b and r as floats, x as a double or two floats */
+  return enqueue(ctx, wide == COH_DIFFUSION_FLOAT_FLOAT ? &residual7ff_op : &residual7d_op, args,
+                 &range, finest_nodes(d) * 24);
 }
 
 /* Bytes of a coarse node's weights. */
@@ -245,13 +267,15 @@ coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims
                      coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
 }
 
-coh_status coh_mg_coarsest(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *inverse, coh_buffer *r,
-                           coh_buffer *x) {
+coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x) {
   const int n = (int)coh_mg_nodes(l);
   const coh_arg args[] = {COH_ARG_BUF(inverse), COH_ARG_BUF(r), COH_ARG_BUF(x), COH_ARG_INT(n),
                           COH_ARG_INT(coh_mg_pad(l))};
   const coh_range range = range1((size_t)n);
-  return enqueue(ctx, &coarsest_op, args, &range, (size_t)n * (size_t)n * 8 + (size_t)n * 8);
+  const size_t entry = coh_mg_inverse_entry_bytes(wide);
+  return enqueue(ctx, FF_OR(wide, coarsest), args, &range,
+                 (size_t)n * (size_t)n * entry + (size_t)n * 8);
 }
 
 coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x) {
@@ -267,48 +291,72 @@ coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, c
   return enqueue(ctx, &xpby_op, args, &range, count * 12);
 }
 
-coh_status coh_mg_axpy_d(coh_ctx *ctx, size_t count, double alpha, coh_buffer *p, coh_buffer *x) {
+coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, double alpha,
+                         coh_buffer *p, coh_buffer *x) {
+  const coh_range range = range1(count);
+  if (wide == COH_DIFFUSION_FLOAT_FLOAT) { /* alpha as hi + lo */
+    const float hi = (float)alpha, lo = (float)(alpha - (double)hi);
+    const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_FLOAT(hi), COH_ARG_FLOAT(lo),
+                            COH_ARG_INT((int)count)};
+    return enqueue(ctx, &axpy_ff_op, args, &range, count * 20);
+  }
   const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_DOUBLE(alpha),
                           COH_ARG_INT((int)count)};
-  const coh_range range = range1(count);
   return enqueue(ctx, &axpy_d_op, args, &range, count * 20);
 }
 
-coh_status coh_mg_dot(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *y,
-                      coh_buffer *partials, double *result) {
+coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
+                      coh_buffer *y, coh_buffer *partials, double *result) {
   const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_BUF(y), COH_ARG_BUF(partials),
                           COH_ARG_INT((int)count)};
   const coh_range range = {
       .dims = 1, .global = {COH_MG_DOT_ITEMS, 1, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
-  coh_status st = enqueue(ctx, &dot_op, args, &range, count * (x == y ? 4 : 8));
+  const int ff = wide == COH_DIFFUSION_FLOAT_FLOAT;
+  coh_status st = enqueue(ctx, ff ? &dot_ff_op : &dot_op, args, &range, count * (x == y ? 4 : 8));
   if (st != COH_SUCCESS) return st;
-  double part[COH_MG_DOT_ITEMS];
-  st = coh_buffer_read(ctx, partials, 0, sizeof part, part);
+  /* COH_MG_DOT_ITEMS doubles, or as many pairs of floats */
+  union {
+    double d[COH_MG_DOT_ITEMS];
+    float f[2 * COH_MG_DOT_ITEMS];
+  } part;
+  st = coh_buffer_read(ctx, partials, 0, sizeof part, &part);
   if (st != COH_SUCCESS) return st;
   double s = 0.0;
   for (int g = 0; g < COH_MG_DOT_ITEMS; g++)
-    s += part[g];
+    s += ff ? (double)part.f[2 * g] + (double)part.f[2 * g + 1] : part.d[g];
   *result = s;
   return COH_SUCCESS;
 }
 
-coh_status coh_mg_pack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out,
-                       int to_double, int zero) {
+coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                       coh_buffer *in, coh_buffer *out, int to_wide, int zero) {
   const int n = (int)coh_mg_nodes(l);
   const coh_range range = range1((size_t)n);
-  if (!to_double) {
+  if (!to_wide) {
     const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
                             COH_ARG_INT(coh_mg_pad(l))};
     return enqueue(ctx, &pack_f_op, args, &range, (size_t)n * 8);
+  }
+  if (wide == COH_DIFFUSION_FLOAT_FLOAT) {
+    const coh_arg args[] = {COH_ARG_BUF(in),   COH_ARG_BUF(out),
+                            COH_ARG_INT(n),    COH_ARG_INT(coh_mg_pad(l)),
+                            COH_ARG_INT(zero), COH_ARG_INT((int)coh_mg_padded(l))};
+    return enqueue(ctx, &pack_ff_op, args, &range, (size_t)n * (zero ? 8 : 12));
   }
   const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
                           COH_ARG_INT(coh_mg_pad(l)), COH_ARG_INT(zero)};
   return enqueue(ctx, &pack_d_op, args, &range, (size_t)n * (zero ? 8 : 12));
 }
 
-coh_status coh_mg_unpack(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *in, coh_buffer *out) {
+coh_status coh_mg_unpack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
+                         coh_buffer *in, coh_buffer *out) {
   const int n = (int)coh_mg_nodes(l);
   const coh_range range = range1((size_t)n);
+  if (wide == COH_DIFFUSION_FLOAT_FLOAT) {
+    const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
+                            COH_ARG_INT(coh_mg_pad(l)), COH_ARG_INT((int)coh_mg_padded(l))};
+    return enqueue(ctx, &unpack_ff_op, args, &range, (size_t)n * 12);
+  }
   const coh_arg args[] = {COH_ARG_BUF(in), COH_ARG_BUF(out), COH_ARG_INT(n),
                           COH_ARG_INT(coh_mg_pad(l))};
   return enqueue(ctx, &unpack_d_op, args, &range, (size_t)n * 12);

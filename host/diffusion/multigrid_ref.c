@@ -1,7 +1,7 @@
-/* cpu-ref twins of kernels/diffusion_mg.cl and diffusion_mg_fine.cl: the same arguments and
- * padded layouts, the same arithmetic in double (float results rounded once at the end; the finest
- * links in the kernels' float operations), with
- * plain bounds checks where the kernels rely on pads. */
+/* cpu-ref twins of kernels/diffusion_mg.cl, diffusion_mg_fine.cl and diffusion_mg_ff.cl: the same
+ * arguments and padded layouts, the same arithmetic in double (float results rounded once at the
+ * end; the finest links in the kernels' float operations), with plain bounds checks where the
+ * kernels rely on pads. */
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -197,10 +197,10 @@ coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
   return COH_SUCCESS;
 }
 
-coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
+/* r = b - A x in double, x double (the twin of mg_residual7d, and of mg_residual7ff with x =
+ * hi + lo). */
+static coh_status residual7_double(const coh_arg *args, const double *x) {
   const float *b = coh_ref_ptr(args[1]);
-  const double *x = coh_ref_ptr(args[2]);
   float *r = coh_ref_ptr(args[3]);
   const finest f = finest_of(args, 4);
   const float *K = coh_ref_ptr(args[0]);
@@ -212,6 +212,24 @@ coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
   }
   free(L);
   return COH_SUCCESS;
+}
+
+coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return residual7_double(args, coh_ref_ptr(args[2]));
+}
+
+coh_status coh_mg_residual7ff_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *x = coh_ref_ptr(args[2]);
+  const finest f = finest_of(args, 4);
+  double *xd = coh_malloc(f.plane * sizeof *xd, "the cpu-ref float-float iterate");
+  if (!xd) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t q = 0; q < f.plane; q++)
+    xd[q] = (double)x[q] + (double)x[f.plane + q];
+  const coh_status st = residual7_double(args, xd);
+  free(xd);
+  return st;
 }
 
 typedef struct transfer {
@@ -387,23 +405,26 @@ coh_status coh_mg_axpy_d_ref(const coh_arg *args, const coh_range *range) {
   return COH_SUCCESS;
 }
 
-/* The kernel's partition: work item g sums a chunk of whole 8-vectors, the first also the tail. */
+/* The kernels' partition of a dot product: work item g of G sums a chunk of whole 8-vectors, the
+ * first also the tail. */
+static double dot_partial(const float *x, const float *y, int n, int g, int G) {
+  const int nv = n / 8, chunk = (nv + G - 1) / G;
+  const int begin = g * chunk < nv ? g * chunk : nv, end = begin + chunk < nv ? begin + chunk : nv;
+  double s = 0.0;
+  for (int q = 8 * begin; q < 8 * end; q++)
+    s += (double)x[q] * (double)y[q];
+  if (g == 0)
+    for (int q = 8 * nv; q < n; q++)
+      s += (double)x[q] * (double)y[q];
+  return s;
+}
+
 coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range) {
   const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
   double *partial = coh_ref_ptr(args[2]);
-  const int n = args[3].v.i32, G = (int)range->global[0];
-  const int nv = n / 8, chunk = (nv + G - 1) / G;
-  for (int g = 0; g < G; g++) {
-    const int begin = g * chunk < nv ? g * chunk : nv,
-              end = begin + chunk < nv ? begin + chunk : nv;
-    double s = 0.0;
-    for (int q = 8 * begin; q < 8 * end; q++)
-      s += (double)x[q] * (double)y[q];
-    if (g == 0)
-      for (int q = 8 * nv; q < n; q++)
-        s += (double)x[q] * (double)y[q];
-    partial[g] = s;
-  }
+  const int G = (int)range->global[0];
+  for (int g = 0; g < G; g++)
+    partial[g] = dot_partial(x, y, args[3].v.i32, g, G);
   return COH_SUCCESS;
 }
 
@@ -449,5 +470,71 @@ coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range) {
   const int n = args[2].v.i32, pad = args[3].v.i32;
   for (int q = 0; q < n; q++)
     out[q] = (float)in[pad + q];
+  return COH_SUCCESS;
+}
+
+/* ---- twins of the float-float ops (kernels/diffusion_mg_ff.cl), in double: a float-float
+ * value hi + lo is evaluated exactly and the double result split into its float hi and the
+ * rounded rest. ---- */
+
+static void split_ff(double v, float *hi, float *lo) {
+  *hi = (float)v;
+  *lo = (float)(v - (double)*hi);
+}
+
+coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *p = coh_ref_ptr(args[0]);
+  float *x = coh_ref_ptr(args[1]);
+  const double alpha = (double)args[2].v.f32 + (double)args[3].v.f32;
+  const int n = args[4].v.i32;
+  for (int q = 0; q < n; q++)
+    split_ff((double)x[q] + (double)x[n + q] + alpha * (double)p[q], &x[q], &x[n + q]);
+  return COH_SUCCESS;
+}
+
+/* The same partition, each partial sum as a float pair. */
+coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range) {
+  const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
+  float *partial = coh_ref_ptr(args[2]);
+  const int G = (int)range->global[0];
+  for (int g = 0; g < G; g++)
+    split_ff(dot_partial(x, y, args[3].v.i32, g, G), &partial[2 * g], &partial[2 * g + 1]);
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *inv = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]);
+  float *x = coh_ref_ptr(args[2]);
+  const int n = args[3].v.i32, pad = args[4].v.i32;
+  for (int row = 0; row < n; row++) {
+    double s = 0.0;
+    for (int q = 0; q < n; q++)
+      s += (double)inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
+    x[pad + row] = (float)s;
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_pack_ff_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *in = coh_ref_ptr(args[0]);
+  float *out = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, pad = args[3].v.i32, zero = args[4].v.i32, plane = args[5].v.i32;
+  for (int q = 0; q < n; q++) {
+    out[pad + q] = zero ? 0.0f : in[q];
+    out[plane + pad + q] = 0.0f;
+  }
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  const float *in = coh_ref_ptr(args[0]);
+  float *out = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, pad = args[3].v.i32, plane = args[4].v.i32;
+  for (int q = 0; q < n; q++)
+    out[q] = (float)((double)in[pad + q] + (double)in[plane + pad + q]);
   return COH_SUCCESS;
 }

@@ -59,6 +59,7 @@ static void build_levels(coh_diffusion_plan *plan) {
 static coh_status build_kernels(coh_diffusion_plan *plan) {
   coh_status st = COH_SUCCESS;
   coh_ctx *ctx = plan->ctx;
+  const coh_diffusion_precision wide = plan->wide;
   const coh_mg_dims three = {{3, 3, 3}, {0, 0, 0}}, two = {{2, 2, 2}, {1, 1, 1}},
                     flat = {{3, 3, 2}, {0, 0, 1}};
   const size_t len = coh_mg_padded(&three), planes = len * COH_MG_STENCIL_PLANES;
@@ -84,11 +85,11 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_buffer_create(ctx, COH_MG_DOT_ITEMS * sizeof(double), &part));
   const coh_diffusion_params p = {
       .nx = 3, .ny = 3, .nz = 3, .hx = 1, .hy = 1, .hz = 1, .inv_2c = 1};
-  COH_TRY(st, coh_mg_excess(ctx, &p, s[1]));
+  COH_TRY(st, coh_mg_excess(ctx, wide, &p, s[1]));
   COH_TRY(st, coh_mg_links(ctx, &p, s[1], s[0]));
   COH_TRY(st, coh_mg_smooth7(ctx, &p, s[1], f[0], f[1], 0));
   COH_TRY(st, coh_mg_residual7f(ctx, &p, s[1], f[0], f[1], f[2], 0));
-  COH_TRY(st, coh_mg_residual7d(ctx, &p, s[1], f[0], d, f[2]));
+  COH_TRY(st, coh_mg_residual7w(ctx, wide, &p, s[1], f[0], d, f[2]));
   COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[0], w, 1));
   COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[1], w, 0));
   COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1]));
@@ -100,12 +101,12 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 1));
   COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
   COH_TRY(st, coh_mg_xpby(ctx, len, f[0], 0.0, f[1]));
-  COH_TRY(st, coh_mg_axpy_d(ctx, len, 0.0, f[0], d));
-  COH_TRY(st, coh_mg_coarsest(ctx, &two, d, f[0], f[1]));
-  COH_TRY(st, coh_mg_dot(ctx, len, f[0], f[1], part, &dot));
-  COH_TRY(st, coh_mg_pack(ctx, &two, f[2], f[3], 0, 0));
-  COH_TRY(st, coh_mg_pack(ctx, &two, f[2], d, 1, 0));
-  COH_TRY(st, coh_mg_unpack(ctx, &two, d, f[2]));
+  COH_TRY(st, coh_mg_axpy_w(ctx, wide, len, 0.0, f[0], d));
+  COH_TRY(st, coh_mg_coarsest(ctx, wide, &two, d, f[0], f[1]));
+  COH_TRY(st, coh_mg_dot(ctx, wide, len, f[0], f[1], part, &dot));
+  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], f[3], 0, 0));
+  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], d, 1, 0));
+  COH_TRY(st, coh_mg_unpack(ctx, wide, &two, d, f[2]));
   COH_TRY(st, coh_ctx_finish(ctx));
 cleanup:
   for (int i = 0; i < 4; i++)
@@ -202,7 +203,7 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
                                kappa));
   COH_TRY(st, coh_buffer_write(plan->ctx, ch->stencil[0], (plane + pad) * sizeof(float),
                                n * sizeof(float), mu));
-  COH_TRY(st, coh_mg_excess(plan->ctx, &plan->params, ch->stencil[0]));
+  COH_TRY(st, coh_mg_excess(plan->ctx, plan->wide, &plan->params, ch->stencil[0]));
   COH_TRY(st, make_links(plan, c, &links));
   for (int l = 1; l < plan->levels; l++) {
     const coh_mg_dims *fine = &plan->level[l - 1], *coarse = &plan->level[l];
@@ -249,10 +250,47 @@ cleanup:
   return st;
 }
 
+coh_diffusion_plan_options coh_diffusion_plan_defaults(void) {
+  coh_diffusion_plan_options o;
+  memset(&o, 0, sizeof o);
+  o.precision = COH_DIFFUSION_PRECISION_AUTO;
+  return o;
+}
+
 coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double C, int channels,
                                      const float *kappa, const float *mu,
                                      coh_diffusion_plan **out) {
+  return coh_diffusion_plan_create_with(ctx, grid, C, channels, kappa, mu, NULL, out);
+}
+
+/* The precision a plan on ctx runs in, from the option. */
+static coh_status resolve_precision(coh_ctx *ctx, coh_diffusion_precision asked,
+                                    coh_diffusion_precision *out) {
+  const coh_device_info *dev = coh_ctx_device(ctx);
+  switch (asked) {
+  case COH_DIFFUSION_PRECISION_AUTO:
+    *out = dev->fp64 ? COH_DIFFUSION_DOUBLE : COH_DIFFUSION_FLOAT_FLOAT;
+    return COH_SUCCESS;
+  case COH_DIFFUSION_DOUBLE:
+    if (!dev->fp64)
+      return coh_fail(COH_ERROR_UNSUPPORTED,
+                      "diffusion plan: device %s (%s) has no double precision (cl_khr_fp64); "
+                      "use precision float-float (the default picks it on such devices)",
+                      dev->id, dev->name);
+    *out = asked;
+    return COH_SUCCESS;
+  case COH_DIFFUSION_FLOAT_FLOAT: *out = asked; return COH_SUCCESS;
+  }
+  return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan: unknown precision %d", (int)asked);
+}
+
+coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, double C,
+                                          int channels, const float *kappa, const float *mu,
+                                          const coh_diffusion_plan_options *options,
+                                          coh_diffusion_plan **out) {
   coh_status st = COH_SUCCESS;
+  const coh_diffusion_plan_options opt = options ? *options : coh_diffusion_plan_defaults();
+  coh_diffusion_precision wide = COH_DIFFUSION_DOUBLE;
   coh_diffusion_plan *plan = NULL;
   if (out) *out = NULL;
   if (!ctx || !out || !kappa || !mu)
@@ -272,12 +310,7 @@ coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double 
                     "diffusion plan: grid %dx%dx%d has more than 2^30 nodes (the kernels index "
                     "with 32-bit ints)",
                     grid->nx, grid->ny, grid->nz);
-  if (!coh_ctx_device(ctx)->fp64)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "diffusion plan: device %s (%s) has no double precision (cl_khr_fp64); the "
-                    "solver keeps the finest level and its residual in double and has no "
-                    "float-float fallback yet: use another device or cpu-ref",
-                    coh_ctx_device(ctx)->id, coh_ctx_device(ctx)->name);
+  COH_TRY(st, resolve_precision(ctx, opt.precision, &wide));
   COH_TRY(st, check_material(grid, channels, kappa, mu));
 
   plan = coh_calloc(1, sizeof *plan, "a diffusion plan");
@@ -286,6 +319,7 @@ coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double 
   plan->grid = *grid;
   plan->C = C;
   plan->params = params;
+  plan->wide = wide;
   plan->channels = channels;
   build_levels(plan);
 
@@ -364,6 +398,7 @@ coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
   info->device_bytes = plan->device_bytes;
   info->bytes_per_unknown =
       (double)plan->device_bytes / ((double)coh_grid_nodes(&plan->grid) * plan->channels);
+  info->precision = plan->wide;
   return COH_SUCCESS;
 }
 

@@ -1,6 +1,7 @@
 /* The coarsest level's exact solve: the level's matrix assembled densely in double on the host,
- * inverted by Cholesky (it is SPD: a Galerkin product of an SPD matrix), uploaded as doubles. A
- * few hundred unknowns at most (COH_MG_COARSEST_NODES), so n^3 work is negligible. */
+ * inverted by Cholesky (it is SPD: a Galerkin product of an SPD matrix), uploaded as doubles
+ * (floats in a float-float plan). A few hundred unknowns at most (COH_MG_COARSEST_NODES), so n^3
+ * work is negligible. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -133,9 +134,16 @@ coh_status coh_mg_coarsest_inverse(coh_diffusion_plan *plan, int c, coh_buffer *
                   lv->n[0], lv->n[1], lv->n[2], c);
     goto cleanup;
   }
+  const size_t entry = coh_mg_inverse_entry_bytes(plan->wide);
+  if (entry == sizeof(float)) { /* float-float plans: the inverse in float, in place */
+    float *Mf = (float *)work;
+    for (size_t i = 0; i < n * n; i++)
+      Mf[i] = (float)M[i];
+    memcpy(M, Mf, n * n * sizeof *Mf);
+  }
   if (!plan->channel[c].inverse) /* kept across coh_diffusion_plan_set_material */
-    COH_TRY(st, coh_mg_plan_buffer(plan, n * n * sizeof *M, &plan->channel[c].inverse));
-  COH_TRY(st, coh_buffer_write(plan->ctx, plan->channel[c].inverse, 0, n * n * sizeof *M, M));
+    COH_TRY(st, coh_mg_plan_buffer(plan, n * n * entry, &plan->channel[c].inverse));
+  COH_TRY(st, coh_buffer_write(plan->ctx, plan->channel[c].inverse, 0, n * n * entry, M));
 cleanup:
   free(M);
   free(work);

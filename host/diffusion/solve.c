@@ -1,8 +1,8 @@
 /* Solving with a plan: V-cycles, the full-multigrid start and MG-preconditioned CG
- * (docs/diffusion-solver.md). The finest level's phi lives in double on the device and every
- * residual is computed there in double (coh_mg_residual7d): the cycles only supply float
- * corrections, so the iteration converges to the double solution of A phi = b (mixed-precision
- * iterative refinement). */
+ * (docs/diffusion-solver.md). The finest level's phi lives in double (or float-float, on devices
+ * without fp64) on the device and every residual is computed there in that precision
+ * (coh_mg_residual7w): the cycles only supply float corrections, so the iteration converges to the
+ * wide solution of A phi = b (mixed-precision iterative refinement). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -47,7 +47,8 @@ static coh_status coarse_cycle(const cycle_ctx *cc, int l, int zero_guess) {
   coh_ctx *ctx = pl->ctx;
   const int L = pl->levels - 1;
   coh_status st = COH_SUCCESS;
-  if (l == L) return coh_mg_coarsest(ctx, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]);
+  if (l == L)
+    return coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]);
   const int from_zero = zero_guess && cc->pre == 0;
   if (from_zero) {
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
@@ -91,20 +92,20 @@ static coh_status fine_cycle(const cycle_ctx *cc) {
   const coh_mg_dims *l0 = &pl->level[0];
   const size_t n = coh_mg_padded(l0);
   if (pl->levels == 1) { /* the finest level is the coarsest: phi += A^-1 r */
-    COH_TRY(st, coh_mg_coarsest(ctx, l0, cc->ch->inverse, pl->r, pl->e));
-    return coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi);
+    COH_TRY(st, coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e));
+    return coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi);
   }
   if (cc->pre > 0) {
     COH_TRY(st, coh_mg_fill(ctx, n, pl->e));
     COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
     COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
-    COH_TRY(st, coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi));
+    COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi));
   }
   COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
   COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 0));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
-  COH_TRY(st, coh_mg_axpy_d(ctx, n, 1.0, pl->e, pl->phi));
+  COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi));
 cleanup:
   return st;
 }
@@ -118,7 +119,7 @@ static coh_status precondition(const cycle_ctx *cc) {
   coh_ctx *ctx = pl->ctx;
   coh_status st = COH_SUCCESS;
   const coh_mg_dims *l0 = &pl->level[0];
-  if (pl->levels == 1) return coh_mg_coarsest(ctx, l0, cc->ch->inverse, pl->r, pl->e);
+  if (pl->levels == 1) return coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e);
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0), pl->e));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
   COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
@@ -127,7 +128,8 @@ static coh_status precondition(const cycle_ctx *cc) {
   /* The coarse levels' scratch used the start of r (level 1 is the largest): zero it, so that
    * r's pads are zero again for the dot products over whole buffers. */
   COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]), pl->r));
-  COH_TRY(st, coh_mg_residual7d(ctx, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
+  COH_TRY(st,
+          coh_mg_residual7w(ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
   COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
 cleanup:
@@ -147,14 +149,14 @@ static coh_status fmg_start(const cycle_ctx *cc) {
   for (int l = 1; l < L; l++)
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
                                 pl->rhs[l + 1]));
-  COH_TRY(st, coh_mg_coarsest(ctx, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]));
+  COH_TRY(st, coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]));
   for (int l = L - 1; l >= 1; l--) {
     COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->x[l + 1],
                                pl->x[l], 0));
     COH_TRY(st, coarse_cycle(cc, l, 0));
   }
   COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], W(1), pl->x[1], pl->e, 0));
-  COH_TRY(st, coh_mg_axpy_d(ctx, coh_mg_padded(&pl->level[0]), 1.0, pl->e, pl->phi));
+  COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, coh_mg_padded(&pl->level[0]), 1.0, pl->e, pl->phi));
 cleanup:
   return st;
 }
@@ -165,9 +167,9 @@ static coh_status true_residual(const cycle_ctx *cc, double bnorm, double *rel) 
   const coh_mg_dims *l0 = &pl->level[0];
   double rr = 0.0;
   coh_status st =
-      coh_mg_residual7d(pl->ctx, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r);
+      coh_mg_residual7w(pl->ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r);
   if (st == COH_SUCCESS)
-    st = coh_mg_dot(pl->ctx, coh_mg_padded(l0), pl->r, pl->r, pl->partials, &rr);
+    st = coh_mg_dot(pl->ctx, pl->wide, coh_mg_padded(l0), pl->r, pl->r, pl->partials, &rr);
   if (st != COH_SUCCESS) return st;
   *rel = sqrt(rr) / bnorm;
   if (!isfinite(*rel))
@@ -209,17 +211,17 @@ static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options
     } else {
       double rz = 0.0, pq = 0.0;
       COH_TRY(st, precondition(cc));
-      COH_TRY(st, coh_mg_dot(ctx, n, pl->r, pl->e, pl->partials, &rz));
+      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->r, pl->e, pl->partials, &rz));
       COH_TRY(st, coh_mg_xpby(ctx, n, pl->e, rep->cycles == 0 ? 0.0 : rz / rz_old, pl->p));
       COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1));
-      COH_TRY(st, coh_mg_dot(ctx, n, pl->p, pl->r, pl->partials, &pq));
+      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->p, pl->r, pl->partials, &pq));
       if (!(rz > 0.0 && pq > 0.0)) {
         st = coh_fail(COH_ERROR_INTERNAL,
                       "diffusion solve: PCG breakdown at iteration %d (r.z = %g, p.Ap = %g)",
                       rep->cycles + 1, rz, pq);
         goto cleanup;
       }
-      COH_TRY(st, coh_mg_axpy_d(ctx, n, rz / pq, pl->p, pl->phi));
+      COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, rz / pq, pl->p, pl->phi));
       rz_old = rz;
     }
     COH_TRY(st, true_residual(cc, bnorm, &rel));
@@ -273,6 +275,30 @@ static coh_status check_options(const coh_diffusion_solve_options *o, int *pre, 
   return COH_SUCCESS;
 }
 
+/* The host form's staging of the finest iterate: the volume part of `host` (padded doubles) to and
+ * from plan->phi, through `ff` (2 padded floats: hi, then lo) in a float-float plan. */
+static coh_status phi_upload(coh_diffusion_plan *plan, const double *host, float *ff) {
+  const size_t padded = coh_mg_padded(&plan->level[0]);
+  if (plan->wide != COH_DIFFUSION_FLOAT_FLOAT)
+    return coh_buffer_write(plan->ctx, plan->phi, 0, padded * sizeof *host, host);
+  for (size_t q = 0; q < padded; q++) {
+    ff[q] = (float)host[q];
+    ff[padded + q] = (float)(host[q] - (double)ff[q]);
+  }
+  return coh_buffer_write(plan->ctx, plan->phi, 0, 2 * padded * sizeof *ff, ff);
+}
+
+static coh_status phi_download(coh_diffusion_plan *plan, double *host, float *ff) {
+  const size_t n = coh_mg_nodes(&plan->level[0]), pad = (size_t)coh_mg_pad(&plan->level[0]),
+               padded = coh_mg_padded(&plan->level[0]);
+  if (plan->wide != COH_DIFFUSION_FLOAT_FLOAT)
+    return coh_buffer_read(plan->ctx, plan->phi, pad * sizeof *host, n * sizeof *host, host + pad);
+  coh_status st = coh_buffer_read(plan->ctx, plan->phi, 0, 2 * padded * sizeof *ff, ff);
+  for (size_t q = pad; st == COH_SUCCESS && q < pad + n; q++)
+    host[q] = (double)ff[q] + (double)ff[padded + q];
+  return st;
+}
+
 coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const float *b, float *phi,
                                     const coh_diffusion_solve_options *options,
                                     coh_diffusion_report *reports) {
@@ -294,7 +320,14 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   const size_t n = coh_grid_nodes(&plan->grid), pad = (size_t)coh_mg_pad(&plan->level[0]);
   const size_t padded = coh_mg_padded(&plan->level[0]);
   double *host = coh_calloc(padded, sizeof *host, "the solve's double staging array");
-  if (!host) return COH_ERROR_OUT_OF_MEMORY;
+  float *ff = plan->wide == COH_DIFFUSION_FLOAT_FLOAT
+                  ? coh_calloc(2 * padded, sizeof *ff, "the solve's float-float staging array")
+                  : NULL;
+  if (!host || (plan->wide == COH_DIFFUSION_FLOAT_FLOAT && !ff)) {
+    free(host);
+    free(ff);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
   for (int rhs = 0; rhs < count && st == COH_SUCCESS; rhs++)
     for (int c = 0; c < plan->channels && st == COH_SUCCESS; c++) {
       const size_t off = ((size_t)rhs * plan->channels + c) * n;
@@ -323,12 +356,9 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
         const int pcg = o.solver == COH_DIFFUSION_PCG;
         const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, pcg ? plan->r : plan->e};
         st = coh_buffer_write(plan->ctx, plan->b, pad * sizeof(float), n * sizeof(float), b + off);
-        if (st == COH_SUCCESS)
-          st = coh_buffer_write(plan->ctx, plan->phi, 0, padded * sizeof *host, host);
+        if (st == COH_SUCCESS) st = phi_upload(plan, host, ff);
         if (st == COH_SUCCESS) st = iterate(&cc, &o, sqrt(bb), &rep);
-        if (st == COH_SUCCESS)
-          st = coh_buffer_read(plan->ctx, plan->phi, pad * sizeof *host, n * sizeof *host,
-                               host + pad);
+        if (st == COH_SUCCESS) st = phi_download(plan, host, ff);
         if (st != COH_SUCCESS) break;
         for (size_t q = 0; q < n; q++)
           phi[off + q] = (float)host[pad + q];
@@ -340,6 +370,7 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
       if (reports) reports[(size_t)rhs * plan->channels + c] = rep;
     }
   free(host);
+  free(ff);
   return st;
 }
 
@@ -356,6 +387,11 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: channel %d of %d",
                     channel, plan->channels);
   const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
+  if (o.phi_double && plan->wide != COH_DIFFUSION_DOUBLE)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion solve_buffers: phi_double needs a double-precision plan; this one "
+                    "is float-float (device %s)",
+                    coh_ctx_device(plan->ctx)->id);
   const size_t n = coh_grid_nodes(&plan->grid), bytes = n * sizeof(float);
   const size_t phi_bytes = n * (o.phi_double ? sizeof(double) : sizeof(float));
   if (coh_buffer_size(b) < bytes || coh_buffer_size(phi) < phi_bytes)
@@ -378,14 +414,15 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   const coh_mg_dims *l0 = &plan->level[0];
   double bb = 0.0;
   const size_t phi_at = (size_t)coh_mg_pad(l0) * sizeof(double); /* the volume in plan->phi */
-  COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->b, 0, 0));
+  COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->b, 0, 0));
   if (o.phi_double) { /* zero the pads (and all), then the iterate as it is */
-    COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->phi, 1, 1));
+    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->phi, 1, 1));
     if (o.warm_start) COH_TRY(st, coh_buffer_copy(plan->ctx, phi, 0, plan->phi, phi_at, phi_bytes));
   } else {
-    COH_TRY(st, coh_mg_pack(plan->ctx, l0, phi, plan->phi, 1, !o.warm_start));
+    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, phi, plan->phi, 1, !o.warm_start));
   }
-  COH_TRY(st, coh_mg_dot(plan->ctx, coh_mg_padded(l0), plan->b, plan->b, plan->partials, &bb));
+  COH_TRY(st, coh_mg_dot(plan->ctx, plan->wide, coh_mg_padded(l0), plan->b, plan->b, plan->partials,
+                         &bb));
   if (!isfinite(bb)) {
     st = coh_fail(COH_ERROR_BAD_INPUT, "diffusion solve_buffers: b is not finite");
     goto cleanup;
@@ -398,14 +435,14 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
     if (rep.cycles > 0 && rep.residuals[0] > 0.0)
       rep.convergence_factor = pow(rep.residual / rep.residuals[0], 1.0 / rep.cycles);
   } else { /* phi = 0 exactly */
-    COH_TRY(st, coh_mg_pack(plan->ctx, l0, b, plan->phi, 1, 1));
+    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->phi, 1, 1));
     rep.converged = 1;
     rep.history = 1;
   }
   if (o.phi_double)
     COH_TRY(st, coh_buffer_copy(plan->ctx, plan->phi, phi_at, phi, 0, phi_bytes));
   else
-    COH_TRY(st, coh_mg_unpack(plan->ctx, l0, plan->phi, phi));
+    COH_TRY(st, coh_mg_unpack(plan->ctx, plan->wide, l0, plan->phi, phi));
   COH_TRY(st, coh_ctx_finish(plan->ctx));
   rep.seconds = coh_now_seconds() - t0;
   if (report) *report = rep;

@@ -69,10 +69,9 @@ COH_API coh_status coh_diffusion_apply_enqueue(coh_ctx *ctx, const coh_grid *gri
  * (black-box) interpolation and red-black hybrid Gauss-Seidel, semi-coarsening where an axis
  * runs out of nodes or is much finer than
  * the others, a dense inverse on the coarsest level. Mixed precision: the correction cycles run
- * in float32; the finest level's phi and every residual are double, and the residual reported is
- * the true ||b - A phi||_2 / ||b||_2 of the returned phi, rows scaled by cell volume as above.
- * The device needs fp64 (cl_khr_fp64); without it plan creation fails with
- * COH_ERROR_UNSUPPORTED naming the device (there is no float-float path yet). */
+ * in float32; the finest level's phi and every residual are double (float-float, two floats, on
+ * devices without fp64: coh_diffusion_precision), and the residual reported is the true
+ * ||b - A phi||_2 / ||b||_2 of the final iterate, rows scaled by cell volume as above. */
 
 #define COH_DIFFUSION_MAX_LEVELS 24
 #define COH_DIFFUSION_MAX_HISTORY 256
@@ -90,6 +89,19 @@ typedef enum coh_diffusion_solver {
 
 typedef struct coh_diffusion_plan coh_diffusion_plan;
 
+/* The precision of the finest level's iterate phi and of every residual (the correction cycles
+ * are float either way; docs/diffusion-solver.md, "Mixed precision"). */
+typedef enum coh_diffusion_precision {
+  COH_DIFFUSION_PRECISION_AUTO = 0, /* double where the device has fp64, else float-float */
+  COH_DIFFUSION_DOUBLE = 1,         /* needs cl_khr_fp64 (COH_ERROR_UNSUPPORTED without) */
+  COH_DIFFUSION_FLOAT_FLOAT = 2,    /* phi = hi + lo in two floats (about 44 bits), no fp64 */
+} coh_diffusion_precision;
+
+typedef struct coh_diffusion_plan_options {
+  coh_diffusion_precision precision; /* default AUTO */
+} coh_diffusion_plan_options;
+COH_API coh_diffusion_plan_options coh_diffusion_plan_defaults(void);
+
 /* kappa and mu hold `channels` (1 or 3) volumes of coh_grid_nodes(grid) floats one after another
  * (planar: channel c at offset c * nodes). kappa > 0 and mu >= 0, finite (COH_ERROR_BAD_INPUT
  * naming the channel and node); C as for coh_diffusion_apply. Builds the kernels, uploads the
@@ -97,6 +109,11 @@ typedef struct coh_diffusion_plan coh_diffusion_plan;
 COH_API coh_status coh_diffusion_plan_create(coh_ctx *ctx, const coh_grid *grid, double C,
                                              int channels, const float *kappa, const float *mu,
                                              coh_diffusion_plan **plan);
+/* The same with options (NULL: coh_diffusion_plan_defaults()). */
+COH_API coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, double C,
+                                                  int channels, const float *kappa, const float *mu,
+                                                  const coh_diffusion_plan_options *options,
+                                                  coh_diffusion_plan **plan);
 /* Replaces the material of every channel (same layout and checks as for create), keeping the
  * grid, C, hierarchy, buffers and kernels: the inverse problem changes the material on every
  * objective evaluation. Recomputes the finest stencil, the Galerkin products and the coarsest
@@ -116,6 +133,7 @@ typedef struct coh_diffusion_plan_info {
   size_t device_bytes;      /* every buffer the plan holds now, all channels (not the setup's
                              * temporary link planes, 16 bytes per node while it runs) */
   double bytes_per_unknown; /* device_bytes / (nodes * channels) */
+  coh_diffusion_precision precision; /* the plan's: DOUBLE or FLOAT_FLOAT */
 } coh_diffusion_plan_info;
 COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
                                                coh_diffusion_plan_info *info);
@@ -126,7 +144,7 @@ COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
  * (kappa_p + kappa_q), the operations every kernel of the plan uses, and the diagonal excess e_p
  * (boundary area / (2C) + mu V) computed in double and rounded once to float. The matrix is
  *   (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p;
- * every residual the plan reports is of this matrix, evaluated in double. */
+ * every residual the plan reports is of this matrix, evaluated in the plan's precision. */
 COH_API coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int channel,
                                                   float *out);
 
@@ -139,7 +157,7 @@ typedef struct coh_diffusion_solve_options {
   int warm_start;  /* phi holds the initial guess (else phi = 0) */
   int phi_double;  /* coh_diffusion_plan_solve_buffers only: phi holds doubles, the finest level's
                       iterate itself (no rounding to float; the inverse problem's gradient test
-                      needs it) */
+                      needs it); a double plan only (COH_ERROR_UNSUPPORTED in float-float) */
 } coh_diffusion_solve_options;
 /* The defaults: PCG (the fastest and most robust, docs/diffusion-solver.md), tol 1e-6, 100
  * cycles, solver-default smoothing (PCG: V(2,2); V-cycles and FMG: V(1,2)), cold start. */
@@ -148,7 +166,7 @@ COH_API coh_diffusion_solve_options coh_diffusion_solve_defaults(void);
 typedef struct coh_diffusion_report {
   int cycles;      /* V-cycles (after the full-multigrid start for FMG) or PCG iterations */
   int converged;   /* residual <= tol */
-  double residual; /* ||b - A phi||_2 / ||b||_2 of the returned phi, in double */
+  double residual; /* ||b - A phi||_2 / ||b||_2 of the final iterate, in the plan's precision */
   /* residuals[0]: of the initial guess (FMG: after the full-multigrid start); residuals[c]:
    * after cycle c; history = cycles + 1 entries. */
   double residuals[COH_DIFFUSION_MAX_HISTORY + 1];

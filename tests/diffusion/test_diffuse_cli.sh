@@ -99,6 +99,9 @@ npy "$T/m2.npy" 9,15,17 0.5
 expect 0 "--kappa/--mu and --C" -- "$COH" diffuse "${D[@]}" --kappa "$T/k2.npy" --mu "$T/m2.npy" \
   --C 2.1489 --light uniform --json
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['C'] == 2.1489 and d['converged']" "$T/out" && ok || bad "--C not used"
+expect 0 "float-float precision" -- "$COH" diffuse "${D[@]}" --kappa "$T/k2.npy" --mu "$T/m2.npy" \
+  --light uniform --precision float-float --tol 1e-9 --json
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['precision'] == 'float-float' and d['converged'] and d['residual'] <= 1e-9, d" "$T/out" && ok || bad "--precision float-float"
 
 # Bad input: exit 2, a message naming the problem, no output file. Parsing is the same on every
 # device (inputs are checked before one is opened), so this part runs on cpu-ref only.
@@ -140,6 +143,8 @@ expect 2 "missing light file" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --light "
 expect 2 "warm of the wrong shape" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --warm "$T/wrong.npy"
 expect_msg "--warm"
 expect 2 "unknown solver" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --solver multigrid
+expect 2 "unknown precision" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --precision quad
+expect_msg "--precision"
 expect 2 "bad tol" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --tol 2
 expect 2 "bad face" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --face side
 expect 2 "both material forms" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --kappa "$T/k.npy"

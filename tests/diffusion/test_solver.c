@@ -3,6 +3,7 @@
  * dipole of Jensen et al. 2001; properties needing no reference (reciprocity, linearity, warm
  * start, batching); convergence on high-contrast, thin and non-power-of-two grids; OpenCL
  * against cpu-ref; bad input. */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -655,6 +656,90 @@ static void test_backends_agree(coh_ctx *ctx) {
   free(light);
 }
 
+/* The float-float plan (for devices without fp64, forced here) against the double one on the same
+ * back end: both to 1e-10 on a heterogeneous odd-size grid, the same solution to float rounding,
+ * the same convergence; the buffer form matches its host form; phi_double is refused. */
+static void test_float_float(coh_ctx *ctx) {
+  const coh_grid g = {29, 23, 19, 0.1, 0.1, 0.1};
+  const size_t n = coh_grid_nodes(&g), nf = (size_t)g.nx * g.ny;
+  float *kappa = falloc(n), *mu = falloc(n), *b = falloc(n), *pd = falloc(n), *pf = falloc(n),
+        *pb = falloc(n), *light = falloc(nf);
+  random_material(&g, 77, kappa, mu);
+  CHECK_OK(coh_diffusion_light_spot(&g, 1.2, 1.0, 0.7, light));
+  CHECK_OK(coh_diffusion_rhs_light(ctx, &g, C_GROENHUIS, COH_DIFFUSION_FRONT, light, b));
+  coh_diffusion_plan *pdbl = NULL, *pff = NULL;
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  po.precision = COH_DIFFUSION_FLOAT_FLOAT;
+  CHECK_OK(coh_diffusion_plan_create(ctx, &g, C_GROENHUIS, 1, kappa, mu, &pdbl));
+  CHECK_OK(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &pff));
+  if (pdbl && pff) {
+    coh_diffusion_plan_info id, iff;
+    CHECK_OK(coh_diffusion_plan_get_info(pdbl, &id));
+    CHECK_OK(coh_diffusion_plan_get_info(pff, &iff));
+    CHECK(id.precision == COH_DIFFUSION_DOUBLE && iff.precision == COH_DIFFUSION_FLOAT_FLOAT,
+          "precisions %d and %d", (int)id.precision, (int)iff.precision);
+    CHECK(iff.device_bytes < id.device_bytes, "float-float plan %zu bytes, double %zu",
+          iff.device_bytes, id.device_bytes);
+    const coh_diffusion_solver solvers[2] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE};
+    for (int s = 0; s < 2; s++) {
+      coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+      o.solver = solvers[s];
+      o.tol = 1e-10;
+      coh_diffusion_report rd, rf;
+      CHECK_OK(coh_diffusion_plan_solve(pdbl, 1, b, pd, &o, &rd));
+      CHECK_OK(coh_diffusion_plan_solve(pff, 1, b, pf, &o, &rf));
+      double diff = 0.0, peak = 0.0;
+      for (size_t p = 0; p < n; p++) {
+        diff = fmax(diff, fabs((double)pf[p] - pd[p]));
+        peak = fmax(peak, fabs((double)pd[p]));
+      }
+      printf("  float-float %s: %d cycles to %.2g (factor %.3f), double %d to %.2g (%.3f); "
+             "|phi_ff - phi_d|_inf / |phi_d|_inf = %.2g\n",
+             s ? "V-cycle" : "PCG", rf.cycles, rf.residual, rf.convergence_factor, rd.cycles,
+             rd.residual, rd.convergence_factor, diff / peak);
+      CHECK(rd.converged && rf.converged, "to 1e-10: double %g, float-float %g", rd.residual,
+            rf.residual);
+      CHECK(diff <= 4.0 * FLT_EPSILON * peak, "float-float vs double phi: %g of the peak",
+            diff / peak);
+      CHECK(rf.cycles <= rd.cycles + 1, "float-float took %d cycles, double %d", rf.cycles,
+            rd.cycles);
+    }
+    /* The buffer form of the float-float plan: the host form's answer. */
+    coh_buffer *bb = NULL, *bphi = NULL;
+    CHECK_OK(coh_buffer_create(ctx, n * sizeof(float), &bb));
+    CHECK_OK(coh_buffer_create(ctx, n * sizeof(double), &bphi));
+    if (bb && bphi) {
+      CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), b));
+      coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+      o.solver = COH_DIFFUSION_VCYCLE; /* pf is the V-cycle's */
+      o.tol = 1e-10;
+      coh_diffusion_report rep;
+      CHECK_OK(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep));
+      CHECK_OK(coh_buffer_read(ctx, bphi, 0, n * sizeof(float), pb));
+      CHECK(rep.converged && !memcmp(pb, pf, n * sizeof *pb),
+            "float-float buffer form differs from the host form");
+      o.phi_double = 1;
+      CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
+                       COH_ERROR_UNSUPPORTED);
+    }
+    coh_buffer_destroy(&bb);
+    coh_buffer_destroy(&bphi);
+  }
+  po.precision = (coh_diffusion_precision)7;
+  coh_diffusion_plan *bad = NULL;
+  CHECK_FAILS_WITH(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &bad),
+                   COH_ERROR_INVALID_ARGUMENT);
+  coh_diffusion_plan_destroy(&pdbl);
+  coh_diffusion_plan_destroy(&pff);
+  free(kappa);
+  free(mu);
+  free(b);
+  free(pd);
+  free(pf);
+  free(pb);
+  free(light);
+}
+
 /* The buffer form: the same solution as the host form, warm start, refusals. */
 static void test_buffers(coh_ctx *ctx) {
   const coh_grid g = {27, 21, 11, 0.2, 0.2, 0.2};
@@ -824,6 +909,7 @@ int main(void) {
   test_memory(ctx);
   test_backends_agree(ctx);
   test_buffers(ctx);
+  test_float_float(ctx);
   test_bad_input(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_solver");
