@@ -282,10 +282,73 @@ static void print_engine_row(const engine_run *e) {
          e->info.bytes_per_unknown, e->rss_per_unknown);
 }
 
+/* Several right-hand sides: the quarter-face light mirrored in x, y and both (4 distinct
+ * problems, b for `count` of them), solved by PCG on one plan one at a time and on a plan that
+ * batches them into the same launches. Solve seconds of all (setup apart), the best of
+ * `repeats`, and the batched plan's device bytes per unknown. */
+typedef struct batch_run {
+  int ok, count, cycles_single, cycles_batched;
+  double single_seconds, batched_seconds, bytes_per_unknown;
+} batch_run;
+
+static void run_batch(const char *device, int n, const float *kappa, const float *mu,
+                      const float *light, int count, int repeats, batch_run *out) {
+  memset(out, 0, sizeof *out);
+  out->count = count;
+  const coh_grid g = {n, n, n, 1.0 / n, 1.0 / n, 1.0 / n};
+  const size_t nodes = coh_grid_nodes(&g), nf = (size_t)n * n;
+  const double C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS);
+  coh_ctx *ctx = NULL;
+  coh_diffusion_plan *single = NULL, *batched = NULL;
+  float *b = calloc((size_t)count * nodes, sizeof *b), *phi = calloc((size_t)count * nodes, 4),
+        *mirrored = malloc(nf * sizeof *mirrored);
+  coh_diffusion_report *rep = calloc((size_t)count, sizeof *rep);
+  int st = !b || !phi || !mirrored || !rep;
+  if (!st) st = coh_ctx_create(&ctx, device);
+  for (int r = 0; r < count && !st; r++) {
+    for (int j = 0; j < n; j++)
+      for (int i = 0; i < n; i++)
+        mirrored[(size_t)j * n + i] =
+            light[(size_t)((r & 2) ? n - 1 - j : j) * n + (size_t)((r & 1) ? n - 1 - i : i)];
+    st = coh_diffusion_rhs_light(ctx, &g, C, COH_DIFFUSION_FRONT, mirrored, b + r * nodes);
+  }
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  if (!st) st = coh_diffusion_plan_create_with(ctx, &g, C, 1, kappa, mu, &po, &single);
+  po.batch = count;
+  if (!st) st = coh_diffusion_plan_create_with(ctx, &g, C, 1, kappa, mu, &po, &batched);
+  coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+  for (int k = 0; k < repeats && !st; k++)
+    for (int w = 0; w < 2 && !st; w++) {
+      const double t0 = now();
+      st = coh_diffusion_plan_solve(w ? batched : single, count, b, phi, &o, rep);
+      const double t = now() - t0;
+      int cycles = 0;
+      for (int r = 0; r < count; r++)
+        cycles += rep[r].cycles;
+      double *best = w ? &out->batched_seconds : &out->single_seconds;
+      if (k == 0 || t < *best) *best = t;
+      *(w ? &out->cycles_batched : &out->cycles_single) = cycles;
+    }
+  coh_diffusion_plan_info info;
+  if (!st) st = coh_diffusion_plan_get_info(batched, &info);
+  if (!st) out->bytes_per_unknown = info.bytes_per_unknown;
+  out->ok = !st;
+  if (st)
+    fprintf(stderr, "bench_diffusion: batch of %d: %s: %s\n", count, coh_status_name(st),
+            coh_last_error());
+  coh_diffusion_plan_destroy(&single);
+  coh_diffusion_plan_destroy(&batched);
+  coh_ctx_destroy(&ctx);
+  free(b);
+  free(phi);
+  free(mirrored);
+  free(rep);
+}
+
 int main(int argc, char **argv) {
   const char *device = NULL;
   int n = 128, json = 0, hypre = 1, cpu_ref = 1, float_float = 1, repeats = 2, ranks = 0,
-      smooth = 2;
+      smooth = 2, batch = 4;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--size") && i + 1 < argc)
       n = atoi(argv[++i]);
@@ -297,6 +360,8 @@ int main(int argc, char **argv) {
       repeats = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--smooth") && i + 1 < argc)
       smooth = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--batch") && i + 1 < argc)
+      batch = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--no-hypre"))
       hypre = 0;
     else if (!strcmp(argv[i], "--no-cpu-ref"))
@@ -307,12 +372,14 @@ int main(int argc, char **argv) {
       json = 1;
     else {
       fprintf(stderr, "usage: bench_diffusion [--size N] [--device D] [--ranks R] [--repeats K] "
-                      "[--smooth S] [--no-hypre] [--no-cpu-ref] [--no-float-float] [--json]\n");
+                      "[--smooth S] [--batch B] [--no-hypre] [--no-cpu-ref] [--no-float-float] "
+                      "[--json]\n");
       return 2;
     }
   }
-  if (n < 8 || repeats < 1 || smooth < 1 || smooth > 8) {
-    fprintf(stderr, "bench_diffusion: --size must be >= 8, --repeats >= 1, --smooth 1..8\n");
+  if (n < 8 || repeats < 1 || smooth < 1 || smooth > 8 || batch < 0 || batch > 64) {
+    fprintf(stderr, "bench_diffusion: --size must be >= 8, --repeats >= 1, --smooth 1..8, "
+                    "--batch 0..64 (0: none)\n");
     return 2;
   }
   const size_t nodes = (size_t)n * n * n;
@@ -342,6 +409,9 @@ int main(int argc, char **argv) {
     run_engine(device, COH_DIFFUSION_FLOAT_FLOAT, n, kappa, mu, b, repeats, smooth, &ff, NULL);
   if (cpu_ref)
     run_engine("cpu-ref", COH_DIFFUSION_PRECISION_AUTO, n, kappa, mu, b, 1, smooth, &cpu, NULL);
+  batch_run bt;
+  memset(&bt, 0, sizeof bt);
+  if (batch > 1) run_batch(device, n, kappa, mu, light, batch, repeats, &bt);
   if (!ranks) {
     coh_ctx *c = NULL;
     ranks = coh_ctx_create(&c, device) ? 2 : (int)coh_ctx_device(c)->compute_units;
@@ -362,6 +432,13 @@ int main(int argc, char **argv) {
       printf(", \"cpu_ref\": ");
       print_engine_json(&cpu);
     }
+    if (bt.ok)
+      printf(", \"batch\": {\"right_hand_sides\": %d, \"single_solve_seconds\": %.4f, "
+             "\"batched_solve_seconds\": %.4f, \"speedup\": %.3f, \"cycles_single\": %d, "
+             "\"cycles_batched\": %d, \"device_bytes_per_unknown\": %.2f}",
+             bt.count, bt.single_seconds, bt.batched_seconds,
+             bt.single_seconds / bt.batched_seconds, bt.cycles_single, bt.cycles_batched,
+             bt.bytes_per_unknown);
     if (ff.ok) {
       printf(", \"engine_float_float\": ");
       print_engine_json(&ff);
@@ -410,6 +487,12 @@ int main(int argc, char **argv) {
     if (ff.ok)
       printf("  ratio (setup + solve): float-float / double on %s = %.2f\n", dev.id,
              (ff.info.setup_seconds + ff.pcg.seconds) / engine_total);
+    if (bt.ok)
+      printf("  %d right-hand sides (mirrored lights), PCG solve on %s: one at a time %.3f s "
+             "(%d iterations), batched %.3f s (%d): %.2fx; batched plan %.1f device bytes per "
+             "unknown\n",
+             bt.count, dev.id, bt.single_seconds, bt.cycles_single, bt.batched_seconds,
+             bt.cycles_batched, bt.single_seconds / bt.batched_seconds, bt.bytes_per_unknown);
   }
   free(kappa);
   free(mu);

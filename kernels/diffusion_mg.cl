@@ -51,9 +51,12 @@ __kernel void coh_mg_links(__global const float *K, __global float *L, int nx, i
  * that of COH_MG_LINKS7. */
 __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
                              int nx, int ny, int nz, float hx, float hy, float hz, int colour) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  b += rhs * plane;
+  x += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k, odd = (j + k + colour) & 1;
   const int8 i8 = COH_MG_LANES + i0;
   const int4 i4 = COH_MG_PICK(i8);
@@ -91,8 +94,13 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
 __kernel void coh_mg_residual7f(__global const float *K, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
                                 int nz, float hx, float hy, float hz, int apply) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
+  const int vol = nx * ny * nz + 2 * COH_MG_PAD(nx, ny);
+  r += rhs * vol;
+  x += rhs * vol;
+  out += rhs * vol;
   COH_MG_ROW7
   const float8 ax = diag * COH_MG_LD(x, p) - off;
   coh_mg_store_row(out, p, i0, nx, apply ? ax : COH_MG_LD(r, p) - ax);
@@ -106,9 +114,12 @@ __kernel void coh_mg_residual7f(__global const float *K, __global const float *r
 __kernel void coh_mg_restrict_x2(__global const float *fine, __global const uchar *W,
                                  __global float *coarse, int nx, int ny, int nz, int mx, int my,
                                  int mz, int cx, int cy, int cz) {
-  const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int I0 = 8 * (int)get_global_id(0), J = (int)get_global_id(1);
+  COH_MG_BATCH(K, rhs, mz)
   if (I0 >= mx || J >= my) return;
   (void)cx;
+  fine += rhs * (nx * ny * nz + 2 * COH_MG_PAD(nx, ny));
+  coarse += rhs * (mx * my * mz + 2 * COH_MG_PAD(mx, my));
   const int fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
   const int sy = nx, sz = nx * ny, planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
   const int q = COH_MG_PAD(mx, my) + I0 + mx * (J + my * K);
@@ -135,11 +146,13 @@ __kernel void coh_mg_restrict_x2(__global const float *fine, __global const ucha
 __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const uchar *W,
                                 __global float *fine, int nx, int ny, int nz, int mx, int my,
                                 int mz, int cx, int cy, int cz, int mode) {
-  const int g = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int g = (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   const int I0 = 8 * g, i0 = 16 * g;
   if (i0 >= nx || j >= ny) return;
-  (void)nz;
   (void)cx;
+  fine += rhs * (nx * ny * nz + 2 * COH_MG_PAD(nx, ny));
+  coarse += rhs * (mx * my * mz + 2 * COH_MG_PAD(mx, my));
   int yl, yh, zl, zh, ayl, ayh, azl, azh;
   coh_mg_parents(j, ny, cy, &yl, &yh, &ayl, &ayh);
   coh_mg_parents(k, nz, cz, &zl, &zh, &azl, &azh);
@@ -178,8 +191,11 @@ __kernel void coh_mg_prolong_x2(__global const float *coarse, __global const uch
 __kernel void coh_mg_restrict(__global const float *fine, __global const uchar *W,
                               __global float *coarse, int nx, int ny, int nz, int mx, int my,
                               int mz, int cx, int cy, int cz) {
-  const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int I = (int)get_global_id(0), J = (int)get_global_id(1);
+  COH_MG_BATCH(K, rhs, mz)
   if (I >= mx) return;
+  fine += rhs * (nx * ny * nz + 2 * COH_MG_PAD(nx, ny));
+  coarse += rhs * (mx * my * mz + 2 * COH_MG_PAD(mx, my));
   const int sy = nx, sz = nx * ny;
   const int planec = mx * my * mz + 2 * COH_MG_PAD(mx, my);
   const int q = COH_MG_PAD(mx, my) + I + mx * (J + my * K);
@@ -203,9 +219,11 @@ __kernel void coh_mg_restrict(__global const float *fine, __global const uchar *
 __kernel void coh_mg_prolong(__global const float *coarse, __global const uchar *W,
                              __global float *fine, int nx, int ny, int nz, int mx, int my, int mz,
                              int cx, int cy, int cz, int mode) {
-  const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i = (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i >= nx) return;
-  (void)nz;
+  fine += rhs * (nx * ny * nz + 2 * COH_MG_PAD(nx, ny));
+  coarse += rhs * (mx * my * mz + 2 * COH_MG_PAD(mx, my));
   int xl, xh, yl, yh, zl, zh, axl, axh, ayl, ayh, azl, azh;
   coh_mg_parents(i, nx, cx, &xl, &xh, &axl, &axh);
   coh_mg_parents(j, ny, cy, &yl, &yh, &ayl, &ayh);
@@ -278,8 +296,13 @@ __kernel void coh_mg_prolong(__global const float *coarse, __global const uchar 
 __kernel void coh_mg_smooth27rb(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *y, int nx, int ny, int nz,
                                 int colour) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
+  const int vol = nx * ny * nz + 2 * COH_MG_PAD(nx, ny);
+  r += rhs * vol;
+  x += rhs * vol;
+  y += rhs * vol;
   COH_MG_ROW27
   const float8 v = (COH_MG_LD(r, p) - ax) / (rowsum - asum);
   const int8 mine = ((COH_MG_LANES + (i0 + j + k)) & 1) == colour;
@@ -291,8 +314,13 @@ __kernel void coh_mg_smooth27rb(__global const ushort *A, __global const float *
 __kernel void coh_mg_residual27(__global const ushort *A, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
                                 int nz, int apply) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
+  const int vol = nx * ny * nz + 2 * COH_MG_PAD(nx, ny);
+  r += rhs * vol;
+  x += rhs * vol;
+  out += rhs * vol;
   COH_MG_ROW27
   const float8 xp = COH_MG_LD(x, p);
   const float8 axp = rowsum * xp + (ax - asum * xp);
@@ -305,11 +333,14 @@ __kernel void coh_mg_fill(__global float *x, int n) {
   if (q < n) x[q] = 0.0f;
 }
 
-/* p = z + beta p (p = z exactly when beta is 0, whatever p held). Range: n. */
-__kernel void coh_mg_xpby(__global const float *z, __global float *p, float beta, int n) {
+/* p = z + beta p (p = z exactly when beta is 0, whatever p held) over m vectors of n floats, with
+ * beta[rhs] for vector rhs. Range: m n. */
+__kernel void coh_mg_xpby(__global const float *z, __global float *p, __global const float *beta,
+                          int n, int m) {
   const int q = (int)get_global_id(0);
-  if (q >= n) return;
-  p[q] = beta == 0.0f ? z[q] : z[q] + beta * p[q];
+  if (q >= n * m) return;
+  const float b = beta[q / n];
+  p[q] = b == 0.0f ? z[q] : z[q] + b * p[q];
 }
 
 /* The finest level's layout from a caller's unpadded float volume (the buffer form of the

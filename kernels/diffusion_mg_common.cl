@@ -94,6 +94,12 @@ static float coh_mg_halfw(int i, int n) { return (i == 0 || i == n - 1) ? 0.5f :
   const float8 g4 = k > 0 ? coh_mg_link8(fz, vload8(0, K + p - sz), kp) : zero;                    \
   const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, vload8(0, K + p + sz)) : zero;
 
+/* Batched launches: the z range of a level's kernel covers nz * m nodes for m right-hand sides,
+ * whose vectors follow one another in their buffers (one padded volume each); stencils and
+ * weights are shared. Declares the z index k and the right-hand side rhs. */
+#define COH_MG_BATCH(k, rhs, nz)                                                                   \
+  const int k = (int)get_global_id(2) % (nz), rhs = (int)get_global_id(2) / (nz);
+
 /* Stores the lanes of v that lie inside the row (i0 + lane < nx). */
 static void coh_mg_store_row(__global float *y, int p, int i0, int nx, float8 v) {
   if (i0 + 8 <= nx) {

@@ -77,9 +77,13 @@ __kernel void coh_mg_excess_f(__global float *K, int nx, int ny, int nz, float h
 __kernel void coh_mg_residual7ff(__global const float *K, __global const float *b,
                                  __global const float *x, __global float *r, int nx, int ny, int nz,
                                  float hx, float hy, float hz) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  b += rhs * plane;
+  x += rhs * 2 * plane;
+  r += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k;
   COH_MG_LINKS7
   const coh_ff8 xp = coh_ff8_load(x, plane, p);
@@ -114,24 +118,28 @@ static float2 coh_ff_mul_f(float2 a, float f) {
   return (float2)(hi, e - (hi - p));
 }
 
-/* x += alpha p with x = hi + lo (lo at x + n) and alpha = alpha_hi + alpha_lo, over n values (a
- * whole padded buffer). */
-__kernel void coh_mg_axpy_ff(__global const float *p, __global float *x, float alpha_hi,
-                             float alpha_lo, int n) {
+/* x += alpha p over m vectors of n values (whole padded buffers), vector rhs of x as hi (x + 2 n
+ * rhs) and lo (n further), alpha[rhs] = alpha[2 rhs] + alpha[2 rhs + 1]. Range: m n. */
+__kernel void coh_mg_axpy_ff(__global const float *p, __global float *x,
+                             __global const float *alpha, int n, int m) {
   const int q = (int)get_global_id(0);
-  if (q >= n) return;
-  const float2 v =
-      coh_ff_add((float2)(x[q], x[n + q]), coh_ff_mul_f((float2)(alpha_hi, alpha_lo), p[q]));
-  x[q] = v.x;
-  x[n + q] = v.y;
+  if (q >= n * m) return;
+  const int rhs = q / n, at = q + rhs * n;
+  const float2 a = (float2)(alpha[2 * rhs], alpha[2 * rhs + 1]);
+  const float2 v = coh_ff_add((float2)(x[at], x[at + n]), coh_ff_mul_f(a, p[q]));
+  x[at] = v.x;
+  x[at + n] = v.y;
 }
 
-/* Partial sums of x . y in float-float, in the partition of coh_mg_dot (work item g sums a chunk
- * of whole 8-vectors, the first one also the tail); partial[2 g], partial[2 g + 1] receive hi
- * and lo. */
+/* Partial sums of x . y in float-float, in the partition of coh_mg_dot (range (G, m); work item g
+ * sums a chunk of whole 8-vectors, the first one also the tail); partial[2 (rhs G + g)] and the
+ * float after it receive hi and lo. */
 __kernel void coh_mg_dot_ff(__global const float *x, __global const float *y,
                             __global float *partial, int n) {
-  const int g = (int)get_global_id(0), G = (int)get_global_size(0);
+  const int g = (int)get_global_id(0), G = (int)get_global_size(0), rhs = (int)get_global_id(1);
+  x += rhs * n;
+  y += rhs * n;
+  partial += 2 * rhs * G;
   const int nv = n / 8, chunk = (nv + G - 1) / G, begin = min(nv, g * chunk),
             end = min(nv, begin + chunk);
   coh_ff8 acc;
@@ -158,11 +166,13 @@ __kernel void coh_mg_dot_ff(__global const float *x, __global const float *y,
 }
 
 /* The coarsest level: x = A^-1 r with the inverse in float (n x n, row-major), the sum in
- * float-float. Range: n. */
+ * float-float; r and x are m padded volumes. Range: (n, m). */
 __kernel void coh_mg_coarsest_f(__global const float *inverse, __global const float *r,
                                 __global float *x, int n, int pad) {
-  const int row = (int)get_global_id(0);
+  const int row = (int)get_global_id(0), rhs = (int)get_global_id(1);
   if (row >= n) return;
+  r += rhs * (n + 2 * pad);
+  x += rhs * (n + 2 * pad);
   __global const float *a = inverse + (size_t)row * (size_t)n;
   float2 s = (float2)(0.0f);
   for (int q = 0; q < n; q++) {

@@ -36,9 +36,13 @@ __kernel void coh_mg_excess(__global float *K, int nx, int ny, int nz, float hx,
 __kernel void coh_mg_residual7d(__global const float *K, __global const float *b,
                                 __global const double *x, __global float *r, int nx, int ny, int nz,
                                 float hx, float hy, float hz) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
+  COH_MG_BATCH(k, rhs, nz)
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
+  b += rhs * plane;
+  x += rhs * plane;
+  r += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k;
   COH_MG_LINKS7
   const double8 d0 = convert_double8(g0), d1 = convert_double8(g1), d2 = convert_double8(g2),
@@ -52,18 +56,24 @@ __kernel void coh_mg_residual7d(__global const float *K, __global const float *b
   coh_mg_store_row(r, p, i0, nx, v);
 }
 
-/* x += alpha p (x double, p float) over n values (a whole padded buffer). */
-__kernel void coh_mg_axpy_d(__global const float *p, __global double *x, double alpha, int n) {
+/* x += alpha[rhs] p (x double, p float) over m vectors of n values (whole padded buffers).
+ * Range: m n. */
+__kernel void coh_mg_axpy_d(__global const float *p, __global double *x,
+                            __global const double *alpha, int n, int m) {
   const int q = (int)get_global_id(0);
-  if (q < n) x[q] += alpha * (double)p[q];
+  if (q < n * m) x[q] += alpha[q / n] * (double)p[q];
 }
 
-/* Partial sums of x . y in double: work item g of G sums a contiguous chunk of float8 vectors
- * (explicit vectors: CPU compilers then need not vectorize a reduction across work items), the
- * first one also the tail past the last whole vector; partial[g] receives it. */
+/* Partial sums of x . y in double for each of m pairs of vectors of n floats (range (G, m)): work
+ * item g of G sums a contiguous chunk of float8 vectors (explicit vectors: CPU compilers then need
+ * not vectorize a reduction across work items), the first one also the tail past the last whole
+ * vector; partial[rhs G + g] receives it. */
 __kernel void coh_mg_dot(__global const float *x, __global const float *y, __global double *partial,
                          int n) {
-  const int g = (int)get_global_id(0), G = (int)get_global_size(0);
+  const int g = (int)get_global_id(0), G = (int)get_global_size(0), rhs = (int)get_global_id(1);
+  x += rhs * n;
+  y += rhs * n;
+  partial += rhs * G;
   const int nv = n / 8, chunk = (nv + G - 1) / G, begin = min(nv, g * chunk),
             end = min(nv, begin + chunk);
   double8 acc = (double8)(0.0);
@@ -77,11 +87,13 @@ __kernel void coh_mg_dot(__global const float *x, __global const float *y, __glo
 }
 
 /* The coarsest level: x = A^-1 r with the inverse (double, n x n, row-major) from the plan's
- * setup; r and x are padded volumes (offset pad). Range: n. */
+ * setup; r and x are m padded volumes (offset pad). Range: (n, m). */
 __kernel void coh_mg_coarsest(__global const double *inverse, __global const float *r,
                               __global float *x, int n, int pad) {
-  const int row = (int)get_global_id(0);
+  const int row = (int)get_global_id(0), rhs = (int)get_global_id(1);
   if (row >= n) return;
+  r += rhs * (n + 2 * pad);
+  x += rhs * (n + 2 * pad);
   __global const double *a = inverse + (size_t)row * (size_t)n;
   double s = 0.0;
   for (int q = 0; q < n; q++)

@@ -345,8 +345,8 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   for (int colour = 0; colour < 2; colour++) {
     twin_free(&tx);
     COH_TRY(st, twin_make(env, len * sizeof(float), x, &tx));
-    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, &pl->params, tK.d, tb.d, tx.d, colour),
-             coh_mg_smooth7(env->ref, &pl->params, tK.r, tb.r, tx.r, colour));
+    RUN_BOTH(dev_s, ref_s, coh_mg_smooth7(env->dev, &pl->params, tK.d, tb.d, tx.d, colour, 1),
+             coh_mg_smooth7(env->ref, &pl->params, tK.r, tb.r, tx.r, colour, 1));
     /* x_p = (b_p + sum g x_q) / diag: scale |A||x| + |b| over the diagonal bounds it. */
     scale7(l0, L, x, b, scale);
     for (size_t p = pad; p < pad + n; p++) {
@@ -366,8 +366,8 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tout));
   for (int apply = 0; apply < 2; apply++) {
     RUN_BOTH(dev_s, ref_s,
-             coh_mg_residual7f(env->dev, &pl->params, tK.d, tb.d, tx.d, tout.d, apply),
-             coh_mg_residual7f(env->ref, &pl->params, tK.r, tb.r, tx.r, tout.r, apply));
+             coh_mg_residual7f(env->dev, &pl->params, tK.d, tb.d, tx.d, tout.d, apply, 1),
+             coh_mg_residual7f(env->ref, &pl->params, tK.r, tb.r, tx.r, tout.r, apply, 1));
     scale7(l0, L, x, apply ? NULL : b, scale);
     COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7f", apply ? "A x" : "b - A x",
                         "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
@@ -383,8 +383,8 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   COH_TRY(st, twin_make(env, len * sizeof(double), xd, &txd));
   RUN_BOTH(
       dev_s, ref_s,
-      coh_mg_residual7w(env->dev, COH_DIFFUSION_DOUBLE, &pl->params, tK.d, tb.d, txd.d, tout.d),
-      coh_mg_residual7w(env->ref, COH_DIFFUSION_DOUBLE, &pl->params, tK.r, tb.r, txd.r, tout.r));
+      coh_mg_residual7w(env->dev, COH_DIFFUSION_DOUBLE, &pl->params, tK.d, tb.d, txd.d, tout.d, 1),
+      coh_mg_residual7w(env->ref, COH_DIFFUSION_DOUBLE, &pl->params, tK.r, tb.r, txd.r, tout.r, 1));
   scale7(l0, L, x, b, scale);
   COH_TRY(st, compare(env, &tout, scale, "diffusion.mg_residual7d", name,
                       "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
@@ -452,16 +452,16 @@ static coh_status check_levels(const check_env *env, int l) {
    * 8 |x|_inf for positive weights). */
   COH_TRY(st, twin_make(env, lf * sizeof(float), xf, &tf));
   COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &tc));
-  RUN_BOTH(dev_s, ref_s, coh_mg_restrict(env->dev, f, c, tW.d, tf.d, tc.d),
-           coh_mg_restrict(env->ref, f, c, tW.r, tf.r, tc.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_restrict(env->dev, f, c, tW.d, tf.d, tc.d, 1),
+           coh_mg_restrict(env->ref, f, c, tW.r, tf.r, tc.r, 1));
   for (size_t i = 0; i < lc; i++)
     scale[i] = 8.0;
   COH_TRY(st, compare(env, &tc, scale, "diffusion.mg_restrict", name,
                       "|y-y_ref|_inf / (eps 8 |x|_inf)", TOL_TRANSFER, dev_s, ref_s));
   twin_free(&tc);
   COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tc));
-  RUN_BOTH(dev_s, ref_s, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 1),
-           coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 1));
+  RUN_BOTH(dev_s, ref_s, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 1, 1),
+           coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 1, 1));
   for (size_t i = 0; i < lf; i++)
     scale[i] = 2.0;
   COH_TRY(st, compare(env, &tf, scale, "diffusion.mg_prolong", name,
@@ -482,8 +482,8 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, twin_make(env, lc * sizeof(float), ones, &tc));
   COH_TRY(st, twin_make(env, lf * sizeof(float), NULL, &tf));
   COH_TRY(st, twin_make(env, lf * sizeof(float), NULL, &tU));
-  COH_TRY(st, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 0));
-  COH_TRY(st, coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 0));
+  COH_TRY(st, coh_mg_prolong(env->dev, f, c, tW.d, tc.d, tf.d, 0, 1));
+  COH_TRY(st, coh_mg_prolong(env->ref, f, c, tW.r, tc.r, tf.r, 0, 1));
   COH_TRY(st, twin_read(env, &tf, &p1d, &p1r));
   {
     double worst = 0.0;
@@ -494,9 +494,9 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   if (l == 0)
     COH_TRY(st, coh_mg_residual7f(env->ref, &pl->params, pl->channel[0].stencil[0], tf.r, tf.r,
-                                  tU.r, 1));
+                                  tU.r, 1, 1));
   else
-    COH_TRY(st, coh_mg_residual27(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1));
+    COH_TRY(st, coh_mg_residual27(env->ref, f, tA.r, tf.r, tf.r, tU.r, 1, 1));
   U = coh_malloc(lf * sizeof *U, "check U");
   if (!U) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -537,8 +537,8 @@ static coh_status check_levels(const check_env *env, int l) {
   COH_TRY(st, twin_make(env, lc * sizeof(float), rc, &tr));
   COH_TRY(st, twin_make(env, lc * sizeof(float), xc, &tx));
   COH_TRY(st, twin_make(env, lc * sizeof(float), NULL, &ty));
-  RUN_BOTH(dev_s, ref_s, coh_mg_smooth27rb(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 1),
-           coh_mg_smooth27rb(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 1));
+  RUN_BOTH(dev_s, ref_s, coh_mg_smooth27rb(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 1, 1),
+           coh_mg_smooth27rb(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 1, 1));
   scale27(c, Ac, xc, rc, scale);
   {
     const size_t n = coh_mg_nodes(c), pad = coh_mg_pad(c);
@@ -556,8 +556,8 @@ static coh_status check_levels(const check_env *env, int l) {
   }
   COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_smooth27rb", name,
                       "|x-x_ref|_inf / (eps |(|r|+|A||x|)/diag|_inf)", TOL_STENCIL, dev_s, ref_s));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual27(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 0),
-           coh_mg_residual27(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 0));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual27(env->dev, c, tAc.d, tr.d, tx.d, ty.d, 0, 1),
+           coh_mg_residual27(env->ref, c, tAc.r, tr.r, tx.r, ty.r, 0, 1));
   scale27(c, Ac, xc, rc, scale);
   COH_TRY(st, compare(env, &ty, scale, "diffusion.mg_residual27", name,
                       "|r-r_ref|_inf / (eps |(|r|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
@@ -593,7 +593,7 @@ static coh_status check_vectors(const check_env *env) {
   const coh_diffusion_plan *pl = env->plan;
   const coh_mg_dims *lc = &pl->level[pl->levels - 1];
   const size_t n = 1003, m = coh_mg_nodes(lc), len = coh_mg_padded(lc);
-  twin ta = {0}, tb = {0}, tpart = {0}, td = {0}, tinv = {0}, tr = {0}, tx = {0};
+  twin ta = {0}, tb = {0}, tpart = {0}, td = {0}, tinv = {0}, tr = {0}, tx = {0}, tscalar = {0};
   float *a = random_floats(n, 51, -1.0, 1.0), *b = random_floats(n, 52, -1.0, 1.0);
   float *r = random_level(lc, 53, -1.0, 1.0);
   double *scale = coh_calloc(len > n ? len : n, sizeof *scale, "check scales"),
@@ -607,8 +607,9 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, twin_make(env, n * sizeof(float), a, &ta));
   COH_TRY(st, twin_make(env, n * sizeof(float), b, &tb));
   COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
-  RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, COH_DIFFUSION_DOUBLE, n, ta.d, tb.d, tpart.d, &dot_d),
-           coh_mg_dot(env->ref, COH_DIFFUSION_DOUBLE, n, ta.r, tb.r, tpart.r, &dot_r));
+  RUN_BOTH(dev_s, ref_s,
+           coh_mg_dot(env->dev, COH_DIFFUSION_DOUBLE, n, ta.d, tb.d, tpart.d, &dot_d, 1),
+           coh_mg_dot(env->ref, COH_DIFFUSION_DOUBLE, n, ta.r, tb.r, tpart.r, &dot_r, 1));
   {
     double abs_sum = 0.0;
     for (size_t i = 0; i < n; i++)
@@ -616,8 +617,12 @@ static coh_status check_vectors(const check_env *env) {
     report(env, "diffusion.mg_dot", "1003 values", "|d-d_ref| / (eps sum |x y|)",
            fabs(dot_d - dot_r) / (FLT_EPSILON * abs_sum), TOL_DOUBLE, dev_s, ref_s);
   }
-  RUN_BOTH(dev_s, ref_s, coh_mg_xpby(env->dev, n, ta.d, -0.75, tb.d),
-           coh_mg_xpby(env->ref, n, ta.r, -0.75, tb.r));
+  {
+    const float beta = -0.75f;
+    COH_TRY(st, twin_make(env, sizeof beta, &beta, &tscalar));
+  }
+  RUN_BOTH(dev_s, ref_s, coh_mg_xpby(env->dev, n, ta.d, tscalar.d, tb.d, 1),
+           coh_mg_xpby(env->ref, n, ta.r, tscalar.r, tb.r, 1));
   for (size_t i = 0; i < n; i++)
     scale[i] = fabs(a[i]) + 0.75 * fabs(b[i]);
   COH_TRY(st, compare(env, &tb, scale, "diffusion.mg_xpby", "1003 values",
@@ -625,8 +630,13 @@ static coh_status check_vectors(const check_env *env) {
   for (size_t i = 0; i < n; i++)
     xd[i] = coh_hash_uniform(54, i);
   COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
-  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, COH_DIFFUSION_DOUBLE, n, 0.3, ta.d, td.d),
-           coh_mg_axpy_w(env->ref, COH_DIFFUSION_DOUBLE, n, 0.3, ta.r, td.r));
+  {
+    const double alpha = 0.3;
+    twin_free(&tscalar);
+    COH_TRY(st, twin_make(env, sizeof alpha, &alpha, &tscalar));
+  }
+  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, COH_DIFFUSION_DOUBLE, n, tscalar.d, ta.d, td.d, 1),
+           coh_mg_axpy_w(env->ref, COH_DIFFUSION_DOUBLE, n, tscalar.r, ta.r, td.r, 1));
   {
     double *x1 = coh_malloc(n * sizeof *x1, "check"), *x2 = coh_malloc(n * sizeof *x2, "check");
     double worst = 0.0;
@@ -711,8 +721,8 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, twin_make(env, m * m * sizeof *inv, inv, &tinv));
   COH_TRY(st, twin_make(env, len * sizeof(float), r, &tr));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tx));
-  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, COH_DIFFUSION_DOUBLE, lc, tinv.d, tr.d, tx.d),
-           coh_mg_coarsest(env->ref, COH_DIFFUSION_DOUBLE, lc, tinv.r, tr.r, tx.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, COH_DIFFUSION_DOUBLE, lc, tinv.d, tr.d, tx.d, 1),
+           coh_mg_coarsest(env->ref, COH_DIFFUSION_DOUBLE, lc, tinv.r, tr.r, tx.r, 1));
   {
     const size_t pad = coh_mg_pad(lc);
     for (size_t i = 0; i < len; i++)
@@ -730,6 +740,7 @@ cleanup:
   twin_free(&ta);
   twin_free(&tb);
   twin_free(&tpart);
+  twin_free(&tscalar);
   twin_free(&td);
   twin_free(&tinv);
   twin_free(&tr);
@@ -829,7 +840,7 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), x, &tx));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tb));
   COH_TRY(st, twin_make(env, len * sizeof(float), NULL, &tr));
-  COH_TRY(st, coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r)); /* -A x */
+  COH_TRY(st, coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r, 1)); /* -A x */
   b = coh_malloc(len * sizeof *b, "check rhs");
   if (!b) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -840,8 +851,8 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
     b[i] = -b[i];
   twin_free(&tb);
   COH_TRY(st, twin_make(env, len * sizeof(float), b, &tb));
-  RUN_BOTH(dev_s, ref_s, coh_mg_residual7w(env->dev, FF, &pl->params, tK.d, tb.d, tx.d, tr.d),
-           coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_residual7w(env->dev, FF, &pl->params, tK.d, tb.d, tx.d, tr.d, 1),
+           coh_mg_residual7w(env->ref, FF, &pl->params, tK.r, tb.r, tx.r, tr.r, 1));
   COH_TRY(st, twin_read(env, &tr, &rd, &rr));
   scale7(l0, L, x, b, scale);
   {
@@ -860,8 +871,12 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
 
   /* x += alpha p over the padded finest buffer (alpha not a float). */
   COH_TRY(st, twin_make(env, len * sizeof(float), b, &tp));
-  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, FF, len, 0.3 + 1e-9, tp.d, tx.d),
-           coh_mg_axpy_w(env->ref, FF, len, 0.3 + 1e-9, tp.r, tx.r));
+  {
+    const float alpha[2] = {0.3f, (float)((0.3 + 1e-9) - (double)0.3f)}; /* hi + lo */
+    COH_TRY(st, twin_make(env, sizeof alpha, alpha, &tpart));
+  }
+  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, FF, len, tpart.d, tp.d, tx.d, 1),
+           coh_mg_axpy_w(env->ref, FF, len, tpart.r, tp.r, tx.r, 1));
   COH_TRY(st, read_ff(env, &tx, len, vd, vr));
   for (size_t i = 0; i < len; i++)
     scale[i] = fabs((double)x[i]) + 0.3 * fabs((double)b[i]);
@@ -873,11 +888,12 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   twin_free(&tp);
   COH_TRY(st, twin_make(env, nv * sizeof(float), a, &tb));
   COH_TRY(st, twin_make(env, nv * sizeof(float), c, &tp));
+  twin_free(&tpart);
   COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
   {
     double dot_d = 0.0, dot_r = 0.0, abs_sum = 0.0;
-    RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, FF, nv, tb.d, tp.d, tpart.d, &dot_d),
-             coh_mg_dot(env->ref, FF, nv, tb.r, tp.r, tpart.r, &dot_r));
+    RUN_BOTH(dev_s, ref_s, coh_mg_dot(env->dev, FF, nv, tb.d, tp.d, tpart.d, &dot_d, 1),
+             coh_mg_dot(env->ref, FF, nv, tb.r, tp.r, tpart.r, &dot_r, 1));
     for (size_t i = 0; i < nv; i++)
       abs_sum += fabs((double)a[i] * c[i]);
     report(env, "diffusion.mg_dot_ff", "1003 values", "|d-d_double| / (eps_ff sum |x y|)",
@@ -891,8 +907,8 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   COH_TRY(st, twin_make(env, m * m * sizeof *invf, invf, &tinv));
   COH_TRY(st, twin_make(env, lenc * sizeof(float), rc, &trc));
   COH_TRY(st, twin_make(env, lenc * sizeof(float), NULL, &txc));
-  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, FF, lc, tinv.d, trc.d, txc.d),
-           coh_mg_coarsest(env->ref, FF, lc, tinv.r, trc.r, txc.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_coarsest(env->dev, FF, lc, tinv.d, trc.d, txc.d, 1),
+           coh_mg_coarsest(env->ref, FF, lc, tinv.r, trc.r, txc.r, 1));
   memset(scale, 0, lenc * sizeof *scale);
   for (size_t i = 0; i < m; i++) {
     double sum = 0.0;
@@ -1068,6 +1084,68 @@ cleanup:
   return st;
 }
 
+/* Batched solves (3 right-hand sides per launch, 4 in all) on both back ends: every batched op
+ * against its twin's batch loop, end to end; ||phi_dev - phi_ref||_2 / ||phi_ref||_2. */
+static coh_status check_solve_batch(const check_env *env, const coh_grid *g, const float *kappa,
+                                    const float *mu, coh_diffusion_precision precision) {
+  enum { COUNT = 4 };
+  coh_status st = COH_SUCCESS;
+  coh_diffusion_plan *dplan = NULL, *rplan = NULL;
+  const size_t n = coh_grid_nodes(g), nf = (size_t)g->nx * g->ny;
+  float *b = coh_calloc(COUNT * n, sizeof *b, "check rhs"),
+        *pd = coh_calloc(COUNT * n, sizeof *pd, "phi"),
+        *pr = coh_calloc(COUNT * n, sizeof *pr, "phi"), *light = NULL;
+  coh_diffusion_report rd[COUNT], rr[COUNT];
+  if (!b || !pd || !pr) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  for (int r = 0; r < COUNT; r++) {
+    light = random_floats(nf, 171 + (uint32_t)r, 0.0, 1.0);
+    if (!light) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    COH_TRY(st, coh_diffusion_rhs_light(env->ref, g, env->plan->C, COH_DIFFUSION_FRONT, light,
+                                        b + r * n));
+    free(light);
+    light = NULL;
+  }
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  po.precision = precision;
+  po.batch = 3;
+  COH_TRY(st, coh_diffusion_plan_create_with(env->dev, g, env->plan->C, 1, kappa, mu, &po, &dplan));
+  COH_TRY(st, coh_diffusion_plan_create_with(env->ref, g, env->plan->C, 1, kappa, mu, &po, &rplan));
+  coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+  o.tol = 1e-7;
+  const double t0 = coh_now_seconds();
+  COH_TRY(st, coh_diffusion_plan_solve(dplan, COUNT, b, pd, &o, rd));
+  const double t1 = coh_now_seconds();
+  COH_TRY(st, coh_diffusion_plan_solve(rplan, COUNT, b, pr, &o, rr));
+  const double t2 = coh_now_seconds();
+  double diff = 0.0, norm = 0.0;
+  int converged = 1;
+  for (size_t i = 0; i < COUNT * n; i++) {
+    diff += ((double)pd[i] - pr[i]) * ((double)pd[i] - pr[i]);
+    norm += (double)pr[i] * pr[i];
+  }
+  for (int r = 0; r < COUNT; r++)
+    converged &= rd[r].converged && rr[r].converged;
+  char name[96];
+  snprintf(name, sizeof name, "%dx%dx%d, 4 rhs in batches of 3%s", g->nx, g->ny, g->nz,
+           precision == COH_DIFFUSION_FLOAT_FLOAT ? " float-float" : "");
+  report(env, "diffusion.solve", name, "|phi-phi_ref|_2/|phi_ref|_2 (NaN unless both converged)",
+         converged ? sqrt(diff / norm) : NAN, TOL_SOLVE, t1 - t0, t2 - t1);
+cleanup:
+  coh_diffusion_plan_destroy(&dplan);
+  coh_diffusion_plan_destroy(&rplan);
+  free(b);
+  free(pd);
+  free(pr);
+  free(light);
+  return st;
+}
+
 coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, coh_check_sink sink,
                                          void *user, int *failures) {
   if (!device || !reference || !failures)
@@ -1110,6 +1188,8 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
   COH_TRY(st, check_light(&env));
   if (fp64) COH_TRY(st, check_solve(&env, &g, kappa, mu, COH_DIFFUSION_DOUBLE));
   COH_TRY(st, check_solve(&env, &g, kappa, mu, COH_DIFFUSION_FLOAT_FLOAT));
+  if (fp64) COH_TRY(st, check_solve_batch(&env, &g, kappa, mu, COH_DIFFUSION_DOUBLE));
+  COH_TRY(st, check_solve_batch(&env, &g, kappa, mu, COH_DIFFUSION_FLOAT_FLOAT));
 cleanup:
   if (st != COH_SUCCESS) coh_fail_context(st, "diffusion multigrid check");
   coh_diffusion_plan_destroy(&env.plan);

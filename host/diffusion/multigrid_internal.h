@@ -13,6 +13,8 @@
 #include "runtime/op.h"
 
 #define COH_MG_MAX_LEVELS 24
+/* Right-hand sides per launch at most (coh_diffusion_plan_options.batch). */
+#define COH_MG_MAX_BATCH 64
 /* Coarsening stops once a level has at most this many nodes; it is solved with a dense inverse
  * (n^2 doubles; the setup's Cholesky costs n^3/3). */
 #define COH_MG_COARSEST_NODES 256
@@ -80,7 +82,10 @@ static inline size_t coh_mg_padded(const coh_mg_dims *l) {
   return coh_mg_nodes(l) + 2 * (size_t)coh_mg_pad(l);
 }
 
-/* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ---- */
+/* ---- ops: enqueue on the context's back end (OpenCL or cpu-ref) ----
+ * Ops with a last argument m run on a batch of m right-hand sides in one launch: their vectors
+ * (b, x, r, ...) hold m padded volumes of the level one after another (a wide one m volumes of 8
+ * bytes per value), their stencils and weights are shared. */
 
 /* The wide precision of the finest level (docs/diffusion-solver.md, "Mixed precision"): with
  * COH_DIFFUSION_DOUBLE the iterate phi is a padded double volume, with COH_DIFFUSION_FLOAT_FLOAT
@@ -101,14 +106,14 @@ coh_status coh_mg_excess(coh_ctx *ctx, coh_diffusion_precision wide, const coh_d
 coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *L);
 /* One colour (0 or 1) of red-black Gauss-Seidel on the finest level (float; links from K). */
 coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
-                          coh_buffer *x, int colour);
+                          coh_buffer *x, int colour, int m);
 /* Finest level, float: out = r - A x (apply = 0; out may be r) or out = A x (apply = 1). */
 coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
-                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply);
+                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply, int m);
 /* Finest level, x wide: r = b - A x computed in the wide precision, stored as float. */
 coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
                              const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
-                             coh_buffer *x, coh_buffer *r);
+                             coh_buffer *x, coh_buffer *r, int m);
 /* The black-box interpolation weights W of coarse level `coarse` (27 padded planes of it,
  * COH_MG_WEIGHT_PLANES; kernels/diffusion_mg_common.cl) from the stencil A of `fine` (the link
  * planes when fine is the finest level, seven = 1). */
@@ -117,17 +122,17 @@ coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dim
 /* coarse = P^T fine, coarse being the level made from fine with coarse->coarsen and W its
  * interpolation weights. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v);
+                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v, int m);
 /* fine = P coarse (add = 0) or fine += P coarse. */
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add);
+                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add, int m);
 /* One colour (0 or 1) of red-black hybrid Gauss-Seidel on a 27-point level: y = x with the
  * colour's nodes updated from x. */
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *y, int colour);
+                             coh_buffer *x, coh_buffer *y, int colour, int m);
 /* out = r - A x (apply = 0) or out = A x (apply = 1) on a 27-point level. */
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out, int apply);
+                             coh_buffer *x, coh_buffer *out, int apply, int m);
 /* Galerkin coarse operator of the level after the finest (from its link planes and the coarse
  * level's weights W; U = A (P 1) on the fine level, for the row sums) ... */
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
@@ -138,18 +143,25 @@ coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims
 /* x = inverse r on the coarsest level l (inverse: n*n doubles, or floats in float-float; n its
  * node count). */
 coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x);
-/* Whole-buffer vector ops over `count` values (padded lengths: the pads stay zero). */
+                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x, int m);
+/* Whole-buffer vector ops over `count` values per right-hand side (padded lengths: the pads stay
+ * zero); fill zeroes `count` values. */
 coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x);
-/* p = z + beta p (p = z when beta is 0). */
-coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, coh_buffer *p);
-/* x (wide) += alpha p (float). */
-coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, double alpha,
-                         coh_buffer *p, coh_buffer *x);
-/* x . y accumulated in the wide precision (blocking: reads the partial sums back); partials holds
- * COH_MG_DOT_ITEMS doubles. */
+/* p = z + beta[rhs] p (p = z where beta is 0); beta holds m floats. */
+coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, coh_buffer *beta, coh_buffer *p,
+                       int m);
+/* x (wide) += alpha[rhs] p (float); alpha holds m wide scalars (coh_mg_scalars). */
+coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count,
+                         coh_buffer *alpha, coh_buffer *p, coh_buffer *x, int m);
+/* Uploads m <= COH_MG_MAX_BATCH scalars: wide (doubles, or float pairs hi, lo) for axpy_w, or
+ * floats (scalars_f) for xpby. */
+coh_status coh_mg_scalars(coh_ctx *ctx, coh_diffusion_precision wide, const double *v, int m,
+                          coh_buffer *out);
+coh_status coh_mg_scalars_f(coh_ctx *ctx, const double *v, int m, coh_buffer *out);
+/* result[rhs] = x . y, accumulated in the wide precision (blocking: reads the partial sums
+ * back); partials holds m COH_MG_DOT_ITEMS doubles. */
 coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
-                      coh_buffer *y, coh_buffer *partials, double *result);
+                      coh_buffer *y, coh_buffer *partials, double *result, int m);
 
 /* A caller's unpadded float volume into level l's padded layout (float, or wide with to_wide;
  * zero writes zeros instead of the input), and a padded wide volume back out. */
@@ -230,6 +242,8 @@ struct coh_diffusion_plan {
   coh_buffer *p;     /* PCG's search direction, created on first use */
   coh_buffer *x[COH_MG_MAX_LEVELS], *rhs[COH_MG_MAX_LEVELS]; /* levels >= 1, float */
   coh_buffer *partials;                                      /* dot products */
+  coh_buffer *alpha, *beta; /* per right-hand side scalars of axpy_w and xpby */
+  int batch;                /* right-hand sides per launch: the work buffers hold this many */
   double setup_seconds, build_seconds;
   size_t device_bytes;
 };

@@ -4,7 +4,9 @@
  * kinds. Bytes moved are what the byte model of docs/diffusion-solver.md counts: each array read
  * or written once per kernel, neighbours from cache. */
 #include <stdint.h>
+#include <stdlib.h>
 
+#include "core/alloc.h"
 #include "core/error.h"
 #include "diffusion/multigrid_internal.h"
 
@@ -67,8 +69,8 @@ OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, 
 OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
    I, I);
 OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
-OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, F, I);
-OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, D, I);
+OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, B, I, I);
+OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, B, I, I);
 OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
 OP(pack_f_op, "diffusion.mg_pack_f", MG, "coh_mg_pack_f", coh_mg_pack_f_ref, 0, B, B, I, I);
 OP(pack_d_op, "diffusion.mg_pack_d", FINE, "coh_mg_pack_d", coh_mg_pack_d_ref, 1, B, B, I, I, I);
@@ -79,7 +81,7 @@ OP(excess_f_op, "diffusion.mg_excess_f", FF, "coh_mg_excess_f", coh_mg_excess_re
    F, F, F);
 OP(residual7ff_op, "diffusion.mg_residual7ff", FF, "coh_mg_residual7ff", coh_mg_residual7ff_ref, 0,
    B, B, B, B, I, I, I, F, F, F);
-OP(axpy_ff_op, "diffusion.mg_axpy_ff", FF, "coh_mg_axpy_ff", coh_mg_axpy_ff_ref, 0, B, B, F, F, I);
+OP(axpy_ff_op, "diffusion.mg_axpy_ff", FF, "coh_mg_axpy_ff", coh_mg_axpy_ff_ref, 0, B, B, B, I, I);
 OP(dot_ff_op, "diffusion.mg_dot_ff", FF, "coh_mg_dot_ff", coh_mg_dot_ff_ref, 0, B, B, B, I);
 OP(coarsest_f_op, "diffusion.mg_coarsest_f", FF, "coh_mg_coarsest_f", coh_mg_coarsest_f_ref, 0, B,
    B, B, I, I);
@@ -167,31 +169,32 @@ coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer 
 }
 
 coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
-                          coh_buffer *x, int colour) {
+                          coh_buffer *x, int colour, int m) {
   const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), FINEST(d),
                           COH_ARG_INT(colour)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
-  /* kappa and the excess, b and x read, half of x written */
-  return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * 18);
+  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
+  /* kappa and the excess (once for the batch), b and x read, half of x written */
+  return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * (8 + 10 * (size_t)m));
 }
 
 coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
-                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply) {
+                             coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply, int m) {
   const coh_arg args[] = {COH_ARG_BUF(K),   COH_ARG_BUF(r), COH_ARG_BUF(x),
                           COH_ARG_BUF(out), FINEST(d),      COH_ARG_INT(apply)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
-  return enqueue(ctx, &residual7f_op, args, &range, finest_nodes(d) * (apply ? 16 : 20));
+  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
+  return enqueue(ctx, &residual7f_op, args, &range,
+                 finest_nodes(d) * (8 + (apply ? 8 : 12) * (size_t)m));
 }
 
 coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
                              const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
-                             coh_buffer *x, coh_buffer *r) {
+                             coh_buffer *x, coh_buffer *r, int m) {
   const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r),
                           FINEST(d)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
+  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
   /* K, b and r as floats, x as a double or two floats */
   return enqueue(ctx, wide == COH_DIFFUSION_FLOAT_FLOAT ? &residual7ff_op : &residual7d_op, args,
-                 &range, finest_nodes(d) * 24);
+                 &range, finest_nodes(d) * (8 + 16 * (size_t)m));
 }
 
 /* Bytes of a coarse node's weights. */
@@ -208,43 +211,45 @@ coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dim
 
 /* The transfers read the coarse level's weight planes. */
 coh_status coh_mg_restrict(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v) {
+                           coh_buffer *W, coh_buffer *fine_v, coh_buffer *coarse_v, int m) {
   const coh_arg args[] = {COH_ARG_BUF(fine_v), COH_ARG_BUF(W), COH_ARG_BUF(coarse_v),
                           TRANSFER(fine, coarse)};
   const int x2 = coarse->coarsen[0];
-  const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2], 8)
-                             : range3(coarse->n[0], coarse->n[1], coarse->n[2]);
+  const coh_range range = x2 ? rangev(coarse->n[0], coarse->n[1], coarse->n[2] * m, 8)
+                             : range3(coarse->n[0], coarse->n[1], coarse->n[2] * m);
   return enqueue(ctx, x2 ? &restrict_x2_op : &restrict_op, args, &range,
-                 4 * coh_mg_nodes(fine) + (4 + WBYTES) * coh_mg_nodes(coarse));
+                 (size_t)m * (4 * coh_mg_nodes(fine) + 4 * coh_mg_nodes(coarse)) +
+                     WBYTES * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_prolong(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
-                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add) {
+                          coh_buffer *W, coh_buffer *coarse_v, coh_buffer *fine_v, int add, int m) {
   const coh_arg args[] = {COH_ARG_BUF(coarse_v), COH_ARG_BUF(W), COH_ARG_BUF(fine_v),
                           TRANSFER(fine, coarse), COH_ARG_INT(add)};
   const int x2 = coarse->coarsen[0];
-  const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2], 16)
-                             : range3(fine->n[0], fine->n[1], fine->n[2]);
+  const coh_range range = x2 ? rangev(fine->n[0], fine->n[1], fine->n[2] * m, 16)
+                             : range3(fine->n[0], fine->n[1], fine->n[2] * m);
   return enqueue(ctx, x2 ? &prolong_x2_op : &prolong_op, args, &range,
-                 coh_mg_nodes(fine) * 4 * (add ? 2 : 1) + (4 + WBYTES) * coh_mg_nodes(coarse));
+                 (size_t)m * (coh_mg_nodes(fine) * 4 * (add ? 2 : 1) + 4 * coh_mg_nodes(coarse)) +
+                     WBYTES * coh_mg_nodes(coarse));
 }
 
 coh_status coh_mg_smooth27rb(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *y, int colour) {
+                             coh_buffer *x, coh_buffer *y, int colour, int m) {
   const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(r), COH_ARG_BUF(x),
                           COH_ARG_BUF(y), DIMS(l),        COH_ARG_INT(colour)};
-  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2] * m, 8);
   return enqueue(ctx, &smooth27rb_op, args, &range,
-                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12));
+                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12 * (size_t)m));
 }
 
 coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, coh_buffer *r,
-                             coh_buffer *x, coh_buffer *out, int apply) {
+                             coh_buffer *x, coh_buffer *out, int apply, int m) {
   const coh_arg args[] = {COH_ARG_BUF(A),   COH_ARG_BUF(r), COH_ARG_BUF(x),
                           COH_ARG_BUF(out), DIMS(l),        COH_ARG_INT(apply)};
-  const coh_range range = rangev(l->n[0], l->n[1], l->n[2], 8);
+  const coh_range range = rangev(l->n[0], l->n[1], l->n[2] * m, 8);
   return enqueue(ctx, &residual27_op, args, &range,
-                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12));
+                 coh_mg_nodes(l) * (COH_MG_STENCIL27_NODE_BYTES + 12 * (size_t)m));
 }
 
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
@@ -268,14 +273,16 @@ coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims
 }
 
 coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x) {
+                           coh_buffer *inverse, coh_buffer *r, coh_buffer *x, int m) {
   const int n = (int)coh_mg_nodes(l);
   const coh_arg args[] = {COH_ARG_BUF(inverse), COH_ARG_BUF(r), COH_ARG_BUF(x), COH_ARG_INT(n),
                           COH_ARG_INT(coh_mg_pad(l))};
-  const coh_range range = range1((size_t)n);
+  coh_range range = range1((size_t)n);
+  range.dims = 2;
+  range.global[1] = (size_t)m;
   const size_t entry = coh_mg_inverse_entry_bytes(wide);
   return enqueue(ctx, FF_OR(wide, coarsest), args, &range,
-                 (size_t)n * (size_t)n * entry + (size_t)n * 8);
+                 (size_t)n * (size_t)n * entry + (size_t)n * 8 * (size_t)m);
 }
 
 coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x) {
@@ -284,48 +291,66 @@ coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x) {
   return enqueue(ctx, &fill_op, args, &range, count * 4);
 }
 
-coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, double beta, coh_buffer *p) {
-  const coh_arg args[] = {COH_ARG_BUF(z), COH_ARG_BUF(p), COH_ARG_FLOAT(beta),
-                          COH_ARG_INT((int)count)};
-  const coh_range range = range1(count);
-  return enqueue(ctx, &xpby_op, args, &range, count * 12);
+coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, coh_buffer *beta, coh_buffer *p,
+                       int m) {
+  const coh_arg args[] = {COH_ARG_BUF(z), COH_ARG_BUF(p), COH_ARG_BUF(beta),
+                          COH_ARG_INT((int)count), COH_ARG_INT(m)};
+  const coh_range range = range1(count * (size_t)m);
+  return enqueue(ctx, &xpby_op, args, &range, count * 12 * (size_t)m);
 }
 
-coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, double alpha,
-                         coh_buffer *p, coh_buffer *x) {
-  const coh_range range = range1(count);
-  if (wide == COH_DIFFUSION_FLOAT_FLOAT) { /* alpha as hi + lo */
-    const float hi = (float)alpha, lo = (float)(alpha - (double)hi);
-    const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_FLOAT(hi), COH_ARG_FLOAT(lo),
-                            COH_ARG_INT((int)count)};
-    return enqueue(ctx, &axpy_ff_op, args, &range, count * 20);
+coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count,
+                         coh_buffer *alpha, coh_buffer *p, coh_buffer *x, int m) {
+  const coh_range range = range1(count * (size_t)m);
+  const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_BUF(alpha),
+                          COH_ARG_INT((int)count), COH_ARG_INT(m)};
+  return enqueue(ctx, wide == COH_DIFFUSION_FLOAT_FLOAT ? &axpy_ff_op : &axpy_d_op, args, &range,
+                 count * 20 * (size_t)m);
+}
+
+coh_status coh_mg_scalars(coh_ctx *ctx, coh_diffusion_precision wide, const double *v, int m,
+                          coh_buffer *out) {
+  if (wide == COH_DIFFUSION_FLOAT_FLOAT) { /* hi + lo pairs */
+    float f[2 * COH_MG_MAX_BATCH];
+    for (int r = 0; r < m; r++) {
+      f[2 * r] = (float)v[r];
+      f[2 * r + 1] = (float)(v[r] - (double)f[2 * r]);
+    }
+    return coh_buffer_write(ctx, out, 0, 2 * (size_t)m * sizeof *f, f);
   }
-  const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_DOUBLE(alpha),
-                          COH_ARG_INT((int)count)};
-  return enqueue(ctx, &axpy_d_op, args, &range, count * 20);
+  return coh_buffer_write(ctx, out, 0, (size_t)m * sizeof *v, v);
+}
+
+coh_status coh_mg_scalars_f(coh_ctx *ctx, const double *v, int m, coh_buffer *out) {
+  float f[COH_MG_MAX_BATCH];
+  for (int r = 0; r < m; r++)
+    f[r] = (float)v[r];
+  return coh_buffer_write(ctx, out, 0, (size_t)m * sizeof *f, f);
 }
 
 coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
-                      coh_buffer *y, coh_buffer *partials, double *result) {
+                      coh_buffer *y, coh_buffer *partials, double *result, int m) {
   const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_BUF(y), COH_ARG_BUF(partials),
                           COH_ARG_INT((int)count)};
   const coh_range range = {
-      .dims = 1, .global = {COH_MG_DOT_ITEMS, 1, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
+      .dims = 2, .global = {COH_MG_DOT_ITEMS, (size_t)m, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
   const int ff = wide == COH_DIFFUSION_FLOAT_FLOAT;
-  coh_status st = enqueue(ctx, ff ? &dot_ff_op : &dot_op, args, &range, count * (x == y ? 4 : 8));
+  coh_status st =
+      enqueue(ctx, ff ? &dot_ff_op : &dot_op, args, &range, count * (x == y ? 4 : 8) * (size_t)m);
   if (st != COH_SUCCESS) return st;
-  /* COH_MG_DOT_ITEMS doubles, or as many pairs of floats */
-  union {
-    double d[COH_MG_DOT_ITEMS];
-    float f[2 * COH_MG_DOT_ITEMS];
-  } part;
-  st = coh_buffer_read(ctx, partials, 0, sizeof part, &part);
-  if (st != COH_SUCCESS) return st;
-  double s = 0.0;
-  for (int g = 0; g < COH_MG_DOT_ITEMS; g++)
-    s += ff ? (double)part.f[2 * g] + (double)part.f[2 * g + 1] : part.d[g];
-  *result = s;
-  return COH_SUCCESS;
+  /* COH_MG_DOT_ITEMS doubles per right-hand side, or as many pairs of floats */
+  double *part = coh_malloc((size_t)m * COH_MG_DOT_ITEMS * sizeof *part, "dot partial sums");
+  if (!part) return COH_ERROR_OUT_OF_MEMORY;
+  st = coh_buffer_read(ctx, partials, 0, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, part);
+  const float *pf = (const float *)part;
+  for (int r = 0; st == COH_SUCCESS && r < m; r++) {
+    double s = 0.0;
+    for (int g = r * COH_MG_DOT_ITEMS; g < (r + 1) * COH_MG_DOT_ITEMS; g++)
+      s += ff ? (double)pf[2 * g] + (double)pf[2 * g + 1] : part[g];
+    result[r] = s;
+  }
+  free(part);
+  return st;
 }
 
 coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,

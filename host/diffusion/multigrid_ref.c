@@ -15,6 +15,9 @@ static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
 static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
 
+/* The batch of a level kernel's launch: its z range covers nz * m (kernels' COH_MG_BATCH). */
+static int batch_of(const coh_range *range, int nz) { return (int)(range->global[2] / (size_t)nz); }
+
 int coh_mg_fine_of_ref(int I, int n, int coarsen) {
   return coarsen ? (2 * I < n - 1 ? 2 * I : n - 1) : I;
 }
@@ -160,49 +163,52 @@ static row7 row7_at(const finest *f, const float *L, const float *K, const float
 }
 
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *b = coh_ref_ptr(args[1]);
-  float *x = coh_ref_ptr(args[2]);
   const finest f = finest_of(args, 3);
-  const int colour = args[9].v.i32;
+  const int colour = args[9].v.i32, m = batch_of(range, f.n[2]);
   const float *K = coh_ref_ptr(args[0]);
   float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
-  for (int k = 0; k < f.n[2]; k++)
-    for (int j = 0; j < f.n[1]; j++)
-      for (int i = (j + k + colour) & 1; i < f.n[0]; i += 2) {
-        const size_t p = f.pad + (size_t)i + f.stride[1] * (size_t)j + f.stride[2] * (size_t)k;
-        const row7 r = row7_at(&f, L, K, x, NULL, p);
-        x[p] = (float)(((double)b[p] + r.off) / (r.gsum + r.excess));
-      }
-  free(L);
-  return COH_SUCCESS;
-}
-
-coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
-  float *out = coh_ref_ptr(args[3]);
-  const finest f = finest_of(args, 4);
-  const int apply = args[10].v.i32;
-  const float *K = coh_ref_ptr(args[0]);
-  float *L = links_temp(&f, K);
-  if (!L) return COH_ERROR_OUT_OF_MEMORY;
-  for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
-    const row7 w = row7_at(&f, L, K, x, NULL, p);
-    const double ax = w.flux + w.excess * x[p];
-    out[p] = (float)(apply ? ax : (double)r[p] - ax);
+  for (int rhs = 0; rhs < m; rhs++) {
+    const float *b = (const float *)coh_ref_ptr(args[1]) + rhs * f.plane;
+    float *x = (float *)coh_ref_ptr(args[2]) + rhs * f.plane;
+    for (int k = 0; k < f.n[2]; k++)
+      for (int j = 0; j < f.n[1]; j++)
+        for (int i = (j + k + colour) & 1; i < f.n[0]; i += 2) {
+          const size_t p = f.pad + (size_t)i + f.stride[1] * (size_t)j + f.stride[2] * (size_t)k;
+          const row7 r = row7_at(&f, L, K, x, NULL, p);
+          x[p] = (float)(((double)b[p] + r.off) / (r.gsum + r.excess));
+        }
   }
   free(L);
   return COH_SUCCESS;
 }
 
-/* r = b - A x in double, x double (the twin of mg_residual7d, and of mg_residual7ff with x =
- * hi + lo). */
-static coh_status residual7_double(const coh_arg *args, const double *x) {
-  const float *b = coh_ref_ptr(args[1]);
-  float *r = coh_ref_ptr(args[3]);
+coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
   const finest f = finest_of(args, 4);
+  const int apply = args[10].v.i32, m = batch_of(range, f.n[2]);
+  const float *K = coh_ref_ptr(args[0]);
+  float *L = links_temp(&f, K);
+  if (!L) return COH_ERROR_OUT_OF_MEMORY;
+  for (int rhs = 0; rhs < m; rhs++) {
+    const float *r = (const float *)coh_ref_ptr(args[1]) + rhs * f.plane,
+                *x = (const float *)coh_ref_ptr(args[2]) + rhs * f.plane;
+    float *out = (float *)coh_ref_ptr(args[3]) + rhs * f.plane;
+    for (size_t p = f.pad; p < f.pad + f.stride[2] * (size_t)f.n[2]; p++) {
+      const row7 w = row7_at(&f, L, K, x, NULL, p);
+      const double ax = w.flux + w.excess * x[p];
+      out[p] = (float)(apply ? ax : (double)r[p] - ax);
+    }
+  }
+  free(L);
+  return COH_SUCCESS;
+}
+
+/* r = b - A x in double for right-hand side rhs, x its double iterate (the twin of mg_residual7d,
+ * and of mg_residual7ff with x = hi + lo). */
+static coh_status residual7_double(const coh_arg *args, int rhs, const double *x) {
+  const finest f = finest_of(args, 4);
+  const float *b = (const float *)coh_ref_ptr(args[1]) + rhs * f.plane;
+  float *r = (float *)coh_ref_ptr(args[3]) + rhs * f.plane;
   const float *K = coh_ref_ptr(args[0]);
   float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
@@ -215,25 +221,31 @@ static coh_status residual7_double(const coh_arg *args, const double *x) {
 }
 
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  return residual7_double(args, coh_ref_ptr(args[2]));
+  const finest f = finest_of(args, 4);
+  coh_status st = COH_SUCCESS;
+  for (int rhs = 0; rhs < batch_of(range, f.n[2]) && st == COH_SUCCESS; rhs++)
+    st = residual7_double(args, rhs, (const double *)coh_ref_ptr(args[2]) + rhs * f.plane);
+  return st;
 }
 
 coh_status coh_mg_residual7ff_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *x = coh_ref_ptr(args[2]);
   const finest f = finest_of(args, 4);
   double *xd = coh_malloc(f.plane * sizeof *xd, "the cpu-ref float-float iterate");
   if (!xd) return COH_ERROR_OUT_OF_MEMORY;
-  for (size_t q = 0; q < f.plane; q++)
-    xd[q] = (double)x[q] + (double)x[f.plane + q];
-  const coh_status st = residual7_double(args, xd);
+  coh_status st = COH_SUCCESS;
+  for (int rhs = 0; rhs < batch_of(range, f.n[2]) && st == COH_SUCCESS; rhs++) {
+    const float *x = (const float *)coh_ref_ptr(args[2]) + 2 * rhs * f.plane;
+    for (size_t q = 0; q < f.plane; q++)
+      xd[q] = (double)x[q] + (double)x[f.plane + q];
+    st = residual7_double(args, rhs, xd);
+  }
   free(xd);
   return st;
 }
 
 typedef struct transfer {
   int n[3], m[3], c[3];
+  size_t padf, padc, planef, planec; /* pads and padded sizes of the fine and coarse levels */
 } transfer;
 
 static transfer transfer_of(const coh_arg *args, int first) {
@@ -243,6 +255,10 @@ static transfer transfer_of(const coh_arg *args, int first) {
     t.m[a] = args[first + 3 + a].v.i32;
     t.c[a] = args[first + 6 + a].v.i32;
   }
+  t.padf = pad_of(t.n[0], t.n[1]);
+  t.padc = pad_of(t.m[0], t.m[1]);
+  t.planef = (size_t)t.n[0] * t.n[1] * t.n[2] + 2 * t.padf;
+  t.planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * t.padc;
   return t;
 }
 
@@ -258,66 +274,67 @@ static double weight_at(const coh_mg_weight *W, size_t i) {
 }
 
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *fine = coh_ref_ptr(args[0]);
   const coh_mg_weight *W = coh_ref_ptr(args[1]);
-  float *coarse = coh_ref_ptr(args[2]);
   const transfer t = transfer_of(args, 3);
-  const size_t padf = pad_of(t.n[0], t.n[1]), padc = pad_of(t.m[0], t.m[1]);
-  const size_t planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * padc;
-  size_t q = padc;
-  for (int K = 0; K < t.m[2]; K++)
-    for (int J = 0; J < t.m[1]; J++)
-      for (int I = 0; I < t.m[0]; I++, q++) {
-        const int v[3] = {coh_mg_fine_of_ref(I, t.n[0], t.c[0]),
-                          coh_mg_fine_of_ref(J, t.n[1], t.c[1]),
-                          coh_mg_fine_of_ref(K, t.n[2], t.c[2])};
-        double sum = 0.0;
-        for (int c = -1; c <= 1; c++)
-          for (int b = -1; b <= 1; b++)
-            for (int a = -1; a <= 1; a++) {
-              const double w = weight_at(W, (size_t)wt(a, b, c) * planec + q);
-              if (w == 0.0) continue; /* (the node may lie outside the grid) */
-              sum += w * fine[padf + (size_t)(v[0] + a) +
-                              (size_t)t.n[0] * ((size_t)(v[1] + b) + (size_t)t.n[1] * (v[2] + c))];
-            }
-        coarse[q] = (float)sum;
-      }
+  const size_t padf = t.padf, padc = t.padc, planec = t.planec, planef = t.planef;
+  for (int rhs = 0; rhs < batch_of(range, t.m[2]); rhs++) {
+    const float *fine = (const float *)coh_ref_ptr(args[0]) + rhs * planef;
+    float *coarse = (float *)coh_ref_ptr(args[2]) + rhs * planec;
+    size_t q = padc;
+    for (int K = 0; K < t.m[2]; K++)
+      for (int J = 0; J < t.m[1]; J++)
+        for (int I = 0; I < t.m[0]; I++, q++) {
+          const int v[3] = {coh_mg_fine_of_ref(I, t.n[0], t.c[0]),
+                            coh_mg_fine_of_ref(J, t.n[1], t.c[1]),
+                            coh_mg_fine_of_ref(K, t.n[2], t.c[2])};
+          double sum = 0.0;
+          for (int c = -1; c <= 1; c++)
+            for (int b = -1; b <= 1; b++)
+              for (int a = -1; a <= 1; a++) {
+                const double w = weight_at(W, (size_t)wt(a, b, c) * planec + q);
+                if (w == 0.0) continue; /* (the node may lie outside the grid) */
+                sum +=
+                    w * fine[padf + (size_t)(v[0] + a) +
+                             (size_t)t.n[0] * ((size_t)(v[1] + b) + (size_t)t.n[1] * (v[2] + c))];
+              }
+          coarse[q] = (float)sum;
+        }
+  }
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *coarse = coh_ref_ptr(args[0]);
   const coh_mg_weight *W = coh_ref_ptr(args[1]);
-  float *fine = coh_ref_ptr(args[2]);
   const transfer t = transfer_of(args, 3);
   const int add = args[12].v.i32;
-  const size_t padc = pad_of(t.m[0], t.m[1]);
-  const size_t planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * padc;
-  size_t p = pad_of(t.n[0], t.n[1]);
-  for (int k = 0; k < t.n[2]; k++)
-    for (int j = 0; j < t.n[1]; j++)
-      for (int i = 0; i < t.n[0]; i++, p++) {
-        int par[3][2], off[3][2];
-        const int idx[3] = {i, j, k};
-        for (int d = 0; d < 3; d++)
-          coh_mg_parents_ref(idx[d], t.n[d], t.c[d], &par[d][0], &par[d][1], &off[d][0],
-                             &off[d][1]);
-        double v = 0.0;
-        for (int c = 0; c < 2; c++)
-          for (int b = 0; b < 2; b++)
-            for (int a = 0; a < 2; a++) {
-              if ((a && par[0][1] == par[0][0]) || (b && par[1][1] == par[1][0]) ||
-                  (c && par[2][1] == par[2][0]))
-                continue;
-              const size_t q = padc + (size_t)par[0][a] +
-                               (size_t)t.m[0] * ((size_t)par[1][b] + (size_t)t.m[1] * par[2][c]);
-              v += weight_at(W, (size_t)wt(off[0][a], off[1][b], off[2][c]) * planec + q) *
-                   coarse[q];
-            }
-        fine[p] = (float)(add ? (double)fine[p] + v : v);
-      }
+  const size_t padf = t.padf, padc = t.padc, planec = t.planec, planef = t.planef;
+  for (int rhs = 0; rhs < batch_of(range, t.n[2]); rhs++) {
+    const float *coarse = (const float *)coh_ref_ptr(args[0]) + rhs * planec;
+    float *fine = (float *)coh_ref_ptr(args[2]) + rhs * planef;
+    size_t p = padf;
+    for (int k = 0; k < t.n[2]; k++)
+      for (int j = 0; j < t.n[1]; j++)
+        for (int i = 0; i < t.n[0]; i++, p++) {
+          int par[3][2], off[3][2];
+          const int idx[3] = {i, j, k};
+          for (int d = 0; d < 3; d++)
+            coh_mg_parents_ref(idx[d], t.n[d], t.c[d], &par[d][0], &par[d][1], &off[d][0],
+                               &off[d][1]);
+          double v = 0.0;
+          for (int c = 0; c < 2; c++)
+            for (int b = 0; b < 2; b++)
+              for (int a = 0; a < 2; a++) {
+                if ((a && par[0][1] == par[0][0]) || (b && par[1][1] == par[1][0]) ||
+                    (c && par[2][1] == par[2][0]))
+                  continue;
+                const size_t q = padc + (size_t)par[0][a] +
+                                 (size_t)t.m[0] * ((size_t)par[1][b] + (size_t)t.m[1] * par[2][c]);
+                v += weight_at(W, (size_t)wt(off[0][a], off[1][b], off[2][c]) * planec + q) *
+                     coarse[q];
+              }
+          fine[p] = (float)(add ? (double)fine[p] + v : v);
+        }
+  }
   return COH_SUCCESS;
 }
 
@@ -340,39 +357,43 @@ static void row27(const void *A, const float *x, int nx, int ny, int nz, size_t 
 }
 
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
   const void *A = coh_ref_ptr(args[0]);
-  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
-  float *y = coh_ref_ptr(args[3]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, colour = args[7].v.i32;
   const size_t pad = pad_of(nx, ny), plane = (size_t)nx * ny * nz + 2 * pad;
-  size_t p = pad;
-  for (int k = 0; k < nz; k++)
-    for (int j = 0; j < ny; j++)
-      for (int i = 0; i < nx; i++, p++) {
-        if (((i + j + k) & 1) != colour) {
-          y[p] = x[p];
-          continue;
+  for (int rhs = 0; rhs < batch_of(range, nz); rhs++) {
+    const float *r = (const float *)coh_ref_ptr(args[1]) + rhs * plane,
+                *x = (const float *)coh_ref_ptr(args[2]) + rhs * plane;
+    float *y = (float *)coh_ref_ptr(args[3]) + rhs * plane;
+    size_t p = pad;
+    for (int k = 0; k < nz; k++)
+      for (int j = 0; j < ny; j++)
+        for (int i = 0; i < nx; i++, p++) {
+          if (((i + j + k) & 1) != colour) {
+            y[p] = x[p];
+            continue;
+          }
+          double asum, ax;
+          row27(A, x, nx, ny, nz, p, &asum, &ax);
+          y[p] = (float)(((double)r[p] - ax) / (coh_mg_a27(A, plane, 13, p) - asum));
         }
-        double asum, ax;
-        row27(A, x, nx, ny, nz, p, &asum, &ax);
-        y[p] = (float)(((double)r[p] - ax) / (coh_mg_a27(A, plane, 13, p) - asum));
-      }
+  }
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
   const void *A = coh_ref_ptr(args[0]);
-  const float *r = coh_ref_ptr(args[1]), *x = coh_ref_ptr(args[2]);
-  float *out = coh_ref_ptr(args[3]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
   const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
-  for (size_t p = pad; p < pad + n; p++) {
-    double asum, ax;
-    row27(A, x, nx, ny, nz, p, &asum, &ax);
-    const double axp = coh_mg_a27(A, plane, 13, p) * x[p] + (ax - asum * x[p]);
-    out[p] = (float)(apply ? axp : (double)r[p] - axp);
+  for (int rhs = 0; rhs < batch_of(range, nz); rhs++) {
+    const float *r = (const float *)coh_ref_ptr(args[1]) + rhs * plane,
+                *x = (const float *)coh_ref_ptr(args[2]) + rhs * plane;
+    float *out = (float *)coh_ref_ptr(args[3]) + rhs * plane;
+    for (size_t p = pad; p < pad + n; p++) {
+      double asum, ax;
+      row27(A, x, nx, ny, nz, p, &asum, &ax);
+      const double axp = coh_mg_a27(A, plane, 13, p) * x[p] + (ax - asum * x[p]);
+      out[p] = (float)(apply ? axp : (double)r[p] - axp);
+    }
   }
   return COH_SUCCESS;
 }
@@ -387,11 +408,13 @@ coh_status coh_mg_fill_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_xpby_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *z = coh_ref_ptr(args[0]);
+  const float *z = coh_ref_ptr(args[0]), *betas = coh_ref_ptr(args[2]);
   float *p = coh_ref_ptr(args[1]);
-  const double beta = args[2].v.f32;
-  for (int q = 0; q < args[3].v.i32; q++)
+  const int n = args[3].v.i32, m = args[4].v.i32;
+  for (int q = 0; q < n * m; q++) {
+    const double beta = betas[q / n];
     p[q] = beta == 0.0 ? z[q] : (float)((double)z[q] + beta * (double)p[q]);
+  }
   return COH_SUCCESS;
 }
 
@@ -399,9 +422,10 @@ coh_status coh_mg_axpy_d_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
   const float *p = coh_ref_ptr(args[0]);
   double *x = coh_ref_ptr(args[1]);
-  const double alpha = args[2].v.f64;
-  for (int q = 0; q < args[3].v.i32; q++)
-    x[q] += alpha * (double)p[q];
+  const double *alpha = coh_ref_ptr(args[2]);
+  const int n = args[3].v.i32, m = args[4].v.i32;
+  for (int q = 0; q < n * m; q++)
+    x[q] += alpha[q / n] * (double)p[q];
   return COH_SUCCESS;
 }
 
@@ -422,23 +446,25 @@ static double dot_partial(const float *x, const float *y, int n, int g, int G) {
 coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range) {
   const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
   double *partial = coh_ref_ptr(args[2]);
-  const int G = (int)range->global[0];
-  for (int g = 0; g < G; g++)
-    partial[g] = dot_partial(x, y, args[3].v.i32, g, G);
+  const int G = (int)range->global[0], n = args[3].v.i32;
+  for (int rhs = 0; rhs < (int)range->global[1]; rhs++)
+    for (int g = 0; g < G; g++)
+      partial[rhs * G + g] = dot_partial(x + (size_t)rhs * n, y + (size_t)rhs * n, n, g, G);
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
   const double *inv = coh_ref_ptr(args[0]);
-  const float *r = coh_ref_ptr(args[1]);
-  float *x = coh_ref_ptr(args[2]);
   const int n = args[3].v.i32, pad = args[4].v.i32;
-  for (int row = 0; row < n; row++) {
-    double s = 0.0;
-    for (int q = 0; q < n; q++)
-      s += inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
-    x[pad + row] = (float)s;
+  for (int rhs = 0; rhs < (int)range->global[1]; rhs++) {
+    const float *r = (const float *)coh_ref_ptr(args[1]) + (size_t)rhs * (n + 2 * pad);
+    float *x = (float *)coh_ref_ptr(args[2]) + (size_t)rhs * (n + 2 * pad);
+    for (int row = 0; row < n; row++) {
+      double s = 0.0;
+      for (int q = 0; q < n; q++)
+        s += inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
+      x[pad + row] = (float)s;
+    }
   }
   return COH_SUCCESS;
 }
@@ -484,12 +510,16 @@ static void split_ff(double v, float *hi, float *lo) {
 
 coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *p = coh_ref_ptr(args[0]);
+  const float *p = coh_ref_ptr(args[0]), *alpha = coh_ref_ptr(args[2]);
   float *x = coh_ref_ptr(args[1]);
-  const double alpha = (double)args[2].v.f32 + (double)args[3].v.f32;
-  const int n = args[4].v.i32;
-  for (int q = 0; q < n; q++)
-    split_ff((double)x[q] + (double)x[n + q] + alpha * (double)p[q], &x[q], &x[n + q]);
+  const int n = args[3].v.i32, m = args[4].v.i32;
+  for (int rhs = 0; rhs < m; rhs++) {
+    const double a = (double)alpha[2 * rhs] + (double)alpha[2 * rhs + 1];
+    float *xr = x + 2 * (size_t)rhs * n;
+    const float *pr = p + (size_t)rhs * n;
+    for (int q = 0; q < n; q++)
+      split_ff((double)xr[q] + (double)xr[n + q] + a * (double)pr[q], &xr[q], &xr[n + q]);
+  }
   return COH_SUCCESS;
 }
 
@@ -497,22 +527,28 @@ coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range) {
 coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range) {
   const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
   float *partial = coh_ref_ptr(args[2]);
-  const int G = (int)range->global[0];
-  for (int g = 0; g < G; g++)
-    split_ff(dot_partial(x, y, args[3].v.i32, g, G), &partial[2 * g], &partial[2 * g + 1]);
+  const int G = (int)range->global[0], n = args[3].v.i32;
+  for (int rhs = 0; rhs < (int)range->global[1]; rhs++)
+    for (int g = 0; g < G; g++) {
+      const int at = rhs * G + g;
+      split_ff(dot_partial(x + (size_t)rhs * n, y + (size_t)rhs * n, n, g, G), &partial[2 * at],
+               &partial[2 * at + 1]);
+    }
   return COH_SUCCESS;
 }
 
 coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
-  const float *inv = coh_ref_ptr(args[0]), *r = coh_ref_ptr(args[1]);
-  float *x = coh_ref_ptr(args[2]);
+  const float *inv = coh_ref_ptr(args[0]);
   const int n = args[3].v.i32, pad = args[4].v.i32;
-  for (int row = 0; row < n; row++) {
-    double s = 0.0;
-    for (int q = 0; q < n; q++)
-      s += (double)inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
-    x[pad + row] = (float)s;
+  for (int rhs = 0; rhs < (int)range->global[1]; rhs++) {
+    const float *r = (const float *)coh_ref_ptr(args[1]) + (size_t)rhs * (n + 2 * pad);
+    float *x = (float *)coh_ref_ptr(args[2]) + (size_t)rhs * (n + 2 * pad);
+    for (int row = 0; row < n; row++) {
+      double s = 0.0;
+      for (int q = 0; q < n; q++)
+        s += (double)inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
+      x[pad + row] = (float)s;
+    }
   }
   return COH_SUCCESS;
 }

@@ -87,23 +87,23 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
       .nx = 3, .ny = 3, .nz = 3, .hx = 1, .hy = 1, .hz = 1, .inv_2c = 1};
   COH_TRY(st, coh_mg_excess(ctx, wide, &p, s[1]));
   COH_TRY(st, coh_mg_links(ctx, &p, s[1], s[0]));
-  COH_TRY(st, coh_mg_smooth7(ctx, &p, s[1], f[0], f[1], 0));
-  COH_TRY(st, coh_mg_residual7f(ctx, &p, s[1], f[0], f[1], f[2], 0));
-  COH_TRY(st, coh_mg_residual7w(ctx, wide, &p, s[1], f[0], d, f[2]));
+  COH_TRY(st, coh_mg_smooth7(ctx, &p, s[1], f[0], f[1], 0, 1));
+  COH_TRY(st, coh_mg_residual7f(ctx, &p, s[1], f[0], f[1], f[2], 0, 1));
+  COH_TRY(st, coh_mg_residual7w(ctx, wide, &p, s[1], f[0], d, f[2], 1));
   COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[0], w, 1));
   COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[1], w, 0));
-  COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1]));
-  COH_TRY(st, coh_mg_prolong(ctx, &three, &two, w, f[1], f[0], 0));
-  COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0));
-  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 0));
+  COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1], 1));
+  COH_TRY(st, coh_mg_prolong(ctx, &three, &two, w, f[1], f[0], 0, 1));
+  COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0, 1));
+  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 0, 1));
   COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], w, f[3], s[1]));
   COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], w, f[3], s[1]));
-  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 1));
+  COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 1, 1));
   COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
-  COH_TRY(st, coh_mg_xpby(ctx, len, f[0], 0.0, f[1]));
-  COH_TRY(st, coh_mg_axpy_w(ctx, wide, len, 0.0, f[0], d));
-  COH_TRY(st, coh_mg_coarsest(ctx, wide, &two, d, f[0], f[1]));
-  COH_TRY(st, coh_mg_dot(ctx, wide, len, f[0], f[1], part, &dot));
+  COH_TRY(st, coh_mg_xpby(ctx, len, f[0], f[3], f[1], 1)); /* f[3] is zero: beta, alpha 0 */
+  COH_TRY(st, coh_mg_axpy_w(ctx, wide, len, f[3], f[0], d, 1));
+  COH_TRY(st, coh_mg_coarsest(ctx, wide, &two, d, f[0], f[1], 1));
+  COH_TRY(st, coh_mg_dot(ctx, wide, len, f[0], f[1], part, &dot, 1));
   COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], f[3], 0, 0));
   COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], d, 1, 0));
   COH_TRY(st, coh_mg_unpack(ctx, wide, &two, d, f[2]));
@@ -210,15 +210,15 @@ static coh_status setup_channel(coh_diffusion_plan *plan, int c, const float *ka
     COH_TRY(st, coh_mg_interp(plan->ctx, fine, coarse, l == 1 ? links : ch->stencil[l - 1],
                               ch->weights[l], l == 1));
     COH_TRY(st, upload_ones(plan, l, plan->x[l]));
-    COH_TRY(st, coh_mg_prolong(plan->ctx, fine, coarse, ch->weights[l], plan->x[l], plan->e, 0));
+    COH_TRY(st, coh_mg_prolong(plan->ctx, fine, coarse, ch->weights[l], plan->x[l], plan->e, 0, 1));
     if (l == 1) {
       COH_TRY(st, coh_mg_residual7f(plan->ctx, &plan->params, ch->stencil[0], plan->e, plan->e,
-                                    plan->r, 1));
+                                    plan->r, 1, 1));
       COH_TRY(st,
               coh_mg_rap7(plan->ctx, fine, coarse, links, ch->weights[1], plan->r, ch->stencil[1]));
     } else {
-      COH_TRY(st,
-              coh_mg_residual27(plan->ctx, fine, ch->stencil[l - 1], plan->e, plan->e, plan->r, 1));
+      COH_TRY(st, coh_mg_residual27(plan->ctx, fine, ch->stencil[l - 1], plan->e, plan->e, plan->r,
+                                    1, 1));
       COH_TRY(st, coh_mg_rap27(plan->ctx, fine, coarse, ch->stencil[l - 1], ch->weights[l], plan->r,
                                ch->stencil[l]));
     }
@@ -232,9 +232,10 @@ cleanup:
   return st;
 }
 
+/* The work buffers, each for plan->batch right-hand sides. */
 static coh_status allocate_work(coh_diffusion_plan *plan) {
   coh_status st = COH_SUCCESS;
-  const size_t n0 = coh_mg_padded(&plan->level[0]);
+  const size_t B = (size_t)plan->batch, n0 = coh_mg_padded(&plan->level[0]) * B;
   /* phi's pads must be zero: the buffer form of the solve writes only its volume (a double is
    * two zero floats). */
   COH_TRY(st, zeroed(plan, 2 * n0, &plan->phi));
@@ -242,10 +243,12 @@ static coh_status allocate_work(coh_diffusion_plan *plan) {
   COH_TRY(st, zeroed(plan, n0, &plan->r));
   COH_TRY(st, zeroed(plan, n0, &plan->e));
   for (int l = 1; l < plan->levels; l++) {
-    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]), &plan->x[l]));
-    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]), &plan->rhs[l]));
+    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]) * B, &plan->x[l]));
+    COH_TRY(st, zeroed(plan, coh_mg_padded(&plan->level[l]) * B, &plan->rhs[l]));
   }
-  COH_TRY(st, coh_mg_plan_buffer(plan, COH_MG_DOT_ITEMS * sizeof(double), &plan->partials));
+  COH_TRY(st, coh_mg_plan_buffer(plan, COH_MG_DOT_ITEMS * B * sizeof(double), &plan->partials));
+  COH_TRY(st, coh_mg_plan_buffer(plan, B * sizeof(double), &plan->alpha));
+  COH_TRY(st, coh_mg_plan_buffer(plan, B * sizeof(float), &plan->beta));
 cleanup:
   return st;
 }
@@ -254,6 +257,7 @@ coh_diffusion_plan_options coh_diffusion_plan_defaults(void) {
   coh_diffusion_plan_options o;
   memset(&o, 0, sizeof o);
   o.precision = COH_DIFFUSION_PRECISION_AUTO;
+  o.batch = 1;
   return o;
 }
 
@@ -311,6 +315,14 @@ coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, do
                     "with 32-bit ints)",
                     grid->nx, grid->ny, grid->nz);
   COH_TRY(st, resolve_precision(ctx, opt.precision, &wide));
+  if (opt.batch < 1 || opt.batch > COH_MG_MAX_BATCH)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan: batch = %d: must be 1..%d",
+                    opt.batch, COH_MG_MAX_BATCH);
+  if (coh_grid_nodes(grid) * (size_t)opt.batch > (size_t)INT32_MAX / 4)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion plan: grid %dx%dx%d times a batch of %d is more than 2^29 values "
+                    "(the kernels index with 32-bit ints)",
+                    grid->nx, grid->ny, grid->nz, opt.batch);
   COH_TRY(st, check_material(grid, channels, kappa, mu));
 
   plan = coh_calloc(1, sizeof *plan, "a diffusion plan");
@@ -320,6 +332,7 @@ coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, do
   plan->C = C;
   plan->params = params;
   plan->wide = wide;
+  plan->batch = opt.batch;
   plan->channels = channels;
   build_levels(plan);
 
@@ -369,7 +382,8 @@ void coh_diffusion_plan_destroy(coh_diffusion_plan **pplan) {
       coh_buffer_destroy(&ch->weights[l]);
     }
   }
-  coh_buffer *const work[] = {plan->phi, plan->b, plan->r, plan->e, plan->p, plan->partials};
+  coh_buffer *const work[] = {plan->phi, plan->b,        plan->r,     plan->e,
+                              plan->p,   plan->partials, plan->alpha, plan->beta};
   for (size_t i = 0; i < sizeof work / sizeof work[0]; i++) {
     coh_buffer *b = work[i];
     coh_buffer_destroy(&b);
@@ -399,6 +413,7 @@ coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
   info->bytes_per_unknown =
       (double)plan->device_bytes / ((double)coh_grid_nodes(&plan->grid) * plan->channels);
   info->precision = plan->wide;
+  info->batch = plan->batch;
   return COH_SUCCESS;
 }
 

@@ -20,6 +20,7 @@ typedef struct cycle_ctx {
   coh_mg_channel *ch;
   int pre, post;
   int symmetric; /* post-smoothing in reverse colour order (PCG) */
+  int m;         /* right-hand sides in this batch: every op runs on all m in one launch */
   /* Scratch for the coarse levels (a residual, the smoother's ping-pong): a finest-level float
    * buffer that is free while they run, e for the V-cycles (it is overwritten by the coarse
    * correction afterwards), r for PCG (recomputed after the coarse correction). */
@@ -35,7 +36,7 @@ static coh_status smooth27_sweeps(const cycle_ctx *cc, int l, int sweeps, int re
     for (int c = 0; c < 2; c++) {
       coh_status st = coh_mg_smooth27rb(pl->ctx, &pl->level[l], cc->ch->stencil[l], pl->rhs[l],
                                         c ? cc->scratch : pl->x[l], c ? pl->x[l] : cc->scratch,
-                                        reverse ? 1 - c : c);
+                                        reverse ? 1 - c : c, cc->m);
       if (st != COH_SUCCESS) return st;
     }
   return COH_SUCCESS;
@@ -45,25 +46,25 @@ static coh_status smooth27_sweeps(const cycle_ctx *cc, int l, int sweeps, int re
 static coh_status coarse_cycle(const cycle_ctx *cc, int l, int zero_guess) {
   coh_diffusion_plan *pl = cc->plan;
   coh_ctx *ctx = pl->ctx;
-  const int L = pl->levels - 1;
+  const int L = pl->levels - 1, m = cc->m;
   coh_status st = COH_SUCCESS;
   if (l == L)
-    return coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]);
+    return coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L], m);
   const int from_zero = zero_guess && cc->pre == 0;
   if (from_zero) {
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
-                                pl->rhs[l + 1]));
+                                pl->rhs[l + 1], m));
   } else {
-    if (zero_guess) COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[l]), pl->x[l]));
+    if (zero_guess) COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[l]) * m, pl->x[l]));
     COH_TRY(st, smooth27_sweeps(cc, l, cc->pre, 0));
     COH_TRY(st, coh_mg_residual27(ctx, &pl->level[l], cc->ch->stencil[l], pl->rhs[l], pl->x[l],
-                                  cc->scratch, 0));
+                                  cc->scratch, 0, m));
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), cc->scratch,
-                                pl->rhs[l + 1]));
+                                pl->rhs[l + 1], m));
   }
   COH_TRY(st, coarse_cycle(cc, l + 1, 1));
   COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->x[l + 1],
-                             pl->x[l], !from_zero));
+                             pl->x[l], !from_zero, m));
   COH_TRY(st, smooth27_sweeps(cc, l, cc->post, cc->symmetric));
 cleanup:
   return st;
@@ -75,37 +76,39 @@ static coh_status smooth7_sweeps(const cycle_ctx *cc, coh_buffer *b, coh_buffer 
   coh_diffusion_plan *pl = cc->plan;
   for (int s = 0; s < sweeps; s++)
     for (int c = 0; c < 2; c++) {
-      coh_status st =
-          coh_mg_smooth7(pl->ctx, &pl->params, cc->ch->stencil[0], b, x, reverse ? 1 - c : c);
+      coh_status st = coh_mg_smooth7(pl->ctx, &pl->params, cc->ch->stencil[0], b, x,
+                                     reverse ? 1 - c : c, cc->m);
       if (st != COH_SUCCESS) return st;
     }
   return COH_SUCCESS;
 }
 
-/* One V-cycle of iterative refinement: plan->r holds b - A phi (from coh_mg_residual7d); the
- * float correction e of A e = r goes into phi. Pre-smoothing is folded into phi before the coarse
- * correction (r <- r - A e in place), so no second residual buffer is needed. */
+/* One V-cycle of iterative refinement: plan->r holds b - A phi (from coh_mg_residual7w); the
+ * float correction e of A e = r goes into phi, scaled per right-hand side by plan->alpha (1, or 0
+ * for those that have converged). Pre-smoothing is folded into phi before the coarse correction
+ * (r <- r - A e in place), so no second residual buffer is needed. */
 static coh_status fine_cycle(const cycle_ctx *cc) {
   coh_diffusion_plan *pl = cc->plan;
   coh_ctx *ctx = pl->ctx;
   coh_status st = COH_SUCCESS;
   const coh_mg_dims *l0 = &pl->level[0];
   const size_t n = coh_mg_padded(l0);
+  const int m = cc->m;
   if (pl->levels == 1) { /* the finest level is the coarsest: phi += A^-1 r */
-    COH_TRY(st, coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e));
-    return coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi);
+    COH_TRY(st, coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e, m));
+    return coh_mg_axpy_w(ctx, pl->wide, n, pl->alpha, pl->e, pl->phi, m);
   }
   if (cc->pre > 0) {
-    COH_TRY(st, coh_mg_fill(ctx, n, pl->e));
+    COH_TRY(st, coh_mg_fill(ctx, n * m, pl->e));
     COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
-    COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
-    COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi));
+    COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0, m));
+    COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, pl->alpha, pl->e, pl->phi, m));
   }
-  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
+  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1], m));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
-  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 0));
+  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 0, m));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
-  COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, 1.0, pl->e, pl->phi));
+  COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, pl->alpha, pl->e, pl->phi, m));
 cleanup:
   return st;
 }
@@ -119,18 +122,19 @@ static coh_status precondition(const cycle_ctx *cc) {
   coh_ctx *ctx = pl->ctx;
   coh_status st = COH_SUCCESS;
   const coh_mg_dims *l0 = &pl->level[0];
-  if (pl->levels == 1) return coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e);
-  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0), pl->e));
+  const int m = cc->m;
+  if (pl->levels == 1) return coh_mg_coarsest(ctx, pl->wide, l0, cc->ch->inverse, pl->r, pl->e, m);
+  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(l0) * m, pl->e));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->pre, 0));
-  COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0));
-  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1]));
+  COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->r, pl->e, pl->r, 0, m));
+  COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1], m));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
   /* The coarse levels' scratch used the start of r (level 1 is the largest): zero it, so that
    * r's pads are zero again for the dot products over whole buffers. */
-  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]), pl->r));
-  COH_TRY(st,
-          coh_mg_residual7w(ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r));
-  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1));
+  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]) * m, pl->r));
+  COH_TRY(st, coh_mg_residual7w(ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b, pl->phi,
+                                pl->r, m));
+  COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 1, m));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
 cleanup:
   return st;
@@ -138,42 +142,50 @@ cleanup:
 
 /* The full-multigrid start from phi = 0: b restricted to every level, the coarsest solved
  * exactly, then on each finer level the interpolated coarse solution improved by one V-cycle;
- * phi = P x_1. */
+ * phi = P x_1 (plan->alpha holds ones). */
 static coh_status fmg_start(const cycle_ctx *cc) {
   coh_diffusion_plan *pl = cc->plan;
   coh_ctx *ctx = pl->ctx;
-  const int L = pl->levels - 1;
+  const int L = pl->levels - 1, m = cc->m;
   coh_status st = COH_SUCCESS;
   if (L == 0) return COH_SUCCESS; /* one level: the first cycle is the exact solve */
-  COH_TRY(st, coh_mg_restrict(ctx, &pl->level[0], &pl->level[1], W(1), pl->b, pl->rhs[1]));
+  COH_TRY(st, coh_mg_restrict(ctx, &pl->level[0], &pl->level[1], W(1), pl->b, pl->rhs[1], m));
   for (int l = 1; l < L; l++)
     COH_TRY(st, coh_mg_restrict(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->rhs[l],
-                                pl->rhs[l + 1]));
-  COH_TRY(st, coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L]));
+                                pl->rhs[l + 1], m));
+  COH_TRY(st,
+          coh_mg_coarsest(ctx, pl->wide, &pl->level[L], cc->ch->inverse, pl->rhs[L], pl->x[L], m));
   for (int l = L - 1; l >= 1; l--) {
     COH_TRY(st, coh_mg_prolong(ctx, &pl->level[l], &pl->level[l + 1], W(l + 1), pl->x[l + 1],
-                               pl->x[l], 0));
+                               pl->x[l], 0, m));
     COH_TRY(st, coarse_cycle(cc, l, 0));
   }
-  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], W(1), pl->x[1], pl->e, 0));
-  COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, coh_mg_padded(&pl->level[0]), 1.0, pl->e, pl->phi));
+  COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], W(1), pl->x[1], pl->e, 0, m));
+  COH_TRY(st,
+          coh_mg_axpy_w(ctx, pl->wide, coh_mg_padded(&pl->level[0]), pl->alpha, pl->e, pl->phi, m));
 cleanup:
   return st;
 }
 
-/* r = b - A phi in double and its relative norm. */
-static coh_status true_residual(const cycle_ctx *cc, double bnorm, double *rel) {
+/* r = b - A phi in the wide precision and each right-hand side's relative norm (0 where b is 0). */
+static coh_status true_residual(const cycle_ctx *cc, const double *bnorm, const int *active,
+                                double *rel) {
   coh_diffusion_plan *pl = cc->plan;
   const coh_mg_dims *l0 = &pl->level[0];
-  double rr = 0.0;
-  coh_status st =
-      coh_mg_residual7w(pl->ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b, pl->phi, pl->r);
+  double rr[COH_MG_MAX_BATCH];
+  coh_status st = coh_mg_residual7w(pl->ctx, pl->wide, &pl->params, cc->ch->stencil[0], pl->b,
+                                    pl->phi, pl->r, cc->m);
   if (st == COH_SUCCESS)
-    st = coh_mg_dot(pl->ctx, pl->wide, coh_mg_padded(l0), pl->r, pl->r, pl->partials, &rr);
+    st = coh_mg_dot(pl->ctx, pl->wide, coh_mg_padded(l0), pl->r, pl->r, pl->partials, rr, cc->m);
   if (st != COH_SUCCESS) return st;
-  *rel = sqrt(rr) / bnorm;
-  if (!isfinite(*rel))
-    return coh_fail(COH_ERROR_INTERNAL, "diffusion solve: the residual is %g (diverged)", *rel);
+  for (int i = 0; i < cc->m; i++) {
+    rel[i] = bnorm[i] > 0.0 ? sqrt(rr[i]) / bnorm[i] : 0.0;
+    if (active[i] && !isfinite(rel[i]))
+      return coh_fail(COH_ERROR_INTERNAL,
+                      "diffusion solve: the residual of right-hand side %d of the batch is %g "
+                      "(diverged)",
+                      i, rel[i]);
+  }
   return COH_SUCCESS;
 }
 
@@ -184,55 +196,109 @@ static void record(coh_diffusion_report *rep, double rel) {
 
 /* PCG's search direction p (A p goes into r, which is recomputed every iteration). */
 static coh_status pcg_buffers(coh_diffusion_plan *pl) {
-  const size_t count = coh_mg_padded(&pl->level[0]);
+  const size_t count = coh_mg_padded(&pl->level[0]) * (size_t)pl->batch;
   coh_status st = COH_SUCCESS;
   if (!pl->p && (st = coh_mg_plan_buffer(pl, count * sizeof(float), &pl->p)) == COH_SUCCESS)
     st = coh_mg_fill(pl->ctx, count, pl->p);
   return st;
 }
 
-static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options *o, double bnorm,
-                          coh_diffusion_report *rep) {
+/* Uploads plan->alpha: `value` for the active right-hand sides, 0 for the others. */
+static coh_status masked_alpha(const cycle_ctx *cc, const double *value, const int *active) {
+  double a[COH_MG_MAX_BATCH];
+  for (int i = 0; i < cc->m; i++)
+    a[i] = active[i] ? value[i] : 0.0;
+  return coh_mg_scalars(cc->plan->ctx, cc->plan->wide, a, cc->m, cc->plan->alpha);
+}
+
+/* Cycles on the batch (plan->b and the initial phi staged) until every right-hand side with b != 0
+ * reaches tol or max_cycles pass; a right-hand side stops where it converges (its phi is frozen by
+ * a zero step) and its report counts its own cycles. bnorm: ||b|| of each. */
+static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options *o,
+                          const double *bnorm, coh_diffusion_report *rep) {
   coh_diffusion_plan *pl = cc->plan;
   coh_ctx *ctx = pl->ctx;
   const coh_mg_dims *l0 = &pl->level[0];
   const size_t n = coh_mg_padded(l0);
+  const int m = cc->m;
   coh_status st = COH_SUCCESS;
-  double rel = 0.0, rz_old = 0.0;
-  if (o->solver == COH_DIFFUSION_FMG && !o->warm_start) COH_TRY(st, fmg_start(cc));
-  COH_TRY(st, true_residual(cc, bnorm, &rel));
-  record(rep, rel);
+  double rel[COH_MG_MAX_BATCH], rz_old[COH_MG_MAX_BATCH], ones[COH_MG_MAX_BATCH];
+  int active[COH_MG_MAX_BATCH], any = 0, cycles = 0;
+  for (int i = 0; i < m; i++) {
+    ones[i] = 1.0;
+    active[i] = bnorm[i] > 0.0;
+    rz_old[i] = 1.0;
+  }
+  if (o->solver == COH_DIFFUSION_FMG && !o->warm_start) {
+    COH_TRY(st, masked_alpha(cc, ones, active));
+    COH_TRY(st, fmg_start(cc));
+  }
+  COH_TRY(st, true_residual(cc, bnorm, active, rel));
+  for (int i = 0; i < m; i++) {
+    record(&rep[i], rel[i]);
+    active[i] = active[i] && rel[i] > o->tol;
+    any |= active[i];
+  }
   size_t bytes = 0;
   const double t0 = coh_now_seconds();
   coh_mg_meter_start(&bytes);
-  while (rel > o->tol && rep->cycles < o->max_cycles) {
+  while (any && cycles < o->max_cycles) {
     if (o->solver != COH_DIFFUSION_PCG) {
+      COH_TRY(st, masked_alpha(cc, ones, active));
       COH_TRY(st, fine_cycle(cc));
     } else {
-      double rz = 0.0, pq = 0.0;
+      double rz[COH_MG_MAX_BATCH], pq[COH_MG_MAX_BATCH], beta[COH_MG_MAX_BATCH],
+          alpha[COH_MG_MAX_BATCH];
       COH_TRY(st, precondition(cc));
-      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->r, pl->e, pl->partials, &rz));
-      COH_TRY(st, coh_mg_xpby(ctx, n, pl->e, rep->cycles == 0 ? 0.0 : rz / rz_old, pl->p));
-      COH_TRY(st, coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1));
-      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->p, pl->r, pl->partials, &pq));
-      if (!(rz > 0.0 && pq > 0.0)) {
-        st = coh_fail(COH_ERROR_INTERNAL,
-                      "diffusion solve: PCG breakdown at iteration %d (r.z = %g, p.Ap = %g)",
-                      rep->cycles + 1, rz, pq);
-        goto cleanup;
+      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->r, pl->e, pl->partials, rz, m));
+      /* p = z where a right-hand side starts (or has stopped: its p stays finite) */
+      for (int i = 0; i < m; i++)
+        beta[i] = active[i] && rep[i].cycles > 0 ? rz[i] / rz_old[i] : 0.0;
+      COH_TRY(st, coh_mg_scalars_f(ctx, beta, m, pl->beta));
+      COH_TRY(st, coh_mg_xpby(ctx, n, pl->e, pl->beta, pl->p, m));
+      COH_TRY(st,
+              coh_mg_residual7f(ctx, &pl->params, cc->ch->stencil[0], pl->p, pl->p, pl->r, 1, m));
+      COH_TRY(st, coh_mg_dot(ctx, pl->wide, n, pl->p, pl->r, pl->partials, pq, m));
+      for (int i = 0; i < m; i++) {
+        if (active[i] && !(rz[i] > 0.0 && pq[i] > 0.0)) {
+          st = coh_fail(COH_ERROR_INTERNAL,
+                        "diffusion solve: PCG breakdown at iteration %d of right-hand side %d of "
+                        "the batch (r.z = %g, p.Ap = %g)",
+                        rep[i].cycles + 1, i, rz[i], pq[i]);
+          goto cleanup;
+        }
+        alpha[i] = active[i] ? rz[i] / pq[i] : 0.0;
+        if (active[i]) rz_old[i] = rz[i];
       }
-      COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, rz / pq, pl->p, pl->phi));
-      rz_old = rz;
+      COH_TRY(st, masked_alpha(cc, alpha, active));
+      COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, pl->alpha, pl->p, pl->phi, m));
     }
-    COH_TRY(st, true_residual(cc, bnorm, &rel));
-    rep->cycles++;
-    record(rep, rel);
+    COH_TRY(st, true_residual(cc, bnorm, active, rel));
+    cycles++;
+    any = 0;
+    for (int i = 0; i < m; i++) {
+      if (!active[i]) continue;
+      rep[i].cycles++;
+      record(&rep[i], rel[i]);
+      active[i] = rel[i] > o->tol;
+      any |= active[i];
+    }
   }
-  rep->cycle_seconds = coh_now_seconds() - t0;
-  if (rep->cycles) rep->bytes_per_cycle = (double)bytes / rep->cycles;
+  /* The batch's cycle time and traffic, shared evenly by its right-hand sides. */
+  for (int i = 0; i < m; i++) {
+    rep[i].cycle_seconds = (coh_now_seconds() - t0) / m;
+    if (cycles) rep[i].bytes_per_cycle = (double)bytes / cycles / m;
+  }
 cleanup:
   coh_mg_meter_stop();
   return st;
+}
+
+/* The report fields that follow from the history. */
+static void finish_report(coh_diffusion_report *rep, double tol) {
+  rep->converged = rep->residual <= tol;
+  if (rep->cycles > 0 && rep->residuals[0] > 0.0)
+    rep->convergence_factor = pow(rep->residual / rep->residuals[0], 1.0 / rep->cycles);
 }
 
 coh_diffusion_solve_options coh_diffusion_solve_defaults(void) {
@@ -275,27 +341,79 @@ static coh_status check_options(const coh_diffusion_solve_options *o, int *pre, 
   return COH_SUCCESS;
 }
 
-/* The host form's staging of the finest iterate: the volume part of `host` (padded doubles) to and
- * from plan->phi, through `ff` (2 padded floats: hi, then lo) in a float-float plan. */
-static coh_status phi_upload(coh_diffusion_plan *plan, const double *host, float *ff) {
-  const size_t padded = coh_mg_padded(&plan->level[0]);
+/* The host form's staging of the finest iterates of m right-hand sides: the volumes of `host` (m
+ * padded doubles) to and from plan->phi, through `ff` (per right-hand side 2 padded floats: hi,
+ * then lo) in a float-float plan. */
+static coh_status phi_upload(coh_diffusion_plan *plan, const double *host, float *ff, int m) {
+  const size_t padded = coh_mg_padded(&plan->level[0]), count = padded * (size_t)m;
   if (plan->wide != COH_DIFFUSION_FLOAT_FLOAT)
-    return coh_buffer_write(plan->ctx, plan->phi, 0, padded * sizeof *host, host);
-  for (size_t q = 0; q < padded; q++) {
-    ff[q] = (float)host[q];
-    ff[padded + q] = (float)(host[q] - (double)ff[q]);
-  }
-  return coh_buffer_write(plan->ctx, plan->phi, 0, 2 * padded * sizeof *ff, ff);
+    return coh_buffer_write(plan->ctx, plan->phi, 0, count * sizeof *host, host);
+  for (size_t i = 0; i < (size_t)m; i++)
+    for (size_t q = 0; q < padded; q++) {
+      const double v = host[i * padded + q];
+      float *block = ff + 2 * i * padded;
+      block[q] = (float)v;
+      block[padded + q] = (float)(v - (double)block[q]);
+    }
+  return coh_buffer_write(plan->ctx, plan->phi, 0, 2 * count * sizeof *ff, ff);
 }
 
-static coh_status phi_download(coh_diffusion_plan *plan, double *host, float *ff) {
-  const size_t n = coh_mg_nodes(&plan->level[0]), pad = (size_t)coh_mg_pad(&plan->level[0]),
-               padded = coh_mg_padded(&plan->level[0]);
+static coh_status phi_download(coh_diffusion_plan *plan, double *host, float *ff, int m) {
+  const size_t padded = coh_mg_padded(&plan->level[0]), count = padded * (size_t)m;
   if (plan->wide != COH_DIFFUSION_FLOAT_FLOAT)
-    return coh_buffer_read(plan->ctx, plan->phi, pad * sizeof *host, n * sizeof *host, host + pad);
-  coh_status st = coh_buffer_read(plan->ctx, plan->phi, 0, 2 * padded * sizeof *ff, ff);
-  for (size_t q = pad; st == COH_SUCCESS && q < pad + n; q++)
-    host[q] = (double)ff[q] + (double)ff[padded + q];
+    return coh_buffer_read(plan->ctx, plan->phi, 0, count * sizeof *host, host);
+  coh_status st = coh_buffer_read(plan->ctx, plan->phi, 0, 2 * count * sizeof *ff, ff);
+  for (size_t i = 0; st == COH_SUCCESS && i < (size_t)m; i++)
+    for (size_t q = 0; q < padded; q++)
+      host[i * padded + q] = (double)ff[2 * i * padded + q] + (double)ff[(2 * i + 1) * padded + q];
+  return st;
+}
+
+/* Right-hand sides first .. first + m - 1 of channel c (host form): checks and stages b and the
+ * initial phi, iterates the batch, writes phi and the reports. */
+static coh_status solve_batch(coh_diffusion_plan *plan, int c, int first, int m, const float *b,
+                              float *phi, const coh_diffusion_solve_options *o, int pre, int post,
+                              double *host, float *ff, coh_diffusion_report *reports) {
+  const size_t n = coh_grid_nodes(&plan->grid), pad = (size_t)coh_mg_pad(&plan->level[0]);
+  const size_t padded = coh_mg_padded(&plan->level[0]);
+  const double t0 = coh_now_seconds();
+  coh_diffusion_report rep[COH_MG_MAX_BATCH];
+  double bnorm[COH_MG_MAX_BATCH];
+  coh_status st = COH_SUCCESS;
+  memset(rep, 0, sizeof rep);
+  for (int i = 0; i < m; i++) {
+    const size_t off = ((size_t)(first + i) * plan->channels + c) * n;
+    double bb = 0.0;
+    rep[i].pre_smooth = pre;
+    rep[i].post_smooth = post;
+    for (size_t q = 0; q < n; q++) {
+      if (!isfinite(b[off + q]))
+        return coh_fail(COH_ERROR_BAD_INPUT,
+                        "diffusion solve: b of right-hand side %d, channel %d is %g at index %zu",
+                        first + i, c, (double)b[off + q], q);
+      bb += (double)b[off + q] * b[off + q];
+    }
+    bnorm[i] = sqrt(bb);
+    /* phi = 0 exactly where b is 0 */
+    for (size_t q = 0; q < n; q++)
+      host[i * padded + pad + q] = o->warm_start && bb > 0.0 ? (double)phi[off + q] : 0.0;
+    COH_TRY(st, coh_buffer_write(plan->ctx, plan->b, (i * padded + pad) * sizeof(float),
+                                 n * sizeof(float), b + off));
+  }
+  const int pcg = o->solver == COH_DIFFUSION_PCG;
+  const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, m, pcg ? plan->r : plan->e};
+  COH_TRY(st, phi_upload(plan, host, ff, m));
+  COH_TRY(st, iterate(&cc, o, bnorm, rep));
+  COH_TRY(st, phi_download(plan, host, ff, m));
+  for (int i = 0; i < m; i++) {
+    const size_t off = ((size_t)(first + i) * plan->channels + c) * n;
+    for (size_t q = 0; q < n; q++)
+      phi[off + q] = (float)host[i * padded + pad + q];
+    finish_report(&rep[i], o->tol);
+    rep[i].seconds = (coh_now_seconds() - t0) / m;
+    if (reports) reports[(size_t)(first + i) * plan->channels + c] = rep[i];
+  }
+cleanup:
   return st;
 }
 
@@ -317,8 +435,7 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   coh_status st = check_options(&o, &pre, &post);
   if (st != COH_SUCCESS) return st;
   if (o.solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
-  const size_t n = coh_grid_nodes(&plan->grid), pad = (size_t)coh_mg_pad(&plan->level[0]);
-  const size_t padded = coh_mg_padded(&plan->level[0]);
+  const size_t padded = coh_mg_padded(&plan->level[0]) * (size_t)plan->batch;
   double *host = coh_calloc(padded, sizeof *host, "the solve's double staging array");
   float *ff = plan->wide == COH_DIFFUSION_FLOAT_FLOAT
                   ? coh_calloc(2 * padded, sizeof *ff, "the solve's float-float staging array")
@@ -328,46 +445,11 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
     free(ff);
     return COH_ERROR_OUT_OF_MEMORY;
   }
-  for (int rhs = 0; rhs < count && st == COH_SUCCESS; rhs++)
-    for (int c = 0; c < plan->channels && st == COH_SUCCESS; c++) {
-      const size_t off = ((size_t)rhs * plan->channels + c) * n;
-      coh_diffusion_report rep;
-      memset(&rep, 0, sizeof rep);
-      rep.pre_smooth = pre;
-      rep.post_smooth = post;
-      const double t0 = coh_now_seconds();
-      double bb = 0.0;
-      for (size_t q = 0; q < n; q++) {
-        if (!isfinite(b[off + q])) {
-          st = coh_fail(COH_ERROR_BAD_INPUT,
-                        "diffusion solve: b of right-hand side %d, channel %d is %g at index %zu",
-                        rhs, c, (double)b[off + q], q);
-          break;
-        }
-        bb += (double)b[off + q] * b[off + q];
-        host[pad + q] = o.warm_start ? (double)phi[off + q] : 0.0;
-      }
-      if (st != COH_SUCCESS) break;
-      if (bb == 0.0) { /* phi = 0 exactly */
-        memset(phi + off, 0, n * sizeof *phi);
-        rep.converged = 1;
-        rep.history = 1;
-      } else {
-        const int pcg = o.solver == COH_DIFFUSION_PCG;
-        const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, pcg ? plan->r : plan->e};
-        st = coh_buffer_write(plan->ctx, plan->b, pad * sizeof(float), n * sizeof(float), b + off);
-        if (st == COH_SUCCESS) st = phi_upload(plan, host, ff);
-        if (st == COH_SUCCESS) st = iterate(&cc, &o, sqrt(bb), &rep);
-        if (st == COH_SUCCESS) st = phi_download(plan, host, ff);
-        if (st != COH_SUCCESS) break;
-        for (size_t q = 0; q < n; q++)
-          phi[off + q] = (float)host[pad + q];
-        rep.converged = rep.residual <= o.tol;
-        if (rep.cycles > 0 && rep.residuals[0] > 0.0)
-          rep.convergence_factor = pow(rep.residual / rep.residuals[0], 1.0 / rep.cycles);
-      }
-      rep.seconds = coh_now_seconds() - t0;
-      if (reports) reports[(size_t)rhs * plan->channels + c] = rep;
+  /* Channel by channel (each its own hierarchy), plan->batch right-hand sides per launch. */
+  for (int c = 0; c < plan->channels && st == COH_SUCCESS; c++)
+    for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
+      const int m = count - first < plan->batch ? count - first : plan->batch;
+      st = solve_batch(plan, c, first, m, b, phi, &o, pre, post, host, ff, reports);
     }
   free(host);
   free(ff);
@@ -422,18 +504,18 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
     COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, phi, plan->phi, 1, !o.warm_start));
   }
   COH_TRY(st, coh_mg_dot(plan->ctx, plan->wide, coh_mg_padded(l0), plan->b, plan->b, plan->partials,
-                         &bb));
+                         &bb, 1));
   if (!isfinite(bb)) {
     st = coh_fail(COH_ERROR_BAD_INPUT, "diffusion solve_buffers: b is not finite");
     goto cleanup;
   }
   if (bb > 0.0) {
     const int pcg = o.solver == COH_DIFFUSION_PCG;
-    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, pcg ? plan->r : plan->e};
-    COH_TRY(st, iterate(&cc, &o, sqrt(bb), &rep));
-    rep.converged = rep.residual <= o.tol;
-    if (rep.cycles > 0 && rep.residuals[0] > 0.0)
-      rep.convergence_factor = pow(rep.residual / rep.residuals[0], 1.0 / rep.cycles);
+    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg,
+                          1,    pcg ? plan->r : plan->e};
+    const double bnorm = sqrt(bb);
+    COH_TRY(st, iterate(&cc, &o, &bnorm, &rep));
+    finish_report(&rep, o.tol);
   } else { /* phi = 0 exactly */
     COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->phi, 1, 1));
     rep.converged = 1;

@@ -99,6 +99,11 @@ typedef enum coh_diffusion_precision {
 
 typedef struct coh_diffusion_plan_options {
   coh_diffusion_precision precision; /* default AUTO */
+  /* Right-hand sides solved together, in the same kernel launches (1..64, default 1): the work
+   * buffers hold this many (about 24 bytes per unknown each), the stencils and the hierarchy are
+   * read once for all of them. coh_diffusion_plan_solve takes its right-hand sides this many at
+   * a time; the buffer form solves one. */
+  int batch;
 } coh_diffusion_plan_options;
 COH_API coh_diffusion_plan_options coh_diffusion_plan_defaults(void);
 
@@ -134,6 +139,7 @@ typedef struct coh_diffusion_plan_info {
                              * temporary link planes, 16 bytes per node while it runs) */
   double bytes_per_unknown; /* device_bytes / (nodes * channels) */
   coh_diffusion_precision precision; /* the plan's: DOUBLE or FLOAT_FLOAT */
+  int batch;                         /* right-hand sides per launch */
 } coh_diffusion_plan_info;
 COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
                                                coh_diffusion_plan_info *info);
@@ -179,7 +185,9 @@ typedef struct coh_diffusion_report {
   int pre_smooth, post_smooth; /* the sweeps used on every level */
 } coh_diffusion_report;
 
-/* Solves `count` right-hand sides for every channel, one after another on the plan's hierarchy.
+/* Solves `count` right-hand sides for every channel, the plan's batch at a time (one after
+ * another with batch 1); each right-hand side stops at its own convergence and has its own report
+ * (seconds, cycle_seconds and bytes_per_cycle: its batch's, shared evenly).
  * b and phi hold count * channels volumes: right-hand side r of channel c at offset
  * (r * channels + c) * nodes. phi is the output (and the initial guess with warm_start).
  * reports (count * channels entries, same order) may be NULL. Not reaching tol within

@@ -740,6 +740,103 @@ static void test_float_float(coh_ctx *ctx) {
   free(light);
 }
 
+/* Batched right-hand sides (one kernel launch for several): the same phi bit for bit and the same
+ * cycles as solving them one at a time, on every solver and both precisions; a zero b in the
+ * batch gives phi = 0 in zero cycles; each right-hand side stops at its own convergence. */
+static void test_batch(coh_ctx *ctx) {
+  const coh_grid g = {23, 19, 13, 0.12, 0.12, 0.12};
+  const size_t n = coh_grid_nodes(&g), nf = (size_t)g.nx * g.ny;
+  enum { COUNT = 5 };
+  float *kappa = falloc(n), *mu = falloc(n), *b = falloc(COUNT * n), *p1 = falloc(COUNT * n),
+        *pb = falloc(COUNT * n), *light = falloc(nf);
+  random_material(&g, 91, kappa, mu);
+  /* spots of growing radius (different convergence), one zero right-hand side, a point source */
+  for (int r = 0; r < COUNT; r++) {
+    if (r == 2) continue;
+    CHECK_OK(coh_diffusion_light_spot(&g, 1.3, 1.1, 0.3 + 0.3 * r, light));
+    CHECK_OK(coh_diffusion_rhs_light(ctx, &g, C_GROENHUIS, COH_DIFFUSION_FRONT, light, b + r * n));
+  }
+  CHECK_OK(coh_diffusion_rhs_point(&g, 1.0, 1.0, 0.7, 1.0, b + 4 * n));
+  const coh_diffusion_precision precisions[2] = {COH_DIFFUSION_DOUBLE, COH_DIFFUSION_FLOAT_FLOAT};
+  for (int w = 0; w < 2; w++) {
+    coh_diffusion_plan *single = NULL, *batched = NULL;
+    coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+    po.precision = precisions[w];
+    CHECK_OK(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &single));
+    po.batch = 3; /* batches of 3 and 2 */
+    CHECK_OK(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &batched));
+    if (!single || !batched) {
+      coh_diffusion_plan_destroy(&single);
+      coh_diffusion_plan_destroy(&batched);
+      continue;
+    }
+    coh_diffusion_plan_info info;
+    CHECK_OK(coh_diffusion_plan_get_info(batched, &info));
+    CHECK(info.batch == 3, "batch %d", info.batch);
+    const coh_diffusion_solver solvers[3] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE,
+                                             COH_DIFFUSION_FMG};
+    for (int s = 0; s < 3; s++) {
+      coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+      o.solver = solvers[s];
+      o.tol = 1e-8;
+      coh_diffusion_report r1[COUNT], rb[COUNT];
+      CHECK_OK(coh_diffusion_plan_solve(single, COUNT, b, p1, &o, r1));
+      CHECK_OK(coh_diffusion_plan_solve(batched, COUNT, b, pb, &o, rb));
+      int same = !memcmp(p1, pb, COUNT * n * sizeof *p1), cycles_same = 1, spread = 0;
+      for (int r = 0; r < COUNT; r++) {
+        cycles_same &=
+            r1[r].cycles == rb[r].cycles && r1[r].residual == rb[r].residual && rb[r].converged;
+        spread |= rb[r].cycles != rb[0].cycles && r != 2;
+      }
+      printf("  batch of 3 (%s, %s): cycles", w ? "float-float" : "double",
+             s == 0   ? "PCG"
+             : s == 1 ? "V-cycle"
+                      : "FMG");
+      for (int r = 0; r < COUNT; r++)
+        printf(" %d", rb[r].cycles);
+      printf(", phi %s the single solves'\n", same ? "equals" : "DIFFERS FROM");
+      CHECK(same, "batched phi differs from single solves (%s, solver %d)",
+            w ? "float-float" : "double", s);
+      CHECK(cycles_same, "batched cycles or residuals differ (%s, solver %d)",
+            w ? "float-float" : "double", s);
+      CHECK(rb[2].cycles == 0 && rb[2].converged && pb[2 * n + 7] == 0.0f,
+            "zero b in a batch: %d cycles", rb[2].cycles);
+      /* the V-cycles of these right-hand sides converge after 7 and 8 cycles: the 7 stop while
+       * the others go on (PCG and FMG happen to take the same count for all) */
+      CHECK(spread || s != 1,
+            "every right-hand side took %d cycles: the test does not show each "
+            "stopping on its own",
+            rb[0].cycles);
+    }
+    /* warm start from the batched solution: no cycles */
+    coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+    o.tol = 1e-8;
+    o.warm_start = 1;
+    coh_diffusion_report rw[COUNT];
+    CHECK_OK(coh_diffusion_plan_solve(batched, COUNT, b, pb, &o, rw));
+    int warm_ok = 1;
+    for (int r = 0; r < COUNT; r++)
+      warm_ok &= rw[r].cycles <= 1 && rw[r].converged;
+    CHECK(warm_ok, "batched warm start took cycles");
+    coh_diffusion_plan_destroy(&single);
+    coh_diffusion_plan_destroy(&batched);
+  }
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  coh_diffusion_plan *bad = NULL;
+  po.batch = 0;
+  CHECK_FAILS_WITH(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &bad),
+                   COH_ERROR_INVALID_ARGUMENT);
+  po.batch = 65;
+  CHECK_FAILS_WITH(coh_diffusion_plan_create_with(ctx, &g, C_GROENHUIS, 1, kappa, mu, &po, &bad),
+                   COH_ERROR_INVALID_ARGUMENT);
+  free(kappa);
+  free(mu);
+  free(b);
+  free(p1);
+  free(pb);
+  free(light);
+}
+
 /* The buffer form: the same solution as the host form, warm start, refusals. */
 static void test_buffers(coh_ctx *ctx) {
   const coh_grid g = {27, 21, 11, 0.2, 0.2, 0.2};
@@ -910,6 +1007,7 @@ int main(void) {
   test_backends_agree(ctx);
   test_buffers(ctx);
   test_float_float(ctx);
+  test_batch(ctx);
   test_bad_input(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_solver");
