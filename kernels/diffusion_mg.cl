@@ -16,10 +16,11 @@
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;     \
   const int p = pad + i0 + sy * j + sz * k;                                                        \
   COH_MG_LINKS7                                                                                    \
-  const float8 off = g0 * COH_MG_LD(x, p - 1) + g1 * COH_MG_LD(x, p + 1) +                         \
-                     g2 * COH_MG_LD(x, p - sy) + g3 * COH_MG_LD(x, p + sy) +                       \
-                     g4 * COH_MG_LD(x, p - sz) + g5 * COH_MG_LD(x, p + sz);                        \
   const float8 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_LD(K, plane + p));
+/* sum_q g_pq x_q of the row (after COH_MG_ROW7). */
+#define COH_MG_OFF7(x)                                                                             \
+  (g0 * COH_MG_LD(x, p - 1) + g1 * COH_MG_LD(x, p + 1) + g2 * COH_MG_LD(x, p - sy) +               \
+   g3 * COH_MG_LD(x, p + sy) + g4 * COH_MG_LD(x, p - sz) + g5 * COH_MG_LD(x, p + sz))
 
 /* The 4 link planes of the finest level from K (the form the setup's interpolation weights,
  * Galerkin product and dense coarsest solve read, and coh_diffusion_plan_get_stencil exports): g
@@ -50,13 +51,11 @@ __kernel void coh_mg_links(__global const float *K, __global float *L, int nx, i
  * are written back unchanged (no work item updates them in this pass). Each lane's arithmetic is
  * that of COH_MG_LINKS7. */
 __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
-                             int nx, int ny, int nz, float hx, float hy, float hz, int colour) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
-  COH_MG_BATCH(k, rhs, nz)
+                             int nx, int ny, int nz, float hx, float hy, float hz, int colour,
+                             int m) {
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
-  b += rhs * plane;
-  x += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k, odd = (j + k + colour) & 1;
   const int8 i8 = COH_MG_LANES + i0;
   const int4 i4 = COH_MG_PICK(i8);
@@ -78,32 +77,32 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
                                  (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sz))));
   const float4 g2 = j > 0 ? gy.lo : zero, g3 = j < ny - 1 ? gy.hi : zero;
   const float4 g4 = k > 0 ? gz.lo : zero, g5 = k < nz - 1 ? gz.hi : zero;
-  const float4 off =
-      COH_MG_PICK(COH_MG_LD(x, p - 1)) * g0 + COH_MG_PICK(COH_MG_LD(x, p + 1)) * g1 +
-      COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 + COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
-      COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 + COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
   const float4 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(COH_MG_LD(K, plane + p)));
-  const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
-  const float8 old = COH_MG_LD(x, p);
-  const float8 out = odd ? (float8)(old.s0, v.s0, old.s2, v.s1, old.s4, v.s2, old.s6, v.s3)
-                         : (float8)(v.s0, old.s1, v.s1, old.s3, v.s2, old.s5, v.s3, old.s7);
-  coh_mg_store_row(x, p, i0, nx, out);
+  /* The links serve every right-hand side of the batch (their vectors one plane apart). */
+  for (int rhs = 0; rhs < m; rhs++, b += plane, x += plane) {
+    const float4 off =
+        COH_MG_PICK(COH_MG_LD(x, p - 1)) * g0 + COH_MG_PICK(COH_MG_LD(x, p + 1)) * g1 +
+        COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 + COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
+        COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 + COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
+    const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
+    const float8 old = COH_MG_LD(x, p);
+    const float8 out = odd ? (float8)(old.s0, v.s0, old.s2, v.s1, old.s4, v.s2, old.s6, v.s3)
+                           : (float8)(v.s0, old.s1, v.s1, old.s3, v.s2, old.s5, v.s3, old.s7);
+    coh_mg_store_row(x, p, i0, nx, out);
+  }
 }
 
 /* apply 0: out = r - A x; apply 1: out = A x (r not read). out may be r itself. */
 __kernel void coh_mg_residual7f(__global const float *K, __global const float *r,
                                 __global const float *x, __global float *out, int nx, int ny,
-                                int nz, float hx, float hy, float hz, int apply) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
-  COH_MG_BATCH(k, rhs, nz)
+                                int nz, float hx, float hy, float hz, int apply, int m) {
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
-  const int vol = nx * ny * nz + 2 * COH_MG_PAD(nx, ny);
-  r += rhs * vol;
-  x += rhs * vol;
-  out += rhs * vol;
   COH_MG_ROW7
-  const float8 ax = diag * COH_MG_LD(x, p) - off;
-  coh_mg_store_row(out, p, i0, nx, apply ? ax : COH_MG_LD(r, p) - ax);
+  for (int rhs = 0; rhs < m; rhs++, r += plane, x += plane, out += plane) {
+    const float8 ax = diag * COH_MG_LD(x, p) - COH_MG_OFF7(x);
+    coh_mg_store_row(out, p, i0, nx, apply ? ax : COH_MG_LD(r, p) - ax);
+  }
 }
 
 /* coarse = P^T fine for an x-coarsened level, 8 coarse x nodes per work item: the fine row from

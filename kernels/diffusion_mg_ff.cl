@@ -76,31 +76,29 @@ __kernel void coh_mg_excess_f(__global float *K, int nx, int ny, int nz, float h
  * float-float, then rounded to float. Range: (ceil(nx / 8), ny, nz), rounded up. */
 __kernel void coh_mg_residual7ff(__global const float *K, __global const float *b,
                                  __global const float *x, __global float *r, int nx, int ny, int nz,
-                                 float hx, float hy, float hz) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
-  COH_MG_BATCH(k, rhs, nz)
+                                 float hx, float hy, float hz, int m) {
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
-  b += rhs * plane;
-  x += rhs * 2 * plane;
-  r += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k;
   COH_MG_LINKS7
-  const coh_ff8 xp = coh_ff8_load(x, plane, p);
   const int offset[6] = {-1, 1, -sy, sy, -sz, sz};
-  const float8 g[6] = {g0, g1, g2, g3, g4, g5};
-  /* A x = e_p x_p + sum_q g_pq (x_p - x_q) */
-  coh_ff8 ax = coh_ff8_mul_f(xp, vload8(0, K + plane + p));
-  for (int q = 0; q < 6; q++) {
-    const coh_ff8 d = coh_ff8_add(xp, coh_ff8_neg(coh_ff8_load(x, plane, p + offset[q])));
-    ax = coh_ff8_add(ax, coh_ff8_mul_f(d, g[q]));
+  const float8 g[6] = {g0, g1, g2, g3, g4, g5}, e = vload8(0, K + plane + p);
+  /* The links serve every right-hand side of the batch (x: 2 planes each). */
+  for (int rhs = 0; rhs < m; rhs++, b += plane, x += 2 * plane, r += plane) {
+    const coh_ff8 xp = coh_ff8_load(x, plane, p);
+    /* A x = e_p x_p + sum_q g_pq (x_p - x_q) */
+    coh_ff8 ax = coh_ff8_mul_f(xp, e);
+    for (int q = 0; q < 6; q++) {
+      const coh_ff8 d = coh_ff8_add(xp, coh_ff8_neg(coh_ff8_load(x, plane, p + offset[q])));
+      ax = coh_ff8_add(ax, coh_ff8_mul_f(d, g[q]));
+    }
+    coh_ff8 bb;
+    bb.hi = vload8(0, b + p);
+    bb.lo = (float8)(0.0f);
+    const coh_ff8 res = coh_ff8_add(bb, coh_ff8_neg(ax));
+    coh_mg_store_row(r, p, i0, nx, res.hi + res.lo);
   }
-  coh_ff8 bb;
-  bb.hi = vload8(0, b + p);
-  bb.lo = (float8)(0.0f);
-  const coh_ff8 res = coh_ff8_add(bb, coh_ff8_neg(ax));
-  const float8 v = res.hi + res.lo;
-  coh_mg_store_row(r, p, i0, nx, v);
 }
 
 /* Scalar float-float helpers for the vector ops below. */

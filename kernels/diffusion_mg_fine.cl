@@ -35,25 +35,24 @@ __kernel void coh_mg_excess(__global float *K, int nx, int ny, int nz, float hx,
  * rounded up. */
 __kernel void coh_mg_residual7d(__global const float *K, __global const float *b,
                                 __global const double *x, __global float *r, int nx, int ny, int nz,
-                                float hx, float hy, float hz) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1);
-  COH_MG_BATCH(k, rhs, nz)
+                                float hx, float hy, float hz, int m) {
+  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
-  b += rhs * plane;
-  x += rhs * plane;
-  r += rhs * plane;
   const int p = pad + i0 + sy * j + sz * k;
   COH_MG_LINKS7
   const double8 d0 = convert_double8(g0), d1 = convert_double8(g1), d2 = convert_double8(g2),
                 d3 = convert_double8(g3), d4 = convert_double8(g4), d5 = convert_double8(g5);
-  const double8 xp = vload8(0, x + p);
-  const double8 flux = ((d0 * (xp - vload8(0, x + p - 1)) + d1 * (xp - vload8(0, x + p + 1))) +
-                        (d2 * (xp - vload8(0, x + p - sy)) + d3 * (xp - vload8(0, x + p + sy)))) +
-                       (d4 * (xp - vload8(0, x + p - sz)) + d5 * (xp - vload8(0, x + p + sz)));
-  const float8 v = convert_float8(convert_double8(vload8(0, b + p)) -
-                                  (flux + convert_double8(vload8(0, K + plane + p)) * xp));
-  coh_mg_store_row(r, p, i0, nx, v);
+  const double8 e = convert_double8(vload8(0, K + plane + p));
+  /* The links serve every right-hand side of the batch (their vectors one plane apart). */
+  for (int rhs = 0; rhs < m; rhs++, b += plane, x += plane, r += plane) {
+    const double8 xp = vload8(0, x + p);
+    const double8 flux = ((d0 * (xp - vload8(0, x + p - 1)) + d1 * (xp - vload8(0, x + p + 1))) +
+                          (d2 * (xp - vload8(0, x + p - sy)) + d3 * (xp - vload8(0, x + p + sy)))) +
+                         (d4 * (xp - vload8(0, x + p - sz)) + d5 * (xp - vload8(0, x + p + sz)));
+    coh_mg_store_row(r, p, i0, nx,
+                     convert_float8(convert_double8(vload8(0, b + p)) - (flux + e * xp)));
+  }
 }
 
 /* x += alpha[rhs] p (x double, p float) over m vectors of n values (whole padded buffers).

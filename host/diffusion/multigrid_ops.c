@@ -41,11 +41,11 @@ OP(excess_op, "diffusion.mg_excess", FINE, "coh_mg_excess", coh_mg_excess_ref, 1
    F, F);
 OP(links_op, "diffusion.mg_links", MG, "coh_mg_links", coh_mg_links_ref, 0, B, B, I, I, I, F, F, F);
 OP(smooth7_op, "diffusion.mg_smooth7", MG, "coh_mg_smooth7", coh_mg_smooth7_ref, 0, B, B, B, I, I,
-   I, F, F, F, I);
+   I, F, F, F, I, I);
 OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_residual7f_ref, 0, B,
-   B, B, B, I, I, I, F, F, F, I);
+   B, B, B, I, I, I, F, F, F, I, I);
 OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
-   B, B, B, I, I, I, F, F, F);
+   B, B, B, I, I, I, F, F, F, I);
 OP(interp7_op, "diffusion.mg_interp7", RAP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I, I,
    I, I, I, I, I, I);
 OP(interp27_op, "diffusion.mg_interp27", RAP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I, I,
@@ -80,7 +80,7 @@ OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_
 OP(excess_f_op, "diffusion.mg_excess_f", FF, "coh_mg_excess_f", coh_mg_excess_ref, 0, B, I, I, I, F,
    F, F, F);
 OP(residual7ff_op, "diffusion.mg_residual7ff", FF, "coh_mg_residual7ff", coh_mg_residual7ff_ref, 0,
-   B, B, B, B, I, I, I, F, F, F);
+   B, B, B, B, I, I, I, F, F, F, I);
 OP(axpy_ff_op, "diffusion.mg_axpy_ff", FF, "coh_mg_axpy_ff", coh_mg_axpy_ff_ref, 0, B, B, B, I, I);
 OP(dot_ff_op, "diffusion.mg_dot_ff", FF, "coh_mg_dot_ff", coh_mg_dot_ff_ref, 0, B, B, B, I);
 OP(coarsest_f_op, "diffusion.mg_coarsest_f", FF, "coh_mg_coarsest_f", coh_mg_coarsest_f_ref, 0, B,
@@ -170,18 +170,18 @@ coh_status coh_mg_links(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer 
 
 coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
                           coh_buffer *x, int colour, int m) {
-  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), FINEST(d),
-                          COH_ARG_INT(colour)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b),      COH_ARG_BUF(x),
+                          FINEST(d),      COH_ARG_INT(colour), COH_ARG_INT(m)};
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8); /* each work item does the batch */
   /* kappa and the excess (once for the batch), b and x read, half of x written */
   return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * (8 + 10 * (size_t)m));
 }
 
 coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffer *K,
                              coh_buffer *r, coh_buffer *x, coh_buffer *out, int apply, int m) {
-  const coh_arg args[] = {COH_ARG_BUF(K),   COH_ARG_BUF(r), COH_ARG_BUF(x),
-                          COH_ARG_BUF(out), FINEST(d),      COH_ARG_INT(apply)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(r),     COH_ARG_BUF(x), COH_ARG_BUF(out),
+                          FINEST(d),      COH_ARG_INT(apply), COH_ARG_INT(m)};
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
   return enqueue(ctx, &residual7f_op, args, &range,
                  finest_nodes(d) * (8 + (apply ? 8 : 12) * (size_t)m));
 }
@@ -189,9 +189,9 @@ coh_status coh_mg_residual7f(coh_ctx *ctx, const coh_diffusion_params *d, coh_bu
 coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
                              const coh_diffusion_params *d, coh_buffer *K, coh_buffer *b,
                              coh_buffer *x, coh_buffer *r, int m) {
-  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x), COH_ARG_BUF(r),
-                          FINEST(d)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz * m, 8);
+  const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b), COH_ARG_BUF(x),
+                          COH_ARG_BUF(r), FINEST(d),      COH_ARG_INT(m)};
+  const coh_range range = rangev(d->nx, d->ny, d->nz, 8);
   /* K, b and r as floats, x as a double or two floats */
   return enqueue(ctx, wide == COH_DIFFUSION_FLOAT_FLOAT ? &residual7ff_op : &residual7d_op, args,
                  &range, finest_nodes(d) * (8 + 16 * (size_t)m));

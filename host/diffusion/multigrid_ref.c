@@ -164,7 +164,8 @@ static row7 row7_at(const finest *f, const float *L, const float *K, const float
 
 coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
   const finest f = finest_of(args, 3);
-  const int colour = args[9].v.i32, m = batch_of(range, f.n[2]);
+  (void)range;
+  const int colour = args[9].v.i32, m = args[10].v.i32;
   const float *K = coh_ref_ptr(args[0]);
   float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
@@ -185,7 +186,8 @@ coh_status coh_mg_smooth7_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range) {
   const finest f = finest_of(args, 4);
-  const int apply = args[10].v.i32, m = batch_of(range, f.n[2]);
+  (void)range;
+  const int apply = args[10].v.i32, m = args[11].v.i32;
   const float *K = coh_ref_ptr(args[0]);
   float *L = links_temp(&f, K);
   if (!L) return COH_ERROR_OUT_OF_MEMORY;
@@ -223,7 +225,8 @@ static coh_status residual7_double(const coh_arg *args, int rhs, const double *x
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range) {
   const finest f = finest_of(args, 4);
   coh_status st = COH_SUCCESS;
-  for (int rhs = 0; rhs < batch_of(range, f.n[2]) && st == COH_SUCCESS; rhs++)
+  (void)range;
+  for (int rhs = 0; rhs < args[10].v.i32 && st == COH_SUCCESS; rhs++)
     st = residual7_double(args, rhs, (const double *)coh_ref_ptr(args[2]) + rhs * f.plane);
   return st;
 }
@@ -233,7 +236,8 @@ coh_status coh_mg_residual7ff_ref(const coh_arg *args, const coh_range *range) {
   double *xd = coh_malloc(f.plane * sizeof *xd, "the cpu-ref float-float iterate");
   if (!xd) return COH_ERROR_OUT_OF_MEMORY;
   coh_status st = COH_SUCCESS;
-  for (int rhs = 0; rhs < batch_of(range, f.n[2]) && st == COH_SUCCESS; rhs++) {
+  (void)range;
+  for (int rhs = 0; rhs < args[10].v.i32 && st == COH_SUCCESS; rhs++) {
     const float *x = (const float *)coh_ref_ptr(args[2]) + 2 * rhs * f.plane;
     for (size_t q = 0; q < f.plane; q++)
       xd[q] = (double)x[q] + (double)x[f.plane + q];
