@@ -85,14 +85,20 @@ struct coh_inverse_bssrdf {
   int count;    /* sources */
   float *light; /* count point-light maps */
   float *rd;    /* count front-face maps of the true R_d */
+  float *re;    /* scratch: the compared volume's R_d, same layout */
   int *at;      /* each source's node */
+  /* Made once for the truth; each compare only replaces the material (--track-e compares on
+   * every tracked iteration, and a plan's kernels and hierarchy cost more than its update). */
+  coh_diffusion_plan *plan;
 };
 
 void coh_inverse_bssrdf_destroy(coh_inverse_bssrdf **pr) {
   if (!pr || !*pr) return;
   free((*pr)->light);
   free((*pr)->rd);
+  free((*pr)->re);
   free((*pr)->at);
+  coh_diffusion_plan_destroy(&(*pr)->plan);
   free(*pr);
   *pr = NULL;
 }
@@ -118,8 +124,9 @@ coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *g, double C,
   r->count = ni * nj;
   r->light = coh_calloc((size_t)r->count * nf, sizeof *r->light, "point lights");
   r->rd = coh_malloc((size_t)r->count * nf * sizeof *r->rd, "the true R_d");
+  r->re = coh_malloc((size_t)r->count * nf * sizeof *r->re, "the estimated R_d");
   r->at = coh_malloc((size_t)r->count * sizeof *r->at, "the source nodes");
-  coh_status st = (r->light && r->rd && r->at) ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = (r->light && r->rd && r->re && r->at) ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
   for (int s = 0; s < r->count && st == COH_SUCCESS; s++) {
     /* centred lattice: offsets step/2 from the first node */
     const int i = (s % ni) * step + (step - 1) / 2, j = (s / ni) * step + (step - 1) / 2;
@@ -130,8 +137,9 @@ coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *g, double C,
     r->at[s] = li + g->nx * lj;
   }
   if (st == COH_SUCCESS)
-    st = coh_inverse_render(ctx, g, C, 1.0, COH_DIFFUSION_FRONT, kappa_true, mu_true, r->count,
-                            r->light, r->rd);
+    st = coh_diffusion_plan_create(ctx, g, C, 1, kappa_true, mu_true, &r->plan);
+  if (st == COH_SUCCESS)
+    st = render_plan(ctx, r->plan, g, C, 1.0, COH_DIFFUSION_FRONT, r->count, r->light, r->rd);
   if (st != COH_SUCCESS) {
     coh_inverse_bssrdf_destroy(&r);
     return st;
@@ -140,15 +148,16 @@ coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *g, double C,
   return COH_SUCCESS;
 }
 
-coh_status coh_inverse_bssrdf_compare(const coh_inverse_bssrdf *r, const float *kappa,
-                                      const float *mu, double *error) {
+coh_status coh_inverse_bssrdf_compare(coh_inverse_bssrdf *r, const float *kappa, const float *mu,
+                                      double *error) {
   if (!r || !kappa || !mu || !error)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "inverse E: NULL argument");
   const size_t nf = (size_t)r->grid.nx * r->grid.ny;
-  float *re = coh_malloc((size_t)r->count * nf * sizeof *re, "the estimated R_d");
-  if (!re) return COH_ERROR_OUT_OF_MEMORY;
-  coh_status st = coh_inverse_render(r->ctx, &r->grid, r->C, 1.0, COH_DIFFUSION_FRONT, kappa, mu,
-                                     r->count, r->light, re);
+  const float *re = r->re;
+  coh_status st = coh_diffusion_plan_set_material(r->plan, kappa, mu);
+  if (st == COH_SUCCESS)
+    st = render_plan(r->ctx, r->plan, &r->grid, r->C, 1.0, COH_DIFFUSION_FRONT, r->count, r->light,
+                     r->re);
   if (st == COH_SUCCESS) {
     double num = 0.0, den = 0.0;
     for (int s = 0; s < r->count; s++)
@@ -160,7 +169,6 @@ coh_status coh_inverse_bssrdf_compare(const coh_inverse_bssrdf *r, const float *
       }
     *error = den > 0.0 ? num / den : 0.0;
   }
-  free(re);
   return st;
 }
 

@@ -192,9 +192,10 @@ typedef struct coh_inverse_bssrdf coh_inverse_bssrdf;
 COH_API coh_status coh_inverse_bssrdf_create(coh_ctx *ctx, const coh_grid *grid, double C,
                                              const float *kappa_true, const float *mu_true,
                                              int sources, coh_inverse_bssrdf **reference);
-/* ... and E of any volume against it. */
-COH_API coh_status coh_inverse_bssrdf_compare(const coh_inverse_bssrdf *reference,
-                                              const float *kappa, const float *mu, double *error);
+/* ... and E of any volume against it. The reference keeps one diffusion plan and replaces its
+ * material on each call (so it is not const, and one reference serves one caller at a time). */
+COH_API coh_status coh_inverse_bssrdf_compare(coh_inverse_bssrdf *reference, const float *kappa,
+                                              const float *mu, double *error);
 COH_API void coh_inverse_bssrdf_destroy(coh_inverse_bssrdf **reference);
 
 #ifdef __cplusplus
