@@ -58,7 +58,13 @@ typedef struct nys_cv_input {
   double gamma, scale;
   int power;
 } nys_cv_input;
-coh_status nys_choose_rcond(const nys_cv_input *in, double *rcond, double *cv_error);
+/* The folds' work arrays, sized for r x c sampled and nv validation columns: made once and reused
+ * by every nys_choose_rcond of that shape (the held-out gamma search calls it per gamma). */
+typedef struct nys_cv_scratch nys_cv_scratch;
+coh_status nys_cv_scratch_create(int r, int c, int nv, nys_cv_scratch **scratch);
+void nys_cv_scratch_destroy(nys_cv_scratch **scratch); /* accepts NULL */
+coh_status nys_choose_rcond(const nys_cv_input *in, nys_cv_scratch *scratch, double *rcond,
+                            double *cv_error);
 
 /* kernel_estimate.c */
 coh_status nys_estimate_resolve(const coh_nystrom_estimate_options *in,

@@ -315,29 +315,53 @@ cleanup:
   return st;
 }
 
+/* Scratch of the held-out evaluations of one channel, allocated once per gamma search: R on the
+ * validation columns (the same for every gamma, filled once), f(R) there, f(A) at the gamma
+ * being tried (fa: NULL where the caller brings its own f(A)) and the folds' arrays. */
+typedef struct heldout_scratch {
+  double *tv, *frv, *fa;
+  nys_cv_scratch *cv;
+} heldout_scratch;
+
+static void heldout_scratch_free(heldout_scratch *s) {
+  free(s->tv);
+  free(s->frv);
+  free(s->fa);
+  nys_cv_scratch_destroy(&s->cv);
+  *s = (heldout_scratch){0};
+}
+
+static coh_status heldout_scratch_init(const coh_nystrom_plan *p, const validation *v, int ch,
+                                       int with_fa, heldout_scratch *s) {
+  const size_t count = (size_t)p->r * (size_t)v->nv, nch = (size_t)p->channels;
+  *s = (heldout_scratch){0};
+  s->tv = coh_malloc(count * sizeof(double), "R on validation columns");
+  s->frv = coh_malloc(count * sizeof(double), "f(R) on validation columns");
+  if (with_fa) s->fa = coh_malloc((size_t)p->r * (size_t)p->c * sizeof(double), "f(A)");
+  coh_status st = (s->tv && s->frv && (!with_fa || s->fa))
+                      ? nys_cv_scratch_create(p->r, p->c, v->nv, &s->cv)
+                      : COH_ERROR_OUT_OF_MEMORY;
+  if (st != COH_SUCCESS) {
+    heldout_scratch_free(s);
+    return st;
+  }
+  for (size_t e = 0; e < count; e++)
+    s->tv[e] = v->tv[e * nch + (size_t)ch];
+  return COH_SUCCESS;
+}
+
 /* The held-out error of f(A) at gamma (fa: r x c, f(A) at that gamma) and the truncation that
  * attains it (truncation.c). */
-static coh_status heldout(const coh_nystrom_plan *p, const double *fa, const validation *v, int ch,
-                          double gamma, double *rcond, double *cv_error) {
+static coh_status heldout(const coh_nystrom_plan *p, const double *fa, heldout_scratch *s,
+                          const validation *v, int ch, double gamma, double *rcond,
+                          double *cv_error) {
   const nys_channel *c = &p->ch[ch];
-  const size_t count = (size_t)p->r * (size_t)v->nv, nch = (size_t)p->channels;
+  const size_t count = (size_t)p->r * (size_t)v->nv;
   const int power = p->opt.kernel == COH_NYSTROM_KERNEL_POWER;
-  double *frv = coh_malloc(count * sizeof(double), "f(R) on validation columns");
-  double *tv = coh_malloc(count * sizeof(double), "R on validation columns");
-  coh_status st = COH_SUCCESS;
-  if (!frv || !tv) {
-    st = COH_ERROR_OUT_OF_MEMORY;
-  } else {
-    for (size_t e = 0; e < count; e++) {
-      tv[e] = v->tv[e * nch + (size_t)ch];
-      frv[e] = kernel_of(tv[e], 1.0 / c->scale, gamma, power);
-    }
-    const nys_cv_input in = {p->r, p->c, v->nv, fa, frv, tv, gamma, c->scale, power};
-    st = nys_choose_rcond(&in, rcond, cv_error);
-  }
-  free(frv);
-  free(tv);
-  return st;
+  for (size_t e = 0; e < count; e++)
+    s->frv[e] = kernel_of(s->tv[e], 1.0 / c->scale, gamma, power);
+  const nys_cv_input in = {p->r, p->c, v->nv, fa, s->frv, s->tv, gamma, c->scale, power};
+  return nys_choose_rcond(&in, s->cv, rcond, cv_error);
 }
 
 /* The held-out truncation choice on f(A) (before the SVD overwrites it). */
@@ -347,20 +371,23 @@ static coh_status choose_truncation(coh_nystrom_plan *p, const double *fa, const
   c->rcond = p->opt.rcond > 0.0 ? p->opt.rcond : NYS_RCOND_FALLBACK;
   c->cv_error = NAN;
   if (p->opt.rcond > 0.0 || v->nv < 1) return COH_SUCCESS;
-  return heldout(p, fa, v, ch, c->gamma, &c->rcond, &c->cv_error);
+  heldout_scratch s;
+  coh_status st = heldout_scratch_init(p, v, ch, 0, &s);
+  if (st == COH_SUCCESS) st = heldout(p, fa, &s, v, ch, c->gamma, &c->rcond, &c->cv_error);
+  heldout_scratch_free(&s);
+  return st;
 }
 
-/* The held-out error at gamma (f(A) built here). */
-static coh_status heldout_at(const coh_nystrom_plan *p, const float *a, const validation *v, int ch,
-                             double gamma, double *cv_error) {
+/* The held-out error at gamma (f(A) built here, in s->fa). */
+static coh_status heldout_at(const coh_nystrom_plan *p, const float *a, heldout_scratch *s,
+                             const validation *v, int ch, double gamma, double *cv_error) {
   const int power = p->opt.kernel == COH_NYSTROM_KERNEL_POWER;
   const size_t count = (size_t)p->r * (size_t)p->c;
-  double *fa = coh_malloc(count * sizeof(double), "f(A)"), rcond;
-  if (!fa) return COH_ERROR_OUT_OF_MEMORY;
+  double rcond;
   for (size_t e = 0; e < count; e++)
-    fa[e] = kernel_of(a[e * (size_t)p->channels + (size_t)ch], 1.0 / p->ch[ch].scale, gamma, power);
-  coh_status st = heldout(p, fa, v, ch, gamma, &rcond, cv_error);
-  free(fa);
+    s->fa[e] =
+        kernel_of(a[e * (size_t)p->channels + (size_t)ch], 1.0 / p->ch[ch].scale, gamma, power);
+  coh_status st = heldout(p, s->fa, s, v, ch, gamma, &rcond, cv_error);
   if (st == COH_SUCCESS && !isfinite(*cv_error)) *cv_error = INFINITY;
   return st;
 }
@@ -438,6 +465,7 @@ cleanup:
 static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const validation *v, int ch) {
   nys_channel *c = &p->ch[ch];
   coh_status st;
+  heldout_scratch s = {0};
   c->gamma_objective = 0.0;
   if (p->opt.kernel == COH_NYSTROM_KERNEL_IDENTITY || p->opt.gamma[ch] > 0.0) {
     c->gamma = p->opt.kernel == COH_NYSTROM_KERNEL_IDENTITY ? 1.0 : p->opt.gamma[ch];
@@ -455,11 +483,12 @@ static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const valid
   c->g = fit.objective;
   if (p->opt.gamma_rule != COH_NYSTROM_GAMMA_HELDOUT || v->nv < 1 || p->r < 2) return COH_SUCCESS;
   double best = fit.gamma, best_err;
-  COH_TRY(st, heldout_at(p, a, v, ch, fit.gamma, &best_err));
+  COH_TRY(st, heldout_scratch_init(p, v, ch, 1, &s));
+  COH_TRY(st, heldout_at(p, a, &s, v, ch, fit.gamma, &best_err));
   for (int q = 0; q < HELDOUT_GAMMAS; q++) {
     const double gamma = pow(10.0, -3.0 + 0.25 * q);
     double err;
-    COH_TRY(st, heldout_at(p, a, v, ch, gamma, &err));
+    COH_TRY(st, heldout_at(p, a, &s, v, ch, gamma, &err));
     if (err < best_err) {
       best_err = err;
       best = gamma;
@@ -472,6 +501,7 @@ static coh_status choose_kernel(coh_nystrom_plan *p, const float *a, const valid
     c->g = c->e_r * c->e_s;
   }
 cleanup:
+  heldout_scratch_free(&s);
   return st;
 }
 

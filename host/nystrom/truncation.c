@@ -27,8 +27,59 @@ static double inverse_map(double k, double gamma, double scale, int power) {
   return power ? scale * (k > 0.0 ? pow(k, 1.0 / gamma) : 0.0) : scale * k;
 }
 
+struct nys_cv_scratch {
+  int r, c, nv; /* the shape it was made for */
+  double *a1, *a2, *r1, *t2, *u, *vt, *sv, *av, *ur, *k2;
+};
+
+void nys_cv_scratch_destroy(nys_cv_scratch **ps) {
+  if (!ps || !*ps) return;
+  nys_cv_scratch *s = *ps;
+  free(s->a1);
+  free(s->a2);
+  free(s->r1);
+  free(s->t2);
+  free(s->u);
+  free(s->vt);
+  free(s->sv);
+  free(s->av);
+  free(s->ur);
+  free(s->k2);
+  free(s);
+  *ps = NULL;
+}
+
+coh_status nys_cv_scratch_create(int r, int c, int nv, nys_cv_scratch **out) {
+  *out = NULL;
+  nys_cv_scratch *s = coh_calloc(1, sizeof *s, "the held-out folds' scratch");
+  if (!s) return COH_ERROR_OUT_OF_MEMORY;
+  s->r = r;
+  s->c = c;
+  s->nv = nv;
+  /* the largest fold of each side: n2 <= ceil(r / FOLDS) held out, n1 <= r - floor(r / FOLDS) */
+  const size_t n2 = (size_t)(r + FOLDS - 1) / FOLDS, n1 = (size_t)(r - r / FOLDS);
+  const size_t kk = n1 < (size_t)c ? n1 : (size_t)c, cc = (size_t)c, v = (size_t)nv;
+  s->a1 = coh_malloc(n1 * cc * sizeof(double), "a fold of f(A)");
+  s->a2 = coh_malloc(n2 * cc * sizeof(double), "a fold of f(A)");
+  s->r1 = coh_malloc(n1 * v * sizeof(double), "a fold of f(R)");
+  s->t2 = coh_malloc(n2 * v * sizeof(double), "held-out rows");
+  s->u = coh_malloc(n1 * kk * sizeof(double), "U of a fold");
+  s->vt = coh_malloc(kk * cc * sizeof(double), "V^T of a fold");
+  s->sv = coh_malloc(kk * sizeof(double), "singular values of a fold");
+  s->av = coh_malloc(n2 * kk * sizeof(double), "f(A2) V");
+  s->ur = coh_malloc(kk * v * sizeof(double), "U^T f(R1)");
+  s->k2 = coh_malloc(n2 * v * sizeof(double), "held-out predictions");
+  if (!s->a1 || !s->a2 || !s->r1 || !s->t2 || !s->u || !s->vt || !s->sv || !s->av || !s->ur ||
+      !s->k2) {
+    nys_cv_scratch_destroy(&s);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  *out = s;
+  return COH_SUCCESS;
+}
+
 /* Adds one fold's held-out squared errors per grid threshold to num[] (den: sum of squares). */
-static coh_status fold(const nys_cv_input *in, int f, double *num, double *den) {
+static coh_status fold(const nys_cv_input *in, nys_cv_scratch *s, int f, double *num, double *den) {
   const int r = in->r, c = in->c, nv = in->nv;
   int n1 = 0, n2 = 0;
   for (int i = 0; i < r; i++) {
@@ -39,22 +90,10 @@ static coh_status fold(const nys_cv_input *in, int f, double *num, double *den) 
   }
   if (n1 < 1 || n2 < 1) return COH_SUCCESS;
   const int kk = n1 < c ? n1 : c;
-  coh_status st = COH_SUCCESS;
-  double *a1 = coh_malloc((size_t)n1 * (size_t)c * sizeof(double), "a fold of f(A)");
-  double *a2 = coh_malloc((size_t)n2 * (size_t)c * sizeof(double), "a fold of f(A)");
-  double *r1 = coh_malloc((size_t)n1 * (size_t)nv * sizeof(double), "a fold of f(R)");
-  double *t2 = coh_malloc((size_t)n2 * (size_t)nv * sizeof(double), "held-out rows");
-  double *u = coh_malloc((size_t)n1 * (size_t)kk * sizeof(double), "U of a fold");
-  double *vt = coh_malloc((size_t)kk * (size_t)c * sizeof(double), "V^T of a fold");
-  double *sv = coh_malloc((size_t)kk * sizeof(double), "singular values of a fold");
-  double *av = coh_malloc((size_t)n2 * (size_t)kk * sizeof(double), "f(A2) V");
-  double *ur = coh_malloc((size_t)kk * (size_t)nv * sizeof(double), "U^T f(R1)");
-  double *k2 = coh_calloc((size_t)n2 * (size_t)nv, sizeof(double), "held-out predictions");
+  double *a1 = s->a1, *a2 = s->a2, *r1 = s->r1, *t2 = s->t2, *u = s->u, *vt = s->vt, *sv = s->sv,
+         *av = s->av, *ur = s->ur, *k2 = s->k2;
   double err_k[1] = {0.0};
-  if (!a1 || !a2 || !r1 || !t2 || !u || !vt || !sv || !av || !ur || !k2) {
-    st = COH_ERROR_OUT_OF_MEMORY;
-    goto cleanup;
-  }
+  memset(k2, 0, (size_t)n2 * (size_t)nv * sizeof *k2);
   for (int i = 0, i1 = 0, i2 = 0; i < r; i++) {
     if (i % FOLDS == f) {
       memcpy(a2 + (size_t)i2 * c, in->fa + (size_t)i * c, (size_t)c * sizeof(double));
@@ -67,11 +106,9 @@ static coh_status fold(const nys_cv_input *in, int f, double *num, double *den) 
     }
   }
   lapack_int info = LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'S', n1, c, a1, c, sv, u, kk, vt, c);
-  if (info != 0) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "nystrom: SVD of a held-out fold failed (info %d)",
-                  (int)info);
-    goto cleanup;
-  }
+  if (info != 0)
+    return coh_fail(COH_ERROR_BAD_INPUT, "nystrom: SVD of a held-out fold failed (info %d)",
+                    (int)info);
   /* av = f(A2) V (n2 x kk), ur = U^T f(R1) (kk x nv) */
   cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, n2, kk, c, 1.0, a2, c, vt, c, 0.0, av, kk);
   cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, kk, nv, n1, 1.0, u, kk, r1, nv, 0.0, ur, nv);
@@ -106,27 +143,19 @@ static coh_status fold(const nys_cv_input *in, int f, double *num, double *den) 
   }
   for (size_t x = 0; x < (size_t)n2 * (size_t)nv; x++)
     *den += t2[x] * t2[x];
-cleanup:
-  free(a1);
-  free(a2);
-  free(r1);
-  free(t2);
-  free(u);
-  free(vt);
-  free(sv);
-  free(av);
-  free(ur);
-  free(k2);
-  return st;
+  return COH_SUCCESS;
 }
 
-coh_status nys_choose_rcond(const nys_cv_input *in, double *rcond, double *cv_error) {
+coh_status nys_choose_rcond(const nys_cv_input *in, nys_cv_scratch *scratch, double *rcond,
+                            double *cv_error) {
   *rcond = NYS_RCOND_FALLBACK;
   *cv_error = NAN;
   if (in->r < 2 || in->nv < 1) return COH_SUCCESS; /* nothing to hold out */
+  if (!scratch || scratch->r != in->r || scratch->c != in->c || scratch->nv != in->nv)
+    return coh_fail(COH_ERROR_INTERNAL, "nystrom: held-out scratch made for another shape");
   double num[GRID] = {0}, den = 0.0;
   for (int f = 0; f < FOLDS; f++) {
-    coh_status st = fold(in, f, num, &den);
+    coh_status st = fold(in, scratch, f, num, &den);
     if (st != COH_SUCCESS) return st;
   }
   if (!(den > 0.0)) return COH_SUCCESS;
