@@ -96,6 +96,7 @@ lib_sources = files(
   'polygrid/light.c',
 
   'render/camera.c',
+  'render/mesh_check.c',
   'render/raster.c',
   'render/transfer.c',
 

@@ -7,39 +7,21 @@
 
 #include "core/error.h"
 #include "render/render_internal.h"
+#include "render/vec3.h"
 
 #define DEFAULT_FOV_DEG 40.0
 #define FRAME_MARGIN 1.05
 #define SPEC_MAX 512
 
-static double dot3(const double *a, const double *b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static void cross3(const double *a, const double *b, double *out) {
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* Normalises v in place; 0 when it has no usable length. */
-static int normalize3(double *v) {
-  double n = sqrt(dot3(v, v));
-  if (!(n > 0.0) || !isfinite(n)) return 0;
-  for (int i = 0; i < 3; i++)
-    v[i] /= n;
-  return 1;
-}
-
 int render_frame_of(const coh_render_camera *cam, render_frame *f) {
   for (int i = 0; i < 3; i++)
     f->fwd[i] = cam->target[i] - cam->eye[i];
   double up[3] = {cam->up[0], cam->up[1], cam->up[2]};
-  if (!normalize3(f->fwd) || !normalize3(up)) return 0;
-  cross3(f->fwd, up, f->right);
+  if (!vec3_normalize(f->fwd) || !vec3_normalize(up)) return 0;
+  vec3_cross(f->fwd, up, f->right);
   /* sin of the angle between up and the view direction: refuse nearly parallel ones. */
-  if (sqrt(dot3(f->right, f->right)) < 1e-6 || !normalize3(f->right)) return 0;
-  cross3(f->right, f->fwd, f->up);
+  if (sqrt(vec3_dot(f->right, f->right)) < 1e-6 || !vec3_normalize(f->right)) return 0;
+  vec3_cross(f->right, f->fwd, f->up);
   return 1;
 }
 
@@ -70,7 +52,7 @@ coh_status coh_render_camera_check(const coh_render_camera *cam) {
                     cam->near_clip);
   double d[3] = {cam->target[0] - cam->eye[0], cam->target[1] - cam->eye[1],
                  cam->target[2] - cam->eye[2]};
-  if (!(dot3(d, d) > 0.0))
+  if (!(vec3_dot(d, d) > 0.0))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "render camera: eye and target coincide");
   render_frame f;
   if (!render_frame_of(cam, &f))
@@ -83,7 +65,7 @@ coh_status coh_render_camera_check(const coh_render_camera *cam) {
 /* +y, or +z when the view direction is within about 2.6 degrees of the y axis. */
 static void default_up(const double *view_dir, double *up) {
   double v[3] = {view_dir[0], view_dir[1], view_dir[2]};
-  int vertical = !normalize3(v) || fabs(v[1]) > 0.999;
+  int vertical = !vec3_normalize(v) || fabs(v[1]) > 0.999;
   up[0] = 0.0;
   up[1] = vertical ? 0.0 : 1.0;
   up[2] = vertical ? 1.0 : 0.0;
@@ -95,7 +77,7 @@ coh_status coh_render_camera_frame(const coh_mesh *mesh, const double dir[3],
   if (mesh->vertex_count == 0 || !mesh->positions)
     return coh_fail(COH_ERROR_BAD_INPUT, "render: cannot frame a mesh without vertices");
   double d[3] = {dir[0], dir[1], dir[2]};
-  if (!normalize3(d))
+  if (!vec3_normalize(d))
     return coh_fail(COH_ERROR_BAD_INPUT, "render: auto camera direction (%g, %g, %g) is zero",
                     dir[0], dir[1], dir[2]);
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
@@ -114,7 +96,7 @@ coh_status coh_render_camera_frame(const coh_mesh *mesh, const double dir[3],
     double e[3];
     for (int i = 0; i < 3; i++)
       e[i] = mesh->positions[3 * v + (size_t)i] - c[i];
-    r2 = fmax(r2, dot3(e, e));
+    r2 = fmax(r2, vec3_dot(e, e));
   }
   double r = sqrt(r2) * FRAME_MARGIN;
   if (!(r > 0.0)) return coh_fail(COH_ERROR_BAD_INPUT, "render: the mesh is a single point");
@@ -257,20 +239,22 @@ coh_status coh_render_camera_parse(const char *spec, const coh_mesh *mesh, int w
   if (is_auto) {
     for (int i = 0; i < 3; i++)
       view_dir[i] = -parts[P_AUTO].v[i];
-    if (!(dot3(view_dir, view_dir) > 0.0)) return bad(spec, "'auto:' direction is zero");
+    if (!(vec3_dot(view_dir, view_dir) > 0.0)) return bad(spec, "'auto:' direction is zero");
   } else {
     for (int i = 0; i < 3; i++) {
       cam.eye[i] = parts[P_EYE].v[i];
       cam.target[i] = parts[P_AT].v[i];
       view_dir[i] = cam.target[i] - cam.eye[i];
     }
-    if (!(dot3(view_dir, view_dir) > 0.0)) return bad(spec, "'eye:' and 'at:' are the same point");
+    if (!(vec3_dot(view_dir, view_dir) > 0.0))
+      return bad(spec, "'eye:' and 'at:' are the same point");
   }
   if (parts[P_UP].given) {
     memcpy(cam.up, parts[P_UP].v, sizeof cam.up);
     double c[3], u[3] = {cam.up[0], cam.up[1], cam.up[2]},
                  v[3] = {view_dir[0], view_dir[1], view_dir[2]};
-    if (!normalize3(u) || !normalize3(v) || (cross3(u, v, c), sqrt(dot3(c, c)) < 1e-6))
+    if (!vec3_normalize(u) || !vec3_normalize(v) ||
+        (vec3_cross(u, v, c), sqrt(vec3_dot(c, c)) < 1e-6))
       return bad(spec, "'up:' is zero or parallel to the view direction");
   } else {
     default_up(view_dir, cam.up);

@@ -15,6 +15,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "render/render_internal.h"
+#include "render/vec3.h"
 
 #define SUBPIXEL_BITS 8
 #define SUBPIXEL (1 << SUBPIXEL_BITS)
@@ -200,29 +201,31 @@ static void setup_planes(raster *r, double near) {
 }
 
 static coh_status check_inputs(const coh_mesh *mesh, const float *rgb) {
-  if (!mesh->positions && mesh->vertex_count)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "render: mesh without positions");
-  if (!mesh->triangles && mesh->triangle_count)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "render: mesh without triangles");
-  for (size_t t = 0; t < 3 * mesh->triangle_count; t++)
-    if (mesh->triangles[t] >= mesh->vertex_count)
-      return coh_fail(COH_ERROR_BAD_INPUT, "render: triangle %zu uses vertex %u of %zu", t / 3,
-                      mesh->triangles[t], mesh->vertex_count);
-  for (size_t i = 0; i < 3 * mesh->vertex_count; i++) {
-    if (!isfinite(mesh->positions[i]))
-      return coh_fail(COH_ERROR_BAD_INPUT, "render: vertex %zu has a non-finite position", i / 3);
-    if (rgb && !isfinite(rgb[i]))
+  coh_status st = render_check_mesh(mesh, "render");
+  if (st != COH_SUCCESS) return st;
+  for (size_t i = 0; rgb && i < 3 * mesh->vertex_count; i++)
+    if (!isfinite(rgb[i]))
       return coh_fail(COH_ERROR_BAD_INPUT, "render: vertex %zu has a non-finite colour", i / 3);
-  }
   return COH_SUCCESS;
 }
 
-static void to_camera(const coh_render_camera *cam, const render_frame *f, const float *p,
-                      double *out) {
-  double d[3] = {p[0] - cam->eye[0], p[1] - cam->eye[1], p[2] - cam->eye[2]};
-  out[0] = d[0] * f->right[0] + d[1] * f->right[1] + d[2] * f->right[2];
-  out[1] = d[0] * f->up[0] + d[1] * f->up[1] + d[2] * f->up[2];
-  out[2] = d[0] * f->fwd[0] + d[1] * f->fwd[1] + d[2] * f->fwd[2];
+/* Every vertex to camera coordinates once per frame (cam: 3 doubles a vertex), with the clip
+ * planes it is outside of (bit pl of outside[v]); triangles then only gather their corners. */
+static void vertices_to_camera(const coh_mesh *mesh, const coh_render_camera *cam,
+                               const render_frame *f, const raster *r, double *cam_pos,
+                               unsigned char *outside) {
+  for (size_t v = 0; v < mesh->vertex_count; v++) {
+    const float *p = mesh->positions + 3 * v;
+    const double d[3] = {p[0] - cam->eye[0], p[1] - cam->eye[1], p[2] - cam->eye[2]};
+    double *c = cam_pos + 3 * v;
+    c[0] = vec3_dot(d, f->right);
+    c[1] = vec3_dot(d, f->up);
+    c[2] = vec3_dot(d, f->fwd);
+    unsigned char bits = 0;
+    for (int pl = 0; pl < CLIP_PLANES; pl++)
+      if (!(plane_eval(r->plane[pl], c) >= 0.0)) bits |= (unsigned char)(1u << pl);
+    outside[v] = bits;
+  }
 }
 
 /* Headlight factors at the three corners: |cos| between the face normal and the direction from
@@ -233,18 +236,15 @@ static void headlight_shade(cvert *c, int persp, double headlight) {
     a[i] = c[1].p[i] - c[0].p[i];
     b[i] = c[2].p[i] - c[0].p[i];
   }
-  n[0] = a[1] * b[2] - a[2] * b[1];
-  n[1] = a[2] * b[0] - a[0] * b[2];
-  n[2] = a[0] * b[1] - a[1] * b[0];
-  const double nn = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  vec3_cross(a, b, n);
+  const double nn = sqrt(vec3_dot(n, n));
   for (int k = 0; k < 3; k++) {
     double e[3] = {0.0, 0.0, -1.0};
     if (persp)
       for (int i = 0; i < 3; i++)
         e[i] = -c[k].p[i];
-    const double ee = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-    const double cosine =
-        nn > 0.0 && ee > 0.0 ? fabs(n[0] * e[0] + n[1] * e[1] + n[2] * e[2]) / (nn * ee) : 0.0;
+    const double ee = sqrt(vec3_dot(e, e));
+    const double cosine = nn > 0.0 && ee > 0.0 ? fabs(vec3_dot(n, e)) / (nn * ee) : 0.0;
     const double shade = 1.0 - headlight + headlight * cosine;
     for (int i = 0; i < 3; i++)
       c[k].rgb[i] *= shade;
@@ -285,10 +285,14 @@ coh_status coh_render_mesh(const coh_mesh *mesh, const float *vertex_rgb,
     dist += (cam->target[i] - cam->eye[i]) * (cam->target[i] - cam->eye[i]);
   setup_planes(&r, cam->near_clip > 0.0 ? cam->near_clip : 1e-3 * sqrt(dist));
   const size_t pixels = (size_t)r.w * (size_t)r.h;
+  double *cam_pos = NULL;
+  unsigned char *outside = NULL;
   COH_TRY(st, coh_image_alloc(out, r.w, r.h, 3));
   r.rgb = out->pixels;
   r.depth = coh_malloc(pixels * sizeof(float), "render: depth buffer");
-  if (!r.depth) {
+  cam_pos = coh_calloc(mesh->vertex_count, 3 * sizeof(double), "render: camera-space vertices");
+  outside = coh_malloc(mesh->vertex_count, "render: vertex clip codes");
+  if (!r.depth || !cam_pos || !outside) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
@@ -302,24 +306,20 @@ coh_status coh_render_mesh(const coh_mesh *mesh, const float *vertex_rgb,
     for (size_t p = 0; p < pixels; p++)
       r.ids[p] = -1;
   if (r.counts) memset(r.counts, 0, pixels * sizeof(unsigned));
+  vertices_to_camera(mesh, cam, &f, &r, cam_pos, outside);
   for (size_t t = 0; t < mesh->triangle_count; t++) {
     cvert poly[CLIP_MAX], tmp[CLIP_MAX];
-    int outside_all[CLIP_PLANES] = {1, 1, 1, 1, 1}, clipped = 0;
+    unsigned outside_all = (1u << CLIP_PLANES) - 1, outside_any = 0;
     for (int k = 0; k < 3; k++) {
       unsigned v = mesh->triangles[3 * t + (size_t)k];
-      to_camera(cam, &f, mesh->positions + 3 * (size_t)v, poly[k].p);
+      memcpy(poly[k].p, cam_pos + 3 * (size_t)v, sizeof poly[k].p);
       for (int c = 0; c < 3; c++)
         poly[k].rgb[c] = colors ? colors[3 * (size_t)v + (size_t)c] : 1.0;
-      for (int pl = 0; pl < CLIP_PLANES; pl++) {
-        int in = plane_eval(r.plane[pl], poly[k].p) >= 0.0;
-        outside_all[pl] &= !in;
-        clipped |= !in;
-      }
+      outside_all &= outside[v];
+      outside_any |= outside[v];
     }
-    int rejected = 0;
-    for (int pl = 0; pl < CLIP_PLANES; pl++)
-      rejected |= outside_all[pl];
-    if (rejected) continue;
+    if (outside_all) continue; /* every corner outside one plane */
+    const int clipped = outside_any != 0;
     if (opt->headlight > 0.0) headlight_shade(poly, r.persp, opt->headlight);
     int n = 3;
     if (clipped)
@@ -336,6 +336,8 @@ coh_status coh_render_mesh(const coh_mesh *mesh, const float *vertex_rgb,
   }
 cleanup:
   free(r.depth);
+  free(cam_pos);
+  free(outside);
   if (st != COH_SUCCESS) coh_image_free(out);
   return st;
 }

@@ -1,5 +1,5 @@
 /* Internal to host/render: the camera's orthonormal frame, shared by the parser and the
- * rasteriser. */
+ * rasteriser, and the mesh check shared by the rasteriser and the colour transfer. */
 #ifndef COH_RENDER_INTERNAL_H
 #define COH_RENDER_INTERNAL_H
 
@@ -13,5 +13,9 @@ typedef struct render_frame {
 
 /* 0 when eye == target or up is parallel to the view direction (or not finite). */
 int render_frame_of(const coh_render_camera *cam, render_frame *f);
+
+/* Positions and triangles present, every triangle's vertices in range, every position finite;
+ * messages start with `what` (mesh_check.c). */
+coh_status render_check_mesh(const coh_mesh *mesh, const char *what);
 
 #endif

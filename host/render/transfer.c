@@ -12,6 +12,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "render/render_internal.h"
+#include "render/vec3.h"
 
 #define MAX_K 64
 #define MAX_CHANNELS 16
@@ -164,32 +165,26 @@ static int search(const grid *g, const query *q, best *b) {
   return n;
 }
 
-static coh_status vertex_normals(const coh_mesh *mesh, double *vn) {
+/* The mesh is checked (render_check_mesh). */
+static void vertex_normals(const coh_mesh *mesh, double *vn) {
   for (size_t t = 0; t < mesh->triangle_count; t++) {
     const unsigned *tri = mesh->triangles + 3 * t;
-    for (int k = 0; k < 3; k++)
-      if (tri[k] >= mesh->vertex_count)
-        return coh_fail(COH_ERROR_BAD_INPUT, "render: triangle %zu uses vertex %u of %zu", t,
-                        tri[k], mesh->vertex_count);
     const float *a = mesh->positions + 3 * (size_t)tri[0],
                 *b = mesh->positions + 3 * (size_t)tri[1],
                 *c = mesh->positions + 3 * (size_t)tri[2];
     double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
     /* The cross product's length is twice the area: area-weighted by construction. */
-    double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    double n[3];
+    vec3_cross(u, v, n);
     for (int k = 0; k < 3; k++)
       for (int i = 0; i < 3; i++)
         vn[3 * (size_t)tri[k] + (size_t)i] += n[i];
   }
-  return COH_SUCCESS;
 }
 
-static coh_status check_samples(const coh_mesh *mesh, size_t count, const float *pos,
-                                const float *nrm, const float *val, int channels) {
-  for (size_t i = 0; i < 3 * mesh->vertex_count; i++)
-    if (!isfinite(mesh->positions[i]))
-      return coh_fail(COH_ERROR_BAD_INPUT, "render: vertex %zu has a non-finite position", i / 3);
+static coh_status check_samples(size_t count, const float *pos, const float *nrm, const float *val,
+                                int channels) {
   for (size_t s = 0; s < count; s++) {
     for (int a = 0; a < 3; a++)
       if (!isfinite(pos[3 * s + (size_t)a]) || !isfinite(nrm[3 * s + (size_t)a]))
@@ -216,21 +211,20 @@ coh_status coh_render_vertex_colors_from_points(const coh_mesh *mesh, size_t sam
                     channels, MAX_CHANNELS);
   if (sample_count == 0)
     return coh_fail(COH_ERROR_BAD_INPUT, "render: vertex colours: no samples to take values from");
-  if (mesh->vertex_count && !mesh->positions)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "render: vertex colours: mesh without positions");
   if (sample_count > SIZE_MAX / 64)
     return coh_fail(COH_ERROR_UNSUPPORTED, "render: vertex colours: too many samples");
   coh_status st = COH_SUCCESS;
   grid g;
   memset(&g, 0, sizeof g);
   double *vn = NULL;
-  COH_TRY(st, check_samples(mesh, sample_count, positions, normals, values, channels));
+  COH_TRY(st, render_check_mesh(mesh, "render: vertex colours"));
+  COH_TRY(st, check_samples(sample_count, positions, normals, values, channels));
   vn = coh_calloc(3 * mesh->vertex_count + 1, sizeof(double), "render: vertex normals");
   if (!vn) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  COH_TRY(st, vertex_normals(mesh, vn));
+  vertex_normals(mesh, vn);
   COH_TRY(st, grid_build(&g, positions, sample_count));
   /* All samples at one point: any positive eps keeps the weights finite. */
   const double eps = g.diag > 0.0 ? 1e-6 * g.diag : 1e-30;

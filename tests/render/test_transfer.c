@@ -145,6 +145,27 @@ static void test_sphere_linear(void) {
   CHECK_FAILS_WITH(coh_render_vertex_colors_from_points(&t.m, ns, pos, nrm, val, 3, 4, got),
                    COH_ERROR_BAD_INPUT);
   CHECK(strstr(coh_last_error(), "sample 17") != NULL, "%s", coh_last_error());
+  val[3 * 17 + 1] = 0.5f;
+  /* The mesh itself (the check the rasteriser shares): an index out of range, no triangle list,
+   * a non-finite position. */
+  const unsigned kept = t.m.triangles[4];
+  t.m.triangles[4] = (unsigned)t.m.vertex_count;
+  CHECK_FAILS_WITH(coh_render_vertex_colors_from_points(&t.m, ns, pos, nrm, val, 3, 4, got),
+                   COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "triangle 1 uses vertex") != NULL, "%s", coh_last_error());
+  t.m.triangles[4] = kept;
+  unsigned *triangles = t.m.triangles;
+  t.m.triangles = NULL;
+  CHECK_FAILS_WITH(coh_render_vertex_colors_from_points(&t.m, ns, pos, nrm, val, 3, 4, got),
+                   COH_ERROR_INVALID_ARGUMENT);
+  t.m.triangles = triangles;
+  const float x = t.m.positions[3 * 5];
+  t.m.positions[3 * 5] = INFINITY;
+  CHECK_FAILS_WITH(coh_render_vertex_colors_from_points(&t.m, ns, pos, nrm, val, 3, 4, got),
+                   COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "vertex 5 has a non-finite position") != NULL, "%s",
+        coh_last_error());
+  t.m.positions[3 * 5] = x;
   free(pos);
   free(nrm);
   free(val);
