@@ -89,7 +89,7 @@ inline void jitter_at(__global const int *t, __global const int *cells, int per_
 }
 
 __kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
-                             int oz, int nx, int ny, int nz, int d, uint seed, int gaussians,
+                             int oz, int nx, int ny, int nz, int d, int gaussians,
                              __global const int *jit, __global const int *tbl,
                              __global const uint *cand3, __global const int *cells, int c0x,
                              int c0y, int c0z, int cnx, int cny, int cnz) {
@@ -104,7 +104,6 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
             z = (int)(i / ((size_t)nx * (size_t)ny));
   const int3 v = (int3)(ox + x, oy + y, oz + z);
   int j[3];
-  (void)seed; /* the cells carry it */
   jitter_at(jit, cells, gaussians, (int3)(c0x, c0y, c0z), (int3)(cnx, cny, cnz), v, j);
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);

@@ -9,6 +9,9 @@
  * integer: the table below is computed once on the host (exp, directions), and the sum rounds to
  * whole voxels, so every device computes the same displacement. */
 #include <math.h>
+#include <stdlib.h>
+
+#include "core/alloc.h"
 
 #include "solid/synth.h"
 
@@ -30,41 +33,6 @@ void solid_jitter_table(float amplitude, int32_t *t) {
   }
   for (int i = 0; i < SOLID_JIT_EXP; i++)
     t[SOLID_J_EXP + i] = (int32_t)lrint(32768.0 * exp(-(double)i / 32.0));
-}
-
-void solid_jitter_at(const int32_t *t, uint32_t seed, int per_cell, const int32_t v[3],
-                     int32_t out[3]) {
-  int32_t sum[3] = {0, 0, 0};
-  const int32_t pos[3] = {v[0] * 16, v[1] * 16, v[2] * 16};
-  const int32_t R = SOLID_JIT_REACH, Rq = SOLID_JIT_REACH * 16;
-  const uint32_t hs = solid_hash32(seed ^ 0x6a09e667u);
-  for (int32_t cz = solid_floor_div(v[2] - R, SOLID_JIT_CELL);
-       cz <= solid_floor_div(v[2] + R, SOLID_JIT_CELL); cz++)
-    for (int32_t cy = solid_floor_div(v[1] - R, SOLID_JIT_CELL);
-         cy <= solid_floor_div(v[1] + R, SOLID_JIT_CELL); cy++)
-      for (int32_t cx = solid_floor_div(v[0] - R, SOLID_JIT_CELL);
-           cx <= solid_floor_div(v[0] + R, SOLID_JIT_CELL); cx++) {
-        const uint32_t hc = solid_hash32(
-            solid_hash32(solid_hash32(hs ^ (uint32_t)cx) ^ (uint32_t)cy) ^ (uint32_t)cz);
-        for (int i = 0; i < per_cell; i++) {
-          const uint32_t hg = solid_hash32(hc ^ ((uint32_t)i * 0x9e3779b9u));
-          const int32_t dx = pos[0] - (cx * 128 + (int32_t)(hg & 127u));
-          const int32_t dy = pos[1] - (cy * 128 + (int32_t)((hg >> 7) & 127u));
-          const int32_t dz = pos[2] - (cz * 128 + (int32_t)((hg >> 14) & 127u));
-          if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
-          const int cls = (int)((hg >> 21) & 7u);
-          const int32_t r2 = dx * dx + dy * dy + dz * dz;
-          if (r2 >= t[SOLID_J_RC2 + cls]) continue;
-          int32_t idx = (r2 * t[SOLID_J_M + cls]) / 65536;
-          if (idx > SOLID_JIT_EXP - 1) idx = SOLID_JIT_EXP - 1;
-          const int32_t w = (t[SOLID_J_EXP + idx] * t[SOLID_J_AQ + cls]) / 32768;
-          const int dir = (int)(solid_hash32(hg ^ 0x5bd1e995u) & (SOLID_JIT_DIRS - 1));
-          for (int a = 0; a < 3; a++)
-            sum[a] += (w * t[SOLID_J_DIR + 3 * dir + a]) / 4096;
-        }
-      }
-  for (int a = 0; a < 3; a++)
-    out[a] = solid_floor_div(sum[a] + 128, 256);
 }
 
 void solid_jitter_cell_range(const int32_t o[3], const int32_t n[3], int32_t c0[3], int32_t cn[3]) {
@@ -125,4 +93,20 @@ void solid_jitter_from_cells(const int32_t *t, const int32_t *cells, int per_cel
       }
   for (int a = 0; a < 3; a++)
     out[a] = solid_floor_div(sum[a] + 128, 256);
+}
+
+coh_status solid_jitter_at(const int32_t *t, uint32_t seed, int per_cell, const int32_t v[3],
+                           int32_t out[3]) {
+  /* The cells this one voxel reaches (at most 3 per axis), hashed as for any box. */
+  const int32_t one[3] = {1, 1, 1};
+  int32_t c0[3], cn[3];
+  solid_jitter_cell_range(v, one, c0, cn);
+  const size_t entries =
+      (size_t)cn[0] * (size_t)cn[1] * (size_t)cn[2] * (size_t)per_cell * SOLID_JIT_ENTRY;
+  int32_t *cells = coh_malloc((entries ? entries : 1) * sizeof *cells, "jitter cells");
+  if (!cells) return COH_ERROR_OUT_OF_MEMORY;
+  solid_jitter_cells(seed, per_cell, c0, cn, cells);
+  solid_jitter_from_cells(t, cells, per_cell, c0, cn, v, out);
+  free(cells);
+  return COH_SUCCESS;
 }

@@ -81,14 +81,12 @@ enum {
   SOLID_J_SIZE = SOLID_J_EXP + SOLID_JIT_EXP
 };
 void solid_jitter_table(float amplitude, int32_t *table);
-/* The integer displacement (start-level voxels) of voxel v; what the init kernel computes.
- * per_cell: Gaussians per lattice cell (the plan passes (G + 4) / 8 for G per 16^3). */
-void solid_jitter_at(const int32_t *table, uint32_t seed, int per_cell, const int32_t v[3],
-                     int32_t out[3]);
-/* The Gaussians of the lattice cells [c0, c0 + cn), hashed once per request instead of once per
- * voxel: per cell and Gaussian, its centre (x, y, z in 1/16 voxel), width class and direction.
- * solid_jitter_cell_range gives the cells the voxels of a box can reach; solid_jitter_from_cells
- * evaluates a voxel from them with the same arithmetic, in the same order, as solid_jitter_at. */
+/* The jitter of the voxels of a box: the Gaussians of the lattice cells [c0, c0 + cn), hashed
+ * once per request on the host (solid_jitter_cells: per cell and Gaussian, its centre x, y, z in
+ * 1/16 voxel, width class and direction; solid_jitter_cell_range gives the cells a box's voxels
+ * can reach), then each voxel's integer displacement (start-level voxels) summed from them
+ * (solid_jitter_from_cells, the arithmetic of the init kernel and its twin). per_cell: Gaussians
+ * per lattice cell (the plan passes (G + 4) / 8 for G per 16^3). */
 #define SOLID_JIT_ENTRY 5
 void solid_jitter_cell_range(const int32_t o[3], const int32_t n[3], int32_t c0[3], int32_t cn[3]);
 void solid_jitter_cells(uint32_t seed, int per_cell, const int32_t c0[3], const int32_t cn[3],
@@ -96,6 +94,10 @@ void solid_jitter_cells(uint32_t seed, int per_cell, const int32_t c0[3], const 
 void solid_jitter_from_cells(const int32_t *table, const int32_t *cells, int per_cell,
                              const int32_t c0[3], const int32_t cn[3], const int32_t v[3],
                              int32_t out[3]);
+/* One voxel's displacement from the cells of its own reach: the same as from any box's cells
+ * that contain it (every voxel is a function of its absolute coordinates alone). */
+coh_status solid_jitter_at(const int32_t *table, uint32_t seed, int per_cell, const int32_t v[3],
+                           int32_t out[3]);
 
 /* ---- the plan ----------------------------------------------------------------------------- */
 struct coh_solid_plan {

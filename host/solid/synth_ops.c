@@ -9,10 +9,8 @@
 
 #define B COH_ARG_BUFFER
 #define I COH_ARG_I32
-#define U COH_ARG_U32
 
-static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, U, I,
-                                        B, B, B, B, I, I, I, I, I, I};
+static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I,
                                            I, I, I, I, I, B, B, B, B, B};
@@ -66,17 +64,14 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
     st = coh_buffer_write(plan->ctx, cells, 0, entries * sizeof(int32_t), table);
   free(table);
   if (st == COH_SUCCESS) {
-    const coh_arg args[] = {COH_ARG_BUF(state),     COH_ARG_BUF(need),
-                            COH_ARG_INT(b->o[0]),   COH_ARG_INT(b->o[1]),
-                            COH_ARG_INT(b->o[2]),   COH_ARG_INT(b->n[0]),
-                            COH_ARG_INT(b->n[1]),   COH_ARG_INT(b->n[2]),
-                            COH_ARG_INT(d),         COH_ARG_UINT(plan->params.seed),
-                            COH_ARG_INT(per_cell),  COH_ARG_BUF(plan->jit),
-                            COH_ARG_BUF(plan->tbl), COH_ARG_BUF(plan->cand3),
-                            COH_ARG_BUF(cells),     COH_ARG_INT(c0[0]),
-                            COH_ARG_INT(c0[1]),     COH_ARG_INT(c0[2]),
-                            COH_ARG_INT(cn[0]),     COH_ARG_INT(cn[1]),
-                            COH_ARG_INT(cn[2])};
+    const coh_arg args[] = {
+        COH_ARG_BUF(state),       COH_ARG_BUF(need),      COH_ARG_INT(b->o[0]),
+        COH_ARG_INT(b->o[1]),     COH_ARG_INT(b->o[2]),   COH_ARG_INT(b->n[0]),
+        COH_ARG_INT(b->n[1]),     COH_ARG_INT(b->n[2]),   COH_ARG_INT(d),
+        COH_ARG_INT(per_cell),    COH_ARG_BUF(plan->jit), COH_ARG_BUF(plan->tbl),
+        COH_ARG_BUF(plan->cand3), COH_ARG_BUF(cells),     COH_ARG_INT(c0[0]),
+        COH_ARG_INT(c0[1]),       COH_ARG_INT(c0[2]),     COH_ARG_INT(cn[0]),
+        COH_ARG_INT(cn[1]),       COH_ARG_INT(cn[2])};
     const size_t n = count_of(b);
     const coh_range r = range_of(n);
     st = coh_op_enqueue(plan->ctx, &init_op, args, &r, n * 13, 0, NULL, NULL);

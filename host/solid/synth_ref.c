@@ -45,14 +45,13 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
   const int32_t o[3] = {args[2].v.i32, args[3].v.i32, args[4].v.i32};
   const int32_t n[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   const int d = args[8].v.i32;
-  const uint32_t seed = args[9].v.u32;
-  const int gaussians = args[10].v.i32;
-  const int32_t *jit = coh_ref_ptr(args[11]);
-  const int32_t *tbl = coh_ref_ptr(args[12]);
-  const uint32_t *cand3 = coh_ref_ptr(args[13]);
-  const int32_t *cells = coh_ref_ptr(args[14]);
-  const int32_t c0[3] = {args[15].v.i32, args[16].v.i32, args[17].v.i32};
-  const int32_t cn[3] = {args[18].v.i32, args[19].v.i32, args[20].v.i32};
+  const int gaussians = args[9].v.i32; /* per lattice cell; the cells carry the seed */
+  const int32_t *jit = coh_ref_ptr(args[10]);
+  const int32_t *tbl = coh_ref_ptr(args[11]);
+  const uint32_t *cand3 = coh_ref_ptr(args[12]);
+  const int32_t *cells = coh_ref_ptr(args[13]);
+  const int32_t c0[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
+  const int32_t cn[3] = {args[17].v.i32, args[18].v.i32, args[19].v.i32};
   const int k3max = tbl[4];
   const lvl lx = level_of(tbl, d, 0), ly = level_of(tbl, d, 1), lz = level_of(tbl, d, 2);
   size_t i = 0;
@@ -66,7 +65,6 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
         }
         const int32_t v[3] = {o[0] + x, o[1] + y, o[2] + z};
         int32_t j[3];
-        (void)seed; /* the cells carry it */
         solid_jitter_from_cells(jit, cells, gaussians, c0, cn, v, j);
         const int32_t u[3] = {v[0] + j[0], v[1] + j[1], v[2] + j[2]};
         /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled. */

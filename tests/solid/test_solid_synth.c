@@ -277,9 +277,9 @@ static void test_jitter(void) {
   for (int i = 0; i < K; i++) {
     int32_t v[3] = {(int32_t)(solid_hash32((uint32_t)i) % 200) - 100, i % 37 - 18, i / 3 - 60};
     int32_t a[3], b[3], z[3], w[3] = {v[0] + 1, v[1], v[2]};
-    solid_jitter_at(t0, 3, 25, v, z);
-    solid_jitter_at(t1, 3, 25, v, a);
-    solid_jitter_at(t1, 3, 25, w, b);
+    CHECK_OK(solid_jitter_at(t0, 3, 25, v, z));
+    CHECK_OK(solid_jitter_at(t1, 3, 25, v, a));
+    CHECK_OK(solid_jitter_at(t1, 3, 25, w, b));
     zero &= z[0] == 0 && z[1] == 0 && z[2] == 0;
     mag += sqrt((double)(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]));
     step += sqrt((double)((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
@@ -287,8 +287,9 @@ static void test_jitter(void) {
   }
   mag /= K;
   step /= K;
-  /* The kernels evaluate the jitter from per-request tables of the cells' Gaussians: the same
-   * displacement as the direct evaluation, for every voxel of a box. */
+  /* The kernels evaluate the jitter from per-request tables of the cells' Gaussians: a voxel's
+   * displacement from a box's table is the one from the cells of its own reach alone (the
+   * table's cell indexing; every voxel a function of its absolute coordinates). */
   const int32_t bo[3] = {-21, 5, -40}, bn[3] = {23, 9, 17};
   int32_t c0[3], cn[3];
   solid_jitter_cell_range(bo, bn, c0, cn);
@@ -302,7 +303,7 @@ static void test_jitter(void) {
         for (int x = 0; x < bn[0]; x++) {
           const int32_t v[3] = {bo[0] + x, bo[1] + y, bo[2] + z};
           int32_t a[3], b[3];
-          solid_jitter_at(t1, 3, 25, v, a);
+          if (solid_jitter_at(t1, 3, 25, v, a) != COH_SUCCESS) a[0] = INT32_MIN;
           solid_jitter_from_cells(t1, cells, 25, c0, cn, v, b);
           differ += a[0] != b[0] || a[1] != b[1] || a[2] != b[2];
         }
