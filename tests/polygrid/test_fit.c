@@ -1,7 +1,8 @@
 /* Polygrids fitted to meshes: a homogeneous sphere under uniform light against the closed-form
  * radial solution of the same Robin problem (the fitted grid converges, the axis-aligned one
  * does not); a box against the regular-grid solver; validity; both forms; the mesh light and its
- * shadows; the polygrid file. */
+ * shadows; the polygrid file; the variance descent against its objective measured independently
+ * on the returned grid. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -89,6 +90,95 @@ static sphere_result sphere_case(coh_ctx *ctx, const coh_mesh *sphere, double cu
   return out;
 }
 
+/* The neighbour of node p across its cell face d (-x, +x, -y, +y, -z, +z) from the documented
+ * packing alone (node b R^3 + z R^2 + y R + x, blocks joined by g->neighbour); -1 at the
+ * surface (a boundary node). */
+static long node_neighbour(const coh_polygrid *g, size_t p, int d) {
+  const size_t R = (size_t)g->res, R3 = R * R * R, b = p / R3, r = p % R3;
+  long c[3] = {(long)(r % R), (long)(r / R % R), (long)(r / (R * R))};
+  const int axis = d / 2;
+  c[axis] += d % 2 ? 1 : -1;
+  size_t block = b;
+  if (c[axis] < 0 || c[axis] >= (long)R) {
+    const int nb = g->neighbour[6 * b + (size_t)d];
+    if (nb < 0) return -1;
+    block = (size_t)nb;
+    c[axis] = c[axis] < 0 ? (long)R - 1 : 0;
+  }
+  return (long)(block * R3 + (size_t)c[2] * R * R + (size_t)c[1] * R + (size_t)c[0]);
+}
+
+/* The fit's placement objective measured on the grid it returns: the sum, over the nodes whose
+ * six neighbours are all interior (those step 4 moves), of the variance of their link lengths. */
+static double measured_variance(const coh_polygrid *g) {
+  double total = 0.0;
+  for (size_t p = 0; p < g->nodes; p++) {
+    double len[6], mean = 0.0, var = 0.0;
+    int d = 0;
+    for (; d < 6; d++) {
+      const long q = node_neighbour(g, p, d);
+      if (q < 0) break;
+      double e2 = 0.0;
+      for (int a = 0; a < 3; a++) {
+        const double e =
+            (double)g->position[3 * p + (size_t)a] - g->position[3 * (size_t)q + (size_t)a];
+        e2 += e * e;
+      }
+      len[d] = sqrt(e2);
+      mean += len[d] / 6.0;
+    }
+    if (d < 6) continue;
+    for (d = 0; d < 6; d++)
+      var += (len[d] - mean) * (len[d] - mean) / 6.0;
+    total += var;
+  }
+  return total;
+}
+
+/* Step 4's descent on a fitted torus: without it (0 iterations) the objective is the smoothed
+ * placement's; with it, the same starting value and a real decrease; the value reported is the
+ * one measured here on the returned grid where no repair moved nodes afterwards, and the grid
+ * returned after the descent is less varied than the one returned without it. */
+static void test_variance_descent(void) {
+  coh_mesh torus;
+  uv_mesh(1.0, 0.6, 96, 48, &torus);
+  coh_polycube pc;
+  CHECK_OK(coh_polycube_from_mesh(&torus, 0.2, &pc));
+  coh_polygrid_fit_report rep[2];
+  double measured[2] = {0.0, 0.0};
+  for (int run = 0; run < 2; run++) {
+    coh_polygrid g;
+    CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+    coh_polygrid_fit_options fo = coh_polygrid_fit_defaults();
+    if (run == 0) fo.variance_iterations = 0;
+    memset(&rep[run], 0, sizeof rep[run]);
+    CHECK_OK(coh_polygrid_fit_to_mesh(&g, &torus, &fo, &rep[run]));
+    if (g.position) measured[run] = measured_variance(&g);
+    coh_polygrid_free(&g);
+  }
+  printf("  torus R 4, variance descent: reported %.4e -> %.4e (0 steps: %.4e); measured on the "
+         "returned grids %.4e (0 steps: %.4e); inverted before repair %zu (0 steps: %zu)\n",
+         rep[1].variance_before, rep[1].variance_after, rep[0].variance_after, measured[1],
+         measured[0], rep[1].inverted_before_repair, rep[0].inverted_before_repair);
+  CHECK(rep[0].variance_after == rep[0].variance_before && rep[0].variance_before > 0.0,
+        "0 steps changed the objective: %g -> %g", rep[0].variance_before, rep[0].variance_after);
+  CHECK(rep[1].variance_before == rep[0].variance_before, "the descent starts elsewhere: %g vs %g",
+        rep[1].variance_before, rep[0].variance_before);
+  CHECK(rep[1].variance_after < 0.7 * rep[1].variance_before, "the descent hardly helps: %g -> %g",
+        rep[1].variance_before, rep[1].variance_after);
+  for (int run = 0; run < 2; run++)
+    if (rep[run].inverted_before_repair == 0) /* float positions: rounding only */
+      CHECK(fabs(measured[run] - rep[run].variance_after) <= 1e-4 * rep[run].variance_after,
+            "run %d: reported %.6e, measured %.6e", run, rep[run].variance_after, measured[run]);
+  /* The descent's steps invert cells (none without them), and their repair gives back most of
+   * the gain on this torus (1.52 -> 0.62 reported, 1.46 on the returned grid): the returned grid
+   * is still the less varied, which is all this asserts. */
+  CHECK(measured[1] < measured[0], "the returned grids: %g with the descent, %g without",
+        measured[1], measured[0]);
+  coh_polycube_free(&pc);
+  coh_mesh_free(&torus);
+}
+
 static void test_sphere(coh_ctx *ctx) {
   coh_mesh sphere;
   uv_mesh(1.0, 0.0, 128, 64, &sphere);
@@ -110,7 +200,8 @@ static void test_sphere(coh_ctx *ctx) {
   CHECK(f8.interior < 0.9 * f4.interior && f8.boundary < 0.9 * f4.boundary,
         "fitted sphere does not converge: R 4 %g/%g, R 8 %g/%g", f4.interior, f4.boundary,
         f8.interior, f8.boundary);
-  CHECK(f8.fit.variance_after <= f8.fit.variance_before, "variance grew");
+  CHECK(f8.fit.variance_after < 0.7 * f8.fit.variance_before, "the descent hardly helps: %g -> %g",
+        f8.fit.variance_before, f8.fit.variance_after);
   /* the cells fill the sphere and the boundary nodes cover its surface (the UV mesh is 0.2%
      inside the sphere); the polycube's own are 4% and 55% over */
   printf("  volume / surface: axis-aligned R 4 %.4f / %.3f, fitted R 4 %.4f / %.3f, fitted R 8 "
@@ -278,6 +369,7 @@ int main(void) {
   CHECK_OK(st);
   if (!ctx) return check_finish("test_polygrid_fit");
   test_forms_file_light(ctx);
+  test_variance_descent();
   test_sphere(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_polygrid_fit");
