@@ -203,6 +203,7 @@ static void plot(const char *path, const point curves[3][MAX_TARGETS], int nt) {
 
 int main(int argc, char **argv) {
   int quick = 0, depth_sweep = 0, frames = -1;
+  double cube_mm = 1.0; /* the model's scale against the diffusion length (1/sigma_tr 1.7 mm) */
   const char *device = NULL, *json_path = NULL, *plot_path = NULL, *depth_arg = NULL;
   for (int i = 1; i < argc; i++) {
     const int more = i + 1 < argc;
@@ -220,9 +221,11 @@ int main(int argc, char **argv) {
       depth_sweep = 1;
     else if (!strcmp(argv[i], "--frames") && more)
       frames = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--cube-mm") && more)
+      cube_mm = atof(argv[++i]);
     else {
       printf("usage: bench_polygrid [--quick] [--device D] [--json FILE] [--plot FILE.png] "
-             "[--depths A,B] [--depth-sweep] [--frames N]\n");
+             "[--depths A,B] [--depth-sweep] [--frames N] [--cube-mm S]\n");
       return strcmp(argv[i], "--help") ? 2 : 0;
     }
   }
@@ -250,7 +253,9 @@ int main(int argc, char **argv) {
   const int ncubes = slab(ijk);
   const double origin[3] = {0, 0, 0};
   coh_polycube_topology topo;
-  if (coh_polycube_from_list(ijk, (size_t)ncubes, 1.0, origin, &b.pc) != COH_SUCCESS ||
+  if (!(cube_mm > 0.0 && cube_mm <= 100.0))
+    return fprintf(stderr, "bench_polygrid: --cube-mm S: 0 < S <= 100\n"), 2;
+  if (coh_polycube_from_list(ijk, (size_t)ncubes, cube_mm, origin, &b.pc) != COH_SUCCESS ||
       coh_polycube_topology_check(&b.pc, &topo) != COH_SUCCESS ||
       coh_polygrid_from_polycube(&b.pc, b.R, &b.g) != COH_SUCCESS)
     return fail("the model");
@@ -280,9 +285,9 @@ int main(int argc, char **argv) {
   if (coh_polygrid_plan_get_info(b.plan, &info) != COH_SUCCESS) return fail("plan info");
   printf("bench_polygrid on %s (%s)%s\n", coh_ctx_device(b.ctx)->id, coh_ctx_device(b.ctx)->name,
          quick ? ", --quick" : "");
-  printf("model: slab 5 x 4 x 2 cubes of 1 mm less two 1 x 1 x 2 holes: %d cubes, genus %ld; R = "
+  printf("model: slab 5 x 4 x 2 cubes of %g mm less two 1 x 1 x 2 holes: %d cubes, genus %ld; R = "
          "%d (levels %d/%d/%d cells per cube), %zu + %zu nodes at the finest level\n",
-         ncubes, topo.genus, b.R, b.R, b.R / 2, b.R / 4, N, NB);
+         cube_mm, ncubes, topo.genus, b.R, b.R, b.R / 2, b.R / 4, N, NB);
   printf("material: sigma_a %.2f, sigma_s' 1 + 0.4 sin(1.3x) cos(0.9y) + 0.2 sin(2z) per mm; "
          "C = %.4f; light travelling (cos a, 0.25, -sin a), a = 30 deg\n",
          SIGMA_A, b.C);
@@ -440,12 +445,14 @@ int main(int argc, char **argv) {
     snprintf(tmp, sizeof tmp, "%s.tmp", json_path);
     FILE *f = fopen(tmp, "w");
     if (!f) return fprintf(stderr, "bench_polygrid: cannot write %s\n", tmp), 3;
-    fprintf(f,
-            "{\n  \"device\": \"%s\",\n  \"quick\": %s,\n  \"cubes\": %d,\n  \"genus\": %ld,\n"
-            "  \"res\": %d,\n  \"levels\": %d,\n  \"nodes\": %zu,\n  \"boundary_nodes\": %zu,\n"
-            "  \"adaptive_depths\": [%.6g, %.6g],\n  \"reference_tol\": %.3g,\n  \"curves\": {\n",
-            coh_ctx_device(b.ctx)->id, quick ? "true" : "false", ncubes, topo.genus, b.R, b.levels,
-            N, NB, depths[0], depths[1], ref_tol);
+    fprintf(
+        f,
+        "{\n  \"device\": \"%s\",\n  \"quick\": %s,\n  \"cubes\": %d,\n  \"genus\": %ld,\n"
+        "  \"res\": %d,\n  \"levels\": %d,\n  \"nodes\": %zu,\n  \"boundary_nodes\": %zu,\n"
+        "  \"cube_mm\": %.6g,\n  \"adaptive_depths\": [%.6g, %.6g],\n  \"reference_tol\": %.3g,\n"
+        "  \"curves\": {\n",
+        coh_ctx_device(b.ctx)->id, quick ? "true" : "false", ncubes, topo.genus, b.R, b.levels, N,
+        NB, cube_mm, depths[0], depths[1], ref_tol);
     for (int s = 0; s < 3; s++) {
       fprintf(f, "    \"%s\": [\n", names[s]);
       for (int t = 0; t < nt; t++) {
