@@ -343,8 +343,10 @@ __kernel void coh_mg_xpby(__global const float *z, __global float *p, __global c
 }
 
 /* The finest level's layout from a caller's unpadded float volume (the buffer form of the
- * solve): b into the padded float b. Range: n. */
-__kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad) {
+ * solve): b (the volume at in + in_at) into the padded float b (the block at out + out_at).
+ * Range: n. */
+__kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad,
+                            int in_at, int out_at) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[pad + q] = in[q];
+  if (q < n) out[out_at + pad + q] = in[in_at + q];
 }

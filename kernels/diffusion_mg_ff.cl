@@ -180,18 +180,18 @@ __kernel void coh_mg_coarsest_f(__global const float *inverse, __global const fl
   x[pad + row] = s.x + s.y;
 }
 
-/* The buffer form's layout: a caller's float volume into the float-float phi (lo = 0; both 0
- * when `zero`), and phi rounded to float back out. Range: n. */
+/* The buffer form's layout: a caller's float volume (at in_at) into the float-float phi (its
+ * block at out_at; lo = 0; both 0 when `zero`), and phi rounded to float back out. Range: n. */
 __kernel void coh_mg_pack_ff(__global const float *in, __global float *out, int n, int pad,
-                             int zero, int plane) {
+                             int zero, int plane, int in_at, int out_at) {
   const int q = (int)get_global_id(0);
   if (q >= n) return;
-  out[pad + q] = zero ? 0.0f : in[q];
-  out[plane + pad + q] = 0.0f;
+  out[out_at + pad + q] = zero ? 0.0f : in[in_at + q];
+  out[out_at + plane + pad + q] = 0.0f;
 }
 
 __kernel void coh_mg_unpack_ff(__global const float *in, __global float *out, int n, int pad,
-                               int plane) {
+                               int plane, int in_at, int out_at) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[q] = in[pad + q] + in[plane + pad + q];
+  if (q < n) out[out_at + q] = in[in_at + pad + q] + in[in_at + plane + pad + q];
 }

@@ -100,16 +100,17 @@ __kernel void coh_mg_coarsest(__global const double *inverse, __global const flo
   x[pad + row] = (float)s;
 }
 
-/* The buffer form's layout (coh_mg_pack_f, the float half, is in diffusion_mg.cl): phi into the
- * padded double phi (zero when `zero`), and the double phi out to an unpadded float volume.
- * Range: n. */
+/* The buffer form's layout (coh_mg_pack_f, the float half, is in diffusion_mg.cl): phi (the
+ * caller's volume at in_at) into the padded double phi (its block at out_at; zero when `zero`),
+ * and the double phi out to an unpadded float volume. Range: n. */
 __kernel void coh_mg_pack_d(__global const float *in, __global double *out, int n, int pad,
-                            int zero) {
+                            int zero, int in_at, int out_at) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[pad + q] = zero ? 0.0 : (double)in[q];
+  if (q < n) out[out_at + pad + q] = zero ? 0.0 : (double)in[in_at + q];
 }
 
-__kernel void coh_mg_unpack_d(__global const double *in, __global float *out, int n, int pad) {
+__kernel void coh_mg_unpack_d(__global const double *in, __global float *out, int n, int pad,
+                              int in_at, int out_at) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[q] = (float)in[pad + q];
+  if (q < n) out[out_at + q] = (float)in[in_at + pad + q];
 }

@@ -673,18 +673,20 @@ static coh_status check_vectors(const check_env *env) {
     if (st == COH_SUCCESS) st = twin_make(env, n0 * sizeof(float), NULL, &tout);
     if (st == COH_SUCCESS) {
       double t0 = coh_now_seconds();
-      st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, tpf.d, 0, 0);
+      st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpf.d, 0, 0, 0);
       if (st == COH_SUCCESS)
-        st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, tpd.d, 1, 0);
-      if (st == COH_SUCCESS) st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, tout.d);
+        st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpd.d, 0, 1, 0);
+      if (st == COH_SUCCESS)
+        st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, 0, tout.d, 0);
       if (st == COH_SUCCESS) st = coh_ctx_finish(env->dev);
       dev_s = coh_now_seconds() - t0;
       t0 = coh_now_seconds();
       if (st == COH_SUCCESS)
-        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, tpf.r, 0, 0);
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpf.r, 0, 0, 0);
       if (st == COH_SUCCESS)
-        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, tpd.r, 1, 0);
-      if (st == COH_SUCCESS) st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, tout.r);
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpd.r, 0, 1, 0);
+      if (st == COH_SUCCESS)
+        st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, 0, tout.r, 0);
       ref_s = coh_now_seconds() - t0;
     }
     for (size_t i = 0; i < len0 && sc; i++)
@@ -924,14 +926,14 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   COH_TRY(st, twin_make(env, n * sizeof(float), in, &tin));
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), NULL, &tx));
   COH_TRY(st, twin_make(env, n * sizeof(float), NULL, &tout));
-  RUN_BOTH(dev_s, ref_s, coh_mg_pack(env->dev, FF, l0, tin.d, tx.d, 1, 0),
-           coh_mg_pack(env->ref, FF, l0, tin.r, tx.r, 1, 0));
+  RUN_BOTH(dev_s, ref_s, coh_mg_pack(env->dev, FF, l0, tin.d, 0, tx.d, 0, 1, 0),
+           coh_mg_pack(env->ref, FF, l0, tin.r, 0, tx.r, 0, 1, 0));
   for (size_t i = 0; i < 2 * len; i++)
     scale[i] = 1.0;
   COH_TRY(st, compare(env, &tx, scale, "diffusion.mg_pack_ff", "finest layout",
                       "|y-y_ref|_inf / eps", 0.0, dev_s, ref_s));
-  RUN_BOTH(dev_s, ref_s, coh_mg_unpack(env->dev, FF, l0, tx.d, tout.d),
-           coh_mg_unpack(env->ref, FF, l0, tx.r, tout.r));
+  RUN_BOTH(dev_s, ref_s, coh_mg_unpack(env->dev, FF, l0, tx.d, 0, tout.d, 0),
+           coh_mg_unpack(env->ref, FF, l0, tx.r, 0, tout.r, 0));
   free(rd);
   free(rr);
   rd = rr = NULL;

@@ -163,12 +163,14 @@ coh_status coh_mg_scalars_f(coh_ctx *ctx, const double *v, int m, coh_buffer *ou
 coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
                       coh_buffer *y, coh_buffer *partials, double *result, int m);
 
-/* A caller's unpadded float volume into level l's padded layout (float, or wide with to_wide;
- * zero writes zeros instead of the input), and a padded wide volume back out. */
+/* Volume `volume` of a caller's unpadded float volumes into block `block` of level l's padded
+ * layout (float, or wide with to_wide; zero writes zeros instead of the input), and a padded wide
+ * block back out into a volume. */
 coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                       coh_buffer *in, coh_buffer *out, int to_wide, int zero);
+                       coh_buffer *in, int volume, coh_buffer *out, int block, int to_wide,
+                       int zero);
 coh_status coh_mg_unpack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                         coh_buffer *in, coh_buffer *out);
+                         coh_buffer *in, int block, coh_buffer *out, int volume);
 
 /* The byte meter: while started, every op above adds the bytes of its byte model (each array
  * read or written once, neighbours from cache; docs/diffusion-solver.md) to *bytes. */

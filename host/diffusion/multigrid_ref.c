@@ -475,8 +475,8 @@ coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *in = coh_ref_ptr(args[0]);
-  float *out = coh_ref_ptr(args[1]);
+  const float *in = (const float *)coh_ref_ptr(args[0]) + args[4].v.i32;
+  float *out = (float *)coh_ref_ptr(args[1]) + args[5].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32;
   for (int q = 0; q < n; q++)
     out[pad + q] = in[q];
@@ -485,8 +485,8 @@ coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *in = coh_ref_ptr(args[0]);
-  double *out = coh_ref_ptr(args[1]);
+  const float *in = (const float *)coh_ref_ptr(args[0]) + args[5].v.i32;
+  double *out = (double *)coh_ref_ptr(args[1]) + args[6].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32, zero = args[4].v.i32;
   for (int q = 0; q < n; q++)
     out[pad + q] = zero ? 0.0 : (double)in[q];
@@ -495,8 +495,8 @@ coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const double *in = coh_ref_ptr(args[0]);
-  float *out = coh_ref_ptr(args[1]);
+  const double *in = (const double *)coh_ref_ptr(args[0]) + args[4].v.i32;
+  float *out = (float *)coh_ref_ptr(args[1]) + args[5].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32;
   for (int q = 0; q < n; q++)
     out[q] = (float)in[pad + q];
@@ -559,8 +559,8 @@ coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_pack_ff_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *in = coh_ref_ptr(args[0]);
-  float *out = coh_ref_ptr(args[1]);
+  const float *in = (const float *)coh_ref_ptr(args[0]) + args[6].v.i32;
+  float *out = (float *)coh_ref_ptr(args[1]) + args[7].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32, zero = args[4].v.i32, plane = args[5].v.i32;
   for (int q = 0; q < n; q++) {
     out[pad + q] = zero ? 0.0f : in[q];
@@ -571,8 +571,8 @@ coh_status coh_mg_pack_ff_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  const float *in = coh_ref_ptr(args[0]);
-  float *out = coh_ref_ptr(args[1]);
+  const float *in = (const float *)coh_ref_ptr(args[0]) + args[5].v.i32;
+  float *out = (float *)coh_ref_ptr(args[1]) + args[6].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32, plane = args[4].v.i32;
   for (int q = 0; q < n; q++)
     out[q] = (float)((double)in[pad + q] + (double)in[plane + pad + q]);

@@ -456,10 +456,73 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   return st;
 }
 
-coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channel, coh_buffer *b,
-                                            coh_buffer *phi,
-                                            const coh_diffusion_solve_options *options,
-                                            coh_diffusion_report *report) {
+/* Right-hand sides first .. first + m - 1 of the buffer form: staged into the plan's blocks on
+ * the device, iterated as one batch, copied back out. */
+static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first, int m,
+                                coh_buffer *b, coh_buffer *phi,
+                                const coh_diffusion_solve_options *o, int pre, int post,
+                                coh_diffusion_report *reports) {
+  coh_status st = COH_SUCCESS;
+  coh_ctx *ctx = plan->ctx;
+  const coh_mg_dims *l0 = &plan->level[0];
+  const size_t n = coh_mg_nodes(l0), pad = (size_t)coh_mg_pad(l0), padded = coh_mg_padded(l0);
+  const double t0 = coh_now_seconds();
+  coh_diffusion_report rep[COH_MG_MAX_BATCH];
+  double bb[COH_MG_MAX_BATCH], bnorm[COH_MG_MAX_BATCH];
+  memset(rep, 0, sizeof rep);
+  for (int i = 0; i < m; i++) {
+    rep[i].pre_smooth = pre;
+    rep[i].post_smooth = post;
+    COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->b, i, 0, 0));
+    if (o->phi_double) { /* the iterate as it is (the block's pads are zero) */
+      if (o->warm_start)
+        COH_TRY(st,
+                coh_buffer_copy(ctx, phi, (size_t)(first + i) * n * sizeof(double), plan->phi,
+                                ((size_t)i * padded + pad) * sizeof(double), n * sizeof(double)));
+      else
+        COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->phi, i, 1, 1));
+    } else {
+      COH_TRY(st,
+              coh_mg_pack(ctx, plan->wide, l0, phi, first + i, plan->phi, i, 1, !o->warm_start));
+    }
+  }
+  COH_TRY(st, coh_mg_dot(ctx, plan->wide, padded, plan->b, plan->b, plan->partials, bb, m));
+  for (int i = 0; i < m; i++) {
+    if (!isfinite(bb[i])) {
+      st = coh_fail(COH_ERROR_BAD_INPUT,
+                    "diffusion solve_buffers: b of right-hand side %d is not "
+                    "finite",
+                    first + i);
+      goto cleanup;
+    }
+    bnorm[i] = sqrt(bb[i]);
+    if (bb[i] == 0.0) /* phi = 0 exactly */
+      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->phi, i, 1, 1));
+  }
+  const int pcg = o->solver == COH_DIFFUSION_PCG;
+  const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, m, pcg ? plan->r : plan->e};
+  COH_TRY(st, iterate(&cc, o, bnorm, rep));
+  for (int i = 0; i < m; i++) {
+    if (o->phi_double)
+      COH_TRY(st, coh_buffer_copy(ctx, plan->phi, ((size_t)i * padded + pad) * sizeof(double), phi,
+                                  (size_t)(first + i) * n * sizeof(double), n * sizeof(double)));
+    else
+      COH_TRY(st, coh_mg_unpack(ctx, plan->wide, l0, plan->phi, i, phi, first + i));
+  }
+  COH_TRY(st, coh_ctx_finish(ctx));
+  for (int i = 0; i < m; i++) {
+    finish_report(&rep[i], o->tol);
+    rep[i].seconds = (coh_now_seconds() - t0) / m;
+    if (reports) reports[first + i] = rep[i];
+  }
+cleanup:
+  return st;
+}
+
+coh_status coh_diffusion_plan_solve_buffers_many(coh_diffusion_plan *plan, int channel, int count,
+                                                 coh_buffer *b, coh_buffer *phi,
+                                                 const coh_diffusion_solve_options *options,
+                                                 coh_diffusion_report *reports) {
   if (!plan || !b || !phi)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: %s is NULL",
                     !plan ? "plan"
@@ -468,19 +531,27 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   if (channel < 0 || channel >= plan->channels)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: channel %d of %d",
                     channel, plan->channels);
+  if (count < 0)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: count = %d", count);
   const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
   if (o.phi_double && plan->wide != COH_DIFFUSION_DOUBLE)
     return coh_fail(COH_ERROR_UNSUPPORTED,
                     "diffusion solve_buffers: phi_double needs a double-precision plan; this one "
                     "is float-float (device %s)",
                     coh_ctx_device(plan->ctx)->id);
-  const size_t n = coh_grid_nodes(&plan->grid), bytes = n * sizeof(float);
-  const size_t phi_bytes = n * (o.phi_double ? sizeof(double) : sizeof(float));
+  const size_t n = coh_grid_nodes(&plan->grid);
+  if ((size_t)count * n > (size_t)INT32_MAX)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion solve_buffers: %d volumes of %zu nodes are more than 2^31 values "
+                    "(the kernels index with 32-bit ints)",
+                    count, n);
+  const size_t bytes = (size_t)count * n * sizeof(float);
+  const size_t phi_bytes = (size_t)count * n * (o.phi_double ? sizeof(double) : sizeof(float));
   if (coh_buffer_size(b) < bytes || coh_buffer_size(phi) < phi_bytes)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
-                    "diffusion solve_buffers: b holds %zu bytes and phi %zu, the grid needs %zu "
-                    "and %zu",
-                    coh_buffer_size(b), coh_buffer_size(phi), bytes, phi_bytes);
+                    "diffusion solve_buffers: b holds %zu bytes and phi %zu, %d volumes of the "
+                    "grid need %zu and %zu",
+                    coh_buffer_size(b), coh_buffer_size(phi), count, bytes, phi_bytes);
   if (b == phi)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "diffusion solve_buffers: b and phi must be different buffers");
@@ -488,46 +559,16 @@ coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channe
   coh_status st = check_options(&o, &pre, &post);
   if (st != COH_SUCCESS) return st;
   if (o.solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
-  coh_diffusion_report rep;
-  memset(&rep, 0, sizeof rep);
-  rep.pre_smooth = pre;
-  rep.post_smooth = post;
-  const double t0 = coh_now_seconds();
-  const coh_mg_dims *l0 = &plan->level[0];
-  double bb = 0.0;
-  const size_t phi_at = (size_t)coh_mg_pad(l0) * sizeof(double); /* the volume in plan->phi */
-  COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->b, 0, 0));
-  if (o.phi_double) { /* zero the pads (and all), then the iterate as it is */
-    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->phi, 1, 1));
-    if (o.warm_start) COH_TRY(st, coh_buffer_copy(plan->ctx, phi, 0, plan->phi, phi_at, phi_bytes));
-  } else {
-    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, phi, plan->phi, 1, !o.warm_start));
+  for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
+    const int m = count - first < plan->batch ? count - first : plan->batch;
+    st = buffers_batch(plan, channel, first, m, b, phi, &o, pre, post, reports);
   }
-  COH_TRY(st, coh_mg_dot(plan->ctx, plan->wide, coh_mg_padded(l0), plan->b, plan->b, plan->partials,
-                         &bb, 1));
-  if (!isfinite(bb)) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "diffusion solve_buffers: b is not finite");
-    goto cleanup;
-  }
-  if (bb > 0.0) {
-    const int pcg = o.solver == COH_DIFFUSION_PCG;
-    const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg,
-                          1,    pcg ? plan->r : plan->e};
-    const double bnorm = sqrt(bb);
-    COH_TRY(st, iterate(&cc, &o, &bnorm, &rep));
-    finish_report(&rep, o.tol);
-  } else { /* phi = 0 exactly */
-    COH_TRY(st, coh_mg_pack(plan->ctx, plan->wide, l0, b, plan->phi, 1, 1));
-    rep.converged = 1;
-    rep.history = 1;
-  }
-  if (o.phi_double)
-    COH_TRY(st, coh_buffer_copy(plan->ctx, plan->phi, phi_at, phi, 0, phi_bytes));
-  else
-    COH_TRY(st, coh_mg_unpack(plan->ctx, plan->wide, l0, plan->phi, phi));
-  COH_TRY(st, coh_ctx_finish(plan->ctx));
-  rep.seconds = coh_now_seconds() - t0;
-  if (report) *report = rep;
-cleanup:
   return st;
+}
+
+coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channel, coh_buffer *b,
+                                            coh_buffer *phi,
+                                            const coh_diffusion_solve_options *options,
+                                            coh_diffusion_report *report) {
+  return coh_diffusion_plan_solve_buffers_many(plan, channel, 1, b, phi, options, report);
 }

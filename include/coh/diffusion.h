@@ -101,8 +101,8 @@ typedef struct coh_diffusion_plan_options {
   coh_diffusion_precision precision; /* default AUTO */
   /* Right-hand sides solved together, in the same kernel launches (1..64, default 1): the work
    * buffers hold this many (about 24 bytes per unknown each), the stencils and the hierarchy are
-   * read once for all of them. coh_diffusion_plan_solve takes its right-hand sides this many at
-   * a time; the buffer form solves one. */
+   * read once for all of them. coh_diffusion_plan_solve and coh_diffusion_plan_solve_buffers_many
+   * take their right-hand sides this many at a time. */
   int batch;
 } coh_diffusion_plan_options;
 COH_API coh_diffusion_plan_options coh_diffusion_plan_defaults(void);
@@ -206,6 +206,14 @@ COH_API coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, in
                                                     coh_buffer *b, coh_buffer *phi,
                                                     const coh_diffusion_solve_options *options,
                                                     coh_diffusion_report *report);
+/* The same for `count` right-hand sides of the channel: b holds count volumes of coh_grid_nodes
+ * floats one after another, phi as many (floats, or doubles with phi_double); they are solved the
+ * plan's batch at a time (coh_diffusion_plan_options.batch, in the same kernel launches), each to
+ * its own convergence; reports (count entries) may be NULL. */
+COH_API coh_status coh_diffusion_plan_solve_buffers_many(coh_diffusion_plan *plan, int channel,
+                                                         int count, coh_buffer *b, coh_buffer *phi,
+                                                         const coh_diffusion_solve_options *options,
+                                                         coh_diffusion_report *reports);
 
 /* ---- Right-hand sides (host arrays of coh_grid_nodes floats, accumulated into b) ---- */
 

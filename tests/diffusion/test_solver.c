@@ -808,6 +808,53 @@ static void test_batch(coh_ctx *ctx) {
             "stopping on its own",
             rb[0].cycles);
     }
+    /* the buffer form of the batch: the host form's phi and cycles, on the device's buffers */
+    {
+      coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+      o.tol = 1e-8;
+      coh_diffusion_report rh[COUNT], rbuf[COUNT];
+      CHECK_OK(coh_diffusion_plan_solve(batched, COUNT, b, pb, &o, rh));
+      coh_buffer *bb = NULL, *bphi = NULL;
+      float *back = falloc(COUNT * n);
+      CHECK_OK(coh_buffer_create(ctx, COUNT * n * sizeof(float), &bb));
+      CHECK_OK(coh_buffer_create(ctx, COUNT * n * sizeof(float), &bphi));
+      if (bb && bphi && back) {
+        CHECK_OK(coh_buffer_write(ctx, bb, 0, COUNT * n * sizeof(float), b));
+        CHECK_OK(coh_diffusion_plan_solve_buffers_many(batched, 0, COUNT, bb, bphi, &o, rbuf));
+        CHECK_OK(coh_buffer_read(ctx, bphi, 0, COUNT * n * sizeof(float), back));
+        int same_cycles = 1;
+        for (int r = 0; r < COUNT; r++)
+          same_cycles &= rh[r].cycles == rbuf[r].cycles && rbuf[r].converged;
+        CHECK(same_cycles && !memcmp(back, pb, COUNT * n * sizeof *back),
+              "buffer form of the batch differs from the host form (%s)",
+              w ? "float-float" : "double");
+        CHECK_FAILS_WITH(
+            coh_diffusion_plan_solve_buffers_many(batched, 0, COUNT + 1, bb, bphi, &o, rbuf),
+            COH_ERROR_INVALID_ARGUMENT); /* the buffers hold COUNT volumes */
+        /* doubles out (the unrounded iterates), a double plan only */
+        coh_buffer *dphi = NULL;
+        double *pd = calloc(COUNT * n, sizeof *pd);
+        CHECK_OK(coh_buffer_create(ctx, COUNT * n * sizeof(double), &dphi));
+        o.phi_double = 1;
+        if (w == 0 && dphi && pd) {
+          CHECK_OK(coh_diffusion_plan_solve_buffers_many(batched, 0, COUNT, bb, dphi, &o, rbuf));
+          CHECK_OK(coh_buffer_read(ctx, dphi, 0, COUNT * n * sizeof(double), pd));
+          int rounded = 1;
+          for (size_t q = 0; q < COUNT * n; q++)
+            rounded &= (float)pd[q] == pb[q];
+          CHECK(rounded, "the batch's double iterates do not round to the float phi");
+        } else if (dphi) {
+          CHECK_FAILS_WITH(
+              coh_diffusion_plan_solve_buffers_many(batched, 0, COUNT, bb, dphi, &o, rbuf),
+              COH_ERROR_UNSUPPORTED);
+        }
+        coh_buffer_destroy(&dphi);
+        free(pd);
+      }
+      coh_buffer_destroy(&bb);
+      coh_buffer_destroy(&bphi);
+      free(back);
+    }
     /* warm start from the batched solution: no cycles */
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
     o.tol = 1e-8;
