@@ -350,3 +350,15 @@ __kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n
   const int q = (int)get_global_id(0);
   if (q < n) out[out_at + pad + q] = in[in_at + q];
 }
+
+/* Partial maxima of |x| for each of m vectors of n floats (range (G, m), the partition of
+ * coh_mg_dot): partial[rhs G + g]. */
+__kernel void coh_mg_maxabs(__global const float *x, __global float *partial, int n) {
+  const int g = (int)get_global_id(0), G = (int)get_global_size(0), rhs = (int)get_global_id(1);
+  const int chunk = (n + G - 1) / G, begin = min(n, g * chunk), end = min(n, begin + chunk);
+  x += rhs * n;
+  float v = 0.0f;
+  for (int q = begin; q < end; q++)
+    v = fmax(v, fabs(x[q]));
+  partial[rhs * G + g] = v;
+}

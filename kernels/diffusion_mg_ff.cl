@@ -5,7 +5,8 @@
  * solve (both feed only the float correction cycles). The arithmetic is the classic error-free
  * transformations (Knuth's two-sum, the fused multiply-add for the product's error; Dekker 1971,
  * Hida, Li and Bailey 2001); contraction is off so that the compiler keeps every rounding the
- * transformations count on. Twins in host/diffusion/multigrid_ff_ref.c, in double. */
+ * transformations count on. Twins in host/diffusion/multigrid_ref.c, in double (the excess: in
+ * the same float operations). */
 #pragma OPENCL FP_CONTRACT OFF
 #include "diffusion_mg_common.cl"
 
@@ -55,7 +56,8 @@ static coh_ff8 coh_ff8_load(__global const float *x, int plane, int p) {
 }
 
 /* The excess of coh_mg_excess in float (the double kernel rounds a double expression once; this
- * one rounds each operation, a few units in the last place apart). Range: (nx, ny, nz). */
+ * one rounds each operation, a few units in the last place apart; its twin does the same float
+ * operations). Range: (nx, ny, nz). */
 __kernel void coh_mg_excess_f(__global float *K, int nx, int ny, int nz, float hx, float hy,
                               float hz, float inv_2c) {
   const int i = (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
@@ -68,7 +70,8 @@ __kernel void coh_mg_excess_f(__global float *K, int nx, int ny, int nz, float h
   face += (i == 0 ? ey * ez : 0.0f) + (i == nx - 1 ? ey * ez : 0.0f);
   face += (j == 0 ? ex * ez : 0.0f) + (j == ny - 1 ? ex * ez : 0.0f);
   face += (k == 0 ? ex * ey : 0.0f) + (k == nz - 1 ? ex * ey : 0.0f);
-  K[plane + p] = face * inv_2c + K[plane + p] * (ex * ey * ez);
+  const float vol = ex * ey * ez, a = face * inv_2c, b = K[plane + p] * vol;
+  K[plane + p] = a + b;
 }
 
 /* r = b - A x with x = hi + lo (planes at x and x + plane), in the flux form of

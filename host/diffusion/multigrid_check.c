@@ -34,12 +34,10 @@
 #define TOL_SOLVE 1e-4
 /* The float-float ops against their double twins, in units of FF_EPS = FLT_EPSILON^2 (2^-46, the
  * float-float unit): a few sloppy additions per value (axpy 8); a residual row's 14 additions and
- * 7 products, a dot product's chunk of some 130 additions (64). The float excess: 4 roundings of
- * float products and sums against one of the double expression (4 float units). */
+ * 7 products, a dot product's chunk of some 130 additions (64). */
 #define FF_EPS ((double)FLT_EPSILON * (double)FLT_EPSILON)
 #define TOL_FF_AXPY 8.0
 #define TOL_FF_SUM 64.0
-#define TOL_FLOAT_EXCESS 4.0
 
 typedef struct check_env {
   coh_ctx *dev, *ref;
@@ -47,6 +45,7 @@ typedef struct check_env {
   coh_check_sink sink;
   void *user;
   int *failures;
+  int fp64; /* the device has double precision: the double ops are checked too */
 } check_env;
 
 static void report(const check_env *env, const char *op, const char *case_name, const char *metric,
@@ -320,8 +319,11 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
   memcpy(K + pad, kappa, n * sizeof *K);
   memcpy(K + len + pad, mu, n * sizeof *K);
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
-  RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, COH_DIFFUSION_DOUBLE, &pl->params, tK.d),
-           coh_mg_excess(env->ref, COH_DIFFUSION_DOUBLE, &pl->params, tK.r));
+  {
+    const coh_diffusion_precision w = env->fp64 ? COH_DIFFUSION_DOUBLE : COH_DIFFUSION_FLOAT_FLOAT;
+    RUN_BOTH(dev_s, ref_s, coh_mg_excess(env->dev, w, &pl->params, tK.d),
+             coh_mg_excess(env->ref, w, &pl->params, tK.r));
+  }
   free(K);
   K = NULL;
   COH_TRY(st, read_finest(env, &K));
@@ -373,6 +375,7 @@ static coh_status check_finest(const check_env *env, const float *kappa, const f
                         "|r-r_ref|_inf / (eps |(|b|+|A||x|)|_inf)", TOL_STENCIL, dev_s, ref_s));
   }
   /* The double residual: x in double. */
+  if (!env->fp64) goto cleanup;
   xd = coh_calloc(len, sizeof *xd, "check data");
   if (!xd) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -607,10 +610,10 @@ static coh_status check_vectors(const check_env *env) {
   COH_TRY(st, twin_make(env, n * sizeof(float), a, &ta));
   COH_TRY(st, twin_make(env, n * sizeof(float), b, &tb));
   COH_TRY(st, twin_make(env, COH_MG_DOT_ITEMS * sizeof(double), NULL, &tpart));
-  RUN_BOTH(dev_s, ref_s,
-           coh_mg_dot(env->dev, COH_DIFFUSION_DOUBLE, n, ta.d, tb.d, tpart.d, &dot_d, 1),
-           coh_mg_dot(env->ref, COH_DIFFUSION_DOUBLE, n, ta.r, tb.r, tpart.r, &dot_r, 1));
-  {
+  if (env->fp64) {
+    RUN_BOTH(dev_s, ref_s,
+             coh_mg_dot(env->dev, COH_DIFFUSION_DOUBLE, n, ta.d, tb.d, tpart.d, &dot_d, 1),
+             coh_mg_dot(env->ref, COH_DIFFUSION_DOUBLE, n, ta.r, tb.r, tpart.r, &dot_r, 1));
     double abs_sum = 0.0;
     for (size_t i = 0; i < n; i++)
       abs_sum += fabs((double)a[i] * b[i]);
@@ -627,31 +630,34 @@ static coh_status check_vectors(const check_env *env) {
     scale[i] = fabs(a[i]) + 0.75 * fabs(b[i]);
   COH_TRY(st, compare(env, &tb, scale, "diffusion.mg_xpby", "1003 values",
                       "|p-p_ref|_inf / (eps |(|z|+|b p|)|_inf)", TOL_DOUBLE, dev_s, ref_s));
-  for (size_t i = 0; i < n; i++)
-    xd[i] = coh_hash_uniform(54, i);
-  COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
-  {
-    const double alpha = 0.3;
-    twin_free(&tscalar);
-    COH_TRY(st, twin_make(env, sizeof alpha, &alpha, &tscalar));
-  }
-  RUN_BOTH(dev_s, ref_s, coh_mg_axpy_w(env->dev, COH_DIFFUSION_DOUBLE, n, tscalar.d, ta.d, td.d, 1),
-           coh_mg_axpy_w(env->ref, COH_DIFFUSION_DOUBLE, n, tscalar.r, ta.r, td.r, 1));
-  {
-    double *x1 = coh_malloc(n * sizeof *x1, "check"), *x2 = coh_malloc(n * sizeof *x2, "check");
-    double worst = 0.0;
-    if (!x1 || !x2) st = COH_ERROR_OUT_OF_MEMORY;
-    if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, td.d, 0, n * sizeof *x1, x1);
-    if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, td.r, 0, n * sizeof *x2, x2);
-    for (size_t i = 0; st == COH_SUCCESS && i < n; i++) {
-      double e = fabs(x1[i] - x2[i]) / (DBL_EPSILON * (fabs(xd[i]) + 0.3 * fabs(a[i])));
-      if (!(e <= worst)) worst = e;
+  if (env->fp64) { /* x (double) += alpha p */
+    for (size_t i = 0; i < n; i++)
+      xd[i] = coh_hash_uniform(54, i);
+    COH_TRY(st, twin_make(env, n * sizeof(double), xd, &td));
+    {
+      const double alpha = 0.3;
+      twin_free(&tscalar);
+      COH_TRY(st, twin_make(env, sizeof alpha, &alpha, &tscalar));
     }
-    free(x1);
-    free(x2);
-    if (st != COH_SUCCESS) goto cleanup;
-    report(env, "diffusion.mg_axpy_d", "1003 values", "|x-x_ref|_inf / (eps_double (|x|+|a p|))",
-           worst, TOL_DOUBLE, dev_s, ref_s);
+    RUN_BOTH(dev_s, ref_s,
+             coh_mg_axpy_w(env->dev, COH_DIFFUSION_DOUBLE, n, tscalar.d, ta.d, td.d, 1),
+             coh_mg_axpy_w(env->ref, COH_DIFFUSION_DOUBLE, n, tscalar.r, ta.r, td.r, 1));
+    {
+      double *x1 = coh_malloc(n * sizeof *x1, "check"), *x2 = coh_malloc(n * sizeof *x2, "check");
+      double worst = 0.0;
+      if (!x1 || !x2) st = COH_ERROR_OUT_OF_MEMORY;
+      if (st == COH_SUCCESS) st = coh_buffer_read(env->dev, td.d, 0, n * sizeof *x1, x1);
+      if (st == COH_SUCCESS) st = coh_buffer_read(env->ref, td.r, 0, n * sizeof *x2, x2);
+      for (size_t i = 0; st == COH_SUCCESS && i < n; i++) {
+        double e = fabs(x1[i] - x2[i]) / (DBL_EPSILON * (fabs(xd[i]) + 0.3 * fabs(a[i])));
+        if (!(e <= worst)) worst = e;
+      }
+      free(x1);
+      free(x2);
+      if (st != COH_SUCCESS) goto cleanup;
+      report(env, "diffusion.mg_axpy_d", "1003 values", "|x-x_ref|_inf / (eps_double (|x|+|a p|))",
+             worst, TOL_DOUBLE, dev_s, ref_s);
+    }
   }
   RUN_BOTH(dev_s, ref_s, coh_mg_fill(env->dev, n, ta.d), coh_mg_fill(env->ref, n, ta.r));
   for (size_t i = 0; i < n; i++)
@@ -671,21 +677,22 @@ static coh_status check_vectors(const check_env *env) {
     if (st == COH_SUCCESS) st = twin_make(env, len0 * sizeof(float), NULL, &tpf);
     if (st == COH_SUCCESS) st = twin_make(env, len0 * sizeof(double), NULL, &tpd);
     if (st == COH_SUCCESS) st = twin_make(env, n0 * sizeof(float), NULL, &tout);
+    const int d = env->fp64; /* the double conversions, where the device has fp64 */
     if (st == COH_SUCCESS) {
       double t0 = coh_now_seconds();
       st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpf.d, 0, 0, 0);
-      if (st == COH_SUCCESS)
+      if (st == COH_SUCCESS && d)
         st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpd.d, 0, 1, 0);
-      if (st == COH_SUCCESS)
+      if (st == COH_SUCCESS && d)
         st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, 0, tout.d, 0);
       if (st == COH_SUCCESS) st = coh_ctx_finish(env->dev);
       dev_s = coh_now_seconds() - t0;
       t0 = coh_now_seconds();
       if (st == COH_SUCCESS)
         st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpf.r, 0, 0, 0);
-      if (st == COH_SUCCESS)
+      if (st == COH_SUCCESS && d)
         st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpd.r, 0, 1, 0);
-      if (st == COH_SUCCESS)
+      if (st == COH_SUCCESS && d)
         st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, 0, tout.r, 0);
       ref_s = coh_now_seconds() - t0;
     }
@@ -694,10 +701,10 @@ static coh_status check_vectors(const check_env *env) {
     if (st == COH_SUCCESS)
       st = compare(env, &tpf, sc, "diffusion.mg_pack_f", "finest layout", "|y-y_ref|_inf / eps",
                    0.0, dev_s, ref_s);
-    if (st == COH_SUCCESS)
+    if (st == COH_SUCCESS && d)
       st = compare(env, &tout, sc, "diffusion.mg_unpack_d", "after mg_pack_d",
                    "|y-y_ref|_inf / eps", 0.0, dev_s, ref_s);
-    if (st == COH_SUCCESS) {
+    if (st == COH_SUCCESS && d) {
       /* and the round trip returns the input exactly */
       float *back = coh_malloc(n0 * sizeof *back, "check");
       if (back && coh_buffer_read(env->dev, tout.d, 0, n0 * sizeof *back, back) == COH_SUCCESS) {
@@ -719,6 +726,7 @@ static coh_status check_vectors(const check_env *env) {
   }
 
   /* The coarsest solve with the reference plan's inverse. */
+  if (!env->fp64) goto cleanup;
   COH_TRY(st, coh_buffer_read(env->ref, pl->channel[0].inverse, 0, m * m * sizeof *inv, inv));
   COH_TRY(st, twin_make(env, m * m * sizeof *inv, inv, &tinv));
   COH_TRY(st, twin_make(env, len * sizeof(float), r, &tr));
@@ -812,7 +820,7 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
     goto cleanup;
   }
   vr = vd + len;
-  /* The float excess against the double one (the twin of both). */
+  /* The float excess (its twin does the same float operations). */
   memcpy(K + pad, kappa, n * sizeof *K);
   memcpy(K + len + pad, mu, n * sizeof *K);
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), K, &tK));
@@ -821,8 +829,8 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   COH_TRY(st, twin_read(env, &tK, &rd, &rr));
   for (size_t i = 0; i < 2 * len; i++)
     scale[i] = fabs(rr[i]);
-  report(env, "diffusion.mg_excess_f", name, "|K-K_double|_inf / (eps |K|_inf)",
-         normwise(rd, rr, scale, 2 * len), TOL_FLOAT_EXCESS, dev_s, ref_s);
+  report(env, "diffusion.mg_excess_f", name, "|K-K_ref|_inf / (eps |K|_inf)",
+         normwise(rd, rr, scale, 2 * len), TOL_DOUBLE, dev_s, ref_s);
   free(rd);
   free(rr);
   rd = rr = NULL;
@@ -1164,7 +1172,7 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
   const size_t n = coh_grid_nodes(&g);
   float *kappa = coh_malloc(3 * n * sizeof *kappa, "check kappa"),
         *mu = coh_malloc(3 * n * sizeof *mu, "check mu");
-  check_env env = {device, reference, NULL, sink, user, failures};
+  check_env env = {device, reference, NULL, sink, user, failures, fp64};
   if (!kappa || !mu) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
@@ -1182,10 +1190,10 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
         }
   }
   COH_TRY(st, coh_diffusion_plan_create(reference, &g, 2.6, 3, kappa, mu, &env.plan));
-  if (fp64) COH_TRY(st, check_finest(&env, kappa, mu));
+  COH_TRY(st, check_finest(&env, kappa, mu));
   for (int l = 0; l + 1 < env.plan->levels; l++)
     COH_TRY(st, check_levels(&env, l));
-  if (fp64) COH_TRY(st, check_vectors(&env));
+  COH_TRY(st, check_vectors(&env));
   COH_TRY(st, check_float_float(&env, kappa, mu));
   COH_TRY(st, check_light(&env));
   if (fp64) COH_TRY(st, check_solve(&env, &g, kappa, mu, COH_DIFFUSION_DOUBLE));

@@ -153,6 +153,10 @@ coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, coh_buffer *be
 /* x (wide) += alpha[rhs] p (float); alpha holds m wide scalars (coh_mg_scalars). */
 coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count,
                          coh_buffer *alpha, coh_buffer *p, coh_buffer *x, int m);
+/* result[rhs] = max |x| over `count` floats of each of m vectors (blocking); partials as for
+ * coh_mg_dot. */
+coh_status coh_mg_maxabs(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *partials,
+                         double *result, int m);
 /* Uploads m <= COH_MG_MAX_BATCH scalars: wide (doubles, or float pairs hi, lo) for axpy_w, or
  * floats (scalars_f) for xpby. */
 coh_status coh_mg_scalars(coh_ctx *ctx, coh_diffusion_precision wide, const double *v, int m,
@@ -193,6 +197,7 @@ coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_fill_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_maxabs_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_xpby_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_axpy_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range);
@@ -202,7 +207,8 @@ coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
-/* The float-float ops' twins, in double (the excess shares coh_mg_excess_ref). */
+/* The float-float ops' twins: in double, except the float excess (its float operations). */
+coh_status coh_mg_excess_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7ff_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range);

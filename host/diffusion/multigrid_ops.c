@@ -3,6 +3,7 @@
  * callers (plan.c, solve.c, the self-check) for buffer sizes; the op table checks the argument
  * kinds. Bytes moved are what the byte model of docs/diffusion-solver.md counts: each array read
  * or written once per kernel, neighbours from cache. */
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 
@@ -69,6 +70,7 @@ OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, 
 OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
    I, I);
 OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
+OP(maxabs_op, "diffusion.mg_maxabs", MG, "coh_mg_maxabs", coh_mg_maxabs_ref, 0, B, B, I);
 OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, B, I, I);
 OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, B, I, I);
 OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
@@ -78,8 +80,8 @@ OP(pack_d_op, "diffusion.mg_pack_d", FINE, "coh_mg_pack_d", coh_mg_pack_d_ref, 1
 OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_d_ref, 1, B, B, I,
    I, I, I);
 /* Their float-float twins (devices without fp64). */
-OP(excess_f_op, "diffusion.mg_excess_f", FF, "coh_mg_excess_f", coh_mg_excess_ref, 0, B, I, I, I, F,
-   F, F, F);
+OP(excess_f_op, "diffusion.mg_excess_f", FF, "coh_mg_excess_f", coh_mg_excess_f_ref, 0, B, I, I, I,
+   F, F, F, F);
 OP(residual7ff_op, "diffusion.mg_residual7ff", FF, "coh_mg_residual7ff", coh_mg_residual7ff_ref, 0,
    B, B, B, B, I, I, I, F, F, F, I);
 OP(axpy_ff_op, "diffusion.mg_axpy_ff", FF, "coh_mg_axpy_ff", coh_mg_axpy_ff_ref, 0, B, B, B, I, I);
@@ -351,6 +353,24 @@ coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, 
     result[r] = s;
   }
   free(part);
+  return st;
+}
+
+coh_status coh_mg_maxabs(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *partials,
+                         double *result, int m) {
+  const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_BUF(partials), COH_ARG_INT((int)count)};
+  const coh_range range = {
+      .dims = 2, .global = {COH_MG_DOT_ITEMS, (size_t)m, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
+  coh_status st = enqueue(ctx, &maxabs_op, args, &range, count * 4 * (size_t)m);
+  if (st != COH_SUCCESS) return st;
+  float part[COH_MG_MAX_BATCH * COH_MG_DOT_ITEMS];
+  st = coh_buffer_read(ctx, partials, 0, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, part);
+  for (int r = 0; st == COH_SUCCESS && r < m; r++) {
+    double v = 0.0;
+    for (int g = r * COH_MG_DOT_ITEMS; g < (r + 1) * COH_MG_DOT_ITEMS; g++)
+      v = fmax(v, (double)part[g]);
+    result[r] = v;
+  }
   return st;
 }
 

@@ -101,6 +101,29 @@ coh_status coh_mg_excess_ref(const coh_arg *args, const coh_range *range) {
   return COH_SUCCESS;
 }
 
+/* The float excess of kernels/diffusion_mg_ff.cl (float-float plans), in its float operations and
+ * order (no contraction on either side), so the same floats. */
+coh_status coh_mg_excess_f_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  float *K = coh_ref_ptr(args[0]);
+  const finest f = finest_of(args, 1);
+  const float inv_2c = args[7].v.f32;
+  size_t p = f.pad;
+  for (int k = 0; k < f.n[2]; k++)
+    for (int j = 0; j < f.n[1]; j++)
+      for (int i = 0; i < f.n[0]; i++, p++) {
+        const float ex = f.h[0] * (float)half(i, f.n[0]), ey = f.h[1] * (float)half(j, f.n[1]),
+                    ez = f.h[2] * (float)half(k, f.n[2]);
+        float face = 0.0f;
+        face += (i == 0 ? ey * ez : 0.0f) + (i == f.n[0] - 1 ? ey * ez : 0.0f);
+        face += (j == 0 ? ex * ez : 0.0f) + (j == f.n[1] - 1 ? ex * ez : 0.0f);
+        face += (k == 0 ? ex * ey : 0.0f) + (k == f.n[2] - 1 ? ex * ey : 0.0f);
+        const float vol = ex * ey * ez, a = face * inv_2c, b = K[f.plane + p] * vol;
+        K[f.plane + p] = a + b;
+      }
+  return COH_SUCCESS;
+}
+
 /* The 3 padded link planes of coh_mg_links from K into L (the volume; pads untouched). */
 static void links_fill(const finest *f, const float *K, float *L) {
   size_t p = f->pad;
@@ -407,6 +430,21 @@ coh_status coh_mg_fill_ref(const coh_arg *args, const coh_range *range) {
   float *x = coh_ref_ptr(args[0]);
   for (int q = 0; q < args[1].v.i32; q++)
     x[q] = 0.0f;
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_maxabs_ref(const coh_arg *args, const coh_range *range) {
+  const float *x = coh_ref_ptr(args[0]);
+  float *partial = coh_ref_ptr(args[1]);
+  const int n = args[2].v.i32, G = (int)range->global[0], chunk = (n + G - 1) / G;
+  for (int rhs = 0; rhs < (int)range->global[1]; rhs++)
+    for (int g = 0; g < G; g++) {
+      const int begin = g * chunk < n ? g * chunk : n, end = begin + chunk < n ? begin + chunk : n;
+      float v = 0.0f;
+      for (int q = begin; q < end; q++)
+        v = fmaxf(v, fabsf(x[(size_t)rhs * n + q]));
+      partial[rhs * G + g] = v;
+    }
   return COH_SUCCESS;
 }
 

@@ -318,11 +318,16 @@ coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, do
   if (opt.batch < 1 || opt.batch > COH_MG_MAX_BATCH)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan: batch = %d: must be 1..%d",
                     opt.batch, COH_MG_MAX_BATCH);
-  if (coh_grid_nodes(grid) * (size_t)opt.batch > (size_t)INT32_MAX / 4)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "diffusion plan: grid %dx%dx%d times a batch of %d is more than 2^29 values "
-                    "(the kernels index with 32-bit ints)",
-                    grid->nx, grid->ny, grid->nz, opt.batch);
+  {
+    /* phi: 2 padded floats per node and right-hand side, the largest index any kernel forms */
+    const size_t nx = (size_t)grid->nx, ny = (size_t)grid->ny;
+    const size_t padded = coh_grid_nodes(grid) + 4 * (nx * ny + nx + 1);
+    if (2 * padded * (size_t)opt.batch > (size_t)INT32_MAX)
+      return coh_fail(COH_ERROR_UNSUPPORTED,
+                      "diffusion plan: grid %dx%dx%d with a batch of %d needs more than 2^31 "
+                      "values per buffer (the kernels index with 32-bit ints)",
+                      grid->nx, grid->ny, grid->nz, opt.batch);
+  }
   COH_TRY(st, check_material(grid, channels, kappa, mu));
 
   plan = coh_calloc(1, sizeof *plan, "a diffusion plan");

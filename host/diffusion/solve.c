@@ -106,6 +106,9 @@ static coh_status fine_cycle(const cycle_ctx *cc) {
   }
   COH_TRY(st, coh_mg_restrict(ctx, l0, &pl->level[1], W(1), pl->r, pl->rhs[1], m));
   COH_TRY(st, coarse_cycle(cc, 1, 1));
+  /* The coarse levels' scratch used the start of e: zero it, so that e's pads (added to phi's
+   * below) are zero again; the prolongation writes every volume node. */
+  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]) * m, pl->e));
   COH_TRY(st, coh_mg_prolong(ctx, l0, &pl->level[1], W(1), pl->x[1], pl->e, 0, m));
   COH_TRY(st, smooth7_sweeps(cc, pl->r, pl->e, cc->post, cc->symmetric));
   COH_TRY(st, coh_mg_axpy_w(ctx, pl->wide, n, pl->alpha, pl->e, pl->phi, m));
@@ -160,6 +163,7 @@ static coh_status fmg_start(const cycle_ctx *cc) {
                                pl->x[l], 0, m));
     COH_TRY(st, coarse_cycle(cc, l, 0));
   }
+  COH_TRY(st, coh_mg_fill(ctx, coh_mg_padded(&pl->level[1]) * m, cc->scratch)); /* as fine_cycle */
   COH_TRY(st, coh_mg_prolong(ctx, &pl->level[0], &pl->level[1], W(1), pl->x[1], pl->e, 0, m));
   COH_TRY(st,
           coh_mg_axpy_w(ctx, pl->wide, coh_mg_padded(&pl->level[0]), pl->alpha, pl->e, pl->phi, m));
@@ -373,32 +377,45 @@ static coh_status phi_download(coh_diffusion_plan *plan, double *host, float *ff
  * initial phi, iterates the batch, writes phi and the reports. */
 static coh_status solve_batch(coh_diffusion_plan *plan, int c, int first, int m, const float *b,
                               float *phi, const coh_diffusion_solve_options *o, int pre, int post,
-                              double *host, float *ff, coh_diffusion_report *reports) {
+                              double *host, float *ff, float *bs, coh_diffusion_report *reports) {
   const size_t n = coh_grid_nodes(&plan->grid), pad = (size_t)coh_mg_pad(&plan->level[0]);
   const size_t padded = coh_mg_padded(&plan->level[0]);
   const double t0 = coh_now_seconds();
-  coh_diffusion_report rep[COH_MG_MAX_BATCH];
-  double bnorm[COH_MG_MAX_BATCH];
+  double bnorm[COH_MG_MAX_BATCH], scale[COH_MG_MAX_BATCH];
   coh_status st = COH_SUCCESS;
-  memset(rep, 0, sizeof rep);
+  coh_diffusion_report *rep = coh_calloc((size_t)m, sizeof *rep, "the batch's reports");
+  if (!rep) return COH_ERROR_OUT_OF_MEMORY;
   for (int i = 0; i < m; i++) {
     const size_t off = ((size_t)(first + i) * plan->channels + c) * n;
-    double bb = 0.0;
+    double bb = 0.0, peak = 0.0;
     rep[i].pre_smooth = pre;
     rep[i].post_smooth = post;
     for (size_t q = 0; q < n; q++) {
-      if (!isfinite(b[off + q]))
-        return coh_fail(COH_ERROR_BAD_INPUT,
-                        "diffusion solve: b of right-hand side %d, channel %d is %g at index %zu",
-                        first + i, c, (double)b[off + q], q);
-      bb += (double)b[off + q] * b[off + q];
+      if (!isfinite(b[off + q])) {
+        st = coh_fail(COH_ERROR_BAD_INPUT,
+                      "diffusion solve: b of right-hand side %d, channel %d is %g at index %zu",
+                      first + i, c, (double)b[off + q], q);
+        goto cleanup;
+      }
+      peak = fmax(peak, fabs((double)b[off + q]));
+    }
+    /* The problem is linear: solve for b / 2^e with max |b| / 2^e in [1, 2) and scale phi back.
+     * Powers of two scale every rounding exactly, and the iterates stay far from the float
+     * range's ends (which a float-float plan's dot products would otherwise leave). */
+    scale[i] = peak > 0.0 ? ldexp(1.0, -ilogb(peak)) : 1.0;
+    for (size_t q = 0; q < n; q++) {
+      bs[q] = (float)(b[off + q] * scale[i]);
+      bb += (double)bs[q] * bs[q];
     }
     bnorm[i] = sqrt(bb);
-    /* phi = 0 exactly where b is 0 */
-    for (size_t q = 0; q < n; q++)
-      host[i * padded + pad + q] = o->warm_start && bb > 0.0 ? (double)phi[off + q] : 0.0;
+    /* phi = 0 exactly where b is 0; the block's pads stay zero */
+    for (size_t q = 0; q < padded; q++)
+      host[i * padded + q] = 0.0;
+    if (o->warm_start && bb > 0.0)
+      for (size_t q = 0; q < n; q++)
+        host[i * padded + pad + q] = (double)phi[off + q] * scale[i];
     COH_TRY(st, coh_buffer_write(plan->ctx, plan->b, (i * padded + pad) * sizeof(float),
-                                 n * sizeof(float), b + off));
+                                 n * sizeof(float), bs));
   }
   const int pcg = o->solver == COH_DIFFUSION_PCG;
   const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, m, pcg ? plan->r : plan->e};
@@ -408,12 +425,13 @@ static coh_status solve_batch(coh_diffusion_plan *plan, int c, int first, int m,
   for (int i = 0; i < m; i++) {
     const size_t off = ((size_t)(first + i) * plan->channels + c) * n;
     for (size_t q = 0; q < n; q++)
-      phi[off + q] = (float)host[i * padded + pad + q];
+      phi[off + q] = (float)(host[i * padded + pad + q] / scale[i]);
     finish_report(&rep[i], o->tol);
     rep[i].seconds = (coh_now_seconds() - t0) / m;
     if (reports) reports[(size_t)(first + i) * plan->channels + c] = rep[i];
   }
 cleanup:
+  free(rep);
   return st;
 }
 
@@ -440,19 +458,22 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   float *ff = plan->wide == COH_DIFFUSION_FLOAT_FLOAT
                   ? coh_calloc(2 * padded, sizeof *ff, "the solve's float-float staging array")
                   : NULL;
-  if (!host || (plan->wide == COH_DIFFUSION_FLOAT_FLOAT && !ff)) {
+  float *bs = coh_malloc(coh_grid_nodes(&plan->grid) * sizeof *bs, "the scaled right-hand side");
+  if (!host || !bs || (plan->wide == COH_DIFFUSION_FLOAT_FLOAT && !ff)) {
     free(host);
     free(ff);
+    free(bs);
     return COH_ERROR_OUT_OF_MEMORY;
   }
   /* Channel by channel (each its own hierarchy), plan->batch right-hand sides per launch. */
   for (int c = 0; c < plan->channels && st == COH_SUCCESS; c++)
     for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
       const int m = count - first < plan->batch ? count - first : plan->batch;
-      st = solve_batch(plan, c, first, m, b, phi, &o, pre, post, host, ff, reports);
+      st = solve_batch(plan, c, first, m, b, phi, &o, pre, post, host, ff, bs, reports);
     }
   free(host);
   free(ff);
+  free(bs);
   return st;
 }
 
@@ -467,9 +488,9 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
   const coh_mg_dims *l0 = &plan->level[0];
   const size_t n = coh_mg_nodes(l0), pad = (size_t)coh_mg_pad(l0), padded = coh_mg_padded(l0);
   const double t0 = coh_now_seconds();
-  coh_diffusion_report rep[COH_MG_MAX_BATCH];
-  double bb[COH_MG_MAX_BATCH], bnorm[COH_MG_MAX_BATCH];
-  memset(rep, 0, sizeof rep);
+  double bb[COH_MG_MAX_BATCH], bnorm[COH_MG_MAX_BATCH], peak[COH_MG_MAX_BATCH];
+  coh_diffusion_report *rep = coh_calloc((size_t)m, sizeof *rep, "the batch's reports");
+  if (!rep) return COH_ERROR_OUT_OF_MEMORY;
   for (int i = 0; i < m; i++) {
     rep[i].pre_smooth = pre;
     rep[i].post_smooth = post;
@@ -485,6 +506,20 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
       COH_TRY(st,
               coh_mg_pack(ctx, plan->wide, l0, phi, first + i, plan->phi, i, 1, !o->warm_start));
     }
+  }
+  if (plan->wide == COH_DIFFUSION_FLOAT_FLOAT) {
+    /* Float-float sums of squares leave the float range outside about 2^+-60 (the host form
+     * rescales b; this one keeps b on the device and refuses instead). */
+    COH_TRY(st, coh_mg_maxabs(ctx, padded, plan->b, plan->partials, peak, m));
+    for (int i = 0; i < m; i++)
+      if (peak[i] > 0.0 && !(peak[i] >= 0x1p-60 && peak[i] <= 0x1p60)) {
+        st = coh_fail(COH_ERROR_UNSUPPORTED,
+                      "diffusion solve_buffers: max |b| of right-hand side %d is %g, outside "
+                      "[2^-60, 2^60] where a float-float plan's residual norms stay in float "
+                      "range: scale b (the problem is linear) or use the host form, which does",
+                      first + i, peak[i]);
+        goto cleanup;
+      }
   }
   COH_TRY(st, coh_mg_dot(ctx, plan->wide, padded, plan->b, plan->b, plan->partials, bb, m));
   for (int i = 0; i < m; i++) {
@@ -516,6 +551,7 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
     if (reports) reports[first + i] = rep[i];
   }
 cleanup:
+  free(rep);
   return st;
 }
 

@@ -148,7 +148,8 @@ COH_API coh_status coh_diffusion_plan_get_info(const coh_diffusion_plan *plan,
  * of coh_grid_nodes floats one after another, the link weights g_pq to the +x, +y and +z
  * neighbour (0 on the last node of the axis), in float as (a/h) (2 (kappa_p kappa_q)) /
  * (kappa_p + kappa_q), the operations every kernel of the plan uses, and the diagonal excess e_p
- * (boundary area / (2C) + mu V) computed in double and rounded once to float. The matrix is
+ * (boundary area / (2C) + mu V) computed in double and rounded once to float (in a float-float
+ * plan: in float operations, a few units in the last place from that). The matrix is
  *   (A x)_p = sum_q g_pq (x_p - x_q) + e_p x_p;
  * every residual the plan reports is of this matrix, evaluated in the plan's precision. */
 COH_API coh_status coh_diffusion_plan_get_stencil(const coh_diffusion_plan *plan, int channel,

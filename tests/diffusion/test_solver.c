@@ -704,6 +704,33 @@ static void test_float_float(coh_ctx *ctx) {
       CHECK(rf.cycles <= rd.cycles + 1, "float-float took %d cycles, double %d", rf.cycles,
             rd.cycles);
     }
+    /* Far from 1 (b scaled by 1e-24 and 1e20: float-float sums of squares would leave the float
+     * range) the host form solves b rescaled by a power of two: the same phi, scaled. */
+    {
+      const double scales[2] = {1e-24, 1e20};
+      float *bs = falloc(n), *ps = falloc(n);
+      for (int k = 0; k < 2 && bs && ps; k++) {
+        for (size_t p = 0; p < n; p++)
+          bs[p] = (float)(b[p] * scales[k]);
+        coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
+        o.tol = 1e-8;
+        coh_diffusion_report rs, rd;
+        CHECK_OK(coh_diffusion_plan_solve(pff, 1, bs, ps, &o, &rs));
+        CHECK_OK(coh_diffusion_plan_solve(pdbl, 1, b, pd, &o, &rd));
+        double diff = 0.0, peak = 0.0;
+        for (size_t p = 0; p < n; p++) {
+          diff = fmax(diff, fabs((double)ps[p] / scales[k] - pd[p]));
+          peak = fmax(peak, fabs((double)pd[p]));
+        }
+        printf("  float-float, b x %g: %d cycles to %.2g, |phi/s - phi_1| / |phi_1| = %.2g\n",
+               scales[k], rs.cycles, rs.residual, diff / peak);
+        CHECK(rs.converged && rs.cycles == rd.cycles && diff <= 1e-6 * peak,
+              "float-float with b x %g: converged %d in %d cycles (unscaled %d), error %g",
+              scales[k], rs.converged, rs.cycles, rd.cycles, diff / peak);
+      }
+      free(bs);
+      free(ps);
+    }
     /* The buffer form of the float-float plan: the host form's answer. */
     coh_buffer *bb = NULL, *bphi = NULL;
     CHECK_OK(coh_buffer_create(ctx, n * sizeof(float), &bb));
@@ -721,6 +748,16 @@ static void test_float_float(coh_ctx *ctx) {
       o.phi_double = 1;
       CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
                        COH_ERROR_UNSUPPORTED);
+      /* it keeps b on the device and refuses a b outside [2^-60, 2^60] (with a message) */
+      o.phi_double = 0;
+      float *tiny = falloc(n);
+      for (size_t p = 0; tiny && p < n; p++)
+        tiny[p] = (float)(b[p] * 1e-24);
+      if (tiny) CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), tiny));
+      CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
+                       COH_ERROR_UNSUPPORTED);
+      CHECK(strstr(coh_last_error(), "max |b|") != NULL, "'%s'", coh_last_error());
+      free(tiny);
     }
     coh_buffer_destroy(&bb);
     coh_buffer_destroy(&bphi);
