@@ -477,12 +477,18 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   return st;
 }
 
-/* Right-hand sides first .. first + m - 1 of the buffer form: staged into the plan's blocks on
- * the device, iterated as one batch, copied back out. */
+/* Where the right-hand sides of a buffer-form batch live: i's b is volume volume[i] of b[i], its
+ * phi the same volume of phi[i]. */
+typedef struct buffer_batch {
+  coh_buffer *b[COH_MG_MAX_BATCH], *phi[COH_MG_MAX_BATCH];
+  int volume[COH_MG_MAX_BATCH];
+} buffer_batch;
+
+/* Right-hand sides first .. first + m - 1 of the buffer form (set: where they live): staged into
+ * the plan's blocks on the device, iterated as one batch, copied back out. */
 static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first, int m,
-                                coh_buffer *b, coh_buffer *phi,
-                                const coh_diffusion_solve_options *o, int pre, int post,
-                                coh_diffusion_report *reports) {
+                                const buffer_batch *set, const coh_diffusion_solve_options *o,
+                                int pre, int post, coh_diffusion_report *reports) {
   coh_status st = COH_SUCCESS;
   coh_ctx *ctx = plan->ctx;
   const coh_mg_dims *l0 = &plan->level[0];
@@ -494,17 +500,18 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
   for (int i = 0; i < m; i++) {
     rep[i].pre_smooth = pre;
     rep[i].post_smooth = post;
-    COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->b, i, 0, 0));
+    COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->b, i, 0, 0));
     if (o->phi_double) { /* the iterate as it is (the block's pads are zero) */
       if (o->warm_start)
-        COH_TRY(st,
-                coh_buffer_copy(ctx, phi, (size_t)(first + i) * n * sizeof(double), plan->phi,
-                                ((size_t)i * padded + pad) * sizeof(double), n * sizeof(double)));
+        COH_TRY(st, coh_buffer_copy(ctx, set->phi[i], (size_t)set->volume[i] * n * sizeof(double),
+                                    plan->phi, ((size_t)i * padded + pad) * sizeof(double),
+                                    n * sizeof(double)));
       else
-        COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->phi, i, 1, 1));
+        COH_TRY(st,
+                coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1));
     } else {
-      COH_TRY(st,
-              coh_mg_pack(ctx, plan->wide, l0, phi, first + i, plan->phi, i, 1, !o->warm_start));
+      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->phi[i], set->volume[i], plan->phi, i, 1,
+                              !o->warm_start));
     }
   }
   if (plan->wide == COH_DIFFUSION_FLOAT_FLOAT) {
@@ -532,17 +539,18 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
     }
     bnorm[i] = sqrt(bb[i]);
     if (bb[i] == 0.0) /* phi = 0 exactly */
-      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, b, first + i, plan->phi, i, 1, 1));
+      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1));
   }
   const int pcg = o->solver == COH_DIFFUSION_PCG;
   const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, m, pcg ? plan->r : plan->e};
   COH_TRY(st, iterate(&cc, o, bnorm, rep));
   for (int i = 0; i < m; i++) {
     if (o->phi_double)
-      COH_TRY(st, coh_buffer_copy(ctx, plan->phi, ((size_t)i * padded + pad) * sizeof(double), phi,
-                                  (size_t)(first + i) * n * sizeof(double), n * sizeof(double)));
+      COH_TRY(st, coh_buffer_copy(ctx, plan->phi, ((size_t)i * padded + pad) * sizeof(double),
+                                  set->phi[i], (size_t)set->volume[i] * n * sizeof(double),
+                                  n * sizeof(double)));
     else
-      COH_TRY(st, coh_mg_unpack(ctx, plan->wide, l0, plan->phi, i, phi, first + i));
+      COH_TRY(st, coh_mg_unpack(ctx, plan->wide, l0, plan->phi, i, set->phi[i], set->volume[i]));
   }
   COH_TRY(st, coh_ctx_finish(ctx));
   for (int i = 0; i < m; i++) {
@@ -555,26 +563,57 @@ cleanup:
   return st;
 }
 
+/* The checks both buffer forms share (what, for the messages: the function's name). */
+static coh_status check_buffer_form(const coh_diffusion_plan *plan, int channel, int count,
+                                    const coh_diffusion_solve_options *o, const char *what) {
+  if (!plan) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion %s: plan is NULL", what);
+  if (channel < 0 || channel >= plan->channels)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion %s: channel %d of %d", what, channel,
+                    plan->channels);
+  if (count < 0)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion %s: count = %d", what, count);
+  if (o->phi_double && plan->wide != COH_DIFFUSION_DOUBLE)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "diffusion %s: phi_double needs a double-precision plan; this one is "
+                    "float-float (device %s)",
+                    what, coh_ctx_device(plan->ctx)->id);
+  return COH_SUCCESS;
+}
+
+/* Solves the count right-hand sides, the plan's batch at a time: volume first + i of b and phi
+ * (contiguous), or the volumes of b_list[i] and phi_list[i] (lists, when b_list is given). */
+static coh_status solve_buffer_batches(coh_diffusion_plan *plan, int channel, int count,
+                                       coh_buffer *b, coh_buffer *phi, coh_buffer *const *b_list,
+                                       coh_buffer *const *phi_list,
+                                       const coh_diffusion_solve_options *o,
+                                       coh_diffusion_report *reports) {
+  int pre = 0, post = 0;
+  coh_status st = check_options(o, &pre, &post);
+  if (st != COH_SUCCESS) return st;
+  if (o->solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
+  for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
+    const int m = count - first < plan->batch ? count - first : plan->batch;
+    buffer_batch set;
+    for (int i = 0; i < m; i++) {
+      set.b[i] = b_list ? b_list[first + i] : b;
+      set.phi[i] = b_list ? phi_list[first + i] : phi;
+      set.volume[i] = b_list ? 0 : first + i;
+    }
+    st = buffers_batch(plan, channel, first, m, &set, o, pre, post, reports);
+  }
+  return st;
+}
+
 coh_status coh_diffusion_plan_solve_buffers_many(coh_diffusion_plan *plan, int channel, int count,
                                                  coh_buffer *b, coh_buffer *phi,
                                                  const coh_diffusion_solve_options *options,
                                                  coh_diffusion_report *reports) {
-  if (!plan || !b || !phi)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: %s is NULL",
-                    !plan ? "plan"
-                    : !b  ? "b"
-                          : "phi");
-  if (channel < 0 || channel >= plan->channels)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: channel %d of %d",
-                    channel, plan->channels);
-  if (count < 0)
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: count = %d", count);
   const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
-  if (o.phi_double && plan->wide != COH_DIFFUSION_DOUBLE)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "diffusion solve_buffers: phi_double needs a double-precision plan; this one "
-                    "is float-float (device %s)",
-                    coh_ctx_device(plan->ctx)->id);
+  coh_status st = check_buffer_form(plan, channel, count, &o, "solve_buffers");
+  if (st != COH_SUCCESS) return st;
+  if (!b || !phi)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffers: %s is NULL",
+                    !b ? "b" : "phi");
   const size_t n = coh_grid_nodes(&plan->grid);
   if ((size_t)count * n > (size_t)INT32_MAX)
     return coh_fail(COH_ERROR_UNSUPPORTED,
@@ -591,15 +630,34 @@ coh_status coh_diffusion_plan_solve_buffers_many(coh_diffusion_plan *plan, int c
   if (b == phi)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "diffusion solve_buffers: b and phi must be different buffers");
-  int pre = 0, post = 0;
-  coh_status st = check_options(&o, &pre, &post);
+  return solve_buffer_batches(plan, channel, count, b, phi, NULL, NULL, &o, reports);
+}
+
+coh_status coh_diffusion_plan_solve_buffer_list(coh_diffusion_plan *plan, int channel, int count,
+                                                coh_buffer *const *b, coh_buffer *const *phi,
+                                                const coh_diffusion_solve_options *options,
+                                                coh_diffusion_report *reports) {
+  const coh_diffusion_solve_options o = options ? *options : coh_diffusion_solve_defaults();
+  coh_status st = check_buffer_form(plan, channel, count, &o, "solve_buffer_list");
   if (st != COH_SUCCESS) return st;
-  if (o.solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
-  for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
-    const int m = count - first < plan->batch ? count - first : plan->batch;
-    st = buffers_batch(plan, channel, first, m, b, phi, &o, pre, post, reports);
+  if (count > 0 && (!b || !phi))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve_buffer_list: b or phi is NULL");
+  const size_t n = coh_grid_nodes(&plan->grid), bytes = n * sizeof(float);
+  const size_t phi_bytes = n * (o.phi_double ? sizeof(double) : sizeof(float));
+  for (int i = 0; i < count; i++) {
+    if (!b[i] || !phi[i] || coh_buffer_size(b[i]) < bytes || coh_buffer_size(phi[i]) < phi_bytes)
+      return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                      "diffusion solve_buffer_list: right-hand side %d: b and phi must hold %zu "
+                      "and %zu bytes",
+                      i, bytes, phi_bytes);
+    for (int j = 0; j < count; j++)
+      if (phi[i] == b[j] || (j != i && phi[i] == phi[j]))
+        return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                        "diffusion solve_buffer_list: phi of right-hand side %d is also %s of "
+                        "right-hand side %d",
+                        i, phi[i] == b[j] ? "b" : "phi", j);
   }
-  return st;
+  return solve_buffer_batches(plan, channel, count, NULL, NULL, b, phi, &o, reports);
 }
 
 coh_status coh_diffusion_plan_solve_buffers(coh_diffusion_plan *plan, int channel, coh_buffer *b,

@@ -68,6 +68,10 @@ void coh_inverse_problem_destroy(coh_inverse_problem **pp) {
   free_set(&p->best, sets);
   free_set(&p->trial, sets);
   free_set(&p->adj, sets);
+  if (p->opt.store_fields) {
+    free_set(&p->rhs_m, p->M);
+    free_set(&p->adj_rhs_m, p->M);
+  }
   coh_buffer_destroy(&p->rhs);
   coh_buffer_destroy(&p->adj_rhs);
   coh_buffer_destroy(&p->kappa_buf);
@@ -218,13 +222,32 @@ coh_status coh_inverse_problem_create(coh_ctx *ctx, const coh_inverse_data *d,
     p->kappa[q] = 1.0f / 3.0f;
     p->mu[q] = 0.01f;
   }
-  COH_TRY(st, coh_diffusion_plan_create(ctx, &d->grid, d->C, 1, p->kappa, p->mu, &p->plan));
+  /* With stored fields the M forward (and M adjoint) solves of an evaluation are independent:
+   * the plan batches up to 8 of them into the same launches. */
+  coh_diffusion_plan_options po = coh_diffusion_plan_defaults();
+  po.batch = o.store_fields ? (p->M < 8 ? p->M : 8) : 1;
+  COH_TRY(st,
+          coh_diffusion_plan_create_with(ctx, &d->grid, d->C, 1, p->kappa, p->mu, &po, &p->plan));
   const int sets = o.store_fields ? p->M : 1;
   COH_TRY(st, make_set(p, sets, &p->best));
   COH_TRY(st, make_set(p, sets, &p->trial));
   COH_TRY(st, make_set(p, sets, &p->adj));
   COH_TRY(st, zero_volume(p, sizeof(float), &p->rhs));
   COH_TRY(st, zero_volume(p, sizeof(float), &p->adj_rhs));
+  if (o.store_fields) {
+    p->rhs_m = coh_calloc((size_t)p->M, sizeof *p->rhs_m, "the right-hand sides");
+    p->adj_rhs_m = coh_calloc((size_t)p->M, sizeof *p->adj_rhs_m, "the adjoint right-hand sides");
+    if (!p->rhs_m || !p->adj_rhs_m) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    for (int m = 0; m < p->M; m++) {
+      COH_TRY(st, zero_volume(p, sizeof(float), &p->rhs_m[m]));
+      COH_TRY(st, zero_volume(p, sizeof(float), &p->adj_rhs_m[m]));
+      COH_TRY(st, coh_buffer_write(ctx, p->rhs_m[m], lit_at * sizeof(float), nf * sizeof(float),
+                                   p->lit_rhs + (size_t)m * nf));
+    }
+  }
   COH_TRY(st, zero_volume(p, sizeof(float), &p->kappa_buf));
   COH_TRY(st, zero_volume(p, sizeof(double), &p->gk));
   COH_TRY(st, zero_volume(p, sizeof(double), &p->gm));
@@ -259,18 +282,37 @@ static coh_status solve(coh_inverse_problem *p, coh_buffer *b, coh_buffer *x, in
   return COH_SUCCESS;
 }
 
-/* Forward solve of measurement m into field (warm from warm_from when not NULL). */
-static coh_status solve_forward(coh_inverse_problem *p, int m, coh_buffer *field,
-                                coh_buffer *warm_from) {
+/* The M solves of right-hand sides rhs[m] into x[m] as batches (store mode); stalls as in
+ * solve(). */
+static coh_status solve_all(coh_inverse_problem *p, coh_buffer **rhs, coh_buffer **x, int warm,
+                            const char *what) {
+  coh_diffusion_solve_options so = coh_diffusion_solve_defaults();
+  so.tol = p->opt.tol;
+  so.phi_double = 1;
+  so.warm_start = warm;
+  coh_diffusion_report *rep = coh_calloc((size_t)p->M, sizeof *rep, "the solve reports");
+  if (!rep) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_diffusion_plan_solve_buffer_list(p->plan, 0, p->M, rhs, x, &so, rep);
+  for (int m = 0; m < p->M && st == COH_SUCCESS; m++) {
+    p->stats.cycles += rep[m].cycles;
+    if (!rep[m].converged && rep[m].residual > 1e3 * p->opt.tol)
+      st = coh_fail(COH_ERROR_INTERNAL,
+                    "inverse: the %s solve of measurement %d stalled at residual %g (tol %g)", what,
+                    m, rep[m].residual, p->opt.tol);
+  }
+  free(rep);
+  return st;
+}
+
+/* Forward solve of measurement m into field, cold (the recompute mode: one field for all). */
+static coh_status solve_forward(coh_inverse_problem *p, int m, coh_buffer *field) {
   coh_status st = COH_SUCCESS;
   const size_t nf = p->nf;
   const size_t lit_at = p->lit == COH_DIFFUSION_BACK ? (size_t)(p->grid.nz - 1) * nf : 0;
   const double t0 = coh_now_seconds();
   COH_TRY(st, coh_buffer_write(p->ctx, p->rhs, lit_at * sizeof(float), nf * sizeof(float),
                                p->lit_rhs + (size_t)m * nf));
-  if (warm_from && warm_from != field)
-    COH_TRY(st, coh_buffer_copy(p->ctx, warm_from, 0, field, 0, p->n * sizeof(double)));
-  COH_TRY(st, solve(p, p->rhs, field, warm_from != NULL, "forward", m));
+  COH_TRY(st, solve(p, p->rhs, field, 0, "forward", m));
   p->stats.forward_solves++;
   p->stats.forward_seconds += coh_now_seconds() - t0;
 cleanup:
@@ -310,11 +352,18 @@ static coh_status forward_all(coh_inverse_problem *p, const double *x, double re
   coh_status st = COH_SUCCESS;
   const int store = p->opt.store_fields;
   double misfit = 0.0;
+  if (store) { /* all M at once, warm from the best set */
+    const double t0 = coh_now_seconds();
+    for (int m = 0; m < p->M && p->have_best && st == COH_SUCCESS; m++)
+      st = coh_buffer_copy(p->ctx, p->best[m], 0, p->trial[m], 0, p->n * sizeof(double));
+    if (st == COH_SUCCESS) st = solve_all(p, p->rhs_m, p->trial, p->have_best, "forward");
+    p->stats.forward_solves += p->M;
+    p->stats.forward_seconds += coh_now_seconds() - t0;
+  }
   for (int m = 0; m < p->M && st == COH_SUCCESS; m++) {
     double e = 0.0;
     coh_buffer *field = store ? p->trial[m] : p->trial[0];
-    coh_buffer *warm = store && p->have_best ? p->best[m] : NULL;
-    st = solve_forward(p, m, field, warm);
+    if (!store) st = solve_forward(p, m, field);
     if (st == COH_SUCCESS) st = face_misfit(p, m, field, &e, 0);
     misfit += e;
   }
@@ -345,16 +394,31 @@ static coh_status gradient(coh_inverse_problem *p, const double *x, int in_best,
   COH_TRY(st, coh_buffer_write(p->ctx, p->gk, 0, n * sizeof(double), p->grad_k));
   COH_TRY(st, coh_buffer_write(p->ctx, p->gm, 0, n * sizeof(double), p->grad_k));
   COH_TRY(st, coh_buffer_write(p->ctx, p->kappa_buf, 0, n * sizeof(float), p->kappa));
-  for (int m = 0; m < p->M; m++) {
-    coh_buffer *field = store ? (in_best ? p->best[m] : p->trial[m]) : p->trial[0];
-    coh_buffer *psi = store ? p->adj[m] : p->adj[0];
+  if (store) {
+    /* the M adjoint right-hand sides, then their solves as batches (warm from each
+     * measurement's last adjoint field, zero at first), then the gradient sums */
+    coh_buffer **fields = in_best ? p->best : p->trial;
+    for (int m = 0; m < p->M; m++) {
+      double e;
+      COH_TRY(st, face_misfit(p, m, fields[m], &e, 1));
+      COH_TRY(st, coh_buffer_write(p->ctx, p->adj_rhs_m[m], 0, nf * sizeof(float), p->adj_face));
+    }
+    const double t0 = coh_now_seconds();
+    COH_TRY(st, solve_all(p, p->adj_rhs_m, p->adj, 1, "adjoint"));
+    p->stats.adjoint_solves += p->M;
+    p->stats.adjoint_seconds += coh_now_seconds() - t0;
+    for (int m = 0; m < p->M; m++)
+      COH_TRY(st, coh_inverse_gradient_enqueue(p->ctx, &p->grid, p->kappa_buf, fields[m], p->adj[m],
+                                               p->gk, p->gm));
+  }
+  for (int m = 0; m < p->M && !store; m++) {
+    coh_buffer *field = p->trial[0], *psi = p->adj[0];
     double e;
-    if (!store) COH_TRY(st, solve_forward(p, m, field, NULL));
+    COH_TRY(st, solve_forward(p, m, field));
     COH_TRY(st, face_misfit(p, m, field, &e, 1));
     const double t0 = coh_now_seconds();
     COH_TRY(st, coh_buffer_write(p->ctx, p->adj_rhs, 0, nf * sizeof(float), p->adj_face));
-    /* warm from this measurement's last adjoint field (store; zero at first), else cold */
-    COH_TRY(st, solve(p, p->adj_rhs, psi, store, "adjoint", m));
+    COH_TRY(st, solve(p, p->adj_rhs, psi, 0, "adjoint", m));
     p->stats.adjoint_solves++;
     p->stats.adjoint_seconds += coh_now_seconds() - t0;
     COH_TRY(st,

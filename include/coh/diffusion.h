@@ -215,6 +215,13 @@ COH_API coh_status coh_diffusion_plan_solve_buffers_many(coh_diffusion_plan *pla
                                                          int count, coh_buffer *b, coh_buffer *phi,
                                                          const coh_diffusion_solve_options *options,
                                                          coh_diffusion_report *reports);
+/* The same with each right-hand side in buffers of its own: b[i] and phi[i] (count each; one
+ * volume each; no phi may be another's b or phi). */
+COH_API coh_status coh_diffusion_plan_solve_buffer_list(coh_diffusion_plan *plan, int channel,
+                                                        int count, coh_buffer *const *b,
+                                                        coh_buffer *const *phi,
+                                                        const coh_diffusion_solve_options *options,
+                                                        coh_diffusion_report *reports);
 
 /* ---- Right-hand sides (host arrays of coh_grid_nodes floats, accumulated into b) ---- */
 

@@ -868,6 +868,34 @@ static void test_batch(coh_ctx *ctx) {
         CHECK_FAILS_WITH(
             coh_diffusion_plan_solve_buffers_many(batched, 0, COUNT + 1, bb, bphi, &o, rbuf),
             COH_ERROR_INVALID_ARGUMENT); /* the buffers hold COUNT volumes */
+        /* the list form (each right-hand side in buffers of its own): the same phi */
+        coh_buffer *lb[COUNT] = {NULL}, *lp[COUNT] = {NULL};
+        int made = 1;
+        for (int r = 0; r < COUNT; r++) {
+          made &= coh_buffer_create(ctx, n * sizeof(float), &lb[r]) == COH_SUCCESS &&
+                  coh_buffer_create(ctx, n * sizeof(float), &lp[r]) == COH_SUCCESS &&
+                  coh_buffer_write(ctx, lb[r], 0, n * sizeof(float), b + r * n) == COH_SUCCESS;
+        }
+        if (made) {
+          CHECK_OK(coh_diffusion_plan_solve_buffer_list(batched, 0, COUNT, lb, lp, &o, rbuf));
+          int same = 1;
+          for (int r = 0; r < COUNT; r++) {
+            CHECK_OK(coh_buffer_read(ctx, lp[r], 0, n * sizeof(float), back + r * n));
+            same &= rbuf[r].cycles == rh[r].cycles;
+          }
+          CHECK(same && !memcmp(back, pb, COUNT * n * sizeof *back),
+                "list form of the batch differs from the host form");
+          coh_buffer *dup[COUNT];
+          for (int r = 0; r < COUNT; r++)
+            dup[r] = lp[0]; /* one phi for all: refused */
+          CHECK_FAILS_WITH(
+              coh_diffusion_plan_solve_buffer_list(batched, 0, COUNT, lb, dup, &o, rbuf),
+              COH_ERROR_INVALID_ARGUMENT);
+        }
+        for (int r = 0; r < COUNT; r++) {
+          coh_buffer_destroy(&lb[r]);
+          coh_buffer_destroy(&lp[r]);
+        }
         /* doubles out (the unrounded iterates), a double plan only */
         coh_buffer *dphi = NULL;
         double *pd = calloc(COUNT * n, sizeof *pd);
