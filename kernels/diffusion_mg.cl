@@ -326,20 +326,36 @@ __kernel void coh_mg_residual27(__global const ushort *A, __global const float *
   coh_mg_store_row(out, p, i0, nx, apply ? axp : COH_MG_LD(r, p) - axp);
 }
 
-/* x = 0 over n floats (a whole padded buffer). Range: n. */
+/* The vector ops take 8 consecutive values per work item (explicit float8: PoCL's implicit
+ * vectorisation of one value per work item ran them at a fifth of the triad bandwidth), the last
+ * work item of a vector the tail. */
+
+/* x = 0 over n floats (a whole padded buffer). Range: ceil(n / 8). */
 __kernel void coh_mg_fill(__global float *x, int n) {
-  const int q = (int)get_global_id(0);
-  if (q < n) x[q] = 0.0f;
+  const int q = 8 * (int)get_global_id(0);
+  if (q + 8 <= n)
+    vstore8((float8)(0.0f), 0, x + q);
+  else
+    for (int l = q; l < n; l++)
+      x[l] = 0.0f;
 }
 
 /* p = z + beta p (p = z exactly when beta is 0, whatever p held) over m vectors of n floats, with
- * beta[rhs] for vector rhs. Range: m n. */
+ * beta[rhs] for vector rhs. Range: (ceil(n / 8), m). */
 __kernel void coh_mg_xpby(__global const float *z, __global float *p, __global const float *beta,
                           int n, int m) {
-  const int q = (int)get_global_id(0);
-  if (q >= n * m) return;
-  const float b = beta[q / n];
-  p[q] = b == 0.0f ? z[q] : z[q] + b * p[q];
+  const int q = 8 * (int)get_global_id(0), rhs = (int)get_global_id(1);
+  if (q >= n || rhs >= m) return;
+  const float b = beta[rhs];
+  z += rhs * n;
+  p += rhs * n;
+  if (q + 8 <= n) {
+    const float8 zv = vload8(0, z + q);
+    vstore8(b == 0.0f ? zv : zv + b * vload8(0, p + q), 0, p + q);
+  } else {
+    for (int l = q; l < n; l++)
+      p[l] = b == 0.0f ? z[l] : z[l] + b * p[l];
+  }
 }
 
 /* The finest level's layout from a caller's unpadded float volume (the buffer form of the

@@ -55,12 +55,20 @@ __kernel void coh_mg_residual7d(__global const float *K, __global const float *b
   }
 }
 
-/* x += alpha[rhs] p (x double, p float) over m vectors of n values (whole padded buffers).
- * Range: m n. */
+/* x += alpha[rhs] p (x double, p float) over m vectors of n values (whole padded buffers), 8
+ * values per work item. Range: (ceil(n / 8), m). */
 __kernel void coh_mg_axpy_d(__global const float *p, __global double *x,
                             __global const double *alpha, int n, int m) {
-  const int q = (int)get_global_id(0);
-  if (q < n * m) x[q] += alpha[q / n] * (double)p[q];
+  const int q = 8 * (int)get_global_id(0), rhs = (int)get_global_id(1);
+  if (q >= n || rhs >= m) return;
+  const double a = alpha[rhs];
+  p += rhs * n;
+  x += rhs * n;
+  if (q + 8 <= n)
+    vstore8(vload8(0, x + q) + a * convert_double8(vload8(0, p + q)), 0, x + q);
+  else
+    for (int l = q; l < n; l++)
+      x[l] += a * (double)p[l];
 }
 
 /* Partial sums of x . y in double for each of m pairs of vectors of n floats (range (G, m)): work

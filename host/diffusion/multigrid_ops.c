@@ -288,9 +288,17 @@ coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh
                  (size_t)n * (size_t)n * entry + (size_t)n * 8 * (size_t)m);
 }
 
+/* The vector ops' range: 8 values per work item, (ceil(count / 8), m). */
+static coh_range range_vec(size_t count, int m) {
+  coh_range r = {.dims = 2,
+                 .global = {round_up((count + 7) / 8, LOCAL_X), (size_t)m, 1},
+                 .local = {LOCAL_X, 1, 1}};
+  return r;
+}
+
 coh_status coh_mg_fill(coh_ctx *ctx, size_t count, coh_buffer *x) {
   const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_INT((int)count)};
-  const coh_range range = range1(count);
+  const coh_range range = range1((count + 7) / 8);
   return enqueue(ctx, &fill_op, args, &range, count * 4);
 }
 
@@ -298,13 +306,15 @@ coh_status coh_mg_xpby(coh_ctx *ctx, size_t count, coh_buffer *z, coh_buffer *be
                        int m) {
   const coh_arg args[] = {COH_ARG_BUF(z), COH_ARG_BUF(p), COH_ARG_BUF(beta),
                           COH_ARG_INT((int)count), COH_ARG_INT(m)};
-  const coh_range range = range1(count * (size_t)m);
+  const coh_range range = range_vec(count, m);
   return enqueue(ctx, &xpby_op, args, &range, count * 12 * (size_t)m);
 }
 
 coh_status coh_mg_axpy_w(coh_ctx *ctx, coh_diffusion_precision wide, size_t count,
                          coh_buffer *alpha, coh_buffer *p, coh_buffer *x, int m) {
-  const coh_range range = range1(count * (size_t)m);
+  /* the float-float one stays one value per work item (its arithmetic, not memory, bounds it) */
+  const coh_range range =
+      wide == COH_DIFFUSION_FLOAT_FLOAT ? range1(count * (size_t)m) : range_vec(count, m);
   const coh_arg args[] = {COH_ARG_BUF(p), COH_ARG_BUF(x), COH_ARG_BUF(alpha),
                           COH_ARG_INT((int)count), COH_ARG_INT(m)};
   return enqueue(ctx, wide == COH_DIFFUSION_FLOAT_FLOAT ? &axpy_ff_op : &axpy_d_op, args, &range,
