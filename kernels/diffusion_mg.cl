@@ -332,7 +332,9 @@ __kernel void coh_mg_residual27(__global const ushort *A, __global const float *
 
 /* x = 0 over n floats (a whole padded buffer). Range: ceil(n / 8). */
 __kernel void coh_mg_fill(__global float *x, int n) {
-  const int q = 8 * (int)get_global_id(0);
+  const size_t g = get_global_id(0);
+  if (g >= ((size_t)n + 7) / 8) return; /* (8 g could pass INT_MAX in the rounded range) */
+  const int q = 8 * (int)g;
   if (q + 8 <= n)
     vstore8((float8)(0.0f), 0, x + q);
   else
@@ -359,12 +361,12 @@ __kernel void coh_mg_xpby(__global const float *z, __global float *p, __global c
 }
 
 /* The finest level's layout from a caller's unpadded float volume (the buffer form of the
- * solve): b (the volume at in + in_at) into the padded float b (the block at out + out_at).
- * Range: n. */
+ * solve): b (the volume at in + in_at) times `scale` (a power of two: exact) into the padded
+ * float b (the block at out + out_at). Range: n. */
 __kernel void coh_mg_pack_f(__global const float *in, __global float *out, int n, int pad,
-                            int in_at, int out_at) {
+                            int in_at, int out_at, float scale) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[out_at + pad + q] = in[in_at + q];
+  if (q < n) out[out_at + pad + q] = in[in_at + q] * scale;
 }
 
 /* Partial maxima of |x| for each of m vectors of n floats (range (G, m), the partition of

@@ -183,18 +183,19 @@ __kernel void coh_mg_coarsest_f(__global const float *inverse, __global const fl
   x[pad + row] = s.x + s.y;
 }
 
-/* The buffer form's layout: a caller's float volume (at in_at) into the float-float phi (its
- * block at out_at; lo = 0; both 0 when `zero`), and phi rounded to float back out. Range: n. */
+/* The buffer form's layout: a caller's float volume (at in_at) times `scale` (a power of two)
+ * into the float-float phi (its block at out_at; lo = 0; both 0 when `zero`), and phi rounded
+ * to float, times `scale`, back out. Range: n. */
 __kernel void coh_mg_pack_ff(__global const float *in, __global float *out, int n, int pad,
-                             int zero, int plane, int in_at, int out_at) {
+                             int zero, int plane, int in_at, int out_at, float scale) {
   const int q = (int)get_global_id(0);
   if (q >= n) return;
-  out[out_at + pad + q] = zero ? 0.0f : in[in_at + q];
+  out[out_at + pad + q] = zero ? 0.0f : in[in_at + q] * scale;
   out[out_at + plane + pad + q] = 0.0f;
 }
 
 __kernel void coh_mg_unpack_ff(__global const float *in, __global float *out, int n, int pad,
-                               int plane, int in_at, int out_at) {
+                               int plane, int in_at, int out_at, float scale) {
   const int q = (int)get_global_id(0);
-  if (q < n) out[out_at + q] = in[in_at + pad + q] + in[in_at + plane + pad + q];
+  if (q < n) out[out_at + q] = (in[in_at + pad + q] + in[in_at + plane + pad + q]) * scale;
 }

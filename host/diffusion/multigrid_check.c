@@ -621,6 +621,41 @@ static coh_status check_vectors(const check_env *env) {
            fabs(dot_d - dot_r) / (FLT_EPSILON * abs_sum), TOL_DOUBLE, dev_s, ref_s);
   }
   {
+    /* max |x| of two vectors (a and b one after another in a buffer), exact */
+    double md[2], mr[2];
+    float *ab = coh_malloc(2 * n * sizeof *ab, "check data");
+    twin tab = {0};
+    if (!ab) {
+      st = COH_ERROR_OUT_OF_MEMORY;
+      goto cleanup;
+    }
+    memcpy(ab, a, n * sizeof *ab);
+    memcpy(ab + n, b, n * sizeof *ab);
+    st = twin_make(env, 2 * n * sizeof(float), ab, &tab);
+    free(ab);
+    if (st == COH_SUCCESS) {
+      const double t0 = coh_now_seconds();
+      st = coh_mg_maxabs(env->dev, n, tab.d, tpart.d, md, 2);
+      dev_s = coh_now_seconds() - t0;
+    }
+    if (st == COH_SUCCESS) {
+      const double t0 = coh_now_seconds();
+      st = coh_mg_maxabs(env->ref, n, tab.r, tpart.r, mr, 2);
+      ref_s = coh_now_seconds() - t0;
+    }
+    twin_free(&tab);
+    if (st != COH_SUCCESS) goto cleanup;
+    double truth[2] = {0.0, 0.0};
+    for (size_t i = 0; i < n; i++) {
+      truth[0] = fmax(truth[0], fabs((double)a[i]));
+      truth[1] = fmax(truth[1], fabs((double)b[i]));
+    }
+    const double e = fmax(fmax(fabs(md[0] - mr[0]), fabs(md[1] - mr[1])),
+                          fmax(fabs(md[0] - truth[0]), fabs(md[1] - truth[1])));
+    report(env, "diffusion.mg_maxabs", "2 x 1003 values", "|m-m_ref| and |m-max|x|| (exact)", e,
+           0.0, dev_s, ref_s);
+  }
+  {
     const float beta = -0.75f;
     COH_TRY(st, twin_make(env, sizeof beta, &beta, &tscalar));
   }
@@ -680,20 +715,20 @@ static coh_status check_vectors(const check_env *env) {
     const int d = env->fp64; /* the double conversions, where the device has fp64 */
     if (st == COH_SUCCESS) {
       double t0 = coh_now_seconds();
-      st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpf.d, 0, 0, 0);
+      st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpf.d, 0, 0, 0, 1.0f);
       if (st == COH_SUCCESS && d)
-        st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpd.d, 0, 1, 0);
+        st = coh_mg_pack(env->dev, COH_DIFFUSION_DOUBLE, l0, tin.d, 0, tpd.d, 0, 1, 0, 1.0f);
       if (st == COH_SUCCESS && d)
-        st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, 0, tout.d, 0);
+        st = coh_mg_unpack(env->dev, COH_DIFFUSION_DOUBLE, l0, tpd.d, 0, tout.d, 0, 1.0f);
       if (st == COH_SUCCESS) st = coh_ctx_finish(env->dev);
       dev_s = coh_now_seconds() - t0;
       t0 = coh_now_seconds();
       if (st == COH_SUCCESS)
-        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpf.r, 0, 0, 0);
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpf.r, 0, 0, 0, 1.0f);
       if (st == COH_SUCCESS && d)
-        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpd.r, 0, 1, 0);
+        st = coh_mg_pack(env->ref, COH_DIFFUSION_DOUBLE, l0, tin.r, 0, tpd.r, 0, 1, 0, 1.0f);
       if (st == COH_SUCCESS && d)
-        st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, 0, tout.r, 0);
+        st = coh_mg_unpack(env->ref, COH_DIFFUSION_DOUBLE, l0, tpd.r, 0, tout.r, 0, 1.0f);
       ref_s = coh_now_seconds() - t0;
     }
     for (size_t i = 0; i < len0 && sc; i++)
@@ -934,14 +969,14 @@ static coh_status check_float_float(const check_env *env, const float *kappa, co
   COH_TRY(st, twin_make(env, n * sizeof(float), in, &tin));
   COH_TRY(st, twin_make(env, 2 * len * sizeof(float), NULL, &tx));
   COH_TRY(st, twin_make(env, n * sizeof(float), NULL, &tout));
-  RUN_BOTH(dev_s, ref_s, coh_mg_pack(env->dev, FF, l0, tin.d, 0, tx.d, 0, 1, 0),
-           coh_mg_pack(env->ref, FF, l0, tin.r, 0, tx.r, 0, 1, 0));
+  RUN_BOTH(dev_s, ref_s, coh_mg_pack(env->dev, FF, l0, tin.d, 0, tx.d, 0, 1, 0, 1.0f),
+           coh_mg_pack(env->ref, FF, l0, tin.r, 0, tx.r, 0, 1, 0, 1.0f));
   for (size_t i = 0; i < 2 * len; i++)
     scale[i] = 1.0;
   COH_TRY(st, compare(env, &tx, scale, "diffusion.mg_pack_ff", "finest layout",
                       "|y-y_ref|_inf / eps", 0.0, dev_s, ref_s));
-  RUN_BOTH(dev_s, ref_s, coh_mg_unpack(env->dev, FF, l0, tx.d, 0, tout.d, 0),
-           coh_mg_unpack(env->ref, FF, l0, tx.r, 0, tout.r, 0));
+  RUN_BOTH(dev_s, ref_s, coh_mg_unpack(env->dev, FF, l0, tx.d, 0, tout.d, 0, 1.0f),
+           coh_mg_unpack(env->ref, FF, l0, tx.r, 0, tout.r, 0, 1.0f));
   free(rd);
   free(rr);
   rd = rr = NULL;

@@ -168,13 +168,14 @@ coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, 
                       coh_buffer *y, coh_buffer *partials, double *result, int m);
 
 /* Volume `volume` of a caller's unpadded float volumes into block `block` of level l's padded
- * layout (float, or wide with to_wide; zero writes zeros instead of the input), and a padded wide
- * block back out into a volume. */
+ * layout (float, or wide with to_wide; zero writes zeros instead of the input), times `scale` (a
+ * power of two; float and float-float only, a double block takes 1), and a padded wide block back
+ * out into a volume, times `scale` (float-float only). */
 coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
                        coh_buffer *in, int volume, coh_buffer *out, int block, int to_wide,
-                       int zero);
+                       int zero, float scale);
 coh_status coh_mg_unpack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                         coh_buffer *in, int block, coh_buffer *out, int volume);
+                         coh_buffer *in, int block, coh_buffer *out, int volume, float scale);
 
 /* The byte meter: while started, every op above adds the bytes of its byte model (each array
  * read or written once, neighbours from cache; docs/diffusion-solver.md) to *bytes. */

@@ -74,7 +74,8 @@ OP(maxabs_op, "diffusion.mg_maxabs", MG, "coh_mg_maxabs", coh_mg_maxabs_ref, 0, 
 OP(xpby_op, "diffusion.mg_xpby", MG, "coh_mg_xpby", coh_mg_xpby_ref, 0, B, B, B, I, I);
 OP(axpy_d_op, "diffusion.mg_axpy_d", FINE, "coh_mg_axpy_d", coh_mg_axpy_d_ref, 1, B, B, B, I, I);
 OP(dot_op, "diffusion.mg_dot", FINE, "coh_mg_dot", coh_mg_dot_ref, 1, B, B, B, I);
-OP(pack_f_op, "diffusion.mg_pack_f", MG, "coh_mg_pack_f", coh_mg_pack_f_ref, 0, B, B, I, I, I, I);
+OP(pack_f_op, "diffusion.mg_pack_f", MG, "coh_mg_pack_f", coh_mg_pack_f_ref, 0, B, B, I, I, I, I,
+   F);
 OP(pack_d_op, "diffusion.mg_pack_d", FINE, "coh_mg_pack_d", coh_mg_pack_d_ref, 1, B, B, I, I, I, I,
    I);
 OP(unpack_d_op, "diffusion.mg_unpack_d", FINE, "coh_mg_unpack_d", coh_mg_unpack_d_ref, 1, B, B, I,
@@ -89,9 +90,9 @@ OP(dot_ff_op, "diffusion.mg_dot_ff", FF, "coh_mg_dot_ff", coh_mg_dot_ff_ref, 0, 
 OP(coarsest_f_op, "diffusion.mg_coarsest_f", FF, "coh_mg_coarsest_f", coh_mg_coarsest_f_ref, 0, B,
    B, B, I, I);
 OP(pack_ff_op, "diffusion.mg_pack_ff", FF, "coh_mg_pack_ff", coh_mg_pack_ff_ref, 0, B, B, I, I, I,
-   I, I, I);
+   I, I, I, F);
 OP(unpack_ff_op, "diffusion.mg_unpack_ff", FF, "coh_mg_unpack_ff", coh_mg_unpack_ff_ref, 0, B, B, I,
-   I, I, I, I);
+   I, I, I, I, F);
 
 #undef B
 #undef I
@@ -386,22 +387,25 @@ coh_status coh_mg_maxabs(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *
 
 coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
                        coh_buffer *in, int volume, coh_buffer *out, int block, int to_wide,
-                       int zero) {
+                       int zero, float scale) {
   const int n = (int)coh_mg_nodes(l), padded = (int)coh_mg_padded(l), in_at = volume * n;
   const coh_range range = range1((size_t)n);
   if (!to_wide) {
-    const coh_arg args[] = {COH_ARG_BUF(in),    COH_ARG_BUF(out),
-                            COH_ARG_INT(n),     COH_ARG_INT(coh_mg_pad(l)),
-                            COH_ARG_INT(in_at), COH_ARG_INT(block * padded)};
+    const coh_arg args[] = {COH_ARG_BUF(in),     COH_ARG_BUF(out),
+                            COH_ARG_INT(n),      COH_ARG_INT(coh_mg_pad(l)),
+                            COH_ARG_INT(in_at),  COH_ARG_INT(block * padded),
+                            COH_ARG_FLOAT(scale)};
     return enqueue(ctx, &pack_f_op, args, &range, (size_t)n * 8);
   }
   if (wide == COH_DIFFUSION_FLOAT_FLOAT) {
-    const coh_arg args[] = {COH_ARG_BUF(in),    COH_ARG_BUF(out),
-                            COH_ARG_INT(n),     COH_ARG_INT(coh_mg_pad(l)),
-                            COH_ARG_INT(zero),  COH_ARG_INT(padded),
-                            COH_ARG_INT(in_at), COH_ARG_INT(2 * block * padded)};
+    const coh_arg args[] = {COH_ARG_BUF(in),     COH_ARG_BUF(out),
+                            COH_ARG_INT(n),      COH_ARG_INT(coh_mg_pad(l)),
+                            COH_ARG_INT(zero),   COH_ARG_INT(padded),
+                            COH_ARG_INT(in_at),  COH_ARG_INT(2 * block * padded),
+                            COH_ARG_FLOAT(scale)};
     return enqueue(ctx, &pack_ff_op, args, &range, (size_t)n * (zero ? 8 : 12));
   }
+  /* double plans keep b unscaled (their residuals have the double range) */
   const coh_arg args[] = {COH_ARG_BUF(in),
                           COH_ARG_BUF(out),
                           COH_ARG_INT(n),
@@ -413,14 +417,14 @@ coh_status coh_mg_pack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_
 }
 
 coh_status coh_mg_unpack(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,
-                         coh_buffer *in, int block, coh_buffer *out, int volume) {
+                         coh_buffer *in, int block, coh_buffer *out, int volume, float scale) {
   const int n = (int)coh_mg_nodes(l), padded = (int)coh_mg_padded(l), out_at = volume * n;
   const coh_range range = range1((size_t)n);
   if (wide == COH_DIFFUSION_FLOAT_FLOAT) {
     const coh_arg args[] = {COH_ARG_BUF(in),     COH_ARG_BUF(out),
                             COH_ARG_INT(n),      COH_ARG_INT(coh_mg_pad(l)),
                             COH_ARG_INT(padded), COH_ARG_INT(2 * block * padded),
-                            COH_ARG_INT(out_at)};
+                            COH_ARG_INT(out_at), COH_ARG_FLOAT(scale)};
     return enqueue(ctx, &unpack_ff_op, args, &range, (size_t)n * 12);
   }
   const coh_arg args[] = {COH_ARG_BUF(in),

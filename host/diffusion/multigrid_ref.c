@@ -516,8 +516,9 @@ coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range) {
   const float *in = (const float *)coh_ref_ptr(args[0]) + args[4].v.i32;
   float *out = (float *)coh_ref_ptr(args[1]) + args[5].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32;
+  const float scale = args[6].v.f32;
   for (int q = 0; q < n; q++)
-    out[pad + q] = in[q];
+    out[pad + q] = in[q] * scale;
   return COH_SUCCESS;
 }
 
@@ -600,8 +601,9 @@ coh_status coh_mg_pack_ff_ref(const coh_arg *args, const coh_range *range) {
   const float *in = (const float *)coh_ref_ptr(args[0]) + args[6].v.i32;
   float *out = (float *)coh_ref_ptr(args[1]) + args[7].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32, zero = args[4].v.i32, plane = args[5].v.i32;
+  const float scale = args[8].v.f32;
   for (int q = 0; q < n; q++) {
-    out[pad + q] = zero ? 0.0f : in[q];
+    out[pad + q] = zero ? 0.0f : in[q] * scale;
     out[plane + pad + q] = 0.0f;
   }
   return COH_SUCCESS;
@@ -612,7 +614,8 @@ coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range) {
   const float *in = (const float *)coh_ref_ptr(args[0]) + args[5].v.i32;
   float *out = (float *)coh_ref_ptr(args[1]) + args[6].v.i32;
   const int n = args[2].v.i32, pad = args[3].v.i32, plane = args[4].v.i32;
-  for (int q = 0; q < n; q++)
-    out[q] = (float)((double)in[pad + q] + (double)in[plane + pad + q]);
+  const float scale = args[7].v.f32;
+  for (int q = 0; q < n; q++) /* the kernel's float sum, then the exact scaling */
+    out[q] = (in[pad + q] + in[plane + pad + q]) * scale;
   return COH_SUCCESS;
 }

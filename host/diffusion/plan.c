@@ -104,9 +104,9 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_axpy_w(ctx, wide, len, f[3], f[0], d, 1));
   COH_TRY(st, coh_mg_coarsest(ctx, wide, &two, d, f[0], f[1], 1));
   COH_TRY(st, coh_mg_dot(ctx, wide, len, f[0], f[1], part, &dot, 1));
-  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], 0, f[3], 0, 0, 0));
-  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], 0, d, 0, 1, 0));
-  COH_TRY(st, coh_mg_unpack(ctx, wide, &two, d, 0, f[2], 0));
+  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], 0, f[3], 0, 0, 0, 1.0f));
+  COH_TRY(st, coh_mg_pack(ctx, wide, &two, f[2], 0, d, 0, 1, 0, 1.0f));
+  COH_TRY(st, coh_mg_unpack(ctx, wide, &two, d, 0, f[2], 0, 1.0f));
   COH_TRY(st, coh_ctx_finish(ctx));
 cleanup:
   for (int i = 0; i < 4; i++)

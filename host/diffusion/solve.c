@@ -495,51 +495,61 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
   const size_t n = coh_mg_nodes(l0), pad = (size_t)coh_mg_pad(l0), padded = coh_mg_padded(l0);
   const double t0 = coh_now_seconds();
   double bb[COH_MG_MAX_BATCH], bnorm[COH_MG_MAX_BATCH], peak[COH_MG_MAX_BATCH];
+  float scale[COH_MG_MAX_BATCH];
+  const int ff = plan->wide == COH_DIFFUSION_FLOAT_FLOAT;
   coh_diffusion_report *rep = coh_calloc((size_t)m, sizeof *rep, "the batch's reports");
   if (!rep) return COH_ERROR_OUT_OF_MEMORY;
   for (int i = 0; i < m; i++) {
     rep[i].pre_smooth = pre;
     rep[i].post_smooth = post;
-    COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->b, i, 0, 0));
+    scale[i] = 1.0f;
+    COH_TRY(st,
+            coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->b, i, 0, 0, 1.0f));
+  }
+  if (ff) {
+    /* Float-float has float's exponent range: b is rescaled by a power of two so that its max is
+     * in [1, 2) (as the host form does), and phi back; exact. */
+    COH_TRY(st, coh_mg_maxabs(ctx, padded, plan->b, plan->partials, peak, m));
+    for (int i = 0; i < m; i++) {
+      if (!isfinite(peak[i])) {
+        st = coh_fail(COH_ERROR_BAD_INPUT,
+                      "diffusion solve_buffers: b of right-hand side %d is not finite", first + i);
+        goto cleanup;
+      }
+      if (peak[i] > 0.0) {
+        const int e = ilogb(peak[i]);
+        scale[i] = ldexpf(1.0f, e > 126 ? -126 : e < -126 ? 126 : -e);
+      }
+      if (scale[i] != 1.0f)
+        COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->b, i, 0, 0,
+                                scale[i]));
+    }
+  }
+  for (int i = 0; i < m; i++) {
     if (o->phi_double) { /* the iterate as it is (the block's pads are zero) */
       if (o->warm_start)
         COH_TRY(st, coh_buffer_copy(ctx, set->phi[i], (size_t)set->volume[i] * n * sizeof(double),
                                     plan->phi, ((size_t)i * padded + pad) * sizeof(double),
                                     n * sizeof(double)));
       else
-        COH_TRY(st,
-                coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1));
+        COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1,
+                                1.0f));
     } else {
       COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->phi[i], set->volume[i], plan->phi, i, 1,
-                              !o->warm_start));
+                              !o->warm_start, scale[i]));
     }
-  }
-  if (plan->wide == COH_DIFFUSION_FLOAT_FLOAT) {
-    /* Float-float sums of squares leave the float range outside about 2^+-60 (the host form
-     * rescales b; this one keeps b on the device and refuses instead). */
-    COH_TRY(st, coh_mg_maxabs(ctx, padded, plan->b, plan->partials, peak, m));
-    for (int i = 0; i < m; i++)
-      if (peak[i] > 0.0 && !(peak[i] >= 0x1p-60 && peak[i] <= 0x1p60)) {
-        st = coh_fail(COH_ERROR_UNSUPPORTED,
-                      "diffusion solve_buffers: max |b| of right-hand side %d is %g, outside "
-                      "[2^-60, 2^60] where a float-float plan's residual norms stay in float "
-                      "range: scale b (the problem is linear) or use the host form, which does",
-                      first + i, peak[i]);
-        goto cleanup;
-      }
   }
   COH_TRY(st, coh_mg_dot(ctx, plan->wide, padded, plan->b, plan->b, plan->partials, bb, m));
   for (int i = 0; i < m; i++) {
     if (!isfinite(bb[i])) {
       st = coh_fail(COH_ERROR_BAD_INPUT,
-                    "diffusion solve_buffers: b of right-hand side %d is not "
-                    "finite",
-                    first + i);
+                    "diffusion solve_buffers: b of right-hand side %d is not finite", first + i);
       goto cleanup;
     }
     bnorm[i] = sqrt(bb[i]);
     if (bb[i] == 0.0) /* phi = 0 exactly */
-      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1));
+      COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1,
+                              1.0f));
   }
   const int pcg = o->solver == COH_DIFFUSION_PCG;
   const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, m, pcg ? plan->r : plan->e};
@@ -550,7 +560,8 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
                                   set->phi[i], (size_t)set->volume[i] * n * sizeof(double),
                                   n * sizeof(double)));
     else
-      COH_TRY(st, coh_mg_unpack(ctx, plan->wide, l0, plan->phi, i, set->phi[i], set->volume[i]));
+      COH_TRY(st, coh_mg_unpack(ctx, plan->wide, l0, plan->phi, i, set->phi[i], set->volume[i],
+                                1.0f / scale[i]));
   }
   COH_TRY(st, coh_ctx_finish(ctx));
   for (int i = 0; i < m; i++) {

@@ -23,7 +23,7 @@ struct coh_inverse_problem {
   double S;                 /* sum w L^2 */
   double rad_phi, rad_light;
   coh_diffusion_plan *plan;
-  coh_buffer *rhs, *adj_rhs; /* float volumes, zero off their layer */
+  coh_buffer *rhs, *adj_rhs; /* recompute mode: float volumes, zero off their layer */
   /* store: the M forward and M adjoint right-hand sides (float volumes, zero off their layer),
    * solved the plan's batch at a time (coh_diffusion_plan_solve_buffer_list) */
   coh_buffer **rhs_m, **adj_rhs_m;

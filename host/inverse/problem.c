@@ -34,7 +34,10 @@ void coh_inverse_get_stats(const coh_inverse_problem *p, coh_inverse_stats *s) {
   *s = p->stats;
   coh_diffusion_plan_info info;
   if (coh_diffusion_plan_get_info(p->plan, &info) == COH_SUCCESS)
-    s->device_bytes = info.device_bytes + s->field_bytes + 2 * p->n * sizeof(float) +
+    /* the plan, the fields, the right-hand sides (2 M with stored fields, else 2), kappa and the
+     * two gradient sums */
+    s->device_bytes = info.device_bytes + s->field_bytes +
+                      2 * (size_t)(p->opt.store_fields ? p->M : 1) * p->n * sizeof(float) +
                       p->n * (sizeof(float) + 2 * sizeof(double));
 }
 
@@ -232,9 +235,10 @@ coh_status coh_inverse_problem_create(coh_ctx *ctx, const coh_inverse_data *d,
   COH_TRY(st, make_set(p, sets, &p->best));
   COH_TRY(st, make_set(p, sets, &p->trial));
   COH_TRY(st, make_set(p, sets, &p->adj));
-  COH_TRY(st, zero_volume(p, sizeof(float), &p->rhs));
-  COH_TRY(st, zero_volume(p, sizeof(float), &p->adj_rhs));
-  if (o.store_fields) {
+  if (!o.store_fields) {
+    COH_TRY(st, zero_volume(p, sizeof(float), &p->rhs));
+    COH_TRY(st, zero_volume(p, sizeof(float), &p->adj_rhs));
+  } else {
     p->rhs_m = coh_calloc((size_t)p->M, sizeof *p->rhs_m, "the right-hand sides");
     p->adj_rhs_m = coh_calloc((size_t)p->M, sizeof *p->adj_rhs_m, "the adjoint right-hand sides");
     if (!p->rhs_m || !p->adj_rhs_m) {

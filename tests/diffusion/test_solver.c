@@ -748,16 +748,34 @@ static void test_float_float(coh_ctx *ctx) {
       o.phi_double = 1;
       CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
                        COH_ERROR_UNSUPPORTED);
-      /* it keeps b on the device and refuses a b outside [2^-60, 2^60] (with a message) */
+      /* it rescales b on the device too: b x 1e-24 and x 1e20 give phi scaled alike (the
+       * review's probe: 2^59 broke PCG down and 2^-48 "converged" at residual 0 before) */
       o.phi_double = 0;
-      float *tiny = falloc(n);
-      for (size_t p = 0; tiny && p < n; p++)
-        tiny[p] = (float)(b[p] * 1e-24);
-      if (tiny) CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), tiny));
-      CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
-                       COH_ERROR_UNSUPPORTED);
-      CHECK(strstr(coh_last_error(), "max |b|") != NULL, "'%s'", coh_last_error());
-      free(tiny);
+      float *far = falloc(n), *back = falloc(n);
+      const double scales[2] = {1e-24, 1e20};
+      for (int k = 0; k < 2 && far && back; k++) {
+        for (size_t p = 0; p < n; p++)
+          far[p] = (float)(b[p] * scales[k]);
+        CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), far));
+        CHECK_OK(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep));
+        CHECK_OK(coh_buffer_read(ctx, bphi, 0, n * sizeof(float), back));
+        double diff = 0.0, peak = 0.0;
+        for (size_t p = 0; p < n; p++) {
+          diff = fmax(diff, fabs((double)back[p] / scales[k] - pf[p]));
+          peak = fmax(peak, fabs((double)pf[p]));
+        }
+        CHECK(rep.converged && diff <= 1e-6 * peak,
+              "float-float buffer form, b x %g: converged %d, error %g", scales[k], rep.converged,
+              diff / peak);
+      }
+      if (far) {
+        far[3] = INFINITY;
+        CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), far));
+        CHECK_FAILS_WITH(coh_diffusion_plan_solve_buffers(pff, 0, bb, bphi, &o, &rep),
+                         COH_ERROR_BAD_INPUT);
+      }
+      free(far);
+      free(back);
     }
     coh_buffer_destroy(&bb);
     coh_buffer_destroy(&bphi);
