@@ -894,6 +894,7 @@ static void test_batch(coh_ctx *ctx) {
                   coh_buffer_create(ctx, n * sizeof(float), &lp[r]) == COH_SUCCESS &&
                   coh_buffer_write(ctx, lb[r], 0, n * sizeof(float), b + r * n) == COH_SUCCESS;
         }
+        CHECK(made, "list form: could not create its buffers");
         if (made) {
           CHECK_OK(coh_diffusion_plan_solve_buffer_list(batched, 0, COUNT, lb, lp, &o, rbuf));
           int same = 1;
@@ -903,6 +904,25 @@ static void test_batch(coh_ctx *ctx) {
           }
           CHECK(same && !memcmp(back, pb, COUNT * n * sizeof *back),
                 "list form of the batch differs from the host form");
+          if (w == 0) { /* the inverse problem's use: double iterates, warm (batches 3 + 2) */
+            coh_buffer *ld[COUNT] = {NULL};
+            int ok = 1;
+            for (int r = 0; r < COUNT; r++)
+              ok &= coh_buffer_create(ctx, n * sizeof(double), &ld[r]) == COH_SUCCESS;
+            if (ok) {
+              coh_diffusion_solve_options od = o;
+              od.phi_double = 1;
+              CHECK_OK(coh_diffusion_plan_solve_buffer_list(batched, 0, COUNT, lb, ld, &od, rbuf));
+              od.warm_start = 1;
+              CHECK_OK(coh_diffusion_plan_solve_buffer_list(batched, 0, COUNT, lb, ld, &od, rbuf));
+              int warm = 1;
+              for (int r = 0; r < COUNT; r++)
+                warm &= rbuf[r].cycles == 0 && rbuf[r].converged;
+              CHECK(warm, "list form, double iterates: the warm restart took cycles");
+            }
+            for (int r = 0; r < COUNT; r++)
+              coh_buffer_destroy(&ld[r]);
+          }
           coh_buffer *dup[COUNT];
           for (int r = 0; r < COUNT; r++)
             dup[r] = lp[0]; /* one phi for all: refused */
