@@ -70,7 +70,13 @@ static void decade_label(int d, char *out, size_t size) {
     snprintf(out, size, "1e%d", d);
 }
 
-/* Numbers along both axes: decades on log axes, five steps on a linear x axis. */
+/* A tick step of 1, 2 or 5 times a power of ten giving about five ticks over span (> 0). */
+static double nice_step(double span) {
+  const double raw = span / 5.0, decade = pow(10.0, floor(log10(raw))), f = raw / decade;
+  return (f < 1.5 ? 1.0 : f < 3.5 ? 2.0 : f < 7.5 ? 5.0 : 10.0) * decade;
+}
+
+/* Numbers along both axes: decades on log axes, round numbers on a linear x axis. */
 static void axis_labels(cli_plot *p) {
   char label[32];
   for (double d = p->y0; d <= p->y1; d += 1.0) {
@@ -86,11 +92,11 @@ static void axis_labels(cli_plot *p) {
       for (int t = 0; t < 5; t++)
         pixel(p, x, PH - PM - t, CLI_BLACK);
     }
-  } else {
-    for (int k = 0; k <= 4; k++) {
-      const double v = p->x0 + k * (p->x1 - p->x0) / 4.0;
-      const int x = PM + k * (PW - 2 * PM) / 4;
-      snprintf(label, sizeof label, "%.3g", v);
+  } else { /* round numbers: multiples of a 1, 2 or 5 times a power of ten */
+    const double step = nice_step(p->x1 - p->x0);
+    for (double v = ceil(p->x0 / step - 1e-9) * step; v <= p->x1 + 1e-9 * step; v += step) {
+      const int x = (int)lround(PM + (v - p->x0) / (p->x1 - p->x0) * (PW - 2 * PM));
+      snprintf(label, sizeof label, "%.6g", fabs(v) < 1e-9 * step ? 0.0 : v);
       text(p, x, PH - PM + 6, label, 2);
       for (int t = 0; t < 5; t++)
         pixel(p, x, PH - PM - t, CLI_BLACK);
