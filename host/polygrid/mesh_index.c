@@ -9,6 +9,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/vec3.h"
 
 void coh_mesh_index_free(coh_mesh_index *x) {
   if (!x) return;
@@ -26,14 +27,6 @@ static void vertex(const coh_mesh *m, unsigned v, double *p) {
 static void sub(const double *a, const double *b, double *o) {
   for (int k = 0; k < 3; k++)
     o[k] = a[k] - b[k];
-}
-static double dot(const double *a, const double *b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-static void cross(const double *a, const double *b, double *o) {
-  o[0] = a[1] * b[2] - a[2] * b[1];
-  o[1] = a[2] * b[0] - a[0] * b[2];
-  o[2] = a[0] * b[1] - a[1] * b[0];
 }
 
 static void cell_range(const coh_mesh_index *x, const double *lo, const double *hi, int *c0,
@@ -65,8 +58,8 @@ coh_status coh_mesh_index_build(const coh_mesh *m, coh_mesh_index *x) {
       vertex(m, m->triangles[3 * t + (size_t)k], p[k]);
     sub(p[1], p[0], e1);
     sub(p[2], p[0], e2);
-    cross(e1, e2, c);
-    area += 0.5 * sqrt(dot(c, c));
+    vec3_cross(e1, e2, c);
+    area += 0.5 * sqrt(vec3_dot(c, c));
   }
   const double extent = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
   x->cell = fmax(2.0 * sqrt(area / (double)m->triangle_count), extent / 256.0);
@@ -112,7 +105,7 @@ coh_status coh_mesh_index_build(const coh_mesh *m, coh_mesh_index *x) {
         double e1[3], e2[3], nrm[3];
         sub(p[1], p[0], e1);
         sub(p[2], p[0], e2);
-        cross(e1, e2, nrm);
+        vec3_cross(e1, e2, nrm);
         for (int k = 0; k < 3; k++)
           for (int a = 0; a < 3; a++)
             vn[3 * (size_t)m->triangles[3 * t + (size_t)k] + (size_t)a] += nrm[a];
@@ -139,12 +132,12 @@ coh_status coh_mesh_index_build(const coh_mesh *m, coh_mesh_index *x) {
     double p[3][3], c[3];
     for (int k = 0; k < 3; k++)
       vertex(m, m->triangles[3 * t + (size_t)k], p[k]);
-    cross(p[1], p[2], c);
-    volume += dot(p[0], c) / 6.0;
+    vec3_cross(p[1], p[2], c);
+    volume += vec3_dot(p[0], c) / 6.0;
   }
   x->inside_out = volume < 0.0;
   for (size_t v = 0; v < m->vertex_count; v++) {
-    const double len = (x->inside_out ? -1.0 : 1.0) * sqrt(dot(vn + 3 * v, vn + 3 * v));
+    const double len = (x->inside_out ? -1.0 : 1.0) * sqrt(vec3_dot(vn + 3 * v, vn + 3 * v));
     for (int a = 0; a < 3; a++)
       x->vertex_normal[3 * v + (size_t)a] = len > 0.0 ? (float)(vn[3 * v + (size_t)a] / len) : 0.0f;
   }
@@ -160,7 +153,7 @@ static void interpolated_normal(const coh_mesh_index *x, size_t t, double u, dou
     normal[a] = u * x->vertex_normal[3 * (size_t)tri[0] + (size_t)a] +
                 v * x->vertex_normal[3 * (size_t)tri[1] + (size_t)a] +
                 w * x->vertex_normal[3 * (size_t)tri[2] + (size_t)a];
-  const double len = sqrt(dot(normal, normal));
+  const double len = sqrt(vec3_dot(normal, normal));
   for (int a = 0; len > 0.0 && a < 3; a++)
     normal[a] /= len;
 }
@@ -173,11 +166,12 @@ static void closest_on_triangle(const double *p, const double *a, const double *
   sub(b, a, ab);
   sub(c, a, ac);
   sub(p, a, ap);
-  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  const double d1 = vec3_dot(ab, ap), d2 = vec3_dot(ac, ap);
   double u = 1, v = 0, w = 0;
   sub(p, b, bp);
   sub(p, c, cp);
-  const double d3 = dot(ab, bp), d4 = dot(ac, bp), d5 = dot(ab, cp), d6 = dot(ac, cp);
+  const double d3 = vec3_dot(ab, bp), d4 = vec3_dot(ac, bp), d5 = vec3_dot(ab, cp),
+               d6 = vec3_dot(ac, cp);
   const double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
   if (d1 <= 0 && d2 <= 0) {
     u = 1, v = 0, w = 0;
@@ -226,7 +220,7 @@ double coh_mesh_index_closest(const coh_mesh_index *x, const double *p, double *
               vertex(m, m->triangles[3 * t + (size_t)s], v[s]);
             closest_on_triangle(p, v[0], v[1], v[2], q, b);
             sub(q, p, d);
-            const double dd = dot(d, d);
+            const double dd = vec3_dot(d, d);
             if (dd < best) {
               best = dd;
               best_t = t;
@@ -260,17 +254,17 @@ static double ray_triangle(const coh_mesh_index *x, size_t t, const double *o, c
   vertex(m, m->triangles[3 * t + 2], c);
   sub(b, a, e1);
   sub(c, a, e2);
-  cross(dir, e2, pv);
-  const double det = dot(e1, pv);
+  vec3_cross(dir, e2, pv);
+  const double det = vec3_dot(e1, pv);
   if (fabs(det) < 1e-300) return -1.0;
   const double inv = 1.0 / det;
   sub(o, a, tv);
-  *u = dot(tv, pv) * inv;
+  *u = vec3_dot(tv, pv) * inv;
   if (*u < 0.0 || *u > 1.0) return -1.0;
-  cross(tv, e1, qv);
-  *v = dot(dir, qv) * inv;
+  vec3_cross(tv, e1, qv);
+  *v = vec3_dot(dir, qv) * inv;
   if (*v < 0.0 || *u + *v > 1.0) return -1.0;
-  return dot(e2, qv) * inv;
+  return vec3_dot(e2, qv) * inv;
 }
 
 double coh_mesh_index_ray(const coh_mesh_index *x, const double *o, const double *dir, double t_max,

@@ -7,7 +7,7 @@
 
 #include "core/error.h"
 #include "render/render_internal.h"
-#include "render/vec3.h"
+#include "core/vec3.h"
 
 #define DEFAULT_FOV_DEG 40.0
 #define FRAME_MARGIN 1.05

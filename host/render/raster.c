@@ -15,7 +15,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "render/render_internal.h"
-#include "render/vec3.h"
+#include "core/vec3.h"
 
 #define SUBPIXEL_BITS 8
 #define SUBPIXEL (1 << SUBPIXEL_BITS)

@@ -12,7 +12,7 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "render/render_internal.h"
-#include "render/vec3.h"
+#include "core/vec3.h"
 
 #define MAX_K 64
 #define MAX_CHANNELS 16

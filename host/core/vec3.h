@@ -1,7 +1,8 @@
-/* Internal to host/render: the 3-vector arithmetic the camera, the rasteriser and the colour
- * transfer share (doubles; one evaluation order everywhere, so results are reproducible). */
-#ifndef COH_RENDER_VEC3_H
-#define COH_RENDER_VEC3_H
+/* Internal: the 3-vector arithmetic the renderer (camera, rasteriser, colour transfer) and the
+ * polygrid's mesh index share (doubles; one evaluation order everywhere, so results are
+ * reproducible). */
+#ifndef COH_CORE_VEC3_H
+#define COH_CORE_VEC3_H
 
 #include <math.h>
 
