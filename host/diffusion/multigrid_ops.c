@@ -342,6 +342,13 @@ coh_status coh_mg_scalars_f(coh_ctx *ctx, const double *v, int m, coh_buffer *ou
   return coh_buffer_write(ctx, out, 0, (size_t)m * sizeof *f, f);
 }
 
+/* The first `bytes` of a partial-sums buffer on the host (NULL and *st set on failure). */
+static void *read_partials(coh_ctx *ctx, coh_buffer *partials, size_t bytes, coh_status *st) {
+  void *part = coh_malloc(bytes, "partial sums");
+  *st = part ? coh_buffer_read(ctx, partials, 0, bytes, part) : COH_ERROR_OUT_OF_MEMORY;
+  return part;
+}
+
 coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, coh_buffer *x,
                       coh_buffer *y, coh_buffer *partials, double *result, int m) {
   const coh_arg args[] = {COH_ARG_BUF(x), COH_ARG_BUF(y), COH_ARG_BUF(partials),
@@ -353,9 +360,7 @@ coh_status coh_mg_dot(coh_ctx *ctx, coh_diffusion_precision wide, size_t count, 
       enqueue(ctx, ff ? &dot_ff_op : &dot_op, args, &range, count * (x == y ? 4 : 8) * (size_t)m);
   if (st != COH_SUCCESS) return st;
   /* COH_MG_DOT_ITEMS doubles per right-hand side, or as many pairs of floats */
-  double *part = coh_malloc((size_t)m * COH_MG_DOT_ITEMS * sizeof *part, "dot partial sums");
-  if (!part) return COH_ERROR_OUT_OF_MEMORY;
-  st = coh_buffer_read(ctx, partials, 0, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, part);
+  double *part = read_partials(ctx, partials, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, &st);
   const float *pf = (const float *)part;
   for (int r = 0; st == COH_SUCCESS && r < m; r++) {
     double s = 0.0;
@@ -374,14 +379,14 @@ coh_status coh_mg_maxabs(coh_ctx *ctx, size_t count, coh_buffer *x, coh_buffer *
       .dims = 2, .global = {COH_MG_DOT_ITEMS, (size_t)m, 1}, .local = {COH_MG_DOT_LOCAL, 1, 1}};
   coh_status st = enqueue(ctx, &maxabs_op, args, &range, count * 4 * (size_t)m);
   if (st != COH_SUCCESS) return st;
-  float part[COH_MG_MAX_BATCH * COH_MG_DOT_ITEMS];
-  st = coh_buffer_read(ctx, partials, 0, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, part);
+  float *part = read_partials(ctx, partials, (size_t)m * COH_MG_DOT_ITEMS * sizeof *part, &st);
   for (int r = 0; st == COH_SUCCESS && r < m; r++) {
     double v = 0.0;
     for (int g = r * COH_MG_DOT_ITEMS; g < (r + 1) * COH_MG_DOT_ITEMS; g++)
       v = fmax(v, (double)part[g]);
     result[r] = v;
   }
+  free(part);
   return st;
 }
 

@@ -485,29 +485,66 @@ static double dot_partial(const float *x, const float *y, int n, int g, int G) {
   return s;
 }
 
-coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range) {
+/* A double as a float-float pair: its float and the rounded rest. */
+static void split_ff(double v, float *hi, float *lo) {
+  *hi = (float)v;
+  *lo = (float)(v - (double)*hi);
+}
+
+/* The dot products' partial sums, per right-hand side (range (G, m)): doubles, or (ff) float
+ * pairs hi, lo. */
+static void dot_partials(const coh_arg *args, const coh_range *range, int ff) {
   const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
-  double *partial = coh_ref_ptr(args[2]);
   const int G = (int)range->global[0], n = args[3].v.i32;
   for (int rhs = 0; rhs < (int)range->global[1]; rhs++)
-    for (int g = 0; g < G; g++)
-      partial[rhs * G + g] = dot_partial(x + (size_t)rhs * n, y + (size_t)rhs * n, n, g, G);
+    for (int g = 0; g < G; g++) {
+      const int at = rhs * G + g;
+      const double v = dot_partial(x + (size_t)rhs * n, y + (size_t)rhs * n, n, g, G);
+      if (ff) {
+        float *partial = coh_ref_ptr(args[2]);
+        split_ff(v, &partial[2 * at], &partial[2 * at + 1]);
+      } else {
+        ((double *)coh_ref_ptr(args[2]))[at] = v;
+      }
+    }
+}
+
+coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range) {
+  dot_partials(args, range, 0);
   return COH_SUCCESS;
 }
 
-coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
-  const double *inv = coh_ref_ptr(args[0]);
+coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range) {
+  dot_partials(args, range, 1);
+  return COH_SUCCESS;
+}
+
+/* x = A^-1 r on the coarsest level for each right-hand side (range (n, m)), the inverse in
+ * double (inv_d) or float (inv_f), the sums in double. */
+static void coarsest(const coh_arg *args, const coh_range *range, const double *inv_d,
+                     const float *inv_f) {
   const int n = args[3].v.i32, pad = args[4].v.i32;
   for (int rhs = 0; rhs < (int)range->global[1]; rhs++) {
     const float *r = (const float *)coh_ref_ptr(args[1]) + (size_t)rhs * (n + 2 * pad);
     float *x = (float *)coh_ref_ptr(args[2]) + (size_t)rhs * (n + 2 * pad);
     for (int row = 0; row < n; row++) {
       double s = 0.0;
-      for (int q = 0; q < n; q++)
-        s += inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
+      for (int q = 0; q < n; q++) {
+        const size_t at = (size_t)row * (size_t)n + (size_t)q;
+        s += (inv_d ? inv_d[at] : (double)inv_f[at]) * (double)r[pad + q];
+      }
       x[pad + row] = (float)s;
     }
   }
+}
+
+coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range) {
+  coarsest(args, range, coh_ref_ptr(args[0]), NULL);
+  return COH_SUCCESS;
+}
+
+coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range) {
+  coarsest(args, range, NULL, coh_ref_ptr(args[0]));
   return COH_SUCCESS;
 }
 
@@ -546,11 +583,6 @@ coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range) {
  * value hi + lo is evaluated exactly and the double result split into its float hi and the
  * rounded rest. ---- */
 
-static void split_ff(double v, float *hi, float *lo) {
-  *hi = (float)v;
-  *lo = (float)(v - (double)*hi);
-}
-
 coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
   const float *p = coh_ref_ptr(args[0]), *alpha = coh_ref_ptr(args[2]);
@@ -562,36 +594,6 @@ coh_status coh_mg_axpy_ff_ref(const coh_arg *args, const coh_range *range) {
     const float *pr = p + (size_t)rhs * n;
     for (int q = 0; q < n; q++)
       split_ff((double)xr[q] + (double)xr[n + q] + a * (double)pr[q], &xr[q], &xr[n + q]);
-  }
-  return COH_SUCCESS;
-}
-
-/* The same partition, each partial sum as a float pair. */
-coh_status coh_mg_dot_ff_ref(const coh_arg *args, const coh_range *range) {
-  const float *x = coh_ref_ptr(args[0]), *y = coh_ref_ptr(args[1]);
-  float *partial = coh_ref_ptr(args[2]);
-  const int G = (int)range->global[0], n = args[3].v.i32;
-  for (int rhs = 0; rhs < (int)range->global[1]; rhs++)
-    for (int g = 0; g < G; g++) {
-      const int at = rhs * G + g;
-      split_ff(dot_partial(x + (size_t)rhs * n, y + (size_t)rhs * n, n, g, G), &partial[2 * at],
-               &partial[2 * at + 1]);
-    }
-  return COH_SUCCESS;
-}
-
-coh_status coh_mg_coarsest_f_ref(const coh_arg *args, const coh_range *range) {
-  const float *inv = coh_ref_ptr(args[0]);
-  const int n = args[3].v.i32, pad = args[4].v.i32;
-  for (int rhs = 0; rhs < (int)range->global[1]; rhs++) {
-    const float *r = (const float *)coh_ref_ptr(args[1]) + (size_t)rhs * (n + 2 * pad);
-    float *x = (float *)coh_ref_ptr(args[2]) + (size_t)rhs * (n + 2 * pad);
-    for (int row = 0; row < n; row++) {
-      double s = 0.0;
-      for (int q = 0; q < n; q++)
-        s += (double)inv[(size_t)row * (size_t)n + (size_t)q] * (double)r[pad + q];
-      x[pad + row] = (float)s;
-    }
   }
   return COH_SUCCESS;
 }

@@ -309,11 +309,6 @@ coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, do
   coh_diffusion_params params;
   memset(&params, 0, sizeof params);
   COH_TRY(st, coh_diffusion_params_make(grid, C, &params));
-  if (coh_grid_nodes(grid) > (size_t)INT32_MAX / 2)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "diffusion plan: grid %dx%dx%d has more than 2^30 nodes (the kernels index "
-                    "with 32-bit ints)",
-                    grid->nx, grid->ny, grid->nz);
   COH_TRY(st, resolve_precision(ctx, opt.precision, &wide));
   if (opt.batch < 1 || opt.batch > COH_MG_MAX_BATCH)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion plan: batch = %d: must be 1..%d",
