@@ -80,14 +80,19 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
   const float4 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(COH_MG_LD(K, plane + p)));
   /* The links serve every right-hand side of the batch (their vectors one plane apart). */
   for (int rhs = 0; rhs < m; rhs++, b += plane, x += plane) {
-    const float4 off =
-        COH_MG_PICK(COH_MG_LD(x, p - 1)) * g0 + COH_MG_PICK(COH_MG_LD(x, p + 1)) * g1 +
-        COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 + COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
-        COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 + COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
+    /* The x neighbours come from the row's own vector and one value on each side, not from
+     * vectors at p - 1 and p + 1: a load at p - 1 overlaps the previous work item's store in
+     * part, which CPUs cannot forward (a stall per vector; 20% of this kernel on PoCL). */
+    const float8 xv = COH_MG_LD(x, p);
+    const float4 xl = odd ? xv.even : (float4)(x[p - 1], xv.odd.s012);
+    const float4 xr = odd ? (float4)(xv.even.s123, x[p + 8]) : xv.odd;
+    const float4 off = xl * g0 + xr * g1 + COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 +
+                       COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
+                       COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 +
+                       COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
     const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
-    const float8 old = COH_MG_LD(x, p);
-    const float8 out = odd ? (float8)(old.s0, v.s0, old.s2, v.s1, old.s4, v.s2, old.s6, v.s3)
-                           : (float8)(v.s0, old.s1, v.s1, old.s3, v.s2, old.s5, v.s3, old.s7);
+    const float8 out = odd ? (float8)(xv.s0, v.s0, xv.s2, v.s1, xv.s4, v.s2, xv.s6, v.s3)
+                           : (float8)(v.s0, xv.s1, v.s1, xv.s3, v.s2, xv.s5, v.s3, xv.s7);
     coh_mg_store_row(x, p, i0, nx, out);
   }
 }
