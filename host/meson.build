@@ -93,6 +93,7 @@ lib_sources = files(
   'polygrid/file.c',
   'polygrid/plan.c',
   'polygrid/solve.c',
+  'polygrid/depths.c',
   'polygrid/light.c',
 
   'render/camera.c',

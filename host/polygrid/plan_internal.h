@@ -39,4 +39,14 @@ coh_status coh_polygrid_relax_level(coh_polygrid_plan *plan, int l, const unsign
                                     int max_sweeps, double tol, const float *reference,
                                     double error_target, coh_polygrid_solve_report *report);
 
+/* The light of level 0 restricted to levels 1..top (means of the 2 x 2 children). */
+void coh_polygrid_restrict_light(coh_polygrid_plan *plan, int top);
+/* Level l's phi, phi_b from level l + 1's by injection (every child takes its parent's value);
+ * warm: previous + the parent's correction (its phi - its previous). */
+void coh_polygrid_prolong(coh_polygrid_plan *plan, int l, int warm);
+/* The adaptive scheme's mask of level L: 1 for the nodes deeper than depth_limit (a node at the
+ * limit, within 1e-6 h, stays live). Freed by the caller. */
+coh_status coh_polygrid_fixed_mask(const coh_polygrid_level *L, double depth_limit,
+                                   unsigned char **out);
+
 #endif

@@ -33,13 +33,16 @@ static void restrict_values(const coh_polygrid_level *f, const float *phi, const
     cphi_b[f->parent_b[i]] += phi_b[i] / 4.0f;
 }
 
-static coh_status fixed_mask(const coh_polygrid_level *L, double depth_limit, unsigned char **out) {
+coh_status coh_polygrid_fixed_mask(const coh_polygrid_level *L, double depth_limit,
+                                   unsigned char **out) {
   *out = NULL;
   double *depth = coh_malloc(L->grid.nodes * sizeof *depth, "depths");
   unsigned char *fixed = coh_calloc(L->grid.nodes, 1, "the fixed nodes");
   coh_status st = depth && fixed ? coh_polygrid_depths(&L->grid, depth) : COH_ERROR_OUT_OF_MEMORY;
+  /* a node at the limit stays live: depths are sums of h, so h/2 + k h may differ by rounding */
+  const double limit = depth_limit + 1e-6 * L->grid.h;
   for (size_t p = 0; st == COH_SUCCESS && p < L->grid.nodes; p++)
-    fixed[p] = depth[p] > depth_limit;
+    fixed[p] = depth[p] > limit;
   free(depth);
   if (st != COH_SUCCESS) {
     free(fixed);
@@ -47,6 +50,28 @@ static coh_status fixed_mask(const coh_polygrid_level *L, double depth_limit, un
   }
   *out = fixed;
   return COH_SUCCESS;
+}
+
+void coh_polygrid_restrict_light(coh_polygrid_plan *p, int top) {
+  for (int l = 0; l < top; l++) {
+    coh_polygrid_level *f = &p->level[l], *c = &p->level[l + 1];
+    memset(c->q, 0, c->grid.boundary * sizeof(float));
+    for (size_t i = 0; i < f->grid.boundary; i++)
+      c->q[f->parent_b[i]] += f->q[i] / 4.0f;
+  }
+}
+
+void coh_polygrid_prolong(coh_polygrid_plan *p, int l, int warm) {
+  coh_polygrid_level *L = &p->level[l];
+  const coh_polygrid_level *c = &p->level[l + 1];
+  for (size_t k = 0; k < L->grid.nodes; k++) {
+    const size_t up = L->parent[k];
+    L->phi[k] = warm ? L->previous[k] + (c->phi[up] - c->previous[up]) : c->phi[up];
+  }
+  for (size_t i = 0; i < L->grid.boundary; i++) {
+    const size_t up = L->parent_b[i];
+    L->phi_b[i] = warm ? L->previous_b[i] + (c->phi_b[up] - c->previous_b[up]) : c->phi_b[up];
+  }
 }
 
 coh_status coh_polygrid_plan_solve(coh_polygrid_plan *p, const float *q,
@@ -81,15 +106,13 @@ coh_status coh_polygrid_plan_solve(coh_polygrid_plan *p, const float *q,
     memcpy(L0->previous, phi, L0->grid.nodes * sizeof(float));
     memcpy(L0->previous_b, phi_b, nb0 * sizeof(float));
   }
-  for (int l = 0; l < top; l++) {
+  coh_polygrid_restrict_light(p, top);
+  for (int l = 0; o.warm && l < top; l++) {
     coh_polygrid_level *f = &p->level[l], *c = &p->level[l + 1];
-    memset(c->q, 0, c->grid.boundary * sizeof(float));
-    for (size_t i = 0; i < f->grid.boundary; i++)
-      c->q[f->parent_b[i]] += f->q[i] / 4.0f;
-    if (o.warm && c->solved) {
+    if (c->solved) {
       memcpy(c->previous, c->phi, c->grid.nodes * sizeof(float));
       memcpy(c->previous_b, c->phi_b, c->grid.boundary * sizeof(float));
-    } else if (o.warm) {
+    } else {
       restrict_values(f, f->previous, f->previous_b, c, c->previous, c->previous_b);
     }
   }
@@ -106,21 +129,13 @@ coh_status coh_polygrid_plan_solve(coh_polygrid_plan *p, const float *q,
         memset(L->phi_b, 0, nb * sizeof(float));
       }
     } else { /* injection of the coarser solution (warm: of its correction) */
-      const coh_polygrid_level *c = &p->level[l + 1];
-      for (size_t k = 0; k < n; k++) {
-        const size_t up = L->parent[k];
-        L->phi[k] = o.warm ? L->previous[k] + (c->phi[up] - c->previous[up]) : c->phi[up];
-      }
-      for (size_t i = 0; i < nb; i++) {
-        const size_t up = L->parent_b[i];
-        L->phi_b[i] = o.warm ? L->previous_b[i] + (c->phi_b[up] - c->previous_b[up]) : c->phi_b[up];
-      }
+      coh_polygrid_prolong(p, l, o.warm);
       rep.prolonged += (double)(n + nb);
     }
     rep.prolong_seconds += coh_now_seconds() - tp;
     unsigned char *fixed = NULL;
     if (o.scheme == COH_POLYGRID_ADAPTIVE && l < top && o.depths[l] > 0.0)
-      COH_TRY(st, fixed_mask(L, o.depths[l], &fixed));
+      COH_TRY(st, coh_polygrid_fixed_mask(L, o.depths[l], &fixed));
     const int finest = l == 0;
     coh_polygrid_solve_report r;
     memset(&r, 0, sizeof r);

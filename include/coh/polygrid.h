@@ -282,6 +282,61 @@ COH_API coh_status coh_polygrid_plan_solve(coh_polygrid_plan *plan, const float 
                                            const coh_polygrid_solve_options *o, float *phi,
                                            float *phi_b, coh_polygrid_solve_report *report);
 
+/* ---- Choosing the adaptive depths (§6.4.3; docs/polygrid.md "Choosing the depths") ----
+ * The thesis' rule ("we manually specify the depth of nodes that are involved in computing each
+ * resolution such that the final error is less than 0.5%") as a procedure run once per model,
+ * before any measurement, that never looks at node-update counts:
+ *   candidates: per level but the coarsest, k = 0..K (depth h/2 + k h: the nodes more than k
+ *     cell steps below the surface fixed; K = the deepest step - 1, or max_steps) or nothing
+ *     fixed; every combination of the levels' options;
+ *   floor of a candidate: the error (sum (L - L0)^2 / sum L0^2) of the adaptive solve with every
+ *     level relaxed to convergence (change per sweep below tol), the coarsest from zero;
+ *   chosen: among the converged candidates with floor < error_target, the one with the most
+ *     fixed nodes summed over the levels; equal counts: the shallower depths (finest level
+ *     compared first, nothing fixed the deepest).
+ * Every candidate is evaluated (no monotonicity is assumed). The plan's levels keep the last
+ * candidate's values afterwards (not a solve's: a warm solve restricts its start afresh). */
+typedef struct coh_polygrid_depth_options {
+  double error_target; /* a candidate's floor must be below this (0.005: the thesis' 0.5%) */
+  double tol;          /* convergence: change per sweep relative to max |phi| (1e-6) */
+  int max_sweeps;      /* per level and candidate (200000); not converged: not eligible */
+  int max_steps;       /* the largest k per level (0: every k that fixes a node) */
+} coh_polygrid_depth_options;
+COH_API coh_polygrid_depth_options coh_polygrid_depth_defaults(void);
+
+typedef struct coh_polygrid_depth_candidate {
+  int steps[7];       /* per level but the coarsest, finest first: k, or -1 (nothing fixed) */
+  double depths[7];   /* h/2 + k h (mesh units), 0 for nothing fixed: coh_polygrid_solve_options */
+  size_t fixed[7];    /* interior nodes fixed per level */
+  size_t fixed_total; /* their sum */
+  double floor;       /* the converged adaptive solve's error against the reference */
+  int sweeps;         /* the finest level's sweeps in this evaluation (from the previous one's
+                         result: the evaluation's cost, not the solve's) */
+  int converged;      /* every level reached tol within max_sweeps */
+} coh_polygrid_depth_candidate;
+
+typedef struct coh_polygrid_depth_report {
+  int levels;                               /* the plan's; candidates use levels - 1 entries */
+  size_t count;                             /* candidates */
+  coh_polygrid_depth_candidate *candidates; /* the finest level's option varying fastest */
+  long chosen;                              /* index, -1 when none is eligible */
+  double error_target;
+  double sweeps;  /* relaxation sweeps of the whole procedure, all levels */
+  double seconds; /* the whole procedure */
+} coh_polygrid_depth_report;
+
+/* Chooses the adaptive depths for light q (finest boundary nodes) against the converged
+ * radiance reference (L0 per finest boundary node, as coh_polygrid_solve_options.reference);
+ * o NULL: the defaults. depths: levels - 1 values, finest first, for
+ * coh_polygrid_solve_options.depths. report (required) is filled whenever the candidates were
+ * evaluated, also when none is eligible (COH_ERROR_BAD_INPUT, saying the lowest floor); free it
+ * with coh_polygrid_depth_report_free. */
+COH_API coh_status coh_polygrid_choose_depths(coh_polygrid_plan *plan, const float *q,
+                                              const float *reference,
+                                              const coh_polygrid_depth_options *o, double *depths,
+                                              coh_polygrid_depth_report *report);
+COH_API void coh_polygrid_depth_report_free(coh_polygrid_depth_report *report);
+
 /* Incident light of a directional light travelling along `direction` (normalised inside) with
  * transmitted irradiance E on a face facing it: q_b = 4 E cos(theta) / (1 - F_dr) at boundary
  * nodes whose outward normal n has cos(theta) = -n . direction > 0 and whose ray towards the

@@ -16,3 +16,9 @@ foreach backend : test_backends
        env: ['COH_DEVICE=' + backend,
              'POCL_CACHE_DIR=' + pocl_cache_root / 'polygrid_fit-' + backend.replace(':', '')])
 endforeach
+exe = executable('test_polygrid_depths', 'test_depths.c', dependencies: test_dep)
+foreach backend : test_backends
+  test('polygrid_depths@' + backend, exe, suite: 'polygrid', timeout: 120,
+       env: ['COH_DEVICE=' + backend,
+             'POCL_CACHE_DIR=' + pocl_cache_root / 'polygrid_depths-' + backend.replace(':', '')])
+endforeach
