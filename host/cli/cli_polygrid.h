@@ -18,7 +18,8 @@ typedef struct cli_polygrid_job {
   int levels;
   int half; /* coefficients as 16-bit halves */
   coh_polygrid_solve_options solve;
-  int depth_count;                              /* of solve.depths, for the report */
+  int depth_count; /* of solve.depths, for the report */
+  int auto_depths; /* choose the depths from the reference (coh_polygrid_choose_depths) */
   const char *warm, *reference, *save_solution; /* solution files (npy), may be NULL */
   const char *out_ply, *out_image, *camera;
   int width, height;

@@ -90,6 +90,28 @@ done:
   return st;
 }
 
+/* The candidates of an automatic depth choice, as `, "depth_choice": {...}`. */
+static void json_depth_choice(FILE *json, const coh_polygrid_depth_report *r) {
+  const int n = r->levels - 1;
+  fprintf(json,
+          ", \"depth_choice\": {\"rule\": \"most fixed nodes with floor < error_target\", "
+          "\"error_target\": %.6g, \"chosen\": %ld, \"sweeps\": %.0f, \"seconds\": %.4f, "
+          "\"candidates\": [",
+          r->error_target, r->chosen, r->sweeps, r->seconds);
+  for (size_t k = 0; k < r->count; k++) {
+    const coh_polygrid_depth_candidate *c = &r->candidates[k];
+    fprintf(json, "%s{\"depths\": [", k ? ", " : "");
+    for (int l = 0; l < n; l++)
+      fprintf(json, "%s%g", l ? ", " : "", c->depths[l]);
+    fprintf(json, "], \"fixed\": [");
+    for (int l = 0; l < n; l++)
+      fprintf(json, "%s%zu", l ? ", " : "", c->fixed[l]);
+    fprintf(json, "], \"floor\": %.6g, \"converged\": %s}", c->floor,
+            c->converged ? "true" : "false");
+  }
+  fprintf(json, "]}");
+}
+
 coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *json) {
   const coh_polygrid *g = job->grid;
   const size_t n = g->nodes, nb = g->boundary;
@@ -105,6 +127,8 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
   memset(&rep, 0, sizeof rep);
   coh_polygrid_plan_info info;
   memset(&info, 0, sizeof info);
+  coh_polygrid_depth_report choice;
+  memset(&choice, 0, sizeof choice);
   if (!q || !rad || !phi || !phib) {
     st = coh_fail(COH_ERROR_OUT_OF_MEMORY, "polygrid solve: %zu nodes", n);
     goto done;
@@ -133,6 +157,15 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
   }
   const coh_polygrid_plan_options po = {job->levels, job->form, job->C, job->half};
   st = coh_polygrid_plan_create_with(ctx, g, &po, job->kappa, job->mu, NULL, &plan);
+  double chosen[8] = {0};
+  int depth_count = job->depth_count;
+  if (st == COH_SUCCESS && job->auto_depths) { /* before the solve, from the reference alone */
+    coh_polygrid_depth_options dopt = coh_polygrid_depth_defaults();
+    dopt.error_target = o.error_target;
+    st = coh_polygrid_choose_depths(plan, q, L0, &dopt, chosen, &choice);
+    o.depths = chosen;
+    depth_count = job->levels - 1;
+  }
   if (st == COH_SUCCESS) st = coh_polygrid_plan_solve(plan, q, &o, phi, phib, &rep);
   if (st == COH_SUCCESS) st = coh_polygrid_plan_get_info(plan, &info);
   coh_polygrid_plan_destroy(&plan);
@@ -170,9 +203,11 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%d", l ? ", " : "", rep.sweeps[l]);
     fprintf(json, "], \"depths\": [");
-    for (int l = 0; job->solve.scheme == COH_POLYGRID_ADAPTIVE && l < job->depth_count; l++)
-      fprintf(json, "%s%g", l ? ", " : "", job->solve.depths[l]);
-    fprintf(json, "], \"active_nodes\": [");
+    for (int l = 0; job->solve.scheme == COH_POLYGRID_ADAPTIVE && l < depth_count; l++)
+      fprintf(json, "%s%g", l ? ", " : "", o.depths[l]);
+    fprintf(json, "]");
+    if (job->auto_depths) json_depth_choice(json, &choice);
+    fprintf(json, ", \"active_nodes\": [");
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%zu", l ? ", " : "", rep.active[l]);
     fprintf(json,
@@ -186,6 +221,7 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
     fprintf(json, "}\n");
   }
 done:
+  coh_polygrid_depth_report_free(&choice);
   coh_array_free(&warm);
   coh_array_free(&ref);
   free(q);

@@ -70,8 +70,9 @@ int cli_polygrid_solve(int argc, char **argv) {
       {"light", "dir:X,Y,Z[,E]|point:X,Y,Z[,I]", &light_s, NULL,
        "directional (travelling along X,Y,Z, irradiance E) or point light (intensity I)"},
       {"scheme", "flat|hier|adaptive", &scheme_s, NULL, "solver scheme (default hier)"},
-      {"depths", "D1[,D2..]", &depths_s, NULL,
-       "adaptive: fix nodes below D (per level, finest first)"},
+      {"depths", "D1[,D2..]|auto", &depths_s, NULL,
+       "adaptive: fix nodes below D (per level, finest first); auto: chosen from --reference "
+       "(the most fixed nodes whose converged error is below the target)"},
       {"form", "conservative|phi-prime", &form_s, NULL, "equation form (default conservative)"},
       {"half", NULL, NULL, &half,
        "store the coefficients as 16-bit halves (the thesis' precision)"},
@@ -118,7 +119,8 @@ int cli_polygrid_solve(int argc, char **argv) {
       nl = 0;
   }
   if (size_s && sscanf(size_s, "%ldx%ld", &wh[0], &wh[1]) != 2) wh[0] = 0;
-  if (depths_s) {
+  const int auto_depths = depths_s && !strcmp(depths_s, "auto");
+  if (depths_s && !auto_depths) {
     for (ndepths = 7; ndepths > 0 && !cli_numbers(depths_s, ',', depths, ndepths, 0); ndepths--)
       ;
   }
@@ -132,14 +134,14 @@ int cli_polygrid_solve(int argc, char **argv) {
                  (!kappa_s == !mu_s) && (!C_s || (cli_numbers(C_s, ',', &C, 1, 0) && C > 0.0)) &&
                  (!unit || (cli_numbers(unit, ',', &k, 1, 0) && k > 0.0)) &&
                  (!tol_s || (cli_numbers(tol_s, ',', &tol, 1, 0) && tol > 0.0)) &&
-                 (!depths_s || ndepths > 0) && wh[0] >= 16 && wh[1] >= 16 && wh[0] <= 8192 &&
-                 wh[1] <= 8192;
+                 (!depths_s || auto_depths || ndepths > 0) && wh[0] >= 16 && wh[1] >= 16 &&
+                 wh[0] <= 8192 && wh[1] <= 8192;
   if (!ok) {
     fprintf(stderr,
             "coh polygrid solve: needs --polygrid FILE.pg or --mesh FILE --cube-size S > 0, and "
             "--light dir:X,Y,Z[,E] (non-zero) or point:X,Y,Z[,I]; --res 2..256, --levels 1..8, "
             "--sigma-a, --sigma-s >= 0, --kappa with --mu, --C > 0, --unit-mm > 0, --tol > 0, "
-            "--depths D[,D..], "
+            "--depths D[,D..] or auto, "
             "--size WxH (16..8192) (coh polygrid solve --help)\n");
     return 2;
   }
@@ -156,6 +158,15 @@ int cli_polygrid_solve(int argc, char **argv) {
       return 2;
     }
     job.solve.scheme = (coh_polygrid_scheme)s;
+  }
+  if (auto_depths && (job.solve.scheme != COH_POLYGRID_ADAPTIVE || !reference)) {
+    fprintf(stderr, "coh polygrid solve: --depths auto needs --scheme adaptive and --reference "
+                    "FILE.npy (the converged solution the depths are chosen against)\n");
+    return 2;
+  }
+  if (auto_depths && levels_s && levels < 2) {
+    fprintf(stderr, "coh polygrid solve: --depths auto needs a hierarchy (--levels >= 2)\n");
+    return 2;
   }
   if (form_s && strcmp(form_s, "conservative") && strcmp(form_s, "phi-prime")) {
     fprintf(stderr, "coh polygrid solve: --form '%s': conservative or phi-prime\n", form_s);
@@ -232,6 +243,7 @@ int cli_polygrid_solve(int argc, char **argv) {
   job.half = half;
   job.solve.depths = depths;
   job.depth_count = ndepths;
+  job.auto_depths = auto_depths;
   if (tol > 0.0) {
     if (reference)
       job.solve.error_target = tol;

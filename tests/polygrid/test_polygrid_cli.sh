@@ -73,6 +73,30 @@ assert d["scheme"] == "adaptive" and d["form"] == "phi-prime" and d["half"], d
 assert d["depths"] == [0.1], d
 assert d["active_nodes"][-1] < d["nodes"] + d["boundary_nodes"] and d["radiance_max"] > 0, d
 PY
+# automatic depths: chosen against the reference before the solve, the candidates reported; the
+# solve with them reaches the target, and every candidate fixing more nodes has a floor >= it
+expect 0 "adaptive, depths chosen from the reference" -- "$COH" polygrid solve \
+  --polygrid "$T/cube.pg" --light dir:1,0.2,-0.5 --scheme adaptive --depths auto \
+  --reference "$T/sol.npy" --tol 0.005 --json --device cpu-ref
+python3 - "$T/out" <<'PY' && ok || bad "automatic depths: $(head -c 600 "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+c = d["depth_choice"]
+cand = c["candidates"]
+assert d["scheme"] == "adaptive" and c["error_target"] == 0.005 and len(cand) >= 2, d
+k = c["chosen"]
+assert 0 <= k < len(cand) and d["depths"] == cand[k]["depths"], d
+assert cand[k]["floor"] < 0.005 and d["error"] <= 0.005, d
+assert all(x["floor"] >= 0.005 for x in cand if sum(x["fixed"]) > sum(cand[k]["fixed"])), c
+assert d["active_nodes"][-1] == d["nodes"] + d["boundary_nodes"] - cand[k]["fixed"][0], d
+PY
+expect 2 "automatic depths without a reference" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0,0 --scheme adaptive --depths auto --out-ply "$T/never.ply"
+expect_msg "needs --scheme adaptive and --reference"
+expect 2 "automatic depths against another light's solution" -- "$COH" polygrid solve \
+  --polygrid "$T/cube.pg" --light dir:-1,0.2,0.5 --scheme adaptive --depths auto \
+  --reference "$T/sol.npy" --out-ply "$T/never.ply" --device cpu-ref
+expect_msg "no candidate reaches error"
 # volumes: constant kappa, mu volumes sample to the constants' solve; a wrong shape is refused
 python3 - "$T" <<'PY'
 import numpy as np, sys
