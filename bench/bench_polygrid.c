@@ -235,6 +235,8 @@ typedef struct model {
   int ref_sweeps;
   double ref_seconds, ref_change;
   point curves[3][MAX_TARGETS];
+  point per_target[MAX_TARGETS]; /* adaptive with the depths the rule gives for each target */
+  double per_target_depths[MAX_TARGETS][2];
   int flat_sweeps[MAX_TARGETS];
   double r_fh, r_ha; /* at the headline */
   coh_polygrid_plan_info info;
@@ -376,6 +378,16 @@ static int measure(bench *b, const config *c, model *m) {
                   &m->curves[s][t]) != COH_SUCCESS)
         return fail("hierarchy");
     }
+  /* a second adaptive row: the rule applied to the same candidates for each target (chosen
+     from the floors alone, before these runs), not only for the headline 0.005 */
+  for (int t = 0; t < c->nt && !m->manual; t++) {
+    double *d = m->per_target_depths[t];
+    if (coh_polygrid_depth_select(&m->drep, c->targets[t], d) < 0) continue;
+    if (best_of(b, COH_POLYGRID_ADAPTIVE, d, c->tols, c->ntols, m->flat_sweeps[t] + 16, m->q, m->L0,
+                c->targets[t], m->phi, m->phib, &m->per_target[t]) != COH_SUCCESS)
+      return fail("adaptive per target");
+  }
+  if (!m->manual) coh_polygrid_depth_select(&m->drep, HEADLINE, NULL);
   printf("error (sum (L - L0)^2 / sum L0^2) against node updates (Fig. 6.13), %g mm cubes; "
          "hierarchical and adaptive: the best coarse_tol of",
          m->cube_mm);
@@ -387,6 +399,12 @@ static int measure(bench *b, const config *c, model *m) {
   for (int s = 0; s < 3; s++)
     for (int t = 0; t < c->nt; t++)
       print_point(NAMES[s], c->targets[t], &m->curves[s][t]);
+  for (int t = 0; t < c->nt && !m->manual; t++)
+    print_point("adaptive*", c->targets[t], &m->per_target[t]);
+  if (!m->manual)
+    printf("  (adaptive*: the depths the rule chooses for that target from the same candidates; "
+           "adaptive: those for %.3g at every target)\n",
+           HEADLINE);
   const int head = headline_index(c);
   m->r_fh = ratio(&m->curves[0][head], &m->curves[1][head]);
   m->r_ha = ratio(&m->curves[1][head], &m->curves[2][head]);
@@ -398,6 +416,15 @@ static int measure(bench *b, const config *c, model *m) {
     const double r = ratio(&m->curves[1][t], &m->curves[2][t]);
     if (isfinite(r))
       printf(" %.0e %.2fx;", c->targets[t], r);
+    else
+      printf(" %.0e -;", c->targets[t]);
+  }
+  printf("\n  hierarchical / adaptive* (depths per target):");
+  for (int t = 0; t < c->nt && !m->manual; t++) {
+    const double r = ratio(&m->curves[1][t], &m->per_target[t]);
+    if (isfinite(r))
+      printf(" %.0e %.2fx (%.4g/%.4g mm);", c->targets[t], r, m->per_target_depths[t][0],
+             m->per_target_depths[t][1]);
     else
       printf(" %.0e -;", c->targets[t]);
   }
@@ -552,6 +579,14 @@ static void json_model(FILE *f, const config *c, const model *m, const char *end
           finite_or(m->r_fh), finite_or(m->r_ha));
   for (int t = 0; t < c->nt; t++)
     fprintf(f, "%s%.6g", t ? ", " : "", finite_or(ratio(&m->curves[1][t], &m->curves[2][t])));
+  fprintf(f, "],\n     \"adaptive_per_target\": [");
+  for (int t = 0; t < c->nt; t++) {
+    fprintf(f, "%s\n       {\"depths\": [%.6g, %.6g], \"hierarchical_over_adaptive\": %.6g, ",
+            t ? "," : "", m->per_target_depths[t][0], m->per_target_depths[t][1],
+            finite_or(ratio(&m->curves[1][t], &m->per_target[t])));
+    fprintf(f, "\"point\": ");
+    json_point(f, &m->per_target[t], c->targets[t], "}");
+  }
   fprintf(f, "],\n     \"device_bytes\": %zu, \"bytes_per_node\": %.6g}%s\n", m->info.device_bytes,
           m->info.bytes_per_node, end);
 }

@@ -144,6 +144,22 @@ static int better(const coh_polygrid_depth_candidate *a, const coh_polygrid_dept
   return 0;
 }
 
+long coh_polygrid_depth_select(coh_polygrid_depth_report *r, double error_target, double *depths) {
+  long chosen = -1;
+  const int n = r->levels - 1;
+  for (size_t c = 0; c < r->count; c++) {
+    const coh_polygrid_depth_candidate *k = &r->candidates[c];
+    if (k->converged && k->floor < error_target &&
+        (chosen < 0 || better(k, &r->candidates[chosen], n)))
+      chosen = (long)c;
+  }
+  for (int l = 0; depths && l < n; l++)
+    depths[l] = chosen >= 0 ? r->candidates[chosen].depths[l] : 0.0;
+  r->chosen = chosen;
+  r->error_target = error_target;
+  return chosen;
+}
+
 coh_status coh_polygrid_choose_depths(coh_polygrid_plan *plan, const float *q,
                                       const float *reference, const coh_polygrid_depth_options *opt,
                                       double *depths, coh_polygrid_depth_report *report) {
@@ -200,23 +216,15 @@ coh_status coh_polygrid_choose_depths(coh_polygrid_plan *plan, const float *q,
   const int top_ok = r.sweeps[0] < o.max_sweeps || r.last_change < o.tol;
   s.sweeps += r.sweeps[0];
   COH_TRY(st, walk(&s, top - 1));
-  long chosen = -1;
-  for (size_t c = 0; c < s.next; c++) {
+  for (size_t c = 0; c < s.next; c++)
     s.out[c].converged &= top_ok;
-    if (s.out[c].converged && s.out[c].floor < o.error_target &&
-        (chosen < 0 || better(&s.out[c], &s.out[chosen], top)))
-      chosen = (long)c;
-  }
-  for (int l = 0; l < top; l++)
-    depths[l] = chosen >= 0 ? s.out[chosen].depths[l] : 0.0;
   report->levels = plan->levels;
   report->count = s.next;
   report->candidates = s.out;
-  report->chosen = chosen;
-  report->error_target = o.error_target;
   report->sweeps = s.sweeps;
-  report->seconds = coh_now_seconds() - t0;
   s.out = NULL;
+  const long chosen = coh_polygrid_depth_select(report, o.error_target, depths);
+  report->seconds = coh_now_seconds() - t0;
   if (chosen < 0) {
     double best = INFINITY;
     for (size_t c = 0; c < report->count; c++)

@@ -335,6 +335,11 @@ COH_API coh_status coh_polygrid_choose_depths(coh_polygrid_plan *plan, const flo
                                               const float *reference,
                                               const coh_polygrid_depth_options *o, double *depths,
                                               coh_polygrid_depth_report *report);
+/* The rule applied again to a report's candidates for another error target (the floors do not
+ * depend on it): sets report->chosen and error_target, writes the depths (NULL: not), returns
+ * the index or -1 when none is eligible (depths then 0: nothing fixed). */
+COH_API long coh_polygrid_depth_select(coh_polygrid_depth_report *report, double error_target,
+                                       double *depths);
 COH_API void coh_polygrid_depth_report_free(coh_polygrid_depth_report *report);
 
 /* Incident light of a directional light travelling along `direction` (normalised inside) with

@@ -165,6 +165,12 @@ static size_t test_rule(model *m, double TARGET) {
     CHECK(fabs(fd - d->floor) <= AGREE * fd + 1e-7, "floor %g here, %g reported", fd, d->floor);
   }
   CHECK(checked > 0, "no candidate fixes more than the chosen one");
+  /* the rule applied again to the same candidates gives the same choice */
+  const long chosen = rep.chosen;
+  double again[2];
+  CHECK(coh_polygrid_depth_select(&rep, TARGET, again) == chosen && again[0] == depths[0] &&
+            again[1] == depths[1],
+        "select: %ld against %ld", rep.chosen, chosen);
   const size_t chosen_fixed = c->fixed_total;
   coh_polygrid_depth_report_free(&rep);
   return chosen_fixed;
