@@ -28,6 +28,7 @@
  *    on one plan, so the coarse levels keep theirs), flat and hierarchical.
  * 5. Memory: the plan's device bytes per node (hierarchy included).
  *
+ * --plot FILE.png: the headline model's curves; the other models' at FILE_Smm.png.
  * usage: bench_polygrid [--quick] [--device D] [--json FILE] [--plot FILE.png] [--depths A,B]
  *                       [--depth-sweep] [--frames N] [--cube-mm S[,S..]] */
 #include <math.h>
@@ -725,8 +726,18 @@ int main(int argc, char **argv) {
   for (int k = 0; k < nmodels && !rc; k++) {
     rc = model_open(&b, cube_mm[k], &models[k]);
     if (!rc) rc = measure(&b, &c, &models[k]);
-    if (!rc && k == 0) { /* frames and the plot: the headline model */
-      if (plot_path) plot(plot_path, models[0].curves, c.nt);
+    if (!rc && plot_path) { /* the headline model's at FILE.png, the others' at FILE_Smm.png */
+      char path[4096];
+      const size_t len = strlen(plot_path);
+      const int png = len > 4 && !strcmp(plot_path + len - 4, ".png");
+      if (k == 0)
+        snprintf(path, sizeof path, "%s", plot_path);
+      else
+        snprintf(path, sizeof path, "%.*s_%gmm.png", (int)(png ? len - 4 : len), plot_path,
+                 cube_mm[k]);
+      plot(path, models[k].curves, c.nt);
+    }
+    if (!rc && k == 0) { /* frames and memory: the headline model */
       rc = run_frames(&b, &models[0], models[0].curves[1][headline_index(&c)].coarse_tol, c.ref_tol,
                       frames, fr, sum);
       printf("memory: %zu device bytes for %zu + %zu finest nodes, 3 levels: %.1f bytes per node "
