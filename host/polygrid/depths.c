@@ -18,6 +18,9 @@
 #include "polygrid/plan_internal.h"
 
 #define MAX_CHOSEN (COH_POLYGRID_MAX_LEVELS - 1)
+/* the public candidate's per-level arrays hold every level but the coarsest */
+_Static_assert(sizeof(((coh_polygrid_depth_candidate *)0)->steps) / sizeof(int) == MAX_CHOSEN,
+               "coh_polygrid_depth_candidate's arrays: COH_POLYGRID_MAX_LEVELS - 1 entries");
 
 coh_polygrid_depth_options coh_polygrid_depth_defaults(void) {
   coh_polygrid_depth_options o;
@@ -65,7 +68,8 @@ static coh_status level_setup(const coh_polygrid_level *L, int max_steps, level_
                                                  : COH_ERROR_OUT_OF_MEMORY;
   int deepest = 0;
   for (size_t p = 0; st == COH_SUCCESS && p < n; p++) {
-    lo->steps[p] = (int)lround((depth[p] - 0.5 * L->grid.h) / L->grid.h);
+    /* a node no surface reaches (depth -1) is never fixed, as in coh_polygrid_fixed_mask */
+    lo->steps[p] = depth[p] < 0.0 ? -1 : (int)lround((depth[p] - 0.5 * L->grid.h) / L->grid.h);
     if (lo->steps[p] > deepest) deepest = lo->steps[p];
   }
   free(depth);
@@ -145,6 +149,7 @@ static int better(const coh_polygrid_depth_candidate *a, const coh_polygrid_dept
 }
 
 long coh_polygrid_depth_select(coh_polygrid_depth_report *r, double error_target, double *depths) {
+  if (!r) return -1;
   long chosen = -1;
   const int n = r->levels - 1;
   for (size_t c = 0; c < r->count; c++) {
@@ -198,7 +203,12 @@ coh_status coh_polygrid_choose_depths(coh_polygrid_plan *plan, const float *q,
   size_t count = 1;
   for (int l = 0; l < top; l++) {
     COH_TRY(st, level_setup(&plan->level[l], o.max_steps, &s.opt[l]));
-    count *= (size_t)s.opt[l].count;
+    if (!coh_mul_size(count, (size_t)s.opt[l].count, &count)) {
+      st = coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "polygrid choose depths: the candidates (every level's options combined) "
+                    "overflow a count; limit max_steps");
+      goto cleanup;
+    }
   }
   s.out = coh_calloc(count, sizeof *s.out, "the depth candidates");
   if (!s.out) {

@@ -115,6 +115,34 @@ static int shallower(const coh_polygrid_depth_candidate *a, const coh_polygrid_d
   return 0;
 }
 
+/* The candidate grid from the geometry alone: the slab is 4 mm (16 finest cells, 8 middle)
+ * thick, so the deepest node is 7 finest / 3 middle cell steps below the surface and k runs to 6
+ * / 2 (h = 0.25 / 0.5 mm); every pair (k0, k1), -1 for nothing fixed, exactly once, at index
+ * i0 + 8 i1 (the finest option fastest, "none" last), depths h/2 + k h or 0. */
+static void check_candidate_grid(const coh_polygrid_depth_report *rep) {
+  static const int options[2] = {8, 4};
+  static const double h[2] = {0.25, 0.5};
+  int seen[8][4];
+  memset(seen, 0, sizeof seen);
+  for (size_t c = 0; c < rep->count && rep->count == 32; c++) {
+    const coh_polygrid_depth_candidate *d = &rep->candidates[c];
+    const int i[2] = {(int)(c % 8), (int)(c / 8)};
+    for (int l = 0; l < 2; l++) {
+      const int k = i[l] == options[l] - 1 ? -1 : i[l];
+      const double depth = k < 0 ? 0.0 : 0.5 * h[l] + k * h[l];
+      CHECK(d->steps[l] == k && fabs(d->depths[l] - depth) <= 1e-12,
+            "candidate %zu level %d: k %d depth %.17g, expected k %d depth %g", c, l, d->steps[l],
+            d->depths[l], k, depth);
+      CHECK(d->converged, "candidate %zu did not converge", c);
+    }
+    if (d->steps[0] >= -1 && d->steps[0] < 7 && d->steps[1] >= -1 && d->steps[1] < 3)
+      seen[d->steps[0] + 1][d->steps[1] + 1]++;
+  }
+  for (int a = 0; a < 8; a++)
+    for (int b = 0; b < 4; b++)
+      CHECK(seen[a][b] == 1, "steps %d / %d: %d candidates", a - 1, b - 1, seen[a][b]);
+}
+
 /* The rule at one target; returns the chosen candidate's fixed nodes (0 on failure). */
 static size_t test_rule(model *m, double TARGET) {
   coh_polygrid_depth_options o = coh_polygrid_depth_defaults();
@@ -124,6 +152,7 @@ static size_t test_rule(model *m, double TARGET) {
   coh_polygrid_depth_report rep;
   CHECK_OK(coh_polygrid_choose_depths(m->plan, m->q, m->L0, &o, depths, &rep));
   CHECK(rep.count == 8 * 4 && rep.levels == 3, "%zu candidates, %d levels", rep.count, rep.levels);
+  check_candidate_grid(&rep);
   CHECK(rep.chosen >= 0 && (size_t)rep.chosen < rep.count, "chosen %ld", rep.chosen);
   if (rep.chosen < 0 || (size_t)rep.chosen >= rep.count) {
     coh_polygrid_depth_report_free(&rep);
@@ -176,6 +205,56 @@ static size_t test_rule(model *m, double TARGET) {
   return chosen_fixed;
 }
 
+/* coh_polygrid_depth_select on a hand-made report: the most fixed nodes among the converged
+ * candidates with floor strictly below the target; equal counts to the shallower depths, the
+ * finest level first, nothing fixed (-1) the deepest; NaN floors and unconverged candidates
+ * never chosen. */
+static void test_select(void) {
+  coh_polygrid_depth_candidate c[7];
+  memset(c, 0, sizeof c);
+  static const struct {
+    size_t fixed;
+    double floor;
+    int converged, k0, k1;
+  } spec[7] = {
+      {100, 0.004, 1, 1, 0},  /* 0: ties with 5, deeper at the finest level */
+      {200, 0.005, 1, 0, 0},  /* 1: floor at the target: not below it */
+      {300, 0.001, 0, 0, 0},  /* 2: not converged */
+      {400, NAN, 1, 0, 0},    /* 3: no floor */
+      {100, 0.002, 1, 0, -1}, /* 4: ties with 5, nothing fixed at the middle level */
+      {100, 0.003, 1, 0, 1},  /* 5: the choice at 0.005 */
+      {50, 0.0, 1, 2, 2},     /* 6: the only one below 0.001 */
+  };
+  for (int i = 0; i < 7; i++) {
+    c[i].fixed_total = spec[i].fixed;
+    c[i].floor = spec[i].floor;
+    c[i].converged = spec[i].converged;
+    c[i].steps[0] = spec[i].k0;
+    c[i].steps[1] = spec[i].k1;
+    c[i].depths[0] = 10.0 + i;
+    c[i].depths[1] = 20.0 + i;
+  }
+  coh_polygrid_depth_report r;
+  memset(&r, 0, sizeof r);
+  r.levels = 3;
+  r.count = 7;
+  r.candidates = c;
+  static const struct {
+    double target;
+    long chosen;
+  } want[] = {{0.005, 5}, {0.0051, 1}, {0.001, 6}, {0.0, -1}, {NAN, -1}};
+  for (size_t t = 0; t < sizeof want / sizeof want[0]; t++) {
+    double d[2] = {-1.0, -1.0};
+    const long got = coh_polygrid_depth_select(&r, want[t].target, d);
+    const double d0 = want[t].chosen < 0 ? 0.0 : 10.0 + (double)want[t].chosen;
+    const double d1 = want[t].chosen < 0 ? 0.0 : 20.0 + (double)want[t].chosen;
+    CHECK(got == want[t].chosen && r.chosen == got && d[0] == d0 && d[1] == d1,
+          "select at %g: %ld (depths %g %g), expected %ld", want[t].target, got, d[0], d[1],
+          want[t].chosen);
+  }
+  CHECK(coh_polygrid_depth_select(NULL, 0.005, NULL) == -1, "select without a report");
+}
+
 static void test_bad_inputs(coh_ctx *ctx, model *m) {
   double depths[2];
   coh_polygrid_depth_report rep;
@@ -214,6 +293,7 @@ int main(void) {
   CHECK_OK(st);
   if (!ctx) return check_finish("test_polygrid_depths");
   printf("device: %s\n", coh_ctx_device(ctx)->id);
+  test_select();
   model m;
   model_create(ctx, &m);
   if (m.plan) {
