@@ -102,7 +102,10 @@ static void json_depth_choice(FILE *json, const coh_polygrid_depth_report *r) {
     const coh_polygrid_depth_candidate *c = &r->candidates[k];
     fprintf(json, "%s{\"depths\": [", k ? ", " : "");
     for (int l = 0; l < n; l++)
-      fprintf(json, "%s%g", l ? ", " : "", c->depths[l]);
+      fprintf(json, "%s%.17g", l ? ", " : "", c->depths[l]); /* all digits, as the solve's */
+    fprintf(json, "], \"steps\": [");
+    for (int l = 0; l < n; l++)
+      fprintf(json, "%s%d", l ? ", " : "", c->steps[l]);
     fprintf(json, "], \"fixed\": [");
     for (int l = 0; l < n; l++)
       fprintf(json, "%s%zu", l ? ", " : "", c->fixed[l]);
@@ -204,7 +207,9 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
       fprintf(json, "%s%d", l ? ", " : "", rep.sweeps[l]);
     fprintf(json, "], \"depths\": [");
     for (int l = 0; job->solve.scheme == COH_POLYGRID_ADAPTIVE && l < depth_count; l++)
-      fprintf(json, "%s%g", l ? ", " : "", o.depths[l]);
+      /* all digits: h/2 + k h printed to 6 and given back as --depths could fall more than
+         1e-6 h below the layer at that depth and fix it */
+      fprintf(json, "%s%.17g", l ? ", " : "", o.depths[l]);
     fprintf(json, "]");
     if (job->auto_depths) json_depth_choice(json, &choice);
     fprintf(json, ", \"active_nodes\": [");

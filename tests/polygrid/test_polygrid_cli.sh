@@ -90,6 +90,29 @@ assert cand[k]["floor"] < 0.005 and d["error"] <= 0.005, d
 assert all(x["floor"] >= 0.005 for x in cand if sum(x["fixed"]) > sum(cand[k]["fixed"])), c
 assert d["active_nodes"][-1] == d["nodes"] + d["boundary_nodes"] - cand[k]["fixed"][0], d
 PY
+# the chosen depths as printed, given back by hand: the same nodes fixed, the same answer. At R 6
+# (h = 1/24) and target 2.2e-4 the choice is k = 3, depth 0.1458333..: printed to 6 digits it
+# would fall 3e-7 (more than 1e-6 h) below that layer and fix it
+expect 0 "build R 6" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" --cube-size 0.25 \
+  --res 6 --out "$T/cube6.pg"
+expect 0 "solve R 6" -- "$COH" polygrid solve --polygrid "$T/cube6.pg" --light dir:1,0.2,-0.5 \
+  --save-solution "$T/sol6.npy" --tol 1e-9 --device cpu-ref
+expect 0 "adaptive R 6, depths chosen at 2.2e-4" -- "$COH" polygrid solve \
+  --polygrid "$T/cube6.pg" --light dir:1,0.2,-0.5 --scheme adaptive --depths auto \
+  --reference "$T/sol6.npy" --tol 2.2e-4 --json --device cpu-ref
+cp "$T/out" "$T/auto.json"
+given=$(python3 -c 'import json, sys; print(",".join(repr(x) for x in json.load(open(sys.argv[1]))["depths"]))' "$T/auto.json")
+expect 0 "adaptive R 6, the chosen depths given back" -- "$COH" polygrid solve \
+  --polygrid "$T/cube6.pg" --light dir:1,0.2,-0.5 --scheme adaptive --depths "$given" \
+  --reference "$T/sol6.npy" --tol 2.2e-4 --json --device cpu-ref
+python3 - "$T/auto.json" "$T/out" <<'PY' && ok || bad "depths given back: $given: $(head -c 300 "$T/out")"
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:])
+c = a["depth_choice"]
+assert c["candidates"][c["chosen"]]["steps"] == [3], c  # the case that needs all digits
+assert a["depths"] == b["depths"] and a["active_nodes"] == b["active_nodes"], (a, b)
+assert a["error"] == b["error"] and a["node_updates"] == b["node_updates"], (a, b)
+PY
 expect 2 "automatic depths without a reference" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
   --light dir:1,0,0 --scheme adaptive --depths auto --out-ply "$T/never.ply"
 expect_msg "needs --scheme adaptive and --reference"
