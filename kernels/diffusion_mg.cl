@@ -82,7 +82,7 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
   for (int rhs = 0; rhs < m; rhs++, b += plane, x += plane) {
     /* The x neighbours come from the row's own vector and one value on each side, not from
      * vectors at p - 1 and p + 1: a load at p - 1 overlaps the previous work item's store in
-     * part, which CPUs cannot forward (a stall per vector; 20% of this kernel on PoCL). */
+     * part, which CPUs cannot forward (a stall per vector: about 15% of this kernel on PoCL). */
     const float8 xv = COH_MG_LD(x, p);
     const float4 xl = odd ? xv.even : (float4)(x[p - 1], xv.odd.s012);
     const float4 xr = odd ? (float4)(xv.even.s123, x[p + 8]) : xv.odd;
