@@ -2,7 +2,9 @@
  * bench/diffusion_problem.h to a relative residual of 1e-6, in one run: the engine on its OpenCL
  * device and on cpu-ref, and hypre (Struct PCG+PFMG and PFMG, on as many MPI ranks as the device
  * has compute units) on the same matrix and right-hand side. Prints a table (or --json) with
- * setup, solve and build times, iterations, convergence factors, the ratios of setup + solve,
+ * setup, solve and build times, iterations, convergence factors (the engine's default solver, PCG
+ * from the full-multigrid start, which the ratios use; PCG from zero and V-cycles beside it), the
+ * ratios of setup + solve,
  * per-cycle time against the bandwidth bound of the byte model (docs/diffusion-solver.md; the
  * bandwidth is measured here with a triad kernel), and bytes per unknown (device buffers, and
  * process RSS growth). Timings on a shared machine are noisy: each engine solve runs --repeats
@@ -100,13 +102,14 @@ typedef struct engine_run {
   char id[32], name[256];
   int ok;
   coh_diffusion_plan_info info;
-  coh_diffusion_report pcg, vcycle;
-  double plan_seconds; /* wall clock of plan creation, build included */
+  coh_diffusion_report pcg, pcg_zero, vcycle; /* pcg: the default, from the full-multigrid start */
+  double plan_seconds;                        /* wall clock of plan creation, build included */
   double bandwidth_gbs, rss_per_unknown;
 } engine_run;
 
-/* Plan and solve `repeats` times; keeps the fastest setup + solve (PCG) and the fastest V-cycle
- * solve. b is the engine's right-hand side. */
+/* Plan and solve `repeats` times; keeps the fastest setup + solve (PCG from the full-multigrid
+ * start, the default), the fastest PCG solve from zero and the fastest V-cycle solve. b is the
+ * engine's right-hand side. */
 static int run_engine(const char *device, coh_diffusion_precision precision, int n,
                       const float *kappa, const float *mu, const float *b, int repeats, int smooth,
                       engine_run *out, float *stencil) {
@@ -130,10 +133,12 @@ static int run_engine(const char *device, coh_diffusion_precision precision, int
     st = coh_diffusion_plan_create_with(ctx, &g, C, 1, kappa, mu, &po, &plan);
     const double t1 = now();
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
-    o.solver = COH_DIFFUSION_PCG;
+    o.solver = COH_DIFFUSION_FMG_PCG;
     o.pre_smooth = o.post_smooth = smooth;
-    coh_diffusion_report pcg, vc;
+    coh_diffusion_report pcg, pcg0, vc;
     if (!st) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, &pcg);
+    o.solver = COH_DIFFUSION_PCG;
+    if (!st) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, &pcg0);
     o.solver = COH_DIFFUSION_VCYCLE;
     o.pre_smooth = o.post_smooth = -1;
     if (!st) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, &vc);
@@ -151,6 +156,7 @@ static int run_engine(const char *device, coh_diffusion_precision precision, int
       out->rss_per_unknown = (rss1 - rss0) / (double)nodes;
     }
     if (r == 0 || vc.seconds < out->vcycle.seconds) out->vcycle = vc;
+    if (r == 0 || pcg0.seconds < out->pcg_zero.seconds) out->pcg_zero = pcg0;
     if (r == 0) first_build = info.build_seconds; /* later plans find the kernels built */
   }
   out->info.build_seconds = first_build;
@@ -246,32 +252,37 @@ static void print_engine_json(const engine_run *e) {
   const coh_diffusion_report *p = &e->pcg;
   const double cycle = p->cycles ? p->cycle_seconds / p->cycles : 0.0;
   const double bound = e->bandwidth_gbs > 0 ? p->bytes_per_cycle / (e->bandwidth_gbs * 1e9) : 0.0;
-  printf(
-      "{\"device\": \"%s\", \"device_name\": \"%s\", \"build_seconds\": %.4f, "
-      "\"setup_seconds\": %.4f, \"solve_seconds\": %.4f, \"iterations\": %d, \"residual\": "
-      "%.3g, \"convergence_factor\": %.4f, \"vcycle\": {\"solve_seconds\": %.4f, \"cycles\": %d, "
-      "\"convergence_factor\": %.4f, \"residual\": %.3g}, \"cycle_seconds\": %.6f, "
-      "\"bytes_per_cycle\": %.0f, \"bandwidth_gbs\": %.2f, \"bound_seconds\": %.6f, "
-      "\"cycle_over_bound\": %.2f, \"device_bytes_per_unknown\": %.2f, "
-      "\"rss_bytes_per_unknown\": %.2f, \"precision\": \"%s\"}",
-      e->id, e->name, e->info.build_seconds, e->info.setup_seconds, p->seconds, p->cycles,
-      p->residual, p->convergence_factor, e->vcycle.seconds, e->vcycle.cycles,
-      e->vcycle.convergence_factor, e->vcycle.residual, cycle, p->bytes_per_cycle, e->bandwidth_gbs,
-      bound, bound > 0 ? cycle / bound : 0.0, e->info.bytes_per_unknown, e->rss_per_unknown,
-      precision_name(e));
+  printf("{\"device\": \"%s\", \"device_name\": \"%s\", \"build_seconds\": %.4f, "
+         "\"setup_seconds\": %.4f, \"solve_seconds\": %.4f, \"iterations\": %d, \"residual\": "
+         "%.3g, \"convergence_factor\": %.4f, \"solver\": \"fmg-pcg\", \"pcg_from_zero\": "
+         "{\"solve_seconds\": %.4f, \"iterations\": %d, \"convergence_factor\": %.4f, "
+         "\"residual\": %.3g}, \"vcycle\": {\"solve_seconds\": %.4f, \"cycles\": %d, "
+         "\"convergence_factor\": %.4f, \"residual\": %.3g}, \"cycle_seconds\": %.6f, "
+         "\"bytes_per_cycle\": %.0f, \"bandwidth_gbs\": %.2f, \"bound_seconds\": %.6f, "
+         "\"cycle_over_bound\": %.2f, \"device_bytes_per_unknown\": %.2f, "
+         "\"rss_bytes_per_unknown\": %.2f, \"precision\": \"%s\"}",
+         e->id, e->name, e->info.build_seconds, e->info.setup_seconds, p->seconds, p->cycles,
+         p->residual, p->convergence_factor, e->pcg_zero.seconds, e->pcg_zero.cycles,
+         e->pcg_zero.convergence_factor, e->pcg_zero.residual, e->vcycle.seconds, e->vcycle.cycles,
+         e->vcycle.convergence_factor, e->vcycle.residual, cycle, p->bytes_per_cycle,
+         e->bandwidth_gbs, bound, bound > 0 ? cycle / bound : 0.0, e->info.bytes_per_unknown,
+         e->rss_per_unknown, precision_name(e));
 }
 
 static void print_engine_row(const engine_run *e) {
   const coh_diffusion_report *p = &e->pcg;
   const double cycle = p->cycles ? p->cycle_seconds / p->cycles : 0.0;
   const double bound = e->bandwidth_gbs > 0 ? p->bytes_per_cycle / (e->bandwidth_gbs * 1e9) : 0.0;
-  printf("  engine %-8s PCG-V(%d,%d) %2d it  factor %.3f  setup %7.3f s  solve %7.3f s  total "
-         "%7.3f s  (build %.2f s; phi in %s)\n",
+  printf("  engine %-8s FMG+PCG-V(%d,%d) %2d it  factor %.3f  setup %7.3f s  solve %7.3f s  "
+         "total %7.3f s  (build %.2f s; phi in %s)\n",
          e->id, p->pre_smooth, p->post_smooth, p->cycles, p->convergence_factor,
          e->info.setup_seconds, p->seconds, e->info.setup_seconds + p->seconds,
          e->info.build_seconds, precision_name(e));
-  printf("  engine %-8s V(%d,%d)     %2d cy  factor %.3f                  solve %7.3f s\n", e->id,
-         e->vcycle.pre_smooth, e->vcycle.post_smooth, e->vcycle.cycles,
+  printf("  engine %-8s PCG-V(%d,%d)     %2d it  factor %.3f  from 0          solve %7.3f s\n",
+         e->id, e->pcg_zero.pre_smooth, e->pcg_zero.post_smooth, e->pcg_zero.cycles,
+         e->pcg_zero.convergence_factor, e->pcg_zero.seconds);
+  printf("  engine %-8s V(%d,%d)         %2d cy  factor %.3f                  solve %7.3f s\n",
+         e->id, e->vcycle.pre_smooth, e->vcycle.post_smooth, e->vcycle.cycles,
          e->vcycle.convergence_factor, e->vcycle.seconds);
   printf("      per PCG iteration %.2f ms; byte model %.1f MB at the measured %.1f GB/s = %.2f ms "
          "bound: %.2fx the bound\n",

@@ -42,7 +42,8 @@ int cmd_diffuse(int argc, char **argv) {
       {"source", "SPEC", &a.source, NULL, "point:X,Y,Z[,P] | FILE.npy (density per mm^3)"},
       {"face", "front|back", &a.face, NULL, "the lit face (default front, z = 0)"},
       {"out-face", "front|back", &a.out_face, NULL, "the face of the outputs (default front)"},
-      {"solver", "NAME", &a.solver, NULL, "vcycle | fmg | pcg (default pcg)"},
+      {"solver", "NAME", &a.solver, NULL,
+       "vcycle | fmg | pcg | fmg-pcg (default fmg-pcg: PCG from the full-multigrid start)"},
       {"precision", "P", &a.precision, NULL,
        "auto | double | float-float: of phi and its residual (default auto: double where the "
        "device has fp64)"},

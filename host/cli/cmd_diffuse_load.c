@@ -234,14 +234,18 @@ static coh_status check_output(const char *path, const char *option, int image_o
 static coh_status load_options(const diffuse_args *a, diffuse_problem *pb) {
   coh_diffusion_solve_options *o = &pb->options;
   *o = coh_diffusion_solve_defaults();
-  o->solver = COH_DIFFUSION_PCG;
-  const char *s = a->solver ? a->solver : "pcg";
+  const char *s = a->solver ? a->solver : "fmg-pcg";
   if (!strcmp(s, "vcycle"))
     o->solver = COH_DIFFUSION_VCYCLE;
   else if (!strcmp(s, "fmg"))
     o->solver = COH_DIFFUSION_FMG;
-  else if (strcmp(s, "pcg"))
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--solver '%s': expected vcycle, fmg or pcg", s);
+  else if (!strcmp(s, "pcg"))
+    o->solver = COH_DIFFUSION_PCG;
+  else if (!strcmp(s, "fmg-pcg"))
+    o->solver = COH_DIFFUSION_FMG_PCG;
+  else
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "--solver '%s': expected vcycle, fmg, pcg or fmg-pcg", s);
   pb->plan_options = coh_diffusion_plan_defaults();
   const char *prec = a->precision ? a->precision : "auto";
   if (!strcmp(prec, "double"))

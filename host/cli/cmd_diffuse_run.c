@@ -70,7 +70,10 @@ static void print_residuals(FILE *out, const coh_diffusion_report *r) {
 }
 
 static const char *solver_name(coh_diffusion_solver s) {
-  return s == COH_DIFFUSION_PCG ? "pcg" : s == COH_DIFFUSION_FMG ? "fmg" : "vcycle";
+  return s == COH_DIFFUSION_FMG_PCG ? "fmg-pcg"
+         : s == COH_DIFFUSION_PCG   ? "pcg"
+         : s == COH_DIFFUSION_FMG   ? "fmg"
+                                    : "vcycle";
 }
 
 static void report_json(const diffuse_problem *pb, coh_ctx *ctx,

@@ -12,6 +12,11 @@
 #include "core/timer.h"
 #include "diffusion/multigrid_internal.h"
 
+/* PCG from zero (or a warm start) or from the full-multigrid start. */
+static int is_pcg(coh_diffusion_solver s) {
+  return s == COH_DIFFUSION_PCG || s == COH_DIFFUSION_FMG_PCG;
+}
+
 /* The interpolation weights of level l of the cycle's channel. */
 #define W(l) (cc->ch->weights[l])
 
@@ -233,7 +238,7 @@ static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options
     active[i] = bnorm[i] > 0.0;
     rz_old[i] = 1.0;
   }
-  if (o->solver == COH_DIFFUSION_FMG && !o->warm_start) {
+  if ((o->solver == COH_DIFFUSION_FMG || o->solver == COH_DIFFUSION_FMG_PCG) && !o->warm_start) {
     COH_TRY(st, masked_alpha(cc, ones, active));
     COH_TRY(st, fmg_start(cc));
   }
@@ -247,7 +252,7 @@ static coh_status iterate(const cycle_ctx *cc, const coh_diffusion_solve_options
   const double t0 = coh_now_seconds();
   coh_mg_meter_start(&bytes);
   while (any && cycles < o->max_cycles) {
-    if (o->solver != COH_DIFFUSION_PCG) {
+    if (!is_pcg(o->solver)) {
       COH_TRY(st, masked_alpha(cc, ones, active));
       COH_TRY(st, fine_cycle(cc));
     } else {
@@ -308,7 +313,7 @@ static void finish_report(coh_diffusion_report *rep, double tol) {
 coh_diffusion_solve_options coh_diffusion_solve_defaults(void) {
   coh_diffusion_solve_options o;
   memset(&o, 0, sizeof o);
-  o.solver = COH_DIFFUSION_PCG;
+  o.solver = COH_DIFFUSION_FMG_PCG;
   o.tol = 1e-6;
   o.max_cycles = 100;
   o.pre_smooth = -1;
@@ -319,7 +324,7 @@ coh_diffusion_solve_options coh_diffusion_solve_defaults(void) {
 
 static coh_status check_options(const coh_diffusion_solve_options *o, int *pre, int *post) {
   if (o->solver != COH_DIFFUSION_VCYCLE && o->solver != COH_DIFFUSION_FMG &&
-      o->solver != COH_DIFFUSION_PCG)
+      o->solver != COH_DIFFUSION_PCG && o->solver != COH_DIFFUSION_FMG_PCG)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "diffusion solve: unknown solver %d",
                     (int)o->solver);
   if (!(o->tol >= 0.0 && o->tol < 1.0))
@@ -330,7 +335,7 @@ static coh_status check_options(const coh_diffusion_solve_options *o, int *pre, 
                     o->max_cycles, COH_DIFFUSION_MAX_HISTORY);
   /* Defaults (docs/diffusion-solver.md has the measurements): V(1,2) for the stationary cycles,
    * V(2,2) for PCG (a symmetric preconditioner). */
-  const int pcg = o->solver == COH_DIFFUSION_PCG;
+  const int pcg = is_pcg(o->solver);
   *pre = o->pre_smooth >= 0 ? o->pre_smooth : pcg ? 2 : 1;
   *post = o->post_smooth >= 0 ? o->post_smooth : 2;
   if (*pre > 16 || *post > 16 || *pre + *post == 0)
@@ -417,7 +422,7 @@ static coh_status solve_batch(coh_diffusion_plan *plan, int c, int first, int m,
     COH_TRY(st, coh_buffer_write(plan->ctx, plan->b, (i * padded + pad) * sizeof(float),
                                  n * sizeof(float), bs));
   }
-  const int pcg = o->solver == COH_DIFFUSION_PCG;
+  const int pcg = is_pcg(o->solver);
   const cycle_ctx cc = {plan, &plan->channel[c], pre, post, pcg, m, pcg ? plan->r : plan->e};
   COH_TRY(st, phi_upload(plan, host, ff, m));
   COH_TRY(st, iterate(&cc, o, bnorm, rep));
@@ -452,7 +457,7 @@ coh_status coh_diffusion_plan_solve(coh_diffusion_plan *plan, int count, const f
   int pre = 0, post = 0;
   coh_status st = check_options(&o, &pre, &post);
   if (st != COH_SUCCESS) return st;
-  if (o.solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
+  if (is_pcg(o.solver) && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
   const size_t padded = coh_mg_padded(&plan->level[0]) * (size_t)plan->batch;
   double *host = coh_calloc(padded, sizeof *host, "the solve's double staging array");
   float *ff = plan->wide == COH_DIFFUSION_FLOAT_FLOAT
@@ -551,7 +556,7 @@ static coh_status buffers_batch(coh_diffusion_plan *plan, int channel, int first
       COH_TRY(st, coh_mg_pack(ctx, plan->wide, l0, set->b[i], set->volume[i], plan->phi, i, 1, 1,
                               1.0f));
   }
-  const int pcg = o->solver == COH_DIFFUSION_PCG;
+  const int pcg = is_pcg(o->solver);
   const cycle_ctx cc = {plan, &plan->channel[channel], pre, post, pcg, m, pcg ? plan->r : plan->e};
   COH_TRY(st, iterate(&cc, o, bnorm, rep));
   for (int i = 0; i < m; i++) {
@@ -601,7 +606,7 @@ static coh_status solve_buffer_batches(coh_diffusion_plan *plan, int channel, in
   int pre = 0, post = 0;
   coh_status st = check_options(o, &pre, &post);
   if (st != COH_SUCCESS) return st;
-  if (o->solver == COH_DIFFUSION_PCG && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
+  if (is_pcg(o->solver) && (st = pcg_buffers(plan)) != COH_SUCCESS) return st;
   for (int first = 0; first < count && st == COH_SUCCESS; first += plan->batch) {
     const int m = count - first < plan->batch ? count - first : plan->batch;
     buffer_batch set;

@@ -85,6 +85,7 @@ typedef enum coh_diffusion_solver {
   COH_DIFFUSION_VCYCLE = 0, /* V-cycles (iterative refinement in double) */
   COH_DIFFUSION_FMG = 1,    /* a full-multigrid start, then V-cycles */
   COH_DIFFUSION_PCG = 2,    /* conjugate gradients preconditioned by a symmetric V-cycle */
+  COH_DIFFUSION_FMG_PCG = 3 /* PCG from the full-multigrid start (the default) */
 } coh_diffusion_solver;
 
 typedef struct coh_diffusion_plan coh_diffusion_plan;
@@ -166,15 +167,18 @@ typedef struct coh_diffusion_solve_options {
                       iterate itself (no rounding to float; the inverse problem's gradient test
                       needs it); a double plan only (COH_ERROR_UNSUPPORTED in float-float) */
 } coh_diffusion_solve_options;
-/* The defaults: PCG (the fastest and most robust, docs/diffusion-solver.md), tol 1e-6, 100
- * cycles, solver-default smoothing (PCG: V(2,2); V-cycles and FMG: V(1,2)), cold start. */
+/* The defaults: PCG from the full-multigrid start (the fastest and most robust,
+ * docs/diffusion-solver.md), tol 1e-6, 100 cycles, solver-default smoothing (PCG: V(2,2);
+ * V-cycles and FMG: V(1,2)), cold start (a warm start replaces the full-multigrid one). */
 COH_API coh_diffusion_solve_options coh_diffusion_solve_defaults(void);
 
 typedef struct coh_diffusion_report {
-  int cycles;      /* V-cycles (after the full-multigrid start for FMG) or PCG iterations */
+  int cycles;      /* V-cycles or PCG iterations (after the full-multigrid start for FMG and
+                      FMG-PCG) */
   int converged;   /* residual <= tol */
   double residual; /* ||b - A phi||_2 / ||b||_2 of the final iterate, in the plan's precision */
-  /* residuals[0]: of the initial guess (FMG: after the full-multigrid start); residuals[c]:
+  /* residuals[0]: of the initial guess (FMG, FMG-PCG: after the full-multigrid start);
+   * residuals[c]:
    * after cycle c; history = cycles + 1 entries. */
   double residuals[COH_DIFFUSION_MAX_HISTORY + 1];
   int history;

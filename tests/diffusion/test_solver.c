@@ -488,6 +488,22 @@ static void test_grids(coh_ctx *ctx) {
       CHECK(rep.converged, "%s: residual %g", cases[c].name, rep.residual);
       CHECK(rep.convergence_factor <= cases[c].max_factor, "%s: factor %g > %g", cases[c].name,
             rep.convergence_factor, cases[c].max_factor);
+      /* PCG from the full-multigrid start (the default solver): the same answer, in no more
+       * iterations than from zero on these grids */
+      float *phi_fmg = falloc(n);
+      coh_diffusion_report fmg = solve(plan, b, phi_fmg, COH_DIFFUSION_FMG_PCG, 1e-6);
+      double diff = 0.0, norm = 0.0;
+      for (size_t p = 0; p < n; p++) {
+        diff += ((double)phi_fmg[p] - phi[p]) * ((double)phi_fmg[p] - phi[p]);
+        norm += (double)phi[p] * phi[p];
+      }
+      printf("  %-24s FMG + PCG %2d iterations, factor %.3f, residual %.2g, "
+             "|phi - phi_pcg| / |phi| = %.2g\n",
+             cases[c].name, fmg.cycles, fmg.convergence_factor, fmg.residual, sqrt(diff / norm));
+      CHECK(fmg.converged && fmg.cycles <= rep.cycles && sqrt(diff / norm) <= 1e-5,
+            "%s: FMG + PCG %d iterations (PCG %d), residual %g, difference %g", cases[c].name,
+            fmg.cycles, rep.cycles, fmg.residual, sqrt(diff / norm));
+      free(phi_fmg);
       CHECK(info.dims[info.levels - 1][0] * info.dims[info.levels - 1][1] *
                     info.dims[info.levels - 1][2] <=
                 256,
@@ -1003,7 +1019,9 @@ static void test_buffers(coh_ctx *ctx) {
   CHECK_OK(coh_buffer_create(ctx, n * sizeof(float), &bphi));
   CHECK_OK(coh_buffer_create(ctx, (n - 1) * sizeof(float), &small));
   if (plan && bb && bphi && small) {
-    coh_diffusion_report host_rep = solve(plan, b, phi, COH_DIFFUSION_PCG, 1e-8), rep;
+    coh_diffusion_report host_rep =
+                             solve(plan, b, phi, coh_diffusion_solve_defaults().solver, 1e-8),
+                         rep;
     CHECK_OK(coh_buffer_write(ctx, bb, 0, n * sizeof(float), b));
     coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
     o.tol = 1e-8;
