@@ -844,9 +844,9 @@ static void test_batch(coh_ctx *ctx) {
     coh_diffusion_plan_info info;
     CHECK_OK(coh_diffusion_plan_get_info(batched, &info));
     CHECK(info.batch == 3, "batch %d", info.batch);
-    const coh_diffusion_solver solvers[3] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE,
-                                             COH_DIFFUSION_FMG};
-    for (int s = 0; s < 3; s++) {
+    const coh_diffusion_solver solvers[4] = {COH_DIFFUSION_PCG, COH_DIFFUSION_VCYCLE,
+                                             COH_DIFFUSION_FMG, COH_DIFFUSION_FMG_PCG};
+    for (int s = 0; s < 4; s++) {
       coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
       o.solver = solvers[s];
       o.tol = 1e-8;
@@ -862,7 +862,8 @@ static void test_batch(coh_ctx *ctx) {
       printf("  batch of 3 (%s, %s): cycles", w ? "float-float" : "double",
              s == 0   ? "PCG"
              : s == 1 ? "V-cycle"
-                      : "FMG");
+             : s == 2 ? "FMG"
+                      : "FMG + PCG");
       for (int r = 0; r < COUNT; r++)
         printf(" %d", rb[r].cycles);
       printf(", phi %s the single solves'\n", same ? "equals" : "DIFFERS FROM");
