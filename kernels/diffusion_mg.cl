@@ -41,59 +41,73 @@ __kernel void coh_mg_links(__global const float *K, __global float *L, int nx, i
   L[3 * plane + p] = K[plane + p];
 }
 
-/* The 4 lanes of v that a colour updates: the even ones (i0 + 2m) when odd is 0. */
+/* The 8 nodes of a 16-node vector v that a colour updates: the even ones (i0 + 2m) when odd is
+ * 0. */
 #define COH_MG_PICK(v) (odd ? (v).odd : (v).even)
 
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
- * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p). Only the colour's 4 lanes of the 8 are
- * computed (i0 is even, so they are the even or the odd lanes): their 9 x links from one vector
- * (and one more link), their -y and +y links as one vector, likewise z; the other colour's lanes
- * are written back unchanged (no work item updates them in this pass). Each lane's arithmetic is
- * that of COH_MG_LINKS7. */
+ * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p), 16 consecutive x nodes per work item,
+ * of which the colour's 8 (i0 is even: the even or the odd ones) are computed as one float8: their
+ * -x and +x links from the 16 kappas and one more on each side, -y, +y, -z, +z from the picked
+ * lanes of the neighbouring rows; the other colour's nodes are written back unchanged (no work
+ * item updates them in this pass). Each node's arithmetic is that of COH_MG_LINKS7 (the same
+ * floats in the same order as mg_links and the residuals). Range: (ceil(nx / 16), ny, nz),
+ * rounded up; the 16-node loads may run 15 nodes past a row (the pads of COH_MG_PAD cover it). */
 __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, __global float *x,
                              int nx, int ny, int nz, float hx, float hy, float hz, int colour,
                              int m) {
-  const int i0 = 8 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
+  const int i0 = 16 * (int)get_global_id(0), j = (int)get_global_id(1), k = (int)get_global_id(2);
   if (i0 >= nx || j >= ny) return;
   const int sy = nx, sz = nx * ny, n = sz * nz, pad = COH_MG_PAD(nx, ny), plane = n + 2 * pad;
   const int p = pad + i0 + sy * j + sz * k, odd = (j + k + colour) & 1;
-  const int8 i8 = COH_MG_LANES + i0;
-  const int4 i4 = COH_MG_PICK(i8);
-  const float8 wi8 = select((float8)(1.0f), (float8)(0.5f), (i8 == 0) | (i8 == nx - 1));
-  const float4 wi = COH_MG_PICK(wi8);
+  const int8 i8 = (int8)(0, 2, 4, 6, 8, 10, 12, 14) + (i0 + odd); /* the colour's nodes */
+  const float8 wi = select((float8)(1.0f), (float8)(0.5f), (i8 == 0) | (i8 == nx - 1));
   const float wj = coh_mg_halfw(j, ny), wk = coh_mg_halfw(k, nz);
-  const float fxs = hy * hz / hx * (wj * wk);
-  const float4 fy = hx * hz / hy * (wi * wk), fz = hx * hy / hz * (wi * wj), zero = (float4)(0.0f);
-  const float8 kp8 = COH_MG_LD(K, p);
-  const float4 kp = COH_MG_PICK(kp8);
-  /* x: gx[l] links lanes l-1 and l; the +x link of lane 7 is gl. */
-  const float8 gx = coh_mg_link8((float8)(fxs), COH_MG_LD(K, p - 1), kp8);
-  const float gl = odd ? coh_mg_link1(fxs, kp8.s7, K[p + 8]) : 0.0f;
-  const float4 g0 = select(zero, COH_MG_PICK(gx), i4 > 0);
-  const float4 g1 = select(zero, odd ? (float4)(gx.s246, gl) : gx.odd, i4 < nx - 1);
-  const float8 gy = coh_mg_link8((float8)(fy, fy), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sy)), kp),
-                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sy))));
-  const float8 gz = coh_mg_link8((float8)(fz, fz), (float8)(COH_MG_PICK(COH_MG_LD(K, p - sz)), kp),
-                                 (float8)(kp, COH_MG_PICK(COH_MG_LD(K, p + sz))));
-  const float4 g2 = j > 0 ? gy.lo : zero, g3 = j < ny - 1 ? gy.hi : zero;
-  const float4 g4 = k > 0 ? gz.lo : zero, g5 = k < nz - 1 ? gz.hi : zero;
-  const float4 diag = ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(COH_MG_LD(K, plane + p)));
+  const float8 fx = (float8)(hy * hz / hx * (wj * wk)), fy = hx * hz / hy * (wi * wk),
+               fz = hx * hy / hz * (wi * wj), zero = (float8)(0.0f);
+  const float16 k16 = vload16(0, K + p);
+  const float8 kp = COH_MG_PICK(k16);
+  /* the kappas left and right of the colour's nodes */
+  const float8 kl =
+      odd ? k16.even : (float8)(K[p - 1], k16.s1, k16.s3, k16.s5, k16.s7, k16.s9, k16.sb, k16.sd);
+  const float8 kr =
+      odd ? (float8)(k16.s2, k16.s4, k16.s6, k16.s8, k16.sa, k16.sc, k16.se, K[p + 16]) : k16.odd;
+  const float8 g0 = select(zero, coh_mg_link8(fx, kl, kp), i8 > 0);
+  const float8 g1 = select(zero, coh_mg_link8(fx, kp, kr), i8 < nx - 1);
+  const float8 g2 = j > 0 ? coh_mg_link8(fy, COH_MG_PICK(vload16(0, K + p - sy)), kp) : zero;
+  const float8 g3 = j < ny - 1 ? coh_mg_link8(fy, kp, COH_MG_PICK(vload16(0, K + p + sy))) : zero;
+  const float8 g4 = k > 0 ? coh_mg_link8(fz, COH_MG_PICK(vload16(0, K + p - sz)), kp) : zero;
+  const float8 g5 = k < nz - 1 ? coh_mg_link8(fz, kp, COH_MG_PICK(vload16(0, K + p + sz))) : zero;
+  const float8 diag =
+      ((g0 + g1) + (g2 + g3)) + ((g4 + g5) + COH_MG_PICK(vload16(0, K + plane + p)));
   /* The links serve every right-hand side of the batch (their vectors one plane apart). */
   for (int rhs = 0; rhs < m; rhs++, b += plane, x += plane) {
-    /* The x neighbours come from the row's own vector and one value on each side, not from
-     * vectors at p - 1 and p + 1: a load at p - 1 overlaps the previous work item's store in
-     * part, which CPUs cannot forward (a stall per vector: about 15% of this kernel on PoCL). */
-    const float8 xv = COH_MG_LD(x, p);
-    const float4 xl = odd ? xv.even : (float4)(x[p - 1], xv.odd.s012);
-    const float4 xr = odd ? (float4)(xv.even.s123, x[p + 8]) : xv.odd;
-    const float4 off = xl * g0 + xr * g1 + COH_MG_PICK(COH_MG_LD(x, p - sy)) * g2 +
-                       COH_MG_PICK(COH_MG_LD(x, p + sy)) * g3 +
-                       COH_MG_PICK(COH_MG_LD(x, p - sz)) * g4 +
-                       COH_MG_PICK(COH_MG_LD(x, p + sz)) * g5;
-    const float4 v = (COH_MG_PICK(COH_MG_LD(b, p)) + off) / diag;
-    const float8 out = odd ? (float8)(xv.s0, v.s0, xv.s2, v.s1, xv.s4, v.s2, xv.s6, v.s3)
-                           : (float8)(v.s0, xv.s1, v.s1, xv.s3, v.s2, xv.s5, v.s3, xv.s7);
-    coh_mg_store_row(x, p, i0, nx, out);
+    /* The x neighbours along x come from the row's own vector and one value on each side, not
+     * from vectors at p - 1 and p + 1: a load at p - 1 overlaps the previous work item's store in
+     * part, which CPUs cannot forward (a stall per vector). */
+    const float16 xv = vload16(0, x + p);
+    const float8 xl =
+        odd ? xv.even : (float8)(x[p - 1], xv.s1, xv.s3, xv.s5, xv.s7, xv.s9, xv.sb, xv.sd);
+    const float8 xr =
+        odd ? (float8)(xv.s2, xv.s4, xv.s6, xv.s8, xv.sa, xv.sc, xv.se, x[p + 16]) : xv.odd;
+    const float8 off = xl * g0 + xr * g1 + COH_MG_PICK(vload16(0, x + p - sy)) * g2 +
+                       COH_MG_PICK(vload16(0, x + p + sy)) * g3 +
+                       COH_MG_PICK(vload16(0, x + p - sz)) * g4 +
+                       COH_MG_PICK(vload16(0, x + p + sz)) * g5;
+    const float8 v = (COH_MG_PICK(vload16(0, b + p)) + off) / diag;
+    float16 out = xv;
+    if (odd)
+      out.odd = v;
+    else
+      out.even = v;
+    if (i0 + 16 <= nx) {
+      vstore16(out, 0, x + p);
+    } else {
+      float t[16];
+      vstore16(out, 0, t);
+      for (int l = 0; l < nx - i0; l++)
+        x[p + l] = t[l];
+    }
   }
 }
 

@@ -20,8 +20,10 @@
  * relative size 2^-9, which leaves the near-null space (constants) exact.
  *
  * Every level's arrays are padded: a volume of n = nx*ny*nz values is stored at offset
- * COH_MG_PAD(nx, ny) of a buffer of n + 2 COH_MG_PAD values, the pads zero. Stencil reads at
- * offsets up to 2 nodes in each axis then stay in bounds, and a neighbour outside the grid is
+ * COH_MG_PAD(nx, ny) = 2 (nx ny + nx + 1) + 16 of a buffer of n + 2 COH_MG_PAD values, the pads
+ * zero. Stencil reads at offsets up to 2 nodes in each axis (and the 16-node vectors of
+ * mg_smooth7, up to 15 nodes past a row, one plane away) then stay in bounds, and a neighbour
+ * outside the grid is
  * either a pad or a wrapped node whose coefficient toward this node is stored as 0, so the
  * kernels need no boundary branches (which keeps them vectorizable on CPU devices). Stencils
  * store one padded plane after another.
@@ -37,7 +39,7 @@
 #ifndef COH_DIFFUSION_MG_COMMON_CL
 #define COH_DIFFUSION_MG_COMMON_CL
 
-#define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1))
+#define COH_MG_PAD(nx, ny) (2 * ((nx) * (ny) + (nx) + 1) + 16)
 
 /* The fine node a coarse index sits on. */
 static int coh_mg_fine_of(int I, int n, int coarsen) { return coarsen ? min(2 * I, n - 1) : I; }

@@ -72,9 +72,10 @@ typedef struct coh_mg_dims {
   int coarsen[3]; /* the axes halved to make this level from the next finer one */
 } coh_mg_dims;
 
-/* The padded layout (kernels/diffusion_mg_common.cl): a level's volume starts at offset
- * coh_mg_pad() of a buffer of coh_mg_padded() values whose pads are zero. */
-static inline int coh_mg_pad(const coh_mg_dims *l) { return 2 * (l->n[0] * l->n[1] + l->n[0] + 1); }
+/* The padded layout (kernels/diffusion_mg_common.cl, COH_MG_PAD): a level's volume starts at
+ * offset coh_mg_pad() of a buffer of coh_mg_padded() values whose pads are zero. */
+static inline int coh_mg_pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1) + 16; }
+static inline int coh_mg_pad(const coh_mg_dims *l) { return coh_mg_pad_of(l->n[0], l->n[1]); }
 static inline size_t coh_mg_nodes(const coh_mg_dims *l) {
   return (size_t)l->n[0] * (size_t)l->n[1] * (size_t)l->n[2];
 }

@@ -11,8 +11,6 @@
  * raised to it, so that every weight is a convex combination. */
 #define COH_MG_MIN_COUPLING_REF 1e-30
 
-static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
-
 typedef struct fine_level {
   const void *A; /* the link planes (seven) or a coarse stencil */
   int n[3], seven;
@@ -47,9 +45,10 @@ static coh_status interp(const coh_arg *args, int seven) {
   const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   const int c[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
   fine_level g = {A, {args[2].v.i32, args[3].v.i32, args[4].v.i32}, seven, 0, 0};
-  g.pad = (size_t)pad_of(g.n[0], g.n[1]);
+  g.pad = (size_t)coh_mg_pad_of(g.n[0], g.n[1]);
   g.plane = (size_t)g.n[0] * g.n[1] * g.n[2] + 2 * g.pad;
-  const size_t padc = (size_t)pad_of(m[0], m[1]), planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
+  const size_t padc = (size_t)coh_mg_pad_of(m[0], m[1]),
+               planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
   size_t q = padc;
   for (int K = 0; K < m[2]; K++)
     for (int J = 0; J < m[1]; J++)

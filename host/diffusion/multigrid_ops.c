@@ -176,7 +176,11 @@ coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffe
                           coh_buffer *x, int colour, int m) {
   const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b),      COH_ARG_BUF(x),
                           FINEST(d),      COH_ARG_INT(colour), COH_ARG_INT(m)};
-  const coh_range range = rangev(d->nx, d->ny, d->nz, 8); /* each work item does the batch */
+  /* 16 x nodes per work item (8 of the colour), 8 x 8 work items; each does the batch */
+  coh_range range = rangev(d->nx, d->ny, d->nz, 16);
+  range.local[0] = range.local[1] = 8;
+  range.global[0] = round_up(((size_t)d->nx + 15) / 16, 8);
+  range.global[1] = round_up((size_t)d->ny, 8);
   /* kappa and the excess (once for the batch), b and x read, half of x written */
   return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * (8 + 10 * (size_t)m));
 }

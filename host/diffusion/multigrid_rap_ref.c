@@ -40,8 +40,6 @@ static double wget(const coh_mg_weight *W, size_t planec, size_t q, int bx, int 
          COH_MG_WEIGHT_ONE;
 }
 
-static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
-
 static int inside(int i, int j, int k, int nx, int ny, int nz) {
   return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz;
 }
@@ -147,9 +145,10 @@ static coh_status rap(const coh_arg *args, int seven_point) {
   const int n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
   const int m[3] = {args[7].v.i32, args[8].v.i32, args[9].v.i32};
   const int c[3] = {args[10].v.i32, args[11].v.i32, args[12].v.i32};
-  fine_level g = {coh_ref_ptr(args[0]), n[0], n[1], n[2], seven_point, pad_of(n[0], n[1]), 0};
+  fine_level g = {coh_ref_ptr(args[0]),      n[0], n[1], n[2], seven_point,
+                  coh_mg_pad_of(n[0], n[1]), 0};
   g.plane = (size_t)n[0] * n[1] * n[2] + 2 * g.pad;
-  coarse_level cl = {coh_ref_ptr(args[1]), {m[0], m[1], m[2]}, pad_of(m[0], m[1]), 0};
+  coarse_level cl = {coh_ref_ptr(args[1]), {m[0], m[1], m[2]}, coh_mg_pad_of(m[0], m[1]), 0};
   cl.plane = (size_t)m[0] * m[1] * m[2] + 2 * cl.pad;
   const float *U = coh_ref_ptr(args[2]);
   void *Ac = coh_ref_ptr(args[3]);

@@ -13,8 +13,6 @@
 
 static double half(int i, int n) { return (i == 0 || i == n - 1) ? 0.5 : 1.0; }
 
-static int pad_of(int nx, int ny) { return 2 * (nx * ny + nx + 1); }
-
 /* The batch of a level kernel's launch: its z range covers nz * m (kernels' COH_MG_BATCH). */
 static int batch_of(const coh_range *range, int nz) { return (int)(range->global[2] / (size_t)nz); }
 
@@ -60,7 +58,7 @@ static finest finest_of(const coh_arg *args, int first) {
   f.stride[0] = 1;
   f.stride[1] = (size_t)f.n[0];
   f.stride[2] = (size_t)f.n[0] * (size_t)f.n[1];
-  f.pad = pad_of(f.n[0], f.n[1]);
+  f.pad = coh_mg_pad_of(f.n[0], f.n[1]);
   f.plane = f.stride[2] * (size_t)f.n[2] + 2 * f.pad;
   return f;
 }
@@ -282,8 +280,8 @@ static transfer transfer_of(const coh_arg *args, int first) {
     t.m[a] = args[first + 3 + a].v.i32;
     t.c[a] = args[first + 6 + a].v.i32;
   }
-  t.padf = pad_of(t.n[0], t.n[1]);
-  t.padc = pad_of(t.m[0], t.m[1]);
+  t.padf = coh_mg_pad_of(t.n[0], t.n[1]);
+  t.padc = coh_mg_pad_of(t.m[0], t.m[1]);
   t.planef = (size_t)t.n[0] * t.n[1] * t.n[2] + 2 * t.padf;
   t.planec = (size_t)t.m[0] * t.m[1] * t.m[2] + 2 * t.padc;
   return t;
@@ -369,7 +367,7 @@ coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range) {
 static void row27(const void *A, const float *x, int nx, int ny, int nz, size_t p, double *asum,
                   double *ax) {
   const ptrdiff_t sy = nx, sz = (ptrdiff_t)nx * ny;
-  const size_t plane = (size_t)sz * nz + 2 * pad_of(nx, ny);
+  const size_t plane = (size_t)sz * nz + 2 * coh_mg_pad_of(nx, ny);
   double s = 0.0, v = 0.0;
   for (int t = 0; t < 27; t++) {
     if (t == 13) continue;
@@ -386,7 +384,7 @@ static void row27(const void *A, const float *x, int nx, int ny, int nz, size_t 
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
   const void *A = coh_ref_ptr(args[0]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, colour = args[7].v.i32;
-  const size_t pad = pad_of(nx, ny), plane = (size_t)nx * ny * nz + 2 * pad;
+  const size_t pad = coh_mg_pad_of(nx, ny), plane = (size_t)nx * ny * nz + 2 * pad;
   for (int rhs = 0; rhs < batch_of(range, nz); rhs++) {
     const float *r = (const float *)coh_ref_ptr(args[1]) + rhs * plane,
                 *x = (const float *)coh_ref_ptr(args[2]) + rhs * plane;
@@ -410,7 +408,7 @@ coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range) {
 coh_status coh_mg_residual27_ref(const coh_arg *args, const coh_range *range) {
   const void *A = coh_ref_ptr(args[0]);
   const int nx = args[4].v.i32, ny = args[5].v.i32, nz = args[6].v.i32, apply = args[7].v.i32;
-  const size_t pad = pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
+  const size_t pad = coh_mg_pad_of(nx, ny), n = (size_t)nx * ny * nz, plane = n + 2 * pad;
   for (int rhs = 0; rhs < batch_of(range, nz); rhs++) {
     const float *r = (const float *)coh_ref_ptr(args[1]) + rhs * plane,
                 *x = (const float *)coh_ref_ptr(args[2]) + rhs * plane;

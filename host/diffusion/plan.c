@@ -315,8 +315,7 @@ coh_status coh_diffusion_plan_create_with(coh_ctx *ctx, const coh_grid *grid, do
                     opt.batch, COH_MG_MAX_BATCH);
   {
     /* phi: 2 padded floats per node and right-hand side, the largest index any kernel forms */
-    const size_t nx = (size_t)grid->nx, ny = (size_t)grid->ny;
-    const size_t padded = coh_grid_nodes(grid) + 4 * (nx * ny + nx + 1);
+    const size_t padded = coh_grid_nodes(grid) + 2 * (size_t)coh_mg_pad_of(grid->nx, grid->ny);
     if (2 * padded * (size_t)opt.batch > (size_t)INT32_MAX)
       return coh_fail(COH_ERROR_UNSUPPORTED,
                       "diffusion plan: grid %dx%dx%d with a batch of %d needs more than 2^31 "
