@@ -100,14 +100,8 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
       out.odd = v;
     else
       out.even = v;
-    if (i0 + 16 <= nx) {
-      vstore16(out, 0, x + p);
-    } else {
-      float t[16];
-      vstore16(out, 0, t);
-      for (int l = 0; l < nx - i0; l++)
-        x[p + l] = t[l];
-    }
+    coh_mg_store_row(x, p, i0, nx, out.lo);
+    coh_mg_store_row(x, p + 8, i0 + 8, nx, out.hi);
   }
 }
 
