@@ -45,6 +45,15 @@ __kernel void coh_mg_links(__global const float *K, __global float *L, int nx, i
  * 0. */
 #define COH_MG_PICK(v) (odd ? (v).odd : (v).even)
 
+/* The values left and right of those 8 nodes (odd as in COH_MG_PICK): from the vector v at the
+ * row segment's start and the one value before it (before) or after it (after). */
+static float8 coh_mg_left16(float16 v, float before, int odd) {
+  return odd ? v.even : (float8)(before, v.s1, v.s3, v.s5, v.s7, v.s9, v.sb, v.sd);
+}
+static float8 coh_mg_right16(float16 v, float after, int odd) {
+  return odd ? (float8)(v.s2, v.s4, v.s6, v.s8, v.sa, v.sc, v.se, after) : v.odd;
+}
+
 /* One colour of red-black Gauss-Seidel on the finest level, for nodes with (i+j+k) % 2 ==
  * colour: x_p = (b_p + sum_q g_pq x_q) / (sum_q g_pq + e_p), 16 consecutive x nodes per work item,
  * of which the colour's 8 (i0 is even: the even or the odd ones) are computed as one float8: their
@@ -68,10 +77,7 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
   const float16 k16 = vload16(0, K + p);
   const float8 kp = COH_MG_PICK(k16);
   /* the kappas left and right of the colour's nodes */
-  const float8 kl =
-      odd ? k16.even : (float8)(K[p - 1], k16.s1, k16.s3, k16.s5, k16.s7, k16.s9, k16.sb, k16.sd);
-  const float8 kr =
-      odd ? (float8)(k16.s2, k16.s4, k16.s6, k16.s8, k16.sa, k16.sc, k16.se, K[p + 16]) : k16.odd;
+  const float8 kl = coh_mg_left16(k16, K[p - 1], odd), kr = coh_mg_right16(k16, K[p + 16], odd);
   const float8 g0 = select(zero, coh_mg_link8(fx, kl, kp), i8 > 0);
   const float8 g1 = select(zero, coh_mg_link8(fx, kp, kr), i8 < nx - 1);
   const float8 g2 = j > 0 ? coh_mg_link8(fy, COH_MG_PICK(vload16(0, K + p - sy)), kp) : zero;
@@ -86,10 +92,7 @@ __kernel void coh_mg_smooth7(__global const float *K, __global const float *b, _
      * from vectors at p - 1 and p + 1: a load at p - 1 overlaps the previous work item's store in
      * part, which CPUs cannot forward (a stall per vector). */
     const float16 xv = vload16(0, x + p);
-    const float8 xl =
-        odd ? xv.even : (float8)(x[p - 1], xv.s1, xv.s3, xv.s5, xv.s7, xv.s9, xv.sb, xv.sd);
-    const float8 xr =
-        odd ? (float8)(xv.s2, xv.s4, xv.s6, xv.s8, xv.sa, xv.sc, xv.se, x[p + 16]) : xv.odd;
+    const float8 xl = coh_mg_left16(xv, x[p - 1], odd), xr = coh_mg_right16(xv, x[p + 16], odd);
     const float8 off = xl * g0 + xr * g1 + COH_MG_PICK(vload16(0, x + p - sy)) * g2 +
                        COH_MG_PICK(vload16(0, x + p + sy)) * g3 +
                        COH_MG_PICK(vload16(0, x + p - sz)) * g4 +

@@ -131,12 +131,15 @@ static coh_range range3(int nx, int ny, int nz) {
 }
 
 /* Vector kernels: `per` consecutive x nodes per work item. */
-static coh_range rangev(int nx, int ny, int nz, int per) {
-  coh_range r = {.dims = 3,
-                 .global = {round_up(((size_t)nx + per - 1) / per, LOCAL_VX),
-                            round_up((size_t)ny, LOCAL_VY), (size_t)nz},
-                 .local = {LOCAL_VX, LOCAL_VY, 1}};
+static coh_range rangev_local(int nx, int ny, int nz, int per, size_t lx, size_t ly) {
+  coh_range r = {
+      .dims = 3,
+      .global = {round_up(((size_t)nx + per - 1) / per, lx), round_up((size_t)ny, ly), (size_t)nz},
+      .local = {lx, ly, 1}};
   return r;
+}
+static coh_range rangev(int nx, int ny, int nz, int per) {
+  return rangev_local(nx, ny, nz, per, LOCAL_VX, LOCAL_VY);
 }
 
 static coh_range range1(size_t n) {
@@ -177,10 +180,7 @@ coh_status coh_mg_smooth7(coh_ctx *ctx, const coh_diffusion_params *d, coh_buffe
   const coh_arg args[] = {COH_ARG_BUF(K), COH_ARG_BUF(b),      COH_ARG_BUF(x),
                           FINEST(d),      COH_ARG_INT(colour), COH_ARG_INT(m)};
   /* 16 x nodes per work item (8 of the colour), 8 x 8 work items; each does the batch */
-  coh_range range = rangev(d->nx, d->ny, d->nz, 16);
-  range.local[0] = range.local[1] = 8;
-  range.global[0] = round_up(((size_t)d->nx + 15) / 16, 8);
-  range.global[1] = round_up((size_t)d->ny, 8);
+  const coh_range range = rangev_local(d->nx, d->ny, d->nz, 16, 8, 8);
   /* kappa and the excess (once for the batch), b and x read, half of x written */
   return enqueue(ctx, &smooth7_op, args, &range, finest_nodes(d) * (8 + 10 * (size_t)m));
 }
