@@ -150,143 +150,212 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
   }
 }
 
-inline int code_distance(__global const uchar *a, const int *b, int d2) {
-  int s = 0;
-  for (int k = 0; k < d2; k++) {
-    int e = (int)a[k] - b[k];
-    s += e * e;
+/* ---- the correction, 16 voxels per work item -------------------------------------------
+ * The CPU devices (PoCL) do not vectorise a kernel with loops across work items, so each work
+ * item takes 16 consecutive voxels of the box (x-fastest, rows may wrap) as the 16 lanes of
+ * int16/uint16 vectors: the projections load 16 neighbours' colour sums at once from planar
+ * colour buffers, the candidate searches gather 16 indices. A lane's arithmetic and candidate
+ * order are those of the reference (one voxel at a time), so every lane's result is the same.
+ * Lanes whose voxel is not corrected compute on whatever their clamped or padded reads see and
+ * their results are dropped. */
+#define VL 16
+#define LANE_IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#define GATHER16(p, ix)                                                                            \
+  ((uint16)((uint)(p)[(ix).s0], (uint)(p)[(ix).s1], (uint)(p)[(ix).s2], (uint)(p)[(ix).s3],        \
+            (uint)(p)[(ix).s4], (uint)(p)[(ix).s5], (uint)(p)[(ix).s6], (uint)(p)[(ix).s7],        \
+            (uint)(p)[(ix).s8], (uint)(p)[(ix).s9], (uint)(p)[(ix).sa], (uint)(p)[(ix).sb],        \
+            (uint)(p)[(ix).sc], (uint)(p)[(ix).sd], (uint)(p)[(ix).se], (uint)(p)[(ix).sf]))
+
+/* move_px for 16 pixel indices (the same arithmetic lane by lane). */
+inline uint16 move_px16(__global const int *tbl, int t, uint16 idx, int du, int dv) {
+  const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP];
+  const uint16 vq = mul_hi(idx, (uint16)((uint)tbl[t + T_MAGIC]));
+  int16 u = as_int16(idx - vq * (uint)w) + du * step, v = as_int16(vq) + dv * step;
+  u = select(u, u + w, u < 0);
+  u = select(u, u - w, u >= w);
+  v = select(v, v + h, v < 0);
+  v = select(v, v - h, v >= h);
+  return as_uint16(u) + (uint)w * as_uint16(v);
+}
+
+/* SSD between the codes of 16 candidates (codes: this exemplar level's codes) and 16 current
+ * codes vc[0..D2). With 4 dimensions a code is one aligned uint (the level offsets are
+ * multiples of 4). */
+inline int16 code_distance16(__global const uchar *codes, uint16 cand, const int16 *vc,
+                             const int D2) {
+  int16 s = 0;
+  if (D2 == 4) {
+    const uint16 c = GATHER16((__global const uint *)codes, cand);
+#pragma unroll
+    for (int k = 0; k < 4; k++) {
+      const int16 e = as_int16((c >> (uint)(8 * k)) & 255u) - vc[k];
+      s += e * e;
+    }
+  } else {
+    const uint16 base = cand * (uint)D2;
+    for (int k = 0; k < D2; k++) {
+      const int16 e = as_int16(GATHER16(codes, base + (uint)k)) - vc[k];
+      s += e * e;
+    }
   }
   return s;
 }
 
-#define CORRECT_ARGS                                                                               \
-  __global const uint *in, __global uint *out, __global const uchar *need,                         \
-      __global const ushort *col, int ox, int oy, int oz, int nx, int ny, int nz, int d, int q,    \
-      int cls, int use3d, int K2, int K3, __global const int *tbl, __global const short *basis,    \
-      __global const uchar *codes, __global const uint *cand2, __global const uint *cand3
-#define CORRECT_PASS                                                                               \
-  in, out, need, col, ox, oy, oz, nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2,  \
-      cand3
-
-/* One voxel's correction. C (channels) and D2 (PCA dimensions) are arguments so that the
- * kernels below can fix them at compile time (unrolled projections); the generic kernel reads
- * them from the table. The arithmetic is the same in every variant. */
-__attribute__((always_inline)) inline void correct_voxel(CORRECT_ARGS, const int C, const int D2) {
-  const size_t i = get_global_id(0);
-  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
-  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
-            z = (int)(i / ((size_t)nx * (size_t)ny));
-  const int vx = ox + x, vy = oy + y, vz = oz + z;
-  const int klass = (vx & 1) | (vy & 1) << 1 | (vz & 1) << 2;
-  if (need[i] < q + 1 || (cls >= 0 && klass != cls)) {
-    out[3 * i] = in[3 * i];
-    out[3 * i + 1] = in[3 * i + 1];
-    out[3 * i + 2] = in[3 * i + 2];
-    return;
-  }
-  const int k2max = tbl[3], k3max = tbl[4];
-  const int slots = 25 * C;
-  const int t0 = tbl_at(d, 0), t1 = tbl_at(d, 1), t2 = tbl_at(d, 2);
-  /* Box-relative neighbour indices by strides. The schedule keeps the 61-voxel shape of every
-   * voxel that gets here inside the box (cpu-ref fails otherwise); clamping the centre keeps even
-   * a broken schedule from reading outside the buffers. */
-  const long sx = 1, sy = nx, sz = (long)nx * (long)ny;
-  const long ic =
-      (long)clamp(x, 2, nx - 3) + sy * (long)clamp(y, 2, ny - 3) + sz * (long)clamp(z, 2, nz - 3);
-  const long su[3] = {sy, sz, sx}, sv[3] = {sz, sx, sy}; /* E_x (y, z), E_y (z, x), E_z (x, y) */
-
-  /* The current 3-neighbourhood (colour sums of the previous stage), plane by plane, projected
-   * on each exemplar's basis and quantised like the exemplar codes. */
-  int vcode[3][MAX_D2];
-  for (int e = 0; e < 3; e++) {
-    const int te = tbl_at(d, e);
-    int proj[MAX_D2];
-    for (int k = 0; k < D2; k++)
-      proj[k] = 0;
-    int slot = 0;
-    for (int dv = -2; dv <= 2; dv++)
-      for (int du = -2; du <= 2; du++, slot++) {
-        __global const ushort *cv = col + (ic + du * su[e] + dv * sv[e]) * C;
-        for (int c = 0; c < C; c++) {
-          const int val = (int)cv[c];
-          __global const short *b = basis + tbl[te + T_BASIS] + slot * C + c;
-          for (int k = 0; k < D2; k++)
-            proj[k] += (int)b[k * slots] * val;
-        }
-      }
-    const int qstep = tbl[te + T_QSTEP];
-    for (int k = 0; k < D2; k++) {
-      int c = (proj[k] - tbl[te + T_QLO + k]) / qstep;
-      vcode[e][k] = c < 0 ? 0 : c > 255 ? 255 : c;
-    }
-  }
-
-  uint best2[3];
-  for (int e = 0; e < 3; e++) {
-    const int te = tbl_at(d, e);
-    const int coff = tbl[te + T_CODES], c2off = tbl[te + T_CAND2];
-    int best = INT_MAX;
-    best2[e] = 0;
-    for (int dv = -1; dv <= 1; dv++)
-      for (int du = -1; du <= 1; du++) {
-        const long j = ic + du * su[e] + dv * sv[e];
-        const uint p = move_px(tbl, te, in[3 * j + e], -du, -dv);
-        for (int k = 0; k < K2; k++) {
-          const uint c = cand2[c2off + (size_t)p * (size_t)k2max + (size_t)k];
-          const int dist = code_distance(codes + coff + (size_t)c * (size_t)D2, vcode[e], D2);
-          if (dist < best) {
-            best = dist;
-            best2[e] = c;
-          }
-        }
-      }
-  }
-  if (!use3d) {
-    out[3 * i] = best2[0];
-    out[3 * i + 1] = best2[1];
-    out[3 * i + 2] = best2[2];
-    return;
-  }
-  const int cofs[3] = {tbl[t0 + T_CODES], tbl[t1 + T_CODES], tbl[t2 + T_CODES]};
-  int best = INT_MAX;
-  uint r0 = 0, r1 = 0, r2 = 0;
-  for (int e = 0; e < 3; e++) {
-    const int te = tbl_at(d, e);
-    const int e1 = e == 2 ? 0 : e + 1, e2 = e == 0 ? 2 : e - 1;
-    __global const uint *base = cand3 + tbl[te + T_CAND3] + (size_t)best2[e] * (size_t)k3max * 2;
-    /* the term of the list's own exemplar is the same for all its candidates */
-    const int own = code_distance(codes + cofs[e] + (size_t)best2[e] * (size_t)D2, vcode[e], D2);
-    for (int k = 0; k < K3; k++) {
-      uint t[3];
-      t[e] = best2[e];
-      t[e1] = base[2 * k];
-      t[e2] = base[2 * k + 1];
-      const int dist = own +
-                       code_distance(codes + cofs[e1] + (size_t)t[e1] * (size_t)D2, vcode[e1], D2) +
-                       code_distance(codes + cofs[e2] + (size_t)t[e2] * (size_t)D2, vcode[e2], D2);
-      if (dist < best) {
-        best = dist;
-        r0 = t[0];
-        r1 = t[1];
-        r2 = t[2];
-      }
-    }
-  }
-  out[3 * i] = r0;
-  out[3 * i + 1] = r1;
-  out[3 * i + 2] = r2;
+/* (s - qlo) / qstep clamped to 0..255 as in the reference (integer division, truncated): an
+ * estimate in float, exact after one correction step (its error is far below one for
+ * quotients up to 256, and qstep < 2^23 is checked when a file is read). */
+inline int16 quantize16(int16 proj, int qlo, int qstep, float inv) {
+  const int16 num = clamp(proj - qlo, 0, 256 * qstep - 1);
+  int16 c = clamp(convert_int16(convert_float16(num) * inv), 0, 255);
+  c = c - ((c + 1) * qstep <= num) + (c * qstep > num); /* comparisons give -1 where true */
+  return c;
 }
 
-__kernel void coh_solid_correct(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, tbl[0], tbl[2]); }
-__kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 1, 4); }
-__kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_voxel(CORRECT_PASS, 3, 4); }
+#define CORRECT_ARGS                                                                               \
+  __global const uint *in, __global uint *out, __global const uchar *need,                         \
+      __global const ushort *col, int cpad, int cplane, int ox, int oy, int oz, int nx, int ny,    \
+      int nz, int d, int q, int cls, int use3d, int K2, int K3, __global const int *tbl,           \
+      __global const short *basis, __global const uchar *codes, __global const uint *cand2,        \
+      __global const uint *cand3
+#define CORRECT_PASS                                                                               \
+  in, out, need, col, cpad, cplane, ox, oy, oz, nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis,  \
+      codes, cand2, cand3
+
+/* One correction stage for voxels i0 .. i0 + 15. C (channels) and D2 (PCA dimensions) are
+ * arguments so that the kernels below can fix them at compile time; the generic kernel reads
+ * them from the table. `col` holds channel c of box voxel j at cpad + c * cplane + j, with
+ * cpad values before and between the planes, so every neighbour a lane reads is in the buffer. */
+__attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C, const int D2) {
+  const int n = nx * ny * nz;
+  const int i0 = (int)get_global_id(0) * VL;
+  if (i0 >= n) return;
+  int take[VL], any = 0;
+  for (int l = 0; l < VL; l++) {
+    const int i = i0 + l;
+    int t = i < n && need[i] >= q + 1;
+    if (t && cls >= 0) {
+      const int x = i % nx, y = (i / nx) % ny, z = i / (nx * ny);
+      t = (((ox + x) & 1) | ((oy + y) & 1) << 1 | ((oz + z) & 1) << 2) == cls;
+    }
+    take[l] = t;
+    any |= t;
+  }
+  uint16 r0 = 0, r1 = 0, r2 = 0;
+  if (any) {
+    const int k2max = tbl[3], k3max = tbl[4];
+    const int slots = 25 * C;
+    const int su[3] = {nx, nx * ny, 1}, sv[3] = {nx * ny, 1, nx}; /* E_x (y,z), E_y (z,x), E_z */
+
+    /* The current 3-neighbourhoods (colour sums of the previous stage), plane by plane,
+     * projected on each exemplar's basis and quantised like the exemplar codes. */
+    int16 vcode[3][MAX_D2];
+#pragma unroll
+    for (int e = 0; e < 3; e++) {
+      const int te = tbl_at(d, e);
+      __global const short *b = basis + tbl[te + T_BASIS];
+      int16 proj[MAX_D2];
+      for (int k = 0; k < D2; k++)
+        proj[k] = 0;
+      int slot = 0;
+      for (int dv = -2; dv <= 2; dv++)
+        for (int du = -2; du <= 2; du++, slot++) {
+          __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
+          for (int c = 0; c < C; c++) {
+            const int16 val = convert_int16(vload16(0, cv + c * cplane));
+            for (int k = 0; k < D2; k++)
+              proj[k] += (int)b[k * slots + slot * C + c] * val;
+          }
+        }
+      const int qstep = tbl[te + T_QSTEP];
+      const float inv = 1.0f / (float)qstep;
+      for (int k = 0; k < D2; k++)
+        vcode[e][k] = quantize16(proj[k], tbl[te + T_QLO + k], qstep, inv);
+    }
+
+    /* Step 1: per direction, the best of the k-coherent 2D candidates of the 9 plane
+     * neighbours (their coordinate moved back by the offset). */
+    uint16 best2[3];
+#pragma unroll
+    for (int e = 0; e < 3; e++) {
+      const int te = tbl_at(d, e);
+      __global const uchar *ce = codes + tbl[te + T_CODES];
+      __global const uint *in_e = in + e;
+      const uint c2off = (uint)tbl[te + T_CAND2];
+      int16 best = INT_MAX;
+      uint16 bc = 0;
+      for (int dv = -1; dv <= 1; dv++)
+        for (int du = -1; du <= 1; du++) {
+          const int16 j = clamp(LANE_IOTA + (i0 + du * su[e] + dv * sv[e]), 0, n - 1);
+          const uint16 p = move_px16(tbl, te, GATHER16(in_e, 3 * j), -du, -dv);
+          const uint16 row = c2off + p * (uint)k2max;
+          for (int k = 0; k < K2; k++) {
+            const uint16 c = GATHER16(cand2, row + (uint)k);
+            const int16 dist = code_distance16(ce, c, vcode[e], D2);
+            const int16 better = dist < best;
+            best = select(best, dist, better);
+            bc = select(bc, c, as_uint16(better));
+          }
+        }
+      best2[e] = bc;
+    }
+
+    if (!use3d) {
+      r0 = best2[0];
+      r1 = best2[1];
+      r2 = best2[2];
+    } else {
+      /* Step 2: the 3D candidates of the three winners, on the whole 3-neighbourhood. */
+      int16 best = INT_MAX;
+#pragma unroll
+      for (int e = 0; e < 3; e++) {
+        const int e1 = e == 2 ? 0 : e + 1, e2 = e == 0 ? 2 : e - 1;
+        const int te = tbl_at(d, e);
+        __global const uchar *c_e = codes + tbl[te + T_CODES];
+        __global const uchar *c_e1 = codes + tbl[tbl_at(d, e1) + T_CODES];
+        __global const uchar *c_e2 = codes + tbl[tbl_at(d, e2) + T_CODES];
+        const uint16 base = (uint)tbl[te + T_CAND3] + best2[e] * (uint)(2 * k3max);
+        /* the term of the list's own exemplar is the same for all its candidates */
+        const int16 own = code_distance16(c_e, best2[e], vcode[e], D2);
+        for (int k = 0; k < K3; k++) {
+          const uint16 s = GATHER16(cand3, base + (uint)(2 * k));
+          const uint16 t = GATHER16(cand3, base + (uint)(2 * k + 1));
+          const int16 dist = own + code_distance16(c_e1, s, vcode[e1], D2) +
+                             code_distance16(c_e2, t, vcode[e2], D2);
+          const uint16 better = as_uint16(dist < best);
+          best = select(best, dist, as_int16(better));
+          /* the triple (E_x, E_y, E_z): own, s at e + 1, t at e + 2 */
+          const uint16 tx = e == 0 ? best2[0] : e == 1 ? t : s;
+          const uint16 ty = e == 1 ? best2[1] : e == 2 ? t : s;
+          const uint16 tz = e == 2 ? best2[2] : e == 0 ? t : s;
+          r0 = select(r0, tx, better);
+          r1 = select(r1, ty, better);
+          r2 = select(r2, tz, better);
+        }
+      }
+    }
+  }
+  uint res[3][VL];
+  vstore16(r0, 0, res[0]);
+  vstore16(r1, 0, res[1]);
+  vstore16(r2, 0, res[2]);
+  for (int l = 0; l < VL && i0 + l < n; l++) {
+    const size_t i = (size_t)(i0 + l);
+    for (int c = 0; c < 3; c++)
+      out[3 * i + (size_t)c] = take[l] ? res[c][l] : in[3 * i + (size_t)c];
+  }
+}
+
+__kernel void coh_solid_correct(CORRECT_ARGS) { correct_row(CORRECT_PASS, tbl[0], tbl[2]); }
+__kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 1, 4); }
+__kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 3, 4); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
  * the three exemplar values at each voxel's triple. Used for the outputs (level 0, colour
  * channels) and before every correction stage (all channels, the whole box). */
 __kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz, int nx, int ny,
-                              int nz, __global ushort *out, int cox, int coy, int coz, int cnx,
-                              int cny, int cnz, int d, int nch, __global const int *tbl,
+                              int nz, __global ushort *out, int out_offset, int out_channel_stride,
+                              int out_voxel_stride, int cox, int coy, int coz, int cnx, int cny,
+                              int cnz, int d, int nch, __global const int *tbl,
                               __global const uchar *pix) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)cnx * (size_t)cny * (size_t)cnz) return;
@@ -300,7 +369,9 @@ __kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz
   const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
             p2 = tbl[tbl_at(d, 2) + T_PIX];
   for (int c = 0; c < nch; c++)
-    out[i * (size_t)nch + (size_t)c] = (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
-                                                pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
-                                                pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
+    out[(size_t)out_offset + i * (size_t)out_voxel_stride +
+        (size_t)c * (size_t)out_channel_stride] =
+        (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
+                 pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
+                 pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
 }

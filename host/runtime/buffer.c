@@ -158,3 +158,26 @@ coh_status coh_buffer_copy(coh_ctx *ctx, const coh_buffer *src, size_t src_offse
   coh_ctx_set_last_event(ctx, done);
   return COH_SUCCESS;
 }
+
+coh_status coh_buffer_fill_zero(coh_ctx *ctx, coh_buffer *buffer, size_t offset, size_t bytes) {
+  static const char what[] = "coh_buffer_fill_zero";
+  coh_status st = check_range(ctx, buffer, offset, bytes, "", what);
+  if (st != COH_SUCCESS || bytes == 0) return st;
+  if (!buffer->mem) {
+    memset((char *)buffer->host + offset, 0, bytes);
+    return COH_SUCCESS;
+  }
+  if ((st = coh_ctx_check_previous(ctx)) != COH_SUCCESS) return st;
+  /* a one-byte pattern: any offset and size is a multiple of it */
+  const cl_uchar zero = 0;
+  const cl_uint waits = ctx->last_event ? 1 : 0;
+  cl_event done = NULL;
+  const cl_int err = clEnqueueFillBuffer(ctx->queue, buffer->mem, &zero, sizeof zero, offset, bytes,
+                                         waits, waits ? &ctx->last_event : NULL, &done);
+  if (err != CL_SUCCESS) {
+    coh_ctx_set_last_event(ctx, NULL);
+    return coh_fail_cl(err, "clEnqueueFillBuffer");
+  }
+  coh_ctx_set_last_event(ctx, done);
+  return COH_SUCCESS;
+}

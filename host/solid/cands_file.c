@@ -173,7 +173,9 @@ static coh_status read_level(reader *r, coh_solid_cands *c, int d, int e) {
   if (lv->step != (c->stack ? 1 << d : 1) || lv->mult != (c->stack ? 1 : 2))
     return coh_fail(COH_ERROR_BAD_INPUT, "candidate file '%s': level %d step %d / mult %d", r->path,
                     d, lv->step, lv->mult);
-  if (lv->qstep < 1) return bad(r->path, "qstep", lv->qstep, ">= 1");
+  /* below 2^23 so that 256 quantisation steps fit the kernels' int arithmetic */
+  if (lv->qstep < 1 || lv->qstep >= (1 << 23))
+    return bad(r->path, "qstep", lv->qstep, "from 1 to 2^23 - 1");
   const size_t n = (size_t)lv->w * (size_t)lv->h;
   const size_t nb = (size_t)c->d2 * SOLID_N * SOLID_N * (size_t)c->channels;
   snprintf(field, sizeof field, "level %d exemplar %d arrays", d, e);

@@ -141,13 +141,26 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
                                   const solid_box *pbox, coh_buffer *child, coh_buffer *need,
                                   const solid_box *box, int d);
-/* One correction stage: `col` holds the colour sums of `in` (solid_enqueue_color, all channels). */
+/* The correction kernel's layout of the colour sums of a box (solid_enqueue_color, planar):
+ * channel c of voxel j at pad + c * (voxels + pad) + j, with pad values before and between the
+ * channel planes, enough for the 61-voxel shape of any voxel of the box and 16 lanes past its
+ * end (the kernel computes 16 voxels at once and drops those it does not correct). */
+#define SOLID_LANES 16
+static inline size_t solid_col_pad(const solid_box *b) {
+  return 2 * ((size_t)b->n[0] * (size_t)b->n[1] + (size_t)b->n[0] + 1) + SOLID_LANES;
+}
+static inline size_t solid_col_bytes(const solid_box *b, int channels) {
+  const size_t n = (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
+  return (solid_col_pad(b) + (size_t)channels * (n + solid_col_pad(b))) * sizeof(uint16_t);
+}
+/* One correction stage: `col` holds the colour sums of `in` (solid_enqueue_color, planar). */
 coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
                                  coh_buffer *need, coh_buffer *col, const solid_box *box, int d,
                                  int q, int cls);
-/* Colour sums of the sub-box cbox of a state over box, at level d, first nch channels. */
+/* Colour sums of the sub-box cbox of a state over box, at level d, first nch channels:
+ * interleaved (voxel-major), or planar in the correction's layout (its pads left untouched). */
 coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *box,
-                               coh_buffer *out, const solid_box *cbox, int d, int nch);
+                               coh_buffer *out, const solid_box *cbox, int d, int nch, int planar);
 
 coh_status solid_init_ref(const coh_arg *args, const coh_range *range);
 coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range);

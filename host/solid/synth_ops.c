@@ -12,9 +12,10 @@
 
 static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
-static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I,
-                                           I, I, I, I, I, B, B, B, B, B};
-static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I, I, I, I, I, I, B, B};
+static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I, I,
+                                           I, I, I, I, I, I, B, B, B, B, B};
+static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I,
+                                         I, I, I, I, I, I, I, I, B, B};
 
 #define OP(var, nm, kern, sig, ref)                                                                \
   static const coh_op var = {.name = nm,                                                           \
@@ -107,8 +108,16 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                                  coh_buffer *need, coh_buffer *col, const solid_box *b, int d,
                                  int q, int cls) {
   int k3, k2 = ks(plan, d, &k3);
+  const size_t n = count_of(b);
+  if (solid_col_bytes(b, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "solid: a level box of %zu voxels exceeds the correction kernel's 32-bit "
+                    "indices (use a smaller --tile)",
+                    n);
+  const int pad = (int)solid_col_pad(b);
   const coh_arg args[] = {COH_ARG_BUF(in),          COH_ARG_BUF(out),
                           COH_ARG_BUF(need),        COH_ARG_BUF(col),
+                          COH_ARG_INT(pad),         COH_ARG_INT((int)n + pad),
                           COH_ARG_INT(b->o[0]),     COH_ARG_INT(b->o[1]),
                           COH_ARG_INT(b->o[2]),     COH_ARG_INT(b->n[0]),
                           COH_ARG_INT(b->n[1]),     COH_ARG_INT(b->n[2]),
@@ -118,8 +127,7 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                           COH_ARG_BUF(plan->tbl),   COH_ARG_BUF(plan->basis),
                           COH_ARG_BUF(plan->codes), COH_ARG_BUF(plan->cand2),
                           COH_ARG_BUF(plan->cand3)};
-  const size_t n = count_of(b);
-  const coh_range r = range_of(n);
+  const coh_range r = range_of((n + SOLID_LANES - 1) / SOLID_LANES);
   const coh_solid_cands *c = plan->cands;
   const coh_op *op = c->d2 != 4         ? &correct_op
                      : c->channels == 1 ? &correct_c1d4_op
@@ -129,13 +137,21 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
 }
 
 coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *b,
-                               coh_buffer *out, const solid_box *cb, int d, int nch) {
-  const coh_arg args[] = {COH_ARG_BUF(state),    COH_ARG_INT(b->o[0]),   COH_ARG_INT(b->o[1]),
-                          COH_ARG_INT(b->o[2]),  COH_ARG_INT(b->n[0]),   COH_ARG_INT(b->n[1]),
-                          COH_ARG_INT(b->n[2]),  COH_ARG_BUF(out),       COH_ARG_INT(cb->o[0]),
-                          COH_ARG_INT(cb->o[1]), COH_ARG_INT(cb->o[2]),  COH_ARG_INT(cb->n[0]),
-                          COH_ARG_INT(cb->n[1]), COH_ARG_INT(cb->n[2]),  COH_ARG_INT(d),
-                          COH_ARG_INT(nch),      COH_ARG_BUF(plan->tbl), COH_ARG_BUF(plan->pix)};
+                               coh_buffer *out, const solid_box *cb, int d, int nch, int planar) {
+  /* interleaved: voxel i, channel c at i * nch + c; planar: the correction's layout */
+  const int pad = planar ? (int)solid_col_pad(cb) : 0;
+  const int channel_stride = planar ? (int)count_of(cb) + pad : 1, voxel_stride = planar ? 1 : nch;
+  const coh_arg args[] = {COH_ARG_BUF(state),        COH_ARG_INT(b->o[0]),
+                          COH_ARG_INT(b->o[1]),      COH_ARG_INT(b->o[2]),
+                          COH_ARG_INT(b->n[0]),      COH_ARG_INT(b->n[1]),
+                          COH_ARG_INT(b->n[2]),      COH_ARG_BUF(out),
+                          COH_ARG_INT(pad),          COH_ARG_INT(channel_stride),
+                          COH_ARG_INT(voxel_stride), COH_ARG_INT(cb->o[0]),
+                          COH_ARG_INT(cb->o[1]),     COH_ARG_INT(cb->o[2]),
+                          COH_ARG_INT(cb->n[0]),     COH_ARG_INT(cb->n[1]),
+                          COH_ARG_INT(cb->n[2]),     COH_ARG_INT(d),
+                          COH_ARG_INT(nch),          COH_ARG_BUF(plan->tbl),
+                          COH_ARG_BUF(plan->pix)};
   const size_t n = count_of(cb);
   const coh_range r = range_of(n);
   return coh_op_enqueue(plan->ctx, &color_op, args, &r, n * (12 + 5 * (size_t)nch), 0, NULL, NULL);

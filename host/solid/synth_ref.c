@@ -150,15 +150,16 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
   uint32_t *out = coh_ref_ptr(args[1]);
   const uint8_t *need = coh_ref_ptr(args[2]);
   const uint16_t *col = coh_ref_ptr(args[3]);
-  const int32_t o[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
-  const int32_t n[3] = {args[7].v.i32, args[8].v.i32, args[9].v.i32};
-  const int d = args[10].v.i32, q = args[11].v.i32, cls = args[12].v.i32;
-  const int use3d = args[13].v.i32, K2 = args[14].v.i32, K3 = args[15].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[16]);
-  const int16_t *basis = coh_ref_ptr(args[17]);
-  const uint8_t *codes = coh_ref_ptr(args[18]);
-  const uint32_t *cand2 = coh_ref_ptr(args[19]);
-  const uint32_t *cand3 = coh_ref_ptr(args[20]);
+  const size_t cpad = (size_t)args[4].v.i32, cplane = (size_t)args[5].v.i32;
+  const int32_t o[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
+  const int32_t n[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
+  const int d = args[12].v.i32, q = args[13].v.i32, cls = args[14].v.i32;
+  const int use3d = args[15].v.i32, K2 = args[16].v.i32, K3 = args[17].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[18]);
+  const int16_t *basis = coh_ref_ptr(args[19]);
+  const uint8_t *codes = coh_ref_ptr(args[20]);
+  const uint32_t *cand2 = coh_ref_ptr(args[21]);
+  const uint32_t *cand3 = coh_ref_ptr(args[22]);
   const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
   const int slots = SOLID_N * SOLID_N * C;
   lvl l[3];
@@ -196,7 +197,7 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
                                 "reads (%d,%d,%d), outside the stage's input mask",
                                 v[0], v[1], v[2], d, q, o[0] + r[0], o[1] + r[1], o[2] + r[2]);
               for (int c = 0; c < C; c++)
-                vals[slot * C + c] = col[j * (size_t)C + (size_t)c];
+                vals[slot * C + c] = col[cpad + (size_t)c * cplane + j];
             }
           for (int k = 0; k < D2; k++) {
             int32_t s = 0;
@@ -268,11 +269,13 @@ coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
   const int32_t o[3] = {args[1].v.i32, args[2].v.i32, args[3].v.i32};
   const int32_t n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
   uint16_t *out = coh_ref_ptr(args[7]);
-  const int32_t co[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
-  const int32_t cn[3] = {args[11].v.i32, args[12].v.i32, args[13].v.i32};
-  const int d = args[14].v.i32, nch = args[15].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[16]);
-  const uint8_t *pix = coh_ref_ptr(args[17]);
+  const size_t out_offset = (size_t)args[8].v.i32, channel_stride = (size_t)args[9].v.i32,
+               voxel_stride = (size_t)args[10].v.i32;
+  const int32_t co[3] = {args[11].v.i32, args[12].v.i32, args[13].v.i32};
+  const int32_t cn[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
+  const int d = args[17].v.i32, nch = args[18].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[19]);
+  const uint8_t *pix = coh_ref_ptr(args[20]);
   const int C = tbl[0];
   const lvl l0 = level_of(tbl, d, 0), l1 = level_of(tbl, d, 1), l2 = level_of(tbl, d, 2);
   size_t i = 0;
@@ -286,7 +289,7 @@ coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
             state +
             3 * ((size_t)r[0] + (size_t)n[0] * ((size_t)r[1] + (size_t)n[1] * (size_t)r[2]));
         for (int c = 0; c < nch; c++)
-          out[i * (size_t)nch + (size_t)c] =
+          out[out_offset + i * voxel_stride + (size_t)c * channel_stride] =
               (uint16_t)(pix[l0.pix + (size_t)t[0] * (size_t)C + (size_t)c] +
                          pix[l1.pix + (size_t)t[1] * (size_t)C + (size_t)c] +
                          pix[l2.pix + (size_t)t[2] * (size_t)C + (size_t)c]);

@@ -104,6 +104,10 @@ COH_API coh_status coh_buffer_read(coh_ctx *ctx, const coh_buffer *buffer, size_
  * the engine's previous command; not blocking on OpenCL. */
 COH_API coh_status coh_buffer_copy(coh_ctx *ctx, const coh_buffer *src, size_t src_offset,
                                    coh_buffer *dst, size_t dst_offset, size_t bytes);
+/* Zeroes bytes [offset, offset + bytes) of a buffer, enqueued after the engine's previous
+ * command; not blocking on OpenCL. */
+COH_API coh_status coh_buffer_fill_zero(coh_ctx *ctx, coh_buffer *buffer, size_t offset,
+                                        size_t bytes);
 
 #ifdef __cplusplus
 }
