@@ -160,11 +160,19 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
  * their results are dropped. */
 #define VL 16
 #define LANE_IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
-#define GATHER16(p, ix)                                                                            \
-  ((uint16)((uint)(p)[(ix).s0], (uint)(p)[(ix).s1], (uint)(p)[(ix).s2], (uint)(p)[(ix).s3],        \
-            (uint)(p)[(ix).s4], (uint)(p)[(ix).s5], (uint)(p)[(ix).s6], (uint)(p)[(ix).s7],        \
-            (uint)(p)[(ix).s8], (uint)(p)[(ix).s9], (uint)(p)[(ix).sa], (uint)(p)[(ix).sb],        \
-            (uint)(p)[(ix).sc], (uint)(p)[(ix).sd], (uint)(p)[(ix).se], (uint)(p)[(ix).sf]))
+/* 16 loads at signed 32-bit indices (which AVX-512 gathers take as they are; unsigned ones
+ * would be widened to 64 bits first, two gathers of 8). */
+inline uint16 gather_u32(__global const uint *p, uint16 index) {
+  const int16 ix = as_int16(index);
+  return (uint16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5], p[ix.s6], p[ix.s7],
+                  p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb], p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]);
+}
+inline uint16 gather_u8(__global const uchar *p, uint16 index) {
+  const int16 ix = as_int16(index);
+  return convert_uint16((uchar16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5],
+                                  p[ix.s6], p[ix.s7], p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb],
+                                  p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]));
+}
 
 /* move_px for 16 pixel indices (the same arithmetic lane by lane). */
 inline uint16 move_px16(__global const int *tbl, int t, uint16 idx, int du, int dv) {
@@ -185,7 +193,7 @@ inline int16 code_distance16(__global const uchar *codes, uint16 cand, const int
                              const int D2) {
   int16 s = 0;
   if (D2 == 4) {
-    const uint16 c = GATHER16((__global const uint *)codes, cand);
+    const uint16 c = gather_u32((__global const uint *)codes, cand);
 #pragma unroll
     for (int k = 0; k < 4; k++) {
       const int16 e = as_int16((c >> (uint)(8 * k)) & 255u) - vc[k];
@@ -194,7 +202,7 @@ inline int16 code_distance16(__global const uchar *codes, uint16 cand, const int
   } else {
     const uint16 base = cand * (uint)D2;
     for (int k = 0; k < D2; k++) {
-      const int16 e = as_int16(GATHER16(codes, base + (uint)k)) - vc[k];
+      const int16 e = as_int16(gather_u8(codes, base + (uint)k)) - vc[k];
       s += e * e;
     }
   }
@@ -286,10 +294,10 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
       for (int dv = -1; dv <= 1; dv++)
         for (int du = -1; du <= 1; du++) {
           const int16 j = clamp(LANE_IOTA + (i0 + du * su[e] + dv * sv[e]), 0, n - 1);
-          const uint16 p = move_px16(tbl, te, GATHER16(in_e, 3 * j), -du, -dv);
+          const uint16 p = move_px16(tbl, te, gather_u32(in_e, as_uint16(3 * j)), -du, -dv);
           const uint16 row = c2off + p * (uint)k2max;
           for (int k = 0; k < K2; k++) {
-            const uint16 c = GATHER16(cand2, row + (uint)k);
+            const uint16 c = gather_u32(cand2, row + (uint)k);
             const int16 dist = code_distance16(ce, c, vcode[e], D2);
             const int16 better = dist < best;
             best = select(best, dist, better);
@@ -317,8 +325,8 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
         /* the term of the list's own exemplar is the same for all its candidates */
         const int16 own = code_distance16(c_e, best2[e], vcode[e], D2);
         for (int k = 0; k < K3; k++) {
-          const uint16 s = GATHER16(cand3, base + (uint)(2 * k));
-          const uint16 t = GATHER16(cand3, base + (uint)(2 * k + 1));
+          const uint16 s = gather_u32(cand3, base + (uint)(2 * k));
+          const uint16 t = gather_u32(cand3, base + (uint)(2 * k + 1));
           const int16 dist = own + code_distance16(c_e1, s, vcode[e1], D2) +
                              code_distance16(c_e2, t, vcode[e2], D2);
           const uint16 better = as_uint16(dist < best);
@@ -340,8 +348,12 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
   vstore16(r2, 0, res[2]);
   for (int l = 0; l < VL && i0 + l < n; l++) {
     const size_t i = (size_t)(i0 + l);
-    for (int c = 0; c < 3; c++)
-      out[3 * i + (size_t)c] = take[l] ? res[c][l] : in[3 * i + (size_t)c];
+    if (take[l])
+      for (int c = 0; c < 3; c++)
+        out[3 * i + (size_t)c] = res[c][l];
+    else if (need[i] >= q + 1) /* read later, not of this sub-pass's class */
+      for (int c = 0; c < 3; c++)
+        out[3 * i + (size_t)c] = in[3 * i + (size_t)c];
   }
 }
 
@@ -350,21 +362,23 @@ __kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 1
 __kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 3, 4); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
- * the three exemplar values at each voxel's triple. Used for the outputs (level 0, colour
- * channels) and before every correction stage (all channels, the whole box). */
-__kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz, int nx, int ny,
-                              int nz, __global ushort *out, int out_offset, int out_channel_stride,
-                              int out_voxel_stride, int cox, int coy, int coz, int cnx, int cny,
-                              int cnz, int d, int nch, __global const int *tbl,
-                              __global const uchar *pix) {
+ * the three exemplar values at each voxel's triple, for the voxels with need >= need_min. Used
+ * for the outputs (level 0, colour channels) and before every correction stage (all channels,
+ * the voxels the stage reads). */
+__kernel void coh_solid_color(__global const uint *state, __global const uchar *need, int need_min,
+                              int ox, int oy, int oz, int nx, int ny, int nz, __global ushort *out,
+                              int out_offset, int out_channel_stride, int out_voxel_stride, int cox,
+                              int coy, int coz, int cnx, int cny, int cnz, int d, int nch,
+                              __global const int *tbl, __global const uchar *pix) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)cnx * (size_t)cny * (size_t)cnz) return;
   const int x = (int)(i % (size_t)cnx), y = (int)((i / (size_t)cnx) % (size_t)cny),
             z = (int)(i / ((size_t)cnx * (size_t)cny));
   const int rx = clamp(cox + x - ox, 0, nx - 1), ry = clamp(coy + y - oy, 0, ny - 1),
             rz = clamp(coz + z - oz, 0, nz - 1);
-  __global const uint *t =
-      state + 3 * ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz));
+  const size_t j = (size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz);
+  if (need[j] < need_min) return;
+  __global const uint *t = state + 3 * j;
   const int C = tbl[0];
   const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
             p2 = tbl[tbl_at(d, 2) + T_PIX];

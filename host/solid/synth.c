@@ -34,15 +34,12 @@ static coh_status lap(coh_solid_plan *plan, coh_solid_stats *stats, double *t, d
   return st;
 }
 
-/* The colour-sum buffer of a level box in the correction's planar layout, its pads zeroed (only
- * lanes the kernel drops read them, but they should not read whatever was there). */
-static coh_status create_col(coh_solid_plan *plan, const solid_box *b, coh_buffer **col) {
-  const size_t pad = solid_col_pad(b), plane = count_of(b) + pad;
-  coh_status st = coh_buffer_create(plan->ctx, solid_col_bytes(b, plan->cands->channels), col);
-  for (int c = 0; st == COH_SUCCESS && c <= plan->cands->channels; c++)
-    st = coh_buffer_fill_zero(plan->ctx, *col, (size_t)c * plane * sizeof(uint16_t),
-                              pad * sizeof(uint16_t));
-  if (st != COH_SUCCESS) coh_buffer_destroy(col);
+/* A buffer zeroed on the device (values a kernel leaves alone, or reads only for lanes it drops,
+ * should not be whatever memory held). */
+static coh_status create_zeroed(coh_ctx *ctx, size_t bytes, coh_buffer **b) {
+  coh_status st = coh_buffer_create(ctx, bytes, b);
+  if (st == COH_SUCCESS) st = coh_buffer_fill_zero(ctx, *b, 0, bytes);
+  if (st != COH_SUCCESS) coh_buffer_destroy(b);
   return st;
 }
 
@@ -64,9 +61,9 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
     COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch->level[d].need));
     COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &a));
-    COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &b));
+    COH_TRY(st, create_zeroed(plan->ctx, n * 12, &b)); /* not all its voxels are written */
     const size_t ncol = solid_col_bytes(lb, plan->cands->channels);
-    if (Q > 0) COH_TRY(st, create_col(plan, lb, &col));
+    if (Q > 0) COH_TRY(st, create_zeroed(plan->ctx, ncol, &col));
     take(acc, n * 25 + (Q > 0 ? ncol : 0));
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
@@ -84,7 +81,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     }
     double tl = *t;
     for (int q = 1; q <= Q; q++) {
-      COH_TRY(st, solid_enqueue_color(plan, a, lb, col, lb, d, plan->cands->channels, 1));
+      COH_TRY(st, solid_enqueue_color(plan, a, need, q, lb, col, lb, d, plan->cands->channels, 1));
       COH_TRY(st, solid_enqueue_correct(plan, a, b, need, col, lb, d, q,
                                         solid_stage_class(q, p->rule)));
       coh_buffer *tmp = a;
@@ -170,7 +167,7 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
     const size_t nc = count_of(want) * (size_t)CC * sizeof(uint16_t);
     COH_TRY(st, coh_buffer_create(plan->ctx, nc, &out));
     take(&acc, nc);
-    COH_TRY(st, solid_enqueue_color(plan, prev, fb, out, want, 0, CC, 0));
+    COH_TRY(st, solid_enqueue_color(plan, prev, prev_need, 0, fb, out, want, 0, CC, 0));
     double dummy = 0.0;
     COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_color : &dummy));
     COH_TRY(st, coh_buffer_read(plan->ctx, out, 0, nc, sums));

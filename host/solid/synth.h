@@ -153,14 +153,19 @@ static inline size_t solid_col_bytes(const solid_box *b, int channels) {
   const size_t n = (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
   return (solid_col_pad(b) + (size_t)channels * (n + solid_col_pad(b))) * sizeof(uint16_t);
 }
-/* One correction stage: `col` holds the colour sums of `in` (solid_enqueue_color, planar). */
+/* One correction stage q: `col` holds the colour sums of `in` (solid_enqueue_color, planar) at
+ * the voxels the stage reads (need >= q). Writes the voxels read later (need >= q + 1): the
+ * corrected ones, and copies of the others (sub-passes of another class); the voxels not read
+ * again are left as they are. */
 coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
                                  coh_buffer *need, coh_buffer *col, const solid_box *box, int d,
                                  int q, int cls);
-/* Colour sums of the sub-box cbox of a state over box, at level d, first nch channels:
- * interleaved (voxel-major), or planar in the correction's layout (its pads left untouched). */
-coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *box,
-                               coh_buffer *out, const solid_box *cbox, int d, int nch, int planar);
+/* Colour sums of the sub-box cbox of a state over box (with its needs), at level d, first nch
+ * channels, of the voxels with need >= need_min (the others are left as they are): interleaved
+ * (voxel-major), or planar in the correction's layout (its pads left as they are). */
+coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
+                               int need_min, const solid_box *box, coh_buffer *out,
+                               const solid_box *cbox, int d, int nch, int planar);
 
 coh_status solid_init_ref(const coh_arg *args, const coh_range *range);
 coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range);

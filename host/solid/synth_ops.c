@@ -14,8 +14,8 @@ static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I, I,
                                            I, I, I, I, I, I, B, B, B, B, B};
-static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I,
-                                         I, I, I, I, I, I, I, I, B, B};
+static const coh_arg_kind color_sig[] = {B, B, I, I, I, I, I, I, I, B, I, I,
+                                         I, I, I, I, I, I, I, I, I, B, B};
 
 #define OP(var, nm, kern, sig, ref)                                                                \
   static const coh_op var = {.name = nm,                                                           \
@@ -136,22 +136,21 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
   return coh_op_enqueue(plan->ctx, op, args, &r, n * 25, 0, NULL, NULL);
 }
 
-coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *b,
-                               coh_buffer *out, const solid_box *cb, int d, int nch, int planar) {
+coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
+                               int need_min, const solid_box *b, coh_buffer *out,
+                               const solid_box *cb, int d, int nch, int planar) {
   /* interleaved: voxel i, channel c at i * nch + c; planar: the correction's layout */
   const int pad = planar ? (int)solid_col_pad(cb) : 0;
   const int channel_stride = planar ? (int)count_of(cb) + pad : 1, voxel_stride = planar ? 1 : nch;
-  const coh_arg args[] = {COH_ARG_BUF(state),        COH_ARG_INT(b->o[0]),
-                          COH_ARG_INT(b->o[1]),      COH_ARG_INT(b->o[2]),
-                          COH_ARG_INT(b->n[0]),      COH_ARG_INT(b->n[1]),
-                          COH_ARG_INT(b->n[2]),      COH_ARG_BUF(out),
-                          COH_ARG_INT(pad),          COH_ARG_INT(channel_stride),
-                          COH_ARG_INT(voxel_stride), COH_ARG_INT(cb->o[0]),
-                          COH_ARG_INT(cb->o[1]),     COH_ARG_INT(cb->o[2]),
-                          COH_ARG_INT(cb->n[0]),     COH_ARG_INT(cb->n[1]),
-                          COH_ARG_INT(cb->n[2]),     COH_ARG_INT(d),
-                          COH_ARG_INT(nch),          COH_ARG_BUF(plan->tbl),
-                          COH_ARG_BUF(plan->pix)};
+  const coh_arg args[] = {
+      COH_ARG_BUF(state),        COH_ARG_BUF(need),     COH_ARG_INT(need_min),
+      COH_ARG_INT(b->o[0]),      COH_ARG_INT(b->o[1]),  COH_ARG_INT(b->o[2]),
+      COH_ARG_INT(b->n[0]),      COH_ARG_INT(b->n[1]),  COH_ARG_INT(b->n[2]),
+      COH_ARG_BUF(out),          COH_ARG_INT(pad),      COH_ARG_INT(channel_stride),
+      COH_ARG_INT(voxel_stride), COH_ARG_INT(cb->o[0]), COH_ARG_INT(cb->o[1]),
+      COH_ARG_INT(cb->o[2]),     COH_ARG_INT(cb->n[0]), COH_ARG_INT(cb->n[1]),
+      COH_ARG_INT(cb->n[2]),     COH_ARG_INT(d),        COH_ARG_INT(nch),
+      COH_ARG_BUF(plan->tbl),    COH_ARG_BUF(plan->pix)};
   const size_t n = count_of(cb);
   const coh_range r = range_of(n);
   return coh_op_enqueue(plan->ctx, &color_op, args, &r, n * (12 + 5 * (size_t)nch), 0, NULL, NULL);

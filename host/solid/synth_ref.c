@@ -170,7 +170,8 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
     for (int32_t y = 0; y < n[1]; y++)
       for (int32_t x = 0; x < n[0]; x++, i++) {
         const int32_t v[3] = {o[0] + x, o[1] + y, o[2] + z};
-        if (need[i] < q + 1 || (cls >= 0 && voxel_class(v[0], v[1], v[2]) != cls)) {
+        if (need[i] < q + 1) continue; /* not read after this stage: left as it is */
+        if (cls >= 0 && voxel_class(v[0], v[1], v[2]) != cls) {
           memcpy(out + 3 * i, in + 3 * i, 3 * sizeof(uint32_t));
           continue;
         }
@@ -266,16 +267,18 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
 coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
   const uint32_t *state = coh_ref_ptr(args[0]);
-  const int32_t o[3] = {args[1].v.i32, args[2].v.i32, args[3].v.i32};
-  const int32_t n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
-  uint16_t *out = coh_ref_ptr(args[7]);
-  const size_t out_offset = (size_t)args[8].v.i32, channel_stride = (size_t)args[9].v.i32,
-               voxel_stride = (size_t)args[10].v.i32;
-  const int32_t co[3] = {args[11].v.i32, args[12].v.i32, args[13].v.i32};
-  const int32_t cn[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
-  const int d = args[17].v.i32, nch = args[18].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[19]);
-  const uint8_t *pix = coh_ref_ptr(args[20]);
+  const uint8_t *need = coh_ref_ptr(args[1]);
+  const int need_min = args[2].v.i32;
+  const int32_t o[3] = {args[3].v.i32, args[4].v.i32, args[5].v.i32};
+  const int32_t n[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
+  uint16_t *out = coh_ref_ptr(args[9]);
+  const size_t out_offset = (size_t)args[10].v.i32, channel_stride = (size_t)args[11].v.i32,
+               voxel_stride = (size_t)args[12].v.i32;
+  const int32_t co[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
+  const int32_t cn[3] = {args[16].v.i32, args[17].v.i32, args[18].v.i32};
+  const int d = args[19].v.i32, nch = args[20].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[21]);
+  const uint8_t *pix = coh_ref_ptr(args[22]);
   const int C = tbl[0];
   const lvl l0 = level_of(tbl, d, 0), l1 = level_of(tbl, d, 1), l2 = level_of(tbl, d, 2);
   size_t i = 0;
@@ -285,9 +288,9 @@ coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
         const int32_t r[3] = {co[0] + x - o[0], co[1] + y - o[1], co[2] + z - o[2]};
         if (r[0] < 0 || r[0] >= n[0] || r[1] < 0 || r[1] >= n[1] || r[2] < 0 || r[2] >= n[2])
           return coh_fail(COH_ERROR_INTERNAL, "solid.color reference: box outside the state");
-        const uint32_t *t =
-            state +
-            3 * ((size_t)r[0] + (size_t)n[0] * ((size_t)r[1] + (size_t)n[1] * (size_t)r[2]));
+        const size_t j = (size_t)r[0] + (size_t)n[0] * ((size_t)r[1] + (size_t)n[1] * (size_t)r[2]);
+        if (need[j] < need_min) continue;
+        const uint32_t *t = state + 3 * j;
         for (int c = 0; c < nch; c++)
           out[out_offset + i * voxel_stride + (size_t)c * channel_stride] =
               (uint16_t)(pix[l0.pix + (size_t)t[0] * (size_t)C + (size_t)c] +
