@@ -221,26 +221,30 @@ inline int16 quantize16(int16 proj, int qlo, int qstep, float inv) {
 
 #define CORRECT_ARGS                                                                               \
   __global const uint *in, __global uint *out, __global const uchar *need,                         \
-      __global const ushort *col, int cpad, int cplane, int ox, int oy, int oz, int nx, int ny,    \
-      int nz, int d, int q, int cls, int use3d, int K2, int K3, __global const int *tbl,           \
-      __global const short *basis, __global const uchar *codes, __global const uint *cand2,        \
-      __global const uint *cand3
+      __global const uint *groups, int group_offset, int group_count, __global const ushort *col,  \
+      int cpad, int cplane, int ox, int oy, int oz, int nx, int ny, int nz, int d, int q, int cls, \
+      int use3d, int K2, int K3, __global const int *tbl, __global const short *basis,             \
+      __global const uchar *codes, __global const uint *cand2, __global const uint *cand3
 #define CORRECT_PASS                                                                               \
-  in, out, need, col, cpad, cplane, ox, oy, oz, nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis,  \
-      codes, cand2, cand3
+  in, out, need, groups, group_offset, group_count, col, cpad, cplane, ox, oy, oz, nx, ny, nz, d,  \
+      q, cls, use3d, K2, K3, tbl, basis, codes, cand2, cand3
 
-/* One correction stage for voxels i0 .. i0 + 15. C (channels) and D2 (PCA dimensions) are
- * arguments so that the kernels below can fix them at compile time; the generic kernel reads
- * them from the table. `col` holds channel c of box voxel j at cpad + c * cplane + j, with
- * cpad values before and between the planes, so every neighbour a lane reads is in the buffer. */
+/* One correction stage for one group of up to 16 consecutive voxels (box index, x-fastest) that
+ * the stage computes (need >= q + 1), listed by the host as (start << 4) | (count - 1): runs of
+ * such voxels cut every 16 from their first voxel, so that lanes are busy even where the set is
+ * a thin slanted slab. C (channels) and D2 (PCA dimensions) are arguments so that the kernels
+ * below can fix them at compile time; the generic kernel reads them from the table. `col` holds
+ * channel c of box voxel j at cpad + c * cplane + j, with cpad values before and between the
+ * planes, so every neighbour a lane reads is in the buffer. */
 __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C, const int D2) {
   const int n = nx * ny * nz;
-  const int i0 = (int)get_global_id(0) * VL;
-  if (i0 >= n) return;
+  if ((int)get_global_id(0) >= group_count) return;
+  const uint group = groups[group_offset + (int)get_global_id(0)];
+  const int i0 = (int)(group >> 4), count = (int)(group & 15u) + 1;
   int take[VL], any = 0;
   for (int l = 0; l < VL; l++) {
     const int i = i0 + l;
-    int t = i < n && need[i] >= q + 1;
+    int t = l < count;
     if (t && cls >= 0) {
       const int x = i % nx, y = (i / nx) % ny, z = i / (nx * ny);
       t = (((ox + x) & 1) | ((oy + y) & 1) << 1 | ((oz + z) & 1) << 2) == cls;
@@ -346,12 +350,12 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
   vstore16(r0, 0, res[0]);
   vstore16(r1, 0, res[1]);
   vstore16(r2, 0, res[2]);
-  for (int l = 0; l < VL && i0 + l < n; l++) {
+  for (int l = 0; l < count; l++) {
     const size_t i = (size_t)(i0 + l);
     if (take[l])
       for (int c = 0; c < 3; c++)
         out[3 * i + (size_t)c] = res[c][l];
-    else if (need[i] >= q + 1) /* read later, not of this sub-pass's class */
+    else /* read later, not of this sub-pass's class */
       for (int c = 0; c < 3; c++)
         out[3 * i + (size_t)c] = in[3 * i + (size_t)c];
   }

@@ -43,6 +43,59 @@ static coh_status create_zeroed(coh_ctx *ctx, size_t bytes, coh_buffer **b) {
   return st;
 }
 
+coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
+                               solid_groups *out) {
+  memset(out, 0, sizeof *out);
+  const size_t n = count_of(&level->box);
+  const uint8_t *need = level->need;
+  if (stages > SOLID_MAX_STAGES)
+    return coh_fail(COH_ERROR_INTERNAL, "solid: %d stages (at most %d)", stages, SOLID_MAX_STAGES);
+  if (n >= SOLID_MAX_GROUP_START)
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "solid: a level box of %zu voxels (at most 2^27; use a smaller --tile)", n);
+  size_t total = 0;
+  for (int q = 1; q <= stages; q++) { /* count, then fill */
+    for (size_t i = 0; i < n;) {
+      if (need[i] < q + 1) {
+        i++;
+        continue;
+      }
+      const size_t start = i;
+      while (i < n && i - start < SOLID_LANES && need[i] >= q + 1)
+        i++;
+      total++;
+    }
+  }
+  uint32_t *list = coh_malloc((total ? total : 1) * sizeof(uint32_t), "voxel groups");
+  if (!list) return COH_ERROR_OUT_OF_MEMORY;
+  size_t g = 0;
+  for (int q = 1; q <= stages; q++) {
+    out->offset[q - 1] = g;
+    for (size_t i = 0; i < n;) {
+      if (need[i] < q + 1) {
+        i++;
+        continue;
+      }
+      const size_t start = i;
+      while (i < n && i - start < SOLID_LANES && need[i] >= q + 1)
+        i++;
+      list[g++] = (uint32_t)(start << 4 | (i - start - 1));
+    }
+    out->count[q - 1] = g - out->offset[q - 1];
+  }
+  coh_status st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
+  if (st == COH_SUCCESS) st = coh_buffer_write(ctx, out->buffer, 0, total * sizeof(uint32_t), list);
+  free(list);
+  if (st != COH_SUCCESS) solid_groups_free(out);
+  return st;
+}
+
+void solid_groups_free(solid_groups *g) {
+  if (!g) return;
+  coh_buffer_destroy(&g->buffer);
+  memset(g, 0, sizeof *g);
+}
+
 /* Runs levels d_hi down to d_lo of a schedule. At d_hi = L - 1 the level is initialised (tiling +
  * jitter), else upsampled from *prev (state over *prev_box with needs *prev_need), which is
  * destroyed after use when own_parent. On return *prev, *prev_need, *prev_box hold level d_lo. */
@@ -51,6 +104,8 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
                              int own_parent, accounting *acc, coh_solid_stats *stats, double *t) {
   coh_status st = COH_SUCCESS;
   coh_buffer *a = NULL, *b = NULL, *need = NULL, *col = NULL;
+  solid_groups groups;
+  memset(&groups, 0, sizeof groups);
   double dummy = 0.0;
   const int L = plan->levels;
   const coh_solid_params *p = &plan->params;
@@ -64,6 +119,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     COH_TRY(st, create_zeroed(plan->ctx, n * 12, &b)); /* not all its voxels are written */
     const size_t ncol = solid_col_bytes(lb, plan->cands->channels);
     if (Q > 0) COH_TRY(st, create_zeroed(plan->ctx, ncol, &col));
+    if (Q > 0) COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
     take(acc, n * 25 + (Q > 0 ? ncol : 0));
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
@@ -82,7 +138,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     double tl = *t;
     for (int q = 1; q <= Q; q++) {
       COH_TRY(st, solid_enqueue_color(plan, a, need, q, lb, col, lb, d, plan->cands->channels, 1));
-      COH_TRY(st, solid_enqueue_correct(plan, a, b, need, col, lb, d, q,
+      COH_TRY(st, solid_enqueue_correct(plan, a, b, need, &groups, col, lb, d, q,
                                         solid_stage_class(q, p->rule)));
       coh_buffer *tmp = a;
       a = b;
@@ -97,6 +153,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     }
     coh_buffer_destroy(&b);
     coh_buffer_destroy(&col);
+    solid_groups_free(&groups);
     acc->live -= n * 12 + (Q > 0 ? ncol : 0);
     *prev = a;
     a = NULL;
@@ -105,6 +162,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     *prev_box = *lb;
   }
 cleanup:
+  solid_groups_free(&groups);
   coh_buffer_destroy(&col);
   coh_buffer_destroy(&a);
   coh_buffer_destroy(&b);

@@ -153,13 +153,25 @@ static inline size_t solid_col_bytes(const solid_box *b, int channels) {
   const size_t n = (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
   return (solid_col_pad(b) + (size_t)channels * (n + solid_col_pad(b))) * sizeof(uint16_t);
 }
+/* The work of the correction stages of one level box: per stage q (1-based), groups of up to
+ * 16 consecutive voxels (box index) with need >= q + 1, (start << 4) | (count - 1), runs cut
+ * every 16 voxels from their first; stage q's groups at offset[q - 1] of the buffer. */
+#define SOLID_MAX_STAGES (8 * COH_SOLID_MAX_PASSES)
+#define SOLID_MAX_GROUP_START ((size_t)1 << 27)
+typedef struct solid_groups {
+  coh_buffer *buffer;
+  size_t offset[SOLID_MAX_STAGES], count[SOLID_MAX_STAGES];
+} solid_groups;
+coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
+                               solid_groups *out);
+void solid_groups_free(solid_groups *g);
 /* One correction stage q: `col` holds the colour sums of `in` (solid_enqueue_color, planar) at
  * the voxels the stage reads (need >= q). Writes the voxels read later (need >= q + 1): the
  * corrected ones, and copies of the others (sub-passes of another class); the voxels not read
  * again are left as they are. */
 coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
-                                 coh_buffer *need, coh_buffer *col, const solid_box *box, int d,
-                                 int q, int cls);
+                                 coh_buffer *need, const solid_groups *groups, coh_buffer *col,
+                                 const solid_box *box, int d, int q, int cls);
 /* Colour sums of the sub-box cbox of a state over box (with its needs), at level d, first nch
  * channels, of the voxels with need >= need_min (the others are left as they are): interleaved
  * (voxel-major), or planar in the correction's layout (its pads left as they are). */

@@ -12,8 +12,8 @@
 
 static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
-static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, I, I, I, I, I,
-                                           I, I, I, I, I, I, B, B, B, B, B};
+static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, B, I, I, I, I, I, I,
+                                           I, I, I, I, I, I, I, I, B, B, B, B, B};
 static const coh_arg_kind color_sig[] = {B, B, I, I, I, I, I, I, I, B, I, I,
                                          I, I, I, I, I, I, I, I, I, B, B};
 
@@ -105,29 +105,46 @@ static int ks(const coh_solid_plan *plan, int d, int *k3) {
 }
 
 coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
-                                 coh_buffer *need, coh_buffer *col, const solid_box *b, int d,
-                                 int q, int cls) {
+                                 coh_buffer *need, const solid_groups *groups, coh_buffer *col,
+                                 const solid_box *b, int d, int q, int cls) {
   int k3, k2 = ks(plan, d, &k3);
   const size_t n = count_of(b);
-  if (solid_col_bytes(b, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3)
+  const int stage_groups = (int)groups->count[q - 1];
+  if (stage_groups == 0) return COH_SUCCESS;
+  if (solid_col_bytes(b, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3 ||
+      n >= SOLID_MAX_GROUP_START)
     return coh_fail(COH_ERROR_UNSUPPORTED,
                     "solid: a level box of %zu voxels exceeds the correction kernel's 32-bit "
                     "indices (use a smaller --tile)",
                     n);
   const int pad = (int)solid_col_pad(b);
-  const coh_arg args[] = {COH_ARG_BUF(in),          COH_ARG_BUF(out),
-                          COH_ARG_BUF(need),        COH_ARG_BUF(col),
-                          COH_ARG_INT(pad),         COH_ARG_INT((int)n + pad),
-                          COH_ARG_INT(b->o[0]),     COH_ARG_INT(b->o[1]),
-                          COH_ARG_INT(b->o[2]),     COH_ARG_INT(b->n[0]),
-                          COH_ARG_INT(b->n[1]),     COH_ARG_INT(b->n[2]),
-                          COH_ARG_INT(d),           COH_ARG_INT(q),
-                          COH_ARG_INT(cls),         COH_ARG_INT(plan->params.use_3d),
-                          COH_ARG_INT(k2),          COH_ARG_INT(k3),
-                          COH_ARG_BUF(plan->tbl),   COH_ARG_BUF(plan->basis),
-                          COH_ARG_BUF(plan->codes), COH_ARG_BUF(plan->cand2),
+  const coh_arg args[] = {COH_ARG_BUF(in),
+                          COH_ARG_BUF(out),
+                          COH_ARG_BUF(need),
+                          COH_ARG_BUF(groups->buffer),
+                          COH_ARG_INT((int)groups->offset[q - 1]),
+                          COH_ARG_INT(stage_groups),
+                          COH_ARG_BUF(col),
+                          COH_ARG_INT(pad),
+                          COH_ARG_INT((int)n + pad),
+                          COH_ARG_INT(b->o[0]),
+                          COH_ARG_INT(b->o[1]),
+                          COH_ARG_INT(b->o[2]),
+                          COH_ARG_INT(b->n[0]),
+                          COH_ARG_INT(b->n[1]),
+                          COH_ARG_INT(b->n[2]),
+                          COH_ARG_INT(d),
+                          COH_ARG_INT(q),
+                          COH_ARG_INT(cls),
+                          COH_ARG_INT(plan->params.use_3d),
+                          COH_ARG_INT(k2),
+                          COH_ARG_INT(k3),
+                          COH_ARG_BUF(plan->tbl),
+                          COH_ARG_BUF(plan->basis),
+                          COH_ARG_BUF(plan->codes),
+                          COH_ARG_BUF(plan->cand2),
                           COH_ARG_BUF(plan->cand3)};
-  const coh_range r = range_of((n + SOLID_LANES - 1) / SOLID_LANES);
+  const coh_range r = range_of((size_t)stage_groups);
   const coh_solid_cands *c = plan->cands;
   const coh_op *op = c->d2 != 4         ? &correct_op
                      : c->channels == 1 ? &correct_c1d4_op

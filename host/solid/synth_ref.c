@@ -149,17 +149,19 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
   const uint32_t *in = coh_ref_ptr(args[0]);
   uint32_t *out = coh_ref_ptr(args[1]);
   const uint8_t *need = coh_ref_ptr(args[2]);
-  const uint16_t *col = coh_ref_ptr(args[3]);
-  const size_t cpad = (size_t)args[4].v.i32, cplane = (size_t)args[5].v.i32;
-  const int32_t o[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
-  const int32_t n[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
-  const int d = args[12].v.i32, q = args[13].v.i32, cls = args[14].v.i32;
-  const int use3d = args[15].v.i32, K2 = args[16].v.i32, K3 = args[17].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[18]);
-  const int16_t *basis = coh_ref_ptr(args[19]);
-  const uint8_t *codes = coh_ref_ptr(args[20]);
-  const uint32_t *cand2 = coh_ref_ptr(args[21]);
-  const uint32_t *cand3 = coh_ref_ptr(args[22]);
+  /* args[3..5], the kernel's list of voxel groups, are not used: every voxel is visited, so a
+   * list that misses one shows as a difference from the device */
+  const uint16_t *col = coh_ref_ptr(args[6]);
+  const size_t cpad = (size_t)args[7].v.i32, cplane = (size_t)args[8].v.i32;
+  const int32_t o[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
+  const int32_t n[3] = {args[12].v.i32, args[13].v.i32, args[14].v.i32};
+  const int d = args[15].v.i32, q = args[16].v.i32, cls = args[17].v.i32;
+  const int use3d = args[18].v.i32, K2 = args[19].v.i32, K3 = args[20].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[21]);
+  const int16_t *basis = coh_ref_ptr(args[22]);
+  const uint8_t *codes = coh_ref_ptr(args[23]);
+  const uint32_t *cand2 = coh_ref_ptr(args[24]);
+  const uint32_t *cand3 = coh_ref_ptr(args[25]);
   const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
   const int slots = SOLID_N * SOLID_N * C;
   lvl l[3];
