@@ -56,64 +56,106 @@ inline uint move_px(__global const int *tbl, int t, uint idx, int du, int dv) {
   return (uint)u + (uint)w * (uint)v;
 }
 
-/* The jitter displacement of voxel v from the Gaussians of its lattice cells, hashed on the host
- * (host/solid/jitter.c: solid_jitter_cells): 5 ints per Gaussian, centre x, y, z in 1/16 voxel,
- * width class, direction. */
-inline void jitter_at(__global const int *t, __global const int *cells, int per_cell, int3 c0,
-                      int3 cn, int3 v, int *out) {
-  int sum[3] = {0, 0, 0};
-  const int px = v.x * 16, py = v.y * 16, pz = v.z * 16;
-  const int R = JIT_REACH, Rq = JIT_REACH * 16;
-  for (int cz = fdiv(v.z - R, JIT_CELL); cz <= fdiv(v.z + R, JIT_CELL); cz++)
-    for (int cy = fdiv(v.y - R, JIT_CELL); cy <= fdiv(v.y + R, JIT_CELL); cy++)
-      for (int cx = fdiv(v.x - R, JIT_CELL); cx <= fdiv(v.x + R, JIT_CELL); cx++) {
-        const size_t cell =
-            (size_t)(cx - c0.x) +
-            (size_t)cn.x * ((size_t)(cy - c0.y) + (size_t)cn.y * (size_t)(cz - c0.z));
-        __global const int *g = cells + cell * (size_t)per_cell * 5;
-        for (int i = 0; i < per_cell; i++, g += 5) {
-          const int dx = px - g[0], dy = py - g[1], dz = pz - g[2];
-          if (dx > Rq || dx < -Rq || dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
-          const int cls = g[3];
-          const int r2 = dx * dx + dy * dy + dz * dz;
-          if (r2 >= t[J_RC2 + cls]) continue;
-          int idx = (r2 * t[J_M + cls]) / 65536;
-          if (idx > JIT_EXP - 1) idx = JIT_EXP - 1;
-          const int w = (t[J_EXP + idx] * t[J_AQ + cls]) / 32768;
-          for (int a = 0; a < 3; a++)
-            sum[a] += (w * t[J_DIR + 3 * g[4] + a]) / 4096;
-        }
-      }
-  for (int a = 0; a < 3; a++)
-    out[a] = fdiv(sum[a] + 128, 256);
+/* ---- 16 voxels per work item ---------------------------------------------------------------
+ * The CPU devices (PoCL) do not vectorise a kernel with loops across work items, so the costly
+ * kernels give each work item 16 consecutive voxels as the 16 lanes of int16/uint16 vectors. A
+ * lane's arithmetic (and candidate order) is that of the reference, one voxel at a time, so every
+ * lane's result is the same; lanes whose voxel is not wanted compute on whatever their clamped or
+ * padded reads see, and their results are dropped. */
+#define VL 16
+#define LANE_IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+/* 16 loads at signed 32-bit indices (which AVX-512 gathers take as they are; unsigned ones
+ * would be widened to 64 bits first, two gathers of 8). */
+inline uint16 gather_u32(__global const uint *p, uint16 index) {
+  const int16 ix = as_int16(index);
+  return (uint16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5], p[ix.s6], p[ix.s7],
+                  p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb], p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]);
+}
+inline uint16 gather_u8(__global const uchar *p, uint16 index) {
+  const int16 ix = as_int16(index);
+  return convert_uint16((uchar16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5],
+                                  p[ix.s6], p[ix.s7], p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb],
+                                  p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]));
 }
 
-__kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
-                             int oz, int nx, int ny, int nz, int d, int gaussians,
-                             __global const int *jit, __global const int *tbl,
-                             __global const uint *cand3, __global const int *cells, int c0x,
-                             int c0y, int c0z, int cnx, int cny, int cnz) {
-  const size_t i = get_global_id(0);
-  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
-  __global uint *s = state + 3 * i;
-  if (!need[i]) {
-    s[0] = s[1] = s[2] = 0;
-    return;
-  }
-  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
-            z = (int)(i / ((size_t)nx * (size_t)ny));
-  const int3 v = (int3)(ox + x, oy + y, oz + z);
-  int j[3];
-  jitter_at(jit, cells, gaussians, (int3)(c0x, c0y, c0z), (int3)(cnx, cny, cnz), v, j);
+/* The start-level triple of voxel v displaced by the jitter j: the candidate slab of E_z (plane
+ * xy), 5 voxels thick, tiled. */
+inline void init_triple(__global const int *tbl, __global const uint *cand3, int d, int3 v,
+                        const int *j, __global uint *s) {
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
   const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];
   const uint p = (uint)pmod(ux * sz_, wz_) + (uint)wz_ * (uint)pmod(uy * sz_, hz_);
   const int wz = pmod(uz, 5) - 2;
   __global const uint *c = cand3 + tbl[tz + T_CAND3] + (size_t)p * (size_t)tbl[4] * 2;
-  s[0] = move_px(tbl, tx, c[0], 0, wz);
-  s[1] = move_px(tbl, ty, c[1], wz, 0);
+  s[0] = move_px(tbl, tx, c[0], 0, wz); /* E_x: v runs along z */
+  s[1] = move_px(tbl, ty, c[1], wz, 0); /* E_y: u runs along z */
   s[2] = p;
+}
+
+/* One work item per 16 x-consecutive voxels of a box row: the lanes share y and z, so the
+ * Gaussians of the cells that any of them reaches are visited once for all 16 (a voxel's own
+ * cells are a subset, and a Gaussian of another cell fails the voxel's reach test, so each lane
+ * sums exactly the terms of jitter_at, in another order: integer sums, the same bits). */
+__kernel void coh_solid_init(__global uint *state, __global const uchar *need, int ox, int oy,
+                             int oz, int nx, int ny, int nz, int d, int gaussians,
+                             __global const int *t, __global const int *tbl,
+                             __global const uint *cand3, __global const int *cells, int c0x,
+                             int c0y, int c0z, int cnx, int cny, int cnz) {
+  const int segments = (nx + VL - 1) / VL;
+  const int g = (int)get_global_id(0);
+  if (g >= segments * ny * nz) return;
+  const int x0 = (g % segments) * VL, y = (g / segments) % ny, z = g / (segments * ny);
+  const int lanes = min(VL, nx - x0);
+  const size_t row = (size_t)nx * ((size_t)y + (size_t)ny * (size_t)z) + (size_t)x0;
+  int needed = 0;
+  for (int l = 0; l < lanes; l++)
+    needed |= need[row + (size_t)l];
+  int jit[3][VL];
+  if (needed) {
+    const int vx0 = ox + x0, vy = oy + y, vz = oz + z;
+    const int R = JIT_REACH, Rq = JIT_REACH * 16;
+    const int16 px = (LANE_IOTA + vx0) * 16;
+    const int py = vy * 16, pz = vz * 16;
+    int16 sum0 = 0, sum1 = 0, sum2 = 0;
+    for (int cz = fdiv(vz - R, JIT_CELL); cz <= fdiv(vz + R, JIT_CELL); cz++)
+      for (int cy = fdiv(vy - R, JIT_CELL); cy <= fdiv(vy + R, JIT_CELL); cy++)
+        for (int cx = fdiv(vx0 - R, JIT_CELL); cx <= fdiv(vx0 + lanes - 1 + R, JIT_CELL); cx++) {
+          const size_t cell = (size_t)(cx - c0x) +
+                              (size_t)cnx * ((size_t)(cy - c0y) + (size_t)cny * (size_t)(cz - c0z));
+          __global const int *gs = cells + cell * (size_t)gaussians * 5;
+          for (int i = 0; i < gaussians; i++, gs += 5) {
+            const int dy = py - gs[1], dz = pz - gs[2];
+            if (dy > Rq || dy < -Rq || dz > Rq || dz < -Rq) continue;
+            const int16 dx = px - gs[0];
+            const int cls = gs[3];
+            const int16 r2 = dx * dx + (dy * dy + dz * dz);
+            const int16 in = dx <= Rq && dx >= -Rq && r2 < t[J_RC2 + cls];
+            if (!any(in)) continue;
+            /* r2 of the lanes out of reach set to 0: their product could overflow */
+            const int16 idx = min((select((int16)0, r2, in) * t[J_M + cls]) / 65536, JIT_EXP - 1);
+            const int16 e = as_int16(gather_u32((__global const uint *)t + J_EXP, as_uint16(idx)));
+            const int16 w = select((int16)0, (e * t[J_AQ + cls]) / 32768, in);
+            __global const int *dir = t + J_DIR + 3 * gs[4];
+            sum0 += (w * dir[0]) / 4096;
+            sum1 += (w * dir[1]) / 4096;
+            sum2 += (w * dir[2]) / 4096;
+          }
+        }
+    vstore16(sum0, 0, jit[0]);
+    vstore16(sum1, 0, jit[1]);
+    vstore16(sum2, 0, jit[2]);
+  }
+  for (int l = 0; l < lanes; l++) {
+    __global uint *s = state + 3 * (row + (size_t)l);
+    if (!need[row + (size_t)l]) {
+      s[0] = s[1] = s[2] = 0;
+      continue;
+    }
+    const int j[3] = {fdiv(jit[0][l] + 128, 256), fdiv(jit[1][l] + 128, 256),
+                      fdiv(jit[2][l] + 128, 256)};
+    init_triple(tbl, cand3, d, (int3)(ox + x0 + l, oy + y, oz + z), j, s);
+  }
 }
 
 __kernel void coh_solid_upsample(__global const uint *parent, __global const uchar *pneed, int pox,
@@ -150,29 +192,7 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
   }
 }
 
-/* ---- the correction, 16 voxels per work item -------------------------------------------
- * The CPU devices (PoCL) do not vectorise a kernel with loops across work items, so each work
- * item takes 16 consecutive voxels of the box (x-fastest, rows may wrap) as the 16 lanes of
- * int16/uint16 vectors: the projections load 16 neighbours' colour sums at once from planar
- * colour buffers, the candidate searches gather 16 indices. A lane's arithmetic and candidate
- * order are those of the reference (one voxel at a time), so every lane's result is the same.
- * Lanes whose voxel is not corrected compute on whatever their clamped or padded reads see and
- * their results are dropped. */
-#define VL 16
-#define LANE_IOTA ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
-/* 16 loads at signed 32-bit indices (which AVX-512 gathers take as they are; unsigned ones
- * would be widened to 64 bits first, two gathers of 8). */
-inline uint16 gather_u32(__global const uint *p, uint16 index) {
-  const int16 ix = as_int16(index);
-  return (uint16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5], p[ix.s6], p[ix.s7],
-                  p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb], p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]);
-}
-inline uint16 gather_u8(__global const uchar *p, uint16 index) {
-  const int16 ix = as_int16(index);
-  return convert_uint16((uchar16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5],
-                                  p[ix.s6], p[ix.s7], p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb],
-                                  p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]));
-}
+/* ---- the correction --------------------------------------------------------------------- */
 
 /* move_px for 16 pixel indices (the same arithmetic lane by lane). */
 inline uint16 move_px16(__global const int *tbl, int t, uint16 idx, int du, int dv) {

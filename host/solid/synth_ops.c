@@ -74,7 +74,9 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
         COH_ARG_INT(c0[1]),       COH_ARG_INT(c0[2]),     COH_ARG_INT(cn[0]),
         COH_ARG_INT(cn[1]),       COH_ARG_INT(cn[2])};
     const size_t n = count_of(b);
-    const coh_range r = range_of(n);
+    /* one work item per 16 voxels of a row */
+    const size_t segments = ((size_t)b->n[0] + SOLID_LANES - 1) / SOLID_LANES;
+    const coh_range r = range_of(segments * (size_t)b->n[1] * (size_t)b->n[2]);
     st = coh_op_enqueue(plan->ctx, &init_op, args, &r, n * 13, 0, NULL, NULL);
   }
   coh_buffer_destroy(&cells); /* OpenCL keeps it until the kernel has run */
