@@ -158,37 +158,45 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
   }
 }
 
+/* Coordinate inheritance for the voxels of the groups listed for need >= 1 (the rest of the
+ * child box stays as it is: zeroed). One work item per group. */
 __kernel void coh_solid_upsample(__global const uint *parent, __global const uchar *pneed, int pox,
                                  int poy, int poz, int pnx, int pny, int pnz, __global uint *child,
-                                 __global const uchar *need, int ox, int oy, int oz, int nx, int ny,
-                                 int nz, int d, __global const int *tbl) {
-  const size_t i = get_global_id(0);
-  if (i >= (size_t)nx * (size_t)ny * (size_t)nz) return;
-  __global uint *s = child + 3 * i;
-  if (!need[i]) {
-    s[0] = s[1] = s[2] = 0;
-    return;
-  }
-  const int x = (int)(i % (size_t)nx), y = (int)((i / (size_t)nx) % (size_t)ny),
-            z = (int)(i / ((size_t)nx * (size_t)ny));
-  const int v[3] = {ox + x, oy + y, oz + z};
-  const int po[3] = {pox, poy, poz}, pn[3] = {pnx, pny, pnz};
-  int pr[3], off[3];
-  for (int a = 0; a < 3; a++) {
-    pr[a] = clamp(fdiv(v[a], 2) - po[a], 0, pn[a] - 1); /* in the box by construction */
-    off[a] = v[a] - 2 * fdiv(v[a], 2);
-  }
-  const size_t pi = (size_t)pr[0] + (size_t)pnx * ((size_t)pr[1] + (size_t)pny * (size_t)pr[2]);
-  const int ou[3] = {off[1], off[2], off[0]}, ov[3] = {off[2], off[0], off[1]};
-  for (int e = 0; e < 3; e++) {
-    const int t = tbl_at(d, e);
-    const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP], mult = tbl[t + T_MULT];
-    const int pw = mult == 2 ? w / 2 : w;
-    const uint c = parent[3 * pi + (size_t)e];
-    int u = (int)(c % (uint)pw), vv = (int)(c / (uint)pw);
-    u = pmod(u * mult + ou[e] * step, w);
-    vv = pmod(vv * mult + ov[e] * step, h);
-    s[e] = (uint)u + (uint)w * (uint)vv;
+                                 __global const uchar *need, __global const uint *groups,
+                                 int group_offset, int group_count, int ox, int oy, int oz, int nx,
+                                 int ny, int nz, int d, __global const int *tbl) {
+  if ((int)get_global_id(0) >= group_count) return;
+  const uint group = groups[group_offset + (int)get_global_id(0)];
+  const int i0 = (int)(group >> 4), count = (int)(group & 15u) + 1;
+  int x = i0 % nx, y = (i0 / nx) % ny, z = i0 / (nx * ny);
+  for (int l = 0; l < count; l++) {
+    __global uint *s = child + 3 * (size_t)(i0 + l);
+    const int v[3] = {ox + x, oy + y, oz + z};
+    const int po[3] = {pox, poy, poz}, pn[3] = {pnx, pny, pnz};
+    int pr[3], off[3];
+    for (int a = 0; a < 3; a++) {
+      pr[a] = clamp(fdiv(v[a], 2) - po[a], 0, pn[a] - 1); /* in the box by construction */
+      off[a] = v[a] - 2 * fdiv(v[a], 2);
+    }
+    const size_t pi = (size_t)pr[0] + (size_t)pnx * ((size_t)pr[1] + (size_t)pny * (size_t)pr[2]);
+    const int ou[3] = {off[1], off[2], off[0]}, ov[3] = {off[2], off[0], off[1]};
+    for (int e = 0; e < 3; e++) {
+      const int t = tbl_at(d, e);
+      const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP], mult = tbl[t + T_MULT];
+      const int pw = mult == 2 ? w / 2 : w;
+      const uint c = parent[3 * pi + (size_t)e];
+      int u = (int)(c % (uint)pw), vv = (int)(c / (uint)pw);
+      u = pmod(u * mult + ou[e] * step, w);
+      vv = pmod(vv * mult + ov[e] * step, h);
+      s[e] = (uint)u + (uint)w * (uint)vv;
+    }
+    if (++x == nx) { /* the next voxel of a run may start the next row */
+      x = 0;
+      if (++y == ny) {
+        y = 0;
+        z++;
+      }
+    }
   }
 }
 
@@ -386,30 +394,50 @@ __kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 1
 __kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 3, 4); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
- * the three exemplar values at each voxel's triple, for the voxels with need >= need_min. Used
- * for the outputs (level 0, colour channels) and before every correction stage (all channels,
- * the voxels the stage reads). */
-__kernel void coh_solid_color(__global const uint *state, __global const uchar *need, int need_min,
-                              int ox, int oy, int oz, int nx, int ny, int nz, __global ushort *out,
-                              int out_offset, int out_channel_stride, int out_voxel_stride, int cox,
-                              int coy, int coz, int cnx, int cny, int cnz, int d, int nch,
-                              __global const int *tbl, __global const uchar *pix) {
+ * the three exemplar values at each voxel's triple, voxel-major. Used for the outputs (level 0,
+ * colour channels). */
+__kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz, int nx, int ny,
+                              int nz, __global ushort *out, int cox, int coy, int coz, int cnx,
+                              int cny, int cnz, int d, int nch, __global const int *tbl,
+                              __global const uchar *pix) {
   const size_t i = get_global_id(0);
   if (i >= (size_t)cnx * (size_t)cny * (size_t)cnz) return;
   const int x = (int)(i % (size_t)cnx), y = (int)((i / (size_t)cnx) % (size_t)cny),
             z = (int)(i / ((size_t)cnx * (size_t)cny));
   const int rx = clamp(cox + x - ox, 0, nx - 1), ry = clamp(coy + y - oy, 0, ny - 1),
             rz = clamp(coz + z - oz, 0, nz - 1);
-  const size_t j = (size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz);
-  if (need[j] < need_min) return;
-  __global const uint *t = state + 3 * j;
+  __global const uint *t =
+      state + 3 * ((size_t)rx + (size_t)nx * ((size_t)ry + (size_t)ny * (size_t)rz));
   const int C = tbl[0];
   const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
             p2 = tbl[tbl_at(d, 2) + T_PIX];
   for (int c = 0; c < nch; c++)
-    out[(size_t)out_offset + i * (size_t)out_voxel_stride +
-        (size_t)c * (size_t)out_channel_stride] =
-        (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
-                 pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
-                 pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
+    out[i * (size_t)nch + (size_t)c] = (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
+                                                pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
+                                                pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
+}
+
+/* The colour sums of every channel that a correction stage reads (the voxels of the groups
+ * listed for need >= q), in the correction's planar layout: channel c of voxel j at
+ * pad + c * plane + j. One work item per group. */
+__kernel void coh_solid_color_stage(__global const uint *state, __global const uchar *need,
+                                    int need_min, __global const uint *groups, int group_offset,
+                                    int group_count, __global ushort *out, int pad, int plane,
+                                    int d, __global const int *tbl, __global const uchar *pix) {
+  if ((int)get_global_id(0) >= group_count) return;
+  const uint group = groups[group_offset + (int)get_global_id(0)];
+  const size_t i0 = (size_t)(group >> 4);
+  const int count = (int)(group & 15u) + 1;
+  const int C = tbl[0];
+  const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
+            p2 = tbl[tbl_at(d, 2) + T_PIX];
+  for (int l = 0; l < count; l++) {
+    const size_t i = i0 + (size_t)l;
+    __global const uint *t = state + 3 * i;
+    for (int c = 0; c < C; c++)
+      out[(size_t)pad + (size_t)c * (size_t)plane + i] =
+          (ushort)(pix[p0 + (size_t)t[0] * (size_t)C + (size_t)c] +
+                   pix[p1 + (size_t)t[1] * (size_t)C + (size_t)c] +
+                   pix[p2 + (size_t)t[2] * (size_t)C + (size_t)c]);
+  }
 }

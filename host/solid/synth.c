@@ -43,45 +43,42 @@ static coh_status create_zeroed(coh_ctx *ctx, size_t bytes, coh_buffer **b) {
   return st;
 }
 
+/* Appends the groups of the voxels with need >= t to list (NULL: counts only). */
+static size_t groups_of(const uint8_t *need, size_t n, int t, uint32_t *list) {
+  size_t g = 0;
+  for (size_t i = 0; i < n;) {
+    if (need[i] < t) {
+      i++;
+      continue;
+    }
+    const size_t start = i;
+    while (i < n && i - start < SOLID_LANES && need[i] >= t)
+      i++;
+    if (list) list[g] = (uint32_t)(start << 4 | (i - start - 1));
+    g++;
+  }
+  return g;
+}
+
 coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
                                solid_groups *out) {
   memset(out, 0, sizeof *out);
   const size_t n = count_of(&level->box);
-  const uint8_t *need = level->need;
   if (stages > SOLID_MAX_STAGES)
     return coh_fail(COH_ERROR_INTERNAL, "solid: %d stages (at most %d)", stages, SOLID_MAX_STAGES);
   if (n >= SOLID_MAX_GROUP_START)
     return coh_fail(COH_ERROR_UNSUPPORTED,
                     "solid: a level box of %zu voxels (at most 2^27; use a smaller --tile)", n);
   size_t total = 0;
-  for (int q = 1; q <= stages; q++) { /* count, then fill */
-    for (size_t i = 0; i < n;) {
-      if (need[i] < q + 1) {
-        i++;
-        continue;
-      }
-      const size_t start = i;
-      while (i < n && i - start < SOLID_LANES && need[i] >= q + 1)
-        i++;
-      total++;
-    }
-  }
+  for (int t = 1; t <= stages + 1; t++)
+    total += groups_of(level->need, n, t, NULL);
   uint32_t *list = coh_malloc((total ? total : 1) * sizeof(uint32_t), "voxel groups");
   if (!list) return COH_ERROR_OUT_OF_MEMORY;
   size_t g = 0;
-  for (int q = 1; q <= stages; q++) {
-    out->offset[q - 1] = g;
-    for (size_t i = 0; i < n;) {
-      if (need[i] < q + 1) {
-        i++;
-        continue;
-      }
-      const size_t start = i;
-      while (i < n && i - start < SOLID_LANES && need[i] >= q + 1)
-        i++;
-      list[g++] = (uint32_t)(start << 4 | (i - start - 1));
-    }
-    out->count[q - 1] = g - out->offset[q - 1];
+  for (int t = 1; t <= stages + 1; t++) {
+    out->offset[t - 1] = g;
+    out->count[t - 1] = groups_of(level->need, n, t, list + g);
+    g += out->count[t - 1];
   }
   coh_status st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
   if (st == COH_SUCCESS) st = coh_buffer_write(ctx, out->buffer, 0, total * sizeof(uint32_t), list);
@@ -115,17 +112,18 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     const size_t n = count_of(lb);
     COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
     COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch->level[d].need));
-    COH_TRY(st, coh_buffer_create(plan->ctx, n * 12, &a));
+    COH_TRY(st, create_zeroed(plan->ctx, n * 12, &a)); /* upsampling skips need = 0 */
     COH_TRY(st, create_zeroed(plan->ctx, n * 12, &b)); /* not all its voxels are written */
     const size_t ncol = solid_col_bytes(lb, plan->cands->channels);
     if (Q > 0) COH_TRY(st, create_zeroed(plan->ctx, ncol, &col));
-    if (Q > 0) COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
+    COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
     take(acc, n * 25 + (Q > 0 ? ncol : 0));
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
       COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_init : &dummy));
     } else {
-      COH_TRY(st, solid_enqueue_upsample(plan, *prev, *prev_need, prev_box, a, need, lb, d));
+      COH_TRY(st,
+              solid_enqueue_upsample(plan, *prev, *prev_need, prev_box, a, need, &groups, lb, d));
       COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_upsample : &dummy));
       if (own_parent) {
         coh_buffer_destroy(prev);
@@ -137,7 +135,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     }
     double tl = *t;
     for (int q = 1; q <= Q; q++) {
-      COH_TRY(st, solid_enqueue_color(plan, a, need, q, lb, col, lb, d, plan->cands->channels, 1));
+      COH_TRY(st, solid_enqueue_color_stage(plan, a, need, &groups, lb, col, d, q));
       COH_TRY(st, solid_enqueue_correct(plan, a, b, need, &groups, col, lb, d, q,
                                         solid_stage_class(q, p->rule)));
       coh_buffer *tmp = a;
@@ -225,7 +223,7 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
     const size_t nc = count_of(want) * (size_t)CC * sizeof(uint16_t);
     COH_TRY(st, coh_buffer_create(plan->ctx, nc, &out));
     take(&acc, nc);
-    COH_TRY(st, solid_enqueue_color(plan, prev, prev_need, 0, fb, out, want, 0, CC, 0));
+    COH_TRY(st, solid_enqueue_color(plan, prev, fb, out, want, 0, CC));
     double dummy = 0.0;
     COH_TRY(st, lap(plan, stats, &t, stats ? &stats->seconds_color : &dummy));
     COH_TRY(st, coh_buffer_read(plan->ctx, out, 0, nc, sums));

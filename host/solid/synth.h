@@ -135,12 +135,26 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
                                       const solid_box *want, const solid_shared *shared,
                                       uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
 
+/* The work of the kernels of one level box, as groups of up to 16 consecutive voxels (box
+ * index) listed per need threshold t = 1 .. stages + 1 (offset[t - 1], count[t - 1]): runs of
+ * voxels with need >= t cut every 16 from their first voxel, (start << 4) | (count - 1).
+ * Upsampling takes t = 1, stage q's colours t = q, its corrections t = q + 1. */
+#define SOLID_MAX_STAGES (8 * COH_SOLID_MAX_PASSES)
+#define SOLID_MAX_GROUP_START ((size_t)1 << 27)
+typedef struct solid_groups {
+  coh_buffer *buffer;
+  size_t offset[SOLID_MAX_STAGES + 1], count[SOLID_MAX_STAGES + 1];
+} solid_groups;
+coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
+                               solid_groups *out);
+void solid_groups_free(solid_groups *g);
+
 /* ---- ops (synth_ops.c) and their twins (synth_ref.c) -------------------------------------- */
 coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
                               const solid_box *box, int d);
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
                                   const solid_box *pbox, coh_buffer *child, coh_buffer *need,
-                                  const solid_box *box, int d);
+                                  const solid_groups *groups, const solid_box *box, int d);
 /* The correction kernel's layout of the colour sums of a box (solid_enqueue_color, planar):
  * channel c of voxel j at pad + c * (voxels + pad) + j, with pad values before and between the
  * channel planes, enough for the 61-voxel shape of any voxel of the box and 16 lanes past its
@@ -153,18 +167,6 @@ static inline size_t solid_col_bytes(const solid_box *b, int channels) {
   const size_t n = (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
   return (solid_col_pad(b) + (size_t)channels * (n + solid_col_pad(b))) * sizeof(uint16_t);
 }
-/* The work of the correction stages of one level box: per stage q (1-based), groups of up to
- * 16 consecutive voxels (box index) with need >= q + 1, (start << 4) | (count - 1), runs cut
- * every 16 voxels from their first; stage q's groups at offset[q - 1] of the buffer. */
-#define SOLID_MAX_STAGES (8 * COH_SOLID_MAX_PASSES)
-#define SOLID_MAX_GROUP_START ((size_t)1 << 27)
-typedef struct solid_groups {
-  coh_buffer *buffer;
-  size_t offset[SOLID_MAX_STAGES], count[SOLID_MAX_STAGES];
-} solid_groups;
-coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
-                               solid_groups *out);
-void solid_groups_free(solid_groups *g);
 /* One correction stage q: `col` holds the colour sums of `in` (solid_enqueue_color, planar) at
  * the voxels the stage reads (need >= q). Writes the voxels read later (need >= q + 1): the
  * corrected ones, and copies of the others (sub-passes of another class); the voxels not read
@@ -172,16 +174,20 @@ void solid_groups_free(solid_groups *g);
 coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffer *out,
                                  coh_buffer *need, const solid_groups *groups, coh_buffer *col,
                                  const solid_box *box, int d, int q, int cls);
-/* Colour sums of the sub-box cbox of a state over box (with its needs), at level d, first nch
- * channels, of the voxels with need >= need_min (the others are left as they are): interleaved
- * (voxel-major), or planar in the correction's layout (its pads left as they are). */
-coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
-                               int need_min, const solid_box *box, coh_buffer *out,
-                               const solid_box *cbox, int d, int nch, int planar);
+/* Colour sums of the sub-box cbox of a state over box, at level d, first nch channels,
+ * voxel-major. */
+coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *box,
+                               coh_buffer *out, const solid_box *cbox, int d, int nch);
+/* The colour sums stage q reads (need >= q), every channel, in the correction's planar layout
+ * (the other voxels and the pads are left as they are). */
+coh_status solid_enqueue_color_stage(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
+                                     const solid_groups *groups, const solid_box *box,
+                                     coh_buffer *col, int d, int q);
 
 coh_status solid_init_ref(const coh_arg *args, const coh_range *range);
 coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range);
 coh_status solid_correct_ref(const coh_arg *args, const coh_range *range);
 coh_status solid_color_ref(const coh_arg *args, const coh_range *range);
+coh_status solid_color_stage_ref(const coh_arg *args, const coh_range *range);
 
 #endif

@@ -11,11 +11,12 @@
 #define I COH_ARG_I32
 
 static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
-static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, I, I, I, I, I, I, I, B};
+static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, B,
+                                            I, I, I, I, I, I, I, I, I, B};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, B, I, I, I, I, I, I,
                                            I, I, I, I, I, I, I, I, B, B, B, B, B};
-static const coh_arg_kind color_sig[] = {B, B, I, I, I, I, I, I, I, B, I, I,
-                                         I, I, I, I, I, I, I, I, I, B, B};
+static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I, I, I, I, I, I, B, B};
+static const coh_arg_kind color_stage_sig[] = {B, B, I, B, I, I, B, I, I, I, B, B};
 
 #define OP(var, nm, kern, sig, ref)                                                                \
   static const coh_op var = {.name = nm,                                                           \
@@ -32,6 +33,8 @@ OP(correct_op, "solid.correct", "coh_solid_correct", correct_sig, solid_correct_
 OP(correct_c1d4_op, "solid.correct", "coh_solid_correct_c1d4", correct_sig, solid_correct_ref);
 OP(correct_c3d4_op, "solid.correct", "coh_solid_correct_c3d4", correct_sig, solid_correct_ref);
 OP(color_op, "solid.color", "coh_solid_color", color_sig, solid_color_ref);
+OP(color_stage_op, "solid.color_stage", "coh_solid_color_stage", color_stage_sig,
+   solid_color_stage_ref);
 
 static size_t count_of(const solid_box *b) {
   return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
@@ -85,16 +88,23 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
 
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
                                   const solid_box *pb, coh_buffer *child, coh_buffer *need,
-                                  const solid_box *b, int d) {
-  const coh_arg args[] = {COH_ARG_BUF(parent),   COH_ARG_BUF(pneed),    COH_ARG_INT(pb->o[0]),
-                          COH_ARG_INT(pb->o[1]), COH_ARG_INT(pb->o[2]), COH_ARG_INT(pb->n[0]),
-                          COH_ARG_INT(pb->n[1]), COH_ARG_INT(pb->n[2]), COH_ARG_BUF(child),
-                          COH_ARG_BUF(need),     COH_ARG_INT(b->o[0]),  COH_ARG_INT(b->o[1]),
-                          COH_ARG_INT(b->o[2]),  COH_ARG_INT(b->n[0]),  COH_ARG_INT(b->n[1]),
-                          COH_ARG_INT(b->n[2]),  COH_ARG_INT(d),        COH_ARG_BUF(plan->tbl)};
-  const size_t n = count_of(b);
-  const coh_range r = range_of(n);
-  return coh_op_enqueue(plan->ctx, &upsample_op, args, &r, n * (13 + 12 / 8), 0, NULL, NULL);
+                                  const solid_groups *groups, const solid_box *b, int d) {
+  const int count = (int)groups->count[0]; /* need >= 1 */
+  const coh_arg args[] = {COH_ARG_BUF(parent),         COH_ARG_BUF(pneed),
+                          COH_ARG_INT(pb->o[0]),       COH_ARG_INT(pb->o[1]),
+                          COH_ARG_INT(pb->o[2]),       COH_ARG_INT(pb->n[0]),
+                          COH_ARG_INT(pb->n[1]),       COH_ARG_INT(pb->n[2]),
+                          COH_ARG_BUF(child),          COH_ARG_BUF(need),
+                          COH_ARG_BUF(groups->buffer), COH_ARG_INT((int)groups->offset[0]),
+                          COH_ARG_INT(count),          COH_ARG_INT(b->o[0]),
+                          COH_ARG_INT(b->o[1]),        COH_ARG_INT(b->o[2]),
+                          COH_ARG_INT(b->n[0]),        COH_ARG_INT(b->n[1]),
+                          COH_ARG_INT(b->n[2]),        COH_ARG_INT(d),
+                          COH_ARG_BUF(plan->tbl)};
+  if (count == 0) return COH_SUCCESS;
+  const coh_range r = range_of((size_t)count);
+  return coh_op_enqueue(plan->ctx, &upsample_op, args, &r, count_of(b) * (13 + 12 / 8), 0, NULL,
+                        NULL);
 }
 
 static int ks(const coh_solid_plan *plan, int d, int *k3) {
@@ -111,7 +121,7 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                                  const solid_box *b, int d, int q, int cls) {
   int k3, k2 = ks(plan, d, &k3);
   const size_t n = count_of(b);
-  const int stage_groups = (int)groups->count[q - 1];
+  const int stage_groups = (int)groups->count[q]; /* need >= q + 1 */
   if (stage_groups == 0) return COH_SUCCESS;
   if (solid_col_bytes(b, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3 ||
       n >= SOLID_MAX_GROUP_START)
@@ -124,7 +134,7 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                           COH_ARG_BUF(out),
                           COH_ARG_BUF(need),
                           COH_ARG_BUF(groups->buffer),
-                          COH_ARG_INT((int)groups->offset[q - 1]),
+                          COH_ARG_INT((int)groups->offset[q]),
                           COH_ARG_INT(stage_groups),
                           COH_ARG_BUF(col),
                           COH_ARG_INT(pad),
@@ -155,24 +165,41 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
   return coh_op_enqueue(plan->ctx, op, args, &r, n * 25, 0, NULL, NULL);
 }
 
-coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
-                               int need_min, const solid_box *b, coh_buffer *out,
-                               const solid_box *cb, int d, int nch, int planar) {
-  /* interleaved: voxel i, channel c at i * nch + c; planar: the correction's layout */
-  const int pad = planar ? (int)solid_col_pad(cb) : 0;
-  const int channel_stride = planar ? (int)count_of(cb) + pad : 1, voxel_stride = planar ? 1 : nch;
-  const coh_arg args[] = {
-      COH_ARG_BUF(state),        COH_ARG_BUF(need),     COH_ARG_INT(need_min),
-      COH_ARG_INT(b->o[0]),      COH_ARG_INT(b->o[1]),  COH_ARG_INT(b->o[2]),
-      COH_ARG_INT(b->n[0]),      COH_ARG_INT(b->n[1]),  COH_ARG_INT(b->n[2]),
-      COH_ARG_BUF(out),          COH_ARG_INT(pad),      COH_ARG_INT(channel_stride),
-      COH_ARG_INT(voxel_stride), COH_ARG_INT(cb->o[0]), COH_ARG_INT(cb->o[1]),
-      COH_ARG_INT(cb->o[2]),     COH_ARG_INT(cb->n[0]), COH_ARG_INT(cb->n[1]),
-      COH_ARG_INT(cb->n[2]),     COH_ARG_INT(d),        COH_ARG_INT(nch),
-      COH_ARG_BUF(plan->tbl),    COH_ARG_BUF(plan->pix)};
+coh_status solid_enqueue_color(coh_solid_plan *plan, coh_buffer *state, const solid_box *b,
+                               coh_buffer *out, const solid_box *cb, int d, int nch) {
+  const coh_arg args[] = {COH_ARG_BUF(state),    COH_ARG_INT(b->o[0]),   COH_ARG_INT(b->o[1]),
+                          COH_ARG_INT(b->o[2]),  COH_ARG_INT(b->n[0]),   COH_ARG_INT(b->n[1]),
+                          COH_ARG_INT(b->n[2]),  COH_ARG_BUF(out),       COH_ARG_INT(cb->o[0]),
+                          COH_ARG_INT(cb->o[1]), COH_ARG_INT(cb->o[2]),  COH_ARG_INT(cb->n[0]),
+                          COH_ARG_INT(cb->n[1]), COH_ARG_INT(cb->n[2]),  COH_ARG_INT(d),
+                          COH_ARG_INT(nch),      COH_ARG_BUF(plan->tbl), COH_ARG_BUF(plan->pix)};
   const size_t n = count_of(cb);
   const coh_range r = range_of(n);
   return coh_op_enqueue(plan->ctx, &color_op, args, &r, n * (12 + 5 * (size_t)nch), 0, NULL, NULL);
+}
+
+coh_status solid_enqueue_color_stage(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
+                                     const solid_groups *groups, const solid_box *b,
+                                     coh_buffer *col, int d, int q) {
+  const int count = (int)groups->count[q - 1]; /* need >= q */
+  const int pad = (int)solid_col_pad(b);
+  const coh_arg args[] = {COH_ARG_BUF(state),
+                          COH_ARG_BUF(need),
+                          COH_ARG_INT(q),
+                          COH_ARG_BUF(groups->buffer),
+                          COH_ARG_INT((int)groups->offset[q - 1]),
+                          COH_ARG_INT(count),
+                          COH_ARG_BUF(col),
+                          COH_ARG_INT(pad),
+                          COH_ARG_INT((int)count_of(b) + pad),
+                          COH_ARG_INT(d),
+                          COH_ARG_BUF(plan->tbl),
+                          COH_ARG_BUF(plan->pix)};
+  if (count == 0) return COH_SUCCESS;
+  const coh_range r = range_of((size_t)count);
+  const size_t ch = (size_t)plan->cands->channels;
+  return coh_op_enqueue(plan->ctx, &color_stage_op, args, &r,
+                        (size_t)count * SOLID_LANES * (12 + 5 * ch), 0, NULL, NULL);
 }
 
 /* ---- the plan ----------------------------------------------------------------------------- */

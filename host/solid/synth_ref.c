@@ -80,17 +80,17 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
 }
 
 coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range) {
-  (void)range;
+  (void)range; /* args[10..12], the kernel's groups: every voxel is computed */
   const uint32_t *parent = coh_ref_ptr(args[0]);
   const uint8_t *pneed = coh_ref_ptr(args[1]);
   const int32_t po[3] = {args[2].v.i32, args[3].v.i32, args[4].v.i32};
   const int32_t pn[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   uint32_t *child = coh_ref_ptr(args[8]);
   const uint8_t *need = coh_ref_ptr(args[9]);
-  const int32_t o[3] = {args[10].v.i32, args[11].v.i32, args[12].v.i32};
-  const int32_t n[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
-  const int d = args[16].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[17]);
+  const int32_t o[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
+  const int32_t n[3] = {args[16].v.i32, args[17].v.i32, args[18].v.i32};
+  const int d = args[19].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[20]);
   lvl l[3];
   for (int e = 0; e < 3; e++)
     l[e] = level_of(tbl, d, e);
@@ -269,18 +269,14 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
 coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
   const uint32_t *state = coh_ref_ptr(args[0]);
-  const uint8_t *need = coh_ref_ptr(args[1]);
-  const int need_min = args[2].v.i32;
-  const int32_t o[3] = {args[3].v.i32, args[4].v.i32, args[5].v.i32};
-  const int32_t n[3] = {args[6].v.i32, args[7].v.i32, args[8].v.i32};
-  uint16_t *out = coh_ref_ptr(args[9]);
-  const size_t out_offset = (size_t)args[10].v.i32, channel_stride = (size_t)args[11].v.i32,
-               voxel_stride = (size_t)args[12].v.i32;
-  const int32_t co[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
-  const int32_t cn[3] = {args[16].v.i32, args[17].v.i32, args[18].v.i32};
-  const int d = args[19].v.i32, nch = args[20].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[21]);
-  const uint8_t *pix = coh_ref_ptr(args[22]);
+  const int32_t o[3] = {args[1].v.i32, args[2].v.i32, args[3].v.i32};
+  const int32_t n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
+  uint16_t *out = coh_ref_ptr(args[7]);
+  const int32_t co[3] = {args[8].v.i32, args[9].v.i32, args[10].v.i32};
+  const int32_t cn[3] = {args[11].v.i32, args[12].v.i32, args[13].v.i32};
+  const int d = args[14].v.i32, nch = args[15].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[16]);
+  const uint8_t *pix = coh_ref_ptr(args[17]);
   const int C = tbl[0];
   const lvl l0 = level_of(tbl, d, 0), l1 = level_of(tbl, d, 1), l2 = level_of(tbl, d, 2);
   size_t i = 0;
@@ -290,14 +286,41 @@ coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
         const int32_t r[3] = {co[0] + x - o[0], co[1] + y - o[1], co[2] + z - o[2]};
         if (r[0] < 0 || r[0] >= n[0] || r[1] < 0 || r[1] >= n[1] || r[2] < 0 || r[2] >= n[2])
           return coh_fail(COH_ERROR_INTERNAL, "solid.color reference: box outside the state");
-        const size_t j = (size_t)r[0] + (size_t)n[0] * ((size_t)r[1] + (size_t)n[1] * (size_t)r[2]);
-        if (need[j] < need_min) continue;
-        const uint32_t *t = state + 3 * j;
+        const uint32_t *t =
+            state +
+            3 * ((size_t)r[0] + (size_t)n[0] * ((size_t)r[1] + (size_t)n[1] * (size_t)r[2]));
         for (int c = 0; c < nch; c++)
-          out[out_offset + i * voxel_stride + (size_t)c * channel_stride] =
+          out[i * (size_t)nch + (size_t)c] =
               (uint16_t)(pix[l0.pix + (size_t)t[0] * (size_t)C + (size_t)c] +
                          pix[l1.pix + (size_t)t[1] * (size_t)C + (size_t)c] +
                          pix[l2.pix + (size_t)t[2] * (size_t)C + (size_t)c]);
       }
+  return COH_SUCCESS;
+}
+
+coh_status solid_color_stage_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  /* args[3..5], the kernel's groups, are not used: every voxel with need >= need_min is
+   * computed, so a list that misses one shows as a difference from the device */
+  const uint32_t *state = coh_ref_ptr(args[0]);
+  const uint8_t *need = coh_ref_ptr(args[1]);
+  const int need_min = args[2].v.i32;
+  uint16_t *out = coh_ref_ptr(args[6]);
+  const size_t pad = (size_t)args[7].v.i32, plane = (size_t)args[8].v.i32;
+  const int d = args[9].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[10]);
+  const uint8_t *pix = coh_ref_ptr(args[11]);
+  const size_t n = plane - pad;
+  const int C = tbl[0];
+  const lvl l0 = level_of(tbl, d, 0), l1 = level_of(tbl, d, 1), l2 = level_of(tbl, d, 2);
+  for (size_t i = 0; i < n; i++) {
+    if (need[i] < need_min) continue;
+    const uint32_t *t = state + 3 * i;
+    for (int c = 0; c < C; c++)
+      out[pad + (size_t)c * plane + i] =
+          (uint16_t)(pix[l0.pix + (size_t)t[0] * (size_t)C + (size_t)c] +
+                     pix[l1.pix + (size_t)t[1] * (size_t)C + (size_t)c] +
+                     pix[l2.pix + (size_t)t[2] * (size_t)C + (size_t)c]);
+  }
   return COH_SUCCESS;
 }
