@@ -232,6 +232,40 @@ static void store_group(const coh_solid_plan *plan, const int32_t *xyz, const ke
   }
 }
 
+/* row[x] = max(row[x], src[x]): a voxel of the union runs the stages of the group needing it
+ * longest. Zero runs of src (most of a thin set's box) are skipped 8 bytes at a time. */
+static void max_row(uint8_t *row, const uint8_t *src, int n) {
+  int x = 0;
+  for (; x + 8 <= n; x += 8) {
+    uint64_t v;
+    memcpy(&v, src + x, sizeof v);
+    if (!v) continue;
+    for (int i = x; i < x + 8; i++)
+      if (src[i] > row[i]) row[i] = src[i];
+  }
+  for (; x < n; x++)
+    if (src[x] > row[x]) row[x] = src[x];
+}
+
+/* u->need over u->box (which holds every group's level-d box): the union of the groups' masks. */
+static coh_status union_level(const solid_schedule *sch, size_t ng, int d, solid_mask_level *u) {
+  u->need = coh_calloc(box_voxels(&u->box), 1, "shared mask");
+  if (!u->need) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t i = 0; i < ng; i++) {
+    const solid_mask_level *m = &sch[i].level[d];
+    for (int z = 0; z < m->box.n[2]; z++)
+      for (int y = 0; y < m->box.n[1]; y++) {
+        uint8_t *row =
+            u->need + (size_t)(m->box.o[0] - u->box.o[0]) +
+            (size_t)u->box.n[0] * ((size_t)(m->box.o[1] + y - u->box.o[1]) +
+                                   (size_t)u->box.n[1] * (size_t)(m->box.o[2] + z - u->box.o[2]));
+        max_row(row, m->need + (size_t)m->box.n[0] * ((size_t)y + (size_t)m->box.n[1] * (size_t)z),
+                m->box.n[0]);
+      }
+  }
+  return COH_SUCCESS;
+}
+
 /* Groups sharing their coarse levels (the coarse-level cache of §7.5.2 within a request, which
  * leaves the volume's definition unchanged): every group's schedule is built, the union of their
  * masks is taken at the levels ds.. where its bounding box stays within 2 max(tile, 64)^3, those
@@ -298,24 +332,7 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
       u->box.o[a] = lo[d][a];
       u->box.n[a] = hi[d][a] - lo[d][a];
     }
-    u->need = coh_calloc(box_voxels(&u->box), 1, "shared mask");
-    if (!u->need) {
-      st = COH_ERROR_OUT_OF_MEMORY;
-      goto cleanup;
-    }
-    for (size_t i = 0; i < ng; i++) {
-      const solid_mask_level *m = &sch[i].level[d];
-      size_t p = 0;
-      for (int z = 0; z < m->box.n[2]; z++)
-        for (int y = 0; y < m->box.n[1]; y++) {
-          uint8_t *row =
-              u->need + (size_t)(m->box.o[0] - u->box.o[0]) +
-              (size_t)u->box.n[0] * ((size_t)(m->box.o[1] + y - u->box.o[1]) +
-                                     (size_t)u->box.n[1] * (size_t)(m->box.o[2] + z - u->box.o[2]));
-          for (int x = 0; x < m->box.n[0]; x++, p++)
-            if (m->need[p] > row[x]) row[x] = m->need[p];
-        }
-    }
+    COH_TRY(st, union_level(sch, ng, d, u));
     size_t chain;
     solid_level_counts(u, uni.passes, uni.rule, &uni.voxels[d], &uni.updates[d], &chain);
   }
