@@ -183,11 +183,17 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
     for (int e = 0; e < 3; e++) {
       const int t = tbl_at(d, e);
       const int w = tbl[t + T_W], h = tbl[t + T_H], step = tbl[t + T_STEP], mult = tbl[t + T_MULT];
-      const int pw = mult == 2 ? w / 2 : w;
       const uint c = parent[3 * pi + (size_t)e];
-      int u = (int)(c % (uint)pw), vv = (int)(c / (uint)pw);
-      u = pmod(u * mult + ou[e] * step, w);
-      vv = pmod(vv * mult + ov[e] * step, h);
+      /* c / pw, with pw = w / mult the parent's width, by the table's multiplier for w:
+       * c / (w / 2) = 2c / w for the even widths of a pyramid (no integer division) */
+      const uint vq = mul_hi(c * (uint)mult, (uint)tbl[t + T_MAGIC]);
+      const int pw = w / mult;
+      int u = (int)c - (int)vq * pw, vv = (int)vq;
+      /* pmod(x, w) of 0 <= x < 2 w (mult * (pw - 1) + step < 2 w): one wrap */
+      u = u * mult + ou[e] * step;
+      vv = vv * mult + ov[e] * step;
+      u = u >= w ? u - w : u;
+      vv = vv >= h ? vv - h : vv;
       s[e] = (uint)u + (uint)w * (uint)vv;
     }
     if (++x == nx) { /* the next voxel of a run may start the next row */
