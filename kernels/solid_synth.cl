@@ -71,6 +71,11 @@ inline uint16 gather_u32(__global const uint *p, uint16 index) {
   return (uint16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5], p[ix.s6], p[ix.s7],
                   p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb], p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]);
 }
+inline int16 gather_u16(__global const ushort *p, int16 ix) {
+  return convert_int16((ushort16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5],
+                                  p[ix.s6], p[ix.s7], p[ix.s8], p[ix.s9], p[ix.sa], p[ix.sb],
+                                  p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]));
+}
 inline uint16 gather_u8(__global const uchar *p, uint16 index) {
   const int16 ix = as_int16(index);
   return convert_uint16((uchar16)(p[ix.s0], p[ix.s1], p[ix.s2], p[ix.s3], p[ix.s4], p[ix.s5],
@@ -159,18 +164,20 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
 }
 
 /* Coordinate inheritance for the voxels of the groups listed for need >= 1 (the rest of the
- * child box stays as it is: zeroed). One work item per group. */
+ * child box stays as it is: zeroed). One work item per group; its voxels run along lane_axis
+ * (x: consecutive box indices, which may wrap to the next row). */
 __kernel void coh_solid_upsample(__global const uint *parent, __global const uchar *pneed, int pox,
                                  int poy, int poz, int pnx, int pny, int pnz, __global uint *child,
                                  __global const uchar *need, __global const uint *groups,
-                                 int group_offset, int group_count, int ox, int oy, int oz, int nx,
-                                 int ny, int nz, int d, __global const int *tbl) {
+                                 int group_offset, int group_count, int lane_axis, int ox, int oy,
+                                 int oz, int nx, int ny, int nz, int d, __global const int *tbl) {
   if ((int)get_global_id(0) >= group_count) return;
   const uint group = groups[group_offset + (int)get_global_id(0)];
   const int i0 = (int)(group >> 4), count = (int)(group & 15u) + 1;
+  const int stride = lane_axis == 0 ? 1 : lane_axis == 1 ? nx : nx * ny;
   int x = i0 % nx, y = (i0 / nx) % ny, z = i0 / (nx * ny);
   for (int l = 0; l < count; l++) {
-    __global uint *s = child + 3 * (size_t)(i0 + l);
+    __global uint *s = child + 3 * (size_t)(i0 + l * stride);
     const int v[3] = {ox + x, oy + y, oz + z};
     const int po[3] = {pox, poy, poz}, pn[3] = {pnx, pny, pnz};
     int pr[3], off[3];
@@ -196,7 +203,11 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
       vv = vv >= h ? vv - h : vv;
       s[e] = (uint)u + (uint)w * (uint)vv;
     }
-    if (++x == nx) { /* the next voxel of a run may start the next row */
+    if (lane_axis == 1) /* runs along y or z stay in their line */
+      y++;
+    else if (lane_axis == 2)
+      z++;
+    else if (++x == nx) { /* the next voxel of a run along x may start the next row */
       x = 0;
       if (++y == ny) {
         y = 0;
@@ -255,29 +266,38 @@ inline int16 quantize16(int16 proj, int qlo, int qstep, float inv) {
 
 #define CORRECT_ARGS                                                                               \
   __global const uint *in, __global uint *out, __global const uchar *need,                         \
-      __global const uint *groups, int group_offset, int group_count, __global const ushort *col,  \
-      int cpad, int cplane, int ox, int oy, int oz, int nx, int ny, int nz, int d, int q, int cls, \
-      int use3d, int K2, int K3, __global const int *tbl, __global const short *basis,             \
-      __global const uchar *codes, __global const uint *cand2, __global const uint *cand3
+      __global const uint *groups, int group_offset, int group_count, int lane_stride,             \
+      __global const ushort *col, int cpad, int cplane, int ox, int oy, int oz, int nx, int ny,    \
+      int nz, int d, int q, int cls, int use3d, int K2, int K3, __global const int *tbl,           \
+      __global const short *basis, __global const uchar *codes, __global const uint *cand2,        \
+      __global const uint *cand3
 #define CORRECT_PASS                                                                               \
-  in, out, need, groups, group_offset, group_count, col, cpad, cplane, ox, oy, oz, nx, ny, nz, d,  \
-      q, cls, use3d, K2, K3, tbl, basis, codes, cand2, cand3
+  in, out, need, groups, group_offset, group_count, lane_stride, col, cpad, cplane, ox, oy, oz,    \
+      nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2, cand3
 
-/* One correction stage for one group of up to 16 consecutive voxels (box index, x-fastest) that
- * the stage computes (need >= q + 1), listed by the host as (start << 4) | (count - 1): runs of
- * such voxels cut every 16 from their first voxel, so that lanes are busy even where the set is
- * a thin slanted slab. C (channels) and D2 (PCA dimensions) are arguments so that the kernels
- * below can fix them at compile time; the generic kernel reads them from the table. `col` holds
- * channel c of box voxel j at cpad + c * cplane + j, with cpad values before and between the
- * planes, so every neighbour a lane reads is in the buffer. */
+/* The colour sums of one channel at 16 lanes: contiguous along x, gathered along y or z. */
+inline int16 load_lanes(__global const ushort *p, int lane_stride, int16 lane) {
+  return lane_stride == 1 ? convert_int16(vload16(0, p)) : gather_u16(p, lane);
+}
+
+/* One correction stage for one group of up to 16 voxels that the stage computes (need >= q + 1),
+ * listed by the host as (start << 4) | (count - 1): runs of such voxels along one axis, cut every
+ * 16 from their first voxel, voxel l at start + l * lane_stride. Along x (stride 1) runs are
+ * consecutive box indices and may wrap to the next row; the host takes y or z where that gives
+ * fewer groups (a cut normal to x is one voxel thick along x). C (channels) and D2 (PCA
+ * dimensions) are arguments so that the kernels below can fix them at compile time; the generic
+ * kernel reads them from the table. `col` holds channel c of box voxel j at cpad + c * cplane + j,
+ * with cpad values before and between the planes, so every neighbour a lane reads along x is in
+ * the buffer; along y or z the lanes past the count repeat the last voxel. */
 __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C, const int D2) {
   const int n = nx * ny * nz;
   if ((int)get_global_id(0) >= group_count) return;
   const uint group = groups[group_offset + (int)get_global_id(0)];
   const int i0 = (int)(group >> 4), count = (int)(group & 15u) + 1;
+  const int16 lane = (lane_stride == 1 ? LANE_IOTA : min(LANE_IOTA, count - 1)) * lane_stride;
   int take[VL], any = 0;
   for (int l = 0; l < VL; l++) {
-    const int i = i0 + l;
+    const int i = i0 + l * lane_stride;
     int t = l < count;
     if (t && cls >= 0) {
       const int x = i % nx, y = (i / nx) % ny, z = i / (nx * ny);
@@ -307,7 +327,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
           for (int du = -2; du <= 2; du++, slot++) {
             __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
             for (int c = 0; c < C; c++) {
-              const int16 val = convert_int16(vload16(0, cv + c * cplane));
+              const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
               __global const short *bm = b + slot * C + c;
               p0 += (int)bm[0] * val;
               p1 += (int)bm[slots] * val;
@@ -327,7 +347,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
           for (int du = -2; du <= 2; du++, slot++) {
             __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
             for (int c = 0; c < C; c++) {
-              const int16 val = convert_int16(vload16(0, cv + c * cplane));
+              const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
               for (int k = 0; k < D2; k++)
                 proj[k] += (int)b[k * slots + slot * C + c] * val;
             }
@@ -352,7 +372,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
       uint16 bc = 0;
       for (int dv = -1; dv <= 1; dv++)
         for (int du = -1; du <= 1; du++) {
-          const int16 j = clamp(LANE_IOTA + (i0 + du * su[e] + dv * sv[e]), 0, n - 1);
+          const int16 j = clamp(lane + (i0 + du * su[e] + dv * sv[e]), 0, n - 1);
           const uint16 p = move_px16(tbl, te, gather_u32(in_e, as_uint16(3 * j)), -du, -dv);
           const uint16 row = c2off + p * (uint)k2max;
           for (int k = 0; k < K2; k++) {
@@ -406,7 +426,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
   vstore16(r1, 0, res[1]);
   vstore16(r2, 0, res[2]);
   for (int l = 0; l < count; l++) {
-    const size_t i = (size_t)(i0 + l);
+    const size_t i = (size_t)(i0 + l * lane_stride);
     if (take[l])
       for (int c = 0; c < 3; c++)
         out[3 * i + (size_t)c] = res[c][l];
@@ -449,8 +469,9 @@ __kernel void coh_solid_color(__global const uint *state, int ox, int oy, int oz
  * pad + c * plane + j. One work item per group. */
 __kernel void coh_solid_color_stage(__global const uint *state, __global const uchar *need,
                                     int need_min, __global const uint *groups, int group_offset,
-                                    int group_count, __global ushort *out, int pad, int plane,
-                                    int d, __global const int *tbl, __global const uchar *pix) {
+                                    int group_count, int lane_stride, __global ushort *out, int pad,
+                                    int plane, int d, __global const int *tbl,
+                                    __global const uchar *pix) {
   if ((int)get_global_id(0) >= group_count) return;
   const uint group = groups[group_offset + (int)get_global_id(0)];
   const size_t i0 = (size_t)(group >> 4);
@@ -459,7 +480,7 @@ __kernel void coh_solid_color_stage(__global const uint *state, __global const u
   const int p0 = tbl[tbl_at(d, 0) + T_PIX], p1 = tbl[tbl_at(d, 1) + T_PIX],
             p2 = tbl[tbl_at(d, 2) + T_PIX];
   for (int l = 0; l < count; l++) {
-    const size_t i = i0 + (size_t)l;
+    const size_t i = i0 + (size_t)(l * lane_stride);
     __global const uint *t = state + 3 * i;
     for (int c = 0; c < C; c++)
       out[(size_t)pad + (size_t)c * (size_t)plane + i] =

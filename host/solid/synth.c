@@ -43,21 +43,78 @@ static coh_status create_zeroed(coh_ctx *ctx, size_t bytes, coh_buffer **b) {
   return st;
 }
 
-/* Appends the groups of the voxels with need >= t to list (NULL: counts only). */
-static size_t groups_of(const uint8_t *need, size_t n, int t, uint32_t *list) {
-  size_t g = 0;
-  for (size_t i = 0; i < n;) {
-    if (need[i] < t) {
-      i++;
-      continue;
+/* Appends the groups of the voxels with need >= t along `axis` to list (NULL: counts only);
+ * *groups and *voxels = their numbers. One pass in memory order: along y or z, each line keeps its
+ * open run (start, length) while the scan moves on. */
+static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint32_t *list,
+                            size_t *groups, size_t *voxels) {
+  const uint8_t *need = level->need;
+  const int32_t *nb = level->box.n;
+  const size_t n = count_of(&level->box);
+  size_t g = 0, v = 0;
+  if (axis == 0) { /* runs of consecutive box indices */
+    for (size_t i = 0; i < n;) {
+      if (need[i] < t) {
+        i++;
+        continue;
+      }
+      const size_t start = i;
+      while (i < n && i - start < SOLID_LANES && need[i] >= t)
+        i++;
+      if (list) list[g] = (uint32_t)(start << 4 | (i - start - 1));
+      g++;
+      v += i - start;
     }
-    const size_t start = i;
-    while (i < n && i - start < SOLID_LANES && need[i] >= t)
-      i++;
-    if (list) list[g] = (uint32_t)(start << 4 | (i - start - 1));
-    g++;
+    *groups = g;
+    *voxels = v;
+    return COH_SUCCESS;
   }
-  return g;
+  const size_t lines = axis == 1 ? (size_t)nb[0] : (size_t)nb[0] * (size_t)nb[1];
+  uint32_t *start = coh_malloc(lines * sizeof(uint32_t), "voxel runs");
+  uint8_t *len = coh_calloc(lines, 1, "voxel runs");
+  if (!start || !len) {
+    free(start);
+    free(len);
+    return COH_ERROR_OUT_OF_MEMORY;
+  }
+  size_t i = 0;
+  for (int z = 0; z < nb[2]; z++)
+    for (int y = 0; y < nb[1]; y++)
+      for (int x = 0; x < nb[0]; x++, i++) {
+        const size_t key = axis == 1 ? (size_t)x : (size_t)x + (size_t)nb[0] * (size_t)y;
+        const int last = axis == 1 ? y == nb[1] - 1 : z == nb[2] - 1;
+        if (need[i] >= t) {
+          if (len[key] == 0) start[key] = (uint32_t)i;
+          len[key]++;
+          v++;
+        }
+        if (len[key] && (need[i] < t || len[key] == SOLID_LANES || last)) {
+          if (list) list[g] = start[key] << 4 | (uint32_t)(len[key] - 1);
+          g++;
+          len[key] = 0;
+        }
+      }
+  free(start);
+  free(len);
+  *groups = g;
+  *voxels = v;
+  return COH_SUCCESS;
+}
+
+/* The axis with the fewest groups for threshold t: x unless its lanes are less than half full. */
+static coh_status lane_axis(const solid_mask_level *level, int t, int *axis, size_t *groups) {
+  size_t voxels, other, g;
+  coh_status st = groups_of(level, t, 0, NULL, groups, &voxels);
+  *axis = 0;
+  if (2 * voxels < *groups * SOLID_LANES)
+    for (int a = 1; a < 3 && st == COH_SUCCESS; a++) {
+      st = groups_of(level, t, a, NULL, &g, &other);
+      if (st == COH_SUCCESS && g < *groups) {
+        *groups = g;
+        *axis = a;
+      }
+    }
+  return st;
 }
 
 coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
@@ -69,18 +126,22 @@ coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int 
   if (n >= SOLID_MAX_GROUP_START)
     return coh_fail(COH_ERROR_UNSUPPORTED,
                     "solid: a level box of %zu voxels (at most 2^27; use a smaller --tile)", n);
-  size_t total = 0;
-  for (int t = 1; t <= stages + 1; t++)
-    total += groups_of(level->need, n, t, NULL);
-  uint32_t *list = coh_malloc((total ? total : 1) * sizeof(uint32_t), "voxel groups");
-  if (!list) return COH_ERROR_OUT_OF_MEMORY;
-  size_t g = 0;
-  for (int t = 1; t <= stages + 1; t++) {
+  size_t total = 0, voxels, g = 0;
+  coh_status st = COH_SUCCESS;
+  for (int t = 1; t <= stages + 1 && st == COH_SUCCESS; t++) {
+    st = lane_axis(level, t, &out->axis[t - 1], &out->count[t - 1]);
+    total += out->count[t - 1];
+  }
+  uint32_t *list =
+      st == COH_SUCCESS ? coh_malloc((total ? total : 1) * sizeof(uint32_t), "voxel groups") : NULL;
+  if (st == COH_SUCCESS && !list) st = COH_ERROR_OUT_OF_MEMORY;
+  for (int t = 1; t <= stages + 1 && st == COH_SUCCESS; t++) {
     out->offset[t - 1] = g;
-    out->count[t - 1] = groups_of(level->need, n, t, list + g);
+    st = groups_of(level, t, out->axis[t - 1], list + g, &out->count[t - 1], &voxels);
     g += out->count[t - 1];
   }
-  coh_status st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
+  if (st == COH_SUCCESS)
+    st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
   if (st == COH_SUCCESS) st = coh_buffer_write(ctx, out->buffer, 0, total * sizeof(uint32_t), list);
   free(list);
   if (st != COH_SUCCESS) solid_groups_free(out);

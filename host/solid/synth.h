@@ -135,16 +135,22 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
                                       const solid_box *want, const solid_shared *shared,
                                       uint32_t *triples, uint16_t *sums, coh_solid_stats *stats);
 
-/* The work of the kernels of one level box, as groups of up to 16 consecutive voxels (box
- * index) listed per need threshold t = 1 .. stages + 1 (offset[t - 1], count[t - 1]): runs of
- * voxels with need >= t cut every 16 from their first voxel, (start << 4) | (count - 1).
+/* The work of the kernels of one level box, as groups of up to 16 voxels listed per need
+ * threshold t = 1 .. stages + 1 (offset[t - 1], count[t - 1]): runs of voxels with need >= t
+ * along one axis (axis[t - 1]), cut every 16 from their first voxel, (start << 4) | (count - 1)
+ * with start a box index. Along x a run is consecutive box indices (it may wrap to the next
+ * row); y or z is taken where x gives lanes less than half full and they give fewer groups.
  * Upsampling takes t = 1, stage q's colours t = q, its corrections t = q + 1. */
 #define SOLID_MAX_STAGES (8 * COH_SOLID_MAX_PASSES)
 #define SOLID_MAX_GROUP_START ((size_t)1 << 27)
 typedef struct solid_groups {
   coh_buffer *buffer;
   size_t offset[SOLID_MAX_STAGES + 1], count[SOLID_MAX_STAGES + 1];
+  int axis[SOLID_MAX_STAGES + 1];
 } solid_groups;
+static inline size_t solid_axis_stride(const solid_box *b, int axis) {
+  return axis == 0 ? 1 : axis == 1 ? (size_t)b->n[0] : (size_t)b->n[0] * (size_t)b->n[1];
+}
 coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int stages,
                                solid_groups *out);
 void solid_groups_free(solid_groups *g);

@@ -80,17 +80,17 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
 }
 
 coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range) {
-  (void)range; /* args[10..12], the kernel's groups: every voxel is computed */
+  (void)range; /* args[10..13], the kernel's groups: every voxel is computed */
   const uint32_t *parent = coh_ref_ptr(args[0]);
   const uint8_t *pneed = coh_ref_ptr(args[1]);
   const int32_t po[3] = {args[2].v.i32, args[3].v.i32, args[4].v.i32};
   const int32_t pn[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
   uint32_t *child = coh_ref_ptr(args[8]);
   const uint8_t *need = coh_ref_ptr(args[9]);
-  const int32_t o[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
-  const int32_t n[3] = {args[16].v.i32, args[17].v.i32, args[18].v.i32};
-  const int d = args[19].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[20]);
+  const int32_t o[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
+  const int32_t n[3] = {args[17].v.i32, args[18].v.i32, args[19].v.i32};
+  const int d = args[20].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[21]);
   lvl l[3];
   for (int e = 0; e < 3; e++)
     l[e] = level_of(tbl, d, e);
@@ -149,19 +149,19 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
   const uint32_t *in = coh_ref_ptr(args[0]);
   uint32_t *out = coh_ref_ptr(args[1]);
   const uint8_t *need = coh_ref_ptr(args[2]);
-  /* args[3..5], the kernel's list of voxel groups, are not used: every voxel is visited, so a
+  /* args[3..6], the kernel's list of voxel groups, are not used: every voxel is visited, so a
    * list that misses one shows as a difference from the device */
-  const uint16_t *col = coh_ref_ptr(args[6]);
-  const size_t cpad = (size_t)args[7].v.i32, cplane = (size_t)args[8].v.i32;
-  const int32_t o[3] = {args[9].v.i32, args[10].v.i32, args[11].v.i32};
-  const int32_t n[3] = {args[12].v.i32, args[13].v.i32, args[14].v.i32};
-  const int d = args[15].v.i32, q = args[16].v.i32, cls = args[17].v.i32;
-  const int use3d = args[18].v.i32, K2 = args[19].v.i32, K3 = args[20].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[21]);
-  const int16_t *basis = coh_ref_ptr(args[22]);
-  const uint8_t *codes = coh_ref_ptr(args[23]);
-  const uint32_t *cand2 = coh_ref_ptr(args[24]);
-  const uint32_t *cand3 = coh_ref_ptr(args[25]);
+  const uint16_t *col = coh_ref_ptr(args[7]);
+  const size_t cpad = (size_t)args[8].v.i32, cplane = (size_t)args[9].v.i32;
+  const int32_t o[3] = {args[10].v.i32, args[11].v.i32, args[12].v.i32};
+  const int32_t n[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32};
+  const int d = args[16].v.i32, q = args[17].v.i32, cls = args[18].v.i32;
+  const int use3d = args[19].v.i32, K2 = args[20].v.i32, K3 = args[21].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[22]);
+  const int16_t *basis = coh_ref_ptr(args[23]);
+  const uint8_t *codes = coh_ref_ptr(args[24]);
+  const uint32_t *cand2 = coh_ref_ptr(args[25]);
+  const uint32_t *cand3 = coh_ref_ptr(args[26]);
   const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
   const int slots = SOLID_N * SOLID_N * C;
   lvl l[3];
@@ -300,16 +300,16 @@ coh_status solid_color_ref(const coh_arg *args, const coh_range *range) {
 
 coh_status solid_color_stage_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  /* args[3..5], the kernel's groups, are not used: every voxel with need >= need_min is
+  /* args[3..6], the kernel's groups, are not used: every voxel with need >= need_min is
    * computed, so a list that misses one shows as a difference from the device */
   const uint32_t *state = coh_ref_ptr(args[0]);
   const uint8_t *need = coh_ref_ptr(args[1]);
   const int need_min = args[2].v.i32;
-  uint16_t *out = coh_ref_ptr(args[6]);
-  const size_t pad = (size_t)args[7].v.i32, plane = (size_t)args[8].v.i32;
-  const int d = args[9].v.i32;
-  const int32_t *tbl = coh_ref_ptr(args[10]);
-  const uint8_t *pix = coh_ref_ptr(args[11]);
+  uint16_t *out = coh_ref_ptr(args[7]);
+  const size_t pad = (size_t)args[8].v.i32, plane = (size_t)args[9].v.i32;
+  const int d = args[10].v.i32;
+  const int32_t *tbl = coh_ref_ptr(args[11]);
+  const uint8_t *pix = coh_ref_ptr(args[12]);
   const size_t n = plane - pad;
   const int C = tbl[0];
   const lvl l0 = level_of(tbl, d, 0), l1 = level_of(tbl, d, 1), l2 = level_of(tbl, d, 2);

@@ -51,6 +51,21 @@ static void test_device_vs_ref(coh_ctx *ctx, coh_ctx *ref, const coh_solid_cands
       CHECK(memcmp(sd, sr, n * (size_t)c->color_channels * 2) == 0,
             "%s mode %d: colour sums differ", what, mode);
     }
+    /* Thin sets: cuts whose finest-level sets are one voxel thick along x or y, or slanted,
+     * run their groups of lanes along y or z (the host picks the axis per stage). */
+    const double normals[3][3] = {{1, 0, 0}, {0, 1, 0}, {0.81, -0.5, 0.3}};
+    for (int k = 0; pd && pr && k < 3; k++) {
+      const double pt[3] = {3.5, -2.5, 40.5};
+      coh_image cd = {0}, cr = {0};
+      CHECK_OK(coh_solid_cut(pd, pt, normals[k], 24, &cd, NULL));
+      CHECK_OK(coh_solid_cut(pr, pt, normals[k], 24, &cr, NULL));
+      const size_t values = (size_t)24 * 24 * (size_t)(cd.pixels ? cd.channels : 0);
+      CHECK(cd.pixels && cr.pixels && memcmp(cd.pixels, cr.pixels, values * sizeof *cd.pixels) == 0,
+            "%s mode %d: cut %d differs between %s and cpu-ref", what, mode, k,
+            coh_ctx_device(ctx)->id);
+      coh_image_free(&cd);
+      coh_image_free(&cr);
+    }
     free(td);
     free(tr);
     free(sd);
