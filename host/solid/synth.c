@@ -55,7 +55,9 @@ static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint
   if (axis == 0) { /* runs of consecutive box indices */
     for (size_t i = 0; i < n;) {
       if (need[i] < t) {
-        i++;
+        uint64_t word = 1; /* most of a slanted set's box is need = 0: skip it 8 at a time */
+        if ((i & 7) == 0 && i + 8 <= n) memcpy(&word, need + i, sizeof word);
+        i += word == 0 ? 8 : 1;
         continue;
       }
       const size_t start = i;
