@@ -319,39 +319,33 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
     for (int e = 0; e < 3; e++) {
       const int te = tbl_at(d, e);
       __global const short *b = basis + tbl[te + T_BASIS];
-      int16 proj[MAX_D2];
-      if (D2 == 4) { /* four named accumulators stay in registers (an array did not) */
-        int16 p0 = 0, p1 = 0, p2 = 0, p3 = 0;
-        int slot = 0;
-        for (int dv = -2; dv <= 2; dv++)
-          for (int du = -2; du <= 2; du++, slot++) {
-            __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
-            for (int c = 0; c < C; c++) {
-              const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
-              __global const short *bm = b + slot * C + c;
+      /* with 4 dimensions, four named accumulators, which stay in registers (an array did not) */
+      int16 proj[MAX_D2], p0 = 0, p1 = 0, p2 = 0, p3 = 0;
+      for (int k = 0; k < D2; k++)
+        proj[k] = 0;
+      int slot = 0;
+      for (int dv = -2; dv <= 2; dv++)
+        for (int du = -2; du <= 2; du++, slot++) {
+          __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
+          for (int c = 0; c < C; c++) {
+            const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
+            __global const short *bm = b + slot * C + c;
+            if (D2 == 4) {
               p0 += (int)bm[0] * val;
               p1 += (int)bm[slots] * val;
               p2 += (int)bm[2 * slots] * val;
               p3 += (int)bm[3 * slots] * val;
+            } else {
+              for (int k = 0; k < D2; k++)
+                proj[k] += (int)bm[k * slots] * val;
             }
           }
+        }
+      if (D2 == 4) {
         proj[0] = p0;
         proj[1] = p1;
         proj[2] = p2;
         proj[3] = p3;
-      } else {
-        for (int k = 0; k < D2; k++)
-          proj[k] = 0;
-        int slot = 0;
-        for (int dv = -2; dv <= 2; dv++)
-          for (int du = -2; du <= 2; du++, slot++) {
-            __global const ushort *cv = col + cpad + i0 + du * su[e] + dv * sv[e];
-            for (int c = 0; c < C; c++) {
-              const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
-              for (int k = 0; k < D2; k++)
-                proj[k] += (int)b[k * slots + slot * C + c] * val;
-            }
-          }
       }
       const int qstep = tbl[te + T_QSTEP];
       const float inv = 1.0f / (float)qstep;
