@@ -191,29 +191,35 @@ int main(int argc, char **argv) {
             r128.seconds / d128.seconds);
   fprintf(out, "\n");
 
-  /* 3. a 256^2 cut at an angle, warm */
+  /* 3. 256^2 cuts, warm: at an angle (the headline), normal to z and normal to x */
   coh_solid_plan *plan = NULL;
   coh_image cut = {0};
   coh_solid_stats cs;
   memset(&cs, 0, sizeof cs);
-  const double pt[3] = {1000.5, -300.25, 77.0}, nm[3] = {0.3, -0.5, 0.81};
-  double tcut = 0;
+  const double pt[3] = {1000.5, -300.25, 77.0};
+  const double normals[3][3] = {{0.3, -0.5, 0.81}, {0, 0, 1}, {1, 0, 0}};
+  double tcut[3] = {0, 0, 0};
   st = coh_solid_plan_create(dev, c64, &p, &plan);
-  if (!st) st = coh_solid_cut(plan, pt, nm, 32, &cut, NULL);
+  if (!st) st = coh_solid_cut(plan, pt, normals[0], 32, &cut, NULL);
   coh_image_free(&cut);
-  if (!st) {
+  for (int k = 0; k < 3 && !st; k++) {
+    coh_solid_stats s;
+    memset(&s, 0, sizeof s);
     double t0 = now();
-    st = coh_solid_cut(plan, pt, nm, 256, &cut, &cs);
-    tcut = now() - t0;
+    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, &s);
+    tcut[k] = now() - t0;
+    coh_image_free(&cut);
+    if (k == 0) cs = s;
   }
-  coh_image_free(&cut);
   coh_solid_plan_destroy(&plan);
   if (st) {
     fprintf(stderr, "bench_solid: cut: %s\n", coh_last_error());
     return 3;
   }
-  fprintf(out, "256^2 cut: %.3f s on the device (%zu voxels, chain %zu, %zu tiles)\n", tcut,
-          cs.requested, cs.chain, cs.tiles);
+  fprintf(out,
+          "256^2 cut: %.3f s on the device at an angle (%zu voxels, chain %zu, %zu tiles); "
+          "normal to z %.3f s, normal to x %.3f s\n",
+          tcut[0], cs.requested, cs.chain, cs.tiles, tcut[1], tcut[2]);
 
   /* 4. chains of one voxel */
   size_t chain[2][2][2]; /* rule, levels 3/4, passes 2/4 */
@@ -248,11 +254,12 @@ int main(int argc, char **argv) {
   if (json)
     printf(
         "  \"volume64\": {\"device_s\": %.4f, \"ref_s\": %.4f, \"peak_bytes\": %zu},\n"
-        "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n  \"cut256_s\": %.4f,\n"
+        "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n  \"cut256_s\": %.4f, "
+        "\"cut256_z_s\": %.4f, \"cut256_x_s\": %.4f,\n"
         "  \"chain\": {\"jacobi_2p_3l\": %zu, \"jacobi_2p_4l\": %zu, \"subpasses_2p_3l\": %zu},\n"
         "  \"quality\": [",
-        d64.seconds, r64.seconds, d64.stats.peak_bytes, d128.seconds, r128.seconds, tcut,
-        chain[0][0][0], chain[0][1][0], chain[1][0][0]);
+        d64.seconds, r64.seconds, d64.stats.peak_bytes, d128.seconds, r128.seconds, tcut[0],
+        tcut[1], tcut[2], chain[0][0][0], chain[0][1][0], chain[1][0][0]);
   fprintf(out,
           "quality: mean 5x5 slice-neighbourhood distance to the exemplar (8-bit RMS; lower is "
           "better), %d^3 volumes, seeds 1-2:\n",
