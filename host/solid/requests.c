@@ -318,7 +318,8 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
     double vol = 1.0;
     for (int a = 0; a < 3; a++)
       vol *= (double)hi[ds - 1][a] - lo[ds - 1][a];
-    if (vol > share_budget) break;
+    /* a shared box the kernels' groups cannot index would fail where the tiles alone succeed */
+    if (vol > share_budget || vol >= (double)SOLID_MAX_GROUP_START) break;
     ds--;
   }
   if (ds >= L) goto cleanup; /* not even the start level fits */

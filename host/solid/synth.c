@@ -127,7 +127,8 @@ coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int 
     return coh_fail(COH_ERROR_INTERNAL, "solid: %d stages (at most %d)", stages, SOLID_MAX_STAGES);
   if (n >= SOLID_MAX_GROUP_START)
     return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "solid: a level box of %zu voxels (at most 2^27; use a smaller --tile)", n);
+                    "solid: a level box of %zu voxels (below 2^28 supported; use a smaller --tile)",
+                    n);
   size_t total = 0, voxels, g = 0;
   coh_status st = COH_SUCCESS;
   for (int t = 1; t <= stages + 1 && st == COH_SUCCESS; t++) {
@@ -173,13 +174,14 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
   for (int d = d_hi; d >= d_lo; d--) {
     const solid_box *lb = &sch->level[d].box;
     const size_t n = count_of(lb);
+    /* the groups first: a box too large for them fails before its buffers are zeroed */
+    COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
     COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
     COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch->level[d].need));
     COH_TRY(st, create_zeroed(plan->ctx, n * 12, &a)); /* upsampling skips need = 0 */
     COH_TRY(st, create_zeroed(plan->ctx, n * 12, &b)); /* not all its voxels are written */
     const size_t ncol = solid_col_bytes(lb, plan->cands->channels);
     if (Q > 0) COH_TRY(st, create_zeroed(plan->ctx, ncol, &col));
-    COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
     take(acc, n * 25 + (Q > 0 ? ncol : 0));
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));

@@ -140,9 +140,11 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
  * along one axis (axis[t - 1]), cut every 16 from their first voxel, (start << 4) | (count - 1)
  * with start a box index. Along x a run is consecutive box indices (it may wrap to the next
  * row); y or z is taken where x gives lanes less than half full and they give fewer groups.
- * Upsampling takes t = 1, stage q's colours t = q, its corrections t = q + 1. */
+ * Upsampling takes t = 1, stage q's colours t = q, its corrections t = q + 1. Box indices below
+ * 2^28 keep start << 4 in 32 bits (and 3 * index in the kernels' int gathers); a level box of
+ * 2^27 voxels is reached by a 512^3 tile, or by a plane of 1650^2 voxels with 4 sub-passes. */
 #define SOLID_MAX_STAGES (8 * COH_SOLID_MAX_PASSES)
-#define SOLID_MAX_GROUP_START ((size_t)1 << 27)
+#define SOLID_MAX_GROUP_START ((size_t)1 << 28)
 typedef struct solid_groups {
   coh_buffer *buffer;
   size_t offset[SOLID_MAX_STAGES + 1], count[SOLID_MAX_STAGES + 1];

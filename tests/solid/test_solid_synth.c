@@ -282,6 +282,106 @@ static void test_div_magic(void) {
   CHECK(bad == 0, "%zu divisions by the width multiplier are wrong", bad);
 }
 
+/* The kernels' voxel groups (solid_groups_create), decoded from the list on cpu-ref: for every
+ * threshold t, each voxel with need >= t exactly once, in runs of at most 16 along the chosen
+ * axis that stay inside their line along y or z. The cpu-ref twins do not read the lists, so
+ * without this only an OpenCL device would notice a list that misses or repeats a voxel. */
+static size_t check_groups(coh_ctx *ref, const solid_mask_level *lv, int stages, const char *what) {
+  solid_groups g;
+  size_t bad = 0;
+  const int32_t *nb = lv->box.n;
+  const size_t n = count3(nb);
+  CHECK_OK(solid_groups_create(ref, lv, stages, &g));
+  const uint32_t *list = coh_buffer_host(g.buffer);
+  uint8_t *seen = calloc(n ? n : 1, 1);
+  for (int t = 1; list && seen && t <= stages + 1; t++) {
+    memset(seen, 0, n);
+    const size_t stride = solid_axis_stride(&lv->box, g.axis[t - 1]);
+    size_t voxels = 0, want = 0;
+    for (size_t k = 0; k < g.count[t - 1]; k++) {
+      const uint32_t e = list[g.offset[t - 1] + k];
+      const size_t i0 = e >> 4, count = (e & 15u) + 1;
+      const size_t line = g.axis[t - 1] == 1   ? (i0 / (size_t)nb[0]) % (size_t)nb[1]
+                          : g.axis[t - 1] == 2 ? i0 / ((size_t)nb[0] * (size_t)nb[1])
+                                               : 0;
+      const size_t len = g.axis[t - 1] == 1 ? (size_t)nb[1] : (size_t)nb[2];
+      if (g.axis[t - 1] && line + count > len) bad++; /* a run along y or z leaves its line */
+      for (size_t l = 0; l < count; l++) {
+        const size_t i = i0 + l * stride;
+        if (i >= n || lv->need[i] < t || seen[i]++) bad++;
+        voxels++;
+      }
+    }
+    for (size_t i = 0; i < n; i++)
+      want += lv->need[i] >= t;
+    bad += voxels != want;
+  }
+  CHECK(bad == 0, "%s: %zu wrong entries in the voxel groups", what, bad);
+  free(seen);
+  solid_groups_free(&g);
+  return bad;
+}
+
+static void test_groups(coh_ctx *ref) {
+  /* random needs over small and odd boxes; planes one voxel thick along x, y and z */
+  const int32_t boxes[][3] = {{1, 1, 1},    {5, 1, 1},  {3, 17, 2},  {1, 40, 33},
+                              {20, 17, 13}, {2, 3, 70}, {37, 1, 19}, {16, 16, 1}};
+  int thin_axis[3] = {0, 0, 0};
+  for (size_t b = 0; b < sizeof boxes / sizeof boxes[0]; b++)
+    for (int pattern = 0; pattern < 4; pattern++) {
+      const int stages = pattern == 3 ? 32 : 2 + pattern;
+      solid_mask_level lv = {{{-3, 4, 9}, {boxes[b][0], boxes[b][1], boxes[b][2]}}, NULL};
+      const size_t n = count3(lv.box.n);
+      lv.need = calloc(n, 1);
+      if (!lv.need) continue;
+      for (size_t i = 0; i < n; i++) {
+        const uint32_t h = solid_hash32((uint32_t)(i * 7919u + b * 131u + (size_t)pattern));
+        lv.need[i] = pattern == 0   ? (uint8_t)(h % (uint32_t)(stages + 2)) /* dense */
+                     : pattern == 1 ? (uint8_t)(h % 5 == 0 ? 1 + h % 4 : 0) /* sparse */
+                                    : (uint8_t)(h % 3 ? stages + 1 - (h >> 8) % 2 : 0);
+      }
+      char what[64];
+      snprintf(what, sizeof what, "box %dx%dx%d pattern %d", boxes[b][0], boxes[b][1], boxes[b][2],
+               pattern);
+      check_groups(ref, &lv, stages, what);
+      free(lv.need);
+    }
+  for (int a = 0; a < 3; a++) { /* a plane normal to axis a: lanes along a are one voxel long */
+    solid_mask_level lv = {{{0, 0, 0}, {24, 24, 24}}, NULL};
+    lv.box.n[a] = 3;
+    const size_t n = count3(lv.box.n), stride = solid_axis_stride(&lv.box, a);
+    lv.need = calloc(n, 1);
+    if (!lv.need) continue;
+    for (size_t i = 0; i < n; i++)
+      lv.need[i] = (i / stride) % 3 == 1 ? 3 : 0;
+    char what[64];
+    snprintf(what, sizeof what, "plane normal to axis %d", a);
+    check_groups(ref, &lv, 2, what);
+    solid_groups g;
+    CHECK_OK(solid_groups_create(ref, &lv, 2, &g));
+    thin_axis[a] = g.axis[2];
+    solid_groups_free(&g);
+    free(lv.need);
+  }
+  CHECK(thin_axis[0] != 0 && thin_axis[1] == 0 && thin_axis[2] == 0,
+        "the lanes of planes normal to x, y, z run along %d, %d, %d (x: y or z, else x)",
+        thin_axis[0], thin_axis[1], thin_axis[2]);
+
+  /* A level box above 2^27 voxels (a 512^3 tile, a large cut with sub-passes): starts past 2^27
+   * still fit (start << 4) | (count - 1) in 32 bits. */
+  solid_mask_level big = {{{0, 0, 0}, {1024, 1024, 129}}, NULL};
+  const size_t nbig = count3(big.box.n);
+  big.need = calloc(nbig, 1);
+  if (big.need) {
+    for (size_t i = nbig - 64; i < nbig; i++)
+      big.need[i] = 1;
+    for (size_t i = ((size_t)1 << 27) + 3; i < ((size_t)1 << 27) + 40; i++)
+      big.need[i] = 1;
+    check_groups(ref, &big, 0, "a box of 1024 x 1024 x 129 voxels");
+    free(big.need);
+  }
+}
+
 static void test_jitter(void) {
   int32_t t0[SOLID_J_SIZE], t1[SOLID_J_SIZE];
   solid_jitter_table(0.0f, t0);
@@ -407,6 +507,7 @@ int main(int argc, char **argv) {
   }
   test_div_magic();
   test_jitter();
+  test_groups(ref);
   coh_solid_cands_destroy(&c_rgb);
   coh_solid_cands_destroy(&c_grav);
   for (int e = 0; e < 3; e++)
