@@ -170,7 +170,8 @@ __kernel void coh_solid_upsample(__global const uint *parent, __global const uch
                                  int poy, int poz, int pnx, int pny, int pnz, __global uint *child,
                                  __global const uchar *need, __global const uint *groups,
                                  int group_offset, int group_count, int lane_axis, int ox, int oy,
-                                 int oz, int nx, int ny, int nz, int d, __global const int *tbl) {
+                                 int oz, int nx, int ny, int nz, int d, __global const int *tbl,
+                                 int parent_final /* checked by the reference only */) {
   if ((int)get_global_id(0) >= group_count) return;
   const uint group = groups[group_offset + (int)get_global_id(0)];
   const int i0 = (int)(group >> 4), count = (int)(group & 15u) + 1;

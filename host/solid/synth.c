@@ -146,6 +146,7 @@ coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int 
   if (st == COH_SUCCESS)
     st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
   if (st == COH_SUCCESS) st = coh_buffer_write(ctx, out->buffer, 0, total * sizeof(uint32_t), list);
+  out->bytes = (total ? total : 1) * sizeof(uint32_t);
   free(list);
   if (st != COH_SUCCESS) solid_groups_free(out);
   return st;
@@ -182,13 +183,13 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     COH_TRY(st, create_zeroed(plan->ctx, n * 12, &b)); /* not all its voxels are written */
     const size_t ncol = solid_col_bytes(lb, plan->cands->channels);
     if (Q > 0) COH_TRY(st, create_zeroed(plan->ctx, ncol, &col));
-    take(acc, n * 25 + (Q > 0 ? ncol : 0));
+    take(acc, n * 25 + (Q > 0 ? ncol : 0) + groups.bytes);
     if (d == L - 1) {
       COH_TRY(st, solid_enqueue_init(plan, a, need, lb, d));
       COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_init : &dummy));
     } else {
-      COH_TRY(st,
-              solid_enqueue_upsample(plan, *prev, *prev_need, prev_box, a, need, &groups, lb, d));
+      COH_TRY(st, solid_enqueue_upsample(plan, *prev, *prev_need, prev_box, a, need, &groups, lb, d,
+                                         Q + 1));
       COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_upsample : &dummy));
       if (own_parent) {
         coh_buffer_destroy(prev);
@@ -216,8 +217,8 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     }
     coh_buffer_destroy(&b);
     coh_buffer_destroy(&col);
+    acc->live -= n * 12 + (Q > 0 ? ncol : 0) + groups.bytes;
     solid_groups_free(&groups);
-    acc->live -= n * 12 + (Q > 0 ? ncol : 0);
     *prev = a;
     a = NULL;
     *prev_need = need;

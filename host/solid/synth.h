@@ -149,6 +149,7 @@ typedef struct solid_groups {
   coh_buffer *buffer;
   size_t offset[SOLID_MAX_STAGES + 1], count[SOLID_MAX_STAGES + 1];
   int axis[SOLID_MAX_STAGES + 1];
+  size_t bytes; /* of the buffer */
 } solid_groups;
 static inline size_t solid_axis_stride(const solid_box *b, int axis) {
   return axis == 0 ? 1 : axis == 1 ? (size_t)b->n[0] : (size_t)b->n[0] * (size_t)b->n[1];
@@ -160,9 +161,12 @@ void solid_groups_free(solid_groups *g);
 /* ---- ops (synth_ops.c) and their twins (synth_ref.c) -------------------------------------- */
 coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffer *need,
                               const solid_box *box, int d);
+/* Coordinate inheritance from the parent level's state, whose voxels with need >= parent_final
+ * (its stages + 1) hold its final values (the cpu-ref twin checks that no other is read). */
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
                                   const solid_box *pbox, coh_buffer *child, coh_buffer *need,
-                                  const solid_groups *groups, const solid_box *box, int d);
+                                  const solid_groups *groups, const solid_box *box, int d,
+                                  int parent_final);
 /* The correction kernel's layout of the colour sums of a box (solid_enqueue_color, planar):
  * channel c of voxel j at pad + c * (voxels + pad) + j, with pad values before and between the
  * channel planes, enough for the 61-voxel shape of any voxel of the box and 16 lanes past its

@@ -11,8 +11,8 @@
 #define I COH_ARG_I32
 
 static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
-static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, B,
-                                            I, I, I, I, I, I, I, I, I, I, B};
+static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, B, I,
+                                            I, I, I, I, I, I, I, I, I, B, I};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, B, I, I, I, I, I, I,
                                            I, I, I, I, I, I, I, I, B, B, B, B, B};
 static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I, I, I, I, I, I, B, B};
@@ -88,17 +88,18 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
 
 coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_buffer *pneed,
                                   const solid_box *pb, coh_buffer *child, coh_buffer *need,
-                                  const solid_groups *groups, const solid_box *b, int d) {
+                                  const solid_groups *groups, const solid_box *b, int d,
+                                  int parent_final) {
   const int count = (int)groups->count[0]; /* need >= 1 */
   const coh_arg args[] = {
-      COH_ARG_BUF(parent),   COH_ARG_BUF(pneed),           COH_ARG_INT(pb->o[0]),
-      COH_ARG_INT(pb->o[1]), COH_ARG_INT(pb->o[2]),        COH_ARG_INT(pb->n[0]),
-      COH_ARG_INT(pb->n[1]), COH_ARG_INT(pb->n[2]),        COH_ARG_BUF(child),
-      COH_ARG_BUF(need),     COH_ARG_BUF(groups->buffer),  COH_ARG_INT((int)groups->offset[0]),
-      COH_ARG_INT(count),    COH_ARG_INT(groups->axis[0]), COH_ARG_INT(b->o[0]),
-      COH_ARG_INT(b->o[1]),  COH_ARG_INT(b->o[2]),         COH_ARG_INT(b->n[0]),
-      COH_ARG_INT(b->n[1]),  COH_ARG_INT(b->n[2]),         COH_ARG_INT(d),
-      COH_ARG_BUF(plan->tbl)};
+      COH_ARG_BUF(parent),    COH_ARG_BUF(pneed),           COH_ARG_INT(pb->o[0]),
+      COH_ARG_INT(pb->o[1]),  COH_ARG_INT(pb->o[2]),        COH_ARG_INT(pb->n[0]),
+      COH_ARG_INT(pb->n[1]),  COH_ARG_INT(pb->n[2]),        COH_ARG_BUF(child),
+      COH_ARG_BUF(need),      COH_ARG_BUF(groups->buffer),  COH_ARG_INT((int)groups->offset[0]),
+      COH_ARG_INT(count),     COH_ARG_INT(groups->axis[0]), COH_ARG_INT(b->o[0]),
+      COH_ARG_INT(b->o[1]),   COH_ARG_INT(b->o[2]),         COH_ARG_INT(b->n[0]),
+      COH_ARG_INT(b->n[1]),   COH_ARG_INT(b->n[2]),         COH_ARG_INT(d),
+      COH_ARG_BUF(plan->tbl), COH_ARG_INT(parent_final)};
   if (count == 0) return COH_SUCCESS;
   const coh_range r = range_of((size_t)count);
   return coh_op_enqueue(plan->ctx, &upsample_op, args, &r, count_of(b) * (13 + 12 / 8), 0, NULL,

@@ -91,6 +91,7 @@ coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range) {
   const int32_t n[3] = {args[17].v.i32, args[18].v.i32, args[19].v.i32};
   const int d = args[20].v.i32;
   const int32_t *tbl = coh_ref_ptr(args[21]);
+  const int parent_final = args[22].v.i32;
   lvl l[3];
   for (int e = 0; e < 3; e++)
     l[e] = level_of(tbl, d, e);
@@ -116,10 +117,10 @@ coh_status solid_upsample_ref(const coh_arg *args, const coh_range *range) {
         }
         const size_t pi =
             (size_t)pr[0] + (size_t)pn[0] * ((size_t)pr[1] + (size_t)pn[1] * (size_t)pr[2]);
-        if (!pneed[pi])
+        if (pneed[pi] < parent_final) /* only those hold the parent level's final values */
           return coh_fail(COH_ERROR_INTERNAL,
                           "solid.upsample reference: voxel (%d,%d,%d) of level %d reads a parent "
-                          "outside the parent's mask",
+                          "outside the parent's final mask",
                           v[0], v[1], v[2], d);
         /* In-plane child offsets (u, v) of each exemplar: E_x (y, z), E_y (z, x), E_z (x, y). */
         const int ou[3] = {off[1], off[2], off[0]}, ov[3] = {off[2], off[0], off[1]};

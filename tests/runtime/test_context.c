@@ -60,6 +60,17 @@ static void check_buffers(coh_ctx *ctx) {
   CHECK_OK(coh_buffer_read(ctx, buf, 40, 8, dst));
   CHECK(dst[0] == src[10] && dst[1] == src[11], "offset read");
   CHECK_FAILS_WITH(coh_buffer_read(ctx, buf, sizeof src - 4, 8, dst), COH_ERROR_INVALID_ARGUMENT);
+  /* zeroing a byte range that starts and ends inside floats: exactly those bytes */
+  CHECK_OK(coh_buffer_fill_zero(ctx, buf, 401, 799));
+  CHECK_OK(coh_buffer_read(ctx, buf, 0, sizeof dst, dst));
+  size_t wrong = 0;
+  for (size_t b = 0; b < sizeof src; b++) {
+    const unsigned char want = b >= 401 && b < 1200 ? 0 : ((const unsigned char *)src)[b];
+    wrong += ((const unsigned char *)dst)[b] != want;
+  }
+  CHECK(wrong == 0, "coh_buffer_fill_zero: %zu bytes wrong", wrong);
+  CHECK_OK(coh_buffer_fill_zero(ctx, buf, sizeof src, 0));
+  CHECK_FAILS_WITH(coh_buffer_fill_zero(ctx, buf, sizeof src - 4, 8), COH_ERROR_INVALID_ARGUMENT);
   CHECK(coh_buffer_size(buf) == sizeof src);
   coh_buffer_destroy(&buf);
   CHECK(buf == NULL);
