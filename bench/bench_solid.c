@@ -203,13 +203,14 @@ int main(int argc, char **argv) {
   if (!st) st = coh_solid_cut(plan, pt, normals[0], 32, &cut, NULL);
   coh_image_free(&cut);
   for (int k = 0; k < 3 && !st; k++) {
-    coh_solid_stats s;
-    memset(&s, 0, sizeof s);
+    /* timed without statistics (which wait for the device after every phase), as a caller who
+     * passes none gets it; the slanted cut's chain and tiles from a second, untimed run */
     double t0 = now();
-    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, &s);
+    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, NULL);
     tcut[k] = now() - t0;
     coh_image_free(&cut);
-    if (k == 0) cs = s;
+    if (k == 0 && !st) st = coh_solid_cut(plan, pt, normals[k], 256, &cut, &cs);
+    coh_image_free(&cut);
   }
   coh_solid_plan_destroy(&plan);
   if (st) {
