@@ -21,7 +21,6 @@
 #define T_QLO 10
 #define T_MAGIC 18
 #define MAX_D2 8
-#define MAX_CH 4
 
 #define J_M 0
 #define J_RC2 8

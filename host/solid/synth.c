@@ -43,17 +43,36 @@ static coh_status create_zeroed(coh_ctx *ctx, size_t bytes, coh_buffer **b) {
   return st;
 }
 
+/* A growing host list of groups. */
+typedef struct group_list {
+  uint32_t *v;
+  size_t n, cap;
+} group_list;
+
+static coh_status push_group(group_list *l, uint32_t group) {
+  if (l->n == l->cap) {
+    const size_t cap = l->cap ? 2 * l->cap : 4096;
+    uint32_t *v = realloc(l->v, cap * sizeof *v);
+    if (!v) return coh_fail(COH_ERROR_OUT_OF_MEMORY, "solid: voxel groups (%zu)", cap);
+    l->v = v;
+    l->cap = cap;
+  }
+  l->v[l->n++] = group;
+  return COH_SUCCESS;
+}
+
 /* Appends the groups of the voxels with need >= t along `axis` to list (NULL: counts only);
  * *groups and *voxels = their numbers. One pass in memory order: along y or z, each line keeps its
  * open run (start, length) while the scan moves on. */
-static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint32_t *list,
+static coh_status groups_of(const solid_mask_level *level, int t, int axis, group_list *list,
                             size_t *groups, size_t *voxels) {
   const uint8_t *need = level->need;
   const int32_t *nb = level->box.n;
   const size_t n = count_of(&level->box);
   size_t g = 0, v = 0;
+  coh_status st = COH_SUCCESS;
   if (axis == 0) { /* runs of consecutive box indices */
-    for (size_t i = 0; i < n;) {
+    for (size_t i = 0; i < n && st == COH_SUCCESS;) {
       if (need[i] < t) {
         uint64_t word = 1; /* most of a slanted set's box is need = 0: skip it 8 at a time */
         if ((i & 7) == 0 && i + 8 <= n) memcpy(&word, need + i, sizeof word);
@@ -63,13 +82,13 @@ static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint
       const size_t start = i;
       while (i < n && i - start < SOLID_LANES && need[i] >= t)
         i++;
-      if (list) list[g] = (uint32_t)(start << 4 | (i - start - 1));
+      if (list) st = push_group(list, (uint32_t)(start << 4 | (i - start - 1)));
       g++;
       v += i - start;
     }
     *groups = g;
     *voxels = v;
-    return COH_SUCCESS;
+    return st;
   }
   const size_t lines = axis == 1 ? (size_t)nb[0] : (size_t)nb[0] * (size_t)nb[1];
   uint32_t *start = coh_malloc(lines * sizeof(uint32_t), "voxel runs");
@@ -82,7 +101,7 @@ static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint
   size_t i = 0;
   for (int z = 0; z < nb[2]; z++)
     for (int y = 0; y < nb[1]; y++)
-      for (int x = 0; x < nb[0]; x++, i++) {
+      for (int x = 0; x < nb[0] && st == COH_SUCCESS; x++, i++) {
         const size_t key = axis == 1 ? (size_t)x : (size_t)x + (size_t)nb[0] * (size_t)y;
         const int last = axis == 1 ? y == nb[1] - 1 : z == nb[2] - 1;
         if (need[i] >= t) {
@@ -91,7 +110,7 @@ static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint
           v++;
         }
         if (len[key] && (need[i] < t || len[key] == SOLID_LANES || last)) {
-          if (list) list[g] = start[key] << 4 | (uint32_t)(len[key] - 1);
+          if (list) st = push_group(list, start[key] << 4 | (uint32_t)(len[key] - 1));
           g++;
           len[key] = 0;
         }
@@ -100,22 +119,6 @@ static coh_status groups_of(const solid_mask_level *level, int t, int axis, uint
   free(len);
   *groups = g;
   *voxels = v;
-  return COH_SUCCESS;
-}
-
-/* The axis with the fewest groups for threshold t: x unless its lanes are less than half full. */
-static coh_status lane_axis(const solid_mask_level *level, int t, int *axis, size_t *groups) {
-  size_t voxels, other, g;
-  coh_status st = groups_of(level, t, 0, NULL, groups, &voxels);
-  *axis = 0;
-  if (2 * voxels < *groups * SOLID_LANES)
-    for (int a = 1; a < 3 && st == COH_SUCCESS; a++) {
-      st = groups_of(level, t, a, NULL, &g, &other);
-      if (st == COH_SUCCESS && g < *groups) {
-        *groups = g;
-        *axis = a;
-      }
-    }
   return st;
 }
 
@@ -129,25 +132,34 @@ coh_status solid_groups_create(coh_ctx *ctx, const solid_mask_level *level, int 
     return coh_fail(COH_ERROR_UNSUPPORTED,
                     "solid: a level box of %zu voxels (below 2^28 supported; use a smaller --tile)",
                     n);
-  size_t total = 0, voxels, g = 0;
+  group_list list = {NULL, 0, 0};
   coh_status st = COH_SUCCESS;
   for (int t = 1; t <= stages + 1 && st == COH_SUCCESS; t++) {
-    st = lane_axis(level, t, &out->axis[t - 1], &out->count[t - 1]);
-    total += out->count[t - 1];
+    /* along x, unless its lanes are less than half full and y or z gives fewer groups */
+    size_t groups, voxels, other_groups, other_voxels;
+    int axis = 0;
+    out->offset[t - 1] = list.n;
+    st = groups_of(level, t, 0, &list, &groups, &voxels);
+    for (int a = 1; a < 3 && st == COH_SUCCESS && 2 * voxels < groups * SOLID_LANES; a++) {
+      st = groups_of(level, t, a, NULL, &other_groups, &other_voxels);
+      if (st == COH_SUCCESS && other_groups < groups) {
+        groups = other_groups;
+        axis = a;
+      }
+    }
+    if (st == COH_SUCCESS && axis != 0) {
+      list.n = out->offset[t - 1];
+      st = groups_of(level, t, axis, &list, &groups, &voxels);
+    }
+    out->axis[t - 1] = axis;
+    out->count[t - 1] = groups;
   }
-  uint32_t *list =
-      st == COH_SUCCESS ? coh_malloc((total ? total : 1) * sizeof(uint32_t), "voxel groups") : NULL;
-  if (st == COH_SUCCESS && !list) st = COH_ERROR_OUT_OF_MEMORY;
-  for (int t = 1; t <= stages + 1 && st == COH_SUCCESS; t++) {
-    out->offset[t - 1] = g;
-    st = groups_of(level, t, out->axis[t - 1], list + g, &out->count[t - 1], &voxels);
-    g += out->count[t - 1];
-  }
-  if (st == COH_SUCCESS)
-    st = coh_buffer_create(ctx, (total ? total : 1) * sizeof(uint32_t), &out->buffer);
-  if (st == COH_SUCCESS) st = coh_buffer_write(ctx, out->buffer, 0, total * sizeof(uint32_t), list);
-  out->bytes = (total ? total : 1) * sizeof(uint32_t);
-  free(list);
+  const size_t bytes = (list.n ? list.n : 1) * sizeof(uint32_t);
+  if (st == COH_SUCCESS) st = coh_buffer_create(ctx, bytes, &out->buffer);
+  if (st == COH_SUCCESS && list.n)
+    st = coh_buffer_write(ctx, out->buffer, 0, list.n * sizeof(uint32_t), list.v);
+  out->bytes = bytes;
+  free(list.v);
   if (st != COH_SUCCESS) solid_groups_free(out);
   return st;
 }
@@ -175,7 +187,14 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
   for (int d = d_hi; d >= d_lo; d--) {
     const solid_box *lb = &sch->level[d].box;
     const size_t n = count_of(lb);
-    /* the groups first: a box too large for them fails before its buffers are zeroed */
+    /* a box too large for the kernels' 32-bit indices fails before its buffers are zeroed */
+    if (solid_col_bytes(lb, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3) {
+      st = coh_fail(COH_ERROR_UNSUPPORTED,
+                    "solid: a level box of %zu voxels exceeds the kernels' 32-bit indices (use a "
+                    "smaller --tile)",
+                    n);
+      goto cleanup;
+    }
     COH_TRY(st, solid_groups_create(plan->ctx, &sch->level[d], Q, &groups));
     COH_TRY(st, coh_buffer_create(plan->ctx, n, &need));
     COH_TRY(st, coh_buffer_write(plan->ctx, need, 0, n, sch->level[d].need));

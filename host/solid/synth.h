@@ -167,7 +167,7 @@ coh_status solid_enqueue_upsample(coh_solid_plan *plan, coh_buffer *parent, coh_
                                   const solid_box *pbox, coh_buffer *child, coh_buffer *need,
                                   const solid_groups *groups, const solid_box *box, int d,
                                   int parent_final);
-/* The correction kernel's layout of the colour sums of a box (solid_enqueue_color, planar):
+/* The correction kernel's layout of the colour sums of a box (solid_enqueue_color_stage):
  * channel c of voxel j at pad + c * (voxels + pad) + j, with pad values before and between the
  * channel planes, enough for the 61-voxel shape of any voxel of the box and 16 lanes past its
  * end (the kernel computes 16 voxels at once and drops those it does not correct). */
@@ -179,7 +179,7 @@ static inline size_t solid_col_bytes(const solid_box *b, int channels) {
   const size_t n = (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
   return (solid_col_pad(b) + (size_t)channels * (n + solid_col_pad(b))) * sizeof(uint16_t);
 }
-/* One correction stage q: `col` holds the colour sums of `in` (solid_enqueue_color, planar) at
+/* One correction stage q: `col` holds the colour sums of `in` (solid_enqueue_color_stage) at
  * the voxels the stage reads (need >= q). Writes the voxels read later (need >= q + 1): the
  * corrected ones, and copies of the others (sub-passes of another class); the voxels not read
  * again are left as they are. */

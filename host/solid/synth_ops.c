@@ -122,12 +122,7 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
   const size_t n = count_of(b);
   const int stage_groups = (int)groups->count[q]; /* need >= q + 1 */
   if (stage_groups == 0) return COH_SUCCESS;
-  if (solid_col_bytes(b, plan->cands->channels) / sizeof(uint16_t) > (size_t)INT32_MAX / 3 ||
-      n >= SOLID_MAX_GROUP_START)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "solid: a level box of %zu voxels exceeds the correction kernel's 32-bit "
-                    "indices (use a smaller --tile)",
-                    n);
+  /* the level's box fits the kernels' 32-bit indices: checked by run_levels before any op */
   const int pad = (int)solid_col_pad(b);
   const coh_arg args[] = {COH_ARG_BUF(in),
                           COH_ARG_BUF(out),
