@@ -65,6 +65,7 @@ static int synth(coh_ctx *ctx, const coh_solid_cands *c, const coh_solid_params 
   if (st) return st;
   const int32_t o[3] = {0, 0, 0}, s[3] = {n, n, n};
   memset(&r->stats, 0, sizeof r->stats);
+  r->stats.time_phases = 1; /* seconds per level for the table (waits after every phase) */
   double t0 = now();
   uint8_t *v8 = vol ? NULL : malloc((size_t)n * n * n * 3);
   st = coh_solid_synthesize_box(plan, o, s, v8, vol, &r->stats);
@@ -203,13 +204,10 @@ int main(int argc, char **argv) {
   if (!st) st = coh_solid_cut(plan, pt, normals[0], 32, &cut, NULL);
   coh_image_free(&cut);
   for (int k = 0; k < 3 && !st; k++) {
-    /* timed without statistics (which wait for the device after every phase), as a caller who
-     * passes none gets it; the slanted cut's chain and tiles from a second, untimed run */
+    /* counts only (cs.time_phases = 0): phase timings wait for the device after every phase */
     double t0 = now();
-    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, NULL);
+    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, k == 0 ? &cs : NULL);
     tcut[k] = now() - t0;
-    coh_image_free(&cut);
-    if (k == 0 && !st) st = coh_solid_cut(plan, pt, normals[k], 256, &cut, &cs);
     coh_image_free(&cut);
   }
   coh_solid_plan_destroy(&plan);

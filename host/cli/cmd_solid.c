@@ -305,6 +305,7 @@ static int sub_volume(int argc, char **argv) {
          : coh_fail(COH_ERROR_OUT_OF_MEMORY, "a %zu-voxel volume", count);
   coh_solid_stats stats;
   memset(&stats, 0, sizeof stats);
+  stats.time_phases = o.json; /* phase times wait for the device after every phase */
   if (st == COH_SUCCESS)
     st = coh_solid_synthesize_box(plan, o3, n, v8, as_float ? arr.data : NULL, &stats);
   if (st == COH_SUCCESS && !as_float) memcpy(arr.data, v8, count * (size_t)cc);
@@ -379,6 +380,7 @@ static int sub_cut(int argc, char **argv) {
   coh_image img = {0};
   coh_solid_stats stats;
   memset(&stats, 0, sizeof stats);
+  stats.time_phases = o.json; /* phase times wait for the device after every phase */
   double t0 = seconds_now();
   int st = coh_solid_cut(plan, pl, pl + 3, (int)r, &img, &stats);
   double t1 = seconds_now();
@@ -443,6 +445,7 @@ static int sub_surface(int argc, char **argv) {
   }
   coh_solid_stats stats;
   memset(&stats, 0, sizeof stats);
+  stats.time_phases = o.json; /* phase times wait for the device after every phase */
   double t0 = seconds_now();
   st = coh_solid_color_mesh(plan, &mesh, k, e, &colored, &stats);
   double t1 = seconds_now();

@@ -24,9 +24,9 @@ static size_t count_of(const solid_box *b) {
   return (size_t)b->n[0] * (size_t)b->n[1] * (size_t)b->n[2];
 }
 
-/* Waits for the device when timings are wanted, and returns the seconds since *t. */
+/* Waits for the device when phase timings are wanted, and adds the seconds since *t to *into. */
 static coh_status lap(coh_solid_plan *plan, coh_solid_stats *stats, double *t, double *into) {
-  if (!stats) return COH_SUCCESS;
+  if (!stats || !stats->time_phases) return COH_SUCCESS;
   coh_status st = coh_ctx_finish(plan->ctx);
   double now = coh_now_seconds();
   *into += now - *t;
@@ -229,8 +229,8 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
     }
     COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_correct : &dummy));
     if (stats) {
-      const int slot = L - 1 - d; /* coarsest first */
-      stats->seconds_level[slot] += *t - tl;
+      const int slot = L - 1 - d;            /* coarsest first */
+      stats->seconds_level[slot] += *t - tl; /* 0 unless stats->time_phases */
       stats->level_voxels[slot] += sch->voxels[d];
       stats->level_updates[slot] += sch->updates[d];
     }
@@ -340,7 +340,7 @@ coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule
   }
   if (stats) {
     double now = coh_now_seconds();
-    stats->seconds_transfer += now - t;
+    if (stats->time_phases) stats->seconds_transfer += now - t;
     stats->seconds_total += now - t_start;
     stats->chain += sch->chain;
     stats->tiles++;
