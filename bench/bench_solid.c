@@ -101,8 +101,46 @@ static void random_tiling(const coh_image *img, int n, uint32_t seed, float *vol
       }
 }
 
+/* The Fig. 7.12 analogue (--figure): per exemplar a row of the exemplar's top-left N x N pixels
+ * and the middle z slice (E_z's orientation: x right, y down) of each configuration's volume,
+ * FIG_SCALE times enlarged, FIG_GAP white pixels apart. */
+enum { FIG_COLS = 6, FIG_ROWS = 6, FIG_SCALE = 3, FIG_GAP = 6 };
+
+static int figure_open(coh_image *fig, int n) {
+  const int cell = n * FIG_SCALE;
+  if (coh_image_alloc(fig, FIG_COLS * cell + (FIG_COLS + 1) * FIG_GAP,
+                      FIG_ROWS * cell + (FIG_ROWS + 1) * FIG_GAP, 3))
+    return 1;
+  for (size_t i = 0; i < (size_t)fig->width * (size_t)fig->height * 3; i++)
+    fig->pixels[i] = 1.0f;
+  return 0;
+}
+
+/* Cell (row, col) from an n x n picture with `ch` channels (1: grey) whose pixel (x, y) is at
+ * src[(x + y * stride) * ch]. */
+static void figure_cell(coh_image *fig, int row, int col, const float *src, int n, int stride,
+                        int ch) {
+  const int x0 = FIG_GAP + col * (n * FIG_SCALE + FIG_GAP);
+  const int y0 = FIG_GAP + row * (n * FIG_SCALE + FIG_GAP);
+  for (int y = 0; y < n * FIG_SCALE; y++)
+    for (int x = 0; x < n * FIG_SCALE; x++) {
+      const float *v =
+          src + ((size_t)(x / FIG_SCALE) + (size_t)(y / FIG_SCALE) * (size_t)stride) * (size_t)ch;
+      float *d = fig->pixels + ((size_t)(x0 + x) + (size_t)(y0 + y) * (size_t)fig->width) * 3;
+      for (int c = 0; c < 3; c++)
+        d[c] = v[ch >= 3 ? c : 0];
+    }
+}
+
+/* Writes the first `rows` rows of the figure. */
+static int figure_write(const coh_image *fig, int rows, int n, const char *path) {
+  coh_image used = *fig;
+  used.height = rows * (n * FIG_SCALE + FIG_GAP) + FIG_GAP;
+  return coh_image_write(path, &used, COH_IMAGE_KEEP_ENCODING); /* 8-bit values as they are */
+}
+
 int main(int argc, char **argv) {
-  const char *device = NULL, *dir = NULL;
+  const char *device = NULL, *dir = NULL, *figure_path = NULL;
   int quick = 0;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--device") && i + 1 < argc)
@@ -113,8 +151,11 @@ int main(int argc, char **argv) {
       quick = 1;
     else if (!strcmp(argv[i], "--json"))
       json = 1;
+    else if (!strcmp(argv[i], "--figure") && i + 1 < argc)
+      figure_path = argv[++i];
     else if (!strcmp(argv[i], "--help")) {
-      printf("usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json]\n");
+      printf("usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json] "
+             "[--figure FILE.png]\n");
       return 0;
     }
   }
@@ -246,6 +287,9 @@ int main(int argc, char **argv) {
                           "skimage_gravel_128.png", "skimage_brick_128.png", "gravel_64.png"};
   const int N = quick ? 32 : 48, samples = quick ? 80 : 150;
   float *vol = malloc((size_t)N * N * N * 3 * sizeof(float));
+  coh_image fig = {0};
+  int fig_rows = 0;
+  if (figure_path && figure_open(&fig, N)) figure_path = NULL;
   if (json)
     printf("{\n  \"device\": \"%s\",\n  \"precompute\": {\"s64\": %.4f, \"s128\": %.4f, "
            "\"bytes64\": %zu, \"bytes128\": %zu},\n",
@@ -279,6 +323,8 @@ int main(int argc, char **argv) {
     double tp;
     if (precompute(path, NULL, &c, &tp)) continue;
     double q[6] = {0};
+    coh_solid_cands_info ci;
+    const int cc = coh_solid_cands_describe(c, &ci) == COH_SUCCESS ? ci.channels : 3;
     const int conf[5][3] = {{1, 2, 0}, {1, 4, 0}, {0, 2, 0}, {0, 4, 0}, {1, 2, 1}};
     for (int m = 0; m < 5 && !st; m++)
       for (uint32_t seed = 1; seed <= 2 && !st; seed++) {
@@ -293,6 +339,8 @@ int main(int argc, char **argv) {
         const int32_t sz[3] = {N, N, N};
         if (!st) st = coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
         q[m] += e / 2;
+        if (!st && figure_path && seed == 1 && m < 4)
+          figure_cell(&fig, fig_rows, 1 + m, vol + (size_t)N * N * (N / 2) * cc, N, N, cc);
       }
     coh_image img[3];
     coh_solid_exemplars ex;
@@ -303,6 +351,12 @@ int main(int argc, char **argv) {
         random_tiling(&img[0], N, seed, vol);
         coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
         q[5] += e / 2;
+        if (figure_path && seed == 1)
+          figure_cell(&fig, fig_rows, 5, vol + (size_t)N * N * (N / 2) * cc, N, N, cc);
+      }
+      if (figure_path) {
+        figure_cell(&fig, fig_rows, 0, img[0].pixels, N, img[0].width, img[0].channels);
+        fig_rows++;
       }
       for (int e = 0; e < 3; e++)
         coh_image_free(&img[e]);
@@ -317,6 +371,16 @@ int main(int argc, char **argv) {
     coh_solid_cands_destroy(&c);
   }
   if (json) printf("\n  ]\n}\n");
+  if (!st && figure_path && fig_rows) {
+    if (figure_write(&fig, fig_rows, N, figure_path))
+      fprintf(stderr, "bench_solid: --figure: %s\n", coh_last_error());
+    else
+      fprintf(out,
+              "figure (rows: exemplars; columns: exemplar, 3D@2, 3D@4, 2D@2, 2D@4, tiling): "
+              "%s\n",
+              figure_path);
+  }
+  coh_image_free(&fig);
   free(vol);
   coh_image_free(&gen128);
   coh_solid_cands_destroy(&c64);
