@@ -3,13 +3,15 @@
  * (voxels/s, seconds per level), a 256^2 planar cut, the dependency chain of one voxel under
  * both read rules, and the quality figure of §7.5.5 per exemplar: the slice neighbourhood error
  * of 3D-candidate synthesis after 2 and 4 iterations against 2D candidates only and against a
- * random tiling. Exemplars from ../shared/data/exemplars when present (else the project's own).
- * usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json]
+ * random tiling, on every exemplar of ../shared/data/exemplars when present and the project's
+ * gravel_64 (--figure FILE.png: the Fig. 7.12 analogue, slices of each configuration).
+ * usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json] [--figure FILE.png]
  * Timings on a shared 2-core machine are noisy: compare ratios from one run. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <glob.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
@@ -104,12 +106,12 @@ static void random_tiling(const coh_image *img, int n, uint32_t seed, float *vol
 /* The Fig. 7.12 analogue (--figure): per exemplar a row of the exemplar's top-left N x N pixels
  * and the middle z slice (E_z's orientation: x right, y down) of each configuration's volume,
  * FIG_SCALE times enlarged, FIG_GAP white pixels apart. */
-enum { FIG_COLS = 6, FIG_ROWS = 6, FIG_SCALE = 3, FIG_GAP = 6 };
+enum { FIG_COLS = 6, FIG_SCALE = 2, FIG_GAP = 4 };
 
-static int figure_open(coh_image *fig, int n) {
+static int figure_open(coh_image *fig, int n, int rows) {
   const int cell = n * FIG_SCALE;
   if (coh_image_alloc(fig, FIG_COLS * cell + (FIG_COLS + 1) * FIG_GAP,
-                      FIG_ROWS * cell + (FIG_ROWS + 1) * FIG_GAP, 3))
+                      rows * cell + (rows + 1) * FIG_GAP, 3))
     return 1;
   for (size_t i = 0; i < (size_t)fig->width * (size_t)fig->height * 3; i++)
     fig->pixels[i] = 1.0f;
@@ -283,13 +285,18 @@ int main(int argc, char **argv) {
           chain[1][1][0], chain[1][0][1], chain[1][1][1]);
 
   /* 5. quality per exemplar: 3D / 2D candidates after 2 and 4 iterations, sub-passes, tiling */
-  const char *names[6] = {"gimp_terra.png",         "gimp_amethyst.png",     "gimp_marble3.png",
-                          "skimage_gravel_128.png", "skimage_brick_128.png", "gravel_64.png"};
+  /* every exemplar of the directory (--quick: gimp_terra), then the project's gravel_64 */
+  glob_t found;
+  memset(&found, 0, sizeof found);
+  char pattern[1024];
+  snprintf(pattern, sizeof pattern, "%s/%s", dir ? dir : ".", quick ? "gimp_terra.png" : "*.png");
+  if (!dir || glob(pattern, 0, NULL, &found) != 0) found.gl_pathc = 0;
+  const size_t n_ex = found.gl_pathc + 1;
   const int N = quick ? 32 : 48, samples = quick ? 80 : 150;
   float *vol = malloc((size_t)N * N * N * 3 * sizeof(float));
   coh_image fig = {0};
-  int fig_rows = 0;
-  if (figure_path && figure_open(&fig, N)) figure_path = NULL;
+  int fig_rows = 0, met = 0, measured = 0;
+  if (figure_path && figure_open(&fig, N, (int)n_ex)) figure_path = NULL;
   if (json)
     printf("{\n  \"device\": \"%s\",\n  \"precompute\": {\"s64\": %.4f, \"s128\": %.4f, "
            "\"bytes64\": %zu, \"bytes128\": %zu},\n",
@@ -310,15 +317,11 @@ int main(int argc, char **argv) {
   fprintf(out, "  %-24s %7s %7s %7s %7s %7s %7s\n", "exemplar", "3D@2", "3D@4", "2D@2", "2D@4",
           "sub@2", "tiling");
   int first = 1;
-  for (int k = 0; k < 6 && !st; k++) {
-    char path[1024];
-    if (k < 5) {
-      if (!dir) continue;
-      snprintf(path, sizeof path, "%s/%s", dir, names[k]);
-    } else {
-      snprintf(path, sizeof path, "tests/data/exemplars/%s", names[k]);
-    }
-    if (!exists(path) || (quick && k > 0 && k < 5)) continue;
+  for (size_t k = 0; k < n_ex && !st; k++) {
+    const char *path =
+        k < found.gl_pathc ? found.gl_pathv[k] : "tests/data/exemplars/gravel_64.png";
+    const char *name = strrchr(path, '/') ? strrchr(path, '/') + 1 : path;
+    if (!exists(path)) continue;
     coh_solid_cands *c = NULL;
     double tp;
     if (precompute(path, NULL, &c, &tp)) continue;
@@ -361,16 +364,20 @@ int main(int argc, char **argv) {
       for (int e = 0; e < 3; e++)
         coh_image_free(&img[e]);
     }
-    fprintf(out, "  %-24s %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", names[k], q[0], q[1], q[2], q[3],
+    fprintf(out, "  %-24s %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", name, q[0], q[1], q[2], q[3],
             q[4], q[5]);
+    measured++;
+    met += q[0] <= q[3];
     if (json)
       printf("%s\n    {\"exemplar\": \"%s\", \"d3_2\": %.3f, \"d3_4\": %.3f, \"d2_2\": %.3f, "
              "\"d2_4\": %.3f, \"sub_2\": %.3f, \"tiling\": %.3f}",
-             first ? "" : ",", names[k], q[0], q[1], q[2], q[3], q[4], q[5]);
+             first ? "" : ",", name, q[0], q[1], q[2], q[3], q[4], q[5]);
     first = 0;
     coh_solid_cands_destroy(&c);
   }
+  globfree(&found);
   if (json) printf("\n  ]\n}\n");
+  fprintf(out, "3D@2 <= 2D@4 (the target) on %d of %d exemplars\n", met, measured);
   if (!st && figure_path && fig_rows) {
     if (figure_write(&fig, fig_rows, N, figure_path))
       fprintf(stderr, "bench_solid: --figure: %s\n", coh_last_error());

@@ -122,11 +122,20 @@ expect 2 "automatic depths against another light's solution" -- "$COH" polygrid 
 expect_msg "no candidate reaches error"
 # volumes: constant kappa, mu volumes sample to the constants' solve; a wrong shape is refused
 python3 - "$T" <<'PY'
-import numpy as np, sys
-k = np.full((3, 4, 5), 1.0 / (3.0 * (0.1 + 1.0)), np.float32)
-np.save(sys.argv[1] + "/k.npy", k)
-np.save(sys.argv[1] + "/mu.npy", np.full((3, 4, 5), 0.1, np.float32))
-np.save(sys.argv[1] + "/flat.npy", np.zeros((4, 5), np.float32))
+import struct, sys
+def save_constant(path, shape, value):  # .npy v1.0, float32, written by hand (no numpy needed)
+    header = "{'descr': '<f4', 'fortran_order': False, 'shape': (%s), }" % (
+        "".join("%d, " % n for n in shape) if len(shape) > 1 else "%d," % shape[0])
+    header += " " * (63 - (10 + len(header)) % 64) + "\n"
+    count = 1
+    for n in shape:
+        count *= n
+    with open(path, "wb") as f:
+        f.write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode("latin1"))
+        f.write(struct.pack("<%df" % count, *([value] * count)))
+save_constant(sys.argv[1] + "/k.npy", (3, 4, 5), 1.0 / (3.0 * (0.1 + 1.0)))
+save_constant(sys.argv[1] + "/mu.npy", (3, 4, 5), 0.1)
+save_constant(sys.argv[1] + "/flat.npy", (4, 5), 0.0)
 PY
 expect 0 "constant volumes" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
   --light dir:1,0.2,-0.5 --kappa "$T/k.npy" --mu "$T/mu.npy" --tol 1e-9 --json --device cpu-ref
