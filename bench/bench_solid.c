@@ -118,16 +118,18 @@ static int figure_open(coh_image *fig, int n, int rows) {
   return 0;
 }
 
-/* Cell (row, col) from an n x n picture with `ch` channels (1: grey) whose pixel (x, y) is at
- * src[(x + y * stride) * ch]. */
-static void figure_cell(coh_image *fig, int row, int col, const float *src, int n, int stride,
+/* Cell (row, col): n x n pixels of a w x h picture with `ch` channels (1: grey) whose pixel
+ * (x, y) is at src[(x + y * w) * ch], repeated toroidally where the picture is smaller (an
+ * exemplar may be as small as COH_SOLID_MIN_EXEMPLAR). */
+static void figure_cell(coh_image *fig, int row, int col, const float *src, int n, int w, int h,
                         int ch) {
   const int x0 = FIG_GAP + col * (n * FIG_SCALE + FIG_GAP);
   const int y0 = FIG_GAP + row * (n * FIG_SCALE + FIG_GAP);
   for (int y = 0; y < n * FIG_SCALE; y++)
     for (int x = 0; x < n * FIG_SCALE; x++) {
       const float *v =
-          src + ((size_t)(x / FIG_SCALE) + (size_t)(y / FIG_SCALE) * (size_t)stride) * (size_t)ch;
+          src +
+          ((size_t)(x / FIG_SCALE % w) + (size_t)(y / FIG_SCALE % h) * (size_t)w) * (size_t)ch;
       float *d = fig->pixels + ((size_t)(x0 + x) + (size_t)(y0 + y) * (size_t)fig->width) * 3;
       for (int c = 0; c < 3; c++)
         d[c] = v[ch >= 3 ? c : 0];
@@ -343,7 +345,7 @@ int main(int argc, char **argv) {
         if (!st) st = coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
         q[m] += e / 2;
         if (!st && figure_path && seed == 1 && m < 4)
-          figure_cell(&fig, fig_rows, 1 + m, vol + (size_t)N * N * (N / 2) * cc, N, N, cc);
+          figure_cell(&fig, fig_rows, 1 + m, vol + (size_t)N * N * (N / 2) * cc, N, N, N, cc);
       }
     coh_image img[3];
     coh_solid_exemplars ex;
@@ -355,10 +357,11 @@ int main(int argc, char **argv) {
         coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
         q[5] += e / 2;
         if (figure_path && seed == 1)
-          figure_cell(&fig, fig_rows, 5, vol + (size_t)N * N * (N / 2) * cc, N, N, cc);
+          figure_cell(&fig, fig_rows, 5, vol + (size_t)N * N * (N / 2) * cc, N, N, N, cc);
       }
       if (figure_path) {
-        figure_cell(&fig, fig_rows, 0, img[0].pixels, N, img[0].width, img[0].channels);
+        figure_cell(&fig, fig_rows, 0, img[0].pixels, N, img[0].width, img[0].height,
+                    img[0].channels);
         fig_rows++;
       }
       for (int e = 0; e < 3; e++)
