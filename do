@@ -17,6 +17,7 @@ PACKAGES=(
   pocl-opencl-icd ocl-icd-opencl-dev opencl-headers clinfo
   libopenexr-dev libopenimageio-dev libflann-dev liblapacke-dev libopenblas-dev libclblast-dev
   libassimp-dev zlib1g-dev valgrind clang-format
+  python3-numpy
   libhypre-dev openmpi-bin libopenmpi-dev
 )
 

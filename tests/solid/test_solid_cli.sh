@@ -47,8 +47,13 @@ assert all(l["voxels"] > 0 for l in d["levels"]), d
 for k in ("mask", "init", "upsample", "correct", "color", "synthesis"):
     assert d["seconds"][k] >= 0, k
 PY
-if python3 -c "import numpy" 2>/dev/null; then
-  python3 -c "
+# numpy reads the volume (an independent reader) wherever a python with numpy is found
+NUMPY_PY=""
+for py in python3 /usr/bin/python3; do
+  if [ -z "$NUMPY_PY" ] && "$py" -c "import numpy" 2>/dev/null; then NUMPY_PY=$py; fi
+done
+if [ -n "$NUMPY_PY" ]; then
+  "$NUMPY_PY" -c "
 import numpy, sys
 v = numpy.load('$T/v.npy')
 assert v.shape == (16, 18, 20) and v.dtype == numpy.uint8, (v.shape, v.dtype)
