@@ -298,7 +298,10 @@ int main(int argc, char **argv) {
   float *vol = malloc((size_t)N * N * N * 3 * sizeof(float));
   coh_image fig = {0};
   int fig_rows = 0, met = 0, measured = 0;
-  if (figure_path && figure_open(&fig, N, (int)n_ex)) figure_path = NULL;
+  if (figure_path && figure_open(&fig, N, (int)n_ex)) {
+    fprintf(stderr, "bench_solid: --figure: no memory for the picture; not written\n");
+    figure_path = NULL;
+  }
   if (json)
     printf("{\n  \"device\": \"%s\",\n  \"precompute\": {\"s64\": %.4f, \"s128\": %.4f, "
            "\"bytes64\": %zu, \"bytes128\": %zu},\n",
@@ -369,8 +372,10 @@ int main(int argc, char **argv) {
     }
     fprintf(out, "  %-24s %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", name, q[0], q[1], q[2], q[3],
             q[4], q[5]);
-    measured++;
-    met += q[0] <= q[3];
+    if (!st) {
+      measured++;
+      met += q[0] <= q[3];
+    }
     if (json)
       printf("%s\n    {\"exemplar\": \"%s\", \"d3_2\": %.3f, \"d3_4\": %.3f, \"d2_2\": %.3f, "
              "\"d2_4\": %.3f, \"sub_2\": %.3f, \"tiling\": %.3f}",

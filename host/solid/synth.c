@@ -263,7 +263,7 @@ coh_status solid_synthesize_shared(coh_solid_plan *plan, const solid_schedule *s
                              &acc, stats, &t);
   out->ds = ds;
   out->bytes = acc.peak;
-  if (stats) stats->seconds_total += t - t0;
+  if (stats) stats->seconds_total += coh_now_seconds() - t0; /* t moves only with phase timings */
   if (st != COH_SUCCESS) solid_shared_free(out);
   return st;
 }

@@ -142,11 +142,6 @@ COH_API void coh_solid_plan_destroy(coh_solid_plan **plan);
 COH_API int coh_solid_plan_channels(const coh_solid_plan *plan);
 
 typedef struct coh_solid_stats {
-  /* Set by the caller: nonzero to time each phase (seconds_init .. seconds_level), which waits
-   * for the device after every phase and so slows a request by 10-25 %; zero leaves the phase
-   * times alone. Counts, peak_bytes, seconds_mask (host work) and seconds_total are filled
-   * either way. */
-  int time_phases;
   int levels;                                 /* corrected levels, coarsest first below */
   size_t level_voxels[COH_SOLID_MAX_LEVELS];  /* voxels initialised or upsampled per level */
   size_t level_updates[COH_SOLID_MAX_LEVELS]; /* voxel corrections per level (all passes) */
@@ -157,6 +152,11 @@ typedef struct coh_solid_stats {
   double seconds_mask, seconds_init, seconds_upsample, seconds_correct, seconds_color,
       seconds_transfer, seconds_total;
   double seconds_level[COH_SOLID_MAX_LEVELS]; /* correction time per level */
+  /* Set by the caller: nonzero to time each phase (seconds_init .. seconds_level), which waits
+   * for the device after every phase and so slows a request by 10-35 %; zero leaves the phase
+   * times alone. Counts, peak_bytes, seconds_mask (host work) and seconds_total are filled
+   * either way. */
+  int time_phases;
 } coh_solid_stats;
 
 /* Colours of the box [origin, origin + size) at the finest level, x-fastest, with

@@ -46,6 +46,7 @@ assert len(d["levels"]) == 4 and d["chain"] > d["requested"], d
 assert all(l["voxels"] > 0 for l in d["levels"]), d
 for k in ("mask", "init", "upsample", "correct", "color", "synthesis"):
     assert d["seconds"][k] >= 0, k
+assert d["seconds"]["correct"] > 0, d["seconds"]  # --json asks for phase timings
 PY
 # numpy reads the volume (an independent reader) wherever a python with numpy is found
 NUMPY_PY=""

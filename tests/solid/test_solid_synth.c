@@ -91,9 +91,19 @@ static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
   CHECK_OK(coh_solid_synthesize_box(plan, o, n, full, fullf, &st));
   CHECK(st.tiles == 1 && st.requested == nv && st.chain > nv, "stats: %zu tiles, chain %zu",
         st.tiles, st.chain);
+  CHECK(st.seconds_total > 0 && st.seconds_init == 0 && st.seconds_correct == 0 &&
+            st.seconds_level[st.levels - 1] == 0,
+        "without time_phases: total %g s, no phase times (init %g, correct %g)", st.seconds_total,
+        st.seconds_init, st.seconds_correct);
   memset(&st, 0, sizeof st);
+  st.time_phases = 1; /* 27 tiles sharing their coarse levels: phases of the union and tiles */
   CHECK_OK(coh_solid_synthesize_box(tiny, o, n, tiled, NULL, &st));
   CHECK(st.tiles == 27, "tile 8 cuts 22x19x17 into %zu tiles (27 expected)", st.tiles);
+  const double phases = st.seconds_init + st.seconds_upsample + st.seconds_correct +
+                        st.seconds_color + st.seconds_transfer;
+  CHECK(st.seconds_correct > 0 && phases <= st.seconds_total * (1 + 1e-9) + 1e-6,
+        "with time_phases: correct %g s, phases %g s within the total %g s", st.seconds_correct,
+        phases, st.seconds_total);
   CHECK(memcmp(full, tiled, nv * (size_t)cc) == 0, "a volume does not depend on its tiling");
   size_t bad8 = 0;
   for (size_t i = 0; i < nv * (size_t)cc; i++)
