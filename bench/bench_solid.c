@@ -329,7 +329,10 @@ int main(int argc, char **argv) {
     if (!exists(path)) continue;
     coh_solid_cands *c = NULL;
     double tp;
-    if (precompute(path, NULL, &c, &tp)) continue;
+    if (precompute(path, NULL, &c, &tp)) { /* reported, not counted among the measured */
+      fprintf(out, "  %-24s precompute failed: %s\n", name, coh_last_error());
+      continue;
+    }
     double q[6] = {0};
     coh_solid_cands_info ci;
     const int cc = coh_solid_cands_describe(c, &ci) == COH_SUCCESS ? ci.channels : 3;

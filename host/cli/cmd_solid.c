@@ -87,6 +87,15 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
   return 0;
 }
 
+/* Empty statistics of a request; phase times (which wait for the device after every phase) only
+ * for the JSON report. */
+static coh_solid_stats request_stats(int json) {
+  coh_solid_stats s;
+  memset(&s, 0, sizeof s);
+  s.time_phases = json;
+  return s;
+}
+
 static void json_stats(FILE *out, const coh_solid_stats *s) {
   fprintf(out, "  \"levels\": [");
   for (int l = 0; l < s->levels; l++)
@@ -303,9 +312,7 @@ static int sub_volume(int argc, char **argv) {
   int st =
       v8 ? coh_array_alloc(&arr, as_float ? COH_DTYPE_F32 : COH_DTYPE_U8, cc == 3 ? 4 : 3, shape)
          : coh_fail(COH_ERROR_OUT_OF_MEMORY, "a %zu-voxel volume", count);
-  coh_solid_stats stats;
-  memset(&stats, 0, sizeof stats);
-  stats.time_phases = o.json; /* phase times wait for the device after every phase */
+  coh_solid_stats stats = request_stats(o.json);
   if (st == COH_SUCCESS)
     st = coh_solid_synthesize_box(plan, o3, n, v8, as_float ? arr.data : NULL, &stats);
   if (st == COH_SUCCESS && !as_float) memcpy(arr.data, v8, count * (size_t)cc);
@@ -378,9 +385,7 @@ static int sub_cut(int argc, char **argv) {
     return rc;
   }
   coh_image img = {0};
-  coh_solid_stats stats;
-  memset(&stats, 0, sizeof stats);
-  stats.time_phases = o.json; /* phase times wait for the device after every phase */
+  coh_solid_stats stats = request_stats(o.json);
   double t0 = seconds_now();
   int st = coh_solid_cut(plan, pl, pl + 3, (int)r, &img, &stats);
   double t1 = seconds_now();
@@ -443,9 +448,7 @@ static int sub_surface(int argc, char **argv) {
     close_plan(&ctx, &c, &plan);
     return rc;
   }
-  coh_solid_stats stats;
-  memset(&stats, 0, sizeof stats);
-  stats.time_phases = o.json; /* phase times wait for the device after every phase */
+  coh_solid_stats stats = request_stats(o.json);
   double t0 = seconds_now();
   st = coh_solid_color_mesh(plan, &mesh, k, e, &colored, &stats);
   double t1 = seconds_now();

@@ -91,7 +91,7 @@ static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
   CHECK_OK(coh_solid_synthesize_box(plan, o, n, full, fullf, &st));
   CHECK(st.tiles == 1 && st.requested == nv && st.chain > nv, "stats: %zu tiles, chain %zu",
         st.tiles, st.chain);
-  CHECK(st.seconds_total > 0 && st.seconds_init == 0 && st.seconds_correct == 0 &&
+  CHECK(st.seconds_total > 0 && st.seconds_init == 0 && st.seconds_correct == 0 && st.levels > 0 &&
             st.seconds_level[st.levels - 1] == 0,
         "without time_phases: total %g s, no phase times (init %g, correct %g)", st.seconds_total,
         st.seconds_init, st.seconds_correct);
