@@ -1,0 +1,3 @@
+# The bad-input corpus (issue 25): generated inputs, one case per kind of fault and per command,
+# each with its exit code, a fragment of its message, and no output or temporary left behind.
+# One script per area; each sources tests/cli_checks.sh and uses expect_clean.
