@@ -16,6 +16,8 @@ lib_sources = files(
 
   'io/atomic_file.c',
   'io/npy.c',
+  'io/npy_convert.c',
+  'io/npy_header.c',
   'io/exr.c',
   'io/image.c',
   'io/image_oiio.cpp',

@@ -30,6 +30,7 @@ static double element(const coh_array *a, size_t i) {
   case COH_DTYPE_F64: return ((const double *)a->data)[i];
   case COH_DTYPE_U8: return ((const unsigned char *)a->data)[i] / 255.0; /* 8-bit codes */
   case COH_DTYPE_I32: return ((const int *)a->data)[i];
+  default: return 0; /* the other dtypes are converted to float64 on reading */
   }
   return 0;
 }
@@ -132,6 +133,12 @@ static coh_status convert(const convert_args *args) {
   if (in_kind == KIND_NPY) {
     COH_TRY(st, coh_npy_read(args->in, &array));
     u8_codes = array.dtype == COH_DTYPE_U8;
+    if (!u8_codes && array.dtype != COH_DTYPE_F32 && !(out_kind == KIND_NPY && !args->exposure)) {
+      COH_TRY(st, coh_array_convert(&array, COH_DTYPE_F64, &sliced)); /* bool, int16, float16.. */
+      coh_array_free(&array);
+      array = sliced;
+      sliced = (coh_array){0};
+    }
     if (args->slice) {
       COH_TRY(st, slice_volume(&array, args->slice, &sliced));
       coh_array_free(&array);

@@ -12,6 +12,10 @@ size_t coh_dtype_size(coh_dtype dtype) {
   case COH_DTYPE_F64: return 8;
   case COH_DTYPE_U8: return 1;
   case COH_DTYPE_I32: return 4;
+  case COH_DTYPE_BOOL: return 1;
+  case COH_DTYPE_I16: return 2;
+  case COH_DTYPE_I64: return 8;
+  case COH_DTYPE_F16: return 2;
   }
   return 0;
 }
@@ -22,6 +26,10 @@ const char *coh_dtype_name(coh_dtype dtype) {
   case COH_DTYPE_F64: return "float64";
   case COH_DTYPE_U8: return "uint8";
   case COH_DTYPE_I32: return "int32";
+  case COH_DTYPE_BOOL: return "bool";
+  case COH_DTYPE_I16: return "int16";
+  case COH_DTYPE_I64: return "int64";
+  case COH_DTYPE_F16: return "float16";
   }
   return "unknown";
 }

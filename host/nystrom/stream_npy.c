@@ -1,86 +1,40 @@
-/* Row-block access to float32 .npy matrices, for out-of-core reconstruction: the reader seeks to
- * row blocks of a (rows, cols[, channels]) array without loading it; the writer streams row blocks
- * into a temporary file renamed into place on commit (host/io/atomic_file.h). The header parser
- * accepts what numpy writes for such arrays (format 1.0-3.0, '<f4', C order). */
+/* Row-block access to .npy matrices, for out-of-core reconstruction: the reader seeks to row
+ * blocks of a (rows, cols[, channels]) array without loading it; the writer streams row blocks
+ * into a temporary file renamed into place on commit (host/io/atomic_file.h).
+ *
+ * The reader takes what coh_npy_read takes (the one header parser, host/io/npy_internal.h): any
+ * supported dtype and byte order, converted to float32 block by block with the same checks.
+ * A Fortran-order file (what np.save(T[:, idx]) often writes) is read in place, strided: a block
+ * of b rows is cols x channels runs of b elements each, one pread per run (one in all when the
+ * block is the whole matrix), then put into C order in memory. The bytes read are the same as
+ * for C order; the cost is the number of reads (measured in docs/nystrom.md). */
 #include <errno.h>
 #include <limits.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
+#include <unistd.h>
 
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
 #include "io/atomic_file.h"
+#include "io/npy_internal.h"
 
 struct coh_nystrom_npy_reader {
   FILE *fp;
   char *path;
   int rows, cols, channels;
-  long long data_offset;
+  coh_npy_layout layout;
+  unsigned char *raw, *ordered; /* per-block scratch: as read, and in C order */
+  size_t scratch_bytes;
 };
-
-/* The value after 'key': in the header dictionary (NULL when absent). */
-static const char *dict_value(const char *header, const char *key) {
-  char quoted[2][32];
-  snprintf(quoted[0], sizeof quoted[0], "'%s'", key);
-  snprintf(quoted[1], sizeof quoted[1], "\"%s\"", key);
-  for (int q = 0; q < 2; q++) {
-    const char *p = strstr(header, quoted[q]);
-    if (!p) continue;
-    p += strlen(quoted[q]);
-    while (*p == ' ')
-      p++;
-    if (*p != ':') continue;
-    p++;
-    while (*p == ' ')
-      p++;
-    return p;
-  }
-  return NULL;
-}
-
-static coh_status parse_header(const char *path, const char *h, size_t *shape, int *ndim) {
-  const char *descr = dict_value(h, "descr");
-  const char *order = dict_value(h, "fortran_order");
-  const char *sh = dict_value(h, "shape");
-  if (!descr || !order || !sh)
-    return coh_fail(COH_ERROR_BAD_INPUT, "%s: .npy header lacks descr, fortran_order or shape",
-                    path);
-  if (strncmp(descr + 1, "<f4", 3) != 0 && strncmp(descr + 1, "=f4", 3) != 0)
-    return coh_fail(COH_ERROR_UNSUPPORTED,
-                    "%s: dtype %.6s; streaming needs little-endian float32 ('<f4')", path, descr);
-  if (strncmp(order, "False", 5) != 0)
-    return coh_fail(COH_ERROR_UNSUPPORTED, "%s: Fortran order; streaming needs C order", path);
-  if (*sh != '(') return coh_fail(COH_ERROR_BAD_INPUT, "%s: malformed shape in header", path);
-  const char *p = sh + 1;
-  *ndim = 0;
-  for (;;) {
-    while (*p == ' ')
-      p++;
-    if (*p == ')') break;
-    char *end;
-    errno = 0;
-    unsigned long long v = strtoull(p, &end, 10);
-    if (end == p || errno || *ndim >= 3)
-      return coh_fail(COH_ERROR_BAD_INPUT, "%s: shape must be (rows, cols) or (rows, cols, ch)",
-                      path);
-    shape[(*ndim)++] = (size_t)v;
-    p = end;
-    while (*p == ' ')
-      p++;
-    if (*p == ',') p++;
-  }
-  return COH_SUCCESS;
-}
 
 coh_status coh_nystrom_npy_open(const char *path, coh_nystrom_npy_reader **out) {
   if (!path || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "npy reader: NULL argument");
   *out = NULL;
   coh_status st = COH_SUCCESS;
-  char *header = NULL;
   coh_nystrom_npy_reader *r = coh_calloc(1, sizeof *r, "an npy reader");
   if (!r) return COH_ERROR_OUT_OF_MEMORY;
   r->fp = fopen(path, "rb");
@@ -93,65 +47,24 @@ coh_status coh_nystrom_npy_open(const char *path, coh_nystrom_npy_reader **out) 
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
-  unsigned char pre[12];
-  if (fread(pre, 1, 10, r->fp) != 10 || memcmp(pre, "\x93NUMPY", 6) != 0) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: not a .npy file (bad magic)", path);
+  const coh_npy_layout *l = &r->layout;
+  if ((st = coh_npy_read_layout(r->fp, &r->layout)) != COH_SUCCESS) {
+    coh_fail_context(st, "%s", path);
     goto cleanup;
   }
-  size_t hlen, prefix;
-  if (pre[6] == 1) {
-    hlen = (size_t)pre[8] | (size_t)pre[9] << 8;
-    prefix = 10;
-  } else if (pre[6] == 2 || pre[6] == 3) {
-    if (fread(pre + 10, 1, 2, r->fp) != 2) {
-      st = coh_fail(COH_ERROR_BAD_INPUT, "%s: truncated .npy header", path);
-      goto cleanup;
-    }
-    hlen = (size_t)pre[8] | (size_t)pre[9] << 8 | (size_t)pre[10] << 16 | (size_t)pre[11] << 24;
-    prefix = 12;
-  } else {
-    st = coh_fail(COH_ERROR_UNSUPPORTED, "%s: .npy format version %d.%d", path, pre[6], pre[7]);
-    goto cleanup;
-  }
-  if (hlen > (1u << 20)) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: .npy header of %zu bytes", path, hlen);
-    goto cleanup;
-  }
-  header = coh_malloc(hlen + 1, "an npy header");
-  if (!header) {
-    st = COH_ERROR_OUT_OF_MEMORY;
-    goto cleanup;
-  }
-  if (fread(header, 1, hlen, r->fp) != hlen) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: truncated .npy header", path);
-    goto cleanup;
-  }
-  header[hlen] = '\0';
-  size_t shape[3] = {0, 0, 1};
-  int ndim = 0;
-  COH_TRY(st, parse_header(path, header, shape, &ndim));
-  if (ndim < 2 || (ndim == 3 && shape[2] != 1 && shape[2] != 3) || shape[0] < 1 || shape[1] < 1 ||
-      shape[0] > INT_MAX || shape[1] > INT_MAX) {
+  if ((l->ndim != 2 && l->ndim != 3) || (l->ndim == 3 && l->shape[2] != 1 && l->shape[2] != 3) ||
+      l->shape[0] < 1 || l->shape[1] < 1 || l->shape[0] > INT_MAX || l->shape[1] > INT_MAX) {
     st = coh_fail(COH_ERROR_BAD_INPUT,
                   "%s: shape of rank %d (%zu, %zu, %zu); a matrix (rows, cols) or (rows, cols, "
                   "1|3) with rows, cols >= 1 is needed",
-                  path, ndim, shape[0], ndim > 1 ? shape[1] : 0, ndim > 2 ? shape[2] : 0);
+                  path, l->ndim, l->ndim > 0 ? l->shape[0] : 0, l->ndim > 1 ? l->shape[1] : 0,
+                  l->ndim > 2 ? l->shape[2] : 0);
     goto cleanup;
   }
-  r->rows = (int)shape[0];
-  r->cols = (int)shape[1];
-  r->channels = ndim == 3 ? (int)shape[2] : 1;
-  r->data_offset = (long long)(prefix + hlen);
-  struct stat sb;
-  const double need =
-      (double)r->data_offset + 4.0 * (double)shape[0] * (double)shape[1] * (double)r->channels;
-  if (fstat(fileno(r->fp), &sb) != 0 || (double)sb.st_size < need) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: the header promises %.0f bytes, the file has %lld",
-                  path, need, (long long)sb.st_size);
-    goto cleanup;
-  }
+  r->rows = (int)l->shape[0];
+  r->cols = (int)l->shape[1];
+  r->channels = l->ndim == 3 ? (int)l->shape[2] : 1;
 cleanup:
-  free(header);
   if (st != COH_SUCCESS) {
     coh_nystrom_npy_close(&r);
     return st;
@@ -166,26 +79,76 @@ void coh_nystrom_npy_shape(const coh_nystrom_npy_reader *r, int *rows, int *cols
   if (channels) *channels = r ? r->channels : 0;
 }
 
+/* pread of exactly n bytes at offset `at`. */
+static coh_status read_at(const coh_nystrom_npy_reader *r, void *dst, size_t n, uint64_t at,
+                          int row0, int count) {
+  unsigned char *p = dst;
+  while (n > 0) {
+    ssize_t got = pread(fileno(r->fp), p, n, (off_t)at);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0)
+      return coh_fail(got < 0 ? COH_ERROR_IO : COH_ERROR_BAD_INPUT, "%s: reading rows %d..%d: %s",
+                      r->path, row0, row0 + count - 1,
+                      got < 0 ? strerror(errno) : "the file ended (it shrank while open)");
+    p += got;
+    n -= (size_t)got;
+    at += (uint64_t)got;
+  }
+  return COH_SUCCESS;
+}
+
+static coh_status ensure_scratch(coh_nystrom_npy_reader *r, size_t bytes) {
+  if (bytes <= r->scratch_bytes) return COH_SUCCESS;
+  free(r->raw);
+  free(r->ordered);
+  r->raw = coh_malloc(bytes, "npy reader rows");
+  r->ordered = r->layout.fortran_order ? coh_malloc(bytes, "npy reader rows") : NULL;
+  r->scratch_bytes = r->raw && (r->ordered || !r->layout.fortran_order) ? bytes : 0;
+  return r->scratch_bytes ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+}
+
 coh_status coh_nystrom_npy_read_rows(void *user, int row0, int count, float *dst) {
   coh_nystrom_npy_reader *r = user;
   if (!r || !dst || count < 1 || row0 < 0 || row0 > r->rows - count)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "npy reader: rows %d..%d of %d", row0,
                     row0 + count - 1, r ? r->rows : 0);
-  const size_t row_floats = (size_t)r->cols * (size_t)r->channels;
-  const long long at = r->data_offset + (long long)row0 * (long long)row_floats * 4;
-  if (fseeko(r->fp, (off_t)at, SEEK_SET) != 0)
-    return coh_fail(COH_ERROR_IO, "%s: seek to row %d: %s", r->path, row0, strerror(errno));
-  const size_t floats = (size_t)count * row_floats;
-  if (fread(dst, sizeof(float), floats, r->fp) != floats)
-    return coh_fail(COH_ERROR_IO, "%s: reading rows %d..%d failed", r->path, row0,
-                    row0 + count - 1);
-  return COH_SUCCESS;
+  const coh_npy_layout *l = &r->layout;
+  const size_t item = coh_dtype_size(l->dtype), runs = (size_t)r->cols * (size_t)r->channels;
+  const size_t n = (size_t)count * runs, bytes = n * item;
+  const int direct = l->dtype == COH_DTYPE_F32 && !l->swap && !l->fortran_order;
+  coh_status st = direct ? COH_SUCCESS : ensure_scratch(r, bytes);
+  if (st != COH_SUCCESS) return st;
+  unsigned char *raw = direct ? (unsigned char *)dst : r->raw;
+  if (!l->fortran_order || count == r->rows) {
+    /* C order: the block is contiguous; a whole Fortran matrix is too. */
+    st = read_at(r, raw, bytes, l->data_offset + (uint64_t)row0 * runs * item, row0, count);
+  } else {
+    /* Run (col, ch) of the block: elements row0.. of column col + cols * ch on disk. */
+    for (size_t k = 0; k < runs && st == COH_SUCCESS; k++)
+      st = read_at(r, raw + k * (size_t)count * item, (size_t)count * item,
+                   l->data_offset + ((uint64_t)k * (uint64_t)r->rows + (uint64_t)row0) * item,
+                   row0, count);
+  }
+  if (st != COH_SUCCESS || direct) return st;
+  if (l->swap) coh_npy_swap_bytes(raw, n, item);
+  if (l->fortran_order) {
+    const size_t block_shape[3] = {(size_t)count, (size_t)r->cols, (size_t)r->channels};
+    coh_npy_fortran_to_c(raw, r->ordered, l->ndim, block_shape, item);
+    raw = r->ordered;
+  }
+  const coh_npy_frame frame = {l->ndim, l->shape, (size_t)row0 * runs};
+  st = coh_npy_convert(raw, l->dtype, dst, COH_DTYPE_F32, n, &frame);
+  if (st != COH_SUCCESS)
+    coh_fail_context(st, "%s: %s data read as float32", r->path, coh_dtype_name(l->dtype));
+  return st;
 }
 
 void coh_nystrom_npy_close(coh_nystrom_npy_reader **pr) {
   if (!pr || !*pr) return;
   if ((*pr)->fp) fclose((*pr)->fp);
   free((*pr)->path);
+  free((*pr)->raw);
+  free((*pr)->ordered);
   free(*pr);
   *pr = NULL;
 }

@@ -12,7 +12,18 @@ extern "C" {
 
 #define COH_MAX_DIMS 8
 
-typedef enum coh_dtype { COH_DTYPE_F32, COH_DTYPE_F64, COH_DTYPE_U8, COH_DTYPE_I32 } coh_dtype;
+/* F16 is stored as IEEE binary16 bit patterns (uint16_t); BOOL as bytes 0 or 1. New values are
+ * appended, so the first four keep their numbers. */
+typedef enum coh_dtype {
+  COH_DTYPE_F32,
+  COH_DTYPE_F64,
+  COH_DTYPE_U8,
+  COH_DTYPE_I32,
+  COH_DTYPE_BOOL,
+  COH_DTYPE_I16,
+  COH_DTYPE_I64,
+  COH_DTYPE_F16
+} coh_dtype;
 
 /* shape[0] varies slowest (C order). A volume is (nz, ny, nx) or (nz, ny, nx, 3). */
 typedef struct coh_array {
@@ -23,7 +34,7 @@ typedef struct coh_array {
 } coh_array;
 
 COH_API size_t coh_dtype_size(coh_dtype dtype);
-COH_API const char *coh_dtype_name(coh_dtype dtype); /* "float32", "float64", "uint8", "int32" */
+COH_API const char *coh_dtype_name(coh_dtype dtype); /* numpy's names: "float32", "int16", ... */
 COH_API size_t coh_array_count(const coh_array *a);  /* product of shape; 1 for ndim 0 */
 /* Allocates zeroed data for the given shape; sets the last error on failure. */
 COH_API int coh_array_alloc(coh_array *a, coh_dtype dtype, int ndim, const size_t *shape);

@@ -11,46 +11,7 @@
 
 #include "check.h"
 #include "coh/npy.h"
-
-static char tmp_root[1024];
-
-static const char *path_of(const char *name) {
-  static char buf[4][4200]; /* a few live at once, e.g. two paths in one check */
-  static int next;
-  char *p = buf[next++ % 4];
-  if (snprintf(p, sizeof buf[0], "%s/%s", tmp_root, name) >= (int)sizeof buf[0]) {
-    fprintf(stderr, "path too long: %s/%s\n", tmp_root, name);
-    exit(1);
-  }
-  return p;
-}
-
-static void write_raw(const char *name, const void *bytes, size_t n) {
-  FILE *fp = fopen(path_of(name), "wb");
-  if (!fp) {
-    perror(name);
-    exit(1);
-  }
-  if (n) fwrite(bytes, 1, n, fp);
-  fclose(fp);
-}
-
-/* Writes magic, the given version, the header text as given (no padding added), then data. */
-static void write_npy(const char *name, int major, int minor, const char *header, const void *data,
-                      size_t data_len) {
-  size_t hlen = strlen(header), len_bytes = major == 1 ? 2 : 4;
-  size_t n = 8 + len_bytes + hlen + data_len;
-  unsigned char *buf = malloc(n);
-  memcpy(buf, "\x93NUMPY", 6);
-  buf[6] = (unsigned char)major;
-  buf[7] = (unsigned char)minor;
-  for (size_t i = 0; i < len_bytes; i++)
-    buf[8 + i] = (unsigned char)(hlen >> (8 * i));
-  memcpy(buf + 8 + len_bytes, header, hlen);
-  if (data_len) memcpy(buf + 8 + len_bytes + hlen, data, data_len);
-  write_raw(name, buf, n);
-  free(buf);
-}
+#include "npy_files.h"
 
 static unsigned char *slurp(const char *path, size_t *n) {
   FILE *fp = fopen(path, "rb");
@@ -76,32 +37,6 @@ static int count_hidden(const char *dir) {
   return n;
 }
 
-static void remove_tree(const char *path) {
-  struct stat sb;
-  if (lstat(path, &sb) != 0) return;
-  if (S_ISDIR(sb.st_mode)) {
-    DIR *d = opendir(path);
-    struct dirent *e;
-    while (d && (e = readdir(d))) {
-      if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-      char child[4200];
-      if (snprintf(child, sizeof child, "%s/%s", path, e->d_name) >= (int)sizeof child) continue;
-      remove_tree(child);
-    }
-    if (d) closedir(d);
-    rmdir(path);
-  } else {
-    unlink(path);
-  }
-}
-
-static int host_little(void) {
-  const uint16_t one = 1;
-  unsigned char b;
-  memcpy(&b, &one, 1);
-  return b == 1;
-}
-
 /* ---- round trips ----------------------------------------------------------------------------- */
 
 static void fill(coh_array *a) {
@@ -112,6 +47,10 @@ static void fill(coh_array *a) {
     case COH_DTYPE_F64: ((double *)a->data)[i] = (double)i * -1.0e-3 + 1.0 / 3.0; break;
     case COH_DTYPE_U8: ((unsigned char *)a->data)[i] = (unsigned char)(i * 37 + 5); break;
     case COH_DTYPE_I32: ((int32_t *)a->data)[i] = (int32_t)(i * 7919) - 1000000; break;
+    case COH_DTYPE_BOOL: ((unsigned char *)a->data)[i] = (unsigned char)(i % 3 == 1); break;
+    case COH_DTYPE_I16: ((int16_t *)a->data)[i] = (int16_t)((int)(i % 60000) - 30000); break;
+    case COH_DTYPE_I64: ((int64_t *)a->data)[i] = ((int64_t)i - 50) * 1234567890123; break;
+    case COH_DTYPE_F16: ((uint16_t *)a->data)[i] = (uint16_t)(i * 40503u); break; /* any bits */
     }
   }
 }
@@ -155,7 +94,7 @@ static void test_round_trips(void) {
   static const size_t s0[1] = {0}, s1[] = {5}, s3[] = {7, 9, 11}, s4[] = {2, 3, 4, 5},
                       s8[] = {2, 1, 3, 1, 2, 1, 2, 3}, z1[] = {0}, z3[] = {3, 0, 2},
                       big1[] = {1000003};
-  for (int t = 0; t < 4; t++) {
+  for (int t = 0; t <= COH_DTYPE_F16; t++) {
     coh_dtype dt = (coh_dtype)t;
     round_trip(dt, 0, s0);
     round_trip(dt, 1, s1);
@@ -402,17 +341,22 @@ static void test_malformed(void) {
   bad_header("no_shape.npy", "{'descr': '<f4', 'fortran_order': False}\n", BAD, "'shape'");
 
   /* Unsupported dtypes and layouts. */
-  bad_header("c8.npy", "{'descr': '<c8', 'fortran_order': False, 'shape': (2,)}\n", UNS, "'<c8'");
-  bad_header("f2.npy", "{'descr': '<f2', 'fortran_order': False, 'shape': (2,)}\n", UNS, "'<f2'");
-  bad_header("i8.npy", "{'descr': '<i8', 'fortran_order': False, 'shape': (2,)}\n", UNS, "'<i8'");
-  bad_header("nat_f4.npy", "{'descr': '|f4', 'fortran_order': False, 'shape': (2,)}\n", UNS,
-             "'|f4'");
+  /* What numpy writes but the engine has no use for: complex, strings, objects, datetimes,
+   * unsigned beyond 8 bits, and byte orders that do not exist. */
+  static const char *refused[] = {"<c8", "<c16", "<U4", "|S3", "|O", "<M8[s]", "<m8",
+                                  "<u2", "<u8",  "|i1", "<f16", "|f4", "!f4", "f4"};
+  for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++) {
+    char header[160], name[64], fragment[32];
+    snprintf(header, sizeof header, "{'descr': '%s', 'fortran_order': False, 'shape': (2,)}\n",
+             refused[i]);
+    snprintf(name, sizeof name, "refused_%zu.npy", i);
+    snprintf(fragment, sizeof fragment, "'%s'", refused[i]);
+    bad_header(name, header, UNS, fragment);
+  }
   bad_header("struct.npy",
              "{'descr': [('a', '<f4'), ('b', '<i4')], 'fortran_order': False, "
              "'shape': (2,)}\n",
              UNS, "structured");
-  bad_header("fortran.npy", "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2)}\n", UNS,
-             "Fortran");
   bad_header("rank9.npy",
              "{'descr': '|u1', 'fortran_order': False, 'shape': (1,1,1,1,1,1,1,1,1)}\n", UNS,
              "dimensions");
@@ -519,13 +463,7 @@ static void test_write_failures(void) {
 }
 
 int main(void) {
-  const char *base = getenv("TMPDIR");
-  if (!base || !*base) base = "/tmp";
-  snprintf(tmp_root, sizeof tmp_root, "%s/coh-npy-XXXXXX", base);
-  if (!mkdtemp(tmp_root)) {
-    perror("mkdtemp");
-    return 1;
-  }
+  if (!make_tmp_root("npy")) return 1;
   test_round_trips();
   test_exact_numpy_bytes();
   test_big_endian();
