@@ -126,8 +126,8 @@ coh_status coh_nystrom_npy_read_rows(void *user, int row0, int count, float *dst
     /* Run (col, ch) of the block: elements row0.. of column col + cols * ch on disk. */
     for (size_t k = 0; k < runs && st == COH_SUCCESS; k++)
       st = read_at(r, raw + k * (size_t)count * item, (size_t)count * item,
-                   l->data_offset + ((uint64_t)k * (uint64_t)r->rows + (uint64_t)row0) * item,
-                   row0, count);
+                   l->data_offset + ((uint64_t)k * (uint64_t)r->rows + (uint64_t)row0) * item, row0,
+                   count);
   }
   if (st != COH_SUCCESS || direct) return st;
   if (l->swap) coh_npy_swap_bytes(raw, n, item);

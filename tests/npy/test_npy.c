@@ -343,8 +343,8 @@ static void test_malformed(void) {
   /* Unsupported dtypes and layouts. */
   /* What numpy writes but the engine has no use for: complex, strings, objects, datetimes,
    * unsigned beyond 8 bits, and byte orders that do not exist. */
-  static const char *refused[] = {"<c8", "<c16", "<U4", "|S3", "|O", "<M8[s]", "<m8",
-                                  "<u2", "<u8",  "|i1", "<f16", "|f4", "!f4", "f4"};
+  static const char *refused[] = {"<c8", "<c16", "<U4", "|S3",  "|O",  "<M8[s]", "<m8",
+                                  "<u2", "<u8",  "|i1", "<f16", "|f4", "!f4",    "f4"};
   for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++) {
     char header[160], name[64], fragment[32];
     snprintf(header, sizeof header, "{'descr': '%s', 'fortran_order': False, 'shape': (2,)}\n",

@@ -29,8 +29,8 @@ static const dtype_case dtypes[] = {
 /* float16 bit patterns and their exact values, worked out by hand from the binary16 layout. */
 static const uint16_t half_bits[] = {0x3c00, 0xc000, 0x7bff, 0x0001, 0x8400,
                                      0x3555, 0x0000, 0x03ff, 0x5640, 0xbe00};
-static const double half_values[] = {1.0,         -2.0, 65504.0,          0x1p-24, -0x1p-14,
-                                     0.333251953125, 0.0,  1023.0 * 0x1p-24, 100.0,   -1.5};
+static const double half_values[] = {
+    1.0, -2.0, 65504.0, 0x1p-24, -0x1p-14, 0.333251953125, 0.0, 1023.0 * 0x1p-24, 100.0, -1.5};
 #define NHALF (sizeof half_values / sizeof half_values[0])
 
 /* The value of element i (C order) of the test arrays, as a double (exact for every dtype). */
@@ -155,8 +155,8 @@ static void check_case(const dtype_case *d, int ndim, const size_t *shape, int f
   CHECK_OK(coh_npy_read_as(path_of(name), COH_DTYPE_F64, &a));
   for (size_t i = 0; a.data && i < n; i++)
     if (((double *)a.data)[i] != value_of(d->dtype, i)) {
-      CHECK(0, "%s as float64: element %zu is %.17g, wanted %.17g", name, i,
-            ((double *)a.data)[i], value_of(d->dtype, i));
+      CHECK(0, "%s as float64: element %zu is %.17g, wanted %.17g", name, i, ((double *)a.data)[i],
+            value_of(d->dtype, i));
       break;
     }
   coh_array_free(&a);
@@ -183,8 +183,8 @@ static void check_case(const dtype_case *d, int ndim, const size_t *shape, int f
     coh_array_free(&a);
   } else if (d->dtype != COH_DTYPE_F16) {
     CHECK_FAILS_WITH(coh_npy_read_as(path_of(name), COH_DTYPE_I32, &a), COH_ERROR_BAD_INPUT);
-    CHECK(strstr(coh_last_error(), d->dtype == COH_DTYPE_I64 ? "outside the int32 range"
-                                                             : "not an integer"),
+    CHECK(strstr(coh_last_error(),
+                 d->dtype == COH_DTYPE_I64 ? "outside the int32 range" : "not an integer"),
           "%s as int32: %s", name, coh_last_error());
   }
 }
@@ -364,8 +364,8 @@ static void test_streaming(void) {
         "stream overflow: %s", coh_last_error());
   coh_nystrom_npy_close(&r);
   /* The stream reader refuses what coh_npy_read refuses, with the same words. */
-  write_npy("stream_c8.npy", 1, 0, "{'descr': '<c8', 'fortran_order': False, 'shape': (2, 2)}\n",
-            v, 32);
+  write_npy("stream_c8.npy", 1, 0, "{'descr': '<c8', 'fortran_order': False, 'shape': (2, 2)}\n", v,
+            32);
   CHECK_FAILS_WITH(coh_nystrom_npy_open(path_of("stream_c8.npy"), &r), COH_ERROR_UNSUPPORTED);
   CHECK(strstr(coh_last_error(), "dtype '<c8' is not supported"), "%s", coh_last_error());
   write_npy("stream_short.npy", 1, 0, "{'descr': '<f4', 'fortran_order': True, 'shape': (4, 4)}\n",

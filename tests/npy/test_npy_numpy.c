@@ -15,6 +15,7 @@
 #include "check.h"
 #include "coh/npy.h"
 #include "coh/nystrom.h"
+#include "npy_files.h"
 
 typedef struct npy_case {
   const char *tag;
@@ -99,7 +100,8 @@ static const char *script =
     "        for bo in '<>':\n"
     "            a2 = np.asarray(base.astype(base.dtype.newbyteorder(bo)), order=order)\n"
     "            for ver in (1, 2, 3):\n"
-    "                with open(os.path.join(d, 'm_%s_%s_%s_%d.npy' % (dt, order, 'be' if bo == '>' else 'le', ver)), 'wb') as f:\n"
+    "                with open(os.path.join(d, 'm_%s_%s_%s_%d.npy' % (dt, order, 'be' if bo == '>' "
+    "else 'le', ver)), 'wb') as f:\n"
     "                    fmt.write_array(f, a2, version=(ver, 0))\n"
     "# What users write: sampled columns T[:, idx] and a transpose.\n"
     "T = (np.arange(9 * 8, dtype=np.float32) * np.float32(0.5)).reshape(9, 8)\n"
@@ -110,32 +112,6 @@ static const char *script =
     "np.save(os.path.join(d, 'transpose_want.npy'), np.ascontiguousarray(T.T))\n"
     "np.save(os.path.join(d, 'strided.npy'), make('f8', (6, 4))[::2])\n"
     "sys.exit(bad)\n";
-
-static char tmp_root[1024];
-
-static const char *path_of(const char *name) {
-  static char buf[4][4200];
-  static int next;
-  char *p = buf[next++ % 4];
-  if (snprintf(p, sizeof buf[0], "%s/%s", tmp_root, name) >= (int)sizeof buf[0]) {
-    fprintf(stderr, "path too long: %s/%s\n", tmp_root, name);
-    exit(1);
-  }
-  return p;
-}
-
-static void remove_tree(const char *path) {
-  DIR *d = opendir(path);
-  struct dirent *e;
-  while (d && (e = readdir(d))) {
-    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-    char child[4200];
-    if (snprintf(child, sizeof child, "%s/%s", path, e->d_name) >= (int)sizeof child) continue;
-    unlink(child);
-  }
-  if (d) closedir(d);
-  rmdir(path);
-}
 
 /* Shell-quotes s into buf with single quotes ('\'' for embedded ones). */
 static const char *quote(const char *s, char *buf, size_t cap) {
@@ -208,8 +184,7 @@ static void check_matrix(void) {
                    ver);
           for (int t = 0; t < 3; t++) {
             snprintf(want, sizeof want, "want_%s_%s.npy", targets[t], dts[d]);
-            if (t < 2 || access(path_of(want), F_OK) == 0)
-              check_same(name, want, target_dtypes[t]);
+            if (t < 2 || access(path_of(want), F_OK) == 0) check_same(name, want, target_dtypes[t]);
           }
           coh_array a, b;
           snprintf(ref, sizeof ref, "m_%s_C_le_1.npy", dts[d]);
@@ -245,12 +220,7 @@ int main(int argc, char **argv) {
     if (candidates[i] && has_numpy(candidates[i])) python = candidates[i];
   if (!python) return check_skip("npy-numpy", "no python with numpy");
 
-  const char *base = getenv("TMPDIR");
-  snprintf(tmp_root, sizeof tmp_root, "%s/coh-npy-numpy-XXXXXX", base && *base ? base : "/tmp");
-  if (!mkdtemp(tmp_root)) {
-    perror("mkdtemp");
-    return 1;
-  }
+  if (!make_tmp_root("npy-numpy")) return 1;
 
   /* Our writer's files, and the case list the script reads. */
   FILE *list = fopen(path_of("cases.txt"), "w");
