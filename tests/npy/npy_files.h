@@ -13,7 +13,7 @@
 static char tmp_root[1024];
 
 /* Makes tmp_root, a new folder under $TMPDIR (or /tmp) named after the test; 0 on failure. */
-static int make_tmp_root(const char *name) {
+static inline int make_tmp_root(const char *name) {
   const char *base = getenv("TMPDIR");
   snprintf(tmp_root, sizeof tmp_root, "%s/coh-%s-XXXXXX", base && *base ? base : "/tmp", name);
   if (mkdtemp(tmp_root)) return 1;
@@ -21,7 +21,7 @@ static int make_tmp_root(const char *name) {
   return 0;
 }
 
-static const char *path_of(const char *name) {
+static inline const char *path_of(const char *name) {
   static char buf[4][4200]; /* a few live at once, e.g. two paths in one check */
   static int next;
   char *p = buf[next++ % 4];
@@ -32,7 +32,7 @@ static const char *path_of(const char *name) {
   return p;
 }
 
-static void write_raw(const char *name, const void *bytes, size_t n) {
+static inline void write_raw(const char *name, const void *bytes, size_t n) {
   FILE *fp = fopen(path_of(name), "wb");
   if (!fp) {
     perror(name);
@@ -43,8 +43,8 @@ static void write_raw(const char *name, const void *bytes, size_t n) {
 }
 
 /* Writes magic, the given version, the header text as given (no padding added), then data. */
-static void write_npy(const char *name, int major, int minor, const char *header, const void *data,
-                      size_t data_len) {
+static inline void write_npy(const char *name, int major, int minor, const char *header,
+                             const void *data, size_t data_len) {
   size_t hlen = strlen(header), len_bytes = major == 1 ? 2 : 4;
   size_t n = 8 + len_bytes + hlen + data_len;
   unsigned char *buf = malloc(n);
@@ -59,7 +59,7 @@ static void write_npy(const char *name, int major, int minor, const char *header
   free(buf);
 }
 
-static void remove_tree(const char *path) {
+static inline void remove_tree(const char *path) {
   struct stat sb;
   if (lstat(path, &sb) != 0) return;
   if (S_ISDIR(sb.st_mode)) {
@@ -78,7 +78,7 @@ static void remove_tree(const char *path) {
   }
 }
 
-static int host_little(void) {
+static inline int host_little(void) {
   const unsigned short one = 1;
   unsigned char b;
   memcpy(&b, &one, 1);
