@@ -13,7 +13,7 @@
 
 /* A solution file's three parts, checked against the grid. */
 static coh_status read_solution(const char *path, const coh_polygrid *g, coh_array *a) {
-  coh_status st = coh_npy_read(path, a);
+  coh_status st = coh_npy_read_as(path, COH_DTYPE_F32, a);
   if (st != COH_SUCCESS) return st;
   const size_t want = g->nodes + 2 * g->boundary;
   if (a->dtype != COH_DTYPE_F32 || a->ndim != 1 || a->shape[0] != want) {

@@ -25,7 +25,7 @@ coh_status cli_read_volume(const char *path, const char *option, cli_volume *v) 
   if (!cli_has_suffix(path, ".npy"))
     return coh_fail(COH_ERROR_BAD_INPUT, "%s '%s': expected a finite number or a volume .npy file",
                     option, path);
-  coh_status st = coh_npy_read(path, &arr);
+  coh_status st = coh_npy_read_as(path, COH_DTYPE_F32, &arr);
   if (st != COH_SUCCESS) return cli_with_context(st, option);
   if (!(arr.ndim == 3 || (arr.ndim == 4 && arr.shape[3] == 3)) ||
       (arr.dtype != COH_DTYPE_F32 && arr.dtype != COH_DTYPE_F64)) {

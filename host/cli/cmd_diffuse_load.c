@@ -125,7 +125,7 @@ static coh_status load_light(const diffuse_args *a, diffuse_problem *pb) {
     if (cli_has_suffix(spec, ".npy")) {
       coh_array arr;
       memset(&arr, 0, sizeof arr);
-      st = coh_npy_read(spec, &arr);
+      st = coh_npy_read_as(spec, COH_DTYPE_F32, &arr);
       if (st != COH_SUCCESS) return cli_with_context(st, "--light");
       if (arr.ndim != 2 || arr.shape[0] != (size_t)g->ny || arr.shape[1] != (size_t)g->nx ||
           (arr.dtype != COH_DTYPE_F32 && arr.dtype != COH_DTYPE_F64)) {

@@ -95,7 +95,7 @@ coh_status nys_cli_make_dir(const char *path) {
 /* A float32 or float64 matrix (rows, cols) or (rows, cols, 1|3) as float32 data. */
 static coh_status load_matrix(const char *path, const char *what, coh_array *a, int *rows,
                               int *cols, int *channels) {
-  coh_status st = coh_npy_read(path, a);
+  coh_status st = coh_npy_read_as(path, COH_DTYPE_F32, a);
   if (st != COH_SUCCESS) return fail_in(st, what, path);
   const size_t ch = a->ndim == 3 ? a->shape[2] : 1;
   if ((a->ndim != 2 && a->ndim != 3) || (ch != 1 && ch != 3) || a->shape[0] < 1 ||
@@ -135,7 +135,7 @@ static coh_status load_matrix(const char *path, const char *what, coh_array *a, 
 static coh_status load_index(const char *path, const char *what, int **idx, int *count) {
   coh_array a;
   memset(&a, 0, sizeof a);
-  coh_status st = coh_npy_read(path, &a);
+  coh_status st = coh_npy_read_as(path, COH_DTYPE_I32, &a);
   if (st != COH_SUCCESS) return fail_in(st, what, path);
   const size_t n = coh_array_count(&a);
   if (!(a.ndim == 1 || (a.ndim == 2 && (a.shape[0] == 1 || a.shape[1] == 1))) || n < 1 ||

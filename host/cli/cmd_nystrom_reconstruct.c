@@ -266,7 +266,7 @@ static coh_status load_lights(const char *path, int n, int channels, int lw, int
   }
   coh_array a;
   memset(&a, 0, sizeof a);
-  if ((st = coh_npy_read(path, &a)) != COH_SUCCESS) return st;
+  if ((st = coh_npy_read_as(path, COH_DTYPE_F32, &a)) != COH_SUCCESS) return st;
   const size_t total = coh_array_count(&a);
   const int lch = a.ndim == 3 ? (int)a.shape[2] : 1;
   if (a.dtype != COH_DTYPE_F32 && a.dtype != COH_DTYPE_F64) {

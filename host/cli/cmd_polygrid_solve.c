@@ -16,7 +16,7 @@
 static coh_status sample_volume(const char *path, const coh_polygrid *g, const double *lo,
                                 const double *hi, float *out) {
   coh_array a;
-  coh_status st = coh_npy_read(path, &a);
+  coh_status st = coh_npy_read_as(path, COH_DTYPE_F32, &a);
   if (st != COH_SUCCESS) return st;
   if (a.dtype != COH_DTYPE_F32 || a.ndim != 3) {
     coh_array_free(&a);

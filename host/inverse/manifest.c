@@ -43,7 +43,7 @@ static coh_status read_map(const char *path, map *out) {
   if (has_suffix(path, ".npy")) {
     coh_array a;
     memset(&a, 0, sizeof a);
-    if ((st = coh_npy_read(path, &a)) != COH_SUCCESS) return st;
+    if ((st = coh_npy_read_as(path, COH_DTYPE_F32, &a)) != COH_SUCCESS) return st;
     if ((a.ndim != 2 && a.ndim != 3) || (a.ndim == 3 && (a.shape[2] < 1 || a.shape[2] > 4)) ||
         (a.dtype != COH_DTYPE_F32 && a.dtype != COH_DTYPE_F64)) {
       st = coh_fail(COH_ERROR_BAD_INPUT,

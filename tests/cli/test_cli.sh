@@ -58,7 +58,8 @@ npy_header() { # DICT -> a v1.0 header padded to 64 bytes
 printf 'not a numpy file at all' >"$T/magic.npy"
 : >"$T/empty.npy"
 { npy_header "{'descr': '<c8', 'fortran_order': False, 'shape': (2, 2), }"; head -c 32 /dev/zero; } >"$T/dtype.npy"
-{ npy_header "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2), }"; head -c 16 /dev/zero; } >"$T/fortran.npy"
+# Fortran order is read (tests/corpus/test_corpus_npy.sh); a truncated Fortran file is not.
+{ npy_header "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2), }"; head -c 12 /dev/zero; } >"$T/fortran.npy"
 { npy_header "{'descr': '<f4', 'fortran_order': False, 'shape': (64, 64), }"; head -c 100 /dev/zero; } >"$T/truncated.npy"
 { npy_header "{'descr': '<f4', 'fortran_order': False, 'shape': (100000000000, 100000000000, 100000), }"; head -c 16 /dev/zero; } >"$T/absurd.npy"
 { npy_header "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2, }"; head -c 16 /dev/zero; } >"$T/syntax.npy"
