@@ -11,20 +11,58 @@
 
 void coh_npy_swap_bytes(void *data, size_t count, size_t item) {
   unsigned char *p = data;
-  for (size_t i = 0; i < count; i++, p += item)
-    for (size_t a = 0, b = item - 1; a < b; a++, b--) {
-      unsigned char t = p[a];
-      p[a] = p[b];
-      p[b] = t;
+  if (item == 2) {
+    for (size_t i = 0; i < count; i++, p += 2) {
+      uint16_t v;
+      memcpy(&v, p, 2);
+      v = __builtin_bswap16(v);
+      memcpy(p, &v, 2);
     }
+  } else if (item == 4) {
+    for (size_t i = 0; i < count; i++, p += 4) {
+      uint32_t v;
+      memcpy(&v, p, 4);
+      v = __builtin_bswap32(v);
+      memcpy(p, &v, 4);
+    }
+  } else if (item == 8) {
+    for (size_t i = 0; i < count; i++, p += 8) {
+      uint64_t v;
+      memcpy(&v, p, 8);
+      v = __builtin_bswap64(v);
+      memcpy(p, &v, 8);
+    }
+  }
 }
 
-/* One run of the first axis (contiguous on disk) scattered to its C-order places. A constant
- * item size lets the compiler turn memcpy into one load and one store. */
-#define SCATTER_RUN(ITEM)                                                                          \
-  for (size_t i = 0; i < run; i++)                                                                 \
-    memcpy(d + (base + i * step) * (ITEM), s + (done + i) * (ITEM), (ITEM));
+#define TILE 8 /* tile edge of the blocked transpose (measured: 8 beats 16 and 32 at 256^3) */
 
+/* dst[i0 * dst_stride + il] = src[i0 + il * src_stride] for i0 < n0, il < nl, tile by tile, so
+ * that reads and writes both use whole cache lines. A constant item size lets the compiler turn
+ * memcpy into one load and one store. */
+#define TRANSPOSE(ITEM)                                                                            \
+  for (size_t a0 = 0; a0 < n0; a0 += TILE)                                                         \
+    for (size_t al = 0; al < nl; al += TILE) {                                                     \
+      const size_t e0 = a0 + TILE < n0 ? a0 + TILE : n0, el = al + TILE < nl ? al + TILE : nl;     \
+      for (size_t il = al; il < el; il++)                                                          \
+        for (size_t i0 = a0; i0 < e0; i0++)                                                        \
+          memcpy(d + (i0 * dst_stride + il) * (ITEM), s + (i0 + il * src_stride) * (ITEM),         \
+                 (ITEM));                                                                          \
+    }
+
+static void transpose(const unsigned char *s, unsigned char *d, size_t n0, size_t nl,
+                      size_t src_stride, size_t dst_stride, size_t item) {
+  switch (item) {
+  case 1: TRANSPOSE(1) break;
+  case 2: TRANSPOSE(2) break;
+  case 4: TRANSPOSE(4) break;
+  default: TRANSPOSE(8) break;
+  }
+}
+
+/* A Fortran array of shape (d0, ..., dl) is, for each index of the middle axes, a d0 x dl matrix
+ * stored with axis 0 contiguous; in C order axis l is contiguous: one blocked transpose per
+ * middle index. */
 void coh_npy_fortran_to_c(const void *src, void *dst, int ndim, const size_t *shape, size_t item) {
   size_t count = 1;
   for (int k = 0; k < ndim; k++)
@@ -34,26 +72,23 @@ void coh_npy_fortran_to_c(const void *src, void *dst, int ndim, const size_t *sh
     memcpy(dst, src, count * item);
     return;
   }
-  size_t cstride[COH_MAX_DIMS], idx[COH_MAX_DIMS] = {0};
-  cstride[ndim - 1] = 1;
-  for (int k = ndim - 2; k >= 0; k--)
+  const int last = ndim - 1;
+  size_t cstride[COH_MAX_DIMS], idx[COH_MAX_DIMS] = {0}, middle = 1;
+  cstride[last] = 1;
+  for (int k = last - 1; k >= 0; k--)
     cstride[k] = cstride[k + 1] * shape[k + 1];
+  for (int k = 1; k < last; k++)
+    middle *= shape[k];
   const unsigned char *s = src;
   unsigned char *d = dst;
-  const size_t run = shape[0], step = cstride[0];
-  size_t base = 0; /* C-order offset of (0, i1, ..., i_n-1) */
-  /* The source is read in order (first index fastest); writes stride by the C stride of axis 0. */
-  for (size_t done = 0; done < count; done += run) {
-    switch (item) {
-    case 1: SCATTER_RUN(1) break;
-    case 2: SCATTER_RUN(2) break;
-    case 4: SCATTER_RUN(4) break;
-    default: SCATTER_RUN(8) break;
-    }
-    for (int k = 1; k < ndim; k++) { /* the odometer over axes 1.. */
-      base += cstride[k];
+  size_t dst_middle = 0; /* C offset of (0, i1, ..., 0) */
+  for (size_t m = 0; m < middle; m++) {
+    transpose(s + m * shape[0] * item, d + dst_middle * item, shape[0], shape[last],
+              shape[0] * middle, cstride[0], item);
+    for (int k = 1; k < last; k++) { /* the middle indices in Fortran order, axis 1 fastest */
+      dst_middle += cstride[k];
       if (++idx[k] < shape[k]) break;
-      base -= cstride[k] * shape[k];
+      dst_middle -= cstride[k] * shape[k];
       idx[k] = 0;
     }
   }
@@ -141,6 +176,16 @@ coh_status coh_npy_convert(const void *src, coh_dtype from, void *dst, coh_dtype
   if (from == to && from != COH_DTYPE_BOOL) {
     memcpy(dst, src, count * item);
     return COH_SUCCESS;
+  }
+  if (from == COH_DTYPE_F64 && to == COH_DTYPE_F32) { /* the common case, kept to a tight loop */
+    const double *x = src;
+    float *y = dst;
+    int overflow = 0;
+    for (size_t i = 0; i < count; i++) {
+      y[i] = (float)x[i];
+      overflow |= isinf(y[i]) && !isinf(x[i]);
+    }
+    if (!overflow) return COH_SUCCESS; /* otherwise the loop below finds and names the first */
   }
   for (size_t i = 0; i < count; i++, s += item) {
     if (to == COH_DTYPE_I32) {
