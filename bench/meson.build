@@ -1,5 +1,6 @@
 # Benchmark programs: engine vs cpu-ref (and peers, as modules bring them); `./do bench` runs all.
 executable('bench_operator', 'bench_operator.c', dependencies: [libcoh_dep, m_dep])
+executable('bench_npy', 'bench_npy.c', dependencies: [libcoh_dep])
 executable('bench_nystrom', 'bench_nystrom.c', dependencies: [libcoh_dep, m_dep, nystrom_deps])
 executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep])
 executable('bench_solid_dynamics', 'bench_solid_dynamics.c',

@@ -15,7 +15,8 @@
 static const char details[] =
     "Material: --sigma-a and --sigma-s (reduced scattering, 1/mm), each a VALUE or a FILE.npy, or\n"
     "--kappa FILE.npy --mu FILE.npy (kappa = 1/(3(sigma_a+sigma_s')) mm, mu = sigma_a 1/mm).\n"
-    "Volumes are float32 npy of shape (NZ,NY,NX) or (NZ,NY,NX,3) for RGB; z = 0 is the front.\n"
+    "Volumes are npy of shape (NZ,NY,NX) or (NZ,NY,NX,3) for RGB (any float or integer dtype,\n"
+    "C or Fortran order, either byte order; read as float32); z = 0 is the front.\n"
     "Light L_i (irradiance transmitted into the medium) on the --face: uniform (1), spot:X,Y,R\n"
     "(1 inside the disc, mm), point:X,Y (unit flux into the nearest face node), none, or a FILE\n"
     "(npy, EXR or PNG map of shape (NY,NX)). Boundary: phi + 2 C kappa dphi/dn = 4 L_i/(1-F_dr),\n"
