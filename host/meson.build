@@ -15,10 +15,12 @@ lib_sources = files(
   'runtime/profile.c',
 
   'io/atomic_file.c',
+  'io/temp_registry.c',
+  'io/output_dir.c',
   'io/npy.c',
   'io/exr.c',
   'io/image.c',
-  'io/image_oiio.cpp',
+  'io/image_module.c',
   'io/mesh.c',
   'io/mesh_write.c',
   'io/json_reader.c',
@@ -109,12 +111,26 @@ nystrom_deps = [dependency('lapacke'), dependency('openblas'), dependency('clbla
 # solid: FLANN (C API) for the candidate pre-computation's nearest neighbours.
 solid_deps = [dependency('flann')]
 
+# OpenImageIO (some 260 shared libraries, whose initialisers crash under tight memory limits) is
+# a module of its own, loaded with dlopen on first image use (io/image_module.h): installed beside
+# libcoh, and found in this folder by what runs from the build tree.
+coh_oiio_module = shared_module('coh_oiio', files('io/image_oiio.cpp'),
+  name_prefix: 'lib',
+  include_directories: inc,
+  dependencies: [oiio_dep],
+  gnu_symbol_visibility: 'hidden',
+  install: true,
+  install_dir: get_option('libdir'))
+oiio_module_dir_arg = '-DCOH_OIIO_BUILD_DIR="@0@"'.format(meson.current_build_dir())
+
 # Both kinds: the shared library is what is installed and what users link; the static one lets
 # tests reach internal functions, which the shared library hides.
 libcoh_both = both_libraries('coh', lib_sources, embedded_kernels_c,
   include_directories: inc,
-  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep, nystrom_deps,
-                 solid_deps, dependency('zlib')], # zlib: io/image.c checks PNG image data
+  c_args: [oiio_module_dir_arg],
+  dependencies: [opencl_dep, openexr_dep, assimp_dep, m_dep, thread_dep, nystrom_deps,
+                 solid_deps, dependency('zlib'), # zlib: io/image.c checks PNG image data
+                 dependency('dl')],
   version: meson.project_version(),
   soversion: version_parts[0],
   gnu_symbol_visibility: 'hidden',
@@ -125,8 +141,8 @@ libcoh_dep = declare_dependency(link_with: libcoh, include_directories: inc,
                                 dependencies: [opencl_dep, m_dep])
 libcoh_internal_dep = declare_dependency(link_with: libcoh_both.get_static_lib(),
   include_directories: inc,
-  dependencies: [opencl_dep, openexr_dep, oiio_dep, assimp_dep, m_dep, thread_dep,
-                  nystrom_deps, solid_deps])
+  dependencies: [opencl_dep, openexr_dep, assimp_dep, m_dep, thread_dep,
+                  nystrom_deps, solid_deps, dependency('zlib'), dependency('dl')])
 
 install_headers(files(
   '../include/coh/coh.h',
@@ -136,6 +152,7 @@ install_headers(files(
   '../include/coh/npy.h',
   '../include/coh/exr.h',
   '../include/coh/image.h',
+  '../include/coh/output_dir.h',
   '../include/coh/mesh.h',
   '../include/coh/diffusion.h',
   '../include/coh/nystrom.h',

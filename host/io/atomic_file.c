@@ -9,6 +9,7 @@
 
 #include "../core/alloc.h"
 #include "../core/error.h"
+#include "temp_registry.h"
 
 /* The process umask without changing it (umask() would race with other threads): Linux reports
  * it in /proc/self/status; 022 where that is unavailable. */
@@ -26,8 +27,14 @@ static mode_t current_umask(void) {
   return mask;
 }
 
-static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_open) {
+/* Empty, and registered nowhere (slot 0 is a real slot). */
+static void reset(coh_atomic_file *f) {
   memset(f, 0, sizeof *f);
+  f->signal_slot = -1;
+}
+
+static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_open) {
+  reset(f);
   const char *slash = strrchr(path, '/');
   const char *base = slash ? slash + 1 : path;
   const char *dot = strrchr(base, '.');
@@ -52,6 +59,7 @@ static coh_status make_temporary(coh_atomic_file *f, const char *path, int keep_
    * only leaves the permissions narrower, so it is not an error. */
   (void)fchmod(fd, 0666 & ~current_umask());
   f->tmp_path = tmp;
+  f->signal_slot = coh_temp_register(tmp, 0);
   f->target_path = coh_strdup(path);
   if (!f->target_path) {
     close(fd);
@@ -127,6 +135,26 @@ static void sync_folder(const char *target_path) {
   close(fd);
 }
 
+/* The size on disk against what the writer says it wrote: a library that ignores a failed
+ * write (OpenImageIO's PNG writer on a full disk) leaves a short file. */
+static int check_size(const char *tmp_path, uint64_t expected, char *why, size_t why_size) {
+  struct stat sb;
+  if (stat(tmp_path, &sb) != 0) {
+    snprintf(why, why_size, "cannot check its size: %s", strerror(errno));
+    return 1;
+  }
+  if (expected != 0 && (uint64_t)sb.st_size != expected) {
+    snprintf(why, why_size, "%llu of %llu bytes reached the disk", (unsigned long long)sb.st_size,
+             (unsigned long long)expected);
+    return 1;
+  }
+  if (sb.st_size == 0) {
+    snprintf(why, why_size, "the file is empty");
+    return 1;
+  }
+  return 0;
+}
+
 coh_status coh_atomic_commit(coh_atomic_file *f) {
   char why[256] = "";
   int bad;
@@ -136,10 +164,20 @@ coh_status coh_atomic_commit(coh_atomic_file *f) {
   } else {
     bad = sync_by_name(f->tmp_path, why, sizeof why);
   }
+  if (!bad) bad = check_size(f->tmp_path, f->expected_size, why, sizeof why);
   if (bad) {
     coh_status st = coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", f->target_path, why);
     coh_atomic_abort(f);
     return st;
+  }
+  if (f->verify) {
+    coh_status st = f->verify(f->tmp_path, f->verify_context);
+    if (st != COH_SUCCESS) {
+      st = coh_fail_context(COH_ERROR_IO, "writing '%s' failed, what reached the disk is wrong",
+                            f->target_path);
+      coh_atomic_abort(f);
+      return st;
+    }
   }
   if (rename(f->tmp_path, f->target_path) != 0) {
     coh_status st = coh_fail(COH_ERROR_IO, "cannot move the finished output into place at '%s': %s",
@@ -147,18 +185,22 @@ coh_status coh_atomic_commit(coh_atomic_file *f) {
     coh_atomic_abort(f);
     return st;
   }
+  coh_temp_unregister(f->signal_slot);
   sync_folder(f->target_path);
   free(f->tmp_path);
   free(f->target_path);
-  memset(f, 0, sizeof *f);
+  reset(f);
   return COH_SUCCESS;
 }
 
 void coh_atomic_abort(coh_atomic_file *f) {
   if (!f) return;
   if (f->fp) fclose(f->fp);
-  if (f->tmp_path) unlink(f->tmp_path);
+  if (f->tmp_path) {
+    unlink(f->tmp_path);
+    coh_temp_unregister(f->signal_slot);
+  }
   free(f->tmp_path);
   free(f->target_path);
-  memset(f, 0, sizeof *f);
+  reset(f);
 }

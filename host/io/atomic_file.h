@@ -11,11 +11,18 @@
  * name (f.fp NULL: it is reopened to fsync it), then syncs the folder (best effort) so that the
  * rename itself lasts. Any write error on f.fp is sticky and reported by commit.
  *
+ * Before the rename, commit checks what was written: the stream's error state and the fsync result,
+ * the file's size against f.expected_size (when not 0), and f.verify (when set), which reads the
+ * temporary back, e.g. the whole structure of a PNG. Any failure is COH_ERROR_IO naming the target,
+ * and the temporary is removed.
+ *
  * The temporary keeps the target's extension (".name.XXXXXX.exr") so that libraries which pick a
- * format from the file name write the right one. */
+ * format from the file name write the right one. It is registered (temp_registry.h) until commit or
+ * abort, so that SIGINT/SIGTERM/SIGHUP remove it. */
 #ifndef COH_IO_ATOMIC_FILE_H
 #define COH_IO_ATOMIC_FILE_H
 
+#include <stdint.h>
 #include <stdio.h>
 
 #include "coh/status.h"
@@ -23,7 +30,12 @@
 typedef struct coh_atomic_file {
   char *target_path;
   char *tmp_path;
-  FILE *fp; /* NULL when opened with coh_atomic_open_path() */
+  FILE *fp;               /* NULL when opened with coh_atomic_open_path() */
+  uint64_t expected_size; /* bytes the finished temporary must hold; 0: not checked */
+  /* Reads the finished temporary back; returns COH_SUCCESS or fails naming what is wrong. */
+  coh_status (*verify)(const char *tmp_path, const void *context);
+  const void *verify_context;
+  int signal_slot; /* in temp_registry.c; -1 when not registered */
 } coh_atomic_file;
 
 coh_status coh_atomic_open(coh_atomic_file *f, const char *path);

@@ -586,6 +586,20 @@ cleanup:
   return st;
 }
 
+/* The finished temporary read back before it is renamed: every chunk there and decodable, the
+ * size and channels as written. */
+static coh_status verify_written(const char *tmp_path, const void *context) {
+  const coh_image *img = context;
+  coh_image back;
+  coh_status st = coh_exr_read(tmp_path, &back);
+  if (st != COH_SUCCESS) return st;
+  if (back.width != img->width || back.height != img->height || back.channels != img->channels)
+    st = coh_fail(COH_ERROR_IO, "it reads back as %dx%d with %d channels, not %dx%d with %d",
+                  back.width, back.height, back.channels, img->width, img->height, img->channels);
+  coh_image_free(&back);
+  return st;
+}
+
 coh_status coh_exr_write(const char *path, const coh_image *img, coh_exr_pixel pixel_type) {
   if (!path) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_exr_write: no path");
   if (!img || !img->pixels || img->width <= 0 || img->height <= 0 || img->channels < 1 ||
@@ -611,6 +625,8 @@ coh_status coh_exr_write(const char *path, const coh_image *img, coh_exr_pixel p
 
   COH_TRY(st, coh_atomic_open_path(&f, path));
   have_file = 1;
+  f.verify = verify_written;
+  f.verify_context = img;
   reset_messages();
   rv = exr_start_write(&ctx, f.tmp_path, EXR_WRITE_FILE_DIRECTLY, &init);
   if (rv != EXR_ERR_SUCCESS) {

@@ -13,7 +13,10 @@
  *
  * Writing, by extension (case-insensitive): png/jpg/jpeg 8-bit and tif/tiff 16-bit, sRGB-encoded
  * (unless KEEP_ENCODING) and clamped to [0,1], alpha stored straight; exr half. JPEG drops alpha.
- * Every write goes to a temporary beside the target, renamed into place on success. */
+ * OpenImageIO encodes into memory and the bytes are written here to a temporary beside the
+ * target, renamed into place only after the size on disk, the fsync and (PNG) the whole file read
+ * back (check_png) or (JPEG) its start and end markers are found right. OpenImageIO (a module
+ * loaded on first use, image_module.h) is not loaded for EXR. */
 #include "coh/image.h"
 
 #include <errno.h>
@@ -31,7 +34,7 @@
 #include "../core/alloc.h"
 #include "../core/error.h"
 #include "atomic_file.h"
-#include "image_oiio.h"
+#include "image_module.h"
 #include "coh/exr.h"
 
 /* ---- transfer functions -------------------------------------------------------------------- */
@@ -447,7 +450,10 @@ static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file
   coh_oiio_input *in = NULL;
   coh_oiio_info info;
   char err[1024] = "";
-  int rc = coh_oiio_open(path, &in, &info, err, sizeof err);
+  const coh_oiio_api *oiio = NULL;
+  st = coh_oiio_module(&oiio);
+  if (st != COH_SUCCESS) return coh_fail_context(st, "reading image '%s'", path);
+  int rc = oiio->open(path, &in, &info, err, sizeof err);
   if (rc != COH_OIIO_OK) {
     /* The file exists and is readable (sniff checked), so a refusal means the content. */
     st = coh_fail(rc == COH_OIIO_NO_MEMORY ? COH_ERROR_OUT_OF_MEMORY : COH_ERROR_BAD_INPUT,
@@ -480,7 +486,7 @@ static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file
     goto cleanup;
   }
   COH_TRY(st, coh_image_alloc(img, info.width, info.height, info.channels));
-  rc = coh_oiio_read(in, img->pixels, err, sizeof err);
+  rc = oiio->read(in, img->pixels, err, sizeof err);
   if (rc != COH_OIIO_OK) {
     st = coh_fail(rc == COH_OIIO_NO_MEMORY ? COH_ERROR_OUT_OF_MEMORY : COH_ERROR_BAD_INPUT,
                   "reading image '%s': decoding %s pixels failed: %s", path, info.format_name, err);
@@ -491,7 +497,7 @@ static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file
     decode_to_linear(img, info.color_space);
 
 cleanup:
-  coh_oiio_close(in);
+  if (in) oiio->close(in);
   if (st != COH_SUCCESS) coh_image_free(img);
   return st;
 }
@@ -526,6 +532,93 @@ cleanup:
 
 static float clamp01(float v) { return v > 0.f ? (v < 1.f ? v : 1.f) : 0.f; /* NaN -> 0 */ }
 
+/* JPEG_MAX_DIMENSION of libjpeg: larger sizes are an error there, which exits by default. */
+#define JPEG_SIZE_LIMIT 65500
+
+static coh_status verify_png(const char *tmp_path, const void *context) {
+  (void)context;
+  return check_png(tmp_path);
+}
+
+/* What an interrupted JPEG lacks: the end-of-image marker (and a start for an empty one). */
+static coh_status verify_jpeg(const char *tmp_path, const void *context) {
+  (void)context;
+  unsigned char head[2] = {0}, tail[2] = {0};
+  FILE *fp = fopen(tmp_path, "rb");
+  if (!fp) return coh_fail(COH_ERROR_IO, "cannot read it back: %s", strerror(errno));
+  int ok = fread(head, 1, 2, fp) == 2 && fseek(fp, -2, SEEK_END) == 0 && fread(tail, 1, 2, fp) == 2;
+  fclose(fp);
+  if (!ok || head[0] != 0xff || head[1] != 0xd8 || tail[0] != 0xff || tail[1] != 0xd9)
+    return coh_fail(COH_ERROR_IO, "the JPEG has no start or end marker");
+  return COH_SUCCESS;
+}
+
+/* The encoded bytes through the atomic file: every write, the flush, fsync and size checked. */
+static coh_status write_encoded(const char *path, const unsigned char *bytes, size_t size, int jpeg,
+                                int png) {
+  coh_atomic_file f;
+  coh_status st = coh_atomic_open(&f, path);
+  if (st != COH_SUCCESS) return st;
+  f.expected_size = size;
+  f.verify = png ? verify_png : jpeg ? verify_jpeg : NULL;
+  if (fwrite(bytes, 1, size, f.fp) != size) {
+    st = coh_fail(COH_ERROR_IO, "writing '%s' failed: %s", path, strerror(errno));
+    coh_atomic_abort(&f);
+    return st;
+  }
+  return coh_atomic_commit(&f);
+}
+
+static coh_status oiio_write_failure(int rc, const char *path, const char *err) {
+  return coh_fail(rc == COH_OIIO_NO_MEMORY   ? COH_ERROR_OUT_OF_MEMORY
+                  : rc == COH_OIIO_NO_WRITER ? COH_ERROR_UNSUPPORTED
+                                             : COH_ERROR_IO,
+                  "writing image '%s': %s", path, err);
+}
+
+/* What a file written by name must read back as. */
+typedef struct written_shape {
+  const coh_oiio_api *oiio;
+  int width, height, channels;
+} written_shape;
+
+static coh_status verify_shape(const char *tmp_path, const void *context) {
+  const written_shape *want = context;
+  coh_oiio_input *in = NULL;
+  coh_oiio_info info;
+  char err[1024] = "";
+  coh_status st = COH_SUCCESS;
+  if (want->oiio->open(tmp_path, &in, &info, err, sizeof err) != COH_OIIO_OK)
+    st = coh_fail(COH_ERROR_IO, "it cannot be read back: %s", err);
+  else if (info.width != want->width || info.height != want->height ||
+           info.channels != want->channels)
+    st =
+        coh_fail(COH_ERROR_IO, "it reads back as %dx%d with %d channels, not %dx%d with %d",
+                 info.width, info.height, info.channels, want->width, want->height, want->channels);
+  if (in) want->oiio->close(in);
+  return st;
+}
+
+/* TIFF: OpenImageIO writes the temporary itself; its header is read back before the rename. */
+static coh_status write_by_name(const coh_oiio_api *oiio, const char *path, const coh_image *img,
+                                int out_nc, int alpha, int sample_type, int encode,
+                                const float *buf) {
+  coh_atomic_file f;
+  coh_status st = coh_atomic_open_path(&f, path);
+  if (st != COH_SUCCESS) return st;
+  written_shape want = {oiio, img->width, img->height, out_nc};
+  f.verify = verify_shape;
+  f.verify_context = &want;
+  char err[1024] = "";
+  int rc = oiio->write(f.tmp_path, img->width, img->height, out_nc, alpha, sample_type,
+                       encode ? "sRGB" : NULL, buf, err, sizeof err);
+  if (rc != COH_OIIO_OK) {
+    coh_atomic_abort(&f);
+    return oiio_write_failure(rc, path, err);
+  }
+  return coh_atomic_commit(&f);
+}
+
 coh_status coh_image_write(const char *path, const coh_image *img, unsigned flags) {
   if (!path) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_image_write: no path");
   if (!has_valid_shape(img))
@@ -538,8 +631,9 @@ coh_status coh_image_write(const char *path, const coh_image *img, unsigned flag
   const char *ext = extension(path);
   if (!strcasecmp(ext, "exr")) return coh_exr_write(path, img, COH_EXR_HALF);
   int jpeg = !strcasecmp(ext, "jpg") || !strcasecmp(ext, "jpeg");
+  int png = !strcasecmp(ext, "png");
   int sample_type;
-  if (jpeg || !strcasecmp(ext, "png"))
+  if (jpeg || png)
     sample_type = COH_OIIO_UINT8;
   else if (!strcasecmp(ext, "tif") || !strcasecmp(ext, "tiff"))
     sample_type = COH_OIIO_UINT16;
@@ -548,10 +642,16 @@ coh_status coh_image_write(const char *path, const coh_image *img, unsigned flag
                     "writing image '%s': unknown extension '%s' (use png, "
                     "jpg, jpeg, tif, tiff or exr)",
                     path, ext);
+  if (jpeg && (img->width > JPEG_SIZE_LIMIT || img->height > JPEG_SIZE_LIMIT))
+    return coh_fail(COH_ERROR_UNSUPPORTED,
+                    "writing image '%s': %dx%d exceeds JPEG's limit of %d pixels a side", path,
+                    img->width, img->height, JPEG_SIZE_LIMIT);
+  const coh_oiio_api *oiio = NULL;
+  coh_status st = coh_oiio_module(&oiio);
+  if (st != COH_SUCCESS) return coh_fail_context(st, "writing image '%s'", path);
 
-  coh_status st = COH_SUCCESS;
-  coh_atomic_file f;
-  int have_file = 0;
+  unsigned char *bytes = NULL;
+  size_t size = 0;
   char err[1024] = "";
   int nc = img->channels;
   int out_nc = jpeg && (nc == 2 || nc == 4) ? nc - 1 : nc;
@@ -566,23 +666,21 @@ coh_status coh_image_write(const char *path, const coh_image *img, unsigned flag
     for (int c = 0; c < out_nc; c++)
       d[c] = clamp01(encode && !is_alpha(out_nc, c) ? coh_linear_to_srgb(s[c]) : s[c]);
   }
-  COH_TRY(st, coh_atomic_open_path(&f, path));
-  have_file = 1;
   int alpha = out_nc == 2 || out_nc == 4 ? out_nc - 1 : -1;
-  int rc = coh_oiio_write(f.tmp_path, img->width, img->height, out_nc, alpha, sample_type,
-                          encode ? "sRGB" : NULL, buf, err, sizeof err);
-  if (rc != COH_OIIO_OK) {
-    st = coh_fail(rc == COH_OIIO_NO_MEMORY   ? COH_ERROR_OUT_OF_MEMORY
-                  : rc == COH_OIIO_NO_WRITER ? COH_ERROR_UNSUPPORTED
-                                             : COH_ERROR_IO,
-                  "writing image '%s': %s", path, err);
-    goto cleanup;
+  int rc;
+  if (jpeg || png) {
+    /* The name only selects the format; the module never opens it. */
+    rc = oiio->encode(path, img->width, img->height, out_nc, alpha, sample_type,
+                      encode ? "sRGB" : NULL, buf, &bytes, &size, err, sizeof err);
+  } else {
+    rc = COH_OIIO_OK;
+    st = write_by_name(oiio, path, img, out_nc, alpha, sample_type, encode, buf);
   }
-  st = coh_atomic_commit(&f);
-  have_file = 0;
-
-cleanup:
-  if (have_file) coh_atomic_abort(&f);
   free(buf);
+  if (rc != COH_OIIO_OK)
+    st = oiio_write_failure(rc, path, err);
+  else if (jpeg || png)
+    st = write_encoded(path, bytes, size, jpeg, png);
+  free(bytes);
   return st;
 }

@@ -1,19 +1,21 @@
-// The project's only C++: a thin extern "C" shim over OpenImageIO. It reads raw pixels to float
-// with a little metadata and writes raw pixels from float in a chosen sample type. Every policy
-// (sRGB transfer, channel conversion, format choice, status codes) lives in image.c. No exception
-// escapes, nothing is printed: failures come back as a code plus OpenImageIO's error text.
+// The project's only C++: a thin extern "C" shim over OpenImageIO, built as the module
+// libcoh_oiio.so (see image_oiio.h). It reads raw pixels to float with a little metadata and
+// encodes raw pixels from float in a chosen sample type into memory. Every policy (sRGB transfer,
+// channel conversion, format choice, status codes, files) lives in image.c. No exception escapes,
+// nothing is printed: failures come back as a code plus OpenImageIO's error text.
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <memory>
 #include <new>
 #include <string>
+#include <vector>
 
 #include "image_oiio.h" /* declares the functions below extern "C" */
-
-extern "C" {} // extern "C"
 
 struct coh_oiio_input {
   std::unique_ptr<OIIO::ImageInput> in;
@@ -54,8 +56,6 @@ int exception_code(char *err, size_t err_size) {
     return COH_OIIO_INTERNAL;
   }
 }
-
-} // namespace
 
 int coh_oiio_open(const char *path, coh_oiio_input **handle, coh_oiio_info *info, char *err,
                   size_t err_size) {
@@ -115,41 +115,105 @@ void coh_oiio_close(coh_oiio_input *handle) {
   }
 }
 
-int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
-                   int sample_type, const char *color_space, const float *pixels, char *err,
-                   size_t err_size) {
-  try {
-    OIIO::TypeDesc type = sample_type == COH_OIIO_UINT8    ? OIIO::TypeDesc::UINT8
-                          : sample_type == COH_OIIO_UINT16 ? OIIO::TypeDesc::UINT16
-                          : sample_type == COH_OIIO_HALF   ? OIIO::TypeDesc::HALF
-                                                           : OIIO::TypeDesc::FLOAT;
-    auto out = OIIO::ImageOutput::create(path);
-    if (!out) {
-      set_error(err, err_size, take_error<OIIO::ImageOutput>(nullptr),
-                "no writer for this file name");
+// Writes the file `name`, or into *memory when that is not null (the name then only selects the
+// format).
+int write_with(const char *name, int width, int height, int channels, int alpha_channel,
+               int sample_type, const char *color_space, const float *pixels,
+               std::vector<unsigned char> *memory, char *err, size_t err_size) {
+  OIIO::TypeDesc type = sample_type == COH_OIIO_UINT8    ? OIIO::TypeDesc::UINT8
+                        : sample_type == COH_OIIO_UINT16 ? OIIO::TypeDesc::UINT16
+                        : sample_type == COH_OIIO_HALF   ? OIIO::TypeDesc::HALF
+                                                         : OIIO::TypeDesc::FLOAT;
+  auto out = OIIO::ImageOutput::create(name);
+  if (!out || (memory && !out->supports("ioproxy"))) {
+    set_error(err, err_size, take_error<OIIO::ImageOutput>(nullptr),
+              "no writer for this file name");
+    return COH_OIIO_NO_WRITER;
+  }
+  std::unique_ptr<OIIO::Filesystem::IOVecOutput> proxy;
+  if (memory) {
+    proxy.reset(new OIIO::Filesystem::IOVecOutput(*memory));
+    if (!out->set_ioproxy(proxy.get())) {
+      set_error(err, err_size, take_error(out.get()), "the writer refuses to write into memory");
       return COH_OIIO_NO_WRITER;
     }
-    OIIO::ImageSpec spec(width, height, channels, type);
-    static const char *const names[4][4] = {
-        {"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
-    if (channels >= 1 && channels <= 4) {
-      spec.channelnames.clear();
-      for (int c = 0; c < channels; c++)
-        spec.channelnames.emplace_back(names[channels - 1][c]);
+  }
+  OIIO::ImageSpec spec(width, height, channels, type);
+  static const char *const names[4][4] = {{"Y"}, {"Y", "A"}, {"R", "G", "B"}, {"R", "G", "B", "A"}};
+  if (channels >= 1 && channels <= 4) {
+    spec.channelnames.clear();
+    for (int c = 0; c < channels; c++)
+      spec.channelnames.emplace_back(names[channels - 1][c]);
+  }
+  spec.alpha_channel = alpha_channel;
+  // The data are straight (not premultiplied): keep the writer from dividing by alpha.
+  spec.attribute("oiio:UnassociatedAlpha", 1);
+  if (color_space && *color_space) spec.attribute("oiio:ColorSpace", color_space);
+  bool ok = out->open(name, spec) && out->write_image(OIIO::TypeDesc::FLOAT, pixels);
+  ok = out->close() && ok;
+  std::string text = take_error(out.get()); // drained on success too (see take_error)
+  if (!ok || (memory && memory->empty())) {
+    set_error(err, err_size, text, "the writer failed");
+    return COH_OIIO_WRITE_FAILED;
+  }
+  return COH_OIIO_OK;
+}
+
+// Into memory (OpenImageIO's IOVecOutput proxy): the PNG writer ignores a failed fwrite and
+// libjpeg's default handler exit()s on one, so these codecs are never given a file; image.c
+// writes the bytes and checks every step.
+int coh_oiio_encode(const char *name, int width, int height, int channels, int alpha_channel,
+                    int sample_type, const char *color_space, const float *pixels,
+                    unsigned char **bytes, size_t *size, char *err, size_t err_size) {
+  *bytes = nullptr;
+  *size = 0;
+  try {
+    std::vector<unsigned char> encoded;
+    int rc = write_with(name, width, height, channels, alpha_channel, sample_type, color_space,
+                        pixels, &encoded, err, err_size);
+    if (rc != COH_OIIO_OK) return rc;
+    *bytes = static_cast<unsigned char *>(std::malloc(encoded.size()));
+    if (!*bytes) {
+      set_error(err, err_size, "", "out of memory for the encoded image");
+      return COH_OIIO_NO_MEMORY;
     }
-    spec.alpha_channel = alpha_channel;
-    // The data are straight (not premultiplied): keep the writer from dividing by alpha.
-    spec.attribute("oiio:UnassociatedAlpha", 1);
-    if (color_space && *color_space) spec.attribute("oiio:ColorSpace", color_space);
-    bool ok = out->open(path, spec) && out->write_image(OIIO::TypeDesc::FLOAT, pixels);
-    ok = out->close() && ok;
-    std::string text = take_error(out.get()); // drained on success too (see take_error)
-    if (!ok) {
-      set_error(err, err_size, text, "the writer failed");
-      return COH_OIIO_WRITE_FAILED;
-    }
+    std::memcpy(*bytes, encoded.data(), encoded.size());
+    *size = encoded.size();
     return COH_OIIO_OK;
   } catch (...) {
     return exception_code(err, err_size);
   }
+}
+
+// TIFF: OpenImageIO 2.4's TIFF writer into memory yields files without their ImageLength tag, so
+// it writes by name; libtiff reports failed writes itself.
+int coh_oiio_write(const char *path, int width, int height, int channels, int alpha_channel,
+                   int sample_type, const char *color_space, const float *pixels, char *err,
+                   size_t err_size) {
+  try {
+    return write_with(path, width, height, channels, alpha_channel, sample_type, color_space,
+                      pixels, nullptr, err, err_size);
+  } catch (...) {
+    return exception_code(err, err_size);
+  }
+}
+
+int coh_oiio_probe() {
+  const float pixel[3] = {0.5f, 0.5f, 0.5f};
+  unsigned char *bytes = nullptr;
+  size_t size = 0;
+  char err[256];
+  int rc = coh_oiio_encode("probe.png", 1, 1, 3, -1, COH_OIIO_UINT8, nullptr, pixel, &bytes, &size,
+                           err, sizeof err);
+  std::free(bytes);
+  return rc;
+}
+
+const coh_oiio_api module_api = {COH_OIIO_ABI,    coh_oiio_open,  coh_oiio_read, coh_oiio_close,
+                                 coh_oiio_encode, coh_oiio_write, coh_oiio_probe};
+
+} // namespace
+
+extern "C" __attribute__((visibility("default"))) const coh_oiio_api *coh_oiio_module_api(void) {
+  return &module_api;
 }

@@ -10,6 +10,7 @@
 #include "coh/npy.h"
 #include "coh/exr.h"
 #include "coh/image.h"
+#include "coh/output_dir.h"
 #include "coh/mesh.h"
 #include "coh/diffusion.h"
 #include "coh/nystrom.h"

@@ -1,0 +1,36 @@
+/* Multi-file outputs, all or nothing: the files are written into a staging folder and moved into
+ * place only when every one of them succeeded.
+ *
+ *   coh_output_dir *d;
+ *   st = coh_output_dir_open("slices", &d);     // creates the staging folder
+ *   ... coh_image_write(<coh_output_dir_path(d)>/z0000.png, ...) ...
+ *   st = ok ? coh_output_dir_commit(&d) : (coh_output_dir_abort(&d), st);
+ *
+ * When the folder does not exist yet, the staging folder is its sibling ".name.XXXXXX" and commit
+ * renames it into place (one atomic step). When it exists, staging is a hidden folder inside it and
+ * commit moves each file in (a rename each, on the same file system), replacing files of the same
+ * names and keeping the others. Abort, or SIGINT/SIGTERM/SIGHUP, removes the staging folder. */
+#ifndef COH_OUTPUT_DIR_H
+#define COH_OUTPUT_DIR_H
+
+#include "coh/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct coh_output_dir coh_output_dir;
+
+COH_API coh_status coh_output_dir_open(const char *dir, coh_output_dir **out);
+/* The staging folder to write the files into (flat: no subfolders). */
+COH_API const char *coh_output_dir_path(const coh_output_dir *d);
+/* Moves the files into place; on failure nothing new is left in the target folder when it did
+ * not exist before. Frees *d and sets it to NULL in every case. */
+COH_API coh_status coh_output_dir_commit(coh_output_dir **d);
+/* Removes the staging folder and what is in it; accepts NULL and *d == NULL. */
+COH_API void coh_output_dir_abort(coh_output_dir **d);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
