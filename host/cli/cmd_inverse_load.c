@@ -210,7 +210,12 @@ coh_status inverse_prepare(coh_ctx *ctx, const inverse_args *a, inverse_experime
     ms->mask[q] = ms->lit_face == COH_DIFFUSION_FRONT && ms->light[q] > 0.0f ? 0.0f : 1.0f;
     if (e->noise > 0.0) ms->radiance[q] *= (float)(1.0 + e->noise * gaussian(e->seed, q));
   }
-  if (a->out_measurements) st = coh_inverse_manifest_write(a->out_measurements, ms, 0);
+  if (a->out_measurements) { /* created; all the maps and the manifest, or nothing */
+    coh_output_dir *staged = NULL;
+    st = coh_output_dir_open(a->out_measurements, &staged);
+    if (st == COH_SUCCESS) st = coh_inverse_manifest_write(coh_output_dir_path(staged), ms, 0);
+    st = coh_output_dir_finish(&staged, st);
+  }
   return st;
 }
 

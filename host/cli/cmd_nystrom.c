@@ -209,6 +209,8 @@ static int verb_sample(int argc, char **argv) {
   float *t = NULL;
   int c = 50, r = -1, sd = 1;
   char path[4096];
+  coh_output_dir *staged = NULL; /* all the files or none */
+  const char *into = NULL;
   if (!spec || !dir) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--synthetic and --out-dir are required");
     goto cleanup;
@@ -233,26 +235,27 @@ static int verb_sample(int argc, char **argv) {
   coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_RANDOM;
   COH_TRY(st, nys_cli_pattern_parse(pattern_s, &pattern));
   COH_TRY(st, nys_cli_sample_pattern(gen, c, r, reciprocal, pattern, (unsigned)sd, &smp));
-  COH_TRY(st, nys_cli_make_dir(dir));
+  COH_TRY(st, coh_output_dir_open(dir, &staged));
+  into = coh_output_dir_path(staged);
   if (exr) {
-    COH_TRY(st, write_folder(dir, gi, &smp, reciprocal));
+    COH_TRY(st, write_folder(into, gi, &smp, reciprocal));
     goto truth_part;
   }
-  snprintf(path, sizeof path, "%s/columns.npy", dir);
+  snprintf(path, sizeof path, "%s/columns.npy", into);
   COH_TRY(st, nys_cli_write_f32(path, smp.cols, (size_t)gi->m, (size_t)c, (size_t)gi->channels));
-  snprintf(path, sizeof path, "%s/col_index.npy", dir);
+  snprintf(path, sizeof path, "%s/col_index.npy", into);
   COH_TRY(st, nys_cli_write_i32(path, smp.ci, (size_t)c));
   if (!reciprocal) {
-    snprintf(path, sizeof path, "%s/rows.npy", dir);
+    snprintf(path, sizeof path, "%s/rows.npy", into);
     COH_TRY(st, nys_cli_write_f32(path, smp.rows, (size_t)r, (size_t)gi->n, (size_t)gi->channels));
-    snprintf(path, sizeof path, "%s/row_index.npy", dir);
+    snprintf(path, sizeof path, "%s/row_index.npy", into);
     COH_TRY(st, nys_cli_write_i32(path, smp.ri, (size_t)r));
   }
 truth_part:
   if (truth) {
     /* Row blocks through the streaming writer: the truth is never held whole. */
     coh_nystrom_npy_writer *w = NULL;
-    snprintf(path, sizeof path, "%s/truth.npy", dir);
+    snprintf(path, sizeof path, "%s/truth.npy", into);
     COH_TRY(st, coh_nystrom_npy_create(path, gi->m, gi->n, gi->channels, &w));
     const int rows_per = (int)fmax(1.0, (4 << 20) / (4.0 * gi->n * gi->channels));
     t = malloc(sizeof(float) * (size_t)rows_per * (size_t)gi->n * (size_t)gi->channels);
@@ -272,12 +275,14 @@ truth_part:
       coh_nystrom_npy_abort(&w);
     if (st != COH_SUCCESS) goto cleanup;
   }
+  COH_TRY(st, coh_output_dir_finish(&staged, st));
   printf("%s: T is %d x %d (%d channel%s; pixels %dx%d, lights %dx%d%s), %d columns, %d rows%s "
          "-> %s\n",
          spec, gi->m, gi->n, gi->channels, gi->channels > 1 ? "s" : "", gi->pixel_w, gi->pixel_h,
          gi->light_w, gi->light_h, gi->symmetric ? ", symmetric" : "", c, reciprocal ? c : r,
          reciprocal ? " (reciprocal)" : "", dir);
 cleanup:
+  coh_output_dir_abort(&staged);
   free(t);
   nys_cli_sampled_free(&smp);
   coh_nystrom_synthetic_destroy(&gen);
@@ -327,6 +332,7 @@ static int verb_adaptive(int argc, char **argv) {
   coh_nystrom_adaptive_defaults(&ao);
   int sd = 1;
   char path[4096];
+  coh_output_dir *staged = NULL; /* all the files or none */
   if (!spec == !folder) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "give one sampler: --synthetic SPEC or --folder DIR");
     goto cleanup;
@@ -401,21 +407,24 @@ static int verb_adaptive(int argc, char **argv) {
                            : "gave up",
            res.c, ao.epsilon);
   if (dir) {
-    COH_TRY(st, nys_cli_make_dir(dir));
-    snprintf(path, sizeof path, "%s/columns.npy", dir);
+    COH_TRY(st, coh_output_dir_open(dir, &staged));
+    const char *into = coh_output_dir_path(staged);
+    snprintf(path, sizeof path, "%s/columns.npy", into);
     COH_TRY(st, nys_cli_write_f32(path, res.columns, (size_t)gi->m, (size_t)res.c,
                                   (size_t)gi->channels));
-    snprintf(path, sizeof path, "%s/col_index.npy", dir);
+    snprintf(path, sizeof path, "%s/col_index.npy", into);
     COH_TRY(st, nys_cli_write_i32(path, res.col_index, (size_t)res.c));
     if (res.rows) {
-      snprintf(path, sizeof path, "%s/rows.npy", dir);
+      snprintf(path, sizeof path, "%s/rows.npy", into);
       COH_TRY(st, nys_cli_write_f32(path, res.rows, (size_t)res.r, (size_t)gi->n,
                                     (size_t)gi->channels));
-      snprintf(path, sizeof path, "%s/row_index.npy", dir);
+      snprintf(path, sizeof path, "%s/row_index.npy", into);
       COH_TRY(st, nys_cli_write_i32(path, res.row_index, (size_t)res.r));
     }
+    COH_TRY(st, coh_output_dir_finish(&staged, st));
   }
 cleanup:
+  coh_output_dir_abort(&staged);
   coh_nystrom_adaptive_free(&res);
   coh_nystrom_synthetic_destroy(&gen);
   coh_nystrom_folder_close(&fold);

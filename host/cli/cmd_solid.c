@@ -225,12 +225,6 @@ static int sub_precompute(int argc, char **argv) {
 
 /* ---- volume ------------------------------------------------------------------------------ */
 
-static int make_dir(const char *path) {
-  if (mkdir(path, 0777) == 0 || errno == EEXIST) return 0;
-  fprintf(stderr, "coh solid volume: cannot create the folder '%s': %s\n", path, strerror(errno));
-  return 2;
-}
-
 /* Slice k of `axis` in its exemplar's orientation: x (cols y, rows z), y (cols z, rows x),
  * z (cols x, rows y). */
 static int write_slice(const char *dir, char axis, int k, const uint8_t *v, const int32_t n[3],
@@ -316,19 +310,21 @@ static int sub_volume(int argc, char **argv) {
   if (st == COH_SUCCESS)
     st = coh_solid_synthesize_box(plan, o3, n, v8, as_float ? arr.data : NULL, &stats);
   if (st == COH_SUCCESS && !as_float) memcpy(arr.data, v8, count * (size_t)cc);
-  if (st == COH_SUCCESS) st = coh_npy_write(out, &arr);
+  /* The volume and all its slices, or nothing: the slices go into a staging folder, moved into
+   * place after the volume is written. */
+  coh_output_dir *staged = NULL;
   if (st == COH_SUCCESS && slices) {
-    if ((rc = make_dir(slices))) {
-      free(v8);
-      coh_array_free(&arr);
-      close_plan(&ctx, &c, &plan);
-      return rc;
-    }
+    st = coh_output_dir_open(slices, &staged);
+    const char *into = coh_output_dir_path(staged);
     for (int k = 0; k < n[2] && st == COH_SUCCESS; k++)
-      st = write_slice(slices, 'z', k, v8, n, cc);
-    if (st == COH_SUCCESS) st = write_slice(slices, 'x', n[0] / 2, v8, n, cc);
-    if (st == COH_SUCCESS) st = write_slice(slices, 'y', n[1] / 2, v8, n, cc);
+      st = write_slice(into, 'z', k, v8, n, cc);
+    if (st == COH_SUCCESS) st = write_slice(into, 'x', n[0] / 2, v8, n, cc);
+    if (st == COH_SUCCESS) st = write_slice(into, 'y', n[1] / 2, v8, n, cc);
   }
+  if (st == COH_SUCCESS) st = coh_npy_write(out, &arr);
+  int volume_written = st == COH_SUCCESS;
+  st = coh_output_dir_finish(&staged, st);
+  if (volume_written && st != COH_SUCCESS) (void)remove(out);
   if (st == COH_SUCCESS && o.json) {
     printf("{\n  \"command\": \"solid volume\",\n  \"size\": [%d, %d, %d],\n  \"device\": ", n[0],
            n[1], n[2]);

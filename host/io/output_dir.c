@@ -138,3 +138,10 @@ void coh_output_dir_abort(coh_output_dir **pd) {
   remove_staging((*pd)->staging);
   destroy(pd);
 }
+
+coh_status coh_output_dir_finish(coh_output_dir **pd, coh_status st) {
+  if (!pd || !*pd) return st;
+  if (st == COH_SUCCESS) return coh_output_dir_commit(pd);
+  coh_output_dir_abort(pd);
+  return st;
+}

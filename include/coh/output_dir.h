@@ -4,7 +4,7 @@
  *   coh_output_dir *d;
  *   st = coh_output_dir_open("slices", &d);     // creates the staging folder
  *   ... coh_image_write(<coh_output_dir_path(d)>/z0000.png, ...) ...
- *   st = ok ? coh_output_dir_commit(&d) : (coh_output_dir_abort(&d), st);
+ *   st = coh_output_dir_finish(&d, st);        // commit if st is COH_SUCCESS, else abort
  *
  * When the folder does not exist yet, the staging folder is its sibling ".name.XXXXXX" and commit
  * renames it into place (one atomic step). When it exists, staging is a hidden folder inside it and
@@ -29,6 +29,9 @@ COH_API const char *coh_output_dir_path(const coh_output_dir *d);
 COH_API coh_status coh_output_dir_commit(coh_output_dir **d);
 /* Removes the staging folder and what is in it; accepts NULL and *d == NULL. */
 COH_API void coh_output_dir_abort(coh_output_dir **d);
+/* Commits when st is COH_SUCCESS (returning the commit's status), else aborts and returns st;
+ * *d == NULL returns st. */
+COH_API coh_status coh_output_dir_finish(coh_output_dir **d, coh_status st);
 
 #ifdef __cplusplus
 }
