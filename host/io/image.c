@@ -610,9 +610,16 @@ static coh_status write_by_name(const coh_oiio_api *oiio, const char *path, cons
   f.verify = verify_shape;
   f.verify_context = &want;
   char err[1024] = "";
+  errno = 0;
   int rc = oiio->write(f.tmp_path, img->width, img->height, out_nc, alpha, sample_type,
                        encode ? "sRGB" : NULL, buf, err, sizeof err);
+  int why = errno;
   if (rc != COH_OIIO_OK) {
+    /* libtiff's messages ("Write error at scanline 32") leave out the reason the system gave. */
+    if (why == ENOSPC || why == EDQUOT || why == EIO || why == EFBIG) {
+      size_t len = strlen(err);
+      snprintf(err + len, sizeof err - len, " (%s)", strerror(why));
+    }
     coh_atomic_abort(&f);
     return oiio_write_failure(rc, path, err);
   }
