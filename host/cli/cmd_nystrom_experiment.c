@@ -179,6 +179,7 @@ int nys_cmd_experiment(int argc, char **argv) {
   cli_text text = {0};
   cli_plot pl;
   memset(&pl, 0, sizeof pl);
+  coh_output_dir *staged = NULL; /* both plots or neither */
   int counts[64], ncounts = 0, reps = 16, nsweep = 25, sd = 1, at = 0;
   if (!spec) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--synthetic SPEC is required");
@@ -370,7 +371,8 @@ int nys_cmd_experiment(int argc, char **argv) {
   }
   if (dir) {
     char path[4096];
-    COH_TRY(st, nys_cli_make_dir(dir));
+    COH_TRY(st, coh_output_dir_open(dir, &staged));
+    const char *into = coh_output_dir_path(staged);
     double xs[64], ts[64], lo = INFINITY, hi = 0;
     for (int i = 0; i < ncounts; i++) {
       xs[i] = counts[i];
@@ -388,7 +390,7 @@ int nys_cmd_experiment(int argc, char **argv) {
     cli_plot_series(&pl, xs, kmean, ncounts, CLI_BLUE);
     if (!no_tsvd) cli_plot_series(&pl, xs, ts, ncounts, CLI_GREEN);
     cli_plot_vertical(&pl, ad.c, CLI_ORANGE);
-    snprintf(path, sizeof path, "%s/errors_vs_samples.png", dir);
+    snprintf(path, sizeof path, "%s/errors_vs_samples.png", into);
     st = coh_image_write(path, &pl.img, 0);
     coh_image_free(&pl.img);
     if (st != COH_SUCCESS) goto cleanup;
@@ -407,9 +409,9 @@ int nys_cmd_experiment(int argc, char **argv) {
     cli_plot_series(&pl, sw, se, nsweep, CLI_BLUE);
     if (est.gamma[0] >= sw[0] && est.gamma[0] <= sw[nsweep - 1])
       cli_plot_vertical(&pl, est.gamma[0], CLI_ORANGE);
-    snprintf(path, sizeof path, "%s/gamma_sweep.png", dir);
-    st = coh_image_write(path, &pl.img, 0);
-    if (st != COH_SUCCESS) goto cleanup;
+    snprintf(path, sizeof path, "%s/gamma_sweep.png", into);
+    COH_TRY(st, coh_image_write(path, &pl.img, 0));
+    COH_TRY(st, coh_output_dir_commit(&staged));
   }
 cleanup:
   if (st != COH_SUCCESS) rc = cli_report("nystrom experiment", st);
@@ -418,6 +420,7 @@ done:
     fclose(text.stream);
     free(text.data);
   }
+  coh_output_dir_abort(&staged);
   coh_image_free(&pl.img);
   nys_cli_sampled_free(&smp);
   coh_nystrom_adaptive_free(&ad);

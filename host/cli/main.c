@@ -40,6 +40,7 @@ static void print_help(FILE *out) {
           "  COH_PROFILE=1    print a per-op timing table when a context is destroyed\n"
           "  COH_KERNEL_DIR   load the kernel .cl files from this folder instead of the "
           "embedded copies\n"
+          "  COH_OIIO_MODULE  the image codec module libcoh_oiio.so (default: beside libcoh)\n"
           "  COH_MAX_ALLOC_BYTES  cap one buffer below the device's CL_DEVICE_MAX_MEM_ALLOC_SIZE\n"
           "                   (work is split into chunks under it)\n"
           "  POCL_CACHE_DIR   PoCL's kernel cache (set to a private folder if unset and the\n"

@@ -24,7 +24,7 @@
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static const coh_oiio_api *loaded_api;
 static coh_status load_status;
-static char load_message[1024];
+static char load_message[4096 + 1024]; /* holds a whole path */
 
 static void set_outcome(coh_status st, const char *fmt, const char *a, const char *b) {
   load_status = st;

@@ -22,4 +22,6 @@ san=""
 if ldd "$lib" | grep -q libasan; then san="-fsanitize=address,undefined"; fi
 cc -std=c11 -Wall -Wextra -Werror $san "$src/examples/embed_caller_context.c" $flags -lm -o "$stage/example"
 libdir=$(dirname "$lib")
+# The image codecs are a module that libcoh loads from its own folder (host/io/image_module.h).
+[ -f "$libdir/libcoh_oiio.so" ] || { echo "libcoh_oiio.so is not installed beside libcoh"; exit 1; }
 LD_LIBRARY_PATH="$libdir" "$stage/example"
