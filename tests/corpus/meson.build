@@ -3,3 +3,5 @@
 # One script per area; each sources tests/cli_checks.sh and uses expect_clean.
 test('corpus_npy', find_program('test_corpus_npy.sh'), args: [coh_exe, test_data_dir],
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_npy'])
+test('corpus_writes', find_program('test_corpus_writes.sh'), args: [coh_exe, test_data_dir],
+     suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_writes'])
