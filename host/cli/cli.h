@@ -45,10 +45,10 @@ void cli_text_open(cli_text *text);
 /* Saves and frees the text; a coh_status, with the last-error text set on failure. */
 int cli_text_save(cli_text *text, const char *path);
 
-/* "A,B,C" (sep ','; or 'x' for "72x72x10"): count finite numbers, or one repeated when
- * `repeat`; 1 when well formed. */
+/* "A,B,C" (sep ','; or 'x' for "72x72x10"): count finite decimal numbers (no hexadecimal, inf
+ * or nan), or one repeated when `repeat`; 1 when well formed. */
 int cli_numbers(const char *s, char sep, double *out, int count, int repeat);
-/* A whole-string integer in [lo, hi]; 1 when well formed. */
+/* A whole-string decimal integer in [lo, hi]; 1 when well formed. */
 int cli_integer(const char *s, long lo, long hi, long *out);
 
 /* A volume file: float32/64 npy of shape (nz, ny, nx) or (nz, ny, nx, 3), as planar channels

@@ -132,6 +132,15 @@ int cli_text_save(cli_text *t, const char *path) {
   return st;
 }
 
+/* strtod also reads hexadecimal ("0x40" is 64), "inf", "nan" and leading blanks: a number typed
+ * by a user is accepted only when what strtod consumed is plain decimal. */
+static int plain_decimal(const char *p, const char *end) {
+  if (end == p) return 0;
+  for (; p < end; p++)
+    if (!strchr("0123456789+-.eE", *p)) return 0;
+  return 1;
+}
+
 int cli_numbers(const char *s, char sep, double *out, int count, int repeat) {
   const char *p = s;
   int n = 0;
@@ -140,7 +149,7 @@ int cli_numbers(const char *s, char sep, double *out, int count, int repeat) {
     char *end = NULL;
     errno = 0;
     const double v = strtod(p, &end);
-    if (end == p || errno || !isfinite(v)) return 0;
+    if (!plain_decimal(p, end) || errno || !isfinite(v)) return 0;
     out[n++] = v;
     p = end;
     if (*p == sep) {
@@ -163,7 +172,8 @@ int cli_integer(const char *s, long lo, long hi, long *out) {
   char *end = NULL;
   errno = 0;
   const long v = s ? strtol(s, &end, 10) : 0;
-  if (!s || end == s || *end || errno || v < lo || v > hi) return 0;
+  if (!s || !plain_decimal(s, end) || strpbrk(s, ".eE") || *end || errno || v < lo || v > hi)
+    return 0;
   *out = v;
   return 1;
 }

@@ -32,9 +32,8 @@ coh_status nys_cli_int(const char *option, const char *text, int lo, int hi, int
 }
 
 coh_status nys_cli_double(const char *option, const char *text, double lo, double hi, double *out) {
-  char *end;
-  double v = strtod(text, &end);
-  if (end == text || *end || !isfinite(v) || v < lo || v > hi)
+  double v = 0;
+  if (!cli_numbers(text, ',', &v, 1, 0) || v < lo || v > hi)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--%s '%s': expected a number in [%g, %g]", option,
                     text, lo, hi);
   *out = v;
@@ -131,6 +130,17 @@ static coh_status load_matrix(const char *path, const char *what, coh_array *a, 
   return COH_SUCCESS;
 }
 
+/* Sampled values that are all zero carry no light: the reconstruction would be an all-zero T
+ * with a held-out error of 0/0, so they are refused as input. */
+static coh_status require_some_light(const coh_array *a, const char *what, const char *path) {
+  const float *v = a->data;
+  const size_t n = coh_array_count(a);
+  for (size_t i = 0; i < n; i++)
+    if (v[i] != 0.0f) return COH_SUCCESS;
+  return coh_fail(COH_ERROR_BAD_INPUT,
+                  "%s '%s': all %zu entries are 0: no light to reconstruct from", what, path, n);
+}
+
 /* An index vector: int32 (numpy: .astype(np.int32)) or floats holding integers. */
 static coh_status load_index(const char *path, const char *what, int **idx, int *count) {
   coh_array a;
@@ -156,7 +166,8 @@ static coh_status load_index(const char *path, const char *what, int **idx, int 
     if (!(x == floor(x)) || x < -2147483647.0 || x > 2147483647.0)
       st =
           coh_fail(COH_ERROR_BAD_INPUT, "%s '%s': entry %zu is %g, not an index", what, path, i, x);
-    v[i] = (int)x;
+    else /* cast only what fits: NaN or 1e30 to int is undefined */
+      v[i] = (int)x;
   }
   coh_array_free(&a);
   if (st != COH_SUCCESS) {
@@ -334,6 +345,7 @@ coh_status nys_cli_inputs_load(nys_cli_inputs *in, int stream_columns) {
     coh_nystrom_npy_shape(in->reader, &m, &c, &ch);
   } else {
     st = load_matrix(in->columns, "--columns", &in->cols_array, &m, &c, &ch);
+    if (st == COH_SUCCESS) st = require_some_light(&in->cols_array, "--columns", in->columns);
     if (st != COH_SUCCESS) return st;
   }
   if ((st = load_index(in->col_index, "--col-index", &in->ci, &nci)) != COH_SUCCESS) return st;
@@ -343,7 +355,8 @@ coh_status nys_cli_inputs_load(nys_cli_inputs *in, int stream_columns) {
   if (in->reciprocal) {
     n = m;
   } else {
-    if ((st = load_matrix(in->rows, "--rows", &in->rows_array, &r, &n, &rch)) != COH_SUCCESS)
+    if ((st = load_matrix(in->rows, "--rows", &in->rows_array, &r, &n, &rch)) != COH_SUCCESS ||
+        (st = require_some_light(&in->rows_array, "--rows", in->rows)) != COH_SUCCESS)
       return st;
     if ((st = load_index(in->row_index, "--row-index", &in->ri, &nri)) != COH_SUCCESS) return st;
     if (nri != r)
