@@ -98,6 +98,7 @@ int coh_status_exit_code(int status) {
   case COH_ERROR_BAD_INPUT:
   case COH_ERROR_IO:
   case COH_ERROR_UNSUPPORTED:
+  case COH_ERROR_NO_DEVICE: /* a device named by the user that this machine lacks */
   case COH_ERROR_NOT_FOUND: return 2;
   default: return 3;
   }

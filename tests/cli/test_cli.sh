@@ -31,9 +31,9 @@ assert sum(1 for x in d["devices"] if x["default"]) == 1
 PY
 expect 0 "coh info" -- "$COH" info
 grep -q "cpu-ref" "$T/out" && ok || bad "coh info does not list cpu-ref"
-expect 3 "a device that does not exist" -- "$COH" selftest --device cl:99
+expect 2 "a device that does not exist" -- "$COH" selftest --device cl:99
 expect 2 "a malformed device name" -- "$COH" selftest --device gpu0
-COH_DEVICE=cl:99 "$COH" selftest >/dev/null 2>"$T/err"; [ $? -eq 3 ] && grep -q "COH_DEVICE" "$T/err" && ok || bad "COH_DEVICE=cl:99 is not reported as such"
+COH_DEVICE=cl:99 "$COH" selftest >/dev/null 2>"$T/err"; [ $? -eq 2 ] && grep -q "COH_DEVICE" "$T/err" && ok || bad "COH_DEVICE=cl:99 is not reported as such"
 
 # No OpenCL runtime at all (an ICD list that names nothing): cpu-ref alone, as the default, with
 # a one-line notice when a device had to be chosen.

@@ -44,6 +44,9 @@ static void check_names(void) {
   CHECK(strcmp(coh_status_name(-30), "CL_INVALID_VALUE") == 0);
   CHECK(strcmp(coh_status_name(COH_ERROR_BAD_INPUT), "COH_ERROR_BAD_INPUT") == 0);
   CHECK(coh_status_exit_code(COH_ERROR_BAD_INPUT) == 2 && coh_status_exit_code(-5) == 3);
+  /* A device the user names and the machine lacks is bad input, not a device failure. */
+  CHECK(coh_status_exit_code(COH_ERROR_NO_DEVICE) == 2);
+  CHECK(coh_status_exit_code(COH_ERROR_INTERNAL) == 3);
 }
 
 static void check_buffers(coh_ctx *ctx) {
