@@ -20,6 +20,7 @@ lib_sources = files(
   'io/image.c',
   'io/image_oiio.cpp',
   'io/mesh.c',
+  'io/mesh_off.c',
   'io/mesh_write.c',
   'io/json_reader.c',
   'io/read_file.c',

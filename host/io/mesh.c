@@ -11,6 +11,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <errno.h>
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <pthread.h>
@@ -22,6 +23,7 @@
 
 #include "../core/alloc.h"
 #include "../core/error.h"
+#include "mesh_off.h"
 
 /* SortByPType splits point and line primitives into their own meshes, which we skip. Validate runs
  * first and is not optional: it rejects damaged scenes (faces without indices, out-of-range
@@ -117,12 +119,15 @@ static coh_status append_mesh(const struct aiMesh *m, const xform *t, double uni
     const double p[3] = {m->mVertices[v].x, m->mVertices[v].y, m->mVertices[v].z};
     float *dst = raw->positions + 3 * (base + v);
     for (int i = 0; i < 3; i++) {
-      double q = t->m[i][0] * p[0] + t->m[i][1] * p[1] + t->m[i][2] * p[2] + t->m[i][3];
-      dst[i] = (float)(q * unit_mm);
-      /* Also catches finite values that overflow float after scaling. */
-      if (!isfinite(dst[i])) {
-        return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s' has a non-finite vertex position", path);
-      }
+      const double q =
+          (t->m[i][0] * p[0] + t->m[i][1] * p[1] + t->m[i][2] * p[2] + t->m[i][3]) * unit_mm;
+      /* Before the cast: a double past float's range does not convert (undefined behaviour). */
+      if (!(fabs(q) <= FLT_MAX))
+        return coh_fail(COH_ERROR_BAD_INPUT,
+                        "mesh '%s': vertex %u of its mesh %s has coordinate %g, not a finite float "
+                        "(in mm)",
+                        path, v, m->mName.length ? m->mName.data : "(unnamed)", q);
+      dst[i] = (float)q;
     }
     if (raw->colors) {
       float *c = raw->colors + 3 * (base + v);
@@ -333,6 +338,7 @@ coh_status coh_mesh_read(const char *path, double unit_mm, coh_mesh *out) {
   raw_mesh raw = {0};
   const struct aiScene *scene = NULL;
   COH_TRY(st, check_file(path));
+  COH_TRY(st, coh_mesh_off_check_indices(path));
   char why[1024];
   scene = import_scene(path, why, sizeof why);
   if (!scene) {
