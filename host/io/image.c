@@ -411,6 +411,41 @@ done:
   return marker;
 }
 
+/* Whether a JPEG's scan data reaches its end-of-image marker. libjpeg fills what a truncated file
+ * lacks with grey and only warns, so a cut file would read as a whole image. Inside entropy-coded
+ * data 0xFF is followed by 0x00 or a restart marker only, so the first FF D9 after the first scan
+ * header is the end of the image (a thumbnail's own EOI sits before it, in APP1). */
+static int jpeg_reaches_end(const char *path) {
+  FILE *fp = fopen(path, "rb");
+  if (!fp) return 1; /* the reader reports what it cannot open */
+  int found = 1;     /* files that are not JPEG structure are left to the decoder's checks */
+  if (fgetc(fp) != 0xff || fgetc(fp) != 0xd8) goto done;
+  for (;;) {
+    int c = fgetc(fp);
+    if (c != 0xff) goto done;
+    while (c == 0xff)
+      c = fgetc(fp);
+    if (c == EOF) {
+      found = 0;
+      goto done;
+    }
+    if (c == 0xd9) goto done;
+    if (c == 0x01 || (c >= 0xd0 && c <= 0xd7)) continue;
+    int hi = fgetc(fp), lo = fgetc(fp);
+    if (hi == EOF || lo == EOF || (hi << 8 | lo) < 2 || fseek(fp, (hi << 8 | lo) - 2, SEEK_CUR)) {
+      found = 0;
+      goto done;
+    }
+    if (c == 0xda) break; /* the first scan's data follows */
+  }
+  found = 0;
+  for (int prev = 0, c; !found && (c = fgetc(fp)) != EOF; prev = c)
+    found = prev == 0xff && c == 0xd9;
+done:
+  fclose(fp);
+  return found;
+}
+
 /* The most pixels a valid file of this size can hold, from the fewest bits it spends per pixel; 0
  * where no bound is claimed. *codec names what the bound rests on.
  *   JPEG, Huffman-coded (SOF0-SOF3): every 8x8 block of the most finely sampled component costs at
@@ -477,6 +512,13 @@ static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file
                   "reading image '%s': the header claims %dx%d pixels, but a %" PRIu64
                   "-byte %s holds at most %" PRIu64,
                   path, info.width, info.height, file_size, codec, most);
+    goto cleanup;
+  }
+  if (kind == KIND_JPEG && !jpeg_reaches_end(path)) {
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "reading image '%s': truncated JPEG (its %dx%d scan data end before the "
+                  "end-of-image marker, after %" PRIu64 " bytes)",
+                  path, info.width, info.height, file_size);
     goto cleanup;
   }
   COH_TRY(st, coh_image_alloc(img, info.width, info.height, info.channels));
