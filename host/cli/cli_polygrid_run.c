@@ -24,6 +24,15 @@ static coh_status read_solution(const char *path, const coh_polygrid *g, coh_arr
                     "+ 2 x %zu boundary nodes; got %zu)",
                     path, want, g->nodes, g->boundary, got);
   }
+  const float *v = a->data;
+  for (size_t i = 0; i < want; i++)
+    if (!isfinite(v[i])) { /* a NaN warm start would only show as a diverged solve */
+      const float bad = v[i];
+      coh_array_free(a);
+      return coh_fail(COH_ERROR_BAD_INPUT, "%s: value %zu (%s %zu) is %g, not finite", path, i,
+                      i < g->nodes ? "node" : "boundary entry", i < g->nodes ? i : i - g->nodes,
+                      bad);
+    }
   return COH_SUCCESS;
 }
 

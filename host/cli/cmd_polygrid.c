@@ -3,10 +3,13 @@
  *             boundary surface as PLY;
  *   build:    the polycube's polygrid fitted to the mesh, checked, saved (a .pg file);
  *   solve:    diffusion under a directional or point light (host/cli/cmd_polygrid_solve.c). */
+#include <ctype.h>
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli/cli.h"
 
@@ -74,6 +77,23 @@ static int polycube(int argc, char **argv) {
   return st == COH_SUCCESS ? 0 : cli_report("polygrid polycube", st);
 }
 
+/* "i j k": three decimal integers in 0..4095 (the polycube's lattice limit) and nothing else;
+ * parsed with strtol, as sscanf's %d has no defined result past INT_MAX. */
+static int cube_line(const char *text, int c[3]) {
+  const char *p = text;
+  for (int a = 0; a < 3; a++) {
+    p += strspn(p, " \t");
+    if (!isdigit((unsigned char)*p)) return 0;
+    char *end = NULL;
+    errno = 0;
+    const long v = strtol(p, &end, 10);
+    if (errno || v > 4095 || (*end && !strchr(" \t\r\n", *end))) return 0;
+    c[a] = (int)v;
+    p = end;
+  }
+  return !p[strspn(p, " \t\r\n")];
+}
+
 /* An explicit polycube: "i j k" per line (integers >= 0; '#' starts a comment). */
 static coh_status read_cube_list(const char *path, double size, const double origin[3],
                                  coh_polycube *out) {
@@ -87,13 +107,11 @@ static coh_status read_cube_list(const char *path, double size, const double ori
     line++;
     char *hash = strchr(buf, '#');
     if (hash) *hash = '\0';
-    int c[3], used = 0;
-    char rest = 0;
-    const int got = sscanf(buf, "%d %d %d%n", &c[0], &c[1], &c[2], &used);
-    if (got <= 0 && sscanf(buf, " %c", &rest) != 1) continue; /* blank */
-    if (got != 3 || sscanf(buf + used, " %c", &rest) == 1 || c[0] < 0 || c[1] < 0 || c[2] < 0) {
-      st = coh_fail(COH_ERROR_BAD_INPUT, "%s line %zu: expected three integers i j k >= 0", path,
-                    line);
+    if (!buf[strspn(buf, " \t\r\n")]) continue; /* blank */
+    int c[3];
+    if (!cube_line(buf, c)) {
+      st = coh_fail(COH_ERROR_BAD_INPUT, "%s line %zu: expected three integers i j k in 0..4095",
+                    path, line);
       break;
     }
     if (count == cap) {
@@ -112,10 +130,18 @@ static coh_status read_cube_list(const char *path, double size, const double ori
     st = coh_fail(COH_ERROR_BAD_INPUT, "%s: no cubes in the list", path);
   if (st == COH_SUCCESS) {
     st = coh_polycube_from_list(ijk, count, size, origin, out);
-    if (st != COH_SUCCESS) st = coh_fail(COH_ERROR_BAD_INPUT, "%s: %s", path, coh_last_error());
+    if (st != COH_SUCCESS) st = cli_with_context(COH_ERROR_BAD_INPUT, path);
   }
   free(ijk);
   return st;
+}
+
+/* Whether two paths name one existing file (the same inode), so an output would replace an input.
+ */
+static int same_file(const char *a, const char *b) {
+  struct stat sa, sb;
+  return a && b && stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev &&
+         sa.st_ino == sb.st_ino;
 }
 
 static int build(int argc, char **argv) {
@@ -160,6 +186,11 @@ static int build(int argc, char **argv) {
     fprintf(stderr, "coh polygrid build: needs --mesh FILE and/or --cubes FILE, --cube-size S > "
                     "0, --out FILE.pg; --res 2..256, --unit-mm > 0, --origin X,Y,Z (with "
                     "--cubes), 0 < --first-layer < 1\n");
+    return 2;
+  }
+  if (same_file(out, mesh_path) || same_file(out, cubes)) {
+    fprintf(stderr, "coh polygrid build: --out '%s' is the input %s: choose another path\n", out,
+            same_file(out, mesh_path) ? "--mesh" : "--cubes");
     return 2;
   }
   coh_mesh m;
@@ -213,6 +244,7 @@ int cmd_polygrid(int argc, char **argv) {
   if (argc >= 1 && !strcmp(argv[0], "polycube")) return polycube(argc - 1, argv + 1);
   if (argc >= 1 && !strcmp(argv[0], "build")) return build(argc - 1, argv + 1);
   FILE *out = argc >= 1 && (!strcmp(argv[0], "--help") || !strcmp(argv[0], "-h")) ? stdout : stderr;
+  if (argc >= 1 && out == stderr) fprintf(stderr, "coh polygrid: unknown command '%s'\n", argv[0]);
   fprintf(out, "usage: coh polygrid polycube --mesh FILE --cube-size S [--out-ply F] [--json]\n"
                "       coh polygrid build --mesh FILE | --cubes FILE --cube-size S [--res R] --out "
                "FILE.pg\n"

@@ -13,14 +13,35 @@
 
 /* kappa, mu per node: constants, or trilinear samples of (NZ, NY, NX) float32 volumes spanning
  * the box lo..hi (the mesh's bounding box). */
-static coh_status sample_volume(const char *path, const coh_polygrid *g, const double *lo,
-                                const double *hi, float *out) {
+/* Every voxel is checked, not only the interpolated node values: a negative or NaN voxel the
+ * nodes happen to miss is still a wrong input. kappa must be > 0, mu >= 0. */
+static coh_status check_voxels(const coh_array *a, const char *option, const char *path,
+                               int zero_ok) {
+  const float *v = a->data;
+  const size_t n = coh_array_count(a), nx = a->shape[2], ny = a->shape[1];
+  for (size_t i = 0; i < n; i++)
+    if (!(isfinite(v[i]) && (zero_ok ? v[i] >= 0.0f : v[i] > 0.0f)))
+      return coh_fail(COH_ERROR_BAD_INPUT,
+                      "--%s '%s': voxel [%zu, %zu, %zu] (z, y, x; flat index %zu) is %g; need a "
+                      "finite value %s 0",
+                      option, path, i / (nx * ny), i / nx % ny, i % nx, i, v[i],
+                      zero_ok ? ">=" : ">");
+  return COH_SUCCESS;
+}
+
+static coh_status sample_volume(const char *path, const char *option, int zero_ok,
+                                const coh_polygrid *g, const double *lo, const double *hi,
+                                float *out) {
   coh_array a;
   coh_status st = coh_npy_read(path, &a);
   if (st != COH_SUCCESS) return st;
   if (a.dtype != COH_DTYPE_F32 || a.ndim != 3) {
     coh_array_free(&a);
     return coh_fail(COH_ERROR_BAD_INPUT, "%s: need a float32 volume of shape (NZ, NY, NX)", path);
+  }
+  if ((st = check_voxels(&a, option, path, zero_ok)) != COH_SUCCESS) {
+    coh_array_free(&a);
+    return st;
   }
   const size_t nx = a.shape[2], ny = a.shape[1], nz = a.shape[0];
   const float *v = a.data;
@@ -118,11 +139,18 @@ int cli_polygrid_solve(int argc, char **argv) {
         !cli_numbers(light_s + (is_point ? 6 : 4), ',', lv, 3, 0))
       nl = 0;
   }
-  if (size_s && sscanf(size_s, "%ldx%ld", &wh[0], &wh[1]) != 2) wh[0] = 0;
+  double whd[2] = {640, 480};
+  if (size_s && !(cli_numbers(size_s, 'x', whd, 2, 0) && whd[0] == floor(whd[0]) &&
+                  whd[1] == floor(whd[1]) && whd[0] <= 8192 && whd[1] <= 8192))
+    whd[0] = 0;                    /* refused below */
+  wh[0] = (long)fmax(whd[0], 0.0); /* in 0..8192 here: the casts are defined */
+  wh[1] = (long)fmax(whd[1], 0.0);
   const int auto_depths = depths_s && !strcmp(depths_s, "auto");
   if (depths_s && !auto_depths) {
     for (ndepths = 7; ndepths > 0 && !cli_numbers(depths_s, ',', depths, ndepths, 0); ndepths--)
       ;
+    for (int d = 0; d < ndepths; d++)
+      if (!(depths[d] > 0.0)) ndepths = 0; /* a depth is a distance: refused below */
   }
   const int ok = (!!pg != !!mesh_path) &&
                  (!mesh_path || (cube && cli_numbers(cube, ',', &size, 1, 0) && size > 0.0)) &&
@@ -141,7 +169,7 @@ int cli_polygrid_solve(int argc, char **argv) {
             "coh polygrid solve: needs --polygrid FILE.pg or --mesh FILE --cube-size S > 0, and "
             "--light dir:X,Y,Z[,E] (non-zero) or point:X,Y,Z[,I]; --res 2..256, --levels 1..8, "
             "--sigma-a, --sigma-s >= 0, --kappa with --mu, --C > 0, --unit-mm > 0, --tol > 0, "
-            "--depths D[,D..] or auto, "
+            "--depths D[,D..] (each > 0) or auto, "
             "--size WxH (16..8192) (coh polygrid solve --help)\n");
     return 2;
   }
@@ -218,8 +246,8 @@ int cli_polygrid_solve(int argc, char **argv) {
         lo[a] = fmin(lo[a], m.positions[3 * v + (size_t)a]);
         hi[a] = fmax(hi[a], m.positions[3 * v + (size_t)a]);
       }
-    st = sample_volume(kappa_s, &g, lo, hi, kappa);
-    if (st == COH_SUCCESS) st = sample_volume(mu_s, &g, lo, hi, mu);
+    st = sample_volume(kappa_s, "kappa", 0, &g, lo, hi, kappa);
+    if (st == COH_SUCCESS) st = sample_volume(mu_s, "mu", 1, &g, lo, hi, mu);
     if (st != COH_SUCCESS) goto done;
   } else {
     for (size_t p = 0; p < g.nodes; p++) {

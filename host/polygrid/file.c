@@ -53,10 +53,21 @@ typedef struct cursor {
   const char *path;
 } cursor;
 
+/* A count from the header is checked against the bytes left before anything is allocated for
+ * it: a corrupt count is bad input, not a request for gigabytes. `bytes` is count * item size in
+ * double, so that it cannot wrap. */
+static coh_status holds(const cursor *c, double bytes, const char *field) {
+  if (!((double)(c->size - c->at) >= bytes))
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "%s: truncated or corrupt polygrid file: %s need %.0f bytes, %zu are left "
+                    "after byte %zu",
+                    c->path, field, bytes, c->size - c->at, c->at);
+  return COH_SUCCESS;
+}
+
 static coh_status take(cursor *c, void *out, size_t bytes, const char *field) {
-  if (c->size - c->at < bytes)
-    return coh_fail(COH_ERROR_BAD_INPUT, "%s: truncated polygrid file (at %s, byte %zu of %zu)",
-                    c->path, field, c->at, c->size);
+  coh_status st = holds(c, (double)bytes, field);
+  if (st != COH_SUCCESS) return st;
   memcpy(out, c->data + c->at, bytes);
   c->at += bytes;
   return COH_SUCCESS;
@@ -93,6 +104,8 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
                   head[0], head[1], head[2], geo[0]);
     goto cleanup;
   }
+  const double mesh_bytes = 12.0 * (double)counts[0] + 12.0 * (double)counts[1];
+  COH_TRY(st, holds(&c, 12.0 * head[1] + (mesh ? mesh_bytes : 0.0), "the header's counts"));
   ijk = coh_malloc(3 * (size_t)head[1] * sizeof *ijk, "cube coordinates");
   if (!ijk) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -106,7 +119,8 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
   const double origin[3] = {geo[1], geo[2], geo[3]};
   st = coh_polycube_from_list(ijk, (size_t)head[1], geo[0], origin, &pc);
   if (st != COH_SUCCESS) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "%s: bad cube list: %s", path, coh_last_error());
+    /* coh_fail would read the text it is overwriting: prefix it instead */
+    st = coh_fail_context(COH_ERROR_BAD_INPUT, "%s: bad cube list", path);
     goto cleanup;
   }
   COH_TRY(st, coh_polygrid_from_polycube(&pc, head[0], g));
@@ -116,6 +130,7 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
       goto cleanup;
     }
   if (head[2]) {
+    COH_TRY(st, holds(&c, 12.0 * (double)(g->nodes + 2 * g->boundary), "the fitted positions"));
     g->position = coh_malloc(3 * g->nodes * sizeof(float), "positions");
     g->boundary_position = coh_malloc(3 * (g->boundary + 1) * sizeof(float), "positions");
     g->boundary_normal = coh_malloc(3 * (g->boundary + 1) * sizeof(float), "normals");

@@ -271,6 +271,14 @@ coh_status coh_polygrid_fit_to_mesh(coh_polygrid *g, const coh_mesh *mesh,
   unsigned *layer_count = coh_calloc(n ? n : 1, sizeof *layer_count, "the first layer");
   coh_status st = coh_mesh_index_build(mesh, &mi);
   if (st != COH_SUCCESS) goto cleanup;
+  /* An inside-out mesh fails the fit's validity checks in a way that reads as a coarse polycube:
+   * name the real cause instead. */
+  if (mi.inside_out) {
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "polygrid fit: the mesh is inside out (negative signed volume: its triangles "
+                  "wind clockwise seen from outside); flip its faces");
+    goto cleanup;
+  }
   if (!x0 || !x || !xb0 || !nb0 || !xb || !nrm || !tmp || !grad || !saved || !links || !free_node ||
       !layer_count) {
     st = COH_ERROR_OUT_OF_MEMORY;

@@ -246,6 +246,14 @@ coh_status coh_polycube_from_mesh(const coh_mesh *mesh, double cube_size, coh_po
       hi[a] = fmax(hi[a], mesh->positions[3 * v + a]);
     }
   int n[3];
+  double cells = 1.0;
+  for (int a = 0; a < 3; a++)
+    cells *= fmax(1.0, ceil((hi[a] - lo[a]) / cube_size));
+  if (!(cells <= (double)(1 << 26))) /* checked before the casts below (undefined past INT_MAX) */
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "polycube: cubes of size %g over a mesh extent of %g x %g x %g make %g cubes, "
+                    "more than 2^26: use a larger cube size",
+                    cube_size, hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], cells);
   for (int a = 0; a < 3; a++) {
     n[a] = (int)fmax(1.0, ceil((hi[a] - lo[a]) / cube_size));
     out->origin[a] = 0.5 * (lo[a] + hi[a]) - 0.5 * n[a] * cube_size; /* centred lattice */
