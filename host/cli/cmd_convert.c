@@ -1,4 +1,6 @@
 #include <ctype.h>
+#include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,9 +39,9 @@ static double element(const coh_array *a, size_t i) {
 /* --slice AXIS=K of a volume (nz, ny, nx) or (nz, ny, nx, C) into a float32 array. */
 static coh_status slice_volume(const coh_array *v, const char *spec, coh_array *out) {
   char axis = (char)tolower((unsigned char)spec[0]);
-  char *end = NULL;
-  long k = spec[0] && spec[1] == '=' ? strtol(spec + 2, &end, 10) : -1;
-  if ((axis != 'x' && axis != 'y' && axis != 'z') || !end || *end || end == spec + 2)
+  long k = -1;
+  if ((axis != 'x' && axis != 'y' && axis != 'z') || spec[1] != '=' ||
+      !cli_integer(spec + 2, 0, LONG_MAX, &k))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--slice '%s': expected z=K, y=K or x=K", spec);
   if (v->ndim != 3 && v->ndim != 4)
     return coh_fail(
@@ -91,13 +93,43 @@ static coh_status image_to_array(const coh_image *img, coh_array *a) {
   return st;
 }
 
-static void apply_exposure(coh_image *img, double stops) {
-  float scale = (float)pow(2.0, stops);
-  int colour = img->channels == 2 || img->channels == 4 ? img->channels - 1 : img->channels;
-  size_t n = (size_t)img->width * (size_t)img->height;
+/* Scales colour by 2^stops; a finite value that the scale takes past `limit` (the largest value the
+ * output holds: float's, or half's for a half EXR) is refused rather than written as inf. */
+static coh_status apply_exposure(coh_image *img, double stops, double limit) {
+  const double scale = pow(2.0, stops);
+  if (!(scale > 0.0 && isfinite(scale)))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--exposure %g: 2^%g is not a usable scale", stops,
+                    stops);
+  const int colour = img->channels == 2 || img->channels == 4 ? img->channels - 1 : img->channels;
+  const size_t n = (size_t)img->width * (size_t)img->height;
   for (size_t p = 0; p < n; p++)
-    for (int c = 0; c < colour; c++)
-      img->pixels[p * (size_t)img->channels + (size_t)c] *= scale;
+    for (int c = 0; c < colour; c++) {
+      float *v = &img->pixels[p * (size_t)img->channels + (size_t)c];
+      const double scaled = *v * scale;
+      if (isfinite(*v) && !(fabs(scaled) <= limit))
+        return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                        "--exposure %g: pixel (%zu, %zu) channel %d becomes %g, beyond the "
+                        "output's largest value %g%s",
+                        stops, p % (size_t)img->width, p / (size_t)img->width, c, scaled, limit,
+                        limit < FLT_MAX ? " (half EXR; --float holds more)" : "");
+      *v = (float)scaled;
+    }
+  return COH_SUCCESS;
+}
+
+/* 8-bit and 16-bit images have no code for NaN or inf: name the first rather than write 0. */
+static coh_status require_finite(const coh_image *img, const char *in, const char *out) {
+  const size_t n = (size_t)img->width * (size_t)img->height * (size_t)img->channels;
+  for (size_t i = 0; i < n; i++)
+    if (!isfinite(img->pixels[i])) {
+      const size_t p = i / (size_t)img->channels;
+      return coh_fail(COH_ERROR_BAD_INPUT,
+                      "'%s': pixel (%zu, %zu) channel %zu is %g, which '%s' cannot hold (write "
+                      ".exr or .npy)",
+                      in, p % (size_t)img->width, p / (size_t)img->width, i % (size_t)img->channels,
+                      img->pixels[i], out);
+    }
+  return COH_SUCCESS;
 }
 
 typedef struct convert_args {
@@ -115,9 +147,7 @@ static coh_status convert(const convert_args *args) {
                     "'%s': unknown file type (use .npy, .exr, .png, .jpg, .tif)", args->out);
   double stops = 0;
   if (args->exposure) {
-    char *end;
-    stops = strtod(args->exposure, &end);
-    if (*end || end == args->exposure || !isfinite(stops))
+    if (!cli_numbers(args->exposure, ',', &stops, 1, 0))
       return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--exposure '%s' is not a number of stops",
                       args->exposure);
   }
@@ -147,7 +177,11 @@ static coh_status convert(const convert_args *args) {
   } else {
     COH_TRY(st, coh_image_read(args->in, &img, flags));
   }
-  if (args->exposure) apply_exposure(&img, stops);
+  if (args->exposure) {
+    const int half = out_kind == KIND_EXR && !args->exr_float;
+    COH_TRY(st, apply_exposure(&img, stops, half ? 65504.0 : FLT_MAX));
+  }
+  if (out_kind == KIND_LDR) COH_TRY(st, require_finite(&img, args->in, args->out));
   if (out_kind == KIND_NPY) {
     COH_TRY(st, image_to_array(&img, &array));
     COH_TRY(st, coh_npy_write(args->out, &array));

@@ -1,9 +1,11 @@
 /* coh inverse: parsing and checking every input, and the synthetic measurements. */
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli/cli.h"
 #include "cli/cmd_inverse.h"
@@ -210,6 +212,9 @@ coh_status inverse_prepare(coh_ctx *ctx, const inverse_args *a, inverse_experime
     ms->mask[q] = ms->lit_face == COH_DIFFUSION_FRONT && ms->light[q] > 0.0f ? 0.0f : 1.0f;
     if (e->noise > 0.0) ms->radiance[q] *= (float)(1.0 + e->noise * gaussian(e->seed, q));
   }
+  if (a->out_measurements && mkdir(a->out_measurements, 0777) != 0 && errno != EEXIST)
+    return coh_fail(COH_ERROR_IO, "--out-measurements: cannot create the folder '%s': %s",
+                    a->out_measurements, strerror(errno));
   if (a->out_measurements) st = coh_inverse_manifest_write(a->out_measurements, ms, 0);
   return st;
 }

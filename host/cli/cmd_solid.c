@@ -495,6 +495,9 @@ static int sub_chain(int argc, char **argv) {
   double v[3] = {0, 0, 0};
   long fl = 4;
   if (voxel && !cli_numbers(voxel, ',', v, 3, 0)) return usage("chain", "bad --voxel", voxel);
+  for (int a = 0; a < 3; a++) /* checked before the cast: 1e30 to int32 is undefined */
+    if (fabs(v[a]) >= COH_SOLID_COORD_LIMIT || v[a] != floor(v[a]))
+      return usage("chain", "--voxel must be whole numbers of magnitude below 2^26", voxel);
   if (file_levels && !cli_integer(file_levels, 1, COH_SOLID_MAX_LEVELS, &fl))
     return usage("chain", "bad --file-levels", file_levels);
   coh_solid_params p;

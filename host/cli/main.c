@@ -44,7 +44,14 @@ static void print_help(FILE *out) {
           "                   (work is split into chunks under it)\n"
           "  POCL_CACHE_DIR   PoCL's kernel cache (set to a private folder if unset and the\n"
           "                   default is not writable)\n\n"
-          "exit codes: 0 success, 2 bad usage or bad input, 3 device or runtime failure\n");
+          "exit codes:\n"
+          "  0  success\n"
+          "  2  bad usage or bad input: an option value or file that cannot be processed (not\n"
+          "     a decimal number, out of range, NaN/Inf, a header the file size cannot hold, a\n"
+          "     size too large for what the input asks, a device this machine lacks, a file\n"
+          "     that cannot be read or written); the message names the input and the limit\n"
+          "  3  the device, the runtime or the system failed (OpenCL, kernel build, memory\n"
+          "     for a request within limits, a self-check, an internal error)\n");
 }
 
 int main(int argc, char **argv) {

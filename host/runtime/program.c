@@ -11,7 +11,9 @@
 #include "runtime/embedded_kernels.h"
 #include "runtime/kernel_source.h"
 
-#define COH_BUILD_OPTIONS "-cl-std=CL1.2"
+/* -w: PoCL's compiler would print "N warnings generated." on stderr on a cold cache; errors
+ * still fail the build and reach the error text with their log. */
+#define COH_BUILD_OPTIONS "-cl-std=CL1.2 -w"
 /* Prepended to every program: contraction off, so that results do not depend on whether a
  * compiler fuses a*b+c (OpenCL C's default is on). Sources start with their own #line 1 "file"
  * (embedded or loaded), so build logs name the right file and line. */
