@@ -454,6 +454,22 @@ static void test_malformed(void) {
   check_bad(write_text("garbage.ply", "ply\nformat nonsense\nend_header\n\x7f\x7f"),
             COH_ERROR_BAD_INPUT);
   check_bad(write_text("garbage.off", "OFF\n3 1 0\n0 0 0\n"), COH_ERROR_BAD_INPUT);
+  /* Face indices past the vertex count or negative: Assimp clamps them to valid ones. */
+  const char *tetra = "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n";
+  char text[256];
+  snprintf(text, sizeof text, "%s3 1 2 4\n", tetra);
+  check_bad(write_text("index_past_end.off", text), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "face 3 uses vertex index 4, outside 0..3"), "message: %s",
+        coh_last_error());
+  snprintf(text, sizeof text, "%s3 1 2 -3\n", tetra);
+  check_bad(write_text("negative_index.off", text), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "vertex index -3"), "message: %s", coh_last_error());
+  snprintf(text, sizeof text, "OFF 4 4 6\n%s3 1 2 3 255 0 0 # a colour\n",
+           strchr(strchr(tetra, '\n') + 1, '\n') + 1); /* the counts on the header line */
+  coh_mesh good;
+  CHECK_OK(coh_mesh_read(write_text("counts_on_header.off", text), 1.0, &good));
+  CHECK(good.triangle_count == 4, "%zu triangles", good.triangle_count);
+  coh_mesh_free(&good);
   /* A malformed ASCII STL facet is left out: Assimp 5.2.4 leaks the partial mesh when it throws
    * there, which would fail valgrind and LeakSanitizer runs of this test. */
   check_bad(write_text("no_facets.stl", "solid x\nendsolid x\n"), COH_ERROR_BAD_INPUT);

@@ -4,6 +4,7 @@
  * shadows; the polygrid file; the variance descent against its objective measured independently
  * on the returned grid. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -179,6 +180,30 @@ static void test_variance_descent(void) {
   coh_mesh_free(&torus);
 }
 
+/* The same torus wound inside out: named as such, not blamed on the cube size. */
+static void test_inside_out(void) {
+  coh_mesh torus;
+  uv_mesh(1.0, 0.6, 48, 24, &torus);
+  coh_polycube pc;
+  CHECK_OK(coh_polycube_from_mesh(&torus, 0.2, &pc));
+  coh_polygrid g;
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+  CHECK_OK(coh_polygrid_fit_to_mesh(&g, &torus, NULL, NULL));
+  coh_polygrid_free(&g);
+  for (size_t t = 0; t < torus.triangle_count; t++) { /* swap two corners: the winding flips */
+    const unsigned a = torus.triangles[3 * t + 1];
+    torus.triangles[3 * t + 1] = torus.triangles[3 * t + 2];
+    torus.triangles[3 * t + 2] = a;
+  }
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+  CHECK_FAILS_WITH(coh_polygrid_fit_to_mesh(&g, &torus, NULL, NULL), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "inside out") != NULL && !strstr(coh_last_error(), "cube size"),
+        "message: %s", coh_last_error());
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
+  coh_mesh_free(&torus);
+}
+
 static void test_sphere(coh_ctx *ctx) {
   coh_mesh sphere;
   uv_mesh(1.0, 0.0, 128, 64, &sphere);
@@ -348,6 +373,19 @@ static void test_forms_file_light(coh_ctx *ctx) {
     }
     CHECK_FAILS_WITH(coh_polygrid_load(path, &h, NULL), COH_ERROR_BAD_INPUT);
   }
+  /* A header claiming 2^31 - 1 cubes is checked against the file's size before 25.7 GB are
+   * asked for (was exit 3, out of memory). */
+  CHECK_OK(coh_polygrid_save(path, &g, &torus));
+  fp = fopen(path, "r+b");
+  if (fp) {
+    const int32_t huge = INT32_MAX;
+    fseek(fp, 12, SEEK_SET); /* magic (8 bytes), R (4), the cube count */
+    fwrite(&huge, sizeof huge, 1, fp);
+    fclose(fp);
+    CHECK_FAILS_WITH(coh_polygrid_load(path, &h, &back), COH_ERROR_BAD_INPUT);
+    CHECK(strstr(coh_last_error(), "the header's counts need") != NULL, "message: %s",
+          coh_last_error());
+  }
   unlink(path);
   for (int f = 0; f < 2; f++) {
     free(phi[f]);
@@ -370,6 +408,7 @@ int main(void) {
   if (!ctx) return check_finish("test_polygrid_fit");
   test_forms_file_light(ctx);
   test_variance_descent();
+  test_inside_out();
   test_sphere(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_polygrid_fit");

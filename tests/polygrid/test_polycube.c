@@ -125,6 +125,14 @@ static void test_voxelise(void) {
   /* Cubes as large as the tube close the hole: refused, naming the cure. */
   CHECK_FAILS_WITH(coh_polycube_from_mesh(&torus, 2.5, &p), COH_ERROR_BAD_INPUT);
   CHECK(strstr(coh_last_error(), "smaller cube size") != NULL, "message: %s", coh_last_error());
+  /* A cube size that asks for more cubes than an int can count is the input's fault, refused
+   * before the float-to-int cast (was undefined behaviour, then exit 3 on a 2^62-byte request). */
+  CHECK_FAILS_WITH(coh_polycube_from_mesh(&torus, 1e-300, &p), COH_ERROR_INVALID_ARGUMENT);
+  CHECK(strstr(coh_last_error(), "more than 2^26") != NULL, "message: %s", coh_last_error());
+  for (size_t v = 0; v < 3 * sphere.vertex_count; v++) /* coordinates near 1e30 */
+    sphere.positions[v] *= 1e30f;
+  CHECK_FAILS_WITH(coh_polycube_from_mesh(&sphere, 1.0, &p), COH_ERROR_INVALID_ARGUMENT);
+  CHECK(strstr(coh_last_error(), "more than 2^26") != NULL, "message: %s", coh_last_error());
   /* An open mesh (one triangle dropped) is refused by the closedness check. */
   torus.triangle_count--;
   CHECK_FAILS_WITH(coh_polycube_from_mesh(&torus, 0.2, &p), COH_ERROR_BAD_INPUT);

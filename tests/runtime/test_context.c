@@ -239,6 +239,56 @@ static void check_kernel_dir(const char *source_kernels) {
   rmdir(dir);
 }
 
+/* A kernel that builds with a compiler warning prints nothing: PoCL's compiler wrote "1 warning
+ * generated." on stderr on a cold cache (the temporary folder's name keeps the source, and so the
+ * cache entry, new). */
+static void check_warnings_quiet(void) {
+  char dir[] = "/tmp/coh-kernels-XXXXXX", err_path[] = "/tmp/coh-stderr-XXXXXX";
+  int err_fd = mkstemp(err_path);
+  if (!mkdtemp(dir) || err_fd < 0) {
+    CHECK(0, "mkdtemp/mkstemp failed");
+    return;
+  }
+  char source[1024];
+  snprintf(source, sizeof source,
+           "/* %s */\n"
+           "__kernel void coh_diffusion_apply(__global const float *a, __global const float *b,\n"
+           "  __global const float *c, __global float *y, int nx, int ny, int nz, int k0, int k1,\n"
+           "  int k2, float hx, float hy, float hz, float s) {\n"
+           "  size_t i = get_global_id(0) + nx * (get_global_id(1) + ny * get_global_id(2));\n"
+           "  i == 0; /* an unused comparison: a warning by default */\n"
+           "  y[i] = 3.0f;\n}\n",
+           dir);
+  write_file(dir, "diffusion_operator.cl", source);
+  setenv("COH_KERNEL_DIR", dir, 1);
+  coh_ctx *ctx = NULL;
+  CHECK_OK(coh_ctx_create(&ctx, NULL));
+  if (ctx && coh_ctx_backend(ctx) == COH_BACKEND_OPENCL) {
+    const coh_grid g = {3, 3, 3, 1, 1, 1};
+    float k[27], m[27], x[27], y[27];
+    for (int i = 0; i < 27; i++)
+      k[i] = m[i] = x[i] = 1;
+    fflush(stderr);
+    const int saved = dup(2);
+    dup2(err_fd, 2);
+    const int st = coh_diffusion_apply(ctx, &g, 2.6, k, m, x, y);
+    fflush(stderr);
+    dup2(saved, 2);
+    close(saved);
+    CHECK_OK(st);
+    CHECK(y[13] == 3.0f, "the kernel with a warning did not run: y = %g", y[13]);
+    char text[256] = "";
+    const ssize_t got = pread(err_fd, text, sizeof text - 1, 0);
+    CHECK(got == 0, "a kernel build printed on stderr: %s", got > 0 ? text : "(read failed)");
+  }
+  coh_ctx_destroy(&ctx);
+  unsetenv("COH_KERNEL_DIR");
+  close(err_fd);
+  unlink(err_path);
+  remove_file(dir, "diffusion_operator.cl");
+  rmdir(dir);
+}
+
 int main(int argc, char **argv) {
   check_device_list();
   check_names();
@@ -253,6 +303,7 @@ int main(int argc, char **argv) {
   if (coh_ctx_backend(ctx) == COH_BACKEND_OPENCL) check_foreign_buffer(ctx);
   coh_ctx_destroy(&ctx);
   check_build_failure(NULL);
+  check_warnings_quiet();
   if (argc > 1) check_kernel_dir(argv[1]);
   return check_finish("context");
 }
