@@ -48,6 +48,9 @@ int cli_text_save(cli_text *text, const char *path);
 /* "A,B,C" (sep ','; or 'x' for "72x72x10"): count finite decimal numbers (no hexadecimal, inf
  * or nan), or one repeated when `repeat`; 1 when well formed. */
 int cli_numbers(const char *s, char sep, double *out, int count, int repeat);
+/* One finite decimal number at the start of s (no hexadecimal, inf, nan or leading blanks): 1,
+ * with *end just past it. */
+int cli_decimal(const char *s, const char **end, double *out);
 /* A whole-string decimal integer in [lo, hi]; 1 when well formed. */
 int cli_integer(const char *s, long lo, long hi, long *out);
 

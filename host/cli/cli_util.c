@@ -141,16 +141,23 @@ static int plain_decimal(const char *p, const char *end) {
   return 1;
 }
 
+int cli_decimal(const char *s, const char **end, double *out) {
+  char *stop = NULL;
+  errno = 0;
+  const double v = strtod(s, &stop);
+  if (!plain_decimal(s, stop) || errno || !isfinite(v)) return 0;
+  *end = stop;
+  *out = v;
+  return 1;
+}
+
 int cli_numbers(const char *s, char sep, double *out, int count, int repeat) {
   const char *p = s;
   int n = 0;
   if (!s || !*s) return 0;
   while (*p && n < count) {
-    char *end = NULL;
-    errno = 0;
-    const double v = strtod(p, &end);
-    if (!plain_decimal(p, end) || errno || !isfinite(v)) return 0;
-    out[n++] = v;
+    const char *end = NULL;
+    if (!cli_decimal(p, &end, &out[n++])) return 0;
     p = end;
     if (*p == sep) {
       p++;

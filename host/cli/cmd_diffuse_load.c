@@ -16,10 +16,9 @@ static int parse_numbers(const char *s, double *v, int want, int flexible, int *
   const char *p = s;
   while (*p) {
     if (n == want) return 0;
-    char *end = NULL;
-    errno = 0;
-    double x = strtod(p, &end);
-    if (end == p || errno || !isfinite(x)) return 0;
+    const char *end = NULL;
+    double x = 0;
+    if (!cli_decimal(p, &end, &x)) return 0;
     v[n++] = x;
     if (*end == ',') {
       p = end + 1;

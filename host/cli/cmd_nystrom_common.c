@@ -21,10 +21,8 @@ static coh_status fail_in(coh_status st, const char *what, const char *path) {
 /* ---- small parsers -------------------------------------------------------------------------- */
 
 coh_status nys_cli_int(const char *option, const char *text, int lo, int hi, int *out) {
-  char *end;
-  errno = 0;
-  long v = strtol(text, &end, 10);
-  if (end == text || *end || errno || v < lo || v > hi)
+  long v = 0;
+  if (!cli_integer(text, lo, hi, &v))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--%s '%s': expected an integer in [%d, %d]",
                     option, text, lo, hi);
   *out = (int)v;

@@ -75,6 +75,10 @@ expect_clean 2 "--exposure" "$O" "convert --exposure inf" -- "$COH" convert "$T/
   "$O/e.exr" --exposure inf
 expect_clean 2 "--res" "$O" "polygrid build --res 0x8" -- "$COH" polygrid build \
   --mesh "$T/cube.off" --cube-size 0.5 --res 0x8 --out "$O/p.pg"
+expect_clean 2 "--res" "$O" "polygrid build --res ' 8'" -- "$COH" polygrid build \
+  --mesh "$T/cube.off" --cube-size 0.5 --res " 8" --out "$O/p.pg"
+expect_clean 2 "--sigma-a '0x1'" "$O" "diffuse --sigma-a 0x1" -- "$COH" diffuse --grid 8,8,8 \
+  --sigma-a 0x1 --sigma-s 1 --out-phi "$O/f.npy"
 expect_clean 2 "--size" "$O" "polygrid solve --size 0x40x32" -- "$COH" polygrid solve \
   --mesh "$T/cube.off" --cube-size 0.5 --light dir:0,0,-1 --size 0x40x32 --out-image "$O/i.png"
 
