@@ -24,6 +24,7 @@ lib_sources = files(
   'io/image.c',
   'io/image_module.c',
   'io/mesh.c',
+  'io/mesh_off.c',
   'io/mesh_write.c',
   'io/json_reader.c',
   'io/read_file.c',

@@ -132,16 +132,32 @@ int cli_text_save(cli_text *t, const char *path) {
   return st;
 }
 
+/* strtod also reads hexadecimal ("0x40" is 64), "inf", "nan" and leading blanks: a number typed
+ * by a user is accepted only when what strtod consumed is plain decimal. */
+static int plain_decimal(const char *p, const char *end) {
+  if (end == p) return 0;
+  for (; p < end; p++)
+    if (!strchr("0123456789+-.eE", *p)) return 0;
+  return 1;
+}
+
+int cli_decimal(const char *s, const char **end, double *out) {
+  char *stop = NULL;
+  errno = 0;
+  const double v = strtod(s, &stop);
+  if (!plain_decimal(s, stop) || errno || !isfinite(v)) return 0;
+  *end = stop;
+  *out = v;
+  return 1;
+}
+
 int cli_numbers(const char *s, char sep, double *out, int count, int repeat) {
   const char *p = s;
   int n = 0;
   if (!s || !*s) return 0;
   while (*p && n < count) {
-    char *end = NULL;
-    errno = 0;
-    const double v = strtod(p, &end);
-    if (end == p || errno || !isfinite(v)) return 0;
-    out[n++] = v;
+    const char *end = NULL;
+    if (!cli_decimal(p, &end, &out[n++])) return 0;
     p = end;
     if (*p == sep) {
       p++;
@@ -163,7 +179,8 @@ int cli_integer(const char *s, long lo, long hi, long *out) {
   char *end = NULL;
   errno = 0;
   const long v = s ? strtol(s, &end, 10) : 0;
-  if (!s || end == s || *end || errno || v < lo || v > hi) return 0;
+  if (!s || !plain_decimal(s, end) || strpbrk(s, ".eE") || *end || errno || v < lo || v > hi)
+    return 0;
   *out = v;
   return 1;
 }

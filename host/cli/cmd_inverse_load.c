@@ -1,9 +1,11 @@
 /* coh inverse: parsing and checking every input, and the synthetic measurements. */
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli/cli.h"
 #include "cli/cmd_inverse.h"

@@ -5,3 +5,5 @@ test('corpus_npy', find_program('test_corpus_npy.sh'), args: [coh_exe, test_data
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_npy'])
 test('corpus_writes', find_program('test_corpus_writes.sh'), args: [coh_exe, test_data_dir],
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_writes'])
+test('corpus_inputs', find_program('test_corpus_inputs.sh'), args: [coh_exe, test_data_dir],
+     suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_inputs'])
