@@ -3,6 +3,7 @@ lib_sources = files(
   'core/status.c',
   'core/error.c',
   'core/alloc.c',
+  'core/fault.c',
   'core/timer.c',
   'core/array.c',
 
@@ -11,6 +12,7 @@ lib_sources = files(
   'runtime/program.c',
   'runtime/kernel_source.c',
   'runtime/buffer.c',
+  'runtime/host_memory.c',
   'runtime/op.c',
   'runtime/profile.c',
 

@@ -5,8 +5,26 @@
 #include <string.h>
 
 #include "error.h"
+#include "fault.h"
+
+/* COH_FAIL_ALLOC_AT=N: the N-th allocation through coh_malloc/coh_calloc (strdup included) fails
+ * as if the host were out of memory; the tests sweep N to walk every error path. */
+static coh_fault_site alloc_fault = COH_FAULT_SITE("COH_FAIL_ALLOC_AT");
+
+static void *injected_failure(size_t bytes, const char *what) {
+  coh_fail(COH_ERROR_OUT_OF_MEMORY,
+           "out of host memory allocating %zu bytes for %s (injected by COH_FAIL_ALLOC_AT)", bytes,
+           what);
+  return NULL;
+}
+
+static int injected(void) {
+  const long call = coh_fault_count(&alloc_fault);
+  return call != 0 && call == atomic_load(&alloc_fault.at);
+}
 
 void *coh_malloc(size_t bytes, const char *what) {
+  if (injected()) return injected_failure(bytes, what);
   void *p = malloc(bytes ? bytes : 1);
   if (!p)
     coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes,
@@ -17,6 +35,7 @@ void *coh_malloc(size_t bytes, const char *what) {
 void *coh_calloc(size_t count, size_t size, const char *what) {
   size_t bytes;
   if (!coh_mul_size(count, size, &bytes)) return NULL;
+  if (injected()) return injected_failure(bytes, what);
   void *p = calloc(bytes ? bytes : 1, 1);
   if (!p)
     coh_fail(COH_ERROR_OUT_OF_MEMORY, "out of host memory allocating %zu bytes for %s", bytes,

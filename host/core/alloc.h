@@ -1,4 +1,5 @@
-/* Internal: host allocation that sets the last error (with what was being allocated). */
+/* Internal: host allocation that sets the last error (with what was being allocated). Every call
+ * counts for the fault-injection switch COH_FAIL_ALLOC_AT=N (core/fault.h): the N-th fails. */
 #ifndef COH_CORE_ALLOC_H
 #define COH_CORE_ALLOC_H
 

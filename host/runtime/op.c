@@ -4,6 +4,7 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/fault.h"
 #include "core/timer.h"
 #include "runtime/context_internal.h"
 
@@ -106,6 +107,10 @@ static coh_status enqueue_cl(coh_ctx *ctx, const coh_op *op, const coh_arg *args
   return COH_SUCCESS;
 }
 
+/* COH_FAULT_DEVICE_LOST_AT=N: from the N-th op on, every op fails as on a device that is gone
+ * (CL_DEVICE_NOT_AVAILABLE), on either back end, so the tests reach the paths a lost GPU takes. */
+static coh_fault_site device_lost = COH_FAULT_SITE("COH_FAULT_DEVICE_LOST_AT");
+
 coh_status coh_op_enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
                           const coh_range *range, size_t bytes_moved, cl_uint wait_count,
                           const cl_event *wait_list, cl_event *event) {
@@ -114,6 +119,12 @@ coh_status coh_op_enqueue(coh_ctx *ctx, const coh_op *op, const coh_arg *args,
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_op_enqueue: NULL context or op");
   coh_status st = check_args(ctx, op, args, range);
   if (st != COH_SUCCESS) return st;
+  const long lost_at = coh_fault_count(&device_lost);
+  if (lost_at)
+    return coh_fail((coh_status)CL_DEVICE_NOT_AVAILABLE,
+                    "op %s on %s: CL_DEVICE_NOT_AVAILABLE: the device is lost (simulated by "
+                    "COH_FAULT_DEVICE_LOST_AT, op %ld)",
+                    op->name, ctx->info.name, lost_at);
   if (ctx->backend == COH_BACKEND_OPENCL)
     return enqueue_cl(ctx, op, args, range, bytes_moved, wait_count, wait_list, event);
   double t0 = coh_now_seconds();
