@@ -5,32 +5,68 @@
 #include "core/alloc.h"
 #include "core/error.h"
 #include "runtime/context_internal.h"
+#include "runtime/host_memory.h"
+
+/* Room a device in host memory leaves for the OpenCL implementation's own allocations. */
+#define HOST_RESERVE_BYTES ((uint64_t)64 << 20)
+
+/* Checked before clCreateBuffer: past these limits the OpenCL implementation may fail later, at
+ * first use, with an assertion instead of an error (PoCL's CPU device: "p->mem_ptr != NULL"). */
+static coh_status check_room(const coh_ctx *ctx, size_t bytes) {
+  const coh_device_info *d = &ctx->info;
+  if (bytes > d->max_alloc_bytes)
+    return coh_fail(COH_ERROR_OUT_OF_MEMORY,
+                    "a buffer of %zu bytes exceeds the device's largest allocation "
+                    "(CL_DEVICE_MAX_MEM_ALLOC_SIZE or COH_MAX_ALLOC_BYTES = %llu bytes on %s)",
+                    bytes, (unsigned long long)d->max_alloc_bytes, d->name);
+  if (ctx->backend != COH_BACKEND_OPENCL) return COH_SUCCESS;
+  if (d->global_mem_bytes && bytes > d->global_mem_bytes - ctx->buffer_bytes)
+    return coh_fail(COH_ERROR_OUT_OF_MEMORY,
+                    "a buffer of %zu bytes beside the %llu bytes of buffers already on %s exceeds "
+                    "its memory (CL_DEVICE_GLOBAL_MEM_SIZE = %llu bytes)",
+                    bytes, (unsigned long long)ctx->buffer_bytes, d->name,
+                    (unsigned long long)d->global_mem_bytes);
+  if (strcmp(d->type, "cpu") != 0) return COH_SUCCESS;
+  const coh_host_headroom h = coh_host_memory_headroom();
+  if (h.bound && ((uint64_t)bytes > h.bytes || h.bytes - bytes < HOST_RESERVE_BYTES))
+    return coh_fail(COH_ERROR_OUT_OF_MEMORY,
+                    "a buffer of %zu bytes on %s (a device in host memory) does not fit under %s "
+                    "= %llu bytes with %llu in use (%llu MiB kept for the OpenCL runtime)",
+                    bytes, d->name, h.bound, (unsigned long long)h.limit,
+                    (unsigned long long)h.in_use, (unsigned long long)(HOST_RESERVE_BYTES >> 20));
+  return COH_SUCCESS;
+}
+
+static int is_out_of_memory(cl_int err) {
+  return err == CL_MEM_OBJECT_ALLOCATION_FAILURE || err == CL_OUT_OF_RESOURCES ||
+         err == CL_OUT_OF_HOST_MEMORY || err == CL_INVALID_BUFFER_SIZE;
+}
 
 coh_status coh_buffer_create(coh_ctx *ctx, size_t bytes, coh_buffer **out) {
   if (!ctx || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_create: NULL argument");
   *out = NULL;
   if (bytes == 0) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "coh_buffer_create: zero bytes");
-  if (bytes > ctx->info.max_alloc_bytes)
-    return coh_fail(COH_ERROR_OUT_OF_MEMORY,
-                    "a buffer of %zu bytes exceeds the device's largest allocation "
-                    "(CL_DEVICE_MAX_MEM_ALLOC_SIZE or COH_MAX_ALLOC_BYTES = %llu bytes on %s)",
-                    bytes, (unsigned long long)ctx->info.max_alloc_bytes, ctx->info.name);
+  coh_status st = check_room(ctx, bytes);
+  if (st != COH_SUCCESS) return st;
   coh_buffer *buf = coh_calloc(1, sizeof *buf, "a buffer descriptor");
   if (!buf) return COH_ERROR_OUT_OF_MEMORY;
   buf->ctx = ctx;
   buf->bytes = bytes;
   if (ctx->backend == COH_BACKEND_OPENCL) {
+    /* In host memory, allocate now: PoCL otherwise allocates at first use, where a failure is an
+     * assertion; with CL_MEM_ALLOC_HOST_PTR it is CL_OUT_OF_HOST_MEMORY here. */
+    const cl_mem_flags flags =
+        CL_MEM_READ_WRITE | (strcmp(ctx->info.type, "cpu") == 0 ? CL_MEM_ALLOC_HOST_PTR : 0);
     cl_int err = CL_SUCCESS;
-    buf->mem = clCreateBuffer(ctx->context, CL_MEM_READ_WRITE, bytes, NULL, &err);
+    buf->mem = clCreateBuffer(ctx->context, flags, bytes, NULL, &err);
     if (err != CL_SUCCESS) {
       free(buf);
-      return coh_fail(err == CL_MEM_OBJECT_ALLOCATION_FAILURE || err == CL_OUT_OF_RESOURCES ||
-                              err == CL_INVALID_BUFFER_SIZE
-                          ? COH_ERROR_OUT_OF_MEMORY
-                          : (coh_status)err,
+      return coh_fail(is_out_of_memory(err) ? COH_ERROR_OUT_OF_MEMORY : (coh_status)err,
                       "clCreateBuffer(%zu bytes) on %s failed: %s", bytes, ctx->info.name,
                       coh_status_name(err));
     }
+    buf->counted = 1;
+    ctx->buffer_bytes += bytes;
   } else {
     buf->host = coh_calloc(1, bytes, "a reference buffer");
     if (!buf->host) {
@@ -70,6 +106,7 @@ coh_status coh_buffer_wrap(coh_ctx *ctx, cl_mem mem, coh_buffer **out) {
 void coh_buffer_destroy(coh_buffer **pbuf) {
   if (!pbuf || !*pbuf) return;
   coh_buffer *buf = *pbuf;
+  if (buf->counted) buf->ctx->buffer_bytes -= buf->bytes;
   if (buf->mem) clReleaseMemObject(buf->mem);
   free(buf->host);
   free(buf);

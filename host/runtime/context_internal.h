@@ -36,7 +36,8 @@ struct coh_ctx {
   cl_command_queue queue;
   int out_of_order;
   int queue_profiling;
-  cl_event last_event; /* the engine's previous command: orders out-of-order queues */
+  cl_event last_event;   /* the engine's previous command: orders out-of-order queues */
+  uint64_t buffer_bytes; /* of the live buffers the engine created here (not the wrapped ones) */
 
   coh_program_entry *programs;
   unsigned program_count;
@@ -54,8 +55,9 @@ struct coh_ctx {
 struct coh_buffer {
   coh_ctx *ctx;
   size_t bytes;
-  cl_mem mem; /* OpenCL */
-  void *host; /* cpu-ref */
+  cl_mem mem;  /* OpenCL */
+  void *host;  /* cpu-ref */
+  int counted; /* created by coh_buffer_create: its bytes are in ctx->buffer_bytes */
 };
 
 /* device.c */
