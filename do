@@ -5,10 +5,12 @@
 # Also:
 #   ./do build                 only build (into build/)
 #   ./do coh ARGS...           build quietly if needed, then run the coh program with ARGS
-#   ./do test --sanitize       the tests under ASan+UBSan (build-sanitize/)
+#   ./do test --sanitize       the tests under ASan+UBSan+float-cast-overflow (build-sanitize/)
 #   ./do test --valgrind       the tests under valgrind memcheck (slow; cpu-ref and I/O tests)
 #   ./do test -- ARGS...       extra arguments for `meson test` (e.g. --suite io)
 #   ./do bench                 the benchmark programs in bench/
+#   ./do fuzz [TARGET|all] [SECONDS]  the libFuzzer targets in fuzz/ (clang, build-fuzz/;
+#                              default: all, 60 s each; `./do fuzz list` names them)
 set -euo pipefail
 cd "$(dirname "$(readlink -f "$0")")"
 
@@ -20,16 +22,20 @@ PACKAGES=(
   python3-numpy
   libhypre-dev openmpi-bin libopenmpi-dev
 )
+# Only for ./do fuzz: clang and its libFuzzer runtime.
+FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 
 say() { printf '%s\n' "$*" >&2; }
 
-ensure_packages() {
+ensure_packages() { # ensure_packages [PACKAGE...]: those given, else PACKAGES
+  local wanted=("$@")
+  [ $# -gt 0 ] || wanted=("${PACKAGES[@]}")
   if ! command -v dpkg-query >/dev/null 2>&1; then
-    say "do: no dpkg here; make sure these are installed: ${PACKAGES[*]}"
+    say "do: no dpkg here; make sure these are installed: ${wanted[*]}"
     return 0
   fi
   local missing=()
-  for p in "${PACKAGES[@]}"; do
+  for p in "${wanted[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
@@ -70,6 +76,22 @@ configure() {
       cat "$dir.setup.log" >&2; say "do: meson setup failed (log above)"; exit 1; }
     rm -f "$dir.setup.log"
   fi
+}
+
+# float-cast-overflow is not part of -fsanitize=undefined and meson's b_sanitize takes only fixed
+# values, so it comes through the compiler and linker arguments; a folder set up before it gets
+# them added.
+FLOAT_CAST=-fsanitize=float-cast-overflow
+configure_sanitize() { # configure_sanitize DIR [meson options...]
+  local dir=$1; shift
+  local extra=(-Dc_args="$FLOAT_CAST" -Dcpp_args="$FLOAT_CAST" -Dc_link_args="$FLOAT_CAST"
+               -Dcpp_link_args="$FLOAT_CAST")
+  if [ -f "$dir/build.ninja" ] && ! grep -q -- "$FLOAT_CAST" \
+       "$dir/meson-info/intro-buildoptions.json" 2>/dev/null; then
+    meson configure "$dir" "${extra[@]}" >/dev/null
+  fi
+  configure "$dir" -Db_sanitize=address,undefined -Db_lundef=false -Dbuildtype=debug "${extra[@]}" \
+    "$@"
 }
 
 build() { # build DIR [quiet]
@@ -118,7 +140,7 @@ run_tests() {
   done
   ensure_packages
   if [ "$dir" = build-sanitize ]; then
-    configure "$dir" -Db_sanitize=address,undefined -Db_lundef=false -Dbuildtype=debug
+    configure_sanitize "$dir"
     export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
     export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
     export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
@@ -138,6 +160,55 @@ run_tests() {
   else
     echo "0 passed, 1 failed, 0 skipped"; rc=1
   fi
+  return $rc
+}
+
+FUZZ_TARGETS=(npy image mesh manifest cands pg checkpoint)
+
+# ./do fuzz [TARGET|all] [SECONDS]: each target from its seeds (made by fuzz/make_seeds with the
+# engine's writers) and the corpus it grew before (build-fuzz/fuzz-corpus/TARGET); a finding is
+# left as build-fuzz/fuzz-findings/TARGET/crash-* (or leak-*, timeout-*) and fails the task.
+run_fuzz() {
+  local which=${1:-all} seconds=${2:-60}
+  if [ "$which" = list ]; then printf '%s\n' "${FUZZ_TARGETS[@]}"; return 0; fi
+  local targets=("${FUZZ_TARGETS[@]}")
+  if [ "$which" != all ]; then
+    [[ " ${FUZZ_TARGETS[*]} " == *" $which "* ]] || {
+      say "do: no fuzz target '$which' (targets: ${FUZZ_TARGETS[*]})"; exit 2; }
+    targets=("$which")
+  fi
+  [[ "$seconds" =~ ^[0-9]+$ ]] && [ "$seconds" -ge 1 ] || {
+    say "do: fuzz SECONDS must be a whole number >= 1, not '$seconds'"; exit 2; }
+  ensure_packages; ensure_packages "${FUZZ_PACKAGES[@]}"
+  local cov=-fsanitize=fuzzer-no-link,float-cast-overflow
+  CC=clang CXX=clang++ configure build-fuzz -Dfuzz=true -Db_sanitize=address,undefined \
+    -Db_lundef=false -Dc_args="$cov" -Dcpp_args="$cov" -Dc_link_args=-fsanitize=float-cast-overflow \
+    -Dcpp_link_args=-fsanitize=float-cast-overflow
+  local log; log=$(mktemp)
+  ninja -C build-fuzz fuzz/make_seeds "${targets[@]/#/fuzz/fuzz_}" >"$log" 2>&1 || {
+    cat "$log" >&2; rm -f "$log"; say "do: fuzz build failed"; exit 1; }
+  rm -f "$log"
+  local seeds=build-fuzz/fuzz-seeds
+  [ -d "$seeds/checkpoint" ] || build-fuzz/fuzz/make_seeds "$seeds" tests/data/meshes
+  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1}
+  export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+  local rc=0 t
+  for t in "${targets[@]}"; do
+    local corpus=build-fuzz/fuzz-corpus/$t findings=build-fuzz/fuzz-findings/$t
+    mkdir -p "$corpus" "$findings"
+    say "do: fuzz $t for ${seconds}s"
+    # rss_limit: the engine refuses what does not fit its inputs' stated sizes, so a reader that
+    # takes more than 2 GB for a small input is a finding too.
+    if ! build-fuzz/fuzz/fuzz_"$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=25 \
+         -max_len=65536 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" "$seeds/$t" \
+         </dev/null >"build-fuzz/fuzz-$t.log" 2>&1; then
+      tail -n 40 "build-fuzz/fuzz-$t.log" >&2
+      say "do: fuzz $t: a finding (build-fuzz/fuzz-$t.log, $findings/)"; rc=1
+    else
+      grep -E '^#[0-9]+.*DONE|stat::number_of_executed_units|stat::average_exec_per_sec' \
+        "build-fuzz/fuzz-$t.log" | tr '\n' ' ' >&2; echo >&2
+    fi
+  done
   return $rc
 }
 
@@ -163,8 +234,10 @@ case $cmd in
         case "$b" in */bench_inverse) "$b" --quick "$@" ;; *) "$b" "$@" ;; esac
       fi
     done ;;
+  fuzz)
+    run_fuzz "$@" ;;
   help|-h|--help)
-    sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' ;;
+    sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' ;;
   *)
-    say "do: unknown task '$cmd'"; sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2 ;;
+    say "do: unknown task '$cmd'"; sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2 ;;
 esac

@@ -28,3 +28,4 @@ subdir('host')      # -> libcoh, coh_exe
 subdir('examples')
 subdir('bench')
 subdir('tests')
+subdir('fuzz')    # -Dfuzz=true: libFuzzer targets
