@@ -1,3 +1,5 @@
 # The bad-input corpus (issue 25): generated inputs, one case per kind of fault and per command,
 # each with its exit code, a fragment of its message, and no output or temporary left behind.
 # One script per area; each sources tests/cli_checks.sh and uses expect_clean.
+test('corpus_faults', find_program('test_corpus_faults.sh'), args: [coh_exe, test_data_dir],
+     suite: 'corpus', timeout: 600, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_faults'])
