@@ -22,6 +22,7 @@ lib_sources = files(
   'io/image.c',
   'io/image_oiio.cpp',
   'io/mesh.c',
+  'io/mesh_counts.c',
   'io/mesh_write.c',
   'io/json_reader.c',
   'io/read_file.c',

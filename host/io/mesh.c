@@ -22,6 +22,7 @@
 
 #include "../core/alloc.h"
 #include "../core/error.h"
+#include "mesh_counts.h"
 
 /* SortByPType splits point and line primitives into their own meshes, which we skip. Validate runs
  * first and is not optional: it rejects damaged scenes (faces without indices, out-of-range
@@ -298,10 +299,16 @@ static coh_status check_file(const char *path) {
   if (!fp) return coh_fail(COH_ERROR_IO, "cannot open mesh '%s': %s", path, strerror(errno));
   int c = fgetc(fp);
   int read_error = ferror(fp);
+  coh_status st = COH_SUCCESS;
+  if (!read_error && c != EOF) {
+    rewind(fp);
+    st = coh_mesh_check_counts(fp, path, (uint64_t)sb.st_size);
+    read_error = ferror(fp);
+  }
   fclose(fp);
   if (read_error) return coh_fail(COH_ERROR_IO, "cannot read mesh '%s'", path);
   if (c == EOF) return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s' is empty", path);
-  return COH_SUCCESS;
+  return st;
 }
 
 /* Assimp keeps the last import error in one process-wide string (aiGetErrorString), so two threads

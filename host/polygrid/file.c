@@ -62,6 +62,16 @@ static coh_status take(cursor *c, void *out, size_t bytes, const char *field) {
   return COH_SUCCESS;
 }
 
+/* A count from the header against the bytes left: checked before allocating for it, so that a
+ * corrupt count is a bad file rather than an attempt at gigabytes. */
+static coh_status need(const cursor *c, uint64_t count, size_t each, const char *field) {
+  if (count > (c->size - c->at) / each)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "%s: the header claims %llu %s (%zu bytes each) but %zu bytes are left",
+                    c->path, (unsigned long long)count, field, each, c->size - c->at);
+  return COH_SUCCESS;
+}
+
 coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) {
   if (!path || !g) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polygrid load: NULL argument");
   memset(g, 0, sizeof *g);
@@ -93,6 +103,7 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
                   head[0], head[1], head[2], geo[0]);
     goto cleanup;
   }
+  COH_TRY(st, need(&c, (uint64_t)head[1], 3 * sizeof(int32_t), "cubes"));
   ijk = coh_malloc(3 * (size_t)head[1] * sizeof *ijk, "cube coordinates");
   if (!ijk) {
     st = COH_ERROR_OUT_OF_MEMORY;
@@ -116,6 +127,8 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
       goto cleanup;
     }
   if (head[2]) {
+    COH_TRY(st, need(&c, (uint64_t)g->nodes + 2 * (uint64_t)g->boundary, 3 * sizeof(float),
+                     "node and boundary positions"));
     g->position = coh_malloc(3 * g->nodes * sizeof(float), "positions");
     g->boundary_position = coh_malloc(3 * (g->boundary + 1) * sizeof(float), "positions");
     g->boundary_normal = coh_malloc(3 * (g->boundary + 1) * sizeof(float), "normals");
@@ -130,6 +143,7 @@ coh_status coh_polygrid_load(const char *path, coh_polygrid *g, coh_mesh *mesh) 
             take(&c, g->boundary_normal, 3 * g->boundary * sizeof(float), "the boundary normals"));
   }
   if (mesh && counts[1]) {
+    COH_TRY(st, need(&c, counts[0] + counts[1], 3 * sizeof(float), "mesh vertices and triangles"));
     mesh->vertex_count = (size_t)counts[0];
     mesh->triangle_count = (size_t)counts[1];
     mesh->positions = coh_malloc(3 * (mesh->vertex_count + 1) * sizeof(float), "mesh vertices");
