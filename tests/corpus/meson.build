@@ -7,3 +7,5 @@ test('corpus_writes', find_program('test_corpus_writes.sh'), args: [coh_exe, tes
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_writes'])
 test('corpus_inputs', find_program('test_corpus_inputs.sh'), args: [coh_exe, test_data_dir],
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_inputs'])
+test('corpus_faults', find_program('test_corpus_faults.sh'), args: [coh_exe, test_data_dir],
+     suite: 'corpus', timeout: 600, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_faults'])
