@@ -36,6 +36,7 @@ lib_sources = files(
   'diffusion/solve.c',
   'diffusion/light.c',
   'diffusion/light_ref.c',
+  'diffusion/light_inject.c',
   'diffusion/multigrid_check.c',
 
   'nystrom/kernel_estimate.c',

@@ -89,17 +89,22 @@ int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir) {
          g.nx, g.ny, g.nz, (g.nx - 1) * g.hx, (g.ny - 1) * g.hy, (g.nz - 1) * g.hz);
   marble(&g, kappa, mu);
   if ((st = coh_diffusion_light_spot(&g, 4.0, 5.0, 1.5, light)) != COH_SUCCESS) goto done;
+  /* The light enters as the collided beam below the face (the default injection, the closest to a
+   * Monte Carlo reference: docs/diffusion-solver.md), so the face itself is unlit. */
+  const coh_diffusion_injection inject = COH_DIFFUSION_INJECT_EXPONENTIAL;
   for (int c = 0; c < 3 && st == COH_SUCCESS; c++)
-    st = coh_diffusion_rhs_light(ctx, &g, C, COH_DIFFUSION_FRONT, light, b + c * n);
+    st = coh_diffusion_rhs_inject(ctx, &g, C, COH_DIFFUSION_FRONT, inject, kappa + c * n,
+                                  mu + c * n, light, b + c * n);
   if (st == COH_SUCCESS) st = coh_diffusion_plan_create(ctx, &g, C, 3, kappa, mu, &plan);
   coh_diffusion_solve_options o = coh_diffusion_solve_defaults();
   if (st == COH_SUCCESS) st = coh_diffusion_plan_solve(plan, 1, b, phi, &o, rep);
   coh_diffusion_plan_info info;
   if (st == COH_SUCCESS) st = coh_diffusion_plan_get_info(plan, &info);
   for (int c = 0; c < 3 && st == COH_SUCCESS; c++)
-    st = coh_diffusion_face_outputs(ctx, &g, C, 1.0, COH_DIFFUSION_FRONT, phi + c * n, light,
+    st = coh_diffusion_face_outputs(ctx, &g, C, 1.0, COH_DIFFUSION_FRONT, phi + c * n, NULL,
                                     rad + c * m, NULL);
   if (st != COH_SUCCESS) goto done;
+  const size_t clamped = coh_diffusion_clamp_negative(rad, 3 * m);
   printf("  plan: %d levels, build %.2f s, setup %.3f s, %.1f device bytes per unknown\n",
          info.levels, info.build_seconds, info.setup_seconds, info.bytes_per_unknown);
   printf("  convergence (PCG, V(%d,%d) preconditioner), ||b - A phi||/||b|| per iteration:\n",
@@ -124,7 +129,9 @@ int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir) {
   /* Outputs: the front-face radiance (PNG scaled by its max, EXR raw), phi at three depths. */
   snprintf(path, sizeof path, "%s/diffusion_radiance.png", out_dir);
   if ((st = write_rgb(path, rad, m, g.nx, g.ny, 0)) != COH_SUCCESS) goto done;
-  printf("  %s: front-face radiance L_d (eq. 8.9, F_t = 1), scaled by its maximum\n", path);
+  printf("  %s: front-face radiance L_d (eq. 8.9, F_t = 1, light injected %s), scaled by its "
+         "maximum; %zu negative values clamped\n",
+         path, coh_diffusion_injection_name(inject), clamped);
   snprintf(path, sizeof path, "%s/diffusion_radiance.exr", out_dir);
   if ((st = write_rgb(path, rad, m, g.nx, g.ny, 1)) != COH_SUCCESS) goto done;
   printf("  %s: the same, raw values (1/(mm^2 sr) per unit L_i)\n", path);

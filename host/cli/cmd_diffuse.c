@@ -18,10 +18,12 @@ static const char details[] =
     "Volumes are float32 npy of shape (NZ,NY,NX) or (NZ,NY,NX,3) for RGB; z = 0 is the front.\n"
     "Light L_i (irradiance transmitted into the medium) on the --face: uniform (1), spot:X,Y,R\n"
     "(1 inside the disc, mm), point:X,Y (unit flux into the nearest face node), none, or a FILE\n"
-    "(npy, EXR or PNG map of shape (NY,NX)). Boundary: phi + 2 C kappa dphi/dn = 4 L_i/(1-F_dr),\n"
-    "C = (1+F_dr)/(1-F_dr) from --eta (Groenhuis polynomial, C(1.3) = 2.60) or --C.\n"
+    "(npy, EXR or PNG map of shape (NY,NX)). It enters (--inject) as the collided beam below the\n"
+    "face (default), as a buried source or (boundary) through phi + 2 C kappa dphi/dn =\n"
+    "4 L_i/(1-F_dr); C = (1+F_dr)/(1-F_dr) from --eta (Groenhuis, C(1.3) = 2.60) or --C.\n"
     "Outputs on --out-face: radiance L_d = (1/4pi)[(1+1/C) phi - 4 L_i/(1+F_dr)] (eq. 8.9 with\n"
-    "F_t = 1), exitance J = phi/(2C) - L_i/C (the flux leaving the face), as npy, EXR (raw\n"
+    "F_t = 1; L_i = 0 unless --inject boundary), exitance J = phi/(2C) - L_i/C, negative values\n"
+    "clamped to 0 and counted in the report, as npy, EXR (raw\n"
     "values) or PNG (scaled by the map's maximum); --out-rd writes rows (r_mm, R_d, J) along +x\n"
     "from the point light or source on the out-face (RGB: r, R_d x3, J x3), R_d of eq. 8.10 for\n"
     "unit incident flux (unit power for a source).";
@@ -39,6 +41,9 @@ int cmd_diffuse(int argc, char **argv) {
       {"eta", "E", &a.eta, NULL, "refractive index for C (default 1.3)"},
       {"C", "VALUE", &a.C, NULL, "boundary constant C, overriding --eta"},
       {"light", "SPEC", &a.light, NULL, "uniform | spot:X,Y,R | point:X,Y | none | FILE"},
+      {"inject", "MODE", &a.inject, NULL,
+       "how the light enters: exponential (default: the collided beam, sigma_s' L_i "
+       "exp(-sigma_t' z)), buried (the dipole's source at 1/sigma_t') or boundary (eq. 8.8)"},
       {"source", "SPEC", &a.source, NULL, "point:X,Y,Z[,P] | FILE.npy (density per mm^3)"},
       {"face", "front|back", &a.face, NULL, "the lit face (default front, z = 0)"},
       {"out-face", "front|back", &a.out_face, NULL, "the face of the outputs (default front)"},

@@ -8,7 +8,7 @@
 typedef struct diffuse_args {
   const char *grid, *spacing, *sigma_a, *sigma_s, *kappa, *mu, *eta, *C, *light, *source, *face,
       *out_face, *solver, *tol, *max_cycles, *warm, *out_phi, *out_radiance, *out_exitance, *out_rd,
-      *precision, *device;
+      *precision, *device, *inject;
   int json, profile;
 } diffuse_args;
 
@@ -20,6 +20,7 @@ typedef struct diffuse_problem {
   const char *C_source; /* "eta 1.3 (Groenhuis)" or "--C" */
   coh_diffusion_face face, out_face;
   float *light;                      /* (ny, nx) L_i map, or NULL: unlit */
+  coh_diffusion_injection injection; /* how the light enters (--inject) */
   int point_light, point_i, point_j; /* a point light's node (for --out-rd) */
   int point_source;
   double source_xyz[3], source_power;

@@ -231,6 +231,19 @@ static coh_status check_output(const char *path, const char *option, int image_o
                   image_ok ? ".npy, .exr, .png or .tif" : ".npy");
 }
 
+/* --inject: exponential (default: closest to a Monte Carlo reference), buried or boundary. */
+static coh_status parse_injection(const char *text, coh_diffusion_injection *out) {
+  const coh_diffusion_injection all[3] = {
+      COH_DIFFUSION_INJECT_EXPONENTIAL, COH_DIFFUSION_INJECT_BURIED, COH_DIFFUSION_INJECT_BOUNDARY};
+  for (int k = 0; k < 3; k++)
+    if (!text || !strcmp(text, coh_diffusion_injection_name(all[k]))) {
+      *out = all[k];
+      return COH_SUCCESS;
+    }
+  return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--inject '%s': exponential, buried or boundary",
+                  text);
+}
+
 static coh_status load_options(const diffuse_args *a, diffuse_problem *pb) {
   coh_diffusion_solve_options *o = &pb->options;
   *o = coh_diffusion_solve_defaults();
@@ -402,6 +415,7 @@ int diffuse_load(const diffuse_args *a, diffuse_problem *pb) {
   COH_TRY(st, parse_face(a->out_face, "--out-face", &pb->out_face));
   COH_TRY(st, load_source(a, pb, known));
   COH_TRY(st, load_light(a, pb));
+  COH_TRY(st, parse_injection(a->inject, &pb->injection));
   if (!pb->light && !pb->point_source && !pb->density) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT,
                   "--light none with no --source: nothing to solve for (phi = 0)");

@@ -78,7 +78,7 @@ static const char *solver_name(coh_diffusion_solver s) {
 
 static void report_json(const diffuse_problem *pb, coh_ctx *ctx,
                         const coh_diffusion_plan_info *info, const coh_diffusion_report *rep,
-                        double plan_wall) {
+                        double plan_wall, const size_t clamped[2]) {
   const coh_diffusion_report *r = &rep[0];
   double seconds = 0.0;
   int cycles = 0, converged = 1;
@@ -111,7 +111,9 @@ static void report_json(const diffuse_problem *pb, coh_ctx *ctx,
       info->bytes_per_unknown);
   for (int l = 0; l < info->levels; l++)
     printf("%s[%d, %d, %d]", l ? ", " : "", info->dims[l][0], info->dims[l][1], info->dims[l][2]);
-  printf("], \"per_channel\": [");
+  printf("], \"injection\": \"%s\", \"radiance_clamped\": %zu, \"exitance_clamped\": %zu",
+         coh_diffusion_injection_name(pb->injection), clamped[0], clamped[1]);
+  printf(", \"per_channel\": [");
   for (int c = 0; c < pb->channels; c++) {
     printf("%s{\"cycles\": %d, \"residual\": %.6g, \"convergence_factor\": %.6g, \"seconds\": "
            "%.6f, \"residuals\": ",
@@ -124,11 +126,14 @@ static void report_json(const diffuse_problem *pb, coh_ctx *ctx,
 }
 
 static void report_text(const diffuse_problem *pb, coh_ctx *ctx,
-                        const coh_diffusion_plan_info *info, const coh_diffusion_report *rep) {
+                        const coh_diffusion_plan_info *info, const coh_diffusion_report *rep,
+                        const size_t clamped[2]) {
   printf(
       "coh diffuse on %s: %dx%dx%d nodes, spacing %g x %g x %g mm, %d channel%s, C = %.6g (%s)\n",
       coh_ctx_device(ctx)->id, pb->grid.nx, pb->grid.ny, pb->grid.nz, pb->grid.hx, pb->grid.hy,
       pb->grid.hz, pb->channels, pb->channels == 1 ? "" : "s", pb->C, pb->C_source);
+  printf("  light injection: %s; negative outputs clamped to 0: %zu radiance, %zu exitance\n",
+         coh_diffusion_injection_name(pb->injection), clamped[0], clamped[1]);
   printf("  levels:");
   for (int l = 0; l < info->levels; l++)
     printf(" %dx%dx%d", info->dims[l][0], info->dims[l][1], info->dims[l][2]);
@@ -187,7 +192,9 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
   }
   for (int c = 0; c < ch; c++) {
     if (pb->light)
-      COH_TRY(st, coh_diffusion_rhs_light(ctx, g, pb->C, pb->face, pb->light, b + c * n));
+      COH_TRY(st,
+              coh_diffusion_rhs_inject(ctx, g, pb->C, pb->face, pb->injection, pb->kappa + c * n,
+                                       pb->mu + c * n, pb->light, b + c * n));
     if (pb->point_source)
       COH_TRY(st, coh_diffusion_rhs_point(g, pb->source_xyz[0], pb->source_xyz[1],
                                           pb->source_xyz[2], pb->source_power, b + c * n));
@@ -201,11 +208,15 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
   COH_TRY(st, coh_diffusion_plan_solve(plan, 1, b, phi, &pb->options, rep));
   COH_TRY(st, coh_diffusion_plan_get_info(plan, &info));
 
-  /* Face outputs: the light map counts only on the lit face. */
-  const float *light = pb->out_face == pb->face ? pb->light : NULL;
+  /* Face outputs: the light map counts only on the lit face and only where it is the boundary
+   * source; what eq. 8.9 still makes negative is clamped and counted. */
+  const float *light =
+      pb->out_face == pb->face && pb->injection == COH_DIFFUSION_INJECT_BOUNDARY ? pb->light : NULL;
   for (int c = 0; c < ch; c++)
     COH_TRY(st, coh_diffusion_face_outputs(ctx, g, pb->C, 1.0, pb->out_face, phi + c * n, light,
                                            rad + c * m, exitance + c * m));
+  const size_t clamped[2] = {coh_diffusion_clamp_negative(rad, m * ch),
+                             coh_diffusion_clamp_negative(exitance, m * ch)};
   if (a->out_phi) {
     const size_t shape[3] = {(size_t)g->nz, (size_t)g->ny, (size_t)g->nx};
     COH_TRY(st, write_planar(a->out_phi, phi, ch, 3, shape));
@@ -221,9 +232,9 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
     COH_TRY(st, write_rd(a->out_rd, pb, rad, exitance, i0, j0));
   }
   if (a->json)
-    report_json(pb, ctx, &info, rep, plan_wall);
+    report_json(pb, ctx, &info, rep, plan_wall, clamped);
   else
-    report_text(pb, ctx, &info, rep);
+    report_text(pb, ctx, &info, rep, clamped);
 cleanup:
   coh_diffusion_plan_destroy(&plan);
   free(b);

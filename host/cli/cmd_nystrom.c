@@ -179,9 +179,10 @@ static int verb_sample(int argc, char **argv) {
       {"rows", "N", &nrows, NULL, "sampled rows (default: as many as columns)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices (no rows written)"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
-      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
-       "random (default): independent random rows and columns; colocated: rows at the pixels "
-       "nearest the sampled lights; spread: columns spread over the light grid, rows colocated"},
+      {"pattern", "cvt|random|colocated|spread", &pattern_s, NULL,
+       "cvt (default): spread lights relaxed into a centroidal Voronoi tessellation, rows "
+       "colocated; random: independent random rows and columns (the thesis' validation); "
+       "colocated: rows at the pixels nearest the sampled lights; spread: farthest-point lights"},
       {"truth", NULL, NULL, &truth, "also write the full matrix truth.npy"},
       {"force", NULL, NULL, &force, "write a truth larger than 4 GiB"},
       {"out-dir", "DIR", &dir, NULL, "folder for the .npy files (created)"},
@@ -230,7 +231,7 @@ static int verb_sample(int argc, char **argv) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--format '%s': npy or exr", format);
     goto cleanup;
   }
-  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_RANDOM;
+  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_CVT;
   COH_TRY(st, nys_cli_pattern_parse(pattern_s, &pattern));
   COH_TRY(st, nys_cli_sample_pattern(gen, c, r, reciprocal, pattern, (unsigned)sd, &smp));
   COH_TRY(st, nys_cli_make_dir(dir));
@@ -292,18 +293,22 @@ typedef struct sampler_shape {
 
 static int verb_adaptive(int argc, char **argv) {
   const char *spec = NULL, *batch = NULL, *eps = NULL, *maxs = NULL, *seed = NULL, *dir = NULL,
-             *folder = NULL, *pattern_s = NULL;
+             *folder = NULL, *pattern_s = NULL, *stop_s = NULL, *safety = NULL;
   int reciprocal = 0, json = 0;
   const cli_option o[] = {
       {"synthetic", "SPEC", &spec, NULL, "the sampler: a synthetic generator (see sample)"},
       {"folder", "DIR", &folder, NULL, "or: the images a manifest lists (they are the candidates)"},
       {"batch", "N", &batch, NULL, "columns and rows per step (default 10)"},
-      {"epsilon", "E", &eps, NULL, "stop when e_r / min(r, c) < E (default 0.05)"},
+      {"epsilon", "E", &eps, NULL,
+       "stop when the estimated error (heldout) or e_r / min(r, c) (rank) < E (default 0.05)"},
+      {"stop", "heldout|rank", &stop_s, NULL,
+       "heldout (default): the safety x the plan's held-out error; rank: the thesis' e_r rule"},
+      {"safety", "F", &safety, NULL, "factor on the held-out estimate (default 0.6, calibrated)"},
       {"max-samples", "N", &maxs, NULL, "give up at N columns (default 300)"},
       {"reciprocal", NULL, NULL, &reciprocal, "rows at the column indices"},
       {"seed", "S", &seed, NULL, "random index order (default 1)"},
-      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
-       "draw order with --synthetic (as sample --pattern; default random)"},
+      {"pattern", "cvt|random|colocated|spread", &pattern_s, NULL,
+       "draw order with --synthetic (as sample --pattern; default cvt; --folder: random)"},
       {"out-dir", "DIR", &dir, NULL, "write the gathered samples there (as sample does)"},
       {"json", NULL, NULL, &json, "print JSON"},
       {0}};
@@ -370,6 +375,14 @@ static int verb_adaptive(int argc, char **argv) {
   ao.seed = (uint32_t)sd;
   ao.reciprocal = reciprocal;
   COH_TRY(st, nys_cli_pattern_parse(pattern_s, &ao.pattern));
+  if (folder && !pattern_s) ao.pattern = COH_NYSTROM_PATTERN_RANDOM; /* the folder's candidates */
+  if (safety) COH_TRY(st, nys_cli_double("safety", safety, 1e-3, 1e3, &ao.safety));
+  if (stop_s && !strcmp(stop_s, "rank"))
+    ao.stop = COH_NYSTROM_STOP_RANK_FACTOR;
+  else if (stop_s && strcmp(stop_s, "heldout") != 0) {
+    st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--stop '%s': heldout or rank", stop_s);
+    goto cleanup;
+  }
   if (reciprocal && !shape.symmetric) {
     st = coh_fail(COH_ERROR_INVALID_ARGUMENT, "--reciprocal needs pixels == lights");
     goto cleanup;
@@ -377,19 +390,26 @@ static int verb_adaptive(int argc, char **argv) {
   COH_TRY(st, coh_nystrom_adaptive_run(shape.m, shape.n, shape.channels, fetch, user, &ao, &res));
   const sampler_shape *gi = &shape;
   if (json)
-    printf("{\"converged\": %s, \"exhausted\": %s, \"samples\": %d, \"steps\": [",
-           res.converged ? "true" : "false", res.exhausted ? "true" : "false", res.c);
+    printf("{\"converged\": %s, \"exhausted\": %s, \"samples\": %d, \"stop\": \"%s\", "
+           "\"epsilon\": %.9g, \"safety\": %.9g, \"pattern\": \"%s\", \"steps\": [",
+           res.converged ? "true" : "false", res.exhausted ? "true" : "false", res.c,
+           ao.stop == COH_NYSTROM_STOP_HELDOUT ? "heldout" : "rank", ao.epsilon, ao.safety,
+           coh_nystrom_pattern_name(ao.pattern));
   for (int s = 0; s < res.steps; s++) {
     const coh_nystrom_adaptive_step *h = &res.history[s];
     if (json) {
       printf("%s{\"r\": %d, \"c\": %d, \"ratio\": %.9g", s ? ", " : "", h->r, h->c, h->ratio);
+      nys_cli_json_doubles(stdout, "cv_error", &h->cv_error, 1);
+      nys_cli_json_doubles(stdout, "estimate", &h->estimate, 1);
       nys_cli_json_doubles(stdout, "gamma", h->gamma, gi->channels);
       nys_cli_json_doubles(stdout, "rank_factor", h->rank_factor, gi->channels);
       nys_cli_json_ints(stdout, "rank95", h->rank95, gi->channels);
       printf("}");
     } else {
-      printf("step %2d: r %3d c %3d  gamma %.4g  e_r %.4g  rank95 %d  e_r/min(r,c) %.4f\n", s + 1,
-             h->r, h->c, h->gamma[0], h->rank_factor[0], h->rank95[0], h->ratio);
+      printf("step %2d: r %3d c %3d  gamma %.4g  e_r %.4g  rank95 %d  e_r/min(r,c) %.4f  "
+             "estimated error %.4g\n",
+             s + 1, h->r, h->c, h->gamma[0], h->rank_factor[0], h->rank95[0], h->ratio,
+             h->estimate);
     }
   }
   if (json)

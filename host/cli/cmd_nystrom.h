@@ -28,9 +28,13 @@ typedef struct nys_cli_sampled {
 } nys_cli_sampled;
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                           unsigned seed, nys_cli_sampled *out);
-/* --pattern random|colocated|spread|cvt (NULL: random), and the samples of a generator so placed
+/* --pattern random|colocated|spread|cvt (NULL: cvt, the pattern with the least error measured;
+ * random is the thesis' validation protocol), and the samples of a generator so placed
  * (coh_nystrom_pick_samples). */
 coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out);
+/* --gamma's rule words into *rule: NULL, "auto" or "heldout" (the default), "objective" (eq. 5.9,
+ * the thesis' rule). Returns 0 when text is none of them (a number). */
+int nys_cli_gamma_rule(const char *text, coh_nystrom_gamma_rule *rule);
 coh_status nys_cli_sample_pattern(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                                   coh_nystrom_pattern pattern, unsigned seed, nys_cli_sampled *out);
 void nys_cli_sampled_free(nys_cli_sampled *s);

@@ -197,18 +197,28 @@ void nys_cli_sampled_free(nys_cli_sampled *s) {
 }
 
 coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out) {
-  if (!text || !strcmp(text, "random"))
+  if (!text || !strcmp(text, "cvt"))
+    *out = COH_NYSTROM_PATTERN_CVT;
+  else if (!strcmp(text, "random"))
     *out = COH_NYSTROM_PATTERN_RANDOM;
   else if (!strcmp(text, "colocated"))
     *out = COH_NYSTROM_PATTERN_COLOCATED;
   else if (!strcmp(text, "spread"))
     *out = COH_NYSTROM_PATTERN_SPREAD;
-  else if (!strcmp(text, "cvt"))
-    *out = COH_NYSTROM_PATTERN_CVT;
   else
-    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--pattern '%s': random, colocated, spread or cvt",
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--pattern '%s': cvt, random, colocated or spread",
                     text);
   return COH_SUCCESS;
+}
+
+int nys_cli_gamma_rule(const char *text, coh_nystrom_gamma_rule *rule) {
+  if (!text || !strcmp(text, "auto") || !strcmp(text, "heldout"))
+    *rule = COH_NYSTROM_GAMMA_HELDOUT;
+  else if (!strcmp(text, "objective"))
+    *rule = COH_NYSTROM_GAMMA_OBJECTIVE;
+  else
+    return 0;
+  return 1;
 }
 
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
@@ -391,10 +401,10 @@ void nys_cli_input_options(cli_option *o, int *k, nys_cli_inputs *in) {
 void nys_cli_plan_option_list(cli_option *o, int *k, nys_cli_plan_args *a) {
   o[(*k)++] = (cli_option){"kernel", "power|identity", &a->kernel, NULL,
                            "f(x) = x^gamma (kernel Nystrom, default) or x (plain Nystrom)"};
-  o[(*k)++] = (cli_option){"gamma", "auto|heldout|G[,G,G]", &a->gamma, NULL,
-                           "auto (default): eq. 5.9; heldout: eq. 5.9's or a grid gamma, whichever "
-                           "predicts held-out sampled rows best; or fixed (one, or one per RGB "
-                           "channel)"};
+  o[(*k)++] = (cli_option){"gamma", "heldout|objective|G[,G,G]", &a->gamma, NULL,
+                           "heldout (default, also auto): eq. 5.9's or a grid gamma, whichever "
+                           "predicts held-out sampled rows best; objective: eq. 5.9 (the thesis); "
+                           "or fixed (one, or one per RGB channel)"};
   o[(*k)++] = (cli_option){"rcond", "auto|V", &a->rcond, NULL,
                            "pseudo-inverse truncation; auto: by held-out sampled rows"};
   o[(*k)++] = (cli_option){"gemm", "auto|host|clblast", &a->gemm, NULL,
@@ -419,9 +429,7 @@ coh_status nys_cli_plan_options(const nys_cli_plan_args *a, coh_nystrom_options 
     else
       return coh_fail(COH_ERROR_INVALID_ARGUMENT, "--kernel '%s': power or identity", a->kernel);
   }
-  if (a->gamma && !strcmp(a->gamma, "heldout")) {
-    o->gamma_rule = COH_NYSTROM_GAMMA_HELDOUT;
-  } else if (a->gamma && strcmp(a->gamma, "auto") != 0) {
+  if (!nys_cli_gamma_rule(a->gamma, &o->gamma_rule)) {
     char buf[128];
     snprintf(buf, sizeof buf, "%s", a->gamma);
     int n = 0;

@@ -64,7 +64,7 @@ cleanup:
 
 /* Reconstructs the whole T with the given kernel and returns the eq. 5.10 error. */
 static double trial_rcond = 0.0; /* --rcond: 0 chooses by held-out rows */
-static coh_nystrom_gamma_rule trial_rule = COH_NYSTROM_GAMMA_OBJECTIVE; /* --gamma heldout */
+static coh_nystrom_gamma_rule trial_rule = COH_NYSTROM_GAMMA_HELDOUT; /* --gamma objective */
 
 static coh_status trial(coh_ctx *ctx, const nys_cli_sampled *smp, coh_nystrom_kernel kernel,
                         double gamma, const float *truth, float *work, double *err,
@@ -140,10 +140,10 @@ int nys_cmd_experiment(int argc, char **argv) {
       {"sweep-samples", "S", &sweep_at, NULL, "sample count of the gamma sweep (default: largest)"},
       {"sweep", "N", &sweep_n, NULL, "gammas in the sweep, log-spaced over [0.01, 1] (default 25)"},
       {"seed", "S", &seed, NULL, "first random seed (default 1)"},
-      {"pattern", "random|colocated|spread|cvt", &pattern_s, NULL,
-       "where rows and columns are sampled (default random; see docs/nystrom.md)"},
-      {"gamma", "auto|heldout|G", &gamma_s, NULL,
-       "the kernel's gamma: eq. 5.9 (auto, default), the held-out rule, or fixed"},
+      {"pattern", "cvt|random|colocated|spread", &pattern_s, NULL,
+       "where rows and columns are sampled (default cvt; random: the thesis' validation)"},
+      {"gamma", "heldout|objective|G", &gamma_s, NULL,
+       "the kernel's gamma: the held-out rule (default), eq. 5.9 (objective), or fixed"},
       {"rcond", "V", &rcond_s, NULL, "fixed truncation for both methods (default: held-out rows)"},
       {"no-tsvd", NULL, NULL, &no_tsvd, "skip the SVD of T (large matrices)"},
       {"json", "FILE", &json_path, NULL, "write the results as JSON"},
@@ -197,15 +197,12 @@ int nys_cmd_experiment(int argc, char **argv) {
   if (repeats) COH_TRY(st, nys_cli_int("repeats", repeats, 1, 1000, &reps));
   if (sweep_n) COH_TRY(st, nys_cli_int("sweep", sweep_n, 2, 1000, &nsweep));
   if (seed) COH_TRY(st, nys_cli_int("seed", seed, 0, 1 << 30, &sd));
-  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_RANDOM;
+  coh_nystrom_pattern pattern = COH_NYSTROM_PATTERN_CVT;
   COH_TRY(st, nys_cli_pattern_parse(pattern_s, &pattern));
   trial_rcond = 0.0;
   if (rcond_s) COH_TRY(st, nys_cli_double("rcond", rcond_s, 1e-15, 0.99, &trial_rcond));
   double fixed_gamma = 0.0;
-  trial_rule = COH_NYSTROM_GAMMA_OBJECTIVE;
-  if (gamma_s && !strcmp(gamma_s, "heldout"))
-    trial_rule = COH_NYSTROM_GAMMA_HELDOUT;
-  else if (gamma_s && strcmp(gamma_s, "auto") != 0)
+  if (!nys_cli_gamma_rule(gamma_s, &trial_rule))
     COH_TRY(st, nys_cli_double("gamma", gamma_s, 1e-4, 1e4, &fixed_gamma));
   at = counts[ncounts - 1];
   if (sweep_at) COH_TRY(st, nys_cli_int("sweep-samples", sweep_at, 1, lim, &at));
@@ -230,7 +227,7 @@ int nys_cmd_experiment(int argc, char **argv) {
 
   printf("%s: T %d x %d x %d, %d repeats, %s samples, device %s, kernel gamma %s\n", spec, m, n,
          nch, reps, coh_nystrom_pattern_name(pattern), coh_ctx_device(ctx)->id,
-         gamma_s ? gamma_s : "estimated (eq. 5.9)");
+         gamma_s ? gamma_s : "heldout");
   printf("%8s %22s %22s %12s %10s %12s\n", "samples", "plain (mean +- sd)", "kernel (mean +- sd)",
          "TSVD@rank", "gamma", "rank95 f(A)");
   for (int i = 0; i < ncounts; i++) {
@@ -330,8 +327,10 @@ int nys_cmd_experiment(int argc, char **argv) {
     coh_nystrom_plan_destroy(&plan);
     if (st != COH_SUCCESS) goto cleanup;
   }
-  printf("adaptive sampling (batch 10, epsilon 0.05): %s at %d samples, error %.4f%%\n",
-         ad.converged ? "converged" : "stopped", ad.c, 100 * ad_err);
+  const double ad_estimate = ad.steps ? ad.history[ad.steps - 1].estimate : NAN;
+  printf("adaptive sampling (batch 10, held-out stop, epsilon 0.05): %s at %d samples, error "
+         "%.4f%% (estimated %.4f%%)\n",
+         ad.converged ? "converged" : "stopped", ad.c, 100 * ad_err, 100 * ad_estimate);
 
   if (json_path) {
     cli_text_open(&text);
@@ -360,8 +359,10 @@ int nys_cmd_experiment(int argc, char **argv) {
             at, est.gamma[0], est_err, rank_ft);
     for (int j = 0; j < nsweep; j++)
       fprintf(f, "%s[%.9g, %.9g, %.9g]", j ? ", " : "", sw[j], sg[j], se[j]);
-    fprintf(f, "]},\n \"adaptive\": {\"samples\": %d, \"converged\": %s, \"error\": %.9g}", ad.c,
+    fprintf(f, "]},\n \"adaptive\": {\"samples\": %d, \"converged\": %s, \"error\": %.9g", ad.c,
             ad.converged ? "true" : "false", ad_err);
+    nys_cli_json_doubles(f, "estimate", &ad_estimate, 1);
+    fprintf(f, "}");
     fprintf(f, ",\n \"plots\": {\"errors_vs_samples.png\": \"red plain, blue kernel, green "
                "truncated SVD, orange adaptive count\", \"gamma_sweep.png\": \"black g(gamma), "
                "blue error, orange estimated gamma\"}}\n");

@@ -1,10 +1,14 @@
 /* The adaptive sampling scheme of thesis Fig. 5.2: take a batch of columns and rows, estimate f
- * from A, and stop once the rank factor is small against the sample count,
- * e_r / min(r, c) < epsilon (for RGB, the largest ratio of the three channels). Indices are drawn
- * from the candidates in a random order fixed by the seed, or in a sampling pattern's order. */
+ * from A, and stop once the error is small. By default the error is estimated by the plan's
+ * held-out rows (cv_error, times a safety factor calibrated on generated matrices); the thesis'
+ * rule, e_r / min(r, c) < epsilon, fired at 40 samples on every material tried, 2x optimistic
+ * (docs/nystrom.md). For RGB the largest channel counts. Indices are drawn from the candidates in
+ * a random order fixed by the seed, or in a sampling pattern's order. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "coh/context.h"
 #include "coh/nystrom.h"
 #include "core/alloc.h"
 #include "core/error.h"
@@ -17,7 +21,28 @@ void coh_nystrom_adaptive_defaults(coh_nystrom_adaptive_options *o) {
   o->epsilon = 0.05;
   o->max_samples = 300;
   o->seed = 1;
+  o->stop = COH_NYSTROM_STOP_HELDOUT;
+  o->safety = COH_NYSTROM_STOP_SAFETY;
   coh_nystrom_estimate_defaults(&o->estimate);
+}
+
+/* The held-out error of the default plan (largest over channels; NaN where nothing could be held
+ * out), built on a cpu-ref context: the estimate needs no device. */
+static coh_status heldout_error(coh_ctx *ctx, const coh_nystrom_adaptive_result *res,
+                                const coh_nystrom_adaptive_options *o, double *cv) {
+  coh_nystrom_samples s = coh_nystrom_adaptive_samples(res);
+  coh_nystrom_options po;
+  coh_nystrom_options_default(&po);
+  po.estimate = o->estimate;
+  coh_nystrom_plan *plan = NULL;
+  coh_status st = coh_nystrom_plan_create(ctx, &s, &po, &plan);
+  if (st != COH_SUCCESS) return st;
+  const coh_nystrom_plan_info *in = coh_nystrom_plan_get_info(plan);
+  *cv = 0.0;
+  for (int ch = 0; ch < in->channels; ch++)
+    *cv = isnan(in->cv_error[ch]) || isnan(*cv) ? NAN : fmax(*cv, in->cv_error[ch]);
+  coh_nystrom_plan_destroy(&plan);
+  return COH_SUCCESS;
 }
 
 /* The candidates (or 0..limit-1) in a seeded random order (Fisher-Yates). */
@@ -121,8 +146,9 @@ static coh_status grow_columns(coh_nystrom_adaptive_result *res, const float *ad
   return COH_SUCCESS;
 }
 
-static coh_status record_step(coh_nystrom_adaptive_result *res,
-                              const coh_nystrom_adaptive_options *o, double *ratio) {
+/* Records the step's factors; *stop says whether the stop rule holds. */
+static coh_status record_step(coh_ctx *ctx, coh_nystrom_adaptive_result *res,
+                              const coh_nystrom_adaptive_options *o, int *stop) {
   coh_status st = COH_SUCCESS;
   const size_t nch = (size_t)res->channels, rr = (size_t)(res->rows ? res->r : res->c);
   const int *rows = res->rows ? res->row_index : res->col_index;
@@ -154,9 +180,14 @@ static coh_status record_step(coh_nystrom_adaptive_result *res,
     if (q > s->ratio) s->ratio = q;
   }
   free(a);
+  s->cv_error = s->estimate = NAN;
+  if (st == COH_SUCCESS && o->stop == COH_NYSTROM_STOP_HELDOUT) {
+    st = heldout_error(ctx, res, o, &s->cv_error);
+    s->estimate = o->safety * s->cv_error;
+  }
   if (st != COH_SUCCESS) return coh_fail_context(st, "adaptive step %d", res->steps + 1);
   res->steps++;
-  *ratio = s->ratio;
+  *stop = o->stop == COH_NYSTROM_STOP_HELDOUT ? s->estimate < o->epsilon : s->ratio < o->epsilon;
   return COH_SUCCESS;
 }
 
@@ -173,14 +204,19 @@ coh_status coh_nystrom_adaptive_run(int m, int n, int channels, coh_nystrom_fetc
     if (o.batch == 0) o.batch = 10;
     if (o.epsilon == 0.0) o.epsilon = 0.05;
     if (o.max_samples == 0) o.max_samples = 300;
+    if (o.safety == 0.0) o.safety = COH_NYSTROM_STOP_SAFETY;
   }
   if (m < 1 || n < 1 || (channels != 1 && channels != 3) || o.batch < 1 || !(o.epsilon > 0.0) ||
-      o.max_samples < 1 || (o.reciprocal && m != n))
+      o.max_samples < 1 || (o.reciprocal && m != n) ||
+      (o.stop != COH_NYSTROM_STOP_HELDOUT && o.stop != COH_NYSTROM_STOP_RANK_FACTOR) ||
+      !(o.safety > 0.0 && isfinite(o.safety)))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
-                    "adaptive sampling: %dx%d matrix, %d channels, batch %d, epsilon %g, max %d%s",
-                    m, n, channels, o.batch, o.epsilon, o.max_samples,
+                    "adaptive sampling: %dx%d matrix, %d channels, batch %d, epsilon %g, max %d, "
+                    "stop rule %d, safety %g%s",
+                    m, n, channels, o.batch, o.epsilon, o.max_samples, (int)o.stop, o.safety,
                     o.reciprocal && m != n ? " (reciprocal needs m == n)" : "");
   coh_status st = COH_SUCCESS;
+  coh_ctx *ctx = NULL;
   int *cpool = NULL, *rpool = NULL, csize = 0, rsize = 0;
   float *cadd = NULL, *radd = NULL;
   res->m = m;
@@ -193,6 +229,7 @@ coh_status coh_nystrom_adaptive_run(int m, int n, int channels, coh_nystrom_fetc
                           &rpool, &rsize));
   if (o.pattern != COH_NYSTROM_PATTERN_RANDOM)
     COH_TRY(st, pattern_pools(&o, m, n, cpool, csize, o.reciprocal ? NULL : rpool, rsize));
+  if (o.stop == COH_NYSTROM_STOP_HELDOUT) COH_TRY(st, coh_ctx_create(&ctx, "cpu-ref"));
   const int cap = o.max_samples < csize ? o.max_samples : csize;
   res->col_index = coh_malloc((size_t)cap * sizeof(int), "column indices");
   if (!o.reciprocal) res->row_index = coh_malloc((size_t)cap * sizeof(int), "row indices");
@@ -233,14 +270,15 @@ coh_status coh_nystrom_adaptive_run(int m, int n, int channels, coh_nystrom_fetc
       memcpy(res->row_index + res->r, rows, (size_t)nc * sizeof(int));
       res->r += nc;
     }
-    double ratio = 0.0;
-    COH_TRY(st, record_step(res, &o, &ratio));
-    if (ratio < o.epsilon) {
+    int stop = 0;
+    COH_TRY(st, record_step(ctx, res, &o, &stop));
+    if (stop) {
       res->converged = 1;
       break;
     }
   }
 cleanup:
+  coh_ctx_destroy(&ctx);
   free(cpool);
   free(rpool);
   free(cadd);

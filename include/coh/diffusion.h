@@ -251,6 +251,34 @@ COH_API coh_status coh_diffusion_light_spot(const coh_grid *grid, double x, doub
 COH_API coh_status coh_diffusion_light_point(const coh_grid *grid, double x, double y, float *light,
                                              int *node_i, int *node_j);
 
+/* How light on a face enters the medium (docs/diffusion-solver.md, "Defaults and the measurements
+ * behind them"). The default is the one closest to a Monte Carlo photon tracer near and far from
+ * the light (tests/diffusion/test_photon_slab.c); the boundary source of eq. 8.8 makes the exit
+ * radiance of eq. 8.9 negative on lit nodes and stays an option. */
+typedef enum coh_diffusion_injection {
+  /* default: the collided source of the refracted beam, sigma_s' L_i exp(-sigma_t' d) at depth
+   * d under each lit node, integrated over every dual cell (a column of the lit node's material) */
+  COH_DIFFUSION_INJECT_EXPONENTIAL = 0,
+  /* the dipole's real source: power alpha' L_i a_f at depth 1/sigma_t' under each lit node
+   * (alpha' = sigma_s'/sigma_t', linear between the two nodes around that depth) */
+  COH_DIFFUSION_INJECT_BURIED = 1,
+  COH_DIFFUSION_INJECT_BOUNDARY = 2, /* eq. 8.8's q on the face: coh_diffusion_rhs_light */
+} coh_diffusion_injection;
+COH_API const char *coh_diffusion_injection_name(coh_diffusion_injection injection);
+
+/* The light map entering by the given injection, accumulated into b. kappa and mu are one
+ * channel's volumes (they set sigma_t' = 1/(3 kappa) and alpha' = 1 - 3 kappa mu of each lit
+ * column); C and ctx are used by the boundary injection only. The face outputs then take the light
+ * map only for COH_DIFFUSION_INJECT_BOUNDARY (a volume source leaves the face unlit). */
+COH_API coh_status coh_diffusion_rhs_inject(coh_ctx *ctx, const coh_grid *grid, double C,
+                                            coh_diffusion_face face,
+                                            coh_diffusion_injection injection, const float *kappa,
+                                            const float *mu, const float *light, float *b);
+
+/* Sets the negative entries of map (count floats) to 0 and returns how many there were: eq. 8.9
+ * goes negative on lit nodes under the boundary injection, and no output is silently negative. */
+COH_API size_t coh_diffusion_clamp_negative(float *map, size_t count);
+
 /* ---- Outputs on a face ((ny, nx) maps) ----
  * From phi (a volume) and the face's light map (NULL: unlit):
  *   radiance L_d = (F_t / 4 pi) [(1 + 1/C) phi - 4 L_i / (1 + F_dr)]   (eq. 8.9; F_t = ft)

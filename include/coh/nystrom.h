@@ -113,13 +113,15 @@ typedef enum coh_nystrom_negatives {
   COH_NYSTROM_NEGATIVE_REFUSE = 1, /* COH_ERROR_BAD_INPUT naming the first one */
 } coh_nystrom_negatives;
 
-/* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). */
+/* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). The default is the one
+ * that measured better (docs/nystrom.md, "Defaults and the measurements behind them"). */
 typedef enum coh_nystrom_gamma_rule {
-  COH_NYSTROM_GAMMA_OBJECTIVE = 0, /* eq. 5.9: golden-section minimum of g = e_r e_s (default) */
   /* eq. 5.9's minimiser or a gamma of the grid 10^-3 .. 1 (quarter decades), whichever predicts
    * held-out sampled rows best (the held-out folds of the truncation choice); needs r >= 2 and
-   * unsampled columns, else falls back to eq. 5.9 */
-  COH_NYSTROM_GAMMA_HELDOUT = 1,
+   * unsampled columns, else falls back to eq. 5.9. The default: below eq. 5.9's error on
+   * every generated transport measured (tests/nystrom/test_defaults.c) */
+  COH_NYSTROM_GAMMA_HELDOUT = 0,
+  COH_NYSTROM_GAMMA_OBJECTIVE = 1, /* eq. 5.9: golden-section minimum of g = e_r e_s (the thesis) */
 } coh_nystrom_gamma_rule;
 
 typedef struct coh_nystrom_options {
@@ -337,9 +339,23 @@ COH_API coh_status coh_nystrom_synthetic_rows(const coh_nystrom_synthetic *gen, 
 typedef coh_status (*coh_nystrom_fetch_fn)(void *user, const int *cols, int nc, float *col_data,
                                            const int *rows, int nr, float *row_data);
 
+/* When the adaptive driver stops (docs/nystrom.md, "Adaptive sampling"). */
+typedef enum coh_nystrom_stop_rule {
+  /* default: safety x the plan's held-out error (cv_error of the default plan on the samples so
+   * far, largest over channels) < epsilon, an estimate of the eq. 5.10 error checked against the
+   * true error on generated matrices (tests/nystrom/test_adaptive_stop.c) */
+  COH_NYSTROM_STOP_HELDOUT = 0,
+  COH_NYSTROM_STOP_RANK_FACTOR = 1, /* the thesis' rule: e_r / min(r, c) < epsilon */
+} coh_nystrom_stop_rule;
+
+/* The held-out estimate's default safety factor: the largest true / held-out error ratio measured
+ * over every step on the tuning matrices (0.585; the folds rebuild from 3/4 of the rows, so the
+ * held-out error is pessimistic, 1.7-8x the true error; docs/nystrom.md). */
+#define COH_NYSTROM_STOP_SAFETY 0.6
+
 typedef struct coh_nystrom_adaptive_options {
-  int batch;       /* columns (and rows) per step; default 10 */
-  double epsilon;  /* stop when e_r / min(r, c) < epsilon; default 0.05 */
+  int batch;      /* columns (and rows) per step; default 10 */
+  double epsilon; /* the stop rule's threshold; default 0.05 (a 5% error under the held-out rule) */
   int max_samples; /* stop (not converged) when c reaches it; default 300 */
   int reciprocal;  /* rows are the columns' transposes (m == n); the sampler gives columns */
   uint32_t seed;   /* the random order of candidate indices */
@@ -353,6 +369,8 @@ typedef struct coh_nystrom_adaptive_options {
    * by farthest-point order, so every batch fills the largest gaps; rows colocated. */
   coh_nystrom_pattern pattern;
   int pixel_w, pixel_h, light_w, light_h;
+  coh_nystrom_stop_rule stop; /* default COH_NYSTROM_STOP_HELDOUT */
+  double safety;              /* multiplies the held-out estimate; 0: COH_NYSTROM_STOP_SAFETY */
 } coh_nystrom_adaptive_options;
 
 typedef struct coh_nystrom_adaptive_step {
@@ -360,7 +378,10 @@ typedef struct coh_nystrom_adaptive_step {
   double gamma[COH_NYSTROM_MAX_CHANNELS];
   double rank_factor[COH_NYSTROM_MAX_CHANNELS];
   int rank95[COH_NYSTROM_MAX_CHANNELS];
-  double ratio; /* max over channels of e_r / min(r, c) */
+  double ratio;    /* max over channels of e_r / min(r, c) */
+  double cv_error; /* max over channels of the held-out error (NaN under the rank-factor rule,
+                    * or when nothing could be held out) */
+  double estimate; /* safety * cv_error: what the held-out rule compares with epsilon */
 } coh_nystrom_adaptive_step;
 
 typedef struct coh_nystrom_adaptive_result {

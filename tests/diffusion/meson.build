@@ -30,3 +30,7 @@ foreach backend : test_backends
 endforeach
 test('diffusion_rap_generated', find_program('test_rap_generated.sh'),
      args: [meson.project_source_root()], suite: 'diffusion')
+
+# the light injections against a seeded Monte Carlo photon tracer of a slab (cpu-ref, no device)
+exe = executable('test_photon_slab', 'test_photon_slab.c', dependencies: test_dep)
+test('diffusion_photon_slab', exe, suite: 'diffusion', timeout: 120)

@@ -46,9 +46,10 @@ expect 2 "coh bench of a path" -- "$COH" bench ../x
 D=(--device "$DEV")
 BASE=(--grid 17,15,9 --spacing 0.2 --sigma-a 0.05 --sigma-s 2)
 
-# A solve with every output.
+# A solve with every output (the boundary injection of eq. 8.8, whose outputs go negative in the spot).
 expect 0 "spot light, all outputs" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --light spot:1.6,1.4,0.65 \
-  --out-phi "$T/phi.npy" --out-radiance "$T/rad.exr" --out-exitance "$T/exit.npy" --json
+  --inject boundary --out-phi "$T/phi.npy" --out-radiance "$T/rad.exr" --out-exitance "$T/exit.npy" --json
+cp "$T/out" "$T/boundary.json"
 python3 - "$T/out" <<'PY' && ok || bad "diffuse --json lacks fields or did not converge: $(cat "$T/out")"
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -65,13 +66,36 @@ import json, sys
 phi, ex = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 assert phi["shape"] == [9, 15, 17] and ex["shape"] == [15, 17], (phi["shape"], ex["shape"])
 C = 2.6020616; fdr = (C - 1) / (C + 1)
-# front-face exitance = phi/(2C) - L_i/C with L_i = 1 inside the spot (r 0.65 mm at (1.6, 1.4))
+# front-face exitance = phi/(2C) - L_i/C with L_i = 1 inside the spot (r 0.65 mm at (1.6, 1.4)),
+# clamped at 0 and counted in the report
+negative = 0
 for j in range(15):
     for i in range(17):
         L = 1.0 if (i * 0.2 - 1.6) ** 2 + (j * 0.2 - 1.4) ** 2 <= 0.65 ** 2 else 0.0
         want = phi["v"][j * 17 + i] / (2 * C) - L / C
-        assert abs(ex["v"][j * 17 + i] - want) <= 1e-5 * (1 + abs(want)), (i, j)
+        negative += want < 0
+        assert abs(ex["v"][j * 17 + i] - max(0.0, want)) <= 1e-5 * (1 + abs(want)), (i, j)
 assert min(phi["v"]) > 0
+rep = json.load(open(sys.argv[2].replace("exit.json", "boundary.json")))
+assert rep["injection"] == "boundary" and rep["exitance_clamped"] == negative > 0, (rep, negative)
+assert rep["radiance_clamped"] > 0, rep
+PY
+
+# The default injection (the collided beam below the face): radiance non-negative everywhere,
+# nothing clamped, and brightest at the spot's centre (no dark disc in a bright ring).
+expect 0 "spot light, default injection" -- "$COH" diffuse "${D[@]}" --grid 33,33,11 --spacing 0.1 \
+  --sigma-a 0.01 --sigma-s 1 --light spot:1.6,1.6,0.8 --out-radiance "$T/rad_def.npy" --json
+cp "$T/out" "$T/default.json"
+readnpy "$T/rad_def.npy" >"$T/rad_def.json" &&
+python3 - "$T/rad_def.json" "$T/default.json" <<'PY' && ok || bad "default injection: negative or ring-shaped radiance"
+import json, sys
+r, rep = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert rep["injection"] == "exponential" and rep["radiance_clamped"] == 0, rep
+v = r["v"]
+centre = v[16 * 33 + 16]
+assert min(v) >= 0 and centre == max(v), (centre, max(v))
+row = v[16 * 33 + 16:16 * 33 + 33]
+assert all(a >= b for a, b in zip(row, row[1:])), row  # falls monotonically from the centre
 PY
 
 # RGB from a (NZ,NY,NX,3) volume, point light, R_d rows; PNG radiance; back face lit.
@@ -151,6 +175,9 @@ expect 2 "both material forms" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --kappa 
 expect 2 "half a material" -- "$COH" diffuse "${D[@]}" --grid 5,5,5 --sigma-a 0.1
 expect 2 "no grid" -- "$COH" diffuse "${D[@]}" --sigma-a 0.1 --sigma-s 1
 expect 2 "R_d without a point" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --out-rd "$T/never.npy"
+expect 2 "unknown --inject" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --inject sideways \
+  --out-phi "$T/never.npy"
+expect_msg "--inject 'sideways'"
 expect 2 "an image for --out-phi" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --out-phi "$T/never.png"
 expect 2 "bad eta" -- "$COH" diffuse "${D[@]}" "${BASE[@]}" --eta 0.5
 [ ! -e "$T/never.npy" ] && [ ! -e "$T/never.png" ] && ok || bad "a failed run left an output file"

@@ -20,3 +20,7 @@ test('nystrom_clblast@cl:0', exe, suite: 'nystrom', timeout: 180,
 # The program end to end, once, on the default device (most of its time is process start-up).
 test('nystrom_cli', find_program('test_cli.sh'), args: [coh_exe, ''], suite: 'nystrom',
      timeout: 180, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'nystrom_cli'])
+
+# the defaults against the thesis' rules, and the adaptive stop estimate against the true error
+exe = executable('test_nystrom_defaults', 'test_defaults.c', dependencies: test_dep)
+test('nystrom_defaults', exe, suite: 'nystrom', timeout: 120)
