@@ -85,9 +85,12 @@ static coh_nystrom_samples samples_of(const problem *p) {
   return s;
 }
 
+/* With eq. 5.9's gamma rule (the thesis'), what these checks of the pipeline and of the estimate
+ * were written for; the default held-out rule is checked in test_defaults.c. */
 static coh_nystrom_options options(coh_nystrom_kernel kernel, double gamma, double rcond) {
   coh_nystrom_options o;
   coh_nystrom_options_default(&o);
+  o.gamma_rule = COH_NYSTROM_GAMMA_OBJECTIVE;
   o.kernel = kernel;
   o.gamma[0] = o.gamma[1] = o.gamma[2] = gamma;
   o.rcond = rcond;
@@ -780,6 +783,7 @@ static void test_adaptive(void) {
   for (int recip = 0; recip < 2; recip++) {
     coh_nystrom_adaptive_options o;
     coh_nystrom_adaptive_defaults(&o);
+    o.stop = COH_NYSTROM_STOP_RANK_FACTOR; /* the thesis' rule; the default in test_defaults.c */
     o.reciprocal = recip;
     coh_nystrom_adaptive_result res;
     CHECK_OK(coh_nystrom_adaptive_run(in->m, in->n, 1, coh_nystrom_synthetic_fetch, g, &o, &res));
