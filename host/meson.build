@@ -19,6 +19,7 @@ lib_sources = files(
   'io/atomic_file.c',
   'io/temp_registry.c',
   'io/output_dir.c',
+  'io/output_set.c',
   'io/npy.c',
   'io/npy_convert.c',
   'io/npy_header.c',

@@ -9,6 +9,7 @@
 #include "cli/cli_polygrid.h"
 #include "coh/image.h"
 #include "coh/npy.h"
+#include "coh/output_dir.h"
 #include "coh/render.h"
 
 /* A solution file's three parts, checked against the grid. */
@@ -186,6 +187,7 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
   double peak = 0.0;
   for (size_t b = 0; b < nb; b++)
     peak = fmax(peak, rad[b]);
+  if ((st = coh_output_set_begin()) != COH_SUCCESS) goto done; /* every output or none */
   if (job->save_solution) {
     coh_array out;
     const size_t shape[1] = {n + 2 * nb};
@@ -201,6 +203,7 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
     if (st != COH_SUCCESS) goto done;
   }
   if (job->out_ply || job->out_image) st = write_outputs(job, rad, peak);
+  st = coh_output_set_finish(st);
   if (st == COH_SUCCESS && json) {
     static const char *schemes[] = {"flat", "hier", "adaptive"};
     fprintf(
@@ -235,6 +238,7 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
     fprintf(json, "}\n");
   }
 done:
+  st = coh_output_set_finish(st); /* after a failure: removes what the set holds */
   coh_polygrid_depth_report_free(&choice);
   coh_array_free(&warm);
   coh_array_free(&ref);

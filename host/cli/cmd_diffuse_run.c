@@ -8,6 +8,7 @@
 
 #include "cli/cli.h"
 #include "cli/cmd_diffuse.h"
+#include "coh/output_dir.h"
 #include "core/error.h" /* COH_TRY only */
 
 static double now_seconds(void) {
@@ -217,6 +218,7 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
                                            rad + c * m, exitance + c * m));
   const size_t clamped[2] = {coh_diffusion_clamp_negative(rad, m * ch),
                              coh_diffusion_clamp_negative(exitance, m * ch)};
+  COH_TRY(st, coh_output_set_begin()); /* every output or none */
   if (a->out_phi) {
     const size_t shape[3] = {(size_t)g->nz, (size_t)g->ny, (size_t)g->nx};
     COH_TRY(st, write_planar(a->out_phi, phi, ch, 3, shape));
@@ -231,11 +233,13 @@ int diffuse_run(coh_ctx *ctx, const diffuse_args *a, const diffuse_problem *pb) 
     }
     COH_TRY(st, write_rd(a->out_rd, pb, rad, exitance, i0, j0));
   }
+  COH_TRY(st, coh_output_set_finish(st));
   if (a->json)
     report_json(pb, ctx, &info, rep, plan_wall, clamped);
   else
     report_text(pb, ctx, &info, rep, clamped);
 cleanup:
+  st = coh_output_set_finish(st); /* after a failure: removes what the set holds */
   coh_diffusion_plan_destroy(&plan);
   free(b);
   free(phi);

@@ -254,6 +254,7 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
   }
   if (st != COH_SUCCESS) goto cleanup;
   fprintf(out.stream, "%s\n", channels > 1 ? "]}" : "");
+  COH_TRY(st, coh_output_set_begin()); /* every output or none */
   if (a->out_kappa) COH_TRY(st, write_volume(a->out_kappa, g, channels, kappa));
   if (a->out_mu) COH_TRY(st, write_volume(a->out_mu, g, channels, mu));
   if (a->out_picture) {
@@ -261,11 +262,13 @@ coh_status inverse_run(coh_ctx *ctx, const inverse_args *a, inverse_experiment *
     const float *ms[3] = {e->synthetic ? e->truth_mu : mu, hm, mu};
     COH_TRY(st, picture(a->out_picture, g, ks, ms, e->synthetic ? 3 : 1));
   }
+  COH_TRY(st, coh_output_set_finish(st));
   if (a->json) {
     fflush(out.stream);
     fputs(out.data, stdout);
   }
 cleanup:
+  st = coh_output_set_finish(st); /* after a failure: removes what the set holds */
   coh_inverse_bssrdf_destroy(&t.reference);
   if (t.history.stream) fclose(t.history.stream);
   free(t.history.data);

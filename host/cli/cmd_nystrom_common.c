@@ -139,7 +139,7 @@ static coh_status require_some_light(const coh_array *a, const char *what, const
                   "%s '%s': all %zu entries are 0: no light to reconstruct from", what, path, n);
 }
 
-/* An index vector: int32 (numpy: .astype(np.int32)) or floats holding integers. */
+/* An index vector of any integer dtype, or floats holding integers (checked by the reader). */
 static coh_status load_index(const char *path, const char *what, int **idx, int *count) {
   coh_array a;
   memset(&a, 0, sizeof a);
@@ -156,22 +156,8 @@ static coh_status load_index(const char *path, const char *what, int **idx, int 
     coh_array_free(&a);
     return coh_fail(COH_ERROR_OUT_OF_MEMORY, "%s: out of memory", what);
   }
-  for (size_t i = 0; i < n && st == COH_SUCCESS; i++) {
-    double x = a.dtype == COH_DTYPE_I32   ? ((const int32_t *)a.data)[i]
-               : a.dtype == COH_DTYPE_F32 ? ((const float *)a.data)[i]
-               : a.dtype == COH_DTYPE_F64 ? ((const double *)a.data)[i]
-                                          : ((const unsigned char *)a.data)[i];
-    if (!(x == floor(x)) || x < -2147483647.0 || x > 2147483647.0)
-      st =
-          coh_fail(COH_ERROR_BAD_INPUT, "%s '%s': entry %zu is %g, not an index", what, path, i, x);
-    else /* cast only what fits: NaN or 1e30 to int is undefined */
-      v[i] = (int)x;
-  }
+  memcpy(v, a.data, sizeof(int) * n); /* read as int32: integral and in range, or refused */
   coh_array_free(&a);
-  if (st != COH_SUCCESS) {
-    free(v);
-    return st;
-  }
   *idx = v;
   *count = (int)n;
   return COH_SUCCESS;

@@ -173,11 +173,20 @@ coh_status coh_atomic_commit(coh_atomic_file *f) {
   if (f->verify) {
     coh_status st = f->verify(f->tmp_path, f->verify_context);
     if (st != COH_SUCCESS) {
-      st = coh_fail_context(COH_ERROR_IO, "writing '%s' failed, what reached the disk is wrong",
-                            f->target_path);
+      /* Out of memory while reading back is the system's failure, not the file's. */
+      if (st == COH_ERROR_OUT_OF_MEMORY)
+        st =
+            coh_fail_context(st, "writing '%s': the read-back check could not run", f->target_path);
+      else
+        st = coh_fail_context(COH_ERROR_IO, "writing '%s' failed, what reached the disk is wrong",
+                              f->target_path);
       coh_atomic_abort(f);
       return st;
     }
+  }
+  if (coh_output_set_hold(f)) { /* renamed with the rest of its set */
+    reset(f);
+    return COH_SUCCESS;
   }
   if (rename(f->tmp_path, f->target_path) != 0) {
     coh_status st = coh_fail(COH_ERROR_IO, "cannot move the finished output into place at '%s': %s",

@@ -43,5 +43,7 @@ coh_status coh_atomic_open(coh_atomic_file *f, const char *path);
 coh_status coh_atomic_open_path(coh_atomic_file *f, const char *path);
 coh_status coh_atomic_commit(coh_atomic_file *f);
 void coh_atomic_abort(coh_atomic_file *f);
+/* In output_set.c: when a set is open on this thread, takes over f's verified temporary (1). */
+int coh_output_set_hold(coh_atomic_file *f);
 
 #endif

@@ -33,6 +33,19 @@ COH_API void coh_output_dir_abort(coh_output_dir **d);
  * *d == NULL returns st. */
 COH_API coh_status coh_output_dir_finish(coh_output_dir **d, coh_status st);
 
+/* Outputs at separate paths, all or nothing (e.g. a volume, a map and a plot of one job):
+ *
+ *   COH_TRY(st, coh_output_set_begin());
+ *   ... coh_npy_write(a, ...); coh_image_write(b, ...); ...
+ *   st = coh_output_set_finish(st);            // all renamed into place if st is COH_SUCCESS
+ *
+ * Between the two calls on one thread, each writer still checks what it wrote but leaves its
+ * temporary in place (protected from SIGINT/SIGTERM/SIGHUP as before); finish renames them all
+ * when st is COH_SUCCESS and removes them otherwise, returning st or the first rename's failure.
+ * Sets do not nest, and writes into a coh_output_dir do not belong in one. */
+COH_API coh_status coh_output_set_begin(void);
+COH_API coh_status coh_output_set_finish(coh_status st);
+
 #ifdef __cplusplus
 }
 #endif

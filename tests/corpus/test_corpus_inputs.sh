@@ -96,9 +96,9 @@ expect_clean 2 "all 64 entries are 0" "$O" "nystrom all-zero columns" -- "$COH" 
   --columns "$T/zero_cols.npy" --col-index "$T/ci.npy" --reciprocal --out "$O/T.npy"
 expect_clean 2 "--gamma '0x1'" "$O" "nystrom --gamma 0x1" -- "$COH" nystrom reconstruct \
   --columns "$T/some_cols.npy" --col-index "$T/ci.npy" --reciprocal --gamma 0x1 --out "$O/T.npy"
-expect_clean 2 "entry 3 is 1e+30, not an index" "$O" "nystrom index 1e30" -- "$COH" nystrom \
+expect_clean 2 "element (3,) is 1.0000000150474662e+30: outside the int32 range" "$O" "nystrom index 1e30" -- "$COH" nystrom \
   reconstruct --columns "$T/some_cols.npy" --col-index "$T/far_ci.npy" --reciprocal --out "$O/T.npy"
-expect_clean 2 "entry 2 is nan, not an index" "$O" "nystrom index NaN" -- "$COH" nystrom \
+expect_clean 2 "element (2,) is nan: not an integer" "$O" "nystrom index NaN" -- "$COH" nystrom \
   reconstruct --columns "$T/some_cols.npy" --col-index "$T/nan_ci.npy" --reciprocal --out "$O/T.npy"
 
 # polygrid solve: every --kappa/--mu voxel counts, not only those the nodes interpolate.

@@ -212,6 +212,36 @@ static void test_output_dir(void) {
   empty_folder(dir);
 }
 
+/* Outputs at separate paths (coh_output_set): none in place before finish, all after a success,
+ * none after a failure (an older file of the same name kept), and sets do not nest. */
+static void test_output_set(void) {
+  char sub[512], path[600];
+  snprintf(sub, sizeof sub, "%s/sub", dir);
+  CHECK(mkdir(sub, 0777) == 0, "mkdir %s", sub);
+  CHECK_OK(coh_output_set_begin());
+  CHECK_FAILS_WITH(coh_output_set_begin(), COH_ERROR_INVALID_ARGUMENT);
+  CHECK_OK(write_file(dir, "a.txt"));
+  CHECK_OK(write_file(sub, "b.txt"));
+  snprintf(path, sizeof path, "%s/a.txt", dir);
+  CHECK(!exists(path) && entries(dir) == 2 && entries(sub) == 1,
+        "before finish: a.txt %d, %d and %d entries (the temporaries)", exists(path), entries(dir),
+        entries(sub));
+  CHECK_OK(coh_output_set_finish(COH_SUCCESS));
+  snprintf(path, sizeof path, "%s/b.txt", sub);
+  CHECK(exists(path) && entries(dir) == 2 && entries(sub) == 1, "after finish: %d, %d entries",
+        entries(dir), entries(sub));
+  /* A failure after the first write: neither output, the old a.txt untouched. */
+  CHECK_OK(coh_output_set_begin());
+  CHECK_OK(write_file(dir, "a.txt"));
+  CHECK_OK(write_file(sub, "c.txt"));
+  CHECK(coh_output_set_finish(COH_ERROR_IO) == COH_ERROR_IO, "finish(error) keeps the status");
+  snprintf(path, sizeof path, "%s/c.txt", sub);
+  CHECK(!exists(path) && entries(dir) == 2 && entries(sub) == 1, "a failed set left %d, %d entries",
+        entries(dir), entries(sub));
+  CHECK(coh_output_set_finish(COH_ERROR_BAD_INPUT) == COH_ERROR_BAD_INPUT, "finish without a set");
+  empty_folder(dir);
+}
+
 /* OpenImageIO (~260 libraries) is loaded on the first PNG write, not before. */
 static void test_lazy_codecs(void) {
   CHECK(loaded("libOpenImageIO") == 0, "OpenImageIO is loaded before any image is written");
@@ -242,6 +272,7 @@ int main(void) {
   test_commit_checks();
   test_signals();
   test_output_dir();
+  test_output_set();
   empty_folder(dir);
   rmdir(dir);
   return check_finish("writes");

@@ -517,7 +517,7 @@ static void test_write_errors(void) {
  * reading different bad files many times must each get their own file's message. */
 typedef struct reader_job {
   char path[512];
-  const char *expect; /* part of Assimp's message for this file */
+  const char *expect; /* part of the message for this file (Assimp's, or the header check's) */
   int rounds, wrong;
   char last[1024];
 } reader_job;
@@ -539,7 +539,7 @@ static void *read_bad_repeatedly(void *arg) {
 
 static void test_concurrent_reads(void) {
   reader_job jobs[3] = {{"", "No suitable reader", 150, 0, ""},
-                        {"", "Invalid .ply file", 150, 0, ""},
+                        {"", "unknown format", 150, 0, ""},
                         {"", "Validation failed", 150, 0, ""}};
   snprintf(jobs[0].path, sizeof jobs[0].path, "%s", write_text("nothing.qqq", "no mesh here\n"));
   snprintf(jobs[1].path, sizeof jobs[1].path, "%s",

@@ -65,7 +65,8 @@ int main(void) {
   printf("  CLBlast vs host BLAS: reconstruction %.2e, relight %.2e, selection %.2e (gemm %.3f s, "
          "first CLBlast use included, vs %.3f s)\n",
          d, dl, ds, gemm_s[1], gemm_s[0]);
-  CHECK(d < 1e-5 && dl < 1e-5 && ds < 1e-5, "routes differ: %g %g %g", d, dl, ds);
+  /* float32 GEMMs summed in other orders: 2.3e-5 measured with the default (held-out) gamma. */
+  CHECK(d < 1e-4 && dl < 1e-4 && ds < 1e-4, "routes differ: %g %g %g", d, dl, ds);
   float *truth = malloc(sizeof(float) * m * n * 3);
   CHECK_OK(coh_nystrom_synthetic_block(g, 0, m, 0, n, truth));
   double e = coh_nystrom_relative_error(truth, out[1], (size_t)m * n * 3);

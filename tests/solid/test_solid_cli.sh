@@ -138,7 +138,7 @@ expect 2 "missing mesh" -- "$COH" solid surface --cands "$T/g.cands" --mesh "$T/
 expect 2 "bad scale" -- "$COH" solid surface --cands "$T/g.cands" --mesh "$DATA/meshes/cube.obj" \
   --scale -1 --out "$T/bad.ply"
 [ ! -e "$T/bad.png" ] && [ ! -e "$T/bad.ply" ] && ok || bad "a failed cut or surface left a file"
-expect 3 "a device that does not exist" -- "$COH" solid volume --cands "$T/g.cands" --size 4 \
+expect 2 "a device that does not exist" -- "$COH" solid volume --cands "$T/g.cands" --size 4 \
   --device cl:99 --out "$T/bad.npy"
 
 # Extended: an RGB exemplar from ../shared (GPL; used in place, never copied).
