@@ -54,6 +54,7 @@ lib_sources = files(
   'nystrom/map_ops.c',
   'nystrom/map_check.c',
   'nystrom/gemm.c',
+  'nystrom/blas_guard.c',
   'nystrom/execute.c',
   'nystrom/stream_npy.c',
   'nystrom/synthetic.c',

@@ -94,6 +94,7 @@ static coh_status gemm_host(coh_ctx *ctx, int M, int N, int K, nys_operand a, ny
   cl_event unmapped[3];
   cl_uint unmap_count = 0;
   float *pa, *pb, *pc;
+  COH_TRY(st, nys_blas_ready("host GEMM"));
   COH_TRY(st, host_view(ctx, a, (size_t)M * (size_t)K, CL_MAP_READ, &pa, &maps[0]));
   COH_TRY(st, host_view(ctx, b, (size_t)K * (size_t)N, CL_MAP_READ, &pb, &maps[1]));
   COH_TRY(st,

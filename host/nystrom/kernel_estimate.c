@@ -68,6 +68,8 @@ coh_status coh_nystrom_singular_values(const float *a, int rows, int cols, size_
 }
 
 coh_status nys_svd_values(double *a, int rows, int cols, double *sigma) {
+  coh_status st = nys_blas_ready("singular values");
+  if (st != COH_SUCCESS) return st;
   /* jobz 'N': no vectors; LAPACKE still checks ldu and ldvt against the row-major shapes. */
   lapack_int info =
       LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'N', rows, cols, a, cols, sigma, NULL, rows, NULL, cols);

@@ -97,5 +97,8 @@ const char *nys_route_name(coh_nystrom_gemm route);
 coh_status nys_route_resolve(coh_ctx *ctx, coh_nystrom_gemm requested, coh_nystrom_gemm *route);
 /* A buffer the host can map cheaply (CL_MEM_ALLOC_HOST_PTR on OpenCL). */
 coh_status nys_host_buffer(coh_ctx *ctx, size_t bytes, coh_buffer **buf);
+/* Before any BLAS or LAPACK call: COH_ERROR_OUT_OF_MEMORY naming `what` when the address-space
+ * limit cannot hold OpenBLAS's work buffers (one thread is used when only one fits). */
+coh_status nys_blas_ready(const char *what);
 
 #endif

@@ -549,6 +549,7 @@ coh_status coh_nystrom_plan_create(coh_ctx *ctx, const coh_nystrom_samples *s,
   *out = NULL;
   if (!ctx) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "nystrom: ctx is NULL");
   coh_status st = check_samples(s);
+  if (st == COH_SUCCESS) st = nys_blas_ready("nystrom plan");
   if (st != COH_SUCCESS) return st;
   float *a = NULL;
   validation valid = {0, NULL};

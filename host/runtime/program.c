@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "runtime/context_internal.h"
 #include "runtime/embedded_kernels.h"
+#include "runtime/host_memory.h"
 #include "runtime/kernel_source.h"
 
 /* -w: PoCL's compiler would print "N warnings generated." on stderr on a cold cache; errors
@@ -44,6 +45,23 @@ static coh_status build_failure(cl_program program, cl_device_id device, cl_int 
   return st;
 }
 
+/* PoCL compiles with LLVM in the calling process; LLVM throws std::bad_alloc where the address
+ * space runs out, which ends the process. Measured: a cold-cache build of the diffusion kernels
+ * needs 178-200 MiB beside what the process holds; 224 MiB is asked for. */
+#define CPU_COMPILE_BYTES ((uint64_t)224 << 20)
+
+static coh_status check_compile_room(const coh_ctx *ctx, const char *file_name) {
+  if (strcmp(ctx->info.type, "cpu") != 0) return COH_SUCCESS;
+  const coh_host_headroom h = coh_host_memory_headroom();
+  if (!h.bound || strncmp(h.bound, "RLIMIT", 6) != 0 || h.bytes >= CPU_COMPILE_BYTES)
+    return COH_SUCCESS;
+  return coh_fail(COH_ERROR_OUT_OF_MEMORY,
+                  "building kernels '%s' on %s needs about %llu MiB of address space (its "
+                  "compiler ends the process below that) and %s = %llu MiB leaves %llu MiB",
+                  file_name, ctx->info.name, (unsigned long long)(CPU_COMPILE_BYTES >> 20), h.bound,
+                  (unsigned long long)(h.limit >> 20), (unsigned long long)(h.bytes >> 20));
+}
+
 static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program *out) {
   *out = NULL;
   const char *dir = getenv("COH_KERNEL_DIR");
@@ -61,6 +79,7 @@ static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program 
       goto cleanup;
     }
   }
+  COH_TRY(st, check_compile_room(ctx, file_name));
   const char *sources[2] = {source_prefix, source};
   cl_int err = CL_SUCCESS;
   cl_program program = clCreateProgramWithSource(ctx->context, 2, sources, NULL, &err);

@@ -9,3 +9,5 @@ test('corpus_inputs', find_program('test_corpus_inputs.sh'), args: [coh_exe, tes
      suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_inputs'])
 test('corpus_faults', find_program('test_corpus_faults.sh'), args: [coh_exe, test_data_dir],
      suite: 'corpus', timeout: 600, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_faults'])
+test('corpus_limits', find_program('test_corpus_limits.sh'), args: [coh_exe, test_data_dir],
+     suite: 'corpus', timeout: 300, env: ['POCL_CACHE_DIR=' + pocl_cache_root / 'corpus_limits'])
