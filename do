@@ -181,11 +181,15 @@ run_fuzz() {
     say "do: fuzz SECONDS must be a whole number >= 1, not '$seconds'"; exit 2; }
   ensure_packages; ensure_packages "${FUZZ_PACKAGES[@]}"
   local cov=-fsanitize=fuzzer-no-link,float-cast-overflow
+  # -fno-sanitize=vptr: the image module is C++ but is dlopen()ed by C programs, whose UBSan
+  # runtime lacks the C++ part (__ubsan_vptr_type_cache).
   CC=clang CXX=clang++ configure build-fuzz -Dfuzz=true -Db_sanitize=address,undefined \
-    -Db_lundef=false -Dc_args="$cov" -Dcpp_args="$cov" -Dc_link_args=-fsanitize=float-cast-overflow \
+    -Db_lundef=false -Dc_args="$cov" -Dcpp_args="$cov -fno-sanitize=vptr" \
+    -Dc_link_args=-fsanitize=float-cast-overflow \
     -Dcpp_link_args=-fsanitize=float-cast-overflow
   local log; log=$(mktemp)
-  ninja -C build-fuzz fuzz/make_seeds "${targets[@]/#/fuzz/fuzz_}" >"$log" 2>&1 || {
+  # libcoh_oiio.so: the image module (loaded on first image use) that the seeds and fuzz_image need
+  ninja -C build-fuzz host/libcoh_oiio.so fuzz/make_seeds "${targets[@]/#/fuzz/fuzz_}" >"$log" 2>&1 || {
     cat "$log" >&2; rm -f "$log"; say "do: fuzz build failed"; exit 1; }
   rm -f "$log"
   local seeds=build-fuzz/fuzz-seeds

@@ -90,7 +90,8 @@ int cli_diffusion_demo(coh_ctx *ctx, const char *out_dir) {
   marble(&g, kappa, mu);
   if ((st = coh_diffusion_light_spot(&g, 4.0, 5.0, 1.5, light)) != COH_SUCCESS) goto done;
   /* The light enters as the collided beam below the face (the default injection, the closest to a
-   * Monte Carlo reference: docs/diffusion-solver.md), so the face itself is unlit. */
+   * Monte Carlo reference: docs/diffusion-solver.md, "Light injection"), so the face itself is
+   * unlit. */
   const coh_diffusion_injection inject = COH_DIFFUSION_INJECT_EXPONENTIAL;
   for (int c = 0; c < 3 && st == COH_SUCCESS; c++)
     st = coh_diffusion_rhs_inject(ctx, &g, C, COH_DIFFUSION_FRONT, inject, kappa + c * n,

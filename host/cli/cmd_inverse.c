@@ -19,9 +19,10 @@ static const char details[] =
     "receiver). Front lighting excludes the directly lit pixels, so it needs N >= 2.\n"
     "Measured: --manifest FILE (JSON: setup, measurements with light, radiance, mask maps; see\n"
     "docs/inverse.md) with --grid and --spacing; RGB maps are solved channel by channel.\n"
-    "The objective is normalised by sum L^2; the run stops when it falls below --epsilon (the\n"
-    "thesis' 1e-4) or after --max-iter NLCG iterations. --checkpoint FILE saves the whole state\n"
-    "every --checkpoint-every iterations (atomically); --resume continues it bit-identically.";
+    "The objective is normalised by sum L^2; the run stops when its data term (the regulariser\n"
+    "left out) falls below --epsilon (the thesis' 1e-4) or after --max-iter NLCG iterations.\n"
+    "--checkpoint FILE saves the whole state every --checkpoint-every iterations (atomically);\n"
+    "--resume continues it bit-identically.";
 
 int cmd_inverse(int argc, char **argv) {
   inverse_args a;
@@ -40,7 +41,7 @@ int cmd_inverse(int argc, char **argv) {
       {"eta", "E", &a.eta, NULL, "refractive index for C (default 1.3)"},
       {"C", "VALUE", &a.C, NULL, "boundary constant C, overriding --eta"},
       {"lambda", "L", &a.lambda, NULL, "regulariser weight (default 1e-5)"},
-      {"epsilon", "E", &a.epsilon, NULL, "stop when the objective < E (default 1e-4)"},
+      {"epsilon", "E", &a.epsilon, NULL, "stop when the data term < E (default 1e-4)"},
       {"max-iter", "N", &a.max_iter, NULL, "NLCG iterations (default 200)"},
       {"homogeneous-iter", "N", &a.homogeneous_iter, NULL, "homogeneous fit iterations (30)"},
       {"sigma-a0", "V", &a.sigma_a0, NULL, "homogeneous start sigma_a, 1/mm (default 0.05)"},

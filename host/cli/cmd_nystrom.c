@@ -320,7 +320,8 @@ static int verb_adaptive(int argc, char **argv) {
   const cli_command cmd = {"nystrom adaptive",
                            "--synthetic SPEC [options]",
                            "The adaptive sampling of thesis Fig. 5.2: batches of columns and rows "
-                           "until the rank factor of f(A) is small against the sample count.",
+                           "until the estimated error is below --epsilon (by default the held-out "
+                           "error; --stop rank: the thesis' rank factor against the sample count).",
                            NULL,
                            o,
                            0,

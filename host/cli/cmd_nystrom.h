@@ -28,9 +28,10 @@ typedef struct nys_cli_sampled {
 } nys_cli_sampled;
 coh_status nys_cli_sample(const coh_nystrom_synthetic *gen, int c, int r, int reciprocal,
                           unsigned seed, nys_cli_sampled *out);
-/* --pattern random|colocated|spread|cvt (NULL: cvt, the pattern with the least error measured;
- * random is the thesis' validation protocol), and the samples of a generator so placed
- * (coh_nystrom_pick_samples). */
+/* --pattern cvt|random|colocated|spread (NULL: cvt, the least error measured on the noise-free
+ * transports of docs/nystrom.md's "Results", though spread was lower with 2% noise, 3.20% against
+ * 3.22%: docs/defaults.md, note N2. random is the thesis' validation protocol), and the samples of
+ * a generator so placed (coh_nystrom_pick_samples). */
 coh_status nys_cli_pattern_parse(const char *text, coh_nystrom_pattern *out);
 /* --gamma's rule words into *rule: NULL, "auto" or "heldout" (the default), "objective" (eq. 5.9,
  * the thesis' rule). Returns 0 when text is none of them (a number). */

@@ -1,6 +1,8 @@
 /* The acquisition driver (§6.3.2): a homogeneous fit (two unknowns) from the user's start, then
- * Polak-Ribiere NLCG over every node, stopping at f < epsilon or max_iterations; checkpoints of
- * the whole state (optimiser, problem fields, report) so that --resume continues bit-identical. */
+ * Polak-Ribiere NLCG over every node, each stage stopping when the data term of f (normalised by
+ * sum L^2, the regulariser left out: coh_inverse_last_misfit) < epsilon, at its iteration limit,
+ * or when the NLCG makes no progress; checkpoints of the whole state (optimiser, problem fields,
+ * report) so that --resume continues bit-identical. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>

@@ -251,10 +251,10 @@ COH_API coh_status coh_diffusion_light_spot(const coh_grid *grid, double x, doub
 COH_API coh_status coh_diffusion_light_point(const coh_grid *grid, double x, double y, float *light,
                                              int *node_i, int *node_j);
 
-/* How light on a face enters the medium (docs/diffusion-solver.md, "Defaults and the measurements
- * behind them"). The default is the one closest to a Monte Carlo photon tracer near and far from
- * the light (tests/diffusion/test_photon_slab.c); the boundary source of eq. 8.8 makes the exit
- * radiance of eq. 8.9 negative on lit nodes and stays an option. */
+/* How light on a face enters the medium (docs/diffusion-solver.md, "Light injection", and
+ * docs/defaults.md, note D1). The default is the one closest to a Monte Carlo photon tracer near
+ * and far from the light (tests/diffusion/test_photon_slab.c); the boundary source of eq. 8.8
+ * makes the exit radiance of eq. 8.9 negative on lit nodes and stays an option. */
 typedef enum coh_diffusion_injection {
   /* default: the collided source of the refracted beam, sigma_s' L_i exp(-sigma_t' d) at depth
    * d under each lit node, integrated over every dual cell (a column of the lit node's material) */

@@ -114,12 +114,14 @@ typedef enum coh_nystrom_negatives {
 } coh_nystrom_negatives;
 
 /* How an estimated gamma is chosen (a fixed gamma[ch] > 0 overrides both). The default is the one
- * that measured better (docs/nystrom.md, "Defaults and the measurements behind them"). */
+ * that measured better (docs/defaults.md, note N1; docs/nystrom.md, "Results" and "Defaults"). */
 typedef enum coh_nystrom_gamma_rule {
   /* eq. 5.9's minimiser or a gamma of the grid 10^-3 .. 1 (quarter decades), whichever predicts
    * held-out sampled rows best (the held-out folds of the truncation choice); needs r >= 2 and
-   * unsampled columns, else falls back to eq. 5.9. The default: below eq. 5.9's error on
-   * every generated transport measured (tests/nystrom/test_defaults.c) */
+   * unsampled columns, else falls back to eq. 5.9. The default: below eq. 5.9's error on every
+   * noise-free transport of docs/nystrom.md's "Results" (50 spread samples; with 2% noise eq. 5.9
+   * was lower, 3.16% against 3.20%); tests/nystrom/test_defaults.c checks that its error is at
+   * most 1.02x eq. 5.9's */
   COH_NYSTROM_GAMMA_HELDOUT = 0,
   COH_NYSTROM_GAMMA_OBJECTIVE = 1, /* eq. 5.9: golden-section minimum of g = e_r e_s (the thesis) */
 } coh_nystrom_gamma_rule;
@@ -339,18 +341,19 @@ COH_API coh_status coh_nystrom_synthetic_rows(const coh_nystrom_synthetic *gen, 
 typedef coh_status (*coh_nystrom_fetch_fn)(void *user, const int *cols, int nc, float *col_data,
                                            const int *rows, int nr, float *row_data);
 
-/* When the adaptive driver stops (docs/nystrom.md, "Adaptive sampling"). */
+/* When the adaptive driver stops (docs/nystrom.md, "Adaptive sampling" and "Defaults"). */
 typedef enum coh_nystrom_stop_rule {
   /* default: safety x the plan's held-out error (cv_error of the default plan on the samples so
    * far, largest over channels) < epsilon, an estimate of the eq. 5.10 error checked against the
-   * true error on generated matrices (tests/nystrom/test_adaptive_stop.c) */
+   * true error on generated matrices (test_adaptive_stop() in tests/nystrom/test_defaults.c) */
   COH_NYSTROM_STOP_HELDOUT = 0,
   COH_NYSTROM_STOP_RANK_FACTOR = 1, /* the thesis' rule: e_r / min(r, c) < epsilon */
 } coh_nystrom_stop_rule;
 
 /* The held-out estimate's default safety factor: the largest true / held-out error ratio measured
  * over every step on the tuning matrices (0.585; the folds rebuild from 3/4 of the rows, so the
- * held-out error is pessimistic, 1.7-8x the true error; docs/nystrom.md). */
+ * held-out error is pessimistic, at least 1.7x the true error there, and safety x it came out
+ * 1.02-2.25x the true error; the tuning set: docs/nystrom.md, "Defaults"). */
 #define COH_NYSTROM_STOP_SAFETY 0.6
 
 typedef struct coh_nystrom_adaptive_options {

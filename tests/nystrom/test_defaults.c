@@ -4,7 +4,7 @@
  *     rules (eq. 5.9, random samples) on the same samples: the default must not be worse;
  *  2. the adaptive driver's default stop estimate (safety x held-out error) against the true
  *     eq. 5.10 error at every step, on matrices that were NOT used to calibrate the safety factor
- *     (the tuning set is listed in docs/nystrom.md; COH_TUNE=1 prints it here too). */
+ *     (the tuning set is listed in docs/nystrom.md, "Defaults"; COH_TUNE=1 prints it here too). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -170,7 +170,8 @@ done:
 }
 
 static void test_adaptive_stop(coh_ctx *ctx) {
-  /* The safety factor COH_NYSTROM_STOP_SAFETY was calibrated on these (docs/nystrom.md). */
+  /* The safety factor COH_NYSTROM_STOP_SAFETY was calibrated on these (docs/nystrom.md,
+   * "Defaults"). */
   const char *tuning[] = {
       "dipole:pixels=32x32,lights=16x16,sigma_a=0.1,sigma_s=1,spacing=0.087",
       "dipole:pixels=32x32,lights=16x16,sigma_a=0.1,sigma_s=1,spacing=0.0435",
