@@ -142,7 +142,10 @@ run_tests() {
   if [ "$dir" = build-sanitize ]; then
     configure_sanitize "$dir"
     export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
-    export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
+    # use_tls=0: Debian 12's LeakSanitizer (GCC 12) crashes scanning the dynamic TLS of the
+    # dlopen()ed image module ("Tracer caught signal 11", DTLS at 0x1d62). Without it, memory
+    # reachable only from thread-local storage is reported as a leak: stricter, not laxer.
+    export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0:use_tls=0}
     export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
   else
     configure "$dir"

@@ -3,8 +3,8 @@
  * held-out rows (cv_error, times a safety factor calibrated on generated matrices); the thesis'
  * rule, e_r / min(r, c) < epsilon, fired at 40 samples on every material tried, about 2x
  * optimistic (1/20-DL 64x64 dipole, epsilon 0.05: 40 samples, true error 9.47%; the held-out
- * stop: 80 samples, 2.40%). For RGB the largest channel counts. Indices are drawn from the candidates in
- * a random order fixed by the seed, or in a sampling pattern's order. */
+ * stop: 80 samples, 2.40%). For RGB the largest channel counts. Indices are drawn from the
+ * candidates in a random order fixed by the seed, or in a sampling pattern's order. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>

@@ -51,18 +51,27 @@ static double value_of(coh_dtype t, size_t i) {
 /* Element i's bytes in host order. */
 static void encode(coh_dtype t, size_t i, unsigned char *out) {
   const double v = value_of(t, i);
-  int16_t i16 = (int16_t)v;
-  int32_t i32 = (int32_t)v;
-  int64_t i64 = (int64_t)v;
-  float f = (float)v;
+  /* Each cast only for its own dtype, whose values fit it (a cast out of range is undefined). */
   switch (t) {
   case COH_DTYPE_BOOL:
   case COH_DTYPE_U8: out[0] = (unsigned char)v; break;
-  case COH_DTYPE_I16: memcpy(out, &i16, 2); break;
-  case COH_DTYPE_I32: memcpy(out, &i32, 4); break;
-  case COH_DTYPE_I64: memcpy(out, &i64, 8); break;
+  case COH_DTYPE_I16: {
+    const int16_t i16 = (int16_t)v;
+    memcpy(out, &i16, 2);
+  } break;
+  case COH_DTYPE_I32: {
+    const int32_t i32 = (int32_t)v;
+    memcpy(out, &i32, 4);
+  } break;
+  case COH_DTYPE_I64: {
+    const int64_t i64 = (int64_t)v;
+    memcpy(out, &i64, 8);
+  } break;
   case COH_DTYPE_F16: memcpy(out, &half_bits[i % NHALF], 2); break;
-  case COH_DTYPE_F32: memcpy(out, &f, 4); break;
+  case COH_DTYPE_F32: {
+    const float f = (float)v;
+    memcpy(out, &f, 4);
+  } break;
   case COH_DTYPE_F64: memcpy(out, &v, 8); break;
   }
 }
