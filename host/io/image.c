@@ -495,6 +495,17 @@ static coh_status read_with_oiio(const char *path, file_kind kind, uint64_t file
                   "reading image '%s': not a readable image: %s", path, err);
     goto cleanup;
   }
+  /* OpenImageIO has dozens of readers and tries them all on an unknown content (found by
+   * fuzz/fuzz_image: its camera-RAW reader took a damaged file for an 8 GB image); the engine
+   * takes these three (EXR goes through OpenEXR). */
+  if (strcmp(info.format_name, "png") != 0 && strcmp(info.format_name, "jpeg") != 0 &&
+      strcmp(info.format_name, "tiff") != 0) {
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "reading image '%s': OpenImageIO reads it as '%s'; images are PNG, JPEG, TIFF or "
+                  "EXR",
+                  path, info.format_name);
+    goto cleanup;
+  }
   if (info.depth > 1) {
     st = coh_fail(COH_ERROR_UNSUPPORTED, "reading image '%s': volume images are not supported",
                   path);

@@ -55,6 +55,7 @@ static coh_status check_off(const char *text, const char *path, uint64_t file_si
 /* ---- PLY: the header parsed, and binary data walked, before Assimp sees it ---- */
 
 enum { PLY_MAX_ELEMENTS = 16, PLY_MAX_PROPERTIES = 64 };
+enum { PLY_VERTEX = 1, PLY_FACE = 2 };
 
 typedef struct ply_property {
   int list;             /* "property list COUNT ITEM NAME" */
@@ -63,6 +64,7 @@ typedef struct ply_property {
 
 typedef struct ply_element {
   unsigned long long count;
+  int kind; /* PLY_VERTEX, PLY_FACE or 0 */
   int properties;
   ply_property property[PLY_MAX_PROPERTIES];
 } ply_element;
@@ -106,7 +108,10 @@ static coh_status ply_line(char *line, int number, const char *path, uint64_t fi
     if (!end || *end) return ply_bad(path, "an element count that is not a number", number);
     coh_status st = check(path, "elements", n, file_size);
     if (st != COH_SUCCESS) return st;
-    el[(*elements)++] = (ply_element){n, 0, {{0, 0, 0}}};
+    const int kind = !strcmp(word[1], "vertex") ? PLY_VERTEX
+                     : !strcmp(word[1], "face") ? PLY_FACE
+                                                : 0;
+    el[(*elements)++] = (ply_element){n, kind, 0, {{0, 0, 0}}};
     return COH_SUCCESS;
   }
   if (!strcmp(word[0], "property")) {
@@ -124,9 +129,39 @@ static coh_status ply_line(char *line, int number, const char *path, uint64_t fi
   return ply_bad(path, "an unknown keyword", number);
 }
 
-/* Binary data: every element's bytes, list counts read as they come, within the file. */
+/* An unsigned little- or big-endian integer of `size` bytes (at most 8). */
+static uint64_t ply_uint(const unsigned char *c, int size, int big_endian) {
+  uint64_t v = 0;
+  for (int k = 0; k < size && k < 8; k++)
+    v |= (uint64_t)c[big_endian ? size - 1 - k : k] << (8 * k);
+  return v;
+}
+
+/* A face's index list: every index (read as unsigned, so a negative one is huge) below the
+ * vertex count, since Assimp's binary reader indexes its vertex array with them unchecked. */
+static coh_status ply_face_indices(FILE *fp, const char *path, uint64_t n, int size, int big_endian,
+                                   unsigned long long face, unsigned long long vertices) {
+  for (uint64_t k = 0; k < n; k++) {
+    unsigned char c[8];
+    if (fread(c, 1, (size_t)size, fp) != (size_t)size)
+      return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': binary PLY data ends in face %llu", path,
+                      face);
+    const uint64_t index = ply_uint(c, size, big_endian);
+    if (index >= vertices)
+      return coh_fail(COH_ERROR_BAD_INPUT,
+                      "mesh '%s': face %llu uses vertex index %llu of %llu vertices", path, face,
+                      (unsigned long long)index, vertices);
+  }
+  return COH_SUCCESS;
+}
+
+/* Binary data: every element's bytes, list counts read as they come, within the file; face
+ * index lists checked against the vertex count. */
 static coh_status ply_walk(FILE *fp, const char *path, uint64_t left, const ply_element *el,
                            int elements, int big_endian) {
+  unsigned long long vertices = 0;
+  for (int e = 0; e < elements; e++)
+    if (el[e].kind == PLY_VERTEX) vertices = el[e].count;
   for (int e = 0; e < elements; e++)
     for (unsigned long long i = 0; i < el[e].count; i++)
       for (int q = 0; q < el[e].properties; q++) {
@@ -138,10 +173,15 @@ static coh_status ply_walk(FILE *fp, const char *path, uint64_t left, const ply_
               fread(c, 1, (size_t)p->count_size, fp) != (size_t)p->count_size)
             goto truncated;
           left -= (uint64_t)p->count_size;
-          uint64_t n = 0;
-          for (int k = 0; k < p->count_size && k < 4; k++)
-            n |= (uint64_t)c[big_endian ? p->count_size - 1 - k : k] << (8 * k);
+          const uint64_t n = ply_uint(c, p->count_size, big_endian);
           bytes = n * (uint64_t)p->size;
+          if (el[e].kind == PLY_FACE && p->size <= 8) {
+            if (bytes > left) goto truncated;
+            coh_status st = ply_face_indices(fp, path, n, p->size, big_endian, i, vertices);
+            if (st != COH_SUCCESS) return st;
+            left -= bytes;
+            continue;
+          }
         }
         if (bytes > left || fseek(fp, (long)bytes, SEEK_CUR) != 0) goto truncated;
         left -= bytes;
@@ -157,8 +197,12 @@ static coh_status check_ply(FILE *fp, char *text, const char *path, uint64_t fil
   if (!header_end)
     return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': no PLY end_header in its first %d bytes", path,
                     HEADER_BYTES);
-  char *data = strchr(header_end, '\n');
-  if (!data) return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': PLY data missing", path);
+  /* The data start right after "end_header" and its line end (Assimp reads them from there). */
+  char *data = header_end + strlen("end_header");
+  if (*data == '\r') data++;
+  if (*data != '\n')
+    return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': PLY end_header not followed by a line end",
+                    path);
   data++;
   *header_end = '\0';
   ply_element el[PLY_MAX_ELEMENTS];

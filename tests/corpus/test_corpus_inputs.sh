@@ -57,12 +57,44 @@ for cmd in "polygrid polycube --cube-size 0.25" "render --out $O/r.png" \
 done
 expect 0 "the good cube reads" -- "$COH" polygrid polycube --mesh "$T/cube.off" --cube-size 0.25
 
+# Binary PLY (found by fuzz/fuzz_mesh: Assimp's reader crashed on both): a face index past the
+# vertices, and data that do not start right after end_header's line end.
+python3 - "$T" <<'PY'
+import struct, sys
+hdr = (b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+       b"property float y\nproperty float z\nelement face 1\n"
+       b"property list uchar int vertex_indices\nend_header")
+v = struct.pack('<9f', 0, 0, 0, 1, 0, 0, 0, 1, 0)
+open(sys.argv[1] + '/far_index.ply', 'wb').write(hdr + b"\n" + v + struct.pack('<B3i', 3, 0, 1, 7))
+open(sys.argv[1] + '/no_line_end.ply', 'wb').write(hdr + b"?" + v + struct.pack('<B3i', 3, 0, 1, 2))
+PY
+expect_clean 2 "face 0 uses vertex index 7 of 3 vertices" "$O" "binary PLY index past the end" \
+  -- "$COH" render --mesh "$T/far_index.ply" --out "$O/r.png"
+expect_clean 2 "end_header not followed by a line end" "$O" "binary PLY without end_header's line end" \
+  -- "$COH" render --mesh "$T/no_line_end.ply" --out "$O/r.png"
+
 # A JPEG cut at 60%: libjpeg would fill the missing rows with grey.
 npy "$T/img.npy" "(64, 48, 3)" f "[((i // 3) % 48) / 47.0 if i % 3 == 0 else 0.5 for i in range(64 * 48 * 3)]"
 expect 0 "a JPEG to cut" -- "$COH" convert "$T/img.npy" "$T/img.jpg"
 head -c $(($(stat -c %s "$T/img.jpg") * 6 / 10)) "$T/img.jpg" >"$T/cut.jpg"
 expect_clean 2 "truncated JPEG" "$O" "truncated JPEG" -- "$COH" convert "$T/cut.jpg" "$O/c.npy"
 expect 0 "the whole JPEG reads" -- "$COH" convert "$T/img.jpg" "$T/whole.npy"
+# A damaged file (found by fuzz/fuzz_image) that OpenImageIO's camera-RAW reader took for an 8 GB
+# image: only PNG, JPEG and TIFF are read through OpenImageIO.
+base64 -d >"$T/raw.png" <<'B64'
+cWt0awAQSkZJRgABAQAAAQABAAD/4QBYRXhpZgAASUkqAAgAAAABAGmHBAABAP//////////////////////////////
+/////////////////////////////////////////11dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1d
+XV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1dXV1d////
+//////////////////////////////////////////////////////////////////////////////8AABoAAAAAAAAA
+BAAAkAcABAAAADAyMzEBkQcABAAAAAECAwAAoAcABAAAADAxMDABoAMAAQAAAAEAAAAAAAAA/9sAQwD/////////////
+////////Qf/////////////////////////////////////////////////hWFlaY2RlZmdoaWpz////////////////
+/////////////////////////////////////////////////////////wEBAQICAgICAgICAgMDBAMDAwMDAgIDBAMD
+hIWGh4iJipKTlJWWl5iZmjU1NaKjpKWmp6ipqrKztLW2t7i5usLDxMXGx8jJytLT1NXW19jZ2uFYWVpjZGVmZ2hpanN0
+dXZ3eHl6goOExcbHyMnK0tPU1dbX2Nna4uPk5ebn6Onq8vP09fb3+Pn6/9oADAMBAAIRAxEAPwD9PPDnidvhLp/wx1Lw
+dDe6VY/An9s34q/se/Dvw5a6xKdEsvCFuMYpf//Z
+B64
+expect_clean 2 "reads it as 'raw'" "$O" "a RAW camera file named .png" -- "$COH" convert "$T/raw.png" \
+  "$O/raw.npy"
 
 # Hexadecimal (and inf, nan) are not numbers a user typed.
 expect_clean 2 "--size" "$O" "render --size 0x40x32" -- "$COH" render --mesh "$T/cube.off" \
