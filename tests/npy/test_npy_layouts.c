@@ -38,7 +38,7 @@ static double value_of(coh_dtype t, size_t i) {
   switch (t) {
   case COH_DTYPE_BOOL: return i % 3 == 1;
   case COH_DTYPE_U8: return (double)((i * 37 + 5) % 256);
-  case COH_DTYPE_I16: return (double)i * 311 - 9000;
+  case COH_DTYPE_I16: return (double)((i * 311) % 65536) - 32768; /* all within int16 */
   case COH_DTYPE_I32: return (double)i * 7919 - 1000000;
   case COH_DTYPE_I64: return ((double)i - 50) * 1234567890123.0;
   case COH_DTYPE_F16: return half_values[i % NHALF];
