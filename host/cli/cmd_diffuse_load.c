@@ -353,6 +353,22 @@ int diffuse_load(const diffuse_args *a, diffuse_problem *pb) {
     if (f[i].spec && !f[i].is_value && f[i].vol.channels == 3) pb->channels = 3;
 
   const size_t n = coh_grid_nodes(&pb->grid);
+  /* What the grid asks for, against the machine, before anything is allocated: the host arrays
+   * (material, light, right-hand side, fluence, outputs: about 6 floats a node and channel) and,
+   * on cpu-ref, the plan too (43.6 bytes an unknown, docs/diffusion-solver.md); an OpenCL
+   * device's buffers are checked against its memory when they are made. */
+  const char *bound = NULL, *device = a->device ? a->device : getenv("COH_DEVICE");
+  const uint64_t available = coh_host_memory_available(&bound);
+  const double per_node = 24.0 + (device && !strcmp(device, "cpu-ref") ? 44.0 : 0.0);
+  const double wanted = per_node * (double)n * (double)pb->channels;
+  if (bound && wanted > (double)available) {
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "the grid %dx%dx%d (%zu nodes, %d channel%s) needs about %.3g GB of host memory "
+                  "for its fields, more than the %.3g GB that %s leaves",
+                  pb->grid.nx, pb->grid.ny, pb->grid.nz, n, pb->channels,
+                  pb->channels > 1 ? "s" : "", wanted / 1e9, (double)available / 1e9, bound);
+    goto cleanup;
+  }
   pb->kappa = malloc(n * pb->channels * sizeof *pb->kappa);
   pb->mu = malloc(n * pb->channels * sizeof *pb->mu);
   if (!pb->kappa || !pb->mu) {

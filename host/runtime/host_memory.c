@@ -1,5 +1,7 @@
 #include "runtime/host_memory.h"
 
+#include "coh/context.h"
+
 #include <stdio.h>
 #include <string.h>
 #include <sys/resource.h>
@@ -31,6 +33,12 @@ static void consider_rlimit(coh_host_headroom *h, int resource, const char *boun
   struct rlimit rl;
   if (getrlimit(resource, &rl) != 0 || rl.rlim_cur == RLIM_INFINITY) return;
   consider(h, bound, (uint64_t)rl.rlim_cur, proc_kib("/proc/self/status", status_line));
+}
+
+uint64_t coh_host_memory_available(const char **bound) {
+  const coh_host_headroom h = coh_host_memory_headroom();
+  if (bound) *bound = h.bound;
+  return h.bytes;
 }
 
 coh_host_headroom coh_host_memory_headroom(void) {

@@ -54,6 +54,12 @@ typedef struct coh_device_info {
 COH_API coh_status coh_devices_list(coh_device_info **devices, size_t *count);
 COH_API void coh_devices_free(coh_device_info **devices);
 
+/* What this process may still take in host memory: the least of RLIMIT_AS less its address
+ * space, RLIMIT_DATA less its data and the system's MemAvailable (Linux; UINT64_MAX when none is
+ * known). *bound, when not NULL, names the tightest ("MemAvailable (/proc/meminfo)", ...), or
+ * NULL. For checking a request against the machine before allocating for it. */
+COH_API uint64_t coh_host_memory_available(const char **bound);
+
 /* device: "cl:N", "cl:TEXT" (first device whose platform or device name contains TEXT, case
  * insensitive), "cpu-ref", or NULL/"" for $COH_DEVICE, else the default: the first OpenCL GPU,
  * else the first OpenCL device, else cpu-ref (with a one-line notice on stderr).

@@ -111,6 +111,9 @@ expect_clean 2 "--res" "$O" "polygrid build --res ' 8'" -- "$COH" polygrid build
   --mesh "$T/cube.off" --cube-size 0.5 --res " 8" --out "$O/p.pg"
 expect_clean 2 "--sigma-a '0x1'" "$O" "diffuse --sigma-a 0x1" -- "$COH" diffuse --grid 8,8,8 \
   --sigma-a 0x1 --sigma-s 1 --out-phi "$O/f.npy"
+# A grid too large for the machine: refused before anything is allocated, naming both sizes.
+expect_clean 2 "GB of host memory for its fields" "$O" "diffuse --grid past the host memory" -- \
+  "$COH" diffuse --grid 100000,100000,1000 --sigma-a 0.1 --sigma-s 1 --out-phi "$O/f.npy"
 expect_clean 2 "--size" "$O" "polygrid solve --size 0x40x32" -- "$COH" polygrid solve \
   --mesh "$T/cube.off" --cube-size 0.5 --light dir:0,0,-1 --size 0x40x32 --out-image "$O/i.png"
 
