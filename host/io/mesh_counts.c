@@ -176,6 +176,8 @@ static coh_status ply_walk(FILE *fp, const char *path, uint64_t left, const ply_
           const uint64_t n = ply_uint(c, p->count_size, big_endian);
           bytes = n * (uint64_t)p->size;
           if (el[e].kind == PLY_FACE && p->size <= 8) {
+            if (n == 0) /* Assimp's triangulation asserts (abort) on a face without vertices */
+              return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': face %llu has no vertices", path, i);
             if (bytes > left) goto truncated;
             coh_status st = ply_face_indices(fp, path, n, p->size, big_endian, i, vertices);
             if (st != COH_SUCCESS) return st;
@@ -190,6 +192,36 @@ static coh_status ply_walk(FILE *fp, const char *path, uint64_t left, const ply_
 truncated:
   return coh_fail(COH_ERROR_BAD_INPUT,
                   "mesh '%s': binary PLY data ends before its header's elements", path);
+}
+
+/* ASCII data, one element per line: a face's list (its first property) must have vertices, all
+ * below the vertex count, as in binary data. Lines too long for the buffer are left to Assimp. */
+static coh_status ply_walk_ascii(FILE *fp, const char *path, const ply_element *el, int elements) {
+  unsigned long long vertices = 0;
+  for (int e = 0; e < elements; e++)
+    if (el[e].kind == PLY_VERTEX) vertices = el[e].count;
+  char line[4096];
+  for (int e = 0; e < elements; e++)
+    for (unsigned long long i = 0; i < el[e].count; i++) {
+      if (!fgets(line, sizeof line, fp)) return COH_SUCCESS; /* short data: Assimp says so */
+      if (!strchr(line, '\n') && !feof(fp)) return COH_SUCCESS;
+      if (el[e].kind != PLY_FACE || el[e].properties < 1 || !el[e].property[0].list) continue;
+      char *p = line, *end;
+      const long long n = strtoll(p, &end, 10);
+      if (end == p) continue; /* not a number: Assimp's parser reports it */
+      if (n <= 0)
+        return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': face %llu has %lld vertices", path, i, n);
+      for (long long k = 0; k < n; k++) {
+        p = end;
+        const long long index = strtoll(p, &end, 10);
+        if (end == p) break;
+        if (index < 0 || (unsigned long long)index >= vertices)
+          return coh_fail(COH_ERROR_BAD_INPUT,
+                          "mesh '%s': face %llu uses vertex index %lld of %llu vertices", path, i,
+                          index, vertices);
+      }
+    }
+  return COH_SUCCESS;
 }
 
 static coh_status check_ply(FILE *fp, char *text, const char *path, uint64_t file_size) {
@@ -214,9 +246,10 @@ static coh_status check_ply(FILE *fp, char *text, const char *path, uint64_t fil
     st = ply_line(line, number + 1, path, file_size, el, &elements, &binary);
     line = next;
   }
-  if (st != COH_SUCCESS || !binary) return st;
+  if (st != COH_SUCCESS) return st;
   const long offset = (long)(data - text);
   if (fseek(fp, offset, SEEK_SET) != 0) return COH_SUCCESS; /* the read error is reported later */
+  if (!binary) return ply_walk_ascii(fp, path, el, elements);
   return ply_walk(fp, path, file_size - (uint64_t)offset, el, elements,
                   strstr(text, "binary_big_endian") != NULL);
 }

@@ -67,7 +67,16 @@ hdr = (b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float 
 v = struct.pack('<9f', 0, 0, 0, 1, 0, 0, 0, 1, 0)
 open(sys.argv[1] + '/far_index.ply', 'wb').write(hdr + b"\n" + v + struct.pack('<B3i', 3, 0, 1, 7))
 open(sys.argv[1] + '/no_line_end.ply', 'wb').write(hdr + b"?" + v + struct.pack('<B3i', 3, 0, 1, 2))
+hdr2 = hdr.replace(b"element face 1", b"element face 2")
+open(sys.argv[1] + '/empty_face.ply', 'wb').write(hdr2 + b"\n" + v + struct.pack('<B3iB', 3, 0, 1, 2, 0))
+ascii_hdr = hdr2.replace(b"binary_little_endian", b"ascii")
+open(sys.argv[1] + '/empty_face_ascii.ply', 'wb').write(ascii_hdr + b"\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n")
 PY
+# A face without vertices made Assimp's triangulation assert and abort the process.
+expect_clean 2 "face 1 has no vertices" "$O" "binary PLY face without vertices" \
+  -- "$COH" render --mesh "$T/empty_face.ply" --out "$O/r.png"
+expect_clean 2 "face 1 has 0 vertices" "$O" "ASCII PLY face without vertices" \
+  -- "$COH" render --mesh "$T/empty_face_ascii.ply" --out "$O/r.png"
 expect_clean 2 "face 0 uses vertex index 7 of 3 vertices" "$O" "binary PLY index past the end" \
   -- "$COH" render --mesh "$T/far_index.ply" --out "$O/r.png"
 expect_clean 2 "end_header not followed by a line end" "$O" "binary PLY without end_header's line end" \
