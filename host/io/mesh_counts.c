@@ -225,7 +225,9 @@ static coh_status ply_walk_ascii(FILE *fp, const char *path, const ply_element *
 }
 
 static coh_status check_ply(FILE *fp, char *text, const char *path, uint64_t file_size) {
-  char *header_end = strstr(text, "end_header");
+  /* A line of its own: "end_header" inside a comment does not end the header (Assimp reads on). */
+  char *header_end = strstr(text, "\nend_header");
+  if (header_end) header_end++;
   if (!header_end)
     return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': no PLY end_header in its first %d bytes", path,
                     HEADER_BYTES);
@@ -247,6 +249,12 @@ static coh_status check_ply(FILE *fp, char *text, const char *path, uint64_t fil
     line = next;
   }
   if (st != COH_SUCCESS) return st;
+  int kinds = 0;
+  for (int e = 0; e < elements; e++)
+    kinds |= el[e].kind;
+  if (kinds != (PLY_VERTEX | PLY_FACE))
+    return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': the PLY header declares no %s element", path,
+                    kinds & PLY_VERTEX ? "face" : "vertex");
   const long offset = (long)(data - text);
   if (fseek(fp, offset, SEEK_SET) != 0) return COH_SUCCESS; /* the read error is reported later */
   if (!binary) return ply_walk_ascii(fp, path, el, elements);

@@ -71,7 +71,11 @@ hdr2 = hdr.replace(b"element face 1", b"element face 2")
 open(sys.argv[1] + '/empty_face.ply', 'wb').write(hdr2 + b"\n" + v + struct.pack('<B3iB', 3, 0, 1, 2, 0))
 ascii_hdr = hdr2.replace(b"binary_little_endian", b"ascii")
 open(sys.argv[1] + '/empty_face_ascii.ply', 'wb').write(ascii_hdr + b"\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n")
+open(sys.argv[1] + '/comment_end.ply', 'wb').write(
+    b"ply\nformat binary_little_endian 1.0\ncomment written by end_header\n" + v)
 PY
+expect_clean 2 "no PLY end_header" "$O" "PLY whose end_header is inside a comment" \
+  -- "$COH" render --mesh "$T/comment_end.ply" --out "$O/r.png"
 # A face without vertices made Assimp's triangulation assert and abort the process.
 expect_clean 2 "face 1 has no vertices" "$O" "binary PLY face without vertices" \
   -- "$COH" render --mesh "$T/empty_face.ply" --out "$O/r.png"
