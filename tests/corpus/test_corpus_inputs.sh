@@ -74,6 +74,9 @@ open(sys.argv[1] + '/empty_face_ascii.ply', 'wb').write(ascii_hdr + b"\n0 0 0\n1
 open(sys.argv[1] + '/comment_end.ply', 'wb').write(
     b"ply\nformat binary_little_endian 1.0\ncomment written by end_header\n" + v)
 PY
+printf 'ply\377\377\nformat ascii 1.0\nend_header\n' >"$T/bad_magic.ply" # Assimp looped forever
+expect_clean 2 "first line must be 'ply'" "$O" "PLY with garbage after its magic" \
+  -- "$COH" render --mesh "$T/bad_magic.ply" --out "$O/r.png"
 expect_clean 2 "no PLY end_header" "$O" "PLY whose end_header is inside a comment" \
   -- "$COH" render --mesh "$T/comment_end.ply" --out "$O/r.png"
 # A face without vertices made Assimp's triangulation assert and abort the process.
