@@ -26,13 +26,27 @@
 #include "mesh_off.h"
 #include "mesh_counts.h"
 
-/* SortByPType splits point and line primitives into their own meshes, which we skip. Validate runs
- * first and is not optional: it rejects damaged scenes (faces without indices, out-of-range
- * indices) that would otherwise reach Triangulate, whose ai_assert aborts the process in the
- * Debian build of Assimp 5.2.4 (seen with a truncated OFF file). */
-#define MESH_IMPORT_FLAGS                                                                          \
-  (aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |               \
-   aiProcess_ValidateDataStructure)
+/* SortByPType splits point and line primitives into their own meshes, which we skip. The import
+ * runs Validate alone; the other steps follow only once no face is without indices: Triangulate's
+ * ai_assert aborts the process on one in the Debian build of Assimp 5.2.4 (seen with a truncated
+ * OFF file, and with PLY headers that Assimp parses otherwise than they read: fuzz_mesh), and
+ * Validate lets some through. */
+#define MESH_IMPORT_FLAGS aiProcess_ValidateDataStructure
+#define MESH_POST_FLAGS                                                                            \
+  (aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType)
+
+/* The first face without indices, as "mesh M face F"; 0 when there is none. */
+static int empty_face(const struct aiScene *scene, char *where, size_t size) {
+  for (unsigned m = 0; m < scene->mNumMeshes; m++) {
+    const struct aiMesh *mesh = scene->mMeshes[m];
+    for (unsigned f = 0; mesh && f < mesh->mNumFaces; f++)
+      if (mesh->mFaces[f].mNumIndices == 0 || !mesh->mFaces[f].mIndices) {
+        snprintf(where, size, "mesh %u face %u", m, f);
+        return 1;
+      }
+  }
+  return 0;
+}
 
 /* Indices are stored as unsigned; keep one value spare. */
 #define MESH_MAX_VERTICES ((size_t)UINT_MAX - 1)
@@ -324,9 +338,18 @@ static pthread_mutex_t assimp_lock = PTHREAD_MUTEX_INITIALIZER;
 
 /* Imports under assimp_lock; on failure copies Assimp's error text into why. */
 static const struct aiScene *import_scene(const char *path, char *why, size_t why_size) {
+  why[0] = '\0';
   pthread_mutex_lock(&assimp_lock);
   const struct aiScene *scene = aiImportFile(path, MESH_IMPORT_FLAGS);
-  if (!scene) {
+  char where[64];
+  if (scene && empty_face(scene, where, sizeof where)) {
+    aiReleaseImport(scene);
+    scene = NULL;
+    snprintf(why, why_size, "%s has no vertex indices", where);
+  } else if (scene) {
+    scene = aiApplyPostProcessing(scene, MESH_POST_FLAGS); /* NULL (and freed) on failure */
+  }
+  if (!scene && !why[0]) {
     const char *text = aiGetErrorString();
     snprintf(why, why_size, "%s", text && *text ? text : "unknown error");
   }
