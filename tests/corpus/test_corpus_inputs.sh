@@ -74,6 +74,18 @@ open(sys.argv[1] + '/empty_face_ascii.ply', 'wb').write(ascii_hdr + b"\n0 0 0\n1
 open(sys.argv[1] + '/comment_end.ply', 'wb').write(
     b"ply\nformat binary_little_endian 1.0\ncomment written by end_header\n" + v)
 PY
+# NUL bytes inside a PLY header (fuzz_mesh): Assimp parses it otherwise and makes a face
+# without indices, on which its triangulation aborted the process.
+base64 -d >"$T/nul_header.ply" <<'B64'
+cGx5CmZvcm1hdCBiaW5hcnlfbGl0dGxlX2VuZGlhbiAxLjAKY29tbWVudCB3cml0dGVuIGJ5IENvaGVyZW5jZQplbGVt
+ZW50IHZlcnRleCA0CnByb3BlcnR5IGZsb2F0IHgKcHJvcGVydHkgZmxvYXQgeQoAAAAAAAAAAAAAAAAAAAAAAAAAAAAA
+AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAABwcm9wZXJ0eSBmbG9hdCB6CmVsZW1lbnQg
+ZmFjZSA0CnByb3BlcnR5IGxpc3QgdWNoYXIgaW50IHZlcnRleF9pbmRpY2VzCmVuZF9oZWFkZXIKAAAAAAAAAAAAAAAA
+AAAAAAAAgD8AAAAAAACAPwAAAAAAAAAAAAAAAAAAAAAAAIA/AwAAAAABAAAAAgAAAAMAAAAAAgAAAAMAAAADAAAAAAMA
+AAABAAAAAgIAAAABAAAAAwAAAA==
+B64
+expect_clean 2 "has no vertex indices" "$O" "PLY whose header holds NUL bytes" \
+  -- "$COH" render --mesh "$T/nul_header.ply" --out "$O/r.png"
 printf 'ply\377\377\nformat ascii 1.0\nend_header\n' >"$T/bad_magic.ply" # Assimp looped forever
 expect_clean 2 "first line must be 'ply'" "$O" "PLY with garbage after its magic" \
   -- "$COH" render --mesh "$T/bad_magic.ply" --out "$O/r.png"
