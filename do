@@ -206,7 +206,12 @@ run_fuzz() {
     say "do: fuzz $t for ${seconds}s"
     # rss_limit: the engine refuses what does not fit its inputs' stated sizes, so a reader that
     # takes more than 2 GB for a small input is a finding too.
-    if ! build-fuzz/fuzz/fuzz_"$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=25 \
+    # Assimp leaks on some damaged OBJ files (its own error paths); tests/lsan.supp names it, which
+    # needs full unwinding through its frames (slower, so only for the mesh target).
+    local asan=$ASAN_OPTIONS
+    [ "$t" = mesh ] && asan="$asan:fast_unwind_on_malloc=0"
+    if ! ASAN_OPTIONS=$asan LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0} \
+         build-fuzz/fuzz/fuzz_"$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=25 \
          -max_len=65536 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" "$seeds/$t" \
          </dev/null >"build-fuzz/fuzz-$t.log" 2>&1; then
       tail -n 40 "build-fuzz/fuzz-$t.log" >&2

@@ -26,7 +26,7 @@
 #include "mesh_off.h"
 #include "mesh_counts.h"
 
-/* SortByPType splits point and line primitives into their own meshes, which we skip. The import
+/* SortByPType splits point and line primitives into their own meshes, which we skip. A first import
  * runs Validate alone; the other steps follow only once no face is without indices: Triangulate's
  * ai_assert aborts the process on one in the Debian build of Assimp 5.2.4 (seen with a truncated
  * OFF file, and with PLY headers that Assimp parses otherwise than they read: fuzz_mesh), and
@@ -347,7 +347,10 @@ static const struct aiScene *import_scene(const char *path, char *why, size_t wh
     scene = NULL;
     snprintf(why, why_size, "%s has no vertex indices", where);
   } else if (scene) {
-    scene = aiApplyPostProcessing(scene, MESH_POST_FLAGS); /* NULL (and freed) on failure */
+    /* A second import with every step, rather than aiApplyPostProcessing, whose failure path
+     * leaks the importer (fuzz_mesh): the same bytes parse the same way, and meshes are small. */
+    aiReleaseImport(scene);
+    scene = aiImportFile(path, MESH_IMPORT_FLAGS | MESH_POST_FLAGS);
   }
   if (!scene && !why[0]) {
     const char *text = aiGetErrorString();
