@@ -211,7 +211,8 @@ run_fuzz() {
     local asan=$ASAN_OPTIONS
     [ "$t" = mesh ] && asan="$asan:fast_unwind_on_malloc=0"
     if ! ASAN_OPTIONS=$asan LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0} \
-         build-fuzz/fuzz/fuzz_"$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=25 \
+         build-fuzz/fuzz/fuzz_"$t" ${COH_FUZZ_SEED:+-seed="$COH_FUZZ_SEED"} \
+         -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=25 \
          -max_len=65536 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" "$seeds/$t" \
          </dev/null >"build-fuzz/fuzz-$t.log" 2>&1; then
       tail -n 40 "build-fuzz/fuzz-$t.log" >&2
