@@ -26,11 +26,11 @@
 #include "mesh_off.h"
 #include "mesh_counts.h"
 
-/* SortByPType splits point and line primitives into their own meshes, which we skip. A first import
- * runs Validate alone; the other steps follow only once no face is without indices: Triangulate's
- * ai_assert aborts the process on one in the Debian build of Assimp 5.2.4 (seen with a truncated
- * OFF file, and with PLY headers that Assimp parses otherwise than they read: fuzz_mesh), and
- * Validate lets some through. */
+/* SortByPType splits point and line primitives into their own meshes, which we skip. The import
+ * runs Validate alone; the other steps are applied to that scene only once no face is without
+ * indices: Triangulate's ai_assert aborts the process on one in the Debian build of Assimp 5.2.4
+ * (seen with a truncated OFF file, and with PLY headers that Assimp parses otherwise than they
+ * read: fuzz_mesh), and Validate lets some through. */
 #define MESH_IMPORT_FLAGS aiProcess_ValidateDataStructure
 #define MESH_POST_FLAGS                                                                            \
   (aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType)
@@ -347,10 +347,7 @@ static const struct aiScene *import_scene(const char *path, char *why, size_t wh
     scene = NULL;
     snprintf(why, why_size, "%s has no vertex indices", where);
   } else if (scene) {
-    /* A second import with every step, rather than aiApplyPostProcessing, whose failure path
-     * leaks the importer (fuzz_mesh): the same bytes parse the same way, and meshes are small. */
-    aiReleaseImport(scene);
-    scene = aiImportFile(path, MESH_IMPORT_FLAGS | MESH_POST_FLAGS);
+    scene = aiApplyPostProcessing(scene, MESH_POST_FLAGS); /* on failure NULL, scene released */
   }
   if (!scene && !why[0]) {
     const char *text = aiGetErrorString();
