@@ -168,7 +168,7 @@ static coh_status ply_walk(FILE *fp, const char *path, uint64_t left, const ply_
         const ply_property *p = &el[e].property[q];
         uint64_t bytes = (uint64_t)p->size;
         if (p->list) {
-          unsigned char c[4] = {0, 0, 0, 0};
+          unsigned char c[8] = {0}; /* a count may be declared with an 8-byte type */
           if ((uint64_t)p->count_size > left ||
               fread(c, 1, (size_t)p->count_size, fp) != (size_t)p->count_size)
             goto truncated;

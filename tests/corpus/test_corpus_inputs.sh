@@ -71,6 +71,8 @@ hdr2 = hdr.replace(b"element face 1", b"element face 2")
 open(sys.argv[1] + '/empty_face.ply', 'wb').write(hdr2 + b"\n" + v + struct.pack('<B3iB', 3, 0, 1, 2, 0))
 ascii_hdr = hdr2.replace(b"binary_little_endian", b"ascii")
 open(sys.argv[1] + '/empty_face_ascii.ply', 'wb').write(ascii_hdr + b"\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n")
+wide = hdr.replace(b"list uchar int", b"list double int")
+open(sys.argv[1] + '/wide_count.ply', 'wb').write(wide + b"\n" + v + struct.pack('<d3i', 3, 0, 1, 2))
 open(sys.argv[1] + '/comment_end.ply', 'wb').write(
     b"ply\nformat binary_little_endian 1.0\ncomment written by end_header\n" + v)
 PY
@@ -89,6 +91,9 @@ expect_clean 2 "has no vertex indices" "$O" "PLY whose header holds NUL bytes" \
 printf 'ply\377\377\nformat ascii 1.0\nend_header\n' >"$T/bad_magic.ply" # Assimp looped forever
 expect_clean 2 "first line must be 'ply'" "$O" "PLY with garbage after its magic" \
   -- "$COH" render --mesh "$T/bad_magic.ply" --out "$O/r.png"
+# An 8-byte list count type (fuzz_mesh: the pre-parser read it into a 4-byte buffer).
+expect_clean 2 "binary PLY data ends" "$O" "binary PLY with a double list count" \
+  -- "$COH" render --mesh "$T/wide_count.ply" --out "$O/r.png"
 expect_clean 2 "no PLY end_header" "$O" "PLY whose end_header is inside a comment" \
   -- "$COH" render --mesh "$T/comment_end.ply" --out "$O/r.png"
 # A face without vertices made Assimp's triangulation assert and abort the process.
