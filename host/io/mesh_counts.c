@@ -121,7 +121,7 @@ static coh_status ply_line(char *line, int number, const char *path, uint64_t fi
     ply_property *p = &e->property[e->properties++];
     p->list = words >= 2 && !strcmp(word[1], "list");
     p->size = ply_type_size(p->list ? (words >= 4 ? word[3] : "") : (words >= 3 ? word[1] : ""));
-    p->count_size = p->list ? ply_type_size(word[2]) : 0;
+    p->count_size = p->list ? ply_type_size(words >= 3 ? word[2] : "") : 0;
     if (!p->size || (p->list && !p->count_size))
       return ply_bad(path, "a property of unknown type", number);
     return COH_SUCCESS;
