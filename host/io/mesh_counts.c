@@ -5,6 +5,7 @@
 #include <limits.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "core/error.h"
 
@@ -268,7 +269,7 @@ coh_status coh_mesh_check_counts(FILE *fp, const char *path, uint64_t file_size)
   text[n] = '\0';
   for (size_t i = 0; i < n; i++)
     if (text[i] == '\0') text[i] = ' '; /* binary data after the header stays out of the way */
-  if (n >= 3 && memcmp(text, "ply", 3) == 0) {
+  if (n >= 3 && strncasecmp(text, "ply", 3) == 0) { /* Assimp matches it in any case */
     /* Assimp takes any "ply..." start for PLY, and looped forever on "ply" and garbage */
     if (n < 4 || (text[3] != '\n' && text[3] != '\r'))
       return coh_fail(COH_ERROR_BAD_INPUT, "mesh '%s': a PLY file's first line must be 'ply'",

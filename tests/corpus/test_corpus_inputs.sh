@@ -91,6 +91,9 @@ expect_clean 2 "has no vertex indices" "$O" "PLY whose header holds NUL bytes" \
 printf 'ply\377\377\nformat ascii 1.0\nend_header\n' >"$T/bad_magic.ply" # Assimp looped forever
 expect_clean 2 "first line must be 'ply'" "$O" "PLY with garbage after its magic" \
   -- "$COH" render --mesh "$T/bad_magic.ply" --out "$O/r.png"
+printf 'pLy\nformat binary_little_endian 1.0\nelement vertex 8\nend_he\n' >"$T/mixed_case.ply"
+expect_clean 2 "no PLY end_header" "$O" "PLY with its magic in mixed case (Assimp read it: SEGV)" \
+  -- "$COH" render --mesh "$T/mixed_case.ply" --out "$O/r.png"
 printf 'ply\nformat ascii 1.0\nelement vertex 0\nproperty list\nend_header\n' >"$T/bare_list.ply"
 expect_clean 2 "a property of unknown type" "$O" "PLY 'property list' without its types" \
   -- "$COH" render --mesh "$T/bare_list.ply" --out "$O/r.png"
