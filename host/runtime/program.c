@@ -1,6 +1,7 @@
 /* The program registry: each kernel file (kernels/NAME.cl) is built at most once per context, on
  * first use, from the embedded copy, or from $COH_KERNEL_DIR when set (for kernel development
  * without rebuilding the library). Kernels are cached per op. */
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -46,19 +47,24 @@ static coh_status build_failure(cl_program program, cl_device_id device, cl_int 
 }
 
 /* PoCL compiles with LLVM in the calling process; LLVM throws std::bad_alloc where the address
- * space runs out, which ends the process. Measured: a cold-cache build of the diffusion kernels
- * needs 178-200 MiB beside what the process holds; 224 MiB is asked for. */
-#define CPU_COMPILE_BYTES ((uint64_t)224 << 20)
+ * space runs out, which ends the process. Measured with a cold cache (coh selftest, polygrid
+ * solve, solid volume under ulimit -v, PoCL 3.1): the first build in a process takes 111-131 MiB
+ * that stay mapped (LLVM itself), later builds under 20 MiB; asked for: 160 and 64 MiB. */
+#define CPU_FIRST_COMPILE_BYTES ((uint64_t)160 << 20)
+#define CPU_LATER_COMPILE_BYTES ((uint64_t)64 << 20)
+
+static atomic_int cpu_compiled; /* a build succeeded on a CPU device in this process */
 
 static coh_status check_compile_room(const coh_ctx *ctx, const char *file_name) {
   if (strcmp(ctx->info.type, "cpu") != 0) return COH_SUCCESS;
+  const uint64_t need =
+      atomic_load(&cpu_compiled) ? CPU_LATER_COMPILE_BYTES : CPU_FIRST_COMPILE_BYTES;
   const coh_host_headroom h = coh_host_memory_headroom();
-  if (!h.bound || strncmp(h.bound, "RLIMIT", 6) != 0 || h.bytes >= CPU_COMPILE_BYTES)
-    return COH_SUCCESS;
+  if (!h.bound || strncmp(h.bound, "RLIMIT", 6) != 0 || h.bytes >= need) return COH_SUCCESS;
   return coh_fail(COH_ERROR_OUT_OF_MEMORY,
                   "building kernels '%s' on %s needs about %llu MiB of address space (its "
                   "compiler ends the process below that) and %s = %llu MiB leaves %llu MiB",
-                  file_name, ctx->info.name, (unsigned long long)(CPU_COMPILE_BYTES >> 20), h.bound,
+                  file_name, ctx->info.name, (unsigned long long)(need >> 20), h.bound,
                   (unsigned long long)(h.limit >> 20), (unsigned long long)(h.bytes >> 20));
 }
 
@@ -88,6 +94,7 @@ static coh_status build_program(coh_ctx *ctx, const char *file_name, cl_program 
     goto cleanup;
   }
   err = clBuildProgram(program, 1, &ctx->device, COH_BUILD_OPTIONS, NULL, NULL);
+  if (err == CL_SUCCESS && strcmp(ctx->info.type, "cpu") == 0) atomic_store(&cpu_compiled, 1);
   if (err != CL_SUCCESS) {
     st = build_failure(program, ctx->device, err, file_name);
     clReleaseProgram(program);
