@@ -353,13 +353,12 @@ int diffuse_load(const diffuse_args *a, diffuse_problem *pb) {
     if (f[i].spec && !f[i].is_value && f[i].vol.channels == 3) pb->channels = 3;
 
   const size_t n = coh_grid_nodes(&pb->grid);
-  /* What the grid asks for, against the machine, before anything is allocated: the host arrays
-   * (material, light, right-hand side, fluence, outputs: about 6 floats a node and channel) and,
-   * on cpu-ref, the plan too (43.6 bytes an unknown, docs/diffusion-solver.md); an OpenCL
-   * device's buffers are checked against its memory when they are made. */
+  /* What the grid asks for, against the machine, before anything is allocated. Measured peak RSS
+   * growth per node and channel (96^3 and 128^3): 24-25 bytes of host arrays beside an OpenCL
+   * device's buffers (those are checked against the device when made), 84 in all on cpu-ref. */
   const char *bound = NULL, *device = a->device ? a->device : getenv("COH_DEVICE");
   const uint64_t available = coh_host_memory_available(&bound);
-  const double per_node = 24.0 + (device && !strcmp(device, "cpu-ref") ? 44.0 : 0.0);
+  const double per_node = 24.0 + (device && !strcmp(device, "cpu-ref") ? 60.0 : 0.0);
   const double wanted = per_node * (double)n * (double)pb->channels;
   if (bound && wanted > (double)available) {
     st = coh_fail(COH_ERROR_BAD_INPUT,
