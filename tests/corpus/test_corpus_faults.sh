@@ -81,7 +81,9 @@ done
 if ldd "$COH" 2>/dev/null | grep -q libasan; then
   echo "SKIP: ulimit -v case (ASan build)" >&2
 else
-  expect_clean 3 "RLIMIT_AS" "$O" "diffuse 128^3 under ulimit -v 600000" -- \
+  # Which allocation meets the limit first (a host array or a checked buffer naming RLIMIT_AS)
+  # varies from run to run with the OpenCL runtime's threads; either is exit 3 naming the memory.
+  expect_clean 3 "COH_ERROR_OUT_OF_MEMORY" "$O" "diffuse 128^3 under ulimit -v 600000" -- \
     bash -c 'ulimit -v 600000 && exec "$@"' _ "$COH" diffuse --grid 128,128,128 --spacing 0.1 \
     --sigma-a 0.05 --sigma-s 2 --device cl:0 --out-phi "$O/big.npy"
 fi
