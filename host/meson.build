@@ -69,6 +69,7 @@ lib_sources = files(
   'solid/cands3d.c',
   'solid/cands2d.c',
   'solid/precompute.c',
+  'solid/probe.c',
   'solid/cands_file.c',
   'solid/mask.c',
   'solid/jitter.c',

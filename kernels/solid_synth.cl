@@ -7,7 +7,7 @@
  * per voxel. The table `tbl` describes every (level, exemplar): see host/solid/synth.h. */
 
 #define HEAD 16
-#define ENTRY 24
+#define ENTRY 32
 #define T_W 0
 #define T_H 1
 #define T_STEP 2
@@ -19,8 +19,10 @@
 #define T_CAND3 8
 #define T_QSTEP 9
 #define T_QLO 10
-#define T_MAGIC 18
-#define MAX_D2 8
+#define T_MAGIC 22
+#define T_D2 23
+#define T_WEIGHT 24
+#define MAX_D2 12
 
 #define J_M 0
 #define J_RC2 8
@@ -32,6 +34,16 @@
 #define JIT_EXP 160
 
 inline int tbl_at(int d, int e) { return HEAD + (d * 3 + e) * ENTRY; }
+
+/* lowbias32, as solid_hash32 on the host */
+inline uint hash32(uint v) {
+  v ^= v >> 16;
+  v *= 0x7feb352dU;
+  v ^= v >> 15;
+  v *= 0x846ca68bU;
+  v ^= v >> 16;
+  return v;
+}
 
 inline int pmod(int a, int m) {
   int r = a % m;
@@ -83,13 +95,20 @@ inline uint16 gather_u8(__global const uchar *p, uint16 index) {
 }
 
 /* The start-level triple of voxel v displaced by the jitter j: the candidate slab of E_z (plane
- * xy), 5 voxels thick, tiled. */
+ * xy), 5 voxels thick, tiled; with slab_key != 0 each 5-voxel layer of slabs is shifted in xy by
+ * its own hashed offset (one offset for every layer repeats E_z's coordinate along z: streaks). */
 inline void init_triple(__global const int *tbl, __global const uint *cand3, int d, int3 v,
-                        const int *j, __global uint *s) {
+                        const int *j, uint slab_key, __global uint *s) {
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
   const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];
-  const uint p = (uint)pmod(ux * sz_, wz_) + (uint)wz_ * (uint)pmod(uy * sz_, hz_);
+  int sx = 0, sy = 0;
+  if (slab_key) {
+    const uint h = hash32(slab_key ^ hash32((uint)fdiv(uz, 5)));
+    sx = (int)(h % (uint)wz_);
+    sy = (int)((h >> 16) % (uint)hz_);
+  }
+  const uint p = (uint)pmod(ux * sz_ + sx, wz_) + (uint)wz_ * (uint)pmod(uy * sz_ + sy, hz_);
   const int wz = pmod(uz, 5) - 2;
   __global const uint *c = cand3 + tbl[tz + T_CAND3] + (size_t)p * (size_t)tbl[4] * 2;
   s[0] = move_px(tbl, tx, c[0], 0, wz); /* E_x: v runs along z */
@@ -105,7 +124,7 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
                              int oz, int nx, int ny, int nz, int d, int gaussians,
                              __global const int *t, __global const int *tbl,
                              __global const uint *cand3, __global const int *cells, int c0x,
-                             int c0y, int c0z, int cnx, int cny, int cnz) {
+                             int c0y, int c0z, int cnx, int cny, int cnz, int slab_key) {
   const int segments = (nx + VL - 1) / VL;
   const int g = (int)get_global_id(0);
   if (g >= segments * ny * nz) return;
@@ -158,7 +177,7 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
     }
     const int j[3] = {fdiv(jit[0][l] + 128, 256), fdiv(jit[1][l] + 128, 256),
                       fdiv(jit[2][l] + 128, 256)};
-    init_triple(tbl, cand3, d, (int3)(ox + x0 + l, oy + y, oz + z), j, s);
+    init_triple(tbl, cand3, d, (int3)(ox + x0 + l, oy + y, oz + z), j, (uint)slab_key, s);
   }
 }
 
@@ -232,17 +251,20 @@ inline uint16 move_px16(__global const int *tbl, int t, uint16 idx, int du, int 
 }
 
 /* SSD between the codes of 16 candidates (codes: this exemplar level's codes) and 16 current
- * codes vc[0..D2). With 4 dimensions a code is one aligned uint (the level offsets are
+ * codes vc[0..D2). With 4k dimensions a code is k aligned uints (the level offsets are
  * multiples of 4). */
 inline int16 code_distance16(__global const uchar *codes, uint16 cand, const int16 *vc,
                              const int D2) {
   int16 s = 0;
-  if (D2 == 4) {
-    const uint16 c = gather_u32((__global const uint *)codes, cand);
+  if (D2 % 4 == 0) {
+    const uint16 base = cand * (uint)(D2 / 4);
+    for (int w = 0; w < D2 / 4; w++) {
+      const uint16 c = gather_u32((__global const uint *)codes, base + (uint)w);
 #pragma unroll
-    for (int k = 0; k < 4; k++) {
-      const int16 e = as_int16((c >> (uint)(8 * k)) & 255u) - vc[k];
-      s += e * e;
+      for (int k = 0; k < 4; k++) {
+        const int16 e = as_int16((c >> (uint)(8 * k)) & 255u) - vc[4 * w + k];
+        s += e * e;
+      }
     }
   } else {
     const uint16 base = cand * (uint)D2;
@@ -270,10 +292,10 @@ inline int16 quantize16(int16 proj, int qlo, int qstep, float inv) {
       __global const ushort *col, int cpad, int cplane, int ox, int oy, int oz, int nx, int ny,    \
       int nz, int d, int q, int cls, int use3d, int K2, int K3, __global const int *tbl,           \
       __global const short *basis, __global const uchar *codes, __global const uint *cand2,        \
-      __global const uint *cand3
+      __global const uint *cand3, __global const ushort *weight
 #define CORRECT_PASS                                                                               \
   in, out, need, groups, group_offset, group_count, lane_stride, col, cpad, cplane, ox, oy, oz,    \
-      nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2, cand3
+      nx, ny, nz, d, q, cls, use3d, K2, K3, tbl, basis, codes, cand2, cand3, weight
 
 /* The colour sums of one channel at 16 lanes: contiguous along x, gathered along y or z. */
 inline int16 load_lanes(__global const ushort *p, int lane_stride, int16 lane) {
@@ -319,8 +341,8 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
     for (int e = 0; e < 3; e++) {
       const int te = tbl_at(d, e);
       __global const short *b = basis + tbl[te + T_BASIS];
-      /* with 4 dimensions, four named accumulators, which stay in registers (an array did not) */
-      int16 proj[MAX_D2], p0 = 0, p1 = 0, p2 = 0, p3 = 0;
+      /* with 4 or 8 dimensions, named accumulators, which stay in registers (an array did not) */
+      int16 proj[MAX_D2], p0 = 0, p1 = 0, p2 = 0, p3 = 0, p4 = 0, p5 = 0, p6 = 0, p7 = 0;
       for (int k = 0; k < D2; k++)
         proj[k] = 0;
       int slot = 0;
@@ -330,22 +352,35 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
           for (int c = 0; c < C; c++) {
             const int16 val = load_lanes(cv + c * cplane, lane_stride, lane);
             __global const short *bm = b + slot * C + c;
-            if (D2 == 4) {
+            if (D2 == 4 || D2 == 8) {
               p0 += (int)bm[0] * val;
               p1 += (int)bm[slots] * val;
               p2 += (int)bm[2 * slots] * val;
               p3 += (int)bm[3 * slots] * val;
-            } else {
+            }
+            if (D2 == 8) {
+              p4 += (int)bm[4 * slots] * val;
+              p5 += (int)bm[5 * slots] * val;
+              p6 += (int)bm[6 * slots] * val;
+              p7 += (int)bm[7 * slots] * val;
+            }
+            if (D2 != 4 && D2 != 8) {
               for (int k = 0; k < D2; k++)
                 proj[k] += (int)bm[k * slots] * val;
             }
           }
         }
-      if (D2 == 4) {
+      if (D2 == 4 || D2 == 8) {
         proj[0] = p0;
         proj[1] = p1;
         proj[2] = p2;
         proj[3] = p3;
+      }
+      if (D2 == 8) {
+        proj[4] = p4;
+        proj[5] = p5;
+        proj[6] = p6;
+        proj[7] = p7;
       }
       const int qstep = tbl[te + T_QSTEP];
       const float inv = 1.0f / (float)qstep;
@@ -362,6 +397,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
       __global const uchar *ce = codes + tbl[te + T_CODES];
       __global const uint *in_e = in + e;
       const uint c2off = (uint)tbl[te + T_CAND2];
+      __global const ushort *w_e = weight + tbl[te + T_WEIGHT];
       int16 best = INT_MAX;
       uint16 bc = 0;
       for (int dv = -1; dv <= 1; dv++)
@@ -371,7 +407,8 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
           const uint16 row = c2off + p * (uint)k2max;
           for (int k = 0; k < K2; k++) {
             const uint16 c = gather_u32(cand2, row + (uint)k);
-            const int16 dist = code_distance16(ce, c, vcode[e], D2);
+            const int16 dist =
+                gather_u16(w_e, as_int16(c)) * code_distance16(ce, c, vcode[e], D2);
             const int16 better = dist < best;
             best = select(best, dist, better);
             bc = select(bc, c, as_uint16(better));
@@ -395,13 +432,18 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
         __global const uchar *c_e1 = codes + tbl[tbl_at(d, e1) + T_CODES];
         __global const uchar *c_e2 = codes + tbl[tbl_at(d, e2) + T_CODES];
         const uint16 base = (uint)tbl[te + T_CAND3] + best2[e] * (uint)(2 * k3max);
+        __global const ushort *w_e = weight + tbl[te + T_WEIGHT];
+        __global const ushort *w_e1 = weight + tbl[tbl_at(d, e1) + T_WEIGHT];
+        __global const ushort *w_e2 = weight + tbl[tbl_at(d, e2) + T_WEIGHT];
         /* the term of the list's own exemplar is the same for all its candidates */
-        const int16 own = code_distance16(c_e, best2[e], vcode[e], D2);
+        const int16 own =
+            gather_u16(w_e, as_int16(best2[e])) * code_distance16(c_e, best2[e], vcode[e], D2);
         for (int k = 0; k < K3; k++) {
           const uint16 s = gather_u32(cand3, base + (uint)(2 * k));
           const uint16 t = gather_u32(cand3, base + (uint)(2 * k + 1));
-          const int16 dist = own + code_distance16(c_e1, s, vcode[e1], D2) +
-                             code_distance16(c_e2, t, vcode[e2], D2);
+          const int16 dist = own +
+                             gather_u16(w_e1, as_int16(s)) * code_distance16(c_e1, s, vcode[e1], D2) +
+                             gather_u16(w_e2, as_int16(t)) * code_distance16(c_e2, t, vcode[e2], D2);
           const uint16 better = as_uint16(dist < best);
           best = select(best, dist, as_int16(better));
           /* the triple (E_x, E_y, E_z): own, s at e + 1, t at e + 2 */
@@ -430,9 +472,13 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
   }
 }
 
-__kernel void coh_solid_correct(CORRECT_ARGS) { correct_row(CORRECT_PASS, tbl[0], tbl[2]); }
+__kernel void coh_solid_correct(CORRECT_ARGS) {
+  correct_row(CORRECT_PASS, tbl[0], tbl[tbl_at(d, 0) + T_D2]);
+}
 __kernel void coh_solid_correct_c1d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 1, 4); }
 __kernel void coh_solid_correct_c3d4(CORRECT_ARGS) { correct_row(CORRECT_PASS, 3, 4); }
+__kernel void coh_solid_correct_c1d8(CORRECT_ARGS) { correct_row(CORRECT_PASS, 1, 8); }
+__kernel void coh_solid_correct_c3d8(CORRECT_ARGS) { correct_row(CORRECT_PASS, 3, 8); }
 
 /* Colour sums (0..765 per channel) of the voxels of box c at level d: the first `nch` channels of
  * the three exemplar values at each voxel's triple, voxel-major. Used for the outputs (level 0,

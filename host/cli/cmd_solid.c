@@ -28,7 +28,7 @@ static int usage(const char *sub, const char *what, const char *value) {
 
 typedef struct synth_opts {
   const char *cands, *seed, *passes, *levels, *rule, *jitter, *tile, *device;
-  int two_d, no_share, json, profile;
+  int two_d, no_share, no_slab_offsets, json, profile;
 } synth_opts;
 
 #define SYNTH_OPTIONS(o)                                                                           \
@@ -42,6 +42,8 @@ typedef struct synth_opts {
       {"tile", "T", &(o).tile, NULL, "finest-level tile edge of large requests (default 64)"},     \
       {"no-share", NULL, NULL, &(o).no_share,                                                      \
        "tiles compute their own coarse levels (same result, slower; for comparisons)"},            \
+      {"no-slab-offsets", NULL, NULL, &(o).no_slab_offsets,                                        \
+       "the thesis' plain start tiling (streaks along z; for comparisons)"},                       \
       {"device", "D", &(o).device, NULL, "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE...)"},    \
       {"json", NULL, NULL, &(o).json, "print a JSON report (voxel counts, chain, seconds)"}, {     \
     "profile", NULL, NULL, &(o).profile, "print a per-op timing table at the end"                  \
@@ -84,6 +86,7 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
   }
   if (o->two_d) p->use_3d = 0;
   if (o->no_share) p->share_coarse = 0;
+  if (o->no_slab_offsets) p->slab_offsets = 0;
   return 0;
 }
 
@@ -138,7 +141,8 @@ static void close_plan(coh_ctx **ctx, coh_solid_cands **c, coh_solid_plan **plan
 /* ---- precompute -------------------------------------------------------------------------- */
 
 static int sub_precompute(int argc, char **argv) {
-  const char *ex = NULL, *ey = NULL, *ez = NULL, *out = NULL, *levels = NULL, *dims = NULL;
+  const char *ex = NULL, *ey = NULL, *ez = NULL, *out = NULL, *levels = NULL, *dims = NULL,
+             *dims_coarse = NULL, *beta = NULL, *probe = NULL;
   int feature = 0, json = 0, stack = 0;
   const cli_option options[] = {
       {"exemplar", "IMG", &ex, NULL, "exemplar E_x (also E_y and E_z unless given)"},
@@ -146,7 +150,13 @@ static int sub_precompute(int argc, char **argv) {
       {"ez", "IMG", &ez, NULL, "exemplar E_z (planes z = const)"},
       {"feature", NULL, NULL, &feature, "add a feature-distance channel"},
       {"levels", "N", &levels, NULL, "exemplar levels, 1-6 (default 4)"},
-      {"pca-dims", "D", &dims, NULL, "PCA dimensions per exemplar neighbourhood, 1-8 (default 4)"},
+      {"pca-dims", "D", &dims, NULL,
+       "PCA dimensions per exemplar neighbourhood at the finest level, 1-12 (default 8)"},
+      {"pca-dims-coarse", "D", &dims_coarse, NULL,
+       "PCA dimensions at the coarser levels, 1-12 (default 8)"},
+      {"reuse-beta", "B", &beta, NULL,
+       "reuse penalty 0-8: distances x (1 + B max(0, usage - 1)) (default 1; 0: none)"},
+      {"probe-size", "N", &probe, NULL, "side of the probe volume counting usage (default 32)"},
       {"stack", NULL, NULL, &stack, "Gaussian stack even where a pyramid is possible"},
       {"out", "CANDS", &out, NULL, "candidate file to write"},
       {"json", NULL, NULL, &json, "print a JSON report"},
@@ -176,8 +186,24 @@ static int sub_precompute(int argc, char **argv) {
     pp.levels = (int)v;
   }
   if (dims) {
-    if (!cli_integer(dims, 1, 8, &v)) return usage("precompute", "bad --pca-dims (1 to 8)", dims);
+    if (!cli_integer(dims, 1, 12, &v)) return usage("precompute", "bad --pca-dims (1 to 12)", dims);
     pp.pca_dims = (int)v;
+  }
+  if (dims_coarse) {
+    if (!cli_integer(dims_coarse, 1, 12, &v))
+      return usage("precompute", "bad --pca-dims-coarse (1 to 12)", dims_coarse);
+    pp.pca_dims_coarse = (int)v;
+  }
+  if (beta) {
+    double b;
+    if (!cli_numbers(beta, ',', &b, 1, 0) || !(b >= 0 && b <= 8))
+      return usage("precompute", "bad --reuse-beta (0 to 8)", beta);
+    pp.reuse_beta = (float)b;
+  }
+  if (probe) {
+    if (!cli_integer(probe, 16, 128, &v))
+      return usage("precompute", "bad --probe-size (16 to 128)", probe);
+    pp.probe_size = (int)v;
   }
   pp.force_stack = stack;
   coh_image images[3];
@@ -208,10 +234,15 @@ static int sub_precompute(int argc, char **argv) {
       printf("],\n  \"fallback_fraction\": [");
       for (int d = 0; d < info.levels; d++)
         printf("%s%.4f", d ? ", " : "", info.fallback_fraction[d]);
+      printf("],\n  \"pca_dims\": [%d, %d],\n  \"reuse_beta\": %.3f,\n  \"probe_size\": %d,\n"
+             "  \"max_reuse_weight\": [",
+             info.pca_dims, info.pca_dims_coarse, (double)info.reuse_beta, info.probe_size);
+      for (int d = 0; d < info.levels; d++)
+        printf("%s%.3f", d ? ", " : "", info.max_reuse_weight[d]);
       printf("],\n  \"seconds\": {\"levels\": %.4f, \"ann\": %.4f, \"crossbar_filter\": %.4f, "
-             "\"cands2d\": %.4f, \"pca\": %.4f, \"total\": %.4f}\n}\n",
+             "\"cands2d\": %.4f, \"pca\": %.4f, \"probe\": %.4f, \"total\": %.4f}\n}\n",
              info.seconds[0], info.seconds[1], info.seconds[2], info.seconds[3], info.seconds[4],
-             t1 - t0);
+             info.seconds[5], t1 - t0);
     } else {
       printf("%s: %d levels (%s), %s, %zu bytes, %.2f s\n", out, info.levels,
              info.stack ? "Gaussian stack" : "pyramid",

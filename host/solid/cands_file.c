@@ -1,12 +1,16 @@
 /* The candidate file: computed once per exemplar set, loaded by every synthesis.
  *
- * Layout (little-endian), version 1:
+ * Layout (little-endian), version 2:
  *   "COHSOLID", u32 version, u32 flags (1 shared, 2 stack, 4 feature),
- *   u32 levels, channels, color_channels, strip_s, keep, k2, k3, d2, u32 width[3], height[3],
- *   then for each level d (finest first) and each stored exemplar e (1 when shared, else 3):
- *     u32 w, h, step, mult, qstep, i32 qlo[d2], u8 pix[w*h*channels], i16 basis[d2*25*channels],
- *     u8 codes[w*h*d2], u32 cand2[w*h*k2], u32 cand3[w*h*k3*2], u8 n3[w*h],
+ *   u32 levels, channels, color_channels, strip_s, keep, k2, k3, d2 (finest level), d2_coarse,
+ *   probe_size, beta_milli (reuse penalty beta * 1000; 0: no weights), u32 width[3], height[3],
+ *   then for each level d (finest first) and each stored exemplar e (1 when shared, else 3),
+ *   with D = d2 at d = 0 and d2_coarse elsewhere:
+ *     u32 w, h, step, mult, qstep, i32 qlo[D], u8 pix[w*h*channels], i16 basis[D*25*channels],
+ *     u8 codes[w*h*D], u32 cand2[w*h*k2], u32 cand3[w*h*k3*2], u8 n3[w*h],
+ *     u16 weight[w*h] (only when beta_milli > 0),
  *   u64 FNV-1a of every byte before it.
+ * Version 1 (one d2 for all levels, no weights) is refused with a request to recompute.
  * Loading checks the magic, version, size and checksum, then every field and every index. */
 #include <errno.h>
 #include <stdio.h>
@@ -18,18 +22,25 @@
 #include "io/atomic_file.h"
 #include "solid/solid_internal.h"
 
-#define FILE_VERSION 1u
+#define FILE_VERSION 2u
+#define HEAD_FIELDS 11
 static const char magic[8] = {'C', 'O', 'H', 'S', 'O', 'L', 'I', 'D'};
 
+static int has_weights(const coh_solid_cands *c) { return c->reuse_beta > 0.0f; }
+
+static uint32_t beta_milli(const coh_solid_cands *c) {
+  return (uint32_t)(c->reuse_beta * 1000.0f + 0.5f);
+}
+
 static size_t level_bytes(const coh_solid_cands *c, const solid_level *lv) {
-  const size_t n = (size_t)lv->w * (size_t)lv->h;
-  return 5 * 4 + (size_t)c->d2 * 4 + n * (size_t)c->channels +
-         (size_t)c->d2 * SOLID_N * SOLID_N * (size_t)c->channels * 2 + n * (size_t)c->d2 +
-         n * (size_t)c->k2 * 4 + n * (size_t)c->k3 * 8 + n;
+  const size_t n = (size_t)lv->w * (size_t)lv->h, d2 = (size_t)lv->d2;
+  return 5 * 4 + d2 * 4 + n * (size_t)c->channels +
+         d2 * SOLID_N * SOLID_N * (size_t)c->channels * 2 + n * d2 + n * (size_t)c->k2 * 4 +
+         n * (size_t)c->k3 * 8 + n + (has_weights(c) ? n * 2 : 0);
 }
 
 size_t solid_cands_file_bytes(const coh_solid_cands *c) {
-  size_t b = 8 + 4 + 4 + 8 * 4 + 6 * 4;
+  size_t b = 8 + 4 + 4 + HEAD_FIELDS * 4 + 6 * 4;
   for (int d = 0; d < c->levels; d++)
     for (int e = 0; e < c->sets; e++)
       b += level_bytes(c, &c->level[d][e]);
@@ -71,9 +82,10 @@ coh_status coh_solid_cands_save(const coh_solid_cands *c, const char *path) {
   put_bytes(&w, magic, 8);
   put_u32(&w, FILE_VERSION);
   put_u32(&w, (uint32_t)(c->shared | c->stack << 1 | c->feature << 2));
-  const int head[8] = {c->levels, c->channels, c->color_channels, c->strip_s, c->keep, c->k2,
-                       c->k3,     c->d2};
-  for (int i = 0; i < 8; i++)
+  const int head[HEAD_FIELDS] = {
+      c->levels, c->channels, c->color_channels, c->strip_s,    c->keep,           c->k2,
+      c->k3,     c->d2,       c->d2_coarse,      c->probe_size, (int)beta_milli(c)};
+  for (int i = 0; i < HEAD_FIELDS; i++)
     put_u32(&w, (uint32_t)head[i]);
   for (int e = 0; e < 3; e++)
     put_u32(&w, (uint32_t)c->width[e]);
@@ -88,21 +100,26 @@ coh_status coh_solid_cands_save(const coh_solid_cands *c, const char *path) {
       put_u32(&w, (uint32_t)lv->step);
       put_u32(&w, (uint32_t)lv->mult);
       put_u32(&w, (uint32_t)lv->qstep);
-      for (int k = 0; k < c->d2; k++)
+      for (int k = 0; k < lv->d2; k++)
         put_u32(&w, (uint32_t)lv->qlo[k]);
       put_bytes(&w, lv->pix, n * (size_t)c->channels);
-      const size_t nb = (size_t)c->d2 * SOLID_N * SOLID_N * (size_t)c->channels;
+      const size_t nb = (size_t)lv->d2 * SOLID_N * SOLID_N * (size_t)c->channels;
       for (size_t i = 0; i < nb; i++) {
         uint16_t v = (uint16_t)lv->basis[i];
         *w.p++ = (uint8_t)v;
         *w.p++ = (uint8_t)(v >> 8);
       }
-      put_bytes(&w, lv->codes, n * (size_t)c->d2);
+      put_bytes(&w, lv->codes, n * (size_t)lv->d2);
       for (size_t i = 0; i < n * (size_t)c->k2; i++)
         put_u32(&w, lv->cand2[i]);
       for (size_t i = 0; i < n * (size_t)c->k3 * 2; i++)
         put_u32(&w, lv->cand3[i]);
       put_bytes(&w, lv->n3, n);
+      if (has_weights(c))
+        for (size_t i = 0; i < n; i++) {
+          *w.p++ = (uint8_t)lv->weight[i];
+          *w.p++ = (uint8_t)(lv->weight[i] >> 8);
+        }
     }
   uint64_t h = fnv1a(buf, (size_t)(w.p - buf));
   put_u32(&w, (uint32_t)h);
@@ -155,13 +172,15 @@ static coh_status read_level(reader *r, coh_solid_cands *c, int d, int e) {
   solid_level *lv = &c->level[d][e];
   char field[64];
   snprintf(field, sizeof field, "level %d exemplar %d header", d, e);
-  if ((st = need(r, 20 + 4 * (size_t)c->d2, field)) != COH_SUCCESS) return st;
+  lv->d2 = d == 0 ? c->d2 : c->d2_coarse;
+  const size_t d2 = (size_t)lv->d2;
+  if ((st = need(r, 20 + 4 * d2, field)) != COH_SUCCESS) return st;
   lv->w = (int)get_u32(r);
   lv->h = (int)get_u32(r);
   lv->step = (int)get_u32(r);
   lv->mult = (int)get_u32(r);
   lv->qstep = (int32_t)get_u32(r);
-  for (int k = 0; k < c->d2; k++)
+  for (int k = 0; k < lv->d2; k++)
     lv->qlo[k] = (int32_t)get_u32(r);
   const int sub = c->stack ? 1 : 1 << d;
   const int we = c->width[e] / sub, he = c->height[e] / sub;
@@ -177,16 +196,16 @@ static coh_status read_level(reader *r, coh_solid_cands *c, int d, int e) {
   if (lv->qstep < 1 || lv->qstep >= (1 << 23))
     return bad(r->path, "qstep", lv->qstep, "from 1 to 2^23 - 1");
   const size_t n = (size_t)lv->w * (size_t)lv->h;
-  const size_t nb = (size_t)c->d2 * SOLID_N * SOLID_N * (size_t)c->channels;
+  const size_t nb = d2 * SOLID_N * SOLID_N * (size_t)c->channels;
   snprintf(field, sizeof field, "level %d exemplar %d arrays", d, e);
   if ((st = need(r,
-                 n * (size_t)c->channels + nb * 2 + n * (size_t)c->d2 + n * (size_t)c->k2 * 4 +
-                     n * (size_t)c->k3 * 8 + n,
+                 n * (size_t)c->channels + nb * 2 + n * d2 + n * (size_t)c->k2 * 4 +
+                     n * (size_t)c->k3 * 8 + n + (has_weights(c) ? 2 * n : 0),
                  field)) != COH_SUCCESS)
     return st;
   lv->pix = coh_malloc(n * (size_t)c->channels, "exemplar level");
   lv->basis = coh_malloc(nb * sizeof(int16_t), "PCA basis");
-  lv->codes = coh_malloc(n * (size_t)c->d2, "PCA codes");
+  lv->codes = coh_malloc(n * d2, "PCA codes");
   lv->cand2 = coh_malloc(n * (size_t)c->k2 * sizeof(uint32_t), "2D candidates");
   lv->cand3 = coh_malloc(n * (size_t)c->k3 * 2 * sizeof(uint32_t), "3D candidates");
   lv->n3 = coh_malloc(n, "3D candidate counts");
@@ -198,8 +217,8 @@ static coh_status read_level(reader *r, coh_solid_cands *c, int d, int e) {
     lv->basis[i] = (int16_t)(uint16_t)(r->p[0] | r->p[1] << 8);
     r->p += 2;
   }
-  memcpy(lv->codes, r->p, n * (size_t)c->d2);
-  r->p += n * (size_t)c->d2;
+  memcpy(lv->codes, r->p, n * d2);
+  r->p += n * d2;
   for (size_t i = 0; i < n * (size_t)c->k2; i++) {
     lv->cand2[i] = get_u32(r);
     if (lv->cand2[i] >= n)
@@ -218,6 +237,17 @@ static coh_status read_level(reader *r, coh_solid_cands *c, int d, int e) {
                       "candidate file '%s': level %d exemplar %d pixel %zu keeps %d candidates "
                       "(1 to %d)",
                       r->path, d, e, p, lv->n3[p], c->k3);
+  if (!has_weights(c)) return COH_SUCCESS;
+  lv->weight = coh_malloc(n * sizeof(uint16_t), "reuse weights");
+  if (!lv->weight) return COH_ERROR_OUT_OF_MEMORY;
+  for (size_t p = 0; p < n; p++, r->p += 2) {
+    lv->weight[p] = (uint16_t)(r->p[0] | r->p[1] << 8);
+    if (lv->weight[p] < SOLID_WEIGHT_ONE || lv->weight[p] > SOLID_WEIGHT_MAX)
+      return coh_fail(COH_ERROR_BAD_INPUT,
+                      "candidate file '%s': level %d exemplar %d pixel %zu has reuse weight %d "
+                      "(%d to %d)",
+                      r->path, d, e, p, lv->weight[p], SOLID_WEIGHT_ONE, SOLID_WEIGHT_MAX);
+  }
   return COH_SUCCESS;
 }
 
@@ -307,7 +337,7 @@ coh_status coh_solid_cands_load(const char *path, coh_solid_cands **cands) {
                   path, version, FILE_VERSION);
     goto cleanup;
   }
-  if (size < 8 + 4 + 4 + 14 * 4 + 8) {
+  if (size < 8 + 4 + 4 + (HEAD_FIELDS + 6) * 4 + 8) {
     st = coh_fail(COH_ERROR_BAD_INPUT, "candidate file '%s': truncated header (%zu bytes)", path,
                   size);
     goto cleanup;
@@ -336,10 +366,17 @@ coh_status coh_solid_cands_load(const char *path, coh_solid_cands **cands) {
   c->stack = (flags >> 1) & 1;
   c->feature = (flags >> 2) & 1;
   c->sets = c->shared ? 1 : 3;
-  int *head[8] = {&c->levels, &c->channels, &c->color_channels, &c->strip_s, &c->keep, &c->k2,
-                  &c->k3,     &c->d2};
-  for (int i = 0; i < 8; i++)
+  int beta = 0;
+  int *head[HEAD_FIELDS] = {
+      &c->levels, &c->channels, &c->color_channels, &c->strip_s,    &c->keep, &c->k2,
+      &c->k3,     &c->d2,       &c->d2_coarse,      &c->probe_size, &beta};
+  for (int i = 0; i < HEAD_FIELDS; i++)
     *head[i] = (int)get_u32(&r);
+  if (beta < 0 || beta > 8000) {
+    st = bad(path, "reuse beta (1/1000)", beta, "0 to 8000");
+    goto cleanup;
+  }
+  c->reuse_beta = (float)beta / 1000.0f;
   for (int e = 0; e < 3; e++)
     c->width[e] = (int)get_u32(&r);
   for (int e = 0; e < 3; e++)
@@ -357,9 +394,9 @@ coh_status coh_solid_cands_load(const char *path, coh_solid_cands **cands) {
     goto cleanup;
   }
   if (c->k2 < 1 || c->k2 > SOLID_MAX_K2 || c->k3 < 1 || c->k3 > SOLID_MAX_K3 || c->d2 < 1 ||
-      c->d2 > SOLID_MAX_D2) {
-    st = coh_fail(COH_ERROR_BAD_INPUT, "candidate file '%s': k2 %d, k3 %d, d2 %d out of range",
-                  path, c->k2, c->k3, c->d2);
+      c->d2 > SOLID_MAX_D2 || c->d2_coarse < 1 || c->d2_coarse > SOLID_MAX_D2) {
+    st = coh_fail(COH_ERROR_BAD_INPUT, "candidate file '%s': k2 %d, k3 %d, d2 %d/%d out of range",
+                  path, c->k2, c->k3, c->d2, c->d2_coarse);
     goto cleanup;
   }
   for (int e = 0; e < 3; e++) {

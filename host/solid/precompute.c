@@ -18,7 +18,10 @@ void coh_solid_precompute_defaults(coh_solid_precompute_params *p) {
   p->keep = 100;
   p->k3 = 12;
   p->k2 = 4;
-  p->pca_dims = 4;
+  p->pca_dims = 8;
+  p->pca_dims_coarse = 8;
+  p->reuse_beta = 1.0f;
+  p->probe_size = 32;
   p->force_stack = 0;
 }
 
@@ -40,6 +43,16 @@ static coh_status check_params(const coh_solid_precompute_params *p) {
   if (p->pca_dims < 1 || p->pca_dims > SOLID_MAX_D2)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid precompute: pca_dims = %d (1 to %d)",
                     p->pca_dims, SOLID_MAX_D2);
+  if (p->pca_dims_coarse < 0 || p->pca_dims_coarse > SOLID_MAX_D2)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "solid precompute: pca_dims_coarse = %d (0 to %d; 0: pca_dims)",
+                    p->pca_dims_coarse, SOLID_MAX_D2);
+  if (!(p->reuse_beta >= 0.0f && p->reuse_beta <= 8.0f))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid precompute: reuse beta %g (0 to 8)",
+                    (double)p->reuse_beta);
+  if (p->reuse_beta > 0.0f && (p->probe_size < 16 || p->probe_size > 128))
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid precompute: probe size %d (16 to 128)",
+                    p->probe_size);
   return COH_SUCCESS;
 }
 
@@ -64,6 +77,7 @@ void coh_solid_cands_destroy(coh_solid_cands **cands) {
       free(lv->cand3);
       free(lv->n3);
       free(lv->cb3);
+      free(lv->weight);
     }
   free(c);
   *cands = NULL;
@@ -105,6 +119,7 @@ coh_status coh_solid_precompute(const coh_solid_exemplars *ex,
   c->k2 = p.k2;
   c->k3 = p.k3;
   c->d2 = p.pca_dims;
+  c->d2_coarse = p.pca_dims_coarse ? p.pca_dims_coarse : p.pca_dims;
   c->no_filter = p.no_filter;
   c->color_channels = 1;
   for (int e = 0; e < 3; e++)
@@ -154,7 +169,8 @@ coh_status coh_solid_precompute(const coh_solid_exemplars *ex,
         st = COH_ERROR_OUT_OF_MEMORY;
         goto cleanup;
       }
-      COH_TRY(st, solid_level_pca(lv, c->channels, c->d2, dims, proj));
+      lv->d2 = d == 0 ? c->d2 : c->d2_coarse;
+      COH_TRY(st, solid_level_pca(lv, c->channels, lv->d2, dims, proj));
       double tb = coh_now_seconds();
       c->seconds[4] += tb - ta;
       COH_TRY(st, solid_build_cands2d(lv, c->k2, dims, proj));
@@ -165,6 +181,11 @@ coh_status coh_solid_precompute(const coh_solid_exemplars *ex,
   for (int d = 0; d < p.levels; d++)
     for (int e = 0; e < c->sets; e++)
       COH_TRY(st, solid_build_cands3d(c, d, e, &c->seconds[1], &c->seconds[2]));
+  if (p.reuse_beta > 0.0f) {
+    const double tp = coh_now_seconds();
+    COH_TRY(st, solid_probe_weights(c, p.reuse_beta, p.probe_size));
+    c->seconds[5] = coh_now_seconds() - tp;
+  }
   *cands = c;
   c = NULL;
 cleanup:
@@ -221,6 +242,11 @@ coh_status coh_solid_cands_describe(const coh_solid_cands *c, coh_solid_cands_in
   info->k2 = c->k2;
   info->k3 = c->k3;
   info->pca_dims = c->d2;
+  info->pca_dims_coarse = c->d2_coarse;
+  info->reuse_beta = c->reuse_beta;
+  info->probe_size = c->probe_size;
+  for (int d = 0; d < c->levels; d++)
+    info->max_reuse_weight[d] = solid_max_weight(c, d);
   memcpy(info->seconds, c->seconds, sizeof info->seconds);
   for (int d = 0; d < COH_SOLID_MAX_LEVELS; d++) {
     info->mean_kept[d] = c->mean_kept[d];

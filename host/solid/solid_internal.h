@@ -13,25 +13,31 @@
 
 #include "coh/solid.h"
 
-#define SOLID_N 5      /* neighbourhood and strip width */
-#define SOLID_HALF 2   /* (SOLID_N - 1) / 2 */
-#define SOLID_MAX_CH 4 /* colour channels + feature */
-#define SOLID_MAX_D2 8 /* PCA dimensions per exemplar neighbourhood */
+#define SOLID_N 5       /* neighbourhood and strip width */
+#define SOLID_HALF 2    /* (SOLID_N - 1) / 2 */
+#define SOLID_MAX_CH 4  /* colour channels + feature */
+#define SOLID_MAX_D2 12 /* PCA dimensions per exemplar neighbourhood */
 #define SOLID_MAX_K2 8
 #define SOLID_MAX_K3 16
 #define SOLID_BASIS_ONE 1024 /* fixed-point scale of the integer PCA basis */
+/* Reuse weights: a candidate's code distance is multiplied by its pixel's weight, 64 = 1. The
+ * cap keeps three weighted 12-dimensional distances (3 * 512 * 12 * 255^2 < 2^31) in int32. */
+#define SOLID_WEIGHT_ONE 64
+#define SOLID_WEIGHT_MAX 512
 
 typedef struct solid_level {
   int w, h, step, mult;
+  int d2;         /* PCA dimensions of this level's codes */
   uint8_t *pix;   /* w*h*channels, 8-bit */
   int16_t *basis; /* d2 * (25*channels): row k, slot (dv*5+du)*channels + c */
   int32_t qlo[SOLID_MAX_D2];
-  int32_t qstep;   /* code = clamp((proj - qlo[k]) / qstep, 0, 255) */
-  uint8_t *codes;  /* w*h*d2 */
-  uint32_t *cand2; /* w*h*k2 pixel indices in this exemplar (first: the pixel itself) */
-  uint32_t *cand3; /* w*h*k3*2: (s, t) pixel indices in E_(e+1), E_(e+2); padded with the last */
-  uint8_t *n3;     /* w*h: candidates kept (1..k3) */
-  uint32_t *cb3;   /* w*h*k3 crossbar errors (after pre-computation only; NULL when loaded) */
+  int32_t qstep;    /* code = clamp((proj - qlo[k]) / qstep, 0, 255) */
+  uint8_t *codes;   /* w*h*d2 */
+  uint32_t *cand2;  /* w*h*k2 pixel indices in this exemplar (first: the pixel itself) */
+  uint32_t *cand3;  /* w*h*k3*2: (s, t) pixel indices in E_(e+1), E_(e+2); padded with the last */
+  uint8_t *n3;      /* w*h: candidates kept (1..k3) */
+  uint32_t *cb3;    /* w*h*k3 crossbar errors (after pre-computation only; NULL when loaded) */
+  uint16_t *weight; /* w*h reuse weights (SOLID_WEIGHT_ONE = 1), from the probe synthesis */
 } solid_level;
 
 struct coh_solid_cands {
@@ -42,12 +48,15 @@ struct coh_solid_cands {
   int levels;
   int channels;       /* stored channels: colour + feature */
   int color_channels; /* 1 or 3 */
-  int strip_s, keep, k2, k3, d2;
-  int no_filter; /* pre-computation only: keep the k3 best crossbar triples unfiltered */
+  int strip_s, keep, k2, k3;
+  int d2, d2_coarse; /* PCA dimensions at the finest level and at the coarser ones */
+  float reuse_beta;  /* weight = 1 + beta * max(0, usage - 1); 0: no weights */
+  int probe_size;    /* side of the probe volume that counted the usage */
+  int no_filter;     /* pre-computation only: keep the k3 best crossbar triples unfiltered */
   int width[3], height[3];
   solid_level level[COH_SOLID_MAX_LEVELS][3]; /* [d][set] */
   /* pre-computation report (zero when loaded from a file) */
-  double seconds[5];
+  double seconds[6];
   double mean_kept[COH_SOLID_MAX_LEVELS];
   int filter_iterations[COH_SOLID_MAX_LEVELS];
   double fallback_fraction[COH_SOLID_MAX_LEVELS];
@@ -142,6 +151,15 @@ coh_status solid_build_cands2d(solid_level *lv, int k2, int dims, const double *
 
 /* ---- cands_file.c ------------------------------------------------------------------------- */
 size_t solid_cands_file_bytes(const coh_solid_cands *c);
+
+/* ---- probe.c ------------------------------------------------------------------------------ */
+/* The reuse weights of every level: a probe synthesis of probe_size^3 voxels (cpu-ref, fixed
+ * seed, default parameters, no weights) counts how often each exemplar pixel is a voxel's
+ * coordinate after its level's passes; weight = 1 + beta * max(0, usage - 1) with usage =
+ * count / mean count, capped at SOLID_WEIGHT_MAX. Sets c->reuse_beta and c->probe_size. */
+coh_status solid_probe_weights(coh_solid_cands *c, float beta, int probe_size);
+/* The largest weight of level d over its exemplars, as a factor (1 when there are none). */
+double solid_max_weight(const coh_solid_cands *c, int d);
 
 /* ---- feature ------------------------------------------------------------------------------ */
 void solid_feature_distance(const solid_image8 *img, int color_channels, uint8_t *out);

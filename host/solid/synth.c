@@ -170,6 +170,31 @@ void solid_groups_free(solid_groups *g) {
   memset(g, 0, sizeof *g);
 }
 
+/* The probe's usage counts: every exemplar coordinate of the voxels whose final values this
+ * level holds (need >= final). */
+static coh_status count_usage(coh_solid_plan *plan, coh_buffer *state, const uint8_t *need,
+                              size_t n, int d, int final) {
+  uint32_t *host = coh_malloc(n * 12, "probe state");
+  if (!host) return COH_ERROR_OUT_OF_MEMORY;
+  coh_status st = coh_buffer_read(plan->ctx, state, 0, n * 12, host);
+  const coh_solid_cands *c = plan->cands;
+  for (size_t i = 0; i < n && st == COH_SUCCESS; i++) {
+    if (need[i] < final) continue;
+    for (int e = 0; e < 3; e++) {
+      const int set = c->shared ? 0 : e;
+      const solid_level *lv = &c->level[d][set];
+      const uint32_t px = host[3 * i + (size_t)e];
+      if (px >= (uint32_t)(lv->w * lv->h)) {
+        st = coh_fail(COH_ERROR_INTERNAL, "solid probe: coordinate %u outside level %d", px, d);
+        break;
+      }
+      plan->usage[d][set][px]++;
+    }
+  }
+  free(host);
+  return st;
+}
+
 /* Runs levels d_hi down to d_lo of a schedule. At d_hi = L - 1 the level is initialised (tiling +
  * jitter), else upsampled from *prev (state over *prev_box with needs *prev_need), which is
  * destroyed after use when own_parent. On return *prev, *prev_need, *prev_box hold level d_lo. */
@@ -228,6 +253,7 @@ static coh_status run_levels(coh_solid_plan *plan, const solid_schedule *sch, in
       b = tmp;
     }
     COH_TRY(st, lap(plan, stats, t, stats ? &stats->seconds_correct : &dummy));
+    if (plan->usage[d][0]) COH_TRY(st, count_usage(plan, a, sch->level[d].need, n, d, Q + 1));
     if (stats) {
       const int slot = L - 1 - d;            /* coarsest first */
       stats->seconds_level[slot] += *t - tl; /* 0 unless stats->time_phases */

@@ -40,8 +40,9 @@ void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_r
 int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
 
 /* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
-#define SOLID_TBL_HEAD 16 /* channels, color_channels, d2, k2max, k3max, levels */
-#define SOLID_TBL_ENTRY 24
+#define SOLID_TBL_HEAD 16 /* channels, color_channels, d2 (finest), k2max, k3max, levels, weights  \
+                           */
+#define SOLID_TBL_ENTRY 32
 enum {
   SOLID_T_W,
   SOLID_T_H,
@@ -53,8 +54,10 @@ enum {
   SOLID_T_CAND2,
   SOLID_T_CAND3,
   SOLID_T_QSTEP,
-  SOLID_T_QLO,                               /* 8 entries */
-  SOLID_T_MAGIC = SOLID_T_QLO + SOLID_MAX_D2 /* ceil(2^32 / w): idx / w = mul_hi(idx, magic) */
+  SOLID_T_QLO,                                /* SOLID_MAX_D2 entries */
+  SOLID_T_MAGIC = SOLID_T_QLO + SOLID_MAX_D2, /* ceil(2^32 / w): idx / w = mul_hi(idx, magic) */
+  SOLID_T_D2,                                 /* PCA dimensions of the level */
+  SOLID_T_WEIGHT                              /* offset of its reuse weights */
 };
 /* The multiplier that divides by w without a division in the kernels: for idx < 2^18 and
  * 4 <= w <= 512, idx / w == (idx * magic) >> 32 (the error idx * (magic - 2^32 / w) / 2^32 is
@@ -105,9 +108,15 @@ struct coh_solid_plan {
   const coh_solid_cands *cands;
   coh_solid_params params;
   int levels; /* corrected levels */
-  coh_buffer *tbl, *pix, *basis, *codes, *cand2, *cand3, *jit;
+  coh_buffer *tbl, *pix, *basis, *codes, *cand2, *cand3, *jit, *weight;
   size_t bytes; /* device bytes of the buffers above */
+  /* Set by the probe synthesis only: per level and stored exemplar, how often each pixel is a
+   * coordinate of a voxel the level's last pass computed (NULL: nothing counted). */
+  uint32_t *usage[COH_SOLID_MAX_LEVELS][3];
 };
+
+/* The key of the start level's per-layer slab offsets (0: none), from the seed. */
+uint32_t solid_slab_key(const coh_solid_plan *plan);
 
 /* Checks params against a file of file_levels levels; *levels = the corrected levels. */
 coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels);

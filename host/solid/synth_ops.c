@@ -10,11 +10,12 @@
 #define B COH_ARG_BUFFER
 #define I COH_ARG_I32
 
-static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B, B, B, B, I, I, I, I, I, I};
+static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B,
+                                        B, B, B, I, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, B, I,
                                             I, I, I, I, I, I, I, I, I, B, I};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, B, I, I, I, I, I, I,
-                                           I, I, I, I, I, I, I, I, B, B, B, B, B};
+                                           I, I, I, I, I, I, I, I, B, B, B, B, B, B};
 static const coh_arg_kind color_sig[] = {B, I, I, I, I, I, I, B, I, I, I, I, I, I, I, I, B, B};
 static const coh_arg_kind color_stage_sig[] = {B, B, I, B, I, I, I, B, I, I, I, B, B};
 
@@ -29,9 +30,11 @@ static const coh_arg_kind color_stage_sig[] = {B, B, I, B, I, I, I, B, I, I, I, 
 OP(init_op, "solid.init", "coh_solid_init", init_sig, solid_init_ref);
 OP(upsample_op, "solid.upsample", "coh_solid_upsample", upsample_sig, solid_upsample_ref);
 OP(correct_op, "solid.correct", "coh_solid_correct", correct_sig, solid_correct_ref);
-/* The same op compiled for the common channel counts with 4 PCA dimensions (unrolled loops). */
+/* The same op compiled for the common channel counts and PCA dimensions (unrolled loops). */
 OP(correct_c1d4_op, "solid.correct", "coh_solid_correct_c1d4", correct_sig, solid_correct_ref);
 OP(correct_c3d4_op, "solid.correct", "coh_solid_correct_c3d4", correct_sig, solid_correct_ref);
+OP(correct_c1d8_op, "solid.correct", "coh_solid_correct_c1d8", correct_sig, solid_correct_ref);
+OP(correct_c3d8_op, "solid.correct", "coh_solid_correct_c3d8", correct_sig, solid_correct_ref);
 OP(color_op, "solid.color", "coh_solid_color", color_sig, solid_color_ref);
 OP(color_stage_op, "solid.color_stage", "coh_solid_color_stage", color_stage_sig,
    solid_color_stage_ref);
@@ -68,14 +71,27 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
     st = coh_buffer_write(plan->ctx, cells, 0, entries * sizeof(int32_t), table);
   free(table);
   if (st == COH_SUCCESS) {
-    const coh_arg args[] = {
-        COH_ARG_BUF(state),       COH_ARG_BUF(need),      COH_ARG_INT(b->o[0]),
-        COH_ARG_INT(b->o[1]),     COH_ARG_INT(b->o[2]),   COH_ARG_INT(b->n[0]),
-        COH_ARG_INT(b->n[1]),     COH_ARG_INT(b->n[2]),   COH_ARG_INT(d),
-        COH_ARG_INT(per_cell),    COH_ARG_BUF(plan->jit), COH_ARG_BUF(plan->tbl),
-        COH_ARG_BUF(plan->cand3), COH_ARG_BUF(cells),     COH_ARG_INT(c0[0]),
-        COH_ARG_INT(c0[1]),       COH_ARG_INT(c0[2]),     COH_ARG_INT(cn[0]),
-        COH_ARG_INT(cn[1]),       COH_ARG_INT(cn[2])};
+    const coh_arg args[] = {COH_ARG_BUF(state),
+                            COH_ARG_BUF(need),
+                            COH_ARG_INT(b->o[0]),
+                            COH_ARG_INT(b->o[1]),
+                            COH_ARG_INT(b->o[2]),
+                            COH_ARG_INT(b->n[0]),
+                            COH_ARG_INT(b->n[1]),
+                            COH_ARG_INT(b->n[2]),
+                            COH_ARG_INT(d),
+                            COH_ARG_INT(per_cell),
+                            COH_ARG_BUF(plan->jit),
+                            COH_ARG_BUF(plan->tbl),
+                            COH_ARG_BUF(plan->cand3),
+                            COH_ARG_BUF(cells),
+                            COH_ARG_INT(c0[0]),
+                            COH_ARG_INT(c0[1]),
+                            COH_ARG_INT(c0[2]),
+                            COH_ARG_INT(cn[0]),
+                            COH_ARG_INT(cn[1]),
+                            COH_ARG_INT(cn[2]),
+                            COH_ARG_INT((int32_t)solid_slab_key(plan))};
     const size_t n = count_of(b);
     /* one work item per 16 voxels of a row */
     const size_t segments = ((size_t)b->n[0] + SOLID_LANES - 1) / SOLID_LANES;
@@ -150,13 +166,16 @@ coh_status solid_enqueue_correct(coh_solid_plan *plan, coh_buffer *in, coh_buffe
                           COH_ARG_BUF(plan->basis),
                           COH_ARG_BUF(plan->codes),
                           COH_ARG_BUF(plan->cand2),
-                          COH_ARG_BUF(plan->cand3)};
+                          COH_ARG_BUF(plan->cand3),
+                          COH_ARG_BUF(plan->weight)};
   const coh_range r = range_of((size_t)stage_groups);
   const coh_solid_cands *c = plan->cands;
-  const coh_op *op = c->d2 != 4         ? &correct_op
-                     : c->channels == 1 ? &correct_c1d4_op
-                     : c->channels == 3 ? &correct_c3d4_op
-                                        : &correct_op;
+  const int d2 = solid_lv(c, d, 0)->d2;
+  const coh_op *op = &correct_op;
+  if (c->channels == 1 && d2 == 4) op = &correct_c1d4_op;
+  if (c->channels == 3 && d2 == 4) op = &correct_c3d4_op;
+  if (c->channels == 1 && d2 == 8) op = &correct_c1d8_op;
+  if (c->channels == 3 && d2 == 8) op = &correct_c3d8_op;
   return coh_op_enqueue(plan->ctx, op, args, &r, n * 25, 0, NULL, NULL);
 }
 
@@ -216,6 +235,13 @@ void coh_solid_params_defaults(coh_solid_params *p) {
   p->k3_fine = 4;
   p->tile = 64;
   p->share_coarse = 1;
+  p->slab_offsets = 1;
+}
+
+uint32_t solid_slab_key(const coh_solid_plan *plan) {
+  if (!plan->params.slab_offsets) return 0;
+  const uint32_t k = solid_hash32(plan->params.seed ^ 0x3c6ef372u);
+  return k ? k : 1;
 }
 
 coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels) {
@@ -254,6 +280,10 @@ void coh_solid_plan_destroy(coh_solid_plan **plan) {
   coh_buffer_destroy(&p->cand2);
   coh_buffer_destroy(&p->cand3);
   coh_buffer_destroy(&p->jit);
+  coh_buffer_destroy(&p->weight);
+  for (int d = 0; d < COH_SOLID_MAX_LEVELS; d++)
+    for (int e = 0; e < 3; e++)
+      free(p->usage[d][e]);
   free(p);
   *plan = NULL;
 }
@@ -282,6 +312,7 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
   uint8_t *pix = NULL, *codes = NULL;
   int16_t *basis = NULL;
   uint32_t *cand2 = NULL, *cand3 = NULL;
+  uint16_t *weight = NULL;
   coh_solid_params prm;
   if (params)
     prm = *params;
@@ -301,17 +332,19 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
 
   /* Sizes of the concatenated arrays, then the table of offsets. */
   const size_t ntbl = SOLID_TBL_HEAD + (size_t)COH_SOLID_MAX_LEVELS * 3 * SOLID_TBL_ENTRY;
-  size_t npix = 0, nbasis = 0, ncodes = 0, nc2 = 0, nc3 = 0;
+  /* code offsets are multiples of 4 bytes: the kernels read codes of 4k dimensions as uints */
+  size_t npix = 0, nbasis = 0, ncodes = 0, nc2 = 0, nc3 = 0, nweight = 0;
   const size_t slots = (size_t)SOLID_N * SOLID_N * (size_t)c->channels;
   for (int d = 0; d < c->levels; d++)
     for (int s = 0; s < c->sets; s++) {
       const solid_level *lv = &c->level[d][s];
       const size_t n = (size_t)lv->w * (size_t)lv->h;
       npix += n * (size_t)c->channels;
-      nbasis += (size_t)c->d2 * slots;
-      ncodes += n * (size_t)c->d2;
+      nbasis += (size_t)lv->d2 * slots;
+      ncodes += (n * (size_t)lv->d2 + 3) / 4 * 4;
       nc2 += n * (size_t)c->k2;
       nc3 += n * (size_t)c->k3 * 2;
+      nweight += n;
     }
   if (nc3 > INT32_MAX || npix > INT32_MAX) {
     st = coh_fail(COH_ERROR_UNSUPPORTED, "solid plan: candidate arrays exceed 2^31 entries");
@@ -323,7 +356,8 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
   codes = coh_malloc(ncodes, "solid codes");
   cand2 = coh_malloc(nc2 * sizeof(uint32_t), "solid 2D candidates");
   cand3 = coh_malloc(nc3 * sizeof(uint32_t), "solid 3D candidates");
-  if (!tbl || !pix || !basis || !codes || !cand2 || !cand3) {
+  weight = coh_malloc(nweight * sizeof(uint16_t), "solid reuse weights");
+  if (!tbl || !pix || !basis || !codes || !cand2 || !cand3 || !weight) {
     st = COH_ERROR_OUT_OF_MEMORY;
     goto cleanup;
   }
@@ -333,7 +367,8 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
   tbl[3] = c->k2;
   tbl[4] = c->k3;
   tbl[5] = c->levels;
-  size_t opix = 0, obasis = 0, ocodes = 0, oc2 = 0, oc3 = 0;
+  tbl[6] = c->level[0][0].weight != NULL;
+  size_t opix = 0, obasis = 0, ocodes = 0, oc2 = 0, oc3 = 0, oweight = 0;
   for (int d = 0; d < c->levels; d++) {
     int32_t entry[3][SOLID_TBL_ENTRY];
     for (int s = 0; s < c->sets; s++) {
@@ -352,18 +387,24 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
       t[SOLID_T_CAND3] = (int32_t)oc3;
       t[SOLID_T_QSTEP] = lv->qstep;
       t[SOLID_T_MAGIC] = (int32_t)solid_div_magic(lv->w);
-      for (int k = 0; k < c->d2; k++)
+      t[SOLID_T_D2] = lv->d2;
+      t[SOLID_T_WEIGHT] = (int32_t)oweight;
+      for (int k = 0; k < lv->d2; k++)
         t[SOLID_T_QLO + k] = lv->qlo[k];
       memcpy(pix + opix, lv->pix, n * (size_t)c->channels);
-      memcpy(basis + obasis, lv->basis, (size_t)c->d2 * slots * sizeof(int16_t));
-      memcpy(codes + ocodes, lv->codes, n * (size_t)c->d2);
+      memcpy(basis + obasis, lv->basis, (size_t)lv->d2 * slots * sizeof(int16_t));
+      memset(codes + ocodes, 0, (n * (size_t)lv->d2 + 3) / 4 * 4);
+      memcpy(codes + ocodes, lv->codes, n * (size_t)lv->d2);
       memcpy(cand2 + oc2, lv->cand2, n * (size_t)c->k2 * sizeof(uint32_t));
       memcpy(cand3 + oc3, lv->cand3, n * (size_t)c->k3 * 2 * sizeof(uint32_t));
+      for (size_t i = 0; i < n; i++)
+        weight[oweight + i] = lv->weight ? lv->weight[i] : SOLID_WEIGHT_ONE;
       opix += n * (size_t)c->channels;
-      obasis += (size_t)c->d2 * slots;
-      ocodes += n * (size_t)c->d2;
+      obasis += (size_t)lv->d2 * slots;
+      ocodes += (n * (size_t)lv->d2 + 3) / 4 * 4;
       oc2 += n * (size_t)c->k2;
       oc3 += n * (size_t)c->k3 * 2;
+      oweight += n;
     }
     for (int e = 0; e < 3; e++)
       memcpy(tbl + solid_tbl_entry(d, e), entry[c->shared ? 0 : e], sizeof entry[0]);
@@ -376,6 +417,7 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
   COH_TRY(st, upload(ctx, cand2, nc2 * sizeof(uint32_t), &p->cand2, &p->bytes));
   COH_TRY(st, upload(ctx, cand3, nc3 * sizeof(uint32_t), &p->cand3, &p->bytes));
   COH_TRY(st, upload(ctx, jit, sizeof jit, &p->jit, &p->bytes));
+  COH_TRY(st, upload(ctx, weight, nweight * sizeof(uint16_t), &p->weight, &p->bytes));
   *plan = p;
   p = NULL;
 cleanup:
@@ -385,6 +427,7 @@ cleanup:
   free(codes);
   free(cand2);
   free(cand3);
+  free(weight);
   coh_solid_plan_destroy(&p);
   return st;
 }

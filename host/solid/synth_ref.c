@@ -8,7 +8,7 @@
 #include "solid/synth.h"
 
 typedef struct lvl {
-  int w, h, step, mult, pix, basis, codes, cand2, cand3, qstep;
+  int w, h, step, mult, pix, basis, codes, cand2, cand3, qstep, d2, weight;
   const int32_t *qlo;
 } lvl;
 
@@ -16,7 +16,8 @@ static lvl level_of(const int32_t *tbl, int d, int e) {
   const int32_t *t = tbl + solid_tbl_entry(d, e);
   lvl l = {t[SOLID_T_W],     t[SOLID_T_H],     t[SOLID_T_STEP],  t[SOLID_T_MULT],
            t[SOLID_T_PIX],   t[SOLID_T_BASIS], t[SOLID_T_CODES], t[SOLID_T_CAND2],
-           t[SOLID_T_CAND3], t[SOLID_T_QSTEP], t + SOLID_T_QLO};
+           t[SOLID_T_CAND3], t[SOLID_T_QSTEP], t[SOLID_T_D2],    t[SOLID_T_WEIGHT],
+           t + SOLID_T_QLO};
   return l;
 }
 
@@ -52,6 +53,7 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
   const int32_t *cells = coh_ref_ptr(args[13]);
   const int32_t c0[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
   const int32_t cn[3] = {args[17].v.i32, args[18].v.i32, args[19].v.i32};
+  const uint32_t slab_key = (uint32_t)args[20].v.i32;
   const int k3max = tbl[4];
   const lvl lx = level_of(tbl, d, 0), ly = level_of(tbl, d, 1), lz = level_of(tbl, d, 2);
   size_t i = 0;
@@ -67,9 +69,17 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
         int32_t j[3];
         solid_jitter_from_cells(jit, cells, gaussians, c0, cn, v, j);
         const int32_t u[3] = {v[0] + j[0], v[1] + j[1], v[2] + j[2]};
-        /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled. */
-        const uint32_t p = (uint32_t)solid_mod(u[0] * lz.step, lz.w) +
-                           (uint32_t)lz.w * (uint32_t)solid_mod(u[1] * lz.step, lz.h);
+        /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled; each layer of slabs
+         * shifted by its own hashed offset when slab_key != 0. */
+        int sx = 0, sy = 0;
+        if (slab_key) {
+          const uint32_t h =
+              solid_hash32(slab_key ^ solid_hash32((uint32_t)solid_floor_div(u[2], SOLID_N)));
+          sx = (int)(h % (uint32_t)lz.w);
+          sy = (int)((h >> 16) % (uint32_t)lz.h);
+        }
+        const uint32_t p = (uint32_t)solid_mod(u[0] * lz.step + sx, lz.w) +
+                           (uint32_t)lz.w * (uint32_t)solid_mod(u[1] * lz.step + sy, lz.h);
         const int wz = solid_mod(u[2], SOLID_N) - SOLID_HALF;
         const uint32_t *c = cand3 + lz.cand3 + (size_t)p * (size_t)k3max * 2;
         s[0] = move(&lx, c[0], 0, wz); /* E_x: v runs along z */
@@ -163,11 +173,13 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
   const uint8_t *codes = coh_ref_ptr(args[24]);
   const uint32_t *cand2 = coh_ref_ptr(args[25]);
   const uint32_t *cand3 = coh_ref_ptr(args[26]);
-  const int C = tbl[0], D2 = tbl[2], k2max = tbl[3], k3max = tbl[4];
+  const uint16_t *weight = coh_ref_ptr(args[27]);
+  const int C = tbl[0], k2max = tbl[3], k3max = tbl[4];
   const int slots = SOLID_N * SOLID_N * C;
   lvl l[3];
   for (int e = 0; e < 3; e++)
     l[e] = level_of(tbl, d, e);
+  const int D2 = l[0].d2;
   size_t i = 0;
   for (int32_t z = 0; z < n[2]; z++)
     for (int32_t y = 0; y < n[1]; y++)
@@ -228,6 +240,7 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
               for (int k = 0; k < K2; k++) {
                 const uint32_t c = cand2[l[e].cand2 + (size_t)p * (size_t)k2max + (size_t)k];
                 const int32_t dist =
+                    (int32_t)weight[l[e].weight + (size_t)c] *
                     code_distance(codes + l[e].codes + (size_t)c * (size_t)D2, vcode[e], D2);
                 if (dist < best) {
                   best = dist;
@@ -255,7 +268,8 @@ coh_status solid_correct_ref(const coh_arg *args, const coh_range *range) {
             t[(e + 2) % 3] = c[1];
             int32_t dist = 0;
             for (int f = 0; f < 3; f++)
-              dist += code_distance(codes + l[f].codes + (size_t)t[f] * (size_t)D2, vcode[f], D2);
+              dist += (int32_t)weight[l[f].weight + (size_t)t[f]] *
+                      code_distance(codes + l[f].codes + (size_t)t[f] * (size_t)D2, vcode[f], D2);
             if (dist < best) {
               best = dist;
               res[0] = t[0];

@@ -55,15 +55,21 @@ typedef struct coh_solid_exemplars {
 } coh_solid_exemplars;
 
 typedef struct coh_solid_precompute_params {
-  int levels;      /* exemplar levels kept, finest first (default 4: synthesis from L-3 up) */
-  int strip_s;     /* S: best strips per pixel from each other exemplar (default 65) */
-  int keep;        /* crossbar triples kept before the coherence filter (default 100) */
-  int k3;          /* 3D candidates per pixel after the filter (default 12) */
-  int k2;          /* 2D k-coherent candidates per pixel (default 4) */
-  int pca_dims;    /* PCA dimensions of each exemplar's 5x5 neighbourhood, 1..8 (default 4: the
-                      3-neighbourhood then has 12) */
-  int force_stack; /* Gaussian stack even where a pyramid is possible (testing) */
-  int no_filter;   /* skip the coherence filter: the k3 best crossbar triples (comparisons) */
+  int levels;          /* exemplar levels kept, finest first (default 4: synthesis from L-3 up) */
+  int strip_s;         /* S: best strips per pixel from each other exemplar (default 65) */
+  int keep;            /* crossbar triples kept before the coherence filter (default 100) */
+  int k3;              /* 3D candidates per pixel after the filter (default 12) */
+  int k2;              /* 2D k-coherent candidates per pixel (default 4) */
+  int pca_dims;        /* PCA dimensions of each exemplar's 5x5 neighbourhood at the finest level,
+                          1..12 (default 8: the 3-neighbourhood then has 24) */
+  int pca_dims_coarse; /* the same at the coarser levels (default 8); 0: pca_dims */
+  float reuse_beta;    /* reuse penalty: distances to a pixel are multiplied by
+                          1 + beta * max(0, usage - 1), usage = how often a probe synthesis
+                          (probe_size^3, fixed seed, no penalty) used the pixel over the mean;
+                          0..8 (default 1); 0: no penalty and no probe */
+  int probe_size;      /* side of the probe volume, 16..128 (default 32) */
+  int force_stack;     /* Gaussian stack even where a pyramid is possible (testing) */
+  int no_filter;       /* skip the coherence filter: the k3 best crossbar triples (comparisons) */
 } coh_solid_precompute_params;
 
 COH_API void coh_solid_precompute_defaults(coh_solid_precompute_params *params);
@@ -95,9 +101,12 @@ typedef struct coh_solid_cands_info {
   int levels, shared, stack, feature;
   int channels;            /* colour channels of the outputs (1 or 3) */
   int width[3], height[3]; /* finest level of E_x, E_y, E_z */
-  int k2, k3, pca_dims;
-  size_t file_bytes; /* what coh_solid_cands_save writes */
-  double seconds[5]; /* pre-computation: levels, strips+ANN, crossbar+filter, 2D, PCA */
+  int k2, k3, pca_dims, pca_dims_coarse;
+  float reuse_beta;                              /* 0: no reuse weights */
+  int probe_size;                                /* side of the probe volume */
+  double max_reuse_weight[COH_SOLID_MAX_LEVELS]; /* largest weight per level (finest first) */
+  size_t file_bytes;                             /* what coh_solid_cands_save writes */
+  double seconds[6]; /* pre-computation: levels, strips+ANN, crossbar+filter, 2D, PCA, probe */
   double mean_kept[COH_SOLID_MAX_LEVELS];         /* 3D candidates per pixel after the filter */
   int filter_iterations[COH_SOLID_MAX_LEVELS];    /* coherence-filter iterations per level */
   double fallback_fraction[COH_SOLID_MAX_LEVELS]; /* pixels that kept only their best triple */
@@ -130,6 +139,9 @@ typedef struct coh_solid_params {
                by floor(v / tile), neighbouring tiles merged while their box stays <= tile^3 */
   int share_coarse; /* the tiles of one voxel-set request synthesise their common coarse levels
                        once (default 1); the results are the same bits either way */
+  int slab_offsets; /* the start level's tiling shifts each 5-voxel layer of E_z slabs by its own
+                       hashed offset (default 1; 0: the thesis' plain tiling, which repeats E_z's
+                       coordinate along z and streaks the volume) */
 } coh_solid_params;
 
 COH_API void coh_solid_params_defaults(coh_solid_params *params);

@@ -572,26 +572,37 @@ static void test_files(const coh_solid_cands *c, const char *dir) {
   CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_BAD_INPUT);
   CHECK(strstr(coh_last_error(), "checksum") != NULL, "names the checksum: %s", coh_last_error());
   memcpy(m, bytes, n);
-  m[8] = 2; /* version 2 */
+  m[8] = 1; /* version 1: one PCA dimension count, no reuse weights */
   reseal(m, n);
   write_bytes(x, m, n);
   CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_UNSUPPORTED);
-  CHECK(strstr(coh_last_error(), "version 2") != NULL, "names the version: %s", coh_last_error());
-  /* the last 3D candidate index of the last level (just before n3 and the checksum) */
+  CHECK(strstr(coh_last_error(), "version 1") != NULL, "names the version: %s", coh_last_error());
+  /* the last 3D candidate index of the last level (before n3, the weights and the checksum) */
   const solid_level *last = &c->level[c->levels - 1][c->sets - 1];
   const size_t npx = (size_t)last->w * (size_t)last->h;
+  CHECK(last->weight != NULL, "the default pre-computation stores reuse weights");
+  const size_t wbytes = last->weight ? 2 * npx : 0;
   memcpy(m, bytes, n);
-  size_t at = n - 8 - npx - 4;
+  size_t at = n - 8 - wbytes - npx - 4;
   m[at] = m[at + 1] = m[at + 2] = m[at + 3] = 0xff;
   reseal(m, n);
   write_bytes(x, m, n);
   CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_BAD_INPUT);
   CHECK(strstr(coh_last_error(), "3D candidate") != NULL, "names the index: %s", coh_last_error());
   memcpy(m, bytes, n);
-  m[n - 9] = 0; /* a count of 0 in n3 */
+  m[n - 9 - wbytes] = 0; /* a count of 0 in n3 */
   reseal(m, n);
   write_bytes(x, m, n);
   CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "keeps 0 candidates") != NULL, "names the count: %s",
+        coh_last_error());
+  memcpy(m, bytes, n);
+  m[n - 10] = m[n - 9] = 0; /* the last reuse weight 0 (below 1 = 64) */
+  reseal(m, n);
+  write_bytes(x, m, n);
+  CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_BAD_INPUT);
+  CHECK(strstr(coh_last_error(), "reuse weight 0") != NULL, "names the weight: %s",
+        coh_last_error());
   snprintf(x, sizeof x, "%s/missing.cands", dir);
   CHECK_FAILS_WITH(coh_solid_cands_load(x, &l), COH_ERROR_IO);
   CHECK(l == NULL);
@@ -619,7 +630,13 @@ static void test_bad_exemplars(void) {
   p.levels = 5;
   CHECK_FAILS_WITH(coh_solid_precompute(&ex, &p, &c), COH_ERROR_BAD_INPUT);
   p.levels = 4;
-  p.pca_dims = 9;
+  p.pca_dims = 13;
+  CHECK_FAILS_WITH(coh_solid_precompute(&ex, &p, &c), COH_ERROR_INVALID_ARGUMENT);
+  p.pca_dims = 8;
+  p.reuse_beta = -1.0f;
+  CHECK_FAILS_WITH(coh_solid_precompute(&ex, &p, &c), COH_ERROR_INVALID_ARGUMENT);
+  p.reuse_beta = 1.0f;
+  p.probe_size = 8;
   CHECK_FAILS_WITH(coh_solid_precompute(&ex, &p, &c), COH_ERROR_INVALID_ARGUMENT);
   CHECK_FAILS_WITH(coh_solid_precompute(NULL, NULL, &c), COH_ERROR_INVALID_ARGUMENT);
   CHECK(c == NULL);
