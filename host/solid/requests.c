@@ -272,6 +272,51 @@ static coh_status union_level(const solid_schedule *sch, size_t ng, int d, solid
  * levels are synthesised once, and each group continues from them. Returns COH_SUCCESS with
  * *done = 0 when sharing does not apply (one group, no level to share, schedules too large). */
 
+/* Whether the cache holds the final values of every voxel that the schedules' level dc + 1 reads
+ * at level dc (need >= final in the union of the schedules at dc). */
+static int cache_covers(const solid_cache *cache, const solid_schedule *sch, size_t ng) {
+  if (!cache || !cache->need) return 0;
+  const int dc = cache->shared.ds, final = cache->final;
+  const solid_box *cb = &cache->shared.box;
+  for (size_t i = 0; i < ng; i++) {
+    if (sch[i].stages + 1 != final || sch[i].levels <= dc) return 0;
+    const solid_mask_level *m = &sch[i].level[dc];
+    size_t j = 0;
+    for (int z = 0; z < m->box.n[2]; z++)
+      for (int y = 0; y < m->box.n[1]; y++)
+        for (int x = 0; x < m->box.n[0]; x++, j++) {
+          if (m->need[j] < final) continue;
+          const int32_t r[3] = {m->box.o[0] + x - cb->o[0], m->box.o[1] + y - cb->o[1],
+                                m->box.o[2] + z - cb->o[2]};
+          if (r[0] < 0 || r[0] >= cb->n[0] || r[1] < 0 || r[1] >= cb->n[1] || r[2] < 0 ||
+              r[2] >= cb->n[2])
+            return 0;
+          if (cache->need[(size_t)r[0] +
+                          (size_t)cb->n[0] * ((size_t)r[1] + (size_t)cb->n[1] * (size_t)r[2])] <
+              final)
+            return 0;
+        }
+  }
+  return 1;
+}
+
+/* Keeps a request's shared state (and its host mask) as the plan's cache, unless a region is
+ * pinned there. Takes sh and need over. */
+static coh_status keep_cache(coh_solid_plan *plan, solid_shared *sh, uint8_t **need, int final) {
+  if (plan->cache && plan->cache->pinned) return COH_SUCCESS;
+  if (!plan->cache) {
+    plan->cache = coh_calloc(1, sizeof *plan->cache, "coarse-level cache");
+    if (!plan->cache) return COH_ERROR_OUT_OF_MEMORY;
+  }
+  solid_cache_clear(plan->cache);
+  plan->cache->shared = *sh;
+  memset(sh, 0, sizeof *sh);
+  plan->cache->need = *need;
+  *need = NULL;
+  plan->cache->final = final;
+  return COH_SUCCESS;
+}
+
 static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_solid_stats *stats,
                                int *done) {
   coh_status st = COH_SUCCESS;
@@ -287,7 +332,8 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
   memset(&sh, 0, sizeof sh);
   *done = 0;
   const size_t ng = job->count;
-  if (ng < 2 || L < 2) return COH_SUCCESS;
+  const int cached = plan->cache && plan->cache->need;
+  if ((ng < 2 && !cached) || L < 2) return COH_SUCCESS;
   sch = coh_calloc(ng, sizeof *sch, "tile schedules");
   if (!sch) return COH_ERROR_OUT_OF_MEMORY;
   const double t0 = coh_now_seconds();
@@ -313,6 +359,16 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
     }
     if (bytes > budget_bytes) goto cleanup; /* not done: the groups go one by one */
   }
+  const solid_shared *from = &sh;
+  if (cache_covers(plan->cache, sch, ng)) {
+    from = &plan->cache->shared;
+    if (stats) {
+      stats->seconds_mask += coh_now_seconds() - t0;
+      stats->cache_hits++;
+    }
+    goto tiles;
+  }
+  if (ng < 2) goto cleanup; /* one tile, not cached: it goes alone */
   int ds = L;
   while (ds - 1 >= 1) {
     double vol = 1.0;
@@ -339,6 +395,7 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
   }
   if (stats) stats->seconds_mask += coh_now_seconds() - t0;
   COH_TRY(st, solid_synthesize_shared(plan, &uni, ds, &sh, stats));
+tiles:
   for (size_t i = 0; i < ng; i++) {
     const int cc = plan->cands->color_channels;
     sums = coh_malloc(box_voxels(&job->boxes[i]) * (size_t)cc * sizeof(uint16_t), "solid colours");
@@ -346,12 +403,13 @@ static coh_status synth_shared(coh_solid_plan *plan, const tile_job *job, coh_so
       st = COH_ERROR_OUT_OF_MEMORY;
       goto cleanup;
     }
-    COH_TRY(st, solid_synthesize_scheduled(plan, &sch[i], &job->boxes[i], &sh, NULL, sums, stats));
+    COH_TRY(st, solid_synthesize_scheduled(plan, &sch[i], &job->boxes[i], from, NULL, sums, stats));
     job->store(job->user, i, sums);
     free(sums);
     sums = NULL;
   }
   *done = 1;
+  if (from == &sh) COH_TRY(st, keep_cache(plan, &sh, &uni.level[sh.ds].need, uni.stages + 1));
 cleanup:
   free(mask);
   free(sums);
@@ -362,6 +420,48 @@ cleanup:
   if (built < ng && sch) solid_schedule_free(&sch[built]);
   free(sch);
   return st;
+}
+
+coh_status coh_solid_cache_region(coh_solid_plan *plan, const int32_t origin[3],
+                                  const int32_t size[3], coh_solid_stats *stats) {
+  if (!plan || !origin || !size)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid cache region: NULL plan, origin or size");
+  coh_status st = COH_SUCCESS;
+  double voxels = 1.0;
+  for (int a = 0; a < 3; a++) {
+    if (size[a] < 1)
+      return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid cache region: size[%d] = %d (>= 1)", a,
+                      size[a]);
+    if ((st = check_coord(origin[a], "cache region")) != COH_SUCCESS ||
+        (st = check_coord((int64_t)origin[a] + size[a], "cache region")) != COH_SUCCESS)
+      return st;
+    voxels *= size[a];
+  }
+  if (voxels > 512.0 * 512.0 * 512.0)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT,
+                    "solid cache region: %.0f voxels (at most 512^3: its coarse levels are kept)",
+                    voxels);
+  if (plan->levels < 2) return COH_SUCCESS; /* nothing coarser than the finest level */
+  const solid_box want = {{origin[0], origin[1], origin[2]}, {size[0], size[1], size[2]}};
+  solid_schedule sch;
+  solid_shared sh;
+  memset(&sh, 0, sizeof sh);
+  const double t0 = coh_now_seconds();
+  st =
+      solid_schedule_build(&want, NULL, plan->levels, plan->params.passes, plan->params.rule, &sch);
+  if (st != COH_SUCCESS) return st;
+  if (stats) stats->seconds_mask += coh_now_seconds() - t0;
+  st = solid_synthesize_shared(plan, &sch, 1, &sh, stats);
+  if (st == COH_SUCCESS && plan->cache) plan->cache->pinned = 0; /* a new region replaces it */
+  if (st == COH_SUCCESS) st = keep_cache(plan, &sh, &sch.level[1].need, sch.stages + 1);
+  if (st == COH_SUCCESS) plan->cache->pinned = 1;
+  solid_shared_free(&sh);
+  solid_schedule_free(&sch);
+  return st;
+}
+
+void coh_solid_cache_drop(coh_solid_plan *plan) {
+  if (plan && plan->cache) solid_cache_clear(plan->cache);
 }
 
 typedef struct voxels_user {

@@ -301,6 +301,12 @@ void solid_shared_free(solid_shared *sh) {
   memset(sh, 0, sizeof *sh);
 }
 
+void solid_cache_clear(solid_cache *cache) {
+  solid_shared_free(&cache->shared);
+  free(cache->need);
+  memset(cache, 0, sizeof *cache);
+}
+
 coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule *sch,
                                       const solid_box *want, const solid_shared *shared,
                                       uint32_t *triples, uint16_t *sums, coh_solid_stats *stats) {

@@ -40,8 +40,9 @@ void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_r
 int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
 
 /* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
-#define SOLID_TBL_HEAD 16 /* channels, color_channels, d2 (finest), k2max, k3max, levels, weights  \
-                           */
+#define SOLID_TBL_HEAD                                                                             \
+  16 /* channels, color_channels, d2 (finest), k2max, k3max, levels, weights                       \
+      */
 #define SOLID_TBL_ENTRY 32
 enum {
   SOLID_T_W,
@@ -113,6 +114,7 @@ struct coh_solid_plan {
   /* Set by the probe synthesis only: per level and stored exemplar, how often each pixel is a
    * coordinate of a voxel the level's last pass computed (NULL: nothing counted). */
   uint32_t *usage[COH_SOLID_MAX_LEVELS][3];
+  struct solid_cache *cache; /* coarse levels kept between requests (NULL: none yet) */
 };
 
 /* The key of the start level's per-layer slab offsets (0: none), from the seed. */
@@ -139,6 +141,17 @@ typedef struct solid_shared {
 coh_status solid_synthesize_shared(coh_solid_plan *plan, const solid_schedule *sch, int ds,
                                    solid_shared *out, coh_solid_stats *stats);
 void solid_shared_free(solid_shared *sh);
+/* The coarse-level cache of a plan (§7.5.2's cache, without changing the volume): the shared
+ * state of the last request (or of coh_solid_cache_region) kept with its host mask, so that a
+ * later request whose tiles read only voxels it holds continues from it. */
+typedef struct solid_cache {
+  solid_shared shared;
+  uint8_t *need; /* host copy of shared.need over shared.box (NULL: empty) */
+  int final;     /* need value of the voxels holding their level's final values */
+  int pinned;    /* set by coh_solid_cache_region: later requests do not replace it */
+} solid_cache;
+void solid_cache_clear(solid_cache *cache);
+
 /* A tile from its schedule (levels 0..ds-1 used when shared, else all). */
 coh_status solid_synthesize_scheduled(coh_solid_plan *plan, const solid_schedule *sch,
                                       const solid_box *want, const solid_shared *shared,

@@ -281,6 +281,8 @@ void coh_solid_plan_destroy(coh_solid_plan **plan) {
   coh_buffer_destroy(&p->cand3);
   coh_buffer_destroy(&p->jit);
   coh_buffer_destroy(&p->weight);
+  if (p->cache) solid_cache_clear(p->cache);
+  free(p->cache);
   for (int d = 0; d < COH_SOLID_MAX_LEVELS; d++)
     for (int e = 0; e < 3; e++)
       free(p->usage[d][e]);

@@ -164,6 +164,7 @@ typedef struct coh_solid_stats {
   double seconds_mask, seconds_init, seconds_upsample, seconds_correct, seconds_color,
       seconds_transfer, seconds_total;
   double seconds_level[COH_SOLID_MAX_LEVELS]; /* correction time per level */
+  size_t cache_hits; /* requests that continued from the plan's kept coarse levels */
   /* Set by the caller: nonzero to time each phase (seconds_init .. seconds_level), which waits
    * for the device after every phase and so slows a request by 10-35 %; zero leaves the phase
    * times alone. Counts, peak_bytes, seconds_mask (host work) and seconds_total are filled
@@ -177,6 +178,17 @@ typedef struct coh_solid_stats {
 COH_API coh_status coh_solid_synthesize_box(coh_solid_plan *plan, const int32_t origin[3],
                                             const int32_t size[3], uint8_t *rgb8, float *rgbf,
                                             coh_solid_stats *stats);
+/* The coarse-level cache (the purpose of §7.5.2's cache, without changing the volume). A plan
+ * keeps the coarse levels its last multi-tile request shared, and a later request whose tiles
+ * read only voxels held there continues from them (a repeated cut costs its finest levels only).
+ * coh_solid_cache_region synthesises and keeps every level but the finest for all requests
+ * inside the box [origin, origin + size) (at most 512^3 voxels; about 13 bytes per voxel of
+ * the half-resolution box are held) until another region or coh_solid_cache_drop. The results
+ * are the same bits with or without the cache (a voxel depends only on its own chain). */
+COH_API coh_status coh_solid_cache_region(coh_solid_plan *plan, const int32_t origin[3],
+                                          const int32_t size[3], coh_solid_stats *stats);
+COH_API void coh_solid_cache_drop(coh_solid_plan *plan);
+
 /* Colours of `count` voxels given as x,y,z triples (any order, duplicates allowed). */
 COH_API coh_status coh_solid_synthesize_voxels(coh_solid_plan *plan, const int32_t *xyz,
                                                size_t count, uint8_t *rgb8, float *rgbf,

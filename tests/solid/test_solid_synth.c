@@ -160,6 +160,7 @@ static void test_determinism(coh_ctx *ctx, const coh_solid_cands *c) {
     coh_solid_stats ss, su;
     memset(&ss, 0, sizeof ss);
     memset(&su, 0, sizeof su);
+    coh_solid_cache_drop(tiny); /* it holds this set's coarse levels from above */
     CHECK_OK(coh_solid_synthesize_voxels(tiny, rev, M, subr, NULL, &ss));
     CHECK_OK(coh_solid_synthesize_voxels(alone, rev, M, subu, NULL, &su));
     CHECK(memcmp(subr, subu, (size_t)M * (size_t)cc) == 0,
@@ -476,6 +477,144 @@ static void test_bad_args(coh_ctx *ctx, const coh_solid_cands *c) {
   coh_solid_plan_destroy(&plan); /* NULL is fine */
 }
 
+/* The coarse-level cache: a repeated cut continues from the kept levels, a cut inside a cached
+ * region too, a cut outside it does not; every result is the same bits as a fresh plan's. */
+static void test_cache(coh_ctx *ctx, const coh_solid_cands *c) {
+  coh_solid_plan *a = make_plan(ctx, c, 9, COH_SOLID_JACOBI, 1, 8);
+  coh_solid_plan *b = make_plan(ctx, c, 9, COH_SOLID_JACOBI, 1, 8);
+  coh_solid_plan *fresh = make_plan(ctx, c, 9, COH_SOLID_JACOBI, 1, 8);
+  const double pt[3] = {10.5, -4.5, 7.5}, nm[3] = {0.3, -0.5, 0.81}, far[3] = {200.5, 90.5, 7.5};
+  coh_image c0 = {0}, c1 = {0}, c2 = {0}, c3 = {0}, c4 = {0};
+  coh_solid_stats s0, s1, s2, s3;
+  memset(&s0, 0, sizeof s0);
+  memset(&s1, 0, sizeof s1);
+  memset(&s2, 0, sizeof s2);
+  memset(&s3, 0, sizeof s3);
+  if (!a || !b || !fresh) goto done;
+  CHECK_OK(coh_solid_cut(a, pt, nm, 24, &c0, &s0));
+  CHECK_OK(coh_solid_cut(a, pt, nm, 24, &c1, &s1));
+  CHECK(s0.cache_hits == 0 && s1.cache_hits == 1, "repeated cut: %zu then %zu cache hits",
+        s0.cache_hits, s1.cache_hits);
+  CHECK(s1.level_voxels[0] == 0 && s1.level_voxels[s1.levels - 1] > 0,
+        "the repeated cut computes only its finest levels (start level %zu voxels)",
+        s1.level_voxels[0]);
+  const size_t values = (size_t)24 * 24 * (size_t)c->color_channels * sizeof(float);
+  CHECK(c0.pixels && c1.pixels && memcmp(c0.pixels, c1.pixels, values) == 0,
+        "a cut from the cache differs from the same cut computed");
+  const int32_t ro[3] = {-8, -24, -8}, rn[3] = {40, 40, 32};
+  CHECK_OK(coh_solid_cache_region(b, ro, rn, NULL));
+  CHECK_OK(coh_solid_cut(b, pt, nm, 24, &c2, &s2));
+  CHECK(s2.cache_hits == 1 && s2.level_voxels[1] == 0,
+        "a cut inside the cached region: %zu hits, level L-2 voxels %zu", s2.cache_hits,
+        s2.level_voxels[1]);
+  CHECK(c2.pixels && memcmp(c0.pixels, c2.pixels, values) == 0,
+        "a cut inside the cached region differs from the same cut computed");
+  CHECK_OK(coh_solid_cut(b, far, nm, 24, &c3, &s3));
+  CHECK_OK(coh_solid_cut(fresh, far, nm, 24, &c4, NULL));
+  CHECK(s3.cache_hits == 0, "a cut outside the region used the cache");
+  CHECK(c3.pixels && c4.pixels && memcmp(c3.pixels, c4.pixels, values) == 0,
+        "a cut outside the region differs from a fresh plan's");
+  coh_solid_cache_drop(b);
+  memset(&s3, 0, sizeof s3);
+  coh_image_free(&c3);
+  CHECK_OK(coh_solid_cut(b, pt, nm, 24, &c3, &s3));
+  CHECK(s3.cache_hits == 0 && c3.pixels && memcmp(c0.pixels, c3.pixels, values) == 0,
+        "after coh_solid_cache_drop: %zu hits", s3.cache_hits);
+  int32_t big[3] = {600, 600, 600};
+  CHECK_FAILS_WITH(coh_solid_cache_region(b, ro, big, NULL), COH_ERROR_INVALID_ARGUMENT);
+done:
+  coh_image_free(&c0);
+  coh_image_free(&c1);
+  coh_image_free(&c2);
+  coh_image_free(&c3);
+  coh_image_free(&c4);
+  coh_solid_plan_destroy(&a);
+  coh_solid_plan_destroy(&b);
+  coh_solid_plan_destroy(&fresh);
+}
+
+/* The start level's tiling: with per-layer offsets, E_z's coordinate no longer repeats along z
+ * (the thesis' plain tiling gives the same (x, y) pixel, up to the jitter, at every depth). */
+static void test_slab_offsets(coh_ctx *ctx, const coh_solid_cands *c) {
+  const solid_box box = {{0, 0, 0}, {24, 24, 20}};
+  const size_t n = count3(box.n);
+  double repeat[2] = {0, 0};
+  for (int on = 0; on < 2; on++) {
+    coh_solid_params p;
+    coh_solid_params_defaults(&p);
+    p.seed = 3;
+    p.levels = 1; /* the start level is the finest */
+    p.passes = 0; /* the tiling as it is */
+    p.slab_offsets = on;
+    coh_solid_plan *plan = NULL;
+    uint32_t *t = calloc(n * 3, 4);
+    CHECK_OK(coh_solid_plan_create(ctx, c, &p, &plan));
+    if (plan && t) {
+      CHECK_OK(solid_synthesize_tile(plan, &box, NULL, t, NULL, NULL));
+      size_t same = 0, pairs = 0;
+      for (int z = 0; z + 10 < box.n[2]; z++)
+        for (size_t xy = 0; xy < (size_t)box.n[0] * (size_t)box.n[1]; xy++, pairs++) {
+          const size_t i = xy + (size_t)z * (size_t)box.n[0] * (size_t)box.n[1];
+          same += t[3 * i + 2] == t[3 * (i + 10 * (size_t)box.n[0] * (size_t)box.n[1]) + 2];
+        }
+      repeat[on] = (double)same / (double)pairs;
+    }
+    free(t);
+    coh_solid_plan_destroy(&plan);
+  }
+  printf("E_z coordinate equal 10 voxels deeper: plain tiling %.3f, per-layer offsets %.3f\n",
+         repeat[0], repeat[1]);
+  CHECK(repeat[0] > 0.05 && repeat[1] < 0.2 * repeat[0],
+        "z-streaks: E_z coordinate repeats 10 voxels deeper in %.3f (plain) / %.3f (offsets)",
+        repeat[0], repeat[1]);
+}
+
+/* Reuse weights: the most used 5 % of the finest level's pixels supply less of the volume with
+ * the weights than without (same candidates, weights dropped). */
+static double hub_share(coh_ctx *ctx, const coh_solid_cands *c) {
+  const solid_box box = {{0, 0, 0}, {32, 32, 32}};
+  const size_t n = count3(box.n);
+  const solid_level *lv = &c->level[0][0];
+  const size_t px = (size_t)lv->w * (size_t)lv->h;
+  uint32_t *t = calloc(n * 3, 4), *count = calloc(px, 4);
+  coh_solid_plan *plan = make_plan(ctx, c, 11, COH_SOLID_JACOBI, 1, 64);
+  double share = -1;
+  if (plan && t && count && c->shared) {
+    CHECK_OK(solid_synthesize_tile(plan, &box, NULL, t, NULL, NULL));
+    for (size_t i = 0; i < 3 * n; i++)
+      count[t[i] < px ? t[i] : 0]++;
+    size_t top = 0; /* the sum of the px/20 largest counts, by repeated selection */
+    for (size_t k = 0; k < px / 20; k++) {
+      size_t best = 0;
+      for (size_t p = 1; p < px; p++)
+        if (count[p] > count[best]) best = p;
+      top += count[best];
+      count[best] = 0;
+    }
+    share = (double)top / (double)(3 * n);
+  }
+  free(t);
+  free(count);
+  coh_solid_plan_destroy(&plan);
+  return share;
+}
+
+static void test_reuse_weights(coh_ctx *ctx, coh_solid_cands *c) {
+  const double with = hub_share(ctx, c);
+  uint16_t *kept[COH_SOLID_MAX_LEVELS];
+  for (int d = 0; d < c->levels; d++) {
+    kept[d] = c->level[d][0].weight;
+    c->level[d][0].weight = NULL;
+  }
+  const double without = hub_share(ctx, c);
+  for (int d = 0; d < c->levels; d++)
+    c->level[d][0].weight = kept[d];
+  printf("top 5%% of pixels supply %.3f of the coordinates with reuse weights, %.3f without\n",
+         with, without);
+  CHECK(with > 0 && without > 0 && with < 0.8 * without,
+        "reuse weights: top-5%% share %.3f with, %.3f without", with, without);
+}
+
 int main(int argc, char **argv) {
   if (argc < 2) return check_skip("solid synth", "usage: test_solid_synth DATA_DIR");
   coh_ctx *ctx = NULL, *ref = NULL;
@@ -500,6 +639,9 @@ int main(int argc, char **argv) {
       test_device_vs_ref(ctx, ref, c_grav, "gravel 64");
     }
     test_determinism(ctx, c_rgb);
+    test_cache(ctx, c_rgb);
+    test_slab_offsets(ctx, c_grav);
+    test_reuse_weights(ctx, c_grav);
     test_mesh(ctx, c_rgb, argv[1]);
     test_quality(ctx, c_grav);
     test_bad_args(ctx, c_rgb);
@@ -512,6 +654,16 @@ int main(int argc, char **argv) {
     coh_solid_exemplars exf = {{&grey, NULL, NULL}, 1};
     CHECK_OK(coh_solid_precompute(&exf, NULL, &c_feat));
     if (c_feat) test_device_vs_ref(ctx, ref, c_feat, "grey 32 + feature");
+    /* 4 dimensions at the finest level, 12 (the generic kernel) above it, no reuse weights */
+    coh_solid_cands *c_dims = NULL;
+    coh_solid_precompute_params pd;
+    coh_solid_precompute_defaults(&pd);
+    pd.pca_dims = 4;
+    pd.pca_dims_coarse = 12;
+    pd.reuse_beta = 0.0f;
+    CHECK_OK(coh_solid_precompute(&exf, &pd, &c_dims));
+    if (c_dims) test_device_vs_ref(ctx, ref, c_dims, "grey 32 + feature, 4/12 dimensions");
+    coh_solid_cands_destroy(&c_dims);
     coh_solid_cands_destroy(&c_feat);
     coh_image_free(&grey);
   }
