@@ -2,7 +2,12 @@
 executable('bench_operator', 'bench_operator.c', dependencies: [libcoh_dep, m_dep])
 executable('bench_npy', 'bench_npy.c', dependencies: [libcoh_dep])
 executable('bench_nystrom', 'bench_nystrom.c', dependencies: [libcoh_dep, m_dep, nystrom_deps])
-executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep])
+# The solid quality measure and ground-truth solids (plain C on libm): bench_solid links it, and
+# tests/solid/test_solid_measure.c tests it.
+solid_measure_lib = static_library('solid_measure', 'solid_measure.c', dependencies: [m_dep])
+solid_measure_dep = declare_dependency(link_with: solid_measure_lib, dependencies: [m_dep],
+                                       include_directories: include_directories('.'))
+executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep, solid_measure_dep])
 executable('bench_solid_dynamics', 'bench_solid_dynamics.c',
            dependencies: [libcoh_internal_dep, m_dep])
 # The diffusion solver against hypre: the peer program is built only where hypre and MPI are found

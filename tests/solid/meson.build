@@ -6,6 +6,9 @@ test('solid_cands', executable('test_solid_cands', 'test_solid_cands.c',
 test('solid_mask', executable('test_solid_mask', 'test_solid_mask.c',
                               dependencies: test_internal_dep),
      suite: 'solid', timeout: 120)
+test('solid_measure', executable('test_solid_measure', 'test_solid_measure.c',
+                                  dependencies: [test_internal_dep, solid_measure_dep]),
+     suite: 'solid', timeout: 60)
 solid_synth_exe = executable('test_solid_synth', 'test_solid_synth.c',
                              dependencies: test_internal_dep)
 foreach backend : test_backends
