@@ -8,6 +8,9 @@ solid_measure_lib = static_library('solid_measure', 'solid_measure.c', dependenc
 solid_measure_dep = declare_dependency(link_with: solid_measure_lib, dependencies: [m_dep],
                                        include_directories: include_directories('.'))
 executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep, solid_measure_dep])
+# The ground-truth solids and the measure's figures of truth, flat, i.i.d. and shuffled volumes.
+executable('bench_solid_truth', 'bench_solid_truth.c',
+           dependencies: [libcoh_dep, m_dep, solid_measure_dep])
 executable('bench_solid_dynamics', 'bench_solid_dynamics.c',
            dependencies: [libcoh_internal_dep, m_dep])
 # The diffusion solver against hypre: the peer program is built only where hypre and MPI are found

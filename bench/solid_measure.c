@@ -211,7 +211,7 @@ static int64_t nnset_nearest(const nnset *s, const uint8_t *q, int row) {
     int64_t gd = down > 0 ? (int64_t)kq - s->key[down - 1] : INT64_MAX;
     int take_up = gu <= gd;
     int64_t gap = take_up ? gu : gd;
-    if (gap * gap >= best * s->dim) break; /* no entry further out can be nearer */
+    if (best < INT64_MAX && gap * gap >= best * s->dim) break; /* none further out is nearer */
     size_t i = take_up ? up++ : --down;
     int64_t d = ssd_bounded(q, s->vec + i * (size_t)s->dim, s->dim, row, best);
     if (d < best) best = d;
