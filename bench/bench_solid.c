@@ -18,6 +18,8 @@
 
 #include <coh/coh.h>
 
+#include "solid_quality.h"
+
 static double now(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -77,36 +79,11 @@ static int synth(coh_ctx *ctx, const coh_solid_cands *c, const coh_solid_params 
   return st;
 }
 
-/* Random tiling: 16^3 blocks, each with its own random offset in each exemplar (the three
- * exemplar planes tiled straight, colour = mean of the three), from the finest exemplar image. */
-static void random_tiling(const coh_image *img, int n, uint32_t seed, float *vol) {
-  const int w = img->width, h = img->height, ch = img->channels, cc = ch >= 3 ? 3 : 1;
-  for (int z = 0; z < n; z++)
-    for (int y = 0; y < n; y++)
-      for (int x = 0; x < n; x++) {
-        uint32_t b = (uint32_t)(x / 16 + 97 * (y / 16) + 9973 * (z / 16)) * 2654435761u ^ seed;
-        const int uv[3][2] = {{y, z}, {z, x}, {x, y}}; /* E_x (y,z), E_y (z,x), E_z (x,y) */
-        for (int k = 0; k < cc; k++) {
-          double s = 0;
-          for (int e = 0; e < 3; e++) {
-            uint32_t hsh = b * (uint32_t)(e + 1) * 0x9e3779b9u;
-            hsh ^= hsh >> 15;
-            int u = (uv[e][0] + (int)(hsh % (uint32_t)w)) % w;
-            int v = (uv[e][1] + (int)((hsh >> 12) % (uint32_t)h)) % h;
-            s += floor(255.0 * img->pixels[((size_t)u + (size_t)w * (size_t)v) * (size_t)ch +
-                                           (size_t)(ch >= 3 ? k : 0)] +
-                       0.5);
-          }
-          vol[((size_t)x + (size_t)n * ((size_t)y + (size_t)n * (size_t)z)) * (size_t)cc +
-              (size_t)k] = (float)(s / 765.0);
-        }
-      }
-}
-
 /* The Fig. 7.12 analogue (--figure): per exemplar a row of the exemplar's top-left N x N pixels
  * and the middle z slice (E_z's orientation: x right, y down) of each configuration's volume,
  * FIG_SCALE times enlarged, FIG_GAP white pixels apart. */
-enum { FIG_COLS = 6, FIG_SCALE = 2, FIG_GAP = 4 };
+enum { FIG_SCALE = 2, FIG_GAP = 4 };
+static int FIG_COLS = 6;
 
 static int figure_open(coh_image *fig, int n, int rows) {
   const int cell = n * FIG_SCALE;
@@ -143,28 +120,33 @@ static int figure_write(const coh_image *fig, int rows, int n, const char *path)
   return coh_image_write(path, &used, COH_IMAGE_KEEP_ENCODING); /* 8-bit values as they are */
 }
 
-int main(int argc, char **argv) {
-  const char *device = NULL, *dir = NULL, *figure_path = NULL;
-  int quick = 0;
-  for (int i = 1; i < argc; i++) {
-    if (!strcmp(argv[i], "--device") && i + 1 < argc)
-      device = argv[++i];
-    else if (!strcmp(argv[i], "--exemplars") && i + 1 < argc)
-      dir = argv[++i];
-    else if (!strcmp(argv[i], "--quick"))
-      quick = 1;
-    else if (!strcmp(argv[i], "--json"))
-      json = 1;
-    else if (!strcmp(argv[i], "--figure") && i + 1 < argc)
-      figure_path = argv[++i];
-    else if (!strcmp(argv[i], "--help")) {
-      printf("usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json] "
-             "[--figure FILE.png]\n");
-      return 0;
-    }
+/* ---- speed: pre-computation, volumes, cuts (with the coarse-level cache), chains ------------ */
+
+/* Median of k timings of a 256^2 cut (plan warm; counts only, no phase timings). */
+static int time_cut(coh_solid_plan *plan, const double pt[3], const double nm[3], int k,
+                    int drop_cache, double *median, coh_solid_stats *stats) {
+  double t[16];
+  int st = 0;
+  for (int i = 0; i < k && !st; i++) {
+    coh_image cut = {0};
+    if (drop_cache) coh_solid_cache_drop(plan);
+    if (stats) memset(stats, 0, sizeof *stats);
+    const double t0 = now();
+    st = coh_solid_cut(plan, pt, nm, 256, &cut, stats);
+    t[i] = now() - t0;
+    coh_image_free(&cut);
   }
-  out = json ? stderr : stdout;
-  if (!dir) dir = exists("../shared/data/exemplars") ? "../shared/data/exemplars" : NULL;
+  for (int i = 1; i < k; i++) /* insertion sort */
+    for (int j = i; j > 0 && t[j] < t[j - 1]; j--) {
+      const double x = t[j];
+      t[j] = t[j - 1];
+      t[j - 1] = x;
+    }
+  *median = t[k / 2];
+  return st;
+}
+
+static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
   char p64[1024] = "", p128[1024] = "";
   if (dir) {
     snprintf(p64, sizeof p64, "%s/gimp_terra.png", dir);
@@ -177,31 +159,28 @@ int main(int argc, char **argv) {
     p128[0] = 0;
     st = coh_solid_example_exemplar(128, 128, 3, 5, &gen128);
   }
-  coh_ctx *dev = NULL, *ref = NULL;
-  if (!st) st = coh_ctx_create(&dev, device);
-  if (!st) st = coh_ctx_create(&ref, "cpu-ref");
-  if (st) {
-    fprintf(stderr, "bench_solid: %s\n", coh_last_error());
-    return 3;
-  }
   fprintf(out, "solid synthesis on %s (%s) vs cpu-ref; exemplars: %s, %s\n",
           coh_ctx_device(dev)->id, coh_ctx_device(dev)->name, p64,
           p128[0] ? p128 : "(generated 128x128 RGB)");
-
   /* 1. pre-computation */
   coh_solid_cands *c64 = NULL, *c128 = NULL;
   double t64 = 0, t128 = 0;
-  if (exists(p64)) st = precompute(p64, NULL, &c64, &t64);
+  if (!st && exists(p64)) st = precompute(p64, NULL, &c64, &t64);
   if (!st) st = precompute(p128[0] ? p128 : NULL, &gen128, &c128, &t128);
+  coh_image_free(&gen128);
   if (st || !c64) {
     fprintf(stderr, "bench_solid: precompute: %s\n", coh_last_error());
-    return 3;
+    coh_solid_cands_destroy(&c64);
+    coh_solid_cands_destroy(&c128);
+    return 1;
   }
   coh_solid_cands_info i64, i128;
   coh_solid_cands_describe(c64, &i64);
   coh_solid_cands_describe(c128, &i128);
-  fprintf(out, "precompute 64^2: %.2f s, file %zu bytes; 128^2: %.2f s, file %zu bytes\n", t64,
-          i64.file_bytes, t128, i128.file_bytes);
+  fprintf(out,
+          "precompute 64^2: %.2f s (probe %.2f s), file %zu bytes; 128^2: %.2f s, file %zu "
+          "bytes\n",
+          t64, i64.seconds[5], i64.file_bytes, t128, i128.file_bytes);
 
   /* 2. full volumes: warm-up (kernel builds) then timed */
   coh_solid_params p;
@@ -214,195 +193,351 @@ int main(int argc, char **argv) {
   if (!st) st = synth(ref, c64, &p, 64, NULL, &r64);
   if (!st) st = synth(dev, c128, &p, 128, NULL, &d128);
   if (!st && !quick) st = synth(ref, c128, &p, 128, NULL, &r128);
-  if (st) {
-    fprintf(stderr, "bench_solid: synthesis: %s\n", coh_last_error());
-    return 3;
-  }
   const double v64 = 64.0 * 64 * 64, v128 = 128.0 * 128 * 128;
-  fprintf(out, "64^3: device %.3f s (%.0f voxels/s), cpu-ref %.3f s (%.0f voxels/s), ratio %.2f\n",
-          d64.seconds, v64 / d64.seconds, r64.seconds, v64 / r64.seconds,
-          r64.seconds / d64.seconds);
-  fprintf(out, "      per level (coarse to fine) device:");
-  for (int l = 0; l < d64.stats.levels; l++)
-    fprintf(out, " %.3f", d64.stats.seconds_level[l]);
-  fprintf(out, " s; cpu-ref:");
-  for (int l = 0; l < r64.stats.levels; l++)
-    fprintf(out, " %.3f", r64.stats.seconds_level[l]);
-  fprintf(out, " s\n      peak request buffers %.1f MB (max RSS grew %.1f MB), chain %zu\n",
-          d64.stats.peak_bytes / 1e6, (rss1 - rss0) / 1024.0, d64.stats.chain);
-  fprintf(out, "128^3: device %.3f s (%.0f voxels/s, %zu tiles)", d128.seconds, v128 / d128.seconds,
-          d128.stats.tiles);
-  if (!quick)
-    fprintf(out, ", cpu-ref %.3f s (%.0f voxels/s), ratio %.2f", r128.seconds, v128 / r128.seconds,
-            r128.seconds / d128.seconds);
-  fprintf(out, "\n");
+  if (!st) {
+    fprintf(
+        out, "64^3: device %.3f s (%.0f voxels/s), cpu-ref %.3f s (%.0f voxels/s), ratio %.2f\n",
+        d64.seconds, v64 / d64.seconds, r64.seconds, v64 / r64.seconds, r64.seconds / d64.seconds);
+    fprintf(out, "      per level (coarse to fine) device:");
+    for (int l = 0; l < d64.stats.levels; l++)
+      fprintf(out, " %.3f", d64.stats.seconds_level[l]);
+    fprintf(out, " s; cpu-ref:");
+    for (int l = 0; l < r64.stats.levels; l++)
+      fprintf(out, " %.3f", r64.stats.seconds_level[l]);
+    fprintf(out, " s\n      peak request buffers %.1f MB (max RSS grew %.1f MB), chain %zu\n",
+            d64.stats.peak_bytes / 1e6, (rss1 - rss0) / 1024.0, d64.stats.chain);
+    fprintf(out, "128^3: device %.3f s (%.0f voxels/s, %zu tiles)", d128.seconds,
+            v128 / d128.seconds, d128.stats.tiles);
+    if (!quick)
+      fprintf(out, ", cpu-ref %.3f s (%.0f voxels/s), ratio %.2f", r128.seconds,
+              v128 / r128.seconds, r128.seconds / d128.seconds);
+    fprintf(out, "\n");
+  }
 
-  /* 3. 256^2 cuts, warm: at an angle (the headline), normal to z and normal to x */
+  /* 3. 256^2 cuts, warm: at an angle (the headline), normal to z and normal to x, each without
+   * the coarse-level cache (dropped before every cut), repeated (the cache of the previous
+   * identical cut), and inside a region whose coarse levels were cached once */
   coh_solid_plan *plan = NULL;
   coh_image cut = {0};
   coh_solid_stats cs;
-  memset(&cs, 0, sizeof cs);
   const double pt[3] = {1000.5, -300.25, 77.0};
   const double normals[3][3] = {{0.3, -0.5, 0.81}, {0, 0, 1}, {1, 0, 0}};
-  double tcut[3] = {0, 0, 0};
-  st = coh_solid_plan_create(dev, c64, &p, &plan);
+  double cold[3] = {0, 0, 0}, again[3] = {0, 0, 0}, region = 0, region_prep = 0;
+  const int reps = quick ? 3 : 7;
+  if (!st) st = coh_solid_plan_create(dev, c64, &p, &plan);
   if (!st) st = coh_solid_cut(plan, pt, normals[0], 32, &cut, NULL);
   coh_image_free(&cut);
   for (int k = 0; k < 3 && !st; k++) {
-    /* counts only (cs.time_phases = 0): phase timings wait for the device after every phase */
-    double t0 = now();
-    st = coh_solid_cut(plan, pt, normals[k], 256, &cut, k == 0 ? &cs : NULL);
-    tcut[k] = now() - t0;
-    coh_image_free(&cut);
+    st = time_cut(plan, pt, normals[k], reps, 1, &cold[k], k == 0 ? &cs : NULL);
+    if (!st) st = time_cut(plan, pt, normals[k], reps, 0, &again[k], NULL);
+  }
+  size_t hits = 0;
+  if (!st) { /* a 256^3 region around the cuts, then the slanted cut 7 voxels further on */
+    const int32_t ro[3] = {1000 - 128, -300 - 128, 77 - 128}, rn[3] = {256, 256, 256};
+    const double t0 = now();
+    st = coh_solid_cache_region(plan, ro, rn, NULL);
+    region_prep = now() - t0;
+    const double pt2[3] = {pt[0] + 7, pt[1], pt[2]};
+    coh_solid_stats rs;
+    if (!st) st = time_cut(plan, pt2, normals[0], reps, 0, &region, &rs);
+    hits = rs.cache_hits;
   }
   coh_solid_plan_destroy(&plan);
-  if (st) {
-    fprintf(stderr, "bench_solid: cut: %s\n", coh_last_error());
-    return 3;
-  }
-  fprintf(out,
-          "256^2 cut: %.3f s on the device at an angle (%zu voxels, chain %zu, %zu tiles); "
-          "normal to z %.3f s, normal to x %.3f s\n",
-          tcut[0], cs.requested, cs.chain, cs.tiles, tcut[1], tcut[2]);
+  if (!st)
+    fprintf(out,
+            "256^2 cut (median of %d): at an angle %.3f s (%zu voxels, chain %zu, %zu tiles), "
+            "repeated %.3f s; normal to z %.3f s, repeated %.3f s; normal to x %.3f s, repeated "
+            "%.3f s\n"
+            "  coarse levels of a 256^3 region cached in %.3f s; then a new slanted cut inside "
+            "it %.3f s (%zu cache hit)\n",
+            reps, cold[0], cs.requested, cs.chain, cs.tiles, again[0], cold[1], again[1], cold[2],
+            again[2], region_prep, region, hits);
 
   /* 4. chains of one voxel */
   size_t chain[2][2][2]; /* rule, levels 3/4, passes 2/4 */
   const int32_t v0[3] = {0, 0, 0};
   for (int r = 0; r < 2; r++)
     for (int l = 0; l < 2; l++)
-      for (int q = 0; q < 2; q++) {
+      for (int qq = 0; qq < 2; qq++) {
         coh_solid_params cp = p;
         cp.rule = r ? COH_SOLID_SUBPASSES : COH_SOLID_JACOBI;
         cp.levels = 3 + l;
-        cp.passes = 2 + 2 * q;
+        cp.passes = 2 + 2 * qq;
         coh_solid_stats s;
         memset(&s, 0, sizeof s);
         coh_solid_chain(&cp, 4, v0, 1, &s);
-        chain[r][l][q] = s.chain;
+        chain[r][l][qq] = s.chain;
       }
-  fprintf(out,
-          "chain of voxel (0,0,0): jacobi 2 passes %zu (3 levels) / %zu (4 levels), 4 passes "
-          "%zu / %zu; sub-passes 2 passes %zu / %zu, 4 passes %zu / %zu\n",
-          chain[0][0][0], chain[0][1][0], chain[0][0][1], chain[0][1][1], chain[1][0][0],
-          chain[1][1][0], chain[1][0][1], chain[1][1][1]);
-
-  /* 5. quality per exemplar: 3D / 2D candidates after 2 and 4 iterations, sub-passes, tiling */
-  /* every exemplar of the directory (--quick: gimp_terra), then the project's gravel_64 */
-  glob_t found;
-  memset(&found, 0, sizeof found);
-  char pattern[1024];
-  snprintf(pattern, sizeof pattern, "%s/%s", dir ? dir : ".", quick ? "gimp_terra.png" : "*.png");
-  if (!dir || glob(pattern, 0, NULL, &found) != 0) found.gl_pathc = 0;
-  const size_t n_ex = found.gl_pathc + 1;
-  const int N = quick ? 32 : 48, samples = quick ? 80 : 150;
-  float *vol = malloc((size_t)N * N * N * 3 * sizeof(float));
-  coh_image fig = {0};
-  int fig_rows = 0, met = 0, measured = 0;
-  if (figure_path && figure_open(&fig, N, (int)n_ex)) {
-    fprintf(stderr, "bench_solid: --figure: no memory for the picture; not written\n");
-    figure_path = NULL;
-  }
-  if (json)
-    printf("{\n  \"device\": \"%s\",\n  \"precompute\": {\"s64\": %.4f, \"s128\": %.4f, "
-           "\"bytes64\": %zu, \"bytes128\": %zu},\n",
-           coh_ctx_device(dev)->id, t64, t128, i64.file_bytes, i128.file_bytes);
-  if (json)
-    printf(
-        "  \"volume64\": {\"device_s\": %.4f, \"ref_s\": %.4f, \"peak_bytes\": %zu},\n"
-        "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n  \"cut256_s\": %.4f, "
-        "\"cut256_z_s\": %.4f, \"cut256_x_s\": %.4f,\n"
-        "  \"chain\": {\"jacobi_2p_3l\": %zu, \"jacobi_2p_4l\": %zu, \"subpasses_2p_3l\": %zu},\n"
-        "  \"quality\": [",
-        d64.seconds, r64.seconds, d64.stats.peak_bytes, d128.seconds, r128.seconds, tcut[0],
-        tcut[1], tcut[2], chain[0][0][0], chain[0][1][0], chain[1][0][0]);
-  fprintf(out,
-          "quality: mean 5x5 slice-neighbourhood distance to the exemplar (8-bit RMS; lower is "
-          "better), %d^3 volumes, seeds 1-2:\n",
-          N);
-  fprintf(out, "  %-24s %7s %7s %7s %7s %7s %7s\n", "exemplar", "3D@2", "3D@4", "2D@2", "2D@4",
-          "sub@2", "tiling");
-  int first = 1;
-  for (size_t k = 0; k < n_ex && !st; k++) {
-    const char *path =
-        k < found.gl_pathc ? found.gl_pathv[k] : "tests/data/exemplars/gravel_64.png";
-    const char *name = strrchr(path, '/') ? strrchr(path, '/') + 1 : path;
-    if (!exists(path)) continue;
-    coh_solid_cands *c = NULL;
-    double tp;
-    if (precompute(path, NULL, &c, &tp)) { /* reported, not counted among the measured */
-      fprintf(out, "  %-24s precompute failed: %s\n", name, coh_last_error());
-      continue;
-    }
-    double q[6] = {0};
-    coh_solid_cands_info ci;
-    const int cc = coh_solid_cands_describe(c, &ci) == COH_SUCCESS ? ci.channels : 3;
-    const int conf[5][3] = {{1, 2, 0}, {1, 4, 0}, {0, 2, 0}, {0, 4, 0}, {1, 2, 1}};
-    for (int m = 0; m < 5 && !st; m++)
-      for (uint32_t seed = 1; seed <= 2 && !st; seed++) {
-        coh_solid_params qp = p;
-        qp.use_3d = conf[m][0];
-        qp.passes = conf[m][1];
-        qp.rule = conf[m][2] ? COH_SOLID_SUBPASSES : COH_SOLID_JACOBI;
-        qp.seed = seed;
-        run r;
-        st = synth(dev, c, &qp, N, vol, &r);
-        double e = 0;
-        const int32_t sz[3] = {N, N, N};
-        if (!st) st = coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
-        q[m] += e / 2;
-        if (!st && figure_path && seed == 1 && m < 4)
-          figure_cell(&fig, fig_rows, 1 + m, vol + (size_t)N * N * (N / 2) * cc, N, N, N, cc);
-      }
-    coh_image img[3];
-    coh_solid_exemplars ex;
-    if (!st && !coh_solid_exemplars_read(path, NULL, NULL, 0, img, &ex)) {
-      for (uint32_t seed = 1; seed <= 2; seed++) {
-        double e = 0;
-        const int32_t sz[3] = {N, N, N};
-        random_tiling(&img[0], N, seed, vol);
-        coh_solid_slice_error(c, vol, sz, samples, 7 + seed, &e);
-        q[5] += e / 2;
-        if (figure_path && seed == 1)
-          figure_cell(&fig, fig_rows, 5, vol + (size_t)N * N * (N / 2) * cc, N, N, N, cc);
-      }
-      if (figure_path) {
-        figure_cell(&fig, fig_rows, 0, img[0].pixels, N, img[0].width, img[0].height,
-                    img[0].channels);
-        fig_rows++;
-      }
-      for (int e = 0; e < 3; e++)
-        coh_image_free(&img[e]);
-    }
-    fprintf(out, "  %-24s %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f\n", name, q[0], q[1], q[2], q[3],
-            q[4], q[5]);
-    if (!st) {
-      measured++;
-      met += q[0] <= q[3];
-    }
-    if (json)
-      printf("%s\n    {\"exemplar\": \"%s\", \"d3_2\": %.3f, \"d3_4\": %.3f, \"d2_2\": %.3f, "
-             "\"d2_4\": %.3f, \"sub_2\": %.3f, \"tiling\": %.3f}",
-             first ? "" : ",", name, q[0], q[1], q[2], q[3], q[4], q[5]);
-    first = 0;
-    coh_solid_cands_destroy(&c);
-  }
-  globfree(&found);
-  if (json) printf("\n  ]\n}\n");
-  fprintf(out, "3D@2 <= 2D@4 (the target) on %d of %d exemplars\n", met, measured);
-  if (!st && figure_path && fig_rows) {
-    if (figure_write(&fig, fig_rows, N, figure_path))
-      fprintf(stderr, "bench_solid: --figure: %s\n", coh_last_error());
-    else
-      fprintf(out,
-              "figure (rows: exemplars; columns: exemplar, 3D@2, 3D@4, 2D@2, 2D@4, tiling): "
-              "%s\n",
-              figure_path);
-  }
-  coh_image_free(&fig);
-  free(vol);
-  coh_image_free(&gen128);
+  if (!st)
+    fprintf(out,
+            "chain of voxel (0,0,0): jacobi 2 passes %zu (3 levels) / %zu (4 levels), 4 passes "
+            "%zu / %zu; sub-passes 2 passes %zu / %zu, 4 passes %zu / %zu\n",
+            chain[0][0][0], chain[0][1][0], chain[0][0][1], chain[0][1][1], chain[1][0][0],
+            chain[1][1][0], chain[1][0][1], chain[1][1][1]);
+  if (!st && json)
+    printf("  \"precompute\": {\"s64\": %.4f, \"probe64\": %.4f, \"s128\": %.4f, \"bytes64\": "
+           "%zu, \"bytes128\": %zu},\n"
+           "  \"volume64\": {\"device_s\": %.4f, \"ref_s\": %.4f, \"peak_bytes\": %zu},\n"
+           "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n"
+           "  \"cut256\": {\"angle_s\": %.4f, \"angle_repeated_s\": %.4f, \"z_s\": %.4f, "
+           "\"z_repeated_s\": %.4f, \"x_s\": %.4f, \"x_repeated_s\": %.4f, \"region_cache_s\": "
+           "%.4f, \"angle_in_region_s\": %.4f},\n"
+           "  \"chain\": {\"jacobi_2p_3l\": %zu, \"jacobi_2p_4l\": %zu, \"subpasses_2p_3l\": "
+           "%zu},\n",
+           t64, i64.seconds[5], t128, i64.file_bytes, i128.file_bytes, d64.seconds, r64.seconds,
+           d64.stats.peak_bytes, d128.seconds, r128.seconds, cold[0], again[0], cold[1], again[1],
+           cold[2], again[2], region_prep, region, chain[0][0][0], chain[0][1][0], chain[1][0][0]);
+  if (st) fprintf(stderr, "bench_solid: %s\n", coh_last_error());
   coh_solid_cands_destroy(&c64);
   coh_solid_cands_destroy(&c128);
+  return st;
+}
+
+/* ---- the quality table ---------------------------------------------------------------------- */
+
+typedef struct quality_opts {
+  int size, seeds, truths, exemplars;
+  const char *only; /* substring of the input names, or NULL */
+  int nv;
+  sq_variant v[8];
+} quality_opts;
+
+static const char *default_variants[] = {
+    "previous:pd=4,pdc=4,beta=0,slab=0", /* the synthesis before issue 26 */
+    "default", "2D@4:use3d=0,passes=4", "3D@4:passes=4"};
+
+static int quality_table(coh_ctx *dev, const char *dir, int quick, const quality_opts *q,
+                         const char *figure_path) {
+  sq_input inputs[64];
+  int ni = 0;
+  if (q->exemplars) {
+    glob_t found;
+    memset(&found, 0, sizeof found);
+    char pattern[1024];
+    snprintf(pattern, sizeof pattern, "%s/%s", dir ? dir : ".", quick ? "gimp_terra.png" : "*.png");
+    static char paths[64][1024];
+    if (dir && glob(pattern, 0, NULL, &found) == 0)
+      for (size_t k = 0; k < found.gl_pathc && ni < 48; k++) {
+        snprintf(paths[ni], sizeof paths[ni], "%s", found.gl_pathv[k]);
+        inputs[ni] = (sq_input){"", paths[ni], SM_TRUTH_BALLS, 0};
+        ni++;
+      }
+    globfree(&found);
+    if (exists("tests/data/exemplars/gravel_64.png"))
+      inputs[ni++] = (sq_input){"", "tests/data/exemplars/gravel_64.png", SM_TRUTH_BALLS, 0};
+    for (int i = 0; i < ni; i++) {
+      const char *name = strrchr(inputs[i].path, '/') ? strrchr(inputs[i].path, '/') + 1 : "";
+      snprintf(inputs[i].name, sizeof inputs[i].name, "%.*s", (int)strcspn(name, "."), name);
+    }
+  }
+  if (q->truths)
+    for (int k = 0; k < 3; k++) {
+      inputs[ni] = (sq_input){"", NULL, (sm_truth_kind)k, 64};
+      snprintf(inputs[ni].name, sizeof inputs[ni].name, "truth:%s",
+               sm_truth_name((sm_truth_kind)k));
+      ni++;
+    }
+  const int n = q->size, nv = q->nv;
+  FIG_COLS = nv + 1;
+  coh_image fig = {0};
+  int fig_rows = 0;
+  float *slice = malloc((size_t)n * n * 3 * sizeof(float));
+  float *exem = malloc((size_t)n * n * 3 * sizeof(float));
+  sq_result *res = calloc((size_t)ni * (size_t)nv, sizeof *res);
+  char *ran = calloc((size_t)ni, 1);
+  if (!slice || !exem || !res || !ran || (figure_path && figure_open(&fig, n, ni))) {
+    fprintf(stderr, "bench_solid: no memory for the quality table\n");
+    free(slice);
+    free(exem);
+    free(res);
+    free(ran);
+    return 1;
+  }
+  fprintf(out,
+          "quality (%d^3 volumes, seeds 1-%d; 2side = mean of slice->exemplar and "
+          "exemplar->slice 5x5 RMS distances, W1 colour histogram, acf = slice autocovariance "
+          "error along x y z, contr = luminance std over the exemplar's; truths also: bright "
+          "fraction over the truth's and acf error over the truth's slice variation):\n",
+          n, q->seeds);
+  int st = 0;
+  for (int i = 0; i < ni && !st; i++) {
+    if (q->only && !strstr(inputs[i].name, q->only)) continue;
+    ran[i] = 1;
+    for (int k = 0; k < nv && !st; k++) {
+      sq_result *r = &res[i * nv + k];
+      st = sq_run(dev, &inputs[i], &q->v[k], n, q->seeds, r, figure_path ? slice : NULL,
+                  figure_path && k == 0 ? exem : NULL);
+      if (st) {
+        fprintf(stderr, "bench_solid: %s / %s: %s\n", inputs[i].name, q->v[k].name,
+                coh_last_error());
+        break;
+      }
+      fprintf(out, "  %-22s %-10s 2side %6.2f (e2s %6.2f) W1 %6.2f acf %.3f %.3f %.3f contr %.2f",
+              inputs[i].name, q->v[k].name, r->f.two_sided, r->f.exemplar_to_slice, r->f.w1,
+              r->f.acf_error[0], r->f.acf_error[1], r->f.acf_error[2], r->f.contrast);
+      if (r->is_truth)
+        fprintf(out, " | bright %.3f (truth %.3f) acf/var %.2f %.2f %.2f", r->t.bright_ratio,
+                r->truth_bright, r->t.acf_ratio[0], r->t.acf_ratio[1], r->t.acf_ratio[2]);
+      fprintf(out, "  [%.1f s + %.1f s]\n", r->seconds_pre, r->seconds_synth);
+      fflush(out);
+      if (figure_path) {
+        if (k == 0) figure_cell(&fig, fig_rows, 0, exem, n, n, n, 3);
+        figure_cell(&fig, fig_rows, 1 + k, slice, n, n, n, 3);
+      }
+    }
+    if (figure_path) fig_rows++;
+  }
+  /* Summary: each variant against the first, on the exemplar images (not the truths). */
+  if (!st && nv > 1) {
+    for (int k = 1; k < nv; k++) {
+      int m = 0, w1 = 0, acf = 0, contrast = 0, contrast0 = 0;
+      for (int i = 0; i < ni; i++) {
+        if (!ran[i] || !inputs[i].path) continue;
+        const sq_result *a = &res[i * nv], *b = &res[i * nv + k];
+        m++;
+        w1 += b->f.w1 < a->f.w1;
+        acf += b->f.acf_error_mean < a->f.acf_error_mean;
+        contrast += b->f.contrast >= 0.85;
+        contrast0 += a->f.contrast >= 0.85;
+      }
+      fprintf(out,
+              "%s vs %s on %d exemplars: W1 better on %d, acf error better on %d; contrast >= "
+              "0.85 on %d (%s: %d)\n",
+              q->v[k].name, q->v[0].name, m, w1, acf, contrast, q->v[0].name, contrast0);
+    }
+    /* 3D after 2 passes against 2D after 4, by the two-sided measure (variants named so) */
+    int i3 = -1, i2 = -1;
+    for (int k = 0; k < nv; k++) {
+      if (!strcmp(q->v[k].name, "default")) i3 = k;
+      if (!strcmp(q->v[k].name, "2D@4")) i2 = k;
+    }
+    if (i3 >= 0 && i2 >= 0) {
+      int m = 0, met = 0;
+      for (int i = 0; i < ni; i++) {
+        if (!ran[i] || !inputs[i].path) continue;
+        m++;
+        met += res[i * nv + i3].f.two_sided <= res[i * nv + i2].f.two_sided;
+      }
+      fprintf(out, "default (3D@2) two-sided <= 2D@4 on %d of %d exemplars\n", met, m);
+    }
+  }
+  if (json) {
+    printf("  \"quality\": {\"size\": %d, \"seeds\": %d, \"rows\": [", n, q->seeds);
+    int first = 1;
+    for (int i = 0; i < ni; i++)
+      for (int k = 0; k < nv && ran[i]; k++) {
+        const sq_result *r = &res[i * nv + k];
+        printf("%s\n    {\"input\": \"%s\", \"variant\": \"%s\", \"two_sided\": %.3f, "
+               "\"slice_to_exemplar\": %.3f, \"exemplar_to_slice\": %.3f, \"w1\": %.3f, "
+               "\"acf_error\": [%.4f, %.4f, %.4f], \"contrast\": %.3f, \"spectrum_error\": %.4f",
+               first ? "" : ",", inputs[i].name, q->v[k].name, r->f.two_sided,
+               r->f.slice_to_exemplar, r->f.exemplar_to_slice, r->f.w1, r->f.acf_error[0],
+               r->f.acf_error[1], r->f.acf_error[2], r->f.contrast, r->f.spectrum_error_mean);
+        if (r->is_truth)
+          printf(", \"bright_ratio\": %.4f, \"truth_bright\": %.4f, \"acf_over_variation\": [%.3f, "
+                 "%.3f, %.3f]",
+                 r->t.bright_ratio, r->truth_bright, r->t.acf_ratio[0], r->t.acf_ratio[1],
+                 r->t.acf_ratio[2]);
+        printf("}");
+        first = 0;
+      }
+    printf("\n  ]}\n");
+  }
+  if (!st && figure_path && fig_rows) {
+    if (figure_write(&fig, fig_rows, n, figure_path))
+      fprintf(stderr, "bench_solid: --figure: %s\n", coh_last_error());
+    else {
+      fprintf(out, "figure (rows: inputs; columns: exemplar E_z");
+      for (int k = 0; k < nv; k++)
+        fprintf(out, ", %s", q->v[k].name);
+      fprintf(out, "; middle z slices, seed 1): %s\n", figure_path);
+    }
+  }
+  coh_image_free(&fig);
+  free(slice);
+  free(exem);
+  free(res);
+  free(ran);
+  return st;
+}
+
+static int usage_exit(void) {
+  printf(
+      "usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json] [--figure FILE.png]\n"
+      "                   [--quality-only] [--variant NAME[:key=value,...]]... [--size N]\n"
+      "                   [--seeds K] [--only TEXT] [--no-truths] [--no-exemplars]\n"
+      "  variant keys: pd pdc beta probe (pre-computation), slab passes use3d levels k2f k3f\n"
+      "  k2c k3c jitter (synthesis); default variants: previous, default, 2D@4, 3D@4\n");
+  return 0;
+}
+
+int main(int argc, char **argv) {
+  const char *device = NULL, *dir = NULL, *figure_path = NULL;
+  int quick = 0, quality_only = 0;
+  quality_opts q;
+  memset(&q, 0, sizeof q);
+  q.size = 48;
+  q.seeds = 2;
+  q.truths = q.exemplars = 1;
+  for (int i = 1; i < argc; i++) {
+    if (!strcmp(argv[i], "--device") && i + 1 < argc)
+      device = argv[++i];
+    else if (!strcmp(argv[i], "--exemplars") && i + 1 < argc)
+      dir = argv[++i];
+    else if (!strcmp(argv[i], "--quick"))
+      quick = 1;
+    else if (!strcmp(argv[i], "--json"))
+      json = 1;
+    else if (!strcmp(argv[i], "--figure") && i + 1 < argc)
+      figure_path = argv[++i];
+    else if (!strcmp(argv[i], "--quality-only"))
+      quality_only = 1;
+    else if (!strcmp(argv[i], "--variant") && i + 1 < argc && q.nv < 8) {
+      if (sq_parse_variant(argv[++i], &q.v[q.nv++])) {
+        fprintf(stderr, "bench_solid: bad --variant '%s'\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(argv[i], "--size") && i + 1 < argc)
+      q.size = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--seeds") && i + 1 < argc)
+      q.seeds = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--only") && i + 1 < argc)
+      q.only = argv[++i];
+    else if (!strcmp(argv[i], "--no-truths"))
+      q.truths = 0;
+    else if (!strcmp(argv[i], "--no-exemplars"))
+      q.exemplars = 0;
+    else if (!strcmp(argv[i], "--help"))
+      return usage_exit();
+    else {
+      fprintf(stderr, "bench_solid: unknown argument '%s' (--help)\n", argv[i]);
+      return 2;
+    }
+  }
+  if (q.size < 16 || q.size > 128 || q.seeds < 1 || q.seeds > 8) {
+    fprintf(stderr, "bench_solid: --size 16..128, --seeds 1..8\n");
+    return 2;
+  }
+  if (q.nv == 0)
+    for (size_t k = 0; k < sizeof default_variants / sizeof *default_variants; k++)
+      sq_parse_variant(default_variants[k], &q.v[q.nv++]);
+  if (quick) {
+    q.size = 32;
+    q.seeds = 1;
+  }
+  out = json ? stderr : stdout;
+  if (!dir) dir = exists("../shared/data/exemplars") ? "../shared/data/exemplars" : NULL;
+  coh_ctx *dev = NULL, *ref = NULL;
+  int st = coh_ctx_create(&dev, device);
+  if (!st) st = coh_ctx_create(&ref, "cpu-ref");
+  if (st) {
+    fprintf(stderr, "bench_solid: %s\n", coh_last_error());
+    return 3;
+  }
+  if (json) printf("{\n  \"device\": \"%s\",\n", coh_ctx_device(dev)->id);
+  if (!quality_only) st = speed(dev, ref, dir, quick);
+  if (!st) st = quality_table(dev, dir, quick, &q, figure_path);
+  if (json) printf("}\n");
   coh_ctx_destroy(&dev);
   coh_ctx_destroy(&ref);
   if (st) {

@@ -7,7 +7,7 @@ executable('bench_nystrom', 'bench_nystrom.c', dependencies: [libcoh_dep, m_dep,
 solid_measure_lib = static_library('solid_measure', 'solid_measure.c', dependencies: [m_dep])
 solid_measure_dep = declare_dependency(link_with: solid_measure_lib, dependencies: [m_dep],
                                        include_directories: include_directories('.'))
-executable('bench_solid', 'bench_solid.c', dependencies: [libcoh_dep, m_dep, solid_measure_dep])
+executable('bench_solid', 'bench_solid.c', 'solid_quality.c', dependencies: [libcoh_dep, m_dep, solid_measure_dep])
 # The ground-truth solids and the measure's figures of truth, flat, i.i.d. and shuffled volumes.
 executable('bench_solid_truth', 'bench_solid_truth.c',
            dependencies: [libcoh_dep, m_dep, solid_measure_dep])
