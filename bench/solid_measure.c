@@ -119,10 +119,9 @@ static int32_t vec_key(const uint8_t *v, int dim) {
 
 static uint8_t *nnset_push(nnset *s) { return s->vec + s->n++ * (size_t)s->dim; }
 
+/* Order by key (s->key holds the keys of the unsorted entries), then bytes. */
 static int entry_cmp(const nnset *s, size_t a, size_t b) {
-  int32_t ka = vec_key(s->vec + a * (size_t)s->dim, s->dim);
-  int32_t kb = vec_key(s->vec + b * (size_t)s->dim, s->dim);
-  if (ka != kb) return ka < kb ? -1 : 1;
+  if (s->key[a] != s->key[b]) return s->key[a] < s->key[b] ? -1 : 1;
   return memcmp(s->vec + a * (size_t)s->dim, s->vec + b * (size_t)s->dim, (size_t)s->dim);
 }
 
@@ -155,27 +154,29 @@ static int nnset_finish(nnset *s) {
   size_t n = s->n, dim = (size_t)s->dim;
   size_t *idx = malloc((n ? n : 1) * sizeof *idx);
   uint8_t *sorted = malloc((n ? n : 1) * dim);
-  if (!idx || !sorted) {
-    free(idx);
-    free(sorted);
-    return fail("out of memory sorting %zu neighbourhoods", n);
-  }
-  if (sort_indices(s, idx)) {
-    free(idx);
-    free(sorted);
-    return -1;
-  }
+  int32_t *keys = malloc((n ? n : 1) * sizeof *keys);
+  int st = idx && sorted && keys ? 0 : fail("out of memory sorting %zu neighbourhoods", n);
+  for (size_t i = 0; i < n && !st; i++)
+    s->key[i] = vec_key(s->vec + i * dim, s->dim);
+  if (!st) st = sort_indices(s, idx);
   size_t m = 0;
-  for (size_t i = 0; i < n; i++) {
+  for (size_t i = 0; i < n && !st; i++) {
     const uint8_t *v = s->vec + idx[i] * dim;
-    if (m > 0 && memcmp(sorted + (m - 1) * dim, v, dim) == 0) continue;
+    if (m > 0 && keys[m - 1] == s->key[idx[i]] && memcmp(sorted + (m - 1) * dim, v, dim) == 0)
+      continue;
     memcpy(sorted + m * dim, v, dim);
-    s->key[m] = vec_key(v, s->dim);
-    m++;
+    keys[m++] = s->key[idx[i]];
   }
   free(idx);
+  if (st) {
+    free(sorted);
+    free(keys);
+    return -1;
+  }
   free(s->vec);
+  free(s->key);
   s->vec = sorted;
+  s->key = keys;
   s->n = m;
   return 0;
 }
@@ -608,6 +609,11 @@ static int spectrum_errors(const sm_volume *vol, double *vlum, const sm_image ex
     double pv[64] = {0}, pe[64] = {0};
     line_set ls;
     if (volume_lines(vol, vlum, a, -1, 0, &ls)) return -1;
+    /* a plain DFT per line: every k-th line, at most 4096, is plenty for a mean spectrum */
+    size_t keep = (ls.lines + 4095) / 4096;
+    for (size_t j = 0; keep > 1 && j * keep < ls.lines; j++)
+      ls.offs[j] = ls.offs[j * keep];
+    if (keep > 1) ls.lines = (ls.lines + keep - 1) / keep;
     lines_power(&ls, m, pv);
     free(ls.offs);
     line_set lu = {elum[eu], malloc((size_t)ex[eu].h * sizeof(size_t)), (size_t)ex[eu].h, 1,
