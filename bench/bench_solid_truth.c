@@ -160,11 +160,7 @@ static int run_kind(const options *o, sm_truth_kind kind, uint8_t *truth, uint8_
   if (sm_truth_generate(kind, n, ch, o->seed, truth)) goto fail;
   sm_volume tv = {truth, n, n, n, ch}, ov = {other, n, n, n, ch};
   sm_image ex[3];
-  for (int e = 0; e < 3; e++) {
-    uint8_t *p = pix + (size_t)e * n * n * ch;
-    if (sm_volume_slice(&tv, e, n / 2, p, NULL, NULL)) goto fail;
-    ex[e] = (sm_image){p, n, n, ch};
-  }
+  if (sm_volume_exemplars(&tv, n / 2, pix, ex)) goto fail;
   sm_truth_stats ts;
   if (sm_truth_statistics(&tv, 12, &ts)) goto fail;
   fprintf(out,

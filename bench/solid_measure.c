@@ -768,6 +768,20 @@ int sm_volume_slice(const sm_volume *vol, int e, int index, uint8_t *out, int *w
   return 0;
 }
 
+int sm_volume_exemplars(const sm_volume *vol, int index, uint8_t *buf, sm_image ex[3]) {
+  if (check_volume(vol, "sm_volume_exemplars")) return -1;
+  if (vol->nx != vol->ny || vol->nx != vol->nz)
+    return fail("sm_volume_exemplars: volume %dx%dx%d is not cubic", vol->nx, vol->ny, vol->nz);
+  if (!buf || !ex) return fail("sm_volume_exemplars: no output");
+  size_t plane = (size_t)vol->nx * vol->nx * (size_t)vol->channels;
+  for (int e = 0; e < 3; e++) {
+    int w, h;
+    if (sm_volume_slice(vol, e, index, buf + e * plane, &w, &h)) return -1;
+    ex[e] = (sm_image){buf + e * plane, w, h, vol->channels};
+  }
+  return 0;
+}
+
 /* ---- ground-truth solids ----------------------------------------------------------------------
  */
 

@@ -85,6 +85,10 @@ int sm_volume_lum_stats(const sm_volume *vol, double threshold, double *std, dou
  * w = size along the u axis, h = size along the v axis. */
 int sm_volume_slice(const sm_volume *vol, int e, int index, uint8_t *out, int *w, int *h);
 
+/* The three slices p[e] = index (e = 0, 1, 2) of a cubic volume as exemplars E_x, E_y, E_z, one
+ * after the other in buf (3 n^2 channels bytes); ex[e] points into buf. */
+int sm_volume_exemplars(const sm_volume *vol, int index, uint8_t *buf, sm_image ex[3]);
+
 /* ---- ground-truth solids -------------------------------------------------------------------- */
 
 typedef enum {

@@ -16,13 +16,7 @@ static size_t voxels(int n) { return (size_t)n * n * n; }
 
 /* The middle slice of each orientation as exemplars; pix holds 3 slices of n^2 x channels. */
 static void middle_slices(const sm_volume *v, uint8_t *pix, sm_image ex[3]) {
-  int n = v->nx;
-  for (int e = 0; e < 3; e++) {
-    uint8_t *p = pix + (size_t)e * n * n * v->channels;
-    int w = 0, h = 0;
-    CHECK_SM(sm_volume_slice(v, e, n / 2, p, &w, &h));
-    ex[e] = (sm_image){p, w, h, v->channels};
-  }
+  CHECK_SM(sm_volume_exemplars(v, v->nx / 2, pix, ex));
 }
 
 static sm_params quick_params(void) {
@@ -284,12 +278,20 @@ static void test_truth(sm_truth_kind kind, int n, int channels) {
   CHECK_SM(sm_truth_statistics(&tv, 12, &ts));
   sm_image ex[3];
   middle_slices(&tv, pix, ex);
+  /* every slice of an isotropic solid, and those containing the layering axis z of the layered
+   * one (E_x, E_y), holds the solid's bright fraction to within a few % (the slice spread is
+   * ~0.03 for balls and veins); a z slice of the layered solid lies in one layer */
   double worst_bright = 0;
-  for (int e = 0; e < 3; e++)
+  for (int e = 0; e < (kind == SM_TRUTH_LAYERED ? 2 : 3); e++)
     worst_bright = fmax(worst_bright, fabs(image_bright(&ex[e]) - ts.bright));
-  CHECK(worst_bright <= fmax(0.04, 3 * ts.slice_bright_spread),
-        "%s: a middle slice's bright fraction is %.3f from the volume's %.3f (spread %.3f)", name,
-        worst_bright, ts.bright, ts.slice_bright_spread);
+  /* 3 standard deviations of the slices' own spread; the layered solid's spread includes its z
+   * slices, so its x and y slices get a fixed few % */
+  double tol = kind == SM_TRUTH_LAYERED ? 0.05 : 3 * ts.slice_bright_spread;
+  CHECK(worst_bright <= tol, "%s: a middle slice's bright fraction is %.3f from the volume's %.3f",
+        name, worst_bright, ts.bright);
+  if (kind != SM_TRUTH_LAYERED)
+    CHECK(ts.slice_bright_spread < 0.05, "%s: slice bright spread %.3f", name,
+          ts.slice_bright_spread);
   sm_params p = quick_params();
   sm_figures f;
   CHECK_SM(sm_measure(&tv, ex, &p, &f));
