@@ -263,6 +263,20 @@ static int exemplar_set(const sm_image *im, nnset *s) {
   return 0;
 }
 
+int sm_image_nearest(const sm_image *im, const uint8_t *queries, int count, double *rms) {
+  if (!im || check_image(im, im->channels, "sm_image_nearest")) return -1;
+  if (im->channels != 1 && im->channels != 3)
+    return fail("sm_image_nearest: %d channels (1 or 3 wanted)", im->channels);
+  if (!queries || !rms || count < 0) return fail("sm_image_nearest: no queries or output");
+  nnset ex;
+  if (exemplar_set(im, &ex)) return -1;
+  for (int i = 0; i < count; i++)
+    rms[i] =
+        rms_of_ssd(nnset_nearest(&ex, queries + (size_t)i * ex.dim, NB * im->channels), ex.dim);
+  nnset_free(&ex);
+  return 0;
+}
+
 /* Every step-th slice of orientation e, every interior in-plane position. */
 static int coverage_set(const sm_volume *vol, int e, int step, nnset *s) {
   int au = (e + 1) % 3, av = (e + 2) % 3;

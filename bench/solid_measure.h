@@ -71,6 +71,10 @@ void sm_params_defaults(sm_params *p);
 int sm_measure(const sm_volume *vol, const sm_image ex[3], const sm_params *p, sm_figures *out);
 
 /* Pieces of sm_measure, exposed for the tests and for reporting. */
+/* For each of count 5x5 query neighbourhoods (25 x channels bytes each, rows along u, pixels
+ * channel-interleaved), the RMS distance to its nearest toroidal neighbourhood of im (the
+ * search behind slice_to_exemplar; exact). */
+int sm_image_nearest(const sm_image *im, const uint8_t *queries, int count, double *rms);
 /* W1 of two 256-bin histograms of any totals (> 0), exact integer CDF sums, one division. */
 double sm_w1_hist(const uint64_t ha[256], const uint64_t hb[256]);
 /* Normalised luminance autocovariance of a volume along axis (0 x, 1 y, 2 z) for lags 1..lags

@@ -53,6 +53,90 @@ static void test_w1(void) {
   CHECK(sm_w1_hist(a, b) == 240.0);
 }
 
+/* Exact contrast and W1: a random two-level image A (28/228) stacked along z against A as all
+ * three exemplars has contrast 1 and W1 0; the same with levels 78/178 has contrast 1/2 and W1
+ * 50 (every bit of mass moves 50 levels). */
+static void test_contrast_exact(void) {
+  const int n = 16;
+  uint8_t a[16 * 16], hi[16 * 16 * 16], lo[16 * 16 * 16];
+  uint64_t s = 5;
+  for (int i = 0; i < n * n; i++) {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    a[i] = (s >> 62) ? 28 : 228; /* about a quarter bright */
+  }
+  for (int i = 0; i < n * n * n; i++) {
+    hi[i] = a[i % (n * n)];
+    lo[i] = hi[i] == 228 ? 178 : 78;
+  }
+  sm_image ex[3] = {{a, n, n, 1}, {a, n, n, 1}, {a, n, n, 1}};
+  sm_volume vh = {hi, n, n, n, 1}, vl = {lo, n, n, n, 1};
+  sm_params p = quick_params();
+  sm_figures f;
+  CHECK_SM(sm_measure(&vh, ex, &p, &f));
+  CHECK(fabs(f.contrast - 1) < 1e-12 && f.w1 == 0.0, "contrast %.15f W1 %g", f.contrast, f.w1);
+  CHECK_SM(sm_measure(&vl, ex, &p, &f));
+  CHECK(fabs(f.contrast - 0.5) < 1e-12 && f.w1 == 50.0, "contrast %.15f W1 %.17g", f.contrast,
+        f.w1);
+}
+
+/* ---- nearest neighbours against brute force ---------------------------------------------- */
+
+static void test_nearest(int channels) {
+  const int w = 24, h = 20, dim = 25 * channels, count = 400;
+  uint8_t *pix = malloc((size_t)w * h * channels), *q = malloc((size_t)count * dim);
+  double *rms = malloc(count * sizeof *rms);
+  if (!pix || !q || !rms) {
+    CHECK(0, "out of memory");
+    free(pix), free(q), free(rms);
+    return;
+  }
+  uint64_t s = 99;
+  /* smooth blobs plus noise, so many neighbourhoods share their sums */
+  for (int i = 0; i < w * h * channels; i++) {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    int x = i / channels % w, y = i / channels / w;
+    pix[i] = (uint8_t)(100 + 60 * sin(x * 0.7) * cos(y * 0.5) + (int)((s >> 58) - 32));
+  }
+  sm_image im = {pix, w, h, channels};
+  /* queries: neighbourhoods of the image itself perturbed, and unrelated random ones */
+  for (int k = 0; k < count; k++) {
+    uint8_t *qk = q + (size_t)k * dim;
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    int u0 = (int)((s >> 33) % w), v0 = (int)((s >> 45) % h), noise = k % 4 == 3 ? 256 : 8 * k % 40;
+    for (int j = 0; j < 25; j++)
+      for (int c = 0; c < channels; c++) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        int u = (u0 + j % 5 - 2 + w) % w, v = (v0 + j / 5 - 2 + h) % h;
+        int val = noise == 256 ? (int)(s >> 56)
+                               : pix[(u + w * v) * channels + c] + (int)((s >> 40) % (noise + 1)) -
+                                     noise / 2;
+        qk[j * channels + c] = (uint8_t)(val < 0 ? 0 : val > 255 ? 255 : val);
+      }
+  }
+  CHECK_SM(sm_image_nearest(&im, q, count, rms));
+  int wrong = 0, exact = 0;
+  for (int k = 0; k < count; k++) {
+    int64_t best = INT64_MAX;
+    for (int v0 = 0; v0 < h; v0++)
+      for (int u0 = 0; u0 < w; u0++) {
+        int64_t d = 0;
+        for (int j = 0; j < 25; j++)
+          for (int c = 0; c < channels; c++) {
+            int u = (u0 + j % 5 - 2 + w) % w, v = (v0 + j / 5 - 2 + h) % h;
+            int t = (int)q[(size_t)k * dim + j * channels + c] - pix[(u + w * v) * channels + c];
+            d += t * t;
+          }
+        if (d < best) best = d;
+      }
+    wrong += rms[k] != sqrt((double)best / dim);
+    exact += best == 0;
+  }
+  CHECK(wrong == 0, "%d of %d nearest distances differ from brute force (%d channels)", wrong,
+        count, channels);
+  CHECK(exact > 0, "no query found its own neighbourhood (the zero-noise cases)");
+  free(pix), free(q), free(rms);
+}
+
 /* ---- axis mapping -----------------------------------------------------------------------------
  */
 
@@ -447,6 +531,9 @@ static void test_bad_arguments(void) {
 
 int main(void) {
   test_w1();
+  test_contrast_exact();
+  test_nearest(1);
+  test_nearest(3);
   test_slice_mapping();
   test_z_only();
   test_layered_axes();
