@@ -808,6 +808,16 @@ const char *sm_truth_name(sm_truth_kind kind) {
   return "unknown";
 }
 
+/* Feature sizes are in voxels, whatever n (n a multiple of 16 keeps every solid periodic), so a
+ * 64^2 crop of a bigger solid's slice is statistically a 64^2 slice of a 64^3 one. */
+#define BALL_RADII                                                                                 \
+  { 3.05, 4.0, 4.9 }
+#define BALL_FILL 0.36   /* ball volume / solid volume at which placement stops */
+#define BALL_OVERLAP 0.9 /* centres at least 0.9 (r1 + r2) apart */
+#define LAYER_PERIOD 8   /* voxels along z */
+#define NOISE_CELL 16    /* lattice spacing of the warp and of the coarsest turbulence octave */
+#define VEIN_PERIOD 16   /* veins repeat every 16 in x + y + z */
+
 static uint64_t hash3(uint64_t seed, int x, int y, int z) {
   uint64_t s = seed ^ ((uint64_t)(uint32_t)x * 0x9E3779B1ull) ^
                ((uint64_t)(uint32_t)y * 0x85EBCA77ull << 21) ^
@@ -835,10 +845,10 @@ static double value_noise(uint64_t seed, int cells, double x, double y, double z
   return r;
 }
 
-/* Turbulence: octaves of |noise|, periodic over n voxels (base lattice n / 16 cells). */
+/* Turbulence: three octaves of |noise| (cells of 16, 8, 4 voxels), periodic over n voxels. */
 static double turbulence(uint64_t seed, int n, int x, int y, int z) {
   double t = 0.0, amp = 1.0;
-  for (int cells = n / 16 > 1 ? n / 16 : 2, o = 0; o < 3 && cells <= n; cells *= 2, o++) {
+  for (int cells = n / NOISE_CELL, o = 0; o < 3 && cells <= n; cells *= 2, o++) {
     double s = (double)cells / n;
     t += amp * fabs(value_noise(seed + (uint64_t)o, cells, x * s, y * s, z * s));
     amp *= 0.5;
@@ -861,80 +871,126 @@ static void put_level(uint8_t *vox, int channels, double t, double noise) {
   }
 }
 
-/* Balls of three radii placed at random (periodic), rejected when they overlap another by more
- * than 10 % of the radii sum, until the ball volume reaches 36 % of the solid. */
-static int truth_balls(int n, int channels, uint64_t seed, uint8_t *vox) {
-  size_t total = (size_t)n * n * n;
-  float *level = calloc(total, sizeof *level);
-  int max_balls = 4096;
-  double(*balls)[4] = malloc((size_t)max_balls * sizeof *balls);
-  if (!level || !balls) {
-    free(level);
-    free(balls);
-    return fail("sm_truth_generate: out of memory for a %d^3 solid", n);
-  }
-  const double radii[3] = {n / 21.0, n / 16.0, n / 13.0};
+typedef struct {
+  double (*ball)[4]; /* centre x, y, z, radius */
+  int *next, *head;  /* per grid cell, a list of the balls whose centre lies in it */
+  int count, cap, cells;
+} ball_grid;
+
+static int grid_cell(const ball_grid *g, int n, const double *c) {
+  int k[3];
+  for (int i = 0; i < 3; i++)
+    k[i] = (int)(c[i] / n * g->cells) % g->cells;
+  return k[0] + g->cells * (k[1] + g->cells * k[2]);
+}
+
+/* Whether ball b keeps BALL_OVERLAP from every placed ball (periodic distance); cells are at
+ * least the largest exclusion distance wide, so the 27 cells around b's hold every candidate
+ * (with fewer than 3 cells a side some are visited twice, which changes nothing). */
+static int ball_fits(const ball_grid *g, int n, const double *b) {
+  int k[3], m = g->cells;
+  for (int i = 0; i < 3; i++)
+    k[i] = (int)(b[i] / n * m) % m;
+  for (int dz = -1; dz <= 1; dz++)
+    for (int dy = -1; dy <= 1; dy++)
+      for (int dx = -1; dx <= 1; dx++) {
+        int c = (k[0] + dx + m) % m + m * ((k[1] + dy + m) % m + m * ((k[2] + dz + m) % m));
+        for (int i = g->head[c]; i >= 0; i = g->next[i]) {
+          double d2 = 0.0;
+          for (int a = 0; a < 3; a++) {
+            double d = fmod(b[a] - g->ball[i][a] + 1.5 * n, (double)n) - 0.5 * n;
+            d2 += d * d;
+          }
+          double lim = BALL_OVERLAP * (b[3] + g->ball[i][3]);
+          if (d2 < lim * lim) return 0;
+        }
+      }
+  return 1;
+}
+
+static void place_balls(ball_grid *g, int n, uint64_t seed) {
+  const double radii[3] = BALL_RADII;
   uint64_t rng = seed;
-  int count = 0;
-  double filled = 0.0;
-  for (int attempt = 0; attempt < 200000 && filled < 0.36 * (double)total && count < max_balls;
+  double filled = 0.0, target = BALL_FILL * (double)n * n * n;
+  for (long attempt = 0; attempt < 100L * g->cap && filled < target && g->count < g->cap;
        attempt++) {
     double b[4] = {rand_unit(&rng) * n, rand_unit(&rng) * n, rand_unit(&rng) * n,
                    radii[rand_below(&rng, 3)]};
-    int ok = 1;
-    for (int i = 0; i < count && ok; i++) {
-      double d2 = 0.0;
-      for (int k = 0; k < 3; k++) {
-        double d = fmod(b[k] - balls[i][k] + 1.5 * n, (double)n) - 0.5 * n;
-        d2 += d * d;
-      }
-      ok = d2 >= pow(0.9 * (b[3] + balls[i][3]), 2);
-    }
-    if (!ok) continue;
-    memcpy(balls[count++], b, sizeof b);
+    if (!ball_fits(g, n, b)) continue;
+    int c = grid_cell(g, n, b);
+    memcpy(g->ball[g->count], b, sizeof b);
+    g->next[g->count] = g->head[c];
+    g->head[c] = g->count++;
     filled += 4.0 / 3.0 * M_PI * b[3] * b[3] * b[3];
   }
-  /* rasterise with a one-voxel linear edge (antialiased) */
-  for (int i = 0; i < count; i++) {
-    int r = (int)ceil(balls[i][3]) + 1;
-    int c0[3] = {(int)floor(balls[i][0]), (int)floor(balls[i][1]), (int)floor(balls[i][2])};
-    for (int dz = -r; dz <= r; dz++)
-      for (int dy = -r; dy <= r; dy++)
-        for (int dx = -r; dx <= r; dx++) {
-          int p[3] = {c0[0] + dx, c0[1] + dy, c0[2] + dz};
-          double d2 = 0.0;
-          for (int k = 0; k < 3; k++) {
-            double d = p[k] + 0.5 - balls[i][k];
-            d2 += d * d;
-          }
-          double t = balls[i][3] - sqrt(d2) + 0.5;
-          if (t <= 0) continue;
-          size_t idx =
-              (size_t)((p[0] % n + n) % n) +
-              (size_t)n * ((size_t)((p[1] % n + n) % n) + (size_t)n * ((p[2] % n + n) % n));
-          float v = (float)(t > 1 ? 1 : t);
-          if (v > level[idx]) level[idx] = v;
-        }
-  }
-  for (int z = 0; z < n; z++)
-    for (int y = 0; y < n; y++)
-      for (int x = 0; x < n; x++) {
-        size_t idx = (size_t)x + (size_t)n * ((size_t)y + (size_t)n * z);
-        put_level(vox + idx * channels, channels, level[idx], 16.0 * noise_unit(seed, x, y, z));
-      }
-  free(level);
-  free(balls);
-  return 0;
 }
 
-/* Bands along z (n / 8 voxels per period, so the solid stays periodic) displaced by a smooth 3D
- * warp of +-1.5 voxels. */
+/* The ball's level into `level`, with a one-voxel linear edge (antialiased), periodic. */
+static void rasterise_ball(const double *b, int n, float *level) {
+  int r = (int)ceil(b[3]) + 1;
+  int c0[3] = {(int)floor(b[0]), (int)floor(b[1]), (int)floor(b[2])};
+  for (int dz = -r; dz <= r; dz++)
+    for (int dy = -r; dy <= r; dy++)
+      for (int dx = -r; dx <= r; dx++) {
+        int p[3] = {c0[0] + dx, c0[1] + dy, c0[2] + dz};
+        double d2 = 0.0;
+        for (int k = 0; k < 3; k++) {
+          double d = p[k] + 0.5 - b[k];
+          d2 += d * d;
+        }
+        double t = b[3] - sqrt(d2) + 0.5;
+        if (t <= 0) continue;
+        size_t idx = (size_t)((p[0] % n + n) % n) +
+                     (size_t)n * ((size_t)((p[1] % n + n) % n) + (size_t)n * ((p[2] % n + n) % n));
+        float v = (float)(t > 1 ? 1 : t);
+        if (v > level[idx]) level[idx] = v;
+      }
+}
+
+/* Balls of three radii placed at random (periodic), rejected when closer than BALL_OVERLAP of
+ * the radii sum to another, until they fill BALL_FILL of the solid. */
+static int truth_balls(int n, int channels, uint64_t seed, uint8_t *vox) {
+  const double radii[3] = BALL_RADII;
+  size_t total = (size_t)n * n * n;
+  ball_grid g = {0};
+  g.cap = (int)(BALL_FILL * (double)total / (4.0 / 3.0 * M_PI * pow(radii[0], 3))) + 16;
+  g.cells = (int)(n / (2 * BALL_OVERLAP * radii[2]));
+  if (g.cells < 1) g.cells = 1;
+  size_t ncell = (size_t)g.cells * g.cells * g.cells;
+  float *level = calloc(total, sizeof *level);
+  g.ball = malloc((size_t)g.cap * sizeof *g.ball);
+  g.next = malloc((size_t)g.cap * sizeof *g.next);
+  g.head = malloc(ncell * sizeof *g.head);
+  int st = 0;
+  if (!level || !g.ball || !g.next || !g.head) {
+    st = fail("sm_truth_generate: out of memory for a %d^3 solid", n);
+  } else {
+    for (size_t c = 0; c < ncell; c++)
+      g.head[c] = -1;
+    place_balls(&g, n, seed);
+    for (int i = 0; i < g.count; i++)
+      rasterise_ball(g.ball[i], n, level);
+    for (int z = 0; z < n; z++)
+      for (int y = 0; y < n; y++)
+        for (int x = 0; x < n; x++) {
+          size_t idx = (size_t)x + (size_t)n * ((size_t)y + (size_t)n * z);
+          put_level(vox + idx * channels, channels, level[idx], 16.0 * noise_unit(seed, x, y, z));
+        }
+  }
+  free(level);
+  free(g.ball);
+  free(g.next);
+  free(g.head);
+  return st;
+}
+
+/* Bands along z (LAYER_PERIOD voxels) displaced by a smooth 3D warp of +-1.5 voxels. */
 static void truth_layered(int n, int channels, uint64_t seed, uint8_t *vox) {
-  double period = n / 8.0;
+  const double period = LAYER_PERIOD;
   for (int z = 0; z < n; z++)
     for (int y = 0; y < n; y++)
       for (int x = 0; x < n; x++) {
-        int cells = n / 16 > 1 ? n / 16 : 2;
+        int cells = n / NOISE_CELL;
         double s = (double)cells / n;
         double warp = 1.5 * value_noise(seed, cells, x * s, y * s, z * s);
         double t = 0.5 + 0.5 * sin(2.0 * M_PI * (z + 0.5 + warp) / period);
@@ -943,13 +999,13 @@ static void truth_layered(int n, int channels, uint64_t seed, uint8_t *vox) {
       }
 }
 
-/* Marble: dark veins where |sin(ramp along (1,1,1) + turbulence)| is small. The ramp covers two
- * periods per n along each axis, so the solid is periodic. */
+/* Marble: dark veins where |sin(ramp along (1,1,1) + turbulence)| is small, every VEIN_PERIOD in
+ * x + y + z (periodic for n a multiple of 16). */
 static void truth_veined(int n, int channels, uint64_t seed, uint8_t *vox) {
   for (int z = 0; z < n; z++)
     for (int y = 0; y < n; y++)
       for (int x = 0; x < n; x++) {
-        double ramp = 2.0 * M_PI * 2.0 * (x + y + z) / n;
+        double ramp = 2.0 * M_PI * (x + y + z) / VEIN_PERIOD;
         double s = fabs(sin(0.5 * (ramp + 4.0 * turbulence(seed, n, x, y, z))));
         double t = s < 0.25 ? s / 0.25 * 0.3 : 0.3 + 0.7 * (s - 0.25) / 0.75; /* sharp veins */
         size_t idx = (size_t)x + (size_t)n * ((size_t)y + (size_t)n * z);
@@ -958,7 +1014,8 @@ static void truth_veined(int n, int channels, uint64_t seed, uint8_t *vox) {
 }
 
 int sm_truth_generate(sm_truth_kind kind, int n, int channels, uint64_t seed, uint8_t *vox) {
-  if (n < 16 || n > 1024) return fail("sm_truth_generate: side %d (16..1024 wanted)", n);
+  if (n < 16 || n > 1024 || n % NOISE_CELL)
+    return fail("sm_truth_generate: side %d (a multiple of 16 in 16..1024 wanted)", n);
   if (channels != 1 && channels != 3)
     return fail("sm_truth_generate: %d channels (1 or 3 wanted)", channels);
   if (!vox) return fail("sm_truth_generate: no output buffer");

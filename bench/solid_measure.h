@@ -96,11 +96,12 @@ int sm_volume_exemplars(const sm_volume *vol, int index, uint8_t *buf, sm_image 
 /* ---- ground-truth solids -------------------------------------------------------------------- */
 
 typedef enum {
-  SM_TRUTH_BALLS,   /* isotropic: non-overlapping-ish balls (radii n/21..n/13) at 200 on 50,
-                       bright fraction ~0.35, mild noise, periodic */
-  SM_TRUTH_LAYERED, /* layers along z (period n/8) with a gentle 3D warp and noise: E_x, E_y
-                       striped, E_z nearly uniform */
-  SM_TRUTH_VEINED   /* marble: |sin| of a diagonal ramp plus turbulence, dark veins on bright */
+  SM_TRUTH_BALLS,   /* isotropic: non-overlapping-ish balls (radii 3.05, 4, 4.9 voxels) at 200
+                       on 50, bright fraction ~0.36, noise +-8 */
+  SM_TRUTH_LAYERED, /* layers along z (period 8 voxels) with a gentle 3D warp (+-1.5 voxels,
+                       16-voxel cells) and noise: E_x, E_y striped, E_z nearly uniform */
+  SM_TRUTH_VEINED   /* marble: |sin| of a diagonal ramp (period 16 in x+y+z) plus turbulence
+                       (16, 8, 4-voxel octaves): dark veins on bright, bright fraction ~0.7 */
 } sm_truth_kind;
 
 #define SM_TRUTH_DARK 50
@@ -108,8 +109,10 @@ typedef enum {
 #define SM_TRUTH_THRESHOLD 125.0 /* midway: the bright-fraction threshold on luminance */
 
 const char *sm_truth_name(sm_truth_kind kind);
-/* Fills vox (n^3 x channels bytes, channels 1 or 3; n >= 16) with the solid; periodic in all
- * three axes, so it tiles. Deterministic in (kind, n, channels, seed). */
+/* Fills vox (n^3 x channels bytes, channels 1 or 3; n a multiple of 16, 16..1024) with the solid;
+ * periodic in all three axes, so it and its slices tile. Feature sizes are in voxels whatever n:
+ * a 64^2 crop of a 128^3 solid's slice matches a 64^3 solid's slice statistically. Deterministic
+ * in (kind, n, channels, seed). */
 int sm_truth_generate(sm_truth_kind kind, int n, int channels, uint64_t seed, uint8_t *vox);
 
 typedef struct {

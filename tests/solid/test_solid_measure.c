@@ -427,8 +427,8 @@ static void test_layered_axes(void) {
   double ax[8], az[8];
   CHECK_SM(sm_volume_acf(&v, 0, 8, ax));
   CHECK_SM(sm_volume_acf(&v, 2, 8, az));
-  /* period n/8 = 4 along z: lag 2 anticorrelated, lag 4 correlated again; x decays slowly */
-  CHECK(az[1] < -0.3 && az[3] > 0.3, "layered z acf: lag 2 %.3f, lag 4 %.3f", az[1], az[3]);
+  /* period 8 voxels along z: lag 4 anticorrelated, lag 8 correlated again; x decays slowly */
+  CHECK(az[3] < -0.3 && az[7] > 0.3, "layered z acf: lag 4 %.3f, lag 8 %.3f", az[3], az[7]);
   CHECK(ax[1] > 0.3, "layered x acf lag 2 %.3f", ax[1]);
   double sd = 0;
   uint8_t *sl = malloc((size_t)n * n);
@@ -451,7 +451,7 @@ static void test_layered_axes(void) {
 /* ---- determinism and bad arguments ---------------------------------------------------------- */
 
 static void test_determinism(void) {
-  const int n = 24;
+  const int n = 32;
   uint8_t *a = malloc(voxels(n) * 3), *b = malloc(voxels(n) * 3), *pix = malloc(3 * n * n * 3);
   if (!a || !b || !pix) {
     CHECK(0, "out of memory");
@@ -518,6 +518,7 @@ static void test_bad_arguments(void) {
   CHECK_REFUSED(sm_volume_slice(&v, 0, 8, buf, NULL, NULL));
   CHECK_REFUSED(sm_volume_slice(&v, -1, 0, buf, NULL, NULL));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_BALLS, 8, 1, 1, buf));
+  CHECK_REFUSED(sm_truth_generate(SM_TRUTH_LAYERED, 24, 1, 1, buf));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_BALLS, 16, 2, 1, buf));
   CHECK_REFUSED(sm_truth_generate((sm_truth_kind)7, 16, 1, 1, buf));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_VEINED, 16, 1, 1, NULL));
