@@ -379,23 +379,47 @@ static void test_truth(sm_truth_kind kind, int n, int channels) {
   sm_params p = quick_params();
   sm_figures f;
   CHECK_SM(sm_measure(&tv, ex, &p, &f));
-  /* a single exemplar slice misses the mean slice curve by about the slice variation (that is its
-   * definition, in RMS over slices); one particular slice may miss by more, hence 2x per axis */
-  double err_sum = 0, var_sum = 0;
-  for (int a = 0; a < 3; a++) {
-    CHECK(f.acf_error[a] <= 2 * ts.slice_variation[a],
-          "%s axis %d: acf error against its own slices %.4f, slice-to-slice variation %.4f", name,
-          a, f.acf_error[a], ts.slice_variation[a]);
-    err_sum += f.acf_error[a];
-    var_sum += ts.slice_variation[a];
+  /* an exemplar slice misses the mean slice curve by the slice variation in RMS over slices (its
+   * definition), so over five slice indices the RMS of the acf error is about the variation; one
+   * slice alone may miss by 2x and more (a vein along the axis raises every lag at once) */
+  double sq[3] = {f.acf_error[0] * f.acf_error[0], f.acf_error[1] * f.acf_error[1],
+                  f.acf_error[2] * f.acf_error[2]};
+  sm_params few = p;
+  few.s2e_samples = few.coverage_samples = 20;
+  for (int i = 1; i < 8; i += 2) {
+    sm_image exi[3];
+    sm_figures fi;
+    CHECK_SM(sm_volume_exemplars(&tv, i * n / 8, pix, exi));
+    CHECK_SM(sm_measure(&tv, exi, &few, &fi));
+    for (int a = 0; a < 3; a++)
+      sq[a] += fi.acf_error[a] * fi.acf_error[a];
   }
-  CHECK(err_sum <= 1.5 * var_sum, "%s: mean acf error %.4f, mean slice variation %.4f", name,
-        err_sum / 3, var_sum / 3);
+  double rms_err[3];
+  for (int a = 0; a < 3; a++) {
+    rms_err[a] = sqrt(sq[a] / 5);
+    CHECK(rms_err[a] <= 1.5 * ts.slice_variation[a],
+          "%s axis %d: RMS acf error against five slices %.4f, slice-to-slice variation %.4f", name,
+          a, rms_err[a], ts.slice_variation[a]);
+  }
+  middle_slices(&tv, pix, ex); /* back to the middle slices */
   /* itself: exact; shuffled: same colours (bright ratio 1, W1 0) but no structure */
   sm_truth_compare c;
   CHECK_SM(sm_compare_truth(&tv, &tv, 12, &c));
   CHECK(c.bright_ratio == 1.0 && c.w1 == 0.0 && c.contrast == 1.0);
   CHECK(c.acf_error[0] == 0.0 && c.acf_error[1] == 0.0 && c.acf_error[2] == 0.0);
+  /* another solid of the same kind (other seed) is as right as the truth: it meets issue 26's
+   * targets (bright fraction within 10 %, acf error within 1.5x the slice variation). At 64^3;
+   * at 32^3 the slices of one solid share too few features (16-voxel noise cells) and other
+   * seeds miss by up to 2.3x */
+  CHECK_SM(sm_truth_generate(kind, n, channels, 6, copy));
+  sm_volume other = {copy, n, n, n, channels};
+  CHECK_SM(sm_compare_truth(&other, &tv, 12, &c));
+  CHECK(fabs(c.bright_ratio - 1) <= 0.1, "%s other seed: bright ratio %.3f", name, c.bright_ratio);
+  for (int a = 0; a < 3; a++)
+    CHECK(c.acf_ratio[a] <= 1.5, "%s other seed axis %d: acf error %.2f x the slice variation",
+          name, a, c.acf_ratio[a]);
+  printf("%s other seed: bright ratio %.3f, acf ratio %.2f %.2f %.2f\n", name, c.bright_ratio,
+         c.acf_ratio[0], c.acf_ratio[1], c.acf_ratio[2]);
   memcpy(copy, truth, voxels(n) * channels);
   shuffle(copy, voxels(n), channels, 9);
   sm_volume sv = {copy, n, n, n, channels};
@@ -406,11 +430,11 @@ static void test_truth(sm_truth_kind kind, int n, int channels) {
     CHECK(c.acf_ratio[a] > 1.5, "%s shuffled axis %d: acf error only %.2f x the slice variation",
           name, a, c.acf_ratio[a]);
   printf("%s/%dch n=%d: bright %.3f (slice spread %.3f, middle slices within %.3f) std %.1f; "
-         "slice variation x %.4f y %.4f z %.4f; own-slice acf error %.4f %.4f %.4f; "
+         "slice variation x %.4f y %.4f z %.4f; own-slice acf error (RMS of 5) %.4f %.4f %.4f; "
          "acf(1) %.3f %.3f %.3f\n",
          name, channels, n, ts.bright, ts.slice_bright_spread, worst_bright, ts.std,
-         ts.slice_variation[0], ts.slice_variation[1], ts.slice_variation[2], f.acf_error[0],
-         f.acf_error[1], f.acf_error[2], ts.acf[0][0], ts.acf[1][0], ts.acf[2][0]);
+         ts.slice_variation[0], ts.slice_variation[1], ts.slice_variation[2], rms_err[0],
+         rms_err[1], rms_err[2], ts.acf[0][0], ts.acf[1][0], ts.acf[2][0]);
   free(truth), free(pix), free(copy);
 }
 
@@ -542,8 +566,8 @@ int main(void) {
   test_flat_and_iid(SM_TRUTH_BALLS, 3);
   test_flat_and_iid(SM_TRUTH_VEINED, 1);
   test_truth(SM_TRUTH_BALLS, 64, 1);
-  test_truth(SM_TRUTH_LAYERED, 32, 3);
-  test_truth(SM_TRUTH_VEINED, 48, 1);
+  test_truth(SM_TRUTH_LAYERED, 64, 3);
+  test_truth(SM_TRUTH_VEINED, 64, 1);
   test_determinism();
   test_bad_arguments();
   return check_finish("test_solid_measure");
