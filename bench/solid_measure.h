@@ -43,22 +43,34 @@ typedef struct {
                                neighbourhood to its nearest exemplar neighbourhood (toroidal
                                exemplar), 8-bit levels */
   double e2s[3];            /* per orientation: mean RMS distance of a random interior exemplar
-                               neighbourhood to its nearest slice neighbourhood (coverage) */
+                               neighbourhood to its nearest neighbourhood among the volume's
+                               slices of that orientation (every coverage_slice_step-th slice,
+                               positions 2 from the faces, no wrap): coverage. A flat volume
+                               wins s2e where the exemplar has flat regions, never e2s */
   double slice_to_exemplar; /* mean of s2e */
   double exemplar_to_slice; /* mean of e2s */
   double two_sided;         /* (slice_to_exemplar + exemplar_to_slice) / 2 */
   double w1_channel[3];     /* per channel: W1 between the volume's and the pooled exemplars'
-                               256-bin histograms, 8-bit levels */
+                               256-bin histograms (pixel counts summed over the three), 8-bit
+                               levels; unused channels 0 */
   double w1;                /* mean of w1_channel over the channels */
-  double acf_error[3];      /* per volume axis x, y, z: RMS over lags 1..L of (volume's normalised
-                               luminance autocovariance - the mean of the two exemplar curves of
-                               that direction); dimensionless (autocorrelation units) */
+  double acf_error[3];      /* per volume axis a (x, y, z): RMS over lags 1..L and over the two
+                               exemplars whose plane contains a (E_(a+2) along u, E_(a+1) along
+                               v) of (the mean, over the volume's slices of that orientation, of
+                               the slice's normalised luminance autocovariance along a - the
+                               exemplar's along the same direction). Each slice and exemplar is
+                               normalised by its own mean and variance (a constant one: 0), so
+                               slices are compared with slices and a consistent solid scores its
+                               slice-to-slice variation, however anisotropic; dimensionless */
   double acf_error_mean;    /* mean of acf_error */
   double contrast;          /* std of the volume's luminance / std of the pooled exemplars'
-                               luminance (a flat volume: 0) */
-  double spectrum_error[3]; /* per axis: RMS over frequencies 1..n/2 of the difference of the
-                               log10 power spectra (normalised to unit total) of luminance lines,
-                               volume vs the exemplar lines of that direction; decades */
+                               luminance (all pixels of the three, one mean; a flat volume: 0) */
+  double spectrum_error[3]; /* per axis a: RMS over frequencies 1..m/2 of the difference of the
+                               log10 power spectra (each normalised to unit total, floor 1e-6) of
+                               the volume's luminance lines along a (at most 4096 of them) and
+                               the exemplar lines of that direction (E_(a+2) rows and E_(a+1)
+                               columns, equally weighted), in segments of m = the shortest of
+                               those lengths, at most 128; decades (a flat volume: ~4) */
   double spectrum_error_mean;
   int lags; /* L actually used */
 } sm_figures;
@@ -67,7 +79,9 @@ const char *sm_last_error(void);
 void sm_params_defaults(sm_params *p);
 
 /* All figures of a volume against its three exemplars (ex[e] = E_e; the same image may be given
- * three times). Cost grows with samples x set size; the defaults take about a second at 64^3. */
+ * three times; sizes independent of the volume's, all sides >= 5). Exact nearest-neighbour
+ * searches; the defaults take 0.1-1 s at 64^3 (structured volumes are faster than noise) and
+ * 2-10 s at 128^3 on one core. */
 int sm_measure(const sm_volume *vol, const sm_image ex[3], const sm_params *p, sm_figures *out);
 
 /* Pieces of sm_measure, exposed for the tests and for reporting. */
