@@ -43,22 +43,34 @@ typedef struct {
                                neighbourhood to its nearest exemplar neighbourhood (toroidal
                                exemplar), 8-bit levels */
   double e2s[3];            /* per orientation: mean RMS distance of a random interior exemplar
-                               neighbourhood to its nearest slice neighbourhood (coverage) */
+                               neighbourhood to its nearest neighbourhood among the volume's
+                               slices of that orientation (every coverage_slice_step-th slice,
+                               positions 2 from the faces, no wrap): coverage. A flat volume
+                               wins s2e where the exemplar has flat regions, never e2s */
   double slice_to_exemplar; /* mean of s2e */
   double exemplar_to_slice; /* mean of e2s */
   double two_sided;         /* (slice_to_exemplar + exemplar_to_slice) / 2 */
   double w1_channel[3];     /* per channel: W1 between the volume's and the pooled exemplars'
-                               256-bin histograms, 8-bit levels */
+                               256-bin histograms (pixel counts summed over the three), 8-bit
+                               levels; unused channels 0 */
   double w1;                /* mean of w1_channel over the channels */
-  double acf_error[3];      /* per volume axis x, y, z: RMS over lags 1..L of (volume's normalised
-                               luminance autocovariance - the mean of the two exemplar curves of
-                               that direction); dimensionless (autocorrelation units) */
+  double acf_error[3];      /* per volume axis a (x, y, z): RMS over lags 1..L and over the two
+                               exemplars whose plane contains a (E_(a+2) along u, E_(a+1) along
+                               v) of (the mean, over the volume's slices of that orientation, of
+                               the slice's normalised luminance autocovariance along a - the
+                               exemplar's along the same direction). Each slice and exemplar is
+                               normalised by its own mean and variance (a constant one: 0), so
+                               slices are compared with slices and a consistent solid scores its
+                               slice-to-slice variation, however anisotropic; dimensionless */
   double acf_error_mean;    /* mean of acf_error */
   double contrast;          /* std of the volume's luminance / std of the pooled exemplars'
-                               luminance (a flat volume: 0) */
-  double spectrum_error[3]; /* per axis: RMS over frequencies 1..n/2 of the difference of the
-                               log10 power spectra (normalised to unit total) of luminance lines,
-                               volume vs the exemplar lines of that direction; decades */
+                               luminance (all pixels of the three, one mean; a flat volume: 0) */
+  double spectrum_error[3]; /* per axis a: RMS over frequencies 1..m/2 of the difference of the
+                               log10 power spectra (each normalised to unit total, floor 1e-6) of
+                               the volume's luminance lines along a (at most 4096 of them) and
+                               the exemplar lines of that direction (E_(a+2) rows and E_(a+1)
+                               columns, equally weighted), in segments of m = the shortest of
+                               those lengths, at most 128; decades (a flat volume: ~4) */
   double spectrum_error_mean;
   int lags; /* L actually used */
 } sm_figures;
@@ -67,10 +79,16 @@ const char *sm_last_error(void);
 void sm_params_defaults(sm_params *p);
 
 /* All figures of a volume against its three exemplars (ex[e] = E_e; the same image may be given
- * three times). Cost grows with samples x set size; the defaults take about a second at 64^3. */
+ * three times; sizes independent of the volume's, all sides >= 5). Exact nearest-neighbour
+ * searches; the defaults take 0.1-1 s at 64^3 (structured volumes are faster than noise) and
+ * 2-10 s at 128^3 on one core. */
 int sm_measure(const sm_volume *vol, const sm_image ex[3], const sm_params *p, sm_figures *out);
 
 /* Pieces of sm_measure, exposed for the tests and for reporting. */
+/* For each of count 5x5 query neighbourhoods (25 x channels bytes each, rows along u, pixels
+ * channel-interleaved), the RMS distance to its nearest toroidal neighbourhood of im (the
+ * search behind slice_to_exemplar; exact). */
+int sm_image_nearest(const sm_image *im, const uint8_t *queries, int count, double *rms);
 /* W1 of two 256-bin histograms of any totals (> 0), exact integer CDF sums, one division. */
 double sm_w1_hist(const uint64_t ha[256], const uint64_t hb[256]);
 /* Normalised luminance autocovariance of a volume along axis (0 x, 1 y, 2 z) for lags 1..lags
@@ -85,14 +103,19 @@ int sm_volume_lum_stats(const sm_volume *vol, double threshold, double *std, dou
  * w = size along the u axis, h = size along the v axis. */
 int sm_volume_slice(const sm_volume *vol, int e, int index, uint8_t *out, int *w, int *h);
 
+/* The three slices p[e] = index (e = 0, 1, 2) of a cubic volume as exemplars E_x, E_y, E_z, one
+ * after the other in buf (3 n^2 channels bytes); ex[e] points into buf. */
+int sm_volume_exemplars(const sm_volume *vol, int index, uint8_t *buf, sm_image ex[3]);
+
 /* ---- ground-truth solids -------------------------------------------------------------------- */
 
 typedef enum {
-  SM_TRUTH_BALLS,   /* isotropic: non-overlapping-ish balls (radii n/21..n/13) at 200 on 50,
-                       bright fraction ~0.35, mild noise, periodic */
-  SM_TRUTH_LAYERED, /* layers along z (period n/8) with a gentle 3D warp and noise: E_x, E_y
-                       striped, E_z nearly uniform */
-  SM_TRUTH_VEINED   /* marble: |sin| of a diagonal ramp plus turbulence, dark veins on bright */
+  SM_TRUTH_BALLS,   /* isotropic: non-overlapping-ish balls (radii 3.05, 4, 4.9 voxels) at 200
+                       on 50, bright fraction ~0.36, noise +-8 */
+  SM_TRUTH_LAYERED, /* layers along z (period 8 voxels) with a gentle 3D warp (+-1.5 voxels,
+                       16-voxel cells) and noise: E_x, E_y striped, E_z nearly uniform */
+  SM_TRUTH_VEINED   /* marble: |sin| of a diagonal ramp (period 16 in x+y+z) plus turbulence
+                       (16, 8, 4-voxel octaves): dark veins on bright, bright fraction ~0.7 */
 } sm_truth_kind;
 
 #define SM_TRUTH_DARK 50
@@ -100,8 +123,10 @@ typedef enum {
 #define SM_TRUTH_THRESHOLD 125.0 /* midway: the bright-fraction threshold on luminance */
 
 const char *sm_truth_name(sm_truth_kind kind);
-/* Fills vox (n^3 x channels bytes, channels 1 or 3; n >= 16) with the solid; periodic in all
- * three axes, so it tiles. Deterministic in (kind, n, channels, seed). */
+/* Fills vox (n^3 x channels bytes, channels 1 or 3; n a multiple of 16, 16..1024) with the solid;
+ * periodic in all three axes, so it and its slices tile. Feature sizes are in voxels whatever n:
+ * a 64^2 crop of a 128^3 solid's slice matches a 64^3 solid's slice statistically. Deterministic
+ * in (kind, n, channels, seed). */
 int sm_truth_generate(sm_truth_kind kind, int n, int channels, uint64_t seed, uint8_t *vox);
 
 typedef struct {

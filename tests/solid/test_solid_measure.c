@@ -16,13 +16,7 @@ static size_t voxels(int n) { return (size_t)n * n * n; }
 
 /* The middle slice of each orientation as exemplars; pix holds 3 slices of n^2 x channels. */
 static void middle_slices(const sm_volume *v, uint8_t *pix, sm_image ex[3]) {
-  int n = v->nx;
-  for (int e = 0; e < 3; e++) {
-    uint8_t *p = pix + (size_t)e * n * n * v->channels;
-    int w = 0, h = 0;
-    CHECK_SM(sm_volume_slice(v, e, n / 2, p, &w, &h));
-    ex[e] = (sm_image){p, w, h, v->channels};
-  }
+  CHECK_SM(sm_volume_exemplars(v, v->nx / 2, pix, ex));
 }
 
 static sm_params quick_params(void) {
@@ -57,6 +51,90 @@ static void test_w1(void) {
   a[10] = 5;
   b[250] = 2;
   CHECK(sm_w1_hist(a, b) == 240.0);
+}
+
+/* Exact contrast and W1: a random two-level image A (28/228) stacked along z against A as all
+ * three exemplars has contrast 1 and W1 0; the same with levels 78/178 has contrast 1/2 and W1
+ * 50 (every bit of mass moves 50 levels). */
+static void test_contrast_exact(void) {
+  const int n = 16;
+  uint8_t a[16 * 16], hi[16 * 16 * 16], lo[16 * 16 * 16];
+  uint64_t s = 5;
+  for (int i = 0; i < n * n; i++) {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    a[i] = (s >> 62) ? 28 : 228; /* about a quarter bright */
+  }
+  for (int i = 0; i < n * n * n; i++) {
+    hi[i] = a[i % (n * n)];
+    lo[i] = hi[i] == 228 ? 178 : 78;
+  }
+  sm_image ex[3] = {{a, n, n, 1}, {a, n, n, 1}, {a, n, n, 1}};
+  sm_volume vh = {hi, n, n, n, 1}, vl = {lo, n, n, n, 1};
+  sm_params p = quick_params();
+  sm_figures f;
+  CHECK_SM(sm_measure(&vh, ex, &p, &f));
+  CHECK(fabs(f.contrast - 1) < 1e-12 && f.w1 == 0.0, "contrast %.15f W1 %g", f.contrast, f.w1);
+  CHECK_SM(sm_measure(&vl, ex, &p, &f));
+  CHECK(fabs(f.contrast - 0.5) < 1e-12 && f.w1 == 50.0, "contrast %.15f W1 %.17g", f.contrast,
+        f.w1);
+}
+
+/* ---- nearest neighbours against brute force ---------------------------------------------- */
+
+static void test_nearest(int channels) {
+  const int w = 24, h = 20, dim = 25 * channels, count = 400;
+  uint8_t *pix = malloc((size_t)w * h * channels), *q = malloc((size_t)count * dim);
+  double *rms = malloc(count * sizeof *rms);
+  if (!pix || !q || !rms) {
+    CHECK(0, "out of memory");
+    free(pix), free(q), free(rms);
+    return;
+  }
+  uint64_t s = 99;
+  /* smooth blobs plus noise, so many neighbourhoods share their sums */
+  for (int i = 0; i < w * h * channels; i++) {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    int x = i / channels % w, y = i / channels / w;
+    pix[i] = (uint8_t)(100 + 60 * sin(x * 0.7) * cos(y * 0.5) + (int)((s >> 58) - 32));
+  }
+  sm_image im = {pix, w, h, channels};
+  /* queries: neighbourhoods of the image itself perturbed, and unrelated random ones */
+  for (int k = 0; k < count; k++) {
+    uint8_t *qk = q + (size_t)k * dim;
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    int u0 = (int)((s >> 33) % w), v0 = (int)((s >> 45) % h), noise = k % 4 == 3 ? 256 : 8 * k % 40;
+    for (int j = 0; j < 25; j++)
+      for (int c = 0; c < channels; c++) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        int u = (u0 + j % 5 - 2 + w) % w, v = (v0 + j / 5 - 2 + h) % h;
+        int val = noise == 256 ? (int)(s >> 56)
+                               : pix[(u + w * v) * channels + c] + (int)((s >> 40) % (noise + 1)) -
+                                     noise / 2;
+        qk[j * channels + c] = (uint8_t)(val < 0 ? 0 : val > 255 ? 255 : val);
+      }
+  }
+  CHECK_SM(sm_image_nearest(&im, q, count, rms));
+  int wrong = 0, exact = 0;
+  for (int k = 0; k < count; k++) {
+    int64_t best = INT64_MAX;
+    for (int v0 = 0; v0 < h; v0++)
+      for (int u0 = 0; u0 < w; u0++) {
+        int64_t d = 0;
+        for (int j = 0; j < 25; j++)
+          for (int c = 0; c < channels; c++) {
+            int u = (u0 + j % 5 - 2 + w) % w, v = (v0 + j / 5 - 2 + h) % h;
+            int t = (int)q[(size_t)k * dim + j * channels + c] - pix[(u + w * v) * channels + c];
+            d += t * t;
+          }
+        if (d < best) best = d;
+      }
+    wrong += rms[k] != sqrt((double)best / dim);
+    exact += best == 0;
+  }
+  CHECK(wrong == 0, "%d of %d nearest distances differ from brute force (%d channels)", wrong,
+        count, channels);
+  CHECK(exact > 0, "no query found its own neighbourhood (the zero-noise cases)");
+  free(pix), free(q), free(rms);
 }
 
 /* ---- axis mapping -----------------------------------------------------------------------------
@@ -284,32 +362,64 @@ static void test_truth(sm_truth_kind kind, int n, int channels) {
   CHECK_SM(sm_truth_statistics(&tv, 12, &ts));
   sm_image ex[3];
   middle_slices(&tv, pix, ex);
+  /* every slice of an isotropic solid, and those containing the layering axis z of the layered
+   * one (E_x, E_y), holds the solid's bright fraction to within a few % (the slice spread is
+   * ~0.03 for balls and veins); a z slice of the layered solid lies in one layer */
   double worst_bright = 0;
-  for (int e = 0; e < 3; e++)
+  for (int e = 0; e < (kind == SM_TRUTH_LAYERED ? 2 : 3); e++)
     worst_bright = fmax(worst_bright, fabs(image_bright(&ex[e]) - ts.bright));
-  CHECK(worst_bright <= fmax(0.04, 3 * ts.slice_bright_spread),
-        "%s: a middle slice's bright fraction is %.3f from the volume's %.3f (spread %.3f)", name,
-        worst_bright, ts.bright, ts.slice_bright_spread);
+  /* 3 standard deviations of the slices' own spread; the layered solid's spread includes its z
+   * slices, so its x and y slices get a fixed few % */
+  double tol = kind == SM_TRUTH_LAYERED ? 0.05 : 3 * ts.slice_bright_spread;
+  CHECK(worst_bright <= tol, "%s: a middle slice's bright fraction is %.3f from the volume's %.3f",
+        name, worst_bright, ts.bright);
+  if (kind != SM_TRUTH_LAYERED)
+    CHECK(ts.slice_bright_spread < 0.05, "%s: slice bright spread %.3f", name,
+          ts.slice_bright_spread);
   sm_params p = quick_params();
   sm_figures f;
   CHECK_SM(sm_measure(&tv, ex, &p, &f));
-  /* a single exemplar slice misses the mean slice curve by about the slice variation (that is its
-   * definition, in RMS over slices); one particular slice may miss by more, hence 2x per axis */
-  double err_sum = 0, var_sum = 0;
-  for (int a = 0; a < 3; a++) {
-    CHECK(f.acf_error[a] <= 2 * ts.slice_variation[a],
-          "%s axis %d: acf error against its own slices %.4f, slice-to-slice variation %.4f", name,
-          a, f.acf_error[a], ts.slice_variation[a]);
-    err_sum += f.acf_error[a];
-    var_sum += ts.slice_variation[a];
+  /* an exemplar slice misses the mean slice curve by the slice variation in RMS over slices (its
+   * definition), so over five slice indices the RMS of the acf error is about the variation; one
+   * slice alone may miss by 2x and more (a vein along the axis raises every lag at once) */
+  double sq[3] = {f.acf_error[0] * f.acf_error[0], f.acf_error[1] * f.acf_error[1],
+                  f.acf_error[2] * f.acf_error[2]};
+  sm_params few = p;
+  few.s2e_samples = few.coverage_samples = 20;
+  for (int i = 1; i < 8; i += 2) {
+    sm_image exi[3];
+    sm_figures fi;
+    CHECK_SM(sm_volume_exemplars(&tv, i * n / 8, pix, exi));
+    CHECK_SM(sm_measure(&tv, exi, &few, &fi));
+    for (int a = 0; a < 3; a++)
+      sq[a] += fi.acf_error[a] * fi.acf_error[a];
   }
-  CHECK(err_sum <= 1.5 * var_sum, "%s: mean acf error %.4f, mean slice variation %.4f", name,
-        err_sum / 3, var_sum / 3);
+  double rms_err[3];
+  for (int a = 0; a < 3; a++) {
+    rms_err[a] = sqrt(sq[a] / 5);
+    CHECK(rms_err[a] <= 1.5 * ts.slice_variation[a],
+          "%s axis %d: RMS acf error against five slices %.4f, slice-to-slice variation %.4f", name,
+          a, rms_err[a], ts.slice_variation[a]);
+  }
+  middle_slices(&tv, pix, ex); /* back to the middle slices */
   /* itself: exact; shuffled: same colours (bright ratio 1, W1 0) but no structure */
   sm_truth_compare c;
   CHECK_SM(sm_compare_truth(&tv, &tv, 12, &c));
   CHECK(c.bright_ratio == 1.0 && c.w1 == 0.0 && c.contrast == 1.0);
   CHECK(c.acf_error[0] == 0.0 && c.acf_error[1] == 0.0 && c.acf_error[2] == 0.0);
+  /* another solid of the same kind (other seed) is as right as the truth: it meets issue 26's
+   * targets (bright fraction within 10 %, acf error within 1.5x the slice variation). At 64^3;
+   * at 32^3 the slices of one solid share too few features (16-voxel noise cells) and other
+   * seeds miss by up to 2.3x */
+  CHECK_SM(sm_truth_generate(kind, n, channels, 6, copy));
+  sm_volume other = {copy, n, n, n, channels};
+  CHECK_SM(sm_compare_truth(&other, &tv, 12, &c));
+  CHECK(fabs(c.bright_ratio - 1) <= 0.1, "%s other seed: bright ratio %.3f", name, c.bright_ratio);
+  for (int a = 0; a < 3; a++)
+    CHECK(c.acf_ratio[a] <= 1.5, "%s other seed axis %d: acf error %.2f x the slice variation",
+          name, a, c.acf_ratio[a]);
+  printf("%s other seed: bright ratio %.3f, acf ratio %.2f %.2f %.2f\n", name, c.bright_ratio,
+         c.acf_ratio[0], c.acf_ratio[1], c.acf_ratio[2]);
   memcpy(copy, truth, voxels(n) * channels);
   shuffle(copy, voxels(n), channels, 9);
   sm_volume sv = {copy, n, n, n, channels};
@@ -320,11 +430,11 @@ static void test_truth(sm_truth_kind kind, int n, int channels) {
     CHECK(c.acf_ratio[a] > 1.5, "%s shuffled axis %d: acf error only %.2f x the slice variation",
           name, a, c.acf_ratio[a]);
   printf("%s/%dch n=%d: bright %.3f (slice spread %.3f, middle slices within %.3f) std %.1f; "
-         "slice variation x %.4f y %.4f z %.4f; own-slice acf error %.4f %.4f %.4f; "
+         "slice variation x %.4f y %.4f z %.4f; own-slice acf error (RMS of 5) %.4f %.4f %.4f; "
          "acf(1) %.3f %.3f %.3f\n",
          name, channels, n, ts.bright, ts.slice_bright_spread, worst_bright, ts.std,
-         ts.slice_variation[0], ts.slice_variation[1], ts.slice_variation[2], f.acf_error[0],
-         f.acf_error[1], f.acf_error[2], ts.acf[0][0], ts.acf[1][0], ts.acf[2][0]);
+         ts.slice_variation[0], ts.slice_variation[1], ts.slice_variation[2], rms_err[0],
+         rms_err[1], rms_err[2], ts.acf[0][0], ts.acf[1][0], ts.acf[2][0]);
   free(truth), free(pix), free(copy);
 }
 
@@ -341,8 +451,8 @@ static void test_layered_axes(void) {
   double ax[8], az[8];
   CHECK_SM(sm_volume_acf(&v, 0, 8, ax));
   CHECK_SM(sm_volume_acf(&v, 2, 8, az));
-  /* period n/8 = 4 along z: lag 2 anticorrelated, lag 4 correlated again; x decays slowly */
-  CHECK(az[1] < -0.3 && az[3] > 0.3, "layered z acf: lag 2 %.3f, lag 4 %.3f", az[1], az[3]);
+  /* period 8 voxels along z: lag 4 anticorrelated, lag 8 correlated again; x decays slowly */
+  CHECK(az[3] < -0.3 && az[7] > 0.3, "layered z acf: lag 4 %.3f, lag 8 %.3f", az[3], az[7]);
   CHECK(ax[1] > 0.3, "layered x acf lag 2 %.3f", ax[1]);
   double sd = 0;
   uint8_t *sl = malloc((size_t)n * n);
@@ -365,7 +475,7 @@ static void test_layered_axes(void) {
 /* ---- determinism and bad arguments ---------------------------------------------------------- */
 
 static void test_determinism(void) {
-  const int n = 24;
+  const int n = 32;
   uint8_t *a = malloc(voxels(n) * 3), *b = malloc(voxels(n) * 3), *pix = malloc(3 * n * n * 3);
   if (!a || !b || !pix) {
     CHECK(0, "out of memory");
@@ -432,6 +542,7 @@ static void test_bad_arguments(void) {
   CHECK_REFUSED(sm_volume_slice(&v, 0, 8, buf, NULL, NULL));
   CHECK_REFUSED(sm_volume_slice(&v, -1, 0, buf, NULL, NULL));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_BALLS, 8, 1, 1, buf));
+  CHECK_REFUSED(sm_truth_generate(SM_TRUTH_LAYERED, 24, 1, 1, buf));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_BALLS, 16, 2, 1, buf));
   CHECK_REFUSED(sm_truth_generate((sm_truth_kind)7, 16, 1, 1, buf));
   CHECK_REFUSED(sm_truth_generate(SM_TRUTH_VEINED, 16, 1, 1, NULL));
@@ -445,6 +556,9 @@ static void test_bad_arguments(void) {
 
 int main(void) {
   test_w1();
+  test_contrast_exact();
+  test_nearest(1);
+  test_nearest(3);
   test_slice_mapping();
   test_z_only();
   test_layered_axes();
@@ -452,8 +566,8 @@ int main(void) {
   test_flat_and_iid(SM_TRUTH_BALLS, 3);
   test_flat_and_iid(SM_TRUTH_VEINED, 1);
   test_truth(SM_TRUTH_BALLS, 64, 1);
-  test_truth(SM_TRUTH_LAYERED, 32, 3);
-  test_truth(SM_TRUTH_VEINED, 48, 1);
+  test_truth(SM_TRUTH_LAYERED, 64, 3);
+  test_truth(SM_TRUTH_VEINED, 64, 1);
   test_determinism();
   test_bad_arguments();
   return check_finish("test_solid_measure");
