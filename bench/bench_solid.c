@@ -232,14 +232,14 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
     if (!st) st = time_cut(plan, pt, normals[k], reps, 0, &again[k], NULL);
   }
   size_t hits = 0;
-  if (!st) { /* a 256^3 region around the cuts, then the slanted cut 7 voxels further on */
-    const int32_t ro[3] = {1000 - 128, -300 - 128, 77 - 128}, rn[3] = {256, 256, 256};
+  if (!st) { /* a 256 x 256 x 32 region around the z cut, then z cuts 3 to 9 voxels deeper */
+    const int32_t ro[3] = {1000 - 128, -300 - 128, 77 - 16}, rn[3] = {256, 256, 32};
     const double t0 = now();
     st = coh_solid_cache_region(plan, ro, rn, NULL);
     region_prep = now() - t0;
-    const double pt2[3] = {pt[0] + 7, pt[1], pt[2]};
+    const double pt2[3] = {pt[0], pt[1], pt[2] + 6};
     coh_solid_stats rs;
-    if (!st) st = time_cut(plan, pt2, normals[0], reps, 0, &region, &rs);
+    if (!st) st = time_cut(plan, pt2, normals[1], reps, 0, &region, &rs);
     hits = rs.cache_hits;
   }
   coh_solid_plan_destroy(&plan);
@@ -248,8 +248,8 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
             "256^2 cut (median of %d): at an angle %.3f s (%zu voxels, chain %zu, %zu tiles), "
             "repeated %.3f s; normal to z %.3f s, repeated %.3f s; normal to x %.3f s, repeated "
             "%.3f s\n"
-            "  coarse levels of a 256^3 region cached in %.3f s; then a new slanted cut inside "
-            "it %.3f s (%zu cache hit)\n",
+            "  coarse levels of a 256x256x32 region cached in %.3f s; then a z cut 6 voxels "
+            "deeper, inside it, %.3f s (%zu cache hit)\n",
             reps, cold[0], cs.requested, cs.chain, cs.tiles, again[0], cold[1], again[1], cold[2],
             again[2], region_prep, region, hits);
 
@@ -281,7 +281,7 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
            "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n"
            "  \"cut256\": {\"angle_s\": %.4f, \"angle_repeated_s\": %.4f, \"z_s\": %.4f, "
            "\"z_repeated_s\": %.4f, \"x_s\": %.4f, \"x_repeated_s\": %.4f, \"region_cache_s\": "
-           "%.4f, \"angle_in_region_s\": %.4f},\n"
+           "%.4f, \"z_in_region_s\": %.4f},\n"
            "  \"chain\": {\"jacobi_2p_3l\": %zu, \"jacobi_2p_4l\": %zu, \"subpasses_2p_3l\": "
            "%zu},\n",
            t64, i64.seconds[5], t128, i64.file_bytes, i128.file_bytes, d64.seconds, r64.seconds,
@@ -303,7 +303,7 @@ typedef struct quality_opts {
 } quality_opts;
 
 static const char *default_variants[] = {
-    "previous:pd=4,pdc=4,beta=0,slab=0", /* the synthesis before issue 26 */
+    "previous:pd=4,pdc=4,beta=0,start=0", /* the synthesis before issue 26 */
     "default", "2D@4:use3d=0,passes=4", "3D@4:passes=4"};
 
 static int quality_table(coh_ctx *dev, const char *dir, int quick, const quality_opts *q,
@@ -466,7 +466,8 @@ static int usage_exit(void) {
       "usage: bench_solid [--device D] [--exemplars DIR] [--quick] [--json] [--figure FILE.png]\n"
       "                   [--quality-only] [--variant NAME[:key=value,...]]... [--size N]\n"
       "                   [--seeds K] [--only TEXT] [--no-truths] [--no-exemplars]\n"
-      "  variant keys: pd pdc beta probe (pre-computation), slab passes use3d levels k2f k3f\n"
+      "  variant keys: pd pdc beta probe (pre-computation), start (0 slab, 1 slab layers, 2 "
+      "planes) passes use3d levels k2f k3f\n"
       "  k2c k3c jitter (synthesis); default variants: previous, default, 2D@4, 3D@4\n");
   return 0;
 }

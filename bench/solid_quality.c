@@ -36,10 +36,12 @@ int sq_parse_variant(const char *spec, sq_variant *v) {
       v->pre.pca_dims_coarse = i;
     else if (!strcmp(kv, "beta"))
       v->pre.reuse_beta = (float)x;
+    else if (!strcmp(kv, "stack"))
+      v->pre.force_stack = i;
     else if (!strcmp(kv, "probe"))
       v->pre.probe_size = i;
-    else if (!strcmp(kv, "slab"))
-      v->syn.slab_offsets = i;
+    else if (!strcmp(kv, "start"))
+      v->syn.start = (coh_solid_start)i;
     else if (!strcmp(kv, "passes"))
       v->syn.passes = i;
     else if (!strcmp(kv, "use3d"))

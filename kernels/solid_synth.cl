@@ -94,17 +94,27 @@ inline uint16 gather_u8(__global const uchar *p, uint16 index) {
                                   p[ix.sc], p[ix.sd], p[ix.se], p[ix.sf]));
 }
 
-/* The start-level triple of voxel v displaced by the jitter j: the candidate slab of E_z (plane
- * xy), 5 voxels thick, tiled; with slab_key != 0 each 5-voxel layer of slabs is shifted in xy by
- * its own hashed offset (one offset for every layer repeats E_z's coordinate along z: streaks). */
+/* The start-level triple of voxel v displaced by the jitter j (start: coh_solid_start). Slab:
+ * the candidate slab of E_z (plane xy), 5 voxels thick, tiled; with slab layers each 5-voxel
+ * layer shifted in xy by its own hashed offset. Planes: each exemplar tiled in its own plane. */
 inline void init_triple(__global const int *tbl, __global const uint *cand3, int d, int3 v,
-                        const int *j, uint slab_key, __global uint *s) {
+                        const int *j, uint key, int start, __global uint *s) {
   const int ux = v.x + j[0], uy = v.y + j[1], uz = v.z + j[2];
   const int tx = tbl_at(d, 0), ty = tbl_at(d, 1), tz = tbl_at(d, 2);
+  if (start == 2) { /* E_x at (y, z), E_y at (z, x), E_z at (x, y) */
+    const int uu[3] = {uy, uz, ux}, vv[3] = {uz, ux, uy}, te[3] = {tx, ty, tz};
+    for (int e = 0; e < 3; e++) {
+      const uint h = hash32(key ^ (uint)(e + 1) * 0x9e3779b9u);
+      const int w = tbl[te[e] + T_W], hh = tbl[te[e] + T_H], st = tbl[te[e] + T_STEP];
+      const int a = uu[e] * st + (int)(h % (uint)w), b = vv[e] * st + (int)((h >> 16) % (uint)hh);
+      s[e] = (uint)pmod(a, w) + (uint)w * (uint)pmod(b, hh);
+    }
+    return;
+  }
   const int wz_ = tbl[tz + T_W], hz_ = tbl[tz + T_H], sz_ = tbl[tz + T_STEP];
   int sx = 0, sy = 0;
-  if (slab_key) {
-    const uint h = hash32(slab_key ^ hash32((uint)fdiv(uz, 5)));
+  if (start == 1) {
+    const uint h = hash32(key ^ hash32((uint)fdiv(uz, 5)));
     sx = (int)(h % (uint)wz_);
     sy = (int)((h >> 16) % (uint)hz_);
   }
@@ -124,7 +134,7 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
                              int oz, int nx, int ny, int nz, int d, int gaussians,
                              __global const int *t, __global const int *tbl,
                              __global const uint *cand3, __global const int *cells, int c0x,
-                             int c0y, int c0z, int cnx, int cny, int cnz, int slab_key) {
+                             int c0y, int c0z, int cnx, int cny, int cnz, int key, int start) {
   const int segments = (nx + VL - 1) / VL;
   const int g = (int)get_global_id(0);
   if (g >= segments * ny * nz) return;
@@ -177,7 +187,7 @@ __kernel void coh_solid_init(__global uint *state, __global const uchar *need, i
     }
     const int j[3] = {fdiv(jit[0][l] + 128, 256), fdiv(jit[1][l] + 128, 256),
                       fdiv(jit[2][l] + 128, 256)};
-    init_triple(tbl, cand3, d, (int3)(ox + x0 + l, oy + y, oz + z), j, (uint)slab_key, s);
+    init_triple(tbl, cand3, d, (int3)(ox + x0 + l, oy + y, oz + z), j, (uint)key, start, s);
   }
 }
 

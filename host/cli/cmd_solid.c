@@ -28,7 +28,8 @@ static int usage(const char *sub, const char *what, const char *value) {
 
 typedef struct synth_opts {
   const char *cands, *seed, *passes, *levels, *rule, *jitter, *tile, *device;
-  int two_d, no_share, no_slab_offsets, json, profile;
+  const char *start;
+  int two_d, no_share, json, profile;
 } synth_opts;
 
 #define SYNTH_OPTIONS(o)                                                                           \
@@ -42,8 +43,8 @@ typedef struct synth_opts {
       {"tile", "T", &(o).tile, NULL, "finest-level tile edge of large requests (default 64)"},     \
       {"no-share", NULL, NULL, &(o).no_share,                                                      \
        "tiles compute their own coarse levels (same result, slower; for comparisons)"},            \
-      {"no-slab-offsets", NULL, NULL, &(o).no_slab_offsets,                                        \
-       "the thesis' plain start tiling (streaks along z; for comparisons)"},                       \
+      {"start", "S", &(o).start, NULL,                                                             \
+       "start tiling: slab (the thesis'; default), slab-layers or planes"},                        \
       {"device", "D", &(o).device, NULL, "cl:N, cl:TEXT or cpu-ref (default: $COH_DEVICE...)"},    \
       {"json", NULL, NULL, &(o).json, "print a JSON report (voxel counts, chain, seconds)"}, {     \
     "profile", NULL, NULL, &(o).profile, "print a per-op timing table at the end"                  \
@@ -86,7 +87,16 @@ static int synth_params(const char *sub, const synth_opts *o, coh_solid_params *
   }
   if (o->two_d) p->use_3d = 0;
   if (o->no_share) p->share_coarse = 0;
-  if (o->no_slab_offsets) p->slab_offsets = 0;
+  if (o->start) {
+    if (!strcmp(o->start, "slab"))
+      p->start = COH_SOLID_START_SLAB;
+    else if (!strcmp(o->start, "slab-layers"))
+      p->start = COH_SOLID_START_SLAB_LAYERS;
+    else if (!strcmp(o->start, "planes"))
+      p->start = COH_SOLID_START_PLANES;
+    else
+      return usage(sub, "bad --start (slab, slab-layers or planes)", o->start);
+  }
   return 0;
 }
 

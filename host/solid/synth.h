@@ -117,8 +117,8 @@ struct coh_solid_plan {
   struct solid_cache *cache; /* coarse levels kept between requests (NULL: none yet) */
 };
 
-/* The key of the start level's per-layer slab offsets (0: none), from the seed. */
-uint32_t solid_slab_key(const coh_solid_plan *plan);
+/* The key of the start tiling's hashed offsets, from the seed. */
+uint32_t solid_start_key(const coh_solid_plan *plan);
 
 /* Checks params against a file of file_levels levels; *levels = the corrected levels. */
 coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels);

@@ -11,7 +11,7 @@
 #define I COH_ARG_I32
 
 static const coh_arg_kind init_sig[] = {B, B, I, I, I, I, I, I, I, I, B,
-                                        B, B, B, I, I, I, I, I, I, I};
+                                        B, B, B, I, I, I, I, I, I, I, I};
 static const coh_arg_kind upsample_sig[] = {B, B, I, I, I, I, I, I, B, B, B, I,
                                             I, I, I, I, I, I, I, I, I, B, I};
 static const coh_arg_kind correct_sig[] = {B, B, B, B, I, I, I, B, I, I, I, I, I, I,
@@ -91,7 +91,8 @@ coh_status solid_enqueue_init(coh_solid_plan *plan, coh_buffer *state, coh_buffe
                             COH_ARG_INT(cn[0]),
                             COH_ARG_INT(cn[1]),
                             COH_ARG_INT(cn[2]),
-                            COH_ARG_INT((int32_t)solid_slab_key(plan))};
+                            COH_ARG_INT((int32_t)solid_start_key(plan)),
+                            COH_ARG_INT((int)plan->params.start)};
     const size_t n = count_of(b);
     /* one work item per 16 voxels of a row */
     const size_t segments = ((size_t)b->n[0] + SOLID_LANES - 1) / SOLID_LANES;
@@ -235,13 +236,11 @@ void coh_solid_params_defaults(coh_solid_params *p) {
   p->k3_fine = 4;
   p->tile = 64;
   p->share_coarse = 1;
-  p->slab_offsets = 1;
+  p->start = COH_SOLID_START_SLAB;
 }
 
-uint32_t solid_slab_key(const coh_solid_plan *plan) {
-  if (!plan->params.slab_offsets) return 0;
-  const uint32_t k = solid_hash32(plan->params.seed ^ 0x3c6ef372u);
-  return k ? k : 1;
+uint32_t solid_start_key(const coh_solid_plan *plan) {
+  return solid_hash32(plan->params.seed ^ 0x3c6ef372u);
 }
 
 coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *levels) {
@@ -264,6 +263,9 @@ coh_status solid_params_check(const coh_solid_params *p, int file_levels, int *l
       p->k3_fine > SOLID_MAX_K3)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid: candidate counts k2 %d/%d k3 %d/%d",
                     p->k2_coarse, p->k2_fine, p->k3_coarse, p->k3_fine);
+  if (p->start != COH_SOLID_START_SLAB && p->start != COH_SOLID_START_SLAB_LAYERS &&
+      p->start != COH_SOLID_START_PLANES)
+    return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid: unknown start tiling %d", (int)p->start);
   if (p->tile < 8 || p->tile > 1024)
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "solid: tile %d (8 to 1024)", p->tile);
   *levels = p->levels ? p->levels : file_levels;

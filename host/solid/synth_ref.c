@@ -53,7 +53,8 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
   const int32_t *cells = coh_ref_ptr(args[13]);
   const int32_t c0[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
   const int32_t cn[3] = {args[17].v.i32, args[18].v.i32, args[19].v.i32};
-  const uint32_t slab_key = (uint32_t)args[20].v.i32;
+  const uint32_t key = (uint32_t)args[20].v.i32;
+  const int start = args[21].v.i32;
   const int k3max = tbl[4];
   const lvl lx = level_of(tbl, d, 0), ly = level_of(tbl, d, 1), lz = level_of(tbl, d, 2);
   size_t i = 0;
@@ -69,12 +70,23 @@ coh_status solid_init_ref(const coh_arg *args, const coh_range *range) {
         int32_t j[3];
         solid_jitter_from_cells(jit, cells, gaussians, c0, cn, v, j);
         const int32_t u[3] = {v[0] + j[0], v[1] + j[1], v[2] + j[2]};
-        /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled; each layer of slabs
-         * shifted by its own hashed offset when slab_key != 0. */
+        if (start == COH_SOLID_START_PLANES) { /* E_x at (y, z), E_y at (z, x), E_z at (x, y) */
+          const lvl *le[3] = {&lx, &ly, &lz};
+          for (int e = 0; e < 3; e++) {
+            const uint32_t h = solid_hash32(key ^ (uint32_t)(e + 1) * 0x9e3779b9u);
+            const int a = u[(e + 1) % 3] * le[e]->step + (int)(h % (uint32_t)le[e]->w);
+            const int b = u[(e + 2) % 3] * le[e]->step + (int)((h >> 16) % (uint32_t)le[e]->h);
+            s[e] = (uint32_t)solid_mod(a, le[e]->w) +
+                   (uint32_t)le[e]->w * (uint32_t)solid_mod(b, le[e]->h);
+          }
+          continue;
+        }
+        /* The candidate slab of E_z (plane xy), 5 voxels thick, tiled; with slab layers, each
+         * layer shifted by its own hashed offset. */
         int sx = 0, sy = 0;
-        if (slab_key) {
+        if (start == COH_SOLID_START_SLAB_LAYERS) {
           const uint32_t h =
-              solid_hash32(slab_key ^ solid_hash32((uint32_t)solid_floor_div(u[2], SOLID_N)));
+              solid_hash32(key ^ solid_hash32((uint32_t)solid_floor_div(u[2], SOLID_N)));
           sx = (int)(h % (uint32_t)lz.w);
           sy = (int)((h >> 16) % (uint32_t)lz.h);
         }

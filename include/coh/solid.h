@@ -125,6 +125,17 @@ typedef enum coh_solid_read_rule {
   COH_SOLID_SUBPASSES = 1,
 } coh_solid_read_rule;
 
+/* The start level's tiling, before its corrections (all displaced by the jitter). */
+typedef enum coh_solid_start {
+  /* the thesis: E_z's candidate slab (5 voxels thick) tiled; E_z's coordinate repeats along z */
+  COH_SOLID_START_SLAB = 0,
+  /* the same with each 5-voxel layer of slabs shifted in xy by its own hashed offset */
+  COH_SOLID_START_SLAB_LAYERS = 1,
+  /* each exemplar tiled in its own plane: E_x at (y, z), E_y at (z, x), E_z at (x, y), each with
+   * its own hashed offset (coherent in every plane; the three values disagree at first) */
+  COH_SOLID_START_PLANES = 2,
+} coh_solid_start;
+
 typedef struct coh_solid_params {
   uint32_t seed;
   float jitter;         /* amplitude scale of the jitter, 0..8 (default 1) */
@@ -137,11 +148,9 @@ typedef struct coh_solid_params {
   int k2_fine, k3_fine;     /* at the finest level (default 2, 4) */
   int tile; /* large requests go in tiles of tile^3 finest voxels (default 64); voxel sets are cut
                by floor(v / tile), neighbouring tiles merged while their box stays <= tile^3 */
-  int share_coarse; /* the tiles of one voxel-set request synthesise their common coarse levels
-                       once (default 1); the results are the same bits either way */
-  int slab_offsets; /* the start level's tiling shifts each 5-voxel layer of E_z slabs by its own
-                       hashed offset (default 1; 0: the thesis' plain tiling, which repeats E_z's
-                       coordinate along z and streaks the volume) */
+  int share_coarse;      /* the tiles of one voxel-set request synthesise their common coarse levels
+                            once (default 1); the results are the same bits either way */
+  coh_solid_start start; /* how the start level is tiled (default COH_SOLID_START_SLAB) */
 } coh_solid_params;
 
 COH_API void coh_solid_params_defaults(coh_solid_params *params);

@@ -10,7 +10,8 @@ test('solid_measure', executable('test_solid_measure', 'test_solid_measure.c',
                                   dependencies: [test_internal_dep, solid_measure_dep]),
      suite: 'solid', timeout: 60)
 solid_synth_exe = executable('test_solid_synth', 'test_solid_synth.c',
-                             dependencies: test_internal_dep)
+                             include_directories: include_directories('../../bench'),
+                             dependencies: [test_internal_dep, solid_measure_dep])
 foreach backend : test_backends
   test('solid_synth@' + backend, solid_synth_exe, args: [test_data_dir], suite: 'solid',
        timeout: 180,

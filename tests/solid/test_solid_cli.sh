@@ -29,8 +29,10 @@ import json, sys
 d = json.load(open(sys.argv[1]))
 assert d["shared"] == 1 and d["levels"] == 4 and d["file_bytes"] > 0, d
 assert len(d["mean_kept"]) == 4 and all(1 <= k <= 12 for k in d["mean_kept"]), d
-for k in ("levels", "ann", "crossbar_filter", "cands2d", "pca", "total"):
+for k in ("levels", "ann", "crossbar_filter", "cands2d", "pca", "probe", "total"):
     assert d["seconds"][k] >= 0, k
+assert d["pca_dims"] == [8, 8] and d["reuse_beta"] == 1.0 and d["probe_size"] == 32, d
+assert len(d["max_reuse_weight"]) == 4 and all(1.0 <= w <= 8.0 for w in d["max_reuse_weight"]), d
 PY
 expect 0 "precompute again" -- "$COH" solid precompute --exemplar "$EX" --out "$T/g2.cands"
 cmp -s "$T/g.cands" "$T/g2.cands" && ok || bad "two pre-computations differ"
@@ -127,6 +129,13 @@ expect 2 "bad passes" -- "$COH" solid volume --cands "$T/g.cands" --size 4 --pas
   --out "$T/bad.npy"
 expect 2 "bad rule" -- "$COH" solid volume --cands "$T/g.cands" --size 4 --rule gauss \
   --out "$T/bad.npy"
+expect 2 "bad start tiling" -- "$COH" solid volume --cands "$T/g.cands" --size 4 --start cubes \
+  --out "$T/bad.npy"
+expect 2 "bad reuse beta" -- "$COH" solid precompute --exemplar "$EX" --reuse-beta nan \
+  --out "$T/bad.cands"
+expect 2 "bad PCA dimensions" -- "$COH" solid precompute --exemplar "$EX" --pca-dims 13 \
+  --out "$T/bad.cands"
+[ ! -e "$T/bad.cands" ] && ok || bad "a refused precompute left a file"
 expect 2 "origin out of range" -- "$COH" solid volume --cands "$T/g.cands" --size 4 \
   --origin 99999999,0,0 --out "$T/bad.npy"
 [ ! -e "$T/bad.npy" ] && ok || bad "a failed volume left a file"

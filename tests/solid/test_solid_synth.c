@@ -13,6 +13,7 @@
 #include "coh/mesh.h"
 #include "coh/solid.h"
 #include "solid/synth.h"
+#include "solid_measure.h"
 
 static coh_solid_plan *make_plan(coh_ctx *ctx, const coh_solid_cands *c, uint32_t seed,
                                  coh_solid_read_rule rule, int use_3d, int tile) {
@@ -252,32 +253,53 @@ static void test_mesh(coh_ctx *ctx, const coh_solid_cands *c, const char *data) 
 
 /* Slice error of a synthesised volume against a volume of random coordinates (each voxel the
  * mean of three random exemplar pixels). */
+/* Synthesis against a volume of random exemplar coordinates (each voxel the mean of three random
+ * pixels), by the measures a flat or structureless volume cannot win: coverage (exemplar
+ * neighbourhoods found in the slices) and the slices' autocovariance (bench/solid_measure.h). */
 static void test_quality(coh_ctx *ctx, const coh_solid_cands *c) {
-  const int32_t o[3] = {0, 0, 0}, n[3] = {24, 24, 24};
+  const int N = 32;
+  const int32_t o[3] = {0, 0, 0}, n[3] = {N, N, N};
   const size_t nv = count3(n);
   const int cc = c->color_channels, ch = c->channels;
-  float *v = malloc(nv * (size_t)cc * sizeof(float)), *r = malloc(nv * (size_t)cc * sizeof(float));
+  uint8_t *v = malloc(nv * (size_t)cc), *r = malloc(nv * (size_t)cc);
+  uint8_t *ex = malloc((size_t)c->width[0] * (size_t)c->height[0] * (size_t)cc);
   coh_solid_plan *plan = make_plan(ctx, c, 3, COH_SOLID_JACOBI, 1, 64);
-  if (plan) CHECK_OK(coh_solid_synthesize_box(plan, o, n, NULL, v, NULL));
   const solid_level *lv = solid_lv(c, 0, 0);
+  if (!plan || !v || !r || !ex) goto done;
+  CHECK_OK(coh_solid_synthesize_box(plan, o, n, v, NULL, NULL));
   const uint32_t np = (uint32_t)(lv->w * lv->h);
+  for (uint32_t p = 0; p < np; p++)
+    for (int k = 0; k < cc; k++)
+      ex[(size_t)p * (size_t)cc + (size_t)k] = lv->pix[(size_t)p * (size_t)ch + (size_t)k];
   for (size_t i = 0; i < nv; i++)
     for (int k = 0; k < cc; k++) {
       int s = 0;
       for (int e = 0; e < 3; e++)
         s += lv->pix[(size_t)(solid_hash32((uint32_t)(3 * i) + (uint32_t)e) % np) * (size_t)ch +
                      (size_t)k];
-      r[i * (size_t)cc + (size_t)k] = (float)s / 765.0f;
+      r[i * (size_t)cc + (size_t)k] = (uint8_t)((s + 1) / 3);
     }
-  double es = 0, er = 0;
-  CHECK_OK(coh_solid_slice_error(c, v, n, 60, 17, &es));
-  CHECK_OK(coh_solid_slice_error(c, r, n, 60, 17, &er));
-  printf("slice neighbourhood error (8-bit RMS): synthesised %.2f, random coordinates %.2f\n", es,
-         er);
-  CHECK(es < 0.8 * er, "synthesis (%.2f) is not clearly better than random coordinates (%.2f)", es,
-        er);
+  const sm_image exi = {ex, lv->w, lv->h, cc};
+  const sm_image exs[3] = {exi, exi, exi};
+  const sm_volume sv = {v, N, N, N, cc}, rv = {r, N, N, N, cc};
+  sm_params mp;
+  sm_params_defaults(&mp);
+  sm_figures fs, fr;
+  CHECK(sm_measure(&sv, exs, &mp, &fs) == 0, "%s", sm_last_error());
+  CHECK(sm_measure(&rv, exs, &mp, &fr) == 0, "%s", sm_last_error());
+  printf("synthesised vs random coordinates: coverage %.2f vs %.2f, autocovariance error %.3f vs "
+         "%.3f, contrast %.2f vs %.2f\n",
+         fs.exemplar_to_slice, fr.exemplar_to_slice, fs.acf_error_mean, fr.acf_error_mean,
+         fs.contrast, fr.contrast);
+  CHECK(fs.exemplar_to_slice < 0.8 * fr.exemplar_to_slice &&
+            fs.acf_error_mean < 0.5 * fr.acf_error_mean,
+        "synthesis (coverage %.2f, acf %.3f) is not clearly better than random coordinates (%.2f, "
+        "%.3f)",
+        fs.exemplar_to_slice, fs.acf_error_mean, fr.exemplar_to_slice, fr.acf_error_mean);
+done:
   free(v);
   free(r);
+  free(ex);
   coh_solid_plan_destroy(&plan);
 }
 
@@ -545,7 +567,7 @@ static void test_slab_offsets(coh_ctx *ctx, const coh_solid_cands *c) {
     p.seed = 3;
     p.levels = 1; /* the start level is the finest */
     p.passes = 0; /* the tiling as it is */
-    p.slab_offsets = on;
+    p.start = on ? COH_SOLID_START_SLAB_LAYERS : COH_SOLID_START_SLAB;
     coh_solid_plan *plan = NULL;
     uint32_t *t = calloc(n * 3, 4);
     CHECK_OK(coh_solid_plan_create(ctx, c, &p, &plan));
