@@ -25,6 +25,21 @@ typedef struct cli_polygrid_job {
   int width, height;
 } cli_polygrid_job;
 
+/* A mesh read for a polygrid (unit_mm applied), its pinched vertices split, and its polygrid
+ * built (coh_polygrid_build; cube_size "auto" or a number in mesh units, NULL: auto). */
+typedef struct cli_polygrid_built {
+  coh_mesh mesh;
+  coh_polycube polycube;
+  coh_polygrid grid;
+  coh_mesh_pinch_report pinches;
+  coh_polygrid_build_report report;
+} cli_polygrid_built;
+coh_status cli_polygrid_build_mesh(const char *path, double unit_mm, const char *cube_size,
+                                   const coh_polygrid_build_options *opt, cli_polygrid_built *out);
+void cli_polygrid_built_free(cli_polygrid_built *b);
+/* The build's report: a JSON fragment (no braces) or a sentence. */
+void cli_polygrid_print_build(FILE *out, const cli_polygrid_built *b, int json);
+
 /* Light, solve, outputs; the JSON report to json (may be NULL). */
 coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *json);
 

@@ -25,6 +25,7 @@
 #include "../core/error.h"
 #include "mesh_off.h"
 #include "mesh_counts.h"
+#include "mesh_pinch.h"
 
 /* SortByPType splits point and line primitives into their own meshes, which we skip. The import
  * runs Validate alone; the other steps are applied to that scene only once no face is without
@@ -448,6 +449,11 @@ static void count_edges(const edge_rec *e, size_t n, unsigned *parent, coh_mesh_
       j++;
     }
     size_t uses = j - i;
+    const int bad = uses == 1 || uses >= 3 || (uses == 2 && e[i].forward == e[i + 1].forward);
+    if (bad && !out->boundary_edges && !out->non_manifold_edges && !out->inconsistent_edges) {
+      out->first_bad_edge[0] = (unsigned)(e[i].key >> 32);
+      out->first_bad_edge[1] = (unsigned)(e[i].key & 0xffffffffu);
+    }
     out->edge_count++;
     if (uses == 1) out->boundary_edges++;
     if (uses >= 3) out->non_manifold_edges++;
@@ -499,6 +505,8 @@ coh_status coh_mesh_topology_check(const coh_mesh *mesh, coh_mesh_topology *out)
   /* An empty (or all-degenerate) mesh encloses nothing; do not call it closed. */
   out->closed = faces > 0 && out->boundary_edges == 0 && out->non_manifold_edges == 0 &&
                 out->inconsistent_edges == 0;
+  if (out->closed)
+    COH_TRY(st, coh_mesh_count_pinches(mesh, &out->pinched_vertices, &out->first_pinch));
 cleanup:
   free(edges);
   free(parent);
@@ -520,8 +528,12 @@ coh_status coh_mesh_require_closed(const coh_mesh *mesh, const char *what) {
     return coh_fail(COH_ERROR_BAD_INPUT, "%s is not closed: it has no non-degenerate triangles",
                     name);
   }
+  const unsigned a = topo.first_bad_edge[0], b = topo.first_bad_edge[1];
+  const float *pa = mesh->positions + 3 * (size_t)a, *pb = mesh->positions + 3 * (size_t)b;
   return coh_fail(COH_ERROR_BAD_INPUT,
                   "%s is not closed: %zu boundary edges, %zu non-manifold edges, %zu "
-                  "inconsistently oriented edges",
-                  name, topo.boundary_edges, topo.non_manifold_edges, topo.inconsistent_edges);
+                  "inconsistently oriented edges; the first, vertices %u-%u, runs from (%g, %g, "
+                  "%g) to (%g, %g, %g)",
+                  name, topo.boundary_edges, topo.non_manifold_edges, topo.inconsistent_edges, a, b,
+                  pa[0], pa[1], pa[2], pb[0], pb[1], pb[2]);
 }

@@ -8,22 +8,11 @@
 #include "coh/polygrid.h"
 #include "core/alloc.h"
 #include "core/error.h"
+#include "polycube_internal.h"
 
-static size_t at(const coh_polycube *p, int i, int j, int k) {
-  return (size_t)i + (size_t)p->nx * ((size_t)j + (size_t)p->ny * (size_t)k);
-}
-
-/* 1 for an occupied cube, 0 outside the lattice or empty. */
-static int occ(const coh_polycube *p, int i, int j, int k);
-static unsigned corner_mask(const coh_polycube *p, int x, int y, int z);
 static void vertex_squares(int pa[12], int pb[12]);
 static int squares_touch(const int pa[12], const int pb[12], int s, int t);
 static int surface_groups(unsigned m, const int pa[12], const int pb[12]);
-
-static int occ(const coh_polycube *p, int i, int j, int k) {
-  if (i < 0 || j < 0 || k < 0 || i >= p->nx || j >= p->ny || k >= p->nz) return 0;
-  return p->occupied[at(p, i, j, k)];
-}
 
 void coh_polycube_free(coh_polycube *p) {
   if (!p) return;
@@ -64,7 +53,7 @@ coh_status coh_polycube_from_list(const int *ijk, size_t count, double cube_size
   out->cube_size = cube_size;
   memcpy(out->origin, origin, sizeof out->origin);
   for (size_t c = 0; c < count; c++) {
-    unsigned char *o = &out->occupied[at(out, ijk[3 * c], ijk[3 * c + 1], ijk[3 * c + 2])];
+    unsigned char *o = &out->occupied[polycube_at(out, ijk[3 * c], ijk[3 * c + 1], ijk[3 * c + 2])];
     if (*o) {
       coh_polycube_free(out);
       return coh_fail(COH_ERROR_BAD_INPUT, "polycube: cube (%d, %d, %d) is listed twice",
@@ -154,7 +143,7 @@ static coh_status cast_axis(const coh_mesh *m, coh_polycube *p, int a, unsigned 
       ijk[a] = i;
       ijk[b] = jb;
       ijk[c] = jc;
-      votes[at(p, ijk[0], ijk[1], ijk[2])] += (unsigned char)(beyond & 1);
+      votes[polycube_at(p, ijk[0], ijk[1], ijk[2])] += (unsigned char)(beyond & 1);
     }
   }
   for (size_t q = 0; q < columns; q++)
@@ -167,8 +156,9 @@ static coh_status cast_axis(const coh_mesh *m, coh_polycube *p, int a, unsigned 
  * thin; each such contact gets the empty cube around it with the most occupied face neighbours
  * (lowest index on ties), until none is left (a few passes at most; bounded). */
 static int face_neighbours(const coh_polycube *p, int i, int j, int k) {
-  return occ(p, i - 1, j, k) + occ(p, i + 1, j, k) + occ(p, i, j - 1, k) + occ(p, i, j + 1, k) +
-         occ(p, i, j, k - 1) + occ(p, i, j, k + 1);
+  return polycube_occ(p, i - 1, j, k) + polycube_occ(p, i + 1, j, k) +
+         polycube_occ(p, i, j - 1, k) + polycube_occ(p, i, j + 1, k) +
+         polycube_occ(p, i, j, k - 1) + polycube_occ(p, i, j, k + 1);
 }
 
 /* Among the 8 cubes around lattice vertex (x, y, z) — or, with axis >= 0, the 4 around the edge
@@ -181,7 +171,7 @@ static void fill_best(coh_polycube *p, int x, int y, int z, int axis) {
     if (axis >= 0) c[axis] += 1;
     if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] >= p->nx || c[1] >= p->ny || c[2] >= p->nz)
       continue;
-    if (occ(p, c[0], c[1], c[2])) continue;
+    if (polycube_occ(p, c[0], c[1], c[2])) continue;
     const int n = face_neighbours(p, c[0], c[1], c[2]);
     if (n > best_n) {
       best_n = n;
@@ -192,7 +182,7 @@ static void fill_best(coh_polycube *p, int x, int y, int z, int axis) {
     }
   }
   if (best >= 0) {
-    p->occupied[at(p, bi, bj, bk)] = 1;
+    p->occupied[polycube_at(p, bi, bj, bk)] = 1;
     p->cubes++;
     p->added_cubes++;
   }
@@ -206,7 +196,7 @@ static coh_status repair(coh_polycube *p) {
     for (int z = 0; z <= p->nz; z++)
       for (int y = 0; y <= p->ny; y++)
         for (int x = 0; x <= p->nx; x++) {
-          const unsigned m = corner_mask(p, x, y, z);
+          const unsigned m = polycube_corner_mask(p, x, y, z);
           if (m == 0 || m == 0xff) continue;
           /* a diagonal pair around one of the three edges leaving the vertex along +axis */
           for (int a = 0; a < 3; a++) {
@@ -232,12 +222,143 @@ static coh_status repair(coh_polycube *p) {
   return COH_SUCCESS; /* what is left is reported by the topology check */
 }
 
+/* Cubes along one axis for an extent: exact when the cube size divides it (the float32 extent
+ * of a mesh can exceed a multiple of the size by a rounding, which added a layer of cubes centred
+ * on the faces: a closed cube of edge 0.1 failed at cube size 0.025). */
+static double cubes_along(double extent, double cube_size) {
+  const double q = extent / cube_size, nearest = nearbyint(q);
+  const double n = nearest > 0.0 && fabs(q - nearest) <= 1e-5 * nearest ? nearest : ceil(q);
+  return fmax(1.0, n);
+}
+
+/* Face-connected pieces of the cubes the polycube has beyond the centre-inside set (the
+ * thickened parts); added[] flags them, seen[] is scratch. */
+static size_t count_pieces(const coh_polycube *p, const unsigned char *added, int *queue) {
+  const size_t total = (size_t)p->nx * p->ny * p->nz;
+  unsigned char *seen = coh_calloc(total, 1, "marks");
+  if (!seen) return 0;
+  size_t pieces = 0;
+  for (size_t s = 0; s < total; s++) {
+    if (!added[s] || seen[s]) continue;
+    pieces++;
+    size_t head = 0, tail = 0;
+    queue[tail++] = (int)s;
+    seen[s] = 1;
+    while (head < tail) {
+      const size_t q = (size_t)queue[head++];
+      const int c[3] = {(int)(q % (size_t)p->nx), (int)(q / (size_t)p->nx % (size_t)p->ny),
+                        (int)(q / ((size_t)p->nx * p->ny))};
+      for (int d = 0; d < 6; d++) {
+        int n[3] = {c[0], c[1], c[2]};
+        n[d / 2] += d % 2 ? 1 : -1;
+        if (n[0] < 0 || n[1] < 0 || n[2] < 0 || n[0] >= p->nx || n[1] >= p->ny || n[2] >= p->nz)
+          continue;
+        const size_t r = polycube_at(p, n[0], n[1], n[2]);
+        if (added[r] && !seen[r]) {
+          seen[r] = 1;
+          queue[tail++] = (int)r;
+        }
+      }
+    }
+  }
+  free(seen);
+  return pieces;
+}
+
+/* The votes (0-3 axes saying inside) of every cube centre, the surface cover, the carving and
+ * the mending; the report's counts against the centre-inside set. */
+static coh_status voxelise(const coh_mesh *mesh, coh_polycube *p) {
+  const size_t total = (size_t)p->nx * p->ny * p->nz;
+  unsigned char *votes = coh_calloc(total, 1, "inside votes");
+  int *queue = coh_malloc(total * sizeof *queue, "a queue");
+  coh_status st = votes && queue ? COH_SUCCESS : COH_ERROR_OUT_OF_MEMORY;
+  for (int a = 0; a < 3 && st == COH_SUCCESS; a++)
+    st = cast_axis(mesh, p, a, votes);
+  size_t inside = 0;
+  for (size_t q = 0; q < total && st == COH_SUCCESS; q++) {
+    p->occupied[q] = votes[q] >= 2;
+    inside += p->occupied[q];
+  }
+  if (st == COH_SUCCESS) st = polycube_cover_surface(mesh, p);
+  if (st == COH_SUCCESS) {
+    polycube_carve(p, votes);
+    p->cubes = 0;
+    for (size_t q = 0; q < total; q++)
+      p->cubes += p->occupied[q];
+    const size_t before_mending = p->cubes;
+    st = repair(p);
+    p->mended_cubes = p->cubes - before_mending;
+    for (size_t q = 0; q < total; q++) /* reuse votes[] as the flags of the added cubes */
+      votes[q] = p->occupied[q] && votes[q] < 2;
+    p->added_cubes = p->cubes - inside;
+    p->thickened_parts = count_pieces(p, votes, queue);
+  }
+  free(votes);
+  free(queue);
+  return st;
+}
+
+/* Closed meshes that no cube size would voxelise right: self-intersecting (the inside votes
+ * disagree with the surface) or wound inside out (every centre votes outside). */
+static coh_status refuse_unfit(const coh_mesh *m) {
+  int crossing = 0;
+  size_t pair[2];
+  coh_status st = coh_mesh_find_self_intersection(m, &crossing, pair);
+  if (st != COH_SUCCESS) return st;
+  if (crossing) {
+    const float *v = m->positions + 3 * (size_t)m->triangles[3 * pair[0]];
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "polycube: the mesh intersects itself: triangles %zu (at vertex %u, (%g, %g, "
+                    "%g)) and %zu cross; repair the mesh",
+                    pair[0], m->triangles[3 * pair[0]], v[0], v[1], v[2], pair[1]);
+  }
+  double volume = 0.0;
+  for (size_t t = 0; t < m->triangle_count; t++) {
+    const float *a = m->positions + 3 * (size_t)m->triangles[3 * t],
+                *b = m->positions + 3 * (size_t)m->triangles[3 * t + 1],
+                *c = m->positions + 3 * (size_t)m->triangles[3 * t + 2];
+    volume += (double)a[0] * ((double)b[1] * c[2] - (double)b[2] * c[1]) -
+              (double)a[1] * ((double)b[0] * c[2] - (double)b[2] * c[0]) +
+              (double)a[2] * ((double)b[0] * c[1] - (double)b[1] * c[0]);
+  }
+  if (volume < 0.0)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "polycube: the mesh is inside out (signed volume %g: its triangles wind "
+                    "clockwise seen from outside); flip its faces",
+                    volume / 6.0);
+  return COH_SUCCESS;
+}
+
+coh_status coh_polycube_check_mesh(const coh_mesh *mesh) {
+  if (!mesh) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polycube: NULL mesh");
+  coh_status st = coh_mesh_require_closed(mesh, "polycube mesh");
+  if (st != COH_SUCCESS) return st;
+  coh_mesh_topology mt;
+  if ((st = coh_mesh_topology_check(mesh, &mt)) != COH_SUCCESS) return st;
+  if (mt.pinched_vertices)
+    return coh_fail(COH_ERROR_BAD_INPUT,
+                    "polycube: the mesh is pinched at vertex %u (%g, %g, %g), where %zu vertex(es) "
+                    "join surfaces that meet only there: split them first "
+                    "(coh_mesh_split_pinches)",
+                    mt.first_pinch, mesh->positions[3 * (size_t)mt.first_pinch],
+                    mesh->positions[3 * (size_t)mt.first_pinch + 1],
+                    mesh->positions[3 * (size_t)mt.first_pinch + 2], mt.pinched_vertices);
+  return refuse_unfit(mesh);
+}
+
 coh_status coh_polycube_from_mesh(const coh_mesh *mesh, double cube_size, coh_polycube *out) {
   if (!mesh || !out) return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polycube: NULL argument");
   memset(out, 0, sizeof *out);
+  coh_status st = coh_polycube_check_mesh(mesh);
+  return st == COH_SUCCESS ? polycube_from_checked_mesh(mesh, cube_size, out) : st;
+}
+
+coh_status polycube_from_checked_mesh(const coh_mesh *mesh, double cube_size, coh_polycube *out) {
+  memset(out, 0, sizeof *out);
   if (!(cube_size > 0.0 && isfinite(cube_size)))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "polycube: cube size %g must be > 0", cube_size);
-  coh_status st = coh_mesh_require_closed(mesh, "polycube mesh");
+  coh_mesh_topology mt;
+  coh_status st = coh_mesh_topology_check(mesh, &mt);
   if (st != COH_SUCCESS) return st;
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (size_t v = 0; v < mesh->vertex_count; v++)
@@ -248,61 +369,60 @@ coh_status coh_polycube_from_mesh(const coh_mesh *mesh, double cube_size, coh_po
   int n[3];
   double cells = 1.0;
   for (int a = 0; a < 3; a++)
-    cells *= fmax(1.0, ceil((hi[a] - lo[a]) / cube_size));
+    cells *= cubes_along(hi[a] - lo[a], cube_size);
   if (!(cells <= (double)(1 << 26))) /* checked before the casts below (undefined past INT_MAX) */
     return coh_fail(COH_ERROR_INVALID_ARGUMENT,
                     "polycube: cubes of size %g over a mesh extent of %g x %g x %g make %g cubes, "
                     "more than 2^26: use a larger cube size",
                     cube_size, hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], cells);
   for (int a = 0; a < 3; a++) {
-    n[a] = (int)fmax(1.0, ceil((hi[a] - lo[a]) / cube_size));
+    n[a] = (int)cubes_along(hi[a] - lo[a], cube_size);
     out->origin[a] = 0.5 * (lo[a] + hi[a]) - 0.5 * n[a] * cube_size; /* centred lattice */
   }
   out->cube_size = cube_size;
   if ((st = alloc_lattice(out, n[0], n[1], n[2])) != COH_SUCCESS) return st;
-  for (int a = 0; a < 3 && st == COH_SUCCESS; a++)
-    st = cast_axis(mesh, out, a, out->occupied);
-  if (st != COH_SUCCESS) {
+  if ((st = voxelise(mesh, out)) != COH_SUCCESS) {
     coh_polycube_free(out);
     return st;
   }
-  for (size_t q = 0; q < (size_t)n[0] * n[1] * n[2]; q++) {
-    out->occupied[q] = out->occupied[q] >= 2;
-    out->cubes += out->occupied[q];
-  }
-  if (out->cubes == 0) {
-    coh_polycube_free(out);
-    return coh_fail(COH_ERROR_BAD_INPUT,
-                    "polycube: no cube centre of size %g lies inside the mesh: use a smaller cube "
-                    "size",
-                    cube_size);
-  }
-  coh_mesh_topology mt;
   coh_polycube_topology pt;
-  if ((st = coh_mesh_topology_check(mesh, &mt)) == COH_SUCCESS) st = repair(out);
-  if (st == COH_SUCCESS) st = coh_polycube_topology_check(out, &pt);
+  st = coh_polycube_topology_check(out, &pt);
   if (st == COH_SUCCESS &&
       (pt.non_manifold_edges || pt.non_manifold_vertices ||
        pt.euler_characteristic != mt.euler_characteristic || pt.components != mt.components))
     st = coh_fail(COH_ERROR_BAD_INPUT,
                   "polycube: cubes of size %g do not keep the mesh's topology (mesh: %zu "
                   "component(s), Euler characteristic %ld; polycube: %zu component(s), Euler "
-                  "characteristic %ld, %zu non-manifold edge(s), %zu non-manifold corner(s)): use "
-                  "a smaller cube size",
+                  "characteristic %ld, %zu non-manifold edge(s), %zu non-manifold corner(s)): "
+                  "parts of the mesh closer than a cube merge; use a smaller cube size",
                   cube_size, mt.components, mt.euler_characteristic, pt.components,
                   pt.euler_characteristic, pt.non_manifold_edges, pt.non_manifold_vertices);
   if (st != COH_SUCCESS) coh_polycube_free(out);
   return st;
 }
 
+int polycube_corner_manifold(unsigned m) {
+  if (m == 0 || m == 0xff) return 1;
+  for (int a = 0; a < 3; a++) /* the two edges along axis a: its cubes with bit a 0, then 1 */
+    for (int side = 0; side < 2; side++) {
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      int o[4];
+      for (int q = 0; q < 4; q++)
+        o[q] = (int)(m >> (side << a | (q & 1) << b | (q >> 1) << c) & 1);
+      if (o[0] == o[3] && o[1] == o[2] && o[0] != o[1]) return 0;
+    }
+  int pa[12], pb[12];
+  vertex_squares(pa, pb);
+  return surface_groups(m, pa, pb) <= 1;
+}
+
 /* ---- topology of the boundary surface -------------------------------------------------------- */
 
-/* Occupancy of the 8 cubes around lattice vertex (x, y, z): bit dx + 2 dy + 4 dz for the cube
- * (x - 1 + dx, y - 1 + dy, z - 1 + dz). */
-static unsigned corner_mask(const coh_polycube *p, int x, int y, int z) {
+unsigned polycube_corner_mask(const coh_polycube *p, int x, int y, int z) {
   unsigned m = 0;
   for (int d = 0; d < 8; d++)
-    m |= (unsigned)occ(p, x - 1 + (d & 1), y - 1 + ((d >> 1) & 1), z - 1 + ((d >> 2) & 1)) << d;
+    m |= (unsigned)polycube_occ(p, x - 1 + (d & 1), y - 1 + ((d >> 1) & 1), z - 1 + ((d >> 2) & 1))
+         << d;
   return m;
 }
 
@@ -367,9 +487,10 @@ coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topol
   for (int k = 0; k < p->nz; k++)
     for (int j = 0; j < p->ny; j++)
       for (int i = 0; i < p->nx; i++) {
-        if (!occ(p, i, j, k)) continue;
-        out->faces += !occ(p, i - 1, j, k) + !occ(p, i + 1, j, k) + !occ(p, i, j - 1, k) +
-                      !occ(p, i, j + 1, k) + !occ(p, i, j, k - 1) + !occ(p, i, j, k + 1);
+        if (!polycube_occ(p, i, j, k)) continue;
+        out->faces += !polycube_occ(p, i - 1, j, k) + !polycube_occ(p, i + 1, j, k) +
+                      !polycube_occ(p, i, j - 1, k) + !polycube_occ(p, i, j + 1, k) +
+                      !polycube_occ(p, i, j, k - 1) + !polycube_occ(p, i, j, k + 1);
       }
   /* edges: lattice edges along axis a at (x, y, z); the 4 cubes around them */
   for (int a = 0; a < 3; a++) {
@@ -385,7 +506,7 @@ coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topol
             int ijk[3] = {e[0], e[1], e[2]};
             ijk[b] -= 1 - (q & 1);
             ijk[c] -= 1 - (q >> 1);
-            o[q] = occ(p, ijk[0], ijk[1], ijk[2]);
+            o[q] = polycube_occ(p, ijk[0], ijk[1], ijk[2]);
           }
           /* around the edge: 0 (0,0), 1 (1,0), 3 (1,1), 2 (0,1) */
           const int changes = (o[0] != o[1]) + (o[1] != o[3]) + (o[3] != o[2]) + (o[2] != o[0]);
@@ -400,7 +521,7 @@ coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topol
   for (int z = 0; z <= p->nz; z++)
     for (int y = 0; y <= p->ny; y++)
       for (int x = 0; x <= p->nx; x++) {
-        const unsigned m = corner_mask(p, x, y, z);
+        const unsigned m = polycube_corner_mask(p, x, y, z);
         if (m == 0 || m == 0xff) continue;
         out->vertices++;
         const int groups = surface_groups(m, pa, pb);
@@ -429,8 +550,8 @@ coh_status coh_polycube_topology_check(const coh_polycube *p, coh_polycube_topol
       const int nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
                             {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
       for (int d = 0; d < 6; d++)
-        if (occ(p, nb[d][0], nb[d][1], nb[d][2])) {
-          const size_t r = at(p, nb[d][0], nb[d][1], nb[d][2]);
+        if (polycube_occ(p, nb[d][0], nb[d][1], nb[d][2])) {
+          const size_t r = polycube_at(p, nb[d][0], nb[d][1], nb[d][2]);
           if (!seen[r]) {
             seen[r] = 1;
             queue[tail++] = (int)r;
@@ -470,12 +591,12 @@ coh_status coh_polycube_surface(const coh_polycube *p, coh_mesh *out) {
   for (int k = 0; k < p->nz; k++)
     for (int j = 0; j < p->ny; j++)
       for (int i = 0; i < p->nx; i++) {
-        if (!occ(p, i, j, k)) continue;
+        if (!polycube_occ(p, i, j, k)) continue;
         for (int a = 0; a < 3; a++)
           for (int side = 0; side < 2; side++) {
             int nb[3] = {i, j, k};
             nb[a] += side ? 1 : -1;
-            if (occ(p, nb[0], nb[1], nb[2])) continue;
+            if (polycube_occ(p, nb[0], nb[1], nb[2])) continue;
             /* the square's corners, counter-clockwise seen from outside */
             const int b = (a + 1) % 3, c = (a + 2) % 3;
             const int du[4] = {0, 1, 1, 0}, dv[4] = {0, 0, 1, 1};

@@ -22,8 +22,10 @@ typedef struct coh_polycube {
   double origin[3];
   double cube_size;
   unsigned char *occupied;
-  size_t cubes;       /* occupied cubes */
-  size_t added_cubes; /* from_mesh: cubes added to mend edge or corner contacts (in cubes) */
+  size_t cubes; /* occupied cubes */
+  /* from_mesh: cubes beyond those whose centres are inside (kept to hold the topology, or added
+   * to mend edge or corner contacts), the face-connected pieces they form, and the mended ones */
+  size_t added_cubes, thickened_parts, mended_cubes;
 } coh_polycube;
 
 /* The topology of the polycube's boundary surface (the union of its closed cubes). */
@@ -37,15 +39,22 @@ typedef struct coh_polycube_topology {
   long genus;                    /* sum of genera: components - chi / 2 (when manifold) */
 } coh_polycube_topology;
 
-/* Voxelises a closed mesh (coh_mesh_require_closed) with cubes of cube_size: a cube belongs to
- * the polycube when its centre is inside the mesh (ray parity along the three axes, majority of
- * the three). Cubes that meet only along an edge or at a corner (thin parts) are mended by adding
- * the empty cube there with the most occupied neighbours (counted in added_cubes). Then checks
- * the topology: the polycube's boundary must be a manifold surface with
- * the mesh's Euler characteristic per component, else COH_ERROR_BAD_INPUT saying what differs and
- * that a smaller cube size is needed. */
+/* Voxelises a closed, unpinched mesh (coh_mesh_require_closed, coh_mesh_split_pinches) with
+ * cubes of cube_size on a lattice centred on its bounding box (exactly extent / size cubes when
+ * the size divides the extent): the cubes whose centres are inside (ray parity along the three
+ * axes, majority of the three) and every cube the surface touches, then the outside cubes carved
+ * away while each removal keeps the union's homotopy type and a manifold boundary, so thin parts
+ * stay at least a cube thick (host/polygrid/polycube_carve.c); contacts left at an edge or a
+ * corner are mended by adding a cube. Then checks the topology: the polycube's boundary must be
+ * a manifold surface with the mesh's Euler characteristic and component count — what the cover
+ * cannot give where parts of the mesh are closer than a cube — else COH_ERROR_BAD_INPUT saying
+ * what differs and that a smaller cube size is needed. */
 COH_API coh_status coh_polycube_from_mesh(const coh_mesh *mesh, double cube_size,
                                           coh_polycube *out);
+/* The refusals of coh_polycube_from_mesh that no cube size cures, each COH_ERROR_BAD_INPUT naming
+ * the first offender and its position: open or non-manifold edges, pinched vertices, triangles
+ * crossing each other, a mesh wound inside out. */
+COH_API coh_status coh_polycube_check_mesh(const coh_mesh *mesh);
 /* From count cubes (3 ints each: i, j, k >= 0), duplicates refused. */
 COH_API coh_status coh_polycube_from_list(const int *ijk, size_t count, double cube_size,
                                           const double origin[3], coh_polycube *out);
@@ -147,6 +156,32 @@ typedef struct coh_polygrid_fit_report {
 COH_API coh_status coh_polygrid_fit_to_mesh(coh_polygrid *grid, const coh_mesh *mesh,
                                             const coh_polygrid_fit_options *options,
                                             coh_polygrid_fit_report *report);
+
+/* ---- Building from a mesh, with the cube size chosen (docs/polygrid.md) ----
+ * coh_polygrid_build: the mesh's polycube at cube_size (or, with cube_size 0, the largest size
+ * E / n, n = 1, 2, ..., E the mesh's largest extent, whose polycube keeps the topology and whose
+ * fit is valid), its polygrid at res — lowered, at least to 2, where res would pass max_nodes
+ * (interior + boundary nodes) — fitted to the mesh. Fails with COH_ERROR_BAD_INPUT naming the
+ * size the topology first holds at where no size under the budget builds. */
+typedef struct coh_polygrid_build_options {
+  double cube_size; /* mesh units; 0: automatic */
+  int res;          /* cells per cube edge, 2..256 */
+  size_t max_nodes; /* 0: 1,000,000 */
+  coh_polygrid_fit_options fit;
+} coh_polygrid_build_options;
+COH_API coh_polygrid_build_options coh_polygrid_build_defaults(void);
+
+typedef struct coh_polygrid_build_report {
+  double cube_size;           /* given or chosen */
+  int automatic;              /* chosen */
+  int res;                    /* used */
+  int sizes_tried;            /* cube sizes voxelised */
+  int sizes_keeping_topology; /* of those, the ones whose polycube kept the topology */
+  coh_polygrid_fit_report fit;
+} coh_polygrid_build_report;
+COH_API coh_status coh_polygrid_build(const coh_mesh *mesh, const coh_polygrid_build_options *opt,
+                                      coh_polycube *polycube, coh_polygrid *grid,
+                                      coh_polygrid_build_report *report);
 
 /* A light for a grid fitted to a mesh: directional (`vector` = the direction of travel,
  * `power` = the irradiance E on a surface facing it) or a point (`vector` = its position,

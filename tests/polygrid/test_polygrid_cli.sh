@@ -24,9 +24,14 @@ expect 2 "open mesh" -- "$COH" polygrid polycube --mesh "$DATA/meshes/open_box.o
   --out-ply "$T/never.ply"
 expect_msg "boundary edges"
 expect 2 "missing mesh" -- "$COH" polygrid polycube --mesh "$T/none.obj" --cube-size 0.2
-expect 2 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA/meshes/tetra.off" \
-  --cube-size 50 --out-ply "$T/never.ply"
-expect_msg "smaller cube size"
+# a cube larger than the object: the one cube that covers it keeps its topology (a ball)
+expect 0 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA/meshes/tetra.off" \
+  --cube-size 50 --json
+python3 - "$T/out" <<'PY' && ok || bad "one cube: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["cubes"] == 1 and d["genus"] == 0 and d["lattice"] == [1, 1, 1], d
+PY
 expect 2 "no cube size" -- "$COH" polygrid polycube --mesh "$DATA/meshes/cube.obj"
 # build: the polygrid fitted to the mesh, saved; solve from the file, with the solution saved,
 # then against it as the reference, warm from it, adaptive, phi' form; bad input
