@@ -182,7 +182,7 @@ static int build(int argc, char **argv) {
       {"cube-size", "S|auto", &cube, NULL,
        "polycube cube edge in mesh units (default auto: the largest keeping the topology)"},
       {"res", "R", &res_s, NULL, "cells per cube edge (default 8; lowered to fit --max-nodes)"},
-      {"max-nodes", "N", &max_s, NULL, "node budget (default 1000000)"},
+      {"max-nodes", "N", &max_s, NULL, "node budget (default 250000)"},
       {"unit-mm", "K", &unit, NULL, "a mesh unit is K mm (default 1)"},
       {"first-layer", "F", &first, NULL, "first interior layer at F x the boundary spacing (0.1)"},
       {"out", "FILE.pg", &out, NULL, "the polygrid file"},
@@ -206,7 +206,7 @@ static int build(int argc, char **argv) {
   const int rc = cli_parse(&cmd, argc, argv, NULL, &n);
   if (rc >= 0) return rc;
   double size = 0.0, k = 1.0, origin[3] = {0, 0, 0};
-  long res = 8, max_nodes = 1000000;
+  long res = 8, max_nodes = 250000;
   coh_polygrid_build_options bo = coh_polygrid_build_defaults();
   if ((!mesh_path && !cubes) || !out ||
       (cubes && (!cube || !cli_numbers(cube, ',', &size, 1, 0) || !(size > 0.0))) ||

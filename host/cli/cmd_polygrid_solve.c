@@ -74,13 +74,15 @@ int cli_polygrid_solve(int argc, char **argv) {
              *sa_s = NULL, *ss_s = NULL, *kappa_s = NULL, *mu_s = NULL, *light_s = NULL,
              *scheme_s = NULL, *depths_s = NULL, *form_s = NULL, *tol_s = NULL, *warm = NULL,
              *reference = NULL, *save = NULL, *out_ply = NULL, *out_image = NULL, *camera = NULL,
-             *size_s = NULL, *device = NULL, *C_s = NULL, *unit = NULL;
+             *size_s = NULL, *device = NULL, *C_s = NULL, *unit = NULL, *max_s = NULL;
   int json = 0, half = 0;
   const cli_option options[] = {
       {"polygrid", "FILE.pg", &pg, NULL, "a polygrid from `coh polygrid build`"},
-      {"mesh", "FILE", &mesh_path, NULL, "or: a closed mesh, fitted here (with --cube-size)"},
-      {"cube-size", "S", &cube, NULL, "polycube cube edge in mesh units (with --mesh)"},
+      {"mesh", "FILE", &mesh_path, NULL, "or: a closed mesh, its polygrid built here"},
+      {"cube-size", "S|auto", &cube, NULL,
+       "with --mesh: polycube cube edge in mesh units (default auto, as in build)"},
       {"res", "R", &res_s, NULL, "cells per cube edge (with --mesh; default 8)"},
+      {"max-nodes", "N", &max_s, NULL, "with --mesh: node budget (default 250000)"},
       {"unit-mm", "K", &unit, NULL, "with --mesh: a mesh unit is K mm (default 1)"},
       {"levels", "L", &levels_s, NULL, "hierarchy levels (default: as many as R allows, <= 3)"},
       {"sigma-a", "V", &sa_s, NULL, "absorption per mesh unit (default 0.1)"},
@@ -111,7 +113,8 @@ int cli_polygrid_solve(int argc, char **argv) {
       {0}};
   const cli_command cmd = {
       "polygrid solve",
-      "(--polygrid FILE.pg | --mesh FILE --cube-size S) --light dir:X,Y,Z|point:X,Y,Z [options]",
+      "(--polygrid FILE.pg | --mesh FILE [--cube-size S|auto]) --light dir:X,Y,Z|point:X,Y,Z "
+      "[options]",
       "Subsurface scattering in an object's polygrid (thesis §6.4.2-6.4.3)",
       "The light's incident radiance on the boundary nodes (shadowed by the mesh), the diffusion\n"
       "equation relaxed coarse to fine, the radiance out. --save-solution FILE and --reference\n"
@@ -125,7 +128,7 @@ int cli_polygrid_solve(int argc, char **argv) {
   rc = 0;
   double size = 0.0, sa = 0.1, ss = 1.0, C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS), k = 1.0;
   double lv[4] = {0, 0, 0, 1}, tol = -1.0, depths[8] = {0};
-  long res = 8, levels = 0, wh[2] = {640, 480};
+  long res = 8, levels = 0, wh[2] = {640, 480}, max_nodes = 0;
   int ndepths = 0;
   cli_polygrid_job job;
   memset(&job, 0, sizeof job);
@@ -152,21 +155,24 @@ int cli_polygrid_solve(int argc, char **argv) {
     for (int d = 0; d < ndepths; d++)
       if (!(depths[d] > 0.0)) ndepths = 0; /* a depth is a distance: refused below */
   }
-  const int ok = (!!pg != !!mesh_path) &&
-                 (!mesh_path || (cube && cli_numbers(cube, ',', &size, 1, 0) && size > 0.0)) &&
-                 nl && (is_point || lv[0] != 0.0 || lv[1] != 0.0 || lv[2] != 0.0) && lv[3] >= 0.0 &&
-                 (!res_s || cli_integer(res_s, 2, 256, &res)) &&
-                 (!levels_s || cli_integer(levels_s, 1, 8, &levels)) &&
-                 (!sa_s || (cli_numbers(sa_s, ',', &sa, 1, 0) && sa >= 0.0)) &&
-                 (!ss_s || (cli_numbers(ss_s, ',', &ss, 1, 0) && ss >= 0.0 && sa + ss > 0.0)) &&
-                 (!kappa_s == !mu_s) && (!C_s || (cli_numbers(C_s, ',', &C, 1, 0) && C > 0.0)) &&
-                 (!unit || (cli_numbers(unit, ',', &k, 1, 0) && k > 0.0)) &&
-                 (!tol_s || (cli_numbers(tol_s, ',', &tol, 1, 0) && tol > 0.0)) &&
-                 (!depths_s || auto_depths || ndepths > 0) && wh[0] >= 16 && wh[1] >= 16 &&
-                 wh[0] <= 8192 && wh[1] <= 8192;
+  const int ok =
+      (!!pg != !!mesh_path) &&
+      (!cube || !strcmp(cube, "auto") || (cli_numbers(cube, ',', &size, 1, 0) && size > 0.0)) &&
+      (!max_s || cli_integer(max_s, 64, 1L << 30, &max_nodes)) && nl &&
+      (is_point || lv[0] != 0.0 || lv[1] != 0.0 || lv[2] != 0.0) && lv[3] >= 0.0 &&
+      (!res_s || cli_integer(res_s, 2, 256, &res)) &&
+      (!levels_s || cli_integer(levels_s, 1, 8, &levels)) &&
+      (!sa_s || (cli_numbers(sa_s, ',', &sa, 1, 0) && sa >= 0.0)) &&
+      (!ss_s || (cli_numbers(ss_s, ',', &ss, 1, 0) && ss >= 0.0 && sa + ss > 0.0)) &&
+      (!kappa_s == !mu_s) && (!C_s || (cli_numbers(C_s, ',', &C, 1, 0) && C > 0.0)) &&
+      (!unit || (cli_numbers(unit, ',', &k, 1, 0) && k > 0.0)) &&
+      (!tol_s || (cli_numbers(tol_s, ',', &tol, 1, 0) && tol > 0.0)) &&
+      (!depths_s || auto_depths || ndepths > 0) && wh[0] >= 16 && wh[1] >= 16 && wh[0] <= 8192 &&
+      wh[1] <= 8192;
   if (!ok) {
     fprintf(stderr,
-            "coh polygrid solve: needs --polygrid FILE.pg or --mesh FILE --cube-size S > 0, and "
+            "coh polygrid solve: needs --polygrid FILE.pg or --mesh FILE (--cube-size auto or S > "
+            "0, --max-nodes 64..2^30), and "
             "--light dir:X,Y,Z[,E] (non-zero) or point:X,Y,Z[,I]; --res 2..256, --levels 1..8, "
             "--sigma-a, --sigma-s >= 0, --kappa with --mu, --C > 0, --unit-mm > 0, --tol > 0, "
             "--depths D[,D..] (each > 0) or auto, "
@@ -214,10 +220,17 @@ int cli_polygrid_solve(int argc, char **argv) {
     if (st == COH_SUCCESS && !g.position)
       st = coh_polycube_from_list(g.cube_ijk, g.cubes, g.cube_size, g.origin, &pc);
   } else {
-    st = coh_mesh_read(mesh_path, k, &m);
-    if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size * k, &pc);
-    if (st == COH_SUCCESS) st = coh_polygrid_from_polycube(&pc, (int)res, &g);
-    if (st == COH_SUCCESS) st = coh_polygrid_fit_to_mesh(&g, &m, NULL, NULL);
+    coh_polygrid_build_options bo = coh_polygrid_build_defaults();
+    bo.res = (int)res;
+    if (max_nodes) bo.max_nodes = (size_t)max_nodes;
+    cli_polygrid_built b;
+    st = cli_polygrid_build_mesh(mesh_path, k, cube, &bo, &b);
+    if (st == COH_SUCCESS) { /* the built parts are moved into the locals freed below */
+      m = b.mesh;
+      pc = b.polycube;
+      g = b.grid;
+      if (!json) cli_polygrid_print_build(stdout, &b, 0);
+    }
   }
   if (st != COH_SUCCESS) goto done;
   if (!levels)

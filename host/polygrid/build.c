@@ -13,7 +13,7 @@ coh_polygrid_build_options coh_polygrid_build_defaults(void) {
   coh_polygrid_build_options o;
   memset(&o, 0, sizeof o);
   o.res = 8;
-  o.max_nodes = 1000000;
+  o.max_nodes = 250000;
   o.fit = coh_polygrid_fit_defaults();
   return o;
 }
@@ -78,7 +78,7 @@ coh_status coh_polygrid_build(const coh_mesh *mesh, const coh_polygrid_build_opt
   memset(g, 0, sizeof *g);
   memset(r, 0, sizeof *r);
   coh_polygrid_build_options o = opt ? *opt : coh_polygrid_build_defaults();
-  if (!o.max_nodes) o.max_nodes = 1000000;
+  if (!o.max_nodes) o.max_nodes = 250000;
   if (o.res < 2 || o.res > 256 || !(o.cube_size >= 0.0) || !isfinite(o.cube_size))
     return coh_fail(COH_ERROR_INVALID_ARGUMENT, "build: R %d, cube size %g", o.res, o.cube_size);
   int over = 0;

@@ -166,7 +166,7 @@ COH_API coh_status coh_polygrid_fit_to_mesh(coh_polygrid *grid, const coh_mesh *
 typedef struct coh_polygrid_build_options {
   double cube_size; /* mesh units; 0: automatic */
   int res;          /* cells per cube edge, 2..256 */
-  size_t max_nodes; /* 0: 1,000,000 */
+  size_t max_nodes; /* 0: 250,000 */
   coh_polygrid_fit_options fit;
 } coh_polygrid_build_options;
 COH_API coh_polygrid_build_options coh_polygrid_build_defaults(void);

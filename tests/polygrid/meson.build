@@ -2,6 +2,10 @@
 # extended check at ../shared's meshes.
 test('polygrid_polycube', executable('test_polycube', 'test_polycube.c', dependencies: test_dep),
      suite: 'polygrid', env: ['COH_SHARED_DIR=' + shared_dir])
+test('polygrid_thin_parts',
+     executable('test_thin_parts', 'test_thin_parts.c', dependencies: test_dep), suite: 'polygrid')
+test('polygrid_shared_meshes', find_program('test_shared_meshes.sh'), args: [coh_exe, shared_dir],
+     suite: 'polygrid', timeout: 300)
 test('polygrid_cli', find_program('test_polygrid_cli.sh'), args: [coh_exe, test_data_dir],
      suite: 'polygrid')
 exe = executable('test_polygrid_relax', 'test_relax.c', dependencies: test_dep)
