@@ -97,6 +97,7 @@ lib_sources = files(
   'polygrid/polycube.c',
   'polygrid/polycube_carve.c',
   'polygrid/build.c',
+  'polygrid/cross_flux.c',
   'polygrid/polygrid.c',
   'polygrid/relax.c',
   'polygrid/relax_ref.c',

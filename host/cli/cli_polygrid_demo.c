@@ -1,6 +1,7 @@
-/* The demo's polygrid part: a translucent genus-2 object — a slab with two holes, its polycube
- * surface refined and smoothed (Taubin's lambda|mu filter, which rounds without shrinking) —
- * fitted, lit from one side, rendered. */
+/* The demo's polygrid part: a translucent genus-3 object — a slab with two holes, one of them
+ * crossed by a bar half a cube thick, its polycube surface refined and smoothed (Taubin's
+ * lambda|mu filter, which rounds without shrinking) — built (the bar kept by the
+ * topology-keeping polycube), fitted, lit from one side, rendered. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -64,15 +65,17 @@ static coh_status smooth_mesh(coh_mesh *m, int iterations) {
   return COH_SUCCESS;
 }
 
-/* A 10 x 6 x 2 mm slab with two 2 x 2 mm holes, as a smooth closed mesh. */
-static coh_status genus2_mesh(coh_mesh *out) {
+/* A 10 x 6 x 2 mm slab with two 2 x 2 mm holes, the first crossed along x by a bar 0.5 x 0.5 mm
+ * (thinner than the 1 mm cubes), as a smooth closed mesh. */
+static coh_status genus3_mesh(coh_mesh *out) {
   int *ijk = malloc(3 * 40 * 24 * 8 * sizeof *ijk), n = 0;
   if (!ijk) return coh_fail(COH_ERROR_OUT_OF_MEMORY, "demo: the mesh");
   for (int k = 0; k < 8; k++) /* quarter-mm cubes */
     for (int j = 0; j < 24; j++)
       for (int i = 0; i < 40; i++) {
         const int hole = j >= 8 && j < 16 && ((i >= 8 && i < 16) || (i >= 24 && i < 32));
-        if (hole) continue;
+        const int bar = i >= 8 && i < 16 && j >= 11 && j < 13 && k >= 3 && k < 5;
+        if (hole && !bar) continue;
         ijk[3 * n] = i;
         ijk[3 * n + 1] = j;
         ijk[3 * n + 2] = k;
@@ -92,9 +95,9 @@ int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir) {
   char ply[4096], png[4096];
   snprintf(ply, sizeof ply, "%s/polygrid_radiance.ply", out_dir);
   snprintf(png, sizeof png, "%s/polygrid_genus2.png", out_dir);
-  printf("\n== polygrid: a translucent genus-2 slab (10 x 6 x 2 mm, two holes), sigma_a 0.1, "
-         "sigma_s' 1 per mm, lit from one side (-x), low; polycube of 1 mm cubes, 8^3 cells "
-         "each, fitted\n  ");
+  printf("\n== polygrid: a translucent genus-3 slab (10 x 6 x 2 mm, two holes, a 0.5 mm bar "
+         "across one), sigma_a 0.1, sigma_s' 1 per mm, lit from one side (-x), low; polycube of "
+         "1 mm cubes keeping the bar, 8^3 cells each, fitted\n  ");
   fflush(stdout);
   coh_mesh mesh;
   coh_polycube pc;
@@ -102,11 +105,18 @@ int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir) {
   memset(&pc, 0, sizeof pc);
   memset(&g, 0, sizeof g);
   float *kappa = NULL, *mu = NULL;
-  coh_status st = genus2_mesh(&mesh);
+  coh_status st = genus3_mesh(&mesh);
   if (st != COH_SUCCESS) return st;
-  st = coh_polycube_from_mesh(&mesh, 1.0, &pc);
-  if (st == COH_SUCCESS) st = coh_polygrid_from_polycube(&pc, 8, &g);
-  if (st == COH_SUCCESS) st = coh_polygrid_fit_to_mesh(&g, &mesh, NULL, NULL);
+  coh_polygrid_build_options bo = coh_polygrid_build_defaults();
+  bo.cube_size = 1.0;
+  coh_polygrid_build_report br;
+  st = coh_polygrid_build(&mesh, &bo, &pc, &g, &br);
+  coh_polycube_topology t;
+  if (st == COH_SUCCESS) st = coh_polycube_topology_check(&pc, &t);
+  if (st == COH_SUCCESS)
+    printf("polycube: %zu cubes, genus %ld, %zu beyond the centre-inside set in %zu thickened "
+           "part(s)\n  ",
+           pc.cubes, t.genus, pc.added_cubes, pc.thickened_parts);
   if (st == COH_SUCCESS) {
     kappa = malloc(g.nodes * sizeof(float));
     mu = malloc(g.nodes * sizeof(float));

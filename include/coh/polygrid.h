@@ -260,6 +260,14 @@ COH_API coh_status coh_polygrid_plan_create_with(coh_ctx *ctx, const coh_polygri
                                                  const coh_polygrid_plan_options *options,
                                                  const float *kappa, const float *mu,
                                                  const float *source, coh_polygrid_plan **out);
+/* The deferred correction of a fitted grid's non-orthogonal fluxes (conservative form): per node
+ * the source s (the relaxation adds s V) that turns the two-point fluxes of the solution phi,
+ * phi_b into the full K S . grad phi across every interior face, each face's correction limited
+ * to limit x its two-point flux (host/polygrid/cross_flux.c; experimental: the solve does not use
+ * it yet, docs/polygrid.md). */
+COH_API coh_status coh_polygrid_cross_flux_source(const coh_polygrid *grid, const float *kappa,
+                                                  const float *phi, const float *phi_b,
+                                                  double limit, float *source);
 /* New material for the same grid: the coefficients of every level recomputed and uploaded. */
 COH_API coh_status coh_polygrid_plan_set_material(coh_polygrid_plan *plan, const float *kappa,
                                                   const float *mu, const float *source);

@@ -31,8 +31,10 @@ typedef struct sphere_result {
   coh_polygrid_fit_report fit;
 } sphere_result;
 
+/* corrections: rounds of the deferred non-orthogonal correction (limited to 1 x the two-point
+ * flux), each a warm solve with the source from the previous solution. */
 static sphere_result sphere_case(coh_ctx *ctx, const coh_mesh *sphere, double cube, int res,
-                                 double fit, int levels) {
+                                 double fit, int levels, int corrections) {
   sphere_result out;
   memset(&out, 0, sizeof out);
   coh_polycube pc;
@@ -56,9 +58,17 @@ static sphere_result sphere_case(coh_ctx *ctx, const coh_mesh *sphere, double cu
   o.scheme = COH_POLYGRID_HIERARCHICAL;
   o.tol = 1e-8;
   o.coarse_tol = 1e-6;
+  float *src = corrections ? calloc(g.nodes, 4) : NULL;
   CHECK_OK(
-      coh_polygrid_plan_create(ctx, &g, levels, COH_POLYGRID_CONSERVATIVE, C, k, mu, NULL, &plan));
+      coh_polygrid_plan_create(ctx, &g, levels, COH_POLYGRID_CONSERVATIVE, C, k, mu, src, &plan));
   if (plan) CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, NULL));
+  for (int it = 0; plan && it < corrections; it++) {
+    CHECK_OK(coh_polygrid_cross_flux_source(&g, k, phi, phib, 1.0, src));
+    CHECK_OK(coh_polygrid_plan_set_material(plan, k, mu, src));
+    o.warm = 1;
+    CHECK_OK(coh_polygrid_plan_solve(plan, q, &o, phi, phib, NULL));
+  }
+  free(src);
   coh_polygrid_plan_info info;
   memset(&info, 0, sizeof info);
   if (plan) CHECK_OK(coh_polygrid_plan_get_info(plan, &info));
@@ -207,9 +217,9 @@ static void test_inside_out(void) {
 static void test_sphere(coh_ctx *ctx) {
   coh_mesh sphere;
   uv_mesh(1.0, 0.0, 128, 64, &sphere);
-  const sphere_result a4 = sphere_case(ctx, &sphere, 0.25, 4, 0, 2);
-  const sphere_result f4 = sphere_case(ctx, &sphere, 0.25, 4, 0.1, 2);
-  const sphere_result f8 = sphere_case(ctx, &sphere, 0.25, 8, 0.1, 3);
+  const sphere_result a4 = sphere_case(ctx, &sphere, 0.25, 4, 0, 2, 0);
+  const sphere_result f4 = sphere_case(ctx, &sphere, 0.25, 4, 0.1, 2, 0);
+  const sphere_result f8 = sphere_case(ctx, &sphere, 0.25, 8, 0.1, 3, 0);
   printf("  sphere r 1 (sigma_a 0.5, sigma_s' 5), uniform light, vs the closed form: axis-aligned "
          "R 4: interior %.3e, boundary %.3e; fitted R 4: %.3e, %.3e; fitted R 8 (%zu nodes): "
          "%.3e, %.3e\n",
@@ -238,6 +248,51 @@ static void test_sphere(coh_ctx *ctx) {
   CHECK(f8.fit.validity.inverted == 0 && f8.fit.validity.inward_boundary == 0 &&
             f8.fit.validity.min_weight_ratio > 0.0,
         "invalid fit");
+  /* the deferred non-orthogonal correction (experimental, limited): 10 rounds at R 4 */
+  const sphere_result c4 = sphere_case(ctx, &sphere, 0.25, 4, 0.1, 2, 10);
+  printf("  fitted R 4 with 10 rounds of the limited cross-flux correction: interior %.3e, "
+         "boundary %.3e (without: %.3e, %.3e)\n",
+         c4.interior, c4.boundary, f4.interior, f4.boundary);
+  CHECK(c4.interior < 0.8 * f4.interior && c4.boundary < 0.8 * f4.boundary,
+        "the correction does not help: %g/%g against %g/%g", c4.interior, c4.boundary, f4.interior,
+        f4.boundary);
+  coh_mesh_free(&sphere);
+}
+
+/* On an axis-aligned grid every link is normal to its face: the cross-flux correction of any
+ * field is zero (up to rounding), whatever the field. */
+static void test_cross_flux_orthogonal(void) {
+  coh_mesh sphere;
+  uv_mesh(1.0, 0.0, 48, 24, &sphere);
+  coh_polycube pc;
+  coh_polygrid g;
+  CHECK_OK(coh_polycube_from_mesh(&sphere, 0.5, &pc));
+  CHECK_OK(coh_polygrid_from_polycube(&pc, 4, &g));
+  float *k = malloc(g.nodes * 4), *phi = malloc(g.nodes * 4), *phib = malloc(g.boundary * 4),
+        *src = malloc(g.nodes * 4);
+  for (size_t p = 0; p < g.nodes; p++) {
+    double x[3];
+    coh_polygrid_node_position(&g, p, x);
+    k[p] = (float)(0.05 + 0.02 * x[0]);
+    phi[p] = (float)(1.0 + x[0] * x[0] + 0.5 * x[1] * x[2]);
+  }
+  for (size_t b = 0; b < g.boundary; b++) {
+    double x[3];
+    coh_polygrid_boundary_position(&g, b, x, NULL);
+    phib[b] = (float)(1.0 + x[0] * x[0] + 0.5 * x[1] * x[2]);
+  }
+  CHECK_OK(coh_polygrid_cross_flux_source(&g, k, phi, phib, 1e30, src));
+  double worst = 0.0;
+  for (size_t p = 0; p < g.nodes; p++)
+    worst = fmax(worst, fabs(src[p]));
+  printf("  cross-flux source on the axis-aligned grid: largest |s| %.2e\n", worst);
+  CHECK(worst < 1e-5, "axis-aligned cross flux %g", worst);
+  free(k);
+  free(phi);
+  free(phib);
+  free(src);
+  coh_polygrid_free(&g);
+  coh_polycube_free(&pc);
   coh_mesh_free(&sphere);
 }
 
@@ -409,6 +464,7 @@ int main(void) {
   test_forms_file_light(ctx);
   test_variance_descent();
   test_inside_out();
+  test_cross_flux_orthogonal();
   test_sphere(ctx);
   coh_ctx_destroy(&ctx);
   return check_finish("test_polygrid_fit");
