@@ -5,9 +5,10 @@
  * (3, 2)): 36 cubes, genus 2, R = 12 cells per cube at the finest level (three levels: 12, 6,
  * 3). sigma_a 0.1 per mm, sigma_s' = 1 + 0.4 sin(1.3 x) cos(0.9 y) + 0.2 sin(2 z) per mm
  * (smooth, heterogeneous), a directional light from -x and above (the polycube's own shadow).
- * Two optical sizes by default (--cube-mm 1,3): cubes of 1 mm (the headline: the slab 2 mm
- * thick, about one diffusion length 1/sigma_tr = 1.7 mm) and of 3 mm (6 mm, 3.4 diffusion
- * lengths: a translucent object several diffusion lengths thick, as the thesis' hole model).
+ * Two optical sizes by default (--cube-mm 3,1): cubes of 3 mm (the headline and the Fig. 6.13
+ * analogue: the slab 6 mm thick, 3.4 diffusion lengths 1/sigma_tr = 1.7 mm, a translucent object
+ * several diffusion lengths thick as the thesis' objects are) and of 1 mm (2 mm, about one
+ * diffusion length: the thin model's row, kept).
  *
  * Per model:
  * 1. The reference L0: the flat solve converged to a change per sweep below 1e-9 (its radiance).
@@ -637,7 +638,7 @@ static int write_json(const char *json_path, const bench *b, const config *c, co
 int main(int argc, char **argv) {
   int quick = 0, depth_sweep = 0, frames = -1;
   /* the models' scales against the diffusion length (1/sigma_tr 1.7 mm): the headline first */
-  double cube_mm[MAX_MODELS] = {1.0, 3.0};
+  double cube_mm[MAX_MODELS] = {3.0, 1.0}; /* the thick model first: the headline */
   int nmodels = 2;
   const char *device = NULL, *json_path = NULL, *plot_path = NULL, *depth_arg = NULL;
   for (int i = 1; i < argc; i++) {

@@ -94,10 +94,10 @@ static coh_status genus3_mesh(coh_mesh *out) {
 int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir) {
   char ply[4096], png[4096];
   snprintf(ply, sizeof ply, "%s/polygrid_radiance.ply", out_dir);
-  snprintf(png, sizeof png, "%s/polygrid_genus2.png", out_dir);
+  snprintf(png, sizeof png, "%s/polygrid_genus3.png", out_dir);
   printf("\n== polygrid: a translucent genus-3 slab (10 x 6 x 2 mm, two holes, a 0.5 mm bar "
-         "across one), sigma_a 0.1, sigma_s' 1 per mm, lit from one side (-x), low; polycube of "
-         "1 mm cubes keeping the bar, 8^3 cells each, fitted\n  ");
+         "across one), sigma_a 0.1, sigma_s' 1 per mm, lit from one side (-x), low; polycube "
+         "at --cube-size auto (it keeps the bar), fitted\n  ");
   fflush(stdout);
   coh_mesh mesh;
   coh_polycube pc;
@@ -108,15 +108,15 @@ int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir) {
   coh_status st = genus3_mesh(&mesh);
   if (st != COH_SUCCESS) return st;
   coh_polygrid_build_options bo = coh_polygrid_build_defaults();
-  bo.cube_size = 1.0;
   coh_polygrid_build_report br;
   st = coh_polygrid_build(&mesh, &bo, &pc, &g, &br);
   coh_polycube_topology t;
   if (st == COH_SUCCESS) st = coh_polycube_topology_check(&pc, &t);
   if (st == COH_SUCCESS)
-    printf("polycube: %zu cubes, genus %ld, %zu beyond the centre-inside set in %zu thickened "
-           "part(s)\n  ",
-           pc.cubes, t.genus, pc.added_cubes, pc.thickened_parts);
+    printf("cube size chosen: %.3g mm (the largest of %d tried keeping genus 3), R %d: %zu "
+           "cubes, genus %ld, %zu beyond the centre-inside set in %zu thickened part(s)\n  ",
+           br.cube_size, br.sizes_tried, br.res, pc.cubes, t.genus, pc.added_cubes,
+           pc.thickened_parts);
   if (st == COH_SUCCESS) {
     kappa = malloc(g.nodes * sizeof(float));
     mu = malloc(g.nodes * sizeof(float));
@@ -137,7 +137,8 @@ int cli_polygrid_demo(coh_ctx *ctx, const char *out_dir) {
     job.C = coh_boundary_constant(1.3, COH_FDR_GROENHUIS);
     job.light = (coh_polygrid_light){0, {1.0, 0.4, -0.08}, 1.0}; /* low, from -x */
     job.form = COH_POLYGRID_CONSERVATIVE;
-    job.levels = 3;
+    while (job.levels < 3 && g.res % (1 << job.levels) == 0 && (g.res >> job.levels) >= 2)
+      job.levels++; /* as many as R allows */
     job.solve = coh_polygrid_solve_defaults();
     job.solve.scheme = COH_POLYGRID_HIERARCHICAL;
     job.solve.tol = job.solve.coarse_tol = 1e-5; /* a picture, not a benchmark */

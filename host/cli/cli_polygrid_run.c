@@ -125,6 +125,30 @@ static void json_depth_choice(FILE *json, const coh_polygrid_depth_report *r) {
   fprintf(json, "]}");
 }
 
+/* The reference the depth rule needs when none is given: the radiance of a hierarchical solve
+ * converged to a change per sweep of 1e-9 (the benchmark's flat references use the same). */
+static coh_status converged_radiance(coh_polygrid_plan *plan, const coh_polygrid *g, double C,
+                                     const float *q, float **out) {
+  float *phi = calloc(g->nodes ? g->nodes : 1, sizeof *phi);
+  float *phib = calloc(g->boundary ? g->boundary : 1, sizeof *phib);
+  *out = malloc((g->boundary ? g->boundary : 1) * sizeof **out);
+  coh_status st =
+      phi && phib && *out ? COH_SUCCESS : coh_fail(COH_ERROR_OUT_OF_MEMORY, "polygrid reference");
+  coh_polygrid_solve_options o = coh_polygrid_solve_defaults();
+  o.scheme = COH_POLYGRID_HIERARCHICAL;
+  o.tol = 1e-9;
+  o.coarse_tol = 1e-7;
+  if (st == COH_SUCCESS) st = coh_polygrid_plan_solve(plan, q, &o, phi, phib, NULL);
+  if (st == COH_SUCCESS) coh_polygrid_radiance(g, C, 1.0, phib, q, *out);
+  free(phi);
+  free(phib);
+  if (st != COH_SUCCESS) {
+    free(*out);
+    *out = NULL;
+  }
+  return st;
+}
+
 coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *json) {
   const coh_polygrid *g = job->grid;
   const size_t n = g->nodes, nb = g->boundary;
@@ -172,13 +196,17 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
   st = coh_polygrid_plan_create_with(ctx, g, &po, job->kappa, job->mu, NULL, &plan);
   double chosen[8] = {0};
   int depth_count = job->depth_count;
+  float *own_reference = NULL;
+  if (st == COH_SUCCESS && job->auto_depths && !L0) /* no reference given: a converged solve */
+    st = converged_radiance(plan, g, job->C, q, &own_reference);
   if (st == COH_SUCCESS && job->auto_depths) { /* before the solve, from the reference alone */
     coh_polygrid_depth_options dopt = coh_polygrid_depth_defaults();
     dopt.error_target = o.error_target;
-    st = coh_polygrid_choose_depths(plan, q, L0, &dopt, chosen, &choice);
+    st = coh_polygrid_choose_depths(plan, q, L0 ? L0 : own_reference, &dopt, chosen, &choice);
     o.depths = chosen;
     depth_count = job->levels - 1;
   }
+  free(own_reference);
   if (st == COH_SUCCESS) st = coh_polygrid_plan_solve(plan, q, &o, phi, phib, &rep);
   if (st == COH_SUCCESS) st = coh_polygrid_plan_get_info(plan, &info);
   coh_polygrid_plan_destroy(&plan);
@@ -223,7 +251,10 @@ coh_status cli_polygrid_run(coh_ctx *ctx, const cli_polygrid_job *job, FILE *jso
          1e-6 h below the layer at that depth and fix it */
       fprintf(json, "%s%.17g", l ? ", " : "", o.depths[l]);
     fprintf(json, "]");
-    if (job->auto_depths) json_depth_choice(json, &choice);
+    if (job->auto_depths) {
+      json_depth_choice(json, &choice);
+      fprintf(json, ", \"depth_reference\": \"%s\"", job->reference ? "given" : "computed");
+    }
     fprintf(json, ", \"active_nodes\": [");
     for (int l = 0; l < rep.levels; l++)
       fprintf(json, "%s%zu", l ? ", " : "", rep.active[l]);

@@ -94,8 +94,9 @@ int cli_polygrid_solve(int argc, char **argv) {
        "directional (travelling along X,Y,Z, irradiance E) or point light (intensity I)"},
       {"scheme", "flat|hier|adaptive", &scheme_s, NULL, "solver scheme (default hier)"},
       {"depths", "D1[,D2..]|auto", &depths_s, NULL,
-       "adaptive: fix nodes below D (per level, finest first); auto: chosen from --reference "
-       "(the most fixed nodes whose converged error is below the target)"},
+       "adaptive: fix nodes below D (per level, finest first); auto (the default): the most "
+       "fixed nodes whose converged error against --reference, or a converged solve made "
+       "first, is below the target"},
       {"form", "conservative|phi-prime", &form_s, NULL, "equation form (default conservative)"},
       {"half", NULL, NULL, &half,
        "store the coefficients as 16-bit halves (the thesis' precision)"},
@@ -148,7 +149,9 @@ int cli_polygrid_solve(int argc, char **argv) {
     whd[0] = 0;                    /* refused below */
   wh[0] = (long)fmax(whd[0], 0.0); /* in 0..8192 here: the casts are defined */
   wh[1] = (long)fmax(whd[1], 0.0);
-  const int auto_depths = depths_s && !strcmp(depths_s, "auto");
+  /* --scheme adaptive alone: the depths by the thesis' rule (--depths auto) */
+  int auto_depths =
+      depths_s ? !strcmp(depths_s, "auto") : scheme_s && !strcmp(scheme_s, "adaptive");
   if (depths_s && !auto_depths) {
     for (ndepths = 7; ndepths > 0 && !cli_numbers(depths_s, ',', depths, ndepths, 0); ndepths--)
       ;
@@ -184,18 +187,14 @@ int cli_polygrid_solve(int argc, char **argv) {
     int s = -1;
     for (int k = 0; k < 3; k++)
       if (!strcmp(scheme_s, names[k])) s = k;
-    if (s < 0 || (s == 2 && !depths_s)) {
-      fprintf(stderr,
-              "coh polygrid solve: --scheme '%s': flat, hier or adaptive (adaptive "
-              "needs --depths)\n",
-              scheme_s);
+    if (s < 0) {
+      fprintf(stderr, "coh polygrid solve: --scheme '%s': flat, hier or adaptive\n", scheme_s);
       return 2;
     }
     job.solve.scheme = (coh_polygrid_scheme)s;
   }
-  if (auto_depths && (job.solve.scheme != COH_POLYGRID_ADAPTIVE || !reference)) {
-    fprintf(stderr, "coh polygrid solve: --depths auto needs --scheme adaptive and --reference "
-                    "FILE.npy (the converged solution the depths are chosen against)\n");
+  if (auto_depths && job.solve.scheme != COH_POLYGRID_ADAPTIVE) {
+    fprintf(stderr, "coh polygrid solve: --depths auto needs --scheme adaptive\n");
     return 2;
   }
   if (auto_depths && levels_s && levels < 2) {

@@ -118,9 +118,30 @@ assert c["candidates"][c["chosen"]]["steps"] == [3], c  # the case that needs al
 assert a["depths"] == b["depths"] and a["active_nodes"] == b["active_nodes"], (a, b)
 assert a["error"] == b["error"] and a["node_updates"] == b["node_updates"], (a, b)
 PY
-expect 2 "automatic depths without a reference" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
-  --light dir:1,0,0 --scheme adaptive --depths auto --out-ply "$T/never.ply"
-expect_msg "needs --scheme adaptive and --reference"
+# --scheme adaptive alone: depths by the rule against a converged solve made first; given back
+# against the flat converged solution they reach its target
+expect 0 "adaptive alone" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0.2,-0.5 --scheme adaptive --json --device cpu-ref
+cp "$T/out" "$T/alone.json"
+python3 - "$T/alone.json" <<'PY' && ok || bad "adaptive alone: $(head -c 400 "$T/alone.json")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+c = d["depth_choice"]
+assert d["scheme"] == "adaptive" and d["depth_reference"] == "computed", d
+assert c["candidates"][c["chosen"]]["floor"] < 0.005 and d["depths"], d
+PY
+given=$(python3 -c 'import json, sys; print(",".join(repr(x) for x in json.load(open(sys.argv[1]))["depths"]))' "$T/alone.json")
+expect 0 "adaptive alone, its depths against the flat solution" -- "$COH" polygrid solve \
+  --polygrid "$T/cube.pg" --light dir:1,0.2,-0.5 --scheme adaptive --depths "$given" \
+  --reference "$T/sol.npy" --json --device cpu-ref
+python3 - "$T/out" <<'PY' && ok || bad "adaptive alone vs flat: $(head -c 300 "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["error"] <= 0.005, d
+PY
+expect 2 "automatic depths with another scheme" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0,0 --scheme hier --depths auto --out-ply "$T/never.ply"
+expect_msg "needs --scheme adaptive"
 expect 2 "automatic depths against another light's solution" -- "$COH" polygrid solve \
   --polygrid "$T/cube.pg" --light dir:-1,0.2,0.5 --scheme adaptive --depths auto \
   --reference "$T/sol.npy" --out-ply "$T/never.ply" --device cpu-ref
@@ -171,8 +192,6 @@ expect 2 "a malformed cube list" -- "$COH" polygrid build --cubes "$T/bad.txt" -
 expect_msg "line 2"
 expect 2 "a point light on an axis-aligned grid" -- "$COH" polygrid solve --polygrid "$T/L.pg" \
   --light point:0,0,1 --out-ply "$T/never.ply"
-expect 2 "adaptive without depths" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
-  --light dir:1,0,0 --scheme adaptive --out-ply "$T/never.ply"
 expect 2 "a warm file of another grid" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
   --cube-size 0.5 --res 4 --light dir:1,0,0 --warm "$T/sol.npy" --out-ply "$T/never.ply"
 expect_msg "not a solution of this polygrid"
