@@ -23,6 +23,35 @@ expect 0 "the surface is a closed mesh again" -- "$COH" polygrid polycube --mesh
 expect 2 "open mesh" -- "$COH" polygrid polycube --mesh "$DATA/meshes/open_box.obj" --cube-size 0.2 \
   --out-ply "$T/never.ply"
 expect_msg "boundary edges"
+# two boxes as one OFF file: touching at a corner (coincident vertices, welded by the reader
+# into a pinch: split, two components kept), and overlapping (refused, the crossing named)
+python3 - "$T" <<'PY'
+import sys
+def boxes(path, offsets):
+    v, f = [], []
+    for o in offsets:
+        b = len(v)
+        v += [(o[0] + (i & 1), o[1] + (i >> 1 & 1), o[2] + (i >> 2 & 1)) for i in range(8)]
+        for t in ((0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
+                  (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)):
+            f.append(tuple(b + i for i in t))
+    with open(path, "w") as out:
+        out.write("OFF\n%d %d 0\n" % (len(v), len(f)))
+        out.writelines("%g %g %g\n" % p for p in v)
+        out.writelines("3 %d %d %d\n" % t for t in f)
+boxes(sys.argv[1] + "/pinch.off", [(0, 0, 0), (1, 1, 1)])
+boxes(sys.argv[1] + "/overlap.off", [(0, 0, 0), (0.5, 0.3, 0.2)])
+PY
+expect 0 "two boxes pinched at a corner" -- "$COH" polygrid build --mesh "$T/pinch.off" --res 2 \
+  --out "$T/pinch.pg" --json
+python3 - "$T/out" <<'PY' && ok || bad "pinch: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["pinches_split"] == 1 and d["pinch_copies"] == 1 and d["components"] == 2, d
+assert d["euler_characteristic"] == 4 and d["genus"] == 0, d
+PY
+expect 2 "overlapping boxes" -- "$COH" polygrid build --mesh "$T/overlap.off" --out "$T/never.pg"
+expect_msg "intersects itself: triangles"
 expect 2 "missing mesh" -- "$COH" polygrid polycube --mesh "$T/none.obj" --cube-size 0.2
 # a cube larger than the object: the one cube that covers it keeps its topology (a ball)
 expect 0 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA/meshes/tetra.off" \
