@@ -2,8 +2,9 @@
  * cubes whose centres are inside, so that thin parts are covered and connected as the surface is;
  * then the cubes whose centres are outside are carved away one at a time while each removal is a
  * simple point — the cube meets the rest in a contractible set, so the union of cubes keeps its
- * homotopy type (components, holes and cavities) — and leaves the boundary a manifold. What
- * cannot be carved keeps thin parts at least one cube thick. */
+ * homotopy type (components, holes and cavities) — and leaves the boundary a manifold, and only
+ * where it is next to a centre-inside cube: every surface point stays within a cube of the
+ * polycube, so thin parts (a bar, a fin) stay at least one cube thick. */
 #include <math.h>
 #include <string.h>
 
@@ -160,6 +161,18 @@ static int stays_manifold_without(coh_polycube *p, int i, int j, int k) {
   return ok;
 }
 
+/* Whether one of the 26 cubes around (i, j, k) has its centre inside: the cube is skin over the
+ * solid's core, not part of a part too thin to hold a cube centre. */
+static int next_to_core(const coh_polycube *p, const unsigned char *votes, int i, int j, int k) {
+  for (int c = 0; c < 27; c++) {
+    const int x = i + c % 3 - 1, y = j + c / 3 % 3 - 1, z = k + c / 9 - 1;
+    if (c != 13 && x >= 0 && y >= 0 && z >= 0 && x < p->nx && y < p->ny && z < p->nz &&
+        votes[polycube_at(p, x, y, z)] >= 2)
+      return 1;
+  }
+  return 0;
+}
+
 size_t polycube_carve(coh_polycube *p, const unsigned char *votes) {
   size_t removed = 0, pass_removed;
   do { /* cubes with no inside vote first, then those with one; until nothing more goes */
@@ -169,7 +182,7 @@ size_t polycube_carve(coh_polycube *p, const unsigned char *votes) {
         for (int j = 0; j < p->ny; j++)
           for (int i = 0; i < p->nx; i++) {
             const size_t q = polycube_at(p, i, j, k);
-            if (!p->occupied[q] || votes[q] != level) continue;
+            if (!p->occupied[q] || votes[q] != level || !next_to_core(p, votes, i, j, k)) continue;
             if (!simple_cube(p, i, j, k) || !stays_manifold_without(p, i, j, k)) continue;
             p->occupied[q] = 0;
             pass_removed++;

@@ -42,9 +42,10 @@ typedef struct coh_polycube_topology {
 /* Voxelises a closed, unpinched mesh (coh_mesh_require_closed, coh_mesh_split_pinches) with
  * cubes of cube_size on a lattice centred on its bounding box (exactly extent / size cubes when
  * the size divides the extent): the cubes whose centres are inside (ray parity along the three
- * axes, majority of the three) and every cube the surface touches, then the outside cubes carved
- * away while each removal keeps the union's homotopy type and a manifold boundary, so thin parts
- * stay at least a cube thick (host/polygrid/polycube_carve.c); contacts left at an edge or a
+ * axes, majority of the three) and every cube the surface touches, then the outside cubes next
+ * to a centre-inside cube carved away while each removal keeps the union's homotopy type and a
+ * manifold boundary, so thin parts stay at least a cube thick and every surface point within a
+ * cube of the polycube (host/polygrid/polycube_carve.c); contacts left at an edge or a
  * corner are mended by adding a cube. Then checks the topology: the polycube's boundary must be
  * a manifold surface with the mesh's Euler characteristic and component count — what the cover
  * cannot give where parts of the mesh are closer than a cube — else COH_ERROR_BAD_INPUT saying

@@ -3,7 +3,8 @@
  * thick, a block with a one-cube fin, two blocks touching at a corner (a pinch once welded) —
  * voxelised with coarser cubes, sizes that divide the extent among them. The polycube's
  * components and Euler characteristic must equal the mesh's; every boundary node of its polygrid
- * has exactly one interior link, its cell, which has that face on the surface; a cube size that
+ * has exactly one interior link, its cell, which has that face on the surface; every mesh vertex
+ * lies within a cube of the polycube (thin parts are not carved away); a cube size that
  * divides a box's extent gives exactly extent / size cubes. */
 #include <math.h>
 #include <stdio.h>
@@ -82,6 +83,37 @@ static void check_boundary_links(const coh_polycube *p, const char *what) {
   coh_polygrid_free(&g);
 }
 
+/* Every mesh vertex lies within one cube (max-norm) of the polycube: the cover touches the whole
+ * surface and only cubes next to a centre-inside cube are carved, so thin parts — fins included
+ * — are not carved away. */
+static void check_near_surface(const coh_mesh *m, const coh_polycube *p, const char *what) {
+  const double h = p->cube_size;
+  size_t far = 0;
+  for (size_t v = 0; v < m->vertex_count; v++) {
+    int lo[3], hi[3], hit = 0;
+    for (int a = 0; a < 3; a++) {
+      const double u = (m->positions[3 * v + a] - p->origin[a]) / h; /* lattice units */
+      lo[a] = (int)floor(u - 2.0);
+      hi[a] = (int)ceil(u + 1.0);
+    }
+    for (int k = lo[2]; k <= hi[2] && !hit; k++)
+      for (int j = lo[1]; j <= hi[1] && !hit; j++)
+        for (int i = lo[0]; i <= hi[0] && !hit; i++) {
+          if (i < 0 || j < 0 || k < 0 || i >= p->nx || j >= p->ny || k >= p->nz ||
+              !p->occupied[i + (size_t)p->nx * (j + (size_t)p->ny * k)])
+            continue;
+          const int c[3] = {i, j, k};
+          double d = 0.0;
+          for (int a = 0; a < 3; a++)
+            d = fmax(d, fabs(m->positions[3 * v + a] - (p->origin[a] + (c[a] + 0.5) * h)));
+          hit = d <= 1.5 * h * (1.0 + 1e-9);
+        }
+    far += !hit;
+  }
+  CHECK(far == 0, "%s at %g: %zu mesh vertices farther than a cube from the polycube", what, h,
+        far);
+}
+
 /* The polycube of mesh m at each size keeps m's components and Euler characteristic. */
 static void check_sizes(const coh_mesh *m, const double *sizes, int count, const char *what,
                         int thinner_than_cube) {
@@ -111,6 +143,7 @@ static void check_sizes(const coh_mesh *m, const double *sizes, int count, const
       CHECK(p.added_cubes > 0 && p.thickened_parts > 0, "%s at %g: nothing thickened", what,
             sizes[s]);
     check_boundary_links(&p, what);
+    check_near_surface(m, &p, what);
     coh_polycube_free(&p);
   }
 }
