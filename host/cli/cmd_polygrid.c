@@ -19,13 +19,14 @@ static int polycube(int argc, char **argv) {
   int json = 0;
   const cli_option options[] = {
       {"mesh", "FILE", &mesh, NULL, "closed triangle mesh (OBJ, OFF, PLY, STL, ...)"},
-      {"cube-size", "S", &cube, NULL, "cube edge in mesh units"},
+      {"cube-size", "S|auto", &cube, NULL,
+       "cube edge in mesh units; auto: the size `build` would choose (default R and budget)"},
       {"unit-mm", "K", &unit, NULL, "a mesh unit is K mm (default 1)"},
       {"out-ply", "FILE.ply", &out_ply, NULL, "the polycube's boundary surface"},
       {"json", NULL, NULL, &json, "print the report as one JSON object"},
       {0}};
   const cli_command cmd = {"polygrid polycube",
-                           "--mesh FILE --cube-size S [options]",
+                           "--mesh FILE --cube-size S|auto [options]",
                            "Voxelise a closed mesh into a polycube that keeps its topology "
                            "(thesis §6.4.1, Fig. 6.5a)",
                            "Cube centres inside the mesh (ray parity on three axes, majority) "
@@ -41,8 +42,10 @@ static int polycube(int argc, char **argv) {
   const int rc = cli_parse(&cmd, argc, argv, NULL, &n);
   if (rc >= 0) return rc;
   double size = 0.0, k = 1.0;
-  if (!mesh || !cube || !cli_numbers(cube, ',', &size, 1, 0) || !(size > 0.0)) {
-    fprintf(stderr, "coh polygrid polycube: --mesh FILE and --cube-size S > 0 are required\n");
+  const int automatic = cube && !strcmp(cube, "auto");
+  if (!mesh || !cube || (!automatic && (!cli_numbers(cube, ',', &size, 1, 0) || !(size > 0.0)))) {
+    fprintf(stderr,
+            "coh polygrid polycube: --mesh FILE and --cube-size S > 0 or auto are required\n");
     return 2;
   }
   if (unit && (!cli_numbers(unit, ',', &k, 1, 0) || !(k > 0.0))) {
@@ -55,11 +58,24 @@ static int polycube(int argc, char **argv) {
   memset(&p, 0, sizeof p);
   coh_mesh_pinch_report pinches;
   memset(&pinches, 0, sizeof pinches);
-  coh_status st = coh_mesh_read(mesh, 1.0, &m);
-  if (st != COH_SUCCESS) return cli_report("polygrid polycube", st);
-  st = coh_mesh_require_closed(&m, mesh);
-  if (st == COH_SUCCESS) st = coh_mesh_split_pinches(&m, &pinches);
-  if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size, &p);
+  coh_status st;
+  if (automatic) { /* the build's choice; its grid is not needed here */
+    const coh_polygrid_build_options bo = coh_polygrid_build_defaults();
+    cli_polygrid_built b;
+    st = cli_polygrid_build_mesh(mesh, 1.0, "auto", &bo, &b);
+    if (st != COH_SUCCESS) return cli_report("polygrid polycube", st);
+    coh_polygrid_free(&b.grid);
+    m = b.mesh;
+    p = b.polycube;
+    pinches = b.pinches;
+    size = b.report.cube_size;
+  } else {
+    st = coh_mesh_read(mesh, 1.0, &m);
+    if (st != COH_SUCCESS) return cli_report("polygrid polycube", st);
+    st = coh_mesh_require_closed(&m, mesh);
+    if (st == COH_SUCCESS) st = coh_mesh_split_pinches(&m, &pinches);
+    if (st == COH_SUCCESS) st = coh_polycube_from_mesh(&m, size, &p);
+  }
   if (st == COH_SUCCESS) st = coh_polycube_topology_check(&p, &t);
   if (st == COH_SUCCESS && out_ply) {
     coh_mesh surface;

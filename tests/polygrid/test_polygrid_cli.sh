@@ -62,6 +62,17 @@ d = json.load(open(sys.argv[1]))
 assert d["cubes"] == 1 and d["genus"] == 0 and d["lattice"] == [1, 1, 1], d
 PY
 expect 2 "no cube size" -- "$COH" polygrid polycube --mesh "$DATA/meshes/cube.obj"
+expect 0 "polycube at the automatic size" -- "$COH" polygrid polycube \
+  --mesh "$DATA/meshes/cube.obj" --cube-size auto --json
+cp "$T/out" "$T/pc_auto.json"
+expect 0 "build at the automatic size" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" \
+  --out "$T/auto.pg" --json
+python3 - "$T/pc_auto.json" "$T/out" <<'PY' && ok || bad "auto: $(cat "$T/pc_auto.json")"
+import json, sys
+p, b = (json.load(open(f)) for f in sys.argv[1:])
+assert p["genus"] == 0 and p["components"] == 1 and p["cubes"] == b["cubes"], (p, b)
+assert abs(p["cube_size"] - b["cube_size"]) < 1e-6 * b["cube_size"], (p, b)
+PY
 # build: the polygrid fitted to the mesh, saved; solve from the file, with the solution saved,
 # then against it as the reference, warm from it, adaptive, phi' form; bad input
 expect 0 "build" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" --cube-size 0.25 --res 4 \
