@@ -49,6 +49,16 @@ static coh_status try_size(const coh_mesh *mesh, double size, const coh_polygrid
   *over = 0;
   coh_status st = polycube_from_checked_mesh(mesh, size, pc);
   r->sizes_tried++;
+  if (st == COH_ERROR_BAD_INPUT && 8.0 * (double)pc->cubes > (double)o->max_nodes) {
+    /* smaller cubes only make more: no size under the budget is left to try */
+    *over = 1;
+    char why[768];
+    snprintf(why, sizeof why, "%s", coh_last_error());
+    st = coh_fail(COH_ERROR_BAD_INPUT,
+                  "polygrid build: no cube size keeps the mesh's topology within %zu nodes: at "
+                  "%g, %zu cubes (more than the budget even at R 2), still %s",
+                  o->max_nodes, size, pc->cubes, why);
+  }
   if (st != COH_SUCCESS) return st;
   r->sizes_keeping_topology++;
   const int res = res_within(pc, o->res, o->max_nodes);

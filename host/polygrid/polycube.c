@@ -397,7 +397,11 @@ coh_status polycube_from_checked_mesh(const coh_mesh *mesh, double cube_size, co
                   "parts of the mesh closer than a cube merge; use a smaller cube size",
                   cube_size, mt.components, mt.euler_characteristic, pt.components,
                   pt.euler_characteristic, pt.non_manifold_edges, pt.non_manifold_vertices);
-  if (st != COH_SUCCESS) coh_polycube_free(out);
+  if (st != COH_SUCCESS) {
+    const size_t cubes = out->cubes;
+    coh_polycube_free(out);
+    out->cubes = cubes; /* what the rejected polycube had (polycube_internal.h) */
+  }
   return st;
 }
 

@@ -22,7 +22,8 @@ unsigned polycube_corner_mask(const coh_polycube *p, int x, int y, int z);
  * no edge through the vertex has its four cubes in a diagonal pattern. */
 int polycube_corner_manifold(unsigned m);
 
-/* coh_polycube_from_mesh without coh_polycube_check_mesh (the caller has run it). */
+/* coh_polycube_from_mesh without coh_polycube_check_mesh (the caller has run it). When the
+ * topology check fails, out is freed but out->cubes keeps the rejected polycube's count. */
 coh_status polycube_from_checked_mesh(const coh_mesh *mesh, double cube_size, coh_polycube *out);
 
 /* Adds every cube that the mesh's triangles touch (closed triangle-box overlap). */

@@ -163,7 +163,8 @@ COH_API coh_status coh_polygrid_fit_to_mesh(coh_polygrid *grid, const coh_mesh *
  * E / n, n = 1, 2, ..., E the mesh's largest extent, whose polycube keeps the topology and whose
  * fit is valid), its polygrid at res — lowered, at least to 2, where res would pass max_nodes
  * (interior + boundary nodes) — fitted to the mesh. Fails with COH_ERROR_BAD_INPUT naming the
- * size the topology first holds at where no size under the budget builds. */
+ * size the topology first holds at where no size under the budget builds, or, once a rejected
+ * polycube has more cubes than the budget allows at R 2, the size where the search stopped. */
 typedef struct coh_polygrid_build_options {
   double cube_size; /* mesh units; 0: automatic */
   int res;          /* cells per cube edge, 2..256 */
