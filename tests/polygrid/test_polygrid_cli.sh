@@ -23,11 +23,56 @@ expect 0 "the surface is a closed mesh again" -- "$COH" polygrid polycube --mesh
 expect 2 "open mesh" -- "$COH" polygrid polycube --mesh "$DATA/meshes/open_box.obj" --cube-size 0.2 \
   --out-ply "$T/never.ply"
 expect_msg "boundary edges"
+# two boxes as one OFF file: touching at a corner (coincident vertices, welded by the reader
+# into a pinch: split, two components kept), and overlapping (refused, the crossing named)
+python3 - "$T" <<'PY'
+import sys
+def boxes(path, offsets):
+    v, f = [], []
+    for o in offsets:
+        b = len(v)
+        v += [(o[0] + (i & 1), o[1] + (i >> 1 & 1), o[2] + (i >> 2 & 1)) for i in range(8)]
+        for t in ((0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
+                  (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)):
+            f.append(tuple(b + i for i in t))
+    with open(path, "w") as out:
+        out.write("OFF\n%d %d 0\n" % (len(v), len(f)))
+        out.writelines("%g %g %g\n" % p for p in v)
+        out.writelines("3 %d %d %d\n" % t for t in f)
+boxes(sys.argv[1] + "/pinch.off", [(0, 0, 0), (1, 1, 1)])
+boxes(sys.argv[1] + "/overlap.off", [(0, 0, 0), (0.5, 0.3, 0.2)])
+PY
+expect 0 "two boxes pinched at a corner" -- "$COH" polygrid build --mesh "$T/pinch.off" --res 2 \
+  --out "$T/pinch.pg" --json
+python3 - "$T/out" <<'PY' && ok || bad "pinch: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["pinches_split"] == 1 and d["pinch_copies"] == 1 and d["components"] == 2, d
+assert d["euler_characteristic"] == 4 and d["genus"] == 0, d
+PY
+expect 2 "overlapping boxes" -- "$COH" polygrid build --mesh "$T/overlap.off" --out "$T/never.pg"
+expect_msg "intersects itself: triangles"
 expect 2 "missing mesh" -- "$COH" polygrid polycube --mesh "$T/none.obj" --cube-size 0.2
-expect 2 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA/meshes/tetra.off" \
-  --cube-size 50 --out-ply "$T/never.ply"
-expect_msg "smaller cube size"
+# a cube larger than the object: the one cube that covers it keeps its topology (a ball)
+expect 0 "cube larger than the object" -- "$COH" polygrid polycube --mesh "$DATA/meshes/tetra.off" \
+  --cube-size 50 --json
+python3 - "$T/out" <<'PY' && ok || bad "one cube: $(cat "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["cubes"] == 1 and d["genus"] == 0 and d["lattice"] == [1, 1, 1], d
+PY
 expect 2 "no cube size" -- "$COH" polygrid polycube --mesh "$DATA/meshes/cube.obj"
+expect 0 "polycube at the automatic size" -- "$COH" polygrid polycube \
+  --mesh "$DATA/meshes/cube.obj" --cube-size auto --json
+cp "$T/out" "$T/pc_auto.json"
+expect 0 "build at the automatic size" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" \
+  --out "$T/auto.pg" --json
+python3 - "$T/pc_auto.json" "$T/out" <<'PY' && ok || bad "auto: $(cat "$T/pc_auto.json")"
+import json, sys
+p, b = (json.load(open(f)) for f in sys.argv[1:])
+assert p["genus"] == 0 and p["components"] == 1 and p["cubes"] == b["cubes"], (p, b)
+assert abs(p["cube_size"] - b["cube_size"]) < 1e-6 * b["cube_size"], (p, b)
+PY
 # build: the polygrid fitted to the mesh, saved; solve from the file, with the solution saved,
 # then against it as the reference, warm from it, adaptive, phi' form; bad input
 expect 0 "build" -- "$COH" polygrid build --mesh "$DATA/meshes/cube.obj" --cube-size 0.25 --res 4 \
@@ -113,9 +158,30 @@ assert c["candidates"][c["chosen"]]["steps"] == [3], c  # the case that needs al
 assert a["depths"] == b["depths"] and a["active_nodes"] == b["active_nodes"], (a, b)
 assert a["error"] == b["error"] and a["node_updates"] == b["node_updates"], (a, b)
 PY
-expect 2 "automatic depths without a reference" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
-  --light dir:1,0,0 --scheme adaptive --depths auto --out-ply "$T/never.ply"
-expect_msg "needs --scheme adaptive and --reference"
+# --scheme adaptive alone: depths by the rule against a converged solve made first; given back
+# against the flat converged solution they reach its target
+expect 0 "adaptive alone" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0.2,-0.5 --scheme adaptive --json --device cpu-ref
+cp "$T/out" "$T/alone.json"
+python3 - "$T/alone.json" <<'PY' && ok || bad "adaptive alone: $(head -c 400 "$T/alone.json")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+c = d["depth_choice"]
+assert d["scheme"] == "adaptive" and d["depth_reference"] == "computed", d
+assert c["candidates"][c["chosen"]]["floor"] < 0.005 and d["depths"], d
+PY
+given=$(python3 -c 'import json, sys; print(",".join(repr(x) for x in json.load(open(sys.argv[1]))["depths"]))' "$T/alone.json")
+expect 0 "adaptive alone, its depths against the flat solution" -- "$COH" polygrid solve \
+  --polygrid "$T/cube.pg" --light dir:1,0.2,-0.5 --scheme adaptive --depths "$given" \
+  --reference "$T/sol.npy" --json --device cpu-ref
+python3 - "$T/out" <<'PY' && ok || bad "adaptive alone vs flat: $(head -c 300 "$T/out")"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["error"] <= 0.005, d
+PY
+expect 2 "automatic depths with another scheme" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
+  --light dir:1,0,0 --scheme hier --depths auto --out-ply "$T/never.ply"
+expect_msg "needs --scheme adaptive"
 expect 2 "automatic depths against another light's solution" -- "$COH" polygrid solve \
   --polygrid "$T/cube.pg" --light dir:-1,0.2,0.5 --scheme adaptive --depths auto \
   --reference "$T/sol.npy" --out-ply "$T/never.ply" --device cpu-ref
@@ -166,8 +232,6 @@ expect 2 "a malformed cube list" -- "$COH" polygrid build --cubes "$T/bad.txt" -
 expect_msg "line 2"
 expect 2 "a point light on an axis-aligned grid" -- "$COH" polygrid solve --polygrid "$T/L.pg" \
   --light point:0,0,1 --out-ply "$T/never.ply"
-expect 2 "adaptive without depths" -- "$COH" polygrid solve --polygrid "$T/cube.pg" \
-  --light dir:1,0,0 --scheme adaptive --out-ply "$T/never.ply"
 expect 2 "a warm file of another grid" -- "$COH" polygrid solve --mesh "$DATA/meshes/cube.obj" \
   --cube-size 0.5 --res 4 --light dir:1,0,0 --warm "$T/sol.npy" --out-ply "$T/never.ply"
 expect_msg "not a solution of this polygrid"
