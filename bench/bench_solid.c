@@ -232,15 +232,26 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
     if (!st) st = time_cut(plan, pt, normals[k], reps, 0, &again[k], NULL);
   }
   size_t hits = 0;
-  if (!st) { /* a 256 x 256 x 32 region around the z cut, then z cuts 3 to 9 voxels deeper */
-    const int32_t ro[3] = {1000 - 128, -300 - 128, 77 - 16}, rn[3] = {256, 256, 32};
-    const double t0 = now();
+  /* regions whose coarse levels are cached once: 272 x 272 x 32 around the z cut (then a z cut
+   * 6 voxels deeper), and 400^3 around the slanted cut (then a slanted cut 7 voxels further) */
+  double region_a = 0, region_a_prep = 0;
+  size_t hits_a = 0;
+  if (!st) {
+    const int32_t ro[3] = {1000 - 136, -300 - 136, 77 - 16}, rn[3] = {272, 272, 32};
+    double t0 = now();
     st = coh_solid_cache_region(plan, ro, rn, NULL);
     region_prep = now() - t0;
     const double pt2[3] = {pt[0], pt[1], pt[2] + 6};
     coh_solid_stats rs;
     if (!st) st = time_cut(plan, pt2, normals[1], reps, 0, &region, &rs);
     hits = rs.cache_hits;
+    const int32_t ao[3] = {1000 - 200, -300 - 200, 77 - 200}, an[3] = {400, 400, 400};
+    t0 = now();
+    if (!st) st = coh_solid_cache_region(plan, ao, an, NULL);
+    region_a_prep = now() - t0;
+    const double pt3[3] = {pt[0] + 7, pt[1], pt[2]};
+    if (!st) st = time_cut(plan, pt3, normals[0], reps, 0, &region_a, &rs);
+    hits_a = rs.cache_hits;
   }
   coh_solid_plan_destroy(&plan);
   if (!st)
@@ -248,10 +259,12 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
             "256^2 cut (median of %d): at an angle %.3f s (%zu voxels, chain %zu, %zu tiles), "
             "repeated %.3f s; normal to z %.3f s, repeated %.3f s; normal to x %.3f s, repeated "
             "%.3f s\n"
-            "  coarse levels of a 256x256x32 region cached in %.3f s; then a z cut 6 voxels "
-            "deeper, inside it, %.3f s (%zu cache hit)\n",
+            "  coarse levels of a 272x272x32 region cached in %.3f s; then a z cut 6 voxels "
+            "deeper, inside it, %.3f s (%zu cache hit)\n"
+            "  coarse levels of a 400^3 region cached in %.3f s; then a slanted cut 7 voxels "
+            "further, inside it, %.3f s (%zu cache hit)\n",
             reps, cold[0], cs.requested, cs.chain, cs.tiles, again[0], cold[1], again[1], cold[2],
-            again[2], region_prep, region, hits);
+            again[2], region_prep, region, hits, region_a_prep, region_a, hits_a);
 
   /* 4. chains of one voxel */
   size_t chain[2][2][2]; /* rule, levels 3/4, passes 2/4 */
@@ -281,12 +294,14 @@ static int speed(coh_ctx *dev, coh_ctx *ref, const char *dir, int quick) {
            "  \"volume128\": {\"device_s\": %.4f, \"ref_s\": %.4f},\n"
            "  \"cut256\": {\"angle_s\": %.4f, \"angle_repeated_s\": %.4f, \"z_s\": %.4f, "
            "\"z_repeated_s\": %.4f, \"x_s\": %.4f, \"x_repeated_s\": %.4f, \"region_cache_s\": "
-           "%.4f, \"z_in_region_s\": %.4f},\n"
+           "%.4f, \"z_in_region_s\": %.4f, \"region400_cache_s\": %.4f, "
+           "\"angle_in_region_s\": %.4f},\n"
            "  \"chain\": {\"jacobi_2p_3l\": %zu, \"jacobi_2p_4l\": %zu, \"subpasses_2p_3l\": "
            "%zu},\n",
            t64, i64.seconds[5], t128, i64.file_bytes, i128.file_bytes, d64.seconds, r64.seconds,
            d64.stats.peak_bytes, d128.seconds, r128.seconds, cold[0], again[0], cold[1], again[1],
-           cold[2], again[2], region_prep, region, chain[0][0][0], chain[0][1][0], chain[1][0][0]);
+           cold[2], again[2], region_prep, region, region_a_prep, region_a, chain[0][0][0],
+           chain[0][1][0], chain[1][0][0]);
   if (st) fprintf(stderr, "bench_solid: %s\n", coh_last_error());
   coh_solid_cands_destroy(&c64);
   coh_solid_cands_destroy(&c128);
@@ -354,7 +369,7 @@ static int quality_table(coh_ctx *dev, const char *dir, int quick, const quality
     return 1;
   }
   fprintf(out,
-          "quality (%d^3 volumes, seeds 1-%d; 2side = mean of slice->exemplar and "
+          "quality (%d^3 volumes, truths 64^3, seeds 1-%d; 2side = mean of slice->exemplar and "
           "exemplar->slice 5x5 RMS distances, W1 colour histogram, acf = slice autocovariance "
           "error along x y z, contr = luminance std over the exemplar's; truths also: bright "
           "fraction over the truth's and acf error over the truth's slice variation):\n",
@@ -365,8 +380,15 @@ static int quality_table(coh_ctx *dev, const char *dir, int quick, const quality
     ran[i] = 1;
     for (int k = 0; k < nv && !st; k++) {
       sq_result *r = &res[i * nv + k];
-      st = sq_run(dev, &inputs[i], &q->v[k], n, q->seeds, r, figure_path ? slice : NULL,
-                  figure_path && k == 0 ? exem : NULL);
+      /* a truth is compared in 3D at 64^3 at least (one 48^3 volume's own slices miss the mean
+       * slice autocovariance by more than the truth's slice-to-slice variation) */
+      const int side = inputs[i].path || n >= 64 ? n : 64;
+      const int direct = figure_path && side == n;
+      st = sq_run(dev, &inputs[i], &q->v[k], side, q->seeds, r, direct ? slice : NULL,
+                  direct && k == 0 ? exem : NULL);
+      sq_result cell; /* the figure's cells are n x n: a truth's seed 1 again at n */
+      if (!st && figure_path && !direct)
+        st = sq_run(dev, &inputs[i], &q->v[k], n, 1, &cell, slice, k == 0 ? exem : NULL);
       if (st) {
         fprintf(stderr, "bench_solid: %s / %s: %s\n", inputs[i].name, q->v[k].name,
                 coh_last_error());

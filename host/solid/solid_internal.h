@@ -12,6 +12,7 @@
 #include <stdint.h>
 
 #include "coh/solid.h"
+#include "core/hash.h"
 
 #define SOLID_N 5       /* neighbourhood and strip width */
 #define SOLID_HALF 2    /* (SOLID_N - 1) / 2 */
@@ -85,15 +86,8 @@ static inline uint32_t solid_offset(const solid_level *lv, uint32_t idx, int du,
   return (uint32_t)u + (uint32_t)lv->w * (uint32_t)v;
 }
 
-/* Counter-based hash (lowbias32); the kernels use the same. */
-static inline uint32_t solid_hash32(uint32_t v) {
-  v ^= v >> 16;
-  v *= 0x7feb352dU;
-  v ^= v >> 15;
-  v *= 0x846ca68bU;
-  v ^= v >> 16;
-  return v;
-}
+/* Counter-based hash (lowbias32, core/hash.h); the kernels use the same. */
+static inline uint32_t solid_hash32(uint32_t v) { return coh_hash32(v); }
 
 /* ---- exemplar.c --------------------------------------------------------------------------- */
 /* Channels as 8-bit planes of the finest level (colour, then feature when asked). */
