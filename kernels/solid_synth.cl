@@ -417,8 +417,7 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
           const uint16 row = c2off + p * (uint)k2max;
           for (int k = 0; k < K2; k++) {
             const uint16 c = gather_u32(cand2, row + (uint)k);
-            const int16 dist =
-                gather_u16(w_e, as_int16(c)) * code_distance16(ce, c, vcode[e], D2);
+            const int16 dist = gather_u16(w_e, as_int16(c)) * code_distance16(ce, c, vcode[e], D2);
             const int16 better = dist < best;
             best = select(best, dist, better);
             bc = select(bc, c, as_uint16(better));
@@ -451,9 +450,9 @@ __attribute__((always_inline)) inline void correct_row(CORRECT_ARGS, const int C
         for (int k = 0; k < K3; k++) {
           const uint16 s = gather_u32(cand3, base + (uint)(2 * k));
           const uint16 t = gather_u32(cand3, base + (uint)(2 * k + 1));
-          const int16 dist = own +
-                             gather_u16(w_e1, as_int16(s)) * code_distance16(c_e1, s, vcode[e1], D2) +
-                             gather_u16(w_e2, as_int16(t)) * code_distance16(c_e2, t, vcode[e2], D2);
+          const int16 dist =
+              own + gather_u16(w_e1, as_int16(s)) * code_distance16(c_e1, s, vcode[e1], D2) +
+              gather_u16(w_e2, as_int16(t)) * code_distance16(c_e2, t, vcode[e2], D2);
           const uint16 better = as_uint16(dist < best);
           best = select(best, dist, as_int16(better));
           /* the triple (E_x, E_y, E_z): own, s at e + 1, t at e + 2 */
