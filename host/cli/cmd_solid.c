@@ -8,6 +8,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "cli/cli.h"
 #include "core/error.h"
@@ -150,6 +151,14 @@ static void close_plan(coh_ctx **ctx, coh_solid_cands **c, coh_solid_plan **plan
 
 /* ---- precompute -------------------------------------------------------------------------- */
 
+/* One line per step on a terminal (a pre-computation of a 256^2 exemplar takes tens of seconds). */
+static void on_progress(void *user, const coh_solid_precompute_progress *p) {
+  (void)user;
+  fprintf(stderr, "\rsolid precompute: %-10s level %d  %2d/%d  %6.1f s%s", p->stage, p->level,
+          p->done, p->total, p->seconds, p->done == p->total ? "\n" : "");
+  fflush(stderr);
+}
+
 static int sub_precompute(int argc, char **argv) {
   const char *ex = NULL, *ey = NULL, *ez = NULL, *out = NULL, *levels = NULL, *dims = NULL,
              *dims_coarse = NULL, *beta = NULL, *probe = NULL;
@@ -216,6 +225,7 @@ static int sub_precompute(int argc, char **argv) {
     pp.probe_size = (int)v;
   }
   pp.force_stack = stack;
+  if (isatty(fileno(stderr)) && !json) pp.progress = on_progress;
   coh_image images[3];
   coh_solid_exemplars exs;
   coh_solid_cands *c = NULL;

@@ -56,6 +56,15 @@ static coh_status check_params(const coh_solid_precompute_params *p) {
   return COH_SUCCESS;
 }
 
+/* Reports a finished step to the caller's progress function, if any. */
+static void report(const coh_solid_precompute_params *p, const char *stage, int level, int *done,
+                   int total, double t0) {
+  ++*done;
+  if (!p->progress) return;
+  const coh_solid_precompute_progress pr = {stage, level, *done, total, coh_now_seconds() - t0};
+  p->progress(p->progress_user, &pr);
+}
+
 static int same_image(const coh_image *a, const coh_image *b) {
   if (a == b) return 1;
   if (!a || !b || a->width != b->width || a->height != b->height || a->channels != b->channels)
@@ -156,6 +165,8 @@ coh_status coh_solid_precompute(const coh_solid_exemplars *ex,
   double t1 = coh_now_seconds();
   c->seconds[0] = t1 - t0;
 
+  int done = 0;
+  const int total = 2 * p.levels * c->sets + (p.reuse_beta > 0.0f ? 1 : 0);
   const int knn_dims_max = 12;
   for (int d = 0; d < p.levels; d++)
     for (int e = 0; e < c->sets; e++) {
@@ -177,14 +188,18 @@ coh_status coh_solid_precompute(const coh_solid_exemplars *ex,
       c->seconds[3] += coh_now_seconds() - tb;
       free(proj);
       proj = NULL;
+      report(&p, "codes", d, &done, total, t0);
     }
   for (int d = 0; d < p.levels; d++)
-    for (int e = 0; e < c->sets; e++)
+    for (int e = 0; e < c->sets; e++) {
       COH_TRY(st, solid_build_cands3d(c, d, e, &c->seconds[1], &c->seconds[2]));
+      report(&p, "candidates", d, &done, total, t0);
+    }
   if (p.reuse_beta > 0.0f) {
     const double tp = coh_now_seconds();
     COH_TRY(st, solid_probe_weights(c, p.reuse_beta, p.probe_size));
     c->seconds[5] = coh_now_seconds() - tp;
+    report(&p, "probe", 0, &done, total, t0);
   }
   *cands = c;
   c = NULL;

@@ -54,6 +54,16 @@ typedef struct coh_solid_exemplars {
   int feature; /* add a feature-distance channel (signed distance to the luminance-mean contour) */
 } coh_solid_exemplars;
 
+/* Progress of a pre-computation: `done` of `total` steps (one per level and exemplar set for the
+ * PCA codes and 2D candidates, again for the 3D candidates, then the probe), after `seconds`. */
+typedef struct coh_solid_precompute_progress {
+  const char *stage; /* "codes", "candidates" or "probe" */
+  int level, done, total;
+  double seconds;
+} coh_solid_precompute_progress;
+typedef void (*coh_solid_precompute_progress_fn)(void *user,
+                                                 const coh_solid_precompute_progress *progress);
+
 typedef struct coh_solid_precompute_params {
   int levels;          /* exemplar levels kept, finest first (default 4: synthesis from L-3 up) */
   int strip_s;         /* S: best strips per pixel from each other exemplar (default 65) */
@@ -68,8 +78,10 @@ typedef struct coh_solid_precompute_params {
                           (probe_size^3, fixed seed, no penalty) used the pixel over the mean;
                           0..8 (default 1); 0: no penalty and no probe */
   int probe_size;      /* side of the probe volume, 16..128 (default 32) */
-  int force_stack;     /* Gaussian stack even where a pyramid is possible (testing) */
-  int no_filter;       /* skip the coherence filter: the k3 best crossbar triples (comparisons) */
+  coh_solid_precompute_progress_fn progress; /* called after each step (may be NULL) */
+  void *progress_user;
+  int force_stack; /* Gaussian stack even where a pyramid is possible (testing) */
+  int no_filter;   /* skip the coherence filter: the k3 best crossbar triples (comparisons) */
 } coh_solid_precompute_params;
 
 COH_API void coh_solid_precompute_defaults(coh_solid_precompute_params *params);

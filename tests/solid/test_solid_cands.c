@@ -648,6 +648,40 @@ static void test_bad_exemplars(void) {
   coh_image_free(&nan_img);
 }
 
+/* The progress function: every step once, in order, the last one done == total. */
+typedef struct progress_log {
+  int calls, last_done, total, in_order;
+  char last_stage[16];
+} progress_log;
+
+static void log_progress(void *user, const coh_solid_precompute_progress *p) {
+  progress_log *l = user;
+  l->in_order &= p->done == l->last_done + 1 && p->seconds >= 0.0;
+  l->calls++;
+  l->last_done = p->done;
+  l->total = p->total;
+  snprintf(l->last_stage, sizeof l->last_stage, "%s", p->stage);
+}
+
+static void test_progress(void) {
+  coh_image img;
+  coh_solid_cands *c = NULL;
+  CHECK_OK(coh_solid_example_exemplar(32, 32, 1, 3, &img));
+  coh_solid_exemplars ex = {{&img, NULL, NULL}, 0};
+  coh_solid_precompute_params p;
+  coh_solid_precompute_defaults(&p);
+  progress_log log = {0, 0, 0, 1, ""};
+  p.progress = log_progress;
+  p.progress_user = &log;
+  CHECK_OK(coh_solid_precompute(&ex, &p, &c));
+  CHECK(log.in_order && log.calls == 2 * 4 + 1 && log.last_done == log.total &&
+            strcmp(log.last_stage, "probe") == 0,
+        "progress: %d calls, last %d of %d (%s), in order %d", log.calls, log.last_done, log.total,
+        log.last_stage, log.in_order);
+  coh_solid_cands_destroy(&c);
+  coh_image_free(&img);
+}
+
 int main(void) {
   char dir[] = "/tmp/coh_solid_cands_XXXXXX";
   if (!mkdtemp(dir)) return check_skip("solid cands", "no temporary folder");
@@ -657,6 +691,7 @@ int main(void) {
   test_coherence_rule();
   test_coherence_random();
   test_bad_exemplars();
+  test_progress();
 
   coh_image rgb, grey;
   CHECK_OK(coh_solid_example_exemplar(32, 32, 3, 11, &rgb));
