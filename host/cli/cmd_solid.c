@@ -118,7 +118,7 @@ static void json_stats(FILE *out, const coh_solid_stats *s) {
             s->seconds_level[l]);
   fprintf(out, "],\n  \"requested\": %zu,\n  \"chain\": %zu,\n  \"tiles\": %zu,\n", s->requested,
           s->chain, s->tiles);
-  fprintf(out, "  \"peak_bytes\": %zu,\n", s->peak_bytes);
+  fprintf(out, "  \"peak_bytes\": %zu,\n  \"cache_hits\": %zu,\n", s->peak_bytes, s->cache_hits);
   fprintf(out,
           "  \"seconds\": {\"mask\": %.6f, \"init\": %.6f, \"upsample\": %.6f, \"correct\": %.6f, "
           "\"color\": %.6f, \"transfer\": %.6f, \"synthesis\": %.6f",
