@@ -149,4 +149,57 @@ static float coh_mg_wget(__global const uchar *W, int planec, int q, int bx, int
              : 0.0f;
 }
 
+/* The x-vectorised set-up kernels (tools/gen_mg_rap.py): 16 consecutive coarse x nodes per work
+ * item. coh_mg_regular is the count of leading coarse indices of an axis whose fine node and
+ * whose neighbours' fine nodes are exactly 2 I: all of an odd axis, all but the last two of an
+ * even one (its last coarse node sits on the odd fine node n - 1); 0 for an axis not coarsened
+ * (the generic kernels do those levels). */
+#define COH_MG_LANES16 ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+static int coh_mg_regular(int n, int m, int coarsen) { return coarsen ? ((n & 1) ? m : m - 2) : 0; }
+/* Fine values at p, p + 2, ..., p + 30 (the fine nodes of 16 coarse nodes). */
+static float16 coh_mg_even16(__global const float *p) {
+  const float16 a = vload16(0, p), b = vload16(0, p + 16);
+  return (float16)(a.even, b.even);
+}
+static float16 coh_mg_beven16(__global const ushort *p) {
+  const ushort16 a = vload16(0, p), b = vload16(0, p + 16);
+  return as_float16(convert_uint16((ushort16)(a.even, b.even)) << 16);
+}
+static float16 coh_mg_wload16(__global const uchar *W) {
+  return convert_float16(vload16(0, W)) * COH_MG_WSCALE;
+}
+/* Stores of the lanes of a regular row (I0 + lane < end). */
+static void coh_mg_wstore16(__global uchar *p, int I0, int end, uchar16 v) {
+  if (I0 + 16 <= end) {
+    vstore16(v, 0, p);
+  } else {
+    uchar t[16];
+    vstore16(v, 0, t);
+    for (int l = 0; l < end - I0; l++)
+      p[l] = t[l];
+  }
+}
+static void coh_mg_bstore16(__global ushort *p, int I0, int end, float16 v) {
+  const uint16 b = as_uint16(v);
+  const ushort16 h = convert_ushort16((b + 0x7FFFu + ((b >> 16) & 1u)) >> 16);
+  if (I0 + 16 <= end) {
+    vstore16(h, 0, p);
+  } else {
+    ushort t[16];
+    vstore16(h, 0, t);
+    for (int l = 0; l < end - I0; l++)
+      p[l] = t[l];
+  }
+}
+static void coh_mg_fstore16(__global float *p, int I0, int end, float16 v) {
+  if (I0 + 16 <= end) {
+    vstore16(v, 0, p);
+  } else {
+    float t[16];
+    vstore16(v, 0, t);
+    for (int l = 0; l < end - I0; l++)
+      p[l] = t[l];
+  }
+}
+
 #endif

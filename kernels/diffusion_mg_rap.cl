@@ -11,9 +11,12 @@
 
 /* Interpolation weights from the finest level's link planes. */
 __kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx, int ny, int nz,
-                             int mx, int my, int mz, int cx, int cy, int cz) {
-  const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  if (I >= mx || J >= my || K >= mz) return;
+                             int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0, int z0,
+                             int x1, int y1, int z1) {
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
+  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
+            K = (int)get_global_id(2) + z0;
+  if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
@@ -379,9 +382,12 @@ __kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx,
 
 /* Interpolation weights from a 27-point level's 14 planes. */
 __kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, int nx, int ny, int nz,
-                              int mx, int my, int mz, int cx, int cy, int cz) {
-  const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  if (I >= mx || J >= my || K >= mz) return;
+                              int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0,
+                              int z0, int x1, int y1, int z1) {
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
+  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
+            K = (int)get_global_id(2) + z0;
+  if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
@@ -1522,9 +1528,11 @@ __kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, int 
  * excess); U = A P 1 on the fine level. */
 __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __global const float *U,
                           __global ushort *Ac, int nx, int ny, int nz, int mx, int my, int mz,
-                          int cx, int cy, int cz) {
-  const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  if (I >= mx || J >= my || K >= mz) return;
+                          int cx, int cy, int cz, int x0, int y0, int z0, int x1, int y1, int z1) {
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
+  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
+            K = (int)get_global_id(2) + z0;
+  if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
@@ -2231,9 +2239,12 @@ __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __gl
 /* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the fine level. */
 __kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W,
                            __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
-                           int mx, int my, int mz, int cx, int cy, int cz) {
-  const int I = (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  if (I >= mx || J >= my || K >= mz) return;
+                           int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0, int z0,
+                           int x1, int y1, int z1) {
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
+  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
+            K = (int)get_global_id(2) + z0;
+  if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
@@ -3679,4 +3690,4753 @@ __kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W,
       u_p0p1p0 * U_p0p1p0 + u_p1p1p0 * U_p1p1p0 + u_m1m1p1 * U_m1m1p1 + u_p0m1p1 * U_p0m1p1 +
       u_p1m1p1 * U_p1m1p1 + u_m1p0p1 * U_m1p0p1 + u_p0p0p1 * U_p0p0p1 + u_p1p0p1 * U_p1p0p1 +
       u_m1p1p1 * U_m1p1p1 + u_p0p1p1 * U_p0p1p1 + u_p1p1p1 * U_p1p1p1;
+}
+
+/* coh_mg_interp7 on the regular nodes, 16 x nodes per work item. */
+__kernel void coh_mg_interp7_v(__global const float *L, __global uchar *W, int nx, int ny, int nz,
+                               int mx, int my, int mz, int cx, int cy, int cz) {
+  const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
+            rz = coh_mg_regular(nz, mz, cz);
+  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int sy = nx, sz = nx * ny;
+  const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
+  const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
+  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int base = padf + fx + sy * fy + sz * fz;
+  const int q = padc + I0 + mx * (J + my * K);
+  __global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef;
+  const int16 iv = COH_MG_LANES16 + I0;
+  /* As in the generic kernel; fx = 2 I, so fx +- 1 is odd and fx - 1 < nx - 1. */
+  const int16 okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;
+  const int16 oky_m1 = (int16)(-(int)(fy + -1 >= 0 && fy + -1 < ny - 1));
+  const int16 oky_p1 = (int16)(-(int)(fy + 1 >= 0 && fy + 1 < ny - 1));
+  const int16 okz_m1 = (int16)(-(int)(fz + -1 >= 0 && fz + -1 < nz - 1));
+  const int16 okz_p1 = (int16)(-(int)(fz + 1 >= 0 && fz + 1 < nz - 1));
+  const float16 lz_p0p0m2 = coh_mg_even16(lz + base + -2 * sz);
+  const float16 lz_p0p0m1 = coh_mg_even16(lz + base + -1 * sz);
+  const float16 ly_p0m2p0 = coh_mg_even16(ly + base + -2 * sy);
+  const float16 ly_p0m1p0 = coh_mg_even16(ly + base + -1 * sy);
+  const float16 lx_m2p0p0 = coh_mg_even16(lx + base + -2);
+  const float16 lx_m1p0p0 = coh_mg_even16(lx + base + -1);
+  const float16 lx_p0p0p0 = coh_mg_even16(lx + base + 0);
+  const float16 lx_p1p0p0 = coh_mg_even16(lx + base + 1);
+  const float16 ly_p0p0p0 = coh_mg_even16(ly + base + 0);
+  const float16 ly_p0p1p0 = coh_mg_even16(ly + base + 1 * sy);
+  const float16 lz_p0p0p0 = coh_mg_even16(lz + base + 0);
+  const float16 lz_p0p0p1 = coh_mg_even16(lz + base + 1 * sz);
+  const float16 lz_p0m1m2 = coh_mg_even16(lz + base + -1 * sy + -2 * sz);
+  const float16 ly_p0m2m1 = coh_mg_even16(ly + base + -2 * sy + -1 * sz);
+  const float16 ly_p0m1m1 = coh_mg_even16(ly + base + -1 * sy + -1 * sz);
+  const float16 lz_p0m1m1 = coh_mg_even16(lz + base + -1 * sy + -1 * sz);
+  const float16 lz_m1p0m2 = coh_mg_even16(lz + base + -1 + -2 * sz);
+  const float16 lx_m2p0m1 = coh_mg_even16(lx + base + -2 + -1 * sz);
+  const float16 lx_m1p0m1 = coh_mg_even16(lx + base + -1 + -1 * sz);
+  const float16 lz_m1p0m1 = coh_mg_even16(lz + base + -1 + -1 * sz);
+  const float16 lz_p1p0m2 = coh_mg_even16(lz + base + 1 + -2 * sz);
+  const float16 lx_p0p0m1 = coh_mg_even16(lx + base + -1 * sz);
+  const float16 lx_p1p0m1 = coh_mg_even16(lx + base + 1 + -1 * sz);
+  const float16 lz_p1p0m1 = coh_mg_even16(lz + base + 1 + -1 * sz);
+  const float16 lz_p0p1m2 = coh_mg_even16(lz + base + 1 * sy + -2 * sz);
+  const float16 ly_p0p0m1 = coh_mg_even16(ly + base + -1 * sz);
+  const float16 ly_p0p1m1 = coh_mg_even16(ly + base + 1 * sy + -1 * sz);
+  const float16 lz_p0p1m1 = coh_mg_even16(lz + base + 1 * sy + -1 * sz);
+  const float16 ly_m1m2p0 = coh_mg_even16(ly + base + -1 + -2 * sy);
+  const float16 lx_m2m1p0 = coh_mg_even16(lx + base + -2 + -1 * sy);
+  const float16 lx_m1m1p0 = coh_mg_even16(lx + base + -1 + -1 * sy);
+  const float16 ly_m1m1p0 = coh_mg_even16(ly + base + -1 + -1 * sy);
+  const float16 ly_p1m2p0 = coh_mg_even16(ly + base + 1 + -2 * sy);
+  const float16 lx_p0m1p0 = coh_mg_even16(lx + base + -1 * sy);
+  const float16 lx_p1m1p0 = coh_mg_even16(lx + base + 1 + -1 * sy);
+  const float16 ly_p1m1p0 = coh_mg_even16(ly + base + 1 + -1 * sy);
+  const float16 ly_m1p0p0 = coh_mg_even16(ly + base + -1);
+  const float16 lx_m2p1p0 = coh_mg_even16(lx + base + -2 + 1 * sy);
+  const float16 lx_m1p1p0 = coh_mg_even16(lx + base + -1 + 1 * sy);
+  const float16 ly_m1p1p0 = coh_mg_even16(ly + base + -1 + 1 * sy);
+  const float16 ly_p1p0p0 = coh_mg_even16(ly + base + 1);
+  const float16 lx_p0p1p0 = coh_mg_even16(lx + base + 1 * sy);
+  const float16 lx_p1p1p0 = coh_mg_even16(lx + base + 1 + 1 * sy);
+  const float16 ly_p1p1p0 = coh_mg_even16(ly + base + 1 + 1 * sy);
+  const float16 lz_p0m1p0 = coh_mg_even16(lz + base + -1 * sy);
+  const float16 ly_p0m2p1 = coh_mg_even16(ly + base + -2 * sy + 1 * sz);
+  const float16 ly_p0m1p1 = coh_mg_even16(ly + base + -1 * sy + 1 * sz);
+  const float16 lz_p0m1p1 = coh_mg_even16(lz + base + -1 * sy + 1 * sz);
+  const float16 lz_m1p0p0 = coh_mg_even16(lz + base + -1);
+  const float16 lx_m2p0p1 = coh_mg_even16(lx + base + -2 + 1 * sz);
+  const float16 lx_m1p0p1 = coh_mg_even16(lx + base + -1 + 1 * sz);
+  const float16 lz_m1p0p1 = coh_mg_even16(lz + base + -1 + 1 * sz);
+  const float16 lz_p1p0p0 = coh_mg_even16(lz + base + 1);
+  const float16 lx_p0p0p1 = coh_mg_even16(lx + base + 1 * sz);
+  const float16 lx_p1p0p1 = coh_mg_even16(lx + base + 1 + 1 * sz);
+  const float16 lz_p1p0p1 = coh_mg_even16(lz + base + 1 + 1 * sz);
+  const float16 lz_p0p1p0 = coh_mg_even16(lz + base + 1 * sy);
+  const float16 ly_p0p0p1 = coh_mg_even16(ly + base + 1 * sz);
+  const float16 ly_p0p1p1 = coh_mg_even16(ly + base + 1 * sy + 1 * sz);
+  const float16 lz_p0p1p1 = coh_mg_even16(lz + base + 1 * sy + 1 * sz);
+  const float16 lz_m1m1m2 = coh_mg_even16(lz + base + -1 + -1 * sy + -2 * sz);
+  const float16 ly_m1m2m1 = coh_mg_even16(ly + base + -1 + -2 * sy + -1 * sz);
+  const float16 lx_m2m1m1 = coh_mg_even16(lx + base + -2 + -1 * sy + -1 * sz);
+  const float16 lx_m1m1m1 = coh_mg_even16(lx + base + -1 + -1 * sy + -1 * sz);
+  const float16 ly_m1m1m1 = coh_mg_even16(ly + base + -1 + -1 * sy + -1 * sz);
+  const float16 lz_m1m1m1 = coh_mg_even16(lz + base + -1 + -1 * sy + -1 * sz);
+  const float16 lz_p1m1m2 = coh_mg_even16(lz + base + 1 + -1 * sy + -2 * sz);
+  const float16 ly_p1m2m1 = coh_mg_even16(ly + base + 1 + -2 * sy + -1 * sz);
+  const float16 lx_p0m1m1 = coh_mg_even16(lx + base + -1 * sy + -1 * sz);
+  const float16 lx_p1m1m1 = coh_mg_even16(lx + base + 1 + -1 * sy + -1 * sz);
+  const float16 ly_p1m1m1 = coh_mg_even16(ly + base + 1 + -1 * sy + -1 * sz);
+  const float16 lz_p1m1m1 = coh_mg_even16(lz + base + 1 + -1 * sy + -1 * sz);
+  const float16 lz_m1p1m2 = coh_mg_even16(lz + base + -1 + 1 * sy + -2 * sz);
+  const float16 ly_m1p0m1 = coh_mg_even16(ly + base + -1 + -1 * sz);
+  const float16 lx_m2p1m1 = coh_mg_even16(lx + base + -2 + 1 * sy + -1 * sz);
+  const float16 lx_m1p1m1 = coh_mg_even16(lx + base + -1 + 1 * sy + -1 * sz);
+  const float16 ly_m1p1m1 = coh_mg_even16(ly + base + -1 + 1 * sy + -1 * sz);
+  const float16 lz_m1p1m1 = coh_mg_even16(lz + base + -1 + 1 * sy + -1 * sz);
+  const float16 lz_p1p1m2 = coh_mg_even16(lz + base + 1 + 1 * sy + -2 * sz);
+  const float16 ly_p1p0m1 = coh_mg_even16(ly + base + 1 + -1 * sz);
+  const float16 lx_p0p1m1 = coh_mg_even16(lx + base + 1 * sy + -1 * sz);
+  const float16 lx_p1p1m1 = coh_mg_even16(lx + base + 1 + 1 * sy + -1 * sz);
+  const float16 ly_p1p1m1 = coh_mg_even16(ly + base + 1 + 1 * sy + -1 * sz);
+  const float16 lz_p1p1m1 = coh_mg_even16(lz + base + 1 + 1 * sy + -1 * sz);
+  const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
+  const float16 ly_m1m2p1 = coh_mg_even16(ly + base + -1 + -2 * sy + 1 * sz);
+  const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
+  const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
+  const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
+  const float16 lz_m1m1p1 = coh_mg_even16(lz + base + -1 + -1 * sy + 1 * sz);
+  const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+  const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+  const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+  const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+  const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+  const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+  const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+  const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+  const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+  const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+  const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+  const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+  const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+  const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+  const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+  const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+  const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+  const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+  const float16 c_p0p0m1_p0p0m1 = fmax(lz_p0p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0p0m1_p0p0p1 = fmax(lz_p0p0m1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p0m1 =
+      select((float16)(0.0f), (c_p0p0m1_p0p0p1) / (c_p0p0m1_p0p0m1 + c_p0p0m1_p0p0p1), okz_m1);
+  const float16 c_p0m1p0_p0m1p0 = fmax(ly_p0m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p0_p0p1p0 = fmax(ly_p0m1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p0m1p0 =
+      select((float16)(0.0f), (c_p0m1p0_p0p1p0) / (c_p0m1p0_p0m1p0 + c_p0m1p0_p0p1p0), oky_m1);
+  const float16 c_m1p0p0_m1p0p0 = fmax(lx_m2p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p0_p1p0p0 = fmax(lx_m1p0p0, COH_MG_MIN_COUPLING);
+  const float16 w_m1p0p0 =
+      select((float16)(0.0f), (c_m1p0p0_p1p0p0) / (c_m1p0p0_m1p0p0 + c_m1p0p0_p1p0p0), okx_m1);
+  const float16 c_p1p0p0_m1p0p0 = fmax(lx_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p0_p1p0p0 = fmax(lx_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 w_p1p0p0 =
+      select((float16)(0.0f), (c_p1p0p0_m1p0p0) / (c_p1p0p0_m1p0p0 + c_p1p0p0_p1p0p0), okx_p1);
+  const float16 c_p0p1p0_p0m1p0 = fmax(ly_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p0_p0p1p0 = fmax(ly_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p0p1p0 =
+      select((float16)(0.0f), (c_p0p1p0_p0m1p0) / (c_p0p1p0_p0m1p0 + c_p0p1p0_p0p1p0), oky_p1);
+  const float16 c_p0p0p1_p0p0m1 = fmax(lz_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p0p1_p0p0p1 = fmax(lz_p0p0p1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p0p1 =
+      select((float16)(0.0f), (c_p0p0p1_p0p0m1) / (c_p0p0p1_p0p0m1 + c_p0p0p1_p0p0p1), okz_p1);
+  const float16 c_p0m1m1_p0p0m1 = fmax(lz_p0m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0m1p0 = fmax(ly_p0m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p1p0 = fmax(ly_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p0p1 = fmax(lz_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p0m1m1 =
+      select((float16)(0.0f),
+             (c_p0m1m1_p0p1p0 * w_p0p0m1 + c_p0m1m1_p0p0p1 * w_p0m1p0) /
+                 (c_p0m1m1_p0p0m1 + c_p0m1m1_p0m1p0 + c_p0m1m1_p0p1p0 + c_p0m1m1_p0p0p1),
+             oky_m1 & okz_m1);
+  const float16 c_m1p0m1_p0p0m1 = fmax(lz_m1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_m1p0p0 = fmax(lx_m2p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p1p0p0 = fmax(lx_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p0p0p1 = fmax(lz_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p0m1 =
+      select((float16)(0.0f),
+             (c_m1p0m1_p1p0p0 * w_p0p0m1 + c_m1p0m1_p0p0p1 * w_m1p0p0) /
+                 (c_m1p0m1_p0p0m1 + c_m1p0m1_m1p0p0 + c_m1p0m1_p1p0p0 + c_m1p0m1_p0p0p1),
+             okx_m1 & okz_m1);
+  const float16 c_p1p0m1_p0p0m1 = fmax(lz_p1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_m1p0p0 = fmax(lx_p0p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p1p0p0 = fmax(lx_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p0p0p1 = fmax(lz_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p0m1 =
+      select((float16)(0.0f),
+             (c_p1p0m1_m1p0p0 * w_p0p0m1 + c_p1p0m1_p0p0p1 * w_p1p0p0) /
+                 (c_p1p0m1_p0p0m1 + c_p1p0m1_m1p0p0 + c_p1p0m1_p1p0p0 + c_p1p0m1_p0p0p1),
+             okx_p1 & okz_m1);
+  const float16 c_p0p1m1_p0p0m1 = fmax(lz_p0p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0m1p0 = fmax(ly_p0p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p1p0 = fmax(ly_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p0p1 = fmax(lz_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p1m1 =
+      select((float16)(0.0f),
+             (c_p0p1m1_p0m1p0 * w_p0p0m1 + c_p0p1m1_p0p0p1 * w_p0p1p0) /
+                 (c_p0p1m1_p0p0m1 + c_p0p1m1_p0m1p0 + c_p0p1m1_p0p1p0 + c_p0p1m1_p0p0p1),
+             oky_p1 & okz_m1);
+  const float16 c_m1m1p0_p0m1p0 = fmax(ly_m1m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_m1p0p0 = fmax(lx_m2m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p1p0p0 = fmax(lx_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p0p1p0 = fmax(ly_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1p0 =
+      select((float16)(0.0f),
+             (c_m1m1p0_p1p0p0 * w_p0m1p0 + c_m1m1p0_p0p1p0 * w_m1p0p0) /
+                 (c_m1m1p0_p0m1p0 + c_m1m1p0_m1p0p0 + c_m1m1p0_p1p0p0 + c_m1m1p0_p0p1p0),
+             okx_m1 & oky_m1);
+  const float16 c_p1m1p0_p0m1p0 = fmax(ly_p1m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_m1p0p0 = fmax(lx_p0m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p1p0p0 = fmax(lx_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p0p1p0 = fmax(ly_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1p0 =
+      select((float16)(0.0f),
+             (c_p1m1p0_m1p0p0 * w_p0m1p0 + c_p1m1p0_p0p1p0 * w_p1p0p0) /
+                 (c_p1m1p0_p0m1p0 + c_p1m1p0_m1p0p0 + c_p1m1p0_p1p0p0 + c_p1m1p0_p0p1p0),
+             okx_p1 & oky_m1);
+  const float16 c_m1p1p0_p0m1p0 = fmax(ly_m1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_m1p0p0 = fmax(lx_m2p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p1p0p0 = fmax(lx_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p0p1p0 = fmax(ly_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1p0 =
+      select((float16)(0.0f),
+             (c_m1p1p0_p0m1p0 * w_m1p0p0 + c_m1p1p0_p1p0p0 * w_p0p1p0) /
+                 (c_m1p1p0_p0m1p0 + c_m1p1p0_m1p0p0 + c_m1p1p0_p1p0p0 + c_m1p1p0_p0p1p0),
+             okx_m1 & oky_p1);
+  const float16 c_p1p1p0_p0m1p0 = fmax(ly_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_m1p0p0 = fmax(lx_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p1p0p0 = fmax(lx_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p0p1p0 = fmax(ly_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1p0 =
+      select((float16)(0.0f),
+             (c_p1p1p0_p0m1p0 * w_p1p0p0 + c_p1p1p0_m1p0p0 * w_p0p1p0) /
+                 (c_p1p1p0_p0m1p0 + c_p1p1p0_m1p0p0 + c_p1p1p0_p1p0p0 + c_p1p1p0_p0p1p0),
+             okx_p1 & oky_p1);
+  const float16 c_p0m1p1_p0p0m1 = fmax(lz_p0m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0m1p0 = fmax(ly_p0m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p1p0 = fmax(ly_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p0p1 = fmax(lz_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p0m1p1 =
+      select((float16)(0.0f),
+             (c_p0m1p1_p0p0m1 * w_p0m1p0 + c_p0m1p1_p0p1p0 * w_p0p0p1) /
+                 (c_p0m1p1_p0p0m1 + c_p0m1p1_p0m1p0 + c_p0m1p1_p0p1p0 + c_p0m1p1_p0p0p1),
+             oky_m1 & okz_p1);
+  const float16 c_m1p0p1_p0p0m1 = fmax(lz_m1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_m1p0p0 = fmax(lx_m2p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p1p0p0 = fmax(lx_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p0p0p1 = fmax(lz_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p0p1 =
+      select((float16)(0.0f),
+             (c_m1p0p1_p0p0m1 * w_m1p0p0 + c_m1p0p1_p1p0p0 * w_p0p0p1) /
+                 (c_m1p0p1_p0p0m1 + c_m1p0p1_m1p0p0 + c_m1p0p1_p1p0p0 + c_m1p0p1_p0p0p1),
+             okx_m1 & okz_p1);
+  const float16 c_p1p0p1_p0p0m1 = fmax(lz_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_m1p0p0 = fmax(lx_p0p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p1p0p0 = fmax(lx_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p0p0p1 = fmax(lz_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p0p1 =
+      select((float16)(0.0f),
+             (c_p1p0p1_p0p0m1 * w_p1p0p0 + c_p1p0p1_m1p0p0 * w_p0p0p1) /
+                 (c_p1p0p1_p0p0m1 + c_p1p0p1_m1p0p0 + c_p1p0p1_p1p0p0 + c_p1p0p1_p0p0p1),
+             okx_p1 & okz_p1);
+  const float16 c_p0p1p1_p0p0m1 = fmax(lz_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0m1p0 = fmax(ly_p0p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p1p0 = fmax(ly_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p0p1 = fmax(lz_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p1p1 =
+      select((float16)(0.0f),
+             (c_p0p1p1_p0p0m1 * w_p0p1p0 + c_p0p1p1_p0m1p0 * w_p0p0p1) /
+                 (c_p0p1p1_p0p0m1 + c_p0p1p1_p0m1p0 + c_p0p1p1_p0p1p0 + c_p0p1p1_p0p0p1),
+             oky_p1 & okz_p1);
+  const float16 c_m1m1m1_p0p0m1 = fmax(lz_m1m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0m1p0 = fmax(ly_m1m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p0p0 = fmax(lx_m2m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p0p0 = fmax(lx_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p1p0 = fmax(ly_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p0p1 = fmax(lz_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1m1 = select(
+      (float16)(0.0f),
+      (c_m1m1m1_p1p0p0 * w_p0m1m1 + c_m1m1m1_p0p1p0 * w_m1p0m1 + c_m1m1m1_p0p0p1 * w_m1m1p0) /
+          (c_m1m1m1_p0p0m1 + c_m1m1m1_p0m1p0 + c_m1m1m1_m1p0p0 + c_m1m1m1_p1p0p0 + c_m1m1m1_p0p1p0 +
+           c_m1m1m1_p0p0p1),
+      okx_m1 & oky_m1 & okz_m1);
+  const float16 c_p1m1m1_p0p0m1 = fmax(lz_p1m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0m1p0 = fmax(ly_p1m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p0p0 = fmax(lx_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p0p0 = fmax(lx_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p1p0 = fmax(ly_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p0p1 = fmax(lz_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1m1 = select(
+      (float16)(0.0f),
+      (c_p1m1m1_m1p0p0 * w_p0m1m1 + c_p1m1m1_p0p1p0 * w_p1p0m1 + c_p1m1m1_p0p0p1 * w_p1m1p0) /
+          (c_p1m1m1_p0p0m1 + c_p1m1m1_p0m1p0 + c_p1m1m1_m1p0p0 + c_p1m1m1_p1p0p0 + c_p1m1m1_p0p1p0 +
+           c_p1m1m1_p0p0p1),
+      okx_p1 & oky_m1 & okz_m1);
+  const float16 c_m1p1m1_p0p0m1 = fmax(lz_m1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0m1p0 = fmax(ly_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p0p0 = fmax(lx_m2p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p0p0 = fmax(lx_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p1p0 = fmax(ly_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p0p1 = fmax(lz_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1m1 = select(
+      (float16)(0.0f),
+      (c_m1p1m1_p0m1p0 * w_m1p0m1 + c_m1p1m1_p1p0p0 * w_p0p1m1 + c_m1p1m1_p0p0p1 * w_m1p1p0) /
+          (c_m1p1m1_p0p0m1 + c_m1p1m1_p0m1p0 + c_m1p1m1_m1p0p0 + c_m1p1m1_p1p0p0 + c_m1p1m1_p0p1p0 +
+           c_m1p1m1_p0p0p1),
+      okx_m1 & oky_p1 & okz_m1);
+  const float16 c_p1p1m1_p0p0m1 = fmax(lz_p1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0m1p0 = fmax(ly_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p0p0 = fmax(lx_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p0p0 = fmax(lx_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p1p0 = fmax(ly_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p0p1 = fmax(lz_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1m1 = select(
+      (float16)(0.0f),
+      (c_p1p1m1_p0m1p0 * w_p1p0m1 + c_p1p1m1_m1p0p0 * w_p0p1m1 + c_p1p1m1_p0p0p1 * w_p1p1p0) /
+          (c_p1p1m1_p0p0m1 + c_p1p1m1_p0m1p0 + c_p1p1m1_m1p0p0 + c_p1p1m1_p1p0p0 + c_p1p1m1_p0p1p0 +
+           c_p1p1m1_p0p0p1),
+      okx_p1 & oky_p1 & okz_m1);
+  const float16 c_m1m1p1_p0p0m1 = fmax(lz_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0m1p0 = fmax(ly_m1m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p0p0 = fmax(lx_m2m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p0p0 = fmax(lx_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p1p0 = fmax(ly_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p0p1 = fmax(lz_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1p1 = select(
+      (float16)(0.0f),
+      (c_m1m1p1_p0p0m1 * w_m1m1p0 + c_m1m1p1_p1p0p0 * w_p0m1p1 + c_m1m1p1_p0p1p0 * w_m1p0p1) /
+          (c_m1m1p1_p0p0m1 + c_m1m1p1_p0m1p0 + c_m1m1p1_m1p0p0 + c_m1m1p1_p1p0p0 + c_m1m1p1_p0p1p0 +
+           c_m1m1p1_p0p0p1),
+      okx_m1 & oky_m1 & okz_p1);
+  const float16 c_p1m1p1_p0p0m1 = fmax(lz_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0m1p0 = fmax(ly_p1m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p0p0 = fmax(lx_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p0p0 = fmax(lx_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p1p0 = fmax(ly_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p0p1 = fmax(lz_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1p1 = select(
+      (float16)(0.0f),
+      (c_p1m1p1_p0p0m1 * w_p1m1p0 + c_p1m1p1_m1p0p0 * w_p0m1p1 + c_p1m1p1_p0p1p0 * w_p1p0p1) /
+          (c_p1m1p1_p0p0m1 + c_p1m1p1_p0m1p0 + c_p1m1p1_m1p0p0 + c_p1m1p1_p1p0p0 + c_p1m1p1_p0p1p0 +
+           c_p1m1p1_p0p0p1),
+      okx_p1 & oky_m1 & okz_p1);
+  const float16 c_m1p1p1_p0p0m1 = fmax(lz_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0m1p0 = fmax(ly_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p0p0 = fmax(lx_m2p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p0p0 = fmax(lx_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p1p0 = fmax(ly_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p0p1 = fmax(lz_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1p1 = select(
+      (float16)(0.0f),
+      (c_m1p1p1_p0p0m1 * w_m1p1p0 + c_m1p1p1_p0m1p0 * w_m1p0p1 + c_m1p1p1_p1p0p0 * w_p0p1p1) /
+          (c_m1p1p1_p0p0m1 + c_m1p1p1_p0m1p0 + c_m1p1p1_m1p0p0 + c_m1p1p1_p1p0p0 + c_m1p1p1_p0p1p0 +
+           c_m1p1p1_p0p0p1),
+      okx_m1 & oky_p1 & okz_p1);
+  const float16 c_p1p1p1_p0p0m1 = fmax(lz_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0m1p0 = fmax(ly_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p0p0 = fmax(lx_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p0p0 = fmax(lx_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p1p0 = fmax(ly_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p0p1 = fmax(lz_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1p1 = select(
+      (float16)(0.0f),
+      (c_p1p1p1_p0p0m1 * w_p1p1p0 + c_p1p1p1_p0m1p0 * w_p1p0p1 + c_p1p1p1_m1p0p0 * w_p0p1p1) /
+          (c_p1p1p1_p0p0m1 + c_p1p1p1_p0m1p0 + c_p1p1p1_m1p0p0 + c_p1p1p1_p1p0p0 + c_p1p1p1_p0p1p0 +
+           c_p1p1p1_p0p0p1),
+      okx_p1 & oky_p1 & okz_p1);
+  coh_mg_wstore16(W + 0 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 1 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 2 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 3 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 4 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 5 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 6 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 7 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 8 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 9 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 10 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 11 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 12 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 13 * planec + q, I0, rx, (uchar16)(COH_MG_WONE));
+  coh_mg_wstore16(W + 14 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 15 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 16 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 17 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 18 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 19 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 20 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 21 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 22 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 23 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 24 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 25 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 26 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1p1 * (float)COH_MG_WONE));
+}
+
+/* coh_mg_interp27 on the regular nodes, 16 x nodes per work item. */
+__kernel void coh_mg_interp27_v(__global const ushort *Af, __global uchar *W, int nx, int ny,
+                                int nz, int mx, int my, int mz, int cx, int cy, int cz) {
+  const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
+            rz = coh_mg_regular(nz, mz, cz);
+  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int sy = nx, sz = nx * ny;
+  const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
+  const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
+  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int base = padf + fx + sy * fy + sz * fz;
+  const int q = padc + I0 + mx * (J + my * K);
+  __global const ushort *a0 = Af + 0 * planef;
+  __global const ushort *a1 = Af + 1 * planef;
+  __global const ushort *a2 = Af + 2 * planef;
+  __global const ushort *a3 = Af + 3 * planef;
+  __global const ushort *a4 = Af + 4 * planef;
+  __global const ushort *a5 = Af + 5 * planef;
+  __global const ushort *a6 = Af + 6 * planef;
+  __global const ushort *a7 = Af + 7 * planef;
+  __global const ushort *a8 = Af + 8 * planef;
+  __global const ushort *a9 = Af + 9 * planef;
+  __global const ushort *a10 = Af + 10 * planef;
+  __global const ushort *a11 = Af + 11 * planef;
+  __global const ushort *a12 = Af + 12 * planef;
+  __global const float *a13 = (__global const float *)Af + COH_MG_ROWSUM_AT(planef);
+  const int16 iv = COH_MG_LANES16 + I0;
+  /* As in the generic kernel; fx = 2 I, so fx +- 1 is odd and fx - 1 < nx - 1. */
+  const int16 okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;
+  const int16 oky_m1 = (int16)(-(int)(fy + -1 >= 0 && fy + -1 < ny - 1));
+  const int16 oky_p1 = (int16)(-(int)(fy + 1 >= 0 && fy + 1 < ny - 1));
+  const int16 okz_m1 = (int16)(-(int)(fz + -1 >= 0 && fz + -1 < nz - 1));
+  const int16 okz_p1 = (int16)(-(int)(fz + 1 >= 0 && fz + 1 < nz - 1));
+  const float16 a12_m1m1m2 = coh_mg_beven16(a12 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a11_p0m1m2 = coh_mg_beven16(a11 + base + -1 * sy + -2 * sz);
+  const float16 a10_p1m1m2 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a9_m1p0m2 = coh_mg_beven16(a9 + base + -1 + -2 * sz);
+  const float16 a8_p0p0m2 = coh_mg_beven16(a8 + base + -2 * sz);
+  const float16 a7_p1p0m2 = coh_mg_beven16(a7 + base + 1 + -2 * sz);
+  const float16 a6_m1p1m2 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a5_p0p1m2 = coh_mg_beven16(a5 + base + 1 * sy + -2 * sz);
+  const float16 a4_p1p1m2 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a4_p0p0m1 = coh_mg_beven16(a4 + base + -1 * sz);
+  const float16 a5_p0p0m1 = coh_mg_beven16(a5 + base + -1 * sz);
+  const float16 a6_p0p0m1 = coh_mg_beven16(a6 + base + -1 * sz);
+  const float16 a7_p0p0m1 = coh_mg_beven16(a7 + base + -1 * sz);
+  const float16 a8_p0p0m1 = coh_mg_beven16(a8 + base + -1 * sz);
+  const float16 a9_p0p0m1 = coh_mg_beven16(a9 + base + -1 * sz);
+  const float16 a10_p0p0m1 = coh_mg_beven16(a10 + base + -1 * sz);
+  const float16 a11_p0p0m1 = coh_mg_beven16(a11 + base + -1 * sz);
+  const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
+  const float16 a12_m1m2m1 = coh_mg_beven16(a12 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a11_p0m2m1 = coh_mg_beven16(a11 + base + -2 * sy + -1 * sz);
+  const float16 a10_p1m2m1 = coh_mg_beven16(a10 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a3_m1m2p0 = coh_mg_beven16(a3 + base + -1 + -2 * sy);
+  const float16 a2_p0m2p0 = coh_mg_beven16(a2 + base + -2 * sy);
+  const float16 a1_p1m2p0 = coh_mg_beven16(a1 + base + 1 + -2 * sy);
+  const float16 a4_p0m1p0 = coh_mg_beven16(a4 + base + -1 * sy);
+  const float16 a5_p0m1p0 = coh_mg_beven16(a5 + base + -1 * sy);
+  const float16 a6_p0m1p0 = coh_mg_beven16(a6 + base + -1 * sy);
+  const float16 a6_m1p0m1 = coh_mg_beven16(a6 + base + -1 + -1 * sz);
+  const float16 a4_p1p0m1 = coh_mg_beven16(a4 + base + 1 + -1 * sz);
+  const float16 a1_p0m1p0 = coh_mg_beven16(a1 + base + -1 * sy);
+  const float16 a2_p0m1p0 = coh_mg_beven16(a2 + base + -1 * sy);
+  const float16 a3_p0m1p0 = coh_mg_beven16(a3 + base + -1 * sy);
+  const float16 a10_p0m1p0 = coh_mg_beven16(a10 + base + -1 * sy);
+  const float16 a11_p0m1p0 = coh_mg_beven16(a11 + base + -1 * sy);
+  const float16 a12_p0m1p0 = coh_mg_beven16(a12 + base + -1 * sy);
+  const float16 a12_m2m1m1 = coh_mg_beven16(a12 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a9_m2p0m1 = coh_mg_beven16(a9 + base + -2 + -1 * sz);
+  const float16 a6_m2p1m1 = coh_mg_beven16(a6 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a3_m2m1p0 = coh_mg_beven16(a3 + base + -2 + -1 * sy);
+  const float16 a0_m2p0p0 = coh_mg_beven16(a0 + base + -2);
+  const float16 a1_m1p0p0 = coh_mg_beven16(a1 + base + -1);
+  const float16 a4_m1p0p0 = coh_mg_beven16(a4 + base + -1);
+  const float16 a7_m1p0p0 = coh_mg_beven16(a7 + base + -1);
+  const float16 a10_m1p0p0 = coh_mg_beven16(a10 + base + -1);
+  const float16 a10_p0m1m1 = coh_mg_beven16(a10 + base + -1 * sy + -1 * sz);
+  const float16 a4_p0p1m1 = coh_mg_beven16(a4 + base + 1 * sy + -1 * sz);
+  const float16 a0_m1p0p0 = coh_mg_beven16(a0 + base + -1);
+  const float16 a3_m1p0p0 = coh_mg_beven16(a3 + base + -1);
+  const float16 a6_m1p0p0 = coh_mg_beven16(a6 + base + -1);
+  const float16 a9_m1p0p0 = coh_mg_beven16(a9 + base + -1);
+  const float16 a12_m1p0p0 = coh_mg_beven16(a12 + base + -1);
+  const float16 a12_p0m1m1 = coh_mg_beven16(a12 + base + -1 * sy + -1 * sz);
+  const float16 a6_p0p1m1 = coh_mg_beven16(a6 + base + 1 * sy + -1 * sz);
+  const float16 a0_p0p0p0 = coh_mg_beven16(a0 + base + 0);
+  const float16 a1_p1p0p0 = coh_mg_beven16(a1 + base + 1);
+  const float16 a4_p1p0p0 = coh_mg_beven16(a4 + base + 1);
+  const float16 a7_p1p0p0 = coh_mg_beven16(a7 + base + 1);
+  const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+  const float16 a10_p2m1m1 = coh_mg_beven16(a10 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a7_p2p0m1 = coh_mg_beven16(a7 + base + 2 + -1 * sz);
+  const float16 a4_p2p1m1 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -1 * sz);
+  const float16 a1_p2m1p0 = coh_mg_beven16(a1 + base + 2 + -1 * sy);
+  const float16 a0_p1p0p0 = coh_mg_beven16(a0 + base + 1);
+  const float16 a3_p1p0p0 = coh_mg_beven16(a3 + base + 1);
+  const float16 a6_p1p0p0 = coh_mg_beven16(a6 + base + 1);
+  const float16 a9_p1p0p0 = coh_mg_beven16(a9 + base + 1);
+  const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+  const float16 a12_m1p0m1 = coh_mg_beven16(a12 + base + -1 + -1 * sz);
+  const float16 a10_p1p0m1 = coh_mg_beven16(a10 + base + 1 + -1 * sz);
+  const float16 a2_p0p0p0 = coh_mg_beven16(a2 + base + 0);
+  const float16 a4_p0p1p0 = coh_mg_beven16(a4 + base + 1 * sy);
+  const float16 a5_p0p1p0 = coh_mg_beven16(a5 + base + 1 * sy);
+  const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+  const float16 a6_m1p2m1 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -1 * sz);
+  const float16 a5_p0p2m1 = coh_mg_beven16(a5 + base + 2 * sy + -1 * sz);
+  const float16 a4_p1p2m1 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -1 * sz);
+  const float16 a1_p0p1p0 = coh_mg_beven16(a1 + base + 1 * sy);
+  const float16 a2_p0p1p0 = coh_mg_beven16(a2 + base + 1 * sy);
+  const float16 a3_p0p1p0 = coh_mg_beven16(a3 + base + 1 * sy);
+  const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+  const float16 a11_p0p1p0 = coh_mg_beven16(a11 + base + 1 * sy);
+  const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+  const float16 a12_m1m1p0 = coh_mg_beven16(a12 + base + -1 + -1 * sy);
+  const float16 a10_p1m1p0 = coh_mg_beven16(a10 + base + 1 + -1 * sy);
+  const float16 a8_p0p0p0 = coh_mg_beven16(a8 + base + 0);
+  const float16 a6_m1p1p0 = coh_mg_beven16(a6 + base + -1 + 1 * sy);
+  const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+  const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+  const float16 a5_p0p0p1 = coh_mg_beven16(a5 + base + 1 * sz);
+  const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+  const float16 a7_p0p0p1 = coh_mg_beven16(a7 + base + 1 * sz);
+  const float16 a8_p0p0p1 = coh_mg_beven16(a8 + base + 1 * sz);
+  const float16 a9_p0p0p1 = coh_mg_beven16(a9 + base + 1 * sz);
+  const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+  const float16 a11_p0p0p1 = coh_mg_beven16(a11 + base + 1 * sz);
+  const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+  const float16 a12_m1m2m2 = coh_mg_beven16(a12 + base + -1 + -2 * sy + -2 * sz);
+  const float16 a11_p0m2m2 = coh_mg_beven16(a11 + base + -2 * sy + -2 * sz);
+  const float16 a10_p1m2m2 = coh_mg_beven16(a10 + base + 1 + -2 * sy + -2 * sz);
+  const float16 a9_m1m1m2 = coh_mg_beven16(a9 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a8_p0m1m2 = coh_mg_beven16(a8 + base + -1 * sy + -2 * sz);
+  const float16 a7_p1m1m2 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a6_m1p0m2 = coh_mg_beven16(a6 + base + -1 + -2 * sz);
+  const float16 a5_p0p0m2 = coh_mg_beven16(a5 + base + -2 * sz);
+  const float16 a4_p1p0m2 = coh_mg_beven16(a4 + base + 1 + -2 * sz);
+  const float16 a3_m1m2m1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a2_p0m2m1 = coh_mg_beven16(a2 + base + -2 * sy + -1 * sz);
+  const float16 a1_p1m2m1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a1_p0m1m1 = coh_mg_beven16(a1 + base + -1 * sy + -1 * sz);
+  const float16 a2_p0m1m1 = coh_mg_beven16(a2 + base + -1 * sy + -1 * sz);
+  const float16 a3_p0m1m1 = coh_mg_beven16(a3 + base + -1 * sy + -1 * sz);
+  const float16 a4_p0m1m1 = coh_mg_beven16(a4 + base + -1 * sy + -1 * sz);
+  const float16 a5_p0m1m1 = coh_mg_beven16(a5 + base + -1 * sy + -1 * sz);
+  const float16 a6_p0m1m1 = coh_mg_beven16(a6 + base + -1 * sy + -1 * sz);
+  const float16 a7_p0m1m1 = coh_mg_beven16(a7 + base + -1 * sy + -1 * sz);
+  const float16 a8_p0m1m1 = coh_mg_beven16(a8 + base + -1 * sy + -1 * sz);
+  const float16 a9_p0m1m1 = coh_mg_beven16(a9 + base + -1 * sy + -1 * sz);
+  const float16 a11_p0m1m1 = coh_mg_beven16(a11 + base + -1 * sy + -1 * sz);
+  const float16 a12_m2m1m2 = coh_mg_beven16(a12 + base + -2 + -1 * sy + -2 * sz);
+  const float16 a9_m2p0m2 = coh_mg_beven16(a9 + base + -2 + -2 * sz);
+  const float16 a6_m2p1m2 = coh_mg_beven16(a6 + base + -2 + 1 * sy + -2 * sz);
+  const float16 a11_m1m1m2 = coh_mg_beven16(a11 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a8_m1p0m2 = coh_mg_beven16(a8 + base + -1 + -2 * sz);
+  const float16 a5_m1p1m2 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a10_p0m1m2 = coh_mg_beven16(a10 + base + -1 * sy + -2 * sz);
+  const float16 a7_p0p0m2 = coh_mg_beven16(a7 + base + -2 * sz);
+  const float16 a4_p0p1m2 = coh_mg_beven16(a4 + base + 1 * sy + -2 * sz);
+  const float16 a3_m2m1m1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a0_m2p0m1 = coh_mg_beven16(a0 + base + -2 + -1 * sz);
+  const float16 a1_m1p0m1 = coh_mg_beven16(a1 + base + -1 + -1 * sz);
+  const float16 a0_m1p0m1 = coh_mg_beven16(a0 + base + -1 + -1 * sz);
+  const float16 a3_m1p0m1 = coh_mg_beven16(a3 + base + -1 + -1 * sz);
+  const float16 a4_m1p0m1 = coh_mg_beven16(a4 + base + -1 + -1 * sz);
+  const float16 a7_m1p0m1 = coh_mg_beven16(a7 + base + -1 + -1 * sz);
+  const float16 a10_m1p0m1 = coh_mg_beven16(a10 + base + -1 + -1 * sz);
+  const float16 a5_m1p0m1 = coh_mg_beven16(a5 + base + -1 + -1 * sz);
+  const float16 a8_m1p0m1 = coh_mg_beven16(a8 + base + -1 + -1 * sz);
+  const float16 a11_m1p0m1 = coh_mg_beven16(a11 + base + -1 + -1 * sz);
+  const float16 a9_m1p0m1 = coh_mg_beven16(a9 + base + -1 + -1 * sz);
+  const float16 a12_p0m1m2 = coh_mg_beven16(a12 + base + -1 * sy + -2 * sz);
+  const float16 a9_p0p0m2 = coh_mg_beven16(a9 + base + -2 * sz);
+  const float16 a6_p0p1m2 = coh_mg_beven16(a6 + base + 1 * sy + -2 * sz);
+  const float16 a11_p1m1m2 = coh_mg_beven16(a11 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a8_p1p0m2 = coh_mg_beven16(a8 + base + 1 + -2 * sz);
+  const float16 a5_p1p1m2 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a10_p2m1m2 = coh_mg_beven16(a10 + base + 2 + -1 * sy + -2 * sz);
+  const float16 a7_p2p0m2 = coh_mg_beven16(a7 + base + 2 + -2 * sz);
+  const float16 a4_p2p1m2 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -2 * sz);
+  const float16 a0_p0p0m1 = coh_mg_beven16(a0 + base + -1 * sz);
+  const float16 a1_p1p0m1 = coh_mg_beven16(a1 + base + 1 + -1 * sz);
+  const float16 a1_p2m1m1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a0_p1p0m1 = coh_mg_beven16(a0 + base + 1 + -1 * sz);
+  const float16 a3_p1p0m1 = coh_mg_beven16(a3 + base + 1 + -1 * sz);
+  const float16 a7_p1p0m1 = coh_mg_beven16(a7 + base + 1 + -1 * sz);
+  const float16 a5_p1p0m1 = coh_mg_beven16(a5 + base + 1 + -1 * sz);
+  const float16 a8_p1p0m1 = coh_mg_beven16(a8 + base + 1 + -1 * sz);
+  const float16 a11_p1p0m1 = coh_mg_beven16(a11 + base + 1 + -1 * sz);
+  const float16 a6_p1p0m1 = coh_mg_beven16(a6 + base + 1 + -1 * sz);
+  const float16 a9_p1p0m1 = coh_mg_beven16(a9 + base + 1 + -1 * sz);
+  const float16 a12_p1p0m1 = coh_mg_beven16(a12 + base + 1 + -1 * sz);
+  const float16 a12_m1p0m2 = coh_mg_beven16(a12 + base + -1 + -2 * sz);
+  const float16 a11_p0p0m2 = coh_mg_beven16(a11 + base + -2 * sz);
+  const float16 a10_p1p0m2 = coh_mg_beven16(a10 + base + 1 + -2 * sz);
+  const float16 a9_m1p1m2 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a8_p0p1m2 = coh_mg_beven16(a8 + base + 1 * sy + -2 * sz);
+  const float16 a7_p1p1m2 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a6_m1p2m2 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -2 * sz);
+  const float16 a5_p0p2m2 = coh_mg_beven16(a5 + base + 2 * sy + -2 * sz);
+  const float16 a4_p1p2m2 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -2 * sz);
+  const float16 a2_p0p0m1 = coh_mg_beven16(a2 + base + -1 * sz);
+  const float16 a1_p0p1m1 = coh_mg_beven16(a1 + base + 1 * sy + -1 * sz);
+  const float16 a2_p0p1m1 = coh_mg_beven16(a2 + base + 1 * sy + -1 * sz);
+  const float16 a3_p0p1m1 = coh_mg_beven16(a3 + base + 1 * sy + -1 * sz);
+  const float16 a5_p0p1m1 = coh_mg_beven16(a5 + base + 1 * sy + -1 * sz);
+  const float16 a7_p0p1m1 = coh_mg_beven16(a7 + base + 1 * sy + -1 * sz);
+  const float16 a8_p0p1m1 = coh_mg_beven16(a8 + base + 1 * sy + -1 * sz);
+  const float16 a9_p0p1m1 = coh_mg_beven16(a9 + base + 1 * sy + -1 * sz);
+  const float16 a10_p0p1m1 = coh_mg_beven16(a10 + base + 1 * sy + -1 * sz);
+  const float16 a11_p0p1m1 = coh_mg_beven16(a11 + base + 1 * sy + -1 * sz);
+  const float16 a12_p0p1m1 = coh_mg_beven16(a12 + base + 1 * sy + -1 * sz);
+  const float16 a12_m2m2m1 = coh_mg_beven16(a12 + base + -2 + -2 * sy + -1 * sz);
+  const float16 a3_m2m2p0 = coh_mg_beven16(a3 + base + -2 + -2 * sy);
+  const float16 a4_m1m1p0 = coh_mg_beven16(a4 + base + -1 + -1 * sy);
+  const float16 a11_m1m2m1 = coh_mg_beven16(a11 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a2_m1m2p0 = coh_mg_beven16(a2 + base + -1 + -2 * sy);
+  const float16 a5_m1m1p0 = coh_mg_beven16(a5 + base + -1 + -1 * sy);
+  const float16 a10_p0m2m1 = coh_mg_beven16(a10 + base + -2 * sy + -1 * sz);
+  const float16 a1_p0m2p0 = coh_mg_beven16(a1 + base + -2 * sy);
+  const float16 a6_m1m1p0 = coh_mg_beven16(a6 + base + -1 + -1 * sy);
+  const float16 a9_m2m1m1 = coh_mg_beven16(a9 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a0_m2m1p0 = coh_mg_beven16(a0 + base + -2 + -1 * sy);
+  const float16 a7_m1m1p0 = coh_mg_beven16(a7 + base + -1 + -1 * sy);
+  const float16 a0_m1m1p0 = coh_mg_beven16(a0 + base + -1 + -1 * sy);
+  const float16 a9_m1m1p0 = coh_mg_beven16(a9 + base + -1 + -1 * sy);
+  const float16 a6_m2p0m1 = coh_mg_beven16(a6 + base + -2 + -1 * sz);
+  const float16 a1_m1m1p0 = coh_mg_beven16(a1 + base + -1 + -1 * sy);
+  const float16 a10_m1m1p0 = coh_mg_beven16(a10 + base + -1 + -1 * sy);
+  const float16 a2_m1m1p0 = coh_mg_beven16(a2 + base + -1 + -1 * sy);
+  const float16 a11_m1m1p0 = coh_mg_beven16(a11 + base + -1 + -1 * sy);
+  const float16 a3_m1m1p0 = coh_mg_beven16(a3 + base + -1 + -1 * sy);
+  const float16 a12_p0m2m1 = coh_mg_beven16(a12 + base + -2 * sy + -1 * sz);
+  const float16 a3_p0m2p0 = coh_mg_beven16(a3 + base + -2 * sy);
+  const float16 a4_p1m1p0 = coh_mg_beven16(a4 + base + 1 + -1 * sy);
+  const float16 a11_p1m2m1 = coh_mg_beven16(a11 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a2_p1m2p0 = coh_mg_beven16(a2 + base + 1 + -2 * sy);
+  const float16 a5_p1m1p0 = coh_mg_beven16(a5 + base + 1 + -1 * sy);
+  const float16 a10_p2m2m1 = coh_mg_beven16(a10 + base + 2 + -2 * sy + -1 * sz);
+  const float16 a1_p2m2p0 = coh_mg_beven16(a1 + base + 2 + -2 * sy);
+  const float16 a6_p1m1p0 = coh_mg_beven16(a6 + base + 1 + -1 * sy);
+  const float16 a0_p0m1p0 = coh_mg_beven16(a0 + base + -1 * sy);
+  const float16 a7_p1m1p0 = coh_mg_beven16(a7 + base + 1 + -1 * sy);
+  const float16 a7_p2m1m1 = coh_mg_beven16(a7 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a0_p1m1p0 = coh_mg_beven16(a0 + base + 1 + -1 * sy);
+  const float16 a9_p1m1p0 = coh_mg_beven16(a9 + base + 1 + -1 * sy);
+  const float16 a1_p1m1p0 = coh_mg_beven16(a1 + base + 1 + -1 * sy);
+  const float16 a2_p1m1p0 = coh_mg_beven16(a2 + base + 1 + -1 * sy);
+  const float16 a11_p1m1p0 = coh_mg_beven16(a11 + base + 1 + -1 * sy);
+  const float16 a4_p2p0m1 = coh_mg_beven16(a4 + base + 2 + -1 * sz);
+  const float16 a3_p1m1p0 = coh_mg_beven16(a3 + base + 1 + -1 * sy);
+  const float16 a12_p1m1p0 = coh_mg_beven16(a12 + base + 1 + -1 * sy);
+  const float16 a12_m2p0m1 = coh_mg_beven16(a12 + base + -2 + -1 * sz);
+  const float16 a3_m2p0p0 = coh_mg_beven16(a3 + base + -2);
+  const float16 a4_m1p1p0 = coh_mg_beven16(a4 + base + -1 + 1 * sy);
+  const float16 a2_m1p0p0 = coh_mg_beven16(a2 + base + -1);
+  const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+  const float16 a1_p0p0p0 = coh_mg_beven16(a1 + base + 0);
+  const float16 a9_m2p1m1 = coh_mg_beven16(a9 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a0_m2p1p0 = coh_mg_beven16(a0 + base + -2 + 1 * sy);
+  const float16 a7_m1p1p0 = coh_mg_beven16(a7 + base + -1 + 1 * sy);
+  const float16 a0_m1p1p0 = coh_mg_beven16(a0 + base + -1 + 1 * sy);
+  const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+  const float16 a6_m2p2m1 = coh_mg_beven16(a6 + base + -2 + 2 * sy + -1 * sz);
+  const float16 a1_m1p1p0 = coh_mg_beven16(a1 + base + -1 + 1 * sy);
+  const float16 a10_m1p1p0 = coh_mg_beven16(a10 + base + -1 + 1 * sy);
+  const float16 a5_m1p2m1 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -1 * sz);
+  const float16 a2_m1p1p0 = coh_mg_beven16(a2 + base + -1 + 1 * sy);
+  const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+  const float16 a4_p0p2m1 = coh_mg_beven16(a4 + base + 2 * sy + -1 * sz);
+  const float16 a3_m1p1p0 = coh_mg_beven16(a3 + base + -1 + 1 * sy);
+  const float16 a12_m1p1p0 = coh_mg_beven16(a12 + base + -1 + 1 * sy);
+  const float16 a3_p0p0p0 = coh_mg_beven16(a3 + base + 0);
+  const float16 a2_p1p0p0 = coh_mg_beven16(a2 + base + 1);
+  const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+  const float16 a10_p2p0m1 = coh_mg_beven16(a10 + base + 2 + -1 * sz);
+  const float16 a1_p2p0p0 = coh_mg_beven16(a1 + base + 2);
+  const float16 a6_p1p1p0 = coh_mg_beven16(a6 + base + 1 + 1 * sy);
+  const float16 a0_p0p1p0 = coh_mg_beven16(a0 + base + 1 * sy);
+  const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+  const float16 a7_p2p1m1 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -1 * sz);
+  const float16 a0_p1p1p0 = coh_mg_beven16(a0 + base + 1 + 1 * sy);
+  const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+  const float16 a6_p0p2m1 = coh_mg_beven16(a6 + base + 2 * sy + -1 * sz);
+  const float16 a1_p1p1p0 = coh_mg_beven16(a1 + base + 1 + 1 * sy);
+  const float16 a10_p1p1p0 = coh_mg_beven16(a10 + base + 1 + 1 * sy);
+  const float16 a5_p1p2m1 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -1 * sz);
+  const float16 a2_p1p1p0 = coh_mg_beven16(a2 + base + 1 + 1 * sy);
+  const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+  const float16 a4_p2p2m1 = coh_mg_beven16(a4 + base + 2 + 2 * sy + -1 * sz);
+  const float16 a3_p1p1p0 = coh_mg_beven16(a3 + base + 1 + 1 * sy);
+  const float16 a12_p1p1p0 = coh_mg_beven16(a12 + base + 1 + 1 * sy);
+  const float16 a12_m1m2p0 = coh_mg_beven16(a12 + base + -1 + -2 * sy);
+  const float16 a11_p0m2p0 = coh_mg_beven16(a11 + base + -2 * sy);
+  const float16 a10_p1m2p0 = coh_mg_beven16(a10 + base + 1 + -2 * sy);
+  const float16 a8_p0m1p0 = coh_mg_beven16(a8 + base + -1 * sy);
+  const float16 a5_p0p0p0 = coh_mg_beven16(a5 + base + 0);
+  const float16 a3_m1m2p1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + 1 * sz);
+  const float16 a2_p0m2p1 = coh_mg_beven16(a2 + base + -2 * sy + 1 * sz);
+  const float16 a1_p1m2p1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + 1 * sz);
+  const float16 a1_p0m1p1 = coh_mg_beven16(a1 + base + -1 * sy + 1 * sz);
+  const float16 a2_p0m1p1 = coh_mg_beven16(a2 + base + -1 * sy + 1 * sz);
+  const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+  const float16 a4_p0m1p1 = coh_mg_beven16(a4 + base + -1 * sy + 1 * sz);
+  const float16 a5_p0m1p1 = coh_mg_beven16(a5 + base + -1 * sy + 1 * sz);
+  const float16 a6_p0m1p1 = coh_mg_beven16(a6 + base + -1 * sy + 1 * sz);
+  const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+  const float16 a8_p0m1p1 = coh_mg_beven16(a8 + base + -1 * sy + 1 * sz);
+  const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+  const float16 a10_p0m1p1 = coh_mg_beven16(a10 + base + -1 * sy + 1 * sz);
+  const float16 a11_p0m1p1 = coh_mg_beven16(a11 + base + -1 * sy + 1 * sz);
+  const float16 a12_p0m1p1 = coh_mg_beven16(a12 + base + -1 * sy + 1 * sz);
+  const float16 a12_m2m1p0 = coh_mg_beven16(a12 + base + -2 + -1 * sy);
+  const float16 a9_m2p0p0 = coh_mg_beven16(a9 + base + -2);
+  const float16 a6_m2p1p0 = coh_mg_beven16(a6 + base + -2 + 1 * sy);
+  const float16 a8_m1p0p0 = coh_mg_beven16(a8 + base + -1);
+  const float16 a7_p0p0p0 = coh_mg_beven16(a7 + base + 0);
+  const float16 a3_m2m1p1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + 1 * sz);
+  const float16 a0_m2p0p1 = coh_mg_beven16(a0 + base + -2 + 1 * sz);
+  const float16 a1_m1p0p1 = coh_mg_beven16(a1 + base + -1 + 1 * sz);
+  const float16 a0_m1p0p1 = coh_mg_beven16(a0 + base + -1 + 1 * sz);
+  const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+  const float16 a4_m1p0p1 = coh_mg_beven16(a4 + base + -1 + 1 * sz);
+  const float16 a7_m1p0p1 = coh_mg_beven16(a7 + base + -1 + 1 * sz);
+  const float16 a10_m1p0p1 = coh_mg_beven16(a10 + base + -1 + 1 * sz);
+  const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+  const float16 a8_m1p0p1 = coh_mg_beven16(a8 + base + -1 + 1 * sz);
+  const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+  const float16 a6_m1p0p1 = coh_mg_beven16(a6 + base + -1 + 1 * sz);
+  const float16 a9_m1p0p1 = coh_mg_beven16(a9 + base + -1 + 1 * sz);
+  const float16 a12_m1p0p1 = coh_mg_beven16(a12 + base + -1 + 1 * sz);
+  const float16 a9_p0p0p0 = coh_mg_beven16(a9 + base + 0);
+  const float16 a8_p1p0p0 = coh_mg_beven16(a8 + base + 1);
+  const float16 a10_p2m1p0 = coh_mg_beven16(a10 + base + 2 + -1 * sy);
+  const float16 a7_p2p0p0 = coh_mg_beven16(a7 + base + 2);
+  const float16 a4_p2p1p0 = coh_mg_beven16(a4 + base + 2 + 1 * sy);
+  const float16 a0_p0p0p1 = coh_mg_beven16(a0 + base + 1 * sz);
+  const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+  const float16 a1_p2m1p1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + 1 * sz);
+  const float16 a0_p1p0p1 = coh_mg_beven16(a0 + base + 1 + 1 * sz);
+  const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+  const float16 a4_p1p0p1 = coh_mg_beven16(a4 + base + 1 + 1 * sz);
+  const float16 a7_p1p0p1 = coh_mg_beven16(a7 + base + 1 + 1 * sz);
+  const float16 a10_p1p0p1 = coh_mg_beven16(a10 + base + 1 + 1 * sz);
+  const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+  const float16 a8_p1p0p1 = coh_mg_beven16(a8 + base + 1 + 1 * sz);
+  const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+  const float16 a6_p1p0p1 = coh_mg_beven16(a6 + base + 1 + 1 * sz);
+  const float16 a9_p1p0p1 = coh_mg_beven16(a9 + base + 1 + 1 * sz);
+  const float16 a12_p1p0p1 = coh_mg_beven16(a12 + base + 1 + 1 * sz);
+  const float16 a11_p0p0p0 = coh_mg_beven16(a11 + base + 0);
+  const float16 a8_p0p1p0 = coh_mg_beven16(a8 + base + 1 * sy);
+  const float16 a6_m1p2p0 = coh_mg_beven16(a6 + base + -1 + 2 * sy);
+  const float16 a5_p0p2p0 = coh_mg_beven16(a5 + base + 2 * sy);
+  const float16 a4_p1p2p0 = coh_mg_beven16(a4 + base + 1 + 2 * sy);
+  const float16 a2_p0p0p1 = coh_mg_beven16(a2 + base + 1 * sz);
+  const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+  const float16 a2_p0p1p1 = coh_mg_beven16(a2 + base + 1 * sy + 1 * sz);
+  const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+  const float16 a4_p0p1p1 = coh_mg_beven16(a4 + base + 1 * sy + 1 * sz);
+  const float16 a5_p0p1p1 = coh_mg_beven16(a5 + base + 1 * sy + 1 * sz);
+  const float16 a6_p0p1p1 = coh_mg_beven16(a6 + base + 1 * sy + 1 * sz);
+  const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+  const float16 a8_p0p1p1 = coh_mg_beven16(a8 + base + 1 * sy + 1 * sz);
+  const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+  const float16 a10_p0p1p1 = coh_mg_beven16(a10 + base + 1 * sy + 1 * sz);
+  const float16 a11_p0p1p1 = coh_mg_beven16(a11 + base + 1 * sy + 1 * sz);
+  const float16 a12_p0p1p1 = coh_mg_beven16(a12 + base + 1 * sy + 1 * sz);
+  const float16 a12_m2m2m2 = coh_mg_beven16(a12 + base + -2 + -2 * sy + -2 * sz);
+  const float16 a11_m1m2m2 = coh_mg_beven16(a11 + base + -1 + -2 * sy + -2 * sz);
+  const float16 a10_p0m2m2 = coh_mg_beven16(a10 + base + -2 * sy + -2 * sz);
+  const float16 a9_m2m1m2 = coh_mg_beven16(a9 + base + -2 + -1 * sy + -2 * sz);
+  const float16 a8_m1m1m2 = coh_mg_beven16(a8 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a7_p0m1m2 = coh_mg_beven16(a7 + base + -1 * sy + -2 * sz);
+  const float16 a6_m2p0m2 = coh_mg_beven16(a6 + base + -2 + -2 * sz);
+  const float16 a5_m1p0m2 = coh_mg_beven16(a5 + base + -1 + -2 * sz);
+  const float16 a4_p0p0m2 = coh_mg_beven16(a4 + base + -2 * sz);
+  const float16 a3_m2m2m1 = coh_mg_beven16(a3 + base + -2 + -2 * sy + -1 * sz);
+  const float16 a2_m1m2m1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a1_p0m2m1 = coh_mg_beven16(a1 + base + -2 * sy + -1 * sz);
+  const float16 a0_m2m1m1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a0_m1m1m1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a1_m1m1m1 = coh_mg_beven16(a1 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a2_m1m1m1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a3_m1m1m1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a4_m1m1m1 = coh_mg_beven16(a4 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a5_m1m1m1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a6_m1m1m1 = coh_mg_beven16(a6 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a7_m1m1m1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a8_m1m1m1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a9_m1m1m1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a10_m1m1m1 = coh_mg_beven16(a10 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a11_m1m1m1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a12_m1m1m1 = coh_mg_beven16(a12 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a12_p0m2m2 = coh_mg_beven16(a12 + base + -2 * sy + -2 * sz);
+  const float16 a11_p1m2m2 = coh_mg_beven16(a11 + base + 1 + -2 * sy + -2 * sz);
+  const float16 a10_p2m2m2 = coh_mg_beven16(a10 + base + 2 + -2 * sy + -2 * sz);
+  const float16 a9_p0m1m2 = coh_mg_beven16(a9 + base + -1 * sy + -2 * sz);
+  const float16 a8_p1m1m2 = coh_mg_beven16(a8 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a7_p2m1m2 = coh_mg_beven16(a7 + base + 2 + -1 * sy + -2 * sz);
+  const float16 a6_p0p0m2 = coh_mg_beven16(a6 + base + -2 * sz);
+  const float16 a5_p1p0m2 = coh_mg_beven16(a5 + base + 1 + -2 * sz);
+  const float16 a4_p2p0m2 = coh_mg_beven16(a4 + base + 2 + -2 * sz);
+  const float16 a3_p0m2m1 = coh_mg_beven16(a3 + base + -2 * sy + -1 * sz);
+  const float16 a2_p1m2m1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a1_p2m2m1 = coh_mg_beven16(a1 + base + 2 + -2 * sy + -1 * sz);
+  const float16 a0_p0m1m1 = coh_mg_beven16(a0 + base + -1 * sy + -1 * sz);
+  const float16 a0_p1m1m1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a1_p1m1m1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a2_p1m1m1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a3_p1m1m1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a4_p1m1m1 = coh_mg_beven16(a4 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a5_p1m1m1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a6_p1m1m1 = coh_mg_beven16(a6 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a7_p1m1m1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a8_p1m1m1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a9_p1m1m1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a10_p1m1m1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a11_p1m1m1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a12_p1m1m1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a12_m2p0m2 = coh_mg_beven16(a12 + base + -2 + -2 * sz);
+  const float16 a11_m1p0m2 = coh_mg_beven16(a11 + base + -1 + -2 * sz);
+  const float16 a10_p0p0m2 = coh_mg_beven16(a10 + base + -2 * sz);
+  const float16 a9_m2p1m2 = coh_mg_beven16(a9 + base + -2 + 1 * sy + -2 * sz);
+  const float16 a8_m1p1m2 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a7_p0p1m2 = coh_mg_beven16(a7 + base + 1 * sy + -2 * sz);
+  const float16 a6_m2p2m2 = coh_mg_beven16(a6 + base + -2 + 2 * sy + -2 * sz);
+  const float16 a5_m1p2m2 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -2 * sz);
+  const float16 a4_p0p2m2 = coh_mg_beven16(a4 + base + 2 * sy + -2 * sz);
+  const float16 a3_m2p0m1 = coh_mg_beven16(a3 + base + -2 + -1 * sz);
+  const float16 a2_m1p0m1 = coh_mg_beven16(a2 + base + -1 + -1 * sz);
+  const float16 a1_p0p0m1 = coh_mg_beven16(a1 + base + -1 * sz);
+  const float16 a0_m2p1m1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a0_m1p1m1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a1_m1p1m1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a2_m1p1m1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a3_m1p1m1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a4_m1p1m1 = coh_mg_beven16(a4 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a5_m1p1m1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a6_m1p1m1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a7_m1p1m1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a8_m1p1m1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a9_m1p1m1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a10_m1p1m1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a11_m1p1m1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a12_m1p1m1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a12_p0p0m2 = coh_mg_beven16(a12 + base + -2 * sz);
+  const float16 a11_p1p0m2 = coh_mg_beven16(a11 + base + 1 + -2 * sz);
+  const float16 a10_p2p0m2 = coh_mg_beven16(a10 + base + 2 + -2 * sz);
+  const float16 a9_p0p1m2 = coh_mg_beven16(a9 + base + 1 * sy + -2 * sz);
+  const float16 a8_p1p1m2 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a7_p2p1m2 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -2 * sz);
+  const float16 a6_p0p2m2 = coh_mg_beven16(a6 + base + 2 * sy + -2 * sz);
+  const float16 a5_p1p2m2 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -2 * sz);
+  const float16 a4_p2p2m2 = coh_mg_beven16(a4 + base + 2 + 2 * sy + -2 * sz);
+  const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
+  const float16 a2_p1p0m1 = coh_mg_beven16(a2 + base + 1 + -1 * sz);
+  const float16 a1_p2p0m1 = coh_mg_beven16(a1 + base + 2 + -1 * sz);
+  const float16 a0_p0p1m1 = coh_mg_beven16(a0 + base + 1 * sy + -1 * sz);
+  const float16 a0_p1p1m1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a1_p1p1m1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a2_p1p1m1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a3_p1p1m1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a5_p1p1m1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a6_p1p1m1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a7_p1p1m1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a8_p1p1m1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a9_p1p1m1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a10_p1p1m1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a11_p1p1m1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a12_p1p1m1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a12_m2m2p0 = coh_mg_beven16(a12 + base + -2 + -2 * sy);
+  const float16 a11_m1m2p0 = coh_mg_beven16(a11 + base + -1 + -2 * sy);
+  const float16 a10_p0m2p0 = coh_mg_beven16(a10 + base + -2 * sy);
+  const float16 a9_m2m1p0 = coh_mg_beven16(a9 + base + -2 + -1 * sy);
+  const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+  const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+  const float16 a6_m2p0p0 = coh_mg_beven16(a6 + base + -2);
+  const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+  const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+  const float16 a3_m2m2p1 = coh_mg_beven16(a3 + base + -2 + -2 * sy + 1 * sz);
+  const float16 a2_m1m2p1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + 1 * sz);
+  const float16 a1_p0m2p1 = coh_mg_beven16(a1 + base + -2 * sy + 1 * sz);
+  const float16 a0_m2m1p1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + 1 * sz);
+  const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a1_m1m1p1 = coh_mg_beven16(a1 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a4_m1m1p1 = coh_mg_beven16(a4 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a5_m1m1p1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a6_m1m1p1 = coh_mg_beven16(a6 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a7_m1m1p1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a9_m1m1p1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a10_m1m1p1 = coh_mg_beven16(a10 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a11_m1m1p1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a12_m1m1p1 = coh_mg_beven16(a12 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a12_p0m2p0 = coh_mg_beven16(a12 + base + -2 * sy);
+  const float16 a11_p1m2p0 = coh_mg_beven16(a11 + base + 1 + -2 * sy);
+  const float16 a10_p2m2p0 = coh_mg_beven16(a10 + base + 2 + -2 * sy);
+  const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+  const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+  const float16 a7_p2m1p0 = coh_mg_beven16(a7 + base + 2 + -1 * sy);
+  const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+  const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+  const float16 a4_p2p0p0 = coh_mg_beven16(a4 + base + 2);
+  const float16 a3_p0m2p1 = coh_mg_beven16(a3 + base + -2 * sy + 1 * sz);
+  const float16 a2_p1m2p1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + 1 * sz);
+  const float16 a1_p2m2p1 = coh_mg_beven16(a1 + base + 2 + -2 * sy + 1 * sz);
+  const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+  const float16 a0_p1m1p1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a3_p1m1p1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a4_p1m1p1 = coh_mg_beven16(a4 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a5_p1m1p1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a6_p1m1p1 = coh_mg_beven16(a6 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a7_p1m1p1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a9_p1m1p1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a10_p1m1p1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a11_p1m1p1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a12_p1m1p1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a12_m2p0p0 = coh_mg_beven16(a12 + base + -2);
+  const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+  const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+  const float16 a9_m2p1p0 = coh_mg_beven16(a9 + base + -2 + 1 * sy);
+  const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+  const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+  const float16 a6_m2p2p0 = coh_mg_beven16(a6 + base + -2 + 2 * sy);
+  const float16 a5_m1p2p0 = coh_mg_beven16(a5 + base + -1 + 2 * sy);
+  const float16 a4_p0p2p0 = coh_mg_beven16(a4 + base + 2 * sy);
+  const float16 a3_m2p0p1 = coh_mg_beven16(a3 + base + -2 + 1 * sz);
+  const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+  const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+  const float16 a0_m2p1p1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + 1 * sz);
+  const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a1_m1p1p1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a3_m1p1p1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a4_m1p1p1 = coh_mg_beven16(a4 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a5_m1p1p1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a6_m1p1p1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a7_m1p1p1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a9_m1p1p1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a10_m1p1p1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a11_m1p1p1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a12_m1p1p1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+  const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+  const float16 a10_p2p0p0 = coh_mg_beven16(a10 + base + 2);
+  const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+  const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+  const float16 a7_p2p1p0 = coh_mg_beven16(a7 + base + 2 + 1 * sy);
+  const float16 a6_p0p2p0 = coh_mg_beven16(a6 + base + 2 * sy);
+  const float16 a5_p1p2p0 = coh_mg_beven16(a5 + base + 1 + 2 * sy);
+  const float16 a4_p2p2p0 = coh_mg_beven16(a4 + base + 2 + 2 * sy);
+  const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+  const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+  const float16 a1_p2p0p1 = coh_mg_beven16(a1 + base + 2 + 1 * sz);
+  const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+  const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a1_p1p1p1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a3_p1p1p1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a4_p1p1p1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a5_p1p1p1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a6_p1p1p1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a7_p1p1p1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a9_p1p1p1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a10_p1p1p1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a11_p1p1p1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a12_p1p1p1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + 1 * sz);
+  const float16 c_p0p0m1_p0p0m1 =
+      fmax(-a12_m1m1m2 + -a11_p0m1m2 + -a10_p1m1m2 + -a9_m1p0m2 + -a8_p0p0m2 + -a7_p1p0m2 +
+               -a6_m1p1m2 + -a5_p0p1m2 + -a4_p1p1m2,
+           COH_MG_MIN_COUPLING);
+  const float16 c_p0p0m1_p0p0p1 =
+      fmax(-a4_p0p0m1 + -a5_p0p0m1 + -a6_p0p0m1 + -a7_p0p0m1 + -a8_p0p0m1 + -a9_p0p0m1 +
+               -a10_p0p0m1 + -a11_p0p0m1 + -a12_p0p0m1,
+           COH_MG_MIN_COUPLING);
+  const float16 w_p0p0m1 =
+      select((float16)(0.0f), (c_p0p0m1_p0p0p1) / (c_p0p0m1_p0p0m1 + c_p0p0m1_p0p0p1), okz_m1);
+  const float16 c_p0m1p0_p0m1p0 =
+      fmax(-a12_m1m2m1 + -a11_p0m2m1 + -a10_p1m2m1 + -a3_m1m2p0 + -a2_p0m2p0 + -a1_p1m2p0 +
+               -a4_p0m1p0 + -a5_p0m1p0 + -a6_p0m1p0,
+           COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p0_p0p1p0 =
+      fmax(-a6_m1p0m1 + -a5_p0p0m1 + -a4_p1p0m1 + -a1_p0m1p0 + -a2_p0m1p0 + -a3_p0m1p0 +
+               -a10_p0m1p0 + -a11_p0m1p0 + -a12_p0m1p0,
+           COH_MG_MIN_COUPLING);
+  const float16 w_p0m1p0 =
+      select((float16)(0.0f), (c_p0m1p0_p0p1p0) / (c_p0m1p0_p0m1p0 + c_p0m1p0_p0p1p0), oky_m1);
+  const float16 c_m1p0p0_m1p0p0 =
+      fmax(-a12_m2m1m1 + -a9_m2p0m1 + -a6_m2p1m1 + -a3_m2m1p0 + -a0_m2p0p0 + -a1_m1p0p0 +
+               -a4_m1p0p0 + -a7_m1p0p0 + -a10_m1p0p0,
+           COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p0_p1p0p0 =
+      fmax(-a10_p0m1m1 + -a7_p0p0m1 + -a4_p0p1m1 + -a1_p0m1p0 + -a0_m1p0p0 + -a3_m1p0p0 +
+               -a6_m1p0p0 + -a9_m1p0p0 + -a12_m1p0p0,
+           COH_MG_MIN_COUPLING);
+  const float16 w_m1p0p0 =
+      select((float16)(0.0f), (c_m1p0p0_p1p0p0) / (c_m1p0p0_m1p0p0 + c_m1p0p0_p1p0p0), okx_m1);
+  const float16 c_p1p0p0_m1p0p0 =
+      fmax(-a12_p0m1m1 + -a9_p0p0m1 + -a6_p0p1m1 + -a3_p0m1p0 + -a0_p0p0p0 + -a1_p1p0p0 +
+               -a4_p1p0p0 + -a7_p1p0p0 + -a10_p1p0p0,
+           COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p0_p1p0p0 =
+      fmax(-a10_p2m1m1 + -a7_p2p0m1 + -a4_p2p1m1 + -a1_p2m1p0 + -a0_p1p0p0 + -a3_p1p0p0 +
+               -a6_p1p0p0 + -a9_p1p0p0 + -a12_p1p0p0,
+           COH_MG_MIN_COUPLING);
+  const float16 w_p1p0p0 =
+      select((float16)(0.0f), (c_p1p0p0_m1p0p0) / (c_p1p0p0_m1p0p0 + c_p1p0p0_p1p0p0), okx_p1);
+  const float16 c_p0p1p0_p0m1p0 =
+      fmax(-a12_m1p0m1 + -a11_p0p0m1 + -a10_p1p0m1 + -a3_m1p0p0 + -a2_p0p0p0 + -a1_p1p0p0 +
+               -a4_p0p1p0 + -a5_p0p1p0 + -a6_p0p1p0,
+           COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p0_p0p1p0 =
+      fmax(-a6_m1p2m1 + -a5_p0p2m1 + -a4_p1p2m1 + -a1_p0p1p0 + -a2_p0p1p0 + -a3_p0p1p0 +
+               -a10_p0p1p0 + -a11_p0p1p0 + -a12_p0p1p0,
+           COH_MG_MIN_COUPLING);
+  const float16 w_p0p1p0 =
+      select((float16)(0.0f), (c_p0p1p0_p0m1p0) / (c_p0p1p0_p0m1p0 + c_p0p1p0_p0p1p0), oky_p1);
+  const float16 c_p0p0p1_p0p0m1 =
+      fmax(-a12_m1m1p0 + -a11_p0m1p0 + -a10_p1m1p0 + -a9_m1p0p0 + -a8_p0p0p0 + -a7_p1p0p0 +
+               -a6_m1p1p0 + -a5_p0p1p0 + -a4_p1p1p0,
+           COH_MG_MIN_COUPLING);
+  const float16 c_p0p0p1_p0p0p1 =
+      fmax(-a4_p0p0p1 + -a5_p0p0p1 + -a6_p0p0p1 + -a7_p0p0p1 + -a8_p0p0p1 + -a9_p0p0p1 +
+               -a10_p0p0p1 + -a11_p0p0p1 + -a12_p0p0p1,
+           COH_MG_MIN_COUPLING);
+  const float16 w_p0p0p1 =
+      select((float16)(0.0f), (c_p0p0p1_p0p0m1) / (c_p0p0p1_p0p0m1 + c_p0p0p1_p0p0p1), okz_p1);
+  const float16 c_p0m1m1_p0m1m1 =
+      fmax(-a12_m1m2m2 + -a11_p0m2m2 + -a10_p1m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p0m1 = fmax(-a9_m1m1m2 + -a8_p0m1m2 + -a7_p1m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p1m1 = fmax(-a6_m1p0m2 + -a5_p0p0m2 + -a4_p1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0m1p0 = fmax(-a3_m1m2m1 + -a2_p0m2m1 + -a1_p1m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p1p0 = fmax(-a1_p0m1m1 + -a2_p0m1m1 + -a3_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0m1p1 = fmax(-a4_p0m1m1 + -a5_p0m1m1 + -a6_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p0p1 = fmax(-a7_p0m1m1 + -a8_p0m1m1 + -a9_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1m1_p0p1p1 =
+      fmax(-a10_p0m1m1 + -a11_p0m1m1 + -a12_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p0m1m1 =
+      select((float16)(0.0f),
+             (c_p0m1m1_p0p1p0 * w_p0p0m1 + c_p0m1m1_p0p0p1 * w_p0m1p0 + c_p0m1m1_p0p1p1) /
+                 (c_p0m1m1_p0m1m1 + c_p0m1m1_p0p0m1 + c_p0m1m1_p0p1m1 + c_p0m1m1_p0m1p0 +
+                  c_p0m1m1_p0p1p0 + c_p0m1m1_p0m1p1 + c_p0m1m1_p0p0p1 + c_p0m1m1_p0p1p1),
+             oky_m1 & okz_m1);
+  const float16 c_m1p0m1_m1p0m1 = fmax(-a12_m2m1m2 + -a9_m2p0m2 + -a6_m2p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p0p0m1 = fmax(-a11_m1m1m2 + -a8_m1p0m2 + -a5_m1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p1p0m1 = fmax(-a10_p0m1m2 + -a7_p0p0m2 + -a4_p0p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_m1p0p0 = fmax(-a3_m2m1m1 + -a0_m2p0m1 + -a1_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p1p0p0 = fmax(-a1_p0m1m1 + -a0_m1p0m1 + -a3_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_m1p0p1 = fmax(-a4_m1p0m1 + -a7_m1p0m1 + -a10_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p0p0p1 = fmax(-a5_m1p0m1 + -a8_m1p0m1 + -a11_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0m1_p1p0p1 = fmax(-a6_m1p0m1 + -a9_m1p0m1 + -a12_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p0m1 =
+      select((float16)(0.0f),
+             (c_m1p0m1_p1p0p0 * w_p0p0m1 + c_m1p0m1_p0p0p1 * w_m1p0p0 + c_m1p0m1_p1p0p1) /
+                 (c_m1p0m1_m1p0m1 + c_m1p0m1_p0p0m1 + c_m1p0m1_p1p0m1 + c_m1p0m1_m1p0p0 +
+                  c_m1p0m1_p1p0p0 + c_m1p0m1_m1p0p1 + c_m1p0m1_p0p0p1 + c_m1p0m1_p1p0p1),
+             okx_m1 & okz_m1);
+  const float16 c_p1p0m1_m1p0m1 = fmax(-a12_p0m1m2 + -a9_p0p0m2 + -a6_p0p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p0p0m1 = fmax(-a11_p1m1m2 + -a8_p1p0m2 + -a5_p1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p1p0m1 = fmax(-a10_p2m1m2 + -a7_p2p0m2 + -a4_p2p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_m1p0p0 = fmax(-a3_p0m1m1 + -a0_p0p0m1 + -a1_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p1p0p0 = fmax(-a1_p2m1m1 + -a0_p1p0m1 + -a3_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_m1p0p1 = fmax(-a4_p1p0m1 + -a7_p1p0m1 + -a10_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p0p0p1 = fmax(-a5_p1p0m1 + -a8_p1p0m1 + -a11_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0m1_p1p0p1 = fmax(-a6_p1p0m1 + -a9_p1p0m1 + -a12_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p0m1 =
+      select((float16)(0.0f),
+             (c_p1p0m1_m1p0p0 * w_p0p0m1 + c_p1p0m1_m1p0p1 + c_p1p0m1_p0p0p1 * w_p1p0p0) /
+                 (c_p1p0m1_m1p0m1 + c_p1p0m1_p0p0m1 + c_p1p0m1_p1p0m1 + c_p1p0m1_m1p0p0 +
+                  c_p1p0m1_p1p0p0 + c_p1p0m1_m1p0p1 + c_p1p0m1_p0p0p1 + c_p1p0m1_p1p0p1),
+             okx_p1 & okz_m1);
+  const float16 c_p0p1m1_p0m1m1 =
+      fmax(-a12_m1p0m2 + -a11_p0p0m2 + -a10_p1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p0m1 = fmax(-a9_m1p1m2 + -a8_p0p1m2 + -a7_p1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p1m1 = fmax(-a6_m1p2m2 + -a5_p0p2m2 + -a4_p1p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0m1p0 = fmax(-a3_m1p0m1 + -a2_p0p0m1 + -a1_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p1p0 = fmax(-a1_p0p1m1 + -a2_p0p1m1 + -a3_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0m1p1 = fmax(-a4_p0p1m1 + -a5_p0p1m1 + -a6_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p0p1 = fmax(-a7_p0p1m1 + -a8_p0p1m1 + -a9_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1m1_p0p1p1 =
+      fmax(-a10_p0p1m1 + -a11_p0p1m1 + -a12_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p1m1 =
+      select((float16)(0.0f),
+             (c_p0p1m1_p0m1p0 * w_p0p0m1 + c_p0p1m1_p0m1p1 + c_p0p1m1_p0p0p1 * w_p0p1p0) /
+                 (c_p0p1m1_p0m1m1 + c_p0p1m1_p0p0m1 + c_p0p1m1_p0p1m1 + c_p0p1m1_p0m1p0 +
+                  c_p0p1m1_p0p1p0 + c_p0p1m1_p0m1p1 + c_p0p1m1_p0p0p1 + c_p0p1m1_p0p1p1),
+             oky_p1 & okz_m1);
+  const float16 c_m1m1p0_m1m1p0 = fmax(-a12_m2m2m1 + -a3_m2m2p0 + -a4_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p0m1p0 = fmax(-a11_m1m2m1 + -a2_m1m2p0 + -a5_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p1m1p0 = fmax(-a10_p0m2m1 + -a1_p0m2p0 + -a6_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_m1p0p0 = fmax(-a9_m2m1m1 + -a0_m2m1p0 + -a7_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p1p0p0 = fmax(-a7_p0m1m1 + -a0_m1m1p0 + -a9_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_m1p1p0 = fmax(-a6_m2p0m1 + -a1_m1m1p0 + -a10_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p0p1p0 = fmax(-a5_m1p0m1 + -a2_m1m1p0 + -a11_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p0_p1p1p0 = fmax(-a4_p0p0m1 + -a3_m1m1p0 + -a12_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1p0 =
+      select((float16)(0.0f),
+             (c_m1m1p0_p1p0p0 * w_p0m1p0 + c_m1m1p0_p0p1p0 * w_m1p0p0 + c_m1m1p0_p1p1p0) /
+                 (c_m1m1p0_m1m1p0 + c_m1m1p0_p0m1p0 + c_m1m1p0_p1m1p0 + c_m1m1p0_m1p0p0 +
+                  c_m1m1p0_p1p0p0 + c_m1m1p0_m1p1p0 + c_m1m1p0_p0p1p0 + c_m1m1p0_p1p1p0),
+             okx_m1 & oky_m1);
+  const float16 c_p1m1p0_m1m1p0 = fmax(-a12_p0m2m1 + -a3_p0m2p0 + -a4_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p0m1p0 = fmax(-a11_p1m2m1 + -a2_p1m2p0 + -a5_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p1m1p0 = fmax(-a10_p2m2m1 + -a1_p2m2p0 + -a6_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_m1p0p0 = fmax(-a9_p0m1m1 + -a0_p0m1p0 + -a7_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p1p0p0 = fmax(-a7_p2m1m1 + -a0_p1m1p0 + -a9_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_m1p1p0 = fmax(-a6_p0p0m1 + -a1_p1m1p0 + -a10_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p0p1p0 = fmax(-a5_p1p0m1 + -a2_p1m1p0 + -a11_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p0_p1p1p0 = fmax(-a4_p2p0m1 + -a3_p1m1p0 + -a12_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1p0 =
+      select((float16)(0.0f),
+             (c_p1m1p0_m1p0p0 * w_p0m1p0 + c_p1m1p0_m1p1p0 + c_p1m1p0_p0p1p0 * w_p1p0p0) /
+                 (c_p1m1p0_m1m1p0 + c_p1m1p0_p0m1p0 + c_p1m1p0_p1m1p0 + c_p1m1p0_m1p0p0 +
+                  c_p1m1p0_p1p0p0 + c_p1m1p0_m1p1p0 + c_p1m1p0_p0p1p0 + c_p1m1p0_p1p1p0),
+             okx_p1 & oky_m1);
+  const float16 c_m1p1p0_m1m1p0 = fmax(-a12_m2p0m1 + -a3_m2p0p0 + -a4_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p0m1p0 = fmax(-a11_m1p0m1 + -a2_m1p0p0 + -a5_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p1m1p0 = fmax(-a10_p0p0m1 + -a1_p0p0p0 + -a6_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_m1p0p0 = fmax(-a9_m2p1m1 + -a0_m2p1p0 + -a7_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p1p0p0 = fmax(-a7_p0p1m1 + -a0_m1p1p0 + -a9_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_m1p1p0 = fmax(-a6_m2p2m1 + -a1_m1p1p0 + -a10_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p0p1p0 = fmax(-a5_m1p2m1 + -a2_m1p1p0 + -a11_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p0_p1p1p0 = fmax(-a4_p0p2m1 + -a3_m1p1p0 + -a12_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1p0 =
+      select((float16)(0.0f),
+             (c_m1p1p0_p0m1p0 * w_m1p0p0 + c_m1p1p0_p1m1p0 + c_m1p1p0_p1p0p0 * w_p0p1p0) /
+                 (c_m1p1p0_m1m1p0 + c_m1p1p0_p0m1p0 + c_m1p1p0_p1m1p0 + c_m1p1p0_m1p0p0 +
+                  c_m1p1p0_p1p0p0 + c_m1p1p0_m1p1p0 + c_m1p1p0_p0p1p0 + c_m1p1p0_p1p1p0),
+             okx_m1 & oky_p1);
+  const float16 c_p1p1p0_m1m1p0 = fmax(-a12_p0p0m1 + -a3_p0p0p0 + -a4_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p0m1p0 = fmax(-a11_p1p0m1 + -a2_p1p0p0 + -a5_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p1m1p0 = fmax(-a10_p2p0m1 + -a1_p2p0p0 + -a6_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_m1p0p0 = fmax(-a9_p0p1m1 + -a0_p0p1p0 + -a7_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p1p0p0 = fmax(-a7_p2p1m1 + -a0_p1p1p0 + -a9_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_m1p1p0 = fmax(-a6_p0p2m1 + -a1_p1p1p0 + -a10_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p0p1p0 = fmax(-a5_p1p2m1 + -a2_p1p1p0 + -a11_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p0_p1p1p0 = fmax(-a4_p2p2m1 + -a3_p1p1p0 + -a12_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1p0 =
+      select((float16)(0.0f),
+             (c_p1p1p0_m1m1p0 + c_p1p1p0_p0m1p0 * w_p1p0p0 + c_p1p1p0_m1p0p0 * w_p0p1p0) /
+                 (c_p1p1p0_m1m1p0 + c_p1p1p0_p0m1p0 + c_p1p1p0_p1m1p0 + c_p1p1p0_m1p0p0 +
+                  c_p1p1p0_p1p0p0 + c_p1p1p0_m1p1p0 + c_p1p1p0_p0p1p0 + c_p1p1p0_p1p1p0),
+             okx_p1 & oky_p1);
+  const float16 c_p0m1p1_p0m1m1 =
+      fmax(-a12_m1m2p0 + -a11_p0m2p0 + -a10_p1m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p0m1 = fmax(-a9_m1m1p0 + -a8_p0m1p0 + -a7_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p1m1 = fmax(-a6_m1p0p0 + -a5_p0p0p0 + -a4_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0m1p0 = fmax(-a3_m1m2p1 + -a2_p0m2p1 + -a1_p1m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p1p0 = fmax(-a1_p0m1p1 + -a2_p0m1p1 + -a3_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0m1p1 = fmax(-a4_p0m1p1 + -a5_p0m1p1 + -a6_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p0p1 = fmax(-a7_p0m1p1 + -a8_p0m1p1 + -a9_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0m1p1_p0p1p1 =
+      fmax(-a10_p0m1p1 + -a11_p0m1p1 + -a12_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p0m1p1 =
+      select((float16)(0.0f),
+             (c_p0m1p1_p0p0m1 * w_p0m1p0 + c_p0m1p1_p0p1m1 + c_p0m1p1_p0p1p0 * w_p0p0p1) /
+                 (c_p0m1p1_p0m1m1 + c_p0m1p1_p0p0m1 + c_p0m1p1_p0p1m1 + c_p0m1p1_p0m1p0 +
+                  c_p0m1p1_p0p1p0 + c_p0m1p1_p0m1p1 + c_p0m1p1_p0p0p1 + c_p0m1p1_p0p1p1),
+             oky_m1 & okz_p1);
+  const float16 c_m1p0p1_m1p0m1 = fmax(-a12_m2m1p0 + -a9_m2p0p0 + -a6_m2p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p0p0m1 = fmax(-a11_m1m1p0 + -a8_m1p0p0 + -a5_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p1p0m1 = fmax(-a10_p0m1p0 + -a7_p0p0p0 + -a4_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_m1p0p0 = fmax(-a3_m2m1p1 + -a0_m2p0p1 + -a1_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p1p0p0 = fmax(-a1_p0m1p1 + -a0_m1p0p1 + -a3_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_m1p0p1 = fmax(-a4_m1p0p1 + -a7_m1p0p1 + -a10_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p0p0p1 = fmax(-a5_m1p0p1 + -a8_m1p0p1 + -a11_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p0p1_p1p0p1 = fmax(-a6_m1p0p1 + -a9_m1p0p1 + -a12_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p0p1 =
+      select((float16)(0.0f),
+             (c_m1p0p1_p0p0m1 * w_m1p0p0 + c_m1p0p1_p1p0m1 + c_m1p0p1_p1p0p0 * w_p0p0p1) /
+                 (c_m1p0p1_m1p0m1 + c_m1p0p1_p0p0m1 + c_m1p0p1_p1p0m1 + c_m1p0p1_m1p0p0 +
+                  c_m1p0p1_p1p0p0 + c_m1p0p1_m1p0p1 + c_m1p0p1_p0p0p1 + c_m1p0p1_p1p0p1),
+             okx_m1 & okz_p1);
+  const float16 c_p1p0p1_m1p0m1 = fmax(-a12_p0m1p0 + -a9_p0p0p0 + -a6_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p0p0m1 = fmax(-a11_p1m1p0 + -a8_p1p0p0 + -a5_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p1p0m1 = fmax(-a10_p2m1p0 + -a7_p2p0p0 + -a4_p2p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_m1p0p0 = fmax(-a3_p0m1p1 + -a0_p0p0p1 + -a1_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p1p0p0 = fmax(-a1_p2m1p1 + -a0_p1p0p1 + -a3_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_m1p0p1 = fmax(-a4_p1p0p1 + -a7_p1p0p1 + -a10_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p0p0p1 = fmax(-a5_p1p0p1 + -a8_p1p0p1 + -a11_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p0p1_p1p0p1 = fmax(-a6_p1p0p1 + -a9_p1p0p1 + -a12_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p0p1 =
+      select((float16)(0.0f),
+             (c_p1p0p1_m1p0m1 + c_p1p0p1_p0p0m1 * w_p1p0p0 + c_p1p0p1_m1p0p0 * w_p0p0p1) /
+                 (c_p1p0p1_m1p0m1 + c_p1p0p1_p0p0m1 + c_p1p0p1_p1p0m1 + c_p1p0p1_m1p0p0 +
+                  c_p1p0p1_p1p0p0 + c_p1p0p1_m1p0p1 + c_p1p0p1_p0p0p1 + c_p1p0p1_p1p0p1),
+             okx_p1 & okz_p1);
+  const float16 c_p0p1p1_p0m1m1 =
+      fmax(-a12_m1p0p0 + -a11_p0p0p0 + -a10_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p0m1 = fmax(-a9_m1p1p0 + -a8_p0p1p0 + -a7_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p1m1 = fmax(-a6_m1p2p0 + -a5_p0p2p0 + -a4_p1p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0m1p0 = fmax(-a3_m1p0p1 + -a2_p0p0p1 + -a1_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p1p0 = fmax(-a1_p0p1p1 + -a2_p0p1p1 + -a3_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0m1p1 = fmax(-a4_p0p1p1 + -a5_p0p1p1 + -a6_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p0p1 = fmax(-a7_p0p1p1 + -a8_p0p1p1 + -a9_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p0p1p1_p0p1p1 =
+      fmax(-a10_p0p1p1 + -a11_p0p1p1 + -a12_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p0p1p1 =
+      select((float16)(0.0f),
+             (c_p0p1p1_p0m1m1 + c_p0p1p1_p0p0m1 * w_p0p1p0 + c_p0p1p1_p0m1p0 * w_p0p0p1) /
+                 (c_p0p1p1_p0m1m1 + c_p0p1p1_p0p0m1 + c_p0p1p1_p0p1m1 + c_p0p1p1_p0m1p0 +
+                  c_p0p1p1_p0p1p0 + c_p0p1p1_p0m1p1 + c_p0p1p1_p0p0p1 + c_p0p1p1_p0p1p1),
+             oky_p1 & okz_p1);
+  const float16 c_m1m1m1_m1m1m1 = fmax(-a12_m2m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0m1m1 = fmax(-a11_m1m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1m1m1 = fmax(-a10_p0m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p0m1 = fmax(-a9_m2m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p0m1 = fmax(-a8_m1m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p0m1 = fmax(-a7_p0m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p1m1 = fmax(-a6_m2p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p1m1 = fmax(-a5_m1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p1m1 = fmax(-a4_p0p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1m1p0 = fmax(-a3_m2m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0m1p0 = fmax(-a2_m1m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1m1p0 = fmax(-a1_p0m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p0p0 = fmax(-a0_m2m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p0p0 = fmax(-a0_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p1p0 = fmax(-a1_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p1p0 = fmax(-a2_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p1p0 = fmax(-a3_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1m1p1 = fmax(-a4_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0m1p1 = fmax(-a5_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1m1p1 = fmax(-a6_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p0p1 = fmax(-a7_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p0p1 = fmax(-a8_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p0p1 = fmax(-a9_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_m1p1p1 = fmax(-a10_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p0p1p1 = fmax(-a11_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1m1_p1p1p1 = fmax(-a12_m1m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1m1 = select(
+      (float16)(0.0f),
+      (c_m1m1m1_p1p0p0 * w_p0m1m1 + c_m1m1m1_p0p1p0 * w_m1p0m1 + c_m1m1m1_p1p1p0 * w_p0p0m1 +
+       c_m1m1m1_p0p0p1 * w_m1m1p0 + c_m1m1m1_p1p0p1 * w_p0m1p0 + c_m1m1m1_p0p1p1 * w_m1p0p0 +
+       c_m1m1m1_p1p1p1) /
+          (c_m1m1m1_m1m1m1 + c_m1m1m1_p0m1m1 + c_m1m1m1_p1m1m1 + c_m1m1m1_m1p0m1 + c_m1m1m1_p0p0m1 +
+           c_m1m1m1_p1p0m1 + c_m1m1m1_m1p1m1 + c_m1m1m1_p0p1m1 + c_m1m1m1_p1p1m1 + c_m1m1m1_m1m1p0 +
+           c_m1m1m1_p0m1p0 + c_m1m1m1_p1m1p0 + c_m1m1m1_m1p0p0 + c_m1m1m1_p1p0p0 + c_m1m1m1_m1p1p0 +
+           c_m1m1m1_p0p1p0 + c_m1m1m1_p1p1p0 + c_m1m1m1_m1m1p1 + c_m1m1m1_p0m1p1 + c_m1m1m1_p1m1p1 +
+           c_m1m1m1_m1p0p1 + c_m1m1m1_p0p0p1 + c_m1m1m1_p1p0p1 + c_m1m1m1_m1p1p1 + c_m1m1m1_p0p1p1 +
+           c_m1m1m1_p1p1p1),
+      okx_m1 & oky_m1 & okz_m1);
+  const float16 c_p1m1m1_m1m1m1 = fmax(-a12_p0m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0m1m1 = fmax(-a11_p1m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1m1m1 = fmax(-a10_p2m2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p0m1 = fmax(-a9_p0m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p0m1 = fmax(-a8_p1m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p0m1 = fmax(-a7_p2m1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p1m1 = fmax(-a6_p0p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p1m1 = fmax(-a5_p1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p1m1 = fmax(-a4_p2p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1m1p0 = fmax(-a3_p0m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0m1p0 = fmax(-a2_p1m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1m1p0 = fmax(-a1_p2m2m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p0p0 = fmax(-a0_p0m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p0p0 = fmax(-a0_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p1p0 = fmax(-a1_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p1p0 = fmax(-a2_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p1p0 = fmax(-a3_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1m1p1 = fmax(-a4_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0m1p1 = fmax(-a5_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1m1p1 = fmax(-a6_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p0p1 = fmax(-a7_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p0p1 = fmax(-a8_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p0p1 = fmax(-a9_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_m1p1p1 = fmax(-a10_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p0p1p1 = fmax(-a11_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1m1_p1p1p1 = fmax(-a12_p1m1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1m1 = select(
+      (float16)(0.0f),
+      (c_p1m1m1_m1p0p0 * w_p0m1m1 + c_p1m1m1_m1p1p0 * w_p0p0m1 + c_p1m1m1_p0p1p0 * w_p1p0m1 +
+       c_p1m1m1_m1p0p1 * w_p0m1p0 + c_p1m1m1_p0p0p1 * w_p1m1p0 + c_p1m1m1_m1p1p1 +
+       c_p1m1m1_p0p1p1 * w_p1p0p0) /
+          (c_p1m1m1_m1m1m1 + c_p1m1m1_p0m1m1 + c_p1m1m1_p1m1m1 + c_p1m1m1_m1p0m1 + c_p1m1m1_p0p0m1 +
+           c_p1m1m1_p1p0m1 + c_p1m1m1_m1p1m1 + c_p1m1m1_p0p1m1 + c_p1m1m1_p1p1m1 + c_p1m1m1_m1m1p0 +
+           c_p1m1m1_p0m1p0 + c_p1m1m1_p1m1p0 + c_p1m1m1_m1p0p0 + c_p1m1m1_p1p0p0 + c_p1m1m1_m1p1p0 +
+           c_p1m1m1_p0p1p0 + c_p1m1m1_p1p1p0 + c_p1m1m1_m1m1p1 + c_p1m1m1_p0m1p1 + c_p1m1m1_p1m1p1 +
+           c_p1m1m1_m1p0p1 + c_p1m1m1_p0p0p1 + c_p1m1m1_p1p0p1 + c_p1m1m1_m1p1p1 + c_p1m1m1_p0p1p1 +
+           c_p1m1m1_p1p1p1),
+      okx_p1 & oky_m1 & okz_m1);
+  const float16 c_m1p1m1_m1m1m1 = fmax(-a12_m2p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0m1m1 = fmax(-a11_m1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1m1m1 = fmax(-a10_p0p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p0m1 = fmax(-a9_m2p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p0m1 = fmax(-a8_m1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p0m1 = fmax(-a7_p0p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p1m1 = fmax(-a6_m2p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p1m1 = fmax(-a5_m1p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p1m1 = fmax(-a4_p0p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1m1p0 = fmax(-a3_m2p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0m1p0 = fmax(-a2_m1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1m1p0 = fmax(-a1_p0p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p0p0 = fmax(-a0_m2p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p0p0 = fmax(-a0_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p1p0 = fmax(-a1_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p1p0 = fmax(-a2_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p1p0 = fmax(-a3_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1m1p1 = fmax(-a4_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0m1p1 = fmax(-a5_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1m1p1 = fmax(-a6_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p0p1 = fmax(-a7_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p0p1 = fmax(-a8_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p0p1 = fmax(-a9_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_m1p1p1 = fmax(-a10_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p0p1p1 = fmax(-a11_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1m1_p1p1p1 = fmax(-a12_m1p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1m1 = select(
+      (float16)(0.0f),
+      (c_m1p1m1_p0m1p0 * w_m1p0m1 + c_m1p1m1_p1m1p0 * w_p0p0m1 + c_m1p1m1_p1p0p0 * w_p0p1m1 +
+       c_m1p1m1_p0m1p1 * w_m1p0p0 + c_m1p1m1_p1m1p1 + c_m1p1m1_p0p0p1 * w_m1p1p0 +
+       c_m1p1m1_p1p0p1 * w_p0p1p0) /
+          (c_m1p1m1_m1m1m1 + c_m1p1m1_p0m1m1 + c_m1p1m1_p1m1m1 + c_m1p1m1_m1p0m1 + c_m1p1m1_p0p0m1 +
+           c_m1p1m1_p1p0m1 + c_m1p1m1_m1p1m1 + c_m1p1m1_p0p1m1 + c_m1p1m1_p1p1m1 + c_m1p1m1_m1m1p0 +
+           c_m1p1m1_p0m1p0 + c_m1p1m1_p1m1p0 + c_m1p1m1_m1p0p0 + c_m1p1m1_p1p0p0 + c_m1p1m1_m1p1p0 +
+           c_m1p1m1_p0p1p0 + c_m1p1m1_p1p1p0 + c_m1p1m1_m1m1p1 + c_m1p1m1_p0m1p1 + c_m1p1m1_p1m1p1 +
+           c_m1p1m1_m1p0p1 + c_m1p1m1_p0p0p1 + c_m1p1m1_p1p0p1 + c_m1p1m1_m1p1p1 + c_m1p1m1_p0p1p1 +
+           c_m1p1m1_p1p1p1),
+      okx_m1 & oky_p1 & okz_m1);
+  const float16 c_p1p1m1_m1m1m1 = fmax(-a12_p0p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0m1m1 = fmax(-a11_p1p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1m1m1 = fmax(-a10_p2p0m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p0m1 = fmax(-a9_p0p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p0m1 = fmax(-a8_p1p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p0m1 = fmax(-a7_p2p1m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p1m1 = fmax(-a6_p0p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p1m1 = fmax(-a5_p1p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p1m1 = fmax(-a4_p2p2m2, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1m1p0 = fmax(-a3_p0p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0m1p0 = fmax(-a2_p1p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1m1p0 = fmax(-a1_p2p0m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p0p0 = fmax(-a0_p0p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p0p0 = fmax(-a0_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p1p0 = fmax(-a1_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p1p0 = fmax(-a2_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p1p0 = fmax(-a3_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1m1p1 = fmax(-a4_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0m1p1 = fmax(-a5_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1m1p1 = fmax(-a6_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p0p1 = fmax(-a7_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p0p1 = fmax(-a8_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p0p1 = fmax(-a9_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_m1p1p1 = fmax(-a10_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p0p1p1 = fmax(-a11_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1m1_p1p1p1 = fmax(-a12_p1p1m1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1m1 = select(
+      (float16)(0.0f),
+      (c_p1p1m1_m1m1p0 * w_p0p0m1 + c_p1p1m1_p0m1p0 * w_p1p0m1 + c_p1p1m1_m1p0p0 * w_p0p1m1 +
+       c_p1p1m1_m1m1p1 + c_p1p1m1_p0m1p1 * w_p1p0p0 + c_p1p1m1_m1p0p1 * w_p0p1p0 +
+       c_p1p1m1_p0p0p1 * w_p1p1p0) /
+          (c_p1p1m1_m1m1m1 + c_p1p1m1_p0m1m1 + c_p1p1m1_p1m1m1 + c_p1p1m1_m1p0m1 + c_p1p1m1_p0p0m1 +
+           c_p1p1m1_p1p0m1 + c_p1p1m1_m1p1m1 + c_p1p1m1_p0p1m1 + c_p1p1m1_p1p1m1 + c_p1p1m1_m1m1p0 +
+           c_p1p1m1_p0m1p0 + c_p1p1m1_p1m1p0 + c_p1p1m1_m1p0p0 + c_p1p1m1_p1p0p0 + c_p1p1m1_m1p1p0 +
+           c_p1p1m1_p0p1p0 + c_p1p1m1_p1p1p0 + c_p1p1m1_m1m1p1 + c_p1p1m1_p0m1p1 + c_p1p1m1_p1m1p1 +
+           c_p1p1m1_m1p0p1 + c_p1p1m1_p0p0p1 + c_p1p1m1_p1p0p1 + c_p1p1m1_m1p1p1 + c_p1p1m1_p0p1p1 +
+           c_p1p1m1_p1p1p1),
+      okx_p1 & oky_p1 & okz_m1);
+  const float16 c_m1m1p1_m1m1m1 = fmax(-a12_m2m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0m1m1 = fmax(-a11_m1m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1m1m1 = fmax(-a10_p0m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p0m1 = fmax(-a9_m2m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p0m1 = fmax(-a8_m1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p0m1 = fmax(-a7_p0m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p1m1 = fmax(-a6_m2p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p1m1 = fmax(-a5_m1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p1m1 = fmax(-a4_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1m1p0 = fmax(-a3_m2m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0m1p0 = fmax(-a2_m1m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1m1p0 = fmax(-a1_p0m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p0p0 = fmax(-a0_m2m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p0p0 = fmax(-a0_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p1p0 = fmax(-a1_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p1p0 = fmax(-a2_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p1p0 = fmax(-a3_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1m1p1 = fmax(-a4_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0m1p1 = fmax(-a5_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1m1p1 = fmax(-a6_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p0p1 = fmax(-a7_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p0p1 = fmax(-a8_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p0p1 = fmax(-a9_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_m1p1p1 = fmax(-a10_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p0p1p1 = fmax(-a11_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1m1p1_p1p1p1 = fmax(-a12_m1m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1m1p1 = select(
+      (float16)(0.0f),
+      (c_m1m1p1_p0p0m1 * w_m1m1p0 + c_m1m1p1_p1p0m1 * w_p0m1p0 + c_m1m1p1_p0p1m1 * w_m1p0p0 +
+       c_m1m1p1_p1p1m1 + c_m1m1p1_p1p0p0 * w_p0m1p1 + c_m1m1p1_p0p1p0 * w_m1p0p1 +
+       c_m1m1p1_p1p1p0 * w_p0p0p1) /
+          (c_m1m1p1_m1m1m1 + c_m1m1p1_p0m1m1 + c_m1m1p1_p1m1m1 + c_m1m1p1_m1p0m1 + c_m1m1p1_p0p0m1 +
+           c_m1m1p1_p1p0m1 + c_m1m1p1_m1p1m1 + c_m1m1p1_p0p1m1 + c_m1m1p1_p1p1m1 + c_m1m1p1_m1m1p0 +
+           c_m1m1p1_p0m1p0 + c_m1m1p1_p1m1p0 + c_m1m1p1_m1p0p0 + c_m1m1p1_p1p0p0 + c_m1m1p1_m1p1p0 +
+           c_m1m1p1_p0p1p0 + c_m1m1p1_p1p1p0 + c_m1m1p1_m1m1p1 + c_m1m1p1_p0m1p1 + c_m1m1p1_p1m1p1 +
+           c_m1m1p1_m1p0p1 + c_m1m1p1_p0p0p1 + c_m1m1p1_p1p0p1 + c_m1m1p1_m1p1p1 + c_m1m1p1_p0p1p1 +
+           c_m1m1p1_p1p1p1),
+      okx_m1 & oky_m1 & okz_p1);
+  const float16 c_p1m1p1_m1m1m1 = fmax(-a12_p0m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0m1m1 = fmax(-a11_p1m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1m1m1 = fmax(-a10_p2m2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p0m1 = fmax(-a9_p0m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p0m1 = fmax(-a8_p1m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p0m1 = fmax(-a7_p2m1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p1m1 = fmax(-a6_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p1m1 = fmax(-a5_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p1m1 = fmax(-a4_p2p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1m1p0 = fmax(-a3_p0m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0m1p0 = fmax(-a2_p1m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1m1p0 = fmax(-a1_p2m2p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p0p0 = fmax(-a0_p0m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p0p0 = fmax(-a0_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p1p0 = fmax(-a1_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p1p0 = fmax(-a2_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p1p0 = fmax(-a3_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1m1p1 = fmax(-a4_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0m1p1 = fmax(-a5_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1m1p1 = fmax(-a6_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p0p1 = fmax(-a7_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p0p1 = fmax(-a8_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p0p1 = fmax(-a9_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_m1p1p1 = fmax(-a10_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p0p1p1 = fmax(-a11_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1m1p1_p1p1p1 = fmax(-a12_p1m1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1m1p1 = select(
+      (float16)(0.0f),
+      (c_p1m1p1_m1p0m1 * w_p0m1p0 + c_p1m1p1_p0p0m1 * w_p1m1p0 + c_p1m1p1_m1p1m1 +
+       c_p1m1p1_p0p1m1 * w_p1p0p0 + c_p1m1p1_m1p0p0 * w_p0m1p1 + c_p1m1p1_m1p1p0 * w_p0p0p1 +
+       c_p1m1p1_p0p1p0 * w_p1p0p1) /
+          (c_p1m1p1_m1m1m1 + c_p1m1p1_p0m1m1 + c_p1m1p1_p1m1m1 + c_p1m1p1_m1p0m1 + c_p1m1p1_p0p0m1 +
+           c_p1m1p1_p1p0m1 + c_p1m1p1_m1p1m1 + c_p1m1p1_p0p1m1 + c_p1m1p1_p1p1m1 + c_p1m1p1_m1m1p0 +
+           c_p1m1p1_p0m1p0 + c_p1m1p1_p1m1p0 + c_p1m1p1_m1p0p0 + c_p1m1p1_p1p0p0 + c_p1m1p1_m1p1p0 +
+           c_p1m1p1_p0p1p0 + c_p1m1p1_p1p1p0 + c_p1m1p1_m1m1p1 + c_p1m1p1_p0m1p1 + c_p1m1p1_p1m1p1 +
+           c_p1m1p1_m1p0p1 + c_p1m1p1_p0p0p1 + c_p1m1p1_p1p0p1 + c_p1m1p1_m1p1p1 + c_p1m1p1_p0p1p1 +
+           c_p1m1p1_p1p1p1),
+      okx_p1 & oky_m1 & okz_p1);
+  const float16 c_m1p1p1_m1m1m1 = fmax(-a12_m2p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0m1m1 = fmax(-a11_m1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1m1m1 = fmax(-a10_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p0m1 = fmax(-a9_m2p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p0m1 = fmax(-a8_m1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p0m1 = fmax(-a7_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p1m1 = fmax(-a6_m2p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p1m1 = fmax(-a5_m1p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p1m1 = fmax(-a4_p0p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1m1p0 = fmax(-a3_m2p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0m1p0 = fmax(-a2_m1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1m1p0 = fmax(-a1_p0p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p0p0 = fmax(-a0_m2p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p0p0 = fmax(-a0_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p1p0 = fmax(-a1_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p1p0 = fmax(-a2_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p1p0 = fmax(-a3_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1m1p1 = fmax(-a4_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0m1p1 = fmax(-a5_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1m1p1 = fmax(-a6_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p0p1 = fmax(-a7_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p0p1 = fmax(-a8_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p0p1 = fmax(-a9_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_m1p1p1 = fmax(-a10_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p0p1p1 = fmax(-a11_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_m1p1p1_p1p1p1 = fmax(-a12_m1p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_m1p1p1 = select(
+      (float16)(0.0f),
+      (c_m1p1p1_p0m1m1 * w_m1p0p0 + c_m1p1p1_p1m1m1 + c_m1p1p1_p0p0m1 * w_m1p1p0 +
+       c_m1p1p1_p1p0m1 * w_p0p1p0 + c_m1p1p1_p0m1p0 * w_m1p0p1 + c_m1p1p1_p1m1p0 * w_p0p0p1 +
+       c_m1p1p1_p1p0p0 * w_p0p1p1) /
+          (c_m1p1p1_m1m1m1 + c_m1p1p1_p0m1m1 + c_m1p1p1_p1m1m1 + c_m1p1p1_m1p0m1 + c_m1p1p1_p0p0m1 +
+           c_m1p1p1_p1p0m1 + c_m1p1p1_m1p1m1 + c_m1p1p1_p0p1m1 + c_m1p1p1_p1p1m1 + c_m1p1p1_m1m1p0 +
+           c_m1p1p1_p0m1p0 + c_m1p1p1_p1m1p0 + c_m1p1p1_m1p0p0 + c_m1p1p1_p1p0p0 + c_m1p1p1_m1p1p0 +
+           c_m1p1p1_p0p1p0 + c_m1p1p1_p1p1p0 + c_m1p1p1_m1m1p1 + c_m1p1p1_p0m1p1 + c_m1p1p1_p1m1p1 +
+           c_m1p1p1_m1p0p1 + c_m1p1p1_p0p0p1 + c_m1p1p1_p1p0p1 + c_m1p1p1_m1p1p1 + c_m1p1p1_p0p1p1 +
+           c_m1p1p1_p1p1p1),
+      okx_m1 & oky_p1 & okz_p1);
+  const float16 c_p1p1p1_m1m1m1 = fmax(-a12_p0p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0m1m1 = fmax(-a11_p1p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1m1m1 = fmax(-a10_p2p0p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p0m1 = fmax(-a9_p0p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p0m1 = fmax(-a8_p1p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p0m1 = fmax(-a7_p2p1p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p1m1 = fmax(-a6_p0p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p1m1 = fmax(-a5_p1p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p1m1 = fmax(-a4_p2p2p0, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1m1p0 = fmax(-a3_p0p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0m1p0 = fmax(-a2_p1p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1m1p0 = fmax(-a1_p2p0p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p0p0 = fmax(-a0_p0p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p0p0 = fmax(-a0_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p1p0 = fmax(-a1_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p1p0 = fmax(-a2_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p1p0 = fmax(-a3_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1m1p1 = fmax(-a4_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0m1p1 = fmax(-a5_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1m1p1 = fmax(-a6_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p0p1 = fmax(-a7_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p0p1 = fmax(-a8_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p0p1 = fmax(-a9_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_m1p1p1 = fmax(-a10_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p0p1p1 = fmax(-a11_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 c_p1p1p1_p1p1p1 = fmax(-a12_p1p1p1, COH_MG_MIN_COUPLING);
+  const float16 w_p1p1p1 = select(
+      (float16)(0.0f),
+      (c_p1p1p1_m1m1m1 + c_p1p1p1_p0m1m1 * w_p1p0p0 + c_p1p1p1_m1p0m1 * w_p0p1p0 +
+       c_p1p1p1_p0p0m1 * w_p1p1p0 + c_p1p1p1_m1m1p0 * w_p0p0p1 + c_p1p1p1_p0m1p0 * w_p1p0p1 +
+       c_p1p1p1_m1p0p0 * w_p0p1p1) /
+          (c_p1p1p1_m1m1m1 + c_p1p1p1_p0m1m1 + c_p1p1p1_p1m1m1 + c_p1p1p1_m1p0m1 + c_p1p1p1_p0p0m1 +
+           c_p1p1p1_p1p0m1 + c_p1p1p1_m1p1m1 + c_p1p1p1_p0p1m1 + c_p1p1p1_p1p1m1 + c_p1p1p1_m1m1p0 +
+           c_p1p1p1_p0m1p0 + c_p1p1p1_p1m1p0 + c_p1p1p1_m1p0p0 + c_p1p1p1_p1p0p0 + c_p1p1p1_m1p1p0 +
+           c_p1p1p1_p0p1p0 + c_p1p1p1_p1p1p0 + c_p1p1p1_m1m1p1 + c_p1p1p1_p0m1p1 + c_p1p1p1_p1m1p1 +
+           c_p1p1p1_m1p0p1 + c_p1p1p1_p0p0p1 + c_p1p1p1_p1p0p1 + c_p1p1p1_m1p1p1 + c_p1p1p1_p0p1p1 +
+           c_p1p1p1_p1p1p1),
+      okx_p1 & oky_p1 & okz_p1);
+  coh_mg_wstore16(W + 0 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 1 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 2 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 3 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 4 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 5 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 6 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 7 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 8 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1m1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 9 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 10 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 11 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 12 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 13 * planec + q, I0, rx, (uchar16)(COH_MG_WONE));
+  coh_mg_wstore16(W + 14 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 15 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 16 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 17 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1p0 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 18 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 19 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 20 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1m1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 21 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 22 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 23 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p0p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 24 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_m1p1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 25 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p0p1p1 * (float)COH_MG_WONE));
+  coh_mg_wstore16(W + 26 * planec + q, I0, rx,
+                  convert_uchar16_sat_rte(w_p1p1p1 * (float)COH_MG_WONE));
+}
+
+/* coh_mg_rap7 on the regular nodes, 16 x nodes per work item. */
+__kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
+                            __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
+                            int mx, int my, int mz, int cx, int cy, int cz) {
+  const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
+            rz = coh_mg_regular(nz, mz, cz);
+  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int sy = nx, sz = nx * ny;
+  const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
+  const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
+  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int base = padf + fx + sy * fy + sz * fz;
+  const int q = padc + I0 + mx * (J + my * K);
+  __global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef, *ex = L + 3 * planef;
+  const float16 u_m1m1m1 = coh_mg_wload16(W + 0 * planec + q);
+  const float16 u_p0m1m1 = coh_mg_wload16(W + 1 * planec + q);
+  const float16 u_p1m1m1 = coh_mg_wload16(W + 2 * planec + q);
+  const float16 u_m1p0m1 = coh_mg_wload16(W + 3 * planec + q);
+  const float16 u_p0p0m1 = coh_mg_wload16(W + 4 * planec + q);
+  const float16 u_p1p0m1 = coh_mg_wload16(W + 5 * planec + q);
+  const float16 u_m1p1m1 = coh_mg_wload16(W + 6 * planec + q);
+  const float16 u_p0p1m1 = coh_mg_wload16(W + 7 * planec + q);
+  const float16 u_p1p1m1 = coh_mg_wload16(W + 8 * planec + q);
+  const float16 u_m1m1p0 = coh_mg_wload16(W + 9 * planec + q);
+  const float16 u_p0m1p0 = coh_mg_wload16(W + 10 * planec + q);
+  const float16 u_p1m1p0 = coh_mg_wload16(W + 11 * planec + q);
+  const float16 u_m1p0p0 = coh_mg_wload16(W + 12 * planec + q);
+  const float16 u_p0p0p0 = coh_mg_wload16(W + 13 * planec + q);
+  const float16 u_p1p0p0 = coh_mg_wload16(W + 14 * planec + q);
+  const float16 u_m1p1p0 = coh_mg_wload16(W + 15 * planec + q);
+  const float16 u_p0p1p0 = coh_mg_wload16(W + 16 * planec + q);
+  const float16 u_p1p1p0 = coh_mg_wload16(W + 17 * planec + q);
+  const float16 u_m1m1p1 = coh_mg_wload16(W + 18 * planec + q);
+  const float16 u_p0m1p1 = coh_mg_wload16(W + 19 * planec + q);
+  const float16 u_p1m1p1 = coh_mg_wload16(W + 20 * planec + q);
+  const float16 u_m1p0p1 = coh_mg_wload16(W + 21 * planec + q);
+  const float16 u_p0p0p1 = coh_mg_wload16(W + 22 * planec + q);
+  const float16 u_p1p0p1 = coh_mg_wload16(W + 23 * planec + q);
+  const float16 u_m1p1p1 = coh_mg_wload16(W + 24 * planec + q);
+  const float16 u_p0p1p1 = coh_mg_wload16(W + 25 * planec + q);
+  const float16 u_p1p1p1 = coh_mg_wload16(W + 26 * planec + q);
+  { /* A_c(I, I + (1, 0, 0)) */
+    const float16 v_p1m1m1 = coh_mg_wload16(W + 0 * planec + q + 1);
+    const float16 v_p1m1p0 = coh_mg_wload16(W + 9 * planec + q + 1);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 18 * planec + q + 1);
+    const float16 v_p1p0m1 = coh_mg_wload16(W + 3 * planec + q + 1);
+    const float16 v_p1p0p0 = coh_mg_wload16(W + 12 * planec + q + 1);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 21 * planec + q + 1);
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 6 * planec + q + 1);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 15 * planec + q + 1);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 24 * planec + q + 1);
+    const float16 v_p2m1m1 = coh_mg_wload16(W + 1 * planec + q + 1);
+    const float16 v_p2m1p0 = coh_mg_wload16(W + 10 * planec + q + 1);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 19 * planec + q + 1);
+    const float16 v_p2p0m1 = coh_mg_wload16(W + 4 * planec + q + 1);
+    const float16 v_p2p0p0 = coh_mg_wload16(W + 13 * planec + q + 1);
+    const float16 v_p2p0p1 = coh_mg_wload16(W + 22 * planec + q + 1);
+    const float16 v_p2p1m1 = coh_mg_wload16(W + 7 * planec + q + 1);
+    const float16 v_p2p1p0 = coh_mg_wload16(W + 16 * planec + q + 1);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 25 * planec + q + 1);
+    const float16 lx_p0m1m1 = coh_mg_even16(lx + base + -1 * sy + -1 * sz);
+    const float16 lx_p0m1p0 = coh_mg_even16(lx + base + -1 * sy);
+    const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+    const float16 lx_p0p0m1 = coh_mg_even16(lx + base + -1 * sz);
+    const float16 lx_p0p0p0 = coh_mg_even16(lx + base + 0);
+    const float16 lx_p0p0p1 = coh_mg_even16(lx + base + 1 * sz);
+    const float16 lx_p0p1m1 = coh_mg_even16(lx + base + 1 * sy + -1 * sz);
+    const float16 lx_p0p1p0 = coh_mg_even16(lx + base + 1 * sy);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 lx_p1m1m1 = coh_mg_even16(lx + base + 1 + -1 * sy + -1 * sz);
+    const float16 ly_p1m2m1 = coh_mg_even16(ly + base + 1 + -2 * sy + -1 * sz);
+    const float16 ly_p1m1m1 = coh_mg_even16(ly + base + 1 + -1 * sy + -1 * sz);
+    const float16 lz_p1m1m2 = coh_mg_even16(lz + base + 1 + -1 * sy + -2 * sz);
+    const float16 lz_p1m1m1 = coh_mg_even16(lz + base + 1 + -1 * sy + -1 * sz);
+    const float16 ex_p1m1m1 = coh_mg_even16(ex + base + 1 + -1 * sy + -1 * sz);
+    const float16 lx_p1m1p0 = coh_mg_even16(lx + base + 1 + -1 * sy);
+    const float16 ly_p1m2p0 = coh_mg_even16(ly + base + 1 + -2 * sy);
+    const float16 ly_p1m1p0 = coh_mg_even16(ly + base + 1 + -1 * sy);
+    const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+    const float16 ex_p1m1p0 = coh_mg_even16(ex + base + 1 + -1 * sy);
+    const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+    const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+    const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+    const float16 ex_p1m1p1 = coh_mg_even16(ex + base + 1 + -1 * sy + 1 * sz);
+    const float16 lx_p1p0m1 = coh_mg_even16(lx + base + 1 + -1 * sz);
+    const float16 ly_p1p0m1 = coh_mg_even16(ly + base + 1 + -1 * sz);
+    const float16 lz_p1p0m2 = coh_mg_even16(lz + base + 1 + -2 * sz);
+    const float16 lz_p1p0m1 = coh_mg_even16(lz + base + 1 + -1 * sz);
+    const float16 ex_p1p0m1 = coh_mg_even16(ex + base + 1 + -1 * sz);
+    const float16 lx_p1p0p0 = coh_mg_even16(lx + base + 1);
+    const float16 ly_p1p0p0 = coh_mg_even16(ly + base + 1);
+    const float16 lz_p1p0p0 = coh_mg_even16(lz + base + 1);
+    const float16 ex_p1p0p0 = coh_mg_even16(ex + base + 1);
+    const float16 lx_p1p0p1 = coh_mg_even16(lx + base + 1 + 1 * sz);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lz_p1p0p1 = coh_mg_even16(lz + base + 1 + 1 * sz);
+    const float16 ex_p1p0p1 = coh_mg_even16(ex + base + 1 + 1 * sz);
+    const float16 lx_p1p1m1 = coh_mg_even16(lx + base + 1 + 1 * sy + -1 * sz);
+    const float16 ly_p1p1m1 = coh_mg_even16(ly + base + 1 + 1 * sy + -1 * sz);
+    const float16 lz_p1p1m2 = coh_mg_even16(lz + base + 1 + 1 * sy + -2 * sz);
+    const float16 lz_p1p1m1 = coh_mg_even16(lz + base + 1 + 1 * sy + -1 * sz);
+    const float16 ex_p1p1m1 = coh_mg_even16(ex + base + 1 + 1 * sy + -1 * sz);
+    const float16 lx_p1p1p0 = coh_mg_even16(lx + base + 1 + 1 * sy);
+    const float16 ly_p1p1p0 = coh_mg_even16(ly + base + 1 + 1 * sy);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 ex_p1p1p0 = coh_mg_even16(ex + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 0 * planec + q, I0, rx,
+                    u_p0m1m1 * -lx_p0m1m1 * v_p1m1m1 + u_p0m1p0 * -lx_p0m1p0 * v_p1m1p0 +
+                        u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1 + u_p0p0m1 * -lx_p0p0m1 * v_p1p0m1 +
+                        u_p0p0p0 * -lx_p0p0p0 * v_p1p0p0 + u_p0p0p1 * -lx_p0p0p1 * v_p1p0p1 +
+                        u_p0p1m1 * -lx_p0p1m1 * v_p1p1m1 + u_p0p1p0 * -lx_p0p1p0 * v_p1p1p0 +
+                        u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 +
+                        u_p1m1m1 *
+                            (lx_p0m1m1 + lx_p1m1m1 + ly_p1m2m1 + ly_p1m1m1 + lz_p1m1m2 + lz_p1m1m1 +
+                             ex_p1m1m1) *
+                            v_p1m1m1 +
+                        u_p1m1m1 * -lz_p1m1m1 * v_p1m1p0 + u_p1m1p0 * -lz_p1m1m1 * v_p1m1m1 +
+                        u_p1m1p0 *
+                            (lx_p0m1p0 + lx_p1m1p0 + ly_p1m2p0 + ly_p1m1p0 + lz_p1m1m1 + lz_p1m1p0 +
+                             ex_p1m1p0) *
+                            v_p1m1p0 +
+                        u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1 + u_p1m1p1 * -lz_p1m1p0 * v_p1m1p0 +
+                        u_p1m1p1 *
+                            (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 +
+                             ex_p1m1p1) *
+                            v_p1m1p1 +
+                        u_p1m1m1 * -ly_p1m1m1 * v_p1p0m1 + u_p1m1p0 * -ly_p1m1p0 * v_p1p0p0 +
+                        u_p1m1p1 * -ly_p1m1p1 * v_p1p0p1 + u_p1p0m1 * -ly_p1m1m1 * v_p1m1m1 +
+                        u_p1p0p0 * -ly_p1m1p0 * v_p1m1p0 + u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1 +
+                        u_p1p0m1 *
+                            (lx_p0p0m1 + lx_p1p0m1 + ly_p1m1m1 + ly_p1p0m1 + lz_p1p0m2 + lz_p1p0m1 +
+                             ex_p1p0m1) *
+                            v_p1p0m1 +
+                        u_p1p0m1 * -lz_p1p0m1 * v_p1p0p0 + u_p1p0p0 * -lz_p1p0m1 * v_p1p0m1 +
+                        u_p1p0p0 *
+                            (lx_p0p0p0 + lx_p1p0p0 + ly_p1m1p0 + ly_p1p0p0 + lz_p1p0m1 + lz_p1p0p0 +
+                             ex_p1p0p0) *
+                            v_p1p0p0 +
+                        u_p1p0p0 * -lz_p1p0p0 * v_p1p0p1 + u_p1p0p1 * -lz_p1p0p0 * v_p1p0p0 +
+                        u_p1p0p1 *
+                            (lx_p0p0p1 + lx_p1p0p1 + ly_p1m1p1 + ly_p1p0p1 + lz_p1p0p0 + lz_p1p0p1 +
+                             ex_p1p0p1) *
+                            v_p1p0p1 +
+                        u_p1p0m1 * -ly_p1p0m1 * v_p1p1m1 + u_p1p0p0 * -ly_p1p0p0 * v_p1p1p0 +
+                        u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 + u_p1p1m1 * -ly_p1p0m1 * v_p1p0m1 +
+                        u_p1p1p0 * -ly_p1p0p0 * v_p1p0p0 + u_p1p1p1 * -ly_p1p0p1 * v_p1p0p1 +
+                        u_p1p1m1 *
+                            (lx_p0p1m1 + lx_p1p1m1 + ly_p1p0m1 + ly_p1p1m1 + lz_p1p1m2 + lz_p1p1m1 +
+                             ex_p1p1m1) *
+                            v_p1p1m1 +
+                        u_p1p1m1 * -lz_p1p1m1 * v_p1p1p0 + u_p1p1p0 * -lz_p1p1m1 * v_p1p1m1 +
+                        u_p1p1p0 *
+                            (lx_p0p1p0 + lx_p1p1p0 + ly_p1p0p0 + ly_p1p1p0 + lz_p1p1m1 + lz_p1p1p0 +
+                             ex_p1p1p0) *
+                            v_p1p1p0 +
+                        u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 + u_p1p1p1 * -lz_p1p1p0 * v_p1p1p0 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1m1m1 * -lx_p1m1m1 * v_p2m1m1 + u_p1m1p0 * -lx_p1m1p0 * v_p2m1p0 +
+                        u_p1m1p1 * -lx_p1m1p1 * v_p2m1p1 + u_p1p0m1 * -lx_p1p0m1 * v_p2p0m1 +
+                        u_p1p0p0 * -lx_p1p0p0 * v_p2p0p0 + u_p1p0p1 * -lx_p1p0p1 * v_p2p0p1 +
+                        u_p1p1m1 * -lx_p1p1m1 * v_p2p1m1 + u_p1p1p0 * -lx_p1p1p0 * v_p2p1p0 +
+                        u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
+  }
+  { /* A_c(I, I + (-1, 1, 0)) */
+    const float16 v_m1p1m1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1p0 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 20 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2m1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2p0 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 23 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1m1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1p0 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 19 * planec + q + -1 + 1 * mx);
+    const float16 lx_m1p1m1 = coh_mg_even16(lx + base + -1 + 1 * sy + -1 * sz);
+    const float16 lx_m1p1p0 = coh_mg_even16(lx + base + -1 + 1 * sy);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_m1p0m1 = coh_mg_even16(ly + base + -1 + -1 * sz);
+    const float16 ly_m1p0p0 = coh_mg_even16(ly + base + -1);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lx_m2p1m1 = coh_mg_even16(lx + base + -2 + 1 * sy + -1 * sz);
+    const float16 ly_m1p1m1 = coh_mg_even16(ly + base + -1 + 1 * sy + -1 * sz);
+    const float16 lz_m1p1m2 = coh_mg_even16(lz + base + -1 + 1 * sy + -2 * sz);
+    const float16 lz_m1p1m1 = coh_mg_even16(lz + base + -1 + 1 * sy + -1 * sz);
+    const float16 ex_m1p1m1 = coh_mg_even16(ex + base + -1 + 1 * sy + -1 * sz);
+    const float16 lx_m2p1p0 = coh_mg_even16(lx + base + -2 + 1 * sy);
+    const float16 ly_m1p1p0 = coh_mg_even16(ly + base + -1 + 1 * sy);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 ex_m1p1p0 = coh_mg_even16(ex + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 1 * planec + q, I0, rx,
+                    u_p0p1m1 * -lx_m1p1m1 * v_m1p1m1 + u_p0p1p0 * -lx_m1p1p0 * v_m1p1p0 +
+                        u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 + u_m1p0m1 * -ly_m1p0m1 * v_m1p1m1 +
+                        u_m1p0p0 * -ly_m1p0p0 * v_m1p1p0 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 +
+                        u_m1p1m1 *
+                            (lx_m2p1m1 + lx_m1p1m1 + ly_m1p0m1 + ly_m1p1m1 + lz_m1p1m2 + lz_m1p1m1 +
+                             ex_m1p1m1) *
+                            v_m1p1m1 +
+                        u_m1p1m1 * -lz_m1p1m1 * v_m1p1p0 + u_m1p1p0 * -lz_m1p1m1 * v_m1p1m1 +
+                        u_m1p1p0 *
+                            (lx_m2p1p0 + lx_m1p1p0 + ly_m1p0p0 + ly_m1p1p0 + lz_m1p1m1 + lz_m1p1p0 +
+                             ex_m1p1p0) *
+                            v_m1p1p0 +
+                        u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 + u_m1p1p1 * -lz_m1p1p0 * v_m1p1p0 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1m1 * -ly_m1p1m1 * v_m1p2m1 + u_m1p1p0 * -ly_m1p1p0 * v_m1p2p0 +
+                        u_m1p1p1 * -ly_m1p1p1 * v_m1p2p1 + u_m1p1m1 * -lx_m2p1m1 * v_m2p1m1 +
+                        u_m1p1p0 * -lx_m2p1p0 * v_m2p1p0 + u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
+  }
+  { /* A_c(I, I + (0, 1, 0)) */
+    const float16 v_m1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx);
+    const float16 v_m1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 * mx);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 * mx);
+    const float16 v_m1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx);
+    const float16 v_m1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 * mx);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 * mx);
+    const float16 v_p0p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx);
+    const float16 v_p0p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 * mx);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 * mx);
+    const float16 v_p0p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx);
+    const float16 v_p0p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 * mx);
+    const float16 v_p0p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 * mx);
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 11 * planec + q + 1 * mx);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 20 * planec + q + 1 * mx);
+    const float16 v_p1p2m1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx);
+    const float16 v_p1p2p0 = coh_mg_wload16(W + 14 * planec + q + 1 * mx);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 23 * planec + q + 1 * mx);
+    const float16 ly_m1p0m1 = coh_mg_even16(ly + base + -1 + -1 * sz);
+    const float16 ly_m1p0p0 = coh_mg_even16(ly + base + -1);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lx_m2p1m1 = coh_mg_even16(lx + base + -2 + 1 * sy + -1 * sz);
+    const float16 lx_m1p1m1 = coh_mg_even16(lx + base + -1 + 1 * sy + -1 * sz);
+    const float16 ly_m1p1m1 = coh_mg_even16(ly + base + -1 + 1 * sy + -1 * sz);
+    const float16 lz_m1p1m2 = coh_mg_even16(lz + base + -1 + 1 * sy + -2 * sz);
+    const float16 lz_m1p1m1 = coh_mg_even16(lz + base + -1 + 1 * sy + -1 * sz);
+    const float16 ex_m1p1m1 = coh_mg_even16(ex + base + -1 + 1 * sy + -1 * sz);
+    const float16 lx_m2p1p0 = coh_mg_even16(lx + base + -2 + 1 * sy);
+    const float16 lx_m1p1p0 = coh_mg_even16(lx + base + -1 + 1 * sy);
+    const float16 ly_m1p1p0 = coh_mg_even16(ly + base + -1 + 1 * sy);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 ex_m1p1p0 = coh_mg_even16(ex + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_p0p0m1 = coh_mg_even16(ly + base + -1 * sz);
+    const float16 ly_p0p0p0 = coh_mg_even16(ly + base + 0);
+    const float16 ly_p0p0p1 = coh_mg_even16(ly + base + 1 * sz);
+    const float16 lx_p0p1m1 = coh_mg_even16(lx + base + 1 * sy + -1 * sz);
+    const float16 ly_p0p1m1 = coh_mg_even16(ly + base + 1 * sy + -1 * sz);
+    const float16 lz_p0p1m2 = coh_mg_even16(lz + base + 1 * sy + -2 * sz);
+    const float16 lz_p0p1m1 = coh_mg_even16(lz + base + 1 * sy + -1 * sz);
+    const float16 ex_p0p1m1 = coh_mg_even16(ex + base + 1 * sy + -1 * sz);
+    const float16 lx_p0p1p0 = coh_mg_even16(lx + base + 1 * sy);
+    const float16 ly_p0p1p0 = coh_mg_even16(ly + base + 1 * sy);
+    const float16 lz_p0p1p0 = coh_mg_even16(lz + base + 1 * sy);
+    const float16 ex_p0p1p0 = coh_mg_even16(ex + base + 1 * sy);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 ly_p0p1p1 = coh_mg_even16(ly + base + 1 * sy + 1 * sz);
+    const float16 lz_p0p1p1 = coh_mg_even16(lz + base + 1 * sy + 1 * sz);
+    const float16 ex_p0p1p1 = coh_mg_even16(ex + base + 1 * sy + 1 * sz);
+    const float16 ly_p1p0m1 = coh_mg_even16(ly + base + 1 + -1 * sz);
+    const float16 ly_p1p0p0 = coh_mg_even16(ly + base + 1);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lx_p1p1m1 = coh_mg_even16(lx + base + 1 + 1 * sy + -1 * sz);
+    const float16 ly_p1p1m1 = coh_mg_even16(ly + base + 1 + 1 * sy + -1 * sz);
+    const float16 lz_p1p1m2 = coh_mg_even16(lz + base + 1 + 1 * sy + -2 * sz);
+    const float16 lz_p1p1m1 = coh_mg_even16(lz + base + 1 + 1 * sy + -1 * sz);
+    const float16 ex_p1p1m1 = coh_mg_even16(ex + base + 1 + 1 * sy + -1 * sz);
+    const float16 lx_p1p1p0 = coh_mg_even16(lx + base + 1 + 1 * sy);
+    const float16 ly_p1p1p0 = coh_mg_even16(ly + base + 1 + 1 * sy);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 ex_p1p1p0 = coh_mg_even16(ex + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 2 * planec + q, I0, rx,
+                    u_m1p0m1 * -ly_m1p0m1 * v_m1p1m1 + u_m1p0p0 * -ly_m1p0p0 * v_m1p1p0 +
+                        u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 +
+                        u_m1p1m1 *
+                            (lx_m2p1m1 + lx_m1p1m1 + ly_m1p0m1 + ly_m1p1m1 + lz_m1p1m2 + lz_m1p1m1 +
+                             ex_m1p1m1) *
+                            v_m1p1m1 +
+                        u_m1p1m1 * -lz_m1p1m1 * v_m1p1p0 + u_m1p1p0 * -lz_m1p1m1 * v_m1p1m1 +
+                        u_m1p1p0 *
+                            (lx_m2p1p0 + lx_m1p1p0 + ly_m1p0p0 + ly_m1p1p0 + lz_m1p1m1 + lz_m1p1p0 +
+                             ex_m1p1p0) *
+                            v_m1p1p0 +
+                        u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 + u_m1p1p1 * -lz_m1p1p0 * v_m1p1p0 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1m1 * -ly_m1p1m1 * v_m1p2m1 + u_m1p1p0 * -ly_m1p1p0 * v_m1p2p0 +
+                        u_m1p1p1 * -ly_m1p1p1 * v_m1p2p1 + u_m1p1m1 * -lx_m1p1m1 * v_p0p1m1 +
+                        u_m1p1p0 * -lx_m1p1p0 * v_p0p1p0 + u_m1p1p1 * -lx_m1p1p1 * v_p0p1p1 +
+                        u_p0p1m1 * -lx_m1p1m1 * v_m1p1m1 + u_p0p1p0 * -lx_m1p1p0 * v_m1p1p0 +
+                        u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 + u_p0p0m1 * -ly_p0p0m1 * v_p0p1m1 +
+                        u_p0p0p0 * -ly_p0p0p0 * v_p0p1p0 + u_p0p0p1 * -ly_p0p0p1 * v_p0p1p1 +
+                        u_p0p1m1 *
+                            (lx_m1p1m1 + lx_p0p1m1 + ly_p0p0m1 + ly_p0p1m1 + lz_p0p1m2 + lz_p0p1m1 +
+                             ex_p0p1m1) *
+                            v_p0p1m1 +
+                        u_p0p1m1 * -lz_p0p1m1 * v_p0p1p0 + u_p0p1p0 * -lz_p0p1m1 * v_p0p1m1 +
+                        u_p0p1p0 *
+                            (lx_m1p1p0 + lx_p0p1p0 + ly_p0p0p0 + ly_p0p1p0 + lz_p0p1m1 + lz_p0p1p0 +
+                             ex_p0p1p0) *
+                            v_p0p1p0 +
+                        u_p0p1p0 * -lz_p0p1p0 * v_p0p1p1 + u_p0p1p1 * -lz_p0p1p0 * v_p0p1p0 +
+                        u_p0p1p1 *
+                            (lx_m1p1p1 + lx_p0p1p1 + ly_p0p0p1 + ly_p0p1p1 + lz_p0p1p0 + lz_p0p1p1 +
+                             ex_p0p1p1) *
+                            v_p0p1p1 +
+                        u_p0p1m1 * -ly_p0p1m1 * v_p0p2m1 + u_p0p1p0 * -ly_p0p1p0 * v_p0p2p0 +
+                        u_p0p1p1 * -ly_p0p1p1 * v_p0p2p1 + u_p0p1m1 * -lx_p0p1m1 * v_p1p1m1 +
+                        u_p0p1p0 * -lx_p0p1p0 * v_p1p1p0 + u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 +
+                        u_p1p1m1 * -lx_p0p1m1 * v_p0p1m1 + u_p1p1p0 * -lx_p0p1p0 * v_p0p1p0 +
+                        u_p1p1p1 * -lx_p0p1p1 * v_p0p1p1 + u_p1p0m1 * -ly_p1p0m1 * v_p1p1m1 +
+                        u_p1p0p0 * -ly_p1p0p0 * v_p1p1p0 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 +
+                        u_p1p1m1 *
+                            (lx_p0p1m1 + lx_p1p1m1 + ly_p1p0m1 + ly_p1p1m1 + lz_p1p1m2 + lz_p1p1m1 +
+                             ex_p1p1m1) *
+                            v_p1p1m1 +
+                        u_p1p1m1 * -lz_p1p1m1 * v_p1p1p0 + u_p1p1p0 * -lz_p1p1m1 * v_p1p1m1 +
+                        u_p1p1p0 *
+                            (lx_p0p1p0 + lx_p1p1p0 + ly_p1p0p0 + ly_p1p1p0 + lz_p1p1m1 + lz_p1p1p0 +
+                             ex_p1p1p0) *
+                            v_p1p1p0 +
+                        u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 + u_p1p1p1 * -lz_p1p1p0 * v_p1p1p0 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1m1 * -ly_p1p1m1 * v_p1p2m1 + u_p1p1p0 * -ly_p1p1p0 * v_p1p2p0 +
+                        u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1);
+  }
+  { /* A_c(I, I + (1, 1, 0)) */
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 + 1 * mx);
+    const float16 lx_p0p1m1 = coh_mg_even16(lx + base + 1 * sy + -1 * sz);
+    const float16 lx_p0p1p0 = coh_mg_even16(lx + base + 1 * sy);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 ly_p1p0m1 = coh_mg_even16(ly + base + 1 + -1 * sz);
+    const float16 ly_p1p0p0 = coh_mg_even16(ly + base + 1);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lx_p1p1m1 = coh_mg_even16(lx + base + 1 + 1 * sy + -1 * sz);
+    const float16 ly_p1p1m1 = coh_mg_even16(ly + base + 1 + 1 * sy + -1 * sz);
+    const float16 lz_p1p1m2 = coh_mg_even16(lz + base + 1 + 1 * sy + -2 * sz);
+    const float16 lz_p1p1m1 = coh_mg_even16(lz + base + 1 + 1 * sy + -1 * sz);
+    const float16 ex_p1p1m1 = coh_mg_even16(ex + base + 1 + 1 * sy + -1 * sz);
+    const float16 lx_p1p1p0 = coh_mg_even16(lx + base + 1 + 1 * sy);
+    const float16 ly_p1p1p0 = coh_mg_even16(ly + base + 1 + 1 * sy);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 ex_p1p1p0 = coh_mg_even16(ex + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 3 * planec + q, I0, rx,
+                    u_p0p1m1 * -lx_p0p1m1 * v_p1p1m1 + u_p0p1p0 * -lx_p0p1p0 * v_p1p1p0 +
+                        u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 + u_p1p0m1 * -ly_p1p0m1 * v_p1p1m1 +
+                        u_p1p0p0 * -ly_p1p0p0 * v_p1p1p0 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 +
+                        u_p1p1m1 *
+                            (lx_p0p1m1 + lx_p1p1m1 + ly_p1p0m1 + ly_p1p1m1 + lz_p1p1m2 + lz_p1p1m1 +
+                             ex_p1p1m1) *
+                            v_p1p1m1 +
+                        u_p1p1m1 * -lz_p1p1m1 * v_p1p1p0 + u_p1p1p0 * -lz_p1p1m1 * v_p1p1m1 +
+                        u_p1p1p0 *
+                            (lx_p0p1p0 + lx_p1p1p0 + ly_p1p0p0 + ly_p1p1p0 + lz_p1p1m1 + lz_p1p1p0 +
+                             ex_p1p1p0) *
+                            v_p1p1p0 +
+                        u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 + u_p1p1p1 * -lz_p1p1p0 * v_p1p1p0 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1m1 * -ly_p1p1m1 * v_p1p2m1 + u_p1p1p0 * -ly_p1p1p0 * v_p1p2p0 +
+                        u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1 + u_p1p1m1 * -lx_p1p1m1 * v_p2p1m1 +
+                        u_p1p1p0 * -lx_p1p1p0 * v_p2p1p0 + u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
+  }
+  { /* A_c(I, I + (-1, -1, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m2m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
+    const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
+    const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
+    const float16 ly_m1m2p1 = coh_mg_even16(ly + base + -1 + -2 * sy + 1 * sz);
+    const float16 lz_m1m1p1 = coh_mg_even16(lz + base + -1 + -1 * sy + 1 * sz);
+    const float16 ex_m1m1p1 = coh_mg_even16(ex + base + -1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 4 * planec + q, I0, rx,
+                    u_p0m1p1 * -lx_m1m1p1 * v_m1m1p1 + u_m1p0p1 * -ly_m1m1p1 * v_m1m1p1 +
+                        u_m1m1p0 * -lz_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 *
+                            (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 +
+                             ex_m1m1p1) *
+                            v_m1m1p1 +
+                        u_m1m1p1 * -lz_m1m1p1 * v_m1m1p2 + u_m1m1p1 * -ly_m1m2p1 * v_m1m2p1 +
+                        u_m1m1p1 * -lx_m2m1p1 * v_m2m1p1);
+  }
+  { /* A_c(I, I + (0, -1, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 6 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 15 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p1 = coh_mg_wload16(W + 3 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
+    const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
+    const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
+    const float16 ly_m1m2p1 = coh_mg_even16(ly + base + -1 + -2 * sy + 1 * sz);
+    const float16 lz_m1m1p1 = coh_mg_even16(lz + base + -1 + -1 * sy + 1 * sz);
+    const float16 ex_m1m1p1 = coh_mg_even16(ex + base + -1 + -1 * sy + 1 * sz);
+    const float16 ly_p0m1p1 = coh_mg_even16(ly + base + -1 * sy + 1 * sz);
+    const float16 lz_p0m1p0 = coh_mg_even16(lz + base + -1 * sy);
+    const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+    const float16 ly_p0m2p1 = coh_mg_even16(ly + base + -2 * sy + 1 * sz);
+    const float16 lz_p0m1p1 = coh_mg_even16(lz + base + -1 * sy + 1 * sz);
+    const float16 ex_p0m1p1 = coh_mg_even16(ex + base + -1 * sy + 1 * sz);
+    const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+    const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+    const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+    const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+    const float16 ex_p1m1p1 = coh_mg_even16(ex + base + 1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 5 * planec + q, I0, rx,
+                    u_m1p0p1 * -ly_m1m1p1 * v_m1m1p1 + u_m1m1p0 * -lz_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 *
+                            (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 +
+                             ex_m1m1p1) *
+                            v_m1m1p1 +
+                        u_m1m1p1 * -lz_m1m1p1 * v_m1m1p2 + u_m1m1p1 * -ly_m1m2p1 * v_m1m2p1 +
+                        u_m1m1p1 * -lx_m1m1p1 * v_p0m1p1 + u_p0m1p1 * -lx_m1m1p1 * v_m1m1p1 +
+                        u_p0p0p1 * -ly_p0m1p1 * v_p0m1p1 + u_p0m1p0 * -lz_p0m1p0 * v_p0m1p1 +
+                        u_p0m1p1 *
+                            (lx_m1m1p1 + lx_p0m1p1 + ly_p0m2p1 + ly_p0m1p1 + lz_p0m1p0 + lz_p0m1p1 +
+                             ex_p0m1p1) *
+                            v_p0m1p1 +
+                        u_p0m1p1 * -lz_p0m1p1 * v_p0m1p2 + u_p0m1p1 * -ly_p0m2p1 * v_p0m2p1 +
+                        u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1 + u_p1m1p1 * -lx_p0m1p1 * v_p0m1p1 +
+                        u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1 + u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 *
+                            (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 +
+                             ex_p1m1p1) *
+                            v_p1m1p1 +
+                        u_p1m1p1 * -lz_p1m1p1 * v_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p1m2p1);
+  }
+  { /* A_c(I, I + (1, -1, 1)) */
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+    const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+    const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+    const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+    const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+    const float16 ex_p1m1p1 = coh_mg_even16(ex + base + 1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 6 * planec + q, I0, rx,
+                    u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1 + u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1 +
+                        u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 *
+                            (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 +
+                             ex_p1m1p1) *
+                            v_p1m1p1 +
+                        u_p1m1p1 * -lz_p1m1p1 * v_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p1m2p1 +
+                        u_p1m1p1 * -lx_p1m1p1 * v_p2m1p1);
+  }
+  { /* A_c(I, I + (-1, 0, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p0p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p0p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2m1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p0p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + 1 * mx * my);
+    const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
+    const float16 lx_m1p0p1 = coh_mg_even16(lx + base + -1 + 1 * sz);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
+    const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
+    const float16 ly_m1m2p1 = coh_mg_even16(ly + base + -1 + -2 * sy + 1 * sz);
+    const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1m1p1 = coh_mg_even16(lz + base + -1 + -1 * sy + 1 * sz);
+    const float16 ex_m1m1p1 = coh_mg_even16(ex + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1p0p0 = coh_mg_even16(lz + base + -1);
+    const float16 lx_m2p0p1 = coh_mg_even16(lx + base + -2 + 1 * sz);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lz_m1p0p1 = coh_mg_even16(lz + base + -1 + 1 * sz);
+    const float16 ex_m1p0p1 = coh_mg_even16(ex + base + -1 + 1 * sz);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 7 * planec + q, I0, rx,
+                    u_p0m1p1 * -lx_m1m1p1 * v_m1m1p1 + u_p0p0p1 * -lx_m1p0p1 * v_m1p0p1 +
+                        u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 + u_m1m1p0 * -lz_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 *
+                            (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 +
+                             ex_m1m1p1) *
+                            v_m1m1p1 +
+                        u_m1m1p1 * -lz_m1m1p1 * v_m1m1p2 + u_m1m1p1 * -ly_m1m1p1 * v_m1p0p1 +
+                        u_m1p0p1 * -ly_m1m1p1 * v_m1m1p1 + u_m1p0p0 * -lz_m1p0p0 * v_m1p0p1 +
+                        u_m1p0p1 *
+                            (lx_m2p0p1 + lx_m1p0p1 + ly_m1m1p1 + ly_m1p0p1 + lz_m1p0p0 + lz_m1p0p1 +
+                             ex_m1p0p1) *
+                            v_m1p0p1 +
+                        u_m1p0p1 * -lz_m1p0p1 * v_m1p0p2 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 +
+                        u_m1p1p1 * -ly_m1p0p1 * v_m1p0p1 + u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1p1 * -lz_m1p1p1 * v_m1p1p2 + u_m1m1p1 * -lx_m2m1p1 * v_m2m1p1 +
+                        u_m1p0p1 * -lx_m2p0p1 * v_m2p0p1 + u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
+  }
+  { /* A_c(I, I + (0, 0, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx * my);
+    const float16 v_m1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx * my);
+    const float16 v_m1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx * my);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 * mx * my);
+    const float16 v_p0m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx * my);
+    const float16 v_p0p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx * my);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 * mx * my);
+    const float16 v_p0m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx * my);
+    const float16 v_p0p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx * my);
+    const float16 v_p0p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx * my);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 8 * planec + q + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx * my);
+    const float16 v_p1p0p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 17 * planec + q + 1 * mx * my);
+    const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
+    const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
+    const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
+    const float16 ly_m1m2p1 = coh_mg_even16(ly + base + -1 + -2 * sy + 1 * sz);
+    const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1m1p1 = coh_mg_even16(lz + base + -1 + -1 * sy + 1 * sz);
+    const float16 ex_m1m1p1 = coh_mg_even16(ex + base + -1 + -1 * sy + 1 * sz);
+    const float16 lz_m1p0p0 = coh_mg_even16(lz + base + -1);
+    const float16 lx_m2p0p1 = coh_mg_even16(lx + base + -2 + 1 * sz);
+    const float16 lx_m1p0p1 = coh_mg_even16(lx + base + -1 + 1 * sz);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lz_m1p0p1 = coh_mg_even16(lz + base + -1 + 1 * sz);
+    const float16 ex_m1p0p1 = coh_mg_even16(ex + base + -1 + 1 * sz);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_p0m1p0 = coh_mg_even16(lz + base + -1 * sy);
+    const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+    const float16 ly_p0m2p1 = coh_mg_even16(ly + base + -2 * sy + 1 * sz);
+    const float16 ly_p0m1p1 = coh_mg_even16(ly + base + -1 * sy + 1 * sz);
+    const float16 lz_p0m1p1 = coh_mg_even16(lz + base + -1 * sy + 1 * sz);
+    const float16 ex_p0m1p1 = coh_mg_even16(ex + base + -1 * sy + 1 * sz);
+    const float16 lz_p0p0p0 = coh_mg_even16(lz + base + 0);
+    const float16 lx_p0p0p1 = coh_mg_even16(lx + base + 1 * sz);
+    const float16 ly_p0p0p1 = coh_mg_even16(ly + base + 1 * sz);
+    const float16 lz_p0p0p1 = coh_mg_even16(lz + base + 1 * sz);
+    const float16 ex_p0p0p1 = coh_mg_even16(ex + base + 1 * sz);
+    const float16 lz_p0p1p0 = coh_mg_even16(lz + base + 1 * sy);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 ly_p0p1p1 = coh_mg_even16(ly + base + 1 * sy + 1 * sz);
+    const float16 lz_p0p1p1 = coh_mg_even16(lz + base + 1 * sy + 1 * sz);
+    const float16 ex_p0p1p1 = coh_mg_even16(ex + base + 1 * sy + 1 * sz);
+    const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+    const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+    const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+    const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+    const float16 ex_p1m1p1 = coh_mg_even16(ex + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1p0p0 = coh_mg_even16(lz + base + 1);
+    const float16 lx_p1p0p1 = coh_mg_even16(lx + base + 1 + 1 * sz);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lz_p1p0p1 = coh_mg_even16(lz + base + 1 + 1 * sz);
+    const float16 ex_p1p0p1 = coh_mg_even16(ex + base + 1 + 1 * sz);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 8 * planec + q, I0, rx,
+                    u_m1m1p0 * -lz_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 *
+                            (lx_m2m1p1 + lx_m1m1p1 + ly_m1m2p1 + ly_m1m1p1 + lz_m1m1p0 + lz_m1m1p1 +
+                             ex_m1m1p1) *
+                            v_m1m1p1 +
+                        u_m1m1p1 * -lz_m1m1p1 * v_m1m1p2 + u_m1m1p1 * -ly_m1m1p1 * v_m1p0p1 +
+                        u_m1p0p1 * -ly_m1m1p1 * v_m1m1p1 + u_m1p0p0 * -lz_m1p0p0 * v_m1p0p1 +
+                        u_m1p0p1 *
+                            (lx_m2p0p1 + lx_m1p0p1 + ly_m1m1p1 + ly_m1p0p1 + lz_m1p0p0 + lz_m1p0p1 +
+                             ex_m1p0p1) *
+                            v_m1p0p1 +
+                        u_m1p0p1 * -lz_m1p0p1 * v_m1p0p2 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 +
+                        u_m1p1p1 * -ly_m1p0p1 * v_m1p0p1 + u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1p1 * -lz_m1p1p1 * v_m1p1p2 + u_m1m1p1 * -lx_m1m1p1 * v_p0m1p1 +
+                        u_m1p0p1 * -lx_m1p0p1 * v_p0p0p1 + u_m1p1p1 * -lx_m1p1p1 * v_p0p1p1 +
+                        u_p0m1p1 * -lx_m1m1p1 * v_m1m1p1 + u_p0p0p1 * -lx_m1p0p1 * v_m1p0p1 +
+                        u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 + u_p0m1p0 * -lz_p0m1p0 * v_p0m1p1 +
+                        u_p0m1p1 *
+                            (lx_m1m1p1 + lx_p0m1p1 + ly_p0m2p1 + ly_p0m1p1 + lz_p0m1p0 + lz_p0m1p1 +
+                             ex_p0m1p1) *
+                            v_p0m1p1 +
+                        u_p0m1p1 * -lz_p0m1p1 * v_p0m1p2 + u_p0m1p1 * -ly_p0m1p1 * v_p0p0p1 +
+                        u_p0p0p1 * -ly_p0m1p1 * v_p0m1p1 + u_p0p0p0 * -lz_p0p0p0 * v_p0p0p1 +
+                        u_p0p0p1 *
+                            (lx_m1p0p1 + lx_p0p0p1 + ly_p0m1p1 + ly_p0p0p1 + lz_p0p0p0 + lz_p0p0p1 +
+                             ex_p0p0p1) *
+                            v_p0p0p1 +
+                        u_p0p0p1 * -lz_p0p0p1 * v_p0p0p2 + u_p0p0p1 * -ly_p0p0p1 * v_p0p1p1 +
+                        u_p0p1p1 * -ly_p0p0p1 * v_p0p0p1 + u_p0p1p0 * -lz_p0p1p0 * v_p0p1p1 +
+                        u_p0p1p1 *
+                            (lx_m1p1p1 + lx_p0p1p1 + ly_p0p0p1 + ly_p0p1p1 + lz_p0p1p0 + lz_p0p1p1 +
+                             ex_p0p1p1) *
+                            v_p0p1p1 +
+                        u_p0p1p1 * -lz_p0p1p1 * v_p0p1p2 + u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1 +
+                        u_p0p0p1 * -lx_p0p0p1 * v_p1p0p1 + u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 +
+                        u_p1m1p1 * -lx_p0m1p1 * v_p0m1p1 + u_p1p0p1 * -lx_p0p0p1 * v_p0p0p1 +
+                        u_p1p1p1 * -lx_p0p1p1 * v_p0p1p1 + u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 *
+                            (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 +
+                             ex_p1m1p1) *
+                            v_p1m1p1 +
+                        u_p1m1p1 * -lz_p1m1p1 * v_p1m1p2 + u_p1m1p1 * -ly_p1m1p1 * v_p1p0p1 +
+                        u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1 + u_p1p0p0 * -lz_p1p0p0 * v_p1p0p1 +
+                        u_p1p0p1 *
+                            (lx_p0p0p1 + lx_p1p0p1 + ly_p1m1p1 + ly_p1p0p1 + lz_p1p0p0 + lz_p1p0p1 +
+                             ex_p1p0p1) *
+                            v_p1p0p1 +
+                        u_p1p0p1 * -lz_p1p0p1 * v_p1p0p2 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 +
+                        u_p1p1p1 * -ly_p1p0p1 * v_p1p0p1 + u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2);
+  }
+  { /* A_c(I, I + (1, 0, 1)) */
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + 1 * mx * my);
+    const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
+    const float16 lx_p0p0p1 = coh_mg_even16(lx + base + 1 * sz);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
+    const float16 lx_p1m1p1 = coh_mg_even16(lx + base + 1 + -1 * sy + 1 * sz);
+    const float16 ly_p1m2p1 = coh_mg_even16(ly + base + 1 + -2 * sy + 1 * sz);
+    const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1m1p1 = coh_mg_even16(lz + base + 1 + -1 * sy + 1 * sz);
+    const float16 ex_p1m1p1 = coh_mg_even16(ex + base + 1 + -1 * sy + 1 * sz);
+    const float16 lz_p1p0p0 = coh_mg_even16(lz + base + 1);
+    const float16 lx_p1p0p1 = coh_mg_even16(lx + base + 1 + 1 * sz);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lz_p1p0p1 = coh_mg_even16(lz + base + 1 + 1 * sz);
+    const float16 ex_p1p0p1 = coh_mg_even16(ex + base + 1 + 1 * sz);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 9 * planec + q, I0, rx,
+                    u_p0m1p1 * -lx_p0m1p1 * v_p1m1p1 + u_p0p0p1 * -lx_p0p0p1 * v_p1p0p1 +
+                        u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 + u_p1m1p0 * -lz_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 *
+                            (lx_p0m1p1 + lx_p1m1p1 + ly_p1m2p1 + ly_p1m1p1 + lz_p1m1p0 + lz_p1m1p1 +
+                             ex_p1m1p1) *
+                            v_p1m1p1 +
+                        u_p1m1p1 * -lz_p1m1p1 * v_p1m1p2 + u_p1m1p1 * -ly_p1m1p1 * v_p1p0p1 +
+                        u_p1p0p1 * -ly_p1m1p1 * v_p1m1p1 + u_p1p0p0 * -lz_p1p0p0 * v_p1p0p1 +
+                        u_p1p0p1 *
+                            (lx_p0p0p1 + lx_p1p0p1 + ly_p1m1p1 + ly_p1p0p1 + lz_p1p0p0 + lz_p1p0p1 +
+                             ex_p1p0p1) *
+                            v_p1p0p1 +
+                        u_p1p0p1 * -lz_p1p0p1 * v_p1p0p2 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 +
+                        u_p1p1p1 * -ly_p1p0p1 * v_p1p0p1 + u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2 + u_p1m1p1 * -lx_p1m1p1 * v_p2m1p1 +
+                        u_p1p0p1 * -lx_p1p0p1 * v_p2p0p1 + u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
+  }
+  { /* A_c(I, I + (-1, 1, 1)) */
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 10 * planec + q, I0, rx,
+                    u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 + u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 +
+                        u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1p1 * -lz_m1p1p1 * v_m1p1p2 + u_m1p1p1 * -ly_m1p1p1 * v_m1p2p1 +
+                        u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
+  }
+  { /* A_c(I, I + (0, 1, 1)) */
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
+    const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
+    const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
+    const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_m1p1p1 = coh_mg_even16(ly + base + -1 + 1 * sy + 1 * sz);
+    const float16 lz_m1p1p1 = coh_mg_even16(lz + base + -1 + 1 * sy + 1 * sz);
+    const float16 ex_m1p1p1 = coh_mg_even16(ex + base + -1 + 1 * sy + 1 * sz);
+    const float16 ly_p0p0p1 = coh_mg_even16(ly + base + 1 * sz);
+    const float16 lz_p0p1p0 = coh_mg_even16(lz + base + 1 * sy);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 ly_p0p1p1 = coh_mg_even16(ly + base + 1 * sy + 1 * sz);
+    const float16 lz_p0p1p1 = coh_mg_even16(lz + base + 1 * sy + 1 * sz);
+    const float16 ex_p0p1p1 = coh_mg_even16(ex + base + 1 * sy + 1 * sz);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 11 * planec + q, I0, rx,
+                    u_m1p0p1 * -ly_m1p0p1 * v_m1p1p1 + u_m1p1p0 * -lz_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 *
+                            (lx_m2p1p1 + lx_m1p1p1 + ly_m1p0p1 + ly_m1p1p1 + lz_m1p1p0 + lz_m1p1p1 +
+                             ex_m1p1p1) *
+                            v_m1p1p1 +
+                        u_m1p1p1 * -lz_m1p1p1 * v_m1p1p2 + u_m1p1p1 * -ly_m1p1p1 * v_m1p2p1 +
+                        u_m1p1p1 * -lx_m1p1p1 * v_p0p1p1 + u_p0p1p1 * -lx_m1p1p1 * v_m1p1p1 +
+                        u_p0p0p1 * -ly_p0p0p1 * v_p0p1p1 + u_p0p1p0 * -lz_p0p1p0 * v_p0p1p1 +
+                        u_p0p1p1 *
+                            (lx_m1p1p1 + lx_p0p1p1 + ly_p0p0p1 + ly_p0p1p1 + lz_p0p1p0 + lz_p0p1p1 +
+                             ex_p0p1p1) *
+                            v_p0p1p1 +
+                        u_p0p1p1 * -lz_p0p1p1 * v_p0p1p2 + u_p0p1p1 * -ly_p0p1p1 * v_p0p2p1 +
+                        u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 + u_p1p1p1 * -lx_p0p1p1 * v_p0p1p1 +
+                        u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 + u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1);
+  }
+  { /* A_c(I, I + (1, 1, 1)) */
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
+    const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
+    const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
+    const float16 lx_p1p1p1 = coh_mg_even16(lx + base + 1 + 1 * sy + 1 * sz);
+    const float16 ly_p1p1p1 = coh_mg_even16(ly + base + 1 + 1 * sy + 1 * sz);
+    const float16 lz_p1p1p1 = coh_mg_even16(lz + base + 1 + 1 * sy + 1 * sz);
+    const float16 ex_p1p1p1 = coh_mg_even16(ex + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 12 * planec + q, I0, rx,
+                    u_p0p1p1 * -lx_p0p1p1 * v_p1p1p1 + u_p1p0p1 * -ly_p1p0p1 * v_p1p1p1 +
+                        u_p1p1p0 * -lz_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 *
+                            (lx_p0p1p1 + lx_p1p1p1 + ly_p1p0p1 + ly_p1p1p1 + lz_p1p1p0 + lz_p1p1p1 +
+                             ex_p1p1p1) *
+                            v_p1p1p1 +
+                        u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1 +
+                        u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
+  }
+  const float16 U_m1m1m1 = coh_mg_even16(U + base + -1 + -1 * sy + -1 * sz);
+  const float16 U_p0m1m1 = coh_mg_even16(U + base + -1 * sy + -1 * sz);
+  const float16 U_p1m1m1 = coh_mg_even16(U + base + 1 + -1 * sy + -1 * sz);
+  const float16 U_m1p0m1 = coh_mg_even16(U + base + -1 + -1 * sz);
+  const float16 U_p0p0m1 = coh_mg_even16(U + base + -1 * sz);
+  const float16 U_p1p0m1 = coh_mg_even16(U + base + 1 + -1 * sz);
+  const float16 U_m1p1m1 = coh_mg_even16(U + base + -1 + 1 * sy + -1 * sz);
+  const float16 U_p0p1m1 = coh_mg_even16(U + base + 1 * sy + -1 * sz);
+  const float16 U_p1p1m1 = coh_mg_even16(U + base + 1 + 1 * sy + -1 * sz);
+  const float16 U_m1m1p0 = coh_mg_even16(U + base + -1 + -1 * sy);
+  const float16 U_p0m1p0 = coh_mg_even16(U + base + -1 * sy);
+  const float16 U_p1m1p0 = coh_mg_even16(U + base + 1 + -1 * sy);
+  const float16 U_m1p0p0 = coh_mg_even16(U + base + -1);
+  const float16 U_p0p0p0 = coh_mg_even16(U + base + 0);
+  const float16 U_p1p0p0 = coh_mg_even16(U + base + 1);
+  const float16 U_m1p1p0 = coh_mg_even16(U + base + -1 + 1 * sy);
+  const float16 U_p0p1p0 = coh_mg_even16(U + base + 1 * sy);
+  const float16 U_p1p1p0 = coh_mg_even16(U + base + 1 + 1 * sy);
+  const float16 U_m1m1p1 = coh_mg_even16(U + base + -1 + -1 * sy + 1 * sz);
+  const float16 U_p0m1p1 = coh_mg_even16(U + base + -1 * sy + 1 * sz);
+  const float16 U_p1m1p1 = coh_mg_even16(U + base + 1 + -1 * sy + 1 * sz);
+  const float16 U_m1p0p1 = coh_mg_even16(U + base + -1 + 1 * sz);
+  const float16 U_p0p0p1 = coh_mg_even16(U + base + 1 * sz);
+  const float16 U_p1p0p1 = coh_mg_even16(U + base + 1 + 1 * sz);
+  const float16 U_m1p1p1 = coh_mg_even16(U + base + -1 + 1 * sy + 1 * sz);
+  const float16 U_p0p1p1 = coh_mg_even16(U + base + 1 * sy + 1 * sz);
+  const float16 U_p1p1p1 = coh_mg_even16(U + base + 1 + 1 * sy + 1 * sz);
+  coh_mg_fstore16(
+      (__global float *)Ac + COH_MG_ROWSUM_AT(planec) + q, I0, rx,
+      u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
+          u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
+          u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +
+          u_m1p0p0 * U_m1p0p0 + u_p0p0p0 * U_p0p0p0 + u_p1p0p0 * U_p1p0p0 + u_m1p1p0 * U_m1p1p0 +
+          u_p0p1p0 * U_p0p1p0 + u_p1p1p0 * U_p1p1p0 + u_m1m1p1 * U_m1m1p1 + u_p0m1p1 * U_p0m1p1 +
+          u_p1m1p1 * U_p1m1p1 + u_m1p0p1 * U_m1p0p1 + u_p0p0p1 * U_p0p0p1 + u_p1p0p1 * U_p1p0p1 +
+          u_m1p1p1 * U_m1p1p1 + u_p0p1p1 * U_p0p1p1 + u_p1p1p1 * U_p1p1p1);
+}
+
+/* coh_mg_rap27 on the regular nodes, 16 x nodes per work item. */
+__kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
+                             __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
+                             int mx, int my, int mz, int cx, int cy, int cz) {
+  const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
+  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
+            rz = coh_mg_regular(nz, mz, cz);
+  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int sy = nx, sz = nx * ny;
+  const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
+  const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
+  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int base = padf + fx + sy * fy + sz * fz;
+  const int q = padc + I0 + mx * (J + my * K);
+  __global const ushort *a0 = Af + 0 * planef;
+  __global const ushort *a1 = Af + 1 * planef;
+  __global const ushort *a2 = Af + 2 * planef;
+  __global const ushort *a3 = Af + 3 * planef;
+  __global const ushort *a4 = Af + 4 * planef;
+  __global const ushort *a5 = Af + 5 * planef;
+  __global const ushort *a6 = Af + 6 * planef;
+  __global const ushort *a7 = Af + 7 * planef;
+  __global const ushort *a8 = Af + 8 * planef;
+  __global const ushort *a9 = Af + 9 * planef;
+  __global const ushort *a10 = Af + 10 * planef;
+  __global const ushort *a11 = Af + 11 * planef;
+  __global const ushort *a12 = Af + 12 * planef;
+  __global const float *a13 = (__global const float *)Af + COH_MG_ROWSUM_AT(planef);
+  const float16 u_m1m1m1 = coh_mg_wload16(W + 0 * planec + q);
+  const float16 u_p0m1m1 = coh_mg_wload16(W + 1 * planec + q);
+  const float16 u_p1m1m1 = coh_mg_wload16(W + 2 * planec + q);
+  const float16 u_m1p0m1 = coh_mg_wload16(W + 3 * planec + q);
+  const float16 u_p0p0m1 = coh_mg_wload16(W + 4 * planec + q);
+  const float16 u_p1p0m1 = coh_mg_wload16(W + 5 * planec + q);
+  const float16 u_m1p1m1 = coh_mg_wload16(W + 6 * planec + q);
+  const float16 u_p0p1m1 = coh_mg_wload16(W + 7 * planec + q);
+  const float16 u_p1p1m1 = coh_mg_wload16(W + 8 * planec + q);
+  const float16 u_m1m1p0 = coh_mg_wload16(W + 9 * planec + q);
+  const float16 u_p0m1p0 = coh_mg_wload16(W + 10 * planec + q);
+  const float16 u_p1m1p0 = coh_mg_wload16(W + 11 * planec + q);
+  const float16 u_m1p0p0 = coh_mg_wload16(W + 12 * planec + q);
+  const float16 u_p0p0p0 = coh_mg_wload16(W + 13 * planec + q);
+  const float16 u_p1p0p0 = coh_mg_wload16(W + 14 * planec + q);
+  const float16 u_m1p1p0 = coh_mg_wload16(W + 15 * planec + q);
+  const float16 u_p0p1p0 = coh_mg_wload16(W + 16 * planec + q);
+  const float16 u_p1p1p0 = coh_mg_wload16(W + 17 * planec + q);
+  const float16 u_m1m1p1 = coh_mg_wload16(W + 18 * planec + q);
+  const float16 u_p0m1p1 = coh_mg_wload16(W + 19 * planec + q);
+  const float16 u_p1m1p1 = coh_mg_wload16(W + 20 * planec + q);
+  const float16 u_m1p0p1 = coh_mg_wload16(W + 21 * planec + q);
+  const float16 u_p0p0p1 = coh_mg_wload16(W + 22 * planec + q);
+  const float16 u_p1p0p1 = coh_mg_wload16(W + 23 * planec + q);
+  const float16 u_m1p1p1 = coh_mg_wload16(W + 24 * planec + q);
+  const float16 u_p0p1p1 = coh_mg_wload16(W + 25 * planec + q);
+  const float16 u_p1p1p1 = coh_mg_wload16(W + 26 * planec + q);
+  /* The fine diagonals (row sum less the off-diagonal entries). */
+  const float16 a12_m2m2m2 = coh_mg_beven16(a12 + base + -2 + -2 * sy + -2 * sz);
+  const float16 a11_m1m2m2 = coh_mg_beven16(a11 + base + -1 + -2 * sy + -2 * sz);
+  const float16 a10_p0m2m2 = coh_mg_beven16(a10 + base + -2 * sy + -2 * sz);
+  const float16 a9_m2m1m2 = coh_mg_beven16(a9 + base + -2 + -1 * sy + -2 * sz);
+  const float16 a8_m1m1m2 = coh_mg_beven16(a8 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a7_p0m1m2 = coh_mg_beven16(a7 + base + -1 * sy + -2 * sz);
+  const float16 a6_m2p0m2 = coh_mg_beven16(a6 + base + -2 + -2 * sz);
+  const float16 a5_m1p0m2 = coh_mg_beven16(a5 + base + -1 + -2 * sz);
+  const float16 a4_p0p0m2 = coh_mg_beven16(a4 + base + -2 * sz);
+  const float16 a3_m2m2m1 = coh_mg_beven16(a3 + base + -2 + -2 * sy + -1 * sz);
+  const float16 a2_m1m2m1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a1_p0m2m1 = coh_mg_beven16(a1 + base + -2 * sy + -1 * sz);
+  const float16 a0_m2m1m1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a0_m1m1m1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a1_m1m1m1 = coh_mg_beven16(a1 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a2_m1m1m1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a3_m1m1m1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a4_m1m1m1 = coh_mg_beven16(a4 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a5_m1m1m1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a6_m1m1m1 = coh_mg_beven16(a6 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a7_m1m1m1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a8_m1m1m1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a9_m1m1m1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a10_m1m1m1 = coh_mg_beven16(a10 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a11_m1m1m1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a12_m1m1m1 = coh_mg_beven16(a12 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a13_m1m1m1 = coh_mg_even16(a13 + base + -1 + -1 * sy + -1 * sz);
+  const float16 a12_m1m2m2 = coh_mg_beven16(a12 + base + -1 + -2 * sy + -2 * sz);
+  const float16 a11_p0m2m2 = coh_mg_beven16(a11 + base + -2 * sy + -2 * sz);
+  const float16 a10_p1m2m2 = coh_mg_beven16(a10 + base + 1 + -2 * sy + -2 * sz);
+  const float16 a9_m1m1m2 = coh_mg_beven16(a9 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a8_p0m1m2 = coh_mg_beven16(a8 + base + -1 * sy + -2 * sz);
+  const float16 a7_p1m1m2 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a6_m1p0m2 = coh_mg_beven16(a6 + base + -1 + -2 * sz);
+  const float16 a5_p0p0m2 = coh_mg_beven16(a5 + base + -2 * sz);
+  const float16 a4_p1p0m2 = coh_mg_beven16(a4 + base + 1 + -2 * sz);
+  const float16 a3_m1m2m1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a2_p0m2m1 = coh_mg_beven16(a2 + base + -2 * sy + -1 * sz);
+  const float16 a1_p1m2m1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a0_p0m1m1 = coh_mg_beven16(a0 + base + -1 * sy + -1 * sz);
+  const float16 a1_p0m1m1 = coh_mg_beven16(a1 + base + -1 * sy + -1 * sz);
+  const float16 a2_p0m1m1 = coh_mg_beven16(a2 + base + -1 * sy + -1 * sz);
+  const float16 a3_p0m1m1 = coh_mg_beven16(a3 + base + -1 * sy + -1 * sz);
+  const float16 a4_p0m1m1 = coh_mg_beven16(a4 + base + -1 * sy + -1 * sz);
+  const float16 a5_p0m1m1 = coh_mg_beven16(a5 + base + -1 * sy + -1 * sz);
+  const float16 a6_p0m1m1 = coh_mg_beven16(a6 + base + -1 * sy + -1 * sz);
+  const float16 a7_p0m1m1 = coh_mg_beven16(a7 + base + -1 * sy + -1 * sz);
+  const float16 a8_p0m1m1 = coh_mg_beven16(a8 + base + -1 * sy + -1 * sz);
+  const float16 a9_p0m1m1 = coh_mg_beven16(a9 + base + -1 * sy + -1 * sz);
+  const float16 a10_p0m1m1 = coh_mg_beven16(a10 + base + -1 * sy + -1 * sz);
+  const float16 a11_p0m1m1 = coh_mg_beven16(a11 + base + -1 * sy + -1 * sz);
+  const float16 a12_p0m1m1 = coh_mg_beven16(a12 + base + -1 * sy + -1 * sz);
+  const float16 a13_p0m1m1 = coh_mg_even16(a13 + base + -1 * sy + -1 * sz);
+  const float16 a12_p0m2m2 = coh_mg_beven16(a12 + base + -2 * sy + -2 * sz);
+  const float16 a11_p1m2m2 = coh_mg_beven16(a11 + base + 1 + -2 * sy + -2 * sz);
+  const float16 a10_p2m2m2 = coh_mg_beven16(a10 + base + 2 + -2 * sy + -2 * sz);
+  const float16 a9_p0m1m2 = coh_mg_beven16(a9 + base + -1 * sy + -2 * sz);
+  const float16 a8_p1m1m2 = coh_mg_beven16(a8 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a7_p2m1m2 = coh_mg_beven16(a7 + base + 2 + -1 * sy + -2 * sz);
+  const float16 a6_p0p0m2 = coh_mg_beven16(a6 + base + -2 * sz);
+  const float16 a5_p1p0m2 = coh_mg_beven16(a5 + base + 1 + -2 * sz);
+  const float16 a4_p2p0m2 = coh_mg_beven16(a4 + base + 2 + -2 * sz);
+  const float16 a3_p0m2m1 = coh_mg_beven16(a3 + base + -2 * sy + -1 * sz);
+  const float16 a2_p1m2m1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a1_p2m2m1 = coh_mg_beven16(a1 + base + 2 + -2 * sy + -1 * sz);
+  const float16 a0_p1m1m1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a1_p1m1m1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a2_p1m1m1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a3_p1m1m1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a4_p1m1m1 = coh_mg_beven16(a4 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a5_p1m1m1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a6_p1m1m1 = coh_mg_beven16(a6 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a7_p1m1m1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a8_p1m1m1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a9_p1m1m1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a10_p1m1m1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a11_p1m1m1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a12_p1m1m1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a13_p1m1m1 = coh_mg_even16(a13 + base + 1 + -1 * sy + -1 * sz);
+  const float16 a12_m2m1m2 = coh_mg_beven16(a12 + base + -2 + -1 * sy + -2 * sz);
+  const float16 a11_m1m1m2 = coh_mg_beven16(a11 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a10_p0m1m2 = coh_mg_beven16(a10 + base + -1 * sy + -2 * sz);
+  const float16 a9_m2p0m2 = coh_mg_beven16(a9 + base + -2 + -2 * sz);
+  const float16 a8_m1p0m2 = coh_mg_beven16(a8 + base + -1 + -2 * sz);
+  const float16 a7_p0p0m2 = coh_mg_beven16(a7 + base + -2 * sz);
+  const float16 a6_m2p1m2 = coh_mg_beven16(a6 + base + -2 + 1 * sy + -2 * sz);
+  const float16 a5_m1p1m2 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a4_p0p1m2 = coh_mg_beven16(a4 + base + 1 * sy + -2 * sz);
+  const float16 a3_m2m1m1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a0_m2p0m1 = coh_mg_beven16(a0 + base + -2 + -1 * sz);
+  const float16 a0_m1p0m1 = coh_mg_beven16(a0 + base + -1 + -1 * sz);
+  const float16 a1_m1p0m1 = coh_mg_beven16(a1 + base + -1 + -1 * sz);
+  const float16 a2_m1p0m1 = coh_mg_beven16(a2 + base + -1 + -1 * sz);
+  const float16 a3_m1p0m1 = coh_mg_beven16(a3 + base + -1 + -1 * sz);
+  const float16 a4_m1p0m1 = coh_mg_beven16(a4 + base + -1 + -1 * sz);
+  const float16 a5_m1p0m1 = coh_mg_beven16(a5 + base + -1 + -1 * sz);
+  const float16 a6_m1p0m1 = coh_mg_beven16(a6 + base + -1 + -1 * sz);
+  const float16 a7_m1p0m1 = coh_mg_beven16(a7 + base + -1 + -1 * sz);
+  const float16 a8_m1p0m1 = coh_mg_beven16(a8 + base + -1 + -1 * sz);
+  const float16 a9_m1p0m1 = coh_mg_beven16(a9 + base + -1 + -1 * sz);
+  const float16 a10_m1p0m1 = coh_mg_beven16(a10 + base + -1 + -1 * sz);
+  const float16 a11_m1p0m1 = coh_mg_beven16(a11 + base + -1 + -1 * sz);
+  const float16 a12_m1p0m1 = coh_mg_beven16(a12 + base + -1 + -1 * sz);
+  const float16 a13_m1p0m1 = coh_mg_even16(a13 + base + -1 + -1 * sz);
+  const float16 a12_m1m1m2 = coh_mg_beven16(a12 + base + -1 + -1 * sy + -2 * sz);
+  const float16 a11_p0m1m2 = coh_mg_beven16(a11 + base + -1 * sy + -2 * sz);
+  const float16 a10_p1m1m2 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a9_m1p0m2 = coh_mg_beven16(a9 + base + -1 + -2 * sz);
+  const float16 a8_p0p0m2 = coh_mg_beven16(a8 + base + -2 * sz);
+  const float16 a7_p1p0m2 = coh_mg_beven16(a7 + base + 1 + -2 * sz);
+  const float16 a6_m1p1m2 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a5_p0p1m2 = coh_mg_beven16(a5 + base + 1 * sy + -2 * sz);
+  const float16 a4_p1p1m2 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a0_p0p0m1 = coh_mg_beven16(a0 + base + -1 * sz);
+  const float16 a1_p0p0m1 = coh_mg_beven16(a1 + base + -1 * sz);
+  const float16 a2_p0p0m1 = coh_mg_beven16(a2 + base + -1 * sz);
+  const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
+  const float16 a4_p0p0m1 = coh_mg_beven16(a4 + base + -1 * sz);
+  const float16 a5_p0p0m1 = coh_mg_beven16(a5 + base + -1 * sz);
+  const float16 a6_p0p0m1 = coh_mg_beven16(a6 + base + -1 * sz);
+  const float16 a7_p0p0m1 = coh_mg_beven16(a7 + base + -1 * sz);
+  const float16 a8_p0p0m1 = coh_mg_beven16(a8 + base + -1 * sz);
+  const float16 a9_p0p0m1 = coh_mg_beven16(a9 + base + -1 * sz);
+  const float16 a10_p0p0m1 = coh_mg_beven16(a10 + base + -1 * sz);
+  const float16 a11_p0p0m1 = coh_mg_beven16(a11 + base + -1 * sz);
+  const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
+  const float16 a13_p0p0m1 = coh_mg_even16(a13 + base + -1 * sz);
+  const float16 a12_p0m1m2 = coh_mg_beven16(a12 + base + -1 * sy + -2 * sz);
+  const float16 a11_p1m1m2 = coh_mg_beven16(a11 + base + 1 + -1 * sy + -2 * sz);
+  const float16 a10_p2m1m2 = coh_mg_beven16(a10 + base + 2 + -1 * sy + -2 * sz);
+  const float16 a9_p0p0m2 = coh_mg_beven16(a9 + base + -2 * sz);
+  const float16 a8_p1p0m2 = coh_mg_beven16(a8 + base + 1 + -2 * sz);
+  const float16 a7_p2p0m2 = coh_mg_beven16(a7 + base + 2 + -2 * sz);
+  const float16 a6_p0p1m2 = coh_mg_beven16(a6 + base + 1 * sy + -2 * sz);
+  const float16 a5_p1p1m2 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a4_p2p1m2 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -2 * sz);
+  const float16 a1_p2m1m1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a0_p1p0m1 = coh_mg_beven16(a0 + base + 1 + -1 * sz);
+  const float16 a1_p1p0m1 = coh_mg_beven16(a1 + base + 1 + -1 * sz);
+  const float16 a2_p1p0m1 = coh_mg_beven16(a2 + base + 1 + -1 * sz);
+  const float16 a3_p1p0m1 = coh_mg_beven16(a3 + base + 1 + -1 * sz);
+  const float16 a4_p1p0m1 = coh_mg_beven16(a4 + base + 1 + -1 * sz);
+  const float16 a5_p1p0m1 = coh_mg_beven16(a5 + base + 1 + -1 * sz);
+  const float16 a6_p1p0m1 = coh_mg_beven16(a6 + base + 1 + -1 * sz);
+  const float16 a7_p1p0m1 = coh_mg_beven16(a7 + base + 1 + -1 * sz);
+  const float16 a8_p1p0m1 = coh_mg_beven16(a8 + base + 1 + -1 * sz);
+  const float16 a9_p1p0m1 = coh_mg_beven16(a9 + base + 1 + -1 * sz);
+  const float16 a10_p1p0m1 = coh_mg_beven16(a10 + base + 1 + -1 * sz);
+  const float16 a11_p1p0m1 = coh_mg_beven16(a11 + base + 1 + -1 * sz);
+  const float16 a12_p1p0m1 = coh_mg_beven16(a12 + base + 1 + -1 * sz);
+  const float16 a13_p1p0m1 = coh_mg_even16(a13 + base + 1 + -1 * sz);
+  const float16 a12_m2p0m2 = coh_mg_beven16(a12 + base + -2 + -2 * sz);
+  const float16 a11_m1p0m2 = coh_mg_beven16(a11 + base + -1 + -2 * sz);
+  const float16 a10_p0p0m2 = coh_mg_beven16(a10 + base + -2 * sz);
+  const float16 a9_m2p1m2 = coh_mg_beven16(a9 + base + -2 + 1 * sy + -2 * sz);
+  const float16 a8_m1p1m2 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a7_p0p1m2 = coh_mg_beven16(a7 + base + 1 * sy + -2 * sz);
+  const float16 a6_m2p2m2 = coh_mg_beven16(a6 + base + -2 + 2 * sy + -2 * sz);
+  const float16 a5_m1p2m2 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -2 * sz);
+  const float16 a4_p0p2m2 = coh_mg_beven16(a4 + base + 2 * sy + -2 * sz);
+  const float16 a3_m2p0m1 = coh_mg_beven16(a3 + base + -2 + -1 * sz);
+  const float16 a0_m2p1m1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a0_m1p1m1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a1_m1p1m1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a2_m1p1m1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a3_m1p1m1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a4_m1p1m1 = coh_mg_beven16(a4 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a5_m1p1m1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a6_m1p1m1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a7_m1p1m1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a8_m1p1m1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a9_m1p1m1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a10_m1p1m1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a11_m1p1m1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a12_m1p1m1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a13_m1p1m1 = coh_mg_even16(a13 + base + -1 + 1 * sy + -1 * sz);
+  const float16 a12_m1p0m2 = coh_mg_beven16(a12 + base + -1 + -2 * sz);
+  const float16 a11_p0p0m2 = coh_mg_beven16(a11 + base + -2 * sz);
+  const float16 a10_p1p0m2 = coh_mg_beven16(a10 + base + 1 + -2 * sz);
+  const float16 a9_m1p1m2 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -2 * sz);
+  const float16 a8_p0p1m2 = coh_mg_beven16(a8 + base + 1 * sy + -2 * sz);
+  const float16 a7_p1p1m2 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a6_m1p2m2 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -2 * sz);
+  const float16 a5_p0p2m2 = coh_mg_beven16(a5 + base + 2 * sy + -2 * sz);
+  const float16 a4_p1p2m2 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -2 * sz);
+  const float16 a0_p0p1m1 = coh_mg_beven16(a0 + base + 1 * sy + -1 * sz);
+  const float16 a1_p0p1m1 = coh_mg_beven16(a1 + base + 1 * sy + -1 * sz);
+  const float16 a2_p0p1m1 = coh_mg_beven16(a2 + base + 1 * sy + -1 * sz);
+  const float16 a3_p0p1m1 = coh_mg_beven16(a3 + base + 1 * sy + -1 * sz);
+  const float16 a4_p0p1m1 = coh_mg_beven16(a4 + base + 1 * sy + -1 * sz);
+  const float16 a5_p0p1m1 = coh_mg_beven16(a5 + base + 1 * sy + -1 * sz);
+  const float16 a6_p0p1m1 = coh_mg_beven16(a6 + base + 1 * sy + -1 * sz);
+  const float16 a7_p0p1m1 = coh_mg_beven16(a7 + base + 1 * sy + -1 * sz);
+  const float16 a8_p0p1m1 = coh_mg_beven16(a8 + base + 1 * sy + -1 * sz);
+  const float16 a9_p0p1m1 = coh_mg_beven16(a9 + base + 1 * sy + -1 * sz);
+  const float16 a10_p0p1m1 = coh_mg_beven16(a10 + base + 1 * sy + -1 * sz);
+  const float16 a11_p0p1m1 = coh_mg_beven16(a11 + base + 1 * sy + -1 * sz);
+  const float16 a12_p0p1m1 = coh_mg_beven16(a12 + base + 1 * sy + -1 * sz);
+  const float16 a13_p0p1m1 = coh_mg_even16(a13 + base + 1 * sy + -1 * sz);
+  const float16 a12_p0p0m2 = coh_mg_beven16(a12 + base + -2 * sz);
+  const float16 a11_p1p0m2 = coh_mg_beven16(a11 + base + 1 + -2 * sz);
+  const float16 a10_p2p0m2 = coh_mg_beven16(a10 + base + 2 + -2 * sz);
+  const float16 a9_p0p1m2 = coh_mg_beven16(a9 + base + 1 * sy + -2 * sz);
+  const float16 a8_p1p1m2 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -2 * sz);
+  const float16 a7_p2p1m2 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -2 * sz);
+  const float16 a6_p0p2m2 = coh_mg_beven16(a6 + base + 2 * sy + -2 * sz);
+  const float16 a5_p1p2m2 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -2 * sz);
+  const float16 a4_p2p2m2 = coh_mg_beven16(a4 + base + 2 + 2 * sy + -2 * sz);
+  const float16 a1_p2p0m1 = coh_mg_beven16(a1 + base + 2 + -1 * sz);
+  const float16 a0_p1p1m1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a1_p1p1m1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a2_p1p1m1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a3_p1p1m1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a5_p1p1m1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a6_p1p1m1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a7_p1p1m1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a8_p1p1m1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a9_p1p1m1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a10_p1p1m1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a11_p1p1m1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a12_p1p1m1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a13_p1p1m1 = coh_mg_even16(a13 + base + 1 + 1 * sy + -1 * sz);
+  const float16 a12_m2m2m1 = coh_mg_beven16(a12 + base + -2 + -2 * sy + -1 * sz);
+  const float16 a11_m1m2m1 = coh_mg_beven16(a11 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a10_p0m2m1 = coh_mg_beven16(a10 + base + -2 * sy + -1 * sz);
+  const float16 a9_m2m1m1 = coh_mg_beven16(a9 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a6_m2p0m1 = coh_mg_beven16(a6 + base + -2 + -1 * sz);
+  const float16 a3_m2m2p0 = coh_mg_beven16(a3 + base + -2 + -2 * sy);
+  const float16 a2_m1m2p0 = coh_mg_beven16(a2 + base + -1 + -2 * sy);
+  const float16 a1_p0m2p0 = coh_mg_beven16(a1 + base + -2 * sy);
+  const float16 a0_m2m1p0 = coh_mg_beven16(a0 + base + -2 + -1 * sy);
+  const float16 a0_m1m1p0 = coh_mg_beven16(a0 + base + -1 + -1 * sy);
+  const float16 a1_m1m1p0 = coh_mg_beven16(a1 + base + -1 + -1 * sy);
+  const float16 a2_m1m1p0 = coh_mg_beven16(a2 + base + -1 + -1 * sy);
+  const float16 a3_m1m1p0 = coh_mg_beven16(a3 + base + -1 + -1 * sy);
+  const float16 a4_m1m1p0 = coh_mg_beven16(a4 + base + -1 + -1 * sy);
+  const float16 a5_m1m1p0 = coh_mg_beven16(a5 + base + -1 + -1 * sy);
+  const float16 a6_m1m1p0 = coh_mg_beven16(a6 + base + -1 + -1 * sy);
+  const float16 a7_m1m1p0 = coh_mg_beven16(a7 + base + -1 + -1 * sy);
+  const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+  const float16 a9_m1m1p0 = coh_mg_beven16(a9 + base + -1 + -1 * sy);
+  const float16 a10_m1m1p0 = coh_mg_beven16(a10 + base + -1 + -1 * sy);
+  const float16 a11_m1m1p0 = coh_mg_beven16(a11 + base + -1 + -1 * sy);
+  const float16 a12_m1m1p0 = coh_mg_beven16(a12 + base + -1 + -1 * sy);
+  const float16 a13_m1m1p0 = coh_mg_even16(a13 + base + -1 + -1 * sy);
+  const float16 a12_m1m2m1 = coh_mg_beven16(a12 + base + -1 + -2 * sy + -1 * sz);
+  const float16 a11_p0m2m1 = coh_mg_beven16(a11 + base + -2 * sy + -1 * sz);
+  const float16 a10_p1m2m1 = coh_mg_beven16(a10 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a3_m1m2p0 = coh_mg_beven16(a3 + base + -1 + -2 * sy);
+  const float16 a2_p0m2p0 = coh_mg_beven16(a2 + base + -2 * sy);
+  const float16 a1_p1m2p0 = coh_mg_beven16(a1 + base + 1 + -2 * sy);
+  const float16 a0_p0m1p0 = coh_mg_beven16(a0 + base + -1 * sy);
+  const float16 a1_p0m1p0 = coh_mg_beven16(a1 + base + -1 * sy);
+  const float16 a2_p0m1p0 = coh_mg_beven16(a2 + base + -1 * sy);
+  const float16 a3_p0m1p0 = coh_mg_beven16(a3 + base + -1 * sy);
+  const float16 a4_p0m1p0 = coh_mg_beven16(a4 + base + -1 * sy);
+  const float16 a5_p0m1p0 = coh_mg_beven16(a5 + base + -1 * sy);
+  const float16 a6_p0m1p0 = coh_mg_beven16(a6 + base + -1 * sy);
+  const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+  const float16 a8_p0m1p0 = coh_mg_beven16(a8 + base + -1 * sy);
+  const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+  const float16 a10_p0m1p0 = coh_mg_beven16(a10 + base + -1 * sy);
+  const float16 a11_p0m1p0 = coh_mg_beven16(a11 + base + -1 * sy);
+  const float16 a12_p0m1p0 = coh_mg_beven16(a12 + base + -1 * sy);
+  const float16 a13_p0m1p0 = coh_mg_even16(a13 + base + -1 * sy);
+  const float16 a12_p0m2m1 = coh_mg_beven16(a12 + base + -2 * sy + -1 * sz);
+  const float16 a11_p1m2m1 = coh_mg_beven16(a11 + base + 1 + -2 * sy + -1 * sz);
+  const float16 a10_p2m2m1 = coh_mg_beven16(a10 + base + 2 + -2 * sy + -1 * sz);
+  const float16 a7_p2m1m1 = coh_mg_beven16(a7 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a4_p2p0m1 = coh_mg_beven16(a4 + base + 2 + -1 * sz);
+  const float16 a3_p0m2p0 = coh_mg_beven16(a3 + base + -2 * sy);
+  const float16 a2_p1m2p0 = coh_mg_beven16(a2 + base + 1 + -2 * sy);
+  const float16 a1_p2m2p0 = coh_mg_beven16(a1 + base + 2 + -2 * sy);
+  const float16 a0_p1m1p0 = coh_mg_beven16(a0 + base + 1 + -1 * sy);
+  const float16 a1_p1m1p0 = coh_mg_beven16(a1 + base + 1 + -1 * sy);
+  const float16 a2_p1m1p0 = coh_mg_beven16(a2 + base + 1 + -1 * sy);
+  const float16 a3_p1m1p0 = coh_mg_beven16(a3 + base + 1 + -1 * sy);
+  const float16 a4_p1m1p0 = coh_mg_beven16(a4 + base + 1 + -1 * sy);
+  const float16 a5_p1m1p0 = coh_mg_beven16(a5 + base + 1 + -1 * sy);
+  const float16 a6_p1m1p0 = coh_mg_beven16(a6 + base + 1 + -1 * sy);
+  const float16 a7_p1m1p0 = coh_mg_beven16(a7 + base + 1 + -1 * sy);
+  const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+  const float16 a9_p1m1p0 = coh_mg_beven16(a9 + base + 1 + -1 * sy);
+  const float16 a10_p1m1p0 = coh_mg_beven16(a10 + base + 1 + -1 * sy);
+  const float16 a11_p1m1p0 = coh_mg_beven16(a11 + base + 1 + -1 * sy);
+  const float16 a12_p1m1p0 = coh_mg_beven16(a12 + base + 1 + -1 * sy);
+  const float16 a13_p1m1p0 = coh_mg_even16(a13 + base + 1 + -1 * sy);
+  const float16 a12_m2m1m1 = coh_mg_beven16(a12 + base + -2 + -1 * sy + -1 * sz);
+  const float16 a9_m2p0m1 = coh_mg_beven16(a9 + base + -2 + -1 * sz);
+  const float16 a6_m2p1m1 = coh_mg_beven16(a6 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a3_m2m1p0 = coh_mg_beven16(a3 + base + -2 + -1 * sy);
+  const float16 a0_m2p0p0 = coh_mg_beven16(a0 + base + -2);
+  const float16 a0_m1p0p0 = coh_mg_beven16(a0 + base + -1);
+  const float16 a1_m1p0p0 = coh_mg_beven16(a1 + base + -1);
+  const float16 a2_m1p0p0 = coh_mg_beven16(a2 + base + -1);
+  const float16 a3_m1p0p0 = coh_mg_beven16(a3 + base + -1);
+  const float16 a4_m1p0p0 = coh_mg_beven16(a4 + base + -1);
+  const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+  const float16 a6_m1p0p0 = coh_mg_beven16(a6 + base + -1);
+  const float16 a7_m1p0p0 = coh_mg_beven16(a7 + base + -1);
+  const float16 a8_m1p0p0 = coh_mg_beven16(a8 + base + -1);
+  const float16 a9_m1p0p0 = coh_mg_beven16(a9 + base + -1);
+  const float16 a10_m1p0p0 = coh_mg_beven16(a10 + base + -1);
+  const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+  const float16 a12_m1p0p0 = coh_mg_beven16(a12 + base + -1);
+  const float16 a13_m1p0p0 = coh_mg_even16(a13 + base + -1);
+  const float16 a0_p0p0p0 = coh_mg_beven16(a0 + base + 0);
+  const float16 a1_p0p0p0 = coh_mg_beven16(a1 + base + 0);
+  const float16 a2_p0p0p0 = coh_mg_beven16(a2 + base + 0);
+  const float16 a3_p0p0p0 = coh_mg_beven16(a3 + base + 0);
+  const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+  const float16 a5_p0p0p0 = coh_mg_beven16(a5 + base + 0);
+  const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+  const float16 a7_p0p0p0 = coh_mg_beven16(a7 + base + 0);
+  const float16 a8_p0p0p0 = coh_mg_beven16(a8 + base + 0);
+  const float16 a9_p0p0p0 = coh_mg_beven16(a9 + base + 0);
+  const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+  const float16 a11_p0p0p0 = coh_mg_beven16(a11 + base + 0);
+  const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+  const float16 a13_p0p0p0 = coh_mg_even16(a13 + base + 0);
+  const float16 a10_p2m1m1 = coh_mg_beven16(a10 + base + 2 + -1 * sy + -1 * sz);
+  const float16 a7_p2p0m1 = coh_mg_beven16(a7 + base + 2 + -1 * sz);
+  const float16 a4_p2p1m1 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -1 * sz);
+  const float16 a1_p2m1p0 = coh_mg_beven16(a1 + base + 2 + -1 * sy);
+  const float16 a0_p1p0p0 = coh_mg_beven16(a0 + base + 1);
+  const float16 a1_p1p0p0 = coh_mg_beven16(a1 + base + 1);
+  const float16 a2_p1p0p0 = coh_mg_beven16(a2 + base + 1);
+  const float16 a3_p1p0p0 = coh_mg_beven16(a3 + base + 1);
+  const float16 a4_p1p0p0 = coh_mg_beven16(a4 + base + 1);
+  const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+  const float16 a6_p1p0p0 = coh_mg_beven16(a6 + base + 1);
+  const float16 a7_p1p0p0 = coh_mg_beven16(a7 + base + 1);
+  const float16 a8_p1p0p0 = coh_mg_beven16(a8 + base + 1);
+  const float16 a9_p1p0p0 = coh_mg_beven16(a9 + base + 1);
+  const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+  const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+  const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+  const float16 a13_p1p0p0 = coh_mg_even16(a13 + base + 1);
+  const float16 a12_m2p0m1 = coh_mg_beven16(a12 + base + -2 + -1 * sz);
+  const float16 a9_m2p1m1 = coh_mg_beven16(a9 + base + -2 + 1 * sy + -1 * sz);
+  const float16 a6_m2p2m1 = coh_mg_beven16(a6 + base + -2 + 2 * sy + -1 * sz);
+  const float16 a5_m1p2m1 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -1 * sz);
+  const float16 a4_p0p2m1 = coh_mg_beven16(a4 + base + 2 * sy + -1 * sz);
+  const float16 a3_m2p0p0 = coh_mg_beven16(a3 + base + -2);
+  const float16 a0_m2p1p0 = coh_mg_beven16(a0 + base + -2 + 1 * sy);
+  const float16 a0_m1p1p0 = coh_mg_beven16(a0 + base + -1 + 1 * sy);
+  const float16 a1_m1p1p0 = coh_mg_beven16(a1 + base + -1 + 1 * sy);
+  const float16 a2_m1p1p0 = coh_mg_beven16(a2 + base + -1 + 1 * sy);
+  const float16 a3_m1p1p0 = coh_mg_beven16(a3 + base + -1 + 1 * sy);
+  const float16 a4_m1p1p0 = coh_mg_beven16(a4 + base + -1 + 1 * sy);
+  const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+  const float16 a6_m1p1p0 = coh_mg_beven16(a6 + base + -1 + 1 * sy);
+  const float16 a7_m1p1p0 = coh_mg_beven16(a7 + base + -1 + 1 * sy);
+  const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+  const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+  const float16 a10_m1p1p0 = coh_mg_beven16(a10 + base + -1 + 1 * sy);
+  const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+  const float16 a12_m1p1p0 = coh_mg_beven16(a12 + base + -1 + 1 * sy);
+  const float16 a13_m1p1p0 = coh_mg_even16(a13 + base + -1 + 1 * sy);
+  const float16 a6_m1p2m1 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -1 * sz);
+  const float16 a5_p0p2m1 = coh_mg_beven16(a5 + base + 2 * sy + -1 * sz);
+  const float16 a4_p1p2m1 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -1 * sz);
+  const float16 a0_p0p1p0 = coh_mg_beven16(a0 + base + 1 * sy);
+  const float16 a1_p0p1p0 = coh_mg_beven16(a1 + base + 1 * sy);
+  const float16 a2_p0p1p0 = coh_mg_beven16(a2 + base + 1 * sy);
+  const float16 a3_p0p1p0 = coh_mg_beven16(a3 + base + 1 * sy);
+  const float16 a4_p0p1p0 = coh_mg_beven16(a4 + base + 1 * sy);
+  const float16 a5_p0p1p0 = coh_mg_beven16(a5 + base + 1 * sy);
+  const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+  const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+  const float16 a8_p0p1p0 = coh_mg_beven16(a8 + base + 1 * sy);
+  const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+  const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+  const float16 a11_p0p1p0 = coh_mg_beven16(a11 + base + 1 * sy);
+  const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+  const float16 a13_p0p1p0 = coh_mg_even16(a13 + base + 1 * sy);
+  const float16 a10_p2p0m1 = coh_mg_beven16(a10 + base + 2 + -1 * sz);
+  const float16 a7_p2p1m1 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -1 * sz);
+  const float16 a6_p0p2m1 = coh_mg_beven16(a6 + base + 2 * sy + -1 * sz);
+  const float16 a5_p1p2m1 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -1 * sz);
+  const float16 a4_p2p2m1 = coh_mg_beven16(a4 + base + 2 + 2 * sy + -1 * sz);
+  const float16 a1_p2p0p0 = coh_mg_beven16(a1 + base + 2);
+  const float16 a0_p1p1p0 = coh_mg_beven16(a0 + base + 1 + 1 * sy);
+  const float16 a1_p1p1p0 = coh_mg_beven16(a1 + base + 1 + 1 * sy);
+  const float16 a2_p1p1p0 = coh_mg_beven16(a2 + base + 1 + 1 * sy);
+  const float16 a3_p1p1p0 = coh_mg_beven16(a3 + base + 1 + 1 * sy);
+  const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+  const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+  const float16 a6_p1p1p0 = coh_mg_beven16(a6 + base + 1 + 1 * sy);
+  const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+  const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+  const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+  const float16 a10_p1p1p0 = coh_mg_beven16(a10 + base + 1 + 1 * sy);
+  const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+  const float16 a12_p1p1p0 = coh_mg_beven16(a12 + base + 1 + 1 * sy);
+  const float16 a13_p1p1p0 = coh_mg_even16(a13 + base + 1 + 1 * sy);
+  const float16 a12_m2m2p0 = coh_mg_beven16(a12 + base + -2 + -2 * sy);
+  const float16 a11_m1m2p0 = coh_mg_beven16(a11 + base + -1 + -2 * sy);
+  const float16 a10_p0m2p0 = coh_mg_beven16(a10 + base + -2 * sy);
+  const float16 a9_m2m1p0 = coh_mg_beven16(a9 + base + -2 + -1 * sy);
+  const float16 a6_m2p0p0 = coh_mg_beven16(a6 + base + -2);
+  const float16 a3_m2m2p1 = coh_mg_beven16(a3 + base + -2 + -2 * sy + 1 * sz);
+  const float16 a2_m1m2p1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + 1 * sz);
+  const float16 a1_p0m2p1 = coh_mg_beven16(a1 + base + -2 * sy + 1 * sz);
+  const float16 a0_m2m1p1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + 1 * sz);
+  const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a1_m1m1p1 = coh_mg_beven16(a1 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a4_m1m1p1 = coh_mg_beven16(a4 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a5_m1m1p1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a6_m1m1p1 = coh_mg_beven16(a6 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a7_m1m1p1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a9_m1m1p1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a10_m1m1p1 = coh_mg_beven16(a10 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a11_m1m1p1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a12_m1m1p1 = coh_mg_beven16(a12 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a13_m1m1p1 = coh_mg_even16(a13 + base + -1 + -1 * sy + 1 * sz);
+  const float16 a12_m1m2p0 = coh_mg_beven16(a12 + base + -1 + -2 * sy);
+  const float16 a11_p0m2p0 = coh_mg_beven16(a11 + base + -2 * sy);
+  const float16 a10_p1m2p0 = coh_mg_beven16(a10 + base + 1 + -2 * sy);
+  const float16 a3_m1m2p1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + 1 * sz);
+  const float16 a2_p0m2p1 = coh_mg_beven16(a2 + base + -2 * sy + 1 * sz);
+  const float16 a1_p1m2p1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + 1 * sz);
+  const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+  const float16 a1_p0m1p1 = coh_mg_beven16(a1 + base + -1 * sy + 1 * sz);
+  const float16 a2_p0m1p1 = coh_mg_beven16(a2 + base + -1 * sy + 1 * sz);
+  const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+  const float16 a4_p0m1p1 = coh_mg_beven16(a4 + base + -1 * sy + 1 * sz);
+  const float16 a5_p0m1p1 = coh_mg_beven16(a5 + base + -1 * sy + 1 * sz);
+  const float16 a6_p0m1p1 = coh_mg_beven16(a6 + base + -1 * sy + 1 * sz);
+  const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+  const float16 a8_p0m1p1 = coh_mg_beven16(a8 + base + -1 * sy + 1 * sz);
+  const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+  const float16 a10_p0m1p1 = coh_mg_beven16(a10 + base + -1 * sy + 1 * sz);
+  const float16 a11_p0m1p1 = coh_mg_beven16(a11 + base + -1 * sy + 1 * sz);
+  const float16 a12_p0m1p1 = coh_mg_beven16(a12 + base + -1 * sy + 1 * sz);
+  const float16 a13_p0m1p1 = coh_mg_even16(a13 + base + -1 * sy + 1 * sz);
+  const float16 a12_p0m2p0 = coh_mg_beven16(a12 + base + -2 * sy);
+  const float16 a11_p1m2p0 = coh_mg_beven16(a11 + base + 1 + -2 * sy);
+  const float16 a10_p2m2p0 = coh_mg_beven16(a10 + base + 2 + -2 * sy);
+  const float16 a7_p2m1p0 = coh_mg_beven16(a7 + base + 2 + -1 * sy);
+  const float16 a4_p2p0p0 = coh_mg_beven16(a4 + base + 2);
+  const float16 a3_p0m2p1 = coh_mg_beven16(a3 + base + -2 * sy + 1 * sz);
+  const float16 a2_p1m2p1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + 1 * sz);
+  const float16 a1_p2m2p1 = coh_mg_beven16(a1 + base + 2 + -2 * sy + 1 * sz);
+  const float16 a0_p1m1p1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a3_p1m1p1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a4_p1m1p1 = coh_mg_beven16(a4 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a5_p1m1p1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a6_p1m1p1 = coh_mg_beven16(a6 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a7_p1m1p1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a9_p1m1p1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a10_p1m1p1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a11_p1m1p1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a12_p1m1p1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a13_p1m1p1 = coh_mg_even16(a13 + base + 1 + -1 * sy + 1 * sz);
+  const float16 a12_m2m1p0 = coh_mg_beven16(a12 + base + -2 + -1 * sy);
+  const float16 a9_m2p0p0 = coh_mg_beven16(a9 + base + -2);
+  const float16 a6_m2p1p0 = coh_mg_beven16(a6 + base + -2 + 1 * sy);
+  const float16 a3_m2m1p1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + 1 * sz);
+  const float16 a0_m2p0p1 = coh_mg_beven16(a0 + base + -2 + 1 * sz);
+  const float16 a0_m1p0p1 = coh_mg_beven16(a0 + base + -1 + 1 * sz);
+  const float16 a1_m1p0p1 = coh_mg_beven16(a1 + base + -1 + 1 * sz);
+  const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+  const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+  const float16 a4_m1p0p1 = coh_mg_beven16(a4 + base + -1 + 1 * sz);
+  const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+  const float16 a6_m1p0p1 = coh_mg_beven16(a6 + base + -1 + 1 * sz);
+  const float16 a7_m1p0p1 = coh_mg_beven16(a7 + base + -1 + 1 * sz);
+  const float16 a8_m1p0p1 = coh_mg_beven16(a8 + base + -1 + 1 * sz);
+  const float16 a9_m1p0p1 = coh_mg_beven16(a9 + base + -1 + 1 * sz);
+  const float16 a10_m1p0p1 = coh_mg_beven16(a10 + base + -1 + 1 * sz);
+  const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+  const float16 a12_m1p0p1 = coh_mg_beven16(a12 + base + -1 + 1 * sz);
+  const float16 a13_m1p0p1 = coh_mg_even16(a13 + base + -1 + 1 * sz);
+  const float16 a0_p0p0p1 = coh_mg_beven16(a0 + base + 1 * sz);
+  const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+  const float16 a2_p0p0p1 = coh_mg_beven16(a2 + base + 1 * sz);
+  const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+  const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+  const float16 a5_p0p0p1 = coh_mg_beven16(a5 + base + 1 * sz);
+  const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+  const float16 a7_p0p0p1 = coh_mg_beven16(a7 + base + 1 * sz);
+  const float16 a8_p0p0p1 = coh_mg_beven16(a8 + base + 1 * sz);
+  const float16 a9_p0p0p1 = coh_mg_beven16(a9 + base + 1 * sz);
+  const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+  const float16 a11_p0p0p1 = coh_mg_beven16(a11 + base + 1 * sz);
+  const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+  const float16 a13_p0p0p1 = coh_mg_even16(a13 + base + 1 * sz);
+  const float16 a10_p2m1p0 = coh_mg_beven16(a10 + base + 2 + -1 * sy);
+  const float16 a7_p2p0p0 = coh_mg_beven16(a7 + base + 2);
+  const float16 a4_p2p1p0 = coh_mg_beven16(a4 + base + 2 + 1 * sy);
+  const float16 a1_p2m1p1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + 1 * sz);
+  const float16 a0_p1p0p1 = coh_mg_beven16(a0 + base + 1 + 1 * sz);
+  const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+  const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+  const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+  const float16 a4_p1p0p1 = coh_mg_beven16(a4 + base + 1 + 1 * sz);
+  const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+  const float16 a6_p1p0p1 = coh_mg_beven16(a6 + base + 1 + 1 * sz);
+  const float16 a7_p1p0p1 = coh_mg_beven16(a7 + base + 1 + 1 * sz);
+  const float16 a8_p1p0p1 = coh_mg_beven16(a8 + base + 1 + 1 * sz);
+  const float16 a9_p1p0p1 = coh_mg_beven16(a9 + base + 1 + 1 * sz);
+  const float16 a10_p1p0p1 = coh_mg_beven16(a10 + base + 1 + 1 * sz);
+  const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+  const float16 a12_p1p0p1 = coh_mg_beven16(a12 + base + 1 + 1 * sz);
+  const float16 a13_p1p0p1 = coh_mg_even16(a13 + base + 1 + 1 * sz);
+  const float16 a12_m2p0p0 = coh_mg_beven16(a12 + base + -2);
+  const float16 a9_m2p1p0 = coh_mg_beven16(a9 + base + -2 + 1 * sy);
+  const float16 a6_m2p2p0 = coh_mg_beven16(a6 + base + -2 + 2 * sy);
+  const float16 a5_m1p2p0 = coh_mg_beven16(a5 + base + -1 + 2 * sy);
+  const float16 a4_p0p2p0 = coh_mg_beven16(a4 + base + 2 * sy);
+  const float16 a3_m2p0p1 = coh_mg_beven16(a3 + base + -2 + 1 * sz);
+  const float16 a0_m2p1p1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + 1 * sz);
+  const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a1_m1p1p1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a3_m1p1p1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a4_m1p1p1 = coh_mg_beven16(a4 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a5_m1p1p1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a6_m1p1p1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a7_m1p1p1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a9_m1p1p1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a10_m1p1p1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a11_m1p1p1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a12_m1p1p1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a13_m1p1p1 = coh_mg_even16(a13 + base + -1 + 1 * sy + 1 * sz);
+  const float16 a6_m1p2p0 = coh_mg_beven16(a6 + base + -1 + 2 * sy);
+  const float16 a5_p0p2p0 = coh_mg_beven16(a5 + base + 2 * sy);
+  const float16 a4_p1p2p0 = coh_mg_beven16(a4 + base + 1 + 2 * sy);
+  const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+  const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+  const float16 a2_p0p1p1 = coh_mg_beven16(a2 + base + 1 * sy + 1 * sz);
+  const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+  const float16 a4_p0p1p1 = coh_mg_beven16(a4 + base + 1 * sy + 1 * sz);
+  const float16 a5_p0p1p1 = coh_mg_beven16(a5 + base + 1 * sy + 1 * sz);
+  const float16 a6_p0p1p1 = coh_mg_beven16(a6 + base + 1 * sy + 1 * sz);
+  const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+  const float16 a8_p0p1p1 = coh_mg_beven16(a8 + base + 1 * sy + 1 * sz);
+  const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+  const float16 a10_p0p1p1 = coh_mg_beven16(a10 + base + 1 * sy + 1 * sz);
+  const float16 a11_p0p1p1 = coh_mg_beven16(a11 + base + 1 * sy + 1 * sz);
+  const float16 a12_p0p1p1 = coh_mg_beven16(a12 + base + 1 * sy + 1 * sz);
+  const float16 a13_p0p1p1 = coh_mg_even16(a13 + base + 1 * sy + 1 * sz);
+  const float16 a10_p2p0p0 = coh_mg_beven16(a10 + base + 2);
+  const float16 a7_p2p1p0 = coh_mg_beven16(a7 + base + 2 + 1 * sy);
+  const float16 a6_p0p2p0 = coh_mg_beven16(a6 + base + 2 * sy);
+  const float16 a5_p1p2p0 = coh_mg_beven16(a5 + base + 1 + 2 * sy);
+  const float16 a4_p2p2p0 = coh_mg_beven16(a4 + base + 2 + 2 * sy);
+  const float16 a1_p2p0p1 = coh_mg_beven16(a1 + base + 2 + 1 * sz);
+  const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a1_p1p1p1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a3_p1p1p1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a4_p1p1p1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a5_p1p1p1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a6_p1p1p1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a7_p1p1p1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a9_p1p1p1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a10_p1p1p1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a11_p1p1p1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a12_p1p1p1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + 1 * sz);
+  const float16 a13_p1p1p1 = coh_mg_even16(a13 + base + 1 + 1 * sy + 1 * sz);
+  const float16 d_m1m1m1 =
+      a13_m1m1m1 -
+      (a12_m2m2m2 + a11_m1m2m2 + a10_p0m2m2 + a9_m2m1m2 + a8_m1m1m2 + a7_p0m1m2 + a6_m2p0m2 +
+       a5_m1p0m2 + a4_p0p0m2 + a3_m2m2m1 + a2_m1m2m1 + a1_p0m2m1 + a0_m2m1m1 + a0_m1m1m1 +
+       a1_m1m1m1 + a2_m1m1m1 + a3_m1m1m1 + a4_m1m1m1 + a5_m1m1m1 + a6_m1m1m1 + a7_m1m1m1 +
+       a8_m1m1m1 + a9_m1m1m1 + a10_m1m1m1 + a11_m1m1m1 + a12_m1m1m1);
+  const float16 d_p0m1m1 =
+      a13_p0m1m1 -
+      (a12_m1m2m2 + a11_p0m2m2 + a10_p1m2m2 + a9_m1m1m2 + a8_p0m1m2 + a7_p1m1m2 + a6_m1p0m2 +
+       a5_p0p0m2 + a4_p1p0m2 + a3_m1m2m1 + a2_p0m2m1 + a1_p1m2m1 + a0_m1m1m1 + a0_p0m1m1 +
+       a1_p0m1m1 + a2_p0m1m1 + a3_p0m1m1 + a4_p0m1m1 + a5_p0m1m1 + a6_p0m1m1 + a7_p0m1m1 +
+       a8_p0m1m1 + a9_p0m1m1 + a10_p0m1m1 + a11_p0m1m1 + a12_p0m1m1);
+  const float16 d_p1m1m1 =
+      a13_p1m1m1 -
+      (a12_p0m2m2 + a11_p1m2m2 + a10_p2m2m2 + a9_p0m1m2 + a8_p1m1m2 + a7_p2m1m2 + a6_p0p0m2 +
+       a5_p1p0m2 + a4_p2p0m2 + a3_p0m2m1 + a2_p1m2m1 + a1_p2m2m1 + a0_p0m1m1 + a0_p1m1m1 +
+       a1_p1m1m1 + a2_p1m1m1 + a3_p1m1m1 + a4_p1m1m1 + a5_p1m1m1 + a6_p1m1m1 + a7_p1m1m1 +
+       a8_p1m1m1 + a9_p1m1m1 + a10_p1m1m1 + a11_p1m1m1 + a12_p1m1m1);
+  const float16 d_m1p0m1 =
+      a13_m1p0m1 -
+      (a12_m2m1m2 + a11_m1m1m2 + a10_p0m1m2 + a9_m2p0m2 + a8_m1p0m2 + a7_p0p0m2 + a6_m2p1m2 +
+       a5_m1p1m2 + a4_p0p1m2 + a3_m2m1m1 + a2_m1m1m1 + a1_p0m1m1 + a0_m2p0m1 + a0_m1p0m1 +
+       a1_m1p0m1 + a2_m1p0m1 + a3_m1p0m1 + a4_m1p0m1 + a5_m1p0m1 + a6_m1p0m1 + a7_m1p0m1 +
+       a8_m1p0m1 + a9_m1p0m1 + a10_m1p0m1 + a11_m1p0m1 + a12_m1p0m1);
+  const float16 d_p0p0m1 =
+      a13_p0p0m1 -
+      (a12_m1m1m2 + a11_p0m1m2 + a10_p1m1m2 + a9_m1p0m2 + a8_p0p0m2 + a7_p1p0m2 + a6_m1p1m2 +
+       a5_p0p1m2 + a4_p1p1m2 + a3_m1m1m1 + a2_p0m1m1 + a1_p1m1m1 + a0_m1p0m1 + a0_p0p0m1 +
+       a1_p0p0m1 + a2_p0p0m1 + a3_p0p0m1 + a4_p0p0m1 + a5_p0p0m1 + a6_p0p0m1 + a7_p0p0m1 +
+       a8_p0p0m1 + a9_p0p0m1 + a10_p0p0m1 + a11_p0p0m1 + a12_p0p0m1);
+  const float16 d_p1p0m1 =
+      a13_p1p0m1 -
+      (a12_p0m1m2 + a11_p1m1m2 + a10_p2m1m2 + a9_p0p0m2 + a8_p1p0m2 + a7_p2p0m2 + a6_p0p1m2 +
+       a5_p1p1m2 + a4_p2p1m2 + a3_p0m1m1 + a2_p1m1m1 + a1_p2m1m1 + a0_p0p0m1 + a0_p1p0m1 +
+       a1_p1p0m1 + a2_p1p0m1 + a3_p1p0m1 + a4_p1p0m1 + a5_p1p0m1 + a6_p1p0m1 + a7_p1p0m1 +
+       a8_p1p0m1 + a9_p1p0m1 + a10_p1p0m1 + a11_p1p0m1 + a12_p1p0m1);
+  const float16 d_m1p1m1 =
+      a13_m1p1m1 -
+      (a12_m2p0m2 + a11_m1p0m2 + a10_p0p0m2 + a9_m2p1m2 + a8_m1p1m2 + a7_p0p1m2 + a6_m2p2m2 +
+       a5_m1p2m2 + a4_p0p2m2 + a3_m2p0m1 + a2_m1p0m1 + a1_p0p0m1 + a0_m2p1m1 + a0_m1p1m1 +
+       a1_m1p1m1 + a2_m1p1m1 + a3_m1p1m1 + a4_m1p1m1 + a5_m1p1m1 + a6_m1p1m1 + a7_m1p1m1 +
+       a8_m1p1m1 + a9_m1p1m1 + a10_m1p1m1 + a11_m1p1m1 + a12_m1p1m1);
+  const float16 d_p0p1m1 =
+      a13_p0p1m1 -
+      (a12_m1p0m2 + a11_p0p0m2 + a10_p1p0m2 + a9_m1p1m2 + a8_p0p1m2 + a7_p1p1m2 + a6_m1p2m2 +
+       a5_p0p2m2 + a4_p1p2m2 + a3_m1p0m1 + a2_p0p0m1 + a1_p1p0m1 + a0_m1p1m1 + a0_p0p1m1 +
+       a1_p0p1m1 + a2_p0p1m1 + a3_p0p1m1 + a4_p0p1m1 + a5_p0p1m1 + a6_p0p1m1 + a7_p0p1m1 +
+       a8_p0p1m1 + a9_p0p1m1 + a10_p0p1m1 + a11_p0p1m1 + a12_p0p1m1);
+  const float16 d_p1p1m1 =
+      a13_p1p1m1 -
+      (a12_p0p0m2 + a11_p1p0m2 + a10_p2p0m2 + a9_p0p1m2 + a8_p1p1m2 + a7_p2p1m2 + a6_p0p2m2 +
+       a5_p1p2m2 + a4_p2p2m2 + a3_p0p0m1 + a2_p1p0m1 + a1_p2p0m1 + a0_p0p1m1 + a0_p1p1m1 +
+       a1_p1p1m1 + a2_p1p1m1 + a3_p1p1m1 + a4_p1p1m1 + a5_p1p1m1 + a6_p1p1m1 + a7_p1p1m1 +
+       a8_p1p1m1 + a9_p1p1m1 + a10_p1p1m1 + a11_p1p1m1 + a12_p1p1m1);
+  const float16 d_m1m1p0 =
+      a13_m1m1p0 -
+      (a12_m2m2m1 + a11_m1m2m1 + a10_p0m2m1 + a9_m2m1m1 + a8_m1m1m1 + a7_p0m1m1 + a6_m2p0m1 +
+       a5_m1p0m1 + a4_p0p0m1 + a3_m2m2p0 + a2_m1m2p0 + a1_p0m2p0 + a0_m2m1p0 + a0_m1m1p0 +
+       a1_m1m1p0 + a2_m1m1p0 + a3_m1m1p0 + a4_m1m1p0 + a5_m1m1p0 + a6_m1m1p0 + a7_m1m1p0 +
+       a8_m1m1p0 + a9_m1m1p0 + a10_m1m1p0 + a11_m1m1p0 + a12_m1m1p0);
+  const float16 d_p0m1p0 =
+      a13_p0m1p0 -
+      (a12_m1m2m1 + a11_p0m2m1 + a10_p1m2m1 + a9_m1m1m1 + a8_p0m1m1 + a7_p1m1m1 + a6_m1p0m1 +
+       a5_p0p0m1 + a4_p1p0m1 + a3_m1m2p0 + a2_p0m2p0 + a1_p1m2p0 + a0_m1m1p0 + a0_p0m1p0 +
+       a1_p0m1p0 + a2_p0m1p0 + a3_p0m1p0 + a4_p0m1p0 + a5_p0m1p0 + a6_p0m1p0 + a7_p0m1p0 +
+       a8_p0m1p0 + a9_p0m1p0 + a10_p0m1p0 + a11_p0m1p0 + a12_p0m1p0);
+  const float16 d_p1m1p0 =
+      a13_p1m1p0 -
+      (a12_p0m2m1 + a11_p1m2m1 + a10_p2m2m1 + a9_p0m1m1 + a8_p1m1m1 + a7_p2m1m1 + a6_p0p0m1 +
+       a5_p1p0m1 + a4_p2p0m1 + a3_p0m2p0 + a2_p1m2p0 + a1_p2m2p0 + a0_p0m1p0 + a0_p1m1p0 +
+       a1_p1m1p0 + a2_p1m1p0 + a3_p1m1p0 + a4_p1m1p0 + a5_p1m1p0 + a6_p1m1p0 + a7_p1m1p0 +
+       a8_p1m1p0 + a9_p1m1p0 + a10_p1m1p0 + a11_p1m1p0 + a12_p1m1p0);
+  const float16 d_m1p0p0 =
+      a13_m1p0p0 -
+      (a12_m2m1m1 + a11_m1m1m1 + a10_p0m1m1 + a9_m2p0m1 + a8_m1p0m1 + a7_p0p0m1 + a6_m2p1m1 +
+       a5_m1p1m1 + a4_p0p1m1 + a3_m2m1p0 + a2_m1m1p0 + a1_p0m1p0 + a0_m2p0p0 + a0_m1p0p0 +
+       a1_m1p0p0 + a2_m1p0p0 + a3_m1p0p0 + a4_m1p0p0 + a5_m1p0p0 + a6_m1p0p0 + a7_m1p0p0 +
+       a8_m1p0p0 + a9_m1p0p0 + a10_m1p0p0 + a11_m1p0p0 + a12_m1p0p0);
+  const float16 d_p0p0p0 =
+      a13_p0p0p0 -
+      (a12_m1m1m1 + a11_p0m1m1 + a10_p1m1m1 + a9_m1p0m1 + a8_p0p0m1 + a7_p1p0m1 + a6_m1p1m1 +
+       a5_p0p1m1 + a4_p1p1m1 + a3_m1m1p0 + a2_p0m1p0 + a1_p1m1p0 + a0_m1p0p0 + a0_p0p0p0 +
+       a1_p0p0p0 + a2_p0p0p0 + a3_p0p0p0 + a4_p0p0p0 + a5_p0p0p0 + a6_p0p0p0 + a7_p0p0p0 +
+       a8_p0p0p0 + a9_p0p0p0 + a10_p0p0p0 + a11_p0p0p0 + a12_p0p0p0);
+  const float16 d_p1p0p0 =
+      a13_p1p0p0 -
+      (a12_p0m1m1 + a11_p1m1m1 + a10_p2m1m1 + a9_p0p0m1 + a8_p1p0m1 + a7_p2p0m1 + a6_p0p1m1 +
+       a5_p1p1m1 + a4_p2p1m1 + a3_p0m1p0 + a2_p1m1p0 + a1_p2m1p0 + a0_p0p0p0 + a0_p1p0p0 +
+       a1_p1p0p0 + a2_p1p0p0 + a3_p1p0p0 + a4_p1p0p0 + a5_p1p0p0 + a6_p1p0p0 + a7_p1p0p0 +
+       a8_p1p0p0 + a9_p1p0p0 + a10_p1p0p0 + a11_p1p0p0 + a12_p1p0p0);
+  const float16 d_m1p1p0 =
+      a13_m1p1p0 -
+      (a12_m2p0m1 + a11_m1p0m1 + a10_p0p0m1 + a9_m2p1m1 + a8_m1p1m1 + a7_p0p1m1 + a6_m2p2m1 +
+       a5_m1p2m1 + a4_p0p2m1 + a3_m2p0p0 + a2_m1p0p0 + a1_p0p0p0 + a0_m2p1p0 + a0_m1p1p0 +
+       a1_m1p1p0 + a2_m1p1p0 + a3_m1p1p0 + a4_m1p1p0 + a5_m1p1p0 + a6_m1p1p0 + a7_m1p1p0 +
+       a8_m1p1p0 + a9_m1p1p0 + a10_m1p1p0 + a11_m1p1p0 + a12_m1p1p0);
+  const float16 d_p0p1p0 =
+      a13_p0p1p0 -
+      (a12_m1p0m1 + a11_p0p0m1 + a10_p1p0m1 + a9_m1p1m1 + a8_p0p1m1 + a7_p1p1m1 + a6_m1p2m1 +
+       a5_p0p2m1 + a4_p1p2m1 + a3_m1p0p0 + a2_p0p0p0 + a1_p1p0p0 + a0_m1p1p0 + a0_p0p1p0 +
+       a1_p0p1p0 + a2_p0p1p0 + a3_p0p1p0 + a4_p0p1p0 + a5_p0p1p0 + a6_p0p1p0 + a7_p0p1p0 +
+       a8_p0p1p0 + a9_p0p1p0 + a10_p0p1p0 + a11_p0p1p0 + a12_p0p1p0);
+  const float16 d_p1p1p0 =
+      a13_p1p1p0 -
+      (a12_p0p0m1 + a11_p1p0m1 + a10_p2p0m1 + a9_p0p1m1 + a8_p1p1m1 + a7_p2p1m1 + a6_p0p2m1 +
+       a5_p1p2m1 + a4_p2p2m1 + a3_p0p0p0 + a2_p1p0p0 + a1_p2p0p0 + a0_p0p1p0 + a0_p1p1p0 +
+       a1_p1p1p0 + a2_p1p1p0 + a3_p1p1p0 + a4_p1p1p0 + a5_p1p1p0 + a6_p1p1p0 + a7_p1p1p0 +
+       a8_p1p1p0 + a9_p1p1p0 + a10_p1p1p0 + a11_p1p1p0 + a12_p1p1p0);
+  const float16 d_m1m1p1 =
+      a13_m1m1p1 -
+      (a12_m2m2p0 + a11_m1m2p0 + a10_p0m2p0 + a9_m2m1p0 + a8_m1m1p0 + a7_p0m1p0 + a6_m2p0p0 +
+       a5_m1p0p0 + a4_p0p0p0 + a3_m2m2p1 + a2_m1m2p1 + a1_p0m2p1 + a0_m2m1p1 + a0_m1m1p1 +
+       a1_m1m1p1 + a2_m1m1p1 + a3_m1m1p1 + a4_m1m1p1 + a5_m1m1p1 + a6_m1m1p1 + a7_m1m1p1 +
+       a8_m1m1p1 + a9_m1m1p1 + a10_m1m1p1 + a11_m1m1p1 + a12_m1m1p1);
+  const float16 d_p0m1p1 =
+      a13_p0m1p1 -
+      (a12_m1m2p0 + a11_p0m2p0 + a10_p1m2p0 + a9_m1m1p0 + a8_p0m1p0 + a7_p1m1p0 + a6_m1p0p0 +
+       a5_p0p0p0 + a4_p1p0p0 + a3_m1m2p1 + a2_p0m2p1 + a1_p1m2p1 + a0_m1m1p1 + a0_p0m1p1 +
+       a1_p0m1p1 + a2_p0m1p1 + a3_p0m1p1 + a4_p0m1p1 + a5_p0m1p1 + a6_p0m1p1 + a7_p0m1p1 +
+       a8_p0m1p1 + a9_p0m1p1 + a10_p0m1p1 + a11_p0m1p1 + a12_p0m1p1);
+  const float16 d_p1m1p1 =
+      a13_p1m1p1 -
+      (a12_p0m2p0 + a11_p1m2p0 + a10_p2m2p0 + a9_p0m1p0 + a8_p1m1p0 + a7_p2m1p0 + a6_p0p0p0 +
+       a5_p1p0p0 + a4_p2p0p0 + a3_p0m2p1 + a2_p1m2p1 + a1_p2m2p1 + a0_p0m1p1 + a0_p1m1p1 +
+       a1_p1m1p1 + a2_p1m1p1 + a3_p1m1p1 + a4_p1m1p1 + a5_p1m1p1 + a6_p1m1p1 + a7_p1m1p1 +
+       a8_p1m1p1 + a9_p1m1p1 + a10_p1m1p1 + a11_p1m1p1 + a12_p1m1p1);
+  const float16 d_m1p0p1 =
+      a13_m1p0p1 -
+      (a12_m2m1p0 + a11_m1m1p0 + a10_p0m1p0 + a9_m2p0p0 + a8_m1p0p0 + a7_p0p0p0 + a6_m2p1p0 +
+       a5_m1p1p0 + a4_p0p1p0 + a3_m2m1p1 + a2_m1m1p1 + a1_p0m1p1 + a0_m2p0p1 + a0_m1p0p1 +
+       a1_m1p0p1 + a2_m1p0p1 + a3_m1p0p1 + a4_m1p0p1 + a5_m1p0p1 + a6_m1p0p1 + a7_m1p0p1 +
+       a8_m1p0p1 + a9_m1p0p1 + a10_m1p0p1 + a11_m1p0p1 + a12_m1p0p1);
+  const float16 d_p0p0p1 =
+      a13_p0p0p1 -
+      (a12_m1m1p0 + a11_p0m1p0 + a10_p1m1p0 + a9_m1p0p0 + a8_p0p0p0 + a7_p1p0p0 + a6_m1p1p0 +
+       a5_p0p1p0 + a4_p1p1p0 + a3_m1m1p1 + a2_p0m1p1 + a1_p1m1p1 + a0_m1p0p1 + a0_p0p0p1 +
+       a1_p0p0p1 + a2_p0p0p1 + a3_p0p0p1 + a4_p0p0p1 + a5_p0p0p1 + a6_p0p0p1 + a7_p0p0p1 +
+       a8_p0p0p1 + a9_p0p0p1 + a10_p0p0p1 + a11_p0p0p1 + a12_p0p0p1);
+  const float16 d_p1p0p1 =
+      a13_p1p0p1 -
+      (a12_p0m1p0 + a11_p1m1p0 + a10_p2m1p0 + a9_p0p0p0 + a8_p1p0p0 + a7_p2p0p0 + a6_p0p1p0 +
+       a5_p1p1p0 + a4_p2p1p0 + a3_p0m1p1 + a2_p1m1p1 + a1_p2m1p1 + a0_p0p0p1 + a0_p1p0p1 +
+       a1_p1p0p1 + a2_p1p0p1 + a3_p1p0p1 + a4_p1p0p1 + a5_p1p0p1 + a6_p1p0p1 + a7_p1p0p1 +
+       a8_p1p0p1 + a9_p1p0p1 + a10_p1p0p1 + a11_p1p0p1 + a12_p1p0p1);
+  const float16 d_m1p1p1 =
+      a13_m1p1p1 -
+      (a12_m2p0p0 + a11_m1p0p0 + a10_p0p0p0 + a9_m2p1p0 + a8_m1p1p0 + a7_p0p1p0 + a6_m2p2p0 +
+       a5_m1p2p0 + a4_p0p2p0 + a3_m2p0p1 + a2_m1p0p1 + a1_p0p0p1 + a0_m2p1p1 + a0_m1p1p1 +
+       a1_m1p1p1 + a2_m1p1p1 + a3_m1p1p1 + a4_m1p1p1 + a5_m1p1p1 + a6_m1p1p1 + a7_m1p1p1 +
+       a8_m1p1p1 + a9_m1p1p1 + a10_m1p1p1 + a11_m1p1p1 + a12_m1p1p1);
+  const float16 d_p0p1p1 =
+      a13_p0p1p1 -
+      (a12_m1p0p0 + a11_p0p0p0 + a10_p1p0p0 + a9_m1p1p0 + a8_p0p1p0 + a7_p1p1p0 + a6_m1p2p0 +
+       a5_p0p2p0 + a4_p1p2p0 + a3_m1p0p1 + a2_p0p0p1 + a1_p1p0p1 + a0_m1p1p1 + a0_p0p1p1 +
+       a1_p0p1p1 + a2_p0p1p1 + a3_p0p1p1 + a4_p0p1p1 + a5_p0p1p1 + a6_p0p1p1 + a7_p0p1p1 +
+       a8_p0p1p1 + a9_p0p1p1 + a10_p0p1p1 + a11_p0p1p1 + a12_p0p1p1);
+  const float16 d_p1p1p1 =
+      a13_p1p1p1 -
+      (a12_p0p0p0 + a11_p1p0p0 + a10_p2p0p0 + a9_p0p1p0 + a8_p1p1p0 + a7_p2p1p0 + a6_p0p2p0 +
+       a5_p1p2p0 + a4_p2p2p0 + a3_p0p0p1 + a2_p1p0p1 + a1_p2p0p1 + a0_p0p1p1 + a0_p1p1p1 +
+       a1_p1p1p1 + a2_p1p1p1 + a3_p1p1p1 + a4_p1p1p1 + a5_p1p1p1 + a6_p1p1p1 + a7_p1p1p1 +
+       a8_p1p1p1 + a9_p1p1p1 + a10_p1p1p1 + a11_p1p1p1 + a12_p1p1p1);
+  { /* A_c(I, I + (1, 0, 0)) */
+    const float16 v_p1m1m1 = coh_mg_wload16(W + 0 * planec + q + 1);
+    const float16 v_p1m1p0 = coh_mg_wload16(W + 9 * planec + q + 1);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 18 * planec + q + 1);
+    const float16 v_p1p0m1 = coh_mg_wload16(W + 3 * planec + q + 1);
+    const float16 v_p1p0p0 = coh_mg_wload16(W + 12 * planec + q + 1);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 21 * planec + q + 1);
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 6 * planec + q + 1);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 15 * planec + q + 1);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 24 * planec + q + 1);
+    const float16 v_p2m1m1 = coh_mg_wload16(W + 1 * planec + q + 1);
+    const float16 v_p2m1p0 = coh_mg_wload16(W + 10 * planec + q + 1);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 19 * planec + q + 1);
+    const float16 v_p2p0m1 = coh_mg_wload16(W + 4 * planec + q + 1);
+    const float16 v_p2p0p0 = coh_mg_wload16(W + 13 * planec + q + 1);
+    const float16 v_p2p0p1 = coh_mg_wload16(W + 22 * planec + q + 1);
+    const float16 v_p2p1m1 = coh_mg_wload16(W + 7 * planec + q + 1);
+    const float16 v_p2p1p0 = coh_mg_wload16(W + 16 * planec + q + 1);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 25 * planec + q + 1);
+    const float16 a0_p0m1m1 = coh_mg_beven16(a0 + base + -1 * sy + -1 * sz);
+    const float16 a9_p0m1m1 = coh_mg_beven16(a9 + base + -1 * sy + -1 * sz);
+    const float16 a7_p1m1m1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a0_p0m1p0 = coh_mg_beven16(a0 + base + -1 * sy);
+    const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+    const float16 a7_p1m1p0 = coh_mg_beven16(a7 + base + 1 + -1 * sy);
+    const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+    const float16 a3_p0m1m1 = coh_mg_beven16(a3 + base + -1 * sy + -1 * sz);
+    const float16 a12_p0m1m1 = coh_mg_beven16(a12 + base + -1 * sy + -1 * sz);
+    const float16 a4_p1p0m1 = coh_mg_beven16(a4 + base + 1 + -1 * sz);
+    const float16 a3_p0m1p0 = coh_mg_beven16(a3 + base + -1 * sy);
+    const float16 a12_p0m1p0 = coh_mg_beven16(a12 + base + -1 * sy);
+    const float16 a4_p1p0p0 = coh_mg_beven16(a4 + base + 1);
+    const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+    const float16 a1_p1m1m1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a6_p0p0m1 = coh_mg_beven16(a6 + base + -1 * sz);
+    const float16 a10_p1m1m1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a1_p1m1p0 = coh_mg_beven16(a1 + base + 1 + -1 * sy);
+    const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+    const float16 a10_p1m1p0 = coh_mg_beven16(a10 + base + 1 + -1 * sy);
+    const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a0_p0p0m1 = coh_mg_beven16(a0 + base + -1 * sz);
+    const float16 a9_p0p0m1 = coh_mg_beven16(a9 + base + -1 * sz);
+    const float16 a7_p1p0m1 = coh_mg_beven16(a7 + base + 1 + -1 * sz);
+    const float16 a0_p0p0p0 = coh_mg_beven16(a0 + base + 0);
+    const float16 a9_p0p0p0 = coh_mg_beven16(a9 + base + 0);
+    const float16 a7_p1p0p0 = coh_mg_beven16(a7 + base + 1);
+    const float16 a0_p0p0p1 = coh_mg_beven16(a0 + base + 1 * sz);
+    const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
+    const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
+    const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a3_p0p0p0 = coh_mg_beven16(a3 + base + 0);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a1_p1p0m1 = coh_mg_beven16(a1 + base + 1 + -1 * sz);
+    const float16 a6_p0p1m1 = coh_mg_beven16(a6 + base + 1 * sy + -1 * sz);
+    const float16 a10_p1p0m1 = coh_mg_beven16(a10 + base + 1 + -1 * sz);
+    const float16 a1_p1p0p0 = coh_mg_beven16(a1 + base + 1);
+    const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+    const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+    const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+    const float16 a0_p0p1m1 = coh_mg_beven16(a0 + base + 1 * sy + -1 * sz);
+    const float16 a9_p0p1m1 = coh_mg_beven16(a9 + base + 1 * sy + -1 * sz);
+    const float16 a7_p1p1m1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a0_p0p1p0 = coh_mg_beven16(a0 + base + 1 * sy);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a8_p1m1m1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+    const float16 a2_p1m1m1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a11_p1m1m1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a5_p1p0m1 = coh_mg_beven16(a5 + base + 1 + -1 * sz);
+    const float16 a2_p1m1p0 = coh_mg_beven16(a2 + base + 1 + -1 * sy);
+    const float16 a11_p1m1p0 = coh_mg_beven16(a11 + base + 1 + -1 * sy);
+    const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+    const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a8_p1p0m1 = coh_mg_beven16(a8 + base + 1 + -1 * sz);
+    const float16 a8_p1p0p0 = coh_mg_beven16(a8 + base + 1);
+    const float16 a2_p1p0m1 = coh_mg_beven16(a2 + base + 1 + -1 * sz);
+    const float16 a11_p1p0m1 = coh_mg_beven16(a11 + base + 1 + -1 * sz);
+    const float16 a5_p1p1m1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a2_p1p0p0 = coh_mg_beven16(a2 + base + 1);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a8_p1p1m1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a0_p1m1m1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a9_p1m1m1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a7_p2m1m1 = coh_mg_beven16(a7 + base + 2 + -1 * sy + -1 * sz);
+    const float16 a0_p1m1p0 = coh_mg_beven16(a0 + base + 1 + -1 * sy);
+    const float16 a9_p1m1p0 = coh_mg_beven16(a9 + base + 1 + -1 * sy);
+    const float16 a7_p2m1p0 = coh_mg_beven16(a7 + base + 2 + -1 * sy);
+    const float16 a0_p1m1p1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a3_p1m1m1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a12_p1m1m1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + -1 * sz);
+    const float16 a4_p2p0m1 = coh_mg_beven16(a4 + base + 2 + -1 * sz);
+    const float16 a3_p1m1p0 = coh_mg_beven16(a3 + base + 1 + -1 * sy);
+    const float16 a12_p1m1p0 = coh_mg_beven16(a12 + base + 1 + -1 * sy);
+    const float16 a4_p2p0p0 = coh_mg_beven16(a4 + base + 2);
+    const float16 a3_p1m1p1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a1_p2m1m1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + -1 * sz);
+    const float16 a6_p1p0m1 = coh_mg_beven16(a6 + base + 1 + -1 * sz);
+    const float16 a10_p2m1m1 = coh_mg_beven16(a10 + base + 2 + -1 * sy + -1 * sz);
+    const float16 a1_p2m1p0 = coh_mg_beven16(a1 + base + 2 + -1 * sy);
+    const float16 a6_p1p0p0 = coh_mg_beven16(a6 + base + 1);
+    const float16 a10_p2m1p0 = coh_mg_beven16(a10 + base + 2 + -1 * sy);
+    const float16 a1_p2m1p1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + 1 * sz);
+    const float16 a0_p1p0m1 = coh_mg_beven16(a0 + base + 1 + -1 * sz);
+    const float16 a9_p1p0m1 = coh_mg_beven16(a9 + base + 1 + -1 * sz);
+    const float16 a7_p2p0m1 = coh_mg_beven16(a7 + base + 2 + -1 * sz);
+    const float16 a0_p1p0p0 = coh_mg_beven16(a0 + base + 1);
+    const float16 a9_p1p0p0 = coh_mg_beven16(a9 + base + 1);
+    const float16 a7_p2p0p0 = coh_mg_beven16(a7 + base + 2);
+    const float16 a0_p1p0p1 = coh_mg_beven16(a0 + base + 1 + 1 * sz);
+    const float16 a3_p1p0m1 = coh_mg_beven16(a3 + base + 1 + -1 * sz);
+    const float16 a12_p1p0m1 = coh_mg_beven16(a12 + base + 1 + -1 * sz);
+    const float16 a4_p2p1m1 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -1 * sz);
+    const float16 a3_p1p0p0 = coh_mg_beven16(a3 + base + 1);
+    const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+    const float16 a4_p2p1p0 = coh_mg_beven16(a4 + base + 2 + 1 * sy);
+    const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+    const float16 a1_p2p0m1 = coh_mg_beven16(a1 + base + 2 + -1 * sz);
+    const float16 a6_p1p1m1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a10_p2p0m1 = coh_mg_beven16(a10 + base + 2 + -1 * sz);
+    const float16 a1_p2p0p0 = coh_mg_beven16(a1 + base + 2);
+    const float16 a6_p1p1p0 = coh_mg_beven16(a6 + base + 1 + 1 * sy);
+    const float16 a10_p2p0p0 = coh_mg_beven16(a10 + base + 2);
+    const float16 a1_p2p0p1 = coh_mg_beven16(a1 + base + 2 + 1 * sz);
+    const float16 a0_p1p1m1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a9_p1p1m1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a7_p2p1m1 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -1 * sz);
+    const float16 a0_p1p1p0 = coh_mg_beven16(a0 + base + 1 + 1 * sy);
+    const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+    const float16 a7_p2p1p0 = coh_mg_beven16(a7 + base + 2 + 1 * sy);
+    const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 0 * planec + q, I0, rx,
+                    u_p0m1m1 * a0_p0m1m1 * v_p1m1m1 + u_p0m1m1 * a9_p0m1m1 * v_p1m1p0 +
+                        u_p0m1p0 * a7_p1m1m1 * v_p1m1m1 + u_p0m1p0 * a0_p0m1p0 * v_p1m1p0 +
+                        u_p0m1p0 * a9_p0m1p0 * v_p1m1p1 + u_p0m1p1 * a7_p1m1p0 * v_p1m1p0 +
+                        u_p0m1p1 * a0_p0m1p1 * v_p1m1p1 + u_p0m1m1 * a3_p0m1m1 * v_p1p0m1 +
+                        u_p0m1m1 * a12_p0m1m1 * v_p1p0p0 + u_p0m1p0 * a4_p1p0m1 * v_p1p0m1 +
+                        u_p0m1p0 * a3_p0m1p0 * v_p1p0p0 + u_p0m1p0 * a12_p0m1p0 * v_p1p0p1 +
+                        u_p0m1p1 * a4_p1p0p0 * v_p1p0p0 + u_p0m1p1 * a3_p0m1p1 * v_p1p0p1 +
+                        u_p0p0m1 * a1_p1m1m1 * v_p1m1m1 + u_p0p0m1 * a6_p0p0m1 * v_p1m1p0 +
+                        u_p0p0p0 * a10_p1m1m1 * v_p1m1m1 + u_p0p0p0 * a1_p1m1p0 * v_p1m1p0 +
+                        u_p0p0p0 * a6_p0p0p0 * v_p1m1p1 + u_p0p0p1 * a10_p1m1p0 * v_p1m1p0 +
+                        u_p0p0p1 * a1_p1m1p1 * v_p1m1p1 + u_p0p0m1 * a0_p0p0m1 * v_p1p0m1 +
+                        u_p0p0m1 * a9_p0p0m1 * v_p1p0p0 + u_p0p0p0 * a7_p1p0m1 * v_p1p0m1 +
+                        u_p0p0p0 * a0_p0p0p0 * v_p1p0p0 + u_p0p0p0 * a9_p0p0p0 * v_p1p0p1 +
+                        u_p0p0p1 * a7_p1p0p0 * v_p1p0p0 + u_p0p0p1 * a0_p0p0p1 * v_p1p0p1 +
+                        u_p0p0m1 * a3_p0p0m1 * v_p1p1m1 + u_p0p0m1 * a12_p0p0m1 * v_p1p1p0 +
+                        u_p0p0p0 * a4_p1p1m1 * v_p1p1m1 + u_p0p0p0 * a3_p0p0p0 * v_p1p1p0 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a4_p1p1p0 * v_p1p1p0 +
+                        u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 + u_p0p1m1 * a1_p1p0m1 * v_p1p0m1 +
+                        u_p0p1m1 * a6_p0p1m1 * v_p1p0p0 + u_p0p1p0 * a10_p1p0m1 * v_p1p0m1 +
+                        u_p0p1p0 * a1_p1p0p0 * v_p1p0p0 + u_p0p1p0 * a6_p0p1p0 * v_p1p0p1 +
+                        u_p0p1p1 * a10_p1p0p0 * v_p1p0p0 + u_p0p1p1 * a1_p1p0p1 * v_p1p0p1 +
+                        u_p0p1m1 * a0_p0p1m1 * v_p1p1m1 + u_p0p1m1 * a9_p0p1m1 * v_p1p1p0 +
+                        u_p0p1p0 * a7_p1p1m1 * v_p1p1m1 + u_p0p1p0 * a0_p0p1p0 * v_p1p1p0 +
+                        u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 + u_p0p1p1 * a7_p1p1p0 * v_p1p1p0 +
+                        u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 + u_p1m1m1 * d_p1m1m1 * v_p1m1m1 +
+                        u_p1m1m1 * a8_p1m1m1 * v_p1m1p0 + u_p1m1p0 * a8_p1m1m1 * v_p1m1m1 +
+                        u_p1m1p0 * d_p1m1p0 * v_p1m1p0 + u_p1m1p0 * a8_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 * a8_p1m1p0 * v_p1m1p0 + u_p1m1p1 * d_p1m1p1 * v_p1m1p1 +
+                        u_p1m1m1 * a2_p1m1m1 * v_p1p0m1 + u_p1m1m1 * a11_p1m1m1 * v_p1p0p0 +
+                        u_p1m1p0 * a5_p1p0m1 * v_p1p0m1 + u_p1m1p0 * a2_p1m1p0 * v_p1p0p0 +
+                        u_p1m1p0 * a11_p1m1p0 * v_p1p0p1 + u_p1m1p1 * a5_p1p0p0 * v_p1p0p0 +
+                        u_p1m1p1 * a2_p1m1p1 * v_p1p0p1 + u_p1p0m1 * a2_p1m1m1 * v_p1m1m1 +
+                        u_p1p0m1 * a5_p1p0m1 * v_p1m1p0 + u_p1p0p0 * a11_p1m1m1 * v_p1m1m1 +
+                        u_p1p0p0 * a2_p1m1p0 * v_p1m1p0 + u_p1p0p0 * a5_p1p0p0 * v_p1m1p1 +
+                        u_p1p0p1 * a11_p1m1p0 * v_p1m1p0 + u_p1p0p1 * a2_p1m1p1 * v_p1m1p1 +
+                        u_p1p0m1 * d_p1p0m1 * v_p1p0m1 + u_p1p0m1 * a8_p1p0m1 * v_p1p0p0 +
+                        u_p1p0p0 * a8_p1p0m1 * v_p1p0m1 + u_p1p0p0 * d_p1p0p0 * v_p1p0p0 +
+                        u_p1p0p0 * a8_p1p0p0 * v_p1p0p1 + u_p1p0p1 * a8_p1p0p0 * v_p1p0p0 +
+                        u_p1p0p1 * d_p1p0p1 * v_p1p0p1 + u_p1p0m1 * a2_p1p0m1 * v_p1p1m1 +
+                        u_p1p0m1 * a11_p1p0m1 * v_p1p1p0 + u_p1p0p0 * a5_p1p1m1 * v_p1p1m1 +
+                        u_p1p0p0 * a2_p1p0p0 * v_p1p1p0 + u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 +
+                        u_p1p0p1 * a5_p1p1p0 * v_p1p1p0 + u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 +
+                        u_p1p1m1 * a2_p1p0m1 * v_p1p0m1 + u_p1p1m1 * a5_p1p1m1 * v_p1p0p0 +
+                        u_p1p1p0 * a11_p1p0m1 * v_p1p0m1 + u_p1p1p0 * a2_p1p0p0 * v_p1p0p0 +
+                        u_p1p1p0 * a5_p1p1p0 * v_p1p0p1 + u_p1p1p1 * a11_p1p0p0 * v_p1p0p0 +
+                        u_p1p1p1 * a2_p1p0p1 * v_p1p0p1 + u_p1p1m1 * d_p1p1m1 * v_p1p1m1 +
+                        u_p1p1m1 * a8_p1p1m1 * v_p1p1p0 + u_p1p1p0 * a8_p1p1m1 * v_p1p1m1 +
+                        u_p1p1p0 * d_p1p1p0 * v_p1p1p0 + u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 * a8_p1p1p0 * v_p1p1p0 + u_p1p1p1 * d_p1p1p1 * v_p1p1p1 +
+                        u_p1m1m1 * a0_p1m1m1 * v_p2m1m1 + u_p1m1m1 * a9_p1m1m1 * v_p2m1p0 +
+                        u_p1m1p0 * a7_p2m1m1 * v_p2m1m1 + u_p1m1p0 * a0_p1m1p0 * v_p2m1p0 +
+                        u_p1m1p0 * a9_p1m1p0 * v_p2m1p1 + u_p1m1p1 * a7_p2m1p0 * v_p2m1p0 +
+                        u_p1m1p1 * a0_p1m1p1 * v_p2m1p1 + u_p1m1m1 * a3_p1m1m1 * v_p2p0m1 +
+                        u_p1m1m1 * a12_p1m1m1 * v_p2p0p0 + u_p1m1p0 * a4_p2p0m1 * v_p2p0m1 +
+                        u_p1m1p0 * a3_p1m1p0 * v_p2p0p0 + u_p1m1p0 * a12_p1m1p0 * v_p2p0p1 +
+                        u_p1m1p1 * a4_p2p0p0 * v_p2p0p0 + u_p1m1p1 * a3_p1m1p1 * v_p2p0p1 +
+                        u_p1p0m1 * a1_p2m1m1 * v_p2m1m1 + u_p1p0m1 * a6_p1p0m1 * v_p2m1p0 +
+                        u_p1p0p0 * a10_p2m1m1 * v_p2m1m1 + u_p1p0p0 * a1_p2m1p0 * v_p2m1p0 +
+                        u_p1p0p0 * a6_p1p0p0 * v_p2m1p1 + u_p1p0p1 * a10_p2m1p0 * v_p2m1p0 +
+                        u_p1p0p1 * a1_p2m1p1 * v_p2m1p1 + u_p1p0m1 * a0_p1p0m1 * v_p2p0m1 +
+                        u_p1p0m1 * a9_p1p0m1 * v_p2p0p0 + u_p1p0p0 * a7_p2p0m1 * v_p2p0m1 +
+                        u_p1p0p0 * a0_p1p0p0 * v_p2p0p0 + u_p1p0p0 * a9_p1p0p0 * v_p2p0p1 +
+                        u_p1p0p1 * a7_p2p0p0 * v_p2p0p0 + u_p1p0p1 * a0_p1p0p1 * v_p2p0p1 +
+                        u_p1p0m1 * a3_p1p0m1 * v_p2p1m1 + u_p1p0m1 * a12_p1p0m1 * v_p2p1p0 +
+                        u_p1p0p0 * a4_p2p1m1 * v_p2p1m1 + u_p1p0p0 * a3_p1p0p0 * v_p2p1p0 +
+                        u_p1p0p0 * a12_p1p0p0 * v_p2p1p1 + u_p1p0p1 * a4_p2p1p0 * v_p2p1p0 +
+                        u_p1p0p1 * a3_p1p0p1 * v_p2p1p1 + u_p1p1m1 * a1_p2p0m1 * v_p2p0m1 +
+                        u_p1p1m1 * a6_p1p1m1 * v_p2p0p0 + u_p1p1p0 * a10_p2p0m1 * v_p2p0m1 +
+                        u_p1p1p0 * a1_p2p0p0 * v_p2p0p0 + u_p1p1p0 * a6_p1p1p0 * v_p2p0p1 +
+                        u_p1p1p1 * a10_p2p0p0 * v_p2p0p0 + u_p1p1p1 * a1_p2p0p1 * v_p2p0p1 +
+                        u_p1p1m1 * a0_p1p1m1 * v_p2p1m1 + u_p1p1m1 * a9_p1p1m1 * v_p2p1p0 +
+                        u_p1p1p0 * a7_p2p1m1 * v_p2p1m1 + u_p1p1p0 * a0_p1p1p0 * v_p2p1p0 +
+                        u_p1p1p0 * a9_p1p1p0 * v_p2p1p1 + u_p1p1p1 * a7_p2p1p0 * v_p2p1p0 +
+                        u_p1p1p1 * a0_p1p1p1 * v_p2p1p1);
+  }
+  { /* A_c(I, I + (-1, 1, 0)) */
+    const float16 v_m1p1m1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1p0 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 20 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2m1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2p0 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 23 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1m1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1p0 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 19 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p2m1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p2p0 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx);
+    const float16 v_m2p2p1 = coh_mg_wload16(W + 22 * planec + q + -1 + 1 * mx);
+    const float16 a1_p0p0m1 = coh_mg_beven16(a1 + base + -1 * sz);
+    const float16 a10_p0p0m1 = coh_mg_beven16(a10 + base + -1 * sz);
+    const float16 a6_m1p1m1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a1_p0p0p0 = coh_mg_beven16(a1 + base + 0);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a6_m1p1p0 = coh_mg_beven16(a6 + base + -1 + 1 * sy);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a0_m1p1m1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a7_p0p1m1 = coh_mg_beven16(a7 + base + 1 * sy + -1 * sz);
+    const float16 a9_m1p1m1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a0_m1p1p0 = coh_mg_beven16(a0 + base + -1 + 1 * sy);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a1_p0p1m1 = coh_mg_beven16(a1 + base + 1 * sy + -1 * sz);
+    const float16 a10_p0p1m1 = coh_mg_beven16(a10 + base + 1 * sy + -1 * sz);
+    const float16 a6_m1p2m1 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -1 * sz);
+    const float16 a1_p0p1p0 = coh_mg_beven16(a1 + base + 1 * sy);
+    const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+    const float16 a6_m1p2p0 = coh_mg_beven16(a6 + base + -1 + 2 * sy);
+    const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+    const float16 a2_m1p0m1 = coh_mg_beven16(a2 + base + -1 + -1 * sz);
+    const float16 a11_m1p0m1 = coh_mg_beven16(a11 + base + -1 + -1 * sz);
+    const float16 a5_m1p1m1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a2_m1p0p0 = coh_mg_beven16(a2 + base + -1);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a8_m1p1m1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a2_m1p1m1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a11_m1p1m1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a5_m1p2m1 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -1 * sz);
+    const float16 a2_m1p1p0 = coh_mg_beven16(a2 + base + -1 + 1 * sy);
+    const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+    const float16 a5_m1p2p0 = coh_mg_beven16(a5 + base + -1 + 2 * sy);
+    const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a1_m1p0m1 = coh_mg_beven16(a1 + base + -1 + -1 * sz);
+    const float16 a10_m1p0m1 = coh_mg_beven16(a10 + base + -1 + -1 * sz);
+    const float16 a6_m2p1m1 = coh_mg_beven16(a6 + base + -2 + 1 * sy + -1 * sz);
+    const float16 a1_m1p0p0 = coh_mg_beven16(a1 + base + -1);
+    const float16 a10_m1p0p0 = coh_mg_beven16(a10 + base + -1);
+    const float16 a6_m2p1p0 = coh_mg_beven16(a6 + base + -2 + 1 * sy);
+    const float16 a1_m1p0p1 = coh_mg_beven16(a1 + base + -1 + 1 * sz);
+    const float16 a0_m2p1m1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + -1 * sz);
+    const float16 a7_m1p1m1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a9_m2p1m1 = coh_mg_beven16(a9 + base + -2 + 1 * sy + -1 * sz);
+    const float16 a0_m2p1p0 = coh_mg_beven16(a0 + base + -2 + 1 * sy);
+    const float16 a7_m1p1p0 = coh_mg_beven16(a7 + base + -1 + 1 * sy);
+    const float16 a9_m2p1p0 = coh_mg_beven16(a9 + base + -2 + 1 * sy);
+    const float16 a0_m2p1p1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + 1 * sz);
+    const float16 a1_m1p1m1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a10_m1p1m1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a6_m2p2m1 = coh_mg_beven16(a6 + base + -2 + 2 * sy + -1 * sz);
+    const float16 a1_m1p1p0 = coh_mg_beven16(a1 + base + -1 + 1 * sy);
+    const float16 a10_m1p1p0 = coh_mg_beven16(a10 + base + -1 + 1 * sy);
+    const float16 a6_m2p2p0 = coh_mg_beven16(a6 + base + -2 + 2 * sy);
+    const float16 a1_m1p1p1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 1 * planec + q, I0, rx,
+                    u_p0p0m1 * a1_p0p0m1 * v_m1p1m1 + u_p0p0m1 * a10_p0p0m1 * v_m1p1p0 +
+                        u_p0p0p0 * a6_m1p1m1 * v_m1p1m1 + u_p0p0p0 * a1_p0p0p0 * v_m1p1p0 +
+                        u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a6_m1p1p0 * v_m1p1p0 +
+                        u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 + u_p0p1m1 * a0_m1p1m1 * v_m1p1m1 +
+                        u_p0p1m1 * a7_p0p1m1 * v_m1p1p0 + u_p0p1p0 * a9_m1p1m1 * v_m1p1m1 +
+                        u_p0p1p0 * a0_m1p1p0 * v_m1p1p0 + u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 +
+                        u_p0p1p1 * a9_m1p1p0 * v_m1p1p0 + u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 +
+                        u_p0p1m1 * a1_p0p1m1 * v_m1p2m1 + u_p0p1m1 * a10_p0p1m1 * v_m1p2p0 +
+                        u_p0p1p0 * a6_m1p2m1 * v_m1p2m1 + u_p0p1p0 * a1_p0p1p0 * v_m1p2p0 +
+                        u_p0p1p0 * a10_p0p1p0 * v_m1p2p1 + u_p0p1p1 * a6_m1p2p0 * v_m1p2p0 +
+                        u_p0p1p1 * a1_p0p1p1 * v_m1p2p1 + u_m1p0m1 * a2_m1p0m1 * v_m1p1m1 +
+                        u_m1p0m1 * a11_m1p0m1 * v_m1p1p0 + u_m1p0p0 * a5_m1p1m1 * v_m1p1m1 +
+                        u_m1p0p0 * a2_m1p0p0 * v_m1p1p0 + u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 +
+                        u_m1p0p1 * a5_m1p1p0 * v_m1p1p0 + u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 +
+                        u_m1p1m1 * d_m1p1m1 * v_m1p1m1 + u_m1p1m1 * a8_m1p1m1 * v_m1p1p0 +
+                        u_m1p1p0 * a8_m1p1m1 * v_m1p1m1 + u_m1p1p0 * d_m1p1p0 * v_m1p1p0 +
+                        u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 + u_m1p1p1 * a8_m1p1p0 * v_m1p1p0 +
+                        u_m1p1p1 * d_m1p1p1 * v_m1p1p1 + u_m1p1m1 * a2_m1p1m1 * v_m1p2m1 +
+                        u_m1p1m1 * a11_m1p1m1 * v_m1p2p0 + u_m1p1p0 * a5_m1p2m1 * v_m1p2m1 +
+                        u_m1p1p0 * a2_m1p1p0 * v_m1p2p0 + u_m1p1p0 * a11_m1p1p0 * v_m1p2p1 +
+                        u_m1p1p1 * a5_m1p2p0 * v_m1p2p0 + u_m1p1p1 * a2_m1p1p1 * v_m1p2p1 +
+                        u_m1p0m1 * a1_m1p0m1 * v_m2p1m1 + u_m1p0m1 * a10_m1p0m1 * v_m2p1p0 +
+                        u_m1p0p0 * a6_m2p1m1 * v_m2p1m1 + u_m1p0p0 * a1_m1p0p0 * v_m2p1p0 +
+                        u_m1p0p0 * a10_m1p0p0 * v_m2p1p1 + u_m1p0p1 * a6_m2p1p0 * v_m2p1p0 +
+                        u_m1p0p1 * a1_m1p0p1 * v_m2p1p1 + u_m1p1m1 * a0_m2p1m1 * v_m2p1m1 +
+                        u_m1p1m1 * a7_m1p1m1 * v_m2p1p0 + u_m1p1p0 * a9_m2p1m1 * v_m2p1m1 +
+                        u_m1p1p0 * a0_m2p1p0 * v_m2p1p0 + u_m1p1p0 * a7_m1p1p0 * v_m2p1p1 +
+                        u_m1p1p1 * a9_m2p1p0 * v_m2p1p0 + u_m1p1p1 * a0_m2p1p1 * v_m2p1p1 +
+                        u_m1p1m1 * a1_m1p1m1 * v_m2p2m1 + u_m1p1m1 * a10_m1p1m1 * v_m2p2p0 +
+                        u_m1p1p0 * a6_m2p2m1 * v_m2p2m1 + u_m1p1p0 * a1_m1p1p0 * v_m2p2p0 +
+                        u_m1p1p0 * a10_m1p1p0 * v_m2p2p1 + u_m1p1p1 * a6_m2p2p0 * v_m2p2p0 +
+                        u_m1p1p1 * a1_m1p1p1 * v_m2p2p1);
+  }
+  { /* A_c(I, I + (0, 1, 0)) */
+    const float16 v_m1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx);
+    const float16 v_m1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 * mx);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 * mx);
+    const float16 v_m1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx);
+    const float16 v_m1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 * mx);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 * mx);
+    const float16 v_p0p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx);
+    const float16 v_p0p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 * mx);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 * mx);
+    const float16 v_p0p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx);
+    const float16 v_p0p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 * mx);
+    const float16 v_p0p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 * mx);
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 11 * planec + q + 1 * mx);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 20 * planec + q + 1 * mx);
+    const float16 v_p1p2m1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx);
+    const float16 v_p1p2p0 = coh_mg_wload16(W + 14 * planec + q + 1 * mx);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 23 * planec + q + 1 * mx);
+    const float16 a2_m1p0m1 = coh_mg_beven16(a2 + base + -1 + -1 * sz);
+    const float16 a11_m1p0m1 = coh_mg_beven16(a11 + base + -1 + -1 * sz);
+    const float16 a5_m1p1m1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a2_m1p0p0 = coh_mg_beven16(a2 + base + -1);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a8_m1p1m1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a2_m1p1m1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a11_m1p1m1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a5_m1p2m1 = coh_mg_beven16(a5 + base + -1 + 2 * sy + -1 * sz);
+    const float16 a2_m1p1p0 = coh_mg_beven16(a2 + base + -1 + 1 * sy);
+    const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+    const float16 a5_m1p2p0 = coh_mg_beven16(a5 + base + -1 + 2 * sy);
+    const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a3_m1p0m1 = coh_mg_beven16(a3 + base + -1 + -1 * sz);
+    const float16 a12_m1p0m1 = coh_mg_beven16(a12 + base + -1 + -1 * sz);
+    const float16 a4_p0p1m1 = coh_mg_beven16(a4 + base + 1 * sy + -1 * sz);
+    const float16 a3_m1p0p0 = coh_mg_beven16(a3 + base + -1);
+    const float16 a12_m1p0p0 = coh_mg_beven16(a12 + base + -1);
+    const float16 a4_p0p1p0 = coh_mg_beven16(a4 + base + 1 * sy);
+    const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+    const float16 a0_m1p1m1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a9_m1p1m1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a7_p0p1m1 = coh_mg_beven16(a7 + base + 1 * sy + -1 * sz);
+    const float16 a0_m1p1p0 = coh_mg_beven16(a0 + base + -1 + 1 * sy);
+    const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a3_m1p1m1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a12_m1p1m1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a4_p0p2m1 = coh_mg_beven16(a4 + base + 2 * sy + -1 * sz);
+    const float16 a3_m1p1p0 = coh_mg_beven16(a3 + base + -1 + 1 * sy);
+    const float16 a12_m1p1p0 = coh_mg_beven16(a12 + base + -1 + 1 * sy);
+    const float16 a4_p0p2p0 = coh_mg_beven16(a4 + base + 2 * sy);
+    const float16 a3_m1p1p1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a1_p0p0m1 = coh_mg_beven16(a1 + base + -1 * sz);
+    const float16 a10_p0p0m1 = coh_mg_beven16(a10 + base + -1 * sz);
+    const float16 a6_m1p1m1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -1 * sz);
+    const float16 a1_p0p0p0 = coh_mg_beven16(a1 + base + 0);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a6_m1p1p0 = coh_mg_beven16(a6 + base + -1 + 1 * sy);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a1_p0p1m1 = coh_mg_beven16(a1 + base + 1 * sy + -1 * sz);
+    const float16 a10_p0p1m1 = coh_mg_beven16(a10 + base + 1 * sy + -1 * sz);
+    const float16 a6_m1p2m1 = coh_mg_beven16(a6 + base + -1 + 2 * sy + -1 * sz);
+    const float16 a1_p0p1p0 = coh_mg_beven16(a1 + base + 1 * sy);
+    const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+    const float16 a6_m1p2p0 = coh_mg_beven16(a6 + base + -1 + 2 * sy);
+    const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+    const float16 a2_p0p0m1 = coh_mg_beven16(a2 + base + -1 * sz);
+    const float16 a11_p0p0m1 = coh_mg_beven16(a11 + base + -1 * sz);
+    const float16 a5_p0p1m1 = coh_mg_beven16(a5 + base + 1 * sy + -1 * sz);
+    const float16 a2_p0p0p0 = coh_mg_beven16(a2 + base + 0);
+    const float16 a11_p0p0p0 = coh_mg_beven16(a11 + base + 0);
+    const float16 a5_p0p1p0 = coh_mg_beven16(a5 + base + 1 * sy);
+    const float16 a2_p0p0p1 = coh_mg_beven16(a2 + base + 1 * sz);
+    const float16 a8_p0p1m1 = coh_mg_beven16(a8 + base + 1 * sy + -1 * sz);
+    const float16 a8_p0p1p0 = coh_mg_beven16(a8 + base + 1 * sy);
+    const float16 a2_p0p1m1 = coh_mg_beven16(a2 + base + 1 * sy + -1 * sz);
+    const float16 a11_p0p1m1 = coh_mg_beven16(a11 + base + 1 * sy + -1 * sz);
+    const float16 a5_p0p2m1 = coh_mg_beven16(a5 + base + 2 * sy + -1 * sz);
+    const float16 a2_p0p1p0 = coh_mg_beven16(a2 + base + 1 * sy);
+    const float16 a11_p0p1p0 = coh_mg_beven16(a11 + base + 1 * sy);
+    const float16 a5_p0p2p0 = coh_mg_beven16(a5 + base + 2 * sy);
+    const float16 a2_p0p1p1 = coh_mg_beven16(a2 + base + 1 * sy + 1 * sz);
+    const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
+    const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
+    const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a3_p0p0p0 = coh_mg_beven16(a3 + base + 0);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a0_p0p1m1 = coh_mg_beven16(a0 + base + 1 * sy + -1 * sz);
+    const float16 a9_p0p1m1 = coh_mg_beven16(a9 + base + 1 * sy + -1 * sz);
+    const float16 a7_p1p1m1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a0_p0p1p0 = coh_mg_beven16(a0 + base + 1 * sy);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a3_p0p1m1 = coh_mg_beven16(a3 + base + 1 * sy + -1 * sz);
+    const float16 a12_p0p1m1 = coh_mg_beven16(a12 + base + 1 * sy + -1 * sz);
+    const float16 a4_p1p2m1 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -1 * sz);
+    const float16 a3_p0p1p0 = coh_mg_beven16(a3 + base + 1 * sy);
+    const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+    const float16 a4_p1p2p0 = coh_mg_beven16(a4 + base + 1 + 2 * sy);
+    const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+    const float16 a1_p1p0m1 = coh_mg_beven16(a1 + base + 1 + -1 * sz);
+    const float16 a10_p1p0m1 = coh_mg_beven16(a10 + base + 1 + -1 * sz);
+    const float16 a6_p0p1m1 = coh_mg_beven16(a6 + base + 1 * sy + -1 * sz);
+    const float16 a1_p1p0p0 = coh_mg_beven16(a1 + base + 1);
+    const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+    const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+    const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+    const float16 a1_p1p1m1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a10_p1p1m1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a6_p0p2m1 = coh_mg_beven16(a6 + base + 2 * sy + -1 * sz);
+    const float16 a1_p1p1p0 = coh_mg_beven16(a1 + base + 1 + 1 * sy);
+    const float16 a10_p1p1p0 = coh_mg_beven16(a10 + base + 1 + 1 * sy);
+    const float16 a6_p0p2p0 = coh_mg_beven16(a6 + base + 2 * sy);
+    const float16 a1_p1p1p1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a2_p1p0m1 = coh_mg_beven16(a2 + base + 1 + -1 * sz);
+    const float16 a11_p1p0m1 = coh_mg_beven16(a11 + base + 1 + -1 * sz);
+    const float16 a5_p1p1m1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a2_p1p0p0 = coh_mg_beven16(a2 + base + 1);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a8_p1p1m1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a2_p1p1m1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a11_p1p1m1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a5_p1p2m1 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -1 * sz);
+    const float16 a2_p1p1p0 = coh_mg_beven16(a2 + base + 1 + 1 * sy);
+    const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+    const float16 a5_p1p2p0 = coh_mg_beven16(a5 + base + 1 + 2 * sy);
+    const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 2 * planec + q, I0, rx,
+                    u_m1p0m1 * a2_m1p0m1 * v_m1p1m1 + u_m1p0m1 * a11_m1p0m1 * v_m1p1p0 +
+                        u_m1p0p0 * a5_m1p1m1 * v_m1p1m1 + u_m1p0p0 * a2_m1p0p0 * v_m1p1p0 +
+                        u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 + u_m1p0p1 * a5_m1p1p0 * v_m1p1p0 +
+                        u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 + u_m1p1m1 * d_m1p1m1 * v_m1p1m1 +
+                        u_m1p1m1 * a8_m1p1m1 * v_m1p1p0 + u_m1p1p0 * a8_m1p1m1 * v_m1p1m1 +
+                        u_m1p1p0 * d_m1p1p0 * v_m1p1p0 + u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 * a8_m1p1p0 * v_m1p1p0 + u_m1p1p1 * d_m1p1p1 * v_m1p1p1 +
+                        u_m1p1m1 * a2_m1p1m1 * v_m1p2m1 + u_m1p1m1 * a11_m1p1m1 * v_m1p2p0 +
+                        u_m1p1p0 * a5_m1p2m1 * v_m1p2m1 + u_m1p1p0 * a2_m1p1p0 * v_m1p2p0 +
+                        u_m1p1p0 * a11_m1p1p0 * v_m1p2p1 + u_m1p1p1 * a5_m1p2p0 * v_m1p2p0 +
+                        u_m1p1p1 * a2_m1p1p1 * v_m1p2p1 + u_m1p0m1 * a3_m1p0m1 * v_p0p1m1 +
+                        u_m1p0m1 * a12_m1p0m1 * v_p0p1p0 + u_m1p0p0 * a4_p0p1m1 * v_p0p1m1 +
+                        u_m1p0p0 * a3_m1p0p0 * v_p0p1p0 + u_m1p0p0 * a12_m1p0p0 * v_p0p1p1 +
+                        u_m1p0p1 * a4_p0p1p0 * v_p0p1p0 + u_m1p0p1 * a3_m1p0p1 * v_p0p1p1 +
+                        u_m1p1m1 * a0_m1p1m1 * v_p0p1m1 + u_m1p1m1 * a9_m1p1m1 * v_p0p1p0 +
+                        u_m1p1p0 * a7_p0p1m1 * v_p0p1m1 + u_m1p1p0 * a0_m1p1p0 * v_p0p1p0 +
+                        u_m1p1p0 * a9_m1p1p0 * v_p0p1p1 + u_m1p1p1 * a7_p0p1p0 * v_p0p1p0 +
+                        u_m1p1p1 * a0_m1p1p1 * v_p0p1p1 + u_m1p1m1 * a3_m1p1m1 * v_p0p2m1 +
+                        u_m1p1m1 * a12_m1p1m1 * v_p0p2p0 + u_m1p1p0 * a4_p0p2m1 * v_p0p2m1 +
+                        u_m1p1p0 * a3_m1p1p0 * v_p0p2p0 + u_m1p1p0 * a12_m1p1p0 * v_p0p2p1 +
+                        u_m1p1p1 * a4_p0p2p0 * v_p0p2p0 + u_m1p1p1 * a3_m1p1p1 * v_p0p2p1 +
+                        u_p0p0m1 * a1_p0p0m1 * v_m1p1m1 + u_p0p0m1 * a10_p0p0m1 * v_m1p1p0 +
+                        u_p0p0p0 * a6_m1p1m1 * v_m1p1m1 + u_p0p0p0 * a1_p0p0p0 * v_m1p1p0 +
+                        u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a6_m1p1p0 * v_m1p1p0 +
+                        u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 + u_p0p1m1 * a0_m1p1m1 * v_m1p1m1 +
+                        u_p0p1m1 * a7_p0p1m1 * v_m1p1p0 + u_p0p1p0 * a9_m1p1m1 * v_m1p1m1 +
+                        u_p0p1p0 * a0_m1p1p0 * v_m1p1p0 + u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 +
+                        u_p0p1p1 * a9_m1p1p0 * v_m1p1p0 + u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 +
+                        u_p0p1m1 * a1_p0p1m1 * v_m1p2m1 + u_p0p1m1 * a10_p0p1m1 * v_m1p2p0 +
+                        u_p0p1p0 * a6_m1p2m1 * v_m1p2m1 + u_p0p1p0 * a1_p0p1p0 * v_m1p2p0 +
+                        u_p0p1p0 * a10_p0p1p0 * v_m1p2p1 + u_p0p1p1 * a6_m1p2p0 * v_m1p2p0 +
+                        u_p0p1p1 * a1_p0p1p1 * v_m1p2p1 + u_p0p0m1 * a2_p0p0m1 * v_p0p1m1 +
+                        u_p0p0m1 * a11_p0p0m1 * v_p0p1p0 + u_p0p0p0 * a5_p0p1m1 * v_p0p1m1 +
+                        u_p0p0p0 * a2_p0p0p0 * v_p0p1p0 + u_p0p0p0 * a11_p0p0p0 * v_p0p1p1 +
+                        u_p0p0p1 * a5_p0p1p0 * v_p0p1p0 + u_p0p0p1 * a2_p0p0p1 * v_p0p1p1 +
+                        u_p0p1m1 * d_p0p1m1 * v_p0p1m1 + u_p0p1m1 * a8_p0p1m1 * v_p0p1p0 +
+                        u_p0p1p0 * a8_p0p1m1 * v_p0p1m1 + u_p0p1p0 * d_p0p1p0 * v_p0p1p0 +
+                        u_p0p1p0 * a8_p0p1p0 * v_p0p1p1 + u_p0p1p1 * a8_p0p1p0 * v_p0p1p0 +
+                        u_p0p1p1 * d_p0p1p1 * v_p0p1p1 + u_p0p1m1 * a2_p0p1m1 * v_p0p2m1 +
+                        u_p0p1m1 * a11_p0p1m1 * v_p0p2p0 + u_p0p1p0 * a5_p0p2m1 * v_p0p2m1 +
+                        u_p0p1p0 * a2_p0p1p0 * v_p0p2p0 + u_p0p1p0 * a11_p0p1p0 * v_p0p2p1 +
+                        u_p0p1p1 * a5_p0p2p0 * v_p0p2p0 + u_p0p1p1 * a2_p0p1p1 * v_p0p2p1 +
+                        u_p0p0m1 * a3_p0p0m1 * v_p1p1m1 + u_p0p0m1 * a12_p0p0m1 * v_p1p1p0 +
+                        u_p0p0p0 * a4_p1p1m1 * v_p1p1m1 + u_p0p0p0 * a3_p0p0p0 * v_p1p1p0 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a4_p1p1p0 * v_p1p1p0 +
+                        u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 + u_p0p1m1 * a0_p0p1m1 * v_p1p1m1 +
+                        u_p0p1m1 * a9_p0p1m1 * v_p1p1p0 + u_p0p1p0 * a7_p1p1m1 * v_p1p1m1 +
+                        u_p0p1p0 * a0_p0p1p0 * v_p1p1p0 + u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 +
+                        u_p0p1p1 * a7_p1p1p0 * v_p1p1p0 + u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 +
+                        u_p0p1m1 * a3_p0p1m1 * v_p1p2m1 + u_p0p1m1 * a12_p0p1m1 * v_p1p2p0 +
+                        u_p0p1p0 * a4_p1p2m1 * v_p1p2m1 + u_p0p1p0 * a3_p0p1p0 * v_p1p2p0 +
+                        u_p0p1p0 * a12_p0p1p0 * v_p1p2p1 + u_p0p1p1 * a4_p1p2p0 * v_p1p2p0 +
+                        u_p0p1p1 * a3_p0p1p1 * v_p1p2p1 + u_p1p0m1 * a1_p1p0m1 * v_p0p1m1 +
+                        u_p1p0m1 * a10_p1p0m1 * v_p0p1p0 + u_p1p0p0 * a6_p0p1m1 * v_p0p1m1 +
+                        u_p1p0p0 * a1_p1p0p0 * v_p0p1p0 + u_p1p0p0 * a10_p1p0p0 * v_p0p1p1 +
+                        u_p1p0p1 * a6_p0p1p0 * v_p0p1p0 + u_p1p0p1 * a1_p1p0p1 * v_p0p1p1 +
+                        u_p1p1m1 * a0_p0p1m1 * v_p0p1m1 + u_p1p1m1 * a7_p1p1m1 * v_p0p1p0 +
+                        u_p1p1p0 * a9_p0p1m1 * v_p0p1m1 + u_p1p1p0 * a0_p0p1p0 * v_p0p1p0 +
+                        u_p1p1p0 * a7_p1p1p0 * v_p0p1p1 + u_p1p1p1 * a9_p0p1p0 * v_p0p1p0 +
+                        u_p1p1p1 * a0_p0p1p1 * v_p0p1p1 + u_p1p1m1 * a1_p1p1m1 * v_p0p2m1 +
+                        u_p1p1m1 * a10_p1p1m1 * v_p0p2p0 + u_p1p1p0 * a6_p0p2m1 * v_p0p2m1 +
+                        u_p1p1p0 * a1_p1p1p0 * v_p0p2p0 + u_p1p1p0 * a10_p1p1p0 * v_p0p2p1 +
+                        u_p1p1p1 * a6_p0p2p0 * v_p0p2p0 + u_p1p1p1 * a1_p1p1p1 * v_p0p2p1 +
+                        u_p1p0m1 * a2_p1p0m1 * v_p1p1m1 + u_p1p0m1 * a11_p1p0m1 * v_p1p1p0 +
+                        u_p1p0p0 * a5_p1p1m1 * v_p1p1m1 + u_p1p0p0 * a2_p1p0p0 * v_p1p1p0 +
+                        u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 + u_p1p0p1 * a5_p1p1p0 * v_p1p1p0 +
+                        u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 + u_p1p1m1 * d_p1p1m1 * v_p1p1m1 +
+                        u_p1p1m1 * a8_p1p1m1 * v_p1p1p0 + u_p1p1p0 * a8_p1p1m1 * v_p1p1m1 +
+                        u_p1p1p0 * d_p1p1p0 * v_p1p1p0 + u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 * a8_p1p1p0 * v_p1p1p0 + u_p1p1p1 * d_p1p1p1 * v_p1p1p1 +
+                        u_p1p1m1 * a2_p1p1m1 * v_p1p2m1 + u_p1p1m1 * a11_p1p1m1 * v_p1p2p0 +
+                        u_p1p1p0 * a5_p1p2m1 * v_p1p2m1 + u_p1p1p0 * a2_p1p1p0 * v_p1p2p0 +
+                        u_p1p1p0 * a11_p1p1p0 * v_p1p2p1 + u_p1p1p1 * a5_p1p2p0 * v_p1p2p0 +
+                        u_p1p1p1 * a2_p1p1p1 * v_p1p2p1);
+  }
+  { /* A_c(I, I + (1, 1, 0)) */
+    const float16 v_p1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx);
+    const float16 v_p2p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 + 1 * mx);
+    const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
+    const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
+    const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a3_p0p0p0 = coh_mg_beven16(a3 + base + 0);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a0_p0p1m1 = coh_mg_beven16(a0 + base + 1 * sy + -1 * sz);
+    const float16 a9_p0p1m1 = coh_mg_beven16(a9 + base + 1 * sy + -1 * sz);
+    const float16 a7_p1p1m1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a0_p0p1p0 = coh_mg_beven16(a0 + base + 1 * sy);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a3_p0p1m1 = coh_mg_beven16(a3 + base + 1 * sy + -1 * sz);
+    const float16 a12_p0p1m1 = coh_mg_beven16(a12 + base + 1 * sy + -1 * sz);
+    const float16 a4_p1p2m1 = coh_mg_beven16(a4 + base + 1 + 2 * sy + -1 * sz);
+    const float16 a3_p0p1p0 = coh_mg_beven16(a3 + base + 1 * sy);
+    const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+    const float16 a4_p1p2p0 = coh_mg_beven16(a4 + base + 1 + 2 * sy);
+    const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+    const float16 a2_p1p0m1 = coh_mg_beven16(a2 + base + 1 + -1 * sz);
+    const float16 a11_p1p0m1 = coh_mg_beven16(a11 + base + 1 + -1 * sz);
+    const float16 a5_p1p1m1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a2_p1p0p0 = coh_mg_beven16(a2 + base + 1);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a8_p1p1m1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a2_p1p1m1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a11_p1p1m1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a5_p1p2m1 = coh_mg_beven16(a5 + base + 1 + 2 * sy + -1 * sz);
+    const float16 a2_p1p1p0 = coh_mg_beven16(a2 + base + 1 + 1 * sy);
+    const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+    const float16 a5_p1p2p0 = coh_mg_beven16(a5 + base + 1 + 2 * sy);
+    const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a3_p1p0m1 = coh_mg_beven16(a3 + base + 1 + -1 * sz);
+    const float16 a12_p1p0m1 = coh_mg_beven16(a12 + base + 1 + -1 * sz);
+    const float16 a4_p2p1m1 = coh_mg_beven16(a4 + base + 2 + 1 * sy + -1 * sz);
+    const float16 a3_p1p0p0 = coh_mg_beven16(a3 + base + 1);
+    const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+    const float16 a4_p2p1p0 = coh_mg_beven16(a4 + base + 2 + 1 * sy);
+    const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+    const float16 a0_p1p1m1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a9_p1p1m1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a7_p2p1m1 = coh_mg_beven16(a7 + base + 2 + 1 * sy + -1 * sz);
+    const float16 a0_p1p1p0 = coh_mg_beven16(a0 + base + 1 + 1 * sy);
+    const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+    const float16 a7_p2p1p0 = coh_mg_beven16(a7 + base + 2 + 1 * sy);
+    const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a3_p1p1m1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a12_p1p1m1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + -1 * sz);
+    const float16 a4_p2p2m1 = coh_mg_beven16(a4 + base + 2 + 2 * sy + -1 * sz);
+    const float16 a3_p1p1p0 = coh_mg_beven16(a3 + base + 1 + 1 * sy);
+    const float16 a12_p1p1p0 = coh_mg_beven16(a12 + base + 1 + 1 * sy);
+    const float16 a4_p2p2p0 = coh_mg_beven16(a4 + base + 2 + 2 * sy);
+    const float16 a3_p1p1p1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 3 * planec + q, I0, rx,
+                    u_p0p0m1 * a3_p0p0m1 * v_p1p1m1 + u_p0p0m1 * a12_p0p0m1 * v_p1p1p0 +
+                        u_p0p0p0 * a4_p1p1m1 * v_p1p1m1 + u_p0p0p0 * a3_p0p0p0 * v_p1p1p0 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a4_p1p1p0 * v_p1p1p0 +
+                        u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 + u_p0p1m1 * a0_p0p1m1 * v_p1p1m1 +
+                        u_p0p1m1 * a9_p0p1m1 * v_p1p1p0 + u_p0p1p0 * a7_p1p1m1 * v_p1p1m1 +
+                        u_p0p1p0 * a0_p0p1p0 * v_p1p1p0 + u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 +
+                        u_p0p1p1 * a7_p1p1p0 * v_p1p1p0 + u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 +
+                        u_p0p1m1 * a3_p0p1m1 * v_p1p2m1 + u_p0p1m1 * a12_p0p1m1 * v_p1p2p0 +
+                        u_p0p1p0 * a4_p1p2m1 * v_p1p2m1 + u_p0p1p0 * a3_p0p1p0 * v_p1p2p0 +
+                        u_p0p1p0 * a12_p0p1p0 * v_p1p2p1 + u_p0p1p1 * a4_p1p2p0 * v_p1p2p0 +
+                        u_p0p1p1 * a3_p0p1p1 * v_p1p2p1 + u_p1p0m1 * a2_p1p0m1 * v_p1p1m1 +
+                        u_p1p0m1 * a11_p1p0m1 * v_p1p1p0 + u_p1p0p0 * a5_p1p1m1 * v_p1p1m1 +
+                        u_p1p0p0 * a2_p1p0p0 * v_p1p1p0 + u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 +
+                        u_p1p0p1 * a5_p1p1p0 * v_p1p1p0 + u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 +
+                        u_p1p1m1 * d_p1p1m1 * v_p1p1m1 + u_p1p1m1 * a8_p1p1m1 * v_p1p1p0 +
+                        u_p1p1p0 * a8_p1p1m1 * v_p1p1m1 + u_p1p1p0 * d_p1p1p0 * v_p1p1p0 +
+                        u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 + u_p1p1p1 * a8_p1p1p0 * v_p1p1p0 +
+                        u_p1p1p1 * d_p1p1p1 * v_p1p1p1 + u_p1p1m1 * a2_p1p1m1 * v_p1p2m1 +
+                        u_p1p1m1 * a11_p1p1m1 * v_p1p2p0 + u_p1p1p0 * a5_p1p2m1 * v_p1p2m1 +
+                        u_p1p1p0 * a2_p1p1p0 * v_p1p2p0 + u_p1p1p0 * a11_p1p1p0 * v_p1p2p1 +
+                        u_p1p1p1 * a5_p1p2p0 * v_p1p2p0 + u_p1p1p1 * a2_p1p1p1 * v_p1p2p1 +
+                        u_p1p0m1 * a3_p1p0m1 * v_p2p1m1 + u_p1p0m1 * a12_p1p0m1 * v_p2p1p0 +
+                        u_p1p0p0 * a4_p2p1m1 * v_p2p1m1 + u_p1p0p0 * a3_p1p0p0 * v_p2p1p0 +
+                        u_p1p0p0 * a12_p1p0p0 * v_p2p1p1 + u_p1p0p1 * a4_p2p1p0 * v_p2p1p0 +
+                        u_p1p0p1 * a3_p1p0p1 * v_p2p1p1 + u_p1p1m1 * a0_p1p1m1 * v_p2p1m1 +
+                        u_p1p1m1 * a9_p1p1m1 * v_p2p1p0 + u_p1p1p0 * a7_p2p1m1 * v_p2p1m1 +
+                        u_p1p1p0 * a0_p1p1p0 * v_p2p1p0 + u_p1p1p0 * a9_p1p1p0 * v_p2p1p1 +
+                        u_p1p1p1 * a7_p2p1p0 * v_p2p1p0 + u_p1p1p1 * a0_p1p1p1 * v_p2p1p1 +
+                        u_p1p1m1 * a3_p1p1m1 * v_p2p2m1 + u_p1p1m1 * a12_p1p1m1 * v_p2p2p0 +
+                        u_p1p1p0 * a4_p2p2m1 * v_p2p2m1 + u_p1p1p0 * a3_p1p1p0 * v_p2p2p0 +
+                        u_p1p1p0 * a12_p1p1p0 * v_p2p2p1 + u_p1p1p1 * a4_p2p2p0 * v_p2p2p0 +
+                        u_p1p1p1 * a3_p1p1p1 * v_p2p2p1);
+  }
+  { /* A_c(I, I + (-1, -1, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p2 = coh_mg_wload16(W + 14 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m2m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m2m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m2m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m2m2p2 = coh_mg_wload16(W + 13 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+    const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+    const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+    const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+    const float16 a4_p0m1p0 = coh_mg_beven16(a4 + base + -1 * sy);
+    const float16 a3_m1m2p1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + 1 * sz);
+    const float16 a4_p0m1p1 = coh_mg_beven16(a4 + base + -1 * sy + 1 * sz);
+    const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+    const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+    const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+    const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1m1p0 = coh_mg_beven16(a5 + base + -1 + -1 * sy);
+    const float16 a2_m1m2p1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + 1 * sz);
+    const float16 a5_m1m1p1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_m1p0p0 = coh_mg_beven16(a4 + base + -1);
+    const float16 a3_m2m1p1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + 1 * sz);
+    const float16 a4_m1p0p1 = coh_mg_beven16(a4 + base + -1 + 1 * sz);
+    const float16 a7_m1m1p0 = coh_mg_beven16(a7 + base + -1 + -1 * sy);
+    const float16 a0_m2m1p1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + 1 * sz);
+    const float16 a7_m1m1p1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_m1m1p0 = coh_mg_beven16(a4 + base + -1 + -1 * sy);
+    const float16 a3_m2m2p1 = coh_mg_beven16(a3 + base + -2 + -2 * sy + 1 * sz);
+    const float16 a4_m1m1p1 = coh_mg_beven16(a4 + base + -1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 4 * planec + q, I0, rx,
+                    u_p0p0p0 * a4_p0p0p0 * v_m1m1p1 + u_p0p0p1 * a3_m1m1p1 * v_m1m1p1 +
+                        u_p0p0p1 * a4_p0p0p1 * v_m1m1p2 + u_p0m1p0 * a7_p0m1p0 * v_m1m1p1 +
+                        u_p0m1p1 * a0_m1m1p1 * v_m1m1p1 + u_p0m1p1 * a7_p0m1p1 * v_m1m1p2 +
+                        u_p0m1p0 * a4_p0m1p0 * v_m1m2p1 + u_p0m1p1 * a3_m1m2p1 * v_m1m2p1 +
+                        u_p0m1p1 * a4_p0m1p1 * v_m1m2p2 + u_m1p0p0 * a5_m1p0p0 * v_m1m1p1 +
+                        u_m1p0p1 * a2_m1m1p1 * v_m1m1p1 + u_m1p0p1 * a5_m1p0p1 * v_m1m1p2 +
+                        u_m1m1p0 * a8_m1m1p0 * v_m1m1p1 + u_m1m1p1 * d_m1m1p1 * v_m1m1p1 +
+                        u_m1m1p1 * a8_m1m1p1 * v_m1m1p2 + u_m1m1p0 * a5_m1m1p0 * v_m1m2p1 +
+                        u_m1m1p1 * a2_m1m2p1 * v_m1m2p1 + u_m1m1p1 * a5_m1m1p1 * v_m1m2p2 +
+                        u_m1p0p0 * a4_m1p0p0 * v_m2m1p1 + u_m1p0p1 * a3_m2m1p1 * v_m2m1p1 +
+                        u_m1p0p1 * a4_m1p0p1 * v_m2m1p2 + u_m1m1p0 * a7_m1m1p0 * v_m2m1p1 +
+                        u_m1m1p1 * a0_m2m1p1 * v_m2m1p1 + u_m1m1p1 * a7_m1m1p1 * v_m2m1p2 +
+                        u_m1m1p0 * a4_m1m1p0 * v_m2m2p1 + u_m1m1p1 * a3_m2m2p1 * v_m2m2p1 +
+                        u_m1m1p1 * a4_m1m1p1 * v_m2m2p2);
+  }
+  { /* A_c(I, I + (0, -1, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 6 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 15 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p1 = coh_mg_wload16(W + 3 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m2p2 = coh_mg_wload16(W + 12 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p0m2p2 = coh_mg_wload16(W + 13 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p2 = coh_mg_wload16(W + 14 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+    const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+    const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+    const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1m1p0 = coh_mg_beven16(a5 + base + -1 + -1 * sy);
+    const float16 a2_m1m2p1 = coh_mg_beven16(a2 + base + -1 + -2 * sy + 1 * sz);
+    const float16 a5_m1m1p1 = coh_mg_beven16(a5 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a6_m1p0p0 = coh_mg_beven16(a6 + base + -1);
+    const float16 a1_p0m1p1 = coh_mg_beven16(a1 + base + -1 * sy + 1 * sz);
+    const float16 a6_m1p0p1 = coh_mg_beven16(a6 + base + -1 + 1 * sz);
+    const float16 a9_m1m1p0 = coh_mg_beven16(a9 + base + -1 + -1 * sy);
+    const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a9_m1m1p1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a6_m1m1p0 = coh_mg_beven16(a6 + base + -1 + -1 * sy);
+    const float16 a1_p0m2p1 = coh_mg_beven16(a1 + base + -2 * sy + 1 * sz);
+    const float16 a6_m1m1p1 = coh_mg_beven16(a6 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+    const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+    const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+    const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+    const float16 a4_p0m1p0 = coh_mg_beven16(a4 + base + -1 * sy);
+    const float16 a3_m1m2p1 = coh_mg_beven16(a3 + base + -1 + -2 * sy + 1 * sz);
+    const float16 a4_p0m1p1 = coh_mg_beven16(a4 + base + -1 * sy + 1 * sz);
+    const float16 a5_p0p0p0 = coh_mg_beven16(a5 + base + 0);
+    const float16 a2_p0m1p1 = coh_mg_beven16(a2 + base + -1 * sy + 1 * sz);
+    const float16 a5_p0p0p1 = coh_mg_beven16(a5 + base + 1 * sz);
+    const float16 a8_p0m1p0 = coh_mg_beven16(a8 + base + -1 * sy);
+    const float16 a8_p0m1p1 = coh_mg_beven16(a8 + base + -1 * sy + 1 * sz);
+    const float16 a5_p0m1p0 = coh_mg_beven16(a5 + base + -1 * sy);
+    const float16 a2_p0m2p1 = coh_mg_beven16(a2 + base + -2 * sy + 1 * sz);
+    const float16 a5_p0m1p1 = coh_mg_beven16(a5 + base + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+    const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+    const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+    const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+    const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+    const float16 a6_p0m1p0 = coh_mg_beven16(a6 + base + -1 * sy);
+    const float16 a1_p1m2p1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + 1 * sz);
+    const float16 a6_p0m1p1 = coh_mg_beven16(a6 + base + -1 * sy + 1 * sz);
+    const float16 a4_p1p0p0 = coh_mg_beven16(a4 + base + 1);
+    const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+    const float16 a4_p1p0p1 = coh_mg_beven16(a4 + base + 1 + 1 * sz);
+    const float16 a7_p1m1p0 = coh_mg_beven16(a7 + base + 1 + -1 * sy);
+    const float16 a7_p1m1p1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a4_p1m1p0 = coh_mg_beven16(a4 + base + 1 + -1 * sy);
+    const float16 a3_p0m2p1 = coh_mg_beven16(a3 + base + -2 * sy + 1 * sz);
+    const float16 a4_p1m1p1 = coh_mg_beven16(a4 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+    const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+    const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+    const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1m1p0 = coh_mg_beven16(a5 + base + 1 + -1 * sy);
+    const float16 a2_p1m2p1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + 1 * sz);
+    const float16 a5_p1m1p1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 5 * planec + q, I0, rx,
+                    u_m1p0p0 * a5_m1p0p0 * v_m1m1p1 + u_m1p0p1 * a2_m1m1p1 * v_m1m1p1 +
+                        u_m1p0p1 * a5_m1p0p1 * v_m1m1p2 + u_m1m1p0 * a8_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 * d_m1m1p1 * v_m1m1p1 + u_m1m1p1 * a8_m1m1p1 * v_m1m1p2 +
+                        u_m1m1p0 * a5_m1m1p0 * v_m1m2p1 + u_m1m1p1 * a2_m1m2p1 * v_m1m2p1 +
+                        u_m1m1p1 * a5_m1m1p1 * v_m1m2p2 + u_m1p0p0 * a6_m1p0p0 * v_p0m1p1 +
+                        u_m1p0p1 * a1_p0m1p1 * v_p0m1p1 + u_m1p0p1 * a6_m1p0p1 * v_p0m1p2 +
+                        u_m1m1p0 * a9_m1m1p0 * v_p0m1p1 + u_m1m1p1 * a0_m1m1p1 * v_p0m1p1 +
+                        u_m1m1p1 * a9_m1m1p1 * v_p0m1p2 + u_m1m1p0 * a6_m1m1p0 * v_p0m2p1 +
+                        u_m1m1p1 * a1_p0m2p1 * v_p0m2p1 + u_m1m1p1 * a6_m1m1p1 * v_p0m2p2 +
+                        u_p0p0p0 * a4_p0p0p0 * v_m1m1p1 + u_p0p0p1 * a3_m1m1p1 * v_m1m1p1 +
+                        u_p0p0p1 * a4_p0p0p1 * v_m1m1p2 + u_p0m1p0 * a7_p0m1p0 * v_m1m1p1 +
+                        u_p0m1p1 * a0_m1m1p1 * v_m1m1p1 + u_p0m1p1 * a7_p0m1p1 * v_m1m1p2 +
+                        u_p0m1p0 * a4_p0m1p0 * v_m1m2p1 + u_p0m1p1 * a3_m1m2p1 * v_m1m2p1 +
+                        u_p0m1p1 * a4_p0m1p1 * v_m1m2p2 + u_p0p0p0 * a5_p0p0p0 * v_p0m1p1 +
+                        u_p0p0p1 * a2_p0m1p1 * v_p0m1p1 + u_p0p0p1 * a5_p0p0p1 * v_p0m1p2 +
+                        u_p0m1p0 * a8_p0m1p0 * v_p0m1p1 + u_p0m1p1 * d_p0m1p1 * v_p0m1p1 +
+                        u_p0m1p1 * a8_p0m1p1 * v_p0m1p2 + u_p0m1p0 * a5_p0m1p0 * v_p0m2p1 +
+                        u_p0m1p1 * a2_p0m2p1 * v_p0m2p1 + u_p0m1p1 * a5_p0m1p1 * v_p0m2p2 +
+                        u_p0p0p0 * a6_p0p0p0 * v_p1m1p1 + u_p0p0p1 * a1_p1m1p1 * v_p1m1p1 +
+                        u_p0p0p1 * a6_p0p0p1 * v_p1m1p2 + u_p0m1p0 * a9_p0m1p0 * v_p1m1p1 +
+                        u_p0m1p1 * a0_p0m1p1 * v_p1m1p1 + u_p0m1p1 * a9_p0m1p1 * v_p1m1p2 +
+                        u_p0m1p0 * a6_p0m1p0 * v_p1m2p1 + u_p0m1p1 * a1_p1m2p1 * v_p1m2p1 +
+                        u_p0m1p1 * a6_p0m1p1 * v_p1m2p2 + u_p1p0p0 * a4_p1p0p0 * v_p0m1p1 +
+                        u_p1p0p1 * a3_p0m1p1 * v_p0m1p1 + u_p1p0p1 * a4_p1p0p1 * v_p0m1p2 +
+                        u_p1m1p0 * a7_p1m1p0 * v_p0m1p1 + u_p1m1p1 * a0_p0m1p1 * v_p0m1p1 +
+                        u_p1m1p1 * a7_p1m1p1 * v_p0m1p2 + u_p1m1p0 * a4_p1m1p0 * v_p0m2p1 +
+                        u_p1m1p1 * a3_p0m2p1 * v_p0m2p1 + u_p1m1p1 * a4_p1m1p1 * v_p0m2p2 +
+                        u_p1p0p0 * a5_p1p0p0 * v_p1m1p1 + u_p1p0p1 * a2_p1m1p1 * v_p1m1p1 +
+                        u_p1p0p1 * a5_p1p0p1 * v_p1m1p2 + u_p1m1p0 * a8_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 * d_p1m1p1 * v_p1m1p1 + u_p1m1p1 * a8_p1m1p1 * v_p1m1p2 +
+                        u_p1m1p0 * a5_p1m1p0 * v_p1m2p1 + u_p1m1p1 * a2_p1m2p1 * v_p1m2p1 +
+                        u_p1m1p1 * a5_p1m1p1 * v_p1m2p2);
+  }
+  { /* A_c(I, I + (1, -1, 1)) */
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m2p2 = coh_mg_wload16(W + 12 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p2m1p2 = coh_mg_wload16(W + 16 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p2m2p1 = coh_mg_wload16(W + 4 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p2m2p2 = coh_mg_wload16(W + 13 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+    const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+    const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+    const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+    const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+    const float16 a6_p0m1p0 = coh_mg_beven16(a6 + base + -1 * sy);
+    const float16 a1_p1m2p1 = coh_mg_beven16(a1 + base + 1 + -2 * sy + 1 * sz);
+    const float16 a6_p0m1p1 = coh_mg_beven16(a6 + base + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+    const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+    const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+    const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1m1p0 = coh_mg_beven16(a5 + base + 1 + -1 * sy);
+    const float16 a2_p1m2p1 = coh_mg_beven16(a2 + base + 1 + -2 * sy + 1 * sz);
+    const float16 a5_p1m1p1 = coh_mg_beven16(a5 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p1p0p0 = coh_mg_beven16(a6 + base + 1);
+    const float16 a1_p2m1p1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + 1 * sz);
+    const float16 a6_p1p0p1 = coh_mg_beven16(a6 + base + 1 + 1 * sz);
+    const float16 a9_p1m1p0 = coh_mg_beven16(a9 + base + 1 + -1 * sy);
+    const float16 a0_p1m1p1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a9_p1m1p1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p1m1p0 = coh_mg_beven16(a6 + base + 1 + -1 * sy);
+    const float16 a1_p2m2p1 = coh_mg_beven16(a1 + base + 2 + -2 * sy + 1 * sz);
+    const float16 a6_p1m1p1 = coh_mg_beven16(a6 + base + 1 + -1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 6 * planec + q, I0, rx,
+                    u_p0p0p0 * a6_p0p0p0 * v_p1m1p1 + u_p0p0p1 * a1_p1m1p1 * v_p1m1p1 +
+                        u_p0p0p1 * a6_p0p0p1 * v_p1m1p2 + u_p0m1p0 * a9_p0m1p0 * v_p1m1p1 +
+                        u_p0m1p1 * a0_p0m1p1 * v_p1m1p1 + u_p0m1p1 * a9_p0m1p1 * v_p1m1p2 +
+                        u_p0m1p0 * a6_p0m1p0 * v_p1m2p1 + u_p0m1p1 * a1_p1m2p1 * v_p1m2p1 +
+                        u_p0m1p1 * a6_p0m1p1 * v_p1m2p2 + u_p1p0p0 * a5_p1p0p0 * v_p1m1p1 +
+                        u_p1p0p1 * a2_p1m1p1 * v_p1m1p1 + u_p1p0p1 * a5_p1p0p1 * v_p1m1p2 +
+                        u_p1m1p0 * a8_p1m1p0 * v_p1m1p1 + u_p1m1p1 * d_p1m1p1 * v_p1m1p1 +
+                        u_p1m1p1 * a8_p1m1p1 * v_p1m1p2 + u_p1m1p0 * a5_p1m1p0 * v_p1m2p1 +
+                        u_p1m1p1 * a2_p1m2p1 * v_p1m2p1 + u_p1m1p1 * a5_p1m1p1 * v_p1m2p2 +
+                        u_p1p0p0 * a6_p1p0p0 * v_p2m1p1 + u_p1p0p1 * a1_p2m1p1 * v_p2m1p1 +
+                        u_p1p0p1 * a6_p1p0p1 * v_p2m1p2 + u_p1m1p0 * a9_p1m1p0 * v_p2m1p1 +
+                        u_p1m1p1 * a0_p1m1p1 * v_p2m1p1 + u_p1m1p1 * a9_p1m1p1 * v_p2m1p2 +
+                        u_p1m1p0 * a6_p1m1p0 * v_p2m2p1 + u_p1m1p1 * a1_p2m2p1 * v_p2m2p1 +
+                        u_p1m1p1 * a6_p1m1p1 * v_p2m2p2);
+  }
+  { /* A_c(I, I + (-1, 0, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p0p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p0p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2m1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2m1p2 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p0p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p0p2 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m2p1p2 = coh_mg_wload16(W + 16 * planec + q + -1 + 1 * mx * my);
+    const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+    const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+    const float16 a10_p0m1p0 = coh_mg_beven16(a10 + base + -1 * sy);
+    const float16 a1_p0m1p1 = coh_mg_beven16(a1 + base + -1 * sy + 1 * sz);
+    const float16 a10_p0m1p1 = coh_mg_beven16(a10 + base + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+    const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+    const float16 a7_p0p0p0 = coh_mg_beven16(a7 + base + 0);
+    const float16 a0_m1p0p1 = coh_mg_beven16(a0 + base + -1 + 1 * sz);
+    const float16 a7_p0p0p1 = coh_mg_beven16(a7 + base + 1 * sz);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+    const float16 a4_p0p1p0 = coh_mg_beven16(a4 + base + 1 * sy);
+    const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+    const float16 a4_p0p1p1 = coh_mg_beven16(a4 + base + 1 * sy + 1 * sz);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+    const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+    const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a11_m1m1p0 = coh_mg_beven16(a11 + base + -1 + -1 * sy);
+    const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a11_m1m1p1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+    const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+    const float16 a8_m1p0p0 = coh_mg_beven16(a8 + base + -1);
+    const float16 a8_m1p0p1 = coh_mg_beven16(a8 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+    const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+    const float16 a5_m1p1p1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a7_m1m1p0 = coh_mg_beven16(a7 + base + -1 + -1 * sy);
+    const float16 a0_m2m1p1 = coh_mg_beven16(a0 + base + -2 + -1 * sy + 1 * sz);
+    const float16 a7_m1m1p1 = coh_mg_beven16(a7 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a10_m1m1p0 = coh_mg_beven16(a10 + base + -1 + -1 * sy);
+    const float16 a1_m1m1p1 = coh_mg_beven16(a1 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a10_m1m1p1 = coh_mg_beven16(a10 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a4_m1p0p0 = coh_mg_beven16(a4 + base + -1);
+    const float16 a3_m2m1p1 = coh_mg_beven16(a3 + base + -2 + -1 * sy + 1 * sz);
+    const float16 a4_m1p0p1 = coh_mg_beven16(a4 + base + -1 + 1 * sz);
+    const float16 a7_m1p0p0 = coh_mg_beven16(a7 + base + -1);
+    const float16 a0_m2p0p1 = coh_mg_beven16(a0 + base + -2 + 1 * sz);
+    const float16 a7_m1p0p1 = coh_mg_beven16(a7 + base + -1 + 1 * sz);
+    const float16 a10_m1p0p0 = coh_mg_beven16(a10 + base + -1);
+    const float16 a1_m1p0p1 = coh_mg_beven16(a1 + base + -1 + 1 * sz);
+    const float16 a10_m1p0p1 = coh_mg_beven16(a10 + base + -1 + 1 * sz);
+    const float16 a4_m1p1p0 = coh_mg_beven16(a4 + base + -1 + 1 * sy);
+    const float16 a3_m2p0p1 = coh_mg_beven16(a3 + base + -2 + 1 * sz);
+    const float16 a4_m1p1p1 = coh_mg_beven16(a4 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a7_m1p1p0 = coh_mg_beven16(a7 + base + -1 + 1 * sy);
+    const float16 a0_m2p1p1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + 1 * sz);
+    const float16 a7_m1p1p1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 7 * planec + q, I0, rx,
+                    u_p0m1p0 * a7_p0m1p0 * v_m1m1p1 + u_p0m1p1 * a0_m1m1p1 * v_m1m1p1 +
+                        u_p0m1p1 * a7_p0m1p1 * v_m1m1p2 + u_p0m1p0 * a10_p0m1p0 * v_m1p0p1 +
+                        u_p0m1p1 * a1_p0m1p1 * v_m1p0p1 + u_p0m1p1 * a10_p0m1p1 * v_m1p0p2 +
+                        u_p0p0p0 * a4_p0p0p0 * v_m1m1p1 + u_p0p0p1 * a3_m1m1p1 * v_m1m1p1 +
+                        u_p0p0p1 * a4_p0p0p1 * v_m1m1p2 + u_p0p0p0 * a7_p0p0p0 * v_m1p0p1 +
+                        u_p0p0p1 * a0_m1p0p1 * v_m1p0p1 + u_p0p0p1 * a7_p0p0p1 * v_m1p0p2 +
+                        u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 +
+                        u_p0p0p1 * a10_p0p0p1 * v_m1p1p2 + u_p0p1p0 * a4_p0p1p0 * v_m1p0p1 +
+                        u_p0p1p1 * a3_m1p0p1 * v_m1p0p1 + u_p0p1p1 * a4_p0p1p1 * v_m1p0p2 +
+                        u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 + u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 +
+                        u_p0p1p1 * a7_p0p1p1 * v_m1p1p2 + u_m1m1p0 * a8_m1m1p0 * v_m1m1p1 +
+                        u_m1m1p1 * d_m1m1p1 * v_m1m1p1 + u_m1m1p1 * a8_m1m1p1 * v_m1m1p2 +
+                        u_m1m1p0 * a11_m1m1p0 * v_m1p0p1 + u_m1m1p1 * a2_m1m1p1 * v_m1p0p1 +
+                        u_m1m1p1 * a11_m1m1p1 * v_m1p0p2 + u_m1p0p0 * a5_m1p0p0 * v_m1m1p1 +
+                        u_m1p0p1 * a2_m1m1p1 * v_m1m1p1 + u_m1p0p1 * a5_m1p0p1 * v_m1m1p2 +
+                        u_m1p0p0 * a8_m1p0p0 * v_m1p0p1 + u_m1p0p1 * d_m1p0p1 * v_m1p0p1 +
+                        u_m1p0p1 * a8_m1p0p1 * v_m1p0p2 + u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 +
+                        u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 + u_m1p0p1 * a11_m1p0p1 * v_m1p1p2 +
+                        u_m1p1p0 * a5_m1p1p0 * v_m1p0p1 + u_m1p1p1 * a2_m1p0p1 * v_m1p0p1 +
+                        u_m1p1p1 * a5_m1p1p1 * v_m1p0p2 + u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 * d_m1p1p1 * v_m1p1p1 + u_m1p1p1 * a8_m1p1p1 * v_m1p1p2 +
+                        u_m1m1p0 * a7_m1m1p0 * v_m2m1p1 + u_m1m1p1 * a0_m2m1p1 * v_m2m1p1 +
+                        u_m1m1p1 * a7_m1m1p1 * v_m2m1p2 + u_m1m1p0 * a10_m1m1p0 * v_m2p0p1 +
+                        u_m1m1p1 * a1_m1m1p1 * v_m2p0p1 + u_m1m1p1 * a10_m1m1p1 * v_m2p0p2 +
+                        u_m1p0p0 * a4_m1p0p0 * v_m2m1p1 + u_m1p0p1 * a3_m2m1p1 * v_m2m1p1 +
+                        u_m1p0p1 * a4_m1p0p1 * v_m2m1p2 + u_m1p0p0 * a7_m1p0p0 * v_m2p0p1 +
+                        u_m1p0p1 * a0_m2p0p1 * v_m2p0p1 + u_m1p0p1 * a7_m1p0p1 * v_m2p0p2 +
+                        u_m1p0p0 * a10_m1p0p0 * v_m2p1p1 + u_m1p0p1 * a1_m1p0p1 * v_m2p1p1 +
+                        u_m1p0p1 * a10_m1p0p1 * v_m2p1p2 + u_m1p1p0 * a4_m1p1p0 * v_m2p0p1 +
+                        u_m1p1p1 * a3_m2p0p1 * v_m2p0p1 + u_m1p1p1 * a4_m1p1p1 * v_m2p0p2 +
+                        u_m1p1p0 * a7_m1p1p0 * v_m2p1p1 + u_m1p1p1 * a0_m2p1p1 * v_m2p1p1 +
+                        u_m1p1p1 * a7_m1p1p1 * v_m2p1p2);
+  }
+  { /* A_c(I, I + (0, 0, 1)) */
+    const float16 v_m1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx * my);
+    const float16 v_m1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx * my);
+    const float16 v_m1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx * my);
+    const float16 v_m1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx * my);
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 * mx * my);
+    const float16 v_p0m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx * my);
+    const float16 v_p0m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx * my);
+    const float16 v_p0p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx * my);
+    const float16 v_p0p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx * my);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 * mx * my);
+    const float16 v_p0p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx * my);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx * my);
+    const float16 v_p1p0p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 8 * planec + q + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 17 * planec + q + 1 * mx * my);
+    const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
+    const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a11_m1m1p0 = coh_mg_beven16(a11 + base + -1 + -1 * sy);
+    const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a11_m1m1p1 = coh_mg_beven16(a11 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
+    const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
+    const float16 a8_m1p0p0 = coh_mg_beven16(a8 + base + -1);
+    const float16 a8_m1p0p1 = coh_mg_beven16(a8 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+    const float16 a5_m1p1p0 = coh_mg_beven16(a5 + base + -1 + 1 * sy);
+    const float16 a5_m1p1p1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a9_m1m1p0 = coh_mg_beven16(a9 + base + -1 + -1 * sy);
+    const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a9_m1m1p1 = coh_mg_beven16(a9 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a12_m1m1p0 = coh_mg_beven16(a12 + base + -1 + -1 * sy);
+    const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a12_m1m1p1 = coh_mg_beven16(a12 + base + -1 + -1 * sy + 1 * sz);
+    const float16 a6_m1p0p0 = coh_mg_beven16(a6 + base + -1);
+    const float16 a1_p0m1p1 = coh_mg_beven16(a1 + base + -1 * sy + 1 * sz);
+    const float16 a6_m1p0p1 = coh_mg_beven16(a6 + base + -1 + 1 * sz);
+    const float16 a9_m1p0p0 = coh_mg_beven16(a9 + base + -1);
+    const float16 a0_m1p0p1 = coh_mg_beven16(a0 + base + -1 + 1 * sz);
+    const float16 a9_m1p0p1 = coh_mg_beven16(a9 + base + -1 + 1 * sz);
+    const float16 a12_m1p0p0 = coh_mg_beven16(a12 + base + -1);
+    const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+    const float16 a12_m1p0p1 = coh_mg_beven16(a12 + base + -1 + 1 * sz);
+    const float16 a6_m1p1p0 = coh_mg_beven16(a6 + base + -1 + 1 * sy);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a6_m1p1p1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a9_m1p1p1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
+    const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
+    const float16 a10_p0m1p0 = coh_mg_beven16(a10 + base + -1 * sy);
+    const float16 a10_p0m1p1 = coh_mg_beven16(a10 + base + -1 * sy + 1 * sz);
+    const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
+    const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
+    const float16 a7_p0p0p0 = coh_mg_beven16(a7 + base + 0);
+    const float16 a7_p0p0p1 = coh_mg_beven16(a7 + base + 1 * sz);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+    const float16 a4_p0p1p0 = coh_mg_beven16(a4 + base + 1 * sy);
+    const float16 a4_p0p1p1 = coh_mg_beven16(a4 + base + 1 * sy + 1 * sz);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+    const float16 a8_p0m1p0 = coh_mg_beven16(a8 + base + -1 * sy);
+    const float16 a8_p0m1p1 = coh_mg_beven16(a8 + base + -1 * sy + 1 * sz);
+    const float16 a11_p0m1p0 = coh_mg_beven16(a11 + base + -1 * sy);
+    const float16 a2_p0m1p1 = coh_mg_beven16(a2 + base + -1 * sy + 1 * sz);
+    const float16 a11_p0m1p1 = coh_mg_beven16(a11 + base + -1 * sy + 1 * sz);
+    const float16 a5_p0p0p0 = coh_mg_beven16(a5 + base + 0);
+    const float16 a5_p0p0p1 = coh_mg_beven16(a5 + base + 1 * sz);
+    const float16 a8_p0p0p0 = coh_mg_beven16(a8 + base + 0);
+    const float16 a8_p0p0p1 = coh_mg_beven16(a8 + base + 1 * sz);
+    const float16 a11_p0p0p0 = coh_mg_beven16(a11 + base + 0);
+    const float16 a2_p0p0p1 = coh_mg_beven16(a2 + base + 1 * sz);
+    const float16 a11_p0p0p1 = coh_mg_beven16(a11 + base + 1 * sz);
+    const float16 a5_p0p1p0 = coh_mg_beven16(a5 + base + 1 * sy);
+    const float16 a5_p0p1p1 = coh_mg_beven16(a5 + base + 1 * sy + 1 * sz);
+    const float16 a8_p0p1p0 = coh_mg_beven16(a8 + base + 1 * sy);
+    const float16 a8_p0p1p1 = coh_mg_beven16(a8 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+    const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+    const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+    const float16 a12_p0m1p0 = coh_mg_beven16(a12 + base + -1 * sy);
+    const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+    const float16 a12_p0m1p1 = coh_mg_beven16(a12 + base + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+    const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+    const float16 a9_p0p0p0 = coh_mg_beven16(a9 + base + 0);
+    const float16 a0_p0p0p1 = coh_mg_beven16(a0 + base + 1 * sz);
+    const float16 a9_p0p0p1 = coh_mg_beven16(a9 + base + 1 * sz);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+    const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+    const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+    const float16 a6_p0p1p1 = coh_mg_beven16(a6 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+    const float16 a7_p1m1p0 = coh_mg_beven16(a7 + base + 1 + -1 * sy);
+    const float16 a7_p1m1p1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a10_p1m1p0 = coh_mg_beven16(a10 + base + 1 + -1 * sy);
+    const float16 a10_p1m1p1 = coh_mg_beven16(a10 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a4_p1p0p0 = coh_mg_beven16(a4 + base + 1);
+    const float16 a4_p1p0p1 = coh_mg_beven16(a4 + base + 1 + 1 * sz);
+    const float16 a7_p1p0p0 = coh_mg_beven16(a7 + base + 1);
+    const float16 a7_p1p0p1 = coh_mg_beven16(a7 + base + 1 + 1 * sz);
+    const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+    const float16 a10_p1p0p1 = coh_mg_beven16(a10 + base + 1 + 1 * sz);
+    const float16 a4_p1p1p0 = coh_mg_beven16(a4 + base + 1 + 1 * sy);
+    const float16 a4_p1p1p1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+    const float16 a7_p1p1p1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+    const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a11_p1m1p0 = coh_mg_beven16(a11 + base + 1 + -1 * sy);
+    const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a11_p1m1p1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+    const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+    const float16 a8_p1p0p0 = coh_mg_beven16(a8 + base + 1);
+    const float16 a8_p1p0p1 = coh_mg_beven16(a8 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+    const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+    const float16 a5_p1p1p1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 8 * planec + q, I0, rx,
+                    u_m1m1p0 * a8_m1m1p0 * v_m1m1p1 + u_m1m1p1 * d_m1m1p1 * v_m1m1p1 +
+                        u_m1m1p1 * a8_m1m1p1 * v_m1m1p2 + u_m1m1p0 * a11_m1m1p0 * v_m1p0p1 +
+                        u_m1m1p1 * a2_m1m1p1 * v_m1p0p1 + u_m1m1p1 * a11_m1m1p1 * v_m1p0p2 +
+                        u_m1p0p0 * a5_m1p0p0 * v_m1m1p1 + u_m1p0p1 * a2_m1m1p1 * v_m1m1p1 +
+                        u_m1p0p1 * a5_m1p0p1 * v_m1m1p2 + u_m1p0p0 * a8_m1p0p0 * v_m1p0p1 +
+                        u_m1p0p1 * d_m1p0p1 * v_m1p0p1 + u_m1p0p1 * a8_m1p0p1 * v_m1p0p2 +
+                        u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 + u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 +
+                        u_m1p0p1 * a11_m1p0p1 * v_m1p1p2 + u_m1p1p0 * a5_m1p1p0 * v_m1p0p1 +
+                        u_m1p1p1 * a2_m1p0p1 * v_m1p0p1 + u_m1p1p1 * a5_m1p1p1 * v_m1p0p2 +
+                        u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 + u_m1p1p1 * d_m1p1p1 * v_m1p1p1 +
+                        u_m1p1p1 * a8_m1p1p1 * v_m1p1p2 + u_m1m1p0 * a9_m1m1p0 * v_p0m1p1 +
+                        u_m1m1p1 * a0_m1m1p1 * v_p0m1p1 + u_m1m1p1 * a9_m1m1p1 * v_p0m1p2 +
+                        u_m1m1p0 * a12_m1m1p0 * v_p0p0p1 + u_m1m1p1 * a3_m1m1p1 * v_p0p0p1 +
+                        u_m1m1p1 * a12_m1m1p1 * v_p0p0p2 + u_m1p0p0 * a6_m1p0p0 * v_p0m1p1 +
+                        u_m1p0p1 * a1_p0m1p1 * v_p0m1p1 + u_m1p0p1 * a6_m1p0p1 * v_p0m1p2 +
+                        u_m1p0p0 * a9_m1p0p0 * v_p0p0p1 + u_m1p0p1 * a0_m1p0p1 * v_p0p0p1 +
+                        u_m1p0p1 * a9_m1p0p1 * v_p0p0p2 + u_m1p0p0 * a12_m1p0p0 * v_p0p1p1 +
+                        u_m1p0p1 * a3_m1p0p1 * v_p0p1p1 + u_m1p0p1 * a12_m1p0p1 * v_p0p1p2 +
+                        u_m1p1p0 * a6_m1p1p0 * v_p0p0p1 + u_m1p1p1 * a1_p0p0p1 * v_p0p0p1 +
+                        u_m1p1p1 * a6_m1p1p1 * v_p0p0p2 + u_m1p1p0 * a9_m1p1p0 * v_p0p1p1 +
+                        u_m1p1p1 * a0_m1p1p1 * v_p0p1p1 + u_m1p1p1 * a9_m1p1p1 * v_p0p1p2 +
+                        u_p0m1p0 * a7_p0m1p0 * v_m1m1p1 + u_p0m1p1 * a0_m1m1p1 * v_m1m1p1 +
+                        u_p0m1p1 * a7_p0m1p1 * v_m1m1p2 + u_p0m1p0 * a10_p0m1p0 * v_m1p0p1 +
+                        u_p0m1p1 * a1_p0m1p1 * v_m1p0p1 + u_p0m1p1 * a10_p0m1p1 * v_m1p0p2 +
+                        u_p0p0p0 * a4_p0p0p0 * v_m1m1p1 + u_p0p0p1 * a3_m1m1p1 * v_m1m1p1 +
+                        u_p0p0p1 * a4_p0p0p1 * v_m1m1p2 + u_p0p0p0 * a7_p0p0p0 * v_m1p0p1 +
+                        u_p0p0p1 * a0_m1p0p1 * v_m1p0p1 + u_p0p0p1 * a7_p0p0p1 * v_m1p0p2 +
+                        u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 +
+                        u_p0p0p1 * a10_p0p0p1 * v_m1p1p2 + u_p0p1p0 * a4_p0p1p0 * v_m1p0p1 +
+                        u_p0p1p1 * a3_m1p0p1 * v_m1p0p1 + u_p0p1p1 * a4_p0p1p1 * v_m1p0p2 +
+                        u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 + u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 +
+                        u_p0p1p1 * a7_p0p1p1 * v_m1p1p2 + u_p0m1p0 * a8_p0m1p0 * v_p0m1p1 +
+                        u_p0m1p1 * d_p0m1p1 * v_p0m1p1 + u_p0m1p1 * a8_p0m1p1 * v_p0m1p2 +
+                        u_p0m1p0 * a11_p0m1p0 * v_p0p0p1 + u_p0m1p1 * a2_p0m1p1 * v_p0p0p1 +
+                        u_p0m1p1 * a11_p0m1p1 * v_p0p0p2 + u_p0p0p0 * a5_p0p0p0 * v_p0m1p1 +
+                        u_p0p0p1 * a2_p0m1p1 * v_p0m1p1 + u_p0p0p1 * a5_p0p0p1 * v_p0m1p2 +
+                        u_p0p0p0 * a8_p0p0p0 * v_p0p0p1 + u_p0p0p1 * d_p0p0p1 * v_p0p0p1 +
+                        u_p0p0p1 * a8_p0p0p1 * v_p0p0p2 + u_p0p0p0 * a11_p0p0p0 * v_p0p1p1 +
+                        u_p0p0p1 * a2_p0p0p1 * v_p0p1p1 + u_p0p0p1 * a11_p0p0p1 * v_p0p1p2 +
+                        u_p0p1p0 * a5_p0p1p0 * v_p0p0p1 + u_p0p1p1 * a2_p0p0p1 * v_p0p0p1 +
+                        u_p0p1p1 * a5_p0p1p1 * v_p0p0p2 + u_p0p1p0 * a8_p0p1p0 * v_p0p1p1 +
+                        u_p0p1p1 * d_p0p1p1 * v_p0p1p1 + u_p0p1p1 * a8_p0p1p1 * v_p0p1p2 +
+                        u_p0m1p0 * a9_p0m1p0 * v_p1m1p1 + u_p0m1p1 * a0_p0m1p1 * v_p1m1p1 +
+                        u_p0m1p1 * a9_p0m1p1 * v_p1m1p2 + u_p0m1p0 * a12_p0m1p0 * v_p1p0p1 +
+                        u_p0m1p1 * a3_p0m1p1 * v_p1p0p1 + u_p0m1p1 * a12_p0m1p1 * v_p1p0p2 +
+                        u_p0p0p0 * a6_p0p0p0 * v_p1m1p1 + u_p0p0p1 * a1_p1m1p1 * v_p1m1p1 +
+                        u_p0p0p1 * a6_p0p0p1 * v_p1m1p2 + u_p0p0p0 * a9_p0p0p0 * v_p1p0p1 +
+                        u_p0p0p1 * a0_p0p0p1 * v_p1p0p1 + u_p0p0p1 * a9_p0p0p1 * v_p1p0p2 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 +
+                        u_p0p0p1 * a12_p0p0p1 * v_p1p1p2 + u_p0p1p0 * a6_p0p1p0 * v_p1p0p1 +
+                        u_p0p1p1 * a1_p1p0p1 * v_p1p0p1 + u_p0p1p1 * a6_p0p1p1 * v_p1p0p2 +
+                        u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 + u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 +
+                        u_p0p1p1 * a9_p0p1p1 * v_p1p1p2 + u_p1m1p0 * a7_p1m1p0 * v_p0m1p1 +
+                        u_p1m1p1 * a0_p0m1p1 * v_p0m1p1 + u_p1m1p1 * a7_p1m1p1 * v_p0m1p2 +
+                        u_p1m1p0 * a10_p1m1p0 * v_p0p0p1 + u_p1m1p1 * a1_p1m1p1 * v_p0p0p1 +
+                        u_p1m1p1 * a10_p1m1p1 * v_p0p0p2 + u_p1p0p0 * a4_p1p0p0 * v_p0m1p1 +
+                        u_p1p0p1 * a3_p0m1p1 * v_p0m1p1 + u_p1p0p1 * a4_p1p0p1 * v_p0m1p2 +
+                        u_p1p0p0 * a7_p1p0p0 * v_p0p0p1 + u_p1p0p1 * a0_p0p0p1 * v_p0p0p1 +
+                        u_p1p0p1 * a7_p1p0p1 * v_p0p0p2 + u_p1p0p0 * a10_p1p0p0 * v_p0p1p1 +
+                        u_p1p0p1 * a1_p1p0p1 * v_p0p1p1 + u_p1p0p1 * a10_p1p0p1 * v_p0p1p2 +
+                        u_p1p1p0 * a4_p1p1p0 * v_p0p0p1 + u_p1p1p1 * a3_p0p0p1 * v_p0p0p1 +
+                        u_p1p1p1 * a4_p1p1p1 * v_p0p0p2 + u_p1p1p0 * a7_p1p1p0 * v_p0p1p1 +
+                        u_p1p1p1 * a0_p0p1p1 * v_p0p1p1 + u_p1p1p1 * a7_p1p1p1 * v_p0p1p2 +
+                        u_p1m1p0 * a8_p1m1p0 * v_p1m1p1 + u_p1m1p1 * d_p1m1p1 * v_p1m1p1 +
+                        u_p1m1p1 * a8_p1m1p1 * v_p1m1p2 + u_p1m1p0 * a11_p1m1p0 * v_p1p0p1 +
+                        u_p1m1p1 * a2_p1m1p1 * v_p1p0p1 + u_p1m1p1 * a11_p1m1p1 * v_p1p0p2 +
+                        u_p1p0p0 * a5_p1p0p0 * v_p1m1p1 + u_p1p0p1 * a2_p1m1p1 * v_p1m1p1 +
+                        u_p1p0p1 * a5_p1p0p1 * v_p1m1p2 + u_p1p0p0 * a8_p1p0p0 * v_p1p0p1 +
+                        u_p1p0p1 * d_p1p0p1 * v_p1p0p1 + u_p1p0p1 * a8_p1p0p1 * v_p1p0p2 +
+                        u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 + u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 +
+                        u_p1p0p1 * a11_p1p0p1 * v_p1p1p2 + u_p1p1p0 * a5_p1p1p0 * v_p1p0p1 +
+                        u_p1p1p1 * a2_p1p0p1 * v_p1p0p1 + u_p1p1p1 * a5_p1p1p1 * v_p1p0p2 +
+                        u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 + u_p1p1p1 * d_p1p1p1 * v_p1p1p1 +
+                        u_p1p1p1 * a8_p1p1p1 * v_p1p1p2);
+  }
+  { /* A_c(I, I + (1, 0, 1)) */
+    const float16 v_p1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p2p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 + 1 * mx * my);
+    const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
+    const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
+    const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
+    const float16 a12_p0m1p0 = coh_mg_beven16(a12 + base + -1 * sy);
+    const float16 a3_p0m1p1 = coh_mg_beven16(a3 + base + -1 * sy + 1 * sz);
+    const float16 a12_p0m1p1 = coh_mg_beven16(a12 + base + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
+    const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
+    const float16 a9_p0p0p0 = coh_mg_beven16(a9 + base + 0);
+    const float16 a0_p0p0p1 = coh_mg_beven16(a0 + base + 1 * sz);
+    const float16 a9_p0p0p1 = coh_mg_beven16(a9 + base + 1 * sz);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+    const float16 a6_p0p1p0 = coh_mg_beven16(a6 + base + 1 * sy);
+    const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+    const float16 a6_p0p1p1 = coh_mg_beven16(a6 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+    const float16 a8_p1m1p0 = coh_mg_beven16(a8 + base + 1 + -1 * sy);
+    const float16 a8_p1m1p1 = coh_mg_beven16(a8 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a11_p1m1p0 = coh_mg_beven16(a11 + base + 1 + -1 * sy);
+    const float16 a2_p1m1p1 = coh_mg_beven16(a2 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a11_p1m1p1 = coh_mg_beven16(a11 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a5_p1p0p0 = coh_mg_beven16(a5 + base + 1);
+    const float16 a5_p1p0p1 = coh_mg_beven16(a5 + base + 1 + 1 * sz);
+    const float16 a8_p1p0p0 = coh_mg_beven16(a8 + base + 1);
+    const float16 a8_p1p0p1 = coh_mg_beven16(a8 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+    const float16 a5_p1p1p0 = coh_mg_beven16(a5 + base + 1 + 1 * sy);
+    const float16 a5_p1p1p1 = coh_mg_beven16(a5 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a9_p1m1p0 = coh_mg_beven16(a9 + base + 1 + -1 * sy);
+    const float16 a0_p1m1p1 = coh_mg_beven16(a0 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a9_p1m1p1 = coh_mg_beven16(a9 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a12_p1m1p0 = coh_mg_beven16(a12 + base + 1 + -1 * sy);
+    const float16 a3_p1m1p1 = coh_mg_beven16(a3 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a12_p1m1p1 = coh_mg_beven16(a12 + base + 1 + -1 * sy + 1 * sz);
+    const float16 a6_p1p0p0 = coh_mg_beven16(a6 + base + 1);
+    const float16 a1_p2m1p1 = coh_mg_beven16(a1 + base + 2 + -1 * sy + 1 * sz);
+    const float16 a6_p1p0p1 = coh_mg_beven16(a6 + base + 1 + 1 * sz);
+    const float16 a9_p1p0p0 = coh_mg_beven16(a9 + base + 1);
+    const float16 a0_p1p0p1 = coh_mg_beven16(a0 + base + 1 + 1 * sz);
+    const float16 a9_p1p0p1 = coh_mg_beven16(a9 + base + 1 + 1 * sz);
+    const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+    const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+    const float16 a12_p1p0p1 = coh_mg_beven16(a12 + base + 1 + 1 * sz);
+    const float16 a6_p1p1p0 = coh_mg_beven16(a6 + base + 1 + 1 * sy);
+    const float16 a1_p2p0p1 = coh_mg_beven16(a1 + base + 2 + 1 * sz);
+    const float16 a6_p1p1p1 = coh_mg_beven16(a6 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+    const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a9_p1p1p1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 9 * planec + q, I0, rx,
+                    u_p0m1p0 * a9_p0m1p0 * v_p1m1p1 + u_p0m1p1 * a0_p0m1p1 * v_p1m1p1 +
+                        u_p0m1p1 * a9_p0m1p1 * v_p1m1p2 + u_p0m1p0 * a12_p0m1p0 * v_p1p0p1 +
+                        u_p0m1p1 * a3_p0m1p1 * v_p1p0p1 + u_p0m1p1 * a12_p0m1p1 * v_p1p0p2 +
+                        u_p0p0p0 * a6_p0p0p0 * v_p1m1p1 + u_p0p0p1 * a1_p1m1p1 * v_p1m1p1 +
+                        u_p0p0p1 * a6_p0p0p1 * v_p1m1p2 + u_p0p0p0 * a9_p0p0p0 * v_p1p0p1 +
+                        u_p0p0p1 * a0_p0p0p1 * v_p1p0p1 + u_p0p0p1 * a9_p0p0p1 * v_p1p0p2 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 +
+                        u_p0p0p1 * a12_p0p0p1 * v_p1p1p2 + u_p0p1p0 * a6_p0p1p0 * v_p1p0p1 +
+                        u_p0p1p1 * a1_p1p0p1 * v_p1p0p1 + u_p0p1p1 * a6_p0p1p1 * v_p1p0p2 +
+                        u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 + u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 +
+                        u_p0p1p1 * a9_p0p1p1 * v_p1p1p2 + u_p1m1p0 * a8_p1m1p0 * v_p1m1p1 +
+                        u_p1m1p1 * d_p1m1p1 * v_p1m1p1 + u_p1m1p1 * a8_p1m1p1 * v_p1m1p2 +
+                        u_p1m1p0 * a11_p1m1p0 * v_p1p0p1 + u_p1m1p1 * a2_p1m1p1 * v_p1p0p1 +
+                        u_p1m1p1 * a11_p1m1p1 * v_p1p0p2 + u_p1p0p0 * a5_p1p0p0 * v_p1m1p1 +
+                        u_p1p0p1 * a2_p1m1p1 * v_p1m1p1 + u_p1p0p1 * a5_p1p0p1 * v_p1m1p2 +
+                        u_p1p0p0 * a8_p1p0p0 * v_p1p0p1 + u_p1p0p1 * d_p1p0p1 * v_p1p0p1 +
+                        u_p1p0p1 * a8_p1p0p1 * v_p1p0p2 + u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 +
+                        u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 + u_p1p0p1 * a11_p1p0p1 * v_p1p1p2 +
+                        u_p1p1p0 * a5_p1p1p0 * v_p1p0p1 + u_p1p1p1 * a2_p1p0p1 * v_p1p0p1 +
+                        u_p1p1p1 * a5_p1p1p1 * v_p1p0p2 + u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 * d_p1p1p1 * v_p1p1p1 + u_p1p1p1 * a8_p1p1p1 * v_p1p1p2 +
+                        u_p1m1p0 * a9_p1m1p0 * v_p2m1p1 + u_p1m1p1 * a0_p1m1p1 * v_p2m1p1 +
+                        u_p1m1p1 * a9_p1m1p1 * v_p2m1p2 + u_p1m1p0 * a12_p1m1p0 * v_p2p0p1 +
+                        u_p1m1p1 * a3_p1m1p1 * v_p2p0p1 + u_p1m1p1 * a12_p1m1p1 * v_p2p0p2 +
+                        u_p1p0p0 * a6_p1p0p0 * v_p2m1p1 + u_p1p0p1 * a1_p2m1p1 * v_p2m1p1 +
+                        u_p1p0p1 * a6_p1p0p1 * v_p2m1p2 + u_p1p0p0 * a9_p1p0p0 * v_p2p0p1 +
+                        u_p1p0p1 * a0_p1p0p1 * v_p2p0p1 + u_p1p0p1 * a9_p1p0p1 * v_p2p0p2 +
+                        u_p1p0p0 * a12_p1p0p0 * v_p2p1p1 + u_p1p0p1 * a3_p1p0p1 * v_p2p1p1 +
+                        u_p1p0p1 * a12_p1p0p1 * v_p2p1p2 + u_p1p1p0 * a6_p1p1p0 * v_p2p0p1 +
+                        u_p1p1p1 * a1_p2p0p1 * v_p2p0p1 + u_p1p1p1 * a6_p1p1p1 * v_p2p0p2 +
+                        u_p1p1p0 * a9_p1p1p0 * v_p2p1p1 + u_p1p1p1 * a0_p1p1p1 * v_p2p1p1 +
+                        u_p1p1p1 * a9_p1p1p1 * v_p2p1p2);
+  }
+  { /* A_c(I, I + (-1, 1, 1)) */
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m2p1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m2p1p2 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m2p2p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m2p2p2 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+    const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+    const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+    const float16 a10_p0p1p1 = coh_mg_beven16(a10 + base + 1 * sy + 1 * sz);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+    const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a11_m1p1p1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a10_m1p0p0 = coh_mg_beven16(a10 + base + -1);
+    const float16 a1_m1p0p1 = coh_mg_beven16(a1 + base + -1 + 1 * sz);
+    const float16 a10_m1p0p1 = coh_mg_beven16(a10 + base + -1 + 1 * sz);
+    const float16 a7_m1p1p0 = coh_mg_beven16(a7 + base + -1 + 1 * sy);
+    const float16 a0_m2p1p1 = coh_mg_beven16(a0 + base + -2 + 1 * sy + 1 * sz);
+    const float16 a7_m1p1p1 = coh_mg_beven16(a7 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a10_m1p1p0 = coh_mg_beven16(a10 + base + -1 + 1 * sy);
+    const float16 a1_m1p1p1 = coh_mg_beven16(a1 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a10_m1p1p1 = coh_mg_beven16(a10 + base + -1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 10 * planec + q, I0, rx,
+                    u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 +
+                        u_p0p0p1 * a10_p0p0p1 * v_m1p1p2 + u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 +
+                        u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 + u_p0p1p1 * a7_p0p1p1 * v_m1p1p2 +
+                        u_p0p1p0 * a10_p0p1p0 * v_m1p2p1 + u_p0p1p1 * a1_p0p1p1 * v_m1p2p1 +
+                        u_p0p1p1 * a10_p0p1p1 * v_m1p2p2 + u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 +
+                        u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 + u_m1p0p1 * a11_m1p0p1 * v_m1p1p2 +
+                        u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 + u_m1p1p1 * d_m1p1p1 * v_m1p1p1 +
+                        u_m1p1p1 * a8_m1p1p1 * v_m1p1p2 + u_m1p1p0 * a11_m1p1p0 * v_m1p2p1 +
+                        u_m1p1p1 * a2_m1p1p1 * v_m1p2p1 + u_m1p1p1 * a11_m1p1p1 * v_m1p2p2 +
+                        u_m1p0p0 * a10_m1p0p0 * v_m2p1p1 + u_m1p0p1 * a1_m1p0p1 * v_m2p1p1 +
+                        u_m1p0p1 * a10_m1p0p1 * v_m2p1p2 + u_m1p1p0 * a7_m1p1p0 * v_m2p1p1 +
+                        u_m1p1p1 * a0_m2p1p1 * v_m2p1p1 + u_m1p1p1 * a7_m1p1p1 * v_m2p1p2 +
+                        u_m1p1p0 * a10_m1p1p0 * v_m2p2p1 + u_m1p1p1 * a1_m1p1p1 * v_m2p2p1 +
+                        u_m1p1p1 * a10_m1p1p1 * v_m2p2p2);
+  }
+  { /* A_c(I, I + (0, 1, 1)) */
+    const float16 v_m1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p2p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p0p2p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
+    const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
+    const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
+    const float16 a8_m1p1p0 = coh_mg_beven16(a8 + base + -1 + 1 * sy);
+    const float16 a8_m1p1p1 = coh_mg_beven16(a8 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a11_m1p1p0 = coh_mg_beven16(a11 + base + -1 + 1 * sy);
+    const float16 a2_m1p1p1 = coh_mg_beven16(a2 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a11_m1p1p1 = coh_mg_beven16(a11 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a12_m1p0p0 = coh_mg_beven16(a12 + base + -1);
+    const float16 a3_m1p0p1 = coh_mg_beven16(a3 + base + -1 + 1 * sz);
+    const float16 a12_m1p0p1 = coh_mg_beven16(a12 + base + -1 + 1 * sz);
+    const float16 a9_m1p1p0 = coh_mg_beven16(a9 + base + -1 + 1 * sy);
+    const float16 a0_m1p1p1 = coh_mg_beven16(a0 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a9_m1p1p1 = coh_mg_beven16(a9 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a12_m1p1p0 = coh_mg_beven16(a12 + base + -1 + 1 * sy);
+    const float16 a3_m1p1p1 = coh_mg_beven16(a3 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a12_m1p1p1 = coh_mg_beven16(a12 + base + -1 + 1 * sy + 1 * sz);
+    const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
+    const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
+    const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
+    const float16 a7_p0p1p0 = coh_mg_beven16(a7 + base + 1 * sy);
+    const float16 a7_p0p1p1 = coh_mg_beven16(a7 + base + 1 * sy + 1 * sz);
+    const float16 a10_p0p1p0 = coh_mg_beven16(a10 + base + 1 * sy);
+    const float16 a1_p0p1p1 = coh_mg_beven16(a1 + base + 1 * sy + 1 * sz);
+    const float16 a10_p0p1p1 = coh_mg_beven16(a10 + base + 1 * sy + 1 * sz);
+    const float16 a11_p0p0p0 = coh_mg_beven16(a11 + base + 0);
+    const float16 a2_p0p0p1 = coh_mg_beven16(a2 + base + 1 * sz);
+    const float16 a11_p0p0p1 = coh_mg_beven16(a11 + base + 1 * sz);
+    const float16 a8_p0p1p0 = coh_mg_beven16(a8 + base + 1 * sy);
+    const float16 a8_p0p1p1 = coh_mg_beven16(a8 + base + 1 * sy + 1 * sz);
+    const float16 a11_p0p1p0 = coh_mg_beven16(a11 + base + 1 * sy);
+    const float16 a2_p0p1p1 = coh_mg_beven16(a2 + base + 1 * sy + 1 * sz);
+    const float16 a11_p0p1p1 = coh_mg_beven16(a11 + base + 1 * sy + 1 * sz);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+    const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+    const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+    const float16 a12_p0p1p1 = coh_mg_beven16(a12 + base + 1 * sy + 1 * sz);
+    const float16 a10_p1p0p0 = coh_mg_beven16(a10 + base + 1);
+    const float16 a1_p1p0p1 = coh_mg_beven16(a1 + base + 1 + 1 * sz);
+    const float16 a10_p1p0p1 = coh_mg_beven16(a10 + base + 1 + 1 * sz);
+    const float16 a7_p1p1p0 = coh_mg_beven16(a7 + base + 1 + 1 * sy);
+    const float16 a7_p1p1p1 = coh_mg_beven16(a7 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a10_p1p1p0 = coh_mg_beven16(a10 + base + 1 + 1 * sy);
+    const float16 a1_p1p1p1 = coh_mg_beven16(a1 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a10_p1p1p1 = coh_mg_beven16(a10 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+    const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a11_p1p1p1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 11 * planec + q, I0, rx,
+                    u_m1p0p0 * a11_m1p0p0 * v_m1p1p1 + u_m1p0p1 * a2_m1p0p1 * v_m1p1p1 +
+                        u_m1p0p1 * a11_m1p0p1 * v_m1p1p2 + u_m1p1p0 * a8_m1p1p0 * v_m1p1p1 +
+                        u_m1p1p1 * d_m1p1p1 * v_m1p1p1 + u_m1p1p1 * a8_m1p1p1 * v_m1p1p2 +
+                        u_m1p1p0 * a11_m1p1p0 * v_m1p2p1 + u_m1p1p1 * a2_m1p1p1 * v_m1p2p1 +
+                        u_m1p1p1 * a11_m1p1p1 * v_m1p2p2 + u_m1p0p0 * a12_m1p0p0 * v_p0p1p1 +
+                        u_m1p0p1 * a3_m1p0p1 * v_p0p1p1 + u_m1p0p1 * a12_m1p0p1 * v_p0p1p2 +
+                        u_m1p1p0 * a9_m1p1p0 * v_p0p1p1 + u_m1p1p1 * a0_m1p1p1 * v_p0p1p1 +
+                        u_m1p1p1 * a9_m1p1p1 * v_p0p1p2 + u_m1p1p0 * a12_m1p1p0 * v_p0p2p1 +
+                        u_m1p1p1 * a3_m1p1p1 * v_p0p2p1 + u_m1p1p1 * a12_m1p1p1 * v_p0p2p2 +
+                        u_p0p0p0 * a10_p0p0p0 * v_m1p1p1 + u_p0p0p1 * a1_p0p0p1 * v_m1p1p1 +
+                        u_p0p0p1 * a10_p0p0p1 * v_m1p1p2 + u_p0p1p0 * a7_p0p1p0 * v_m1p1p1 +
+                        u_p0p1p1 * a0_m1p1p1 * v_m1p1p1 + u_p0p1p1 * a7_p0p1p1 * v_m1p1p2 +
+                        u_p0p1p0 * a10_p0p1p0 * v_m1p2p1 + u_p0p1p1 * a1_p0p1p1 * v_m1p2p1 +
+                        u_p0p1p1 * a10_p0p1p1 * v_m1p2p2 + u_p0p0p0 * a11_p0p0p0 * v_p0p1p1 +
+                        u_p0p0p1 * a2_p0p0p1 * v_p0p1p1 + u_p0p0p1 * a11_p0p0p1 * v_p0p1p2 +
+                        u_p0p1p0 * a8_p0p1p0 * v_p0p1p1 + u_p0p1p1 * d_p0p1p1 * v_p0p1p1 +
+                        u_p0p1p1 * a8_p0p1p1 * v_p0p1p2 + u_p0p1p0 * a11_p0p1p0 * v_p0p2p1 +
+                        u_p0p1p1 * a2_p0p1p1 * v_p0p2p1 + u_p0p1p1 * a11_p0p1p1 * v_p0p2p2 +
+                        u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 +
+                        u_p0p0p1 * a12_p0p0p1 * v_p1p1p2 + u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 +
+                        u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 + u_p0p1p1 * a9_p0p1p1 * v_p1p1p2 +
+                        u_p0p1p0 * a12_p0p1p0 * v_p1p2p1 + u_p0p1p1 * a3_p0p1p1 * v_p1p2p1 +
+                        u_p0p1p1 * a12_p0p1p1 * v_p1p2p2 + u_p1p0p0 * a10_p1p0p0 * v_p0p1p1 +
+                        u_p1p0p1 * a1_p1p0p1 * v_p0p1p1 + u_p1p0p1 * a10_p1p0p1 * v_p0p1p2 +
+                        u_p1p1p0 * a7_p1p1p0 * v_p0p1p1 + u_p1p1p1 * a0_p0p1p1 * v_p0p1p1 +
+                        u_p1p1p1 * a7_p1p1p1 * v_p0p1p2 + u_p1p1p0 * a10_p1p1p0 * v_p0p2p1 +
+                        u_p1p1p1 * a1_p1p1p1 * v_p0p2p1 + u_p1p1p1 * a10_p1p1p1 * v_p0p2p2 +
+                        u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 + u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 +
+                        u_p1p0p1 * a11_p1p0p1 * v_p1p1p2 + u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 +
+                        u_p1p1p1 * d_p1p1p1 * v_p1p1p1 + u_p1p1p1 * a8_p1p1p1 * v_p1p1p2 +
+                        u_p1p1p0 * a11_p1p1p0 * v_p1p2p1 + u_p1p1p1 * a2_p1p1p1 * v_p1p2p1 +
+                        u_p1p1p1 * a11_p1p1p1 * v_p1p2p2);
+  }
+  { /* A_c(I, I + (1, 1, 1)) */
+    const float16 v_p1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p2p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p2p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p2p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p2p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p2p2p2 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
+    const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
+    const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);
+    const float16 a9_p0p1p0 = coh_mg_beven16(a9 + base + 1 * sy);
+    const float16 a0_p0p1p1 = coh_mg_beven16(a0 + base + 1 * sy + 1 * sz);
+    const float16 a9_p0p1p1 = coh_mg_beven16(a9 + base + 1 * sy + 1 * sz);
+    const float16 a12_p0p1p0 = coh_mg_beven16(a12 + base + 1 * sy);
+    const float16 a3_p0p1p1 = coh_mg_beven16(a3 + base + 1 * sy + 1 * sz);
+    const float16 a12_p0p1p1 = coh_mg_beven16(a12 + base + 1 * sy + 1 * sz);
+    const float16 a11_p1p0p0 = coh_mg_beven16(a11 + base + 1);
+    const float16 a2_p1p0p1 = coh_mg_beven16(a2 + base + 1 + 1 * sz);
+    const float16 a11_p1p0p1 = coh_mg_beven16(a11 + base + 1 + 1 * sz);
+    const float16 a8_p1p1p0 = coh_mg_beven16(a8 + base + 1 + 1 * sy);
+    const float16 a8_p1p1p1 = coh_mg_beven16(a8 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a11_p1p1p0 = coh_mg_beven16(a11 + base + 1 + 1 * sy);
+    const float16 a2_p1p1p1 = coh_mg_beven16(a2 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a11_p1p1p1 = coh_mg_beven16(a11 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a12_p1p0p0 = coh_mg_beven16(a12 + base + 1);
+    const float16 a3_p1p0p1 = coh_mg_beven16(a3 + base + 1 + 1 * sz);
+    const float16 a12_p1p0p1 = coh_mg_beven16(a12 + base + 1 + 1 * sz);
+    const float16 a9_p1p1p0 = coh_mg_beven16(a9 + base + 1 + 1 * sy);
+    const float16 a0_p1p1p1 = coh_mg_beven16(a0 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a9_p1p1p1 = coh_mg_beven16(a9 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a12_p1p1p0 = coh_mg_beven16(a12 + base + 1 + 1 * sy);
+    const float16 a3_p1p1p1 = coh_mg_beven16(a3 + base + 1 + 1 * sy + 1 * sz);
+    const float16 a12_p1p1p1 = coh_mg_beven16(a12 + base + 1 + 1 * sy + 1 * sz);
+    coh_mg_bstore16(Ac + 12 * planec + q, I0, rx,
+                    u_p0p0p0 * a12_p0p0p0 * v_p1p1p1 + u_p0p0p1 * a3_p0p0p1 * v_p1p1p1 +
+                        u_p0p0p1 * a12_p0p0p1 * v_p1p1p2 + u_p0p1p0 * a9_p0p1p0 * v_p1p1p1 +
+                        u_p0p1p1 * a0_p0p1p1 * v_p1p1p1 + u_p0p1p1 * a9_p0p1p1 * v_p1p1p2 +
+                        u_p0p1p0 * a12_p0p1p0 * v_p1p2p1 + u_p0p1p1 * a3_p0p1p1 * v_p1p2p1 +
+                        u_p0p1p1 * a12_p0p1p1 * v_p1p2p2 + u_p1p0p0 * a11_p1p0p0 * v_p1p1p1 +
+                        u_p1p0p1 * a2_p1p0p1 * v_p1p1p1 + u_p1p0p1 * a11_p1p0p1 * v_p1p1p2 +
+                        u_p1p1p0 * a8_p1p1p0 * v_p1p1p1 + u_p1p1p1 * d_p1p1p1 * v_p1p1p1 +
+                        u_p1p1p1 * a8_p1p1p1 * v_p1p1p2 + u_p1p1p0 * a11_p1p1p0 * v_p1p2p1 +
+                        u_p1p1p1 * a2_p1p1p1 * v_p1p2p1 + u_p1p1p1 * a11_p1p1p1 * v_p1p2p2 +
+                        u_p1p0p0 * a12_p1p0p0 * v_p2p1p1 + u_p1p0p1 * a3_p1p0p1 * v_p2p1p1 +
+                        u_p1p0p1 * a12_p1p0p1 * v_p2p1p2 + u_p1p1p0 * a9_p1p1p0 * v_p2p1p1 +
+                        u_p1p1p1 * a0_p1p1p1 * v_p2p1p1 + u_p1p1p1 * a9_p1p1p1 * v_p2p1p2 +
+                        u_p1p1p0 * a12_p1p1p0 * v_p2p2p1 + u_p1p1p1 * a3_p1p1p1 * v_p2p2p1 +
+                        u_p1p1p1 * a12_p1p1p1 * v_p2p2p2);
+  }
+  const float16 U_m1m1m1 = coh_mg_even16(U + base + -1 + -1 * sy + -1 * sz);
+  const float16 U_p0m1m1 = coh_mg_even16(U + base + -1 * sy + -1 * sz);
+  const float16 U_p1m1m1 = coh_mg_even16(U + base + 1 + -1 * sy + -1 * sz);
+  const float16 U_m1p0m1 = coh_mg_even16(U + base + -1 + -1 * sz);
+  const float16 U_p0p0m1 = coh_mg_even16(U + base + -1 * sz);
+  const float16 U_p1p0m1 = coh_mg_even16(U + base + 1 + -1 * sz);
+  const float16 U_m1p1m1 = coh_mg_even16(U + base + -1 + 1 * sy + -1 * sz);
+  const float16 U_p0p1m1 = coh_mg_even16(U + base + 1 * sy + -1 * sz);
+  const float16 U_p1p1m1 = coh_mg_even16(U + base + 1 + 1 * sy + -1 * sz);
+  const float16 U_m1m1p0 = coh_mg_even16(U + base + -1 + -1 * sy);
+  const float16 U_p0m1p0 = coh_mg_even16(U + base + -1 * sy);
+  const float16 U_p1m1p0 = coh_mg_even16(U + base + 1 + -1 * sy);
+  const float16 U_m1p0p0 = coh_mg_even16(U + base + -1);
+  const float16 U_p0p0p0 = coh_mg_even16(U + base + 0);
+  const float16 U_p1p0p0 = coh_mg_even16(U + base + 1);
+  const float16 U_m1p1p0 = coh_mg_even16(U + base + -1 + 1 * sy);
+  const float16 U_p0p1p0 = coh_mg_even16(U + base + 1 * sy);
+  const float16 U_p1p1p0 = coh_mg_even16(U + base + 1 + 1 * sy);
+  const float16 U_m1m1p1 = coh_mg_even16(U + base + -1 + -1 * sy + 1 * sz);
+  const float16 U_p0m1p1 = coh_mg_even16(U + base + -1 * sy + 1 * sz);
+  const float16 U_p1m1p1 = coh_mg_even16(U + base + 1 + -1 * sy + 1 * sz);
+  const float16 U_m1p0p1 = coh_mg_even16(U + base + -1 + 1 * sz);
+  const float16 U_p0p0p1 = coh_mg_even16(U + base + 1 * sz);
+  const float16 U_p1p0p1 = coh_mg_even16(U + base + 1 + 1 * sz);
+  const float16 U_m1p1p1 = coh_mg_even16(U + base + -1 + 1 * sy + 1 * sz);
+  const float16 U_p0p1p1 = coh_mg_even16(U + base + 1 * sy + 1 * sz);
+  const float16 U_p1p1p1 = coh_mg_even16(U + base + 1 + 1 * sy + 1 * sz);
+  coh_mg_fstore16(
+      (__global float *)Ac + COH_MG_ROWSUM_AT(planec) + q, I0, rx,
+      u_m1m1m1 * U_m1m1m1 + u_p0m1m1 * U_p0m1m1 + u_p1m1m1 * U_p1m1m1 + u_m1p0m1 * U_m1p0m1 +
+          u_p0p0m1 * U_p0p0m1 + u_p1p0m1 * U_p1p0m1 + u_m1p1m1 * U_m1p1m1 + u_p0p1m1 * U_p0p1m1 +
+          u_p1p1m1 * U_p1p1m1 + u_m1m1p0 * U_m1m1p0 + u_p0m1p0 * U_p0m1p0 + u_p1m1p0 * U_p1m1p0 +
+          u_m1p0p0 * U_m1p0p0 + u_p0p0p0 * U_p0p0p0 + u_p1p0p0 * U_p1p0p0 + u_m1p1p0 * U_m1p1p0 +
+          u_p0p1p0 * U_p0p1p0 + u_p1p1p0 * U_p1p1p0 + u_m1m1p1 * U_m1m1p1 + u_p0m1p1 * U_p0m1p1 +
+          u_p1m1p1 * U_p1m1p1 + u_m1p0p1 * U_m1p0p1 + u_p0p0p1 * U_p0p0p1 + u_p1p0p1 * U_p1p0p1 +
+          u_m1p1p1 * U_m1p1p1 + u_p0p1p1 * U_p0p1p1 + u_p1p1p1 * U_p1p1p1);
 }

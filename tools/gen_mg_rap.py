@@ -130,10 +130,14 @@ AXES = (("x", "fx", "I", "nx", "mx", "cx"), ("y", "fy", "J", "ny", "my", "cy"),
         ("z", "fz", "K", "nz", "mz", "cz"))
 
 
+BOX = "int x0, int y0, int z0, int x1, int y1, int z1"
+
+
 def prologue(out):
-    out.append("const int I = (int)get_global_id(0), J = (int)get_global_id(1), "
-               "K = (int)get_global_id(2);")
-    out.append("if (I >= mx || J >= my || K >= mz) return;")
+    out.append("/* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */")
+    out.append("const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0, "
+               "K = (int)get_global_id(2) + z0;")
+    out.append("if (I >= x1 || J >= y1 || K >= z1) return;")
     out.append("const int sy = nx, sz = nx * ny;")
     out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
     out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
@@ -163,9 +167,11 @@ def coupling(loads, kind, i, t):
     return "-" + off27(loads, i, t)
 
 
-def interp_kernel(kind):
-    loads = Loads()
+def interp_body(loads, kind, vector):
+    """The weight of every interpolated offset a from the collapsed couplings (the definition in
+    the docstring); `vector`: LANES-lane vectors with int masks as the validity flags."""
     body = []
+    ty = VF if vector else "float"
     order = sorted(ALL26, key=lambda a: sum(1 for v in a if v))
     for a in order:
         O = [d for d in range(3) if a[d]]
@@ -176,31 +182,43 @@ def interp_kernel(kind):
             ranges = [[s[d]] if d in O else [-1, 0, 1] for d in range(3)]
             terms = []
             for tz in ranges[2]:
-                for ty in ranges[1]:
+                for ty_ in ranges[1]:
                     for tx in ranges[0]:
-                        c = coupling(loads, kind, a, (tx, ty, tz))
+                        c = coupling(loads, kind, a, (tx, ty_, tz))
                         if c is not None:
                             terms.append(c)
             if not terms:
                 continue
             cvar = "c_%s_%s" % (name(a), name(s))
-            body.append("const float %s = fmax(%s, COH_MG_MIN_COUPLING);" % (cvar, " + ".join(terms)))
+            body.append("const %s %s = fmax(%s, COH_MG_MIN_COUPLING);" % (ty, cvar,
+                                                                         " + ".join(terms)))
             den.append(cvar)
             b = add(a, s)
             if all(abs(v) <= 1 for v in b):
                 num.append(cvar if b == (0, 0, 0) else "%s * w_%s" % (cvar, name(b)))
-        valid = " && ".join("ok%s_%s" % ("xyz"[d], name((a[d],))) for d in O)
-        body.append("const float w_%s = %s ? (%s) / (%s) : 0.0f;" % (
-            name(a), valid, " + ".join(num) if num else "0.0f", " + ".join(den)))
+        flags = ["ok%s_%s" % ("xyz"[d], name((a[d],))) for d in O]
+        num_s, den_s = " + ".join(num) if num else "0.0f", " + ".join(den)
+        if vector:
+            body.append("const %s w_%s = select((%s)(0.0f), (%s) / (%s), %s);" % (
+                ty, name(a), ty, num_s, den_s, " & ".join(flags)))
+        else:
+            body.append("const float w_%s = %s ? (%s) / (%s) : 0.0f;" % (
+                name(a), " && ".join(flags), num_s, den_s))
+    return body
+
+
+def interp_kernel(kind):
+    loads = Loads()
+    body = interp_body(loads, kind, False)
     out = []
     if kind == 7:
         out.append("/* Interpolation weights from the finest level's link planes. */")
         out.append("__kernel void coh_mg_interp7(__global const float *L, __global uchar *W, "
-                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz, " + BOX + ") {")
     else:
         out.append("/* Interpolation weights from a 27-point level's 14 planes. */")
         out.append("__kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, "
-                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz, " + BOX + ") {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
     out.append("/* Fine node f + a along an axis is interpolated (a = -1, +1): the axis is "
@@ -257,13 +275,13 @@ def kernel(kind):
                    "+y, +z, and the diagonal excess); U = A P 1 on the fine level. */")
         out.append("__kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, "
                    "__global const float *U, __global ushort *Ac, int nx, int ny, int nz, int mx, "
-                   "int my, int mz, int cx, int cy, int cz) {")
+                   "int my, int mz, int cx, int cy, int cz, " + BOX + ") {")
     else:
         out.append("/* Galerkin product from a 27-point level: 14 padded planes; U = A P 1 on the "
                    "fine level. */")
         out.append("__kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W, "
                    "__global const float *U, __global ushort *Ac, int nx, int ny, int nz, int mx, "
-                   "int my, int mz, int cx, int cy, int cz) {")
+                   "int my, int mz, int cx, int cy, int cz, " + BOX + ") {")
     prologue(out)
     stencil_pointers(out, kind, "L" if kind == 7 else "Af")
     for t in range(27):  # column I of P
@@ -308,6 +326,154 @@ def kernel(kind):
     return "\n".join(out)
 
 
+# ---- The x-vectorised variants: LANES consecutive coarse x nodes per work item. ----
+# Only "regular" coarse nodes, those of a level coarsened on every axis whose fine node and whose
+# neighbours' fine nodes are exactly 2 I (coh_mg_regular: all of an odd axis, all but the last two
+# of an even one, whose last fine node n - 1 is odd): there every partner offset b = m - 2 D is a
+# constant, so the partner weights are plain vector loads of a known plane, the fine values
+# stride-2 vector loads, and nothing branches. The generic kernels above do the other nodes (the
+# host launches them on the slabs left). A partner outside the coarse grid needs no mask: every
+# term that reaches it multiplies a weight of a fine node outside the grid (stored 0) or a
+# coupling toward one (stored 0) by finite loads (wrapped nodes or zero pads).
+LANES = 16
+VF = "float%d" % LANES
+
+
+class VLoads(Loads):
+    """Deduplicated stride-2 vector loads of fine planes at a fine offset."""
+
+    def get(self, array, o):
+        key = (array, o)
+        if key not in self.names:
+            var = "%s_%s" % (array, name(o))
+            self.names[key] = var
+            fn = "coh_mg_beven16" if array in BF16_PLANES else "coh_mg_even16"
+            self.lines.append("const %s %s = %s(%s + base + %s);" % (VF, var, fn, array,
+                                                                     offset_expr(o)))
+        return self.names[key]
+
+
+def vprologue(out):
+    out.append("const int I0 = %d * (int)get_global_id(0), J = (int)get_global_id(1), "
+               "K = (int)get_global_id(2);" % LANES)
+    out.append("const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy), "
+               "rz = coh_mg_regular(nz, mz, cz);")
+    out.append("if (I0 >= rx || J >= ry || K >= rz) return;")
+    out.append("const int sy = nx, sz = nx * ny;")
+    out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
+    out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
+    out.append("const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;")
+    out.append("const int base = padf + fx + sy * fy + sz * fz;")
+    out.append("const int q = padc + I0 + mx * (J + my * K);")
+
+
+def interp_kernel_v(kind):
+    loads = VLoads()
+    body = interp_body(loads, kind, True)
+    out = []
+    if kind == 7:
+        out.append("/* coh_mg_interp7 on the regular nodes, %d x nodes per work item. */" % LANES)
+        out.append("__kernel void coh_mg_interp7_v(__global const float *L, __global uchar *W, "
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+    else:
+        out.append("/* coh_mg_interp27 on the regular nodes, %d x nodes per work item. */" % LANES)
+        out.append("__kernel void coh_mg_interp27_v(__global const ushort *Af, __global uchar *W, "
+                   "int nx, int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+    vprologue(out)
+    stencil_pointers(out, kind, "L" if kind == 7 else "Af", excess=False)
+    out.append("const int%d iv = COH_MG_LANES16 + I0;" % LANES)
+    out.append("/* As in the generic kernel; fx = 2 I, so fx +- 1 is odd and fx - 1 < nx - 1. */")
+    out.append("const int%d okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;" % LANES)
+    for axis, f, I, n, m_, c in AXES[1:]:
+        for a in (-1, 1):
+            out.append("const int%d ok%s_%s = (int%d)(-(int)(%s + %d >= 0 && %s + %d < %s - 1));"
+                       % (LANES, axis, name((a,)), LANES, f, a, f, a, n))
+    out.extend(loads.lines)
+    out.extend(body)
+    for t in range(27):
+        a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
+        out.append("coh_mg_wstore16(W + %d * planec + q, I0, rx, %s);" % (
+            t, "(uchar16)(COH_MG_WONE)" if t == 13 else
+            "convert_uchar16_sat_rte(w_%s * (float)COH_MG_WONE)" % name(a)))
+    out.append("}")
+    return "\n".join(out)
+
+
+def kernel_v(kind):
+    out = []
+    if kind == 7:
+        out.append("/* coh_mg_rap7 on the regular nodes, %d x nodes per work item. */" % LANES)
+        out.append("__kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W, "
+                   "__global const float *U, __global ushort *Ac, int nx, int ny, int nz, int mx, "
+                   "int my, int mz, int cx, int cy, int cz) {")
+    else:
+        out.append("/* coh_mg_rap27 on the regular nodes, %d x nodes per work item. */" % LANES)
+        out.append("__kernel void coh_mg_rap27_v(__global const ushort *Af, "
+                   "__global const uchar *W, __global const float *U, __global ushort *Ac, int nx, "
+                   "int ny, int nz, int mx, int my, int mz, int cx, int cy, int cz) {")
+    vprologue(out)
+    stencil_pointers(out, kind, "L" if kind == 7 else "Af")
+    for t in range(27):  # column I of P
+        a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
+        out.append("const %s %s = coh_mg_wload16(W + %d * planec + q);" % (VF, wname(a), t))
+    diag_cache = {}
+    if kind == 27:  # the diagonals, shared by the blocks below
+        dl = VLoads()
+        for c in (-1, 0, 1):
+            for b in (-1, 0, 1):
+                for a in (-1, 0, 1):
+                    entry27(dl, (a, b, c), (0, 0, 0), diag_cache)
+        out.append("/* The fine diagonals (row sum less the off-diagonal entries). */")
+        out.extend(dl.lines)
+        for var, line in diag_cache.values():
+            out.append(line.replace("const float", "const " + VF))
+    for D in UPPER:
+        loads = VLoads()
+        partners = {}
+        terms = []
+        for (ax, sx) in PAIRS[D[0]]:
+            for (ay, sy) in PAIRS[D[1]]:
+                for (az, sz) in PAIRS[D[2]]:
+                    s = (sx, sy, sz)
+                    if kind == 7 and sum(1 for v in s if v) > 1:
+                        continue
+                    i = (ax, ay, az)
+                    m = add(i, s)
+                    if m not in partners:
+                        b = tuple(m[d] - 2 * D[d] for d in range(3))
+                        assert all(abs(v) <= 1 for v in b)
+                        qoff = "".join([" + %d" % D[0]] if D[0] else []) + \
+                            "".join([" + %d * mx" % D[1]] if D[1] else []) + \
+                            "".join([" + %d * mx * my" % D[2]] if D[2] else [])
+                        partners[m] = ("v_%s" % name(m), "const %s v_%s = coh_mg_wload16(W + %d "
+                                       "* planec + q%s);" % (VF, name(m), tindex(b), qoff))
+                    if kind == 7:
+                        e = entry7(loads, i, s)
+                    elif s == (0, 0, 0):
+                        e = diag_cache[i][0]
+                    else:
+                        e = off27(loads, i, s)
+                    terms.append("%s * %s * %s" % (wname(i), e, partners[m][0]))
+        out.append("{ /* A_c(I, I + (%d, %d, %d)) */" % D)
+        out.extend(line for _, line in partners.values())
+        out.extend(loads.lines)
+        out.append("coh_mg_bstore16(Ac + %d * planec + q, I0, rx, %s);" % (tindex(D) - 14,
+                                                                          " + ".join(terms)))
+        out.append("}")
+    loads = VLoads()
+    rowsum_terms = []
+    for c in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            for a in (-1, 0, 1):
+                o = (a, b, c)
+                rowsum_terms.append("%s * %s" % (wname(o), loads.get("U", o)))
+    out.extend(loads.lines)
+    out.append("coh_mg_fstore16((__global float *)Ac + COH_MG_ROWSUM_AT(planec) + q, I0, rx, %s);"
+               % " + ".join(rowsum_terms))
+    out.append("}")
+    return "\n".join(out)
+
+
 HEADER = '''/* Generated by tools/gen_mg_rap.py: do not edit; regenerate and clang-format instead.
  *
  * The multigrid plan's set-up kernels, one work item per coarse node, as straight-line code (see
@@ -323,5 +489,6 @@ HEADER = '''/* Generated by tools/gen_mg_rap.py: do not edit; regenerate and cla
 
 if __name__ == "__main__":
     with open(sys.argv[1], "w") as f:
-        f.write(HEADER + interp_kernel(7) + "\n\n" + interp_kernel(27) + "\n\n" + kernel(7) +
-                "\n\n" + kernel(27) + "\n")
+        f.write(HEADER + "\n\n".join([interp_kernel(7), interp_kernel(27), kernel(7), kernel(27),
+                                       interp_kernel_v(7), interp_kernel_v(27), kernel_v(7),
+                                       kernel_v(27)]) + "\n")

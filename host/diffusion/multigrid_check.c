@@ -590,6 +590,44 @@ cleanup:
   return st;
 }
 
+/* The x-vectorised set-up kernels from the finest level: the anisotropic grid of the check
+ * coarsens z alone at first, so they would run only from 20x14x5. An isotropic 37 x 20 x 19 grid
+ * (kappa and mu of the check's first channel, cut out) coarsens every axis at once: 37 x 20 x 19
+ * -> 19 x 11 x 10 -> 10 x 6 x 5, with odd axes (all vector), even ones (the last two coarse
+ * indices generic), and a row of 19 regular nodes (a full and a partial 16-lane vector). */
+static coh_status check_vectorised_setup(check_env *env, const float *kappa, const float *mu) {
+  coh_status st = COH_SUCCESS;
+  const coh_grid g = {37, 20, 19, 0.1, 0.1, 0.1};
+  const coh_grid *big = &env->plan->grid;
+  const size_t n = coh_grid_nodes(&g);
+  float *k = coh_malloc(n * sizeof *k, "check kappa"), *m = coh_malloc(n * sizeof *m, "check mu");
+  coh_diffusion_plan *saved = env->plan, *iso = NULL;
+  if (!k || !m) {
+    st = COH_ERROR_OUT_OF_MEMORY;
+    goto cleanup;
+  }
+  size_t p = 0;
+  for (int z = 0; z < g.nz; z++)
+    for (int y = 0; y < g.ny; y++)
+      for (int x = 0; x < g.nx; x++, p++) {
+        const size_t q =
+            (size_t)(x % big->nx) +
+            (size_t)big->nx * ((size_t)(y % big->ny) + (size_t)big->ny * (z % big->nz));
+        k[p] = kappa[q];
+        m[p] = mu[q];
+      }
+  COH_TRY(st, coh_diffusion_plan_create(env->ref, &g, 2.6, 1, k, m, &iso));
+  env->plan = iso;
+  for (int l = 0; l < 2 && l + 1 < iso->levels; l++)
+    COH_TRY(st, check_levels(env, l));
+cleanup:
+  env->plan = saved;
+  coh_diffusion_plan_destroy(&iso);
+  free(k);
+  free(m);
+  return st;
+}
+
 /* Vector ops, the coarsest solve, the light and output ops. */
 static coh_status check_vectors(const check_env *env) {
   coh_status st = COH_SUCCESS;
@@ -1228,6 +1266,7 @@ coh_status coh_diffusion_multigrid_check(coh_ctx *device, coh_ctx *reference, co
   COH_TRY(st, check_finest(&env, kappa, mu));
   for (int l = 0; l + 1 < env.plan->levels; l++)
     COH_TRY(st, check_levels(&env, l));
+  COH_TRY(st, check_vectorised_setup(&env, kappa, mu));
   COH_TRY(st, check_vectors(&env));
   COH_TRY(st, check_float_float(&env, kappa, mu));
   COH_TRY(st, check_light(&env));

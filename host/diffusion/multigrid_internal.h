@@ -194,6 +194,8 @@ coh_status coh_mg_residual7f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_residual7d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_interp7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_interp27_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp7v_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_interp27v_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_restrict_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_prolong_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_smooth27rb_ref(const coh_arg *args, const coh_range *range);
@@ -206,6 +208,8 @@ coh_status coh_mg_dot_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_coarsest_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_rap7_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_rap7v_ref(const coh_arg *args, const coh_range *range);
+coh_status coh_mg_rap27v_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_f_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_pack_d_ref(const coh_arg *args, const coh_range *range);
 coh_status coh_mg_unpack_d_ref(const coh_arg *args, const coh_range *range);
@@ -223,6 +227,10 @@ coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range);
 /* The fine node of coarse index I; what fine node f(I) + a is to I along one axis (0 another
  * node's or outside, 1 the coarse node itself, 2 interpolated); a fine node's parents. */
 int coh_mg_fine_of_ref(int I, int n, int coarsen);
+/* The leading coarse indices of an axis that the x-vectorised set-up kernels take (kernels'
+ * coh_mg_regular): all of an odd coarsened axis, all but the last two of an even one, none of an
+ * axis not coarsened. */
+int coh_mg_regular_count(int n, int m, int coarsen);
 int coh_mg_axis_state_ref(int I, int a, int n, int coarsen);
 void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi);
 

@@ -39,7 +39,8 @@ static double coupling(const fine_level *g, int i, int j, int k, int tx, int ty,
                   : coh_mg_a27(g->A, g->plane, 12 - t, at(g, i + tx, j + ty, k + tz)));
 }
 
-static coh_status interp(const coh_arg *args, int seven) {
+/* The weights of the coarse nodes in the box lo..hi (exclusive). */
+static coh_status interp(const coh_arg *args, int seven, const int lo[3], const int hi[3]) {
   const void *A = coh_ref_ptr(args[0]);
   coh_mg_weight *W = coh_ref_ptr(args[1]);
   const int m[3] = {args[5].v.i32, args[6].v.i32, args[7].v.i32};
@@ -49,10 +50,10 @@ static coh_status interp(const coh_arg *args, int seven) {
   g.plane = (size_t)g.n[0] * g.n[1] * g.n[2] + 2 * g.pad;
   const size_t padc = (size_t)coh_mg_pad_of(m[0], m[1]),
                planec = (size_t)m[0] * m[1] * m[2] + 2 * padc;
-  size_t q = padc;
-  for (int K = 0; K < m[2]; K++)
-    for (int J = 0; J < m[1]; J++)
-      for (int I = 0; I < m[0]; I++, q++) {
+  for (int K = lo[2]; K < hi[2]; K++)
+    for (int J = lo[1]; J < hi[1]; J++)
+      for (int I = lo[0]; I < hi[0]; I++) {
+        const size_t q = padc + (size_t)I + (size_t)m[0] * ((size_t)J + (size_t)m[1] * (size_t)K);
         const int C[3] = {I, J, K};
         int state[3][3], v[3];
         for (int d = 0; d < 3; d++) {
@@ -100,12 +101,37 @@ static coh_status interp(const coh_arg *args, int seven) {
   return COH_SUCCESS;
 }
 
+/* The generic ops take a box of coarse nodes (args 11..16), the vector ops the regular nodes. */
+static coh_status interp_box(const coh_arg *args, int seven) {
+  const int lo[3] = {args[11].v.i32, args[12].v.i32, args[13].v.i32},
+            hi[3] = {args[14].v.i32, args[15].v.i32, args[16].v.i32};
+  return interp(args, seven, lo, hi);
+}
+
+static coh_status interp_regular(const coh_arg *args, int seven) {
+  const int lo[3] = {0, 0, 0};
+  int hi[3];
+  for (int d = 0; d < 3; d++)
+    hi[d] = coh_mg_regular_count(args[2 + d].v.i32, args[5 + d].v.i32, args[8 + d].v.i32);
+  return interp(args, seven, lo, hi);
+}
+
 coh_status coh_mg_interp7_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  return interp(args, 1);
+  return interp_box(args, 1);
 }
 
 coh_status coh_mg_interp27_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  return interp(args, 0);
+  return interp_box(args, 0);
+}
+
+coh_status coh_mg_interp7v_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return interp_regular(args, 1);
+}
+
+coh_status coh_mg_interp27v_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return interp_regular(args, 0);
 }

@@ -47,10 +47,16 @@ OP(residual7f_op, "diffusion.mg_residual7f", MG, "coh_mg_residual7f", coh_mg_res
    B, B, B, I, I, I, F, F, F, I, I);
 OP(residual7d_op, "diffusion.mg_residual7d", FINE, "coh_mg_residual7d", coh_mg_residual7d_ref, 1, B,
    B, B, B, I, I, I, F, F, F, I);
+/* The set-up kernels: generic ones on a box of coarse nodes (the last 6 ints), and the
+ * x-vectorised ones on the regular nodes (coh_mg_setup_launch). */
 OP(interp7_op, "diffusion.mg_interp7", RAP, "coh_mg_interp7", coh_mg_interp7_ref, 0, B, B, I, I, I,
-   I, I, I, I, I, I);
+   I, I, I, I, I, I, I, I, I, I, I, I);
 OP(interp27_op, "diffusion.mg_interp27", RAP, "coh_mg_interp27", coh_mg_interp27_ref, 0, B, B, I, I,
-   I, I, I, I, I, I, I);
+   I, I, I, I, I, I, I, I, I, I, I, I, I);
+OP(interp7v_op, "diffusion.mg_interp7v", RAP, "coh_mg_interp7_v", coh_mg_interp7v_ref, 0, B, B, I,
+   I, I, I, I, I, I, I, I);
+OP(interp27v_op, "diffusion.mg_interp27v", RAP, "coh_mg_interp27_v", coh_mg_interp27v_ref, 0, B, B,
+   I, I, I, I, I, I, I, I, I);
 OP(restrict_x2_op, "diffusion.mg_restrict_x2", MG, "coh_mg_restrict_x2", coh_mg_restrict_ref, 0, B,
    B, B, I, I, I, I, I, I, I, I, I);
 OP(prolong_x2_op, "diffusion.mg_prolong_x2", MG, "coh_mg_prolong_x2", coh_mg_prolong_ref, 0, B, B,
@@ -64,9 +70,13 @@ OP(smooth27rb_op, "diffusion.mg_smooth27rb", MG, "coh_mg_smooth27rb", coh_mg_smo
 OP(residual27_op, "diffusion.mg_residual27", MG, "coh_mg_residual27", coh_mg_residual27_ref, 0, B,
    B, B, B, I, I, I, I);
 OP(rap7_op, "diffusion.mg_rap7", RAP, "coh_mg_rap7", coh_mg_rap7_ref, 0, B, B, B, B, I, I, I, I, I,
-   I, I, I, I);
+   I, I, I, I, I, I, I, I, I, I);
 OP(rap27_op, "diffusion.mg_rap27", RAP, "coh_mg_rap27", coh_mg_rap27_ref, 0, B, B, B, B, I, I, I, I,
-   I, I, I, I, I);
+   I, I, I, I, I, I, I, I, I, I, I);
+OP(rap7v_op, "diffusion.mg_rap7v", RAP, "coh_mg_rap7_v", coh_mg_rap7v_ref, 0, B, B, B, B, I, I, I,
+   I, I, I, I, I, I);
+OP(rap27v_op, "diffusion.mg_rap27v", RAP, "coh_mg_rap27_v", coh_mg_rap27v_ref, 0, B, B, B, B, I, I,
+   I, I, I, I, I, I, I);
 OP(coarsest_op, "diffusion.mg_coarsest", FINE, "coh_mg_coarsest", coh_mg_coarsest_ref, 1, B, B, B,
    I, I);
 OP(fill_op, "diffusion.mg_fill", MG, "coh_mg_fill", coh_mg_fill_ref, 0, B, I);
@@ -208,13 +218,54 @@ coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
 /* Bytes of a coarse node's weights. */
 #define WBYTES (sizeof(coh_mg_weight) * COH_MG_WEIGHT_PLANES)
 
+/* Runs a set-up op pair on every coarse node of `coarse`: the x-vectorised op `vec` on the regular
+ * nodes (all of a level coarsened on every axis, but the last two indices of an even fine axis),
+ * the generic op `gen` on the boxes left over (every node of a level not coarsened on some axis).
+ * args holds the vector op's arguments (count of them) and 6 free slots for the box; bytes (the
+ * whole level's) are shared by node count. */
+static coh_status setup_launch(coh_ctx *ctx, const coh_op *vec, const coh_op *gen, coh_arg *args,
+                               int count, const coh_mg_dims *fine, const coh_mg_dims *coarse,
+                               size_t bytes) {
+  coh_status st = COH_SUCCESS;
+  const int *m = coarse->n;
+  int r[3];
+  for (int d = 0; d < 3; d++)
+    r[d] = coh_mg_regular_count(fine->n[d], m[d], coarse->coarsen[d]);
+  if (r[0] == 0 || r[1] == 0 || r[2] == 0) r[0] = r[1] = r[2] = 0;
+  const double nodes = (double)m[0] * m[1] * m[2];
+  if (r[0] > 0) {
+    const coh_range range = rangev(r[0], r[1], r[2], 16);
+    COH_TRY(st, enqueue(ctx, vec, args, &range,
+                        (size_t)((double)bytes * ((double)r[0] * r[1] * r[2] / nodes))));
+  }
+  /* The boxes x >= rx; x < rx, y >= ry; x < rx, y < ry, z >= rz. */
+  const int box[3][6] = {{r[0], 0, 0, m[0], m[1], m[2]},
+                         {0, r[1], 0, r[0], m[1], m[2]},
+                         {0, 0, r[2], r[0], r[1], m[2]}};
+  for (int b = 0; b < 3; b++) {
+    const int *o = box[b], ex = o[3] - o[0], ey = o[4] - o[1], ez = o[5] - o[2];
+    if (ex <= 0 || ey <= 0 || ez <= 0) continue;
+    for (int i = 0; i < 6; i++)
+      args[count + i] = COH_ARG_INT(o[i]);
+    const coh_range range = range3(ex, ey, ez);
+    COH_TRY(st, enqueue(ctx, gen, args, &range,
+                        (size_t)((double)bytes * ((double)ex * ey * ez / nodes))));
+  }
+cleanup:
+  return st;
+}
+
+#define WBYTES (sizeof(coh_mg_weight) * COH_MG_WEIGHT_PLANES)
+#define BOX_SLOTS                                                                                  \
+  COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0)
+
 coh_status coh_mg_interp(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                          coh_buffer *A, coh_buffer *W, int seven) {
-  const coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(W), TRANSFER(fine, coarse)};
-  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
-  return enqueue(ctx, seven ? &interp7_op : &interp27_op, args, &range,
-                 coh_mg_nodes(fine) * (seven ? 16 : COH_MG_STENCIL27_NODE_BYTES) +
-                     coh_mg_nodes(coarse) * WBYTES);
+  coh_arg args[] = {COH_ARG_BUF(A), COH_ARG_BUF(W), TRANSFER(fine, coarse), BOX_SLOTS};
+  return setup_launch(ctx, seven ? &interp7v_op : &interp27v_op, seven ? &interp7_op : &interp27_op,
+                      args, 11, fine, coarse,
+                      coh_mg_nodes(fine) * (seven ? 16 : COH_MG_STENCIL27_NODE_BYTES) +
+                          coh_mg_nodes(coarse) * WBYTES);
 }
 
 /* The transfers read the coarse level's weight planes. */
@@ -262,22 +313,20 @@ coh_status coh_mg_residual27(coh_ctx *ctx, const coh_mg_dims *l, coh_buffer *A, 
 
 coh_status coh_mg_rap7(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                        coh_buffer *L, coh_buffer *W, coh_buffer *U, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(L), COH_ARG_BUF(W), COH_ARG_BUF(U), COH_ARG_BUF(Ac),
-                          TRANSFER(fine, coarse)};
-  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
-  return enqueue(ctx, &rap7_op, args, &range,
-                 coh_mg_nodes(fine) * 20 +
-                     coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
+  coh_arg args[] = {COH_ARG_BUF(L),  COH_ARG_BUF(W),         COH_ARG_BUF(U),
+                    COH_ARG_BUF(Ac), TRANSFER(fine, coarse), BOX_SLOTS};
+  return setup_launch(ctx, &rap7v_op, &rap7_op, args, 13, fine, coarse,
+                      coh_mg_nodes(fine) * 20 +
+                          coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
 }
 
 coh_status coh_mg_rap27(coh_ctx *ctx, const coh_mg_dims *fine, const coh_mg_dims *coarse,
                         coh_buffer *Af, coh_buffer *W, coh_buffer *U, coh_buffer *Ac) {
-  const coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(W), COH_ARG_BUF(U), COH_ARG_BUF(Ac),
-                          TRANSFER(fine, coarse)};
-  const coh_range range = range3(coarse->n[0], coarse->n[1], coarse->n[2]);
-  return enqueue(ctx, &rap27_op, args, &range,
-                 coh_mg_nodes(fine) * (COH_MG_STENCIL27_NODE_BYTES + 4) +
-                     coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
+  coh_arg args[] = {COH_ARG_BUF(Af), COH_ARG_BUF(W),         COH_ARG_BUF(U),
+                    COH_ARG_BUF(Ac), TRANSFER(fine, coarse), BOX_SLOTS};
+  return setup_launch(ctx, &rap27v_op, &rap27_op, args, 13, fine, coarse,
+                      coh_mg_nodes(fine) * (COH_MG_STENCIL27_NODE_BYTES + 4) +
+                          coh_mg_nodes(coarse) * (COH_MG_STENCIL27_NODE_BYTES + WBYTES));
 }
 
 coh_status coh_mg_coarsest(coh_ctx *ctx, coh_diffusion_precision wide, const coh_mg_dims *l,

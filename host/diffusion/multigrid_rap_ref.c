@@ -141,7 +141,8 @@ static double rap_sum(const fine_level *g, const coarse_level *cl, axis X, axis 
   return acc;
 }
 
-static coh_status rap(const coh_arg *args, int seven_point) {
+/* The coarse nodes in the box lo..hi (exclusive). */
+static coh_status rap(const coh_arg *args, int seven_point, const int lo[3], const int hi[3]) {
   const int n[3] = {args[4].v.i32, args[5].v.i32, args[6].v.i32};
   const int m[3] = {args[7].v.i32, args[8].v.i32, args[9].v.i32};
   const int c[3] = {args[10].v.i32, args[11].v.i32, args[12].v.i32};
@@ -152,10 +153,10 @@ static coh_status rap(const coh_arg *args, int seven_point) {
   cl.plane = (size_t)m[0] * m[1] * m[2] + 2 * cl.pad;
   const float *U = coh_ref_ptr(args[2]);
   void *Ac = coh_ref_ptr(args[3]);
-  size_t q = cl.pad;
-  for (int K = 0; K < m[2]; K++)
-    for (int J = 0; J < m[1]; J++)
-      for (int I = 0; I < m[0]; I++, q++) {
+  for (int K = lo[2]; K < hi[2]; K++)
+    for (int J = lo[1]; J < hi[1]; J++)
+      for (int I = lo[0]; I < hi[0]; I++) {
+        const size_t q = cat(&cl, I, J, K);
         const axis X = axis_make(n[0], m[0], c[0], I), Y = axis_make(n[1], m[1], c[1], J),
                    Z = axis_make(n[2], m[2], c[2], K);
         for (int t = 14; t < 27; t++)
@@ -173,12 +174,37 @@ static coh_status rap(const coh_arg *args, int seven_point) {
   return COH_SUCCESS;
 }
 
+/* The generic ops take a box of coarse nodes (args 13..18), the vector ops the regular nodes. */
+static coh_status rap_box(const coh_arg *args, int seven_point) {
+  const int lo[3] = {args[13].v.i32, args[14].v.i32, args[15].v.i32},
+            hi[3] = {args[16].v.i32, args[17].v.i32, args[18].v.i32};
+  return rap(args, seven_point, lo, hi);
+}
+
+static coh_status rap_regular(const coh_arg *args, int seven_point) {
+  const int lo[3] = {0, 0, 0};
+  int hi[3];
+  for (int d = 0; d < 3; d++)
+    hi[d] = coh_mg_regular_count(args[4 + d].v.i32, args[7 + d].v.i32, args[10 + d].v.i32);
+  return rap(args, seven_point, lo, hi);
+}
+
 coh_status coh_mg_rap7_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  return rap(args, 1);
+  return rap_box(args, 1);
 }
 
 coh_status coh_mg_rap27_ref(const coh_arg *args, const coh_range *range) {
   (void)range;
-  return rap(args, 0);
+  return rap_box(args, 0);
+}
+
+coh_status coh_mg_rap7v_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return rap_regular(args, 1);
+}
+
+coh_status coh_mg_rap27v_ref(const coh_arg *args, const coh_range *range) {
+  (void)range;
+  return rap_regular(args, 0);
 }

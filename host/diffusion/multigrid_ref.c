@@ -20,6 +20,8 @@ int coh_mg_fine_of_ref(int I, int n, int coarsen) {
   return coarsen ? (2 * I < n - 1 ? 2 * I : n - 1) : I;
 }
 
+int coh_mg_regular_count(int n, int m, int coarsen) { return coarsen ? ((n & 1) ? m : m - 2) : 0; }
+
 int coh_mg_axis_state_ref(int I, int a, int n, int coarsen) {
   if (a == 0) return 1;
   const int i = coh_mg_fine_of_ref(I, n, coarsen) + a;

@@ -90,14 +90,20 @@ static coh_status build_kernels(coh_diffusion_plan *plan) {
   COH_TRY(st, coh_mg_smooth7(ctx, &p, s[1], f[0], f[1], 0, 1));
   COH_TRY(st, coh_mg_residual7f(ctx, &p, s[1], f[0], f[1], f[2], 0, 1));
   COH_TRY(st, coh_mg_residual7w(ctx, wide, &p, s[1], f[0], d, f[2], 1));
+  /* Set-up ops: `two` takes the x-vectorised kernels, `flat` (not coarsened on x) the generic
+   * ones. */
   COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[0], w, 1));
+  COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[0], w, 1));
+  COH_TRY(st, coh_mg_interp(ctx, &three, &two, s[1], w, 0));
   COH_TRY(st, coh_mg_interp(ctx, &three, &flat, s[1], w, 0));
   COH_TRY(st, coh_mg_restrict(ctx, &three, &two, w, f[0], f[1], 1));
   COH_TRY(st, coh_mg_prolong(ctx, &three, &two, w, f[1], f[0], 0, 1));
   COH_TRY(st, coh_mg_smooth27rb(ctx, &three, s[1], f[0], f[1], f[2], 0, 1));
   COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 0, 1));
   COH_TRY(st, coh_mg_rap7(ctx, &three, &two, s[0], w, f[3], s[1]));
+  COH_TRY(st, coh_mg_rap7(ctx, &three, &flat, s[0], w, f[3], s[1]));
   COH_TRY(st, coh_mg_rap27(ctx, &three, &two, s[0], w, f[3], s[1]));
+  COH_TRY(st, coh_mg_rap27(ctx, &three, &flat, s[0], w, f[3], s[1]));
   COH_TRY(st, coh_mg_residual27(ctx, &three, s[1], f[0], f[1], f[2], 1, 1));
   COH_TRY(st, coh_mg_fill(ctx, len, f[0]));
   COH_TRY(st, coh_mg_xpby(ctx, len, f[0], f[3], f[1], 1)); /* f[3] is zero: beta, alpha 0 */
