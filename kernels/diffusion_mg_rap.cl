@@ -13,9 +13,10 @@
 __kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx, int ny, int nz,
                              int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0, int z0,
                              int x1, int y1, int z1) {
-  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
-  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
-            K = (int)get_global_id(2) + z0;
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes; a box 1 or 2 nodes wide in x runs with
+   * y as the first range dimension (PoCL vectorises work groups along it). */
+  const int thin = x1 - x0 <= 2, g0 = (int)get_global_id(0), g1 = (int)get_global_id(1);
+  const int I = (thin ? g1 : g0) + x0, J = (thin ? g0 : g1) + y0, K = (int)get_global_id(2) + z0;
   if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
@@ -384,9 +385,10 @@ __kernel void coh_mg_interp7(__global const float *L, __global uchar *W, int nx,
 __kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, int nx, int ny, int nz,
                               int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0,
                               int z0, int x1, int y1, int z1) {
-  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
-  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
-            K = (int)get_global_id(2) + z0;
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes; a box 1 or 2 nodes wide in x runs with
+   * y as the first range dimension (PoCL vectorises work groups along it). */
+  const int thin = x1 - x0 <= 2, g0 = (int)get_global_id(0), g1 = (int)get_global_id(1);
+  const int I = (thin ? g1 : g0) + x0, J = (thin ? g0 : g1) + y0, K = (int)get_global_id(2) + z0;
   if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
@@ -1529,9 +1531,10 @@ __kernel void coh_mg_interp27(__global const ushort *Af, __global uchar *W, int 
 __kernel void coh_mg_rap7(__global const float *L, __global const uchar *W, __global const float *U,
                           __global ushort *Ac, int nx, int ny, int nz, int mx, int my, int mz,
                           int cx, int cy, int cz, int x0, int y0, int z0, int x1, int y1, int z1) {
-  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
-  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
-            K = (int)get_global_id(2) + z0;
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes; a box 1 or 2 nodes wide in x runs with
+   * y as the first range dimension (PoCL vectorises work groups along it). */
+  const int thin = x1 - x0 <= 2, g0 = (int)get_global_id(0), g1 = (int)get_global_id(1);
+  const int I = (thin ? g1 : g0) + x0, J = (thin ? g0 : g1) + y0, K = (int)get_global_id(2) + z0;
   if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
@@ -2241,9 +2244,10 @@ __kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W,
                            __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
                            int mx, int my, int mz, int cx, int cy, int cz, int x0, int y0, int z0,
                            int x1, int y1, int z1) {
-  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */
-  const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0,
-            K = (int)get_global_id(2) + z0;
+  /* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes; a box 1 or 2 nodes wide in x runs with
+   * y as the first range dimension (PoCL vectorises work groups along it). */
+  const int thin = x1 - x0 <= 2, g0 = (int)get_global_id(0), g1 = (int)get_global_id(1);
+  const int I = (thin ? g1 : g0) + x0, J = (thin ? g0 : g1) + y0, K = (int)get_global_id(2) + z0;
   if (I >= x1 || J >= y1 || K >= z1) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;

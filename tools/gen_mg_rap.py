@@ -134,8 +134,10 @@ BOX = "int x0, int y0, int z0, int x1, int y1, int z1"
 
 
 def prologue(out):
-    out.append("/* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes. */")
-    out.append("const int I = (int)get_global_id(0) + x0, J = (int)get_global_id(1) + y0, "
+    out.append("/* The box [x0, x1) x [y0, y1) x [z0, z1) of coarse nodes; a box 1 or 2 nodes wide in x "
+               "runs with y as the first range dimension (PoCL vectorises work groups along it). */")
+    out.append("const int thin = x1 - x0 <= 2, g0 = (int)get_global_id(0), g1 = (int)get_global_id(1);")
+    out.append("const int I = (thin ? g1 : g0) + x0, J = (thin ? g0 : g1) + y0, "
                "K = (int)get_global_id(2) + z0;")
     out.append("if (I >= x1 || J >= y1 || K >= z1) return;")
     out.append("const int sy = nx, sz = nx * ny;")

@@ -221,6 +221,9 @@ coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
 /* Runs a set-up op pair on every coarse node of `coarse`: the x-vectorised op `vec` on the regular
  * nodes (all of a level coarsened on every axis, but the last two indices of an even fine axis),
  * the generic op `gen` on the boxes left over (every node of a level not coarsened on some axis).
+ * A box 1 or 2 nodes wide in x (the x box of an even axis) runs transposed (the kernels swap the
+ * first two range dimensions): PoCL's cost per work group is high and it vectorises a work group
+ * along x, so 64 x nodes to a group as in range3, but along y there.
  * args holds the vector op's arguments (count of them) and 6 free slots for the box; bytes (the
  * whole level's) are shared by node count. */
 static coh_status setup_launch(coh_ctx *ctx, const coh_op *vec, const coh_op *gen, coh_arg *args,
@@ -247,7 +250,7 @@ static coh_status setup_launch(coh_ctx *ctx, const coh_op *vec, const coh_op *ge
     if (ex <= 0 || ey <= 0 || ez <= 0) continue;
     for (int i = 0; i < 6; i++)
       args[count + i] = COH_ARG_INT(o[i]);
-    const coh_range range = range3(ex, ey, ez);
+    const coh_range range = ex <= 2 ? range3(ey, ex, ez) : range3(ex, ey, ez);
     COH_TRY(st, enqueue(ctx, gen, args, &range,
                         (size_t)((double)bytes * ((double)ex * ey * ez / nodes))));
   }
