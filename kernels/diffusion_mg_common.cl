@@ -150,10 +150,10 @@ static float coh_mg_wget(__global const uchar *W, int planec, int q, int bx, int
 }
 
 /* The x-vectorised set-up kernels (tools/gen_mg_rap.py): 16 consecutive coarse x nodes per work
- * item. coh_mg_regular is the count of leading coarse indices of an axis whose fine node and
- * whose neighbours' fine nodes are exactly 2 I: all of an odd axis, all but the last two of an
- * even one (its last coarse node sits on the odd fine node n - 1); 0 for an axis not coarsened
- * (the generic kernels do those levels). */
+ * item. coh_mg_regular is the count of leading coarse x indices whose fine node and whose
+ * neighbours' fine nodes are exactly 2 I: all of an odd axis, all but the last two of an even one
+ * (its last coarse node sits on the odd fine node n - 1); 0 for an axis not coarsened (the generic
+ * kernels do those levels). */
 #define COH_MG_LANES16 ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
 static int coh_mg_regular(int n, int m, int coarsen) { return coarsen ? ((n & 1) ? m : m - 2) : 0; }
 /* Fine values at p, p + 2, ..., p + 30 (the fine nodes of 16 coarse nodes). */
@@ -167,6 +167,13 @@ static float16 coh_mg_beven16(__global const ushort *p) {
 }
 static float16 coh_mg_wload16(__global const uchar *W) {
   return convert_float16(vload16(0, W)) * COH_MG_WSCALE;
+}
+/* W_J[b] of 16 x-consecutive J from the coarse padded index q, 0 when b lies outside
+ * {-1, 0, 1}^3 (by and bz are the same for all lanes: a uniform branch). */
+static float16 coh_mg_wget16(__global const uchar *W, int planec, int q, int bx, int by, int bz) {
+  return (abs(bx) <= 1 && abs(by) <= 1 && abs(bz) <= 1)
+             ? coh_mg_wload16(W + COH_MG_WT(bx, by, bz) * planec + q)
+             : (float16)(0.0f);
 }
 /* Stores of the lanes of a regular row (I0 + lane < end). */
 static void coh_mg_wstore16(__global uchar *p, int I0, int end, uchar16 v) {

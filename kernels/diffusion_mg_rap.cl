@@ -3700,23 +3700,22 @@ __kernel void coh_mg_rap27(__global const ushort *Af, __global const uchar *W,
 __kernel void coh_mg_interp7_v(__global const float *L, __global uchar *W, int nx, int ny, int nz,
                                int mx, int my, int mz, int cx, int cy, int cz) {
   const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
-            rz = coh_mg_regular(nz, mz, cz);
-  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int rx = coh_mg_regular(nx, mx, cx);
+  if (I0 >= rx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
-  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int fx = 2 * I0, fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I0 + mx * (J + my * K);
   __global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef;
   const int16 iv = COH_MG_LANES16 + I0;
   /* As in the generic kernel; fx = 2 I, so fx +- 1 is odd and fx - 1 < nx - 1. */
   const int16 okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;
-  const int16 oky_m1 = (int16)(-(int)(fy + -1 >= 0 && fy + -1 < ny - 1));
-  const int16 oky_p1 = (int16)(-(int)(fy + 1 >= 0 && fy + 1 < ny - 1));
-  const int16 okz_m1 = (int16)(-(int)(fz + -1 >= 0 && fz + -1 < nz - 1));
-  const int16 okz_p1 = (int16)(-(int)(fz + 1 >= 0 && fz + 1 < nz - 1));
+  const int16 oky_m1 = (int16)(-(int)(cy && fy + -1 >= 0 && fy + -1 < ny - 1 && ((fy + -1) & 1)));
+  const int16 oky_p1 = (int16)(-(int)(cy && fy + 1 >= 0 && fy + 1 < ny - 1 && ((fy + 1) & 1)));
+  const int16 okz_m1 = (int16)(-(int)(cz && fz + -1 >= 0 && fz + -1 < nz - 1 && ((fz + -1) & 1)));
+  const int16 okz_p1 = (int16)(-(int)(cz && fz + 1 >= 0 && fz + 1 < nz - 1 && ((fz + 1) & 1)));
   const float16 lz_p0p0m2 = coh_mg_even16(lz + base + -2 * sz);
   const float16 lz_p0p0m1 = coh_mg_even16(lz + base + -1 * sz);
   const float16 ly_p0m2p0 = coh_mg_even16(ly + base + -2 * sy);
@@ -4112,13 +4111,12 @@ __kernel void coh_mg_interp7_v(__global const float *L, __global uchar *W, int n
 __kernel void coh_mg_interp27_v(__global const ushort *Af, __global uchar *W, int nx, int ny,
                                 int nz, int mx, int my, int mz, int cx, int cy, int cz) {
   const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
-            rz = coh_mg_regular(nz, mz, cz);
-  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int rx = coh_mg_regular(nx, mx, cx);
+  if (I0 >= rx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
-  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int fx = 2 * I0, fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I0 + mx * (J + my * K);
   __global const ushort *a0 = Af + 0 * planef;
@@ -4138,10 +4136,10 @@ __kernel void coh_mg_interp27_v(__global const ushort *Af, __global uchar *W, in
   const int16 iv = COH_MG_LANES16 + I0;
   /* As in the generic kernel; fx = 2 I, so fx +- 1 is odd and fx - 1 < nx - 1. */
   const int16 okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;
-  const int16 oky_m1 = (int16)(-(int)(fy + -1 >= 0 && fy + -1 < ny - 1));
-  const int16 oky_p1 = (int16)(-(int)(fy + 1 >= 0 && fy + 1 < ny - 1));
-  const int16 okz_m1 = (int16)(-(int)(fz + -1 >= 0 && fz + -1 < nz - 1));
-  const int16 okz_p1 = (int16)(-(int)(fz + 1 >= 0 && fz + 1 < nz - 1));
+  const int16 oky_m1 = (int16)(-(int)(cy && fy + -1 >= 0 && fy + -1 < ny - 1 && ((fy + -1) & 1)));
+  const int16 oky_p1 = (int16)(-(int)(cy && fy + 1 >= 0 && fy + 1 < ny - 1 && ((fy + 1) & 1)));
+  const int16 okz_m1 = (int16)(-(int)(cz && fz + -1 >= 0 && fz + -1 < nz - 1 && ((fz + -1) & 1)));
+  const int16 okz_p1 = (int16)(-(int)(cz && fz + 1 >= 0 && fz + 1 < nz - 1 && ((fz + 1) & 1)));
   const float16 a12_m1m1m2 = coh_mg_beven16(a12 + base + -1 + -1 * sy + -2 * sz);
   const float16 a11_p0m1m2 = coh_mg_beven16(a11 + base + -1 * sy + -2 * sz);
   const float16 a10_p1m1m2 = coh_mg_beven16(a10 + base + 1 + -1 * sy + -2 * sz);
@@ -5286,13 +5284,12 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                             __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
                             int mx, int my, int mz, int cx, int cy, int cz) {
   const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
-            rz = coh_mg_regular(nz, mz, cz);
-  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int rx = coh_mg_regular(nx, mx, cx);
+  if (I0 >= rx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
-  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int fx = 2 * I0, fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I0 + mx * (J + my * K);
   __global const float *lx = L, *ly = L + planef, *lz = L + 2 * planef, *ex = L + 3 * planef;
@@ -5323,25 +5320,30 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
   const float16 u_m1p1p1 = coh_mg_wload16(W + 24 * planec + q);
   const float16 u_p0p1p1 = coh_mg_wload16(W + 25 * planec + q);
   const float16 u_p1p1p1 = coh_mg_wload16(W + 26 * planec + q);
+  /* f(J+D) - f(J) along y and z; +-99 (an out-of-range partner offset) outside the coarse grid. */
+  const int shy_p1 = J + 1 < my ? coh_mg_fine_of(J + 1, ny, cy) - fy : 99;
+  const int shy_m1 = J > 0 ? coh_mg_fine_of(J - 1, ny, cy) - fy : -99;
+  const int shz_p1 = K + 1 < mz ? coh_mg_fine_of(K + 1, nz, cz) - fz : 99;
+  const int shz_m1 = K > 0 ? coh_mg_fine_of(K - 1, nz, cz) - fz : -99;
   { /* A_c(I, I + (1, 0, 0)) */
-    const float16 v_p1m1m1 = coh_mg_wload16(W + 0 * planec + q + 1);
-    const float16 v_p1m1p0 = coh_mg_wload16(W + 9 * planec + q + 1);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 18 * planec + q + 1);
-    const float16 v_p1p0m1 = coh_mg_wload16(W + 3 * planec + q + 1);
-    const float16 v_p1p0p0 = coh_mg_wload16(W + 12 * planec + q + 1);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 21 * planec + q + 1);
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 6 * planec + q + 1);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 15 * planec + q + 1);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 24 * planec + q + 1);
-    const float16 v_p2m1m1 = coh_mg_wload16(W + 1 * planec + q + 1);
-    const float16 v_p2m1p0 = coh_mg_wload16(W + 10 * planec + q + 1);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 19 * planec + q + 1);
-    const float16 v_p2p0m1 = coh_mg_wload16(W + 4 * planec + q + 1);
-    const float16 v_p2p0p0 = coh_mg_wload16(W + 13 * planec + q + 1);
-    const float16 v_p2p0p1 = coh_mg_wload16(W + 22 * planec + q + 1);
-    const float16 v_p2p1m1 = coh_mg_wload16(W + 7 * planec + q + 1);
-    const float16 v_p2p1p0 = coh_mg_wload16(W + 16 * planec + q + 1);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 25 * planec + q + 1);
+    const float16 v_p1m1m1 = coh_mg_wget16(W, planec, q + 1, -1, -1, -1);
+    const float16 v_p1m1p0 = coh_mg_wget16(W, planec, q + 1, -1, -1, 0);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1, -1, -1, 1);
+    const float16 v_p1p0m1 = coh_mg_wget16(W, planec, q + 1, -1, 0, -1);
+    const float16 v_p1p0p0 = coh_mg_wget16(W, planec, q + 1, -1, 0, 0);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1, -1, 0, 1);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1, -1, 1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1, -1, 1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1, -1, 1, 1);
+    const float16 v_p2m1m1 = coh_mg_wget16(W, planec, q + 1, 0, -1, -1);
+    const float16 v_p2m1p0 = coh_mg_wget16(W, planec, q + 1, 0, -1, 0);
+    const float16 v_p2m1p1 = coh_mg_wget16(W, planec, q + 1, 0, -1, 1);
+    const float16 v_p2p0m1 = coh_mg_wget16(W, planec, q + 1, 0, 0, -1);
+    const float16 v_p2p0p0 = coh_mg_wget16(W, planec, q + 1, 0, 0, 0);
+    const float16 v_p2p0p1 = coh_mg_wget16(W, planec, q + 1, 0, 0, 1);
+    const float16 v_p2p1m1 = coh_mg_wget16(W, planec, q + 1, 0, 1, -1);
+    const float16 v_p2p1p0 = coh_mg_wget16(W, planec, q + 1, 0, 1, 0);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1, 0, 1, 1);
     const float16 lx_p0m1m1 = coh_mg_even16(lx + base + -1 * sy + -1 * sz);
     const float16 lx_p0m1p0 = coh_mg_even16(lx + base + -1 * sy);
     const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
@@ -5454,15 +5456,15 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
   }
   { /* A_c(I, I + (-1, 1, 0)) */
-    const float16 v_m1p1m1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p1p0 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 20 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2m1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2p0 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 23 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1m1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1p0 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 19 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, -1);
+    const float16 v_m1p1p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, 0);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, 1);
+    const float16 v_m1p2m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, -1);
+    const float16 v_m1p2p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, 0);
+    const float16 v_m1p2p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, 1);
+    const float16 v_m2p1m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_m2p1p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_m2p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, 1);
     const float16 lx_m1p1m1 = coh_mg_even16(lx + base + -1 + 1 * sy + -1 * sz);
     const float16 lx_m1p1p0 = coh_mg_even16(lx + base + -1 + 1 * sy);
     const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
@@ -5505,24 +5507,24 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_m1p1p0 * -lx_m2p1p0 * v_m2p1p0 + u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
   }
   { /* A_c(I, I + (0, 1, 0)) */
-    const float16 v_m1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx);
-    const float16 v_m1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 * mx);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 * mx);
-    const float16 v_m1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx);
-    const float16 v_m1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 * mx);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 * mx);
-    const float16 v_p0p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx);
-    const float16 v_p0p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 * mx);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 * mx);
-    const float16 v_p0p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx);
-    const float16 v_p0p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 * mx);
-    const float16 v_p0p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 * mx);
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 11 * planec + q + 1 * mx);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 20 * planec + q + 1 * mx);
-    const float16 v_p1p2m1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx);
-    const float16 v_p1p2p0 = coh_mg_wload16(W + 14 * planec + q + 1 * mx);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 23 * planec + q + 1 * mx);
+    const float16 v_m1p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, -1);
+    const float16 v_m1p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, 0);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, 1);
+    const float16 v_m1p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, -1);
+    const float16 v_m1p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, 0);
+    const float16 v_m1p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, 1);
+    const float16 v_p0p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_p0p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_p0p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, 1);
+    const float16 v_p0p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, -1);
+    const float16 v_p0p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, 0);
+    const float16 v_p0p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, 1);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, 1);
+    const float16 v_p1p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, -1);
+    const float16 v_p1p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, 0);
+    const float16 v_p1p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, 1);
     const float16 ly_m1p0m1 = coh_mg_even16(ly + base + -1 + -1 * sz);
     const float16 ly_m1p0p0 = coh_mg_even16(ly + base + -1);
     const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
@@ -5635,15 +5637,15 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1);
   }
   { /* A_c(I, I + (1, 1, 0)) */
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, 1);
+    const float16 v_p1p2m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, -1);
+    const float16 v_p1p2p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, 0);
+    const float16 v_p1p2p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, 1);
+    const float16 v_p2p1m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_p2p1p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, 1);
     const float16 lx_p0p1m1 = coh_mg_even16(lx + base + 1 * sy + -1 * sz);
     const float16 lx_p0p1p0 = coh_mg_even16(lx + base + 1 * sy);
     const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
@@ -5686,10 +5688,14 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p1p0 * -lx_p1p1p0 * v_p2p1p0 + u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
   }
   { /* A_c(I, I + (-1, -1, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m2m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_m1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_m2m1p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
     const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
     const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
     const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
@@ -5708,15 +5714,24 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_m1m1p1 * -lx_m2m1p1 * v_m2m1p1);
   }
   { /* A_c(I, I + (0, -1, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 6 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 15 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p1 = coh_mg_wload16(W + 3 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_m1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p0m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p0m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p0m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 1 - shz_p1);
     const float16 ly_m1m1p1 = coh_mg_even16(ly + base + -1 + -1 * sy + 1 * sz);
     const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
     const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
@@ -5759,10 +5774,14 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1m1p1 * -lz_p1m1p1 * v_p1m1p2 + u_p1m1p1 * -ly_p1m2p1 * v_p1m2p1);
   }
   { /* A_c(I, I + (1, -1, 1)) */
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m1p2 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p1m2p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p2m1p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
     const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
     const float16 ly_p1m1p1 = coh_mg_even16(ly + base + 1 + -1 * sy + 1 * sz);
     const float16 lz_p1m1p0 = coh_mg_even16(lz + base + 1 + -1 * sy);
@@ -5781,15 +5800,15 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1m1p1 * -lx_p1m1p1 * v_p2m1p1);
   }
   { /* A_c(I, I + (-1, 0, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p0p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p0p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2m1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p0p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1m1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, -1, 1 - shz_p1);
+    const float16 v_m1p0p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 0, 1 - shz_p1);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 1, 1 - shz_p1);
+    const float16 v_m1m1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, -1, 2 - shz_p1);
+    const float16 v_m1p0p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 0, 2 - shz_p1);
+    const float16 v_m1p1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 1, 2 - shz_p1);
+    const float16 v_m2m1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_m2p0p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_m2p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 1, 1 - shz_p1);
     const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
     const float16 lx_m1p0p1 = coh_mg_even16(lx + base + -1 + 1 * sz);
     const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
@@ -5832,24 +5851,24 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_m1p0p1 * -lx_m2p0p1 * v_m2p0p1 + u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
   }
   { /* A_c(I, I + (0, 0, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx * my);
-    const float16 v_m1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx * my);
-    const float16 v_m1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx * my);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 * mx * my);
-    const float16 v_p0m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx * my);
-    const float16 v_p0p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx * my);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 * mx * my);
-    const float16 v_p0m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx * my);
-    const float16 v_p0p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx * my);
-    const float16 v_p0p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 * mx * my);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx * my);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 8 * planec + q + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx * my);
-    const float16 v_p1p0p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 17 * planec + q + 1 * mx * my);
+    const float16 v_m1m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, -1, 1 - shz_p1);
+    const float16 v_m1m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, -1, 2 - shz_p1);
+    const float16 v_m1p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 0, 1 - shz_p1);
+    const float16 v_m1p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 0, 2 - shz_p1);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 1, 1 - shz_p1);
+    const float16 v_m1p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 1, 2 - shz_p1);
+    const float16 v_p0m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_p0p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_p0p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 1, 1 - shz_p1);
+    const float16 v_p0m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, -1, 2 - shz_p1);
+    const float16 v_p0p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 0, 2 - shz_p1);
+    const float16 v_p0p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 1, 2 - shz_p1);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, -1, 1 - shz_p1);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 0, 1 - shz_p1);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 1, 1 - shz_p1);
+    const float16 v_p1m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, -1, 2 - shz_p1);
+    const float16 v_p1p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 0, 2 - shz_p1);
+    const float16 v_p1p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 1, 2 - shz_p1);
     const float16 lz_m1m1p0 = coh_mg_even16(lz + base + -1 + -1 * sy);
     const float16 lx_m2m1p1 = coh_mg_even16(lx + base + -2 + -1 * sy + 1 * sz);
     const float16 lx_m1m1p1 = coh_mg_even16(lx + base + -1 + -1 * sy + 1 * sz);
@@ -5962,15 +5981,15 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2);
   }
   { /* A_c(I, I + (1, 0, 1)) */
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, -1, 1 - shz_p1);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 0, 1 - shz_p1);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 1, 1 - shz_p1);
+    const float16 v_p1m1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, -1, 2 - shz_p1);
+    const float16 v_p1p0p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 0, 2 - shz_p1);
+    const float16 v_p1p1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 1, 2 - shz_p1);
+    const float16 v_p2m1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_p2p0p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 1, 1 - shz_p1);
     const float16 lx_p0m1p1 = coh_mg_even16(lx + base + -1 * sy + 1 * sz);
     const float16 lx_p0p0p1 = coh_mg_even16(lx + base + 1 * sz);
     const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
@@ -6013,10 +6032,14 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p0p1 * -lx_p1p0p1 * v_p2p0p1 + u_p1p1p1 * -lx_p1p1p1 * v_p2p1p1);
   }
   { /* A_c(I, I + (-1, 1, 1)) */
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p1p2 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_m1p2p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_m2p1p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
     const float16 lx_m1p1p1 = coh_mg_even16(lx + base + -1 + 1 * sy + 1 * sz);
     const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
     const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
@@ -6035,15 +6058,24 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_m1p1p1 * -lx_m2p1p1 * v_m2p1p1);
   }
   { /* A_c(I, I + (0, 1, 1)) */
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_m1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p0p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p0p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p0p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 1 - shz_p1);
     const float16 ly_m1p0p1 = coh_mg_even16(ly + base + -1 + 1 * sz);
     const float16 lz_m1p1p0 = coh_mg_even16(lz + base + -1 + 1 * sy);
     const float16 lx_m2p1p1 = coh_mg_even16(lx + base + -2 + 1 * sy + 1 * sz);
@@ -6086,10 +6118,14 @@ __kernel void coh_mg_rap7_v(__global const float *L, __global const uchar *W,
                         u_p1p1p1 * -lz_p1p1p1 * v_p1p1p2 + u_p1p1p1 * -ly_p1p1p1 * v_p1p2p1);
   }
   { /* A_c(I, I + (1, 1, 1)) */
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p2p1p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
     const float16 lx_p0p1p1 = coh_mg_even16(lx + base + 1 * sy + 1 * sz);
     const float16 ly_p1p0p1 = coh_mg_even16(ly + base + 1 + 1 * sz);
     const float16 lz_p1p1p0 = coh_mg_even16(lz + base + 1 + 1 * sy);
@@ -6150,13 +6186,12 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                              __global const float *U, __global ushort *Ac, int nx, int ny, int nz,
                              int mx, int my, int mz, int cx, int cy, int cz) {
   const int I0 = 16 * (int)get_global_id(0), J = (int)get_global_id(1), K = (int)get_global_id(2);
-  const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy),
-            rz = coh_mg_regular(nz, mz, cz);
-  if (I0 >= rx || J >= ry || K >= rz) return;
+  const int rx = coh_mg_regular(nx, mx, cx);
+  if (I0 >= rx || J >= my || K >= mz) return;
   const int sy = nx, sz = nx * ny;
   const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;
   const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;
-  const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;
+  const int fx = 2 * I0, fy = coh_mg_fine_of(J, ny, cy), fz = coh_mg_fine_of(K, nz, cz);
   const int base = padf + fx + sy * fy + sz * fz;
   const int q = padc + I0 + mx * (J + my * K);
   __global const ushort *a0 = Af + 0 * planef;
@@ -6200,6 +6235,11 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
   const float16 u_m1p1p1 = coh_mg_wload16(W + 24 * planec + q);
   const float16 u_p0p1p1 = coh_mg_wload16(W + 25 * planec + q);
   const float16 u_p1p1p1 = coh_mg_wload16(W + 26 * planec + q);
+  /* f(J+D) - f(J) along y and z; +-99 (an out-of-range partner offset) outside the coarse grid. */
+  const int shy_p1 = J + 1 < my ? coh_mg_fine_of(J + 1, ny, cy) - fy : 99;
+  const int shy_m1 = J > 0 ? coh_mg_fine_of(J - 1, ny, cy) - fy : -99;
+  const int shz_p1 = K + 1 < mz ? coh_mg_fine_of(K + 1, nz, cz) - fz : 99;
+  const int shz_m1 = K > 0 ? coh_mg_fine_of(K - 1, nz, cz) - fz : -99;
   /* The fine diagonals (row sum less the off-diagonal entries). */
   const float16 a12_m2m2m2 = coh_mg_beven16(a12 + base + -2 + -2 * sy + -2 * sz);
   const float16 a11_m1m2m2 = coh_mg_beven16(a11 + base + -1 + -2 * sy + -2 * sz);
@@ -6935,24 +6975,24 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
        a1_p1p1p1 + a2_p1p1p1 + a3_p1p1p1 + a4_p1p1p1 + a5_p1p1p1 + a6_p1p1p1 + a7_p1p1p1 +
        a8_p1p1p1 + a9_p1p1p1 + a10_p1p1p1 + a11_p1p1p1 + a12_p1p1p1);
   { /* A_c(I, I + (1, 0, 0)) */
-    const float16 v_p1m1m1 = coh_mg_wload16(W + 0 * planec + q + 1);
-    const float16 v_p1m1p0 = coh_mg_wload16(W + 9 * planec + q + 1);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 18 * planec + q + 1);
-    const float16 v_p1p0m1 = coh_mg_wload16(W + 3 * planec + q + 1);
-    const float16 v_p1p0p0 = coh_mg_wload16(W + 12 * planec + q + 1);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 21 * planec + q + 1);
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 6 * planec + q + 1);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 15 * planec + q + 1);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 24 * planec + q + 1);
-    const float16 v_p2m1m1 = coh_mg_wload16(W + 1 * planec + q + 1);
-    const float16 v_p2m1p0 = coh_mg_wload16(W + 10 * planec + q + 1);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 19 * planec + q + 1);
-    const float16 v_p2p0m1 = coh_mg_wload16(W + 4 * planec + q + 1);
-    const float16 v_p2p0p0 = coh_mg_wload16(W + 13 * planec + q + 1);
-    const float16 v_p2p0p1 = coh_mg_wload16(W + 22 * planec + q + 1);
-    const float16 v_p2p1m1 = coh_mg_wload16(W + 7 * planec + q + 1);
-    const float16 v_p2p1p0 = coh_mg_wload16(W + 16 * planec + q + 1);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 25 * planec + q + 1);
+    const float16 v_p1m1m1 = coh_mg_wget16(W, planec, q + 1, -1, -1, -1);
+    const float16 v_p1m1p0 = coh_mg_wget16(W, planec, q + 1, -1, -1, 0);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1, -1, -1, 1);
+    const float16 v_p1p0m1 = coh_mg_wget16(W, planec, q + 1, -1, 0, -1);
+    const float16 v_p1p0p0 = coh_mg_wget16(W, planec, q + 1, -1, 0, 0);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1, -1, 0, 1);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1, -1, 1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1, -1, 1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1, -1, 1, 1);
+    const float16 v_p2m1m1 = coh_mg_wget16(W, planec, q + 1, 0, -1, -1);
+    const float16 v_p2m1p0 = coh_mg_wget16(W, planec, q + 1, 0, -1, 0);
+    const float16 v_p2m1p1 = coh_mg_wget16(W, planec, q + 1, 0, -1, 1);
+    const float16 v_p2p0m1 = coh_mg_wget16(W, planec, q + 1, 0, 0, -1);
+    const float16 v_p2p0p0 = coh_mg_wget16(W, planec, q + 1, 0, 0, 0);
+    const float16 v_p2p0p1 = coh_mg_wget16(W, planec, q + 1, 0, 0, 1);
+    const float16 v_p2p1m1 = coh_mg_wget16(W, planec, q + 1, 0, 1, -1);
+    const float16 v_p2p1p0 = coh_mg_wget16(W, planec, q + 1, 0, 1, 0);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1, 0, 1, 1);
     const float16 a0_p0m1m1 = coh_mg_beven16(a0 + base + -1 * sy + -1 * sz);
     const float16 a9_p0m1m1 = coh_mg_beven16(a9 + base + -1 * sy + -1 * sz);
     const float16 a7_p1m1m1 = coh_mg_beven16(a7 + base + 1 + -1 * sy + -1 * sz);
@@ -7148,18 +7188,18 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a0_p1p1p1 * v_p2p1p1);
   }
   { /* A_c(I, I + (-1, 1, 0)) */
-    const float16 v_m1p1m1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p1p0 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 20 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2m1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2p0 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 23 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1m1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1p0 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 19 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p2m1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p2p0 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx);
-    const float16 v_m2p2p1 = coh_mg_wload16(W + 22 * planec + q + -1 + 1 * mx);
+    const float16 v_m1p1m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, -1);
+    const float16 v_m1p1p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, 0);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 1 - shy_p1, 1);
+    const float16 v_m1p2m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, -1);
+    const float16 v_m1p2p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, 0);
+    const float16 v_m1p2p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 1, 2 - shy_p1, 1);
+    const float16 v_m2p1m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_m2p1p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_m2p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 1 - shy_p1, 1);
+    const float16 v_m2p2m1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 2 - shy_p1, -1);
+    const float16 v_m2p2p0 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 2 - shy_p1, 0);
+    const float16 v_m2p2p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx, 0, 2 - shy_p1, 1);
     const float16 a1_p0p0m1 = coh_mg_beven16(a1 + base + -1 * sz);
     const float16 a10_p0p0m1 = coh_mg_beven16(a10 + base + -1 * sz);
     const float16 a6_m1p1m1 = coh_mg_beven16(a6 + base + -1 + 1 * sy + -1 * sz);
@@ -7253,24 +7293,24 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_m1p1p1 * a1_m1p1p1 * v_m2p2p1);
   }
   { /* A_c(I, I + (0, 1, 0)) */
-    const float16 v_m1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx);
-    const float16 v_m1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 * mx);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 * mx);
-    const float16 v_m1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx);
-    const float16 v_m1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 * mx);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 * mx);
-    const float16 v_p0p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx);
-    const float16 v_p0p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 * mx);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 * mx);
-    const float16 v_p0p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx);
-    const float16 v_p0p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 * mx);
-    const float16 v_p0p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 * mx);
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 11 * planec + q + 1 * mx);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 20 * planec + q + 1 * mx);
-    const float16 v_p1p2m1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx);
-    const float16 v_p1p2p0 = coh_mg_wload16(W + 14 * planec + q + 1 * mx);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 23 * planec + q + 1 * mx);
+    const float16 v_m1p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, -1);
+    const float16 v_m1p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, 0);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 1 - shy_p1, 1);
+    const float16 v_m1p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, -1);
+    const float16 v_m1p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, 0);
+    const float16 v_m1p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, -1, 2 - shy_p1, 1);
+    const float16 v_p0p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_p0p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_p0p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 1 - shy_p1, 1);
+    const float16 v_p0p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, -1);
+    const float16 v_p0p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, 0);
+    const float16 v_p0p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, 0, 2 - shy_p1, 1);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 1 - shy_p1, 1);
+    const float16 v_p1p2m1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, -1);
+    const float16 v_p1p2p0 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, 0);
+    const float16 v_p1p2p1 = coh_mg_wget16(W, planec, q + 1 * mx, 1, 2 - shy_p1, 1);
     const float16 a2_m1p0m1 = coh_mg_beven16(a2 + base + -1 + -1 * sz);
     const float16 a11_m1p0m1 = coh_mg_beven16(a11 + base + -1 + -1 * sz);
     const float16 a5_m1p1m1 = coh_mg_beven16(a5 + base + -1 + 1 * sy + -1 * sz);
@@ -7466,18 +7506,18 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a2_p1p1p1 * v_p1p2p1);
   }
   { /* A_c(I, I + (1, 1, 0)) */
-    const float16 v_p1p1m1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p1p0 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 18 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2m1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2p0 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 21 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1m1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1p0 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 19 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p2m1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p2p0 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx);
-    const float16 v_p2p2p1 = coh_mg_wload16(W + 22 * planec + q + 1 + 1 * mx);
+    const float16 v_p1p1m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, -1);
+    const float16 v_p1p1p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, 0);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 1 - shy_p1, 1);
+    const float16 v_p1p2m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, -1);
+    const float16 v_p1p2p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, 0);
+    const float16 v_p1p2p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, -1, 2 - shy_p1, 1);
+    const float16 v_p2p1m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, -1);
+    const float16 v_p2p1p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, 0);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 1 - shy_p1, 1);
+    const float16 v_p2p2m1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 2 - shy_p1, -1);
+    const float16 v_p2p2p0 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 2 - shy_p1, 0);
+    const float16 v_p2p2p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx, 0, 2 - shy_p1, 1);
     const float16 a3_p0p0m1 = coh_mg_beven16(a3 + base + -1 * sz);
     const float16 a12_p0p0m1 = coh_mg_beven16(a12 + base + -1 * sz);
     const float16 a4_p1p1m1 = coh_mg_beven16(a4 + base + 1 + 1 * sy + -1 * sz);
@@ -7571,14 +7611,22 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a3_p1p1p1 * v_p2p2p1);
   }
   { /* A_c(I, I + (-1, -1, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p2 = coh_mg_wload16(W + 14 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m2m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m2m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m2m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 + -1 * mx + 1 * mx * my);
-    const float16 v_m2m2p2 = coh_mg_wload16(W + 13 * planec + q + -1 + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_m1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m2p2 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 2 - shz_p1);
+    const float16 v_m2m1p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_m2m1p2 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_m2m2p1 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_m2m2p2 =
+        coh_mg_wget16(W, planec, q + -1 + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 2 - shz_p1);
     const float16 a4_p0p0p0 = coh_mg_beven16(a4 + base + 0);
     const float16 a3_m1m1p1 = coh_mg_beven16(a3 + base + -1 + -1 * sy + 1 * sz);
     const float16 a4_p0p0p1 = coh_mg_beven16(a4 + base + 1 * sz);
@@ -7622,18 +7670,30 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_m1m1p1 * a4_m1m1p1 * v_m2m2p2);
   }
   { /* A_c(I, I + (0, -1, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 6 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 15 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p1 = coh_mg_wload16(W + 3 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_m1m2p2 = coh_mg_wload16(W + 12 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m1p1 = coh_mg_wload16(W + 7 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m1p2 = coh_mg_wload16(W + 16 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m2p1 = coh_mg_wload16(W + 4 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p0m2p2 = coh_mg_wload16(W + 13 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 8 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 17 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p1 = coh_mg_wload16(W + 5 * planec + q + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p2 = coh_mg_wload16(W + 14 * planec + q + -1 * mx + 1 * mx * my);
+    const float16 v_m1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_m1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_m1m2p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 2 - shz_p1);
+    const float16 v_p0m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p0m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p0m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p0m2p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 2 - shz_p1);
+    const float16 v_p1m1p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m1p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p1m2p1 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m2p2 =
+        coh_mg_wget16(W, planec, q + -1 * mx + 1 * mx * my, 1, -2 - shy_m1, 2 - shz_p1);
     const float16 a5_m1p0p0 = coh_mg_beven16(a5 + base + -1);
     const float16 a2_m1m1p1 = coh_mg_beven16(a2 + base + -1 + -1 * sy + 1 * sz);
     const float16 a5_m1p0p1 = coh_mg_beven16(a5 + base + -1 + 1 * sz);
@@ -7727,14 +7787,22 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1m1p1 * a5_p1m1p1 * v_p1m2p2);
   }
   { /* A_c(I, I + (1, -1, 1)) */
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p1m2p2 = coh_mg_wload16(W + 12 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p2m1p2 = coh_mg_wload16(W + 16 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p2m2p1 = coh_mg_wload16(W + 4 * planec + q + 1 + -1 * mx + 1 * mx * my);
-    const float16 v_p2m2p2 = coh_mg_wload16(W + 13 * planec + q + 1 + -1 * mx + 1 * mx * my);
+    const float16 v_p1m1p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m1p2 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p1m2p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p1m2p2 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, -1, -2 - shy_m1, 2 - shz_p1);
+    const float16 v_p2m1p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 1 - shz_p1);
+    const float16 v_p2m1p2 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, 0, -1 - shy_m1, 2 - shz_p1);
+    const float16 v_p2m2p1 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 1 - shz_p1);
+    const float16 v_p2m2p2 =
+        coh_mg_wget16(W, planec, q + 1 + -1 * mx + 1 * mx * my, 0, -2 - shy_m1, 2 - shz_p1);
     const float16 a6_p0p0p0 = coh_mg_beven16(a6 + base + 0);
     const float16 a1_p1m1p1 = coh_mg_beven16(a1 + base + 1 + -1 * sy + 1 * sz);
     const float16 a6_p0p0p1 = coh_mg_beven16(a6 + base + 1 * sz);
@@ -7778,18 +7846,18 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1m1p1 * a6_p1m1p1 * v_p2m2p2);
   }
   { /* A_c(I, I + (-1, 0, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p0p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p0p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 8 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 17 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2m1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2m1p2 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p0p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p0p2 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 7 * planec + q + -1 + 1 * mx * my);
-    const float16 v_m2p1p2 = coh_mg_wload16(W + 16 * planec + q + -1 + 1 * mx * my);
+    const float16 v_m1m1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, -1, 1 - shz_p1);
+    const float16 v_m1m1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, -1, 2 - shz_p1);
+    const float16 v_m1p0p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 0, 1 - shz_p1);
+    const float16 v_m1p0p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 0, 2 - shz_p1);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 1, 1 - shz_p1);
+    const float16 v_m1p1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 1, 1, 2 - shz_p1);
+    const float16 v_m2m1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_m2m1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, -1, 2 - shz_p1);
+    const float16 v_m2p0p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_m2p0p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 0, 2 - shz_p1);
+    const float16 v_m2p1p1 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 1, 1 - shz_p1);
+    const float16 v_m2p1p2 = coh_mg_wget16(W, planec, q + -1 + 1 * mx * my, 0, 1, 2 - shz_p1);
     const float16 a7_p0m1p0 = coh_mg_beven16(a7 + base + -1 * sy);
     const float16 a0_m1m1p1 = coh_mg_beven16(a0 + base + -1 + -1 * sy + 1 * sz);
     const float16 a7_p0m1p1 = coh_mg_beven16(a7 + base + -1 * sy + 1 * sz);
@@ -7883,24 +7951,24 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_m1p1p1 * a7_m1p1p1 * v_m2p1p2);
   }
   { /* A_c(I, I + (0, 0, 1)) */
-    const float16 v_m1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx * my);
-    const float16 v_m1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx * my);
-    const float16 v_m1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx * my);
-    const float16 v_m1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx * my);
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 * mx * my);
-    const float16 v_p0m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx * my);
-    const float16 v_p0m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx * my);
-    const float16 v_p0p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx * my);
-    const float16 v_p0p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx * my);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 * mx * my);
-    const float16 v_p0p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 * mx * my);
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx * my);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx * my);
-    const float16 v_p1p0p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 8 * planec + q + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 17 * planec + q + 1 * mx * my);
+    const float16 v_m1m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, -1, 1 - shz_p1);
+    const float16 v_m1m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, -1, 2 - shz_p1);
+    const float16 v_m1p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 0, 1 - shz_p1);
+    const float16 v_m1p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 0, 2 - shz_p1);
+    const float16 v_m1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 1, 1 - shz_p1);
+    const float16 v_m1p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, -1, 1, 2 - shz_p1);
+    const float16 v_p0m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_p0m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, -1, 2 - shz_p1);
+    const float16 v_p0p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_p0p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 0, 2 - shz_p1);
+    const float16 v_p0p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 1, 1 - shz_p1);
+    const float16 v_p0p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 0, 1, 2 - shz_p1);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, -1, 1 - shz_p1);
+    const float16 v_p1m1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, -1, 2 - shz_p1);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 0, 1 - shz_p1);
+    const float16 v_p1p0p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 0, 2 - shz_p1);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 1, 1 - shz_p1);
+    const float16 v_p1p1p2 = coh_mg_wget16(W, planec, q + 1 * mx * my, 1, 1, 2 - shz_p1);
     const float16 a8_m1m1p0 = coh_mg_beven16(a8 + base + -1 + -1 * sy);
     const float16 a8_m1m1p1 = coh_mg_beven16(a8 + base + -1 + -1 * sy + 1 * sz);
     const float16 a11_m1m1p0 = coh_mg_beven16(a11 + base + -1 + -1 * sy);
@@ -8096,18 +8164,18 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a8_p1p1p1 * v_p1p1p2);
   }
   { /* A_c(I, I + (1, 0, 1)) */
-    const float16 v_p1m1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1m1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p0p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p0p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 6 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 15 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2m1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2m1p2 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p0p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p0p2 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 7 * planec + q + 1 + 1 * mx * my);
-    const float16 v_p2p1p2 = coh_mg_wload16(W + 16 * planec + q + 1 + 1 * mx * my);
+    const float16 v_p1m1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, -1, 1 - shz_p1);
+    const float16 v_p1m1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, -1, 2 - shz_p1);
+    const float16 v_p1p0p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 0, 1 - shz_p1);
+    const float16 v_p1p0p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 0, 2 - shz_p1);
+    const float16 v_p1p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 1, 1 - shz_p1);
+    const float16 v_p1p1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, -1, 1, 2 - shz_p1);
+    const float16 v_p2m1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, -1, 1 - shz_p1);
+    const float16 v_p2m1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, -1, 2 - shz_p1);
+    const float16 v_p2p0p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 0, 1 - shz_p1);
+    const float16 v_p2p0p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 0, 2 - shz_p1);
+    const float16 v_p2p1p1 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 1, 1 - shz_p1);
+    const float16 v_p2p1p2 = coh_mg_wget16(W, planec, q + 1 + 1 * mx * my, 0, 1, 2 - shz_p1);
     const float16 a9_p0m1p0 = coh_mg_beven16(a9 + base + -1 * sy);
     const float16 a0_p0m1p1 = coh_mg_beven16(a0 + base + -1 * sy + 1 * sz);
     const float16 a9_p0m1p1 = coh_mg_beven16(a9 + base + -1 * sy + 1 * sz);
@@ -8201,14 +8269,22 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a9_p1p1p1 * v_p2p1p2);
   }
   { /* A_c(I, I + (-1, 1, 1)) */
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 2 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 11 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 5 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p2 = coh_mg_wload16(W + 14 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m2p1p1 = coh_mg_wload16(W + 1 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m2p1p2 = coh_mg_wload16(W + 10 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m2p2p1 = coh_mg_wload16(W + 4 * planec + q + -1 + 1 * mx + 1 * mx * my);
-    const float16 v_m2p2p2 = coh_mg_wload16(W + 13 * planec + q + -1 + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p1p2 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_m1p2p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p2p2 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 2 - shz_p1);
+    const float16 v_m2p1p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_m2p1p2 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_m2p2p1 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_m2p2p2 =
+        coh_mg_wget16(W, planec, q + -1 + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 2 - shz_p1);
     const float16 a10_p0p0p0 = coh_mg_beven16(a10 + base + 0);
     const float16 a1_p0p0p1 = coh_mg_beven16(a1 + base + 1 * sz);
     const float16 a10_p0p0p1 = coh_mg_beven16(a10 + base + 1 * sz);
@@ -8252,18 +8328,30 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_m1p1p1 * a10_m1p1p1 * v_m2p2p2);
   }
   { /* A_c(I, I + (0, 1, 1)) */
-    const float16 v_m1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_m1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_m1p2p2 = coh_mg_wload16(W + 12 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p0p2p2 = coh_mg_wload16(W + 13 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 2 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 11 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 5 * planec + q + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p2 = coh_mg_wload16(W + 14 * planec + q + 1 * mx + 1 * mx * my);
+    const float16 v_m1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_m1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_m1p2p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 2 - shz_p1);
+    const float16 v_p0p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p0p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p0p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p0p2p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 2 - shz_p1);
+    const float16 v_p1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p2p2 =
+        coh_mg_wget16(W, planec, q + 1 * mx + 1 * mx * my, 1, 2 - shy_p1, 2 - shz_p1);
     const float16 a11_m1p0p0 = coh_mg_beven16(a11 + base + -1);
     const float16 a2_m1p0p1 = coh_mg_beven16(a2 + base + -1 + 1 * sz);
     const float16 a11_m1p0p1 = coh_mg_beven16(a11 + base + -1 + 1 * sz);
@@ -8357,14 +8445,22 @@ __kernel void coh_mg_rap27_v(__global const ushort *Af, __global const uchar *W,
                         u_p1p1p1 * a11_p1p1p1 * v_p1p2p2);
   }
   { /* A_c(I, I + (1, 1, 1)) */
-    const float16 v_p1p1p1 = coh_mg_wload16(W + 0 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p1p1p2 = coh_mg_wload16(W + 9 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p1 = coh_mg_wload16(W + 3 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p1p2p2 = coh_mg_wload16(W + 12 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p2p1p1 = coh_mg_wload16(W + 1 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p2p1p2 = coh_mg_wload16(W + 10 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p2p2p1 = coh_mg_wload16(W + 4 * planec + q + 1 + 1 * mx + 1 * mx * my);
-    const float16 v_p2p2p2 = coh_mg_wload16(W + 13 * planec + q + 1 + 1 * mx + 1 * mx * my);
+    const float16 v_p1p1p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p1p2 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p1p2p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p1p2p2 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, -1, 2 - shy_p1, 2 - shz_p1);
+    const float16 v_p2p1p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 1 - shz_p1);
+    const float16 v_p2p1p2 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, 0, 1 - shy_p1, 2 - shz_p1);
+    const float16 v_p2p2p1 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 1 - shz_p1);
+    const float16 v_p2p2p2 =
+        coh_mg_wget16(W, planec, q + 1 + 1 * mx + 1 * mx * my, 0, 2 - shy_p1, 2 - shz_p1);
     const float16 a12_p0p0p0 = coh_mg_beven16(a12 + base + 0);
     const float16 a3_p0p0p1 = coh_mg_beven16(a3 + base + 1 * sz);
     const float16 a12_p0p0p1 = coh_mg_beven16(a12 + base + 1 * sz);

@@ -329,14 +329,16 @@ def kernel(kind):
 
 
 # ---- The x-vectorised variants: LANES consecutive coarse x nodes per work item. ----
-# Only "regular" coarse nodes, those of a level coarsened on every axis whose fine node and whose
+# Only the "regular" x indices of a level coarsened along x, those whose fine node and whose x
 # neighbours' fine nodes are exactly 2 I (coh_mg_regular: all of an odd axis, all but the last two
-# of an even one, whose last fine node n - 1 is odd): there every partner offset b = m - 2 D is a
-# constant, so the partner weights are plain vector loads of a known plane, the fine values
-# stride-2 vector loads, and nothing branches. The generic kernels above do the other nodes (the
-# host launches them on the slabs left). A partner outside the coarse grid needs no mask: every
-# term that reaches it multiplies a weight of a fine node outside the grid (stored 0) or a
-# coupling toward one (stored 0) by finite loads (wrapped nodes or zero pads).
+# of an even one, whose last fine node n - 1 is odd), and every y and z index. Along x every
+# partner offset b = m - 2 D is then a constant, so the fine values are stride-2 vector loads and
+# the partner weights vector loads of a plane known per work item: along y and z (the same for all
+# lanes) b = m - (f(J + D) - f(J)) as in the generic kernels, a uniform branch at most. The generic
+# kernels do the x indices left (the host launches them on that box). A partner outside the coarse
+# grid along x needs no mask: every term that reaches it multiplies a weight of a fine node outside
+# the grid (stored 0) or a coupling toward one (stored 0) by finite loads (wrapped nodes or zero
+# pads).
 LANES = 16
 VF = "float%d" % LANES
 
@@ -358,13 +360,13 @@ class VLoads(Loads):
 def vprologue(out):
     out.append("const int I0 = %d * (int)get_global_id(0), J = (int)get_global_id(1), "
                "K = (int)get_global_id(2);" % LANES)
-    out.append("const int rx = coh_mg_regular(nx, mx, cx), ry = coh_mg_regular(ny, my, cy), "
-               "rz = coh_mg_regular(nz, mz, cz);")
-    out.append("if (I0 >= rx || J >= ry || K >= rz) return;")
+    out.append("const int rx = coh_mg_regular(nx, mx, cx);")
+    out.append("if (I0 >= rx || J >= my || K >= mz) return;")
     out.append("const int sy = nx, sz = nx * ny;")
     out.append("const int nf = nx * ny * nz, padf = COH_MG_PAD(nx, ny), planef = nf + 2 * padf;")
     out.append("const int nc = mx * my * mz, padc = COH_MG_PAD(mx, my), planec = nc + 2 * padc;")
-    out.append("const int fx = 2 * I0, fy = 2 * J, fz = 2 * K;")
+    out.append("const int fx = 2 * I0, fy = coh_mg_fine_of(J, ny, cy), "
+               "fz = coh_mg_fine_of(K, nz, cz);")
     out.append("const int base = padf + fx + sy * fy + sz * fz;")
     out.append("const int q = padc + I0 + mx * (J + my * K);")
 
@@ -388,8 +390,9 @@ def interp_kernel_v(kind):
     out.append("const int%d okx_m1 = iv >= 1, okx_p1 = 2 * iv + 1 < nx - 1;" % LANES)
     for axis, f, I, n, m_, c in AXES[1:]:
         for a in (-1, 1):
-            out.append("const int%d ok%s_%s = (int%d)(-(int)(%s + %d >= 0 && %s + %d < %s - 1));"
-                       % (LANES, axis, name((a,)), LANES, f, a, f, a, n))
+            out.append("const int%d ok%s_%s = (int%d)(-(int)(%s && %s + %d >= 0 && %s + %d < %s - 1 "
+                       "&& ((%s + %d) & 1)));" % (LANES, axis, name((a,)), LANES, c, f, a, f, a, n,
+                                                  f, a))
     out.extend(loads.lines)
     out.extend(body)
     for t in range(27):
@@ -418,6 +421,13 @@ def kernel_v(kind):
     for t in range(27):  # column I of P
         a = ((t % 3) - 1, (t // 3) % 3 - 1, t // 9 - 1)
         out.append("const %s %s = coh_mg_wload16(W + %d * planec + q);" % (VF, wname(a), t))
+    out.append("/* f(J+D) - f(J) along y and z; +-99 (an out-of-range partner offset) outside the "
+               "coarse grid. */")
+    for axis, f, I, n, m_, c in AXES[1:]:
+        out.append("const int sh%s_p1 = %s + 1 < %s ? coh_mg_fine_of(%s + 1, %s, %s) - %s : 99;" %
+                   (axis, I, m_, I, n, c, f))
+        out.append("const int sh%s_m1 = %s > 0 ? coh_mg_fine_of(%s - 1, %s, %s) - %s : -99;" %
+                   (axis, I, I, n, c, f))
     diag_cache = {}
     if kind == 27:  # the diagonals, shared by the blocks below
         dl = VLoads()
@@ -442,13 +452,15 @@ def kernel_v(kind):
                     i = (ax, ay, az)
                     m = add(i, s)
                     if m not in partners:
-                        b = tuple(m[d] - 2 * D[d] for d in range(3))
-                        assert all(abs(v) <= 1 for v in b)
+                        bx = m[0] - 2 * D[0]
+                        assert abs(bx) <= 1
+                        by = "%d" % m[1] if D[1] == 0 else "%d - shy_%s" % (m[1], name((D[1],)))
+                        bz = "%d" % m[2] if D[2] == 0 else "%d - shz_%s" % (m[2], name((D[2],)))
                         qoff = "".join([" + %d" % D[0]] if D[0] else []) + \
                             "".join([" + %d * mx" % D[1]] if D[1] else []) + \
                             "".join([" + %d * mx * my" % D[2]] if D[2] else [])
-                        partners[m] = ("v_%s" % name(m), "const %s v_%s = coh_mg_wload16(W + %d "
-                                       "* planec + q%s);" % (VF, name(m), tindex(b), qoff))
+                        partners[m] = ("v_%s" % name(m), "const %s v_%s = coh_mg_wget16(W, planec, "
+                                       "q%s, %d, %s, %s);" % (VF, name(m), qoff, bx, by, bz))
                     if kind == 7:
                         e = entry7(loads, i, s)
                     elif s == (0, 0, 0):

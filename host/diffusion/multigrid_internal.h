@@ -227,9 +227,9 @@ coh_status coh_mg_unpack_ff_ref(const coh_arg *args, const coh_range *range);
 /* The fine node of coarse index I; what fine node f(I) + a is to I along one axis (0 another
  * node's or outside, 1 the coarse node itself, 2 interpolated); a fine node's parents. */
 int coh_mg_fine_of_ref(int I, int n, int coarsen);
-/* The leading coarse indices of an axis that the x-vectorised set-up kernels take (kernels'
- * coh_mg_regular): all of an odd coarsened axis, all but the last two of an even one, none of an
- * axis not coarsened. */
+/* The leading coarse x indices that the x-vectorised set-up kernels take (kernels'
+ * coh_mg_regular; they take every y and z): all of an odd coarsened axis, all but the last two
+ * of an even one, none of an axis not coarsened. */
 int coh_mg_regular_count(int n, int m, int coarsen);
 int coh_mg_axis_state_ref(int I, int a, int n, int coarsen);
 void coh_mg_parents_ref(int i, int n, int coarsen, int *lo, int *hi, int *a_lo, int *a_hi);

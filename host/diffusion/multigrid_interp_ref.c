@@ -110,9 +110,8 @@ static coh_status interp_box(const coh_arg *args, int seven) {
 
 static coh_status interp_regular(const coh_arg *args, int seven) {
   const int lo[3] = {0, 0, 0};
-  int hi[3];
-  for (int d = 0; d < 3; d++)
-    hi[d] = coh_mg_regular_count(args[2 + d].v.i32, args[5 + d].v.i32, args[8 + d].v.i32);
+  const int hi[3] = {coh_mg_regular_count(args[2].v.i32, args[5].v.i32, args[8].v.i32),
+                     args[6].v.i32, args[7].v.i32};
   return interp(args, seven, lo, hi);
 }
 

@@ -219,8 +219,9 @@ coh_status coh_mg_residual7w(coh_ctx *ctx, coh_diffusion_precision wide,
 #define WBYTES (sizeof(coh_mg_weight) * COH_MG_WEIGHT_PLANES)
 
 /* Runs a set-up op pair on every coarse node of `coarse`: the x-vectorised op `vec` on the regular
- * nodes (all of a level coarsened on every axis, but the last two indices of an even fine axis),
- * the generic op `gen` on the boxes left over (every node of a level not coarsened on some axis).
+ * nodes (those of a level coarsened along x but the last two x indices of an even fine axis; the
+ * kernels take any y and z), the generic op `gen` on the box of x indices left over (every node of
+ * a level not coarsened along x).
  * A box 1 or 2 nodes wide in x (the x box of an even axis) runs transposed (the kernels swap the
  * first two range dimensions): PoCL's cost per work group is high and it vectorises a work group
  * along x, so 64 x nodes to a group as in range3, but along y there.
@@ -231,23 +232,16 @@ static coh_status setup_launch(coh_ctx *ctx, const coh_op *vec, const coh_op *ge
                                size_t bytes) {
   coh_status st = COH_SUCCESS;
   const int *m = coarse->n;
-  int r[3];
-  for (int d = 0; d < 3; d++)
-    r[d] = coh_mg_regular_count(fine->n[d], m[d], coarse->coarsen[d]);
-  if (r[0] == 0 || r[1] == 0 || r[2] == 0) r[0] = r[1] = r[2] = 0;
+  const int r[3] = {coh_mg_regular_count(fine->n[0], m[0], coarse->coarsen[0]), m[1], m[2]};
   const double nodes = (double)m[0] * m[1] * m[2];
   if (r[0] > 0) {
     const coh_range range = rangev(r[0], r[1], r[2], 16);
     COH_TRY(st, enqueue(ctx, vec, args, &range,
                         (size_t)((double)bytes * ((double)r[0] * r[1] * r[2] / nodes))));
   }
-  /* The boxes x >= rx; x < rx, y >= ry; x < rx, y < ry, z >= rz. */
-  const int box[3][6] = {{r[0], 0, 0, m[0], m[1], m[2]},
-                         {0, r[1], 0, r[0], m[1], m[2]},
-                         {0, 0, r[2], r[0], r[1], m[2]}};
-  for (int b = 0; b < 3; b++) {
-    const int *o = box[b], ex = o[3] - o[0], ey = o[4] - o[1], ez = o[5] - o[2];
-    if (ex <= 0 || ey <= 0 || ez <= 0) continue;
+  /* The box x >= rx (every node of a level not coarsened along x). */
+  const int o[6] = {r[0], 0, 0, m[0], m[1], m[2]}, ex = o[3] - o[0], ey = m[1], ez = m[2];
+  if (ex > 0) {
     for (int i = 0; i < 6; i++)
       args[count + i] = COH_ARG_INT(o[i]);
     const coh_range range = ex <= 2 ? range3(ey, ex, ez) : range3(ex, ey, ez);
@@ -258,7 +252,6 @@ cleanup:
   return st;
 }
 
-#define WBYTES (sizeof(coh_mg_weight) * COH_MG_WEIGHT_PLANES)
 #define BOX_SLOTS                                                                                  \
   COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0), COH_ARG_INT(0)
 

@@ -183,9 +183,8 @@ static coh_status rap_box(const coh_arg *args, int seven_point) {
 
 static coh_status rap_regular(const coh_arg *args, int seven_point) {
   const int lo[3] = {0, 0, 0};
-  int hi[3];
-  for (int d = 0; d < 3; d++)
-    hi[d] = coh_mg_regular_count(args[4 + d].v.i32, args[7 + d].v.i32, args[10 + d].v.i32);
+  const int hi[3] = {coh_mg_regular_count(args[4].v.i32, args[7].v.i32, args[10].v.i32),
+                     args[8].v.i32, args[9].v.i32};
   return rap(args, seven_point, lo, hi);
 }
 
