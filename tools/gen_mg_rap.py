@@ -429,8 +429,9 @@ def kernel_v(kind):
         out.append("const int sh%s_m1 = %s > 0 ? coh_mg_fine_of(%s - 1, %s, %s) - %s : -99;" %
                    (axis, I, I, n, c, f))
     diag_cache = {}
+    shared = VLoads()  # the fine values, loaded once for all blocks
     if kind == 27:  # the diagonals, shared by the blocks below
-        dl = VLoads()
+        dl = shared
         for c in (-1, 0, 1):
             for b in (-1, 0, 1):
                 for a in (-1, 0, 1):
@@ -439,8 +440,10 @@ def kernel_v(kind):
         out.extend(dl.lines)
         for var, line in diag_cache.values():
             out.append(line.replace("const float", "const " + VF))
+    emitted = len(shared.lines)
+    blocks = []
     for D in UPPER:
-        loads = VLoads()
+        loads = shared
         partners = {}
         terms = []
         for (ax, sx) in PAIRS[D[0]]:
@@ -468,12 +471,13 @@ def kernel_v(kind):
                     else:
                         e = off27(loads, i, s)
                     terms.append("%s * %s * %s" % (wname(i), e, partners[m][0]))
-        out.append("{ /* A_c(I, I + (%d, %d, %d)) */" % D)
-        out.extend(line for _, line in partners.values())
-        out.extend(loads.lines)
-        out.append("coh_mg_bstore16(Ac + %d * planec + q, I0, rx, %s);" % (tindex(D) - 14,
-                                                                          " + ".join(terms)))
-        out.append("}")
+        blocks.append("{ /* A_c(I, I + (%d, %d, %d)) */" % D)
+        blocks.extend(line for _, line in partners.values())
+        blocks.append("coh_mg_bstore16(Ac + %d * planec + q, I0, rx, %s);" % (tindex(D) - 14,
+                                                                             " + ".join(terms)))
+        blocks.append("}")
+    out.extend(shared.lines[emitted:])
+    out.extend(blocks)
     loads = VLoads()
     rowsum_terms = []
     for c in (-1, 0, 1):
