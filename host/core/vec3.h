@@ -1,6 +1,6 @@
 /* Internal: the 3-vector arithmetic the renderer (camera, rasteriser, colour transfer) and the
- * polygrid's mesh index share (doubles; one evaluation order everywhere, so results are
- * reproducible). */
+ * polygrid's mesh index, cube carving and cross-flux share (doubles; one evaluation order
+ * everywhere, so results are reproducible). */
 #ifndef COH_CORE_VEC3_H
 #define COH_CORE_VEC3_H
 
@@ -8,6 +8,11 @@
 
 static inline double vec3_dot(const double *a, const double *b) {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline void vec3_sub(const double *a, const double *b, double *out) {
+  for (int i = 0; i < 3; i++)
+    out[i] = a[i] - b[i];
 }
 
 static inline void vec3_cross(const double *a, const double *b, double *out) {

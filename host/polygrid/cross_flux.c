@@ -15,23 +15,14 @@
 
 #include "core/alloc.h"
 #include "core/error.h"
+#include "core/vec3.h"
 #include "polygrid/polygrid_internal.h"
-
-static void cross(const double *u, const double *v, double *out) {
-  out[0] = u[1] * v[2] - u[2] * v[1];
-  out[1] = u[2] * v[0] - u[0] * v[2];
-  out[2] = u[0] * v[1] - u[1] * v[0];
-}
-
-static double dot(const double *u, const double *v) {
-  return u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-}
 
 /* Solves the 3 x 3 system m g = r (Cramer); 0 when m is singular. */
 static int solve3(const double m[3][3], const double r[3], double g[3]) {
   double c0[3], det;
-  cross(m[1], m[2], c0);
-  det = dot(m[0], c0);
+  vec3_cross(m[1], m[2], c0);
+  det = vec3_dot(m[0], c0);
   if (!(fabs(det) > 0.0)) return 0;
   for (int i = 0; i < 3; i++) {
     double t[3][3];
@@ -39,8 +30,8 @@ static int solve3(const double m[3][3], const double r[3], double g[3]) {
     for (int k = 0; k < 3; k++)
       t[k][i] = r[k];
     double c[3];
-    cross(t[1], t[2], c);
-    g[i] = dot(t[0], c) / det;
+    vec3_cross(t[1], t[2], c);
+    g[i] = vec3_dot(t[0], c) / det;
   }
   return 1;
 }
@@ -75,14 +66,14 @@ static void node_geometry_of(const coh_polygrid *g, const float *phi, const floa
   }
   for (int a = 0; a < 3; a++) {
     double *S = ng->S + 9 * p + 3 * a;
-    cross(e[(a + 1) % 3], e[(a + 2) % 3], S);
-    if (dot(S, e[a]) < 0.0)
+    vec3_cross(e[(a + 1) % 3], e[(a + 2) % 3], S);
+    if (vec3_dot(S, e[a]) < 0.0)
       for (int k = 0; k < 3; k++)
         S[k] = -S[k];
   }
   double c[3];
-  cross(e[1], e[2], c);
-  ng->V[p] = fabs(dot(e[0], c));
+  vec3_cross(e[1], e[2], c);
+  ng->V[p] = fabs(vec3_dot(e[0], c));
   if (!solve3(m, r, ng->grad + 3 * p)) memset(ng->grad + 3 * p, 0, 3 * sizeof(double));
 }
 
@@ -121,14 +112,15 @@ coh_status coh_polygrid_cross_flux_source(const coh_polygrid *g, const float *ka
         S[k] = 0.5 * (Sp[k] + Sq[k]);
         gf[k] = 0.5 * (ng.grad[3 * p + k] + ng.grad[3 * q + k]);
       }
-      const double L2 = dot(D, D);
+      const double L2 = vec3_dot(D, D);
       if (!(L2 > 0.0)) continue;
-      const double dphi = (double)phi[q] - phi[p], along = (dphi - dot(gf, D)) / L2;
+      const double dphi = (double)phi[q] - phi[p], along = (dphi - vec3_dot(gf, D)) / L2;
       for (int k = 0; k < 3; k++)
         gf[k] += along * D[k];
       const double K = harmonic(kappa[p], kappa[q]);
-      const double two_point = K * 0.5 * (sqrt(dot(Sp, Sp)) + sqrt(dot(Sq, Sq))) / sqrt(L2) * dphi;
-      double c = K * dot(S, gf) - two_point; /* into p, out of q */
+      const double two_point =
+          K * 0.5 * (sqrt(vec3_dot(Sp, Sp)) + sqrt(vec3_dot(Sq, Sq))) / sqrt(L2) * dphi;
+      double c = K * vec3_dot(S, gf) - two_point; /* into p, out of q */
       if (fabs(c) > limit * fabs(two_point))
         c = c > 0 ? limit * fabs(two_point) : -limit * fabs(two_point);
       flux[p] += c;

@@ -8,29 +8,15 @@
 #include <math.h>
 #include <string.h>
 
+#include "core/vec3.h"
 #include "polycube_internal.h"
 
 /* ---- the surface cover: closed triangle-box overlap (separating axes, Akenine-Moller) ------- */
 
-static void sub3(const double *a, const double *b, double *out) {
-  for (int i = 0; i < 3; i++)
-    out[i] = a[i] - b[i];
-}
-
-static void cross3(const double *a, const double *b, double *out) {
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 /* Whether axis separates the triangle v (relative to the box centre) from the box of half-size
  * r: the projections' intervals do not meet. A zero axis separates nothing. */
 static int separates(const double v[3][3], const double *axis, double r) {
-  const double p0 = dot3(v[0], axis), p1 = dot3(v[1], axis), p2 = dot3(v[2], axis);
+  const double p0 = vec3_dot(v[0], axis), p1 = vec3_dot(v[1], axis), p2 = vec3_dot(v[2], axis);
   const double lo = fmin(p0, fmin(p1, p2)), hi = fmax(p0, fmax(p1, p2));
   const double extent = r * (fabs(axis[0]) + fabs(axis[1]) + fabs(axis[2]));
   return lo > extent || hi < -extent;
@@ -40,20 +26,20 @@ static int separates(const double v[3][3], const double *axis, double r) {
 static int triangle_meets_cube(const double t[3][3], const double *c, double r) {
   double v[3][3], e[3][3], n[3];
   for (int i = 0; i < 3; i++)
-    sub3(t[i], c, v[i]);
+    vec3_sub(t[i], c, v[i]);
   for (int i = 0; i < 3; i++)
-    sub3(v[(i + 1) % 3], v[i], e[i]);
+    vec3_sub(v[(i + 1) % 3], v[i], e[i]);
   for (int a = 0; a < 3; a++) { /* the box's face normals */
     const double axis[3] = {a == 0, a == 1, a == 2};
     if (separates(v, axis, r)) return 0;
   }
-  cross3(e[0], e[1], n); /* the triangle's normal */
+  vec3_cross(e[0], e[1], n); /* the triangle's normal */
   if (separates(v, n, r)) return 0;
   for (int a = 0; a < 3; a++) /* the nine edge-edge axes */
     for (int i = 0; i < 3; i++) {
       const double unit[3] = {a == 0, a == 1, a == 2};
       double axis[3];
-      cross3(unit, e[i], axis);
+      vec3_cross(unit, e[i], axis);
       if (separates(v, axis, r)) return 0;
     }
   return 1;
