@@ -40,9 +40,7 @@ void solid_level_counts(const solid_mask_level *lv, int passes, coh_solid_read_r
 int solid_stage_class(int q, coh_solid_read_rule rule); /* parity class of stage q, or -1 */
 
 /* ---- the kernels' table of exemplar levels (int32) ---------------------------------------- */
-#define SOLID_TBL_HEAD                                                                             \
-  16 /* channels, color_channels, d2 (finest), k2max, k3max, levels, weights                       \
-      */
+#define SOLID_TBL_HEAD 16 /* channels, color_channels, d2 (finest), k2max, k3max, levels */
 #define SOLID_TBL_ENTRY 32
 enum {
   SOLID_T_W,

@@ -371,7 +371,6 @@ coh_status coh_solid_plan_create(coh_ctx *ctx, const coh_solid_cands *c,
   tbl[3] = c->k2;
   tbl[4] = c->k3;
   tbl[5] = c->levels;
-  tbl[6] = c->level[0][0].weight != NULL;
   size_t opix = 0, obasis = 0, ocodes = 0, oc2 = 0, oc3 = 0, oweight = 0;
   for (int d = 0; d < c->levels; d++) {
     int32_t entry[3][SOLID_TBL_ENTRY];

@@ -499,6 +499,33 @@ static void test_bad_args(coh_ctx *ctx, const coh_solid_cands *c) {
   coh_solid_plan_destroy(&plan); /* NULL is fine */
 }
 
+/* The start tilings other than the default: the device gives cpu-ref's triples. */
+static void test_start_device_vs_ref(coh_ctx *ctx, coh_ctx *ref, const coh_solid_cands *c) {
+  const solid_box box = {{-7, 3, 12}, {18, 13, 11}};
+  const size_t n = count3(box.n);
+  const coh_solid_start starts[2] = {COH_SOLID_START_SLAB_LAYERS, COH_SOLID_START_PLANES};
+  for (int k = 0; k < 2; k++) {
+    coh_solid_params p;
+    coh_solid_params_defaults(&p);
+    p.seed = 41;
+    p.start = starts[k];
+    coh_solid_plan *pd = NULL, *pr = NULL;
+    uint32_t *td = calloc(n * 3, 4), *tr = calloc(n * 3, 4);
+    CHECK_OK(coh_solid_plan_create(ctx, c, &p, &pd));
+    CHECK_OK(coh_solid_plan_create(ref, c, &p, &pr));
+    if (pd && pr && td && tr) {
+      CHECK_OK(solid_synthesize_tile(pd, &box, NULL, td, NULL, NULL));
+      CHECK_OK(solid_synthesize_tile(pr, &box, NULL, tr, NULL, NULL));
+      CHECK(memcmp(td, tr, n * 12) == 0, "start tiling %d: device and cpu-ref triples differ",
+            (int)starts[k]);
+    }
+    free(td);
+    free(tr);
+    coh_solid_plan_destroy(&pd);
+    coh_solid_plan_destroy(&pr);
+  }
+}
+
 /* The coarse-level cache: a repeated cut continues from the kept levels, a cut inside a cached
  * region too, a cut outside it does not; every result is the same bits as a fresh plan's. */
 static void test_cache(coh_ctx *ctx, const coh_solid_cands *c) {
@@ -659,6 +686,7 @@ int main(int argc, char **argv) {
     if (on_device) {
       test_device_vs_ref(ctx, ref, c_rgb, "rgb 32");
       test_device_vs_ref(ctx, ref, c_grav, "gravel 64");
+      test_start_device_vs_ref(ctx, ref, c_rgb);
     }
     test_determinism(ctx, c_rgb);
     test_cache(ctx, c_rgb);
